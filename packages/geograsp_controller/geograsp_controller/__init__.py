@@ -1,0 +1,1 @@
+"""geograsp_controller."""

@@ -1,0 +1,12 @@
+# Command to the three-fingered hand.
+
+uint8 OPEN=0
+uint8 CLOSE=1
+
+std_msgs/Header header
+
+# OPEN or CLOSE.
+uint8 command
+
+# Maximum grip force per finger, in newtons (0 selects the hand's default).
+float64 max_force

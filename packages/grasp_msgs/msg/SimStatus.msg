@@ -1,0 +1,27 @@
+# Health of the simulated cell (/sim/status).
+
+std_msgs/Header header
+
+# Simulated time since start, in seconds.
+float64 sim_time
+
+# Achieved real-time factor over the last report interval (simulated s / wall s) and the target.
+float64 real_time_factor
+float64 target_real_time_factor
+
+# Physics steps that finished after their wall-clock deadline, since start.
+uint64 overruns
+
+# True while the command watchdog holds the arm (no valid command for watchdog_timeout).
+bool watchdog_holding
+
+# Seconds after which the watchdog holds the arm when no valid command arrives.
+float64 watchdog_timeout
+
+# Joint commands accepted and rejected since start, and the reason for the last rejection.
+uint64 commands_accepted
+uint64 commands_rejected
+string last_rejection
+
+# True while the hand is closed (commanded CLOSE).
+bool hand_closed

@@ -1,0 +1,1 @@
+"""optotrak_bridge."""

@@ -1,0 +1,225 @@
+#!/usr/bin/env python3
+"""Create or refresh the project environment in ``.venv/`` (idempotent).
+
+Runs with the system ``python3`` (standard library only). Steps, each skipped when its
+inputs are unchanged since the last successful run (fingerprints in ``.venv/.geograsp/``):
+
+1. check Python 3.11 and the system build tools (cmake, a C and a C++ compiler);
+   missing tools are installed with apt-get when running as root, otherwise the
+   Debian packages to install are named;
+2. create ``.venv`` and install the pinned wheels of ``requirements.txt``;
+3. rewrite the build-machine include paths that the ROS wheels' exported CMake
+   targets carry (``/opt/python/cp311-cp311/...``) to this interpreter's;
+4. generate and install the ``grasp_msgs`` interfaces into ``.venv`` with CMake;
+5. install the ament_python packages in editable mode (console scripts in ``.venv/bin``).
+
+Usage: ``python3 tools/setup_env.py [--force] [--quiet]``.
+"""
+from __future__ import annotations
+
+import argparse
+import hashlib
+import os
+import shutil
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+VENV = ROOT / ".venv"
+VENV_PYTHON = VENV / "bin" / "python"
+STAMPS = VENV / ".geograsp"
+BUILD = ROOT / "build"
+REQUIREMENTS = ROOT / "requirements.txt"
+MSG_PACKAGE = ROOT / "packages" / "grasp_msgs"
+PYTHON_PACKAGES = ("geograsp_controller", "sarcos_sim", "optotrak_bridge", "ir_proximity")
+REQUIRED_PYTHON = (3, 11)
+# tool -> Debian package providing it
+SYSTEM_TOOLS = {"cmake": "cmake", "cc": "gcc", "c++": "g++", "make": "make"}
+
+
+class SetupError(RuntimeError):
+    """The environment cannot be set up; the message says what to do."""
+
+
+def _log(msg: str, quiet: bool) -> None:
+    if not quiet:
+        print(f"[setup] {msg}", flush=True)
+
+
+def _fingerprint(paths: list[Path]) -> str:
+    digest = hashlib.sha256()
+    for path in sorted(paths):
+        digest.update(str(path.relative_to(ROOT)).encode())
+        digest.update(path.read_bytes())
+    return digest.hexdigest()
+
+
+def _files_under(directory: Path, patterns: tuple[str, ...]) -> list[Path]:
+    found: list[Path] = []
+    for pattern in patterns:
+        found.extend(p for p in directory.rglob(pattern) if p.is_file())
+    return found
+
+
+def _stamp_matches(name: str, value: str) -> bool:
+    stamp = STAMPS / name
+    return stamp.is_file() and stamp.read_text() == value
+
+
+def _write_stamp(name: str, value: str) -> None:
+    STAMPS.mkdir(parents=True, exist_ok=True)
+    (STAMPS / name).write_text(value)
+
+
+def _run(cmd: list[str], quiet: bool, **kwargs) -> None:
+    if quiet:
+        result = subprocess.run(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, **kwargs)
+        if result.returncode != 0:
+            sys.stderr.write(result.stdout[-6000:])
+            raise SetupError(f"command failed ({result.returncode}): {' '.join(cmd)}")
+    else:
+        result = subprocess.run(cmd, **kwargs)
+        if result.returncode != 0:
+            raise SetupError(f"command failed ({result.returncode}): {' '.join(cmd)}")
+
+
+def check_python() -> None:
+    if sys.version_info[:2] != REQUIRED_PYTHON:
+        raise SetupError(
+            f"Python {REQUIRED_PYTHON[0]}.{REQUIRED_PYTHON[1]} is required (the ROS 2 Jazzy wheels are built for "
+            f"cp311); this is {sys.version.split()[0]} at {sys.executable}. Run the command with python3.11."
+        )
+
+
+def ensure_system_tools(quiet: bool) -> None:
+    missing = {tool: pkg for tool, pkg in SYSTEM_TOOLS.items() if shutil.which(tool) is None}
+    if not missing:
+        return
+    packages = sorted(set(missing.values()))
+    if os.geteuid() == 0 and shutil.which("apt-get"):
+        _log(f"installing missing system tools {sorted(missing)} with apt-get: {' '.join(packages)}", quiet)
+        env = dict(os.environ, DEBIAN_FRONTEND="noninteractive")
+        _run(["apt-get", "update"], quiet, env=env)
+        _run(["apt-get", "install", "-y", "--no-install-recommends", *packages], quiet, env=env)
+        still = [tool for tool in missing if shutil.which(tool) is None]
+        if still:
+            raise SetupError(f"apt-get ran but these tools are still missing: {still}")
+        return
+    raise SetupError(
+        f"missing system tools {sorted(missing)}. Install the Debian packages: "
+        f"sudo apt-get install {' '.join(packages)}"
+    )
+
+
+def ensure_venv(quiet: bool) -> None:
+    if not VENV_PYTHON.exists():
+        _log(f"creating {VENV}", quiet)
+        _run([sys.executable, "-m", "venv", str(VENV)], quiet)
+    fingerprint = _fingerprint([REQUIREMENTS])
+    if _stamp_matches("requirements", fingerprint):
+        return
+    _log("installing pinned Python dependencies (requirements.txt)", quiet)
+    _run([str(VENV_PYTHON), "-m", "pip", "install", "--disable-pip-version-check", "-q", "-r", str(REQUIREMENTS)],
+         quiet)
+    _write_stamp("requirements", fingerprint)
+    # New wheels may have brought new CMake exports and changed grasp_msgs' inputs.
+    for name in ("cmake-paths", "grasp_msgs"):
+        (STAMPS / name).unlink(missing_ok=True)
+
+
+def rewrite_cmake_include_paths(quiet: bool) -> None:
+    """Point the wheels' exported CMake include paths at this venv's interpreter."""
+    if _stamp_matches("cmake-paths", "done"):
+        return
+    query = (
+        "import sysconfig, numpy; print(sysconfig.get_paths()['include']); "
+        "print(sysconfig.get_paths()['purelib']); print(numpy.get_include())"
+    )
+    out = subprocess.run([str(VENV_PYTHON), "-c", query], check=True, capture_output=True, text=True).stdout.split()
+    py_include, site_packages, numpy_include = out
+    replacements = {
+        "/opt/python/cp311-cp311/lib/python3.11/site-packages/numpy/_core/include": numpy_include,
+        "/opt/python/cp311-cp311/include/python3.11": py_include,
+        "/opt/python/cp311-cp311/lib/python3.11/site-packages": site_packages,
+    }
+    changed = 0
+    for cmake_file in (VENV / "share").glob("*/cmake/*.cmake"):
+        text = cmake_file.read_text()
+        if "/opt/python/" not in text:
+            continue
+        for old, new in replacements.items():
+            text = text.replace(old, new)
+        cmake_file.write_text(text)
+        changed += 1
+    _log(f"rewrote build-machine include paths in {changed} CMake export files", quiet)
+    _write_stamp("cmake-paths", "done")
+
+
+def build_grasp_msgs(quiet: bool) -> None:
+    inputs = _files_under(MSG_PACKAGE, ("*.msg", "*.srv", "CMakeLists.txt", "package.xml"))
+    fingerprint = _fingerprint(inputs)
+    if _stamp_matches("grasp_msgs", fingerprint):
+        return
+    _log("generating and installing grasp_msgs into .venv (CMake, about a minute)", quiet)
+    build_dir = BUILD / "grasp_msgs"
+    if build_dir.exists():
+        shutil.rmtree(build_dir)
+    build_dir.mkdir(parents=True)
+    env = dict(os.environ, AMENT_PREFIX_PATH=str(VENV), CMAKE_PREFIX_PATH=str(VENV),
+               PATH=f"{VENV / 'bin'}{os.pathsep}{os.environ.get('PATH', '')}")
+    _run(["cmake", str(MSG_PACKAGE), f"-DCMAKE_INSTALL_PREFIX={VENV}", f"-DPython3_EXECUTABLE={VENV_PYTHON}",
+          "-DBUILD_TESTING=OFF", "-DCMAKE_BUILD_TYPE=Release"], quiet, cwd=build_dir, env=env)
+    _run(["make", f"-j{os.cpu_count() or 2}", "install"], quiet, cwd=build_dir, env=env)
+    check = subprocess.run([str(VENV_PYTHON), "-c", "import grasp_msgs.msg"], capture_output=True, text=True,
+                           env={"PATH": os.environ.get("PATH", "")})
+    if check.returncode != 0:
+        raise SetupError(f"grasp_msgs built but does not import:\n{check.stderr[-3000:]}")
+    _write_stamp("grasp_msgs", fingerprint)
+
+
+def install_python_packages(quiet: bool) -> None:
+    inputs = [ROOT / "packages" / name / f for name in PYTHON_PACKAGES for f in ("setup.py", "setup.cfg", "package.xml")]
+    fingerprint = _fingerprint([p for p in inputs if p.exists()])
+    if _stamp_matches("python-packages", fingerprint):
+        return
+    _log("installing the ament_python packages (editable)", quiet)
+    args = [str(VENV_PYTHON), "-m", "pip", "install", "--disable-pip-version-check", "-q", "--no-deps",
+            "--no-build-isolation"]
+    for name in PYTHON_PACKAGES:
+        args += ["-e", str(ROOT / "packages" / name)]
+    _run(args, quiet)
+    _write_stamp("python-packages", fingerprint)
+
+
+def setup(force: bool = False, quiet: bool = False) -> float:
+    """Bring ``.venv`` up to date. Returns the seconds taken. Raises SetupError."""
+    start = time.monotonic()
+    check_python()
+    if force and STAMPS.exists():
+        shutil.rmtree(STAMPS)
+    ensure_system_tools(quiet)
+    ensure_venv(quiet)
+    rewrite_cmake_include_paths(quiet)
+    build_grasp_msgs(quiet)
+    install_python_packages(quiet)
+    return time.monotonic() - start
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--force", action="store_true", help="redo every step even if its inputs are unchanged")
+    parser.add_argument("--quiet", action="store_true", help="print only errors")
+    args = parser.parse_args(argv)
+    try:
+        took = setup(force=args.force, quiet=args.quiet)
+    except SetupError as exc:
+        print(f"[setup] error: {exc}", file=sys.stderr)
+        return 2
+    _log(f"environment ready in {took:.1f} s: {VENV}", args.quiet)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
