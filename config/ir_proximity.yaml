@@ -1,0 +1,7 @@
+# Parameters of the ir_proximity node (declared in ir_proximity/ir_node.py).
+ir_proximity:
+  ros__parameters:
+    sample_rate: 1000.0           # Hz (thesis 4.1: 1 kHz)
+    samples_per_message: 1
+    noise_sigma: 0.002            # V
+    real_time_factor: 0.0

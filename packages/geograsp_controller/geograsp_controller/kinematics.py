@@ -1,0 +1,590 @@
+"""Kinematics of the 7-dof Sarcos Dextrous Arm (thesis 3.1): forward, analytic inverse with the
+elbow angle psi, the feasible-psi set under joint limits, Jacobian and its derivative.
+
+Frames and units: DH frames 0 (base, z up) to 7 (thesis convention, no tool), metres and radians.
+Shoulder = origin of frame 1, elbow = origin of frame 3, wrist = origin of frame 5 (= origin of frame 7).
+
+Elbow angle convention: psi rotates the elbow about the shoulder-to-wrist line, right-handed about
+n = (wrist - shoulder) / |wrist - shoulder|, measured from the reference elbow that lies in the vertical
+plane through that line, above it ("elbow up"). psi = 0 or pi exactly when theta_3 = 0 (mod pi).
+
+Inverse kinematics (derived here; the printed steps 3.18-3.45 are partly garbled): for a wrist
+position the elbow lies on a circle about n; the shoulder frame 3 then follows as
+R_03(psi) = Rot(n, psi) R_03(0), so every joint angle is an atan2 or an acos of expressions affine
+in (sin psi, cos psi). The shoulder and wrist are both Z-Y-Z Euler groups:
+R_03 = Rz(t1) Ry(-t2) Rz(t3) Rx(90 deg) and R_47 = Rz(t5) Ry(-t6) Rz(t7).
+The 8 branches (3.46) are the signs of theta_2, theta_4 and theta_6. Joint limits bound psi by
+intervals whose end points are the roots of a sin(psi) + b cos(psi) + c = 0 (one per limit).
+
+Public API: :func:`fk`, :func:`ik`, :func:`arm_angle`, :func:`ik_nearest`, :func:`feasible_psi_intervals`,
+:func:`jacobian`, :func:`jacobian_derivative`, :func:`joint_rates`, :func:`flange_target`, :func:`tool_pose`.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .arm_model import ArmModel, load_arm_model
+from .transforms import cross3, invert_transform
+
+TWO_PI = 2.0 * math.pi
+# Below this |sin| a joint pair of a spherical group is coupled (shoulder, wrist) or the arm is straight.
+SINGULAR_SIN = 1e-9
+# Shoulder-wrist line within this angle (rad) of vertical leaves psi undefined.
+VERTICAL_TOLERANCE = 1e-9
+
+
+class KinematicsError(ValueError):
+    """Base class of kinematics failures; the message gives the reason."""
+
+
+class UnreachablePose(KinematicsError):
+    """The target is outside the workspace (or, with limits, no in-limit solution exists)."""
+
+
+class SingularConfiguration(KinematicsError):
+    """The pose or configuration is singular (shoulder-wrist line vertical, arm straight, theta_2 or theta_6 = 0)."""
+
+
+class InvalidInput(KinematicsError):
+    """Non-finite or malformed input (NaN, inf, wrong shape, not a rigid transform)."""
+
+
+@dataclass(frozen=True)
+class Branch:
+    """One of the 8 IK branches of thesis (3.46): signs of theta_4, theta_2 and theta_6 (+1 or -1)."""
+
+    elbow: int
+    shoulder: int
+    wrist: int
+
+    @staticmethod
+    def of(q) -> "Branch":
+        return Branch(1 if q[3] >= 0 else -1, 1 if q[1] >= 0 else -1, 1 if q[5] >= 0 else -1)
+
+
+ALL_BRANCHES = tuple(Branch(e, s, w) for e in (1, -1) for s in (1, -1) for w in (1, -1))
+
+
+@dataclass(frozen=True)
+class IkResult:
+    """Solution chosen by :func:`ik_nearest`."""
+
+    q: np.ndarray
+    psi: float
+    branch: Branch
+    branch_changed: bool   # True when the limits forced a branch other than q_ref's
+    reason: str            # why the branch changed ("" otherwise)
+
+
+def _arm(model: ArmModel | None) -> ArmModel:
+    return model if model is not None else load_arm_model()
+
+
+def _check_q(q) -> np.ndarray:
+    q = np.asarray(q, dtype=float)
+    if q.shape != (7,):
+        raise InvalidInput(f"joint vector must have 7 entries, got shape {q.shape}")
+    if not np.all(np.isfinite(q)):
+        raise InvalidInput(f"joint vector has non-finite entries: {q.tolist()}")
+    return q
+
+
+def _check_pose(T) -> np.ndarray:
+    T = np.asarray(T, dtype=float)
+    if T.shape != (4, 4):
+        raise InvalidInput(f"pose must be a 4x4 homogeneous transform, got shape {T.shape}")
+    if not np.all(np.isfinite(T)):
+        raise InvalidInput("pose has non-finite entries")
+    R = T[:3, :3]
+    if np.max(np.abs(R.T @ R - np.eye(3))) > 1e-6 or np.linalg.det(R) < 0:
+        raise InvalidInput("pose rotation is not a proper rotation matrix")
+    return T
+
+
+# ----------------------------------------------------------------------------------------------- forward
+
+
+def frame_axes(q, model: ArmModel | None = None) -> list[tuple[list[list[float]], list[float]]]:
+    """Rotations (row-major nested lists) and origins of DH frames 0..7 in the base frame, in plain floats.
+
+    The fast path behind :func:`frames` (numpy on 3x3 blocks costs ~10x more per call).
+    """
+    arm = _arm(model)
+    q = _check_q(q).tolist()
+    d_all, a_all = arm.dh_floats
+    cos_alpha, sin_alpha = arm.cos_alpha, arm.sin_alpha
+    R = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]]
+    o = [0.0, 0.0, 0.0]
+    out = [(R, o)]
+    for i in range(7):
+        ct, st = math.cos(q[i]), math.sin(q[i])
+        ca, sa = cos_alpha[i], sin_alpha[i]
+        d, a = d_all[i], a_all[i]
+        # A = [[ct, -st ca, st sa, a ct], [st, ct ca, -ct sa, a st], [0, sa, ca, d]]
+        a00, a01, a02 = ct, -st * ca, st * sa
+        a10, a11, a12 = st, ct * ca, -ct * sa
+        a21, a22 = sa, ca
+        px, py, pz = a * ct, a * st, d
+        R_new = [[r[0] * a00 + r[1] * a10, r[0] * a01 + r[1] * a11 + r[2] * a21, r[0] * a02 + r[1] * a12 + r[2] * a22]
+                 for r in R]
+        o = [o[k] + R[k][0] * px + R[k][1] * py + R[k][2] * pz for k in range(3)]
+        R = R_new
+        out.append((R, o))
+    return out
+
+
+def frames(q, model: ArmModel | None = None) -> list[np.ndarray]:
+    """Poses of DH frames 0..7 in the base frame (8 transforms, frame 0 = identity)."""
+    out = []
+    for R, o in frame_axes(q, model):
+        T = np.eye(4)
+        T[:3, :3] = R
+        T[:3, 3] = o
+        out.append(T)
+    return out
+
+
+def fk(q, model: ArmModel | None = None) -> np.ndarray:
+    """Pose (4x4) of DH frame 7 in the base frame."""
+    return frames(q, model)[7]
+
+
+def tool_pose(q, tool: np.ndarray, model: ArmModel | None = None) -> np.ndarray:
+    """Pose in the base frame of a tool frame given in frame 7 (e.g. the hand's grasp point)."""
+    return fk(q, model) @ tool
+
+
+def flange_target(tool_target: np.ndarray, tool: np.ndarray) -> np.ndarray:
+    """Frame-7 pose that puts the tool frame (given in frame 7) at ``tool_target`` (base frame)."""
+    return np.asarray(tool_target, dtype=float) @ invert_transform(tool)
+
+
+def arm_points(q, model: ArmModel | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Shoulder, elbow and wrist positions (origins of frames 1, 3, 5) in the base frame."""
+    f = frame_axes(q, model)
+    return np.array(f[1][1]), np.array(f[3][1]), np.array(f[5][1])
+
+
+# ----------------------------------------------------------------------------------------------- elbow angle
+
+
+def _reference_axes(n: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Unit vectors r0 (psi = 0 direction: up, perpendicular to n) and n x r0."""
+    up = np.array([0.0, 0.0, 1.0])
+    r = up - n[2] * n
+    norm = math.sqrt(r @ r)
+    if norm < VERTICAL_TOLERANCE:
+        raise SingularConfiguration("the shoulder-wrist line is vertical: the elbow angle psi is undefined")
+    r0 = r / norm
+    return r0, cross3(n, r0)
+
+
+def arm_angle(q, model: ArmModel | None = None) -> float:
+    """Elbow angle psi (rad, in (-pi, pi]) of configuration q; see the module docstring for the convention."""
+    shoulder, elbow, wrist = arm_points(q, model)
+    line = wrist - shoulder
+    length = math.sqrt(line @ line)
+    if length < 1e-12:
+        raise SingularConfiguration("wrist coincides with the shoulder: psi is undefined")
+    n = line / length
+    r0, y0 = _reference_axes(n)
+    v = elbow - shoulder
+    v = v - (v @ n) * n
+    if math.sqrt(v @ v) < 1e-12:
+        raise SingularConfiguration("the elbow lies on the shoulder-wrist line (arm straight): psi is undefined")
+    return math.atan2(v @ y0, v @ r0)
+
+
+# ----------------------------------------------------------------------------------------------- inverse
+
+_RX90_T = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, 1.0], [0.0, -1.0, 0.0]])  # Rx(90 deg)^T
+
+
+def _skew(v: np.ndarray) -> np.ndarray:
+    return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
+
+
+@dataclass(frozen=True)
+class _ElbowCircle:
+    """Everything about a target that does not depend on psi, for one sign of theta_4."""
+
+    theta4: float
+    # R_03(psi) = S sin(psi) + C cos(psi) + K ; M = R_03 Rx(90)^T likewise; W = R_47 likewise.
+    m_sin: np.ndarray
+    m_cos: np.ndarray
+    m_const: np.ndarray
+    w_sin: np.ndarray
+    w_cos: np.ndarray
+    w_const: np.ndarray
+
+
+def _wrist_geometry(T: np.ndarray, arm: ArmModel):
+    s3, s5 = arm.upper_arm_length, arm.forearm_length
+    shoulder = np.array([0.0, 0.0, arm.d[0]])
+    p_w = T[:3, 3] - shoulder
+    length = math.sqrt(p_w @ p_w)
+    reach_max, reach_min = s3 + s5, abs(s3 - s5)
+    if length > reach_max + 1e-12 or length < reach_min - 1e-12:
+        raise UnreachablePose(
+            f"wrist at {length:.4f} m from the shoulder; reachable range is [{reach_min:.4f}, {reach_max:.4f}] m")
+    cos4 = (length * length - s3 * s3 - s5 * s5) / (2.0 * s3 * s5)
+    cos4 = max(-1.0, min(1.0, cos4))
+    sin4 = math.sqrt(max(0.0, 1.0 - cos4 * cos4))
+    if sin4 < SINGULAR_SIN:
+        raise SingularConfiguration("the arm is fully stretched or folded (theta_4 = 0 or pi): psi is undefined")
+    n = p_w / length
+    r0, y0 = _reference_axes(n)
+    along = (s3 * s3 - s5 * s5 + length * length) / (2.0 * length)
+    radius = math.sqrt(max(0.0, s3 * s3 - along * along))
+    return p_w, n, r0, y0, along, radius, cos4, sin4
+
+
+def _elbow_circles(T: np.ndarray, arm: ArmModel) -> tuple[_ElbowCircle, _ElbowCircle]:
+    s3, s5 = arm.upper_arm_length, arm.forearm_length
+    p_w, n, r0, _y0, along, radius, cos4, sin4 = _wrist_geometry(T, arm)
+    elbow0 = along * n + radius * r0
+    u0 = elbow0 / s3
+    f0 = (p_w - elbow0) / s5
+    nx = _skew(n)
+    nx2 = nx @ nx
+    rot_sin, rot_cos, rot_const = nx, -nx2, np.eye(3) + nx2   # Rot(n, psi) = I + sin nx + (1 - cos) nx^2
+    R07 = T[:3, :3]
+    out = []
+    for sign in (1, -1):
+        s4 = sign * sin4
+        x3 = (cos4 * u0 - f0) / s4
+        R03_0 = np.column_stack((x3, u0, cross3(x3, u0)))
+        theta4 = math.atan2(s4, cos4)
+        c, s = math.cos(theta4), math.sin(theta4)
+        R34 = np.array([[c, 0.0, -s], [s, 0.0, c], [0.0, -1.0, 0.0]])  # Rz(t4) Rx(-90 deg)
+        parts = [rot @ R03_0 for rot in (rot_sin, rot_cos, rot_const)]
+        m_parts = [p @ _RX90_T for p in parts]
+        w_parts = [R34.T @ p.T @ R07 for p in parts]
+        out.append(_ElbowCircle(theta4, *m_parts, *w_parts))
+    return out[0], out[1]
+
+
+def _wrap(angle: float) -> float:
+    return math.atan2(math.sin(angle), math.cos(angle))
+
+
+def _joints_at(circle: _ElbowCircle, psi: float, shoulder_sign: int, wrist_sign: int) -> np.ndarray:
+    sp, cp = math.sin(psi), math.cos(psi)
+    M = circle.m_sin * sp + circle.m_cos * cp + circle.m_const
+    W = circle.w_sin * sp + circle.w_cos * cp + circle.w_const
+    c2 = max(-1.0, min(1.0, M[2, 2]))
+    t2 = shoulder_sign * math.acos(c2)
+    s2 = math.sin(t2)
+    if abs(s2) < SINGULAR_SIN:
+        raise SingularConfiguration("shoulder singularity (theta_2 = 0): theta_1 and theta_3 are coupled")
+    t1 = math.atan2(-M[1, 2] / s2, -M[0, 2] / s2)
+    t3 = math.atan2(-M[2, 1] / s2, M[2, 0] / s2)
+    c6 = max(-1.0, min(1.0, W[2, 2]))
+    t6 = wrist_sign * math.acos(c6)
+    s6 = math.sin(t6)
+    if abs(s6) < SINGULAR_SIN:
+        raise SingularConfiguration("wrist singularity (theta_6 = 0): theta_5 and theta_7 are coupled")
+    t5 = math.atan2(-W[1, 2] / s6, -W[0, 2] / s6)
+    t7 = math.atan2(-W[2, 1] / s6, W[2, 0] / s6)
+    return np.array([t1, t2, t3, circle.theta4, t5, t6, t7])
+
+
+def _into_limits(q: np.ndarray, arm: ArmModel, tol: float = 1e-12) -> np.ndarray:
+    """Shift angles by 2 pi where that brings them inside the limits (e.g. pi vs -pi at a boundary)."""
+    q = q.copy()
+    for i in range(7):
+        if q[i] < arm.lower[i] - tol and q[i] + TWO_PI <= arm.upper[i] + tol:
+            q[i] += TWO_PI
+        elif q[i] > arm.upper[i] + tol and q[i] - TWO_PI >= arm.lower[i] - tol:
+            q[i] -= TWO_PI
+    return q
+
+
+def _in_limits(q: np.ndarray, arm: ArmModel, tol: float = 1e-12) -> bool:
+    return bool(np.all(q >= arm.lower - tol) and np.all(q <= arm.upper + tol))
+
+
+def ik(T, psi: float, within_limits: bool = True, model: ArmModel | None = None) -> list[np.ndarray]:
+    """Every joint solution (up to 8 branches) putting frame 7 at T with elbow angle psi.
+
+    Returns only in-limit solutions when ``within_limits`` (possibly an empty list).
+    Raises :class:`UnreachablePose` (wrist out of reach), :class:`SingularConfiguration`
+    (psi undefined, or every branch singular) and :class:`InvalidInput`.
+    """
+    arm = _arm(model)
+    T = _check_pose(T)
+    if not math.isfinite(psi):
+        raise InvalidInput(f"psi must be finite, got {psi}")
+    circles = _elbow_circles(T, arm)
+    solutions, singular = [], None
+    for circle in circles:
+        for shoulder_sign in (1, -1):
+            for wrist_sign in (1, -1):
+                try:
+                    q = _joints_at(circle, psi, shoulder_sign, wrist_sign)
+                except SingularConfiguration as exc:
+                    singular = exc
+                    continue
+                q = _into_limits(q, arm)
+                if within_limits and not _in_limits(q, arm):
+                    continue
+                solutions.append(q)
+    if not solutions and singular is not None:
+        raise singular
+    return solutions
+
+
+# ----------------------------------------------------------------------------------------------- psi intervals
+
+
+def _roots_sin_cos(a: float, b: float, c: float) -> list[float]:
+    """psi in (-pi, pi] with a sin(psi) + b cos(psi) + c = 0."""
+    amplitude = math.hypot(a, b)
+    if amplitude < 1e-14:
+        return []
+    ratio = -c / amplitude
+    if abs(ratio) > 1.0:
+        return []
+    phase = math.atan2(b, a)          # a sin + b cos = amp sin(psi + phase)
+    base = math.asin(ratio)
+    return [_wrap(base - phase), _wrap(math.pi - base - phase)]
+
+
+def _limit_roots(circle: _ElbowCircle, arm: ArmModel, shoulder_sign: int, wrist_sign: int) -> list[float]:
+    """Values of psi where some joint of this branch reaches one of its limits."""
+    roots: list[float] = []
+    groups = (
+        # (matrix parts, sign of the middle angle, joint indices (first, middle, last))
+        ((circle.m_sin, circle.m_cos, circle.m_const), shoulder_sign, (0, 1, 2)),
+        ((circle.w_sin, circle.w_cos, circle.w_const), wrist_sign, (4, 5, 6)),
+    )
+    for (ms, mc, mk), sign, (i_first, i_mid, i_last) in groups:
+        def coeffs(r, c):
+            return ms[r, c], mc[r, c], mk[r, c]
+        # middle joint: cos(theta) = X[2, 2]
+        a, b, c = coeffs(2, 2)
+        for limit in (arm.lower[i_mid], arm.upper[i_mid]):
+            roots += _roots_sin_cos(a, b, c - math.cos(limit))
+        # first joint: theta = atan2(-sign X12, -sign X02); limit L where N cos L - D sin L = 0
+        n_c, d_c = coeffs(1, 2), coeffs(0, 2)
+        for limit in (arm.lower[i_first], arm.upper[i_first]):
+            cl, sl = math.cos(limit), math.sin(limit)
+            roots += _roots_sin_cos(*(-sign * (n * cl - d * sl) for n, d in zip(n_c, d_c)))
+        # last joint: theta = atan2(-sign X21, sign X20)
+        n_c, d_c = coeffs(2, 1), coeffs(2, 0)
+        for limit in (arm.lower[i_last], arm.upper[i_last]):
+            cl, sl = math.cos(limit), math.sin(limit)
+            roots += _roots_sin_cos(*(sign * (-n * cl - d * sl) for n, d in zip(n_c, d_c)))
+    return roots
+
+
+def _branch_ok(circle: _ElbowCircle, psi: float, branch: Branch, arm: ArmModel) -> np.ndarray | None:
+    try:
+        q = _into_limits(_joints_at(circle, psi, branch.shoulder, branch.wrist), arm)
+    except SingularConfiguration:
+        return None
+    return q if _in_limits(q, arm) else None
+
+
+def _circle_of(circles, branch: Branch) -> _ElbowCircle:
+    return circles[0] if branch.elbow > 0 else circles[1]
+
+
+def _intervals_for(circles, branch: Branch, arm: ArmModel) -> list[tuple[float, float]]:
+    circle = _circle_of(circles, branch)
+    if not (arm.lower[3] - 1e-12 <= circle.theta4 <= arm.upper[3] + 1e-12):
+        return []
+    roots = sorted(set(round(r, 15) for r in _limit_roots(circle, arm, branch.shoulder, branch.wrist)))
+    if not roots:
+        return [(-math.pi, math.pi)] if _branch_ok(circle, 0.0, branch, arm) is not None else []
+    intervals = []
+    bounds = roots + [roots[0] + TWO_PI]
+    for lo, hi in zip(bounds[:-1], bounds[1:]):
+        if hi - lo < 1e-12:
+            continue
+        if _branch_ok(circle, _wrap(0.5 * (lo + hi)), branch, arm) is not None:
+            intervals.append((lo, hi))
+    # merge touching intervals
+    merged: list[tuple[float, float]] = []
+    for lo, hi in intervals:
+        if merged and abs(lo - merged[-1][1]) < 1e-12:
+            merged[-1] = (merged[-1][0], hi)
+        else:
+            merged.append((lo, hi))
+    if len(merged) > 1 and abs(merged[-1][1] - (merged[0][0] + TWO_PI)) < 1e-12:
+        merged[0] = (merged[-1][0] - TWO_PI, merged[0][1])
+        merged.pop()
+    return merged
+
+
+def feasible_psi_intervals(T, model: ArmModel | None = None) -> dict[Branch, list[tuple[float, float]]]:
+    """For each branch, the psi intervals (rad, lo < hi, lo in [-pi, pi), hi may exceed pi) whose
+    solutions respect every joint limit. End points are computed in closed form."""
+    arm = _arm(model)
+    circles = _elbow_circles(_check_pose(T), arm)
+    return {branch: _intervals_for(circles, branch, arm) for branch in ALL_BRANCHES}
+
+
+def _nearest_in_intervals(psi: float, intervals: list[tuple[float, float]], margin: float) -> float | None:
+    best, best_dist = None, math.inf
+    for lo, hi in intervals:
+        lo_m, hi_m = (lo + margin, hi - margin) if hi - lo > 2 * margin else ((lo + hi) / 2,) * 2
+        for shift in (-TWO_PI, 0.0, TWO_PI):
+            p = psi + shift
+            candidate = min(max(p, lo_m), hi_m)
+            dist = abs(candidate - p)
+            if dist < best_dist:
+                best, best_dist = _wrap(candidate), dist
+    return best
+
+
+def ik_nearest(T, q_ref, model: ArmModel | None = None, psi_margin: float = 1e-6,
+               refine_iterations: int = 2) -> IkResult:
+    """The in-limit IK solution nearest to ``q_ref`` (Euclidean in joint space).
+
+    Keeps q_ref's branch whenever that branch has a feasible psi; starts from q_ref's elbow angle,
+    clamps it into the feasible psi set (closed-form limit intervals) and refines psi by Newton steps
+    on |q(psi) - q_ref|^2 inside the feasible interval. If q_ref's branch is infeasible the nearest
+    solution over all branches is returned with ``branch_changed`` set and the reason.
+    Raises :class:`UnreachablePose` when no in-limit solution exists.
+    """
+    arm = _arm(model)
+    T = _check_pose(T)
+    q_ref = _check_q(q_ref)
+    circles = _elbow_circles(T, arm)
+    try:
+        psi_ref = arm_angle(q_ref, arm)
+    except SingularConfiguration:
+        psi_ref = 0.0
+    ref_branch = Branch.of(q_ref)
+    circle = _circle_of(circles, ref_branch)
+    # Fast path: q_ref's branch at q_ref's psi is within limits.
+    q = _branch_ok(circle, psi_ref, ref_branch, arm)
+    if q is not None:
+        psi, q = _refine(circle, ref_branch, psi_ref, q, q_ref, arm, None, refine_iterations)
+        return IkResult(q, psi, ref_branch, False, "")
+    best: tuple[float, np.ndarray, float, Branch] | None = None
+    ordered = [ref_branch] + [b for b in ALL_BRANCHES if b != ref_branch]
+    for branch in ordered:
+        intervals = _intervals_for(circles, branch, arm)
+        psi = _nearest_in_intervals(psi_ref, intervals, psi_margin)
+        if psi is None:
+            continue
+        c = _circle_of(circles, branch)
+        q = _branch_ok(c, psi, branch, arm)
+        if q is None:
+            continue
+        psi, q = _refine(c, branch, psi, q, q_ref, arm, intervals, refine_iterations)
+        dist = float(np.sum((q - q_ref) ** 2))
+        if branch == ref_branch:
+            return IkResult(q, psi, branch, False, "")
+        if best is None or dist < best[0]:
+            best = (dist, q, psi, branch)
+    if best is None:
+        raise UnreachablePose("no in-limit solution for this pose on any branch and any elbow angle")
+    _, q, psi, branch = best
+    return IkResult(q, psi, branch, True,
+                    f"joint limits exclude the reference branch {ref_branch} for this pose; switched to {branch}")
+
+
+def _refine(circle, branch, psi, q, q_ref, arm, intervals, iterations):
+    """Newton steps on f(psi) = |q(psi) - q_ref|^2, staying in limits."""
+    h = 1e-5
+    for _ in range(iterations):
+        q_plus = _branch_ok(circle, psi + h, branch, arm)
+        q_minus = _branch_ok(circle, psi - h, branch, arm)
+        if q_plus is None or q_minus is None:
+            break
+        f0 = np.sum((q - q_ref) ** 2)
+        fp, fm = np.sum((q_plus - q_ref) ** 2), np.sum((q_minus - q_ref) ** 2)
+        d1, d2 = (fp - fm) / (2 * h), (fp - 2 * f0 + fm) / (h * h)
+        if d2 <= 1e-12 or abs(d1) < 1e-14:
+            break
+        step = max(-0.2, min(0.2, -d1 / d2))
+        candidate = _wrap(psi + step)
+        q_new = _branch_ok(circle, candidate, branch, arm)
+        if q_new is None or np.sum((q_new - q_ref) ** 2) >= f0:
+            break
+        psi, q = candidate, q_new
+    return psi, q
+
+
+# ----------------------------------------------------------------------------------------------- differential
+
+
+def jacobian(q, point=None, model: ArmModel | None = None) -> np.ndarray:
+    """Geometric Jacobian (6x7: linear rows first, then angular) of a point fixed in frame 7
+    (``point`` in frame-7 coordinates, default its origin), expressed in the base frame."""
+    f = frames(q, model)
+    p = f[7][:3, 3] if point is None else (f[7] @ np.append(np.asarray(point, dtype=float), 1.0))[:3]
+    J = np.zeros((6, 7))
+    for i in range(7):
+        z, o = f[i][:3, 2], f[i][:3, 3]
+        J[:3, i] = cross3(z, p - o)
+        J[3:, i] = z
+    return J
+
+
+def jacobian_derivative(q, qd, point=None, model: ArmModel | None = None) -> np.ndarray:
+    """Time derivative dJ/dt (6x7) of :func:`jacobian` along joint velocity qd."""
+    f = frames(q, model)
+    qd = _check_q(qd)
+    p = f[7][:3, 3] if point is None else (f[7] @ np.append(np.asarray(point, dtype=float), 1.0))[:3]
+    z = [f[i][:3, 2] for i in range(8)]
+    o = [f[i][:3, 3] for i in range(8)]
+    omega = [np.zeros(3)]                         # angular velocity of frame i
+    for i in range(7):
+        omega.append(omega[i] + z[i] * qd[i])
+    o_dot = [np.zeros(3)]
+    for i in range(1, 8):
+        o_dot.append(o_dot[i - 1] + cross3(omega[i], o[i] - o[i - 1]))
+    p_dot = o_dot[7] + cross3(omega[7], p - o[7])
+    Jd = np.zeros((6, 7))
+    for i in range(7):
+        z_dot = cross3(omega[i], z[i])
+        Jd[:3, i] = cross3(z_dot, p - o[i]) + cross3(z[i], p_dot - o_dot[i])
+        Jd[3:, i] = z_dot
+    return Jd
+
+
+def arm_angle_gradient(q, model: ArmModel | None = None, step: float = 1e-6) -> np.ndarray:
+    """d psi / d q (7,) by central differences of :func:`arm_angle`."""
+    q = _check_q(q)
+    grad = np.zeros(7)
+    for i in range(7):
+        dq = np.zeros(7)
+        dq[i] = step
+        grad[i] = _wrap(arm_angle(q + dq, model) - arm_angle(q - dq, model)) / (2 * step)
+    return grad
+
+
+def joint_rates(q, twist, twist_dot=None, qd=None, point=None, psi_rate: float = 0.0,
+                model: ArmModel | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Joint velocity and acceleration that realise a Cartesian twist (v, w) and its derivative at ``point``
+    while the elbow angle changes at ``psi_rate`` (0 holds psi): the augmented Jacobian [J; dpsi/dq].
+
+    Returns (qd, qdd); qdd uses the supplied ``qd`` (default: the computed one) for the dJ/dt q_dot term.
+    Raises :class:`SingularConfiguration` when the augmented Jacobian is singular.
+    """
+    q = _check_q(q)
+    twist = np.asarray(twist, dtype=float)
+    if twist.shape != (6,) or not np.all(np.isfinite(twist)):
+        raise InvalidInput("twist must be 6 finite numbers (v then w)")
+    J = jacobian(q, point, model)
+    g = arm_angle_gradient(q, model)
+    J_aug = np.vstack((J, g))
+    if np.linalg.cond(J_aug) > 1e8:
+        raise SingularConfiguration("augmented Jacobian is singular at this configuration")
+    rates = np.linalg.solve(J_aug, np.append(twist, psi_rate))
+    if twist_dot is None:
+        return rates, np.zeros(7)
+    twist_dot = np.asarray(twist_dot, dtype=float)
+    qd_used = rates if qd is None else _check_q(qd)
+    Jd = jacobian_derivative(q, qd_used, point, model)
+    h = 1e-6
+    g_dot = (arm_angle_gradient(q + h * qd_used, model) - arm_angle_gradient(q - h * qd_used, model)) / (2 * h)
+    rhs = np.append(twist_dot - Jd @ qd_used, -g_dot @ qd_used)
+    return rates, np.linalg.solve(J_aug, rhs)

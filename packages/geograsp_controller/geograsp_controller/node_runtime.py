@@ -1,0 +1,189 @@
+"""What every geograsp node shares: counting what it sends and receives, reporting achieved rates
+and CPU when it stops, and the Jazzy ``main()`` shape.
+
+At shutdown each node prints one line ``GEOGRASP_STATS {json}`` on stdout:
+``{"node", "wall_s", "cpu_s", "cpu_percent", "published": {topic: n}, "received": {topic: n},
+"rates_hz": {topic: n / wall_s}}``; run.py collects these lines into its report.
+"""
+from __future__ import annotations
+
+import json
+import sys
+import time
+from collections import Counter
+from typing import Callable
+
+import rclpy
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+
+from .arm_model import ConfigError
+from .parameters import ParameterError
+
+STATS_PREFIX = "GEOGRASP_STATS "
+
+
+class NodeFinished(Exception):
+    """Raised from a callback when the node has finished its work (e.g. its duration elapsed): exit code 0."""
+
+
+class TrafficStats:
+    """Message counters and CPU accounting for one node."""
+
+    def __init__(self, node_name: str) -> None:
+        self.node_name = node_name
+        self.published: Counter[str] = Counter()
+        self.received: Counter[str] = Counter()
+        self.extra: dict = {}
+        self._wall0 = time.monotonic()
+        self._cpu0 = time.process_time()
+
+    def wall_elapsed(self) -> float:
+        return max(time.monotonic() - self._wall0, 1e-9)
+
+    def report(self) -> dict:
+        wall = self.wall_elapsed()
+        cpu = time.process_time() - self._cpu0
+        rates = {t: round(n / wall, 2) for t, n in sorted((self.published + self.received).items())}
+        return {
+            "node": self.node_name,
+            "wall_s": round(wall, 3),
+            "cpu_s": round(cpu, 3),
+            "cpu_percent": round(100.0 * cpu / wall, 1),
+            "published": dict(sorted(self.published.items())),
+            "received": dict(sorted(self.received.items())),
+            "rates_hz": rates,
+            **self.extra,
+        }
+
+    def print_report(self) -> None:
+        print(STATS_PREFIX + json.dumps(self.report()), flush=True)
+
+
+def run_node(make_node: Callable[[], Node], args=None) -> int:
+    """Init rclpy, build the node, spin until shutdown, print its stats. Returns the exit code.
+
+    Start-up errors (bad parameters or config) are reported in one line and give exit code 2.
+    """
+    rclpy.init(args=args)
+    node = None
+    code = 0
+    try:
+        node = make_node()
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException, NodeFinished):
+        pass
+    except (ParameterError, ConfigError) as exc:
+        print(f"[startup error] {exc}", file=sys.stderr, flush=True)
+        code = 2
+    finally:
+        if node is not None:
+            stats = getattr(node, "stats", None)
+            if isinstance(stats, TrafficStats):
+                stats.print_report()
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return code
+
+
+class PolledInputs:
+    """Subscriptions read by a node's own loop instead of the executor (the lean receive path).
+
+    The subscriptions live on a helper node that no executor spins; :meth:`drain` takes every queued
+    message of one topic. On the 2-core machine this costs about 2.5x less CPU per message than
+    executor callbacks (README, "CPU budget"), and fits loops that run at a fixed rate anyway
+    (thesis Fig 3.9: each cycle reads the sensors, then computes).
+    """
+
+    def __init__(self, owner: Node, stats: TrafficStats) -> None:
+        self._node = Node(owner.get_name() + "_inputs", namespace=owner.get_namespace(),
+                          context=owner.context, enable_rosout=False, start_parameter_services=False)
+        self._stats = stats
+        self._subs = {}
+
+    def add(self, msg_type, topic: str, qos, raw: bool = False) -> None:
+        self._subs[topic] = self._node.create_subscription(msg_type, topic, lambda _msg: None, qos, raw=raw)
+
+    def drain(self, topic: str, limit: int = 10000) -> list:
+        """All messages queued on ``topic`` (oldest first, at most ``limit``)."""
+        return [msg for msg, _info in self.drain_with_info(topic, limit)]
+
+    def drain_with_info(self, topic: str, limit: int = 10000) -> list[tuple]:
+        """Like :meth:`drain`, with each message's info dict (``source_timestamp``, ``received_timestamp``
+        in ns, ``publication_sequence_number``, ...)."""
+        sub = self._subs[topic]
+        out = []
+        with sub.handle:
+            while len(out) < limit:
+                taken = sub.handle.take_message(sub.msg_type, sub.raw)
+                if taken is None:
+                    break
+                out.append(taken)
+        self._stats.received[topic] += len(out)
+        return out
+
+    def topics(self) -> list[str]:
+        return list(self._subs)
+
+    def node(self) -> Node:
+        """The helper node that owns the polled subscriptions (for graph queries)."""
+        return self._node
+
+    def publisher_count(self, topic: str) -> int:
+        return self._node.count_publishers(topic)
+
+    def destroy(self) -> None:
+        self._node.destroy_node()
+
+
+class RateLoop:
+    """Calls ``step()`` at ``rate_hz`` on its own thread, paced by the monotonic wall clock.
+
+    A step that ends after its period's deadline counts as an overrun; the loop then skips to the
+    next future deadline rather than bursting to catch up (``missed`` counts the skipped periods).
+    """
+
+    def __init__(self, rate_hz: float, step: Callable[[], None], name: str) -> None:
+        import threading
+
+        if not rate_hz > 0:
+            raise ValueError(f"loop rate must be positive, got {rate_hz}")
+        self.period = 1.0 / rate_hz
+        self._step = step
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._run, name=name, daemon=True)
+        self.cycles = 0
+        self.overruns = 0
+        self.missed = 0
+        self.error: BaseException | None = None
+
+    def start(self) -> None:
+        self._thread.start()
+
+    def stop(self, timeout: float = 2.0) -> None:
+        self._stop.set()
+        if self._thread.is_alive():
+            self._thread.join(timeout)
+
+    @property
+    def running(self) -> bool:
+        return self._thread.is_alive() and not self._stop.is_set()
+
+    def _run(self) -> None:
+        deadline = time.monotonic() + self.period
+        try:
+            while not self._stop.is_set():
+                self._step()
+                self.cycles += 1
+                now = time.monotonic()
+                if now > deadline:
+                    self.overruns += 1
+                    skipped = int((now - deadline) / self.period)
+                    self.missed += skipped
+                    deadline += (skipped + 1) * self.period
+                else:
+                    self._stop.wait(deadline - now) if deadline - now > 0.002 else time.sleep(deadline - now)
+                    deadline += self.period
+        except BaseException as exc:  # surfaced by the owning node, which then exits non-zero
+            self.error = exc
+            raise

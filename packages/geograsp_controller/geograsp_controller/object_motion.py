@@ -1,0 +1,171 @@
+"""Scripted object motions of the scenarios (the thesis moved the ball on a stick by hand; thesis 2.6 used a parabola
+and sinusoids). Each motion gives position (m), velocity (m/s) and acceleration (m/s^2) in the base
+frame at time t (s since the run started), and ``end_time`` after which the script lets go and the
+object moves under physics (or stays held by the hand).
+
+The scenario's ``object.motion`` mapping selects one:
+
+- ``parabola``: ``start``, ``velocity``, ``acceleration`` (default [0, 0, -9.81]), ``end_time``.
+- ``sinusoid``: ``start``, ``velocity`` (drift), ``amplitude`` (3-vector), ``frequency`` (Hz),
+  ``phase`` (rad, default 0), ``end_time``. p = start + velocity t + amplitude sin(2 pi f t + phase).
+- ``conveyor``: ``start``, ``velocity`` (constant), ``end_time``.
+- ``drop``: ``start``, ``release_time`` (s): held still, then released to fall under gravity.
+- ``csv``: ``file`` (relative to the scenario file), columns ``t,x,y,z`` and optionally
+  ``vx,vy,vz,ax,ay,az``; missing derivatives are estimated by central differences. Times outside the
+  file clamp to its first/last row; ``end_time`` defaults to the last row's time.
+"""
+from __future__ import annotations
+
+import math
+from abc import ABC, abstractmethod
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from .scenario_errors import ScenarioError
+from .trajectory_csv import TrajectoryFileError, finite_difference, read_trajectory_csv
+
+GRAVITY = np.array([0.0, 0.0, -9.81])
+
+
+@dataclass(frozen=True)
+class MotionState:
+    position: np.ndarray
+    velocity: np.ndarray
+    acceleration: np.ndarray
+
+
+class Motion(ABC):
+    """A scripted trajectory; the script ends (the stick lets go) at ``end_time``."""
+
+    end_time: float = math.inf
+
+    @abstractmethod
+    def state(self, t: float) -> MotionState:
+        """Position, velocity and acceleration at t (s)."""
+
+
+@dataclass(frozen=True)
+class Polynomial2Motion(Motion):
+    """p = start + velocity t + acceleration t^2 / 2 (parabola, conveyor with zero acceleration)."""
+
+    start: np.ndarray
+    velocity: np.ndarray
+    acceleration: np.ndarray
+    end_time: float = math.inf
+
+    def state(self, t: float) -> MotionState:
+        return MotionState(self.start + self.velocity * t + 0.5 * self.acceleration * t * t,
+                           self.velocity + self.acceleration * t, self.acceleration.copy())
+
+
+@dataclass(frozen=True)
+class SinusoidMotion(Motion):
+    start: np.ndarray
+    velocity: np.ndarray
+    amplitude: np.ndarray
+    frequency: float
+    phase: float = 0.0
+    end_time: float = math.inf
+
+    def state(self, t: float) -> MotionState:
+        w = 2.0 * math.pi * self.frequency
+        arg = w * t + self.phase
+        return MotionState(self.start + self.velocity * t + self.amplitude * math.sin(arg),
+                           self.velocity + self.amplitude * w * math.cos(arg),
+                           -self.amplitude * w * w * math.sin(arg))
+
+
+@dataclass(frozen=True)
+class DropMotion(Motion):
+    """Held at ``start`` until ``release_time``; the script ends there and physics takes over."""
+
+    start: np.ndarray
+    release_time: float
+
+    @property
+    def end_time(self) -> float:  # type: ignore[override]
+        return self.release_time
+
+    def state(self, t: float) -> MotionState:
+        if t <= self.release_time:
+            return MotionState(self.start.copy(), np.zeros(3), np.zeros(3))
+        dt = t - self.release_time
+        return MotionState(self.start + 0.5 * GRAVITY * dt * dt, GRAVITY * dt, GRAVITY.copy())
+
+
+@dataclass(frozen=True)
+class TableMotion(Motion):
+    """Linear interpolation of a recorded trajectory (CSV replay)."""
+
+    t: np.ndarray
+    p: np.ndarray
+    v: np.ndarray
+    a: np.ndarray
+    end_time: float = math.inf
+
+    def state(self, t: float) -> MotionState:
+        def interp(values: np.ndarray) -> np.ndarray:
+            return np.array([np.interp(t, self.t, values[:, k]) for k in range(3)])
+        return MotionState(interp(self.p), interp(self.v), interp(self.a))
+
+
+def _vec3(cfg: dict, key: str, where: str, default=None) -> np.ndarray:
+    value = cfg.get(key, default)
+    if value is None:
+        raise ScenarioError(f"{where}: missing '{key}' (three numbers)")
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise ScenarioError(f"{where}: '{key}' must be three numbers, got {value!r}") from exc
+    if arr.shape != (3,) or not np.all(np.isfinite(arr)):
+        raise ScenarioError(f"{where}: '{key}' must be three finite numbers, got {value!r}")
+    return arr
+
+
+def _scalar(cfg: dict, key: str, where: str, default=None, positive: bool = False) -> float:
+    value = cfg.get(key, default)
+    if value is None:
+        raise ScenarioError(f"{where}: missing '{key}'")
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        raise ScenarioError(f"{where}: '{key}' must be a finite number, got {value!r}")
+    if positive and value <= 0:
+        raise ScenarioError(f"{where}: '{key}' must be positive, got {value}")
+    return float(value)
+
+
+def motion_from_config(cfg: dict, base_dir: Path, where: str = "object.motion") -> Motion:
+    """Build the scripted motion of a scenario's ``object.motion``. Raises ScenarioError."""
+    if not isinstance(cfg, dict):
+        raise ScenarioError(f"{where}: must be a mapping")
+    kind = cfg.get("kind")
+    end = cfg.get("end_time", math.inf)
+    end_time = math.inf if end is None else _scalar({"end_time": end}, "end_time", where)
+    if kind == "parabola":
+        return Polynomial2Motion(_vec3(cfg, "start", where), _vec3(cfg, "velocity", where),
+                                 _vec3(cfg, "acceleration", where, GRAVITY.tolist()), end_time)
+    if kind == "conveyor":
+        return Polynomial2Motion(_vec3(cfg, "start", where), _vec3(cfg, "velocity", where), np.zeros(3), end_time)
+    if kind == "sinusoid":
+        return SinusoidMotion(_vec3(cfg, "start", where), _vec3(cfg, "velocity", where, [0, 0, 0]),
+                              _vec3(cfg, "amplitude", where), _scalar(cfg, "frequency", where, positive=True),
+                              _scalar(cfg, "phase", where, 0.0), end_time)
+    if kind == "drop":
+        release = _scalar(cfg, "release_time", where, 0.0)
+        if release < 0:
+            raise ScenarioError(f"{where}: 'release_time' must be >= 0, got {release}")
+        return DropMotion(_vec3(cfg, "start", where), release)
+    if kind == "csv":
+        file = cfg.get("file")
+        if not isinstance(file, str) or not file:
+            raise ScenarioError(f"{where}: kind csv needs 'file' (path relative to the scenario file)")
+        path = (base_dir / file).resolve()
+        try:
+            t, p, v, a = read_trajectory_csv(path)
+        except TrajectoryFileError as exc:
+            raise ScenarioError(f"{where}: {exc}") from exc
+        v = finite_difference(t, p) if v is None else v
+        a = finite_difference(t, v) if a is None else a
+        return TableMotion(t, p, v, a, min(end_time, float(t[-1])))
+    raise ScenarioError(f"{where}: unknown kind {kind!r} (parabola, sinusoid, conveyor, drop, csv)")

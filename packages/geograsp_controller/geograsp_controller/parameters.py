@@ -1,0 +1,115 @@
+"""Declare ROS parameters once, with descriptions, units and ranges, and refuse bad values.
+
+A node lists its parameters as :class:`ParamSpec` and calls :func:`declare_parameters`; values from
+``config/*.yaml`` (``ros__parameters``) or ``--ros-args -p`` are validated at start-up (a bad value
+raises :class:`ParameterError` naming it) and at runtime (the change is refused with a reason and
+the old value kept). Non-finite floats are always refused.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any, Callable
+
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+
+
+class ParameterError(ValueError):
+    """A parameter value is invalid; the message names the parameter and the rule it breaks."""
+
+
+@dataclass(frozen=True)
+class ParamSpec:
+    name: str
+    default: Any
+    description: str
+    unit: str = ""
+    min_value: float | None = None
+    max_value: float | None = None
+    read_only: bool = True        # most parameters shape the node at start-up
+    choices: tuple[str, ...] = ()
+
+    def descriptor(self) -> ParameterDescriptor:
+        text = self.description + (f" [{self.unit}]" if self.unit else "")
+        if self.choices:
+            text += f" (one of: {', '.join(self.choices)})"
+        desc = ParameterDescriptor(name=self.name, description=text, read_only=self.read_only)
+        if self.min_value is not None and self.max_value is not None:
+            if isinstance(self.default, bool):
+                pass
+            elif isinstance(self.default, int):
+                desc.integer_range = [IntegerRange(from_value=int(self.min_value), to_value=int(self.max_value), step=0)]
+            elif isinstance(self.default, float):
+                desc.floating_point_range = [FloatingPointRange(from_value=float(self.min_value),
+                                                                to_value=float(self.max_value), step=0.0)]
+        return desc
+
+    def check(self, value: Any) -> str | None:
+        """The reason ``value`` is invalid, or None."""
+        expected = type(self.default)
+        if expected is float and isinstance(value, int) and not isinstance(value, bool):
+            value = float(value)
+        if expected is bool and not isinstance(value, bool):
+            return f"{self.name}: expected a boolean, got {value!r}"
+        if expected in (int, float) and (isinstance(value, bool) or not isinstance(value, (int, float))):
+            return f"{self.name}: expected a number, got {value!r}"
+        if expected is str and not isinstance(value, str):
+            return f"{self.name}: expected a string, got {value!r}"
+        if isinstance(self.default, (list, tuple)):
+            if not isinstance(value, (list, tuple)):
+                return f"{self.name}: expected a list, got {value!r}"
+            items = list(value)
+        elif isinstance(value, (int, float)) and not isinstance(value, bool):
+            items = [value]
+        else:
+            items = []
+        for item in items:
+            if isinstance(item, float) and not math.isfinite(item):
+                return f"{self.name}: value must be finite, got {item}"
+            if self.min_value is not None and isinstance(item, (int, float)) and item < self.min_value:
+                return f"{self.name}: {item} is below the minimum {self.min_value} {self.unit}".rstrip()
+            if self.max_value is not None and isinstance(item, (int, float)) and item > self.max_value:
+                return f"{self.name}: {item} is above the maximum {self.max_value} {self.unit}".rstrip()
+        if self.choices and value not in self.choices:
+            return f"{self.name}: {value!r} is not one of {', '.join(self.choices)}"
+        return None
+
+
+def declare_parameters(node: Node, specs: list[ParamSpec],
+                       on_change: Callable[[dict[str, Any]], None] | None = None) -> dict[str, Any]:
+    """Declare ``specs`` on ``node``, validate the start-up values and install the runtime check.
+
+    Returns ``{name: value}``. ``on_change`` receives accepted runtime changes. Raises ParameterError.
+    """
+    by_name = {spec.name: spec for spec in specs}
+    values: dict[str, Any] = {}
+    for spec in specs:
+        default = list(spec.default) if isinstance(spec.default, tuple) else spec.default
+        param = node.declare_parameter(spec.name, default, spec.descriptor(), ignore_override=False)
+        value = param.value
+        if isinstance(spec.default, float) and isinstance(value, int) and not isinstance(value, bool):
+            value = float(value)
+        reason = spec.check(value)
+        if reason is not None:
+            raise ParameterError(f"invalid start-up parameter of node '{node.get_name()}': {reason}")
+        values[spec.name] = value
+
+    def validate(params: list[Parameter]) -> SetParametersResult:
+        accepted = {}
+        for param in params:
+            spec = by_name.get(param.name)
+            if spec is None:
+                continue
+            reason = spec.check(param.value)
+            if reason is not None:
+                return SetParametersResult(successful=False, reason=reason)
+            accepted[param.name] = param.value
+        values.update(accepted)
+        if on_change is not None and accepted:
+            on_change(accepted)
+        return SetParametersResult(successful=True)
+
+    node.add_on_set_parameters_callback(validate)
+    return values

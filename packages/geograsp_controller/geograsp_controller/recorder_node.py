@@ -1,0 +1,214 @@
+"""recorder node: records every topic of the graph to a rosbag2-style MCAP bag folder.
+
+``<output_dir>/<bag_name>/<bag_name>.mcap`` plus ``metadata.yaml``. Topics are discovered every
+``discovery_period`` (topics that appear later are recorded from their first message), subscribed raw
+(serialized CDR, no deserialization) with reliability and durability matched to their publishers,
+and drained by the recorder's own loop. Schemas are ``ros2msg`` complete definitions (as rosbag2 writes
+them), messages ``cdr``. A chunk is closed every ``flush_period`` s so a killed recorder leaves a file
+readable up to its last complete chunk. The scenario file and the arm model are attached, and run
+metadata (scenario name, seed, domain) is stored as MCAP metadata ``geograsp``.
+"""
+from __future__ import annotations
+
+import os
+import threading
+import time
+from datetime import datetime, timezone
+from pathlib import Path
+
+import yaml
+from mcap.writer import CompressionType, Writer
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rosidl_runtime_py.utilities import get_message
+
+from .config_paths import arm_config_path
+from .message_definitions import MessageDefinitionError, complete_definition
+from .node_runtime import PolledInputs, RateLoop, TrafficStats, run_node
+from .parameters import ParameterError, ParamSpec, declare_parameters
+
+PARAMS = [
+    ParamSpec("output_dir", "recordings", "Folder that receives the bag folder"),
+    ParamSpec("bag_name", "", "Bag folder and file name; empty: geograsp_<scenario>_<UTC time>"),
+    ParamSpec("scenario_file", "", "Scenario YAML to attach (optional)"),
+    ParamSpec("discovery_period", 0.1, "Interval between topic discovery passes", "s", 0.01, 10.0),
+    ParamSpec("drain_period", 0.005, "Interval between reads of the subscription queues", "s", 0.0005, 0.1),
+    ParamSpec("flush_period", 0.25, "A chunk is closed at least this often (crash safety)", "s", 0.01, 10.0),
+    ParamSpec("compression", "zstd", "Chunk compression", choices=("zstd", "lz4", "none")),
+    ParamSpec("queue_depth", 2000, "Subscription queue depth per topic", "", 1, 100000),
+]
+
+COMPRESSION = {"zstd": CompressionType.ZSTD, "lz4": CompressionType.LZ4, "none": CompressionType.NONE}
+
+
+def _qos_yaml(profiles) -> str:
+    """Publishers' QoS in rosbag2's offered_qos_profiles YAML form."""
+    entries = []
+    for qos in profiles:
+        entries.append({
+            "history": int(qos.history), "depth": int(qos.depth), "reliability": int(qos.reliability),
+            "durability": int(qos.durability),
+            "deadline": {"sec": qos.deadline.nanoseconds // 10**9, "nsec": qos.deadline.nanoseconds % 10**9},
+            "lifespan": {"sec": qos.lifespan.nanoseconds // 10**9, "nsec": qos.lifespan.nanoseconds % 10**9},
+            "liveliness": int(qos.liveliness),
+            "liveliness_lease_duration": {"sec": qos.liveliness_lease_duration.nanoseconds // 10**9,
+                                          "nsec": qos.liveliness_lease_duration.nanoseconds % 10**9},
+            "avoid_ros_namespace_conventions": False,
+        })
+    return yaml.safe_dump(entries, sort_keys=False)
+
+
+class RecorderNode(Node):
+    def __init__(self, **node_kwargs) -> None:
+        super().__init__("recorder", **node_kwargs)
+        self.stats = TrafficStats(self.get_name())
+        p = declare_parameters(self, PARAMS)
+        scenario_path = Path(p["scenario_file"]) if p["scenario_file"] else None
+        scenario_name = "run"
+        scenario_text = ""
+        if scenario_path is not None:
+            try:
+                scenario_text = scenario_path.read_text()
+            except OSError as exc:
+                raise ParameterError(f"recorder: cannot read scenario_file {scenario_path}: {exc}") from exc
+            scenario_name = scenario_path.stem
+        name = p["bag_name"] or f"geograsp_{scenario_name}_{datetime.now(timezone.utc):%Y%m%dT%H%M%S}"
+        self.bag_dir = Path(p["output_dir"]).resolve() / name
+        try:
+            self.bag_dir.mkdir(parents=True, exist_ok=False)
+        except OSError as exc:
+            raise ParameterError(f"recorder: cannot create bag folder {self.bag_dir}: {exc}") from exc
+        self.file_path = self.bag_dir / f"{name}.mcap"
+        self.stream = open(self.file_path, "wb")
+        self.writer = Writer(self.stream, compression=COMPRESSION[p["compression"]], chunk_size=4 * 1024 * 1024)
+        self.writer.start(profile="ros2", library="geograsp recorder")
+        self.writer.add_metadata("geograsp", {
+            "scenario_name": scenario_name, "scenario_file": str(scenario_path or ""),
+            "ros_domain_id": os.environ.get("ROS_DOMAIN_ID", "0"), "started_utc": datetime.now(timezone.utc).isoformat(),
+        })
+        now_ns = time.time_ns()
+        if scenario_text:
+            self.writer.add_attachment(now_ns, now_ns, scenario_path.name, "application/yaml", scenario_text.encode())
+        arm_path = arm_config_path()
+        self.writer.add_attachment(now_ns, now_ns, arm_path.name, "application/yaml", arm_path.read_bytes())
+        self.queue_depth = p["queue_depth"]
+        self.inputs = PolledInputs(self, self.stats)
+        self.channels: dict[str, int] = {}
+        self.topic_meta: dict[str, dict] = {}
+        self.counts: dict[str, int] = {}
+        self.first_ns: int | None = None
+        self.last_ns = 0
+        self.skipped: dict[str, str] = {}
+        self._last_flush = time.monotonic()
+        self.flush_period = p["flush_period"]
+        self._lock = threading.Lock()   # the writer is shared by discovery (executor) and draining (loop)
+        self._discover()
+        self.create_timer(p["discovery_period"], self._discover)
+        self.loop = RateLoop(1.0 / p["drain_period"], self._drain, "recorder_drain")
+        self.loop.start()
+        self.create_timer(0.5, self._check_loop)
+        self.get_logger().info(f"recording to {self.file_path}")
+
+    def _discover(self) -> None:
+        with self._lock:
+            self._discover_locked()
+
+    def _discover_locked(self) -> None:
+        for topic, types in self.get_topic_names_and_types():
+            if topic in self.channels or topic in self.skipped or not types:
+                continue
+            type_name = types[0]
+            publishers = self.get_publishers_info_by_topic(topic)
+            if not publishers:
+                continue
+            try:
+                msg_type = get_message(type_name)
+                schema_text = complete_definition(type_name)
+            except (MessageDefinitionError, AttributeError, ModuleNotFoundError, ValueError) as exc:
+                self.skipped[topic] = str(exc)
+                self.get_logger().warning(f"cannot record {topic} ({type_name}): {exc}")
+                continue
+            profiles = [info.qos_profile for info in publishers]
+            reliable = all(q.reliability == ReliabilityPolicy.RELIABLE for q in profiles)
+            latched = all(q.durability == DurabilityPolicy.TRANSIENT_LOCAL for q in profiles)
+            qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=self.queue_depth,
+                             reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,
+                             durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE)
+            self.inputs.add(msg_type, topic, qos, raw=True)
+            schema_id = self.writer.register_schema(type_name, "ros2msg", schema_text.encode())
+            qos_text = _qos_yaml(profiles)
+            self.channels[topic] = self.writer.register_channel(topic, "cdr", schema_id,
+                                                                {"offered_qos_profiles": qos_text})
+            self.topic_meta[topic] = {"name": topic, "type": type_name, "serialization_format": "cdr",
+                                      "offered_qos_profiles": qos_text, "type_description_hash": ""}
+            self.counts[topic] = 0
+
+    def _drain(self) -> None:
+        with self._lock:
+            self._drain_locked()
+
+    def _drain_locked(self) -> None:
+        for topic in self.inputs.topics():
+            channel = self.channels[topic]
+            for data, info in self.inputs.drain_with_info(topic):
+                log_ns = info.get("received_timestamp") or time.time_ns()
+                pub_ns = info.get("source_timestamp") or log_ns
+                self.writer.add_message(channel, log_ns, data, pub_ns, sequence=self.counts[topic])
+                self.counts[topic] += 1
+                if self.first_ns is None or log_ns < self.first_ns:
+                    self.first_ns = log_ns
+                self.last_ns = max(self.last_ns, log_ns)
+        now = time.monotonic()
+        if now - self._last_flush >= self.flush_period:
+            self.writer.flush()
+            self._last_flush = now
+
+    def _check_loop(self) -> None:
+        if self.loop.error is not None:
+            raise RuntimeError(f"recording loop failed: {self.loop.error!r}") from self.loop.error
+
+    def close(self) -> None:
+        self.loop.stop()
+        if self.loop.error is None:
+            self._drain()   # whatever arrived before the stop
+        self.writer.finish()
+        self.stream.close()
+        self._write_metadata()
+        total = sum(self.counts.values())
+        self.get_logger().info(f"closed {self.file_path}: {total} messages on {len(self.counts)} topics")
+        self.stats.extra.update(file=str(self.file_path), messages=dict(sorted(self.counts.items())))
+
+    def _write_metadata(self) -> None:
+        start = self.first_ns or time.time_ns()
+        duration = max(0, self.last_ns - start)
+        total = sum(self.counts.values())
+        info = {"rosbag2_bagfile_information": {
+            "version": 9,
+            "storage_identifier": "mcap",
+            "duration": {"nanoseconds": duration},
+            "starting_time": {"nanoseconds_since_epoch": start},
+            "message_count": total,
+            "topics_with_message_count": [{"topic_metadata": self.topic_meta[t], "message_count": n}
+                                          for t, n in sorted(self.counts.items())],
+            "compression_format": "",
+            "compression_mode": "",
+            "relative_file_paths": [self.file_path.name],
+            "files": [{"path": self.file_path.name, "starting_time": {"nanoseconds_since_epoch": start},
+                       "duration": {"nanoseconds": duration}, "message_count": total}],
+            "custom_data": {"recorder": "geograsp"},
+            "ros_distro": "jazzy",
+        }}
+        (self.bag_dir / "metadata.yaml").write_text(yaml.safe_dump(info, sort_keys=False))
+
+    def destroy_node(self) -> None:
+        self.close()
+        self.inputs.destroy()
+        super().destroy_node()
+
+
+def main(args=None) -> int:
+    return run_node(RecorderNode, args)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,182 @@
+"""optotrak_bridge node: the simulated OPTOTRAK, sampled on the simulated clock.
+
+Source ``sim`` (default): reads ``/sim/object_truth`` and ``/joint_states`` (for occlusion by the arm) and
+samples the markers every ``1/sample_rate`` s of simulated time. Between truth messages the object state is
+carried forward with its velocity and acceleration (exact for the scripted motions at truth rates >= the
+sample rate). Source ``csv`` replays a recorded trajectory file (``t,x,y,z``) through the same marker model.
+
+Publishes ``/optotrak/markers`` (grasp_msgs/OptotrakFrame) and ``/optotrak/object_pose``
+(grasp_msgs/ObjectPoseFrame) with ``samples_per_message`` samples each, after the configured latency.
+Stamps are measurement times.
+"""
+from __future__ import annotations
+
+import math
+import time
+from collections import deque
+
+import numpy as np
+from builtin_interfaces.msg import Time
+from geometry_msgs.msg import Point
+from grasp_msgs.msg import MarkerSample, ObjectPoseFrame, ObjectPoseSample, ObjectState, OptotrakFrame
+from rclpy.node import Node
+from sensor_msgs.msg import JointState
+
+from geograsp_controller.arm_model import load_arm_model
+from geograsp_controller.node_runtime import PolledInputs, RateLoop, TrafficStats, run_node
+from geograsp_controller.parameters import ParameterError, ParamSpec, declare_parameters
+from geograsp_controller.stamps import to_seconds, to_stamp
+from geograsp_controller.qos import STREAM
+from geograsp_controller.scenario import load_scenario
+from geograsp_controller.trajectory_csv import TrajectoryFileError, read_trajectory_csv
+
+from .tracker_model import OptotrakModel, TrackerConfig
+
+MARKER_IDS = ("stick_near", "stick_far")
+
+PARAMS = [
+    ParamSpec("scenario_file", "", "Scenario YAML (seed, real-time factor, CSV source); required"),
+    ParamSpec("source", "sim", "Where object poses come from", choices=("sim", "csv")),
+    ParamSpec("csv_file", "", "Trajectory CSV (t,x,y,z) for source=csv, relative to the scenario file"),
+    ParamSpec("sample_rate", 1000.0, "OPTOTRAK sampling rate (simulated time)", "Hz", 1.0, 5000.0),
+    ParamSpec("samples_per_message", 1, "Samples batched into one message", "", 1, 100),
+    ParamSpec("latency", 0.0, "Delay from a sample's measurement to its publication (simulated time)", "s", 0.0, 1.0),
+    ParamSpec("noise_sigma", 1e-4, "Marker position noise, per axis", "m", 0.0, 0.05),
+    ParamSpec("marker_distances", [0.15, 0.25], "Marker distances from the ball centre along the stick", "m",
+              0.01, 2.0),
+    ParamSpec("receivers", [1.6, -0.45, 1.2, 1.6, 0.0, 1.2, 1.6, 0.45, 1.2],
+              "Camera-bar receiver positions, x y z per receiver, base frame", "m", -10.0, 10.0),
+    ParamSpec("occlusion", True, "Hide markers whose line of sight the arm blocks"),
+    ParamSpec("real_time_factor", 0.0, "Wall pacing of the loop; 0 takes the scenario's value", "", 0.0, 4.0),
+]
+
+
+class OptotrakBridgeNode(Node):
+    def __init__(self, **node_kwargs) -> None:
+        super().__init__("optotrak_bridge", **node_kwargs)
+        self.stats = TrafficStats(self.get_name())
+        p = declare_parameters(self, PARAMS)
+        if not p["scenario_file"]:
+            raise ParameterError("optotrak_bridge: parameter 'scenario_file' is required")
+        scenario = load_scenario(p["scenario_file"])
+        receivers = p["receivers"]
+        if len(receivers) % 3 or not receivers:
+            raise ParameterError("receivers: need x y z for each receiver (a multiple of 3 values)")
+        self.arm = load_arm_model()
+        config = TrackerConfig(marker_distances=tuple(p["marker_distances"]),
+                               receivers=tuple(tuple(receivers[i:i + 3]) for i in range(0, len(receivers), 3)),
+                               noise_sigma=p["noise_sigma"], occlusion=p["occlusion"])
+        try:
+            self.model = OptotrakModel(config, self.arm, np.random.default_rng(scenario.seed + 101))
+        except ValueError as exc:
+            raise ParameterError(f"optotrak_bridge: {exc}") from exc
+        self.period = 1.0 / p["sample_rate"]
+        self.batch = p["samples_per_message"]
+        self.latency = p["latency"]
+        self.source = p["source"]
+        self.csv_motion = None
+        if self.source == "csv":
+            try:
+                t, pos, _vel, _acc = read_trajectory_csv((scenario.base_dir / p["csv_file"]).resolve())
+            except TrajectoryFileError as exc:
+                raise ParameterError(f"optotrak_bridge: csv_file: {exc}") from exc
+            self.csv_motion = (t, pos)
+        self.pub_markers = self.create_publisher(OptotrakFrame, "/optotrak/markers", STREAM)
+        self.pub_pose = self.create_publisher(ObjectPoseFrame, "/optotrak/object_pose", STREAM)
+        self.inputs = PolledInputs(self, self.stats)
+        self.inputs.add(ObjectState, "/sim/object_truth", STREAM)
+        self.inputs.add(JointState, "/joint_states", STREAM)
+        self.truth: ObjectState | None = None
+        self.truth_time = -math.inf
+        self.q: np.ndarray | None = None
+        self.next_sample_time: float | None = None
+        self.pending: deque = deque()
+        self.t_start_wall = time.time()
+        rtf = p["real_time_factor"] or scenario.real_time_factor
+        self.loop = RateLoop(min(p["sample_rate"], 1000.0) * rtf, self._step, "optotrak_sampling")
+        self.loop.start()
+        self.create_timer(0.5, self._check_loop)
+
+    def _latest_inputs(self) -> None:
+        for msg in self.inputs.drain("/joint_states"):
+            names = list(msg.name)
+            try:
+                self.q = np.array([msg.position[names.index(n)] for n in self.arm.joint_names])
+            except (ValueError, IndexError):
+                continue
+        for msg in self.inputs.drain("/sim/object_truth"):
+            self.truth = msg
+            self.truth_time = to_seconds(msg.header.stamp)
+
+    def _object_state_at(self, t: float):
+        if self.csv_motion is not None:
+            times, positions = self.csv_motion
+            rel = t - self.t_start_wall
+            return np.array([np.interp(rel, times, positions[:, k]) for k in range(3)]), (0.0, 0.0, 0.0, 1.0)
+        msg = self.truth
+        dt = t - self.truth_time
+        p = np.array([msg.position.x, msg.position.y, msg.position.z])
+        v = np.array([msg.velocity.x, msg.velocity.y, msg.velocity.z])
+        a = np.array([msg.acceleration.x, msg.acceleration.y, msg.acceleration.z])
+        o = msg.orientation
+        return p + v * dt + 0.5 * a * dt * dt, (o.x, o.y, o.z, o.w)
+
+    def _step(self) -> None:
+        self._latest_inputs()
+        if self.csv_motion is not None:
+            now = time.time()
+        elif self.truth is None:
+            return
+        else:
+            now = self.truth_time
+        if self.next_sample_time is None:
+            self.next_sample_time = math.ceil(now / self.period) * self.period
+        while self.next_sample_time <= now + 1e-9:
+            t = self.next_sample_time
+            centre, orientation = self._object_state_at(t)
+            self.pending.append((t, self.model.sample(centre, orientation, self.q)))
+            self.next_sample_time = t + self.period
+        while len(self.pending) >= self.batch and self.pending[self.batch - 1][0] + self.latency <= now + 1e-9:
+            self._publish([self.pending.popleft() for _ in range(self.batch)])
+
+    def _publish(self, samples) -> None:
+        newest = to_stamp(samples[-1][0])
+        frame = OptotrakFrame()
+        frame.header.stamp = newest
+        frame.header.frame_id = "base"
+        frame.sequence = self.stats.published["/optotrak/markers"]
+        frame.marker_ids = list(MARKER_IDS)
+        frame.sample_period = self.period
+        poses = ObjectPoseFrame()
+        poses.header = frame.header
+        poses.sequence = frame.sequence
+        for t, s in samples:
+            stamp = to_stamp(t)
+            frame.samples.append(MarkerSample(
+                stamp=stamp, positions=[Point(x=float(m[0]), y=float(m[1]), z=float(m[2])) for m in s.positions],
+                visible=[bool(v) for v in s.visible]))
+            pose = ObjectPoseSample(stamp=stamp, valid=s.valid, visible_markers=int(np.sum(s.visible)))
+            pose.position.x, pose.position.y, pose.position.z = (float(v) for v in s.centre)
+            pose.position_covariance = s.covariance.ravel().tolist()
+            poses.samples.append(pose)
+        self.pub_markers.publish(frame)
+        self.pub_pose.publish(poses)
+        self.stats.published["/optotrak/markers"] += 1
+        self.stats.published["/optotrak/object_pose"] += 1
+
+    def _check_loop(self) -> None:
+        if self.loop.error is not None:
+            raise RuntimeError(f"sampling loop failed: {self.loop.error!r}") from self.loop.error
+
+    def destroy_node(self) -> None:
+        self.loop.stop()
+        self.inputs.destroy()
+        super().destroy_node()
+
+
+def main(args=None) -> int:
+    return run_node(OptotrakBridgeNode, args)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

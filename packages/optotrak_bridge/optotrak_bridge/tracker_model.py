@@ -1,0 +1,84 @@
+"""The simulated OPTOTRAK (thesis 3.3): markers on the ball's stick, seen by a three-receiver camera bar.
+
+- Markers sit on the stick at known distances from the ball centre, along the object's +z axis
+  (the stick points up out of the ball; the hand grasps from below).
+- A marker is visible when its line of sight to every receiver of the camera bar is clear of the arm
+  (capsule model, :mod:`optotrak_bridge.arm_geometry`).
+- Each visible marker's position gets zero-mean Gaussian noise (default sigma 0.1 mm per axis).
+- The ball centre is located from two visible markers: c = m_near - d_near (m_far - m_near)/|m_far - m_near|;
+  with fewer than two visible markers no centre is reported (the sample is flagged invalid).
+Lengths in m, in the base frame.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from geograsp_controller.arm_model import ArmModel
+from geograsp_controller.transforms import quaternion_to_matrix
+
+from .arm_geometry import arm_capsules, line_of_sight_blocked
+
+# The OPTOTRAK's own code for a marker it cannot see (Northern Digital's "missing" value).
+MISSING_MARKER_VALUE = -3.697314e28
+
+
+@dataclass(frozen=True)
+class TrackerConfig:
+    marker_distances: tuple[float, ...] = (0.15, 0.25)      # m from the ball centre along the stick
+    receivers: tuple[tuple[float, float, float], ...] = ((1.6, -0.45, 1.2), (1.6, 0.0, 1.2), (1.6, 0.45, 1.2))
+    noise_sigma: float = 1e-4                                # m per axis
+    occlusion: bool = True
+
+
+@dataclass(frozen=True)
+class TrackerSample:
+    positions: np.ndarray      # (n_markers, 3); NaN rows where invisible
+    visible: np.ndarray        # (n_markers,) bool
+    centre: np.ndarray         # (3,) NaN when not valid
+    valid: bool
+    covariance: np.ndarray     # (3, 3) m^2
+
+
+class OptotrakModel:
+    def __init__(self, config: TrackerConfig, arm: ArmModel, rng: np.random.Generator) -> None:
+        if len(config.marker_distances) < 2:
+            raise ValueError("the tracker needs at least two markers on the stick to locate the ball centre")
+        if sorted(config.marker_distances) != list(config.marker_distances) or config.marker_distances[0] <= 0:
+            raise ValueError("marker distances must be positive and increasing (nearest marker first)")
+        self.config = config
+        self.arm = arm
+        self.rng = rng
+        self.receivers = [np.array(r, dtype=float) for r in config.receivers]
+        d_near, d_far = config.marker_distances[0], config.marker_distances[1]
+        # Var of the centre: c = m_near - d_near u, u from two noisy markers a baseline L apart.
+        baseline = d_far - d_near
+        lever = d_near / baseline
+        var = config.noise_sigma ** 2 * ((1 + lever) ** 2 + lever ** 2)
+        self.centre_covariance = np.eye(3) * var
+
+    def marker_positions(self, centre: np.ndarray, orientation_xyzw) -> np.ndarray:
+        axis = quaternion_to_matrix(*orientation_xyzw)[:, 2]
+        return np.array([centre + d * axis for d in self.config.marker_distances])
+
+    def sample(self, centre: np.ndarray, orientation_xyzw, q) -> TrackerSample:
+        """One measurement of the markers for the true object pose and arm configuration q."""
+        true_markers = self.marker_positions(centre, orientation_xyzw)
+        n = len(true_markers)
+        visible = np.ones(n, dtype=bool)
+        if self.config.occlusion and q is not None:
+            capsules = arm_capsules(q, self.arm)
+            for i, marker in enumerate(true_markers):
+                visible[i] = not any(line_of_sight_blocked(marker, r, capsules) for r in self.receivers)
+        noise = self.rng.normal(0.0, self.config.noise_sigma, size=(n, 3))
+        positions = np.where(visible[:, None], true_markers + noise, np.nan)
+        valid = bool(visible[0] and visible[1])
+        if valid:
+            near, far = positions[0], positions[1]
+            axis = (far - near) / np.linalg.norm(far - near)
+            centre_est = near - self.config.marker_distances[0] * axis
+        else:
+            centre_est = np.full(3, math.nan)
+        return TrackerSample(positions, visible, centre_est, valid, self.centre_covariance.copy())

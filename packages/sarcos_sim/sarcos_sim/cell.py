@@ -1,0 +1,235 @@
+"""The simulated cell: PyBullet (DIRECT) world with the Sarcos arm, the hand and one object.
+
+The arm runs in torque mode: each physics step applies the PD joint servo with gravity compensation by
+the static Newton-Euler model (thesis 3.4, ``geograsp_controller.dynamics``), clipped to the joint
+torque limits. The fingers are position-servoed under a force limit, so a grasp holds only through
+contacts and friction. The object follows its scripted motion kinematically until the script ends or
+the hand closes; then it is a free rigid body.
+
+Units: SI (m, rad, s, kg, N, N m); positions in the base frame.
+"""
+from __future__ import annotations
+
+import tempfile
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import pybullet
+
+from geograsp_controller.arm_model import ArmModel
+from geograsp_controller.dynamics import gravity_torques
+from geograsp_controller.scenario import ObjectSpec
+
+from .command_guard import JointSetpoint
+from geograsp_controller.object_motion import GRAVITY, Motion
+from .urdf import FINGER_CLOSE_LIMIT, write_urdf
+
+FINGER_NAMES = ("finger_joint_1", "finger_joint_2", "finger_joint_3")
+
+
+@dataclass
+class ServoGains:
+    """Per-joint PD gains: kp in N m/rad, kd in N m s/rad."""
+
+    kp: np.ndarray = field(default_factory=lambda: np.array([900.0, 900.0, 400.0, 400.0, 120.0, 120.0, 60.0]))
+    kd: np.ndarray = field(default_factory=lambda: np.array([60.0, 60.0, 30.0, 30.0, 6.0, 6.0, 3.0]))
+
+
+@dataclass
+class ArmState:
+    position: np.ndarray
+    velocity: np.ndarray
+    effort: np.ndarray
+    finger_position: np.ndarray
+    finger_velocity: np.ndarray
+    finger_effort: np.ndarray
+
+
+@dataclass
+class ObjectTruth:
+    position: np.ndarray
+    velocity: np.ndarray
+    acceleration: np.ndarray
+    orientation: np.ndarray   # quaternion x, y, z, w
+    scripted: bool
+
+
+class SarcosCell:
+    """One simulated cell. Not thread-safe: drive it from one thread."""
+
+    def __init__(self, arm: ArmModel, obj: ObjectSpec, motion: Motion, physics_dt: float = 1e-3,
+                 gains: ServoGains | None = None, initial_q: np.ndarray | None = None,
+                 finger_force: float = 4.0) -> None:
+        self.arm = arm
+        self.dt = physics_dt
+        self.gains = gains or ServoGains()
+        self.motion = motion
+        self.obj_spec = obj
+        self.finger_force = finger_force
+        self.time = 0.0
+        self.client = pybullet.connect(pybullet.DIRECT)
+        p = self._p = _Bound(self.client)
+        p.setGravity(*GRAVITY)
+        p.setTimeStep(physics_dt)
+        p.setPhysicsEngineParameter(numSolverIterations=50)
+        self._urdf_dir = tempfile.TemporaryDirectory(prefix="sarcos_urdf_")
+        urdf = write_urdf(Path(self._urdf_dir.name) / "sarcos.urdf", arm)
+        self.robot = p.loadURDF(str(urdf), useFixedBase=True,
+                                flags=pybullet.URDF_USE_INERTIA_FROM_FILE | pybullet.URDF_USE_SELF_COLLISION_EXCLUDE_PARENT)
+        self.joint_index = {}
+        self.link_index = {}
+        for j in range(p.getNumJoints(self.robot)):
+            info = p.getJointInfo(self.robot, j)
+            self.joint_index[info[1].decode()] = j
+            self.link_index[info[12].decode()] = j
+        self.arm_joints = [self.joint_index[n] for n in arm.joint_names]
+        self.finger_joints = [self.joint_index[n] for n in FINGER_NAMES]
+        q0 = arm.home if initial_q is None else np.asarray(initial_q, dtype=float)
+        for j, value in zip(self.arm_joints, q0):
+            p.resetJointState(self.robot, j, float(value))
+        # Torque mode: release the default velocity motors of the arm joints.
+        p.setJointMotorControlArray(self.robot, self.arm_joints, pybullet.VELOCITY_CONTROL,
+                                    forces=[0.0] * len(self.arm_joints))
+        for link in list(self.link_index.values()) + [-1]:
+            p.changeDynamics(self.robot, link, lateralFriction=1.0, linearDamping=0.0, angularDamping=0.0)
+        self.setpoint = JointSetpoint(q0.copy(), np.zeros(7), np.zeros(7))
+        self.hand_closed = False
+        self.payload_mass = 0.0
+        self.object = self._create_object(obj)
+        self.scripted = True
+        self._last_object_velocity = np.zeros(3)
+        self._object_acceleration = np.zeros(3)
+        self._applied = np.zeros(7)
+        self._apply_script(0.0)
+        self._command_fingers()
+
+    # ------------------------------------------------------------------ world
+    def _create_object(self, spec: ObjectSpec) -> int:
+        p = self._p
+        if spec.shape == "ball":
+            collision = p.createCollisionShape(pybullet.GEOM_SPHERE, radius=spec.radius)
+            visual = p.createVisualShape(pybullet.GEOM_SPHERE, radius=spec.radius)
+        elif spec.shape == "box":
+            half = [s / 2 for s in spec.size]
+            collision = p.createCollisionShape(pybullet.GEOM_BOX, halfExtents=half)
+            visual = p.createVisualShape(pybullet.GEOM_BOX, halfExtents=half)
+        else:
+            collision = p.createCollisionShape(pybullet.GEOM_CYLINDER, radius=spec.radius, height=spec.length)
+            visual = p.createVisualShape(pybullet.GEOM_CYLINDER, radius=spec.radius, length=spec.length)
+        body = p.createMultiBody(baseMass=spec.mass, baseCollisionShapeIndex=collision,
+                                 baseVisualShapeIndex=visual, basePosition=[0, 0, -10])
+        p.changeDynamics(body, -1, lateralFriction=1.0, rollingFriction=0.001, spinningFriction=0.001)
+        return body
+
+    def _apply_script(self, t: float) -> None:
+        state = self.motion.state(t)
+        self._p.resetBasePositionAndOrientation(self.object, state.position.tolist(), [0, 0, 0, 1])
+        self._p.resetBaseVelocity(self.object, state.velocity.tolist(), [0, 0, 0])
+        self._object_acceleration = state.acceleration
+        self._last_object_velocity = state.velocity
+
+    def release_object(self) -> None:
+        """End the script: from now on the object moves under physics only."""
+        self.scripted = False
+
+    # ------------------------------------------------------------------ commands
+    def set_setpoint(self, setpoint: JointSetpoint) -> None:
+        self.setpoint = setpoint
+
+    def hold_current(self) -> None:
+        """Hold the arm still where it is now (watchdog, e-stop)."""
+        state = self.arm_state()
+        self.setpoint = JointSetpoint(state.position.copy(), np.zeros(7), np.zeros(7))
+
+    def set_hand(self, closed: bool, max_force: float | None = None) -> None:
+        if max_force is not None and max_force > 0:
+            self.finger_force = max_force
+        if closed and not self.hand_closed:
+            self.release_object()
+        self.hand_closed = closed
+        self._command_fingers()
+
+    def _command_fingers(self) -> None:
+        target = FINGER_CLOSE_LIMIT if self.hand_closed else 0.0
+        self._p.setJointMotorControlArray(self.robot, self.finger_joints, pybullet.POSITION_CONTROL,
+                                          targetPositions=[target] * 3, forces=[self.finger_force] * 3,
+                                          positionGains=[0.3] * 3, velocityGains=[1.0] * 3)
+
+    # ------------------------------------------------------------------ stepping
+    def step(self) -> None:
+        """Advance one physics step: servo torques, object script, integration."""
+        p = self._p
+        states = p.getJointStates(self.robot, self.arm_joints)
+        q = np.array([s[0] for s in states])
+        qd = np.array([s[1] for s in states])
+        sp = self.setpoint
+        tau = gravity_torques(q, self.arm, payload_mass=self.payload_mass)
+        tau = tau + self.gains.kp * (sp.position - q) + self.gains.kd * (sp.velocity - qd)
+        # Velocity limit: beyond v_max the servo only brakes.
+        over = np.abs(qd) > self.arm.max_velocity
+        tau[over] = -self.gains.kd[over] * qd[over] * 4.0 + gravity_torques(q, self.arm)[over]
+        tau = np.clip(tau, -self.arm.max_effort, self.arm.max_effort)
+        self._applied = tau
+        p.setJointMotorControlArray(self.robot, self.arm_joints, pybullet.TORQUE_CONTROL, forces=tau.tolist())
+        self.time += self.dt
+        if self.scripted and self.time >= self.motion.end_time:
+            self.release_object()
+        if self.scripted:
+            self._apply_script(self.time)
+        p.stepSimulation()
+        if not self.scripted:
+            v = np.array(p.getBaseVelocity(self.object)[0])
+            self._object_acceleration = (v - self._last_object_velocity) / self.dt
+            self._last_object_velocity = v
+
+    # ------------------------------------------------------------------ state
+    def arm_state(self) -> ArmState:
+        p = self._p
+        states = p.getJointStates(self.robot, self.arm_joints)
+        fingers = p.getJointStates(self.robot, self.finger_joints)
+        return ArmState(np.array([s[0] for s in states]), np.array([s[1] for s in states]), self._applied.copy(),
+                        np.array([s[0] for s in fingers]), np.array([s[1] for s in fingers]),
+                        np.array([s[3] for s in fingers]))
+
+    def object_truth(self) -> ObjectTruth:
+        pos, orn = self._p.getBasePositionAndOrientation(self.object)
+        vel, _ = self._p.getBaseVelocity(self.object)
+        return ObjectTruth(np.array(pos), np.array(vel), self._object_acceleration.copy(), np.array(orn),
+                           self.scripted)
+
+    def link_pose(self, link_name: str) -> np.ndarray:
+        """4x4 pose of a URDF link frame (single precision in PyBullet: about 1e-7 m)."""
+        state = self._p.getLinkState(self.robot, self.link_index[link_name], computeForwardKinematics=True)
+        T = np.eye(4)
+        T[:3, :3] = np.array(self._p.getMatrixFromQuaternion(state[5])).reshape(3, 3)
+        T[:3, 3] = state[4]
+        return T
+
+    def object_in_hand(self) -> bool:
+        """True when at least two fingers touch the object."""
+        contacts = self._p.getContactPoints(self.robot, self.object)
+        fingers = {self.link_index[f"finger_{k}"] for k in (1, 2, 3)}
+        return len({c[3] for c in contacts if c[3] in fingers}) >= 2
+
+    def close(self) -> None:
+        if self.client is not None and pybullet.isConnected(self.client):
+            pybullet.disconnect(self.client)
+        self.client = None
+        self._urdf_dir.cleanup()
+
+
+class _Bound:
+    """pybullet functions bound to one physics client."""
+
+    def __init__(self, client: int) -> None:
+        self._client = client
+
+    def __getattr__(self, name: str):
+        function = getattr(pybullet, name)
+
+        def call(*args, **kwargs):
+            return function(*args, physicsClientId=self._client, **kwargs)
+
+        return call
+

@@ -1,0 +1,74 @@
+"""Validation of joint commands in the simulator, independent of any controller (safety in the sim).
+
+A command is rejected (never applied) when it has NaN/inf values, wrong joint names or count,
+positions outside the joint limits, velocities above the velocity limits, or a position farther than
+``v_max * dt + tolerance`` from the current state (a jump the arm could not make in one period).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from geograsp_controller.arm_model import ArmModel
+
+
+class CommandRejected(ValueError):
+    """A joint command was refused; the message says why."""
+
+
+@dataclass(frozen=True)
+class JointSetpoint:
+    """Desired position (rad), velocity (rad/s) and acceleration (rad/s^2) of the 7 arm joints."""
+
+    position: np.ndarray
+    velocity: np.ndarray
+    acceleration: np.ndarray
+
+
+class CommandGuard:
+    def __init__(self, arm: ArmModel, jump_period: float, jump_tolerance: float = 0.02) -> None:
+        """``jump_period``: s over which a command may move the arm at v_max (e.g. the watchdog timeout);
+        ``jump_tolerance``: rad allowed on top of v_max * jump_period (tracking error)."""
+        self.arm = arm
+        self.jump_period = jump_period
+        self.jump_tolerance = jump_tolerance
+        self._index = {name: i for i, name in enumerate(arm.joint_names)}
+
+    def check(self, names: list[str], positions, velocities, accelerations, current_q: np.ndarray) -> JointSetpoint:
+        """Validate one trajectory point. Returns the setpoint in joint order or raises CommandRejected."""
+        arm = self.arm
+        if len(names) != len(arm.joint_names) or set(names) != set(arm.joint_names):
+            raise CommandRejected(f"joint names must be exactly {list(arm.joint_names)}, got {list(names)}")
+        n = len(names)
+        if len(positions) != n:
+            raise CommandRejected(f"{len(positions)} positions for {n} joints")
+        for label, values in (("velocities", velocities), ("accelerations", accelerations)):
+            if len(values) not in (0, n):
+                raise CommandRejected(f"{len(values)} {label} for {n} joints (give none or one per joint)")
+        order = [self._index[name] for name in names]
+
+        def reorder(values) -> np.ndarray:
+            out = np.zeros(n)
+            if len(values):
+                out[order] = np.asarray(values, dtype=float)
+            return out
+
+        q, qd, qdd = reorder(positions), reorder(velocities), reorder(accelerations)
+        if not (np.all(np.isfinite(q)) and np.all(np.isfinite(qd)) and np.all(np.isfinite(qdd))):
+            raise CommandRejected("command contains NaN or inf")
+        below, above = q < arm.lower, q > arm.upper
+        if np.any(below) or np.any(above):
+            j = int(np.argmax(below | above))
+            raise CommandRejected(f"{arm.joint_names[j]} position {q[j]:.4f} rad is outside "
+                                  f"[{arm.lower[j]:.4f}, {arm.upper[j]:.4f}]")
+        fast = np.abs(qd) > arm.max_velocity
+        if np.any(fast):
+            j = int(np.argmax(fast))
+            raise CommandRejected(f"{arm.joint_names[j]} velocity {qd[j]:.3f} rad/s exceeds {arm.max_velocity[j]} rad/s")
+        jump = np.abs(q - current_q) - (arm.max_velocity * self.jump_period + self.jump_tolerance)
+        if np.any(jump > 0):
+            j = int(np.argmax(jump))
+            raise CommandRejected(f"{arm.joint_names[j]} jumps {abs(q[j] - current_q[j]):.4f} rad from the current "
+                                  f"state (limit {arm.max_velocity[j] * self.jump_period + self.jump_tolerance:.4f} rad)")
+        return JointSetpoint(q, qd, qdd)

@@ -1,0 +1,146 @@
+"""URDF of the Sarcos Dextrous Arm and its three-fingered hand, generated from ``config/sarcos_arm.yaml``.
+
+Structure (the DH transform A_i = Rz(theta_i) Tz(d_i) Tx(a_i) Rx(alpha_i) split at the joint):
+
+- ``base_link`` = DH frame 0.
+- revolute ``sarcos_joint_i`` about z of its parent, at the parent frame's origin; child ``link_i``
+  is DH frame i-1 rotated by theta_i. Link i carries the mass of DH link i.
+- fixed ``dh_frame_i`` = ``link_i`` * Tz(d_i) Tx(a_i) Rx(alpha_i): exactly DH frame i, where the next
+  joint hangs. The fixed frames carry a negligible mass (1e-4 kg) so every link has an inertia.
+- on ``dh_frame_7``: ``palm`` (collision disc), ``grasp_point``, ``<sensor>_ir`` per fingertip sensor,
+  and ``finger_k`` (k = 1, 2, 3) on revolute ``finger_joint_k`` at the palm rim, curling towards the
+  palm axis (0 = open, positive closes).
+
+Collision shapes are capsules along each link, so the OPTOTRAK's ray tests and the grasp contacts see
+the arm's real extent.
+"""
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+
+from geograsp_controller.arm_model import ArmModel, load_arm_model
+from geograsp_controller.transforms import matrix_to_rpy
+
+FRAME_MASS = 1e-4
+FRAME_INERTIA = 1e-8
+FINGER_SIZE = (0.018, 0.024)           # thickness (radial), width (tangential), m
+FINGER_CLOSE_LIMIT = 1.2               # rad
+LINK_RADIUS = (0.06, 0.055, 0.05, 0.045, 0.04, 0.035, 0.03)
+
+
+def _origin(xyz, rpy) -> str:
+    return (f'<origin xyz="{xyz[0]:.12g} {xyz[1]:.12g} {xyz[2]:.12g}" '
+            f'rpy="{rpy[0]:.12g} {rpy[1]:.12g} {rpy[2]:.12g}"/>')
+
+
+def _transform_origin(T: np.ndarray) -> str:
+    return _origin(T[:3, 3], matrix_to_rpy(T[:3, :3]))
+
+
+def _inertial(mass: float, com, inertia) -> str:
+    return (f'<inertial>{_origin(com, (0, 0, 0))}<mass value="{mass:.12g}"/>'
+            f'<inertia ixx="{inertia[0]:.12g}" ixy="0" ixz="0" iyy="{inertia[1]:.12g}" iyz="0" izz="{inertia[2]:.12g}"/>'
+            f'</inertial>')
+
+
+def _frame_link(name: str) -> str:
+    return f'<link name="{name}">{_inertial(FRAME_MASS, (0, 0, 0), (FRAME_INERTIA,) * 3)}</link>'
+
+
+def _fixed(name: str, parent: str, child: str, origin: str) -> str:
+    return f'<joint name="{name}" type="fixed"><parent link="{parent}"/><child link="{child}"/>{origin}</joint>'
+
+
+def dh_offset(arm: ArmModel, i: int) -> np.ndarray:
+    """Tz(d_i) Tx(a_i) Rx(alpha_i) for joint index i (0-based): link_{i+1} frame -> DH frame i+1."""
+    ca, sa = math.cos(arm.alpha[i]), math.sin(arm.alpha[i])
+    T = np.eye(4)
+    T[:3, :3] = [[1, 0, 0], [0, ca, -sa], [0, sa, ca]]
+    T[:3, 3] = [arm.a[i], 0.0, arm.d[i]]
+    return T
+
+
+def _capsule_between(p0: np.ndarray, p1: np.ndarray, radius: float) -> str:
+    """Collision/visual capsule from p0 to p1 (in the link frame)."""
+    axis = p1 - p0
+    length = float(np.linalg.norm(axis))
+    if length < 1e-6:
+        geometry = f'<sphere radius="{radius:.6g}"/>'
+        origin = _origin(p0, (0, 0, 0))
+    else:
+        z = axis / length
+        pitch = math.acos(max(-1.0, min(1.0, z[2])))
+        yaw = math.atan2(z[1], z[0])
+        geometry = f'<capsule radius="{radius:.6g}" length="{length:.6g}"/>'
+        origin = _origin((p0 + p1) / 2, (0.0, pitch, yaw))
+    return (f'<collision>{origin}<geometry>{geometry}</geometry></collision>'
+            f'<visual>{origin}<geometry>{geometry}</geometry></visual>')
+
+
+def build_urdf(model: ArmModel | None = None) -> str:
+    """The URDF document (string)."""
+    arm = model if model is not None else load_arm_model()
+    parts = ['<?xml version="1.0"?>', '<robot name="sarcos_dextrous_arm">',
+             '<link name="base_link">' + _inertial(20.0, (0, 0, 0.05), (0.3, 0.3, 0.3))
+             + _capsule_between(np.zeros(3), np.array([0.0, 0.0, 0.10]), 0.08) + '</link>']
+    parent = "base_link"
+    for i in range(7):
+        name = arm.joint_names[i]
+        link = f"link_{i + 1}"
+        offset = dh_offset(arm, i)
+        inertia = arm.links[i]
+        com_in_link = (offset @ np.append(inertia.com, 1.0))[:3]
+        # The segment that this link carries: from its origin to the next joint's origin.
+        collision = _capsule_between(np.zeros(3), offset[:3, 3], LINK_RADIUS[i]) if arm.d[i] > 0 else ""
+        parts.append(f'<link name="{link}">{_inertial(inertia.mass, com_in_link, inertia.inertia)}{collision}</link>')
+        parts.append(
+            f'<joint name="{name}" type="revolute"><parent link="{parent}"/><child link="{link}"/>'
+            f'{_origin((0, 0, 0), (0, 0, 0))}<axis xyz="0 0 1"/>'
+            f'<limit lower="{arm.lower[i]:.12g}" upper="{arm.upper[i]:.12g}" effort="{arm.max_effort[i]:.12g}" '
+            f'velocity="{arm.max_velocity[i]:.12g}"/><dynamics damping="0.5" friction="0.0"/></joint>')
+        parts.append(_frame_link(f"dh_frame_{i + 1}"))
+        parts.append(_fixed(f"dh_frame_{i + 1}_joint", link, f"dh_frame_{i + 1}", _transform_origin(offset)))
+        parent = f"dh_frame_{i + 1}"
+    hand = arm.hand
+    palm_radius = hand.finger_radius + 0.01
+    parts.append(
+        f'<link name="palm">{_inertial(hand.palm_mass, (0, 0, 0), (0.002, 0.002, 0.003))}'
+        f'<collision>{_origin((0, 0, 0), (0, 0, 0))}<geometry><cylinder radius="{palm_radius:.6g}" length="0.02"/>'
+        f'</geometry></collision><visual>{_origin((0, 0, 0), (0, 0, 0))}<geometry>'
+        f'<cylinder radius="{palm_radius:.6g}" length="0.02"/></geometry></visual></link>')
+    parts.append(_fixed("palm_joint", "dh_frame_7", "palm", _transform_origin(hand.palm)))
+    parts.append(_frame_link("grasp_point"))
+    parts.append(_fixed("grasp_point_joint", "dh_frame_7", "grasp_point", _transform_origin(hand.grasp_point)))
+    for sensor in hand.ir_sensors:
+        parts.append(_frame_link(f"{sensor.sensor_id}_ir"))
+        parts.append(_fixed(f"{sensor.sensor_id}_ir_joint", "dh_frame_7", f"{sensor.sensor_id}_ir",
+                            _transform_origin(sensor.transform)))
+    thickness, width = FINGER_SIZE
+    for k in range(3):
+        angle = 2.0 * math.pi * k / 3.0
+        base = hand.finger_base(k)
+        # finger frame: z along the finger, x radial outward; the joint axis is the tangent (-y) so a
+        # positive angle tips the finger towards the palm axis.
+        finger_length = hand.finger_span
+        box = (f'{_origin((0, 0, finger_length / 2), (0, 0, 0))}<geometry><box size="{thickness} {width} '
+               f'{finger_length:.6g}"/></geometry>')
+        parts.append(f'<link name="finger_{k + 1}">'
+                     f'{_inertial(hand.finger_mass, (0, 0, finger_length / 2), (2e-4, 2e-4, 1e-5))}'
+                     f'<collision>{box}</collision><visual>{box}</visual></link>')
+        parts.append(
+            f'<joint name="finger_joint_{k + 1}" type="revolute"><parent link="dh_frame_7"/>'
+            f'<child link="finger_{k + 1}"/>{_origin(base, (0, 0, angle))}<axis xyz="0 -1 0"/>'
+            f'<limit lower="-0.2" upper="{FINGER_CLOSE_LIMIT}" effort="5" velocity="4"/>'
+            f'<dynamics damping="0.05"/></joint>')
+    parts.append('</robot>')
+    return "\n".join(parts) + "\n"
+
+
+def write_urdf(path: Path | str, model: ArmModel | None = None) -> Path:
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(build_urdf(model))
+    return path
