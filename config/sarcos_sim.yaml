@@ -3,7 +3,7 @@ sarcos_sim:
   ros__parameters:
     physics_rate: 1000.0          # Hz, physics and joint servo
     joint_state_rate: 1000.0      # Hz, /joint_states
-    truth_rate: 1000.0            # Hz, /sim/object_truth
+    truth_rate: 250.0             # Hz, /sim/object_truth (the sensor nodes carry it forward to their 1 kHz samples)
     clock_rate: 100.0             # Hz, /clock
     status_rate: 10.0             # Hz, /sim/status
     real_time_factor: 0.0         # 0: use the scenario's real_time_factor

@@ -180,8 +180,7 @@ def build_grasp_msgs(quiet: bool) -> None:
 
 
 def install_python_packages(quiet: bool) -> None:
-    inputs = [ROOT / "packages" / name / f for name in PYTHON_PACKAGES for f in ("setup.py", "setup.cfg", "package.xml")]
-    fingerprint = _fingerprint([p for p in inputs if p.exists()])
+    fingerprint = _python_package_fingerprint()
     if _stamp_matches("python-packages", fingerprint):
         return
     _log("installing the ament_python packages (editable)", quiet)
@@ -191,6 +190,28 @@ def install_python_packages(quiet: bool) -> None:
         args += ["-e", str(ROOT / "packages" / name)]
     _run(args, quiet)
     _write_stamp("python-packages", fingerprint)
+
+
+def pending_steps() -> list[str]:
+    """Names of the steps a set-up run would do now (empty when the environment is up to date)."""
+    steps = []
+    if not VENV_PYTHON.exists():
+        return ["venv", "requirements", "cmake-paths", "grasp_msgs", "python-packages"]
+    if not _stamp_matches("requirements", _fingerprint([REQUIREMENTS])):
+        steps.append("requirements")
+    if not _stamp_matches("cmake-paths", "done"):
+        steps.append("cmake-paths")
+    msg_inputs = _files_under(MSG_PACKAGE, ("*.msg", "*.srv", "CMakeLists.txt", "package.xml"))
+    if not _stamp_matches("grasp_msgs", _fingerprint(msg_inputs)):
+        steps.append("grasp_msgs")
+    if not _stamp_matches("python-packages", _python_package_fingerprint()):
+        steps.append("python-packages")
+    return steps
+
+
+def _python_package_fingerprint() -> str:
+    inputs = [ROOT / "packages" / name / f for name in PYTHON_PACKAGES for f in ("setup.py", "setup.cfg", "package.xml")]
+    return _fingerprint([p for p in inputs if p.exists()])
 
 
 def setup(force: bool = False, quiet: bool = False) -> float:
@@ -211,7 +232,13 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--force", action="store_true", help="redo every step even if its inputs are unchanged")
     parser.add_argument("--quiet", action="store_true", help="print only errors")
+    parser.add_argument("--check", action="store_true", help="only list the steps a set-up run would do; exit 1 "
+                                                               "if there are any")
     args = parser.parse_args(argv)
+    if args.check:
+        steps = pending_steps()
+        print("up to date" if not steps else "pending: " + ", ".join(steps))
+        return 1 if steps else 0
     try:
         took = setup(force=args.force, quiet=args.quiet)
     except SetupError as exc:

@@ -8,6 +8,7 @@ At shutdown each node prints one line ``GEOGRASP_STATS {json}`` on stdout:
 from __future__ import annotations
 
 import json
+import signal
 import sys
 import time
 from collections import Counter
@@ -16,9 +17,12 @@ from typing import Callable
 import rclpy
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
+from rclpy.signals import SignalHandlerOptions
 
 from .arm_model import ConfigError
 from .parameters import ParameterError
+from .scenario_errors import ScenarioError
+from .trajectory_csv import TrajectoryFileError
 
 STATS_PREFIX = "GEOGRASP_STATS "
 
@@ -60,12 +64,21 @@ class TrafficStats:
         print(STATS_PREFIX + json.dumps(self.report()), flush=True)
 
 
-def run_node(make_node: Callable[[], Node], args=None) -> int:
-    """Init rclpy, build the node, spin until shutdown, print its stats. Returns the exit code.
+def _raise_keyboard_interrupt(_signum, _frame) -> None:
+    raise KeyboardInterrupt
 
+
+def run_node(make_node: Callable[[], Node], args=None) -> int:
+    """Init rclpy, build the node, spin until SIGINT/SIGTERM, print its stats. Returns the exit code.
+
+    rclpy's own signal handlers are not installed: they shut the context down while the node's loop
+    thread may still publish. Instead SIGINT and SIGTERM raise KeyboardInterrupt in the spinning thread
+    (within one timer period), the node stops its loops in ``destroy_node``, then rclpy shuts down.
     Start-up errors (bad parameters or config) are reported in one line and give exit code 2.
     """
-    rclpy.init(args=args)
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    signal.signal(signal.SIGINT, _raise_keyboard_interrupt)
+    signal.signal(signal.SIGTERM, _raise_keyboard_interrupt)
     node = None
     code = 0
     try:
@@ -73,15 +86,15 @@ def run_node(make_node: Callable[[], Node], args=None) -> int:
         rclpy.spin(node)
     except (KeyboardInterrupt, ExternalShutdownException, NodeFinished):
         pass
-    except (ParameterError, ConfigError) as exc:
+    except (ParameterError, ConfigError, ScenarioError, TrajectoryFileError) as exc:
         print(f"[startup error] {exc}", file=sys.stderr, flush=True)
         code = 2
     finally:
         if node is not None:
             stats = getattr(node, "stats", None)
+            node.destroy_node()   # stops the node's loops; may add to its stats (e.g. the recorder's file)
             if isinstance(stats, TrafficStats):
                 stats.print_report()
-            node.destroy_node()
         rclpy.try_shutdown()
     return code
 

@@ -10,6 +10,7 @@ metadata (scenario name, seed, domain) is stored as MCAP metadata ``geograsp``.
 """
 from __future__ import annotations
 
+import importlib
 import os
 import threading
 import time
@@ -20,7 +21,7 @@ import yaml
 from mcap.writer import CompressionType, Writer
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
-from rosidl_runtime_py.utilities import get_message
+import importlib
 
 from .config_paths import arm_config_path
 from .message_definitions import MessageDefinitionError, complete_definition
@@ -39,6 +40,12 @@ PARAMS = [
 ]
 
 COMPRESSION = {"zstd": CompressionType.ZSTD, "lz4": CompressionType.LZ4, "none": CompressionType.NONE}
+
+
+def message_class(type_name: str):
+    """The Python class of ``pkg/msg/Type`` (rosidl_runtime_py is not among the pip wheels)."""
+    pkg, kind, name = type_name.split("/")
+    return getattr(importlib.import_module(f"{pkg}.{kind}"), name)
 
 
 def _qos_yaml(profiles) -> str:
@@ -122,7 +129,7 @@ class RecorderNode(Node):
             if not publishers:
                 continue
             try:
-                msg_type = get_message(type_name)
+                msg_type = message_class(type_name)
                 schema_text = complete_definition(type_name)
             except (MessageDefinitionError, AttributeError, ModuleNotFoundError, ValueError) as exc:
                 self.skipped[topic] = str(exc)

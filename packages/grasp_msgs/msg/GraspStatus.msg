@@ -22,6 +22,7 @@ uint8 RESULT_SUCCESS=1
 uint8 RESULT_FAILED=2
 uint8 RESULT_ABORTED=3
 
+# header.stamp: controller time of this status; header.frame_id: unused (empty).
 std_msgs/Header header
 
 # Current state (one of STATE_*) and its name, e.g. "DYNAMIC_GRASP".

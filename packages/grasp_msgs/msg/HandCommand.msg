@@ -3,6 +3,7 @@
 uint8 OPEN=0
 uint8 CLOSE=1
 
+# header.stamp: time the command was issued.
 std_msgs/Header header
 
 # OPEN or CLOSE.

@@ -3,7 +3,7 @@
 # per-message middleware cost off the 1 kHz sample rate (see README, "CPU budget").
 
 # header.stamp: time of the newest sample (samples[-1].stamp); header.frame_id: the hand
-# frame the sensor frames hang from (e.g. "palm").
+# frame the sensor frames hang from ("dh_frame_7", the arm's last DH frame).
 std_msgs/Header header
 
 # Publisher's message counter, starting at 0 and increasing by 1 per message: a gap means a loss.

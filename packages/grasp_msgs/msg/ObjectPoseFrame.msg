@@ -7,4 +7,5 @@ std_msgs/Header header
 # Publisher's message counter, +1 per message; equals the OptotrakFrame.sequence it comes from.
 uint64 sequence
 
+# Estimates, oldest first.
 ObjectPoseSample[] samples

@@ -13,4 +13,5 @@ string[] marker_ids
 # Nominal interval between consecutive samples, in seconds (0.001 for 1 kHz).
 float64 sample_period
 
+# Consecutive samples of all markers, oldest first.
 MarkerSample[] samples

@@ -1,5 +1,6 @@
 # Health of the simulated cell (/sim/status).
 
+# header.stamp: simulated time of this report.
 std_msgs/Header header
 
 # Simulated time since start, in seconds.

@@ -31,7 +31,7 @@ from .sensor_physics import IrSensorModel, IrSensorParameters
 PARAMS = [
     ParamSpec("scenario_file", "", "Scenario YAML (object shape, albedo, seed); required"),
     ParamSpec("sample_rate", 1000.0, "Sensor sampling rate (simulated time)", "Hz", 1.0, 5000.0),
-    ParamSpec("samples_per_message", 1, "Samples batched into one /ir/proximity message", "", 1, 100),
+    ParamSpec("samples_per_message", 5, "Samples batched into one /ir/proximity message", "", 1, 100),
     ParamSpec("noise_sigma", IrSensorParameters.noise_sigma, "Voltage noise", "V", 0.0, 1.0),
     ParamSpec("real_time_factor", 0.0, "Wall pacing of the loop; 0 takes the scenario's value", "", 0.0, 4.0),
 ]
@@ -69,11 +69,13 @@ class IrProximityNode(Node):
         self.inputs.add(JointState, "/joint_states", STREAM)
         self.truth: ObjectState | None = None
         self.truth_time = -math.inf
+        self.sim_time = -math.inf          # newest simulated time seen on any input
         self.q: np.ndarray | None = None
         self.next_sample_time: float | None = None
         self.pending: list[IrSample] = []
         rtf = p["real_time_factor"] or scenario.real_time_factor
-        self.loop = RateLoop(min(p["sample_rate"], 1000.0) * rtf, self._step, "ir_sampling")
+        # One loop pass per message: each pass makes every sample that is due.
+        self.loop = RateLoop(min(p["sample_rate"] / self.batch, 1000.0) * rtf, self._step, "ir_sampling")
         self.loop.start()
         self.create_timer(0.5, self._check_loop)
 
@@ -84,9 +86,11 @@ class IrProximityNode(Node):
                 self.q = np.array([msg.position[names.index(n)] for n in self.arm.joint_names])
             except (ValueError, IndexError):
                 continue
+            self.sim_time = max(self.sim_time, to_seconds(msg.header.stamp))
         for msg in self.inputs.drain("/sim/object_truth"):
             self.truth = msg
             self.truth_time = to_seconds(msg.header.stamp)
+            self.sim_time = max(self.sim_time, self.truth_time)
 
     def _sample(self, t: float) -> IrSample:
         msg = self.truth
@@ -110,7 +114,7 @@ class IrProximityNode(Node):
         self._latest_inputs()
         if self.truth is None or self.q is None:
             return
-        now = self.truth_time
+        now = self.sim_time
         if self.next_sample_time is None:
             self.next_sample_time = math.ceil(now / self.period) * self.period
         while self.next_sample_time <= now + 1e-9:

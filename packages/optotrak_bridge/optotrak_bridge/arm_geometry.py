@@ -31,31 +31,36 @@ def arm_capsules(q, arm: ArmModel) -> list[tuple[np.ndarray, np.ndarray, float]]
     ]
 
 
-def segment_distance(p0: np.ndarray, p1: np.ndarray, q0: np.ndarray, q1: np.ndarray) -> float:
-    """Shortest distance between segments p0-p1 and q0-q1 (m)."""
-    d1, d2, r = p1 - p0, q1 - q0, p0 - q0
-    a, e, f = d1 @ d1, d2 @ d2, d2 @ r
-    if a < 1e-15 and e < 1e-15:
-        return float(np.linalg.norm(r))
-    if a < 1e-15:
-        s, t = 0.0, min(max(f / e, 0.0), 1.0)
-    else:
-        c = d1 @ r
-        if e < 1e-15:
-            s, t = min(max(-c / a, 0.0), 1.0), 0.0
-        else:
-            b = d1 @ d2
-            denom = a * e - b * b
-            s = min(max((b * f - c * e) / denom, 0.0), 1.0) if denom > 1e-15 else 0.0
-            t = (b * s + f) / e
-            if t < 0.0:
-                s, t = min(max(-c / a, 0.0), 1.0), 0.0
-            elif t > 1.0:
-                s, t = min(max((b - c) / a, 0.0), 1.0), 1.0
-    return float(np.linalg.norm(p0 + d1 * s - (q0 + d2 * t)))
+def segment_distances(p0: np.ndarray, p1: np.ndarray, q0: np.ndarray, q1: np.ndarray) -> np.ndarray:
+    """Shortest distances (m) between segments p0[i]-p1[i] and q0[j]-q1[j], as an (n, m) array.
+
+    Vectorised over all pairs (Ericson, Real-Time Collision Detection, 5.1.9); segments are non-degenerate.
+    """
+    d1 = (p1 - p0)[:, None, :]
+    d2 = (q1 - q0)[None, :, :]
+    r = p0[:, None, :] - q0[None, :, :]
+    a = np.sum(d1 * d1, axis=-1)
+    e = np.sum(d2 * d2, axis=-1)
+    f = np.sum(d2 * r, axis=-1)
+    c = np.sum(d1 * r, axis=-1)
+    b = np.sum(d1 * d2, axis=-1)
+    denom = a * e - b * b
+    with np.errstate(divide="ignore", invalid="ignore"):
+        s = np.where(denom > 1e-15, np.clip((b * f - c * e) / denom, 0.0, 1.0), 0.0)
+        t = (b * s + f) / e
+        s = np.where(t < 0.0, np.clip(-c / a, 0.0, 1.0), np.where(t > 1.0, np.clip((b - c) / a, 0.0, 1.0), s))
+    t = np.clip(t, 0.0, 1.0)
+    closest = (p0[:, None, :] + d1 * s[..., None]) - (q0[None, :, :] + d2 * t[..., None])
+    return np.sqrt(np.sum(closest * closest, axis=-1))
 
 
-def line_of_sight_blocked(point: np.ndarray, receiver: np.ndarray,
-                          capsules: list[tuple[np.ndarray, np.ndarray, float]]) -> bool:
-    """True when the segment from ``point`` to ``receiver`` passes through any capsule."""
-    return any(segment_distance(point, receiver, a, b) < radius for a, b, radius in capsules)
+def blocked_sight_lines(points: np.ndarray, receivers: np.ndarray,
+                        capsules: list[tuple[np.ndarray, np.ndarray, float]]) -> np.ndarray:
+    """(n_points,) True where the line from a point to any receiver passes through a capsule."""
+    starts = np.repeat(points, len(receivers), axis=0)
+    ends = np.tile(receivers, (len(points), 1))
+    c0 = np.array([c[0] for c in capsules])
+    c1 = np.array([c[1] for c in capsules])
+    radii = np.array([c[2] for c in capsules])
+    hits = segment_distances(starts, ends, c0, c1) < radii[None, :]
+    return hits.any(axis=1).reshape(len(points), len(receivers)).any(axis=1)

@@ -3,11 +3,13 @@
 Source ``sim`` (default): reads ``/sim/object_truth`` and ``/joint_states`` (for occlusion by the arm) and
 samples the markers every ``1/sample_rate`` s of simulated time. Between truth messages the object state is
 carried forward with its velocity and acceleration (exact for the scripted motions at truth rates >= the
-sample rate). Source ``csv`` replays a recorded trajectory file (``t,x,y,z``) through the same marker model.
+sample rate, and to micrometres for the sinusoids at the default 250 Hz truth rate). The sampling clock
+is the newest stamp of either input (joint states come at 1 kHz), so samples are made on time even
+when the truth arrives less often. Source ``csv`` replays a recorded trajectory file (``t,x,y,z``) through the same marker model.
 
-Publishes ``/optotrak/markers`` (grasp_msgs/OptotrakFrame) and ``/optotrak/object_pose``
-(grasp_msgs/ObjectPoseFrame) with ``samples_per_message`` samples each, after the configured latency.
-Stamps are measurement times.
+Publishes ``/optotrak/object_pose`` (grasp_msgs/ObjectPoseFrame, the control path: by default every
+sample in its own message) and ``/optotrak/markers`` (grasp_msgs/OptotrakFrame, the raw markers: by
+default 10 samples per message), after the configured latency. Stamps are measurement times.
 """
 from __future__ import annotations
 
@@ -39,7 +41,10 @@ PARAMS = [
     ParamSpec("source", "sim", "Where object poses come from", choices=("sim", "csv")),
     ParamSpec("csv_file", "", "Trajectory CSV (t,x,y,z) for source=csv, relative to the scenario file"),
     ParamSpec("sample_rate", 1000.0, "OPTOTRAK sampling rate (simulated time)", "Hz", 1.0, 5000.0),
-    ParamSpec("samples_per_message", 1, "Samples batched into one message", "", 1, 100),
+    ParamSpec("pose_samples_per_message", 1, "Samples per /optotrak/object_pose message (the control path)", "",
+              1, 100),
+    ParamSpec("marker_samples_per_message", 10, "Samples per /optotrak/markers message (raw data for recording and "
+              "inspection)", "", 1, 1000),
     ParamSpec("latency", 0.0, "Delay from a sample's measurement to its publication (simulated time)", "s", 0.0, 1.0),
     ParamSpec("noise_sigma", 1e-4, "Marker position noise, per axis", "m", 0.0, 0.05),
     ParamSpec("marker_distances", [0.15, 0.25], "Marker distances from the ball centre along the stick", "m",
@@ -47,6 +52,8 @@ PARAMS = [
     ParamSpec("receivers", [1.6, -0.45, 1.2, 1.6, 0.0, 1.2, 1.6, 0.45, 1.2],
               "Camera-bar receiver positions, x y z per receiver, base frame", "m", -10.0, 10.0),
     ParamSpec("occlusion", True, "Hide markers whose line of sight the arm blocks"),
+    ParamSpec("occlusion_rate", 250.0, "Rate of the line-of-sight tests (simulated time); samples in between reuse "
+              "the last visibility", "Hz", 1.0, 5000.0),
     ParamSpec("real_time_factor", 0.0, "Wall pacing of the loop; 0 takes the scenario's value", "", 0.0, 4.0),
 ]
 
@@ -71,7 +78,9 @@ class OptotrakBridgeNode(Node):
         except ValueError as exc:
             raise ParameterError(f"optotrak_bridge: {exc}") from exc
         self.period = 1.0 / p["sample_rate"]
-        self.batch = p["samples_per_message"]
+        self.pose_batch = p["pose_samples_per_message"]
+        self.marker_batch = p["marker_samples_per_message"]
+        self.marker_pending: list = []
         self.latency = p["latency"]
         self.source = p["source"]
         self.csv_motion = None
@@ -88,8 +97,12 @@ class OptotrakBridgeNode(Node):
         self.inputs.add(JointState, "/joint_states", STREAM)
         self.truth: ObjectState | None = None
         self.truth_time = -math.inf
+        self.sim_time = -math.inf          # newest simulated time seen on any input
         self.q: np.ndarray | None = None
         self.next_sample_time: float | None = None
+        self.occlusion_period = 1.0 / p["occlusion_rate"]
+        self.visible: np.ndarray | None = None
+        self.visible_time = -math.inf
         self.pending: deque = deque()
         self.t_start_wall = time.time()
         rtf = p["real_time_factor"] or scenario.real_time_factor
@@ -104,9 +117,11 @@ class OptotrakBridgeNode(Node):
                 self.q = np.array([msg.position[names.index(n)] for n in self.arm.joint_names])
             except (ValueError, IndexError):
                 continue
+            self.sim_time = max(self.sim_time, to_seconds(msg.header.stamp))
         for msg in self.inputs.drain("/sim/object_truth"):
             self.truth = msg
             self.truth_time = to_seconds(msg.header.stamp)
+            self.sim_time = max(self.sim_time, self.truth_time)
 
     def _object_state_at(self, t: float):
         if self.csv_motion is not None:
@@ -128,41 +143,51 @@ class OptotrakBridgeNode(Node):
         elif self.truth is None:
             return
         else:
-            now = self.truth_time
+            now = self.sim_time
         if self.next_sample_time is None:
             self.next_sample_time = math.ceil(now / self.period) * self.period
         while self.next_sample_time <= now + 1e-9:
             t = self.next_sample_time
             centre, orientation = self._object_state_at(t)
-            self.pending.append((t, self.model.sample(centre, orientation, self.q)))
+            if self.visible is None or t - self.visible_time >= self.occlusion_period - 1e-9:
+                self.visible = self.model.visibility(centre, orientation, self.q)
+                self.visible_time = t
+            self.pending.append((t, self.model.sample(centre, orientation, self.q, self.visible)))
             self.next_sample_time = t + self.period
-        while len(self.pending) >= self.batch and self.pending[self.batch - 1][0] + self.latency <= now + 1e-9:
-            self._publish([self.pending.popleft() for _ in range(self.batch)])
+        while len(self.pending) >= self.pose_batch and self.pending[self.pose_batch - 1][0] + self.latency <= now + 1e-9:
+            released = [self.pending.popleft() for _ in range(self.pose_batch)]
+            self._publish_poses(released)
+            self.marker_pending.extend(released)
+            if len(self.marker_pending) >= self.marker_batch:
+                self._publish_markers(self.marker_pending)
+                self.marker_pending = []
 
-    def _publish(self, samples) -> None:
-        newest = to_stamp(samples[-1][0])
+    def _publish_poses(self, samples) -> None:
+        poses = ObjectPoseFrame()
+        poses.header.stamp = to_stamp(samples[-1][0])
+        poses.header.frame_id = "base"
+        poses.sequence = self.stats.published["/optotrak/object_pose"]
+        for t, s in samples:
+            pose = ObjectPoseSample(stamp=to_stamp(t), valid=s.valid, visible_markers=int(np.sum(s.visible)))
+            pose.position.x, pose.position.y, pose.position.z = (float(v) for v in s.centre)
+            pose.position_covariance = s.covariance.ravel().tolist()
+            poses.samples.append(pose)
+        self.pub_pose.publish(poses)
+        self.stats.published["/optotrak/object_pose"] += 1
+
+    def _publish_markers(self, samples) -> None:
         frame = OptotrakFrame()
-        frame.header.stamp = newest
+        frame.header.stamp = to_stamp(samples[-1][0])
         frame.header.frame_id = "base"
         frame.sequence = self.stats.published["/optotrak/markers"]
         frame.marker_ids = list(MARKER_IDS)
         frame.sample_period = self.period
-        poses = ObjectPoseFrame()
-        poses.header = frame.header
-        poses.sequence = frame.sequence
         for t, s in samples:
-            stamp = to_stamp(t)
             frame.samples.append(MarkerSample(
-                stamp=stamp, positions=[Point(x=float(m[0]), y=float(m[1]), z=float(m[2])) for m in s.positions],
+                stamp=to_stamp(t), positions=[Point(x=float(m[0]), y=float(m[1]), z=float(m[2])) for m in s.positions],
                 visible=[bool(v) for v in s.visible]))
-            pose = ObjectPoseSample(stamp=stamp, valid=s.valid, visible_markers=int(np.sum(s.visible)))
-            pose.position.x, pose.position.y, pose.position.z = (float(v) for v in s.centre)
-            pose.position_covariance = s.covariance.ravel().tolist()
-            poses.samples.append(pose)
         self.pub_markers.publish(frame)
-        self.pub_pose.publish(poses)
         self.stats.published["/optotrak/markers"] += 1
-        self.stats.published["/optotrak/object_pose"] += 1
 
     def _check_loop(self) -> None:
         if self.loop.error is not None:

@@ -19,7 +19,7 @@ import numpy as np
 from geograsp_controller.arm_model import ArmModel
 from geograsp_controller.transforms import quaternion_to_matrix
 
-from .arm_geometry import arm_capsules, line_of_sight_blocked
+from .arm_geometry import arm_capsules, blocked_sight_lines
 
 # The OPTOTRAK's own code for a marker it cannot see (Northern Digital's "missing" value).
 MISSING_MARKER_VALUE = -3.697314e28
@@ -51,7 +51,7 @@ class OptotrakModel:
         self.config = config
         self.arm = arm
         self.rng = rng
-        self.receivers = [np.array(r, dtype=float) for r in config.receivers]
+        self.receivers = np.array(config.receivers, dtype=float)
         d_near, d_far = config.marker_distances[0], config.marker_distances[1]
         # Var of the centre: c = m_near - d_near u, u from two noisy markers a baseline L apart.
         baseline = d_far - d_near
@@ -63,15 +63,23 @@ class OptotrakModel:
         axis = quaternion_to_matrix(*orientation_xyzw)[:, 2]
         return np.array([centre + d * axis for d in self.config.marker_distances])
 
-    def sample(self, centre: np.ndarray, orientation_xyzw, q) -> TrackerSample:
-        """One measurement of the markers for the true object pose and arm configuration q."""
+    def visibility(self, centre: np.ndarray, orientation_xyzw, q) -> np.ndarray:
+        """(n_markers,) True where the marker's line of sight to every receiver is clear of the arm."""
+        true_markers = self.marker_positions(centre, orientation_xyzw)
+        if not self.config.occlusion or q is None:
+            return np.ones(len(true_markers), dtype=bool)
+        return ~blocked_sight_lines(true_markers, self.receivers, arm_capsules(q, self.arm))
+
+    def sample(self, centre: np.ndarray, orientation_xyzw, q, visible: np.ndarray | None = None) -> TrackerSample:
+        """One measurement of the markers for the true object pose and arm configuration q.
+
+        ``visible``: a visibility mask computed earlier by :meth:`visibility` (the line-of-sight test is
+        the costly part; the node refreshes it at ``occlusion_rate``); computed here when None.
+        """
         true_markers = self.marker_positions(centre, orientation_xyzw)
         n = len(true_markers)
-        visible = np.ones(n, dtype=bool)
-        if self.config.occlusion and q is not None:
-            capsules = arm_capsules(q, self.arm)
-            for i, marker in enumerate(true_markers):
-                visible[i] = not any(line_of_sight_blocked(marker, r, capsules) for r in self.receivers)
+        if visible is None:
+            visible = self.visibility(centre, orientation_xyzw, q)
         noise = self.rng.normal(0.0, self.config.noise_sigma, size=(n, 3))
         positions = np.where(visible[:, None], true_markers + noise, np.nan)
         valid = bool(visible[0] and visible[1])

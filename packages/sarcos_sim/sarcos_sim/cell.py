@@ -86,6 +86,7 @@ class SarcosCell:
         self.arm_joints = [self.joint_index[n] for n in arm.joint_names]
         self.finger_joints = [self.joint_index[n] for n in FINGER_NAMES]
         q0 = arm.home if initial_q is None else np.asarray(initial_q, dtype=float)
+        self._state: ArmState | None = None
         for j, value in zip(self.arm_joints, q0):
             p.resetJointState(self.robot, j, float(value))
         # Torque mode: release the default velocity motors of the arm joints.
@@ -160,15 +161,15 @@ class SarcosCell:
     def step(self) -> None:
         """Advance one physics step: servo torques, object script, integration."""
         p = self._p
-        states = p.getJointStates(self.robot, self.arm_joints)
-        q = np.array([s[0] for s in states])
-        qd = np.array([s[1] for s in states])
+        state = self.arm_state()
+        q, qd = state.position, state.velocity
         sp = self.setpoint
-        tau = gravity_torques(q, self.arm, payload_mass=self.payload_mass)
-        tau = tau + self.gains.kp * (sp.position - q) + self.gains.kd * (sp.velocity - qd)
+        gravity = gravity_torques(q, self.arm, payload_mass=self.payload_mass)
+        tau = gravity + self.gains.kp * (sp.position - q) + self.gains.kd * (sp.velocity - qd)
         # Velocity limit: beyond v_max the servo only brakes.
         over = np.abs(qd) > self.arm.max_velocity
-        tau[over] = -self.gains.kd[over] * qd[over] * 4.0 + gravity_torques(q, self.arm)[over]
+        if over.any():
+            tau[over] = gravity[over] - 4.0 * self.gains.kd[over] * qd[over]
         tau = np.clip(tau, -self.arm.max_effort, self.arm.max_effort)
         self._applied = tau
         p.setJointMotorControlArray(self.robot, self.arm_joints, pybullet.TORQUE_CONTROL, forces=tau.tolist())
@@ -178,6 +179,7 @@ class SarcosCell:
         if self.scripted:
             self._apply_script(self.time)
         p.stepSimulation()
+        self._state = None
         if not self.scripted:
             v = np.array(p.getBaseVelocity(self.object)[0])
             self._object_acceleration = (v - self._last_object_velocity) / self.dt
@@ -185,12 +187,16 @@ class SarcosCell:
 
     # ------------------------------------------------------------------ state
     def arm_state(self) -> ArmState:
+        """Joint state after the last step (read from PyBullet once per step)."""
+        if self._state is not None:
+            return self._state
         p = self._p
         states = p.getJointStates(self.robot, self.arm_joints)
         fingers = p.getJointStates(self.robot, self.finger_joints)
-        return ArmState(np.array([s[0] for s in states]), np.array([s[1] for s in states]), self._applied.copy(),
-                        np.array([s[0] for s in fingers]), np.array([s[1] for s in fingers]),
-                        np.array([s[3] for s in fingers]))
+        self._state = ArmState(np.array([s[0] for s in states]), np.array([s[1] for s in states]),
+                               self._applied.copy(), np.array([s[0] for s in fingers]),
+                               np.array([s[1] for s in fingers]), np.array([s[3] for s in fingers]))
+        return self._state
 
     def object_truth(self) -> ObjectTruth:
         pos, orn = self._p.getBasePositionAndOrientation(self.object)

@@ -21,7 +21,7 @@ from trajectory_msgs.msg import JointTrajectory
 from geograsp_controller.arm_model import load_arm_model
 from geograsp_controller.node_runtime import NodeFinished, PolledInputs, RateLoop, TrafficStats, run_node
 from geograsp_controller.parameters import ParameterError, ParamSpec, declare_parameters
-from geograsp_controller.stamps import to_seconds, to_stamp
+from geograsp_controller.stamps import to_stamp
 from geograsp_controller.qos import CLOCK, LATCHED, STREAM
 from geograsp_controller.scenario import load_scenario
 
@@ -32,7 +32,7 @@ PARAMS = [
     ParamSpec("scenario_file", "", "Scenario YAML (object, motion, grasp surface); required"),
     ParamSpec("physics_rate", 1000.0, "Physics and servo rate", "Hz", 100.0, 5000.0),
     ParamSpec("joint_state_rate", 1000.0, "Rate of /joint_states (a divisor of physics_rate)", "Hz", 1.0, 5000.0),
-    ParamSpec("truth_rate", 1000.0, "Rate of /sim/object_truth", "Hz", 1.0, 5000.0),
+    ParamSpec("truth_rate", 250.0, "Rate of /sim/object_truth", "Hz", 1.0, 5000.0),
     ParamSpec("clock_rate", 100.0, "Rate of /clock", "Hz", 1.0, 1000.0),
     ParamSpec("status_rate", 10.0, "Rate of /sim/status", "Hz", 0.1, 100.0),
     ParamSpec("real_time_factor", 0.0, "Simulated s per wall s; 0 takes the scenario's value", "", 0.0, 4.0),
@@ -122,8 +122,9 @@ class SarcosSimNode(Node):
             self.get_logger().warning(f"{text} ({self.rejected} rejected so far)")
 
     def _read_commands(self) -> None:
-        current = self.cell.arm_state().position
-        for msg in self.inputs.drain("/sarcos/joint_command"):
+        commands = self.inputs.drain("/sarcos/joint_command")
+        current = self.cell.arm_state().position if commands else None
+        for msg in commands:
             if len(msg.points) != 1:
                 self._reject(f"trajectory must have exactly one point, got {len(msg.points)}")
                 continue

@@ -1,0 +1,56 @@
+"""The README's set-up: .venv holds ROS 2 Jazzy and grasp_msgs; a second set-up has nothing to do."""
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(REPO / "tools"))
+
+import setup_env  # noqa: E402
+
+
+def test_interfaces_import_with_an_empty_environment():
+    """Pass: `.venv/bin/python -c "import rclpy, grasp_msgs.msg"` works with nothing sourced (env -i)."""
+    result = subprocess.run(["env", "-i", str(setup_env.VENV_PYTHON), "-c",
+                             "import rclpy, grasp_msgs.msg; print(grasp_msgs.msg.GraspStatus.STATE_DYNAMIC_GRASP)"],
+                            capture_output=True, text=True, timeout=60)
+    assert result.returncode == 0, result.stderr
+    assert result.stdout.strip() == "4"
+
+
+def test_second_setup_has_nothing_to_do():
+    """Pass: after the suite's own set-up, every step's inputs are unchanged, so a re-run does no work."""
+    assert setup_env.pending_steps() == []
+    result = subprocess.run([sys.executable, str(REPO / "tools" / "setup_env.py"), "--check"],
+                            capture_output=True, text=True, timeout=60)
+    assert result.returncode == 0 and "up to date" in result.stdout
+
+
+def test_missing_build_tools_name_the_debian_packages(monkeypatch):
+    """Pass: without cmake (and not root), set-up fails with the apt-get line naming the packages."""
+    monkeypatch.setattr(setup_env.shutil, "which", lambda tool: None if tool == "cmake" else "/usr/bin/" + tool)
+    monkeypatch.setattr(setup_env.os, "geteuid", lambda: 1000)
+    try:
+        setup_env.ensure_system_tools(quiet=True)
+    except setup_env.SetupError as exc:
+        assert "apt-get install cmake" in str(exc)
+    else:
+        raise AssertionError("missing cmake was not reported")
+
+
+def test_msg_fields_document_units_or_meaning():
+    """Pass: every field of every grasp_msgs message has a comment on its line or in the comment block that
+    heads its group of fields (no blank line in between)."""
+    for msg in sorted((REPO / "packages" / "grasp_msgs" / "msg").glob("*.msg")):
+        lines = msg.read_text().splitlines()
+        for i, line in enumerate(lines):
+            body = line.split("#", 1)[0].strip()
+            if not body or "=" in body:
+                continue
+            j = i - 1
+            while j >= 0 and lines[j].strip() and not lines[j].strip().startswith("#"):
+                j -= 1
+            commented = "#" in line or (j >= 0 and lines[j].strip().startswith("#"))
+            assert commented, f"{msg.name}: field '{body}' has no comment"

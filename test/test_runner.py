@@ -1,0 +1,144 @@
+"""run.py end to end: every node starts, the topics carry messages, everything stops with exit 0;
+bad input gives a clear error before any node starts; parallel runs never hear each other."""
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from geograsp_controller.launch import wait_for
+from geograsp_controller.testing import run_runner
+
+REPO = Path(__file__).resolve().parent.parent
+REQUIRED_TOPICS = ("/clock", "/joint_states", "/sarcos/joint_command", "/optotrak/markers", "/optotrak/object_pose",
+                   "/ir/proximity", "/grasp/status", "/controller/desired_pose", "/controller/diagnostics",
+                   "/sim/object_truth")
+
+pytestmark = pytest.mark.graph
+
+
+def test_full_graph_runs_records_and_stops_cleanly(tmp_path):
+    """Pass: `run.py --duration 3` exits 0, every node exits 0, every documented topic carried messages
+    (counted by its publisher and found in the MCAP recording), and the report names the recording."""
+    report = tmp_path / "report.json"
+    result = run_runner(["--duration", "3", "--record", str(tmp_path / "rec"), "--report", str(report), "--quiet"])
+    assert result.returncode == 0, result.output[-3000:]
+    data = json.loads(report.read_text())
+    assert set(data["exit_codes"]) == {"recorder", "geograsp_controller", "ir_proximity", "optotrak_bridge", "sarcos_sim"}
+    assert all(code == 0 for code in data["exit_codes"].values()), data["exit_codes"]
+    for topic in REQUIRED_TOPICS:
+        assert data["topic_counts"].get(topic, 0) > 0, f"{topic} carried no messages: {data['topic_counts']}"
+    assert data["mcap"] and Path(data["mcap"]).is_file()
+    from mcap.reader import make_reader
+
+    with open(data["mcap"], "rb") as f:
+        summary = make_reader(f).get_summary()
+    recorded = {ch.topic for ch in summary.channels.values()}
+    assert set(REQUIRED_TOPICS) <= recorded, set(REQUIRED_TOPICS) - recorded
+    assert "HOME" in data["states"]
+    for stats in data["nodes"].values():
+        assert stats["cpu_percent"] >= 0 and stats["rates_hz"]
+
+
+def test_missing_scenario_fails_before_any_node_starts(tmp_path):
+    """Pass: exit 2, the message names the file, and no node was started."""
+    result = run_runner(["--scenario", str(tmp_path / "nope.yaml")], timeout=60)
+    assert result.returncode == 2
+    assert "nope.yaml" in result.output and "started" not in result.output
+
+
+def test_malformed_scenario_names_the_key(tmp_path):
+    """Pass: a scenario with a bad grasp surface exits 2 naming the surface, before any node starts."""
+    bad = tmp_path / "bad.yaml"
+    bad.write_text((REPO / "config/scenarios/parabola.yaml").read_text().replace("plane:0,0,1,0.30", "plane:0,0,0,1"))
+    result = run_runner(["--scenario", str(bad)], timeout=60)
+    assert result.returncode == 2
+    assert "normal is zero" in result.output and "started" not in result.output
+
+
+def test_unknown_option_prints_usage_and_exits_2():
+    """Pass: argparse's usage line and exit status 2."""
+    result = run_runner(["--frobnicate"], timeout=60)
+    assert result.returncode == 2 and "usage:" in result.output
+
+
+def test_a_node_that_dies_stops_the_run_naming_it(tmp_path):
+    """Pass: kill -9 of the OPTOTRAK bridge mid-run makes run.py stop the others and exit 2 naming the node."""
+    report = tmp_path / "r.json"
+    proc = subprocess.Popen([sys.executable, str(REPO / "run.py"), "--duration", "30", "--no-record", "--report",
+                             str(report)], stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    lines: list[str] = []
+    try:
+        deadline = time.monotonic() + 90
+        while time.monotonic() < deadline:
+            line = proc.stdout.readline()
+            if not line:
+                break
+            lines.append(line)
+            if "graph connected" in line:
+                break
+        bridge = [ln for ln in lines if "started optotrak_bridge" in ln]
+        assert bridge, "".join(lines)
+        pid = int(bridge[0].split("pid ")[1].rstrip(")\n"))
+        os.kill(pid, signal.SIGKILL)
+        out, _ = proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    output = "".join(lines) + out
+    assert proc.returncode == 2, output[-2000:]
+    assert "node optotrak_bridge exited with code -9" in output
+    data = json.loads(report.read_text())
+    assert data["exit_codes"]["optotrak_bridge"] == -9
+    assert all(c == 0 for n, c in data["exit_codes"].items() if n != "optotrak_bridge"), data["exit_codes"]
+
+
+def test_parallel_runs_do_not_cross_talk(tmp_path):
+    """Pass: a simulator alone (no controller) started next to a full graph receives no joint command,
+    and the two runs report different ROS domains."""
+    full = subprocess.Popen([sys.executable, str(REPO / "run.py"), "--duration", "4", "--no-record", "--quiet",
+                             "--report", str(tmp_path / "full.json")], stdout=subprocess.PIPE,
+                            stderr=subprocess.STDOUT, text=True)
+    alone = run_runner(["--duration", "4", "--only", "sarcos_sim", "--report", str(tmp_path / "alone.json")],
+                       timeout=120)
+    full_out, _ = full.communicate(timeout=120)
+    assert alone.returncode == 0, alone.output[-2000:]
+    assert full.returncode == 0, full_out[-2000:]
+    a = json.loads((tmp_path / "alone.json").read_text())
+    f = json.loads((tmp_path / "full.json").read_text())
+    assert a["ros_domain_id"] != f["ros_domain_id"]
+    assert f["topic_counts"]["/sarcos/joint_command"] > 0
+    assert "accepted" in alone.output and " 0 commands accepted" in alone.output, alone.output[-1500:]
+
+
+def test_sigterm_stops_the_graph_cleanly(tmp_path):
+    """Pass: SIGTERM to run.py mid-run stops every node with exit 0 and run.py exits 0 with a report."""
+    report = tmp_path / "r.json"
+    proc = subprocess.Popen([sys.executable, str(REPO / "run.py"), "--duration", "60", "--no-record", "--quiet",
+                             "--report", str(report)], stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    lines: list[str] = []
+    deadline = time.monotonic() + 90
+    while time.monotonic() < deadline:
+        line = proc.stdout.readline()
+        if not line:
+            break
+        lines.append(line)
+        if "graph connected" in line:
+            break
+    proc.send_signal(signal.SIGTERM)
+    out, _ = proc.communicate(timeout=60)
+    assert proc.returncode == 0, "".join(lines) + out
+    data = json.loads(report.read_text())
+    assert all(c == 0 for c in data["exit_codes"].values()), data["exit_codes"]
+    assert wait_for(lambda: not _geograsp_children(proc.pid), 5.0)
+
+
+def _geograsp_children(parent_pid: int) -> list[str]:
+    out = subprocess.run(["ps", "-eo", "ppid,pid,args"], capture_output=True, text=True).stdout.splitlines()
+    return [line for line in out if line.split()[0] == str(parent_pid)]

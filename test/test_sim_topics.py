@@ -1,0 +1,90 @@
+"""The simulator over topics: rates, command safety and the watchdog (tests start the node as a process)."""
+from __future__ import annotations
+
+import math
+import statistics
+
+import pytest
+from grasp_msgs.msg import SimStatus
+from sensor_msgs.msg import JointState
+from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+
+from geograsp_controller.arm_model import load_arm_model
+from geograsp_controller.qos import LATCHED, STREAM
+from geograsp_controller.stamps import to_seconds
+
+pytestmark = pytest.mark.graph
+ARM = load_arm_model()
+
+
+def _command(positions, velocities=None) -> JointTrajectory:
+    msg = JointTrajectory()
+    msg.joint_names = list(ARM.joint_names)
+    point = JointTrajectoryPoint()
+    point.positions = [float(v) for v in positions]
+    point.velocities = [float(v) for v in (velocities if velocities is not None else [0.0] * 7)]
+    msg.points = [point]
+    return msg
+
+
+def test_joint_states_come_at_the_configured_rate(probe, graph, scenario_file):
+    """Pass: with joint_state_rate 500 Hz, consecutive /joint_states stamps are 2 ms apart (median, sim time),
+    positions, velocities and efforts have one entry per joint, all finite."""
+    probe.subscribe(JointState, "/joint_states", STREAM)
+    graph.start("sarcos_sim", scenario_file=scenario_file, joint_state_rate=500.0, min_subscribers=1)
+    msgs = probe.collect("/joint_states", 400, timeout=30)
+    stamps = [to_seconds(m.header.stamp) for m in msgs]
+    gaps = [b - a for a, b in zip(stamps, stamps[1:])]
+    assert statistics.median(gaps) == pytest.approx(0.002, abs=1e-6)
+    last = msgs[-1]
+    assert list(last.name[:7]) == list(ARM.joint_names)
+    assert len(last.position) == len(last.velocity) == len(last.effort) == len(last.name)
+    assert all(math.isfinite(v) for v in list(last.position) + list(last.velocity) + list(last.effort))
+
+
+def test_nan_and_out_of_limit_commands_are_rejected(probe, graph, scenario_file):
+    """Pass: a NaN command and an out-of-limit command are counted as rejected with a reason, none accepted,
+    and the joint states stay finite and at home."""
+    probe.subscribe(SimStatus, "/sim/status", LATCHED)
+    probe.subscribe(JointState, "/joint_states", STREAM)
+    graph.start("sarcos_sim", scenario_file=scenario_file, min_subscribers=1)
+    pub = probe.publisher(JointTrajectory, "/sarcos/joint_command", STREAM)
+    probe.wait_for_subscribers("/sarcos/joint_command", 1, timeout=30)
+    probe.collect("/joint_states", 10, timeout=30)
+    bad_nan = list(ARM.home)
+    bad_nan[2] = float("nan")
+    beyond = list(ARM.home)
+    beyond[0] = ARM.upper[0] + 0.1
+    for msg in (_command(bad_nan), _command(beyond)):
+        pub.publish(msg)
+    status = probe.collect("/sim/status", 1, timeout=10, where=lambda s: s.commands_rejected >= 2)[-1]
+    assert status.commands_accepted == 0
+    assert "outside" in status.last_rejection or "NaN" in status.last_rejection
+    last = probe.messages("/joint_states")[-1]
+    assert all(math.isfinite(v) for v in last.position)
+    assert max(abs(a - b) for a, b in zip(last.position[:7], ARM.home)) < 1e-3
+
+
+def test_watchdog_holds_the_arm_when_commands_stop(probe, graph, scenario_file):
+    """Pass: after valid commands stop, /sim/status reports watchdog_holding within 100 ms + one status period,
+    and the arm stays still (joint speeds below 0.05 rad/s half a second later)."""
+    probe.subscribe(SimStatus, "/sim/status", LATCHED)
+    probe.subscribe(JointState, "/joint_states", STREAM)
+    graph.start("sarcos_sim", scenario_file=scenario_file, min_subscribers=1, status_rate=50.0)
+    pub = probe.publisher(JointTrajectory, "/sarcos/joint_command", STREAM)
+    probe.wait_for_subscribers("/sarcos/joint_command", 1, timeout=30)
+    probe.collect("/joint_states", 10, timeout=30)
+    import time
+
+    for _ in range(200):                      # 0.2 s of valid commands at home
+        pub.publish(_command(ARM.home))
+        time.sleep(0.001)
+    last_sent = to_seconds(probe.messages("/joint_states")[-1].header.stamp)
+    holding = probe.collect("/sim/status", 1, timeout=10,
+                            where=lambda s: s.watchdog_holding and to_seconds(s.header.stamp) > last_sent)[0]
+    assert to_seconds(holding.header.stamp) - last_sent <= 0.1 + 1 / 50.0 + 0.02
+    assert holding.commands_accepted > 0
+    assert holding.watchdog_timeout == pytest.approx(0.1)
+    later = probe.collect("/joint_states", 1, timeout=10,
+                          where=lambda m: to_seconds(m.header.stamp) > to_seconds(holding.header.stamp) + 0.5)[0]
+    assert max(abs(v) for v in later.velocity[:7]) < 0.05
