@@ -140,8 +140,7 @@ def motion_from_config(cfg: dict, base_dir: Path, where: str = "object.motion") 
     if not isinstance(cfg, dict):
         raise ScenarioError(f"{where}: must be a mapping")
     kind = cfg.get("kind")
-    end = cfg.get("end_time", math.inf)
-    end_time = math.inf if end is None else _scalar({"end_time": end}, "end_time", where)
+    end_time = math.inf if cfg.get("end_time") is None else _scalar(cfg, "end_time", where)
     if kind == "parabola":
         return Polynomial2Motion(_vec3(cfg, "start", where), _vec3(cfg, "velocity", where),
                                  _vec3(cfg, "acceleration", where, GRAVITY.tolist()), end_time)

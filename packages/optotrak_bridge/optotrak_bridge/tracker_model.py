@@ -53,11 +53,16 @@ class OptotrakModel:
         self.rng = rng
         self.receivers = np.array(config.receivers, dtype=float)
         d_near, d_far = config.marker_distances[0], config.marker_distances[1]
-        # Var of the centre: c = m_near - d_near u, u from two noisy markers a baseline L apart.
-        baseline = d_far - d_near
-        lever = d_near / baseline
-        var = config.noise_sigma ** 2 * ((1 + lever) ** 2 + lever ** 2)
-        self.centre_covariance = np.eye(3) * var
+        # c = m_near - d_near u with u from two noisy markers a baseline L apart: across the stick the
+        # direction error is amplified by the lever d_near / L; along the stick only m_near's noise counts.
+        lever = d_near / (d_far - d_near)
+        self._var_across = config.noise_sigma ** 2 * ((1 + lever) ** 2 + lever ** 2)
+        self._var_along = config.noise_sigma ** 2
+
+    def centre_covariance(self, axis: np.ndarray) -> np.ndarray:
+        """Covariance (m^2) of the centre estimate for a stick along the unit vector ``axis``."""
+        along = np.outer(axis, axis)
+        return self._var_along * along + self._var_across * (np.eye(3) - along)
 
     def marker_positions(self, centre: np.ndarray, orientation_xyzw) -> np.ndarray:
         axis = quaternion_to_matrix(*orientation_xyzw)[:, 2]
@@ -87,6 +92,8 @@ class OptotrakModel:
             near, far = positions[0], positions[1]
             axis = (far - near) / np.linalg.norm(far - near)
             centre_est = near - self.config.marker_distances[0] * axis
+            covariance = self.centre_covariance(axis)
         else:
             centre_est = np.full(3, math.nan)
-        return TrackerSample(positions, visible, centre_est, valid, self.centre_covariance.copy())
+            covariance = np.full((3, 3), math.nan)
+        return TrackerSample(positions, visible, centre_est, valid, covariance)

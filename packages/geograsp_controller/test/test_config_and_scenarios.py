@@ -1,0 +1,113 @@
+"""Parameters, scenarios, grasp surfaces, message definitions and ROS domain leases."""
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from geograsp_controller.arm_model import ConfigError, load_arm_model, parse_arm_model
+from geograsp_controller.message_definitions import complete_definition
+from geograsp_controller.parameters import ParamSpec
+from geograsp_controller.ros_domain import try_lease
+from geograsp_controller.scenario import ScenarioError, load_scenario
+from geograsp_controller.surfaces import SurfaceError, parse_surface
+
+REPO = Path(__file__).resolve().parents[3]
+
+
+@pytest.mark.parametrize("value, ok", [(1000.0, True), (5000, True), (math.nan, False), (math.inf, False),
+                                       (-1.0, False), (1e9, False), ("fast", False), (True, False)])
+def test_parameter_checks(value, ok):
+    spec = ParamSpec("rate", 1000.0, "a rate", "Hz", 1.0, 5000.0)
+    assert (spec.check(value) is None) == ok
+
+
+def test_parameter_lists_and_choices():
+    assert ParamSpec("kp", [1.0, 2.0], "gains", "", 0.0, 10.0).check([1.0, math.nan]) is not None
+    assert ParamSpec("src", "sim", "source", choices=("sim", "csv")).check("usb") is not None
+
+
+def test_every_shipped_scenario_loads():
+    files = sorted((REPO / "config" / "scenarios").glob("*.yaml"))
+    assert files
+    for f in files:
+        s = load_scenario(f)
+        state = s.motion.state(0.0)
+        assert np.all(np.isfinite(state.position))
+
+
+@pytest.mark.parametrize("edit, message", [
+    (lambda t: t.replace("plane:0,0,1,0.30", "cube:1,2,3,4"), "unknown kind"),
+    (lambda t: t.replace("kind: parabola", "kind: teleport"), "unknown kind 'teleport'"),
+    (lambda t: t.replace("controller: geometric-quintic", "controller: magic"), "is not one of"),
+    (lambda t: t.replace("start: [0.45, 0.05, 0.75]", "start: [0.45, .nan, 0.75]"), "finite"),
+    (lambda t: t + "colour: red\n", "unknown keys"),
+    (lambda t: t.replace("  shape: ball", "  shape: banana"), "shape"),
+    (lambda t: "grasp_surface: [", "not valid YAML"),
+])
+def test_malformed_scenarios_name_the_problem(tmp_path, edit, message):
+    text = (REPO / "config" / "scenarios" / "parabola.yaml").read_text()
+    path = tmp_path / "s.yaml"
+    path.write_text(edit(text))
+    with pytest.raises(ScenarioError, match=message):
+        load_scenario(path)
+
+
+def test_csv_motion_errors_name_the_row(tmp_path):
+    (tmp_path / "traj.csv").write_text("t,x,y,z\n0,0,0,1\n0.1,0,0,0.9\n0.1,0,0,0.8\n")
+    text = (REPO / "config" / "scenarios" / "parabola.yaml").read_text()
+    motion = "  motion:\n    kind: csv\n    file: traj.csv\n"
+    text = text[:text.index("  motion:")] + motion
+    (tmp_path / "s.yaml").write_text(text)
+    with pytest.raises(ScenarioError, match="row 4"):
+        load_scenario(tmp_path / "s.yaml")
+
+
+def test_surfaces():
+    plane = parse_surface("plane:0,0,2,0.6")
+    assert np.allclose(plane.normal, [0, 0, 1]) and plane.offset == pytest.approx(0.3)
+    assert plane.approach(np.array([0, 0, 0.5]), np.array([0, 0, -1.0]), np.zeros(3)) == pytest.approx((0.2, -1, 0))
+    sphere = parse_surface("sphere:0,0,0,0.5")
+    s, sd, sdd = sphere.approach(np.array([1.0, 0, 0]), np.array([0, 1.0, 0]), np.zeros(3))
+    assert (s, sd, sdd) == pytest.approx((0.5, 0.0, 1.0))     # circling: |b| accelerates at v^2/r
+    for bad in ("plane:0,0,0,1", "sphere:0,0,0,-1", "plane:1,2", "plane:a,b,c,d", "torus:1,2,3,4", "plane:nan,0,1,0"):
+        with pytest.raises(SurfaceError):
+            parse_surface(bad)
+
+
+def test_arm_config_errors():
+    import yaml
+
+    data = yaml.safe_load((REPO / "config" / "sarcos_arm.yaml").read_text())
+    data["home_deg"][0] = 170.0
+    with pytest.raises(ConfigError, match="home_deg"):
+        parse_arm_model(data)
+    assert load_arm_model().within_limits(load_arm_model().home)
+
+
+def test_complete_definitions_follow_rosbag2():
+    """Pass: the schema text starts with the type's own .msg and appends each dependency once, after a
+    line of 80 '=' and 'MSG: pkg/msg/Type'; mcap_ros2 can build a decoder from it."""
+    text = complete_definition("grasp_msgs/msg/OptotrakFrame")
+    assert text.startswith("# A frame of OPTOTRAK marker samples")
+    headers = [line for line in text.splitlines() if line.startswith("MSG: ")]
+    assert headers == ["MSG: std_msgs/msg/Header", "MSG: builtin_interfaces/msg/Time",
+                       "MSG: grasp_msgs/msg/MarkerSample", "MSG: geometry_msgs/msg/Point"]
+    assert text.count("=" * 80) == len(headers)
+    from mcap_ros2._dynamic import generate_dynamic
+
+    assert "grasp_msgs/msg/OptotrakFrame" in generate_dynamic("grasp_msgs/msg/OptotrakFrame", text)
+
+
+def test_domain_leases_are_exclusive():
+    first = try_lease(97)
+    assert first is not None
+    try:
+        assert try_lease(97) is None
+    finally:
+        first.release()
+    again = try_lease(97)
+    assert again is not None
+    again.release()

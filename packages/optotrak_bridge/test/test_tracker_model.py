@@ -1,0 +1,75 @@
+"""The OPTOTRAK model: marker geometry, noise, ball-centre estimate and occlusion by the arm."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from geograsp_controller import kinematics as k
+from geograsp_controller.arm_model import load_arm_model
+from optotrak_bridge.arm_geometry import arm_capsules, blocked_sight_lines, segment_distances
+from optotrak_bridge.tracker_model import OptotrakModel, TrackerConfig
+
+ARM = load_arm_model()
+IDENTITY = (0.0, 0.0, 0.0, 1.0)
+
+
+def test_centre_from_two_visible_markers_within_noise():
+    """Pass: with 0.1 mm marker noise, the ball centre estimate is within 2 mm over 1000 samples (the stick
+    lever amplifies the noise to 0.29 mm per axis) and its
+    scatter matches the reported covariance (anisotropic: along and across the stick) to 20 %."""
+    model = OptotrakModel(TrackerConfig(occlusion=False), ARM, np.random.default_rng(0))
+    centre = np.array([0.5, 0.1, 0.6])
+    estimates = np.array([model.sample(centre, IDENTITY, None).centre for _ in range(1000)])
+    assert np.max(np.linalg.norm(estimates - centre, axis=1)) < 2e-3
+    empirical = np.cov(estimates.T)
+    reported = model.sample(centre, IDENTITY, None).covariance
+    assert np.allclose(empirical, reported, rtol=0.2, atol=2e-9)
+
+
+def test_marker_blocked_by_the_arm_is_flagged_never_zero():
+    """Pass (constructed case): a marker placed just behind the forearm, on the line to every receiver, is
+    invisible: its position is NaN (never 0 or invented), and the sample is invalid."""
+    q = ARM.home
+    shoulder, elbow, wrist = k.arm_points(q)
+    config = TrackerConfig(occlusion=True, marker_distances=(0.15, 0.25))
+    model = OptotrakModel(config, ARM, np.random.default_rng(1))
+    mid_forearm = 0.5 * (elbow + wrist)
+    # put the object so that the near marker sits on the far side of the forearm from the camera bar
+    bar_centre = np.mean(np.array(config.receivers), axis=0)
+    direction = (mid_forearm - bar_centre) / np.linalg.norm(mid_forearm - bar_centre)
+    marker = mid_forearm + 0.08 * direction
+    centre = marker - np.array([0.0, 0.0, config.marker_distances[0]])
+    sample = model.sample(centre, IDENTITY, q)
+    assert not sample.visible[0]
+    assert np.all(np.isnan(sample.positions[0]))
+    assert not sample.valid and np.all(np.isnan(sample.centre))
+
+
+def test_marker_in_free_space_is_visible():
+    model = OptotrakModel(TrackerConfig(occlusion=True), ARM, np.random.default_rng(2))
+    sample = model.sample(np.array([0.9, -0.5, 1.2]), IDENTITY, ARM.home)
+    assert sample.visible.all() and sample.valid
+
+
+def test_segment_distances_match_dense_sampling():
+    rng = np.random.default_rng(3)
+    for _ in range(100):
+        P, Q = rng.normal(size=(2, 3)), rng.normal(size=(2, 3))
+        d = segment_distances(P[:1], P[1:], Q[:1], Q[1:])[0, 0]
+        s = np.linspace(0, 1, 600)
+        A = P[0] + np.outer(s, P[1] - P[0])
+        B = Q[0] + np.outer(s, Q[1] - Q[0])
+        brute = np.min(np.linalg.norm(A[:, None] - B[None], axis=-1))
+        assert d <= brute + 1e-12 and brute - d < 5e-3
+
+
+def test_capsules_cover_the_arm():
+    caps = arm_capsules(ARM.home, ARM)
+    shoulder, elbow, wrist = k.arm_points(ARM.home)
+    assert np.allclose(caps[1][0], shoulder) and np.allclose(caps[1][1], elbow) and np.allclose(caps[2][1], wrist)
+    assert blocked_sight_lines(np.array([elbow + [0, 0, 0.3]]), np.array([elbow - [0, 0, 0.3]]), caps)[0]
+
+
+def test_invalid_marker_configuration_is_refused():
+    with pytest.raises(ValueError, match="two markers"):
+        OptotrakModel(TrackerConfig(marker_distances=(0.2,)), ARM, np.random.default_rng(0))

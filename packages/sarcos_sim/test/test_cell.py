@@ -1,0 +1,91 @@
+"""The simulated cell without ROS: the servo tracks steps and sines, a dropped object falls."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from geograsp_controller.arm_model import load_arm_model
+from geograsp_controller.object_motion import DropMotion
+from geograsp_controller.scenario import ObjectSpec
+from sarcos_sim.cell import SarcosCell
+from sarcos_sim.command_guard import CommandGuard, CommandRejected, JointSetpoint
+
+ARM = load_arm_model()
+BALL = ObjectSpec("ball", 0.0508, (0.08, 0.08, 0.08), 0.15, 0.1, 1.0, {})
+AWAY = np.array([0.0, -0.6, 1.2])   # far from the arm
+
+
+@pytest.fixture
+def cell():
+    c = SarcosCell(ARM, BALL, DropMotion(AWAY, 10.0))
+    yield c
+    c.close()
+
+
+def test_servo_holds_home_against_gravity(cell):
+    """Pass: holding home for 1 s, every joint stays within 1e-4 rad (gravity compensation works)."""
+    for _ in range(1000):
+        cell.step()
+    assert np.max(np.abs(cell.arm_state().position - ARM.home)) < 1e-4
+
+
+def test_servo_tracks_a_step_and_a_sine(cell):
+    """Pass (the servo performance the README documents): a 0.2 rad step on every joint is within 0.025 rad
+    after 0.3 s, 0.005 rad after 0.5 s and 1e-3 rad after 1 s; a 0.5 Hz, 0.2 rad sine with velocity
+    feed-forward is tracked within 0.02 rad."""
+    target = ARM.home + 0.2
+    cell.set_setpoint(JointSetpoint(target, np.zeros(7), np.zeros(7)))
+    errors = []
+    for _ in range(1000):
+        cell.step()
+        errors.append(np.max(np.abs(cell.arm_state().position - target)))
+    assert errors[299] < 0.025 and errors[499] < 0.005 and errors[999] < 1e-3
+    w = 2 * math.pi * 0.5
+    worst = 0.0
+    for i in range(2000):
+        t = i * 1e-3
+        qd = target + 0.2 * math.sin(w * t)
+        cell.set_setpoint(JointSetpoint(qd, np.full(7, 0.2 * w * math.cos(w * t)), np.zeros(7)))
+        cell.step()
+        if i > 300:
+            worst = max(worst, np.max(np.abs(cell.arm_state().position - qd)))
+    assert worst < 0.02
+
+
+def test_dropped_object_falls_when_the_hand_does_not_close():
+    """Pass: a ball released at 1.2 m falls freely (z after 0.3 s matches g t^2 / 2 to 1 cm) and leaves its script."""
+    c = SarcosCell(ARM, BALL, DropMotion(AWAY, 0.1))
+    try:
+        for _ in range(400):
+            c.step()
+        truth = c.object_truth()
+        assert not truth.scripted
+        assert truth.position[2] == pytest.approx(AWAY[2] - 0.5 * 9.81 * 0.3 ** 2, abs=0.01)
+        assert truth.velocity[2] == pytest.approx(-9.81 * 0.3, abs=0.05)
+    finally:
+        c.close()
+
+
+@pytest.mark.parametrize("change, reason", [
+    (lambda q: q.__setitem__(1, math.nan) or q, "NaN"),
+    (lambda q: q.__setitem__(0, ARM.upper[0] + 0.01) or q, "outside"),
+    (lambda q: q.__setitem__(3, q[3] + 0.5) or q, "jumps"),
+])
+def test_guard_rejects_unsafe_commands(change, reason):
+    guard = CommandGuard(ARM, jump_period=0.1, jump_tolerance=0.05)
+    q = change(ARM.home.copy())
+    with pytest.raises(CommandRejected, match=reason):
+        guard.check(list(ARM.joint_names), q, [], [], ARM.home)
+
+
+def test_guard_rejects_wrong_names_and_fast_velocities():
+    guard = CommandGuard(ARM, jump_period=0.1)
+    with pytest.raises(CommandRejected, match="joint names"):
+        guard.check(["a"] * 7, ARM.home, [], [], ARM.home)
+    with pytest.raises(CommandRejected, match="velocity"):
+        guard.check(list(ARM.joint_names), ARM.home, list(ARM.max_velocity * 1.5), [], ARM.home)
+    names = list(reversed(ARM.joint_names))
+    setpoint = guard.check(names, list(reversed(ARM.home)), [], [], ARM.home)
+    assert np.allclose(setpoint.position, ARM.home)   # reordered by name
