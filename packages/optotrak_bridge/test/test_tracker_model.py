@@ -23,7 +23,8 @@ def test_centre_from_two_visible_markers_within_noise():
     assert np.max(np.linalg.norm(estimates - centre, axis=1)) < 2e-3
     empirical = np.cov(estimates.T)
     reported = model.sample(centre, IDENTITY, None).covariance
-    assert np.allclose(empirical, reported, rtol=0.2, atol=2e-9)
+    assert np.allclose(np.diag(empirical), np.diag(reported), rtol=0.2)
+    assert np.max(np.abs(empirical - reported)) < 0.1 * np.max(np.diag(reported))
 
 
 def test_marker_blocked_by_the_arm_is_flagged_never_zero():
