@@ -3,7 +3,7 @@ optotrak_bridge:
   ros__parameters:
     source: sim                   # sim | csv
     sample_rate: 1000.0           # Hz (thesis 3.3: "over 1000 Hz")
-    pose_samples_per_message: 1   # samples per /optotrak/object_pose message (control path: no batching delay)
+    pose_samples_per_message: 2   # samples per /optotrak/object_pose message (500 Hz messages; the newest sample has no batching delay)
     marker_samples_per_message: 10   # samples per /optotrak/markers message (raw data, 100 Hz messages)
     latency: 0.0                  # s from measurement to publication
     noise_sigma: 0.0001           # m per axis (0.1 mm)

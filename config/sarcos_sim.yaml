@@ -2,7 +2,7 @@
 sarcos_sim:
   ros__parameters:
     physics_rate: 1000.0          # Hz, physics and joint servo
-    joint_state_rate: 1000.0      # Hz, /joint_states
+    joint_state_rate: 500.0       # Hz, /joint_states (1000 holds without the recorder; README, CPU budget)
     truth_rate: 250.0             # Hz, /sim/object_truth (the sensor nodes carry it forward to their 1 kHz samples)
     clock_rate: 100.0             # Hz, /clock
     status_rate: 10.0             # Hz, /sim/status

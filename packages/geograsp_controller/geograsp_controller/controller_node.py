@@ -26,14 +26,14 @@ from .arm_model import load_arm_model
 from .kinematics import fk
 from .node_runtime import PolledInputs, RateLoop, TrafficStats, run_node
 from .parameters import ParameterError, ParamSpec, declare_parameters
-from .qos import LATCHED, STREAM
+from .qos import LATCHED, LATEST, STREAM
 from .scenario import load_scenario
 from .stamps import to_seconds, to_stamp
 from .transforms import matrix_to_quaternion
 
 PARAMS = [
     ParamSpec("scenario_file", "", "Scenario YAML (grasp surface, controller, rates); required"),
-    ParamSpec("control_rate", 1000.0, "Control loop rate", "Hz", 10.0, 2000.0),
+    ParamSpec("control_rate", 500.0, "Control loop rate", "Hz", 10.0, 2000.0),
     ParamSpec("desired_pose_rate", 100.0, "Rate of /controller/desired_pose", "Hz", 1.0, 2000.0),
     ParamSpec("diagnostics_rate", 10.0, "Rate of /controller/diagnostics", "Hz", 0.1, 1000.0),
     ParamSpec("status_rate", 2.0, "Rate of periodic /grasp/status (also sent on every transition)", "Hz", 0.1, 100.0),
@@ -61,7 +61,7 @@ class GeograspControllerNode(Node):
         self.pub_diag = self.create_publisher(ControllerDiagnostics, "/controller/diagnostics", STREAM)
         self.pub_status = self.create_publisher(GraspStatus, "/grasp/status", LATCHED)
         self.inputs = PolledInputs(self, self.stats)
-        self.inputs.add(JointState, "/joint_states", STREAM)
+        self.inputs.add(JointState, "/joint_states", LATEST)
         self.inputs.add(ObjectPoseFrame, "/optotrak/object_pose", STREAM)
         self.inputs.add(IrProximity, "/ir/proximity", STREAM)
         self.state = GraspStatus.STATE_SENSOR_INIT

@@ -152,11 +152,14 @@ class PolledInputs:
 class RateLoop:
     """Calls ``step()`` at ``rate_hz`` on its own thread, paced by the monotonic wall clock.
 
-    A step that ends after its period's deadline counts as an overrun; the loop then skips to the
-    next future deadline rather than bursting to catch up (``missed`` counts the skipped periods).
+    A step that ends after its period's deadline counts as an overrun. Without ``catch_up`` the loop then
+    skips to the next future deadline (``missed`` counts the skipped periods): right for a control loop,
+    which must not burst. With ``catch_up`` (a simulator keeping its real-time factor) the late steps run
+    back to back, at most ``max_burst`` in a row, before periods are skipped.
     """
 
-    def __init__(self, rate_hz: float, step: Callable[[], None], name: str) -> None:
+    def __init__(self, rate_hz: float, step: Callable[[], None], name: str, catch_up: bool = False,
+                 max_burst: int = 20) -> None:
         import threading
 
         if not rate_hz > 0:
@@ -165,6 +168,8 @@ class RateLoop:
         self._step = step
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._run, name=name, daemon=True)
+        self.catch_up = catch_up
+        self.max_burst = max_burst
         self.cycles = 0
         self.overruns = 0
         self.missed = 0
@@ -184,19 +189,30 @@ class RateLoop:
 
     def _run(self) -> None:
         deadline = time.monotonic() + self.period
+        burst = 0
         try:
             while not self._stop.is_set():
                 self._step()
                 self.cycles += 1
                 now = time.monotonic()
-                if now > deadline:
-                    self.overruns += 1
-                    skipped = int((now - deadline) / self.period)
-                    self.missed += skipped
-                    deadline += (skipped + 1) * self.period
-                else:
-                    self._stop.wait(deadline - now) if deadline - now > 0.002 else time.sleep(deadline - now)
+                if now <= deadline:
+                    burst = 0
+                    wait = deadline - now
+                    if wait > 0.002:
+                        self._stop.wait(wait)
+                    else:
+                        time.sleep(wait)
                     deadline += self.period
+                    continue
+                self.overruns += 1
+                if self.catch_up and burst < self.max_burst:
+                    burst += 1
+                    deadline += self.period
+                    continue
+                burst = 0
+                skipped = int((now - deadline) / self.period)
+                self.missed += skipped
+                deadline += (skipped + 1) * self.period
         except BaseException as exc:  # surfaced by the owning node, which then exits non-zero
             self.error = exc
             raise

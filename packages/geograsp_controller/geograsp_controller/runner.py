@@ -278,7 +278,8 @@ def _report(runner: Runner, monitor, scenario, domain_id: int, codes: dict, reco
     node_stats = {}
     for proc in runner.procs:
         if proc.stats:
-            node_stats[proc.name] = {k: proc.stats[k] for k in ("wall_s", "cpu_s", "cpu_percent", "rates_hz")}
+            node_stats[proc.name] = {k: proc.stats[k] for k in ("wall_s", "cpu_s", "cpu_percent", "rates_hz",
+                                                                 "published", "received")}
             for topic, n in proc.stats.get("published", {}).items():
                 topic_counts[topic] = topic_counts.get(topic, 0) + n
     contact = monitor.contact()

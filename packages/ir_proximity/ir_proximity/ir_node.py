@@ -21,7 +21,7 @@ from geograsp_controller.kinematics import fk
 from geograsp_controller.node_runtime import PolledInputs, RateLoop, TrafficStats, run_node
 from geograsp_controller.parameters import ParameterError, ParamSpec, declare_parameters
 from geograsp_controller.stamps import to_seconds, to_stamp
-from geograsp_controller.qos import STREAM
+from geograsp_controller.qos import LATEST, STREAM
 from geograsp_controller.scenario import ObjectSpec, load_scenario
 from geograsp_controller.transforms import quaternion_to_matrix
 
@@ -65,8 +65,8 @@ class IrProximityNode(Node):
         self.batch = p["samples_per_message"]
         self.pub = self.create_publisher(IrProximity, "/ir/proximity", STREAM)
         self.inputs = PolledInputs(self, self.stats)
-        self.inputs.add(ObjectState, "/sim/object_truth", STREAM)
-        self.inputs.add(JointState, "/joint_states", STREAM)
+        self.inputs.add(ObjectState, "/sim/object_truth", LATEST)
+        self.inputs.add(JointState, "/joint_states", LATEST)
         self.truth: ObjectState | None = None
         self.truth_time = -math.inf
         self.sim_time = -math.inf          # newest simulated time seen on any input

@@ -28,7 +28,7 @@ from geograsp_controller.arm_model import load_arm_model
 from geograsp_controller.node_runtime import PolledInputs, RateLoop, TrafficStats, run_node
 from geograsp_controller.parameters import ParameterError, ParamSpec, declare_parameters
 from geograsp_controller.stamps import to_seconds, to_stamp
-from geograsp_controller.qos import STREAM
+from geograsp_controller.qos import LATEST, STREAM
 from geograsp_controller.scenario import load_scenario
 from geograsp_controller.trajectory_csv import TrajectoryFileError, read_trajectory_csv
 
@@ -41,7 +41,7 @@ PARAMS = [
     ParamSpec("source", "sim", "Where object poses come from", choices=("sim", "csv")),
     ParamSpec("csv_file", "", "Trajectory CSV (t,x,y,z) for source=csv, relative to the scenario file"),
     ParamSpec("sample_rate", 1000.0, "OPTOTRAK sampling rate (simulated time)", "Hz", 1.0, 5000.0),
-    ParamSpec("pose_samples_per_message", 1, "Samples per /optotrak/object_pose message (the control path)", "",
+    ParamSpec("pose_samples_per_message", 2, "Samples per /optotrak/object_pose message (the control path)", "",
               1, 100),
     ParamSpec("marker_samples_per_message", 10, "Samples per /optotrak/markers message (raw data for recording and "
               "inspection)", "", 1, 1000),
@@ -93,8 +93,8 @@ class OptotrakBridgeNode(Node):
         self.pub_markers = self.create_publisher(OptotrakFrame, "/optotrak/markers", STREAM)
         self.pub_pose = self.create_publisher(ObjectPoseFrame, "/optotrak/object_pose", STREAM)
         self.inputs = PolledInputs(self, self.stats)
-        self.inputs.add(ObjectState, "/sim/object_truth", STREAM)
-        self.inputs.add(JointState, "/joint_states", STREAM)
+        self.inputs.add(ObjectState, "/sim/object_truth", LATEST)
+        self.inputs.add(JointState, "/joint_states", LATEST)
         self.truth: ObjectState | None = None
         self.truth_time = -math.inf
         self.sim_time = -math.inf          # newest simulated time seen on any input

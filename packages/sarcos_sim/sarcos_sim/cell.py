@@ -95,6 +95,8 @@ class SarcosCell:
         for link in list(self.link_index.values()) + [-1]:
             p.changeDynamics(self.robot, link, lateralFriction=1.0, linearDamping=0.0, angularDamping=0.0)
         self.setpoint = JointSetpoint(q0.copy(), np.zeros(7), np.zeros(7))
+        self._setpoint_time = 0.0
+        self.max_hold = 0.02
         self.hand_closed = False
         self.payload_mass = 0.0
         self.object = self._create_object(obj)
@@ -136,12 +138,16 @@ class SarcosCell:
 
     # ------------------------------------------------------------------ commands
     def set_setpoint(self, setpoint: JointSetpoint) -> None:
+        """New joint setpoint; between commands the servo carries it forward along its velocity and
+        acceleration (second-order hold) for at most ``max_hold`` s, so commands may come slower than
+        the physics rate."""
         self.setpoint = setpoint
+        self._setpoint_time = self.time
 
     def hold_current(self) -> None:
         """Hold the arm still where it is now (watchdog, e-stop)."""
         state = self.arm_state()
-        self.setpoint = JointSetpoint(state.position.copy(), np.zeros(7), np.zeros(7))
+        self.set_setpoint(JointSetpoint(state.position.copy(), np.zeros(7), np.zeros(7)))
 
     def set_hand(self, closed: bool, max_force: float | None = None) -> None:
         if max_force is not None and max_force > 0:
@@ -164,8 +170,11 @@ class SarcosCell:
         state = self.arm_state()
         q, qd = state.position, state.velocity
         sp = self.setpoint
+        age = min(self.time - self._setpoint_time, self.max_hold)
+        q_des = sp.position + sp.velocity * age + 0.5 * sp.acceleration * age * age
+        qd_des = sp.velocity + sp.acceleration * age
         gravity = gravity_torques(q, self.arm, payload_mass=self.payload_mass)
-        tau = gravity + self.gains.kp * (sp.position - q) + self.gains.kd * (sp.velocity - qd)
+        tau = gravity + self.gains.kp * (q_des - q) + self.gains.kd * (qd_des - qd)
         # Velocity limit: beyond v_max the servo only brakes.
         over = np.abs(qd) > self.arm.max_velocity
         if over.any():

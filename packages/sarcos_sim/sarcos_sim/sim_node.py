@@ -31,7 +31,7 @@ from .command_guard import CommandGuard, CommandRejected
 PARAMS = [
     ParamSpec("scenario_file", "", "Scenario YAML (object, motion, grasp surface); required"),
     ParamSpec("physics_rate", 1000.0, "Physics and servo rate", "Hz", 100.0, 5000.0),
-    ParamSpec("joint_state_rate", 1000.0, "Rate of /joint_states (a divisor of physics_rate)", "Hz", 1.0, 5000.0),
+    ParamSpec("joint_state_rate", 500.0, "Rate of /joint_states (a divisor of physics_rate)", "Hz", 1.0, 5000.0),
     ParamSpec("truth_rate", 250.0, "Rate of /sim/object_truth", "Hz", 1.0, 5000.0),
     ParamSpec("clock_rate", 100.0, "Rate of /clock", "Hz", 1.0, 1000.0),
     ParamSpec("status_rate", 10.0, "Rate of /sim/status", "Hz", 0.1, 100.0),
@@ -90,7 +90,7 @@ class SarcosSimNode(Node):
         self.achieved_rtf = 0.0
         self.js_msg = JointState()
         self.js_msg.name = list(self.arm.joint_names) + list(FINGER_NAMES)
-        self.loop = RateLoop(p["physics_rate"] * self.rtf, self._step, "sarcos_sim_physics")
+        self.loop = RateLoop(p["physics_rate"] * self.rtf, self._step, "sarcos_sim_physics", catch_up=True)
         self.min_subscribers = p["min_subscribers"]
         self.start_deadline = time.monotonic() + p["start_timeout"]
         self.create_timer(0.5, self._check_loop)
