@@ -73,16 +73,8 @@ def test_a_node_that_dies_stops_the_run_naming_it(tmp_path):
     report = tmp_path / "r.json"
     proc = subprocess.Popen([sys.executable, str(REPO / "run.py"), "--duration", "30", "--no-record", "--report",
                              str(report)], stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
-    lines: list[str] = []
     try:
-        deadline = time.monotonic() + 90
-        while time.monotonic() < deadline:
-            line = proc.stdout.readline()
-            if not line:
-                break
-            lines.append(line)
-            if "graph connected" in line:
-                break
+        lines = _read_until_connected(proc)
         bridge = [ln for ln in lines if "started optotrak_bridge" in ln]
         assert bridge, "".join(lines)
         pid = int(bridge[0].split("pid ")[1].rstrip(")\n"))
@@ -122,8 +114,19 @@ def test_sigterm_stops_the_graph_cleanly(tmp_path):
     report = tmp_path / "r.json"
     proc = subprocess.Popen([sys.executable, str(REPO / "run.py"), "--duration", "60", "--no-record", "--quiet",
                              "--report", str(report)], stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    lines = _read_until_connected(proc)
+    proc.send_signal(signal.SIGTERM)
+    out, _ = proc.communicate(timeout=60)
+    assert proc.returncode == 0, "".join(lines) + out
+    data = json.loads(report.read_text())
+    assert all(c == 0 for c in data["exit_codes"].values()), data["exit_codes"]
+    assert wait_for(lambda: not _geograsp_children(proc.pid), 5.0)
+
+
+def _read_until_connected(proc: subprocess.Popen, timeout: float = 90.0) -> list[str]:
+    """run.py's output lines up to and including 'graph connected' (or its end)."""
     lines: list[str] = []
-    deadline = time.monotonic() + 90
+    deadline = time.monotonic() + timeout
     while time.monotonic() < deadline:
         line = proc.stdout.readline()
         if not line:
@@ -131,12 +134,7 @@ def test_sigterm_stops_the_graph_cleanly(tmp_path):
         lines.append(line)
         if "graph connected" in line:
             break
-    proc.send_signal(signal.SIGTERM)
-    out, _ = proc.communicate(timeout=60)
-    assert proc.returncode == 0, "".join(lines) + out
-    data = json.loads(report.read_text())
-    assert all(c == 0 for c in data["exit_codes"].values()), data["exit_codes"]
-    assert wait_for(lambda: not _geograsp_children(proc.pid), 5.0)
+    return lines
 
 
 def _geograsp_children(parent_pid: int) -> list[str]:

@@ -198,8 +198,7 @@ class GeograspControllerNode(Node):
         self.stats.published["/grasp/status"] += 1
 
     def _check_loop(self) -> None:
-        if self.loop.error is not None:
-            raise RuntimeError(f"control loop failed: {self.loop.error!r}") from self.loop.error
+        self.loop.raise_if_failed()
 
     def destroy_node(self) -> None:
         self.loop.stop()

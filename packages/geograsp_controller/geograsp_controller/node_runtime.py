@@ -183,6 +183,11 @@ class RateLoop:
         if self._thread.is_alive():
             self._thread.join(timeout)
 
+    def raise_if_failed(self) -> None:
+        """Re-raise, in the caller's thread, an exception that ended the loop (the node then exits non-zero)."""
+        if self.error is not None:
+            raise RuntimeError(f"loop {self._thread.name} failed: {self.error!r}") from self.error
+
     @property
     def running(self) -> bool:
         return self._thread.is_alive() and not self._stop.is_set()

@@ -21,7 +21,6 @@ import yaml
 from mcap.writer import CompressionType, Writer
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
-import importlib
 
 from .config_paths import arm_config_path
 from .message_definitions import MessageDefinitionError, complete_definition
@@ -171,8 +170,7 @@ class RecorderNode(Node):
             self._last_flush = now
 
     def _check_loop(self) -> None:
-        if self.loop.error is not None:
-            raise RuntimeError(f"recording loop failed: {self.loop.error!r}") from self.loop.error
+        self.loop.raise_if_failed()
 
     def close(self) -> None:
         self.loop.stop()

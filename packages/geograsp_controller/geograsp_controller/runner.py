@@ -14,7 +14,7 @@ import threading
 import time
 from pathlib import Path
 
-from .launch import GRAPH, NODE_NAMES, NodeProcess, repo_root, spec_of, start_node, wait_for
+from .launch import GRAPH, NODE_NAMES, NodeProcess, repo_root, start_node, wait_for
 from .ros_domain import NoFreeDomain, lease_free_domain, try_lease
 from .scenario import ScenarioError, load_scenario
 

@@ -8,20 +8,17 @@ scenario), computes distance and incidence angle, and turns them into a voltage
 """
 from __future__ import annotations
 
-import math
-
 import numpy as np
-from builtin_interfaces.msg import Time
-from grasp_msgs.msg import IrProximity, IrSample, ObjectState
+from grasp_msgs.msg import IrProximity, IrSample
 from rclpy.node import Node
-from sensor_msgs.msg import JointState
 
 from geograsp_controller.arm_model import load_arm_model
+from geograsp_controller.ground_truth import GroundTruthInputs, SampleClock
 from geograsp_controller.kinematics import fk
 from geograsp_controller.node_runtime import PolledInputs, RateLoop, TrafficStats, run_node
 from geograsp_controller.parameters import ParameterError, ParamSpec, declare_parameters
-from geograsp_controller.stamps import to_seconds, to_stamp
-from geograsp_controller.qos import LATEST, STREAM
+from geograsp_controller.stamps import to_stamp
+from geograsp_controller.qos import STREAM
 from geograsp_controller.scenario import ObjectSpec, load_scenario
 from geograsp_controller.transforms import quaternion_to_matrix
 
@@ -65,13 +62,8 @@ class IrProximityNode(Node):
         self.batch = p["samples_per_message"]
         self.pub = self.create_publisher(IrProximity, "/ir/proximity", STREAM)
         self.inputs = PolledInputs(self, self.stats)
-        self.inputs.add(ObjectState, "/sim/object_truth", LATEST)
-        self.inputs.add(JointState, "/joint_states", LATEST)
-        self.truth: ObjectState | None = None
-        self.truth_time = -math.inf
-        self.sim_time = -math.inf          # newest simulated time seen on any input
-        self.q: np.ndarray | None = None
-        self.next_sample_time: float | None = None
+        self.truth = GroundTruthInputs(self.inputs, self.arm)
+        self.clock = SampleClock(self.period)
         self.pending: list[IrSample] = []
         rtf = p["real_time_factor"] or scenario.real_time_factor
         # One loop pass per message: each pass makes every sample that is due.
@@ -79,28 +71,10 @@ class IrProximityNode(Node):
         self.loop.start()
         self.create_timer(0.5, self._check_loop)
 
-    def _latest_inputs(self) -> None:
-        for msg in self.inputs.drain("/joint_states"):
-            names = list(msg.name)
-            try:
-                self.q = np.array([msg.position[names.index(n)] for n in self.arm.joint_names])
-            except (ValueError, IndexError):
-                continue
-            self.sim_time = max(self.sim_time, to_seconds(msg.header.stamp))
-        for msg in self.inputs.drain("/sim/object_truth"):
-            self.truth = msg
-            self.truth_time = to_seconds(msg.header.stamp)
-            self.sim_time = max(self.sim_time, self.truth_time)
-
     def _sample(self, t: float) -> IrSample:
-        msg = self.truth
-        dt = t - self.truth_time
-        centre = np.array([msg.position.x + msg.velocity.x * dt + 0.5 * msg.acceleration.x * dt * dt,
-                           msg.position.y + msg.velocity.y * dt + 0.5 * msg.acceleration.y * dt * dt,
-                           msg.position.z + msg.velocity.z * dt + 0.5 * msg.acceleration.z * dt * dt])
-        o = msg.orientation
-        rotation = quaternion_to_matrix(o.x, o.y, o.z, o.w)
-        flange = fk(self.q, self.arm)
+        centre, orientation = self.truth.object_at(t)
+        rotation = quaternion_to_matrix(*orientation)
+        flange = fk(self.truth.q, self.arm)
         voltages, in_range = [], []
         for sensor in self.sensors:
             pose = flange @ sensor.transform
@@ -111,15 +85,11 @@ class IrProximityNode(Node):
         return IrSample(stamp=to_stamp(t), voltage=voltages, in_range=in_range)
 
     def _step(self) -> None:
-        self._latest_inputs()
-        if self.truth is None or self.q is None:
+        self.truth.update()
+        if not self.truth.ready or self.truth.q is None:
             return
-        now = self.sim_time
-        if self.next_sample_time is None:
-            self.next_sample_time = math.ceil(now / self.period) * self.period
-        while self.next_sample_time <= now + 1e-9:
-            self.pending.append(self._sample(self.next_sample_time))
-            self.next_sample_time += self.period
+        for t in self.clock.due(self.truth.sim_time):
+            self.pending.append(self._sample(t))
             if len(self.pending) >= self.batch:
                 self._publish()
 
@@ -138,8 +108,7 @@ class IrProximityNode(Node):
         self.stats.published["/ir/proximity"] += 1
 
     def _check_loop(self) -> None:
-        if self.loop.error is not None:
-            raise RuntimeError(f"sampling loop failed: {self.loop.error!r}") from self.loop.error
+        self.loop.raise_if_failed()
 
     def destroy_node(self) -> None:
         self.loop.stop()

@@ -18,17 +18,16 @@ import time
 from collections import deque
 
 import numpy as np
-from builtin_interfaces.msg import Time
 from geometry_msgs.msg import Point
-from grasp_msgs.msg import MarkerSample, ObjectPoseFrame, ObjectPoseSample, ObjectState, OptotrakFrame
+from grasp_msgs.msg import MarkerSample, ObjectPoseFrame, ObjectPoseSample, OptotrakFrame
 from rclpy.node import Node
-from sensor_msgs.msg import JointState
 
 from geograsp_controller.arm_model import load_arm_model
+from geograsp_controller.ground_truth import GroundTruthInputs, SampleClock
 from geograsp_controller.node_runtime import PolledInputs, RateLoop, TrafficStats, run_node
 from geograsp_controller.parameters import ParameterError, ParamSpec, declare_parameters
-from geograsp_controller.stamps import to_seconds, to_stamp
-from geograsp_controller.qos import LATEST, STREAM
+from geograsp_controller.stamps import to_stamp
+from geograsp_controller.qos import STREAM
 from geograsp_controller.scenario import load_scenario
 from geograsp_controller.trajectory_csv import TrajectoryFileError, read_trajectory_csv
 
@@ -93,13 +92,8 @@ class OptotrakBridgeNode(Node):
         self.pub_markers = self.create_publisher(OptotrakFrame, "/optotrak/markers", STREAM)
         self.pub_pose = self.create_publisher(ObjectPoseFrame, "/optotrak/object_pose", STREAM)
         self.inputs = PolledInputs(self, self.stats)
-        self.inputs.add(ObjectState, "/sim/object_truth", LATEST)
-        self.inputs.add(JointState, "/joint_states", LATEST)
-        self.truth: ObjectState | None = None
-        self.truth_time = -math.inf
-        self.sim_time = -math.inf          # newest simulated time seen on any input
-        self.q: np.ndarray | None = None
-        self.next_sample_time: float | None = None
+        self.truth = GroundTruthInputs(self.inputs, self.arm)
+        self.clock = SampleClock(self.period)
         self.occlusion_period = 1.0 / p["occlusion_rate"]
         self.visible: np.ndarray | None = None
         self.visible_time = -math.inf
@@ -110,50 +104,27 @@ class OptotrakBridgeNode(Node):
         self.loop.start()
         self.create_timer(0.5, self._check_loop)
 
-    def _latest_inputs(self) -> None:
-        for msg in self.inputs.drain("/joint_states"):
-            names = list(msg.name)
-            try:
-                self.q = np.array([msg.position[names.index(n)] for n in self.arm.joint_names])
-            except (ValueError, IndexError):
-                continue
-            self.sim_time = max(self.sim_time, to_seconds(msg.header.stamp))
-        for msg in self.inputs.drain("/sim/object_truth"):
-            self.truth = msg
-            self.truth_time = to_seconds(msg.header.stamp)
-            self.sim_time = max(self.sim_time, self.truth_time)
-
     def _object_state_at(self, t: float):
         if self.csv_motion is not None:
             times, positions = self.csv_motion
             rel = t - self.t_start_wall
             return np.array([np.interp(rel, times, positions[:, k]) for k in range(3)]), (0.0, 0.0, 0.0, 1.0)
-        msg = self.truth
-        dt = t - self.truth_time
-        p = np.array([msg.position.x, msg.position.y, msg.position.z])
-        v = np.array([msg.velocity.x, msg.velocity.y, msg.velocity.z])
-        a = np.array([msg.acceleration.x, msg.acceleration.y, msg.acceleration.z])
-        o = msg.orientation
-        return p + v * dt + 0.5 * a * dt * dt, (o.x, o.y, o.z, o.w)
+        return self.truth.object_at(t)
 
     def _step(self) -> None:
-        self._latest_inputs()
+        self.truth.update()
         if self.csv_motion is not None:
             now = time.time()
-        elif self.truth is None:
+        elif not self.truth.ready:
             return
         else:
-            now = self.sim_time
-        if self.next_sample_time is None:
-            self.next_sample_time = math.ceil(now / self.period) * self.period
-        while self.next_sample_time <= now + 1e-9:
-            t = self.next_sample_time
+            now = self.truth.sim_time
+        for t in self.clock.due(now):
             centre, orientation = self._object_state_at(t)
             if self.visible is None or t - self.visible_time >= self.occlusion_period - 1e-9:
-                self.visible = self.model.visibility(centre, orientation, self.q)
+                self.visible = self.model.visibility(centre, orientation, self.truth.q)
                 self.visible_time = t
-            self.pending.append((t, self.model.sample(centre, orientation, self.q, self.visible)))
-            self.next_sample_time = t + self.period
+            self.pending.append((t, self.model.sample(centre, orientation, self.truth.q, self.visible)))
         while len(self.pending) >= self.pose_batch and self.pending[self.pose_batch - 1][0] + self.latency <= now + 1e-9:
             released = [self.pending.popleft() for _ in range(self.pose_batch)]
             self._publish_poses(released)
@@ -190,8 +161,7 @@ class OptotrakBridgeNode(Node):
         self.stats.published["/optotrak/markers"] += 1
 
     def _check_loop(self) -> None:
-        if self.loop.error is not None:
-            raise RuntimeError(f"sampling loop failed: {self.loop.error!r}") from self.loop.error
+        self.loop.raise_if_failed()
 
     def destroy_node(self) -> None:
         self.loop.stop()

@@ -221,8 +221,7 @@ class SarcosSimNode(Node):
         self.stats.published["/sim/status"] += 1
 
     def _check_loop(self) -> None:
-        if self.loop.error is not None:
-            raise RuntimeError(f"physics loop failed: {self.loop.error!r}") from self.loop.error
+        self.loop.raise_if_failed()
         if not self.loop.running and self.duration and self.cell.time >= self.duration:
             self.get_logger().info(f"simulated {self.cell.time:.2f} s: duration reached, stopping")
             raise NodeFinished("duration reached")
