@@ -95,6 +95,11 @@ class ArmModel:
         return tuple(float(v) for v in self.d), tuple(float(v) for v in self.a)
 
     @functools.cached_property
+    def limits_floats(self) -> tuple[tuple[float, ...], tuple[float, ...]]:
+        """(lower, upper) joint limits as plain floats for the fast kinematics path."""
+        return tuple(float(v) for v in self.lower), tuple(float(v) for v in self.upper)
+
+    @functools.cached_property
     def cos_alpha(self) -> tuple[float, ...]:
         return tuple(math.cos(a) for a in self.alpha)
 

@@ -200,70 +200,90 @@ def arm_angle(q, model: ArmModel | None = None) -> float:
 
 # ----------------------------------------------------------------------------------------------- inverse
 
-_RX90_T = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, 1.0], [0.0, -1.0, 0.0]])  # Rx(90 deg)^T
-
-
-def _skew(v: np.ndarray) -> np.ndarray:
-    return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
+# The entries of a Z-Y-Z Euler group matrix X that give its three angles, and their order in the
+# coefficient tuples below: X22 (cos of the middle angle), X12 and X02 (first angle), X21 and X20 (last).
+_EULER_ENTRIES = ((2, 2), (1, 2), (0, 2), (2, 1), (2, 0))
 
 
 @dataclass(frozen=True)
 class _ElbowCircle:
-    """Everything about a target that does not depend on psi, for one sign of theta_4."""
+    """Everything about a target that does not depend on psi, for one sign of theta_4.
+
+    ``m`` and ``w`` hold, for each entry of :data:`_EULER_ENTRIES`, the coefficients (a, b, c) with
+    X(psi) = a sin(psi) + b cos(psi) + c, for M = R_03 Rx(90 deg)^T (shoulder) and W = R_47 (wrist).
+    """
 
     theta4: float
-    # R_03(psi) = S sin(psi) + C cos(psi) + K ; M = R_03 Rx(90)^T likewise; W = R_47 likewise.
-    m_sin: np.ndarray
-    m_cos: np.ndarray
-    m_const: np.ndarray
-    w_sin: np.ndarray
-    w_cos: np.ndarray
-    w_const: np.ndarray
+    m: tuple[tuple[float, float, float], ...]
+    w: tuple[tuple[float, float, float], ...]
 
 
 def _wrist_geometry(T: np.ndarray, arm: ArmModel):
+    """Shoulder-to-wrist vector, its direction n, the psi = 0 axis r0, the elbow circle (distance along n
+    and radius) and cos/sin of theta_4 (plain floats). Raises UnreachablePose / SingularConfiguration."""
     s3, s5 = arm.upper_arm_length, arm.forearm_length
-    shoulder = np.array([0.0, 0.0, arm.d[0]])
-    p_w = T[:3, 3] - shoulder
-    length = math.sqrt(p_w @ p_w)
+    px, py, pz = float(T[0, 3]), float(T[1, 3]), float(T[2, 3]) - arm.dh_floats[0][0]
+    length = math.sqrt(px * px + py * py + pz * pz)
     reach_max, reach_min = s3 + s5, abs(s3 - s5)
     if length > reach_max + 1e-12 or length < reach_min - 1e-12:
         raise UnreachablePose(
             f"wrist at {length:.4f} m from the shoulder; reachable range is [{reach_min:.4f}, {reach_max:.4f}] m")
-    cos4 = (length * length - s3 * s3 - s5 * s5) / (2.0 * s3 * s5)
-    cos4 = max(-1.0, min(1.0, cos4))
+    cos4 = max(-1.0, min(1.0, (length * length - s3 * s3 - s5 * s5) / (2.0 * s3 * s5)))
     sin4 = math.sqrt(max(0.0, 1.0 - cos4 * cos4))
     if sin4 < SINGULAR_SIN:
         raise SingularConfiguration("the arm is fully stretched or folded (theta_4 = 0 or pi): psi is undefined")
-    n = p_w / length
-    r0, y0 = _reference_axes(n)
+    n = (px / length, py / length, pz / length)
+    rx, ry, rz = -n[2] * n[0], -n[2] * n[1], 1.0 - n[2] * n[2]       # up minus its component along n
+    norm = math.sqrt(rx * rx + ry * ry + rz * rz)
+    if norm < VERTICAL_TOLERANCE:
+        raise SingularConfiguration("the shoulder-wrist line is vertical: the elbow angle psi is undefined")
+    r0 = (rx / norm, ry / norm, rz / norm)
     along = (s3 * s3 - s5 * s5 + length * length) / (2.0 * length)
     radius = math.sqrt(max(0.0, s3 * s3 - along * along))
-    return p_w, n, r0, y0, along, radius, cos4, sin4
+    return (px, py, pz), n, r0, along, radius, cos4, sin4
+
+
+def _matmul3(A, B):
+    return [[A[i][0] * B[0][j] + A[i][1] * B[1][j] + A[i][2] * B[2][j] for j in range(3)] for i in range(3)]
 
 
 def _elbow_circles(T: np.ndarray, arm: ArmModel) -> tuple[_ElbowCircle, _ElbowCircle]:
+    """Both theta_4 signs' psi-independent data: R_03(psi) = Rot(n, psi) R_03(0) with
+    Rot(n, psi) = n n^T + cos(psi) (I - n n^T) + sin(psi) [n x]."""
     s3, s5 = arm.upper_arm_length, arm.forearm_length
-    p_w, n, r0, _y0, along, radius, cos4, sin4 = _wrist_geometry(T, arm)
-    elbow0 = along * n + radius * r0
-    u0 = elbow0 / s3
-    f0 = (p_w - elbow0) / s5
-    nx = _skew(n)
-    nx2 = nx @ nx
-    rot_sin, rot_cos, rot_const = nx, -nx2, np.eye(3) + nx2   # Rot(n, psi) = I + sin nx + (1 - cos) nx^2
-    R07 = T[:3, :3]
+    p_w, n, r0, along, radius, cos4, sin4 = _wrist_geometry(T, arm)
+    elbow0 = [along * n[k] + radius * r0[k] for k in range(3)]
+    u0 = [e / s3 for e in elbow0]
+    f0 = [(p_w[k] - elbow0[k]) / s5 for k in range(3)]
+    nn = [[n[i] * n[j] for j in range(3)] for i in range(3)]
+    rotation_parts = (
+        [[0.0, -n[2], n[1]], [n[2], 0.0, -n[0]], [-n[1], n[0], 0.0]],           # sin(psi)
+        [[(1.0 if i == j else 0.0) - nn[i][j] for j in range(3)] for i in range(3)],  # cos(psi)
+        nn,                                                                      # constant
+    )
+    R07 = T[:3, :3].tolist()
     out = []
     for sign in (1, -1):
         s4 = sign * sin4
-        x3 = (cos4 * u0 - f0) / s4
-        R03_0 = np.column_stack((x3, u0, cross3(x3, u0)))
-        theta4 = math.atan2(s4, cos4)
-        c, s = math.cos(theta4), math.sin(theta4)
-        R34 = np.array([[c, 0.0, -s], [s, 0.0, c], [0.0, -1.0, 0.0]])  # Rz(t4) Rx(-90 deg)
-        parts = [rot @ R03_0 for rot in (rot_sin, rot_cos, rot_const)]
-        m_parts = [p @ _RX90_T for p in parts]
-        w_parts = [R34.T @ p.T @ R07 for p in parts]
-        out.append(_ElbowCircle(theta4, *m_parts, *w_parts))
+        x3 = [(cos4 * u0[k] - f0[k]) / s4 for k in range(3)]
+        z3 = [x3[1] * u0[2] - x3[2] * u0[1], x3[2] * u0[0] - x3[0] * u0[2], x3[0] * u0[1] - x3[1] * u0[0]]
+        R03_0 = [[x3[i], u0[i], z3[i]] for i in range(3)]
+        m_parts, w_parts = [], []
+        for A in rotation_parts:
+            R = _matmul3(A, R03_0)
+            # M = R_03 Rx(90 deg)^T: M22 = R21, M12 = R11, M02 = R01, M21 = -R22, M20 = R20
+            m_parts.append((R[2][1], R[1][1], R[0][1], -R[2][2], R[2][0]))
+            # W = R_34^T R_03^T R_07 with R_34 = Rz(t4) Rx(-90 deg); P = R_03^T R_07
+            P = [[R[0][k] * R07[0][j] + R[1][k] * R07[1][j] + R[2][k] * R07[2][j] for j in range(3)]
+                 for k in range(3)]
+            w0 = [cos4 * P[0][j] + s4 * P[1][j] for j in range(3)]
+            w1 = [-P[2][j] for j in range(3)]
+            w2 = [-s4 * P[0][j] + cos4 * P[1][j] for j in range(3)]
+            w_parts.append((w2[2], w1[2], w0[2], w2[1], w2[0]))
+        out.append(_ElbowCircle(
+            math.atan2(s4, cos4),
+            tuple(zip(*m_parts)),
+            tuple(zip(*w_parts))))
     return out[0], out[1]
 
 
@@ -271,25 +291,45 @@ def _wrap(angle: float) -> float:
     return math.atan2(math.sin(angle), math.cos(angle))
 
 
-def _joints_at(circle: _ElbowCircle, psi: float, shoulder_sign: int, wrist_sign: int) -> np.ndarray:
+def _euler_group(coeffs, sp: float, cp: float, sign: int, which: str) -> tuple[float, float, float]:
+    """Angles (first, middle, last) of a Z-Y-Z group Rz(a) Ry(-b) Rz(c) from its affine entries at psi."""
+    x22, x12, x02, x21, x20 = (a * sp + b * cp + c for a, b, c in coeffs)
+    middle = sign * math.acos(max(-1.0, min(1.0, x22)))
+    s = math.sin(middle)
+    if abs(s) < SINGULAR_SIN:
+        raise SingularConfiguration(which)
+    return math.atan2(-x12 / s, -x02 / s), middle, math.atan2(-x21 / s, x20 / s)
+
+
+_SHOULDER_SINGULAR = "shoulder singularity (theta_2 = 0): theta_1 and theta_3 are coupled"
+_WRIST_SINGULAR = "wrist singularity (theta_6 = 0): theta_5 and theta_7 are coupled"
+
+
+def _joint_list(circle: _ElbowCircle, psi: float, shoulder_sign: int, wrist_sign: int) -> list[float]:
     sp, cp = math.sin(psi), math.cos(psi)
-    M = circle.m_sin * sp + circle.m_cos * cp + circle.m_const
-    W = circle.w_sin * sp + circle.w_cos * cp + circle.w_const
-    c2 = max(-1.0, min(1.0, M[2, 2]))
-    t2 = shoulder_sign * math.acos(c2)
-    s2 = math.sin(t2)
-    if abs(s2) < SINGULAR_SIN:
-        raise SingularConfiguration("shoulder singularity (theta_2 = 0): theta_1 and theta_3 are coupled")
-    t1 = math.atan2(-M[1, 2] / s2, -M[0, 2] / s2)
-    t3 = math.atan2(-M[2, 1] / s2, M[2, 0] / s2)
-    c6 = max(-1.0, min(1.0, W[2, 2]))
-    t6 = wrist_sign * math.acos(c6)
-    s6 = math.sin(t6)
-    if abs(s6) < SINGULAR_SIN:
-        raise SingularConfiguration("wrist singularity (theta_6 = 0): theta_5 and theta_7 are coupled")
-    t5 = math.atan2(-W[1, 2] / s6, -W[0, 2] / s6)
-    t7 = math.atan2(-W[2, 1] / s6, W[2, 0] / s6)
-    return np.array([t1, t2, t3, circle.theta4, t5, t6, t7])
+    t1, t2, t3 = _euler_group(circle.m, sp, cp, shoulder_sign, _SHOULDER_SINGULAR)
+    t5, t6, t7 = _euler_group(circle.w, sp, cp, wrist_sign, _WRIST_SINGULAR)
+    return [t1, t2, t3, circle.theta4, t5, t6, t7]
+
+
+def _joints_at(circle: _ElbowCircle, psi: float, shoulder_sign: int, wrist_sign: int) -> np.ndarray:
+    return np.array(_joint_list(circle, psi, shoulder_sign, wrist_sign))
+
+
+def _limited(q: list[float], arm: ArmModel, tol: float = 1e-12) -> list[float] | None:
+    """q with angles shifted by 2 pi where that brings them inside the limits, or None if some joint
+    stays outside."""
+    lower, upper = arm.limits_floats
+    out = []
+    for value, lo, hi in zip(q, lower, upper):
+        if value < lo - tol and value + TWO_PI <= hi + tol:
+            value += TWO_PI
+        elif value > hi + tol and value - TWO_PI >= lo - tol:
+            value -= TWO_PI
+        if value < lo - tol or value > hi + tol:
+            return None
+        out.append(value)
+    return out
 
 
 def _into_limits(q: np.ndarray, arm: ArmModel, tol: float = 1e-12) -> np.ndarray:
@@ -301,10 +341,6 @@ def _into_limits(q: np.ndarray, arm: ArmModel, tol: float = 1e-12) -> np.ndarray
         elif q[i] > arm.upper[i] + tol and q[i] - TWO_PI >= arm.lower[i] - tol:
             q[i] -= TWO_PI
     return q
-
-
-def _in_limits(q: np.ndarray, arm: ArmModel, tol: float = 1e-12) -> bool:
-    return bool(np.all(q >= arm.lower - tol) and np.all(q <= arm.upper + tol))
 
 
 def ik(T, psi: float, within_limits: bool = True, model: ArmModel | None = None) -> list[np.ndarray]:
@@ -324,14 +360,17 @@ def ik(T, psi: float, within_limits: bool = True, model: ArmModel | None = None)
         for shoulder_sign in (1, -1):
             for wrist_sign in (1, -1):
                 try:
-                    q = _joints_at(circle, psi, shoulder_sign, wrist_sign)
+                    q = _joint_list(circle, psi, shoulder_sign, wrist_sign)
                 except SingularConfiguration as exc:
                     singular = exc
                     continue
-                q = _into_limits(q, arm)
-                if within_limits and not _in_limits(q, arm):
-                    continue
-                solutions.append(q)
+                if within_limits:
+                    q = _limited(q, arm)
+                    if q is None:
+                        continue
+                    solutions.append(np.array(q))
+                else:
+                    solutions.append(_into_limits(np.array(q), arm))
     if not solutions and singular is not None:
         raise singular
     return solutions
@@ -356,37 +395,30 @@ def _roots_sin_cos(a: float, b: float, c: float) -> list[float]:
 def _limit_roots(circle: _ElbowCircle, arm: ArmModel, shoulder_sign: int, wrist_sign: int) -> list[float]:
     """Values of psi where some joint of this branch reaches one of its limits."""
     roots: list[float] = []
-    groups = (
-        # (matrix parts, sign of the middle angle, joint indices (first, middle, last))
-        ((circle.m_sin, circle.m_cos, circle.m_const), shoulder_sign, (0, 1, 2)),
-        ((circle.w_sin, circle.w_cos, circle.w_const), wrist_sign, (4, 5, 6)),
-    )
-    for (ms, mc, mk), sign, (i_first, i_mid, i_last) in groups:
-        def coeffs(r, c):
-            return ms[r, c], mc[r, c], mk[r, c]
-        # middle joint: cos(theta) = X[2, 2]
-        a, b, c = coeffs(2, 2)
-        for limit in (arm.lower[i_mid], arm.upper[i_mid]):
-            roots += _roots_sin_cos(a, b, c - math.cos(limit))
+    lower, upper = arm.limits_floats
+    for coeffs, sign, (i_first, i_mid, i_last) in ((circle.m, shoulder_sign, (0, 1, 2)),
+                                                   (circle.w, wrist_sign, (4, 5, 6))):
+        x22, x12, x02, x21, x20 = coeffs
+        # middle joint: cos(theta) = X22
+        for limit in (lower[i_mid], upper[i_mid]):
+            roots += _roots_sin_cos(x22[0], x22[1], x22[2] - math.cos(limit))
         # first joint: theta = atan2(-sign X12, -sign X02); limit L where N cos L - D sin L = 0
-        n_c, d_c = coeffs(1, 2), coeffs(0, 2)
-        for limit in (arm.lower[i_first], arm.upper[i_first]):
+        for limit in (lower[i_first], upper[i_first]):
             cl, sl = math.cos(limit), math.sin(limit)
-            roots += _roots_sin_cos(*(-sign * (n * cl - d * sl) for n, d in zip(n_c, d_c)))
+            roots += _roots_sin_cos(*(-sign * (n * cl - d * sl) for n, d in zip(x12, x02)))
         # last joint: theta = atan2(-sign X21, sign X20)
-        n_c, d_c = coeffs(2, 1), coeffs(2, 0)
-        for limit in (arm.lower[i_last], arm.upper[i_last]):
+        for limit in (lower[i_last], upper[i_last]):
             cl, sl = math.cos(limit), math.sin(limit)
-            roots += _roots_sin_cos(*(sign * (-n * cl - d * sl) for n, d in zip(n_c, d_c)))
+            roots += _roots_sin_cos(*(sign * (-n * cl - d * sl) for n, d in zip(x21, x20)))
     return roots
 
 
 def _branch_ok(circle: _ElbowCircle, psi: float, branch: Branch, arm: ArmModel) -> np.ndarray | None:
     try:
-        q = _into_limits(_joints_at(circle, psi, branch.shoulder, branch.wrist), arm)
+        q = _limited(_joint_list(circle, psi, branch.shoulder, branch.wrist), arm)
     except SingularConfiguration:
         return None
-    return q if _in_limits(q, arm) else None
+    return None if q is None else np.array(q)
 
 
 def _circle_of(circles, branch: Branch) -> _ElbowCircle:
