@@ -19,6 +19,8 @@ setup(
     entry_points={
         'console_scripts': [
             'geograsp_controller = geograsp_controller.controller_node:main',
+            'recorder = geograsp_controller.recorder_node:main',
+            'geograsp = geograsp_controller.cli:main',
         ],
     },
 )

@@ -1,0 +1,165 @@
+"""``geograsp``: one command, one subcommand per tool (each a thin layer over the modules).
+
+    geograsp plan --object OBJECT.csv --surface SPEC --start X,Y,Z [--start-vel VX,VY,VZ]
+                  [--start-acc AX,AY,AZ] --controller NAME --out DESIRED.csv [--plot FILE.png]
+    geograsp figures --out DIR
+
+Exit status 0 on success, 2 on bad input (the message names the file, row or option).
+"""
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import math
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from .geometric import GeometricControllerError, KinematicState
+from .surfaces import SurfaceError, parse_surface
+from .trajectory_csv import TrajectoryFileError, finite_difference, read_trajectory_csv
+from .trajectory_planning import CONTROLLER_NAMES, plan
+
+
+class CliError(ValueError):
+    """Bad command-line input; printed as one line, exit status 2."""
+
+
+def _vector(text: str, option: str) -> np.ndarray:
+    try:
+        values = [float(v) for v in text.split(",")]
+    except ValueError as exc:
+        raise CliError(f"{option}: expected three comma-separated numbers, got {text!r}") from exc
+    if len(values) != 3 or not all(math.isfinite(v) for v in values):
+        raise CliError(f"{option}: expected three finite numbers, got {text!r}")
+    return np.array(values)
+
+
+def cmd_plan(args: argparse.Namespace) -> int:
+    try:
+        surface = parse_surface(args.surface)
+    except SurfaceError as exc:
+        raise CliError(f"--surface: {exc}") from exc
+    start = KinematicState(_vector(args.start, "--start"), _vector(args.start_vel, "--start-vel"),
+                           _vector(args.start_acc, "--start-acc"))
+    try:
+        t, p, v, a = read_trajectory_csv(Path(args.object))
+    except TrajectoryFileError as exc:
+        raise CliError(str(exc)) from exc
+    estimated = []
+    if v is None:
+        v = finite_difference(t, p)
+        estimated.append("velocity")
+    if a is None:
+        a = finite_difference(t, v)
+        estimated.append("acceleration")
+    try:
+        result = plan(args.controller, surface, t, p, v, a, start)
+    except GeometricControllerError as exc:
+        raise CliError(f"{args.controller}: {exc}") from exc
+    out = Path(args.out)
+    with out.open("w", newline="") as f:
+        writer = csv.writer(f)
+        writer.writerow(["t", "x", "y", "z", "vx", "vy", "vz", "ax", "ay", "az"])
+        for i in range(len(t)):
+            writer.writerow([f"{t[i]:.9g}", *(f"{x:.12g}" for x in result.position[i]),
+                             *(f"{x:.12g}" for x in result.velocity[i]), *(f"{x:.12g}" for x in result.acceleration[i])])
+    if estimated:
+        print(f"object {' and '.join(estimated)} estimated by second-order central differences of the samples "
+              "(one-sided at the ends)")
+    print(_summary(result))
+    if args.plot:
+        _plot(Path(args.plot), t, p, result, surface.spec())
+        print(f"plot written to {args.plot}")
+    return 0
+
+
+def _fmt(value: float | None, unit: str, scale: float = 1.0) -> str:
+    return "n/a" if value is None else f"{value * scale:.6g} {unit}"
+
+
+def _summary(r) -> str:
+    us = r.step_us
+    lines = [
+        f"controller: {r.controller} ({r.method})",
+        f"contact time: {_fmt(r.contact_time, 's')}" + ("" if r.contact_time is not None else
+                                                       " (the object never reaches the surface)"),
+        f"mismatch at contact: position {_fmt(r.position_error, 'mm', 1e3)}, velocity "
+        f"{_fmt(r.velocity_error, 'mm/s', 1e3)}, acceleration {_fmt(r.acceleration_error, 'm/s^2')}",
+        f"condition 2 (hand stays behind the object): {'holds' if r.condition2_holds else 'VIOLATED'}, "
+        f"margin {r.condition2_margin * 1e3:.4g} mm",
+        f"compute per step: median {np.median(us):.2f} us, p99 {np.percentile(us, 99):.2f} us, max {np.max(us):.2f} us",
+    ]
+    return "\n".join(lines)
+
+
+def _plot(path: Path, t, p, result, spec: str) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, 3, figsize=(13, 4))
+    for k, (ax, label) in enumerate(zip(axes, "xyz")):
+        ax.plot(t, p[:, k], "k--", label="object")
+        ax.plot(t, result.position[:, k], "C0", label=f"desired ({result.controller})")
+        if result.contact_time is not None:
+            ax.axvline(result.contact_time, color="grey", lw=0.8)
+        ax.set(xlabel="t (s)", ylabel=f"{label} (m)")
+    axes[0].legend(fontsize=8)
+    fig.suptitle(f"geograsp plan: {result.controller} on {spec}")
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+
+
+def cmd_figures(args: argparse.Namespace) -> int:
+    from .planar_comparison import run
+
+    out = Path(args.out)
+    metrics = run(out)
+    (out / "planar_metrics.json").write_text(json.dumps(metrics, indent=2) + "\n")
+    for case, per in metrics.items():
+        print(f"{case}:")
+        print(f"  {'controller':<20}{'path m':>9}{'peak acc':>10}{'rms to geometric m':>20}{'contact err mm':>16}")
+        for name, m in per.items():
+            err = m["contact_position_error_m"]
+            print(f"  {name:<20}{m['path_length_m']:>9.3f}{m['peak_acceleration_mps2']:>10.2f}"
+                  f"{m['rms_distance_to_geometric_m']:>20.4f}{(err * 1e3 if err is not None else math.nan):>16.3g}")
+    print(f"figures written to {out}")
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="geograsp", description="geograsp tools")
+    sub = parser.add_subparsers(dest="command", required=True)
+    p = sub.add_parser("plan", help="desired hand trajectory for an object trajectory (CSV)")
+    p.add_argument("--object", required=True, metavar="OBJECT.csv",
+                   help="t,x,y,z (s, m) and optionally vx,vy,vz,ax,ay,az; other columns ignored")
+    p.add_argument("--surface", required=True, metavar="SPEC", help="plane:NX,NY,NZ,OFFSET or sphere:CX,CY,CZ,R")
+    p.add_argument("--start", required=True, metavar="X,Y,Z", help="robot hand position at t0 (m)")
+    p.add_argument("--start-vel", default="0,0,0", metavar="VX,VY,VZ", help="m/s (default 0)")
+    p.add_argument("--start-acc", default="0,0,0", metavar="AX,AY,AZ", help="m/s^2 (default 0)")
+    p.add_argument("--controller", required=True, choices=CONTROLLER_NAMES)
+    p.add_argument("--out", required=True, metavar="DESIRED.csv")
+    p.add_argument("--plot", metavar="FILE.png")
+    p.set_defaults(func=cmd_plan)
+    f = sub.add_parser("figures", help="the planar comparison of thesis 2.6 (PNGs and metrics)")
+    f.add_argument("--out", required=True, metavar="DIR")
+    f.set_defaults(func=cmd_figures)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        return args.func(args)
+    except CliError as exc:
+        print(f"geograsp {args.command}: error: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

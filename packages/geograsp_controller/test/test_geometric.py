@@ -1,0 +1,191 @@
+"""The spatial geometric controller: Conditions 1-3 (property tests), singular quintic, surfaces, errors."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, assume, given, settings
+from hypothesis import strategies as st
+
+from geograsp_controller.geometric import (GeometricController, GeometricControllerError, InvalidInitialState,
+                                           KinematicState, PlaneCubicStep, orientation_cubic, orientation_desired)
+from geograsp_controller.replanning import predict_intercept
+from geograsp_controller.surfaces import PlaneSurface, parse_surface
+
+finite = st.floats(min_value=-2.0, max_value=2.0, allow_nan=False)
+vec = st.tuples(finite, finite, finite)
+
+
+def _rel(a, b) -> float:
+    a, b = np.asarray(a), np.asarray(b)
+    return float(np.max(np.abs(a - b)) / max(1.0, float(np.max(np.abs(b)))))
+
+
+@st.composite
+def crossing_trajectories(draw):
+    """A smooth (constant-jerk) object trajectory that starts 0.1-1 m above a random plane and crosses it
+    while approaching, plus a random robot start state below it."""
+    normal = np.array(draw(vec))
+    assume(np.linalg.norm(normal) > 0.3)
+    n = normal / np.linalg.norm(normal)
+    offset = draw(st.floats(-0.5, 0.5))
+    s0 = draw(st.floats(0.1, 1.0))
+    tangent = np.array(draw(vec))
+    p0 = n * (offset + s0) + tangent - (tangent @ n) * n
+    v0 = np.array(draw(vec)) * 0.5 - n * draw(st.floats(0.3, 2.0))     # approaching
+    a0 = np.array(draw(vec))
+    j = np.array(draw(vec))
+    robot = KinematicState.of(p0 - n * draw(st.floats(0.05, 1.0)) + np.array(draw(vec)) * 0.2,
+                              np.array(draw(vec)), np.array(draw(vec)))
+    return n, offset, p0, v0, a0, j, robot
+
+
+def _state(p0, v0, a0, j, t):
+    return KinematicState.of(p0 + v0 * t + a0 * t * t / 2 + j * t ** 3 / 6, v0 + a0 * t + j * t * t / 2, a0 + j * t)
+
+
+@settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.filter_too_much])
+@given(crossing_trajectories(), st.sampled_from(["cubic", "quintic"]))
+def test_conditions_1_and_3_on_random_smooth_trajectories(traj, order):
+    """Pass: at t0 the desired state equals the robot's (position for the cubic; position, velocity and
+    acceleration for the quintic) and at the crossing of the surface it equals the object's in position,
+    velocity and acceleration, to 1e-9 relative error."""
+    n, offset, p0, v0, a0, j, robot = traj
+    surface = PlaneSurface(n, float(offset))
+    obj0 = KinematicState.of(p0, v0, a0)
+    controller = GeometricController(surface, order)
+    gains = controller.initialize(obj0, robot)
+    assume(gains.method != "quintic-least-norm")
+    d0 = controller.desired(obj0)
+    assert _rel(d0.position, robot.position) < 1e-9
+    if order == "quintic":
+        assert _rel(d0.velocity, robot.velocity) < 1e-9
+        assert _rel(d0.acceleration, robot.acceleration) < 1e-9
+    # crossing time of the constant-jerk path: bisection on s(t)
+    s = lambda t: surface.approach(_state(p0, v0, a0, j, t).position, np.zeros(3), np.zeros(3))[0]  # noqa: E731
+    hi = next((t for t in np.linspace(0.01, 5.0, 500) if s(t) < 0), None)
+    assume(hi is not None)
+    lo = hi - 0.01
+    for _ in range(200):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if s(mid) > 0 else (lo, mid)
+    obj_c = _state(p0, v0, a0, j, 0.5 * (lo + hi))
+    dc = controller.desired(obj_c)
+    sc = surface.approach(obj_c.position, obj_c.velocity, obj_c.acceleration)[0]
+    assert abs(sc) < 1e-12
+    assert _rel(dc.position, obj_c.position) < 1e-9
+    assert _rel(dc.velocity, obj_c.velocity) < 1e-9
+    assert _rel(dc.acceleration, obj_c.acceleration) < 1e-9
+
+
+@settings(max_examples=200, deadline=None)
+@given(crossing_trajectories())
+def test_condition_2_holds_for_the_cubic_iff_kappa3_negative(traj):
+    """Pass: the cubic's Condition 2 verdict is kappa_3 < 0 (normal component), and when it holds the hand's
+    approach coordinate stays below the object's at every s in (0, s0]."""
+    n, offset, p0, v0, a0, j, robot = traj
+    surface = PlaneSurface(n, float(offset))
+    controller = GeometricController(surface, "cubic")
+    gains = controller.initialize(KinematicState.of(p0, v0, a0), robot)
+    kappa3 = float(gains.gains[0] @ surface.normal)
+    assert gains.condition2_holds == (kappa3 < 0)
+    for t in np.linspace(0, 2, 50):
+        obj = _state(p0, v0, a0, j, t)
+        s = surface.approach(obj.position, obj.velocity, obj.acceleration)[0]
+        if not 0 < s <= gains.s0:
+            continue
+        d = controller.desired(obj)
+        s_hand = surface.approach(d.position, d.velocity, d.acceleration)[0]
+        assert (s_hand < s) == gains.condition2_holds
+
+
+def test_quintic_condition_2_is_checked_not_assumed():
+    """Pass: a quintic whose robot starts below the object but moving fast towards it can violate Condition 2,
+    and the result says so (the cubic from the same position does not)."""
+    surface = parse_surface("plane:0,0,1,0")
+    obj = KinematicState.of([0, 0, 0.5], [0, 0, -1.0], [0, 0, 0])
+    robot = KinematicState.of([0, 0, 0.3], [0, 0, 6.0], [0, 0, 0])
+    quintic = GeometricController(surface, "quintic").initialize(obj, robot)
+    cubic = GeometricController(surface, "cubic").initialize(obj, robot)
+    assert not quintic.condition2_holds and quintic.condition2_margin < 0
+    assert cubic.condition2_holds and cubic.condition2_margin == pytest.approx(0.2)
+
+
+def test_ball_released_from_rest_uses_the_least_norm_quintic():
+    """Pass: zero initial approach speed (B singular) gives method quintic-least-norm with finite gains that
+    still match position and acceleration at t0 (and velocity, both being at rest), and Condition 1."""
+    surface = parse_surface("plane:0,0,1,0.3")
+    obj = KinematicState.of([0.5, 0.1, 0.8], [0, 0, 0], [0, 0, -9.81])
+    robot = KinematicState.of([0.45, 0.15, 0.25])
+    c = GeometricController(surface, "quintic")
+    gains = c.initialize(obj, robot)
+    assert gains.method == "quintic-least-norm" and np.all(np.isfinite(gains.gains))
+    assert gains.initial_velocity_residual == pytest.approx(0.0, abs=1e-12)
+    d0 = c.desired(obj)
+    assert np.allclose(d0.position, robot.position, atol=1e-12)
+    assert np.allclose(d0.acceleration, robot.acceleration, atol=1e-9)
+    t = math.sqrt(2 * 0.5 / 9.81)
+    contact = KinematicState.of([0.5, 0.1, 0.3], [0, 0, -9.81 * t], [0, 0, -9.81])
+    dc = c.desired(contact)
+    assert np.allclose(dc.position, contact.position) and np.allclose(dc.velocity, contact.velocity)
+
+
+def test_sphere_surface_in_spherical_coordinates():
+    """Pass: on a sphere the controller (2.24-2.31) meets Conditions 1 and 3 for an object on a
+    constant-acceleration path crossing it."""
+    surface = parse_surface("sphere:0,0,0.16,0.5")
+    p0, v0, a0 = np.array([0.6, 0.4, 0.9]), np.array([-0.3, -0.1, -0.4]), np.array([0.0, 0.0, -1.0])
+    robot = KinematicState.of([0.3, 0.2, 0.4], [0.1, 0, 0], [0, 0, 0.5])
+    c = GeometricController(surface, "quintic")
+    gains = c.initialize(KinematicState.of(p0, v0, a0), robot)
+    assert gains.coordinates == "spherical"
+    d0 = c.desired(KinematicState.of(p0, v0, a0))
+    assert _rel(d0.position, robot.position) < 1e-9 and _rel(d0.velocity, robot.velocity) < 1e-9
+    assert _rel(d0.acceleration, robot.acceleration) < 1e-9
+    hit = predict_intercept(surface, KinematicState.of(p0, v0, a0), "ca")
+    dc = c.desired(hit.state)
+    assert _rel(dc.position, hit.state.position) < 1e-9
+    assert _rel(dc.velocity, hit.state.velocity) < 1e-9
+    assert _rel(dc.acceleration, hit.state.acceleration) < 1e-9
+
+
+def test_fast_cubic_step_equals_the_general_one():
+    surface = parse_surface("plane:0.2,0.1,1,0.3")
+    obj = KinematicState.of([0.5, 0.1, 1.0], [0.2, 0, -0.5], [0, 0, -9.81])
+    c = GeometricController(surface, "cubic")
+    c.initialize(obj, KinematicState.of([0.3, 0.2, 0.1]))
+    fast = PlaneCubicStep(c)
+    later = KinematicState.of([0.55, 0.1, 0.7], [0.2, 0, -1.5], [0, 0, -9.81])
+    slow = c.desired(later)
+    p, v, a = fast.step(tuple(later.position), tuple(later.velocity), tuple(later.acceleration))
+    assert np.allclose(p, slow.position) and np.allclose(v, slow.velocity) and np.allclose(a, slow.acceleration)
+
+
+def test_orientation_matching_2_32_to_2_35():
+    """Pass: the hand's Euler angles start at the robot's and equal the object's (with rates and
+    accelerations) at s = 0."""
+    kappa = orientation_cubic([0.3, -0.1, 3.0], [0.0, 0.0, -3.0], 0.5)
+    r0, _, _ = orientation_desired(kappa, [0.3, -0.1, 3.0], [0, 0, 0], [0, 0, 0], 0.5, -1.0, 0.0)
+    assert np.allclose(np.arctan2(np.sin(r0), np.cos(r0)), [0.0, 0.0, -3.0])
+    r, rd, rdd = orientation_desired(kappa, [0.1, 0.2, 0.3], [1, 2, 3], [4, 5, 6], 0.0, -1.0, -9.81)
+    assert np.allclose(r, [0.1, 0.2, 0.3]) and np.allclose(rd, [1, 2, 3]) and np.allclose(rdd, [4, 5, 6])
+
+
+@pytest.mark.parametrize("obj, robot, message", [
+    (KinematicState.of([0, 0, 0.2]), KinematicState.of([0, 0, 0]), "on or behind"),
+    (KinematicState.of([0, 0, 0.3]), KinematicState.of([0, 0, 0]), "on or behind"),
+    (KinematicState.of([0, 0, math.nan]), KinematicState.of([0, 0, 0]), "NaN or inf"),
+    (KinematicState.of([0, 0, 1.0]), KinematicState.of([0, math.inf, 0]), "NaN or inf"),
+])
+def test_invalid_initial_states_are_typed_errors(obj, robot, message):
+    c = GeometricController(parse_surface("plane:0,0,1,0.3"), "quintic")
+    with pytest.raises(InvalidInitialState, match=message):
+        c.initialize(obj, robot)
+
+
+def test_desired_before_initialize_and_bad_order():
+    with pytest.raises(GeometricControllerError, match="initialize"):
+        GeometricController(parse_surface("plane:0,0,1,0")).desired(KinematicState.of([0, 0, 1]))
+    with pytest.raises(GeometricControllerError, match="order"):
+        GeometricController(parse_surface("plane:0,0,1,0"), "septic")
