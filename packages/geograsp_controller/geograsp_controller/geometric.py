@@ -37,7 +37,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .surfaces import GraspSurface, PlaneSurface, SphereSurface
+from .surfaces import GraspSurface, SphereSurface
 
 
 class GeometricControllerError(ValueError):
