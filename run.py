@@ -10,8 +10,10 @@ until the graph is connected, runs for the duration, then stops every node with 
 then SIGKILL, if a node does not stop). Ctrl-C and SIGTERM stop the run the same way. A node that
 dies stops the run: the runner names it and exits 2.
 
-Exit status: 0 run completed (grasp succeeded or not attempted), 1 the grasp failed or was aborted,
-2 error (bad option or scenario, a node failed or died), 130 interrupted before the graph came up.
+Exit status: 0 the grasp succeeded (or, when --only leaves the controller out, the run completed; or
+the run was stopped by Ctrl-C/SIGTERM and every node stopped cleanly), 1 the run finished but the grasp
+failed or did not happen, 2 error (bad option or scenario, a node
+failed or died), 130 interrupted before the graph came up.
 """
 from __future__ import annotations
 

@@ -1,46 +1,59 @@
 """geograsp_controller node: the control loop of the cell (thesis Fig 3.9).
 
-Each cycle at ``control_rate`` (paced on the wall clock, scaled by the real-time factor):
-read the sensors (``/joint_states``, ``/optotrak/object_pose``, ``/ir/proximity``, drained from their
-queues), run the task state machine, compute the joint setpoint, publish ``/sarcos/joint_command``.
-``/controller/desired_pose``, ``/controller/diagnostics`` and ``/grasp/status`` are published at their
-own rates. Time is the simulated/robot clock carried by the ``/joint_states`` stamps.
-
-This revision implements the states SENSOR_INIT (wait for joint states) and HOME (a joint-space move
-to the home pose within the velocity limits, then holding it); the estimator, the geometric controller
-and the grasp states are documented in the README's roadmap.
+Each cycle at ``control_rate`` (paced on the wall clock, scaled by the real-time factor): read the sensors
+(``/joint_states``, every ``/optotrak/object_pose`` sample into the Kalman filter, ``/ir/proximity``),
+run the task state machine (:mod:`geograsp_controller.grasp_task`: home, dynamic grasp with the scenario's
+controller, close the hand, carry home), publish ``/sarcos/joint_command`` (and ``/sarcos/hand_command``
+when the hand should close). ``/controller/desired_pose``, ``/controller/diagnostics`` and ``/grasp/status``
+go out at their own rates, status also on every transition. Time is the robot's clock, carried by the
+``/joint_states`` stamps. A cycle whose compute exceeds its period is counted (and logged, throttled);
+``max_overruns`` in a row abort the task (OVERRUN_ABORT).
 """
 from __future__ import annotations
 
+import math
 import statistics
 import time
 
 import numpy as np
 from geometry_msgs.msg import PoseStamped
-from grasp_msgs.msg import ControllerDiagnostics, GraspStatus, IrProximity, ObjectPoseFrame
+from grasp_msgs.msg import ControllerDiagnostics, GraspStatus, HandCommand, IrProximity, ObjectPoseFrame
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from .arm_model import load_arm_model
-from .kinematics import fk
+from .grasp_task import STATE_NAMES, GraspTask, TaskConfig
 from .node_runtime import PolledInputs, RateLoop, TrafficStats, run_node
+from .object_estimator import EstimatorConfig, ObjectEstimator
 from .parameters import ParameterError, ParamSpec, declare_parameters
 from .qos import LATCHED, LATEST, STREAM
-from .scenario import load_scenario
+from .scenario import CONTROLLERS, load_scenario
 from .stamps import to_seconds, to_stamp
 from .transforms import matrix_to_quaternion
 
 PARAMS = [
     ParamSpec("scenario_file", "", "Scenario YAML (grasp surface, controller, rates); required"),
+    ParamSpec("controller", "", "Catch controller; empty takes the scenario's", choices=("",) + CONTROLLERS),
     ParamSpec("control_rate", 500.0, "Control loop rate", "Hz", 10.0, 2000.0),
     ParamSpec("desired_pose_rate", 100.0, "Rate of /controller/desired_pose", "Hz", 1.0, 2000.0),
     ParamSpec("diagnostics_rate", 10.0, "Rate of /controller/diagnostics", "Hz", 0.1, 1000.0),
     ParamSpec("status_rate", 2.0, "Rate of periodic /grasp/status (also sent on every transition)", "Hz", 0.1, 100.0),
-    ParamSpec("home_speed_fraction", 0.3, "Joint speed of the home move, as a fraction of each joint's limit", "",
+    ParamSpec("home_speed_fraction", 0.3, "Joint speed of home moves, as a fraction of each joint's limit", "",
               0.01, 1.0),
+    ParamSpec("jerk_sigma", EstimatorConfig.jerk_sigma, "Kalman filter process noise (white jerk)", "m/s^3",
+              0.01, 1000.0),
+    ParamSpec("lost_timeout", TaskConfig.lost_timeout, "No valid OPTOTRAK sample this long: TARGET_LOST", "s",
+              0.005, 10.0),
+    ParamSpec("close_lead", TaskConfig.close_lead, "Close the hand this long before the predicted contact", "s",
+              0.0, 1.0),
+    ParamSpec("max_overruns", TaskConfig.max_overruns, "Consecutive overrunning cycles that abort the task", "",
+              1, 100000),
     ParamSpec("real_time_factor", 0.0, "Wall pacing of the loop; 0 takes the scenario's value", "", 0.0, 4.0),
 ]
+
+RESULTS = {0: GraspStatus.RESULT_PENDING, 1: GraspStatus.RESULT_SUCCESS, 2: GraspStatus.RESULT_FAILED,
+           3: GraspStatus.RESULT_ABORTED}
 
 
 class GeograspControllerNode(Node):
@@ -52,11 +65,17 @@ class GeograspControllerNode(Node):
             raise ParameterError("geograsp_controller: parameter 'scenario_file' is required")
         self.scenario = load_scenario(p["scenario_file"])
         self.arm = load_arm_model()
+        self.controller_name = p["controller"] or self.scenario.controller
         self.period = 1.0 / p["control_rate"]
-        self.home_speed = p["home_speed_fraction"] * self.arm.max_velocity
+        self.estimator = ObjectEstimator(EstimatorConfig(jerk_sigma=p["jerk_sigma"]))
+        self.task = GraspTask(self.arm, self.scenario.surface,
+                              TaskConfig(controller=self.controller_name, home_speed_fraction=p["home_speed_fraction"],
+                                         lost_timeout=p["lost_timeout"], close_lead=p["close_lead"],
+                                         max_overruns=p["max_overruns"]), period=self.period)
         rate = p["control_rate"]
         self.every = {name: max(1, round(rate / p[f"{name}_rate"])) for name in ("desired_pose", "diagnostics", "status")}
         self.pub_cmd = self.create_publisher(JointTrajectory, "/sarcos/joint_command", STREAM)
+        self.pub_hand = self.create_publisher(HandCommand, "/sarcos/hand_command", LATCHED)
         self.pub_desired = self.create_publisher(PoseStamped, "/controller/desired_pose", STREAM)
         self.pub_diag = self.create_publisher(ControllerDiagnostics, "/controller/diagnostics", STREAM)
         self.pub_status = self.create_publisher(GraspStatus, "/grasp/status", LATCHED)
@@ -64,95 +83,97 @@ class GeograspControllerNode(Node):
         self.inputs.add(JointState, "/joint_states", LATEST)
         self.inputs.add(ObjectPoseFrame, "/optotrak/object_pose", STREAM)
         self.inputs.add(IrProximity, "/ir/proximity", STREAM)
-        self.state = GraspStatus.STATE_SENSOR_INIT
-        self.previous_state = self.state
-        self.reason = "waiting for /joint_states"
-        self.transitions = 0
         self.q: np.ndarray | None = None
+        self.qd: np.ndarray | None = None
         self.now = 0.0
-        self.setpoint: np.ndarray | None = None
-        self.setpoint_velocity = np.zeros(7)
+        self.output = None
         self.cycle_times: list[float] = []
         self.last_cycle_time = 0.0
-        self.cycle_max = 0.0
         self.overruns = 0
         self.cycles = 0
-        self.latest_pose_stamp = -np.inf
+        self._last_overrun_log = -math.inf
+        self._reported_transitions = 0
         self.cmd = JointTrajectory()
         self.cmd.joint_names = list(self.arm.joint_names)
         rtf = p["real_time_factor"] or self.scenario.real_time_factor
         self.loop = RateLoop(rate * rtf, self._cycle, "control_loop")
         self.loop.start()
         self.create_timer(0.5, self._check_loop)
+        self.get_logger().info(f"controller {self.controller_name} at {rate:.0f} Hz on {self.scenario.surface.spec()}")
 
-    # ------------------------------------------------------------------ state machine
-    def _transition(self, state: int, reason: str) -> None:
-        if state == self.state:
-            return
-        self.previous_state, self.state, self.reason = self.state, state, reason
-        self.transitions += 1
-        self.get_logger().info(f"state {_state_name(self.previous_state)} -> {_state_name(state)}: {reason}")
-        self._publish_status()
-
+    # ------------------------------------------------------------------ cycle
     def _read_sensors(self) -> None:
         for msg in self.inputs.drain("/joint_states"):
             names = list(msg.name)
             try:
-                q = np.array([msg.position[names.index(n)] for n in self.arm.joint_names])
+                idx = [names.index(n) for n in self.arm.joint_names]
+                q = np.array([msg.position[i] for i in idx])
+                qd = np.array([msg.velocity[i] for i in idx]) if len(msg.velocity) == len(names) else np.zeros(7)
             except (ValueError, IndexError):
                 continue
-            if np.all(np.isfinite(q)):
-                self.q = q
+            if np.all(np.isfinite(q)) and np.all(np.isfinite(qd)):
+                self.q, self.qd = q, qd
                 self.now = to_seconds(msg.header.stamp)
         for frame in self.inputs.drain("/optotrak/object_pose"):
-            if frame.samples:
-                self.latest_pose_stamp = to_seconds(frame.samples[-1].stamp)
+            for sample in frame.samples:
+                if sample.valid:
+                    self.estimator.update(to_seconds(sample.stamp), (sample.position.x, sample.position.y,
+                                                                      sample.position.z), sample.position_covariance)
         self.inputs.drain("/ir/proximity")
 
     def _cycle(self) -> None:
         start = time.perf_counter()
         self._read_sensors()
-        if self.state == GraspStatus.STATE_SENSOR_INIT:
-            if self.q is not None:
-                self.setpoint = self.q.copy()
-                self._transition(GraspStatus.STATE_HOME, "joint states received: moving to the home pose")
-        if self.state == GraspStatus.STATE_HOME and self.setpoint is not None:
-            self._step_home()
-            self._publish_command()
+        overrun = self.last_cycle_time > self.loop.period
+        out = self.task.step(self.now, self.q, self.qd, self.estimator, overrun=overrun)
+        if out is not None:
+            self.output = out
+            self._publish_command(out)
+            if out.close_hand is not None:
+                self._publish_hand(out.close_hand)
         self.cycles += 1
-        if self.setpoint is not None and self.cycles % self.every["desired_pose"] == 0:
-            self._publish_desired_pose()
-        if self.cycles % self.every["status"] == 0:
+        if len(self.task.transitions) > self._reported_transitions:
+            for t, a, b in self.task.transitions[self._reported_transitions:]:
+                since = t - (self.task.t_start if self.task.t_start is not None else t)
+                self.get_logger().info(f"state {a} -> {b} at t = {since:.3f} s: {self.task.reason}")
+            self._reported_transitions = len(self.task.transitions)
             self._publish_status()
+        elif self.cycles % self.every["status"] == 0:
+            self._publish_status()
+        if self.output is not None and self.cycles % self.every["desired_pose"] == 0:
+            self._publish_desired_pose(self.output.desired_grasp_point)
         elapsed = time.perf_counter() - start
         self.last_cycle_time = elapsed
         self.cycle_times.append(elapsed)
         if elapsed > self.loop.period:
             self.overruns += 1
+            wall = time.monotonic()
+            if wall - self._last_overrun_log > 1.0:
+                self._last_overrun_log = wall
+                self.get_logger().warning(f"control cycle took {elapsed * 1e3:.2f} ms (period "
+                                          f"{self.loop.period * 1e3:.2f} ms); {self.overruns} overruns so far")
         if self.cycles % self.every["diagnostics"] == 0:
             self._publish_diagnostics()
 
-    def _step_home(self) -> None:
-        """Move the setpoint toward home at home_speed (per joint), then hold."""
-        dt = self.period
-        error = self.arm.home - self.setpoint
-        step = np.clip(error, -self.home_speed * dt, self.home_speed * dt)
-        self.setpoint = self.setpoint + step
-        self.setpoint_velocity = step / dt
-
     # ------------------------------------------------------------------ publishing
-    def _publish_command(self) -> None:
+    def _publish_command(self, out) -> None:
         point = JointTrajectoryPoint()
-        point.positions = self.setpoint.tolist()
-        point.velocities = self.setpoint_velocity.tolist()
-        point.accelerations = [0.0] * 7
+        point.positions = out.q.tolist()
+        point.velocities = out.qd.tolist()
+        point.accelerations = out.qdd.tolist()
         self.cmd.header.stamp = to_stamp(self.now)
         self.cmd.points = [point]
         self.pub_cmd.publish(self.cmd)
         self.stats.published["/sarcos/joint_command"] += 1
 
-    def _publish_desired_pose(self) -> None:
-        T = fk(self.setpoint, self.arm) @ self.arm.hand.grasp_point
+    def _publish_hand(self, close: bool) -> None:
+        msg = HandCommand()
+        msg.header.stamp = to_stamp(self.now)
+        msg.command = HandCommand.CLOSE if close else HandCommand.OPEN
+        self.pub_hand.publish(msg)
+        self.stats.published["/sarcos/hand_command"] += 1
+
+    def _publish_desired_pose(self, T: np.ndarray) -> None:
         msg = PoseStamped()
         msg.header.stamp = to_stamp(self.now)
         msg.header.frame_id = "base"
@@ -175,25 +196,44 @@ class GeograspControllerNode(Node):
         self.cycle_times = []
         msg.cycles = self.cycles
         msg.overruns = self.overruns
-        msg.estimator_valid = False
-        msg.object_position.x = msg.object_position.y = msg.object_position.z = float("nan")
-        msg.object_position_covariance = [float("nan")] * 9
-        msg.time_since_measurement = (self.now - self.latest_pose_stamp) if np.isfinite(self.latest_pose_stamp) \
-            else float("inf")
-        msg.controller_name = self.scenario.controller
+        msg.estimator_valid = self.estimator.initialized
+        if self.estimator.initialized:
+            state, cov = self.estimator.state_at(self.now)
+            msg.object_position.x, msg.object_position.y, msg.object_position.z = state.position.tolist()
+            msg.object_velocity.x, msg.object_velocity.y, msg.object_velocity.z = state.velocity.tolist()
+            msg.object_acceleration.x, msg.object_acceleration.y, msg.object_acceleration.z = state.acceleration.tolist()
+            msg.object_position_covariance = cov.ravel().tolist()
+        else:
+            msg.object_position.x = msg.object_position.y = msg.object_position.z = float("nan")
+            msg.object_position_covariance = [float("nan")] * 9
+        msg.time_since_measurement = self.estimator.time_since_measurement(self.now)
+        msg.controller_name = self.controller_name
+        gains = self.task.gains
+        if gains is not None and hasattr(gains, "named"):
+            named = gains.named()
+            msg.gain_names = list(named)
+            msg.gain_values = list(named.values())
         self.pub_diag.publish(msg)
         self.stats.published["/controller/diagnostics"] += 1
 
     def _publish_status(self) -> None:
         msg = GraspStatus()
         msg.header.stamp = to_stamp(self.now)
-        msg.state = self.state
-        msg.state_name = _state_name(self.state)
-        msg.previous_state = self.previous_state
-        msg.reason = self.reason
-        msg.transitions = self.transitions
-        msg.result = GraspStatus.RESULT_PENDING
-        msg.contact_time = msg.position_error = msg.velocity_error = msg.acceleration_error = float("nan")
+        msg.state = self.task.state
+        msg.state_name = STATE_NAMES[self.task.state]
+        previous = self.task.transitions[-1][1] if self.task.transitions else STATE_NAMES[self.task.state]
+        msg.previous_state = next(k for k, v in STATE_NAMES.items() if v == previous)
+        msg.reason = self.task.reason
+        msg.transitions = len(self.task.transitions)
+        msg.result = RESULTS[self.task.result]
+        contact = self.task.contact
+        if contact is None:
+            msg.contact_time = msg.position_error = msg.velocity_error = msg.acceleration_error = float("nan")
+        else:
+            msg.contact_time = contact.time
+            msg.position_error = contact.position_error
+            msg.velocity_error = contact.velocity_error
+            msg.acceleration_error = contact.acceleration_error
         self.pub_status.publish(msg)
         self.stats.published["/grasp/status"] += 1
 
@@ -202,15 +242,12 @@ class GeograspControllerNode(Node):
 
     def destroy_node(self) -> None:
         self.loop.stop()
+        self.get_logger().info(
+            f"{self.cycles} cycles, {self.overruns} overruns; estimator accepted {self.estimator.accepted}, "
+            f"gated out {self.estimator.rejected}, invalid {self.estimator.invalid} samples")
+        self.stats.extra.update(cycles=self.cycles, overruns=self.overruns)
         self.inputs.destroy()
         super().destroy_node()
-
-
-_STATE_NAMES = {getattr(GraspStatus, n): n[len("STATE_"):] for n in dir(GraspStatus) if n.startswith("STATE_")}
-
-
-def _state_name(state: int) -> str:
-    return _STATE_NAMES.get(state, f"UNKNOWN_{state}")
 
 
 def main(args=None) -> int:

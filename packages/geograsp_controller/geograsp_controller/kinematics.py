@@ -620,3 +620,27 @@ def joint_rates(q, twist, twist_dot=None, qd=None, point=None, psi_rate: float =
     g_dot = (arm_angle_gradient(q + h * qd_used, model) - arm_angle_gradient(q - h * qd_used, model)) / (2 * h)
     rhs = np.append(twist_dot - Jd @ qd_used, -g_dot @ qd_used)
     return rates, np.linalg.solve(J_aug, rhs)
+
+
+def joint_rates_along(T, velocity, acceleration, psi: float, branch: Branch, h: float = 2e-3,
+                      model: ArmModel | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Joint velocity and acceleration (rad/s, rad/s^2) of the IK solution on ``branch`` at elbow angle
+    ``psi`` as frame 7 translates with ``velocity`` and ``acceleration`` (m/s, m/s^2; orientation held),
+    by central differences of the closed-form IK over +-h seconds. psi is held, as :func:`joint_rates`
+    does with its augmented Jacobian, at a fraction of its cost (three closed-form solutions).
+    Raises KinematicsError when the neighbouring poses have no solution on that branch.
+    """
+    arm = _arm(model)
+    T = _check_pose(T)
+    v = np.asarray(velocity, dtype=float)
+    a = np.asarray(acceleration, dtype=float)
+    solutions = []
+    for tau in (-h, 0.0, h):
+        Tt = T.copy()
+        Tt[:3, 3] = T[:3, 3] + v * tau + 0.5 * a * tau * tau
+        circle = _circle_of(_elbow_circles(Tt, arm), branch)
+        solutions.append(np.array(_joint_list(circle, psi, branch.shoulder, branch.wrist)))
+    q_minus, q0, q_plus = solutions
+    wrap = lambda d: np.arctan2(np.sin(d), np.cos(d))  # noqa: E731
+    d_plus, d_minus = wrap(q_plus - q0), wrap(q0 - q_minus)
+    return (d_plus + d_minus) / (2 * h), (d_plus - d_minus) / (h * h)

@@ -26,12 +26,13 @@ PUBLISHES = {
     "sarcos_sim": ("/clock", "/joint_states", "/sim/object_truth", "/sim/status"),
     "optotrak_bridge": ("/optotrak/markers", "/optotrak/object_pose"),
     "ir_proximity": ("/ir/proximity",),
-    "geograsp_controller": ("/sarcos/joint_command", "/controller/desired_pose", "/controller/diagnostics",
-                            "/grasp/status"),
+    "geograsp_controller": ("/sarcos/joint_command", "/sarcos/hand_command", "/controller/desired_pose",
+                            "/controller/diagnostics", "/grasp/status"),
     "recorder": (),
+    "runner": ("/sim/start",),       # run.py itself, once the graph is connected
 }
 SUBSCRIBES = {
-    "sarcos_sim": ("/sarcos/joint_command",),
+    "sarcos_sim": ("/sarcos/joint_command", "/sarcos/hand_command", "/sim/start"),
     "optotrak_bridge": ("/sim/object_truth", "/joint_states"),
     "ir_proximity": ("/sim/object_truth", "/joint_states"),
     "geograsp_controller": ("/joint_states", "/optotrak/object_pose", "/ir/proximity"),
@@ -49,7 +50,8 @@ def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="run.py", description="Run the geograsp node graph (simulated Sarcos cell, OPTOTRAK, IR sensors, "
                                    "controller, recorder) on one scenario.",
-        epilog="Exit status: 0 completed (grasp succeeded or not attempted), 1 grasp failed or aborted, 2 error.")
+        epilog="Exit status: 0 the grasp succeeded (or, without the controller, the run completed), 1 the run "
+               "finished but the grasp failed or did not happen, 2 error.")
     parser.add_argument("--scenario", default=DEFAULT_SCENARIO, metavar="FILE",
                         help=f"scenario YAML (default: {DEFAULT_SCENARIO})")
     parser.add_argument("--duration", type=float, metavar="S",
@@ -102,6 +104,7 @@ class Runner:
             if spec.name == "sarcos_sim":
                 params["min_subscribers"] = len([n for n in nodes if "/joint_states" in SUBSCRIBES[n]]) + (
                     1 if "recorder" in nodes else 0)
+                params["wait_for_start"] = True
             proc = start_node(spec, domain_id, params, log=self.log)
             self.procs.append(proc)
             self.say(f"started {spec.name} (pid {proc.popen.pid})")
@@ -133,7 +136,7 @@ def _connected(node, nodes: list[str]) -> list[str]:
                 missing.append(f"{topic} (publisher {name})")
         for topic in SUBSCRIBES[name]:
             publisher = next((n for n, topics in PUBLISHES.items() if topic in topics), None)
-            if publisher in nodes and node.count_subscribers(topic) < 1:
+            if (publisher in nodes or publisher == "runner") and node.count_subscribers(topic) < 1:
                 missing.append(f"{topic} (subscriber {name})")
     return missing
 
@@ -203,6 +206,11 @@ def _run(args, root, nodes, scenario, scenario_path, domain_id, rtf, duration, r
     rclpy.init(args=[], signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
     monitor_node = Node("geograsp_runner")
     monitor = StatusMonitor(monitor_node)
+    from std_msgs.msg import Empty
+
+    from .qos import LATCHED
+
+    start_pub = monitor_node.create_publisher(Empty, "/sim/start", LATCHED)
     spin_thread = threading.Thread(target=_spin, args=(monitor_node, runner.stop_requested), daemon=True)
     spin_thread.start()
     runner.say(f"scenario '{scenario.name}' on ROS_DOMAIN_ID={domain_id}, real-time factor {rtf}, "
@@ -224,6 +232,8 @@ def _run(args, root, nodes, scenario, scenario_path, domain_id, rtf, duration, r
         if runner.stop_requested.is_set():
             raise KeyboardInterrupt
         graph_up = True
+        if "sarcos_sim" in nodes:
+            start_pub.publish(Empty())          # the simulator starts its physics now (latched)
         runner.say(f"graph connected after {time.monotonic() - started:.1f} s; running")
         deadline = time.monotonic() + duration / rtf
         while time.monotonic() < deadline and not runner.stop_requested.is_set():
@@ -251,7 +261,8 @@ def _run(args, root, nodes, scenario, scenario_path, domain_id, rtf, duration, r
         runner.say(f"error: {runner.failure}")
         exit_code = EXIT_ERROR
     result = monitor.result_name()
-    if exit_code == EXIT_OK and result in ("FAILED", "ABORTED"):
+    finished = interrupted["signal"] is None      # a run stopped by Ctrl-C/SIGTERM did not finish its task
+    if exit_code == EXIT_OK and finished and "geograsp_controller" in nodes and result != "SUCCESS":
         exit_code = EXIT_GRASP_FAILED
     if exit_code == EXIT_INTERRUPTED and graph_up:
         exit_code = EXIT_OK if not bad else EXIT_ERROR

@@ -1,7 +1,8 @@
 """The arm as capsules (segments with radii) for line-of-sight tests, from the DH forward kinematics.
 
-Segments in the base frame: base column, shoulder->elbow, elbow->wrist, wrist->palm, palm->finger tips
-(as one fat capsule around the hand). Radii follow the URDF's collision capsules (m).
+Segments in the base frame: base column, shoulder->elbow, elbow->wrist, wrist->palm, the palm disc (a
+short capsule across it) and each open finger from its joint to its tip. Radii follow the URDF's
+collision shapes (m).
 """
 from __future__ import annotations
 
@@ -12,7 +13,8 @@ from geograsp_controller.kinematics import frame_axes
 
 UPPER_ARM_RADIUS = 0.05
 FOREARM_RADIUS = 0.04
-HAND_RADIUS = 0.085
+PALM_THICKNESS = 0.02
+FINGER_RADIUS = 0.013
 
 
 def arm_capsules(q, arm: ArmModel) -> list[tuple[np.ndarray, np.ndarray, float]]:
@@ -20,15 +22,22 @@ def arm_capsules(q, arm: ArmModel) -> list[tuple[np.ndarray, np.ndarray, float]]
     f = frame_axes(q, arm)
     shoulder, elbow, wrist = np.array(f[1][1]), np.array(f[3][1]), np.array(f[5][1])
     R7 = np.array(f[7][0])
-    palm = wrist + R7 @ arm.hand.palm[:3, 3]
-    tips = wrist + R7 @ (arm.hand.palm[:3, 3] + np.array([0.0, 0.0, arm.hand.finger_span]))
-    return [
+    hand = arm.hand
+    palm = wrist + R7 @ hand.palm[:3, 3]
+    palm_radius = hand.finger_radius + 0.01
+    across = R7[:, 0] * (palm_radius - PALM_THICKNESS / 2)
+    capsules = [
         (np.zeros(3), shoulder, 0.08),
         (shoulder, elbow, UPPER_ARM_RADIUS),
         (elbow, wrist, FOREARM_RADIUS),
         (wrist, palm, FOREARM_RADIUS),
-        (palm, tips, HAND_RADIUS),
+        (palm - across, palm + across, PALM_THICKNESS / 2 + palm_radius - PALM_THICKNESS / 2),
     ]
+    for k in range(3):
+        base = wrist + R7 @ hand.finger_base(k)
+        tip = base + R7[:, 2] * hand.finger_span
+        capsules.append((base, tip, FINGER_RADIUS))
+    return capsules
 
 
 def segment_distances(p0: np.ndarray, p1: np.ndarray, q0: np.ndarray, q1: np.ndarray) -> np.ndarray:

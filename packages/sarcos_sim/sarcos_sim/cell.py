@@ -1,8 +1,8 @@
 """The simulated cell: PyBullet (DIRECT) world with the Sarcos arm, the hand and one object.
 
 The arm runs in torque mode: each physics step applies the PD joint servo with gravity compensation by
-the static Newton-Euler model (thesis 3.4, ``geograsp_controller.dynamics``), clipped to the joint
-torque limits. The fingers are position-servoed under a force limit, so a grasp holds only through
+the static Newton-Euler model (thesis 3.4, ``geograsp_controller.dynamics``) and the inertial
+feed-forward M(q) q''_d of the commanded acceleration, clipped to the joint torque limits. The fingers are position-servoed under a force limit, so a grasp holds only through
 contacts and friction. The object follows its scripted motion kinematically until the script ends or
 the hand closes; then it is a free rigid body.
 
@@ -85,6 +85,9 @@ class SarcosCell:
             self.link_index[info[12].decode()] = j
         self.arm_joints = [self.joint_index[n] for n in arm.joint_names]
         self.finger_joints = [self.joint_index[n] for n in FINGER_NAMES]
+        movable = [j for j in range(p.getNumJoints(self.robot)) if p.getJointInfo(self.robot, j)[2] != pybullet.JOINT_FIXED]
+        self._n_movable = len(movable)
+        self._arm_dof = [movable.index(j) for j in self.arm_joints]
         q0 = arm.home if initial_q is None else np.asarray(initial_q, dtype=float)
         self._state: ArmState | None = None
         for j, value in zip(self.arm_joints, q0):
@@ -173,8 +176,16 @@ class SarcosCell:
         age = min(self.time - self._setpoint_time, self.max_hold)
         q_des = sp.position + sp.velocity * age + 0.5 * sp.acceleration * age * age
         qd_des = sp.velocity + sp.acceleration * age
+        qdd_des = sp.acceleration
         gravity = gravity_torques(q, self.arm, payload_mass=self.payload_mass)
         tau = gravity + self.gains.kp * (q_des - q) + self.gains.kd * (qd_des - qd)
+        if np.any(qdd_des):
+            # inertial feed-forward M(q) qdd_des (the mass matrix from PyBullet's articulated-body model)
+            full = [0.0] * self._n_movable
+            for k, j in enumerate(self._arm_dof):
+                full[j] = float(q[k])
+            M = np.array(p.calculateMassMatrix(self.robot, full))[np.ix_(self._arm_dof, self._arm_dof)]
+            tau = tau + M @ qdd_des
         # Velocity limit: beyond v_max the servo only brakes.
         over = np.abs(qd) > self.arm.max_velocity
         if over.any():

@@ -15,6 +15,7 @@ from builtin_interfaces.msg import Time
 from grasp_msgs.msg import HandCommand, ObjectState, SimStatus
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
+from std_msgs.msg import Empty
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
 
@@ -44,6 +45,8 @@ PARAMS = [
     ParamSpec("finger_force", 4.0, "Default finger force limit", "N", 0.1, 50.0),
     ParamSpec("min_subscribers", 0, "Start the physics only once /joint_states has this many subscribers", "",
               0, 100),
+    ParamSpec("wait_for_start", False, "Start the physics only when a message arrives on /sim/start (run.py sends it "
+              "once every node's topics are connected)"),
     ParamSpec("start_timeout", 30.0, "Start anyway after waiting this long for min_subscribers", "s", 0.0, 600.0),
     ParamSpec("duration", 0.0, "Stop after this much simulated time (0: run until shut down)", "s", 0.0, 1e6),
 ]
@@ -92,6 +95,10 @@ class SarcosSimNode(Node):
         self.js_msg.name = list(self.arm.joint_names) + list(FINGER_NAMES)
         self.loop = RateLoop(p["physics_rate"] * self.rtf, self._step, "sarcos_sim_physics", catch_up=True)
         self.min_subscribers = p["min_subscribers"]
+        self.wait_for_start = p["wait_for_start"]
+        self._start_signal = False
+        if self.wait_for_start:
+            self.create_subscription(Empty, "/sim/start", self._on_start, LATCHED)
         self.start_deadline = time.monotonic() + p["start_timeout"]
         self.create_timer(0.5, self._check_loop)
         self._start_timer = self.create_timer(0.02, self._maybe_start)
@@ -100,11 +107,18 @@ class SarcosSimNode(Node):
             f"joint states every {self.every['joint_state']} steps")
 
     # ------------------------------------------------------------------ loop
+    def _on_start(self, _msg) -> None:
+        self._start_signal = True
+
     def _maybe_start(self) -> None:
-        """Start the physics once every expected /joint_states subscriber is matched (nothing is missed)."""
+        """Start the physics once every expected /joint_states subscriber is matched (nothing is missed), and,
+        with wait_for_start, once /sim/start says the whole graph is connected."""
         subscribers = self.count_subscribers("/joint_states")
-        if subscribers < self.min_subscribers and time.monotonic() < self.start_deadline:
+        waiting = subscribers < self.min_subscribers or (self.wait_for_start and not self._start_signal)
+        if waiting and time.monotonic() < self.start_deadline:
             return
+        if self.wait_for_start and not self._start_signal:
+            self.get_logger().warning("no /sim/start within start_timeout: starting anyway")
         if subscribers < self.min_subscribers:
             self.get_logger().warning(f"starting with {subscribers} of {self.min_subscribers} expected subscribers")
         self._start_timer.cancel()

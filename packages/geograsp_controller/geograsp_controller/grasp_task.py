@@ -1,0 +1,347 @@
+"""The task state machine of the cell (thesis 3.3) and the per-cycle joint setpoint, without ROS.
+
+States (grasp_msgs/GraspStatus): SENSOR_INIT (no joint state yet) -> JOINT_TRACKING (joint-space move to
+home) -> HOME (at home, waiting until the object is tracked and approaching) -> DYNAMIC_GRASP (the
+geometric controller, or a replanner, drives the grasp point; IK turns it into joint setpoints) ->
+CLOSING_HAND (the hand closes while the arm brakes to rest within its acceleration limits) -> CARRY_HOME (joint-space move
+home with the object) -> END. Hold states: TARGET_LOST (no valid OPTOTRAK sample for
+``lost_timeout``: the setpoint decelerates and holds; a re-approach starts after ``reacquire_samples``
+valid samples), IK_FAILURE (the last valid setpoint is held), OVERRUN_ABORT (``max_overruns`` overruns in a
+row stop the task).
+
+The hand is commanded to close ``close_lead`` s before the predicted contact (the fingers take time);
+the contact errors are taken on the first cycle at or past the grasp surface: object (estimate) against
+the actual grasp point (forward kinematics of the measured joints, J(q) q' for its velocity; for the
+acceleration, the last commanded grasp-point acceleration before the surface).
+Units: m, rad, s.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .arm_model import ArmModel
+from .geometric import GeometricController, GeometricControllerError, KinematicState, time_to_contact
+from .kinematics import KinematicsError, fk, ik_nearest, jacobian, joint_rates_along
+from .object_estimator import ObjectEstimator
+from .replanning import Replanner, RuckigReplanner
+from .surfaces import GraspSurface
+
+SENSOR_INIT, HOME, JOINT_TRACKING, CARTESIAN_TRACKING, DYNAMIC_GRASP = 0, 1, 2, 3, 4
+CLOSING_HAND, CARRY_HOME, END, HOLD, TARGET_LOST, IK_FAILURE, OVERRUN_ABORT, ESTOP = 5, 6, 7, 8, 9, 10, 11, 12
+STATE_NAMES = {SENSOR_INIT: "SENSOR_INIT", HOME: "HOME", JOINT_TRACKING: "JOINT_TRACKING",
+               CARTESIAN_TRACKING: "CARTESIAN_TRACKING", DYNAMIC_GRASP: "DYNAMIC_GRASP", CLOSING_HAND: "CLOSING_HAND",
+               CARRY_HOME: "CARRY_HOME", END: "END", HOLD: "HOLD", TARGET_LOST: "TARGET_LOST",
+               IK_FAILURE: "IK_FAILURE", OVERRUN_ABORT: "OVERRUN_ABORT", ESTOP: "ESTOP"}
+PENDING, SUCCESS, FAILED, ABORTED = 0, 1, 2, 3
+
+
+@dataclass(frozen=True)
+class TaskConfig:
+    controller: str = "geometric-quintic"
+    home_speed_fraction: float = 0.3        # of each joint's velocity limit
+    home_tolerance: float = 2e-3            # rad
+    min_approach_s: float = 0.05            # m: start the grasp only with the object at least this far away
+    min_start_speed: float = 0.2            # dimensionless approach speed -s' t_c / s needed to start
+    max_time_to_contact: float = 2.0        # s: start only when the contact is predicted sooner
+    lost_timeout: float = 0.1               # s without a valid sample before TARGET_LOST
+    reacquire_samples: int = 20
+    close_lead: float = 0.04                # s before the predicted contact the hand is told to close
+    closing_time: float = 0.4               # s of following the object while the fingers close
+    success_distance: float = 0.03          # m: object within this of the grasp point after carrying home
+    max_overruns: int = 20                  # consecutive overruns that abort the task
+    velocity_margin: float = 0.98           # joint velocities are scaled to this fraction of the limits
+    max_catch_up: float = 0.1               # s the setpoint may lag an IK solution beyond one period's reach
+    max_acceleration_sigma: float = 0.5     # m/s^2: above this the quintic falls back to the cubic
+    reach_margin: float = 0.02              # m kept from the arm's full reach
+
+
+@dataclass
+class TaskOutput:
+    q: np.ndarray                  # joint setpoint, rad
+    qd: np.ndarray                 # rad/s
+    qdd: np.ndarray                # rad/s^2
+    desired_grasp_point: np.ndarray  # 4x4 in the base frame
+    close_hand: bool | None        # True: close, False: open, None: no change
+    state: int
+    reason: str
+
+
+@dataclass
+class ContactReport:
+    time: float
+    position_error: float
+    velocity_error: float
+    acceleration_error: float
+
+
+@dataclass
+class GraspTask:
+    arm: ArmModel
+    surface: GraspSurface
+    config: TaskConfig = field(default_factory=TaskConfig)
+    period: float = 0.002
+
+    def __post_init__(self) -> None:
+        self.state = SENSOR_INIT
+        self.reason = "waiting for joint states"
+        self.result = PENDING
+        self.transitions: list[tuple[float, str, str]] = []
+        self.q_cmd: np.ndarray | None = None
+        self.qd_cmd = np.zeros(7)
+        self.qdd_cmd = np.zeros(7)
+        self.controller = None
+        self.contact: ContactReport | None = None
+        self.hand_closed = False
+        self._close_sent = False
+        self._closing_since = 0.0
+        self._valid_streak = 0
+        self._overrun_streak = 0
+        self._hand_rotation: np.ndarray | None = None
+        self._desired = np.eye(4)
+        self._last_target: KinematicState | None = None
+        self._last_now: float | None = None
+        self._jump_time = 0.0
+        self._dt = self.period
+        self.t_start: float | None = None
+        self.gains = None
+
+    # ------------------------------------------------------------------ helpers
+    def _go(self, state: int, reason: str, now: float) -> None:
+        if state != self.state:
+            self.transitions.append((now, STATE_NAMES[self.state], STATE_NAMES[state]))
+            self.state, self.reason = state, reason
+
+    def _move_towards(self, target: np.ndarray) -> bool:
+        """Rate-limited joint-space step toward target; True when there."""
+        limit = self.arm.max_velocity * self.config.home_speed_fraction * self._dt
+        step = np.clip(target - self.q_cmd, -limit, limit)
+        self.q_cmd = self.q_cmd + step
+        self.qd_cmd = step / self._dt
+        self.qdd_cmd = np.zeros(7)
+        return bool(np.max(np.abs(target - self.q_cmd)) < self.config.home_tolerance)
+
+    def _grasp_point(self, q) -> np.ndarray:
+        return fk(q, self.arm) @ self.arm.hand.grasp_point
+
+    def _make_controller(self, name: str):
+        if name == "geometric-quintic":
+            return GeometricController(self.surface, "quintic")
+        if name == "geometric-cubic":
+            return GeometricController(self.surface, "cubic")
+        if name in ("replan-cv", "replan-ca"):
+            return Replanner(self.surface, name[-2:])
+        if name == "replan-ruckig":
+            return RuckigReplanner(self.surface, self.period)
+        raise GeometricControllerError(f"unknown controller {name!r}")
+
+    def _track(self, target: KinematicState) -> bool:
+        """Joint setpoint that puts the grasp point on ``target`` (hand orientation held). False on IK failure."""
+        T = np.eye(4)
+        T[:3, :3] = self._hand_rotation
+        T[:3, 3] = target.position
+        self._desired = T
+        T7 = T @ np.linalg.inv(self.arm.hand.grasp_point)
+        try:
+            result = ik_nearest(T7, self.q_cmd, self.arm, refine_iterations=0)
+            qd, qdd = joint_rates_along(T7, target.velocity, target.acceleration, result.psi, result.branch,
+                                        model=self.arm)
+        except KinematicsError as exc:
+            self.reason = f"IK failed: {exc}"
+            return False
+        scale = float(np.max(np.abs(qd) / (self.arm.max_velocity * self.config.velocity_margin)))
+        if scale > 1.0:
+            qd = qd / scale
+        step_limit = self.arm.max_velocity * self._dt * self.config.velocity_margin
+        step = result.q - self.q_cmd
+        if np.any(np.abs(step) > step_limit):
+            # never command a jump: approach the solution at the velocity limits, and give up if that lasts
+            self._jump_time += self._dt
+            j = int(np.argmax(np.abs(step) / step_limit))
+            if self._jump_time > self.config.max_catch_up:
+                self.reason = (f"IK solution stays out of reach: {self.arm.joint_names[j]} is "
+                               f"{abs(step[j]):.3f} rad away after {self._jump_time * 1e3:.0f} ms at its velocity limit")
+                return False
+            self.q_cmd = self.q_cmd + np.clip(step, -step_limit, step_limit)
+            self.qd_cmd = np.clip(qd, -self.arm.max_velocity * self.config.velocity_margin,
+                                  self.arm.max_velocity * self.config.velocity_margin)
+            self.qdd_cmd = np.zeros(7)
+            return True
+        self._jump_time = 0.0
+        self.q_cmd, self.qd_cmd, self.qdd_cmd = result.q, qd, qdd
+        return True
+
+    def _actual_grasp_point(self, q, qd) -> KinematicState:
+        T = self._grasp_point(q)
+        v = jacobian(q, self.arm.hand.grasp_point[:3, 3], self.arm)[:3] @ qd
+        return KinematicState(T[:3, 3], v, np.zeros(3))
+
+    # ------------------------------------------------------------------ step
+    def step(self, now: float, q: np.ndarray | None, qd: np.ndarray | None, estimator: ObjectEstimator,
+             overrun: bool = False) -> TaskOutput | None:
+        """One control cycle at time ``now``. Returns None until the first joint state."""
+        close: bool | None = None
+        if q is None:
+            return None
+        if self.q_cmd is None:
+            self.q_cmd = q.copy()
+            self.t_start = now
+            self._go(JOINT_TRACKING, "joint states received: moving to the home pose", now)
+        # the time since the previous cycle (longer than the period when cycles were late)
+        self._dt = min(max(now - self._last_now, self.period), 10 * self.period) if self._last_now is not None \
+            else self.period
+        self._last_now = now
+        self._overrun_streak = self._overrun_streak + 1 if overrun else 0
+        if self._overrun_streak >= self.config.max_overruns and self.state not in (END, OVERRUN_ABORT):
+            self._go(OVERRUN_ABORT, f"{self._overrun_streak} control cycles in a row overran their period", now)
+            self.result = ABORTED
+        fresh = estimator.initialized and estimator.time_since_measurement(now) <= self.config.lost_timeout
+        self._valid_streak = self._valid_streak + 1 if fresh else 0
+
+        if self.state in (END, OVERRUN_ABORT, IK_FAILURE):
+            self.qd_cmd = np.zeros(7)
+            self.qdd_cmd = np.zeros(7)
+        elif self.state == JOINT_TRACKING:
+            if self._move_towards(self.arm.home):
+                self._go(HOME, "at the home pose: waiting for the object", now)
+        elif self.state == HOME:
+            self._move_towards(self.arm.home)
+            if fresh and estimator.ready():
+                obj, _ = estimator.state_at(now)
+                if self._approaching(obj):
+                    self._start_grasp(now, q, qd, obj, estimator)
+        elif self.state == TARGET_LOST:
+            self.qd_cmd = np.zeros(7)
+            self.qdd_cmd = np.zeros(7)
+            if self._valid_streak >= self.config.reacquire_samples and estimator.ready():
+                obj, _ = estimator.state_at(now)
+                if self._approaching(obj):
+                    self._start_grasp(now, q, qd, obj, estimator)
+        elif self.state in (DYNAMIC_GRASP, CLOSING_HAND):
+            close = self._grasp_cycle(now, q, qd, estimator, fresh)
+        elif self.state == CARRY_HOME:
+            if self._move_towards(self.arm.home):
+                obj, _ = estimator.state_at(now)
+                gap = float(np.linalg.norm(obj.position - self._grasp_point(self.q_cmd)[:3, 3]))
+                ok = gap < self.config.success_distance
+                self.result = SUCCESS if ok else FAILED
+                self._go(END, f"home with the object {gap * 1e3:.1f} mm from the grasp point"
+                         + ("" if ok else ": the object was lost"), now)
+        if self.state not in (DYNAMIC_GRASP, CLOSING_HAND):
+            self._desired = self._grasp_point(self.q_cmd)
+        return TaskOutput(self.q_cmd.copy(), self.qd_cmd.copy(), self.qdd_cmd.copy(), self._desired.copy(), close,
+                          self.state, self.reason)
+
+    def _approaching(self, obj: KinematicState) -> bool:
+        """The object is far enough, heading for the surface, and soon there: -s' t_c / s >= min_start_speed
+        (1 for an object coasting onto the surface; small near the apex of a throw, where the quintic's
+        gains would be large)."""
+        s, sd, sdd = self.surface.approach(obj.position, obj.velocity, obj.acceleration)
+        if s <= self.config.min_approach_s or sd >= 0:
+            return False
+        t_c = time_to_contact(s, sd, sdd)
+        return t_c is not None and t_c <= self.config.max_time_to_contact and -sd * t_c / s >= \
+            self.config.min_start_speed
+
+    def _start_grasp(self, now, q, qd, obj: KinematicState, estimator: ObjectEstimator | None = None) -> None:
+        self._hand_rotation = self._grasp_point(self.q_cmd)[:3, :3].copy()
+        hand = self._actual_grasp_point(self.q_cmd, self.qd_cmd)
+        names = [self.config.controller]
+        if self.config.controller == "geometric-quintic":
+            known = estimator is None or estimator.acceleration_sigma() <= self.config.max_acceleration_sigma
+            names = ["geometric-quintic", "geometric-cubic"] if known else ["geometric-cubic"]
+        problems = []
+        for name in names:
+            controller = self._make_controller(name)
+            try:
+                result = controller.initialize(obj, hand)
+            except GeometricControllerError as exc:
+                problems.append(f"{name}: {exc}")
+                continue
+            reach = self._predicted_reach_problem(controller, obj)
+            if reach:
+                problems.append(f"{name}: {reach}")
+                continue
+            self.controller, self.gains = controller, result
+            note = "" if name == self.config.controller else (
+                f" (instead of {self.config.controller}: " + ("; ".join(problems) if problems else
+                                                             "the object's acceleration is not known well enough") + ")")
+            self._go(DYNAMIC_GRASP, f"object approaching: {name} started{note}", now)
+            return
+        self.reason = "cannot start the grasp: " + "; ".join(problems)
+
+    def _predicted_reach_problem(self, controller, obj: KinematicState) -> str | None:
+        """Follow the constant-acceleration prediction of the object to the surface and check that every
+        desired grasp point keeps the wrist within the arm's reach (a cheap test before committing)."""
+        if not isinstance(controller, GeometricController):
+            return None
+        s, sd, sdd = self.surface.approach(obj.position, obj.velocity, obj.acceleration)
+        t_c = time_to_contact(s, sd, sdd)
+        if t_c is None:
+            return "no contact predicted"
+        shoulder = np.array([0.0, 0.0, self.arm.d[0]])
+        reach = self.arm.upper_arm_length + self.arm.forearm_length - self.config.reach_margin
+        offset = self._hand_rotation @ self.arm.hand.grasp_point[:3, 3]
+        for k in range(1, 21):
+            tau = t_c * k / 20
+            future = KinematicState(obj.position + obj.velocity * tau + 0.5 * obj.acceleration * tau * tau,
+                                    obj.velocity + obj.acceleration * tau, obj.acceleration)
+            wrist = controller.desired(future).position - offset
+            if np.linalg.norm(wrist - shoulder) > reach:
+                return f"its hand path leaves the arm's reach {tau:.2f} s ahead"
+        return None
+
+    def _grasp_cycle(self, now, q, qd, estimator: ObjectEstimator, fresh: bool) -> bool | None:
+        close = None
+        if not fresh:
+            self._go(TARGET_LOST, f"no valid OPTOTRAK sample for {self.config.lost_timeout * 1e3:.0f} ms", now)
+            if self.state == TARGET_LOST and self.hand_closed:
+                self.result = FAILED
+            return None
+        obj, _ = estimator.state_at(now)
+        s, sd, sdd = self.surface.approach(obj.position, obj.velocity, obj.acceleration)
+        if self.state == CLOSING_HAND:
+            self._brake()
+            if now - self._closing_since >= self.config.closing_time:
+                self._go(CARRY_HOME, "hand closed: carrying the object home", now)
+            return None
+        if s > 0:
+            if isinstance(self.controller, GeometricController):
+                target = self.controller.desired(obj)
+            else:
+                target = self.controller.desired(obj, self._dt)
+            self._last_target = target
+        else:
+            target = obj                      # at or past the surface: the hand moves with the object
+        if not self._track(target):
+            self._go(IK_FAILURE, self.reason, now)
+            self.result = FAILED
+            return None
+        t_c = time_to_contact(s, sd, sdd) if s > 0 else 0.0
+        if not self._close_sent and (s <= 0 or (t_c is not None and t_c <= self.config.close_lead)):
+            self._close_sent = True
+            self.hand_closed = True
+            close = True
+        if self.state == DYNAMIC_GRASP and s <= 0:
+            hand = self._actual_grasp_point(q, qd)
+            self.contact = ContactReport(now - self.t_start,
+                                         float(np.linalg.norm(hand.position - obj.position)),
+                                         float(np.linalg.norm(hand.velocity - obj.velocity)),
+                                         float(np.linalg.norm((self._last_target or target).acceleration
+                                                              - obj.acceleration)))
+            self._closing_since = now
+            self._go(CLOSING_HAND, f"contact: {self.contact.position_error * 1e3:.1f} mm, "
+                     f"{self.contact.velocity_error * 1e3:.0f} mm/s mismatch; closing the hand", now)
+        return close
+
+    def _brake(self) -> None:
+        """Joint-space stop within the acceleration limits (the grasped object now moves with the hand)."""
+        dt = self._dt
+        dv = np.clip(-self.qd_cmd, -self.arm.max_acceleration * 0.5 * dt, self.arm.max_acceleration * 0.5 * dt)
+        qd = self.qd_cmd + dv
+        q = self.q_cmd + 0.5 * (self.qd_cmd + qd) * dt
+        inside = np.clip(q, self.arm.lower, self.arm.upper)
+        self.qd_cmd = np.where(inside != q, 0.0, qd)
+        self.q_cmd = inside
+        self.qdd_cmd = dv / dt

@@ -1,0 +1,159 @@
+"""Kalman filter of the object's position, velocity and acceleration from OPTOTRAK samples (filterpy).
+
+Per axis a constant-acceleration model driven by white jerk noise (sigma ``jerk_sigma`` m/s^3): state
+[x, vx, ax, y, vy, ay, z, vz, az] in the base frame. Each valid sample (stamped, with its covariance) is
+first gated: its innovation's squared Mahalanobis distance must be below ``gate_chi2`` (default the
+99.9 % point of chi-square with 3 degrees of freedom), else it is rejected and counted. Between samples
+and through marker occlusions the filter predicts ("use the latest data to predict", thesis 3.3), and its
+covariance grows; :meth:`state_at` extrapolates without changing the filter.
+
+Units: m, s. Times are the samples' stamps (simulated or robot clock).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from filterpy.common import Q_discrete_white_noise
+from filterpy.kalman import KalmanFilter
+
+from .geometric import KinematicState
+
+CHI2_3DOF_999 = 16.266
+
+
+class EstimatorError(ValueError):
+    """Invalid estimator input (non-finite values, time going backwards beyond tolerance)."""
+
+
+@dataclass(frozen=True)
+class EstimatorConfig:
+    jerk_sigma: float = 5.0              # m/s^3, process noise (a ball moved by hand; 0 for ballistic flight)
+    initial_velocity_sigma: float = 2.0  # m/s
+    initial_acceleration_sigma: float = 10.0  # m/s^2
+    gate_chi2: float = CHI2_3DOF_999
+    ready_velocity_sigma: float = 0.1    # m/s: the state is usable once the velocity is known this well
+    min_measurement_sigma: float = 1e-4  # m: floor on the measurement noise
+
+
+def _transition(dt: float) -> np.ndarray:
+    block = np.array([[1.0, dt, 0.5 * dt * dt], [0.0, 1.0, dt], [0.0, 0.0, 1.0]])
+    return np.kron(np.eye(3), block)
+
+
+class ObjectEstimator:
+    def __init__(self, config: EstimatorConfig | None = None) -> None:
+        self.config = config or EstimatorConfig()
+        self.kf = KalmanFilter(dim_x=9, dim_z=3)
+        self.kf.H = np.zeros((3, 9))
+        self.kf.H[0, 0] = self.kf.H[1, 3] = self.kf.H[2, 6] = 1.0
+        self.time: float | None = None
+        self.last_measurement_time = -math.inf
+        self.accepted = 0
+        self.rejected = 0
+        self.invalid = 0
+        self._models: dict[float, tuple[np.ndarray, np.ndarray]] = {}
+        self._state_cache: tuple | None = None
+
+    @property
+    def initialized(self) -> bool:
+        return self.time is not None
+
+    def reset(self) -> None:
+        self.time = None
+        self.last_measurement_time = -math.inf
+
+    def _model(self, dt: float) -> tuple[np.ndarray, np.ndarray]:
+        """F and Q for a step of dt, memoised (the sample period repeats)."""
+        key = round(dt, 9)
+        cached = self._models.get(key)
+        if cached is None:
+            cached = (_transition(dt), Q_discrete_white_noise(dim=3, dt=dt, var=self.config.jerk_sigma ** 2,
+                                                             block_size=3))
+            if len(self._models) < 64:
+                self._models[key] = cached
+        return cached
+
+    def _predict(self, dt: float) -> None:
+        if dt <= 0:
+            return
+        self.kf.F, self.kf.Q = self._model(dt)
+        self.kf.predict()
+        self.time += dt
+
+    def predict_to(self, t: float) -> None:
+        if self.time is not None and t > self.time:
+            self._predict(t - self.time)
+
+    def update(self, t: float, position, covariance=None) -> bool:
+        """Fuse one valid sample. Returns False (and counts it) when gated out or invalid."""
+        z = np.asarray(position, dtype=float)
+        if z.shape != (3,) or not np.all(np.isfinite(z)) or not math.isfinite(t):
+            self.invalid += 1
+            return False
+        sigma2 = self.config.min_measurement_sigma ** 2
+        R = np.eye(3) * sigma2
+        if covariance is not None:
+            C = np.asarray(covariance, dtype=float).reshape(3, 3)
+            if np.all(np.isfinite(C)):
+                R = 0.5 * (C + C.T) + np.eye(3) * sigma2
+        if self.time is None:
+            c = self.config
+            self.kf.x = np.zeros((9, 1))
+            self.kf.x[[0, 3, 6], 0] = z
+            self.kf.P = np.diag([R[0, 0], c.initial_velocity_sigma ** 2, c.initial_acceleration_sigma ** 2,
+                                 R[1, 1], c.initial_velocity_sigma ** 2, c.initial_acceleration_sigma ** 2,
+                                 R[2, 2], c.initial_velocity_sigma ** 2, c.initial_acceleration_sigma ** 2])
+            self.time = t
+            self.last_measurement_time = t
+            self.accepted += 1
+            return True
+        if t < self.time - 1e-9:
+            self.invalid += 1      # older than the filter: out of order, not used
+            return False
+        self._predict(t - self.time)
+        y = z - (self.kf.H @ self.kf.x)[:, 0]
+        S = self.kf.H @ self.kf.P @ self.kf.H.T + R
+        d2 = float(y @ np.linalg.solve(S, y))
+        if d2 > self.config.gate_chi2:
+            self.rejected += 1
+            return False
+        self.kf.update(z, R=R)
+        self.last_measurement_time = t
+        self.accepted += 1
+        return True
+
+    def state_at(self, t: float) -> tuple[KinematicState, np.ndarray]:
+        """Object state extrapolated to t (without changing the filter) and its 3x3 position covariance."""
+        if self.time is None:
+            raise EstimatorError("the estimator has no measurement yet")
+        key = (t, self.time, self.accepted)
+        if self._state_cache is not None and self._state_cache[0] == key:
+            return self._state_cache[1]
+        dt = max(0.0, t - self.time)
+        x, P = self.kf.x[:, 0], self.kf.P
+        if dt > 0:
+            F, Q = self._model(dt)
+            x = F @ x
+            P = F @ P @ F.T + Q
+        state = KinematicState(x[[0, 3, 6]].copy(), x[[1, 4, 7]].copy(), x[[2, 5, 8]].copy())
+        result = (state, P[np.ix_([0, 3, 6], [0, 3, 6])].copy())
+        self._state_cache = (key, result)
+        return result
+
+    def velocity_sigma(self) -> float:
+        if self.time is None:
+            return math.inf
+        return float(math.sqrt(max(self.kf.P[1, 1], self.kf.P[4, 4], self.kf.P[7, 7])))
+
+    def acceleration_sigma(self) -> float:
+        if self.time is None:
+            return math.inf
+        return float(math.sqrt(max(self.kf.P[2, 2], self.kf.P[5, 5], self.kf.P[8, 8])))
+
+    def ready(self) -> bool:
+        return self.time is not None and self.velocity_sigma() <= self.config.ready_velocity_sigma
+
+    def time_since_measurement(self, t: float) -> float:
+        return t - self.last_measurement_time
