@@ -23,12 +23,17 @@ REQUIRED_TOPICS = ("/clock", "/joint_states", "/sarcos/joint_command", "/optotra
 pytestmark = pytest.mark.graph
 
 
-def test_full_graph_runs_records_and_stops_cleanly(tmp_path):
-    """Pass: `run.py --duration 3` exits 0, every node exits 0, every documented topic carried messages
-    (counted by its publisher and found in the MCAP recording), and the report names the recording."""
+def test_full_graph_grasps_records_and_stops_cleanly(tmp_path):
+    """Pass: `run.py --duration 3` on the default scenario grasps the ball (exit 0, result SUCCESS, contact
+    position error under 1 cm), every node exits 0, every documented topic carried messages (counted by its
+    publisher and found in the MCAP recording), and the report names the recording."""
     report = tmp_path / "report.json"
     result = run_runner(["--duration", "3", "--record", str(tmp_path / "rec"), "--report", str(report), "--quiet"])
     assert result.returncode == 0, result.output[-3000:]
+    data = json.loads(report.read_text())
+    assert data["success"] and data["result"] == "SUCCESS"
+    assert data["position_error_m"] < 0.01
+    assert data["states"][-4:] == ["DYNAMIC_GRASP", "CLOSING_HAND", "CARRY_HOME", "END"]
     data = json.loads(report.read_text())
     assert set(data["exit_codes"]) == {"recorder", "geograsp_controller", "ir_proximity", "optotrak_bridge", "sarcos_sim"}
     assert all(code == 0 for code in data["exit_codes"].values()), data["exit_codes"]
@@ -41,7 +46,6 @@ def test_full_graph_runs_records_and_stops_cleanly(tmp_path):
         summary = make_reader(f).get_summary()
     recorded = {ch.topic for ch in summary.channels.values()}
     assert set(REQUIRED_TOPICS) <= recorded, set(REQUIRED_TOPICS) - recorded
-    assert "HOME" in data["states"]
     for stats in data["nodes"].values():
         assert stats["cpu_percent"] >= 0 and stats["rates_hz"]
 
@@ -101,7 +105,8 @@ def test_parallel_runs_do_not_cross_talk(tmp_path):
                        timeout=120)
     full_out, _ = full.communicate(timeout=120)
     assert alone.returncode == 0, alone.output[-2000:]
-    assert full.returncode == 0, full_out[-2000:]
+    # two graphs share the 2 cores here, so the full run's grasp may fail (exit 1); it must not error (2)
+    assert full.returncode in (0, 1), full_out[-2000:]
     a = json.loads((tmp_path / "alone.json").read_text())
     f = json.loads((tmp_path / "full.json").read_text())
     assert a["ros_domain_id"] != f["ros_domain_id"]
