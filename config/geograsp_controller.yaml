@@ -1,7 +1,7 @@
 # Parameters of the geograsp_controller node (declared in geograsp_controller/controller_node.py).
 geograsp_controller:
   ros__parameters:
-    control_rate: 500.0           # Hz (the thesis ran 100 Hz; 1000 holds without the recorder, see README)
+    control_rate: 250.0           # Hz (the thesis ran 100 Hz; the grasp cycle computes in about 1 ms, see README)
     desired_pose_rate: 100.0      # Hz
     diagnostics_rate: 10.0        # Hz
     status_rate: 2.0              # Hz (plus one message per transition)

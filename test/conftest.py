@@ -37,5 +37,10 @@ def graph(domain):
 
 
 @pytest.fixture
+def scenario_dir():
+    return SCENARIOS
+
+
+@pytest.fixture
 def scenario_file():
     return str(SCENARIOS / "parabola.yaml")

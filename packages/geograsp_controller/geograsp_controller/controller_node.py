@@ -35,7 +35,7 @@ from .transforms import matrix_to_quaternion
 PARAMS = [
     ParamSpec("scenario_file", "", "Scenario YAML (grasp surface, controller, rates); required"),
     ParamSpec("controller", "", "Catch controller; empty takes the scenario's", choices=("",) + CONTROLLERS),
-    ParamSpec("control_rate", 500.0, "Control loop rate", "Hz", 10.0, 2000.0),
+    ParamSpec("control_rate", 250.0, "Control loop rate", "Hz", 10.0, 2000.0),
     ParamSpec("desired_pose_rate", 100.0, "Rate of /controller/desired_pose", "Hz", 1.0, 2000.0),
     ParamSpec("diagnostics_rate", 10.0, "Rate of /controller/diagnostics", "Hz", 0.1, 1000.0),
     ParamSpec("status_rate", 2.0, "Rate of periodic /grasp/status (also sent on every transition)", "Hz", 0.1, 100.0),
@@ -93,6 +93,10 @@ class GeograspControllerNode(Node):
         self.cycles = 0
         self._last_overrun_log = -math.inf
         self._reported_transitions = 0
+        self._newest_sample = -math.inf          # stamp of the newest OPTOTRAK sample received
+        self._used_sample = -math.inf            # ... already counted in the latency statistics
+        self.latencies: list[float] = []         # s, sample stamp -> joint command published
+        self.all_cycle_times: list[float] = []
         self.cmd = JointTrajectory()
         self.cmd.joint_names = list(self.arm.joint_names)
         rtf = p["real_time_factor"] or self.scenario.real_time_factor
@@ -115,6 +119,8 @@ class GeograspControllerNode(Node):
                 self.q, self.qd = q, qd
                 self.now = to_seconds(msg.header.stamp)
         for frame in self.inputs.drain("/optotrak/object_pose"):
+            if frame.samples:
+                self._newest_sample = max(self._newest_sample, to_seconds(frame.samples[-1].stamp))
             for sample in frame.samples:
                 if sample.valid:
                     self.estimator.update(to_seconds(sample.stamp), (sample.position.x, sample.position.y,
@@ -129,6 +135,10 @@ class GeograspControllerNode(Node):
         if out is not None:
             self.output = out
             self._publish_command(out)
+            if self._newest_sample > self._used_sample:
+                # the stamps are the simulated clock anchored at the wall clock (real-time factor 1: wall time)
+                self.latencies.append(time.time() - self._newest_sample)
+                self._used_sample = self._newest_sample
             if out.close_hand is not None:
                 self._publish_hand(out.close_hand)
         self.cycles += 1
@@ -145,6 +155,8 @@ class GeograspControllerNode(Node):
         elapsed = time.perf_counter() - start
         self.last_cycle_time = elapsed
         self.cycle_times.append(elapsed)
+        if len(self.all_cycle_times) < 2_000_000:
+            self.all_cycle_times.append(elapsed)
         if elapsed > self.loop.period:
             self.overruns += 1
             wall = time.monotonic()
@@ -245,9 +257,19 @@ class GeograspControllerNode(Node):
         self.get_logger().info(
             f"{self.cycles} cycles, {self.overruns} overruns; estimator accepted {self.estimator.accepted}, "
             f"gated out {self.estimator.rejected}, invalid {self.estimator.invalid} samples")
-        self.stats.extra.update(cycles=self.cycles, overruns=self.overruns)
+        self.stats.extra.update(cycles=self.cycles, overruns=self.overruns,
+                                latency_ms=_percentiles(self.latencies), cycle_ms=_percentiles(self.all_cycle_times))
         self.inputs.destroy()
         super().destroy_node()
+
+
+def _percentiles(values: list[float]) -> dict[str, float]:
+    """p50, p99 and max of durations in s, as ms (empty dict when there are none)."""
+    if not values:
+        return {}
+    arr = np.array(values) * 1e3
+    return {"n": int(arr.size), "p50": round(float(np.percentile(arr, 50)), 4),
+            "p99": round(float(np.percentile(arr, 99)), 4), "max": round(float(arr.max()), 4)}
 
 
 def main(args=None) -> int:

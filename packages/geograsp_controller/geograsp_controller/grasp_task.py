@@ -17,6 +17,7 @@ Units: m, rad, s.
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -37,6 +38,13 @@ STATE_NAMES = {SENSOR_INIT: "SENSOR_INIT", HOME: "HOME", JOINT_TRACKING: "JOINT_
 PENDING, SUCCESS, FAILED, ABORTED = 0, 1, 2, 3
 
 
+def _axis_angle(axis: np.ndarray, angle: float) -> np.ndarray:
+    """Rotation matrix of ``angle`` (rad) about the unit ``axis`` (Rodrigues)."""
+    x, y, z = axis
+    K = np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])
+    return np.eye(3) + math.sin(angle) * K + (1.0 - math.cos(angle)) * (K @ K)
+
+
 @dataclass(frozen=True)
 class TaskConfig:
     controller: str = "geometric-quintic"
@@ -49,7 +57,7 @@ class TaskConfig:
     reacquire_samples: int = 20
     close_lead: float = 0.04                # s before the predicted contact the hand is told to close
     closing_time: float = 0.4               # s of following the object while the fingers close
-    success_distance: float = 0.03          # m: object within this of the grasp point after carrying home
+    success_distance: float = 0.05          # m: held = object centre within one ball radius of the grasp point
     max_overruns: int = 20                  # consecutive overruns that abort the task
     velocity_margin: float = 0.98           # joint velocities are scaled to this fraction of the limits
     max_catch_up: float = 0.1               # s the setpoint may lag an IK solution beyond one period's reach
@@ -103,6 +111,10 @@ class GraspTask:
         self._last_target: KinematicState | None = None
         self._last_now: float | None = None
         self._jump_time = 0.0
+        self._grasp_rotation: np.ndarray | None = None
+        self._s0: float | None = None
+        self._rotation_axis = np.array([0.0, 0.0, 1.0])
+        self._rotation_angle = 0.0
         self._dt = self.period
         self.t_start: float | None = None
         self.gains = None
@@ -136,10 +148,19 @@ class GraspTask:
             return RuckigReplanner(self.surface, self.period)
         raise GeometricControllerError(f"unknown controller {name!r}")
 
-    def _track(self, target: KinematicState) -> bool:
-        """Joint setpoint that puts the grasp point on ``target`` (hand orientation held). False on IK failure."""
+    def _hand_orientation(self, s: float) -> np.ndarray:
+        """The hand's rotation on the way in: from its rotation at t0 to the grasp rotation (hand axis along
+        the surface normal), blended with weight 1 - (s/s0)^3 about one fixed axis: like the Euler-angle
+        cubic (2.32), it reaches the grasp rotation with zero angular velocity and acceleration at s = 0."""
+        if self._grasp_rotation is None or self._s0 is None:
+            return self._hand_rotation
+        u = min(max(s / self._s0, 0.0), 1.0)
+        return self._hand_rotation @ _axis_angle(self._rotation_axis, self._rotation_angle * (1.0 - u ** 3))
+
+    def _track(self, target: KinematicState, s: float | None = None) -> bool:
+        """Joint setpoint that puts the grasp point on ``target``. False on IK failure."""
         T = np.eye(4)
-        T[:3, :3] = self._hand_rotation
+        T[:3, :3] = self._hand_orientation(s if s is not None else 0.0)
         T[:3, 3] = target.position
         self._desired = T
         T7 = T @ np.linalg.inv(self.arm.hand.grasp_point)
@@ -246,6 +267,17 @@ class GraspTask:
 
     def _start_grasp(self, now, q, qd, obj: KinematicState, estimator: ObjectEstimator | None = None) -> None:
         self._hand_rotation = self._grasp_point(self.q_cmd)[:3, :3].copy()
+        self._s0 = self.surface.approach(obj.position, obj.velocity, obj.acceleration)[0]
+        normal = self.surface.gradient(obj.position)
+        axis = np.cross(self._hand_rotation[:, 2], normal)
+        sin_a, cos_a = float(np.linalg.norm(axis)), float(self._hand_rotation[:, 2] @ normal)
+        if sin_a > 1e-9:
+            # rotation (in the hand frame) that turns the hand axis onto the surface normal, least rotation
+            self._rotation_axis = self._hand_rotation.T @ (axis / sin_a)
+            self._rotation_angle = math.atan2(sin_a, cos_a)
+            self._grasp_rotation = self._hand_rotation @ _axis_angle(self._rotation_axis, self._rotation_angle)
+        else:
+            self._grasp_rotation = None
         hand = self._actual_grasp_point(self.q_cmd, self.qd_cmd)
         names = [self.config.controller]
         if self.config.controller == "geometric-quintic":
@@ -282,11 +314,12 @@ class GraspTask:
             return "no contact predicted"
         shoulder = np.array([0.0, 0.0, self.arm.d[0]])
         reach = self.arm.upper_arm_length + self.arm.forearm_length - self.config.reach_margin
-        offset = self._hand_rotation @ self.arm.hand.grasp_point[:3, 3]
         for k in range(1, 21):
             tau = t_c * k / 20
             future = KinematicState(obj.position + obj.velocity * tau + 0.5 * obj.acceleration * tau * tau,
                                     obj.velocity + obj.acceleration * tau, obj.acceleration)
+            s_future = self.surface.approach(future.position, future.velocity, future.acceleration)[0]
+            offset = self._hand_orientation(s_future) @ self.arm.hand.grasp_point[:3, 3]
             wrist = controller.desired(future).position - offset
             if np.linalg.norm(wrist - shoulder) > reach:
                 return f"its hand path leaves the arm's reach {tau:.2f} s ahead"
@@ -314,7 +347,7 @@ class GraspTask:
             self._last_target = target
         else:
             target = obj                      # at or past the surface: the hand moves with the object
-        if not self._track(target):
+        if not self._track(target, s):
             self._go(IK_FAILURE, self.reason, now)
             self.result = FAILED
             return None

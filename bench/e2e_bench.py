@@ -1,0 +1,71 @@
+#!/usr/bin/env python3
+"""End-to-end numbers of the whole graph (a benchmark script, not a test).
+
+    .venv/bin/python bench/e2e_bench.py [--runs 3] [--scenario FILE] [--no-record]
+
+Runs ``run.py`` on the scenario ``--runs`` times and prints, per run and pooled: the latency from an
+OPTOTRAK sample's stamp to the joint command computed from it (p50, p99; the controller measures it on
+every cycle that saw a new sample), the control-cycle compute time (p50, p99, max) and overruns, the CPU of
+each node, and the grasp result with its contact errors.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import statistics
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--runs", type=int, default=3)
+    parser.add_argument("--scenario", default=str(ROOT / "config/scenarios/parabola.yaml"))
+    parser.add_argument("--no-record", action="store_true")
+    args = parser.parse_args()
+    rows = []
+    for i in range(args.runs):
+        report = Path(tempfile.mkdtemp()) / "report.json"
+        cmd = [sys.executable, str(ROOT / "run.py"), "--scenario", args.scenario, "--quiet", "--report", str(report)]
+        if args.no_record:
+            cmd.append("--no-record")
+        code = subprocess.run(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL).returncode
+        data = json.loads(report.read_text())
+        ctrl = data["nodes"].get("geograsp_controller", {})
+        rows.append((code, data, ctrl))
+        lat, cyc = ctrl.get("latency_ms", {}), ctrl.get("cycle_ms", {})
+        print(f"run {i + 1}: exit {code}, {data['result']}, contact error "
+              f"{_mm(data['position_error_m'])} mm / {_mm(data['velocity_error_mps'])} mm/s; latency p50 "
+              f"{lat.get('p50', float('nan')):.3f} ms p99 {lat.get('p99', float('nan')):.3f} ms; cycle p50 "
+              f"{cyc.get('p50', float('nan')):.3f} ms p99 {cyc.get('p99', float('nan')):.3f} ms max "
+              f"{cyc.get('max', float('nan')):.1f} ms; overruns {ctrl.get('overruns', 0)} of {ctrl.get('cycles', 0)}")
+    print("median over runs:")
+    for key, label in (("latency_ms", "OPTOTRAK sample -> joint command"), ("cycle_ms", "control cycle compute")):
+        for stat in ("p50", "p99"):
+            vals = [r[2].get(key, {}).get(stat) for r in rows if r[2].get(key)]
+            if vals:
+                print(f"  {label} {stat}: {statistics.median(vals):.3f} ms")
+    over = [r[2].get("overruns", 0) / max(1, r[2].get("cycles", 1)) for r in rows]
+    print(f"  overruns: {100 * statistics.median(over):.2f} % of cycles")
+    nodes = sorted({n for r in rows for n in r[1]["nodes"]})
+    for n in nodes:
+        cpu = [r[1]["nodes"][n]["cpu_percent"] for r in rows if n in r[1]["nodes"]]
+        print(f"  CPU {n}: {statistics.median(cpu):.0f} % of a core (whole run, start-up included)")
+    ok = [r for r in rows if r[1]["result"] == "SUCCESS"]
+    print(f"  grasps: {len(ok)} of {len(rows)}")
+    if ok:
+        print(f"  contact position error: median {statistics.median(_mm(r[1]['position_error_m']) for r in ok):.1f} mm; "
+              f"relative velocity: median {statistics.median(_mm(r[1]['velocity_error_mps']) for r in ok):.0f} mm/s")
+    return 0
+
+
+def _mm(x):
+    return float("nan") if x is None else 1e3 * x
+
+
+if __name__ == "__main__":
+    sys.exit(main())
