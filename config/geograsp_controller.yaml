@@ -2,7 +2,7 @@
 geograsp_controller:
   ros__parameters:
     control_rate: 250.0           # Hz (the thesis ran 100 Hz; the grasp cycle computes in about 1 ms, see README)
-    desired_pose_rate: 100.0      # Hz
+    desired_pose_rate: 125.0      # Hz (every second control cycle)
     diagnostics_rate: 10.0        # Hz
     status_rate: 2.0              # Hz (plus one message per transition)
     home_speed_fraction: 0.3

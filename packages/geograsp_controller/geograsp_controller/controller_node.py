@@ -36,7 +36,8 @@ PARAMS = [
     ParamSpec("scenario_file", "", "Scenario YAML (grasp surface, controller, rates); required"),
     ParamSpec("controller", "", "Catch controller; empty takes the scenario's", choices=("",) + CONTROLLERS),
     ParamSpec("control_rate", 250.0, "Control loop rate", "Hz", 10.0, 2000.0),
-    ParamSpec("desired_pose_rate", 100.0, "Rate of /controller/desired_pose", "Hz", 1.0, 2000.0),
+    ParamSpec("desired_pose_rate", 125.0, "Rate of /controller/desired_pose (a divisor of control_rate)", "Hz", 1.0,
+              2000.0),
     ParamSpec("diagnostics_rate", 10.0, "Rate of /controller/diagnostics", "Hz", 0.1, 1000.0),
     ParamSpec("status_rate", 2.0, "Rate of periodic /grasp/status (also sent on every transition)", "Hz", 0.1, 100.0),
     ParamSpec("home_speed_fraction", 0.3, "Joint speed of home moves, as a fraction of each joint's limit", "",
@@ -143,9 +144,9 @@ class GeograspControllerNode(Node):
                 self._publish_hand(out.close_hand)
         self.cycles += 1
         if len(self.task.transitions) > self._reported_transitions:
-            for t, a, b in self.task.transitions[self._reported_transitions:]:
+            for t, a, b, why in self.task.transitions[self._reported_transitions:]:
                 since = t - (self.task.t_start if self.task.t_start is not None else t)
-                self.get_logger().info(f"state {a} -> {b} at t = {since:.3f} s: {self.task.reason}")
+                self.get_logger().info(f"state {a} -> {b} at t = {since:.3f} s: {why}")
             self._reported_transitions = len(self.task.transitions)
             self._publish_status()
         elif self.cycles % self.every["status"] == 0:

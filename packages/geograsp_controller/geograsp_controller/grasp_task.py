@@ -95,7 +95,7 @@ class GraspTask:
         self.state = SENSOR_INIT
         self.reason = "waiting for joint states"
         self.result = PENDING
-        self.transitions: list[tuple[float, str, str]] = []
+        self.transitions: list[tuple[float, str, str, str]] = []   # (time, from, to, reason)
         self.q_cmd: np.ndarray | None = None
         self.qd_cmd = np.zeros(7)
         self.qdd_cmd = np.zeros(7)
@@ -122,7 +122,7 @@ class GraspTask:
     # ------------------------------------------------------------------ helpers
     def _go(self, state: int, reason: str, now: float) -> None:
         if state != self.state:
-            self.transitions.append((now, STATE_NAMES[self.state], STATE_NAMES[state]))
+            self.transitions.append((now, STATE_NAMES[self.state], STATE_NAMES[state], reason))
             self.state, self.reason = state, reason
 
     def _move_towards(self, target: np.ndarray) -> bool:
