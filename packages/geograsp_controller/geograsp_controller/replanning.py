@@ -71,7 +71,30 @@ def evaluate_quintic(c: np.ndarray, t: float) -> KinematicState:
     return KinematicState(powers @ c, d1 @ c, d2 @ c)
 
 
-class Replanner:
+class _ReplannerBase:
+    """What both replanners share: start from the robot's state; at or past the surface, move with the object."""
+
+    surface: GraspSurface
+    current: KinematicState | None
+    last_intercept: Intercept | None
+
+    def initialize(self, obj: KinematicState, robot: KinematicState) -> None:
+        if not (obj.finite() and robot.finite()):
+            raise InvalidInitialState("initial states must be finite")
+        s0 = self.surface.approach(obj.position, obj.velocity, obj.acceleration)[0]
+        if not s0 > 1e-9:
+            raise InvalidInitialState(f"the object starts on or behind the grasp surface (s0 = {s0:.6g} m)")
+        self.current = robot
+
+    def _in_contact(self, obj: KinematicState) -> bool:
+        if self.surface.approach(obj.position, obj.velocity, obj.acceleration)[0] > 0.0:
+            return False
+        self.last_intercept = None
+        self.current = obj              # contact: the hand moves with the object
+        return True
+
+
+class Replanner(_ReplannerBase):
     """Replanning with a quintic in time to the CV- or CA-predicted intercept."""
 
     def __init__(self, surface: GraspSurface, model: str = "ca", horizon: float = 10.0) -> None:
@@ -87,14 +110,6 @@ class Replanner:
     def name(self) -> str:
         return f"replan-{self.model}"
 
-    def initialize(self, obj: KinematicState, robot: KinematicState) -> None:
-        if not (obj.finite() and robot.finite()):
-            raise InvalidInitialState("initial states must be finite")
-        s0 = self.surface.approach(obj.position, obj.velocity, obj.acceleration)[0]
-        if not s0 > 1e-9:
-            raise InvalidInitialState(f"the object starts on or behind the grasp surface (s0 = {s0:.6g} m)")
-        self.current = robot
-
     def desired(self, obj: KinematicState, dt: float) -> KinematicState:
         """Replan from the current desired state and advance it by dt (s)."""
         if self.current is None:
@@ -102,9 +117,7 @@ class Replanner:
         if not obj.finite() or not (math.isfinite(dt) and dt > 0):
             raise GeometricControllerError("object state must be finite and dt positive")
         cur = self.current
-        if self.surface.approach(obj.position, obj.velocity, obj.acceleration)[0] <= 0.0:
-            self.last_intercept = None
-            self.current = obj          # contact: the hand moves with the object
+        if self._in_contact(obj):
             return obj
         intercept = predict_intercept(self.surface, obj, self.model, self.horizon)
         self.last_intercept = intercept
@@ -119,7 +132,7 @@ class Replanner:
         return nxt
 
 
-class RuckigReplanner:
+class RuckigReplanner(_ReplannerBase):
     """Ruckig (jerk-limited, time-synchronised) replanning to the CA-predicted intercept every cycle."""
 
     name = "replan-ruckig"
@@ -143,23 +156,13 @@ class RuckigReplanner:
         self.last_intercept: Intercept | None = None
         self.last_result = None
 
-    def initialize(self, obj: KinematicState, robot: KinematicState) -> None:
-        if not (obj.finite() and robot.finite()):
-            raise InvalidInitialState("initial states must be finite")
-        s0 = self.surface.approach(obj.position, obj.velocity, obj.acceleration)[0]
-        if not s0 > 1e-9:
-            raise InvalidInitialState(f"the object starts on or behind the grasp surface (s0 = {s0:.6g} m)")
-        self.current = robot
-
     def desired(self, obj: KinematicState, dt: float | None = None) -> KinematicState:
         from ruckig import Result
 
         if self.current is None:
             raise GeometricControllerError("initialize() must be called before desired()")
         cur = self.current
-        if self.surface.approach(obj.position, obj.velocity, obj.acceleration)[0] <= 0.0:
-            self.last_intercept = None
-            self.current = obj          # contact: the hand moves with the object
+        if self._in_contact(obj):
             return obj
         intercept = predict_intercept(self.surface, obj, "ca", self.horizon)
         self.last_intercept = intercept
