@@ -3,6 +3,8 @@
     geograsp plan --object OBJECT.csv --surface SPEC --start X,Y,Z [--start-vel VX,VY,VZ]
                   [--start-acc AX,AY,AZ] --controller NAME --out DESIRED.csv [--plot FILE.png]
     geograsp figures --out DIR
+    geograsp inspect BAG
+    geograsp recover BAG [--out FILE.mcap]
 
 Exit status 0 on success, 2 on bad input (the message names the file, row or option).
 """
@@ -132,6 +134,29 @@ def cmd_figures(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_inspect(args: argparse.Namespace) -> int:
+    from .bag_tools import BagError, format_summary, summarize
+
+    try:
+        print(format_summary(summarize(args.bag)))
+    except BagError as exc:
+        raise CliError(str(exc)) from exc
+    return 0
+
+
+def cmd_recover(args: argparse.Namespace) -> int:
+    from .bag_tools import BagError, mcap_path, recover
+
+    try:
+        source = mcap_path(args.bag)
+        out = Path(args.out) if args.out else source.with_name(source.stem + "_recovered.mcap")
+        copied, stopped = recover(source, out)
+    except BagError as exc:
+        raise CliError(str(exc)) from exc
+    print(f"{copied} messages copied to {out}" + (f" (the source ends in a torn record: {stopped})" if stopped else ""))
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="geograsp", description="geograsp tools")
     sub = parser.add_subparsers(dest="command", required=True)
@@ -149,6 +174,13 @@ def build_parser() -> argparse.ArgumentParser:
     f = sub.add_parser("figures", help="the planar comparison of thesis 2.6 (PNGs and metrics)")
     f.add_argument("--out", required=True, metavar="DIR")
     f.set_defaults(func=cmd_figures)
+    i = sub.add_parser("inspect", help="per-topic counts, rates, durations and the grasp outcome of a recording")
+    i.add_argument("bag", metavar="BAG", help="the recorder's bag folder or its .mcap file")
+    i.set_defaults(func=cmd_inspect)
+    r = sub.add_parser("recover", help="write a finalised copy of a recording whose recorder was killed")
+    r.add_argument("bag", metavar="BAG")
+    r.add_argument("--out", metavar="FILE.mcap", help="default: <name>_recovered.mcap beside the source")
+    r.set_defaults(func=cmd_recover)
     return parser
 
 

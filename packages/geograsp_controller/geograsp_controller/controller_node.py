@@ -133,6 +133,10 @@ class GeograspControllerNode(Node):
         self._read_sensors()
         overrun = self.last_cycle_time > self.loop.period
         out = self.task.step(self.now, self.q, self.qd, self.estimator, overrun=overrun)
+        if out is None:
+            # no joint state yet (the simulator has not started): publish nothing, so that every topic's
+            # first message comes after the whole graph, the recorder included, is connected
+            return
         if out is not None:
             self.output = out
             self._publish_command(out)

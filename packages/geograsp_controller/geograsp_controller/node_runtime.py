@@ -64,6 +64,22 @@ class TrafficStats:
         print(STATS_PREFIX + json.dumps(self.report()), flush=True)
 
 
+def _wait_for_acks(node: Node, timeout: float = 0.5) -> None:
+    """Give reliable subscribers the node's last messages before the process exits (a reliable writer
+    that exits cannot resend, so the last few messages of a stopping node could otherwise be lost)."""
+    from rclpy.duration import Duration
+
+    deadline = time.monotonic() + timeout
+    for publisher in list(node.publishers):
+        remaining = deadline - time.monotonic()
+        if remaining <= 0:
+            break
+        try:
+            publisher.wait_for_all_acked(Duration(nanoseconds=int(remaining * 1e9)))
+        except (RuntimeError, ValueError):
+            continue      # middleware without acknowledgements, or best-effort publisher
+
+
 def _raise_keyboard_interrupt(_signum, _frame) -> None:
     raise KeyboardInterrupt
 
@@ -92,7 +108,11 @@ def run_node(make_node: Callable[[], Node], args=None) -> int:
     finally:
         if node is not None:
             stats = getattr(node, "stats", None)
-            node.destroy_node()   # stops the node's loops; may add to its stats (e.g. the recorder's file)
+            loop = getattr(node, "loop", None)
+            if isinstance(loop, RateLoop):
+                loop.stop()           # no more publishing
+            _wait_for_acks(node)
+            node.destroy_node()   # may add to its stats (e.g. the recorder's file)
             if isinstance(stats, TrafficStats):
                 stats.print_report()
         rclpy.try_shutdown()

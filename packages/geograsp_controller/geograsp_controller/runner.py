@@ -138,6 +138,14 @@ def _connected(node, nodes: list[str]) -> list[str]:
             publisher = next((n for n, topics in PUBLISHES.items() if topic in topics), None)
             if (publisher in nodes or publisher == "runner") and node.count_subscribers(topic) < 1:
                 missing.append(f"{topic} (subscriber {name})")
+    if "recorder" in nodes:
+        # the recorder subscribes to topics as it discovers them: wait until it has every one, so that each
+        # topic's first message is recorded
+        for name in nodes:
+            for topic in PUBLISHES[name]:
+                subscribers = node.get_subscriptions_info_by_topic(topic)
+                if not any(info.node_name.startswith("recorder") for info in subscribers):
+                    missing.append(f"{topic} (subscriber recorder)")
     return missing
 
 

@@ -1,0 +1,52 @@
+"""Recordings: every published message is in the file, inspect reports it, a killed recording is recovered."""
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+from geograsp_controller.bag_tools import BagError, recover, summarize
+from geograsp_controller.cli import main as geograsp
+from geograsp_controller.testing import run_runner
+
+pytestmark = pytest.mark.graph
+
+
+@pytest.fixture(scope="module")
+def recorded(tmp_path_factory):
+    out = tmp_path_factory.mktemp("bag")
+    report = out / "report.json"
+    result = run_runner(["--duration", "2.5", "--record", str(out / "rec"), "--report", str(report), "--quiet"])
+    assert result.returncode in (0, 1), result.output[-2000:]
+    return json.loads(report.read_text())
+
+
+def test_every_published_message_is_recorded(recorded):
+    """Pass: for every topic our nodes publish, the file holds exactly as many messages as the publishers
+    counted (the recorder is matched before the simulator starts and drains its queues before closing)."""
+    summary = summarize(recorded["mcap"])
+    in_file = {t.topic: t.count for t in summary.topics}
+    for topic, sent in recorded["topic_counts"].items():
+        assert in_file.get(topic) == sent, f"{topic}: {in_file.get(topic)} recorded, {sent} published"
+
+
+def test_inspect_prints_topics_and_the_grasp_outcome(recorded, capsys):
+    assert geograsp(["inspect", str(Path(recorded["mcap"]).parent)]) == 0
+    text = capsys.readouterr().out
+    assert "/joint_states" in text and "sensor_msgs/msg/JointState" in text
+    assert "grasp:" in text and "metadata geograsp" in text
+
+
+def test_a_torn_recording_is_recovered(recorded, tmp_path):
+    """Pass: a file cut at two thirds (a recorder killed mid-write) is refused by the seeking reader with a
+    pointer to recover; recover copies every complete chunk into a finalised file that reads back."""
+    data = Path(recorded["mcap"]).read_bytes()
+    torn = tmp_path / "torn.mcap"
+    torn.write_bytes(data[: len(data) * 2 // 3])
+    with pytest.raises(BagError, match="recover"):
+        summarize(torn)
+    copied, stopped = recover(torn, tmp_path / "fixed.mcap")
+    assert stopped is not None and copied > 1000
+    fixed = summarize(tmp_path / "fixed.mcap")
+    assert fixed.message_count == copied
