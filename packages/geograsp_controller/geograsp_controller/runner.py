@@ -20,6 +20,7 @@ from .scenario import ScenarioError, load_scenario
 
 DEFAULT_SCENARIO = "config/scenarios/parabola.yaml"
 CONNECT_TIMEOUT = 60.0
+MATCH_SETTLE = 1.0   # s between "every endpoint is in the graph" and starting the simulator
 
 # Which node publishes which topics (for the connection check and the README table).
 PUBLISHES = {
@@ -241,6 +242,9 @@ def _run(args, root, nodes, scenario, scenario_path, domain_id, rtf, duration, r
             raise KeyboardInterrupt
         graph_up = True
         if "sarcos_sim" in nodes:
+            # The graph shows an endpoint as soon as it is announced; the writer-reader matching inside each
+            # process can lag it. A short settle keeps the first messages of every topic in the recording.
+            time.sleep(MATCH_SETTLE)
             start_pub.publish(Empty())          # the simulator starts its physics now (latched)
         runner.say(f"graph connected after {time.monotonic() - started:.1f} s; running")
         deadline = time.monotonic() + duration / rtf
