@@ -50,3 +50,29 @@ def test_a_torn_recording_is_recovered(recorded, tmp_path):
     assert stopped is not None and copied > 1000
     fixed = summarize(tmp_path / "fixed.mcap")
     assert fixed.message_count == copied
+
+
+def test_both_independent_readers_decode_every_message_alike(recorded):
+    """Pass: the rosbags library (reading the bag folder and its metadata.yaml) and the mcap reader with the
+    mcap-ros2-support decoder both decode every message; per topic they see the same number of messages,
+    and the joint states and grasp status carry the same values in both."""
+    from mcap.reader import make_reader
+    from mcap_ros2.decoder import DecoderFactory
+    from rosbags.highlevel import AnyReader
+    from rosbags.typesys import Stores, get_typestore
+
+    bag = Path(recorded["mcap"]).parent
+    ours: dict[str, list] = {}
+    with open(recorded["mcap"], "rb") as f:
+        for _schema, channel, _message, decoded in make_reader(f, decoder_factories=[DecoderFactory()]) \
+                .iter_decoded_messages():
+            ours.setdefault(channel.topic, []).append(decoded)
+    theirs: dict[str, list] = {}
+    with AnyReader([bag], default_typestore=get_typestore(Stores.ROS2_JAZZY)) as reader:
+        for connection, _t, raw in reader.messages():
+            theirs.setdefault(connection.topic, []).append(reader.deserialize(raw, connection.msgtype))
+    assert {t: len(v) for t, v in ours.items()} == {t: len(v) for t, v in theirs.items()}
+    for a, b in zip(ours["/joint_states"], theirs["/joint_states"]):
+        assert list(a.name) == list(b.name) and list(a.position) == list(b.position)
+    for a, b in zip(ours["/grasp/status"], theirs["/grasp/status"]):
+        assert a.state_name == b.state_name and a.result == b.result
