@@ -76,3 +76,12 @@ def test_both_independent_readers_decode_every_message_alike(recorded):
         assert list(a.name) == list(b.name) and list(a.position) == list(b.position)
     for a, b in zip(ours["/grasp/status"], theirs["/grasp/status"]):
         assert a.state_name == b.state_name and a.result == b.result
+
+
+def test_plot_writes_the_figures(recorded, tmp_path, capsys):
+    """Pass: `geograsp plot` writes the six PNGs (each a real image) and reports its progress."""
+    assert geograsp(["plot", str(Path(recorded["mcap"]).parent), "--out", str(tmp_path)]) == 0
+    names = {p.name for p in tmp_path.glob("*.png")}
+    assert names == {"grasp_z.png", "grasp_xy.png", "joints.png", "ir.png", "estimator_error.png", "cycle_times.png"}
+    assert all((tmp_path / n).stat().st_size > 5000 for n in names)
+    assert "read" in capsys.readouterr().err

@@ -4,6 +4,7 @@
                   [--start-acc AX,AY,AZ] --controller NAME --out DESIRED.csv [--plot FILE.png]
     geograsp figures --out DIR
     geograsp inspect BAG
+    geograsp plot BAG --out DIR
     geograsp recover BAG [--out FILE.mcap]
 
 Exit status 0 on success, 2 on bad input (the message names the file, row or option).
@@ -144,6 +145,18 @@ def cmd_inspect(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_plot(args: argparse.Namespace) -> int:
+    from .bag_plots import main_progress, plot
+    from .bag_tools import BagError
+
+    try:
+        written = plot(args.bag, args.out, progress=main_progress)
+    except BagError as exc:
+        raise CliError(str(exc)) from exc
+    print(f"{len(written)} figures written to {args.out}")
+    return 0
+
+
 def cmd_recover(args: argparse.Namespace) -> int:
     from .bag_tools import BagError, mcap_path, recover
 
@@ -177,6 +190,10 @@ def build_parser() -> argparse.ArgumentParser:
     i = sub.add_parser("inspect", help="per-topic counts, rates, durations and the grasp outcome of a recording")
     i.add_argument("bag", metavar="BAG", help="the recorder's bag folder or its .mcap file")
     i.set_defaults(func=cmd_inspect)
+    pl = sub.add_parser("plot", help="PNGs of a recording: grasp in z and x/y, joints, IR, estimator error, cycles")
+    pl.add_argument("bag", metavar="BAG")
+    pl.add_argument("--out", required=True, metavar="DIR")
+    pl.set_defaults(func=cmd_plot)
     r = sub.add_parser("recover", help="write a finalised copy of a recording whose recorder was killed")
     r.add_argument("bag", metavar="BAG")
     r.add_argument("--out", metavar="FILE.mcap", help="default: <name>_recovered.mcap beside the source")

@@ -249,7 +249,7 @@ class GraspTask:
                 self.result = SUCCESS if ok else FAILED
                 self._go(END, f"home with the object {gap * 1e3:.1f} mm from the grasp point"
                          + ("" if ok else ": the object was lost"), now)
-        if self.state not in (DYNAMIC_GRASP, CLOSING_HAND):
+        if self.state != DYNAMIC_GRASP:         # joint-space motion: the desired grasp point follows the setpoint
             self._desired = self._grasp_point(self.q_cmd)
         return TaskOutput(self.q_cmd.copy(), self.qd_cmd.copy(), self.qdd_cmd.copy(), self._desired.copy(), close,
                           self.state, self.reason)

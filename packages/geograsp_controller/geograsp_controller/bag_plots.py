@@ -1,0 +1,162 @@
+"""``geograsp plot BAG --out DIR``: the figures people look at after a run.
+
+- ``grasp_z.png``: object (simulator truth), desired grasp point and actual grasp point (forward kinematics
+  of the recorded joint states) over time in z (thesis Fig 3.10);
+- ``grasp_xy.png``: the same in x and y (Fig 3.11);
+- ``joints.png``: each joint angle against its limits;
+- ``ir.png``: the fingertip IR voltages;
+- ``estimator_error.png``: |Kalman estimate - truth| of the object position;
+- ``cycle_times.png``: control-cycle compute (median and maximum per diagnostics message) against the period.
+Times are seconds from the first message. Progress is printed while the file is read.
+"""
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from .arm_model import load_arm_model
+from .bag_tools import mcap_path
+from .kinematics import fk
+
+TOPICS = ("/sim/object_truth", "/controller/desired_pose", "/joint_states", "/ir/proximity",
+          "/controller/diagnostics", "/grasp/status")
+
+
+def _t(stamp) -> float:
+    return stamp.sec + stamp.nanosec * 1e-9
+
+
+def read_series(bag: Path | str, progress=None) -> dict[str, list]:
+    from mcap.reader import make_reader
+    from mcap_ros2.decoder import DecoderFactory
+
+    path = mcap_path(bag)
+    series: dict[str, list] = {t: [] for t in TOPICS}
+    with path.open("rb") as f:
+        reader = make_reader(f, decoder_factories=[DecoderFactory()])
+        stats = reader.get_summary().statistics if reader.get_summary() else None
+        total = sum(stats.channel_message_counts.get(c.id, 0) for c in reader.get_summary().channels.values()
+                    if c.topic in TOPICS) if stats else 0
+        done, next_report = 0, 0.1
+        for _schema, channel, _message, msg in reader.iter_decoded_messages(topics=list(TOPICS)):
+            series[channel.topic].append(msg)
+            done += 1
+            if progress and total and done / total >= next_report:
+                progress(f"read {done}/{total} messages ({100 * done / total:.0f} %)")
+                next_report += 0.1
+    return series
+
+
+def plot(bag: Path | str, out_dir: Path | str, progress=None) -> list[Path]:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    data = read_series(bag, progress)
+    arm = load_arm_model()
+    # time zero: the simulator's first state (messages stamped before it, if any, come from an older run)
+    firsts = [_t(data[topic][0].header.stamp) for topic in ("/sim/object_truth", "/joint_states") if data[topic]]
+    t0 = min(firsts) if firsts else 0.0
+    truth = data["/sim/object_truth"]
+    tt = np.array([_t(m.header.stamp) - t0 for m in truth])
+    obj = np.array([[m.position.x, m.position.y, m.position.z] for m in truth]).reshape(-1, 3)
+    des = data["/controller/desired_pose"]
+    td = np.array([_t(m.header.stamp) - t0 for m in des])
+    desired = np.array([[m.pose.position.x, m.pose.position.y, m.pose.position.z] for m in des]).reshape(-1, 3)
+    js = data["/joint_states"][::5]
+    tj = np.array([_t(m.header.stamp) - t0 for m in js])
+    q = np.array([[m.position[list(m.name).index(n)] for n in arm.joint_names] for m in js]).reshape(-1, 7)
+    actual = np.array([(fk(qi, arm) @ arm.hand.grasp_point)[:3, 3] for qi in q]).reshape(-1, 3)
+    contact = [m for m in data["/grasp/status"] if np.isfinite(m.contact_time)]
+    t_start = None
+    if contact:
+        # contact_time counts from the task's start; the status stamp at the first report is near the contact
+        t_start = _t(contact[0].header.stamp) - t0
+    written = []
+
+    def save(fig, name):
+        fig.tight_layout()
+        path = out / name
+        fig.savefig(path, dpi=100)
+        plt.close(fig)
+        written.append(path)
+        if progress:
+            progress(f"wrote {path}")
+
+    def mark_contact(ax):
+        if t_start is not None:
+            ax.axvline(t_start, color="grey", lw=0.6, ls=":", label="hand closes (status)")
+
+    fig, ax = plt.subplots(figsize=(8, 4.5))
+    ax.plot(tt, obj[:, 2], "k--", label="object (truth)")
+    ax.plot(td, desired[:, 2], "C0", label="desired grasp point")
+    ax.plot(tj, actual[:, 2], "C1", label="actual grasp point")
+    mark_contact(ax)
+    ax.set(xlabel="t (s)", ylabel="z (m)", title="dynamic grasp in z (thesis Fig 3.10)")
+    ax.legend()
+    save(fig, "grasp_z.png")
+
+    fig, axes = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
+    for k, (ax, label) in enumerate(zip(axes, "xy")):
+        ax.plot(tt, obj[:, k], "k--", label="object (truth)")
+        ax.plot(td, desired[:, k], "C0", label="desired")
+        ax.plot(tj, actual[:, k], "C1", label="actual")
+        mark_contact(ax)
+        ax.set(ylabel=f"{label} (m)")
+    axes[0].set_title("dynamic grasp in x and y (thesis Fig 3.11)")
+    axes[0].legend()
+    axes[1].set_xlabel("t (s)")
+    save(fig, "grasp_xy.png")
+
+    fig, axes = plt.subplots(7, 1, figsize=(8, 11), sharex=True)
+    for i, ax in enumerate(axes):
+        ax.plot(tj, np.degrees(q[:, i]), "C0")
+        for limit in (arm.lower[i], arm.upper[i]):
+            ax.axhline(np.degrees(limit), color="C3", lw=0.8)
+        ax.set_ylabel(f"q{i + 1} (deg)")
+    axes[0].set_title("joint angles and their limits")
+    axes[-1].set_xlabel("t (s)")
+    save(fig, "joints.png")
+
+    fig, ax = plt.subplots(figsize=(8, 4))
+    ir = data["/ir/proximity"]
+    if ir:
+        ids = list(ir[0].sensor_ids)
+        ti = np.array([_t(s.stamp) - t0 for m in ir for s in m.samples])
+        v = np.array([list(s.voltage) for m in ir for s in m.samples])
+        for k, sid in enumerate(ids):
+            ax.plot(ti, v[:, k], label=sid)
+        ax.legend()
+    ax.set(xlabel="t (s)", ylabel="V", title="fingertip IR voltages")
+    save(fig, "ir.png")
+
+    diag = [m for m in data["/controller/diagnostics"] if m.estimator_valid]
+    fig, ax = plt.subplots(figsize=(8, 4))
+    if diag and len(tt):
+        te = np.array([_t(m.header.stamp) - t0 for m in diag])
+        est = np.array([[m.object_position.x, m.object_position.y, m.object_position.z] for m in diag])
+        ref = np.array([np.interp(te, tt, obj[:, k]) for k in range(3)]).T
+        ax.semilogy(te, np.linalg.norm(est - ref, axis=1) * 1e3 + 1e-3, "C0")
+    ax.set(xlabel="t (s)", ylabel="mm", title="estimator position error |estimate - truth|")
+    save(fig, "estimator_error.png")
+
+    fig, ax = plt.subplots(figsize=(8, 4))
+    cycles = data["/controller/diagnostics"]
+    if cycles:
+        tc = np.array([_t(m.header.stamp) - t0 for m in cycles])
+        ax.plot(tc, [m.cycle_time_median * 1e3 for m in cycles], "C0", label="median per message")
+        ax.plot(tc, [m.cycle_time_max * 1e3 for m in cycles], "C1", label="max per message")
+        ax.axhline(cycles[-1].period * 1e3, color="C3", lw=0.8, label="period")
+        ax.legend()
+    ax.set(xlabel="t (s)", ylabel="ms", title="control-cycle compute time")
+    save(fig, "cycle_times.png")
+    return written
+
+
+def main_progress(text: str) -> None:
+    print(text, file=sys.stderr, flush=True)
