@@ -1,0 +1,82 @@
+"""The sensors over topics: IR voltage against distance, marker occlusion by the arm, a falling object.
+
+Each test writes a scenario with the ball held still (a drop released late) where the geometry is known,
+starts the simulator and one sensor node as processes, and reads their topics.
+"""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import yaml
+from grasp_msgs.msg import IrProximity, ObjectState, OptotrakFrame
+
+from geograsp_controller import kinematics as k
+from geograsp_controller.arm_model import load_arm_model
+from geograsp_controller.qos import STREAM
+from ir_proximity.sensor_physics import IrSensorModel
+from optotrak_bridge.tracker_model import TrackerConfig
+
+pytestmark = pytest.mark.graph
+ARM = load_arm_model()
+
+
+def _scenario(tmp_path, centre, release_time=100.0, radius=0.0508) -> str:
+    data = {"name": "probe", "seed": 11, "duration": 5.0, "grasp_surface": "plane:0,0,1,0.3",
+            "object": {"shape": "ball", "radius": radius, "mass": 0.1, "albedo": 1.0,
+                       "motion": {"kind": "drop", "start": [float(v) for v in centre], "release_time": release_time}}}
+    path = tmp_path / "probe.yaml"
+    path.write_text(yaml.safe_dump(data))
+    return str(path)
+
+
+@pytest.mark.parametrize("distance", [0.010, 0.030, 0.060])
+def test_ir_voltage_follows_the_model_over_topics(tmp_path, probe, graph, distance):
+    """Pass: with the ball held on finger 1's sensor axis at a known distance, the mean of 100 voltages on
+    /ir/proximity is within 3 noise sigmas of the model's noise-free voltage, and the reading is flagged
+    in range."""
+    mount = (k.fk(ARM.home) @ ARM.hand.ir_sensors[0].transform)
+    centre = mount[:3, 3] + mount[:3, 2] * (distance + 0.0508)
+    scenario = _scenario(tmp_path, centre)
+    probe.subscribe(IrProximity, "/ir/proximity", STREAM)
+    graph.start("ir_proximity", scenario_file=scenario)
+    graph.start("sarcos_sim", scenario_file=scenario, min_subscribers=1)
+    frames = probe.collect("/ir/proximity", 30, timeout=30)
+    samples = [s for f in frames[5:] for s in f.samples][:100]
+    volts = np.array([s.voltage[0] for s in samples])
+    model = IrSensorModel()
+    expected = model.ideal_voltage(distance, 0.0, 1.0)
+    assert abs(volts.mean() - expected) < 3 * model.params.noise_sigma / np.sqrt(len(volts)) + 2e-3
+    assert all(s.in_range[0] for s in samples)
+
+
+def test_marker_hidden_by_the_arm_is_flagged_over_topics(tmp_path, probe, graph):
+    """Pass: a ball placed so that its near marker sits just behind the forearm (seen from the camera bar)
+    gives /optotrak/markers samples with that marker invisible and NaN (never zero, never invented)."""
+    shoulder, elbow, wrist = k.arm_points(ARM.home)
+    config = TrackerConfig()
+    bar = np.mean(np.array(config.receivers), axis=0)
+    mid = 0.5 * (elbow + wrist)
+    direction = (mid - bar) / np.linalg.norm(mid - bar)
+    marker = mid + 0.08 * direction
+    centre = marker - np.array([0.0, 0.0, config.marker_distances[0]])
+    scenario = _scenario(tmp_path, centre, radius=0.005)    # a small ball that cannot push the arm away
+    probe.subscribe(OptotrakFrame, "/optotrak/markers", STREAM)
+    graph.start("optotrak_bridge", scenario_file=scenario)
+    graph.start("sarcos_sim", scenario_file=scenario, min_subscribers=1)
+    frames = probe.collect("/optotrak/markers", 8, timeout=30)
+    # the first samples may precede the bridge's first joint state (no arm pose yet: nothing can hide)
+    for sample in (s for f in frames[-3:] for s in f.samples):
+        assert not sample.visible[0] and np.isnan(sample.positions[0].x)
+        assert np.isnan(sample.positions[1].x) != sample.visible[1]     # the far marker: NaN exactly when hidden
+
+
+def test_released_object_falls_over_topics(tmp_path, probe, graph):
+    """Pass: a ball released far from the arm falls: /sim/object_truth reports it unscripted, and once it
+    moves at more than 2 m/s its height follows free fall (1.5 m - v^2 / 2g, within 1 cm) with an
+    acceleration of -g (within 0.3 m/s^2)."""
+    scenario = _scenario(tmp_path, [0.0, -0.8, 1.5], release_time=0.2)
+    probe.subscribe(ObjectState, "/sim/object_truth", STREAM)
+    graph.start("sarcos_sim", scenario_file=scenario, min_subscribers=0)
+    m = probe.collect("/sim/object_truth", 1, timeout=30, where=lambda m: not m.scripted and m.velocity.z < -2.0)[0]
+    assert m.position.z == pytest.approx(1.5 - m.velocity.z ** 2 / (2 * 9.81), abs=0.01)
+    assert m.acceleration.z == pytest.approx(-9.81, abs=0.3)
