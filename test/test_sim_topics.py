@@ -88,3 +88,45 @@ def test_watchdog_holds_the_arm_when_commands_stop(probe, graph, scenario_file):
     later = probe.collect("/joint_states", 1, timeout=10,
                           where=lambda m: to_seconds(m.header.stamp) > to_seconds(holding.header.stamp) + 0.5)[0]
     assert max(abs(v) for v in later.velocity[:7]) < 0.05
+
+
+def test_servo_tracks_a_step_and_a_sine_over_topics(probe, graph, scenario_file):
+    """Pass (the README's servo numbers, over topics): a 0.2 rad step of joint 1 commanded at 200 Hz is
+    within 0.005 rad after 0.5 s of simulated time; then a 0.5 Hz, 0.15 rad sine of joint 4 with velocity
+    feed-forward is tracked within 0.03 rad (1 s, after a 0.2 s lead-in)."""
+    import math
+    import time
+
+    probe.subscribe(JointState, "/joint_states", STREAM)
+    graph.start("sarcos_sim", scenario_file=scenario_file, min_subscribers=1)
+    pub = probe.publisher(JointTrajectory, "/sarcos/joint_command", STREAM)
+    probe.wait_for_subscribers("/sarcos/joint_command", 1, timeout=30)
+    probe.collect("/joint_states", 10, timeout=30)
+
+    def sim_now() -> float:
+        return to_seconds(probe.messages("/joint_states")[-1].header.stamp)
+
+    target = list(ARM.home)
+    target[0] += 0.2
+    t_step = sim_now()
+    while sim_now() - t_step < 0.6:
+        pub.publish(_command(target))
+        time.sleep(0.005)
+    after = [m for m in probe.messages("/joint_states") if to_seconds(m.header.stamp) - t_step >= 0.5]
+    assert after and abs(after[0].position[0] - target[0]) < 0.005
+    w, amp = 2 * math.pi * 0.5, 0.15
+    t0 = sim_now()
+    worst = 0.0
+    while sim_now() - t0 < 1.2:
+        t = sim_now() - t0
+        q = list(target)
+        q[3] += amp * math.sin(w * t)
+        qd = [0.0] * 7
+        qd[3] = amp * w * math.cos(w * t)
+        pub.publish(_command(q, qd))
+        time.sleep(0.005)
+    for m in probe.messages("/joint_states"):
+        t = to_seconds(m.header.stamp) - t0
+        if 0.2 <= t <= 1.2:
+            worst = max(worst, abs(m.position[3] - (target[3] + amp * math.sin(w * t))))
+    assert worst < 0.03, worst
