@@ -18,13 +18,12 @@ import time
 import numpy as np
 from geometry_msgs.msg import PoseStamped
 from grasp_msgs.msg import ControllerDiagnostics, GraspStatus, HandCommand, IrProximity, ObjectPoseFrame
-from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from .arm_model import load_arm_model
 from .grasp_task import STATE_NAMES, GraspTask, TaskConfig
-from .node_runtime import PolledInputs, RateLoop, TrafficStats, run_node
+from .node_runtime import LoopNode, PolledInputs, RateLoop, TrafficStats, run_node
 from .object_estimator import EstimatorConfig, ObjectEstimator
 from .parameters import ParameterError, ParamSpec, declare_parameters
 from .qos import LATCHED, LATEST, STREAM
@@ -57,7 +56,7 @@ RESULTS = {0: GraspStatus.RESULT_PENDING, 1: GraspStatus.RESULT_SUCCESS, 2: Gras
            3: GraspStatus.RESULT_ABORTED}
 
 
-class GeograspControllerNode(Node):
+class GeograspControllerNode(LoopNode):
     def __init__(self, **node_kwargs) -> None:
         super().__init__("geograsp_controller", **node_kwargs)
         self.stats = TrafficStats(self.get_name())
@@ -103,7 +102,7 @@ class GeograspControllerNode(Node):
         rtf = p["real_time_factor"] or self.scenario.real_time_factor
         self.loop = RateLoop(rate * rtf, self._cycle, "control_loop")
         self.loop.start()
-        self.create_timer(0.5, self._check_loop)
+        self.watch_loop()
         self.get_logger().info(f"controller {self.controller_name} at {rate:.0f} Hz on {self.scenario.surface.spec()}")
 
     # ------------------------------------------------------------------ cycle
@@ -137,15 +136,14 @@ class GeograspControllerNode(Node):
             # no joint state yet (the simulator has not started): publish nothing, so that every topic's
             # first message comes after the whole graph, the recorder included, is connected
             return
-        if out is not None:
-            self.output = out
-            self._publish_command(out)
-            if self._newest_sample > self._used_sample:
-                # the stamps are the simulated clock anchored at the wall clock (real-time factor 1: wall time)
-                self.latencies.append(time.time() - self._newest_sample)
-                self._used_sample = self._newest_sample
-            if out.close_hand is not None:
-                self._publish_hand(out.close_hand)
+        self.output = out
+        self._publish_command(out)
+        if self._newest_sample > self._used_sample:
+            # the stamps are the simulated clock anchored at the wall clock (real-time factor 1: wall time)
+            self.latencies.append(time.time() - self._newest_sample)
+            self._used_sample = self._newest_sample
+        if out.close_hand is not None:
+            self._publish_hand(out.close_hand)
         self.cycles += 1
         if len(self.task.transitions) > self._reported_transitions:
             for t, a, b, why in self.task.transitions[self._reported_transitions:]:
@@ -254,9 +252,6 @@ class GeograspControllerNode(Node):
         self.pub_status.publish(msg)
         self.stats.published["/grasp/status"] += 1
 
-    def _check_loop(self) -> None:
-        self.loop.raise_if_failed()
-
     def destroy_node(self) -> None:
         self.loop.stop()
         self.get_logger().info(
@@ -264,7 +259,6 @@ class GeograspControllerNode(Node):
             f"gated out {self.estimator.rejected}, invalid {self.estimator.invalid} samples")
         self.stats.extra.update(cycles=self.cycles, overruns=self.overruns,
                                 latency_ms=_percentiles(self.latencies), cycle_ms=_percentiles(self.all_cycle_times))
-        self.inputs.destroy()
         super().destroy_node()
 
 

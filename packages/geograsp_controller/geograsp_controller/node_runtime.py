@@ -241,3 +241,20 @@ class RateLoop:
         except BaseException as exc:  # surfaced by the owning node, which then exits non-zero
             self.error = exc
             raise
+
+
+class LoopNode(Node):
+    """A node whose work runs in a :class:`RateLoop` (``self.loop``) reading :class:`PolledInputs`
+    (``self.inputs``). :meth:`watch_loop` re-raises a loop failure in the executor thread (so the node
+    exits non-zero); ``destroy_node`` stops the loop before the inputs and the node go away."""
+
+    loop: RateLoop
+    inputs: PolledInputs
+
+    def watch_loop(self, period: float = 0.5) -> None:
+        self.create_timer(period, self.loop.raise_if_failed)
+
+    def destroy_node(self) -> None:
+        self.loop.stop()
+        self.inputs.destroy()
+        super().destroy_node()

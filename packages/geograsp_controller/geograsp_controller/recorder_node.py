@@ -19,12 +19,11 @@ from pathlib import Path
 
 import yaml
 from mcap.writer import CompressionType, Writer
-from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from .config_paths import arm_config_path
 from .message_definitions import MessageDefinitionError, complete_definition
-from .node_runtime import PolledInputs, RateLoop, TrafficStats, run_node
+from .node_runtime import LoopNode, PolledInputs, RateLoop, TrafficStats, run_node
 from .parameters import ParameterError, ParamSpec, declare_parameters
 
 PARAMS = [
@@ -64,7 +63,7 @@ def _qos_yaml(profiles) -> str:
     return yaml.safe_dump(entries, sort_keys=False)
 
 
-class RecorderNode(Node):
+class RecorderNode(LoopNode):
     def __init__(self, **node_kwargs) -> None:
         super().__init__("recorder", **node_kwargs)
         self.stats = TrafficStats(self.get_name())
@@ -112,7 +111,7 @@ class RecorderNode(Node):
         self.create_timer(p["discovery_period"], self._discover)
         self.loop = RateLoop(1.0 / p["drain_period"], self._drain, "recorder_drain")
         self.loop.start()
-        self.create_timer(0.5, self._check_loop)
+        self.watch_loop()
         self.get_logger().info(f"recording to {self.file_path}")
 
     def _discover(self) -> None:
@@ -169,9 +168,6 @@ class RecorderNode(Node):
             self.writer.flush()
             self._last_flush = now
 
-    def _check_loop(self) -> None:
-        self.loop.raise_if_failed()
-
     def close(self) -> None:
         self.loop.stop()
         if self.loop.error is None:
@@ -207,7 +203,6 @@ class RecorderNode(Node):
 
     def destroy_node(self) -> None:
         self.close()
-        self.inputs.destroy()
         super().destroy_node()
 
 

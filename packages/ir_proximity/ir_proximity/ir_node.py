@@ -10,12 +10,11 @@ from __future__ import annotations
 
 import numpy as np
 from grasp_msgs.msg import IrProximity, IrSample
-from rclpy.node import Node
 
 from geograsp_controller.arm_model import load_arm_model
 from geograsp_controller.ground_truth import GroundTruthInputs, SampleClock
 from geograsp_controller.kinematics import fk
-from geograsp_controller.node_runtime import PolledInputs, RateLoop, TrafficStats, run_node
+from geograsp_controller.node_runtime import LoopNode, PolledInputs, RateLoop, TrafficStats, run_node
 from geograsp_controller.parameters import ParameterError, ParamSpec, declare_parameters
 from geograsp_controller.stamps import to_stamp
 from geograsp_controller.qos import STREAM
@@ -45,7 +44,7 @@ def distance_to_object(origin, direction, obj: ObjectSpec, centre, rotation) -> 
     return MISS
 
 
-class IrProximityNode(Node):
+class IrProximityNode(LoopNode):
     def __init__(self, **node_kwargs) -> None:
         super().__init__("ir_proximity", **node_kwargs)
         self.stats = TrafficStats(self.get_name())
@@ -69,7 +68,7 @@ class IrProximityNode(Node):
         # One loop pass per message: each pass makes every sample that is due.
         self.loop = RateLoop(min(p["sample_rate"] / self.batch, 1000.0) * rtf, self._step, "ir_sampling")
         self.loop.start()
-        self.create_timer(0.5, self._check_loop)
+        self.watch_loop()
 
     def _sample(self, t: float) -> IrSample:
         centre, orientation = self.truth.object_at(t)
@@ -106,14 +105,6 @@ class IrProximityNode(Node):
         self.pending = []
         self.pub.publish(msg)
         self.stats.published["/ir/proximity"] += 1
-
-    def _check_loop(self) -> None:
-        self.loop.raise_if_failed()
-
-    def destroy_node(self) -> None:
-        self.loop.stop()
-        self.inputs.destroy()
-        super().destroy_node()
 
 
 def main(args=None) -> int:

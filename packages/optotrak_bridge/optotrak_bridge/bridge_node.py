@@ -20,11 +20,10 @@ from collections import deque
 import numpy as np
 from geometry_msgs.msg import Point
 from grasp_msgs.msg import MarkerSample, ObjectPoseFrame, ObjectPoseSample, OptotrakFrame
-from rclpy.node import Node
 
 from geograsp_controller.arm_model import load_arm_model
 from geograsp_controller.ground_truth import GroundTruthInputs, SampleClock
-from geograsp_controller.node_runtime import PolledInputs, RateLoop, TrafficStats, run_node
+from geograsp_controller.node_runtime import LoopNode, PolledInputs, RateLoop, TrafficStats, run_node
 from geograsp_controller.parameters import ParameterError, ParamSpec, declare_parameters
 from geograsp_controller.stamps import to_stamp
 from geograsp_controller.qos import STREAM
@@ -57,7 +56,7 @@ PARAMS = [
 ]
 
 
-class OptotrakBridgeNode(Node):
+class OptotrakBridgeNode(LoopNode):
     def __init__(self, **node_kwargs) -> None:
         super().__init__("optotrak_bridge", **node_kwargs)
         self.stats = TrafficStats(self.get_name())
@@ -102,7 +101,7 @@ class OptotrakBridgeNode(Node):
         rtf = p["real_time_factor"] or scenario.real_time_factor
         self.loop = RateLoop(min(p["sample_rate"], 1000.0) * rtf, self._step, "optotrak_sampling")
         self.loop.start()
-        self.create_timer(0.5, self._check_loop)
+        self.watch_loop()
 
     def _object_state_at(self, t: float):
         if self.csv_motion is not None:
@@ -159,14 +158,6 @@ class OptotrakBridgeNode(Node):
                 visible=[bool(v) for v in s.visible]))
         self.pub_markers.publish(frame)
         self.stats.published["/optotrak/markers"] += 1
-
-    def _check_loop(self) -> None:
-        self.loop.raise_if_failed()
-
-    def destroy_node(self) -> None:
-        self.loop.stop()
-        self.inputs.destroy()
-        super().destroy_node()
 
 
 def main(args=None) -> int:

@@ -21,10 +21,6 @@ from geograsp_controller.transforms import quaternion_to_matrix
 
 from .arm_geometry import arm_capsules, blocked_sight_lines
 
-# The OPTOTRAK's own code for a marker it cannot see (Northern Digital's "missing" value).
-MISSING_MARKER_VALUE = -3.697314e28
-
-
 @dataclass(frozen=True)
 class TrackerConfig:
     marker_distances: tuple[float, ...] = (0.15, 0.25)      # m from the ball centre along the stick

@@ -13,14 +13,13 @@ import time
 import numpy as np
 from builtin_interfaces.msg import Time
 from grasp_msgs.msg import HandCommand, ObjectState, SimStatus
-from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Empty
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
 
 from geograsp_controller.arm_model import load_arm_model
-from geograsp_controller.node_runtime import NodeFinished, PolledInputs, RateLoop, TrafficStats, run_node
+from geograsp_controller.node_runtime import LoopNode, NodeFinished, PolledInputs, RateLoop, TrafficStats, run_node
 from geograsp_controller.parameters import ParameterError, ParamSpec, declare_parameters
 from geograsp_controller.stamps import to_stamp
 from geograsp_controller.qos import CLOCK, LATCHED, STREAM
@@ -52,7 +51,7 @@ PARAMS = [
 ]
 
 
-class SarcosSimNode(Node):
+class SarcosSimNode(LoopNode):
     def __init__(self, **node_kwargs) -> None:
         super().__init__("sarcos_sim", **node_kwargs)
         self.stats = TrafficStats(self.get_name())
@@ -246,9 +245,8 @@ class SarcosSimNode(Node):
         self.get_logger().info(
             f"{self.steps} physics steps ({self.steps / wall:.0f}/s wall, target {self.loop.period ** -1:.0f}/s), "
             f"{self.loop.overruns} overruns, {self.accepted} commands accepted, {self.rejected} rejected")
-        self.inputs.destroy()
-        self.cell.close()
         super().destroy_node()
+        self.cell.close()
 
 
 def main(args=None) -> int:
