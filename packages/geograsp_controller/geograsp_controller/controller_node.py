@@ -7,7 +7,8 @@ controller, close the hand, carry home), publish ``/sarcos/joint_command`` (and 
 when the hand should close). ``/controller/desired_pose``, ``/controller/diagnostics`` and ``/grasp/status``
 go out at their own rates, status also on every transition. Time is the robot's clock, carried by the
 ``/joint_states`` stamps. A cycle whose compute exceeds its period is counted (and logged, throttled);
-``max_overruns`` in a row abort the task (OVERRUN_ABORT).
+more than ``max_overrun_fraction`` of the cycles in the last ``overrun_window`` overrunning abort the task
+(OVERRUN_ABORT).
 """
 from __future__ import annotations
 
@@ -47,8 +48,10 @@ PARAMS = [
               0.005, 10.0),
     ParamSpec("close_lead", TaskConfig.close_lead, "Close the hand this long before the predicted contact", "s",
               0.0, 1.0),
-    ParamSpec("max_overruns", TaskConfig.max_overruns, "Consecutive overrunning cycles that abort the task", "",
-              1, 100000),
+    ParamSpec("overrun_window", TaskConfig.overrun_window, "Recent cycles over which overruns are counted", "s",
+              0.01, 60.0),
+    ParamSpec("max_overrun_fraction", TaskConfig.max_overrun_fraction,
+              "Abort when more than this fraction of the window's cycles overran", "", 0.0, 1.0),
     ParamSpec("real_time_factor", 0.0, "Wall pacing of the loop; 0 takes the scenario's value", "", 0.0, 4.0),
 ]
 
@@ -71,7 +74,8 @@ class GeograspControllerNode(LoopNode):
         self.task = GraspTask(self.arm, self.scenario.surface,
                               TaskConfig(controller=self.controller_name, home_speed_fraction=p["home_speed_fraction"],
                                          lost_timeout=p["lost_timeout"], close_lead=p["close_lead"],
-                                         max_overruns=p["max_overruns"]), period=self.period)
+                                         overrun_window=p["overrun_window"],
+                                         max_overrun_fraction=p["max_overrun_fraction"]), period=self.period)
         rate = p["control_rate"]
         self.every = {name: max(1, round(rate / p[f"{name}_rate"])) for name in ("desired_pose", "diagnostics", "status")}
         self.pub_cmd = self.create_publisher(JointTrajectory, "/sarcos/joint_command", STREAM)

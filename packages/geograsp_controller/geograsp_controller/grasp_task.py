@@ -6,8 +6,9 @@ geometric controller, or a replanner, drives the grasp point; IK turns it into j
 CLOSING_HAND (the hand closes while the arm brakes to rest within its acceleration limits) -> CARRY_HOME (joint-space move
 home with the object) -> END. Hold states: TARGET_LOST (no valid OPTOTRAK sample for
 ``lost_timeout``: the setpoint decelerates and holds; a re-approach starts after ``reacquire_samples``
-valid samples), IK_FAILURE (the last valid setpoint is held), OVERRUN_ABORT (``max_overruns`` overruns in a
-row stop the task).
+valid samples), IK_FAILURE (the last valid setpoint is held), OVERRUN_ABORT (more than ``max_overrun_fraction``
+of the cycles in the last ``overrun_window`` overran: sustained slowness stops the task; a stall of a few
+cycles is counted and logged only).
 
 The hand is commanded to close ``close_lead`` s before the predicted contact (the fingers take time);
 the contact errors are taken on the first cycle at or past the grasp surface: object (estimate) against
@@ -18,6 +19,7 @@ Units: m, rad, s.
 from __future__ import annotations
 
 import math
+from collections import deque
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -58,7 +60,8 @@ class TaskConfig:
     close_lead: float = 0.04                # s before the predicted contact the hand is told to close
     closing_time: float = 0.4               # s of following the object while the fingers close
     success_distance: float = 0.05          # m: held = object centre within one ball radius of the grasp point
-    max_overruns: int = 20                  # consecutive overruns that abort the task
+    overrun_window: float = 1.0             # s of recent cycles over which overruns are counted
+    max_overrun_fraction: float = 0.5       # abort when more than this fraction of them overran
     velocity_margin: float = 0.98           # joint velocities are scaled to this fraction of the limits
     max_catch_up: float = 0.1               # s the setpoint may lag an IK solution beyond one period's reach
     max_acceleration_sigma: float = 0.5     # m/s^2: above this the quintic falls back to the cubic
@@ -105,7 +108,8 @@ class GraspTask:
         self._close_sent = False
         self._closing_since = 0.0
         self._valid_streak = 0
-        self._overrun_streak = 0
+        self._overrun_history: deque[bool] = deque(maxlen=max(1, round(self.config.overrun_window / self.period)))
+        self._overruns_in_window = 0
         self._hand_rotation: np.ndarray | None = None
         self._desired = np.eye(4)
         self._last_target: KinematicState | None = None
@@ -198,6 +202,17 @@ class GraspTask:
         v = jacobian(q, self.arm.hand.grasp_point[:3, 3], self.arm)[:3] @ qd
         return KinematicState(T[:3, 3], v, np.zeros(3))
 
+    def _count_overrun(self, overrun: bool) -> bool:
+        """Record one cycle; True when the window is full and too many of its cycles overran (sustained
+        slowness; a short stall of the machine, a few cycles, is only counted)."""
+        history = self._overrun_history
+        if len(history) == history.maxlen:
+            self._overruns_in_window -= history[0]
+        history.append(overrun)
+        self._overruns_in_window += overrun
+        return len(history) == history.maxlen and \
+            self._overruns_in_window > self.config.max_overrun_fraction * len(history)
+
     # ------------------------------------------------------------------ step
     def step(self, now: float, q: np.ndarray | None, qd: np.ndarray | None, estimator: ObjectEstimator,
              overrun: bool = False) -> TaskOutput | None:
@@ -213,9 +228,9 @@ class GraspTask:
         self._dt = min(max(now - self._last_now, self.period), 10 * self.period) if self._last_now is not None \
             else self.period
         self._last_now = now
-        self._overrun_streak = self._overrun_streak + 1 if overrun else 0
-        if self._overrun_streak >= self.config.max_overruns and self.state not in (END, OVERRUN_ABORT):
-            self._go(OVERRUN_ABORT, f"{self._overrun_streak} control cycles in a row overran their period", now)
+        if self._count_overrun(overrun) and self.state not in (END, OVERRUN_ABORT):
+            self._go(OVERRUN_ABORT, f"{self._overruns_in_window} of the last {len(self._overrun_history)} control "
+                                    f"cycles overran their period", now)
             self.result = ABORTED
         fresh = estimator.initialized and estimator.time_since_measurement(now) <= self.config.lost_timeout
         self._valid_streak = self._valid_streak + 1 if fresh else 0
