@@ -33,7 +33,7 @@ STAMPS = VENV / ".geograsp"
 BUILD = ROOT / "build"
 REQUIREMENTS = ROOT / "requirements.txt"
 MSG_PACKAGE = ROOT / "packages" / "grasp_msgs"
-PYTHON_PACKAGES = ("geograsp_controller", "sarcos_sim", "optotrak_bridge", "ir_proximity")
+PYTHON_PACKAGES = ("geograsp_controller", "sarcos_sim", "optotrak_bridge", "ir_proximity", "geograsp_evaluation")
 REQUIRED_PYTHON = (3, 11)
 # tool -> Debian package providing it
 SYSTEM_TOOLS = {"cmake": "cmake", "cc": "gcc", "c++": "g++", "make": "make"}

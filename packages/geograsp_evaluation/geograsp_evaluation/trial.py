@@ -1,0 +1,158 @@
+"""One grasp trial stepped in-process: the same simulator (:class:`sarcos_sim.cell.SarcosCell`), tracker
+model (:class:`optotrak_bridge.tracker_model.OptotrakModel`), Kalman filter and task state machine the
+nodes run, on one simulated clock and without ROS transport.
+
+Timing follows the node graph: physics at ``physics_rate``, OPTOTRAK samples at ``sample_rate`` delivered
+``latency`` s late, the controller at ``control_rate`` reading the joint state of the last physics step.
+Everything random comes from the trial's seed, so a trial replays exactly. Units: m, rad, s.
+"""
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+from collections import deque
+
+import numpy as np
+
+from geograsp_controller.arm_model import ArmModel, load_arm_model
+from geograsp_controller.grasp_task import END, IK_FAILURE, OVERRUN_ABORT, PENDING, STATE_NAMES, GraspTask, TaskConfig
+from geograsp_controller.object_estimator import EstimatorConfig, ObjectEstimator
+from geograsp_controller.scenario import Scenario
+from optotrak_bridge.tracker_model import OptotrakModel, TrackerConfig
+from sarcos_sim.cell import SarcosCell
+from sarcos_sim.command_guard import JointSetpoint
+
+RESULT_NAMES = {0: "PENDING", 1: "SUCCESS", 2: "FAILED", 3: "ABORTED"}
+FINAL_STATES = (END, OVERRUN_ABORT, IK_FAILURE)
+
+
+@dataclass(frozen=True)
+class TrialConfig:
+    """Rates, sensing and disturbances of one trial (defaults: the node graph's defaults)."""
+
+    controller: str = "geometric-quintic"
+    physics_rate: float = 1000.0       # Hz
+    control_rate: float = 250.0        # Hz
+    sample_rate: float = 1000.0        # Hz of OPTOTRAK samples
+    latency: float = 0.002             # s from an OPTOTRAK sample to its arrival at the controller
+    latency_jitter: float = 0.0        # s, uniform extra delay per sample
+    noise_sigma: float = 1e-4          # m per marker axis
+    occlusion: bool = True             # markers hidden by the arm
+    occlusion_rate: float = 250.0      # Hz of the line-of-sight test
+    dropout: tuple[float, float] | None = None   # (start, duration) s: every marker hidden
+    sample_drop_probability: float = 0.0
+    duration: float | None = None      # s; None: the scenario's
+    settle_time: float = 0.0           # s the arm spends at home before the object's script starts
+
+
+@dataclass
+class TrialResult:
+    seed: int
+    controller: str
+    result: str                       # SUCCESS, FAILED, ABORTED, PENDING
+    states: list[str]
+    transitions: list[tuple[float, str, str, str]]
+    position_error: float = math.nan  # m at contact
+    velocity_error: float = math.nan  # m/s
+    acceleration_error: float = math.nan  # m/s^2
+    cycle_time_p50: float = math.nan  # s of controller compute per cycle
+    cycle_time_p99: float = math.nan
+    peak_joint_velocity_ratio: float = 0.0   # max |qd| / limit over the trial (measured)
+    peak_torque_ratio: float = 0.0           # max |tau| / limit
+    limit_violations: int = 0                # setpoints outside the joint position or velocity limits
+    nonfinite_setpoints: int = 0
+    failure: str = ""                 # why it did not succeed
+    sim_time: float = 0.0
+    wall_time: float = 0.0
+    extra: dict = field(default_factory=dict)
+
+
+def run_trial(scenario: Scenario, seed: int, config: TrialConfig | None = None,
+              arm: ArmModel | None = None) -> TrialResult:
+    """Run the task once on ``scenario`` (its motion and surface) and return the outcome and metrics."""
+    config = config or TrialConfig()
+    arm = arm or load_arm_model()
+    rng = np.random.default_rng(seed)
+    wall0 = time.perf_counter()
+    physics_dt = 1.0 / config.physics_rate
+    control_every = max(1, round(config.physics_rate / config.control_rate))
+    sample_every = max(1, round(config.physics_rate / config.sample_rate))
+    occlusion_every = max(1, round(config.physics_rate / config.occlusion_rate))
+    period = control_every * physics_dt
+    cell = SarcosCell(arm, scenario.object, scenario.motion, physics_dt)
+    tracker = OptotrakModel(TrackerConfig(noise_sigma=config.noise_sigma, occlusion=config.occlusion), arm,
+                            np.random.default_rng(rng.integers(2 ** 63)))
+    estimator = ObjectEstimator(EstimatorConfig())
+    task = GraspTask(arm, scenario.surface, TaskConfig(controller=config.controller), period=period)
+    duration = config.duration if config.duration is not None else scenario.duration
+    steps = int(round(duration / physics_dt))
+    in_flight: deque = deque()        # (arrival time, sample time, TrackerSample)
+    cycle_times: list[float] = []
+    visible = None
+    peak_v = peak_tau = 0.0
+    violations = nonfinite = 0
+    lower, upper = arm.lower, arm.upper
+    vmax = arm.max_velocity
+    try:
+        for k in range(steps):
+            t = cell.time
+            state = cell.arm_state()
+            peak_v = max(peak_v, float(np.max(np.abs(state.velocity) / vmax)))
+            peak_tau = max(peak_tau, float(np.max(np.abs(state.effort) / arm.max_effort)))
+            if k % sample_every == 0:
+                truth = cell.object_truth()
+                if visible is None or k % occlusion_every == 0:
+                    visible = tracker.visibility(truth.position, truth.orientation, state.position)
+                mask = visible
+                if config.dropout is not None and config.dropout[0] <= t < config.dropout[0] + config.dropout[1]:
+                    mask = np.zeros_like(visible)
+                sample = tracker.sample(truth.position, truth.orientation, state.position, mask)
+                if rng.random() >= config.sample_drop_probability:
+                    delay = config.latency + (rng.uniform(0.0, config.latency_jitter) if config.latency_jitter else 0.0)
+                    in_flight.append((t + delay, t, sample))
+            if k % control_every == 0:
+                start = time.perf_counter()
+                while in_flight and in_flight[0][0] <= t + 1e-12:
+                    _, ts, s = in_flight.popleft()
+                    if s.valid:
+                        estimator.update(ts, s.centre, s.covariance)
+                out = task.step(t, state.position, state.velocity, estimator)
+                elapsed = time.perf_counter() - start
+                cycle_times.append(elapsed)
+                if out is not None:
+                    if not (np.all(np.isfinite(out.q)) and np.all(np.isfinite(out.qd)) and np.all(np.isfinite(out.qdd))):
+                        nonfinite += 1
+                    else:
+                        if np.any(out.q < lower - 1e-9) or np.any(out.q > upper + 1e-9) or \
+                                np.any(np.abs(out.qd) > vmax + 1e-9):
+                            violations += 1
+                        cell.set_setpoint(JointSetpoint(out.q, out.qd, out.qdd))
+                    if out.close_hand is not None:
+                        cell.set_hand(out.close_hand)
+                if task.state in FINAL_STATES and task.result != PENDING:
+                    break
+            cell.step()
+        held = cell.object_in_hand()
+    finally:
+        sim_time = cell.time
+        cell.close()
+    names = ["SENSOR_INIT"] + [b for _, _, b, _ in task.transitions]
+    result = RESULT_NAMES.get(task.result, str(task.result))
+    failure = ""
+    if result != "SUCCESS":
+        last = task.transitions[-1] if task.transitions else None
+        failure = f"{last[2]}: {last[3]}" if last else "never left SENSOR_INIT"
+        if result == "PENDING":
+            failure = f"timed out in {STATE_NAMES[task.state]} after {sim_time:.2f} s"
+    times = np.array(cycle_times) if cycle_times else np.array([math.nan])
+    contact = task.contact
+    return TrialResult(
+        seed=seed, controller=config.controller, result=result, states=names, transitions=list(task.transitions),
+        position_error=contact.position_error if contact else math.nan,
+        velocity_error=contact.velocity_error if contact else math.nan,
+        acceleration_error=contact.acceleration_error if contact else math.nan,
+        cycle_time_p50=float(np.median(times)), cycle_time_p99=float(np.percentile(times, 99)),
+        peak_joint_velocity_ratio=peak_v, peak_torque_ratio=peak_tau, limit_violations=violations,
+        nonfinite_setpoints=nonfinite, failure=failure, sim_time=sim_time,
+        wall_time=time.perf_counter() - wall0, extra={"held_at_end": held})

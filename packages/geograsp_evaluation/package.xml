@@ -1,0 +1,22 @@
+<?xml version="1.0"?>
+<?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypens="http://www.w3.org/2001/XMLSchema"?>
+<package format="3">
+  <name>geograsp_evaluation</name>
+  <version>0.1.0</version>
+  <description>Headless Monte Carlo evaluation of the grasping task: in-process trials, randomized families, reports.</description>
+  <maintainer email="geograsp@example.com">geograsp team</maintainer>
+  <license>Apache-2.0</license>
+
+  <exec_depend>geograsp_controller</exec_depend>
+  <exec_depend>sarcos_sim</exec_depend>
+  <exec_depend>optotrak_bridge</exec_depend>
+  <exec_depend>python3-numpy</exec_depend>
+  <exec_depend>python3-yaml</exec_depend>
+  <exec_depend>python3-matplotlib</exec_depend>
+
+  <test_depend>python3-pytest</test_depend>
+
+  <export>
+    <build_type>ament_python</build_type>
+  </export>
+</package>
