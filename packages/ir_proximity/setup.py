@@ -20,5 +20,9 @@ setup(
         'console_scripts': [
             'ir_proximity = ir_proximity.ir_node:main',
         ],
+        'geograsp.calibrate': [
+            'ir = ir_proximity.calibration_cli:register_ir',
+            'albedo = ir_proximity.calibration_cli:register_albedo',
+        ],
     },
 )

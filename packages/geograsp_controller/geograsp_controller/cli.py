@@ -6,6 +6,11 @@
     geograsp inspect BAG
     geograsp plot BAG --out DIR
     geograsp recover BAG [--out FILE.mcap]
+    geograsp calibrate {kinematics,gravity,collect,ir,albedo} ...
+
+Other packages add subcommands through entry points: group ``geograsp.commands`` (a top-level command) and
+``geograsp.calibrate`` (a ``calibrate`` subcommand); each names a ``register(subparsers)`` function that adds
+its parser and sets ``func``. A missing package leaves its commands out; ``--help`` lists what is installed.
 
 Exit status 0 on success, 2 on bad input (the message names the file, row or option).
 """
@@ -20,14 +25,11 @@ from pathlib import Path
 
 import numpy as np
 
+from .cli_error import CliError
 from .geometric import GeometricControllerError, KinematicState
 from .surfaces import SurfaceError, parse_surface
 from .trajectory_csv import TrajectoryFileError, finite_difference, read_trajectory_csv
 from .trajectory_planning import CONTROLLER_NAMES, plan
-
-
-class CliError(ValueError):
-    """Bad command-line input; printed as one line, exit status 2."""
 
 
 def _vector(text: str, option: str) -> np.ndarray:
@@ -198,7 +200,18 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("bag", metavar="BAG")
     r.add_argument("--out", metavar="FILE.mcap", help="default: <name>_recovered.mcap beside the source")
     r.set_defaults(func=cmd_recover)
+    c = sub.add_parser("calibrate", help="calibration and identification tools (thesis 3.2, 3.4, 4.4-4.6)")
+    calibrate = c.add_subparsers(dest="calibration", required=True)
+    _register_plugins("geograsp.calibrate", calibrate)
+    _register_plugins("geograsp.commands", sub)
     return parser
+
+
+def _register_plugins(group: str, subparsers) -> None:
+    from importlib.metadata import entry_points
+
+    for entry in sorted(entry_points(group=group), key=lambda e: e.name):
+        entry.load()(subparsers)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -206,7 +219,8 @@ def main(argv: list[str] | None = None) -> int:
     try:
         return args.func(args)
     except CliError as exc:
-        print(f"geograsp {args.command}: error: {exc}", file=sys.stderr)
+        name = args.command + (f" {args.calibration}" if getattr(args, "calibration", None) else "")
+        print(f"geograsp {name}: error: {exc}", file=sys.stderr)
         return 2
 
 
