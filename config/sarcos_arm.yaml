@@ -20,6 +20,13 @@ limits:
   max_acceleration: [15.0, 15.0, 20.0, 20.0, 30.0, 30.0, 30.0]  # rad/s^2
   max_effort: [120.0, 120.0, 60.0, 60.0, 20.0, 20.0, 10.0]   # N m
 
+# Joint sensors (thesis 3.2.4): theta_i = gain_i * c_i + offset_i. Joints 1-5: optical encoders, K = pi/100000
+# rad/count; joints 6-7: RVDTs whose gains calibration identifies (nominal value here). Nominal offsets are 0.
+joint_sensors:
+  gain: [3.141592653589793e-05, 3.141592653589793e-05, 3.141592653589793e-05, 3.141592653589793e-05,
+         3.141592653589793e-05, 5.0e-05, 5.0e-05]      # rad/count
+  calibrated_gain: [false, false, false, false, false, true, true]
+
 # Rest pose ("home", thesis 3.3), deg: hand up (z7 vertical) with the grasp point near (0.55, 0.15, 0.30) m,
 # elbow out to the side (psi about -90 deg), every joint at least 25 deg from its limits.
 home_deg: [45.0, -92.0, -89.0, -62.0, 91.0, 92.0, 92.0]

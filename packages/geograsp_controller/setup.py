@@ -22,5 +22,9 @@ setup(
             'recorder = geograsp_controller.recorder_node:main',
             'geograsp = geograsp_controller.cli:main',
         ],
+        'geograsp.calibrate': [
+            'kinematics = geograsp_controller.calibration_cli:register_kinematics',
+            'gravity = geograsp_controller.calibration_cli:register_gravity',
+        ],
     },
 )

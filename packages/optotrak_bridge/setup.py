@@ -20,5 +20,8 @@ setup(
         'console_scripts': [
             'optotrak_bridge = optotrak_bridge.bridge_node:main',
         ],
+        'geograsp.calibrate': [
+            'collect = optotrak_bridge.calibration_cli:register_collect',
+        ],
     },
 )

@@ -20,5 +20,8 @@ setup(
         'console_scripts': [
             'sarcos_sim = sarcos_sim.sim_node:main',
         ],
+        'geograsp.calibrate': [
+            'collect-torques = sarcos_sim.calibration_cli:register_collect_torques',
+        ],
     },
 )

@@ -19,6 +19,7 @@ import pybullet
 
 from geograsp_controller.arm_model import ArmModel
 from geograsp_controller.dynamics import gravity_torques
+from geograsp_controller.gravity_identification import GravityModel
 from geograsp_controller.scenario import ObjectSpec
 
 from .command_guard import JointSetpoint
@@ -60,8 +61,14 @@ class SarcosCell:
 
     def __init__(self, arm: ArmModel, obj: ObjectSpec, motion: Motion, physics_dt: float = 1e-3,
                  gains: ServoGains | None = None, initial_q: np.ndarray | None = None,
-                 finger_force: float = 4.0) -> None:
+                 finger_force: float = 4.0, gravity_model: GravityModel | None = None,
+                 model_arm: ArmModel | None = None) -> None:
+        """``arm``: the simulated (true) arm. ``model_arm``: the controller's model of it, used for the gravity
+        compensation (default: the same arm); ``gravity_model``: identified gravity parameters
+        (GRAVITY.yaml, :mod:`geograsp_controller.gravity_identification`) used instead of ``model_arm``'s."""
         self.arm = arm
+        self.model_arm = model_arm or arm
+        self.gravity_model = gravity_model
         self.dt = physics_dt
         self.gains = gains or ServoGains()
         self.motion = motion
@@ -177,7 +184,7 @@ class SarcosCell:
         q_des = sp.position + sp.velocity * age + 0.5 * sp.acceleration * age * age
         qd_des = sp.velocity + sp.acceleration * age
         qdd_des = sp.acceleration
-        gravity = gravity_torques(q, self.arm, payload_mass=self.payload_mass)
+        gravity = self.gravity_compensation(q)
         tau = gravity + self.gains.kp * (q_des - q) + self.gains.kd * (qd_des - qd)
         if np.any(qdd_des):
             # inertial feed-forward M(q) qdd_des (the mass matrix from PyBullet's articulated-body model)
@@ -204,6 +211,27 @@ class SarcosCell:
             v = np.array(p.getBaseVelocity(self.object)[0])
             self._object_acceleration = (v - self._last_object_velocity) / self.dt
             self._last_object_velocity = v
+
+    def gravity_compensation(self, q: np.ndarray) -> np.ndarray:
+        """The servo's gravity torques (N m) at q: the model arm's Newton-Euler model, or the identified
+        parameters when a gravity model was loaded (plus the held payload, if any)."""
+        if self.gravity_model is None:
+            return gravity_torques(q, self.model_arm, payload_mass=self.payload_mass)
+        tau = self.gravity_model.torques(q, self.model_arm)
+        if self.payload_mass > 0:
+            tau = tau + gravity_torques(q, self.model_arm, payload_mass=self.payload_mass) \
+                - gravity_torques(q, self.model_arm)
+        return tau
+
+    def static_torques(self, q: np.ndarray) -> np.ndarray:
+        """The joint torques (N m) that hold the simulated arm static at q (PyBullet's inverse dynamics with
+        zero velocity and acceleration, the hand as it is now): what a static identification measures."""
+        full = [0.0] * self._n_movable
+        for k, j in enumerate(self._arm_dof):
+            full[j] = float(q[k])
+        zeros = [0.0] * self._n_movable
+        tau = self._p.calculateInverseDynamics(self.robot, full, zeros, zeros)
+        return np.array([tau[j] for j in self._arm_dof])
 
     # ------------------------------------------------------------------ state
     def arm_state(self) -> ArmState:

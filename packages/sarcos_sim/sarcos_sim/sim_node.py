@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import math
 import time
+from pathlib import Path
 
 import numpy as np
 from builtin_interfaces.msg import Time
@@ -23,6 +24,7 @@ from geograsp_controller.node_runtime import LoopNode, NodeFinished, PolledInput
 from geograsp_controller.parameters import ParameterError, ParamSpec, declare_parameters
 from geograsp_controller.stamps import to_stamp
 from geograsp_controller.qos import CLOCK, LATCHED, STREAM
+from geograsp_controller.gravity_identification import GravityIdentificationError, GravityModel
 from geograsp_controller.scenario import load_scenario
 
 from .cell import FINGER_NAMES, SarcosCell, ServoGains
@@ -42,6 +44,8 @@ PARAMS = [
     ParamSpec("servo_kp", list(ServoGains().kp), "Joint servo stiffness per joint", "N m/rad", 0.0, 1e5),
     ParamSpec("servo_kd", list(ServoGains().kd), "Joint servo damping per joint", "N m s/rad", 0.0, 1e4),
     ParamSpec("finger_force", 4.0, "Default finger force limit", "N", 0.1, 50.0),
+    ParamSpec("gravity_file", "", "GRAVITY.yaml (geograsp calibrate gravity) for the servo's gravity compensation; "
+              "empty: the arm config's masses"),
     ParamSpec("min_subscribers", 0, "Start the physics only once /joint_states has this many subscribers", "",
               0, 100),
     ParamSpec("wait_for_start", False, "Start the physics only when a message arrives on /sim/start (run.py sends it "
@@ -65,8 +69,14 @@ class SarcosSimNode(LoopNode):
         if gains.kp.shape != (7,) or gains.kd.shape != (7,):
             raise ParameterError("servo_kp and servo_kd need 7 values each")
         self.physics_dt = 1.0 / p["physics_rate"]
+        gravity_model = None
+        if p["gravity_file"]:
+            try:
+                gravity_model = GravityModel.load(Path(p["gravity_file"]))
+            except GravityIdentificationError as exc:
+                raise ParameterError(f"sarcos_sim: gravity_file: {exc}") from exc
         self.cell = SarcosCell(self.arm, scenario.object, motion, self.physics_dt, gains,
-                               finger_force=p["finger_force"])
+                               finger_force=p["finger_force"], gravity_model=gravity_model)
         self.rtf = p["real_time_factor"] or scenario.real_time_factor
         self.duration = p["duration"]
         self.guard = CommandGuard(self.arm, p["watchdog_timeout"], p["jump_tolerance"])
