@@ -10,10 +10,11 @@ from geograsp_controller.cli_error import CliError
 from geograsp_controller.gravity_identification import GravityModel, write_torques
 from geograsp_controller.dynamics import mass_parameter_vector
 
-from .gravity_data import collect_static_torques, perturbed_arm
 
 
 def cmd_collect_torques(args: argparse.Namespace) -> int:
+    from .gravity_data import collect_static_torques, perturbed_arm   # PyBullet: only when the command runs
+
     if args.poses < 1:
         raise CliError(f"--poses must be positive, got {args.poses}")
     if not (args.noise >= 0 and args.mass_error >= 0):
