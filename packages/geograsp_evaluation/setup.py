@@ -16,4 +16,9 @@ setup(
     maintainer_email='geograsp@example.com',
     description='Headless Monte Carlo evaluation of the grasping task: in-process trials, randomized families, reports.',
     license='Apache-2.0',
+    entry_points={
+        'geograsp.commands': [
+            'evaluate = geograsp_evaluation.cli:register_evaluate',
+        ],
+    },
 )

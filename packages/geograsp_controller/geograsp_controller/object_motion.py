@@ -10,6 +10,11 @@ The scenario's ``object.motion`` mapping selects one:
   ``phase`` (rad, default 0), ``end_time``. p = start + velocity t + amplitude sin(2 pi f t + phase).
 - ``conveyor``: ``start``, ``velocity`` (constant), ``end_time``.
 - ``drop``: ``start``, ``release_time`` (s): held still, then released to fall under gravity.
+- ``handover``: ``start``, ``end``, ``duration`` (s), ``start_time`` (s, default 0), ``tremor_amplitude``
+  (3-vector, m, default 0), ``tremor_frequency`` (Hz, default 10), ``tremor_phase`` (3-vector, rad): a
+  human hand bringing the object from start to end along a minimum-jerk profile (Flash and Hogan 1985:
+  p = start + (end - start)(10 u^3 - 15 u^4 + 6 u^5), u = (t - start_time) / duration), holding at the
+  ends, plus a sinusoidal physiological tremor (8-12 Hz, about a millimetre).
 - ``csv``: ``file`` (relative to the scenario file), columns ``t,x,y,z`` and optionally
   ``vx,vy,vz,ax,ay,az``; missing derivatives are estimated by central differences. Times outside the
   file clamp to its first/last row; ``end_time`` defaults to the last row's time.
@@ -18,7 +23,7 @@ from __future__ import annotations
 
 import math
 from abc import ABC, abstractmethod
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -96,6 +101,33 @@ class DropMotion(Motion):
 
 
 @dataclass(frozen=True)
+class HandoverMotion(Motion):
+    """Minimum-jerk reach from ``start`` to ``end`` plus tremor (see the module docstring)."""
+
+    start: np.ndarray
+    end: np.ndarray
+    duration: float
+    start_time: float = 0.0
+    tremor_amplitude: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    tremor_frequency: float = 10.0
+    tremor_phase: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    end_time: float = math.inf
+
+    def state(self, t: float) -> MotionState:
+        u = min(max((t - self.start_time) / self.duration, 0.0), 1.0)
+        moving = 0.0 < (t - self.start_time) < self.duration
+        delta = self.end - self.start
+        shape = u ** 3 * (10.0 - 15.0 * u + 6.0 * u * u)
+        dshape = 30.0 * u * u * (1.0 - u) ** 2 / self.duration if moving else 0.0
+        ddshape = 60.0 * u * (1.0 - u) * (1.0 - 2.0 * u) / self.duration ** 2 if moving else 0.0
+        w = 2.0 * math.pi * self.tremor_frequency
+        arg = w * t + self.tremor_phase
+        return MotionState(self.start + delta * shape + self.tremor_amplitude * np.sin(arg),
+                           delta * dshape + self.tremor_amplitude * w * np.cos(arg),
+                           delta * ddshape - self.tremor_amplitude * w * w * np.sin(arg))
+
+
+@dataclass(frozen=True)
 class TableMotion(Motion):
     """Linear interpolation of a recorded trajectory (CSV replay)."""
 
@@ -155,6 +187,15 @@ def motion_from_config(cfg: dict, base_dir: Path, where: str = "object.motion") 
         if release < 0:
             raise ScenarioError(f"{where}: 'release_time' must be >= 0, got {release}")
         return DropMotion(_vec3(cfg, "start", where), release)
+    if kind == "handover":
+        start_time = _scalar(cfg, "start_time", where, 0.0)
+        if start_time < 0:
+            raise ScenarioError(f"{where}: 'start_time' must be >= 0, got {start_time}")
+        return HandoverMotion(_vec3(cfg, "start", where), _vec3(cfg, "end", where),
+                              _scalar(cfg, "duration", where, positive=True), start_time,
+                              _vec3(cfg, "tremor_amplitude", where, [0, 0, 0]),
+                              _scalar(cfg, "tremor_frequency", where, 10.0, positive=True),
+                              _vec3(cfg, "tremor_phase", where, [0, 0, 0]), end_time)
     if kind == "csv":
         file = cfg.get("file")
         if not isinstance(file, str) or not file:
@@ -167,4 +208,4 @@ def motion_from_config(cfg: dict, base_dir: Path, where: str = "object.motion") 
         v = finite_difference(t, p) if v is None else v
         a = finite_difference(t, v) if a is None else a
         return TableMotion(t, p, v, a, min(end_time, float(t[-1])))
-    raise ScenarioError(f"{where}: unknown kind {kind!r} (parabola, sinusoid, conveyor, drop, csv)")
+    raise ScenarioError(f"{where}: unknown kind {kind!r} (parabola, sinusoid, conveyor, drop, handover, csv)")

@@ -43,7 +43,7 @@ class TrialConfig:
     dropout: tuple[float, float] | None = None   # (start, duration) s: every marker hidden
     sample_drop_probability: float = 0.0
     duration: float | None = None      # s; None: the scenario's
-    settle_time: float = 0.0           # s the arm spends at home before the object's script starts
+    initial_q: tuple[float, ...] | None = None   # rad: the robot's start pose (None: home)
 
 
 @dataclass
@@ -80,7 +80,8 @@ def run_trial(scenario: Scenario, seed: int, config: TrialConfig | None = None,
     sample_every = max(1, round(config.physics_rate / config.sample_rate))
     occlusion_every = max(1, round(config.physics_rate / config.occlusion_rate))
     period = control_every * physics_dt
-    cell = SarcosCell(arm, scenario.object, scenario.motion, physics_dt)
+    cell = SarcosCell(arm, scenario.object, scenario.motion, physics_dt,
+                      initial_q=None if config.initial_q is None else np.asarray(config.initial_q, dtype=float))
     tracker = OptotrakModel(TrackerConfig(noise_sigma=config.noise_sigma, occlusion=config.occlusion), arm,
                             np.random.default_rng(rng.integers(2 ** 63)))
     estimator = ObjectEstimator(EstimatorConfig())

@@ -1,0 +1,142 @@
+"""``geograsp evaluate``: the Monte Carlo campaign (registered through the ``geograsp.commands`` entry point).
+
+    geograsp evaluate --trials N --families LIST --controllers LIST --out DIR [--jobs J] [--seed S]
+                      [--backend process|dask|serial] [--scheduler ADDRESS] [--through-graph K]
+    geograsp evaluate --replay DIR/trials/FAMILY/CONTROLLER/trial-SEED.json
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import tempfile
+from pathlib import Path
+
+import yaml
+from geograsp_controller.cli_error import CliError
+
+from .families import CONTROLLERS, FAMILIES, TrialSpec, sample_trial, trial_seed
+
+
+def _names(text: str, allowed: tuple[str, ...], option: str) -> list[str]:
+    names = [n.strip() for n in text.split(",") if n.strip()]
+    bad = [n for n in names if n not in allowed]
+    if not names or bad:
+        raise CliError(f"{option}: unknown {', '.join(bad) or '(empty)'}; choose from {', '.join(allowed)}")
+    return names
+
+
+def trial_path(out: Path, spec: dict) -> Path:
+    return out / "trials" / spec["family"] / spec["controller"] / f"trial-{spec['seed']}.json"
+
+
+def cmd_evaluate(args: argparse.Namespace) -> int:
+    if args.replay:
+        return _replay(Path(args.replay))
+    if args.trials is None or args.out is None:
+        raise CliError("--trials and --out are required (or --replay FILE)")
+    if args.trials < 1 or args.jobs < 1:
+        raise CliError("--trials and --jobs must be positive")
+    families = _names(args.families, FAMILIES, "--families")
+    controllers = _names(args.controllers, CONTROLLERS, "--controllers")
+    from geograsp_controller.arm_model import load_arm_model
+
+    from .campaign import run_campaign
+    from .report import write_report
+
+    home = load_arm_model().home
+    specs = [sample_trial(f, c, trial_seed(args.seed, f, i), home)
+             for i in range(args.trials) for f in families for c in controllers]
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+
+    def save(record: dict) -> None:
+        path = trial_path(out, record["spec"])
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(json.dumps(record, indent=1))
+
+    print(f"{len(specs)} trials: {args.trials} x {len(families)} families x {len(controllers)} controllers, "
+          f"{args.jobs} jobs ({args.backend}); trials in {out / 'trials'}", flush=True)
+    try:
+        run = run_campaign(specs, args.jobs, args.backend, progress=not args.no_progress, on_result=save,
+                           scheduler=args.scheduler)
+    except ValueError as exc:
+        raise CliError(str(exc)) from exc
+    meta = {"seed": args.seed, "jobs": args.jobs, "backend": args.backend, "families": families,
+            "controllers": controllers, "trials_per_cell": args.trials, "trials_done": len(run.records),
+            "interrupted": run.interrupted, "wall_time": run.wall_time, "trials_per_second": run.trials_per_second}
+    if args.through_graph:
+        meta["through_graph"] = _through_graph(run.records, args.through_graph)
+    summary = write_report(out, run.records, meta)
+    (out / "meta.json").write_text(json.dumps(meta, indent=2))
+    print(f"{len(run.records)} of {len(specs)} trials in {run.wall_time:.1f} s ({run.trials_per_second:.2f} trials/s)"
+          + ("; interrupted: the report covers the finished trials" if run.interrupted else ""))
+    for c in summary:
+        cells = ", ".join(f"{f} {100 * e['success_rate']:.0f} %" for f, e in summary[c].items())
+        print(f"  {c}: {cells}")
+    print(f"wrote {out / 'report.md'}, {out / 'summary.json'}")
+    return 130 if run.interrupted else 0
+
+
+def _replay(path: Path) -> int:
+    from .campaign import run_spec
+
+    try:
+        record = json.loads(path.read_text())
+        spec = record["spec"]
+        TrialSpec.from_dict(spec)
+    except (OSError, ValueError, KeyError, TypeError) as exc:
+        raise CliError(f"{path}: not a trial file: {exc}") from exc
+    again = run_spec(spec)["result"]
+    before = record.get("result", {})
+    same = all(before.get(k) == again.get(k) for k in ("result", "position_error", "velocity_error", "transitions"))
+    print(f"{spec['family']} {spec['controller']} seed {spec['seed']}: {again['result']}"
+          + (f" ({again.get('failure')})" if again["result"] != "SUCCESS" else
+             f", contact {again['position_error'] * 1e3:.2f} mm, {again['velocity_error'] * 1e3:.1f} mm/s"))
+    for t, a, b, why in again.get("transitions", []):
+        print(f"  t = {t:6.3f} s  {a} -> {b}: {why}")
+    if before:
+        print("replay identical to the stored result" if same else "replay DIFFERS from the stored result")
+    return 0 if same or not before else 1
+
+
+def _through_graph(records: list[dict], k: int) -> dict:
+    """Run k of the finished trials through the node graph (run.py) and compare the outcomes. The graph
+    runs the trial's scenario with the nodes' default sensing (noise, latency, no forced dropout)."""
+    from geograsp_controller.testing import run_runner
+
+    chosen = records[:: max(1, len(records) // k)][:k]
+    rows = []
+    with tempfile.TemporaryDirectory(prefix="geograsp_eval_") as tmp:
+        for rec in chosen:
+            spec = rec["spec"]
+            scenario = dict(spec["scenario"], controller=spec["controller"])
+            path = Path(tmp) / f"{spec['family']}-{spec['seed']}.yaml"
+            path.write_text(yaml.safe_dump(scenario))
+            report = Path(tmp) / "report.json"
+            run = run_runner(["--scenario", str(path), "--no-record", "--quiet", "--report", str(report)], timeout=300)
+            graph = json.loads(report.read_text()).get("result", "?") if report.exists() else f"exit {run.returncode}"
+            rows.append({"family": spec["family"], "controller": spec["controller"], "seed": spec["seed"],
+                         "in_process": rec["result"]["result"], "graph": graph,
+                         "agree": (graph == "SUCCESS") == (rec["result"]["result"] == "SUCCESS")})
+            print(f"  through the graph: {spec['family']} {spec['controller']} {spec['seed']}: in-process "
+                  f"{rec['result']['result']}, graph {graph}", file=sys.stderr, flush=True)
+    return {"runs": rows, "agreement": sum(r["agree"] for r in rows) / len(rows) if rows else None}
+
+
+def register_evaluate(subparsers) -> None:
+    p = subparsers.add_parser("evaluate", help="Monte Carlo evaluation of the controllers on the whole task")
+    p.add_argument("--trials", type=int, help="trials per family and controller")
+    p.add_argument("--families", default=",".join(FAMILIES), help=f"comma-separated (default all: {','.join(FAMILIES)})")
+    p.add_argument("--controllers", default=",".join(CONTROLLERS), help="comma-separated (default all)")
+    p.add_argument("--out", metavar="DIR")
+    p.add_argument("--jobs", type=int, default=2, help="parallel trials (default 2: both cores)")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--backend", default="process", choices=("process", "dask", "serial"),
+                   help="process: local processes; dask: a Dask cluster (local, or --scheduler)")
+    p.add_argument("--scheduler", metavar="ADDRESS", help="an existing Dask scheduler, e.g. tcp://host:8786")
+    p.add_argument("--through-graph", type=int, default=0, metavar="K",
+                   help="also run K finished trials through the node graph and compare outcomes")
+    p.add_argument("--replay", metavar="TRIAL.json", help="run one stored trial again and compare")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.set_defaults(func=cmd_evaluate)

@@ -1,0 +1,170 @@
+"""Summaries of a campaign: ``summary.json`` (numbers for scripts), ``report.md`` (tables) and PNGs.
+
+Per controller and family: trials, successes, success rate with its 95 % Wilson interval; contact position,
+velocity and acceleration errors (median, p95, successful and failed trials with a contact alike); compute
+per control cycle; peak joint velocity and torque as fractions of their limits; safety violations
+(setpoints outside the joint limits or non-finite: must be zero); failure causes.
+"""
+from __future__ import annotations
+
+import json
+import math
+from collections import Counter
+from pathlib import Path
+
+import numpy as np
+from scipy.stats import binomtest
+
+
+def wilson_interval(successes: int, trials: int) -> tuple[float, float]:
+    """95 % Wilson score interval of a success rate (scipy's binomial test)."""
+    if trials == 0:
+        return (math.nan, math.nan)
+    ci = binomtest(successes, trials).proportion_ci(confidence_level=0.95, method="wilson")
+    return (float(ci.low), float(ci.high))
+
+
+def failure_cause(result: dict) -> str:
+    """A short, countable reason for a trial that did not succeed."""
+    outcome = result.get("result")
+    text = result.get("failure") or ""
+    if outcome == "ERROR":
+        return "error: " + text.split("(")[0]
+    if outcome == "PENDING":
+        return "timed out in " + text.split(" in ")[-1].split(" after")[0] if " in " in text else "timed out"
+    head = text.split(":")[0].strip()
+    if head == "END":
+        return "object lost before home" if "lost" in text else "END: " + text[5:45]
+    return head or outcome or "unknown"
+
+
+def _stats(values: list[float]) -> tuple[float | None, float | None]:
+    v = np.array([x for x in values if x is not None and math.isfinite(x)])
+    if v.size == 0:
+        return None, None
+    return float(np.median(v)), float(np.percentile(v, 95))
+
+
+def summarize(records: list[dict]) -> dict:
+    """{controller: {family: {...}}} over the finished trials."""
+    groups: dict[tuple[str, str], list[dict]] = {}
+    for rec in records:
+        groups.setdefault((rec["spec"]["controller"], rec["spec"]["family"]), []).append(rec["result"])
+    out: dict = {}
+    for (controller, family), results in sorted(groups.items()):
+        n = len(results)
+        k = sum(r["result"] == "SUCCESS" for r in results)
+        lo, hi = wilson_interval(k, n)
+        entry = {"trials": n, "successes": k, "success_rate": k / n if n else None, "ci95": [lo, hi]}
+        for key, name in (("position_error", "position_error"), ("velocity_error", "velocity_error"),
+                          ("acceleration_error", "acceleration_error")):
+            med, p95 = _stats([r.get(key) for r in results])
+            unit = {"position_error": "m", "velocity_error": "m_s", "acceleration_error": "m_s2"}[name]
+            entry[f"{name}_median_{unit}"] = med
+            entry[f"{name}_p95_{unit}"] = p95
+        entry["cycle_time_p50_s"] = _stats([r.get("cycle_time_p50") for r in results])[0]
+        entry["cycle_time_p99_s"] = _stats([r.get("cycle_time_p99") for r in results])[1]
+        peaks_v = [r.get("peak_joint_velocity_ratio") or 0.0 for r in results]
+        peaks_t = [r.get("peak_torque_ratio") or 0.0 for r in results]
+        entry["peak_joint_velocity_ratio_max"] = float(max(peaks_v)) if peaks_v else None
+        entry["peak_torque_ratio_max"] = float(max(peaks_t)) if peaks_t else None
+        entry["safety_violations"] = int(sum((r.get("limit_violations") or 0) + (r.get("nonfinite_setpoints") or 0)
+                                             for r in results))
+        entry["failure_causes"] = dict(Counter(failure_cause(r) for r in results if r["result"] != "SUCCESS"))
+        out.setdefault(controller, {})[family] = entry
+    return out
+
+
+def _pct(entry: dict) -> str:
+    lo, hi = entry["ci95"]
+    return f"{100 * entry['success_rate']:.0f} % [{100 * lo:.0f}, {100 * hi:.0f}]"
+
+
+def _mm(value: float | None) -> str:
+    return "-" if value is None else f"{value * 1e3:.1f}"
+
+
+def write_report(out_dir: Path, records: list[dict], meta: dict) -> dict:
+    """Write summary.json, report.md and the PNGs into ``out_dir``; returns the summary."""
+    out_dir.mkdir(parents=True, exist_ok=True)
+    summary = summarize(records)
+    (out_dir / "summary.json").write_text(json.dumps(summary, indent=2))
+    controllers = list(summary)
+    families = sorted({f for c in summary.values() for f in c}, key=lambda f: meta.get("families", [f]).index(f)
+                      if f in meta.get("families", []) else 99)
+    lines = [f"# Monte Carlo evaluation", "",
+             f"{meta.get('trials_done', len(records))} trials ({meta.get('trials_per_cell', '?')} per controller "
+             f"and family{', interrupted' if meta.get('interrupted') else ''}), seed {meta.get('seed')}, "
+             f"{meta.get('jobs')} jobs ({meta.get('backend')}), {meta.get('wall_time', 0):.0f} s wall, "
+             f"{meta.get('trials_per_second', 0):.2f} trials/s.", "",
+             "## Success rate (95 % Wilson interval)", "",
+             "| controller | " + " | ".join(families) + " |", "|---" * (len(families) + 1) + "|"]
+    for c in controllers:
+        lines.append(f"| {c} | " + " | ".join(_pct(summary[c][f]) if f in summary[c] else "-" for f in families) + " |")
+    lines += ["", "## Contact errors: position mm (median / p95), velocity mm/s (median / p95)", "",
+              "| controller | " + " | ".join(families) + " |", "|---" * (len(families) + 1) + "|"]
+    for c in controllers:
+        cells = []
+        for f in families:
+            e = summary[c].get(f)
+            cells.append("-" if e is None else
+                         f"{_mm(e['position_error_median_m'])} / {_mm(e['position_error_p95_m'])}; "
+                         f"{_mm(e['velocity_error_median_m_s'])} / {_mm(e['velocity_error_p95_m_s'])}")
+        lines.append(f"| {c} | " + " | ".join(cells) + " |")
+    lines += ["", "## Compute, peaks and safety", "",
+              "| controller | family | cycle p50 us | cycle p99 us | peak qd / limit | peak tau / limit | "
+              "safety violations | failure causes |", "|---|---|---|---|---|---|---|---|"]
+    for c in controllers:
+        for f in families:
+            e = summary[c].get(f)
+            if e is None:
+                continue
+            causes = ", ".join(f"{k} x{v}" for k, v in sorted(e["failure_causes"].items(), key=lambda kv: -kv[1]))
+            p50 = "-" if e["cycle_time_p50_s"] is None else f"{e['cycle_time_p50_s'] * 1e6:.0f}"
+            p99 = "-" if e["cycle_time_p99_s"] is None else f"{e['cycle_time_p99_s'] * 1e6:.0f}"
+            lines.append(f"| {c} | {f} | {p50} | {p99} | {e['peak_joint_velocity_ratio_max']:.2f} | "
+                         f"{e['peak_torque_ratio_max']:.2f} | {e['safety_violations']} | {causes or '-'} |")
+    lines += ["", "![success rates](success_rates.png)", "", "![position errors](position_errors.png)", ""]
+    (out_dir / "report.md").write_text("\n".join(lines))
+    _plots(out_dir, summary, records, controllers, families)
+    return summary
+
+
+def _plots(out_dir: Path, summary: dict, records: list[dict], controllers: list[str], families: list[str]) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(max(6, 1.6 * len(families)), 4.2))
+    width = 0.8 / max(1, len(controllers))
+    x = np.arange(len(families))
+    for i, c in enumerate(controllers):
+        rates = [summary[c][f]["success_rate"] if f in summary[c] else np.nan for f in families]
+        lo = [summary[c][f]["success_rate"] - summary[c][f]["ci95"][0] if f in summary[c] else 0 for f in families]
+        hi = [summary[c][f]["ci95"][1] - summary[c][f]["success_rate"] if f in summary[c] else 0 for f in families]
+        ax.bar(x + (i - (len(controllers) - 1) / 2) * width, rates, width, yerr=[lo, hi], capsize=2, label=c)
+    ax.set_xticks(x, families)
+    ax.set_ylim(0, 1.05)
+    ax.set_ylabel("success rate (95 % Wilson)")
+    ax.legend(fontsize=7, ncol=min(5, len(controllers)), loc="lower left")
+    fig.tight_layout()
+    fig.savefig(out_dir / "success_rates.png", dpi=110)
+    plt.close(fig)
+
+    fig, ax = plt.subplots(figsize=(max(6, 1.6 * len(families)), 4.2))
+    data, labels, positions = [], [], []
+    for j, f in enumerate(families):
+        for i, c in enumerate(controllers):
+            v = [r["result"]["position_error"] * 1e3 for r in records if r["spec"]["family"] == f and
+                 r["spec"]["controller"] == c and r["result"].get("position_error") is not None]
+            data.append(v if v else [np.nan])
+            positions.append(j + (i - (len(controllers) - 1) / 2) * width)
+            labels.append(c)
+    ax.boxplot(data, positions=positions, widths=width * 0.8, showfliers=True)
+    ax.set_xticks(x, families)
+    ax.set_ylabel("contact position error (mm)")
+    ax.set_title("per family, controllers left to right: " + ", ".join(controllers), fontsize=8)
+    fig.tight_layout()
+    fig.savefig(out_dir / "position_errors.png", dpi=110)
+    plt.close(fig)

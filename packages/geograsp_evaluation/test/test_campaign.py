@@ -1,0 +1,103 @@
+"""Monte Carlo harness: families, parallel campaigns (processes, Dask), report, replay, Ctrl-C."""
+import json
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from geograsp_controller.arm_model import load_arm_model
+from geograsp_evaluation.campaign import run_campaign
+from geograsp_evaluation.families import FAMILIES, sample_trial, trial_seed
+from geograsp_evaluation.report import summarize, wilson_interval, write_report
+
+HOME = load_arm_model().home
+
+
+def _cli(*args, **kwargs):
+    return [sys.executable, "-m", "geograsp_controller.cli", "evaluate", *args]
+
+
+def test_every_family_samples_a_valid_deterministic_scenario_shared_by_all_controllers():
+    for family in FAMILIES:
+        seed = trial_seed(0, family, 3)
+        a = sample_trial(family, "geometric-quintic", seed, HOME)
+        b = sample_trial(family, "replan-ruckig", seed, HOME)
+        assert a.scenario == b.scenario and a.config == b.config        # paired comparison
+        assert a.to_dict() == sample_trial(family, "geometric-quintic", seed, HOME).to_dict()
+        scenario, config = a.build()
+        assert scenario.motion.state(0.5).position.shape == (3,)
+        assert len(config.initial_q) == 7
+    assert trial_seed(0, "drop", 1) != trial_seed(0, "drop", 2) != trial_seed(1, "drop", 1)
+    with pytest.raises(ValueError, match="unknown family"):
+        sample_trial("juggling", "geometric-quintic", 1)
+
+
+def test_wilson_interval_matches_the_textbook_values():
+    lo, hi = wilson_interval(0, 10)
+    assert lo == pytest.approx(0.0, abs=1e-12) and hi == pytest.approx(0.2775, abs=1e-4)
+    lo, hi = wilson_interval(99, 100)
+    assert lo == pytest.approx(0.9455, abs=1e-4) and hi == pytest.approx(0.9982, abs=1e-4)
+
+
+def test_parallel_and_dask_campaigns_give_the_serial_outcomes_and_a_full_report(tmp_path):
+    """Pass: 4 trials give identical results (all but the timings) serially, on 2 local processes and on a local Dask cluster
+    of 2 worker processes; the report has summary.json with the documented keys, report.md and PNGs, and
+    no safety violation."""
+    specs = [sample_trial(f, c, trial_seed(0, f, 0), HOME) for f in ("parabola", "drop")
+             for c in ("geometric-quintic", "geometric-cubic")]
+    key = lambda rec: (rec["spec"]["family"], rec["spec"]["controller"])   # noqa: E731
+    serial = sorted(run_campaign(specs, 1, "serial", progress=False).records, key=key)
+    processes = sorted(run_campaign(specs, 2, "process", progress=False).records, key=key)
+    dask = sorted(run_campaign(specs, 2, "dask", progress=False).records, key=key)
+    timing = ("cycle_time_p50", "cycle_time_p99", "wall_time")
+    strip = lambda rec: {k: v for k, v in rec["result"].items() if k not in timing}   # noqa: E731
+    for a, b, c in zip(serial, processes, dask):
+        assert strip(a) == strip(b) == strip(c)
+    summary = write_report(tmp_path, serial, {"seed": 0, "jobs": 1, "backend": "serial"})
+    entry = summary["geometric-quintic"]["parabola"]
+    for k in ("trials", "successes", "success_rate", "ci95", "position_error_p95_m", "velocity_error_median_m_s",
+              "cycle_time_p99_s", "peak_joint_velocity_ratio_max", "peak_torque_ratio_max", "safety_violations",
+              "failure_causes"):
+        assert k in entry
+    assert json.loads((tmp_path / "summary.json").read_text()) == summary
+    assert "Success rate" in (tmp_path / "report.md").read_text()
+    assert (tmp_path / "success_rates.png").stat().st_size > 5000
+    assert all(e["safety_violations"] == 0 for c in summary.values() for e in c.values())
+    assert summarize([]) == {}
+
+
+def test_evaluate_command_writes_trials_that_replay_identically(tmp_path):
+    run = subprocess.run(_cli("--trials", "1", "--families", "parabola", "--controllers",
+                              "geometric-quintic,replan-cv", "--out", str(tmp_path), "--no-progress"),
+                         capture_output=True, text=True, timeout=300)
+    assert run.returncode == 0, run.stderr
+    files = sorted(tmp_path.glob("trials/parabola/*/trial-*.json"))
+    assert len(files) == 2
+    replay = subprocess.run(_cli("--replay", str(files[0])), capture_output=True, text=True, timeout=120)
+    assert replay.returncode == 0, replay.stdout + replay.stderr
+    assert "replay identical to the stored result" in replay.stdout
+    bad = subprocess.run(_cli("--trials", "1", "--families", "parabola,juggling", "--out", str(tmp_path)),
+                         capture_output=True, text=True, timeout=60)
+    assert bad.returncode == 2 and "juggling" in bad.stderr and "Traceback" not in bad.stderr
+
+
+def test_ctrl_c_keeps_the_finished_trials_and_reports_them(tmp_path):
+    """Pass: SIGINT after the first trial file appears: exit 130, report.md and summary.json cover the trials
+    whose files exist, and none is lost."""
+    proc = subprocess.Popen(_cli("--trials", "20", "--families", "drop", "--controllers", "geometric-cubic",
+                                 "--out", str(tmp_path), "--no-progress", "--jobs", "2"),
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 120
+    while not list(tmp_path.glob("trials/drop/*/trial-*.json")) and time.monotonic() < deadline:
+        time.sleep(0.2)
+    proc.send_signal(signal.SIGINT)
+    out, err = proc.communicate(timeout=120)
+    assert proc.returncode == 130, err
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    reported = summary["geometric-cubic"]["drop"]["trials"]
+    written = len(list(tmp_path.glob("trials/drop/*/trial-*.json")))
+    assert 1 <= reported <= written < 20
+    assert "interrupted" in out
