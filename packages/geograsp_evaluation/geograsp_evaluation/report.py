@@ -92,7 +92,7 @@ def write_report(out_dir: Path, records: list[dict], meta: dict) -> dict:
     controllers = list(summary)
     families = sorted({f for c in summary.values() for f in c}, key=lambda f: meta.get("families", [f]).index(f)
                       if f in meta.get("families", []) else 99)
-    lines = [f"# Monte Carlo evaluation", "",
+    lines = ["# Monte Carlo evaluation", "",
              f"{meta.get('trials_done', len(records))} trials ({meta.get('trials_per_cell', '?')} per controller "
              f"and family{', interrupted' if meta.get('interrupted') else ''}), seed {meta.get('seed')}, "
              f"{meta.get('jobs')} jobs ({meta.get('backend')}), {meta.get('wall_time', 0):.0f} s wall, "
