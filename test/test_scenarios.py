@@ -9,9 +9,9 @@ from geograsp_controller.testing import run_runner
 
 pytestmark = pytest.mark.graph
 
-# drop and conveyor are not grasped reliably yet (README, "Scenarios"): the drop about half the time (the
-# filter lags the release), the conveyor not at all.
-GRASPED = ["parabola", "sinusoid_low", "sinusoid_high", "hand_held_3d", "csv_replay"]
+# the drop is not grasped reliably through the graph (README, "Scenarios"): the ball meets the surface at
+# 2.4 m/s and the hand's braking path after contact leaves the arm's reach in some runs.
+GRASPED = ["parabola", "sinusoid_low", "sinusoid_high", "hand_held_3d", "csv_replay", "conveyor"]
 
 
 @pytest.mark.parametrize("name", GRASPED)

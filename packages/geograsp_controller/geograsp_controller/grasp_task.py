@@ -47,6 +47,15 @@ def _axis_angle(axis: np.ndarray, angle: float) -> np.ndarray:
     return np.eye(3) + math.sin(angle) * K + (1.0 - math.cos(angle)) * (K @ K)
 
 
+def _contact_time(s: float, sd: float, sdd: float) -> float | None:
+    """Time to reach the surface at constant acceleration, or, for an object decelerating short of it (a
+    hand slowing as it brings the object in), at its current speed; None when it moves away."""
+    t_c = time_to_contact(s, sd, sdd)
+    if t_c is None and sd < 0:
+        t_c = -s / sd
+    return t_c
+
+
 @dataclass(frozen=True)
 class TaskConfig:
     controller: str = "geometric-quintic"
@@ -64,8 +73,11 @@ class TaskConfig:
     max_overrun_fraction: float = 0.5       # abort when more than this fraction of them overran
     velocity_margin: float = 0.98           # joint velocities are scaled to this fraction of the limits
     max_catch_up: float = 0.1               # s the setpoint may lag an IK solution beyond one period's reach
-    max_acceleration_sigma: float = 0.5     # m/s^2: above this the quintic falls back to the cubic
+    max_acceleration_sigma: float = 0.75    # m/s^2: above this the quintic falls back to the cubic
     reach_margin: float = 0.02              # m kept from the arm's full reach
+    quintic_speed_fraction: float = 0.6     # the quintic is chosen only if its predicted path needs at most this
+    #                                         fraction of the joint speed limits (it reacts harder to estimate
+    #                                         changes than the cubic, which may use all of them)
 
 
 @dataclass
@@ -122,6 +134,7 @@ class GraspTask:
         self._dt = self.period
         self.t_start: float | None = None
         self.gains = None
+        self.controller_switches: list[tuple[float, str]] = []   # (time, why) mid-grasp fallbacks
 
     # ------------------------------------------------------------------ helpers
     def _go(self, state: int, reason: str, now: float) -> None:
@@ -276,7 +289,7 @@ class GraspTask:
         s, sd, sdd = self.surface.approach(obj.position, obj.velocity, obj.acceleration)
         if s <= self.config.min_approach_s or sd >= 0:
             return False
-        t_c = time_to_contact(s, sd, sdd)
+        t_c = _contact_time(s, sd, sdd)
         return t_c is not None and t_c <= self.config.max_time_to_contact and -sd * t_c / s >= \
             self.config.min_start_speed
 
@@ -306,7 +319,9 @@ class GraspTask:
             except GeometricControllerError as exc:
                 problems.append(f"{name}: {exc}")
                 continue
-            reach = self._predicted_reach_problem(controller, obj)
+            fallback_exists = name == "geometric-quintic" and len(names) > 1
+            reach = self._predicted_reach_problem(
+                controller, obj, speed_fraction=self.config.quintic_speed_fraction if fallback_exists else 1.0)
             if reach:
                 problems.append(f"{name}: {reach}")
                 continue
@@ -318,26 +333,48 @@ class GraspTask:
             return
         self.reason = "cannot start the grasp: " + "; ".join(problems)
 
-    def _predicted_reach_problem(self, controller, obj: KinematicState) -> str | None:
-        """Follow the constant-acceleration prediction of the object to the surface and check that every
-        desired grasp point keeps the wrist within the arm's reach (a cheap test before committing)."""
+    def _predicted_reach_problem(self, controller, obj: KinematicState, samples: int = 20,
+                                 speed_fraction: float = 1.0) -> str | None:
+        """Follow the constant-acceleration prediction of the object to the surface and check, before
+        committing, that the controller's hand path stays feasible: every desired grasp pose keeps the wrist
+        within the arm's reach, has an in-limit IK solution near the previous one, and needs joint speeds
+        within the limits between samples. About 4 ms per candidate (20 IK solutions), once per grasp."""
         if not isinstance(controller, GeometricController):
             return None
         s, sd, sdd = self.surface.approach(obj.position, obj.velocity, obj.acceleration)
         t_c = time_to_contact(s, sd, sdd)
+        acceleration = obj.acceleration
+        if t_c is None:                       # decelerating short of the surface: assume it keeps its speed
+            t_c, acceleration = _contact_time(s, sd, sdd), np.zeros(3)
         if t_c is None:
             return "no contact predicted"
         shoulder = np.array([0.0, 0.0, self.arm.d[0]])
         reach = self.arm.upper_arm_length + self.arm.forearm_length - self.config.reach_margin
-        for k in range(1, 21):
-            tau = t_c * k / 20
-            future = KinematicState(obj.position + obj.velocity * tau + 0.5 * obj.acceleration * tau * tau,
-                                    obj.velocity + obj.acceleration * tau, obj.acceleration)
+        tool_inverse = np.linalg.inv(self.arm.hand.grasp_point)
+        q_prev = self.q_cmd
+        dt = t_c / samples
+        speed_limit = self.arm.max_velocity * self.config.velocity_margin * speed_fraction
+        for k in range(1, samples + 1):
+            tau = t_c * k / samples
+            future = KinematicState(obj.position + obj.velocity * tau + 0.5 * acceleration * tau * tau,
+                                    obj.velocity + acceleration * tau, acceleration)
             s_future = self.surface.approach(future.position, future.velocity, future.acceleration)[0]
-            offset = self._hand_orientation(s_future) @ self.arm.hand.grasp_point[:3, 3]
-            wrist = controller.desired(future).position - offset
+            T = np.eye(4)
+            T[:3, :3] = self._hand_orientation(max(s_future, 0.0))
+            T[:3, 3] = controller.desired(future).position
+            wrist = T[:3, 3] - T[:3, :3] @ self.arm.hand.grasp_point[:3, 3]
             if np.linalg.norm(wrist - shoulder) > reach:
                 return f"its hand path leaves the arm's reach {tau:.2f} s ahead"
+            try:
+                q = ik_nearest(T @ tool_inverse, q_prev, self.arm, refine_iterations=0).q
+            except KinematicsError as exc:
+                return f"its hand path has no IK solution {tau:.2f} s ahead ({exc})"
+            ratio = np.abs(q - q_prev) / (dt * speed_limit)
+            j = int(np.argmax(ratio))
+            if ratio[j] > 1.0:
+                return (f"its hand path needs {self.arm.joint_names[j]} at {ratio[j] * speed_fraction:.2f}x its "
+                        f"speed limit {tau:.2f} s ahead (allowed: {speed_fraction:.2f}x)")
+            q_prev = q
         return None
 
     def _grasp_cycle(self, now, q, qd, estimator: ObjectEstimator, fresh: bool) -> bool | None:
@@ -362,7 +399,10 @@ class GraspTask:
             self._last_target = target
         else:
             target = obj                      # at or past the surface: the hand moves with the object
-        if not self._track(target, s):
+        tracked = self._track(target, s)
+        if s > 0 and (not tracked or self._jump_time > 2 * self._dt) and self._switch_to_cubic(obj, now):
+            tracked = self._track(self.controller.desired(obj), s)
+        if not tracked:
             self._go(IK_FAILURE, self.reason, now)
             self.result = FAILED
             return None
@@ -382,6 +422,22 @@ class GraspTask:
             self._go(CLOSING_HAND, f"contact: {self.contact.position_error * 1e3:.1f} mm, "
                      f"{self.contact.velocity_error * 1e3:.0f} mm/s mismatch; closing the hand", now)
         return close
+
+    def _switch_to_cubic(self, obj: KinematicState, now: float) -> bool:
+        """The quintic's path became infeasible (IK failed, or the joints lag the solution at their speed
+        limits): restart the approach with the cubic from the current object and commanded hand states, once
+        per grasp (the controllers are memoryless, so a new one starts cleanly). True if it switched."""
+        if not (isinstance(self.controller, GeometricController) and self.controller.order == "quintic"):
+            return False
+        cubic = GeometricController(self.surface, "cubic")
+        try:
+            gains = cubic.initialize(obj, self._actual_grasp_point(self.q_cmd, self.qd_cmd))
+        except GeometricControllerError:
+            return False
+        self.controller, self.gains = cubic, gains
+        self.controller_switches.append((now, f"quintic -> cubic: {self.reason}"))
+        self._jump_time = 0.0
+        return True
 
     def _brake(self) -> None:
         """Joint-space stop within the acceleration limits (the grasped object now moves with the hand)."""

@@ -7,11 +7,21 @@ first gated: its innovation's squared Mahalanobis distance must be below ``gate_
 and through marker occlusions the filter predicts ("use the latest data to predict", thesis 3.3), and its
 covariance grows; :meth:`state_at` extrapolates without changing the filter.
 
+Acceleration: with sub-millimetre noise at 1 kHz, the filter's acceleration (the second derivative of
+the position) is noisy: about 13 m/s^2 (1 sigma) at the default ``jerk_sigma``. A second, smooth filter on
+the same accepted samples assumes a nearly constant acceleration (``smooth_jerk_sigma``, 0.1 m/s^3:
+about 0.5 m/s^2 sigma). Its hypothesis is checked: the mean normalized innovation squared over the last
+``nis_window`` samples must stay below ``max_nis_mean`` (3 expected for 3-dof innovations). While it
+holds (a throw, a drop, a slow sweep), the reported acceleration and its sigma are the smooth filter's;
+when the object jerks (a fast oscillation, the start of a reach), they are the fast filter's. Position and
+velocity always come from the fast filter.
+
 Units: m, s. Times are the samples' stamps (simulated or robot clock).
 """
 from __future__ import annotations
 
 import math
+from collections import deque
 from dataclasses import dataclass
 
 import numpy as np
@@ -35,6 +45,9 @@ class EstimatorConfig:
     gate_chi2: float = CHI2_3DOF_999
     ready_velocity_sigma: float = 0.1    # m/s: the state is usable once the velocity is known this well
     min_measurement_sigma: float = 1e-4  # m: floor on the measurement noise
+    smooth_jerk_sigma: float = 0.1       # m/s^3: the smooth (near-constant-acceleration) filter
+    nis_window: int = 100                # samples over which the smooth filter's consistency is judged
+    max_nis_mean: float = 4.0            # 3 expected; 4 is about 4 standard errors above for 100 samples
 
 
 def _transition(dt: float) -> np.ndarray:
@@ -48,6 +61,10 @@ class ObjectEstimator:
         self.kf = KalmanFilter(dim_x=9, dim_z=3)
         self.kf.H = np.zeros((3, 9))
         self.kf.H[0, 0] = self.kf.H[1, 3] = self.kf.H[2, 6] = 1.0
+        self.smooth = KalmanFilter(dim_x=9, dim_z=3)
+        self.smooth.H = self.kf.H.copy()
+        self._nis: deque[float] = deque(maxlen=self.config.nis_window)
+        self._nis_sum = 0.0
         self.time: float | None = None
         self.last_measurement_time = -math.inf
         self.accepted = 0
@@ -63,14 +80,21 @@ class ObjectEstimator:
     def reset(self) -> None:
         self.time = None
         self.last_measurement_time = -math.inf
+        self._nis.clear()
+        self._nis_sum = 0.0
 
-    def _model(self, dt: float) -> tuple[np.ndarray, np.ndarray]:
-        """F and Q for a step of dt, memoised (the sample period repeats)."""
-        key = round(dt, 9)
+    @property
+    def smooth_consistent(self) -> bool:
+        """True when the near-constant-acceleration hypothesis fits the last ``nis_window`` samples."""
+        return len(self._nis) == self._nis.maxlen and self._nis_sum / len(self._nis) <= self.config.max_nis_mean
+
+    def _model(self, dt: float, smooth: bool = False) -> tuple[np.ndarray, np.ndarray]:
+        """F and Q for a step of dt (of the fast or the smooth filter), memoised (the sample period repeats)."""
+        key = (round(dt, 9), smooth)
         cached = self._models.get(key)
         if cached is None:
-            cached = (_transition(dt), Q_discrete_white_noise(dim=3, dt=dt, var=self.config.jerk_sigma ** 2,
-                                                             block_size=3))
+            sigma = self.config.smooth_jerk_sigma if smooth else self.config.jerk_sigma
+            cached = (_transition(dt), Q_discrete_white_noise(dim=3, dt=dt, var=sigma ** 2, block_size=3))
             if len(self._models) < 64:
                 self._models[key] = cached
         return cached
@@ -80,6 +104,8 @@ class ObjectEstimator:
             return
         self.kf.F, self.kf.Q = self._model(dt)
         self.kf.predict()
+        self.smooth.F, self.smooth.Q = self._model(dt, smooth=True)
+        self.smooth.predict()
         self.time += dt
 
     def predict_to(self, t: float) -> None:
@@ -105,6 +131,10 @@ class ObjectEstimator:
             self.kf.P = np.diag([R[0, 0], c.initial_velocity_sigma ** 2, c.initial_acceleration_sigma ** 2,
                                  R[1, 1], c.initial_velocity_sigma ** 2, c.initial_acceleration_sigma ** 2,
                                  R[2, 2], c.initial_velocity_sigma ** 2, c.initial_acceleration_sigma ** 2])
+            self.smooth.x = self.kf.x.copy()
+            self.smooth.P = self.kf.P.copy()
+            self._nis.clear()
+            self._nis_sum = 0.0
             self.time = t
             self.last_measurement_time = t
             self.accepted += 1
@@ -120,6 +150,14 @@ class ObjectEstimator:
             self.rejected += 1
             return False
         self.kf.update(z, R=R)
+        ys = z - self.smooth.x[[0, 3, 6], 0]
+        Ss = self.smooth.P[np.ix_([0, 3, 6], [0, 3, 6])] + R
+        nis = float(ys @ np.linalg.solve(Ss, ys))
+        if len(self._nis) == self._nis.maxlen:
+            self._nis_sum -= self._nis[0]
+        self._nis.append(nis)
+        self._nis_sum += nis
+        self.smooth.update(z, R=R)
         self.last_measurement_time = t
         self.accepted += 1
         return True
@@ -133,11 +171,14 @@ class ObjectEstimator:
             return self._state_cache[1]
         dt = max(0.0, t - self.time)
         x, P = self.kf.x[:, 0], self.kf.P
+        xs = self.smooth.x[:, 0]
         if dt > 0:
             F, Q = self._model(dt)
             x = F @ x
             P = F @ P @ F.T + Q
-        state = KinematicState(x[[0, 3, 6]].copy(), x[[1, 4, 7]].copy(), x[[2, 5, 8]].copy())
+            xs = F @ xs
+        acceleration = (xs if self.smooth_consistent else x)[[2, 5, 8]].copy()
+        state = KinematicState(x[[0, 3, 6]].copy(), x[[1, 4, 7]].copy(), acceleration)
         result = (state, P[np.ix_([0, 3, 6], [0, 3, 6])].copy())
         self._state_cache = (key, result)
         return result
@@ -148,9 +189,11 @@ class ObjectEstimator:
         return float(math.sqrt(max(self.kf.P[1, 1], self.kf.P[4, 4], self.kf.P[7, 7])))
 
     def acceleration_sigma(self) -> float:
+        """Sigma (m/s^2, worst axis) of the reported acceleration: the smooth filter's while consistent."""
         if self.time is None:
             return math.inf
-        return float(math.sqrt(max(self.kf.P[2, 2], self.kf.P[5, 5], self.kf.P[8, 8])))
+        P = self.smooth.P if self.smooth_consistent else self.kf.P
+        return float(math.sqrt(max(P[2, 2], P[5, 5], P[8, 8])))
 
     def ready(self) -> bool:
         return self.time is not None and self.velocity_sigma() <= self.config.ready_velocity_sigma

@@ -324,6 +324,7 @@ def _report(runner: Runner, monitor, scenario, domain_id: int, codes: dict, reco
         "velocity_error_mps": contact["velocity_error"],
         "acceleration_error_mps2": contact["acceleration_error"],
         "states": monitor.states(),
+        "reason": monitor.last().reason if monitor.last() is not None else None,
         "topic_counts": dict(sorted(topic_counts.items())),
         "nodes": node_stats,
         "exit_codes": codes,
@@ -336,5 +337,6 @@ def _report(runner: Runner, monitor, scenario, domain_id: int, codes: dict, reco
 def _summary(report: dict) -> str:
     cpu = ", ".join(f"{n} {s['cpu_percent']:.0f}%" for n, s in report["nodes"].items())
     states = " -> ".join(report["states"]) or "none"
-    return (f"result {report['result']}; states {states}; CPU per node: {cpu or 'n/a'}; "
+    why = f" ({report['reason']})" if report.get("reason") and report["result"] != "SUCCESS" else ""
+    return (f"result {report['result']}{why}; states {states}; CPU per node: {cpu or 'n/a'}; "
             f"messages: {sum(report['topic_counts'].values())}")

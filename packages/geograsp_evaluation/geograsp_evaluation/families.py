@@ -63,9 +63,14 @@ def _scenario(name: str, surface: str, motion: dict, duration: float, seed: int)
 def _motion(family: str, rng: np.random.Generator) -> tuple[str, dict, float]:
     """(grasp surface, motion mapping, duration s) of one family member."""
     if family == "parabola":
-        return "plane:0,0,1,0.30", {"kind": "parabola", "start": _vec(rng, (0.46, 0.07, 0.75), (0.03, 0.04, 0.04)),
-                                    "velocity": [_u(rng, -0.02, 0.07), _u(rng, 0.0, 0.08), _u(rng, 0.22, 0.38)],
-                                    "acceleration": [0.0, 0.0, _u(rng, -1.2, -0.85)], "end_time": 3.0}, 3.2
+        # drawn backwards from the contact point, so that every throw comes down inside the hand-up workspace
+        contact = _vec(rng, (0.54, 0.10, 0.30), (0.04, 0.07, 0.0))
+        z0, vz, az = _u(rng, 0.70, 0.80), _u(rng, 0.22, 0.38), _u(rng, -1.2, -0.85)
+        t_c = (-vz - math.sqrt(vz * vz - 2.0 * az * (z0 - 0.30))) / az
+        vxy = [_u(rng, -0.05, 0.06), _u(rng, -0.03, 0.06)]
+        start = [contact[0] - vxy[0] * t_c, contact[1] - vxy[1] * t_c, z0]
+        return "plane:0,0,1,0.30", {"kind": "parabola", "start": start, "velocity": [*vxy, vz],
+                                    "acceleration": [0.0, 0.0, az], "end_time": 3.0}, 3.2
     if family in ("sinusoid-low", "sinusoid-high"):
         low = family == "sinusoid-low"
         amplitude = _u(rng, 0.03, 0.06) if low else _u(rng, 0.008, 0.02)
@@ -76,7 +81,7 @@ def _motion(family: str, rng: np.random.Generator) -> tuple[str, dict, float]:
                                     "frequency": _u(rng, 0.7, 1.3) if low else _u(rng, 3.0, 5.0),
                                     "phase": _u(rng, 0.0, 2 * math.pi), "end_time": 3.0}, 3.2
     if family == "handover":
-        end = _vec(rng, (0.55, 0.15, 0.25), (0.03, 0.03, 0.015))
+        end = _vec(rng, (0.55, 0.15, 0.22), (0.03, 0.03, 0.02))   # 6-10 cm past the surface: into the hand
         return "plane:0,0,1,0.30", {"kind": "handover", "start": _vec(rng, (0.62, 0.30, 0.72), (0.06, 0.06, 0.04)),
                                     "end": end, "duration": _u(rng, 1.3, 1.9), "start_time": _u(rng, 0.1, 0.4),
                                     "tremor_amplitude": [_u(rng, 3e-4, 1.2e-3) for _ in range(3)],
@@ -84,8 +89,9 @@ def _motion(family: str, rng: np.random.Generator) -> tuple[str, dict, float]:
                                     "tremor_phase": [_u(rng, 0.0, 2 * math.pi) for _ in range(3)],
                                     "end_time": 3.0}, 3.2
     if family == "conveyor":
-        return "plane:-1,0,0,-0.40", {"kind": "conveyor", "start": _vec(rng, (0.0, 0.05, 0.50), (0.0, 0.03, 0.04)),
-                                      "velocity": [_u(rng, 0.12, 0.18), 0.0, 0.0], "end_time": 4.5}, 4.5
+        # a belt in front of the arm carries the ball along -y across the vertical plane y = 0.05 m
+        return "plane:0,1,0,0.05", {"kind": "conveyor", "start": _vec(rng, (0.53, 0.45, 0.35), (0.03, 0.0, 0.04)),
+                                    "velocity": [0.0, -_u(rng, 0.12, 0.20), 0.0], "end_time": 5.0}, 5.5
     if family == "drop":
         return "plane:0,0,1,0.30", {"kind": "drop", "start": _vec(rng, (0.56, 0.14, 0.60), (0.02, 0.02, 0.04)),
                                     "release_time": _u(rng, 0.4, 0.8)}, 2.2

@@ -145,7 +145,7 @@ def run_trial(scenario: Scenario, seed: int, config: TrialConfig | None = None,
         last = task.transitions[-1] if task.transitions else None
         failure = f"{last[2]}: {last[3]}" if last else "never left SENSOR_INIT"
         if result == "PENDING":
-            failure = f"timed out in {STATE_NAMES[task.state]} after {sim_time:.2f} s"
+            failure = f"timed out in {STATE_NAMES[task.state]} after {sim_time:.2f} s ({task.reason})"
     times = np.array(cycle_times) if cycle_times else np.array([math.nan])
     contact = task.contact
     return TrialResult(
