@@ -64,7 +64,8 @@ class TaskConfig:
     min_approach_s: float = 0.05            # m: start the grasp only with the object at least this far away
     min_start_speed: float = 0.2            # dimensionless approach speed -s' t_c / s needed to start
     max_time_to_contact: float = 2.0        # s: start only when the contact is predicted sooner
-    lost_timeout: float = 0.1               # s without a valid sample before TARGET_LOST
+    lost_timeout: float = 0.25              # s without a valid sample before TARGET_LOST (the estimator
+    #                                         predicts through shorter occlusions)
     reacquire_samples: int = 20
     close_lead: float = 0.04                # s before the predicted contact the hand is told to close
     closing_time: float = 0.4               # s of following the object while the fingers close
@@ -135,6 +136,7 @@ class GraspTask:
         self.t_start: float | None = None
         self.gains = None
         self.controller_switches: list[tuple[float, str]] = []   # (time, why) mid-grasp fallbacks
+        self.started_with: str | None = None                      # the controller the grasp started with
 
     # ------------------------------------------------------------------ helpers
     def _go(self, state: int, reason: str, now: float) -> None:
@@ -207,7 +209,10 @@ class GraspTask:
             self.qdd_cmd = np.zeros(7)
             return True
         self._jump_time = 0.0
-        self.q_cmd, self.qd_cmd, self.qdd_cmd = result.q, qd, qdd
+        # never command more than the acceleration limits: the feed-forward, and the change of velocity
+        a_max = self.arm.max_acceleration * self.config.velocity_margin
+        qd = np.clip(qd, self.qd_cmd - a_max * self._dt, self.qd_cmd + a_max * self._dt)
+        self.q_cmd, self.qd_cmd, self.qdd_cmd = result.q, qd, np.clip(qdd, -a_max, a_max)
         return True
 
     def _actual_grasp_point(self, q, qd) -> KinematicState:
@@ -249,8 +254,7 @@ class GraspTask:
         self._valid_streak = self._valid_streak + 1 if fresh else 0
 
         if self.state in (END, OVERRUN_ABORT, IK_FAILURE):
-            self.qd_cmd = np.zeros(7)
-            self.qdd_cmd = np.zeros(7)
+            self._brake()                      # from the last valid setpoint, within the acceleration limits
         elif self.state == JOINT_TRACKING:
             if self._move_towards(self.arm.home):
                 self._go(HOME, "at the home pose: waiting for the object", now)
@@ -261,8 +265,7 @@ class GraspTask:
                 if self._approaching(obj):
                     self._start_grasp(now, q, qd, obj, estimator)
         elif self.state == TARGET_LOST:
-            self.qd_cmd = np.zeros(7)
-            self.qdd_cmd = np.zeros(7)
+            self._brake()                      # decelerate within the acceleration limits, then hold
             if self._valid_streak >= self.config.reacquire_samples and estimator.ready():
                 obj, _ = estimator.state_at(now)
                 if self._approaching(obj):
@@ -326,6 +329,7 @@ class GraspTask:
                 problems.append(f"{name}: {reach}")
                 continue
             self.controller, self.gains = controller, result
+            self.started_with = name
             note = "" if name == self.config.controller else (
                 f" (instead of {self.config.controller}: " + ("; ".join(problems) if problems else
                                                              "the object's acceleration is not known well enough") + ")")

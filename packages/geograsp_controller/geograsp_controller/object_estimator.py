@@ -14,7 +14,8 @@ about 0.5 m/s^2 sigma). Its hypothesis is checked: the mean normalized innovatio
 ``nis_window`` samples must stay below ``max_nis_mean`` (3 expected for 3-dof innovations). While it
 holds (a throw, a drop, a slow sweep), the reported acceleration and its sigma are the smooth filter's;
 when the object jerks (a fast oscillation, the start of a reach), they are the fast filter's. Position and
-velocity always come from the fast filter.
+velocity always come from the fast filter; between samples and through occlusions they are extrapolated
+with the smooth acceleration while it is consistent, else at constant velocity.
 
 Units: m, s. Times are the samples' stamps (simulated or robot clock).
 """
@@ -171,14 +172,18 @@ class ObjectEstimator:
             return self._state_cache[1]
         dt = max(0.0, t - self.time)
         x, P = self.kf.x[:, 0], self.kf.P
-        xs = self.smooth.x[:, 0]
+        consistent = self.smooth_consistent
+        acceleration = (self.smooth.x[:, 0] if consistent else x)[[2, 5, 8]].copy()
+        position, velocity = x[[0, 3, 6]].copy(), x[[1, 4, 7]].copy()
         if dt > 0:
             F, Q = self._model(dt)
-            x = F @ x
             P = F @ P @ F.T + Q
-            xs = F @ xs
-        acceleration = (xs if self.smooth_consistent else x)[[2, 5, 8]].copy()
-        state = KinematicState(x[[0, 3, 6]].copy(), x[[1, 4, 7]].copy(), acceleration)
+            # extrapolate with the acceleration only when it is known (the smooth filter's); the fast
+            # filter's is too noisy to integrate over an occlusion (13 m/s^2 sigma: 0.26 m after 200 ms)
+            drift = acceleration if consistent else np.zeros(3)
+            position = position + velocity * dt + 0.5 * drift * dt * dt
+            velocity = velocity + drift * dt
+        state = KinematicState(position, velocity, acceleration)
         result = (state, P[np.ix_([0, 3, 6], [0, 3, 6])].copy())
         self._state_cache = (key, result)
         return result

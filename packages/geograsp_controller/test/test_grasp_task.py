@@ -51,3 +51,68 @@ def test_half_or_fewer_overruns_never_abort():
     task = _task(overrun_window=1.0, max_overrun_fraction=0.5)
     _run(task, [True, False] * 375)
     assert task.state != OVERRUN_ABORT
+
+
+# ---------------------------------------------------------------------------- fuzzed targets (#10 item 4)
+import math  # noqa: E402
+
+from hypothesis import HealthCheck, given, settings, strategies as st  # noqa: E402
+
+from geograsp_controller.geometric import KinematicState  # noqa: E402
+
+
+class _ScriptedEstimator:
+    """Stands in for the Kalman filter: reports whatever object state the test scripts."""
+
+    def __init__(self) -> None:
+        self.state = None
+        self.initialized = True
+
+    def time_since_measurement(self, t):
+        return 0.0
+
+    def ready(self):
+        return True
+
+    def acceleration_sigma(self):
+        return 0.1
+
+    def state_at(self, t):
+        return self.state, np.eye(3) * 1e-8
+
+
+_coord = st.floats(-1.5, 1.5, allow_nan=False)
+_speed = st.floats(-5.0, 5.0, allow_nan=False)
+_accel = st.floats(-50.0, 50.0, allow_nan=False)
+_vec = lambda elem: st.tuples(elem, elem, elem).map(np.array)   # noqa: E731
+_object = st.tuples(_vec(_coord), _vec(_speed), _vec(_accel))
+# singular and unreachable places on purpose: on the base axis, at the shoulder, far out of reach
+_special = st.sampled_from([np.array([0.0, 0.0, 0.5]), np.array([0.0, 0.0, 0.1628]), np.array([2.0, 0.0, 0.3]),
+                            np.array([0.3, 0.0, 0.3])])
+
+
+@settings(max_examples=10_000, deadline=None, derandomize=True, suppress_health_check=list(HealthCheck))
+@given(st.lists(st.one_of(_object, st.tuples(_special, _vec(_speed), _vec(_accel))), min_size=1, max_size=6),
+       st.sampled_from(["geometric-quintic", "geometric-cubic", "replan-cv"]))
+def test_every_setpoint_stays_finite_and_inside_the_limits_for_fuzzed_targets(objects, controller):
+    """Pass: over 10^4 fuzzed object states (anywhere within 1.5 m, up to 5 m/s and 50 m/s^2, including
+    singular and unreachable places), every setpoint the task commands is finite, inside the joint
+    limits, and within the velocity and acceleration limits, and moves no joint farther than its speed
+    limit allows in one period; an IK failure holds the last valid setpoint."""
+    task = GraspTask(ARM, PlaneSurface(normal=np.array([0.0, 0.0, 1.0]), offset=0.30),
+                     TaskConfig(controller=controller), period=PERIOD)
+    estimator = _ScriptedEstimator()
+    t, q_prev = 0.0, ARM.home.copy()
+    task.step(t, ARM.home.copy(), np.zeros(7), estimator)          # -> JOINT_TRACKING, then HOME
+    for position, velocity, acceleration in objects:
+        estimator.state = KinematicState(position, velocity, acceleration)
+        t += PERIOD
+        out = task.step(t, task.q_cmd.copy(), task.qd_cmd.copy(), estimator)
+        for values in (out.q, out.qd, out.qdd):
+            assert np.all(np.isfinite(values))
+        assert np.all(out.q >= ARM.lower - 1e-9) and np.all(out.q <= ARM.upper + 1e-9)
+        assert np.all(np.abs(out.qd) <= ARM.max_velocity + 1e-9)
+        assert np.all(np.abs(out.qdd) <= ARM.max_acceleration + 1e-9)
+        assert np.all(np.abs(out.q - q_prev) <= ARM.max_velocity * PERIOD * (1 + 1e-6) + 1e-12)
+        q_prev = out.q.copy()
+    assert math.isfinite(float(task.q_cmd.sum()))

@@ -70,6 +70,7 @@ def summarize(records: list[dict]) -> dict:
         entry["peak_torque_ratio_max"] = float(max(peaks_t)) if peaks_t else None
         entry["safety_violations"] = int(sum((r.get("limit_violations") or 0) + (r.get("nonfinite_setpoints") or 0)
                                              for r in results))
+        entry["controller_used"] = dict(Counter(r.get("controller_used") or "none" for r in results))
         entry["failure_causes"] = dict(Counter(failure_cause(r) for r in results if r["result"] != "SUCCESS"))
         out.setdefault(controller, {})[family] = entry
     return out
@@ -113,17 +114,18 @@ def write_report(out_dir: Path, records: list[dict], meta: dict) -> dict:
         lines.append(f"| {c} | " + " | ".join(cells) + " |")
     lines += ["", "## Compute, peaks and safety", "",
               "| controller | family | cycle p50 us | cycle p99 us | peak qd / limit | peak tau / limit | "
-              "safety violations | failure causes |", "|---|---|---|---|---|---|---|---|"]
+              "safety violations | driven by | failure causes |", "|---|---|---|---|---|---|---|---|---|"]
     for c in controllers:
         for f in families:
             e = summary[c].get(f)
             if e is None:
                 continue
             causes = ", ".join(f"{k} x{v}" for k, v in sorted(e["failure_causes"].items(), key=lambda kv: -kv[1]))
+            used = ", ".join(f"{k} x{v}" for k, v in sorted(e["controller_used"].items(), key=lambda kv: -kv[1]))
             p50 = "-" if e["cycle_time_p50_s"] is None else f"{e['cycle_time_p50_s'] * 1e6:.0f}"
             p99 = "-" if e["cycle_time_p99_s"] is None else f"{e['cycle_time_p99_s'] * 1e6:.0f}"
             lines.append(f"| {c} | {f} | {p50} | {p99} | {e['peak_joint_velocity_ratio_max']:.2f} | "
-                         f"{e['peak_torque_ratio_max']:.2f} | {e['safety_violations']} | {causes or '-'} |")
+                         f"{e['peak_torque_ratio_max']:.2f} | {e['safety_violations']} | {used} | {causes or '-'} |")
     lines += ["", "![success rates](success_rates.png)", "", "![position errors](position_errors.png)", ""]
     (out_dir / "report.md").write_text("\n".join(lines))
     _plots(out_dir, summary, records, controllers, families)

@@ -62,6 +62,8 @@ class TrialResult:
     peak_torque_ratio: float = 0.0           # max |tau| / limit
     limit_violations: int = 0                # setpoints outside the joint position or velocity limits
     nonfinite_setpoints: int = 0
+    max_desired_step: float = 0.0            # m: largest move of the desired grasp point between two cycles
+    controller_used: str = ""                # what drove the grasp: e.g. geometric-cubic, or quintic -> cubic
     failure: str = ""                 # why it did not succeed
     sim_time: float = 0.0
     wall_time: float = 0.0
@@ -93,6 +95,7 @@ def run_trial(scenario: Scenario, seed: int, config: TrialConfig | None = None,
     visible = None
     peak_v = peak_tau = 0.0
     violations = nonfinite = 0
+    max_step, last_desired = 0.0, None
     lower, upper = arm.lower, arm.upper
     vmax = arm.max_velocity
     try:
@@ -122,6 +125,10 @@ def run_trial(scenario: Scenario, seed: int, config: TrialConfig | None = None,
                 elapsed = time.perf_counter() - start
                 cycle_times.append(elapsed)
                 if out is not None:
+                    desired = out.desired_grasp_point[:3, 3]
+                    if last_desired is not None:
+                        max_step = max(max_step, float(np.linalg.norm(desired - last_desired)))
+                    last_desired = desired.copy()
                     if not (np.all(np.isfinite(out.q)) and np.all(np.isfinite(out.qd)) and np.all(np.isfinite(out.qdd))):
                         nonfinite += 1
                     else:
@@ -155,5 +162,7 @@ def run_trial(scenario: Scenario, seed: int, config: TrialConfig | None = None,
         acceleration_error=contact.acceleration_error if contact else math.nan,
         cycle_time_p50=float(np.median(times)), cycle_time_p99=float(np.percentile(times, 99)),
         peak_joint_velocity_ratio=peak_v, peak_torque_ratio=peak_tau, limit_violations=violations,
-        nonfinite_setpoints=nonfinite, failure=failure, sim_time=sim_time,
+        nonfinite_setpoints=nonfinite, max_desired_step=max_step,
+        controller_used=(task.started_with or "") + (" -> geometric-cubic" if task.controller_switches else ""),
+        failure=failure, sim_time=sim_time,
         wall_time=time.perf_counter() - wall0, extra={"held_at_end": held})
