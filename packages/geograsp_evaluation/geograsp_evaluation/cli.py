@@ -55,6 +55,7 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
         path.parent.mkdir(parents=True, exist_ok=True)
         path.write_text(json.dumps(record, indent=1))
 
+    _interrupt_on_signals()
     print(f"{len(specs)} trials: {args.trials} x {len(families)} families x {len(controllers)} controllers, "
           f"{args.jobs} jobs ({args.backend}); trials in {out / 'trials'}", flush=True)
     try:
@@ -76,6 +77,18 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
         print(f"  {c}: {cells}")
     print(f"wrote {out / 'report.md'}, {out / 'summary.json'}")
     return 130 if run.interrupted else 0
+
+
+def _interrupt_on_signals() -> None:
+    """Ctrl-C and SIGTERM stop the campaign the same way: the finished trials are kept and reported. (Set
+    explicitly: a shell starts background jobs with SIGINT ignored.)"""
+    import signal
+
+    def interrupt(signum, frame):
+        raise KeyboardInterrupt
+
+    signal.signal(signal.SIGINT, interrupt)
+    signal.signal(signal.SIGTERM, interrupt)
 
 
 def _replay(path: Path) -> int:

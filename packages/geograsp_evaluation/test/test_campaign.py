@@ -84,7 +84,7 @@ def test_evaluate_command_writes_trials_that_replay_identically(tmp_path):
 
 
 def test_ctrl_c_keeps_the_finished_trials_and_reports_them(tmp_path):
-    """Pass: SIGINT after the first trial file appears: exit 130, report.md and summary.json cover the trials
+    """Pass: SIGTERM (as Ctrl-C) after the first trial file appears: exit 130, report.md and summary.json cover the trials
     whose files exist, and none is lost."""
     proc = subprocess.Popen(_cli("--trials", "20", "--families", "drop", "--controllers", "geometric-cubic",
                                  "--out", str(tmp_path), "--no-progress", "--jobs", "2"),
@@ -92,7 +92,7 @@ def test_ctrl_c_keeps_the_finished_trials_and_reports_them(tmp_path):
     deadline = time.monotonic() + 120
     while not list(tmp_path.glob("trials/drop/*/trial-*.json")) and time.monotonic() < deadline:
         time.sleep(0.2)
-    proc.send_signal(signal.SIGINT)
+    proc.send_signal(signal.SIGTERM)
     out, err = proc.communicate(timeout=120)
     assert proc.returncode == 130, err
     summary = json.loads((tmp_path / "summary.json").read_text())
