@@ -23,6 +23,7 @@ from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from .arm_model import load_arm_model
+from .input_validation import InputValidator
 from .grasp_task import STATE_NAMES, GraspTask, TaskConfig
 from .node_runtime import LoopNode, PolledInputs, RateLoop, TrafficStats, run_node
 from .object_estimator import EstimatorConfig, ObjectEstimator
@@ -94,6 +95,9 @@ class GeograspControllerNode(LoopNode):
         self.cycle_times: list[float] = []
         self.last_cycle_time = 0.0
         self.overruns = 0
+        self.validator = InputValidator()
+        self._reported_rejections = 0
+        self._last_rejection_log = -math.inf
         self.cycles = 0
         self._last_overrun_log = -math.inf
         self._reported_transitions = 0
@@ -112,24 +116,33 @@ class GeograspControllerNode(LoopNode):
     # ------------------------------------------------------------------ cycle
     def _read_sensors(self) -> None:
         for msg in self.inputs.drain("/joint_states"):
-            names = list(msg.name)
-            try:
-                idx = [names.index(n) for n in self.arm.joint_names]
-                q = np.array([msg.position[i] for i in idx])
-                qd = np.array([msg.velocity[i] for i in idx]) if len(msg.velocity) == len(names) else np.zeros(7)
-            except (ValueError, IndexError):
+            checked = self.validator.joint_state(msg.name, msg.position, msg.velocity, self.arm.joint_names)
+            if isinstance(checked, str):
                 continue
-            if np.all(np.isfinite(q)) and np.all(np.isfinite(qd)):
-                self.q, self.qd = q, qd
-                self.now = to_seconds(msg.header.stamp)
+            self.q, self.qd = checked
+            self.now = to_seconds(msg.header.stamp)
         for frame in self.inputs.drain("/optotrak/object_pose"):
-            if frame.samples:
-                self._newest_sample = max(self._newest_sample, to_seconds(frame.samples[-1].stamp))
             for sample in frame.samples:
-                if sample.valid:
-                    self.estimator.update(to_seconds(sample.stamp), (sample.position.x, sample.position.y,
-                                                                      sample.position.z), sample.position_covariance)
-        self.inputs.drain("/ir/proximity")
+                if not sample.valid:
+                    continue
+                stamp = to_seconds(sample.stamp)
+                position = (sample.position.x, sample.position.y, sample.position.z)
+                if self.validator.pose_sample(stamp, position, sample.position_covariance,
+                                              self.now if self.q is not None else None) is not None:
+                    continue
+                self._newest_sample = max(self._newest_sample, stamp)
+                self.estimator.update(stamp, position, sample.position_covariance)
+        for msg in self.inputs.drain("/ir/proximity"):
+            for sample in msg.samples:
+                self.validator.ir_sample(sample.voltage)
+        total = self.validator.total_rejected
+        if total > self._reported_rejections:
+            wall = time.monotonic()
+            if wall - self._last_rejection_log > 1.0:
+                self._last_rejection_log = wall
+                self._reported_rejections = total
+                self.get_logger().warning("refused sensor inputs so far: " + ", ".join(
+                    f"{reason} x{count}" for reason, count in sorted(self.validator.rejected.items())))
 
     def _cycle(self) -> None:
         start = time.perf_counter()
@@ -216,6 +229,10 @@ class GeograspControllerNode(LoopNode):
         msg.cycles = self.cycles
         msg.overruns = self.overruns
         msg.estimator_valid = self.estimator.initialized
+        msg.inputs_rejected = self.validator.total_rejected
+        reasons = sorted(self.validator.rejected.items())
+        msg.rejection_reasons = [r for r, _ in reasons]
+        msg.rejection_counts = [c for _, c in reasons]
         if self.estimator.initialized:
             state, cov = self.estimator.state_at(self.now)
             msg.object_position.x, msg.object_position.y, msg.object_position.z = state.position.tolist()

@@ -33,3 +33,9 @@ float64 time_since_measurement
 string controller_name
 string[] gain_names
 float64[] gain_values
+
+# Sensor inputs refused since start (garbage, stale or future stamps, missing-marker values, bad joint
+# states): the total, and per reason (rejection_counts[i] counts rejection_reasons[i]).
+uint64 inputs_rejected
+string[] rejection_reasons
+uint64[] rejection_counts

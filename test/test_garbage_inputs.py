@@ -1,0 +1,102 @@
+"""Garbage sensor data into the controller over topics (#10 item 2)."""
+from __future__ import annotations
+
+import math
+import time
+
+import pytest
+from builtin_interfaces.msg import Time
+from grasp_msgs.msg import ControllerDiagnostics, HandCommand, IrProximity, IrSample, ObjectPoseFrame, ObjectPoseSample
+from sensor_msgs.msg import JointState
+from trajectory_msgs.msg import JointTrajectory
+
+from geograsp_controller.arm_model import load_arm_model
+from geograsp_controller.input_validation import OPTOTRAK_MISSING
+from geograsp_controller.qos import LATCHED, LATEST, STREAM
+from geograsp_controller.stamps import to_stamp
+
+pytestmark = pytest.mark.graph
+ARM = load_arm_model()
+
+
+def _joint_state(t: float, names=None, position=None, velocity=None) -> JointState:
+    msg = JointState()
+    msg.header.stamp = to_stamp(t)
+    msg.name = list(names if names is not None else ARM.joint_names)
+    msg.position = [float(v) for v in (position if position is not None else ARM.home)]
+    msg.velocity = [float(v) for v in (velocity if velocity is not None else [0.0] * len(msg.name))]
+    return msg
+
+
+def _pose_frame(stamp: float, xyz) -> ObjectPoseFrame:
+    frame = ObjectPoseFrame()
+    frame.header.stamp = to_stamp(stamp)
+    sample = ObjectPoseSample()
+    sample.stamp = to_stamp(stamp)
+    sample.position.x, sample.position.y, sample.position.z = (float(v) for v in xyz)
+    sample.valid = True
+    sample.visible_markers = 2
+    sample.position_covariance = [1e-8, 0, 0, 0, 1e-8, 0, 0, 0, 1e-8]
+    frame.samples = [sample]
+    return frame
+
+
+def _ir(volts) -> IrProximity:
+    msg = IrProximity()
+    sample = IrSample()
+    sample.stamp = Time()
+    sample.voltage = [float(v) for v in volts]
+    sample.in_range = [True] * len(volts)
+    msg.samples = [sample]
+    return msg
+
+
+def test_garbage_inputs_are_refused_counted_and_never_reach_a_setpoint(probe, graph, scenario_file):
+    """Pass: OPTOTRAK samples with the missing-marker value, NaN, inf, stale and future stamps; IR voltages
+    NaN, inf and beyond the electrical range; joint states with mismatched lengths, unknown names or NaN:
+    /controller/diagnostics counts each kind under its reason, every /sarcos/joint_command stays finite,
+    the hand is never told to close, and the controller exits 0."""
+    probe.subscribe(ControllerDiagnostics, "/controller/diagnostics", STREAM)
+    probe.subscribe(JointTrajectory, "/sarcos/joint_command", STREAM)
+    probe.subscribe(HandCommand, "/sarcos/hand_command", LATCHED)
+    graph.start("geograsp_controller", scenario_file=scenario_file, diagnostics_rate=20.0)
+    js = probe.publisher(JointState, "/joint_states", LATEST)
+    poses = probe.publisher(ObjectPoseFrame, "/optotrak/object_pose", STREAM)
+    ir = probe.publisher(IrProximity, "/ir/proximity", STREAM)
+    for topic in ("/joint_states", "/optotrak/object_pose", "/ir/proximity"):
+        probe.wait_for_subscribers(topic, 1, timeout=30)
+    t0 = 1000.0
+    bad_joint_states = [_joint_state(0, position=list(ARM.home)[:5]),                     # length mismatch
+                        _joint_state(0, names=["a", "b", "c", "d", "e", "f", "g"]),      # unknown names
+                        _joint_state(0, position=[math.nan] + list(ARM.home)[1:])]        # NaN
+    for k in range(60):
+        t = t0 + 0.01 * k
+        js.publish(_joint_state(t))
+        time.sleep(0.01)
+        if k % 10 == 5:
+            bad = bad_joint_states[(k // 10) % 3]
+            bad.header.stamp = to_stamp(t)
+            js.publish(bad)
+            time.sleep(0.03)                   # the controller keeps only the newest joint state
+        for xyz, stamp in (((OPTOTRAK_MISSING, OPTOTRAK_MISSING, OPTOTRAK_MISSING), t), ((math.nan, 0.1, 0.5), t),
+                           ((math.inf, 0.1, 0.5), t), ((0.55, 0.15, 0.9), t - 5.0), ((0.55, 0.15, 0.9), t + 5.0)):
+            poses.publish(_pose_frame(stamp, xyz))
+        ir.publish(_ir([math.nan, 1.0, 1.0]))
+        ir.publish(_ir([1.0, math.inf, 1.0]))
+        ir.publish(_ir([1.0, 1.0, 7.5]))
+    wanted = {"pose: missing-marker value", "pose: NaN or inf position", "pose: stale stamp", "pose: stamp in the future",
+              "ir: NaN or inf voltage", "ir: voltage outside the electrical range",
+              "joint_state: array lengths do not match the names", "joint_state: names do not cover the arm's joints",
+              "joint_state: NaN or inf"}
+    diag = probe.collect("/controller/diagnostics", 1, timeout=20,
+                         where=lambda d: wanted <= set(d.rejection_reasons))[-1]
+    counts = dict(zip(diag.rejection_reasons, diag.rejection_counts))
+    assert counts["pose: missing-marker value"] >= 50 and counts["pose: NaN or inf position"] >= 100
+    assert diag.inputs_rejected == sum(diag.rejection_counts)
+    assert not diag.estimator_valid                       # nothing garbage reached the filter
+    commands = probe.messages("/sarcos/joint_command")
+    assert commands
+    for cmd in commands:
+        point = cmd.points[0]
+        assert all(math.isfinite(v) for v in list(point.positions) + list(point.velocities) + list(point.accelerations))
+    assert not [m for m in probe.messages("/sarcos/hand_command") if m.command == HandCommand.CLOSE]
