@@ -130,3 +130,74 @@ def test_servo_tracks_a_step_and_a_sine_over_topics(probe, graph, scenario_file)
         if 0.2 <= t <= 1.2:
             worst = max(worst, abs(m.position[3] - (target[3] + amp * math.sin(w * t))))
     assert worst < 0.03, worst
+
+
+def test_estop_brakes_holds_ignores_commands_and_a_reset_does_not_restart(probe, graph, tmp_path):
+    """Pass (#10 item 5, no controller running): joint 4 moving at about 0.45 rad/s; a latched /estop true:
+    /sim/status reports it, the joint comes to rest (< 0.02 rad/s) within v / (a_max / 2) + 0.15 s, and the
+    commands that keep coming are ignored (counted; the arm stays within 2 mrad of where it stopped). A
+    /estop false resets it: the arm still holds (nothing restarts it); a new command at the current pose is
+    accepted again."""
+    import math
+    import time
+
+    from std_msgs.msg import Bool
+
+    scenario_file = tmp_path / "ball_away.yaml"      # the ball stays 2 m away: nothing but the e-stop acts
+    scenario_file.write_text("grasp_surface: plane:0,0,1,0.30\nduration: 30\nobject:\n  motion:\n"
+                             "    kind: conveyor\n    start: [2.0, 2.0, 0.5]\n    velocity: [0, 0, 0]\n")
+    probe.subscribe(JointState, "/joint_states", STREAM)
+    probe.subscribe(SimStatus, "/sim/status", LATCHED)
+    graph.start("sarcos_sim", scenario_file=str(scenario_file), min_subscribers=1, status_rate=50.0)
+    pub = probe.publisher(JointTrajectory, "/sarcos/joint_command", STREAM)
+    estop = probe.publisher(Bool, "/estop", LATCHED)
+    probe.wait_for_subscribers("/sarcos/joint_command", 1, timeout=30)
+    probe.wait_for_subscribers("/estop", 1, timeout=30)
+    probe.collect("/joint_states", 10, timeout=30)
+
+    def sim_now() -> float:
+        return to_seconds(probe.messages("/joint_states")[-1].header.stamp)
+
+    w, amp = 2 * math.pi * 0.5, 0.15
+    t0 = sim_now()
+
+    def sine_command():
+        t = sim_now() - t0
+        q = list(ARM.home)
+        q[3] += amp * math.sin(w * t)
+        qd = [0.0] * 7
+        qd[3] = amp * w * math.cos(w * t)
+        return _command(q, qd)
+
+    while sim_now() - t0 < 1.0:                 # ends near the fastest point of the sine
+        pub.publish(sine_command())
+        time.sleep(0.005)
+    speed = abs(probe.messages("/joint_states")[-1].velocity[3])
+    assert speed > 0.3
+    estop.publish(Bool(data=True))
+    engaged = probe.collect("/sim/status", 1, timeout=10, where=lambda s: s.estop_engaged)[0]
+    t_engaged = to_seconds(engaged.header.stamp)
+    while sim_now() - t_engaged < 0.6:          # commands keep coming: ignored
+        pub.publish(sine_command())
+        time.sleep(0.005)
+    states = [m for m in probe.messages("/joint_states") if to_seconds(m.header.stamp) >= t_engaged]
+    rest = next(m for m in states if abs(m.velocity[3]) < 0.02)
+    assert to_seconds(rest.header.stamp) - t_engaged <= speed / (0.5 * ARM.max_acceleration[3]) + 0.15
+    settled = [m for m in states if to_seconds(m.header.stamp) >= to_seconds(rest.header.stamp) + 0.1]
+    assert max(abs(m.position[3] - settled[0].position[3]) for m in settled) < 2e-3
+    status = probe.collect("/sim/status", 1, timeout=10, where=lambda s: s.commands_ignored_estop > 50)[-1]
+    assert status.estop_engaged
+    hold_at = list(probe.messages("/joint_states")[-1].position[:7])
+    estop.publish(Bool(data=False))
+    released = probe.collect("/sim/status", 1, timeout=10,
+                             where=lambda s: not s.estop_engaged and to_seconds(s.header.stamp) > t_engaged)[0]
+    t_reset = to_seconds(released.header.stamp)
+    probe.collect("/joint_states", 1, timeout=10, where=lambda m: to_seconds(m.header.stamp) > t_reset + 0.3)
+    after_reset = [m for m in probe.messages("/joint_states") if to_seconds(m.header.stamp) > t_reset]
+    assert max(abs(m.position[3] - hold_at[3]) for m in after_reset) < 2e-3
+    accepted_before = released.commands_accepted
+    current = list(probe.messages("/joint_states")[-1].position[:7])
+    for _ in range(20):
+        pub.publish(_command(current))
+        time.sleep(0.005)
+    probe.collect("/sim/status", 1, timeout=10, where=lambda s: s.commands_accepted > accepted_before)

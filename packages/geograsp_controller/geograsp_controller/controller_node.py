@@ -20,11 +20,12 @@ import numpy as np
 from geometry_msgs.msg import PoseStamped
 from grasp_msgs.msg import ControllerDiagnostics, GraspStatus, HandCommand, IrProximity, ObjectPoseFrame
 from sensor_msgs.msg import JointState
+from std_msgs.msg import Bool
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from .arm_model import load_arm_model
 from .input_validation import InputValidator
-from .grasp_task import STATE_NAMES, GraspTask, TaskConfig
+from .grasp_task import ESTOP, STATE_NAMES, GraspTask, TaskConfig
 from .node_runtime import LoopNode, PolledInputs, RateLoop, TrafficStats, run_node
 from .object_estimator import EstimatorConfig, ObjectEstimator
 from .parameters import ParameterError, ParamSpec, declare_parameters
@@ -88,6 +89,7 @@ class GeograspControllerNode(LoopNode):
         self.inputs.add(JointState, "/joint_states", LATEST)
         self.inputs.add(ObjectPoseFrame, "/optotrak/object_pose", STREAM)
         self.inputs.add(IrProximity, "/ir/proximity", STREAM)
+        self.inputs.add(Bool, "/estop", LATCHED)
         self.q: np.ndarray | None = None
         self.qd: np.ndarray | None = None
         self.now = 0.0
@@ -115,6 +117,10 @@ class GeograspControllerNode(LoopNode):
 
     # ------------------------------------------------------------------ cycle
     def _read_sensors(self) -> None:
+        for msg in self.inputs.drain("/estop"):
+            if msg.data and self.task.state != ESTOP:
+                self.get_logger().warning("E-STOP engaged: the task stops and holds (a reset does not restart it)")
+                self.task.engage_estop(self.now)
         for msg in self.inputs.drain("/joint_states"):
             checked = self.validator.joint_state(msg.name, msg.position, msg.velocity, self.arm.joint_names)
             if isinstance(checked, str):

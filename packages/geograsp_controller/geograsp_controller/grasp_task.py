@@ -220,6 +220,14 @@ class GraspTask:
         v = jacobian(q, self.arm.hand.grasp_point[:3, 3], self.arm)[:3] @ qd
         return KinematicState(T[:3, 3], v, np.zeros(3))
 
+    def engage_estop(self, now: float) -> None:
+        """E-stop: stop the task for good (ESTOP, result ABORTED); the setpoint brakes and holds. A reset of
+        the e-stop does not restart it."""
+        if self.state != ESTOP:
+            self._go(ESTOP, "e-stop engaged", now)
+            if self.result == PENDING:
+                self.result = ABORTED
+
     def _count_overrun(self, overrun: bool) -> bool:
         """Record one cycle; True when the window is full and too many of its cycles overran (sustained
         slowness; a short stall of the machine, a few cycles, is only counted)."""
@@ -241,19 +249,20 @@ class GraspTask:
         if self.q_cmd is None:
             self.q_cmd = q.copy()
             self.t_start = now
-            self._go(JOINT_TRACKING, "joint states received: moving to the home pose", now)
+            if self.state == SENSOR_INIT:
+                self._go(JOINT_TRACKING, "joint states received: moving to the home pose", now)
         # the time since the previous cycle (longer than the period when cycles were late)
         self._dt = min(max(now - self._last_now, self.period), 10 * self.period) if self._last_now is not None \
             else self.period
         self._last_now = now
-        if self._count_overrun(overrun) and self.state not in (END, OVERRUN_ABORT):
+        if self._count_overrun(overrun) and self.state not in (END, OVERRUN_ABORT, ESTOP):
             self._go(OVERRUN_ABORT, f"{self._overruns_in_window} of the last {len(self._overrun_history)} control "
                                     f"cycles overran their period", now)
             self.result = ABORTED
         fresh = estimator.initialized and estimator.time_since_measurement(now) <= self.config.lost_timeout
         self._valid_streak = self._valid_streak + 1 if fresh else 0
 
-        if self.state in (END, OVERRUN_ABORT, IK_FAILURE):
+        if self.state in (END, OVERRUN_ABORT, IK_FAILURE, ESTOP):
             self._brake()                      # from the last valid setpoint, within the acceleration limits
         elif self.state == JOINT_TRACKING:
             if self._move_towards(self.arm.home):

@@ -116,3 +116,27 @@ def test_every_setpoint_stays_finite_and_inside_the_limits_for_fuzzed_targets(ob
         assert np.all(np.abs(out.q - q_prev) <= ARM.max_velocity * PERIOD * (1 + 1e-6) + 1e-12)
         q_prev = out.q.copy()
     assert math.isfinite(float(task.q_cmd.sum()))
+
+
+def test_estop_stops_the_task_for_good_and_brakes_within_the_limits():
+    """Pass: engaged mid-motion, the task goes to ESTOP (result ABORTED), its setpoint velocity falls to zero
+    no faster than the acceleration limits allow, and nothing restarts it."""
+    task = _task()
+    estimator = ObjectEstimator()
+    start = ARM.home.copy()
+    start[0] -= 0.5                                    # far from home: the task moves towards it
+    t = 0.0
+    for _ in range(50):
+        out = task.step(t, task.q_cmd.copy() if task.q_cmd is not None else start, np.zeros(7), estimator)
+        t += PERIOD
+    moving = np.abs(out.qd).max()
+    assert moving > 0.1
+    task.engage_estop(t)
+    previous = out.qd.copy()
+    for _ in range(400):
+        out = task.step(t, task.q_cmd.copy(), task.qd_cmd.copy(), estimator)
+        assert np.all(np.abs(out.qd - previous) <= ARM.max_acceleration * PERIOD + 1e-9)
+        previous = out.qd.copy()
+        t += PERIOD
+    assert not np.any(out.qd)
+    assert task.transitions[-1][2] == "ESTOP" and task.result == ABORTED

@@ -26,3 +26,8 @@ string last_rejection
 
 # True while the hand is closed (commanded CLOSE).
 bool hand_closed
+
+# E-stop (topic /estop, std_msgs/Bool, latched: true engages, false resets): while engaged the arm brakes
+# within its acceleration limits and holds, and joint commands are ignored (counted here).
+bool estop_engaged
+uint64 commands_ignored_estop

@@ -104,6 +104,7 @@ class SarcosCell:
                                     forces=[0.0] * len(self.arm_joints))
         for link in list(self.link_index.values()) + [-1]:
             p.changeDynamics(self.robot, link, lateralFriction=1.0, linearDamping=0.0, angularDamping=0.0)
+        self._estop: list[np.ndarray] | None = None     # [q, qd] of the braking ramp while engaged
         self.setpoint = JointSetpoint(q0.copy(), np.zeros(7), np.zeros(7))
         self._setpoint_time = 0.0
         self.max_hold = 0.02
@@ -150,9 +151,30 @@ class SarcosCell:
     def set_setpoint(self, setpoint: JointSetpoint) -> None:
         """New joint setpoint; between commands the servo carries it forward along its velocity and
         acceleration (second-order hold) for at most ``max_hold`` s, so commands may come slower than
-        the physics rate."""
+        the physics rate. Ignored while the e-stop is engaged."""
+        if self._estop is not None:
+            return
         self.setpoint = setpoint
         self._setpoint_time = self.time
+
+    @property
+    def estop_engaged(self) -> bool:
+        return self._estop is not None
+
+    def engage_estop(self) -> None:
+        """E-stop: from the current state, brake every joint to rest at half its acceleration limit and hold;
+        setpoints are ignored until :meth:`reset_estop`."""
+        if self._estop is None:
+            state = self.arm_state()
+            self._estop = [state.position.copy(), state.velocity.copy()]
+
+    def reset_estop(self) -> None:
+        """Release the e-stop: the arm keeps holding where it stopped until a new setpoint comes."""
+        if self._estop is not None:
+            q, _ = self._estop
+            self._estop = None
+            self.setpoint = JointSetpoint(q.copy(), np.zeros(7), np.zeros(7))
+            self._setpoint_time = self.time
 
     def hold_current(self) -> None:
         """Hold the arm still where it is now (watchdog, e-stop)."""
@@ -179,11 +201,14 @@ class SarcosCell:
         p = self._p
         state = self.arm_state()
         q, qd = state.position, state.velocity
-        sp = self.setpoint
-        age = min(self.time - self._setpoint_time, self.max_hold)
-        q_des = sp.position + sp.velocity * age + 0.5 * sp.acceleration * age * age
-        qd_des = sp.velocity + sp.acceleration * age
-        qdd_des = sp.acceleration
+        if self._estop is not None:
+            q_des, qd_des, qdd_des = self._estop_profile()
+        else:
+            sp = self.setpoint
+            age = min(self.time - self._setpoint_time, self.max_hold)
+            q_des = sp.position + sp.velocity * age + 0.5 * sp.acceleration * age * age
+            qd_des = sp.velocity + sp.acceleration * age
+            qdd_des = sp.acceleration
         gravity = self.gravity_compensation(q)
         tau = gravity + self.gains.kp * (q_des - q) + self.gains.kd * (qd_des - qd)
         if np.any(qdd_des):
@@ -211,6 +236,16 @@ class SarcosCell:
             v = np.array(p.getBaseVelocity(self.object)[0])
             self._object_acceleration = (v - self._last_object_velocity) / self.dt
             self._last_object_velocity = v
+
+    def _estop_profile(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Next point of the e-stop braking ramp (half the acceleration limits), then rest."""
+        q, qd = self._estop
+        a = 0.5 * self.arm.max_acceleration
+        dv = np.clip(-qd, -a * self.dt, a * self.dt)
+        qd_new = qd + dv
+        q_new = np.clip(q + 0.5 * (qd + qd_new) * self.dt, self.arm.lower, self.arm.upper)
+        self._estop = [q_new, qd_new]
+        return q_new, qd_new, dv / self.dt
 
     def gravity_compensation(self, q: np.ndarray) -> np.ndarray:
         """The servo's gravity torques (N m) at q: the model arm's Newton-Euler model, or the identified

@@ -15,7 +15,7 @@ import numpy as np
 from builtin_interfaces.msg import Time
 from grasp_msgs.msg import HandCommand, ObjectState, SimStatus
 from rosgraph_msgs.msg import Clock
-from std_msgs.msg import Empty
+from std_msgs.msg import Bool, Empty
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
 
@@ -90,6 +90,8 @@ class SarcosSimNode(LoopNode):
         self.inputs = PolledInputs(self, self.stats)
         self.inputs.add(JointTrajectory, "/sarcos/joint_command", STREAM)
         self.inputs.add(HandCommand, "/sarcos/hand_command", LATCHED)
+        self.inputs.add(Bool, "/estop", LATCHED)
+        self.ignored_estop = 0
         self.t0_wall = time.time()
         self.steps = 0
         self.accepted = 0
@@ -144,8 +146,23 @@ class SarcosSimNode(LoopNode):
             self._last_warn = now
             self.get_logger().warning(f"{text} ({self.rejected} rejected so far)")
 
+    def _read_estop(self) -> None:
+        for msg in self.inputs.drain("/estop"):
+            if msg.data and not self.cell.estop_engaged:
+                self.cell.engage_estop()
+                self.get_logger().warning("E-STOP engaged: braking to rest and holding; commands ignored until reset")
+                self._publish_status(to_stamp(self._now()))
+            elif not msg.data and self.cell.estop_engaged:
+                self.cell.reset_estop()
+                self.get_logger().info("e-stop reset: holding until the next valid command")
+                self._publish_status(to_stamp(self._now()))
+
     def _read_commands(self) -> None:
+        self._read_estop()
         commands = self.inputs.drain("/sarcos/joint_command")
+        if commands and self.cell.estop_engaged:
+            self.ignored_estop += len(commands)
+            commands = []
         current = self.cell.arm_state().position if commands else None
         for msg in commands:
             if len(msg.points) != 1:
@@ -235,6 +252,8 @@ class SarcosSimNode(LoopNode):
         msg.target_real_time_factor = self.rtf
         msg.overruns = self.loop.overruns
         msg.watchdog_holding = self.watchdog_holding
+        msg.estop_engaged = self.cell.estop_engaged
+        msg.commands_ignored_estop = self.ignored_estop
         msg.watchdog_timeout = self.watchdog_timeout
         msg.commands_accepted = self.accepted
         msg.commands_rejected = self.rejected
