@@ -95,6 +95,30 @@ def test_a_node_that_dies_stops_the_run_naming_it(tmp_path):
     assert all(c == 0 for n, c in data["exit_codes"].items() if n != "optotrak_bridge"), data["exit_codes"]
 
 
+def test_respawn_restarts_a_killed_node_and_the_run_goes_on(tmp_path):
+    """Pass: with --respawn 1, kill -9 of the OPTOTRAK bridge mid-run is reported and the bridge restarted;
+    the run ends normally (exit 0 or 1: the ball may have passed while the bridge was down, never 2), the
+    report counts the restart and every node, the new bridge included, exits 0."""
+    report = tmp_path / "r.json"
+    proc = subprocess.Popen([sys.executable, str(REPO / "run.py"), "--duration", "6", "--no-record", "--respawn", "1",
+                             "--report", str(report)], stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    try:
+        lines = _read_until_connected(proc)
+        bridge = [ln for ln in lines if "started optotrak_bridge" in ln]
+        pid = int(bridge[0].split("pid ")[1].rstrip(")\n"))
+        os.kill(pid, signal.SIGKILL)
+        out, _ = proc.communicate(timeout=120)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    output = "".join(lines) + out
+    assert proc.returncode in (0, 1), output[-2000:]
+    assert "node optotrak_bridge exited with code -9: restarted it" in output
+    data = json.loads(report.read_text())
+    assert data["restarts"] == {"optotrak_bridge": 1}
+    assert all(c == 0 for c in data["exit_codes"].values()), data["exit_codes"]
+
+
 def test_parallel_runs_do_not_cross_talk(tmp_path):
     """Pass: a simulator alone (no controller) started next to a full graph receives no joint command,
     and the two runs report different ROS domains."""

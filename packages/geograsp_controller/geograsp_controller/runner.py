@@ -68,6 +68,8 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--real-time-factor", type=float, metavar="F",
                         help="simulated s per wall s for every node (default: the scenario's)")
     parser.add_argument("--quiet", action="store_true", help="do not echo the nodes' output")
+    parser.add_argument("--respawn", type=int, default=0, metavar="N",
+                        help="restart a node that dies, at most N times per node (default 0: a death stops the run)")
     return parser
 
 
@@ -80,6 +82,8 @@ class Runner:
         self.status_history: list[dict] = []
         self.failure: str | None = None
         self._print_lock = threading.Lock()
+        self._launch: dict[str, tuple] = {}          # name -> (spec, domain id, params) to restart it
+        self.respawned: dict[str, int] = {}          # name -> restarts so far
 
     def log(self, line: str) -> None:
         if not self.args.quiet:
@@ -108,18 +112,26 @@ class Runner:
                 params["wait_for_start"] = True
             proc = start_node(spec, domain_id, params, log=self.log)
             self.procs.append(proc)
+            self._launch[spec.name] = (spec, domain_id, params)
             self.say(f"started {spec.name} (pid {proc.popen.pid})")
 
     def dead_nodes(self) -> list[NodeProcess]:
         return [p for p in self.procs if p.poll() is not None]
 
     def check_alive(self) -> None:
-        dead = self.dead_nodes()
-        if dead:
-            p = dead[0]
+        """Raise RunError for a dead node, unless ``--respawn`` has restarts left for it."""
+        for p in self.dead_nodes():
             tail = "\n    ".join(list(p.tail)[-8:])
-            raise RunError(f"node {p.name} exited with code {p.poll()}" + (f"; its last output:\n    {tail}"
-                                                                             if tail else ""))
+            death = f"node {p.name} exited with code {p.poll()}"
+            used = self.respawned.get(p.name, 0)
+            if used >= self.args.respawn:
+                raise RunError(death + (f" (after {used} restarts)" if used else "")
+                               + (f"; its last output:\n    {tail}" if tail else ""))
+            spec, domain_id, params = self._launch[p.name]
+            self.respawned[p.name] = used + 1
+            fresh = start_node(spec, domain_id, params, log=self.log)
+            self.procs[self.procs.index(p)] = fresh
+            self.say(f"{death}: restarted it (pid {fresh.popen.pid}, restart {used + 1} of {self.args.respawn})")
 
     def stop_all(self) -> dict[str, int]:
         codes = {}
@@ -329,6 +341,7 @@ def _report(runner: Runner, monitor, scenario, domain_id: int, codes: dict, reco
         "nodes": node_stats,
         "exit_codes": codes,
         "failure": runner.failure,
+        "restarts": dict(runner.respawned),
         "wall_time_s": round(time.monotonic() - started, 3),
         "mcap": mcap_path,
     }
