@@ -63,6 +63,7 @@ class TaskConfig:
     home_tolerance: float = 2e-3            # rad
     min_approach_s: float = 0.05            # m: start the grasp only with the object at least this far away
     min_start_speed: float = 0.2            # dimensionless approach speed -s' t_c / s needed to start
+    min_approach_speed: float = 0.08        # m/s towards the surface needed to start (a held object is still)
     max_time_to_contact: float = 2.0        # s: start only when the contact is predicted sooner
     lost_timeout: float = 0.25              # s without a valid sample before TARGET_LOST (the estimator
     #                                         predicts through shorter occlusions)
@@ -299,8 +300,8 @@ class GraspTask:
         (1 for an object coasting onto the surface; small near the apex of a throw, where the quintic's
         gains would be large)."""
         s, sd, sdd = self.surface.approach(obj.position, obj.velocity, obj.acceleration)
-        if s <= self.config.min_approach_s or sd >= 0:
-            return False
+        if s <= self.config.min_approach_s or -sd < self.config.min_approach_speed:
+            return False               # too close, moving away, or still (estimate noise is not an approach)
         t_c = _contact_time(s, sd, sdd)
         return t_c is not None and t_c <= self.config.max_time_to_contact and -sd * t_c / s >= \
             self.config.min_start_speed
@@ -416,6 +417,7 @@ class GraspTask:
         if s > 0 and (not tracked or self._jump_time > 2 * self._dt) and self._switch_to_cubic(obj, now):
             tracked = self._track(self.controller.desired(obj), s)
         if not tracked:
+            self.reason += f" (object {s * 1e3:.0f} mm from the grasp surface)"
             self._go(IK_FAILURE, self.reason, now)
             self.result = FAILED
             return None

@@ -15,7 +15,7 @@ about 0.5 m/s^2 sigma). Its hypothesis is checked: the mean normalized innovatio
 holds (a throw, a drop, a slow sweep), the reported acceleration and its sigma are the smooth filter's;
 when the object jerks (a fast oscillation, the start of a reach), they are the fast filter's. Position and
 velocity always come from the fast filter; between samples and through occlusions they are extrapolated
-with the smooth acceleration while it is consistent, else at constant velocity.
+with the reported acceleration.
 
 Units: m, s. Times are the samples' stamps (simulated or robot clock).
 """
@@ -178,11 +178,11 @@ class ObjectEstimator:
         if dt > 0:
             F, Q = self._model(dt)
             P = F @ P @ F.T + Q
-            # extrapolate with the acceleration only when it is known (the smooth filter's); the fast
-            # filter's is too noisy to integrate over an occlusion (13 m/s^2 sigma: 0.26 m after 200 ms)
-            drift = acceleration if consistent else np.zeros(3)
-            position = position + velocity * dt + 0.5 * drift * dt * dt
-            velocity = velocity + drift * dt
+            # extrapolate with the smooth filter's acceleration while it is consistent (0.5 m/s^2 sigma); else
+            # with the fast filter's own: noisy (13 m/s^2 sigma) but unbiased, which a released or thrown
+            # object needs (constant velocity would leave it floating through an occlusion)
+            position = position + velocity * dt + 0.5 * acceleration * dt * dt
+            velocity = velocity + acceleration * dt
         state = KinematicState(position, velocity, acceleration)
         result = (state, P[np.ix_([0, 3, 6], [0, 3, 6])].copy())
         self._state_cache = (key, result)
