@@ -29,6 +29,9 @@ def test_every_published_message_is_recorded(recorded):
     in_file = {t.topic: t.count for t in summary.topics}
     for topic, sent in recorded["topic_counts"].items():
         assert in_file.get(topic) == sent, f"{topic}: {in_file.get(topic)} recorded, {sent} published"
+    # and the recorder's own accounting (publication sequence numbers) agrees: nothing lost, nothing missed
+    drops = summary.metadata["geograsp_drops"]
+    assert drops["dropped"] == "none" and drops["sent_before_recording"] == "none", drops
 
 
 def test_inspect_prints_topics_and_the_grasp_outcome(recorded, capsys):

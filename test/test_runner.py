@@ -169,3 +169,38 @@ def _read_until_connected(proc: subprocess.Popen, timeout: float = 90.0) -> list
 def _geograsp_children(parent_pid: int) -> list[str]:
     out = subprocess.run(["ps", "-eo", "ppid,pid,args"], capture_output=True, text=True).stdout.splitlines()
     return [line for line in out if line.split()[0] == str(parent_pid)]
+
+
+def test_a_killed_recorder_leaves_a_file_that_recover_finalises(tmp_path):
+    """Pass (#7 crash safety): kill -9 of the recorder 2 s into the run: run.py names it and exits 2; the
+    torn .mcap is refused by the seeking reader with a pointer to recover; `geograsp recover` writes a
+    finalised copy that reads back and holds /joint_states up to at most 0.5 s (two chunk periods plus
+    the kill's timing) before the kill."""
+    from geograsp_controller.bag_tools import BagError, summarize
+
+    rec = tmp_path / "rec"
+    proc = subprocess.Popen([sys.executable, str(REPO / "run.py"), "--duration", "30", "--record", str(rec)],
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    try:
+        lines = _read_until_connected(proc)
+        recorder = [ln for ln in lines if "started recorder" in ln]
+        assert recorder, "".join(lines)
+        pid = int(recorder[0].split("pid ")[1].rstrip(")\n"))
+        time.sleep(2.0)
+        os.kill(pid, signal.SIGKILL)
+        out, _ = proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 2 and "node recorder exited with code -9" in out, out[-2000:]
+    mcap = next(rec.glob("*/*.mcap"))
+    with pytest.raises(BagError, match="recover"):
+        summarize(mcap)
+    fixed = tmp_path / "fixed.mcap"
+    run = subprocess.run([sys.executable, "-m", "geograsp_controller.cli", "recover", str(mcap), "--out", str(fixed)],
+                         capture_output=True, text=True, timeout=120)
+    assert run.returncode == 0, run.stderr
+    summary = summarize(fixed)
+    js = next(t for t in summary.topics if t.topic == "/joint_states")
+    # 500 Hz joint states for the ~2 s the simulator ran before the kill, less the last chunk
+    assert js.count >= 500 * (2.0 - 0.5) * 0.8, js

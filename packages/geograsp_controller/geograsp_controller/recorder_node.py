@@ -7,6 +7,13 @@ and drained by the recorder's own loop. Schemas are ``ros2msg`` complete definit
 them), messages ``cdr``. A chunk is closed every ``flush_period`` s so a killed recorder leaves a file
 readable up to its last complete chunk. The scenario file and the arm model are attached, and run
 metadata (scenario name, seed, domain) is stored as MCAP metadata ``geograsp``.
+
+Drops are counted, never silent: each message's publication sequence number (from the middleware, per
+writer) is compared with the previous one on its topic. A gap on a topic with one publisher is a drop; a
+first number above 1 means messages sent before the recorder matched; a number going back is a restarted
+publisher. On close the recorder logs any drop and writes the counts to MCAP metadata
+``geograsp_drops`` and to ``metadata.yaml`` (``custom_data``); topics with several publishers (whose
+numbers interleave) are listed as not checkable.
 """
 from __future__ import annotations
 
@@ -25,6 +32,7 @@ from .config_paths import arm_config_path
 from .message_definitions import MessageDefinitionError, complete_definition
 from .node_runtime import LoopNode, PolledInputs, RateLoop, TrafficStats, run_node
 from .parameters import ParameterError, ParamSpec, declare_parameters
+from .sequence_gaps import SequenceGaps
 
 PARAMS = [
     ParamSpec("output_dir", "recordings", "Folder that receives the bag folder"),
@@ -104,6 +112,7 @@ class RecorderNode(LoopNode):
         self.first_ns: int | None = None
         self.last_ns = 0
         self.skipped: dict[str, str] = {}
+        self.gaps = SequenceGaps()                     # drops from publication sequence numbers
         self._last_flush = time.monotonic()
         self.flush_period = p["flush_period"]
         self._lock = threading.Lock()   # the writer is shared by discovery (executor) and draining (loop)
@@ -120,6 +129,8 @@ class RecorderNode(LoopNode):
 
     def _discover_locked(self) -> None:
         for topic, types in self.get_topic_names_and_types():
+            if topic in self.channels and topic not in self.gaps.unchecked and self.count_publishers(topic) > 1:
+                self.gaps.mark_several_writers(topic)     # their sequence numbers interleave
             if topic in self.channels or topic in self.skipped or not types:
                 continue
             type_name = types[0]
@@ -156,6 +167,7 @@ class RecorderNode(LoopNode):
         for topic in self.inputs.topics():
             channel = self.channels[topic]
             for data, info in self.inputs.drain_with_info(topic):
+                self.gaps.see(topic, info.get("publication_sequence_number"))
                 log_ns = info.get("received_timestamp") or time.time_ns()
                 pub_ns = info.get("source_timestamp") or log_ns
                 self.writer.add_message(channel, log_ns, data, pub_ns, sequence=self.counts[topic])
@@ -172,12 +184,23 @@ class RecorderNode(LoopNode):
         self.loop.stop()
         if self.loop.error is None:
             self._drain()   # whatever arrived before the stop
+        report = self.gaps.report()
+        def listing(counts: dict) -> str:
+            return ", ".join(f"{t} {n}" for t, n in counts.items()) or "none"
+
+        self.writer.add_metadata("geograsp_drops", {
+            "dropped": listing(report["dropped"]), "sent_before_recording": listing(report["sent_before_recording"]),
+            "not_checkable": ", ".join(report["not_checkable"]) or "none"})
+        if report["dropped"]:
+            self.get_logger().warning("messages lost before the recorder (publication sequence gaps): " + ", ".join(
+                f"{t} {n}" for t, n in report["dropped"].items()))
         self.writer.finish()
         self.stream.close()
         self._write_metadata()
         total = sum(self.counts.values())
         self.get_logger().info(f"closed {self.file_path}: {total} messages on {len(self.counts)} topics")
-        self.stats.extra.update(file=str(self.file_path), messages=dict(sorted(self.counts.items())))
+        self.stats.extra.update(file=str(self.file_path), messages=dict(sorted(self.counts.items())),
+                                drops=report)
 
     def _write_metadata(self) -> None:
         start = self.first_ns or time.time_ns()
@@ -196,7 +219,11 @@ class RecorderNode(LoopNode):
             "relative_file_paths": [self.file_path.name],
             "files": [{"path": self.file_path.name, "starting_time": {"nanoseconds_since_epoch": start},
                        "duration": {"nanoseconds": duration}, "message_count": total}],
-            "custom_data": {"recorder": "geograsp"},
+            "custom_data": {"recorder": "geograsp",
+                            "dropped_messages": ", ".join(f"{t} {n}" for t, n in
+                                                          sorted(self.gaps.dropped.items())) or "none",
+                            "sent_before_recording": ", ".join(f"{t} {n}" for t, n in
+                                                               sorted(self.gaps.before_first.items())) or "none"},
             "ros_distro": "jazzy",
         }}
         (self.bag_dir / "metadata.yaml").write_text(yaml.safe_dump(info, sort_keys=False))

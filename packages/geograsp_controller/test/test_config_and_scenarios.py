@@ -111,3 +111,17 @@ def test_domain_leases_are_exclusive():
     again = try_lease(97)
     assert again is not None
     again.release()
+
+
+def test_sequence_gaps_count_drops_late_joins_and_restarts():
+    from geograsp_controller.sequence_gaps import SequenceGaps
+
+    gaps = SequenceGaps()
+    for n in (3, 4, 5, 8, 9, 1, 2, 4):          # joined at 3; 6-7 lost; writer restarted at 1; 3 lost
+        gaps.see("/a", n)
+    gaps.mark_several_writers("/b")
+    for n in (1, 1, 2, 2, 5):
+        gaps.see("/b", n)
+    gaps.see("/c", None)
+    report = gaps.report()
+    assert report == {"dropped": {"/a": 3}, "sent_before_recording": {"/a": 2}, "not_checkable": ["/b"]}
