@@ -80,3 +80,29 @@ def test_released_object_falls_over_topics(tmp_path, probe, graph):
     m = probe.collect("/sim/object_truth", 1, timeout=30, where=lambda m: not m.scripted and m.velocity.z < -2.0)[0]
     assert m.position.z == pytest.approx(1.5 - m.velocity.z ** 2 / (2 * 9.81), abs=0.01)
     assert m.acceleration.z == pytest.approx(-9.81, abs=0.3)
+
+
+def test_bridge_replays_a_csv_trajectory_over_topics(probe, graph):
+    """Pass: with source=csv the bridge publishes poses without any simulator, every valid sample lies on the
+    CSV's path (within 2 mm: the tracker's noise), and their stamps advance at the sample rate."""
+    from pathlib import Path
+
+    from grasp_msgs.msg import ObjectPoseFrame
+
+    from geograsp_controller.stamps import to_seconds
+    from geograsp_controller.trajectory_csv import read_trajectory_csv
+
+    scenarios = Path(__file__).resolve().parent.parent / "config" / "scenarios"
+    scenario = scenarios / "csv_replay.yaml"
+    probe.subscribe(ObjectPoseFrame, "/optotrak/object_pose", STREAM)
+    graph.start("optotrak_bridge", scenario_file=str(scenario), source="csv", csv_file="csv/hand_held_approach.csv")
+    frames = probe.collect("/optotrak/object_pose", 200, timeout=30)
+    t, path, _, _ = read_trajectory_csv(scenarios / "csv" / "hand_held_approach.csv")
+    dense = np.array([np.interp(np.linspace(t[0], t[-1], 20000), t, path[:, k]) for k in range(3)]).T
+    samples = [s for f in frames for s in f.samples if s.valid]
+    assert len(samples) >= 300
+    for s in samples[::10]:
+        p = np.array([s.position.x, s.position.y, s.position.z])
+        assert np.min(np.linalg.norm(dense - p, axis=1)) < 2e-3
+    stamps = [to_seconds(s.stamp) for s in samples]
+    assert np.median(np.diff(stamps)) == pytest.approx(1e-3, rel=0.05)

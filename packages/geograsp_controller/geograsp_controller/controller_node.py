@@ -12,6 +12,7 @@ more than ``max_overrun_fraction`` of the cycles in the last ``overrun_window`` 
 """
 from __future__ import annotations
 
+import dataclasses
 import math
 import statistics
 import time
@@ -43,13 +44,13 @@ PARAMS = [
     ParamSpec("diagnostics_rate", 10.0, "Rate of /controller/diagnostics", "Hz", 0.1, 1000.0),
     ParamSpec("status_rate", 2.0, "Rate of periodic /grasp/status (also sent on every transition)", "Hz", 0.1, 100.0),
     ParamSpec("home_speed_fraction", 0.3, "Joint speed of home moves, as a fraction of each joint's limit", "",
-              0.01, 1.0),
+              0.01, 1.0, read_only=False),
     ParamSpec("jerk_sigma", EstimatorConfig.jerk_sigma, "Kalman filter process noise (white jerk)", "m/s^3",
               0.01, 1000.0),
     ParamSpec("lost_timeout", TaskConfig.lost_timeout, "No valid OPTOTRAK sample this long: TARGET_LOST", "s",
-              0.005, 10.0),
+              0.005, 10.0, read_only=False),
     ParamSpec("close_lead", TaskConfig.close_lead, "Close the hand this long before the predicted contact", "s",
-              0.0, 1.0),
+              0.0, 1.0, read_only=False),
     ParamSpec("overrun_window", TaskConfig.overrun_window, "Recent cycles over which overruns are counted", "s",
               0.01, 60.0),
     ParamSpec("max_overrun_fraction", TaskConfig.max_overrun_fraction,
@@ -65,7 +66,7 @@ class GeograspControllerNode(LoopNode):
     def __init__(self, **node_kwargs) -> None:
         super().__init__("geograsp_controller", **node_kwargs)
         self.stats = TrafficStats(self.get_name())
-        p = declare_parameters(self, PARAMS)
+        p = declare_parameters(self, PARAMS, on_change=self._on_parameters)
         if not p["scenario_file"]:
             raise ParameterError("geograsp_controller: parameter 'scenario_file' is required")
         self.scenario = load_scenario(p["scenario_file"])
@@ -114,6 +115,15 @@ class GeograspControllerNode(LoopNode):
         self.loop.start()
         self.watch_loop()
         self.get_logger().info(f"controller {self.controller_name} at {rate:.0f} Hz on {self.scenario.surface.spec()}")
+
+    def _on_parameters(self, changed: dict) -> None:
+        """Runtime changes of the tunable task parameters (the others are read-only)."""
+        if not hasattr(self, "task"):
+            return
+        fields = {k: v for k, v in changed.items() if k in ("home_speed_fraction", "lost_timeout", "close_lead")}
+        if fields:
+            self.task.config = dataclasses.replace(self.task.config, **fields)
+            self.get_logger().info("parameters changed: " + ", ".join(f"{k} = {v}" for k, v in fields.items()))
 
     # ------------------------------------------------------------------ cycle
     def _read_sensors(self) -> None:

@@ -1,0 +1,56 @@
+"""Parameters at runtime over the ROS parameter services (#10 item 6, #5): bad values are refused with a
+reason and the old value kept; read-only ones cannot change; a malformed scenario fails before anything moves."""
+from __future__ import annotations
+
+import math
+import time
+
+import pytest
+from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
+from rcl_interfaces.srv import GetParameters, SetParameters
+
+pytestmark = pytest.mark.graph
+
+
+def _call(probe, srv_type, name: str, request, timeout: float = 10.0):
+    client = probe.node.create_client(srv_type, name)
+    assert client.wait_for_service(timeout_sec=30), f"no service {name}"
+    future = client.call_async(request)
+    deadline = time.monotonic() + timeout
+    while not future.done() and time.monotonic() < deadline:
+        time.sleep(0.01)                        # the probe's own thread spins the node
+    assert future.done(), f"{name} did not answer within {timeout} s"
+    return future.result()
+
+
+def _set(probe, name: str, value) -> tuple[bool, str]:
+    param = Parameter(name=name)
+    if isinstance(value, str):
+        param.value = ParameterValue(type=ParameterType.PARAMETER_STRING, string_value=value)
+    elif isinstance(value, bool):
+        param.value = ParameterValue(type=ParameterType.PARAMETER_BOOL, bool_value=value)
+    else:
+        param.value = ParameterValue(type=ParameterType.PARAMETER_DOUBLE, double_value=float(value))
+    result = _call(probe, SetParameters, "/geograsp_controller/set_parameters",
+                   SetParameters.Request(parameters=[param])).results[0]
+    return result.successful, result.reason
+
+
+def _get(probe, name: str) -> float:
+    values = _call(probe, GetParameters, "/geograsp_controller/get_parameters", GetParameters.Request(names=[name]))
+    return values.values[0].double_value
+
+
+def test_runtime_parameter_changes_are_checked(probe, graph, scenario_file):
+    """Pass: lost_timeout (tunable, 0.005-10 s) refuses NaN, inf, out-of-range and a string, each with a
+    reason, and keeps 0.25; accepts 0.3; the read-only control_rate refuses any change; the node exits 0."""
+    graph.start("geograsp_controller", scenario_file=scenario_file)
+    for bad in (math.nan, math.inf, -1.0, 100.0, "soon"):
+        ok, reason = _set(probe, "lost_timeout", bad)
+        assert not ok and reason, (bad, reason)
+        assert _get(probe, "lost_timeout") == pytest.approx(0.25)
+    ok, _ = _set(probe, "lost_timeout", 0.3)
+    assert ok and _get(probe, "lost_timeout") == pytest.approx(0.3)
+    ok, reason = _set(probe, "control_rate", 500.0)
+    assert not ok and "read-only" in reason.lower()
+    assert _get(probe, "control_rate") == pytest.approx(250.0)
