@@ -14,12 +14,15 @@ from grasp_msgs.msg import ObjectState
 from sensor_msgs.msg import JointState
 
 from .arm_model import ArmModel
+from .input_validation import InputValidator
 from .node_runtime import PolledInputs
 from .qos import LATEST
 from .stamps import to_seconds
 
 
 class GroundTruthInputs:
+    REANCHOR = 20          # consecutive clock jumps after which the clock follows (simulator restarted)
+
     def __init__(self, inputs: PolledInputs, arm: ArmModel) -> None:
         self._inputs = inputs
         self._arm = arm
@@ -29,21 +32,44 @@ class GroundTruthInputs:
         self.truth_time = -math.inf
         self.sim_time = -math.inf
         self.q: np.ndarray | None = None
+        self.validator = InputValidator()
+        self._jumps = 0
 
     def update(self) -> None:
+        """Read the newest joint state and object truth; malformed ones (checked by
+        :class:`~geograsp_controller.input_validation.InputValidator`, counted in ``self.validator``) are skipped."""
+        v = self.validator
         for msg in self._inputs.drain("/joint_states"):
-            names = list(msg.name)
-            try:
-                q = np.array([msg.position[names.index(n)] for n in self._arm.joint_names])
-            except (ValueError, IndexError):
+            checked = v.joint_state(msg.name, msg.position, msg.velocity, self._arm.joint_names)
+            stamp = to_seconds(msg.header.stamp)
+            if isinstance(checked, str) or not self._clock_ok(stamp, "joint_state"):
                 continue
-            if np.all(np.isfinite(q)):
-                self.q = q
-                self.sim_time = max(self.sim_time, to_seconds(msg.header.stamp))
+            self.q = checked[0]
+            self.sim_time = max(self.sim_time, stamp)
         for msg in self._inputs.drain("/sim/object_truth"):
+            p, vel, a, o = msg.position, msg.velocity, msg.acceleration, msg.orientation
+            stamp = to_seconds(msg.header.stamp)
+            if v.object_state((p.x, p.y, p.z), (vel.x, vel.y, vel.z), (a.x, a.y, a.z), (o.x, o.y, o.z, o.w)) \
+                    is not None or not self._clock_ok(stamp, "object_truth"):
+                continue
             self.truth = msg
-            self.truth_time = to_seconds(msg.header.stamp)
+            self.truth_time = stamp
             self.sim_time = max(self.sim_time, self.truth_time)
+
+    def _clock_ok(self, stamp: float, what: str) -> bool:
+        """The stamp fits the simulated clock; after ``REANCHOR`` consistent jumps in a row (a restarted
+        simulator starts again from 0) the clock follows them."""
+        if self.validator.clock_stamp(stamp, self.sim_time, what) is None:
+            self._jumps = 0
+            return True
+        if math.isfinite(stamp):
+            self._jumps += 1
+            if self._jumps >= self.REANCHOR:
+                self._jumps = 0
+                self.sim_time = stamp
+                self.truth_time = stamp if self.truth is not None else self.truth_time
+                return True
+        return False
 
     @property
     def ready(self) -> bool:

@@ -31,6 +31,9 @@ class ValidationLimits:
     quaternion_tolerance: float = 1e-3
     voltage_min: float = 0.0             # V, the IR amplifier's electrical range
     voltage_max: float = 5.0
+    max_speed: float = 100.0             # m/s: an object state beyond this is garbage
+    max_acceleration: float = 1000.0     # m/s^2
+    max_clock_jump: float = 1.0          # s: a stamp this far from the stream's clock is refused
 
 
 @dataclass
@@ -72,6 +75,27 @@ class InputValidator:
             if stamp > now + lim.max_future:
                 return self._reject("pose: stamp in the future")
         return None
+
+    def clock_stamp(self, stamp: float, clock: float, what: str) -> str | None:
+        """Reason to refuse a stamp of a stream whose clock is at ``clock`` (-inf before the first message):
+        not finite, or more than ``max_clock_jump`` away from it."""
+        if not math.isfinite(stamp):
+            return self._reject(f"{what}: stamp not finite")
+        if math.isfinite(clock) and abs(stamp - clock) > self.limits.max_clock_jump:
+            return self._reject(f"{what}: stamp jumps {stamp - clock:+.3g} s")
+        return None
+
+    def object_state(self, position, velocity, acceleration, orientation_xyzw) -> str | None:
+        """Reason to refuse a ground-truth object state (m, m/s, m/s^2, unit quaternion)."""
+        lim = self.limits
+        values = np.array([*position, *velocity, *acceleration], dtype=float)
+        if values.shape != (9,) or not np.all(np.isfinite(values)):
+            return self._reject("object_truth: NaN or inf")
+        if (np.any(np.abs(values[:3]) > lim.max_coordinate) or np.any(np.abs(values[3:6]) > lim.max_speed)
+                or np.any(np.abs(values[6:]) > lim.max_acceleration)):
+            return self._reject("object_truth: out of range")
+        reason = self.quaternion(orientation_xyzw)
+        return None if reason is None else reason
 
     def quaternion(self, xyzw) -> str | None:
         q = np.asarray(xyzw, dtype=float)
