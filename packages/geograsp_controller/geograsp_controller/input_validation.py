@@ -52,22 +52,32 @@ class InputValidator:
         return sum(self.rejected.values())
 
     def pose_sample(self, stamp: float, position, covariance, now: float | None) -> str | None:
-        """Reason to refuse an OPTOTRAK centre sample at ``stamp`` (s) given the robot clock ``now``."""
+        """Reason to refuse an OPTOTRAK centre sample at ``stamp`` (s) given the robot clock ``now``.
+        (Plain floats: this runs for every sample, a thousand times a second.)"""
         lim = self.limits
         if not math.isfinite(stamp):
             return self._reject("pose: stamp not finite")
-        p = np.asarray(position, dtype=float)
-        if p.shape != (3,) or not np.all(np.isfinite(p)):
+        try:
+            x, y, z = (float(c) for c in position)
+        except (TypeError, ValueError):
             return self._reject("pose: NaN or inf position")
-        if np.any(np.abs(p) > lim.max_coordinate):
-            missing = np.any(np.isclose(p, OPTOTRAK_MISSING, rtol=1e-6))
+        if not (math.isfinite(x) and math.isfinite(y) and math.isfinite(z)):
+            return self._reject("pose: NaN or inf position")
+        m = lim.max_coordinate
+        if abs(x) > m or abs(y) > m or abs(z) > m:
+            missing = any(abs(c - OPTOTRAK_MISSING) <= 1e-6 * abs(OPTOTRAK_MISSING) for c in (x, y, z))
             return self._reject("pose: missing-marker value" if missing else "pose: position out of range")
         if covariance is not None:
-            C = np.asarray(covariance, dtype=float)
-            if C.size != 9 or not np.all(np.isfinite(C)):
+            c = [float(v) for v in covariance]
+            if len(c) != 9 or not all(math.isfinite(v) for v in c):
                 return self._reject("pose: covariance not finite")
-            C = C.reshape(3, 3)
-            if not np.allclose(C, C.T, atol=1e-12) or np.min(np.linalg.eigvalsh(0.5 * (C + C.T))) < -1e-12:
+            a, b, d, e, f, i = c[0], c[1], c[2], c[4], c[5], c[8]
+            symmetric = abs(b - c[3]) <= 1e-12 and abs(d - c[6]) <= 1e-12 and abs(f - c[7]) <= 1e-12
+            # positive semi-definite: every principal minor >= 0 (small negative rounding allowed)
+            tol = -1e-18
+            minors = (a, e, i, a * e - b * b, a * i - d * d, e * i - f * f,
+                      a * (e * i - f * f) - b * (b * i - f * d) + d * (b * f - e * d))
+            if not symmetric or min(minors) < tol:
                 return self._reject("pose: covariance not symmetric positive semi-definite")
         if now is not None and math.isfinite(now):
             if stamp < now - lim.max_age:
@@ -106,13 +116,13 @@ class InputValidator:
         return None
 
     def ir_sample(self, voltages) -> str | None:
-        v = np.asarray(voltages, dtype=float)
-        if v.size == 0:
+        if len(voltages) == 0:
             return self._reject("ir: no voltages")
-        if not np.all(np.isfinite(v)):
-            return self._reject("ir: NaN or inf voltage")
-        if np.any(v < self.limits.voltage_min) or np.any(v > self.limits.voltage_max):
-            return self._reject("ir: voltage outside the electrical range")
+        lo, hi = self.limits.voltage_min, self.limits.voltage_max
+        for v in voltages:
+            if not lo <= v <= hi:                       # NaN fails every comparison
+                return self._reject("ir: NaN or inf voltage" if not math.isfinite(v)
+                                    else "ir: voltage outside the electrical range")
         return None
 
     def joint_state(self, names, position, velocity, joint_names) -> tuple[np.ndarray, np.ndarray] | str:

@@ -151,14 +151,13 @@ class ObjectEstimator:
             self.rejected += 1
             return False
         self.kf.update(z, R=R)
-        ys = z - self.smooth.x[[0, 3, 6], 0]
-        Ss = self.smooth.P[np.ix_([0, 3, 6], [0, 3, 6])] + R
-        nis = float(ys @ np.linalg.solve(Ss, ys))
+        self.smooth.update(z, R=R)
+        y = self.smooth.y[:, 0]              # the smooth filter's innovation and its inverse covariance
+        nis = float(y @ self.smooth.SI @ y)
         if len(self._nis) == self._nis.maxlen:
             self._nis_sum -= self._nis[0]
         self._nis.append(nis)
         self._nis_sum += nis
-        self.smooth.update(z, R=R)
         self.last_measurement_time = t
         self.accepted += 1
         return True

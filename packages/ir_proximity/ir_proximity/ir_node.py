@@ -106,6 +106,10 @@ class IrProximityNode(LoopNode):
         self.pub.publish(msg)
         self.stats.published["/ir/proximity"] += 1
 
+    def destroy_node(self) -> None:
+        self.stats.extra["inputs_rejected"] = dict(self.truth.validator.rejected)
+        super().destroy_node()
+
 
 def main(args=None) -> int:
     return run_node(IrProximityNode, args)

@@ -159,6 +159,10 @@ class OptotrakBridgeNode(LoopNode):
         self.pub_markers.publish(frame)
         self.stats.published["/optotrak/markers"] += 1
 
+    def destroy_node(self) -> None:
+        self.stats.extra["inputs_rejected"] = dict(self.truth.validator.rejected)
+        super().destroy_node()
+
 
 def main(args=None) -> int:
     return run_node(OptotrakBridgeNode, args)
