@@ -37,14 +37,17 @@ def main() -> int:
         data = json.loads(report.read_text())
         ctrl = data["nodes"].get("geograsp_controller", {})
         rows.append((code, data, ctrl))
-        lat, cyc = ctrl.get("latency_ms", {}), ctrl.get("cycle_ms", {})
+        lat, cyc, fr = ctrl.get("latency_ms", {}), ctrl.get("cycle_ms", {}), ctrl.get("frame_to_command_ms", {})
         print(f"run {i + 1}: exit {code}, {data['result']}, contact error "
               f"{_mm(data['position_error_m'])} mm / {_mm(data['velocity_error_mps'])} mm/s; latency p50 "
-              f"{lat.get('p50', float('nan')):.3f} ms p99 {lat.get('p99', float('nan')):.3f} ms; cycle p50 "
+              f"{lat.get('p50', float('nan')):.3f} ms p99 {lat.get('p99', float('nan')):.3f} ms (frame published -> "
+              f"command p50 {fr.get('p50', float('nan')):.3f} p99 {fr.get('p99', float('nan')):.3f} ms); cycle p50 "
               f"{cyc.get('p50', float('nan')):.3f} ms p99 {cyc.get('p99', float('nan')):.3f} ms max "
               f"{cyc.get('max', float('nan')):.1f} ms; overruns {ctrl.get('overruns', 0)} of {ctrl.get('cycles', 0)}")
     print("median over runs:")
-    for key, label in (("latency_ms", "OPTOTRAK sample -> joint command"), ("cycle_ms", "control cycle compute")):
+    for key, label in (("latency_ms", "OPTOTRAK sample stamp -> joint command"),
+                       ("frame_to_command_ms", "pose frame published -> joint command (wall clock)"),
+                       ("cycle_ms", "control cycle compute")):
         for stat in ("p50", "p99"):
             vals = [r[2].get(key, {}).get(stat) for r in rows if r[2].get(key)]
             if vals:

@@ -107,6 +107,9 @@ class GeograspControllerNode(LoopNode):
         self._newest_sample = -math.inf          # stamp of the newest OPTOTRAK sample received
         self._used_sample = -math.inf            # ... already counted in the latency statistics
         self.latencies: list[float] = []         # s, sample stamp -> joint command published
+        self.transport_latencies: list[float] = []   # s, frame published (wall) -> joint command published
+        self._newest_frame_ns = 0
+        self._used_frame_ns = 0
         self.all_cycle_times: list[float] = []
         self.cmd = JointTrajectory()
         self.cmd.joint_names = list(self.arm.joint_names)
@@ -137,7 +140,10 @@ class GeograspControllerNode(LoopNode):
                 continue
             self.q, self.qd = checked
             self.now = to_seconds(msg.header.stamp)
-        for frame in self.inputs.drain("/optotrak/object_pose"):
+        for frame, info in self.inputs.drain_with_info("/optotrak/object_pose"):
+            published = info.get("source_timestamp")
+            if published:
+                self._newest_frame_ns = max(self._newest_frame_ns, published)
             for sample in frame.samples:
                 if not sample.valid:
                     continue
@@ -175,6 +181,10 @@ class GeograspControllerNode(LoopNode):
             # the stamps are the simulated clock anchored at the wall clock (real-time factor 1: wall time)
             self.latencies.append(time.time() - self._newest_sample)
             self._used_sample = self._newest_sample
+        if self._newest_frame_ns > self._used_frame_ns:
+            # wall clock at both ends (the middleware's source timestamp): free of the simulator's lag
+            self.transport_latencies.append((time.time_ns() - self._newest_frame_ns) * 1e-9)
+            self._used_frame_ns = self._newest_frame_ns
         if out.close_hand is not None:
             self._publish_hand(out.close_hand)
         self.cycles += 1
@@ -295,7 +305,9 @@ class GeograspControllerNode(LoopNode):
             f"{self.cycles} cycles, {self.overruns} overruns; estimator accepted {self.estimator.accepted}, "
             f"gated out {self.estimator.rejected}, invalid {self.estimator.invalid} samples")
         self.stats.extra.update(cycles=self.cycles, overruns=self.overruns,
-                                latency_ms=_percentiles(self.latencies), cycle_ms=_percentiles(self.all_cycle_times))
+                                latency_ms=_percentiles(self.latencies),
+                                frame_to_command_ms=_percentiles(self.transport_latencies),
+                                cycle_ms=_percentiles(self.all_cycle_times))
         super().destroy_node()
 
 

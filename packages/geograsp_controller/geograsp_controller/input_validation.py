@@ -98,20 +98,18 @@ class InputValidator:
     def object_state(self, position, velocity, acceleration, orientation_xyzw) -> str | None:
         """Reason to refuse a ground-truth object state (m, m/s, m/s^2, unit quaternion)."""
         lim = self.limits
-        values = np.array([*position, *velocity, *acceleration], dtype=float)
-        if values.shape != (9,) or not np.all(np.isfinite(values)):
+        values = (*position, *velocity, *acceleration)
+        if len(values) != 9 or not all(math.isfinite(v) for v in values):
             return self._reject("object_truth: NaN or inf")
-        if (np.any(np.abs(values[:3]) > lim.max_coordinate) or np.any(np.abs(values[3:6]) > lim.max_speed)
-                or np.any(np.abs(values[6:]) > lim.max_acceleration)):
+        if (max(abs(v) for v in values[:3]) > lim.max_coordinate or max(abs(v) for v in values[3:6]) > lim.max_speed
+                or max(abs(v) for v in values[6:]) > lim.max_acceleration):
             return self._reject("object_truth: out of range")
-        reason = self.quaternion(orientation_xyzw)
-        return None if reason is None else reason
+        return self.quaternion(orientation_xyzw)
 
     def quaternion(self, xyzw) -> str | None:
-        q = np.asarray(xyzw, dtype=float)
-        if q.shape != (4,) or not np.all(np.isfinite(q)):
+        if len(xyzw) != 4 or not all(math.isfinite(v) for v in xyzw):
             return self._reject("orientation: NaN or inf")
-        if abs(float(np.linalg.norm(q)) - 1.0) > self.limits.quaternion_tolerance:
+        if abs(math.sqrt(sum(v * v for v in xyzw)) - 1.0) > self.limits.quaternion_tolerance:
             return self._reject("orientation: quaternion not unit")
         return None
 
@@ -135,8 +133,8 @@ class InputValidator:
             idx = [names.index(n) for n in joint_names]
         except ValueError:
             return self._reject("joint_state: names do not cover the arm's joints")
-        q = np.array([position[i] for i in idx], dtype=float)
-        qd = np.array([velocity[i] for i in idx], dtype=float) if len(velocity) else np.zeros(len(idx))
-        if not (np.all(np.isfinite(q)) and np.all(np.isfinite(qd))):
+        q = [position[i] for i in idx]
+        qd = [velocity[i] for i in idx] if len(velocity) else [0.0] * len(idx)
+        if not all(math.isfinite(v) for v in q) or not all(math.isfinite(v) for v in qd):
             return self._reject("joint_state: NaN or inf")
-        return q, qd
+        return np.array(q, dtype=float), np.array(qd, dtype=float)

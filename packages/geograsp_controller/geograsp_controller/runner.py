@@ -314,7 +314,8 @@ def _report(runner: Runner, monitor, scenario, domain_id: int, codes: dict, reco
     for proc in runner.procs:
         if proc.stats:
             node_stats[proc.name] = {k: proc.stats[k] for k in ("wall_s", "cpu_s", "cpu_percent", "rates_hz",
-                                                                 "published", "received", "latency_ms", "cycle_ms",
+                                                                 "published", "received", "latency_ms", "frame_to_command_ms",
+                                                                 "cycle_ms",
                                                                  "cycles", "overruns") if k in proc.stats}
             for topic, n in proc.stats.get("published", {}).items():
                 topic_counts[topic] = topic_counts.get(topic, 0) + n

@@ -30,6 +30,8 @@ from geograsp_controller.scenario import load_scenario
 from .cell import FINGER_NAMES, SarcosCell, ServoGains
 from .command_guard import CommandGuard, CommandRejected
 
+ESTOP_POLL_STEPS = 10          # physics steps between reads of /estop
+
 PARAMS = [
     ParamSpec("scenario_file", "", "Scenario YAML (object, motion, grasp surface); required"),
     ParamSpec("physics_rate", 1000.0, "Physics and servo rate", "Hz", 100.0, 5000.0),
@@ -158,7 +160,8 @@ class SarcosSimNode(LoopNode):
                 self._publish_status(to_stamp(self._now()))
 
     def _read_commands(self) -> None:
-        self._read_estop()
+        if self.steps % ESTOP_POLL_STEPS == 0:      # 100 Hz at the default 1 kHz: braking starts within 10 ms
+            self._read_estop()
         commands = self.inputs.drain("/sarcos/joint_command")
         if commands and self.cell.estop_engaged:
             self.ignored_estop += len(commands)
