@@ -56,6 +56,7 @@ PARAMS = [
     ParamSpec("max_overrun_fraction", TaskConfig.max_overrun_fraction,
               "Abort when more than this fraction of the window's cycles overran", "", 0.0, 1.0),
     ParamSpec("real_time_factor", 0.0, "Wall pacing of the loop; 0 takes the scenario's value", "", 0.0, 4.0),
+    ParamSpec("fuse_ir", True, "Fuse the ball localized by the fingertip IR sensors (/ir/object_pose) near contact"),
 ]
 
 RESULTS = {0: GraspStatus.RESULT_PENDING, 1: GraspStatus.RESULT_SUCCESS, 2: GraspStatus.RESULT_FAILED,
@@ -90,6 +91,8 @@ class GeograspControllerNode(LoopNode):
         self.inputs.add(JointState, "/joint_states", LATEST)
         self.inputs.add(ObjectPoseFrame, "/optotrak/object_pose", STREAM)
         self.inputs.add(IrProximity, "/ir/proximity", STREAM)
+        self.inputs.add(ObjectPoseFrame, "/ir/object_pose", STREAM)
+        self.ir_fused = 0
         self.inputs.add(Bool, "/estop", LATCHED)
         self.q: np.ndarray | None = None
         self.qd: np.ndarray | None = None
@@ -99,6 +102,7 @@ class GeograspControllerNode(LoopNode):
         self.last_cycle_time = 0.0
         self.overruns = 0
         self.validator = InputValidator()
+        self.use_ir = p["fuse_ir"]
         self._reported_rejections = 0
         self._last_rejection_log = -math.inf
         self.cycles = 0
@@ -157,6 +161,21 @@ class GeograspControllerNode(LoopNode):
         for msg in self.inputs.drain("/ir/proximity"):
             for sample in msg.samples:
                 self.validator.ir_sample(sample.voltage)
+        if self.use_ir:
+            # local sensing near contact: the ball localized from the fingertip IR readings, fused with
+            # its own covariance (tight across the palm axis), gated like every sample
+            for frame in self.inputs.drain("/ir/object_pose"):
+                for sample in frame.samples:
+                    stamp = to_seconds(sample.stamp)
+                    position = (sample.position.x, sample.position.y, sample.position.z)
+                    if not sample.valid or self.validator.pose_sample(
+                            stamp, position, sample.position_covariance, self.now if self.q is not None else None):
+                        continue
+                    if self.estimator.initialized and self.estimator.update(stamp, position, sample.position_covariance,
+                                                                            max_lag=0.02):
+                        self.ir_fused += 1
+        else:
+            self.inputs.drain("/ir/object_pose")
         total = self.validator.total_rejected
         if total > self._reported_rejections:
             wall = time.monotonic()
@@ -304,7 +323,7 @@ class GeograspControllerNode(LoopNode):
         self.get_logger().info(
             f"{self.cycles} cycles, {self.overruns} overruns; estimator accepted {self.estimator.accepted}, "
             f"gated out {self.estimator.rejected}, invalid {self.estimator.invalid} samples")
-        self.stats.extra.update(cycles=self.cycles, overruns=self.overruns,
+        self.stats.extra.update(cycles=self.cycles, overruns=self.overruns, ir_fused=self.ir_fused,
                                 latency_ms=_percentiles(self.latencies),
                                 frame_to_command_ms=_percentiles(self.transport_latencies),
                                 cycle_ms=_percentiles(self.all_cycle_times))

@@ -113,8 +113,9 @@ class ObjectEstimator:
         if self.time is not None and t > self.time:
             self._predict(t - self.time)
 
-    def update(self, t: float, position, covariance=None) -> bool:
-        """Fuse one valid sample. Returns False (and counts it) when gated out or invalid."""
+    def update(self, t: float, position, covariance=None, max_lag: float = 0.0) -> bool:
+        """Fuse one valid sample. Returns False (and counts it) when gated out or invalid. A sample up to
+        ``max_lag`` s older than the filter is carried forward to it (for a sensor batched differently)."""
         z = np.asarray(position, dtype=float)
         if z.shape != (3,) or not np.all(np.isfinite(z)) or not math.isfinite(t):
             self.invalid += 1
@@ -141,8 +142,16 @@ class ObjectEstimator:
             self.accepted += 1
             return True
         if t < self.time - 1e-9:
-            self.invalid += 1      # older than the filter: out of order, not used
-            return False
+            lag = self.time - t
+            if lag > max_lag:
+                self.invalid += 1      # older than the filter: out of order, not used
+                return False
+            # a slightly late sample (another sensor's batching): carry it to the filter's time along the
+            # estimated motion, its noise grown by the velocity uncertainty over the lag
+            x = self.kf.x[:, 0]
+            z = z + x[[1, 4, 7]] * lag + 0.5 * x[[2, 5, 8]] * lag * lag
+            R = R + self.kf.P[np.ix_([1, 4, 7], [1, 4, 7])] * lag * lag
+            t = self.time
         self._predict(t - self.time)
         y = z - (self.kf.H @ self.kf.x)[:, 0]
         S = self.kf.H @ self.kf.P @ self.kf.H.T + R

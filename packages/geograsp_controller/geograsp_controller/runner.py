@@ -26,7 +26,7 @@ MATCH_SETTLE = 1.0   # s between "every endpoint is in the graph" and starting t
 PUBLISHES = {
     "sarcos_sim": ("/clock", "/joint_states", "/sim/object_truth", "/sim/status"),
     "optotrak_bridge": ("/optotrak/markers", "/optotrak/object_pose"),
-    "ir_proximity": ("/ir/proximity",),
+    "ir_proximity": ("/ir/proximity", "/ir/object_pose"),
     "geograsp_controller": ("/sarcos/joint_command", "/sarcos/hand_command", "/controller/desired_pose",
                             "/controller/diagnostics", "/grasp/status"),
     "recorder": (),
@@ -36,7 +36,7 @@ SUBSCRIBES = {
     "sarcos_sim": ("/sarcos/joint_command", "/sarcos/hand_command", "/sim/start"),
     "optotrak_bridge": ("/sim/object_truth", "/joint_states"),
     "ir_proximity": ("/sim/object_truth", "/joint_states"),
-    "geograsp_controller": ("/joint_states", "/optotrak/object_pose", "/ir/proximity"),
+    "geograsp_controller": ("/joint_states", "/optotrak/object_pose", "/ir/proximity", "/ir/object_pose"),
     "recorder": (),
 }
 
@@ -316,7 +316,7 @@ def _report(runner: Runner, monitor, scenario, domain_id: int, codes: dict, reco
             node_stats[proc.name] = {k: proc.stats[k] for k in ("wall_s", "cpu_s", "cpu_percent", "rates_hz",
                                                                  "published", "received", "latency_ms", "frame_to_command_ms",
                                                                  "cycle_ms",
-                                                                 "cycles", "overruns") if k in proc.stats}
+                                                                 "cycles", "overruns", "ir_fused") if k in proc.stats}
             for topic, n in proc.stats.get("published", {}).items():
                 topic_counts[topic] = topic_counts.get(topic, 0) + n
     contact = monitor.contact()

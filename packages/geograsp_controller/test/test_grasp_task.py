@@ -140,3 +140,20 @@ def test_estop_stops_the_task_for_good_and_brakes_within_the_limits():
         t += PERIOD
     assert not np.any(out.qd)
     assert task.transitions[-1][2] == "ESTOP" and task.result == ABORTED
+
+
+def test_a_slightly_late_sample_is_carried_forward_and_a_stale_one_refused():
+    """Pass: a sample 5 ms older than the filter (another sensor's batching) is fused when allowed
+    (max_lag), carried along the estimated motion; without max_lag, or 50 ms old, it is counted invalid."""
+    est = ObjectEstimator()
+    cov = (np.eye(3) * 1e-8).ravel()
+    for k in range(300):
+        t = k * 1e-3
+        est.update(t, (0.5 + 0.2 * t, 0.1, 0.3), cov)
+    before = est.invalid
+    assert not est.update(0.294, (0.5 + 0.2 * 0.294, 0.1, 0.3), cov)
+    assert est.invalid == before + 1
+    assert est.update(0.294, (0.5 + 0.2 * 0.294, 0.1, 0.3), cov, max_lag=0.02)
+    assert not est.update(0.249, (0.5 + 0.2 * 0.249, 0.1, 0.3), cov, max_lag=0.02)
+    state, _ = est.state_at(0.299)
+    assert abs(state.position[0] - (0.5 + 0.2 * 0.299)) < 1e-4

@@ -5,11 +5,20 @@ Reads ``/joint_states`` (hand pose by forward kinematics) and ``/sim/object_trut
 scenario), computes distance and incidence angle, and turns them into a voltage
 (:mod:`ir_proximity.sensor_physics`). Publishes ``/ir/proximity`` (grasp_msgs/IrProximity) with
 ``samples_per_message`` samples of all sensors per message.
+
+Local sensing for the controller: for a ball, the newest sample of each message is also localized from
+its voltages alone (:mod:`ir_proximity.hand_localization`, with the IR model of ``model_file`` or the
+sensor's own law) and, when that succeeds, published as ``/ir/object_pose`` (grasp_msgs/ObjectPoseFrame,
+base frame through the measured joint state, with its covariance: tight across the palm axis, 1 m along
+it), which the controller fuses with the OPTOTRAK samples.
 """
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
-from grasp_msgs.msg import IrProximity, IrSample
+
+from grasp_msgs.msg import IrProximity, IrSample, ObjectPoseFrame, ObjectPoseSample
 
 from geograsp_controller.arm_model import load_arm_model
 from geograsp_controller.ground_truth import GroundTruthInputs, SampleClock
@@ -21,6 +30,9 @@ from geograsp_controller.qos import STREAM
 from geograsp_controller.scenario import ObjectSpec, load_scenario
 from geograsp_controller.transforms import quaternion_to_matrix
 
+from .hand_localization import BallInHandLocalizer
+from .localize import LocalizationError
+from .model import IrModelError, PhysicalIrModel, PolynomialIrModel
 from .ray_geometry import MISS, ray_box, ray_cylinder, ray_sphere
 from .sensor_physics import IrSensorModel, IrSensorParameters
 
@@ -30,6 +42,8 @@ PARAMS = [
     ParamSpec("samples_per_message", 5, "Samples batched into one /ir/proximity message", "", 1, 100),
     ParamSpec("noise_sigma", IrSensorParameters.noise_sigma, "Voltage noise", "V", 0.0, 1.0),
     ParamSpec("real_time_factor", 0.0, "Wall pacing of the loop; 0 takes the scenario's value", "", 0.0, 4.0),
+    ParamSpec("model_file", "", "IR model for localization (geograsp calibrate ir); empty: the sensor's own law"),
+    ParamSpec("localize", True, "Publish /ir/object_pose for a ball localized from the readings"),
 ]
 
 
@@ -60,6 +74,19 @@ class IrProximityNode(LoopNode):
         self.period = 1.0 / p["sample_rate"]
         self.batch = p["samples_per_message"]
         self.pub = self.create_publisher(IrProximity, "/ir/proximity", STREAM)
+        self.localizer = None
+        if p["localize"] and self.obj.shape == "ball":
+            try:
+                model = PolynomialIrModel.load(Path(p["model_file"])) if p["model_file"] else \
+                    PhysicalIrModel(self.model.params)
+                self.localizer = BallInHandLocalizer([s.transform for s in self.sensors], self.obj.radius, model,
+                                                     noise_sigma=max(p["noise_sigma"], 1e-4), albedo=self.obj.albedo,
+                                                     start=self.arm.hand.grasp_point[:3, 3])
+            except (IrModelError, LocalizationError) as exc:
+                raise ParameterError(f"ir_proximity: model_file: {exc}") from exc
+        # always advertised (the graph's connection check expects it); only a ball is localized
+        self.pub_pose = self.create_publisher(ObjectPoseFrame, "/ir/object_pose", STREAM)
+        self._last_q = None
         self.inputs = PolledInputs(self, self.stats)
         self.truth = GroundTruthInputs(self.inputs, self.arm)
         self.clock = SampleClock(self.period)
@@ -105,6 +132,34 @@ class IrProximityNode(LoopNode):
         self.pending = []
         self.pub.publish(msg)
         self.stats.published["/ir/proximity"] += 1
+        if self.localizer is not None:
+            self._publish_localized(msg.samples[-1])
+
+    def _publish_localized(self, sample: IrSample) -> None:
+        """The ball's centre from the newest readings, if they determine it (near contact)."""
+        q = self.truth.q
+        try:
+            centre, cov = self.localizer.locate(list(sample.voltage), self.arm.hand.grasp_point[:3, 3],
+                                                height_sigma=0.01)
+        except LocalizationError:
+            return
+        flange = fk(q, self.arm)
+        R = flange[:3, :3]
+        position = flange[:3, 3] + R @ centre
+        cov_base = R @ cov @ R.T
+        frame = ObjectPoseFrame()
+        frame.header.stamp = sample.stamp
+        frame.header.frame_id = "base"
+        frame.sequence = self.stats.published["/ir/object_pose"]
+        out = ObjectPoseSample()
+        out.stamp = sample.stamp
+        out.position.x, out.position.y, out.position.z = (float(v) for v in position)
+        out.valid = True
+        out.visible_markers = 0
+        out.position_covariance = [float(v) for v in cov_base.ravel()]
+        frame.samples = [out]
+        self.pub_pose.publish(frame)
+        self.stats.published["/ir/object_pose"] += 1
 
     def destroy_node(self) -> None:
         self.stats.extra["inputs_rejected"] = dict(self.truth.validator.rejected)

@@ -162,3 +162,34 @@ def test_calibrate_ir_command_writes_the_model_and_the_figure(tmp_path):
     bad = subprocess.run([sys.executable, "-m", "geograsp_controller.cli", "calibrate", "albedo", "--albedos", "x"],
                          capture_output=True, text=True, timeout=60)
     assert bad.returncode == 2 and "--albedos" in bad.stderr and "Traceback" not in bad.stderr
+
+
+def test_ball_in_hand_localization_across_the_palm_axis():
+    """Pass: with the hand's three finger-pad sensors, a ball level with them is located across the palm
+    axis to 0.05 mm from noisy readings (2 mV); 5 mm above them to within its reported 3 sigma; the height
+    along the axis is reported as unknown (1 m sigma); a ball pressing a finger (reading outside the
+    model's range) is refused."""
+    from geograsp_controller.arm_model import load_arm_model
+    from ir_proximity.hand_localization import BallInHandLocalizer
+    from ir_proximity.ray_geometry import ray_sphere
+
+    arm = load_arm_model()
+    transforms = [s.transform for s in arm.hand.ir_sensors]
+    loc = BallInHandLocalizer(transforms, 0.0508, PHYSICAL)
+    sensor = IrSensorModel()
+    rng = np.random.default_rng(5)
+
+    def readings(centre):
+        return [sensor.measure(*ray_sphere(T[:3, 3], T[:3, 2], centre, 0.0508), 1.0, rng)[0] for T in transforms]
+
+    grasp = arm.hand.grasp_point[:3, 3]
+    for offset in ([0.0, 0.0, 0.0], [0.004, -0.003, 0.0], [-0.006, 0.002, 0.0]):
+        true = grasp + np.array(offset)
+        centre, cov = loc.locate(readings(true), grasp)
+        assert np.all(np.abs(centre[:2] - true[:2]) < 5e-5)
+        assert cov[2, 2] == pytest.approx(1.0)
+    true = grasp + np.array([0.003, 0.002, 0.005])
+    centre, cov = loc.locate(readings(true), grasp, height_sigma=0.01)
+    assert np.all(np.abs(centre[:2] - true[:2]) <= 3 * np.sqrt(np.diag(cov)[:2]) + 1e-5)
+    with pytest.raises(LocalizationError, match="outside the model"):
+        loc.locate(readings(grasp + np.array([-0.02, 0.01, 0.0])), grasp)
