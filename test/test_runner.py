@@ -204,3 +204,13 @@ def test_a_killed_recorder_leaves_a_file_that_recover_finalises(tmp_path):
     js = next(t for t in summary.topics if t.topic == "/joint_states")
     # 500 Hz joint states for the ~2 s the simulator ran before the kill, less the last chunk
     assert js.count >= 500 * (2.0 - 0.5) * 0.8, js
+
+
+def test_a_bad_node_parameter_stops_the_run_naming_the_node():
+    """Pass: --param sarcos_sim:joint_state_rate=nan: the simulator refuses it at start-up, run.py exits 2
+    and names the node; a malformed --param is a usage error before anything starts."""
+    result = run_runner(["--param", "sarcos_sim:joint_state_rate=nan", "--no-record", "--quiet"], timeout=120)
+    assert result.returncode == 2, result.output[-2000:]
+    assert "sarcos_sim" in result.output and "joint_state_rate" in result.output
+    bad = run_runner(["--param", "joint_state_rate=5"], timeout=60)
+    assert bad.returncode == 2 and "NODE:NAME=VALUE" in bad.output

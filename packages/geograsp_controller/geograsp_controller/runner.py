@@ -68,6 +68,9 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--real-time-factor", type=float, metavar="F",
                         help="simulated s per wall s for every node (default: the scenario's)")
     parser.add_argument("--quiet", action="store_true", help="do not echo the nodes' output")
+    parser.add_argument("--param", action="append", default=[], metavar="NODE:NAME=VALUE",
+                        help="set one node parameter (repeatable), e.g. sarcos_sim:joint_state_rate=1000; the node "
+                             "checks it at start-up and refuses a bad value")
     parser.add_argument("--respawn", type=int, default=0, metavar="N",
                         help="restart a node that dies, at most N times per node (default 0: a death stops the run)")
     return parser
@@ -110,6 +113,7 @@ class Runner:
                 params["min_subscribers"] = len([n for n in nodes if "/joint_states" in SUBSCRIBES[n]]) + (
                     1 if "recorder" in nodes else 0)
                 params["wait_for_start"] = True
+            params.update(getattr(self.args, "overrides", {}).get(spec.name, {}))
             proc = start_node(spec, domain_id, params, log=self.log)
             self.procs.append(proc)
             self._launch[spec.name] = (spec, domain_id, params)
@@ -174,6 +178,14 @@ def main(argv: list[str], root: Path | None = None) -> int:
             parser.error(f"--only: unknown node(s) {', '.join(unknown)}; nodes are {', '.join(NODE_NAMES)}")
     if args.no_record and "recorder" in nodes:
         nodes.remove("recorder")
+    overrides: dict[str, dict[str, str]] = {}
+    for item in args.param:
+        node, _, rest = item.partition(":")
+        name, eq, value = rest.partition("=")
+        if node not in NODE_NAMES or not name or not eq:
+            parser.error(f"--param {item!r}: expected NODE:NAME=VALUE with NODE one of {', '.join(NODE_NAMES)}")
+        overrides.setdefault(node, {})[name] = value
+    args.overrides = overrides
     for value, name in ((args.duration, "--duration"), (args.real_time_factor, "--real-time-factor")):
         if value is not None and not (math.isfinite(value) and value > 0):
             parser.error(f"{name} must be a positive number, got {value}")
