@@ -16,7 +16,7 @@ from collections import deque
 import numpy as np
 
 from geograsp_controller.arm_model import ArmModel, load_arm_model
-from geograsp_controller.grasp_task import END, IK_FAILURE, OVERRUN_ABORT, PENDING, STATE_NAMES, GraspTask, TaskConfig
+from geograsp_controller.grasp_task import DYNAMIC_GRASP, END, IK_FAILURE, OVERRUN_ABORT, PENDING, STATE_NAMES, GraspTask, TaskConfig
 from geograsp_controller.object_estimator import EstimatorConfig, ObjectEstimator
 from geograsp_controller.scenario import Scenario
 from optotrak_bridge.tracker_model import OptotrakModel, TrackerConfig
@@ -44,6 +44,8 @@ class TrialConfig:
     sample_drop_probability: float = 0.0
     duration: float | None = None      # s; None: the scenario's
     initial_q: tuple[float, ...] | None = None   # rad: the robot's start pose (None: home)
+    fuse_ir: bool = True               # localize the ball from the fingertip IR sensors and fuse it
+    ir_rate: float = 200.0             # Hz of IR localizations (the node localizes the newest of 5 samples)
 
 
 @dataclass
@@ -64,10 +66,52 @@ class TrialResult:
     nonfinite_setpoints: int = 0
     max_desired_step: float = 0.0            # m: largest move of the desired grasp point between two cycles
     controller_used: str = ""                # what drove the grasp: e.g. geometric-cubic, or quintic -> cubic
+    true_position_error: float = math.nan    # m at contact: actual grasp point against the TRUE object (the
+    #                                          errors above are against the estimate, what the task saw;
+    #                                          the fingers have been closing for close_lead by then)
+    ir_fused: int = 0                        # IR localizations fused into the filter
     failure: str = ""                 # why it did not succeed
     sim_time: float = 0.0
     wall_time: float = 0.0
     extra: dict = field(default_factory=dict)
+
+
+class _IrPath:
+    """The IR node's sensing and localization in-process: voltages from the true geometry and the sensor
+    physics, the ball localized from them alone and fused into the filter (as the controller does)."""
+
+    def __init__(self, arm: ArmModel, obj, rng: np.random.Generator) -> None:
+        from ir_proximity.hand_localization import BallInHandLocalizer
+        from ir_proximity.model import PhysicalIrModel
+        from ir_proximity.sensor_physics import IrSensorModel
+
+        self.arm, self.obj, self.rng = arm, obj, rng
+        self.sensor = IrSensorModel()
+        self.transforms = [s.transform for s in arm.hand.ir_sensors]
+        self.localizer = BallInHandLocalizer(self.transforms, obj.radius, PhysicalIrModel(), albedo=obj.albedo) \
+            if obj.shape == "ball" else None
+        self.fused = 0
+
+    def fuse(self, truth, q, t: float, estimator: ObjectEstimator) -> None:
+        from geograsp_controller.kinematics import fk
+        from ir_proximity.localize import LocalizationError
+        from ir_proximity.ray_geometry import ray_sphere
+
+        if self.localizer is None:
+            return
+        flange = fk(q, self.arm)
+        volts = []
+        for T in self.transforms:
+            pose = flange @ T
+            distance, incidence = ray_sphere(pose[:3, 3], pose[:3, 2], truth.position, self.obj.radius)
+            volts.append(self.sensor.measure(distance, incidence, self.obj.albedo, self.rng)[0])
+        try:
+            centre, cov = self.localizer.locate(volts, self.arm.hand.grasp_point[:3, 3], height_sigma=0.01)
+        except LocalizationError:
+            return
+        R = flange[:3, :3]
+        if estimator.update(t, flange[:3, 3] + R @ centre, R @ cov @ R.T, max_lag=0.02):
+            self.fused += 1
 
 
 def run_trial(scenario: Scenario, seed: int, config: TrialConfig | None = None,
@@ -96,6 +140,9 @@ def run_trial(scenario: Scenario, seed: int, config: TrialConfig | None = None,
     peak_v = peak_tau = 0.0
     violations = nonfinite = 0
     max_step, last_desired = 0.0, None
+    ir = _IrPath(arm, scenario.object, np.random.default_rng(rng.integers(2 ** 63))) if config.fuse_ir else None
+    ir_every = max(1, round(config.physics_rate / config.ir_rate))
+    true_contact = None
     lower, upper = arm.lower, arm.upper
     vmax = arm.max_velocity
     try:
@@ -121,8 +168,16 @@ def run_trial(scenario: Scenario, seed: int, config: TrialConfig | None = None,
                     _, ts, s = in_flight.popleft()
                     if s.valid:
                         estimator.update(ts, s.centre, s.covariance)
+                if ir is not None and k % ir_every == 0 and estimator.initialized:
+                    ir.fuse(cell.object_truth(), state.position, t, estimator)
+                before = task.state
                 out = task.step(t, state.position, state.velocity, estimator)
                 elapsed = time.perf_counter() - start
+                if true_contact is None and before == DYNAMIC_GRASP and task.state != DYNAMIC_GRASP \
+                        and task.contact is not None:
+                    truth = cell.object_truth()
+                    hand = task._actual_grasp_point(state.position, state.velocity)
+                    true_contact = float(np.linalg.norm(hand.position - truth.position))
                 cycle_times.append(elapsed)
                 if out is not None:
                     desired = out.desired_grasp_point[:3, 3]
@@ -164,5 +219,7 @@ def run_trial(scenario: Scenario, seed: int, config: TrialConfig | None = None,
         peak_joint_velocity_ratio=peak_v, peak_torque_ratio=peak_tau, limit_violations=violations,
         nonfinite_setpoints=nonfinite, max_desired_step=max_step,
         controller_used=(task.started_with or "") + (" -> geometric-cubic" if task.controller_switches else ""),
+        true_position_error=true_contact if true_contact is not None else math.nan,
+        ir_fused=ir.fused if ir is not None else 0,
         failure=failure, sim_time=sim_time,
         wall_time=time.perf_counter() - wall0, extra={"held_at_end": held})

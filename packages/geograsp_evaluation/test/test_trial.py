@@ -11,13 +11,16 @@ SCENARIOS = Path(__file__).resolve().parents[3] / "config" / "scenarios"
 
 def test_default_scenario_is_grasped_in_process_and_replays_exactly():
     """Pass: the parabola is grasped (SUCCESS through DYNAMIC_GRASP, CLOSING_HAND, CARRY_HOME, END) with a
-    contact error under 1 cm, no setpoint outside the limits, and the same seed gives the same numbers."""
+    contact error under 1 cm (estimate and truth), IR fixes fused near contact, no setpoint outside the
+    limits, and the same seed gives the same numbers."""
     scenario = load_scenario(SCENARIOS / "parabola.yaml")
     first = run_trial(scenario, seed=3)
     assert first.result == "SUCCESS", first.failure
     assert first.states[-4:] == ["DYNAMIC_GRASP", "CLOSING_HAND", "CARRY_HOME", "END"]
     assert first.position_error < 0.01
     assert first.limit_violations == 0 and first.nonfinite_setpoints == 0
+    assert first.ir_fused > 10                          # the fingertip IR fixes near contact were fused
+    assert first.true_position_error < 0.01             # and the hand met the true ball within 1 cm
     again = run_trial(load_scenario(SCENARIOS / "parabola.yaml"), seed=3)
     assert again.position_error == first.position_error
     assert again.transitions == first.transitions
