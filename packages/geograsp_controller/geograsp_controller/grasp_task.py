@@ -184,13 +184,21 @@ class GraspTask:
         T[:3, 3] = target.position
         self._desired = T
         T7 = T @ np.linalg.inv(self.arm.hand.grasp_point)
+        T7, saturated = self._within_reach(T7)
+        if saturated:
+            target = KinematicState(target.position, np.zeros(3), np.zeros(3))   # wait at the edge, still
         try:
             result = ik_nearest(T7, self.q_cmd, self.arm, refine_iterations=0)
-            qd, qdd = joint_rates_along(T7, target.velocity, target.acceleration, result.psi, result.branch,
-                                        model=self.arm)
         except KinematicsError as exc:
             self.reason = f"IK failed: {exc}"
             return False
+        try:
+            qd, qdd = joint_rates_along(T7, target.velocity, target.acceleration, result.psi, result.branch,
+                                        model=self.arm)
+        except KinematicsError:
+            # the pose is reachable but the motion through it leaves the workspace within the 2 ms of
+            # the differencing: no feed-forward this cycle (the position step limit still applies)
+            qd, qdd = np.zeros(7), np.zeros(7)
         scale = float(np.max(np.abs(qd) / (self.arm.max_velocity * self.config.velocity_margin)))
         if scale > 1.0:
             qd = qd / scale
@@ -215,6 +223,20 @@ class GraspTask:
         qd = np.clip(qd, self.qd_cmd - a_max * self._dt, self.qd_cmd + a_max * self._dt)
         self.q_cmd, self.qd_cmd, self.qdd_cmd = result.q, qd, np.clip(qdd, -a_max, a_max)
         return True
+
+    def _within_reach(self, T7: np.ndarray) -> tuple[np.ndarray, bool]:
+        """A frame-7 target whose wrist lies beyond the arm's reach is pulled back along the shoulder-wrist
+        line to the reach (less a 3 mm margin): the hand waits at the edge of the workspace while the
+        desired path is outside it, instead of failing (saturation, like the joint-speed limit)."""
+        shoulder = np.array([0.0, 0.0, float(self.arm.d[0])])
+        offset = T7[:3, 3] - shoulder
+        distance = float(np.linalg.norm(offset))
+        limit = self.arm.upper_arm_length + self.arm.forearm_length - 0.003
+        if distance <= limit:
+            return T7, False
+        out = T7.copy()
+        out[:3, 3] = shoulder + offset * (limit / distance)
+        return out, True
 
     def _actual_grasp_point(self, q, qd) -> KinematicState:
         T = self._grasp_point(q)
@@ -332,6 +354,11 @@ class GraspTask:
             except GeometricControllerError as exc:
                 problems.append(f"{name}: {exc}")
                 continue
+            if getattr(result, "method", "") == "quintic-least-norm" and len(names) > 1:
+                # the object barely approaches yet (just released, or turning): the least-norm quintic
+                # cannot match the start and swings wide; the cubic starts cleanly
+                problems.append(f"{name}: the approach is too slow for the quintic (least-norm gains)")
+                continue
             fallback_exists = name == "geometric-quintic" and len(names) > 1
             reach = self._predicted_reach_problem(
                 controller, obj, speed_fraction=self.config.quintic_speed_fraction if fallback_exists else 1.0)
@@ -404,6 +431,18 @@ class GraspTask:
             self._brake()
             if now - self._closing_since >= self.config.closing_time:
                 self._go(CARRY_HOME, "hand closed: carrying the object home", now)
+            return None
+        if self._close_sent and sd > 0 and self.state == DYNAMIC_GRASP:
+            # the fingers are closing and the object now moves away from the surface: it touched the hand
+            # and bounced before a cycle saw it on the surface. That was the contact: brake and close
+            # (chasing a bouncing ball would leave the workspace); holding it decides success.
+            hand = self._actual_grasp_point(q, qd)
+            self.contact = ContactReport(now - self.t_start, float(np.linalg.norm(hand.position - obj.position)),
+                                         float(np.linalg.norm(hand.velocity - obj.velocity)), math.nan)
+            self._closing_since = now
+            self._go(CLOSING_HAND, f"contact (the object bounced {s * 1e3:.0f} mm off the surface); closing "
+                                   "the hand", now)
+            self._brake()
             return None
         if s > 0:
             if isinstance(self.controller, GeometricController):
