@@ -8,7 +8,7 @@ publishes the default graph's heaviest streams at factor x their rates (``/joint
 ``/optotrak/object_pose`` 500 frames/s of 2 samples, ``/sarcos/joint_command`` 250 Hz, ``/ir/proximity``
 200 frames/s) for ``--duration`` s, then stops the recorder (SIGINT) and compares: messages published
 (counted here), messages in the file, drops the recorder found in the publication sequence numbers, the
-recorder's CPU (% of one core) and the publisher's achieved rate (this Python publisher is itself limited
+recorder's CPU (% of one core), the file's growth (MB/s, zstd chunks) and the publisher's achieved rate (this Python publisher is itself limited
 to a few thousand messages per second per core).
 """
 from __future__ import annotations
@@ -89,12 +89,14 @@ def run(factor: float, duration: float) -> dict:
         node.destroy_node()
         rclpy.shutdown()
         lease.release()
-    summary = summarize(next(out.glob("bench/*.mcap")))
+    mcap = next(out.glob("bench/*.mcap"))
+    summary = summarize(mcap)
     in_file = {t.topic: t.count for t in summary.topics}
     drops = summary.metadata.get("geograsp_drops", {})
     return {"factor": factor, "sent": sum(sent.values()), "recorded": sum(in_file.get(t, 0) for t in sent),
             "missing": sum(max(0, n - in_file.get(t, 0)) for t, n in sent.items()), "drops": drops.get("dropped"),
             "cpu": cpu, "rate": sum(sent.values()) / elapsed, "target": sum(r * factor for _, r in STREAMS),
+            "mb_s": mcap.stat().st_size / 1e6 / elapsed,
             "exit": code}
 
 
@@ -104,11 +106,12 @@ def main() -> int:
     parser.add_argument("--factors", default="1,2,5")
     args = parser.parse_args()
     print(f"{'factor':>6}{'target msg/s':>14}{'sent msg/s':>12}{'sent':>8}{'in file':>9}{'missing':>9}"
-          f"{'recorder CPU %':>16}  drops found")
+          f"{'MB/s':>7}{'recorder CPU %':>16}  drops found")
     for factor in (float(f) for f in args.factors.split(",")):
         r = run(factor, args.duration)
         print(f"{r['factor']:>6g}{r['target']:>14.0f}{r['rate']:>12.0f}{r['sent']:>8}{r['recorded']:>9}"
-              f"{r['missing']:>9}{r['cpu']:>16.0f}  {r['drops']} (recorder exit {r['exit']})", flush=True)
+              f"{r['missing']:>9}{r['mb_s']:>7.2f}{r['cpu']:>16.0f}  {r['drops']} (recorder exit {r['exit']})",
+              flush=True)
     return 0
 
 
