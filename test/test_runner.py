@@ -76,19 +76,7 @@ def test_unknown_option_prints_usage_and_exits_2():
 def test_a_node_that_dies_stops_the_run_naming_it(tmp_path):
     """Pass: kill -9 of the OPTOTRAK bridge mid-run makes run.py stop the others and exit 2 naming the node."""
     report = tmp_path / "r.json"
-    proc = subprocess.Popen([sys.executable, str(REPO / "run.py"), "--duration", "30", "--no-record", "--report",
-                             str(report)], stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
-    try:
-        lines = _read_until_connected(proc)
-        bridge = [ln for ln in lines if "started optotrak_bridge" in ln]
-        assert bridge, "".join(lines)
-        pid = int(bridge[0].split("pid ")[1].rstrip(")\n"))
-        os.kill(pid, signal.SIGKILL)
-        out, _ = proc.communicate(timeout=60)
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-    output = "".join(lines) + out
+    proc, output = _run_and_kill(["--duration", "30", "--no-record", "--report", str(report)], "optotrak_bridge")
     assert proc.returncode == 2, output[-2000:]
     assert "node optotrak_bridge exited with code -9" in output
     data = json.loads(report.read_text())
@@ -101,18 +89,8 @@ def test_respawn_restarts_a_killed_node_and_the_run_goes_on(tmp_path):
     the run ends normally (exit 0 or 1: the ball may have passed while the bridge was down, never 2), the
     report counts the restart and every node, the new bridge included, exits 0."""
     report = tmp_path / "r.json"
-    proc = subprocess.Popen([sys.executable, str(REPO / "run.py"), "--duration", "6", "--no-record", "--respawn", "1",
-                             "--report", str(report)], stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
-    try:
-        lines = _read_until_connected(proc)
-        bridge = [ln for ln in lines if "started optotrak_bridge" in ln]
-        pid = int(bridge[0].split("pid ")[1].rstrip(")\n"))
-        os.kill(pid, signal.SIGKILL)
-        out, _ = proc.communicate(timeout=120)
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-    output = "".join(lines) + out
+    proc, output = _run_and_kill(["--duration", "6", "--no-record", "--respawn", "1", "--report", str(report)],
+                                 "optotrak_bridge", timeout=120)
     assert proc.returncode in (0, 1), output[-2000:]
     assert "node optotrak_bridge exited with code -9: restarted it" in output
     data = json.loads(report.read_text())
@@ -153,6 +131,24 @@ def test_sigterm_stops_the_graph_cleanly(tmp_path):
     assert wait_for(lambda: not _geograsp_children(proc.pid), 5.0)
 
 
+def _run_and_kill(args: list[str], node: str, delay: float = 0.0, timeout: float = 60.0):
+    """Start run.py with ``args``, SIGKILL ``node`` ``delay`` s after the graph connected, wait for the end.
+    Returns (the finished process, its whole output)."""
+    proc = subprocess.Popen([sys.executable, str(REPO / "run.py"), *args], stdout=subprocess.PIPE,
+                            stderr=subprocess.STDOUT, text=True)
+    try:
+        lines = _read_until_connected(proc)
+        started = [ln for ln in lines if f"started {node} " in ln]
+        assert started, "".join(lines)
+        time.sleep(delay)
+        os.kill(int(started[0].split("pid ")[1].rstrip(")\n")), signal.SIGKILL)
+        out, _ = proc.communicate(timeout=timeout)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    return proc, "".join(lines) + out
+
+
 def _read_until_connected(proc: subprocess.Popen, timeout: float = 90.0) -> list[str]:
     """run.py's output lines up to and including 'graph connected' (or its end)."""
     lines: list[str] = []
@@ -180,19 +176,7 @@ def test_a_killed_recorder_leaves_a_file_that_recover_finalises(tmp_path):
     from geograsp_controller.bag_tools import BagError, summarize
 
     rec = tmp_path / "rec"
-    proc = subprocess.Popen([sys.executable, str(REPO / "run.py"), "--duration", "30", "--record", str(rec)],
-                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
-    try:
-        lines = _read_until_connected(proc)
-        recorder = [ln for ln in lines if "started recorder" in ln]
-        assert recorder, "".join(lines)
-        pid = int(recorder[0].split("pid ")[1].rstrip(")\n"))
-        time.sleep(2.0)
-        os.kill(pid, signal.SIGKILL)
-        out, _ = proc.communicate(timeout=60)
-    finally:
-        if proc.poll() is None:
-            proc.kill()
+    proc, out = _run_and_kill(["--duration", "30", "--record", str(rec)], "recorder", delay=2.0)
     assert proc.returncode == 2 and "node recorder exited with code -9" in out, out[-2000:]
     mcap = next(rec.glob("*/*.mcap"))
     with pytest.raises(BagError, match="recover"):

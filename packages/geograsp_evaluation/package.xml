@@ -10,6 +10,7 @@
   <exec_depend>geograsp_controller</exec_depend>
   <exec_depend>sarcos_sim</exec_depend>
   <exec_depend>optotrak_bridge</exec_depend>
+  <exec_depend>ir_proximity</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>

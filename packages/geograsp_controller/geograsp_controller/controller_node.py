@@ -148,16 +148,9 @@ class GeograspControllerNode(LoopNode):
             published = info.get("source_timestamp")
             if published:
                 self._newest_frame_ns = max(self._newest_frame_ns, published)
-            for sample in frame.samples:
-                if not sample.valid:
-                    continue
-                stamp = to_seconds(sample.stamp)
-                position = (sample.position.x, sample.position.y, sample.position.z)
-                if self.validator.pose_sample(stamp, position, sample.position_covariance,
-                                              self.now if self.q is not None else None) is not None:
-                    continue
+            for stamp, position, covariance in self._checked_samples(frame):
                 self._newest_sample = max(self._newest_sample, stamp)
-                self.estimator.update(stamp, position, sample.position_covariance)
+                self.estimator.update(stamp, position, covariance)
         for msg in self.inputs.drain("/ir/proximity"):
             for sample in msg.samples:
                 self.validator.ir_sample(sample.voltage)
@@ -165,14 +158,8 @@ class GeograspControllerNode(LoopNode):
             # local sensing near contact: the ball localized from the fingertip IR readings, fused with
             # its own covariance (tight across the palm axis), gated like every sample
             for frame in self.inputs.drain("/ir/object_pose"):
-                for sample in frame.samples:
-                    stamp = to_seconds(sample.stamp)
-                    position = (sample.position.x, sample.position.y, sample.position.z)
-                    if not sample.valid or self.validator.pose_sample(
-                            stamp, position, sample.position_covariance, self.now if self.q is not None else None):
-                        continue
-                    if self.estimator.initialized and self.estimator.update(stamp, position, sample.position_covariance,
-                                                                            max_lag=0.02):
+                for stamp, position, covariance in self._checked_samples(frame):
+                    if self.estimator.initialized and self.estimator.update(stamp, position, covariance, max_lag=0.02):
                         self.ir_fused += 1
         else:
             self.inputs.drain("/ir/object_pose")
@@ -184,6 +171,17 @@ class GeograspControllerNode(LoopNode):
                 self._reported_rejections = total
                 self.get_logger().warning("refused sensor inputs so far: " + ", ".join(
                     f"{reason} x{count}" for reason, count in sorted(self.validator.rejected.items())))
+
+    def _checked_samples(self, frame: ObjectPoseFrame):
+        """(stamp s, position m, covariance) of the frame's valid samples that pass the input checks."""
+        now = self.now if self.q is not None else None
+        for sample in frame.samples:
+            if not sample.valid:
+                continue
+            stamp = to_seconds(sample.stamp)
+            position = (sample.position.x, sample.position.y, sample.position.z)
+            if self.validator.pose_sample(stamp, position, sample.position_covariance, now) is None:
+                yield stamp, position, sample.position_covariance
 
     def _cycle(self) -> None:
         start = time.perf_counter()

@@ -18,7 +18,13 @@ import numpy as np
 from geograsp_controller.arm_model import ArmModel, load_arm_model
 from geograsp_controller.grasp_task import DYNAMIC_GRASP, END, IK_FAILURE, OVERRUN_ABORT, PENDING, STATE_NAMES, GraspTask, TaskConfig
 from geograsp_controller.object_estimator import EstimatorConfig, ObjectEstimator
+from geograsp_controller.kinematics import fk
 from geograsp_controller.scenario import Scenario
+from ir_proximity.hand_localization import BallInHandLocalizer
+from ir_proximity.localize import LocalizationError
+from ir_proximity.model import PhysicalIrModel
+from ir_proximity.ray_geometry import ray_sphere
+from ir_proximity.sensor_physics import IrSensorModel
 from optotrak_bridge.tracker_model import OptotrakModel, TrackerConfig
 from sarcos_sim.cell import SarcosCell
 from sarcos_sim.command_guard import JointSetpoint
@@ -81,10 +87,6 @@ class _IrPath:
     physics, the ball localized from them alone and fused into the filter (as the controller does)."""
 
     def __init__(self, arm: ArmModel, obj, rng: np.random.Generator) -> None:
-        from ir_proximity.hand_localization import BallInHandLocalizer
-        from ir_proximity.model import PhysicalIrModel
-        from ir_proximity.sensor_physics import IrSensorModel
-
         self.arm, self.obj, self.rng = arm, obj, rng
         self.sensor = IrSensorModel()
         self.transforms = [s.transform for s in arm.hand.ir_sensors]
@@ -93,10 +95,6 @@ class _IrPath:
         self.fused = 0
 
     def fuse(self, truth, q, t: float, estimator: ObjectEstimator) -> None:
-        from geograsp_controller.kinematics import fk
-        from ir_proximity.localize import LocalizationError
-        from ir_proximity.ray_geometry import ray_sphere
-
         if self.localizer is None:
             return
         flange = fk(q, self.arm)

@@ -15,7 +15,9 @@ incidence angle: the model is even in alpha.
 """
 from __future__ import annotations
 
+import functools
 import math
+from abc import ABC, abstractmethod
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -41,7 +43,7 @@ class IrModelRangeError(IrModelError):
     """A voltage, distance or angle outside the range the model was calibrated on."""
 
 
-class IrModel:
+class IrModel(ABC):
     """A sensor model v(d, alpha) in V for d in mm, alpha in degrees, over its calibrated range."""
 
     distance_range_mm: tuple[float, float] = SCAN_DISTANCES_MM
@@ -50,9 +52,9 @@ class IrModel:
     extrapolation_mm = 1.0   # the distance inverse may answer this far beyond the calibrated range, so that
     #                          a solver finds poses at its very edge (the thesis's own test has d1 = 5 mm)
 
+    @abstractmethod
     def shape(self, d_mm: float, alpha_deg: float) -> float:
         """f(d, alpha): the reflected signal for albedo 1 (V above ``ambient``)."""
-        raise NotImplementedError
 
     def voltage(self, d_mm: float, alpha_deg: float, albedo: float = 1.0) -> float:
         """Model output (V) for a surface ``d_mm`` away at incidence ``alpha_deg``, albedo lambda:
@@ -191,14 +193,18 @@ class PhysicalIrModel(IrModel):
     def ambient(self) -> float:  # type: ignore[override]
         return self.params.ambient
 
+    @functools.cached_property
+    def _sensor(self) -> IrSensorModel:
+        return IrSensorModel(self.params)
+
     def shape(self, d_mm: float, alpha_deg: float) -> float:
-        return IrSensorModel(self.params).ideal_voltage(d_mm * 1e-3, math.radians(alpha_deg), 1.0) - self.ambient
+        return self._sensor.ideal_voltage(d_mm * 1e-3, math.radians(alpha_deg), 1.0) - self.ambient
 
     def voltage(self, d_mm: float, alpha_deg: float, albedo: float = 1.0) -> float:
         # the albedo scales the reflected power before the amplifier saturates
         if not (math.isfinite(d_mm) and math.isfinite(alpha_deg) and math.isfinite(albedo)):
             raise IrModelError(f"non-finite argument: d = {d_mm} mm, alpha = {alpha_deg} deg, albedo = {albedo}")
-        return IrSensorModel(self.params).ideal_voltage(d_mm * 1e-3, math.radians(abs(alpha_deg)), albedo)
+        return self._sensor.ideal_voltage(d_mm * 1e-3, math.radians(abs(alpha_deg)), albedo)
 
 
 @dataclass(frozen=True)
