@@ -12,7 +12,7 @@ from trajectory_msgs.msg import JointTrajectory
 
 from geograsp_controller.arm_model import load_arm_model
 from geograsp_controller.input_validation import OPTOTRAK_MISSING
-from geograsp_controller.qos import LATCHED, LATEST, STREAM
+from geograsp_controller.qos import LATCHED, LATEST, STREAM, TRACKED_STREAM
 from geograsp_controller.stamps import to_stamp
 
 pytestmark = pytest.mark.graph
@@ -61,11 +61,17 @@ def test_garbage_inputs_are_refused_counted_and_never_reach_a_setpoint(probe, gr
     probe.subscribe(HandCommand, "/sarcos/hand_command", LATCHED)
     graph.start("geograsp_controller", scenario_file=scenario_file, diagnostics_rate=20.0)
     js = probe.publisher(JointState, "/joint_states", LATEST)
-    poses = probe.publisher(ObjectPoseFrame, "/optotrak/object_pose", STREAM)
+    poses = probe.publisher(ObjectPoseFrame, "/optotrak/object_pose", TRACKED_STREAM)
     ir = probe.publisher(IrProximity, "/ir/proximity", STREAM)
     for topic in ("/joint_states", "/optotrak/object_pose", "/ir/proximity"):
         probe.wait_for_subscribers(topic, 1, timeout=30)
     t0 = 1000.0
+    # the controller's loop is running once it commands: only then does each newest joint state get read
+    for k in range(3000):
+        js.publish(_joint_state(t0 - 30.0 + 0.01 * k))
+        if probe.messages("/sarcos/joint_command"):
+            break
+        time.sleep(0.01)
     bad_joint_states = [_joint_state(0, position=list(ARM.home)[:5]),                     # length mismatch
                         _joint_state(0, names=["a", "b", "c", "d", "e", "f", "g"]),      # unknown names
                         _joint_state(0, position=[math.nan] + list(ARM.home)[1:])]        # NaN

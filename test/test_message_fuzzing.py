@@ -13,7 +13,7 @@ from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
 
 from geograsp_controller.arm_model import load_arm_model
-from geograsp_controller.qos import LATCHED, LATEST, STREAM
+from geograsp_controller.qos import LATCHED, LATEST, STREAM, TRACKED_STREAM
 from geograsp_controller.recorder_node import message_class
 
 pytestmark = pytest.mark.graph
@@ -64,7 +64,7 @@ def _message_strategy(msg_type, depth: int = 0):
 
 
 TOPICS = [(JointState, "/joint_states", STREAM), (ObjectState, "/sim/object_truth", STREAM),
-          (ObjectPoseFrame, "/optotrak/object_pose", STREAM), (IrProximity, "/ir/proximity", STREAM),
+          (ObjectPoseFrame, "/optotrak/object_pose", TRACKED_STREAM), (IrProximity, "/ir/proximity", STREAM),
           (JointTrajectory, "/sarcos/joint_command", STREAM), (HandCommand, "/sarcos/hand_command", LATCHED)]
 
 

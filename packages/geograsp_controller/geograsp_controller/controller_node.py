@@ -21,6 +21,7 @@ import numpy as np
 from geometry_msgs.msg import PoseStamped
 from grasp_msgs.msg import ControllerDiagnostics, GraspStatus, HandCommand, IrProximity, ObjectPoseFrame
 from sensor_msgs.msg import JointState
+from rclpy.event_handler import QoSSubscriptionEventType, SubscriptionEventCallbacks
 from std_msgs.msg import Bool
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
@@ -30,7 +31,7 @@ from .grasp_task import ESTOP, STATE_NAMES, GraspTask, TaskConfig
 from .node_runtime import LoopNode, PolledInputs, RateLoop, TrafficStats, run_node
 from .object_estimator import EstimatorConfig, ObjectEstimator
 from .parameters import ParameterError, ParamSpec, declare_parameters
-from .qos import LATCHED, LATEST, STREAM
+from .qos import LATCHED, LATEST, STREAM, TRACKED_STREAM, TRACKER_DEADLINE, TRACKER_LEASE
 from .scenario import CONTROLLERS, load_scenario
 from .stamps import to_seconds, to_stamp
 from .transforms import matrix_to_quaternion
@@ -55,6 +56,12 @@ PARAMS = [
               0.01, 60.0),
     ParamSpec("max_overrun_fraction", TaskConfig.max_overrun_fraction,
               "Abort when more than this fraction of the window's cycles overran", "", 0.0, 1.0),
+    ParamSpec("singularity_slow_sigma", TaskConfig.singularity_slow_sigma,
+              "Below this smallest singular value of the grasp point's Jacobian, Cartesian tracking slows", "m/rad",
+              0.0, 1.0),
+    ParamSpec("singularity_stop_sigma", TaskConfig.singularity_stop_sigma,
+              "At this smallest singular value the task halts (IK_FAILURE); must be below the slow one", "m/rad",
+              0.0, 1.0),
     ParamSpec("real_time_factor", 0.0, "Wall pacing of the loop; 0 takes the scenario's value", "", 0.0, 4.0),
     ParamSpec("fuse_ir", True, "Fuse the ball localized by the fingertip IR sensors (/ir/object_pose) near contact"),
 ]
@@ -75,11 +82,15 @@ class GeograspControllerNode(LoopNode):
         self.controller_name = p["controller"] or self.scenario.controller
         self.period = 1.0 / p["control_rate"]
         self.estimator = ObjectEstimator(EstimatorConfig(jerk_sigma=p["jerk_sigma"]))
-        self.task = GraspTask(self.arm, self.scenario.surface,
-                              TaskConfig(controller=self.controller_name, home_speed_fraction=p["home_speed_fraction"],
-                                         lost_timeout=p["lost_timeout"], close_lead=p["close_lead"],
-                                         overrun_window=p["overrun_window"],
-                                         max_overrun_fraction=p["max_overrun_fraction"]), period=self.period)
+        try:
+            config = TaskConfig(controller=self.controller_name, home_speed_fraction=p["home_speed_fraction"],
+                                lost_timeout=p["lost_timeout"], close_lead=p["close_lead"],
+                                overrun_window=p["overrun_window"], max_overrun_fraction=p["max_overrun_fraction"],
+                                singularity_slow_sigma=p["singularity_slow_sigma"],
+                                singularity_stop_sigma=p["singularity_stop_sigma"])
+        except ValueError as exc:
+            raise ParameterError(f"geograsp_controller: {exc}") from exc
+        self.task = GraspTask(self.arm, self.scenario.surface, config, period=self.period)
         rate = p["control_rate"]
         self.every = {name: max(1, round(rate / p[f"{name}_rate"])) for name in ("desired_pose", "diagnostics", "status")}
         self.pub_cmd = self.create_publisher(JointTrajectory, "/sarcos/joint_command", STREAM)
@@ -89,7 +100,14 @@ class GeograspControllerNode(LoopNode):
         self.pub_status = self.create_publisher(GraspStatus, "/grasp/status", LATCHED)
         self.inputs = PolledInputs(self, self.stats)
         self.inputs.add(JointState, "/joint_states", LATEST)
-        self.inputs.add(ObjectPoseFrame, "/optotrak/object_pose", STREAM)
+        # the middleware's watchdogs on the tracker (qos.TRACKED_STREAM): liveliness tells a dead bridge
+        # within one lease; missed deadlines are counted. Our own timer (lost_timeout) backs them up.
+        self.tracker_alive = False               # a live publisher of /optotrak/object_pose is known
+        self.tracker_ever_alive = False
+        self.tracker_deadline_misses = 0
+        self.inputs.add(ObjectPoseFrame, "/optotrak/object_pose", TRACKED_STREAM,
+                        events=SubscriptionEventCallbacks(liveliness=self._on_tracker_liveliness,
+                                                          deadline=self._on_tracker_deadline))
         self.inputs.add(IrProximity, "/ir/proximity", STREAM)
         self.inputs.add(ObjectPoseFrame, "/ir/object_pose", STREAM)
         self.ir_fused = 0
@@ -132,8 +150,37 @@ class GeograspControllerNode(LoopNode):
             self.task.config = dataclasses.replace(self.task.config, **fields)
             self.get_logger().info("parameters changed: " + ", ".join(f"{k} = {v}" for k, v in fields.items()))
 
+    def _on_tracker_liveliness(self, info) -> None:
+        """The liveliness status of /optotrak/object_pose (polled every cycle): live publishers."""
+        alive = info.alive_count > 0
+        if alive == self.tracker_alive:
+            return
+        self.tracker_alive = alive
+        if alive:
+            self.tracker_ever_alive = True
+            self.get_logger().info("OPTOTRAK bridge alive (liveliness asserted)")
+        else:
+            self.get_logger().warning(f"OPTOTRAK bridge lost: no liveliness within its {TRACKER_LEASE * 1e3:.0f} ms "
+                                      "lease (node dead or frozen): holding")
+
+    def _on_tracker_deadline(self, info) -> None:
+        self.tracker_deadline_misses = info.total_count
+
+    def _tracker_lost(self) -> str | None:
+        """Why the task must treat the tracker as gone, or None. Before its first liveliness the task's own
+        freshness timer decides (nothing is tracked yet); a lost liveliness counts once the newest sample is
+        also older than the deadline (samples still arriving prove the bridge alive)."""
+        if self.tracker_ever_alive and not self.tracker_alive and \
+                self.estimator.time_since_measurement(self.now) > TRACKER_DEADLINE:
+            return f"OPTOTRAK bridge lost (liveliness lease {TRACKER_LEASE * 1e3:.0f} ms expired)"
+        return None
+
     # ------------------------------------------------------------------ cycle
     def _read_sensors(self) -> None:
+        events = (QoSSubscriptionEventType.RCL_SUBSCRIPTION_LIVELINESS_CHANGED,)
+        if self.cycles % 25 == 0:             # the deadline status costs ~0.1 ms: every 25th cycle
+            events += (QoSSubscriptionEventType.RCL_SUBSCRIPTION_REQUESTED_DEADLINE_MISSED,)
+        self.inputs.poll_events("/optotrak/object_pose", *events)
         for msg in self.inputs.drain("/estop"):
             if msg.data and self.task.state != ESTOP:
                 self.get_logger().warning("E-STOP engaged: the task stops and holds (a reset does not restart it)")
@@ -187,7 +234,8 @@ class GeograspControllerNode(LoopNode):
         start = time.perf_counter()
         self._read_sensors()
         overrun = self.last_cycle_time > self.loop.period
-        out = self.task.step(self.now, self.q, self.qd, self.estimator, overrun=overrun)
+        out = self.task.step(self.now, self.q, self.qd, self.estimator, overrun=overrun,
+                             tracker_lost=self._tracker_lost())
         if out is None:
             # no joint state yet (the simulator has not started): publish nothing, so that every topic's
             # first message comes after the whole graph, the recorder included, is connected
@@ -286,6 +334,8 @@ class GeograspControllerNode(LoopNode):
             msg.object_position.x = msg.object_position.y = msg.object_position.z = float("nan")
             msg.object_position_covariance = [float("nan")] * 9
         msg.time_since_measurement = self.estimator.time_since_measurement(self.now)
+        msg.tracker_alive = self.tracker_alive
+        msg.tracker_deadline_misses = self.tracker_deadline_misses
         msg.controller_name = self.controller_name
         gains = self.task.gains
         if gains is not None and hasattr(gains, "named"):

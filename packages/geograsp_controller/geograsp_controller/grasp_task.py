@@ -5,10 +5,12 @@ home) -> HOME (at home, waiting until the object is tracked and approaching) -> 
 geometric controller, or a replanner, drives the grasp point; IK turns it into joint setpoints) ->
 CLOSING_HAND (the hand closes while the arm brakes to rest within its acceleration limits) -> CARRY_HOME (joint-space move
 home with the object) -> END. Hold states: TARGET_LOST (no valid OPTOTRAK sample for
-``lost_timeout``: the setpoint decelerates and holds; a re-approach starts after ``reacquire_samples``
-valid samples), IK_FAILURE (the last valid setpoint is held), OVERRUN_ABORT (more than ``max_overrun_fraction``
-of the cycles in the last ``overrun_window`` overran: sustained slowness stops the task; a stall of a few
-cycles is counted and logged only).
+``lost_timeout``, or the tracker's node known dead: the setpoint decelerates and holds; a re-approach
+starts after ``reacquire_samples`` cycles of valid samples, or, lost while waiting at home, it returns to
+HOME), IK_FAILURE (no IK solution, or halted near a singularity: the last valid setpoint is held),
+OVERRUN_ABORT (more than ``max_overrun_fraction`` of the cycles in the last ``overrun_window`` overran:
+sustained slowness stops the task; a stall of a few cycles is counted and logged only). Near a
+singularity Cartesian tracking slows before it halts (``singularity_slow_sigma``, ``singularity_stop_sigma``).
 
 The hand is commanded to close ``close_lead`` s before the predicted contact (the fingers take time);
 the contact errors are taken on the first cycle at or past the grasp surface: object (estimate) against
@@ -80,6 +82,18 @@ class TaskConfig:
     quintic_speed_fraction: float = 0.6     # the quintic is chosen only if its predicted path needs at most this
     #                                         fraction of the joint speed limits (it reacts harder to estimate
     #                                         changes than the cubic, which may use all of them)
+    # Singularity guard of Cartesian tracking, on sigma = the smallest singular value of the grasp point's
+    # 6x7 Jacobian at the next setpoint (m/rad for the linear rows; about 0.13 sin(theta) near a stretched
+    # elbow or an aligned shoulder or wrist, 0.04-0.15 on the shipped grasps): below slow_sigma the joint
+    # speed limits shrink linearly with it, to zero at stop_sigma, where the task halts (IK_FAILURE: the
+    # last valid setpoint is held).
+    singularity_slow_sigma: float = 0.03
+    singularity_stop_sigma: float = 0.01
+
+    def __post_init__(self) -> None:
+        if not 0.0 <= self.singularity_stop_sigma < self.singularity_slow_sigma:
+            raise ValueError(f"singularity thresholds must satisfy 0 <= stop ({self.singularity_stop_sigma}) "
+                             f"< slow ({self.singularity_slow_sigma})")
 
 
 @dataclass
@@ -138,6 +152,7 @@ class GraspTask:
         self.gains = None
         self.controller_switches: list[tuple[float, str]] = []   # (time, why) mid-grasp fallbacks
         self.started_with: str | None = None                      # the controller the grasp started with
+        self._lost_at_home = False       # TARGET_LOST entered from HOME: healthy inputs return there
 
     # ------------------------------------------------------------------ helpers
     def _go(self, state: int, reason: str, now: float) -> None:
@@ -199,10 +214,16 @@ class GraspTask:
             # the pose is reachable but the motion through it leaves the workspace within the 2 ms of
             # the differencing: no feed-forward this cycle (the position step limit still applies)
             qd, qdd = np.zeros(7), np.zeros(7)
-        scale = float(np.max(np.abs(qd) / (self.arm.max_velocity * self.config.velocity_margin)))
+        speed = self.singularity_speed_scale(result.q)
+        if speed <= 0.0:
+            self.reason = (f"halted near a singularity: smallest singular value of J "
+                           f"{self.singularity_sigma(result.q):.4f} <= {self.config.singularity_stop_sigma}")
+            return False
+        v_limit = self.arm.max_velocity * self.config.velocity_margin * speed
+        scale = float(np.max(np.abs(qd) / v_limit))
         if scale > 1.0:
             qd = qd / scale
-        step_limit = self.arm.max_velocity * self._dt * self.config.velocity_margin
+        step_limit = v_limit * self._dt
         step = result.q - self.q_cmd
         if np.any(np.abs(step) > step_limit):
             # never command a jump: approach the solution at the velocity limits, and give up if that lasts
@@ -213,8 +234,7 @@ class GraspTask:
                                f"{abs(step[j]):.3f} rad away after {self._jump_time * 1e3:.0f} ms at its velocity limit")
                 return False
             self.q_cmd = self.q_cmd + np.clip(step, -step_limit, step_limit)
-            self.qd_cmd = np.clip(qd, -self.arm.max_velocity * self.config.velocity_margin,
-                                  self.arm.max_velocity * self.config.velocity_margin)
+            self.qd_cmd = np.clip(qd, -v_limit, v_limit)
             self.qdd_cmd = np.zeros(7)
             return True
         self._jump_time = 0.0
@@ -223,6 +243,18 @@ class GraspTask:
         qd = np.clip(qd, self.qd_cmd - a_max * self._dt, self.qd_cmd + a_max * self._dt)
         self.q_cmd, self.qd_cmd, self.qdd_cmd = result.q, qd, np.clip(qdd, -a_max, a_max)
         return True
+
+    def singularity_sigma(self, q: np.ndarray) -> float:
+        """Smallest singular value of the grasp point's 6x7 geometric Jacobian at q (0 when singular)."""
+        J = jacobian(q, self.arm.hand.grasp_point[:3, 3], self.arm)
+        return float(np.linalg.svd(J, compute_uv=False)[-1])
+
+    def singularity_speed_scale(self, q: np.ndarray) -> float:
+        """Fraction (0..1) of the joint speed limits allowed at q: 1 above ``singularity_slow_sigma``, falling
+        linearly to 0 at ``singularity_stop_sigma``."""
+        c = self.config
+        return min(1.0, max(0.0, (self.singularity_sigma(q) - c.singularity_stop_sigma)
+                            / (c.singularity_slow_sigma - c.singularity_stop_sigma)))
 
     def _within_reach(self, T7: np.ndarray) -> tuple[np.ndarray, bool]:
         """A frame-7 target whose wrist lies beyond the arm's reach is pulled back along the shoulder-wrist
@@ -264,8 +296,12 @@ class GraspTask:
 
     # ------------------------------------------------------------------ step
     def step(self, now: float, q: np.ndarray | None, qd: np.ndarray | None, estimator: ObjectEstimator,
-             overrun: bool = False) -> TaskOutput | None:
-        """One control cycle at time ``now``. Returns None until the first joint state."""
+             overrun: bool = False, tracker_lost: str | None = None) -> TaskOutput | None:
+        """One control cycle at time ``now``. Returns None until the first joint state.
+
+        ``tracker_lost``: why the tracker is known to be gone (its node died: the middleware's liveliness
+        watchdog), or None. Then no sample counts as fresh: a grasp, or the wait at home, goes to
+        TARGET_LOST at once instead of after ``lost_timeout``."""
         close: bool | None = None
         if q is None:
             return None
@@ -282,8 +318,10 @@ class GraspTask:
             self._go(OVERRUN_ABORT, f"{self._overruns_in_window} of the last {len(self._overrun_history)} control "
                                     f"cycles overran their period", now)
             self.result = ABORTED
-        fresh = estimator.initialized and estimator.time_since_measurement(now) <= self.config.lost_timeout
+        fresh = tracker_lost is None and estimator.initialized and \
+            estimator.time_since_measurement(now) <= self.config.lost_timeout
         self._valid_streak = self._valid_streak + 1 if fresh else 0
+        lost_reason = tracker_lost or f"no valid OPTOTRAK sample for {self.config.lost_timeout * 1e3:.0f} ms"
 
         if self.state in (END, OVERRUN_ABORT, IK_FAILURE, ESTOP):
             self._brake()                      # from the last valid setpoint, within the acceleration limits
@@ -292,7 +330,10 @@ class GraspTask:
                 self._go(HOME, "at the home pose: waiting for the object", now)
         elif self.state == HOME:
             self._move_towards(self.arm.home)
-            if fresh and estimator.ready():
+            if tracker_lost is not None:
+                self._lost_at_home = True
+                self._go(TARGET_LOST, tracker_lost, now)
+            elif fresh and estimator.ready():
                 obj, _ = estimator.state_at(now)
                 if self._approaching(obj):
                     self._start_grasp(now, q, qd, obj, estimator)
@@ -302,8 +343,12 @@ class GraspTask:
                 obj, _ = estimator.state_at(now)
                 if self._approaching(obj):
                     self._start_grasp(now, q, qd, obj, estimator)
+                elif self._lost_at_home:
+                    self._lost_at_home = False
+                    self._go(HOME, f"tracker healthy again ({self._valid_streak} cycles of valid samples): "
+                                   "waiting for the object", now)
         elif self.state in (DYNAMIC_GRASP, CLOSING_HAND):
-            close = self._grasp_cycle(now, q, qd, estimator, fresh)
+            close = self._grasp_cycle(now, q, qd, estimator, fresh, lost_reason)
         elif self.state == CARRY_HOME:
             if self._move_towards(self.arm.home):
                 obj, _ = estimator.state_at(now)
@@ -367,6 +412,7 @@ class GraspTask:
                 continue
             self.controller, self.gains = controller, result
             self.started_with = name
+            self._lost_at_home = False
             note = "" if name == self.config.controller else (
                 f" (instead of {self.config.controller}: " + ("; ".join(problems) if problems else
                                                              "the object's acceleration is not known well enough") + ")")
@@ -418,10 +464,10 @@ class GraspTask:
             q_prev = q
         return None
 
-    def _grasp_cycle(self, now, q, qd, estimator: ObjectEstimator, fresh: bool) -> bool | None:
+    def _grasp_cycle(self, now, q, qd, estimator: ObjectEstimator, fresh: bool, lost_reason: str) -> bool | None:
         close = None
         if not fresh:
-            self._go(TARGET_LOST, f"no valid OPTOTRAK sample for {self.config.lost_timeout * 1e3:.0f} ms", now)
+            self._go(TARGET_LOST, lost_reason, now)
             if self.state == TARGET_LOST and self.hand_closed:
                 self.result = FAILED
             return None

@@ -134,8 +134,25 @@ class PolledInputs:
         self._stats = stats
         self._subs = {}
 
-    def add(self, msg_type, topic: str, qos, raw: bool = False) -> None:
-        self._subs[topic] = self._node.create_subscription(msg_type, topic, lambda _msg: None, qos, raw=raw)
+    def add(self, msg_type, topic: str, qos, raw: bool = False, events=None) -> None:
+        """Subscribe ``topic``. ``events``: rclpy SubscriptionEventCallbacks (liveliness, deadline, ...),
+        delivered by :meth:`poll_events`."""
+        self._subs[topic] = self._node.create_subscription(msg_type, topic, lambda _msg: None, qos, raw=raw,
+                                                           event_callbacks=events)
+
+    def poll_events(self, topic: str, *event_types) -> None:
+        """Take the newest status of each of ``topic``'s middleware events of ``event_types`` (e.g.
+        QoSSubscriptionEventType.RCL_SUBSCRIPTION_LIVELINESS_CHANGED) and hand it to its callback, on the
+        caller's thread. This is what an executor does when the wait set reports the event (rclpy's
+        EventHandler: mark ready, take, call); polled instead because rmw_fastrtps wakes an event's wait
+        set on every incoming message too, and a spun executor then costs half a core at 500 msg/s.
+        About 6 us for liveliness, 80-170 us for a deadline status."""
+        for handler in self._subs[topic].event_handlers:
+            if handler.event_type in event_types:
+                handler._ready_to_take_data = True
+                status = handler.take_data()
+                if status is not None:
+                    handler.callback(status)
 
     def drain(self, topic: str, limit: int = 10000) -> list:
         """All messages queued on ``topic`` (oldest first, at most ``limit``)."""

@@ -157,3 +157,57 @@ def test_a_slightly_late_sample_is_carried_forward_and_a_stale_one_refused():
     assert not est.update(0.249, (0.5 + 0.2 * 0.249, 0.1, 0.3), cov, max_lag=0.02)
     state, _ = est.state_at(0.299)
     assert abs(state.position[0] - (0.5 + 0.2 * 0.299)) < 1e-4
+
+
+def test_speed_limits_shrink_near_a_singularity_and_vanish_at_it():
+    """Pass: the allowed fraction of the joint speed limits is 1 at home, between 0 and 1 with the elbow
+    bent 0.1 rad (sigma about 0.013, inside the default slow zone 0.01-0.03), and 0 with it stretched."""
+    task = _task()
+    assert task.singularity_speed_scale(ARM.home) == 1.0
+    q = ARM.home.copy()
+    q[3] = 0.1
+    assert 0.0 < task.singularity_speed_scale(q) < 0.5
+    q[3] = 0.0
+    assert task.singularity_sigma(q) < 1e-9 and task.singularity_speed_scale(q) == 0.0
+
+
+def test_tracking_slows_then_halts_before_a_stretched_arm():
+    """Pass: a grasp whose target then runs outward, beyond the reach, drives the arm towards the
+    stretched-elbow singularity: once sigma is below singularity_slow_sigma every commanded joint speed is
+    within that fraction of its limit, no setpoint ever has sigma below singularity_stop_sigma, the task
+    halts in IK_FAILURE naming the singularity, and the setpoint then brakes to rest."""
+    from geograsp_controller.grasp_task import DYNAMIC_GRASP, IK_FAILURE
+
+    task = _task(singularity_slow_sigma=0.06, singularity_stop_sigma=0.03)
+    estimator = _ScriptedEstimator()
+    t = 0.0
+    position, velocity = np.array([0.55, 0.10, 0.75]), np.array([0.0, 0.0, -0.3])
+    estimator.state = KinematicState(position, velocity, np.zeros(3))
+    task.step(t, ARM.home.copy(), np.zeros(7), estimator)
+    for _ in range(1000):                              # home, then the grasp starts on the falling object
+        t += PERIOD
+        task.step(t, task.q_cmd.copy(), task.qd_cmd.copy(), estimator)
+        if task.state == DYNAMIC_GRASP:
+            break
+    assert task.state == DYNAMIC_GRASP, task.reason
+    velocity = np.array([0.25, 0.0, -0.02])          # now it drifts outward, slowly down
+    slowed = 0
+    for _ in range(2000):
+        position = position + velocity * PERIOD
+        estimator.state = KinematicState(position, velocity, np.zeros(3))
+        t += PERIOD
+        out = task.step(t, task.q_cmd.copy(), task.qd_cmd.copy(), estimator)
+        sigma = task.singularity_sigma(out.q)
+        assert sigma >= 0.03
+        if task.state != DYNAMIC_GRASP:
+            break
+        allowed = task.singularity_speed_scale(out.q)
+        if allowed < 1.0:
+            slowed += 1
+            assert np.all(np.abs(out.qd) <= ARM.max_velocity * allowed + 1e-9)
+    assert slowed > 0
+    assert task.state == IK_FAILURE and "singularity" in task.reason, task.reason
+    for _ in range(500):
+        t += PERIOD
+        out = task.step(t, task.q_cmd.copy(), task.qd_cmd.copy(), estimator)
+    assert not np.any(out.qd)

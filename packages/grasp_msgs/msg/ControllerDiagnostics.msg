@@ -28,6 +28,11 @@ float64[9] object_position_covariance
 # Seconds since the last valid OPTOTRAK sample (inf before the first one).
 float64 time_since_measurement
 
+# The middleware's watchdogs on /optotrak/object_pose (liveliness lease and deadline, see the README's
+# QoS column): a live bridge is known, and how many times its 50 ms deadline between messages was missed.
+bool tracker_alive
+uint64 tracker_deadline_misses
+
 # Controller in use (e.g. "geometric-quintic") and its gains: gain_values[i] is gain_names[i],
 # in the units of the polynomial coefficient it is (m^(1-n) for kappa_n).
 string controller_name

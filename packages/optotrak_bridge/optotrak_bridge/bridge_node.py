@@ -26,7 +26,7 @@ from geograsp_controller.ground_truth import GroundTruthInputs, SampleClock
 from geograsp_controller.node_runtime import LoopNode, PolledInputs, RateLoop, TrafficStats, run_node
 from geograsp_controller.parameters import ParameterError, ParamSpec, declare_parameters
 from geograsp_controller.stamps import to_stamp
-from geograsp_controller.qos import STREAM
+from geograsp_controller.qos import STREAM, TRACKED_STREAM
 from geograsp_controller.scenario import load_scenario
 from geograsp_controller.trajectory_csv import TrajectoryFileError, read_trajectory_csv
 
@@ -89,7 +89,7 @@ class OptotrakBridgeNode(LoopNode):
                 raise ParameterError(f"optotrak_bridge: csv_file: {exc}") from exc
             self.csv_motion = (t, pos)
         self.pub_markers = self.create_publisher(OptotrakFrame, "/optotrak/markers", STREAM)
-        self.pub_pose = self.create_publisher(ObjectPoseFrame, "/optotrak/object_pose", STREAM)
+        self.pub_pose = self.create_publisher(ObjectPoseFrame, "/optotrak/object_pose", TRACKED_STREAM)
         self.inputs = PolledInputs(self, self.stats)
         self.truth = GroundTruthInputs(self.inputs, self.arm)
         self.clock = SampleClock(self.period)

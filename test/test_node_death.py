@@ -1,0 +1,114 @@
+"""Node death inside the graph (#10 item 3): the controller's watchdog on the OPTOTRAK bridge, the
+simulator's watchdog on the controller."""
+from __future__ import annotations
+
+import os
+import signal
+import threading
+import time
+
+import pytest
+import yaml
+from grasp_msgs.msg import ControllerDiagnostics, GraspStatus, SimStatus
+
+from geograsp_controller.qos import LATCHED, STREAM, TRACKER_LEASE
+from geograsp_controller.stamps import to_seconds
+
+pytestmark = pytest.mark.graph
+CONTROL_PERIOD = 1 / 250.0
+
+
+@pytest.fixture
+def still_ball(tmp_path, scenario_dir):
+    """The drop scenario with the ball held still for the whole test: the task waits at HOME."""
+    data = yaml.safe_load((scenario_dir / "drop.yaml").read_text())
+    data["object"]["motion"]["release_time"] = 1000.0
+    data["duration"] = 1000.0
+    path = tmp_path / "still.yaml"
+    path.write_text(yaml.safe_dump(data))
+    return str(path)
+
+
+class _Arrivals:
+    """Messages of one topic with their wall arrival time (time.monotonic())."""
+
+    def __init__(self, probe, msg_type, topic: str, qos) -> None:
+        self._lock = threading.Lock()
+        self.items: list[tuple[float, object]] = []
+        probe.node.create_subscription(msg_type, topic, self._keep, qos)
+
+    def _keep(self, msg) -> None:
+        with self._lock:
+            self.items.append((time.monotonic(), msg))
+
+    def first(self, where, after: float, timeout: float) -> tuple[float, object]:
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            with self._lock:
+                for arrived, msg in self.items:
+                    if arrived >= after and where(msg):
+                        return arrived, msg
+            time.sleep(0.002)
+        raise AssertionError(f"no matching message within {timeout} s")
+
+
+def test_killed_bridge_makes_the_controller_hold_within_one_lease_and_a_restart_resumes(probe, graph, still_ball):
+    """Pass: kill -9 of the OPTOTRAK bridge while the task waits at HOME: /grasp/status reports TARGET_LOST
+    naming the lost bridge within one liveliness lease (200 ms) plus one control period, with 50 ms
+    allowance for the status message's own transport on a loaded machine; the diagnostics report the
+    tracker dead. A new bridge makes the task return to HOME once its samples are valid again, and the
+    diagnostics report it alive."""
+    status = _Arrivals(probe, GraspStatus, "/grasp/status", LATCHED)
+    diagnostics = _Arrivals(probe, ControllerDiagnostics, "/controller/diagnostics", STREAM)
+    graph.start("sarcos_sim", scenario_file=still_ball, min_subscribers=2)
+    bridge = graph.start("optotrak_bridge", scenario_file=still_ball)
+    graph.start("geograsp_controller", scenario_file=still_ball, diagnostics_rate=50.0)
+    status.first(lambda m: m.state_name == "HOME", 0.0, timeout=60)
+    diagnostics.first(lambda m: m.tracker_alive and m.time_since_measurement < 0.05, 0.0, timeout=30)
+    time.sleep(0.5)
+
+    killed = time.monotonic()
+    os.kill(bridge.popen.pid, signal.SIGKILL)
+    bridge.popen.wait(10)
+    graph.procs.remove(bridge)
+    arrived, lost = status.first(lambda m: m.state_name == "TARGET_LOST", killed, timeout=10)
+    print(f"TARGET_LOST {1e3 * (arrived - killed):.1f} ms after the kill: {lost.reason}")
+    assert "OPTOTRAK bridge lost" in lost.reason
+    assert arrived - killed <= TRACKER_LEASE + CONTROL_PERIOD + 0.05
+    diagnostics.first(lambda m: not m.tracker_alive, killed, timeout=5)
+
+    restarted = time.monotonic()
+    graph.start("optotrak_bridge", scenario_file=still_ball)
+    _, home = status.first(lambda m: m.state_name == "HOME", restarted, timeout=60)
+    assert "tracker healthy again" in home.reason
+    diagnostics.first(lambda m: m.tracker_alive and m.time_since_measurement < 0.05, restarted, timeout=10)
+
+
+def test_a_frozen_controller_makes_the_simulator_hold_the_arm_within_100_ms(probe, graph, still_ball):
+    """Pass: SIGSTOP of the controller while it commands the arm: /sim/status reports watchdog_holding
+    within the 100 ms command timeout plus one status period (simulated time from the last accepted
+    command); after SIGCONT the controller's commands are accepted again and it exits 0."""
+    sim_status = _Arrivals(probe, SimStatus, "/sim/status", LATCHED)
+    graph.start("sarcos_sim", scenario_file=still_ball, min_subscribers=2, status_rate=50.0)
+    graph.start("optotrak_bridge", scenario_file=still_ball)
+    controller = graph.start("geograsp_controller", scenario_file=still_ball)
+    sim_status.first(lambda m: m.commands_accepted > 100 and not m.watchdog_holding, 0.0, timeout=60)
+
+    frozen = time.monotonic()
+    os.kill(controller.popen.pid, signal.SIGSTOP)
+    try:
+        _, holding = sim_status.first(lambda m: m.watchdog_holding, frozen, timeout=10)
+        _, later = sim_status.first(lambda m: True, time.monotonic() + 0.3, timeout=10)
+    finally:
+        os.kill(controller.popen.pid, signal.SIGCONT)
+    assert later.commands_accepted == holding.commands_accepted     # nothing arrived while frozen
+    # the last command arrived after the status before the one that first counted it
+    statuses = [m for _, m in sim_status.items]
+    first_with_all = next(k for k, m in enumerate(statuses) if m.commands_accepted == holding.commands_accepted)
+    before_last = statuses[first_with_all - 1]
+    bound = to_seconds(holding.header.stamp) - to_seconds(before_last.header.stamp)
+    print(f"watchdog holding at most {1e3 * bound:.0f} ms (simulated) after the last command")
+    assert bound <= holding.watchdog_timeout + 2 / 50.0 + 0.01
+    thawed = time.monotonic()
+    sim_status.first(lambda m: m.commands_accepted > later.commands_accepted and not m.watchdog_holding, thawed,
+                     timeout=10)
