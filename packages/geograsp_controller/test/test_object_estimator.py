@@ -1,0 +1,66 @@
+"""The object estimator: its Kalman filter against filterpy's, tracking, gating."""
+import numpy as np
+from filterpy.common import Q_discrete_white_noise
+from filterpy.kalman import KalmanFilter
+
+from geograsp_controller.object_estimator import ObjectEstimator, PositionKalmanBank, _transition
+
+
+def test_filter_bank_equals_filterpys_kalman_filters():
+    """Pass: 200 predict/update steps with random time steps, measurements and full measurement
+    covariances give, for each of two filters with different process noise, the same innovation, state and
+    covariance as filterpy's KalmanFilter (H selecting x, y, z), to 1e-10 relative."""
+    rng = np.random.default_rng(4)
+    bank = PositionKalmanBank(2)
+    refs = []
+    x0, P0 = rng.normal(size=9), np.diag(rng.uniform(0.1, 2.0, size=9))
+    bank.x[:], bank.P[:] = x0, P0
+    for _ in range(2):
+        ref = KalmanFilter(dim_x=9, dim_z=3)
+        ref.H = np.zeros((3, 9))
+        ref.H[0, 0] = ref.H[1, 3] = ref.H[2, 6] = 1.0
+        ref.x, ref.P = x0.reshape(9, 1).copy(), P0.copy()
+        refs.append(ref)
+    for _ in range(200):
+        dt = rng.uniform(1e-4, 5e-3)
+        F = _transition(dt)
+        Q = np.stack([Q_discrete_white_noise(dim=3, dt=dt, var=var, block_size=3) for var in (25.0, 0.01)])
+        bank.predict(F, Q)
+        A = rng.normal(size=(3, 3)) * 1e-4
+        R = A @ A.T + np.eye(3) * 1e-8
+        z = rng.normal(size=3)
+        y, SI = bank.innovation(z, R)
+        bank.update(y, SI, R)
+        for k, ref in enumerate(refs):
+            ref.F, ref.Q = F, Q[k]
+            ref.predict()
+            ref.update(z, R=R)
+            np.testing.assert_allclose(y[k], ref.y[:, 0], rtol=1e-10, atol=1e-14)
+            np.testing.assert_allclose(SI[k], ref.SI, rtol=1e-10)
+    for k, ref in enumerate(refs):
+        np.testing.assert_allclose(bank.x[k], ref.x[:, 0], rtol=1e-10, atol=1e-12)
+        np.testing.assert_allclose(bank.P[k], ref.P, rtol=1e-10, atol=1e-16)
+
+
+def test_a_throw_is_tracked_and_an_outlier_gated_out():
+    """Pass: 1 kHz samples (0.1 mm noise) of a throw: after 0.5 s the position is within 0.2 mm, the
+    velocity within 3 cm/s and the acceleration within 0.3 m/s^2 (the smooth filter, consistent); one
+    sample 5 cm off is rejected, counted, and leaves the estimate at its prediction."""
+    rng = np.random.default_rng(1)
+    est = ObjectEstimator()
+    p0, v0, a = np.array([0.5, 0.1, 0.8]), np.array([0.2, -0.1, 0.4]), np.array([0.0, 0.0, -9.81])
+    cov = np.eye(3) * 1e-8
+    for k in range(500):
+        t = k * 1e-3
+        est.update(t, p0 + v0 * t + 0.5 * a * t * t + rng.normal(0.0, 1e-4, size=3), cov)
+    t = 0.499
+    state, _ = est.state_at(t)
+    assert est.smooth_consistent
+    assert np.linalg.norm(state.position - (p0 + v0 * t + 0.5 * a * t * t)) < 2e-4
+    assert np.linalg.norm(state.velocity - (v0 + a * t)) < 0.03     # the fast filter: ~1 cm/s sigma
+    assert np.linalg.norm(state.acceleration - a) < 0.3
+    predicted, rejected = est.state_at(0.5)[0], est.rejected
+    assert not est.update(0.500, p0 + v0 * 0.5 + 0.5 * a * 0.25 + np.array([0.05, 0.0, 0.0]), cov)
+    assert est.rejected == rejected + 1
+    np.testing.assert_allclose(est.state_at(0.5)[0].position, predicted.position, atol=1e-5)   # 5 cm off: not pulled
+    assert est.time_since_measurement(0.5) > 0.0
