@@ -370,7 +370,8 @@ class GeograspControllerNode(LoopNode):
         self.loop.stop()
         self.get_logger().info(
             f"{self.cycles} cycles, {self.overruns} overruns; estimator accepted {self.estimator.accepted}, "
-            f"gated out {self.estimator.rejected}, invalid {self.estimator.invalid} samples")
+            f"gated out {self.estimator.rejected}, invalid {self.estimator.invalid} samples; restarted "
+            f"{self.estimator.reinitialized} times (outlier runs)")
         self.stats.extra.update(cycles=self.cycles, overruns=self.overruns, ir_fused=self.ir_fused,
                                 latency_ms=_percentiles(self.latencies),
                                 frame_to_command_ms=_percentiles(self.transport_latencies),

@@ -153,6 +153,7 @@ class GraspTask:
         self.controller_switches: list[tuple[float, str]] = []   # (time, why) mid-grasp fallbacks
         self.started_with: str | None = None                      # the controller the grasp started with
         self._lost_at_home = False       # TARGET_LOST entered from HOME: healthy inputs return there
+        self._estimator_restarts = 0     # estimator restarts seen (and recovered from)
 
     # ------------------------------------------------------------------ helpers
     def _go(self, state: int, reason: str, now: float) -> None:
@@ -320,8 +321,16 @@ class GraspTask:
             self.result = ABORTED
         fresh = tracker_lost is None and estimator.initialized and \
             estimator.time_since_measurement(now) <= self.config.lost_timeout
-        self._valid_streak = self._valid_streak + 1 if fresh else 0
         lost_reason = tracker_lost or f"no valid OPTOTRAK sample for {self.config.lost_timeout * 1e3:.0f} ms"
+        restarts = getattr(estimator, "reinitialized", 0)
+        if restarts != self._estimator_restarts:
+            if estimator.ready():
+                self._estimator_restarts = restarts
+            else:                            # the filter restarted (the object jumped): not tracked yet
+                fresh = False
+                lost_reason = ("the object jumped away from its tracked motion (the estimate restarted after "
+                               f"{estimator.config.reinit_after_rejections} outliers in a row)")
+        self._valid_streak = self._valid_streak + 1 if fresh else 0
 
         if self.state in (END, OVERRUN_ABORT, IK_FAILURE, ESTOP):
             self._brake()                      # from the last valid setpoint, within the acceleration limits

@@ -7,7 +7,9 @@ KalmanFilter objects (39 against 68 us), the same numbers to 1e-10 (tested again
 Per axis a constant-acceleration model driven by white jerk noise (sigma ``jerk_sigma`` m/s^3): state
 [x, vx, ax, y, vy, ay, z, vz, az] in the base frame. Each valid sample (stamped, with its covariance) is
 first gated: its innovation's squared Mahalanobis distance must be below ``gate_chi2`` (default the
-99.9 % point of chi-square with 3 degrees of freedom), else it is rejected and counted. Between samples
+99.9 % point of chi-square with 3 degrees of freedom), else it is rejected and counted; after
+``reinit_after_rejections`` rejections in a row the object has really moved (knocked, slipped) and the
+filter restarts from the newest sample (counted in ``reinitialized``). Between samples
 and through marker occlusions the filter predicts ("use the latest data to predict", thesis 3.3), and its
 covariance grows; :meth:`state_at` extrapolates without changing the filter.
 
@@ -52,6 +54,8 @@ class EstimatorConfig:
     smooth_jerk_sigma: float = 0.1       # m/s^3: the smooth (near-constant-acceleration) filter
     nis_window: int = 100                # samples over which the smooth filter's consistency is judged
     max_nis_mean: float = 4.0            # 3 expected; 4 is about 4 standard errors above for 100 samples
+    reinit_after_rejections: int = 10    # this many gated-out samples in a row: the object really moved
+    #                                      (knocked, dropped from the hand); restart the filter there
 
 
 def _transition(dt: float) -> np.ndarray:
@@ -104,6 +108,8 @@ class ObjectEstimator:
         self.last_measurement_time = -math.inf
         self.accepted = 0
         self.rejected = 0
+        self.reinitialized = 0               # restarts after reinit_after_rejections outliers in a row
+        self._rejected_streak = 0
         self.invalid = 0
         self._models: dict[float, tuple[np.ndarray, np.ndarray]] = {}
         self._state_cache: tuple | None = None
@@ -169,6 +175,7 @@ class ObjectEstimator:
                                          R[2, 2], c.initial_velocity_sigma ** 2, c.initial_acceleration_sigma ** 2])
             self._nis.clear()
             self._nis_sum = 0.0
+            self._rejected_streak = 0
             self.time = t
             self.last_measurement_time = t
             self.accepted += 1
@@ -189,7 +196,15 @@ class ObjectEstimator:
         d2 = float(y[FAST] @ SI[FAST] @ y[FAST])
         if d2 > self.config.gate_chi2:
             self.rejected += 1
-            return False
+            self._rejected_streak += 1
+            if self._rejected_streak < self.config.reinit_after_rejections:
+                return False
+            # not an outlier: the object is elsewhere than the model allows. Restart from this sample (the
+            # velocity and acceleration unknown again: ready() is False until they converge)
+            self.reinitialized += 1
+            self.time = None
+            return self.update(t, z, R)
+        self._rejected_streak = 0
         self.filters.update(y, SI, R)
         nis = float(y[SMOOTH] @ SI[SMOOTH] @ y[SMOOTH])     # the smooth filter's consistency
         if len(self._nis) == self._nis.maxlen:

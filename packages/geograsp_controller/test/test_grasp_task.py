@@ -211,3 +211,30 @@ def test_tracking_slows_then_halts_before_a_stretched_arm():
         t += PERIOD
         out = task.step(t, task.q_cmd.copy(), task.qd_cmd.copy(), estimator)
     assert not np.any(out.qd)
+
+
+def test_a_knocked_object_stops_the_grasp_as_target_lost():
+    """Pass: mid-grasp the measured object jumps 5 cm (knocked): once the estimator restarts after its run
+    of outliers, the task goes to TARGET_LOST saying the object jumped, and its setpoints stay finite."""
+    from geograsp_controller.grasp_task import DYNAMIC_GRASP, TARGET_LOST
+
+    task = _task()
+    estimator = ObjectEstimator()
+    rng = np.random.default_rng(3)
+    cov = np.eye(3) * 1e-8
+    start, velocity = np.array([0.55, 0.10, 0.75]), np.array([0.0, 0.0, -0.3])
+    t, k, offset = 0.0, 0, np.zeros(3)
+    task.step(t, ARM.home.copy(), np.zeros(7), estimator)
+    for _ in range(1000):
+        for _ in range(4):                               # 1 kHz samples, 250 Hz control
+            k += 1
+            estimator.update(k * 1e-3, start + velocity * k * 1e-3 + offset + rng.normal(0.0, 1e-4, size=3), cov)
+        t = k * 1e-3
+        out = task.step(t, task.q_cmd.copy(), task.qd_cmd.copy(), estimator)
+        assert np.all(np.isfinite(out.q))
+        if task.state == DYNAMIC_GRASP and not offset.any():
+            offset = np.array([0.05, 0.0, 0.0])
+        if task.state == TARGET_LOST:
+            break
+    assert estimator.reinitialized == 1
+    assert task.state == TARGET_LOST and "jumped" in task.reason, task.reason

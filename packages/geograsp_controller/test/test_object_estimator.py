@@ -64,3 +64,23 @@ def test_a_throw_is_tracked_and_an_outlier_gated_out():
     assert est.rejected == rejected + 1
     np.testing.assert_allclose(est.state_at(0.5)[0].position, predicted.position, atol=1e-5)   # 5 cm off: not pulled
     assert est.time_since_measurement(0.5) > 0.0
+
+
+def test_an_object_that_really_moved_restarts_the_filter_there():
+    """Pass: a still object that jumps 5 cm (knocked) is gated out for reinit_after_rejections samples,
+    then the filter restarts at the new place (counted), is not ready until its velocity is known again,
+    and is within 0.5 mm of the new place 50 ms later."""
+    rng = np.random.default_rng(2)
+    est = ObjectEstimator()
+    cov = np.eye(3) * 1e-8
+    here, there = np.array([0.5, 0.1, 0.4]), np.array([0.55, 0.1, 0.4])
+    for k in range(300):
+        est.update(k * 1e-3, here + rng.normal(0.0, 1e-4, size=3), cov)
+    assert est.ready()
+    n = est.config.reinit_after_rejections
+    results = [est.update((300 + k) * 1e-3, there + rng.normal(0.0, 1e-4, size=3), cov) for k in range(n)]
+    assert results[:-1] == [False] * (n - 1) and results[-1] and est.reinitialized == 1
+    assert not est.ready()
+    for k in range(50):
+        est.update((300 + n + k) * 1e-3, there + rng.normal(0.0, 1e-4, size=3), cov)
+    assert np.linalg.norm(est.state_at((300 + n + 49) * 1e-3)[0].position - there) < 5e-4
