@@ -324,7 +324,9 @@ class GraspTask:
         lost_reason = tracker_lost or f"no valid OPTOTRAK sample for {self.config.lost_timeout * 1e3:.0f} ms"
         restarts = getattr(estimator, "reinitialized", 0)
         if restarts != self._estimator_restarts:
-            if estimator.ready():
+            if estimator.ready() or self.state != DYNAMIC_GRASP or self._close_sent:
+                # converged again, or not approaching: after the close command the hand stopping the
+                # object is the expected jump
                 self._estimator_restarts = restarts
             else:                            # the filter restarted (the object jumped): not tracked yet
                 fresh = False

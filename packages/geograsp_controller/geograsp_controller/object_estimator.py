@@ -8,8 +8,9 @@ Per axis a constant-acceleration model driven by white jerk noise (sigma ``jerk_
 [x, vx, ax, y, vy, ay, z, vz, az] in the base frame. Each valid sample (stamped, with its covariance) is
 first gated: its innovation's squared Mahalanobis distance must be below ``gate_chi2`` (default the
 99.9 % point of chi-square with 3 degrees of freedom), else it is rejected and counted; after
-``reinit_after_rejections`` rejections in a row the object has really moved (knocked, slipped) and the
-filter restarts from the newest sample (counted in ``reinitialized``). Between samples
+``reinit_after_rejections`` rejections in a row, the last more than ``reinit_distance`` off, the object
+has really moved (knocked, stopped by the hand) and the filter restarts from the newest sample (counted
+in ``reinitialized``). Between samples
 and through marker occlusions the filter predicts ("use the latest data to predict", thesis 3.3), and its
 covariance grows; :meth:`state_at` extrapolates without changing the filter.
 
@@ -54,8 +55,11 @@ class EstimatorConfig:
     smooth_jerk_sigma: float = 0.1       # m/s^3: the smooth (near-constant-acceleration) filter
     nis_window: int = 100                # samples over which the smooth filter's consistency is judged
     max_nis_mean: float = 4.0            # 3 expected; 4 is about 4 standard errors above for 100 samples
-    reinit_after_rejections: int = 10    # this many gated-out samples in a row: the object really moved
-    #                                      (knocked, dropped from the hand); restart the filter there
+    reinit_after_rejections: int = 10    # this many gated-out samples in a row, the last one farther than
+    reinit_distance: float = 0.01        # m from the prediction: the object really moved (knocked, or
+    #                                      stopped by the hand); restart the filter there. A motion the
+    #                                      model only fits loosely (a fast oscillation) misses the gate by
+    #                                      millimetres and keeps the filter
 
 
 def _transition(dt: float) -> np.ndarray:
@@ -197,7 +201,8 @@ class ObjectEstimator:
         if d2 > self.config.gate_chi2:
             self.rejected += 1
             self._rejected_streak += 1
-            if self._rejected_streak < self.config.reinit_after_rejections:
+            if self._rejected_streak < self.config.reinit_after_rejections or \
+                    float(np.linalg.norm(y[FAST])) <= self.config.reinit_distance:
                 return False
             # not an outlier: the object is elsewhere than the model allows. Restart from this sample (the
             # velocity and acceleration unknown again: ready() is False until they converge)

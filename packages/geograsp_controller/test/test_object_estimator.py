@@ -67,7 +67,8 @@ def test_a_throw_is_tracked_and_an_outlier_gated_out():
 
 
 def test_an_object_that_really_moved_restarts_the_filter_there():
-    """Pass: a still object that jumps 5 cm (knocked) is gated out for reinit_after_rejections samples,
+    """Pass: a still object that jumps 5 cm (knocked; beyond reinit_distance) is gated out for
+    reinit_after_rejections samples,
     then the filter restarts at the new place (counted), is not ready until its velocity is known again,
     and is within 0.5 mm of the new place 50 ms later."""
     rng = np.random.default_rng(2)
@@ -84,3 +85,4 @@ def test_an_object_that_really_moved_restarts_the_filter_there():
     for k in range(50):
         est.update((300 + n + k) * 1e-3, there + rng.normal(0.0, 1e-4, size=3), cov)
     assert np.linalg.norm(est.state_at((300 + n + 49) * 1e-3)[0].position - there) < 5e-4
+
