@@ -12,6 +12,7 @@ from dataclasses import dataclass
 from typing import Any, Callable
 
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult
+from rclpy.exceptions import InvalidParameterTypeException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
@@ -87,7 +88,10 @@ def declare_parameters(node: Node, specs: list[ParamSpec],
     values: dict[str, Any] = {}
     for spec in specs:
         default = list(spec.default) if isinstance(spec.default, tuple) else spec.default
-        param = node.declare_parameter(spec.name, default, spec.descriptor(), ignore_override=False)
+        try:
+            param = node.declare_parameter(spec.name, default, spec.descriptor(), ignore_override=False)
+        except InvalidParameterTypeException as exc:
+            param = _declare_with_coerced_override(node, spec, default, exc)
         value = param.value
         if isinstance(spec.default, float) and isinstance(value, int) and not isinstance(value, bool):
             value = float(value)
@@ -113,3 +117,18 @@ def declare_parameters(node: Node, specs: list[ParamSpec],
 
     node.add_on_set_parameters_callback(validate)
     return values
+
+
+def _declare_with_coerced_override(node: Node, spec: ParamSpec, default: Any,
+                                   error: InvalidParameterTypeException) -> Parameter:
+    """An override of the wrong type: an integer for a float parameter (``control_rate:=1000``) is taken as
+    that float; anything else is refused naming the parameter. The overrides live in rclpy's Node
+    (``_parameter_overrides``, no public accessor in Jazzy); without it the type error is reported."""
+    overrides = getattr(node, "_parameter_overrides", None)
+    given = overrides.get(spec.name) if isinstance(overrides, dict) else None
+    if isinstance(spec.default, float) and given is not None and given.type_ == Parameter.Type.INTEGER:
+        overrides[spec.name] = Parameter(spec.name, Parameter.Type.DOUBLE, float(given.value))
+        return node.declare_parameter(spec.name, default, spec.descriptor(), ignore_override=False)
+    value = given.value if given is not None else "?"
+    raise ParameterError(f"invalid start-up parameter of node '{node.get_name()}': {spec.name}: expected "
+                         f"{type(spec.default).__name__}, got {value!r}") from error

@@ -125,3 +125,31 @@ def test_sequence_gaps_count_drops_late_joins_and_restarts():
     gaps.see("/c", None)
     report = gaps.report()
     assert report == {"dropped": {"/a": 3}, "sent_before_recording": {"/a": 2}, "not_checkable": ["/b"]}
+
+
+def test_an_integer_override_of_a_float_parameter_is_taken_and_a_wrong_type_named():
+    """Pass: control_rate:=1000 (an integer) for a float parameter declares 1000.0; a string for it raises
+    ParameterError naming the parameter (not rclpy's type exception)."""
+    import pytest
+    import rclpy
+    from rclpy.context import Context
+    from rclpy.node import Node
+    from rclpy.parameter import Parameter
+
+    from geograsp_controller.parameters import ParameterError, declare_parameters
+
+    spec = ParamSpec("control_rate", 250.0, "Control loop rate", "Hz", 10.0, 2000.0)
+    context = Context()
+    rclpy.init(context=context, domain_id=99)
+    try:
+        node = Node("p1", context=context, parameter_overrides=[Parameter("control_rate", Parameter.Type.INTEGER, 1000)])
+        values = declare_parameters(node, [spec])
+        assert values["control_rate"] == 1000.0 and isinstance(values["control_rate"], float)
+        assert node.get_parameter("control_rate").type_ == Parameter.Type.DOUBLE
+        node.destroy_node()
+        node = Node("p2", context=context, parameter_overrides=[Parameter("control_rate", Parameter.Type.STRING, "fast")])
+        with pytest.raises(ParameterError, match="control_rate: expected float, got 'fast'"):
+            declare_parameters(node, [spec])
+        node.destroy_node()
+    finally:
+        context.try_shutdown()
