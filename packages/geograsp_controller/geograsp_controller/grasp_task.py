@@ -482,7 +482,7 @@ class GraspTask:
             if self.state == TARGET_LOST and self.hand_closed:
                 self.result = FAILED
             return None
-        obj, _ = estimator.state_at(now)
+        obj, _ = estimator.state_at(now, smooth_velocity=True)    # the velocity the hand must match
         s, sd, sdd = self.surface.approach(obj.position, obj.velocity, obj.acceleration)
         if self.state == CLOSING_HAND:
             self._brake()

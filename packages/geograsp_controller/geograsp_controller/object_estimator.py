@@ -20,9 +20,12 @@ the same accepted samples assumes a nearly constant acceleration (``smooth_jerk_
 about 0.5 m/s^2 sigma). Its hypothesis is checked: the mean normalized innovation squared over the last
 ``nis_window`` samples must stay below ``max_nis_mean`` (3 expected for 3-dof innovations). While it
 holds (a throw, a drop, a slow sweep), the reported acceleration and its sigma are the smooth filter's;
-when the object jerks (a fast oscillation, the start of a reach), they are the fast filter's. Position and
-velocity always come from the fast filter; between samples and through occlusions they are extrapolated
-with the reported acceleration.
+when the object jerks (a fast oscillation, the start of a reach), they are the fast filter's. The
+velocity is the smooth filter's too while it is consistent, also over the last ``nis_short_window``
+samples (which notices a release or a catch within ~10 samples), and within
+``smooth_velocity_agreement`` sigmas of the fast filter's (at contact the geometric map hands the object's velocity to the grasp point: the fast filter's
+velocity noise of several cm/s became the contact velocity error); the position always comes from the
+fast filter. Between samples and through occlusions both are extrapolated with the reported acceleration.
 
 Units: m, s. Times are the samples' stamps (simulated or robot clock).
 """
@@ -55,6 +58,10 @@ class EstimatorConfig:
     smooth_jerk_sigma: float = 0.1       # m/s^3: the smooth (near-constant-acceleration) filter
     nis_window: int = 100                # samples over which the smooth filter's consistency is judged
     max_nis_mean: float = 4.0            # 3 expected; 4 is about 4 standard errors above for 100 samples
+    nis_short_window: int = 10           # ... and over the last few, to notice a change within ~10 ms
+    max_nis_short_mean: float = 6.0      # about the 99.9 % point of the mean of 10 chi-square(3) samples
+    smooth_velocity_agreement: float = 3.0   # the smooth velocity is reported only within this many fast-filter
+    #                                          sigmas of the fast one (per axis)
     reinit_after_rejections: int = 10    # this many gated-out samples in a row, the last one farther than
     reinit_distance: float = 0.01        # m from the prediction: the object really moved (knocked, or
     #                                      stopped by the hand); restart the filter there. A motion the
@@ -108,6 +115,7 @@ class ObjectEstimator:
         self.filters = PositionKalmanBank(2)      # FAST (jerk_sigma) and SMOOTH (smooth_jerk_sigma)
         self._nis: deque[float] = deque(maxlen=self.config.nis_window)
         self._nis_sum = 0.0
+        self._nis_short: deque[float] = deque(maxlen=self.config.nis_short_window)
         self.time: float | None = None
         self.last_measurement_time = -math.inf
         self.accepted = 0
@@ -127,11 +135,19 @@ class ObjectEstimator:
         self.last_measurement_time = -math.inf
         self._nis.clear()
         self._nis_sum = 0.0
+        self._nis_short.clear()
 
     @property
     def smooth_consistent(self) -> bool:
         """True when the near-constant-acceleration hypothesis fits the last ``nis_window`` samples."""
         return len(self._nis) == self._nis.maxlen and self._nis_sum / len(self._nis) <= self.config.max_nis_mean
+
+    @property
+    def smooth_current(self) -> bool:
+        """True when the smooth filter is consistent and also fits the last ``nis_short_window`` samples (a
+        release or a catch breaks that within a few samples; the long window notices only later)."""
+        return self.smooth_consistent and \
+            sum(self._nis_short) / len(self._nis_short) <= self.config.max_nis_short_mean
 
     def _model(self, dt: float) -> tuple[np.ndarray, np.ndarray]:
         """F and the stacked Q of the fast and the smooth filter for a step of dt, memoised (the sample
@@ -179,6 +195,7 @@ class ObjectEstimator:
                                          R[2, 2], c.initial_velocity_sigma ** 2, c.initial_acceleration_sigma ** 2])
             self._nis.clear()
             self._nis_sum = 0.0
+            self._nis_short.clear()
             self._rejected_streak = 0
             self.time = t
             self.last_measurement_time = t
@@ -216,22 +233,33 @@ class ObjectEstimator:
             self._nis_sum -= self._nis[0]
         self._nis.append(nis)
         self._nis_sum += nis
+        self._nis_short.append(nis)
         self.last_measurement_time = t
         self.accepted += 1
         return True
 
-    def state_at(self, t: float) -> tuple[KinematicState, np.ndarray]:
-        """Object state extrapolated to t (without changing the filter) and its 3x3 position covariance."""
+    def state_at(self, t: float, smooth_velocity: bool = False) -> tuple[KinematicState, np.ndarray]:
+        """Object state extrapolated to t (without changing the filter) and its 3x3 position covariance.
+
+        ``smooth_velocity``: report the smooth filter's velocity when it is current and agrees with the fast
+        one (for matching the object's velocity at contact); else the fast filter's (responsive: for
+        deciding when and how to start)."""
         if self.time is None:
             raise EstimatorError("the estimator has no measurement yet")
-        key = (t, self.time, self.accepted)
+        key = (t, self.time, self.accepted, smooth_velocity)
         if self._state_cache is not None and self._state_cache[0] == key:
             return self._state_cache[1]
         dt = max(0.0, t - self.time)
         x, P = self.filters.x[FAST], self.filters.P[FAST]
         consistent = self.smooth_consistent
         acceleration = self.filters.x[SMOOTH if consistent else FAST, 2::3].copy()
-        position, velocity = x[[0, 3, 6]].copy(), x[[1, 4, 7]].copy()
+        position, velocity = x[POSITION].copy(), x[1::3].copy()
+        smooth = self.filters.x[SMOOTH, 1::3]
+        if smooth_velocity and self.smooth_current and np.all(np.abs(smooth - velocity) <= self.config.smooth_velocity_agreement
+                                 * np.sqrt(P[1::3, 1::3].diagonal())):
+            # the smooth filter's velocity (a few mm/s of noise against the fast filter's cm/s), which the
+            # geometric map hands to the grasp point at contact
+            velocity = smooth.copy()
         if dt > 0:
             F, Q = self._model(dt)
             P = F @ P @ F.T + Q[FAST]

@@ -77,7 +77,7 @@ class _ScriptedEstimator:
     def acceleration_sigma(self):
         return 0.1
 
-    def state_at(self, t):
+    def state_at(self, t, smooth_velocity=False):
         return self.state, np.eye(3) * 1e-8
 
 

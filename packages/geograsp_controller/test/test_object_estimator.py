@@ -86,3 +86,29 @@ def test_an_object_that_really_moved_restarts_the_filter_there():
         est.update((300 + n + k) * 1e-3, there + rng.normal(0.0, 1e-4, size=3), cov)
     assert np.linalg.norm(est.state_at((300 + n + 49) * 1e-3)[0].position - there) < 5e-4
 
+
+
+def test_the_smooth_velocity_is_reported_on_request_while_it_is_current():
+    """Pass: on a throw (1 kHz, 0.1 mm noise) the velocity asked for with smooth_velocity=True is within
+    1 cm/s of the truth after 0.5 s (median) and at most half the fast filter's error; right after the object is caught
+    (stops: gated out, then the filters restart), the smooth filter is not current and the fast filter's
+    velocity is reported instead."""
+    rng = np.random.default_rng(7)
+    est = ObjectEstimator()
+    cov = np.eye(3) * 1e-8
+    p0, v0, a = np.array([0.5, 0.1, 0.8]), np.array([0.2, -0.1, 0.4]), np.array([0.0, 0.0, -9.81])
+    errors, fast_errors = [], []
+    for k in range(700):
+        t = k * 1e-3
+        est.update(t, p0 + v0 * t + 0.5 * a * t * t + rng.normal(0.0, 1e-4, size=3), cov)
+        if k >= 500:
+            errors.append(np.linalg.norm(est.state_at(t, smooth_velocity=True)[0].velocity - (v0 + a * t)))
+            fast_errors.append(np.linalg.norm(est.state_at(t)[0].velocity - (v0 + a * t)))
+    assert est.smooth_current and np.median(errors) < 0.5 * np.median(fast_errors) and np.median(errors) < 0.01
+    caught = p0 + v0 * 0.699 + 0.5 * a * 0.699 ** 2
+    for k in range(700, 712):                         # held still from here: gated out, then a restart
+        est.update(k * 1e-3, caught + rng.normal(0.0, 1e-4, size=3), cov)
+    assert est.reinitialized == 1 and not est.smooth_current
+    t = 0.711
+    fast, _ = est.state_at(t)
+    assert np.array_equal(est.state_at(t, smooth_velocity=True)[0].velocity, fast.velocity)
