@@ -12,6 +12,11 @@ pytestmark = pytest.mark.graph
 # the drop is not grasped reliably through the graph (README, "Scenarios"): the ball meets the surface at
 # 2.4 m/s and the hand's braking path after contact leaves the arm's reach in some runs.
 GRASPED = ["parabola", "sinusoid_low", "sinusoid_high", "hand_held_3d", "csv_replay", "conveyor"]
+# Half real time: the whole graph shares the 2 cores with the test runner, and on a slow day of the shared
+# machine 12-16 % of the control cycles overran at real time (an unreachable ball's grasp checks pushed one
+# run past the overrun abort); at 0.5 the loop periods double in wall time. `bench/e2e_bench.py` measures
+# real time.
+REAL_TIME_FACTOR = "0.5"
 
 
 @pytest.mark.parametrize("name", GRASPED)
@@ -21,7 +26,7 @@ def test_scenario_is_grasped_through_the_graph(tmp_path, name, scenario_dir):
     by the benchmark, not asserted here)."""
     report = tmp_path / "r.json"
     result = run_runner(["--scenario", str(scenario_dir / f"{name}.yaml"), "--no-record", "--quiet",
-                         "--report", str(report)], timeout=180)
+                         "--real-time-factor", REAL_TIME_FACTOR, "--report", str(report)], timeout=180)
     data = json.loads(report.read_text())
     assert result.returncode == 0, result.output[-2500:]
     assert data["result"] == "SUCCESS"
@@ -37,7 +42,7 @@ def test_unreachable_scenario_fails_with_a_reason(tmp_path, scenario_dir):
     far.write_text(text)
     report = tmp_path / "r.json"
     result = run_runner(["--scenario", str(far), "--no-record", "--quiet", "--duration", "2.5",
-                         "--report", str(report)], timeout=120)
+                         "--real-time-factor", REAL_TIME_FACTOR, "--report", str(report)], timeout=120)
     data = json.loads(report.read_text())
     assert result.returncode == 1, result.output[-2000:]
     assert data["result"] == "PENDING" and all(c == 0 for c in data["exit_codes"].values())
