@@ -89,6 +89,8 @@ class TaskConfig:
     # last valid setpoint is held).
     singularity_slow_sigma: float = 0.03
     singularity_stop_sigma: float = 0.01
+    start_retry_interval: float = 0.012     # s between grasp-start checks after a refused one (each costs
+    #                                         about 2 ms of IK along the predicted path)
 
     def __post_init__(self) -> None:
         if not 0.0 <= self.singularity_stop_sigma < self.singularity_slow_sigma:
@@ -154,6 +156,7 @@ class GraspTask:
         self.started_with: str | None = None                      # the controller the grasp started with
         self._lost_at_home = False       # TARGET_LOST entered from HOME: healthy inputs return there
         self._estimator_restarts = 0     # estimator restarts seen (and recovered from)
+        self._next_start_check = -math.inf
 
     # ------------------------------------------------------------------ helpers
     def _go(self, state: int, reason: str, now: float) -> None:
@@ -344,13 +347,14 @@ class GraspTask:
             if tracker_lost is not None:
                 self._lost_at_home = True
                 self._go(TARGET_LOST, tracker_lost, now)
-            elif fresh and estimator.ready():
+            elif fresh and estimator.ready() and now >= self._next_start_check:
                 obj, _ = estimator.state_at(now)
                 if self._approaching(obj):
                     self._start_grasp(now, q, qd, obj, estimator)
         elif self.state == TARGET_LOST:
             self._brake()                      # decelerate within the acceleration limits, then hold
-            if self._valid_streak >= self.config.reacquire_samples and estimator.ready():
+            if self._valid_streak >= self.config.reacquire_samples and estimator.ready() and \
+                    now >= self._next_start_check:
                 obj, _ = estimator.state_at(now)
                 if self._approaching(obj):
                     self._start_grasp(now, q, qd, obj, estimator)
@@ -430,6 +434,7 @@ class GraspTask:
             self._go(DYNAMIC_GRASP, f"object approaching: {name} started{note}", now)
             return
         self.reason = "cannot start the grasp: " + "; ".join(problems)
+        self._next_start_check = now + self.config.start_retry_interval
 
     def _predicted_reach_problem(self, controller, obj: KinematicState, samples: int = 20,
                                  speed_fraction: float = 1.0) -> str | None:

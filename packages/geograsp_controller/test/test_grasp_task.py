@@ -238,3 +238,29 @@ def test_a_knocked_object_stops_the_grasp_as_target_lost():
             break
     assert estimator.reinitialized == 1
     assert task.state == TARGET_LOST and "jumped" in task.reason, task.reason
+
+
+def test_a_refused_start_is_rechecked_only_after_the_retry_interval(monkeypatch):
+    """Pass: an approaching ball the arm cannot reach (1.95 m out) is refused, and over 0.4 s of 4 ms cycles
+    the costly predicted-path check runs at most once per candidate controller per start_retry_interval
+    (12 ms), not every cycle; the task stays at HOME with the reason."""
+    task = _task()
+    estimator = _ScriptedEstimator()
+    calls = []
+    original = GraspTask._predicted_reach_problem
+    monkeypatch.setattr(GraspTask, "_predicted_reach_problem",
+                        lambda self, *a, **k: calls.append(1) or original(self, *a, **k))
+    estimator.state = KinematicState(np.array([1.95, 0.05, 0.75]), np.zeros(3), np.zeros(3))   # still
+    t = 0.0
+    task.step(t, ARM.home.copy(), np.zeros(7), estimator)
+    for _ in range(100):                              # reach HOME first
+        t += PERIOD
+        task.step(t, task.q_cmd.copy(), task.qd_cmd.copy(), estimator)
+    assert task.state == HOME
+    estimator.state = KinematicState(np.array([1.95, 0.05, 0.75]), np.array([0.0, 0.0, -0.6]), np.zeros(3))
+    cycles = 100
+    for _ in range(cycles):
+        t += PERIOD
+        task.step(t, task.q_cmd.copy(), task.qd_cmd.copy(), estimator)
+    assert task.state == HOME and "cannot start the grasp" in task.reason
+    assert 0 < len(calls) <= 2 * (cycles * PERIOD / task.config.start_retry_interval + 1)
