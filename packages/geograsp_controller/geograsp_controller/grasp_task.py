@@ -154,6 +154,7 @@ class GraspTask:
         self.gains = None
         self.controller_switches: list[tuple[float, str]] = []   # (time, why) mid-grasp fallbacks
         self.started_with: str | None = None                      # the controller the grasp started with
+        self.switched_since_start = False                         # ... and whether it fell back to the cubic
         self._lost_at_home = False       # TARGET_LOST entered from HOME: healthy inputs return there
         self._estimator_restarts = 0     # estimator restarts seen (and recovered from)
         self._next_start_check = -math.inf
@@ -427,6 +428,7 @@ class GraspTask:
                 continue
             self.controller, self.gains = controller, result
             self.started_with = name
+            self.switched_since_start = False
             self._lost_at_home = False
             note = "" if name == self.config.controller else (
                 f" (instead of {self.config.controller}: " + ("; ".join(problems) if problems else
@@ -552,6 +554,7 @@ class GraspTask:
             return False
         self.controller, self.gains = cubic, gains
         self.controller_switches.append((now, f"quintic -> cubic: {self.reason}"))
+        self.switched_since_start = True
         self._jump_time = 0.0
         return True
 

@@ -71,7 +71,7 @@ class TrialResult:
     limit_violations: int = 0                # setpoints outside the joint position or velocity limits
     nonfinite_setpoints: int = 0
     max_desired_step: float = 0.0            # m: largest move of the desired grasp point between two cycles
-    controller_used: str = ""                # what drove the grasp: e.g. geometric-cubic, or quintic -> cubic
+    controller_used: str = ""                # what drove the (last) grasp: e.g. geometric-cubic, or quintic -> cubic
     true_position_error: float = math.nan    # m at contact: actual grasp point against the TRUE object (the
     #                                          errors above are against the estimate, what the task saw;
     #                                          the fingers have been closing for close_lead by then)
@@ -216,7 +216,7 @@ def run_trial(scenario: Scenario, seed: int, config: TrialConfig | None = None,
         cycle_time_p50=float(np.median(times)), cycle_time_p99=float(np.percentile(times, 99)),
         peak_joint_velocity_ratio=peak_v, peak_torque_ratio=peak_tau, limit_violations=violations,
         nonfinite_setpoints=nonfinite, max_desired_step=max_step,
-        controller_used=(task.started_with or "") + (" -> geometric-cubic" if task.controller_switches else ""),
+        controller_used=(task.started_with or "") + (" -> geometric-cubic" if task.switched_since_start else ""),
         true_position_error=true_contact if true_contact is not None else math.nan,
         ir_fused=ir.fused if ir is not None else 0,
         failure=failure, sim_time=sim_time,
