@@ -40,8 +40,10 @@ def test_ir_voltage_follows_the_model_over_topics(tmp_path, probe, graph, distan
     probe.subscribe(IrProximity, "/ir/proximity", STREAM)
     graph.start("ir_proximity", scenario_file=scenario)
     graph.start("sarcos_sim", scenario_file=scenario, min_subscribers=1)
-    frames = probe.collect("/ir/proximity", 30, timeout=30)
-    samples = [s for f in frames[5:] for s in f.samples][:100]
+    # 100 samples from 0.2 s on: the arm's servo settles at home in its first ~0.1 s (sub-millimetre, which
+    # at 10 mm moves the voltage by more than the test's tolerance)
+    frames = probe.collect("/ir/proximity", 60, timeout=30)
+    samples = [s for f in frames[40:] for s in f.samples][:100]
     volts = np.array([s.voltage[0] for s in samples])
     model = IrSensorModel()
     expected = model.ideal_voltage(distance, 0.0, 1.0)
