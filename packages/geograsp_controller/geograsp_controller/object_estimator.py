@@ -10,9 +10,9 @@ first gated: its innovation's squared Mahalanobis distance must be below ``gate_
 99.9 % point of chi-square with 3 degrees of freedom), else it is rejected and counted; after
 ``reinit_after_rejections`` rejections in a row, the last more than ``reinit_distance`` off, the object
 has really moved (knocked, stopped by the hand) and the filter restarts from the newest sample (counted
-in ``reinitialized``). Between samples
-and through marker occlusions the filter predicts ("use the latest data to predict", thesis 3.3), and its
-covariance grows; :meth:`state_at` extrapolates without changing the filter.
+in ``reinitialized``). Between samples and through marker occlusions the filter predicts ("use the latest
+data to predict", thesis 3.3), and its covariance grows; :meth:`state_at` extrapolates without changing
+the filter.
 
 Acceleration: with sub-millimetre noise at 1 kHz, the filter's acceleration (the second derivative of
 the position) is noisy: about 13 m/s^2 (1 sigma) at the default ``jerk_sigma``. A second, smooth filter on
@@ -23,9 +23,10 @@ holds (a throw, a drop, a slow sweep), the reported acceleration and its sigma a
 when the object jerks (a fast oscillation, the start of a reach), they are the fast filter's. The
 velocity is the smooth filter's too while it is consistent, also over the last ``nis_short_window``
 samples (which notices a release or a catch within ~10 samples), and within
-``smooth_velocity_agreement`` sigmas of the fast filter's (at contact the geometric map hands the object's velocity to the grasp point: the fast filter's
-velocity noise of several cm/s became the contact velocity error); the position always comes from the
-fast filter. Between samples and through occlusions both are extrapolated with the reported acceleration.
+``smooth_velocity_agreement`` sigmas of the fast filter's, when asked for (``state_at(t,
+smooth_velocity=True)``: at contact the geometric map hands the object's velocity to the grasp point, and
+the fast filter's velocity noise of several cm/s became the contact velocity error); the position always
+comes from the fast filter. Between samples and through occlusions both are extrapolated with the reported acceleration.
 
 Units: m, s. Times are the samples' stamps (simulated or robot clock).
 """
@@ -82,7 +83,7 @@ class PositionKalmanBank:
     (H selects x, y, z), that see the same measurements: they differ in their process noise. The equations
     of filterpy's KalmanFilter.predict/update (Joseph-form covariance update), evaluated for all filters at
     once (batched matrix products) with H's selection done by slicing and each innovation's inverse
-    covariance computed once for the gate, the update and the NIS; checked against filterpy to 1e-12 in
+    covariance computed once for the gate, the update and the NIS; checked against filterpy to 1e-10 in
     the tests. ``x`` (n, 9), ``P`` (n, 9, 9); Q (n, 9, 9)."""
 
     def __init__(self, n: int) -> None:
@@ -186,20 +187,7 @@ class ObjectEstimator:
             if np.all(np.isfinite(C)):
                 R = 0.5 * (C + C.T) + np.eye(3) * sigma2
         if self.time is None:
-            c = self.config
-            x = np.zeros(9)
-            x[POSITION] = z
-            self.filters.x[:] = x
-            self.filters.P[:] = np.diag([R[0, 0], c.initial_velocity_sigma ** 2, c.initial_acceleration_sigma ** 2,
-                                         R[1, 1], c.initial_velocity_sigma ** 2, c.initial_acceleration_sigma ** 2,
-                                         R[2, 2], c.initial_velocity_sigma ** 2, c.initial_acceleration_sigma ** 2])
-            self._nis.clear()
-            self._nis_sum = 0.0
-            self._nis_short.clear()
-            self._rejected_streak = 0
-            self.time = t
-            self.last_measurement_time = t
-            self.accepted += 1
+            self._start(t, z, R)
             return True
         if t < self.time - 1e-9:
             lag = self.time - t
@@ -224,8 +212,8 @@ class ObjectEstimator:
             # not an outlier: the object is elsewhere than the model allows. Restart from this sample (the
             # velocity and acceleration unknown again: ready() is False until they converge)
             self.reinitialized += 1
-            self.time = None
-            return self.update(t, z, R)
+            self._start(t, z, R)
+            return True
         self._rejected_streak = 0
         self.filters.update(y, SI, R)
         nis = float(y[SMOOTH] @ SI[SMOOTH] @ y[SMOOTH])     # the smooth filter's consistency
@@ -237,6 +225,24 @@ class ObjectEstimator:
         self.last_measurement_time = t
         self.accepted += 1
         return True
+
+    def _start(self, t: float, z: np.ndarray, R: np.ndarray) -> None:
+        """(Re)start both filters at the sample z (covariance R) taken at t: velocity and acceleration
+        unknown."""
+        c = self.config
+        x = np.zeros(9)
+        x[POSITION] = z
+        self.filters.x[:] = x
+        self.filters.P[:] = np.diag([R[0, 0], c.initial_velocity_sigma ** 2, c.initial_acceleration_sigma ** 2,
+                                     R[1, 1], c.initial_velocity_sigma ** 2, c.initial_acceleration_sigma ** 2,
+                                     R[2, 2], c.initial_velocity_sigma ** 2, c.initial_acceleration_sigma ** 2])
+        self._nis.clear()
+        self._nis_sum = 0.0
+        self._nis_short.clear()
+        self._rejected_streak = 0
+        self.time = t
+        self.last_measurement_time = t
+        self.accepted += 1
 
     def state_at(self, t: float, smooth_velocity: bool = False) -> tuple[KinematicState, np.ndarray]:
         """Object state extrapolated to t (without changing the filter) and its 3x3 position covariance.
@@ -254,12 +260,13 @@ class ObjectEstimator:
         consistent = self.smooth_consistent
         acceleration = self.filters.x[SMOOTH if consistent else FAST, 2::3].copy()
         position, velocity = x[POSITION].copy(), x[1::3].copy()
-        smooth = self.filters.x[SMOOTH, 1::3]
-        if smooth_velocity and self.smooth_current and np.all(np.abs(smooth - velocity) <= self.config.smooth_velocity_agreement
-                                 * np.sqrt(P[1::3, 1::3].diagonal())):
+        if smooth_velocity and self.smooth_current:
             # the smooth filter's velocity (a few mm/s of noise against the fast filter's cm/s), which the
-            # geometric map hands to the grasp point at contact
-            velocity = smooth.copy()
+            # geometric map hands to the grasp point at contact, if it agrees with the fast one
+            smooth = self.filters.x[SMOOTH, 1::3]
+            agreement = self.config.smooth_velocity_agreement * np.sqrt(P[1::3, 1::3].diagonal())
+            if np.all(np.abs(smooth - velocity) <= agreement):
+                velocity = smooth.copy()
         if dt > 0:
             F, Q = self._model(dt)
             P = F @ P @ F.T + Q[FAST]
