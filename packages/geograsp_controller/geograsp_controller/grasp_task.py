@@ -89,8 +89,8 @@ class TaskConfig:
     # last valid setpoint is held).
     singularity_slow_sigma: float = 0.03
     singularity_stop_sigma: float = 0.01
-    start_retry_interval: float = 0.012     # s between grasp-start checks after a refused one (each costs
-    #                                         about 2 ms of IK along the predicted path)
+    start_retry_interval: float = 0.0       # s between grasp-start checks after a refused one (0: every
+    #                                         cycle; a refusal costs about 5 IK solutions, see below)
 
     def __post_init__(self) -> None:
         if not 0.0 <= self.singularity_stop_sigma < self.singularity_slow_sigma:
@@ -439,11 +439,16 @@ class GraspTask:
         self._next_start_check = now + self.config.start_retry_interval
 
     def _predicted_reach_problem(self, controller, obj: KinematicState, samples: int = 20,
-                                 speed_fraction: float = 1.0) -> str | None:
+                                 speed_fraction: float = 1.0, coarse_samples: int = 5) -> str | None:
         """Follow the constant-acceleration prediction of the object to the surface and check, before
         committing, that the controller's hand path stays feasible: every desired grasp pose keeps the wrist
         within the arm's reach, has an in-limit IK solution near the previous one, and needs joint speeds
-        within the limits between samples. About 4 ms per candidate (20 IK solutions), once per grasp."""
+        within the limits between samples.
+
+        A coarse pass over ``coarse_samples`` points (a subset of the fine ones) runs first: a joint that
+        is too fast on average over a coarse step is too fast on some fine step, so a path it refuses the
+        fine pass would refuse too. Refusals, repeated every cycle while an object approaches out of reach,
+        thus cost about 5 IK solutions (~0.5 ms); an accepted start about 25, once per grasp."""
         if not isinstance(controller, GeometricController):
             return None
         s, sd, sdd = self.surface.approach(obj.position, obj.velocity, obj.acceleration)
@@ -453,6 +458,17 @@ class GraspTask:
             t_c, acceleration = _contact_time(s, sd, sdd), np.zeros(3)
         if t_c is None:
             return "no contact predicted"
+        passes = (coarse_samples, samples) if 0 < coarse_samples < samples and samples % coarse_samples == 0 \
+            else (samples,)
+        for n in passes:
+            problem = self._path_problem(controller, obj, acceleration, t_c, n, speed_fraction)
+            if problem:
+                return problem
+        return None
+
+    def _path_problem(self, controller, obj: KinematicState, acceleration: np.ndarray, t_c: float,
+                      samples: int, speed_fraction: float) -> str | None:
+        """The first infeasibility of the hand path sampled at ``samples`` equal steps up to t_c (s)."""
         shoulder = np.array([0.0, 0.0, self.arm.d[0]])
         reach = self.arm.upper_arm_length + self.arm.forearm_length - self.config.reach_margin
         tool_inverse = np.linalg.inv(self.arm.hand.grasp_point)

@@ -240,16 +240,19 @@ def test_a_knocked_object_stops_the_grasp_as_target_lost():
     assert task.state == TARGET_LOST and "jumped" in task.reason, task.reason
 
 
-def test_a_refused_start_is_rechecked_only_after_the_retry_interval(monkeypatch):
-    """Pass: an approaching ball the arm cannot reach (1.95 m out) is refused, and over 0.4 s of 4 ms cycles
-    the costly predicted-path check runs at most once per candidate controller per start_retry_interval
-    (12 ms), not every cycle; the task stays at HOME with the reason."""
+def test_a_refused_start_costs_only_the_coarse_path_check(monkeypatch):
+    """Pass: an approaching ball the arm cannot reach (1.95 m out) is refused on every 4 ms cycle for 0.4 s
+    (the task stays at HOME with the reason), and each refusal costs at most the coarse pass's 5 IK
+    solutions per candidate controller, not the fine pass's 20."""
+    import geograsp_controller.grasp_task as grasp_task_module
+
     task = _task()
     estimator = _ScriptedEstimator()
-    calls = []
-    original = GraspTask._predicted_reach_problem
+    checks, solves = [], []
+    original_check, original_ik = GraspTask._predicted_reach_problem, grasp_task_module.ik_nearest
     monkeypatch.setattr(GraspTask, "_predicted_reach_problem",
-                        lambda self, *a, **k: calls.append(1) or original(self, *a, **k))
+                        lambda self, *a, **k: checks.append(1) or original_check(self, *a, **k))
+    monkeypatch.setattr(grasp_task_module, "ik_nearest", lambda *a, **k: solves.append(1) or original_ik(*a, **k))
     estimator.state = KinematicState(np.array([1.95, 0.05, 0.75]), np.zeros(3), np.zeros(3))   # still
     t = 0.0
     task.step(t, ARM.home.copy(), np.zeros(7), estimator)
@@ -258,9 +261,12 @@ def test_a_refused_start_is_rechecked_only_after_the_retry_interval(monkeypatch)
         task.step(t, task.q_cmd.copy(), task.qd_cmd.copy(), estimator)
     assert task.state == HOME
     estimator.state = KinematicState(np.array([1.95, 0.05, 0.75]), np.array([0.0, 0.0, -0.6]), np.zeros(3))
+    checks.clear()
+    solves.clear()
     cycles = 100
     for _ in range(cycles):
         t += PERIOD
         task.step(t, task.q_cmd.copy(), task.qd_cmd.copy(), estimator)
     assert task.state == HOME and "cannot start the grasp" in task.reason
-    assert 0 < len(calls) <= 2 * (cycles * PERIOD / task.config.start_retry_interval + 1)
+    assert cycles <= len(checks) <= 2 * cycles
+    assert len(solves) <= 5 * len(checks)
