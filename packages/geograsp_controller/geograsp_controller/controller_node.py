@@ -62,6 +62,9 @@ PARAMS = [
     ParamSpec("singularity_stop_sigma", TaskConfig.singularity_stop_sigma,
               "At this smallest singular value the task halts (IK_FAILURE); must be below the slow one", "m/rad",
               0.0, 1.0),
+    ParamSpec("quintic_max_tangential_swing", TaskConfig.quintic_max_tangential_swing,
+              "A quintic whose sideways hand path strays further beyond the initial offset takes the cubic's "
+              "tangential rows; 0 keeps the thesis quintic", "m", 0.0, 1.0),
     ParamSpec("real_time_factor", 0.0, "Wall pacing of the loop; 0 takes the scenario's value", "", 0.0, 4.0),
     ParamSpec("fuse_ir", True, "Fuse the ball localized by the fingertip IR sensors (/ir/object_pose) near contact"),
 ]
@@ -87,7 +90,8 @@ class GeograspControllerNode(LoopNode):
                                 lost_timeout=p["lost_timeout"], close_lead=p["close_lead"],
                                 overrun_window=p["overrun_window"], max_overrun_fraction=p["max_overrun_fraction"],
                                 singularity_slow_sigma=p["singularity_slow_sigma"],
-                                singularity_stop_sigma=p["singularity_stop_sigma"])
+                                singularity_stop_sigma=p["singularity_stop_sigma"],
+                                quintic_max_tangential_swing=p["quintic_max_tangential_swing"])
         except ValueError as exc:
             raise ParameterError(f"geograsp_controller: {exc}") from exc
         self.task = GraspTask(self.arm, self.scenario.surface, config, period=self.period)

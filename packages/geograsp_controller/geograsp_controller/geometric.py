@@ -22,6 +22,15 @@ the velocity row is dropped and the minimum-norm solution of the position and ac
 (``method = "quintic-least-norm"``; the initial velocity is then matched only if the object and the
 robot start with the same velocity, and the residual is reported).
 
+Tangential swing (an extension, off by default): the quintic's tangential rows match the object's initial
+tangential velocity and acceleration, which for an object barely moving along the surface are mostly
+estimate noise; with a slow approach (small w) they can swing the hand sideways by more than its initial
+offset, into the object's way. With ``max_tangential_swing`` set, a quintic whose tangential path
+sum_n G_n^t sigma^n strays more than that (m) beyond the initial tangential offset keeps its normal row
+and takes the cubic's tangential rows instead (G_3^t = x_r0^t - x_b0^t, monotone in sigma):
+``method = "quintic-tangential-cubic"``. Both forms meet the object with matched position, velocity and
+acceleration at s = 0; the cubic rows do not match the initial tangential velocity and acceleration.
+
 Condition 2 (no pre-grasp collision) holds when the hand stays on the s < 0 side of the object's
 approach coordinate: s_r - s = sum_n k_n s^n < 0 for 0 < s <= s0, with k_n the normal (radial) gains.
 The cubic satisfies it iff k_3 < 0; for the quintic it is checked in closed form on (0, s0].
@@ -70,13 +79,14 @@ class GeometricGains:
     """What :meth:`GeometricController.initialize` computed, for diagnostics and the CLI summary."""
 
     order: str                       # "cubic" or "quintic"
-    method: str                      # "cubic", "quintic" or "quintic-least-norm"
+    method: str                      # "cubic", "quintic", "quintic-least-norm" or "quintic-tangential-cubic"
     s0: float                        # initial approach coordinate (m)
     gains: np.ndarray                # (n_terms, 3): K_n in the controller's coordinates (rows n = 3, 4, 5)
     condition2_holds: bool
     condition2_margin: float         # m (see module docstring)
     initial_velocity_residual: float  # |unmatched initial velocity| after a least-norm solve (coordinate units/s)
     coordinates: str                 # "cartesian" or "spherical"
+    tangential_swing: float = 0.0    # m the quintic's tangential path would stray beyond the initial offset
 
     def named(self) -> dict[str, float]:
         axes = ("x", "y", "z") if self.coordinates == "cartesian" else ("rho", "azimuth", "elevation")
@@ -156,14 +166,19 @@ def time_to_contact(s: float, s_dot: float, s_ddot: float) -> float | None:
 class GeometricController:
     """Desired hand state from the object's state (call :meth:`initialize` once at t0, then :meth:`desired`)."""
 
-    def __init__(self, surface: GraspSurface, order: str = "quintic", min_approach_speed: float = 0.2) -> None:
+    def __init__(self, surface: GraspSurface, order: str = "quintic", min_approach_speed: float = 0.2,
+                 max_tangential_swing: float | None = None) -> None:
+        """``max_tangential_swing`` (m, None: off): see "Tangential swing" in the module docstring."""
         if order not in ("cubic", "quintic"):
             raise GeometricControllerError(f"order must be 'cubic' or 'quintic', got {order!r}")
         if not (math.isfinite(min_approach_speed) and min_approach_speed >= 0):
             raise GeometricControllerError("min_approach_speed must be a finite non-negative number")
+        if max_tangential_swing is not None and not (math.isfinite(max_tangential_swing) and max_tangential_swing >= 0):
+            raise GeometricControllerError("max_tangential_swing must be None or a finite non-negative number (m)")
         self.surface = surface
         self.order = order
         self.min_approach_speed = min_approach_speed
+        self.max_tangential_swing = max_tangential_swing
         self.chart = _SphericalChart(surface) if isinstance(surface, SphereSurface) else None
         self._G: np.ndarray | None = None     # (n_terms, 3) scaled gains G_n = K_n s0^n
         self._s0 = 0.0
@@ -217,13 +232,31 @@ class GeometricController:
                 method = "quintic-least-norm"
         if not np.all(np.isfinite(G)):
             raise InvalidInitialState("the gains are not finite for these initial states")
+        swing = 0.0
+        if method == "quintic":
+            normal_part, metric = self._tangential_split(xb)
+            swing = _tangential_swing(G, normal_part, metric)
+            if self.max_tangential_swing is not None and swing > self.max_tangential_swing:
+                G = G @ normal_part                         # keep the normal row's quintic terms
+                G[0] += delta - delta @ normal_part         # the cubic's tangential offset
+                method = "quintic-tangential-cubic"
         self._G, self._s0 = G, s0
         normal_gains = G @ self.surface.normal if self.chart is None else G[:, 0]
         holds, margin = _condition2(normal_gains, s0)
         self.gains = GeometricGains(self.order, method, s0,
                                     G / np.array([s0 ** n for n in range(3, 3 + len(G))])[:, None],
-                                    holds, margin, residual, "cartesian" if self.chart is None else "spherical")
+                                    holds, margin, residual, "cartesian" if self.chart is None else "spherical",
+                                    swing)
         return self.gains
+
+    def _tangential_split(self, xb: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(N, W): N (3x3) projects a row of coordinate offsets onto its normal part (row @ N); W (3,) turns
+        tangential coordinate offsets into metres (1 for Cartesian; rho, rho cos(elevation) for angles)."""
+        if self.chart is None:
+            n = self.surface.normal
+            return np.outer(n, n), np.ones(3)
+        rho = xb[0] + self.surface.radius
+        return np.diag([1.0, 0.0, 0.0]), np.array([0.0, rho * math.cos(xb[2]), rho])
 
     # -------------------------------------------------------------- evaluation
     def desired(self, obj: KinematicState) -> KinematicState:
@@ -247,6 +280,16 @@ class GeometricController:
         if self.chart is None:
             return KinematicState(x + off, xd + offd, xdd + offdd)
         return KinematicState(*self.chart.from_coords(x + off, xd + offd, xdd + offdd))
+
+
+def _tangential_swing(G: np.ndarray, normal_part: np.ndarray, metric: np.ndarray, samples: int = 41) -> float:
+    """How far (m) the tangential offset path sum_n G_n^t sigma^n, sigma in [0, 1], strays beyond its
+    initial value |sum_n G_n^t| (the cubic's path never does)."""
+    tangential = (G - G @ normal_part) * metric
+    sigma = np.linspace(0.0, 1.0, samples)
+    powers = sigma[:, None] ** np.arange(3, 3 + len(G))[None, :]        # (samples, n_terms)
+    path = np.linalg.norm(powers @ tangential, axis=1)
+    return float(max(0.0, path.max() - np.linalg.norm(tangential.sum(axis=0))))
 
 
 def _condition2(k_scaled: np.ndarray, s0: float) -> tuple[bool, float]:

@@ -78,6 +78,9 @@ class TaskConfig:
     velocity_margin: float = 0.98           # joint velocities are scaled to this fraction of the limits
     max_catch_up: float = 0.1               # s the setpoint may lag an IK solution beyond one period's reach
     max_acceleration_sigma: float = 0.75    # m/s^2: above this the quintic falls back to the cubic
+    quintic_max_tangential_swing: float = 0.005   # m: a quintic whose sideways path would stray further
+    #                                         beyond the initial offset takes the cubic's tangential rows
+    #                                         (GeometricController max_tangential_swing; 0: off)
     reach_margin: float = 0.02              # m kept from the arm's full reach
     quintic_speed_fraction: float = 0.6     # the quintic is chosen only if its predicted path needs at most this
     #                                         fraction of the joint speed limits (it reacts harder to estimate
@@ -154,6 +157,7 @@ class GraspTask:
         self.gains = None
         self.controller_switches: list[tuple[float, str]] = []   # (time, why) mid-grasp fallbacks
         self.started_with: str | None = None                      # the controller the grasp started with
+        self.started_method = ""         # its gains' method (e.g. quintic-tangential-cubic), "" for replanners
         self.switched_since_start = False                         # ... and whether it fell back to the cubic
         self._lost_at_home = False       # TARGET_LOST entered from HOME: healthy inputs return there
         self._estimator_restarts = 0     # estimator restarts seen (and recovered from)
@@ -179,7 +183,8 @@ class GraspTask:
 
     def _make_controller(self, name: str):
         if name == "geometric-quintic":
-            return GeometricController(self.surface, "quintic")
+            swing = self.config.quintic_max_tangential_swing
+            return GeometricController(self.surface, "quintic", max_tangential_swing=swing if swing > 0 else None)
         if name == "geometric-cubic":
             return GeometricController(self.surface, "cubic")
         if name in ("replan-cv", "replan-ca"):
@@ -428,11 +433,15 @@ class GraspTask:
                 continue
             self.controller, self.gains = controller, result
             self.started_with = name
+            self.started_method = getattr(result, "method", "")
             self.switched_since_start = False
             self._lost_at_home = False
             note = "" if name == self.config.controller else (
                 f" (instead of {self.config.controller}: " + ("; ".join(problems) if problems else
                                                              "the object's acceleration is not known well enough") + ")")
+            if getattr(result, "method", "") == "quintic-tangential-cubic":
+                note += (f" (tangential rows cubic: the quintic's would swing {1000 * result.tangential_swing:.0f} mm"
+                         " beyond the initial sideways offset)")
             self._go(DYNAMIC_GRASP, f"object approaching: {name} started{note}", now)
             return
         self.reason = "cannot start the grasp: " + "; ".join(problems)

@@ -189,3 +189,67 @@ def test_desired_before_initialize_and_bad_order():
         GeometricController(parse_surface("plane:0,0,1,0")).desired(KinematicState.of([0, 0, 1]))
     with pytest.raises(GeometricControllerError, match="order"):
         GeometricController(parse_surface("plane:0,0,1,0"), "septic")
+
+
+def _just_released_with_lateral_noise():
+    """A ball 30 ms after release (approach speed 0.3 m/s, 0.28 m up) whose estimate carries 2-3 cm/s and
+    0.6-0.8 m/s^2 of sideways noise, the hand at rest 1.3 cm to the side: the drop family's start."""
+    surface = parse_surface("plane:0,0,1,0.3")
+    obj = KinematicState.of([0.541, 0.143, 0.58], [-0.02, 0.03, -0.3], [0.8, -0.6, -9.81])
+    robot = KinematicState.of([0.551, 0.152, 0.301])
+    return surface, obj, robot
+
+
+def _sideways_offsets(controller, obj, surface, steps=200):
+    """|tangential hand - object offset| (m) along the object's free fall to the surface."""
+    out = []
+    t_c = 0.0
+    while _state(obj.position, obj.velocity, obj.acceleration, np.zeros(3), t_c).position[2] > surface.offset:
+        t_c += 1e-4
+    for t in np.linspace(0.0, t_c, steps):
+        b = _state(obj.position, obj.velocity, obj.acceleration, np.zeros(3), t)
+        out.append(float(np.linalg.norm((controller.desired(b).position - b.position)[:2])))
+    return out
+
+
+def test_a_wide_tangential_quintic_takes_the_cubics_tangential_rows():
+    """Pass: the pure quintic (thesis) swings the hand more than 5 mm beyond its initial sideways offset on
+    a just-released ball with sideways estimate noise (reported as tangential_swing); with
+    max_tangential_swing = 5 mm the same start gives method quintic-tangential-cubic: the sideways offset
+    then only shrinks, the normal row is the quintic's (initial velocity and acceleration along the normal
+    matched) and the contact still matches position, velocity and acceleration (Condition 1)."""
+    surface, obj, robot = _just_released_with_lateral_noise()
+    pure = GeometricController(surface, "quintic")
+    pure_gains = pure.initialize(obj, robot)
+    assert pure_gains.method == "quintic" and pure_gains.tangential_swing > 0.005
+    initial = float(np.linalg.norm((robot.position - obj.position)[:2]))
+    assert max(_sideways_offsets(pure, obj, surface)) > initial + 0.005
+    limited = GeometricController(surface, "quintic", max_tangential_swing=0.005)
+    gains = limited.initialize(obj, robot)
+    assert gains.method == "quintic-tangential-cubic"
+    offsets = _sideways_offsets(limited, obj, surface)
+    assert offsets[0] == pytest.approx(initial, abs=1e-12)
+    assert all(b <= a + 1e-12 for a, b in zip(offsets, offsets[1:])) and offsets[-1] < 1e-9
+    assert np.allclose(gains.gains[:, 2], pure_gains.gains[:, 2], rtol=1e-12)
+    d0 = limited.desired(obj)
+    assert d0.velocity[2] == pytest.approx(0.0, abs=1e-9) and d0.acceleration[2] == pytest.approx(0.0, abs=1e-7)
+    vz = obj.velocity[2]
+    t = (vz + math.sqrt(vz * vz + 2 * 9.81 * 0.28)) / 9.81
+    contact = _state(obj.position, obj.velocity, obj.acceleration, np.zeros(3), t)
+    dc = limited.desired(contact)
+    for got, want in ((dc.position, contact.position), (dc.velocity, contact.velocity),
+                      (dc.acceleration, contact.acceleration)):
+        assert _rel(got, want) < 1e-6
+
+
+def test_a_narrow_tangential_quintic_is_kept_and_the_swing_limit_is_checked():
+    """Pass: an object coasting straight down onto the hand's axis has no tangential swing, so the limit
+    leaves the quintic as it is; a negative or NaN limit is refused with GeometricControllerError."""
+    surface = parse_surface("plane:0,0,1,0.3")
+    obj = KinematicState.of([0.5, 0.1, 0.8], [0, 0, -1.0], [0, 0, 0])
+    robot = KinematicState.of([0.5, 0.1, 0.25])
+    gains = GeometricController(surface, "quintic", max_tangential_swing=0.005).initialize(obj, robot)
+    assert gains.method == "quintic" and gains.tangential_swing == pytest.approx(0.0, abs=1e-12)
+    for bad in (-0.001, math.nan, math.inf):
+        with pytest.raises(GeometricControllerError, match="max_tangential_swing"):
+            GeometricController(surface, "quintic", max_tangential_swing=bad)

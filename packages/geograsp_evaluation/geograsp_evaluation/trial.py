@@ -112,6 +112,15 @@ class _IrPath:
             self.fused += 1
 
 
+def _controller_used(task: GraspTask) -> str:
+    """What drove the last grasp: its controller, "(tangential cubic)" when the quintic took the cubic's
+    tangential rows, "-> geometric-cubic" when it fell back mid-grasp; "" when no grasp started."""
+    used = task.started_with or ""
+    if task.started_method == "quintic-tangential-cubic":
+        used += " (tangential cubic)"
+    return used + (" -> geometric-cubic" if task.switched_since_start else "")
+
+
 def run_trial(scenario: Scenario, seed: int, config: TrialConfig | None = None,
               arm: ArmModel | None = None) -> TrialResult:
     """Run the task once on ``scenario`` (its motion and surface) and return the outcome and metrics."""
@@ -216,7 +225,7 @@ def run_trial(scenario: Scenario, seed: int, config: TrialConfig | None = None,
         cycle_time_p50=float(np.median(times)), cycle_time_p99=float(np.percentile(times, 99)),
         peak_joint_velocity_ratio=peak_v, peak_torque_ratio=peak_tau, limit_violations=violations,
         nonfinite_setpoints=nonfinite, max_desired_step=max_step,
-        controller_used=(task.started_with or "") + (" -> geometric-cubic" if task.switched_since_start else ""),
+        controller_used=_controller_used(task),
         true_position_error=true_contact if true_contact is not None else math.nan,
         ir_fused=ir.fused if ir is not None else 0,
         failure=failure, sim_time=sim_time,
