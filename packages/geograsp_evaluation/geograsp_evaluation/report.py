@@ -31,7 +31,13 @@ def failure_cause(result: dict) -> str:
     if outcome == "ERROR":
         return "error: " + text.split("(")[0]
     if outcome == "PENDING":
-        return "timed out in " + text.split(" in ")[-1].split(" after")[0] if " in " in text else "timed out"
+        # "timed out in STATE after T s (reason: details)": the state and the reason's head
+        if not text.startswith("timed out in "):
+            return "timed out"
+        state = text[len("timed out in "):].split(" after")[0]
+        reason = text.split("(", 1)[1] if "(" in text else ""
+        head = reason.split(":")[0].split(" (")[0].rstrip(")").strip()
+        return f"timed out in {state} ({head})" if head else f"timed out in {state}"
     head = text.split(":")[0].strip()
     if head == "END":
         return "object lost before home" if "lost" in text else "END: " + text[5:45]

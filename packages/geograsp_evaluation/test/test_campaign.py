@@ -100,3 +100,20 @@ def test_ctrl_c_keeps_the_finished_trials_and_reports_them(tmp_path):
     written = len(list(tmp_path.glob("trials/drop/*/trial-*.json")))
     assert 1 <= reported <= written < 20
     assert "interrupted" in out
+
+
+def test_failure_causes_name_the_state_and_the_reason():
+    """Pass: a timed-out trial's cause names the state it waited in and its reason's head (not text from
+    inside the reason); an END failure that lost the object and an abort are counted by their kind."""
+    from geograsp_evaluation.report import failure_cause
+
+    jumped = ("timed out in TARGET_LOST after 2.20 s (the object jumped away from its tracked motion (the "
+              "estimate restarted after 10 outliers in a row))")
+    assert failure_cause({"result": "PENDING", "failure": jumped}) == \
+        "timed out in TARGET_LOST (the object jumped away from its tracked motion)"
+    refused = ("timed out in HOME after 2.20 s (cannot start the grasp: geometric-cubic: its hand path needs "
+               "sarcos_joint_2 at 1.69x its speed limit 0.01 s ahead (allowed: 1.00x))")
+    assert failure_cause({"result": "PENDING", "failure": refused}) == "timed out in HOME (cannot start the grasp)"
+    assert failure_cause({"result": "FAILED", "failure": "END: home with the object 75.9 mm from the grasp "
+                                                         "point: the object was lost"}) == "object lost before home"
+    assert failure_cause({"result": "FAILED", "failure": "IK_FAILURE: IK failed: no in-limit solution"}) == "IK_FAILURE"
