@@ -63,7 +63,7 @@ PARAMS = [
               "At this smallest singular value the task halts (IK_FAILURE); must be below the slow one", "m/rad",
               0.0, 1.0),
     ParamSpec("quintic_max_tangential_swing", TaskConfig.quintic_max_tangential_swing,
-              "A quintic whose sideways hand path strays further beyond the initial offset takes the cubic's "
+              "A quintic whose sideways hand path strays further from the cubic's straight path in takes its "
               "tangential rows; 0 keeps the thesis quintic", "m", 0.0, 1.0),
     ParamSpec("real_time_factor", 0.0, "Wall pacing of the loop; 0 takes the scenario's value", "", 0.0, 4.0),
     ParamSpec("fuse_ir", True, "Fuse the ball localized by the fingertip IR sensors (/ir/object_pose) near contact"),

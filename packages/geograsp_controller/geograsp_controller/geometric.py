@@ -26,8 +26,8 @@ Tangential swing (an extension, off by default): the quintic's tangential rows m
 tangential velocity and acceleration, which for an object barely moving along the surface are mostly
 estimate noise; with a slow approach (small w) they can swing the hand sideways by more than its initial
 offset, into the object's way. With ``max_tangential_swing`` set, a quintic whose tangential path
-sum_n G_n^t sigma^n strays more than that (m) beyond the initial tangential offset keeps its normal row
-and takes the cubic's tangential rows instead (G_3^t = x_r0^t - x_b0^t, monotone in sigma):
+sum_n G_n^t sigma^n strays more than that (m) from the cubic's straight path in (x_r0^t - x_b0^t) sigma^3
+keeps its normal row and takes the cubic's tangential rows instead (G_3^t = x_r0^t - x_b0^t):
 ``method = "quintic-tangential-cubic"``. Both forms meet the object with matched position, velocity and
 acceleration at s = 0; the cubic rows do not match the initial tangential velocity and acceleration.
 
@@ -86,7 +86,7 @@ class GeometricGains:
     condition2_margin: float         # m (see module docstring)
     initial_velocity_residual: float  # |unmatched initial velocity| after a least-norm solve (coordinate units/s)
     coordinates: str                 # "cartesian" or "spherical"
-    tangential_swing: float = 0.0    # m the quintic's tangential path would stray beyond the initial offset
+    tangential_swing: float = 0.0    # m the quintic's tangential path would stray from the cubic's
 
     def named(self) -> dict[str, float]:
         axes = ("x", "y", "z") if self.coordinates == "cartesian" else ("rho", "azimuth", "elevation")
@@ -283,13 +283,14 @@ class GeometricController:
 
 
 def _tangential_swing(G: np.ndarray, normal_part: np.ndarray, metric: np.ndarray, samples: int = 41) -> float:
-    """How far (m) the tangential offset path sum_n G_n^t sigma^n, sigma in [0, 1], strays beyond its
-    initial value |sum_n G_n^t| (the cubic's path never does)."""
+    """How far (m) the tangential offset path sum_n G_n^t sigma^n, sigma in [0, 1], strays from the cubic's
+    straight path in, D^t sigma^3 (D^t = sum_n G_n^t, the initial tangential offset): the largest distance
+    between the two. It also catches an offset that keeps its length but turns across the object's line."""
     tangential = (G - G @ normal_part) * metric
     sigma = np.linspace(0.0, 1.0, samples)
     powers = sigma[:, None] ** np.arange(3, 3 + len(G))[None, :]        # (samples, n_terms)
-    path = np.linalg.norm(powers @ tangential, axis=1)
-    return float(max(0.0, path.max() - np.linalg.norm(tangential.sum(axis=0))))
+    straight = sigma[:, None] ** 3 * tangential.sum(axis=0)[None, :]
+    return float(np.max(np.linalg.norm(powers @ tangential - straight, axis=1)))
 
 
 def _condition2(k_scaled: np.ndarray, s0: float) -> tuple[bool, float]:

@@ -79,7 +79,7 @@ class TaskConfig:
     max_catch_up: float = 0.1               # s the setpoint may lag an IK solution beyond one period's reach
     max_acceleration_sigma: float = 0.75    # m/s^2: above this the quintic falls back to the cubic
     quintic_max_tangential_swing: float = 0.005   # m: a quintic whose sideways path would stray further
-    #                                         beyond the initial offset takes the cubic's tangential rows
+    #                                         from the cubic's straight path in takes the cubic's tangential rows
     #                                         (GeometricController max_tangential_swing; 0: off)
     reach_margin: float = 0.02              # m kept from the arm's full reach
     quintic_speed_fraction: float = 0.6     # the quintic is chosen only if its predicted path needs at most this
@@ -441,7 +441,7 @@ class GraspTask:
                                                              "the object's acceleration is not known well enough") + ")")
             if getattr(result, "method", "") == "quintic-tangential-cubic":
                 note += (f" (tangential rows cubic: the quintic's would swing {1000 * result.tangential_swing:.0f} mm"
-                         " beyond the initial sideways offset)")
+                         " off the straight path in)")
             self._go(DYNAMIC_GRASP, f"object approaching: {name} started{note}", now)
             return
         self.reason = "cannot start the grasp: " + "; ".join(problems)

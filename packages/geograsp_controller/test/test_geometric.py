@@ -253,3 +253,21 @@ def test_a_narrow_tangential_quintic_is_kept_and_the_swing_limit_is_checked():
     for bad in (-0.001, math.nan, math.inf):
         with pytest.raises(GeometricControllerError, match="max_tangential_swing"):
             GeometricController(surface, "quintic", max_tangential_swing=bad)
+
+
+def test_a_quintic_offset_that_turns_across_the_objects_line_is_caught():
+    """Pass: a start (from a drop trial) whose quintic sideways offset keeps about its length (2.6 cm) but
+    turns from +y to +x, sweeping the hand 3.7 cm across the ball's line, counts as a swing: with the
+    5 mm limit the cubic's tangential rows are taken."""
+    surface = parse_surface("plane:0,0,1,0.3")
+    obj = KinematicState.of([0.555, 0.126, 0.594], [0.057, -0.054, -0.143], [-0.18, 0.06, -1.28])
+    robot = KinematicState.of([0.551, 0.152, 0.301])
+    pure = GeometricController(surface, "quintic")
+    pure.initialize(obj, robot)
+    sigma = np.linspace(0.0, 1.0, 101)
+    offsets = np.array([sum(pure._G[i, :2] * x ** (3 + i) for i in range(3)) for x in sigma])
+    initial = offsets[-1]
+    assert np.max(np.linalg.norm(offsets, axis=1)) < np.linalg.norm(initial) + 0.005    # length kept ...
+    assert np.max(np.linalg.norm(offsets - initial, axis=1)) > 0.03                    # ... direction not
+    gains = GeometricController(surface, "quintic", max_tangential_swing=0.005).initialize(obj, robot)
+    assert gains.method == "quintic-tangential-cubic" and gains.tangential_swing > 0.02
