@@ -76,7 +76,7 @@ class TaskConfig:
     overrun_window: float = 1.0             # s of recent cycles over which overruns are counted
     max_overrun_fraction: float = 0.5       # abort when more than this fraction of them overran
     velocity_margin: float = 0.98           # joint velocities are scaled to this fraction of the limits
-    max_catch_up: float = 0.1               # s the setpoint may lag an IK solution beyond one period's reach
+    max_catch_up: float = 0.3               # s the setpoint may lag an IK solution beyond one period's reach
     max_acceleration_sigma: float = 0.75    # m/s^2: above this the quintic falls back to the cubic
     quintic_max_tangential_swing: float = 0.005   # m: a quintic whose sideways path would stray further
     #                                         from the cubic's straight path in takes the cubic's tangential rows
