@@ -93,8 +93,10 @@ def _motion(family: str, rng: np.random.Generator) -> tuple[str, dict, float]:
         return "plane:0,1,0,0.05", {"kind": "conveyor", "start": _vec(rng, (0.53, 0.45, 0.35), (0.03, 0.0, 0.04)),
                                     "velocity": [0.0, -_u(rng, 0.12, 0.20), 0.0], "end_time": 5.0}, 5.5
     if family == "drop":
-        return "plane:0,0,1,0.30", {"kind": "drop", "start": _vec(rng, (0.56, 0.14, 0.60), (0.02, 0.02, 0.04)),
-                                    "release_time": _u(rng, 0.4, 0.8)}, 2.2
+        # long enough after the release for the fall (~0.25 s), the close (0.4 s) and the carry home (up
+        # to ~0.9 s): a fixed 2.2 s cut late releases off in CARRY_HOME with the ball in the hand
+        start, release = _vec(rng, (0.56, 0.14, 0.60), (0.02, 0.02, 0.04)), _u(rng, 0.4, 0.8)
+        return "plane:0,0,1,0.30", {"kind": "drop", "start": start, "release_time": release}, release + 1.9
     raise ValueError(f"unknown family {family!r}; choose from {', '.join(FAMILIES)}")
 
 
