@@ -9,6 +9,7 @@ import time
 
 import pytest
 import yaml
+from rclpy.qos import QoSProfile
 from grasp_msgs.msg import ControllerDiagnostics, GraspStatus, SimStatus
 
 from geograsp_controller.qos import LATCHED, STREAM, TRACKER_LEASE
@@ -88,7 +89,11 @@ def test_a_frozen_controller_makes_the_simulator_hold_the_arm_within_100_ms(prob
     """Pass: SIGSTOP of the controller while it commands the arm: /sim/status reports watchdog_holding
     within the 100 ms command timeout plus one status period (simulated time from the last accepted
     command); after SIGCONT the controller's commands are accepted again and it exits 0."""
-    sim_status = _Arrivals(probe, SimStatus, "/sim/status", LATCHED)
+    # every status kept (a deep reader queue: a probe slowed by a loaded machine must not drop the
+    # statuses the bound is computed from)
+    deep = QoSProfile(history=LATCHED.history, depth=2000, reliability=LATCHED.reliability,
+                      durability=LATCHED.durability)
+    sim_status = _Arrivals(probe, SimStatus, "/sim/status", deep)
     graph.start("sarcos_sim", scenario_file=still_ball, min_subscribers=2, status_rate=50.0)
     graph.start("optotrak_bridge", scenario_file=still_ball)
     controller = graph.start("geograsp_controller", scenario_file=still_ball)
@@ -106,6 +111,8 @@ def test_a_frozen_controller_makes_the_simulator_hold_the_arm_within_100_ms(prob
     statuses = [m for _, m in sim_status.items]
     first_with_all = next(k for k, m in enumerate(statuses) if m.commands_accepted == holding.commands_accepted)
     before_last = statuses[first_with_all - 1]
+    gap = to_seconds(statuses[first_with_all].header.stamp) - to_seconds(before_last.header.stamp)
+    assert gap <= 1.5 / 50.0, f"statuses missing around the last command ({1e3 * gap:.0f} ms apart): the bound is unknown"
     bound = to_seconds(holding.header.stamp) - to_seconds(before_last.header.stamp)
     print(f"watchdog holding at most {1e3 * bound:.0f} ms (simulated) after the last command")
     assert bound <= holding.watchdog_timeout + 2 / 50.0 + 0.01
