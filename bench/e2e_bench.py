@@ -1,11 +1,12 @@
 #!/usr/bin/env python3
 """End-to-end numbers of the whole graph (a benchmark script, not a test).
 
-    .venv/bin/python bench/e2e_bench.py [--runs 3] [--scenario FILE] [--no-record]
+    .venv/bin/python bench/e2e_bench.py [--runs 3] [--scenario FILE] [--no-record] [--param NODE:NAME=VALUE ...]
 
 Runs ``run.py`` on the scenario ``--runs`` times and prints, per run and pooled: the latency from an
 OPTOTRAK sample's stamp to the joint command computed from it (p50, p99; the controller measures it on
-every cycle that saw a new sample), the control-cycle compute time (p50, p99, max) and overruns, the CPU of
+every cycle that saw a new sample; from the frame's publication on the wall clock, and the part of it
+the newest frame waited for the next cycle), the control-cycle compute time (p50, p99, max) and overruns, the CPU of
 each node, and the grasp result with its contact errors.
 """
 from __future__ import annotations
@@ -26,6 +27,8 @@ def main() -> int:
     parser.add_argument("--runs", type=int, default=3)
     parser.add_argument("--scenario", default=str(ROOT / "config/scenarios/parabola.yaml"))
     parser.add_argument("--no-record", action="store_true")
+    parser.add_argument("--param", action="append", default=[], metavar="NODE:NAME=VALUE",
+                        help="passed to run.py (e.g. geograsp_controller:control_rate=500)")
     args = parser.parse_args()
     rows = []
     for i in range(args.runs):
@@ -33,6 +36,8 @@ def main() -> int:
         cmd = [sys.executable, str(ROOT / "run.py"), "--scenario", args.scenario, "--quiet", "--report", str(report)]
         if args.no_record:
             cmd.append("--no-record")
+        for param in args.param:
+            cmd += ["--param", param]
         code = subprocess.run(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL).returncode
         data = json.loads(report.read_text())
         ctrl = data["nodes"].get("geograsp_controller", {})
@@ -47,6 +52,7 @@ def main() -> int:
     print("median over runs:")
     for key, label in (("latency_ms", "OPTOTRAK sample stamp -> joint command"),
                        ("frame_to_command_ms", "pose frame published -> joint command (wall clock)"),
+                       ("frame_age_at_cycle_ms", "  of which the frame's wait for the next cycle (arrival -> cycle start)"),
                        ("cycle_ms", "control cycle compute")):
         for stat in ("p50", "p99"):
             vals = [r[2].get(key, {}).get(stat) for r in rows if r[2].get(key)]

@@ -136,6 +136,8 @@ class GeograspControllerNode(LoopNode):
         self.transport_latencies: list[float] = []   # s, frame published (wall) -> joint command published
         self._newest_frame_ns = 0
         self._used_frame_ns = 0
+        self._frame_arrived_ns = 0               # wall arrival of the newest frame read in this cycle
+        self.frame_ages: list[float] = []        # s, newest frame's age when a cycle that read it started
         self.all_cycle_times: list[float] = []
         self.cmd = JointTrajectory()
         self.cmd.joint_names = list(self.arm.joint_names)
@@ -195,10 +197,14 @@ class GeograspControllerNode(LoopNode):
                 continue
             self.q, self.qd = checked
             self.now = to_seconds(msg.header.stamp)
+        self._frame_arrived_ns = 0
         for frame, info in self.inputs.drain_with_info("/optotrak/object_pose"):
             published = info.get("source_timestamp")
             if published:
                 self._newest_frame_ns = max(self._newest_frame_ns, published)
+            arrived = info.get("received_timestamp") or published
+            if arrived:
+                self._frame_arrived_ns = max(self._frame_arrived_ns, arrived)
             for stamp, position, covariance in self._checked_samples(frame):
                 self._newest_sample = max(self._newest_sample, stamp)
                 self.estimator.update(stamp, position, covariance)
@@ -236,7 +242,11 @@ class GeograspControllerNode(LoopNode):
 
     def _cycle(self) -> None:
         start = time.perf_counter()
+        started_ns = time.time_ns()
         self._read_sensors()
+        if self._frame_arrived_ns:
+            # how long the newest frame waited for this cycle (middleware arrival to cycle start, wall)
+            self.frame_ages.append((started_ns - self._frame_arrived_ns) * 1e-9)
         overrun = self.last_cycle_time > self.loop.period
         out = self.task.step(self.now, self.q, self.qd, self.estimator, overrun=overrun,
                              tracker_lost=self._tracker_lost())
@@ -379,6 +389,7 @@ class GeograspControllerNode(LoopNode):
         self.stats.extra.update(cycles=self.cycles, overruns=self.overruns, ir_fused=self.ir_fused,
                                 latency_ms=_percentiles(self.latencies),
                                 frame_to_command_ms=_percentiles(self.transport_latencies),
+                                frame_age_at_cycle_ms=_percentiles(self.frame_ages),
                                 cycle_ms=_percentiles(self.all_cycle_times))
         super().destroy_node()
 

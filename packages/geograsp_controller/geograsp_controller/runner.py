@@ -327,6 +327,7 @@ def _report(runner: Runner, monitor, scenario, domain_id: int, codes: dict, reco
         if proc.stats:
             node_stats[proc.name] = {k: proc.stats[k] for k in ("wall_s", "cpu_s", "cpu_percent", "rates_hz",
                                                                  "published", "received", "latency_ms", "frame_to_command_ms",
+                                                                 "frame_age_at_cycle_ms",
                                                                  "cycle_ms",
                                                                  "cycles", "overruns", "ir_fused") if k in proc.stats}
             for topic, n in proc.stats.get("published", {}).items():
