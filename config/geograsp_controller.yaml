@@ -7,3 +7,4 @@ geograsp_controller:
     status_rate: 2.0              # Hz (plus one message per transition)
     home_speed_fraction: 0.3
     real_time_factor: 0.0
+    quintic_max_tangential_swing: 0.005   # m; the quintic takes the cubic's tangential rows beyond it (0: thesis quintic)
