@@ -270,3 +270,50 @@ def test_a_refused_start_costs_only_the_coarse_path_check(monkeypatch):
     assert task.state == HOME and "cannot start the grasp" in task.reason
     assert cycles <= len(checks) <= 2 * cycles
     assert len(solves) <= 5 * len(checks)
+
+
+_AT_HOME: list[GraspTask] = []
+
+
+def _task_at_home() -> GraspTask:
+    """A task that has reached HOME (built once, copied per use)."""
+    import copy
+
+    if not _AT_HOME:
+        task = _task()
+        estimator = _ScriptedEstimator()
+        estimator.state = KinematicState(np.array([1.95, 0.05, 0.75]), np.zeros(3), np.zeros(3))
+        t = 0.0
+        task.step(t, ARM.home.copy(), np.zeros(7), estimator)
+        while task.state != HOME and t < 2.0:
+            t += PERIOD
+            task.step(t, task.q_cmd.copy(), task.qd_cmd.copy(), estimator)
+        assert task.state == HOME
+        _AT_HOME.append(task)
+    return copy.deepcopy(_AT_HOME[0])
+
+
+@settings(max_examples=150, deadline=None, derandomize=True, suppress_health_check=list(HealthCheck))
+@given(st.tuples(st.floats(0.45, 0.65), st.floats(0.0, 0.25), st.floats(0.4, 0.8)).map(np.array),
+       st.tuples(st.floats(-0.08, 0.08), st.floats(-0.08, 0.08), st.floats(-1.2, -0.1)).map(np.array),
+       st.floats(-5.0, 0.0))
+def test_the_coarse_path_pass_refuses_only_what_the_fine_pass_refuses(position, velocity, az):
+    """Pass: for balls approaching the hand-up workspace (x 0.45-0.65, y 0-0.25, z 0.4-0.8 m; down at
+    0.1-1.2 m/s, up to 8 cm/s sideways, 0-5 m/s^2 down; about 40 % of them startable), the start
+    decision with the coarse 5-point pass first is the one the 20-point pass alone makes: started with
+    the same controller, or refused (the coarse pass only saves work)."""
+    import geograsp_controller.grasp_task as grasp_task_module
+
+    obj = KinematicState(position, velocity, np.array([0.0, 0.0, az]))
+    decisions = []
+    for coarse in (5, 0):
+        task = _task_at_home()
+        original = grasp_task_module.GraspTask._predicted_reach_problem
+        try:
+            grasp_task_module.GraspTask._predicted_reach_problem = \
+                lambda self, *a, _c=coarse, _o=original, **k: _o(self, *a, **{**k, "coarse_samples": _c})
+            task._start_grasp(1.0, task.q_cmd.copy(), task.qd_cmd.copy(), obj, None)
+        finally:
+            grasp_task_module.GraspTask._predicted_reach_problem = original
+        decisions.append((task.state, task.started_with if task.state != HOME else None))
+    assert decisions[0] == decisions[1]
