@@ -7,9 +7,12 @@ rate and ETA, and Ctrl-C cancels what has not started and returns what has finis
 """
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import functools
 import math
+import signal
+import threading
 import time
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from typing import Callable, Iterable
@@ -99,9 +102,12 @@ def run_campaign(specs: Iterable[TrialSpec], jobs: int = 2, backend: str = "proc
     interrupted = False
 
     def finished(record: dict) -> None:
-        records.append(record)
-        if on_result is not None:
-            on_result(record)
+        # saved and kept as one step: an interrupt arriving in between would report a trial whose file
+        # was never written (seen on CI), so Ctrl-C / SIGTERM wait until both are done
+        with _signals_deferred():
+            if on_result is not None:
+                on_result(record)
+            records.append(record)
         bar.update(record)
 
     try:
@@ -117,6 +123,20 @@ def run_campaign(specs: Iterable[TrialSpec], jobs: int = 2, backend: str = "proc
     finally:
         bar.close()
     return CampaignRun(records, interrupted, time.perf_counter() - start, jobs, backend)
+
+
+@contextlib.contextmanager
+def _signals_deferred():
+    """Hold SIGINT and SIGTERM back for the block (main thread, POSIX); delivered right after it."""
+    if threading.current_thread() is not threading.main_thread() or not hasattr(signal, "pthread_sigmask"):
+        yield
+        return
+    held = {signal.SIGINT, signal.SIGTERM}
+    previous = signal.pthread_sigmask(signal.SIG_BLOCK, held)
+    try:
+        yield
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, previous)
 
 
 def _run_processes(payload: list[dict], jobs: int, finished: Callable[[dict], None]) -> bool:

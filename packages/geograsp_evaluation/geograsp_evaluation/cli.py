@@ -53,7 +53,9 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     def save(record: dict) -> None:
         path = trial_path(out, record["spec"])
         path.parent.mkdir(parents=True, exist_ok=True)
-        path.write_text(json.dumps(record, indent=1))
+        partial = path.with_suffix(".json.partial")
+        partial.write_text(json.dumps(record, indent=1))
+        partial.replace(path)                 # a trial file is complete or absent, never truncated
 
     _interrupt_on_signals()
     print(f"{len(specs)} trials: {args.trials} x {len(families)} families x {len(controllers)} controllers, "
