@@ -92,8 +92,6 @@ class TaskConfig:
     # last valid setpoint is held).
     singularity_slow_sigma: float = 0.03
     singularity_stop_sigma: float = 0.01
-    start_retry_interval: float = 0.0       # s between grasp-start checks after a refused one (0: every
-    #                                         cycle; a refusal costs about 5 IK solutions, see below)
 
     def __post_init__(self) -> None:
         if not 0.0 <= self.singularity_stop_sigma < self.singularity_slow_sigma:
@@ -161,7 +159,6 @@ class GraspTask:
         self.switched_since_start = False                         # ... and whether it fell back to the cubic
         self._lost_at_home = False       # TARGET_LOST entered from HOME: healthy inputs return there
         self._estimator_restarts = 0     # estimator restarts seen (and recovered from)
-        self._next_start_check = -math.inf
 
     # ------------------------------------------------------------------ helpers
     def _go(self, state: int, reason: str, now: float) -> None:
@@ -353,14 +350,13 @@ class GraspTask:
             if tracker_lost is not None:
                 self._lost_at_home = True
                 self._go(TARGET_LOST, tracker_lost, now)
-            elif fresh and estimator.ready() and now >= self._next_start_check:
+            elif fresh and estimator.ready():
                 obj, _ = estimator.state_at(now)
                 if self._approaching(obj):
                     self._start_grasp(now, q, qd, obj, estimator)
         elif self.state == TARGET_LOST:
             self._brake()                      # decelerate within the acceleration limits, then hold
-            if self._valid_streak >= self.config.reacquire_samples and estimator.ready() and \
-                    now >= self._next_start_check:
+            if self._valid_streak >= self.config.reacquire_samples and estimator.ready():
                 obj, _ = estimator.state_at(now)
                 if self._approaching(obj):
                     self._start_grasp(now, q, qd, obj, estimator)
@@ -439,13 +435,12 @@ class GraspTask:
             note = "" if name == self.config.controller else (
                 f" (instead of {self.config.controller}: " + ("; ".join(problems) if problems else
                                                              "the object's acceleration is not known well enough") + ")")
-            if getattr(result, "method", "") == "quintic-tangential-cubic":
+            if self.started_method == "quintic-tangential-cubic":
                 note += (f" (tangential rows cubic: the quintic's would swing {1000 * result.tangential_swing:.0f} mm"
                          " off the straight path in)")
             self._go(DYNAMIC_GRASP, f"object approaching: {name} started{note}", now)
             return
         self.reason = "cannot start the grasp: " + "; ".join(problems)
-        self._next_start_check = now + self.config.start_retry_interval
 
     def _predicted_reach_problem(self, controller, obj: KinematicState, samples: int = 20,
                                  speed_fraction: float = 1.0, coarse_samples: int = 5) -> str | None:
