@@ -245,9 +245,11 @@ class GraspTask:
             self.qdd_cmd = np.zeros(7)
             return True
         self._jump_time = 0.0
-        # never command more than the acceleration limits: the feed-forward, and the change of velocity
+        # The velocity is the path's own (J^-1 of the target velocity), the acceleration feed-forward is
+        # clipped to the limits. Holding the velocity's change to the acceleration limit while the position
+        # follows the IK solution made the servo's P and D terms fight: on the fast sinusoid joint 4 lagged
+        # its setpoint by up to 0.14 rad with the two pointing opposite ways.
         a_max = self.arm.max_acceleration * self.config.velocity_margin
-        qd = np.clip(qd, self.qd_cmd - a_max * self._dt, self.qd_cmd + a_max * self._dt)
         self.q_cmd, self.qd_cmd, self.qdd_cmd = result.q, qd, np.clip(qdd, -a_max, a_max)
         return True
 

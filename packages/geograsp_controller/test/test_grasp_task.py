@@ -2,7 +2,7 @@
 import numpy as np
 
 from geograsp_controller.arm_model import load_arm_model
-from geograsp_controller.grasp_task import ABORTED, HOME, JOINT_TRACKING, OVERRUN_ABORT, GraspTask, TaskConfig
+from geograsp_controller.grasp_task import ABORTED, DYNAMIC_GRASP, HOME, JOINT_TRACKING, OVERRUN_ABORT, GraspTask, TaskConfig
 from geograsp_controller.object_estimator import ObjectEstimator
 from geograsp_controller.surfaces import PlaneSurface
 
@@ -317,3 +317,34 @@ def test_the_coarse_path_pass_refuses_only_what_the_fine_pass_refuses(position, 
             grasp_task_module.GraspTask._predicted_reach_problem = original
         decisions.append((task.state, task.started_with if task.state != HOME else None))
     assert decisions[0] == decisions[1]
+
+
+def test_the_setpoint_velocity_is_the_velocity_of_its_positions_on_a_fast_weaving_approach():
+    """Pass: a ball falling at 0.3 m/s onto z = 0.3 m while weaving 15 mm sideways at 4 Hz (the fast
+    sinusoid family) needs joint accelerations beyond the limits. Through the grasp, the commanded joint
+    velocity agrees with the motion of the commanded positions (central difference against the mean of
+    two setpoints' velocities, within 0.05 rad/s): the servo's P and D terms never pull opposite ways.
+    (Holding the velocity's change to the acceleration limit broke this by up to 2 rad/s.) The first cycle
+    is left out: the geometric map starts with the object's velocity mapped, not the hand's (zero)."""
+    task = _task(controller="geometric-cubic")
+    estimator = _ScriptedEstimator()
+    start, w, amplitude = np.array([0.55, 0.15, 0.75]), 2 * math.pi * 4.0, 0.015
+    t = 0.0
+    task.step(t, ARM.home.copy(), np.zeros(7), estimator)
+    previous, checked, worst, cycles = None, 0, 0.0, 0
+    while t < 1.6 and task.state in (HOME, JOINT_TRACKING, DYNAMIC_GRASP):
+        t += PERIOD
+        estimator.state = KinematicState(
+            start + np.array([amplitude * math.sin(w * t), 0.0, -0.3 * t]),
+            np.array([amplitude * w * math.cos(w * t), 0.0, -0.3]),
+            np.array([-amplitude * w * w * math.sin(w * t), 0.0, 0.0]))
+        out = task.step(t, task.q_cmd.copy(), task.qd_cmd.copy(), estimator)
+        grasping = task.state == DYNAMIC_GRASP and task._jump_time == 0.0
+        cycles = cycles + 1 if grasping else 0
+        if grasping and cycles > 2:       # from the second grasp cycle: the start's velocity step is the map's
+            difference = (out.q - previous.q) / PERIOD
+            worst = max(worst, float(np.max(np.abs(difference - 0.5 * (out.qd + previous.qd)))))
+            checked += 1
+        previous = out if grasping else None
+    assert checked > 200, task.transitions
+    assert worst < 0.05, worst
