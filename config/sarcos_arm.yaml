@@ -17,7 +17,9 @@ limits:
   lower_deg: [-45.0, -135.0, -180.0, -90.0, 0.0, 0.0, 45.0]
   upper_deg: [135.0, 45.0, 0.0, 90.0, 180.0, 180.0, 135.0]
   max_velocity: [2.5, 2.5, 3.0, 3.0, 4.0, 4.0, 4.0]          # rad/s
-  max_acceleration: [15.0, 15.0, 20.0, 20.0, 30.0, 30.0, 30.0]  # rad/s^2
+  # rad/s^2: about what each joint's torque limit gives it alone in the workspace (max_effort / M_ii over
+  # poses within 0.6 rad of home: 38-51, 38-51, 91-138, 98-108, 450+ rad/s^2), the wrist held well below
+  max_acceleration: [40.0, 40.0, 80.0, 80.0, 200.0, 200.0, 200.0]
   max_effort: [120.0, 120.0, 60.0, 60.0, 20.0, 20.0, 10.0]   # N m
 
 # Joint sensors (thesis 3.2.4): theta_i = gain_i * c_i + offset_i. Joints 1-5: optical encoders, K = pi/100000
