@@ -1,9 +1,9 @@
 """The simulated cell: PyBullet (DIRECT) world with the Sarcos arm, the hand and one object.
 
 The arm runs in torque mode: each physics step applies the PD joint servo with gravity compensation by
-the static Newton-Euler model (thesis 3.4, ``geograsp_controller.dynamics``) and the inertial
-feed-forward M(q) q''_d of the commanded acceleration, clipped to the joint torque limits. The fingers are position-servoed under a force limit, so a grasp holds only through
-contacts and friction. The object follows its scripted motion kinematically until the script ends or
+the static Newton-Euler model (thesis 3.4, ``geograsp_controller.dynamics``) and the dynamic
+feed-forward M(q) q''_d + C(q, q'_d) q'_d + B q'_d along the setpoint (B: the joints' viscous friction), clipped to the joint torque limits. The
+fingers are position-servoed under a force limit, so a grasp holds only through contacts and friction. The object follows its scripted motion kinematically until the script ends or
 the hand closes; then it is a free rigid body.
 
 Units: SI (m, rad, s, kg, N, N m); positions in the base frame.
@@ -95,6 +95,8 @@ class SarcosCell:
         movable = [j for j in range(p.getNumJoints(self.robot)) if p.getJointInfo(self.robot, j)[2] != pybullet.JOINT_FIXED]
         self._n_movable = len(movable)
         self._arm_dof = [movable.index(j) for j in self.arm_joints]
+        # the joints' viscous friction (URDF <dynamics damping>), N m s/rad: the servo feeds it forward
+        self._joint_damping = np.array([p.getJointInfo(self.robot, j)[6] for j in self.arm_joints])
         q0 = arm.home if initial_q is None else np.asarray(initial_q, dtype=float)
         self._state: ArmState | None = None
         for j, value in zip(self.arm_joints, q0):
@@ -211,13 +213,11 @@ class SarcosCell:
             qdd_des = sp.acceleration
         gravity = self.gravity_compensation(q)
         tau = gravity + self.gains.kp * (q_des - q) + self.gains.kd * (qd_des - qd)
-        if np.any(qdd_des):
-            # inertial feed-forward M(q) qdd_des (the mass matrix from PyBullet's articulated-body model)
-            full = [0.0] * self._n_movable
-            for k, j in enumerate(self._arm_dof):
-                full[j] = float(q[k])
-            M = np.array(p.calculateMassMatrix(self.robot, full))[np.ix_(self._arm_dof, self._arm_dof)]
-            tau = tau + M @ qdd_des
+        if np.any(qdd_des) or np.any(qd_des):
+            # dynamic feed-forward M(q) qdd_des + C(q, qd_des) qd_des from PyBullet's articulated-body model:
+            # its inverse dynamics along the setpoint less the same at rest (gravity stays the model's above)
+            tau = tau + self._inverse_dynamics(q, qd_des, qdd_des) - self._inverse_dynamics(q, None, None) \
+                + self._joint_damping * qd_des
         # Velocity limit: beyond v_max the servo only brakes.
         over = np.abs(qd) > self.arm.max_velocity
         if over.any():
@@ -236,6 +236,19 @@ class SarcosCell:
             v = np.array(p.getBaseVelocity(self.object)[0])
             self._object_acceleration = (v - self._last_object_velocity) / self.dt
             self._last_object_velocity = v
+
+    def _inverse_dynamics(self, q: np.ndarray, qd: np.ndarray | None, qdd: np.ndarray | None) -> np.ndarray:
+        """Arm joint torques (N m) of PyBullet's inverse dynamics at (q, qd, qdd); None: zeros (fingers at rest)."""
+        n, dof = self._n_movable, self._arm_dof
+        full_q, full_qd, full_qdd = [0.0] * n, [0.0] * n, [0.0] * n
+        for k, j in enumerate(dof):
+            full_q[j] = float(q[k])
+            if qd is not None:
+                full_qd[j] = float(qd[k])
+            if qdd is not None:
+                full_qdd[j] = float(qdd[k])
+        tau = self._p.calculateInverseDynamics(self.robot, full_q, full_qd, full_qdd)
+        return np.array([tau[j] for j in dof])
 
     def _estop_profile(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Next point of the e-stop braking ramp (half the acceleration limits), then rest."""
@@ -261,12 +274,7 @@ class SarcosCell:
     def static_torques(self, q: np.ndarray) -> np.ndarray:
         """The joint torques (N m) that hold the simulated arm static at q (PyBullet's inverse dynamics with
         zero velocity and acceleration, the hand as it is now): what a static identification measures."""
-        full = [0.0] * self._n_movable
-        for k, j in enumerate(self._arm_dof):
-            full[j] = float(q[k])
-        zeros = [0.0] * self._n_movable
-        tau = self._p.calculateInverseDynamics(self.robot, full, zeros, zeros)
-        return np.array([tau[j] for j in self._arm_dof])
+        return self._inverse_dynamics(q, None, None)
 
     # ------------------------------------------------------------------ state
     def arm_state(self) -> ArmState:

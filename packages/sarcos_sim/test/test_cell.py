@@ -54,6 +54,23 @@ def test_servo_tracks_a_step_and_a_sine(cell):
     assert worst < 0.02
 
 
+def test_servo_tracks_a_fast_sine_with_full_feed_forward(cell):
+    """Pass: every joint at once on a 2 Hz, 0.15 rad sine (1.9 rad/s, 24 rad/s^2 peaks), its setpoint
+    carrying velocity and acceleration, is tracked within 2 mrad after the first 0.5 s. The joints'
+    viscous friction is fed forward too: without it the wrist's soft servo (kp 60 N m/rad) lagged 13 mrad."""
+    w, amplitude, worst = 2 * math.pi * 2.0, 0.15, 0.0
+    for i in range(2000):
+        t = i * 1e-3
+        cell.set_setpoint(JointSetpoint(ARM.home + amplitude * math.sin(w * t),
+                                        np.full(7, amplitude * w * math.cos(w * t)),
+                                        np.full(7, -amplitude * w * w * math.sin(w * t))))
+        cell.step()
+        if i >= 500:
+            worst = max(worst, float(np.max(np.abs(cell.arm_state().position - ARM.home
+                                                   - amplitude * math.sin(w * (t + 1e-3))))))
+    assert worst < 2e-3
+
+
 def test_dropped_object_falls_when_the_hand_does_not_close():
     """Pass: a ball released at 1.2 m falls freely (z after 0.3 s matches g t^2 / 2 to 1 cm) and leaves its script."""
     c = SarcosCell(ARM, BALL, DropMotion(AWAY, 0.1))
