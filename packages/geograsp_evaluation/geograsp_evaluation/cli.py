@@ -2,6 +2,7 @@
 
     geograsp evaluate --trials N --families LIST --controllers LIST --out DIR [--jobs J] [--seed S]
                       [--backend process|dask|serial] [--scheduler ADDRESS] [--through-graph K]
+                      [--task-param NAME=VALUE ...]
     geograsp evaluate --replay DIR/trials/FAMILY/CONTROLLER/trial-SEED.json
 """
 from __future__ import annotations
@@ -44,9 +45,13 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     from .campaign import run_campaign
     from .report import write_report
 
+    task_params = _task_params(args.task_param, args.through_graph)
     home = load_arm_model().home
     specs = [sample_trial(f, c, trial_seed(args.seed, f, i), home)
              for i in range(args.trials) for f in families for c in controllers]
+    for spec in specs:
+        if task_params:
+            spec.config["task_params"] = [list(pair) for pair in task_params]
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
 
@@ -67,9 +72,10 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
         raise CliError(str(exc)) from exc
     meta = {"seed": args.seed, "jobs": args.jobs, "backend": args.backend, "families": families,
             "controllers": controllers, "trials_per_cell": args.trials, "trials_done": len(run.records),
-            "interrupted": run.interrupted, "wall_time": run.wall_time, "trials_per_second": run.trials_per_second}
+            "interrupted": run.interrupted, "wall_time": run.wall_time, "trials_per_second": run.trials_per_second,
+            "task_params": dict(task_params)}
     if args.through_graph:
-        meta["through_graph"] = _through_graph(run.records, args.through_graph)
+        meta["through_graph"] = _through_graph(run.records, args.through_graph, task_params)
     summary = write_report(out, run.records, meta)
     (out / "meta.json").write_text(json.dumps(meta, indent=2))
     print(f"{len(run.records)} of {len(specs)} trials in {run.wall_time:.1f} s ({run.trials_per_second:.2f} trials/s)"
@@ -79,6 +85,32 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
         print(f"  {c}: {cells}")
     print(f"wrote {out / 'report.md'}, {out / 'summary.json'}")
     return 130 if run.interrupted else 0
+
+
+def _task_params(texts: list[str], through_graph: int) -> list[tuple[str, float]]:
+    """NAME=VALUE pairs of --task-param, checked against TaskConfig (and, for --through-graph, against the
+    controller node's parameters, which the graph runs set)."""
+    from .trial import task_config
+
+    pairs = []
+    for text in texts:
+        name, sep, value = text.partition("=")
+        if not sep or not name.strip():
+            raise CliError(f"--task-param {text!r}: expected NAME=VALUE")
+        pairs.append((name.strip(), value.strip()))
+    try:
+        config = task_config("geometric-quintic", pairs)
+    except ValueError as exc:
+        raise CliError(f"--task-param: {exc}") from exc
+    if through_graph and pairs:
+        from geograsp_controller.controller_node import PARAMS
+
+        node = {spec.name for spec in PARAMS}
+        missing = [name for name, _ in pairs if name not in node]
+        if missing:
+            raise CliError(f"--through-graph: {', '.join(missing)} not a parameter of the controller node, so the "
+                           "graph cannot run these trials as changed")
+    return [(name, getattr(config, name)) for name, _ in pairs]
 
 
 def _interrupt_on_signals() -> None:
@@ -115,7 +147,7 @@ def _replay(path: Path) -> int:
     return 0 if same or not before else 1
 
 
-def _through_graph(records: list[dict], k: int) -> dict:
+def _through_graph(records: list[dict], k: int, task_params=()) -> dict:
     """Run k of the finished trials through the node graph (run.py) and compare the outcomes. The graph
     runs the trial's scenario with the nodes' default sensing (noise, latency, no forced dropout)."""
     from geograsp_controller.testing import run_runner
@@ -129,7 +161,9 @@ def _through_graph(records: list[dict], k: int) -> dict:
             path = Path(tmp) / f"{spec['family']}-{spec['seed']}.yaml"
             path.write_text(yaml.safe_dump(scenario))
             report = Path(tmp) / "report.json"
-            run = run_runner(["--scenario", str(path), "--no-record", "--quiet", "--report", str(report)], timeout=300)
+            changed = [arg for name, value in task_params for arg in ("--param", f"geograsp_controller:{name}={value}")]
+            run = run_runner(["--scenario", str(path), "--no-record", "--quiet", "--report", str(report), *changed],
+                             timeout=300)
             graph = json.loads(report.read_text()).get("result", "?") if report.exists() else f"exit {run.returncode}"
             rows.append({"family": spec["family"], "controller": spec["controller"], "seed": spec["seed"],
                          "in_process": rec["result"]["result"], "graph": graph,
@@ -152,6 +186,9 @@ def register_evaluate(subparsers) -> None:
     p.add_argument("--scheduler", metavar="ADDRESS", help="an existing Dask scheduler, e.g. tcp://host:8786")
     p.add_argument("--through-graph", type=int, default=0, metavar="K",
                    help="also run K finished trials through the node graph and compare outcomes")
+    p.add_argument("--task-param", action="append", default=[], metavar="NAME=VALUE",
+                   help="change a task parameter (a TaskConfig field, e.g. close_lead=0.03) in every trial; "
+                        "repeatable; recorded in meta.json and in each trial file")
     p.add_argument("--replay", metavar="TRIAL.json", help="run one stored trial again and compare")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=cmd_evaluate)

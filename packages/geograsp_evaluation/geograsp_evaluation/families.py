@@ -44,6 +44,8 @@ class TrialSpec:
         for key in ("dropout", "initial_q"):
             if config.get(key) is not None:
                 config[key] = tuple(config[key])
+        if config.get("task_params") is not None:
+            config["task_params"] = tuple((str(name), value) for name, value in config["task_params"])
         return parse_scenario(self.scenario, where), TrialConfig(controller=self.controller, **config)
 
 

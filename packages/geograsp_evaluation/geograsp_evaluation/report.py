@@ -103,8 +103,11 @@ def write_report(out_dir: Path, records: list[dict], meta: dict) -> dict:
              f"{meta.get('trials_done', len(records))} trials ({meta.get('trials_per_cell', '?')} per controller "
              f"and family{', interrupted' if meta.get('interrupted') else ''}), seed {meta.get('seed')}, "
              f"{meta.get('jobs')} jobs ({meta.get('backend')}), {meta.get('wall_time', 0):.0f} s wall, "
-             f"{meta.get('trials_per_second', 0):.2f} trials/s.", "",
-             "## Success rate (95 % Wilson interval)", "",
+             f"{meta.get('trials_per_second', 0):.2f} trials/s.", ""]
+    if meta.get("task_params"):
+        lines += ["Task parameters changed from their defaults: "
+                  + ", ".join(f"`{k} = {v}`" for k, v in meta["task_params"].items()) + ".", ""]
+    lines += ["## Success rate (95 % Wilson interval)", "",
              "| controller | " + " | ".join(families) + " |", "|---" * (len(families) + 1) + "|"]
     for c in controllers:
         lines.append(f"| {c} | " + " | ".join(_pct(summary[c][f]) if f in summary[c] else "-" for f in families) + " |")

@@ -8,6 +8,7 @@ Everything random comes from the trial's seed, so a trial replays exactly. Units
 """
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from dataclasses import dataclass, field
@@ -52,6 +53,7 @@ class TrialConfig:
     initial_q: tuple[float, ...] | None = None   # rad: the robot's start pose (None: home)
     fuse_ir: bool = True               # localize the ball from the fingertip IR sensors and fuse it
     ir_rate: float = 200.0             # Hz of IR localizations (the node localizes the newest of 5 samples)
+    task_params: tuple[tuple[str, float], ...] = ()   # TaskConfig fields to change, e.g. (("close_lead", 0.03),)
 
 
 @dataclass
@@ -112,6 +114,25 @@ class _IrPath:
             self.fused += 1
 
 
+def task_config(controller: str, params=()) -> TaskConfig:
+    """TaskConfig for ``controller`` with the (name, value) pairs of ``params`` changed; ValueError names an
+    unknown field or a bad value."""
+    fields = {f.name: f for f in dataclasses.fields(TaskConfig) if f.name != "controller"}
+    changes = {}
+    for name, value in params:
+        if name not in fields:
+            raise ValueError(f"unknown task parameter {name!r}; choose from {', '.join(sorted(fields))}")
+        kind = type(fields[name].default)          # every field is a float or an int
+        try:
+            number = float(value)
+        except (TypeError, ValueError):
+            number = math.nan
+        if not math.isfinite(number) or (kind is int and not number.is_integer()):
+            raise ValueError(f"task parameter {name}: {value!r} is not a finite {kind.__name__}")
+        changes[name] = kind(number)
+    return TaskConfig(controller=controller, **changes)
+
+
 def _controller_used(task: GraspTask) -> str:
     """What drove the last grasp: its controller, "(tangential cubic)" when the quintic took the cubic's
     tangential rows, "-> geometric-cubic" when it fell back mid-grasp; "" when no grasp started."""
@@ -138,7 +159,7 @@ def run_trial(scenario: Scenario, seed: int, config: TrialConfig | None = None,
     tracker = OptotrakModel(TrackerConfig(noise_sigma=config.noise_sigma, occlusion=config.occlusion), arm,
                             np.random.default_rng(rng.integers(2 ** 63)))
     estimator = ObjectEstimator(EstimatorConfig())
-    task = GraspTask(arm, scenario.surface, TaskConfig(controller=config.controller), period=period)
+    task = GraspTask(arm, scenario.surface, task_config(config.controller, config.task_params), period=period)
     duration = config.duration if config.duration is not None else scenario.duration
     steps = int(round(duration / physics_dt))
     in_flight: deque = deque()        # (arrival time, sample time, TrackerSample)

@@ -83,6 +83,33 @@ def test_evaluate_command_writes_trials_that_replay_identically(tmp_path):
     assert bad.returncode == 2 and "juggling" in bad.stderr and "Traceback" not in bad.stderr
 
 
+def test_a_task_parameter_reaches_every_trial_is_recorded_and_replays(tmp_path):
+    """Pass: --task-param max_time_to_contact=0.01 (start only 10 ms before contact: never) makes the
+    parabola trial time out waiting at HOME; meta.json, the report and the trial file record it, and the
+    trial replays identically from its file. An unknown name, a non-numeric value and a parameter the
+    controller node lacks (with --through-graph) give exit 2 with the reason, no traceback."""
+    run = subprocess.run(_cli("--trials", "1", "--families", "parabola", "--controllers", "geometric-cubic",
+                              "--task-param", "max_time_to_contact=0.01", "--out", str(tmp_path), "--no-progress"),
+                         capture_output=True, text=True, timeout=300)
+    assert run.returncode == 0, run.stderr
+    assert json.loads((tmp_path / "meta.json").read_text())["task_params"] == {"max_time_to_contact": 0.01}
+    assert "`max_time_to_contact = 0.01`" in (tmp_path / "report.md").read_text()
+    [trial] = tmp_path.glob("trials/parabola/geometric-cubic/trial-*.json")
+    record = json.loads(trial.read_text())
+    assert record["spec"]["config"]["task_params"] == [["max_time_to_contact", 0.01]]
+    assert record["result"]["result"] == "PENDING" and "timed out in HOME" in record["result"]["failure"]
+    replay = subprocess.run(_cli("--replay", str(trial)), capture_output=True, text=True, timeout=120)
+    assert replay.returncode == 0 and "replay identical" in replay.stdout, replay.stdout + replay.stderr
+    for bad, reason in ((["--task-param", "close_leed=0.03"], "unknown task parameter 'close_leed'"),
+                        (["--task-param", "close_lead=soon"], "'soon' is not a finite float"),
+                        (["--task-param", "reacquire_samples=2.5"], "is not a finite int"),
+                        (["--task-param", "closing_time=0.3", "--through-graph", "1"],
+                         "closing_time not a parameter of the controller node")):
+        out = subprocess.run(_cli("--trials", "1", "--families", "parabola", "--out", str(tmp_path), *bad),
+                             capture_output=True, text=True, timeout=60)
+        assert out.returncode == 2 and reason in out.stderr and "Traceback" not in out.stderr, out.stderr
+
+
 def test_ctrl_c_keeps_the_finished_trials_and_reports_them(tmp_path):
     """Pass: SIGTERM (as Ctrl-C) after the first trial file appears: exit 130, report.md and summary.json cover the trials
     whose files exist, and none is lost."""
