@@ -6,6 +6,7 @@ A bag is the recorder's folder (``metadata.yaml`` + one ``.mcap``) or the ``.mca
 from __future__ import annotations
 
 import math
+import struct
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -154,7 +155,8 @@ def recover(bag: Path | str, out: Path | str) -> tuple[int, str | None]:
                 elif isinstance(record, Attachment):
                     writer.add_attachment(record.create_time, record.log_time, record.name, record.media_type,
                                           record.data)
-        except (McapError, EOFError, ValueError) as exc:   # a torn record at the end of a killed file
+        except (McapError, EOFError, ValueError, struct.error) as exc:
+            # a torn record at the end of a killed file (struct.error: a fixed-size field cut short)
             stopped = f"{type(exc).__name__}: {exc}"
         writer.finish()
     return copied, stopped
