@@ -9,5 +9,6 @@ std_msgs/Header header
 # OPEN or CLOSE.
 uint8 command
 
-# Maximum grip force per finger, in newtons (0 selects the hand's default).
+# Maximum grip force per finger, in newtons (0 selects the hand's default; the simulator refuses values
+# outside [0, 5], the finger motors' rating).
 float64 max_force

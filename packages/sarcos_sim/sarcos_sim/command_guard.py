@@ -6,6 +6,7 @@ positions outside the joint limits, velocities above the velocity limits, or a p
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -34,6 +35,15 @@ class CommandGuard:
         self.jump_period = jump_period
         self.jump_tolerance = jump_tolerance
         self._index = {name: i for i, name in enumerate(arm.joint_names)}
+
+    @staticmethod
+    def check_hand_force(max_force: float, rating: float) -> float | None:
+        """The grip force of a hand command: None for 0 (the hand's default), else ``max_force`` if it is
+        finite and within (0, rating]; raises CommandRejected otherwise (a motor driven beyond its rating
+        would throw the simulated arm off its joints)."""
+        if not math.isfinite(max_force) or max_force < 0.0 or max_force > rating:
+            raise CommandRejected(f"hand force {max_force} is outside [0, {rating:g}] (0: the default)")
+        return max_force or None
 
     def check(self, names: list[str], positions, velocities, accelerations, current_q: np.ndarray) -> JointSetpoint:
         """Validate one trajectory point. Returns the setpoint in joint order or raises CommandRejected."""
@@ -66,6 +76,11 @@ class CommandGuard:
         if np.any(fast):
             j = int(np.argmax(fast))
             raise CommandRejected(f"{arm.joint_names[j]} velocity {qd[j]:.3f} rad/s exceeds {arm.max_velocity[j]} rad/s")
+        hard = np.abs(qdd) > arm.max_acceleration
+        if np.any(hard):
+            j = int(np.argmax(hard))
+            raise CommandRejected(f"{arm.joint_names[j]} acceleration {qdd[j]:.3f} rad/s^2 exceeds "
+                                  f"{arm.max_acceleration[j]} rad/s^2")
         jump = np.abs(q - current_q) - (arm.max_velocity * self.jump_period + self.jump_tolerance)
         if np.any(jump > 0):
             j = int(np.argmax(jump))

@@ -29,6 +29,7 @@ from geograsp_controller.scenario import load_scenario
 
 from .cell import FINGER_NAMES, SarcosCell, ServoGains
 from .command_guard import CommandGuard, CommandRejected
+from .urdf import FINGER_EFFORT
 
 ESTOP_POLL_STEPS = 10          # physics steps between reads of /estop
 
@@ -45,7 +46,7 @@ PARAMS = [
               "rad", 0.0, 1.0),
     ParamSpec("servo_kp", list(ServoGains().kp), "Joint servo stiffness per joint", "N m/rad", 0.0, 1e5),
     ParamSpec("servo_kd", list(ServoGains().kd), "Joint servo damping per joint", "N m s/rad", 0.0, 1e4),
-    ParamSpec("finger_force", 4.0, "Default finger force limit", "N", 0.1, 50.0),
+    ParamSpec("finger_force", 4.0, "Default finger force limit (at most the fingers' rating)", "N", 0.1, FINGER_EFFORT),
     ParamSpec("gravity_file", "", "GRAVITY.yaml (geograsp calibrate gravity) for the servo's gravity compensation; "
               "empty: the arm config's masses"),
     ParamSpec("min_subscribers", 0, "Start the physics only once /joint_states has this many subscribers", "",
@@ -185,10 +186,15 @@ class SarcosSimNode(LoopNode):
                 self.watchdog_holding = False
                 self.get_logger().info("valid commands again: watchdog released")
         for msg in self.inputs.drain("/sarcos/hand_command"):
-            if msg.command not in (HandCommand.OPEN, HandCommand.CLOSE) or not math.isfinite(msg.max_force):
-                self._reject(f"hand command {msg.command} / force {msg.max_force} is invalid")
+            if msg.command not in (HandCommand.OPEN, HandCommand.CLOSE):
+                self._reject(f"hand command {msg.command} is neither OPEN (0) nor CLOSE (1)")
                 continue
-            self.cell.set_hand(msg.command == HandCommand.CLOSE, msg.max_force or None)
+            try:
+                force = CommandGuard.check_hand_force(msg.max_force, FINGER_EFFORT)
+            except CommandRejected as exc:
+                self._reject(str(exc))
+                continue
+            self.cell.set_hand(msg.command == HandCommand.CLOSE, force)
 
     def _reject(self, reason: str) -> None:
         self.rejected += 1

@@ -28,6 +28,7 @@ FRAME_MASS = 1e-4
 FRAME_INERTIA = 1e-8
 FINGER_SIZE = (0.018, 0.024)           # thickness (radial), width (tangential), m
 FINGER_CLOSE_LIMIT = 1.2               # rad
+FINGER_EFFORT = 5.0                    # N m: each finger motor's rating (its URDF effort limit)
 LINK_RADIUS = (0.06, 0.055, 0.05, 0.045, 0.04, 0.035, 0.03)
 
 
@@ -133,7 +134,7 @@ def build_urdf(model: ArmModel | None = None) -> str:
         parts.append(
             f'<joint name="finger_joint_{k + 1}" type="revolute"><parent link="dh_frame_7"/>'
             f'<child link="finger_{k + 1}"/>{_origin(base, (0, 0, angle))}<axis xyz="0 -1 0"/>'
-            f'<limit lower="-0.2" upper="{FINGER_CLOSE_LIMIT}" effort="5" velocity="4"/>'
+            f'<limit lower="-0.2" upper="{FINGER_CLOSE_LIMIT}" effort="{FINGER_EFFORT:g}" velocity="4"/>'
             f'<dynamics damping="0.05"/></joint>')
     parts.append('</robot>')
     return "\n".join(parts) + "\n"

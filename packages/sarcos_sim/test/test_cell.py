@@ -11,6 +11,7 @@ from geograsp_controller.object_motion import DropMotion
 from geograsp_controller.scenario import ObjectSpec
 from sarcos_sim.cell import SarcosCell
 from sarcos_sim.command_guard import CommandGuard, CommandRejected, JointSetpoint
+from sarcos_sim.urdf import FINGER_EFFORT
 
 ARM = load_arm_model()
 BALL = ObjectSpec("ball", 0.0508, (0.08, 0.08, 0.08), 0.15, 0.1, 1.0, {})
@@ -97,12 +98,26 @@ def test_guard_rejects_unsafe_commands(change, reason):
         guard.check(list(ARM.joint_names), q, [], [], ARM.home)
 
 
-def test_guard_rejects_wrong_names_and_fast_velocities():
+def test_guard_rejects_wrong_names_fast_velocities_and_hard_accelerations():
     guard = CommandGuard(ARM, jump_period=0.1)
     with pytest.raises(CommandRejected, match="joint names"):
         guard.check(["a"] * 7, ARM.home, [], [], ARM.home)
     with pytest.raises(CommandRejected, match="velocity"):
         guard.check(list(ARM.joint_names), ARM.home, list(ARM.max_velocity * 1.5), [], ARM.home)
+    with pytest.raises(CommandRejected, match="sarcos_joint_1 acceleration 1e\\+06|acceleration 1000000"):
+        guard.check(list(ARM.joint_names), ARM.home, [], [1e6] + [0.0] * 6, ARM.home)
     names = list(reversed(ARM.joint_names))
     setpoint = guard.check(names, list(reversed(ARM.home)), [], [], ARM.home)
     assert np.allclose(setpoint.position, ARM.home)   # reordered by name
+
+
+
+def test_hand_forces_beyond_the_finger_rating_are_refused():
+    """Pass: a hand command's grip force is taken within (0, 5 N] (0: the default), and refused with the
+    allowed range when negative, beyond the fingers' rating or not finite (a 10^300 N close threw the
+    arm off its joints in the message fuzzing test)."""
+    assert CommandGuard.check_hand_force(0.0, FINGER_EFFORT) is None
+    assert CommandGuard.check_hand_force(3.0, FINGER_EFFORT) == 3.0
+    for bad in (-1.0, 5.5, 1e300, math.inf, math.nan):
+        with pytest.raises(CommandRejected, match=r"outside \[0, 5\]"):
+            CommandGuard.check_hand_force(bad, FINGER_EFFORT)
