@@ -19,6 +19,16 @@ pytestmark = pytest.mark.graph
 CONTROL_PERIOD = 1 / 250.0
 
 
+@pytest.fixture(autouse=True)
+def udp_transport_only(monkeypatch):
+    """The nodes these tests start talk over UDPv4 only. After a kill -9, Fast DDS's shared-memory
+    transport can stall a peer that next opens the dead process's port for up to its 1 s health check, and
+    can miss the restarted process (Fast-DDS issues #6535, #5469, #5053). Both happened in full-suite
+    runs here: TARGET_LOST 1.05-3.1 s after the kill, and a restarted bridge never heard. These tests are
+    about the nodes' reaction to a death, not about that transport."""
+    monkeypatch.setenv("FASTDDS_BUILTIN_TRANSPORTS", "UDPv4")
+
+
 @pytest.fixture
 def still_ball(tmp_path, scenario_dir):
     """The drop scenario with the ball held still for the whole test: the task waits at HOME."""
@@ -60,10 +70,9 @@ def test_killed_bridge_makes_the_controller_hold_and_a_restart_resumes(probe, gr
     diagnostics report it alive.
 
     The reason must name the lost bridge (the liveliness watchdog, not the 250 ms sample timeout). The time
-    bound is 1.5 s, not one lease: alone this reads 199-204 ms, but in 2 of 6 full-suite runs on
-    2026-12-13 it read 1049 and 1274 ms while this process was never frozen over 6 ms (cause not found;
-    the sample timeout, in simulated time, had not fired either, which points at the simulator's clock
-    slowing after the kill)."""
+    bound is 1.5 s, not one lease: alone this reads 199-204 ms; on the shared-memory transport, full-suite
+    runs read 1.05, 1.27 and 3.1 s (see ``udp_transport_only``), and the bound keeps a margin for a loaded
+    machine."""
     status = _Arrivals(probe, GraspStatus, "/grasp/status", LATCHED)
     diagnostics = _Arrivals(probe, ControllerDiagnostics, "/controller/diagnostics", STREAM)
     graph.start("sarcos_sim", scenario_file=still_ball, min_subscribers=2)
