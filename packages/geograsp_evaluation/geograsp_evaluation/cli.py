@@ -49,8 +49,8 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     home = load_arm_model().home
     specs = [sample_trial(f, c, trial_seed(args.seed, f, i), home)
              for i in range(args.trials) for f in families for c in controllers]
-    for spec in specs:
-        if task_params:
+    if task_params:
+        for spec in specs:
             spec.config["task_params"] = [list(pair) for pair in task_params]
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)

@@ -5,8 +5,7 @@ the static Newton-Euler model (thesis 3.4, ``geograsp_controller.dynamics``) and
 feed-forward M(q) q''_d + C(q, q'_d) q'_d + B q'_d along the setpoint (B: the joints' viscous
 friction), clipped to the joint torque limits. The fingers are position-servoed under a force limit,
 so a grasp holds only through contacts and friction. The object follows its scripted motion
-kinematically until the script ends or
-the hand closes; then it is a free rigid body.
+kinematically until the script ends or the hand closes; then it is a free rigid body.
 
 Units: SI (m, rad, s, kg, N, N m); positions in the base frame.
 """
