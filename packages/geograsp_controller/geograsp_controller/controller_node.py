@@ -46,7 +46,10 @@ PARAMS = [
     ParamSpec("status_rate", 2.0, "Rate of periodic /grasp/status (also sent on every transition)", "Hz", 0.1, 100.0),
     ParamSpec("home_speed_fraction", 0.3, "Joint speed of home moves, as a fraction of each joint's limit", "",
               0.01, 1.0, read_only=False),
-    ParamSpec("jerk_sigma", EstimatorConfig.jerk_sigma, "Kalman filter process noise (white jerk)", "m/s^3",
+    ParamSpec("jerk_sigma", EstimatorConfig.jerk_sigma, "Kalman filter process noise (white jerk), fast filter",
+              "m/s^3", 0.01, 1000.0),
+    ParamSpec("steady_jerk_sigma", EstimatorConfig.steady_jerk_sigma,
+              "White jerk of the steady filter, reported while its model fits", "m/s^3",
               0.01, 1000.0),
     ParamSpec("lost_timeout", TaskConfig.lost_timeout, "No valid OPTOTRAK sample this long: TARGET_LOST", "s",
               0.005, 10.0, read_only=False),
@@ -84,7 +87,8 @@ class GeograspControllerNode(LoopNode):
         self.arm = load_arm_model()
         self.controller_name = p["controller"] or self.scenario.controller
         self.period = 1.0 / p["control_rate"]
-        self.estimator = ObjectEstimator(EstimatorConfig(jerk_sigma=p["jerk_sigma"]))
+        self.estimator = ObjectEstimator(EstimatorConfig(jerk_sigma=p["jerk_sigma"],
+                                                          steady_jerk_sigma=p["steady_jerk_sigma"]))
         try:
             config = TaskConfig(controller=self.controller_name, home_speed_fraction=p["home_speed_fraction"],
                                 lost_timeout=p["lost_timeout"], close_lead=p["close_lead"],

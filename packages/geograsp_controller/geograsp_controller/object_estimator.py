@@ -1,8 +1,8 @@
 """Kalman filter of the object's position, velocity and acceleration from OPTOTRAK samples.
 
 The filters are filterpy's equations (its white-noise process model, its predict/update), batched for the
-two filters below in :class:`PositionKalmanBank`: 1.75x cheaper per 1 kHz sample than two filterpy
-KalmanFilter objects (39 against 68 us), the same numbers to 1e-10 (tested against filterpy).
+three filters below in :class:`PositionKalmanBank` (for two filters 1.75x cheaper per 1 kHz sample than
+two filterpy KalmanFilter objects, 39 against 68 us), the same numbers to 1e-10 (tested against filterpy).
 
 Per axis a constant-acceleration model driven by white jerk noise (sigma ``jerk_sigma`` m/s^3): state
 [x, vx, ax, y, vy, ay, z, vz, az] in the base frame. Each valid sample (stamped, with its covariance) is
@@ -14,19 +14,26 @@ in ``reinitialized``). Between samples and through marker occlusions the filter 
 data to predict", thesis 3.3), and its covariance grows; :meth:`state_at` extrapolates without changing
 the filter.
 
-Acceleration: with sub-millimetre noise at 1 kHz, the filter's acceleration (the second derivative of
-the position) is noisy: about 13 m/s^2 (1 sigma) at the default ``jerk_sigma``. A second, smooth filter on
-the same accepted samples assumes a nearly constant acceleration (``smooth_jerk_sigma``, 0.1 m/s^3:
-about 0.5 m/s^2 sigma). Its hypothesis is checked: the mean normalized innovation squared over the last
-``nis_window`` samples must stay below ``max_nis_mean`` (3 expected for 3-dof innovations). While it
-holds (a throw, a drop, a slow sweep), the reported acceleration and its sigma are the smooth filter's;
-when the object jerks (a fast oscillation, the start of a reach), they are the fast filter's. The
-velocity is the smooth filter's too while it is consistent, also over the last ``nis_short_window``
-samples (which notices a release or a catch within ~10 samples), and within
-``smooth_velocity_agreement`` sigmas of the fast filter's, when asked for (``state_at(t,
-smooth_velocity=True)``: at contact the geometric map hands the object's velocity to the grasp point, and
-the fast filter's velocity noise of several cm/s became the contact velocity error); the position always
-comes from the fast filter. Between samples and through occlusions both are extrapolated with the reported acceleration.
+Three filters see the same accepted samples; they differ in their white jerk only, and each one's
+model is checked by the mean normalized innovation squared (NIS, 3 expected for 3-dof innovations) over
+a long and a short window of samples (:class:`ConsistencyMonitor`):
+
+- FAST (``jerk_sigma``, 5 m/s^3) follows any motion; it gates the samples, decides restarts and readiness,
+  and is reported when the others do not fit.
+- STEADY (``steady_jerk_sigma``, 2 m/s^3) is reported (position, velocity, acceleration) while it fits the
+  last ``steady_nis_window`` and ``nis_short_window`` samples: on a fast weave (3-5 Hz) or a hand-held
+  approach its acceleration is about half as noisy as the fast filter's (rms 4 against 7 m/s^2 in the
+  Monte Carlo families), which the geometric map and the servo's acceleration feed-forward both carry to
+  the hand. A knock or a release breaks its model within about 10 samples, and FAST is reported again.
+- SMOOTH (``smooth_jerk_sigma``, 0.1 m/s^3: about 0.5 m/s^2 sigma) assumes a nearly constant
+  acceleration. While it fits the last ``nis_window`` samples (a throw, a drop, a slow sweep), the reported
+  acceleration and its sigma are its own. Its velocity is reported too when asked for (``state_at(t,
+  smooth_velocity=True)``: at contact the geometric map hands the object's velocity to the grasp point,
+  and a few cm/s of velocity noise became the contact velocity error), while it also fits the last
+  ``nis_short_window`` samples (which notices a release or a catch within ~10 samples) and agrees within
+  ``smooth_velocity_agreement`` sigmas with the reported filter's.
+
+Between samples and through occlusions the state is extrapolated with the reported acceleration.
 
 Units: m, s. Times are the samples' stamps (simulated or robot clock).
 """
@@ -57,6 +64,9 @@ class EstimatorConfig:
     ready_velocity_sigma: float = 0.1    # m/s: the state is usable once the velocity is known this well
     min_measurement_sigma: float = 1e-4  # m: floor on the measurement noise
     smooth_jerk_sigma: float = 0.1       # m/s^3: the smooth (near-constant-acceleration) filter
+    steady_jerk_sigma: float = 2.0       # m/s^3: the steady filter, reported while its model fits
+    steady_nis_window: int = 50          # samples over which the steady filter's consistency is judged
+    max_steady_nis_mean: float = 4.5     # about 4 standard errors above the expected 3 for 50 samples
     nis_window: int = 100                # samples over which the smooth filter's consistency is judged
     max_nis_mean: float = 4.0            # 3 expected; 4 is about 4 standard errors above for 100 samples
     nis_short_window: int = 10           # ... and over the last few, to notice a change within ~10 ms
@@ -107,16 +117,50 @@ class PositionKalmanBank:
         self.P = A @ self.P @ A.transpose(0, 2, 1) + K @ R @ K.transpose(0, 2, 1)
 
 
-FAST, SMOOTH = 0, 1      # the estimator's two filters in its bank
+FAST, SMOOTH, STEADY = 0, 1, 2      # the estimator's filters in its bank
+
+
+class ConsistencyMonitor:
+    """Running means of one filter's normalized innovation squared (NIS) over a long and a short window of
+    samples: the filter's model fits while both stay at or below their limits (3 expected for 3-dof
+    innovations)."""
+
+    def __init__(self, window: int, max_mean: float, short_window: int, max_short_mean: float) -> None:
+        self._long: deque[float] = deque(maxlen=window)
+        self._short: deque[float] = deque(maxlen=short_window)
+        self._long_sum = 0.0
+        self.max_mean, self.max_short_mean = max_mean, max_short_mean
+
+    def add(self, nis: float) -> None:
+        if len(self._long) == self._long.maxlen:
+            self._long_sum -= self._long[0]
+        self._long.append(nis)
+        self._long_sum += nis
+        self._short.append(nis)
+
+    def clear(self) -> None:
+        self._long.clear()
+        self._short.clear()
+        self._long_sum = 0.0
+
+    @property
+    def consistent(self) -> bool:
+        """The long window is full and its mean within the limit."""
+        return len(self._long) == self._long.maxlen and self._long_sum / len(self._long) <= self.max_mean
+
+    @property
+    def current(self) -> bool:
+        """Consistent, and the short window's mean within its limit too (a change shows there first)."""
+        return self.consistent and sum(self._short) / len(self._short) <= self.max_short_mean
 
 
 class ObjectEstimator:
     def __init__(self, config: EstimatorConfig | None = None) -> None:
-        self.config = config or EstimatorConfig()
-        self.filters = PositionKalmanBank(2)      # FAST (jerk_sigma) and SMOOTH (smooth_jerk_sigma)
-        self._nis: deque[float] = deque(maxlen=self.config.nis_window)
-        self._nis_sum = 0.0
-        self._nis_short: deque[float] = deque(maxlen=self.config.nis_short_window)
+        self.config = c = config or EstimatorConfig()
+        self.filters = PositionKalmanBank(3)      # FAST, SMOOTH and STEADY (their jerk sigmas)
+        self._smooth = ConsistencyMonitor(c.nis_window, c.max_nis_mean, c.nis_short_window, c.max_nis_short_mean)
+        self._steady = ConsistencyMonitor(c.steady_nis_window, c.max_steady_nis_mean, c.nis_short_window,
+                                          c.max_nis_short_mean)
         self.time: float | None = None
         self.last_measurement_time = -math.inf
         self.accepted = 0
@@ -134,31 +178,41 @@ class ObjectEstimator:
     def reset(self) -> None:
         self.time = None
         self.last_measurement_time = -math.inf
-        self._nis.clear()
-        self._nis_sum = 0.0
-        self._nis_short.clear()
+        self._smooth.clear()
+        self._steady.clear()
 
     @property
     def smooth_consistent(self) -> bool:
         """True when the near-constant-acceleration hypothesis fits the last ``nis_window`` samples."""
-        return len(self._nis) == self._nis.maxlen and self._nis_sum / len(self._nis) <= self.config.max_nis_mean
+        return self._smooth.consistent
 
     @property
     def smooth_current(self) -> bool:
         """True when the smooth filter is consistent and also fits the last ``nis_short_window`` samples (a
         release or a catch breaks that within a few samples; the long window notices only later)."""
-        return self.smooth_consistent and \
-            sum(self._nis_short) / len(self._nis_short) <= self.config.max_nis_short_mean
+        return self._smooth.current
+
+    @property
+    def steady_current(self) -> bool:
+        """True when the steady filter fits the last ``steady_nis_window`` and ``nis_short_window`` samples:
+        its position, velocity and acceleration are then the reported ones (else the fast filter's)."""
+        return self._steady.current
+
+    @property
+    def reporting_filter(self) -> int:
+        """Index in :attr:`filters` of the filter whose position and velocity are reported: STEADY or FAST."""
+        return STEADY if self._steady.current else FAST
 
     def _model(self, dt: float) -> tuple[np.ndarray, np.ndarray]:
-        """F and the stacked Q of the fast and the smooth filter for a step of dt, memoised (the sample
+        """F and the stacked Q of the bank's filters for a step of dt, memoised (the sample
         period repeats)."""
         key = round(dt, 9)
         cached = self._models.get(key)
         if cached is None:
             c = self.config
             cached = (_transition(dt), np.stack([Q_discrete_white_noise(dim=3, dt=dt, var=sigma ** 2, block_size=3)
-                                                 for sigma in (c.jerk_sigma, c.smooth_jerk_sigma)]))
+                                                 for sigma in (c.jerk_sigma, c.smooth_jerk_sigma,
+                                                               c.steady_jerk_sigma)]))
             if len(self._models) < 64:
                 self._models[key] = cached
         return cached
@@ -216,18 +270,15 @@ class ObjectEstimator:
             return True
         self._rejected_streak = 0
         self.filters.update(y, SI, R)
-        nis = float(y[SMOOTH] @ SI[SMOOTH] @ y[SMOOTH])     # the smooth filter's consistency
-        if len(self._nis) == self._nis.maxlen:
-            self._nis_sum -= self._nis[0]
-        self._nis.append(nis)
-        self._nis_sum += nis
-        self._nis_short.append(nis)
+        nis = np.einsum("ni,nij,nj->n", y, SI, y)       # each filter's consistency
+        self._smooth.add(float(nis[SMOOTH]))
+        self._steady.add(float(nis[STEADY]))
         self.last_measurement_time = t
         self.accepted += 1
         return True
 
     def _start(self, t: float, z: np.ndarray, R: np.ndarray) -> None:
-        """(Re)start both filters at the sample z (covariance R) taken at t: velocity and acceleration
+        """(Re)start the filters at the sample z (covariance R) taken at t: velocity and acceleration
         unknown."""
         c = self.config
         x = np.zeros(9)
@@ -236,9 +287,8 @@ class ObjectEstimator:
         self.filters.P[:] = np.diag([R[0, 0], c.initial_velocity_sigma ** 2, c.initial_acceleration_sigma ** 2,
                                      R[1, 1], c.initial_velocity_sigma ** 2, c.initial_acceleration_sigma ** 2,
                                      R[2, 2], c.initial_velocity_sigma ** 2, c.initial_acceleration_sigma ** 2])
-        self._nis.clear()
-        self._nis_sum = 0.0
-        self._nis_short.clear()
+        self._smooth.clear()
+        self._steady.clear()
         self._rejected_streak = 0
         self.time = t
         self.last_measurement_time = t
@@ -247,31 +297,32 @@ class ObjectEstimator:
     def state_at(self, t: float, smooth_velocity: bool = False) -> tuple[KinematicState, np.ndarray]:
         """Object state extrapolated to t (without changing the filter) and its 3x3 position covariance.
 
-        ``smooth_velocity``: report the smooth filter's velocity when it is current and agrees with the fast
-        one (for matching the object's velocity at contact); else the fast filter's (responsive: for
-        deciding when and how to start)."""
+        ``smooth_velocity``: report the smooth filter's velocity when it is current and agrees with the
+        reported filter's (for matching the object's velocity at contact); else the reported filter's:
+        STEADY's while its model fits, else FAST's."""
         if self.time is None:
             raise EstimatorError("the estimator has no measurement yet")
         key = (t, self.time, self.accepted, smooth_velocity)
         if self._state_cache is not None and self._state_cache[0] == key:
             return self._state_cache[1]
         dt = max(0.0, t - self.time)
-        x, P = self.filters.x[FAST], self.filters.P[FAST]
+        primary = self.reporting_filter
+        x, P = self.filters.x[primary], self.filters.P[primary]
         consistent = self.smooth_consistent
-        acceleration = self.filters.x[SMOOTH if consistent else FAST, 2::3].copy()
+        acceleration = self.filters.x[SMOOTH if consistent else primary, 2::3].copy()
         position, velocity = x[POSITION].copy(), x[1::3].copy()
         if smooth_velocity and self.smooth_current:
             # the smooth filter's velocity (a few mm/s of noise against the fast filter's cm/s), which the
-            # geometric map hands to the grasp point at contact, if it agrees with the fast one
+            # geometric map hands to the grasp point at contact, if it agrees with the reported one
             smooth = self.filters.x[SMOOTH, 1::3]
             agreement = self.config.smooth_velocity_agreement * np.sqrt(P[1::3, 1::3].diagonal())
             if np.all(np.abs(smooth - velocity) <= agreement):
                 velocity = smooth.copy()
         if dt > 0:
             F, Q = self._model(dt)
-            P = F @ P @ F.T + Q[FAST]
+            P = F @ P @ F.T + Q[primary]
             # extrapolate with the smooth filter's acceleration while it is consistent (0.5 m/s^2 sigma); else
-            # with the fast filter's own: noisy (13 m/s^2 sigma) but unbiased, which a released or thrown
+            # with the reported filter's own: noisier but unbiased, which a released or thrown
             # object needs (constant velocity would leave it floating through an occlusion)
             position = position + velocity * dt + 0.5 * acceleration * dt * dt
             velocity = velocity + acceleration * dt
@@ -289,7 +340,7 @@ class ObjectEstimator:
         """Sigma (m/s^2, worst axis) of the reported acceleration: the smooth filter's while consistent."""
         if self.time is None:
             return math.inf
-        P = self.filters.P[SMOOTH if self.smooth_consistent else FAST]
+        P = self.filters.P[SMOOTH if self.smooth_consistent else self.reporting_filter]
         return float(math.sqrt(P[2::3, 2::3].diagonal().max()))
 
     def ready(self) -> bool:

@@ -3,7 +3,7 @@ import numpy as np
 from filterpy.common import Q_discrete_white_noise
 from filterpy.kalman import KalmanFilter
 
-from geograsp_controller.object_estimator import ObjectEstimator, PositionKalmanBank, _transition
+from geograsp_controller.object_estimator import FAST, STEADY, ObjectEstimator, PositionKalmanBank, _transition
 
 
 def test_filter_bank_equals_filterpys_kalman_filters():
@@ -112,3 +112,51 @@ def test_the_smooth_velocity_is_reported_on_request_while_it_is_current():
     t = 0.711
     fast, _ = est.state_at(t)
     assert np.array_equal(est.state_at(t, smooth_velocity=True)[0].velocity, fast.velocity)
+
+
+def _weave(t: float, amplitude: float = 0.015, frequency: float = 4.0) -> tuple[np.ndarray, np.ndarray]:
+    """Position and acceleration of a ball weaving sideways (x) while it comes down at 0.3 m/s."""
+    w = 2.0 * np.pi * frequency
+    return (np.array([0.5 + amplitude * np.sin(w * t), 0.1, 0.8 - 0.3 * t]),
+            np.array([-amplitude * w * w * np.sin(w * t), 0.0, 0.0]))
+
+
+def test_a_fast_weave_is_reported_by_the_steady_filter_with_less_acceleration_error():
+    """Pass: on a 4 Hz, 15 mm weave (1 kHz, 0.1 mm noise) the steady filter's model fits throughout (after
+    0.3 s), and the reported acceleration is off by at most 0.7x the fast filter's rms error (its white
+    jerk of 5 m/s^3 lets the noise through; measured 3.8 against 6.4 m/s^2)."""
+    rng = np.random.default_rng(3)
+    est = ObjectEstimator()
+    cov = np.eye(3) * 1e-8
+    reported, fast, current = [], [], []
+    for k in range(1000):
+        t = k * 1e-3
+        p, a = _weave(t)
+        est.update(t, p + rng.normal(0.0, 1e-4, size=3), cov)
+        if k >= 300:
+            reported.append(est.state_at(t)[0].acceleration - a)
+            fast.append(est.filters.x[FAST, 2::3] - a)
+            current.append(est.reporting_filter == STEADY)
+    rms = lambda e: float(np.sqrt(np.mean(np.sum(np.square(e), axis=1))))   # noqa: E731
+    assert all(current)
+    assert rms(reported) <= 0.7 * rms(fast)
+
+
+def test_a_knock_hands_the_report_back_to_the_fast_filter_within_ten_samples():
+    """Pass: a still ball knocked to 0.6 m/s along y (no jump in position) breaks the steady filter's model:
+    within 10 samples the fast filter is reported again, and 40 samples later the reported velocity is
+    within 0.1 m/s of the new one."""
+    rng = np.random.default_rng(5)
+    est = ObjectEstimator()
+    cov = np.eye(3) * 1e-8
+    p, v = np.array([0.5, 0.1, 0.4]), np.zeros(3)
+    for k in range(550):
+        if k == 500:
+            v = np.array([0.0, 0.6, 0.0])
+        p = p + v * 1e-3
+        est.update(k * 1e-3, p + rng.normal(0.0, 1e-4, size=3), cov)
+        if k == 499:
+            assert est.reporting_filter == STEADY
+        if k == 510:
+            assert est.reporting_filter == FAST
+    assert np.linalg.norm(est.state_at(0.549)[0].velocity - v) < 0.1
