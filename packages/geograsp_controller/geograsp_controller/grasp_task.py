@@ -85,6 +85,11 @@ class TaskConfig:
     quintic_speed_fraction: float = 0.6     # the quintic is chosen only if its predicted path needs at most this
     #                                         fraction of the joint speed limits (it reacts harder to estimate
     #                                         changes than the cubic, which may use all of them)
+    cubic_speed_fraction: float = 1.5       # the cubic (or the controller asked for, without a fallback) starts
+    #                                         only if its predicted path needs at most this fraction of the
+    #                                         joint speed limits; above 1 the setpoints saturate at the limits
+    #                                         and catch up (max_catch_up): a drop seen a few ms late is
+    #                                         still worth trying, rather than never started
     # Singularity guard of Cartesian tracking, on sigma = the smallest singular value of the grasp point's
     # 6x7 Jacobian at the next setpoint (m/rad for the linear rows; about 0.13 sin(theta) near a stretched
     # elbow or an aligned shoulder or wrist, 0.04-0.15 on the shipped grasps): below slow_sigma the joint
@@ -424,8 +429,8 @@ class GraspTask:
                 problems.append(f"{name}: the approach is too slow for the quintic (least-norm gains)")
                 continue
             fallback_exists = name == "geometric-quintic" and len(names) > 1
-            reach = self._predicted_reach_problem(
-                controller, obj, speed_fraction=self.config.quintic_speed_fraction if fallback_exists else 1.0)
+            fraction = self.config.quintic_speed_fraction if fallback_exists else self.config.cubic_speed_fraction
+            reach = self._predicted_reach_problem(controller, obj, speed_fraction=fraction)
             if reach:
                 problems.append(f"{name}: {reach}")
                 continue

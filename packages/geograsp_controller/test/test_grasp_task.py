@@ -1,4 +1,6 @@
 """GraspTask state machine without the simulator: overrun policy, start-up."""
+import dataclasses
+
 import numpy as np
 
 from geograsp_controller.arm_model import load_arm_model
@@ -348,3 +350,29 @@ def test_the_setpoint_velocity_is_the_velocity_of_its_positions_on_a_fast_weavin
         previous = out if grasping else None
     assert checked > 200, task.transitions
     assert worst < 0.05, worst
+
+
+
+def test_a_ball_falling_faster_than_the_cubic_can_follow_is_still_tried_within_the_limits():
+    """Pass: a ball 20 cm above the grasp surface falling at 0.8 m/s: the cubic's predicted path needs more
+    than the joint speed limits, so with cubic_speed_fraction = 1 the grasp is refused with that reason;
+    with the default (1.5) it starts, and its setpoints stay within the velocity limits while they catch
+    up over the next 100 ms of the fall."""
+    def falling(t: float) -> KinematicState:
+        return KinematicState(np.array([0.56, 0.14, 0.50 - 0.8 * t - 4.905 * t * t]),
+                              np.array([0.0, 0.0, -0.8 - 9.81 * t]), np.array([0.0, 0.0, -9.81]))
+
+    for fraction in (1.0, TaskConfig.cubic_speed_fraction):
+        task = _task_at_home()
+        task.config = dataclasses.replace(task.config, controller="geometric-cubic", cubic_speed_fraction=fraction)
+        estimator = _ScriptedEstimator()
+        estimator.state = falling(0.0)
+        task.step(10.0, task.q_cmd.copy(), task.qd_cmd.copy(), estimator)
+        if fraction == 1.0:
+            assert task.state == HOME and "speed limit" in task.reason and "(allowed: 1.00x)" in task.reason
+            continue
+        assert task.state == DYNAMIC_GRASP
+        for k in range(1, 26):
+            estimator.state = falling(k * PERIOD)
+            out = task.step(10.0 + k * PERIOD, task.q_cmd.copy(), task.qd_cmd.copy(), estimator)
+            assert out is not None and np.all(np.abs(out.qd) <= ARM.max_velocity + 1e-9)
