@@ -24,7 +24,8 @@ a long and a short window of samples (:class:`ConsistencyMonitor`):
   last ``steady_nis_window`` and ``nis_short_window`` samples: on a fast weave (3-5 Hz) or a hand-held
   approach its acceleration is about half as noisy as the fast filter's (rms 4 against 7 m/s^2 in the
   Monte Carlo families), which the geometric map and the servo's acceleration feed-forward both carry to
-  the hand. A knock or a release breaks its model within about 10 samples, and FAST is reported again.
+  the hand. A knock (0.6 m/s in one step) breaks its model within 10 samples, and FAST is reported
+  again; a drop's release does not (the steady filter follows it: its NIS stays near 3).
 - SMOOTH (``smooth_jerk_sigma``, 0.1 m/s^3: about 0.5 m/s^2 sigma) assumes a nearly constant
   acceleration. While it fits the last ``nis_window`` samples (a throw, a drop, a slow sweep), the reported
   acceleration and its sigma are its own. Its velocity is reported too when asked for (``state_at(t,
