@@ -80,6 +80,16 @@ class EstimatorConfig:
     #                                      model only fits loosely (a fast oscillation) misses the gate by
     #                                      millimetres and keeps the filter
 
+    def __post_init__(self) -> None:
+        for name in ("jerk_sigma", "smooth_jerk_sigma", "steady_jerk_sigma", "initial_velocity_sigma",
+                     "initial_acceleration_sigma", "gate_chi2", "min_measurement_sigma"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value > 0):
+                raise EstimatorError(f"{name} must be a positive finite number, got {value!r}")
+        for name in ("nis_window", "nis_short_window", "steady_nis_window", "reinit_after_rejections"):
+            if int(getattr(self, name)) < 1:
+                raise EstimatorError(f"{name} must be at least 1 sample, got {getattr(self, name)!r}")
+
 
 def _transition(dt: float) -> np.ndarray:
     block = np.array([[1.0, dt, 0.5 * dt * dt], [0.0, 1.0, dt], [0.0, 0.0, 1.0]])

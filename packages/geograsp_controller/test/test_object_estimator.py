@@ -160,3 +160,17 @@ def test_a_knock_hands_the_report_back_to_the_fast_filter_within_ten_samples():
         if k == 510:
             assert est.reporting_filter == FAST
     assert np.linalg.norm(est.state_at(0.549)[0].velocity - v) < 0.1
+
+
+def test_a_configuration_that_cannot_work_is_refused_with_its_reason():
+    """Pass: a zero or NaN jerk and an empty NIS window raise EstimatorError naming the field (an empty
+    window used to divide by zero on the first consistency check)."""
+    import math
+
+    import pytest
+
+    from geograsp_controller.object_estimator import EstimatorConfig, EstimatorError
+
+    for field, value in (("steady_jerk_sigma", 0.0), ("jerk_sigma", math.nan), ("steady_nis_window", 0)):
+        with pytest.raises(EstimatorError, match=field):
+            EstimatorConfig(**{field: value})
