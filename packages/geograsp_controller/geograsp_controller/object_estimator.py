@@ -204,14 +204,9 @@ class ObjectEstimator:
         return self._smooth.current
 
     @property
-    def steady_current(self) -> bool:
-        """True when the steady filter fits the last ``steady_nis_window`` and ``nis_short_window`` samples:
-        its position, velocity and acceleration are then the reported ones (else the fast filter's)."""
-        return self._steady.current
-
-    @property
     def reporting_filter(self) -> int:
-        """Index in :attr:`filters` of the filter whose position and velocity are reported: STEADY or FAST."""
+        """Index in :attr:`filters` of the filter whose position and velocity are reported: STEADY while it
+        fits the last ``steady_nis_window`` and ``nis_short_window`` samples, else FAST."""
         return STEADY if self._steady.current else FAST
 
     def _model(self, dt: float) -> tuple[np.ndarray, np.ndarray]:
