@@ -186,3 +186,39 @@ def test_joint_rates_realise_the_twist_and_hold_psi():
     assert abs(k.arm_angle_gradient(q) @ qd) < 1e-7
     acc = k.jacobian(q) @ qdd + k.jacobian_derivative(q, qd) @ qd
     assert np.allclose(acc, twist_dot, atol=1e-5)
+
+
+def test_ik_nearest_says_so_when_the_limits_force_a_branch_change():
+    """Pass: for a reference on a branch the joint limits exclude for the target (no feasible psi at all),
+    ik_nearest returns an in-limit solution on another branch that reaches the pose, with branch_changed
+    set and a reason naming both branches."""
+    found = 0
+    for q in CONFIGS:
+        T = k.fk(q)
+        intervals = k.feasible_psi_intervals(T)
+        flipped = q.copy()
+        flipped[3] = -q[3]                              # same shoulder and wrist signs, other elbow sign
+        ref_branch = k.Branch.of(flipped)
+        if intervals[ref_branch]:
+            continue
+        result = k.ik_nearest(T, flipped)
+        assert result.branch_changed
+        assert result.branch != ref_branch
+        assert str(ref_branch) in result.reason and str(result.branch) in result.reason
+        assert ARM.within_limits(result.q, margin=-1e-12)
+        assert _pose_error(k.fk(result.q), T) < 1e-10
+        found += 1
+    assert found >= 5, "too few poses whose flipped elbow branch is infeasible to test the branch change"
+
+
+def test_tool_helpers_turn_a_grasp_point_target_into_a_frame_7_target():
+    """Pass: flange_target(tool_pose(q, tool), tool) is fk(q), and IK on the flange target reaches the
+    grasp-point target."""
+    tool = ARM.hand.grasp_point
+    for q in CONFIGS[:20]:
+        grasp_target = k.tool_pose(q, tool)
+        assert np.allclose(grasp_target, k.fk(q) @ tool, atol=1e-14)
+        flange = k.flange_target(grasp_target, tool)
+        assert _pose_error(flange, k.fk(q)) < 1e-12
+        result = k.ik_nearest(flange, q)
+        assert _pose_error(k.tool_pose(result.q, tool), grasp_target) < 1e-10
