@@ -10,3 +10,4 @@ geograsp_controller:
     quintic_max_tangential_swing: 0.005   # m; the quintic takes the cubic's tangential rows beyond it (0: thesis quintic)
     steady_jerk_sigma: 2.0        # m/s^3; the steady Kalman filter, reported while its model fits (jerk_sigma: the fast one, 5)
     cubic_speed_fraction: 1.5     # the cubic starts on predicted paths needing up to this fraction of the joint speed limits
+    orientation_lead: 0.15        # m of approach left when the hand has turned to face the surface (0: at contact, thesis)

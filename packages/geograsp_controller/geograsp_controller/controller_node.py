@@ -71,6 +71,9 @@ PARAMS = [
     ParamSpec("cubic_speed_fraction", TaskConfig.cubic_speed_fraction,
               "The cubic starts only if its predicted hand path needs at most this fraction of the joint speed "
               "limits (above 1 the setpoints saturate at the limits and catch up)", "", 0.1, 3.0),
+    ParamSpec("orientation_lead", TaskConfig.orientation_lead,
+              "Approach distance left when the hand's rotation reaches the grasp rotation (at most half the "
+              "start's); 0 ends the turn at contact, as in the thesis", "m", 0.0, 1.0),
     ParamSpec("real_time_factor", 0.0, "Wall pacing of the loop; 0 takes the scenario's value", "", 0.0, 4.0),
     ParamSpec("fuse_ir", True, "Fuse the ball localized by the fingertip IR sensors (/ir/object_pose) near contact"),
 ]
@@ -99,7 +102,8 @@ class GeograspControllerNode(LoopNode):
                                 singularity_slow_sigma=p["singularity_slow_sigma"],
                                 singularity_stop_sigma=p["singularity_stop_sigma"],
                                 quintic_max_tangential_swing=p["quintic_max_tangential_swing"],
-                                cubic_speed_fraction=p["cubic_speed_fraction"])
+                                cubic_speed_fraction=p["cubic_speed_fraction"],
+                                orientation_lead=p["orientation_lead"])
         except ValueError as exc:
             raise ParameterError(f"geograsp_controller: {exc}") from exc
         self.task = GraspTask(self.arm, self.scenario.surface, config, period=self.period)

@@ -97,11 +97,18 @@ class TaskConfig:
     # last valid setpoint is held).
     singularity_slow_sigma: float = 0.03
     singularity_stop_sigma: float = 0.01
+    orientation_lead: float = 0.15          # m of approach left when the hand's rotation reaches the grasp
+    #                                         rotation (at most half the start's), about the hand's length
+    #                                         (palm 0.08 + fingers 0.10 m): a hand turning while the object is
+    #                                         closer sweeps its fingers through the object's path (a conveyor
+    #                                         ball met hand-up). 0: at contact, as in the thesis (2.32)
 
     def __post_init__(self) -> None:
         if not 0.0 <= self.singularity_stop_sigma < self.singularity_slow_sigma:
             raise ValueError(f"singularity thresholds must satisfy 0 <= stop ({self.singularity_stop_sigma}) "
                              f"< slow ({self.singularity_slow_sigma})")
+        if not (math.isfinite(self.orientation_lead) and self.orientation_lead >= 0.0):
+            raise ValueError(f"orientation_lead must be a finite distance >= 0 m, got {self.orientation_lead}")
 
 
 @dataclass
@@ -197,11 +204,14 @@ class GraspTask:
 
     def _hand_orientation(self, s: float) -> np.ndarray:
         """The hand's rotation on the way in: from its rotation at t0 to the grasp rotation (hand axis along
-        the surface normal), blended with weight 1 - (s/s0)^3 about one fixed axis: like the Euler-angle
-        cubic (2.32), it reaches the grasp rotation with zero angular velocity and acceleration at s = 0."""
+        the surface normal), blended with weight 1 - u^3 about one fixed axis, u = (s - lead) / (s0 - lead)
+        clipped to [0, 1]: like the Euler-angle cubic (2.32), it reaches the grasp rotation with zero angular
+        velocity and acceleration, at s = lead (``orientation_lead``, at most s0 / 2) instead of s = 0, and
+        holds it for the last part of the approach."""
         if self._grasp_rotation is None or self._s0 is None:
             return self._hand_rotation
-        u = min(max(s / self._s0, 0.0), 1.0)
+        lead = min(self.config.orientation_lead, 0.5 * self._s0)
+        u = min(max((s - lead) / (self._s0 - lead), 0.0), 1.0)
         return self._hand_rotation @ _axis_angle(self._rotation_axis, self._rotation_angle * (1.0 - u ** 3))
 
     def _track(self, target: KinematicState, s: float | None = None) -> bool:

@@ -376,3 +376,36 @@ def test_a_ball_falling_faster_than_the_cubic_can_follow_is_still_tried_within_t
             estimator.state = falling(k * PERIOD)
             out = task.step(10.0 + k * PERIOD, task.q_cmd.copy(), task.qd_cmd.copy(), estimator)
             assert out is not None and np.all(np.abs(out.qd) <= ARM.max_velocity + 1e-9)
+
+
+def test_the_hand_faces_a_conveyor_before_the_ball_reaches_its_fingers():
+    """Pass: a ball carried at 0.19 m/s along -y across the vertical plane y = 0.05 m (the conveyor family),
+    grasped from the hand-up home pose. The desired hand rotation turns the hand axis onto the plane's
+    normal by the time the ball is ``orientation_lead`` from the plane, and holds it from there to contact,
+    for the last hand's length of the approach. With orientation_lead = 0 (the thesis's blend, ending at
+    contact) the axis is still 3 degrees or more off at that point."""
+    surface = PlaneSurface(normal=np.array([0.0, 1.0, 0.0]), offset=0.05)
+    normal = np.array([0.0, 1.0, 0.0])
+    for lead in (TaskConfig.orientation_lead, 0.0):
+        task = GraspTask(ARM, surface, TaskConfig(controller="geometric-cubic", orientation_lead=lead), period=PERIOD)
+        estimator = _ScriptedEstimator()
+        t = 0.0
+        estimator.state = KinematicState(np.array([0.556, 0.45, 0.33]), np.zeros(3), np.zeros(3))
+        task.step(t, ARM.home.copy(), np.zeros(7), estimator)
+        while task.state != HOME and t < 3.0:
+            t += PERIOD
+            task.step(t, task.q_cmd.copy(), task.qd_cmd.copy(), estimator)
+        t_home, angles = t, []
+        while t < t_home + 2.5 and task.state in (HOME, DYNAMIC_GRASP):
+            t += PERIOD
+            y = 0.45 - 0.19 * (t - t_home)
+            estimator.state = KinematicState(np.array([0.556, y, 0.33]), np.array([0.0, -0.19, 0.0]), np.zeros(3))
+            task.step(t, task.q_cmd.copy(), task.qd_cmd.copy(), estimator)
+            if task.state == DYNAMIC_GRASP and y - 0.05 <= TaskConfig.orientation_lead:
+                axis = task._desired[:3, 2]
+                angles.append(math.degrees(math.acos(min(1.0, float(axis @ normal)))))
+        assert len(angles) > 50, task.transitions
+        if lead > 0:
+            assert max(angles) < 1e-6
+        else:
+            assert angles[0] >= 3.0
