@@ -11,3 +11,4 @@ geograsp_controller:
     steady_jerk_sigma: 2.0        # m/s^3; the steady Kalman filter, reported while its model fits (jerk_sigma: the fast one, 5)
     cubic_speed_fraction: 1.5     # the cubic starts on predicted paths needing up to this fraction of the joint speed limits
     orientation_lead: 0.15        # m of approach left when the hand has turned to face the surface (0: at contact, thesis)
+    weave_window: 0.3             # s of OPTOTRAK samples in the weave fit, whose acceleration is reported while it fits (0: off)

@@ -51,6 +51,9 @@ PARAMS = [
     ParamSpec("steady_jerk_sigma", EstimatorConfig.steady_jerk_sigma,
               "White jerk of the steady filter, reported while its model fits", "m/s^3",
               0.01, 1000.0),
+    ParamSpec("weave_window", EstimatorConfig.weave_window,
+              "Span of the weave fit (constant acceleration plus one sinusoid), whose acceleration is reported "
+              "while it fits; 0 turns it off", "s", 0.0, 2.0),
     ParamSpec("lost_timeout", TaskConfig.lost_timeout, "No valid OPTOTRAK sample this long: TARGET_LOST", "s",
               0.005, 10.0, read_only=False),
     ParamSpec("close_lead", TaskConfig.close_lead, "Close the hand this long before the predicted contact", "s",
@@ -93,9 +96,10 @@ class GeograspControllerNode(LoopNode):
         self.arm = load_arm_model()
         self.controller_name = p["controller"] or self.scenario.controller
         self.period = 1.0 / p["control_rate"]
-        self.estimator = ObjectEstimator(EstimatorConfig(jerk_sigma=p["jerk_sigma"],
-                                                          steady_jerk_sigma=p["steady_jerk_sigma"]))
         try:
+            self.estimator = ObjectEstimator(EstimatorConfig(jerk_sigma=p["jerk_sigma"],
+                                                              steady_jerk_sigma=p["steady_jerk_sigma"],
+                                                              weave_window=p["weave_window"]))
             config = TaskConfig(controller=self.controller_name, home_speed_fraction=p["home_speed_fraction"],
                                 lost_timeout=p["lost_timeout"], close_lead=p["close_lead"],
                                 overrun_window=p["overrun_window"], max_overrun_fraction=p["max_overrun_fraction"],

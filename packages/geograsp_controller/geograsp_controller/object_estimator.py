@@ -34,6 +34,13 @@ a long and a short window of samples (:class:`ConsistencyMonitor`):
   ``nis_short_window`` samples (which notices a release or a catch within ~10 samples) and agrees within
   ``smooth_velocity_agreement`` sigmas with the reported filter's.
 
+WEAVE (:mod:`.weave_fit`, over the last ``weave_window`` s of OPTOTRAK samples): a least-squares fit to a
+constant acceleration plus one sinusoid. While its residuals fit the samples' covariances, over the
+whole window and over its newest 20 samples, its acceleration is reported in place of the filters'
+(the constant-acceleration filters cannot follow a 3-5 Hz weave's acceleration: 4 m/s^2 rms against the
+fit's 0.3 in the Monte Carlo families; the same fit is exact on a throw). A release, a catch or a knock
+breaks its fit within a few samples, and the filters' acceleration is reported again.
+
 Between samples and through occlusions the state is extrapolated with the reported acceleration.
 
 Units: m, s. Times are the samples' stamps (simulated or robot clock).
@@ -48,6 +55,7 @@ import numpy as np
 from filterpy.common import Q_discrete_white_noise
 
 from .geometric import KinematicState
+from .weave_fit import WeaveFit, WeaveFitConfig
 
 CHI2_3DOF_999 = 16.266
 
@@ -79,6 +87,12 @@ class EstimatorConfig:
     #                                      stopped by the hand); restart the filter there. A motion the
     #                                      model only fits loosely (a fast oscillation) misses the gate by
     #                                      millimetres and keeps the filter
+    weave_window: float = 0.3            # s of samples the weave fit (constant acceleration plus one
+    #                                      sinusoid, weave_fit.py) spans; its acceleration is reported while it
+    #                                      fits them. 0: off
+    weave_max_age: float = 0.02          # s: the fit's acceleration is used up to this long after its newest sample
+    weave_max_sigma: float = 0.005       # m: samples less certain than this on some axis stay out of the fit
+    #                                      (the IR fixes, blind along the palm axis; the fit is unweighted)
 
     def __post_init__(self) -> None:
         for name in ("jerk_sigma", "smooth_jerk_sigma", "steady_jerk_sigma", "initial_velocity_sigma",
@@ -86,6 +100,13 @@ class EstimatorConfig:
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0):
                 raise EstimatorError(f"{name} must be a positive finite number, got {value!r}")
+        if not (math.isfinite(self.weave_window) and self.weave_window >= 0.0):
+            raise EstimatorError(f"weave_window must be a finite number of seconds >= 0, got {self.weave_window!r}")
+        if self.weave_window > 0.0:
+            try:
+                WeaveFitConfig(window=self.weave_window)
+            except ValueError as exc:
+                raise EstimatorError(f"weave_window {self.weave_window} s: {exc}") from None
         for name in ("nis_window", "nis_short_window", "steady_nis_window", "reinit_after_rejections"):
             if int(getattr(self, name)) < 1:
                 raise EstimatorError(f"{name} must be at least 1 sample, got {getattr(self, name)!r}")
@@ -181,6 +202,7 @@ class ObjectEstimator:
         self.invalid = 0
         self._models: dict[float, tuple[np.ndarray, np.ndarray]] = {}
         self._state_cache: tuple | None = None
+        self.weave = WeaveFit(WeaveFitConfig(window=c.weave_window)) if c.weave_window > 0 else None
 
     @property
     def initialized(self) -> bool:
@@ -191,6 +213,8 @@ class ObjectEstimator:
         self.last_measurement_time = -math.inf
         self._smooth.clear()
         self._steady.clear()
+        if self.weave is not None:
+            self.weave.clear()
 
     @property
     def smooth_consistent(self) -> bool:
@@ -279,6 +303,8 @@ class ObjectEstimator:
         nis = np.einsum("ni,nij,nj->n", y, SI, y)       # each filter's consistency
         self._smooth.add(float(nis[SMOOTH]))
         self._steady.add(float(nis[STEADY]))
+        if self.weave is not None and R.diagonal().max() <= self.config.weave_max_sigma ** 2:
+            self.weave.add(t, z, R)
         self.last_measurement_time = t
         self.accepted += 1
         return True
@@ -295,6 +321,9 @@ class ObjectEstimator:
                                      R[2, 2], c.initial_velocity_sigma ** 2, c.initial_acceleration_sigma ** 2])
         self._smooth.clear()
         self._steady.clear()
+        if self.weave is not None:
+            self.weave.clear()
+            self.weave.add(t, z, R)
         self._rejected_streak = 0
         self.time = t
         self.last_measurement_time = t
@@ -324,6 +353,11 @@ class ObjectEstimator:
             agreement = self.config.smooth_velocity_agreement * np.sqrt(P[1::3, 1::3].diagonal())
             if np.all(np.abs(smooth - velocity) <= agreement):
                 velocity = smooth.copy()
+        weave = self.weave_estimate(t)
+        if weave is not None:
+            # the weave fit's acceleration: 0.3 against 4 m/s^2 rms on a 4 Hz weave (its velocity and
+            # position are not used: on a released ball they lag the filters')
+            acceleration = weave.acceleration.copy()
         if dt > 0:
             F, Q = self._model(dt)
             P = F @ P @ F.T + Q[primary]
@@ -336,6 +370,16 @@ class ObjectEstimator:
         result = (state, P[POSITION, POSITION].copy())
         self._state_cache = (key, result)
         return result
+
+    def weave_estimate(self, t: float):
+        """The weave fit (:class:`~.weave_fit.WeaveEstimate`) when it fits its window and its newest sample
+        is the filter's and at most ``weave_max_age`` s before t; else None."""
+        if self.weave is None or self.time is None:
+            return None
+        estimate = self.weave.estimate()
+        if estimate is None or not estimate.consistent or t - estimate.time > self.config.weave_max_age:
+            return None
+        return estimate
 
     def velocity_sigma(self) -> float:
         if self.time is None:

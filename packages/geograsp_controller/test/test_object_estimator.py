@@ -124,9 +124,12 @@ def _weave(t: float, amplitude: float = 0.015, frequency: float = 4.0) -> tuple[
 def test_a_fast_weave_is_reported_by_the_steady_filter_with_less_acceleration_error():
     """Pass: on a 4 Hz, 15 mm weave (1 kHz, 0.1 mm noise) the steady filter's model fits throughout (after
     0.3 s), and the reported acceleration is off by at most 0.7x the fast filter's rms error (its white
-    jerk of 5 m/s^3 lets the noise through; measured 3.8 against 6.4 m/s^2)."""
+    jerk of 5 m/s^3 lets the noise through; measured 3.8 against 6.4 m/s^2). The weave fit is off here:
+    it would report its own acceleration (test_weave_fit.py)."""
+    from geograsp_controller.object_estimator import EstimatorConfig
+
     rng = np.random.default_rng(3)
-    est = ObjectEstimator()
+    est = ObjectEstimator(EstimatorConfig(weave_window=0.0))
     cov = np.eye(3) * 1e-8
     reported, fast, current = [], [], []
     for k in range(1000):
@@ -171,6 +174,7 @@ def test_a_configuration_that_cannot_work_is_refused_with_its_reason():
 
     from geograsp_controller.object_estimator import EstimatorConfig, EstimatorError
 
-    for field, value in (("steady_jerk_sigma", 0.0), ("jerk_sigma", math.nan), ("steady_nis_window", 0)):
+    for field, value in (("steady_jerk_sigma", 0.0), ("jerk_sigma", math.nan), ("steady_nis_window", 0),
+                         ("weave_window", math.nan), ("weave_window", 0.01)):
         with pytest.raises(EstimatorError, match=field):
             EstimatorConfig(**{field: value})

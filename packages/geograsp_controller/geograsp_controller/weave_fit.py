@@ -1,0 +1,226 @@
+"""Least-squares fit of an object's recent positions to a constant acceleration plus one sinusoid (a weave).
+
+A constant-acceleration Kalman filter cannot follow the acceleration of a fast weave (3-5 Hz, 1-2 cm:
+20 m/s^2 and 600 m/s^3 peaks) without letting through the tracker's noise: its white-jerk model lags
+or is noisy, 3-5 m/s^2 rms either way. A model that contains the weave needs neither. Over the last
+``window`` s of samples, each axis is fitted to
+
+    p(tau) = c0 + c1 u + c2 u^2 + alpha sin(omega tau) + beta cos(omega tau),   u = tau / window,
+
+with tau = t - t_newest (s, <= 0) and one angular frequency omega (rad/s) shared by the three axes. For
+a given omega the five coefficients per axis are linear least squares (the same design matrix for every
+axis, so ordinary least squares is also the generalized one for a constant 3x3 noise covariance); omega
+minimises the residual over a grid, refined by parabolic steps and tracked from one fit to the next.
+Below ``min_cycles`` periods in the window a sinusoid cannot be told from the polynomial, so the
+polynomial alone (constant acceleration) is fitted.
+
+The fit is *consistent* when its residuals match the samples' covariances: the mean normalized residual
+(chi-square of the residuals over its degrees of freedom, 1 expected) is at most ``max_chi2_ratio``. A
+release, a catch or a knock inside the window breaks that, as does a motion neither model describes.
+
+Units: m, s, rad/s. Frame: the samples' (the base frame). No rclpy.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class WeaveFitConfig:
+    window: float = 0.3                 # s of samples fitted
+    min_samples: int = 150              # fewer valid samples in the window: no fit
+    min_cycles: float = 0.5             # periods of the sinusoid in the window, at least
+    max_frequency: float = 15.0         # Hz, highest sinusoid searched (physiological tremor is 8-12 Hz)
+    grid_points: int = 30               # frequencies of the full search, log-spaced
+    full_search_every: int = 50         # fits between full searches of the grid
+    refine_every: int = 5               # fits between parabolic refinements of omega (between them it is held)
+    min_sinusoid_gain: float = 30.0     # drop of the residual (in units of the samples' variance; 6 more
+    #                                     coefficients and omega) for the sinusoid to be kept
+    max_chi2_ratio: float = 1.25        # consistency limit of the mean normalized residual (1 expected)
+    recent_samples: int = 20            # ... and over the newest samples alone, where a change shows first
+    max_recent_chi2_ratio: float = 2.5  # (about the 99.9 % point of the mean of 20 chi-square(3) samples / 3)
+
+    def __post_init__(self) -> None:
+        if not (math.isfinite(self.window) and self.window > 0):
+            raise ValueError(f"window must be a positive number of seconds, got {self.window!r}")
+        if self.min_samples < 16:
+            raise ValueError(f"min_samples must be at least 16, got {self.min_samples!r}")
+        if not (self.min_cycles > 0 and self.max_frequency > self.min_cycles / self.window):
+            raise ValueError("max_frequency must exceed min_cycles / window")
+
+
+@dataclass(frozen=True)
+class WeaveEstimate:
+    """The fitted motion at the newest sample's time ``time`` (s)."""
+
+    time: float
+    position: np.ndarray        # m
+    velocity: np.ndarray        # m/s
+    acceleration: np.ndarray    # m/s^2
+    frequency: float            # Hz of the sinusoid (0: the constant-acceleration model alone)
+    chi2_ratio: float           # mean normalized residual (1 expected when the model fits)
+    recent_chi2_ratio: float    # the same over the newest ``recent_samples``
+    consistent: bool
+
+    def at(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(position, velocity, acceleration) extrapolated to t with the fitted acceleration held: for the
+        few ms between the newest sample and a control cycle."""
+        dt = t - self.time
+        return (self.position + self.velocity * dt + 0.5 * self.acceleration * dt * dt,
+                self.velocity + self.acceleration * dt, self.acceleration)
+
+
+class WeaveFit:
+    """Sliding window of stamped samples and the fit over it. Feed every accepted sample with :meth:`add`;
+    :meth:`estimate` fits (at most once per new sample) and returns the fit, or None when the window holds
+    too few samples. About 0.1 ms per fit of 300 samples."""
+
+    def __init__(self, config: WeaveFitConfig | None = None) -> None:
+        self.config = c = config or WeaveFitConfig()
+        self._capacity = 1024
+        self._t = np.empty(self._capacity)
+        self._z = np.empty((self._capacity, 3))
+        self._w = np.empty((self._capacity, 3, 3))      # inverse covariances
+        self._var = np.empty(self._capacity)            # mean variance of the three axes, m^2
+        self._first = self._end = 0                     # the window is [_first, _end)
+        self._omega = 0.0
+        self._fits_since_search = c.full_search_every
+        self._cached: WeaveEstimate | None = None
+        self._omega_min = 2.0 * math.pi * c.min_cycles / c.window
+        self._grid = np.geomspace(self._omega_min, 2.0 * math.pi * c.max_frequency, c.grid_points)
+
+    def clear(self) -> None:
+        """Forget the samples (the object was restarted: the window must not span the change)."""
+        self._first = self._end = 0
+        self._omega = 0.0
+        self._fits_since_search = self.config.full_search_every
+        self._cached = None
+
+    def add(self, t: float, z, covariance) -> None:
+        """One accepted sample: stamp t (s), position z (m), its 3x3 covariance (m^2)."""
+        if self._end == self._capacity:
+            live = self._end - self._first
+            if live * 2 > self._capacity:            # more samples per window than room: grow
+                self._capacity *= 2
+                self._t, self._z, self._w, self._var = (np.resize(a, (self._capacity,) + a.shape[1:])
+                                                        for a in (self._t, self._z, self._w, self._var))
+            for a in (self._t, self._z, self._w, self._var):
+                a[:live] = a[self._first:self._end]
+            self._first, self._end = 0, live
+        i = self._end
+        covariance = np.asarray(covariance, dtype=float)
+        self._t[i], self._z[i], self._w[i] = t, z, np.linalg.inv(covariance)
+        self._var[i] = (covariance[0, 0] + covariance[1, 1] + covariance[2, 2]) / 3.0
+        self._end += 1
+        oldest = t - self.config.window
+        while self._t[self._first] < oldest:
+            self._first += 1
+        self._cached = None
+
+    def estimate(self) -> WeaveEstimate | None:
+        if self._cached is not None:
+            return self._cached
+        n = self._end - self._first
+        if n < self.config.min_samples:
+            return None
+        window = self.config.window
+        t, Z = self._t[self._first:self._end], self._z[self._first:self._end]
+        tau = t - t[-1]
+        u = tau / window
+        poly = np.column_stack([np.ones_like(u), u, u * u])
+        problem = _Problem(poly, tau, Z)
+        coef, ss, omega = *problem.polynomial(), 0.0
+        sine = self._best_sinusoid(problem)
+        variance = float(np.mean(self._var[self._first:self._end]))
+        if sine is not None and (ss - sine[2]) / variance >= self.config.min_sinusoid_gain:
+            omega, coef, ss = sine
+            A = np.column_stack([poly, np.sin(omega * tau), np.cos(omega * tau)])
+        else:
+            A = poly
+        chi2, recent = self._chi2(A, coef, Z)
+        self._omega = omega
+        dof = 3 * n - (3 * coef.shape[0] + (1 if omega else 0))
+        ratio = chi2 / dof
+        recent_ratio = recent / (3 * min(n, self.config.recent_samples))
+        position = coef[0] + (coef[4] if omega else 0.0)
+        velocity = coef[1] / window + (omega * coef[3] if omega else 0.0)
+        acceleration = 2.0 * coef[2] / window ** 2 - (omega * omega * coef[4] if omega else 0.0)
+        self._cached = WeaveEstimate(float(t[-1]), position, velocity, acceleration, omega / (2.0 * math.pi),
+                                     float(ratio), float(recent_ratio),
+                                     bool(ratio <= self.config.max_chi2_ratio and
+                                          recent_ratio <= self.config.max_recent_chi2_ratio))
+        return self._cached
+
+    def _chi2(self, A: np.ndarray, coef: np.ndarray, Z: np.ndarray) -> tuple[float, float]:
+        """Chi-square of the residuals under the samples' inverse covariances: of all, of the newest
+        ``recent_samples``."""
+        r = Z - A @ coef
+        terms = np.einsum("ni,nij,nj->n", r, self._w[self._first:self._end], r)
+        return float(terms.sum()), float(terms[-self.config.recent_samples:].sum())
+
+    def _best_sinusoid(self, problem: "_Problem") -> tuple[float, np.ndarray, float]:
+        """(omega, coefficients (5, 3), residual sum of squares) of the sinusoid with the least residual:
+        a full search over the grid every ``full_search_every`` fits, a parabolic refinement of the last
+        omega every ``refine_every``, else the last omega."""
+        c = self.config
+        self._fits_since_search += 1
+        if self._omega <= 0.0 or self._fits_since_search >= c.full_search_every:
+            self._fits_since_search = 0
+            fits = [(problem.sinusoid(w), float(w)) for w in self._grid]
+            i = min(range(len(fits)), key=lambda k: fits[k][0][1])
+            step = 0.5 * float(self._grid[min(i + 1, len(self._grid) - 1)] - self._grid[max(i - 1, 0)])
+        elif self._fits_since_search % c.refine_every == 0:
+            fits, i, step = [(problem.sinusoid(self._omega), self._omega)], 0, 0.02 * self._omega
+        else:
+            (coef, ss), omega = problem.sinusoid(self._omega), self._omega
+            return omega, coef, ss
+        (coef, ss), omega = fits[i]
+        best = (ss, omega, coef)
+        lo, hi = max(omega - step, self._omega_min), omega + step
+        (c_lo, r_lo), (c_hi, r_hi) = problem.sinusoid(lo), problem.sinusoid(hi)
+        best = min(best, (r_lo, lo, c_lo), (r_hi, hi, c_hi), key=lambda f: f[0])
+        curvature = r_lo - 2.0 * ss + r_hi
+        if curvature > 0.0:             # parabolic step to the residual's minimum in omega
+            shift = float(np.clip(0.5 * (r_lo - r_hi) / curvature, -1.0, 1.0)) * step
+            candidate = max(omega + shift, self._omega_min)
+            c_new, r_new = problem.sinusoid(candidate)
+            best = min(best, (r_new, candidate, c_new), key=lambda f: f[0])
+        return best[1], best[2], best[0]
+
+
+class _Problem:
+    """Least squares of one window: the polynomial's normal equations once, the sinusoid's columns per omega.
+    The residual sum of squares (unweighted: the ordinary least squares objective) comes from the normal
+    equations, without forming the residuals."""
+
+    def __init__(self, poly: np.ndarray, tau: np.ndarray, Z: np.ndarray) -> None:
+        self.poly, self.tau, self.Z = poly, tau, Z
+        self.G = poly.T @ poly
+        self.b = poly.T @ Z
+        self.zz = float(np.sum(Z * Z))
+
+    def polynomial(self) -> tuple[np.ndarray, float]:
+        coef = _solve_scaled(self.G, self.b)
+        return coef, self.zz - float(np.sum(coef * self.b))
+
+    def sinusoid(self, omega: float) -> tuple[np.ndarray, float]:
+        S = np.column_stack([np.sin(omega * self.tau), np.cos(omega * self.tau)])
+        G = np.empty((5, 5))
+        G[:3, :3] = self.G
+        G[:3, 3:] = self.poly.T @ S
+        G[3:, :3] = G[:3, 3:].T
+        G[3:, 3:] = S.T @ S
+        b = np.vstack([self.b, S.T @ self.Z])
+        coef = _solve_scaled(G, b)
+        return coef, self.zz - float(np.sum(coef * b))
+
+
+def _solve_scaled(G: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """G x = b for a symmetric positive (semi-)definite G, equilibrated by its diagonal, with a 1e-12 ridge
+    (nearly collinear columns)."""
+    scale = np.sqrt(np.diag(G))
+    Gs = G / np.outer(scale, scale) + 1e-12 * np.eye(len(G))
+    return np.linalg.solve(Gs, b / scale[:, None]) / scale[:, None]
