@@ -357,7 +357,7 @@ class ObjectEstimator:
         if weave is not None:
             # the weave fit's acceleration: 0.3 against 4 m/s^2 rms on a 4 Hz weave (its velocity and
             # position are not used: on a released ball they lag the filters')
-            acceleration = weave.acceleration.copy()
+            acceleration = weave.at(t)[2]
         if dt > 0:
             F, Q = self._model(dt)
             P = F @ P @ F.T + Q[primary]

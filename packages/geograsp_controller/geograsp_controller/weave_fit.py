@@ -42,6 +42,8 @@ class WeaveFitConfig:
     max_chi2_ratio: float = 1.25        # consistency limit of the mean normalized residual (1 expected)
     recent_samples: int = 20            # ... and over the newest samples alone, where a change shows first
     max_recent_chi2_ratio: float = 2.5  # (about the 99.9 % point of the mean of 20 chi-square(3) samples / 3)
+    refit_interval: float = 0.008       # s: a fit stands until a sample this much newer arrives (WeaveEstimate.at
+    #                                     carries it forward meanwhile)
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.window) and self.window > 0):
@@ -54,7 +56,7 @@ class WeaveFitConfig:
 
 @dataclass(frozen=True)
 class WeaveEstimate:
-    """The fitted motion at the newest sample's time ``time`` (s)."""
+    """The fitted motion at the newest fitted sample's time ``time`` (s), and the fitted model."""
 
     time: float
     position: np.ndarray        # m
@@ -64,13 +66,23 @@ class WeaveEstimate:
     chi2_ratio: float           # mean normalized residual (1 expected when the model fits)
     recent_chi2_ratio: float    # the same over the newest ``recent_samples``
     consistent: bool
+    sinusoid: np.ndarray        # (2, 3): alpha, beta per axis, m (zeros without a sinusoid)
 
     def at(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(position, velocity, acceleration) extrapolated to t with the fitted acceleration held: for the
-        few ms between the newest sample and a control cycle."""
+        """(position, velocity, acceleration) of the fitted model at t: for the few ms between the fit and
+        a control cycle (the polynomial part's acceleration is constant; the sinusoid goes on turning)."""
         dt = t - self.time
-        return (self.position + self.velocity * dt + 0.5 * self.acceleration * dt * dt,
-                self.velocity + self.acceleration * dt, self.acceleration)
+        w = 2.0 * math.pi * self.frequency
+        alpha, beta = self.sinusoid
+        # the polynomial part: the state at `time` less the sinusoid's share there, carried at constant
+        # acceleration; plus the sinusoid evaluated at dt
+        a_poly = self.acceleration + w * w * beta
+        v_poly = self.velocity - w * alpha
+        p_poly = self.position - beta
+        s, c = math.sin(w * dt), math.cos(w * dt)
+        return (p_poly + v_poly * dt + 0.5 * a_poly * dt * dt + alpha * s + beta * c,
+                v_poly + a_poly * dt + w * (alpha * c - beta * s),
+                a_poly - w * w * (alpha * s + beta * c))
 
 
 class WeaveFit:
@@ -118,12 +130,14 @@ class WeaveFit:
         oldest = t - self.config.window
         while self._t[self._first] < oldest:
             self._first += 1
-        self._cached = None
 
     def estimate(self) -> WeaveEstimate | None:
-        if self._cached is not None:
-            return self._cached
+        """The fit over the window; refitted once the newest sample is ``refit_interval`` newer than the
+        last fit, or after :meth:`clear`."""
         n = self._end - self._first
+        if self._cached is not None and (n == 0 or
+                                         self._t[self._end - 1] - self._cached.time < self.config.refit_interval):
+            return self._cached
         if n < self.config.min_samples:
             return None
         window = self.config.window
@@ -148,10 +162,11 @@ class WeaveFit:
         position = coef[0] + (coef[4] if omega else 0.0)
         velocity = coef[1] / window + (omega * coef[3] if omega else 0.0)
         acceleration = 2.0 * coef[2] / window ** 2 - (omega * omega * coef[4] if omega else 0.0)
+        sinusoid = coef[3:5].copy() if omega else np.zeros((2, 3))
         self._cached = WeaveEstimate(float(t[-1]), position, velocity, acceleration, omega / (2.0 * math.pi),
                                      float(ratio), float(recent_ratio),
                                      bool(ratio <= self.config.max_chi2_ratio and
-                                          recent_ratio <= self.config.max_recent_chi2_ratio))
+                                          recent_ratio <= self.config.max_recent_chi2_ratio), sinusoid)
         return self._cached
 
     def _chi2(self, A: np.ndarray, coef: np.ndarray, Z: np.ndarray) -> tuple[float, float]:

@@ -40,7 +40,7 @@ def test_a_weave_is_fitted_with_its_frequency_and_acceleration(frequency, tolera
             estimate = fit.estimate()
             assert estimate.consistent, (t, estimate.chi2_ratio, estimate.recent_chi2_ratio)
             assert abs(estimate.frequency - frequency) <= tolerance * frequency
-            errors.append(estimate.acceleration - a)
+            errors.append(estimate.at(t)[2] - a)
     assert _rms(errors) <= 0.05 * peak
 
 
