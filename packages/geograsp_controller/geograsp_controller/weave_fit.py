@@ -100,6 +100,7 @@ class WeaveFit:
         self._first = self._end = 0                     # the window is [_first, _end)
         self._omega = 0.0
         self._fits_since_search = c.full_search_every
+        self.grid_searches = 0                          # full frequency searches so far (cost: ~30 fits each)
         self._cached: WeaveEstimate | None = None
         self._omega_min = 2.0 * math.pi * c.min_cycles / c.window
         self._grid = np.geomspace(self._omega_min, 2.0 * math.pi * c.max_frequency, c.grid_points)
@@ -148,6 +149,8 @@ class WeaveFit:
         problem = _Problem(poly, tau, Z)
         coef, ss, omega = *problem.polynomial(), 0.0
         sine = self._best_sinusoid(problem)
+        self._omega = sine[0]           # tracked whether or not the sinusoid is kept: the grid is searched
+        #                                 only every full_search_every fits either way
         variance = float(np.mean(self._var[self._first:self._end]))
         if sine is not None and (ss - sine[2]) / variance >= self.config.min_sinusoid_gain:
             omega, coef, ss = sine
@@ -155,7 +158,6 @@ class WeaveFit:
         else:
             A = poly
         chi2, recent = self._chi2(A, coef, Z)
-        self._omega = omega
         dof = 3 * n - (3 * coef.shape[0] + (1 if omega else 0))
         ratio = chi2 / dof
         recent_ratio = recent / (3 * min(n, self.config.recent_samples))
@@ -184,6 +186,7 @@ class WeaveFit:
         self._fits_since_search += 1
         if self._omega <= 0.0 or self._fits_since_search >= c.full_search_every:
             self._fits_since_search = 0
+            self.grid_searches += 1
             fits = [(problem.sinusoid(w), float(w)) for w in self._grid]
             i = min(range(len(fits)), key=lambda k: fits[k][0][1])
             step = 0.5 * float(self._grid[min(i + 1, len(self._grid) - 1)] - self._grid[max(i - 1, 0)])

@@ -116,3 +116,20 @@ def test_the_estimator_reports_the_weave_fits_acceleration_and_keeps_ir_fixes_ou
                 errors[id(est)].append(est.state_at(t)[0].acceleration - a)
     assert with_fit.weave_estimate(0.999) is not None
     assert _rms(errors[id(with_fit)]) <= 0.25 * _rms(errors[id(filters_only)])
+
+
+def test_the_frequency_grid_is_searched_only_every_fifty_fits_with_or_without_a_sinusoid():
+    """Pass: over 1 s of a throw (no sinusoid is kept) and of a 4 Hz weave, refitted every 8 ms (125
+    fits), the full search over the frequency grid (about 30 fits' cost) runs at most 3 times: the best
+    frequency is tracked between searches even while the polynomial alone is kept. (It once ran on every
+    fit of a conveyor ball, 7 ms control cycles in the graph.)"""
+    for weave in (False, True):
+        fit = WeaveFit()
+        for k in range(1300):
+            t = k * 1e-3
+            p = _weave(t)[0] if weave else np.array([0.4, 0.1 + 0.05 * t, 0.7 + 0.3 * t - 4.905 * t * t])
+            fit.add(t, p, COVARIANCE)
+            if k >= 300:
+                estimate = fit.estimate()
+                assert (estimate.frequency > 0) == weave
+        assert 1 <= fit.grid_searches <= 3
