@@ -38,8 +38,9 @@ WEAVE (:mod:`.weave_fit`, over the last ``weave_window`` s of OPTOTRAK samples):
 constant acceleration plus one sinusoid. While its residuals fit the samples' covariances, over the
 whole window and over its newest 20 samples, its acceleration is reported in place of the filters'
 (the constant-acceleration filters cannot follow a 3-5 Hz weave's acceleration: 4 m/s^2 rms against the
-fit's 0.3 in the Monte Carlo families; the same fit is exact on a throw). A release, a catch or a knock
-breaks its fit within a few samples, and the filters' acceleration is reported again.
+fit's 0.3 in the Monte Carlo families; the same fit is exact on a throw). A release breaks its fit
+within about 20 ms (it is refitted every 8 ms), a restart of the filters clears it, and the filters'
+acceleration is reported again. IR fixes (``weave_max_sigma``) stay out of it.
 
 Between samples and through occlusions the state is extrapolated with the reported acceleration.
 
@@ -372,8 +373,8 @@ class ObjectEstimator:
         return result
 
     def weave_estimate(self, t: float):
-        """The weave fit (:class:`~.weave_fit.WeaveEstimate`) when it fits its window and its newest sample
-        is the filter's and at most ``weave_max_age`` s before t; else None."""
+        """The weave fit (:class:`~.weave_fit.WeaveEstimate`) when it fits its window and its newest fitted
+        sample is at most ``weave_max_age`` s before t; else None."""
         if self.weave is None or self.time is None:
             return None
         estimate = self.weave.estimate()

@@ -87,8 +87,9 @@ class WeaveEstimate:
 
 class WeaveFit:
     """Sliding window of stamped samples and the fit over it. Feed every accepted sample with :meth:`add`;
-    :meth:`estimate` fits (at most once per new sample) and returns the fit, or None when the window holds
-    too few samples. About 0.1 ms per fit of 300 samples."""
+    :meth:`estimate` returns the fit (refitted every ``refit_interval``; :meth:`WeaveEstimate.at` carries it
+    forward in between), or None when the window holds too few samples. About 0.1 ms per fit of 300
+    samples."""
 
     def __init__(self, config: WeaveFitConfig | None = None) -> None:
         self.config = c = config or WeaveFitConfig()
@@ -148,12 +149,12 @@ class WeaveFit:
         poly = np.column_stack([np.ones_like(u), u, u * u])
         problem = _Problem(poly, tau, Z)
         coef, ss, omega = *problem.polynomial(), 0.0
-        sine = self._best_sinusoid(problem)
-        self._omega = sine[0]           # tracked whether or not the sinusoid is kept: the grid is searched
+        sine_omega, sine_coef, sine_ss = self._best_sinusoid(problem)
+        self._omega = sine_omega        # tracked whether or not the sinusoid is kept: the grid is searched
         #                                 only every full_search_every fits either way
         variance = float(np.mean(self._var[self._first:self._end]))
-        if sine is not None and (ss - sine[2]) / variance >= self.config.min_sinusoid_gain:
-            omega, coef, ss = sine
+        if (ss - sine_ss) / variance >= self.config.min_sinusoid_gain:
+            omega, coef = sine_omega, sine_coef
             A = np.column_stack([poly, np.sin(omega * tau), np.cos(omega * tau)])
         else:
             A = poly
@@ -161,10 +162,10 @@ class WeaveFit:
         dof = 3 * n - (3 * coef.shape[0] + (1 if omega else 0))
         ratio = chi2 / dof
         recent_ratio = recent / (3 * min(n, self.config.recent_samples))
-        position = coef[0] + (coef[4] if omega else 0.0)
-        velocity = coef[1] / window + (omega * coef[3] if omega else 0.0)
-        acceleration = 2.0 * coef[2] / window ** 2 - (omega * omega * coef[4] if omega else 0.0)
-        sinusoid = coef[3:5].copy() if omega else np.zeros((2, 3))
+        alpha, beta = sinusoid = coef[3:5].copy() if omega else np.zeros((2, 3))
+        position = coef[0] + beta
+        velocity = coef[1] / window + omega * alpha
+        acceleration = 2.0 * coef[2] / window ** 2 - omega * omega * beta
         self._cached = WeaveEstimate(float(t[-1]), position, velocity, acceleration, omega / (2.0 * math.pi),
                                      float(ratio), float(recent_ratio),
                                      bool(ratio <= self.config.max_chi2_ratio and
