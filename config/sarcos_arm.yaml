@@ -55,6 +55,9 @@ hand:
   # Finger i sits at angle 120 deg * i about the palm axis, at this radius from it.
   finger_radius: 0.075              # m
   finger_length: 0.10               # m
+  finger_joints: [finger_joint_1, finger_joint_2, finger_joint_3]
+  finger_close_angle: 1.2           # rad: a finger's joint angle when closed (its upper limit)
+  finger_effort: 5.0                # N m: each finger motor's rating (the URDF effort limit)
   # IR sensor on each finger pad, facing the grasp point; its axis is +z of its frame.
   ir_sensors:
     - {id: finger1_pad, xyz: [0.065, 0.0, 0.16],     rpy: [0.0, -1.5707963267948966, 0.0]}

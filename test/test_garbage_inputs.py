@@ -5,14 +5,13 @@ import math
 import time
 
 import pytest
-from builtin_interfaces.msg import Time
-from grasp_msgs.msg import ControllerDiagnostics, HandCommand, IrProximity, IrSample, ObjectPoseFrame, ObjectPoseSample
+from grasp_msgs.msg import ControllerDiagnostics, ObjectPoseFrame, ObjectPoseSample
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
 
 from geograsp_controller.arm_model import load_arm_model
 from geograsp_controller.input_validation import OPTOTRAK_MISSING
-from geograsp_controller.qos import LATCHED, LATEST, STREAM, TRACKED_STREAM
+from geograsp_controller.qos import STREAM, TRACKED_STREAM
 from geograsp_controller.stamps import to_stamp
 
 pytestmark = pytest.mark.graph
@@ -41,29 +40,20 @@ def _pose_frame(stamp: float, xyz) -> ObjectPoseFrame:
     return frame
 
 
-def _ir(volts) -> IrProximity:
-    msg = IrProximity()
-    sample = IrSample()
-    sample.stamp = Time()
-    sample.voltage = [float(v) for v in volts]
-    sample.in_range = [True] * len(volts)
-    msg.samples = [sample]
-    return msg
 
 
 def test_garbage_inputs_are_refused_counted_and_never_reach_a_setpoint(probe, graph, scenario_file):
-    """Pass: OPTOTRAK samples with the missing-marker value, NaN, inf, stale and future stamps; IR voltages
-    NaN, inf and beyond the electrical range; joint states with mismatched lengths, unknown names or NaN:
+    """Pass: OPTOTRAK samples with the missing-marker value, NaN, inf, stale and future stamps; IR fixes
+    with NaN, inf and out-of-range positions; joint states with mismatched lengths, unknown names or NaN:
     /controller/diagnostics counts each kind under its reason, every /sarcos/joint_command stays finite,
-    the hand is never told to close, and the controller exits 0."""
+    the hand is never told to close (the fingers' targets stay open), and the controller exits 0."""
     probe.subscribe(ControllerDiagnostics, "/controller/diagnostics", STREAM)
     probe.subscribe(JointTrajectory, "/sarcos/joint_command", STREAM)
-    probe.subscribe(HandCommand, "/sarcos/hand_command", LATCHED)
     graph.start("geograsp_controller", scenario_file=scenario_file, diagnostics_rate=20.0)
-    js = probe.publisher(JointState, "/joint_states", LATEST)
+    js = probe.publisher(JointState, "/joint_states", STREAM)
     poses = probe.publisher(ObjectPoseFrame, "/optotrak/object_pose", TRACKED_STREAM)
-    ir = probe.publisher(IrProximity, "/ir/proximity", STREAM)
-    for topic in ("/joint_states", "/optotrak/object_pose", "/ir/proximity"):
+    ir = probe.publisher(ObjectPoseFrame, "/ir/object_pose", STREAM)
+    for topic in ("/joint_states", "/optotrak/object_pose", "/ir/object_pose"):
         probe.wait_for_subscribers(topic, 1, timeout=30)
     t0 = 1000.0
     # the controller's loop is running once it commands: only then does each newest joint state get read
@@ -87,11 +77,10 @@ def test_garbage_inputs_are_refused_counted_and_never_reach_a_setpoint(probe, gr
         for xyz, stamp in (((OPTOTRAK_MISSING, OPTOTRAK_MISSING, OPTOTRAK_MISSING), t), ((math.nan, 0.1, 0.5), t),
                            ((math.inf, 0.1, 0.5), t), ((0.55, 0.15, 0.9), t - 5.0), ((0.55, 0.15, 0.9), t + 5.0)):
             poses.publish(_pose_frame(stamp, xyz))
-        ir.publish(_ir([math.nan, 1.0, 1.0]))
-        ir.publish(_ir([1.0, math.inf, 1.0]))
-        ir.publish(_ir([1.0, 1.0, 7.5]))
+        for xyz in ((math.nan, 0.1, 0.5), (0.55, math.inf, 0.5), (0.55, 0.15, 50.0)):
+            ir.publish(_pose_frame(t, xyz))
     wanted = {"pose: missing-marker value", "pose: NaN or inf position", "pose: stale stamp", "pose: stamp in the future",
-              "ir: NaN or inf voltage", "ir: voltage outside the electrical range",
+              "ir pose: NaN or inf position", "ir pose: position out of range",
               "joint_state: array lengths do not match the names", "joint_state: names do not cover the arm's joints",
               "joint_state: NaN or inf"}
     diag = probe.collect("/controller/diagnostics", 1, timeout=20,
@@ -105,4 +94,6 @@ def test_garbage_inputs_are_refused_counted_and_never_reach_a_setpoint(probe, gr
     for cmd in commands:
         point = cmd.points[0]
         assert all(math.isfinite(v) for v in list(point.positions) + list(point.velocities) + list(point.accelerations))
-    assert not [m for m in probe.messages("/sarcos/hand_command") if m.command == HandCommand.CLOSE]
+    fingers = [i for i, name in enumerate(commands[0].joint_names) if name.startswith("finger_joint")]
+    assert len(fingers) == 3
+    assert all(cmd.points[0].positions[i] == 0.0 for cmd in commands for i in fingers)

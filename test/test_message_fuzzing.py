@@ -7,7 +7,7 @@ import time
 import pytest
 from hypothesis import HealthCheck, given, settings, strategies as st
 
-from grasp_msgs.msg import HandCommand, IrProximity, ObjectPoseFrame, ObjectState
+from grasp_msgs.msg import GroundTruthFrame, HandCommand, ObjectPoseFrame
 from geometry_msgs.msg import PoseStamped
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
@@ -63,8 +63,8 @@ def _message_strategy(msg_type, depth: int = 0):
     return st.fixed_dictionaries({n: _field_strategy(t, depth) for n, t in fields.items()}).map(build)
 
 
-TOPICS = [(JointState, "/joint_states", STREAM), (ObjectState, "/sim/object_truth", STREAM),
-          (ObjectPoseFrame, "/optotrak/object_pose", TRACKED_STREAM), (IrProximity, "/ir/proximity", STREAM),
+TOPICS = [(JointState, "/joint_states", STREAM), (GroundTruthFrame, "/sim/ground_truth", STREAM),
+          (ObjectPoseFrame, "/optotrak/object_pose", TRACKED_STREAM), (ObjectPoseFrame, "/ir/object_pose", STREAM),
           (JointTrajectory, "/sarcos/joint_command", STREAM), (HandCommand, "/sarcos/hand_command", LATCHED)]
 
 
@@ -72,7 +72,7 @@ TOPICS = [(JointState, "/joint_states", STREAM), (ObjectState, "/sim/object_trut
 def fuzz_graph(probe, graph, scenario_file):
     probe.subscribe(PoseStamped, "/controller/desired_pose", STREAM)
     probe.subscribe(JointState, "/joint_states", LATEST)
-    for name in ("sarcos_sim", "optotrak_bridge", "ir_proximity", "geograsp_controller"):
+    for name in ("optotrak_bridge", "ir_proximity", "geograsp_controller", "sarcos_sim"):   # the simulator last
         graph.start(name, scenario_file=scenario_file)
     pubs = {topic: probe.publisher(t, topic, qos) for t, topic, qos in TOPICS}
     for topic in pubs:

@@ -1,5 +1,6 @@
-"""Node death inside the graph (#10 item 3): the controller's watchdog on the OPTOTRAK bridge, the
-simulator's watchdog on the controller."""
+"""Node death inside the graph. In lockstep a dead or frozen participant stops the simulation, which names
+it and resumes when it is back; in real time the controller's watchdog on the OPTOTRAK bridge and the
+simulator's watchdog on the controller take over."""
 from __future__ import annotations
 
 import os
@@ -17,6 +18,9 @@ from geograsp_controller.stamps import to_seconds
 
 pytestmark = pytest.mark.graph
 CONTROL_PERIOD = 1 / 250.0
+# every status kept (a deep reader queue: a probe slowed by a loaded machine must not drop the statuses a
+# bound is computed from)
+DEEP = QoSProfile(history=LATCHED.history, depth=2000, reliability=LATCHED.reliability, durability=LATCHED.durability)
 
 
 @pytest.fixture(autouse=True)
@@ -63,21 +67,70 @@ class _Arrivals:
         raise AssertionError(f"no matching message within {timeout} s")
 
 
-def test_killed_bridge_makes_the_controller_hold_and_a_restart_resumes(probe, graph, still_ball):
-    """Pass: kill -9 of the OPTOTRAK bridge while the task waits at HOME: /grasp/status reports TARGET_LOST
-    naming the lost bridge (its 200 ms liveliness lease expired) within 1.5 s; the diagnostics report the
-    tracker dead. A new bridge makes the task return to HOME once its samples are valid again, and the
-    diagnostics report it alive.
+def test_lockstep_waits_for_a_killed_bridge_names_it_and_resumes_with_a_new_one(probe, graph, still_ball):
+    """Pass (lockstep): kill -9 of the OPTOTRAK bridge while the task waits at HOME: the simulator stops
+    stepping, and /sim/status names the bridge as the participant it waits for; nothing moves while it
+    waits. A new bridge joins the running simulation: the simulator steps again and the task is still at
+    HOME, its samples valid (nothing was lost, since nothing moved)."""
+    sim_status = _Arrivals(probe, SimStatus, "/sim/status", DEEP)
+    status = _Arrivals(probe, GraspStatus, "/grasp/status", DEEP)
+    bridge = graph.start("optotrak_bridge", scenario_file=still_ball)
+    graph.start("geograsp_controller", scenario_file=still_ball)
+    graph.start("sarcos_sim", scenario_file=still_ball)
+    status.first(lambda m: m.state_name == "HOME", 0.0, timeout=60)
+    sim_status.first(lambda m: m.sim_time > 0.5, 0.0, timeout=60)
+    killed = time.monotonic()
+    os.kill(bridge.popen.pid, signal.SIGKILL)
+    bridge.popen.wait(10)
+    graph.procs.remove(bridge)
+    _, waiting = sim_status.first(lambda m: "/optotrak_bridge" in m.waiting_for, killed, timeout=10)
+    later_at, later = sim_status.first(lambda m: m.waiting_time > 1.0, killed, timeout=10)
+    assert later.step == waiting.step, "the simulation stepped without the bridge"
+    restarted = time.monotonic()
+    graph.start("optotrak_bridge", scenario_file=still_ball)
+    sim_status.first(lambda m: m.step > waiting.step + 500 and not m.waiting_for, restarted, timeout=60)
+    assert status.items[-1][1].state_name == "HOME"
 
-    The reason must name the lost bridge (the liveliness watchdog, not the 250 ms sample timeout). The time
-    bound is 1.5 s, not one lease: alone this reads 199-204 ms; on the shared-memory transport, full-suite
-    runs read 1.05, 1.27 and 3.1 s (see ``udp_transport_only``), and the bound keeps a margin for a loaded
+
+def test_lockstep_waits_for_a_frozen_controller_and_goes_on_after_it(probe, graph, still_ball):
+    """Pass (lockstep): SIGSTOP of the controller: /sim/status names it as the participant the simulator
+    waits for, and the simulation does not step while it is frozen (no command is missed, none stale);
+    after SIGCONT its commands are accepted again at every step and it exits 0."""
+    sim_status = _Arrivals(probe, SimStatus, "/sim/status", DEEP)
+    graph.start("optotrak_bridge", scenario_file=still_ball)
+    controller = graph.start("geograsp_controller", scenario_file=still_ball)
+    graph.start("sarcos_sim", scenario_file=still_ball)
+    sim_status.first(lambda m: m.commands_accepted > 100, 0.0, timeout=60)
+    frozen = time.monotonic()
+    os.kill(controller.popen.pid, signal.SIGSTOP)
+    try:
+        _, waiting = sim_status.first(lambda m: "/geograsp_controller" in m.waiting_for, frozen, timeout=10)
+        _, later = sim_status.first(lambda m: m.waiting_time > 1.0, frozen, timeout=10)
+    finally:
+        os.kill(controller.popen.pid, signal.SIGCONT)
+    assert later.step == waiting.step and later.commands_accepted == waiting.commands_accepted
+    _, resumed = sim_status.first(lambda m: m.step > waiting.step + 400, time.monotonic(), timeout=60)
+    # one command per 4 ms control period, every one of them applied
+    assert resumed.commands_accepted - waiting.commands_accepted == pytest.approx((resumed.step - waiting.step) / 4,
+                                                                                  abs=2)
+    assert not resumed.watchdog_holding
+
+
+def test_killed_bridge_makes_the_controller_hold_and_a_restart_resumes_in_real_time(probe, graph, still_ball):
+    """Pass (real time): kill -9 of the OPTOTRAK bridge while the task waits at HOME: /grasp/status reports
+    TARGET_LOST naming the lost bridge (its 200 ms liveliness lease expired, a wall-clock watchdog) within
+    5 s; the diagnostics report the tracker dead. A new bridge makes the task return to HOME once its samples
+    are valid again, and the diagnostics report it alive.
+
+    The reason must name the lost bridge (the liveliness watchdog, not the 250 ms sample timeout). Alone the
+    lease reads 199-204 ms; on the shared-memory transport, full-suite runs read 1.05, 1.27 and 3.1 s (see
+    ``udp_transport_only``); the bound only says that the watchdog fired, with a wide margin for a loaded
     machine."""
-    status = _Arrivals(probe, GraspStatus, "/grasp/status", LATCHED)
+    status = _Arrivals(probe, GraspStatus, "/grasp/status", DEEP)
     diagnostics = _Arrivals(probe, ControllerDiagnostics, "/controller/diagnostics", STREAM)
-    graph.start("sarcos_sim", scenario_file=still_ball, min_subscribers=2)
     bridge = graph.start("optotrak_bridge", scenario_file=still_ball)
     graph.start("geograsp_controller", scenario_file=still_ball, diagnostics_rate=50.0)
+    graph.start("sarcos_sim", scenario_file=still_ball, lockstep=False)
     status.first(lambda m: m.state_name == "HOME", 0.0, timeout=60)
     diagnostics.first(lambda m: m.tracker_alive and m.time_since_measurement < 0.05, 0.0, timeout=30)
     time.sleep(0.5)
@@ -89,7 +142,7 @@ def test_killed_bridge_makes_the_controller_hold_and_a_restart_resumes(probe, gr
     arrived, lost = status.first(lambda m: m.state_name == "TARGET_LOST", killed, timeout=10)
     print(f"TARGET_LOST {1e3 * (arrived - killed):.1f} ms after the kill: {lost.reason}")
     assert "OPTOTRAK bridge lost" in lost.reason
-    assert arrived - killed <= 1.5, f"TARGET_LOST {1e3 * (arrived - killed):.0f} ms after the kill"
+    assert arrived - killed <= 5.0, f"TARGET_LOST {1e3 * (arrived - killed):.0f} ms after the kill"
     diagnostics.first(lambda m: not m.tracker_alive, killed, timeout=5)
 
     restarted = time.monotonic()
@@ -99,18 +152,14 @@ def test_killed_bridge_makes_the_controller_hold_and_a_restart_resumes(probe, gr
     diagnostics.first(lambda m: m.tracker_alive and m.time_since_measurement < 0.05, restarted, timeout=10)
 
 
-def test_a_frozen_controller_makes_the_simulator_hold_the_arm_within_100_ms(probe, graph, still_ball):
-    """Pass: SIGSTOP of the controller while it commands the arm: /sim/status reports watchdog_holding
-    within the 100 ms command timeout plus one status period (simulated time from the last accepted
-    command); after SIGCONT the controller's commands are accepted again and it exits 0."""
-    # every status kept (a deep reader queue: a probe slowed by a loaded machine must not drop the
-    # statuses the bound is computed from)
-    deep = QoSProfile(history=LATCHED.history, depth=2000, reliability=LATCHED.reliability,
-                      durability=LATCHED.durability)
-    sim_status = _Arrivals(probe, SimStatus, "/sim/status", deep)
-    graph.start("sarcos_sim", scenario_file=still_ball, min_subscribers=2, status_rate=50.0)
+def test_a_frozen_controller_makes_the_simulator_hold_the_arm_within_100_ms_in_real_time(probe, graph, still_ball):
+    """Pass (real time): SIGSTOP of the controller while it commands the arm: /sim/status reports
+    watchdog_holding within the 100 ms command timeout plus one status period (simulated time from the last
+    accepted command); after SIGCONT the controller's commands are accepted again and it exits 0."""
+    sim_status = _Arrivals(probe, SimStatus, "/sim/status", DEEP)
     graph.start("optotrak_bridge", scenario_file=still_ball)
     controller = graph.start("geograsp_controller", scenario_file=still_ball)
+    graph.start("sarcos_sim", scenario_file=still_ball, status_rate=50.0, lockstep=False)
     sim_status.first(lambda m: m.commands_accepted > 100 and not m.watchdog_holding, 0.0, timeout=60)
 
     frozen = time.monotonic()

@@ -17,8 +17,9 @@ from geograsp_controller.testing import run_runner
 
 REPO = Path(__file__).resolve().parent.parent
 REQUIRED_TOPICS = ("/clock", "/joint_states", "/sarcos/joint_command", "/optotrak/markers", "/optotrak/object_pose",
-                   "/ir/proximity", "/grasp/status", "/controller/desired_pose", "/controller/diagnostics",
-                   "/sim/object_truth")
+                   "/ir/proximity", "/ir/object_pose", "/grasp/status", "/controller/desired_pose",
+                   "/controller/diagnostics", "/sim/object_truth", "/sim/ground_truth", "/recorder/progress")
+NODES = ("recorder", "geograsp_controller", "ir_proximity", "optotrak_bridge", "sarcos_sim")
 
 pytestmark = pytest.mark.graph
 
@@ -73,15 +74,79 @@ def test_unknown_option_prints_usage_and_exits_2():
     assert result.returncode == 2 and "usage:" in result.output
 
 
-def test_a_node_that_dies_stops_the_run_naming_it(tmp_path):
-    """Pass: kill -9 of the OPTOTRAK bridge mid-run makes run.py stop the others and exit 2 naming the node."""
+@pytest.mark.parametrize("mode", ["lockstep", "real time"])
+@pytest.mark.parametrize("node", NODES)
+def test_a_node_killed_mid_run_is_named_and_run_py_exits_2_quickly(tmp_path, node, mode):
+    """Pass: kill -9 of the node half a second into the run makes run.py stop the others and exit 2
+    within 10 s of the kill, naming the node; the other nodes exit 0 (lockstep and real time alike)."""
     report = tmp_path / "r.json"
-    proc, output = _run_and_kill(["--duration", "30", "--no-record", "--report", str(report)], "optotrak_bridge")
+    args = ["--duration", "30", "--report", str(report), "--record", str(tmp_path / "rec")]
+    proc, output, after_kill = _run_and_kill(args + (["--real-time"] if mode == "real time" else []), node,
+                                             delay=0.5)
     assert proc.returncode == 2, output[-2000:]
-    assert "node optotrak_bridge exited with code -9" in output
+    assert f"node {node} exited with code -9" in output
+    assert after_kill <= 10.0, f"run.py exited {after_kill:.1f} s after the kill"
     data = json.loads(report.read_text())
-    assert data["exit_codes"]["optotrak_bridge"] == -9
-    assert all(c == 0 for n, c in data["exit_codes"].items() if n != "optotrak_bridge"), data["exit_codes"]
+    assert data["exit_codes"][node] == -9
+    assert all(c == 0 for n, c in data["exit_codes"].items() if n != node), data["exit_codes"]
+
+
+def test_a_stalled_participant_is_named_and_run_py_exits_2(tmp_path):
+    """Pass (lockstep): SIGSTOP of the IR node 0.5 s into the run: the simulator waits for it and says so;
+    run.py names it as stalled, stops the graph (the frozen node included) and exits 2 within 10 s of the
+    stall; the report names it."""
+    report = tmp_path / "r.json"
+    proc = subprocess.Popen([sys.executable, str(REPO / "run.py"), "--duration", "30", "--no-record", "--report",
+                             str(report), "--stall-timeout", "3"], stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                            text=True)
+    try:
+        lines = _read_until_connected(proc)
+        pid = _started_pid(lines, "ir_proximity")
+        time.sleep(0.5)
+        os.kill(pid, signal.SIGSTOP)
+        stalled = time.monotonic()
+        out, _ = proc.communicate(timeout=60)
+        took = time.monotonic() - stalled
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    output = "".join(lines) + out
+    assert proc.returncode == 2, output[-2000:]
+    assert "/ir_proximity stalled" in output and took <= 10.0, (took, output[-2000:])
+    data = json.loads(report.read_text())
+    assert data["stalled"] == "/ir_proximity"
+    assert not _geograsp_children(proc.pid)
+
+
+def test_killing_run_py_leaves_no_node_running(tmp_path):
+    """Pass: kill -9 of run.py itself mid-run (as a CI timeout does): 2 s later no node process it started
+    is alive (each dies with its parent)."""
+    proc = subprocess.Popen([sys.executable, str(REPO / "run.py"), "--duration", "60", "--report",
+                             str(tmp_path / "r.json"), "--record", str(tmp_path / "rec")],
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    try:
+        lines = _read_until_connected(proc)
+        pids = [_started_pid(lines, node) for node in NODES]
+        time.sleep(0.5)
+        os.kill(proc.pid, signal.SIGKILL)
+        proc.wait(10)
+        killed = time.monotonic()
+        assert wait_for(lambda: not [p for p in pids if _alive(p)], 2.0), \
+            f"alive 2 s after run.py was killed: {[p for p in pids if _alive(p)]}"
+        print(f"every node gone {time.monotonic() - killed:.2f} s after run.py was killed")
+    finally:
+        for pid in pids if "pids" in locals() else []:
+            if _alive(pid):
+                os.kill(pid, signal.SIGKILL)
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    with open(f"/proc/{pid}/stat") as f:           # a zombie waiting for its (dead) parent's reaper is gone
+        return f.read().split(") ")[1].split()[0] != "Z"
 
 
 def test_respawn_restarts_a_killed_node_and_the_run_goes_on(tmp_path):
@@ -89,8 +154,8 @@ def test_respawn_restarts_a_killed_node_and_the_run_goes_on(tmp_path):
     the run ends normally (exit 0 or 1: the ball may have passed while the bridge was down, never 2), the
     report counts the restart and every node, the new bridge included, exits 0."""
     report = tmp_path / "r.json"
-    proc, output = _run_and_kill(["--duration", "6", "--no-record", "--respawn", "1", "--report", str(report)],
-                                 "optotrak_bridge", timeout=120)
+    proc, output, _ = _run_and_kill(["--duration", "6", "--no-record", "--respawn", "1", "--report", str(report)],
+                                    "optotrak_bridge", timeout=120)
     assert proc.returncode in (0, 1), output[-2000:]
     assert "node optotrak_bridge exited with code -9: restarted it" in output
     data = json.loads(report.read_text())
@@ -133,20 +198,27 @@ def test_sigterm_stops_the_graph_cleanly(tmp_path):
 
 def _run_and_kill(args: list[str], node: str, delay: float = 0.0, timeout: float = 60.0):
     """Start run.py with ``args``, SIGKILL ``node`` ``delay`` s after the graph connected, wait for the end.
-    Returns (the finished process, its whole output)."""
+    Returns (the finished process, its whole output, s from the kill to run.py's exit)."""
     proc = subprocess.Popen([sys.executable, str(REPO / "run.py"), *args], stdout=subprocess.PIPE,
                             stderr=subprocess.STDOUT, text=True)
     try:
         lines = _read_until_connected(proc)
-        started = [ln for ln in lines if f"started {node} " in ln]
-        assert started, "".join(lines)
+        pid = _started_pid(lines, node)
         time.sleep(delay)
-        os.kill(int(started[0].split("pid ")[1].rstrip(")\n")), signal.SIGKILL)
+        os.kill(pid, signal.SIGKILL)
+        killed = time.monotonic()
         out, _ = proc.communicate(timeout=timeout)
+        took = time.monotonic() - killed
     finally:
         if proc.poll() is None:
             proc.kill()
-    return proc, "".join(lines) + out
+    return proc, "".join(lines) + out, took
+
+
+def _started_pid(lines: list[str], node: str) -> int:
+    started = [ln for ln in lines if f"started {node} " in ln]
+    assert started, "".join(lines)
+    return int(started[0].split("pid ")[1].rstrip(")\n"))
 
 
 def _read_until_connected(proc: subprocess.Popen, timeout: float = 90.0) -> list[str]:
@@ -169,14 +241,25 @@ def _geograsp_children(parent_pid: int) -> list[str]:
 
 
 def test_a_killed_recorder_leaves_a_file_that_recover_finalises(tmp_path):
-    """Pass (#7 crash safety): kill -9 of the recorder 2 s into the run: run.py names it and exits 2; the
-    torn .mcap is refused by the seeking reader with a pointer to recover; `geograsp recover` writes a
-    finalised copy that reads back and holds /joint_states up to at most 0.5 s (two chunk periods plus
-    the kill's timing) before the kill."""
+    """Pass (crash safety): kill -9 of the recorder once the simulation is past 1 s: run.py names it and
+    exits 2; the torn .mcap is refused by the seeking reader with a pointer to recover; `geograsp recover`
+    writes a finalised copy that reads back and holds every /joint_states message, 2 ms apart, from the
+    start to its last complete chunk (past 0.5 s of simulated time)."""
     from geograsp_controller.bag_tools import BagError, summarize
 
     rec = tmp_path / "rec"
-    proc, out = _run_and_kill(["--duration", "30", "--record", str(rec)], "recorder", delay=2.0)
+    proc = subprocess.Popen([sys.executable, str(REPO / "run.py"), "--duration", "30", "--record", str(rec)],
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    try:
+        lines = _read_until_connected(proc)
+        pid = _started_pid(lines, "recorder")
+        lines += _read_until(proc, lambda line: "of 30 s simulated" in line and float(line.split("t = ")[1].split()[0]) >= 1.0)
+        os.kill(pid, signal.SIGKILL)
+        out, _ = proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    out = "".join(lines) + out
     assert proc.returncode == 2 and "node recorder exited with code -9" in out, out[-2000:]
     mcap = next(rec.glob("*/*.mcap"))
     with pytest.raises(BagError, match="recover"):
@@ -187,8 +270,22 @@ def test_a_killed_recorder_leaves_a_file_that_recover_finalises(tmp_path):
     assert run.returncode == 0, run.stderr
     summary = summarize(fixed)
     js = next(t for t in summary.topics if t.topic == "/joint_states")
-    # 500 Hz joint states for the ~2 s the simulator ran before the kill, less the last chunk
-    assert js.count >= 500 * (2.0 - 0.5) * 0.8, js
+    assert js.first_ns == 0 and js.last_ns >= 500_000_000, js
+    assert js.count == js.last_ns // 2_000_000 + 1, js        # none missing before the cut
+
+
+def _read_until(proc: subprocess.Popen, predicate, timeout: float = 120.0) -> list[str]:
+    """run.py's output lines up to and including the first for which ``predicate`` holds (or its end)."""
+    lines: list[str] = []
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        line = proc.stdout.readline()
+        if not line:
+            break
+        lines.append(line)
+        if predicate(line):
+            break
+    return lines
 
 
 def test_a_bad_node_parameter_stops_the_run_naming_the_node():

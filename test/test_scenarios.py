@@ -1,37 +1,40 @@
-"""Every scenario the controller handles is grasped through the node graph (run.py, over topics)."""
+"""Every shipped scenario is grasped through the node graph (run.py, over topics, in lockstep), and the graph
+gives exactly the in-process trial of the same scenario and seed."""
 from __future__ import annotations
 
 import json
 
 import pytest
 
+from geograsp_controller.scenario import load_scenario
 from geograsp_controller.testing import run_runner
+from geograsp_evaluation.trial import run_trial
 
 pytestmark = pytest.mark.graph
 
-# the drop is not grasped reliably through the graph (README, "Scenarios"): the ball meets the surface at
-# 2.4 m/s and the hand's braking path after contact leaves the arm's reach in some runs.
-GRASPED = ["parabola", "sinusoid_low", "sinusoid_high", "hand_held_3d", "csv_replay", "conveyor"]
-# Half real time: the whole graph shares the 2 cores with the test runner, and on a slow day of the shared
-# machine 12-16 % of the control cycles overran at real time (an unreachable ball's grasp checks pushed one
-# run past the overrun abort); at 0.5 the loop periods double in wall time. `bench/e2e_bench.py` measures
-# real time.
-REAL_TIME_FACTOR = "0.5"
+GRASPED = ["parabola", "sinusoid_low", "sinusoid_high", "hand_held_3d", "csv_replay", "conveyor", "drop"]
 
 
 @pytest.mark.parametrize("name", GRASPED)
-def test_scenario_is_grasped_through_the_graph(tmp_path, name, scenario_dir):
+def test_scenario_is_grasped_through_the_graph_as_in_process(tmp_path, name, scenario_dir):
     """Pass: run.py exits 0 with result SUCCESS, the task went through DYNAMIC_GRASP, CLOSING_HAND and
-    CARRY_HOME to END, and the contact position error is under 2 cm (the issue's goal, 5 mm, is reported
-    by the benchmark, not asserted here)."""
+    CARRY_HOME to END, the contact position error is under 2 cm; and the in-process trial of the same
+    scenario and seed has the same transitions at the same simulated times, with the same reasons, and
+    contact errors equal to 1e-9 (lockstep: the graph differs from it only in transport)."""
+    path = scenario_dir / f"{name}.yaml"
     report = tmp_path / "r.json"
-    result = run_runner(["--scenario", str(scenario_dir / f"{name}.yaml"), "--no-record", "--quiet",
-                         "--real-time-factor", REAL_TIME_FACTOR, "--report", str(report)], timeout=180)
-    data = json.loads(report.read_text())
+    result = run_runner(["--scenario", str(path), "--no-record", "--quiet", "--report", str(report)], timeout=300)
     assert result.returncode == 0, result.output[-2500:]
-    assert data["result"] == "SUCCESS"
+    data = json.loads(report.read_text())
+    assert data["result"] == "SUCCESS" and data["time_mode"] == "lockstep"
     assert data["states"][-4:] == ["DYNAMIC_GRASP", "CLOSING_HAND", "CARRY_HOME", "END"]
     assert data["position_error_m"] < 0.02
+    scenario = load_scenario(path)
+    trial = run_trial(scenario, seed=scenario.seed)
+    assert [tuple(t) for t in data["transitions"]] == [tuple(t) for t in trial.transitions]
+    assert data["position_error_m"] == pytest.approx(trial.position_error, abs=1e-9)
+    assert data["velocity_error_mps"] == pytest.approx(trial.velocity_error, abs=1e-9)
+    assert data["acceleration_error_mps2"] == pytest.approx(trial.acceleration_error, abs=1e-9)
 
 
 def test_unreachable_scenario_fails_with_a_reason(tmp_path, scenario_dir):
@@ -42,7 +45,7 @@ def test_unreachable_scenario_fails_with_a_reason(tmp_path, scenario_dir):
     far.write_text(text)
     report = tmp_path / "r.json"
     result = run_runner(["--scenario", str(far), "--no-record", "--quiet", "--duration", "2.5",
-                         "--real-time-factor", REAL_TIME_FACTOR, "--report", str(report)], timeout=120)
+                         "--report", str(report)], timeout=120)
     data = json.loads(report.read_text())
     assert result.returncode == 1, result.output[-2000:]
     assert data["result"] == "PENDING" and all(c == 0 for c in data["exit_codes"].values())

@@ -1,7 +1,7 @@
 """The sensors over topics: IR voltage against distance, marker occlusion by the arm, a falling object.
 
 Each test writes a scenario with the ball held still (a drop released late) where the geometry is known,
-starts the simulator and one sensor node as processes, and reads their topics.
+starts one sensor node and the simulator (in lockstep with it) as processes, and reads their topics.
 """
 from __future__ import annotations
 
@@ -13,6 +13,7 @@ from grasp_msgs.msg import IrProximity, ObjectState, OptotrakFrame
 from geograsp_controller import kinematics as k
 from geograsp_controller.arm_model import load_arm_model
 from geograsp_controller.qos import STREAM
+from geograsp_controller.stamps import to_seconds
 from ir_proximity.sensor_physics import IrSensorModel
 from optotrak_bridge.tracker_model import TrackerConfig
 
@@ -39,11 +40,12 @@ def test_ir_voltage_follows_the_model_over_topics(tmp_path, probe, graph, distan
     scenario = _scenario(tmp_path, centre)
     probe.subscribe(IrProximity, "/ir/proximity", STREAM)
     graph.start("ir_proximity", scenario_file=scenario)
-    graph.start("sarcos_sim", scenario_file=scenario, min_subscribers=1)
+    graph.start("sarcos_sim", scenario_file=scenario)
     # 100 samples from 0.2 s on: the arm's servo settles at home in its first ~0.1 s (sub-millimetre, which
     # at 10 mm moves the voltage by more than the test's tolerance)
-    frames = probe.collect("/ir/proximity", 60, timeout=30)
-    samples = [s for f in frames[40:] for s in f.samples][:100]
+    frames = probe.collect("/ir/proximity", 1, timeout=60, where=lambda f: to_seconds(f.header.stamp) >= 0.35)
+    samples = [s for f in probe.messages("/ir/proximity") for s in f.samples if to_seconds(s.stamp) >= 0.2][:100]
+    assert len(samples) == 100 and frames
     volts = np.array([s.voltage[0] for s in samples])
     model = IrSensorModel()
     expected = model.ideal_voltage(distance, 0.0, 1.0)
@@ -64,10 +66,9 @@ def test_marker_hidden_by_the_arm_is_flagged_over_topics(tmp_path, probe, graph)
     scenario = _scenario(tmp_path, centre, radius=0.005)    # a small ball that cannot push the arm away
     probe.subscribe(OptotrakFrame, "/optotrak/markers", STREAM)
     graph.start("optotrak_bridge", scenario_file=scenario)
-    graph.start("sarcos_sim", scenario_file=scenario, min_subscribers=1)
-    frames = probe.collect("/optotrak/markers", 8, timeout=30)
-    # the first samples may precede the bridge's first joint state (no arm pose yet: nothing can hide)
-    for sample in (s for f in frames[-3:] for s in f.samples):
+    graph.start("sarcos_sim", scenario_file=scenario)
+    frames = probe.collect("/optotrak/markers", 8, timeout=60)
+    for sample in (s for f in frames for s in f.samples):
         assert not sample.visible[0] and np.isnan(sample.positions[0].x)
         assert np.isnan(sample.positions[1].x) != sample.visible[1]     # the far marker: NaN exactly when hidden
 
@@ -78,8 +79,8 @@ def test_released_object_falls_over_topics(tmp_path, probe, graph):
     acceleration of -g (within 0.3 m/s^2)."""
     scenario = _scenario(tmp_path, [0.0, -0.8, 1.5], release_time=0.2)
     probe.subscribe(ObjectState, "/sim/object_truth", STREAM)
-    graph.start("sarcos_sim", scenario_file=scenario, min_subscribers=0)
-    m = probe.collect("/sim/object_truth", 1, timeout=30, where=lambda m: not m.scripted and m.velocity.z < -2.0)[0]
+    graph.start("sarcos_sim", scenario_file=scenario)
+    m = probe.collect("/sim/object_truth", 1, timeout=60, where=lambda m: not m.scripted and m.velocity.z < -2.0)[0]
     assert m.position.z == pytest.approx(1.5 - m.velocity.z ** 2 / (2 * 9.81), abs=0.01)
     assert m.acceleration.z == pytest.approx(-9.81, abs=0.3)
 
@@ -91,7 +92,6 @@ def test_bridge_replays_a_csv_trajectory_over_topics(probe, graph):
 
     from grasp_msgs.msg import ObjectPoseFrame
 
-    from geograsp_controller.stamps import to_seconds
     from geograsp_controller.trajectory_csv import read_trajectory_csv
 
     scenarios = Path(__file__).resolve().parent.parent / "config" / "scenarios"

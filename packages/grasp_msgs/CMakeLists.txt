@@ -19,6 +19,11 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/ControllerDiagnostics.msg"
   "msg/HandCommand.msg"
   "msg/SimStatus.msg"
+  "msg/GroundTruthSample.msg"
+  "msg/GroundTruthFrame.msg"
+  "msg/LockstepParticipant.msg"
+  "msg/LockstepConfig.msg"
+  "msg/LockstepAck.msg"
   DEPENDENCIES builtin_interfaces std_msgs geometry_msgs
 )
 

@@ -49,6 +49,13 @@ class HandModel:
     finger_radius: float
     finger_length: float
     ir_sensors: tuple[IrSensorMount, ...]
+    finger_joint_names: tuple[str, ...] = ("finger_joint_1", "finger_joint_2", "finger_joint_3")
+    finger_close_angle: float = 1.2     # rad: a finger's joint angle when closed (its upper limit)
+    finger_effort: float = 5.0          # N m: each finger motor's rating
+
+    def finger_targets(self, closed: bool) -> tuple[float, ...]:
+        """The finger joint positions (rad) of an open or a closed hand."""
+        return tuple(self.finger_close_angle if closed else 0.0 for _ in self.finger_joint_names)
 
     @property
     def mass(self) -> float:
@@ -189,7 +196,14 @@ def parse_arm_model(data: dict, source: Path = Path()) -> ArmModel:
         finger_radius=float(hand["finger_radius"]),
         finger_length=float(hand["finger_length"]),
         ir_sensors=sensors,
+        finger_joint_names=tuple(str(n) for n in hand.get("finger_joints", HandModel.finger_joint_names)),
+        finger_close_angle=float(hand.get("finger_close_angle", HandModel.finger_close_angle)),
+        finger_effort=float(hand.get("finger_effort", HandModel.finger_effort)),
     )
+    if len(hand_model.finger_joint_names) != 3 or not (0 < hand_model.finger_close_angle < math.pi) or \
+            not hand_model.finger_effort > 0:
+        raise ConfigError(f"{source}: hand: three finger_joints, a finger_close_angle within (0, pi) rad and a "
+                          "positive finger_effort are needed")
     return ArmModel(
         joint_names=names,
         d=_vector(dh["d"], "dh.d", N_JOINTS),

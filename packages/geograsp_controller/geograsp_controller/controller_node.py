@@ -1,14 +1,24 @@
-"""geograsp_controller node: the control loop of the cell (thesis Fig 3.9).
+"""geograsp_controller node: the control loop of the cell (thesis Fig 3.9), on the robot's clock.
 
-Each cycle at ``control_rate`` (paced on the wall clock, scaled by the real-time factor): read the sensors
-(``/joint_states``, every ``/optotrak/object_pose`` sample into the Kalman filter, ``/ir/proximity``),
-run the task state machine (:mod:`geograsp_controller.grasp_task`: home, dynamic grasp with the scenario's
-controller, close the hand, carry home), publish ``/sarcos/joint_command`` (and ``/sarcos/hand_command``
-when the hand should close). ``/controller/desired_pose``, ``/controller/diagnostics`` and ``/grasp/status``
-go out at their own rates, status also on every transition. Time is the robot's clock, carried by the
-``/joint_states`` stamps. A cycle whose compute exceeds its period is counted (and logged, throttled);
-more than ``max_overrun_fraction`` of the cycles in the last ``overrun_window`` overrunning abort the task
-(OVERRUN_ABORT).
+A cycle runs every ``1/control_rate`` s of the robot's clock, carried by the ``/joint_states`` stamps: it
+reads the joint state of its step, the ``/optotrak/object_pose`` samples and the ``/ir/object_pose``
+fixes, and hands them to :class:`~geograsp_controller.control_cycle.ControlCycle` (input checks,
+estimator updates, the task state machine of :mod:`geograsp_controller.grasp_task`: home, dynamic grasp
+with the scenario's controller, close the hand, carry home). It publishes ``/sarcos/joint_command``
+stamped with the cycle's step (and ``/sarcos/hand_command`` when the hand should close);
+``/controller/desired_pose``, ``/controller/diagnostics`` and ``/grasp/status`` go out every so many
+cycles, status also on every transition.
+
+- **Lockstep** (the simulator's ``/sim/lockstep`` says so): a cycle runs once it holds its step's joint
+  state and the frame of that step from every sensor node taking part, never on arrival order or a
+  clock; the joint command is its answer for the step. Overruns are counted, not acted on.
+- **Real time**: a cycle runs when its joint state arrives, waiting at most ``late_input_timeout`` for
+  the sensors' frames of the same step (counted as late when they miss it). A cycle whose compute exceeds
+  its period counts as an overrun; more than ``max_overrun_fraction`` of the cycles in the last
+  ``overrun_window`` overrunning abort the task (OVERRUN_ABORT). The tracker's liveliness watchdog
+  applies.
+- **No simulator** (joint states from elsewhere): a cycle runs on each joint state at least a period
+  after the last, with whatever sensor data came.
 """
 from __future__ import annotations
 
@@ -19,22 +29,35 @@ import time
 
 import numpy as np
 from geometry_msgs.msg import PoseStamped
-from grasp_msgs.msg import ControllerDiagnostics, GraspStatus, HandCommand, IrProximity, ObjectPoseFrame
-from sensor_msgs.msg import JointState
+from grasp_msgs.msg import ControllerDiagnostics, GraspStatus, LockstepConfig, ObjectPoseFrame
 from rclpy.event_handler import QoSSubscriptionEventType, SubscriptionEventCallbacks
+from rclpy.qos import QoSProfile
+from sensor_msgs.msg import JointState
 from std_msgs.msg import Bool
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
+from . import topics
 from .arm_model import load_arm_model
-from .input_validation import InputValidator
-from .grasp_task import ESTOP, STATE_NAMES, GraspTask, TaskConfig
-from .node_runtime import LoopNode, PolledInputs, RateLoop, TrafficStats, run_node
-from .object_estimator import EstimatorConfig, ObjectEstimator
+from .control_cycle import ControlCycle, JointStateInput, PoseInput, joint_command
+from .grasp_task import ESTOP, STATE_NAMES, TaskConfig
+from .lockstep_node import register_participant
+from .node_runtime import LoopNode, PolledInputs, TrafficStats, WorkLoop, run_node
+from .object_estimator import EstimatorConfig
 from .parameters import ParameterError, ParamSpec, declare_parameters
-from .qos import LATCHED, LATEST, STREAM, TRACKED_STREAM, TRACKER_DEADLINE, TRACKER_LEASE
+from .qos import LATCHED, STREAM, TRACKED_STREAM, TRACKER_DEADLINE, TRACKER_LEASE
 from .scenario import CONTROLLERS, load_scenario
-from .stamps import to_seconds, to_stamp
+from .stamps import from_ns, to_ns
 from .transforms import matrix_to_quaternion
+
+WAIT_SLICE = 0.1             # s: a wait for the next step's inputs wakes this often to check for a stop
+# the simulator's joint states: a short queue (the cycle needs the one of its step; more than one can be
+# waiting only when something else publishes joint states too), transient local like every lockstep stream
+JOINT_STATE_QOS = QoSProfile(history=STREAM.history, depth=10, reliability=STREAM.reliability,
+                             durability=STREAM.durability)
+
+
+def to_ns_seconds(seconds: float) -> int:
+    return round(seconds * 1e9)
 
 PARAMS = [
     ParamSpec("scenario_file", "", "Scenario YAML (grasp surface, controller, rates); required"),
@@ -77,10 +100,12 @@ PARAMS = [
     ParamSpec("orientation_lead", TaskConfig.orientation_lead,
               "Approach distance left when the hand's rotation reaches the grasp rotation (at most half the "
               "start's); 0 ends the turn at contact, as in the thesis", "m", 0.0, 1.0),
-    ParamSpec("real_time_factor", 0.0, "Wall pacing of the loop; 0 takes the scenario's value", "", 0.0, 4.0),
+    ParamSpec("late_input_timeout", 0.002, "Real time only: how long a cycle waits, after its joint state came, "
+              "for the sensors' frames of the same step before it runs without them (wall time)", "s", 0.0, 0.1),
     ParamSpec("fuse_ir", True, "Fuse the ball localized by the fingertip IR sensors (/ir/object_pose) near contact"),
 ]
 
+STATE_IDS = {name: state for state, name in STATE_NAMES.items()}
 RESULTS = {0: GraspStatus.RESULT_PENDING, 1: GraspStatus.RESULT_SUCCESS, 2: GraspStatus.RESULT_FAILED,
            3: GraspStatus.RESULT_ABORTED}
 
@@ -96,10 +121,13 @@ class GeograspControllerNode(LoopNode):
         self.arm = load_arm_model()
         self.controller_name = p["controller"] or self.scenario.controller
         self.period = 1.0 / p["control_rate"]
+        self.period_ns = round(1e9 / p["control_rate"])
+        if abs(self.period_ns * p["control_rate"] - 1e9) > 1e-3:
+            raise ParameterError(f"geograsp_controller: control_rate {p['control_rate']} Hz has no whole-nanosecond "
+                                 "period")
         try:
-            self.estimator = ObjectEstimator(EstimatorConfig(jerk_sigma=p["jerk_sigma"],
-                                                              steady_jerk_sigma=p["steady_jerk_sigma"],
-                                                              weave_window=p["weave_window"]))
+            estimator_config = EstimatorConfig(jerk_sigma=p["jerk_sigma"], steady_jerk_sigma=p["steady_jerk_sigma"],
+                                               weave_window=p["weave_window"])
             config = TaskConfig(controller=self.controller_name, home_speed_fraction=p["home_speed_fraction"],
                                 lost_timeout=p["lost_timeout"], close_lead=p["close_lead"],
                                 overrun_window=p["overrun_window"], max_overrun_fraction=p["max_overrun_fraction"],
@@ -110,55 +138,63 @@ class GeograspControllerNode(LoopNode):
                                 orientation_lead=p["orientation_lead"])
         except ValueError as exc:
             raise ParameterError(f"geograsp_controller: {exc}") from exc
-        self.task = GraspTask(self.arm, self.scenario.surface, config, period=self.period)
+        self.cycle = ControlCycle(self.arm, self.scenario.surface, config, estimator_config, period=self.period,
+                                  fuse_ir=p["fuse_ir"])
+        self.task = self.cycle.task
+        self.estimator = self.cycle.estimator
+        self.validator = self.cycle.validator
         rate = p["control_rate"]
         self.every = {name: max(1, round(rate / p[f"{name}_rate"])) for name in ("desired_pose", "diagnostics", "status")}
-        self.pub_cmd = self.create_publisher(JointTrajectory, "/sarcos/joint_command", STREAM)
-        self.pub_hand = self.create_publisher(HandCommand, "/sarcos/hand_command", LATCHED)
-        self.pub_desired = self.create_publisher(PoseStamped, "/controller/desired_pose", STREAM)
-        self.pub_diag = self.create_publisher(ControllerDiagnostics, "/controller/diagnostics", STREAM)
-        self.pub_status = self.create_publisher(GraspStatus, "/grasp/status", LATCHED)
+        self.late_input_timeout = p["late_input_timeout"]
+        self.pub_cmd = self.create_publisher(JointTrajectory, topics.JOINT_COMMAND, STREAM)
+        self.pub_desired = self.create_publisher(PoseStamped, topics.DESIRED_POSE, STREAM)
+        self.pub_diag = self.create_publisher(ControllerDiagnostics, topics.DIAGNOSTICS, STREAM)
+        self.pub_status = self.create_publisher(GraspStatus, topics.GRASP_STATUS, LATCHED)
         self.inputs = PolledInputs(self, self.stats)
-        self.inputs.add(JointState, "/joint_states", LATEST)
+        self.inputs.add(JointState, topics.JOINT_STATES, JOINT_STATE_QOS)
         # the middleware's watchdogs on the tracker (qos.TRACKED_STREAM): liveliness tells a dead bridge
-        # within one lease; missed deadlines are counted. Our own timer (lost_timeout) backs them up.
+        # within one lease; missed deadlines are counted. Our own timer (lost_timeout) backs them up. They
+        # are wall-clock watchdogs: used in real time only (in lockstep a dead bridge stops the simulation).
         self.tracker_alive = False               # a live publisher of /optotrak/object_pose is known
         self.tracker_ever_alive = False
         self.tracker_deadline_misses = 0
-        self.inputs.add(ObjectPoseFrame, "/optotrak/object_pose", TRACKED_STREAM,
+        self.inputs.add(ObjectPoseFrame, topics.OPTOTRAK_POSE, TRACKED_STREAM,
                         events=SubscriptionEventCallbacks(liveliness=self._on_tracker_liveliness,
                                                           deadline=self._on_tracker_deadline))
-        self.inputs.add(IrProximity, "/ir/proximity", STREAM)
-        self.inputs.add(ObjectPoseFrame, "/ir/object_pose", STREAM)
+        self.inputs.add(ObjectPoseFrame, topics.IR_POSE, STREAM)
+        self.inputs.add(Bool, topics.ESTOP, LATCHED)
+        self.inputs.add(LockstepConfig, topics.LOCKSTEP, LATCHED)
+        self._registration = register_participant(
+            self, self.pub_cmd, period_ns=self.period_ns,
+            inputs=[self.inputs.resolved(t) for t in (topics.JOINT_STATES, topics.OPTOTRAK_POSE, topics.IR_POSE)],
+            outputs=[pub.topic_name for pub in (self.pub_cmd, self.pub_desired, self.pub_diag, self.pub_status)])
+        self.sim_config: LockstepConfig | None = None
+        self.upstream: dict[str, str] = {}       # input key -> the participant whose frames the cycle waits for
+        self.joint_states: dict[int, JointState] = {}  # stamp ns -> newest valid joint state
+        self.frames: dict[str, list] = {topics.OPTOTRAK_POSE: [], topics.IR_POSE: []}   # (stamp ns, frame, info)
+        self.next_due_ns: int | None = None
+        self._js_arrival: dict[int, float] = {}
         self.ir_fused = 0
-        self.inputs.add(Bool, "/estop", LATCHED)
-        self.q: np.ndarray | None = None
-        self.qd: np.ndarray | None = None
-        self.now = 0.0
         self.output = None
         self.cycle_times: list[float] = []
         self.last_cycle_time = 0.0
         self.overruns = 0
-        self.validator = InputValidator()
+        self.late_inputs = 0
         self.use_ir = p["fuse_ir"]
         self._reported_rejections = 0
         self._last_rejection_log = -math.inf
         self.cycles = 0
         self._last_overrun_log = -math.inf
+        self._last_wait_log = -math.inf
+        self._waiting_since: float | None = None
         self._reported_transitions = 0
-        self._newest_sample = -math.inf          # stamp of the newest OPTOTRAK sample received
-        self._used_sample = -math.inf            # ... already counted in the latency statistics
-        self.latencies: list[float] = []         # s, sample stamp -> joint command published
+        self.latencies: list[float] = []         # s, sample stamp -> joint command published (simulated clock)
         self.transport_latencies: list[float] = []   # s, frame published (wall) -> joint command published
-        self._newest_frame_ns = 0
-        self._used_frame_ns = 0
-        self._frame_arrived_ns = 0               # wall arrival of the newest frame read in this cycle
-        self.frame_ages: list[float] = []        # s, newest frame's age when a cycle that read it started
+        self.frame_ages: list[float] = []        # s, newest frame's age when the cycle that read it started (wall)
         self.all_cycle_times: list[float] = []
         self.cmd = JointTrajectory()
         self.cmd.joint_names = list(self.arm.joint_names)
-        rtf = p["real_time_factor"] or self.scenario.real_time_factor
-        self.loop = RateLoop(rate * rtf, self._cycle, "control_loop")
+        self.loop = WorkLoop(self._work, "control_loop", self.inputs.wake)
         self.loop.start()
         self.watch_loop()
         self.get_logger().info(f"controller {self.controller_name} at {rate:.0f} Hz on {self.scenario.surface.spec()}")
@@ -181,61 +217,196 @@ class GeograspControllerNode(LoopNode):
         if alive:
             self.tracker_ever_alive = True
             self.get_logger().info("OPTOTRAK bridge alive (liveliness asserted)")
-        else:
+        elif not self.lockstep:
             self.get_logger().warning(f"OPTOTRAK bridge lost: no liveliness within its {TRACKER_LEASE * 1e3:.0f} ms "
                                       "lease (node dead or frozen): holding")
 
     def _on_tracker_deadline(self, info) -> None:
         self.tracker_deadline_misses = info.total_count
 
+    @property
+    def lockstep(self) -> bool:
+        return self.sim_config is not None and self.sim_config.lockstep
+
     def _tracker_lost(self) -> str | None:
-        """Why the task must treat the tracker as gone, or None. Before its first liveliness the task's own
-        freshness timer decides (nothing is tracked yet); a lost liveliness counts once the newest sample is
-        also older than the deadline (samples still arriving prove the bridge alive)."""
+        """Why the task must treat the tracker as gone, or None. Real time only. Before its first liveliness
+        the task's own freshness timer decides (nothing is tracked yet); a lost liveliness counts once the
+        newest sample is also older than the deadline (samples still arriving prove the bridge alive)."""
+        if self.lockstep:
+            return None
         if self.tracker_ever_alive and not self.tracker_alive and \
-                self.estimator.time_since_measurement(self.now) > TRACKER_DEADLINE:
+                self.estimator.time_since_measurement(self.cycle.now) > TRACKER_DEADLINE:
             return f"OPTOTRAK bridge lost (liveliness lease {TRACKER_LEASE * 1e3:.0f} ms expired)"
         return None
 
-    # ------------------------------------------------------------------ cycle
-    def _read_sensors(self) -> None:
+    # ------------------------------------------------------------------ inputs
+    def _take_inputs(self) -> None:
+        for config in self.inputs.drain(topics.LOCKSTEP):
+            self._use_config(config)
         events = (QoSSubscriptionEventType.RCL_SUBSCRIPTION_LIVELINESS_CHANGED,)
         if self.cycles % 25 == 0:             # the deadline status costs ~0.1 ms: every 25th cycle
             events += (QoSSubscriptionEventType.RCL_SUBSCRIPTION_REQUESTED_DEADLINE_MISSED,)
-        self.inputs.poll_events("/optotrak/object_pose", *events)
-        for msg in self.inputs.drain("/estop"):
+        self.inputs.poll_events(topics.OPTOTRAK_POSE, *events)
+        now = time.monotonic()
+        for msg in self.inputs.drain(topics.JOINT_STATES):
+            # checked on arrival, so that every malformed one is counted (only valid ones drive a cycle)
+            if isinstance(self.validator.joint_state(msg.name, msg.position, msg.velocity, self.arm.joint_names), str):
+                continue
+            stamp = to_ns(msg.header.stamp)
+            if stamp not in self.joint_states:
+                self._js_arrival[stamp] = now
+            self.joint_states[stamp] = msg
+        for key in self.frames:
+            for frame, info in self.inputs.drain_with_info(key):
+                self.frames[key].append((to_ns(frame.header.stamp), frame, info))
+        for msg in self.inputs.drain(topics.ESTOP):
             if msg.data and self.task.state != ESTOP:
                 self.get_logger().warning("E-STOP engaged: the task stops and holds (a reset does not restart it)")
-                self.task.engage_estop(self.now)
-        for msg in self.inputs.drain("/joint_states"):
-            checked = self.validator.joint_state(msg.name, msg.position, msg.velocity, self.arm.joint_names)
-            if isinstance(checked, str):
-                continue
-            self.q, self.qd = checked
-            self.now = to_seconds(msg.header.stamp)
-        self._frame_arrived_ns = 0
-        for frame, info in self.inputs.drain_with_info("/optotrak/object_pose"):
-            published = info.get("source_timestamp")
-            if published:
-                self._newest_frame_ns = max(self._newest_frame_ns, published)
-            arrived = info.get("received_timestamp") or published
-            if arrived:
-                self._frame_arrived_ns = max(self._frame_arrived_ns, arrived)
-            for stamp, position, covariance in self._checked_samples(frame):
-                self._newest_sample = max(self._newest_sample, stamp)
-                self.estimator.update(stamp, position, covariance)
-        for msg in self.inputs.drain("/ir/proximity"):
-            for sample in msg.samples:
-                self.validator.ir_sample(sample.voltage)
-        if self.use_ir:
-            # local sensing near contact: the ball localized from the fingertip IR readings, fused with
-            # its own covariance (tight across the palm axis), gated like every sample
-            for frame in self.inputs.drain("/ir/object_pose"):
-                for stamp, position, covariance in self._checked_samples(frame):
-                    if self.estimator.initialized and self.estimator.update(stamp, position, covariance, max_lag=0.02):
-                        self.ir_fused += 1
-        else:
-            self.inputs.drain("/ir/object_pose")
+                self.cycle.engage_estop(to_ns_seconds(self.cycle.now))
+
+    def _use_config(self, config: LockstepConfig) -> None:
+        """The simulator's set-up: in lockstep, wait at each step for the frames of the participants that
+        publish this node's sensor inputs."""
+        self.sim_config = config
+        mine = {key: self.inputs.resolved(key) for key in self.frames}
+        self.upstream = {}
+        for participant in config.participants:
+            for key, topic in mine.items():
+                if topic in participant.outputs and (key != topics.IR_POSE or self.use_ir):
+                    self.upstream[key] = participant.name
+        mode = "lockstep" if config.lockstep else "real time"
+        waits = ", ".join(f"{name} ({key})" for key, name in self.upstream.items()) or "nobody"
+        self.get_logger().info(f"simulation in {mode}; each cycle waits for the joint state and the frames of {waits}")
+
+    def _due_step(self) -> tuple[int, bool] | None:
+        """(stamp ns, late) of the cycle to run now, or None to wait. ``late``: real time only, the
+        sensors' frames of that step did not come within ``late_input_timeout``."""
+        if not self.joint_states:
+            return None
+        stamps = sorted(self.joint_states)
+        if self.next_due_ns is None:
+            # the first cycle: the newest joint state on one of this node's steps (a node that joins a
+            # running simulation starts where it is)
+            candidates = [s for s in stamps if s % self.period_ns == 0] if self.sim_config else stamps
+            if not candidates:
+                self._forget_joint_states_before(stamps[-1])
+                return None
+            self.next_due_ns = candidates[-1]
+        if self.lockstep:
+            due = self.next_due_ns
+            if due not in self.joint_states:
+                return None
+            for key in self.upstream:
+                if not any(stamp == due for stamp, _, _ in self.frames[key]):
+                    return None
+            return due, False
+        ready = [s for s in stamps if s >= self.next_due_ns]
+        if not ready:
+            return None
+        due = ready[-1]
+        missing = [key for key in self.upstream if not any(stamp >= due for stamp, _, _ in self.frames[key])]
+        if missing and time.monotonic() - self._js_arrival.get(due, 0.0) < self.late_input_timeout:
+            return None
+        return due, bool(missing)
+
+    def _forget_joint_states_before(self, stamp: int) -> None:
+        for old in [s for s in self.joint_states if s < stamp]:
+            del self.joint_states[old]
+            self._js_arrival.pop(old, None)
+
+    def _work(self) -> None:
+        self.inputs.wait(WAIT_SLICE)
+        self._take_inputs()
+        while True:
+            due = self._due_step()
+            if due is None:
+                self._note_waiting()
+                return
+            self._waiting_since = None
+            self._run_cycle(*due)
+
+    def _note_waiting(self) -> None:
+        """In lockstep, warn after a second without the inputs of the next step (who is missing)."""
+        if not self.lockstep or self.next_due_ns is None:
+            return
+        now = time.monotonic()
+        if self._waiting_since is None:
+            self._waiting_since = now
+            return
+        if now - self._waiting_since > 1.0 and now - self._last_wait_log > 1.0:
+            self._last_wait_log = now
+            due = self.next_due_ns
+            missing = ([] if due in self.joint_states else [self.inputs.resolved(topics.JOINT_STATES)]) + [
+                f"{self.inputs.resolved(key)} from {name}" for key, name in self.upstream.items()
+                if not any(stamp == due for stamp, _, _ in self.frames[key])]
+            self.get_logger().warning(f"waiting {now - self._waiting_since:.1f} s for the inputs of t = "
+                                      f"{due / 1e9:.3f} s: {', '.join(missing)}")
+
+    def _run_cycle(self, due_ns: int, late: bool) -> None:
+        start = time.perf_counter()
+        started_ns = time.time_ns()
+        js = self.joint_states[due_ns]
+        self._forget_joint_states_before(due_ns + 1)
+        poses, ir_fixes = [], []
+        newest_frame_ns = arrived_ns = 0
+        for key, out in ((topics.OPTOTRAK_POSE, poses), (topics.IR_POSE, ir_fixes)):
+            taken = [f for f in self.frames[key] if f[0] <= due_ns or not self.lockstep]
+            self.frames[key] = [f for f in self.frames[key] if not (f[0] <= due_ns or not self.lockstep)]
+            for _, frame, info in taken:
+                out.extend(PoseInput(to_ns(s.stamp), s.valid, (s.position.x, s.position.y, s.position.z),
+                                     s.position_covariance) for s in frame.samples)
+                if key == topics.OPTOTRAK_POSE:
+                    newest_frame_ns = max(newest_frame_ns, info.get("source_timestamp") or 0)
+                    arrived_ns = max(arrived_ns, info.get("received_timestamp") or 0)
+        if arrived_ns:
+            self.frame_ages.append((started_ns - arrived_ns) * 1e-9)
+        self.late_inputs += late
+        overrun = not self.lockstep and self.last_cycle_time > self.period
+        newest_before = self.cycle.newest_sample_ns
+        out = self.cycle.step(due_ns, JointStateInput(js.name, js.position, js.velocity), poses, ir_fixes,
+                              overrun=overrun, tracker_lost=self._tracker_lost())
+        self.next_due_ns = due_ns + self.period_ns
+        self.ir_fused = self.cycle.ir_fused
+        self._log_rejections()
+        if out is None:
+            return
+        self.output = out
+        if out.close_hand is not None:
+            self._note_hand(out.close_hand, due_ns)
+        self._publish_command(out, due_ns)
+        if self.cycle.newest_sample_ns > newest_before:
+            self.latencies.append((due_ns - self.cycle.newest_sample_ns) * 1e-9)
+        if newest_frame_ns:
+            # wall clock at both ends (the middleware's source timestamp)
+            self.transport_latencies.append((time.time_ns() - newest_frame_ns) * 1e-9)
+        self.cycles += 1
+        if len(self.task.transitions) > self._reported_transitions:
+            for index in range(self._reported_transitions, len(self.task.transitions)):
+                t, a, b, why = self.task.transitions[index]
+                since = t - (self.task.t_start if self.task.t_start is not None else t)
+                self.get_logger().info(f"state {a} -> {b} at t = {since:.3f} s: {why}")
+                self._publish_status(due_ns, transition=index)
+            self._reported_transitions = len(self.task.transitions)
+        elif self.cycles % self.every["status"] == 0:
+            self._publish_status(due_ns)
+        if self.cycles % self.every["desired_pose"] == 0:
+            self._publish_desired_pose(self.output.desired_grasp_point, due_ns)
+        elapsed = time.perf_counter() - start
+        self.last_cycle_time = elapsed
+        self.cycle_times.append(elapsed)
+        if len(self.all_cycle_times) < 2_000_000:
+            self.all_cycle_times.append(elapsed)
+        if elapsed > self.period:
+            self.overruns += 1
+            wall = time.monotonic()
+            if not self.lockstep and wall - self._last_overrun_log > 1.0:
+                self._last_overrun_log = wall
+                self.get_logger().warning(f"control cycle took {elapsed * 1e3:.2f} ms (period "
+                                          f"{self.period * 1e3:.2f} ms); {self.overruns} overruns so far")
+        if self.cycles % self.every["diagnostics"] == 0:
+            self._publish_diagnostics(due_ns)
+
+    def _log_rejections(self) -> None:
         total = self.validator.total_rejected
         if total > self._reported_rejections:
             wall = time.monotonic()
@@ -245,90 +416,28 @@ class GeograspControllerNode(LoopNode):
                 self.get_logger().warning("refused sensor inputs so far: " + ", ".join(
                     f"{reason} x{count}" for reason, count in sorted(self.validator.rejected.items())))
 
-    def _checked_samples(self, frame: ObjectPoseFrame):
-        """(stamp s, position m, covariance) of the frame's valid samples that pass the input checks."""
-        now = self.now if self.q is not None else None
-        for sample in frame.samples:
-            if not sample.valid:
-                continue
-            stamp = to_seconds(sample.stamp)
-            position = (sample.position.x, sample.position.y, sample.position.z)
-            if self.validator.pose_sample(stamp, position, sample.position_covariance, now) is None:
-                yield stamp, position, sample.position_covariance
-
-    def _cycle(self) -> None:
-        start = time.perf_counter()
-        started_ns = time.time_ns()
-        self._read_sensors()
-        if self._frame_arrived_ns:
-            # how long the newest frame waited for this cycle (middleware arrival to cycle start, wall)
-            self.frame_ages.append((started_ns - self._frame_arrived_ns) * 1e-9)
-        overrun = self.last_cycle_time > self.loop.period
-        out = self.task.step(self.now, self.q, self.qd, self.estimator, overrun=overrun,
-                             tracker_lost=self._tracker_lost())
-        if out is None:
-            # no joint state yet (the simulator has not started): publish nothing, so that every topic's
-            # first message comes after the whole graph, the recorder included, is connected
-            return
-        self.output = out
-        self._publish_command(out)
-        if self._newest_sample > self._used_sample:
-            # the stamps are the simulated clock anchored at the wall clock (real-time factor 1: wall time)
-            self.latencies.append(time.time() - self._newest_sample)
-            self._used_sample = self._newest_sample
-        if self._newest_frame_ns > self._used_frame_ns:
-            # wall clock at both ends (the middleware's source timestamp): free of the simulator's lag
-            self.transport_latencies.append((time.time_ns() - self._newest_frame_ns) * 1e-9)
-            self._used_frame_ns = self._newest_frame_ns
-        if out.close_hand is not None:
-            self._publish_hand(out.close_hand)
-        self.cycles += 1
-        if len(self.task.transitions) > self._reported_transitions:
-            for t, a, b, why in self.task.transitions[self._reported_transitions:]:
-                since = t - (self.task.t_start if self.task.t_start is not None else t)
-                self.get_logger().info(f"state {a} -> {b} at t = {since:.3f} s: {why}")
-            self._reported_transitions = len(self.task.transitions)
-            self._publish_status()
-        elif self.cycles % self.every["status"] == 0:
-            self._publish_status()
-        if self.output is not None and self.cycles % self.every["desired_pose"] == 0:
-            self._publish_desired_pose(self.output.desired_grasp_point)
-        elapsed = time.perf_counter() - start
-        self.last_cycle_time = elapsed
-        self.cycle_times.append(elapsed)
-        if len(self.all_cycle_times) < 2_000_000:
-            self.all_cycle_times.append(elapsed)
-        if elapsed > self.loop.period:
-            self.overruns += 1
-            wall = time.monotonic()
-            if wall - self._last_overrun_log > 1.0:
-                self._last_overrun_log = wall
-                self.get_logger().warning(f"control cycle took {elapsed * 1e3:.2f} ms (period "
-                                          f"{self.loop.period * 1e3:.2f} ms); {self.overruns} overruns so far")
-        if self.cycles % self.every["diagnostics"] == 0:
-            self._publish_diagnostics()
-
     # ------------------------------------------------------------------ publishing
-    def _publish_command(self, out) -> None:
+    def _publish_command(self, out, stamp_ns: int) -> None:
+        """The joint setpoint and the fingers' targets in one message stamped with the cycle's step (in
+        lockstep the controller's answer for it): the simulator applies arm and hand at the same step."""
+        cmd = joint_command(out, self.arm, self.task.hand_closed)
         point = JointTrajectoryPoint()
-        point.positions = out.q.tolist()
-        point.velocities = out.qd.tolist()
-        point.accelerations = out.qdd.tolist()
-        self.cmd.header.stamp = to_stamp(self.now)
+        point.positions = list(cmd.positions)
+        point.velocities = list(cmd.velocities)
+        point.accelerations = list(cmd.accelerations)
+        self.cmd.joint_names = list(cmd.names)
+        self.cmd.header.stamp = from_ns(stamp_ns)
         self.cmd.points = [point]
         self.pub_cmd.publish(self.cmd)
         self.stats.published["/sarcos/joint_command"] += 1
 
-    def _publish_hand(self, close: bool) -> None:
-        msg = HandCommand()
-        msg.header.stamp = to_stamp(self.now)
-        msg.command = HandCommand.CLOSE if close else HandCommand.OPEN
-        self.pub_hand.publish(msg)
-        self.stats.published["/sarcos/hand_command"] += 1
+    def _note_hand(self, close: bool, stamp_ns: int) -> None:
+        """The hand opens or closes: the joint commands carry it from now on (their finger joints)."""
+        self.get_logger().info(f"hand {'closing' if close else 'opening'} at t = {stamp_ns / 1e9:.3f} s")
 
-    def _publish_desired_pose(self, T: np.ndarray) -> None:
+    def _publish_desired_pose(self, T: np.ndarray, stamp_ns: int) -> None:
         msg = PoseStamped()
-        msg.header.stamp = to_stamp(self.now)
+        msg.header.stamp = from_ns(stamp_ns)
         msg.header.frame_id = "base"
         msg.pose.position.x, msg.pose.position.y, msg.pose.position.z = T[:3, 3].tolist()
         (msg.pose.orientation.x, msg.pose.orientation.y, msg.pose.orientation.z,
@@ -336,12 +445,13 @@ class GeograspControllerNode(LoopNode):
         self.pub_desired.publish(msg)
         self.stats.published["/controller/desired_pose"] += 1
 
-    def _publish_diagnostics(self) -> None:
+    def _publish_diagnostics(self, stamp_ns: int) -> None:
+        now = self.cycle.now
         msg = ControllerDiagnostics()
-        msg.header.stamp = to_stamp(self.now)
+        msg.header.stamp = from_ns(stamp_ns)
         msg.header.frame_id = "base"
         msg.sequence = self.stats.published["/controller/diagnostics"]
-        msg.period = self.loop.period
+        msg.period = self.period
         msg.cycle_time = self.last_cycle_time
         window = self.cycle_times or [0.0]
         msg.cycle_time_median = statistics.median(window)
@@ -355,7 +465,7 @@ class GeograspControllerNode(LoopNode):
         msg.rejection_reasons = [r for r, _ in reasons]
         msg.rejection_counts = [c for _, c in reasons]
         if self.estimator.initialized:
-            state, cov = self.estimator.state_at(self.now)
+            state, cov = self.estimator.state_at(now)
             msg.object_position.x, msg.object_position.y, msg.object_position.z = state.position.tolist()
             msg.object_velocity.x, msg.object_velocity.y, msg.object_velocity.z = state.velocity.tolist()
             msg.object_acceleration.x, msg.object_acceleration.y, msg.object_acceleration.z = state.acceleration.tolist()
@@ -363,7 +473,7 @@ class GeograspControllerNode(LoopNode):
         else:
             msg.object_position.x = msg.object_position.y = msg.object_position.z = float("nan")
             msg.object_position_covariance = [float("nan")] * 9
-        msg.time_since_measurement = self.estimator.time_since_measurement(self.now)
+        msg.time_since_measurement = self.estimator.time_since_measurement(now)
         msg.tracker_alive = self.tracker_alive
         msg.tracker_deadline_misses = self.tracker_deadline_misses
         msg.controller_name = self.controller_name
@@ -375,17 +485,26 @@ class GeograspControllerNode(LoopNode):
         self.pub_diag.publish(msg)
         self.stats.published["/controller/diagnostics"] += 1
 
-    def _publish_status(self) -> None:
+    def _publish_status(self, stamp_ns: int, transition: int | None = None) -> None:
+        """The task's status at ``stamp_ns``; with ``transition`` (an index into the task's transitions), the
+        status right after that transition, so that a follower sees every transition even when one cycle
+        makes several."""
+        task = self.task
         msg = GraspStatus()
-        msg.header.stamp = to_stamp(self.now)
-        msg.state = self.task.state
-        msg.state_name = STATE_NAMES[self.task.state]
-        previous = self.task.transitions[-1][1] if self.task.transitions else STATE_NAMES[self.task.state]
-        msg.previous_state = next(k for k, v in STATE_NAMES.items() if v == previous)
-        msg.reason = self.task.reason
-        msg.transitions = len(self.task.transitions)
-        msg.result = RESULTS[self.task.result]
-        contact = self.task.contact
+        msg.header.stamp = from_ns(stamp_ns)
+        if transition is None:
+            state, reason, count = task.state, task.reason, len(task.transitions)
+            previous = task.transitions[-1][1] if task.transitions else STATE_NAMES[task.state]
+        else:
+            _, previous, to, reason = task.transitions[transition]
+            state, count = STATE_IDS[to], transition + 1
+        msg.state = state
+        msg.state_name = STATE_NAMES[state]
+        msg.previous_state = STATE_IDS[previous]
+        msg.reason = reason
+        msg.transitions = count
+        msg.result = RESULTS[task.result]
+        contact = task.contact
         if contact is None:
             msg.contact_time = msg.position_error = msg.velocity_error = msg.acceleration_error = float("nan")
         else:
@@ -403,6 +522,7 @@ class GeograspControllerNode(LoopNode):
             f"gated out {self.estimator.rejected}, invalid {self.estimator.invalid} samples; restarted "
             f"{self.estimator.reinitialized} times (outlier runs)")
         self.stats.extra.update(cycles=self.cycles, overruns=self.overruns, ir_fused=self.ir_fused,
+                                late_inputs=self.late_inputs,
                                 latency_ms=_percentiles(self.latencies),
                                 frame_to_command_ms=_percentiles(self.transport_latencies),
                                 frame_age_at_cycle_ms=_percentiles(self.frame_ages),

@@ -1,106 +1,95 @@
-"""What the simulated sensors read from the simulator: the newest arm configuration and object state.
+"""What the simulated sensors read from the simulator: its set-up and its exact state at every step.
 
-Both sensor nodes (OPTOTRAK bridge, IR proximity) sample on the simulated clock. :class:`GroundTruthInputs`
-drains ``/joint_states`` and ``/sim/object_truth`` (depth-1 queues: only the newest matters), keeps the
-newest simulated time seen on either, and carries the object state forward to any sample time with its
-velocity and acceleration. :class:`SampleClock` yields the sample times that have come due.
+Both sensor nodes (OPTOTRAK bridge, IR proximity) follow the simulator's steps. :class:`GroundTruthReader`
+takes ``/sim/lockstep`` (latched: the physics step and the run's seed, one source for every node) and the
+``/sim/ground_truth`` frames (one per lockstep barrier), checks every sample
+(:meth:`~geograsp_controller.input_validation.InputValidator.ground_truth`: finite joint positions and pose,
+a unit quaternion; steps that advance, each stamped with its step's time) and hands out whole frames in order. A frame's samples that fail
+the checks are dropped and counted; the frame itself is still handed out, so the node still answers
+for its step. Frames wait until the set-up is known. A node that joins a running simulation (a restart)
+starts at the newest frame, and a simulation that starts again from step 0 is reported as ``restarted``.
 """
 from __future__ import annotations
 
-import math
+from dataclasses import dataclass
 
 import numpy as np
-from grasp_msgs.msg import ObjectState
-from sensor_msgs.msg import JointState
+from grasp_msgs.msg import GroundTruthFrame, LockstepConfig
 
-from .arm_model import ArmModel
+from . import topics
 from .input_validation import InputValidator
 from .node_runtime import PolledInputs
-from .qos import LATEST
-from .stamps import to_seconds
+from .qos import LATCHED, STREAM
+from .sim_clock import StepClock
+from .stamps import to_ns
 
 
-class GroundTruthInputs:
-    REANCHOR = 20          # consecutive clock jumps after which the clock follows (simulator restarted)
+@dataclass(frozen=True)
+class TruthSample:
+    step: int
+    q: np.ndarray                # (n_joints,) rad
+    position: np.ndarray         # (3,) m
+    orientation: tuple[float, float, float, float]   # x, y, z, w
 
-    def __init__(self, inputs: PolledInputs, arm: ArmModel) -> None:
+
+@dataclass(frozen=True)
+class TruthFrame:
+    stamp_ns: int                # the barrier step's time: the frame to answer for
+    samples: list[TruthSample]
+    restarted: bool              # the simulation started again (its steps went back)
+
+
+class GroundTruthReader:
+    def __init__(self, inputs: PolledInputs, n_joints: int) -> None:
         self._inputs = inputs
-        self._arm = arm
-        inputs.add(ObjectState, "/sim/object_truth", LATEST)
-        inputs.add(JointState, "/joint_states", LATEST)
-        self.truth: ObjectState | None = None
-        self.truth_time = -math.inf
-        self.sim_time = -math.inf
-        self.q: np.ndarray | None = None
+        self._n = n_joints
+        inputs.add(LockstepConfig, topics.LOCKSTEP, LATCHED)
+        inputs.add(GroundTruthFrame, topics.GROUND_TRUTH, STREAM)
+        self.config: LockstepConfig | None = None
+        self.clock: StepClock | None = None
         self.validator = InputValidator()
-        self._jumps = 0
-
-    def update(self) -> None:
-        """Read the newest joint state and object truth; malformed ones (checked by
-        :class:`~geograsp_controller.input_validation.InputValidator`, counted in ``self.validator``) are skipped."""
-        v = self.validator
-        for msg in self._inputs.drain("/joint_states"):
-            checked = v.joint_state(msg.name, msg.position, msg.velocity, self._arm.joint_names)
-            stamp = to_seconds(msg.header.stamp)
-            if isinstance(checked, str) or not self._clock_ok(stamp, "joint_state"):
-                continue
-            self.q = checked[0]
-            self.sim_time = max(self.sim_time, stamp)
-        for msg in self._inputs.drain("/sim/object_truth"):
-            p, vel, a, o = msg.position, msg.velocity, msg.acceleration, msg.orientation
-            stamp = to_seconds(msg.header.stamp)
-            if v.object_state((p.x, p.y, p.z), (vel.x, vel.y, vel.z), (a.x, a.y, a.z), (o.x, o.y, o.z, o.w)) \
-                    is not None or not self._clock_ok(stamp, "object_truth"):
-                continue
-            self.truth = msg
-            self.truth_time = stamp
-            self.sim_time = max(self.sim_time, self.truth_time)
-
-    def _clock_ok(self, stamp: float, what: str) -> bool:
-        """The stamp fits the simulated clock; after ``REANCHOR`` consistent jumps in a row (a restarted
-        simulator starts again from 0) the clock follows them."""
-        if self.validator.clock_stamp(stamp, self.sim_time, what) is None:
-            self._jumps = 0
-            return True
-        if math.isfinite(stamp):
-            self._jumps += 1
-            if self._jumps >= self.REANCHOR:
-                self._jumps = 0
-                self.sim_time = stamp
-                self.truth_time = stamp if self.truth is not None else self.truth_time
-                return True
-        return False
+        self._last_step = -1
+        self._pending: list[GroundTruthFrame] = []
+        self._joined = False
 
     @property
-    def ready(self) -> bool:
-        return self.truth is not None
+    def seed(self) -> int | None:
+        return None if self.config is None else int(self.config.seed)
 
-    def object_at(self, t: float) -> tuple[np.ndarray, tuple[float, float, float, float]]:
-        """Object centre (m) at simulated time t, carried forward from the newest truth, and its orientation."""
-        msg = self.truth
-        dt = t - self.truth_time
-        p, v, a = msg.position, msg.velocity, msg.acceleration
-        centre = np.array([p.x + v.x * dt + 0.5 * a.x * dt * dt,
-                           p.y + v.y * dt + 0.5 * a.y * dt * dt,
-                           p.z + v.z * dt + 0.5 * a.z * dt * dt])
-        o = msg.orientation
-        return centre, (o.x, o.y, o.z, o.w)
-
-
-class SampleClock:
-    """Sample times k * period (simulated s) that are due by ``now``, each returned once."""
-
-    def __init__(self, period: float) -> None:
-        self.period = period
-        self._next: float | None = None
-
-    def due(self, now: float) -> list[float]:
-        if not math.isfinite(now):
+    def frames(self) -> list[TruthFrame]:
+        """The frames that came in since the last call (oldest first), checked; [] until the set-up is known."""
+        for config in self._inputs.drain(topics.LOCKSTEP):
+            if config.step_period_ns > 0:
+                self.config = config
+                self.clock = StepClock(int(config.step_period_ns))
+        self._pending.extend(self._inputs.drain(topics.GROUND_TRUTH))
+        if self.clock is None or not self._pending:
             return []
-        if self._next is None:
-            self._next = math.ceil(now / self.period) * self.period
-        times = []
-        while self._next <= now + 1e-9:
-            times.append(self._next)
-            self._next += self.period
-        return times
+        pending, self._pending = self._pending, []
+        if not self._joined:
+            pending = pending[-1:]          # joining: the graph is at its newest frame
+            self._joined = True
+        out = []
+        for msg in pending:
+            restarted = False
+            samples = []
+            for s in msg.samples:
+                p, o = s.object_pose.position, s.object_pose.orientation
+                position, orientation = (p.x, p.y, p.z), (o.x, o.y, o.z, o.w)
+                if self.validator.ground_truth(s.step, s.joint_position, position, orientation, self._n) is not None:
+                    continue
+                step = int(s.step)
+                if to_ns(s.stamp) != self.clock.ns(step):
+                    self.validator.count("ground_truth: stamp is not its step's time")
+                    continue
+                if step <= self._last_step:
+                    if step == 0 and self._last_step > 0:
+                        restarted = True            # a new simulation: start over
+                    else:
+                        self.validator.count("ground_truth: step does not advance")
+                        continue
+                self._last_step = step
+                samples.append(TruthSample(step, np.array(s.joint_position, dtype=float), np.array(position),
+                                           orientation))
+            out.append(TruthFrame(to_ns(msg.header.stamp), samples, restarted))
+        return out

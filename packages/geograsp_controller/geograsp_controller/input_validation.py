@@ -47,30 +47,35 @@ class InputValidator:
         self.rejected[reason] += 1
         return reason
 
+    def count(self, reason: str) -> str:
+        """Count a refusal decided by the caller (e.g. a sample out of order)."""
+        return self._reject(reason)
+
     @property
     def total_rejected(self) -> int:
         return sum(self.rejected.values())
 
-    def pose_sample(self, stamp: float, position, covariance, now: float | None) -> str | None:
-        """Reason to refuse an OPTOTRAK centre sample at ``stamp`` (s) given the robot clock ``now``.
-        (Plain floats: this runs for every sample, a thousand times a second.)"""
+    def pose_sample(self, stamp: float, position, covariance, now: float | None, source: str = "pose") -> str | None:
+        """Reason to refuse an object-centre sample at ``stamp`` (s) given the robot clock ``now``: an OPTOTRAK
+        sample, or with ``source`` "ir pose" an IR fix (the reasons start with ``source``). (Plain floats:
+        this runs for every sample, a thousand times a second.)"""
         lim = self.limits
         if not math.isfinite(stamp):
-            return self._reject("pose: stamp not finite")
+            return self._reject(f"{source}: stamp not finite")
         try:
             x, y, z = (float(c) for c in position)
         except (TypeError, ValueError):
-            return self._reject("pose: NaN or inf position")
+            return self._reject(f"{source}: NaN or inf position")
         if not (math.isfinite(x) and math.isfinite(y) and math.isfinite(z)):
-            return self._reject("pose: NaN or inf position")
+            return self._reject(f"{source}: NaN or inf position")
         m = lim.max_coordinate
         if abs(x) > m or abs(y) > m or abs(z) > m:
             missing = any(abs(c - OPTOTRAK_MISSING) <= 1e-6 * abs(OPTOTRAK_MISSING) for c in (x, y, z))
-            return self._reject("pose: missing-marker value" if missing else "pose: position out of range")
+            return self._reject(f"{source}: missing-marker value" if missing else f"{source}: position out of range")
         if covariance is not None:
             c = [float(v) for v in covariance]
             if len(c) != 9 or not all(math.isfinite(v) for v in c):
-                return self._reject("pose: covariance not finite")
+                return self._reject(f"{source}: covariance not finite")
             a, b, d, e, f, i = c[0], c[1], c[2], c[4], c[5], c[8]
             symmetric = abs(b - c[3]) <= 1e-12 and abs(d - c[6]) <= 1e-12 and abs(f - c[7]) <= 1e-12
             # positive semi-definite: every principal minor >= 0 (small negative rounding allowed)
@@ -78,12 +83,12 @@ class InputValidator:
             minors = (a, e, i, a * e - b * b, a * i - d * d, e * i - f * f,
                       a * (e * i - f * f) - b * (b * i - f * d) + d * (b * f - e * d))
             if not symmetric or min(minors) < tol:
-                return self._reject("pose: covariance not symmetric positive semi-definite")
+                return self._reject(f"{source}: covariance not symmetric positive semi-definite")
         if now is not None and math.isfinite(now):
             if stamp < now - lim.max_age:
-                return self._reject("pose: stale stamp")
+                return self._reject(f"{source}: stale stamp")
             if stamp > now + lim.max_future:
-                return self._reject("pose: stamp in the future")
+                return self._reject(f"{source}: stamp in the future")
         return None
 
     def clock_stamp(self, stamp: float, clock: float, what: str) -> str | None:
@@ -104,6 +109,20 @@ class InputValidator:
         if (max(abs(v) for v in values[:3]) > lim.max_coordinate or max(abs(v) for v in values[3:6]) > lim.max_speed
                 or max(abs(v) for v in values[6:]) > lim.max_acceleration):
             return self._reject("object_truth: out of range")
+        return self.quaternion(orientation_xyzw)
+
+    def ground_truth(self, step, joint_position, position, orientation_xyzw, n_joints: int) -> str | None:
+        """Reason to refuse one sample of the simulator's ground truth: a negative step, joint positions
+        that are not ``n_joints`` finite values (rad), a position that is not finite or out of range (m), a
+        quaternion that is not unit."""
+        if step < 0:
+            return self._reject("ground_truth: negative step")
+        if len(joint_position) != n_joints or not all(math.isfinite(v) for v in joint_position):
+            return self._reject("ground_truth: joint positions not finite or of the wrong length")
+        if len(position) != 3 or not all(math.isfinite(v) for v in position):
+            return self._reject("ground_truth: NaN or inf position")
+        if max(abs(v) for v in position) > self.limits.max_coordinate:
+            return self._reject("ground_truth: position out of range")
         return self.quaternion(orientation_xyzw)
 
     def quaternion(self, xyzw) -> str | None:

@@ -8,6 +8,7 @@ stopped with SIGINT, then SIGTERM, then SIGKILL.
 from __future__ import annotations
 
 import collections
+import contextlib
 import json
 import os
 import signal
@@ -20,7 +21,7 @@ from pathlib import Path
 from typing import Callable
 
 from .config_paths import config_dir
-from .node_runtime import STATS_PREFIX
+from .node_runtime import PARENT_PID_ENV, STATS_PREFIX
 
 
 @dataclass(frozen=True)
@@ -86,9 +87,15 @@ class NodeProcess:
     def poll(self) -> int | None:
         return self.popen.poll()
 
-    def stop(self, timeout: float = 8.0) -> int:
-        """SIGINT, then SIGTERM after ``timeout``, then SIGKILL. Returns the exit code."""
-        for sig, wait in ((signal.SIGINT, timeout), (signal.SIGTERM, 3.0), (signal.SIGKILL, 3.0)):
+    def stop(self, timeout: float = 8.0, frozen: bool = False) -> int:
+        """SIGINT, then SIGTERM after ``timeout``, then SIGKILL. Returns the exit code. ``frozen``: the node
+        stalled (stopped or hung): SIGCONT first, and SIGKILL after 2 s."""
+        steps = ((signal.SIGINT, timeout), (signal.SIGTERM, 3.0), (signal.SIGKILL, 3.0))
+        if frozen:
+            with contextlib.suppress(ProcessLookupError):
+                self.popen.send_signal(signal.SIGCONT)
+            steps = ((signal.SIGINT, 2.0), (signal.SIGKILL, 3.0))
+        for sig, wait in steps:
             if self.popen.poll() is not None:
                 break
             try:
@@ -108,6 +115,7 @@ class NodeProcess:
 def node_environment(domain_id: int) -> dict[str, str]:
     env = dict(os.environ)
     env["ROS_DOMAIN_ID"] = str(domain_id)
+    env[PARENT_PID_ENV] = str(os.getpid())      # the node exits when this process dies (die_with_parent)
     env["PYTHONUNBUFFERED"] = "1"
     env.setdefault("RCUTILS_CONSOLE_OUTPUT_FORMAT", "[{severity}] {message}")
     env["RCUTILS_COLORIZED_OUTPUT"] = "0"
@@ -116,7 +124,9 @@ def node_environment(domain_id: int) -> dict[str, str]:
 
 def start_node(spec: NodeSpec, domain_id: int, params: dict | None = None,
                log: Callable[[str], None] = print, python: str = sys.executable) -> NodeProcess:
-    """Start one node process; ``params`` are passed as ``-p key:=value`` after its params file."""
+    """Start one node process; ``params`` are passed as ``-p key:=value`` after its params file. The node
+    ends when this process dies; call from a thread that lives as long as the node (the kernel's
+    parent-death signal follows the thread that started it)."""
     cmd = [python, "-m", spec.module, "--ros-args"]
     if spec.params_file:
         cmd += ["--params-file", str(config_dir() / spec.params_file)]

@@ -93,3 +93,22 @@ def complete_definition(type_name: str) -> str:
     for dep in order:
         parts.append(f"{SEPARATOR}\nMSG: {dep}\n{msg_text(dep).rstrip(chr(10))}")
     return "\n".join(parts) + "\n"
+
+
+@functools.lru_cache(maxsize=None)
+def stamp_first(type_name: str) -> bool:
+    """True when the serialized message starts with a time: its first field is a std_msgs/Header (whose
+    first field is the stamp) or a builtin_interfaces/Time (rosgraph_msgs/Clock)."""
+    try:
+        text = msg_text(type_name)
+    except MessageDefinitionError:
+        return False
+    for line in text.splitlines():
+        line = line.split("#", 1)[0]
+        if _CONSTANT.match(line):
+            continue
+        match = _FIELD.match(line)
+        if match:
+            return match.group(1) in ("Header", "std_msgs/Header", "std_msgs/msg/Header", "builtin_interfaces/Time",
+                                      "builtin_interfaces/msg/Time", "time")
+    return False

@@ -7,15 +7,20 @@ At shutdown each node prints one line ``GEOGRASP_STATS {json}`` on stdout:
 """
 from __future__ import annotations
 
+import contextlib
+import ctypes
 import json
+import os
 import signal
 import sys
+import threading
 import time
 from collections import Counter
 from typing import Callable
 
 import rclpy
 from rclpy.executors import ExternalShutdownException
+from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 
@@ -25,6 +30,9 @@ from .scenario_errors import ScenarioError
 from .trajectory_csv import TrajectoryFileError
 
 STATS_PREFIX = "GEOGRASP_STATS "
+PARENT_PID_ENV = "GEOGRASP_PARENT_PID"    # set by the launcher: the node exits when that process dies
+_PR_SET_PDEATHSIG = 1
+PARENT_EXIT_GRACE = 1.5                   # s a node orphaned by its runner has to stop cleanly before it is ended
 
 
 class NodeFinished(Exception):
@@ -84,14 +92,48 @@ def _raise_keyboard_interrupt(_signum, _frame) -> None:
     raise KeyboardInterrupt
 
 
+def die_with_parent() -> None:
+    """End this process when the process that launched it dies (``GEOGRASP_PARENT_PID``), so that no node
+    outlives its runner, even one killed with SIGKILL (as a CI timeout does).
+
+    Two guards: the kernel's parent-death signal (``prctl(PR_SET_PDEATHSIG, SIGTERM)``: SIGTERM as soon as
+    the parent goes, which the node takes as a clean stop), and a watch thread that checks the parent every
+    0.2 s and, once it is gone, ends the process after ``PARENT_EXIT_GRACE`` s even if the clean stop hangs.
+    The launcher must start the node from a thread that lives as long as the node (the kernel signals the
+    death of the forking thread). No-op when the variable is unset (a node started by hand or by colcon)."""
+    text = os.environ.get(PARENT_PID_ENV)
+    if not text:
+        return
+    try:
+        parent = int(text)
+    except ValueError:
+        return
+    with contextlib.suppress(OSError, AttributeError):
+        ctypes.CDLL(None, use_errno=True).prctl(_PR_SET_PDEATHSIG, int(signal.SIGTERM), 0, 0, 0)
+    if os.getppid() != parent:              # the parent died before the signal was armed
+        os._exit(3)
+
+    def watch() -> None:
+        while os.getppid() == parent:
+            time.sleep(0.2)
+        with contextlib.suppress(OSError):
+            os.kill(os.getpid(), signal.SIGTERM)
+        time.sleep(PARENT_EXIT_GRACE)
+        os._exit(3)
+
+    threading.Thread(target=watch, name="parent-watch", daemon=True).start()
+
+
 def run_node(make_node: Callable[[], Node], args=None) -> int:
     """Init rclpy, build the node, spin until SIGINT/SIGTERM, print its stats. Returns the exit code.
 
     rclpy's own signal handlers are not installed: they shut the context down while the node's loop
     thread may still publish. Instead SIGINT and SIGTERM raise KeyboardInterrupt in the spinning thread
     (within one timer period), the node stops its loops in ``destroy_node``, then rclpy shuts down.
-    Start-up errors (bad parameters or config) are reported in one line and give exit code 2.
+    Start-up errors (bad parameters or config) are reported in one line and give exit code 2. A node
+    started by a geograsp launcher exits when the launcher dies (:func:`die_with_parent`).
     """
+    die_with_parent()
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     signal.signal(signal.SIGINT, _raise_keyboard_interrupt)
     signal.signal(signal.SIGTERM, _raise_keyboard_interrupt)
@@ -109,7 +151,7 @@ def run_node(make_node: Callable[[], Node], args=None) -> int:
         if node is not None:
             stats = getattr(node, "stats", None)
             loop = getattr(node, "loop", None)
-            if isinstance(loop, RateLoop):
+            if isinstance(loop, (RateLoop, WorkLoop)):
                 loop.stop()           # no more publishing
             _wait_for_acks(node)
             node.destroy_node()   # may add to its stats (e.g. the recorder's file)
@@ -133,12 +175,43 @@ class PolledInputs:
                           context=owner.context, enable_rosout=False, start_parameter_services=False)
         self._stats = stats
         self._subs = {}
+        self._guard = _rclpy.GuardCondition(owner.context.handle)
+        self._waitset = None
 
-    def add(self, msg_type, topic: str, qos, raw: bool = False, events=None) -> None:
-        """Subscribe ``topic``. ``events``: rclpy SubscriptionEventCallbacks (liveliness, deadline, ...),
-        delivered by :meth:`poll_events`."""
-        self._subs[topic] = self._node.create_subscription(msg_type, topic, lambda _msg: None, qos, raw=raw,
-                                                           event_callbacks=events)
+    def add(self, msg_type, topic: str, qos, raw: bool = False, events=None, key: str | None = None) -> str:
+        """Subscribe ``topic`` (relative names resolve in the owner's namespace). ``events``: rclpy
+        SubscriptionEventCallbacks (liveliness, deadline, ...), delivered by :meth:`poll_events`. Returns
+        the key to :meth:`drain` it by: ``key``, by default ``topic`` as given."""
+        key = key or topic
+        self._subs[key] = self._node.create_subscription(msg_type, topic, lambda _msg: None, qos, raw=raw,
+                                                         event_callbacks=events)
+        self._waitset = None
+        return key
+
+    def resolved(self, key: str) -> str:
+        """The resolved name of a polled topic (after namespace and remapping)."""
+        return self._subs[key].topic_name
+
+    def wait(self, timeout: float) -> None:
+        """Block until a message is queued on one of the subscriptions, :meth:`wake` is called, or ``timeout``
+        s pass (an rcl wait set: no executor, no callback). The caller then drains what it needs."""
+        subs = list(self._subs.values())
+        if self._waitset is None:
+            self._waitset = _rclpy.WaitSet(len(subs), 1, 0, 0, 0, 0, self._node.context.handle)
+        ws = self._waitset
+        with contextlib.ExitStack() as stack:
+            for sub in subs:
+                stack.enter_context(sub.handle)
+            stack.enter_context(self._guard)
+            ws.clear_entities()
+            for sub in subs:
+                ws.add_subscription(sub.handle)
+            ws.add_guard_condition(self._guard)
+            ws.wait(max(0, int(timeout * 1e9)))
+
+    def wake(self) -> None:
+        """End a :meth:`wait` now (from another thread: the node is stopping)."""
+        self._guard.trigger_guard_condition()
 
     def poll_events(self, topic: str, *event_types) -> None:
         """Take the newest status of each of ``topic``'s middleware events of ``event_types`` (e.g.
@@ -184,6 +257,7 @@ class PolledInputs:
 
     def destroy(self) -> None:
         self._node.destroy_node()
+        self._guard.destroy_when_not_in_use()
 
 
 class RateLoop:
@@ -260,12 +334,57 @@ class RateLoop:
             raise
 
 
+class WorkLoop:
+    """Calls ``step()`` over and over on its own thread, with no clock: each call blocks on the node's
+    inputs (:meth:`PolledInputs.wait`) until it has work, does it, and returns. :meth:`stop` ends the loop,
+    waking a blocked step through ``wake``. Same interface as :class:`RateLoop`."""
+
+    def __init__(self, step: Callable[[], None], name: str, wake: Callable[[], None]) -> None:
+        self._step = step
+        self._wake = wake
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._run, name=name, daemon=True)
+        self.cycles = 0
+        self.overruns = 0
+        self.error: BaseException | None = None
+
+    def start(self) -> None:
+        self._thread.start()
+
+    @property
+    def stopping(self) -> bool:
+        return self._stop.is_set()
+
+    def stop(self, timeout: float = 2.0) -> None:
+        self._stop.set()
+        self._wake()
+        if self._thread.is_alive() and threading.current_thread() is not self._thread:
+            self._thread.join(timeout)
+
+    def raise_if_failed(self) -> None:
+        if self.error is not None:
+            raise RuntimeError(f"loop {self._thread.name} failed: {self.error!r}") from self.error
+
+    @property
+    def running(self) -> bool:
+        return self._thread.is_alive() and not self._stop.is_set()
+
+    def _run(self) -> None:
+        try:
+            while not self._stop.is_set():
+                self._step()
+                self.cycles += 1
+        except BaseException as exc:  # surfaced by the owning node, which then exits non-zero
+            self.error = exc
+            raise
+
+
 class LoopNode(Node):
     """A node whose work runs in a :class:`RateLoop` (``self.loop``) reading :class:`PolledInputs`
     (``self.inputs``). :meth:`watch_loop` re-raises a loop failure in the executor thread (so the node
     exits non-zero); ``destroy_node`` stops the loop before the inputs and the node go away."""
 
-    loop: RateLoop
+    loop: RateLoop | WorkLoop
     inputs: PolledInputs
 
     def watch_loop(self, period: float = 0.5) -> None:

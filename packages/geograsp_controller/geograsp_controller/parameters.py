@@ -17,6 +17,10 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 
 
+_EMPTY_ARRAY_TYPES = {str: Parameter.Type.STRING_ARRAY, float: Parameter.Type.DOUBLE_ARRAY,
+                      int: Parameter.Type.INTEGER_ARRAY}
+
+
 class ParameterError(ValueError):
     """A parameter value is invalid; the message names the parameter and the rule it breaks."""
 
@@ -31,6 +35,7 @@ class ParamSpec:
     max_value: float | None = None
     read_only: bool = True        # most parameters shape the node at start-up
     choices: tuple[str, ...] = ()
+    item_type: type | None = None  # element type of a list parameter whose default is empty (str or float)
 
     def descriptor(self) -> ParameterDescriptor:
         text = self.description + (f" [{self.unit}]" if self.unit else "")
@@ -62,6 +67,9 @@ class ParamSpec:
             if not isinstance(value, (list, tuple)):
                 return f"{self.name}: expected a list, got {value!r}"
             items = list(value)
+            if self.item_type is not None and not all(isinstance(v, self.item_type) or (
+                    self.item_type is float and isinstance(v, int) and not isinstance(v, bool)) for v in items):
+                return f"{self.name}: expected a list of {self.item_type.__name__}, got {value!r}"
         elif isinstance(value, (int, float)) and not isinstance(value, bool):
             items = [value]
         else:
@@ -88,11 +96,16 @@ def declare_parameters(node: Node, specs: list[ParamSpec],
     values: dict[str, Any] = {}
     for spec in specs:
         default = list(spec.default) if isinstance(spec.default, tuple) else spec.default
+        if isinstance(default, list) and not default and spec.item_type is not None:
+            # an empty list has no ROS type of its own: declare the array type, unset unless overridden
+            default = _EMPTY_ARRAY_TYPES[spec.item_type]
         try:
             param = node.declare_parameter(spec.name, default, spec.descriptor(), ignore_override=False)
         except InvalidParameterTypeException as exc:
             param = _declare_with_coerced_override(node, spec, default, exc)
         value = param.value
+        if value is None and isinstance(spec.default, (list, tuple)):
+            value = []
         if isinstance(spec.default, float) and isinstance(value, int) and not isinstance(value, bool):
             value = float(value)
         reason = spec.check(value)

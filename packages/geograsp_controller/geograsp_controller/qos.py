@@ -4,10 +4,15 @@ from __future__ import annotations
 from rclpy.duration import Duration
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, LivelinessPolicy, QoSProfile, ReliabilityPolicy
 
-# High-rate data (joint states, commands, sensor frames): reliable so the recorder and the controller
-# see every message; a deep queue rides out scheduling hiccups on a loaded 2-core machine.
+# Every data stream (joint states, ground truth, sensor frames, commands, diagnostics): reliable, so the
+# recorder and the controller see every message, with a deep queue (the recorder may trail the graph by
+# up to its lockstep lag), and transient local: a reader matched after the first messages still receives
+# them from the writer's history. The lockstep then never waits for a message that went out before
+# discovery matched its reader, the recording holds every topic from its first message, and a restarted
+# node picks up where the graph is. Volatile subscribers (ros2 topic echo, Foxglove) are compatible; a
+# publisher into these topics must offer transient local (``ros2 topic pub --qos-durability transient_local``).
 STREAM = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=200, reliability=ReliabilityPolicy.RELIABLE,
-                    durability=DurabilityPolicy.VOLATILE)
+                    durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
 # The control path's sensor stream (/optotrak/object_pose): STREAM plus the middleware's own watchdogs.
 # Liveliness AUTOMATIC with a lease of TRACKER_LEASE: the participant asserts it, so a killed or frozen
@@ -18,7 +23,7 @@ STREAM = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=200, reliability=Reli
 TRACKER_LEASE = 0.2        # s (stalls of the whole 2-core machine reach ~110 ms; a shorter lease cries wolf)
 TRACKER_DEADLINE = 0.05    # s (the bridge publishes every 2 ms)
 TRACKED_STREAM = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=200, reliability=ReliabilityPolicy.RELIABLE,
-                            durability=DurabilityPolicy.VOLATILE, liveliness=LivelinessPolicy.AUTOMATIC,
+                            durability=DurabilityPolicy.TRANSIENT_LOCAL, liveliness=LivelinessPolicy.AUTOMATIC,
                             liveliness_lease_duration=Duration(seconds=TRACKER_LEASE),
                             deadline=Duration(seconds=TRACKER_DEADLINE))
 
@@ -31,6 +36,7 @@ LATEST = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=Reliab
 LATCHED = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.RELIABLE,
                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
-# /clock: as ROS 2 publishes it (best effort is the rosgraph default for subscribers).
+# /clock: reliable and transient local like the streams (a best-effort volatile subscriber, the rosgraph
+# default, is compatible).
 CLOCK = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.RELIABLE,
-                   durability=DurabilityPolicy.VOLATILE)
+                   durability=DurabilityPolicy.TRANSIENT_LOCAL)

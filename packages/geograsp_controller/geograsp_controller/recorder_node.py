@@ -6,7 +6,13 @@
 and drained by the recorder's own loop. Schemas are ``ros2msg`` complete definitions (as rosbag2 writes
 them), messages ``cdr``. A chunk is closed every ``flush_period`` s so a killed recorder leaves a file
 readable up to its last complete chunk. The scenario file and the arm model are attached, and run
-metadata (scenario name, seed, domain) is stored as MCAP metadata ``geograsp``.
+metadata (scenario name, seed, domain, time mode) is stored as MCAP metadata ``geograsp``.
+
+Log times are simulated time: a message's header stamp (or a first ``builtin_interfaces/Time`` field, as
+``/clock`` has), else the simulated time of the newest ``/clock``. In lockstep the recorder takes part
+(:mod:`geograsp_controller.lockstep`): after each drain it answers on ``/recorder/progress`` for the newest
+``/clock`` it has, and the simulator lets it trail by at most ``max_lag`` of simulated time, so it never
+falls behind the graph far enough to lose a message, however slow the disk.
 
 Drops are counted, never silent: each message's publication sequence number (from the middleware, per
 writer) is compared with the previous one on its topic. A gap on a topic with one publisher is a drop; a
@@ -27,12 +33,19 @@ from pathlib import Path
 import yaml
 from mcap.writer import CompressionType, Writer
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from std_msgs.msg import Header
 
+from grasp_msgs.msg import LockstepAck, LockstepConfig
+
+from . import topics
 from .config_paths import arm_config_path
-from .message_definitions import MessageDefinitionError, complete_definition
+from .lockstep_node import header_stamp_ns, register_participant
+from .message_definitions import MessageDefinitionError, complete_definition, stamp_first
 from .node_runtime import LoopNode, PolledInputs, RateLoop, TrafficStats, run_node
 from .parameters import ParameterError, ParamSpec, declare_parameters
+from .qos import LATCHED, STREAM
 from .sequence_gaps import SequenceGaps
+from .stamps import from_ns
 
 PARAMS = [
     ParamSpec("output_dir", "recordings", "Folder that receives the bag folder"),
@@ -43,6 +56,8 @@ PARAMS = [
     ParamSpec("flush_period", 0.25, "A chunk is closed at least this often (crash safety)", "s", 0.01, 10.0),
     ParamSpec("compression", "zstd", "Chunk compression", choices=("zstd", "lz4", "none")),
     ParamSpec("queue_depth", 2000, "Subscription queue depth per topic", "", 1, 100000),
+    ParamSpec("max_lag", 0.1, "Lockstep: how far the recording may trail the simulation (simulated time)", "s",
+              0.0, 10.0),
 ]
 
 COMPRESSION = {"zstd": CompressionType.ZSTD, "lz4": CompressionType.LZ4, "none": CompressionType.NONE}
@@ -106,6 +121,14 @@ class RecorderNode(LoopNode):
         self.writer.add_attachment(now_ns, now_ns, arm_path.name, "application/yaml", arm_path.read_bytes())
         self.queue_depth = p["queue_depth"]
         self.inputs = PolledInputs(self, self.stats)
+        self.pub_progress = self.create_publisher(LockstepAck, topics.RECORDER_PROGRESS, STREAM)
+        self._config_key = self.inputs.add(LockstepConfig, topics.LOCKSTEP, LATCHED, key="recorder:lockstep_config")
+        self.lockstep = False
+        self.sim_config: LockstepConfig | None = None
+        self.sim_ns = 0                   # simulated time of the newest /clock recorded
+        self._answered_ns = -1
+        self._clock_topic = self.resolve_topic_name(topics.CLOCK)
+        self._stamped: dict[str, bool] = {}      # topic -> its messages start with a stamp (log time)
         self.channels: dict[str, int] = {}
         self.topic_meta: dict[str, dict] = {}
         self.counts: dict[str, int] = {}
@@ -117,6 +140,8 @@ class RecorderNode(LoopNode):
         self.flush_period = p["flush_period"]
         self._lock = threading.Lock()   # the writer is shared by discovery (executor) and draining (loop)
         self._discover()
+        self._registration = register_participant(self, self.pub_progress, max_lag_ns=round(p["max_lag"] * 1e9),
+                                                  outputs=[self.pub_progress.topic_name])
         self.create_timer(p["discovery_period"], self._discover)
         self.loop = RateLoop(1.0 / p["drain_period"], self._drain, "recorder_drain")
         self.loop.start()
@@ -151,6 +176,7 @@ class RecorderNode(LoopNode):
                              reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,
                              durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE)
             self.inputs.add(msg_type, topic, qos, raw=True)
+            self._stamped[topic] = stamp_first(type_name)
             schema_id = self.writer.register_schema(type_name, "ros2msg", schema_text.encode())
             qos_text = _qos_yaml(profiles)
             self.channels[topic] = self.writer.register_channel(topic, "cdr", schema_id,
@@ -164,12 +190,22 @@ class RecorderNode(LoopNode):
             self._drain_locked()
 
     def _drain_locked(self) -> None:
+        for config in self.inputs.drain(self._config_key):
+            self.sim_config = config
+            self.lockstep = config.lockstep
         for topic in self.inputs.topics():
-            channel = self.channels[topic]
+            channel = self.channels.get(topic)
+            if channel is None:
+                continue
+            stamped = self._stamped[topic]
             for data, info in self.inputs.drain_with_info(topic):
                 self.gaps.see(topic, info.get("publication_sequence_number"))
-                log_ns = info.get("received_timestamp") or time.time_ns()
-                pub_ns = info.get("source_timestamp") or log_ns
+                log_ns = self.sim_ns
+                if stamped and len(data) >= 12:
+                    log_ns = header_stamp_ns(data)
+                    if topic == self._clock_topic:
+                        self.sim_ns = max(self.sim_ns, log_ns)
+                pub_ns = info.get("source_timestamp") or time.time_ns()
                 self.writer.add_message(channel, log_ns, data, pub_ns, sequence=self.counts[topic])
                 self.counts[topic] += 1
                 if self.first_ns is None or log_ns < self.first_ns:
@@ -179,12 +215,25 @@ class RecorderNode(LoopNode):
         if now - self._last_flush >= self.flush_period:
             self.writer.flush()
             self._last_flush = now
+        if self.lockstep and self.sim_ns > self._answered_ns:
+            # everything up to the newest /clock is in the file: the simulator may go on
+            self._answered_ns = self.sim_ns
+            self.pub_progress.publish(LockstepAck(header=Header(stamp=from_ns(self.sim_ns)),
+                                                  participant=self.get_fully_qualified_name()))
+            self.stats.published["/recorder/progress"] += 1
 
     def close(self) -> None:
         self.loop.stop()
         if self.loop.error is None:
             self._drain()   # whatever arrived before the stop
         report = self.gaps.report()
+        if self.sim_config is not None:
+            c = self.sim_config
+            self.writer.add_metadata("geograsp_run", {
+                "time": "lockstep" if c.lockstep else "real time", "seed": str(c.seed),
+                "step_period_ns": str(c.step_period_ns),
+                "participants": ", ".join(p.name for p in c.participants) or "none"})
+
         def listing(counts: dict) -> str:
             return ", ".join(f"{t} {n}" for t, n in counts.items()) or "none"
 

@@ -1,7 +1,13 @@
 """The runner behind ``./run.py``: start the graph, watch it, stop it, report.
 
 See ``run.py --help``. The runner itself joins the graph as node ``geograsp_runner`` to see when every
-node's topics are connected and to follow ``/grasp/status``.
+node's topics are connected and every lockstep participant has registered, to follow ``/grasp/status``
+and ``/sim/status``, and to send ``/sim/start``.
+
+Time is the simulator's. In lockstep (the default) the run lasts until the simulator has simulated the
+duration, however long that takes on this machine; a participant that dies, or that the simulator has
+waited for longer than ``--stall-timeout``, stops the run with exit 2 naming it. ``--real-time`` runs the
+graph on the wall clock instead.
 """
 from __future__ import annotations
 
@@ -20,25 +26,29 @@ from .scenario import ScenarioError, load_scenario
 
 DEFAULT_SCENARIO = "config/scenarios/parabola.yaml"
 CONNECT_TIMEOUT = 60.0
-MATCH_SETTLE = 1.0   # s between "every endpoint is in the graph" and starting the simulator
+STALL_TIMEOUT = 5.0       # s of wall time the simulator may wait for one participant before the run stops
+PROGRESS_AFTER = 3.0      # s of wall time before the first progress line, then every PROGRESS_EVERY
+PROGRESS_EVERY = 2.0
 
 # Which node publishes which topics (for the connection check and the README table).
 PUBLISHES = {
-    "sarcos_sim": ("/clock", "/joint_states", "/sim/object_truth", "/sim/status"),
+    "sarcos_sim": ("/clock", "/joint_states", "/sim/object_truth", "/sim/ground_truth", "/sim/status",
+                   "/sim/lockstep"),
     "optotrak_bridge": ("/optotrak/markers", "/optotrak/object_pose"),
     "ir_proximity": ("/ir/proximity", "/ir/object_pose"),
-    "geograsp_controller": ("/sarcos/joint_command", "/sarcos/hand_command", "/controller/desired_pose",
-                            "/controller/diagnostics", "/grasp/status"),
-    "recorder": (),
+    "geograsp_controller": ("/sarcos/joint_command", "/controller/desired_pose", "/controller/diagnostics",
+                            "/grasp/status"),
+    "recorder": ("/recorder/progress",),
     "runner": ("/sim/start",),       # run.py itself, once the graph is connected
 }
 SUBSCRIBES = {
     "sarcos_sim": ("/sarcos/joint_command", "/sarcos/hand_command", "/sim/start"),
-    "optotrak_bridge": ("/sim/object_truth", "/joint_states"),
-    "ir_proximity": ("/sim/object_truth", "/joint_states"),
-    "geograsp_controller": ("/joint_states", "/optotrak/object_pose", "/ir/proximity", "/ir/object_pose"),
+    "optotrak_bridge": ("/sim/ground_truth",),
+    "ir_proximity": ("/sim/ground_truth",),
+    "geograsp_controller": ("/joint_states", "/optotrak/object_pose", "/ir/object_pose"),
     "recorder": (),
 }
+PARTICIPANTS = ("recorder", "geograsp_controller", "ir_proximity", "optotrak_bridge")   # take part in the lockstep
 
 EXIT_OK, EXIT_GRASP_FAILED, EXIT_ERROR, EXIT_INTERRUPTED = 0, 1, 2, 130
 
@@ -65,8 +75,17 @@ def build_parser() -> argparse.ArgumentParser:
                              "each other)")
     parser.add_argument("--only", metavar="NODE,...",
                         help=f"start only these nodes (of: {', '.join(NODE_NAMES)})")
+    parser.add_argument("--real-time", action="store_true",
+                        help="run on the wall clock (the simulator free-runs; nobody is waited for) instead of in "
+                             "lockstep: for latency and jitter studies")
     parser.add_argument("--real-time-factor", type=float, metavar="F",
-                        help="simulated s per wall s for every node (default: the scenario's)")
+                        help="with --real-time: simulated s per wall s (default: the scenario's); in lockstep: the "
+                             "most simulated s per wall s (default: as fast as the graph goes)")
+    parser.add_argument("--seed", type=int, metavar="N",
+                        help="seed of every random draw (noise per seed, node and step; default: the scenario's)")
+    parser.add_argument("--stall-timeout", type=float, default=STALL_TIMEOUT, metavar="S",
+                        help=f"lockstep: stop the run (exit 2) when the simulator has waited this long for one "
+                             f"participant (default {STALL_TIMEOUT:g} s of wall time)")
     parser.add_argument("--quiet", action="store_true", help="do not echo the nodes' output")
     parser.add_argument("--param", action="append", default=[], metavar="NODE:NAME=VALUE",
                         help="set one node parameter (repeatable), e.g. sarcos_sim:joint_state_rate=1000; the node "
@@ -82,8 +101,8 @@ class Runner:
         self.root = root
         self.procs: list[NodeProcess] = []
         self.stop_requested = threading.Event()
-        self.status_history: list[dict] = []
         self.failure: str | None = None
+        self.stalled: str | None = None
         self._print_lock = threading.Lock()
         self._launch: dict[str, tuple] = {}          # name -> (spec, domain id, params) to restart it
         self.respawned: dict[str, int] = {}          # name -> restarts so far
@@ -98,33 +117,49 @@ class Runner:
             print(f"[run.py] {line}", flush=True)
 
     # ------------------------------------------------------------------ graph
-    def start(self, nodes: list[str], domain_id: int, scenario_path: Path, rtf: float | None,
-              record_dir: Path | None) -> None:
-        common = {"scenario_file": str(scenario_path)}
-        if rtf is not None:
-            common["real_time_factor"] = rtf
+    def node_params(self, nodes: list[str], scenario_path: Path, record_dir: Path | None,
+                    duration: float) -> dict[str, dict]:
+        """Each started node's parameters: the scenario, the time mode, and what the command line set."""
+        args = self.args
+        participants = [f"/{n}" for n in nodes if n in PARTICIPANTS]
+        out: dict[str, dict] = {}
+        for name in nodes:
+            params: dict = {"scenario_file": str(scenario_path)}
+            if name == "recorder":
+                params = {"output_dir": str(record_dir), "scenario_file": str(scenario_path)}
+            elif name == "sarcos_sim":
+                params.update(lockstep=not args.real_time, lockstep_participants=participants, wait_for_start=True,
+                              duration=duration)
+                if args.real_time_factor is not None:
+                    params["real_time_factor"] = args.real_time_factor
+                if args.seed is not None:
+                    params["seed"] = args.seed
+            elif name == "geograsp_controller" and "ir_proximity" not in nodes:
+                params["fuse_ir"] = False           # no IR node: nothing to wait for or fuse
+            params.update(getattr(args, "overrides", {}).get(name, {}))
+            out[name] = params
+        return out
+
+    def start(self, nodes: list[str], domain_id: int, scenario_path: Path, record_dir: Path | None,
+              duration: float) -> None:
+        params = self.node_params(nodes, scenario_path, record_dir, duration)
         for spec in GRAPH:
             if spec.name not in nodes:
                 continue
-            params = dict(common)
-            if spec.name == "recorder":
-                params = {"output_dir": str(record_dir), "scenario_file": str(scenario_path)}
-            if spec.name == "sarcos_sim":
-                params["min_subscribers"] = len([n for n in nodes if "/joint_states" in SUBSCRIBES[n]]) + (
-                    1 if "recorder" in nodes else 0)
-                params["wait_for_start"] = True
-            params.update(getattr(self.args, "overrides", {}).get(spec.name, {}))
-            proc = start_node(spec, domain_id, params, log=self.log)
+            proc = start_node(spec, domain_id, params[spec.name], log=self.log)
             self.procs.append(proc)
-            self._launch[spec.name] = (spec, domain_id, params)
+            self._launch[spec.name] = (spec, domain_id, params[spec.name])
             self.say(f"started {spec.name} (pid {proc.popen.pid})")
 
     def dead_nodes(self) -> list[NodeProcess]:
         return [p for p in self.procs if p.poll() is not None]
 
-    def check_alive(self) -> None:
-        """Raise RunError for a dead node, unless ``--respawn`` has restarts left for it."""
+    def check_alive(self, finished_ok: tuple[str, ...] = ()) -> None:
+        """Raise RunError for a dead node, unless ``--respawn`` has restarts left for it. Nodes in
+        ``finished_ok`` that exited 0 (the simulator at the end of its duration) are not deaths."""
         for p in self.dead_nodes():
+            if p.name in finished_ok and p.poll() == 0:
+                continue
             tail = "\n    ".join(list(p.tail)[-8:])
             death = f"node {p.name} exited with code {p.poll()}"
             used = self.respawned.get(p.name, 0)
@@ -140,8 +175,47 @@ class Runner:
     def stop_all(self) -> dict[str, int]:
         codes = {}
         for proc in reversed(self.procs):  # the simulator first: nothing new to record after it
-            codes[proc.name] = proc.stop()
+            frozen = self.stalled is not None and self.stalled.lstrip("/") == proc.name
+            codes[proc.name] = proc.stop(frozen=frozen)
         return codes
+
+
+class GraphWatch:
+    """What the runner follows on the graph: registrations, the simulator's status, the task's status."""
+
+    def __init__(self, node) -> None:
+        from grasp_msgs.msg import LockstepParticipant, SimStatus
+
+        from . import topics
+        from .qos import LATCHED
+        from .status_monitor import StatusMonitor
+
+        deep = LATCHED.__class__(history=LATCHED.history, depth=100, reliability=LATCHED.reliability,
+                                 durability=LATCHED.durability)
+        self._lock = threading.Lock()
+        self.registered: set[str] = set()
+        self.sim_status = None
+        self.sim_status_at: float | None = None      # monotonic time of the newest /sim/status
+        self.task = StatusMonitor(node)
+        node.create_subscription(LockstepParticipant, topics.LOCKSTEP_PARTICIPANTS, self._on_participant, deep)
+        node.create_subscription(SimStatus, topics.SIM_STATUS, self._on_sim_status, LATCHED)
+
+    def _on_participant(self, msg) -> None:
+        with self._lock:
+            self.registered.add(msg.name)
+
+    def _on_sim_status(self, msg) -> None:
+        with self._lock:
+            self.sim_status = msg
+            self.sim_status_at = time.monotonic()
+
+    def status(self):
+        with self._lock:
+            return self.sim_status, self.sim_status_at
+
+    def missing_registrations(self, names: list[str]) -> list[str]:
+        with self._lock:
+            return [n for n in names if n not in self.registered]
 
 
 def _connected(node, nodes: list[str]) -> list[str]:
@@ -186,9 +260,12 @@ def main(argv: list[str], root: Path | None = None) -> int:
             parser.error(f"--param {item!r}: expected NODE:NAME=VALUE with NODE one of {', '.join(NODE_NAMES)}")
         overrides.setdefault(node, {})[name] = value
     args.overrides = overrides
-    for value, name in ((args.duration, "--duration"), (args.real_time_factor, "--real-time-factor")):
+    for value, name in ((args.duration, "--duration"), (args.real_time_factor, "--real-time-factor"),
+                        (args.stall_timeout, "--stall-timeout")):
         if value is not None and not (math.isfinite(value) and value > 0):
             parser.error(f"{name} must be a positive number, got {value}")
+    if args.seed is not None and args.seed < 0:
+        parser.error(f"--seed must be a non-negative integer, got {args.seed}")
     scenario_path = Path(args.scenario)
     if not scenario_path.is_absolute():
         scenario_path = (Path.cwd() / scenario_path) if (Path.cwd() / scenario_path).exists() else root / scenario_path
@@ -210,23 +287,24 @@ def main(argv: list[str], root: Path | None = None) -> int:
         except NoFreeDomain as exc:
             print(f"run.py: {exc}", file=sys.stderr)
             return EXIT_ERROR
-    rtf = args.real_time_factor or scenario.real_time_factor
     duration = args.duration or scenario.duration
     record_dir = None
     if "recorder" in nodes:
         record_dir = Path(args.record or root / "recordings").resolve()
     with lease:
-        return _run(args, root, nodes, scenario, scenario_path, lease.domain_id, rtf, duration, record_dir)
+        return _run(args, root, nodes, scenario, scenario_path, lease.domain_id, duration, record_dir)
 
 
-def _run(args, root, nodes, scenario, scenario_path, domain_id, rtf, duration, record_dir) -> int:
+def _run(args, root, nodes, scenario, scenario_path, domain_id, duration, record_dir) -> int:
     import os
 
     os.environ["ROS_DOMAIN_ID"] = str(domain_id)
     import rclpy
     from rclpy.node import Node
+    from std_msgs.msg import Empty
 
-    from .status_monitor import StatusMonitor
+    from . import topics
+    from .qos import LATCHED
 
     runner = Runner(args, root)
     interrupted = {"signal": None}
@@ -238,43 +316,42 @@ def _run(args, root, nodes, scenario, scenario_path, domain_id, rtf, duration, r
     previous = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
     rclpy.init(args=[], signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
     monitor_node = Node("geograsp_runner")
-    monitor = StatusMonitor(monitor_node)
-    from std_msgs.msg import Empty
-
-    from .qos import LATCHED
-
-    start_pub = monitor_node.create_publisher(Empty, "/sim/start", LATCHED)
+    watch = GraphWatch(monitor_node)
+    start_pub = monitor_node.create_publisher(Empty, topics.SIM_START, LATCHED)
     spin_thread = threading.Thread(target=_spin, args=(monitor_node, runner.stop_requested), daemon=True)
     spin_thread.start()
-    runner.say(f"scenario '{scenario.name}' on ROS_DOMAIN_ID={domain_id}, real-time factor {rtf}, "
+    mode = "real time" if args.real_time else "lockstep"
+    rtf = args.real_time_factor or (scenario.real_time_factor if args.real_time else None)
+    seed = scenario.seed if args.seed is None else args.seed
+    pace = f"real-time factor {rtf}" if args.real_time else (f"at most {rtf}x real time" if rtf else "as fast as it goes")
+    runner.say(f"scenario '{scenario.name}' on ROS_DOMAIN_ID={domain_id}, {mode} ({pace}), seed {seed}, "
                f"{duration:g} s simulated; nodes: {', '.join(nodes)}")
     exit_code = EXIT_OK
     codes: dict[str, int] = {}
     started = time.monotonic()
+    running_since = None
     graph_up = False
+    participants = [f"/{n}" for n in nodes if n in PARTICIPANTS]
     try:
-        runner.start(nodes, domain_id, scenario_path, args.real_time_factor, record_dir)
+        runner.start(nodes, domain_id, scenario_path, record_dir, duration)
 
         def connected() -> bool:
             runner.check_alive()
-            return runner.stop_requested.is_set() or not _connected(monitor_node, nodes)
+            return runner.stop_requested.is_set() or (not _connected(monitor_node, nodes)
+                                                       and not watch.missing_registrations(participants))
 
         if not wait_for(connected, CONNECT_TIMEOUT):
-            raise RunError("the graph did not connect within "
-                           f"{CONNECT_TIMEOUT:.0f} s; missing: {', '.join(_connected(monitor_node, nodes))}")
+            missing = _connected(monitor_node, nodes) + [f"{n} (lockstep registration)"
+                                                         for n in watch.missing_registrations(participants)]
+            raise RunError(f"the graph did not connect within {CONNECT_TIMEOUT:.0f} s; missing: {', '.join(missing)}")
         if runner.stop_requested.is_set():
             raise KeyboardInterrupt
         graph_up = True
         if "sarcos_sim" in nodes:
-            # The graph shows an endpoint as soon as it is announced; the writer-reader matching inside each
-            # process can lag it. A short settle keeps the first messages of every topic in the recording.
-            time.sleep(MATCH_SETTLE)
             start_pub.publish(Empty())          # the simulator starts its physics now (latched)
-        runner.say(f"graph connected after {time.monotonic() - started:.1f} s; running")
-        deadline = time.monotonic() + duration / rtf
-        while time.monotonic() < deadline and not runner.stop_requested.is_set():
-            runner.check_alive()
-            time.sleep(0.05)
+        running_since = time.monotonic()
+        runner.say(f"graph connected after {running_since - started:.1f} s; running")
+        _follow(runner, watch, nodes, duration, rtf if args.real_time else None, running_since)
         if runner.stop_requested.is_set():
             runner.say(f"{interrupted['signal'] or 'stop'} received: stopping the graph")
     except RunError as exc:
@@ -284,6 +361,7 @@ def _run(args, root, nodes, scenario, scenario_path, domain_id, rtf, duration, r
     except KeyboardInterrupt:
         exit_code = EXIT_INTERRUPTED
     finally:
+        ran_for = time.monotonic() - running_since if running_since is not None else 0.0
         codes = runner.stop_all()
         runner.stop_requested.set()
         spin_thread.join(2.0)
@@ -296,18 +374,60 @@ def _run(args, root, nodes, scenario, scenario_path, domain_id, rtf, duration, r
         runner.failure = "nodes exited non-zero: " + ", ".join(f"{n} ({c})" for n, c in bad.items())
         runner.say(f"error: {runner.failure}")
         exit_code = EXIT_ERROR
-    result = monitor.result_name()
+    result = watch.task.result_name()
     finished = interrupted["signal"] is None      # a run stopped by Ctrl-C/SIGTERM did not finish its task
     if exit_code == EXIT_OK and finished and "geograsp_controller" in nodes and result != "SUCCESS":
         exit_code = EXIT_GRASP_FAILED
     if exit_code == EXIT_INTERRUPTED and graph_up:
         exit_code = EXIT_OK if not bad else EXIT_ERROR
-    report = _report(runner, monitor, scenario, domain_id, codes, record_dir, started)
+    report = _report(runner, watch, scenario, domain_id, codes, started, ran_for, mode, seed)
     runner.say(_summary(report))
     if args.report:
         Path(args.report).write_text(json.dumps(report, indent=2) + "\n")
         runner.say(f"report written to {args.report}")
     return exit_code
+
+
+def _follow(runner: Runner, watch: GraphWatch, nodes: list[str], duration: float, rtf: float | None,
+            since: float) -> None:
+    """Watch the running graph until the simulator has simulated ``duration`` (it then exits by itself), a
+    stop is requested, or something fails (RunError). ``rtf``: real time's pace (a wall-clock deadline);
+    None in lockstep, where only progress counts: a participant the simulator waits for longer than the
+    stall timeout, or a simulator silent that long, stops the run."""
+    args = runner.args
+    has_sim = "sarcos_sim" in nodes
+    deadline = since + duration / rtf + 10.0 if rtf else None
+    next_progress = since + PROGRESS_AFTER
+    while not runner.stop_requested.is_set():
+        runner.check_alive(finished_ok=("sarcos_sim",))
+        now = time.monotonic()
+        if not has_sim:
+            if now >= since + duration / (rtf or 1.0):
+                return
+            time.sleep(0.05)
+            continue
+        sim = next((p for p in runner.procs if p.name == "sarcos_sim"), None)
+        if sim is not None and sim.poll() == 0:
+            return                                       # the simulator reached the duration
+        status, status_at = watch.status()
+        if deadline is not None and now > deadline:
+            raise RunError(f"the simulation did not finish within {deadline - since:.0f} s of wall time")
+        if rtf is None:
+            if status is not None and status.waiting_for and status.waiting_time >= args.stall_timeout:
+                runner.stalled = status.waiting_for[0]
+                others = list(status.waiting_for[1:])
+                raise RunError(f"{runner.stalled} stalled: the simulator waited {status.waiting_time:.1f} s for its "
+                               f"answer at step {status.step} (t = {status.sim_time:.3f} s)"
+                               + (f"; {', '.join(others)} waited for it too" if others else ""))
+            silent = now - (status_at if status_at is not None else since)
+            if silent > max(args.stall_timeout, 2.0) + 1.0:
+                runner.stalled = "sarcos_sim"
+                raise RunError(f"sarcos_sim stalled: no /sim/status for {silent:.1f} s")
+        if now >= next_progress and status is not None:
+            next_progress = now + PROGRESS_EVERY
+            runner.say(f"t = {status.sim_time:.2f} of {duration:g} s simulated, "
+                       f"{status.sim_time / max(now - since, 1e-9):.2f}x real time")
+        time.sleep(0.05)
 
 
 def _spin(node, stop: threading.Event) -> None:
@@ -320,42 +440,53 @@ def _spin(node, stop: threading.Event) -> None:
         executor.spin_once(timeout_sec=0.1)
 
 
-def _report(runner: Runner, monitor, scenario, domain_id: int, codes: dict, record_dir, started: float) -> dict:
+def _report(runner: Runner, watch: GraphWatch, scenario, domain_id: int, codes: dict, started: float,
+            ran_for: float, mode: str, seed: int) -> dict:
     topic_counts: dict[str, int] = {}
     node_stats = {}
     for proc in runner.procs:
         if proc.stats:
             node_stats[proc.name] = {k: proc.stats[k] for k in ("wall_s", "cpu_s", "cpu_percent", "rates_hz",
-                                                                 "published", "received", "latency_ms", "frame_to_command_ms",
-                                                                 "frame_age_at_cycle_ms",
-                                                                 "cycle_ms",
-                                                                 "cycles", "overruns", "ir_fused") if k in proc.stats}
+                                                                 "published", "received", "latency_ms",
+                                                                 "frame_to_command_ms", "frame_age_at_cycle_ms",
+                                                                 "cycle_ms", "cycles", "overruns", "ir_fused",
+                                                                 "late_inputs", "steps", "sim_time_s", "waited_s")
+                                     if k in proc.stats}
             for topic, n in proc.stats.get("published", {}).items():
                 topic_counts[topic] = topic_counts.get(topic, 0) + n
-    contact = monitor.contact()
+    task = watch.task
+    contact = task.contact()
     mcap_path = None
     for proc in runner.procs:
         if proc.name == "recorder" and proc.stats and proc.stats.get("file"):
             mcap_path = proc.stats["file"]
+    sim_stats = node_stats.get("sarcos_sim", {})
+    sim_time = sim_stats.get("sim_time_s")
     return {
         "scenario": scenario.name,
         "scenario_file": str(scenario.path),
-        "seed": scenario.seed,
+        "time_mode": mode,
+        "seed": seed,
         "controller": scenario.controller,
         "ros_domain_id": domain_id,
-        "success": monitor.result_name() == "SUCCESS",
-        "result": monitor.result_name(),
+        "success": task.result_name() == "SUCCESS",
+        "result": task.result_name(),
         "contact_time_s": contact["contact_time"],
         "position_error_m": contact["position_error"],
         "velocity_error_mps": contact["velocity_error"],
         "acceleration_error_mps2": contact["acceleration_error"],
-        "states": monitor.states(),
-        "reason": monitor.last().reason if monitor.last() is not None else None,
+        "states": task.states(),
+        "transitions": task.transitions(),
+        "reason": task.last().reason if task.last() is not None else None,
         "topic_counts": dict(sorted(topic_counts.items())),
         "nodes": node_stats,
         "exit_codes": codes,
         "failure": runner.failure,
+        "stalled": runner.stalled,
         "restarts": dict(runner.respawned),
+        "sim_time_s": sim_time,
+        "running_wall_time_s": round(ran_for, 3),
+        "real_time_factor": round(sim_time / ran_for, 3) if sim_time and ran_for > 0 else None,
         "wall_time_s": round(time.monotonic() - started, 3),
         "mcap": mcap_path,
     }
@@ -365,5 +496,7 @@ def _summary(report: dict) -> str:
     cpu = ", ".join(f"{n} {s['cpu_percent']:.0f}%" for n, s in report["nodes"].items())
     states = " -> ".join(report["states"]) or "none"
     why = f" ({report['reason']})" if report.get("reason") and report["result"] != "SUCCESS" else ""
-    return (f"result {report['result']}{why}; states {states}; CPU per node: {cpu or 'n/a'}; "
+    speed = f"{report['real_time_factor']:.2f}x real time" if report.get("real_time_factor") else "speed n/a"
+    return (f"result {report['result']}{why}; states {states}; {report['time_mode']}, seed {report['seed']}, "
+            f"{speed} ({report['running_wall_time_s']:.1f} s wall); CPU per node: {cpu or 'n/a'}; "
             f"messages: {sum(report['topic_counts'].values())}")

@@ -4,7 +4,11 @@
 - :class:`TopicProbe`: an rclpy node in the test process, on that domain, with its own context;
   :meth:`TopicProbe.collect` waits for messages with a deadline (never a bare sleep).
 - :class:`NodeGraph`: starts chosen nodes as processes on the domain; :meth:`NodeGraph.stop` stops them
-  and returns their exit codes; nothing is left running.
+  and returns their exit codes; nothing is left running. The simulator is started in lockstep with the
+  nodes started before it (and any :class:`LockstepProbe`) as its participants.
+- :class:`LockstepProbe`: the test itself takes part in the lockstep. The simulator waits for it at every
+  step of its period, and a callback acts at that exact simulated time (publishes commands, an e-stop),
+  so a test over topics gives the same result however loaded the machine is.
 - :func:`run_runner`: runs ``run.py`` as a subprocess with a timeout.
 
 ``test/conftest.py`` wraps these as pytest fixtures (``domain``, ``probe``, ``graph``).
@@ -23,9 +27,16 @@ import rclpy
 from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
+from rclpy.qos import QoSProfile
 
+from . import topics
 from .launch import NodeProcess, repo_root, spec_of, start_node, wait_for
+from .lockstep_node import register_participant
+from .qos import CLOCK, STREAM
 from .ros_domain import DomainLease, lease_free_domain
+from .stamps import from_ns, to_ns
+
+PARTICIPANT_NODES = ("recorder", "geograsp_controller", "ir_proximity", "optotrak_bridge")
 
 
 class DeadlineExceeded(AssertionError):
@@ -52,6 +63,7 @@ class TopicProbe:
         self._executor.add_node(self.node)
         self._lock = threading.Lock()
         self._messages: dict[str, list] = {}
+        self.steppers: list[LockstepProbe] = []
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._spin, daemon=True)
         self._thread.start()
@@ -61,7 +73,12 @@ class TopicProbe:
             self._executor.spin_once(timeout_sec=0.05)
 
     def subscribe(self, msg_type, topic: str, qos) -> None:
-        """Start keeping every message on ``topic`` (call before the publisher starts to miss nothing)."""
+        """Start keeping every message on ``topic`` (call before the publisher starts to miss nothing). The
+        reader's history is deepened to 100000 messages whatever ``qos`` says: a probe is not part of the
+        lockstep, and a simulation running several times faster than real time must not overflow it while
+        the test process is busy."""
+        qos = QoSProfile(history=qos.history, depth=max(qos.depth, 100_000), reliability=qos.reliability,
+                         durability=qos.durability)
         with self._lock:
             self._messages.setdefault(topic, [])
 
@@ -94,6 +111,8 @@ class TopicProbe:
                                    f"within {timeout} s")
 
     def close(self) -> None:
+        for stepper in list(self.steppers):
+            stepper.close()
         self._stop.set()
         self._thread.join(2.0)
         self.node.destroy_node()
@@ -107,9 +126,16 @@ class NodeGraph:
         self.domain_id = domain_id
         self.procs: list[NodeProcess] = []
         self.output: list[str] = []
+        self.participants: list[str] = []          # lockstep participants the simulator must wait for
         self._log = log or self.output.append
 
     def start(self, name: str, **params) -> NodeProcess:
+        """Start node ``name`` with ``params``. The simulator gets, unless given, the lockstep participants
+        started so far (start it last, as run.py does)."""
+        if name in PARTICIPANT_NODES:
+            self.participants.append(f"/{name}")
+        if name == "sarcos_sim":
+            params.setdefault("lockstep_participants", list(self.participants))
         proc = start_node(spec_of(name), self.domain_id, params, log=self._log, python=sys.executable)
         self.procs.append(proc)
         return proc
@@ -120,6 +146,111 @@ class NodeGraph:
 
     def alive(self) -> list[str]:
         return [p.name for p in self.procs if p.poll() is None]
+
+
+@dataclass(frozen=True)
+class Step:
+    """One step the simulator waited for a :class:`LockstepProbe` at."""
+
+    t: float                 # simulated time, s
+    stamp_ns: int
+    joint_state: Any         # sensor_msgs/JointState of that step
+
+
+class LockstepProbe:
+    """The test as a lockstep participant with a period: at every step of it the simulator waits until
+    ``on_step(step)`` has run. ``on_step`` returns the messages to send at that step, as (publisher,
+    message) pairs. A joint command on :attr:`commands` (stamped with the step by the probe) is the probe's
+    answer for the step, so the simulator applies it at exactly that step; without one the probe answers
+    with an acknowledgement. Other messages (an e-stop) arrive when the middleware delivers them, as an
+    operator's would. Create it before starting the simulator (it registers with the graph's participants)."""
+
+    def __init__(self, probe: TopicProbe, graph: NodeGraph, period: float, on_step: Callable[[Step], list],
+                 name: str = "test_stepper") -> None:
+        from grasp_msgs.msg import LockstepAck
+        from rosgraph_msgs.msg import Clock
+        from sensor_msgs.msg import JointState
+        from trajectory_msgs.msg import JointTrajectory
+
+        self.probe = probe
+        self.period_ns = round(period * 1e9)
+        self.on_step = on_step
+        self.node = Node(name, context=probe.context)
+        self._ack = self.node.create_publisher(LockstepAck, f"/{name}/ack", STREAM)
+        self.commands = self.node.create_publisher(JointTrajectory, topics.JOINT_COMMAND, STREAM)
+        self._registration = register_participant(self.node, [self._ack, self.commands], period_ns=self.period_ns)
+        self._clock = self.node.create_subscription(Clock, topics.CLOCK, lambda _m: None, CLOCK)
+        self._states = self.node.create_subscription(JointState, topics.JOINT_STATES, lambda _m: None, STREAM)
+        self.steps: list[Step] = []
+        self.error: BaseException | None = None
+        self._done = threading.Event()
+        self._thread = threading.Thread(target=self._run, name=f"{name}-steps", daemon=True)
+        graph.participants.append(f"/{name}")
+        probe.steppers.append(self)
+        self._thread.start()
+
+    def publisher(self, msg_type, topic: str, qos=STREAM):
+        return self.node.create_publisher(msg_type, topic, qos)
+
+    def _take(self, sub) -> list:
+        out = []
+        with sub.handle:
+            while True:
+                taken = sub.handle.take_message(sub.msg_type, sub.raw)
+                if taken is None:
+                    return out
+                out.append(taken[0])
+
+    def _run(self) -> None:
+        from grasp_msgs.msg import LockstepAck
+        from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
+        from std_msgs.msg import Header
+
+        states: dict[int, Any] = {}
+        due: list[int] = []
+        waitset = _rclpy.WaitSet(2, 0, 0, 0, 0, 0, self.probe.context.handle)
+        try:
+            while not self._done.is_set():
+                with self._clock.handle, self._states.handle:
+                    waitset.clear_entities()
+                    waitset.add_subscription(self._clock.handle)
+                    waitset.add_subscription(self._states.handle)
+                    waitset.wait(50_000_000)
+                for clock in self._take(self._clock):
+                    ns = to_ns(clock.clock)
+                    if ns % self.period_ns == 0 and (not due or ns > due[-1]) and \
+                            (not self.steps or ns > self.steps[-1].stamp_ns):
+                        due.append(ns)
+                for msg in self._take(self._states):
+                    states[to_ns(msg.header.stamp)] = msg
+                while due and due[0] in states:
+                    ns = due.pop(0)
+                    step = Step(ns / 1e9, ns, states[ns])
+                    answered = False
+                    for publisher, message in self.on_step(step) or []:
+                        if publisher is self.commands:
+                            message.header.stamp = from_ns(ns)
+                            answered = True
+                        publisher.publish(message)
+                    if not answered:
+                        self._ack.publish(LockstepAck(header=Header(stamp=from_ns(ns)),
+                                                      participant=self.node.get_fully_qualified_name()))
+                    self.steps.append(step)
+                    for old in [k for k in states if k < ns]:
+                        del states[old]
+        except BaseException as exc:  # noqa: BLE001 - re-raised in the test by check()
+            self.error = exc
+
+    def check(self) -> None:
+        """Re-raise, in the test, an exception raised by ``on_step``."""
+        if self.error is not None:
+            raise AssertionError(f"the lockstep probe's step failed: {self.error!r}") from self.error
+
+    def close(self) -> None:
+        self._done.set()
+        self._thread.join(2.0)
+        self.probe.steppers.remove(self)
+        self.node.destroy_node()
 
 
 @dataclass

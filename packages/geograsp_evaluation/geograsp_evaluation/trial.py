@@ -1,10 +1,13 @@
-"""One grasp trial stepped in-process: the same simulator (:class:`sarcos_sim.cell.SarcosCell`), tracker
-model (:class:`optotrak_bridge.tracker_model.OptotrakModel`), Kalman filter and task state machine the
-nodes run, on one simulated clock and without ROS transport.
+"""One grasp trial stepped in-process: the same simulator core (:class:`sarcos_sim.sim_core.SimCore`),
+sensor samplers (:class:`optotrak_bridge.sampler.OptotrakSampler`, :class:`ir_proximity.sampler.IrSampler`)
+and control cycle (:class:`geograsp_controller.control_cycle.ControlCycle`) the nodes run, on the same
+lockstep schedule (:class:`geograsp_controller.lockstep.BarrierSchedule`), without ROS transport.
 
-Timing follows the node graph: physics at ``physics_rate``, OPTOTRAK samples at ``sample_rate`` delivered
-``latency`` s late, the controller at ``control_rate`` reading the joint state of the last physics step.
-Everything random comes from the trial's seed, so a trial replays exactly. Units: m, rad, s.
+At each barrier step k (every control period): the sensors see the simulator's states since the last
+barrier and deliver what is due by step k; the control cycle runs on the joint state of step k; its
+command applies at step k + the actuation delay; the simulator steps to the next barrier. A trial through
+the node graph runs exactly this, with messages in between, so the two give the same trial. Everything
+random comes from the trial's seed, per (seed, node, step). Units: m, rad, s.
 """
 from __future__ import annotations
 
@@ -12,31 +15,34 @@ import dataclasses
 import math
 import time
 from dataclasses import dataclass, field
-from collections import deque
 
 import numpy as np
 
 from geograsp_controller.arm_model import ArmModel, load_arm_model
-from geograsp_controller.grasp_task import DYNAMIC_GRASP, END, IK_FAILURE, OVERRUN_ABORT, PENDING, STATE_NAMES, GraspTask, TaskConfig
-from geograsp_controller.object_estimator import EstimatorConfig, ObjectEstimator
-from geograsp_controller.kinematics import fk
+from geograsp_controller.control_cycle import ControlCycle, JointStateInput, PoseInput, joint_command
+from geograsp_controller.grasp_task import DYNAMIC_GRASP, END, IK_FAILURE, OVERRUN_ABORT, PENDING, STATE_NAMES, TaskConfig
+from geograsp_controller.lockstep import BarrierSchedule, Participant
+from geograsp_controller.object_estimator import EstimatorConfig
 from geograsp_controller.scenario import Scenario
-from ir_proximity.hand_localization import BallInHandLocalizer
-from ir_proximity.localize import LocalizationError
-from ir_proximity.model import PhysicalIrModel
-from ir_proximity.ray_geometry import ray_sphere
-from ir_proximity.sensor_physics import IrSensorModel
-from optotrak_bridge.tracker_model import OptotrakModel, TrackerConfig
+from geograsp_controller.sim_clock import StepClock
+from ir_proximity.sampler import IrSampler, IrSamplingConfig
+from optotrak_bridge.sampler import OptotrakSampler, SamplingConfig
+from optotrak_bridge.tracker_model import TrackerConfig
 from sarcos_sim.cell import SarcosCell
-from sarcos_sim.command_guard import JointSetpoint
+from sarcos_sim.command_guard import CommandGuard
+from sarcos_sim.sim_core import JointCommand, SimCore
 
 RESULT_NAMES = {0: "PENDING", 1: "SUCCESS", 2: "FAILED", 3: "ABORTED"}
+SIM_WATCHDOG_TIMEOUT = 0.1           # s: the simulator node's defaults (sarcos_sim watchdog_timeout, jump_tolerance)
+SIM_JUMP_TOLERANCE = 0.05            # rad
 FINAL_STATES = (END, OVERRUN_ABORT, IK_FAILURE)
 
 
 @dataclass(frozen=True)
 class TrialConfig:
-    """Rates, sensing and disturbances of one trial (defaults: the node graph's defaults)."""
+    """Rates, sensing and disturbances of one trial (defaults: the node graph's defaults). Each field is
+    a node parameter of the same name (:func:`graph_parameters`), so a trial runs through the graph as it
+    runs in-process."""
 
     controller: str = "geometric-quintic"
     physics_rate: float = 1000.0       # Hz
@@ -52,7 +58,8 @@ class TrialConfig:
     duration: float | None = None      # s; None: the scenario's
     initial_q: tuple[float, ...] | None = None   # rad: the robot's start pose (None: home)
     fuse_ir: bool = True               # localize the ball from the fingertip IR sensors and fuse it
-    ir_rate: float = 200.0             # Hz of IR localizations (the node localizes the newest of 5 samples)
+    ir_latency: float = 0.002          # s from an IR reading to its arrival at the controller (sample age)
+    actuation_delay: float = 0.0       # s from a command's step to the step it applies at
     task_params: tuple[tuple[str, float], ...] = ()   # TaskConfig fields to change, e.g. (("close_lead", 0.03),)
 
 
@@ -84,36 +91,6 @@ class TrialResult:
     extra: dict = field(default_factory=dict)
 
 
-class _IrPath:
-    """The IR node's sensing and localization in-process: voltages from the true geometry and the sensor
-    physics, the ball localized from them alone and fused into the filter (as the controller does)."""
-
-    def __init__(self, arm: ArmModel, obj, rng: np.random.Generator) -> None:
-        self.arm, self.obj, self.rng = arm, obj, rng
-        self.sensor = IrSensorModel()
-        self.transforms = [s.transform for s in arm.hand.ir_sensors]
-        self.localizer = BallInHandLocalizer(self.transforms, obj.radius, PhysicalIrModel(), albedo=obj.albedo) \
-            if obj.shape == "ball" else None
-        self.fused = 0
-
-    def fuse(self, truth, q, t: float, estimator: ObjectEstimator) -> None:
-        if self.localizer is None:
-            return
-        flange = fk(q, self.arm)
-        volts = []
-        for T in self.transforms:
-            pose = flange @ T
-            distance, incidence = ray_sphere(pose[:3, 3], pose[:3, 2], truth.position, self.obj.radius)
-            volts.append(self.sensor.measure(distance, incidence, self.obj.albedo, self.rng)[0])
-        try:
-            centre, cov = self.localizer.locate(volts, self.arm.hand.grasp_point[:3, 3], height_sigma=0.01)
-        except LocalizationError:
-            return
-        R = flange[:3, :3]
-        if estimator.update(t, flange[:3, 3] + R @ centre, R @ cov @ R.T, max_lag=0.02):
-            self.fused += 1
-
-
 def task_config(controller: str, params=()) -> TaskConfig:
     """TaskConfig for ``controller`` with the (name, value) pairs of ``params`` changed; ValueError names an
     unknown field or a bad value."""
@@ -133,7 +110,7 @@ def task_config(controller: str, params=()) -> TaskConfig:
     return TaskConfig(controller=controller, **changes)
 
 
-def _controller_used(task: GraspTask) -> str:
+def _controller_used(task) -> str:
     """What drove the last grasp: its controller, "(tangential cubic)" when the quintic took the cubic's
     tangential rows, "-> geometric-cubic" when it fell back mid-grasp; "" when no grasp started."""
     used = task.started_with or ""
@@ -142,71 +119,86 @@ def _controller_used(task: GraspTask) -> str:
     return used + (" -> geometric-cubic" if task.switched_since_start else "")
 
 
+def graph_parameters(config: TrialConfig) -> dict[str, dict[str, object]]:
+    """The node parameters that make a run of the graph the trial ``config`` describes: {node: {name:
+    value}} (``run.py --param NODE:NAME=VALUE``). Task parameters go to the controller."""
+    bridge: dict[str, object] = {"sample_rate": config.sample_rate, "latency": config.latency,
+                                 "latency_jitter": config.latency_jitter, "noise_sigma": config.noise_sigma,
+                                 "occlusion": config.occlusion, "occlusion_rate": config.occlusion_rate,
+                                 "sample_drop_probability": config.sample_drop_probability}
+    if config.dropout is not None:
+        bridge["dropout_start"], bridge["dropout_duration"] = (float(v) for v in config.dropout)
+    sim: dict[str, object] = {"physics_rate": config.physics_rate, "actuation_delay": config.actuation_delay}
+    if config.initial_q is not None:
+        sim["initial_q"] = [float(v) for v in config.initial_q]
+    controller: dict[str, object] = {"controller": config.controller, "control_rate": config.control_rate,
+                                     "fuse_ir": config.fuse_ir, **dict(config.task_params)}
+    return {"sarcos_sim": sim, "optotrak_bridge": bridge, "ir_proximity": {"latency": config.ir_latency},
+            "geograsp_controller": controller}
+
+
 def run_trial(scenario: Scenario, seed: int, config: TrialConfig | None = None,
               arm: ArmModel | None = None) -> TrialResult:
     """Run the task once on ``scenario`` (its motion and surface) and return the outcome and metrics."""
     config = config or TrialConfig()
     arm = arm or load_arm_model()
-    rng = np.random.default_rng(seed)
     wall0 = time.perf_counter()
-    physics_dt = 1.0 / config.physics_rate
-    control_every = max(1, round(config.physics_rate / config.control_rate))
-    sample_every = max(1, round(config.physics_rate / config.sample_rate))
-    occlusion_every = max(1, round(config.physics_rate / config.occlusion_rate))
-    period = control_every * physics_dt
-    cell = SarcosCell(arm, scenario.object, scenario.motion, physics_dt,
-                      initial_q=None if config.initial_q is None else np.asarray(config.initial_q, dtype=float))
-    tracker = OptotrakModel(TrackerConfig(noise_sigma=config.noise_sigma, occlusion=config.occlusion), arm,
-                            np.random.default_rng(rng.integers(2 ** 63)))
-    estimator = ObjectEstimator(EstimatorConfig())
-    task = GraspTask(arm, scenario.surface, task_config(config.controller, config.task_params), period=period)
+    clock = StepClock.from_rate(config.physics_rate)
+    control_every = clock.steps_in(1.0 / config.control_rate, "control_rate")
+    delay_steps = clock.delay_steps(config.actuation_delay, "actuation_delay")
+    schedule = BarrierSchedule([Participant("geograsp_controller", (), control_every, delay_steps)],
+                               default_period_steps=control_every)
+    period = clock.time(control_every)
+    initial_q = None if config.initial_q is None else np.asarray(config.initial_q, dtype=float)
+    cell = SarcosCell(arm, scenario.object, scenario.motion, clock.dt, initial_q=initial_q)
+    sim = SimCore(cell, clock, CommandGuard(arm, SIM_WATCHDOG_TIMEOUT, SIM_JUMP_TOLERANCE), SIM_WATCHDOG_TIMEOUT,
+                  arm.hand.finger_effort)
+    dropout = config.dropout or (0.0, 0.0)
+    bridge = OptotrakSampler.create(arm, clock, TrackerConfig(noise_sigma=config.noise_sigma, occlusion=config.occlusion),
+                                    SamplingConfig(sample_rate=config.sample_rate, latency=config.latency,
+                                                   latency_jitter=config.latency_jitter,
+                                                   occlusion_rate=config.occlusion_rate, dropout_start=dropout[0],
+                                                   dropout_duration=dropout[1],
+                                                   sample_drop_probability=config.sample_drop_probability), seed)
+    ir = IrSampler(arm, scenario.object, clock, IrSamplingConfig(latency=config.ir_latency), seed)
+    control = ControlCycle(arm, scenario.surface, task_config(config.controller, config.task_params),
+                           EstimatorConfig(), period=period, fuse_ir=config.fuse_ir)
+    task = control.task
     duration = config.duration if config.duration is not None else scenario.duration
-    steps = int(round(duration / physics_dt))
-    in_flight: deque = deque()        # (arrival time, sample time, TrackerSample)
+    steps = int(round(duration / clock.dt))
+    joint_names = tuple(arm.joint_names)
     cycle_times: list[float] = []
-    visible = None
     peak_v = peak_tau = 0.0
     violations = nonfinite = 0
     max_step, last_desired = 0.0, None
-    ir = _IrPath(arm, scenario.object, np.random.default_rng(rng.integers(2 ** 63))) if config.fuse_ir else None
-    ir_every = max(1, round(config.physics_rate / config.ir_rate))
     true_contact = None
-    lower, upper = arm.lower, arm.upper
-    vmax = arm.max_velocity
+    lower, upper, vmax = arm.lower, arm.upper, arm.max_velocity
+    frame = [sim.state()]                    # the ground-truth frame of the next barrier
     try:
-        for k in range(steps):
-            t = cell.time
-            state = cell.arm_state()
-            peak_v = max(peak_v, float(np.max(np.abs(state.velocity) / vmax)))
-            peak_tau = max(peak_tau, float(np.max(np.abs(state.effort) / arm.max_effort)))
-            if k % sample_every == 0:
-                truth = cell.object_truth()
-                if visible is None or k % occlusion_every == 0:
-                    visible = tracker.visibility(truth.position, truth.orientation, state.position)
-                mask = visible
-                if config.dropout is not None and config.dropout[0] <= t < config.dropout[0] + config.dropout[1]:
-                    mask = np.zeros_like(visible)
-                sample = tracker.sample(truth.position, truth.orientation, state.position, mask)
-                if rng.random() >= config.sample_drop_probability:
-                    delay = config.latency + (rng.uniform(0.0, config.latency_jitter) if config.latency_jitter else 0.0)
-                    in_flight.append((t + delay, t, sample))
-            if k % control_every == 0:
+        step = 0
+        while step < steps:
+            # the sensors see every state since the last barrier and deliver what is due by this step
+            for state in frame:
+                bridge.observe(state.step, state.q, state.object_position, state.object_orientation)
+                ir.observe(state.step, state.q, state.object_position, state.object_orientation)
+            now_ns = clock.ns(step)
+            poses = [PoseInput(d.stamp_ns, d.sample.valid, tuple(float(v) for v in d.sample.centre),
+                               d.sample.covariance.ravel().tolist()) for d in bridge.release(now_ns)]
+            _, fix = ir.release(now_ns)
+            fixes = [] if fix is None else [PoseInput(fix.stamp_ns, True, tuple(float(v) for v in fix.position),
+                                                      fix.covariance.ravel().tolist())]
+            arm_state = sim.arm_state()
+            if any(p.period_steps and step % p.period_steps == 0 for p in schedule.due(step)):
                 start = time.perf_counter()
-                while in_flight and in_flight[0][0] <= t + 1e-12:
-                    _, ts, s = in_flight.popleft()
-                    if s.valid:
-                        estimator.update(ts, s.centre, s.covariance)
-                if ir is not None and k % ir_every == 0 and estimator.initialized:
-                    ir.fuse(cell.object_truth(), state.position, t, estimator)
                 before = task.state
-                out = task.step(t, state.position, state.velocity, estimator)
-                elapsed = time.perf_counter() - start
+                out = control.step(now_ns, JointStateInput(joint_names, arm_state.position.tolist(),
+                                                           arm_state.velocity.tolist()), poses, fixes)
+                cycle_times.append(time.perf_counter() - start)
                 if true_contact is None and before == DYNAMIC_GRASP and task.state != DYNAMIC_GRASP \
                         and task.contact is not None:
-                    truth = cell.object_truth()
-                    hand = task._actual_grasp_point(state.position, state.velocity)
+                    truth = sim.object_truth()
+                    hand = task._actual_grasp_point(arm_state.position, arm_state.velocity)
                     true_contact = float(np.linalg.norm(hand.position - truth.position))
-                cycle_times.append(elapsed)
                 if out is not None:
                     desired = out.desired_grasp_point[:3, 3]
                     if last_desired is not None:
@@ -214,16 +206,22 @@ def run_trial(scenario: Scenario, seed: int, config: TrialConfig | None = None,
                     last_desired = desired.copy()
                     if not (np.all(np.isfinite(out.q)) and np.all(np.isfinite(out.qd)) and np.all(np.isfinite(out.qdd))):
                         nonfinite += 1
-                    else:
-                        if np.any(out.q < lower - 1e-9) or np.any(out.q > upper + 1e-9) or \
-                                np.any(np.abs(out.qd) > vmax + 1e-9):
-                            violations += 1
-                        cell.set_setpoint(JointSetpoint(out.q, out.qd, out.qdd))
-                    if out.close_hand is not None:
-                        cell.set_hand(out.close_hand)
+                    elif np.any(out.q < lower - 1e-9) or np.any(out.q > upper + 1e-9) or \
+                            np.any(np.abs(out.qd) > vmax + 1e-9):
+                        violations += 1
+                    cmd = joint_command(out, arm, task.hand_closed)
+                    sim.queue(JointCommand(cmd.names, cmd.positions, cmd.velocities, cmd.accelerations),
+                              step + delay_steps)
                 if task.state in FINAL_STATES and task.result != PENDING:
                     break
-            cell.step()
+            frame = []
+            for _ in range(min(schedule.next_barrier(step), steps) - step):
+                sim.advance()
+                state = sim.arm_state()
+                peak_v = max(peak_v, float(np.max(np.abs(state.velocity) / vmax)))
+                peak_tau = max(peak_tau, float(np.max(np.abs(state.effort) / arm.max_effort)))
+                frame.append(sim.state())
+            step = sim.step
         held = cell.object_in_hand()
     finally:
         sim_time = cell.time
@@ -248,6 +246,6 @@ def run_trial(scenario: Scenario, seed: int, config: TrialConfig | None = None,
         nonfinite_setpoints=nonfinite, max_desired_step=max_step,
         controller_used=_controller_used(task),
         true_position_error=true_contact if true_contact is not None else math.nan,
-        ir_fused=ir.fused if ir is not None else 0,
+        ir_fused=control.ir_fused,
         failure=failure, sim_time=sim_time,
         wall_time=time.perf_counter() - wall0, extra={"held_at_end": held})

@@ -71,17 +71,19 @@ class OptotrakModel:
             return np.ones(len(true_markers), dtype=bool)
         return ~blocked_sight_lines(true_markers, self.receivers, arm_capsules(q, self.arm))
 
-    def sample(self, centre: np.ndarray, orientation_xyzw, q, visible: np.ndarray | None = None) -> TrackerSample:
+    def sample(self, centre: np.ndarray, orientation_xyzw, q, visible: np.ndarray | None = None,
+               rng: np.random.Generator | None = None) -> TrackerSample:
         """One measurement of the markers for the true object pose and arm configuration q.
 
         ``visible``: a visibility mask computed earlier by :meth:`visibility` (the line-of-sight test is
         the costly part; the node refreshes it at ``occlusion_rate``); computed here when None.
+        ``rng``: the generator of this sample's noise (the sampler's per-step one); default the model's own.
         """
         true_markers = self.marker_positions(centre, orientation_xyzw)
         n = len(true_markers)
         if visible is None:
             visible = self.visibility(centre, orientation_xyzw, q)
-        noise = self.rng.normal(0.0, self.config.noise_sigma, size=(n, 3))
+        noise = (rng or self.rng).normal(0.0, self.config.noise_sigma, size=(n, 3))
         positions = np.where(visible[:, None], true_markers + noise, np.nan)
         valid = bool(visible[0] and visible[1])
         if valid:

@@ -22,12 +22,11 @@ from geograsp_controller.arm_model import ArmModel
 from geograsp_controller.dynamics import gravity_torques
 from geograsp_controller.gravity_identification import GravityModel
 from geograsp_controller.scenario import ObjectSpec
+from geograsp_controller.sim_clock import seconds
 
 from .command_guard import JointSetpoint
 from geograsp_controller.object_motion import GRAVITY, Motion
-from .urdf import FINGER_CLOSE_LIMIT, write_urdf
-
-FINGER_NAMES = ("finger_joint_1", "finger_joint_2", "finger_joint_3")
+from .urdf import write_urdf
 
 
 @dataclass
@@ -75,6 +74,10 @@ class SarcosCell:
         self.motion = motion
         self.obj_spec = obj
         self.finger_force = finger_force
+        # simulated time is the step count times the period in whole ns (sim_clock): the same in every
+        # process that steps the same cell, never a float sum of periods
+        self._dt_ns = round(physics_dt * 1e9)
+        self.steps = 0
         self.time = 0.0
         self.client = pybullet.connect(pybullet.DIRECT)
         p = self._p = _Bound(self.client)
@@ -92,7 +95,7 @@ class SarcosCell:
             self.joint_index[info[1].decode()] = j
             self.link_index[info[12].decode()] = j
         self.arm_joints = [self.joint_index[n] for n in arm.joint_names]
-        self.finger_joints = [self.joint_index[n] for n in FINGER_NAMES]
+        self.finger_joints = [self.joint_index[n] for n in arm.hand.finger_joint_names]
         movable = [j for j in range(p.getNumJoints(self.robot)) if p.getJointInfo(self.robot, j)[2] != pybullet.JOINT_FIXED]
         self._n_movable = len(movable)
         self._arm_dof = [movable.index(j) for j in self.arm_joints]
@@ -112,6 +115,7 @@ class SarcosCell:
         self._setpoint_time = 0.0
         self.max_hold = 0.02
         self.hand_closed = False
+        self._finger_targets = arm.hand.finger_targets(False)
         self.payload_mass = 0.0
         self.object = self._create_object(obj)
         self.scripted = True
@@ -185,18 +189,30 @@ class SarcosCell:
         self.set_setpoint(JointSetpoint(state.position.copy(), np.zeros(7), np.zeros(7)))
 
     def set_hand(self, closed: bool, max_force: float | None = None) -> None:
+        """Open or close the hand (every finger to its open or closed angle)."""
+        self.set_fingers(self.arm.hand.finger_targets(closed), max_force)
+
+    def set_fingers(self, targets, max_force: float | None = None) -> None:
+        """Finger joint position targets (rad), servoed under the force limit ``max_force`` (N m; None or 0:
+        unchanged). The hand counts as closed while any finger is past half its closed angle; closing it
+        ends the object's script."""
+        targets = tuple(float(t) for t in targets)
         if max_force is not None and max_force > 0:
             self.finger_force = max_force
+        elif targets == self._finger_targets:
+            return
+        closed = max(targets) > 0.5 * self.arm.hand.finger_close_angle
         if closed and not self.hand_closed:
             self.release_object()
         self.hand_closed = closed
+        self._finger_targets = targets
         self._command_fingers()
 
     def _command_fingers(self) -> None:
-        target = FINGER_CLOSE_LIMIT if self.hand_closed else 0.0
+        n = len(self.finger_joints)
         self._p.setJointMotorControlArray(self.robot, self.finger_joints, pybullet.POSITION_CONTROL,
-                                          targetPositions=[target] * 3, forces=[self.finger_force] * 3,
-                                          positionGains=[0.3] * 3, velocityGains=[1.0] * 3)
+                                          targetPositions=list(self._finger_targets), forces=[self.finger_force] * n,
+                                          positionGains=[0.3] * n, velocityGains=[1.0] * n)
 
     # ------------------------------------------------------------------ stepping
     def step(self) -> None:
@@ -226,7 +242,8 @@ class SarcosCell:
         tau = np.clip(tau, -self.arm.max_effort, self.arm.max_effort)
         self._applied = tau
         p.setJointMotorControlArray(self.robot, self.arm_joints, pybullet.TORQUE_CONTROL, forces=tau.tolist())
-        self.time += self.dt
+        self.steps += 1
+        self.time = seconds(self.steps * self._dt_ns)
         if self.scripted and self.time >= self.motion.end_time:
             self.release_object()
         if self.scripted:

@@ -1,8 +1,10 @@
 """Validation of joint commands in the simulator, independent of any controller (safety in the sim).
 
-A command is rejected (never applied) when it has NaN/inf values, wrong joint names or count,
-positions outside the joint limits, velocities above the velocity limits, or a position farther than
-``v_max * dt + tolerance`` from the current state (a jump the arm could not make in one period).
+A command names the seven arm joints and, optionally, the hand's finger joints. It is rejected (never
+applied) when it has NaN/inf values, wrong joint names or count, positions outside the joint limits,
+velocities above the velocity limits, or a position farther than ``v_max * dt + tolerance`` from the
+current state (a jump the arm could not make in one period); finger targets must lie between open (0)
+and closed, and a finger's effort (its force limit, N m; 0: the hand's default) within its rating.
 """
 from __future__ import annotations
 
@@ -45,23 +47,50 @@ class CommandGuard:
             raise CommandRejected(f"hand force {max_force} is outside [0, {rating:g}] (0: the default)")
         return max_force or None
 
+    def fingers(self, names: list[str], positions, efforts) -> tuple[tuple[float, ...] | None, float | None]:
+        """The finger targets (rad, the hand's joint order) and force limit (N m, None: the default) of a
+        command, or (None, None) when it names no finger joint; raises CommandRejected."""
+        hand = self.arm.hand
+        fingers = [i for i, name in enumerate(names) if name in hand.finger_joint_names]
+        if not fingers:
+            return None, None
+        if len(fingers) != len(hand.finger_joint_names) or len(set(names[i] for i in fingers)) != len(fingers):
+            raise CommandRejected(f"name all the finger joints {list(hand.finger_joint_names)} once, or none")
+        if len(positions) != len(names) or len(efforts) not in (0, len(names)):
+            raise CommandRejected(f"{len(positions)} positions and {len(efforts)} efforts for {len(names)} joints")
+        by_name = {names[i]: float(positions[i]) for i in fingers}
+        targets = tuple(by_name[n] for n in hand.finger_joint_names)
+        if not all(math.isfinite(t) and 0.0 <= t <= hand.finger_close_angle for t in targets):
+            raise CommandRejected(f"finger targets {targets} are outside [0, {hand.finger_close_angle:g}] rad")
+        force = None
+        if len(efforts):
+            forces = {float(efforts[i]) for i in fingers}
+            if len(forces) != 1:
+                raise CommandRejected(f"the fingers' efforts differ ({sorted(forces)}): give one force limit")
+            force = self.check_hand_force(forces.pop(), hand.finger_effort)
+        return targets, force
+
     def check(self, names: list[str], positions, velocities, accelerations, current_q: np.ndarray) -> JointSetpoint:
-        """Validate one trajectory point. Returns the setpoint in joint order or raises CommandRejected."""
+        """Validate one trajectory point. Returns the arm's setpoint in joint order or raises CommandRejected.
+        Finger joints (checked by :meth:`fingers`) may follow the arm's; their velocities and accelerations
+        are ignored."""
         arm = self.arm
-        if len(names) != len(arm.joint_names) or set(names) != set(arm.joint_names):
-            raise CommandRejected(f"joint names must be exactly {list(arm.joint_names)}, got {list(names)}")
-        n = len(names)
-        if len(positions) != n:
-            raise CommandRejected(f"{len(positions)} positions for {n} joints")
+        arm_at = [i for i, name in enumerate(names) if name not in arm.hand.finger_joint_names]
+        if len(arm_at) != len(arm.joint_names) or set(names[i] for i in arm_at) != set(arm.joint_names):
+            raise CommandRejected(f"joint names must be exactly {list(arm.joint_names)} (and optionally the "
+                                  f"finger joints), got {list(names)}")
+        if len(positions) != len(names):
+            raise CommandRejected(f"{len(positions)} positions for {len(names)} joints")
         for label, values in (("velocities", velocities), ("accelerations", accelerations)):
-            if len(values) not in (0, n):
-                raise CommandRejected(f"{len(values)} {label} for {n} joints (give none or one per joint)")
-        order = [self._index[name] for name in names]
+            if len(values) not in (0, len(names)):
+                raise CommandRejected(f"{len(values)} {label} for {len(names)} joints (give none or one per joint)")
+        n = len(arm.joint_names)
+        order = [self._index[names[i]] for i in arm_at]
 
         def reorder(values) -> np.ndarray:
             out = np.zeros(n)
             if len(values):
-                out[order] = np.asarray(values, dtype=float)
+                out[order] = np.asarray([values[i] for i in arm_at], dtype=float)
             return out
 
         q, qd, qdd = reorder(positions), reorder(velocities), reorder(accelerations)

@@ -1,9 +1,22 @@
-"""sarcos_sim node: steps the simulated cell at the physics rate and publishes its state.
+"""sarcos_sim node: the simulated cell, and the owner of simulated time.
 
-Publishes ``/clock``, ``/joint_states``, ``/sim/object_truth``, ``/sim/status``; reads
-``/sarcos/joint_command`` (trajectory_msgs/JointTrajectory, one point) and ``/sarcos/hand_command``
-(grasp_msgs/HandCommand) in its own loop. Every stamp is simulated time, anchored at the wall-clock time
-the node started (so at real-time factor 1 it matches the wall clock).
+The simulator counts physics steps; every stamp it publishes is step k's time, ``k * dt`` in integer
+nanoseconds from 0 (:mod:`geograsp_controller.sim_clock`). It publishes ``/clock``, ``/joint_states``,
+``/sim/object_truth``, ``/sim/status``, ``/sim/ground_truth`` (the exact state at every step, for the
+sensor models) and ``/sim/lockstep`` (its set-up); it reads ``/sarcos/joint_command``
+(trajectory_msgs/JointTrajectory, one point), ``/sarcos/hand_command`` and ``/estop``.
+
+**Lockstep** (``lockstep: true``, the default): the nodes that take part register on
+``/lockstep/participants``; the simulator starts once every one named in ``lockstep_participants`` has,
+then at each barrier step (every control period) publishes the ground-truth frame and the joint state,
+and advances past a step only when every participant due at it has answered (the controller with its
+joint command stamped with that step, the sensors with their frames, the recorder with its progress).
+A command for step k applies at step k + ``actuation_delay``. Nothing steps with a stale command, and a
+run gives the same result on any machine at any speed. After 1 s of waiting the simulator warns,
+naming who it waits for, and says so in ``/sim/status``.
+
+**Real time** (``lockstep: false``): the physics free-runs on the wall clock at ``real_time_factor``,
+commands apply when they arrive, nobody is waited for (latency and jitter studies).
 """
 from __future__ import annotations
 
@@ -12,48 +25,73 @@ import time
 from pathlib import Path
 
 import numpy as np
-from builtin_interfaces.msg import Time
-from grasp_msgs.msg import HandCommand, ObjectState, SimStatus
+from grasp_msgs.msg import (GroundTruthFrame, GroundTruthSample, HandCommand as HandCommandMsg, LockstepAck,
+                            LockstepParticipant, ObjectPoseFrame, IrProximity, ObjectState, SimStatus, LockstepConfig)
 from rosgraph_msgs.msg import Clock
-from std_msgs.msg import Bool, Empty
 from sensor_msgs.msg import JointState
+from std_msgs.msg import Bool, Empty
 from trajectory_msgs.msg import JointTrajectory
 
+from geograsp_controller import topics
 from geograsp_controller.arm_model import load_arm_model
-from geograsp_controller.node_runtime import LoopNode, NodeFinished, PolledInputs, RateLoop, TrafficStats, run_node
-from geograsp_controller.parameters import ParameterError, ParamSpec, declare_parameters
-from geograsp_controller.stamps import to_stamp
-from geograsp_controller.qos import CLOCK, LATCHED, STREAM
 from geograsp_controller.gravity_identification import GravityIdentificationError, GravityModel
+from geograsp_controller.lockstep import BarrierSchedule, Participant
+from geograsp_controller.lockstep_node import config_message, header_stamp_ns, participant_of
+from geograsp_controller.node_runtime import LoopNode, NodeFinished, PolledInputs, RateLoop, TrafficStats, WorkLoop, run_node
+from geograsp_controller.parameters import ParameterError, ParamSpec, declare_parameters
+from geograsp_controller.qos import CLOCK, LATCHED, STREAM
 from geograsp_controller.scenario import load_scenario
+from geograsp_controller.sim_clock import StepClock, StepClockError
+from geograsp_controller.stamps import from_ns, to_ns
 
-from .cell import FINGER_NAMES, SarcosCell, ServoGains
-from .command_guard import CommandGuard, CommandRejected
-from .urdf import FINGER_EFFORT
+from .cell import SarcosCell, ServoGains
+from .command_guard import CommandGuard
+from .sim_core import HandCommand, JointCommand, SimCore
 
 ESTOP_POLL_STEPS = 10          # physics steps between reads of /estop
+WAIT_WARNING = 1.0             # s of waiting at one step before the simulator names who it waits for
+WAIT_SLICE = 0.1               # s: a wait wakes this often to check for a stop, warn and report
+# The answer types the simulator knows, by topic type: all start with a std_msgs/Header.
+ANSWER_TYPES = {"trajectory_msgs/msg/JointTrajectory": JointTrajectory, "grasp_msgs/msg/ObjectPoseFrame": ObjectPoseFrame,
+                "grasp_msgs/msg/IrProximity": IrProximity, "grasp_msgs/msg/LockstepAck": LockstepAck}
 
 PARAMS = [
     ParamSpec("scenario_file", "", "Scenario YAML (object, motion, grasp surface); required"),
+    ParamSpec("lockstep", True, "Lockstep simulated time: wait at each step for every participant due (false: "
+              "free-run on the wall clock)"),
+    ParamSpec("lockstep_participants", [], "Nodes (fully qualified names) that must register before the physics "
+              "starts; others that register are waited for too", item_type=str),
+    ParamSpec("seed", -1, "Seed of every random draw of the run, announced on /sim/lockstep; -1 takes the "
+              "scenario's", "", -1, 2 ** 62),
     ParamSpec("physics_rate", 1000.0, "Physics and servo rate", "Hz", 100.0, 5000.0),
-    ParamSpec("joint_state_rate", 500.0, "Rate of /joint_states (a divisor of physics_rate)", "Hz", 1.0, 5000.0),
+    ParamSpec("frame_rate", 250.0, "Rate of /sim/ground_truth frames when no participant has a period of its own",
+              "Hz", 1.0, 5000.0),
+    ParamSpec("joint_state_rate", 500.0, "Rate of /joint_states (also sent at every barrier step)", "Hz", 1.0, 5000.0),
     ParamSpec("truth_rate", 250.0, "Rate of /sim/object_truth", "Hz", 1.0, 5000.0),
-    ParamSpec("clock_rate", 100.0, "Rate of /clock", "Hz", 1.0, 1000.0),
-    ParamSpec("status_rate", 10.0, "Rate of /sim/status", "Hz", 0.1, 100.0),
-    ParamSpec("real_time_factor", 0.0, "Simulated s per wall s; 0 takes the scenario's value", "", 0.0, 4.0),
+    ParamSpec("clock_rate", 100.0, "Rate of /clock in real time (lockstep: at every barrier step)", "Hz", 1.0, 1000.0),
+    ParamSpec("status_rate", 10.0, "Rate of /sim/status (simulated time; also every second while waiting)", "Hz",
+              0.1, 100.0),
+    ParamSpec("real_time_factor", 0.0, "Real time: simulated s per wall s (0 takes the scenario's). Lockstep: the "
+              "most simulated s per wall s (0: as fast as the participants answer)", "", 0.0, 100.0),
+    ParamSpec("actuation_delay", 0.0, "A command stamped with step k applies at k plus this (lockstep); a whole "
+              "number of physics steps", "s", 0.0, 0.1),
+    ParamSpec("initial_q", [], "Joint positions the arm starts at (7 values; empty: the home pose)", "rad",
+              item_type=float),
     ParamSpec("watchdog_timeout", 0.1, "Hold the arm when no valid command came for this long", "s", 0.005, 5.0),
     ParamSpec("jump_tolerance", 0.05, "Allowed distance of a command from the current state beyond v_max*dt",
               "rad", 0.0, 1.0),
     ParamSpec("servo_kp", list(ServoGains().kp), "Joint servo stiffness per joint", "N m/rad", 0.0, 1e5),
     ParamSpec("servo_kd", list(ServoGains().kd), "Joint servo damping per joint", "N m s/rad", 0.0, 1e4),
-    ParamSpec("finger_force", 4.0, "Default finger force limit (at most the fingers' rating)", "N", 0.1, FINGER_EFFORT),
+    ParamSpec("finger_force", 4.0, "Default finger force limit (at most the fingers' rating, the arm config's "
+              "hand.finger_effort)", "N m", 0.1, 100.0),
     ParamSpec("gravity_file", "", "GRAVITY.yaml (geograsp calibrate gravity) for the servo's gravity compensation; "
               "empty: the arm config's masses"),
     ParamSpec("min_subscribers", 0, "Start the physics only once /joint_states has this many subscribers", "",
               0, 100),
     ParamSpec("wait_for_start", False, "Start the physics only when a message arrives on /sim/start (run.py sends it "
-              "once every node's topics are connected)"),
-    ParamSpec("start_timeout", 30.0, "Start anyway after waiting this long for min_subscribers", "s", 0.0, 600.0),
+              "once every node is up)"),
+    ParamSpec("start_timeout", 60.0, "Give up (exit 2) when the expected participants have not registered by then; "
+              "start anyway after this long without /sim/start or min_subscribers", "s", 0.0, 600.0),
     ParamSpec("duration", 0.0, "Stop after this much simulated time (0: run until shut down)", "s", 0.0, 1e6),
 ]
 
@@ -67,177 +105,414 @@ class SarcosSimNode(LoopNode):
             raise ParameterError("sarcos_sim: parameter 'scenario_file' is required")
         scenario = load_scenario(p["scenario_file"])
         self.arm = load_arm_model()
-        motion = scenario.motion
         gains = ServoGains(np.array(p["servo_kp"], dtype=float), np.array(p["servo_kd"], dtype=float))
         if gains.kp.shape != (7,) or gains.kd.shape != (7,):
             raise ParameterError("servo_kp and servo_kd need 7 values each")
-        self.physics_dt = 1.0 / p["physics_rate"]
+        initial_q = None
+        if p["initial_q"]:
+            initial_q = np.array(p["initial_q"], dtype=float)
+            if initial_q.shape != (7,) or np.any(initial_q < self.arm.lower) or np.any(initial_q > self.arm.upper):
+                raise ParameterError(f"sarcos_sim: initial_q needs 7 joint positions within the limits, got "
+                                     f"{p['initial_q']}")
+        try:
+            self.clock = StepClock.from_rate(p["physics_rate"])
+            self.delay_steps = self.clock.delay_steps(p["actuation_delay"], "actuation_delay")
+            self.frame_steps = self.clock.steps_in(1.0 / p["frame_rate"], "frame_rate")
+        except StepClockError as exc:
+            raise ParameterError(f"sarcos_sim: {exc}") from exc
         gravity_model = None
         if p["gravity_file"]:
             try:
                 gravity_model = GravityModel.load(Path(p["gravity_file"]))
             except GravityIdentificationError as exc:
                 raise ParameterError(f"sarcos_sim: gravity_file: {exc}") from exc
-        self.cell = SarcosCell(self.arm, scenario.object, motion, self.physics_dt, gains,
-                               finger_force=p["finger_force"], gravity_model=gravity_model)
-        self.rtf = p["real_time_factor"] or scenario.real_time_factor
-        self.duration = p["duration"]
-        self.guard = CommandGuard(self.arm, p["watchdog_timeout"], p["jump_tolerance"])
+        if p["finger_force"] > self.arm.hand.finger_effort:
+            raise ParameterError(f"sarcos_sim: finger_force {p['finger_force']} N m exceeds the fingers' rating "
+                                 f"{self.arm.hand.finger_effort} N m")
+        cell = SarcosCell(self.arm, scenario.object, scenario.motion, self.clock.dt, gains,
+                          finger_force=p["finger_force"], gravity_model=gravity_model, initial_q=initial_q)
+        self.core = SimCore(cell, self.clock, CommandGuard(self.arm, p["watchdog_timeout"], p["jump_tolerance"]),
+                            p["watchdog_timeout"], self.arm.hand.finger_effort)
+        self.cell = cell
+        self.lockstep = p["lockstep"]
+        self.seed = scenario.seed if p["seed"] < 0 else p["seed"]
+        self.expected = [self._qualified(n) for n in p["lockstep_participants"]]
+        self.rtf = p["real_time_factor"] or (0.0 if self.lockstep else scenario.real_time_factor)
+        self.duration_steps = round(p["duration"] * 1e9 / self.clock.dt_ns) if p["duration"] else 0
         self.watchdog_timeout = p["watchdog_timeout"]
         self.every = {name: max(1, round(p["physics_rate"] / p[f"{name}_rate"]))
                       for name in ("joint_state", "truth", "clock", "status")}
-        self.pub_js = self.create_publisher(JointState, "/joint_states", STREAM)
-        self.pub_truth = self.create_publisher(ObjectState, "/sim/object_truth", STREAM)
-        self.pub_clock = self.create_publisher(Clock, "/clock", CLOCK)
-        self.pub_status = self.create_publisher(SimStatus, "/sim/status", LATCHED)
+        self.pub_js = self.create_publisher(JointState, topics.JOINT_STATES, STREAM)
+        self.pub_truth = self.create_publisher(ObjectState, topics.OBJECT_TRUTH, STREAM)
+        self.pub_frame = self.create_publisher(GroundTruthFrame, topics.GROUND_TRUTH, STREAM)
+        self.pub_clock = self.create_publisher(Clock, topics.CLOCK, CLOCK)
+        self.pub_status = self.create_publisher(SimStatus, topics.SIM_STATUS, LATCHED)
+        self.pub_config = self.create_publisher(LockstepConfig, topics.LOCKSTEP, LATCHED)
         self.inputs = PolledInputs(self, self.stats)
-        self.inputs.add(JointTrajectory, "/sarcos/joint_command", STREAM)
-        self.inputs.add(HandCommand, "/sarcos/hand_command", LATCHED)
-        self.inputs.add(Bool, "/estop", LATCHED)
+        self.inputs.add(JointTrajectory, topics.JOINT_COMMAND, STREAM)
+        self.inputs.add(HandCommandMsg, topics.HAND_COMMAND, LATCHED)
+        self.inputs.add(Bool, topics.ESTOP, LATCHED)
+        self.inputs.add(LockstepParticipant, topics.LOCKSTEP_PARTICIPANTS, LATCHED_DEEP)
+        self.inputs.add(Empty, topics.SIM_START, LATCHED)
+        self._command_topic = self.inputs.resolved(topics.JOINT_COMMAND)
+        self.registrations: dict[str, LockstepParticipant] = {}
+        self.participants: dict[str, Participant] = {}
+        self.answer_topics: dict[str, str] = {}         # answer topic -> the input key it is drained by
+        self.answered: dict[str, set[int]] = {}          # participant -> steps answered (pending ones only)
+        self.pending: list[tuple[str, int, int]] = []    # (participant, step answered for, needed by step)
+        self.schedule = BarrierSchedule([], self.frame_steps)
+        self.frame: list[GroundTruthSample] = []
         self.ignored_estop = 0
-        self.t0_wall = time.time()
-        self.steps = 0
-        self.accepted = 0
-        self.rejected = 0
-        self.last_rejection = ""
+        self.started = False
+        self._start_signal = False
+        self.wait_for_start = p["wait_for_start"]
+        self.min_subscribers = p["min_subscribers"]
+        self.start_timeout = p["start_timeout"]
+        self._created = time.monotonic()
         self._last_warn = -math.inf
-        self.last_valid_command = 0.0
-        self.watchdog_holding = False
+        self._last_start_note = time.monotonic()
+        self.waiting_for: list[str] = []
+        self.waiting_since: float | None = None
+        self.waited = 0.0                                # s of wall time spent waiting for answers
         self._rtf_window = (time.monotonic(), 0.0)
+        self._pace = None                               # (wall, sim) anchor of the lockstep's rtf cap
         self.achieved_rtf = 0.0
         self.js_msg = JointState()
-        self.js_msg.name = list(self.arm.joint_names) + list(FINGER_NAMES)
-        self.loop = RateLoop(p["physics_rate"] * self.rtf, self._step, "sarcos_sim_physics", catch_up=True)
-        self.min_subscribers = p["min_subscribers"]
-        self.wait_for_start = p["wait_for_start"]
-        self._start_signal = False
-        if self.wait_for_start:
-            self.create_subscription(Empty, "/sim/start", self._on_start, LATCHED)
-        self.start_deadline = time.monotonic() + p["start_timeout"]
+        self.js_msg.name = list(self.arm.joint_names) + list(self.arm.hand.finger_joint_names)
+        self.steps_in_real_time = None
+        if self.lockstep:
+            self.loop = WorkLoop(self._lockstep_cycle, "sarcos_sim_lockstep", self.inputs.wake)
+        else:
+            self.loop = RateLoop(p["physics_rate"] * self.rtf, self._real_time_step, "sarcos_sim_physics",
+                                 catch_up=True)
         self.create_timer(0.5, self._check_loop)
         self._start_timer = self.create_timer(0.02, self._maybe_start)
+        mode = "lockstep" if self.lockstep else f"real time at factor {self.rtf}"
         self.get_logger().info(
-            f"scenario '{scenario.name}': physics {p['physics_rate']:.0f} Hz at real-time factor {self.rtf}, "
-            f"joint states every {self.every['joint_state']} steps")
+            f"scenario '{scenario.name}', seed {self.seed}: physics {p['physics_rate']:.0f} Hz, {mode}"
+            + (f"; waiting for {', '.join(self.expected)}" if self.expected else ""))
 
-    # ------------------------------------------------------------------ loop
-    def _on_start(self, _msg) -> None:
-        self._start_signal = True
+    def _qualified(self, name: str) -> str:
+        if name.startswith("/"):
+            return name
+        ns = self.get_namespace().rstrip("/")
+        return f"{ns}/{name}"
+
+    # ------------------------------------------------------------------ start
+    def _take_registrations(self) -> None:
+        for msg in self.inputs.drain(topics.LOCKSTEP_PARTICIPANTS):
+            unknown = [t for t in msg.answer_types if t not in ANSWER_TYPES]
+            if unknown or not msg.answer_topics or len(msg.answer_topics) != len(msg.answer_types):
+                self.get_logger().error(f"lockstep registration of {msg.name} refused: its answers must be on "
+                                        f"topics of the types {', '.join(ANSWER_TYPES)} (got {list(msg.answer_types)})")
+                continue
+            try:
+                participant = participant_of(msg, self.clock)
+            except ValueError as exc:
+                self.get_logger().error(f"lockstep registration refused: {exc}")
+                continue
+            rejoined = msg.name in self.registrations
+            self.registrations[msg.name] = msg
+            self.participants[msg.name] = participant
+            for topic, kind in zip(msg.answer_topics, msg.answer_types):
+                if topic in self.answer_topics:
+                    continue
+                if topic == self._command_topic:
+                    self.answer_topics[topic] = topics.JOINT_COMMAND
+                else:
+                    self.inputs.add(ANSWER_TYPES[kind], topic, STREAM, raw=True)
+                    self.answer_topics[topic] = topic
+            self.answered.setdefault(msg.name, set())
+            if self.started:
+                self.get_logger().info(f"lockstep participant {'re-' if rejoined else ''}joined: {msg.name}")
+                self._reschedule()
+
+    def _reschedule(self) -> None:
+        self.schedule = BarrierSchedule(list(self.participants.values()), self.frame_steps)
+        self.pub_config.publish(config_message(self.lockstep, self.clock, list(self.registrations.values()),
+                                               self.seed))
 
     def _maybe_start(self) -> None:
-        """Start the physics once every expected /joint_states subscriber is matched (nothing is missed), and,
-        with wait_for_start, once /sim/start says the whole graph is connected."""
-        subscribers = self.count_subscribers("/joint_states")
+        """Start once every expected participant registered (lockstep and real time alike: the schedule
+        needs their periods) and, with wait_for_start, /sim/start came; min_subscribers as before."""
+        self._take_registrations()
+        if self.inputs.drain(topics.SIM_START):
+            self._start_signal = True
+        waited = time.monotonic() - self._created
+        missing = [n for n in self.expected if n not in self.registrations]
+        if missing:
+            if waited > self.start_timeout:
+                self.get_logger().error(f"no lockstep registration from {', '.join(missing)} within "
+                                        f"{self.start_timeout:.0f} s: giving up")
+                self._start_timer.cancel()
+                self._start_failed = f"participants {', '.join(missing)} never registered"
+                return
+            if time.monotonic() - self._last_start_note > 5.0:
+                self._last_start_note = time.monotonic()
+                self.get_logger().info(f"waiting for the lockstep participants {', '.join(missing)} to register")
+            return
+        subscribers = self.count_subscribers(topics.JOINT_STATES)
         waiting = subscribers < self.min_subscribers or (self.wait_for_start and not self._start_signal)
-        if waiting and time.monotonic() < self.start_deadline:
+        if waiting and waited < self.start_timeout:
             return
         if self.wait_for_start and not self._start_signal:
             self.get_logger().warning("no /sim/start within start_timeout: starting anyway")
         if subscribers < self.min_subscribers:
             self.get_logger().warning(f"starting with {subscribers} of {self.min_subscribers} expected subscribers")
         self._start_timer.cancel()
-        self.t0_wall = time.time()
+        self.started = True
+        self._reschedule()
+        names = ", ".join(f"{n} ({'every ' + str(p.period_steps) + ' steps' if p.period_steps else 'every frame'})"
+                          for n, p in self.participants.items())
+        if self.lockstep:
+            self.get_logger().info("lockstep with " + (names or "no participants: stepping as fast as it can"))
         self._rtf_window = (time.monotonic(), 0.0)
+        self._pace = (time.monotonic(), 0.0)
+        self.frame = [self._sample()]
         self.loop.start()
 
-    def _now(self) -> float:
-        return self.t0_wall + self.cell.time
+    _start_failed: str | None = None
 
-    def _warn_throttled(self, text: str) -> None:
-        now = time.monotonic()
-        if now - self._last_warn > 1.0:
-            self._last_warn = now
-            self.get_logger().warning(f"{text} ({self.rejected} rejected so far)")
-
+    # ------------------------------------------------------------------ inputs
     def _read_estop(self) -> None:
-        for msg in self.inputs.drain("/estop"):
+        for msg in self.inputs.drain(topics.ESTOP):
             if msg.data and not self.cell.estop_engaged:
                 self.cell.engage_estop()
                 self.get_logger().warning("E-STOP engaged: braking to rest and holding; commands ignored until reset")
-                self._publish_status(to_stamp(self._now()))
+                self._publish_status()
             elif not msg.data and self.cell.estop_engaged:
                 self.cell.reset_estop()
                 self.get_logger().info("e-stop reset: holding until the next valid command")
-                self._publish_status(to_stamp(self._now()))
+                self._publish_status()
+
+    def _answer_step(self, participant: str, stamp: int) -> bool:
+        """Mark participant's answer stamped ``stamp`` (ns); True if it answers a pending step. An answer
+        answers exactly its step, except for a participant allowed to trail (the recorder), whose answer
+        says it is done up to that step."""
+        step, rest = divmod(stamp, self.clock.dt_ns)
+        if rest:
+            return False
+        cumulative = self.participants[participant].lag_steps > 0 and \
+            self._command_topic not in self.participants[participant].answer_topics
+        hit = False
+        for name, answered_for, _ in self.pending:
+            if name == participant and (answered_for == step or (cumulative and answered_for <= step)):
+                self.answered[participant].add(answered_for)
+                hit = True
+        return hit
 
     def _read_commands(self) -> None:
-        if self.steps % ESTOP_POLL_STEPS == 0:      # 100 Hz at the default 1 kHz: braking starts within 10 ms
-            self._read_estop()
-        commands = self.inputs.drain("/sarcos/joint_command")
-        if commands and self.cell.estop_engaged:
-            self.ignored_estop += len(commands)
-            commands = []
-        current = self.cell.arm_state().position if commands else None
-        for msg in commands:
+        """Queue the hand and joint commands that came in, each at the step it applies."""
+        controller = [n for n, p in self.participants.items() if self._command_topic in p.answer_topics]
+        for msg in self.inputs.drain(topics.HAND_COMMAND):
+            if msg.command not in (HandCommandMsg.OPEN, HandCommandMsg.CLOSE):
+                self.core.reject(f"hand command {msg.command} is neither OPEN (0) nor CLOSE (1)")
+                continue
+            # an operator's or a tool's: it applies at once (the controller commands the fingers with the arm)
+            self.core.queue(HandCommand(msg.command == HandCommandMsg.CLOSE, float(msg.max_force)), self.core.step)
+        for msg in self.inputs.drain(topics.JOINT_COMMAND):
+            stamp = to_ns(msg.header.stamp)
+            answers = any(self._answer_step(name, stamp) for name in controller) if self.lockstep else False
+            if self.cell.estop_engaged:
+                self.ignored_estop += 1          # answered, but ignored while the e-stop holds
+                continue
             if len(msg.points) != 1:
-                self._reject(f"trajectory must have exactly one point, got {len(msg.points)}")
+                self.core.reject(f"trajectory must have exactly one point, got {len(msg.points)}")
                 continue
             point = msg.points[0]
-            try:
-                setpoint = self.guard.check(list(msg.joint_names), point.positions, point.velocities,
-                                            point.accelerations, current)
-            except CommandRejected as exc:
-                self._reject(str(exc))
-                continue
-            self.accepted += 1
-            self.cell.set_setpoint(setpoint)
-            self.last_valid_command = self.cell.time
-            if self.watchdog_holding:
-                self.watchdog_holding = False
-                self.get_logger().info("valid commands again: watchdog released")
-        for msg in self.inputs.drain("/sarcos/hand_command"):
-            if msg.command not in (HandCommand.OPEN, HandCommand.CLOSE):
-                self._reject(f"hand command {msg.command} is neither OPEN (0) nor CLOSE (1)")
-                continue
-            try:
-                force = CommandGuard.check_hand_force(msg.max_force, FINGER_EFFORT)
-            except CommandRejected as exc:
-                self._reject(str(exc))
-                continue
-            self.cell.set_hand(msg.command == HandCommand.CLOSE, force)
+            command = JointCommand(tuple(msg.joint_names), tuple(point.positions), tuple(point.velocities),
+                                   tuple(point.accelerations), tuple(point.effort))
+            self.core.queue(command, stamp // self.clock.dt_ns + self.delay_steps if answers else self.core.step)
 
-    def _reject(self, reason: str) -> None:
-        self.rejected += 1
-        self.last_rejection = reason
-        self._warn_throttled(f"rejected joint command: {reason}")
+    def _read_answers(self) -> None:
+        for topic, key in self.answer_topics.items():
+            if key == topics.JOINT_COMMAND:
+                continue                     # read with the commands
+            names = [n for n, p in self.participants.items() if topic in p.answer_topics]
+            for raw in self.inputs.drain(key):
+                try:
+                    stamp = header_stamp_ns(raw)
+                except Exception:             # noqa: BLE001 - a message too short to hold a header
+                    continue
+                for name in names:
+                    self._answer_step(name, stamp)
 
-    def _step(self) -> None:
+    def _report_rejections(self) -> None:
+        reasons = self.core.take_rejections()
+        if reasons:
+            now = time.monotonic()
+            if now - self._last_warn > 1.0:
+                self._last_warn = now
+                self.get_logger().warning(f"rejected command: {reasons[-1]} ({self.core.counters.rejected} "
+                                          "rejected so far)")
+
+    # ------------------------------------------------------------------ lockstep
+    def _lockstep_cycle(self) -> None:
+        """One barrier: publish the step's frame, wait for the due answers, then step to the next barrier."""
+        core = self.core
+        k = core.step
+        self._publish_barrier(k)
+        for p in self.schedule.due(k):
+            self.pending.append((p.name, k, k + p.lag_steps))
+        next_barrier = self.schedule.next_barrier(k)
+        while core.step < next_barrier:
+            if not self._wait_for_answers(core.step):
+                return                                        # stopping
+            self._read_commands()
+            self._step_once()
+            if self.loop.stopping:
+                return
+        self._pace_to_cap()
+
+    def _wait_for_answers(self, step: int) -> bool:
+        """Block until every pending answer needed before ``step`` runs has come. False when stopping."""
+        first = True
+        while True:
+            self._take_registrations()
+            if step % ESTOP_POLL_STEPS == 0 or not first:
+                self._read_estop()
+            self._read_commands()
+            self._read_answers()
+            missing = self._missing(step)
+            if not missing:
+                if self.waiting_since is not None:
+                    self.waited += time.monotonic() - self.waiting_since
+                    if self.waiting_for and time.monotonic() - self.waiting_since > WAIT_WARNING:
+                        self.get_logger().info(f"answers in after {time.monotonic() - self.waiting_since:.1f} s: "
+                                               "stepping again")
+                self.waiting_for, self.waiting_since = [], None
+                return True
+            if self.loop.stopping:
+                return False
+            now = time.monotonic()
+            if self.waiting_since is None:
+                self.waiting_since = now
+                self._last_wait_report = now
+            self.waiting_for = missing
+            if now - self._last_wait_report >= WAIT_WARNING:
+                self._last_wait_report = now
+                first, others = missing[0], missing[1:]
+                self.get_logger().warning(f"waiting {now - self.waiting_since:.1f} s at step {step} "
+                                          f"(t = {self.clock.time(step):.3f} s) for {first}"
+                                          + (f" (and {', '.join(others)}, waiting too)" if others else ""))
+                self._publish_status()
+            first = False
+            self.inputs.wait(WAIT_SLICE)
+
+    def _missing(self, step: int) -> list[str]:
+        """Participants whose answer is needed before ``step`` runs and has not come; drops the answered."""
+        still = []
+        missing = []
+        for name, answered_for, needed_by in self.pending:
+            if answered_for in self.answered.get(name, ()):
+                self.answered[name].discard(answered_for)
+                continue
+            still.append((name, answered_for, needed_by))
+            if needed_by <= step and name not in missing:
+                missing.append(name)
+        self.pending = still
+        return self._roots_first(missing)
+
+    def _roots_first(self, missing: list[str]) -> list[str]:
+        """``missing`` with the participants the others wait for first: one whose inputs include an output
+        of another missing participant waits because of it (the controller for a stalled sensor)."""
+        def waits_on_another(name: str) -> bool:
+            mine = set(self.participants[name].inputs)
+            return any(mine & set(self.participants[other].outputs) for other in missing if other != name)
+
+        return sorted(missing, key=waits_on_another)
+
+    def _pace_to_cap(self) -> None:
+        """In lockstep with a real-time factor set: sleep so as not to run faster than it."""
+        if not self.rtf:
+            return
+        wall0, sim0 = self._pace
+        ahead = (self.core.time - sim0) / self.rtf - (time.monotonic() - wall0)
+        if ahead > 0:
+            time.sleep(ahead)
+
+    # ------------------------------------------------------------------ stepping
+    def _real_time_step(self) -> None:
+        """Real time: the commands that came in apply now; one physics step; publish what is due."""
+        self._take_registrations()
+        if self.core.step % ESTOP_POLL_STEPS == 0:
+            self._read_estop()
         self._read_commands()
-        if not self.watchdog_holding and self.cell.time - self.last_valid_command > self.watchdog_timeout:
-            self.watchdog_holding = True
-            self.cell.hold_current()
-            if self.accepted:
-                self.get_logger().warning(
-                    f"no valid joint command for {self.watchdog_timeout * 1e3:.0f} ms: watchdog holds the arm")
-        self.cell.step()
-        self.steps += 1
-        stamp = to_stamp(self._now())
-        if self.steps % self.every["joint_state"] == 0:
-            self._publish_joint_states(stamp)
-        if self.steps % self.every["truth"] == 0:
-            self._publish_truth(stamp)
-        if self.steps % self.every["clock"] == 0:
-            self.pub_clock.publish(Clock(clock=stamp))
-            self.stats.published["/clock"] += 1
-        if self.steps % self.every["status"] == 0:
-            self._publish_status(stamp)
-        if self.duration and self.cell.time >= self.duration:
+        self._read_answers()
+        self.pending.clear()
+        k = self.core.step
+        if self.schedule.is_barrier(k):
+            self._publish_barrier(k)
+        self._step_once()
+
+    def _step_once(self) -> None:
+        core = self.core
+        holding = core.watchdog_holding
+        core.advance()
+        self._report_rejections()
+        if core.watchdog_holding and not holding and core.counters.accepted:
+            self.get_logger().warning(f"no valid joint command for {self.watchdog_timeout * 1e3:.0f} ms: watchdog "
+                                      "holds the arm")
+        elif holding and not core.watchdog_holding:
+            self.get_logger().info("valid commands again: watchdog released")
+        j = core.step
+        self.frame.append(self._sample())
+        barrier = self.schedule.is_barrier(j)
+        if j % self.every["joint_state"] == 0 and not barrier:
+            self._publish_joint_states()
+        if j % self.every["truth"] == 0:
+            self._publish_truth()
+        if not self.lockstep and j % self.every["clock"] == 0:
+            self._publish_clock()
+        if j % self.every["status"] == 0:
+            self._publish_status()
+        if self.duration_steps and j >= self.duration_steps:
             self.loop.stop(timeout=0)
 
-    def _publish_joint_states(self, stamp: Time) -> None:
+    def _publish_barrier(self, k: int) -> None:
+        """The barrier step's messages: the ground-truth frame of the steps since the last one, the joint
+        state (the controller acts on it) and, in lockstep, the clock."""
+        frame = GroundTruthFrame()
+        frame.header.stamp = from_ns(self.clock.ns(k))
+        frame.header.frame_id = "base"
+        frame.samples = self.frame
+        self.frame = []
+        self.pub_frame.publish(frame)
+        self.stats.published["/sim/ground_truth"] += 1
+        self._publish_joint_states()
+        if self.lockstep:
+            self._publish_clock()
+
+    def _sample(self) -> GroundTruthSample:
+        state = self.core.state()
+        sample = GroundTruthSample()
+        sample.stamp = from_ns(self.clock.ns(state.step))
+        sample.step = state.step
+        sample.joint_position = state.q.tolist()
+        pose = sample.object_pose
+        pose.position.x, pose.position.y, pose.position.z = state.object_position.tolist()
+        (pose.orientation.x, pose.orientation.y, pose.orientation.z,
+         pose.orientation.w) = state.object_orientation.tolist()
+        return sample
+
+    def _publish_clock(self) -> None:
+        self.pub_clock.publish(Clock(clock=from_ns(self.core.ns)))
+        self.stats.published["/clock"] += 1
+
+    def _publish_joint_states(self) -> None:
         s = self.cell.arm_state()
         msg = self.js_msg
-        msg.header.stamp = stamp
+        msg.header.stamp = from_ns(self.core.ns)
         msg.position = s.position.tolist() + s.finger_position.tolist()
         msg.velocity = s.velocity.tolist() + s.finger_velocity.tolist()
         msg.effort = s.effort.tolist() + s.finger_effort.tolist()
         self.pub_js.publish(msg)
         self.stats.published["/joint_states"] += 1
 
-    def _publish_truth(self, stamp: Time) -> None:
+    def _publish_truth(self) -> None:
         truth = self.cell.object_truth()
         msg = ObjectState()
-        msg.header.stamp = stamp
+        msg.header.stamp = from_ns(self.core.ns)
         msg.header.frame_id = "base"
         msg.sequence = self.stats.published["/sim/object_truth"]
         msg.position.x, msg.position.y, msg.position.z = truth.position.tolist()
@@ -248,43 +523,59 @@ class SarcosSimNode(LoopNode):
         self.pub_truth.publish(msg)
         self.stats.published["/sim/object_truth"] += 1
 
-    def _publish_status(self, stamp: Time) -> None:
+    def _publish_status(self) -> None:
         now = time.monotonic()
         wall0, sim0 = self._rtf_window
-        if now > wall0:
-            self.achieved_rtf = (self.cell.time - sim0) / (now - wall0)
-        self._rtf_window = (now, self.cell.time)
+        if now - wall0 > 0.05:
+            self.achieved_rtf = (self.core.time - sim0) / (now - wall0)
+            self._rtf_window = (now, self.core.time)
+        c = self.core.counters
         msg = SimStatus()
-        msg.header.stamp = stamp
-        msg.sim_time = self.cell.time
+        msg.header.stamp = from_ns(self.core.ns)
+        msg.sim_time = self.core.time
         msg.real_time_factor = self.achieved_rtf
-        msg.target_real_time_factor = self.rtf
-        msg.overruns = self.loop.overruns
-        msg.watchdog_holding = self.watchdog_holding
+        msg.target_real_time_factor = float(self.rtf)
+        msg.overruns = getattr(self.loop, "overruns", 0)
+        msg.watchdog_holding = self.core.watchdog_holding
         msg.estop_engaged = self.cell.estop_engaged
         msg.commands_ignored_estop = self.ignored_estop
         msg.watchdog_timeout = self.watchdog_timeout
-        msg.commands_accepted = self.accepted
-        msg.commands_rejected = self.rejected
-        msg.last_rejection = self.last_rejection
+        msg.commands_accepted = c.accepted
+        msg.commands_rejected = c.rejected
+        msg.last_rejection = c.last_rejection
         msg.hand_closed = self.cell.hand_closed
+        msg.lockstep = self.lockstep
+        msg.step = self.core.step
+        msg.waiting_for = list(self.waiting_for)
+        msg.waiting_time = 0.0 if self.waiting_since is None else now - self.waiting_since
         self.pub_status.publish(msg)
         self.stats.published["/sim/status"] += 1
 
     def _check_loop(self) -> None:
+        if self._start_failed:
+            raise ParameterError(f"sarcos_sim: {self._start_failed}")
         self.loop.raise_if_failed()
-        if not self.loop.running and self.duration and self.cell.time >= self.duration:
-            self.get_logger().info(f"simulated {self.cell.time:.2f} s: duration reached, stopping")
+        if self.started and not self.loop.running and self.duration_steps and self.core.step >= self.duration_steps:
+            self.get_logger().info(f"simulated {self.core.time:.2f} s: duration reached, stopping")
             raise NodeFinished("duration reached")
 
     def destroy_node(self) -> None:
         self.loop.stop()
         wall = self.stats.wall_elapsed()
+        c = self.core.counters
+        self.stats.extra.update(steps=self.core.step, sim_time_s=round(self.core.time, 6),
+                                waited_s=round(self.waited, 3), lockstep=self.lockstep, seed=self.seed)
         self.get_logger().info(
-            f"{self.steps} physics steps ({self.steps / wall:.0f}/s wall, target {self.loop.period ** -1:.0f}/s), "
-            f"{self.loop.overruns} overruns, {self.accepted} commands accepted, {self.rejected} rejected")
+            f"{self.core.step} physics steps ({self.core.step / wall:.0f}/s wall), "
+            + (f"{self.waited:.1f} s waiting for answers, " if self.lockstep else
+               f"{getattr(self.loop, 'overruns', 0)} overruns, ")
+            + f"{c.accepted} commands accepted, {c.rejected} rejected")
         super().destroy_node()
         self.cell.close()
+
+
+LATCHED_DEEP = LATCHED.__class__(history=LATCHED.history, depth=100, reliability=LATCHED.reliability,
+                                 durability=LATCHED.durability)
 
 
 def main(args=None) -> int:

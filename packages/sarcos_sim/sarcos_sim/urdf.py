@@ -27,8 +27,6 @@ from geograsp_controller.transforms import matrix_to_rpy
 FRAME_MASS = 1e-4
 FRAME_INERTIA = 1e-8
 FINGER_SIZE = (0.018, 0.024)           # thickness (radial), width (tangential), m
-FINGER_CLOSE_LIMIT = 1.2               # rad
-FINGER_EFFORT = 5.0                    # N m: each finger motor's rating (its URDF effort limit)
 LINK_RADIUS = (0.06, 0.055, 0.05, 0.045, 0.04, 0.035, 0.03)
 
 
@@ -132,9 +130,10 @@ def build_urdf(model: ArmModel | None = None) -> str:
                      f'{_inertial(hand.finger_mass, (0, 0, finger_length / 2), (2e-4, 2e-4, 1e-5))}'
                      f'<collision>{box}</collision><visual>{box}</visual></link>')
         parts.append(
-            f'<joint name="finger_joint_{k + 1}" type="revolute"><parent link="dh_frame_7"/>'
+            f'<joint name="{hand.finger_joint_names[k]}" type="revolute"><parent link="dh_frame_7"/>'
             f'<child link="finger_{k + 1}"/>{_origin(base, (0, 0, angle))}<axis xyz="0 -1 0"/>'
-            f'<limit lower="-0.2" upper="{FINGER_CLOSE_LIMIT}" effort="{FINGER_EFFORT:g}" velocity="4"/>'
+            f'<limit lower="-0.2" upper="{hand.finger_close_angle:.12g}" effort="{hand.finger_effort:.12g}" '
+            'velocity="4"/>'
             f'<dynamics damping="0.05"/></joint>')
     parts.append('</robot>')
     return "\n".join(parts) + "\n"

@@ -11,9 +11,9 @@ from geograsp_controller.object_motion import DropMotion
 from geograsp_controller.scenario import ObjectSpec
 from sarcos_sim.cell import SarcosCell
 from sarcos_sim.command_guard import CommandGuard, CommandRejected, JointSetpoint
-from sarcos_sim.urdf import FINGER_EFFORT
 
 ARM = load_arm_model()
+FINGER_EFFORT = ARM.hand.finger_effort
 BALL = ObjectSpec("ball", 0.0508, (0.08, 0.08, 0.08), 0.15, 0.1, 1.0, {})
 AWAY = np.array([0.0, -0.6, 1.2])   # far from the arm
 

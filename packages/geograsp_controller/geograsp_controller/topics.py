@@ -1,0 +1,36 @@
+"""The graph's topic names, in one place.
+
+Names are relative: a node resolves them in its namespace (``--ros-args -r __ns:=/cell1``) and through its
+remappings, so a whole graph can run under a namespace or with renamed topics. In the default namespace
+``JOINT_STATES`` is ``/joint_states``.
+"""
+from __future__ import annotations
+
+# simulator (sarcos_sim)
+CLOCK = "clock"
+JOINT_STATES = "joint_states"
+OBJECT_TRUTH = "sim/object_truth"
+GROUND_TRUTH = "sim/ground_truth"
+SIM_STATUS = "sim/status"
+SIM_START = "sim/start"
+LOCKSTEP = "sim/lockstep"
+LOCKSTEP_PARTICIPANTS = "lockstep/participants"
+
+# sensors
+OPTOTRAK_MARKERS = "optotrak/markers"
+OPTOTRAK_POSE = "optotrak/object_pose"
+IR_PROXIMITY = "ir/proximity"
+IR_POSE = "ir/object_pose"
+
+# controller
+JOINT_COMMAND = "sarcos/joint_command"
+HAND_COMMAND = "sarcos/hand_command"
+DESIRED_POSE = "controller/desired_pose"
+DIAGNOSTICS = "controller/diagnostics"
+GRASP_STATUS = "grasp/status"
+
+# recorder
+RECORDER_PROGRESS = "recorder/progress"
+
+# operator / safety
+ESTOP = "estop"

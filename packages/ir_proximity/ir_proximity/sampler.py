@@ -1,0 +1,139 @@
+"""The fingertip IR sensors' sampling without ROS: voltages from the true geometry at the sample rate of
+simulated time, delivered after the modelled sample age, and the ball localized from the newest of them.
+
+The node (:mod:`ir_proximity.ir_node`) and the in-process trial feed an :class:`IrSampler` the
+simulator's exact state at every physics step (:meth:`IrSampler.observe`) and take, at each lockstep
+step, what has been delivered (:meth:`IrSampler.release`): the readings, and a :class:`IrFix` of the
+ball's centre from the newest reading when the readings determine it.
+
+- Each sensor's axis is cast against the object (its shape from the scenario) to give distance and
+  incidence, turned into a voltage by the physical sensor model (:mod:`ir_proximity.sensor_physics`)
+  with noise drawn from (seed, "ir_proximity", step).
+- Voltages are narrowed to float32 exactly as ``grasp_msgs/IrSample.voltage`` holds them, so the
+  localization sees the same numbers in the node and in-process.
+- A reading is delivered ``latency`` s after it was taken (the IR sample age).
+
+Units: m, rad, V; times integer ns.
+"""
+from __future__ import annotations
+
+import math
+from collections import deque
+from dataclasses import dataclass
+
+import numpy as np
+
+from geograsp_controller.arm_model import ArmModel
+from geograsp_controller.kinematics import fk
+from geograsp_controller.scenario import ObjectSpec
+from geograsp_controller.sim_clock import NS_PER_S, StepClock, StepNoise
+from geograsp_controller.transforms import quaternion_to_matrix
+
+from .hand_localization import BallInHandLocalizer
+from .localize import LocalizationError
+from .model import IrModel, PhysicalIrModel
+from .ray_geometry import MISS, ray_box, ray_cylinder, ray_sphere
+from .sensor_physics import IrSensorModel, IrSensorParameters
+
+NOISE_STREAM = "ir_proximity"
+HEIGHT_SIGMA = 0.01      # m: how far the ball's height along the palm axis may be from the grasp point's
+
+
+@dataclass(frozen=True)
+class IrSamplingConfig:
+    sample_rate: float = 1000.0      # Hz (thesis 4.1: 1 kHz)
+    latency: float = 0.002           # s from a reading to its delivery (the IR sample age)
+    noise_sigma: float = IrSensorParameters.noise_sigma   # V
+    localize: bool = True            # localize a ball from the newest delivered reading
+
+    def __post_init__(self) -> None:
+        if not (math.isfinite(self.latency) and self.latency >= 0.0):
+            raise ValueError(f"latency must be a finite time >= 0 s, got {self.latency!r}")
+
+
+@dataclass(frozen=True)
+class IrReading:
+    stamp_ns: int
+    voltage: np.ndarray              # (n_sensors,) float32, V
+    in_range: tuple[bool, ...]
+    flange: np.ndarray               # 4x4 pose of DH frame 7 when it was taken (the fix's base frame)
+
+
+@dataclass(frozen=True)
+class IrFix:
+    """The ball's centre localized from one reading, in the base frame."""
+
+    stamp_ns: int
+    position: np.ndarray             # (3,) m
+    covariance: np.ndarray           # (3, 3) m^2 (tight across the palm axis, 1 m along it)
+
+
+def distance_to_object(origin, direction, obj: ObjectSpec, centre, rotation) -> tuple[float, float]:
+    """(distance m, incidence rad) along the sensor ray to the object's surface, or MISS."""
+    if obj.shape == "ball":
+        return ray_sphere(origin, direction, centre, obj.radius)
+    if obj.shape == "box":
+        return ray_box(origin, direction, centre, rotation, obj.size)
+    if obj.shape == "cylinder":
+        return ray_cylinder(origin, direction, centre, rotation, obj.radius, obj.length)
+    return MISS
+
+
+class IrSampler:
+    def __init__(self, arm: ArmModel, obj: ObjectSpec, clock: StepClock, config: IrSamplingConfig, seed: int,
+                 model: IrModel | None = None) -> None:
+        """``model``: the IR model the localization inverts (a calibrated one); default the sensor's own law."""
+        self.arm, self.obj, self.clock, self.config = arm, obj, clock, config
+        self.sensors = arm.hand.ir_sensors
+        self.transforms = [s.transform for s in self.sensors]
+        self.physics = IrSensorModel(IrSensorParameters(noise_sigma=config.noise_sigma))
+        self.sample_every = clock.steps_in(1.0 / config.sample_rate, "sample_rate")
+        self.noise = StepNoise(seed, NOISE_STREAM)
+        self._latency_ns = round(config.latency * NS_PER_S)
+        self._pending: deque[IrReading] = deque()
+        self.localizer = None
+        if config.localize and obj.shape == "ball":
+            self.localizer = BallInHandLocalizer(self.transforms, obj.radius, model or PhysicalIrModel(self.physics.params),
+                                                 noise_sigma=max(config.noise_sigma, 1e-4), albedo=obj.albedo,
+                                                 start=arm.hand.grasp_point[:3, 3])
+        self.fixes = 0
+
+    def observe(self, step: int, q: np.ndarray, position: np.ndarray, orientation) -> None:
+        """The simulator's state at ``step`` (called for every physics step, in order): read if due."""
+        if step % self.sample_every:
+            return
+        rotation = quaternion_to_matrix(*orientation)
+        flange = fk(q, self.arm)
+        rng = self.noise.at(step)
+        volts, in_range = [], []
+        for T in self.transforms:
+            pose = flange @ T
+            distance, incidence = distance_to_object(pose[:3, 3], pose[:3, 2], self.obj, position, rotation)
+            v, ok = self.physics.measure(distance, incidence, self.obj.albedo, rng)
+            volts.append(v)
+            in_range.append(ok)
+        self._pending.append(IrReading(self.clock.ns(step), np.array(volts, dtype=np.float32), tuple(in_range),
+                                       flange))
+
+    def release(self, now_ns: int) -> tuple[list[IrReading], IrFix | None]:
+        """The readings delivered by ``now_ns`` (oldest first) and the ball localized from the newest of them
+        (None when there is none, the object is not a ball, or the readings do not determine it)."""
+        out = []
+        pending = self._pending
+        while pending and pending[0].stamp_ns + self._latency_ns <= now_ns:
+            out.append(pending.popleft())
+        fix = self.localize(out[-1]) if out and self.localizer is not None else None
+        return out, fix
+
+    def localize(self, reading: IrReading) -> IrFix | None:
+        """The ball's centre from one reading (base frame through the arm pose it was taken at), or None."""
+        grasp = self.arm.hand.grasp_point[:3, 3]
+        try:
+            centre, cov = self.localizer.locate([float(v) for v in reading.voltage], grasp,
+                                                height_sigma=HEIGHT_SIGMA)
+        except LocalizationError:
+            return None
+        flange = reading.flange
+        R = flange[:3, :3]
+        self.fixes += 1
+        return IrFix(reading.stamp_ns, flange[:3, 3] + R @ centre, R @ cov @ R.T)
