@@ -1,13 +1,17 @@
 #!/usr/bin/env python3
-"""End-to-end numbers of the whole graph (a benchmark script, not a test).
+"""End-to-end numbers of the whole graph in real time (a benchmark script, not a test).
 
-    .venv/bin/python bench/e2e_bench.py [--runs 3] [--scenario FILE] [--no-record] [--param NODE:NAME=VALUE ...]
+    .venv/bin/python bench/e2e_bench.py [--runs 3] [--scenario FILE] [--no-record] [--lockstep]
+                                        [--param NODE:NAME=VALUE ...]
 
-Runs ``run.py`` on the scenario ``--runs`` times and prints, per run and pooled: the latency from an
-OPTOTRAK sample's stamp to the joint command computed from it (p50, p99; the controller measures it on
-every cycle that saw a new sample; from the frame's publication on the wall clock, and the part of it
-the newest frame waited for the next cycle), the control-cycle compute time (p50, p99, max) and overruns, the CPU of
-each node, and the grasp result with its contact errors.
+Runs ``run.py --real-time`` (the graph on the wall clock: latency and jitter are real-time notions) on the
+scenario ``--runs`` times and prints, per run and pooled: the latency from an OPTOTRAK frame's publication
+to the joint command computed from it (wall clock, the middleware's source timestamp; p50, p99), and the
+part of it the newest frame waited for the cycle, the age of the newest sample at its command (simulated
+time: the modelled latency plus what the cycle was late by), the control-cycle compute time (p50, p99,
+max) and overruns, cycles that ran without their sensors' frames, the CPU of each node, and the grasp
+result with its contact errors. ``--lockstep`` runs the default mode instead (the same numbers; latency
+then measures the graph's own hand-off, not a deadline).
 """
 from __future__ import annotations
 
@@ -27,6 +31,7 @@ def main() -> int:
     parser.add_argument("--runs", type=int, default=3)
     parser.add_argument("--scenario", default=str(ROOT / "config/scenarios/parabola.yaml"))
     parser.add_argument("--no-record", action="store_true")
+    parser.add_argument("--lockstep", action="store_true", help="run in lockstep instead of real time")
     parser.add_argument("--param", action="append", default=[], metavar="NODE:NAME=VALUE",
                         help="passed to run.py (e.g. geograsp_controller:control_rate=500)")
     args = parser.parse_args()
@@ -36,6 +41,8 @@ def main() -> int:
         cmd = [sys.executable, str(ROOT / "run.py"), "--scenario", args.scenario, "--quiet", "--report", str(report)]
         if args.no_record:
             cmd.append("--no-record")
+        if not args.lockstep:
+            cmd.append("--real-time")
         for param in args.param:
             cmd += ["--param", param]
         code = subprocess.run(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL).returncode
@@ -48,9 +55,10 @@ def main() -> int:
               f"{lat.get('p50', float('nan')):.3f} ms p99 {lat.get('p99', float('nan')):.3f} ms (frame published -> "
               f"command p50 {fr.get('p50', float('nan')):.3f} p99 {fr.get('p99', float('nan')):.3f} ms); cycle p50 "
               f"{cyc.get('p50', float('nan')):.3f} ms p99 {cyc.get('p99', float('nan')):.3f} ms max "
-              f"{cyc.get('max', float('nan')):.1f} ms; overruns {ctrl.get('overruns', 0)} of {ctrl.get('cycles', 0)}")
+              f"{cyc.get('max', float('nan')):.1f} ms; overruns {ctrl.get('overruns', 0)} of {ctrl.get('cycles', 0)}, "
+              f"late sensor frames {ctrl.get('late_inputs', 0)}")
     print("median over runs:")
-    for key, label in (("latency_ms", "OPTOTRAK sample stamp -> joint command"),
+    for key, label in (("latency_ms", "OPTOTRAK sample stamp -> joint command (simulated time)"),
                        ("frame_to_command_ms", "pose frame published -> joint command (wall clock)"),
                        ("frame_age_at_cycle_ms", "  of which the frame's wait for the next cycle (arrival -> cycle start)"),
                        ("cycle_ms", "control cycle compute")):

@@ -27,7 +27,8 @@ sys.path.insert(0, str(ROOT / "bench"))
 
 from graph_budget import _node_pids  # noqa: E402
 
-DOUBLED = ["sarcos_sim:joint_state_rate=1000.0", "sarcos_sim:truth_rate=500.0",
+# the sensors sample on physics steps: doubling their rates doubles the physics rate too
+DOUBLED = ["sarcos_sim:physics_rate=2000.0", "sarcos_sim:joint_state_rate=1000.0", "sarcos_sim:truth_rate=500.0",
            "optotrak_bridge:sample_rate=2000.0", "ir_proximity:sample_rate=2000.0"]
 
 

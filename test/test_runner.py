@@ -52,6 +52,33 @@ def test_full_graph_grasps_records_and_stops_cleanly(tmp_path):
         assert stats["cpu_percent"] >= 0 and stats["rates_hz"]
 
 
+def test_the_same_seed_gives_the_same_run_and_another_seed_another(tmp_path):
+    """Pass (lockstep): two runs with --seed 7 record byte-identical payloads on /sarcos/joint_command,
+    /optotrak/object_pose, /ir/proximity and /grasp/status and report the same transitions; a run with
+    --seed 8 records other OPTOTRAK samples (the noise comes from the seed); the report and the recording's
+    metadata carry the seed."""
+    import importlib.util
+
+    from geograsp_controller.bag_tools import summarize
+
+    spec = importlib.util.spec_from_file_location("repeat_runs", REPO / "bench" / "repeat_runs.py")
+    repeat = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(repeat)
+    runs = []
+    for i, seed in enumerate((7, 7, 8)):
+        report = tmp_path / f"r{i}.json"
+        result = run_runner(["--duration", "1.2", "--seed", str(seed), "--record", str(tmp_path / f"rec{i}"),
+                             "--report", str(report), "--quiet"], timeout=180)
+        assert result.returncode in (0, 1), result.output[-2000:]
+        data = json.loads(report.read_text())
+        assert data["seed"] == seed and summarize(data["mcap"]).metadata["geograsp_run"]["seed"] == str(seed)
+        runs.append((data, repeat.payload_hashes(Path(data["mcap"]))))
+    (first, a), (second, b), (_, other) = runs
+    assert a == b, (a, b)
+    assert first["transitions"] == second["transitions"]
+    assert other["/optotrak/object_pose"] != a["/optotrak/object_pose"]
+
+
 def test_missing_scenario_fails_before_any_node_starts(tmp_path):
     """Pass: exit 2, the message names the file, and no node was started."""
     result = run_runner(["--scenario", str(tmp_path / "nope.yaml")], timeout=60)
@@ -223,16 +250,7 @@ def _started_pid(lines: list[str], node: str) -> int:
 
 def _read_until_connected(proc: subprocess.Popen, timeout: float = 90.0) -> list[str]:
     """run.py's output lines up to and including 'graph connected' (or its end)."""
-    lines: list[str] = []
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        line = proc.stdout.readline()
-        if not line:
-            break
-        lines.append(line)
-        if "graph connected" in line:
-            break
-    return lines
+    return _read_until(proc, lambda line: "graph connected" in line, timeout)
 
 
 def _geograsp_children(parent_pid: int) -> list[str]:

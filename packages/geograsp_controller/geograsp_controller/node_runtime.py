@@ -151,7 +151,7 @@ def run_node(make_node: Callable[[], Node], args=None) -> int:
         if node is not None:
             stats = getattr(node, "stats", None)
             loop = getattr(node, "loop", None)
-            if isinstance(loop, (RateLoop, WorkLoop)):
+            if isinstance(loop, _LoopThread):
                 loop.stop()           # no more publishing
             _wait_for_acks(node)
             node.destroy_node()   # may add to its stats (e.g. the recorder's file)
@@ -260,90 +260,14 @@ class PolledInputs:
         self._guard.destroy_when_not_in_use()
 
 
-class RateLoop:
-    """Calls ``step()`` at ``rate_hz`` on its own thread, paced by the monotonic wall clock.
+class _LoopThread:
+    """A node's work loop on a thread of its own: start, stop (waking a blocked step), and the failure
+    that ended it, re-raised in the node's thread so that the node exits non-zero."""
 
-    A step that ends after its period's deadline counts as an overrun. Without ``catch_up`` the loop then
-    skips to the next future deadline (``missed`` counts the skipped periods): right for a control loop,
-    which must not burst. With ``catch_up`` (a simulator keeping its real-time factor) the late steps run
-    back to back, at most ``max_burst`` in a row, before periods are skipped.
-    """
-
-    def __init__(self, rate_hz: float, step: Callable[[], None], name: str, catch_up: bool = False,
-                 max_burst: int = 20) -> None:
-        import threading
-
-        if not rate_hz > 0:
-            raise ValueError(f"loop rate must be positive, got {rate_hz}")
-        self.period = 1.0 / rate_hz
-        self._step = step
+    def __init__(self, name: str, wake: Callable[[], None] | None = None) -> None:
         self._stop = threading.Event()
-        self._thread = threading.Thread(target=self._run, name=name, daemon=True)
-        self.catch_up = catch_up
-        self.max_burst = max_burst
-        self.cycles = 0
-        self.overruns = 0
-        self.missed = 0
-        self.error: BaseException | None = None
-
-    def start(self) -> None:
-        self._thread.start()
-
-    def stop(self, timeout: float = 2.0) -> None:
-        self._stop.set()
-        if self._thread.is_alive():
-            self._thread.join(timeout)
-
-    def raise_if_failed(self) -> None:
-        """Re-raise, in the caller's thread, an exception that ended the loop (the node then exits non-zero)."""
-        if self.error is not None:
-            raise RuntimeError(f"loop {self._thread.name} failed: {self.error!r}") from self.error
-
-    @property
-    def running(self) -> bool:
-        return self._thread.is_alive() and not self._stop.is_set()
-
-    def _run(self) -> None:
-        deadline = time.monotonic() + self.period
-        burst = 0
-        try:
-            while not self._stop.is_set():
-                self._step()
-                self.cycles += 1
-                now = time.monotonic()
-                if now <= deadline:
-                    burst = 0
-                    wait = deadline - now
-                    if wait > 0.002:
-                        self._stop.wait(wait)
-                    else:
-                        time.sleep(wait)
-                    deadline += self.period
-                    continue
-                self.overruns += 1
-                if self.catch_up and burst < self.max_burst:
-                    burst += 1
-                    deadline += self.period
-                    continue
-                burst = 0
-                skipped = int((now - deadline) / self.period)
-                self.missed += skipped
-                deadline += (skipped + 1) * self.period
-        except BaseException as exc:  # surfaced by the owning node, which then exits non-zero
-            self.error = exc
-            raise
-
-
-class WorkLoop:
-    """Calls ``step()`` over and over on its own thread, with no clock: each call blocks on the node's
-    inputs (:meth:`PolledInputs.wait`) until it has work, does it, and returns. :meth:`stop` ends the loop,
-    waking a blocked step through ``wake``. Same interface as :class:`RateLoop`."""
-
-    def __init__(self, step: Callable[[], None], name: str, wake: Callable[[], None]) -> None:
-        self._step = step
         self._wake = wake
-        self._stop = threading.Event()
-        self._thread = threading.Thread(target=self._run, name=name, daemon=True)
+        self._thread = threading.Thread(target=self._guarded, name=name, daemon=True)
         self.cycles = 0
         self.overruns = 0
         self.error: BaseException | None = None
@@ -357,11 +281,13 @@ class WorkLoop:
 
     def stop(self, timeout: float = 2.0) -> None:
         self._stop.set()
-        self._wake()
+        if self._wake is not None:
+            self._wake()
         if self._thread.is_alive() and threading.current_thread() is not self._thread:
             self._thread.join(timeout)
 
     def raise_if_failed(self) -> None:
+        """Re-raise, in the caller's thread, an exception that ended the loop (the node then exits non-zero)."""
         if self.error is not None:
             raise RuntimeError(f"loop {self._thread.name} failed: {self.error!r}") from self.error
 
@@ -369,14 +295,77 @@ class WorkLoop:
     def running(self) -> bool:
         return self._thread.is_alive() and not self._stop.is_set()
 
-    def _run(self) -> None:
+    def _guarded(self) -> None:
         try:
-            while not self._stop.is_set():
-                self._step()
-                self.cycles += 1
+            self._run()
         except BaseException as exc:  # surfaced by the owning node, which then exits non-zero
             self.error = exc
             raise
+
+    def _run(self) -> None:
+        raise NotImplementedError
+
+
+class RateLoop(_LoopThread):
+    """Calls ``step()`` at ``rate_hz`` on its own thread, paced by the monotonic wall clock (real time only).
+
+    A step that ends after its period's deadline counts as an overrun. Without ``catch_up`` the loop then
+    skips to the next future deadline (``missed`` counts the skipped periods): right for a control loop,
+    which must not burst. With ``catch_up`` (a simulator keeping its real-time factor) the late steps run
+    back to back, at most ``max_burst`` in a row, before periods are skipped.
+    """
+
+    def __init__(self, rate_hz: float, step: Callable[[], None], name: str, catch_up: bool = False,
+                 max_burst: int = 20) -> None:
+        if not rate_hz > 0:
+            raise ValueError(f"loop rate must be positive, got {rate_hz}")
+        super().__init__(name)
+        self.period = 1.0 / rate_hz
+        self._step = step
+        self.catch_up = catch_up
+        self.max_burst = max_burst
+        self.missed = 0
+
+    def _run(self) -> None:
+        deadline = time.monotonic() + self.period
+        burst = 0
+        while not self._stop.is_set():
+            self._step()
+            self.cycles += 1
+            now = time.monotonic()
+            if now <= deadline:
+                burst = 0
+                wait = deadline - now
+                if wait > 0.002:
+                    self._stop.wait(wait)
+                else:
+                    time.sleep(wait)
+                deadline += self.period
+                continue
+            self.overruns += 1
+            if self.catch_up and burst < self.max_burst:
+                burst += 1
+                deadline += self.period
+                continue
+            burst = 0
+            skipped = int((now - deadline) / self.period)
+            self.missed += skipped
+            deadline += (skipped + 1) * self.period
+
+
+class WorkLoop(_LoopThread):
+    """Calls ``step()`` over and over on its own thread, with no clock: each call blocks on the node's
+    inputs (:meth:`PolledInputs.wait`) until it has work, does it, and returns. :meth:`stop` ends the loop,
+    waking a blocked step through ``wake``."""
+
+    def __init__(self, step: Callable[[], None], name: str, wake: Callable[[], None]) -> None:
+        super().__init__(name, wake)
+        self._step = step
+
+    def _run(self) -> None:
+        while not self._stop.is_set():
+            self._step()
+            self.cycles += 1
 
 
 class LoopNode(Node):
@@ -384,7 +373,7 @@ class LoopNode(Node):
     (``self.inputs``). :meth:`watch_loop` re-raises a loop failure in the executor thread (so the node
     exits non-zero); ``destroy_node`` stops the loop before the inputs and the node go away."""
 
-    loop: RateLoop | WorkLoop
+    loop: _LoopThread
     inputs: PolledInputs
 
     def watch_loop(self, period: float = 0.5) -> None:

@@ -148,29 +148,69 @@ def _replay(path: Path) -> int:
 
 
 def _through_graph(records: list[dict], k: int, task_params=()) -> dict:
-    """Run k of the finished trials through the node graph (run.py) and compare the outcomes. The graph
-    runs the trial's scenario with the nodes' default sensing (noise, latency, no forced dropout)."""
+    """Run k of the finished trials through the node graph (run.py, lockstep) with the trial's seed and
+    conditions as node parameters, and demand the same trial: the same transitions at the same simulated
+    times and contact errors equal to 1e-9. Each difference is reported."""
     from geograsp_controller.testing import run_runner
+
+    from .trial import graph_parameters
 
     chosen = records[:: max(1, len(records) // k)][:k]
     rows = []
     with tempfile.TemporaryDirectory(prefix="geograsp_eval_") as tmp:
         for rec in chosen:
             spec = rec["spec"]
+            _, config = TrialSpec.from_dict(spec).build()
             scenario = dict(spec["scenario"], controller=spec["controller"])
             path = Path(tmp) / f"{spec['family']}-{spec['seed']}.yaml"
             path.write_text(yaml.safe_dump(scenario))
             report = Path(tmp) / "report.json"
-            changed = [arg for name, value in task_params for arg in ("--param", f"geograsp_controller:{name}={value}")]
-            run = run_runner(["--scenario", str(path), "--no-record", "--quiet", "--report", str(report), *changed],
-                             timeout=300)
-            graph = json.loads(report.read_text()).get("result", "?") if report.exists() else f"exit {run.returncode}"
+            report.unlink(missing_ok=True)
+            params = [arg for node, values in graph_parameters(config).items() for name, value in values.items()
+                      for arg in ("--param", f"{node}:{name}={_param_text(value)}")]
+            if config.duration is not None:
+                params += ["--duration", str(config.duration)]
+            run = run_runner(["--scenario", str(path), "--seed", str(spec["seed"]), "--no-record", "--quiet",
+                              "--report", str(report), *params], timeout=600)
+            graph = json.loads(report.read_text()) if report.exists() else {"result": f"exit {run.returncode}"}
+            differences = _differences(rec["result"], graph)
             rows.append({"family": spec["family"], "controller": spec["controller"], "seed": spec["seed"],
-                         "in_process": rec["result"]["result"], "graph": graph,
-                         "agree": (graph == "SUCCESS") == (rec["result"]["result"] == "SUCCESS")})
+                         "in_process": rec["result"]["result"], "graph": graph.get("result"),
+                         "agree": not differences, "differences": differences,
+                         "graph_real_time_factor": graph.get("real_time_factor")})
             print(f"  through the graph: {spec['family']} {spec['controller']} {spec['seed']}: in-process "
-                  f"{rec['result']['result']}, graph {graph}", file=sys.stderr, flush=True)
+                  f"{rec['result']['result']}, graph {graph.get('result')}: "
+                  + ("identical" if not differences else "DIFFERENT: " + "; ".join(differences)),
+                  file=sys.stderr, flush=True)
     return {"runs": rows, "agreement": sum(r["agree"] for r in rows) / len(rows) if rows else None}
+
+
+def _param_text(value) -> str:
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, (list, tuple)):
+        return "[" + ",".join(repr(float(v)) for v in value) + "]"
+    return repr(value) if isinstance(value, float) else str(value)
+
+
+def _differences(trial: dict, graph: dict, tolerance: float = 1e-9) -> list[str]:
+    """What differs between an in-process trial (its stored result) and the same trial's run report."""
+    out = []
+    if trial.get("result") != graph.get("result"):
+        out.append(f"result {trial.get('result')} against {graph.get('result')}")
+    ours = [tuple(t) for t in trial.get("transitions", [])]
+    theirs = [tuple(t) for t in graph.get("transitions", [])]
+    if ours != theirs:
+        first = next((i for i, (a, b) in enumerate(zip(ours, theirs)) if a != b), min(len(ours), len(theirs)))
+        mine = ours[first] if first < len(ours) else "none"
+        other = theirs[first] if first < len(theirs) else "none"
+        out.append(f"transition {first + 1}: {mine} against {other}")
+    for key, report_key in (("position_error", "position_error_m"), ("velocity_error", "velocity_error_mps"),
+                            ("acceleration_error", "acceleration_error_mps2")):
+        a, b = trial.get(key), graph.get(report_key)
+        if (a is None) != (b is None) or (a is not None and abs(a - b) > tolerance):
+            out.append(f"{key} {a} against {b}")
+    return out
 
 
 def register_evaluate(subparsers) -> None:
@@ -185,7 +225,8 @@ def register_evaluate(subparsers) -> None:
                    help="process: local processes; dask: a Dask cluster (local, or --scheduler)")
     p.add_argument("--scheduler", metavar="ADDRESS", help="an existing Dask scheduler, e.g. tcp://host:8786")
     p.add_argument("--through-graph", type=int, default=0, metavar="K",
-                   help="also run K finished trials through the node graph and compare outcomes")
+                   help="also run K finished trials through the node graph (lockstep, the trial's seed and "
+                        "conditions) and demand the same trial; differences are reported")
     p.add_argument("--task-param", action="append", default=[], metavar="NAME=VALUE",
                    help="change a task parameter (a TaskConfig field, e.g. close_lead=0.03) in every trial; "
                         "repeatable; recorded in meta.json and in each trial file")

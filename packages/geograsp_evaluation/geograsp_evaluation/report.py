@@ -135,6 +135,17 @@ def write_report(out_dir: Path, records: list[dict], meta: dict) -> dict:
             p99 = "-" if e["cycle_time_p99_s"] is None else f"{e['cycle_time_p99_s'] * 1e6:.0f}"
             lines.append(f"| {c} | {f} | {p50} | {p99} | {e['peak_joint_velocity_ratio_max']:.2f} | "
                          f"{e['peak_torque_ratio_max']:.2f} | {e['safety_violations']} | {used} | {causes or '-'} |")
+    graph = meta.get("through_graph")
+    if graph and graph.get("runs"):
+        runs = graph["runs"]
+        same = sum(r["agree"] for r in runs)
+        lines += ["", "## Through the node graph (lockstep, the trials' seeds and conditions)", "",
+                  f"{same} of {len(runs)} trials identical in the graph (transitions at the same simulated times, "
+                  "contact errors equal to 1e-9).", "",
+                  "| family | controller | seed | in-process | graph | difference |", "|---|---|---|---|---|---|"]
+        for r in runs:
+            lines.append(f"| {r['family']} | {r['controller']} | {r['seed']} | {r['in_process']} | {r['graph']} | "
+                         + ("; ".join(r.get("differences", [])) or "none") + " |")
     lines += ["", "![success rates](success_rates.png)", "", "![position errors](position_errors.png)", ""]
     (out_dir / "report.md").write_text("\n".join(lines))
     _plots(out_dir, summary, records, controllers, families)
