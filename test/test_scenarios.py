@@ -32,9 +32,9 @@ def test_scenario_is_grasped_through_the_graph_as_in_process(tmp_path, name, sce
     scenario = load_scenario(path)
     trial = run_trial(scenario, seed=scenario.seed)
     assert [tuple(t) for t in data["transitions"]] == [tuple(t) for t in trial.transitions]
-    assert data["position_error_m"] == pytest.approx(trial.position_error, abs=1e-9)
-    assert data["velocity_error_mps"] == pytest.approx(trial.velocity_error, abs=1e-9)
-    assert data["acceleration_error_mps2"] == pytest.approx(trial.acceleration_error, abs=1e-9)
+    assert data["position_error_m"] == pytest.approx(trial.position_error, rel=1e-9, abs=1e-9)
+    assert data["velocity_error_mps"] == pytest.approx(trial.velocity_error, rel=1e-9, abs=1e-9)
+    assert data["acceleration_error_mps2"] == pytest.approx(trial.acceleration_error, rel=1e-9, abs=1e-9)
 
 
 def test_unreachable_scenario_fails_with_a_reason(tmp_path, scenario_dir):

@@ -11,13 +11,19 @@ inputs are unchanged since the last successful run (fingerprints in ``.venv/.geo
 3. rewrite the build-machine include paths that the ROS wheels' exported CMake
    targets carry (``/opt/python/cp311-cp311/...``) to this interpreter's;
 4. generate and install the ``grasp_msgs`` interfaces into ``.venv`` with CMake;
-5. install the ament_python packages in editable mode (console scripts in ``.venv/bin``).
+5. install the ament_python packages in editable mode (console scripts in ``.venv/bin``);
+6. compile the per-step kernels (every ``*_kernels.py`` module's ``warm_up()``: numba, cached on disk), so
+   that no node pays the compile when it starts.
+
+Each step that runs prints a line when it starts and its time when done; with nothing to do, nothing is
+printed. ``--quiet`` hides the steps' own output (pip, CMake), not these lines.
 
 Usage: ``python3 tools/setup_env.py [--force] [--quiet]``.
 """
 from __future__ import annotations
 
 import argparse
+import contextlib
 import hashlib
 import os
 import shutil
@@ -46,6 +52,15 @@ class SetupError(RuntimeError):
 def _log(msg: str, quiet: bool) -> None:
     if not quiet:
         print(f"[setup] {msg}", flush=True)
+
+
+@contextlib.contextmanager
+def _step(what: str, detail: str = ""):
+    """Print that a set-up step starts, then how long it took (always: a first set-up takes minutes)."""
+    print(f"[setup] {what}" + (f" ({detail})" if detail else "") + " ...", flush=True)
+    start = time.monotonic()
+    yield
+    print(f"[setup] {what}: done in {time.monotonic() - start:.1f} s", flush=True)
 
 
 def _fingerprint(paths: list[Path]) -> str:
@@ -99,7 +114,8 @@ def ensure_system_tools(quiet: bool) -> None:
         return
     packages = sorted(set(missing.values()))
     if os.geteuid() == 0 and shutil.which("apt-get"):
-        _log(f"installing missing system tools {sorted(missing)} with apt-get: {' '.join(packages)}", quiet)
+        print(f"[setup] installing missing system tools {sorted(missing)} with apt-get: {' '.join(packages)}",
+              flush=True)
         env = dict(os.environ, DEBIAN_FRONTEND="noninteractive")
         _run(["apt-get", "update"], quiet, env=env)
         _run(["apt-get", "install", "-y", "--no-install-recommends", *packages], quiet, env=env)
@@ -115,14 +131,14 @@ def ensure_system_tools(quiet: bool) -> None:
 
 def ensure_venv(quiet: bool) -> None:
     if not VENV_PYTHON.exists():
-        _log(f"creating {VENV}", quiet)
-        _run([sys.executable, "-m", "venv", str(VENV)], quiet)
+        with _step(f"creating {VENV}"):
+            _run([sys.executable, "-m", "venv", str(VENV)], quiet)
     fingerprint = _fingerprint([REQUIREMENTS])
     if _stamp_matches("requirements", fingerprint):
         return
-    _log("installing pinned Python dependencies (requirements.txt)", quiet)
-    _run([str(VENV_PYTHON), "-m", "pip", "install", "--disable-pip-version-check", "-q", "-r", str(REQUIREMENTS)],
-         quiet)
+    with _step("installing the pinned Python dependencies", "requirements.txt; a first time takes a few minutes"):
+        _run([str(VENV_PYTHON), "-m", "pip", "install", "--disable-pip-version-check", "-q", "-r",
+              str(REQUIREMENTS)], quiet)
     _write_stamp("requirements", fingerprint)
     # New wheels may have brought new CMake exports and changed grasp_msgs' inputs.
     for name in ("cmake-paths", "grasp_msgs"):
@@ -145,6 +161,7 @@ def rewrite_cmake_include_paths(quiet: bool) -> None:
         "/opt/python/cp311-cp311/lib/python3.11/site-packages": site_packages,
     }
     changed = 0
+    print("[setup] rewriting the ROS wheels' build-machine include paths", flush=True)
     for cmake_file in (VENV / "share").glob("*/cmake/*.cmake"):
         text = cmake_file.read_text()
         if "/opt/python/" not in text:
@@ -162,7 +179,12 @@ def build_grasp_msgs(quiet: bool) -> None:
     fingerprint = _fingerprint(inputs)
     if _stamp_matches("grasp_msgs", fingerprint):
         return
-    _log("generating and installing grasp_msgs into .venv (CMake, about a minute)", quiet)
+    with _step("building the grasp_msgs interfaces into .venv", "CMake, about a minute"):
+        _build_grasp_msgs(quiet)
+    _write_stamp("grasp_msgs", fingerprint)
+
+
+def _build_grasp_msgs(quiet: bool) -> None:
     build_dir = BUILD / "grasp_msgs"
     if build_dir.exists():
         shutil.rmtree(build_dir)
@@ -176,27 +198,54 @@ def build_grasp_msgs(quiet: bool) -> None:
                            env={"PATH": os.environ.get("PATH", "")})
     if check.returncode != 0:
         raise SetupError(f"grasp_msgs built but does not import:\n{check.stderr[-3000:]}")
-    _write_stamp("grasp_msgs", fingerprint)
 
 
 def install_python_packages(quiet: bool) -> None:
     fingerprint = _python_package_fingerprint()
     if _stamp_matches("python-packages", fingerprint):
         return
-    _log("installing the ament_python packages (editable)", quiet)
     args = [str(VENV_PYTHON), "-m", "pip", "install", "--disable-pip-version-check", "-q", "--no-deps",
             "--no-build-isolation"]
     for name in PYTHON_PACKAGES:
         args += ["-e", str(ROOT / "packages" / name)]
-    _run(args, quiet)
+    with _step("installing the ament_python packages (editable)"):
+        _run(args, quiet)
     _write_stamp("python-packages", fingerprint)
+
+
+def _kernel_modules() -> list[tuple[str, Path]]:
+    """(module name, file) of every compiled-kernel module of the packages (``<pkg>/<pkg>/*_kernels.py``)."""
+    found = []
+    for name in PYTHON_PACKAGES:
+        for path in sorted((ROOT / "packages" / name / name).glob("*_kernels.py")):
+            found.append((f"{name}.{path.stem}", path))
+    return found
+
+
+def compile_kernels(quiet: bool) -> None:
+    """Compile every kernel into numba's on-disk cache (next to its source), so nodes start without it."""
+    modules = _kernel_modules()
+    fingerprint = _fingerprint([path for _, path in modules] + [REQUIREMENTS])
+    if _stamp_matches("kernels", fingerprint) and _kernel_cache_present(modules):
+        return
+    script = ("import importlib, sys\n"
+              "for name in sys.argv[1:]:\n"
+              "    importlib.import_module(name).warm_up()\n")
+    with _step(f"compiling the {len(modules)} kernel modules", "numba, cached on disk; about half a minute"):
+        _run([str(VENV_PYTHON), "-c", script, *[name for name, _ in modules]], quiet, cwd=ROOT)
+    _write_stamp("kernels", fingerprint)
+
+
+def _kernel_cache_present(modules: list[tuple[str, Path]]) -> bool:
+    """Every kernel module has cache index files next to it (a fresh clone has none)."""
+    return all(any((path.parent / "__pycache__").glob(f"{path.stem}.*.nbi")) for _, path in modules)
 
 
 def pending_steps() -> list[str]:
     """Names of the steps a set-up run would do now (empty when the environment is up to date)."""
     steps = []
     if not VENV_PYTHON.exists():
-        return ["venv", "requirements", "cmake-paths", "grasp_msgs", "python-packages"]
+        return ["venv", "requirements", "cmake-paths", "grasp_msgs", "python-packages", "kernels"]
     if not _stamp_matches("requirements", _fingerprint([REQUIREMENTS])):
         steps.append("requirements")
     if not _stamp_matches("cmake-paths", "done"):
@@ -206,6 +255,10 @@ def pending_steps() -> list[str]:
         steps.append("grasp_msgs")
     if not _stamp_matches("python-packages", _python_package_fingerprint()):
         steps.append("python-packages")
+    modules = _kernel_modules()
+    if not (_stamp_matches("kernels", _fingerprint([path for _, path in modules] + [REQUIREMENTS]))
+            and _kernel_cache_present(modules)):
+        steps.append("kernels")
     return steps
 
 
@@ -225,6 +278,7 @@ def setup(force: bool = False, quiet: bool = False) -> float:
     rewrite_cmake_include_paths(quiet)
     build_grasp_msgs(quiet)
     install_python_packages(quiet)
+    compile_kernels(quiet)
     return time.monotonic() - start
 
 

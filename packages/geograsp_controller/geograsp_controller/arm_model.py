@@ -107,6 +107,16 @@ class ArmModel:
         return tuple(float(v) for v in self.lower), tuple(float(v) for v in self.upper)
 
     @functools.cached_property
+    def dh_array(self) -> np.ndarray:
+        """(4, 7) rows d, a, cos(alpha), sin(alpha): the DH table as the compiled kernels take it."""
+        return np.ascontiguousarray(np.vstack((self.d, self.a, np.cos(self.alpha), np.sin(self.alpha))), dtype=float)
+
+    @functools.cached_property
+    def ik_array(self) -> np.ndarray:
+        """(s3, s5, d1): upper arm and forearm lengths and the shoulder height, as the IK kernels take them."""
+        return np.array([float(self.d[2]), float(self.d[4]), float(self.d[0])])
+
+    @functools.cached_property
     def cos_alpha(self) -> tuple[float, ...]:
         return tuple(math.cos(a) for a in self.alpha)
 

@@ -13,6 +13,7 @@ import functools
 
 import numpy as np
 
+from . import kinematics_kernels as kk
 from .arm_model import ArmModel, load_arm_model
 from .kinematics import frame_axes, frames
 from .transforms import cross3
@@ -36,12 +37,36 @@ def _mass_parameters(arm: ArmModel, include_hand: bool) -> list[tuple[float, np.
     return params
 
 
+@functools.lru_cache(maxsize=16)
+def _mass_arrays(arm: ArmModel, include_hand: bool) -> tuple[np.ndarray, np.ndarray]:
+    """(masses (7,), first moments (7, 3)) for the compiled kernel."""
+    params = _mass_parameters(arm, include_hand)
+    return np.array([m for m, _ in params], dtype=float), np.array([mc for _, mc in params], dtype=float)
+
+
 def gravity_torques(q, model: ArmModel | None = None, gravity=GRAVITY, payload_mass: float = 0.0,
                     payload_point=None, include_hand: bool = True) -> np.ndarray:
-    """Joint torques (7,) that hold configuration q static against gravity.
+    """Joint torques (7,) that hold configuration q static against gravity (a compiled backward
+    Newton-Euler recursion, :func:`~geograsp_controller.kinematics_kernels.gravity_torques`).
 
     ``payload_point``: payload centre of mass in frame 7 (default: the hand's grasp point).
     """
+    arm = model if model is not None else load_arm_model()
+    masses, moments = _mass_arrays(arm, include_hand)
+    if payload_mass > 0.0:
+        point = arm.hand.grasp_point[:3, 3] if payload_point is None else np.asarray(payload_point, dtype=float)
+        masses, moments = masses.copy(), moments.copy()
+        masses[6] += payload_mass
+        moments[6] += payload_mass * point
+    out = np.empty(7)
+    kk.gravity_torques(np.asarray(q, dtype=float), arm.dh_array, masses, moments,
+                       np.asarray(gravity, dtype=float), out)
+    return out
+
+
+def gravity_torques_reference(q, model: ArmModel | None = None, gravity=GRAVITY, payload_mass: float = 0.0,
+                              payload_point=None, include_hand: bool = True) -> np.ndarray:
+    """:func:`gravity_torques` in plain Python floats (the reference the kernel is tested against)."""
     arm = model if model is not None else load_arm_model()
     f = frame_axes(q, arm)
     gx, gy, gz = (float(v) for v in gravity)

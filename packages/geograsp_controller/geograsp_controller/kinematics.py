@@ -26,6 +26,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from . import ik_kernels as ikk
+from . import kinematics_kernels as kk
 from .arm_model import ArmModel, load_arm_model
 from .transforms import cross3, invert_transform
 
@@ -87,7 +89,7 @@ def _check_q(q) -> np.ndarray:
     q = np.asarray(q, dtype=float)
     if q.shape != (7,):
         raise InvalidInput(f"joint vector must have 7 entries, got shape {q.shape}")
-    if not np.all(np.isfinite(q)):
+    if not math.isfinite(q[0] + q[1] + q[2] + q[3] + q[4] + q[5] + q[6]):
         raise InvalidInput(f"joint vector has non-finite entries: {q.tolist()}")
     return q
 
@@ -96,10 +98,10 @@ def _check_pose(T) -> np.ndarray:
     T = np.asarray(T, dtype=float)
     if T.shape != (4, 4):
         raise InvalidInput(f"pose must be a 4x4 homogeneous transform, got shape {T.shape}")
-    if not np.all(np.isfinite(T)):
+    status = ikk.pose_status(T)
+    if status == 1:
         raise InvalidInput("pose has non-finite entries")
-    R = T[:3, :3]
-    if np.max(np.abs(R.T @ R - np.eye(3))) > 1e-6 or np.linalg.det(R) < 0:
+    if status == 2:
         raise InvalidInput("pose rotation is not a proper rotation matrix")
     return T
 
@@ -136,20 +138,31 @@ def frame_axes(q, model: ArmModel | None = None) -> list[tuple[list[list[float]]
     return out
 
 
+def frame_arrays(q, model: ArmModel | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Rotations (8, 3, 3) and origins (8, 3) of DH frames 0..7 in the base frame (compiled kernel)."""
+    arm = _arm(model)
+    R, o = np.empty((8, 3, 3)), np.empty((8, 3))
+    kk.frames(_check_q(q), arm.dh_array, R, o)
+    return R, o
+
+
 def frames(q, model: ArmModel | None = None) -> list[np.ndarray]:
     """Poses of DH frames 0..7 in the base frame (8 transforms, frame 0 = identity)."""
-    out = []
-    for R, o in frame_axes(q, model):
-        T = np.eye(4)
-        T[:3, :3] = R
-        T[:3, 3] = o
-        out.append(T)
-    return out
+    R, o = frame_arrays(q, model)
+    out = np.zeros((8, 4, 4))
+    out[:, :3, :3] = R
+    out[:, :3, 3] = o
+    out[:, 3, 3] = 1.0
+    return list(out)
 
 
 def fk(q, model: ArmModel | None = None) -> np.ndarray:
     """Pose (4x4) of DH frame 7 in the base frame."""
-    return frames(q, model)[7]
+    R, o = frame_arrays(q, model)
+    T = np.eye(4)
+    T[:3, :3] = R[7]
+    T[:3, 3] = o[7]
+    return T
 
 
 def tool_pose(q, tool: np.ndarray, model: ArmModel | None = None) -> np.ndarray:
@@ -303,6 +316,15 @@ def _euler_group(coeffs, sp: float, cp: float, sign: int, which: str) -> tuple[f
 
 _SHOULDER_SINGULAR = "shoulder singularity (theta_2 = 0): theta_1 and theta_3 are coupled"
 _WRIST_SINGULAR = "wrist singularity (theta_6 = 0): theta_5 and theta_7 are coupled"
+# the compiled kernels' status codes as the typed errors of this module
+_STATUS_ERRORS = {
+    ikk.UNREACHABLE: (UnreachablePose, "a pose along the motion is out of the arm's reach"),
+    ikk.STRETCHED: (SingularConfiguration, "the arm is fully stretched or folded (theta_4 = 0 or pi): psi is undefined"),
+    ikk.VERTICAL: (SingularConfiguration, "the shoulder-wrist line is vertical: the elbow angle psi is undefined"),
+    ikk.SHOULDER_SINGULAR: (SingularConfiguration, _SHOULDER_SINGULAR),
+    ikk.WRIST_SINGULAR: (SingularConfiguration, _WRIST_SINGULAR),
+    ikk.OUT_OF_LIMITS: (UnreachablePose, "the solution leaves the joint limits"),
+}
 
 
 def _joint_list(circle: _ElbowCircle, psi: float, shoulder_sign: int, wrist_sign: int) -> list[float]:
@@ -486,18 +508,23 @@ def ik_nearest(T, q_ref, model: ArmModel | None = None, psi_margin: float = 1e-6
     arm = _arm(model)
     T = _check_pose(T)
     q_ref = _check_q(q_ref)
-    circles = _elbow_circles(T, arm)
-    try:
-        psi_ref = arm_angle(q_ref, arm)
-    except SingularConfiguration:
+    status, psi_ref = ikk.arm_angle(q_ref, arm.dh_array)
+    if status != ikk.OK:
         psi_ref = 0.0
     ref_branch = Branch.of(q_ref)
-    circle = _circle_of(circles, ref_branch)
-    # Fast path: q_ref's branch at q_ref's psi is within limits.
-    q = _branch_ok(circle, psi_ref, ref_branch, arm)
-    if q is not None:
-        psi, q = _refine(circle, ref_branch, psi_ref, q, q_ref, arm, None, refine_iterations)
-        return IkResult(q, psi, ref_branch, False, "")
+    # Fast path (compiled): q_ref's branch at q_ref's psi is within limits.
+    q = np.empty(7)
+    status = ikk.solve(T, arm.ik_array, psi_ref, ref_branch.elbow, ref_branch.shoulder, ref_branch.wrist, arm.lower,
+                       arm.upper, q)
+    if status == ikk.UNREACHABLE or status == ikk.STRETCHED or status == ikk.VERTICAL:
+        _elbow_circles(T, arm)                   # raises the typed error with its reason
+    circles = _elbow_circles(T, arm) if status != ikk.OK or refine_iterations else None
+    if status == ikk.OK:
+        if refine_iterations:
+            psi, q = _refine(_circle_of(circles, ref_branch), ref_branch, psi_ref, q, q_ref, arm, None,
+                             refine_iterations)
+            return IkResult(q, psi, ref_branch, False, "")
+        return IkResult(q, psi_ref, ref_branch, False, "")
     best: tuple[float, np.ndarray, float, Branch] | None = None
     ordered = [ref_branch] + [b for b in ALL_BRANCHES if b != ref_branch]
     for branch in ordered:
@@ -634,13 +661,9 @@ def joint_rates_along(T, velocity, acceleration, psi: float, branch: Branch, h: 
     T = _check_pose(T)
     v = np.asarray(velocity, dtype=float)
     a = np.asarray(acceleration, dtype=float)
-    solutions = []
-    for tau in (-h, 0.0, h):
-        Tt = T.copy()
-        Tt[:3, 3] = T[:3, 3] + v * tau + 0.5 * a * tau * tau
-        circle = _circle_of(_elbow_circles(Tt, arm), branch)
-        solutions.append(np.array(_joint_list(circle, psi, branch.shoulder, branch.wrist)))
-    q_minus, q0, q_plus = solutions
-    wrap = lambda d: np.arctan2(np.sin(d), np.cos(d))  # noqa: E731
-    d_plus, d_minus = wrap(q_plus - q0), wrap(q0 - q_minus)
-    return (d_plus + d_minus) / (2 * h), (d_plus - d_minus) / (h * h)
+    qd, qdd = np.empty(7), np.empty(7)
+    status = ikk.rates_along(T, v, a, arm.ik_array, float(psi), branch.elbow, branch.shoulder, branch.wrist, h, qd, qdd)
+    if status != ikk.OK:
+        error, reason = _STATUS_ERRORS[status]
+        raise error(reason)
+    return qd, qdd

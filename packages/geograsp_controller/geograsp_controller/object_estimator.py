@@ -1,8 +1,8 @@
 """Kalman filter of the object's position, velocity and acceleration from OPTOTRAK samples.
 
 The filters are filterpy's equations (its white-noise process model, its predict/update), batched for the
-three filters below in :class:`PositionKalmanBank` (for two filters 1.75x cheaper per 1 kHz sample than
-two filterpy KalmanFilter objects, 39 against 68 us), the same numbers to 1e-10 (tested against filterpy).
+three filters below in :class:`PositionKalmanBank` and compiled (:mod:`.kalman_kernels`), the same
+numbers to 1e-10 (tested against filterpy).
 
 Per axis a constant-acceleration model driven by white jerk noise (sigma ``jerk_sigma`` m/s^3): state
 [x, vx, ax, y, vy, ay, z, vz, az] in the base frame. Each valid sample (stamped, with its covariance) is
@@ -55,6 +55,7 @@ from dataclasses import dataclass
 import numpy as np
 from filterpy.common import Q_discrete_white_noise
 
+from . import kalman_kernels as kernels
 from .geometric import KinematicState
 from .weave_fit import WeaveFit, WeaveFitConfig
 
@@ -124,30 +125,27 @@ POSITION = slice(0, 9, 3)        # x, y, z in the state [x, vx, ax, y, vy, ay, z
 class PositionKalmanBank:
     """``n`` linear Kalman filters of the 9-state constant-acceleration model, measured in position only
     (H selects x, y, z), that see the same measurements: they differ in their process noise. The equations
-    of filterpy's KalmanFilter.predict/update (Joseph-form covariance update), evaluated for all filters at
-    once (batched matrix products) with H's selection done by slicing and each innovation's inverse
-    covariance computed once for the gate, the update and the NIS; checked against filterpy to 1e-10 in
-    the tests. ``x`` (n, 9), ``P`` (n, 9, 9); Q (n, 9, 9)."""
+    of filterpy's KalmanFilter.predict/update (Joseph-form covariance update), evaluated for all filters in
+    one compiled call (:mod:`.kalman_kernels`); checked against filterpy to 1e-10 in the tests. ``x`` (n, 9),
+    ``P`` (n, 9, 9); Q (n, 9, 9)."""
 
     def __init__(self, n: int) -> None:
         self.x = np.zeros((n, 9))
         self.P = np.tile(np.eye(9), (n, 1, 1))
-        self._identity = np.tile(np.eye(9), (n, 1, 1))
+        self.nis = np.zeros(n)
 
     def predict(self, F: np.ndarray, Q: np.ndarray) -> None:
-        self.x = self.x @ F.T
-        self.P = F @ self.P @ F.T + Q
+        kernels.predict(self.x, self.P, F, Q)
 
     def innovation(self, z: np.ndarray, R: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Innovations y = z - H x (n, 3) and the inverses of their covariances S = H P H' + R (n, 3, 3)."""
         return z - self.x[:, POSITION], np.linalg.inv(self.P[:, POSITION, POSITION] + R)
 
-    def update(self, y: np.ndarray, SI: np.ndarray, R: np.ndarray) -> None:
-        K = self.P[:, :, POSITION] @ SI                       # (n, 9, 3)
-        self.x = self.x + (K @ y[:, :, None])[:, :, 0]
-        A = self._identity.copy()
-        A[:, :, POSITION] -= K                                # I - K H
-        self.P = A @ self.P @ A.transpose(0, 2, 1) + K @ R @ K.transpose(0, 2, 1)
+    def gate_and_update(self, z: np.ndarray, R: np.ndarray, gate_filter: int, gate: float) -> tuple[bool, float, float]:
+        """Gate the measurement on filter ``gate_filter`` (squared Mahalanobis distance of its innovation
+        against ``gate``) and, if it passes, update every filter; each filter's NIS is then in
+        :attr:`nis`. Returns (accepted, the distance, the norm of the gating filter's innovation, m)."""
+        return kernels.gate_and_update(self.x, self.P, z, R, gate_filter, gate, self.nis)
 
 
 FAST, SMOOTH, STEADY = 0, 1, 2      # the estimator's filters in its bank
@@ -261,16 +259,21 @@ class ObjectEstimator:
     def update(self, t: float, position, covariance=None, max_lag: float = 0.0) -> bool:
         """Fuse one valid sample. Returns False (and counts it) when gated out or invalid. A sample up to
         ``max_lag`` s older than the filter is carried forward to it (for a sensor batched differently)."""
-        z = np.asarray(position, dtype=float)
-        if z.shape != (3,) or not np.all(np.isfinite(z)) or not math.isfinite(t):
+        try:
+            px, py, pz = (float(v) for v in position)
+        except (TypeError, ValueError):
+            px = math.nan
+        if not (math.isfinite(px) and math.isfinite(py) and math.isfinite(pz) and math.isfinite(t)):
             self.invalid += 1
             return False
+        z = np.array((px, py, pz))
         sigma2 = self.config.min_measurement_sigma ** 2
-        R = np.eye(3) * sigma2
-        if covariance is not None:
-            C = np.asarray(covariance, dtype=float).reshape(3, 3)
-            if np.all(np.isfinite(C)):
-                R = 0.5 * (C + C.T) + np.eye(3) * sigma2
+        R, W = np.empty((3, 3)), np.empty((3, 3))
+        C = np.full(9, math.nan) if covariance is None else np.asarray(covariance, dtype=float).reshape(9)
+        variance = kernels.measurement_covariance(C, sigma2, R, W)
+        if variance < 0:
+            self.invalid += 1
+            return False
         if self.time is None:
             self._start(t, z, R)
             return True
@@ -284,15 +287,15 @@ class ObjectEstimator:
             x = self.filters.x[FAST]
             z = z + x[1::3] * lag + 0.5 * x[2::3] * lag * lag
             R = R + self.filters.P[FAST, 1::3, 1::3] * lag * lag
+            W = np.linalg.inv(R)
             t = self.time
         self._predict(t - self.time)
-        y, SI = self.filters.innovation(z, R)
-        d2 = float(y[FAST] @ SI[FAST] @ y[FAST])
-        if d2 > self.config.gate_chi2:
+        accepted, _d2, innovation_norm = self.filters.gate_and_update(z, R, FAST, self.config.gate_chi2)
+        if not accepted:
             self.rejected += 1
             self._rejected_streak += 1
             if self._rejected_streak < self.config.reinit_after_rejections or \
-                    float(np.linalg.norm(y[FAST])) <= self.config.reinit_distance:
+                    innovation_norm <= self.config.reinit_distance:
                 return False
             # not an outlier: the object is elsewhere than the model allows. Restart from this sample (the
             # velocity and acceleration unknown again: ready() is False until they converge)
@@ -300,12 +303,11 @@ class ObjectEstimator:
             self._start(t, z, R)
             return True
         self._rejected_streak = 0
-        self.filters.update(y, SI, R)
-        nis = np.einsum("ni,nij,nj->n", y, SI, y)       # each filter's consistency
+        nis = self.filters.nis                          # each filter's consistency
         self._smooth.add(float(nis[SMOOTH]))
         self._steady.add(float(nis[STEADY]))
-        if self.weave is not None and R.diagonal().max() <= self.config.weave_max_sigma ** 2:
-            self.weave.add(t, z, R)
+        if self.weave is not None and max(R[0, 0], R[1, 1], R[2, 2]) <= self.config.weave_max_sigma ** 2:
+            self.weave.add(t, z, R, W)
         self.last_measurement_time = t
         self.accepted += 1
         return True

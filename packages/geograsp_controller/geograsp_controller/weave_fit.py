@@ -27,6 +27,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from . import weave_kernels as wk
+
 
 @dataclass(frozen=True)
 class WeaveFitConfig:
@@ -113,8 +115,9 @@ class WeaveFit:
         self._fits_since_search = self.config.full_search_every
         self._cached = None
 
-    def add(self, t: float, z, covariance) -> None:
-        """One accepted sample: stamp t (s), position z (m), its 3x3 covariance (m^2)."""
+    def add(self, t: float, z, covariance, inverse=None) -> None:
+        """One accepted sample: stamp t (s), position z (m), its 3x3 covariance (m^2) and, if the caller has
+        it, the covariance's inverse."""
         if self._end == self._capacity:
             live = self._end - self._first
             if live * 2 > self._capacity:            # more samples per window than room: grow
@@ -126,7 +129,7 @@ class WeaveFit:
             self._first, self._end = 0, live
         i = self._end
         covariance = np.asarray(covariance, dtype=float)
-        self._t[i], self._z[i], self._w[i] = t, z, np.linalg.inv(covariance)
+        self._t[i], self._z[i], self._w[i] = t, z, np.linalg.inv(covariance) if inverse is None else inverse
         self._var[i] = (covariance[0, 0] + covariance[1, 1] + covariance[2, 2]) / 3.0
         self._end += 1
         oldest = t - self.config.window
@@ -146,8 +149,7 @@ class WeaveFit:
         t, Z = self._t[self._first:self._end], self._z[self._first:self._end]
         tau = t - t[-1]
         u = tau / window
-        poly = np.column_stack([np.ones_like(u), u, u * u])
-        problem = _Problem(poly, tau, Z)
+        problem = _Problem(u, tau, Z)
         coef, ss, omega = *problem.polynomial(), 0.0
         sine_omega, sine_coef, sine_ss = self._best_sinusoid(problem)
         self._omega = sine_omega        # tracked whether or not the sinusoid is kept: the grid is searched
@@ -155,10 +157,8 @@ class WeaveFit:
         variance = float(np.mean(self._var[self._first:self._end]))
         if (ss - sine_ss) / variance >= self.config.min_sinusoid_gain:
             omega, coef = sine_omega, sine_coef
-            A = np.column_stack([poly, np.sin(omega * tau), np.cos(omega * tau)])
-        else:
-            A = poly
-        chi2, recent = self._chi2(A, coef, Z)
+        chi2, recent = wk.chi2(tau, u, Z, self._w[self._first:self._end], coef, coef.shape[0], omega,
+                               self.config.recent_samples)
         dof = 3 * n - (3 * coef.shape[0] + (1 if omega else 0))
         ratio = chi2 / dof
         recent_ratio = recent / (3 * min(n, self.config.recent_samples))
@@ -171,13 +171,6 @@ class WeaveFit:
                                      bool(ratio <= self.config.max_chi2_ratio and
                                           recent_ratio <= self.config.max_recent_chi2_ratio), sinusoid)
         return self._cached
-
-    def _chi2(self, A: np.ndarray, coef: np.ndarray, Z: np.ndarray) -> tuple[float, float]:
-        """Chi-square of the residuals under the samples' inverse covariances: of all, of the newest
-        ``recent_samples``."""
-        r = Z - A @ coef
-        terms = np.einsum("ni,nij,nj->n", r, self._w[self._first:self._end], r)
-        return float(terms.sum()), float(terms[-self.config.recent_samples:].sum())
 
     def _best_sinusoid(self, problem: "_Problem") -> tuple[float, np.ndarray, float]:
         """(omega, coefficients (5, 3), residual sum of squares) of the sinusoid with the least residual:
@@ -211,35 +204,19 @@ class WeaveFit:
 
 
 class _Problem:
-    """Least squares of one window: the polynomial's normal equations once, the sinusoid's columns per omega.
-    The residual sum of squares (unweighted: the ordinary least squares objective) comes from the normal
-    equations, without forming the residuals."""
+    """Least squares of one window (compiled, :mod:`.weave_kernels`): the polynomial's normal equations once,
+    the sinusoid's columns per omega. The residual sum of squares (unweighted: the ordinary least squares
+    objective) comes from the normal equations, without forming the residuals."""
 
-    def __init__(self, poly: np.ndarray, tau: np.ndarray, Z: np.ndarray) -> None:
-        self.poly, self.tau, self.Z = poly, tau, Z
-        self.G = poly.T @ poly
-        self.b = poly.T @ Z
-        self.zz = float(np.sum(Z * Z))
+    def __init__(self, u: np.ndarray, tau: np.ndarray, Z: np.ndarray) -> None:
+        self.u, self.tau, self.Z = u, tau, Z
+        self.G, self.b, self._coef = np.empty((3, 3)), np.empty((3, 3)), np.empty((3, 3))
+        self._ss, self.zz = wk.polynomial(u, Z, self.G, self.b, self._coef)
 
     def polynomial(self) -> tuple[np.ndarray, float]:
-        coef = _solve_scaled(self.G, self.b)
-        return coef, self.zz - float(np.sum(coef * self.b))
+        return self._coef, self._ss
 
     def sinusoid(self, omega: float) -> tuple[np.ndarray, float]:
-        S = np.column_stack([np.sin(omega * self.tau), np.cos(omega * self.tau)])
-        G = np.empty((5, 5))
-        G[:3, :3] = self.G
-        G[:3, 3:] = self.poly.T @ S
-        G[3:, :3] = G[:3, 3:].T
-        G[3:, 3:] = S.T @ S
-        b = np.vstack([self.b, S.T @ self.Z])
-        coef = _solve_scaled(G, b)
-        return coef, self.zz - float(np.sum(coef * b))
-
-
-def _solve_scaled(G: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """G x = b for a symmetric positive (semi-)definite G, equilibrated by its diagonal, with a 1e-12 ridge
-    (nearly collinear columns)."""
-    scale = np.sqrt(np.diag(G))
-    Gs = G / np.outer(scale, scale) + 1e-12 * np.eye(len(G))
-    return np.linalg.solve(Gs, b / scale[:, None]) / scale[:, None]
+        coef = np.empty((5, 3))
+        ss = wk.sinusoid(self.tau, self.u, self.Z, self.G, self.b, self.zz, float(omega), coef)
+        return coef, ss

@@ -30,13 +30,15 @@ def test_filter_bank_equals_filterpys_kalman_filters():
         R = A @ A.T + np.eye(3) * 1e-8
         z = rng.normal(size=3)
         y, SI = bank.innovation(z, R)
-        bank.update(y, SI, R)
+        accepted, _, _ = bank.gate_and_update(z, R, 0, np.inf)
+        assert accepted
         for k, ref in enumerate(refs):
             ref.F, ref.Q = F, Q[k]
             ref.predict()
             ref.update(z, R=R)
             np.testing.assert_allclose(y[k], ref.y[:, 0], rtol=1e-10, atol=1e-14)
             np.testing.assert_allclose(SI[k], ref.SI, rtol=1e-10)
+            np.testing.assert_allclose(bank.nis[k], float(ref.y[:, 0] @ ref.SI @ ref.y[:, 0]), rtol=1e-9)
     for k, ref in enumerate(refs):
         np.testing.assert_allclose(bank.x[k], ref.x[:, 0], rtol=1e-10, atol=1e-12)
         np.testing.assert_allclose(bank.P[k], ref.P, rtol=1e-10, atol=1e-16)

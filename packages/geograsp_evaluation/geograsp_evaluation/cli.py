@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
 import tempfile
 from pathlib import Path
@@ -194,7 +195,9 @@ def _param_text(value) -> str:
 
 
 def _differences(trial: dict, graph: dict, tolerance: float = 1e-9) -> list[str]:
-    """What differs between an in-process trial (its stored result) and the same trial's run report."""
+    """What differs between an in-process trial (its stored result) and the same trial's run report. The
+    contact errors must agree to ``tolerance``, absolute or relative (BLAS kernels may round the last bits
+    of a large value differently in another process)."""
     out = []
     if trial.get("result") != graph.get("result"):
         out.append(f"result {trial.get('result')} against {graph.get('result')}")
@@ -208,7 +211,8 @@ def _differences(trial: dict, graph: dict, tolerance: float = 1e-9) -> list[str]
     for key, report_key in (("position_error", "position_error_m"), ("velocity_error", "velocity_error_mps"),
                             ("acceleration_error", "acceleration_error_mps2")):
         a, b = trial.get(key), graph.get(report_key)
-        if (a is None) != (b is None) or (a is not None and abs(a - b) > tolerance):
+        if (a is None) != (b is None) or (a is not None and not math.isclose(a, b, rel_tol=tolerance,
+                                                                                abs_tol=tolerance)):
             out.append(f"{key} {a} against {b}")
     return out
 

@@ -24,7 +24,8 @@ import math
 import numpy as np
 
 from .localize import LocalizationError
-from .model import IrModel, IrModelError
+from . import ir_kernels
+from .model import IrModel, IrModelError, PhysicalIrModel
 from .ray_geometry import ray_sphere
 
 
@@ -38,13 +39,18 @@ class BallInHandLocalizer:
         if len(self.origins) < 3:
             raise LocalizationError("three sensors are needed to locate a ball in three dimensions")
         self.radius = radius
+        self._origins = np.ascontiguousarray(self.origins)
+        self._axes = np.ascontiguousarray(self.axes)
         self.model = model
         self.noise_sigma = noise_sigma
         self.albedo = albedo
         self.start = np.asarray(start, dtype=float)
 
     def predict(self, centre: np.ndarray) -> np.ndarray:
-        """Model voltages (V) of every sensor for a ball centred at ``centre`` (frame 7, m)."""
+        """Model voltages (V) of every sensor for a ball centred at ``centre`` (frame 7, m) (for the physical
+        model, the compiled :func:`~ir_proximity.ir_kernels.ball_voltages`)."""
+        if isinstance(self.model, PhysicalIrModel):
+            return self._predict_physical(centre)
         out = np.empty(len(self.origins))
         for k, (o, u) in enumerate(zip(self.origins, self.axes)):
             distance, incidence = ray_sphere(o, u, centre, self.radius)
@@ -58,6 +64,32 @@ class BallInHandLocalizer:
                 raise LocalizationError(f"sensor {k + 1}: {exc}") from exc
         return out
 
+    def _predict_physical(self, centre: np.ndarray) -> np.ndarray:
+        law = self._law
+        if law is None:
+            p = self.model.params
+            law = self._law = np.array([p.gain, p.lens_offset, p.near_field, p.angle_exponent, p.saturation,
+                                        p.ambient])
+        lo, hi = self.model.angle_range_deg
+        out = np.empty(len(self.origins))
+        missed = ir_kernels.ball_voltages(self._origins, self._axes, np.asarray(centre, dtype=float), self.radius,
+                                          self.albedo, law, math.radians(lo), math.radians(hi), out)
+        if missed >= 0:
+            raise LocalizationError(f"sensor {missed + 1}'s ray misses the ball")
+        return out
+
+    _law: np.ndarray | None = None
+    _range: tuple[float, float] | None = None
+
+    def _voltage_range(self) -> tuple[float, float]:
+        """(far, near) voltages the model gives over its distance range: readings outside cannot be inverted."""
+        if self._range is None:
+            lo_d, hi_d = self.model.distance_range_mm
+            v_far, v_near = sorted((self.model.voltage(hi_d, 0.0, self.albedo),
+                                    self.model.voltage(lo_d, 0.0, self.albedo)))
+            self._range = (min(v_far, self.model.voltage(hi_d, self.model.angle_range_deg[1], self.albedo)), v_near)
+        return self._range
+
     def locate(self, voltages, guess, iterations: int = 15, tol: float = 1e-7, axis_sigma: float = 1.0,
                height_sigma: float = 0.005) -> tuple[np.ndarray, np.ndarray]:
         """(centre (3,) m in frame 7, covariance (3, 3) m^2) explaining ``voltages``; ``guess`` (frame 7)
@@ -68,8 +100,7 @@ class BallInHandLocalizer:
         if v.shape != (len(self.origins),) or not np.all(np.isfinite(v)):
             raise LocalizationError(f"need {len(self.origins)} finite voltages, got {voltages!r}")
         lo_d, hi_d = self.model.distance_range_mm
-        v_far, v_near = sorted((self.model.voltage(hi_d, 0.0, self.albedo), self.model.voltage(lo_d, 0.0, self.albedo)))
-        v_far = min(v_far, self.model.voltage(hi_d, self.model.angle_range_deg[1], self.albedo))
+        v_far, v_near = self._voltage_range()
         outside = [k + 1 for k, x in enumerate(v) if not v_far <= x <= v_near]
         if outside:
             raise LocalizationError(f"sensor(s) {outside}: reading outside the model's {lo_d:g}-{hi_d:g} mm range")

@@ -24,11 +24,11 @@ from dataclasses import dataclass
 import numpy as np
 
 from geograsp_controller.arm_model import ArmModel
-from geograsp_controller.kinematics import fk
 from geograsp_controller.scenario import ObjectSpec
 from geograsp_controller.sim_clock import NS_PER_S, StepClock, StepNoise
 from geograsp_controller.transforms import quaternion_to_matrix
 
+from . import ir_kernels
 from .hand_localization import BallInHandLocalizer
 from .localize import LocalizationError
 from .model import IrModel, PhysicalIrModel
@@ -87,6 +87,13 @@ class IrSampler:
         self.sensors = arm.hand.ir_sensors
         self.transforms = [s.transform for s in self.sensors]
         self.physics = IrSensorModel(IrSensorParameters(noise_sigma=config.noise_sigma))
+        p = self.physics.params
+        self._law = np.array([p.gain, p.lens_offset, p.near_field, p.angle_exponent, p.saturation, p.ambient])
+        self._limits = np.array([p.electrical_min, p.electrical_max, p.min_range, p.max_range])
+        self._sensor_frames = np.ascontiguousarray(np.array(self.transforms, dtype=float))
+        self._shape = ir_kernels.SHAPES[obj.shape]
+        self._size = np.asarray(obj.size, dtype=float)
+        self._identity = np.eye(3)
         self.sample_every = clock.steps_in(1.0 / config.sample_rate, "sample_rate")
         self.noise = StepNoise(seed, NOISE_STREAM)
         self._latency_ns = round(config.latency * NS_PER_S)
@@ -97,23 +104,24 @@ class IrSampler:
                                                  noise_sigma=max(config.noise_sigma, 1e-4), albedo=obj.albedo,
                                                  start=arm.hand.grasp_point[:3, 3])
         self.fixes = 0
+        self._last_centre: np.ndarray | None = None
 
     def observe(self, step: int, q: np.ndarray, position: np.ndarray, orientation) -> None:
-        """The simulator's state at ``step`` (called for every physics step, in order): read if due."""
+        """The simulator's state at ``step`` (called for every physics step, in order): read if due (the
+        compiled :func:`~ir_proximity.ir_kernels.readings`: rays, sensor law, noise)."""
         if step % self.sample_every:
             return
-        rotation = quaternion_to_matrix(*orientation)
-        flange = fk(q, self.arm)
-        rng = self.noise.at(step)
-        volts, in_range = [], []
-        for T in self.transforms:
-            pose = flange @ T
-            distance, incidence = distance_to_object(pose[:3, 3], pose[:3, 2], self.obj, position, rotation)
-            v, ok = self.physics.measure(distance, incidence, self.obj.albedo, rng)
-            volts.append(v)
-            in_range.append(ok)
-        self._pending.append(IrReading(self.clock.ns(step), np.array(volts, dtype=np.float32), tuple(in_range),
-                                       flange))
+        obj = self.obj
+        rotation = self._identity if obj.shape == "ball" else quaternion_to_matrix(*orientation)
+        noise = self.noise.at(step).normal(0.0, self.config.noise_sigma, len(self.transforms))
+        volts = np.empty(len(self.transforms))
+        in_range = np.empty(len(self.transforms), dtype=np.bool_)
+        flange = np.empty((4, 4))
+        ir_kernels.readings(np.asarray(q, dtype=float), self.arm.dh_array, self._sensor_frames, self._shape,
+                            np.asarray(position, dtype=float), rotation, self._size, obj.radius, obj.length, obj.albedo,
+                            self._law, self._limits, noise, volts, in_range, flange)
+        self._pending.append(IrReading(self.clock.ns(step), volts.astype(np.float32),
+                                       tuple(bool(v) for v in in_range), flange))
 
     def release(self, now_ns: int) -> tuple[list[IrReading], IrFix | None]:
         """The readings delivered by ``now_ns`` (oldest first) and the ball localized from the newest of them
@@ -126,13 +134,17 @@ class IrSampler:
         return out, fix
 
     def localize(self, reading: IrReading) -> IrFix | None:
-        """The ball's centre from one reading (base frame through the arm pose it was taken at), or None."""
-        grasp = self.arm.hand.grasp_point[:3, 3]
+        """The ball's centre from one reading (base frame through the arm pose it was taken at), or None.
+        The solve starts from the previous fix while fixes follow one another (the ball moves little in a
+        few ms), else from the grasp point."""
+        guess = self._last_centre if self._last_centre is not None else self.arm.hand.grasp_point[:3, 3]
         try:
-            centre, cov = self.localizer.locate([float(v) for v in reading.voltage], grasp,
+            centre, cov = self.localizer.locate([float(v) for v in reading.voltage], guess,
                                                 height_sigma=HEIGHT_SIGMA)
         except LocalizationError:
+            self._last_centre = None
             return None
+        self._last_centre = centre
         flange = reading.flange
         R = flange[:3, :3]
         self.fixes += 1

@@ -9,7 +9,7 @@ from __future__ import annotations
 import numpy as np
 
 from geograsp_controller.arm_model import ArmModel
-from geograsp_controller.kinematics import frame_axes
+from geograsp_controller.kinematics import frame_arrays
 
 UPPER_ARM_RADIUS = 0.05
 FOREARM_RADIUS = 0.04
@@ -19,9 +19,9 @@ FINGER_RADIUS = 0.013
 
 def arm_capsules(q, arm: ArmModel) -> list[tuple[np.ndarray, np.ndarray, float]]:
     """(start, end, radius) of each capsule in the base frame."""
-    f = frame_axes(q, arm)
-    shoulder, elbow, wrist = np.array(f[1][1]), np.array(f[3][1]), np.array(f[5][1])
-    R7 = np.array(f[7][0])
+    R, o = frame_arrays(q, arm)
+    shoulder, elbow, wrist = o[1], o[3], o[5]
+    R7 = R[7]
     hand = arm.hand
     palm = wrist + R7 @ hand.palm[:3, 3]
     palm_radius = hand.finger_radius + 0.01

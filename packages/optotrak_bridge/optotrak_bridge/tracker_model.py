@@ -11,7 +11,6 @@ Lengths in m, in the base frame.
 """
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -19,7 +18,8 @@ import numpy as np
 from geograsp_controller.arm_model import ArmModel
 from geograsp_controller.transforms import quaternion_to_matrix
 
-from .arm_geometry import arm_capsules, blocked_sight_lines
+from . import tracker_kernels as kernels
+from .arm_geometry import arm_capsules
 
 @dataclass(frozen=True)
 class TrackerConfig:
@@ -54,6 +54,7 @@ class OptotrakModel:
         lever = d_near / (d_far - d_near)
         self._var_across = config.noise_sigma ** 2 * ((1 + lever) ** 2 + lever ** 2)
         self._var_along = config.noise_sigma ** 2
+        self._distances = np.array(config.marker_distances, dtype=float)
 
     def centre_covariance(self, axis: np.ndarray) -> np.ndarray:
         """Covariance (m^2) of the centre estimate for a stick along the unit vector ``axis``."""
@@ -65,11 +66,18 @@ class OptotrakModel:
         return np.array([centre + d * axis for d in self.config.marker_distances])
 
     def visibility(self, centre: np.ndarray, orientation_xyzw, q) -> np.ndarray:
-        """(n_markers,) True where the marker's line of sight to every receiver is clear of the arm."""
+        """(n_markers,) True where the marker's line of sight to every receiver is clear of the arm
+        (the compiled :func:`~optotrak_bridge.tracker_kernels.blocked`)."""
         true_markers = self.marker_positions(centre, orientation_xyzw)
         if not self.config.occlusion or q is None:
             return np.ones(len(true_markers), dtype=bool)
-        return ~blocked_sight_lines(true_markers, self.receivers, arm_capsules(q, self.arm))
+        capsules = arm_capsules(q, self.arm)
+        starts = np.array([c[0] for c in capsules])
+        ends = np.array([c[1] for c in capsules])
+        radii = np.array([c[2] for c in capsules])
+        hidden = np.empty(len(true_markers), dtype=np.bool_)
+        kernels.blocked(true_markers, self.receivers, starts, ends, radii, hidden)
+        return ~hidden
 
     def sample(self, centre: np.ndarray, orientation_xyzw, q, visible: np.ndarray | None = None,
                rng: np.random.Generator | None = None) -> TrackerSample:
@@ -79,19 +87,12 @@ class OptotrakModel:
         the costly part; the node refreshes it at ``occlusion_rate``); computed here when None.
         ``rng``: the generator of this sample's noise (the sampler's per-step one); default the model's own.
         """
-        true_markers = self.marker_positions(centre, orientation_xyzw)
-        n = len(true_markers)
+        n = len(self.config.marker_distances)
         if visible is None:
             visible = self.visibility(centre, orientation_xyzw, q)
         noise = (rng or self.rng).normal(0.0, self.config.noise_sigma, size=(n, 3))
-        positions = np.where(visible[:, None], true_markers + noise, np.nan)
-        valid = bool(visible[0] and visible[1])
-        if valid:
-            near, far = positions[0], positions[1]
-            axis = (far - near) / np.linalg.norm(far - near)
-            centre_est = near - self.config.marker_distances[0] * axis
-            covariance = self.centre_covariance(axis)
-        else:
-            centre_est = np.full(3, math.nan)
-            covariance = np.full((3, 3), math.nan)
-        return TrackerSample(positions, visible, centre_est, valid, covariance)
+        positions, centre_est, covariance = np.empty((n, 3)), np.empty(3), np.empty((3, 3))
+        valid = kernels.sample(np.asarray(centre, dtype=float), np.asarray(orientation_xyzw, dtype=float),
+                               self._distances, noise, np.asarray(visible, dtype=np.bool_), self._var_along,
+                               self._var_across, positions, centre_est, covariance)
+        return TrackerSample(positions, visible, centre_est, bool(valid), covariance)

@@ -74,3 +74,24 @@ def test_capsules_cover_the_arm():
 def test_invalid_marker_configuration_is_refused():
     with pytest.raises(ValueError, match="two markers"):
         OptotrakModel(TrackerConfig(marker_distances=(0.2,)), ARM, np.random.default_rng(0))
+
+
+def test_the_line_of_sight_kernel_equals_the_vectorised_reference():
+    """Pass: for 300 random arm poses and marker positions around the arm, the compiled sight-line test hides
+    exactly the markers the vectorised numpy reference hides."""
+    from optotrak_bridge import tracker_kernels
+
+    rng = np.random.default_rng(7)
+    receivers = np.array(TrackerConfig().receivers)
+    hidden_seen = 0
+    for _ in range(300):
+        q = rng.uniform(ARM.lower, ARM.upper)
+        caps = arm_capsules(q, ARM)
+        points = rng.uniform([0.0, -0.6, 0.0], [1.0, 0.6, 1.2], size=(8, 3))
+        out = np.empty(8, dtype=np.bool_)
+        tracker_kernels.blocked(points, receivers, np.array([c[0] for c in caps]), np.array([c[1] for c in caps]),
+                                np.array([c[2] for c in caps]), out)
+        expected = blocked_sight_lines(points, receivers, caps)
+        assert list(out) == list(expected)
+        hidden_seen += int(expected.sum())
+    assert hidden_seen > 20               # the poses do hide some markers

@@ -24,6 +24,7 @@ from geograsp_controller.gravity_identification import GravityModel
 from geograsp_controller.scenario import ObjectSpec
 from geograsp_controller.sim_clock import seconds
 
+from . import servo_kernels as servo
 from .command_guard import JointSetpoint
 from geograsp_controller.object_motion import GRAVITY, Motion
 from .urdf import write_urdf
@@ -83,7 +84,9 @@ class SarcosCell:
         p = self._p = _Bound(self.client)
         p.setGravity(*GRAVITY)
         p.setTimeStep(physics_dt)
-        p.setPhysicsEngineParameter(numSolverIterations=50)
+        # deterministicOverlappingPairs: contact pairs in a fixed order, not in the order of their memory
+        # addresses (which differ from process to process): the same call sequence gives the same contacts
+        p.setPhysicsEngineParameter(numSolverIterations=50, deterministicOverlappingPairs=1)
         self._urdf_dir = tempfile.TemporaryDirectory(prefix="sarcos_urdf_")
         urdf = write_urdf(Path(self._urdf_dir.name) / "sarcos.urdf", arm)
         self.robot = p.loadURDF(str(urdf), useFixedBase=True,
@@ -122,6 +125,12 @@ class SarcosCell:
         self._last_object_velocity = np.zeros(3)
         self._object_acceleration = np.zeros(3)
         self._applied = np.zeros(7)
+        self._truth: ObjectTruth | None = None
+        # preallocated per-step buffers (the servo runs at 1 kHz)
+        self._q_des, self._qd_des, self._zeros = np.empty(7), np.empty(7), np.zeros(7)
+        self._full_q, self._full_qd, self._full_qdd = [0.0] * self._n_movable, [0.0] * self._n_movable, \
+            [0.0] * self._n_movable
+        self._full_zeros = [0.0] * self._n_movable
         self._apply_script(0.0)
         self._command_fingers()
 
@@ -145,8 +154,10 @@ class SarcosCell:
 
     def _apply_script(self, t: float) -> None:
         state = self.motion.state(t)
-        self._p.resetBasePositionAndOrientation(self.object, state.position.tolist(), [0, 0, 0, 1])
-        self._p.resetBaseVelocity(self.object, state.velocity.tolist(), [0, 0, 0])
+        pybullet.resetBasePositionAndOrientation(self.object, state.position.tolist(), (0.0, 0.0, 0.0, 1.0),
+                                                 physicsClientId=self.client)
+        pybullet.resetBaseVelocity(self.object, state.velocity.tolist(), (0.0, 0.0, 0.0), physicsClientId=self.client)
+        self._truth = None
         self._object_acceleration = state.acceleration
         self._last_object_velocity = state.velocity
 
@@ -216,42 +227,50 @@ class SarcosCell:
 
     # ------------------------------------------------------------------ stepping
     def step(self) -> None:
-        """Advance one physics step: servo torques, object script, integration."""
-        p = self._p
+        """Advance one physics step: servo torques (:mod:`sarcos_sim.servo_kernels`), object script,
+        integration."""
+        cid = self.client
         state = self.arm_state()
         q, qd = state.position, state.velocity
+        q_des, qd_des = self._q_des, self._qd_des
         if self._estop is not None:
-            q_des, qd_des, qdd_des = self._estop_profile()
+            q_des[:], qd_des[:], qdd_des = self._estop_profile()
+            moving = bool(np.any(qd_des) or np.any(qdd_des))
         else:
             sp = self.setpoint
-            age = min(self.time - self._setpoint_time, self.max_hold)
-            q_des = sp.position + sp.velocity * age + 0.5 * sp.acceleration * age * age
-            qd_des = sp.velocity + sp.acceleration * age
             qdd_des = sp.acceleration
+            moving = servo.hold(sp.position, sp.velocity, qdd_des, min(self.time - self._setpoint_time, self.max_hold),
+                                q_des, qd_des)
         gravity = self.gravity_compensation(q)
-        tau = gravity + self.gains.kp * (q_des - q) + self.gains.kd * (qd_des - qd)
-        if np.any(qdd_des) or np.any(qd_des):
+        dynamic = rest = self._zeros
+        if moving:
             # dynamic feed-forward M(q) qdd_des + C(q, qd_des) qd_des from PyBullet's articulated-body model:
             # its inverse dynamics along the setpoint less the same at rest (gravity stays the model's above)
-            tau = tau + self._inverse_dynamics(q, qd_des, qdd_des) - self._inverse_dynamics(q, None, None) \
-                + self._joint_damping * qd_des
-        # Velocity limit: beyond v_max the servo only brakes.
-        over = np.abs(qd) > self.arm.max_velocity
-        if over.any():
-            tau[over] = gravity[over] - 4.0 * self.gains.kd[over] * qd[over]
-        tau = np.clip(tau, -self.arm.max_effort, self.arm.max_effort)
+            full_q, full_qd, full_qdd = self._full_q, self._full_qd, self._full_qdd
+            for k, j in enumerate(self._arm_dof):
+                full_q[j], full_qd[j], full_qdd[j] = float(q[k]), float(qd_des[k]), float(qdd_des[k])
+            dynamic = pybullet.calculateInverseDynamics(self.robot, full_q, full_qd, full_qdd, physicsClientId=cid)
+            rest = pybullet.calculateInverseDynamics(self.robot, full_q, self._full_zeros, self._full_zeros,
+                                                     physicsClientId=cid)
+            dynamic = np.array([dynamic[j] for j in self._arm_dof])
+            rest = np.array([rest[j] for j in self._arm_dof])
+        tau = np.empty(7)
+        servo.torques(q, qd, q_des, qd_des, gravity, self.gains.kp, self.gains.kd, dynamic, rest, self._joint_damping,
+                      moving, self.arm.max_velocity, self.arm.max_effort, tau)
         self._applied = tau
-        p.setJointMotorControlArray(self.robot, self.arm_joints, pybullet.TORQUE_CONTROL, forces=tau.tolist())
+        pybullet.setJointMotorControlArray(self.robot, self.arm_joints, pybullet.TORQUE_CONTROL, forces=tau.tolist(),
+                                           physicsClientId=cid)
         self.steps += 1
         self.time = seconds(self.steps * self._dt_ns)
         if self.scripted and self.time >= self.motion.end_time:
             self.release_object()
         if self.scripted:
             self._apply_script(self.time)
-        p.stepSimulation()
+        pybullet.stepSimulation(physicsClientId=cid)
         self._state = None
+        self._truth = None
         if not self.scripted:
-            v = np.array(p.getBaseVelocity(self.object)[0])
+            v = np.array(pybullet.getBaseVelocity(self.object, physicsClientId=cid)[0])
             self._object_acceleration = (v - self._last_object_velocity) / self.dt
             self._last_object_velocity = v
 
@@ -299,19 +318,22 @@ class SarcosCell:
         """Joint state after the last step (read from PyBullet once per step)."""
         if self._state is not None:
             return self._state
-        p = self._p
-        states = p.getJointStates(self.robot, self.arm_joints)
-        fingers = p.getJointStates(self.robot, self.finger_joints)
+        cid = self.client
+        states = pybullet.getJointStates(self.robot, self.arm_joints, physicsClientId=cid)
+        fingers = pybullet.getJointStates(self.robot, self.finger_joints, physicsClientId=cid)
         self._state = ArmState(np.array([s[0] for s in states]), np.array([s[1] for s in states]),
-                               self._applied.copy(), np.array([s[0] for s in fingers]),
+                               self._applied, np.array([s[0] for s in fingers]),
                                np.array([s[1] for s in fingers]), np.array([s[3] for s in fingers]))
         return self._state
 
     def object_truth(self) -> ObjectTruth:
-        pos, orn = self._p.getBasePositionAndOrientation(self.object)
-        vel, _ = self._p.getBaseVelocity(self.object)
-        return ObjectTruth(np.array(pos), np.array(vel), self._object_acceleration.copy(), np.array(orn),
-                           self.scripted)
+        """The object's state after the last step (read from PyBullet once per step)."""
+        if self._truth is None:
+            pos, orn = pybullet.getBasePositionAndOrientation(self.object, physicsClientId=self.client)
+            vel, _ = pybullet.getBaseVelocity(self.object, physicsClientId=self.client)
+            self._truth = ObjectTruth(np.array(pos), np.array(vel), self._object_acceleration.copy(),
+                                      np.array(orn), self.scripted)
+        return self._truth
 
     def link_pose(self, link_name: str) -> np.ndarray:
         """4x4 pose of a URDF link frame (single precision in PyBullet: about 1e-7 m)."""

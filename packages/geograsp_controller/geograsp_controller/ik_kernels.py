@@ -1,0 +1,250 @@
+"""Compiled kernels of the analytic inverse kinematics (numba, cached on disk): the closed-form solution of
+one branch at one elbow angle, the elbow angle of a configuration, and the joint rates along a translating
+target. They mirror :mod:`geograsp_controller.kinematics` (its module docstring derives the geometry) and
+are tested against it; the Python module keeps the cases that are not hot (branch search, psi intervals).
+
+``arm`` is (s3, s5, d1): upper arm and forearm lengths and the shoulder height (m). Status codes are the
+``STATUS_*`` constants; the Python side turns them into its typed exceptions.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from .kinematics_kernels import frames
+
+OK = 0
+UNREACHABLE = 1           # wrist out of reach
+STRETCHED = 2             # theta_4 = 0 or pi: psi undefined
+VERTICAL = 3              # shoulder-wrist line vertical: psi undefined
+SHOULDER_SINGULAR = 4     # theta_2 = 0
+WRIST_SINGULAR = 5        # theta_6 = 0
+OUT_OF_LIMITS = 6         # the solution leaves a joint's limits
+SINGULAR_SIN = 1e-9
+VERTICAL_TOLERANCE = 1e-9
+TWO_PI = 2.0 * math.pi
+
+
+@njit(cache=True)
+def pose_status(T):
+    """0 for a finite rigid transform (rotation orthonormal to 1e-6, determinant positive), 1 when an entry
+    is not finite, 2 when the rotation is not a proper rotation."""
+    for r in range(4):
+        for c in range(4):
+            if not np.isfinite(T[r, c]):
+                return 1
+    worst = 0.0
+    for r in range(3):
+        for c in range(3):
+            dot = T[0, r] * T[0, c] + T[1, r] * T[1, c] + T[2, r] * T[2, c]
+            worst = max(worst, abs(dot - (1.0 if r == c else 0.0)))
+    det = (T[0, 0] * (T[1, 1] * T[2, 2] - T[1, 2] * T[2, 1]) - T[0, 1] * (T[1, 0] * T[2, 2] - T[1, 2] * T[2, 0])
+           + T[0, 2] * (T[1, 0] * T[2, 1] - T[1, 1] * T[2, 0]))
+    return 2 if worst > 1e-6 or det < 0 else 0
+
+
+@njit(cache=True)
+def _euler(coeffs, sp, cp, sign, out, first):
+    """Angles (first, middle, last) of a Z-Y-Z group Rz(a) Ry(-b) Rz(c) from its entries affine in psi:
+    ``coeffs`` (5, 3) rows X22, X12, X02, X21, X20 as (a, b, c) with X = a sin + b cos + c. False if singular."""
+    x22 = coeffs[0, 0] * sp + coeffs[0, 1] * cp + coeffs[0, 2]
+    x12 = coeffs[1, 0] * sp + coeffs[1, 1] * cp + coeffs[1, 2]
+    x02 = coeffs[2, 0] * sp + coeffs[2, 1] * cp + coeffs[2, 2]
+    x21 = coeffs[3, 0] * sp + coeffs[3, 1] * cp + coeffs[3, 2]
+    x20 = coeffs[4, 0] * sp + coeffs[4, 1] * cp + coeffs[4, 2]
+    middle = sign * math.acos(max(-1.0, min(1.0, x22)))
+    s = math.sin(middle)
+    if abs(s) < SINGULAR_SIN:
+        return False
+    out[first] = math.atan2(-x12 / s, -x02 / s)
+    out[first + 1] = middle
+    out[first + 2] = math.atan2(-x21 / s, x20 / s)
+    return True
+
+
+@njit(cache=True)
+def elbow_circle(T, arm, elbow_sign, m, w):
+    """The psi-independent data of target T (4x4, frame 7) for the sign of theta_4: the coefficient tables
+    m (shoulder) and w (wrist), each (5, 3). Returns (status, theta_4)."""
+    s3, s5, d1 = arm[0], arm[1], arm[2]
+    px, py, pz = T[0, 3], T[1, 3], T[2, 3] - d1
+    length = math.sqrt(px * px + py * py + pz * pz)
+    if length > s3 + s5 + 1e-12 or length < abs(s3 - s5) - 1e-12:
+        return UNREACHABLE, 0.0
+    cos4 = max(-1.0, min(1.0, (length * length - s3 * s3 - s5 * s5) / (2.0 * s3 * s5)))
+    sin4 = math.sqrt(max(0.0, 1.0 - cos4 * cos4))
+    if sin4 < SINGULAR_SIN:
+        return STRETCHED, 0.0
+    n0, n1, n2 = px / length, py / length, pz / length
+    rx, ry, rz = -n2 * n0, -n2 * n1, 1.0 - n2 * n2
+    norm = math.sqrt(rx * rx + ry * ry + rz * rz)
+    if norm < VERTICAL_TOLERANCE:
+        return VERTICAL, 0.0
+    r0 = (rx / norm, ry / norm, rz / norm)
+    n = (n0, n1, n2)
+    p_w = (px, py, pz)
+    along = (s3 * s3 - s5 * s5 + length * length) / (2.0 * length)
+    radius = math.sqrt(max(0.0, s3 * s3 - along * along))
+    u0 = np.empty(3)
+    f0 = np.empty(3)
+    for k in range(3):
+        e = along * n[k] + radius * r0[k]
+        u0[k] = e / s3
+        f0[k] = (p_w[k] - e) / s5
+    parts = np.empty((3, 3, 3))           # sin(psi), cos(psi) and constant parts of Rot(n, psi)
+    for i in range(3):
+        for j in range(3):
+            nn = n[i] * n[j]
+            parts[1, i, j] = (1.0 if i == j else 0.0) - nn
+            parts[2, i, j] = nn
+    parts[0, 0, 0] = 0.0
+    parts[0, 0, 1] = -n2
+    parts[0, 0, 2] = n1
+    parts[0, 1, 0] = n2
+    parts[0, 1, 1] = 0.0
+    parts[0, 1, 2] = -n0
+    parts[0, 2, 0] = -n1
+    parts[0, 2, 1] = n0
+    parts[0, 2, 2] = 0.0
+    s4 = elbow_sign * sin4
+    x3 = np.empty(3)
+    for k in range(3):
+        x3[k] = (cos4 * u0[k] - f0[k]) / s4
+    z3 = np.empty(3)
+    z3[0] = x3[1] * u0[2] - x3[2] * u0[1]
+    z3[1] = x3[2] * u0[0] - x3[0] * u0[2]
+    z3[2] = x3[0] * u0[1] - x3[1] * u0[0]
+    R03_0 = np.empty((3, 3))
+    for i in range(3):
+        R03_0[i, 0], R03_0[i, 1], R03_0[i, 2] = x3[i], u0[i], z3[i]
+    R = np.empty((3, 3))
+    P = np.empty((3, 3))
+    for part in range(3):
+        for i in range(3):
+            for j in range(3):
+                R[i, j] = parts[part, i, 0] * R03_0[0, j] + parts[part, i, 1] * R03_0[1, j] + \
+                    parts[part, i, 2] * R03_0[2, j]
+        # M = R_03 Rx(90 deg)^T: M22 = R21, M12 = R11, M02 = R01, M21 = -R22, M20 = R20
+        m[0, part], m[1, part], m[2, part], m[3, part], m[4, part] = R[2, 1], R[1, 1], R[0, 1], -R[2, 2], R[2, 0]
+        # W = R_34^T R_03^T R_07 with R_34 = Rz(t4) Rx(-90 deg); P = R_03^T R_07
+        for k in range(3):
+            for j in range(3):
+                P[k, j] = R[0, k] * T[0, j] + R[1, k] * T[1, j] + R[2, k] * T[2, j]
+        # w rows: (w2[2], w1[2], w0[2], w2[1], w2[0]) with w0 = cos4 P0 + s4 P1, w1 = -P2, w2 = -s4 P0 + cos4 P1
+        w[0, part] = -s4 * P[0, 2] + cos4 * P[1, 2]
+        w[1, part] = -P[2, 2]
+        w[2, part] = cos4 * P[0, 2] + s4 * P[1, 2]
+        w[3, part] = -s4 * P[0, 1] + cos4 * P[1, 1]
+        w[4, part] = -s4 * P[0, 0] + cos4 * P[1, 0]
+    return OK, math.atan2(s4, cos4)
+
+
+@njit(cache=True)
+def joints(m, w, theta4, psi, shoulder_sign, wrist_sign, out):
+    """The joint angles (7,) of a branch at elbow angle psi into ``out``; returns a status."""
+    sp, cp = math.sin(psi), math.cos(psi)
+    if not _euler(m, sp, cp, shoulder_sign, out, 0):
+        return SHOULDER_SINGULAR
+    if not _euler(w, sp, cp, wrist_sign, out, 4):
+        return WRIST_SINGULAR
+    out[3] = theta4
+    return OK
+
+
+@njit(cache=True)
+def into_limits(q, lower, upper, tol):
+    """Shift angles by 2 pi where that brings them inside the limits; False if a joint stays outside."""
+    for i in range(7):
+        value, lo, hi = q[i], lower[i], upper[i]
+        if value < lo - tol and value + TWO_PI <= hi + tol:
+            value += TWO_PI
+        elif value > hi + tol and value - TWO_PI >= lo - tol:
+            value -= TWO_PI
+        if value < lo - tol or value > hi + tol:
+            return False
+        q[i] = value
+    return True
+
+
+@njit(cache=True)
+def solve(T, arm, psi, elbow_sign, shoulder_sign, wrist_sign, lower, upper, out):
+    """The in-limit solution of one branch at psi (``out`` (7,)); returns a status."""
+    m = np.empty((5, 3))
+    w = np.empty((5, 3))
+    status, theta4 = elbow_circle(T, arm, elbow_sign, m, w)
+    if status != OK:
+        return status
+    status = joints(m, w, theta4, psi, shoulder_sign, wrist_sign, out)
+    if status != OK:
+        return status
+    return OK if into_limits(out, lower, upper, 1e-12) else OUT_OF_LIMITS
+
+
+@njit(cache=True)
+def arm_angle(q, dh):
+    """(status, psi) of configuration q: the elbow's angle about the shoulder-wrist line."""
+    R = np.empty((8, 3, 3))
+    o = np.empty((8, 3))
+    frames(q, dh, R, o)
+    lx, ly, lz = o[5, 0] - o[1, 0], o[5, 1] - o[1, 1], o[5, 2] - o[1, 2]
+    length = math.sqrt(lx * lx + ly * ly + lz * lz)
+    if length < 1e-12:
+        return VERTICAL, 0.0
+    n0, n1, n2 = lx / length, ly / length, lz / length
+    rx, ry, rz = -n2 * n0, -n2 * n1, 1.0 - n2 * n2
+    norm = math.sqrt(rx * rx + ry * ry + rz * rz)
+    if norm < VERTICAL_TOLERANCE:
+        return VERTICAL, 0.0
+    r0x, r0y, r0z = rx / norm, ry / norm, rz / norm
+    y0x, y0y, y0z = n1 * r0z - n2 * r0y, n2 * r0x - n0 * r0z, n0 * r0y - n1 * r0x
+    vx, vy, vz = o[3, 0] - o[1, 0], o[3, 1] - o[1, 1], o[3, 2] - o[1, 2]
+    along = vx * n0 + vy * n1 + vz * n2
+    vx, vy, vz = vx - along * n0, vy - along * n1, vz - along * n2
+    if math.sqrt(vx * vx + vy * vy + vz * vz) < 1e-12:
+        return STRETCHED, 0.0
+    return OK, math.atan2(vx * y0x + vy * y0y + vz * y0z, vx * r0x + vy * r0y + vz * r0z)
+
+
+@njit(cache=True)
+def rates_along(T, velocity, acceleration, arm, psi, elbow_sign, shoulder_sign, wrist_sign, h, qd, qdd):
+    """Joint velocity and acceleration of the branch at psi as frame 7 translates with ``velocity`` and
+    ``acceleration`` (orientation held), by central differences of the closed form over +-h s (psi held).
+    Returns a status (the neighbouring poses may have no solution)."""
+    Tt = T.copy()
+    q = np.empty((3, 7))
+    m = np.empty((5, 3))
+    w = np.empty((5, 3))
+    for k in range(3):
+        tau = (k - 1) * h
+        for r in range(3):
+            Tt[r, 3] = T[r, 3] + velocity[r] * tau + 0.5 * acceleration[r] * tau * tau
+        status, theta4 = elbow_circle(Tt, arm, elbow_sign, m, w)
+        if status != OK:
+            return status
+        status = joints(m, w, theta4, psi, shoulder_sign, wrist_sign, q[k])
+        if status != OK:
+            return status
+    for j in range(7):
+        d_plus = q[2, j] - q[1, j]
+        d_plus = math.atan2(math.sin(d_plus), math.cos(d_plus))
+        d_minus = q[1, j] - q[0, j]
+        d_minus = math.atan2(math.sin(d_minus), math.cos(d_minus))
+        qd[j] = (d_plus + d_minus) / (2 * h)
+        qdd[j] = (d_plus - d_minus) / (h * h)
+    return OK
+
+
+def warm_up() -> None:
+    """Compile (or load from the on-disk cache) every kernel of this module."""
+    T = np.eye(4)
+    T[:3, 3] = (0.4, 0.1, 0.5)
+    arm = np.array([0.3467, 0.32004, 0.1628])
+    lower, upper = np.full(7, -4.0), np.full(7, 4.0)
+    solve(T, arm, 0.3, 1, 1, 1, lower, upper, np.empty(7))
+    pose_status(T)
+    dh = np.zeros((4, 7))
+    dh[2] = 1.0
+    arm_angle(np.zeros(7), dh)
+    rates_along(T, np.zeros(3), np.zeros(3), arm, 0.3, 1, 1, 1, 2e-3, np.empty(7), np.empty(7))

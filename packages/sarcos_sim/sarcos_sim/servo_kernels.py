@@ -1,0 +1,46 @@
+"""Compiled kernel of the simulated arm's joint servo (numba, cached on disk): the per-step torque law of
+:meth:`sarcos_sim.cell.SarcosCell.step`.
+
+The setpoint (q, q', q'') is carried forward over its age along its velocity and acceleration (second-order
+hold); the torque is the model's gravity torque plus PD on position and velocity, plus, while the setpoint
+moves, the dynamic feed-forward M(q) q''_d + C(q, q'_d) q'_d (PyBullet's inverse dynamics along the setpoint
+less the same at rest) and the joints' viscous friction B q'_d. Beyond its velocity limit a joint only
+brakes; every torque is clipped to its limit. Units: rad, s, N m.
+"""
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+
+@njit(cache=True)
+def hold(position, velocity, acceleration, age, q_des, qd_des):
+    """The setpoint carried forward by ``age`` s: q_des, qd_des (7,) in place. True if it moves."""
+    moving = False
+    for j in range(7):
+        q_des[j] = position[j] + velocity[j] * age + 0.5 * acceleration[j] * age * age
+        qd_des[j] = velocity[j] + acceleration[j] * age
+        if qd_des[j] != 0.0 or acceleration[j] != 0.0:
+            moving = True
+    return moving
+
+
+@njit(cache=True)
+def torques(q, qd, q_des, qd_des, gravity, kp, kd, dynamic, rest, damping, feedforward, max_velocity, max_effort, out):
+    """The servo's joint torques (7,) into ``out``: see the module docstring. ``dynamic``/``rest``: inverse
+    dynamics along the setpoint and at rest (used when ``feedforward``)."""
+    for j in range(7):
+        t = gravity[j] + kp[j] * (q_des[j] - q[j]) + kd[j] * (qd_des[j] - qd[j])
+        if feedforward:
+            t = t + dynamic[j] - rest[j] + damping[j] * qd_des[j]
+        if abs(qd[j]) > max_velocity[j]:
+            t = gravity[j] - 4.0 * kd[j] * qd[j]
+        limit = max_effort[j]
+        out[j] = min(max(t, -limit), limit)
+
+
+def warm_up() -> None:
+    """Compile (or load from the on-disk cache) every kernel of this module."""
+    z = np.zeros(7)
+    hold(z, z, z, 0.0, np.empty(7), np.empty(7))
+    torques(z, z, z, z, z, z, z, z, z, z, True, np.ones(7), np.ones(7), np.empty(7))
