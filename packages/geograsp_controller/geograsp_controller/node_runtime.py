@@ -16,6 +16,7 @@ import sys
 import threading
 import time
 from collections import Counter
+from pathlib import Path
 from typing import Callable
 
 import rclpy
@@ -33,6 +34,7 @@ STATS_PREFIX = "GEOGRASP_STATS "
 PARENT_PID_ENV = "GEOGRASP_PARENT_PID"    # set by the launcher: the node exits when that process dies
 _PR_SET_PDEATHSIG = 1
 PARENT_EXIT_GRACE = 1.5                   # s a node orphaned by its runner has to stop cleanly before it is ended
+PROFILE_ENV = "GEOGRASP_PROFILE_DIR"      # set: each node's work loop is profiled (cProfile) into this folder
 
 
 class NodeFinished(Exception):
@@ -296,11 +298,23 @@ class _LoopThread:
         return self._thread.is_alive() and not self._stop.is_set()
 
     def _guarded(self) -> None:
+        profile_dir = os.environ.get(PROFILE_ENV)
+        profiler = None
+        if profile_dir:
+            import cProfile
+
+            profiler = cProfile.Profile()
+            profiler.enable()
         try:
             self._run()
         except BaseException as exc:  # surfaced by the owning node, which then exits non-zero
             self.error = exc
             raise
+        finally:
+            if profiler is not None:
+                profiler.disable()
+                Path(profile_dir).mkdir(parents=True, exist_ok=True)
+                profiler.dump_stats(str(Path(profile_dir) / f"{self._thread.name}-{os.getpid()}.prof"))
 
     def _run(self) -> None:
         raise NotImplementedError
