@@ -2,9 +2,9 @@
 sarcos_sim:
   ros__parameters:
     physics_rate: 1000.0          # Hz, physics and joint servo
-    joint_state_rate: 500.0       # Hz, /joint_states (1000 holds without the recorder; README, CPU budget)
-    truth_rate: 250.0             # Hz, /sim/object_truth (the sensors read /sim/ground_truth: every step)
-    clock_rate: 100.0             # Hz, /clock in real time (lockstep: at every barrier step)
+    joint_state_rate: 250.0       # Hz, /joint_states (at least at every barrier step: the controller acts on it)
+    truth_rate: 100.0             # Hz, /sim/object_truth (the pose at every step is in /sim/ground_truth)
+    clock_rate: 100.0             # Hz of simulated time, /clock
     status_rate: 10.0             # Hz of simulated time, /sim/status (and every second of waiting)
     actuation_delay: 0.0          # s from a command's step to the step it applies at (lockstep)
     watchdog_timeout: 0.1         # s without a valid command before the arm is held

@@ -11,6 +11,7 @@ import time
 from pathlib import Path
 
 import pytest
+import yaml
 
 from geograsp_controller.launch import wait_for
 from geograsp_controller.testing import run_runner
@@ -261,8 +262,8 @@ def _geograsp_children(parent_pid: int) -> list[str]:
 def test_a_killed_recorder_leaves_a_file_that_recover_finalises(tmp_path):
     """Pass (crash safety): kill -9 of the recorder once the simulation is past 1 s: run.py names it and
     exits 2; the torn .mcap is refused by the seeking reader with a pointer to recover; `geograsp recover`
-    writes a finalised copy that reads back and holds every /joint_states message, 2 ms apart, from the
-    start to its last complete chunk (past 0.5 s of simulated time)."""
+    writes a finalised copy that reads back and holds every /joint_states message, one per period of the
+    configured joint_state_rate, from the start to its last complete chunk (past 0.5 s of simulated time)."""
     from geograsp_controller.bag_tools import BagError, summarize
 
     rec = tmp_path / "rec"
@@ -289,7 +290,9 @@ def test_a_killed_recorder_leaves_a_file_that_recover_finalises(tmp_path):
     summary = summarize(fixed)
     js = next(t for t in summary.topics if t.topic == "/joint_states")
     assert js.first_ns == 0 and js.last_ns >= 500_000_000, js
-    assert js.count == js.last_ns // 2_000_000 + 1, js        # none missing before the cut
+    rate = yaml.safe_load((REPO / "config/sarcos_sim.yaml").read_text())["sarcos_sim"]["ros__parameters"]
+    period_ns = round(1e9 / rate["joint_state_rate"])
+    assert js.count == js.last_ns // period_ns + 1, js        # none missing before the cut
 
 
 def _read_until(proc: subprocess.Popen, predicate, timeout: float = 120.0) -> list[str]:

@@ -19,7 +19,6 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/ControllerDiagnostics.msg"
   "msg/HandCommand.msg"
   "msg/SimStatus.msg"
-  "msg/GroundTruthSample.msg"
   "msg/GroundTruthFrame.msg"
   "msg/LockstepParticipant.msg"
   "msg/LockstepConfig.msg"

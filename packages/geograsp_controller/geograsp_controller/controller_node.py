@@ -41,7 +41,7 @@ from .arm_model import load_arm_model
 from .control_cycle import ControlCycle, JointStateInput, PoseInput, joint_command
 from .grasp_task import ESTOP, STATE_NAMES, TaskConfig
 from .lockstep_node import register_participant
-from .node_runtime import LoopNode, PolledInputs, TrafficStats, WorkLoop, run_node
+from .node_runtime import LoopNode, PolledInputs, TrafficStats, WorkLoop, run_node, timed
 from .object_estimator import EstimatorConfig
 from .parameters import ParameterError, ParamSpec, declare_parameters
 from .qos import LATCHED, STREAM, TRACKED_STREAM, TRACKER_DEADLINE, TRACKER_LEASE
@@ -164,16 +164,20 @@ class GeograspControllerNode(LoopNode):
         self.inputs.add(ObjectPoseFrame, topics.IR_POSE, STREAM)
         self.inputs.add(Bool, topics.ESTOP, LATCHED)
         self.inputs.add(LockstepConfig, topics.LOCKSTEP, LATCHED)
+        sensors = (topics.OPTOTRAK_POSE, topics.IR_POSE) if p["fuse_ir"] else (topics.OPTOTRAK_POSE,)
         self._registration = register_participant(
             self, self.pub_cmd, period_ns=self.period_ns,
             inputs=[self.inputs.resolved(t) for t in (topics.JOINT_STATES, topics.OPTOTRAK_POSE, topics.IR_POSE)],
-            outputs=[pub.topic_name for pub in (self.pub_cmd, self.pub_desired, self.pub_diag, self.pub_status)])
+            outputs=[pub.topic_name for pub in (self.pub_cmd, self.pub_desired, self.pub_diag, self.pub_status)],
+            waits_for=[self.inputs.resolved(t) for t in sensors])
         self.sim_config: LockstepConfig | None = None
         self.upstream: dict[str, str] = {}       # input key -> the participant whose frames the cycle waits for
         self.joint_states: dict[int, JointState] = {}  # stamp ns -> newest valid joint state
         self.frames: dict[str, list] = {topics.OPTOTRAK_POSE: [], topics.IR_POSE: []}   # (stamp ns, frame, info)
         self.next_due_ns: int | None = None
         self._js_arrival: dict[int, float] = {}
+        self._js_received: dict[int, int] = {}   # stamp ns -> the middleware's reception time, ns
+        self._last_input: str | None = None      # the input that completed the previous cycle
         self.ir_fused = 0
         self.output = None
         self.cycle_times: list[float] = []
@@ -217,7 +221,7 @@ class GeograspControllerNode(LoopNode):
         if alive:
             self.tracker_ever_alive = True
             self.get_logger().info("OPTOTRAK bridge alive (liveliness asserted)")
-        elif not self.lockstep:
+        elif self.sim_config is not None and not self.lockstep:
             self.get_logger().warning(f"OPTOTRAK bridge lost: no liveliness within its {TRACKER_LEASE * 1e3:.0f} ms "
                                       "lease (node dead or frozen): holding")
 
@@ -240,6 +244,7 @@ class GeograspControllerNode(LoopNode):
         return None
 
     # ------------------------------------------------------------------ inputs
+    @timed("take inputs")
     def _take_inputs(self) -> None:
         for config in self.inputs.drain(topics.LOCKSTEP):
             self._use_config(config)
@@ -248,13 +253,14 @@ class GeograspControllerNode(LoopNode):
             events += (QoSSubscriptionEventType.RCL_SUBSCRIPTION_REQUESTED_DEADLINE_MISSED,)
         self.inputs.poll_events(topics.OPTOTRAK_POSE, *events)
         now = time.monotonic()
-        for msg in self.inputs.drain(topics.JOINT_STATES):
+        for msg, info in self.inputs.drain_with_info(topics.JOINT_STATES):
             # checked on arrival, so that every malformed one is counted (only valid ones drive a cycle)
             if isinstance(self.validator.joint_state(msg.name, msg.position, msg.velocity, self.arm.joint_names), str):
                 continue
             stamp = to_ns(msg.header.stamp)
             if stamp not in self.joint_states:
                 self._js_arrival[stamp] = now
+                self._js_received[stamp] = info.get("received_timestamp") or 0
             self.joint_states[stamp] = msg
         for key in self.frames:
             for frame, info in self.inputs.drain_with_info(key):
@@ -313,9 +319,14 @@ class GeograspControllerNode(LoopNode):
         for old in [s for s in self.joint_states if s < stamp]:
             del self.joint_states[old]
             self._js_arrival.pop(old, None)
+            self._js_received.pop(old, None)
 
     def _work(self) -> None:
-        self.inputs.wait(WAIT_SLICE)
+        keys = self._wake_keys()
+        with self.stats.phase("wait"):
+            self.inputs.wait(WAIT_SLICE, keys)
+            if keys is not None:
+                self.inputs.poll()                # what came meanwhile on the other topics
         self._take_inputs()
         while True:
             due = self._due_step()
@@ -323,12 +334,40 @@ class GeograspControllerNode(LoopNode):
                 self._note_waiting()
                 return
             self._waiting_since = None
+            self._last_input = self._newest_input(due[0])
             self._run_cycle(*due)
+
+    def _missing_inputs(self, due: int) -> list[str]:
+        """Lockstep: the input keys without their message of step ``due``."""
+        missing = [] if due in self.joint_states else [topics.JOINT_STATES]
+        return missing + [key for key in self.upstream if not any(s == due for s, _, _ in self.frames[key])]
+
+    def _wake_keys(self) -> tuple[str, ...] | None:
+        """Lockstep: the topics to wake for, so that a cycle wakes about once however its inputs interleave:
+        the input that came last to the previous cycle when it is still missing, else every missing one.
+        None (every topic) in real time or before the first cycle."""
+        if not self.lockstep or self.next_due_ns is None:
+            return None
+        missing = self._missing_inputs(self.next_due_ns)
+        if not missing:
+            return None
+        return (self._last_input,) if self._last_input in missing else tuple(missing)
+
+    def _newest_input(self, due: int) -> str | None:
+        """The input of step ``due`` that arrived last (by the middleware's reception time)."""
+        arrivals = {topics.JOINT_STATES: self._js_received.get(due, 0)}
+        for key in self.upstream:
+            arrivals[key] = max((info.get("received_timestamp") or 0 for s, _, info in self.frames[key] if s == due),
+                                default=0)
+        return max(arrivals, key=arrivals.get) if arrivals else None
 
     def _note_waiting(self) -> None:
         """In lockstep, warn after a second without the inputs of the next step (who is missing)."""
         if not self.lockstep or self.next_due_ns is None:
             return
+        last = self.sim_config.last_step
+        if last and self.next_due_ns > last * self.sim_config.step_period_ns:
+            return                              # the simulation ended: nothing more comes
         now = time.monotonic()
         if self._waiting_since is None:
             self._waiting_since = now
@@ -363,8 +402,9 @@ class GeograspControllerNode(LoopNode):
         self.late_inputs += late
         overrun = not self.lockstep and self.last_cycle_time > self.period
         newest_before = self.cycle.newest_sample_ns
-        out = self.cycle.step(due_ns, JointStateInput(js.name, js.position, js.velocity), poses, ir_fixes,
-                              overrun=overrun, tracker_lost=self._tracker_lost())
+        with self.stats.phase("control cycle"):
+            out = self.cycle.step(due_ns, JointStateInput(js.name, js.position, js.velocity), poses, ir_fixes,
+                                  overrun=overrun, tracker_lost=self._tracker_lost())
         self.next_due_ns = due_ns + self.period_ns
         self.ir_fused = self.cycle.ir_fused
         self._log_rejections()
@@ -417,6 +457,7 @@ class GeograspControllerNode(LoopNode):
                     f"{reason} x{count}" for reason, count in sorted(self.validator.rejected.items())))
 
     # ------------------------------------------------------------------ publishing
+    @timed("publish command")
     def _publish_command(self, out, stamp_ns: int) -> None:
         """The joint setpoint and the fingers' targets in one message stamped with the cycle's step (in
         lockstep the controller's answer for it): the simulator applies arm and hand at the same step."""
@@ -435,6 +476,7 @@ class GeograspControllerNode(LoopNode):
         """The hand opens or closes: the joint commands carry it from now on (their finger joints)."""
         self.get_logger().info(f"hand {'closing' if close else 'opening'} at t = {stamp_ns / 1e9:.3f} s")
 
+    @timed("publish desired pose")
     def _publish_desired_pose(self, T: np.ndarray, stamp_ns: int) -> None:
         msg = PoseStamped()
         msg.header.stamp = from_ns(stamp_ns)
@@ -445,6 +487,7 @@ class GeograspControllerNode(LoopNode):
         self.pub_desired.publish(msg)
         self.stats.published["/controller/desired_pose"] += 1
 
+    @timed("publish diagnostics")
     def _publish_diagnostics(self, stamp_ns: int) -> None:
         now = self.cycle.now
         msg = ControllerDiagnostics()
@@ -485,6 +528,7 @@ class GeograspControllerNode(LoopNode):
         self.pub_diag.publish(msg)
         self.stats.published["/controller/diagnostics"] += 1
 
+    @timed("publish status")
     def _publish_status(self, stamp_ns: int, transition: int | None = None) -> None:
         """The task's status at ``stamp_ns``; with ``transition`` (an index into the task's transitions), the
         status right after that transition, so that a follower sees every transition even when one cycle

@@ -4,14 +4,17 @@ Both sensor nodes (OPTOTRAK bridge, IR proximity) follow the simulator's steps. 
 takes ``/sim/lockstep`` (latched: the physics step and the run's seed, one source for every node) and the
 ``/sim/ground_truth`` frames (one per lockstep barrier), checks every sample
 (:meth:`~geograsp_controller.input_validation.InputValidator.ground_truth`: finite joint positions and pose,
-a unit quaternion; steps that advance, each stamped with its step's time) and hands out whole frames in order. A frame's samples that fail
-the checks are dropped and counted; the frame itself is still handed out, so the node still answers
-for its step. Frames wait until the set-up is known. A node that joins a running simulation (a restart)
+a unit quaternion; steps that advance) and hands out whole frames in order. A frame's samples that fail
+the checks are dropped and counted (a frame whose arrays do not match its steps loses them all); the
+frame itself is still handed out, so the node still answers for its step. :func:`frame_message` builds
+a frame (the simulator's side of the same format). Frames wait until the set-up is known. A node that joins a running simulation (a restart)
 starts at the newest frame, and a simulation that starts again from step 0 is reported as ``restarted``.
 """
 from __future__ import annotations
 
+import array
 from dataclasses import dataclass
+from typing import Sequence
 
 import numpy as np
 from grasp_msgs.msg import GroundTruthFrame, LockstepConfig
@@ -21,7 +24,9 @@ from .input_validation import InputValidator
 from .node_runtime import PolledInputs
 from .qos import LATCHED, STREAM
 from .sim_clock import StepClock
-from .stamps import to_ns
+from .stamps import from_ns
+
+POSE_WIDTH = 7                   # x, y, z, qx, qy, qz, qw per step in GroundTruthFrame.object_poses
 
 
 @dataclass(frozen=True)
@@ -34,7 +39,7 @@ class TruthSample:
 
 @dataclass(frozen=True)
 class TruthFrame:
-    stamp_ns: int                # the barrier step's time: the frame to answer for
+    stamp_ns: int                # the time of the barrier step the frame is for: answers carry it
     samples: list[TruthSample]
     restarted: bool              # the simulation started again (its steps went back)
 
@@ -73,14 +78,9 @@ class GroundTruthReader:
         for msg in pending:
             restarted = False
             samples = []
-            for s in msg.samples:
-                p, o = s.object_pose.position, s.object_pose.orientation
-                position, orientation = (p.x, p.y, p.z), (o.x, o.y, o.z, o.w)
-                if self.validator.ground_truth(s.step, s.joint_position, position, orientation, self._n) is not None:
-                    continue
-                step = int(s.step)
-                if to_ns(s.stamp) != self.clock.ns(step):
-                    self.validator.count("ground_truth: stamp is not its step's time")
+            for step, q, pose in self._rows(msg):
+                position, orientation = tuple(pose[:3]), tuple(pose[3:])
+                if self.validator.ground_truth(step, q, position, orientation, self._n) is not None:
                     continue
                 if step <= self._last_step:
                     if step == 0 and self._last_step > 0:
@@ -89,7 +89,37 @@ class GroundTruthReader:
                         self.validator.count("ground_truth: step does not advance")
                         continue
                 self._last_step = step
-                samples.append(TruthSample(step, np.array(s.joint_position, dtype=float), np.array(position),
-                                           orientation))
-            out.append(TruthFrame(to_ns(msg.header.stamp), samples, restarted))
+                samples.append(TruthSample(step, q, pose[:3], orientation))
+            out.append(TruthFrame(self.clock.ns(int(msg.barrier_step)), samples, restarted))
         return out
+
+    def _rows(self, msg: GroundTruthFrame) -> list[tuple[int, np.ndarray, np.ndarray]]:
+        """(step, joint positions, pose row) per step of ``msg``; [] (counted) when its arrays do not hold
+        joint_count and 7 values per step."""
+        steps = np.frombuffer(msg.steps, dtype=np.uint64) if len(msg.steps) else np.zeros(0, np.uint64)
+        n, width = len(steps), int(msg.joint_count)
+        if n == 0:
+            return []
+        if len(msg.joint_positions) != n * width or len(msg.object_poses) != n * POSE_WIDTH:
+            self.validator.count("ground_truth: arrays do not match the steps")
+            return []
+        q = np.frombuffer(msg.joint_positions, dtype=np.float64).reshape(n, width)
+        poses = np.frombuffer(msg.object_poses, dtype=np.float64).reshape(n, POSE_WIDTH)
+        return [(int(steps[i]), q[i], poses[i]) for i in range(n)]
+
+
+def frame_message(stamp_ns: int, steps: Sequence[int], joint_positions: np.ndarray, object_poses: np.ndarray,
+                  barrier_step: int, frame_id: str = "base") -> GroundTruthFrame:
+    """The ``/sim/ground_truth`` frame of ``steps`` for ``barrier_step``: ``joint_positions`` (len(steps), n)
+    rad and ``object_poses`` (len(steps), 7), position in m then quaternion x, y, z, w, in ``frame_id``."""
+    q = np.ascontiguousarray(joint_positions, dtype=np.float64)
+    poses = np.ascontiguousarray(object_poses, dtype=np.float64)
+    msg = GroundTruthFrame()
+    msg.header.stamp = from_ns(stamp_ns)
+    msg.header.frame_id = frame_id
+    msg.barrier_step = int(barrier_step)
+    msg.steps = array.array("Q", steps)
+    msg.joint_count = q.shape[1]
+    msg.joint_positions = array.array("d", q.tobytes())
+    msg.object_poses = array.array("d", poses.tobytes())
+    return msg

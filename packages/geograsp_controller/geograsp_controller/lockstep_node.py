@@ -37,16 +37,18 @@ def type_name(msg_type) -> str:
 
 
 def register_participant(node: Node, answers, period_ns: int = 0, max_lag_ns: int = 0,
-                         inputs: list[str] | tuple[str, ...] = (), outputs: list[str] | tuple[str, ...] = ()):
+                         inputs: list[str] | tuple[str, ...] = (), outputs: list[str] | tuple[str, ...] = (),
+                         lead_ns: int = 0, waits_for: list[str] | tuple[str, ...] = ()):
     """Publish ``node``'s lockstep registration (latched); returns the publisher (keep it alive).
     ``answers``: the publisher of its answers, or a list of them. Topic names must be resolved ones (a
-    publisher's or subscription's ``topic_name``)."""
+    publisher's or subscription's ``topic_name``). ``lead_ns`` and ``waits_for``: see
+    grasp_msgs/LockstepParticipant."""
     answers = list(answers) if isinstance(answers, (list, tuple)) else [answers]
     pub = node.create_publisher(LockstepParticipant, topics.LOCKSTEP_PARTICIPANTS, LATCHED)
     msg = LockstepParticipant(name=node.get_fully_qualified_name(), answer_topics=[a.topic_name for a in answers],
                               answer_types=[type_name(a.msg_type) for a in answers],
                               period_ns=int(period_ns), max_lag_ns=int(max_lag_ns), inputs=list(inputs),
-                              outputs=list(outputs))
+                              outputs=list(outputs), lead_ns=int(lead_ns), waits_for=list(waits_for))
     pub.publish(msg)
     return pub
 
@@ -60,11 +62,12 @@ def participant_of(msg: LockstepParticipant, clock: StepClock) -> Participant:
             raise ValueError(f"{msg.name}: its period {msg.period_ns / 1e6:g} ms is not a whole number of "
                              f"{clock.dt_ns / 1e6:g} ms physics steps")
     lag = -(-int(msg.max_lag_ns) // clock.dt_ns)            # a lag rounds up to whole steps
-    return Participant(msg.name, tuple(msg.answer_topics), period, lag, tuple(msg.inputs), tuple(msg.outputs))
+    lead = int(msg.lead_ns) // clock.dt_ns                   # a lead rounds down
+    return Participant(msg.name, tuple(msg.answer_topics), period, lag, tuple(msg.inputs), tuple(msg.outputs),
+                       lead, tuple(msg.waits_for))
 
 
 def config_message(lockstep: bool, clock: StepClock, participants: list[LockstepParticipant],
-                   seed: int) -> LockstepConfig:
-    msg = LockstepConfig(lockstep=lockstep, step_period_ns=clock.dt_ns, participants=list(participants),
-                         seed=int(seed))
-    return msg
+                   seed: int, last_step: int = 0) -> LockstepConfig:
+    return LockstepConfig(lockstep=lockstep, step_period_ns=clock.dt_ns, participants=list(participants),
+                          seed=int(seed), last_step=int(last_step))

@@ -8,6 +8,7 @@ At shutdown each node prints one line ``GEOGRASP_STATS {json}`` on stdout:
 from __future__ import annotations
 
 import contextlib
+import functools
 import ctypes
 import json
 import os
@@ -49,8 +50,18 @@ class TrafficStats:
         self.published: Counter[str] = Counter()
         self.received: Counter[str] = Counter()
         self.extra: dict = {}
+        self.phase_cpu: Counter[str] = Counter()      # s of thread CPU time per named part of the work loop
         self._wall0 = time.monotonic()
         self._cpu0 = time.process_time()
+
+    @contextlib.contextmanager
+    def phase(self, name: str):
+        """Count the CPU time of the enclosed code (this thread's) under ``name`` (about 1 us per use)."""
+        start = time.thread_time()
+        try:
+            yield
+        finally:
+            self.phase_cpu[name] += time.thread_time() - start
 
     def wall_elapsed(self) -> float:
         return max(time.monotonic() - self._wall0, 1e-9)
@@ -67,11 +78,28 @@ class TrafficStats:
             "published": dict(sorted(self.published.items())),
             "received": dict(sorted(self.received.items())),
             "rates_hz": rates,
+            "cpu_by_phase_s": {k: round(v, 4) for k, v in self.phase_cpu.most_common()},
             **self.extra,
         }
 
     def print_report(self) -> None:
         print(STATS_PREFIX + json.dumps(self.report()), flush=True)
+
+
+def timed(phase: str):
+    """Method decorator: count the method's CPU time under ``phase`` in its object's ``stats``
+    (:meth:`TrafficStats.phase`), for the node's report and ``bench/graph_budget.py``."""
+    def wrap(method):
+        @functools.wraps(method)
+        def timed_method(self, *args, **kwargs):
+            stats = self.stats
+            start = time.thread_time()
+            try:
+                return method(self, *args, **kwargs)
+            finally:
+                stats.phase_cpu[phase] += time.thread_time() - start
+        return timed_method
+    return wrap
 
 
 def _wait_for_acks(node: Node, timeout: float = 0.5) -> None:
@@ -126,6 +154,26 @@ def die_with_parent() -> None:
     threading.Thread(target=watch, name="parent-watch", daemon=True).start()
 
 
+@contextlib.contextmanager
+def profiled(name: str):
+    """Profile the enclosed code of this thread with cProfile into ``$GEOGRASP_PROFILE_DIR/<name>-<pid>.prof``
+    when that variable is set (a no-op otherwise): where a node's time goes, thread by thread."""
+    folder = os.environ.get(PROFILE_ENV)
+    if not folder:
+        yield
+        return
+    import cProfile
+
+    profiler = cProfile.Profile()
+    profiler.enable()
+    try:
+        yield
+    finally:
+        profiler.disable()
+        Path(folder).mkdir(parents=True, exist_ok=True)
+        profiler.dump_stats(str(Path(folder) / f"{name}-{os.getpid()}.prof"))
+
+
 def run_node(make_node: Callable[[], Node], args=None) -> int:
     """Init rclpy, build the node, spin until SIGINT/SIGTERM, print its stats. Returns the exit code.
 
@@ -143,7 +191,8 @@ def run_node(make_node: Callable[[], Node], args=None) -> int:
     code = 0
     try:
         node = make_node()
-        rclpy.spin(node)
+        with profiled(f"{node.get_name()}_executor"):
+            rclpy.spin(node)
     except (KeyboardInterrupt, ExternalShutdownException, NodeFinished):
         pass
     except (ParameterError, ConfigError, ScenarioError, TrajectoryFileError) as exc:
@@ -166,10 +215,12 @@ def run_node(make_node: Callable[[], Node], args=None) -> int:
 class PolledInputs:
     """Subscriptions read by a node's own loop instead of the executor (the lean receive path).
 
-    The subscriptions live on a helper node that no executor spins; :meth:`drain` takes every queued
-    message of one topic. On the 2-core machine this costs about 2.5x less CPU per message than
-    executor callbacks (README, "CPU budget"), and fits loops that run at a fixed rate anyway
-    (thesis Fig 3.9: each cycle reads the sensors, then computes).
+    The subscriptions live on a helper node that no executor spins. :meth:`wait` blocks on an rcl wait
+    set until one of them has messages and notes which; :meth:`poll` notes it without blocking;
+    :meth:`drain` then takes every queued message of a topic it noted (and returns [] for the others
+    without a call into the middleware: most loops wake for one topic of several). A message that
+    arrives after a drain stays queued and is noted by the next wait or poll, so none is lost. Fits
+    loops that run at a fixed rate anyway (thesis Fig 3.9: each cycle reads the sensors, then computes).
     """
 
     def __init__(self, owner: Node, stats: TrafficStats) -> None:
@@ -177,8 +228,10 @@ class PolledInputs:
                           context=owner.context, enable_rosout=False, start_parameter_services=False)
         self._stats = stats
         self._subs = {}
+        self._ready: set[str] = set()        # keys a wait or poll saw with messages (or not looked at yet)
         self._guard = _rclpy.GuardCondition(owner.context.handle)
         self._waitset = None
+        self._waited_keys: tuple[str, ...] = ()
 
     def add(self, msg_type, topic: str, qos, raw: bool = False, events=None, key: str | None = None) -> str:
         """Subscribe ``topic`` (relative names resolve in the owner's namespace). ``events``: rclpy
@@ -187,6 +240,7 @@ class PolledInputs:
         key = key or topic
         self._subs[key] = self._node.create_subscription(msg_type, topic, lambda _msg: None, qos, raw=raw,
                                                          event_callbacks=events)
+        self._ready.add(key)
         self._waitset = None
         return key
 
@@ -194,13 +248,16 @@ class PolledInputs:
         """The resolved name of a polled topic (after namespace and remapping)."""
         return self._subs[key].topic_name
 
-    def wait(self, timeout: float) -> None:
-        """Block until a message is queued on one of the subscriptions, :meth:`wake` is called, or ``timeout``
-        s pass (an rcl wait set: no executor, no callback). The caller then drains what it needs."""
-        subs = list(self._subs.values())
-        if self._waitset is None:
-            self._waitset = _rclpy.WaitSet(len(subs), 1, 0, 0, 0, 0, self._node.context.handle)
+    def wait(self, timeout: float, keys=None) -> set[str]:
+        """Block until a message is queued on one of the subscriptions (of ``keys``, by default all),
+        :meth:`wake` is called, or ``timeout`` s pass (an rcl wait set: no executor, no callback). Returns
+        the keys with messages; the caller then drains them."""
+        keys = tuple(self._subs) if keys is None else tuple(keys)
+        if self._waitset is None or keys != self._waited_keys:
+            self._waitset = _rclpy.WaitSet(len(keys), 1, 0, 0, 0, 0, self._node.context.handle)
+            self._waited_keys = keys
         ws = self._waitset
+        subs = [self._subs[k] for k in keys]
         with contextlib.ExitStack() as stack:
             for sub in subs:
                 stack.enter_context(sub.handle)
@@ -210,6 +267,14 @@ class PolledInputs:
                 ws.add_subscription(sub.handle)
             ws.add_guard_condition(self._guard)
             ws.wait(max(0, int(timeout * 1e9)))
+            ready_pointers = set(ws.get_ready_entities("subscription"))
+            ready = {k for k, sub in zip(keys, subs) if sub.handle.pointer in ready_pointers}
+        self._ready |= ready
+        return ready
+
+    def poll(self, keys=None) -> set[str]:
+        """:meth:`wait` without blocking: note which subscriptions have messages now."""
+        return self.wait(0.0, keys)
 
     def wake(self) -> None:
         """End a :meth:`wait` now (from another thread: the node is stopping)."""
@@ -230,18 +295,24 @@ class PolledInputs:
                     handler.callback(status)
 
     def drain(self, topic: str, limit: int = 10000) -> list:
-        """All messages queued on ``topic`` (oldest first, at most ``limit``)."""
+        """The messages queued on ``topic`` (oldest first, at most ``limit``) if the last :meth:`wait` or
+        :meth:`poll` saw some (or it was never looked at); [] otherwise."""
         return [msg for msg, _info in self.drain_with_info(topic, limit)]
 
     def drain_with_info(self, topic: str, limit: int = 10000) -> list[tuple]:
         """Like :meth:`drain`, with each message's info dict (``source_timestamp``, ``received_timestamp``
         in ns, ``publication_sequence_number``, ...)."""
+        if topic not in self._ready:
+            if topic not in self._subs:
+                raise KeyError(f"not a polled topic: {topic}")
+            return []
         sub = self._subs[topic]
         out = []
         with sub.handle:
             while len(out) < limit:
                 taken = sub.handle.take_message(sub.msg_type, sub.raw)
                 if taken is None:
+                    self._ready.discard(topic)
                     break
                 out.append(taken)
         self._stats.received[topic] += len(out)
@@ -298,23 +369,12 @@ class _LoopThread:
         return self._thread.is_alive() and not self._stop.is_set()
 
     def _guarded(self) -> None:
-        profile_dir = os.environ.get(PROFILE_ENV)
-        profiler = None
-        if profile_dir:
-            import cProfile
-
-            profiler = cProfile.Profile()
-            profiler.enable()
         try:
-            self._run()
+            with profiled(self._thread.name):
+                self._run()
         except BaseException as exc:  # surfaced by the owning node, which then exits non-zero
             self.error = exc
             raise
-        finally:
-            if profiler is not None:
-                profiler.disable()
-                Path(profile_dir).mkdir(parents=True, exist_ok=True)
-                profiler.dump_stats(str(Path(profile_dir) / f"{self._thread.name}-{os.getpid()}.prof"))
 
     def _run(self) -> None:
         raise NotImplementedError

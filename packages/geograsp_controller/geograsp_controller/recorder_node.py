@@ -52,7 +52,8 @@ PARAMS = [
     ParamSpec("bag_name", "", "Bag folder and file name; empty: geograsp_<scenario>_<UTC time>"),
     ParamSpec("scenario_file", "", "Scenario YAML to attach (optional)"),
     ParamSpec("discovery_period", 0.1, "Interval between topic discovery passes", "s", 0.01, 10.0),
-    ParamSpec("drain_period", 0.005, "Interval between reads of the subscription queues", "s", 0.0005, 0.1),
+    ParamSpec("drain_period", 0.02, "Interval between reads of the subscription queues (wall time; each topic queues "
+              "up to 200 messages between reads)", "s", 0.0005, 0.1),
     ParamSpec("flush_period", 0.25, "A chunk is closed at least this often (crash safety)", "s", 0.01, 10.0),
     ParamSpec("compression", "zstd", "Chunk compression", choices=("zstd", "lz4", "none")),
     ParamSpec("queue_depth", 2000, "Subscription queue depth per topic", "", 1, 100000),
@@ -190,6 +191,8 @@ class RecorderNode(LoopNode):
             self._drain_locked()
 
     def _drain_locked(self) -> None:
+        with self.stats.phase("poll"):
+            self.inputs.poll()
         for config in self.inputs.drain(self._config_key):
             self.sim_config = config
             self.lockstep = config.lockstep

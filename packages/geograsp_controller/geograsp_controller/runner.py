@@ -450,7 +450,8 @@ def _report(runner: Runner, watch: GraphWatch, scenario, domain_id: int, codes: 
                                                                  "published", "received", "latency_ms",
                                                                  "frame_to_command_ms", "frame_age_at_cycle_ms",
                                                                  "cycle_ms", "cycles", "overruns", "ir_fused",
-                                                                 "late_inputs", "steps", "sim_time_s", "waited_s")
+                                                                 "late_inputs", "steps", "sim_time_s", "waited_s",
+                                                                 "cpu_by_phase_s")
                                      if k in proc.stats}
             for topic, n in proc.stats.get("published", {}).items():
                 topic_counts[topic] = topic_counts.get(topic, 0) + n

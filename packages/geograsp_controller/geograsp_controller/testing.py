@@ -32,7 +32,7 @@ from rclpy.qos import QoSProfile
 from . import topics
 from .launch import NodeProcess, repo_root, spec_of, start_node, wait_for
 from .lockstep_node import register_participant
-from .qos import CLOCK, STREAM
+from .qos import STREAM
 from .ros_domain import DomainLease, lease_free_domain
 from .stamps import from_ns, to_ns
 
@@ -168,7 +168,6 @@ class LockstepProbe:
     def __init__(self, probe: TopicProbe, graph: NodeGraph, period: float, on_step: Callable[[Step], list],
                  name: str = "test_stepper") -> None:
         from grasp_msgs.msg import LockstepAck
-        from rosgraph_msgs.msg import Clock
         from sensor_msgs.msg import JointState
         from trajectory_msgs.msg import JointTrajectory
 
@@ -179,7 +178,6 @@ class LockstepProbe:
         self._ack = self.node.create_publisher(LockstepAck, f"/{name}/ack", STREAM)
         self.commands = self.node.create_publisher(JointTrajectory, topics.JOINT_COMMAND, STREAM)
         self._registration = register_participant(self.node, [self._ack, self.commands], period_ns=self.period_ns)
-        self._clock = self.node.create_subscription(Clock, topics.CLOCK, lambda _m: None, CLOCK)
         self._states = self.node.create_subscription(JointState, topics.JOINT_STATES, lambda _m: None, STREAM)
         self.steps: list[Step] = []
         self.error: BaseException | None = None
@@ -206,26 +204,19 @@ class LockstepProbe:
         from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
         from std_msgs.msg import Header
 
-        states: dict[int, Any] = {}
-        due: list[int] = []
-        waitset = _rclpy.WaitSet(2, 0, 0, 0, 0, 0, self.probe.context.handle)
+        waitset = _rclpy.WaitSet(1, 0, 0, 0, 0, 0, self.probe.context.handle)
         try:
             while not self._done.is_set():
-                with self._clock.handle, self._states.handle:
+                with self._states.handle:
                     waitset.clear_entities()
-                    waitset.add_subscription(self._clock.handle)
                     waitset.add_subscription(self._states.handle)
                     waitset.wait(50_000_000)
-                for clock in self._take(self._clock):
-                    ns = to_ns(clock.clock)
-                    if ns % self.period_ns == 0 and (not due or ns > due[-1]) and \
-                            (not self.steps or ns > self.steps[-1].stamp_ns):
-                        due.append(ns)
+                # the simulator sends the joint state of every barrier step: the probe's steps are among them
                 for msg in self._take(self._states):
-                    states[to_ns(msg.header.stamp)] = msg
-                while due and due[0] in states:
-                    ns = due.pop(0)
-                    step = Step(ns / 1e9, ns, states[ns])
+                    ns = to_ns(msg.header.stamp)
+                    if ns % self.period_ns or (self.steps and ns <= self.steps[-1].stamp_ns):
+                        continue
+                    step = Step(ns / 1e9, ns, msg)
                     answered = False
                     for publisher, message in self.on_step(step) or []:
                         if publisher is self.commands:
@@ -236,8 +227,6 @@ class LockstepProbe:
                         self._ack.publish(LockstepAck(header=Header(stamp=from_ns(ns)),
                                                       participant=self.node.get_fully_qualified_name()))
                     self.steps.append(step)
-                    for old in [k for k in states if k < ns]:
-                        del states[old]
         except BaseException as exc:  # noqa: BLE001 - re-raised in the test by check()
             self.error = exc
 

@@ -15,3 +15,6 @@ LockstepParticipant[] participants
 
 # The seed of every random draw of the run (noise per seed, node and step).
 uint64 seed
+
+# The last step the simulation runs to (its duration); 0: until it is stopped. Nothing is due after it.
+uint64 last_step

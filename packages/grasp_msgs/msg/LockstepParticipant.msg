@@ -23,3 +23,14 @@ uint64 max_lag_ns
 # Topics it reads and publishes (resolved names): the graph as the node declares it.
 string[] inputs
 string[] outputs
+
+# A follower that reads /sim/ground_truth: the shortest simulated time from a step's state to the delivery
+# of anything the node derives from it (a sensor's latency). The simulator then sends the frame a barrier
+# step k is answered with at step k - lead (in whole steps, at most the gap between barriers), so the node
+# works while the physics runs on to k. 0: at k itself.
+uint64 lead_ns
+
+# Topics on which it waits, at each step it answers, for the message stamped with that step, whenever
+# some participant publishes them (the controller: the sensors' frames). Its answer for a step then
+# implies the answers of the participants that answer on those topics at that step.
+string[] waits_for

@@ -21,7 +21,7 @@ from geograsp_controller import topics
 from geograsp_controller.arm_model import load_arm_model
 from geograsp_controller.ground_truth import GroundTruthReader
 from geograsp_controller.lockstep_node import register_participant
-from geograsp_controller.node_runtime import LoopNode, PolledInputs, TrafficStats, WorkLoop, run_node
+from geograsp_controller.node_runtime import LoopNode, PolledInputs, TrafficStats, WorkLoop, run_node, timed
 from geograsp_controller.parameters import ParameterError, ParamSpec, declare_parameters
 from geograsp_controller.qos import STREAM
 from geograsp_controller.scenario import load_scenario
@@ -67,8 +67,12 @@ class IrProximityNode(LoopNode):
         self.pub_pose = self.create_publisher(ObjectPoseFrame, topics.IR_POSE, STREAM)
         self.inputs = PolledInputs(self, self.stats)
         self.truth = GroundTruthReader(self.inputs, len(self.arm.joint_names))
-        self._registration = register_participant(self, self.pub, inputs=[self.inputs.resolved(topics.GROUND_TRUTH)],
-                                                  outputs=[self.pub.topic_name, self.pub_pose.topic_name])
+        # it answers each frame with its fix (possibly empty), which the controller waits for; its readings
+        # go out with it. Its readings arrive `latency` after they are taken: the frames may come that early.
+        self._registration = register_participant(self, self.pub_pose,
+                                                  inputs=[self.inputs.resolved(topics.GROUND_TRUTH)],
+                                                  outputs=[self.pub.topic_name, self.pub_pose.topic_name],
+                                                  lead_ns=round(self.config.latency * 1e9))
         self.loop = WorkLoop(self._work, "ir_sampling", self.inputs.wake)
         self.loop.start()
         self.watch_loop()
@@ -80,15 +84,20 @@ class IrProximityNode(LoopNode):
             raise ParameterError(f"ir_proximity: {exc}") from exc
 
     def _work(self) -> None:
-        self.inputs.wait(WAIT_SLICE)
-        for frame in self.truth.frames():
+        with self.stats.phase("wait"):
+            self.inputs.wait(WAIT_SLICE)
+        with self.stats.phase("take frames"):
+            frames = self.truth.frames()
+        for frame in frames:
             if frame.restarted or self.sampler is None:
                 self.sampler = self._make_sampler(self.truth.clock, self.truth.seed)
-            for s in frame.samples:
-                self.sampler.observe(s.step, s.q, s.position, s.orientation)
-            readings, fix = self.sampler.release(frame.stamp_ns)
+            with self.stats.phase("sensor model and localization"):
+                for s in frame.samples:
+                    self.sampler.observe(s.step, s.q, s.position, s.orientation)
+                readings, fix = self.sampler.release(frame.stamp_ns)
             self._publish(frame.stamp_ns, readings, fix)
 
+    @timed("publish frames")
     def _publish(self, stamp_ns: int, readings: list[IrReading], fix: IrFix | None) -> None:
         stamp = from_ns(stamp_ns)
         frame = ObjectPoseFrame()              # every frame, empty without a fix: the controller waits for it

@@ -22,7 +22,8 @@ from geograsp_controller import topics
 from geograsp_controller.arm_model import load_arm_model
 from geograsp_controller.ground_truth import GroundTruthReader
 from geograsp_controller.lockstep_node import register_participant
-from geograsp_controller.node_runtime import LoopNode, PolledInputs, RateLoop, TrafficStats, WorkLoop, run_node
+from geograsp_controller.node_runtime import (LoopNode, PolledInputs, RateLoop, TrafficStats, WorkLoop, run_node,
+                                              timed)
 from geograsp_controller.parameters import ParameterError, ParamSpec, declare_parameters
 from geograsp_controller.qos import STREAM, TRACKED_STREAM
 from geograsp_controller.scenario import load_scenario
@@ -106,9 +107,11 @@ class OptotrakBridgeNode(LoopNode):
                                  "optotrak_csv_replay")
         else:
             self.truth = GroundTruthReader(self.inputs, len(self.arm.joint_names))
+            # samples arrive `latency` (or later, with jitter) after they are taken: the frames may come that early
             self._registration = register_participant(
                 self, self.pub_pose, inputs=[self.inputs.resolved(topics.GROUND_TRUTH)],
-                outputs=[self.pub_pose.topic_name, self.pub_markers.topic_name])
+                outputs=[self.pub_pose.topic_name, self.pub_markers.topic_name],
+                lead_ns=round(self.sampling.latency * 1e9))
             self.loop = WorkLoop(self._work, "optotrak_sampling", self.inputs.wake)
         self.loop.start()
         self.watch_loop()
@@ -121,15 +124,21 @@ class OptotrakBridgeNode(LoopNode):
             raise ParameterError(f"optotrak_bridge: {exc}") from exc
 
     def _work(self) -> None:
-        self.inputs.wait(WAIT_SLICE)
-        for frame in self.truth.frames():
+        with self.stats.phase("wait"):
+            self.inputs.wait(WAIT_SLICE)
+        with self.stats.phase("take frames"):
+            frames = self.truth.frames()
+        for frame in frames:
             if frame.restarted or self.sampler is None:
                 self.sampler = self._make_sampler(self.truth.clock, self.truth.seed)
                 self.marker_pending = []
-            for s in frame.samples:
-                self.sampler.observe(s.step, s.q, s.position, s.orientation)
-            self._publish(frame.stamp_ns, self.sampler.release(frame.stamp_ns))
+            with self.stats.phase("tracker model"):
+                for s in frame.samples:
+                    self.sampler.observe(s.step, s.q, s.position, s.orientation)
+                delivered = self.sampler.release(frame.stamp_ns)
+            self._publish(frame.stamp_ns, delivered)
 
+    @timed("publish frames")
     def _publish(self, stamp_ns: int, delivered: list[DeliveredSample]) -> None:
         """The pose frame of one barrier (its answer, even when empty), then the markers when a batch is full."""
         poses = ObjectPoseFrame()

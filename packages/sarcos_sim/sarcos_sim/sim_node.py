@@ -25,7 +25,7 @@ import time
 from pathlib import Path
 
 import numpy as np
-from grasp_msgs.msg import (GroundTruthFrame, GroundTruthSample, HandCommand as HandCommandMsg, LockstepAck,
+from grasp_msgs.msg import (GroundTruthFrame, HandCommand as HandCommandMsg, LockstepAck,
                             LockstepParticipant, ObjectPoseFrame, IrProximity, ObjectState, SimStatus, LockstepConfig)
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
@@ -34,10 +34,12 @@ from trajectory_msgs.msg import JointTrajectory
 
 from geograsp_controller import topics
 from geograsp_controller.arm_model import load_arm_model
+from geograsp_controller.ground_truth import frame_message
 from geograsp_controller.gravity_identification import GravityIdentificationError, GravityModel
 from geograsp_controller.lockstep import BarrierSchedule, Participant
 from geograsp_controller.lockstep_node import config_message, header_stamp_ns, participant_of
-from geograsp_controller.node_runtime import LoopNode, NodeFinished, PolledInputs, RateLoop, TrafficStats, WorkLoop, run_node
+from geograsp_controller.node_runtime import (LoopNode, NodeFinished, PolledInputs, RateLoop, TrafficStats,
+                                              WorkLoop, run_node, timed)
 from geograsp_controller.parameters import ParameterError, ParamSpec, declare_parameters
 from geograsp_controller.qos import CLOCK, LATCHED, STREAM
 from geograsp_controller.scenario import load_scenario
@@ -46,9 +48,9 @@ from geograsp_controller.stamps import from_ns, to_ns
 
 from .cell import SarcosCell, ServoGains
 from .command_guard import CommandGuard
-from .sim_core import HandCommand, JointCommand, SimCore
+from .sim_core import HandCommand, JointCommand, SimCore, StepState
 
-ESTOP_POLL_STEPS = 10          # physics steps between reads of /estop
+ESTOP_POLL_STEPS = 10          # lockstep: physics steps between reads of the inputs when no answer is due
 WAIT_WARNING = 1.0             # s of waiting at one step before the simulator names who it waits for
 WAIT_SLICE = 0.1               # s: a wait wakes this often to check for a stop, warn and report
 # The answer types the simulator knows, by topic type: all start with a std_msgs/Header.
@@ -66,9 +68,9 @@ PARAMS = [
     ParamSpec("physics_rate", 1000.0, "Physics and servo rate", "Hz", 100.0, 5000.0),
     ParamSpec("frame_rate", 250.0, "Rate of /sim/ground_truth frames when no participant has a period of its own",
               "Hz", 1.0, 5000.0),
-    ParamSpec("joint_state_rate", 500.0, "Rate of /joint_states (also sent at every barrier step)", "Hz", 1.0, 5000.0),
-    ParamSpec("truth_rate", 250.0, "Rate of /sim/object_truth", "Hz", 1.0, 5000.0),
-    ParamSpec("clock_rate", 100.0, "Rate of /clock in real time (lockstep: at every barrier step)", "Hz", 1.0, 1000.0),
+    ParamSpec("joint_state_rate", 250.0, "Rate of /joint_states (also sent at every barrier step)", "Hz", 1.0, 5000.0),
+    ParamSpec("truth_rate", 100.0, "Rate of /sim/object_truth (position, velocity, acceleration; the pose at every step is in /sim/ground_truth)", "Hz", 1.0, 5000.0),
+    ParamSpec("clock_rate", 100.0, "Rate of /clock (simulated time)", "Hz", 1.0, 1000.0),
     ParamSpec("status_rate", 10.0, "Rate of /sim/status (simulated time; also every second while waiting)", "Hz",
               0.1, 100.0),
     ParamSpec("real_time_factor", 0.0, "Real time: simulated s per wall s (0 takes the scenario's). Lockstep: the "
@@ -158,10 +160,16 @@ class SarcosSimNode(LoopNode):
         self.registrations: dict[str, LockstepParticipant] = {}
         self.participants: dict[str, Participant] = {}
         self.answer_topics: dict[str, str] = {}         # answer topic -> the input key it is drained by
-        self.answered: dict[str, set[int]] = {}          # participant -> steps answered (pending ones only)
+        self.answered: dict[str, set[int]] = {}          # participant -> steps answered, not yet waited for
         self.pending: list[tuple[str, int, int]] = []    # (participant, step answered for, needed by step)
         self.schedule = BarrierSchedule([], self.frame_steps)
-        self.frame: list[GroundTruthSample] = []
+        self.implied: dict[str, str] = {}               # participant -> the one whose answers imply its own
+        self.observe_implied = False                     # read the implied answers too (after a long wait)
+        self.seen: dict[str, int] = {}                   # participant -> newest step it answered for
+        self._frame_topic = self.pub_frame.topic_name
+        self._frame_for = -1                             # the barrier the newest frame was sent for
+        self._frame_end = 0                              # the newest step a frame held
+        self.frame: list[StepState] = []             # the steps since the last barrier
         self.ignored_estop = 0
         self.started = False
         self._start_signal = False
@@ -214,27 +222,47 @@ class SarcosSimNode(LoopNode):
             rejoined = msg.name in self.registrations
             self.registrations[msg.name] = msg
             self.participants[msg.name] = participant
-            for topic, kind in zip(msg.answer_topics, msg.answer_types):
-                if topic in self.answer_topics:
-                    continue
-                if topic == self._command_topic:
-                    self.answer_topics[topic] = topics.JOINT_COMMAND
-                else:
-                    self.inputs.add(ANSWER_TYPES[kind], topic, STREAM, raw=True)
-                    self.answer_topics[topic] = topic
             self.answered.setdefault(msg.name, set())
             if self.started:
                 self.get_logger().info(f"lockstep participant {'re-' if rejoined else ''}joined: {msg.name}")
                 self._reschedule()
 
     def _reschedule(self) -> None:
-        self.schedule = BarrierSchedule(list(self.participants.values()), self.frame_steps)
+        readers = tuple(n for n, p in self.participants.items() if self._frame_topic in p.inputs)
+        self.schedule = BarrierSchedule(list(self.participants.values()), self.frame_steps,
+                                        frame_readers=readers if self.lockstep else ())
+        self.implied = self.schedule.implied() if self.lockstep else {}
+        for name in self.participants:
+            if name not in self.implied or self.observe_implied:
+                self._subscribe_answers(name)
         self.pub_config.publish(config_message(self.lockstep, self.clock, list(self.registrations.values()),
-                                               self.seed))
+                                               self.seed, self.duration_steps))
+
+    def _subscribe_answers(self, name: str) -> None:
+        """Read ``name``'s answer topics (raw: only their header stamps matter)."""
+        msg = self.registrations[name]
+        for topic, kind in zip(msg.answer_topics, msg.answer_types):
+            if topic in self.answer_topics:
+                continue
+            if topic == self._command_topic:
+                self.answer_topics[topic] = topics.JOINT_COMMAND
+            else:
+                self.inputs.add(ANSWER_TYPES[kind], topic, STREAM, raw=True)
+                self.answer_topics[topic] = topic
+
+    def _observe_implied(self) -> None:
+        """A long wait: read the implied participants' answers too (their history comes with the
+        subscription), so that the wait names the one that holds the others up."""
+        if self.observe_implied or not self.implied:
+            return
+        self.observe_implied = True
+        for name in self.implied:
+            self._subscribe_answers(name)
 
     def _maybe_start(self) -> None:
         """Start once every expected participant registered (lockstep and real time alike: the schedule
         needs their periods) and, with wait_for_start, /sim/start came; min_subscribers as before."""
+        self.inputs.poll((topics.LOCKSTEP_PARTICIPANTS, topics.SIM_START))
         self._take_registrations()
         if self.inputs.drain(topics.SIM_START):
             self._start_signal = True
@@ -268,7 +296,7 @@ class SarcosSimNode(LoopNode):
             self.get_logger().info("lockstep with " + (names or "no participants: stepping as fast as it can"))
         self._rtf_window = (time.monotonic(), 0.0)
         self._pace = (time.monotonic(), 0.0)
-        self.frame = [self._sample()]
+        self.frame = [self.core.state()]
         self.loop.start()
 
     _start_failed: str | None = None
@@ -286,24 +314,29 @@ class SarcosSimNode(LoopNode):
                 self._publish_status()
 
     def _answer_step(self, participant: str, stamp: int) -> bool:
-        """Mark participant's answer stamped ``stamp`` (ns); True if it answers a pending step. An answer
-        answers exactly its step, except for a participant allowed to trail (the recorder), whose answer
-        says it is done up to that step."""
+        """Note participant's answer stamped ``stamp`` (ns); True if it answers a step (one due now or at the
+        next barrier: with frames sent ahead, an answer may come before its step). An answer answers exactly
+        its step, except for a participant allowed to trail (the recorder), whose answer says it is done up
+        to that step."""
         step, rest = divmod(stamp, self.clock.dt_ns)
-        if rest:
+        if rest or step > self.schedule.next_barrier(self.core.step):
             return False
-        cumulative = self.participants[participant].lag_steps > 0 and \
-            self._command_topic not in self.participants[participant].answer_topics
-        hit = False
-        for name, answered_for, _ in self.pending:
-            if name == participant and (answered_for == step or (cumulative and answered_for <= step)):
-                self.answered[participant].add(answered_for)
-                hit = True
-        return hit
+        self.seen[participant] = max(self.seen.get(participant, -1), step)
+        self.answered[participant].add(step)
+        return True
+
+    def _cumulative(self, participant: str) -> bool:
+        """Its answer for a step answers every earlier one (it may trail, and does not command the arm)."""
+        p = self.participants[participant]
+        return p.lag_steps > 0 and self._command_topic not in p.answer_topics
+
+    def _controllers(self) -> list[str]:
+        """The participants that answer with joint commands."""
+        return [n for n, p in self.participants.items() if self._command_topic in p.answer_topics]
 
     def _read_commands(self) -> None:
         """Queue the hand and joint commands that came in, each at the step it applies."""
-        controller = [n for n, p in self.participants.items() if self._command_topic in p.answer_topics]
+        controller = self._controllers()
         for msg in self.inputs.drain(topics.HAND_COMMAND):
             if msg.command not in (HandCommandMsg.OPEN, HandCommandMsg.CLOSE):
                 self.core.reject(f"hand command {msg.command} is neither OPEN (0) nor CLOSE (1)")
@@ -348,14 +381,24 @@ class SarcosSimNode(LoopNode):
 
     # ------------------------------------------------------------------ lockstep
     def _lockstep_cycle(self) -> None:
-        """One barrier: publish the step's frame, wait for the due answers, then step to the next barrier."""
+        """One barrier: publish the step's joint state (and its frame, unless it went out ahead), wait for
+        the due answers, step to the next barrier, sending its frame ``lead_steps`` ahead of it."""
         core = self.core
         k = core.step
-        self._publish_barrier(k)
+        if self._frame_for < k:
+            self._publish_frame(k)
+        self._publish_joint_states()
+        for name, steps in self.answered.items():
+            if any(step < k for step in steps):          # answers for steps nobody waited for (duplicates)
+                self.answered[name] = {step for step in steps if step >= k}
         for p in self.schedule.due(k):
-            self.pending.append((p.name, k, k + p.lag_steps))
+            if p.name not in self.implied:
+                self.pending.append((p.name, k, k + p.lag_steps))
         next_barrier = self.schedule.next_barrier(k)
+        frame_step = self.schedule.frame_step(next_barrier)
         while core.step < next_barrier:
+            if core.step == frame_step and self._frame_for < next_barrier:
+                self._publish_frame(next_barrier)
             if not self._wait_for_answers(core.step):
                 return                                        # stopping
             self._read_commands()
@@ -364,13 +407,17 @@ class SarcosSimNode(LoopNode):
                 return
         self._pace_to_cap()
 
+    @timed("answers and commands")
     def _wait_for_answers(self, step: int) -> bool:
-        """Block until every pending answer needed before ``step`` runs has come. False when stopping."""
-        first = True
+        """Block until every pending answer needed before ``step`` runs has come. False when stopping.
+        A step that needs no answer reads its inputs only every ``ESTOP_POLL_STEPS`` steps (every step
+        when no participant answers with joint commands: then commands come from outside the lockstep)."""
+        if not self._missing(step) and step % ESTOP_POLL_STEPS and self._controllers():
+            return True
+        self.inputs.poll()
         while True:
             self._take_registrations()
-            if step % ESTOP_POLL_STEPS == 0 or not first:
-                self._read_estop()
+            self._read_estop()
             self._read_commands()
             self._read_answers()
             missing = self._missing(step)
@@ -390,13 +437,13 @@ class SarcosSimNode(LoopNode):
                 self._last_wait_report = now
             self.waiting_for = missing
             if now - self._last_wait_report >= WAIT_WARNING:
+                self._observe_implied()
                 self._last_wait_report = now
                 first, others = missing[0], missing[1:]
                 self.get_logger().warning(f"waiting {now - self.waiting_since:.1f} s at step {step} "
                                           f"(t = {self.clock.time(step):.3f} s) for {first}"
                                           + (f" (and {', '.join(others)}, waiting too)" if others else ""))
                 self._publish_status()
-            first = False
             self.inputs.wait(WAIT_SLICE)
 
     def _missing(self, step: int) -> list[str]:
@@ -407,9 +454,14 @@ class SarcosSimNode(LoopNode):
             if answered_for in self.answered.get(name, ()):
                 self.answered[name].discard(answered_for)
                 continue
+            if self._cumulative(name) and self.seen.get(name, -1) >= answered_for:
+                continue
             still.append((name, answered_for, needed_by))
             if needed_by <= step and name not in missing:
                 missing.append(name)
+                if self.observe_implied:
+                    missing += [p for p, q in self.implied.items()
+                                if q == name and self.seen.get(p, -1) < answered_for and p not in missing]
         self.pending = still
         return self._roots_first(missing)
 
@@ -434,17 +486,19 @@ class SarcosSimNode(LoopNode):
     # ------------------------------------------------------------------ stepping
     def _real_time_step(self) -> None:
         """Real time: the commands that came in apply now; one physics step; publish what is due."""
+        self.inputs.poll()
         self._take_registrations()
-        if self.core.step % ESTOP_POLL_STEPS == 0:
-            self._read_estop()
+        self._read_estop()
         self._read_commands()
         self._read_answers()
         self.pending.clear()
         k = self.core.step
         if self.schedule.is_barrier(k):
-            self._publish_barrier(k)
+            self._publish_frame(k)
+            self._publish_joint_states()
         self._step_once()
 
+    @timed("physics and servo")
     def _step_once(self) -> None:
         core = self.core
         holding = core.watchdog_holding
@@ -456,49 +510,42 @@ class SarcosSimNode(LoopNode):
         elif holding and not core.watchdog_holding:
             self.get_logger().info("valid commands again: watchdog released")
         j = core.step
-        self.frame.append(self._sample())
+        self.frame.append(self.core.state())
         barrier = self.schedule.is_barrier(j)
         if j % self.every["joint_state"] == 0 and not barrier:
             self._publish_joint_states()
         if j % self.every["truth"] == 0:
             self._publish_truth()
-        if not self.lockstep and j % self.every["clock"] == 0:
+        if j % self.every["clock"] == 0:
             self._publish_clock()
         if j % self.every["status"] == 0:
             self._publish_status()
         if self.duration_steps and j >= self.duration_steps:
             self.loop.stop(timeout=0)
 
-    def _publish_barrier(self, k: int) -> None:
-        """The barrier step's messages: the ground-truth frame of the steps since the last one, the joint
-        state (the controller acts on it) and, in lockstep, the clock."""
-        frame = GroundTruthFrame()
-        frame.header.stamp = from_ns(self.clock.ns(k))
-        frame.header.frame_id = "base"
-        frame.samples = self.frame
-        self.frame = []
+    @timed("publish ground truth")
+    def _publish_frame(self, barrier: int) -> None:
+        """The ground-truth frame of the steps since the last one, for ``barrier`` (none when the lead reaches
+        back to steps an earlier frame held: at the start)."""
+        states, self.frame = self.frame, []
+        if states:
+            self._frame_end = states[-1].step
+        n = len(self.arm.joint_names)
+        frame = frame_message(self.clock.ns(self._frame_end), [st.step for st in states],
+                              np.array([st.q for st in states]).reshape(len(states), n),
+                              np.array([np.concatenate((st.object_position, st.object_orientation))
+                                        for st in states]).reshape(len(states), 7),
+                              barrier_step=barrier)
         self.pub_frame.publish(frame)
+        self._frame_for = barrier
         self.stats.published["/sim/ground_truth"] += 1
-        self._publish_joint_states()
-        if self.lockstep:
-            self._publish_clock()
 
-    def _sample(self) -> GroundTruthSample:
-        state = self.core.state()
-        sample = GroundTruthSample()
-        sample.stamp = from_ns(self.clock.ns(state.step))
-        sample.step = state.step
-        sample.joint_position = state.q.tolist()
-        pose = sample.object_pose
-        pose.position.x, pose.position.y, pose.position.z = state.object_position.tolist()
-        (pose.orientation.x, pose.orientation.y, pose.orientation.z,
-         pose.orientation.w) = state.object_orientation.tolist()
-        return sample
-
+    @timed("publish clock")
     def _publish_clock(self) -> None:
         self.pub_clock.publish(Clock(clock=from_ns(self.core.ns)))
         self.stats.published["/clock"] += 1
 
+    @timed("publish joint states")
     def _publish_joint_states(self) -> None:
         s = self.cell.arm_state()
         msg = self.js_msg
@@ -509,6 +556,7 @@ class SarcosSimNode(LoopNode):
         self.pub_js.publish(msg)
         self.stats.published["/joint_states"] += 1
 
+    @timed("publish object truth")
     def _publish_truth(self) -> None:
         truth = self.cell.object_truth()
         msg = ObjectState()
@@ -523,6 +571,7 @@ class SarcosSimNode(LoopNode):
         self.pub_truth.publish(msg)
         self.stats.published["/sim/object_truth"] += 1
 
+    @timed("publish status")
     def _publish_status(self) -> None:
         now = time.monotonic()
         wall0, sim0 = self._rtf_window
