@@ -53,6 +53,20 @@ def test_full_graph_grasps_records_and_stops_cleanly(tmp_path):
         assert stats["cpu_percent"] >= 0 and stats["rates_hz"]
 
 
+def test_the_default_scenario_grasps_with_1khz_control(tmp_path):
+    """Pass (lockstep): with the controller at control_rate 1000 Hz (a cycle, a barrier and a command at
+    every physics step) the default scenario is grasped and carried home: run.py exits 0 with result
+    SUCCESS, and the controller ran one cycle per simulated millisecond."""
+    report = tmp_path / "report.json"
+    result = run_runner(["--duration", "2.2", "--no-record", "--report", str(report), "--quiet",
+                         "--param", "geograsp_controller:control_rate=1000"])
+    assert result.returncode == 0, result.output[-3000:]
+    data = json.loads(report.read_text())
+    assert data["result"] == "SUCCESS" and data["states"][-1] == "END", data["states"]
+    cycles = data["nodes"]["geograsp_controller"]["cycles"]
+    assert abs(cycles - 2200) <= 1, cycles
+
+
 def test_the_same_seed_gives_the_same_run_and_another_seed_another(tmp_path):
     """Pass (lockstep): two runs with --seed 7 record byte-identical payloads on /sarcos/joint_command,
     /optotrak/object_pose, /ir/proximity and /grasp/status and report the same transitions; a run with

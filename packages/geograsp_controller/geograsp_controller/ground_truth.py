@@ -72,7 +72,9 @@ class GroundTruthReader:
             return []
         pending, self._pending = self._pending, []
         if not self._joined:
-            pending = pending[-1:]          # joining: the graph is at its newest frame
+            # joining: the history holds every frame sent; the graph waits on the newest two at most (the
+            # current barrier's and the one sent ahead of it, which both go out at step 0)
+            pending = pending[-2:]
             self._joined = True
         out = []
         for msg in pending:

@@ -173,11 +173,27 @@ class Runner:
             self.say(f"{death}: restarted it (pid {fresh.popen.pid}, restart {used + 1} of {self.args.respawn})")
 
     def stop_all(self) -> dict[str, int]:
-        codes = {}
-        for proc in reversed(self.procs):  # the simulator first: nothing new to record after it
+        """Stop the graph in three waves: the simulator first (nothing new happens after it), then the
+        sensors and the controller together (each may take seconds to stop, a frozen one longest), then
+        the recorder, so that it records everything the others said on the way out."""
+        codes: dict[str, int] = {}
+        order = list(reversed(self.procs))
+        first, last = ("sarcos_sim",), ("recorder",)
+        waves = [[p for p in order if p.name in first],
+                 [p for p in order if p.name not in first + last],
+                 [p for p in order if p.name in last]]
+
+        def stop(proc: NodeProcess) -> None:
             frozen = self.stalled is not None and self.stalled.lstrip("/") == proc.name
             codes[proc.name] = proc.stop(frozen=frozen)
-        return codes
+
+        for wave in waves:
+            threads = [threading.Thread(target=stop, args=(proc,), name=f"stop-{proc.name}") for proc in wave]
+            for thread in threads:
+                thread.start()
+            for thread in threads:
+                thread.join()
+        return {proc.name: codes[proc.name] for proc in order}
 
 
 class GraphWatch:
