@@ -7,6 +7,8 @@
   <maintainer email="geograsp@example.com">geograsp team</maintainer>
   <license>Apache-2.0</license>
 
+  <exec_depend>geograsp_core</exec_depend>
+  <exec_depend>geograsp_ros</exec_depend>
   <exec_depend>geograsp_controller</exec_depend>
   <exec_depend>sarcos_sim</exec_depend>
   <exec_depend>optotrak_bridge</exec_depend>

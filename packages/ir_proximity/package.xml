@@ -11,7 +11,8 @@
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>
   <exec_depend>grasp_msgs</exec_depend>
-  <exec_depend>geograsp_controller</exec_depend>
+  <exec_depend>geograsp_core</exec_depend>
+  <exec_depend>geograsp_ros</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-scipy</exec_depend>

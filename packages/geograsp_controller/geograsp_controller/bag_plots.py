@@ -16,9 +16,10 @@ from pathlib import Path
 
 import numpy as np
 
-from .arm_model import load_arm_model
+from geograsp_core.arm_model import load_arm_model
+from geograsp_core.kinematics import fk
+
 from .bag_tools import mcap_path
-from .kinematics import fk
 
 TOPICS = ("/sim/object_truth", "/controller/desired_pose", "/joint_states", "/ir/proximity",
           "/controller/diagnostics", "/grasp/status")

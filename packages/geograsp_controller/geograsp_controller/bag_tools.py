@@ -12,12 +12,14 @@ from pathlib import Path
 
 from mcap.exceptions import McapError
 from mcap.reader import make_reader
-from mcap.stream_reader import StreamReader
 from mcap.records import Attachment, Channel, Message, Metadata, Schema
+from mcap.stream_reader import StreamReader
 from mcap.writer import CompressionType, Writer
 
+from geograsp_core.errors import GeograspError
 
-class BagError(ValueError):
+
+class BagError(GeograspError):
     """The path is not a readable recording; the message says why."""
 
 

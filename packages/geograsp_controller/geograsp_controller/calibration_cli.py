@@ -5,9 +5,10 @@ import argparse
 import math
 from pathlib import Path
 
-from .cli_error import CliError
-from .gravity_identification import GravityIdentificationError, identify_gravity, read_torques
-from .kinematic_calibration import CalibrationError, KinematicParameters, calibrate, nominal_parameters, read_measurements
+from geograsp_core.errors import CliError
+from geograsp_core.gravity_identification import GravityIdentificationError, identify_gravity, read_torques
+from geograsp_core.kinematic_calibration import (CalibrationError, KinematicParameters, calibrate, nominal_parameters,
+                                                 read_measurements)
 
 
 def _mm(value: float) -> str:

@@ -20,8 +20,10 @@ from typing import Callable
 
 from scipy.optimize import brentq
 
+from geograsp_core.errors import GeograspError
 
-class CatchMapError(ValueError):
+
+class CatchMapError(GeograspError):
     """Invalid gain or argument outside a map's domain."""
 
 

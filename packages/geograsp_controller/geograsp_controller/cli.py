@@ -25,10 +25,11 @@ from pathlib import Path
 
 import numpy as np
 
-from .cli_error import CliError
+from geograsp_core.errors import CliError
+from geograsp_core.surfaces import SurfaceError, parse_surface
+from geograsp_core.trajectory_csv import TrajectoryFileError, finite_difference, read_trajectory_csv
+
 from .geometric import GeometricControllerError, KinematicState
-from .surfaces import SurfaceError, parse_surface
-from .trajectory_csv import TrajectoryFileError, finite_difference, read_trajectory_csv
 from .trajectory_planning import CONTROLLER_NAMES, plan
 
 

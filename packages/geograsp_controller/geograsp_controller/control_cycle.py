@@ -3,7 +3,7 @@
 :class:`ControlCycle` is the unit both the controller node and the in-process trial of ``geograsp
 evaluate`` call once per control period, so the two cannot drift apart. Each cycle, at the cycle's time:
 
-1. **Input checks** (:class:`~geograsp_controller.input_validation.InputValidator`): the joint state,
+1. **Input checks** (:class:`~geograsp_core.input_validation.InputValidator`): the joint state,
    every OPTOTRAK sample and every IR fix; a refused input is counted by reason and never reaches the
    estimator or the setpoint.
 2. **Estimator updates**, in stamp order: the OPTOTRAK samples, and the IR fixes merged among them. An IR
@@ -23,12 +23,13 @@ from typing import Iterable, Sequence
 
 import numpy as np
 
-from .arm_model import ArmModel
+from geograsp_core.arm_model import ArmModel
+from geograsp_core.input_validation import InputValidator
+from geograsp_core.sim_clock import seconds
+from geograsp_core.surfaces import GraspSurface
+
 from .grasp_task import GraspTask, TaskConfig, TaskOutput
-from .input_validation import InputValidator
 from .object_estimator import EstimatorConfig, ObjectEstimator
-from .sim_clock import seconds
-from .surfaces import GraspSurface
 
 IR_MAX_LAG = 0.02        # s: an IR fix up to this much older than the filter is carried forward to it
 IR_MAX_HOLD_NS = 20_000_000   # ns an IR fix may wait for the OPTOTRAK stream to pass its stamp

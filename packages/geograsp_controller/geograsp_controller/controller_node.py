@@ -36,18 +36,19 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Bool
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
-from . import topics
-from .arm_model import load_arm_model
+from geograsp_core.arm_model import load_arm_model
+from geograsp_core.scenario import CONTROLLERS, load_scenario
+from geograsp_core.transforms import matrix_to_quaternion
+from geograsp_ros import topics
+from geograsp_ros.lockstep_node import register_participant
+from geograsp_ros.node_runtime import LoopNode, PolledInputs, TrafficStats, WorkLoop, run_node, timed
+from geograsp_ros.parameters import ParameterError, ParamSpec, declare_parameters
+from geograsp_ros.qos import LATCHED, STREAM, TRACKED_STREAM, TRACKER_DEADLINE, TRACKER_LEASE
+from geograsp_ros.stamps import from_ns, to_ns
+
 from .control_cycle import ControlCycle, JointStateInput, PoseInput, joint_command
 from .grasp_task import ESTOP, STATE_NAMES, TaskConfig
-from .lockstep_node import register_participant
-from .node_runtime import LoopNode, PolledInputs, TrafficStats, WorkLoop, run_node, timed
 from .object_estimator import EstimatorConfig
-from .parameters import ParameterError, ParamSpec, declare_parameters
-from .qos import LATCHED, STREAM, TRACKED_STREAM, TRACKER_DEADLINE, TRACKER_LEASE
-from .scenario import CONTROLLERS, load_scenario
-from .stamps import from_ns, to_ns
-from .transforms import matrix_to_quaternion
 
 WAIT_SLICE = 0.1             # s: a wait for the next step's inputs wakes this often to check for a stop
 # the simulator's joint states: a short queue (the cycle needs the one of its step; more than one can be

@@ -3,7 +3,7 @@ desired hand state that meets the object on a grasp surface with matched positio
 acceleration (Condition 1) and starts on the robot's state (Condition 3).
 
 With the approach coordinate s of the object (s > 0 before contact, s = 0 on the grasp surface, see
-:mod:`geograsp_controller.surfaces`), every coordinate x of the desired hand is
+:mod:`geograsp_core.surfaces`), every coordinate x of the desired hand is
 
     x_r = x_b + sum_n K_n s^n          (n = 3 for the cubic 2.19/2.23, n = 3, 4, 5 for the quintic 2.17/2.20)
 
@@ -46,10 +46,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .surfaces import GraspSurface, SphereSurface
+from geograsp_core.errors import GeograspError
+from geograsp_core.surfaces import GraspSurface, SphereSurface
 
 
-class GeometricControllerError(ValueError):
+class GeometricControllerError(GeograspError):
     """Invalid inputs or initial states (non-finite values, object on or behind the surface, ...)."""
 
 

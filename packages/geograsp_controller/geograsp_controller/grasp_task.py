@@ -26,12 +26,13 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .arm_model import ArmModel
+from geograsp_core.arm_model import ArmModel
+from geograsp_core.kinematics import KinematicsError, fk, ik_nearest, jacobian, joint_rates_along
+from geograsp_core.surfaces import GraspSurface
+
 from .geometric import GeometricController, GeometricControllerError, KinematicState, time_to_contact
-from .kinematics import KinematicsError, fk, ik_nearest, jacobian, joint_rates_along
 from .object_estimator import ObjectEstimator
 from .replanning import Replanner, RuckigReplanner
-from .surfaces import GraspSurface
 
 SENSOR_INIT, HOME, JOINT_TRACKING, CARTESIAN_TRACKING, DYNAMIC_GRASP = 0, 1, 2, 3, 4
 CLOSING_HAND, CARRY_HOME, END, HOLD, TARGET_LOST, IK_FAILURE, OVERRUN_ABORT, ESTOP = 5, 6, 7, 8, 9, 10, 11, 12

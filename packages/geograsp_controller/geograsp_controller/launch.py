@@ -20,8 +20,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable
 
-from .config_paths import config_dir
-from .node_runtime import PARENT_PID_ENV, STATS_PREFIX
+from geograsp_core.config_paths import config_dir
+from geograsp_ros.node_runtime import PARENT_PID_ENV, STATS_PREFIX
 
 
 @dataclass(frozen=True)

@@ -55,6 +55,8 @@ from dataclasses import dataclass
 import numpy as np
 from filterpy.common import Q_discrete_white_noise
 
+from geograsp_core.errors import GeograspError
+
 from . import kalman_kernels as kernels
 from .geometric import KinematicState
 from .weave_fit import WeaveFit, WeaveFitConfig
@@ -62,7 +64,7 @@ from .weave_fit import WeaveFit, WeaveFitConfig
 CHI2_3DOF_999 = 16.266
 
 
-class EstimatorError(ValueError):
+class EstimatorError(GeograspError):
     """Invalid estimator input (non-finite values, time going backwards beyond tolerance)."""
 
 

@@ -17,8 +17,9 @@ from pathlib import Path
 
 import numpy as np
 
+from geograsp_core.surfaces import PlaneSurface
+
 from .geometric import GeometricController, KinematicState, orientation_cubic, orientation_desired
-from .surfaces import PlaneSurface
 from .trajectory_planning import CONTROLLER_NAMES, PlanResult, plan
 
 SURFACE = PlaneSurface(np.array([0.0, 0.0, 1.0]), 0.0)

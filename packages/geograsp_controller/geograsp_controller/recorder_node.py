@@ -10,7 +10,7 @@ metadata (scenario name, seed, domain, time mode) is stored as MCAP metadata ``g
 
 Log times are simulated time: a message's header stamp (or a first ``builtin_interfaces/Time`` field, as
 ``/clock`` has), else the simulated time of the newest ``/clock``. In lockstep the recorder takes part
-(:mod:`geograsp_controller.lockstep`): after each drain it answers on ``/recorder/progress`` for the newest
+(:mod:`geograsp_core.lockstep`): after each drain it answers on ``/recorder/progress`` for the newest
 ``/clock`` it has, and the simulator lets it trail by at most ``max_lag`` of simulated time, so it never
 falls behind the graph far enough to lose a message, however slow the disk.
 
@@ -31,21 +31,21 @@ from datetime import datetime, timezone
 from pathlib import Path
 
 import yaml
+from grasp_msgs.msg import LockstepAck, LockstepConfig
 from mcap.writer import CompressionType, Writer
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from std_msgs.msg import Header
 
-from grasp_msgs.msg import LockstepAck, LockstepConfig
+from geograsp_core.config_paths import arm_config_path
+from geograsp_ros import topics
+from geograsp_ros.lockstep_node import header_stamp_ns, register_participant
+from geograsp_ros.node_runtime import LoopNode, PolledInputs, RateLoop, TrafficStats, run_node
+from geograsp_ros.parameters import ParameterError, ParamSpec, declare_parameters
+from geograsp_ros.qos import LATCHED, STREAM
+from geograsp_ros.stamps import from_ns
 
-from . import topics
-from .config_paths import arm_config_path
-from .lockstep_node import header_stamp_ns, register_participant
 from .message_definitions import MessageDefinitionError, complete_definition, stamp_first
-from .node_runtime import LoopNode, PolledInputs, RateLoop, TrafficStats, run_node
-from .parameters import ParameterError, ParamSpec, declare_parameters
-from .qos import LATCHED, STREAM
 from .sequence_gaps import SequenceGaps
-from .stamps import from_ns
 
 PARAMS = [
     ParamSpec("output_dir", "recordings", "Folder that receives the bag folder"),

@@ -20,8 +20,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from geograsp_core.surfaces import GraspSurface, PlaneSurface
+
 from .geometric import GeometricControllerError, InvalidInitialState, KinematicState
-from .surfaces import GraspSurface, PlaneSurface
 
 
 @dataclass(frozen=True)

@@ -20,9 +20,10 @@ import threading
 import time
 from pathlib import Path
 
+from geograsp_core.scenario import ScenarioError, load_scenario
+from geograsp_ros.ros_domain import NoFreeDomain, lease_free_domain, try_lease
+
 from .launch import GRAPH, NODE_NAMES, NodeProcess, repo_root, start_node, wait_for
-from .ros_domain import NoFreeDomain, lease_free_domain, try_lease
-from .scenario import ScenarioError, load_scenario
 
 DEFAULT_SCENARIO = "config/scenarios/parabola.yaml"
 CONNECT_TIMEOUT = 60.0
@@ -202,8 +203,9 @@ class GraphWatch:
     def __init__(self, node) -> None:
         from grasp_msgs.msg import LockstepParticipant, SimStatus
 
-        from . import topics
-        from .qos import LATCHED
+        from geograsp_ros import topics
+        from geograsp_ros.qos import LATCHED
+
         from .status_monitor import StatusMonitor
 
         deep = LATCHED.__class__(history=LATCHED.history, depth=100, reliability=LATCHED.reliability,
@@ -319,8 +321,8 @@ def _run(args, root, nodes, scenario, scenario_path, domain_id, duration, record
     from rclpy.node import Node
     from std_msgs.msg import Empty
 
-    from . import topics
-    from .qos import LATCHED
+    from geograsp_ros import topics
+    from geograsp_ros.qos import LATCHED
 
     runner = Runner(args, root)
     interrupted = {"signal": None}

@@ -7,9 +7,9 @@ import threading
 from grasp_msgs.msg import GraspStatus
 from rclpy.node import Node
 
-from . import topics
-from .qos import LATCHED
-from .stamps import to_seconds
+from geograsp_ros import topics
+from geograsp_ros.qos import LATCHED
+from geograsp_ros.stamps import to_seconds
 
 PREVIOUS = {value: name[len("STATE_"):] for name, value in vars(GraspStatus).items()
             if name.startswith("STATE_") and isinstance(value, int)}

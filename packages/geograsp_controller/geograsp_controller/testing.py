@@ -29,12 +29,13 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import QoSProfile
 
-from . import topics
+from geograsp_ros import topics
+from geograsp_ros.lockstep_node import register_participant
+from geograsp_ros.qos import STREAM
+from geograsp_ros.ros_domain import DomainLease, lease_free_domain
+from geograsp_ros.stamps import from_ns, to_ns
+
 from .launch import NodeProcess, repo_root, spec_of, start_node, wait_for
-from .lockstep_node import register_participant
-from .qos import STREAM
-from .ros_domain import DomainLease, lease_free_domain
-from .stamps import from_ns, to_ns
 
 PARTICIPANT_NODES = ("recorder", "geograsp_controller", "ir_proximity", "optotrak_bridge")
 

@@ -14,9 +14,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from geograsp_core.surfaces import GraspSurface, PlaneSurface
+
 from .geometric import GeometricController, GeometricControllerError, KinematicState, PlaneCubicStep
 from .replanning import Replanner, RuckigReplanner
-from .surfaces import GraspSurface, PlaneSurface
 
 CONTROLLER_NAMES = ("geometric-cubic", "geometric-quintic", "replan-cv", "replan-ca", "replan-ruckig")
 

@@ -7,12 +7,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from geograsp_controller.arm_model import ConfigError, load_arm_model, parse_arm_model
 from geograsp_controller.message_definitions import complete_definition
-from geograsp_controller.parameters import ParamSpec
-from geograsp_controller.ros_domain import try_lease
-from geograsp_controller.scenario import ScenarioError, load_scenario
-from geograsp_controller.surfaces import SurfaceError, parse_surface
+from geograsp_core.arm_model import ConfigError, load_arm_model, parse_arm_model
+from geograsp_core.scenario import ScenarioError, load_scenario
+from geograsp_core.surfaces import SurfaceError, parse_surface
+from geograsp_ros.parameters import ParamSpec
+from geograsp_ros.ros_domain import try_lease
 
 REPO = Path(__file__).resolve().parents[3]
 
@@ -136,7 +136,7 @@ def test_an_integer_override_of_a_float_parameter_is_taken_and_a_wrong_type_name
     from rclpy.node import Node
     from rclpy.parameter import Parameter
 
-    from geograsp_controller.parameters import ParameterError, declare_parameters
+    from geograsp_ros.parameters import ParameterError, declare_parameters
 
     spec = ParamSpec("control_rate", 250.0, "Control loop rate", "Hz", 10.0, 2000.0)
     context = Context()

@@ -11,7 +11,7 @@ from hypothesis import strategies as st
 from geograsp_controller.geometric import (GeometricController, GeometricControllerError, InvalidInitialState,
                                            KinematicState, PlaneCubicStep, orientation_cubic, orientation_desired)
 from geograsp_controller.replanning import predict_intercept
-from geograsp_controller.surfaces import PlaneSurface, parse_surface
+from geograsp_core.surfaces import PlaneSurface, parse_surface
 
 finite = st.floats(min_value=-2.0, max_value=2.0, allow_nan=False)
 vec = st.tuples(finite, finite, finite)

@@ -3,10 +3,10 @@ import dataclasses
 
 import numpy as np
 
-from geograsp_controller.arm_model import load_arm_model
+from geograsp_core.arm_model import load_arm_model
 from geograsp_controller.grasp_task import ABORTED, DYNAMIC_GRASP, HOME, JOINT_TRACKING, OVERRUN_ABORT, GraspTask, TaskConfig
 from geograsp_controller.object_estimator import ObjectEstimator
-from geograsp_controller.surfaces import PlaneSurface
+from geograsp_core.surfaces import PlaneSurface
 
 ARM = load_arm_model()
 PERIOD = 0.004

@@ -6,9 +6,10 @@ import pytest
 
 from geograsp_controller.cli import main as geograsp
 from geograsp_controller.geometric import KinematicState
-from geograsp_controller.replanning import Replanner, RuckigReplanner, predict_intercept, quintic_coefficients, evaluate_quintic
-from geograsp_controller.surfaces import parse_surface
+from geograsp_controller.replanning import (Replanner, RuckigReplanner, evaluate_quintic, predict_intercept,
+                                            quintic_coefficients)
 from geograsp_controller.trajectory_planning import CONTROLLER_NAMES, plan
+from geograsp_core.surfaces import parse_surface
 
 G = np.array([0.0, 0.0, -9.81])
 SURFACE = parse_surface("plane:0,0,1,0.3")

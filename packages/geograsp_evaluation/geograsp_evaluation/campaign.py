@@ -24,7 +24,7 @@ BACKENDS = ("process", "dask", "serial")
 
 @functools.lru_cache(maxsize=1)
 def _arm():
-    from geograsp_controller.arm_model import load_arm_model
+    from geograsp_core.arm_model import load_arm_model
 
     return load_arm_model()
 

@@ -15,7 +15,8 @@ import tempfile
 from pathlib import Path
 
 import yaml
-from geograsp_controller.cli_error import CliError
+
+from geograsp_core.errors import CliError
 
 from .families import CONTROLLERS, FAMILIES, TrialSpec, sample_trial, trial_seed
 
@@ -41,7 +42,7 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
         raise CliError("--trials and --jobs must be positive")
     families = _names(args.families, FAMILIES, "--families")
     controllers = _names(args.controllers, CONTROLLERS, "--controllers")
-    from geograsp_controller.arm_model import load_arm_model
+    from geograsp_core.arm_model import load_arm_model
 
     from .campaign import run_campaign
     from .report import write_report

@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from geograsp_controller.scenario import Scenario, parse_scenario
+from geograsp_core.scenario import Scenario, parse_scenario
 
 from .trial import TrialConfig
 

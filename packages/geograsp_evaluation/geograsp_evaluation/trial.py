@@ -1,7 +1,7 @@
 """One grasp trial stepped in-process: the same simulator core (:class:`sarcos_sim.sim_core.SimCore`),
 sensor samplers (:class:`optotrak_bridge.sampler.OptotrakSampler`, :class:`ir_proximity.sampler.IrSampler`)
 and control cycle (:class:`geograsp_controller.control_cycle.ControlCycle`) the nodes run, on the same
-lockstep schedule (:class:`geograsp_controller.lockstep.BarrierSchedule`), without ROS transport.
+lockstep schedule (:class:`geograsp_core.lockstep.BarrierSchedule`), without ROS transport.
 
 At each barrier step k (every control period): the sensors see the simulator's states since the last
 barrier and deliver what is due by step k; the control cycle runs on the joint state of step k; its
@@ -18,13 +18,14 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from geograsp_controller.arm_model import ArmModel, load_arm_model
 from geograsp_controller.control_cycle import ControlCycle, JointStateInput, PoseInput, joint_command
-from geograsp_controller.grasp_task import DYNAMIC_GRASP, END, IK_FAILURE, OVERRUN_ABORT, PENDING, STATE_NAMES, TaskConfig
-from geograsp_controller.lockstep import BarrierSchedule, Participant
+from geograsp_controller.grasp_task import (DYNAMIC_GRASP, END, IK_FAILURE, OVERRUN_ABORT, PENDING, STATE_NAMES,
+                                            TaskConfig)
 from geograsp_controller.object_estimator import EstimatorConfig
-from geograsp_controller.scenario import Scenario
-from geograsp_controller.sim_clock import StepClock
+from geograsp_core.arm_model import ArmModel, load_arm_model
+from geograsp_core.lockstep import BarrierSchedule, Participant
+from geograsp_core.scenario import Scenario
+from geograsp_core.sim_clock import StepClock
 from ir_proximity.sampler import IrSampler, IrSamplingConfig
 from optotrak_bridge.sampler import OptotrakSampler, SamplingConfig
 from optotrak_bridge.tracker_model import TrackerConfig

@@ -7,7 +7,7 @@ import time
 
 import pytest
 
-from geograsp_controller.arm_model import load_arm_model
+from geograsp_core.arm_model import load_arm_model
 from geograsp_evaluation.campaign import run_campaign
 from geograsp_evaluation.families import FAMILIES, sample_trial, trial_seed
 from geograsp_evaluation.report import summarize, wilson_interval, write_report

@@ -3,7 +3,7 @@ from pathlib import Path
 
 import numpy as np
 
-from geograsp_controller.scenario import load_scenario
+from geograsp_core.scenario import load_scenario
 from geograsp_evaluation.trial import TrialConfig, run_trial
 
 SCENARIOS = Path(__file__).resolve().parents[3] / "config" / "scenarios"

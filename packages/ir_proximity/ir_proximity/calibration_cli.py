@@ -7,10 +7,10 @@ import math
 from pathlib import Path
 
 import numpy as np
-from geograsp_controller.cli_error import CliError
 
-from .calibration import (ThesisSensor, albedo_experiment, calibrate_ir, localization_experiment,
-                          scan_sensor)
+from geograsp_core.errors import CliError
+
+from .calibration import ThesisSensor, albedo_experiment, calibrate_ir, localization_experiment, scan_sensor
 from .model import IrModelError, PhysicalIrModel, PolynomialIrModel, thesis_model
 from .sensor_physics import IrSensorModel, IrSensorParameters
 

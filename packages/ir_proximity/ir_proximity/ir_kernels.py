@@ -13,7 +13,7 @@ import math
 import numpy as np
 from numba import njit
 
-from geograsp_controller.kinematics_kernels import frames
+from geograsp_core.kinematics_kernels import frames
 
 SPHERE, BOX, CYLINDER = 0, 1, 2
 SHAPES = {"ball": SPHERE, "box": BOX, "cylinder": CYLINDER}

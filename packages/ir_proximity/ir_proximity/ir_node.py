@@ -17,16 +17,16 @@ from pathlib import Path
 
 from grasp_msgs.msg import IrProximity, IrSample, ObjectPoseFrame, ObjectPoseSample
 
-from geograsp_controller import topics
-from geograsp_controller.arm_model import load_arm_model
-from geograsp_controller.ground_truth import GroundTruthReader
-from geograsp_controller.lockstep_node import register_participant
-from geograsp_controller.node_runtime import LoopNode, PolledInputs, TrafficStats, WorkLoop, run_node, timed
-from geograsp_controller.parameters import ParameterError, ParamSpec, declare_parameters
-from geograsp_controller.qos import STREAM
-from geograsp_controller.scenario import load_scenario
-from geograsp_controller.sim_clock import StepClock, StepClockError
-from geograsp_controller.stamps import from_ns
+from geograsp_core.arm_model import load_arm_model
+from geograsp_core.scenario import load_scenario
+from geograsp_core.sim_clock import StepClock, StepClockError
+from geograsp_ros import topics
+from geograsp_ros.ground_truth import GroundTruthReader
+from geograsp_ros.lockstep_node import register_participant
+from geograsp_ros.node_runtime import LoopNode, PolledInputs, TrafficStats, WorkLoop, run_node, timed
+from geograsp_ros.parameters import ParameterError, ParamSpec, declare_parameters
+from geograsp_ros.qos import STREAM
+from geograsp_ros.stamps import from_ns
 
 from .localize import LocalizationError
 from .model import IrModelError, PolynomialIrModel

@@ -32,10 +32,12 @@ from typing import Callable, NamedTuple
 import numpy as np
 from scipy.optimize import brentq
 
+from geograsp_core.errors import GeograspError
+
 from .model import IrModel, IrModelRangeError
 
 
-class LocalizationError(ValueError):
+class LocalizationError(GeograspError):
     """The readings do not determine the object's pose."""
 
 

@@ -25,6 +25,8 @@ import numpy as np
 import yaml
 from scipy.optimize import brentq
 
+from geograsp_core.errors import GeograspError
+
 from .sensor_physics import IrSensorModel, IrSensorParameters
 
 THESIS_C1 = (4.9082, 2.7755e-3, -1.2517e-3, 6.4226e-6, 9.7776e-8)
@@ -35,7 +37,7 @@ SCAN_ANGLES_DEG = (0.0, 33.0)
 TRANSFORMS = ("none", "inverse-sqrt")
 
 
-class IrModelError(ValueError):
+class IrModelError(GeograspError):
     """A model cannot be built or evaluated (bad coefficients, file, or arguments)."""
 
 

@@ -23,10 +23,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from geograsp_controller.arm_model import ArmModel
-from geograsp_controller.scenario import ObjectSpec
-from geograsp_controller.sim_clock import NS_PER_S, StepClock, StepNoise
-from geograsp_controller.transforms import quaternion_to_matrix
+from geograsp_core.arm_model import ArmModel
+from geograsp_core.scenario import ObjectSpec
+from geograsp_core.sim_clock import NS_PER_S, StepClock, StepNoise
+from geograsp_core.transforms import quaternion_to_matrix
 
 from . import ir_kernels
 from .hand_localization import BallInHandLocalizer

@@ -6,11 +6,11 @@ import sys
 import numpy as np
 import pytest
 
-from ir_proximity.calibration import localization_experiment, scan_sensor, calibrate_ir
+from ir_proximity.calibration import calibrate_ir, localization_experiment, scan_sensor
 from ir_proximity.localize import (AmbiguousSolutionError, LocalizationError, NoSolutionError, localize_circle,
                                    localize_flat, localize_rectangle)
-from ir_proximity.model import (IrModelError, IrModelRangeError, PhysicalIrModel, PolynomialIrModel,
-                                estimate_albedo, fit_polynomial_model, requirement_mm, thesis_model)
+from ir_proximity.model import (IrModelError, IrModelRangeError, PhysicalIrModel, PolynomialIrModel, estimate_albedo,
+                                fit_polynomial_model, requirement_mm, thesis_model)
 from ir_proximity.sensor_physics import IrSensorModel
 
 THESIS = thesis_model()
@@ -169,7 +169,7 @@ def test_ball_in_hand_localization_across_the_palm_axis():
     axis to 0.05 mm from noisy readings (2 mV); 5 mm above them to within its reported 3 sigma; the height
     along the axis is reported as unknown (1 m sigma); a ball pressing a finger (reading outside the
     model's range) is refused."""
-    from geograsp_controller.arm_model import load_arm_model
+    from geograsp_core.arm_model import load_arm_model
     from ir_proximity.hand_localization import BallInHandLocalizer
     from ir_proximity.ray_geometry import ray_sphere
 

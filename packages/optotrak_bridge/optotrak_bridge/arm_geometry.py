@@ -8,8 +8,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from geograsp_controller.arm_model import ArmModel
-from geograsp_controller.kinematics import frame_arrays
+from geograsp_core.arm_model import ArmModel
+from geograsp_core.kinematics import frame_arrays
 
 UPPER_ARM_RADIUS = 0.05
 FOREARM_RADIUS = 0.04

@@ -5,8 +5,9 @@ import argparse
 from pathlib import Path
 
 import numpy as np
-from geograsp_controller.cli_error import CliError
-from geograsp_controller.kinematic_calibration import write_measurements
+
+from geograsp_core.errors import CliError
+from geograsp_core.kinematic_calibration import write_measurements
 
 from .calibration_data import collect_measurements, true_parameters
 from .tracker_model import TrackerConfig

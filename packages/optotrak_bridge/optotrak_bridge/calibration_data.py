@@ -15,8 +15,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from geograsp_controller.arm_model import ArmModel, load_arm_model
-from geograsp_controller.kinematic_calibration import KinematicParameters, nominal_parameters
+from geograsp_core.arm_model import ArmModel, load_arm_model
+from geograsp_core.kinematic_calibration import KinematicParameters, nominal_parameters
 
 from .arm_geometry import arm_capsules, blocked_sight_lines
 from .tracker_model import TrackerConfig

@@ -10,7 +10,7 @@ Per sample at step j (time t_j):
 - the markers' visibility is tested against the arm at ``occlusion_rate`` (every ``occlusion_every``
   samples; the samples in between reuse it), and everything is hidden inside a forced dropout window;
 - the marker noise, the optional drop of the whole sample and the optional delivery jitter are drawn from
-  (seed, "optotrak_bridge", j) (:class:`~geograsp_controller.sim_clock.StepNoise`);
+  (seed, "optotrak_bridge", j) (:class:`~geograsp_core.sim_clock.StepNoise`);
 - the sample is delivered at t_j + ``latency`` + jitter, first in, first out (a late sample holds back
   the ones behind it, as on a reliable link).
 
@@ -24,8 +24,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from geograsp_controller.arm_model import ArmModel
-from geograsp_controller.sim_clock import NS_PER_S, StepClock, StepNoise
+from geograsp_core.arm_model import ArmModel
+from geograsp_core.sim_clock import NS_PER_S, StepClock, StepNoise
 
 from .tracker_model import OptotrakModel, TrackerConfig, TrackerSample
 

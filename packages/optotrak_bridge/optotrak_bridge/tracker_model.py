@@ -15,11 +15,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from geograsp_controller.arm_model import ArmModel
-from geograsp_controller.transforms import quaternion_to_matrix
+from geograsp_core.arm_model import ArmModel
+from geograsp_core.transforms import quaternion_to_matrix
 
 from . import tracker_kernels as kernels
 from .arm_geometry import arm_capsules
+
 
 @dataclass(frozen=True)
 class TrackerConfig:

@@ -5,7 +5,7 @@ import sys
 import numpy as np
 import yaml
 
-from geograsp_controller.kinematic_calibration import KinematicParameters, read_measurements
+from geograsp_core.kinematic_calibration import KinematicParameters, read_measurements
 
 
 def _geograsp(*args, timeout=120):
@@ -33,7 +33,7 @@ def test_collect_then_calibrate_recovers_the_miscalibrated_arm(tmp_path):
     assert "joint1.offset" in report["not_individually_identifiable"]
     true, fitted = KinematicParameters.load(truth), KinematicParameters.load(calib)
     rng = np.random.default_rng(9)
-    from geograsp_controller.arm_model import load_arm_model
+    from geograsp_core.arm_model import load_arm_model
     arm = load_arm_model()
     theta = rng.uniform(arm.lower, arm.upper, size=(50, 7))
     C_new = (theta - true.offset) / true.gain

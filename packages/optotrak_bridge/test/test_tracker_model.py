@@ -4,8 +4,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from geograsp_controller import kinematics as k
-from geograsp_controller.arm_model import load_arm_model
+from geograsp_core import kinematics as k
+from geograsp_core.arm_model import load_arm_model
 from optotrak_bridge.arm_geometry import arm_capsules, blocked_sight_lines, segment_distances
 from optotrak_bridge.tracker_model import OptotrakModel, TrackerConfig
 

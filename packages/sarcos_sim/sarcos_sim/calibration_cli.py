@@ -5,15 +5,15 @@ import argparse
 from pathlib import Path
 
 import numpy as np
-from geograsp_controller.arm_model import load_arm_model
-from geograsp_controller.cli_error import CliError
-from geograsp_controller.gravity_identification import GravityModel, write_torques
-from geograsp_controller.dynamics import mass_parameter_vector
 
+from geograsp_core.arm_model import load_arm_model
+from geograsp_core.dynamics import mass_parameter_vector
+from geograsp_core.errors import CliError
+from geograsp_core.gravity_identification import GravityModel, write_torques
 
 
 def cmd_collect_torques(args: argparse.Namespace) -> int:
-    from .gravity_data import collect_static_torques, perturbed_arm   # PyBullet: only when the command runs
+    from .gravity_data import collect_static_torques, perturbed_arm  # PyBullet: only when the command runs
 
     if args.poses < 1:
         raise CliError(f"--poses must be positive, got {args.poses}")

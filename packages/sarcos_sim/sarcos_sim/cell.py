@@ -1,7 +1,7 @@
 """The simulated cell: PyBullet (DIRECT) world with the Sarcos arm, the hand and one object.
 
 The arm runs in torque mode: each physics step applies the PD joint servo with gravity compensation by
-the static Newton-Euler model (thesis 3.4, ``geograsp_controller.dynamics``) and the dynamic
+the static Newton-Euler model (thesis 3.4, ``geograsp_core.dynamics``) and the dynamic
 feed-forward M(q) q''_d + C(q, q'_d) q'_d + B q'_d along the setpoint (B: the joints' viscous
 friction), clipped to the joint torque limits. The fingers are position-servoed under a force limit,
 so a grasp holds only through contacts and friction. The object follows its scripted motion
@@ -18,15 +18,15 @@ from pathlib import Path
 import numpy as np
 import pybullet
 
-from geograsp_controller.arm_model import ArmModel
-from geograsp_controller.dynamics import gravity_torques
-from geograsp_controller.gravity_identification import GravityModel
-from geograsp_controller.scenario import ObjectSpec
-from geograsp_controller.sim_clock import seconds
+from geograsp_core.arm_model import ArmModel
+from geograsp_core.dynamics import gravity_torques
+from geograsp_core.gravity_identification import GravityModel
+from geograsp_core.object_motion import GRAVITY, Motion
+from geograsp_core.scenario import ObjectSpec
+from geograsp_core.sim_clock import seconds
 
 from . import servo_kernels as servo
 from .command_guard import JointSetpoint
-from geograsp_controller.object_motion import GRAVITY, Motion
 from .urdf import write_urdf
 
 
@@ -66,7 +66,7 @@ class SarcosCell:
                  model_arm: ArmModel | None = None) -> None:
         """``arm``: the simulated (true) arm. ``model_arm``: the controller's model of it, used for the gravity
         compensation (default: the same arm); ``gravity_model``: identified gravity parameters
-        (GRAVITY.yaml, :mod:`geograsp_controller.gravity_identification`) used instead of ``model_arm``'s."""
+        (GRAVITY.yaml, :mod:`geograsp_core.gravity_identification`) used instead of ``model_arm``'s."""
         self.arm = arm
         self.model_arm = model_arm or arm
         self.gravity_model = gravity_model

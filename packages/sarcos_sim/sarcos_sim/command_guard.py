@@ -13,10 +13,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from geograsp_controller.arm_model import ArmModel
+from geograsp_core.arm_model import ArmModel
+from geograsp_core.errors import GeograspError
 
 
-class CommandRejected(ValueError):
+class CommandRejected(GeograspError):
     """A joint command was refused; the message says why."""
 
 

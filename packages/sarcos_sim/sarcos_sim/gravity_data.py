@@ -12,9 +12,9 @@ import math
 
 import numpy as np
 
-from geograsp_controller.arm_model import ArmModel, LinkInertia
-from geograsp_controller.scenario import ObjectSpec
-from geograsp_controller.object_motion import Polynomial2Motion
+from geograsp_core.arm_model import ArmModel, LinkInertia
+from geograsp_core.object_motion import Polynomial2Motion
+from geograsp_core.scenario import ObjectSpec
 
 from .cell import SarcosCell
 

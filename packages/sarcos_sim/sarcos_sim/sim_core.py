@@ -14,7 +14,7 @@ step a :class:`SimCore`, so that a command applied at a given step has the same 
 - **The state** the simulated sensors read at a step is a :class:`StepState` (arm joint positions and the
   object's pose), exact, before the step's physics.
 
-Times are integer ns (:class:`~geograsp_controller.sim_clock.StepClock`); units SI.
+Times are integer ns (:class:`~geograsp_core.sim_clock.StepClock`); units SI.
 """
 from __future__ import annotations
 
@@ -22,7 +22,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from geograsp_controller.sim_clock import StepClock
+from geograsp_core.sim_clock import StepClock
 
 from .cell import ArmState, ObjectTruth, SarcosCell
 from .command_guard import CommandGuard, CommandRejected, JointSetpoint

@@ -1,7 +1,7 @@
 """sarcos_sim node: the simulated cell, and the owner of simulated time.
 
 The simulator counts physics steps; every stamp it publishes is step k's time, ``k * dt`` in integer
-nanoseconds from 0 (:mod:`geograsp_controller.sim_clock`). It publishes ``/clock``, ``/joint_states``,
+nanoseconds from 0 (:mod:`geograsp_core.sim_clock`). It publishes ``/clock``, ``/joint_states``,
 ``/sim/object_truth``, ``/sim/status``, ``/sim/ground_truth`` (the exact state at every step, for the
 sensor models) and ``/sim/lockstep`` (its set-up); it reads ``/sarcos/joint_command``
 (trajectory_msgs/JointTrajectory, one point), ``/sarcos/hand_command`` and ``/estop``.
@@ -25,26 +25,28 @@ import time
 from pathlib import Path
 
 import numpy as np
-from grasp_msgs.msg import (GroundTruthFrame, HandCommand as HandCommandMsg, LockstepAck,
-                            LockstepParticipant, ObjectPoseFrame, IrProximity, ObjectState, SimStatus, LockstepConfig)
+from grasp_msgs.msg import GroundTruthFrame
+from grasp_msgs.msg import HandCommand as HandCommandMsg
+from grasp_msgs.msg import (IrProximity, LockstepAck, LockstepConfig, LockstepParticipant, ObjectPoseFrame, ObjectState,
+                            SimStatus)
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Bool, Empty
 from trajectory_msgs.msg import JointTrajectory
 
-from geograsp_controller import topics
-from geograsp_controller.arm_model import load_arm_model
-from geograsp_controller.ground_truth import frame_message
-from geograsp_controller.gravity_identification import GravityIdentificationError, GravityModel
-from geograsp_controller.lockstep import BarrierSchedule, Participant
-from geograsp_controller.lockstep_node import config_message, header_stamp_ns, participant_of
-from geograsp_controller.node_runtime import (LoopNode, NodeFinished, PolledInputs, RateLoop, TrafficStats,
-                                              WorkLoop, run_node, timed)
-from geograsp_controller.parameters import ParameterError, ParamSpec, declare_parameters
-from geograsp_controller.qos import CLOCK, LATCHED, STREAM
-from geograsp_controller.scenario import load_scenario
-from geograsp_controller.sim_clock import StepClock, StepClockError
-from geograsp_controller.stamps import from_ns, to_ns
+from geograsp_core.arm_model import load_arm_model
+from geograsp_core.gravity_identification import GravityIdentificationError, GravityModel
+from geograsp_core.lockstep import BarrierSchedule, Participant
+from geograsp_core.scenario import load_scenario
+from geograsp_core.sim_clock import StepClock, StepClockError
+from geograsp_ros import topics
+from geograsp_ros.ground_truth import frame_message
+from geograsp_ros.lockstep_node import config_message, header_stamp_ns, participant_of
+from geograsp_ros.node_runtime import (LoopNode, NodeFinished, PolledInputs, RateLoop, TrafficStats, WorkLoop, run_node,
+                                       timed)
+from geograsp_ros.parameters import ParameterError, ParamSpec, declare_parameters
+from geograsp_ros.qos import CLOCK, LATCHED, STREAM
+from geograsp_ros.stamps import from_ns, to_ns
 
 from .cell import SarcosCell, ServoGains
 from .command_guard import CommandGuard

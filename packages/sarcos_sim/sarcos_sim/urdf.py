@@ -21,8 +21,8 @@ from pathlib import Path
 
 import numpy as np
 
-from geograsp_controller.arm_model import ArmModel, load_arm_model
-from geograsp_controller.transforms import matrix_to_rpy
+from geograsp_core.arm_model import ArmModel, load_arm_model
+from geograsp_core.transforms import matrix_to_rpy
 
 FRAME_MASS = 1e-4
 FRAME_INERTIA = 1e-8

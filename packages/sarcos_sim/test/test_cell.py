@@ -6,9 +6,9 @@ import math
 import numpy as np
 import pytest
 
-from geograsp_controller.arm_model import load_arm_model
-from geograsp_controller.object_motion import DropMotion
-from geograsp_controller.scenario import ObjectSpec
+from geograsp_core.arm_model import load_arm_model
+from geograsp_core.object_motion import DropMotion
+from geograsp_core.scenario import ObjectSpec
 from sarcos_sim.cell import SarcosCell
 from sarcos_sim.command_guard import CommandGuard, CommandRejected, JointSetpoint
 

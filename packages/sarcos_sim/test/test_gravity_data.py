@@ -4,11 +4,11 @@ import sys
 
 import numpy as np
 
-from geograsp_controller.arm_model import load_arm_model
-from geograsp_controller.dynamics import gravity_torques
-from geograsp_controller.gravity_identification import GravityModel
-from geograsp_controller.scenario import ObjectSpec
-from geograsp_controller.object_motion import Polynomial2Motion
+from geograsp_core.arm_model import load_arm_model
+from geograsp_core.dynamics import gravity_torques
+from geograsp_core.gravity_identification import GravityModel
+from geograsp_core.object_motion import Polynomial2Motion
+from geograsp_core.scenario import ObjectSpec
 from sarcos_sim.cell import SarcosCell
 
 ARM = load_arm_model()

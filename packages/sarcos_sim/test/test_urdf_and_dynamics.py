@@ -5,9 +5,9 @@ import numpy as np
 import pybullet
 import pytest
 
-from geograsp_controller import kinematics as k
-from geograsp_controller.arm_model import load_arm_model
-from geograsp_controller.dynamics import gravity_regressor, gravity_torques, mass_parameter_vector
+from geograsp_core import kinematics as k
+from geograsp_core.arm_model import load_arm_model
+from geograsp_core.dynamics import gravity_regressor, gravity_torques, mass_parameter_vector
 from sarcos_sim.urdf import build_urdf, write_urdf
 
 ARM = load_arm_model()

@@ -4,13 +4,13 @@ import math
 import numpy as np
 import pytest
 
-from geograsp_controller.arm_model import load_arm_model
-from geograsp_controller.dynamics import gravity_regressor, mass_parameter_vector
-from geograsp_controller.gravity_identification import (GravityIdentificationError, GravityModel, identify_gravity,
-                                                        read_torques, write_torques)
-from geograsp_controller.kinematic_calibration import (CalibrationError, KinematicParameters, calibrate,
-                                                       nominal_parameters, read_measurements, write_measurements)
-from geograsp_controller.kinematics import fk
+from geograsp_core.arm_model import load_arm_model
+from geograsp_core.dynamics import gravity_regressor, mass_parameter_vector
+from geograsp_core.gravity_identification import (GravityIdentificationError, GravityModel, identify_gravity,
+                                                  read_torques, write_torques)
+from geograsp_core.kinematic_calibration import (CalibrationError, KinematicParameters, calibrate, nominal_parameters,
+                                                 read_measurements, write_measurements)
+from geograsp_core.kinematics import fk
 
 ARM = load_arm_model()
 TOOL = (0.02, -0.015, 0.2)

@@ -1,9 +1,9 @@
 """Compiled kernels of the per-step kinematics and statics (numba, cached on disk): the DH forward
 kinematics of every frame and the static Newton-Euler gravity torques, for the simulator's servo, the
 sensor models and the controller. Each mirrors its documented Python counterpart in
-:mod:`geograsp_controller.kinematics` and :mod:`geograsp_controller.dynamics` (tested against it).
+:mod:`geograsp_core.kinematics` and :mod:`geograsp_core.dynamics` (tested against it).
 
-``dh`` is :attr:`~geograsp_controller.arm_model.ArmModel.dh_array`: rows d, a, cos(alpha), sin(alpha).
+``dh`` is :attr:`~geograsp_core.arm_model.ArmModel.dh_array`: rows d, a, cos(alpha), sin(alpha).
 """
 from __future__ import annotations
 

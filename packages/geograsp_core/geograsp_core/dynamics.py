@@ -47,7 +47,7 @@ def _mass_arrays(arm: ArmModel, include_hand: bool) -> tuple[np.ndarray, np.ndar
 def gravity_torques(q, model: ArmModel | None = None, gravity=GRAVITY, payload_mass: float = 0.0,
                     payload_point=None, include_hand: bool = True) -> np.ndarray:
     """Joint torques (7,) that hold configuration q static against gravity (a compiled backward
-    Newton-Euler recursion, :func:`~geograsp_controller.kinematics_kernels.gravity_torques`).
+    Newton-Euler recursion, :func:`~geograsp_core.kinematics_kernels.gravity_torques`).
 
     ``payload_point``: payload centre of mass in frame 7 (default: the hand's grasp point).
     """

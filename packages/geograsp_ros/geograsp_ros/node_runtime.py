@@ -8,8 +8,8 @@ At shutdown each node prints one line ``GEOGRASP_STATS {json}`` on stdout:
 from __future__ import annotations
 
 import contextlib
-import functools
 import ctypes
+import functools
 import json
 import os
 import signal
@@ -26,10 +26,7 @@ from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 
-from .arm_model import ConfigError
-from .parameters import ParameterError
-from .scenario_errors import ScenarioError
-from .trajectory_csv import TrajectoryFileError
+from geograsp_core.errors import GeograspError
 
 STATS_PREFIX = "GEOGRASP_STATS "
 PARENT_PID_ENV = "GEOGRASP_PARENT_PID"    # set by the launcher: the node exits when that process dies
@@ -195,7 +192,7 @@ def run_node(make_node: Callable[[], Node], args=None) -> int:
             rclpy.spin(node)
     except (KeyboardInterrupt, ExternalShutdownException, NodeFinished):
         pass
-    except (ParameterError, ConfigError, ScenarioError, TrajectoryFileError) as exc:
+    except GeograspError as exc:        # bad parameters, configuration or scenario: its message names it
         print(f"[startup error] {exc}", file=sys.stderr, flush=True)
         code = 2
     finally:

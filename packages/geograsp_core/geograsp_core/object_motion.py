@@ -28,7 +28,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .scenario_errors import ScenarioError
+from .errors import ScenarioError
 from .trajectory_csv import TrajectoryFileError, finite_difference, read_trajectory_csv
 
 GRAVITY = np.array([0.0, 0.0, -9.81])

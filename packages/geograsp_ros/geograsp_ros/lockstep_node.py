@@ -1,4 +1,4 @@
-"""The ROS side of the lockstep (:mod:`geograsp_controller.lockstep`): registration, answers, the
+"""The ROS side of the lockstep (:mod:`geograsp_core.lockstep`): registration, answers, the
 simulator's published set-up.
 
 - A participant registers once, latched, on ``/lockstep/participants`` (grasp_msgs/LockstepParticipant):
@@ -16,10 +16,11 @@ import struct
 from grasp_msgs.msg import LockstepConfig, LockstepParticipant
 from rclpy.node import Node
 
+from geograsp_core.lockstep import Participant
+from geograsp_core.sim_clock import StepClock
+
 from . import topics
-from .lockstep import Participant
 from .qos import LATCHED
-from .sim_clock import StepClock
 
 _HEADER_STAMP = struct.Struct("<iI")      # after the 4-byte CDR encapsulation: header.stamp.sec, .nanosec
 

@@ -16,6 +16,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .errors import GeograspError
+
 NS_PER_S = 1_000_000_000
 
 
@@ -35,7 +37,7 @@ def split_ns(ns: int) -> tuple[int, int]:
     return sec, nanosec
 
 
-class StepClockError(ValueError):
+class StepClockError(GeograspError):
     """A rate or period that does not fit the physics step."""
 
 

@@ -22,7 +22,7 @@ def config_dir() -> Path:
     try:
         from ament_index_python.packages import get_package_share_directory
 
-        return Path(get_package_share_directory("geograsp_controller")) / "config"
+        return Path(get_package_share_directory("geograsp_core")) / "config"
     except (ImportError, LookupError) as exc:  # PackageNotFoundError derives from LookupError
         raise FileNotFoundError(
             f"cannot find the geograsp config folder; set {CONFIG_ENV} to the repository's config/ directory"

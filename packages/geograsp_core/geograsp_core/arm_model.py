@@ -14,13 +14,10 @@ import numpy as np
 import yaml
 
 from .config_paths import arm_config_path
+from .errors import ConfigError
 from .transforms import make_transform, rpy_to_matrix
 
 N_JOINTS = 7
-
-
-class ConfigError(ValueError):
-    """A configuration file is missing, malformed or has out-of-range values."""
 
 
 @dataclass(frozen=True)

@@ -14,8 +14,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .errors import GeograspError
 
-class SurfaceError(ValueError):
+
+class SurfaceError(GeograspError):
     """A grasp-surface specification is malformed or degenerate."""
 
 

@@ -29,6 +29,7 @@ import numpy as np
 from . import ik_kernels as ikk
 from . import kinematics_kernels as kk
 from .arm_model import ArmModel, load_arm_model
+from .errors import GeograspError
 from .transforms import cross3, invert_transform
 
 TWO_PI = 2.0 * math.pi
@@ -38,7 +39,7 @@ SINGULAR_SIN = 1e-9
 VERTICAL_TOLERANCE = 1e-9
 
 
-class KinematicsError(ValueError):
+class KinematicsError(GeograspError):
     """Base class of kinematics failures; the message gives the reason."""
 
 

@@ -25,13 +25,14 @@ import numpy as np
 import yaml
 
 from .arm_model import ArmModel, arm_config_path, load_arm_model
+from .errors import GeograspError
 from .numeric_csv import read_columns, write_columns
 
 MEASUREMENT_COLUMNS = [f"c{i}" for i in range(1, 8)] + ["mx", "my", "mz"]
 ENCODER_GAIN = math.pi / 100000.0       # rad/count, joints 1-5 (thesis 3.2.4)
 
 
-class CalibrationError(ValueError):
+class CalibrationError(GeograspError):
     """Data or parameters that cannot give a calibration (the message says why)."""
 
 

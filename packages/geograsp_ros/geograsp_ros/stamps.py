@@ -1,7 +1,7 @@
 """Conversions between builtin_interfaces/Time stamps, integer nanoseconds and float seconds.
 
 Stamps are simulated (or robot) time. Seconds come from integer nanoseconds through
-:func:`~geograsp_controller.sim_clock.seconds` only, so every process computes the same float.
+:func:`~geograsp_core.sim_clock.seconds` only, so every process computes the same float.
 """
 from __future__ import annotations
 
@@ -9,7 +9,7 @@ import math
 
 from builtin_interfaces.msg import Time
 
-from .sim_clock import seconds, split_ns, stamp_ns
+from geograsp_core.sim_clock import seconds, split_ns, stamp_ns
 
 
 def to_ns(stamp: Time) -> int:

@@ -4,7 +4,7 @@ import math
 import numpy as np
 import pytest
 
-from geograsp_controller.input_validation import OPTOTRAK_MISSING, InputValidator
+from geograsp_core.input_validation import OPTOTRAK_MISSING, InputValidator
 
 NAMES = [f"j{i}" for i in range(7)]
 GOOD_COV = np.eye(3).ravel() * 1e-8

@@ -19,9 +19,9 @@ Schema (lengths in m, times in s, base frame):
       length: 0.15                    # cylinder
       mass: 0.1                       # kg
       albedo: 1.0                     # IR reflectance relative to the white calibration ball
-      motion: {kind: parabola, ...}   # see geograsp_controller.object_motion
+      motion: {kind: parabola, ...}   # see geograsp_core.object_motion
 
-The motion section is described in :mod:`geograsp_controller.object_motion`. :func:`load_scenario`
+The motion section is described in :mod:`geograsp_core.object_motion`. :func:`load_scenario`
 checks every section, the motion included. Errors are :class:`ScenarioError` naming the file and key.
 """
 from __future__ import annotations
@@ -32,8 +32,8 @@ from pathlib import Path
 
 import yaml
 
+from .errors import ScenarioError
 from .object_motion import Motion, motion_from_config
-from .scenario_errors import ScenarioError
 from .surfaces import GraspSurface, SurfaceError, parse_surface
 
 __all__ = ["ScenarioError", "Scenario", "ObjectSpec", "load_scenario", "parse_scenario"]

@@ -10,8 +10,10 @@ from pathlib import Path
 
 import numpy as np
 
+from .errors import GeograspError
 
-class TrajectoryFileError(ValueError):
+
+class TrajectoryFileError(GeograspError):
     """A trajectory CSV is unreadable or malformed; the message names the file and the row."""
 
 

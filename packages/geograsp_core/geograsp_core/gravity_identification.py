@@ -2,7 +2,7 @@
 
 The static torques are linear in the mass parameters: tau = K(q) Phi (3.72) with
 Phi = [m_1, m_1 c_1, ..., m_7, m_7 c_7] (kg, kg m; c_i the centre of mass in DH frame i; the hand lumped
-into link 7), K from :func:`geograsp_controller.dynamics.gravity_regressor`. Stacking rows of many
+into link 7), K from :func:`geograsp_core.dynamics.gravity_regressor`. Stacking rows of many
 static poses gives tau = K Phi; least squares (thesis: (K^T K)^-1 K^T tau) needs K^T K invertible, which it
 never is for a real arm: link 1's mass moves nothing about the vertical joint 1, a link's first moment
 along its joint axis is invisible, and masses further out are seen only in combination. So the solve is
@@ -23,13 +23,14 @@ from scipy.linalg import qr
 
 from .arm_model import ArmModel, load_arm_model
 from .dynamics import GRAVITY, gravity_regressor, mass_parameter_vector
+from .errors import GeograspError
 from .numeric_csv import read_columns, write_columns
 
 TORQUE_COLUMNS = [f"q{i}" for i in range(1, 8)] + [f"tau{i}" for i in range(1, 8)]
 PARAMETER_NAMES = [name for i in range(1, 8) for name in (f"m{i}", f"m{i}cx{i}", f"m{i}cy{i}", f"m{i}cz{i}")]
 
 
-class GravityIdentificationError(ValueError):
+class GravityIdentificationError(GeograspError):
     """Torque data or a parameter file that cannot be used (the message says why)."""
 
 

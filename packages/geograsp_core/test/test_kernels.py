@@ -4,8 +4,8 @@ import math
 import numpy as np
 import pytest
 
-from geograsp_controller import dynamics, ik_kernels, kinematics
-from geograsp_controller.arm_model import load_arm_model
+from geograsp_core import dynamics, ik_kernels, kinematics
+from geograsp_core.arm_model import load_arm_model
 
 ARM = load_arm_model()
 

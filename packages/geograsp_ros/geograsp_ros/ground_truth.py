@@ -3,7 +3,7 @@
 Both sensor nodes (OPTOTRAK bridge, IR proximity) follow the simulator's steps. :class:`GroundTruthReader`
 takes ``/sim/lockstep`` (latched: the physics step and the run's seed, one source for every node) and the
 ``/sim/ground_truth`` frames (one per lockstep barrier), checks every sample
-(:meth:`~geograsp_controller.input_validation.InputValidator.ground_truth`: finite joint positions and pose,
+(:meth:`~geograsp_core.input_validation.InputValidator.ground_truth`: finite joint positions and pose,
 a unit quaternion; steps that advance) and hands out whole frames in order. A frame's samples that fail
 the checks are dropped and counted (a frame whose arrays do not match its steps loses them all); the
 frame itself is still handed out, so the node still answers for its step. :func:`frame_message` builds
@@ -19,11 +19,12 @@ from typing import Sequence
 import numpy as np
 from grasp_msgs.msg import GroundTruthFrame, LockstepConfig
 
+from geograsp_core.input_validation import InputValidator
+from geograsp_core.sim_clock import StepClock
+
 from . import topics
-from .input_validation import InputValidator
 from .node_runtime import PolledInputs
 from .qos import LATCHED, STREAM
-from .sim_clock import StepClock
 from .stamps import from_ns
 
 POSE_WIDTH = 7                   # x, y, z, qx, qy, qz, qw per step in GroundTruthFrame.object_poses

@@ -1,6 +1,6 @@
 """Compiled kernels of the analytic inverse kinematics (numba, cached on disk): the closed-form solution of
 one branch at one elbow angle, the elbow angle of a configuration, and the joint rates along a translating
-target. They mirror :mod:`geograsp_controller.kinematics` (its module docstring derives the geometry) and
+target. They mirror :mod:`geograsp_core.kinematics` (its module docstring derives the geometry) and
 are tested against it; the Python module keeps the cases that are not hot (branch search, psi intervals).
 
 ``arm`` is (s3, s5, d1): upper arm and forearm lengths and the shoulder height (m). Status codes are the

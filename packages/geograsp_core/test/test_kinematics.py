@@ -6,9 +6,9 @@ import math
 import numpy as np
 import pytest
 
-from geograsp_controller import kinematics as k
-from geograsp_controller.arm_model import load_arm_model
-from geograsp_controller.transforms import make_transform, rot_x, rot_z
+from geograsp_core import kinematics as k
+from geograsp_core.arm_model import load_arm_model
+from geograsp_core.transforms import make_transform, rot_x, rot_z
 
 ARM = load_arm_model()
 RNG = np.random.default_rng(1234)
@@ -21,7 +21,7 @@ def _pose_error(A, B) -> float:
 
 def test_fk_matches_the_dh_product_of_the_thesis():
     """Pass: fk equals A_1 ... A_7 built from the DH table (3.1-3.3) term by term, and q = 0 points straight up."""
-    from geograsp_controller.transforms import dh_transform
+    from geograsp_core.transforms import dh_transform
 
     for q in CONFIGS[:20]:
         T = np.eye(4)

@@ -16,12 +16,13 @@ from rclpy.exceptions import InvalidParameterTypeException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
+from geograsp_core.errors import GeograspError
 
 _EMPTY_ARRAY_TYPES = {str: Parameter.Type.STRING_ARRAY, float: Parameter.Type.DOUBLE_ARRAY,
                       int: Parameter.Type.INTEGER_ARRAY}
 
 
-class ParameterError(ValueError):
+class ParameterError(GeograspError):
     """A parameter value is invalid; the message names the parameter and the rule it breaks."""
 
 

@@ -1,0 +1,64 @@
+"""The package layout's rules: each package imports only downwards.
+
+geograsp_core (no ROS) <- geograsp_ros (what nodes share) <- the simulator, the sensors and the controller
+<- the evaluation and the tools. The simulator and the sensors never import the controller.
+"""
+from __future__ import annotations
+
+import ast
+from pathlib import Path
+
+PACKAGES = Path(__file__).resolve().parent.parent / "packages"
+# package -> the first-party packages it may import
+ALLOWED = {
+    "geograsp_core": set(),
+    "geograsp_ros": {"geograsp_core"},
+    "sarcos_sim": {"geograsp_core", "geograsp_ros"},
+    "optotrak_bridge": {"geograsp_core", "geograsp_ros"},
+    "ir_proximity": {"geograsp_core", "geograsp_ros"},
+    "geograsp_controller": {"geograsp_core", "geograsp_ros"},
+    "geograsp_evaluation": {"geograsp_core", "geograsp_ros", "geograsp_controller", "sarcos_sim",
+                            "optotrak_bridge", "ir_proximity"},
+}
+ROS_MODULES = ("rclpy", "grasp_msgs", "std_msgs", "sensor_msgs", "geometry_msgs", "trajectory_msgs",
+               "rosgraph_msgs", "builtin_interfaces")
+
+
+def _imports(path: Path) -> set[str]:
+    """Top-level names of the absolute imports in ``path`` (relative imports stay inside the package)."""
+    names = set()
+    for node in ast.walk(ast.parse(path.read_text(), str(path))):
+        if isinstance(node, ast.Import):
+            names.update(alias.name.split(".")[0] for alias in node.names)
+        elif isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
+            names.add(node.module.split(".")[0])
+    return names
+
+
+def _sources(package: str) -> list[Path]:
+    return sorted((PACKAGES / package / package).rglob("*.py"))
+
+
+def test_every_package_is_known_to_the_rules():
+    """Pass: every Python package under packages/ has an entry in ALLOWED (a new one must choose its layer)."""
+    found = {p.name for p in PACKAGES.iterdir() if (p / p.name / "__init__.py").is_file()}
+    assert found == set(ALLOWED), found ^ set(ALLOWED)
+
+
+def test_packages_import_only_downwards():
+    """Pass: no module imports a first-party package above its own layer; in particular nothing in the
+    simulator or the sensor packages imports geograsp_controller."""
+    wrong = []
+    for package, allowed in ALLOWED.items():
+        for path in _sources(package):
+            for name in _imports(path) & set(ALLOWED):
+                if name != package and name not in allowed:
+                    wrong.append(f"{path.relative_to(PACKAGES)} imports {name}")
+    assert not wrong, "\n".join(wrong)
+
+
+def test_geograsp_core_has_no_ros_import():
+    """Pass: no module of geograsp_core imports rclpy or a ROS message package."""
+    wrong = [f"{path.relative_to(PACKAGES)} imports {name}" for path in _sources("geograsp_core")
+             for name in _imports(path) & set(ROS_MODULES)]
+    assert not wrong, "\n".join(wrong)
