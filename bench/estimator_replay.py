@@ -23,8 +23,8 @@ import sys
 
 import numpy as np
 
-from geograsp_controller.arm_model import load_arm_model
 from geograsp_controller.object_estimator import FAST, STEADY, EstimatorConfig, ObjectEstimator
+from geograsp_core.arm_model import load_arm_model
 from geograsp_evaluation.families import FAMILIES, sample_trial, trial_seed
 from optotrak_bridge.tracker_model import OptotrakModel, TrackerConfig
 

@@ -29,9 +29,9 @@ from pathlib import Path
 
 import numpy as np
 
-from geograsp_controller import kinematics as k
-from geograsp_controller.arm_model import load_arm_model
-from geograsp_controller.transforms import matrix_to_quaternion
+from geograsp_core import kinematics as k
+from geograsp_core.arm_model import load_arm_model
+from geograsp_core.transforms import matrix_to_quaternion
 
 TOLERANCE = 1e-5
 

@@ -75,7 +75,7 @@ def doubled_rates(duration: float) -> None:
 def chaos(trials: int) -> None:
     import dataclasses
 
-    from geograsp_controller.arm_model import load_arm_model
+    from geograsp_core.arm_model import load_arm_model
     from geograsp_evaluation.campaign import run_campaign
     from geograsp_evaluation.families import sample_trial, trial_seed
     from geograsp_evaluation.report import summarize

@@ -39,7 +39,7 @@ PARTS = {
     "IR model": ["ir_proximity.sampler:IrSampler.observe"],
     "IR localization": ["ir_proximity.sampler:IrSampler.localize"],
     "task": ["geograsp_controller.control_cycle:ControlCycle.step", "geograsp_controller.grasp_task:GraspTask.step"],
-    "IK": ["geograsp_controller.kinematics:ik_nearest", "geograsp_controller.kinematics:joint_rates_along",
+    "IK": ["geograsp_core.kinematics:ik_nearest", "geograsp_core.kinematics:joint_rates_along",
            "geograsp_controller.grasp_task:GraspTask.singularity_sigma"],
 }
 
@@ -117,7 +117,7 @@ def main() -> int:
     parser.add_argument("--repeat", type=int, default=1)
     args = parser.parse_args()
     families = [f.strip() for f in args.families.split(",") if f.strip()]
-    from geograsp_controller.arm_model import load_arm_model
+    from geograsp_core.arm_model import load_arm_model
 
     arm = load_arm_model()
     clock = PartClock()

@@ -27,8 +27,8 @@ from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from geograsp_controller.bag_tools import summarize
 from geograsp_controller.launch import GRAPH, start_node, wait_for
-from geograsp_controller.qos import STREAM
-from geograsp_controller.ros_domain import lease_free_domain
+from geograsp_ros.qos import STREAM
+from geograsp_ros.ros_domain import lease_free_domain
 
 STREAMS = (("/joint_states", 500.0), ("/optotrak/object_pose", 500.0), ("/sarcos/joint_command", 250.0),
            ("/ir/proximity", 200.0))

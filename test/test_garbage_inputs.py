@@ -9,10 +9,10 @@ from grasp_msgs.msg import ControllerDiagnostics, ObjectPoseFrame, ObjectPoseSam
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
 
-from geograsp_controller.arm_model import load_arm_model
-from geograsp_controller.input_validation import OPTOTRAK_MISSING
-from geograsp_controller.qos import STREAM, TRACKED_STREAM
-from geograsp_controller.stamps import to_stamp
+from geograsp_core.arm_model import load_arm_model
+from geograsp_core.input_validation import OPTOTRAK_MISSING
+from geograsp_ros.qos import STREAM, TRACKED_STREAM
+from geograsp_ros.stamps import to_stamp
 
 pytestmark = pytest.mark.graph
 ARM = load_arm_model()

@@ -5,16 +5,16 @@ import math
 import time
 
 import pytest
-from hypothesis import HealthCheck, given, settings, strategies as st
-
-from grasp_msgs.msg import GroundTruthFrame, HandCommand, ObjectPoseFrame
 from geometry_msgs.msg import PoseStamped
+from grasp_msgs.msg import GroundTruthFrame, HandCommand, ObjectPoseFrame
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
 
-from geograsp_controller.arm_model import load_arm_model
-from geograsp_controller.qos import LATCHED, LATEST, STREAM, TRACKED_STREAM
 from geograsp_controller.recorder_node import message_class
+from geograsp_core.arm_model import load_arm_model
+from geograsp_ros.qos import LATCHED, LATEST, STREAM, TRACKED_STREAM
 
 pytestmark = pytest.mark.graph
 ARM = load_arm_model()

@@ -10,11 +10,11 @@ import time
 
 import pytest
 import yaml
-from rclpy.qos import QoSProfile
 from grasp_msgs.msg import ControllerDiagnostics, GraspStatus, SimStatus
+from rclpy.qos import QoSProfile
 
-from geograsp_controller.qos import LATCHED, STREAM
-from geograsp_controller.stamps import to_seconds
+from geograsp_ros.qos import LATCHED, STREAM
+from geograsp_ros.stamps import to_seconds
 
 pytestmark = pytest.mark.graph
 CONTROL_PERIOD = 1 / 250.0

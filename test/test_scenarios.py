@@ -6,8 +6,8 @@ import json
 
 import pytest
 
-from geograsp_controller.scenario import load_scenario
 from geograsp_controller.testing import run_runner
+from geograsp_core.scenario import load_scenario
 from geograsp_evaluation.trial import run_trial
 
 pytestmark = pytest.mark.graph

@@ -10,10 +10,10 @@ import pytest
 import yaml
 from grasp_msgs.msg import IrProximity, ObjectState, OptotrakFrame
 
-from geograsp_controller import kinematics as k
-from geograsp_controller.arm_model import load_arm_model
-from geograsp_controller.qos import STREAM
-from geograsp_controller.stamps import to_seconds
+from geograsp_core import kinematics as k
+from geograsp_core.arm_model import load_arm_model
+from geograsp_ros.qos import STREAM
+from geograsp_ros.stamps import to_seconds
 from ir_proximity.sensor_physics import IrSensorModel
 from optotrak_bridge.tracker_model import TrackerConfig
 
@@ -92,7 +92,7 @@ def test_bridge_replays_a_csv_trajectory_over_topics(probe, graph):
 
     from grasp_msgs.msg import ObjectPoseFrame
 
-    from geograsp_controller.trajectory_csv import read_trajectory_csv
+    from geograsp_core.trajectory_csv import read_trajectory_csv
 
     scenarios = Path(__file__).resolve().parent.parent / "config" / "scenarios"
     scenario = scenarios / "csv_replay.yaml"
