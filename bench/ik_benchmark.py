@@ -3,10 +3,12 @@
 poses of DH frame 7; a pose counts as solved when a solver returns an in-limit configuration whose
 frame 7 is within 1e-5 m and 1e-5 rad of the target.
 
-    .venv/bin/python bench/ik_benchmark.py [--poses 10000] [--ikpy-poses 300] [--seed 0]
+    .venv/bin/python bench/ik_benchmark.py [--poses 10000] [--ikpy-poses 300 | 0] [--seed 0]
 
 Solvers, on the same poses in one run, each seeded with the home configuration:
 - geograsp: ``kinematics.ik_nearest(T, q_home)`` (analytic, all branches, feasible-psi intervals);
+- geograsp-at-psi: ``kinematics.ik(T, psi)``, the closed form alone: every branch at the pose's own
+  elbow angle (what a controller that tracks psi calls), the solution nearest the true one;
 - pybullet: ``calculateInverseKinematics`` once, with its defaults (damped least squares, 20 iterations);
 - pybullet-iterated: the same call repeated from its last answer (up to 50 calls of 100 iterations,
   residual 1e-12) until the pose is reached. (Passing PyBullet the joint limits selects its null-space
@@ -77,14 +79,15 @@ class Result:
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--poses", type=int, default=10000)
-    parser.add_argument("--ikpy-poses", type=int, default=300)
+    parser.add_argument("--ikpy-poses", type=int, default=300, help="poses for ikpy (slow); 0 skips it")
     parser.add_argument("--seed", type=int, default=0)
     args = parser.parse_args()
     arm = load_arm_model()
     rng = np.random.default_rng(args.seed)
     configs = [rng.uniform(arm.lower, arm.upper) for _ in range(args.poses)]
     targets = [k.fk(q) for q in configs]
-    results = {name: Result(name) for name in ("geograsp", "pybullet", "pybullet-iterated", "ikpy")}
+    names = ("geograsp", "geograsp-at-psi", "pybullet", "pybullet-iterated") + (("ikpy",) if args.ikpy_poses else ())
+    results = {name: Result(name) for name in names}
 
     for T in targets:
         start = time.perf_counter()
@@ -93,9 +96,18 @@ def main() -> int:
         except k.KinematicsError:
             q = None
         results["geograsp"].add(time.perf_counter() - start, q, T, arm)
+    # the closed form alone: every branch at the pose's own elbow angle (what a tracking controller calls)
+    for q_true, T in zip(configs, targets):
+        psi = k.arm_angle(q_true, arm)
+        start = time.perf_counter()
+        solutions = k.ik(T, psi, model=arm)
+        took = time.perf_counter() - start
+        best = min(solutions, key=lambda q: float(np.abs(q - q_true).max())) if solutions else None
+        results["geograsp-at-psi"].add(took, best, T, arm)
 
     _run_pybullet(arm, targets, results)
-    _run_ikpy(arm, targets[:args.ikpy_poses], results["ikpy"])
+    if args.ikpy_poses:
+        _run_ikpy(arm, targets[:args.ikpy_poses], results["ikpy"])
 
     print(f"{len(targets)} poses from random in-limit configurations (seed {args.seed}); solved = in limits and "
           f"within {TOLERANCE:g} m / {TOLERANCE:g} rad")

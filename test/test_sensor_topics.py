@@ -42,10 +42,12 @@ def test_ir_voltage_follows_the_model_over_topics(tmp_path, probe, graph, distan
     graph.start("ir_proximity", scenario_file=scenario)
     graph.start("sarcos_sim", scenario_file=scenario)
     # 100 samples from 0.2 s on: the arm's servo settles at home in its first ~0.1 s (sub-millimetre, which
-    # at 10 mm moves the voltage by more than the test's tolerance)
-    frames = probe.collect("/ir/proximity", 1, timeout=60, where=lambda f: to_seconds(f.header.stamp) >= 0.35)
-    samples = [s for f in probe.messages("/ir/proximity") for s in f.samples if to_seconds(s.stamp) >= 0.2][:100]
-    assert len(samples) == 100 and frames
+    # at 10 mm moves the voltage by more than the test's tolerance). The probe is not in the lockstep, so it
+    # may match the IR node's publisher late, however far the simulation is by then: wait for 100 frames
+    # of at least one sample each from 0.2 s on, whenever they come (the history holds 200).
+    frames = probe.collect("/ir/proximity", 100, timeout=60, where=lambda f: to_seconds(f.header.stamp) >= 0.2)
+    samples = [s for f in frames for s in f.samples if to_seconds(s.stamp) >= 0.2][:100]
+    assert len(samples) == 100
     volts = np.array([s.voltage[0] for s in samples])
     model = IrSensorModel()
     expected = model.ideal_voltage(distance, 0.0, 1.0)
