@@ -46,6 +46,6 @@ def _bootstrap() -> None:
 
 if __name__ == "__main__":
     _bootstrap()
-    from geograsp_controller.runner import main  # noqa: E402
+    from geograsp_bringup.runner import main  # noqa: E402
 
     sys.exit(main(sys.argv[1:], root=ROOT))

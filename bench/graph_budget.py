@@ -25,7 +25,7 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
 
-from geograsp_controller.launch import GRAPH  # noqa: E402
+from geograsp_bringup.launch import GRAPH  # noqa: E402
 
 
 def _cpu_seconds(pid: int) -> float:

@@ -41,7 +41,7 @@ def _rss_mb(pid: int) -> float:
 
 
 def doubled_rates(duration: float) -> None:
-    from geograsp_controller.bag_tools import summarize
+    from geograsp_recorder.bag_tools import summarize
 
     out = Path(tempfile.mkdtemp(prefix="load_bench_"))
     report = out / "report.json"

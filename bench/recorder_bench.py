@@ -25,8 +25,8 @@ from grasp_msgs.msg import IrProximity, IrSample, ObjectPoseFrame, ObjectPoseSam
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
-from geograsp_controller.bag_tools import summarize
-from geograsp_controller.launch import GRAPH, start_node, wait_for
+from geograsp_bringup.launch import GRAPH, start_node, wait_for
+from geograsp_recorder.bag_tools import summarize
 from geograsp_ros.qos import STREAM
 from geograsp_ros.ros_domain import lease_free_domain
 

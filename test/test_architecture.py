@@ -1,7 +1,8 @@
 """The package layout's rules: each package imports only downwards.
 
-geograsp_core (no ROS) <- geograsp_ros (what nodes share) <- the simulator, the sensors and the controller
-<- the evaluation and the tools. The simulator and the sensors never import the controller.
+geograsp_core (no ROS) <- geograsp_ros (what nodes share) <- the simulator, the sensors, the controller and
+the recorder <- the bring-up (runner, CLI) <- the test harness and the evaluation. The simulator and the
+sensors never import the controller.
 """
 from __future__ import annotations
 
@@ -17,8 +18,11 @@ ALLOWED = {
     "optotrak_bridge": {"geograsp_core", "geograsp_ros"},
     "ir_proximity": {"geograsp_core", "geograsp_ros"},
     "geograsp_controller": {"geograsp_core", "geograsp_ros"},
+    "geograsp_recorder": {"geograsp_core", "geograsp_ros"},
+    "geograsp_bringup": {"geograsp_core", "geograsp_ros", "geograsp_controller", "geograsp_recorder"},
+    "geograsp_testing": {"geograsp_core", "geograsp_ros", "geograsp_bringup"},
     "geograsp_evaluation": {"geograsp_core", "geograsp_ros", "geograsp_controller", "sarcos_sim",
-                            "optotrak_bridge", "ir_proximity"},
+                            "optotrak_bridge", "ir_proximity", "geograsp_bringup"},
 }
 ROS_MODULES = ("rclpy", "grasp_msgs", "std_msgs", "sensor_msgs", "geometry_msgs", "trajectory_msgs",
                "rosgraph_msgs", "builtin_interfaces")

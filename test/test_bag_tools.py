@@ -6,9 +6,9 @@ from pathlib import Path
 
 import pytest
 
-from geograsp_controller.bag_tools import BagError, recover, summarize
-from geograsp_controller.cli import main as geograsp
-from geograsp_controller.testing import run_runner
+from geograsp_bringup.cli import main as geograsp
+from geograsp_bringup.launch import run_runner
+from geograsp_recorder.bag_tools import BagError, recover, summarize
 
 pytestmark = pytest.mark.graph
 

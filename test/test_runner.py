@@ -13,8 +13,7 @@ from pathlib import Path
 import pytest
 import yaml
 
-from geograsp_controller.launch import wait_for
-from geograsp_controller.testing import run_runner
+from geograsp_bringup.launch import run_runner, wait_for
 
 REPO = Path(__file__).resolve().parent.parent
 REQUIRED_TOPICS = ("/clock", "/joint_states", "/sarcos/joint_command", "/optotrak/markers", "/optotrak/object_pose",
@@ -74,7 +73,7 @@ def test_the_same_seed_gives_the_same_run_and_another_seed_another(tmp_path):
     metadata carry the seed."""
     import importlib.util
 
-    from geograsp_controller.bag_tools import summarize
+    from geograsp_recorder.bag_tools import summarize
 
     spec = importlib.util.spec_from_file_location("repeat_runs", REPO / "bench" / "repeat_runs.py")
     repeat = importlib.util.module_from_spec(spec)
@@ -278,7 +277,7 @@ def test_a_killed_recorder_leaves_a_file_that_recover_finalises(tmp_path):
     exits 2; the torn .mcap is refused by the seeking reader with a pointer to recover; `geograsp recover`
     writes a finalised copy that reads back and holds every /joint_states message, one per period of the
     configured joint_state_rate, from the start to its last complete chunk (past 0.5 s of simulated time)."""
-    from geograsp_controller.bag_tools import BagError, summarize
+    from geograsp_recorder.bag_tools import BagError, summarize
 
     rec = tmp_path / "rec"
     proc = subprocess.Popen([sys.executable, str(REPO / "run.py"), "--duration", "30", "--record", str(rec)],
@@ -298,7 +297,7 @@ def test_a_killed_recorder_leaves_a_file_that_recover_finalises(tmp_path):
     with pytest.raises(BagError, match="recover"):
         summarize(mcap)
     fixed = tmp_path / "fixed.mcap"
-    run = subprocess.run([sys.executable, "-m", "geograsp_controller.cli", "recover", str(mcap), "--out", str(fixed)],
+    run = subprocess.run([sys.executable, "-m", "geograsp_bringup.cli", "recover", str(mcap), "--out", str(fixed)],
                          capture_output=True, text=True, timeout=120)
     assert run.returncode == 0, run.stderr
     summary = summarize(fixed)

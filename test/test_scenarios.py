@@ -6,7 +6,7 @@ import json
 
 import pytest
 
-from geograsp_controller.testing import run_runner
+from geograsp_bringup.launch import run_runner
 from geograsp_core.scenario import load_scenario
 from geograsp_evaluation.trial import run_trial
 

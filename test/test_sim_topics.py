@@ -12,10 +12,10 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Bool
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
-from geograsp_controller.testing import LockstepProbe
 from geograsp_core.arm_model import load_arm_model
 from geograsp_ros.qos import LATCHED, STREAM
 from geograsp_ros.stamps import from_ns, to_seconds
+from geograsp_testing.testing import LockstepProbe
 
 pytestmark = pytest.mark.graph
 ARM = load_arm_model()

@@ -39,8 +39,9 @@ STAMPS = VENV / ".geograsp"
 BUILD = ROOT / "build"
 REQUIREMENTS = ROOT / "requirements.txt"
 MSG_PACKAGE = ROOT / "packages" / "grasp_msgs"
-PYTHON_PACKAGES = ("geograsp_core", "geograsp_ros", "geograsp_controller", "sarcos_sim", "optotrak_bridge",
-                   "ir_proximity", "geograsp_evaluation")     # in dependency order
+PYTHON_PACKAGES = ("geograsp_core", "geograsp_ros", "sarcos_sim", "optotrak_bridge", "ir_proximity",
+                   "geograsp_controller", "geograsp_recorder", "geograsp_bringup", "geograsp_testing",
+                   "geograsp_evaluation")     # in dependency order
 REQUIRED_PYTHON = (3, 11)
 # tool -> Debian package providing it
 SYSTEM_TOOLS = {"cmake": "cmake", "cc": "gcc", "c++": "g++", "make": "make"}

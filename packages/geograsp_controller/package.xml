@@ -3,7 +3,7 @@
 <package format="3">
   <name>geograsp_controller</name>
   <version>0.1.0</version>
-  <description>Geometric controller, Sarcos kinematics, estimator, task state machine, controller node and the geograsp CLI.</description>
+  <description>The geometric controller, the replanners, the object estimator, the task and its control cycle, and the controller node.</description>
   <maintainer email="geograsp@example.com">geograsp team</maintainer>
   <license>Apache-2.0</license>
 

@@ -14,17 +14,11 @@ setup(
     zip_safe=True,
     maintainer='geograsp team',
     maintainer_email='geograsp@example.com',
-    description='Geometric controller, Sarcos kinematics, estimator, task state machine, controller node and the geograsp CLI.',
+    description='The geometric controller, the replanners, the object estimator, the task and its control cycle, and the controller node.',
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
             'geograsp_controller = geograsp_controller.controller_node:main',
-            'recorder = geograsp_controller.recorder_node:main',
-            'geograsp = geograsp_controller.cli:main',
-        ],
-        'geograsp.calibrate': [
-            'kinematics = geograsp_controller.calibration_cli:register_kinematics',
-            'gravity = geograsp_controller.calibration_cli:register_gravity',
         ],
     },
 )

@@ -7,10 +7,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from geograsp_controller.message_definitions import complete_definition
 from geograsp_core.arm_model import ConfigError, load_arm_model, parse_arm_model
 from geograsp_core.scenario import ScenarioError, load_scenario
 from geograsp_core.surfaces import SurfaceError, parse_surface
+from geograsp_recorder.message_definitions import complete_definition
 from geograsp_ros.parameters import ParamSpec
 from geograsp_ros.ros_domain import try_lease
 
@@ -114,7 +114,7 @@ def test_domain_leases_are_exclusive():
 
 
 def test_sequence_gaps_count_drops_late_joins_and_restarts():
-    from geograsp_controller.sequence_gaps import SequenceGaps
+    from geograsp_recorder.sequence_gaps import SequenceGaps
 
     gaps = SequenceGaps()
     for n in (3, 4, 5, 8, 9, 1, 2, 4):          # joined at 3; 6-7 lost; writer restarted at 1; 3 lost

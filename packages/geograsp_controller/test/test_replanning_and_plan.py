@@ -4,7 +4,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from geograsp_controller.cli import main as geograsp
+from geograsp_bringup.cli import main as geograsp
 from geograsp_controller.geometric import KinematicState
 from geograsp_controller.replanning import (Replanner, RuckigReplanner, evaluate_quintic, predict_intercept,
                                             quintic_coefficients)

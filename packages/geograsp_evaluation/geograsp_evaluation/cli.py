@@ -153,7 +153,7 @@ def _through_graph(records: list[dict], k: int, task_params=()) -> dict:
     """Run k of the finished trials through the node graph (run.py, lockstep) with the trial's seed and
     conditions as node parameters, and demand the same trial: the same transitions at the same simulated
     times and contact errors equal to 1e-9. Each difference is reported."""
-    from geograsp_controller.testing import run_runner
+    from geograsp_bringup.launch import run_runner
 
     from .trial import graph_parameters
 

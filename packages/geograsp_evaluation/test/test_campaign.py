@@ -16,7 +16,7 @@ HOME = load_arm_model().home
 
 
 def _cli(*args, **kwargs):
-    return [sys.executable, "-m", "geograsp_controller.cli", "evaluate", *args]
+    return [sys.executable, "-m", "geograsp_bringup.cli", "evaluate", *args]
 
 
 def test_every_family_samples_a_valid_deterministic_scenario_shared_by_all_controllers():

@@ -153,13 +153,13 @@ def test_albedo_fusion_finds_the_surface_albedo():
 
 def test_calibrate_ir_command_writes_the_model_and_the_figure(tmp_path):
     out, png = tmp_path / "ir.yaml", tmp_path / "fig.png"
-    run = subprocess.run([sys.executable, "-m", "geograsp_controller.cli", "calibrate", "ir", "--out", str(out),
+    run = subprocess.run([sys.executable, "-m", "geograsp_bringup.cli", "calibrate", "ir", "--out", str(out),
                           "--plot", str(png), "--trials", "10"], capture_output=True, text=True, timeout=120)
     assert run.returncode == 0, run.stderr
     assert "linearised voltage" in run.stdout and "requirement" in run.stdout
     assert PolynomialIrModel.load(out).transform == "inverse-sqrt"
     assert png.stat().st_size > 10_000
-    bad = subprocess.run([sys.executable, "-m", "geograsp_controller.cli", "calibrate", "albedo", "--albedos", "x"],
+    bad = subprocess.run([sys.executable, "-m", "geograsp_bringup.cli", "calibrate", "albedo", "--albedos", "x"],
                          capture_output=True, text=True, timeout=60)
     assert bad.returncode == 2 and "--albedos" in bad.stderr and "Traceback" not in bad.stderr
 

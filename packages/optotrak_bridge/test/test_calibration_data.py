@@ -9,7 +9,7 @@ from geograsp_core.kinematic_calibration import KinematicParameters, read_measur
 
 
 def _geograsp(*args, timeout=120):
-    return subprocess.run([sys.executable, "-m", "geograsp_controller.cli", *args], capture_output=True, text=True,
+    return subprocess.run([sys.executable, "-m", "geograsp_bringup.cli", *args], capture_output=True, text=True,
                           timeout=timeout)
 
 

@@ -32,10 +32,10 @@ def test_identified_gravity_file_drives_the_servo_compensation(tmp_path):
     from the configured model's to the noise level, and a cell given the GRAVITY.yaml compensates with the
     true arm's torques (within 0.1 N m) where the configured model is off by more."""
     tq, truth, out = tmp_path / "tq.csv", tmp_path / "true.yaml", tmp_path / "g.yaml"
-    run = subprocess.run([sys.executable, "-m", "geograsp_controller.cli", "calibrate", "collect-torques", "--out",
+    run = subprocess.run([sys.executable, "-m", "geograsp_bringup.cli", "calibrate", "collect-torques", "--out",
                           str(tq), "--truth", str(truth), "--seed", "2"], capture_output=True, text=True, timeout=120)
     assert run.returncode == 0, run.stderr
-    run = subprocess.run([sys.executable, "-m", "geograsp_controller.cli", "calibrate", "gravity", "--data", str(tq),
+    run = subprocess.run([sys.executable, "-m", "geograsp_bringup.cli", "calibrate", "gravity", "--data", str(tq),
                           "--out", str(out)], capture_output=True, text=True, timeout=120)
     assert run.returncode == 0, run.stderr
     assert "12 identifiable combinations" in run.stdout

@@ -25,12 +25,11 @@ from pathlib import Path
 
 import numpy as np
 
+from geograsp_controller.geometric import GeometricControllerError, KinematicState
+from geograsp_controller.trajectory_planning import CONTROLLER_NAMES, plan
 from geograsp_core.errors import CliError
 from geograsp_core.surfaces import SurfaceError, parse_surface
 from geograsp_core.trajectory_csv import TrajectoryFileError, finite_difference, read_trajectory_csv
-
-from .geometric import GeometricControllerError, KinematicState
-from .trajectory_planning import CONTROLLER_NAMES, plan
 
 
 def _vector(text: str, option: str) -> np.ndarray:
@@ -122,7 +121,7 @@ def _plot(path: Path, t, p, result, spec: str) -> None:
 
 
 def cmd_figures(args: argparse.Namespace) -> int:
-    from .planar_comparison import run
+    from geograsp_controller.planar_comparison import run
 
     out = Path(args.out)
     metrics = run(out)
@@ -139,7 +138,7 @@ def cmd_figures(args: argparse.Namespace) -> int:
 
 
 def cmd_inspect(args: argparse.Namespace) -> int:
-    from .bag_tools import BagError, format_summary, summarize
+    from geograsp_recorder.bag_tools import BagError, format_summary, summarize
 
     try:
         print(format_summary(summarize(args.bag)))
@@ -149,8 +148,8 @@ def cmd_inspect(args: argparse.Namespace) -> int:
 
 
 def cmd_plot(args: argparse.Namespace) -> int:
-    from .bag_plots import main_progress, plot
-    from .bag_tools import BagError
+    from geograsp_recorder.bag_plots import main_progress, plot
+    from geograsp_recorder.bag_tools import BagError
 
     try:
         written = plot(args.bag, args.out, progress=main_progress)
@@ -161,7 +160,7 @@ def cmd_plot(args: argparse.Namespace) -> int:
 
 
 def cmd_recover(args: argparse.Namespace) -> int:
-    from .bag_tools import BagError, mcap_path, recover
+    from geograsp_recorder.bag_tools import BagError, mcap_path, recover
 
     try:
         source = mcap_path(args.bag)

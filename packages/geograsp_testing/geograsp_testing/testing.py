@@ -15,12 +15,9 @@
 """
 from __future__ import annotations
 
-import subprocess
 import sys
 import threading
-import time
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Any, Callable
 
 import rclpy
@@ -29,13 +26,12 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import QoSProfile
 
+from geograsp_bringup.launch import NodeProcess, spec_of, start_node, wait_for
 from geograsp_ros import topics
 from geograsp_ros.lockstep_node import register_participant
 from geograsp_ros.qos import STREAM
 from geograsp_ros.ros_domain import DomainLease, lease_free_domain
 from geograsp_ros.stamps import from_ns, to_ns
-
-from .launch import NodeProcess, repo_root, spec_of, start_node, wait_for
 
 PARTICIPANT_NODES = ("recorder", "geograsp_controller", "ir_proximity", "optotrak_bridge")
 
@@ -241,19 +237,3 @@ class LockstepProbe:
         self._thread.join(2.0)
         self.probe.steppers.remove(self)
         self.node.destroy_node()
-
-
-@dataclass
-class RunResult:
-    returncode: int
-    output: str
-    wall_time: float
-
-
-def run_runner(args: list[str], timeout: float = 180.0, root: Path | None = None) -> RunResult:
-    """Run ``run.py ARGS`` with this interpreter; returns its exit code and combined output."""
-    root = root or repo_root()
-    start = time.monotonic()
-    proc = subprocess.run([sys.executable, str(root / "run.py"), *args], stdout=subprocess.PIPE,
-                          stderr=subprocess.STDOUT, text=True, timeout=timeout, stdin=subprocess.DEVNULL)
-    return RunResult(proc.returncode, proc.stdout, time.monotonic() - start)

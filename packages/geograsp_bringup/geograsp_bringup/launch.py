@@ -33,7 +33,7 @@ class NodeSpec:
 
 # The graph, in start order (consumers first, the simulator last so nothing it publishes is missed).
 GRAPH: tuple[NodeSpec, ...] = (
-    NodeSpec("recorder", "geograsp_controller.recorder_node", None),
+    NodeSpec("recorder", "geograsp_recorder.recorder_node", None),
     NodeSpec("geograsp_controller", "geograsp_controller.controller_node", "geograsp_controller.yaml"),
     NodeSpec("ir_proximity", "ir_proximity.ir_node", "ir_proximity.yaml"),
     NodeSpec("optotrak_bridge", "optotrak_bridge.bridge_node", "optotrak_bridge.yaml"),
@@ -152,3 +152,21 @@ def wait_for(predicate: Callable[[], bool], timeout: float, interval: float = 0.
 
 def repo_root() -> Path:
     return config_dir().parent
+
+
+@dataclass
+class RunResult:
+    """What one ``run.py`` run gave: its exit status, its whole output and its wall time (s)."""
+
+    returncode: int
+    output: str
+    wall_time: float
+
+
+def run_runner(args: list[str], timeout: float = 180.0, root: Path | None = None) -> RunResult:
+    """Run ``run.py ARGS`` with this interpreter; returns its exit code and combined output."""
+    root = root or repo_root()
+    start = time.monotonic()
+    proc = subprocess.run([sys.executable, str(root / "run.py"), *args], stdout=subprocess.PIPE,
+                          stderr=subprocess.STDOUT, text=True, timeout=timeout, stdin=subprocess.DEVNULL)
+    return RunResult(proc.returncode, proc.stdout, time.monotonic() - start)

@@ -2,7 +2,7 @@
 from mcap.reader import make_reader
 from mcap.writer import CompressionType, Writer
 
-from geograsp_controller.bag_tools import recover
+from geograsp_recorder.bag_tools import recover
 
 
 def test_a_file_torn_at_any_byte_recovers_its_complete_messages(tmp_path):

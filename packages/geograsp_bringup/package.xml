@@ -1,0 +1,27 @@
+<?xml version="1.0"?>
+<?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypens="http://www.w3.org/2001/XMLSchema"?>
+<package format="3">
+  <name>geograsp_bringup</name>
+  <version>0.1.0</version>
+  <description>The runner (run.py), the launch layer, the geograsp command line and its calibration commands.</description>
+  <maintainer email="geograsp@example.com">geograsp team</maintainer>
+  <license>Apache-2.0</license>
+
+  <exec_depend>rclpy</exec_depend>
+  <exec_depend>grasp_msgs</exec_depend>
+  <exec_depend>geograsp_core</exec_depend>
+  <exec_depend>geograsp_ros</exec_depend>
+  <exec_depend>geograsp_controller</exec_depend>
+  <exec_depend>geograsp_recorder</exec_depend>
+  <exec_depend>sarcos_sim</exec_depend>
+  <exec_depend>optotrak_bridge</exec_depend>
+  <exec_depend>ir_proximity</exec_depend>
+  <exec_depend>python3-numpy</exec_depend>
+  <exec_depend>python3-yaml</exec_depend>
+
+  <test_depend>python3-pytest</test_depend>
+
+  <export>
+    <build_type>ament_python</build_type>
+  </export>
+</package>

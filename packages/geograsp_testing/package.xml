@@ -1,0 +1,21 @@
+<?xml version="1.0"?>
+<?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypens="http://www.w3.org/2001/XMLSchema"?>
+<package format="3">
+  <name>geograsp_testing</name>
+  <version>0.1.0</version>
+  <description>Integration tests over topics: isolated ROS domains, a probe node, node processes, a lockstep probe; a pytest plugin.</description>
+  <maintainer email="geograsp@example.com">geograsp team</maintainer>
+  <license>Apache-2.0</license>
+
+  <exec_depend>rclpy</exec_depend>
+  <exec_depend>grasp_msgs</exec_depend>
+  <exec_depend>geograsp_ros</exec_depend>
+  <exec_depend>geograsp_bringup</exec_depend>
+  <exec_depend>python3-pytest</exec_depend>
+
+  <test_depend>python3-pytest</test_depend>
+
+  <export>
+    <build_type>ament_python</build_type>
+  </export>
+</package>
