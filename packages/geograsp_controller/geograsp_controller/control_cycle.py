@@ -101,8 +101,8 @@ class ControlCycle:
         if joint_state is not None:
             checked = self.validator.joint_state(joint_state.names, joint_state.position, joint_state.velocity,
                                                  self.arm.joint_names)
-            if not isinstance(checked, str):
-                self.q, self.qd = checked
+            if checked.accepted:
+                self.q, self.qd = checked.position, checked.velocity
         self._fuse(now_ns, now, poses, ir_fixes)
         return self.task.step(now, self.q, self.qd, self.estimator, overrun=overrun, tracker_lost=tracker_lost)
 

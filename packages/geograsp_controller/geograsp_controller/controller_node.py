@@ -47,7 +47,7 @@ from geograsp_ros.qos import LATCHED, STREAM, TRACKED_STREAM, TRACKER_DEADLINE, 
 from geograsp_ros.stamps import from_ns, to_ns
 
 from .control_cycle import ControlCycle, JointStateInput, PoseInput, joint_command
-from .grasp_task import ESTOP, STATE_NAMES, TaskConfig
+from .grasp_task import ESTOP, TaskConfig, TaskState
 from .object_estimator import EstimatorConfig
 
 WAIT_SLICE = 0.1             # s: a wait for the next step's inputs wakes this often to check for a stop
@@ -106,9 +106,6 @@ PARAMS = [
     ParamSpec("fuse_ir", True, "Fuse the ball localized by the fingertip IR sensors (/ir/object_pose) near contact"),
 ]
 
-STATE_IDS = {name: state for state, name in STATE_NAMES.items()}
-RESULTS = {0: GraspStatus.RESULT_PENDING, 1: GraspStatus.RESULT_SUCCESS, 2: GraspStatus.RESULT_FAILED,
-           3: GraspStatus.RESULT_ABORTED}
 
 
 class GeograspControllerNode(LoopNode):
@@ -256,7 +253,7 @@ class GeograspControllerNode(LoopNode):
         now = time.monotonic()
         for msg, info in self.inputs.drain_with_info(topics.JOINT_STATES):
             # checked on arrival, so that every malformed one is counted (only valid ones drive a cycle)
-            if isinstance(self.validator.joint_state(msg.name, msg.position, msg.velocity, self.arm.joint_names), str):
+            if not self.validator.joint_state(msg.name, msg.position, msg.velocity, self.arm.joint_names).accepted:
                 continue
             stamp = to_ns(msg.header.stamp)
             if stamp not in self.joint_states:
@@ -423,7 +420,7 @@ class GeograspControllerNode(LoopNode):
         self.cycles += 1
         if len(self.task.transitions) > self._reported_transitions:
             for index in range(self._reported_transitions, len(self.task.transitions)):
-                t, a, b, why = self.task.transitions[index]
+                t, a, b, why = self.task.transitions[index]      # a Transition
                 since = t - (self.task.t_start if self.task.t_start is not None else t)
                 self.get_logger().info(f"state {a} -> {b} at t = {since:.3f} s: {why}")
                 self._publish_status(due_ns, transition=index)
@@ -539,16 +536,17 @@ class GeograspControllerNode(LoopNode):
         msg.header.stamp = from_ns(stamp_ns)
         if transition is None:
             state, reason, count = task.state, task.reason, len(task.transitions)
-            previous = task.transitions[-1][1] if task.transitions else STATE_NAMES[task.state]
+            previous = task.transitions[-1].from_state if task.transitions else TaskState(task.state).name
         else:
-            _, previous, to, reason = task.transitions[transition]
-            state, count = STATE_IDS[to], transition + 1
-        msg.state = state
-        msg.state_name = STATE_NAMES[state]
-        msg.previous_state = STATE_IDS[previous]
+            change = task.transitions[transition]
+            previous, reason = change.from_state, change.reason
+            state, count = TaskState[change.to_state], transition + 1
+        msg.state = int(state)
+        msg.state_name = TaskState(state).name
+        msg.previous_state = int(TaskState[previous])
         msg.reason = reason
         msg.transitions = count
-        msg.result = RESULTS[task.result]
+        msg.result = int(task.result)
         contact = task.contact
         if contact is None:
             msg.contact_time = msg.position_error = msg.velocity_error = msg.acceleration_error = float("nan")

@@ -260,8 +260,10 @@ class GeometricController:
         return np.diag([1.0, 0.0, 0.0]), np.array([0.0, rho * math.cos(xb[2]), rho])
 
     # -------------------------------------------------------------- evaluation
-    def desired(self, obj: KinematicState) -> KinematicState:
-        """Desired hand state for the object's current state (chain rule through s)."""
+    def desired(self, obj: KinematicState, dt: float | None = None) -> KinematicState:
+        """Desired hand state for the object's current state (chain rule through s). ``dt`` is accepted for
+        the :class:`~geograsp_controller.catch_controller.CatchController` role and not used: the map is
+        memoryless."""
         if self._G is None:
             raise GeometricControllerError("initialize() must be called before desired()")
         if not obj.finite():

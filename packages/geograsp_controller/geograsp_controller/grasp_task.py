@@ -23,6 +23,8 @@ from __future__ import annotations
 import math
 from collections import deque
 from dataclasses import dataclass, field
+from enum import IntEnum
+from typing import NamedTuple
 
 import numpy as np
 
@@ -30,17 +32,50 @@ from geograsp_core.arm_model import ArmModel
 from geograsp_core.kinematics import KinematicsError, fk, ik_nearest, jacobian, joint_rates_along
 from geograsp_core.surfaces import GraspSurface
 
+from .catch_controller import CatchController
 from .geometric import GeometricController, GeometricControllerError, KinematicState, time_to_contact
 from .object_estimator import ObjectEstimator
 from .replanning import Replanner, RuckigReplanner
 
-SENSOR_INIT, HOME, JOINT_TRACKING, CARTESIAN_TRACKING, DYNAMIC_GRASP = 0, 1, 2, 3, 4
-CLOSING_HAND, CARRY_HOME, END, HOLD, TARGET_LOST, IK_FAILURE, OVERRUN_ABORT, ESTOP = 5, 6, 7, 8, 9, 10, 11, 12
-STATE_NAMES = {SENSOR_INIT: "SENSOR_INIT", HOME: "HOME", JOINT_TRACKING: "JOINT_TRACKING",
-               CARTESIAN_TRACKING: "CARTESIAN_TRACKING", DYNAMIC_GRASP: "DYNAMIC_GRASP", CLOSING_HAND: "CLOSING_HAND",
-               CARRY_HOME: "CARRY_HOME", END: "END", HOLD: "HOLD", TARGET_LOST: "TARGET_LOST",
-               IK_FAILURE: "IK_FAILURE", OVERRUN_ABORT: "OVERRUN_ABORT", ESTOP: "ESTOP"}
-PENDING, SUCCESS, FAILED, ABORTED = 0, 1, 2, 3
+class TaskState(IntEnum):
+    """The task's states; each value is grasp_msgs/GraspStatus's ``STATE_<name>`` constant."""
+
+    SENSOR_INIT = 0
+    HOME = 1
+    JOINT_TRACKING = 2
+    CARTESIAN_TRACKING = 3
+    DYNAMIC_GRASP = 4
+    CLOSING_HAND = 5
+    CARRY_HOME = 6
+    END = 7
+    HOLD = 8
+    TARGET_LOST = 9
+    IK_FAILURE = 10
+    OVERRUN_ABORT = 11
+    ESTOP = 12
+
+
+class TaskResult(IntEnum):
+    """The task's result; each value is grasp_msgs/GraspStatus's ``RESULT_<name>`` constant."""
+
+    PENDING = 0
+    SUCCESS = 1
+    FAILED = 2
+    ABORTED = 3
+
+
+class Transition(NamedTuple):
+    """One state change: simulated time (s) since the task started, the states' names and why."""
+
+    time: float
+    from_state: str
+    to_state: str
+    reason: str
+
+
+SENSOR_INIT, HOME, JOINT_TRACKING, CARTESIAN_TRACKING, DYNAMIC_GRASP = tuple(TaskState)[:5]
+CLOSING_HAND, CARRY_HOME, END, HOLD, TARGET_LOST, IK_FAILURE, OVERRUN_ABORT, ESTOP = tuple(TaskState)[5:]
+PENDING, SUCCESS, FAILED, ABORTED = tuple(TaskResult)
 
 
 def _axis_angle(axis: np.ndarray, angle: float) -> np.ndarray:
@@ -142,7 +177,7 @@ class GraspTask:
         self.state = SENSOR_INIT
         self.reason = "waiting for joint states"
         self.result = PENDING
-        self.transitions: list[tuple[float, str, str, str]] = []   # (time, from, to, reason)
+        self.transitions: list[Transition] = []
         self.q_cmd: np.ndarray | None = None
         self.qd_cmd = np.zeros(7)
         self.qdd_cmd = np.zeros(7)
@@ -176,7 +211,7 @@ class GraspTask:
     # ------------------------------------------------------------------ helpers
     def _go(self, state: int, reason: str, now: float) -> None:
         if state != self.state:
-            self.transitions.append((now, STATE_NAMES[self.state], STATE_NAMES[state], reason))
+            self.transitions.append(Transition(now, TaskState(self.state).name, TaskState(state).name, reason))
             self.state, self.reason = state, reason
 
     def _move_towards(self, target: np.ndarray) -> bool:
@@ -191,7 +226,7 @@ class GraspTask:
     def _grasp_point(self, q) -> np.ndarray:
         return fk(q, self.arm) @ self.arm.hand.grasp_point
 
-    def _make_controller(self, name: str):
+    def _make_controller(self, name: str) -> CatchController:
         if name == "geometric-quintic":
             swing = self.config.quintic_max_tangential_swing
             return GeometricController(self.surface, "quintic", max_tangential_swing=swing if swing > 0 else None)
@@ -547,10 +582,7 @@ class GraspTask:
             self._brake()
             return None
         if s > 0:
-            if isinstance(self.controller, GeometricController):
-                target = self.controller.desired(obj)
-            else:
-                target = self.controller.desired(obj, self._dt)
+            target = self.controller.desired(obj, self._dt)
             self._last_target = target
         else:
             target = obj                      # at or past the surface: the hand moves with the object

@@ -85,7 +85,7 @@ def plan(name: str, surface: GraspSurface, t, p, v, a, start: KinematicState) ->
             continue
         obj = KinematicState(p[i], v[i], a[i])
         t0 = time.perf_counter()
-        d = controller.desired(obj) if geometric else controller.desired(obj, float(t[i] - t[i - 1]))
+        d = controller.desired(obj, float(t[i] - t[i - 1]))
         step_us[i] = (time.perf_counter() - t0) * 1e6
         out_p[i], out_v[i], out_a[i] = d.position, d.velocity, d.acceleration
     contact = _contact(surface, t, p, v, a, out_p, out_v, out_a)

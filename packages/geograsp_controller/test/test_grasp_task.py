@@ -42,7 +42,7 @@ def test_sustained_overruns_abort_the_task_and_hold_still():
     window = round(1.0 / PERIOD)
     _run(task, [True, False, True] * (window // 3 + 1))      # two thirds overran
     assert task.state == OVERRUN_ABORT and task.result == ABORTED
-    assert "of the last 250 control cycles overran" in task.transitions[-1][3]
+    assert "of the last 250 control cycles overran" in task.transitions[-1].reason
     held = task.q_cmd.copy()
     out = task.step(100.0, ARM.home.copy(), np.zeros(7), ObjectEstimator())
     assert np.array_equal(out.q, held) and not np.any(out.qd)
@@ -141,7 +141,7 @@ def test_estop_stops_the_task_for_good_and_brakes_within_the_limits():
         previous = out.qd.copy()
         t += PERIOD
     assert not np.any(out.qd)
-    assert task.transitions[-1][2] == "ESTOP" and task.result == ABORTED
+    assert task.transitions[-1].to_state == "ESTOP" and task.result == ABORTED
 
 
 def test_a_slightly_late_sample_is_carried_forward_and_a_stale_one_refused():
@@ -409,3 +409,35 @@ def test_the_hand_faces_a_conveyor_before_the_ball_reaches_its_fingers():
             assert max(angles) < 1e-6
         else:
             assert angles[0] >= 3.0
+
+
+def test_task_states_and_results_are_the_status_message_constants():
+    """Pass: every TaskState and TaskResult equals grasp_msgs/GraspStatus's STATE_<name> / RESULT_<name>,
+    and the message has no state or result the enums lack."""
+    from grasp_msgs.msg import GraspStatus
+
+    from geograsp_controller.grasp_task import TaskResult, TaskState
+
+    for state in TaskState:
+        assert getattr(GraspStatus, f"STATE_{state.name}") == state
+    for result in TaskResult:
+        assert getattr(GraspStatus, f"RESULT_{result.name}") == result
+    constants = {name for name in dir(GraspStatus) if name.startswith(("STATE_", "RESULT_")) and name.isupper()}
+    assert constants == {f"STATE_{s.name}" for s in TaskState} | {f"RESULT_{r.name}" for r in TaskResult}
+
+
+def test_every_catch_controller_plays_the_same_role():
+    """Pass: the geometric controllers and the replanners all satisfy the CatchController protocol, and a
+    started one gives a finite desired state through the same call."""
+    from geograsp_controller.catch_controller import CatchController
+    from geograsp_controller.geometric import GeometricController, KinematicState
+    from geograsp_controller.replanning import Replanner, RuckigReplanner
+
+    surface = PlaneSurface((0.0, 0.0, 1.0), 0.3)
+    obj = KinematicState.of([0.5, 0.0, 0.6], [0.0, 0.0, -0.5], [0.0, 0.0, -1.0])
+    hand = KinematicState.of([0.5, 0.1, 0.2])
+    for controller in (GeometricController(surface, "cubic"), GeometricController(surface, "quintic"),
+                       Replanner(surface, "ca"), Replanner(surface, "cv"), RuckigReplanner(surface, 0.004)):
+        assert isinstance(controller, CatchController)
+        controller.initialize(obj, hand)
+        assert controller.desired(obj, 0.004).finite()

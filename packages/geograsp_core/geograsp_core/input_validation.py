@@ -36,6 +36,24 @@ class ValidationLimits:
     max_clock_jump: float = 1.0          # s: a stamp this far from the stream's clock is refused
 
 
+@dataclass(frozen=True)
+class JointStateCheck:
+    """The outcome of checking a joint state: its positions and velocities in the arm's joint order
+    (rad, rad/s) when accepted, else ``reason``."""
+
+    position: np.ndarray | None
+    velocity: np.ndarray | None
+    reason: str | None = None
+
+    @classmethod
+    def refused(cls, reason: str) -> "JointStateCheck":
+        return cls(None, None, reason)
+
+    @property
+    def accepted(self) -> bool:
+        return self.reason is None
+
+
 @dataclass
 class InputValidator:
     """Counts rejections by reason (``rejected``) and answers each check with None (accepted) or the reason."""
@@ -142,18 +160,18 @@ class InputValidator:
                                     else "ir: voltage outside the electrical range")
         return None
 
-    def joint_state(self, names, position, velocity, joint_names) -> tuple[np.ndarray, np.ndarray] | str:
-        """(q, qd) in ``joint_names`` order, or the reason the message is refused. An empty velocity array
-        means zero velocities (allowed by sensor_msgs/JointState)."""
+    def joint_state(self, names, position, velocity, joint_names) -> JointStateCheck:
+        """The message's (q, qd) in ``joint_names`` order (rad, rad/s), or the reason it is refused. An empty
+        velocity array means zero velocities (allowed by sensor_msgs/JointState)."""
         names = list(names)
         if len(position) != len(names) or (len(velocity) not in (0, len(names))):
-            return self._reject("joint_state: array lengths do not match the names")
+            return JointStateCheck.refused(self._reject("joint_state: array lengths do not match the names"))
         try:
             idx = [names.index(n) for n in joint_names]
         except ValueError:
-            return self._reject("joint_state: names do not cover the arm's joints")
+            return JointStateCheck.refused(self._reject("joint_state: names do not cover the arm's joints"))
         q = [position[i] for i in idx]
         qd = [velocity[i] for i in idx] if len(velocity) else [0.0] * len(idx)
         if not all(math.isfinite(v) for v in q) or not all(math.isfinite(v) for v in qd):
-            return self._reject("joint_state: NaN or inf")
-        return np.array(q, dtype=float), np.array(qd, dtype=float)
+            return JointStateCheck.refused(self._reject("joint_state: NaN or inf"))
+        return JointStateCheck(np.array(q, dtype=float), np.array(qd, dtype=float))

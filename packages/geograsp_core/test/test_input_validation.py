@@ -38,9 +38,11 @@ def test_good_inputs_pass_and_other_kinds_are_checked():
     assert v.ir_sample([0.1, math.nan]) == "ir: NaN or inf voltage"
     assert v.ir_sample([-0.5]) == "ir: voltage outside the electrical range"
     assert v.ir_sample([]) == "ir: no voltages"
-    q, qd = v.joint_state(NAMES[::-1] + ["finger"], list(range(8)), [], NAMES)
-    assert list(q) == [6, 5, 4, 3, 2, 1, 0] and not qd.any()
-    assert v.joint_state(NAMES, [0.0] * 6, [], NAMES) == "joint_state: array lengths do not match the names"
-    assert v.joint_state(NAMES[:6] + ["x"], [0.0] * 7, [], NAMES) == "joint_state: names do not cover the arm's joints"
-    assert v.joint_state(NAMES, [0.0] * 6 + [math.inf], [], NAMES) == "joint_state: NaN or inf"
+    checked = v.joint_state(NAMES[::-1] + ["finger"], list(range(8)), [], NAMES)
+    assert checked.accepted and list(checked.position) == [6, 5, 4, 3, 2, 1, 0] and not checked.velocity.any()
+    assert v.joint_state(NAMES, [0.0] * 6, [], NAMES).reason == "joint_state: array lengths do not match the names"
+    assert (v.joint_state(NAMES[:6] + ["x"], [0.0] * 7, [], NAMES).reason
+            == "joint_state: names do not cover the arm's joints")
+    refused = v.joint_state(NAMES, [0.0] * 6 + [math.inf], [], NAMES)
+    assert not refused.accepted and refused.reason == "joint_state: NaN or inf" and refused.position is None
     assert v.total_rejected == 8

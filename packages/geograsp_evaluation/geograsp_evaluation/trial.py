@@ -19,7 +19,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from geograsp_controller.control_cycle import ControlCycle, JointStateInput, PoseInput, joint_command
-from geograsp_controller.grasp_task import (DYNAMIC_GRASP, END, IK_FAILURE, OVERRUN_ABORT, PENDING, STATE_NAMES,
+from geograsp_controller.grasp_task import (DYNAMIC_GRASP, END, IK_FAILURE, OVERRUN_ABORT, PENDING, TaskState,
                                             TaskConfig)
 from geograsp_controller.object_estimator import EstimatorConfig
 from geograsp_core.arm_model import ArmModel, load_arm_model
@@ -227,14 +227,14 @@ def run_trial(scenario: Scenario, seed: int, config: TrialConfig | None = None,
     finally:
         sim_time = cell.time
         cell.close()
-    names = ["SENSOR_INIT"] + [b for _, _, b, _ in task.transitions]
+    names = ["SENSOR_INIT"] + [t.to_state for t in task.transitions]
     result = RESULT_NAMES.get(task.result, str(task.result))
     failure = ""
     if result != "SUCCESS":
         last = task.transitions[-1] if task.transitions else None
         failure = f"{last[2]}: {last[3]}" if last else "never left SENSOR_INIT"
         if result == "PENDING":
-            failure = f"timed out in {STATE_NAMES[task.state]} after {sim_time:.2f} s ({task.reason})"
+            failure = f"timed out in {TaskState(task.state).name} after {sim_time:.2f} s ({task.reason})"
     times = np.array(cycle_times) if cycle_times else np.array([math.nan])
     contact = task.contact
     return TrialResult(
