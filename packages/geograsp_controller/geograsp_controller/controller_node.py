@@ -37,12 +37,13 @@ from std_msgs.msg import Bool
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from geograsp_core.arm_model import load_arm_model
+from geograsp_core.config_fields import parameter_fields
 from geograsp_core.scenario import CONTROLLERS, load_scenario
 from geograsp_core.transforms import matrix_to_quaternion
 from geograsp_ros import topics
 from geograsp_ros.lockstep_node import register_participant
 from geograsp_ros.node_runtime import LoopNode, PolledInputs, TrafficStats, WorkLoop, run_node, timed
-from geograsp_ros.parameters import ParameterError, ParamSpec, declare_parameters
+from geograsp_ros.parameters import ParameterError, ParamSpec, declare_parameters, specs_of
 from geograsp_ros.qos import LATCHED, STREAM, TRACKED_STREAM, TRACKER_DEADLINE, TRACKER_LEASE
 from geograsp_ros.stamps import from_ns, to_ns
 
@@ -68,43 +69,15 @@ PARAMS = [
               2000.0),
     ParamSpec("diagnostics_rate", 10.0, "Rate of /controller/diagnostics", "Hz", 0.1, 1000.0),
     ParamSpec("status_rate", 2.0, "Rate of periodic /grasp/status (also sent on every transition)", "Hz", 0.1, 100.0),
-    ParamSpec("home_speed_fraction", 0.3, "Joint speed of home moves, as a fraction of each joint's limit", "",
-              0.01, 1.0, read_only=False),
-    ParamSpec("jerk_sigma", EstimatorConfig.jerk_sigma, "Kalman filter process noise (white jerk), fast filter",
-              "m/s^3", 0.01, 1000.0),
-    ParamSpec("steady_jerk_sigma", EstimatorConfig.steady_jerk_sigma,
-              "White jerk of the steady filter, reported while its model fits", "m/s^3",
-              0.01, 1000.0),
-    ParamSpec("weave_window", EstimatorConfig.weave_window,
-              "Span of the weave fit (constant acceleration plus one sinusoid), whose acceleration is reported "
-              "while it fits; 0 turns it off", "s", 0.0, 2.0),
-    ParamSpec("lost_timeout", TaskConfig.lost_timeout, "No valid OPTOTRAK sample this long: TARGET_LOST", "s",
-              0.005, 10.0, read_only=False),
-    ParamSpec("close_lead", TaskConfig.close_lead, "Close the hand this long before the predicted contact", "s",
-              0.0, 1.0, read_only=False),
-    ParamSpec("overrun_window", TaskConfig.overrun_window, "Recent cycles over which overruns are counted", "s",
-              0.01, 60.0),
-    ParamSpec("max_overrun_fraction", TaskConfig.max_overrun_fraction,
-              "Abort when more than this fraction of the window's cycles overran", "", 0.0, 1.0),
-    ParamSpec("singularity_slow_sigma", TaskConfig.singularity_slow_sigma,
-              "Below this smallest singular value of the grasp point's Jacobian, Cartesian tracking slows", "m/rad",
-              0.0, 1.0),
-    ParamSpec("singularity_stop_sigma", TaskConfig.singularity_stop_sigma,
-              "At this smallest singular value the task halts (IK_FAILURE); must be below the slow one", "m/rad",
-              0.0, 1.0),
-    ParamSpec("quintic_max_tangential_swing", TaskConfig.quintic_max_tangential_swing,
-              "A quintic whose sideways hand path strays further from the cubic's straight path in takes its "
-              "tangential rows; 0 keeps the thesis quintic", "m", 0.0, 1.0),
-    ParamSpec("cubic_speed_fraction", TaskConfig.cubic_speed_fraction,
-              "The cubic starts only if its predicted hand path needs at most this fraction of the joint speed "
-              "limits (above 1 the setpoints saturate at the limits and catch up)", "", 0.1, 3.0),
-    ParamSpec("orientation_lead", TaskConfig.orientation_lead,
-              "Approach distance left when the hand's rotation reaches the grasp rotation (at most half the "
-              "start's); 0 ends the turn at contact, as in the thesis", "m", 0.0, 1.0),
     ParamSpec("late_input_timeout", 0.002, "Real time only: how long a cycle waits, after its joint state came, "
               "for the sensors' frames of the same step before it runs without them (wall time)", "s", 0.0, 0.1),
     ParamSpec("fuse_ir", True, "Fuse the ball localized by the fingertip IR sensors (/ir/object_pose) near contact"),
+    *specs_of(TaskConfig),          # declared on the config dataclasses (geograsp_core.config_fields)
+    *specs_of(EstimatorConfig),
 ]
+TASK_PARAMETERS = tuple(name for name, _, _ in parameter_fields(TaskConfig))
+ESTIMATOR_PARAMETERS = tuple(name for name, _, _ in parameter_fields(EstimatorConfig))
+RUNTIME_TASK_PARAMETERS = tuple(name for name, _, info in parameter_fields(TaskConfig) if not info.read_only)
 
 
 
@@ -124,16 +97,8 @@ class GeograspControllerNode(LoopNode):
             raise ParameterError(f"geograsp_controller: control_rate {p['control_rate']} Hz has no whole-nanosecond "
                                  "period")
         try:
-            estimator_config = EstimatorConfig(jerk_sigma=p["jerk_sigma"], steady_jerk_sigma=p["steady_jerk_sigma"],
-                                               weave_window=p["weave_window"])
-            config = TaskConfig(controller=self.controller_name, home_speed_fraction=p["home_speed_fraction"],
-                                lost_timeout=p["lost_timeout"], close_lead=p["close_lead"],
-                                overrun_window=p["overrun_window"], max_overrun_fraction=p["max_overrun_fraction"],
-                                singularity_slow_sigma=p["singularity_slow_sigma"],
-                                singularity_stop_sigma=p["singularity_stop_sigma"],
-                                quintic_max_tangential_swing=p["quintic_max_tangential_swing"],
-                                cubic_speed_fraction=p["cubic_speed_fraction"],
-                                orientation_lead=p["orientation_lead"])
+            estimator_config = EstimatorConfig(**{name: p[name] for name in ESTIMATOR_PARAMETERS})
+            config = TaskConfig(controller=self.controller_name, **{name: p[name] for name in TASK_PARAMETERS})
         except ValueError as exc:
             raise ParameterError(f"geograsp_controller: {exc}") from exc
         self.cycle = ControlCycle(self.arm, self.scenario.surface, config, estimator_config, period=self.period,
@@ -205,7 +170,7 @@ class GeograspControllerNode(LoopNode):
         """Runtime changes of the tunable task parameters (the others are read-only)."""
         if not hasattr(self, "task"):
             return
-        fields = {k: v for k, v in changed.items() if k in ("home_speed_fraction", "lost_timeout", "close_lead")}
+        fields = {k: v for k, v in changed.items() if k in RUNTIME_TASK_PARAMETERS}
         if fields:
             self.task.config = dataclasses.replace(self.task.config, **fields)
             self.get_logger().info("parameters changed: " + ", ".join(f"{k} = {v}" for k, v in fields.items()))

@@ -29,6 +29,7 @@ from typing import NamedTuple
 import numpy as np
 
 from geograsp_core.arm_model import ArmModel
+from geograsp_core.config_fields import parameter
 from geograsp_core.kinematics import KinematicsError, fk, ik_nearest, jacobian, joint_rates_along
 from geograsp_core.surfaces import GraspSurface
 
@@ -97,31 +98,38 @@ def _contact_time(s: float, sd: float, sdd: float) -> float | None:
 @dataclass(frozen=True)
 class TaskConfig:
     controller: str = "geometric-quintic"
-    home_speed_fraction: float = 0.3        # of each joint's velocity limit
+    home_speed_fraction: float = parameter(0.3, "Joint speed of home moves, as a fraction of each joint's limit",
+                                           "", 0.01, 1.0, read_only=False)
     home_tolerance: float = 2e-3            # rad
     min_approach_s: float = 0.05            # m: start the grasp only with the object at least this far away
     min_start_speed: float = 0.2            # dimensionless approach speed -s' t_c / s needed to start
     min_approach_speed: float = 0.08        # m/s towards the surface needed to start (a held object is still)
     max_time_to_contact: float = 2.0        # s: start only when the contact is predicted sooner
-    lost_timeout: float = 0.25              # s without a valid sample before TARGET_LOST (the estimator
-    #                                         predicts through shorter occlusions)
+    # the estimator predicts through occlusions shorter than lost_timeout
+    lost_timeout: float = parameter(0.25, "No valid OPTOTRAK sample this long: TARGET_LOST", "s", 0.005, 10.0,
+                                    read_only=False)
     reacquire_samples: int = 20
-    close_lead: float = 0.04                # s before the predicted contact the hand is told to close
+    close_lead: float = parameter(0.04, "Close the hand this long before the predicted contact", "s", 0.0, 1.0,
+                                  read_only=False)
     closing_time: float = 0.4               # s of following the object while the fingers close
     success_distance: float = 0.05          # m: held = object centre within one ball radius of the grasp point
-    overrun_window: float = 1.0             # s of recent cycles over which overruns are counted
-    max_overrun_fraction: float = 0.5       # abort when more than this fraction of them overran
+    overrun_window: float = parameter(1.0, "Recent cycles over which overruns are counted", "s", 0.01, 60.0)
+    max_overrun_fraction: float = parameter(0.5, "Abort when more than this fraction of the window's cycles overran",
+                                            "", 0.0, 1.0)
     velocity_margin: float = 0.98           # joint velocities are scaled to this fraction of the limits
     max_catch_up: float = 0.3               # s the setpoint may lag an IK solution beyond one period's reach
     max_acceleration_sigma: float = 0.75    # m/s^2: above this the quintic falls back to the cubic
-    quintic_max_tangential_swing: float = 0.005   # m: a quintic whose sideways path would stray further
-    #                                         from the cubic's straight path in takes the cubic's tangential rows
-    #                                         (GeometricController max_tangential_swing; 0: off)
+    quintic_max_tangential_swing: float = parameter(  # GeometricController max_tangential_swing
+        0.005, "A quintic whose sideways hand path strays further from the cubic's straight path in takes its "
+        "tangential rows; 0 keeps the thesis quintic", "m", 0.0, 1.0)
     reach_margin: float = 0.02              # m kept from the arm's full reach
     quintic_speed_fraction: float = 0.6     # the quintic is chosen only if its predicted path needs at most this
     #                                         fraction of the joint speed limits (it reacts harder to estimate
     #                                         changes than the cubic, which may use all of them)
-    cubic_speed_fraction: float = 1.5       # the cubic (or the controller asked for, without a fallback) starts
+    cubic_speed_fraction: float = parameter(
+        1.5, "The cubic starts only if its predicted hand path needs at most this fraction of the joint speed "
+        "limits (above 1 the setpoints saturate at the limits and catch up)", "", 0.1, 3.0)
+    #                                         the cubic (or the controller asked for, without a fallback) starts
     #                                         only if its predicted path needs at most this fraction of the
     #                                         joint speed limits; above 1 the setpoints saturate at the limits
     #                                         and catch up (max_catch_up): a drop seen a few ms late is
@@ -131,9 +139,16 @@ class TaskConfig:
     # elbow or an aligned shoulder or wrist, 0.04-0.15 on the shipped grasps): below slow_sigma the joint
     # speed limits shrink linearly with it, to zero at stop_sigma, where the task halts (IK_FAILURE: the
     # last valid setpoint is held).
-    singularity_slow_sigma: float = 0.03
-    singularity_stop_sigma: float = 0.01
-    orientation_lead: float = 0.15          # m of approach left when the hand's rotation reaches the grasp
+    singularity_slow_sigma: float = parameter(
+        0.03, "Below this smallest singular value of the grasp point's Jacobian, Cartesian tracking slows",
+        "m/rad", 0.0, 1.0)
+    singularity_stop_sigma: float = parameter(
+        0.01, "At this smallest singular value the task halts (IK_FAILURE); must be below the slow one", "m/rad",
+        0.0, 1.0)
+    orientation_lead: float = parameter(
+        0.15, "Approach distance left when the hand's rotation reaches the grasp rotation (at most half the "
+        "start's); 0 ends the turn at contact, as in the thesis", "m", 0.0, 1.0)
+    #                                         m of approach left when the hand's rotation reaches the grasp
     #                                         rotation (at most half the start's), about the hand's length
     #                                         (palm 0.08 + fingers 0.10 m): a hand turning while the object is
     #                                         closer sweeps its fingers through the object's path (a conveyor

@@ -55,6 +55,7 @@ from dataclasses import dataclass
 import numpy as np
 from filterpy.common import Q_discrete_white_noise
 
+from geograsp_core.config_fields import parameter
 from geograsp_core.errors import GeograspError
 
 from . import kalman_kernels as kernels
@@ -70,14 +71,16 @@ class EstimatorError(GeograspError):
 
 @dataclass(frozen=True)
 class EstimatorConfig:
-    jerk_sigma: float = 5.0              # m/s^3, process noise (a ball moved by hand; 0 for ballistic flight)
+    jerk_sigma: float = parameter(5.0, "Kalman filter process noise (white jerk), fast filter", "m/s^3", 0.01,
+                                  1000.0)   # a ball moved by hand; 0 would be ballistic flight
     initial_velocity_sigma: float = 2.0  # m/s
     initial_acceleration_sigma: float = 10.0  # m/s^2
     gate_chi2: float = CHI2_3DOF_999
     ready_velocity_sigma: float = 0.1    # m/s: the state is usable once the velocity is known this well
     min_measurement_sigma: float = 1e-4  # m: floor on the measurement noise
     smooth_jerk_sigma: float = 0.1       # m/s^3: the smooth (near-constant-acceleration) filter
-    steady_jerk_sigma: float = 2.0       # m/s^3: the steady filter, reported while its model fits
+    steady_jerk_sigma: float = parameter(2.0, "White jerk of the steady filter, reported while its model fits",
+                                         "m/s^3", 0.01, 1000.0)
     steady_nis_window: int = 50          # samples over which the steady filter's consistency is judged
     max_steady_nis_mean: float = 4.5     # about 4 standard errors above the expected 3 for 50 samples
     nis_window: int = 100                # samples over which the smooth filter's consistency is judged
@@ -91,7 +94,9 @@ class EstimatorConfig:
     #                                      stopped by the hand); restart the filter there. A motion the
     #                                      model only fits loosely (a fast oscillation) misses the gate by
     #                                      millimetres and keeps the filter
-    weave_window: float = 0.3            # s of samples the weave fit (constant acceleration plus one
+    weave_window: float = parameter(0.3, "Span of the weave fit (constant acceleration plus one sinusoid), whose "
+                                    "acceleration is reported while it fits; 0 turns it off", "s", 0.0, 2.0)
+    #                                      s of samples the weave fit (constant acceleration plus one
     #                                      sinusoid, weave_fit.py) spans; its acceleration is reported while it
     #                                      fits them. 0: off
     weave_max_age: float = 0.02          # s: the fit's acceleration is used up to this long after its newest sample

@@ -153,3 +153,22 @@ def test_an_integer_override_of_a_float_parameter_is_taken_and_a_wrong_type_name
         node.destroy_node()
     finally:
         context.try_shutdown()
+
+
+def test_the_task_and_estimator_parameters_are_declared_once_on_their_config_dataclasses():
+    """Pass: every TaskConfig and EstimatorConfig field made with config_fields.parameter is a parameter of
+    the controller node with the field's default, unit, range and runtime flag; exactly the three task
+    parameters meant to change at runtime are settable."""
+    from geograsp_controller.controller_node import PARAMS, RUNTIME_TASK_PARAMETERS
+    from geograsp_controller.grasp_task import TaskConfig
+    from geograsp_controller.object_estimator import EstimatorConfig
+    from geograsp_core.config_fields import parameter_fields
+
+    specs = {spec.name: spec for spec in PARAMS}
+    for config in (TaskConfig, EstimatorConfig):
+        for name, default, info in parameter_fields(config):
+            spec = specs[name]
+            assert (spec.default, spec.unit, spec.min_value, spec.max_value, spec.read_only) == (
+                default, info.unit, info.min_value, info.max_value, info.read_only), name
+            assert getattr(config(), name) == default
+    assert set(RUNTIME_TASK_PARAMETERS) == {"home_speed_fraction", "lost_timeout", "close_lead"}

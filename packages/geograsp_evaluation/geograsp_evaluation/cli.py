@@ -105,9 +105,10 @@ def _task_params(texts: list[str], through_graph: int) -> list[tuple[str, float]
     except ValueError as exc:
         raise CliError(f"--task-param: {exc}") from exc
     if through_graph and pairs:
-        from geograsp_controller.controller_node import PARAMS
+        from geograsp_controller.grasp_task import TaskConfig
+        from geograsp_core.config_fields import parameter_fields
 
-        node = {spec.name for spec in PARAMS}
+        node = {name for name, _, _ in parameter_fields(TaskConfig)}     # the node declares these
         missing = [name for name, _ in pairs if name not in node]
         if missing:
             raise CliError(f"--through-graph: {', '.join(missing)} not a parameter of the controller node, so the "

@@ -16,6 +16,7 @@ from rclpy.exceptions import InvalidParameterTypeException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
+from geograsp_core.config_fields import parameter_fields
 from geograsp_core.errors import GeograspError
 
 _EMPTY_ARRAY_TYPES = {str: Parameter.Type.STRING_ARRAY, float: Parameter.Type.DOUBLE_ARRAY,
@@ -85,6 +86,13 @@ class ParamSpec:
         if self.choices and value not in self.choices:
             return f"{self.name}: {value!r} is not one of {', '.join(self.choices)}"
         return None
+
+
+def specs_of(config_class) -> list[ParamSpec]:
+    """The parameter declarations of the fields of ``config_class`` made with
+    :func:`geograsp_core.config_fields.parameter` (their defaults, units, ranges and runtime flags)."""
+    return [ParamSpec(name, default, info.description, info.unit, info.min_value, info.max_value,
+                      read_only=info.read_only) for name, default, info in parameter_fields(config_class)]
 
 
 def declare_parameters(node: Node, specs: list[ParamSpec],
