@@ -2,6 +2,8 @@
 from __future__ import annotations
 
 import json
+import re
+import subprocess
 from pathlib import Path
 
 import pytest
@@ -79,6 +81,55 @@ def test_both_independent_readers_decode_every_message_alike(recorded):
         assert list(a.name) == list(b.name) and list(a.position) == list(b.position)
     for a, b in zip(ours["/grasp/status"], theirs["/grasp/status"]):
         assert a.state_name == b.state_name and a.result == b.result
+
+
+FOXGLOVE_READER = Path(__file__).resolve().parent.parent / "tools" / "foxglove_reader" / "read.mjs"
+
+
+def _read_as_foxglove(path) -> tuple[int, dict]:
+    result = subprocess.run(["node", str(FOXGLOVE_READER), str(path)], capture_output=True, text=True, timeout=120)
+    assert result.stdout, result.stderr
+    return result.returncode, json.loads(result.stdout)
+
+
+def test_foxglove_parses_every_schema_and_decodes_every_message(recorded):
+    """Pass: Foxglove's own reader (@mcap/core, @foxglove/rosmsg with ros2: true,
+    @foxglove/rosmsg2-serialization) parses every schema of a real recording and decodes every message, as
+    many per topic as the mcap reader finds."""
+    code, report = _read_as_foxglove(recorded["mcap"])
+    broken = {name: why for name, why in report["schemas"].items() if why != "ok"}
+    errors = {topic: entry for topic, entry in report["topics"].items() if entry["errors"]}
+    assert code == 0 and not broken and not errors, (broken, errors)
+    summary = summarize(recorded["mcap"])
+    assert {t.topic: t.count for t in summary.topics} == {t: e["decoded"] for t, e in report["topics"].items()}
+
+
+def test_recover_repairs_the_schemas_of_recordings_made_before_rosbag2_spelling(recorded, tmp_path):
+    """Pass: a recording whose schemas name their dependencies 'MSG: pkg/msg/Type' (as geograsp wrote them
+    before) is refused by Foxglove's parser; geograsp recover writes a copy that it reads whole."""
+    from mcap.reader import make_reader
+    from mcap.writer import Writer
+
+    old = tmp_path / "old.mcap"
+    with open(recorded["mcap"], "rb") as src, old.open("wb") as dst:
+        writer = Writer(dst)
+        writer.start(profile="ros2", library="old geograsp")
+        schemas, channels = {}, {}
+        for schema, channel, message in make_reader(src).iter_messages():
+            if schema.id not in schemas:
+                text = re.sub(r"^MSG: (\w+)/(\w+)$", r"MSG: \1/msg/\2", schema.data.decode(), flags=re.M)
+                schemas[schema.id] = writer.register_schema(schema.name, schema.encoding, text.encode())
+            if channel.id not in channels:
+                channels[channel.id] = writer.register_channel(channel.topic, channel.message_encoding,
+                                                               schemas[schema.id], channel.metadata)
+            writer.add_message(channels[channel.id], message.log_time, message.data, message.publish_time,
+                               message.sequence)
+        writer.finish()
+    code, report = _read_as_foxglove(old)
+    assert code == 1 and "Expected 1 top level type definition" in report["schemas"]["sensor_msgs/msg/JointState"]
+    assert geograsp(["recover", str(old), "--out", str(tmp_path / "fixed.mcap")]) == 0
+    code, report = _read_as_foxglove(tmp_path / "fixed.mcap")
+    assert code == 0 and set(report["schemas"].values()) == {"ok"}
 
 
 def test_plot_writes_the_figures(recorded, tmp_path, capsys):

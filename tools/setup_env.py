@@ -4,7 +4,7 @@
 Runs with the system ``python3`` (standard library only). Steps, each skipped when its
 inputs are unchanged since the last successful run (fingerprints in ``.venv/.geograsp/``):
 
-1. check Python 3.11 and the system build tools (cmake, a C and a C++ compiler);
+1. check Python 3.11 and the system tools (cmake, a C and a C++ compiler, Node.js and npm);
    missing tools are installed with apt-get when running as root, otherwise the
    Debian packages to install are named;
 2. create ``.venv`` and install the pinned wheels of ``requirements.txt``;
@@ -13,7 +13,9 @@ inputs are unchanged since the last successful run (fingerprints in ``.venv/.geo
 4. generate and install the ``grasp_msgs`` interfaces into ``.venv`` with CMake;
 5. install the ament_python packages in editable mode (console scripts in ``.venv/bin``);
 6. compile the per-step kernels (every ``*_kernels.py`` module's ``warm_up()``: numba, cached on disk), so
-   that no node pays the compile when it starts.
+   that no node pays the compile when it starts;
+7. install Foxglove's MCAP reader and ROS 2 message parser (``tools/foxglove_reader``, ``npm ci``), with
+   which the suite reads recordings as Foxglove does.
 
 Each step that runs prints a line when it starts and its time when done; with nothing to do, nothing is
 printed. ``--quiet`` hides the steps' own output (pip, CMake), not these lines.
@@ -44,7 +46,7 @@ PYTHON_PACKAGES = ("geograsp_core", "geograsp_ros", "sarcos_sim", "optotrak_brid
                    "geograsp_evaluation")     # in dependency order
 REQUIRED_PYTHON = (3, 11)
 # tool -> Debian package providing it
-SYSTEM_TOOLS = {"cmake": "cmake", "cc": "gcc", "c++": "g++", "make": "make"}
+SYSTEM_TOOLS = {"cmake": "cmake", "cc": "gcc", "c++": "g++", "make": "make", "node": "nodejs", "npm": "npm"}
 
 
 class SetupError(RuntimeError):
@@ -243,11 +245,25 @@ def _kernel_cache_present(modules: list[tuple[str, Path]]) -> bool:
     return all(any((path.parent / "__pycache__").glob(f"{path.stem}.*.nbi")) for _, path in modules)
 
 
+FOXGLOVE_READER = ROOT / "tools" / "foxglove_reader"
+
+
+def install_foxglove_reader(quiet: bool) -> None:
+    """Foxglove's own MCAP reader and ROS 2 message parser (npm, pinned by package-lock.json), with which the
+    suite reads recordings as Foxglove does."""
+    fingerprint = _fingerprint([FOXGLOVE_READER / "package.json", FOXGLOVE_READER / "package-lock.json"])
+    if _stamp_matches("foxglove-reader", fingerprint) and (FOXGLOVE_READER / "node_modules").is_dir():
+        return
+    with _step("installing Foxglove's MCAP reader and message parser (npm ci)"):
+        _run(["npm", "ci", "--no-audit", "--no-fund", "--ignore-scripts"], quiet, cwd=FOXGLOVE_READER)
+    _write_stamp("foxglove-reader", fingerprint)
+
+
 def pending_steps() -> list[str]:
     """Names of the steps a set-up run would do now (empty when the environment is up to date)."""
     steps = []
     if not VENV_PYTHON.exists():
-        return ["venv", "requirements", "cmake-paths", "grasp_msgs", "python-packages", "kernels"]
+        return ["venv", "requirements", "cmake-paths", "grasp_msgs", "python-packages", "kernels", "foxglove-reader"]
     if not _stamp_matches("requirements", _fingerprint([REQUIREMENTS])):
         steps.append("requirements")
     if not _stamp_matches("cmake-paths", "done"):
@@ -261,6 +277,10 @@ def pending_steps() -> list[str]:
     if not (_stamp_matches("kernels", _fingerprint([path for _, path in modules] + [REQUIREMENTS]))
             and _kernel_cache_present(modules)):
         steps.append("kernels")
+    if not (_stamp_matches("foxglove-reader", _fingerprint([FOXGLOVE_READER / "package.json",
+                                                             FOXGLOVE_READER / "package-lock.json"]))
+            and (FOXGLOVE_READER / "node_modules").is_dir()):
+        steps.append("foxglove-reader")
     return steps
 
 
@@ -281,6 +301,7 @@ def setup(force: bool = False, quiet: bool = False) -> float:
     build_grasp_msgs(quiet)
     install_python_packages(quiet)
     compile_kernels(quiet)
+    install_foxglove_reader(quiet)
     return time.monotonic() - start
 
 

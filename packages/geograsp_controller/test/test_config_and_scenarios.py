@@ -10,7 +10,7 @@ import pytest
 from geograsp_core.arm_model import ConfigError, load_arm_model, parse_arm_model
 from geograsp_core.scenario import ScenarioError, load_scenario
 from geograsp_core.surfaces import SurfaceError, parse_surface
-from geograsp_recorder.message_definitions import complete_definition
+from geograsp_recorder.message_definitions import complete_definition, msg_text, repair_definition
 from geograsp_ros.parameters import ParamSpec
 from geograsp_ros.ros_domain import try_lease
 
@@ -88,14 +88,20 @@ def test_arm_config_errors():
 
 
 def test_complete_definitions_follow_rosbag2():
-    """Pass: the schema text starts with the type's own .msg and appends each dependency once, after a
-    line of 80 '=' and 'MSG: pkg/msg/Type'; mcap_ros2 can build a decoder from it."""
+    """Pass: the schema text is the type's own .msg file, then each dependency once, depth first in sorted
+    order, each after a newline, a line of 80 '=' and 'MSG: ' with the type spelled as the fields spell it
+    (rosbag2's LocalMessageDefinitionSource); mcap_ros2 can build a decoder from it."""
     text = complete_definition("grasp_msgs/msg/OptotrakFrame")
     assert text.startswith("# A frame of OPTOTRAK marker samples")
     headers = [line for line in text.splitlines() if line.startswith("MSG: ")]
-    assert headers == ["MSG: std_msgs/msg/Header", "MSG: builtin_interfaces/msg/Time",
-                       "MSG: grasp_msgs/msg/MarkerSample", "MSG: geometry_msgs/msg/Point"]
+    # OptotrakFrame uses grasp_msgs/MarkerSample and std_msgs/Header (sorted); MarkerSample uses
+    # builtin_interfaces/Time and geometry_msgs/Point, which come before the Header (depth first); the
+    # Header's Time was seen already
+    assert headers == ["MSG: grasp_msgs/MarkerSample", "MSG: builtin_interfaces/Time", "MSG: geometry_msgs/Point",
+                       "MSG: std_msgs/Header"]
     assert text.count("=" * 80) == len(headers)
+    own = msg_text("grasp_msgs/msg/OptotrakFrame")
+    assert text.startswith(own + "\n" + "=" * 80 + "\nMSG: grasp_msgs/MarkerSample\n" + msg_text("grasp_msgs/MarkerSample"))
     from mcap_ros2._dynamic import generate_dynamic
 
     assert "grasp_msgs/msg/OptotrakFrame" in generate_dynamic("grasp_msgs/msg/OptotrakFrame", text)
@@ -172,3 +178,14 @@ def test_the_task_and_estimator_parameters_are_declared_once_on_their_config_dat
                 default, info.unit, info.min_value, info.max_value, info.read_only), name
             assert getattr(config(), name) == default
     assert set(RUNTIME_TASK_PARAMETERS) == {"home_speed_fraction", "lost_timeout", "close_lead"}
+
+
+def test_old_delimiters_are_repaired_to_the_fields_spelling():
+    """Pass: 'MSG: pkg/msg/Type' delimiter lines become 'MSG: pkg/Type'; field lines and comments that
+    mention pkg/msg/Type are left alone."""
+    old = ("std_msgs/Header header\n# see std_msgs/msg/Header\n" + "=" * 80 + "\nMSG: std_msgs/msg/Header\n"
+           "builtin_interfaces/Time stamp\n" + "=" * 80 + "\nMSG: builtin_interfaces/msg/Time\nint32 sec\n")
+    fixed = repair_definition(old)
+    assert [line for line in fixed.splitlines() if line.startswith("MSG: ")] == ["MSG: std_msgs/Header",
+                                                                                   "MSG: builtin_interfaces/Time"]
+    assert "# see std_msgs/msg/Header" in fixed and repair_definition(fixed) == fixed

@@ -18,6 +18,8 @@ from mcap.writer import CompressionType, Writer
 
 from geograsp_core.errors import GeograspError
 
+from .message_definitions import repair_definition
+
 
 class BagError(GeograspError):
     """The path is not a readable recording; the message says why."""
@@ -125,8 +127,21 @@ def format_summary(s: BagSummary) -> str:
     return "\n".join(lines)
 
 
+def _repaired(schema: Schema) -> bytes:
+    """A schema's data, with the ``ros2msg`` delimiters of recordings made before geograsp spelled them as
+    rosbag2 does renamed (see :func:`~geograsp_recorder.message_definitions.repair_definition`)."""
+    if schema.encoding != "ros2msg":
+        return schema.data
+    try:
+        text = schema.data.decode("utf-8")
+    except UnicodeDecodeError:
+        return schema.data
+    return repair_definition(text).encode("utf-8")
+
+
 def recover(bag: Path | str, out: Path | str) -> tuple[int, str | None]:
-    """Copy every complete record of a (possibly truncated) MCAP into a finalised file ``out``.
+    """Copy every complete record of a (possibly truncated) MCAP into a finalised file ``out``; ``ros2msg``
+    schemas written before geograsp spelled their delimiters as rosbag2 does are repaired on the way.
 
     Returns (messages copied, the reason reading stopped early or None). Reads the file as a stream, so a
     missing summary, index or footer, or a torn last chunk, only ends the copy there.
@@ -144,7 +159,7 @@ def recover(bag: Path | str, out: Path | str) -> tuple[int, str | None]:
         try:
             for record in StreamReader(src, skip_magic=False).records:
                 if isinstance(record, Schema) and record.id not in schemas:
-                    schemas[record.id] = writer.register_schema(record.name, record.encoding, record.data)
+                    schemas[record.id] = writer.register_schema(record.name, record.encoding, _repaired(record))
                 elif isinstance(record, Channel) and record.id not in channels:
                     channels[record.id] = writer.register_channel(record.topic, record.message_encoding,
                                                                   schemas.get(record.schema_id, 0), record.metadata)

@@ -1,7 +1,11 @@
 """Complete ``ros2msg`` message definitions, as rosbag2 stores them in MCAP schemas.
 
-The top-level ``.msg`` text comes first; every type it depends on (recursively, each once) follows after
-a line of 80 ``=`` and a line ``MSG: pkg/msg/Type`` (rosbag2's docs/message_definition_encoding.md).
+The text is what rosbag2's ``LocalMessageDefinitionSource`` writes (docs/message_definition_encoding.md):
+the top-level ``.msg`` file as it is, then each type it depends on, once, depth first and in sorted order
+of the names, each after a newline, a line of 80 ``=`` and a line ``MSG: <name>``, where the name is
+spelled as the field spells it (``std_msgs/Header``; ``grasp_msgs/MarkerSample`` for a field
+``MarkerSample`` of a grasp_msgs type). Readers match those names against the fields' types, so the
+spelling matters (Foxglove's parser rejects ``MSG: std_msgs/msg/Header`` for a field ``std_msgs/Header``).
 The ``.msg`` files are read from ``share/<pkg>/msg/`` under the AMENT_PREFIX_PATH entries (the venv for a
 pip install).
 """
@@ -51,9 +55,10 @@ def _split(type_name: str) -> tuple[str, str, str]:
 
 
 def dependencies(type_name: str) -> list[str]:
-    """Field types of ``type_name`` that are messages, as ``pkg/msg/Type``, in order of appearance."""
+    """The message types the fields of ``type_name`` use, spelled as rosbag2 names them (``pkg/Type`` as
+    the field writes it; a package-relative ``Type`` as ``pkg/Type`` of ``type_name``'s package), sorted."""
     pkg = _split(type_name)[0]
-    out = []
+    out = set()
     for line in msg_text(type_name).splitlines():
         line = line.split("#", 1)[0]
         if _CONSTANT.match(line):
@@ -65,34 +70,37 @@ def dependencies(type_name: str) -> list[str]:
         if base in PRIMITIVES:
             continue
         if base == "Header":
-            full = "std_msgs/msg/Header"
+            out.add("std_msgs/Header")
         elif "/" in base:
-            p, _, n = _split(base)
-            full = f"{p}/msg/{n}"
+            out.add(base)
         else:
-            full = f"{pkg}/msg/{base}"
-        if full not in out:
-            out.append(full)
-    return out
+            out.add(f"{pkg}/{base}")
+    return sorted(out)
 
 
 @functools.lru_cache(maxsize=None)
 def complete_definition(type_name: str) -> str:
     """The rosbag2 ``ros2msg`` schema text of ``type_name`` (``pkg/msg/Type``)."""
-    pkg, _, name = _split(type_name)
-    top = f"{pkg}/msg/{name}"
-    seen, order, stack = {top}, [], list(reversed(dependencies(top)))
-    while stack:
-        dep = stack.pop()
-        if dep in seen:
-            continue
-        seen.add(dep)
-        order.append(dep)
-        stack.extend(reversed(dependencies(dep)))
-    parts = [msg_text(top).rstrip("\n")]
-    for dep in order:
-        parts.append(f"{SEPARATOR}\nMSG: {dep}\n{msg_text(dep).rstrip(chr(10))}")
-    return "\n".join(parts) + "\n"
+    seen: set[str] = set()
+
+    def text_with_dependencies(name: str) -> str:
+        text = msg_text(name)
+        for dep in dependencies(name):
+            if dep not in seen:
+                seen.add(dep)
+                text += f"\n{SEPARATOR}\nMSG: {dep}\n" + text_with_dependencies(dep)
+        return text
+
+    return text_with_dependencies(type_name)
+
+
+_OLD_DELIMITER = re.compile(r"^MSG: ([A-Za-z][A-Za-z0-9_]*)/msg/([A-Za-z][A-Za-z0-9_]*)[ \t]*$", re.M)
+
+
+def repair_definition(text: str) -> str:
+    """A ``ros2msg`` schema text with ``MSG: pkg/msg/Type`` delimiters (as geograsp wrote them before it
+    followed rosbag2) renamed ``MSG: pkg/Type``, the spelling the fields use; other text unchanged."""
+    return _OLD_DELIMITER.sub(r"MSG: \1/\2", text)
 
 
 @functools.lru_cache(maxsize=None)
