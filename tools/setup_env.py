@@ -15,7 +15,9 @@ inputs are unchanged since the last successful run (fingerprints in ``.venv/.geo
 6. compile the per-step kernels (every ``*_kernels.py`` module's ``warm_up()``: numba, cached on disk), so
    that no node pays the compile when it starts;
 7. install Foxglove's MCAP reader and ROS 2 message parser (``tools/foxglove_reader``, ``npm ci``), with
-   which the suite reads recordings as Foxglove does.
+   which the suite reads recordings as Foxglove does;
+8. install colcon into its own environment (``.venv-colcon``, ``requirements-colcon.txt``) for the suite's
+   colcon build test.
 
 Each step that runs prints a line when it starts and its time when done; with nothing to do, nothing is
 printed. ``--quiet`` hides the steps' own output (pip, CMake), not these lines.
@@ -259,11 +261,30 @@ def install_foxglove_reader(quiet: bool) -> None:
     _write_stamp("foxglove-reader", fingerprint)
 
 
+COLCON_VENV = ROOT / ".venv-colcon"
+COLCON_REQUIREMENTS = ROOT / "requirements-colcon.txt"
+
+
+def install_colcon(quiet: bool) -> None:
+    """colcon in its own environment (``.venv-colcon``, ``requirements-colcon.txt``): colcon-core needs an
+    older setuptools than the ROS wheels' environment pins."""
+    fingerprint = _fingerprint([COLCON_REQUIREMENTS])
+    if _stamp_matches("colcon", fingerprint) and (COLCON_VENV / "bin" / "colcon").exists():
+        return
+    with _step("installing colcon into .venv-colcon", "for the colcon build test"):
+        if not (COLCON_VENV / "bin" / "python").exists():
+            _run([sys.executable, "-m", "venv", str(COLCON_VENV)], quiet)
+        _run([str(COLCON_VENV / "bin" / "python"), "-m", "pip", "install", "--disable-pip-version-check", "-q",
+              "-r", str(COLCON_REQUIREMENTS)], quiet)
+    _write_stamp("colcon", fingerprint)
+
+
 def pending_steps() -> list[str]:
     """Names of the steps a set-up run would do now (empty when the environment is up to date)."""
     steps = []
     if not VENV_PYTHON.exists():
-        return ["venv", "requirements", "cmake-paths", "grasp_msgs", "python-packages", "kernels", "foxglove-reader"]
+        return ["venv", "requirements", "cmake-paths", "grasp_msgs", "python-packages", "kernels", "foxglove-reader",
+                "colcon"]
     if not _stamp_matches("requirements", _fingerprint([REQUIREMENTS])):
         steps.append("requirements")
     if not _stamp_matches("cmake-paths", "done"):
@@ -281,6 +302,8 @@ def pending_steps() -> list[str]:
                                                              FOXGLOVE_READER / "package-lock.json"]))
             and (FOXGLOVE_READER / "node_modules").is_dir()):
         steps.append("foxglove-reader")
+    if not (_stamp_matches("colcon", _fingerprint([COLCON_REQUIREMENTS])) and (COLCON_VENV / "bin" / "colcon").exists()):
+        steps.append("colcon")
     return steps
 
 
@@ -302,6 +325,7 @@ def setup(force: bool = False, quiet: bool = False) -> float:
     install_python_packages(quiet)
     compile_kernels(quiet)
     install_foxglove_reader(quiet)
+    install_colcon(quiet)
     return time.monotonic() - start
 
 
