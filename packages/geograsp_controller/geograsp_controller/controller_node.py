@@ -526,7 +526,10 @@ class GeograspControllerNode(LoopNode):
     def destroy_node(self) -> None:
         self.loop.stop()
         self.get_logger().info(
-            f"{self.cycles} cycles, {self.overruns} overruns; estimator accepted {self.estimator.accepted}, "
+            f"{self.cycles} cycles, {self.overruns} " + ("computed longer than the control period (in lockstep "
+                                                         "that slows the run; it changes nothing)"
+                                                         if self.lockstep else "overruns")
+            + f"; estimator accepted {self.estimator.accepted}, "
             f"gated out {self.estimator.rejected}, invalid {self.estimator.invalid} samples; restarted "
             f"{self.estimator.reinitialized} times (outlier runs)")
         self.stats.extra.update(cycles=self.cycles, overruns=self.overruns, ir_fused=self.ir_fused,
