@@ -101,7 +101,9 @@ def test_foxglove_parses_every_schema_and_decodes_every_message(recorded):
     errors = {topic: entry for topic, entry in report["topics"].items() if entry["errors"]}
     assert code == 0 and not broken and not errors, (broken, errors)
     summary = summarize(recorded["mcap"])
-    assert {t.topic: t.count for t in summary.topics} == {t: e["decoded"] for t, e in report["topics"].items()}
+    # (a channel may exist without messages, e.g. /parameter_events: compare the topics that have some)
+    assert ({t.topic: t.count for t in summary.topics if t.count}
+            == {t: e["decoded"] for t, e in report["topics"].items() if e["decoded"]})
 
 
 def test_recover_repairs_the_schemas_of_recordings_made_before_rosbag2_spelling(recorded, tmp_path):
