@@ -1,14 +1,23 @@
 """The README's set-up: .venv holds ROS 2 Jazzy and grasp_msgs; a second set-up has nothing to do."""
 from __future__ import annotations
 
+import importlib.util
 import subprocess
 import sys
 from pathlib import Path
 
 REPO = Path(__file__).resolve().parent.parent
-sys.path.insert(0, str(REPO / "tools"))
 
-import setup_env  # noqa: E402
+
+def _load_setup_env():
+    """tools/setup_env.py as a module (tools/ is not a package)."""
+    spec = importlib.util.spec_from_file_location("setup_env", REPO / "tools" / "setup_env.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+setup_env = _load_setup_env()
 
 
 def test_interfaces_import_with_an_empty_environment():

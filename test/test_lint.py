@@ -13,3 +13,10 @@ def test_pyflakes_is_clean():
     targets = [str(REPO / p) for p in ("packages", "run.py", "tools", "test", "bench")]
     result = subprocess.run([sys.executable, "-m", "pyflakes", *targets], capture_output=True, text=True, timeout=120)
     assert result.returncode == 0, result.stdout + result.stderr
+
+
+def test_test_files_import_at_the_top():
+    """Pass: no test file silences the import-position check (noqa: E402): tests import at their top."""
+    offenders = [str(path.relative_to(REPO)) for path in [*REPO.glob("test/*.py"), *REPO.glob("packages/*/test/*.py")]
+                 if "noqa: E402" in path.read_text()]
+    assert not offenders, offenders

@@ -1,8 +1,12 @@
 """GraspTask state machine without the simulator: overrun policy, start-up."""
 import dataclasses
+import math
 
 import numpy as np
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
+from geograsp_controller.geometric import KinematicState
 from geograsp_core.arm_model import load_arm_model
 from geograsp_controller.grasp_task import ABORTED, DYNAMIC_GRASP, HOME, JOINT_TRACKING, OVERRUN_ABORT, GraspTask, TaskConfig
 from geograsp_controller.object_estimator import ObjectEstimator
@@ -55,12 +59,7 @@ def test_half_or_fewer_overruns_never_abort():
     assert task.state != OVERRUN_ABORT
 
 
-# ---------------------------------------------------------------------------- fuzzed targets (#10 item 4)
-import math  # noqa: E402
-
-from hypothesis import HealthCheck, given, settings, strategies as st  # noqa: E402
-
-from geograsp_controller.geometric import KinematicState  # noqa: E402
+# ---------------------------------------------------------------------------- fuzzed targets
 
 
 class _ScriptedEstimator:
