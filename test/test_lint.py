@@ -16,7 +16,8 @@ def test_pyflakes_is_clean():
 
 
 def test_test_files_import_at_the_top():
-    """Pass: no test file silences the import-position check (noqa: E402): tests import at their top."""
+    """Pass: no test file silences pycodestyle's import-position check (E402): tests import at their top."""
+    needle = "noqa: " + "E402"          # spelled in two parts, so that this file does not match itself
     offenders = [str(path.relative_to(REPO)) for path in [*REPO.glob("test/*.py"), *REPO.glob("packages/*/test/*.py")]
-                 if "noqa: E402" in path.read_text()]
+                 if needle in path.read_text()]
     assert not offenders, offenders
