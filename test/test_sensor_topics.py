@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 import yaml
 from grasp_msgs.msg import IrProximity, ObjectState, OptotrakFrame
+from sensor_msgs.msg import JointState
 
 from geograsp_core import kinematics as k
 from geograsp_core.arm_model import load_arm_model
@@ -81,7 +82,11 @@ def test_released_object_falls_over_topics(tmp_path, probe, graph):
     acceleration of -g (within 0.3 m/s^2)."""
     scenario = _scenario(tmp_path, [0.0, -0.8, 1.5], release_time=0.2)
     probe.subscribe(ObjectState, "/sim/object_truth", STREAM)
-    graph.start("sarcos_sim", scenario_file=scenario)
+    # the probe is not in the lockstep: the simulator starts once the probe is matched (on /joint_states,
+    # with the truth subscription of the same node), or a loaded machine lets the fall run past the 2 s
+    # the truth topic's history keeps before the probe hears it
+    probe.subscribe(JointState, "/joint_states", STREAM)
+    graph.start("sarcos_sim", scenario_file=scenario, min_subscribers=1)
     m = probe.collect("/sim/object_truth", 1, timeout=60, where=lambda m: not m.scripted and m.velocity.z < -2.0)[0]
     assert m.position.z == pytest.approx(1.5 - m.velocity.z ** 2 / (2 * 9.81), abs=0.01)
     assert m.acceleration.z == pytest.approx(-9.81, abs=0.3)
