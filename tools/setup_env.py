@@ -250,33 +250,44 @@ def _kernel_cache_present(modules: list[tuple[str, Path]]) -> bool:
 FOXGLOVE_READER = ROOT / "tools" / "foxglove_reader"
 
 
+def _foxglove_reader_fingerprint() -> str:
+    return _fingerprint([FOXGLOVE_READER / "package.json", FOXGLOVE_READER / "package-lock.json"])
+
+
+def _foxglove_reader_current() -> bool:
+    return (_stamp_matches("foxglove-reader", _foxglove_reader_fingerprint())
+            and (FOXGLOVE_READER / "node_modules").is_dir())
+
+
 def install_foxglove_reader(quiet: bool) -> None:
     """Foxglove's own MCAP reader and ROS 2 message parser (npm, pinned by package-lock.json), with which the
     suite reads recordings as Foxglove does."""
-    fingerprint = _fingerprint([FOXGLOVE_READER / "package.json", FOXGLOVE_READER / "package-lock.json"])
-    if _stamp_matches("foxglove-reader", fingerprint) and (FOXGLOVE_READER / "node_modules").is_dir():
+    if _foxglove_reader_current():
         return
     with _step("installing Foxglove's MCAP reader and message parser (npm ci)"):
         _run(["npm", "ci", "--no-audit", "--no-fund", "--ignore-scripts"], quiet, cwd=FOXGLOVE_READER)
-    _write_stamp("foxglove-reader", fingerprint)
+    _write_stamp("foxglove-reader", _foxglove_reader_fingerprint())
 
 
 COLCON_VENV = ROOT / ".venv-colcon"
 COLCON_REQUIREMENTS = ROOT / "requirements-colcon.txt"
 
 
+def _colcon_current() -> bool:
+    return _stamp_matches("colcon", _fingerprint([COLCON_REQUIREMENTS])) and (COLCON_VENV / "bin" / "colcon").exists()
+
+
 def install_colcon(quiet: bool) -> None:
     """colcon in its own environment (``.venv-colcon``, ``requirements-colcon.txt``): colcon-core needs an
     older setuptools than the ROS wheels' environment pins."""
-    fingerprint = _fingerprint([COLCON_REQUIREMENTS])
-    if _stamp_matches("colcon", fingerprint) and (COLCON_VENV / "bin" / "colcon").exists():
+    if _colcon_current():
         return
     with _step("installing colcon into .venv-colcon", "for the colcon build test"):
         if not (COLCON_VENV / "bin" / "python").exists():
             _run([sys.executable, "-m", "venv", str(COLCON_VENV)], quiet)
         _run([str(COLCON_VENV / "bin" / "python"), "-m", "pip", "install", "--disable-pip-version-check", "-q",
               "-r", str(COLCON_REQUIREMENTS)], quiet)
-    _write_stamp("colcon", fingerprint)
+    _write_stamp("colcon", _fingerprint([COLCON_REQUIREMENTS]))
 
 
 def pending_steps() -> list[str]:
@@ -298,11 +309,9 @@ def pending_steps() -> list[str]:
     if not (_stamp_matches("kernels", _fingerprint([path for _, path in modules] + [REQUIREMENTS]))
             and _kernel_cache_present(modules)):
         steps.append("kernels")
-    if not (_stamp_matches("foxglove-reader", _fingerprint([FOXGLOVE_READER / "package.json",
-                                                             FOXGLOVE_READER / "package-lock.json"]))
-            and (FOXGLOVE_READER / "node_modules").is_dir()):
+    if not _foxglove_reader_current():
         steps.append("foxglove-reader")
-    if not (_stamp_matches("colcon", _fingerprint([COLCON_REQUIREMENTS])) and (COLCON_VENV / "bin" / "colcon").exists()):
+    if not _colcon_current():
         steps.append("colcon")
     return steps
 

@@ -7,6 +7,7 @@ At shutdown each node prints one line ``GEOGRASP_STATS {json}`` on stdout:
 """
 from __future__ import annotations
 
+import abc
 import contextlib
 import ctypes
 import functools
@@ -330,7 +331,7 @@ class PolledInputs:
         self._guard.destroy_when_not_in_use()
 
 
-class _LoopThread:
+class _LoopThread(abc.ABC):
     """A node's work loop on a thread of its own: start, stop (waking a blocked step), and the failure
     that ended it, re-raised in the node's thread so that the node exits non-zero."""
 
@@ -373,8 +374,9 @@ class _LoopThread:
             self.error = exc
             raise
 
+    @abc.abstractmethod
     def _run(self) -> None:
-        raise NotImplementedError
+        """The loop's body, run on its thread until stopped (RateLoop: paced steps; WorkLoop: work calls)."""
 
 
 class RateLoop(_LoopThread):
