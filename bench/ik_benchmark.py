@@ -38,9 +38,9 @@ from geograsp_core.transforms import matrix_to_quaternion
 TOLERANCE = 1e-5
 
 
-def pose_error(q, T) -> tuple[float, float]:
+def pose_error(q, T, arm) -> tuple[float, float]:
     """(position error m, rotation error rad) of fk(q) against T."""
-    F = k.fk(q)
+    F = k.fk(q, arm)
     dp = float(np.linalg.norm(F[:3, 3] - T[:3, 3]))
     R = F[:3, :3].T @ T[:3, :3]
     axis = np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]])
@@ -62,7 +62,7 @@ class Result:
         self.times.append(seconds)
         if q is None or not np.all(np.isfinite(q)) or not arm.within_limits(q, margin=-1e-9):
             return
-        dp, dr = pose_error(q, T)
+        dp, dr = pose_error(q, T, arm)
         if dp <= TOLERANCE and dr <= TOLERANCE:
             self.solved += 1
             self.worst_position = max(self.worst_position, dp)
@@ -85,14 +85,14 @@ def main() -> int:
     arm = load_arm_model()
     rng = np.random.default_rng(args.seed)
     configs = [rng.uniform(arm.lower, arm.upper) for _ in range(args.poses)]
-    targets = [k.fk(q) for q in configs]
+    targets = [k.fk(q, arm) for q in configs]
     names = ("geograsp", "geograsp-at-psi", "pybullet", "pybullet-iterated") + (("ikpy",) if args.ikpy_poses else ())
     results = {name: Result(name) for name in names}
 
     for T in targets:
         start = time.perf_counter()
         try:
-            q = k.ik_nearest(T, arm.home).q
+            q = k.ik_nearest(T, arm.home, arm).q
         except k.KinematicsError:
             q = None
         results["geograsp"].add(time.perf_counter() - start, q, T, arm)
@@ -162,7 +162,7 @@ def _run_pybullet(arm, targets, results) -> None:
             start = time.perf_counter()
             q = solve(T, 100, 1e-12)
             elapsed += time.perf_counter() - start
-            dp, dr = pose_error(q, T)
+            dp, dr = pose_error(q, T, arm)
             if dp <= TOLERANCE and dr <= TOLERANCE:
                 break
             reset(q)

@@ -130,7 +130,7 @@ def main() -> int:
             clock.total.clear()
             scenario, config = spec.build()
             start = time.perf_counter()
-            result = run_trial(scenario, spec.seed, config, arm)
+            result = run_trial(scenario, spec.seed, config, arm=arm)
             wall = time.perf_counter() - start
             parts = dict(clock.total)
             parts["rest of the loop"] = wall - sum(parts.values())

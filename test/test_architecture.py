@@ -66,3 +66,33 @@ def test_geograsp_core_has_no_ros_import():
     wrong = [f"{path.relative_to(PACKAGES)} imports {name}" for path in _sources("geograsp_core")
              for name in _imports(path) & set(ROS_MODULES)]
     assert not wrong, "\n".join(wrong)
+
+
+def _arm_loaded_by_default(path: Path) -> list[str]:
+    """The functions of ``path`` with a parameter ``ArmModel | None = None`` that call ``load_arm_model``
+    (they would read the arm YAML when the caller left the arm out)."""
+    found = []
+    for node in ast.walk(ast.parse(path.read_text(), str(path))):
+        if not isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)):
+            continue
+        args = node.args
+        positional = args.posonlyargs + args.args
+        pairs = list(zip(positional[len(positional) - len(args.defaults):], args.defaults))
+        pairs += [(a, d) for a, d in zip(args.kwonlyargs, args.kw_defaults) if d is not None]
+        loads = any(isinstance(n, ast.Call) and getattr(n.func, "id", getattr(n.func, "attr", "")) == "load_arm_model"
+                    for n in ast.walk(node))
+        for arg, default in pairs if loads else []:
+            annotation = ast.unparse(arg.annotation) if arg.annotation is not None else ""
+            if "ArmModel" in annotation and isinstance(default, ast.Constant) and default.value is None:
+                found.append(f"{path.relative_to(PACKAGES)}:{node.lineno} {node.name}({arg.arg}=None)")
+    return found
+
+
+def test_library_functions_take_the_arm_from_their_caller():
+    """Pass: no function of the algorithm packages has an optional arm model that it would load from the
+    arm YAML when left out: a caller always passes the arm it means (no function reads a file unless
+    asked to)."""
+    wrong = [hit for package in ("geograsp_core", "geograsp_controller", "sarcos_sim", "optotrak_bridge",
+                                 "ir_proximity", "geograsp_evaluation")
+             for path in _sources(package) for hit in _arm_loaded_by_default(path)]
+    assert not wrong, "\n".join(wrong)

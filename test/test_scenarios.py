@@ -7,11 +7,13 @@ import json
 import pytest
 
 from geograsp_bringup.launch import run_runner
+from geograsp_core.arm_model import load_arm_model
 from geograsp_core.scenario import load_scenario
 from geograsp_evaluation.trial import run_trial
 
 pytestmark = pytest.mark.graph
 
+ARM = load_arm_model()
 GRASPED = ["parabola", "sinusoid_low", "sinusoid_high", "hand_held_3d", "csv_replay", "conveyor", "drop"]
 
 
@@ -30,7 +32,7 @@ def test_scenario_is_grasped_through_the_graph_as_in_process(tmp_path, name, sce
     assert data["states"][-4:] == ["DYNAMIC_GRASP", "CLOSING_HAND", "CARRY_HOME", "END"]
     assert data["position_error_m"] < 0.02
     scenario = load_scenario(path)
-    trial = run_trial(scenario, seed=scenario.seed)
+    trial = run_trial(scenario, seed=scenario.seed, arm=ARM)
     assert [tuple(t) for t in data["transitions"]] == [tuple(t) for t in trial.transitions]
     assert data["position_error_m"] == pytest.approx(trial.position_error, rel=1e-9, abs=1e-9)
     assert data["velocity_error_mps"] == pytest.approx(trial.velocity_error, rel=1e-9, abs=1e-9)

@@ -36,7 +36,7 @@ def test_ir_voltage_follows_the_model_over_topics(tmp_path, probe, graph, distan
     """Pass: with the ball held on finger 1's sensor axis at a known distance, the mean of 100 voltages on
     /ir/proximity is within 3 noise sigmas of the model's noise-free voltage, and the reading is flagged
     in range."""
-    mount = (k.fk(ARM.home) @ ARM.hand.ir_sensors[0].transform)
+    mount = (k.fk(ARM.home, model=ARM) @ ARM.hand.ir_sensors[0].transform)
     centre = mount[:3, 3] + mount[:3, 2] * (distance + 0.0508)
     scenario = _scenario(tmp_path, centre)
     probe.subscribe(IrProximity, "/ir/proximity", STREAM)
@@ -59,7 +59,7 @@ def test_ir_voltage_follows_the_model_over_topics(tmp_path, probe, graph, distan
 def test_marker_hidden_by_the_arm_is_flagged_over_topics(tmp_path, probe, graph):
     """Pass: a ball placed so that its near marker sits just behind the forearm (seen from the camera bar)
     gives /optotrak/markers samples with that marker invisible and NaN (never zero, never invented)."""
-    shoulder, elbow, wrist = k.arm_points(ARM.home)
+    shoulder, elbow, wrist = k.arm_points(ARM.home, model=ARM)
     config = TrackerConfig()
     bar = np.mean(np.array(config.receivers), axis=0)
     mid = 0.5 * (elbow + wrist)

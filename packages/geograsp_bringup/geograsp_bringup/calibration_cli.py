@@ -5,6 +5,7 @@ import argparse
 import math
 from pathlib import Path
 
+from geograsp_core.arm_model import load_arm_model
 from geograsp_core.errors import CliError
 from geograsp_core.gravity_identification import GravityIdentificationError, identify_gravity, read_torques
 from geograsp_core.kinematic_calibration import (CalibrationError, KinematicParameters, calibrate, nominal_parameters,
@@ -18,7 +19,7 @@ def _mm(value: float) -> str:
 def cmd_kinematics(args: argparse.Namespace) -> int:
     try:
         C, M = read_measurements(Path(args.data))
-        nominal = KinematicParameters.load(Path(args.nominal)) if args.nominal else nominal_parameters()
+        nominal = KinematicParameters.load(Path(args.nominal)) if args.nominal else nominal_parameters(load_arm_model())
         report = calibrate(C, M, nominal, holdout=args.holdout, seed=args.seed)
     except CalibrationError as exc:
         raise CliError(str(exc)) from exc
@@ -54,7 +55,7 @@ def register_kinematics(subparsers) -> None:
 def cmd_gravity(args: argparse.Namespace) -> int:
     try:
         Q, TAU = read_torques(Path(args.data))
-        report = identify_gravity(Q, TAU, holdout=args.holdout, seed=args.seed)
+        report = identify_gravity(Q, TAU, load_arm_model(), holdout=args.holdout, seed=args.seed)
     except GravityIdentificationError as exc:
         raise CliError(str(exc)) from exc
     print(f"{report.rows} static poses; {report.rank} identifiable combinations of 28 mass parameters")

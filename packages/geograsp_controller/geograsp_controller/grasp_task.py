@@ -321,7 +321,7 @@ class GraspTask:
 
     def singularity_sigma(self, q: np.ndarray) -> float:
         """Smallest singular value of the grasp point's 6x7 geometric Jacobian at q (0 when singular)."""
-        J = jacobian(q, self.arm.hand.grasp_point[:3, 3], self.arm)
+        J = jacobian(q, self.arm.hand.grasp_point[:3, 3], model=self.arm)
         return float(np.linalg.svd(J, compute_uv=False)[-1])
 
     def singularity_speed_scale(self, q: np.ndarray) -> float:
@@ -347,7 +347,7 @@ class GraspTask:
 
     def _actual_grasp_point(self, q, qd) -> KinematicState:
         T = self._grasp_point(q)
-        v = jacobian(q, self.arm.hand.grasp_point[:3, 3], self.arm)[:3] @ qd
+        v = jacobian(q, self.arm.hand.grasp_point[:3, 3], model=self.arm)[:3] @ qd
         return KinematicState(T[:3, 3], v, np.zeros(3))
 
     def engage_estop(self, now: float) -> None:

@@ -18,6 +18,7 @@ from .errors import ConfigError
 from .transforms import make_transform, rpy_to_matrix
 
 N_JOINTS = 7
+DEFAULT_SENSOR_GAIN = math.pi / 100000.0   # rad/count: the joint angle sensors of joints 1-5 (thesis 3.2.4)
 
 
 @dataclass(frozen=True)
@@ -91,6 +92,8 @@ class ArmModel:
     home: np.ndarray
     links: tuple[LinkInertia, ...]
     hand: HandModel
+    sensor_gain: np.ndarray = field(default_factory=lambda: np.full(N_JOINTS, DEFAULT_SENSOR_GAIN))
+    #                            rad/count: each joint's angle sensor (``joint_sensors.gain``, thesis 3.2.4)
     source: Path = field(default=Path())
 
     @functools.cached_property
@@ -224,8 +227,21 @@ def parse_arm_model(data: dict, source: Path = Path()) -> ArmModel:
         home=home,
         links=tuple(links),
         hand=hand_model,
+        sensor_gain=_sensor_gain(data.get("joint_sensors", {}), source),
         source=source,
     )
+
+
+def _sensor_gain(section, source: Path) -> np.ndarray:
+    """``joint_sensors.gain`` (rad/count, one per joint; default :data:`DEFAULT_SENSOR_GAIN`)."""
+    if not isinstance(section, dict):
+        raise ConfigError(f"{source}: joint_sensors must be a mapping")
+    if "gain" not in section:
+        return np.full(N_JOINTS, DEFAULT_SENSOR_GAIN)
+    gain = _vector(section["gain"], "joint_sensors.gain", N_JOINTS)
+    if not np.all(gain > 0):
+        raise ConfigError(f"{source}: joint_sensors.gain must be positive")
+    return gain
 
 
 def load_arm_model(path: Path | str | None = None) -> ArmModel:

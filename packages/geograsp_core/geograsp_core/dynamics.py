@@ -14,7 +14,7 @@ import functools
 import numpy as np
 
 from . import kinematics_kernels as kk
-from .arm_model import ArmModel, load_arm_model
+from .arm_model import ArmModel
 from .kinematics import frame_axes, frames
 from .transforms import cross3
 
@@ -44,14 +44,14 @@ def _mass_arrays(arm: ArmModel, include_hand: bool) -> tuple[np.ndarray, np.ndar
     return np.array([m for m, _ in params], dtype=float), np.array([mc for _, mc in params], dtype=float)
 
 
-def gravity_torques(q, model: ArmModel | None = None, gravity=GRAVITY, payload_mass: float = 0.0,
+def gravity_torques(q, model: ArmModel, gravity=GRAVITY, payload_mass: float = 0.0,
                     payload_point=None, include_hand: bool = True) -> np.ndarray:
     """Joint torques (7,) that hold configuration q static against gravity (a compiled backward
     Newton-Euler recursion, :func:`~geograsp_core.kinematics_kernels.gravity_torques`).
 
     ``payload_point``: payload centre of mass in frame 7 (default: the hand's grasp point).
     """
-    arm = model if model is not None else load_arm_model()
+    arm = model
     masses, moments = _mass_arrays(arm, include_hand)
     if payload_mass > 0.0:
         point = arm.hand.grasp_point[:3, 3] if payload_point is None else np.asarray(payload_point, dtype=float)
@@ -64,10 +64,10 @@ def gravity_torques(q, model: ArmModel | None = None, gravity=GRAVITY, payload_m
     return out
 
 
-def gravity_torques_reference(q, model: ArmModel | None = None, gravity=GRAVITY, payload_mass: float = 0.0,
+def gravity_torques_reference(q, model: ArmModel, gravity=GRAVITY, payload_mass: float = 0.0,
                               payload_point=None, include_hand: bool = True) -> np.ndarray:
     """:func:`gravity_torques` in plain Python floats (the reference the kernel is tested against)."""
-    arm = model if model is not None else load_arm_model()
+    arm = model
     f = frame_axes(q, arm)
     gx, gy, gz = (float(v) for v in gravity)
     params = list(_mass_parameters_cached(arm, include_hand))
@@ -97,12 +97,12 @@ def gravity_torques_reference(q, model: ArmModel | None = None, gravity=GRAVITY,
     return torques
 
 
-def gravity_regressor(q, model: ArmModel | None = None, gravity=GRAVITY) -> np.ndarray:
+def gravity_regressor(q, model: ArmModel, gravity=GRAVITY) -> np.ndarray:
     """K(q) (7 x 28) with tau = K(q) Phi, Phi = [m_1, m_1 c_1 (3), ..., m_7, m_7 c_7 (3)] (3.72).
 
     c_i in DH frame i; the hand is not separated from link 7 here (identification lumps them).
     """
-    arm = model if model is not None else load_arm_model()
+    arm = model
     f = frames(q, arm)
     g = np.asarray(gravity, dtype=float)
     K = np.zeros((7, 28))
@@ -118,7 +118,7 @@ def gravity_regressor(q, model: ArmModel | None = None, gravity=GRAVITY) -> np.n
     return K
 
 
-def mass_parameter_vector(model: ArmModel | None = None, include_hand: bool = True) -> np.ndarray:
+def mass_parameter_vector(model: ArmModel, include_hand: bool = True) -> np.ndarray:
     """Phi (28,) of the configured model, for :func:`gravity_regressor`."""
-    arm = model if model is not None else load_arm_model()
+    arm = model
     return np.concatenate([np.concatenate(([m], mc)) for m, mc in _mass_parameters(arm, include_hand)])

@@ -21,7 +21,7 @@ import numpy as np
 import yaml
 from scipy.linalg import qr
 
-from .arm_model import ArmModel, load_arm_model
+from .arm_model import ArmModel
 from .dynamics import GRAVITY, gravity_regressor, mass_parameter_vector
 from .errors import GeograspError
 from .numeric_csv import read_columns, write_columns
@@ -83,7 +83,7 @@ class GravityModel:
             raise GravityIdentificationError(f"{path}: NaN or inf")
         return cls(gravity, phi)
 
-    def torques(self, q, arm: ArmModel | None = None) -> np.ndarray:
+    def torques(self, q, arm: ArmModel) -> np.ndarray:
         """Static gravity torques (N m) at q with these parameters."""
         return gravity_regressor(q, arm, self.gravity) @ self.phi
 
@@ -110,11 +110,10 @@ def _rms(x: np.ndarray) -> float:
     return float(np.sqrt(np.mean(x ** 2))) if x.size else math.nan
 
 
-def identify_gravity(Q: np.ndarray, TAU: np.ndarray, arm: ArmModel | None = None, gravity=GRAVITY,
+def identify_gravity(Q: np.ndarray, TAU: np.ndarray, arm: ArmModel, gravity=GRAVITY,
                      prior: np.ndarray | None = None, holdout: float = 0.2, seed: int = 0,
                      rel_tol: float = 1e-8) -> GravityReport:
     """Identify Phi from static poses Q (m, 7) and holding torques TAU (m, 7)."""
-    arm = arm or load_arm_model()
     Q = np.atleast_2d(np.asarray(Q, dtype=float))
     TAU = np.atleast_2d(np.asarray(TAU, dtype=float))
     if Q.shape[1:] != (7,) or TAU.shape != Q.shape:

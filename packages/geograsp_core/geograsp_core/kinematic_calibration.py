@@ -24,12 +24,11 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from .arm_model import ArmModel, arm_config_path, load_arm_model
+from .arm_model import ArmModel
 from .errors import GeograspError
 from .numeric_csv import read_columns, write_columns
 
 MEASUREMENT_COLUMNS = [f"c{i}" for i in range(1, 8)] + ["mx", "my", "mz"]
-ENCODER_GAIN = math.pi / 100000.0       # rad/count, joints 1-5 (thesis 3.2.4)
 
 
 class CalibrationError(GeograspError):
@@ -198,11 +197,9 @@ class KinematicParameters:
         return J.reshape(3 * m, 44)
 
 
-def nominal_parameters(arm: ArmModel | None = None, tool=(0.0, 0.0, 0.0)) -> KinematicParameters:
+def nominal_parameters(arm: ArmModel, tool=(0.0, 0.0, 0.0)) -> KinematicParameters:
     """The thesis DH table from the arm config, identity base, zero offsets, the configured sensor gains."""
-    arm = arm or load_arm_model()
-    raw = yaml.safe_load(Path(arm.source if arm.source.name else arm_config_path()).read_text())
-    gains = np.array(raw.get("joint_sensors", {}).get("gain", [ENCODER_GAIN] * 7), dtype=float)
+    gains = arm.sensor_gain.copy()
     return KinematicParameters(np.zeros(3), np.zeros(3), gains, np.zeros(7), arm.d.copy(), arm.a.copy(),
                                arm.alpha.copy(), np.asarray(tool, dtype=float))
 
@@ -297,10 +294,10 @@ def _identifiability(Js: np.ndarray, names: list[str], rel_tol: float):
 
 
 def reference_rank(nominal: KinematicParameters, rows: int = 60, seed: int = 0, rel_tol: float = 1e-7) -> int:
-    """Rank of the scaled Jacobian on well-spread random configurations: what good data identifies."""
-    arm = load_arm_model()
+    """Rank of the scaled Jacobian on well-spread random configurations (any joint angles: the rank is
+    generic): what good data identifies."""
     rng = np.random.default_rng(seed)
-    theta = rng.uniform(arm.lower, arm.upper, size=(rows, 7))
+    theta = rng.uniform(-math.pi, math.pi, size=(rows, 7))
     C = (theta - nominal.offset) / nominal.gain
     J = nominal.jacobian(C)[:, free_parameter_mask()]
     norms = np.linalg.norm(J, axis=0)
@@ -309,7 +306,7 @@ def reference_rank(nominal: KinematicParameters, rows: int = 60, seed: int = 0, 
     return int(np.sum(s > rel_tol * s[0]))
 
 
-def calibrate(C: np.ndarray, M: np.ndarray, nominal: KinematicParameters | None = None, holdout: float = 0.2,
+def calibrate(C: np.ndarray, M: np.ndarray, nominal: KinematicParameters, holdout: float = 0.2,
               seed: int = 0, max_iterations: int = 100, rel_tol: float = 1e-7) -> CalibrationReport:
     """Calibrate from readings C (m, 7) and marker positions M (m, 3). ``holdout``: the fraction of rows kept
     out of the fit to measure the accuracy on unseen poses."""
@@ -321,7 +318,6 @@ def calibrate(C: np.ndarray, M: np.ndarray, nominal: KinematicParameters | None 
         raise CalibrationError("the data contain NaN or inf")
     if not 0.0 <= holdout < 1.0:
         raise CalibrationError(f"holdout must be in [0, 1), got {holdout}")
-    nominal = nominal or nominal_parameters()
     mask = free_parameter_mask()
     names = [n for n, f in zip(KinematicParameters.names(), mask) if f]
     n_free = int(mask.sum())

@@ -28,7 +28,7 @@ import numpy as np
 
 from . import ik_kernels as ikk
 from . import kinematics_kernels as kk
-from .arm_model import ArmModel, load_arm_model
+from .arm_model import ArmModel
 from .errors import GeograspError
 from .transforms import cross3, invert_transform
 
@@ -82,10 +82,6 @@ class IkResult:
     reason: str            # why the branch changed ("" otherwise)
 
 
-def _arm(model: ArmModel | None) -> ArmModel:
-    return model if model is not None else load_arm_model()
-
-
 def _check_q(q) -> np.ndarray:
     q = np.asarray(q, dtype=float)
     if q.shape != (7,):
@@ -110,12 +106,12 @@ def _check_pose(T) -> np.ndarray:
 # ----------------------------------------------------------------------------------------------- forward
 
 
-def frame_axes(q, model: ArmModel | None = None) -> list[tuple[list[list[float]], list[float]]]:
+def frame_axes(q, model: ArmModel) -> list[tuple[list[list[float]], list[float]]]:
     """Rotations (row-major nested lists) and origins of DH frames 0..7 in the base frame, in plain floats.
 
     The fast path behind :func:`frames` (numpy on 3x3 blocks costs ~10x more per call).
     """
-    arm = _arm(model)
+    arm = model
     q = _check_q(q).tolist()
     d_all, a_all = arm.dh_floats
     cos_alpha, sin_alpha = arm.cos_alpha, arm.sin_alpha
@@ -139,15 +135,15 @@ def frame_axes(q, model: ArmModel | None = None) -> list[tuple[list[list[float]]
     return out
 
 
-def frame_arrays(q, model: ArmModel | None = None) -> tuple[np.ndarray, np.ndarray]:
+def frame_arrays(q, model: ArmModel) -> tuple[np.ndarray, np.ndarray]:
     """Rotations (8, 3, 3) and origins (8, 3) of DH frames 0..7 in the base frame (compiled kernel)."""
-    arm = _arm(model)
+    arm = model
     R, o = np.empty((8, 3, 3)), np.empty((8, 3))
     kk.frames(_check_q(q), arm.dh_array, R, o)
     return R, o
 
 
-def frames(q, model: ArmModel | None = None) -> list[np.ndarray]:
+def frames(q, model: ArmModel) -> list[np.ndarray]:
     """Poses of DH frames 0..7 in the base frame (8 transforms, frame 0 = identity)."""
     R, o = frame_arrays(q, model)
     out = np.zeros((8, 4, 4))
@@ -157,7 +153,7 @@ def frames(q, model: ArmModel | None = None) -> list[np.ndarray]:
     return list(out)
 
 
-def fk(q, model: ArmModel | None = None) -> np.ndarray:
+def fk(q, model: ArmModel) -> np.ndarray:
     """Pose (4x4) of DH frame 7 in the base frame."""
     R, o = frame_arrays(q, model)
     T = np.eye(4)
@@ -166,7 +162,7 @@ def fk(q, model: ArmModel | None = None) -> np.ndarray:
     return T
 
 
-def tool_pose(q, tool: np.ndarray, model: ArmModel | None = None) -> np.ndarray:
+def tool_pose(q, tool: np.ndarray, model: ArmModel) -> np.ndarray:
     """Pose in the base frame of a tool frame given in frame 7 (e.g. the hand's grasp point)."""
     return fk(q, model) @ tool
 
@@ -176,7 +172,7 @@ def flange_target(tool_target: np.ndarray, tool: np.ndarray) -> np.ndarray:
     return np.asarray(tool_target, dtype=float) @ invert_transform(tool)
 
 
-def arm_points(q, model: ArmModel | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def arm_points(q, model: ArmModel) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Shoulder, elbow and wrist positions (origins of frames 1, 3, 5) in the base frame."""
     f = frame_axes(q, model)
     return np.array(f[1][1]), np.array(f[3][1]), np.array(f[5][1])
@@ -196,7 +192,7 @@ def _reference_axes(n: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return r0, cross3(n, r0)
 
 
-def arm_angle(q, model: ArmModel | None = None) -> float:
+def arm_angle(q, model: ArmModel) -> float:
     """Elbow angle psi (rad, in (-pi, pi]) of configuration q; see the module docstring for the convention."""
     shoulder, elbow, wrist = arm_points(q, model)
     line = wrist - shoulder
@@ -366,14 +362,14 @@ def _into_limits(q: np.ndarray, arm: ArmModel, tol: float = 1e-12) -> np.ndarray
     return q
 
 
-def ik(T, psi: float, within_limits: bool = True, model: ArmModel | None = None) -> list[np.ndarray]:
+def ik(T, psi: float, within_limits: bool = True, *, model: ArmModel) -> list[np.ndarray]:
     """Every joint solution (up to 8 branches) putting frame 7 at T with elbow angle psi.
 
     Returns only in-limit solutions when ``within_limits`` (possibly an empty list).
     Raises :class:`UnreachablePose` (wrist out of reach), :class:`SingularConfiguration`
     (psi undefined, or every branch singular) and :class:`InvalidInput`.
     """
-    arm = _arm(model)
+    arm = model
     T = _check_pose(T)
     if not math.isfinite(psi):
         raise InvalidInput(f"psi must be finite, got {psi}")
@@ -475,10 +471,10 @@ def _intervals_for(circles, branch: Branch, arm: ArmModel) -> list[tuple[float, 
     return merged
 
 
-def feasible_psi_intervals(T, model: ArmModel | None = None) -> dict[Branch, list[tuple[float, float]]]:
+def feasible_psi_intervals(T, model: ArmModel) -> dict[Branch, list[tuple[float, float]]]:
     """For each branch, the psi intervals (rad, lo < hi, lo in [-pi, pi), hi may exceed pi) whose
     solutions respect every joint limit. End points are computed in closed form."""
-    arm = _arm(model)
+    arm = model
     circles = _elbow_circles(_check_pose(T), arm)
     return {branch: _intervals_for(circles, branch, arm) for branch in ALL_BRANCHES}
 
@@ -496,7 +492,7 @@ def _nearest_in_intervals(psi: float, intervals: list[tuple[float, float]], marg
     return best
 
 
-def ik_nearest(T, q_ref, model: ArmModel | None = None, psi_margin: float = 1e-6,
+def ik_nearest(T, q_ref, model: ArmModel, psi_margin: float = 1e-6,
                refine_iterations: int = 2) -> IkResult:
     """The in-limit IK solution nearest to ``q_ref`` (Euclidean in joint space).
 
@@ -506,7 +502,7 @@ def ik_nearest(T, q_ref, model: ArmModel | None = None, psi_margin: float = 1e-6
     solution over all branches is returned with ``branch_changed`` set and the reason.
     Raises :class:`UnreachablePose` when no in-limit solution exists.
     """
-    arm = _arm(model)
+    arm = model
     T = _check_pose(T)
     q_ref = _check_q(q_ref)
     status, psi_ref = ikk.arm_angle(q_ref, arm.dh_array)
@@ -575,7 +571,7 @@ def _refine(circle, branch, psi, q, q_ref, arm, intervals, iterations):
 # ----------------------------------------------------------------------------------------------- differential
 
 
-def jacobian(q, point=None, model: ArmModel | None = None) -> np.ndarray:
+def jacobian(q, point=None, *, model: ArmModel) -> np.ndarray:
     """Geometric Jacobian (6x7: linear rows first, then angular) of a point fixed in frame 7
     (``point`` in frame-7 coordinates, default its origin), expressed in the base frame."""
     f = frames(q, model)
@@ -588,7 +584,7 @@ def jacobian(q, point=None, model: ArmModel | None = None) -> np.ndarray:
     return J
 
 
-def jacobian_derivative(q, qd, point=None, model: ArmModel | None = None) -> np.ndarray:
+def jacobian_derivative(q, qd, point=None, *, model: ArmModel) -> np.ndarray:
     """Time derivative dJ/dt (6x7) of :func:`jacobian` along joint velocity qd."""
     f = frames(q, model)
     qd = _check_q(qd)
@@ -610,7 +606,7 @@ def jacobian_derivative(q, qd, point=None, model: ArmModel | None = None) -> np.
     return Jd
 
 
-def arm_angle_gradient(q, model: ArmModel | None = None, step: float = 1e-6) -> np.ndarray:
+def arm_angle_gradient(q, model: ArmModel, step: float = 1e-6) -> np.ndarray:
     """d psi / d q (7,) by central differences of :func:`arm_angle`."""
     q = _check_q(q)
     grad = np.zeros(7)
@@ -622,7 +618,7 @@ def arm_angle_gradient(q, model: ArmModel | None = None, step: float = 1e-6) -> 
 
 
 def joint_rates(q, twist, twist_dot=None, qd=None, point=None, psi_rate: float = 0.0,
-                model: ArmModel | None = None) -> tuple[np.ndarray, np.ndarray]:
+                *, model: ArmModel) -> tuple[np.ndarray, np.ndarray]:
     """Joint velocity and acceleration that realise a Cartesian twist (v, w) and its derivative at ``point``
     while the elbow angle changes at ``psi_rate`` (0 holds psi): the augmented Jacobian [J; dpsi/dq].
 
@@ -633,7 +629,7 @@ def joint_rates(q, twist, twist_dot=None, qd=None, point=None, psi_rate: float =
     twist = np.asarray(twist, dtype=float)
     if twist.shape != (6,) or not np.all(np.isfinite(twist)):
         raise InvalidInput("twist must be 6 finite numbers (v then w)")
-    J = jacobian(q, point, model)
+    J = jacobian(q, point, model=model)
     g = arm_angle_gradient(q, model)
     J_aug = np.vstack((J, g))
     if np.linalg.cond(J_aug) > 1e8:
@@ -643,7 +639,7 @@ def joint_rates(q, twist, twist_dot=None, qd=None, point=None, psi_rate: float =
         return rates, np.zeros(7)
     twist_dot = np.asarray(twist_dot, dtype=float)
     qd_used = rates if qd is None else _check_q(qd)
-    Jd = jacobian_derivative(q, qd_used, point, model)
+    Jd = jacobian_derivative(q, qd_used, point, model=model)
     h = 1e-6
     g_dot = (arm_angle_gradient(q + h * qd_used, model) - arm_angle_gradient(q - h * qd_used, model)) / (2 * h)
     rhs = np.append(twist_dot - Jd @ qd_used, -g_dot @ qd_used)
@@ -651,14 +647,14 @@ def joint_rates(q, twist, twist_dot=None, qd=None, point=None, psi_rate: float =
 
 
 def joint_rates_along(T, velocity, acceleration, psi: float, branch: Branch, h: float = 2e-3,
-                      model: ArmModel | None = None) -> tuple[np.ndarray, np.ndarray]:
+                      *, model: ArmModel) -> tuple[np.ndarray, np.ndarray]:
     """Joint velocity and acceleration (rad/s, rad/s^2) of the IK solution on ``branch`` at elbow angle
     ``psi`` as frame 7 translates with ``velocity`` and ``acceleration`` (m/s, m/s^2; orientation held),
     by central differences of the closed-form IK over +-h seconds. psi is held, as :func:`joint_rates`
     does with its augmented Jacobian, at a fraction of its cost (three closed-form solutions).
     Raises KinematicsError when the neighbouring poses have no solution on that branch.
     """
-    arm = _arm(model)
+    arm = model
     T = _check_pose(T)
     v = np.asarray(velocity, dtype=float)
     a = np.asarray(acceleration, dtype=float)

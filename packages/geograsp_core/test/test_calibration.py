@@ -42,7 +42,7 @@ def test_model_matches_forward_kinematics_and_its_screw_jacobian_matches_differe
     q = rng.uniform(ARM.lower, ARM.upper, size=(4, 7))
     P = nominal.marker_positions(q / nominal.gain)
     for qi, p in zip(q, P):
-        assert np.allclose((fk(qi) @ np.array([*TOOL, 1.0]))[:3], p, atol=1e-12)
+        assert np.allclose((fk(qi, model=ARM) @ np.array([*TOOL, 1.0]))[:3], p, atol=1e-12)
     _, true = _true(rng)
     C = q / true.gain
     x = true.vector()

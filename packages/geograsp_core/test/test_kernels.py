@@ -65,7 +65,7 @@ def test_joint_rates_along_a_translation_match_the_jacobian():
     rng = np.random.default_rng(4)
     checked = 0
     for q in _configurations(80, 5):
-        J = kinematics.jacobian(q, None, ARM)
+        J = kinematics.jacobian(q, None, model=ARM)
         if np.linalg.svd(J, compute_uv=False)[-1] < 0.05:
             continue                          # near a singularity the differences are not a test
         T = kinematics.fk(q, ARM)

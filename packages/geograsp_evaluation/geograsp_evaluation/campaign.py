@@ -37,7 +37,7 @@ def run_spec(spec: dict) -> dict:
     trial = TrialSpec.from_dict(spec)
     try:
         scenario, config = trial.build()
-        result = dataclasses.asdict(run_trial(scenario, trial.seed, config, _arm()))
+        result = dataclasses.asdict(run_trial(scenario, trial.seed, config, arm=_arm()))
     except Exception as exc:  # noqa: BLE001 - a campaign reports every failure and goes on
         result = {"seed": trial.seed, "controller": trial.controller, "result": "ERROR", "failure": repr(exc),
                   "states": [], "transitions": []}

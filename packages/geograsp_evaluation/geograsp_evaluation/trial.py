@@ -22,7 +22,7 @@ from geograsp_controller.control_cycle import ControlCycle, JointStateInput, Pos
 from geograsp_controller.grasp_task import (DYNAMIC_GRASP, END, IK_FAILURE, OVERRUN_ABORT, PENDING, TaskState,
                                             TaskConfig)
 from geograsp_controller.object_estimator import EstimatorConfig
-from geograsp_core.arm_model import ArmModel, load_arm_model
+from geograsp_core.arm_model import ArmModel
 from geograsp_core.lockstep import BarrierSchedule, Participant
 from geograsp_core.scenario import Scenario
 from geograsp_core.sim_clock import StepClock
@@ -139,10 +139,9 @@ def graph_parameters(config: TrialConfig) -> dict[str, dict[str, object]]:
 
 
 def run_trial(scenario: Scenario, seed: int, config: TrialConfig | None = None,
-              arm: ArmModel | None = None) -> TrialResult:
+              *, arm: ArmModel) -> TrialResult:
     """Run the task once on ``scenario`` (its motion and surface) and return the outcome and metrics."""
     config = config or TrialConfig()
-    arm = arm or load_arm_model()
     wall0 = time.perf_counter()
     clock = StepClock.from_rate(config.physics_rate)
     control_every = clock.steps_in(1.0 / config.control_rate, "control_rate")

@@ -6,10 +6,11 @@ from pathlib import Path
 
 import numpy as np
 
+from geograsp_core.arm_model import load_arm_model
 from geograsp_core.errors import CliError
-from geograsp_core.kinematic_calibration import write_measurements
+from geograsp_core.kinematic_calibration import nominal_parameters, write_measurements
 
-from .calibration_data import collect_measurements, true_parameters
+from .calibration_data import DEFAULT_TOOL, collect_measurements, true_parameters
 from .tracker_model import TrackerConfig
 
 
@@ -19,9 +20,10 @@ def cmd_collect(args: argparse.Namespace) -> int:
     if not args.noise >= 0:
         raise CliError(f"--noise must be >= 0, got {args.noise}")
     rng = np.random.default_rng(args.seed)
-    true = true_parameters(rng)
+    arm = load_arm_model()
+    true = true_parameters(rng, nominal_parameters(arm, tool=DEFAULT_TOOL))
     try:
-        C, M, skipped = collect_measurements(true, args.rows, rng, tracker=TrackerConfig(noise_sigma=args.noise))
+        C, M, skipped = collect_measurements(true, args.rows, rng, arm, tracker=TrackerConfig(noise_sigma=args.noise))
     except RuntimeError as exc:
         raise CliError(str(exc)) from exc
     write_measurements(Path(args.out), C, M)

@@ -15,8 +15,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from geograsp_core.arm_model import ArmModel, load_arm_model
-from geograsp_core.kinematic_calibration import KinematicParameters, nominal_parameters
+from geograsp_core.arm_model import ArmModel
+from geograsp_core.kinematic_calibration import KinematicParameters
 
 from .arm_geometry import arm_capsules, blocked_sight_lines
 from .tracker_model import TrackerConfig
@@ -38,10 +38,9 @@ class Miscalibration:
     tool: float = 0.005                   # m
 
 
-def true_parameters(rng: np.random.Generator, nominal: KinematicParameters | None = None,
+def true_parameters(rng: np.random.Generator, nominal: KinematicParameters,
                     spread: Miscalibration = Miscalibration()) -> KinematicParameters:
     """A miscalibrated arm: nominal plus random departures, in the cell's OPTOTRAK frame."""
-    nominal = nominal or nominal_parameters(tool=DEFAULT_TOOL)
     true = KinematicParameters.from_vector(nominal.vector())
     true.base_xyz = np.array(DEFAULT_BASE_XYZ) + rng.normal(0.0, 0.01, 3)
     true.base_rpy = np.array(DEFAULT_BASE_RPY) + rng.normal(0.0, math.radians(0.5), 3)
@@ -56,11 +55,10 @@ def true_parameters(rng: np.random.Generator, nominal: KinematicParameters | Non
 
 
 def collect_measurements(true: KinematicParameters, rows: int, rng: np.random.Generator,
-                         arm: ArmModel | None = None, tracker: TrackerConfig = TrackerConfig(),
+                         arm: ArmModel, tracker: TrackerConfig = TrackerConfig(),
                          rvdt_noise_counts: float = 2.0, limit_margin: float = math.radians(5.0),
                          max_attempts: int = 100) -> tuple[np.ndarray, np.ndarray, int]:
     """(C (rows, 7) raw readings, M (rows, 3) measured marker positions, occluded poses skipped)."""
-    arm = arm or load_arm_model()
     receivers_base = np.array(tracker.receivers, dtype=float)
     T_base = true.base_transform()
     C_out, M_out = [], []

@@ -31,7 +31,7 @@ def test_marker_blocked_by_the_arm_is_flagged_never_zero():
     """Pass (constructed case): a marker placed just behind the forearm, on the line to every receiver, is
     invisible: its position is NaN (never 0 or invented), and the sample is invalid."""
     q = ARM.home
-    shoulder, elbow, wrist = k.arm_points(q)
+    shoulder, elbow, wrist = k.arm_points(q, model=ARM)
     config = TrackerConfig(occlusion=True, marker_distances=(0.15, 0.25))
     model = OptotrakModel(config, ARM, np.random.default_rng(1))
     mid_forearm = 0.5 * (elbow + wrist)
@@ -66,7 +66,7 @@ def test_segment_distances_match_dense_sampling():
 
 def test_capsules_cover_the_arm():
     caps = arm_capsules(ARM.home, ARM)
-    shoulder, elbow, wrist = k.arm_points(ARM.home)
+    shoulder, elbow, wrist = k.arm_points(ARM.home, model=ARM)
     assert np.allclose(caps[1][0], shoulder) and np.allclose(caps[1][1], elbow) and np.allclose(caps[2][1], wrist)
     assert blocked_sight_lines(np.array([elbow + [0, 0, 0.3]]), np.array([elbow - [0, 0, 0.3]]), caps)[0]
 

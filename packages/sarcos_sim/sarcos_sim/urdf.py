@@ -21,7 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
-from geograsp_core.arm_model import ArmModel, load_arm_model
+from geograsp_core.arm_model import ArmModel
 from geograsp_core.transforms import matrix_to_rpy
 
 FRAME_MASS = 1e-4
@@ -79,9 +79,9 @@ def _capsule_between(p0: np.ndarray, p1: np.ndarray, radius: float) -> str:
             f'<visual>{origin}<geometry>{geometry}</geometry></visual>')
 
 
-def build_urdf(model: ArmModel | None = None) -> str:
+def build_urdf(model: ArmModel) -> str:
     """The URDF document (string)."""
-    arm = model if model is not None else load_arm_model()
+    arm = model
     parts = ['<?xml version="1.0"?>', '<robot name="sarcos_dextrous_arm">',
              '<link name="base_link">' + _inertial(20.0, (0, 0, 0.05), (0.3, 0.3, 0.3))
              + _capsule_between(np.zeros(3), np.array([0.0, 0.0, 0.10]), 0.08) + '</link>']
@@ -139,7 +139,7 @@ def build_urdf(model: ArmModel | None = None) -> str:
     return "\n".join(parts) + "\n"
 
 
-def write_urdf(path: Path | str, model: ArmModel | None = None) -> Path:
+def write_urdf(path: Path | str, model: ArmModel) -> Path:
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(build_urdf(model))

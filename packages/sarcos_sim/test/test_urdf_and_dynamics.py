@@ -20,7 +20,7 @@ PYBULLET_FLOAT32_TOLERANCE = 1e-6
 def robot(tmp_path_factory):
     client = pybullet.connect(pybullet.DIRECT)
     pybullet.setGravity(0, 0, -9.81, physicsClientId=client)
-    path = write_urdf(tmp_path_factory.mktemp("urdf") / "sarcos.urdf")
+    path = write_urdf(tmp_path_factory.mktemp("urdf") / "sarcos.urdf", model=ARM)
     body = pybullet.loadURDF(str(path), useFixedBase=True, flags=pybullet.URDF_USE_INERTIA_FROM_FILE,
                              physicsClientId=client)
     joints = {pybullet.getJointInfo(body, j, physicsClientId=client)[1].decode(): j
@@ -64,7 +64,7 @@ def test_pybullet_link_frames_equal_the_dh_forward_kinematics(robot):
     for _ in range(200):
         q = rng.uniform(ARM.lower, ARM.upper)
         _set(robot, q)
-        frames = k.frames(q)
+        frames = k.frames(q, ARM)
         for i in range(1, 8):
             T = _link_pose(robot, f"dh_frame_{i}")
             worst = max(worst, np.max(np.abs(T - frames[i])))
@@ -90,7 +90,7 @@ def test_gravity_model_matches_pybullet_inverse_dynamics(robot):
         full = [float(q[arm_idx.index(j)]) if j in arm_idx else 0.0 for j in movable]
         tau = pybullet.calculateInverseDynamics(body, full, [0.0] * len(movable), [0.0] * len(movable),
                                                 physicsClientId=client)
-        ours = gravity_torques(q)
+        ours = gravity_torques(q, model=ARM)
         theirs = np.array([tau[movable.index(j)] for j in arm_idx])
         assert np.max(np.abs(ours - theirs)) < 0.01
 
@@ -100,4 +100,4 @@ def test_gravity_is_linear_in_the_mass_parameters():
     rng = np.random.default_rng(5)
     for _ in range(20):
         q = rng.uniform(ARM.lower, ARM.upper)
-        assert np.allclose(gravity_regressor(q) @ mass_parameter_vector(), gravity_torques(q), atol=1e-12)
+        assert np.allclose(gravity_regressor(q, model=ARM) @ mass_parameter_vector(model=ARM), gravity_torques(q, model=ARM), atol=1e-12)
