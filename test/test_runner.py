@@ -52,6 +52,36 @@ def test_full_graph_grasps_records_and_stops_cleanly(tmp_path):
         assert stats["cpu_percent"] >= 0 and stats["rates_hz"]
 
 
+def test_a_namespaced_graph_grasps_with_every_topic_under_its_namespace(tmp_path):
+    """Pass (lockstep): `run.py --namespace /cell1 --remap estop:=/operator/estop` grasps (exit 0, SUCCESS):
+    the runner finds the graph through the nodes' own registrations and endpoints in that namespace; the
+    recording holds every documented topic under /cell1 (but /clock, global as ROS tools expect) and no
+    graph topic outside it."""
+    report = tmp_path / "report.json"
+    result = run_runner(["--duration", "3", "--namespace", "/cell1", "--remap", "estop:=/operator/estop",
+                         "--record", str(tmp_path / "rec"), "--report", str(report), "--quiet"])
+    assert result.returncode == 0, result.output[-3000:]
+    data = json.loads(report.read_text())
+    assert data["result"] == "SUCCESS", data["states"]
+    from mcap.reader import make_reader
+
+    with open(data["mcap"], "rb") as f:
+        recorded = {ch.topic for ch in make_reader(f).get_summary().channels.values()}
+    expected = {t if t == "/clock" else "/cell1" + t for t in REQUIRED_TOPICS}
+    assert expected <= recorded, expected - recorded
+    outside = {t for t in recorded - {"/clock", "/rosout", "/parameter_events"} if not t.startswith("/cell1/")}
+    assert not outside, outside
+
+
+def test_a_malformed_namespace_or_remapping_is_refused_before_any_node_starts():
+    """Pass: `--namespace 1cell` and `--remap estop` exit 2 with a usage error naming the rule, and start
+    no node."""
+    for argv, words in ((["--namespace", "1cell"], "not a ROS namespace"), (["--remap", "estop"], "FROM:=TO")):
+        result = run_runner(argv, timeout=60)
+        assert result.returncode == 2, result.output
+        assert words in result.output and "started" not in result.output, result.output
+
+
 def test_the_default_scenario_grasps_with_1khz_control(tmp_path):
     """Pass (lockstep): with the controller at control_rate 1000 Hz (a cycle, a barrier and a command at
     every physics step) the default scenario is grasped and carried home: run.py exits 0 with result

@@ -4,14 +4,17 @@
     .venv/bin/python tools/package_docs.py [--check]
 
 The parameters come from the node's ``PARAMS`` (name, default, unit, range, read-only, description: the
-one place they are declared); the topics from the runner's graph description. Each README keeps its own
+one place they are declared); the topics from the node's own code: the ``topics.NAME`` its publishers and
+subscriptions are created with (and the lockstep registration, for a participant). Each README keeps its own
 text; only the parts between ``<!-- generated: NAME -->`` and ``<!-- end: NAME -->`` are rewritten.
 ``--check`` writes nothing and exits 1 when a README is out of date (the test suite runs it).
 """
 from __future__ import annotations
 
 import argparse
+import ast
 import importlib
+import importlib.util
 import re
 import sys
 from pathlib import Path
@@ -55,13 +58,68 @@ def parameter_table(module: str) -> str:
     return "\n".join(rows)
 
 
-def topic_list(node: str) -> str:
-    from geograsp_bringup.runner import PUBLISHES, SUBSCRIBES
+def _definitions(module: str) -> tuple[ast.Module, dict[str, str]]:
+    """``module``'s syntax tree and the names it imports from first-party modules (name -> module)."""
+    tree = ast.parse(Path(importlib.util.find_spec(module).origin).read_text())
+    package = module.rpartition(".")[0]
+    imported = {}
+    for node in ast.walk(tree):
+        if isinstance(node, ast.ImportFrom) and node.module is not None or isinstance(node, ast.ImportFrom) and node.level:
+            source = ("." * node.level + (node.module or "")) if node.level else node.module
+            source = importlib.util.resolve_name(source, package) if node.level else source
+            if source.split(".")[0].startswith(("geograsp", "sarcos_sim", "optotrak_bridge", "ir_proximity")):
+                imported.update({alias.asname or alias.name: source for alias in node.names})
+    return tree, imported
 
-    pubs = ", ".join(f"`{t}`" for t in PUBLISHES.get(node, ())) or "none"
-    subs = ", ".join(f"`{t}`" for t in SUBSCRIBES.get(node, ())) or "none"
+
+def _scan(body: ast.AST, imported: dict[str, str], published: list[str], subscribed: list[str], depth: int) -> None:
+    """Add the topics ``body`` creates publishers and subscriptions with; follow calls of first-party
+    functions and classes (a node's ``GroundTruthReader``, its lockstep registration) ``depth`` levels."""
+    from geograsp_ros import topics
+
+    calls = sorted((n for n in ast.walk(body) if isinstance(n, ast.Call)), key=lambda n: (n.lineno, n.col_offset))
+    for call in calls:
+        func = call.func
+        if isinstance(func, ast.Name) and func.id in imported and depth > 0:
+            tree, inner = _definitions(imported[func.id])
+            for node in tree.body:
+                if isinstance(node, (ast.FunctionDef, ast.ClassDef)) and node.name == func.id:
+                    _scan(node, inner, published, subscribed, depth - 1)
+            continue
+        if not isinstance(func, ast.Attribute):
+            continue
+        if func.attr == "create_publisher":
+            into = published
+        elif func.attr == "create_subscription" or (func.attr == "add" and ast.unparse(func.value).endswith("inputs")):
+            into = subscribed
+        else:
+            continue
+        name = call.args[1] if len(call.args) > 1 else None
+        if isinstance(name, ast.Attribute) and isinstance(name.value, ast.Name) and name.value.id == "topics":
+            topic = "/" + getattr(topics, name.attr).lstrip("/")
+            if topic not in into:
+                into.append(topic)
+
+
+def declared_topics(module: str) -> tuple[list[str], list[str]]:
+    """(published, subscribed) topic names, in the default namespace, that ``module`` creates its publishers
+    (``create_publisher``) and subscriptions (``create_subscription``, ``inputs.add``) with, in the order of
+    its code, through the first-party helpers it calls. Topics named at run time (the recorder's, the
+    simulator's answer topics) are not listed."""
+    tree, imported = _definitions(module)
+    published, subscribed = [], []
+    _scan(tree, imported, published, subscribed, depth=2)
+    return published, subscribed
+
+
+def topic_list(node: str, module: str) -> str:
+    published, subscribed = declared_topics(module)
+    pubs = ", ".join(f"`{t}`" for t in published) or "none"
+    subs = ", ".join(f"`{t}`" for t in subscribed) or "none"
     if node == "recorder":
         subs = "every topic of the graph"
+    elif node == "sarcos_sim":
+        subs += ", and the answer topics of the lockstep participants"
     return f"- publishes: {pubs}\n- subscribes: {subs}"
 
 
@@ -82,7 +140,7 @@ def main() -> int:
     for package, (node, module) in NODES.items():
         path = ROOT / "packages" / package / "README.md"
         text = path.read_text()
-        new = render(text, {"topics": topic_list(node), "parameters": parameter_table(module)}, path)
+        new = render(text, {"topics": topic_list(node, module), "parameters": parameter_table(module)}, path)
         if new != text:
             stale.append(str(path.relative_to(ROOT)))
             if not args.check:

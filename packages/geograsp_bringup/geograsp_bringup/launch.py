@@ -123,15 +123,19 @@ def node_environment(domain_id: int) -> dict[str, str]:
 
 
 def start_node(spec: NodeSpec, domain_id: int, params: dict | None = None,
-               log: Callable[[str], None] = print, python: str = sys.executable) -> NodeProcess:
-    """Start one node process; ``params`` are passed as ``-p key:=value`` after its params file. The node
-    ends when this process dies; call from a thread that lives as long as the node (the kernel's
-    parent-death signal follows the thread that started it)."""
+               log: Callable[[str], None] = print, python: str = sys.executable,
+               remaps: tuple[str, ...] = ()) -> NodeProcess:
+    """Start one node process; ``params`` are passed as ``-p key:=value`` after its params file, ``remaps``
+    as ``-r FROM:=TO`` (``__ns:=/cell1`` puts the node in a namespace). The node ends when this process
+    dies; call from a thread that lives as long as the node (the kernel's parent-death signal follows the
+    thread that started it)."""
     cmd = [python, "-m", spec.module, "--ros-args"]
     if spec.params_file:
         cmd += ["--params-file", str(config_dir() / spec.params_file)]
     for key, value in (params or {}).items():
         cmd += ["-p", _param_arg(key, value)]
+    for remap in remaps:
+        cmd += ["-r", remap]
     popen = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
                              text=True, bufsize=1, env=node_environment(domain_id), start_new_session=True)
     proc = NodeProcess(spec, popen, log)

@@ -14,6 +14,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import re
 import signal
 import sys
 import threading
@@ -31,27 +32,40 @@ STALL_TIMEOUT = 5.0       # s of wall time the simulator may wait for one partic
 PROGRESS_AFTER = 3.0      # s of wall time before the first progress line, then every PROGRESS_EVERY
 PROGRESS_EVERY = 2.0
 
-# Which node publishes which topics (for the connection check and the README table).
-PUBLISHES = {
-    "sarcos_sim": ("/clock", "/joint_states", "/sim/object_truth", "/sim/ground_truth", "/sim/status",
-                   "/sim/lockstep"),
-    "optotrak_bridge": ("/optotrak/markers", "/optotrak/object_pose"),
-    "ir_proximity": ("/ir/proximity", "/ir/object_pose"),
-    "geograsp_controller": ("/sarcos/joint_command", "/controller/desired_pose", "/controller/diagnostics",
-                            "/grasp/status"),
-    "recorder": ("/recorder/progress",),
-    "runner": ("/sim/start",),       # run.py itself, once the graph is connected
-}
-SUBSCRIBES = {
-    "sarcos_sim": ("/sarcos/joint_command", "/sarcos/hand_command", "/sim/start"),
-    "optotrak_bridge": ("/sim/ground_truth",),
-    "ir_proximity": ("/sim/ground_truth",),
-    "geograsp_controller": ("/joint_states", "/optotrak/object_pose", "/ir/object_pose"),
-    "recorder": (),
-}
 PARTICIPANTS = ("recorder", "geograsp_controller", "ir_proximity", "optotrak_bridge")   # take part in the lockstep
 
 EXIT_OK, EXIT_GRASP_FAILED, EXIT_ERROR, EXIT_INTERRUPTED = 0, 1, 2, 130
+
+
+def qualified(namespace: str, name: str) -> str:
+    """The fully qualified name of node ``name`` in ``namespace`` ("/" or "" for the root)."""
+    return namespace.rstrip("/") + "/" + name
+
+
+def namespace_argument(text: str) -> str:
+    """``--namespace``: an absolute ROS namespace (``/cell1``, ``/lab/cell1``); a missing leading slash is
+    added. Tokens are letters, digits and underscores, not starting with a digit."""
+    ns = "/" + text.strip().strip("/")
+    if ns != "/" and not all(re.fullmatch(r"[A-Za-z_][A-Za-z0-9_]*", token) for token in ns[1:].split("/")):
+        raise argparse.ArgumentTypeError(f"{text!r} is not a ROS namespace (tokens of letters, digits and "
+                                         "underscores, each starting with a letter or underscore)")
+    return ns
+
+
+def remap_argument(text: str) -> str:
+    """``--remap FROM:=TO``: a topic remapping rule, as ``ros2 run --ros-args -r`` takes it."""
+    source, sep, target = text.partition(":=")
+    if not sep or not source.strip() or not target.strip():
+        raise argparse.ArgumentTypeError(f"{text!r} is not a remapping: write FROM:=TO, e.g. "
+                                         "estop:=/operator/estop")
+    return f"{source.strip()}:={target.strip()}"
+
+
+def remap_arguments(args) -> tuple[str, ...]:
+    """The ``-r`` rules every node (and the runner's own node) gets: the namespace, then the remappings."""
+    namespace = getattr(args, "namespace", "/")
+    rules = () if namespace == "/" else (f"__ns:={namespace}",)
+    return rules + tuple(getattr(args, "remap", ()) or ())
 
 
 class RunError(RuntimeError):
@@ -88,6 +102,11 @@ def build_parser() -> argparse.ArgumentParser:
                         help=f"lockstep: stop the run (exit 2) when the simulator has waited this long for one "
                              f"participant (default {STALL_TIMEOUT:g} s of wall time)")
     parser.add_argument("--quiet", action="store_true", help="do not echo the nodes' output")
+    parser.add_argument("--namespace", type=namespace_argument, default="/", metavar="NS",
+                        help="run every node (and this runner) under ROS namespace NS, e.g. /cell1: the "
+                             "topics become /cell1/joint_states and so on (default: the root)")
+    parser.add_argument("--remap", type=remap_argument, action="append", default=[], metavar="FROM:=TO",
+                        help="remap a topic in every node, e.g. estop:=/operator/estop (repeatable)")
     parser.add_argument("--param", action="append", default=[], metavar="NODE:NAME=VALUE",
                         help="set one node parameter (repeatable), e.g. sarcos_sim:joint_state_rate=1000; the node "
                              "checks it at start-up and refuses a bad value")
@@ -106,6 +125,7 @@ class Runner:
         self.stalled: str | None = None
         self._print_lock = threading.Lock()
         self._launch: dict[str, tuple] = {}          # name -> (spec, domain id, params) to restart it
+        self.remaps = remap_arguments(args)
         self.respawned: dict[str, int] = {}          # name -> restarts so far
 
     def log(self, line: str) -> None:
@@ -122,7 +142,7 @@ class Runner:
                     duration: float) -> dict[str, dict]:
         """Each started node's parameters: the scenario, the time mode, and what the command line set."""
         args = self.args
-        participants = [f"/{n}" for n in nodes if n in PARTICIPANTS]
+        participants = [qualified(args.namespace, n) for n in nodes if n in PARTICIPANTS]
         out: dict[str, dict] = {}
         for name in nodes:
             params: dict = {"scenario_file": str(scenario_path)}
@@ -147,7 +167,7 @@ class Runner:
         for spec in GRAPH:
             if spec.name not in nodes:
                 continue
-            proc = start_node(spec, domain_id, params[spec.name], log=self.log)
+            proc = start_node(spec, domain_id, params[spec.name], log=self.log, remaps=self.remaps)
             self.procs.append(proc)
             self._launch[spec.name] = (spec, domain_id, params[spec.name])
             self.say(f"started {spec.name} (pid {proc.popen.pid})")
@@ -169,7 +189,7 @@ class Runner:
                                + (f"; its last output:\n    {tail}" if tail else ""))
             spec, domain_id, params = self._launch[p.name]
             self.respawned[p.name] = used + 1
-            fresh = start_node(spec, domain_id, params, log=self.log)
+            fresh = start_node(spec, domain_id, params, log=self.log, remaps=self.remaps)
             self.procs[self.procs.index(p)] = fresh
             self.say(f"{death}: restarted it (pid {fresh.popen.pid}, restart {used + 1} of {self.args.respawn})")
 
@@ -211,7 +231,7 @@ class GraphWatch:
         deep = LATCHED.__class__(history=LATCHED.history, depth=100, reliability=LATCHED.reliability,
                                  durability=LATCHED.durability)
         self._lock = threading.Lock()
-        self.registered: set[str] = set()
+        self.registered: dict[str, object] = {}     # node -> its LockstepParticipant (inputs, outputs)
         self.sim_status = None
         self.sim_status_at: float | None = None      # monotonic time of the newest /sim/status
         self.task = StatusMonitor(node)
@@ -220,7 +240,7 @@ class GraphWatch:
 
     def _on_participant(self, msg) -> None:
         with self._lock:
-            self.registered.add(msg.name)
+            self.registered[msg.name] = msg
 
     def _on_sim_status(self, msg) -> None:
         with self._lock:
@@ -235,26 +255,61 @@ class GraphWatch:
         with self._lock:
             return [n for n in names if n not in self.registered]
 
+    def registration(self, name: str):
+        with self._lock:
+            return self.registered.get(name)
 
-def _connected(node, nodes: list[str]) -> list[str]:
-    """Topics of the started nodes whose publishers and subscribers have not all appeared yet."""
-    missing = []
+
+def _endpoints(node, name: str) -> tuple[set[str], set[str]]:
+    """(published, subscribed) topics of node ``name`` (in the runner's namespace), as the graph shows it:
+    its own and those of the node that holds its subscriptions."""
+    from rclpy.node import NodeNameNonExistentError
+
+    from geograsp_ros.node_runtime import inputs_node_name
+
+    namespace = node.get_namespace()
+    published, subscribed = set(), set()
+    for holder in (name, inputs_node_name(name)):
+        try:
+            published |= {t for t, _ in node.get_publisher_names_and_types_by_node(holder, namespace)}
+            subscribed |= {t for t, _ in node.get_subscriber_names_and_types_by_node(holder, namespace)}
+        except NodeNameNonExistentError:
+            pass
+    return published, subscribed
+
+
+def _connected(node, watch: "GraphWatch", nodes: list[str]) -> list[str]:
+    """What the started nodes declare and the graph does not show yet (empty: connected). The graph is
+    learnt from the nodes: a lockstep participant's registration lists the topics it reads and publishes
+    (its own publishers' and subscriptions' names); the simulator is up once it subscribes to the start
+    signal (its last endpoint), and its topics are what the graph shows of it."""
+    from geograsp_ros import topics
+
+    missing, published, reads = [], {}, {}
     for name in nodes:
-        for topic in PUBLISHES[name]:
-            if node.count_publishers(topic) < 1:
-                missing.append(f"{topic} (publisher {name})")
-        for topic in SUBSCRIBES[name]:
-            publisher = next((n for n, topics in PUBLISHES.items() if topic in topics), None)
-            if (publisher in nodes or publisher == "runner") and node.count_subscribers(topic) < 1:
-                missing.append(f"{topic} (subscriber {name})")
-    if "recorder" in nodes:
+        fq = qualified(node.get_namespace(), name)
+        if name == "sarcos_sim":
+            pubs, subs = _endpoints(node, name)
+            if node.resolve_topic_name(topics.SIM_START) not in subs:
+                missing.append(f"{name} (not up: no subscription to {node.resolve_topic_name(topics.SIM_START)})")
+                continue
+            published[name], reads[name] = pubs, subs
+        elif name in PARTICIPANTS:
+            registration = watch.registration(fq)
+            if registration is None:
+                missing.append(f"{fq} (lockstep registration)")
+                continue
+            published[name], reads[name] = set(registration.outputs), set(registration.inputs)
+    sources = {topic: name for name, outs in published.items() for topic in outs}
+    for name, inputs in reads.items():
+        for topic in sorted(inputs):
+            if topic in sources and node.count_publishers(topic) < 1:
+                missing.append(f"{topic} (publisher {sources[topic]} for {name})")
+    if "recorder" in nodes and "recorder" in published:
         # the recorder subscribes to topics as it discovers them: wait until it has every one, so that each
         # topic's first message is recorded
-        for name in nodes:
-            for topic in PUBLISHES[name]:
-                subscribers = node.get_subscriptions_info_by_topic(topic)
-                if not any(info.node_name.startswith("recorder") for info in subscribers):
-                    missing.append(f"{topic} (subscriber recorder)")
+        _, recorded = _endpoints(node, "recorder")
+        missing += [f"{topic} (subscriber recorder)" for topic in sorted(sources) if topic not in recorded]
     return missing
 
 
@@ -333,7 +388,7 @@ def _run(args, root, nodes, scenario, scenario_path, domain_id, duration, record
 
     previous = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
     rclpy.init(args=[], signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
-    monitor_node = Node("geograsp_runner")
+    monitor_node = Node("geograsp_runner", cli_args=["--ros-args", *[a for r in runner.remaps for a in ("-r", r)]])
     watch = GraphWatch(monitor_node)
     start_pub = monitor_node.create_publisher(Empty, topics.SIM_START, LATCHED)
     spin_thread = threading.Thread(target=_spin, args=(monitor_node, runner.stop_requested), daemon=True)
@@ -349,18 +404,15 @@ def _run(args, root, nodes, scenario, scenario_path, domain_id, duration, record
     started = time.monotonic()
     running_since = None
     graph_up = False
-    participants = [f"/{n}" for n in nodes if n in PARTICIPANTS]
     try:
         runner.start(nodes, domain_id, scenario_path, record_dir, duration)
 
         def connected() -> bool:
             runner.check_alive()
-            return runner.stop_requested.is_set() or (not _connected(monitor_node, nodes)
-                                                       and not watch.missing_registrations(participants))
+            return runner.stop_requested.is_set() or not _connected(monitor_node, watch, nodes)
 
         if not wait_for(connected, CONNECT_TIMEOUT):
-            missing = _connected(monitor_node, nodes) + [f"{n} (lockstep registration)"
-                                                         for n in watch.missing_registrations(participants)]
+            missing = _connected(monitor_node, watch, nodes)
             raise RunError(f"the graph did not connect within {CONNECT_TIMEOUT:.0f} s; missing: {', '.join(missing)}")
         if runner.stop_requested.is_set():
             raise KeyboardInterrupt

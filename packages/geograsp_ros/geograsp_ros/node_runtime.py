@@ -210,6 +210,12 @@ def run_node(make_node: Callable[[], Node], args=None) -> int:
     return code
 
 
+def inputs_node_name(node_name: str) -> str:
+    """The name of the node that holds ``node_name``'s subscriptions (:class:`PolledInputs`): graph tools
+    find a node's subscriptions there."""
+    return node_name + "_inputs"
+
+
 class PolledInputs:
     """Subscriptions read by a node's own loop instead of the executor (the lean receive path).
 
@@ -222,7 +228,7 @@ class PolledInputs:
     """
 
     def __init__(self, owner: Node, stats: TrafficStats) -> None:
-        self._node = Node(owner.get_name() + "_inputs", namespace=owner.get_namespace(),
+        self._node = Node(inputs_node_name(owner.get_name()), namespace=owner.get_namespace(),
                           context=owner.context, enable_rosout=False, start_parameter_services=False)
         self._stats = stats
         self._subs = {}

@@ -2,12 +2,13 @@
 
 Names are relative: a node resolves them in its namespace (``--ros-args -r __ns:=/cell1``) and through its
 remappings, so a whole graph can run under a namespace or with renamed topics. In the default namespace
-``JOINT_STATES`` is ``/joint_states``.
+``JOINT_STATES`` is ``/joint_states``. ``CLOCK`` is the exception: absolute, as ROS tools with ``use_sim_time``
+expect it (``run.py --namespace`` leaves it global).
 """
 from __future__ import annotations
 
 # simulator (sarcos_sim)
-CLOCK = "clock"
+CLOCK = "/clock"                  # absolute, as ROS tools with use_sim_time expect it in any namespace
 JOINT_STATES = "joint_states"
 OBJECT_TRUTH = "sim/object_truth"
 GROUND_TRUTH = "sim/ground_truth"
