@@ -25,7 +25,7 @@ ALLOWED = {
                             "optotrak_bridge", "ir_proximity", "geograsp_bringup"},
 }
 ROS_MODULES = ("rclpy", "grasp_msgs", "std_msgs", "sensor_msgs", "geometry_msgs", "trajectory_msgs",
-               "rosgraph_msgs", "builtin_interfaces")
+               "rosgraph_msgs", "builtin_interfaces", "tf2_msgs", "visualization_msgs")
 
 
 def _imports(path: Path) -> set[str]:

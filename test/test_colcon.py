@@ -41,7 +41,7 @@ def test_colcon_builds_the_workspace_and_a_node_starts_from_its_install_space(tm
     (tmp_path / "src").mkdir()
     (tmp_path / "src" / "geograsp").symlink_to(REPO / "packages")
     env = dict(os.environ, AMENT_PREFIX_PATH=sys.prefix)
-    build = subprocess.run([str(COLCON), "build", "--packages-ignore", "grasp_msgs"], cwd=tmp_path, env=env,
+    build = subprocess.run([str(COLCON), "build", "--packages-ignore", "grasp_msgs", "tf2_msgs"], cwd=tmp_path, env=env,
                            capture_output=True, text=True, timeout=400)
     assert build.returncode == 0, build.stdout[-3000:] + build.stderr[-3000:]
     install = tmp_path / "install"

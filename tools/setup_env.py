@@ -10,7 +10,8 @@ inputs are unchanged since the last successful run (fingerprints in ``.venv/.geo
 2. create ``.venv`` and install the pinned wheels of ``requirements.txt``;
 3. rewrite the build-machine include paths that the ROS wheels' exported CMake
    targets carry (``/opt/python/cp311-cp311/...``) to this interpreter's;
-4. generate and install the ``grasp_msgs`` interfaces into ``.venv`` with CMake;
+4. generate and install the interface packages into ``.venv`` with CMake: ``grasp_msgs`` and
+   ``tf2_msgs`` (ROS's TFMessage, which no wheel provides);
 5. install the ament_python packages in editable mode (console scripts in ``.venv/bin``);
 6. compile the per-step kernels (every ``*_kernels.py`` module's ``warm_up()``: numba, cached on disk), so
    that no node pays the compile when it starts;
@@ -42,7 +43,7 @@ VENV_PYTHON = VENV / "bin" / "python"
 STAMPS = VENV / ".geograsp"
 BUILD = ROOT / "build"
 REQUIREMENTS = ROOT / "requirements.txt"
-MSG_PACKAGE = ROOT / "packages" / "grasp_msgs"
+INTERFACE_PACKAGES = ("tf2_msgs", "grasp_msgs")          # built in this order by CMake into .venv
 PYTHON_PACKAGES = ("geograsp_core", "geograsp_ros", "sarcos_sim", "optotrak_bridge", "ir_proximity",
                    "geograsp_controller", "geograsp_recorder", "geograsp_bringup", "geograsp_testing",
                    "geograsp_evaluation")     # in dependency order
@@ -146,8 +147,8 @@ def ensure_venv(quiet: bool) -> None:
         _run([str(VENV_PYTHON), "-m", "pip", "install", "--disable-pip-version-check", "-q", "-r",
               str(REQUIREMENTS)], quiet)
     _write_stamp("requirements", fingerprint)
-    # New wheels may have brought new CMake exports and changed grasp_msgs' inputs.
-    for name in ("cmake-paths", "grasp_msgs"):
+    # New wheels may have brought new CMake exports and changed the interfaces' inputs.
+    for name in ("cmake-paths", *INTERFACE_PACKAGES):
         (STAMPS / name).unlink(missing_ok=True)
 
 
@@ -180,30 +181,36 @@ def rewrite_cmake_include_paths(quiet: bool) -> None:
     _write_stamp("cmake-paths", "done")
 
 
-def build_grasp_msgs(quiet: bool) -> None:
-    inputs = _files_under(MSG_PACKAGE, ("*.msg", "*.srv", "CMakeLists.txt", "package.xml"))
-    fingerprint = _fingerprint(inputs)
-    if _stamp_matches("grasp_msgs", fingerprint):
-        return
-    with _step("building the grasp_msgs interfaces into .venv", "CMake, about a minute"):
-        _build_grasp_msgs(quiet)
-    _write_stamp("grasp_msgs", fingerprint)
+def _interface_fingerprint(name: str) -> str:
+    return _fingerprint(_files_under(ROOT / "packages" / name, ("*.msg", "*.srv", "CMakeLists.txt", "package.xml")))
 
 
-def _build_grasp_msgs(quiet: bool) -> None:
-    build_dir = BUILD / "grasp_msgs"
+def build_interfaces(quiet: bool) -> None:
+    """Build each interface package whose inputs changed since its last build."""
+    for name in INTERFACE_PACKAGES:
+        fingerprint = _interface_fingerprint(name)
+        if _stamp_matches(name, fingerprint):
+            continue
+        with _step(f"building the {name} interfaces into .venv", "CMake, about a minute"):
+            _build_interface(name, quiet)
+        _write_stamp(name, fingerprint)
+
+
+def _build_interface(name: str, quiet: bool) -> None:
+    build_dir = BUILD / name
     if build_dir.exists():
         shutil.rmtree(build_dir)
     build_dir.mkdir(parents=True)
     env = dict(os.environ, AMENT_PREFIX_PATH=str(VENV), CMAKE_PREFIX_PATH=str(VENV),
                PATH=f"{VENV / 'bin'}{os.pathsep}{os.environ.get('PATH', '')}")
-    _run(["cmake", str(MSG_PACKAGE), f"-DCMAKE_INSTALL_PREFIX={VENV}", f"-DPython3_EXECUTABLE={VENV_PYTHON}",
-          "-DBUILD_TESTING=OFF", "-DCMAKE_BUILD_TYPE=Release"], quiet, cwd=build_dir, env=env)
+    _run(["cmake", str(ROOT / "packages" / name), f"-DCMAKE_INSTALL_PREFIX={VENV}",
+          f"-DPython3_EXECUTABLE={VENV_PYTHON}", "-DBUILD_TESTING=OFF", "-DCMAKE_BUILD_TYPE=Release"], quiet,
+         cwd=build_dir, env=env)
     _run(["make", f"-j{os.cpu_count() or 2}", "install"], quiet, cwd=build_dir, env=env)
-    check = subprocess.run([str(VENV_PYTHON), "-c", "import grasp_msgs.msg"], capture_output=True, text=True,
+    check = subprocess.run([str(VENV_PYTHON), "-c", f"import {name}.msg"], capture_output=True, text=True,
                            env={"PATH": os.environ.get("PATH", "")})
     if check.returncode != 0:
-        raise SetupError(f"grasp_msgs built but does not import:\n{check.stderr[-3000:]}")
+        raise SetupError(f"{name} built but does not import:\n{check.stderr[-3000:]}")
 
 
 def install_python_packages(quiet: bool) -> None:
@@ -294,15 +301,13 @@ def pending_steps() -> list[str]:
     """Names of the steps a set-up run would do now (empty when the environment is up to date)."""
     steps = []
     if not VENV_PYTHON.exists():
-        return ["venv", "requirements", "cmake-paths", "grasp_msgs", "python-packages", "kernels", "foxglove-reader",
-                "colcon"]
+        return ["venv", "requirements", "cmake-paths", *INTERFACE_PACKAGES, "python-packages", "kernels",
+                "foxglove-reader", "colcon"]
     if not _stamp_matches("requirements", _fingerprint([REQUIREMENTS])):
         steps.append("requirements")
     if not _stamp_matches("cmake-paths", "done"):
         steps.append("cmake-paths")
-    msg_inputs = _files_under(MSG_PACKAGE, ("*.msg", "*.srv", "CMakeLists.txt", "package.xml"))
-    if not _stamp_matches("grasp_msgs", _fingerprint(msg_inputs)):
-        steps.append("grasp_msgs")
+    steps += [name for name in INTERFACE_PACKAGES if not _stamp_matches(name, _interface_fingerprint(name))]
     if not _stamp_matches("python-packages", _python_package_fingerprint()):
         steps.append("python-packages")
     modules = _kernel_modules()
@@ -330,7 +335,7 @@ def setup(force: bool = False, quiet: bool = False) -> float:
     ensure_system_tools(quiet)
     ensure_venv(quiet)
     rewrite_cmake_include_paths(quiet)
-    build_grasp_msgs(quiet)
+    build_interfaces(quiet)
     install_python_packages(quiet)
     compile_kernels(quiet)
     install_foxglove_reader(quiet)

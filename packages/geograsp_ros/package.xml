@@ -11,7 +11,9 @@
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>builtin_interfaces</exec_depend>
   <exec_depend>rosgraph_msgs</exec_depend>
+  <exec_depend>geometry_msgs</exec_depend>
   <exec_depend>grasp_msgs</exec_depend>
+  <exec_depend>tf2_msgs</exec_depend>
   <exec_depend>geograsp_core</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
 

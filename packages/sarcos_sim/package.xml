@@ -14,6 +14,7 @@
   <exec_depend>trajectory_msgs</exec_depend>
   <exec_depend>rosgraph_msgs</exec_depend>
   <exec_depend>grasp_msgs</exec_depend>
+  <exec_depend>tf2_msgs</exec_depend>
   <exec_depend>geograsp_core</exec_depend>
   <exec_depend>geograsp_ros</exec_depend>
   <exec_depend>python3-numpy</exec_depend>

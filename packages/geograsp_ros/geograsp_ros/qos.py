@@ -40,3 +40,6 @@ LATCHED = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10, reliability=Reli
 # default, is compatible).
 CLOCK = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.RELIABLE,
                    durability=DurabilityPolicy.TRANSIENT_LOCAL)
+# /tf_static and /robot_description as tf2 and robot_state_publisher publish them: latched, the newest one
+STATIC = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                    durability=DurabilityPolicy.TRANSIENT_LOCAL)

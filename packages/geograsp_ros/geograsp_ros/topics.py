@@ -16,6 +16,9 @@ SIM_STATUS = "sim/status"
 SIM_START = "sim/start"
 LOCKSTEP = "sim/lockstep"
 LOCKSTEP_PARTICIPANTS = "lockstep/participants"
+ROBOT_DESCRIPTION = "robot_description"      # the URDF the simulator loaded (std_msgs/String, latched)
+TF = "tf"                                    # tf2_msgs/TFMessage: the moving joints, the object
+TF_STATIC = "tf_static"                      # tf2_msgs/TFMessage: the fixed joints (latched)
 
 # sensors
 OPTOTRAK_MARKERS = "optotrak/markers"

@@ -27,6 +27,7 @@ from geograsp_core.sim_clock import seconds
 
 from . import servo_kernels as servo
 from .command_guard import JointSetpoint
+from .transform_tree import TreeJoint, parse_tree
 from .urdf import write_urdf
 
 
@@ -91,12 +92,17 @@ class SarcosCell:
         urdf = write_urdf(Path(self._urdf_dir.name) / "sarcos.urdf", arm)
         self.robot = p.loadURDF(str(urdf), useFixedBase=True,
                                 flags=pybullet.URDF_USE_INERTIA_FROM_FILE | pybullet.URDF_USE_SELF_COLLISION_EXCLUDE_PARENT)
+        self.urdf = urdf.read_text()             # the description loaded: what /robot_description carries
+        self.base_link = p.getBodyInfo(self.robot)[0].decode()
         self.joint_index = {}
         self.link_index = {}
+        self.tree: list[TreeJoint] = parse_tree(self.urdf)   # the URDF's joints, parent link -> child link
         for j in range(p.getNumJoints(self.robot)):
             info = p.getJointInfo(self.robot, j)
             self.joint_index[info[1].decode()] = j
             self.link_index[info[12].decode()] = j
+        self._link_indices = list(range(p.getNumJoints(self.robot)))
+        self._link_names = [p.getJointInfo(self.robot, j)[12].decode() for j in self._link_indices]
         self.arm_joints = [self.joint_index[n] for n in arm.joint_names]
         self.finger_joints = [self.joint_index[n] for n in arm.hand.finger_joint_names]
         movable = [j for j in range(p.getNumJoints(self.robot)) if p.getJointInfo(self.robot, j)[2] != pybullet.JOINT_FIXED]
@@ -342,6 +348,40 @@ class SarcosCell:
         T[:3, :3] = np.array(self._p.getMatrixFromQuaternion(state[5])).reshape(3, 3)
         T[:3, 3] = state[4]
         return T
+
+    def place_joints(self, q, finger_q=None) -> None:
+        """Teleport the arm's joints to ``q`` (7, rad) and the fingers' to ``finger_q`` (3, rad; default
+        unchanged), at rest, without stepping the physics: to look at a recorded configuration."""
+        q = np.asarray(q, dtype=float)
+        if q.shape != (len(self.arm_joints),) or not np.all(np.isfinite(q)):
+            raise ValueError(f"place_joints: need {len(self.arm_joints)} finite joint positions, got {q!r}")
+        pairs = list(zip(self.arm_joints, q))
+        if finger_q is not None:
+            finger_q = np.asarray(finger_q, dtype=float)
+            if finger_q.shape != (len(self.finger_joints),) or not np.all(np.isfinite(finger_q)):
+                raise ValueError(f"place_joints: need {len(self.finger_joints)} finite finger positions")
+            pairs += list(zip(self.finger_joints, finger_q))
+        for joint, value in pairs:
+            self._p.resetJointState(self.robot, joint, float(value), 0.0)
+        self._state = None
+
+    def joint_positions(self) -> dict[str, float]:
+        """Position (rad) of every moving joint of the arm and the hand, by URDF joint name."""
+        s = self.arm_state()
+        names = list(self.arm.joint_names) + list(self.arm.hand.finger_joint_names)
+        return dict(zip(names, np.concatenate((s.position, s.finger_position)).tolist()))
+
+    def link_frames(self) -> dict[str, np.ndarray]:
+        """Every URDF link's frame (4x4) in the base frame, from PyBullet's forward kinematics (single
+        precision: about 1e-7 m); the fixed base link is the base frame itself."""
+        states = self._p.getLinkStates(self.robot, self._link_indices, computeForwardKinematics=True)
+        frames = {self.base_link: np.eye(4)}
+        for name, state in zip(self._link_names, states):
+            T = np.eye(4)
+            T[:3, :3] = np.array(self._p.getMatrixFromQuaternion(state[5])).reshape(3, 3)
+            T[:3, 3] = state[4]
+            frames[name] = T
+        return frames
 
     def object_in_hand(self) -> bool:
         """True when at least two fingers touch the object."""

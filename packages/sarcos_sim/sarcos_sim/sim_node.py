@@ -31,7 +31,8 @@ from grasp_msgs.msg import (IrProximity, LockstepAck, LockstepConfig, LockstepPa
                             SimStatus)
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Bool, Empty
+from std_msgs.msg import Bool, Empty, String
+from tf2_msgs.msg import TFMessage
 from trajectory_msgs.msg import JointTrajectory
 
 from geograsp_core.arm_model import load_arm_model
@@ -39,18 +40,21 @@ from geograsp_core.gravity_identification import GravityIdentificationError, Gra
 from geograsp_core.lockstep import BarrierSchedule, Participant
 from geograsp_core.scenario import load_scenario
 from geograsp_core.sim_clock import StepClock, StepClockError
+from geograsp_core.transforms import quaternion_to_matrix
 from geograsp_ros import topics
 from geograsp_ros.ground_truth import frame_message
 from geograsp_ros.lockstep_node import config_message, header_stamp_ns, participant_of
 from geograsp_ros.node_runtime import (LoopNode, NodeFinished, PolledInputs, RateLoop, TrafficStats, WorkLoop, run_node,
                                        timed)
 from geograsp_ros.parameters import ParameterError, ParamSpec, declare_parameters
-from geograsp_ros.qos import CLOCK, LATCHED, STREAM
+from geograsp_ros.qos import CLOCK, LATCHED, STATIC, STREAM
 from geograsp_ros.stamps import from_ns, to_ns
+from geograsp_ros.transforms_msg import tf_message, transform_stamped
 
 from .cell import SarcosCell, ServoGains
 from .command_guard import CommandGuard
 from .sim_core import HandCommand, JointCommand, SimCore, StepState
+from .transform_tree import joint_transform
 
 ESTOP_POLL_STEPS = 10          # lockstep: physics steps between reads of the inputs when no answer is due
 WAIT_WARNING = 1.0             # s of waiting at one step before the simulator names who it waits for
@@ -73,6 +77,8 @@ PARAMS = [
     ParamSpec("joint_state_rate", 250.0, "Rate of /joint_states (also sent at every barrier step)", "Hz", 1.0, 5000.0),
     ParamSpec("truth_rate", 100.0, "Rate of /sim/object_truth (position, velocity, acceleration; the pose at every step is in /sim/ground_truth)", "Hz", 1.0, 5000.0),
     ParamSpec("clock_rate", 100.0, "Rate of /clock (simulated time)", "Hz", 1.0, 1000.0),
+    ParamSpec("tf_rate", 100.0, "Rate of /tf: the moving joints' and the object's transforms (simulated time; the "
+              "fixed joints go once on /tf_static)", "Hz", 1.0, 1000.0),
     ParamSpec("status_rate", 10.0, "Rate of /sim/status (simulated time; also every second while waiting)", "Hz",
               0.1, 100.0),
     ParamSpec("real_time_factor", 0.0, "Real time: simulated s per wall s (0 takes the scenario's). Lockstep: the "
@@ -145,13 +151,18 @@ class SarcosSimNode(LoopNode):
         self.duration_steps = round(p["duration"] * 1e9 / self.clock.dt_ns) if p["duration"] else 0
         self.watchdog_timeout = p["watchdog_timeout"]
         self.every = {name: max(1, round(p["physics_rate"] / p[f"{name}_rate"]))
-                      for name in ("joint_state", "truth", "clock", "status")}
+                      for name in ("joint_state", "truth", "clock", "status", "tf")}
         self.pub_js = self.create_publisher(JointState, topics.JOINT_STATES, STREAM)
         self.pub_truth = self.create_publisher(ObjectState, topics.OBJECT_TRUTH, STREAM)
         self.pub_frame = self.create_publisher(GroundTruthFrame, topics.GROUND_TRUTH, STREAM)
         self.pub_clock = self.create_publisher(Clock, topics.CLOCK, CLOCK)
         self.pub_status = self.create_publisher(SimStatus, topics.SIM_STATUS, LATCHED)
         self.pub_config = self.create_publisher(LockstepConfig, topics.LOCKSTEP, LATCHED)
+        self.pub_description = self.create_publisher(String, topics.ROBOT_DESCRIPTION, STATIC)
+        self.pub_tf = self.create_publisher(TFMessage, topics.TF, STREAM)
+        self.pub_tf_static = self.create_publisher(TFMessage, topics.TF_STATIC, STATIC)
+        self.pub_description.publish(String(data=cell.urdf))
+        self._publish_static_transforms()
         self.inputs = PolledInputs(self, self.stats)
         self.inputs.add(JointTrajectory, topics.JOINT_COMMAND, STREAM)
         self.inputs.add(HandCommandMsg, topics.HAND_COMMAND, LATCHED)
@@ -520,6 +531,8 @@ class SarcosSimNode(LoopNode):
             self._publish_truth()
         if j % self.every["clock"] == 0:
             self._publish_clock()
+        if j % self.every["tf"] == 0:
+            self._publish_transforms()
         if j % self.every["status"] == 0:
             self._publish_status()
         if self.duration_steps and j >= self.duration_steps:
@@ -541,6 +554,32 @@ class SarcosSimNode(LoopNode):
         self.pub_frame.publish(frame)
         self._frame_for = barrier
         self.stats.published["/sim/ground_truth"] += 1
+
+    def _publish_static_transforms(self) -> None:
+        """/tf_static, once: ``base`` (the frame of every pose message) is the URDF's base link, and the fixed
+        joints of the arm and the hand."""
+        stamp = self.core.ns
+        out = [transform_stamped(stamp, "base", self.cell.base_link, np.eye(4))]
+        out += [transform_stamped(stamp, joint.parent, joint.child, joint.origin)
+                for joint in self.cell.tree if joint.fixed]
+        self.pub_tf_static.publish(tf_message(out))
+        self.stats.published["/tf_static"] += 1
+
+    @timed("publish transforms")
+    def _publish_transforms(self) -> None:
+        """/tf: the moving joints (parent link -> child link at the simulated joint positions) and the object
+        (``base`` -> ``object``)."""
+        stamp = self.core.ns
+        positions = self.cell.joint_positions()
+        out = [transform_stamped(stamp, joint.parent, joint.child, joint_transform(joint, positions[joint.name]))
+               for joint in self.cell.tree if not joint.fixed]
+        truth = self.cell.object_truth()
+        T = np.eye(4)
+        T[:3, :3] = quaternion_to_matrix(*truth.orientation)
+        T[:3, 3] = truth.position
+        out.append(transform_stamped(stamp, "base", "object", T))
+        self.pub_tf.publish(tf_message(out))
+        self.stats.published["/tf"] += 1
 
     @timed("publish clock")
     def _publish_clock(self) -> None:

@@ -11,8 +11,9 @@ Structure (the DH transform A_i = Rz(theta_i) Tz(d_i) Tx(a_i) Rx(alpha_i) split 
   and ``finger_k`` (k = 1, 2, 3) on revolute ``finger_joint_k`` at the palm rim, curling towards the
   palm axis (0 = open, positive closes).
 
-Collision shapes are capsules along each link, so the OPTOTRAK's ray tests and the grasp contacts see
-the arm's real extent.
+Collision shapes are capsules along each link (a cylinder and two spheres: URDF readers know no
+capsule), so the OPTOTRAK's ray tests and the grasp contacts see the arm's real extent. Visuals repeat
+the collision shapes, with colours, so that a URDF viewer (Foxglove's 3D panel) shows the arm as simulated.
 """
 from __future__ import annotations
 
@@ -28,6 +29,8 @@ FRAME_MASS = 1e-4
 FRAME_INERTIA = 1e-8
 FINGER_SIZE = (0.018, 0.024)           # thickness (radial), width (tangential), m
 LINK_RADIUS = (0.06, 0.055, 0.05, 0.045, 0.04, 0.035, 0.03)
+ARM_MATERIAL = '<material name="arm"><color rgba="0.72 0.74 0.78 1"/></material>'
+HAND_MATERIAL = '<material name="hand"><color rgba="0.25 0.27 0.30 1"/></material>'
 
 
 def _origin(xyz, rpy) -> str:
@@ -63,20 +66,21 @@ def dh_offset(arm: ArmModel, i: int) -> np.ndarray:
 
 
 def _capsule_between(p0: np.ndarray, p1: np.ndarray, radius: float) -> str:
-    """Collision/visual capsule from p0 to p1 (in the link frame)."""
+    """A capsule from p0 to p1 (in the link frame), as collision and visual elements: a cylinder and a sphere
+    at each end (URDF has no capsule; every URDF reader renders these)."""
     axis = p1 - p0
     length = float(np.linalg.norm(axis))
-    if length < 1e-6:
-        geometry = f'<sphere radius="{radius:.6g}"/>'
-        origin = _origin(p0, (0, 0, 0))
-    else:
+    spheres = [p0] if length < 1e-6 else [p0, p1]
+    shapes = [(_origin(p, (0, 0, 0)), f'<sphere radius="{radius:.6g}"/>') for p in spheres]
+    if length >= 1e-6:
         z = axis / length
         pitch = math.acos(max(-1.0, min(1.0, z[2])))
         yaw = math.atan2(z[1], z[0])
-        geometry = f'<capsule radius="{radius:.6g}" length="{length:.6g}"/>'
-        origin = _origin((p0 + p1) / 2, (0.0, pitch, yaw))
-    return (f'<collision>{origin}<geometry>{geometry}</geometry></collision>'
-            f'<visual>{origin}<geometry>{geometry}</geometry></visual>')
+        shapes.insert(0, (_origin((p0 + p1) / 2, (0.0, pitch, yaw)),
+                          f'<cylinder radius="{radius:.6g}" length="{length:.6g}"/>'))
+    return "".join(f'<collision>{origin}<geometry>{geometry}</geometry></collision>'
+                   f'<visual>{origin}<geometry>{geometry}</geometry>{ARM_MATERIAL}</visual>'
+                   for origin, geometry in shapes)
 
 
 def build_urdf(model: ArmModel) -> str:
@@ -109,7 +113,7 @@ def build_urdf(model: ArmModel) -> str:
         f'<link name="palm">{_inertial(hand.palm_mass, (0, 0, 0), (0.002, 0.002, 0.003))}'
         f'<collision>{_origin((0, 0, 0), (0, 0, 0))}<geometry><cylinder radius="{palm_radius:.6g}" length="0.02"/>'
         f'</geometry></collision><visual>{_origin((0, 0, 0), (0, 0, 0))}<geometry>'
-        f'<cylinder radius="{palm_radius:.6g}" length="0.02"/></geometry></visual></link>')
+        f'<cylinder radius="{palm_radius:.6g}" length="0.02"/></geometry>{HAND_MATERIAL}</visual></link>')
     parts.append(_fixed("palm_joint", "dh_frame_7", "palm", _transform_origin(hand.palm)))
     parts.append(_frame_link("grasp_point"))
     parts.append(_fixed("grasp_point_joint", "dh_frame_7", "grasp_point", _transform_origin(hand.grasp_point)))
@@ -128,7 +132,7 @@ def build_urdf(model: ArmModel) -> str:
                f'{finger_length:.6g}"/></geometry>')
         parts.append(f'<link name="finger_{k + 1}">'
                      f'{_inertial(hand.finger_mass, (0, 0, finger_length / 2), (2e-4, 2e-4, 1e-5))}'
-                     f'<collision>{box}</collision><visual>{box}</visual></link>')
+                     f'<collision>{box}</collision><visual>{box}{HAND_MATERIAL}</visual></link>')
         parts.append(
             f'<joint name="{hand.finger_joint_names[k]}" type="revolute"><parent link="dh_frame_7"/>'
             f'<child link="finger_{k + 1}"/>{_origin(base, (0, 0, angle))}<axis xyz="0 -1 0"/>'
