@@ -6,12 +6,14 @@ import re
 import subprocess
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from geograsp_bringup.cli import main as geograsp
 from geograsp_bringup.launch import run_runner
 from geograsp_recorder.bag_tools import BagError, recover, summarize
 
+REPO = Path(__file__).resolve().parent.parent
 pytestmark = pytest.mark.graph
 
 
@@ -141,3 +143,176 @@ def test_plot_writes_the_figures(recorded, tmp_path, capsys):
     assert names == {"grasp_z.png", "grasp_xy.png", "joints.png", "ir.png", "estimator_error.png", "cycle_times.png"}
     assert all((tmp_path / n).stat().st_size > 5000 for n in names)
     assert "read" in capsys.readouterr().err
+
+
+def test_the_recording_holds_the_robot_and_a_transform_tree_that_places_every_link_as_simulated(recorded):
+    """Pass (lockstep): a recording of the default run holds /robot_description (the URDF the simulator
+    loaded, latched, one message) and a transform tree (/tf_static once, /tf at 100 Hz of simulated time)
+    that reaches every link of that URDF, and the object, from ``base``. At every 20 ms stamp where /tf and
+    /joint_states meet, each link's pose composed down the tree equals the pose PyBullet gives that link
+    with the recorded joint positions within 1e-6 m and 1e-6 rad."""
+    import xml.etree.ElementTree as ET
+
+    from mcap.reader import make_reader
+    from mcap_ros2.decoder import DecoderFactory
+
+    from geograsp_core.arm_model import load_arm_model
+    from geograsp_core.scenario import load_scenario
+    from geograsp_core.transforms import quaternion_to_matrix
+    from sarcos_sim.cell import SarcosCell
+    from sarcos_sim.transform_tree import compose
+
+    mcap = recorded["mcap"]
+    tf, static, joints, descriptions = {}, {}, {}, []
+    with open(mcap, "rb") as f:
+        for _, channel, message, msg in make_reader(f, decoder_factories=[DecoderFactory()]).iter_decoded_messages(
+                topics=["/tf", "/tf_static", "/joint_states", "/robot_description"]):
+            if channel.topic == "/robot_description":
+                descriptions.append(msg.data)
+                continue
+            if channel.topic == "/joint_states":
+                joints[msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec] = (list(msg.name), list(msg.position))
+                continue
+            for t in msg.transforms:
+                T = np.eye(4)
+                r, p = t.transform.rotation, t.transform.translation
+                T[:3, :3] = quaternion_to_matrix(r.x, r.y, r.z, r.w)
+                T[:3, 3] = (p.x, p.y, p.z)
+                stamp = t.header.stamp.sec * 10**9 + t.header.stamp.nanosec
+                target = static if channel.topic == "/tf_static" else tf.setdefault(stamp, {})
+                target[t.child_frame_id] = (t.header.frame_id, T)
+    assert len(descriptions) == 1
+    urdf_links = {link.get("name") for link in ET.fromstring(descriptions[0]).iter("link")}
+    stamps = sorted(tf)
+    assert len(stamps) >= 240 and all(b - a == 10_000_000 for a, b in zip(stamps, stamps[1:])), stamps[:5]
+
+    scenario = load_scenario(REPO / "config" / "scenarios" / "parabola.yaml")
+    arm = load_arm_model()
+    cell = SarcosCell(arm, scenario.object, scenario.motion)
+    checked, worst = 0, 0.0
+    try:
+        for stamp in stamps:
+            if stamp not in joints or stamp % 20_000_000:
+                continue
+            names, position = joints[stamp]
+            frames = {**static, **tf[stamp]}
+            poses = compose([(parent, child) for child, (parent, _) in frames.items()],
+                            {child: T for child, (_, T) in frames.items()}, "base")
+            assert urdf_links | {"object"} <= set(poses), (urdf_links | {"object"}) - set(poses)
+            q = [position[names.index(n)] for n in arm.joint_names]
+            fingers = [position[names.index(n)] for n in arm.hand.finger_joint_names]
+            cell.place_joints(q, fingers)
+            for link, T in cell.link_frames().items():
+                got = poses[link]
+                worst = max(worst, float(np.max(np.abs(got[:3, 3] - T[:3, 3]))),
+                            float(np.max(np.abs(got[:3, :3] - T[:3, :3]))))
+            checked += 1
+    finally:
+        cell.close()
+    assert checked >= 100, checked
+    print(f"{checked} stamps checked; worst link pose difference {worst:.2e}")
+    assert worst <= 1e-6, worst
+
+
+def test_render_writes_a_gif_with_the_expected_frames_and_a_picture_in_the_first(recorded, tmp_path, capsys):
+    """Pass: `geograsp render --fps 10 --width 320 --height 240 --end 1.0` writes a GIF of 11 frames (0 to
+    1 s at 10 fps) of 320x240 px, reports the count, shows a progress bar on stderr, and its first frame
+    is not blank: it holds the overlay bar and the arm's grey among many distinct colours."""
+    from PIL import Image
+
+    out = tmp_path / "clip.gif"
+    assert geograsp(["render", recorded["mcap"], "--out", str(out), "--fps", "10", "--width", "320",
+                     "--height", "240", "--end", "1.0"]) == 0
+    captured = capsys.readouterr()
+    assert "11 frames" in captured.out and "rendering [" in captured.err
+    with Image.open(out) as clip:
+        assert clip.size == (320, 240) and clip.n_frames == 11
+        clip.seek(0)
+        first = np.asarray(clip.convert("RGB"))
+    assert len(np.unique(first.reshape(-1, 3), axis=0)) > 50
+    assert first[:20].mean() < 80 and first[30:].std() > 10        # the dark overlay bar, then a scene
+
+
+def test_render_writes_an_mp4_that_ffmpeg_reads_back(recorded, tmp_path):
+    """Pass: an MP4 clip reads back (imageio-ffmpeg) with the requested size, frame rate and frame count."""
+    import imageio_ffmpeg
+
+    out = tmp_path / "clip.mp4"
+    assert geograsp(["render", recorded["mcap"], "--out", str(out), "--fps", "20", "--width", "320",
+                     "--height", "240", "--start", "0.5", "--end", "1.0"]) == 0
+    frames = imageio_ffmpeg.read_frames(str(out))
+    meta = next(frames)
+    assert tuple(meta["size"]) == (320, 240) and meta["fps"] == 20
+    assert sum(1 for _ in frames) == 11
+
+
+@pytest.mark.parametrize("args, words", [
+    (["--out", "clip.avi"], ".gif or .mp4"),
+    (["--out", "clip.gif", "--fps", "0"], "fps"),
+    (["--out", "clip.gif", "--start", "100"], "past the recording's end"),
+])
+def test_render_refuses_bad_options_naming_them(recorded, tmp_path, capsys, args, words):
+    """Pass: a bad option exits 2 with a message naming it, and writes no clip."""
+    args = [a if not a.startswith("clip") else str(tmp_path / a) for a in args]
+    assert geograsp(["render", recorded["mcap"], *args]) == 2
+    assert words in capsys.readouterr().err
+    assert not list(tmp_path.iterdir())
+
+
+def _walk(layout_node, out: list[str]) -> None:
+    if isinstance(layout_node, str):
+        out.append(layout_node)
+    else:
+        _walk(layout_node["first"], out)
+        _walk(layout_node["second"], out)
+
+
+def _field(msg, path: str):
+    """The value at Foxglove message path ``path`` (``a.b[:].c[0]``) of ``msg``: ``[:]`` takes the first
+    element; AttributeError / IndexError when the path does not exist."""
+    for part in path.split("."):
+        name, _, rest = part.partition("[")
+        msg = getattr(msg, name)
+        for index in (rest.rstrip("]").split("][") if rest else []):
+            msg = msg[0 if index == ":" else int(index)]
+    return msg
+
+
+def test_the_foxglove_layout_shows_topics_and_fields_a_recording_has(recorded):
+    """Pass: docs/foxglove_layout.json is a Foxglove layout (every panel of its tree is configured; a 3D
+    panel following ``base``), and every topic it shows, and every message path its plots, state
+    transitions and message panels read, exists in a recording of the default run, with a value."""
+    from mcap.reader import make_reader
+    from mcap_ros2.decoder import DecoderFactory
+
+    layout = json.loads((REPO / "docs" / "foxglove_layout.json").read_text())
+    panels: list[str] = []
+    _walk(layout["layout"], panels)
+    assert set(panels) == set(layout["configById"]), set(panels) ^ set(layout["configById"])
+    three_d = [layout["configById"][p] for p in panels if p.startswith("3D!")]
+    assert three_d and three_d[0]["followTf"] == "base"
+    paths = [entry["value"] for config in layout["configById"].values() for entry in config.get("paths", [])]
+    paths += [config["topicPath"] for config in layout["configById"].values() if "topicPath" in config]
+    topics = {path.split(".", 1)[0] for path in paths} | set(three_d[0]["topics"])
+    first = {}
+    with open(recorded["mcap"], "rb") as f:
+        for _, channel, _, msg in make_reader(f, decoder_factories=[DecoderFactory()]).iter_decoded_messages(
+                topics=sorted(topics)):
+            first.setdefault(channel.topic, msg)
+    assert topics <= set(first), topics - set(first)
+    for path in paths:
+        topic, field = path.split(".", 1)
+        value = _field(first[topic] if topic != "/ir/proximity" else next_with_samples(recorded, topic), field)
+        assert value is not None, path
+
+
+def next_with_samples(recorded, topic: str):
+    """The first message on ``topic`` that carries samples (an IR frame can be empty)."""
+    from mcap.reader import make_reader
+    from mcap_ros2.decoder import DecoderFactory
+
+    with open(recorded["mcap"], "rb") as f:
+        for _, _, _, msg in make_reader(f, decoder_factories=[DecoderFactory()]).iter_decoded_messages(topics=[topic]):
+            if msg.samples:
+                return msg
+    raise AssertionError(f"{topic}: no message with samples")

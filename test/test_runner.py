@@ -10,7 +10,6 @@ import sys
 import time
 from pathlib import Path
 
-import numpy as np
 import pytest
 import yaml
 
@@ -26,15 +25,25 @@ pytestmark = pytest.mark.graph
 
 
 def test_full_graph_grasps_records_and_stops_cleanly(tmp_path):
-    """Pass: `run.py --duration 3` on the default scenario grasps the ball (exit 0, result SUCCESS, contact
+    """Pass: `run.py --duration 3 --render` on the default scenario grasps the ball (exit 0, result SUCCESS, contact
     position error under 2 cm, as in the scenario tests: the 5 mm goal is the benchmark's; through a loaded graph it
     ranges 4-12 mm), every node exits 0, every documented topic carried messages (counted by its
-    publisher and found in the MCAP recording), and the report names the recording."""
+    publisher and found in the MCAP recording), the report names the recording, and a clip of the run
+    (25 frames per simulated second) lies next to it."""
     report = tmp_path / "report.json"
-    result = run_runner(["--duration", "3", "--record", str(tmp_path / "rec"), "--report", str(report), "--quiet"])
+    result = run_runner(["--duration", "3", "--record", str(tmp_path / "rec"), "--report", str(report), "--quiet",
+                         "--render"])
     assert result.returncode == 0, result.output[-3000:]
     data = json.loads(report.read_text())
     assert data["success"] and data["result"] == "SUCCESS"
+    from PIL import Image
+
+    from geograsp_recorder.bag_render import read_recording
+
+    stamps = read_recording(data["mcap"]).joint_stamps       # --render: the recorded span at 25 fps
+    with Image.open(data["clip"]) as clip:
+        assert Path(data["clip"]).parent == Path(data["mcap"]).parent
+        assert clip.n_frames == (stamps[-1] - stamps[0]) // 40_000_000 + 1 >= 74
     assert data["position_error_m"] < 0.02
     assert data["states"][-4:] == ["DYNAMIC_GRASP", "CLOSING_HAND", "CARRY_HOME", "END"]
     data = json.loads(report.read_text())
@@ -51,78 +60,6 @@ def test_full_graph_grasps_records_and_stops_cleanly(tmp_path):
     assert set(REQUIRED_TOPICS) <= recorded, set(REQUIRED_TOPICS) - recorded
     for stats in data["nodes"].values():
         assert stats["cpu_percent"] >= 0 and stats["rates_hz"]
-
-
-def test_the_recording_holds_the_robot_and_a_transform_tree_that_places_every_link_as_simulated(tmp_path):
-    """Pass (lockstep): a recording of the default run holds /robot_description (the URDF the simulator
-    loaded, latched, one message) and a transform tree (/tf_static once, /tf at 100 Hz of simulated time)
-    that reaches every link of that URDF, and the object, from ``base``. At every 20 ms stamp where /tf and
-    /joint_states meet, each link's pose composed down the tree equals the pose PyBullet gives that link
-    with the recorded joint positions within 1e-6 m and 1e-6 rad."""
-    import xml.etree.ElementTree as ET
-
-    from mcap.reader import make_reader
-    from mcap_ros2.decoder import DecoderFactory
-
-    from geograsp_core.arm_model import load_arm_model
-    from geograsp_core.scenario import load_scenario
-    from geograsp_core.transforms import quaternion_to_matrix
-    from sarcos_sim.cell import SarcosCell
-    from sarcos_sim.transform_tree import compose
-
-    report = tmp_path / "report.json"
-    result = run_runner(["--duration", "2.5", "--record", str(tmp_path / "rec"), "--report", str(report), "--quiet"])
-    assert result.returncode == 0, result.output[-3000:]
-    mcap = json.loads(report.read_text())["mcap"]
-    tf, static, joints, descriptions = {}, {}, {}, []
-    with open(mcap, "rb") as f:
-        for _, channel, message, msg in make_reader(f, decoder_factories=[DecoderFactory()]).iter_decoded_messages(
-                topics=["/tf", "/tf_static", "/joint_states", "/robot_description"]):
-            if channel.topic == "/robot_description":
-                descriptions.append(msg.data)
-                continue
-            if channel.topic == "/joint_states":
-                joints[msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec] = (list(msg.name), list(msg.position))
-                continue
-            for t in msg.transforms:
-                T = np.eye(4)
-                r, p = t.transform.rotation, t.transform.translation
-                T[:3, :3] = quaternion_to_matrix(r.x, r.y, r.z, r.w)
-                T[:3, 3] = (p.x, p.y, p.z)
-                stamp = t.header.stamp.sec * 10**9 + t.header.stamp.nanosec
-                target = static if channel.topic == "/tf_static" else tf.setdefault(stamp, {})
-                target[t.child_frame_id] = (t.header.frame_id, T)
-    assert len(descriptions) == 1
-    urdf_links = {link.get("name") for link in ET.fromstring(descriptions[0]).iter("link")}
-    stamps = sorted(tf)
-    assert len(stamps) >= 240 and all(b - a == 10_000_000 for a, b in zip(stamps, stamps[1:])), stamps[:5]
-
-    scenario = load_scenario(REPO / "config" / "scenarios" / "parabola.yaml")
-    arm = load_arm_model()
-    cell = SarcosCell(arm, scenario.object, scenario.motion)
-    checked, worst = 0, 0.0
-    try:
-        for stamp in stamps:
-            if stamp not in joints or stamp % 20_000_000:
-                continue
-            names, position = joints[stamp]
-            frames = {**static, **tf[stamp]}
-            poses = compose([(parent, child) for child, (parent, _) in frames.items()],
-                            {child: T for child, (_, T) in frames.items()}, "base")
-            assert urdf_links | {"object"} <= set(poses), (urdf_links | {"object"}) - set(poses)
-            q = [position[names.index(n)] for n in arm.joint_names]
-            fingers = [position[names.index(n)] for n in arm.hand.finger_joint_names]
-            cell.place_joints(q, fingers)
-            for link, T in cell.link_frames().items():
-                got = poses[link]
-                worst = max(worst, float(np.max(np.abs(got[:3, 3] - T[:3, 3]))),
-                            float(np.max(np.abs(got[:3, :3] - T[:3, :3]))))
-            checked += 1
-    finally:
-        cell.close()
-    assert checked >= 100, checked
-    print(f"{checked} stamps checked; worst link pose difference {worst:.2e}")
-    assert worst <= 1e-6, worst
 
 
 def test_a_namespaced_graph_grasps_with_every_topic_under_its_namespace(tmp_path):

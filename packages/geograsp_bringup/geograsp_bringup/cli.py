@@ -5,6 +5,7 @@
     geograsp figures --out DIR
     geograsp inspect BAG
     geograsp plot BAG --out DIR
+    geograsp render BAG --out CLIP.gif|CLIP.mp4 [--fps F] [--width W] [--height H] [--speed S] [--start S] [--end S]
     geograsp recover BAG [--out FILE.mcap]
     geograsp calibrate {kinematics,gravity,collect,ir,albedo} ...
 
@@ -159,6 +160,20 @@ def cmd_plot(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_render(args: argparse.Namespace) -> int:
+    from geograsp_recorder.bag_render import RenderError, RenderOptions, render
+    from geograsp_recorder.bag_tools import BagError
+
+    options = RenderOptions(fps=args.fps, width=args.width, height=args.height, speed=args.speed,
+                            start=args.start, end=args.end)
+    try:
+        out, frames = render(args.bag, args.out, options)
+    except (RenderError, BagError) as exc:
+        raise CliError(str(exc)) from exc
+    print(f"{frames} frames ({options.width}x{options.height}, {options.fps:g} fps) written to {out}")
+    return 0
+
+
 def cmd_recover(args: argparse.Namespace) -> int:
     from geograsp_recorder.bag_tools import BagError, mcap_path, recover
 
@@ -196,6 +211,17 @@ def build_parser() -> argparse.ArgumentParser:
     pl.add_argument("bag", metavar="BAG")
     pl.add_argument("--out", required=True, metavar="DIR")
     pl.set_defaults(func=cmd_plot)
+    rd = sub.add_parser("render", help="a clip of a recording (arm, hand, object, grasp surface; time and state)")
+    rd.add_argument("bag", metavar="BAG", help="the recorder's bag folder or its .mcap file")
+    rd.add_argument("--out", required=True, metavar="CLIP.gif|CLIP.mp4")
+    rd.add_argument("--fps", type=float, default=25.0, help="frames per second (default 25)")
+    rd.add_argument("--width", type=int, default=640, help="px (default 640)")
+    rd.add_argument("--height", type=int, default=480, help="px (default 480)")
+    rd.add_argument("--speed", type=float, default=1.0,
+                    help="simulated seconds per clip second (default 1; 0.5 is slow motion)")
+    rd.add_argument("--start", type=float, default=0.0, metavar="S", help="from this simulated time (s)")
+    rd.add_argument("--end", type=float, metavar="S", help="up to this simulated time (s; default the end)")
+    rd.set_defaults(func=cmd_render)
     r = sub.add_parser("recover", help="write a finalised copy of a recording whose recorder was killed")
     r.add_argument("bag", metavar="BAG")
     r.add_argument("--out", metavar="FILE.mcap", help="default: <name>_recovered.mcap beside the source")

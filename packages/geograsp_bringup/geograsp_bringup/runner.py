@@ -21,6 +21,7 @@ import threading
 import time
 from pathlib import Path
 
+from geograsp_core.errors import GeograspError
 from geograsp_core.scenario import ScenarioError, load_scenario
 from geograsp_ros.ros_domain import NoFreeDomain, lease_free_domain, try_lease
 
@@ -84,6 +85,9 @@ def build_parser() -> argparse.ArgumentParser:
                         help="simulated seconds to run (default: the scenario's duration)")
     parser.add_argument("--record", metavar="DIR", help="write the MCAP recording under DIR (default: recordings/)")
     parser.add_argument("--no-record", action="store_true", help="do not start the recorder")
+    parser.add_argument("--render", nargs="?", const="", metavar="CLIP.gif|CLIP.mp4",
+                        help="at the end, render the recording to a clip (default: clip.gif in the bag folder); "
+                             "geograsp render does the same for any recording")
     parser.add_argument("--report", metavar="FILE.json", help="write the run report (JSON) to this file")
     parser.add_argument("--domain-id", type=int, metavar="N",
                         help="ROS_DOMAIN_ID for every node (default: a free one, so parallel runs never hear "
@@ -323,6 +327,10 @@ def main(argv: list[str], root: Path | None = None) -> int:
         unknown = [n for n in nodes if n not in NODE_NAMES]
         if unknown:
             parser.error(f"--only: unknown node(s) {', '.join(unknown)}; nodes are {', '.join(NODE_NAMES)}")
+    if args.render is not None and (args.no_record or "recorder" not in nodes):
+        parser.error("--render needs the recording: drop --no-record (and keep the recorder in --only)")
+    if args.render and Path(args.render).suffix.lower() not in (".gif", ".mp4"):
+        parser.error(f"--render {args.render}: the clip must be .gif or .mp4")
     if args.no_record and "recorder" in nodes:
         nodes.remove("recorder")
     overrides: dict[str, dict[str, str]] = {}
@@ -452,6 +460,17 @@ def _run(args, root, nodes, scenario, scenario_path, domain_id, duration, record
         exit_code = EXIT_OK if not bad else EXIT_ERROR
     report = _report(runner, watch, scenario, domain_id, codes, started, ran_for, mode, seed)
     runner.say(_summary(report))
+    if args.render is not None and report.get("mcap"):
+        clip = Path(args.render) if args.render else Path(report["mcap"]).parent / "clip.gif"
+        try:
+            from geograsp_recorder.bag_render import render
+
+            _, frames = render(report["mcap"], clip)
+            report["clip"] = str(clip)
+            runner.say(f"clip of {frames} frames written to {clip}")
+        except GeograspError as exc:
+            runner.say(f"error: no clip: {exc}")
+            exit_code = exit_code or EXIT_ERROR
     if args.report:
         Path(args.report).write_text(json.dumps(report, indent=2) + "\n")
         runner.say(f"report written to {args.report}")

@@ -35,12 +35,14 @@ from rclpy.qos import QoSProfile
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Bool
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+from visualization_msgs.msg import MarkerArray
 
 from geograsp_core.arm_model import load_arm_model
 from geograsp_core.config_fields import parameter_fields
 from geograsp_core.scenario import CONTROLLERS, load_scenario
 from geograsp_core.transforms import matrix_to_quaternion
-from geograsp_ros import topics
+from geograsp_core.surfaces import PlaneSurface
+from geograsp_ros import scene, topics
 from geograsp_ros.lockstep_node import register_participant
 from geograsp_ros.node_runtime import LoopNode, PolledInputs, TrafficStats, WorkLoop, run_node, timed
 from geograsp_ros.parameters import ParameterError, ParamSpec, declare_parameters, specs_of
@@ -65,6 +67,8 @@ PARAMS = [
     ParamSpec("scenario_file", "", "Scenario YAML (grasp surface, controller, rates); required"),
     ParamSpec("controller", "", "Catch controller; empty takes the scenario's", choices=("",) + CONTROLLERS),
     ParamSpec("control_rate", 250.0, "Control loop rate", "Hz", 10.0, 2000.0),
+    ParamSpec("scene_rate", 25.0, "Rate of /controller/scene: the estimate and its 3-sigma ellipsoid, the grasp "
+              "surface, the desired hand pose and the task state (a divisor of control_rate)", "Hz", 1.0, 1000.0),
     ParamSpec("desired_pose_rate", 125.0, "Rate of /controller/desired_pose (a divisor of control_rate)", "Hz", 1.0,
               2000.0),
     ParamSpec("diagnostics_rate", 10.0, "Rate of /controller/diagnostics", "Hz", 0.1, 1000.0),
@@ -107,12 +111,14 @@ class GeograspControllerNode(LoopNode):
         self.estimator = self.cycle.estimator
         self.validator = self.cycle.validator
         rate = p["control_rate"]
-        self.every = {name: max(1, round(rate / p[f"{name}_rate"])) for name in ("desired_pose", "diagnostics", "status")}
+        self.every = {name: max(1, round(rate / p[f"{name}_rate"])) for name in ("desired_pose", "diagnostics", "status",
+                                                                                  "scene")}
         self.late_input_timeout = p["late_input_timeout"]
         self.pub_cmd = self.create_publisher(JointTrajectory, topics.JOINT_COMMAND, STREAM)
         self.pub_desired = self.create_publisher(PoseStamped, topics.DESIRED_POSE, STREAM)
         self.pub_diag = self.create_publisher(ControllerDiagnostics, topics.DIAGNOSTICS, STREAM)
         self.pub_status = self.create_publisher(GraspStatus, topics.GRASP_STATUS, LATCHED)
+        self.pub_scene = self.create_publisher(MarkerArray, topics.CONTROLLER_SCENE, STREAM)
         self.inputs = PolledInputs(self, self.stats)
         self.inputs.add(JointState, topics.JOINT_STATES, JOINT_STATE_QOS)
         # the middleware's watchdogs on the tracker (qos.TRACKED_STREAM): liveliness tells a dead bridge
@@ -392,6 +398,8 @@ class GeograspControllerNode(LoopNode):
             self._reported_transitions = len(self.task.transitions)
         elif self.cycles % self.every["status"] == 0:
             self._publish_status(due_ns)
+        if self.cycles % self.every["scene"] == 0:
+            self._publish_scene(due_ns)
         if self.cycles % self.every["desired_pose"] == 0:
             self._publish_desired_pose(self.output.desired_grasp_point, due_ns)
         elapsed = time.perf_counter() - start
@@ -449,6 +457,35 @@ class GeograspControllerNode(LoopNode):
          msg.pose.orientation.w) = matrix_to_quaternion(T[:3, :3])
         self.pub_desired.publish(msg)
         self.stats.published["/controller/desired_pose"] += 1
+
+    @timed("publish scene")
+    def _publish_scene(self, stamp_ns: int) -> None:
+        """/controller/scene: what the controller believes. The estimate (a sphere of the object's size) and
+        its 3-sigma position ellipsoid, the grasp surface near the estimate, the desired grasp-point pose
+        (axes) and the task state above the object."""
+        markers = []
+        surface = self.scenario.surface
+        centre = None
+        if self.estimator.initialized:
+            state, covariance = self.estimator.state_at(self.cycle.now)
+            centre = state.position
+            markers.append(scene.sphere("estimate", 0, "base", stamp_ns, centre, 2.0 * self.scenario.object.radius,
+                                        scene.ESTIMATE))
+            markers.append(scene.ellipsoid("estimate", 1, "base", stamp_ns, centre, covariance, scene.COVARIANCE))
+        desired = self.output.desired_grasp_point if self.output is not None else None
+        near = centre if centre is not None else (desired[:3, 3] if desired is not None else np.zeros(3))
+        if isinstance(surface, PlaneSurface):
+            markers.append(scene.plane("surface", 0, "base", stamp_ns, surface.normal, surface.closest_point(near),
+                                       0.6, scene.SURFACE))
+        else:
+            markers.append(scene.sphere("surface", 0, "base", stamp_ns, surface.centre, 2.0 * surface.radius,
+                                        scene.SURFACE))
+        if desired is not None:
+            markers += scene.axes("desired", 0, "base", stamp_ns, desired)
+        markers.append(scene.text("state", 0, "base", stamp_ns, np.asarray(near) + (0.0, 0.0, 0.12),
+                                  TaskState(self.task.state).name))
+        self.pub_scene.publish(scene.scene(markers))
+        self.stats.published["/controller/scene"] += 1
 
     @timed("publish diagnostics")
     def _publish_diagnostics(self, stamp_ns: int) -> None:

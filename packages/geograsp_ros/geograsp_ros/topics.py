@@ -19,12 +19,15 @@ LOCKSTEP_PARTICIPANTS = "lockstep/participants"
 ROBOT_DESCRIPTION = "robot_description"      # the URDF the simulator loaded (std_msgs/String, latched)
 TF = "tf"                                    # tf2_msgs/TFMessage: the moving joints, the object
 TF_STATIC = "tf_static"                      # tf2_msgs/TFMessage: the fixed joints (latched)
+SIM_SCENE = "sim/scene"                      # visualization_msgs/MarkerArray: the true object (latched)
 
 # sensors
 OPTOTRAK_MARKERS = "optotrak/markers"
 OPTOTRAK_POSE = "optotrak/object_pose"
 IR_PROXIMITY = "ir/proximity"
 IR_POSE = "ir/object_pose"
+OPTOTRAK_SCENE = "optotrak/scene"            # visualization_msgs/MarkerArray: the markers seen
+IR_SCENE = "ir/scene"                        # visualization_msgs/MarkerArray: the rays, coloured by voltage
 
 # controller
 JOINT_COMMAND = "sarcos/joint_command"
@@ -32,6 +35,7 @@ HAND_COMMAND = "sarcos/hand_command"
 DESIRED_POSE = "controller/desired_pose"
 DIAGNOSTICS = "controller/diagnostics"
 GRASP_STATUS = "grasp/status"
+CONTROLLER_SCENE = "controller/scene"        # visualization_msgs/MarkerArray: estimate, surface, desired pose
 
 # recorder
 RECORDER_PROGRESS = "recorder/progress"

@@ -16,11 +16,12 @@ from __future__ import annotations
 from pathlib import Path
 
 from grasp_msgs.msg import IrProximity, IrSample, ObjectPoseFrame, ObjectPoseSample
+from visualization_msgs.msg import MarkerArray
 
 from geograsp_core.arm_model import load_arm_model
 from geograsp_core.scenario import load_scenario
 from geograsp_core.sim_clock import StepClock, StepClockError
-from geograsp_ros import topics
+from geograsp_ros import scene, topics
 from geograsp_ros.ground_truth import GroundTruthReader
 from geograsp_ros.lockstep_node import register_participant
 from geograsp_ros.node_runtime import LoopNode, PolledInputs, TrafficStats, WorkLoop, run_node, timed
@@ -36,6 +37,8 @@ WAIT_SLICE = 0.1             # s: a wait for the next frame wakes this often to 
 
 PARAMS = [
     ParamSpec("scenario_file", "", "Scenario YAML (object shape, albedo); required"),
+    ParamSpec("scene_rate", 25.0, "Rate of /ir/scene, the rays coloured by voltage (simulated time)", "Hz", 0.1,
+              1000.0),
     ParamSpec("sample_rate", IrSamplingConfig.sample_rate, "Sensor sampling rate (simulated time)", "Hz", 1.0, 5000.0),
     ParamSpec("latency", IrSamplingConfig.latency, "Delay from a reading to its delivery (the IR sample age)", "s",
               0.0, 1.0),
@@ -65,6 +68,9 @@ class IrProximityNode(LoopNode):
         self.sampler: IrSampler | None = None      # made when the simulator's step and seed are known
         self.pub = self.create_publisher(IrProximity, topics.IR_PROXIMITY, STREAM)
         self.pub_pose = self.create_publisher(ObjectPoseFrame, topics.IR_POSE, STREAM)
+        self.pub_scene = self.create_publisher(MarkerArray, topics.IR_SCENE, STREAM)
+        self.scene_period_ns = round(1e9 / p["scene_rate"])
+        self._next_scene_ns = 0
         self.inputs = PolledInputs(self, self.stats)
         self.truth = GroundTruthReader(self.inputs, len(self.arm.joint_names))
         # it answers each frame with its fix (possibly empty), which the controller waits for; its readings
@@ -123,6 +129,20 @@ class IrProximityNode(LoopNode):
                        for r in readings]
         self.pub.publish(msg)
         self.stats.published["/ir/proximity"] += 1
+        if readings and stamp_ns >= self._next_scene_ns:
+            self._next_scene_ns = stamp_ns - stamp_ns % self.scene_period_ns + self.scene_period_ns
+            self._publish_scene(stamp_ns, readings[-1])
+
+    def _publish_scene(self, stamp_ns: int, reading: IrReading) -> None:
+        """/ir/scene: each sensor's ray along its axis (+z of its ``<id>_ir`` frame) to the end of its range,
+        coloured by its newest voltage (blue: nothing near, red: close)."""
+        params = self.sampler.physics.params
+        rays = [scene.segments(f"ir/{s.sensor_id}", 0, f"{s.sensor_id}_ir", stamp_ns,
+                               [((0.0, 0.0, 0.0), (0.0, 0.0, params.max_range))],
+                               [scene.voltage_colour(float(v), params.electrical_min, params.electrical_max)])
+                for s, v in zip(self.sensors, reading.voltage)]
+        self.pub_scene.publish(scene.scene(rays))
+        self.stats.published["/ir/scene"] += 1
 
     def destroy_node(self) -> None:
         self.stats.extra["inputs_rejected"] = dict(self.truth.validator.rejected)

@@ -17,12 +17,13 @@ from __future__ import annotations
 import numpy as np
 from geometry_msgs.msg import Point
 from grasp_msgs.msg import MarkerSample, ObjectPoseFrame, ObjectPoseSample, OptotrakFrame
+from visualization_msgs.msg import MarkerArray
 
 from geograsp_core.arm_model import load_arm_model
 from geograsp_core.scenario import load_scenario
 from geograsp_core.sim_clock import StepClock, StepClockError
 from geograsp_core.trajectory_csv import TrajectoryFileError, read_trajectory_csv
-from geograsp_ros import topics
+from geograsp_ros import scene, topics
 from geograsp_ros.ground_truth import GroundTruthReader
 from geograsp_ros.lockstep_node import register_participant
 from geograsp_ros.node_runtime import LoopNode, PolledInputs, RateLoop, TrafficStats, WorkLoop, run_node, timed
@@ -41,6 +42,7 @@ PARAMS = [
     ParamSpec("scenario_file", "", "Scenario YAML (seed, CSV source); required"),
     ParamSpec("source", "sim", "Where object poses come from", choices=("sim", "csv")),
     ParamSpec("csv_file", "", "Trajectory CSV (t,x,y,z) for source=csv, relative to the scenario file"),
+    ParamSpec("scene_rate", 25.0, "Rate of /optotrak/scene, the markers seen (simulated time)", "Hz", 0.1, 1000.0),
     ParamSpec("sample_rate", SamplingConfig.sample_rate, "OPTOTRAK sampling rate (simulated time)", "Hz", 1.0, 5000.0),
     ParamSpec("marker_samples_per_message", 10, "Samples per /optotrak/markers message (raw data for recording and "
               "inspection)", "", 1, 1000),
@@ -93,6 +95,9 @@ class OptotrakBridgeNode(LoopNode):
         self.marker_pending: list[DeliveredSample] = []
         self.pub_markers = self.create_publisher(OptotrakFrame, topics.OPTOTRAK_MARKERS, STREAM)
         self.pub_pose = self.create_publisher(ObjectPoseFrame, topics.OPTOTRAK_POSE, TRACKED_STREAM)
+        self.pub_scene = self.create_publisher(MarkerArray, topics.OPTOTRAK_SCENE, STREAM)
+        self.scene_period_ns = round(1e9 / p["scene_rate"])
+        self._next_scene_ns = 0
         self.inputs = PolledInputs(self, self.stats)
         if p["source"] == "csv":
             try:
@@ -156,6 +161,17 @@ class OptotrakBridgeNode(LoopNode):
             self.marker_pending = []
         self.pub_pose.publish(poses)
         self.stats.published["/optotrak/object_pose"] += 1
+        if delivered and stamp_ns >= self._next_scene_ns:
+            self._next_scene_ns = stamp_ns - stamp_ns % self.scene_period_ns + self.scene_period_ns
+            self._publish_scene(stamp_ns, delivered[-1])
+
+    def _publish_scene(self, stamp_ns: int, newest: DeliveredSample) -> None:
+        """/optotrak/scene: the markers of the newest sample that the camera bar saw (noisy, as measured)."""
+        s = newest.sample
+        seen = [p for p, v in zip(s.positions, s.visible) if v and np.all(np.isfinite(p))]
+        self.pub_scene.publish(scene.scene([scene.points("optotrak/markers", 0, "base", stamp_ns, seen, 0.012,
+                                                         scene.MARKERS)]))
+        self.stats.published["/optotrak/scene"] += 1
 
     def _publish_markers(self, samples: list[DeliveredSample]) -> None:
         frame = OptotrakFrame()

@@ -33,6 +33,7 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Bool, Empty, String
 from tf2_msgs.msg import TFMessage
+from visualization_msgs.msg import MarkerArray
 from trajectory_msgs.msg import JointTrajectory
 
 from geograsp_core.arm_model import load_arm_model
@@ -41,7 +42,7 @@ from geograsp_core.lockstep import BarrierSchedule, Participant
 from geograsp_core.scenario import load_scenario
 from geograsp_core.sim_clock import StepClock, StepClockError
 from geograsp_core.transforms import quaternion_to_matrix
-from geograsp_ros import topics
+from geograsp_ros import scene, topics
 from geograsp_ros.ground_truth import frame_message
 from geograsp_ros.lockstep_node import config_message, header_stamp_ns, participant_of
 from geograsp_ros.node_runtime import (LoopNode, NodeFinished, PolledInputs, RateLoop, TrafficStats, WorkLoop, run_node,
@@ -161,8 +162,10 @@ class SarcosSimNode(LoopNode):
         self.pub_description = self.create_publisher(String, topics.ROBOT_DESCRIPTION, STATIC)
         self.pub_tf = self.create_publisher(TFMessage, topics.TF, STREAM)
         self.pub_tf_static = self.create_publisher(TFMessage, topics.TF_STATIC, STATIC)
+        self.pub_scene = self.create_publisher(MarkerArray, topics.SIM_SCENE, STATIC)
         self.pub_description.publish(String(data=cell.urdf))
         self._publish_static_transforms()
+        self._publish_scene(scenario.object)
         self.inputs = PolledInputs(self, self.stats)
         self.inputs.add(JointTrajectory, topics.JOINT_COMMAND, STREAM)
         self.inputs.add(HandCommandMsg, topics.HAND_COMMAND, LATCHED)
@@ -564,6 +567,19 @@ class SarcosSimNode(LoopNode):
                 for joint in self.cell.tree if joint.fixed]
         self.pub_tf_static.publish(tf_message(out))
         self.stats.published["/tf_static"] += 1
+
+    def _publish_scene(self, obj) -> None:
+        """/sim/scene, once: the true object in its own frame (``object``, moved by /tf)."""
+        marker = scene.sphere("object", 0, "object", self.core.ns, (0.0, 0.0, 0.0), 2.0 * obj.radius, scene.BALL)
+        if obj.shape == "box":
+            marker.type = marker.CUBE
+            marker.scale.x, marker.scale.y, marker.scale.z = (float(v) for v in obj.size)
+        elif obj.shape == "cylinder":                  # along the object's z axis
+            marker.type = marker.CYLINDER
+            marker.scale.x = marker.scale.y = 2.0 * obj.radius
+            marker.scale.z = float(obj.length)
+        self.pub_scene.publish(scene.scene([marker]))
+        self.stats.published["/sim/scene"] += 1
 
     @timed("publish transforms")
     def _publish_transforms(self) -> None:
