@@ -316,3 +316,72 @@ def next_with_samples(recorded, topic: str):
             if msg.samples:
                 return msg
     raise AssertionError(f"{topic}: no message with samples")
+
+
+def test_view_serves_a_recording_that_foxglove_decodes(recorded):
+    """Pass: `geograsp view BAG --port P --loop` serves the recording; Foxglove's own WebSocket client lists
+    its channels, decodes /tf, /controller/scene and the latched /robot_description and /sim/scene (sent to
+    a client that subscribes late), and the server offers time and playback control, its time within the
+    recording's simulated span."""
+    import socket
+    import sys
+
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    view = subprocess.Popen([sys.executable, "-m", "geograsp_bringup.cli", "view", recorded["mcap"], "--port",
+                             str(port), "--loop"], stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    try:
+        lines = []
+        while not lines or "serving" not in lines[-1]:
+            lines.append(view.stdout.readline())
+            assert lines[-1], "".join(lines)          # it ended without serving
+        client = subprocess.run(["node", str(REPO / "tools" / "foxglove_reader" / "live.mjs"), f"ws://localhost:{port}",
+                                 "3", "/tf", "/controller/scene", "/robot_description", "/sim/scene"],
+                                capture_output=True, text=True, timeout=60)
+    finally:
+        view.terminate()
+        view.wait(10)
+    seen = json.loads(client.stdout.strip().splitlines()[-1])
+    assert not seen["errors"], seen["errors"]
+    for topic in ("/tf", "/controller/scene", "/robot_description", "/sim/scene"):
+        assert seen["topics"][topic]["decoded"] >= 1, seen["topics"]
+    assert {"time", "playbackControl"} <= set(seen["server"]["capabilities"])
+    assert 0 <= seen["time"] <= 3_000_000_000, seen["time"]
+
+
+def test_view_plays_pauses_and_seeks_as_foxglove_asks(recorded):
+    """Pass: the player answers Foxglove's playback requests: pause holds the time, a seek to 1 s lands
+    there (did_seek) with the messages before it counted as sent, play moves on at the requested speed
+    (0.5 s of wall time at speed 2 advances 1 s), and at the end it stops and reports Ended."""
+    from types import SimpleNamespace
+
+    from foxglove.websocket import PlaybackCommand, PlaybackStatus
+
+    from geograsp_recorder.bag_view import BagPlayer
+
+    player = BagPlayer(recorded["mcap"], port=0)
+    try:
+        def ask(command, seek=None, speed=1.0):
+            return player.on_playback_control_request(SimpleNamespace(
+                playback_command=command, playback_speed=speed, seek_time=seek, request_id="r"))
+
+        state = ask(PlaybackCommand.Pause)
+        assert state.status == PlaybackStatus.Paused
+        held = player.now
+        player.step(0.5)
+        assert player.now == held
+        target = player.start + 1_000_000_000
+        state = ask(PlaybackCommand.Pause, seek=target)
+        assert state.did_seek and player.now == target and state.request_id == "r"
+        assert all(m.log_time <= target for m in player.messages[:player.next])
+        assert player.messages[player.next].log_time > target
+        ask(PlaybackCommand.Play, speed=2.0)
+        player.step(0.5)
+        assert player.now == target + 1_000_000_000
+        while player.step(1.0):
+            pass
+        assert player.now == player.end and player.next == len(player.messages)
+        assert player._state().status == PlaybackStatus.Ended
+    finally:
+        player.stop()

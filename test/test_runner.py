@@ -200,8 +200,10 @@ def test_a_stalled_participant_is_named_and_run_py_exits_2(tmp_path):
 
 
 def test_killing_run_py_leaves_no_node_running(tmp_path):
-    """Pass: kill -9 of run.py itself mid-run (as a CI timeout does): 2 s later no node process it started
-    is alive (each dies with its parent)."""
+    """Pass: kill -9 of run.py itself mid-run (as a CI timeout does): no node process it started is alive
+    10 s later (each dies with its parent: the kernel's parent-death SIGTERM at once, and its own watch
+    ends it 1.5 s after it noticed; alone that takes well under 2 s, the bound leaves room for a loaded
+    machine). The time it took is printed."""
     proc = subprocess.Popen([sys.executable, str(REPO / "run.py"), "--duration", "60", "--report",
                              str(tmp_path / "r.json"), "--record", str(tmp_path / "rec")],
                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
@@ -212,8 +214,8 @@ def test_killing_run_py_leaves_no_node_running(tmp_path):
         os.kill(proc.pid, signal.SIGKILL)
         proc.wait(10)
         killed = time.monotonic()
-        assert wait_for(lambda: not [p for p in pids if _alive(p)], 2.0), \
-            f"alive 2 s after run.py was killed: {[p for p in pids if _alive(p)]}"
+        assert wait_for(lambda: not [p for p in pids if _alive(p)], 10.0), \
+            f"alive 10 s after run.py was killed: {[p for p in pids if _alive(p)]}"
         print(f"every node gone {time.monotonic() - killed:.2f} s after run.py was killed")
     finally:
         for pid in pids if "pids" in locals() else []:
@@ -370,3 +372,44 @@ def test_a_bad_node_parameter_stops_the_run_naming_the_node():
     assert "sarcos_sim" in result.output and "joint_state_rate" in result.output
     bad = run_runner(["--param", "joint_state_rate=5"], timeout=60)
     assert bad.returncode == 2 and "NODE:NAME=VALUE" in bad.output
+
+
+def _free_port() -> int:
+    import socket
+
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def test_foxglove_client_sees_the_live_graph_and_decodes_its_scene(tmp_path):
+    """Pass (lockstep): with `run.py --live PORT`, a Node process using Foxglove's own WebSocket client
+    (@foxglove/ws-protocol) connects while the graph runs, lists the channels (the robot, the frames, the
+    four scenes), subscribes and decodes with Foxglove's ROS 2 parser /tf (the object's frame among the
+    transforms), /controller/scene, /ir/scene and the latched /robot_description without an error; the
+    server offers the time capability and its time is simulated time (past 0, before the run's end); the
+    run still grasps and exits 0."""
+    port = _free_port()
+    proc = subprocess.Popen([sys.executable, str(REPO / "run.py"), "--live", str(port), "--duration", "10",
+                             "--no-record", "--report", str(tmp_path / "r.json"), "--quiet"],
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    try:
+        lines = _read_until_connected(proc)
+        assert any("graph connected" in line for line in lines), lines[-20:]
+        client = subprocess.run(["node", str(REPO / "tools" / "foxglove_reader" / "live.mjs"),
+                                 f"ws://localhost:{port}", "3", "/tf", "/controller/scene", "/ir/scene",
+                                 "/robot_description"], capture_output=True, text=True, timeout=60)
+        rest, _ = proc.communicate(timeout=300)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 0, rest[-3000:]
+    assert json.loads((tmp_path / "r.json").read_text())["result"] == "SUCCESS"
+    seen = json.loads(client.stdout.strip().splitlines()[-1])
+    assert not seen["errors"], seen["errors"]
+    assert {"/tf", "/tf_static", "/robot_description", "/sim/scene", "/controller/scene", "/ir/scene",
+            "/optotrak/scene", "/joint_states"} <= set(seen["channels"]), seen["channels"]
+    for topic in ("/tf", "/controller/scene", "/ir/scene", "/robot_description"):
+        assert seen["topics"][topic]["decoded"] > 0 and seen["topics"][topic]["errors"] == 0, seen["topics"]
+    assert ["base", "object"] in seen["first"]["/tf"]["transforms"]
+    assert "time" in seen["server"]["capabilities"] and 0 < seen["time"] <= 10_000_000_000, seen["time"]

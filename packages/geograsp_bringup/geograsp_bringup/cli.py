@@ -6,6 +6,7 @@
     geograsp inspect BAG
     geograsp plot BAG --out DIR
     geograsp render BAG --out CLIP.gif|CLIP.mp4 [--fps F] [--width W] [--height H] [--speed S] [--start S] [--end S]
+    geograsp view BAG [--port 8765] [--host ADDR] [--speed S] [--loop]
     geograsp recover BAG [--out FILE.mcap]
     geograsp calibrate {kinematics,gravity,collect,ir,albedo} ...
 
@@ -174,6 +175,33 @@ def cmd_render(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_view(args: argparse.Namespace) -> int:
+    from geograsp_recorder.bag_tools import BagError
+    from geograsp_recorder.bag_view import BagPlayer
+
+    if not 0 <= args.port <= 65535:
+        raise CliError(f"--port {args.port}: a TCP port is 0 .. 65535")
+    try:
+        player = BagPlayer(args.bag, host=args.host, port=args.port, speed=args.speed, loop=args.loop)
+    except BagError as exc:
+        raise CliError(str(exc)) from exc
+    except RuntimeError as exc:                    # the port is taken
+        raise CliError(f"cannot serve on {args.host}:{args.port}: {exc}") from exc
+    span = (player.end - player.start) * 1e-9
+    print(f"serving {len(player.messages)} messages on {len(player.channels)} topics ({span:.2f} s) on "
+          f"ws://{args.host}:{player.port}: open it in Foxglove (Open connection, Foxglove WebSocket); "
+          "play, pause, seek and speed from its playback bar; Ctrl-C ends"
+          + (f" ({player.outside} messages stamped on the wall clock, outside the simulated span, are not played)"
+             if player.outside else ""), flush=True)
+    try:
+        player.serve()
+    except KeyboardInterrupt:
+        pass
+    finally:
+        player.stop()
+    return 0
+
+
 def cmd_recover(args: argparse.Namespace) -> int:
     from geograsp_recorder.bag_tools import BagError, mcap_path, recover
 
@@ -222,6 +250,13 @@ def build_parser() -> argparse.ArgumentParser:
     rd.add_argument("--start", type=float, default=0.0, metavar="S", help="from this simulated time (s)")
     rd.add_argument("--end", type=float, metavar="S", help="up to this simulated time (s; default the end)")
     rd.set_defaults(func=cmd_render)
+    v = sub.add_parser("view", help="serve a recording to Foxglove over its WebSocket protocol (play, pause, seek)")
+    v.add_argument("bag", metavar="BAG", help="the recorder's bag folder or its .mcap file")
+    v.add_argument("--port", type=int, default=8765, help="TCP port (default 8765; 0: any free one)")
+    v.add_argument("--host", default="127.0.0.1", help="address to listen on (default 127.0.0.1)")
+    v.add_argument("--speed", type=float, default=1.0, help="playback speed, simulated s per wall s (default 1)")
+    v.add_argument("--loop", action="store_true", help="start again from the beginning at the end")
+    v.set_defaults(func=cmd_view)
     r = sub.add_parser("recover", help="write a finalised copy of a recording whose recorder was killed")
     r.add_argument("bag", metavar="BAG")
     r.add_argument("--out", metavar="FILE.mcap", help="default: <name>_recovered.mcap beside the source")

@@ -40,10 +40,12 @@ GRAPH: tuple[NodeSpec, ...] = (
     NodeSpec("sarcos_sim", "sarcos_sim.sim_node", "sarcos_sim.yaml"),
 )
 NODE_NAMES = tuple(spec.name for spec in GRAPH)
+# Started on request (run.py --live): serves the graph to Foxglove; never holds the simulation back.
+LIVE_VIEW = NodeSpec("live_view", "geograsp_recorder.live_node", None)
 
 
 def spec_of(name: str) -> NodeSpec:
-    for spec in GRAPH:
+    for spec in (*GRAPH, LIVE_VIEW):
         if spec.name == name:
             return spec
     raise KeyError(f"unknown node {name!r}; nodes are {', '.join(NODE_NAMES)}")

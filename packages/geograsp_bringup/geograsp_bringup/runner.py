@@ -25,7 +25,7 @@ from geograsp_core.errors import GeograspError
 from geograsp_core.scenario import ScenarioError, load_scenario
 from geograsp_ros.ros_domain import NoFreeDomain, lease_free_domain, try_lease
 
-from .launch import GRAPH, NODE_NAMES, NodeProcess, repo_root, start_node, wait_for
+from .launch import GRAPH, LIVE_VIEW, NODE_NAMES, NodeProcess, repo_root, start_node, wait_for
 
 DEFAULT_SCENARIO = "config/scenarios/parabola.yaml"
 CONNECT_TIMEOUT = 60.0
@@ -106,6 +106,10 @@ def build_parser() -> argparse.ArgumentParser:
                         help=f"lockstep: stop the run (exit 2) when the simulator has waited this long for one "
                              f"participant (default {STALL_TIMEOUT:g} s of wall time)")
     parser.add_argument("--quiet", action="store_true", help="do not echo the nodes' output")
+    parser.add_argument("--live", nargs="?", type=int, const=8765, metavar="PORT",
+                        help="serve the running graph to Foxglove over its WebSocket protocol on "
+                             "ws://localhost:PORT (default 8765): the 3D scene and every topic, live, in "
+                             "simulated time")
     parser.add_argument("--namespace", type=namespace_argument, default="/", metavar="NS",
                         help="run every node (and this runner) under ROS namespace NS, e.g. /cell1: the "
                              "topics become /cell1/joint_states and so on (default: the root)")
@@ -168,9 +172,11 @@ class Runner:
     def start(self, nodes: list[str], domain_id: int, scenario_path: Path, record_dir: Path | None,
               duration: float) -> None:
         params = self.node_params(nodes, scenario_path, record_dir, duration)
-        for spec in GRAPH:
-            if spec.name not in nodes:
-                continue
+        specs = [spec for spec in GRAPH if spec.name in nodes]
+        if self.args.live is not None:
+            specs.insert(0, LIVE_VIEW)
+            params[LIVE_VIEW.name] = {"port": self.args.live}
+        for spec in specs:
             proc = start_node(spec, domain_id, params[spec.name], log=self.log, remaps=self.remaps)
             self.procs.append(proc)
             self._launch[spec.name] = (spec, domain_id, params[spec.name])
@@ -327,6 +333,8 @@ def main(argv: list[str], root: Path | None = None) -> int:
         unknown = [n for n in nodes if n not in NODE_NAMES]
         if unknown:
             parser.error(f"--only: unknown node(s) {', '.join(unknown)}; nodes are {', '.join(NODE_NAMES)}")
+    if args.live is not None and not 0 <= args.live <= 65535:
+        parser.error(f"--live {args.live}: a TCP port is 0 .. 65535")
     if args.render is not None and (args.no_record or "recorder" not in nodes):
         parser.error("--render needs the recording: drop --no-record (and keep the recorder in --only)")
     if args.render and Path(args.render).suffix.lower() not in (".gif", ".mp4"):

@@ -1,0 +1,98 @@
+#!/usr/bin/env python3
+"""What ``run.py --live`` costs the graph: runs with and without it, alternated, side by side (a benchmark
+script, not a test).
+
+    .venv/bin/python bench/live_overhead.py [--pairs 5] [--duration 4] [--busy-loops 0]
+
+Each pair is one plain run and one ``--live`` run with a Foxglove client (Foxglove's own WebSocket client,
+``tools/foxglove_reader/live.mjs``) subscribed for the whole run to the scene a viewer watches: ``/tf``,
+``/tf_static``, ``/robot_description``, the four ``*/scene`` topics and ``/joint_states``. Prints each run's
+result and speed (simulated s per wall s, from the run report), the median speed of each kind, their ratio,
+and whether the two kinds recorded the same payloads (lockstep: the live view must not change the run).
+"""
+from __future__ import annotations
+
+import argparse
+import importlib.util
+import json
+import socket
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+_spec = importlib.util.spec_from_file_location("repeat_runs", ROOT / "bench" / "repeat_runs.py")
+_repeat = importlib.util.module_from_spec(_spec)
+_spec.loader.exec_module(_repeat)
+payload_hashes = _repeat.payload_hashes
+
+WATCHED = ("/tf", "/tf_static", "/robot_description", "/sim/scene", "/controller/scene", "/ir/scene",
+           "/optotrak/scene", "/joint_states")
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def one_run(live: bool, duration: float) -> dict:
+    tmp = Path(tempfile.mkdtemp(prefix="geograsp_live_"))
+    report = tmp / "report.json"
+    cmd = [sys.executable, str(ROOT / "run.py"), "--quiet", "--duration", str(duration), "--report", str(report),
+           "--record", str(tmp / "rec")]
+    client = None
+    if live:
+        port = _free_port()
+        cmd += ["--live", str(port)]
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    if live:
+        for line in proc.stdout:
+            if "graph connected" in line:
+                break
+        client = subprocess.Popen(["node", str(ROOT / "tools/foxglove_reader/live.mjs"), f"ws://localhost:{port}",
+                                   "600", *WATCHED], stdout=subprocess.PIPE, text=True)
+    proc.communicate()
+    if client is not None:
+        client.terminate()
+        client.wait(10)
+    data = json.loads(report.read_text())
+    return {"live": live, "result": data["result"], "speed": data["real_time_factor"],
+            "hashes": payload_hashes(Path(data["mcap"]))}
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--pairs", type=int, default=5)
+    parser.add_argument("--duration", type=float, default=4.0, help="simulated s per run")
+    parser.add_argument("--busy-loops", type=int, default=0, help="CPU-bound processes running meanwhile")
+    args = parser.parse_args()
+    busy = [subprocess.Popen([sys.executable, "-c", "while True: pass"]) for _ in range(args.busy_loops)]
+    runs = []
+    try:
+        for i in range(args.pairs):
+            for live in ((False, True) if i % 2 == 0 else (True, False)):
+                started = time.monotonic()
+                row = one_run(live, args.duration)
+                runs.append(row)
+                print(f"pair {i + 1} {'live ' if live else 'plain'}  {row['result']:8s} speed {row['speed']:.3f}x  "
+                      f"({time.monotonic() - started:.1f} s wall)", flush=True)
+    finally:
+        for p in busy:
+            p.kill()
+    plain = [r["speed"] for r in runs if not r["live"]]
+    live = [r["speed"] for r in runs if r["live"]]
+    print(f"median speed: plain {statistics.median(plain):.3f}x, live {statistics.median(live):.3f}x; "
+          f"live / plain = {statistics.median(live) / statistics.median(plain):.3f}")
+    print(f"successes: plain {sum(r['result'] == 'SUCCESS' for r in runs if not r['live'])}/{len(plain)}, "
+          f"live {sum(r['result'] == 'SUCCESS' for r in runs if r['live'])}/{len(live)}")
+    same = len({json.dumps(r["hashes"], sort_keys=True) for r in runs}) == 1
+    print("payloads: identical in every run" if same else "payloads: DIFFER between runs")
+    return 0 if same else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
