@@ -68,7 +68,7 @@ def test_a_namespaced_graph_grasps_with_every_topic_under_its_namespace(tmp_path
     recording holds every documented topic under /cell1 (but /clock, global as ROS tools expect) and no
     graph topic outside it."""
     report = tmp_path / "report.json"
-    result = run_runner(["--duration", "3", "--namespace", "/cell1", "--remap", "estop:=/operator/estop",
+    result = run_runner(["--duration", "2.5", "--namespace", "/cell1", "--remap", "estop:=/operator/estop",
                          "--record", str(tmp_path / "rec"), "--report", str(report), "--quiet"])
     assert result.returncode == 0, result.output[-3000:]
     data = json.loads(report.read_text())
@@ -390,7 +390,7 @@ def test_foxglove_client_sees_the_live_graph_and_decodes_its_scene(tmp_path):
     server offers the time capability and its time is simulated time (past 0, before the run's end); the
     run still grasps and exits 0."""
     port = _free_port()
-    proc = subprocess.Popen([sys.executable, str(REPO / "run.py"), "--live", str(port), "--duration", "10",
+    proc = subprocess.Popen([sys.executable, str(REPO / "run.py"), "--live", str(port), "--duration", "6",
                              "--no-record", "--report", str(tmp_path / "r.json"), "--quiet"],
                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     try:
@@ -412,4 +412,4 @@ def test_foxglove_client_sees_the_live_graph_and_decodes_its_scene(tmp_path):
     for topic in ("/tf", "/controller/scene", "/ir/scene", "/robot_description"):
         assert seen["topics"][topic]["decoded"] > 0 and seen["topics"][topic]["errors"] == 0, seen["topics"]
     assert ["base", "object"] in seen["first"]["/tf"]["transforms"]
-    assert "time" in seen["server"]["capabilities"] and 0 < seen["time"] <= 10_000_000_000, seen["time"]
+    assert "time" in seen["server"]["capabilities"] and 0 < seen["time"] <= 6_000_000_000, seen["time"]

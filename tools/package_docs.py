@@ -20,13 +20,15 @@ import sys
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
-# package -> (node name in the graph, node module)
+# package -> its nodes: (node name in the graph, node module). The first node's sections are "topics" and
+# "parameters", another's "<node> topics" and "<node> parameters".
 NODES = {
-    "sarcos_sim": ("sarcos_sim", "sarcos_sim.sim_node"),
-    "optotrak_bridge": ("optotrak_bridge", "optotrak_bridge.bridge_node"),
-    "ir_proximity": ("ir_proximity", "ir_proximity.ir_node"),
-    "geograsp_controller": ("geograsp_controller", "geograsp_controller.controller_node"),
-    "geograsp_recorder": ("recorder", "geograsp_recorder.recorder_node"),
+    "sarcos_sim": [("sarcos_sim", "sarcos_sim.sim_node")],
+    "optotrak_bridge": [("optotrak_bridge", "optotrak_bridge.bridge_node")],
+    "ir_proximity": [("ir_proximity", "ir_proximity.ir_node")],
+    "geograsp_controller": [("geograsp_controller", "geograsp_controller.controller_node")],
+    "geograsp_recorder": [("recorder", "geograsp_recorder.recorder_node"),
+                          ("live_view", "geograsp_recorder.live_node")],
 }
 
 
@@ -118,6 +120,8 @@ def topic_list(node: str, module: str) -> str:
     subs = ", ".join(f"`{t}`" for t in subscribed) or "none"
     if node == "recorder":
         subs = "every topic of the graph"
+    elif node == "live_view":
+        subs += ", and each topic of the graph while a Foxglove client watches it"
     elif node == "sarcos_sim":
         subs += ", and the answer topics of the lockstep participants"
     return f"- publishes: {pubs}\n- subscribes: {subs}"
@@ -137,10 +141,15 @@ def main() -> int:
     parser.add_argument("--check", action="store_true", help="exit 1 when a README is out of date; write nothing")
     args = parser.parse_args()
     stale = []
-    for package, (node, module) in NODES.items():
+    for package, nodes in NODES.items():
         path = ROOT / "packages" / package / "README.md"
         text = path.read_text()
-        new = render(text, {"topics": topic_list(node, module), "parameters": parameter_table(module)}, path)
+        parts = {}
+        for k, (node, module) in enumerate(nodes):
+            prefix = "" if k == 0 else f"{node} "
+            parts[prefix + "topics"] = topic_list(node, module)
+            parts[prefix + "parameters"] = parameter_table(module)
+        new = render(text, parts, path)
         if new != text:
             stale.append(str(path.relative_to(ROOT)))
             if not args.check:

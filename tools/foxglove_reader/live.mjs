@@ -53,8 +53,14 @@ client.on("message", ({ subscriptionId, data }) => {
     out.errors.push(`${topic}: ${e.message}`);
   }
 });
-setTimeout(() => {
+// after SECONDS, or when the server goes away (the run ended), whichever comes first
+let done = false;
+function finish() {
+  if (done) return;
+  done = true;
   console.log(JSON.stringify(out));
   client.close();
   process.exit(0);
-}, Number(seconds) * 1000);
+}
+client.on("close", finish);
+setTimeout(finish, Number(seconds) * 1000);
