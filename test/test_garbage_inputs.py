@@ -1,4 +1,4 @@
-"""Garbage sensor data into the controller over topics (#10 item 2)."""
+"""Garbage sensor data into the controller over topics."""
 from __future__ import annotations
 
 import math
@@ -83,10 +83,16 @@ def test_garbage_inputs_are_refused_counted_and_never_reach_a_setpoint(probe, gr
               "ir pose: NaN or inf position", "ir pose: position out of range",
               "joint_state: array lengths do not match the names", "joint_state: names do not cover the arm's joints",
               "joint_state: NaN or inf"}
-    diag = probe.collect("/controller/diagnostics", 1, timeout=20,
-                         where=lambda d: wanted <= set(d.rejection_reasons))[-1]
+
+    def caught_up(d) -> bool:
+        """Every reason counted, and (nearly) every bad sample: the controller may trail the publishing."""
+        counts = dict(zip(d.rejection_reasons, d.rejection_counts))
+        return wanted <= set(counts) and counts["pose: missing-marker value"] >= 50 and \
+            counts["pose: NaN or inf position"] >= 100
+
+    diag = probe.collect("/controller/diagnostics", 1, timeout=60, where=caught_up)[-1]
     counts = dict(zip(diag.rejection_reasons, diag.rejection_counts))
-    assert counts["pose: missing-marker value"] >= 50 and counts["pose: NaN or inf position"] >= 100
+    assert counts["pose: missing-marker value"] <= 60 and counts["pose: NaN or inf position"] <= 120   # one each
     assert diag.inputs_rejected == sum(diag.rejection_counts)
     assert not diag.estimator_valid                       # nothing garbage reached the filter
     commands = probe.messages("/sarcos/joint_command")

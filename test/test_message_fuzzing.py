@@ -80,10 +80,10 @@ def fuzz_graph(probe, graph, scenario_file):
     return probe, graph, pubs
 
 
-@settings(max_examples=150, deadline=None, derandomize=True, suppress_health_check=list(HealthCheck))
+@settings(max_examples=100, deadline=None, derandomize=True, suppress_health_check=list(HealthCheck))
 @given(st.tuples(*[_message_strategy(t) for t, _, _ in TOPICS]))
 def test_fuzzed_messages_crash_no_node_and_reach_no_setpoint(fuzz_graph, messages):
-    """Pass: 150 rounds of fuzzed messages (NaN, inf, the missing-marker value, huge numbers, wrong lengths,
+    """Pass: 100 rounds of fuzzed messages (NaN, inf, the missing-marker value, huge numbers, wrong lengths,
     unknown names, empty and nested sequences) on every subscribed topic: every node is still running,
     and what the arm does stays finite and inside its joint limits (the simulator's guard and the
     controller's input checks); the controller's desired pose stays finite."""

@@ -19,13 +19,14 @@ GRASPED = ["parabola", "sinusoid_low", "sinusoid_high", "hand_held_3d", "csv_rep
 
 @pytest.mark.parametrize("name", GRASPED)
 def test_scenario_is_grasped_through_the_graph_as_in_process(tmp_path, name, scenario_dir):
-    """Pass: run.py exits 0 with result SUCCESS, the task went through DYNAMIC_GRASP, CLOSING_HAND and
+    """Pass: run.py --stop-at-end exits 0 with result SUCCESS, the task went through DYNAMIC_GRASP, CLOSING_HAND and
     CARRY_HOME to END, the contact position error is under 2 cm; and the in-process trial of the same
     scenario and seed has the same transitions at the same simulated times, with the same reasons, and
     contact errors equal to 1e-9 (lockstep: the graph differs from it only in transport)."""
     path = scenario_dir / f"{name}.yaml"
     report = tmp_path / "r.json"
-    result = run_runner(["--scenario", str(path), "--no-record", "--quiet", "--report", str(report)], timeout=300)
+    result = run_runner(["--scenario", str(path), "--no-record", "--quiet", "--stop-at-end", "--report", str(report)],
+                        timeout=300)
     assert result.returncode == 0, result.output[-2500:]
     data = json.loads(report.read_text())
     assert data["result"] == "SUCCESS" and data["time_mode"] == "lockstep"

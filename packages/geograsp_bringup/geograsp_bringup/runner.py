@@ -106,6 +106,9 @@ def build_parser() -> argparse.ArgumentParser:
                         help=f"lockstep: stop the run (exit 2) when the simulator has waited this long for one "
                              f"participant (default {STALL_TIMEOUT:g} s of wall time)")
     parser.add_argument("--quiet", action="store_true", help="do not echo the nodes' output")
+    parser.add_argument("--stop-at-end", action="store_true",
+                        help="stop the run as soon as the task has ended (END or an abort) instead of "
+                             "simulating the whole duration")
     parser.add_argument("--live", nargs="?", type=int, const=8765, metavar="PORT",
                         help="serve the running graph to Foxglove over its WebSocket protocol on "
                              "ws://localhost:PORT (default 8765): the 3D scene and every topic, live, in "
@@ -506,6 +509,9 @@ def _follow(runner: Runner, watch: GraphWatch, nodes: list[str], duration: float
         sim = next((p for p in runner.procs if p.name == "sarcos_sim"), None)
         if sim is not None and sim.poll() == 0:
             return                                       # the simulator reached the duration
+        if args.stop_at_end and watch.task.result_name() not in ("PENDING", "NONE"):
+            runner.say(f"the task ended ({watch.task.result_name()}): stopping the run (--stop-at-end)")
+            return
         status, status_at = watch.status()
         if deadline is not None and now > deadline:
             raise RunError(f"the simulation did not finish within {deadline - since:.0f} s of wall time")

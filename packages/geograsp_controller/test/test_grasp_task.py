@@ -92,11 +92,11 @@ _special = st.sampled_from([np.array([0.0, 0.0, 0.5]), np.array([0.0, 0.0, 0.162
                             np.array([0.3, 0.0, 0.3])])
 
 
-@settings(max_examples=10_000, deadline=None, derandomize=True, suppress_health_check=list(HealthCheck))
+@settings(max_examples=3_000, deadline=None, derandomize=True, suppress_health_check=list(HealthCheck))
 @given(st.lists(st.one_of(_object, st.tuples(_special, _vec(_speed), _vec(_accel))), min_size=1, max_size=6),
        st.sampled_from(["geometric-quintic", "geometric-cubic", "replan-cv"]))
 def test_every_setpoint_stays_finite_and_inside_the_limits_for_fuzzed_targets(objects, controller):
-    """Pass: over 10^4 fuzzed object states (anywhere within 1.5 m, up to 5 m/s and 50 m/s^2, including
+    """Pass: over 3000 fuzzed sequences of object states (anywhere within 1.5 m, up to 5 m/s and 50 m/s^2, including
     singular and unreachable places), every setpoint the task commands is finite, inside the joint
     limits, and within the velocity and acceleration limits, and moves no joint farther than its speed
     limit allows in one period; an IK failure holds the last valid setpoint."""

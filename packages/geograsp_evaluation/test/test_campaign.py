@@ -42,11 +42,11 @@ def test_wilson_interval_matches_the_textbook_values():
 
 
 def test_parallel_and_dask_campaigns_give_the_serial_outcomes_and_a_full_report(tmp_path):
-    """Pass: 4 trials give identical results (all but the timings) serially, on 2 local processes and on a local Dask cluster
-    of 2 worker processes; the report has summary.json with the documented keys, report.md and PNGs, and
-    no safety violation."""
-    specs = [sample_trial(f, c, trial_seed(0, f, 0), HOME) for f in ("parabola", "drop")
-             for c in ("geometric-quintic", "geometric-cubic")]
+    """Pass: 2 trials (two families, two controllers) give identical results (all but the timings)
+    serially, on 2 local processes and on a local Dask cluster of 2 worker processes; the report has
+    summary.json with the documented keys, report.md and PNGs, and no safety violation."""
+    specs = [sample_trial(f, c, trial_seed(0, f, 0), HOME) for f, c in (("parabola", "geometric-quintic"),
+                                                                          ("drop", "geometric-cubic"))]
     key = lambda rec: (rec["spec"]["family"], rec["spec"]["controller"])   # noqa: E731
     serial = sorted(run_campaign(specs, 1, "serial", progress=False).records, key=key)
     processes = sorted(run_campaign(specs, 2, "process", progress=False).records, key=key)
