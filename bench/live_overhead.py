@@ -5,8 +5,9 @@ script, not a test).
     .venv/bin/python bench/live_overhead.py [--pairs 5] [--duration 4] [--busy-loops 0]
 
 Each pair is one plain run and one ``--live`` run with a Foxglove client (Foxglove's own WebSocket client,
-``tools/foxglove_reader/live.mjs``) subscribed for the whole run to the scene a viewer watches: ``/tf``,
-``/tf_static``, ``/robot_description``, the four ``*/scene`` topics and ``/joint_states``. Prints each run's
+``tools/foxglove_reader/live.mjs``, decoding every message) subscribed for the whole run to what the
+layout ``docs/foxglove_layout.json`` shows: the 3D scene (the robot, the frames, the four ``*/scene``
+topics) and the topics of its plots and panels. Prints each run's
 result and speed (simulated s per wall s, from the run report), the median speed of each kind, their ratio,
 and whether the two kinds recorded the same payloads (lockstep: the live view must not change the run).
 """
@@ -29,8 +30,20 @@ _repeat = importlib.util.module_from_spec(_spec)
 _spec.loader.exec_module(_repeat)
 payload_hashes = _repeat.payload_hashes
 
-WATCHED = ("/tf", "/tf_static", "/robot_description", "/sim/scene", "/controller/scene", "/ir/scene",
-           "/optotrak/scene", "/joint_states")
+
+
+def layout_topics() -> list[str]:
+    """The topics docs/foxglove_layout.json shows: its 3D panel's and those its plots and panels read."""
+    layout = json.loads((ROOT / "docs" / "foxglove_layout.json").read_text())
+    topics = {"/tf", "/tf_static"}
+    for config in layout["configById"].values():
+        topics.update(config.get("topics", {}))
+        paths = [p["value"] for p in config.get("paths", [])] + ([config["topicPath"]] if "topicPath" in config else [])
+        topics.update(path.split(".", 1)[0] for path in paths)
+    return sorted(topics)
+
+
+WATCHED = layout_topics()
 
 
 def _free_port() -> int:

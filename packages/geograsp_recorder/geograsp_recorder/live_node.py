@@ -7,7 +7,8 @@ shows the 3D scene, the plots and the messages while the run goes on:
 - every topic it discovers is advertised as a channel with the recorder's schema (``ros2msg``, the
   complete definition as rosbag2 writes it) and ``cdr`` messages, the middleware's bytes unchanged;
 - a topic is subscribed on the ROS side only while a Foxglove client subscribes to its channel, so an
-  idle live view costs the graph almost nothing;
+  idle live view costs the graph almost nothing; streams are taken best effort (a viewer wants the
+  newest state; the graph's publishers then track no acknowledgements for it), latched topics reliably;
 - the server announces the time capability and broadcasts simulated time from ``/clock``, and logs each
   message at the newest simulated time: in lockstep the view follows simulated time, however fast or
   slow the graph runs.
@@ -28,6 +29,8 @@ from geograsp_ros.qos import CLOCK
 
 from .message_definitions import MessageDefinitionError, complete_definition
 from .recorder_node import message_class
+
+LATCHED_DEPTH = 10               # a transient-local publisher this shallow is latched state (the streams keep 200)
 
 PARAMS = [
     ParamSpec("port", 8765, "TCP port of the Foxglove WebSocket server (0: any free port, logged)", "", 0, 65535),
@@ -116,11 +119,13 @@ class LiveViewNode(Node):
 
     def _subscribe(self, topic: str):
         publishers = self.get_publishers_info_by_topic(topic)
-        latched = bool(publishers) and all(i.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL
+        latched = bool(publishers) and all(i.qos_profile.depth <= LATCHED_DEPTH and
+                                           i.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL
                                            for i in publishers)
-        reliable = all(i.qos_profile.reliability == ReliabilityPolicy.RELIABLE for i in publishers)
-        qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,
-                         reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,
+        # a viewer needs the newest state, not every message: a stream is taken best effort (no
+        # acknowledgements for the graph's publishers to track); a latched topic reliably, with its history
+        qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10 if latched else 50,
+                         reliability=ReliabilityPolicy.RELIABLE if latched else ReliabilityPolicy.BEST_EFFORT,
                          durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE)
         channel = self.channels[topic]
 
