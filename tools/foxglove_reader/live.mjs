@@ -3,7 +3,10 @@
 // message with Foxglove's ROS 2 parser. Prints one JSON line: the channels, per topic the messages
 // decoded and the errors, the server's newest time, and a digest of the first decoded message per topic.
 //
-//   node tools/foxglove_reader/live.mjs ws://localhost:8765 SECONDS TOPIC...
+//   node tools/foxglove_reader/live.mjs ws://localhost:8765 SECONDS [--until-each] TOPIC...
+//
+// --until-each: end as soon as every one of the topics has a decoded message (SECONDS is then the most
+// it waits).
 import wsProtocol from "@foxglove/ws-protocol";
 import { parse } from "@foxglove/rosmsg";
 import { MessageReader } from "@foxglove/rosmsg2-serialization";
@@ -14,7 +17,9 @@ const { FoxgloveClient } = wsProtocol;
 // the old one, which they refuse with HTTP 400)
 const SUBPROTOCOL = "foxglove.sdk.v1";
 
-const [url, seconds, ...wanted] = process.argv.slice(2);
+const [url, seconds, ...rest] = process.argv.slice(2);
+const untilEach = rest[0] === "--until-each";
+const wanted = untilEach ? rest.slice(1) : rest;
 const out = { channels: [], topics: {}, time: null, first: {}, errors: [] };
 const readers = new Map();   // subscription id -> [topic, MessageReader]
 
@@ -43,6 +48,7 @@ client.on("message", ({ subscriptionId, data }) => {
   try {
     const msg = reader.readMessage(new Uint8Array(data.buffer, data.byteOffset, data.byteLength));
     out.topics[topic].decoded += 1;
+    if (untilEach && wanted.every((t) => out.topics[t]?.decoded > 0)) setTimeout(finish, 0);
     if (!(topic in out.first)) {
       if (msg.transforms) out.first[topic] = { transforms: msg.transforms.map((t) => [t.header.frame_id, t.child_frame_id]) };
       else if (msg.markers) out.first[topic] = { markers: msg.markers.map((m) => [m.ns, m.type]) };

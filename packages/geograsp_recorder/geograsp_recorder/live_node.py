@@ -114,8 +114,10 @@ class LiveViewNode(Node):
             self.watchers[topic] = max(count, 0)
             if count > 0 and topic not in self.subscriptions_by_topic:
                 self.subscriptions_by_topic[topic] = self._subscribe(topic)
+                self.get_logger().info(f"a Foxglove client watches {topic}: subscribed")
             elif count <= 0 and topic in self.subscriptions_by_topic:
                 self.destroy_subscription(self.subscriptions_by_topic.pop(topic))
+                self.get_logger().info(f"no Foxglove client watches {topic} any more: unsubscribed")
 
     def _subscribe(self, topic: str):
         publishers = self.get_publishers_info_by_topic(topic)
