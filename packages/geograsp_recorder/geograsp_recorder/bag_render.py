@@ -279,11 +279,12 @@ def render(bag: Path | str, out: Path | str, options: RenderOptions = RenderOpti
     times = list(range(start, stop + 1, step))
     target, distance = _camera(rec)
     world = _Scene(rec, options.width, options.height)
+    state_stamps, state_names = [s for s, _ in rec.states], [n for _, n in rec.states]
     frames = []
     try:
         for k, t in enumerate(times):
             world.pose(_newest(rec.joint_stamps, rec.joints, t), _newest(rec.object_stamps, rec.object_poses, t))
-            state = _newest([s for s, _ in rec.states], [n for _, n in rec.states], t) or ""
+            state = _newest(state_stamps, state_names, t) or ""
             frames.append(_overlay(world.image(target, distance, 50.0, -12.0),
                                    f"t = {(t - t0) * 1e-9:6.3f} s   {state}"))
             if progress:

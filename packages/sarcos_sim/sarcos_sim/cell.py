@@ -101,8 +101,7 @@ class SarcosCell:
             info = p.getJointInfo(self.robot, j)
             self.joint_index[info[1].decode()] = j
             self.link_index[info[12].decode()] = j
-        self._link_indices = list(range(p.getNumJoints(self.robot)))
-        self._link_names = [p.getJointInfo(self.robot, j)[12].decode() for j in self._link_indices]
+        self._link_names, self._link_indices = list(self.link_index), list(self.link_index.values())
         self.arm_joints = [self.joint_index[n] for n in arm.joint_names]
         self.finger_joints = [self.joint_index[n] for n in arm.hand.finger_joint_names]
         movable = [j for j in range(p.getNumJoints(self.robot)) if p.getJointInfo(self.robot, j)[2] != pybullet.JOINT_FIXED]
