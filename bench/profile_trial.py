@@ -1,18 +1,24 @@
 #!/usr/bin/env python3
-"""Where a trial's time goes: the per-step cost of each part of the in-process trial, in microseconds per
-simulated millisecond (a benchmark script, not a test).
+"""Where a trial's time goes.
 
-    .venv/bin/python bench/profile_trial.py [--families LIST] [--controller NAME] [--seed S] [--repeat N]
+The per-step cost of each part of the in-process trial, in microseconds per simulated millisecond
+(a benchmark script, not a test).
 
-Runs one trial of each family (``geograsp_evaluation.families``) with the functions of each part wrapped
-by a timer that counts its exclusive time (time in a nested wrapped part goes to that part), and prints a
-table: one row per part, one column per family, in us of wall time per ms of simulated time (1000 us/ms is
-real time on one core). The parts are the graph's per-step work, which the nodes run too:
+    .venv/bin/python bench/profile_trial.py [--families LIST] [--controller NAME] [--seed S]
+    [--repeat N]
 
-servo, dynamics and physics (the simulator), tracker and occlusion (the OPTOTRAK bridge), filters and weave
-fit (the estimator), IR model and IR localization (the IR node), task and IK (the controller), and the
-rest of the trial loop. ``--repeat N`` runs each trial N times and keeps the fastest (the least disturbed).
+Runs one trial of each family (``geograsp_evaluation.families``) with the functions of each part
+wrapped by a timer that counts its exclusive time (time in a nested wrapped part goes to that
+part), and prints a table: one row per part, one column per family, in us of wall time per ms of
+simulated time (1000 us/ms is real time on one core). The parts are the graph's per-step work,
+which the nodes run too:
+
+servo, dynamics and physics (the simulator), tracker and occlusion (the OPTOTRAK bridge), filters
+and weave fit (the estimator), IR model and IR localization (the IR node), task and IK (the
+controller), and the rest of the trial loop. ``--repeat N`` runs each trial N times and keeps the
+fastest (the least disturbed).
 """
+
 from __future__ import annotations
 
 import argparse
@@ -23,24 +29,46 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
 
-# part -> the functions whose exclusive time is that part's ("module:Class.method" or "module:function")
+# part -> the functions whose exclusive time is that part's ("module:Class.method" or
+# "module:function")
 PARTS = {
-    "servo": ["sarcos_sim.cell:SarcosCell.step", "sarcos_sim.cell:SarcosCell.arm_state",
-              "sarcos_sim.cell:SarcosCell.object_truth", "sarcos_sim.sim_core:SimCore.advance",
-              "sarcos_sim.sim_core:SimCore.state"],
-    "dynamics": ["sarcos_sim.cell:SarcosCell.gravity_compensation", "sarcos_sim.cell:SarcosCell._inverse_dynamics"],
+    "servo": [
+        "sarcos_sim.cell:SarcosCell.step",
+        "sarcos_sim.cell:SarcosCell.arm_state",
+        "sarcos_sim.cell:SarcosCell.object_truth",
+        "sarcos_sim.sim_core:SimCore.advance",
+        "sarcos_sim.sim_core:SimCore.state",
+    ],
+    "dynamics": [
+        "sarcos_sim.cell:SarcosCell.gravity_compensation",
+        "sarcos_sim.cell:SarcosCell._inverse_dynamics",
+    ],
     "physics": ["sarcos_sim.cell:_stepSimulation"],
-    "tracker": ["optotrak_bridge.sampler:OptotrakSampler.observe", "optotrak_bridge.tracker_model:OptotrakModel.sample",
-                "optotrak_bridge.sampler:OptotrakSampler.release"],
+    "tracker": [
+        "optotrak_bridge.sampler:OptotrakSampler.observe",
+        "optotrak_bridge.tracker_model:OptotrakModel.sample",
+        "optotrak_bridge.sampler:OptotrakSampler.release",
+    ],
     "occlusion": ["optotrak_bridge.tracker_model:OptotrakModel.visibility"],
-    "filters": ["geograsp_controller.object_estimator:ObjectEstimator.update",
-                "geograsp_controller.object_estimator:ObjectEstimator.state_at"],
-    "weave fit": ["geograsp_controller.weave_fit:WeaveFit.add", "geograsp_controller.weave_fit:WeaveFit.estimate"],
+    "filters": [
+        "geograsp_controller.object_estimator:ObjectEstimator.update",
+        "geograsp_controller.object_estimator:ObjectEstimator.state_at",
+    ],
+    "weave fit": [
+        "geograsp_controller.weave_fit:WeaveFit.add",
+        "geograsp_controller.weave_fit:WeaveFit.estimate",
+    ],
     "IR model": ["ir_proximity.sampler:IrSampler.observe"],
     "IR localization": ["ir_proximity.sampler:IrSampler.localize"],
-    "task": ["geograsp_controller.control_cycle:ControlCycle.step", "geograsp_controller.grasp_task:GraspTask.step"],
-    "IK": ["geograsp_core.kinematics:ik_nearest", "geograsp_core.kinematics:joint_rates_along",
-           "geograsp_controller.grasp_task:GraspTask.singularity_sigma"],
+    "task": [
+        "geograsp_controller.control_cycle:ControlCycle.step",
+        "geograsp_controller.grasp_task:GraspTask.step",
+    ],
+    "IK": [
+        "geograsp_core.kinematics:ik_nearest",
+        "geograsp_core.kinematics:joint_rates_along",
+        "geograsp_controller.grasp_task:GraspTask.singularity_sigma",
+    ],
 }
 
 
@@ -100,7 +128,11 @@ def _install(clock: PartClock) -> list:
             if owner is module:
                 # modules that imported the function by name call their own reference
                 for other in list(sys.modules.values()):
-                    if other is not None and getattr(other, attr, None) is original and other is not module:
+                    if (
+                        other is not None
+                        and getattr(other, attr, None) is original
+                        and other is not module
+                    ):
                         setattr(other, attr, clock.wrap(part, original))
                         undo.append((other, attr, original))
     return undo
@@ -139,7 +171,10 @@ def main() -> int:
             if best is None or per_ms["total"] < best["total"]:
                 best = per_ms
         columns[family] = best
-        print(f"{family}: {result.result}, {result.sim_time:.2f} s simulated in {wall:.2f} s", file=sys.stderr)
+        print(
+            f"{family}: {result.result}, {result.sim_time:.2f} s simulated in {wall:.2f} s",
+            file=sys.stderr,
+        )
     rows = list(PARTS) + ["rest of the loop", "total"]
     print(f"us per simulated ms ({args.controller}, one trial per family)")
     print(f"{'part':<18}" + "".join(f"{f:>15}" for f in families))

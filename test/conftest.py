@@ -1,5 +1,9 @@
-"""Fixtures of the integration tests over topics. ``domain``, ``probe`` and ``graph`` come from the
-geograsp_testing pytest plugin; these add the repository's scenarios."""
+"""Fixtures of the integration tests over topics.
+
+``domain``, ``probe`` and ``graph`` come from the geograsp_testing pytest plugin; these add the
+repository's scenarios.
+"""
+
 from __future__ import annotations
 
 from pathlib import Path

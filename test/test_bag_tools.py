@@ -1,4 +1,5 @@
-"""Recordings: every published message is in the file, inspect reports it, a killed recording is recovered."""
+"""Recordings: every message is in the file, inspect reports it, a killed one recovers."""
+
 from __future__ import annotations
 
 import json
@@ -21,19 +22,28 @@ pytestmark = pytest.mark.graph
 def recorded(tmp_path_factory):
     out = tmp_path_factory.mktemp("bag")
     report = out / "report.json"
-    result = run_runner(["--duration", "2.5", "--record", str(out / "rec"), "--report", str(report), "--quiet"])
+    result = run_runner(
+        ["--duration", "2.5", "--record", str(out / "rec"), "--report", str(report), "--quiet"]
+    )
     assert result.returncode in (0, 1), result.output[-2000:]
     return json.loads(report.read_text())
 
 
 def test_every_published_message_is_recorded(recorded):
-    """Pass: for every topic our nodes publish, the file holds exactly as many messages as the publishers
-    counted (the recorder is matched before the simulator starts and drains its queues before closing)."""
+    """Every published message is recorded.
+
+    Pass: for every topic our nodes publish, the file holds exactly as many messages as the
+    publishers counted (the recorder is matched before the simulator starts and drains its queues
+    before closing).
+    """
     summary = summarize(recorded["mcap"])
     in_file = {t.topic: t.count for t in summary.topics}
     for topic, sent in recorded["topic_counts"].items():
-        assert in_file.get(topic) == sent, f"{topic}: {in_file.get(topic)} recorded, {sent} published"
-    # and the recorder's own accounting (publication sequence numbers) agrees: nothing lost, nothing missed
+        assert (
+            in_file.get(topic) == sent
+        ), f"{topic}: {in_file.get(topic)} recorded, {sent} published"
+    # and the recorder's own accounting (publication sequence numbers) agrees: nothing lost,
+    # nothing missed
     drops = summary.metadata["geograsp_drops"]
     assert drops["dropped"] == "none" and drops["sent_before_recording"] == "none", drops
 
@@ -46,8 +56,12 @@ def test_inspect_prints_topics_and_the_grasp_outcome(recorded, capsys):
 
 
 def test_a_torn_recording_is_recovered(recorded, tmp_path):
-    """Pass: a file cut at two thirds (a recorder killed mid-write) is refused by the seeking reader with a
-    pointer to recover; recover copies every complete chunk into a finalised file that reads back."""
+    """A torn recording is recovered.
+
+    Pass: a file cut at two thirds (a recorder killed mid-write) is refused by the seeking reader
+    with a pointer to recover; recover copies every complete chunk into a finalised file that reads
+    back.
+    """
     data = Path(recorded["mcap"]).read_bytes()
     torn = tmp_path / "torn.mcap"
     torn.write_bytes(data[: len(data) * 2 // 3])
@@ -60,9 +74,12 @@ def test_a_torn_recording_is_recovered(recorded, tmp_path):
 
 
 def test_both_independent_readers_decode_every_message_alike(recorded):
-    """Pass: the rosbags library (reading the bag folder and its metadata.yaml) and the mcap reader with the
-    mcap-ros2-support decoder both decode every message; per topic they see the same number of messages,
-    and the joint states and grasp status carry the same values in both."""
+    """Both independent readers decode every message alike.
+
+    Pass: the rosbags library (reading the bag folder and its metadata.yaml) and the mcap reader
+    with the mcap-ros2-support decoder both decode every message; per topic they see the same
+    number of messages, and the joint states and grasp status carry the same values in both.
+    """
     from mcap.reader import make_reader
     from mcap_ros2.decoder import DecoderFactory
     from rosbags.highlevel import AnyReader
@@ -71,13 +88,16 @@ def test_both_independent_readers_decode_every_message_alike(recorded):
     bag = Path(recorded["mcap"]).parent
     ours: dict[str, list] = {}
     with open(recorded["mcap"], "rb") as f:
-        for _schema, channel, _message, decoded in make_reader(f, decoder_factories=[DecoderFactory()]) \
-                .iter_decoded_messages():
+        for _schema, channel, _message, decoded in make_reader(
+            f, decoder_factories=[DecoderFactory()]
+        ).iter_decoded_messages():
             ours.setdefault(channel.topic, []).append(decoded)
     theirs: dict[str, list] = {}
     with AnyReader([bag], default_typestore=get_typestore(Stores.ROS2_JAZZY)) as reader:
         for connection, _t, raw in reader.messages():
-            theirs.setdefault(connection.topic, []).append(reader.deserialize(raw, connection.msgtype))
+            theirs.setdefault(connection.topic, []).append(
+                reader.deserialize(raw, connection.msgtype)
+            )
     assert {t: len(v) for t, v in ours.items()} == {t: len(v) for t, v in theirs.items()}
     for a, b in zip(ours["/joint_states"], theirs["/joint_states"]):
         assert list(a.name) == list(b.name) and list(a.position) == list(b.position)
@@ -89,28 +109,41 @@ FOXGLOVE_READER = Path(__file__).resolve().parent.parent / "tools" / "foxglove_r
 
 
 def _read_as_foxglove(path) -> tuple[int, dict]:
-    result = subprocess.run(["node", str(FOXGLOVE_READER), str(path)], capture_output=True, text=True, timeout=120)
+    result = subprocess.run(
+        ["node", str(FOXGLOVE_READER), str(path)], capture_output=True, text=True, timeout=120
+    )
     assert result.stdout, result.stderr
     return result.returncode, json.loads(result.stdout)
 
 
 def test_foxglove_parses_every_schema_and_decodes_every_message(recorded):
-    """Pass: Foxglove's own reader (@mcap/core, @foxglove/rosmsg with ros2: true,
-    @foxglove/rosmsg2-serialization) parses every schema of a real recording and decodes every message, as
-    many per topic as the mcap reader finds."""
+    """Foxglove parses every schema and decodes every message.
+
+    Pass: Foxglove's own reader (@mcap/core, @foxglove/rosmsg with ros2: true,
+    @foxglove/rosmsg2-serialization) parses every schema of a real recording and decodes every
+    message, as many per topic as the mcap reader finds.
+    """
     code, report = _read_as_foxglove(recorded["mcap"])
     broken = {name: why for name, why in report["schemas"].items() if why != "ok"}
     errors = {topic: entry for topic, entry in report["topics"].items() if entry["errors"]}
     assert code == 0 and not broken and not errors, (broken, errors)
     summary = summarize(recorded["mcap"])
-    # (a channel may exist without messages, e.g. /parameter_events: compare the topics that have some)
-    assert ({t.topic: t.count for t in summary.topics if t.count}
-            == {t: e["decoded"] for t, e in report["topics"].items() if e["decoded"]})
+    # (a channel may exist without messages, e.g. /parameter_events: compare the topics that have
+    # some)
+    assert {t.topic: t.count for t in summary.topics if t.count} == {
+        t: e["decoded"] for t, e in report["topics"].items() if e["decoded"]
+    }
 
 
-def test_recover_repairs_the_schemas_of_recordings_made_before_rosbag2_spelling(recorded, tmp_path):
-    """Pass: a recording whose schemas name their dependencies 'MSG: pkg/msg/Type' (as geograsp wrote them
-    before) is refused by Foxglove's parser; geograsp recover writes a copy that it reads whole."""
+def test_recover_repairs_the_schemas_of_recordings_made_before_rosbag2_spelling(
+    recorded, tmp_path
+):
+    """Recover repairs the schemas of recordings made before rosbag2 spelling.
+
+    Pass: a recording whose schemas name their dependencies 'MSG: pkg/msg/Type' (as geograsp wrote
+    them before) is refused by Foxglove's parser; geograsp recover writes a copy that it reads
+    whole.
+    """
     from mcap.reader import make_reader
     from mcap.writer import Writer
 
@@ -121,16 +154,30 @@ def test_recover_repairs_the_schemas_of_recordings_made_before_rosbag2_spelling(
         schemas, channels = {}, {}
         for schema, channel, message in make_reader(src).iter_messages():
             if schema.id not in schemas:
-                text = re.sub(r"^MSG: (\w+)/(\w+)$", r"MSG: \1/msg/\2", schema.data.decode(), flags=re.M)
-                schemas[schema.id] = writer.register_schema(schema.name, schema.encoding, text.encode())
+                text = re.sub(
+                    r"^MSG: (\w+)/(\w+)$", r"MSG: \1/msg/\2", schema.data.decode(), flags=re.M
+                )
+                schemas[schema.id] = writer.register_schema(
+                    schema.name, schema.encoding, text.encode()
+                )
             if channel.id not in channels:
-                channels[channel.id] = writer.register_channel(channel.topic, channel.message_encoding,
-                                                               schemas[schema.id], channel.metadata)
-            writer.add_message(channels[channel.id], message.log_time, message.data, message.publish_time,
-                               message.sequence)
+                channels[channel.id] = writer.register_channel(
+                    channel.topic, channel.message_encoding, schemas[schema.id], channel.metadata
+                )
+            writer.add_message(
+                channels[channel.id],
+                message.log_time,
+                message.data,
+                message.publish_time,
+                message.sequence,
+            )
         writer.finish()
     code, report = _read_as_foxglove(old)
-    assert code == 1 and "Expected 1 top level type definition" in report["schemas"]["sensor_msgs/msg/JointState"]
+    assert (
+        code == 1
+        and "Expected 1 top level type definition"
+        in report["schemas"]["sensor_msgs/msg/JointState"]
+    )
     assert geograsp(["recover", str(old), "--out", str(tmp_path / "fixed.mcap")]) == 0
     code, report = _read_as_foxglove(tmp_path / "fixed.mcap")
     assert code == 0 and set(report["schemas"].values()) == {"ok"}
@@ -140,17 +187,29 @@ def test_plot_writes_the_figures(recorded, tmp_path, capsys):
     """Pass: `geograsp plot` writes the six PNGs (each a real image) and reports its progress."""
     assert geograsp(["plot", str(Path(recorded["mcap"]).parent), "--out", str(tmp_path)]) == 0
     names = {p.name for p in tmp_path.glob("*.png")}
-    assert names == {"grasp_z.png", "grasp_xy.png", "joints.png", "ir.png", "estimator_error.png", "cycle_times.png"}
+    assert names == {
+        "grasp_z.png",
+        "grasp_xy.png",
+        "joints.png",
+        "ir.png",
+        "estimator_error.png",
+        "cycle_times.png",
+    }
     assert all((tmp_path / n).stat().st_size > 5000 for n in names)
     assert "read" in capsys.readouterr().err
 
 
-def test_the_recording_holds_the_robot_and_a_transform_tree_that_places_every_link_as_simulated(recorded):
-    """Pass (lockstep): a recording of the default run holds /robot_description (the URDF the simulator
-    loaded, latched, one message) and a transform tree (/tf_static once, /tf at 100 Hz of simulated time)
-    that reaches every link of that URDF, and the object, from ``base``. At every 20 ms stamp where /tf and
-    /joint_states meet, each link's pose composed down the tree equals the pose PyBullet gives that link
-    with the recorded joint positions within 1e-6 m and 1e-6 rad."""
+def test_the_recording_holds_the_robot_and_a_transform_tree_that_places_every_link_as_simulated(
+    recorded,
+):
+    """The recording holds the robot and a transform tree that places every link as simulated.
+
+    Pass (lockstep): a recording of the default run holds /robot_description (the URDF the
+    simulator loaded, latched, one message) and a transform tree (/tf_static once, /tf at 100 Hz of
+    simulated time) that reaches every link of that URDF, and the object, from ``base``. At every
+    20 ms stamp where /tf and /joint_states meet, each link's pose composed down the tree equals
+    the pose PyBullet gives that link with the recorded joint positions within 1e-6 m and 1e-6 rad.
+    """
     import xml.etree.ElementTree as ET
 
     from mcap.reader import make_reader
@@ -165,13 +224,19 @@ def test_the_recording_holds_the_robot_and_a_transform_tree_that_places_every_li
     mcap = recorded["mcap"]
     tf, static, joints, descriptions = {}, {}, {}, []
     with open(mcap, "rb") as f:
-        for _, channel, message, msg in make_reader(f, decoder_factories=[DecoderFactory()]).iter_decoded_messages(
-                topics=["/tf", "/tf_static", "/joint_states", "/robot_description"]):
+        for _, channel, message, msg in make_reader(
+            f, decoder_factories=[DecoderFactory()]
+        ).iter_decoded_messages(
+            topics=["/tf", "/tf_static", "/joint_states", "/robot_description"]
+        ):
             if channel.topic == "/robot_description":
                 descriptions.append(msg.data)
                 continue
             if channel.topic == "/joint_states":
-                joints[msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec] = (list(msg.name), list(msg.position))
+                joints[msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec] = (
+                    list(msg.name),
+                    list(msg.position),
+                )
                 continue
             for t in msg.transforms:
                 T = np.eye(4)
@@ -184,7 +249,9 @@ def test_the_recording_holds_the_robot_and_a_transform_tree_that_places_every_li
     assert len(descriptions) == 1
     urdf_links = {link.get("name") for link in ET.fromstring(descriptions[0]).iter("link")}
     stamps = sorted(tf)
-    assert len(stamps) >= 240 and all(b - a == 10_000_000 for a, b in zip(stamps, stamps[1:])), stamps[:5]
+    assert len(stamps) >= 240 and all(
+        b - a == 10_000_000 for a, b in zip(stamps, stamps[1:])
+    ), stamps[:5]
 
     scenario = load_scenario(REPO / "config" / "scenarios" / "parabola.yaml")
     arm = load_arm_model()
@@ -196,16 +263,22 @@ def test_the_recording_holds_the_robot_and_a_transform_tree_that_places_every_li
                 continue
             names, position = joints[stamp]
             frames = {**static, **tf[stamp]}
-            poses = compose([(parent, child) for child, (parent, _) in frames.items()],
-                            {child: T for child, (_, T) in frames.items()}, "base")
+            poses = compose(
+                [(parent, child) for child, (parent, _) in frames.items()],
+                {child: T for child, (_, T) in frames.items()},
+                "base",
+            )
             assert urdf_links | {"object"} <= set(poses), (urdf_links | {"object"}) - set(poses)
             q = [position[names.index(n)] for n in arm.joint_names]
             fingers = [position[names.index(n)] for n in arm.hand.finger_joint_names]
             cell.place_joints(q, fingers)
             for link, T in cell.link_frames().items():
                 got = poses[link]
-                worst = max(worst, float(np.max(np.abs(got[:3, 3] - T[:3, 3]))),
-                            float(np.max(np.abs(got[:3, :3] - T[:3, :3]))))
+                worst = max(
+                    worst,
+                    float(np.max(np.abs(got[:3, 3] - T[:3, 3]))),
+                    float(np.max(np.abs(got[:3, :3] - T[:3, :3]))),
+                )
             checked += 1
     finally:
         cell.close()
@@ -214,15 +287,38 @@ def test_the_recording_holds_the_robot_and_a_transform_tree_that_places_every_li
     assert worst <= 1e-6, worst
 
 
-def test_render_writes_a_gif_with_the_expected_frames_and_a_picture_in_the_first(recorded, tmp_path, capsys):
-    """Pass: `geograsp render --fps 10 --width 320 --height 240 --end 1.0` writes a GIF of 11 frames (0 to
-    1 s at 10 fps) of 320x240 px, reports the count, shows a progress bar on stderr, and its first frame
-    is not blank: it holds the overlay bar and the arm's grey among many distinct colours."""
+def test_render_writes_a_gif_with_the_expected_frames_and_a_picture_in_the_first(
+    recorded, tmp_path, capsys
+):
+    """Render writes a gif with the expected frames and a picture in the first.
+
+    Pass: `geograsp render --fps 10 --width 320 --height 240 --end 1.0` writes a GIF of 11 frames
+    (0 to 1 s at 10 fps) of 320x240 px, reports the count, shows a progress bar on stderr, and its
+    first frame is not blank: it holds the overlay bar and the arm's grey among many distinct
+    colours.
+    """
     from PIL import Image
 
     out = tmp_path / "clip.gif"
-    assert geograsp(["render", recorded["mcap"], "--out", str(out), "--fps", "10", "--width", "320",
-                     "--height", "240", "--end", "1.0"]) == 0
+    assert (
+        geograsp(
+            [
+                "render",
+                recorded["mcap"],
+                "--out",
+                str(out),
+                "--fps",
+                "10",
+                "--width",
+                "320",
+                "--height",
+                "240",
+                "--end",
+                "1.0",
+            ]
+        )
+        == 0
+    )
     captured = capsys.readouterr()
     assert "11 frames" in captured.out and "rendering [" in captured.err
     with Image.open(out) as clip:
@@ -230,27 +326,53 @@ def test_render_writes_a_gif_with_the_expected_frames_and_a_picture_in_the_first
         clip.seek(0)
         first = np.asarray(clip.convert("RGB"))
     assert len(np.unique(first.reshape(-1, 3), axis=0)) > 50
-    assert first[:20].mean() < 80 and first[30:].std() > 10        # the dark overlay bar, then a scene
+    assert first[:20].mean() < 80 and first[30:].std() > 10  # the dark overlay bar, then a scene
 
 
 def test_render_writes_an_mp4_that_ffmpeg_reads_back(recorded, tmp_path):
-    """Pass: an MP4 clip reads back (imageio-ffmpeg) with the requested size, frame rate and frame count."""
+    """Render writes an mp4 that ffmpeg reads back.
+
+    Pass: an MP4 clip reads back (imageio-ffmpeg) with the requested size, frame rate and frame
+    count.
+    """
     import imageio_ffmpeg
 
     out = tmp_path / "clip.mp4"
-    assert geograsp(["render", recorded["mcap"], "--out", str(out), "--fps", "20", "--width", "320",
-                     "--height", "240", "--start", "0.5", "--end", "1.0"]) == 0
+    assert (
+        geograsp(
+            [
+                "render",
+                recorded["mcap"],
+                "--out",
+                str(out),
+                "--fps",
+                "20",
+                "--width",
+                "320",
+                "--height",
+                "240",
+                "--start",
+                "0.5",
+                "--end",
+                "1.0",
+            ]
+        )
+        == 0
+    )
     frames = imageio_ffmpeg.read_frames(str(out))
     meta = next(frames)
     assert tuple(meta["size"]) == (320, 240) and meta["fps"] == 20
     assert sum(1 for _ in frames) == 11
 
 
-@pytest.mark.parametrize("args, words", [
-    (["--out", "clip.avi"], ".gif or .mp4"),
-    (["--out", "clip.gif", "--fps", "0"], "fps"),
-    (["--out", "clip.gif", "--start", "100"], "past the recording's end"),
-])
+@pytest.mark.parametrize(
+    "args, words",
+    [
+        (["--out", "clip.avi"], ".gif or .mp4"),
+        (["--out", "clip.gif", "--fps", "0"], "fps"),
+        (["--out", "clip.gif", "--start", "100"], "past the recording's end"),
+    ],
+)
 def test_render_refuses_bad_options_naming_them(recorded, tmp_path, capsys, args, words):
     """Pass: a bad option exits 2 with a message naming it, and writes no clip."""
     args = [a if not a.startswith("clip") else str(tmp_path / a) for a in args]
@@ -268,8 +390,10 @@ def _walk(layout_node, out: list[str]) -> None:
 
 
 def _field(msg, path: str):
-    """The value at Foxglove message path ``path`` (``a.b[:].c[0]``) of ``msg``: ``[:]`` takes the first
-    element; AttributeError / IndexError when the path does not exist."""
+    """Return the value at Foxglove message path ``path`` (``a.b[:].c[0]``) of ``msg``.
+
+    ``[:]`` takes the first element; AttributeError / IndexError when the path does not exist.
+    """
     for part in path.split("."):
         name, _, rest = part.partition("[")
         msg = getattr(msg, name)
@@ -279,9 +403,12 @@ def _field(msg, path: str):
 
 
 def test_the_foxglove_layout_shows_topics_and_fields_a_recording_has(recorded):
-    """Pass: docs/foxglove_layout.json is a Foxglove layout (every panel of its tree is configured; a 3D
-    panel following ``base``), and every topic it shows, and every message path its plots, state
-    transitions and message panels read, exists in a recording of the default run, with a value."""
+    """The foxglove layout shows topics and fields a recording has.
+
+    Pass: docs/foxglove_layout.json is a Foxglove layout (every panel of its tree is configured; a
+    3D panel following ``base``), and every topic it shows, and every message path its plots, state
+    transitions and message panels read, exists in a recording of the default run, with a value.
+    """
     from mcap.reader import make_reader
     from mcap_ros2.decoder import DecoderFactory
 
@@ -291,54 +418,93 @@ def test_the_foxglove_layout_shows_topics_and_fields_a_recording_has(recorded):
     assert set(panels) == set(layout["configById"]), set(panels) ^ set(layout["configById"])
     three_d = [layout["configById"][p] for p in panels if p.startswith("3D!")]
     assert three_d and three_d[0]["followTf"] == "base"
-    paths = [entry["value"] for config in layout["configById"].values() for entry in config.get("paths", [])]
-    paths += [config["topicPath"] for config in layout["configById"].values() if "topicPath" in config]
+    paths = [
+        entry["value"]
+        for config in layout["configById"].values()
+        for entry in config.get("paths", [])
+    ]
+    paths += [
+        config["topicPath"] for config in layout["configById"].values() if "topicPath" in config
+    ]
     topics = {path.split(".", 1)[0] for path in paths} | set(three_d[0]["topics"])
     first = {}
     with open(recorded["mcap"], "rb") as f:
-        for _, channel, _, msg in make_reader(f, decoder_factories=[DecoderFactory()]).iter_decoded_messages(
-                topics=sorted(topics)):
+        for _, channel, _, msg in make_reader(
+            f, decoder_factories=[DecoderFactory()]
+        ).iter_decoded_messages(topics=sorted(topics)):
             first.setdefault(channel.topic, msg)
     assert topics <= set(first), topics - set(first)
     for path in paths:
         topic, field = path.split(".", 1)
-        value = _field(first[topic] if topic != "/ir/proximity" else next_with_samples(recorded, topic), field)
+        value = _field(
+            first[topic] if topic != "/ir/proximity" else next_with_samples(recorded, topic), field
+        )
         assert value is not None, path
 
 
 def next_with_samples(recorded, topic: str):
-    """The first message on ``topic`` that carries samples (an IR frame can be empty)."""
+    """Return the first message on ``topic`` that carries samples (an IR frame can be empty)."""
     from mcap.reader import make_reader
     from mcap_ros2.decoder import DecoderFactory
 
     with open(recorded["mcap"], "rb") as f:
-        for _, _, _, msg in make_reader(f, decoder_factories=[DecoderFactory()]).iter_decoded_messages(topics=[topic]):
+        for _, _, _, msg in make_reader(
+            f, decoder_factories=[DecoderFactory()]
+        ).iter_decoded_messages(topics=[topic]):
             if msg.samples:
                 return msg
     raise AssertionError(f"{topic}: no message with samples")
 
 
 def test_view_serves_a_recording_that_foxglove_decodes(recorded):
-    """Pass: `geograsp view BAG --port P --loop` serves the recording; Foxglove's own WebSocket client lists
-    its channels, decodes /tf, /controller/scene and the latched /robot_description and /sim/scene (sent to
-    a client that subscribes late), and the server offers time and playback control, its time within the
-    recording's simulated span."""
+    """View serves a recording that foxglove decodes.
+
+    Pass: `geograsp view BAG --port P --loop` serves the recording; Foxglove's own WebSocket client
+    lists its channels, decodes /tf, /controller/scene and the latched /robot_description and
+    /sim/scene (sent to a client that subscribes late), and the server offers time and playback
+    control, its time within the recording's simulated span.
+    """
     import socket
     import sys
 
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
         port = s.getsockname()[1]
-    view = subprocess.Popen([sys.executable, "-m", "geograsp_bringup.cli", "view", recorded["mcap"], "--port",
-                             str(port), "--loop"], stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    view = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "geograsp_bringup.cli",
+            "view",
+            recorded["mcap"],
+            "--port",
+            str(port),
+            "--loop",
+        ],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+    )
     try:
         lines = []
         while not lines or "serving" not in lines[-1]:
             lines.append(view.stdout.readline())
-            assert lines[-1], "".join(lines)          # it ended without serving
-        client = subprocess.run(["node", str(REPO / "tools" / "foxglove_reader" / "live.mjs"), f"ws://localhost:{port}",
-                                 "3", "/tf", "/controller/scene", "/robot_description", "/sim/scene"],
-                                capture_output=True, text=True, timeout=60)
+            assert lines[-1], "".join(lines)  # it ended without serving
+        client = subprocess.run(
+            [
+                "node",
+                str(REPO / "tools" / "foxglove_reader" / "live.mjs"),
+                f"ws://localhost:{port}",
+                "3",
+                "/tf",
+                "/controller/scene",
+                "/robot_description",
+                "/sim/scene",
+            ],
+            capture_output=True,
+            text=True,
+            timeout=60,
+        )
     finally:
         view.terminate()
         view.wait(10)
@@ -351,9 +517,13 @@ def test_view_serves_a_recording_that_foxglove_decodes(recorded):
 
 
 def test_view_plays_pauses_and_seeks_as_foxglove_asks(recorded):
-    """Pass: the player answers Foxglove's playback requests: pause holds the time, a seek to 1 s lands
-    there (did_seek) with the messages before it counted as sent, play moves on at the requested speed
-    (0.5 s of wall time at speed 2 advances 1 s), and at the end it stops and reports Ended."""
+    """View plays pauses and seeks as foxglove asks.
+
+    Pass: the player answers Foxglove's playback requests: pause holds the time, a seek to 1 s
+    lands there (did_seek) with the messages before it counted as sent, play moves on at the
+    requested speed (0.5 s of wall time at speed 2 advances 1 s), and at the end it stops and
+    reports Ended.
+    """
     from types import SimpleNamespace
 
     from foxglove.websocket import PlaybackCommand, PlaybackStatus
@@ -362,9 +532,13 @@ def test_view_plays_pauses_and_seeks_as_foxglove_asks(recorded):
 
     player = BagPlayer(recorded["mcap"], port=0)
     try:
+
         def ask(command, seek=None, speed=1.0):
-            return player.on_playback_control_request(SimpleNamespace(
-                playback_command=command, playback_speed=speed, seek_time=seek, request_id="r"))
+            return player.on_playback_control_request(
+                SimpleNamespace(
+                    playback_command=command, playback_speed=speed, seek_time=seek, request_id="r"
+                )
+            )
 
         state = ask(PlaybackCommand.Pause)
         assert state.status == PlaybackStatus.Paused
@@ -374,7 +548,7 @@ def test_view_plays_pauses_and_seeks_as_foxglove_asks(recorded):
         target = player.start + 1_000_000_000
         state = ask(PlaybackCommand.Pause, seek=target)
         assert state.did_seek and player.now == target and state.request_id == "r"
-        assert all(m.log_time <= target for m in player.messages[:player.next])
+        assert all(m.log_time <= target for m in player.messages[: player.next])
         assert player.messages[player.next].log_time > target
         ask(PlaybackCommand.Play, speed=2.0)
         player.step(0.5)

@@ -1,4 +1,8 @@
-"""The user documentation: short README, generated package references up to date, no work-log residue."""
+"""The user documentation.
+
+Short README, generated package references up to date, no work-log residue.
+"""
+
 from __future__ import annotations
 
 import re
@@ -7,7 +11,11 @@ import sys
 from pathlib import Path
 
 REPO = Path(__file__).resolve().parent.parent
-USER_DOCS = [REPO / "README.md", *sorted((REPO / "docs").rglob("*.md")), *sorted((REPO / "packages").glob("*/README.md"))]
+USER_DOCS = [
+    REPO / "README.md",
+    *sorted((REPO / "docs").rglob("*.md")),
+    *sorted((REPO / "packages").glob("*/README.md")),
+]
 
 
 def test_readme_is_at_most_250_lines():
@@ -16,27 +24,46 @@ def test_readme_is_at_most_250_lines():
 
 
 def test_package_readmes_list_the_declared_parameters():
-    """Pass: every node package's README has the topics and parameter table that tools/package_docs.py
-    generates from the node's declarations (run it without --check to update them)."""
-    result = subprocess.run([sys.executable, str(REPO / "tools" / "package_docs.py"), "--check"],
-                            capture_output=True, text=True, timeout=120)
+    """Package readmes list the declared parameters.
+
+    Pass: every node package's README has the topics and parameter table that tools/package_docs.py
+    generates from the node's declarations (run it without --check to update them).
+    """
+    result = subprocess.run(
+        [sys.executable, str(REPO / "tools" / "package_docs.py"), "--check"],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert result.returncode == 0, result.stdout + result.stderr
 
 
 def test_every_package_has_a_readme():
     """Pass: each package folder under packages/ has a README.md."""
-    missing = [p.name for p in (REPO / "packages").iterdir() if p.is_dir() and not (p / "README.md").is_file()]
+    missing = [
+        p.name
+        for p in (REPO / "packages").iterdir()
+        if p.is_dir() and not (p / "README.md").is_file()
+    ]
     assert not missing, missing
 
 
 def test_user_docs_hold_no_issue_numbers_or_commit_hashes():
-    """Pass: no user document names an issue (#12), a commit hash or a work session, and none links outside
-    the repository by a relative path."""
+    """User docs hold no issue numbers or commit hashes.
+
+    Pass: no user document names an issue (#12), a commit hash or a work session, and none links
+    outside the repository by a relative path.
+    """
     wrong = []
     for path in USER_DOCS:
         for number, line in enumerate(path.read_text().splitlines(), 1):
-            for pattern in (r"(?<![\w&/])#\d{1,3}\b", r"\b(?:commit|before|after|on) [0-9a-f]{7,40}\b",
-                            r"\b[Ss]ession \d+\b", r"\]\(\.\./\.\./\.\./", r"\.\./shared"):
+            for pattern in (
+                r"(?<![\w&/])#\d{1,3}\b",
+                r"\b(?:commit|before|after|on) [0-9a-f]{7,40}\b",
+                r"\b[Ss]ession \d+\b",
+                r"\]\(\.\./\.\./\.\./",
+                r"\.\./shared",
+            ):
                 if re.search(pattern, line):
                     wrong.append(f"{path.relative_to(REPO)}:{number}: {line.strip()[:100]}")
     assert not wrong, "\n".join(wrong)

@@ -1,4 +1,8 @@
-"""The README's set-up: .venv holds ROS 2 Jazzy and grasp_msgs; a second set-up has nothing to do."""
+"""The README's set-up: .venv holds ROS 2 Jazzy and grasp_msgs.
+
+A second set-up has nothing to do.
+"""
+
 from __future__ import annotations
 
 import importlib.util
@@ -21,25 +25,50 @@ setup_env = _load_setup_env()
 
 
 def test_interfaces_import_with_an_empty_environment():
-    """Pass: `.venv/bin/python -c "import rclpy, grasp_msgs.msg"` works with nothing sourced (env -i)."""
-    result = subprocess.run(["env", "-i", str(setup_env.VENV_PYTHON), "-c",
-                             "import rclpy, grasp_msgs.msg; print(grasp_msgs.msg.GraspStatus.STATE_DYNAMIC_GRASP)"],
-                            capture_output=True, text=True, timeout=60)
+    """Interfaces import with an empty environment.
+
+    Pass: `.venv/bin/python -c "import rclpy, grasp_msgs.msg"` works with nothing sourced (env -i).
+    """
+    result = subprocess.run(
+        [
+            "env",
+            "-i",
+            str(setup_env.VENV_PYTHON),
+            "-c",
+            "import rclpy, grasp_msgs.msg; print(grasp_msgs.msg.GraspStatus.STATE_DYNAMIC_GRASP)",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
     assert result.returncode == 0, result.stderr
     assert result.stdout.strip() == "4"
 
 
 def test_second_setup_has_nothing_to_do():
-    """Pass: after the suite's own set-up, every step's inputs are unchanged, so a re-run does no work."""
+    """Second setup has nothing to do.
+
+    Pass: after the suite's own set-up, every step's inputs are unchanged, so a re-run does no
+    work.
+    """
     assert setup_env.pending_steps() == []
-    result = subprocess.run([sys.executable, str(REPO / "tools" / "setup_env.py"), "--check"],
-                            capture_output=True, text=True, timeout=60)
+    result = subprocess.run(
+        [sys.executable, str(REPO / "tools" / "setup_env.py"), "--check"],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
     assert result.returncode == 0 and "up to date" in result.stdout
 
 
 def test_missing_build_tools_name_the_debian_packages(monkeypatch):
-    """Pass: without cmake (and not root), set-up fails with the apt-get line naming the packages."""
-    monkeypatch.setattr(setup_env.shutil, "which", lambda tool: None if tool == "cmake" else "/usr/bin/" + tool)
+    """Missing build tools name the debian packages.
+
+    Pass: without cmake (and not root), set-up fails with the apt-get line naming the packages.
+    """
+    monkeypatch.setattr(
+        setup_env.shutil, "which", lambda tool: None if tool == "cmake" else "/usr/bin/" + tool
+    )
     monkeypatch.setattr(setup_env.os, "geteuid", lambda: 1000)
     try:
         setup_env.ensure_system_tools(quiet=True)
@@ -50,8 +79,11 @@ def test_missing_build_tools_name_the_debian_packages(monkeypatch):
 
 
 def test_msg_fields_document_units_or_meaning():
-    """Pass: every field of every grasp_msgs message has a comment on its line or in the comment block that
-    heads its group of fields (no blank line in between)."""
+    """Msg fields document units or meaning.
+
+    Pass: every field of every grasp_msgs message has a comment on its line or in the comment block
+    that heads its group of fields (no blank line in between).
+    """
     for msg in sorted((REPO / "packages" / "grasp_msgs" / "msg").glob("*.msg")):
         lines = msg.read_text().splitlines()
         for i, line in enumerate(lines):

@@ -1,4 +1,5 @@
 """Garbage sensor data into the controller over topics."""
+
 from __future__ import annotations
 
 import math
@@ -23,7 +24,9 @@ def _joint_state(t: float, names=None, position=None, velocity=None) -> JointSta
     msg.header.stamp = to_stamp(t)
     msg.name = list(names if names is not None else ARM.joint_names)
     msg.position = [float(v) for v in (position if position is not None else ARM.home)]
-    msg.velocity = [float(v) for v in (velocity if velocity is not None else [0.0] * len(msg.name))]
+    msg.velocity = [
+        float(v) for v in (velocity if velocity is not None else [0.0] * len(msg.name))
+    ]
     return msg
 
 
@@ -40,13 +43,17 @@ def _pose_frame(stamp: float, xyz) -> ObjectPoseFrame:
     return frame
 
 
+def test_garbage_inputs_are_refused_counted_and_never_reach_a_setpoint(
+    probe, graph, scenario_file
+):
+    """Garbage inputs are refused counted and never reach a setpoint.
 
-
-def test_garbage_inputs_are_refused_counted_and_never_reach_a_setpoint(probe, graph, scenario_file):
-    """Pass: OPTOTRAK samples with the missing-marker value, NaN, inf, stale and future stamps; IR fixes
-    with NaN, inf and out-of-range positions; joint states with mismatched lengths, unknown names or NaN:
-    /controller/diagnostics counts each kind under its reason, every /sarcos/joint_command stays finite,
-    the hand is never told to close (the fingers' targets stay open), and the controller exits 0."""
+    Pass: OPTOTRAK samples with the missing-marker value, NaN, inf, stale and future stamps; IR
+    fixes with NaN, inf and out-of-range positions; joint states with mismatched lengths, unknown
+    names or NaN: /controller/diagnostics counts each kind under its reason, every
+    /sarcos/joint_command stays finite, the hand is never told to close (the fingers' targets stay
+    open), and the controller exits 0.
+    """
     probe.subscribe(ControllerDiagnostics, "/controller/diagnostics", STREAM)
     probe.subscribe(JointTrajectory, "/sarcos/joint_command", STREAM)
     graph.start("geograsp_controller", scenario_file=scenario_file, diagnostics_rate=20.0)
@@ -56,15 +63,18 @@ def test_garbage_inputs_are_refused_counted_and_never_reach_a_setpoint(probe, gr
     for topic in ("/joint_states", "/optotrak/object_pose", "/ir/object_pose"):
         probe.wait_for_subscribers(topic, 1, timeout=30)
     t0 = 1000.0
-    # the controller's loop is running once it commands: only then does each newest joint state get read
+    # the controller's loop is running once it commands: only then does each newest joint state get
+    # read
     for k in range(3000):
         js.publish(_joint_state(t0 - 30.0 + 0.01 * k))
         if probe.messages("/sarcos/joint_command"):
             break
         time.sleep(0.01)
-    bad_joint_states = [_joint_state(0, position=list(ARM.home)[:5]),                     # length mismatch
-                        _joint_state(0, names=["a", "b", "c", "d", "e", "f", "g"]),      # unknown names
-                        _joint_state(0, position=[math.nan] + list(ARM.home)[1:])]        # NaN
+    bad_joint_states = [
+        _joint_state(0, position=list(ARM.home)[:5]),  # length mismatch
+        _joint_state(0, names=["a", "b", "c", "d", "e", "f", "g"]),  # unknown names
+        _joint_state(0, position=[math.nan] + list(ARM.home)[1:]),
+    ]  # NaN
     for k in range(60):
         t = t0 + 0.01 * k
         js.publish(_joint_state(t))
@@ -73,33 +83,58 @@ def test_garbage_inputs_are_refused_counted_and_never_reach_a_setpoint(probe, gr
             bad = bad_joint_states[(k // 10) % 3]
             bad.header.stamp = to_stamp(t)
             js.publish(bad)
-            time.sleep(0.03)                   # the controller keeps only the newest joint state
-        for xyz, stamp in (((OPTOTRAK_MISSING, OPTOTRAK_MISSING, OPTOTRAK_MISSING), t), ((math.nan, 0.1, 0.5), t),
-                           ((math.inf, 0.1, 0.5), t), ((0.55, 0.15, 0.9), t - 5.0), ((0.55, 0.15, 0.9), t + 5.0)):
+            time.sleep(0.03)  # the controller keeps only the newest joint state
+        for xyz, stamp in (
+            ((OPTOTRAK_MISSING, OPTOTRAK_MISSING, OPTOTRAK_MISSING), t),
+            ((math.nan, 0.1, 0.5), t),
+            ((math.inf, 0.1, 0.5), t),
+            ((0.55, 0.15, 0.9), t - 5.0),
+            ((0.55, 0.15, 0.9), t + 5.0),
+        ):
             poses.publish(_pose_frame(stamp, xyz))
         for xyz in ((math.nan, 0.1, 0.5), (0.55, math.inf, 0.5), (0.55, 0.15, 50.0)):
             ir.publish(_pose_frame(t, xyz))
-    wanted = {"pose: missing-marker value", "pose: NaN or inf position", "pose: stale stamp", "pose: stamp in the future",
-              "ir pose: NaN or inf position", "ir pose: position out of range",
-              "joint_state: array lengths do not match the names", "joint_state: names do not cover the arm's joints",
-              "joint_state: NaN or inf"}
+    wanted = {
+        "pose: missing-marker value",
+        "pose: NaN or inf position",
+        "pose: stale stamp",
+        "pose: stamp in the future",
+        "ir pose: NaN or inf position",
+        "ir pose: position out of range",
+        "joint_state: array lengths do not match the names",
+        "joint_state: names do not cover the arm's joints",
+        "joint_state: NaN or inf",
+    }
 
     def caught_up(d) -> bool:
-        """Every reason counted, and (nearly) every bad sample: the controller may trail the publishing."""
+        """Every reason counted, and (nearly) every bad sample.
+
+        The controller may trail the publishing.
+        """
         counts = dict(zip(d.rejection_reasons, d.rejection_counts))
-        return wanted <= set(counts) and counts["pose: missing-marker value"] >= 50 and \
-            counts["pose: NaN or inf position"] >= 100
+        return (
+            wanted <= set(counts)
+            and counts["pose: missing-marker value"] >= 50
+            and counts["pose: NaN or inf position"] >= 100
+        )
 
     diag = probe.collect("/controller/diagnostics", 1, timeout=60, where=caught_up)[-1]
     counts = dict(zip(diag.rejection_reasons, diag.rejection_counts))
-    assert counts["pose: missing-marker value"] <= 60 and counts["pose: NaN or inf position"] <= 120   # one each
+    assert (
+        counts["pose: missing-marker value"] <= 60 and counts["pose: NaN or inf position"] <= 120
+    )  # one each
     assert diag.inputs_rejected == sum(diag.rejection_counts)
-    assert not diag.estimator_valid                       # nothing garbage reached the filter
+    assert not diag.estimator_valid  # nothing garbage reached the filter
     commands = probe.messages("/sarcos/joint_command")
     assert commands
     for cmd in commands:
         point = cmd.points[0]
-        assert all(math.isfinite(v) for v in list(point.positions) + list(point.velocities) + list(point.accelerations))
-    fingers = [i for i, name in enumerate(commands[0].joint_names) if name.startswith("finger_joint")]
+        assert all(
+            math.isfinite(v)
+            for v in list(point.positions) + list(point.velocities) + list(point.accelerations)
+        )
+    fingers = [
+        i for i, name in enumerate(commands[0].joint_names) if name.startswith("finger_joint")
+    ]
     assert len(fingers) == 3
     assert all(cmd.points[0].positions[i] == 0.0 for cmd in commands for i in fingers)

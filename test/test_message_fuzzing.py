@@ -1,4 +1,5 @@
 """Fuzzed messages into every subscription of the running graph (#10 item 8)."""
+
 from __future__ import annotations
 
 import math
@@ -18,15 +19,31 @@ from geograsp_ros.qos import LATCHED, LATEST, STREAM, TRACKED_STREAM
 
 pytestmark = pytest.mark.graph
 ARM = load_arm_model()
-_FLOATS = st.one_of(st.floats(allow_nan=True, allow_infinity=True), st.sampled_from([0.0, 1.0, -3.697314e28, 1e300]))
-_NAMES = st.one_of(st.sampled_from(list(ARM.joint_names) + ["finger_joint_1", ""]), st.text(max_size=8))
+_FLOATS = st.one_of(
+    st.floats(allow_nan=True, allow_infinity=True),
+    st.sampled_from([0.0, 1.0, -3.697314e28, 1e300]),
+)
+_NAMES = st.one_of(
+    st.sampled_from(list(ARM.joint_names) + ["finger_joint_1", ""]), st.text(max_size=8)
+)
 
 
 def _field_strategy(type_name: str, depth: int = 0):
-    """A hypothesis strategy for one rosidl field type (sequences up to 9 long, nested messages)."""
+    """Return a hypothesis strategy for one rosidl field type.
+
+    Sequences up to 9 long, nested messages.
+    """
     if type_name.startswith("sequence<") or type_name.endswith("]"):
-        inner = type_name[9:-1].split(",")[0] if type_name.startswith("sequence<") else type_name[:type_name.index("[")]
-        size = None if type_name.startswith("sequence<") else int(type_name[type_name.index("[") + 1:-1])
+        inner = (
+            type_name[9:-1].split(",")[0]
+            if type_name.startswith("sequence<")
+            else type_name[: type_name.index("[")]
+        )
+        size = (
+            None
+            if type_name.startswith("sequence<")
+            else int(type_name[type_name.index("[") + 1:-1])
+        )
         elem = _field_strategy(inner, depth + 1)
         return st.lists(elem, min_size=size or 0, max_size=size or 9)
     if type_name in ("double", "float"):
@@ -39,11 +56,15 @@ def _field_strategy(type_name: str, depth: int = 0):
         return st.integers(0, 2 ** int(type_name[4:]) - 1)
     if type_name.startswith("int"):
         bits = int(type_name[3:])
-        return st.integers(-2 ** (bits - 1), 2 ** (bits - 1) - 1)
+        return st.integers(-(2 ** (bits - 1)), 2 ** (bits - 1) - 1)
     if type_name.startswith("string"):
         return _NAMES
-    return _message_strategy(message_class(type_name.replace("/", "/msg/", 1) if "/msg/" not in type_name
-                                           else type_name), depth + 1)
+    return _message_strategy(
+        message_class(
+            type_name.replace("/", "/msg/", 1) if "/msg/" not in type_name else type_name
+        ),
+        depth + 1,
+    )
 
 
 def _message_strategy(msg_type, depth: int = 0):
@@ -57,22 +78,34 @@ def _message_strategy(msg_type, depth: int = 0):
             try:
                 setattr(msg, name, value)
             except (AssertionError, TypeError, ValueError):
-                pass                  # a value the Python type refuses (e.g. a float32 out of range): keep default
+                pass  # a value the Python type refuses (e.g. a float32 out of range): keep default
         return msg
 
-    return st.fixed_dictionaries({n: _field_strategy(t, depth) for n, t in fields.items()}).map(build)
+    return st.fixed_dictionaries({n: _field_strategy(t, depth) for n, t in fields.items()}).map(
+        build
+    )
 
 
-TOPICS = [(JointState, "/joint_states", STREAM), (GroundTruthFrame, "/sim/ground_truth", STREAM),
-          (ObjectPoseFrame, "/optotrak/object_pose", TRACKED_STREAM), (ObjectPoseFrame, "/ir/object_pose", STREAM),
-          (JointTrajectory, "/sarcos/joint_command", STREAM), (HandCommand, "/sarcos/hand_command", LATCHED)]
+TOPICS = [
+    (JointState, "/joint_states", STREAM),
+    (GroundTruthFrame, "/sim/ground_truth", STREAM),
+    (ObjectPoseFrame, "/optotrak/object_pose", TRACKED_STREAM),
+    (ObjectPoseFrame, "/ir/object_pose", STREAM),
+    (JointTrajectory, "/sarcos/joint_command", STREAM),
+    (HandCommand, "/sarcos/hand_command", LATCHED),
+]
 
 
 @pytest.fixture
 def fuzz_graph(probe, graph, scenario_file):
     probe.subscribe(PoseStamped, "/controller/desired_pose", STREAM)
     probe.subscribe(JointState, "/joint_states", LATEST)
-    for name in ("optotrak_bridge", "ir_proximity", "geograsp_controller", "sarcos_sim"):   # the simulator last
+    for name in (
+        "optotrak_bridge",
+        "ir_proximity",
+        "geograsp_controller",
+        "sarcos_sim",
+    ):  # the simulator last
         graph.start(name, scenario_file=scenario_file)
     pubs = {topic: probe.publisher(t, topic, qos) for t, topic, qos in TOPICS}
     for topic in pubs:
@@ -80,19 +113,30 @@ def fuzz_graph(probe, graph, scenario_file):
     return probe, graph, pubs
 
 
-@settings(max_examples=100, deadline=None, derandomize=True, suppress_health_check=list(HealthCheck))
+@settings(
+    max_examples=100, deadline=None, derandomize=True, suppress_health_check=list(HealthCheck)
+)
 @given(st.tuples(*[_message_strategy(t) for t, _, _ in TOPICS]))
 def test_fuzzed_messages_crash_no_node_and_reach_no_setpoint(fuzz_graph, messages):
-    """Pass: 100 rounds of fuzzed messages (NaN, inf, the missing-marker value, huge numbers, wrong lengths,
-    unknown names, empty and nested sequences) on every subscribed topic: every node is still running,
-    and what the arm does stays finite and inside its joint limits (the simulator's guard and the
-    controller's input checks); the controller's desired pose stays finite."""
+    """Fuzzed messages crash no node and reach no setpoint.
+
+    Pass: 100 rounds of fuzzed messages (NaN, inf, the missing-marker value, huge numbers, wrong
+    lengths, unknown names, empty and nested sequences) on every subscribed topic: every node is
+    still running, and what the arm does stays finite and inside its joint limits (the simulator's
+    guard and the controller's input checks); the controller's desired pose stays finite.
+    """
     probe, graph, pubs = fuzz_graph
     for (_, topic, _), msg in zip(TOPICS, messages):
         pubs[topic].publish(msg)
     time.sleep(0.002)
-    assert sorted(graph.alive()) == sorted(["sarcos_sim", "optotrak_bridge", "ir_proximity", "geograsp_controller"])
-    sim_states = [m for m in probe.messages("/joint_states")[-20:] if len(m.position) == len(ARM.joint_names) + 3]
+    assert sorted(graph.alive()) == sorted(
+        ["sarcos_sim", "optotrak_bridge", "ir_proximity", "geograsp_controller"]
+    )
+    sim_states = [
+        m
+        for m in probe.messages("/joint_states")[-20:]
+        if len(m.position) == len(ARM.joint_names) + 3
+    ]
     for m in sim_states:
         q = list(m.position[:7])
         if all(math.isfinite(v) for v in q) and list(m.name[:7]) == list(ARM.joint_names):

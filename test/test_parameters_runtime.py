@@ -1,5 +1,9 @@
-"""Parameters at runtime over the ROS parameter services (#10 item 6, #5): bad values are refused with a
-reason and the old value kept; read-only ones cannot change; a malformed scenario fails before anything moves."""
+"""Parameters at runtime over the ROS parameter services (#10 item 6, #5).
+
+Bad values are refused with a reason and the old value kept; read-only ones cannot change; a
+malformed scenario fails before anything moves.
+"""
+
 from __future__ import annotations
 
 import math
@@ -18,7 +22,7 @@ def _call(probe, srv_type, name: str, request, timeout: float = 10.0):
     future = client.call_async(request)
     deadline = time.monotonic() + timeout
     while not future.done() and time.monotonic() < deadline:
-        time.sleep(0.01)                        # the probe's own thread spins the node
+        time.sleep(0.01)  # the probe's own thread spins the node
     assert future.done(), f"{name} did not answer within {timeout} s"
     return future.result()
 
@@ -30,20 +34,35 @@ def _set(probe, name: str, value) -> tuple[bool, str]:
     elif isinstance(value, bool):
         param.value = ParameterValue(type=ParameterType.PARAMETER_BOOL, bool_value=value)
     else:
-        param.value = ParameterValue(type=ParameterType.PARAMETER_DOUBLE, double_value=float(value))
-    result = _call(probe, SetParameters, "/geograsp_controller/set_parameters",
-                   SetParameters.Request(parameters=[param])).results[0]
+        param.value = ParameterValue(
+            type=ParameterType.PARAMETER_DOUBLE, double_value=float(value)
+        )
+    result = _call(
+        probe,
+        SetParameters,
+        "/geograsp_controller/set_parameters",
+        SetParameters.Request(parameters=[param]),
+    ).results[0]
     return result.successful, result.reason
 
 
 def _get(probe, name: str) -> float:
-    values = _call(probe, GetParameters, "/geograsp_controller/get_parameters", GetParameters.Request(names=[name]))
+    values = _call(
+        probe,
+        GetParameters,
+        "/geograsp_controller/get_parameters",
+        GetParameters.Request(names=[name]),
+    )
     return values.values[0].double_value
 
 
 def test_runtime_parameter_changes_are_checked(probe, graph, scenario_file):
-    """Pass: lost_timeout (tunable, 0.005-10 s) refuses NaN, inf, out-of-range and a string, each with a
-    reason, and keeps 0.25; accepts 0.3; the read-only control_rate refuses any change; the node exits 0."""
+    """Runtime parameter changes are checked.
+
+    Pass: lost_timeout (tunable, 0.005-10 s) refuses NaN, inf, out-of-range and a string, each with
+    a reason, and keeps 0.25; accepts 0.3; the read-only control_rate refuses any change; the node
+    exits 0.
+    """
     graph.start("geograsp_controller", scenario_file=scenario_file)
     for bad in (math.nan, math.inf, -1.0, 100.0, "soon"):
         ok, reason = _set(probe, "lost_timeout", bad)

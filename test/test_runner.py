@@ -1,5 +1,8 @@
-"""run.py end to end: every node starts, the topics carry messages, everything stops with exit 0;
-bad input gives a clear error before any node starts; parallel runs never hear each other."""
+"""run.py end to end: every node starts, the topics carry messages, everything stops with exit 0.
+
+Bad input gives a clear error before any node starts; parallel runs never hear each other.
+"""
+
 from __future__ import annotations
 
 import json
@@ -16,23 +19,48 @@ import yaml
 from geograsp_bringup.launch import run_runner, wait_for
 
 REPO = Path(__file__).resolve().parent.parent
-REQUIRED_TOPICS = ("/clock", "/joint_states", "/sarcos/joint_command", "/optotrak/markers", "/optotrak/object_pose",
-                   "/ir/proximity", "/ir/object_pose", "/grasp/status", "/controller/desired_pose",
-                   "/controller/diagnostics", "/sim/object_truth", "/sim/ground_truth", "/recorder/progress")
+REQUIRED_TOPICS = (
+    "/clock",
+    "/joint_states",
+    "/sarcos/joint_command",
+    "/optotrak/markers",
+    "/optotrak/object_pose",
+    "/ir/proximity",
+    "/ir/object_pose",
+    "/grasp/status",
+    "/controller/desired_pose",
+    "/controller/diagnostics",
+    "/sim/object_truth",
+    "/sim/ground_truth",
+    "/recorder/progress",
+)
 NODES = ("recorder", "geograsp_controller", "ir_proximity", "optotrak_bridge", "sarcos_sim")
 
 pytestmark = pytest.mark.graph
 
 
 def test_full_graph_grasps_records_and_stops_cleanly(tmp_path):
-    """Pass: `run.py --duration 3 --render` on the default scenario grasps the ball (exit 0, result SUCCESS, contact
-    position error under 2 cm, as in the scenario tests: the 5 mm goal is the benchmark's; through a loaded graph it
-    ranges 4-12 mm), every node exits 0, every documented topic carried messages (counted by its
-    publisher and found in the MCAP recording), the report names the recording, and a clip of the run
-    (25 frames per simulated second) lies next to it."""
+    """Full graph grasps records and stops cleanly.
+
+    Pass: `run.py --duration 3 --render` on the default scenario grasps the ball (exit 0, result
+    SUCCESS, contact position error under 2 cm, as in the scenario tests: the 5 mm goal is the
+    benchmark's; through a loaded graph it ranges 4-12 mm), every node exits 0, every documented
+    topic carried messages (counted by its publisher and found in the MCAP recording), the report
+    names the recording, and a clip of the run (25 frames per simulated second) lies next to it.
+    """
     report = tmp_path / "report.json"
-    result = run_runner(["--duration", "3", "--record", str(tmp_path / "rec"), "--report", str(report), "--quiet",
-                         "--render"])
+    result = run_runner(
+        [
+            "--duration",
+            "3",
+            "--record",
+            str(tmp_path / "rec"),
+            "--report",
+            str(report),
+            "--quiet",
+            "--render",
+        ]
+    )
     assert result.returncode == 0, result.output[-3000:]
     data = json.loads(report.read_text())
     assert data["success"] and data["result"] == "SUCCESS"
@@ -40,17 +68,25 @@ def test_full_graph_grasps_records_and_stops_cleanly(tmp_path):
 
     from geograsp_recorder.bag_render import read_recording
 
-    stamps = read_recording(data["mcap"]).joint_stamps       # --render: the recorded span at 25 fps
+    stamps = read_recording(data["mcap"]).joint_stamps  # --render: the recorded span at 25 fps
     with Image.open(data["clip"]) as clip:
         assert Path(data["clip"]).parent == Path(data["mcap"]).parent
         assert clip.n_frames == (stamps[-1] - stamps[0]) // 40_000_000 + 1 >= 74
     assert data["position_error_m"] < 0.02
     assert data["states"][-4:] == ["DYNAMIC_GRASP", "CLOSING_HAND", "CARRY_HOME", "END"]
     data = json.loads(report.read_text())
-    assert set(data["exit_codes"]) == {"recorder", "geograsp_controller", "ir_proximity", "optotrak_bridge", "sarcos_sim"}
+    assert set(data["exit_codes"]) == {
+        "recorder",
+        "geograsp_controller",
+        "ir_proximity",
+        "optotrak_bridge",
+        "sarcos_sim",
+    }
     assert all(code == 0 for code in data["exit_codes"].values()), data["exit_codes"]
     for topic in REQUIRED_TOPICS:
-        assert data["topic_counts"].get(topic, 0) > 0, f"{topic} carried no messages: {data['topic_counts']}"
+        assert (
+            data["topic_counts"].get(topic, 0) > 0
+        ), f"{topic} carried no messages: {data['topic_counts']}"
     assert data["mcap"] and Path(data["mcap"]).is_file()
     from mcap.reader import make_reader
 
@@ -63,13 +99,29 @@ def test_full_graph_grasps_records_and_stops_cleanly(tmp_path):
 
 
 def test_a_namespaced_graph_grasps_with_every_topic_under_its_namespace(tmp_path):
-    """Pass (lockstep): `run.py --namespace /cell1 --remap estop:=/operator/estop` grasps (exit 0, SUCCESS):
-    the runner finds the graph through the nodes' own registrations and endpoints in that namespace; the
-    recording holds every documented topic under /cell1 (but /clock, global as ROS tools expect) and no
-    graph topic outside it."""
+    """A namespaced graph grasps with every topic under its namespace.
+
+    Pass (lockstep): `run.py --namespace /cell1 --remap estop:=/operator/estop` grasps (exit 0,
+    SUCCESS): the runner finds the graph through the nodes' own registrations and endpoints in that
+    namespace; the recording holds every documented topic under /cell1 (but /clock, global as ROS
+    tools expect) and no graph topic outside it.
+    """
     report = tmp_path / "report.json"
-    result = run_runner(["--duration", "2.5", "--namespace", "/cell1", "--remap", "estop:=/operator/estop",
-                         "--record", str(tmp_path / "rec"), "--report", str(report), "--quiet"])
+    result = run_runner(
+        [
+            "--duration",
+            "2.5",
+            "--namespace",
+            "/cell1",
+            "--remap",
+            "estop:=/operator/estop",
+            "--record",
+            str(tmp_path / "rec"),
+            "--report",
+            str(report),
+            "--quiet",
+        ]
+    )
     assert result.returncode == 0, result.output[-3000:]
     data = json.loads(report.read_text())
     assert data["result"] == "SUCCESS", data["states"]
@@ -79,26 +131,49 @@ def test_a_namespaced_graph_grasps_with_every_topic_under_its_namespace(tmp_path
         recorded = {ch.topic for ch in make_reader(f).get_summary().channels.values()}
     expected = {t if t == "/clock" else "/cell1" + t for t in REQUIRED_TOPICS}
     assert expected <= recorded, expected - recorded
-    outside = {t for t in recorded - {"/clock", "/rosout", "/parameter_events"} if not t.startswith("/cell1/")}
+    outside = {
+        t
+        for t in recorded - {"/clock", "/rosout", "/parameter_events"}
+        if not t.startswith("/cell1/")
+    }
     assert not outside, outside
 
 
 def test_a_malformed_namespace_or_remapping_is_refused_before_any_node_starts():
-    """Pass: `--namespace 1cell` and `--remap estop` exit 2 with a usage error naming the rule, and start
-    no node."""
-    for argv, words in ((["--namespace", "1cell"], "not a ROS namespace"), (["--remap", "estop"], "FROM:=TO")):
+    """A malformed namespace or remapping is refused before any node starts.
+
+    Pass: `--namespace 1cell` and `--remap estop` exit 2 with a usage error naming the rule, and
+    start no node.
+    """
+    for argv, words in (
+        (["--namespace", "1cell"], "not a ROS namespace"),
+        (["--remap", "estop"], "FROM:=TO"),
+    ):
         result = run_runner(argv, timeout=60)
         assert result.returncode == 2, result.output
         assert words in result.output and "started" not in result.output, result.output
 
 
 def test_the_default_scenario_grasps_with_1khz_control(tmp_path):
-    """Pass (lockstep): with the controller at control_rate 1000 Hz (a cycle, a barrier and a command at
-    every physics step) the default scenario is grasped and carried home: run.py exits 0 with result
-    SUCCESS, and the controller ran one cycle per simulated millisecond."""
+    """The default scenario grasps with 1khz control.
+
+    Pass (lockstep): with the controller at control_rate 1000 Hz (a cycle, a barrier and a command
+    at every physics step) the default scenario is grasped and carried home: run.py exits 0 with
+    result SUCCESS, and the controller ran one cycle per simulated millisecond.
+    """
     report = tmp_path / "report.json"
-    result = run_runner(["--duration", "2.2", "--no-record", "--report", str(report), "--quiet",
-                         "--param", "geograsp_controller:control_rate=1000"])
+    result = run_runner(
+        [
+            "--duration",
+            "2.2",
+            "--no-record",
+            "--report",
+            str(report),
+            "--quiet",
+            "--param",
+            "geograsp_controller:control_rate=1000",
+        ]
+    )
     assert result.returncode == 0, result.output[-3000:]
     data = json.loads(report.read_text())
     assert data["result"] == "SUCCESS" and data["states"][-1] == "END", data["states"]
@@ -107,10 +182,13 @@ def test_the_default_scenario_grasps_with_1khz_control(tmp_path):
 
 
 def test_the_same_seed_gives_the_same_run_and_another_seed_another(tmp_path):
-    """Pass (lockstep): two runs with --seed 7 record byte-identical payloads on /sarcos/joint_command,
-    /optotrak/object_pose, /ir/proximity and /grasp/status and report the same transitions; a run with
-    --seed 8 records other OPTOTRAK samples (the noise comes from the seed); the report and the recording's
-    metadata carry the seed."""
+    """The same seed gives the same run and another seed another.
+
+    Pass (lockstep): two runs with --seed 7 record byte-identical payloads on
+    /sarcos/joint_command, /optotrak/object_pose, /ir/proximity and /grasp/status and report the
+    same transitions; a run with --seed 8 records other OPTOTRAK samples (the noise comes from the
+    seed); the report and the recording's metadata carry the seed.
+    """
     import importlib.util
 
     from geograsp_recorder.bag_tools import summarize
@@ -121,11 +199,25 @@ def test_the_same_seed_gives_the_same_run_and_another_seed_another(tmp_path):
     runs = []
     for i, seed in enumerate((7, 7, 8)):
         report = tmp_path / f"r{i}.json"
-        result = run_runner(["--duration", "1.2", "--seed", str(seed), "--record", str(tmp_path / f"rec{i}"),
-                             "--report", str(report), "--quiet"], timeout=180)
+        result = run_runner(
+            [
+                "--duration",
+                "1.2",
+                "--seed",
+                str(seed),
+                "--record",
+                str(tmp_path / f"rec{i}"),
+                "--report",
+                str(report),
+                "--quiet",
+            ],
+            timeout=180,
+        )
         assert result.returncode in (0, 1), result.output[-2000:]
         data = json.loads(report.read_text())
-        assert data["seed"] == seed and summarize(data["mcap"]).metadata["geograsp_run"]["seed"] == str(seed)
+        assert data["seed"] == seed and summarize(data["mcap"]).metadata["geograsp_run"][
+            "seed"
+        ] == str(seed)
         runs.append((data, repeat.payload_hashes(Path(data["mcap"]))))
     (first, a), (second, b), (_, other) = runs
     assert a == b, (a, b)
@@ -141,9 +233,16 @@ def test_missing_scenario_fails_before_any_node_starts(tmp_path):
 
 
 def test_malformed_scenario_names_the_key(tmp_path):
-    """Pass: a scenario with a bad grasp surface exits 2 naming the surface, before any node starts."""
+    """Malformed scenario names the key.
+
+    Pass: a scenario with a bad grasp surface exits 2 naming the surface, before any node starts.
+    """
     bad = tmp_path / "bad.yaml"
-    bad.write_text((REPO / "config/scenarios/parabola.yaml").read_text().replace("plane:0,0,1,0.30", "plane:0,0,0,1"))
+    bad.write_text(
+        (REPO / "config/scenarios/parabola.yaml")
+        .read_text()
+        .replace("plane:0,0,1,0.30", "plane:0,0,0,1")
+    )
     result = run_runner(["--scenario", str(bad)], timeout=60)
     assert result.returncode == 2
     assert "normal is zero" in result.output and "started" not in result.output
@@ -158,12 +257,17 @@ def test_unknown_option_prints_usage_and_exits_2():
 @pytest.mark.parametrize("mode", ["lockstep", "real time"])
 @pytest.mark.parametrize("node", NODES)
 def test_a_node_killed_mid_run_is_named_and_run_py_exits_2_quickly(tmp_path, node, mode):
-    """Pass: kill -9 of the node half a second into the run makes run.py stop the others and exit 2
-    within 10 s of the kill, naming the node; the other nodes exit 0 (lockstep and real time alike)."""
+    """A node killed mid run is named and run py exits 2 quickly.
+
+    Pass: kill -9 of the node half a second into the run makes run.py stop the others and exit 2
+    within 10 s of the kill, naming the node; the other nodes exit 0 (lockstep and real time
+    alike).
+    """
     report = tmp_path / "r.json"
     args = ["--duration", "30", "--report", str(report), "--record", str(tmp_path / "rec")]
-    proc, output, after_kill = _run_and_kill(args + (["--real-time"] if mode == "real time" else []), node,
-                                             delay=0.5)
+    proc, output, after_kill = _run_and_kill(
+        args + (["--real-time"] if mode == "real time" else []), node, delay=0.5
+    )
     assert proc.returncode == 2, output[-2000:]
     assert f"node {node} exited with code -9" in output
     assert after_kill <= 10.0, f"run.py exited {after_kill:.1f} s after the kill"
@@ -173,13 +277,29 @@ def test_a_node_killed_mid_run_is_named_and_run_py_exits_2_quickly(tmp_path, nod
 
 
 def test_a_stalled_participant_is_named_and_run_py_exits_2(tmp_path):
-    """Pass (lockstep): SIGSTOP of the IR node 0.5 s into the run: the simulator waits for it and says so;
-    run.py names it as stalled, stops the graph (the frozen node included) and exits 2 within 10 s of the
-    stall; the report names it."""
+    """A stalled participant is named and run py exits 2.
+
+    Pass (lockstep): SIGSTOP of the IR node 0.5 s into the run: the simulator waits for it and says
+    so; run.py names it as stalled, stops the graph (the frozen node included) and exits 2 within
+    10 s of the stall; the report names it.
+    """
     report = tmp_path / "r.json"
-    proc = subprocess.Popen([sys.executable, str(REPO / "run.py"), "--duration", "30", "--no-record", "--report",
-                             str(report), "--stall-timeout", "3"], stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
-                            text=True)
+    proc = subprocess.Popen(
+        [
+            sys.executable,
+            str(REPO / "run.py"),
+            "--duration",
+            "30",
+            "--no-record",
+            "--report",
+            str(report),
+            "--stall-timeout",
+            "3",
+        ],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+    )
     try:
         lines = _read_until_connected(proc)
         pid = _started_pid(lines, "ir_proximity")
@@ -200,13 +320,28 @@ def test_a_stalled_participant_is_named_and_run_py_exits_2(tmp_path):
 
 
 def test_killing_run_py_leaves_no_node_running(tmp_path):
-    """Pass: kill -9 of run.py itself mid-run (as a CI timeout does): no node process it started is alive
-    10 s later (each dies with its parent: the kernel's parent-death SIGTERM at once, and its own watch
-    ends it 1.5 s after it noticed; alone that takes well under 2 s, the bound leaves room for a loaded
-    machine). The time it took is printed."""
-    proc = subprocess.Popen([sys.executable, str(REPO / "run.py"), "--duration", "60", "--report",
-                             str(tmp_path / "r.json"), "--record", str(tmp_path / "rec")],
-                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    """Killing run py leaves no node running.
+
+    Pass: kill -9 of run.py itself mid-run (as a CI timeout does): no node process it started is
+    alive 10 s later (each dies with its parent: the kernel's parent-death SIGTERM at once, and its
+    own watch ends it 1.5 s after it noticed; alone that takes well under 2 s, the bound leaves
+    room for a loaded machine). The time it took is printed.
+    """
+    proc = subprocess.Popen(
+        [
+            sys.executable,
+            str(REPO / "run.py"),
+            "--duration",
+            "60",
+            "--report",
+            str(tmp_path / "r.json"),
+            "--record",
+            str(tmp_path / "rec"),
+        ],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+    )
     try:
         lines = _read_until_connected(proc)
         pids = [_started_pid(lines, node) for node in NODES]
@@ -214,8 +349,9 @@ def test_killing_run_py_leaves_no_node_running(tmp_path):
         os.kill(proc.pid, signal.SIGKILL)
         proc.wait(10)
         killed = time.monotonic()
-        assert wait_for(lambda: not [p for p in pids if _alive(p)], 10.0), \
-            f"alive 10 s after run.py was killed: {[p for p in pids if _alive(p)]}"
+        assert wait_for(
+            lambda: not [p for p in pids if _alive(p)], 10.0
+        ), f"alive 10 s after run.py was killed: {[p for p in pids if _alive(p)]}"
         print(f"every node gone {time.monotonic() - killed:.2f} s after run.py was killed")
     finally:
         for pid in pids if "pids" in locals() else []:
@@ -228,17 +364,23 @@ def _alive(pid: int) -> bool:
         os.kill(pid, 0)
     except ProcessLookupError:
         return False
-    with open(f"/proc/{pid}/stat") as f:           # a zombie waiting for its (dead) parent's reaper is gone
+    with open(f"/proc/{pid}/stat") as f:  # a zombie waiting for its (dead) parent's reaper is gone
         return f.read().split(") ")[1].split()[0] != "Z"
 
 
 def test_respawn_restarts_a_killed_node_and_the_run_goes_on(tmp_path):
-    """Pass: with --respawn 1, kill -9 of the OPTOTRAK bridge mid-run is reported and the bridge restarted;
-    the run ends normally (exit 0 or 1: the ball may have passed while the bridge was down, never 2), the
-    report counts the restart and every node, the new bridge included, exits 0."""
+    """Respawn restarts a killed node and the run goes on.
+
+    Pass: with --respawn 1, kill -9 of the OPTOTRAK bridge mid-run is reported and the bridge
+    restarted; the run ends normally (exit 0 or 1: the ball may have passed while the bridge was
+    down, never 2), the report counts the restart and every node, the new bridge included, exits 0.
+    """
     report = tmp_path / "r.json"
-    proc, output, _ = _run_and_kill(["--duration", "6", "--no-record", "--respawn", "1", "--report", str(report)],
-                                    "optotrak_bridge", timeout=120)
+    proc, output, _ = _run_and_kill(
+        ["--duration", "6", "--no-record", "--respawn", "1", "--report", str(report)],
+        "optotrak_bridge",
+        timeout=120,
+    )
     assert proc.returncode in (0, 1), output[-2000:]
     assert "node optotrak_bridge exited with code -9: restarted it" in output
     data = json.loads(report.read_text())
@@ -247,29 +389,65 @@ def test_respawn_restarts_a_killed_node_and_the_run_goes_on(tmp_path):
 
 
 def test_parallel_runs_do_not_cross_talk(tmp_path):
-    """Pass: a simulator alone (no controller) started next to a full graph receives no joint command,
-    and the two runs report different ROS domains."""
-    full = subprocess.Popen([sys.executable, str(REPO / "run.py"), "--duration", "4", "--no-record", "--quiet",
-                             "--report", str(tmp_path / "full.json")], stdout=subprocess.PIPE,
-                            stderr=subprocess.STDOUT, text=True)
-    alone = run_runner(["--duration", "4", "--only", "sarcos_sim", "--report", str(tmp_path / "alone.json")],
-                       timeout=120)
+    """Parallel runs do not cross talk.
+
+    Pass: a simulator alone (no controller) started next to a full graph receives no joint command,
+    and the two runs report different ROS domains.
+    """
+    full = subprocess.Popen(
+        [
+            sys.executable,
+            str(REPO / "run.py"),
+            "--duration",
+            "4",
+            "--no-record",
+            "--quiet",
+            "--report",
+            str(tmp_path / "full.json"),
+        ],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+    )
+    alone = run_runner(
+        ["--duration", "4", "--only", "sarcos_sim", "--report", str(tmp_path / "alone.json")],
+        timeout=120,
+    )
     full_out, _ = full.communicate(timeout=120)
     assert alone.returncode == 0, alone.output[-2000:]
-    # two graphs share the 2 cores here, so the full run's grasp may fail (exit 1); it must not error (2)
+    # two graphs share the 2 cores here, so the full run's grasp may fail (exit 1); it must not
+    # error (2)
     assert full.returncode in (0, 1), full_out[-2000:]
     a = json.loads((tmp_path / "alone.json").read_text())
     f = json.loads((tmp_path / "full.json").read_text())
     assert a["ros_domain_id"] != f["ros_domain_id"]
     assert f["topic_counts"]["/sarcos/joint_command"] > 0
-    assert "accepted" in alone.output and " 0 commands accepted" in alone.output, alone.output[-1500:]
+    assert "accepted" in alone.output and " 0 commands accepted" in alone.output, alone.output[
+        -1500:
+    ]
 
 
 def test_sigterm_stops_the_graph_cleanly(tmp_path):
-    """Pass: SIGTERM to run.py mid-run stops every node with exit 0 and run.py exits 0 with a report."""
+    """Sigterm stops the graph cleanly.
+
+    Pass: SIGTERM to run.py mid-run stops every node with exit 0 and run.py exits 0 with a report.
+    """
     report = tmp_path / "r.json"
-    proc = subprocess.Popen([sys.executable, str(REPO / "run.py"), "--duration", "60", "--no-record", "--quiet",
-                             "--report", str(report)], stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    proc = subprocess.Popen(
+        [
+            sys.executable,
+            str(REPO / "run.py"),
+            "--duration",
+            "60",
+            "--no-record",
+            "--quiet",
+            "--report",
+            str(report),
+        ],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+    )
     lines = _read_until_connected(proc)
     proc.send_signal(signal.SIGTERM)
     out, _ = proc.communicate(timeout=60)
@@ -280,10 +458,16 @@ def test_sigterm_stops_the_graph_cleanly(tmp_path):
 
 
 def _run_and_kill(args: list[str], node: str, delay: float = 0.0, timeout: float = 60.0):
-    """Start run.py with ``args``, SIGKILL ``node`` ``delay`` s after the graph connected, wait for the end.
-    Returns (the finished process, its whole output, s from the kill to run.py's exit)."""
-    proc = subprocess.Popen([sys.executable, str(REPO / "run.py"), *args], stdout=subprocess.PIPE,
-                            stderr=subprocess.STDOUT, text=True)
+    """Start run.py, SIGKILL ``node`` ``delay`` s after the graph connected, wait.
+
+    Returns (the finished process, its whole output, s from the kill to run.py's exit).
+    """
+    proc = subprocess.Popen(
+        [sys.executable, str(REPO / "run.py"), *args],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+    )
     try:
         lines = _read_until_connected(proc)
         pid = _started_pid(lines, node)
@@ -310,24 +494,38 @@ def _read_until_connected(proc: subprocess.Popen, timeout: float = 90.0) -> list
 
 
 def _geograsp_children(parent_pid: int) -> list[str]:
-    out = subprocess.run(["ps", "-eo", "ppid,pid,args"], capture_output=True, text=True).stdout.splitlines()
+    out = subprocess.run(
+        ["ps", "-eo", "ppid,pid,args"], capture_output=True, text=True
+    ).stdout.splitlines()
     return [line for line in out if line.split()[0] == str(parent_pid)]
 
 
 def test_a_killed_recorder_leaves_a_file_that_recover_finalises(tmp_path):
-    """Pass (crash safety): kill -9 of the recorder once the simulation is past 1 s: run.py names it and
-    exits 2; the torn .mcap is refused by the seeking reader with a pointer to recover; `geograsp recover`
-    writes a finalised copy that reads back and holds every /joint_states message, one per period of the
-    configured joint_state_rate, from the start to its last complete chunk (past 0.5 s of simulated time)."""
+    """A killed recorder leaves a file that recover finalises.
+
+    Pass (crash safety): kill -9 of the recorder once the simulation is past 1 s: run.py names it
+    and exits 2; the torn .mcap is refused by the seeking reader with a pointer to recover;
+    `geograsp recover` writes a finalised copy that reads back and holds every /joint_states
+    message, one per period of the configured joint_state_rate, from the start to its last complete
+    chunk (past 0.5 s of simulated time).
+    """
     from geograsp_recorder.bag_tools import BagError, summarize
 
     rec = tmp_path / "rec"
-    proc = subprocess.Popen([sys.executable, str(REPO / "run.py"), "--duration", "30", "--record", str(rec)],
-                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    proc = subprocess.Popen(
+        [sys.executable, str(REPO / "run.py"), "--duration", "30", "--record", str(rec)],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+    )
     try:
         lines = _read_until_connected(proc)
         pid = _started_pid(lines, "recorder")
-        lines += _read_until(proc, lambda line: "of 30 s simulated" in line and float(line.split("t = ")[1].split()[0]) >= 1.0)
+        lines += _read_until(
+            proc,
+            lambda line: "of 30 s simulated" in line
+            and float(line.split("t = ")[1].split()[0]) >= 1.0,
+        )
         os.kill(pid, signal.SIGKILL)
         out, _ = proc.communicate(timeout=60)
     finally:
@@ -339,19 +537,28 @@ def test_a_killed_recorder_leaves_a_file_that_recover_finalises(tmp_path):
     with pytest.raises(BagError, match="recover"):
         summarize(mcap)
     fixed = tmp_path / "fixed.mcap"
-    run = subprocess.run([sys.executable, "-m", "geograsp_bringup.cli", "recover", str(mcap), "--out", str(fixed)],
-                         capture_output=True, text=True, timeout=120)
+    run = subprocess.run(
+        [sys.executable, "-m", "geograsp_bringup.cli", "recover", str(mcap), "--out", str(fixed)],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert run.returncode == 0, run.stderr
     summary = summarize(fixed)
     js = next(t for t in summary.topics if t.topic == "/joint_states")
     assert js.first_ns == 0 and js.last_ns >= 500_000_000, js
-    rate = yaml.safe_load((REPO / "config/sarcos_sim.yaml").read_text())["sarcos_sim"]["ros__parameters"]
+    rate = yaml.safe_load((REPO / "config/sarcos_sim.yaml").read_text())["sarcos_sim"][
+        "ros__parameters"
+    ]
     period_ns = round(1e9 / rate["joint_state_rate"])
-    assert js.count == js.last_ns // period_ns + 1, js        # none missing before the cut
+    assert js.count == js.last_ns // period_ns + 1, js  # none missing before the cut
 
 
 def _read_until(proc: subprocess.Popen, predicate, timeout: float = 120.0) -> list[str]:
-    """run.py's output lines up to and including the first for which ``predicate`` holds (or its end)."""
+    """run.py's output lines up to and including the first for which ``predicate`` holds.
+
+    Or its end.
+    """
     lines: list[str] = []
     deadline = time.monotonic() + timeout
     while time.monotonic() < deadline:
@@ -365,9 +572,14 @@ def _read_until(proc: subprocess.Popen, predicate, timeout: float = 120.0) -> li
 
 
 def test_a_bad_node_parameter_stops_the_run_naming_the_node():
-    """Pass: --param sarcos_sim:joint_state_rate=nan: the simulator refuses it at start-up, run.py exits 2
-    and names the node; a malformed --param is a usage error before anything starts."""
-    result = run_runner(["--param", "sarcos_sim:joint_state_rate=nan", "--no-record", "--quiet"], timeout=120)
+    """A bad node parameter stops the run naming the node.
+
+    Pass: --param sarcos_sim:joint_state_rate=nan: the simulator refuses it at start-up, run.py
+    exits 2 and names the node; a malformed --param is a usage error before anything starts.
+    """
+    result = run_runner(
+        ["--param", "sarcos_sim:joint_state_rate=nan", "--no-record", "--quiet"], timeout=120
+    )
     assert result.returncode == 2, result.output[-2000:]
     assert "sarcos_sim" in result.output and "joint_state_rate" in result.output
     bad = run_runner(["--param", "joint_state_rate=5"], timeout=60)
@@ -383,24 +595,53 @@ def _free_port() -> int:
 
 
 def test_foxglove_client_sees_the_live_graph_and_decodes_its_scene(tmp_path):
-    """Pass (lockstep): with `run.py --live PORT`, a Node process using Foxglove's own WebSocket client
-    (@foxglove/ws-protocol) connects while the graph runs, lists the channels (the robot, the frames, the
-    four scenes), subscribes and decodes with Foxglove's ROS 2 parser /tf (the object's frame among the
-    transforms), /controller/scene, /ir/scene and the latched /robot_description without an error, each
-    within 30 s (the live view subscribes on the ROS side when the client asks; matching may take seconds
-    on a loaded machine); the
-    server offers the time capability and its time is simulated time (past 0, before the run's end); the
-    run still grasps and exits 0."""
+    """Foxglove client sees the live graph and decodes its scene.
+
+    Pass (lockstep): with `run.py --live PORT`, a Node process using Foxglove's own WebSocket
+    client (@foxglove/ws-protocol) connects while the graph runs, lists the channels (the robot,
+    the frames, the four scenes), subscribes and decodes with Foxglove's ROS 2 parser /tf (the
+    object's frame among the transforms), /controller/scene, /ir/scene and the latched
+    /robot_description without an error, each within 30 s (the live view subscribes on the ROS side
+    when the client asks; matching may take seconds on a loaded machine); the server offers the
+    time capability and its time is simulated time (past 0, before the run's end); the run still
+    grasps and exits 0.
+    """
     port = _free_port()
-    proc = subprocess.Popen([sys.executable, str(REPO / "run.py"), "--live", str(port), "--duration", "10",
-                             "--no-record", "--report", str(tmp_path / "r.json")],
-                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    proc = subprocess.Popen(
+        [
+            sys.executable,
+            str(REPO / "run.py"),
+            "--live",
+            str(port),
+            "--duration",
+            "10",
+            "--no-record",
+            "--report",
+            str(tmp_path / "r.json"),
+        ],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+    )
     try:
         lines = _read_until_connected(proc)
         assert any("graph connected" in line for line in lines), lines[-20:]
-        client = subprocess.run(["node", str(REPO / "tools" / "foxglove_reader" / "live.mjs"),
-                                 f"ws://localhost:{port}", "30", "--until-each", "/tf", "/controller/scene",
-                                 "/ir/scene", "/robot_description"], capture_output=True, text=True, timeout=60)
+        client = subprocess.run(
+            [
+                "node",
+                str(REPO / "tools" / "foxglove_reader" / "live.mjs"),
+                f"ws://localhost:{port}",
+                "30",
+                "--until-each",
+                "/tf",
+                "/controller/scene",
+                "/ir/scene",
+                "/robot_description",
+            ],
+            capture_output=True,
+            text=True,
+            timeout=60,
+        )
         rest, _ = proc.communicate(timeout=300)
     finally:
         if proc.poll() is None:
@@ -409,11 +650,24 @@ def test_foxglove_client_sees_the_live_graph_and_decodes_its_scene(tmp_path):
     assert json.loads((tmp_path / "r.json").read_text())["result"] == "SUCCESS"
     seen = json.loads(client.stdout.strip().splitlines()[-1])
     assert not seen["errors"], seen["errors"]
-    assert {"/tf", "/tf_static", "/robot_description", "/sim/scene", "/controller/scene", "/ir/scene",
-            "/optotrak/scene", "/joint_states"} <= set(seen["channels"]), seen["channels"]
+    assert {
+        "/tf",
+        "/tf_static",
+        "/robot_description",
+        "/sim/scene",
+        "/controller/scene",
+        "/ir/scene",
+        "/optotrak/scene",
+        "/joint_states",
+    } <= set(seen["channels"]), seen["channels"]
     for topic in ("/tf", "/controller/scene", "/ir/scene", "/robot_description"):
-        assert seen["topics"][topic]["decoded"] > 0 and seen["topics"][topic]["errors"] == 0, \
-            f"{seen['topics']}\n{client.stderr[-1000:]}\n" + "".join(line for line in (lines + rest.splitlines(True))
-                                                            if "live_view" in line)[-3000:]
+        assert seen["topics"][topic]["decoded"] > 0 and seen["topics"][topic]["errors"] == 0, (
+            f"{seen['topics']}\n{client.stderr[-1000:]}\n"
+            + "".join(line for line in lines + rest.splitlines(True) if "live_view" in line)[
+                -3000:
+            ]
+        )
     assert ["base", "object"] in seen["first"]["/tf"]["transforms"]
-    assert "time" in seen["server"]["capabilities"] and 0 < seen["time"] <= 10_000_000_000, seen["time"]
+    assert "time" in seen["server"]["capabilities"] and 0 < seen["time"] <= 10_000_000_000, seen[
+        "time"
+    ]

@@ -1,5 +1,9 @@
-"""Every shipped scenario is grasped through the node graph (run.py, over topics, in lockstep), and the graph
-gives exactly the in-process trial of the same scenario and seed."""
+"""Every shipped scenario is grasped through the node graph, as in process.
+
+Every shipped scenario is grasped through the node graph (run.py, over topics, in lockstep), and
+the graph gives exactly the in-process trial of the same scenario and seed.
+"""
+
 from __future__ import annotations
 
 import json
@@ -14,19 +18,41 @@ from geograsp_evaluation.trial import run_trial
 pytestmark = pytest.mark.graph
 
 ARM = load_arm_model()
-GRASPED = ["parabola", "sinusoid_low", "sinusoid_high", "hand_held_3d", "csv_replay", "conveyor", "drop"]
+GRASPED = [
+    "parabola",
+    "sinusoid_low",
+    "sinusoid_high",
+    "hand_held_3d",
+    "csv_replay",
+    "conveyor",
+    "drop",
+]
 
 
 @pytest.mark.parametrize("name", GRASPED)
 def test_scenario_is_grasped_through_the_graph_as_in_process(tmp_path, name, scenario_dir):
-    """Pass: run.py --stop-at-end exits 0 with result SUCCESS, the task went through DYNAMIC_GRASP, CLOSING_HAND and
-    CARRY_HOME to END, the contact position error is under 2 cm; and the in-process trial of the same
-    scenario and seed has the same transitions at the same simulated times, with the same reasons, and
-    contact errors equal to 1e-9 (lockstep: the graph differs from it only in transport)."""
+    """Scenario is grasped through the graph as in process.
+
+    Pass: run.py --stop-at-end exits 0 with result SUCCESS, the task went through DYNAMIC_GRASP,
+    CLOSING_HAND and CARRY_HOME to END, the contact position error is under 2 cm; and the
+    in-process trial of the same scenario and seed has the same transitions at the same simulated
+    times, with the same reasons, and contact errors equal to 1e-9 (lockstep: the graph differs
+    from it only in transport).
+    """
     path = scenario_dir / f"{name}.yaml"
     report = tmp_path / "r.json"
-    result = run_runner(["--scenario", str(path), "--no-record", "--quiet", "--stop-at-end", "--report", str(report)],
-                        timeout=300)
+    result = run_runner(
+        [
+            "--scenario",
+            str(path),
+            "--no-record",
+            "--quiet",
+            "--stop-at-end",
+            "--report",
+            str(report),
+        ],
+        timeout=300,
+    )
     assert result.returncode == 0, result.output[-2500:]
     data = json.loads(report.read_text())
     assert data["result"] == "SUCCESS" and data["time_mode"] == "lockstep"
@@ -37,18 +63,38 @@ def test_scenario_is_grasped_through_the_graph_as_in_process(tmp_path, name, sce
     assert [tuple(t) for t in data["transitions"]] == [tuple(t) for t in trial.transitions]
     assert data["position_error_m"] == pytest.approx(trial.position_error, rel=1e-9, abs=1e-9)
     assert data["velocity_error_mps"] == pytest.approx(trial.velocity_error, rel=1e-9, abs=1e-9)
-    assert data["acceleration_error_mps2"] == pytest.approx(trial.acceleration_error, rel=1e-9, abs=1e-9)
+    assert data["acceleration_error_mps2"] == pytest.approx(
+        trial.acceleration_error, rel=1e-9, abs=1e-9
+    )
 
 
 def test_unreachable_scenario_fails_with_a_reason(tmp_path, scenario_dir):
-    """Pass: a ball passing 1.5 m away never starts a grasp: run.py exits 1 (finished, no grasp), the
-    report says PENDING, and every node exited 0."""
-    text = (scenario_dir / "parabola.yaml").read_text().replace("start: [0.45, 0.05, 0.75]", "start: [1.95, 0.05, 0.75]")
+    """Unreachable scenario fails with a reason.
+
+    Pass: a ball passing 1.5 m away never starts a grasp: run.py exits 1 (finished, no grasp), the
+    report says PENDING, and every node exited 0.
+    """
+    text = (
+        (scenario_dir / "parabola.yaml")
+        .read_text()
+        .replace("start: [0.45, 0.05, 0.75]", "start: [1.95, 0.05, 0.75]")
+    )
     far = tmp_path / "far.yaml"
     far.write_text(text)
     report = tmp_path / "r.json"
-    result = run_runner(["--scenario", str(far), "--no-record", "--quiet", "--duration", "2.5",
-                         "--report", str(report)], timeout=120)
+    result = run_runner(
+        [
+            "--scenario",
+            str(far),
+            "--no-record",
+            "--quiet",
+            "--duration",
+            "2.5",
+            "--report",
+            str(report),
+        ],
+        timeout=120,
+    )
     data = json.loads(report.read_text())
     assert result.returncode == 1, result.output[-2000:]
     assert data["result"] == "PENDING" and all(c == 0 for c in data["exit_codes"].values())

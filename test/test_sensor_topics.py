@@ -1,8 +1,12 @@
-"""The sensors over topics: IR voltage against distance, marker occlusion by the arm, a falling object.
+"""The sensors over topics.
 
-Each test writes a scenario with the ball held still (a drop released late) where the geometry is known,
-starts one sensor node and the simulator (in lockstep with it) as processes, and reads their topics.
+IR voltage against distance, marker occlusion by the arm, a falling object.
+
+Each test writes a scenario with the ball held still (a drop released late) where the geometry is
+known, starts one sensor node and the simulator (in lockstep with it) as processes, and reads their
+topics.
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -23,9 +27,23 @@ ARM = load_arm_model()
 
 
 def _scenario(tmp_path, centre, release_time=100.0, radius=0.0508) -> str:
-    data = {"name": "probe", "seed": 11, "duration": 5.0, "grasp_surface": "plane:0,0,1,0.3",
-            "object": {"shape": "ball", "radius": radius, "mass": 0.1, "albedo": 1.0,
-                       "motion": {"kind": "drop", "start": [float(v) for v in centre], "release_time": release_time}}}
+    data = {
+        "name": "probe",
+        "seed": 11,
+        "duration": 5.0,
+        "grasp_surface": "plane:0,0,1,0.3",
+        "object": {
+            "shape": "ball",
+            "radius": radius,
+            "mass": 0.1,
+            "albedo": 1.0,
+            "motion": {
+                "kind": "drop",
+                "start": [float(v) for v in centre],
+                "release_time": release_time,
+            },
+        },
+    }
     path = tmp_path / "probe.yaml"
     path.write_text(yaml.safe_dump(data))
     return str(path)
@@ -33,20 +51,26 @@ def _scenario(tmp_path, centre, release_time=100.0, radius=0.0508) -> str:
 
 @pytest.mark.parametrize("distance", [0.010, 0.030, 0.060])
 def test_ir_voltage_follows_the_model_over_topics(tmp_path, probe, graph, distance):
-    """Pass: with the ball held on finger 1's sensor axis at a known distance, the mean of 100 voltages on
-    /ir/proximity is within 3 noise sigmas of the model's noise-free voltage, and the reading is flagged
-    in range."""
-    mount = (k.fk(ARM.home, model=ARM) @ ARM.hand.ir_sensors[0].transform)
+    """Ir voltage follows the model over topics.
+
+    Pass: with the ball held on finger 1's sensor axis at a known distance, the mean of 100
+    voltages on /ir/proximity is within 3 noise sigmas of the model's noise-free voltage, and the
+    reading is flagged in range.
+    """
+    mount = k.fk(ARM.home, model=ARM) @ ARM.hand.ir_sensors[0].transform
     centre = mount[:3, 3] + mount[:3, 2] * (distance + 0.0508)
     scenario = _scenario(tmp_path, centre)
     probe.subscribe(IrProximity, "/ir/proximity", STREAM)
     graph.start("ir_proximity", scenario_file=scenario)
     graph.start("sarcos_sim", scenario_file=scenario)
-    # 100 samples from 0.2 s on: the arm's servo settles at home in its first ~0.1 s (sub-millimetre, which
-    # at 10 mm moves the voltage by more than the test's tolerance). The probe is not in the lockstep, so it
-    # may match the IR node's publisher late, however far the simulation is by then: wait for 100 frames
-    # of at least one sample each from 0.2 s on, whenever they come (the history holds 200).
-    frames = probe.collect("/ir/proximity", 100, timeout=60, where=lambda f: to_seconds(f.header.stamp) >= 0.2)
+    # 100 samples from 0.2 s on: the arm's servo settles at home in its first ~0.1 s
+    # (sub-millimetre, which at 10 mm moves the voltage by more than the test's tolerance). The
+    # probe is not in the lockstep, so it may match the IR node's publisher late, however far the
+    # simulation is by then: wait for 100 frames of at least one sample each from 0.2 s on,
+    # whenever they come (the history holds 200).
+    frames = probe.collect(
+        "/ir/proximity", 100, timeout=60, where=lambda f: to_seconds(f.header.stamp) >= 0.2
+    )
     samples = [s for f in frames for s in f.samples if to_seconds(s.stamp) >= 0.2][:100]
     assert len(samples) == 100
     volts = np.array([s.voltage[0] for s in samples])
@@ -57,8 +81,12 @@ def test_ir_voltage_follows_the_model_over_topics(tmp_path, probe, graph, distan
 
 
 def test_marker_hidden_by_the_arm_is_flagged_over_topics(tmp_path, probe, graph):
-    """Pass: a ball placed so that its near marker sits just behind the forearm (seen from the camera bar)
-    gives /optotrak/markers samples with that marker invisible and NaN (never zero, never invented)."""
+    """Marker hidden by the arm is flagged over topics.
+
+    Pass: a ball placed so that its near marker sits just behind the forearm (seen from the camera
+    bar) gives /optotrak/markers samples with that marker invisible and NaN (never zero, never
+    invented).
+    """
     shoulder, elbow, wrist = k.arm_points(ARM.home, model=ARM)
     config = TrackerConfig()
     bar = np.mean(np.array(config.receivers), axis=0)
@@ -66,35 +94,48 @@ def test_marker_hidden_by_the_arm_is_flagged_over_topics(tmp_path, probe, graph)
     direction = (mid - bar) / np.linalg.norm(mid - bar)
     marker = mid + 0.08 * direction
     centre = marker - np.array([0.0, 0.0, config.marker_distances[0]])
-    scenario = _scenario(tmp_path, centre, radius=0.005)    # a small ball that cannot push the arm away
+    scenario = _scenario(
+        tmp_path, centre, radius=0.005
+    )  # a small ball that cannot push the arm away
     probe.subscribe(OptotrakFrame, "/optotrak/markers", STREAM)
     graph.start("optotrak_bridge", scenario_file=scenario)
     graph.start("sarcos_sim", scenario_file=scenario)
     frames = probe.collect("/optotrak/markers", 8, timeout=60)
     for sample in (s for f in frames for s in f.samples):
         assert not sample.visible[0] and np.isnan(sample.positions[0].x)
-        assert np.isnan(sample.positions[1].x) != sample.visible[1]     # the far marker: NaN exactly when hidden
+        assert (
+            np.isnan(sample.positions[1].x) != sample.visible[1]
+        )  # the far marker: NaN exactly when hidden
 
 
 def test_released_object_falls_over_topics(tmp_path, probe, graph):
-    """Pass: a ball released far from the arm falls: /sim/object_truth reports it unscripted, and once it
-    moves at more than 2 m/s its height follows free fall (1.5 m - v^2 / 2g, within 1 cm) with an
-    acceleration of -g (within 0.3 m/s^2)."""
+    """Released object falls over topics.
+
+    Pass: a ball released far from the arm falls: /sim/object_truth reports it unscripted, and once
+    it moves at more than 2 m/s its height follows free fall (1.5 m - v^2 / 2g, within 1 cm) with
+    an acceleration of -g (within 0.3 m/s^2).
+    """
     scenario = _scenario(tmp_path, [0.0, -0.8, 1.5], release_time=0.2)
     probe.subscribe(ObjectState, "/sim/object_truth", STREAM)
-    # the probe is not in the lockstep: the simulator starts once the probe is matched (on /joint_states,
-    # with the truth subscription of the same node), or a loaded machine lets the fall run past the 2 s
-    # the truth topic's history keeps before the probe hears it
+    # the probe is not in the lockstep: the simulator starts once the probe is matched (on
+    # /joint_states, with the truth subscription of the same node), or a loaded machine lets the
+    # fall run past the 2 s the truth topic's history keeps before the probe hears it
     probe.subscribe(JointState, "/joint_states", STREAM)
     graph.start("sarcos_sim", scenario_file=scenario, min_subscribers=1)
-    m = probe.collect("/sim/object_truth", 1, timeout=60, where=lambda m: not m.scripted and m.velocity.z < -2.0)[0]
-    assert m.position.z == pytest.approx(1.5 - m.velocity.z ** 2 / (2 * 9.81), abs=0.01)
+    m = probe.collect(
+        "/sim/object_truth", 1, timeout=60, where=lambda m: not m.scripted and m.velocity.z < -2.0
+    )[0]
+    assert m.position.z == pytest.approx(1.5 - m.velocity.z**2 / (2 * 9.81), abs=0.01)
     assert m.acceleration.z == pytest.approx(-9.81, abs=0.3)
 
 
 def test_bridge_replays_a_csv_trajectory_over_topics(probe, graph):
-    """Pass: with source=csv the bridge publishes poses without any simulator, every valid sample lies on the
-    CSV's path (within 2 mm: the tracker's noise), and their stamps advance at the sample rate."""
+    """Bridge replays a csv trajectory over topics.
+
+    Pass: with source=csv the bridge publishes poses without any simulator, every valid sample lies
+    on the CSV's path (within 2 mm: the tracker's noise), and their stamps advance at the sample
+    rate.
+    """
     from pathlib import Path
 
     from grasp_msgs.msg import ObjectPoseFrame
@@ -104,10 +145,17 @@ def test_bridge_replays_a_csv_trajectory_over_topics(probe, graph):
     scenarios = Path(__file__).resolve().parent.parent / "config" / "scenarios"
     scenario = scenarios / "csv_replay.yaml"
     probe.subscribe(ObjectPoseFrame, "/optotrak/object_pose", STREAM)
-    graph.start("optotrak_bridge", scenario_file=str(scenario), source="csv", csv_file="csv/hand_held_approach.csv")
+    graph.start(
+        "optotrak_bridge",
+        scenario_file=str(scenario),
+        source="csv",
+        csv_file="csv/hand_held_approach.csv",
+    )
     frames = probe.collect("/optotrak/object_pose", 200, timeout=30)
     t, path, _, _ = read_trajectory_csv(scenarios / "csv" / "hand_held_approach.csv")
-    dense = np.array([np.interp(np.linspace(t[0], t[-1], 20000), t, path[:, k]) for k in range(3)]).T
+    dense = np.array(
+        [np.interp(np.linspace(t[0], t[-1], 20000), t, path[:, k]) for k in range(3)]
+    ).T
     samples = [s for f in frames for s in f.samples if s.valid]
     assert len(samples) >= 300
     for s in samples[::10]:

@@ -3,12 +3,14 @@
 
     .venv/bin/python tools/package_docs.py [--check]
 
-The parameters come from the node's ``PARAMS`` (name, default, unit, range, read-only, description: the
-one place they are declared); the topics from the node's own code: the ``topics.NAME`` its publishers and
-subscriptions are created with (and the lockstep registration, for a participant). Each README keeps its own
-text; only the parts between ``<!-- generated: NAME -->`` and ``<!-- end: NAME -->`` are rewritten.
-``--check`` writes nothing and exits 1 when a README is out of date (the test suite runs it).
+The parameters come from the node's ``PARAMS`` (name, default, unit, range, read-only, description:
+the one place they are declared); the topics from the node's own code: the ``topics.NAME`` its
+publishers and subscriptions are created with (and the lockstep registration, for a participant).
+Each README keeps its own text; only the parts between ``<!-- generated: NAME -->`` and ``<!-- end:
+NAME -->`` are rewritten. ``--check`` writes nothing and exits 1 when a README is out of date (the
+test suite runs it).
 """
+
 from __future__ import annotations
 
 import argparse
@@ -20,15 +22,17 @@ import sys
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
-# package -> its nodes: (node name in the graph, node module). The first node's sections are "topics" and
-# "parameters", another's "<node> topics" and "<node> parameters".
+# package -> its nodes: (node name in the graph, node module). The first node's sections are
+# "topics" and "parameters", another's "<node> topics" and "<node> parameters".
 NODES = {
     "sarcos_sim": [("sarcos_sim", "sarcos_sim.sim_node")],
     "optotrak_bridge": [("optotrak_bridge", "optotrak_bridge.bridge_node")],
     "ir_proximity": [("ir_proximity", "ir_proximity.ir_node")],
     "geograsp_controller": [("geograsp_controller", "geograsp_controller.controller_node")],
-    "geograsp_recorder": [("recorder", "geograsp_recorder.recorder_node"),
-                          ("live_view", "geograsp_recorder.live_node")],
+    "geograsp_recorder": [
+        ("recorder", "geograsp_recorder.recorder_node"),
+        ("live_view", "geograsp_recorder.live_node"),
+    ],
 }
 
 
@@ -44,10 +48,13 @@ def _value(value) -> str:
 
 def parameter_table(module: str) -> str:
     params = importlib.import_module(module).PARAMS
-    rows = ["| name | default | unit | range | runtime | description |", "|---|---|---|---|---|---|"]
+    rows = [
+        "| name | default | unit | range | runtime | description |",
+        "|---|---|---|---|---|---|",
+    ]
     for p in params:
         if p.choices:
-            span = "one of " + ", ".join(f"`{c}`" if c else "`\"\"`" for c in p.choices)
+            span = "one of " + ", ".join(f"`{c}`" if c else '`""`' for c in p.choices)
         elif p.min_value is not None or p.max_value is not None:
             lo = "" if p.min_value is None else f"{p.min_value:g}"
             hi = "" if p.max_value is None else f"{p.max_value:g}"
@@ -55,31 +62,55 @@ def parameter_table(module: str) -> str:
         else:
             span = ""
         text = " ".join(p.description.split()).replace("|", "\\|")
-        rows.append(f"| `{p.name}` | {_value(p.default)} | {p.unit} | {span} | "
-                    f"{'read-only' if p.read_only else 'settable'} | {text} |")
+        rows.append(
+            f"| `{p.name}` | {_value(p.default)} | {p.unit} | {span} | "
+            f"{'read-only' if p.read_only else 'settable'} | {text} |"
+        )
     return "\n".join(rows)
 
 
 def _definitions(module: str) -> tuple[ast.Module, dict[str, str]]:
-    """``module``'s syntax tree and the names it imports from first-party modules (name -> module)."""
+    """``module``'s syntax tree and the names it imports from first-party modules.
+
+    Name -> module.
+    """
     tree = ast.parse(Path(importlib.util.find_spec(module).origin).read_text())
     package = module.rpartition(".")[0]
     imported = {}
     for node in ast.walk(tree):
-        if isinstance(node, ast.ImportFrom) and node.module is not None or isinstance(node, ast.ImportFrom) and node.level:
+        if (
+            isinstance(node, ast.ImportFrom)
+            and node.module is not None
+            or isinstance(node, ast.ImportFrom)
+            and node.level
+        ):
             source = ("." * node.level + (node.module or "")) if node.level else node.module
             source = importlib.util.resolve_name(source, package) if node.level else source
-            if source.split(".")[0].startswith(("geograsp", "sarcos_sim", "optotrak_bridge", "ir_proximity")):
+            if source.split(".")[0].startswith(
+                ("geograsp", "sarcos_sim", "optotrak_bridge", "ir_proximity")
+            ):
                 imported.update({alias.asname or alias.name: source for alias in node.names})
     return tree, imported
 
 
-def _scan(body: ast.AST, imported: dict[str, str], published: list[str], subscribed: list[str], depth: int) -> None:
-    """Add the topics ``body`` creates publishers and subscriptions with; follow calls of first-party
-    functions and classes (a node's ``GroundTruthReader``, its lockstep registration) ``depth`` levels."""
+def _scan(
+    body: ast.AST,
+    imported: dict[str, str],
+    published: list[str],
+    subscribed: list[str],
+    depth: int,
+) -> None:
+    """Add the topics ``body`` creates publishers and subscriptions with.
+
+    Follow calls of first-party functions and classes (a node's ``GroundTruthReader``, its lockstep
+    registration) ``depth`` levels.
+    """
     from geograsp_ros import topics
 
-    calls = sorted((n for n in ast.walk(body) if isinstance(n, ast.Call)), key=lambda n: (n.lineno, n.col_offset))
+    calls = sorted(
+        (n for n in ast.walk(body) if isinstance(n, ast.Call)),
+        key=lambda n: (n.lineno, n.col_offset),
+    )
     for call in calls:
         func = call.func
         if isinstance(func, ast.Name) and func.id in imported and depth > 0:
@@ -92,22 +123,31 @@ def _scan(body: ast.AST, imported: dict[str, str], published: list[str], subscri
             continue
         if func.attr == "create_publisher":
             into = published
-        elif func.attr == "create_subscription" or (func.attr == "add" and ast.unparse(func.value).endswith("inputs")):
+        elif func.attr == "create_subscription" or (
+            func.attr == "add" and ast.unparse(func.value).endswith("inputs")
+        ):
             into = subscribed
         else:
             continue
         name = call.args[1] if len(call.args) > 1 else None
-        if isinstance(name, ast.Attribute) and isinstance(name.value, ast.Name) and name.value.id == "topics":
+        if (
+            isinstance(name, ast.Attribute)
+            and isinstance(name.value, ast.Name)
+            and name.value.id == "topics"
+        ):
             topic = "/" + getattr(topics, name.attr).lstrip("/")
             if topic not in into:
                 into.append(topic)
 
 
 def declared_topics(module: str) -> tuple[list[str], list[str]]:
-    """(published, subscribed) topic names, in the default namespace, that ``module`` creates its publishers
-    (``create_publisher``) and subscriptions (``create_subscription``, ``inputs.add``) with, in the order of
-    its code, through the first-party helpers it calls. Topics named at run time (the recorder's, the
-    simulator's answer topics) are not listed."""
+    """Topic names ``module`` publishes and subscribes, in the default namespace.
+
+    (published, subscribed) topic names, in the default namespace, that ``module`` creates its
+    publishers (``create_publisher``) and subscriptions (``create_subscription``, ``inputs.add``)
+    with, in the order of its code, through the first-party helpers it calls. Topics named at run
+    time (the recorder's, the simulator's answer topics) are not listed.
+    """
     tree, imported = _definitions(module)
     published, subscribed = [], []
     _scan(tree, imported, published, subscribed, depth=2)
@@ -131,14 +171,18 @@ def render(text: str, parts: dict[str, str], path: Path) -> str:
     for name, body in parts.items():
         pattern = re.compile(rf"(<!-- generated: {name} -->\n).*?(<!-- end: {name} -->)", re.S)
         if not pattern.search(text):
-            raise SystemExit(f"{path}: no '<!-- generated: {name} -->' ... '<!-- end: {name} -->' section")
+            raise SystemExit(
+                f"{path}: no '<!-- generated: {name} -->' ... '<!-- end: {name} -->' section"
+            )
         text = pattern.sub(lambda m: m.group(1) + body + "\n" + m.group(2), text)
     return text
 
 
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--check", action="store_true", help="exit 1 when a README is out of date; write nothing")
+    parser.add_argument(
+        "--check", action="store_true", help="exit 1 when a README is out of date; write nothing"
+    )
     args = parser.parse_args()
     stale = []
     for package, nodes in NODES.items():

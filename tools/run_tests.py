@@ -5,6 +5,7 @@
 
 Exit status is pytest's, except that "no tests collected" (pytest's 5) counts as a failure (1).
 """
+
 from __future__ import annotations
 
 import subprocess

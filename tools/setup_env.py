@@ -13,18 +13,19 @@ inputs are unchanged since the last successful run (fingerprints in ``.venv/.geo
 4. generate and install the interface packages into ``.venv`` with CMake: ``grasp_msgs`` and
    ``tf2_msgs`` (ROS's TFMessage, which no wheel provides);
 5. install the ament_python packages in editable mode (console scripts in ``.venv/bin``);
-6. compile the per-step kernels (every ``*_kernels.py`` module's ``warm_up()``: numba, cached on disk), so
-   that no node pays the compile when it starts;
-7. install Foxglove's MCAP reader and ROS 2 message parser (``tools/foxglove_reader``, ``npm ci``), with
-   which the suite reads recordings as Foxglove does;
-8. install colcon into its own environment (``.venv-colcon``, ``requirements-colcon.txt``) for the suite's
-   colcon build test.
+6. compile the per-step kernels (every ``*_kernels.py`` module's ``warm_up()``: numba, cached on
+   disk), so that no node pays the compile when it starts;
+7. install Foxglove's MCAP reader and ROS 2 message parser (``tools/foxglove_reader``, ``npm ci``),
+   with which the suite reads recordings as Foxglove does;
+8. install colcon into its own environment (``.venv-colcon``, ``requirements-colcon.txt``) for the
+   suite's colcon build test.
 
-Each step that runs prints a line when it starts and its time when done; with nothing to do, nothing is
-printed. ``--quiet`` hides the steps' own output (pip, CMake), not these lines.
+Each step that runs prints a line when it starts and its time when done; with nothing to do,
+nothing is printed. ``--quiet`` hides the steps' own output (pip, CMake), not these lines.
 
 Usage: ``python3 tools/setup_env.py [--force] [--quiet]``.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -43,13 +44,29 @@ VENV_PYTHON = VENV / "bin" / "python"
 STAMPS = VENV / ".geograsp"
 BUILD = ROOT / "build"
 REQUIREMENTS = ROOT / "requirements.txt"
-INTERFACE_PACKAGES = ("tf2_msgs", "grasp_msgs")          # built in this order by CMake into .venv
-PYTHON_PACKAGES = ("geograsp_core", "geograsp_ros", "sarcos_sim", "optotrak_bridge", "ir_proximity",
-                   "geograsp_controller", "geograsp_recorder", "geograsp_bringup", "geograsp_testing",
-                   "geograsp_evaluation")     # in dependency order
+INTERFACE_PACKAGES = ("tf2_msgs", "grasp_msgs")  # built in this order by CMake into .venv
+PYTHON_PACKAGES = (
+    "geograsp_core",
+    "geograsp_ros",
+    "sarcos_sim",
+    "optotrak_bridge",
+    "ir_proximity",
+    "geograsp_controller",
+    "geograsp_recorder",
+    "geograsp_bringup",
+    "geograsp_testing",
+    "geograsp_evaluation",
+)  # in dependency order
 REQUIRED_PYTHON = (3, 11)
 # tool -> Debian package providing it
-SYSTEM_TOOLS = {"cmake": "cmake", "cc": "gcc", "c++": "g++", "make": "make", "node": "nodejs", "npm": "npm"}
+SYSTEM_TOOLS = {
+    "cmake": "cmake",
+    "cc": "gcc",
+    "c++": "g++",
+    "make": "make",
+    "node": "nodejs",
+    "npm": "npm",
+}
 
 
 class SetupError(RuntimeError):
@@ -63,7 +80,10 @@ def _log(msg: str, quiet: bool) -> None:
 
 @contextlib.contextmanager
 def _step(what: str, detail: str = ""):
-    """Print that a set-up step starts, then how long it took (always: a first set-up takes minutes)."""
+    """Print that a set-up step starts, then how long it took.
+
+    Always: a first set-up takes minutes.
+    """
     print(f"[setup] {what}" + (f" ({detail})" if detail else "") + " ...", flush=True)
     start = time.monotonic()
     yield
@@ -97,7 +117,9 @@ def _write_stamp(name: str, value: str) -> None:
 
 def _run(cmd: list[str], quiet: bool, **kwargs) -> None:
     if quiet:
-        result = subprocess.run(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, **kwargs)
+        result = subprocess.run(
+            cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, **kwargs
+        )
         if result.returncode != 0:
             sys.stderr.write(result.stdout[-6000:])
             raise SetupError(f"command failed ({result.returncode}): {' '.join(cmd)}")
@@ -110,8 +132,9 @@ def _run(cmd: list[str], quiet: bool, **kwargs) -> None:
 def check_python() -> None:
     if sys.version_info[:2] != REQUIRED_PYTHON:
         raise SetupError(
-            f"Python {REQUIRED_PYTHON[0]}.{REQUIRED_PYTHON[1]} is required (the ROS 2 Jazzy wheels are built for "
-            f"cp311); this is {sys.version.split()[0]} at {sys.executable}. Run the command with python3.11."
+            f"Python {REQUIRED_PYTHON[0]}.{REQUIRED_PYTHON[1]} is required (the ROS 2 Jazzy wheels"
+            f" are built for cp311); this is {sys.version.split()[0]} at {sys.executable}. Run the"
+            " command with python3.11."
         )
 
 
@@ -121,8 +144,11 @@ def ensure_system_tools(quiet: bool) -> None:
         return
     packages = sorted(set(missing.values()))
     if os.geteuid() == 0 and shutil.which("apt-get"):
-        print(f"[setup] installing missing system tools {sorted(missing)} with apt-get: {' '.join(packages)}",
-              flush=True)
+        print(
+            f"[setup] installing missing system tools {sorted(missing)} with apt-get:"
+            f" {' '.join(packages)}",
+            flush=True,
+        )
         env = dict(os.environ, DEBIAN_FRONTEND="noninteractive")
         _run(["apt-get", "update"], quiet, env=env)
         _run(["apt-get", "install", "-y", "--no-install-recommends", *packages], quiet, env=env)
@@ -143,9 +169,23 @@ def ensure_venv(quiet: bool) -> None:
     fingerprint = _fingerprint([REQUIREMENTS])
     if _stamp_matches("requirements", fingerprint):
         return
-    with _step("installing the pinned Python dependencies", "requirements.txt; a first time takes a few minutes"):
-        _run([str(VENV_PYTHON), "-m", "pip", "install", "--disable-pip-version-check", "-q", "-r",
-              str(REQUIREMENTS)], quiet)
+    with _step(
+        "installing the pinned Python dependencies",
+        "requirements.txt; a first time takes a few minutes",
+    ):
+        _run(
+            [
+                str(VENV_PYTHON),
+                "-m",
+                "pip",
+                "install",
+                "--disable-pip-version-check",
+                "-q",
+                "-r",
+                str(REQUIREMENTS),
+            ],
+            quiet,
+        )
     _write_stamp("requirements", fingerprint)
     # New wheels may have brought new CMake exports and changed the interfaces' inputs.
     for name in ("cmake-paths", *INTERFACE_PACKAGES):
@@ -160,7 +200,9 @@ def rewrite_cmake_include_paths(quiet: bool) -> None:
         "import sysconfig, numpy; print(sysconfig.get_paths()['include']); "
         "print(sysconfig.get_paths()['purelib']); print(numpy.get_include())"
     )
-    out = subprocess.run([str(VENV_PYTHON), "-c", query], check=True, capture_output=True, text=True).stdout.split()
+    out = subprocess.run(
+        [str(VENV_PYTHON), "-c", query], check=True, capture_output=True, text=True
+    ).stdout.split()
     py_include, site_packages, numpy_include = out
     replacements = {
         "/opt/python/cp311-cp311/lib/python3.11/site-packages/numpy/_core/include": numpy_include,
@@ -182,7 +224,9 @@ def rewrite_cmake_include_paths(quiet: bool) -> None:
 
 
 def _interface_fingerprint(name: str) -> str:
-    return _fingerprint(_files_under(ROOT / "packages" / name, ("*.msg", "*.srv", "CMakeLists.txt", "package.xml")))
+    return _fingerprint(
+        _files_under(ROOT / "packages" / name, ("*.msg", "*.srv", "CMakeLists.txt", "package.xml"))
+    )
 
 
 def build_interfaces(quiet: bool) -> None:
@@ -201,14 +245,32 @@ def _build_interface(name: str, quiet: bool) -> None:
     if build_dir.exists():
         shutil.rmtree(build_dir)
     build_dir.mkdir(parents=True)
-    env = dict(os.environ, AMENT_PREFIX_PATH=str(VENV), CMAKE_PREFIX_PATH=str(VENV),
-               PATH=f"{VENV / 'bin'}{os.pathsep}{os.environ.get('PATH', '')}")
-    _run(["cmake", str(ROOT / "packages" / name), f"-DCMAKE_INSTALL_PREFIX={VENV}",
-          f"-DPython3_EXECUTABLE={VENV_PYTHON}", "-DBUILD_TESTING=OFF", "-DCMAKE_BUILD_TYPE=Release"], quiet,
-         cwd=build_dir, env=env)
+    env = dict(
+        os.environ,
+        AMENT_PREFIX_PATH=str(VENV),
+        CMAKE_PREFIX_PATH=str(VENV),
+        PATH=f"{VENV / 'bin'}{os.pathsep}{os.environ.get('PATH', '')}",
+    )
+    _run(
+        [
+            "cmake",
+            str(ROOT / "packages" / name),
+            f"-DCMAKE_INSTALL_PREFIX={VENV}",
+            f"-DPython3_EXECUTABLE={VENV_PYTHON}",
+            "-DBUILD_TESTING=OFF",
+            "-DCMAKE_BUILD_TYPE=Release",
+        ],
+        quiet,
+        cwd=build_dir,
+        env=env,
+    )
     _run(["make", f"-j{os.cpu_count() or 2}", "install"], quiet, cwd=build_dir, env=env)
-    check = subprocess.run([str(VENV_PYTHON), "-c", f"import {name}.msg"], capture_output=True, text=True,
-                           env={"PATH": os.environ.get("PATH", "")})
+    check = subprocess.run(
+        [str(VENV_PYTHON), "-c", f"import {name}.msg"],
+        capture_output=True,
+        text=True,
+        env={"PATH": os.environ.get("PATH", "")},
+    )
     if check.returncode != 0:
         raise SetupError(f"{name} built but does not import:\n{check.stderr[-3000:]}")
 
@@ -217,8 +279,16 @@ def install_python_packages(quiet: bool) -> None:
     fingerprint = _python_package_fingerprint()
     if _stamp_matches("python-packages", fingerprint):
         return
-    args = [str(VENV_PYTHON), "-m", "pip", "install", "--disable-pip-version-check", "-q", "--no-deps",
-            "--no-build-isolation"]
+    args = [
+        str(VENV_PYTHON),
+        "-m",
+        "pip",
+        "install",
+        "--disable-pip-version-check",
+        "-q",
+        "--no-deps",
+        "--no-build-isolation",
+    ]
     for name in PYTHON_PACKAGES:
         args += ["-e", str(ROOT / "packages" / name)]
     with _step("installing the ament_python packages (editable)"):
@@ -227,7 +297,7 @@ def install_python_packages(quiet: bool) -> None:
 
 
 def _kernel_modules() -> list[tuple[str, Path]]:
-    """(module name, file) of every compiled-kernel module of the packages (``<pkg>/<pkg>/*_kernels.py``)."""
+    """Return (module name, file) of every compiled-kernel module of the packages."""
     found = []
     for name in PYTHON_PACKAGES:
         for path in sorted((ROOT / "packages" / name / name).glob("*_kernels.py")):
@@ -236,22 +306,29 @@ def _kernel_modules() -> list[tuple[str, Path]]:
 
 
 def compile_kernels(quiet: bool) -> None:
-    """Compile every kernel into numba's on-disk cache (next to its source), so nodes start without it."""
+    """Compile every kernel into numba's on-disk cache, so nodes start without it."""
     modules = _kernel_modules()
     fingerprint = _fingerprint([path for _, path in modules] + [REQUIREMENTS])
     if _stamp_matches("kernels", fingerprint) and _kernel_cache_present(modules):
         return
-    script = ("import importlib, sys\n"
-              "for name in sys.argv[1:]:\n"
-              "    importlib.import_module(name).warm_up()\n")
-    with _step(f"compiling the {len(modules)} kernel modules", "numba, cached on disk; about half a minute"):
+    script = (
+        "import importlib, sys\n"
+        "for name in sys.argv[1:]:\n"
+        "    importlib.import_module(name).warm_up()\n"
+    )
+    with _step(
+        f"compiling the {len(modules)} kernel modules",
+        "numba, cached on disk; about half a minute",
+    ):
         _run([str(VENV_PYTHON), "-c", script, *[name for name, _ in modules]], quiet, cwd=ROOT)
     _write_stamp("kernels", fingerprint)
 
 
 def _kernel_cache_present(modules: list[tuple[str, Path]]) -> bool:
     """Every kernel module has cache index files next to it (a fresh clone has none)."""
-    return all(any((path.parent / "__pycache__").glob(f"{path.stem}.*.nbi")) for _, path in modules)
+    return all(
+        any((path.parent / "__pycache__").glob(f"{path.stem}.*.nbi")) for _, path in modules
+    )
 
 
 FOXGLOVE_READER = ROOT / "tools" / "foxglove_reader"
@@ -262,17 +339,26 @@ def _foxglove_reader_fingerprint() -> str:
 
 
 def _foxglove_reader_current() -> bool:
-    return (_stamp_matches("foxglove-reader", _foxglove_reader_fingerprint())
-            and (FOXGLOVE_READER / "node_modules").is_dir())
+    return (
+        _stamp_matches("foxglove-reader", _foxglove_reader_fingerprint())
+        and (FOXGLOVE_READER / "node_modules").is_dir()
+    )
 
 
 def install_foxglove_reader(quiet: bool) -> None:
-    """Foxglove's own MCAP reader and ROS 2 message parser (npm, pinned by package-lock.json), with which the
-    suite reads recordings as Foxglove does."""
+    """Install Foxglove's own MCAP reader and ROS 2 message parser (npm, pinned).
+
+    Foxglove's own MCAP reader and ROS 2 message parser (npm, pinned by package-lock.json), with
+    which the suite reads recordings as Foxglove does.
+    """
     if _foxglove_reader_current():
         return
     with _step("installing Foxglove's MCAP reader and message parser (npm ci)"):
-        _run(["npm", "ci", "--no-audit", "--no-fund", "--ignore-scripts"], quiet, cwd=FOXGLOVE_READER)
+        _run(
+            ["npm", "ci", "--no-audit", "--no-fund", "--ignore-scripts"],
+            quiet,
+            cwd=FOXGLOVE_READER,
+        )
     _write_stamp("foxglove-reader", _foxglove_reader_fingerprint())
 
 
@@ -281,19 +367,35 @@ COLCON_REQUIREMENTS = ROOT / "requirements-colcon.txt"
 
 
 def _colcon_current() -> bool:
-    return _stamp_matches("colcon", _fingerprint([COLCON_REQUIREMENTS])) and (COLCON_VENV / "bin" / "colcon").exists()
+    return (
+        _stamp_matches("colcon", _fingerprint([COLCON_REQUIREMENTS]))
+        and (COLCON_VENV / "bin" / "colcon").exists()
+    )
 
 
 def install_colcon(quiet: bool) -> None:
-    """colcon in its own environment (``.venv-colcon``, ``requirements-colcon.txt``): colcon-core needs an
-    older setuptools than the ROS wheels' environment pins."""
+    """Install colcon in its own environment (``.venv-colcon``, ``requirements-colcon.txt``).
+
+    colcon-core needs an older setuptools than the ROS wheels' environment pins.
+    """
     if _colcon_current():
         return
     with _step("installing colcon into .venv-colcon", "for the colcon build test"):
         if not (COLCON_VENV / "bin" / "python").exists():
             _run([sys.executable, "-m", "venv", str(COLCON_VENV)], quiet)
-        _run([str(COLCON_VENV / "bin" / "python"), "-m", "pip", "install", "--disable-pip-version-check", "-q",
-              "-r", str(COLCON_REQUIREMENTS)], quiet)
+        _run(
+            [
+                str(COLCON_VENV / "bin" / "python"),
+                "-m",
+                "pip",
+                "install",
+                "--disable-pip-version-check",
+                "-q",
+                "-r",
+                str(COLCON_REQUIREMENTS),
+            ],
+            quiet,
+        )
     _write_stamp("colcon", _fingerprint([COLCON_REQUIREMENTS]))
 
 
@@ -301,18 +403,32 @@ def pending_steps() -> list[str]:
     """Names of the steps a set-up run would do now (empty when the environment is up to date)."""
     steps = []
     if not VENV_PYTHON.exists():
-        return ["venv", "requirements", "cmake-paths", *INTERFACE_PACKAGES, "python-packages", "kernels",
-                "foxglove-reader", "colcon"]
+        return [
+            "venv",
+            "requirements",
+            "cmake-paths",
+            *INTERFACE_PACKAGES,
+            "python-packages",
+            "kernels",
+            "foxglove-reader",
+            "colcon",
+        ]
     if not _stamp_matches("requirements", _fingerprint([REQUIREMENTS])):
         steps.append("requirements")
     if not _stamp_matches("cmake-paths", "done"):
         steps.append("cmake-paths")
-    steps += [name for name in INTERFACE_PACKAGES if not _stamp_matches(name, _interface_fingerprint(name))]
+    steps += [
+        name
+        for name in INTERFACE_PACKAGES
+        if not _stamp_matches(name, _interface_fingerprint(name))
+    ]
     if not _stamp_matches("python-packages", _python_package_fingerprint()):
         steps.append("python-packages")
     modules = _kernel_modules()
-    if not (_stamp_matches("kernels", _fingerprint([path for _, path in modules] + [REQUIREMENTS]))
-            and _kernel_cache_present(modules)):
+    if not (
+        _stamp_matches("kernels", _fingerprint([path for _, path in modules] + [REQUIREMENTS]))
+        and _kernel_cache_present(modules)
+    ):
         steps.append("kernels")
     if not _foxglove_reader_current():
         steps.append("foxglove-reader")
@@ -322,12 +438,19 @@ def pending_steps() -> list[str]:
 
 
 def _python_package_fingerprint() -> str:
-    inputs = [ROOT / "packages" / name / f for name in PYTHON_PACKAGES for f in ("setup.py", "setup.cfg", "package.xml")]
+    inputs = [
+        ROOT / "packages" / name / f
+        for name in PYTHON_PACKAGES
+        for f in ("setup.py", "setup.cfg", "package.xml")
+    ]
     return _fingerprint([p for p in inputs if p.exists()])
 
 
 def setup(force: bool = False, quiet: bool = False) -> float:
-    """Bring ``.venv`` up to date. Returns the seconds taken. Raises SetupError."""
+    """Bring ``.venv`` up to date.
+
+    Returns the seconds taken. Raises SetupError.
+    """
     start = time.monotonic()
     check_python()
     if force and STAMPS.exists():
@@ -345,10 +468,15 @@ def setup(force: bool = False, quiet: bool = False) -> float:
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--force", action="store_true", help="redo every step even if its inputs are unchanged")
+    parser.add_argument(
+        "--force", action="store_true", help="redo every step even if its inputs are unchanged"
+    )
     parser.add_argument("--quiet", action="store_true", help="print only errors")
-    parser.add_argument("--check", action="store_true", help="only list the steps a set-up run would do; exit 1 "
-                                                               "if there are any")
+    parser.add_argument(
+        "--check",
+        action="store_true",
+        help="only list the steps a set-up run would do; exit 1 if there are any",
+    )
     args = parser.parse_args(argv)
     if args.check:
         steps = pending_steps()

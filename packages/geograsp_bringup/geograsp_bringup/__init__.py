@@ -1,1 +1,1 @@
-"""geograsp_bringup: the runner behind run.py, the launch layer and the ``geograsp`` command line."""
+"""geograsp_bringup: the runner behind run.py, the launch layer and the CLI."""

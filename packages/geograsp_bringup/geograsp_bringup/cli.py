@@ -5,17 +5,20 @@
     geograsp figures --out DIR
     geograsp inspect BAG
     geograsp plot BAG --out DIR
-    geograsp render BAG --out CLIP.gif|CLIP.mp4 [--fps F] [--width W] [--height H] [--speed S] [--start S] [--end S]
+    geograsp render BAG --out CLIP.gif|CLIP.mp4 [--fps F] [--width W] [--height H] [--speed S]
+    [--start S] [--end S]
     geograsp view BAG [--port 8765] [--host ADDR] [--speed S] [--loop]
     geograsp recover BAG [--out FILE.mcap]
     geograsp calibrate {kinematics,gravity,collect,ir,albedo} ...
 
-Other packages add subcommands through entry points: group ``geograsp.commands`` (a top-level command) and
-``geograsp.calibrate`` (a ``calibrate`` subcommand); each names a ``register(subparsers)`` function that adds
-its parser and sets ``func``. A missing package leaves its commands out; ``--help`` lists what is installed.
+Other packages add subcommands through entry points: group ``geograsp.commands`` (a top-level
+command) and ``geograsp.calibrate`` (a ``calibrate`` subcommand); each names a
+``register(subparsers)`` function that adds its parser and sets ``func``. A missing package leaves
+its commands out; ``--help`` lists what is installed.
 
 Exit status 0 on success, 2 on bad input (the message names the file, row or option).
 """
+
 from __future__ import annotations
 
 import argparse
@@ -31,7 +34,11 @@ from geograsp_controller.geometric import GeometricControllerError, KinematicSta
 from geograsp_controller.trajectory_planning import CONTROLLER_NAMES, plan
 from geograsp_core.errors import CliError
 from geograsp_core.surfaces import SurfaceError, parse_surface
-from geograsp_core.trajectory_csv import TrajectoryFileError, finite_difference, read_trajectory_csv
+from geograsp_core.trajectory_csv import (
+    TrajectoryFileError,
+    finite_difference,
+    read_trajectory_csv,
+)
 
 
 def _vector(text: str, option: str) -> np.ndarray:
@@ -49,8 +56,11 @@ def cmd_plan(args: argparse.Namespace) -> int:
         surface = parse_surface(args.surface)
     except SurfaceError as exc:
         raise CliError(f"--surface: {exc}") from exc
-    start = KinematicState(_vector(args.start, "--start"), _vector(args.start_vel, "--start-vel"),
-                           _vector(args.start_acc, "--start-acc"))
+    start = KinematicState(
+        _vector(args.start, "--start"),
+        _vector(args.start_vel, "--start-vel"),
+        _vector(args.start_acc, "--start-acc"),
+    )
     try:
         t, p, v, a = read_trajectory_csv(Path(args.object))
     except TrajectoryFileError as exc:
@@ -71,11 +81,19 @@ def cmd_plan(args: argparse.Namespace) -> int:
         writer = csv.writer(f)
         writer.writerow(["t", "x", "y", "z", "vx", "vy", "vz", "ax", "ay", "az"])
         for i in range(len(t)):
-            writer.writerow([f"{t[i]:.9g}", *(f"{x:.12g}" for x in result.position[i]),
-                             *(f"{x:.12g}" for x in result.velocity[i]), *(f"{x:.12g}" for x in result.acceleration[i])])
+            writer.writerow(
+                [
+                    f"{t[i]:.9g}",
+                    *(f"{x:.12g}" for x in result.position[i]),
+                    *(f"{x:.12g}" for x in result.velocity[i]),
+                    *(f"{x:.12g}" for x in result.acceleration[i]),
+                ]
+            )
     if estimated:
-        print(f"object {' and '.join(estimated)} estimated by second-order central differences of the samples "
-              "(one-sided at the ends)")
+        print(
+            f"object {' and '.join(estimated)} estimated by second-order central differences of"
+            " the samples (one-sided at the ends)"
+        )
     print(_summary(result))
     if args.plot:
         _plot(Path(args.plot), t, p, result, surface.spec())
@@ -91,13 +109,22 @@ def _summary(r) -> str:
     us = r.step_us
     lines = [
         f"controller: {r.controller} ({r.method})",
-        f"contact time: {_fmt(r.contact_time, 's')}" + ("" if r.contact_time is not None else
-                                                       " (the object never reaches the surface)"),
-        f"mismatch at contact: position {_fmt(r.position_error, 'mm', 1e3)}, velocity "
-        f"{_fmt(r.velocity_error, 'mm/s', 1e3)}, acceleration {_fmt(r.acceleration_error, 'm/s^2')}",
-        f"condition 2 (hand stays behind the object): {'holds' if r.condition2_holds else 'VIOLATED'}, "
-        f"margin {r.condition2_margin * 1e3:.4g} mm",
-        f"compute per step: median {np.median(us):.2f} us, p99 {np.percentile(us, 99):.2f} us, max {np.max(us):.2f} us",
+        f"contact time: {_fmt(r.contact_time, 's')}"
+        + ("" if r.contact_time is not None else " (the object never reaches the surface)"),
+        (
+            f"mismatch at contact: position {_fmt(r.position_error, 'mm', 1e3)}, velocity"
+            f" {_fmt(r.velocity_error, 'mm/s', 1e3)}, acceleration"
+            f" {_fmt(r.acceleration_error, 'm/s^2')}"
+        ),
+        (
+            "condition 2 (hand stays behind the object):"
+            f" {'holds' if r.condition2_holds else 'VIOLATED'}, margin"
+            f" {r.condition2_margin * 1e3:.4g} mm"
+        ),
+        (
+            f"compute per step: median {np.median(us):.2f} us, p99 {np.percentile(us, 99):.2f} us,"
+            f" max {np.max(us):.2f} us"
+        ),
     ]
     return "\n".join(lines)
 
@@ -130,11 +157,17 @@ def cmd_figures(args: argparse.Namespace) -> int:
     (out / "planar_metrics.json").write_text(json.dumps(metrics, indent=2) + "\n")
     for case, per in metrics.items():
         print(f"{case}:")
-        print(f"  {'controller':<20}{'path m':>9}{'peak acc':>10}{'rms to geometric m':>20}{'contact err mm':>16}")
+        print(
+            f"  {'controller':<20}{'path m':>9}{'peak acc':>10}{'rms to geometric m':>20}"
+            f"{'contact err mm':>16}"
+        )
         for name, m in per.items():
             err = m["contact_position_error_m"]
-            print(f"  {name:<20}{m['path_length_m']:>9.3f}{m['peak_acceleration_mps2']:>10.2f}"
-                  f"{m['rms_distance_to_geometric_m']:>20.4f}{(err * 1e3 if err is not None else math.nan):>16.3g}")
+            err_mm = err * 1e3 if err is not None else math.nan
+            print(
+                f"  {name:<20}{m['path_length_m']:>9.3f}{m['peak_acceleration_mps2']:>10.2f}"
+                f"{m['rms_distance_to_geometric_m']:>20.4f}{err_mm:>16.3g}"
+            )
     print(f"figures written to {out}")
     return 0
 
@@ -165,13 +198,21 @@ def cmd_render(args: argparse.Namespace) -> int:
     from geograsp_recorder.bag_render import RenderError, RenderOptions, render
     from geograsp_recorder.bag_tools import BagError
 
-    options = RenderOptions(fps=args.fps, width=args.width, height=args.height, speed=args.speed,
-                            start=args.start, end=args.end)
+    options = RenderOptions(
+        fps=args.fps,
+        width=args.width,
+        height=args.height,
+        speed=args.speed,
+        start=args.start,
+        end=args.end,
+    )
     try:
         out, frames = render(args.bag, args.out, options)
     except (RenderError, BagError) as exc:
         raise CliError(str(exc)) from exc
-    print(f"{frames} frames ({options.width}x{options.height}, {options.fps:g} fps) written to {out}")
+    print(
+        f"{frames} frames ({options.width}x{options.height}, {options.fps:g} fps) written to {out}"
+    )
     return 0
 
 
@@ -182,17 +223,26 @@ def cmd_view(args: argparse.Namespace) -> int:
     if not 0 <= args.port <= 65535:
         raise CliError(f"--port {args.port}: a TCP port is 0 .. 65535")
     try:
-        player = BagPlayer(args.bag, host=args.host, port=args.port, speed=args.speed, loop=args.loop)
+        player = BagPlayer(
+            args.bag, host=args.host, port=args.port, speed=args.speed, loop=args.loop
+        )
     except BagError as exc:
         raise CliError(str(exc)) from exc
-    except RuntimeError as exc:                    # the port is taken
+    except RuntimeError as exc:  # the port is taken
         raise CliError(f"cannot serve on {args.host}:{args.port}: {exc}") from exc
     span = (player.end - player.start) * 1e-9
-    print(f"serving {len(player.messages)} messages on {len(player.channels)} topics ({span:.2f} s) on "
-          f"ws://{args.host}:{player.port}: open it in Foxglove (Open connection, Foxglove WebSocket); "
-          "play, pause, seek and speed from its playback bar; Ctrl-C ends"
-          + (f" ({player.outside} messages stamped on the wall clock, outside the simulated span, are not played)"
-             if player.outside else ""), flush=True)
+    print(
+        f"serving {len(player.messages)} messages on {len(player.channels)} topics ({span:.2f} s)"
+        f" on ws://{args.host}:{player.port}: open it in Foxglove (Open connection, Foxglove"
+        " WebSocket); play, pause, seek and speed from its playback bar; Ctrl-C ends"
+        + (
+            f" ({player.outside} messages stamped on the wall clock, outside the simulated span,"
+            " are not played)"
+            if player.outside
+            else ""
+        ),
+        flush=True,
+    )
     try:
         player.serve()
     except KeyboardInterrupt:
@@ -211,7 +261,10 @@ def cmd_recover(args: argparse.Namespace) -> int:
         copied, stopped = recover(source, out)
     except BagError as exc:
         raise CliError(str(exc)) from exc
-    print(f"{copied} messages copied to {out}" + (f" (the source ends in a torn record: {stopped})" if stopped else ""))
+    print(
+        f"{copied} messages copied to {out}"
+        + (f" (the source ends in a torn record: {stopped})" if stopped else "")
+    )
     return 0
 
 
@@ -219,9 +272,18 @@ def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="geograsp", description="geograsp tools")
     sub = parser.add_subparsers(dest="command", required=True)
     p = sub.add_parser("plan", help="desired hand trajectory for an object trajectory (CSV)")
-    p.add_argument("--object", required=True, metavar="OBJECT.csv",
-                   help="t,x,y,z (s, m) and optionally vx,vy,vz,ax,ay,az; other columns ignored")
-    p.add_argument("--surface", required=True, metavar="SPEC", help="plane:NX,NY,NZ,OFFSET or sphere:CX,CY,CZ,R")
+    p.add_argument(
+        "--object",
+        required=True,
+        metavar="OBJECT.csv",
+        help="t,x,y,z (s, m) and optionally vx,vy,vz,ax,ay,az; other columns ignored",
+    )
+    p.add_argument(
+        "--surface",
+        required=True,
+        metavar="SPEC",
+        help="plane:NX,NY,NZ,OFFSET or sphere:CX,CY,CZ,R",
+    )
     p.add_argument("--start", required=True, metavar="X,Y,Z", help="robot hand position at t0 (m)")
     p.add_argument("--start-vel", default="0,0,0", metavar="VX,VY,VZ", help="m/s (default 0)")
     p.add_argument("--start-acc", default="0,0,0", metavar="AX,AY,AZ", help="m/s^2 (default 0)")
@@ -232,36 +294,66 @@ def build_parser() -> argparse.ArgumentParser:
     f = sub.add_parser("figures", help="the planar comparison of thesis 2.6 (PNGs and metrics)")
     f.add_argument("--out", required=True, metavar="DIR")
     f.set_defaults(func=cmd_figures)
-    i = sub.add_parser("inspect", help="per-topic counts, rates, durations and the grasp outcome of a recording")
+    i = sub.add_parser(
+        "inspect", help="per-topic counts, rates, durations and the grasp outcome of a recording"
+    )
     i.add_argument("bag", metavar="BAG", help="the recorder's bag folder or its .mcap file")
     i.set_defaults(func=cmd_inspect)
-    pl = sub.add_parser("plot", help="PNGs of a recording: grasp in z and x/y, joints, IR, estimator error, cycles")
+    pl = sub.add_parser(
+        "plot", help="PNGs of a recording: grasp in z and x/y, joints, IR, estimator error, cycles"
+    )
     pl.add_argument("bag", metavar="BAG")
     pl.add_argument("--out", required=True, metavar="DIR")
     pl.set_defaults(func=cmd_plot)
-    rd = sub.add_parser("render", help="a clip of a recording (arm, hand, object, grasp surface; time and state)")
+    rd = sub.add_parser(
+        "render", help="a clip of a recording (arm, hand, object, grasp surface; time and state)"
+    )
     rd.add_argument("bag", metavar="BAG", help="the recorder's bag folder or its .mcap file")
     rd.add_argument("--out", required=True, metavar="CLIP.gif|CLIP.mp4")
     rd.add_argument("--fps", type=float, default=25.0, help="frames per second (default 25)")
     rd.add_argument("--width", type=int, default=640, help="px (default 640)")
     rd.add_argument("--height", type=int, default=480, help="px (default 480)")
-    rd.add_argument("--speed", type=float, default=1.0,
-                    help="simulated seconds per clip second (default 1; 0.5 is slow motion)")
-    rd.add_argument("--start", type=float, default=0.0, metavar="S", help="from this simulated time (s)")
-    rd.add_argument("--end", type=float, metavar="S", help="up to this simulated time (s; default the end)")
+    rd.add_argument(
+        "--speed",
+        type=float,
+        default=1.0,
+        help="simulated seconds per clip second (default 1; 0.5 is slow motion)",
+    )
+    rd.add_argument(
+        "--start", type=float, default=0.0, metavar="S", help="from this simulated time (s)"
+    )
+    rd.add_argument(
+        "--end", type=float, metavar="S", help="up to this simulated time (s; default the end)"
+    )
     rd.set_defaults(func=cmd_render)
-    v = sub.add_parser("view", help="serve a recording to Foxglove over its WebSocket protocol (play, pause, seek)")
+    v = sub.add_parser(
+        "view",
+        help="serve a recording to Foxglove over its WebSocket protocol (play, pause, seek)",
+    )
     v.add_argument("bag", metavar="BAG", help="the recorder's bag folder or its .mcap file")
-    v.add_argument("--port", type=int, default=8765, help="TCP port (default 8765; 0: any free one)")
+    v.add_argument(
+        "--port", type=int, default=8765, help="TCP port (default 8765; 0: any free one)"
+    )
     v.add_argument("--host", default="127.0.0.1", help="address to listen on (default 127.0.0.1)")
-    v.add_argument("--speed", type=float, default=1.0, help="playback speed, simulated s per wall s (default 1)")
+    v.add_argument(
+        "--speed",
+        type=float,
+        default=1.0,
+        help="playback speed, simulated s per wall s (default 1)",
+    )
     v.add_argument("--loop", action="store_true", help="start again from the beginning at the end")
     v.set_defaults(func=cmd_view)
-    r = sub.add_parser("recover", help="write a finalised copy of a recording whose recorder was killed")
+    r = sub.add_parser(
+        "recover", help="write a finalised copy of a recording whose recorder was killed"
+    )
     r.add_argument("bag", metavar="BAG")
-    r.add_argument("--out", metavar="FILE.mcap", help="default: <name>_recovered.mcap beside the source")
+    r.add_argument(
+        "--out", metavar="FILE.mcap", help="default: <name>_recovered.mcap beside the source"
+    )
     r.set_defaults(func=cmd_recover)
-    c = sub.add_parser("calibrate", help="calibration and identification tools (thesis 3.2, 3.4, 4.4-4.6)")
+    c = sub.add_parser(
+        "calibrate", help="calibration and identification tools (thesis 3.2, 3.4, 4.4-4.6)"
+    )
     calibrate = c.add_subparsers(dest="calibration", required=True)
     _register_plugins("geograsp.calibrate", calibrate)
     _register_plugins("geograsp.commands", sub)
@@ -280,7 +372,9 @@ def main(argv: list[str] | None = None) -> int:
     try:
         return args.func(args)
     except CliError as exc:
-        name = args.command + (f" {args.calibration}" if getattr(args, "calibration", None) else "")
+        name = args.command + (
+            f" {args.calibration}" if getattr(args, "calibration", None) else ""
+        )
         print(f"geograsp {name}: error: {exc}", file=sys.stderr)
         return 2
 

@@ -1,10 +1,11 @@
 """Start and stop geograsp nodes as processes (the runner's and the test harness's launch layer).
 
-ros2launch is not available from the pip wheels; this is the part of it the project needs: each node
-runs as ``python -m <module> --ros-args --params-file config/<node>.yaml -p ...`` on a given
-ROS_DOMAIN_ID, its output is prefixed with its name, its ``GEOGRASP_STATS`` line is parsed, and it is
-stopped with SIGINT, then SIGTERM, then SIGKILL.
+ros2launch is not available from the pip wheels; this is the part of it the project needs: each
+node runs as ``python -m <module> --ros-args --params-file config/<node>.yaml -p ...`` on a given
+ROS_DOMAIN_ID, its output is prefixed with its name, its ``GEOGRASP_STATS`` line is parsed, and it
+is stopped with SIGINT, then SIGTERM, then SIGKILL.
 """
+
 from __future__ import annotations
 
 import collections
@@ -28,19 +29,23 @@ from geograsp_ros.node_runtime import PARENT_PID_ENV, STATS_PREFIX
 class NodeSpec:
     name: str
     module: str
-    params_file: str | None     # in config/, or None
+    params_file: str | None  # in config/, or None
 
 
-# The graph, in start order (consumers first, the simulator last so nothing it publishes is missed).
+# The graph, in start order (consumers first, the simulator last so nothing it publishes is
+# missed).
 GRAPH: tuple[NodeSpec, ...] = (
     NodeSpec("recorder", "geograsp_recorder.recorder_node", None),
-    NodeSpec("geograsp_controller", "geograsp_controller.controller_node", "geograsp_controller.yaml"),
+    NodeSpec(
+        "geograsp_controller", "geograsp_controller.controller_node", "geograsp_controller.yaml"
+    ),
     NodeSpec("ir_proximity", "ir_proximity.ir_node", "ir_proximity.yaml"),
     NodeSpec("optotrak_bridge", "optotrak_bridge.bridge_node", "optotrak_bridge.yaml"),
     NodeSpec("sarcos_sim", "sarcos_sim.sim_node", "sarcos_sim.yaml"),
 )
 NODE_NAMES = tuple(spec.name for spec in GRAPH)
-# Started on request (run.py --live): serves the graph to Foxglove; never holds the simulation back.
+# Started on request (run.py --live): serves the graph to Foxglove; never holds the simulation
+# back.
 LIVE_VIEW = NodeSpec("live_view", "geograsp_recorder.live_node", None)
 
 
@@ -90,8 +95,11 @@ class NodeProcess:
         return self.popen.poll()
 
     def stop(self, timeout: float = 8.0, frozen: bool = False) -> int:
-        """SIGINT, then SIGTERM after ``timeout``, then SIGKILL. Returns the exit code. ``frozen``: the node
-        stalled (stopped or hung): SIGCONT first, and SIGKILL after 2 s."""
+        """SIGINT, then SIGTERM after ``timeout``, then SIGKILL.
+
+        Returns the exit code. ``frozen``: the node stalled (stopped or hung): SIGCONT first, and
+        SIGKILL after 2 s.
+        """
         steps = ((signal.SIGINT, timeout), (signal.SIGTERM, 3.0), (signal.SIGKILL, 3.0))
         if frozen:
             with contextlib.suppress(ProcessLookupError):
@@ -117,20 +125,30 @@ class NodeProcess:
 def node_environment(domain_id: int) -> dict[str, str]:
     env = dict(os.environ)
     env["ROS_DOMAIN_ID"] = str(domain_id)
-    env[PARENT_PID_ENV] = str(os.getpid())      # the node exits when this process dies (die_with_parent)
+    env[PARENT_PID_ENV] = str(
+        os.getpid()
+    )  # the node exits when this process dies (die_with_parent)
     env["PYTHONUNBUFFERED"] = "1"
     env.setdefault("RCUTILS_CONSOLE_OUTPUT_FORMAT", "[{severity}] {message}")
     env["RCUTILS_COLORIZED_OUTPUT"] = "0"
     return env
 
 
-def start_node(spec: NodeSpec, domain_id: int, params: dict | None = None,
-               log: Callable[[str], None] = print, python: str = sys.executable,
-               remaps: tuple[str, ...] = ()) -> NodeProcess:
-    """Start one node process; ``params`` are passed as ``-p key:=value`` after its params file, ``remaps``
-    as ``-r FROM:=TO`` (``__ns:=/cell1`` puts the node in a namespace). The node ends when this process
-    dies; call from a thread that lives as long as the node (the kernel's parent-death signal follows the
-    thread that started it)."""
+def start_node(
+    spec: NodeSpec,
+    domain_id: int,
+    params: dict | None = None,
+    log: Callable[[str], None] = print,
+    python: str = sys.executable,
+    remaps: tuple[str, ...] = (),
+) -> NodeProcess:
+    """Start one node process.
+
+    ``params`` are passed as ``-p key:=value`` after its params file, ``remaps`` as ``-r FROM:=TO``
+    (``__ns:=/cell1`` puts the node in a namespace). The node ends when this process dies; call
+    from a thread that lives as long as the node (the kernel's parent-death signal follows the
+    thread that started it).
+    """
     cmd = [python, "-m", spec.module, "--ros-args"]
     if spec.params_file:
         cmd += ["--params-file", str(config_dir() / spec.params_file)]
@@ -138,8 +156,16 @@ def start_node(spec: NodeSpec, domain_id: int, params: dict | None = None,
         cmd += ["-p", _param_arg(key, value)]
     for remap in remaps:
         cmd += ["-r", remap]
-    popen = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
-                             text=True, bufsize=1, env=node_environment(domain_id), start_new_session=True)
+    popen = subprocess.Popen(
+        cmd,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        stdin=subprocess.DEVNULL,
+        text=True,
+        bufsize=1,
+        env=node_environment(domain_id),
+        start_new_session=True,
+    )
     proc = NodeProcess(spec, popen, log)
     proc._reader = threading.Thread(target=proc._read, name=f"log-{spec.name}", daemon=True)
     proc._reader.start()
@@ -147,7 +173,10 @@ def start_node(spec: NodeSpec, domain_id: int, params: dict | None = None,
 
 
 def wait_for(predicate: Callable[[], bool], timeout: float, interval: float = 0.05) -> bool:
-    """Poll ``predicate`` until it is true or ``timeout`` s pass. Returns its last value."""
+    """Poll ``predicate`` until it is true or ``timeout`` s pass.
+
+    Returns its last value.
+    """
     deadline = time.monotonic() + timeout
     while time.monotonic() < deadline:
         if predicate():
@@ -173,6 +202,12 @@ def run_runner(args: list[str], timeout: float = 180.0, root: Path | None = None
     """Run ``run.py ARGS`` with this interpreter; returns its exit code and combined output."""
     root = root or repo_root()
     start = time.monotonic()
-    proc = subprocess.run([sys.executable, str(root / "run.py"), *args], stdout=subprocess.PIPE,
-                          stderr=subprocess.STDOUT, text=True, timeout=timeout, stdin=subprocess.DEVNULL)
+    proc = subprocess.run(
+        [sys.executable, str(root / "run.py"), *args],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+        timeout=timeout,
+        stdin=subprocess.DEVNULL,
+    )
     return RunResult(proc.returncode, proc.stdout, time.monotonic() - start)

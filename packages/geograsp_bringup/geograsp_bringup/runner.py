@@ -1,14 +1,15 @@
 """The runner behind ``./run.py``: start the graph, watch it, stop it, report.
 
-See ``run.py --help``. The runner itself joins the graph as node ``geograsp_runner`` to see when every
-node's topics are connected and every lockstep participant has registered, to follow ``/grasp/status``
-and ``/sim/status``, and to send ``/sim/start``.
+See ``run.py --help``. The runner itself joins the graph as node ``geograsp_runner`` to see when
+every node's topics are connected and every lockstep participant has registered, to follow
+``/grasp/status`` and ``/sim/status``, and to send ``/sim/start``.
 
-Time is the simulator's. In lockstep (the default) the run lasts until the simulator has simulated the
-duration, however long that takes on this machine; a participant that dies, or that the simulator has
-waited for longer than ``--stall-timeout``, stops the run with exit 2 naming it. ``--real-time`` runs the
-graph on the wall clock instead.
+Time is the simulator's. In lockstep (the default) the run lasts until the simulator has simulated
+the duration, however long that takes on this machine; a participant that dies, or that the
+simulator has waited for longer than ``--stall-timeout``, stops the run with exit 2 naming it.
+``--real-time`` runs the graph on the wall clock instead.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -29,27 +30,41 @@ from .launch import GRAPH, LIVE_VIEW, NODE_NAMES, NodeProcess, repo_root, start_
 
 DEFAULT_SCENARIO = "config/scenarios/parabola.yaml"
 CONNECT_TIMEOUT = 60.0
-STALL_TIMEOUT = 5.0       # s of wall time the simulator may wait for one participant before the run stops
-PROGRESS_AFTER = 3.0      # s of wall time before the first progress line, then every PROGRESS_EVERY
+STALL_TIMEOUT = (
+    5.0  # s of wall time the simulator may wait for one participant before the run stops
+)
+PROGRESS_AFTER = 3.0  # s of wall time before the first progress line, then every PROGRESS_EVERY
 PROGRESS_EVERY = 2.0
 
-PARTICIPANTS = ("recorder", "geograsp_controller", "ir_proximity", "optotrak_bridge")   # take part in the lockstep
+PARTICIPANTS = (
+    "recorder",
+    "geograsp_controller",
+    "ir_proximity",
+    "optotrak_bridge",
+)  # take part in the lockstep
 
 EXIT_OK, EXIT_GRASP_FAILED, EXIT_ERROR, EXIT_INTERRUPTED = 0, 1, 2, 130
 
 
 def qualified(namespace: str, name: str) -> str:
-    """The fully qualified name of node ``name`` in ``namespace`` ("/" or "" for the root)."""
+    """Return the fully qualified name of node ``name`` in ``namespace`` (root: "/" or "")."""
     return namespace.rstrip("/") + "/" + name
 
 
 def namespace_argument(text: str) -> str:
-    """``--namespace``: an absolute ROS namespace (``/cell1``, ``/lab/cell1``); a missing leading slash is
-    added. Tokens are letters, digits and underscores, not starting with a digit."""
+    """``--namespace``: an absolute ROS namespace (``/cell1``, ``/lab/cell1``).
+
+    A missing leading slash is added. Tokens are letters, digits and underscores, not starting with
+    a digit.
+    """
     ns = "/" + text.strip().strip("/")
-    if ns != "/" and not all(re.fullmatch(r"[A-Za-z_][A-Za-z0-9_]*", token) for token in ns[1:].split("/")):
-        raise argparse.ArgumentTypeError(f"{text!r} is not a ROS namespace (tokens of letters, digits and "
-                                         "underscores, each starting with a letter or underscore)")
+    if ns != "/" and not all(
+        re.fullmatch(r"[A-Za-z_][A-Za-z0-9_]*", token) for token in ns[1:].split("/")
+    ):
+        raise argparse.ArgumentTypeError(
+            f"{text!r} is not a ROS namespace (tokens of letters, digits and "
+            "underscores, each starting with a letter or underscore)"
+        )
     return ns
 
 
@@ -57,72 +72,173 @@ def remap_argument(text: str) -> str:
     """``--remap FROM:=TO``: a topic remapping rule, as ``ros2 run --ros-args -r`` takes it."""
     source, sep, target = text.partition(":=")
     if not sep or not source.strip() or not target.strip():
-        raise argparse.ArgumentTypeError(f"{text!r} is not a remapping: write FROM:=TO, e.g. "
-                                         "estop:=/operator/estop")
+        raise argparse.ArgumentTypeError(
+            f"{text!r} is not a remapping: write FROM:=TO, e.g. estop:=/operator/estop"
+        )
     return f"{source.strip()}:={target.strip()}"
 
 
 def remap_arguments(args) -> tuple[str, ...]:
-    """The ``-r`` rules every node (and the runner's own node) gets: the namespace, then the remappings."""
+    """Return the ``-r`` rules every node (and the runner's own node) gets.
+
+    The namespace, then the remappings.
+    """
     namespace = getattr(args, "namespace", "/")
     rules = () if namespace == "/" else (f"__ns:={namespace}",)
     return rules + tuple(getattr(args, "remap", ()) or ())
 
 
 class RunError(RuntimeError):
-    """The run cannot go on (a node failed, the graph did not connect); the message says which and why."""
+    """The run cannot go on (a node failed, the graph did not connect).
+
+    The message says which and why.
+    """
 
 
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
-        prog="run.py", description="Run the geograsp node graph (simulated Sarcos cell, OPTOTRAK, IR sensors, "
-                                   "controller, recorder) on one scenario.",
-        epilog="Exit status: 0 the grasp succeeded (or, without the controller, the run completed), 1 the run "
-               "finished but the grasp failed or did not happen, 2 error.")
-    parser.add_argument("--scenario", default=DEFAULT_SCENARIO, metavar="FILE",
-                        help=f"scenario YAML (default: {DEFAULT_SCENARIO})")
-    parser.add_argument("--duration", type=float, metavar="S",
-                        help="simulated seconds to run (default: the scenario's duration)")
-    parser.add_argument("--record", metavar="DIR", help="write the MCAP recording under DIR (default: recordings/)")
+        prog="run.py",
+        description=(
+            "Run the geograsp node graph (simulated Sarcos cell, OPTOTRAK, IR sensors, "
+            "controller, recorder) on one scenario."
+        ),
+        epilog=(
+            "Exit status: 0 the grasp succeeded (or, without the controller, the run completed), 1"
+            " the run finished but the grasp failed or did not happen, 2 error."
+        ),
+    )
+    parser.add_argument(
+        "--scenario",
+        default=DEFAULT_SCENARIO,
+        metavar="FILE",
+        help=f"scenario YAML (default: {DEFAULT_SCENARIO})",
+    )
+    parser.add_argument(
+        "--duration",
+        type=float,
+        metavar="S",
+        help="simulated seconds to run (default: the scenario's duration)",
+    )
+    parser.add_argument(
+        "--record", metavar="DIR", help="write the MCAP recording under DIR (default: recordings/)"
+    )
     parser.add_argument("--no-record", action="store_true", help="do not start the recorder")
-    parser.add_argument("--render", nargs="?", const="", metavar="CLIP.gif|CLIP.mp4",
-                        help="at the end, render the recording to a clip (default: clip.gif in the bag folder); "
-                             "geograsp render does the same for any recording")
-    parser.add_argument("--report", metavar="FILE.json", help="write the run report (JSON) to this file")
-    parser.add_argument("--domain-id", type=int, metavar="N",
-                        help="ROS_DOMAIN_ID for every node (default: a free one, so parallel runs never hear "
-                             "each other)")
-    parser.add_argument("--only", metavar="NODE,...",
-                        help=f"start only these nodes (of: {', '.join(NODE_NAMES)})")
-    parser.add_argument("--real-time", action="store_true",
-                        help="run on the wall clock (the simulator free-runs; nobody is waited for) instead of in "
-                             "lockstep: for latency and jitter studies")
-    parser.add_argument("--real-time-factor", type=float, metavar="F",
-                        help="with --real-time: simulated s per wall s (default: the scenario's); in lockstep: the "
-                             "most simulated s per wall s (default: as fast as the graph goes)")
-    parser.add_argument("--seed", type=int, metavar="N",
-                        help="seed of every random draw (noise per seed, node and step; default: the scenario's)")
-    parser.add_argument("--stall-timeout", type=float, default=STALL_TIMEOUT, metavar="S",
-                        help=f"lockstep: stop the run (exit 2) when the simulator has waited this long for one "
-                             f"participant (default {STALL_TIMEOUT:g} s of wall time)")
+    parser.add_argument(
+        "--render",
+        nargs="?",
+        const="",
+        metavar="CLIP.gif|CLIP.mp4",
+        help=(
+            "at the end, render the recording to a clip (default: clip.gif in the bag folder); "
+            "geograsp render does the same for any recording"
+        ),
+    )
+    parser.add_argument(
+        "--report", metavar="FILE.json", help="write the run report (JSON) to this file"
+    )
+    parser.add_argument(
+        "--domain-id",
+        type=int,
+        metavar="N",
+        help=(
+            "ROS_DOMAIN_ID for every node (default: a free one, so parallel runs never hear "
+            "each other)"
+        ),
+    )
+    parser.add_argument(
+        "--only", metavar="NODE,...", help=f"start only these nodes (of: {', '.join(NODE_NAMES)})"
+    )
+    parser.add_argument(
+        "--real-time",
+        action="store_true",
+        help=(
+            "run on the wall clock (the simulator free-runs; nobody is waited for) instead of in "
+            "lockstep: for latency and jitter studies"
+        ),
+    )
+    parser.add_argument(
+        "--real-time-factor",
+        type=float,
+        metavar="F",
+        help=(
+            "with --real-time: simulated s per wall s (default: the scenario's); in lockstep: the "
+            "most simulated s per wall s (default: as fast as the graph goes)"
+        ),
+    )
+    parser.add_argument(
+        "--seed",
+        type=int,
+        metavar="N",
+        help="seed of every random draw (noise per seed, node and step; default: the scenario's)",
+    )
+    parser.add_argument(
+        "--stall-timeout",
+        type=float,
+        default=STALL_TIMEOUT,
+        metavar="S",
+        help=(
+            "lockstep: stop the run (exit 2) when the simulator has waited this long for one "
+            f"participant (default {STALL_TIMEOUT:g} s of wall time)"
+        ),
+    )
     parser.add_argument("--quiet", action="store_true", help="do not echo the nodes' output")
-    parser.add_argument("--stop-at-end", action="store_true",
-                        help="stop the run as soon as the task has ended (END or an abort) instead of "
-                             "simulating the whole duration")
-    parser.add_argument("--live", nargs="?", type=int, const=8765, metavar="PORT",
-                        help="serve the running graph to Foxglove over its WebSocket protocol on "
-                             "ws://localhost:PORT (default 8765): the 3D scene and every topic, live, in "
-                             "simulated time")
-    parser.add_argument("--namespace", type=namespace_argument, default="/", metavar="NS",
-                        help="run every node (and this runner) under ROS namespace NS, e.g. /cell1: the "
-                             "topics become /cell1/joint_states and so on (default: the root)")
-    parser.add_argument("--remap", type=remap_argument, action="append", default=[], metavar="FROM:=TO",
-                        help="remap a topic in every node, e.g. estop:=/operator/estop (repeatable)")
-    parser.add_argument("--param", action="append", default=[], metavar="NODE:NAME=VALUE",
-                        help="set one node parameter (repeatable), e.g. sarcos_sim:joint_state_rate=1000; the node "
-                             "checks it at start-up and refuses a bad value")
-    parser.add_argument("--respawn", type=int, default=0, metavar="N",
-                        help="restart a node that dies, at most N times per node (default 0: a death stops the run)")
+    parser.add_argument(
+        "--stop-at-end",
+        action="store_true",
+        help=(
+            "stop the run as soon as the task has ended (END or an abort) instead of "
+            "simulating the whole duration"
+        ),
+    )
+    parser.add_argument(
+        "--live",
+        nargs="?",
+        type=int,
+        const=8765,
+        metavar="PORT",
+        help=(
+            "serve the running graph to Foxglove over its WebSocket protocol on "
+            "ws://localhost:PORT (default 8765): the 3D scene and every topic, live, in "
+            "simulated time"
+        ),
+    )
+    parser.add_argument(
+        "--namespace",
+        type=namespace_argument,
+        default="/",
+        metavar="NS",
+        help=(
+            "run every node (and this runner) under ROS namespace NS, e.g. /cell1: the "
+            "topics become /cell1/joint_states and so on (default: the root)"
+        ),
+    )
+    parser.add_argument(
+        "--remap",
+        type=remap_argument,
+        action="append",
+        default=[],
+        metavar="FROM:=TO",
+        help="remap a topic in every node, e.g. estop:=/operator/estop (repeatable)",
+    )
+    parser.add_argument(
+        "--param",
+        action="append",
+        default=[],
+        metavar="NODE:NAME=VALUE",
+        help=(
+            "set one node parameter (repeatable), e.g. sarcos_sim:joint_state_rate=1000; the node "
+            "checks it at start-up and refuses a bad value"
+        ),
+    )
+    parser.add_argument(
+        "--respawn",
+        type=int,
+        default=0,
+        metavar="N",
+        help=(
+            "restart a node that dies, at most N times per node (default 0: a death stops the run)"
+        ),
+    )
     return parser
 
 
@@ -135,9 +251,9 @@ class Runner:
         self.failure: str | None = None
         self.stalled: str | None = None
         self._print_lock = threading.Lock()
-        self._launch: dict[str, tuple] = {}          # name -> (spec, domain id, params) to restart it
+        self._launch: dict[str, tuple] = {}  # name -> (spec, domain id, params) to restart it
         self.remaps = remap_arguments(args)
-        self.respawned: dict[str, int] = {}          # name -> restarts so far
+        self.respawned: dict[str, int] = {}  # name -> restarts so far
 
     def log(self, line: str) -> None:
         if not self.args.quiet:
@@ -149,9 +265,13 @@ class Runner:
             print(f"[run.py] {line}", flush=True)
 
     # ------------------------------------------------------------------ graph
-    def node_params(self, nodes: list[str], scenario_path: Path, record_dir: Path | None,
-                    duration: float) -> dict[str, dict]:
-        """Each started node's parameters: the scenario, the time mode, and what the command line set."""
+    def node_params(
+        self, nodes: list[str], scenario_path: Path, record_dir: Path | None, duration: float
+    ) -> dict[str, dict]:
+        """Each started node's parameters.
+
+        The scenario, the time mode, and what the command line set.
+        """
         args = self.args
         participants = [qualified(args.namespace, n) for n in nodes if n in PARTICIPANTS]
         out: dict[str, dict] = {}
@@ -160,20 +280,30 @@ class Runner:
             if name == "recorder":
                 params = {"output_dir": str(record_dir), "scenario_file": str(scenario_path)}
             elif name == "sarcos_sim":
-                params.update(lockstep=not args.real_time, lockstep_participants=participants, wait_for_start=True,
-                              duration=duration)
+                params.update(
+                    lockstep=not args.real_time,
+                    lockstep_participants=participants,
+                    wait_for_start=True,
+                    duration=duration,
+                )
                 if args.real_time_factor is not None:
                     params["real_time_factor"] = args.real_time_factor
                 if args.seed is not None:
                     params["seed"] = args.seed
             elif name == "geograsp_controller" and "ir_proximity" not in nodes:
-                params["fuse_ir"] = False           # no IR node: nothing to wait for or fuse
+                params["fuse_ir"] = False  # no IR node: nothing to wait for or fuse
             params.update(getattr(args, "overrides", {}).get(name, {}))
             out[name] = params
         return out
 
-    def start(self, nodes: list[str], domain_id: int, scenario_path: Path, record_dir: Path | None,
-              duration: float) -> None:
+    def start(
+        self,
+        nodes: list[str],
+        domain_id: int,
+        scenario_path: Path,
+        record_dir: Path | None,
+        duration: float,
+    ) -> None:
         params = self.node_params(nodes, scenario_path, record_dir, duration)
         specs = [spec for spec in GRAPH if spec.name in nodes]
         if self.args.live is not None:
@@ -189,8 +319,11 @@ class Runner:
         return [p for p in self.procs if p.poll() is not None]
 
     def check_alive(self, finished_ok: tuple[str, ...] = ()) -> None:
-        """Raise RunError for a dead node, unless ``--respawn`` has restarts left for it. Nodes in
-        ``finished_ok`` that exited 0 (the simulator at the end of its duration) are not deaths."""
+        """Raise RunError for a dead node, unless ``--respawn`` has restarts left for it.
+
+        Nodes in ``finished_ok`` that exited 0 (the simulator at the end of its duration) are not
+        deaths.
+        """
         for p in self.dead_nodes():
             if p.name in finished_ok and p.poll() == 0:
                 continue
@@ -198,31 +331,45 @@ class Runner:
             death = f"node {p.name} exited with code {p.poll()}"
             used = self.respawned.get(p.name, 0)
             if used >= self.args.respawn:
-                raise RunError(death + (f" (after {used} restarts)" if used else "")
-                               + (f"; its last output:\n    {tail}" if tail else ""))
+                raise RunError(
+                    death
+                    + (f" (after {used} restarts)" if used else "")
+                    + (f"; its last output:\n    {tail}" if tail else "")
+                )
             spec, domain_id, params = self._launch[p.name]
             self.respawned[p.name] = used + 1
             fresh = start_node(spec, domain_id, params, log=self.log, remaps=self.remaps)
             self.procs[self.procs.index(p)] = fresh
-            self.say(f"{death}: restarted it (pid {fresh.popen.pid}, restart {used + 1} of {self.args.respawn})")
+            self.say(
+                f"{death}: restarted it (pid {fresh.popen.pid}, restart {used + 1} of"
+                f" {self.args.respawn})"
+            )
 
     def stop_all(self) -> dict[str, int]:
-        """Stop the graph in three waves: the simulator first (nothing new happens after it), then the
-        sensors and the controller together (each may take seconds to stop, a frozen one longest), then
-        the recorder, so that it records everything the others said on the way out."""
+        """Stop the graph in three waves.
+
+        The simulator first (nothing new happens after it), then the sensors and the controller
+        together (each may take seconds to stop, a frozen one longest), then the recorder, so that
+        it records everything the others said on the way out.
+        """
         codes: dict[str, int] = {}
         order = list(reversed(self.procs))
         first, last = ("sarcos_sim",), ("recorder",)
-        waves = [[p for p in order if p.name in first],
-                 [p for p in order if p.name not in first + last],
-                 [p for p in order if p.name in last]]
+        waves = [
+            [p for p in order if p.name in first],
+            [p for p in order if p.name not in first + last],
+            [p for p in order if p.name in last],
+        ]
 
         def stop(proc: NodeProcess) -> None:
             frozen = self.stalled is not None and self.stalled.lstrip("/") == proc.name
             codes[proc.name] = proc.stop(frozen=frozen)
 
         for wave in waves:
-            threads = [threading.Thread(target=stop, args=(proc,), name=f"stop-{proc.name}") for proc in wave]
+            threads = [
+                threading.Thread(target=stop, args=(proc,), name=f"stop-{proc.name}")
+                for proc in wave
+            ]
             for thread in threads:
                 thread.start()
             for thread in threads:
@@ -231,7 +378,10 @@ class Runner:
 
 
 class GraphWatch:
-    """What the runner follows on the graph: registrations, the simulator's status, the task's status."""
+    """What the runner follows on the graph.
+
+    Registrations, the simulator's status, the task's status.
+    """
 
     def __init__(self, node) -> None:
         from grasp_msgs.msg import LockstepParticipant, SimStatus
@@ -241,14 +391,22 @@ class GraphWatch:
 
         from .status_monitor import StatusMonitor
 
-        deep = LATCHED.__class__(history=LATCHED.history, depth=100, reliability=LATCHED.reliability,
-                                 durability=LATCHED.durability)
+        deep = LATCHED.__class__(
+            history=LATCHED.history,
+            depth=100,
+            reliability=LATCHED.reliability,
+            durability=LATCHED.durability,
+        )
         self._lock = threading.Lock()
-        self.registered: dict[str, object] = {}     # node -> its LockstepParticipant (inputs, outputs)
+        self.registered: dict[str, object] = (
+            {}
+        )  # node -> its LockstepParticipant (inputs, outputs)
         self.sim_status = None
-        self.sim_status_at: float | None = None      # monotonic time of the newest /sim/status
+        self.sim_status_at: float | None = None  # monotonic time of the newest /sim/status
         self.task = StatusMonitor(node)
-        node.create_subscription(LockstepParticipant, topics.LOCKSTEP_PARTICIPANTS, self._on_participant, deep)
+        node.create_subscription(
+            LockstepParticipant, topics.LOCKSTEP_PARTICIPANTS, self._on_participant, deep
+        )
         node.create_subscription(SimStatus, topics.SIM_STATUS, self._on_sim_status, LATCHED)
 
     def _on_participant(self, msg) -> None:
@@ -274,8 +432,11 @@ class GraphWatch:
 
 
 def _endpoints(node, name: str) -> tuple[set[str], set[str]]:
-    """(published, subscribed) topics of node ``name`` (in the runner's namespace), as the graph shows it:
-    its own and those of the node that holds its subscriptions."""
+    """Return published and subscribed topics of node ``name``, as the graph shows them.
+
+    (published, subscribed) topics of node ``name`` (in the runner's namespace), as the graph shows
+    it: its own and those of the node that holds its subscriptions.
+    """
     from rclpy.node import NodeNameNonExistentError
 
     from geograsp_ros.node_runtime import inputs_node_name
@@ -284,18 +445,25 @@ def _endpoints(node, name: str) -> tuple[set[str], set[str]]:
     published, subscribed = set(), set()
     for holder in (name, inputs_node_name(name)):
         try:
-            published |= {t for t, _ in node.get_publisher_names_and_types_by_node(holder, namespace)}
-            subscribed |= {t for t, _ in node.get_subscriber_names_and_types_by_node(holder, namespace)}
+            published |= {
+                t for t, _ in node.get_publisher_names_and_types_by_node(holder, namespace)
+            }
+            subscribed |= {
+                t for t, _ in node.get_subscriber_names_and_types_by_node(holder, namespace)
+            }
         except NodeNameNonExistentError:
             pass
     return published, subscribed
 
 
 def _connected(node, watch: "GraphWatch", nodes: list[str]) -> list[str]:
-    """What the started nodes declare and the graph does not show yet (empty: connected). The graph is
-    learnt from the nodes: a lockstep participant's registration lists the topics it reads and publishes
-    (its own publishers' and subscriptions' names); the simulator is up once it subscribes to the start
-    signal (its last endpoint), and its topics are what the graph shows of it."""
+    """Return what the started nodes declare and the graph does not show yet (empty: connected).
+
+    The graph is learnt from the nodes: a lockstep participant's registration lists the topics it
+    reads and publishes (its own publishers' and subscriptions' names); the simulator is up once it
+    subscribes to the start signal (its last endpoint), and its topics are what the graph shows of
+    it.
+    """
     from geograsp_ros import topics
 
     missing, published, reads = [], {}, {}
@@ -304,7 +472,10 @@ def _connected(node, watch: "GraphWatch", nodes: list[str]) -> list[str]:
         if name == "sarcos_sim":
             pubs, subs = _endpoints(node, name)
             if node.resolve_topic_name(topics.SIM_START) not in subs:
-                missing.append(f"{name} (not up: no subscription to {node.resolve_topic_name(topics.SIM_START)})")
+                missing.append(
+                    f"{name} (not up: no subscription to"
+                    f" {node.resolve_topic_name(topics.SIM_START)})"
+                )
                 continue
             published[name], reads[name] = pubs, subs
         elif name in PARTICIPANTS:
@@ -319,10 +490,12 @@ def _connected(node, watch: "GraphWatch", nodes: list[str]) -> list[str]:
             if topic in sources and node.count_publishers(topic) < 1:
                 missing.append(f"{topic} (publisher {sources[topic]} for {name})")
     if "recorder" in nodes and "recorder" in published:
-        # the recorder subscribes to topics as it discovers them: wait until it has every one, so that each
-        # topic's first message is recorded
+        # the recorder subscribes to topics as it discovers them: wait until it has every one, so
+        # that each topic's first message is recorded
         _, recorded = _endpoints(node, "recorder")
-        missing += [f"{topic} (subscriber recorder)" for topic in sorted(sources) if topic not in recorded]
+        missing += [
+            f"{topic} (subscriber recorder)" for topic in sorted(sources) if topic not in recorded
+        ]
     return missing
 
 
@@ -335,11 +508,15 @@ def main(argv: list[str], root: Path | None = None) -> int:
         nodes = [n.strip() for n in args.only.split(",") if n.strip()]
         unknown = [n for n in nodes if n not in NODE_NAMES]
         if unknown:
-            parser.error(f"--only: unknown node(s) {', '.join(unknown)}; nodes are {', '.join(NODE_NAMES)}")
+            parser.error(
+                f"--only: unknown node(s) {', '.join(unknown)}; nodes are {', '.join(NODE_NAMES)}"
+            )
     if args.live is not None and not 0 <= args.live <= 65535:
         parser.error(f"--live {args.live}: a TCP port is 0 .. 65535")
     if args.render is not None and (args.no_record or "recorder" not in nodes):
-        parser.error("--render needs the recording: drop --no-record (and keep the recorder in --only)")
+        parser.error(
+            "--render needs the recording: drop --no-record (and keep the recorder in --only)"
+        )
     if args.render and Path(args.render).suffix.lower() not in (".gif", ".mp4"):
         parser.error(f"--render {args.render}: the clip must be .gif or .mp4")
     if args.no_record and "recorder" in nodes:
@@ -349,18 +526,28 @@ def main(argv: list[str], root: Path | None = None) -> int:
         node, _, rest = item.partition(":")
         name, eq, value = rest.partition("=")
         if node not in NODE_NAMES or not name or not eq:
-            parser.error(f"--param {item!r}: expected NODE:NAME=VALUE with NODE one of {', '.join(NODE_NAMES)}")
+            parser.error(
+                f"--param {item!r}: expected NODE:NAME=VALUE with NODE one of"
+                f" {', '.join(NODE_NAMES)}"
+            )
         overrides.setdefault(node, {})[name] = value
     args.overrides = overrides
-    for value, name in ((args.duration, "--duration"), (args.real_time_factor, "--real-time-factor"),
-                        (args.stall_timeout, "--stall-timeout")):
+    for value, name in (
+        (args.duration, "--duration"),
+        (args.real_time_factor, "--real-time-factor"),
+        (args.stall_timeout, "--stall-timeout"),
+    ):
         if value is not None and not (math.isfinite(value) and value > 0):
             parser.error(f"{name} must be a positive number, got {value}")
     if args.seed is not None and args.seed < 0:
         parser.error(f"--seed must be a non-negative integer, got {args.seed}")
     scenario_path = Path(args.scenario)
     if not scenario_path.is_absolute():
-        scenario_path = (Path.cwd() / scenario_path) if (Path.cwd() / scenario_path).exists() else root / scenario_path
+        scenario_path = (
+            (Path.cwd() / scenario_path)
+            if (Path.cwd() / scenario_path).exists()
+            else root / scenario_path
+        )
     try:
         scenario = load_scenario(scenario_path)
     except ScenarioError as exc:
@@ -371,7 +558,10 @@ def main(argv: list[str], root: Path | None = None) -> int:
             parser.error(f"--domain-id must be in 0..232, got {args.domain_id}")
         lease = try_lease(args.domain_id)
         if lease is None:
-            print(f"run.py: ROS domain {args.domain_id} is in use by another geograsp run", file=sys.stderr)
+            print(
+                f"run.py: ROS domain {args.domain_id} is in use by another geograsp run",
+                file=sys.stderr,
+            )
             return EXIT_ERROR
     else:
         try:
@@ -384,7 +574,9 @@ def main(argv: list[str], root: Path | None = None) -> int:
     if "recorder" in nodes:
         record_dir = Path(args.record or root / "recordings").resolve()
     with lease:
-        return _run(args, root, nodes, scenario, scenario_path, lease.domain_id, duration, record_dir)
+        return _run(
+            args, root, nodes, scenario, scenario_path, lease.domain_id, duration, record_dir
+        )
 
 
 def _run(args, root, nodes, scenario, scenario_path, domain_id, duration, record_dir) -> int:
@@ -407,17 +599,27 @@ def _run(args, root, nodes, scenario, scenario_path, domain_id, duration, record
 
     previous = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
     rclpy.init(args=[], signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
-    monitor_node = Node("geograsp_runner", cli_args=["--ros-args", *[a for r in runner.remaps for a in ("-r", r)]])
+    monitor_node = Node(
+        "geograsp_runner", cli_args=["--ros-args", *[a for r in runner.remaps for a in ("-r", r)]]
+    )
     watch = GraphWatch(monitor_node)
     start_pub = monitor_node.create_publisher(Empty, topics.SIM_START, LATCHED)
-    spin_thread = threading.Thread(target=_spin, args=(monitor_node, runner.stop_requested), daemon=True)
+    spin_thread = threading.Thread(
+        target=_spin, args=(monitor_node, runner.stop_requested), daemon=True
+    )
     spin_thread.start()
     mode = "real time" if args.real_time else "lockstep"
     rtf = args.real_time_factor or (scenario.real_time_factor if args.real_time else None)
     seed = scenario.seed if args.seed is None else args.seed
-    pace = f"real-time factor {rtf}" if args.real_time else (f"at most {rtf}x real time" if rtf else "as fast as it goes")
-    runner.say(f"scenario '{scenario.name}' on ROS_DOMAIN_ID={domain_id}, {mode} ({pace}), seed {seed}, "
-               f"{duration:g} s simulated; nodes: {', '.join(nodes)}")
+    pace = (
+        f"real-time factor {rtf}"
+        if args.real_time
+        else (f"at most {rtf}x real time" if rtf else "as fast as it goes")
+    )
+    runner.say(
+        f"scenario '{scenario.name}' on ROS_DOMAIN_ID={domain_id}, {mode} ({pace}), seed {seed}, "
+        f"{duration:g} s simulated; nodes: {', '.join(nodes)}"
+    )
     exit_code = EXIT_OK
     codes: dict[str, int] = {}
     started = time.monotonic()
@@ -432,12 +634,15 @@ def _run(args, root, nodes, scenario, scenario_path, domain_id, duration, record
 
         if not wait_for(connected, CONNECT_TIMEOUT):
             missing = _connected(monitor_node, watch, nodes)
-            raise RunError(f"the graph did not connect within {CONNECT_TIMEOUT:.0f} s; missing: {', '.join(missing)}")
+            raise RunError(
+                f"the graph did not connect within {CONNECT_TIMEOUT:.0f} s; missing:"
+                f" {', '.join(missing)}"
+            )
         if runner.stop_requested.is_set():
             raise KeyboardInterrupt
         graph_up = True
         if "sarcos_sim" in nodes:
-            start_pub.publish(Empty())          # the simulator starts its physics now (latched)
+            start_pub.publish(Empty())  # the simulator starts its physics now (latched)
         running_since = time.monotonic()
         runner.say(f"graph connected after {running_since - started:.1f} s; running")
         _follow(runner, watch, nodes, duration, rtf if args.real_time else None, running_since)
@@ -460,12 +665,21 @@ def _run(args, root, nodes, scenario, scenario_path, domain_id, duration, record
             signal.signal(sig, handler)
     bad = {name: code for name, code in codes.items() if code != 0}
     if bad and exit_code == EXIT_OK:
-        runner.failure = "nodes exited non-zero: " + ", ".join(f"{n} ({c})" for n, c in bad.items())
+        runner.failure = "nodes exited non-zero: " + ", ".join(
+            f"{n} ({c})" for n, c in bad.items()
+        )
         runner.say(f"error: {runner.failure}")
         exit_code = EXIT_ERROR
     result = watch.task.result_name()
-    finished = interrupted["signal"] is None      # a run stopped by Ctrl-C/SIGTERM did not finish its task
-    if exit_code == EXIT_OK and finished and "geograsp_controller" in nodes and result != "SUCCESS":
+    finished = (
+        interrupted["signal"] is None
+    )  # a run stopped by Ctrl-C/SIGTERM did not finish its task
+    if (
+        exit_code == EXIT_OK
+        and finished
+        and "geograsp_controller" in nodes
+        and result != "SUCCESS"
+    ):
         exit_code = EXIT_GRASP_FAILED
     if exit_code == EXIT_INTERRUPTED and graph_up:
         exit_code = EXIT_OK if not bad else EXIT_ERROR
@@ -488,12 +702,21 @@ def _run(args, root, nodes, scenario, scenario_path, domain_id, duration, record
     return exit_code
 
 
-def _follow(runner: Runner, watch: GraphWatch, nodes: list[str], duration: float, rtf: float | None,
-            since: float) -> None:
-    """Watch the running graph until the simulator has simulated ``duration`` (it then exits by itself), a
-    stop is requested, or something fails (RunError). ``rtf``: real time's pace (a wall-clock deadline);
-    None in lockstep, where only progress counts: a participant the simulator waits for longer than the
-    stall timeout, or a simulator silent that long, stops the run."""
+def _follow(
+    runner: Runner,
+    watch: GraphWatch,
+    nodes: list[str],
+    duration: float,
+    rtf: float | None,
+    since: float,
+) -> None:
+    """Watch the running graph until the run ends, a stop is requested, or something fails.
+
+    Watch the running graph until the simulator has simulated ``duration`` (it then exits by
+    itself), a stop is requested, or something fails (RunError). ``rtf``: real time's pace (a
+    wall-clock deadline); None in lockstep, where only progress counts: a participant the simulator
+    waits for longer than the stall timeout, or a simulator silent that long, stops the run.
+    """
     args = runner.args
     has_sim = "sarcos_sim" in nodes
     deadline = since + duration / rtf + 10.0 if rtf else None
@@ -508,28 +731,40 @@ def _follow(runner: Runner, watch: GraphWatch, nodes: list[str], duration: float
             continue
         sim = next((p for p in runner.procs if p.name == "sarcos_sim"), None)
         if sim is not None and sim.poll() == 0:
-            return                                       # the simulator reached the duration
+            return  # the simulator reached the duration
         if args.stop_at_end and watch.task.result_name() not in ("PENDING", "NONE"):
-            runner.say(f"the task ended ({watch.task.result_name()}): stopping the run (--stop-at-end)")
+            runner.say(
+                f"the task ended ({watch.task.result_name()}): stopping the run (--stop-at-end)"
+            )
             return
         status, status_at = watch.status()
         if deadline is not None and now > deadline:
-            raise RunError(f"the simulation did not finish within {deadline - since:.0f} s of wall time")
+            raise RunError(
+                f"the simulation did not finish within {deadline - since:.0f} s of wall time"
+            )
         if rtf is None:
-            if status is not None and status.waiting_for and status.waiting_time >= args.stall_timeout:
+            if (
+                status is not None
+                and status.waiting_for
+                and status.waiting_time >= args.stall_timeout
+            ):
                 runner.stalled = status.waiting_for[0]
                 others = list(status.waiting_for[1:])
-                raise RunError(f"{runner.stalled} stalled: the simulator waited {status.waiting_time:.1f} s for its "
-                               f"answer at step {status.step} (t = {status.sim_time:.3f} s)"
-                               + (f"; {', '.join(others)} waited for it too" if others else ""))
+                raise RunError(
+                    f"{runner.stalled} stalled: the simulator waited {status.waiting_time:.1f} s"
+                    f" for its answer at step {status.step} (t = {status.sim_time:.3f} s)"
+                    + (f"; {', '.join(others)} waited for it too" if others else "")
+                )
             silent = now - (status_at if status_at is not None else since)
             if silent > max(args.stall_timeout, 2.0) + 1.0:
                 runner.stalled = "sarcos_sim"
                 raise RunError(f"sarcos_sim stalled: no /sim/status for {silent:.1f} s")
         if now >= next_progress and status is not None:
             next_progress = now + PROGRESS_EVERY
-            runner.say(f"t = {status.sim_time:.2f} of {duration:g} s simulated, "
-                       f"{status.sim_time / max(now - since, 1e-9):.2f}x real time")
+            runner.say(
+                f"t = {status.sim_time:.2f} of {duration:g} s simulated, "
+                f"{status.sim_time / max(now - since, 1e-9):.2f}x real time"
+            )
         time.sleep(0.05)
 
 
@@ -543,19 +778,45 @@ def _spin(node, stop: threading.Event) -> None:
         executor.spin_once(timeout_sec=0.1)
 
 
-def _report(runner: Runner, watch: GraphWatch, scenario, domain_id: int, codes: dict, started: float,
-            ran_for: float, mode: str, seed: int) -> dict:
+def _report(
+    runner: Runner,
+    watch: GraphWatch,
+    scenario,
+    domain_id: int,
+    codes: dict,
+    started: float,
+    ran_for: float,
+    mode: str,
+    seed: int,
+) -> dict:
     topic_counts: dict[str, int] = {}
     node_stats = {}
     for proc in runner.procs:
         if proc.stats:
-            node_stats[proc.name] = {k: proc.stats[k] for k in ("wall_s", "cpu_s", "cpu_percent", "rates_hz",
-                                                                 "published", "received", "latency_ms",
-                                                                 "frame_to_command_ms", "frame_age_at_cycle_ms",
-                                                                 "cycle_ms", "cycles", "overruns", "ir_fused",
-                                                                 "late_inputs", "steps", "sim_time_s", "waited_s",
-                                                                 "cpu_by_phase_s")
-                                     if k in proc.stats}
+            node_stats[proc.name] = {
+                k: proc.stats[k]
+                for k in (
+                    "wall_s",
+                    "cpu_s",
+                    "cpu_percent",
+                    "rates_hz",
+                    "published",
+                    "received",
+                    "latency_ms",
+                    "frame_to_command_ms",
+                    "frame_age_at_cycle_ms",
+                    "cycle_ms",
+                    "cycles",
+                    "overruns",
+                    "ir_fused",
+                    "late_inputs",
+                    "steps",
+                    "sim_time_s",
+                    "waited_s",
+                    "cpu_by_phase_s",
+                )
+                if k in proc.stats
+            }
             for topic, n in proc.stats.get("published", {}).items():
                 topic_counts[topic] = topic_counts.get(topic, 0) + n
     task = watch.task
@@ -599,8 +860,16 @@ def _report(runner: Runner, watch: GraphWatch, scenario, domain_id: int, codes: 
 def _summary(report: dict) -> str:
     cpu = ", ".join(f"{n} {s['cpu_percent']:.0f}%" for n, s in report["nodes"].items())
     states = " -> ".join(report["states"]) or "none"
-    why = f" ({report['reason']})" if report.get("reason") and report["result"] != "SUCCESS" else ""
-    speed = f"{report['real_time_factor']:.2f}x real time" if report.get("real_time_factor") else "speed n/a"
-    return (f"result {report['result']}{why}; states {states}; {report['time_mode']}, seed {report['seed']}, "
-            f"{speed} ({report['running_wall_time_s']:.1f} s wall); CPU per node: {cpu or 'n/a'}; "
-            f"messages: {sum(report['topic_counts'].values())}")
+    why = (
+        f" ({report['reason']})" if report.get("reason") and report["result"] != "SUCCESS" else ""
+    )
+    speed = (
+        f"{report['real_time_factor']:.2f}x real time"
+        if report.get("real_time_factor")
+        else "speed n/a"
+    )
+    return (
+        f"result {report['result']}{why}; states {states}; {report['time_mode']}, seed"
+        f" {report['seed']}, {speed} ({report['running_wall_time_s']:.1f} s wall); CPU per node:"
+        f" {cpu or 'n/a'}; messages: {sum(report['topic_counts'].values())}"
+    )

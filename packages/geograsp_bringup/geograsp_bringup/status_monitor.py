@@ -1,4 +1,8 @@
-"""Follow ``/grasp/status`` from outside the controller (runner, tests): states, result, contact errors."""
+"""Follow ``/grasp/status`` from outside the controller (runner, tests).
+
+States, result, contact errors.
+"""
+
 from __future__ import annotations
 
 import math
@@ -11,15 +15,27 @@ from geograsp_ros import topics
 from geograsp_ros.qos import LATCHED
 from geograsp_ros.stamps import to_seconds
 
-PREVIOUS = {value: name[len("STATE_"):] for name, value in vars(GraspStatus).items()
-            if name.startswith("STATE_") and isinstance(value, int)}
-RESULT_NAMES = {GraspStatus.RESULT_PENDING: "PENDING", GraspStatus.RESULT_SUCCESS: "SUCCESS",
-                GraspStatus.RESULT_FAILED: "FAILED", GraspStatus.RESULT_ABORTED: "ABORTED"}
+PREVIOUS = {
+    value: name[len("STATE_"):]
+    for name, value in vars(GraspStatus).items()
+    if name.startswith("STATE_") and isinstance(value, int)
+}
+RESULT_NAMES = {
+    GraspStatus.RESULT_PENDING: "PENDING",
+    GraspStatus.RESULT_SUCCESS: "SUCCESS",
+    GraspStatus.RESULT_FAILED: "FAILED",
+    GraspStatus.RESULT_ABORTED: "ABORTED",
+}
 
 
-# every status of the run kept by the middleware for a late or slow reader (a transition is one message)
-LATCHED_DEEP = LATCHED.__class__(history=LATCHED.history, depth=1000, reliability=LATCHED.reliability,
-                                 durability=LATCHED.durability)
+# every status of the run kept by the middleware for a late or slow reader (a transition is one
+# message)
+LATCHED_DEEP = LATCHED.__class__(
+    history=LATCHED.history,
+    depth=1000,
+    reliability=LATCHED.reliability,
+    durability=LATCHED.durability,
+)
 
 
 class StatusMonitor:
@@ -40,8 +56,14 @@ class StatusMonitor:
             if msg.transitions > self._seen:
                 # published once per transition (the controller's status right after it)
                 self._seen = msg.transitions
-                self._transitions.append((to_seconds(msg.header.stamp), PREVIOUS.get(msg.previous_state, "?"),
-                                          msg.state_name, msg.reason))
+                self._transitions.append(
+                    (
+                        to_seconds(msg.header.stamp),
+                        PREVIOUS.get(msg.previous_state, "?"),
+                        msg.state_name,
+                        msg.reason,
+                    )
+                )
             self._last = msg
 
     def states(self) -> list[str]:
@@ -66,4 +88,4 @@ class StatusMonitor:
         keys = ("contact_time", "position_error", "velocity_error", "acceleration_error")
         if last is None:
             return {k: None for k in keys}
-        return {k: (getattr(last, k) if math.isfinite(getattr(last, k)) else None) for k in keys}
+        return {k: getattr(last, k) if math.isfinite(getattr(last, k)) else None for k in keys}

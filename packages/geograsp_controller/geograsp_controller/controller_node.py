@@ -1,25 +1,27 @@
 """geograsp_controller node: the control loop of the cell (thesis Fig 3.9), on the robot's clock.
 
-A cycle runs every ``1/control_rate`` s of the robot's clock, carried by the ``/joint_states`` stamps: it
-reads the joint state of its step, the ``/optotrak/object_pose`` samples and the ``/ir/object_pose``
-fixes, and hands them to :class:`~geograsp_controller.control_cycle.ControlCycle` (input checks,
-estimator updates, the task state machine of :mod:`geograsp_controller.grasp_task`: home, dynamic grasp
-with the scenario's controller, close the hand, carry home). It publishes ``/sarcos/joint_command``
-stamped with the cycle's step (and ``/sarcos/hand_command`` when the hand should close);
-``/controller/desired_pose``, ``/controller/diagnostics`` and ``/grasp/status`` go out every so many
-cycles, status also on every transition.
+A cycle runs every ``1/control_rate`` s of the robot's clock, carried by the ``/joint_states``
+stamps: it reads the joint state of its step, the ``/optotrak/object_pose`` samples and the
+``/ir/object_pose`` fixes, and hands them to
+:class:`~geograsp_controller.control_cycle.ControlCycle` (input checks, estimator updates, the task
+state machine of :mod:`geograsp_controller.grasp_task`: home, dynamic grasp with the scenario's
+controller, close the hand, carry home). It publishes ``/sarcos/joint_command`` stamped with the
+cycle's step (and ``/sarcos/hand_command`` when the hand should close);
+``/controller/desired_pose``, ``/controller/diagnostics`` and ``/grasp/status`` go out every so
+many cycles, status also on every transition.
 
-- **Lockstep** (the simulator's ``/sim/lockstep`` says so): a cycle runs once it holds its step's joint
-  state and the frame of that step from every sensor node taking part, never on arrival order or a
-  clock; the joint command is its answer for the step. Overruns are counted, not acted on.
-- **Real time**: a cycle runs when its joint state arrives, waiting at most ``late_input_timeout`` for
-  the sensors' frames of the same step (counted as late when they miss it). A cycle whose compute exceeds
-  its period counts as an overrun; more than ``max_overrun_fraction`` of the cycles in the last
-  ``overrun_window`` overrunning abort the task (OVERRUN_ABORT). The tracker's liveliness watchdog
-  applies.
-- **No simulator** (joint states from elsewhere): a cycle runs on each joint state at least a period
-  after the last, with whatever sensor data came.
+- **Lockstep** (the simulator's ``/sim/lockstep`` says so): a cycle runs once it holds its step's
+  joint state and the frame of that step from every sensor node taking part, never on arrival order
+  or a clock; the joint command is its answer for the step. Overruns are counted, not acted on.
+- **Real time**: a cycle runs when its joint state arrives, waiting at most ``late_input_timeout``
+  for the sensors' frames of the same step (counted as late when they miss it). A cycle whose
+  compute exceeds its period counts as an overrun; more than ``max_overrun_fraction`` of the cycles
+  in the last ``overrun_window`` overrunning abort the task (OVERRUN_ABORT). The tracker's
+  liveliness watchdog applies.
+- **No simulator** (joint states from elsewhere): a cycle runs on each joint state at least a
+  period after the last, with whatever sensor data came.
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -44,7 +46,14 @@ from geograsp_core.transforms import matrix_to_quaternion
 from geograsp_core.surfaces import PlaneSurface
 from geograsp_ros import scene, topics
 from geograsp_ros.lockstep_node import register_participant
-from geograsp_ros.node_runtime import LoopNode, PolledInputs, TrafficStats, WorkLoop, run_node, timed
+from geograsp_ros.node_runtime import (
+    LoopNode,
+    PolledInputs,
+    TrafficStats,
+    WorkLoop,
+    run_node,
+    timed,
+)
 from geograsp_ros.parameters import ParameterError, ParamSpec, declare_parameters, specs_of
 from geograsp_ros.qos import LATCHED, STREAM, TRACKED_STREAM, TRACKER_DEADLINE, TRACKER_LEASE
 from geograsp_ros.stamps import from_ns, to_ns
@@ -53,36 +62,76 @@ from .control_cycle import ControlCycle, JointStateInput, PoseInput, joint_comma
 from .grasp_task import ESTOP, TaskConfig, TaskState
 from .object_estimator import EstimatorConfig
 
-WAIT_SLICE = 0.1             # s: a wait for the next step's inputs wakes this often to check for a stop
-# the simulator's joint states: a short queue (the cycle needs the one of its step; more than one can be
-# waiting only when something else publishes joint states too), transient local like every lockstep stream
-JOINT_STATE_QOS = QoSProfile(history=STREAM.history, depth=10, reliability=STREAM.reliability,
-                             durability=STREAM.durability)
+WAIT_SLICE = 0.1  # s: a wait for the next step's inputs wakes this often to check for a stop
+# the simulator's joint states: a short queue (the cycle needs the one of its step; more than one
+# can be waiting only when something else publishes joint states too), transient local like every
+# lockstep stream
+JOINT_STATE_QOS = QoSProfile(
+    history=STREAM.history, depth=10, reliability=STREAM.reliability, durability=STREAM.durability
+)
 
 
 def to_ns_seconds(seconds: float) -> int:
     return round(seconds * 1e9)
 
+
 PARAMS = [
     ParamSpec("scenario_file", "", "Scenario YAML (grasp surface, controller, rates); required"),
-    ParamSpec("controller", "", "Catch controller; empty takes the scenario's", choices=("",) + CONTROLLERS),
+    ParamSpec(
+        "controller",
+        "",
+        "Catch controller; empty takes the scenario's",
+        choices=("",) + CONTROLLERS,
+    ),
     ParamSpec("control_rate", 250.0, "Control loop rate", "Hz", 10.0, 2000.0),
-    ParamSpec("scene_rate", 25.0, "Rate of /controller/scene: the estimate and its 3-sigma ellipsoid, the grasp "
-              "surface, the desired hand pose and the task state (a divisor of control_rate)", "Hz", 1.0, 1000.0),
-    ParamSpec("desired_pose_rate", 125.0, "Rate of /controller/desired_pose (a divisor of control_rate)", "Hz", 1.0,
-              2000.0),
+    ParamSpec(
+        "scene_rate",
+        25.0,
+        "Rate of /controller/scene: the estimate and its 3-sigma ellipsoid, the grasp "
+        "surface, the desired hand pose and the task state (a divisor of control_rate)",
+        "Hz",
+        1.0,
+        1000.0,
+    ),
+    ParamSpec(
+        "desired_pose_rate",
+        125.0,
+        "Rate of /controller/desired_pose (a divisor of control_rate)",
+        "Hz",
+        1.0,
+        2000.0,
+    ),
     ParamSpec("diagnostics_rate", 10.0, "Rate of /controller/diagnostics", "Hz", 0.1, 1000.0),
-    ParamSpec("status_rate", 2.0, "Rate of periodic /grasp/status (also sent on every transition)", "Hz", 0.1, 100.0),
-    ParamSpec("late_input_timeout", 0.002, "Real time only: how long a cycle waits, after its joint state came, "
-              "for the sensors' frames of the same step before it runs without them (wall time)", "s", 0.0, 0.1),
-    ParamSpec("fuse_ir", True, "Fuse the ball localized by the fingertip IR sensors (/ir/object_pose) near contact"),
-    *specs_of(TaskConfig),          # declared on the config dataclasses (geograsp_core.config_fields)
+    ParamSpec(
+        "status_rate",
+        2.0,
+        "Rate of periodic /grasp/status (also sent on every transition)",
+        "Hz",
+        0.1,
+        100.0,
+    ),
+    ParamSpec(
+        "late_input_timeout",
+        0.002,
+        "Real time only: how long a cycle waits, after its joint state came, "
+        "for the sensors' frames of the same step before it runs without them (wall time)",
+        "s",
+        0.0,
+        0.1,
+    ),
+    ParamSpec(
+        "fuse_ir",
+        True,
+        "Fuse the ball localized by the fingertip IR sensors (/ir/object_pose) near contact",
+    ),
+    *specs_of(TaskConfig),  # declared on the config dataclasses (geograsp_core.config_fields)
     *specs_of(EstimatorConfig),
 ]
 TASK_PARAMETERS = tuple(name for name, _, _ in parameter_fields(TaskConfig))
 ESTIMATOR_PARAMETERS = tuple(name for name, _, _ in parameter_fields(EstimatorConfig))
-RUNTIME_TASK_PARAMETERS = tuple(name for name, _, info in parameter_fields(TaskConfig) if not info.read_only)
-
+RUNTIME_TASK_PARAMETERS = tuple(
+    name for name, _, info in parameter_fields(TaskConfig) if not info.read_only
+)
 
 
 class GeograspControllerNode(LoopNode):
@@ -98,21 +147,33 @@ class GeograspControllerNode(LoopNode):
         self.period = 1.0 / p["control_rate"]
         self.period_ns = round(1e9 / p["control_rate"])
         if abs(self.period_ns * p["control_rate"] - 1e9) > 1e-3:
-            raise ParameterError(f"geograsp_controller: control_rate {p['control_rate']} Hz has no whole-nanosecond "
-                                 "period")
+            raise ParameterError(
+                f"geograsp_controller: control_rate {p['control_rate']} Hz has no whole-nanosecond"
+                " period"
+            )
         try:
             estimator_config = EstimatorConfig(**{name: p[name] for name in ESTIMATOR_PARAMETERS})
-            config = TaskConfig(controller=self.controller_name, **{name: p[name] for name in TASK_PARAMETERS})
+            config = TaskConfig(
+                controller=self.controller_name, **{name: p[name] for name in TASK_PARAMETERS}
+            )
         except ValueError as exc:
             raise ParameterError(f"geograsp_controller: {exc}") from exc
-        self.cycle = ControlCycle(self.arm, self.scenario.surface, config, estimator_config, period=self.period,
-                                  fuse_ir=p["fuse_ir"])
+        self.cycle = ControlCycle(
+            self.arm,
+            self.scenario.surface,
+            config,
+            estimator_config,
+            period=self.period,
+            fuse_ir=p["fuse_ir"],
+        )
         self.task = self.cycle.task
         self.estimator = self.cycle.estimator
         self.validator = self.cycle.validator
         rate = p["control_rate"]
-        self.every = {name: max(1, round(rate / p[f"{name}_rate"])) for name in ("desired_pose", "diagnostics", "status",
-                                                                                  "scene")}
+        self.every = {
+            name: max(1, round(rate / p[f"{name}_rate"]))
+            for name in ("desired_pose", "diagnostics", "status", "scene")
+        }
         self.late_input_timeout = p["late_input_timeout"]
         self.pub_cmd = self.create_publisher(JointTrajectory, topics.JOINT_COMMAND, STREAM)
         self.pub_desired = self.create_publisher(PoseStamped, topics.DESIRED_POSE, STREAM)
@@ -121,32 +182,54 @@ class GeograspControllerNode(LoopNode):
         self.pub_scene = self.create_publisher(MarkerArray, topics.CONTROLLER_SCENE, STREAM)
         self.inputs = PolledInputs(self, self.stats)
         self.inputs.add(JointState, topics.JOINT_STATES, JOINT_STATE_QOS)
-        # the middleware's watchdogs on the tracker (qos.TRACKED_STREAM): liveliness tells a dead bridge
-        # within one lease; missed deadlines are counted. Our own timer (lost_timeout) backs them up. They
-        # are wall-clock watchdogs: used in real time only (in lockstep a dead bridge stops the simulation).
-        self.tracker_alive = False               # a live publisher of /optotrak/object_pose is known
+        # the middleware's watchdogs on the tracker (qos.TRACKED_STREAM): liveliness tells a dead
+        # bridge within one lease; missed deadlines are counted. Our own timer (lost_timeout) backs
+        # them up. They are wall-clock watchdogs: used in real time only (in lockstep a dead bridge
+        # stops the simulation).
+        self.tracker_alive = False  # a live publisher of /optotrak/object_pose is known
         self.tracker_ever_alive = False
         self.tracker_deadline_misses = 0
-        self.inputs.add(ObjectPoseFrame, topics.OPTOTRAK_POSE, TRACKED_STREAM,
-                        events=SubscriptionEventCallbacks(liveliness=self._on_tracker_liveliness,
-                                                          deadline=self._on_tracker_deadline))
+        self.inputs.add(
+            ObjectPoseFrame,
+            topics.OPTOTRAK_POSE,
+            TRACKED_STREAM,
+            events=SubscriptionEventCallbacks(
+                liveliness=self._on_tracker_liveliness, deadline=self._on_tracker_deadline
+            ),
+        )
         self.inputs.add(ObjectPoseFrame, topics.IR_POSE, STREAM)
         self.inputs.add(Bool, topics.ESTOP, LATCHED)
         self.inputs.add(LockstepConfig, topics.LOCKSTEP, LATCHED)
-        sensors = (topics.OPTOTRAK_POSE, topics.IR_POSE) if p["fuse_ir"] else (topics.OPTOTRAK_POSE,)
+        sensors = (
+            (topics.OPTOTRAK_POSE, topics.IR_POSE) if p["fuse_ir"] else (topics.OPTOTRAK_POSE,)
+        )
         self._registration = register_participant(
-            self, self.pub_cmd, period_ns=self.period_ns,
-            inputs=[self.inputs.resolved(t) for t in (topics.JOINT_STATES, topics.OPTOTRAK_POSE, topics.IR_POSE)],
-            outputs=[pub.topic_name for pub in (self.pub_cmd, self.pub_desired, self.pub_diag, self.pub_status)],
-            waits_for=[self.inputs.resolved(t) for t in sensors])
+            self,
+            self.pub_cmd,
+            period_ns=self.period_ns,
+            inputs=[
+                self.inputs.resolved(t)
+                for t in (topics.JOINT_STATES, topics.OPTOTRAK_POSE, topics.IR_POSE)
+            ],
+            outputs=[
+                pub.topic_name
+                for pub in (self.pub_cmd, self.pub_desired, self.pub_diag, self.pub_status)
+            ],
+            waits_for=[self.inputs.resolved(t) for t in sensors],
+        )
         self.sim_config: LockstepConfig | None = None
-        self.upstream: dict[str, str] = {}       # input key -> the participant whose frames the cycle waits for
+        self.upstream: dict[str, str] = (
+            {}
+        )  # input key -> the participant whose frames the cycle waits for
         self.joint_states: dict[int, JointState] = {}  # stamp ns -> newest valid joint state
-        self.frames: dict[str, list] = {topics.OPTOTRAK_POSE: [], topics.IR_POSE: []}   # (stamp ns, frame, info)
+        self.frames: dict[str, list] = {
+            topics.OPTOTRAK_POSE: [],
+            topics.IR_POSE: [],
+        }  # (stamp ns, frame, info)
         self.next_due_ns: int | None = None
         self._js_arrival: dict[int, float] = {}
-        self._js_received: dict[int, int] = {}   # stamp ns -> the middleware's reception time, ns
-        self._last_input: str | None = None      # the input that completed the previous cycle
+        self._js_received: dict[int, int] = {}  # stamp ns -> the middleware's reception time, ns
+        self._last_input: str | None = None  # the input that completed the previous cycle
         self.ir_fused = 0
         self.output = None
         self.cycle_times: list[float] = []
@@ -161,16 +244,24 @@ class GeograspControllerNode(LoopNode):
         self._last_wait_log = -math.inf
         self._waiting_since: float | None = None
         self._reported_transitions = 0
-        self.latencies: list[float] = []         # s, sample stamp -> joint command published (simulated clock)
-        self.transport_latencies: list[float] = []   # s, frame published (wall) -> joint command published
-        self.frame_ages: list[float] = []        # s, newest frame's age when the cycle that read it started (wall)
+        self.latencies: list[float] = (
+            []
+        )  # s, sample stamp -> joint command published (simulated clock)
+        self.transport_latencies: list[float] = (
+            []
+        )  # s, frame published (wall) -> joint command published
+        self.frame_ages: list[float] = (
+            []
+        )  # s, newest frame's age when the cycle that read it started (wall)
         self.all_cycle_times: list[float] = []
         self.cmd = JointTrajectory()
         self.cmd.joint_names = list(self.arm.joint_names)
         self.loop = WorkLoop(self._work, "control_loop", self.inputs.wake)
         self.loop.start()
         self.watch_loop()
-        self.get_logger().info(f"controller {self.controller_name} at {rate:.0f} Hz on {self.scenario.surface.spec()}")
+        self.get_logger().info(
+            f"controller {self.controller_name} at {rate:.0f} Hz on {self.scenario.surface.spec()}"
+        )
 
     def _on_parameters(self, changed: dict) -> None:
         """Runtime changes of the tunable task parameters (the others are read-only)."""
@@ -179,10 +270,12 @@ class GeograspControllerNode(LoopNode):
         fields = {k: v for k, v in changed.items() if k in RUNTIME_TASK_PARAMETERS}
         if fields:
             self.task.config = dataclasses.replace(self.task.config, **fields)
-            self.get_logger().info("parameters changed: " + ", ".join(f"{k} = {v}" for k, v in fields.items()))
+            self.get_logger().info(
+                "parameters changed: " + ", ".join(f"{k} = {v}" for k, v in fields.items())
+            )
 
     def _on_tracker_liveliness(self, info) -> None:
-        """The liveliness status of /optotrak/object_pose (polled every cycle): live publishers."""
+        """Note the liveliness of /optotrak/object_pose (polled every cycle): live publishers."""
         alive = info.alive_count > 0
         if alive == self.tracker_alive:
             return
@@ -191,8 +284,10 @@ class GeograspControllerNode(LoopNode):
             self.tracker_ever_alive = True
             self.get_logger().info("OPTOTRAK bridge alive (liveliness asserted)")
         elif self.sim_config is not None and not self.lockstep:
-            self.get_logger().warning(f"OPTOTRAK bridge lost: no liveliness within its {TRACKER_LEASE * 1e3:.0f} ms "
-                                      "lease (node dead or frozen): holding")
+            self.get_logger().warning(
+                f"OPTOTRAK bridge lost: no liveliness within its {TRACKER_LEASE * 1e3:.0f} ms "
+                "lease (node dead or frozen): holding"
+            )
 
     def _on_tracker_deadline(self, info) -> None:
         self.tracker_deadline_misses = info.total_count
@@ -202,13 +297,19 @@ class GeograspControllerNode(LoopNode):
         return self.sim_config is not None and self.sim_config.lockstep
 
     def _tracker_lost(self) -> str | None:
-        """Why the task must treat the tracker as gone, or None. Real time only. Before its first liveliness
-        the task's own freshness timer decides (nothing is tracked yet); a lost liveliness counts once the
-        newest sample is also older than the deadline (samples still arriving prove the bridge alive)."""
+        """Why the task must treat the tracker as gone, or None.
+
+        Real time only. Before its first liveliness the task's own freshness timer decides (nothing
+        is tracked yet); a lost liveliness counts once the newest sample is also older than the
+        deadline (samples still arriving prove the bridge alive).
+        """
         if self.lockstep:
             return None
-        if self.tracker_ever_alive and not self.tracker_alive and \
-                self.estimator.time_since_measurement(self.cycle.now) > TRACKER_DEADLINE:
+        if (
+            self.tracker_ever_alive
+            and not self.tracker_alive
+            and self.estimator.time_since_measurement(self.cycle.now) > TRACKER_DEADLINE
+        ):
             return f"OPTOTRAK bridge lost (liveliness lease {TRACKER_LEASE * 1e3:.0f} ms expired)"
         return None
 
@@ -218,13 +319,16 @@ class GeograspControllerNode(LoopNode):
         for config in self.inputs.drain(topics.LOCKSTEP):
             self._use_config(config)
         events = (QoSSubscriptionEventType.RCL_SUBSCRIPTION_LIVELINESS_CHANGED,)
-        if self.cycles % 25 == 0:             # the deadline status costs ~0.1 ms: every 25th cycle
+        if self.cycles % 25 == 0:  # the deadline status costs ~0.1 ms: every 25th cycle
             events += (QoSSubscriptionEventType.RCL_SUBSCRIPTION_REQUESTED_DEADLINE_MISSED,)
         self.inputs.poll_events(topics.OPTOTRAK_POSE, *events)
         now = time.monotonic()
         for msg, info in self.inputs.drain_with_info(topics.JOINT_STATES):
-            # checked on arrival, so that every malformed one is counted (only valid ones drive a cycle)
-            if not self.validator.joint_state(msg.name, msg.position, msg.velocity, self.arm.joint_names).accepted:
+            # checked on arrival, so that every malformed one is counted (only valid ones drive a
+            # cycle)
+            if not self.validator.joint_state(
+                msg.name, msg.position, msg.velocity, self.arm.joint_names
+            ).accepted:
                 continue
             stamp = to_ns(msg.header.stamp)
             if stamp not in self.joint_states:
@@ -236,12 +340,17 @@ class GeograspControllerNode(LoopNode):
                 self.frames[key].append((to_ns(frame.header.stamp), frame, info))
         for msg in self.inputs.drain(topics.ESTOP):
             if msg.data and self.task.state != ESTOP:
-                self.get_logger().warning("E-STOP engaged: the task stops and holds (a reset does not restart it)")
+                self.get_logger().warning(
+                    "E-STOP engaged: the task stops and holds (a reset does not restart it)"
+                )
                 self.cycle.engage_estop(to_ns_seconds(self.cycle.now))
 
     def _use_config(self, config: LockstepConfig) -> None:
-        """The simulator's set-up: in lockstep, wait at each step for the frames of the participants that
-        publish this node's sensor inputs."""
+        """Apply the simulator's set-up.
+
+        In lockstep, wait at each step for the frames of the participants that publish this node's
+        sensor inputs.
+        """
         self.sim_config = config
         mine = {key: self.inputs.resolved(key) for key in self.frames}
         self.upstream = {}
@@ -251,18 +360,25 @@ class GeograspControllerNode(LoopNode):
                     self.upstream[key] = participant.name
         mode = "lockstep" if config.lockstep else "real time"
         waits = ", ".join(f"{name} ({key})" for key, name in self.upstream.items()) or "nobody"
-        self.get_logger().info(f"simulation in {mode}; each cycle waits for the joint state and the frames of {waits}")
+        self.get_logger().info(
+            f"simulation in {mode}; each cycle waits for the joint state and the frames of {waits}"
+        )
 
     def _due_step(self) -> tuple[int, bool] | None:
-        """(stamp ns, late) of the cycle to run now, or None to wait. ``late``: real time only, the
-        sensors' frames of that step did not come within ``late_input_timeout``."""
+        """(stamp ns, late) of the cycle to run now, or None to wait.
+
+        ``late``: real time only, the sensors' frames of that step did not come within
+        ``late_input_timeout``.
+        """
         if not self.joint_states:
             return None
         stamps = sorted(self.joint_states)
         if self.next_due_ns is None:
-            # the first cycle: the newest joint state on one of this node's steps (a node that joins a
-            # running simulation starts where it is)
-            candidates = [s for s in stamps if s % self.period_ns == 0] if self.sim_config else stamps
+            # the first cycle: the newest joint state on one of this node's steps (a node that
+            # joins a running simulation starts where it is)
+            candidates = (
+                [s for s in stamps if s % self.period_ns == 0] if self.sim_config else stamps
+            )
             if not candidates:
                 self._forget_joint_states_before(stamps[-1])
                 return None
@@ -279,7 +395,11 @@ class GeograspControllerNode(LoopNode):
         if not ready:
             return None
         due = ready[-1]
-        missing = [key for key in self.upstream if not any(stamp >= due for stamp, _, _ in self.frames[key])]
+        missing = [
+            key
+            for key in self.upstream
+            if not any(stamp >= due for stamp, _, _ in self.frames[key])
+        ]
         if missing and time.monotonic() - self._js_arrival.get(due, 0.0) < self.late_input_timeout:
             return None
         return due, bool(missing)
@@ -295,7 +415,7 @@ class GeograspControllerNode(LoopNode):
         with self.stats.phase("wait"):
             self.inputs.wait(WAIT_SLICE, keys)
             if keys is not None:
-                self.inputs.poll()                # what came meanwhile on the other topics
+                self.inputs.poll()  # what came meanwhile on the other topics
         self._take_inputs()
         while True:
             due = self._due_step()
@@ -309,12 +429,17 @@ class GeograspControllerNode(LoopNode):
     def _missing_inputs(self, due: int) -> list[str]:
         """Lockstep: the input keys without their message of step ``due``."""
         missing = [] if due in self.joint_states else [topics.JOINT_STATES]
-        return missing + [key for key in self.upstream if not any(s == due for s, _, _ in self.frames[key])]
+        return missing + [
+            key for key in self.upstream if not any(s == due for s, _, _ in self.frames[key])
+        ]
 
     def _wake_keys(self) -> tuple[str, ...] | None:
-        """Lockstep: the topics to wake for, so that a cycle wakes about once however its inputs interleave:
-        the input that came last to the previous cycle when it is still missing, else every missing one.
-        None (every topic) in real time or before the first cycle."""
+        """Lockstep: the input topics a cycle waits for.
+
+        Lockstep: the topics to wake for, so that a cycle wakes about once however its inputs
+        interleave: the input that came last to the previous cycle when it is still missing, else
+        every missing one. None (every topic) in real time or before the first cycle.
+        """
         if not self.lockstep or self.next_due_ns is None:
             return None
         missing = self._missing_inputs(self.next_due_ns)
@@ -323,20 +448,29 @@ class GeograspControllerNode(LoopNode):
         return (self._last_input,) if self._last_input in missing else tuple(missing)
 
     def _newest_input(self, due: int) -> str | None:
-        """The input of step ``due`` that arrived last (by the middleware's reception time)."""
+        """Return the input of step ``due`` that arrived last (by the middleware's reception)."""
         arrivals = {topics.JOINT_STATES: self._js_received.get(due, 0)}
         for key in self.upstream:
-            arrivals[key] = max((info.get("received_timestamp") or 0 for s, _, info in self.frames[key] if s == due),
-                                default=0)
+            arrivals[key] = max(
+                (
+                    info.get("received_timestamp") or 0
+                    for s, _, info in self.frames[key]
+                    if s == due
+                ),
+                default=0,
+            )
         return max(arrivals, key=arrivals.get) if arrivals else None
 
     def _note_waiting(self) -> None:
-        """In lockstep, warn after a second without the inputs of the next step (who is missing)."""
+        """In lockstep, warn after a second without the inputs of the next step.
+
+        Who is missing.
+        """
         if not self.lockstep or self.next_due_ns is None:
             return
         last = self.sim_config.last_step
         if last and self.next_due_ns > last * self.sim_config.step_period_ns:
-            return                              # the simulation ended: nothing more comes
+            return  # the simulation ended: nothing more comes
         now = time.monotonic()
         if self._waiting_since is None:
             self._waiting_since = now
@@ -344,11 +478,17 @@ class GeograspControllerNode(LoopNode):
         if now - self._waiting_since > 1.0 and now - self._last_wait_log > 1.0:
             self._last_wait_log = now
             due = self.next_due_ns
-            missing = ([] if due in self.joint_states else [self.inputs.resolved(topics.JOINT_STATES)]) + [
-                f"{self.inputs.resolved(key)} from {name}" for key, name in self.upstream.items()
-                if not any(stamp == due for stamp, _, _ in self.frames[key])]
-            self.get_logger().warning(f"waiting {now - self._waiting_since:.1f} s for the inputs of t = "
-                                      f"{due / 1e9:.3f} s: {', '.join(missing)}")
+            missing = (
+                [] if due in self.joint_states else [self.inputs.resolved(topics.JOINT_STATES)]
+            ) + [
+                f"{self.inputs.resolved(key)} from {name}"
+                for key, name in self.upstream.items()
+                if not any(stamp == due for stamp, _, _ in self.frames[key])
+            ]
+            self.get_logger().warning(
+                f"waiting {now - self._waiting_since:.1f} s for the inputs of t = "
+                f"{due / 1e9:.3f} s: {', '.join(missing)}"
+            )
 
     def _run_cycle(self, due_ns: int, late: bool) -> None:
         start = time.perf_counter()
@@ -359,10 +499,19 @@ class GeograspControllerNode(LoopNode):
         newest_frame_ns = arrived_ns = 0
         for key, out in ((topics.OPTOTRAK_POSE, poses), (topics.IR_POSE, ir_fixes)):
             taken = [f for f in self.frames[key] if f[0] <= due_ns or not self.lockstep]
-            self.frames[key] = [f for f in self.frames[key] if not (f[0] <= due_ns or not self.lockstep)]
+            self.frames[key] = [
+                f for f in self.frames[key] if not (f[0] <= due_ns or not self.lockstep)
+            ]
             for _, frame, info in taken:
-                out.extend(PoseInput(to_ns(s.stamp), s.valid, (s.position.x, s.position.y, s.position.z),
-                                     s.position_covariance) for s in frame.samples)
+                out.extend(
+                    PoseInput(
+                        to_ns(s.stamp),
+                        s.valid,
+                        (s.position.x, s.position.y, s.position.z),
+                        s.position_covariance,
+                    )
+                    for s in frame.samples
+                )
                 if key == topics.OPTOTRAK_POSE:
                     newest_frame_ns = max(newest_frame_ns, info.get("source_timestamp") or 0)
                     arrived_ns = max(arrived_ns, info.get("received_timestamp") or 0)
@@ -372,8 +521,14 @@ class GeograspControllerNode(LoopNode):
         overrun = not self.lockstep and self.last_cycle_time > self.period
         newest_before = self.cycle.newest_sample_ns
         with self.stats.phase("control cycle"):
-            out = self.cycle.step(due_ns, JointStateInput(js.name, js.position, js.velocity), poses, ir_fixes,
-                                  overrun=overrun, tracker_lost=self._tracker_lost())
+            out = self.cycle.step(
+                due_ns,
+                JointStateInput(js.name, js.position, js.velocity),
+                poses,
+                ir_fixes,
+                overrun=overrun,
+                tracker_lost=self._tracker_lost(),
+            )
         self.next_due_ns = due_ns + self.period_ns
         self.ir_fused = self.cycle.ir_fused
         self._log_rejections()
@@ -391,7 +546,7 @@ class GeograspControllerNode(LoopNode):
         self.cycles += 1
         if len(self.task.transitions) > self._reported_transitions:
             for index in range(self._reported_transitions, len(self.task.transitions)):
-                t, a, b, why = self.task.transitions[index]      # a Transition
+                t, a, b, why = self.task.transitions[index]  # a Transition
                 since = t - (self.task.t_start if self.task.t_start is not None else t)
                 self.get_logger().info(f"state {a} -> {b} at t = {since:.3f} s: {why}")
                 self._publish_status(due_ns, transition=index)
@@ -412,8 +567,10 @@ class GeograspControllerNode(LoopNode):
             wall = time.monotonic()
             if not self.lockstep and wall - self._last_overrun_log > 1.0:
                 self._last_overrun_log = wall
-                self.get_logger().warning(f"control cycle took {elapsed * 1e3:.2f} ms (period "
-                                          f"{self.period * 1e3:.2f} ms); {self.overruns} overruns so far")
+                self.get_logger().warning(
+                    f"control cycle took {elapsed * 1e3:.2f} ms (period "
+                    f"{self.period * 1e3:.2f} ms); {self.overruns} overruns so far"
+                )
         if self.cycles % self.every["diagnostics"] == 0:
             self._publish_diagnostics(due_ns)
 
@@ -424,14 +581,23 @@ class GeograspControllerNode(LoopNode):
             if wall - self._last_rejection_log > 1.0:
                 self._last_rejection_log = wall
                 self._reported_rejections = total
-                self.get_logger().warning("refused sensor inputs so far: " + ", ".join(
-                    f"{reason} x{count}" for reason, count in sorted(self.validator.rejected.items())))
+                self.get_logger().warning(
+                    "refused sensor inputs so far: "
+                    + ", ".join(
+                        f"{reason} x{count}"
+                        for reason, count in sorted(self.validator.rejected.items())
+                    )
+                )
 
     # ------------------------------------------------------------------ publishing
     @timed("publish command")
     def _publish_command(self, out, stamp_ns: int) -> None:
-        """The joint setpoint and the fingers' targets in one message stamped with the cycle's step (in
-        lockstep the controller's answer for it): the simulator applies arm and hand at the same step."""
+        """Publish the joint setpoint and the fingers' targets in one message.
+
+        The joint setpoint and the fingers' targets in one message stamped with the cycle's step
+        (in lockstep the controller's answer for it): the simulator applies arm and hand at the
+        same step.
+        """
         cmd = joint_command(out, self.arm, self.task.hand_closed)
         point = JointTrajectoryPoint()
         point.positions = list(cmd.positions)
@@ -444,8 +610,13 @@ class GeograspControllerNode(LoopNode):
         self.stats.published["/sarcos/joint_command"] += 1
 
     def _note_hand(self, close: bool, stamp_ns: int) -> None:
-        """The hand opens or closes: the joint commands carry it from now on (their finger joints)."""
-        self.get_logger().info(f"hand {'closing' if close else 'opening'} at t = {stamp_ns / 1e9:.3f} s")
+        """Note that the hand opens or closes: the joint commands carry it from now on.
+
+        Their finger joints.
+        """
+        self.get_logger().info(
+            f"hand {'closing' if close else 'opening'} at t = {stamp_ns / 1e9:.3f} s"
+        )
 
     @timed("publish desired pose")
     def _publish_desired_pose(self, T: np.ndarray, stamp_ns: int) -> None:
@@ -453,37 +624,90 @@ class GeograspControllerNode(LoopNode):
         msg.header.stamp = from_ns(stamp_ns)
         msg.header.frame_id = "base"
         msg.pose.position.x, msg.pose.position.y, msg.pose.position.z = T[:3, 3].tolist()
-        (msg.pose.orientation.x, msg.pose.orientation.y, msg.pose.orientation.z,
-         msg.pose.orientation.w) = matrix_to_quaternion(T[:3, :3])
+        (
+            msg.pose.orientation.x,
+            msg.pose.orientation.y,
+            msg.pose.orientation.z,
+            msg.pose.orientation.w,
+        ) = matrix_to_quaternion(T[:3, :3])
         self.pub_desired.publish(msg)
         self.stats.published["/controller/desired_pose"] += 1
 
     @timed("publish scene")
     def _publish_scene(self, stamp_ns: int) -> None:
-        """/controller/scene: what the controller believes. The estimate (a sphere of the object's size) and
-        its 3-sigma position ellipsoid, the grasp surface near the estimate, the desired grasp-point pose
-        (axes) and the task state above the object."""
+        """Publish /controller/scene: what the controller believes.
+
+        /controller/scene: what the controller believes. The estimate (a sphere of the object's
+        size) and
+        its 3-sigma position ellipsoid, the grasp surface near the estimate, the desired
+        grasp-point pose
+        (axes) and the task state above the object.
+        """
         markers = []
         surface = self.scenario.surface
         centre = None
         if self.estimator.initialized:
             state, covariance = self.estimator.state_at(self.cycle.now)
             centre = state.position
-            markers.append(scene.sphere("estimate", 0, "base", stamp_ns, centre, 2.0 * self.scenario.object.radius,
-                                        scene.ESTIMATE))
-            markers.append(scene.ellipsoid("estimate", 1, "base", stamp_ns, centre, covariance, scene.COVARIANCE))
+            markers.append(
+                scene.sphere(
+                    "estimate",
+                    0,
+                    "base",
+                    stamp_ns,
+                    centre,
+                    2.0 * self.scenario.object.radius,
+                    scene.ESTIMATE,
+                )
+            )
+            markers.append(
+                scene.ellipsoid(
+                    "estimate", 1, "base", stamp_ns, centre, covariance, scene.COVARIANCE
+                )
+            )
         desired = self.output.desired_grasp_point if self.output is not None else None
-        near = centre if centre is not None else (desired[:3, 3] if desired is not None else np.zeros(3))
+        near = (
+            centre
+            if centre is not None
+            else (desired[:3, 3] if desired is not None else np.zeros(3))
+        )
         if isinstance(surface, PlaneSurface):
-            markers.append(scene.plane("surface", 0, "base", stamp_ns, surface.normal, surface.closest_point(near),
-                                       0.6, scene.SURFACE))
+            markers.append(
+                scene.plane(
+                    "surface",
+                    0,
+                    "base",
+                    stamp_ns,
+                    surface.normal,
+                    surface.closest_point(near),
+                    0.6,
+                    scene.SURFACE,
+                )
+            )
         else:
-            markers.append(scene.sphere("surface", 0, "base", stamp_ns, surface.centre, 2.0 * surface.radius,
-                                        scene.SURFACE))
+            markers.append(
+                scene.sphere(
+                    "surface",
+                    0,
+                    "base",
+                    stamp_ns,
+                    surface.centre,
+                    2.0 * surface.radius,
+                    scene.SURFACE,
+                )
+            )
         if desired is not None:
             markers += scene.axes("desired", 0, "base", stamp_ns, desired)
-        markers.append(scene.text("state", 0, "base", stamp_ns, np.asarray(near) + (0.0, 0.0, 0.12),
-                                  TaskState(self.task.state).name))
+        markers.append(
+            scene.text(
+                "state",
+                0,
+                "base",
+                stamp_ns,
+                np.asarray(near) + (0.0, 0.0, 0.12),
+                TaskState(self.task.state).name,
+            )
+        )
         self.pub_scene.publish(scene.scene(markers))
         self.stats.published["/controller/scene"] += 1
 
@@ -509,9 +733,15 @@ class GeograspControllerNode(LoopNode):
         msg.rejection_counts = [c for _, c in reasons]
         if self.estimator.initialized:
             state, cov = self.estimator.state_at(now)
-            msg.object_position.x, msg.object_position.y, msg.object_position.z = state.position.tolist()
-            msg.object_velocity.x, msg.object_velocity.y, msg.object_velocity.z = state.velocity.tolist()
-            msg.object_acceleration.x, msg.object_acceleration.y, msg.object_acceleration.z = state.acceleration.tolist()
+            msg.object_position.x, msg.object_position.y, msg.object_position.z = (
+                state.position.tolist()
+            )
+            msg.object_velocity.x, msg.object_velocity.y, msg.object_velocity.z = (
+                state.velocity.tolist()
+            )
+            msg.object_acceleration.x, msg.object_acceleration.y, msg.object_acceleration.z = (
+                state.acceleration.tolist()
+            )
             msg.object_position_covariance = cov.ravel().tolist()
         else:
             msg.object_position.x = msg.object_position.y = msg.object_position.z = float("nan")
@@ -530,15 +760,19 @@ class GeograspControllerNode(LoopNode):
 
     @timed("publish status")
     def _publish_status(self, stamp_ns: int, transition: int | None = None) -> None:
-        """The task's status at ``stamp_ns``; with ``transition`` (an index into the task's transitions), the
-        status right after that transition, so that a follower sees every transition even when one cycle
-        makes several."""
+        """Publish the task's status at ``stamp_ns``.
+
+        With ``transition`` (an index into the task's transitions), the status right after that
+        transition, so that a follower sees every transition even when one cycle makes several.
+        """
         task = self.task
         msg = GraspStatus()
         msg.header.stamp = from_ns(stamp_ns)
         if transition is None:
             state, reason, count = task.state, task.reason, len(task.transitions)
-            previous = task.transitions[-1].from_state if task.transitions else TaskState(task.state).name
+            previous = (
+                task.transitions[-1].from_state if task.transitions else TaskState(task.state).name
+            )
         else:
             change = task.transitions[transition]
             previous, reason = change.from_state, change.reason
@@ -551,7 +785,9 @@ class GeograspControllerNode(LoopNode):
         msg.result = int(task.result)
         contact = task.contact
         if contact is None:
-            msg.contact_time = msg.position_error = msg.velocity_error = msg.acceleration_error = float("nan")
+            msg.contact_time = msg.position_error = msg.velocity_error = msg.acceleration_error = (
+                float("nan")
+            )
         else:
             msg.contact_time = contact.time
             msg.position_error = contact.position_error
@@ -563,18 +799,27 @@ class GeograspControllerNode(LoopNode):
     def destroy_node(self) -> None:
         self.loop.stop()
         self.get_logger().info(
-            f"{self.cycles} cycles, {self.overruns} " + ("computed longer than the control period (in lockstep "
-                                                         "that slows the run; it changes nothing)"
-                                                         if self.lockstep else "overruns")
-            + f"; estimator accepted {self.estimator.accepted}, "
-            f"gated out {self.estimator.rejected}, invalid {self.estimator.invalid} samples; restarted "
-            f"{self.estimator.reinitialized} times (outlier runs)")
-        self.stats.extra.update(cycles=self.cycles, overruns=self.overruns, ir_fused=self.ir_fused,
-                                late_inputs=self.late_inputs,
-                                latency_ms=_percentiles(self.latencies),
-                                frame_to_command_ms=_percentiles(self.transport_latencies),
-                                frame_age_at_cycle_ms=_percentiles(self.frame_ages),
-                                cycle_ms=_percentiles(self.all_cycle_times))
+            f"{self.cycles} cycles, {self.overruns} "
+            + (
+                "computed longer than the control period (in lockstep "
+                "that slows the run; it changes nothing)"
+                if self.lockstep
+                else "overruns"
+            )
+            + f"; estimator accepted {self.estimator.accepted}, gated out"
+            f" {self.estimator.rejected}, invalid {self.estimator.invalid} samples; restarted"
+            f" {self.estimator.reinitialized} times (outlier runs)"
+        )
+        self.stats.extra.update(
+            cycles=self.cycles,
+            overruns=self.overruns,
+            ir_fused=self.ir_fused,
+            late_inputs=self.late_inputs,
+            latency_ms=_percentiles(self.latencies),
+            frame_to_command_ms=_percentiles(self.transport_latencies),
+            frame_age_at_cycle_ms=_percentiles(self.frame_ages),
+            cycle_ms=_percentiles(self.all_cycle_times),
+        )
         super().destroy_node()
 
 
@@ -583,8 +828,12 @@ def _percentiles(values: list[float]) -> dict[str, float]:
     if not values:
         return {}
     arr = np.array(values) * 1e3
-    return {"n": int(arr.size), "p50": round(float(np.percentile(arr, 50)), 4),
-            "p99": round(float(np.percentile(arr, 99)), 4), "max": round(float(arr.max()), 4)}
+    return {
+        "n": int(arr.size),
+        "p50": round(float(np.percentile(arr, 50)), 4),
+        "p99": round(float(np.percentile(arr, 99)), 4),
+        "max": round(float(arr.max()), 4),
+    }
 
 
 def main(args=None) -> int:

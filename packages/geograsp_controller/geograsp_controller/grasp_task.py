@@ -1,23 +1,25 @@
 """The task state machine of the cell (thesis 3.3) and the per-cycle joint setpoint, without ROS.
 
-States (grasp_msgs/GraspStatus): SENSOR_INIT (no joint state yet) -> JOINT_TRACKING (joint-space move to
-home) -> HOME (at home, waiting until the object is tracked and approaching) -> DYNAMIC_GRASP (the
-geometric controller, or a replanner, drives the grasp point; IK turns it into joint setpoints) ->
-CLOSING_HAND (the hand closes while the arm brakes to rest within its acceleration limits) -> CARRY_HOME (joint-space move
-home with the object) -> END. Hold states: TARGET_LOST (no valid OPTOTRAK sample for
-``lost_timeout``, or the tracker's node known dead: the setpoint decelerates and holds; a re-approach
-starts after ``reacquire_samples`` cycles of valid samples, or, lost while waiting at home, it returns to
-HOME), IK_FAILURE (no IK solution, or halted near a singularity: the last valid setpoint is held),
-OVERRUN_ABORT (more than ``max_overrun_fraction`` of the cycles in the last ``overrun_window`` overran:
-sustained slowness stops the task; a stall of a few cycles is counted and logged only). Near a
-singularity Cartesian tracking slows before it halts (``singularity_slow_sigma``, ``singularity_stop_sigma``).
+States (grasp_msgs/GraspStatus): SENSOR_INIT (no joint state yet) -> JOINT_TRACKING (joint-space
+move to home) -> HOME (at home, waiting until the object is tracked and approaching) ->
+DYNAMIC_GRASP (the geometric controller, or a replanner, drives the grasp point; IK turns it into
+joint setpoints) -> CLOSING_HAND (the hand closes while the arm brakes to rest within its
+acceleration limits) -> CARRY_HOME (joint-space move home with the object) -> END. Hold states:
+TARGET_LOST (no valid OPTOTRAK sample for ``lost_timeout``, or the tracker's node known dead: the
+setpoint decelerates and holds; a re-approach starts after ``reacquire_samples`` cycles of valid
+samples, or, lost while waiting at home, it returns to HOME), IK_FAILURE (no IK solution, or halted
+near a singularity: the last valid setpoint is held), OVERRUN_ABORT (more than
+``max_overrun_fraction`` of the cycles in the last ``overrun_window`` overran: sustained slowness
+stops the task; a stall of a few cycles is counted and logged only). Near a singularity Cartesian
+tracking slows before it halts (``singularity_slow_sigma``, ``singularity_stop_sigma``).
 
-The hand is commanded to close ``close_lead`` s before the predicted contact (the fingers take time);
-the contact errors are taken on the first cycle at or past the grasp surface: object (estimate) against
-the actual grasp point (forward kinematics of the measured joints, J(q) q' for its velocity; for the
-acceleration, the last commanded grasp-point acceleration before the surface).
-Units: m, rad, s.
+The hand is commanded to close ``close_lead`` s before the predicted contact (the fingers take
+time); the contact errors are taken on the first cycle at or past the grasp surface: object
+(estimate) against the actual grasp point (forward kinematics of the measured joints, J(q) q' for
+its velocity; for the acceleration, the last commanded grasp-point acceleration before the
+surface). Units: m, rad, s.
 """
+
 from __future__ import annotations
 
 import math
@@ -34,9 +36,15 @@ from geograsp_core.kinematics import KinematicsError, fk, ik_nearest, jacobian, 
 from geograsp_core.surfaces import GraspSurface
 
 from .catch_controller import CatchController
-from .geometric import GeometricController, GeometricControllerError, KinematicState, time_to_contact
+from .geometric import (
+    GeometricController,
+    GeometricControllerError,
+    KinematicState,
+    time_to_contact,
+)
 from .object_estimator import ObjectEstimator
 from .replanning import Replanner, RuckigReplanner
+
 
 class TaskState(IntEnum):
     """The task's states; each value is grasp_msgs/GraspStatus's ``STATE_<name>`` constant."""
@@ -75,7 +83,9 @@ class Transition(NamedTuple):
 
 
 SENSOR_INIT, HOME, JOINT_TRACKING, CARTESIAN_TRACKING, DYNAMIC_GRASP = tuple(TaskState)[:5]
-CLOSING_HAND, CARRY_HOME, END, HOLD, TARGET_LOST, IK_FAILURE, OVERRUN_ABORT, ESTOP = tuple(TaskState)[5:]
+CLOSING_HAND, CARRY_HOME, END, HOLD, TARGET_LOST, IK_FAILURE, OVERRUN_ABORT, ESTOP = tuple(
+    TaskState
+)[5:]
 PENDING, SUCCESS, FAILED, ABORTED = tuple(TaskResult)
 
 
@@ -87,8 +97,11 @@ def _axis_angle(axis: np.ndarray, angle: float) -> np.ndarray:
 
 
 def _contact_time(s: float, sd: float, sdd: float) -> float | None:
-    """Time to reach the surface at constant acceleration, or, for an object decelerating short of it (a
-    hand slowing as it brings the object in), at its current speed; None when it moves away."""
+    """Time to reach the surface, or None when the object moves away.
+
+    Time to reach the surface at constant acceleration, or, for an object decelerating short of it
+    (a hand slowing as it brings the object in), at its current speed; None when it moves away.
+    """
     t_c = time_to_contact(s, sd, sdd)
     if t_c is None and sd < 0:
         t_c = -s / sd
@@ -98,77 +111,124 @@ def _contact_time(s: float, sd: float, sdd: float) -> float | None:
 @dataclass(frozen=True)
 class TaskConfig:
     controller: str = "geometric-quintic"
-    home_speed_fraction: float = parameter(0.3, "Joint speed of home moves, as a fraction of each joint's limit",
-                                           "", 0.01, 1.0, read_only=False)
-    home_tolerance: float = 2e-3            # rad
-    min_approach_s: float = 0.05            # m: start the grasp only with the object at least this far away
-    min_start_speed: float = 0.2            # dimensionless approach speed -s' t_c / s needed to start
-    min_approach_speed: float = 0.08        # m/s towards the surface needed to start (a held object is still)
-    max_time_to_contact: float = 2.0        # s: start only when the contact is predicted sooner
+    home_speed_fraction: float = parameter(
+        0.3,
+        "Joint speed of home moves, as a fraction of each joint's limit",
+        "",
+        0.01,
+        1.0,
+        read_only=False,
+    )
+    home_tolerance: float = 2e-3  # rad
+    min_approach_s: float = 0.05  # m: start the grasp only with the object at least this far away
+    min_start_speed: float = 0.2  # dimensionless approach speed -s' t_c / s needed to start
+    min_approach_speed: float = (
+        0.08  # m/s towards the surface needed to start (a held object is still)
+    )
+    max_time_to_contact: float = 2.0  # s: start only when the contact is predicted sooner
     # the estimator predicts through occlusions shorter than lost_timeout
-    lost_timeout: float = parameter(0.25, "No valid OPTOTRAK sample this long: TARGET_LOST", "s", 0.005, 10.0,
-                                    read_only=False)
+    lost_timeout: float = parameter(
+        0.25, "No valid OPTOTRAK sample this long: TARGET_LOST", "s", 0.005, 10.0, read_only=False
+    )
     reacquire_samples: int = 20
-    close_lead: float = parameter(0.04, "Close the hand this long before the predicted contact", "s", 0.0, 1.0,
-                                  read_only=False)
-    closing_time: float = 0.4               # s of following the object while the fingers close
-    success_distance: float = 0.05          # m: held = object centre within one ball radius of the grasp point
-    overrun_window: float = parameter(1.0, "Recent cycles over which overruns are counted", "s", 0.01, 60.0)
-    max_overrun_fraction: float = parameter(0.5, "Abort when more than this fraction of the window's cycles overran",
-                                            "", 0.0, 1.0)
-    velocity_margin: float = 0.98           # joint velocities are scaled to this fraction of the limits
-    max_catch_up: float = 0.3               # s the setpoint may lag an IK solution beyond one period's reach
-    max_acceleration_sigma: float = 0.75    # m/s^2: above this the quintic falls back to the cubic
+    close_lead: float = parameter(
+        0.04,
+        "Close the hand this long before the predicted contact",
+        "s",
+        0.0,
+        1.0,
+        read_only=False,
+    )
+    closing_time: float = 0.4  # s of following the object while the fingers close
+    success_distance: float = (
+        0.05  # m: held = object centre within one ball radius of the grasp point
+    )
+    overrun_window: float = parameter(
+        1.0, "Recent cycles over which overruns are counted", "s", 0.01, 60.0
+    )
+    max_overrun_fraction: float = parameter(
+        0.5, "Abort when more than this fraction of the window's cycles overran", "", 0.0, 1.0
+    )
+    velocity_margin: float = 0.98  # joint velocities are scaled to this fraction of the limits
+    max_catch_up: float = 0.3  # s the setpoint may lag an IK solution beyond one period's reach
+    max_acceleration_sigma: float = 0.75  # m/s^2: above this the quintic falls back to the cubic
     quintic_max_tangential_swing: float = parameter(  # GeometricController max_tangential_swing
-        0.005, "A quintic whose sideways hand path strays further from the cubic's straight path in takes its "
-        "tangential rows; 0 keeps the thesis quintic", "m", 0.0, 1.0)
-    reach_margin: float = 0.02              # m kept from the arm's full reach
-    quintic_speed_fraction: float = 0.6     # the quintic is chosen only if its predicted path needs at most this
-    #                                         fraction of the joint speed limits (it reacts harder to estimate
-    #                                         changes than the cubic, which may use all of them)
+        0.005,
+        "A quintic whose sideways hand path strays further from the cubic's straight path in takes"
+        " its tangential rows; 0 keeps the thesis quintic",
+        "m",
+        0.0,
+        1.0,
+    )
+    reach_margin: float = 0.02  # m kept from the arm's full reach
+    quintic_speed_fraction: float = (
+        0.6  # the quintic is chosen only if its predicted path needs at most this
+    )
+    # fraction of the joint speed limits (it reacts harder to estimate changes than the cubic,
+    # which may use all of them)
     cubic_speed_fraction: float = parameter(
-        1.5, "The cubic starts only if its predicted hand path needs at most this fraction of the joint speed "
-        "limits (above 1 the setpoints saturate at the limits and catch up)", "", 0.1, 3.0)
-    #                                         the cubic (or the controller asked for, without a fallback) starts
-    #                                         only if its predicted path needs at most this fraction of the
-    #                                         joint speed limits; above 1 the setpoints saturate at the limits
-    #                                         and catch up (max_catch_up): a drop seen a few ms late is
-    #                                         still worth trying, rather than never started
-    # Singularity guard of Cartesian tracking, on sigma = the smallest singular value of the grasp point's
-    # 6x7 Jacobian at the next setpoint (m/rad for the linear rows; about 0.13 sin(theta) near a stretched
-    # elbow or an aligned shoulder or wrist, 0.04-0.15 on the shipped grasps): below slow_sigma the joint
-    # speed limits shrink linearly with it, to zero at stop_sigma, where the task halts (IK_FAILURE: the
-    # last valid setpoint is held).
+        1.5,
+        "The cubic starts only if its predicted hand path needs at most this fraction of the joint"
+        " speed limits (above 1 the setpoints saturate at the limits and catch up)",
+        "",
+        0.1,
+        3.0,
+    )
+    # the cubic (or the controller asked for, without a fallback) starts only if its predicted path
+    # needs at most this fraction of the joint speed limits; above 1 the setpoints saturate at the
+    # limits and catch up (max_catch_up): a drop seen a few ms late is still worth trying, rather
+    # than never started Singularity guard of Cartesian tracking, on sigma = the smallest singular
+    # value of the grasp point's 6x7 Jacobian at the next setpoint (m/rad for the linear rows;
+    # about 0.13 sin(theta) near a stretched elbow or an aligned shoulder or wrist, 0.04-0.15 on
+    # the shipped grasps): below slow_sigma the joint speed limits shrink linearly with it, to zero
+    # at stop_sigma, where the task halts (IK_FAILURE: the last valid setpoint is held).
     singularity_slow_sigma: float = parameter(
-        0.03, "Below this smallest singular value of the grasp point's Jacobian, Cartesian tracking slows",
-        "m/rad", 0.0, 1.0)
+        0.03,
+        "Below this smallest singular value of the grasp point's Jacobian, Cartesian tracking"
+        " slows",
+        "m/rad",
+        0.0,
+        1.0,
+    )
     singularity_stop_sigma: float = parameter(
-        0.01, "At this smallest singular value the task halts (IK_FAILURE); must be below the slow one", "m/rad",
-        0.0, 1.0)
+        0.01,
+        "At this smallest singular value the task halts (IK_FAILURE); must be below the slow one",
+        "m/rad",
+        0.0,
+        1.0,
+    )
     orientation_lead: float = parameter(
-        0.15, "Approach distance left when the hand's rotation reaches the grasp rotation (at most half the "
-        "start's); 0 ends the turn at contact, as in the thesis", "m", 0.0, 1.0)
-    #                                         m of approach left when the hand's rotation reaches the grasp
-    #                                         rotation (at most half the start's), about the hand's length
-    #                                         (palm 0.08 + fingers 0.10 m): a hand turning while the object is
-    #                                         closer sweeps its fingers through the object's path (a conveyor
-    #                                         ball met hand-up). 0: at contact, as in the thesis (2.32)
+        0.15,
+        "Approach distance left when the hand's rotation reaches the grasp rotation (at most half"
+        " the start's); 0 ends the turn at contact, as in the thesis",
+        "m",
+        0.0,
+        1.0,
+    )
+    # m of approach left when the hand's rotation reaches the grasp rotation (at most half the
+    # start's), about the hand's length (palm 0.08 + fingers 0.10 m): a hand turning while the
+    # object is closer sweeps its fingers through the object's path (a conveyor ball met hand-up).
+    # 0: at contact, as in the thesis (2.32)
 
     def __post_init__(self) -> None:
         if not 0.0 <= self.singularity_stop_sigma < self.singularity_slow_sigma:
-            raise ValueError(f"singularity thresholds must satisfy 0 <= stop ({self.singularity_stop_sigma}) "
-                             f"< slow ({self.singularity_slow_sigma})")
+            raise ValueError(
+                f"singularity thresholds must satisfy 0 <= stop ({self.singularity_stop_sigma}) "
+                f"< slow ({self.singularity_slow_sigma})"
+            )
         if not (math.isfinite(self.orientation_lead) and self.orientation_lead >= 0.0):
-            raise ValueError(f"orientation_lead must be a finite distance >= 0 m, got {self.orientation_lead}")
+            raise ValueError(
+                f"orientation_lead must be a finite distance >= 0 m, got {self.orientation_lead}"
+            )
 
 
 @dataclass
 class TaskOutput:
-    q: np.ndarray                  # joint setpoint, rad
-    qd: np.ndarray                 # rad/s
-    qdd: np.ndarray                # rad/s^2
+    q: np.ndarray  # joint setpoint, rad
+    qd: np.ndarray  # rad/s
+    qdd: np.ndarray  # rad/s^2
     desired_grasp_point: np.ndarray  # 4x4 in the base frame
-    close_hand: bool | None        # True: close, False: open, None: no change
+    close_hand: bool | None  # True: close, False: open, None: no change
     state: int
     reason: str
 
@@ -202,7 +262,9 @@ class GraspTask:
         self._close_sent = False
         self._closing_since = 0.0
         self._valid_streak = 0
-        self._overrun_history: deque[bool] = deque(maxlen=max(1, round(self.config.overrun_window / self.period)))
+        self._overrun_history: deque[bool] = deque(
+            maxlen=max(1, round(self.config.overrun_window / self.period))
+        )
         self._overruns_in_window = 0
         self._hand_rotation: np.ndarray | None = None
         self._desired = np.eye(4)
@@ -216,17 +278,22 @@ class GraspTask:
         self._dt = self.period
         self.t_start: float | None = None
         self.gains = None
-        self.controller_switches: list[tuple[float, str]] = []   # (time, why) mid-grasp fallbacks
-        self.started_with: str | None = None                      # the controller the grasp started with
-        self.started_method = ""         # its gains' method (e.g. quintic-tangential-cubic), "" for replanners
-        self.switched_since_start = False                         # ... and whether it fell back to the cubic
-        self._lost_at_home = False       # TARGET_LOST entered from HOME: healthy inputs return there
-        self._estimator_restarts = 0     # estimator restarts seen (and recovered from)
+        self.controller_switches: list[tuple[float, str]] = []  # (time, why) mid-grasp fallbacks
+        self.started_with: str | None = None  # the controller the grasp started with
+        # its gains' method (e.g. quintic-tangential-cubic), "" for replanners
+        self.started_method = (
+            ""
+        )
+        self.switched_since_start = False  # ... and whether it fell back to the cubic
+        self._lost_at_home = False  # TARGET_LOST entered from HOME: healthy inputs return there
+        self._estimator_restarts = 0  # estimator restarts seen (and recovered from)
 
     # ------------------------------------------------------------------ helpers
     def _go(self, state: int, reason: str, now: float) -> None:
         if state != self.state:
-            self.transitions.append(Transition(now, TaskState(self.state).name, TaskState(state).name, reason))
+            self.transitions.append(
+                Transition(now, TaskState(self.state).name, TaskState(state).name, reason)
+            )
             self.state, self.reason = state, reason
 
     def _move_towards(self, target: np.ndarray) -> bool:
@@ -244,7 +311,9 @@ class GraspTask:
     def _make_controller(self, name: str) -> CatchController:
         if name == "geometric-quintic":
             swing = self.config.quintic_max_tangential_swing
-            return GeometricController(self.surface, "quintic", max_tangential_swing=swing if swing > 0 else None)
+            return GeometricController(
+                self.surface, "quintic", max_tangential_swing=swing if swing > 0 else None
+            )
         if name == "geometric-cubic":
             return GeometricController(self.surface, "cubic")
         if name in ("replan-cv", "replan-ca"):
@@ -254,19 +323,27 @@ class GraspTask:
         raise GeometricControllerError(f"unknown controller {name!r}")
 
     def _hand_orientation(self, s: float) -> np.ndarray:
-        """The hand's rotation on the way in: from its rotation at t0 to the grasp rotation (hand axis along
-        the surface normal), blended with weight 1 - u^3 about one fixed axis, u = (s - lead) / (s0 - lead)
-        clipped to [0, 1]: like the Euler-angle cubic (2.32), it reaches the grasp rotation with zero angular
-        velocity and acceleration, at s = lead (``orientation_lead``, at most s0 / 2) instead of s = 0, and
-        holds it for the last part of the approach."""
+        """Return the hand's rotation on the way in.
+
+        From its rotation at t0 to the grasp rotation (hand axis along the surface normal), blended
+        with weight 1 - u^3 about one fixed axis, u = (s - lead) / (s0 - lead) clipped to [0, 1]:
+        like the Euler-angle cubic (2.32), it reaches the grasp rotation with zero angular velocity
+        and acceleration, at s = lead (``orientation_lead``, at most s0 / 2) instead of s = 0, and
+        holds it for the last part of the approach.
+        """
         if self._grasp_rotation is None or self._s0 is None:
             return self._hand_rotation
         lead = min(self.config.orientation_lead, 0.5 * self._s0)
         u = min(max((s - lead) / (self._s0 - lead), 0.0), 1.0)
-        return self._hand_rotation @ _axis_angle(self._rotation_axis, self._rotation_angle * (1.0 - u ** 3))
+        return self._hand_rotation @ _axis_angle(
+            self._rotation_axis, self._rotation_angle * (1.0 - u**3)
+        )
 
     def _track(self, target: KinematicState, s: float | None = None) -> bool:
-        """Joint setpoint that puts the grasp point on ``target``. False on IK failure."""
+        """Joint setpoint that puts the grasp point on ``target``.
+
+        False on IK failure.
+        """
         T = np.eye(4)
         T[:3, :3] = self._hand_orientation(s if s is not None else 0.0)
         T[:3, 3] = target.position
@@ -274,23 +351,29 @@ class GraspTask:
         T7 = T @ np.linalg.inv(self.arm.hand.grasp_point)
         T7, saturated = self._within_reach(T7)
         if saturated:
-            target = KinematicState(target.position, np.zeros(3), np.zeros(3))   # wait at the edge, still
+            target = KinematicState(
+                target.position, np.zeros(3), np.zeros(3)
+            )  # wait at the edge, still
         try:
             result = ik_nearest(T7, self.q_cmd, self.arm, refine_iterations=0)
         except KinematicsError as exc:
             self.reason = f"IK failed: {exc}"
             return False
         try:
-            qd, qdd = joint_rates_along(T7, target.velocity, target.acceleration, result.psi, result.branch,
-                                        model=self.arm)
+            qd, qdd = joint_rates_along(
+                T7, target.velocity, target.acceleration, result.psi, result.branch, model=self.arm
+            )
         except KinematicsError:
-            # the pose is reachable but the motion through it leaves the workspace within the 2 ms of
-            # the differencing: no feed-forward this cycle (the position step limit still applies)
+            # the pose is reachable but the motion through it leaves the workspace within the 2 ms
+            # of the differencing: no feed-forward this cycle (the position step limit still
+            # applies)
             qd, qdd = np.zeros(7), np.zeros(7)
         speed = self.singularity_speed_scale(result.q)
         if speed <= 0.0:
-            self.reason = (f"halted near a singularity: smallest singular value of J "
-                           f"{self.singularity_sigma(result.q):.4f} <= {self.config.singularity_stop_sigma}")
+            self.reason = (
+                "halted near a singularity: smallest singular value of J "
+                f"{self.singularity_sigma(result.q):.4f} <= {self.config.singularity_stop_sigma}"
+            )
             return False
         v_limit = self.arm.max_velocity * self.config.velocity_margin * speed
         scale = float(np.max(np.abs(qd) / v_limit))
@@ -299,42 +382,62 @@ class GraspTask:
         step_limit = v_limit * self._dt
         step = result.q - self.q_cmd
         if np.any(np.abs(step) > step_limit):
-            # never command a jump: approach the solution at the velocity limits, and give up if that lasts
+            # never command a jump: approach the solution at the velocity limits, and give up if
+            # that lasts
             self._jump_time += self._dt
             j = int(np.argmax(np.abs(step) / step_limit))
             if self._jump_time > self.config.max_catch_up:
-                self.reason = (f"IK solution stays out of reach: {self.arm.joint_names[j]} is "
-                               f"{abs(step[j]):.3f} rad away after {self._jump_time * 1e3:.0f} ms at its velocity limit")
+                self.reason = (
+                    f"IK solution stays out of reach: {self.arm.joint_names[j]} is"
+                    f" {abs(step[j]):.3f} rad away after {self._jump_time * 1e3:.0f} ms at its"
+                    " velocity limit"
+                )
                 return False
             self.q_cmd = self.q_cmd + np.clip(step, -step_limit, step_limit)
             self.qd_cmd = np.clip(qd, -v_limit, v_limit)
             self.qdd_cmd = np.zeros(7)
             return True
         self._jump_time = 0.0
-        # The velocity is the path's own (J^-1 of the target velocity), the acceleration feed-forward is
-        # clipped to the limits. Holding the velocity's change to the acceleration limit while the position
-        # follows the IK solution made the servo's P and D terms fight: on the fast sinusoid joint 4 lagged
-        # its setpoint by up to 0.14 rad with the two pointing opposite ways.
+        # The velocity is the path's own (J^-1 of the target velocity), the acceleration
+        # feed-forward is clipped to the limits. Holding the velocity's change to the acceleration
+        # limit while the position follows the IK solution made the servo's P and D terms fight: on
+        # the fast sinusoid joint 4 lagged its setpoint by up to 0.14 rad with the two pointing
+        # opposite ways.
         a_max = self.arm.max_acceleration * self.config.velocity_margin
         self.q_cmd, self.qd_cmd, self.qdd_cmd = result.q, qd, np.clip(qdd, -a_max, a_max)
         return True
 
     def singularity_sigma(self, q: np.ndarray) -> float:
-        """Smallest singular value of the grasp point's 6x7 geometric Jacobian at q (0 when singular)."""
+        """Smallest singular value of the grasp point's 6x7 geometric Jacobian at q.
+
+        0 when singular.
+        """
         J = jacobian(q, self.arm.hand.grasp_point[:3, 3], model=self.arm)
         return float(np.linalg.svd(J, compute_uv=False)[-1])
 
     def singularity_speed_scale(self, q: np.ndarray) -> float:
-        """Fraction (0..1) of the joint speed limits allowed at q: 1 above ``singularity_slow_sigma``, falling
-        linearly to 0 at ``singularity_stop_sigma``."""
+        """Fraction (0..1) of the joint speed limits allowed at q.
+
+        1 above ``singularity_slow_sigma``, falling linearly to 0 at ``singularity_stop_sigma``.
+        """
         c = self.config
-        return min(1.0, max(0.0, (self.singularity_sigma(q) - c.singularity_stop_sigma)
-                            / (c.singularity_slow_sigma - c.singularity_stop_sigma)))
+        return min(
+            1.0,
+            max(
+                0.0,
+                (self.singularity_sigma(q) - c.singularity_stop_sigma)
+                / (c.singularity_slow_sigma - c.singularity_stop_sigma),
+            ),
+        )
 
     def _within_reach(self, T7: np.ndarray) -> tuple[np.ndarray, bool]:
-        """A frame-7 target whose wrist lies beyond the arm's reach is pulled back along the shoulder-wrist
-        line to the reach (less a 3 mm margin): the hand waits at the edge of the workspace while the
-        desired path is outside it, instead of failing (saturation, like the joint-speed limit)."""
+        """Pull a frame-7 target beyond the arm's reach back to the reach.
+
+        A frame-7 target whose wrist lies beyond the arm's reach is pulled back along the
+        shoulder-wrist line to the reach (less a 3 mm margin): the hand waits at the edge of the
+        workspace while the desired path is outside it, instead of failing (saturation, like the
+        joint-speed limit).
+        """
         shoulder = np.array([0.0, 0.0, float(self.arm.d[0])])
         offset = T7[:3, 3] - shoulder
         distance = float(np.linalg.norm(offset))
@@ -351,32 +454,49 @@ class GraspTask:
         return KinematicState(T[:3, 3], v, np.zeros(3))
 
     def engage_estop(self, now: float) -> None:
-        """E-stop: stop the task for good (ESTOP, result ABORTED); the setpoint brakes and holds. A reset of
-        the e-stop does not restart it."""
+        """E-stop: stop the task for good (ESTOP, result ABORTED); the setpoint brakes and holds.
+
+        A reset of the e-stop does not restart it.
+        """
         if self.state != ESTOP:
             self._go(ESTOP, "e-stop engaged", now)
             if self.result == PENDING:
                 self.result = ABORTED
 
     def _count_overrun(self, overrun: bool) -> bool:
-        """Record one cycle; True when the window is full and too many of its cycles overran (sustained
-        slowness; a short stall of the machine, a few cycles, is only counted)."""
+        """Record one cycle; True when the window is full and too many of its cycles overran.
+
+        Sustained slowness; a short stall of the machine, a few cycles, is only counted.
+        """
         history = self._overrun_history
         if len(history) == history.maxlen:
             self._overruns_in_window -= history[0]
         history.append(overrun)
         self._overruns_in_window += overrun
-        return len(history) == history.maxlen and \
-            self._overruns_in_window > self.config.max_overrun_fraction * len(history)
+        return len(
+            history
+        ) == history.maxlen and self._overruns_in_window > self.config.max_overrun_fraction * len(
+            history
+        )
 
     # ------------------------------------------------------------------ step
-    def step(self, now: float, q: np.ndarray | None, qd: np.ndarray | None, estimator: ObjectEstimator,
-             overrun: bool = False, tracker_lost: str | None = None) -> TaskOutput | None:
-        """One control cycle at time ``now``. Returns None until the first joint state.
+    def step(
+        self,
+        now: float,
+        q: np.ndarray | None,
+        qd: np.ndarray | None,
+        estimator: ObjectEstimator,
+        overrun: bool = False,
+        tracker_lost: str | None = None,
+    ) -> TaskOutput | None:
+        """One control cycle at time ``now``.
 
-        ``tracker_lost``: why the tracker is known to be gone (its node died: the middleware's liveliness
-        watchdog), or None. Then no sample counts as fresh: a grasp, or the wait at home, goes to
-        TARGET_LOST at once instead of after ``lost_timeout``."""
+        Returns None until the first joint state.
+
+        ``tracker_lost``: why the tracker is known to be gone (its node died: the middleware's
+        liveliness watchdog), or None. Then no sample counts as fresh: a grasp, or the wait at
+        home, goes to TARGET_LOST at once instead of after ``lost_timeout``.
+        """
         close: bool | None = None
         if q is None:
             return None
@@ -386,30 +506,44 @@ class GraspTask:
             if self.state == SENSOR_INIT:
                 self._go(JOINT_TRACKING, "joint states received: moving to the home pose", now)
         # the time since the previous cycle (longer than the period when cycles were late)
-        self._dt = min(max(now - self._last_now, self.period), 10 * self.period) if self._last_now is not None \
+        self._dt = (
+            min(max(now - self._last_now, self.period), 10 * self.period)
+            if self._last_now is not None
             else self.period
+        )
         self._last_now = now
         if self._count_overrun(overrun) and self.state not in (END, OVERRUN_ABORT, ESTOP):
-            self._go(OVERRUN_ABORT, f"{self._overruns_in_window} of the last {len(self._overrun_history)} control "
-                                    f"cycles overran their period", now)
+            self._go(
+                OVERRUN_ABORT,
+                f"{self._overruns_in_window} of the last {len(self._overrun_history)} control "
+                "cycles overran their period",
+                now,
+            )
             self.result = ABORTED
-        fresh = tracker_lost is None and estimator.initialized and \
-            estimator.time_since_measurement(now) <= self.config.lost_timeout
-        lost_reason = tracker_lost or f"no valid OPTOTRAK sample for {self.config.lost_timeout * 1e3:.0f} ms"
+        fresh = (
+            tracker_lost is None
+            and estimator.initialized
+            and estimator.time_since_measurement(now) <= self.config.lost_timeout
+        )
+        lost_reason = (
+            tracker_lost or f"no valid OPTOTRAK sample for {self.config.lost_timeout * 1e3:.0f} ms"
+        )
         restarts = getattr(estimator, "reinitialized", 0)
         if restarts != self._estimator_restarts:
             if estimator.ready() or self.state != DYNAMIC_GRASP or self._close_sent:
-                # converged again, or not approaching: after the close command the hand stopping the
-                # object is the expected jump
+                # converged again, or not approaching: after the close command the hand stopping
+                # the object is the expected jump
                 self._estimator_restarts = restarts
-            else:                            # the filter restarted (the object jumped): not tracked yet
+            else:  # the filter restarted (the object jumped): not tracked yet
                 fresh = False
-                lost_reason = ("the object jumped away from its tracked motion (the estimate restarted after "
-                               f"{estimator.config.reinit_after_rejections} outliers in a row)")
+                lost_reason = (
+                    "the object jumped away from its tracked motion (the estimate restarted after "
+                    f"{estimator.config.reinit_after_rejections} outliers in a row)"
+                )
         self._valid_streak = self._valid_streak + 1 if fresh else 0
 
         if self.state in (END, OVERRUN_ABORT, IK_FAILURE, ESTOP):
-            self._brake()                      # from the last valid setpoint, within the acceleration limits
+            self._brake()  # from the last valid setpoint, within the acceleration limits
         elif self.state == JOINT_TRACKING:
             if self._move_towards(self.arm.home):
                 self._go(HOME, "at the home pose: waiting for the object", now)
@@ -423,15 +557,19 @@ class GraspTask:
                 if self._approaching(obj):
                     self._start_grasp(now, q, qd, obj, estimator)
         elif self.state == TARGET_LOST:
-            self._brake()                      # decelerate within the acceleration limits, then hold
+            self._brake()  # decelerate within the acceleration limits, then hold
             if self._valid_streak >= self.config.reacquire_samples and estimator.ready():
                 obj, _ = estimator.state_at(now)
                 if self._approaching(obj):
                     self._start_grasp(now, q, qd, obj, estimator)
                 elif self._lost_at_home:
                     self._lost_at_home = False
-                    self._go(HOME, f"tracker healthy again ({self._valid_streak} cycles of valid samples): "
-                                   "waiting for the object", now)
+                    self._go(
+                        HOME,
+                        f"tracker healthy again ({self._valid_streak} cycles of valid samples): "
+                        "waiting for the object",
+                        now,
+                    )
         elif self.state in (DYNAMIC_GRASP, CLOSING_HAND):
             close = self._grasp_cycle(now, q, qd, estimator, fresh, lost_reason)
         elif self.state == CARRY_HOME:
@@ -440,41 +578,67 @@ class GraspTask:
                 gap = float(np.linalg.norm(obj.position - self._grasp_point(self.q_cmd)[:3, 3]))
                 ok = gap < self.config.success_distance
                 self.result = SUCCESS if ok else FAILED
-                self._go(END, f"home with the object {gap * 1e3:.1f} mm from the grasp point"
-                         + ("" if ok else ": the object was lost"), now)
-        if self.state != DYNAMIC_GRASP:         # joint-space motion: the desired grasp point follows the setpoint
+                self._go(
+                    END,
+                    f"home with the object {gap * 1e3:.1f} mm from the grasp point"
+                    + ("" if ok else ": the object was lost"),
+                    now,
+                )
+        if (
+            self.state != DYNAMIC_GRASP
+        ):  # joint-space motion: the desired grasp point follows the setpoint
             self._desired = self._grasp_point(self.q_cmd)
-        return TaskOutput(self.q_cmd.copy(), self.qd_cmd.copy(), self.qdd_cmd.copy(), self._desired.copy(), close,
-                          self.state, self.reason)
+        return TaskOutput(
+            self.q_cmd.copy(),
+            self.qd_cmd.copy(),
+            self.qdd_cmd.copy(),
+            self._desired.copy(),
+            close,
+            self.state,
+            self.reason,
+        )
 
     def _approaching(self, obj: KinematicState) -> bool:
-        """The object is far enough, heading for the surface, and soon there: -s' t_c / s >= min_start_speed
-        (1 for an object coasting onto the surface; small near the apex of a throw, where the quintic's
-        gains would be large)."""
+        """Return whether the object is far enough, heading for the surface, and soon there.
+
+        -s' t_c / s >= min_start_speed (1 for an object coasting onto the surface; small near the
+        apex of a throw, where the quintic's gains would be large).
+        """
         s, sd, sdd = self.surface.approach(obj.position, obj.velocity, obj.acceleration)
         if s <= self.config.min_approach_s or -sd < self.config.min_approach_speed:
-            return False               # too close, moving away, or still (estimate noise is not an approach)
+            return False  # too close, moving away, or still (estimate noise is not an approach)
         t_c = _contact_time(s, sd, sdd)
-        return t_c is not None and t_c <= self.config.max_time_to_contact and -sd * t_c / s >= \
-            self.config.min_start_speed
+        return (
+            t_c is not None
+            and t_c <= self.config.max_time_to_contact
+            and -sd * t_c / s >= self.config.min_start_speed
+        )
 
-    def _start_grasp(self, now, q, qd, obj: KinematicState, estimator: ObjectEstimator | None = None) -> None:
+    def _start_grasp(
+        self, now, q, qd, obj: KinematicState, estimator: ObjectEstimator | None = None
+    ) -> None:
         self._hand_rotation = self._grasp_point(self.q_cmd)[:3, :3].copy()
         self._s0 = self.surface.approach(obj.position, obj.velocity, obj.acceleration)[0]
         normal = self.surface.gradient(obj.position)
         axis = np.cross(self._hand_rotation[:, 2], normal)
         sin_a, cos_a = float(np.linalg.norm(axis)), float(self._hand_rotation[:, 2] @ normal)
         if sin_a > 1e-9:
-            # rotation (in the hand frame) that turns the hand axis onto the surface normal, least rotation
+            # rotation (in the hand frame) that turns the hand axis onto the surface normal, least
+            # rotation
             self._rotation_axis = self._hand_rotation.T @ (axis / sin_a)
             self._rotation_angle = math.atan2(sin_a, cos_a)
-            self._grasp_rotation = self._hand_rotation @ _axis_angle(self._rotation_axis, self._rotation_angle)
+            self._grasp_rotation = self._hand_rotation @ _axis_angle(
+                self._rotation_axis, self._rotation_angle
+            )
         else:
             self._grasp_rotation = None
         hand = self._actual_grasp_point(self.q_cmd, self.qd_cmd)
         names = [self.config.controller]
         if self.config.controller == "geometric-quintic":
-            known = estimator is None or estimator.acceleration_sigma() <= self.config.max_acceleration_sigma
+            known = (
+                estimator is None
+                or estimator.acceleration_sigma() <= self.config.max_acceleration_sigma
+            )
             names = ["geometric-quintic", "geometric-cubic"] if known else ["geometric-cubic"]
         problems = []
         for name in names:
@@ -485,12 +649,18 @@ class GraspTask:
                 problems.append(f"{name}: {exc}")
                 continue
             if getattr(result, "method", "") == "quintic-least-norm" and len(names) > 1:
-                # the object barely approaches yet (just released, or turning): the least-norm quintic
-                # cannot match the start and swings wide; the cubic starts cleanly
-                problems.append(f"{name}: the approach is too slow for the quintic (least-norm gains)")
+                # the object barely approaches yet (just released, or turning): the least-norm
+                # quintic cannot match the start and swings wide; the cubic starts cleanly
+                problems.append(
+                    f"{name}: the approach is too slow for the quintic (least-norm gains)"
+                )
                 continue
             fallback_exists = name == "geometric-quintic" and len(names) > 1
-            fraction = self.config.quintic_speed_fraction if fallback_exists else self.config.cubic_speed_fraction
+            fraction = (
+                self.config.quintic_speed_fraction
+                if fallback_exists
+                else self.config.cubic_speed_fraction
+            )
             reach = self._predicted_reach_problem(controller, obj, speed_fraction=fraction)
             if reach:
                 problems.append(f"{name}: {reach}")
@@ -500,47 +670,82 @@ class GraspTask:
             self.started_method = getattr(result, "method", "")
             self.switched_since_start = False
             self._lost_at_home = False
-            note = "" if name == self.config.controller else (
-                f" (instead of {self.config.controller}: " + ("; ".join(problems) if problems else
-                                                             "the object's acceleration is not known well enough") + ")")
+            note = (
+                ""
+                if name == self.config.controller
+                else (
+                    f" (instead of {self.config.controller}: "
+                    + (
+                        "; ".join(problems)
+                        if problems
+                        else "the object's acceleration is not known well enough"
+                    )
+                    + ")"
+                )
+            )
             if self.started_method == "quintic-tangential-cubic":
-                note += (f" (tangential rows cubic: the quintic's would swing {1000 * result.tangential_swing:.0f} mm"
-                         " off the straight path in)")
+                note += (
+                    " (tangential rows cubic: the quintic's would swing"
+                    f" {1000 * result.tangential_swing:.0f} mm off the straight path in)"
+                )
             self._go(DYNAMIC_GRASP, f"object approaching: {name} started{note}", now)
             return
         self.reason = "cannot start the grasp: " + "; ".join(problems)
 
-    def _predicted_reach_problem(self, controller, obj: KinematicState, samples: int = 20,
-                                 speed_fraction: float = 1.0, coarse_samples: int = 5) -> str | None:
-        """Follow the constant-acceleration prediction of the object to the surface and check, before
-        committing, that the controller's hand path stays feasible: every desired grasp pose keeps the wrist
-        within the arm's reach, has an in-limit IK solution near the previous one, and needs joint speeds
-        within the limits between samples.
+    def _predicted_reach_problem(
+        self,
+        controller,
+        obj: KinematicState,
+        samples: int = 20,
+        speed_fraction: float = 1.0,
+        coarse_samples: int = 5,
+    ) -> str | None:
+        """Check the hand path along the object's predicted motion before committing.
 
-        A coarse pass over ``coarse_samples`` points (a subset of the fine ones) runs first: a joint that
-        is too fast on average over a coarse step is too fast on some fine step, so a path it refuses the
-        fine pass would refuse too. Refusals, repeated every cycle while an object approaches out of reach,
-        thus cost about 5 IK solutions (~0.5 ms); an accepted start about 25, once per grasp."""
+        Follow the constant-acceleration prediction of the object to the surface and check, before
+        committing, that the controller's hand path stays feasible: every desired grasp pose keeps
+        the wrist within the arm's reach, has an in-limit IK solution near the previous one, and
+        needs joint speeds within the limits between samples.
+
+        A coarse pass over ``coarse_samples`` points (a subset of the fine ones) runs first: a
+        joint that is too fast on average over a coarse step is too fast on some fine step, so a
+        path it refuses the fine pass would refuse too. Refusals, repeated every cycle while an
+        object approaches out of reach, thus cost about 5 IK solutions (~0.5 ms); an accepted start
+        about 25, once per grasp.
+        """
         if not isinstance(controller, GeometricController):
             return None
         s, sd, sdd = self.surface.approach(obj.position, obj.velocity, obj.acceleration)
         t_c = time_to_contact(s, sd, sdd)
         acceleration = obj.acceleration
-        if t_c is None:                       # decelerating short of the surface: assume it keeps its speed
+        if t_c is None:  # decelerating short of the surface: assume it keeps its speed
             t_c, acceleration = _contact_time(s, sd, sdd), np.zeros(3)
         if t_c is None:
             return "no contact predicted"
-        passes = (coarse_samples, samples) if 0 < coarse_samples < samples and samples % coarse_samples == 0 \
+        passes = (
+            (coarse_samples, samples)
+            if 0 < coarse_samples < samples and samples % coarse_samples == 0
             else (samples,)
+        )
         for n in passes:
             problem = self._path_problem(controller, obj, acceleration, t_c, n, speed_fraction)
             if problem:
                 return problem
         return None
 
-    def _path_problem(self, controller, obj: KinematicState, acceleration: np.ndarray, t_c: float,
-                      samples: int, speed_fraction: float) -> str | None:
-        """The first infeasibility of the hand path sampled at ``samples`` equal steps up to t_c (s)."""
+    def _path_problem(
+        self,
+        controller,
+        obj: KinematicState,
+        acceleration: np.ndarray,
+        t_c: float,
+        samples: int,
+        speed_fraction: float,
+    ) -> str | None:
+        """Return the first infeasibility of the hand path in ``samples`` steps up to t_c.
+
+        S.
+        """
         shoulder = np.array([0.0, 0.0, self.arm.d[0]])
         reach = self.arm.upper_arm_length + self.arm.forearm_length - self.config.reach_margin
         tool_inverse = np.linalg.inv(self.arm.hand.grasp_point)
@@ -549,9 +754,14 @@ class GraspTask:
         speed_limit = self.arm.max_velocity * self.config.velocity_margin * speed_fraction
         for k in range(1, samples + 1):
             tau = t_c * k / samples
-            future = KinematicState(obj.position + obj.velocity * tau + 0.5 * acceleration * tau * tau,
-                                    obj.velocity + acceleration * tau, acceleration)
-            s_future = self.surface.approach(future.position, future.velocity, future.acceleration)[0]
+            future = KinematicState(
+                obj.position + obj.velocity * tau + 0.5 * acceleration * tau * tau,
+                obj.velocity + acceleration * tau,
+                acceleration,
+            )
+            s_future = self.surface.approach(
+                future.position, future.velocity, future.acceleration
+            )[0]
             T = np.eye(4)
             T[:3, :3] = self._hand_orientation(max(s_future, 0.0))
             T[:3, 3] = controller.desired(future).position
@@ -565,19 +775,24 @@ class GraspTask:
             ratio = np.abs(q - q_prev) / (dt * speed_limit)
             j = int(np.argmax(ratio))
             if ratio[j] > 1.0:
-                return (f"its hand path needs {self.arm.joint_names[j]} at {ratio[j] * speed_fraction:.2f}x its "
-                        f"speed limit {tau:.2f} s ahead (allowed: {speed_fraction:.2f}x)")
+                return (
+                    f"its hand path needs {self.arm.joint_names[j]} at"
+                    f" {ratio[j] * speed_fraction:.2f}x its speed limit {tau:.2f} s ahead"
+                    f" (allowed: {speed_fraction:.2f}x)"
+                )
             q_prev = q
         return None
 
-    def _grasp_cycle(self, now, q, qd, estimator: ObjectEstimator, fresh: bool, lost_reason: str) -> bool | None:
+    def _grasp_cycle(
+        self, now, q, qd, estimator: ObjectEstimator, fresh: bool, lost_reason: str
+    ) -> bool | None:
         close = None
         if not fresh:
             self._go(TARGET_LOST, lost_reason, now)
             if self.state == TARGET_LOST and self.hand_closed:
                 self.result = FAILED
             return None
-        obj, _ = estimator.state_at(now, smooth_velocity=True)    # the velocity the hand must match
+        obj, _ = estimator.state_at(now, smooth_velocity=True)  # the velocity the hand must match
         s, sd, sdd = self.surface.approach(obj.position, obj.velocity, obj.acceleration)
         if self.state == CLOSING_HAND:
             self._brake()
@@ -585,24 +800,36 @@ class GraspTask:
                 self._go(CARRY_HOME, "hand closed: carrying the object home", now)
             return None
         if self._close_sent and sd > 0 and self.state == DYNAMIC_GRASP:
-            # the fingers are closing and the object now moves away from the surface: it touched the hand
-            # and bounced before a cycle saw it on the surface. That was the contact: brake and close
-            # (chasing a bouncing ball would leave the workspace); holding it decides success.
+            # the fingers are closing and the object now moves away from the surface: it touched
+            # the hand and bounced before a cycle saw it on the surface. That was the contact:
+            # brake and close (chasing a bouncing ball would leave the workspace); holding it
+            # decides success.
             hand = self._actual_grasp_point(q, qd)
-            self.contact = ContactReport(now - self.t_start, float(np.linalg.norm(hand.position - obj.position)),
-                                         float(np.linalg.norm(hand.velocity - obj.velocity)), math.nan)
+            self.contact = ContactReport(
+                now - self.t_start,
+                float(np.linalg.norm(hand.position - obj.position)),
+                float(np.linalg.norm(hand.velocity - obj.velocity)),
+                math.nan,
+            )
             self._closing_since = now
-            self._go(CLOSING_HAND, f"contact (the object bounced {s * 1e3:.0f} mm off the surface); closing "
-                                   "the hand", now)
+            self._go(
+                CLOSING_HAND,
+                f"contact (the object bounced {s * 1e3:.0f} mm off the surface); closing the hand",
+                now,
+            )
             self._brake()
             return None
         if s > 0:
             target = self.controller.desired(obj, self._dt)
             self._last_target = target
         else:
-            target = obj                      # at or past the surface: the hand moves with the object
+            target = obj  # at or past the surface: the hand moves with the object
         tracked = self._track(target, s)
-        if s > 0 and (not tracked or self._jump_time > 2 * self._dt) and self._switch_to_cubic(obj, now):
+        if (
+            s > 0
+            and (not tracked or self._jump_time > 2 * self._dt)
+            and self._switch_to_cubic(obj, now)
+        ):
             tracked = self._track(self.controller.desired(obj), s)
         if not tracked:
             self.reason += f" (object {s * 1e3:.0f} mm from the grasp surface)"
@@ -610,27 +837,42 @@ class GraspTask:
             self.result = FAILED
             return None
         t_c = time_to_contact(s, sd, sdd) if s > 0 else 0.0
-        if not self._close_sent and (s <= 0 or (t_c is not None and t_c <= self.config.close_lead)):
+        if not self._close_sent and (
+            s <= 0 or (t_c is not None and t_c <= self.config.close_lead)
+        ):
             self._close_sent = True
             self.hand_closed = True
             close = True
         if self.state == DYNAMIC_GRASP and s <= 0:
             hand = self._actual_grasp_point(q, qd)
-            self.contact = ContactReport(now - self.t_start,
-                                         float(np.linalg.norm(hand.position - obj.position)),
-                                         float(np.linalg.norm(hand.velocity - obj.velocity)),
-                                         float(np.linalg.norm((self._last_target or target).acceleration
-                                                              - obj.acceleration)))
+            self.contact = ContactReport(
+                now - self.t_start,
+                float(np.linalg.norm(hand.position - obj.position)),
+                float(np.linalg.norm(hand.velocity - obj.velocity)),
+                float(
+                    np.linalg.norm((self._last_target or target).acceleration - obj.acceleration)
+                ),
+            )
             self._closing_since = now
-            self._go(CLOSING_HAND, f"contact: {self.contact.position_error * 1e3:.1f} mm, "
-                     f"{self.contact.velocity_error * 1e3:.0f} mm/s mismatch; closing the hand", now)
+            self._go(
+                CLOSING_HAND,
+                f"contact: {self.contact.position_error * 1e3:.1f} mm, "
+                f"{self.contact.velocity_error * 1e3:.0f} mm/s mismatch; closing the hand",
+                now,
+            )
         return close
 
     def _switch_to_cubic(self, obj: KinematicState, now: float) -> bool:
-        """The quintic's path became infeasible (IK failed, or the joints lag the solution at their speed
-        limits): restart the approach with the cubic from the current object and commanded hand states, once
-        per grasp (the controllers are memoryless, so a new one starts cleanly). True if it switched."""
-        if not (isinstance(self.controller, GeometricController) and self.controller.order == "quintic"):
+        """Restart the approach with the cubic when the quintic's path became infeasible.
+
+        The quintic's path became infeasible (IK failed, or the joints lag the solution at their
+        speed limits): restart the approach with the cubic from the current object and commanded
+        hand states, once per grasp (the controllers are memoryless, so a new one starts cleanly).
+        True if it switched.
+        """
+        if not (
+            isinstance(self.controller, GeometricController) and self.controller.order == "quintic"
+        ):
             return False
         cubic = GeometricController(self.surface, "cubic")
         try:
@@ -644,9 +886,16 @@ class GraspTask:
         return True
 
     def _brake(self) -> None:
-        """Joint-space stop within the acceleration limits (the grasped object now moves with the hand)."""
+        """Joint-space stop within the acceleration limits.
+
+        The grasped object now moves with the hand.
+        """
         dt = self._dt
-        dv = np.clip(-self.qd_cmd, -self.arm.max_acceleration * 0.5 * dt, self.arm.max_acceleration * 0.5 * dt)
+        dv = np.clip(
+            -self.qd_cmd,
+            -self.arm.max_acceleration * 0.5 * dt,
+            self.arm.max_acceleration * 0.5 * dt,
+        )
         qd = self.qd_cmd + dv
         q = self.q_cmd + 0.5 * (self.qd_cmd + qd) * dt
         inside = np.clip(q, self.arm.lower, self.arm.upper)

@@ -1,14 +1,17 @@
-"""Compiled kernels of the estimator's filter bank (numba, cached on disk): the equations of filterpy's
-KalmanFilter.predict/update for a bank of 9-state constant-acceleration filters measured in position,
-evaluated for every filter of the bank in one call.
+"""Compiled kernels of the estimator's filter bank (numba, cached on disk).
 
-The state of filter f is x[f] = [x, vx, ax, y, vy, ay, z, vz, az] (base frame, m, s), its covariance
-P[f] (9x9). A measurement is a position z (3,) with covariance R (3x3). :func:`predict_update` predicts
-every filter over dt with the shared transition F and each one's process noise Q[f], gates the
-measurement on filter ``gate_filter`` (squared Mahalanobis distance of its innovation against ``gate``),
-and when it passes updates every filter (Joseph form) and returns each filter's normalized innovation
-squared. Checked against filterpy to 1e-10 in the tests.
+The equations of filterpy's KalmanFilter.predict/update for a bank of 9-state constant-acceleration
+filters measured in position, evaluated for every filter of the bank in one call.
+
+The state of filter f is x[f] = [x, vx, ax, y, vy, ay, z, vz, az] (base frame, m, s), its
+covariance P[f] (9x9). A measurement is a position z (3,) with covariance R (3x3).
+:func:`predict_update` predicts every filter over dt with the shared transition F and each one's
+process noise Q[f], gates the measurement on filter ``gate_filter`` (squared Mahalanobis distance
+of its innovation against ``gate``), and when it passes updates every filter (Joseph form) and
+returns each filter's normalized innovation squared. Checked against filterpy to 1e-10 in the
+tests.
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -19,7 +22,10 @@ POS = (0, 3, 6)
 
 @njit(cache=True, fastmath=False)
 def _inv3(S, out):
-    """out = inverse of the symmetric positive definite 3x3 S (cofactors); returns False when singular."""
+    """Invert the symmetric positive definite 3x3 S into ``out`` (cofactors).
+
+    Returns False when singular.
+    """
     a, b, c = S[0, 0], S[0, 1], S[0, 2]
     d, e, f = S[1, 0], S[1, 1], S[1, 2]
     g, h, i = S[2, 0], S[2, 1], S[2, 2]
@@ -74,8 +80,10 @@ def predict(x, P, F, Q):
 def gate_and_update(x, P, z, R, gate_filter, gate, nis):
     """Gate ``z`` on filter ``gate_filter`` and, if it passes, update every filter (Joseph form).
 
-    Returns (accepted, d2, norm of the gating filter's innovation); ``nis[f]`` receives each filter's
-    normalized innovation squared when accepted. A singular innovation covariance rejects the sample."""
+    Returns (accepted, d2, norm of the gating filter's innovation); ``nis[f]`` receives each
+    filter's normalized innovation squared when accepted. A singular innovation covariance rejects
+    the sample.
+    """
     n = x.shape[0]
     y = np.empty((n, 3))
     SI = np.empty((n, 3, 3))
@@ -145,8 +153,11 @@ def gate_and_update(x, P, z, R, gate_filter, gate, nis):
 
 @njit(cache=True)
 def measurement_covariance(C, sigma2, R, W):
-    """R = (C + C^T) / 2 + sigma2 I from the 9 row-major values C (sigma2 I alone when C is not finite),
-    and W = R^-1. Returns the mean variance of the three axes, or -1 when R is singular."""
+    """Symmetrised measurement covariance R and its inverse W.
+
+    R = (C + C^T) / 2 + sigma2 I from the 9 row-major values C (sigma2 I alone when C is not
+    finite), and W = R^-1. Returns the mean variance of the three axes, or -1 when R is singular.
+    """
     finite = True
     for k in range(9):
         if not np.isfinite(C[k]):

@@ -1,51 +1,53 @@
 """Kalman filter of the object's position, velocity and acceleration from OPTOTRAK samples.
 
-The filters are filterpy's equations (its white-noise process model, its predict/update), batched for the
-three filters below in :class:`PositionKalmanBank` and compiled (:mod:`.kalman_kernels`), the same
-numbers to 1e-10 (tested against filterpy).
+The filters are filterpy's equations (its white-noise process model, its predict/update), batched
+for the three filters below in :class:`PositionKalmanBank` and compiled (:mod:`.kalman_kernels`),
+the same numbers to 1e-10 (tested against filterpy).
 
-Per axis a constant-acceleration model driven by white jerk noise (sigma ``jerk_sigma`` m/s^3): state
-[x, vx, ax, y, vy, ay, z, vz, az] in the base frame. Each valid sample (stamped, with its covariance) is
-first gated: its innovation's squared Mahalanobis distance must be below ``gate_chi2`` (default the
-99.9 % point of chi-square with 3 degrees of freedom), else it is rejected and counted; after
-``reinit_after_rejections`` rejections in a row, the last more than ``reinit_distance`` off, the object
-has really moved (knocked, stopped by the hand) and the filter restarts from the newest sample (counted
-in ``reinitialized``). Between samples and through marker occlusions the filter predicts ("use the latest
-data to predict", thesis 3.3), and its covariance grows; :meth:`state_at` extrapolates without changing
-the filter.
+Per axis a constant-acceleration model driven by white jerk noise (sigma ``jerk_sigma`` m/s^3):
+state [x, vx, ax, y, vy, ay, z, vz, az] in the base frame. Each valid sample (stamped, with its
+covariance) is first gated: its innovation's squared Mahalanobis distance must be below
+``gate_chi2`` (default the 99.9 % point of chi-square with 3 degrees of freedom), else it is
+rejected and counted; after ``reinit_after_rejections`` rejections in a row, the last more than
+``reinit_distance`` off, the object has really moved (knocked, stopped by the hand) and the filter
+restarts from the newest sample (counted in ``reinitialized``). Between samples and through marker
+occlusions the filter predicts ("use the latest data to predict", thesis 3.3), and its covariance
+grows; :meth:`state_at` extrapolates without changing the filter.
 
 Three filters see the same accepted samples; they differ in their white jerk only, and each one's
-model is checked by the mean normalized innovation squared (NIS, 3 expected for 3-dof innovations) over
-a long and a short window of samples (:class:`ConsistencyMonitor`):
+model is checked by the mean normalized innovation squared (NIS, 3 expected for 3-dof innovations)
+over a long and a short window of samples (:class:`ConsistencyMonitor`):
 
-- FAST (``jerk_sigma``, 5 m/s^3) follows any motion; it gates the samples, decides restarts and readiness,
-  and is reported when the others do not fit.
-- STEADY (``steady_jerk_sigma``, 2 m/s^3) is reported (position, velocity, acceleration) while it fits the
-  last ``steady_nis_window`` and ``nis_short_window`` samples: on a fast weave (3-5 Hz) or a hand-held
-  approach its acceleration is about half as noisy as the fast filter's (rms 4 against 7 m/s^2 in the
-  Monte Carlo families), which the geometric map and the servo's acceleration feed-forward both carry to
-  the hand. A knock (0.6 m/s in one step) breaks its model within 10 samples, and FAST is reported
-  again; a drop's release does not (the steady filter follows it: its NIS stays near 3).
+- FAST (``jerk_sigma``, 5 m/s^3) follows any motion; it gates the samples, decides restarts and
+  readiness, and is reported when the others do not fit.
+- STEADY (``steady_jerk_sigma``, 2 m/s^3) is reported (position, velocity, acceleration) while it
+  fits the last ``steady_nis_window`` and ``nis_short_window`` samples: on a fast weave (3-5 Hz) or
+  a hand-held approach its acceleration is about half as noisy as the fast filter's (rms 4 against
+  7 m/s^2 in the Monte Carlo families), which the geometric map and the servo's acceleration
+  feed-forward both carry to the hand. A knock (0.6 m/s in one step) breaks its model within 10
+  samples, and FAST is reported again; a drop's release does not (the steady filter follows it: its
+  NIS stays near 3).
 - SMOOTH (``smooth_jerk_sigma``, 0.1 m/s^3: about 0.5 m/s^2 sigma) assumes a nearly constant
-  acceleration. While it fits the last ``nis_window`` samples (a throw, a drop, a slow sweep), the reported
-  acceleration and its sigma are its own. Its velocity is reported too when asked for (``state_at(t,
-  smooth_velocity=True)``: at contact the geometric map hands the object's velocity to the grasp point,
-  and a few cm/s of velocity noise became the contact velocity error), while it also fits the last
-  ``nis_short_window`` samples (which notices a release or a catch within ~10 samples) and agrees within
-  ``smooth_velocity_agreement`` sigmas with the reported filter's.
+  acceleration. While it fits the last ``nis_window`` samples (a throw, a drop, a slow sweep), the
+  reported acceleration and its sigma are its own. Its velocity is reported too when asked for
+  (``state_at(t, smooth_velocity=True)``: at contact the geometric map hands the object's velocity
+  to the grasp point, and a few cm/s of velocity noise became the contact velocity error), while it
+  also fits the last ``nis_short_window`` samples (which notices a release or a catch within ~10
+  samples) and agrees within ``smooth_velocity_agreement`` sigmas with the reported filter's.
 
-WEAVE (:mod:`.weave_fit`, over the last ``weave_window`` s of OPTOTRAK samples): a least-squares fit to a
-constant acceleration plus one sinusoid. While its residuals fit the samples' covariances, over the
-whole window and over its newest 20 samples, its acceleration is reported in place of the filters'
-(the constant-acceleration filters cannot follow a 3-5 Hz weave's acceleration: 4 m/s^2 rms against the
-fit's 0.3 in the Monte Carlo families; the same fit is exact on a throw). A release breaks its fit
-within about 20 ms (it is refitted every 8 ms), a restart of the filters clears it, and the filters'
-acceleration is reported again. IR fixes (``weave_max_sigma``) stay out of it.
+WEAVE (:mod:`.weave_fit`, over the last ``weave_window`` s of OPTOTRAK samples): a least-squares
+fit to a constant acceleration plus one sinusoid. While its residuals fit the samples' covariances,
+over the whole window and over its newest 20 samples, its acceleration is reported in place of the
+filters' (the constant-acceleration filters cannot follow a 3-5 Hz weave's acceleration: 4 m/s^2
+rms against the fit's 0.3 in the Monte Carlo families; the same fit is exact on a throw). A release
+breaks its fit within about 20 ms (it is refitted every 8 ms), a restart of the filters clears it,
+and the filters' acceleration is reported again. IR fixes (``weave_max_sigma``) stay out of it.
 
 Between samples and through occlusions the state is extrapolated with the reported acceleration.
 
 Units: m, s. Times are the samples' stamps (simulated or robot clock).
 """
+
 from __future__ import annotations
 
 import math
@@ -71,54 +73,92 @@ class EstimatorError(GeograspError):
 
 @dataclass(frozen=True)
 class EstimatorConfig:
-    jerk_sigma: float = parameter(5.0, "Kalman filter process noise (white jerk), fast filter", "m/s^3", 0.01,
-                                  1000.0)   # a ball moved by hand; 0 would be ballistic flight
+    jerk_sigma: float = parameter(
+        5.0, "Kalman filter process noise (white jerk), fast filter", "m/s^3", 0.01, 1000.0
+    )  # a ball moved by hand; 0 would be ballistic flight
     initial_velocity_sigma: float = 2.0  # m/s
     initial_acceleration_sigma: float = 10.0  # m/s^2
     gate_chi2: float = CHI2_3DOF_999
-    ready_velocity_sigma: float = 0.1    # m/s: the state is usable once the velocity is known this well
+    ready_velocity_sigma: float = (
+        0.1  # m/s: the state is usable once the velocity is known this well
+    )
     min_measurement_sigma: float = 1e-4  # m: floor on the measurement noise
-    smooth_jerk_sigma: float = 0.1       # m/s^3: the smooth (near-constant-acceleration) filter
-    steady_jerk_sigma: float = parameter(2.0, "White jerk of the steady filter, reported while its model fits",
-                                         "m/s^3", 0.01, 1000.0)
-    steady_nis_window: int = 50          # samples over which the steady filter's consistency is judged
-    max_steady_nis_mean: float = 4.5     # about 4 standard errors above the expected 3 for 50 samples
-    nis_window: int = 100                # samples over which the smooth filter's consistency is judged
-    max_nis_mean: float = 4.0            # 3 expected; 4 is about 4 standard errors above for 100 samples
-    nis_short_window: int = 10           # ... and over the last few, to notice a change within ~10 ms
-    max_nis_short_mean: float = 6.0      # about the 99.9 % point of the mean of 10 chi-square(3) samples
-    smooth_velocity_agreement: float = 3.0   # the smooth velocity is reported only within this many fast-filter
+    smooth_jerk_sigma: float = 0.1  # m/s^3: the smooth (near-constant-acceleration) filter
+    steady_jerk_sigma: float = parameter(
+        2.0,
+        "White jerk of the steady filter, reported while its model fits",
+        "m/s^3",
+        0.01,
+        1000.0,
+    )
+    steady_nis_window: int = 50  # samples over which the steady filter's consistency is judged
+    max_steady_nis_mean: float = 4.5  # about 4 standard errors above the expected 3 for 50 samples
+    nis_window: int = 100  # samples over which the smooth filter's consistency is judged
+    max_nis_mean: float = 4.0  # 3 expected; 4 is about 4 standard errors above for 100 samples
+    nis_short_window: int = 10  # ... and over the last few, to notice a change within ~10 ms
+    max_nis_short_mean: float = (
+        6.0  # about the 99.9 % point of the mean of 10 chi-square(3) samples
+    )
+    smooth_velocity_agreement: float = (
+        3.0  # the smooth velocity is reported only within this many fast-filter
+    )
     #                                          sigmas of the fast one (per axis)
-    reinit_after_rejections: int = 10    # this many gated-out samples in a row, the last one farther than
-    reinit_distance: float = 0.01        # m from the prediction: the object really moved (knocked, or
-    #                                      stopped by the hand); restart the filter there. A motion the
-    #                                      model only fits loosely (a fast oscillation) misses the gate by
-    #                                      millimetres and keeps the filter
-    weave_window: float = parameter(0.3, "Span of the weave fit (constant acceleration plus one sinusoid), whose "
-                                    "acceleration is reported while it fits; 0 turns it off", "s", 0.0, 2.0)
-    #                                      s of samples the weave fit (constant acceleration plus one
-    #                                      sinusoid, weave_fit.py) spans; its acceleration is reported while it
-    #                                      fits them. 0: off
-    weave_max_age: float = 0.02          # s: the fit's acceleration is used up to this long after its newest sample
-    weave_max_sigma: float = 0.005       # m: samples less certain than this on some axis stay out of the fit
-    #                                      (the IR fixes, blind along the palm axis; the fit is unweighted)
+    reinit_after_rejections: int = (
+        10  # this many gated-out samples in a row, the last one farther than
+    )
+    reinit_distance: float = 0.01  # m from the prediction: the object really moved (knocked, or
+    # stopped by the hand); restart the filter there. A motion the model only fits loosely (a fast
+    # oscillation) misses the gate by millimetres and keeps the filter
+    weave_window: float = parameter(
+        0.3,
+        "Span of the weave fit (constant acceleration plus one sinusoid), whose "
+        "acceleration is reported while it fits; 0 turns it off",
+        "s",
+        0.0,
+        2.0,
+    )
+    # s of samples the weave fit (constant acceleration plus one sinusoid, weave_fit.py) spans; its
+    # acceleration is reported while it fits them. 0: off
+    weave_max_age: float = (
+        0.02  # s: the fit's acceleration is used up to this long after its newest sample
+    )
+    weave_max_sigma: float = (
+        0.005  # m: samples less certain than this on some axis stay out of the fit
+    )
+    # (the IR fixes, blind along the palm axis; the fit is unweighted)
 
     def __post_init__(self) -> None:
-        for name in ("jerk_sigma", "smooth_jerk_sigma", "steady_jerk_sigma", "initial_velocity_sigma",
-                     "initial_acceleration_sigma", "gate_chi2", "min_measurement_sigma"):
+        for name in (
+            "jerk_sigma",
+            "smooth_jerk_sigma",
+            "steady_jerk_sigma",
+            "initial_velocity_sigma",
+            "initial_acceleration_sigma",
+            "gate_chi2",
+            "min_measurement_sigma",
+        ):
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0):
                 raise EstimatorError(f"{name} must be a positive finite number, got {value!r}")
         if not (math.isfinite(self.weave_window) and self.weave_window >= 0.0):
-            raise EstimatorError(f"weave_window must be a finite number of seconds >= 0, got {self.weave_window!r}")
+            raise EstimatorError(
+                f"weave_window must be a finite number of seconds >= 0, got {self.weave_window!r}"
+            )
         if self.weave_window > 0.0:
             try:
                 WeaveFitConfig(window=self.weave_window)
             except ValueError as exc:
                 raise EstimatorError(f"weave_window {self.weave_window} s: {exc}") from None
-        for name in ("nis_window", "nis_short_window", "steady_nis_window", "reinit_after_rejections"):
+        for name in (
+            "nis_window",
+            "nis_short_window",
+            "steady_nis_window",
+            "reinit_after_rejections",
+        ):
             if int(getattr(self, name)) < 1:
-                raise EstimatorError(f"{name} must be at least 1 sample, got {getattr(self, name)!r}")
+                raise EstimatorError(
+                    f"{name} must be at least 1 sample, got {getattr(self, name)!r}"
+                )
 
 
 def _transition(dt: float) -> np.ndarray:
@@ -126,15 +166,18 @@ def _transition(dt: float) -> np.ndarray:
     return np.kron(np.eye(3), block)
 
 
-POSITION = slice(0, 9, 3)        # x, y, z in the state [x, vx, ax, y, vy, ay, z, vz, az]
+POSITION = slice(0, 9, 3)  # x, y, z in the state [x, vx, ax, y, vy, ay, z, vz, az]
 
 
 class PositionKalmanBank:
-    """``n`` linear Kalman filters of the 9-state constant-acceleration model, measured in position only
-    (H selects x, y, z), that see the same measurements: they differ in their process noise. The equations
-    of filterpy's KalmanFilter.predict/update (Joseph-form covariance update), evaluated for all filters in
-    one compiled call (:mod:`.kalman_kernels`); checked against filterpy to 1e-10 in the tests. ``x`` (n, 9),
-    ``P`` (n, 9, 9); Q (n, 9, 9)."""
+    """A bank of linear Kalman filters of the constant-acceleration model.
+
+    ``n`` linear Kalman filters of the 9-state constant-acceleration model, measured in position
+    only (H selects x, y, z), that see the same measurements: they differ in their process noise.
+    The equations of filterpy's KalmanFilter.predict/update (Joseph-form covariance update),
+    evaluated for all filters in one compiled call (:mod:`.kalman_kernels`); checked against
+    filterpy to 1e-10 in the tests. ``x`` (n, 9), ``P`` (n, 9, 9); Q (n, 9, 9).
+    """
 
     def __init__(self, n: int) -> None:
         self.x = np.zeros((n, 9))
@@ -145,25 +188,39 @@ class PositionKalmanBank:
         kernels.predict(self.x, self.P, F, Q)
 
     def innovation(self, z: np.ndarray, R: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Innovations y = z - H x (n, 3) and the inverses of their covariances S = H P H' + R (n, 3, 3)."""
+        """Innovations y = z - H x (n, 3) and the inverses of their covariances S = H P H' + R.
+
+        N, 3, 3.
+        """
         return z - self.x[:, POSITION], np.linalg.inv(self.P[:, POSITION, POSITION] + R)
 
-    def gate_and_update(self, z: np.ndarray, R: np.ndarray, gate_filter: int, gate: float) -> tuple[bool, float, float]:
-        """Gate the measurement on filter ``gate_filter`` (squared Mahalanobis distance of its innovation
-        against ``gate``) and, if it passes, update every filter; each filter's NIS is then in
-        :attr:`nis`. Returns (accepted, the distance, the norm of the gating filter's innovation, m)."""
+    def gate_and_update(
+        self, z: np.ndarray, R: np.ndarray, gate_filter: int, gate: float
+    ) -> tuple[bool, float, float]:
+        """Gate the measurement and, if it passes, update every filter.
+
+        Gate the measurement on filter ``gate_filter`` (squared Mahalanobis distance of its
+        innovation against ``gate``) and, if it passes, update every filter; each filter's NIS is
+        then in :attr:`nis`. Returns (accepted, the distance, the norm of the gating filter's
+        innovation, m).
+        """
         return kernels.gate_and_update(self.x, self.P, z, R, gate_filter, gate, self.nis)
 
 
-FAST, SMOOTH, STEADY = 0, 1, 2      # the estimator's filters in its bank
+FAST, SMOOTH, STEADY = 0, 1, 2  # the estimator's filters in its bank
 
 
 class ConsistencyMonitor:
-    """Running means of one filter's normalized innovation squared (NIS) over a long and a short window of
-    samples: the filter's model fits while both stay at or below their limits (3 expected for 3-dof
-    innovations)."""
+    """Running means of one filter's normalized innovation squared (NIS).
 
-    def __init__(self, window: int, max_mean: float, short_window: int, max_short_mean: float) -> None:
+    Running means of one filter's normalized innovation squared (NIS) over a long and a short
+    window of samples: the filter's model fits while both stay at or below their limits (3 expected
+    for 3-dof innovations).
+    """
+
+    def __init__(
+        self, window: int, max_mean: float, short_window: int, max_short_mean: float
+    ) -> None:
         self._long: deque[float] = deque(maxlen=window)
         self._short: deque[float] = deque(maxlen=short_window)
         self._long_sum = 0.0
@@ -184,31 +241,42 @@ class ConsistencyMonitor:
     @property
     def consistent(self) -> bool:
         """The long window is full and its mean within the limit."""
-        return len(self._long) == self._long.maxlen and self._long_sum / len(self._long) <= self.max_mean
+        return (
+            len(self._long) == self._long.maxlen
+            and self._long_sum / len(self._long) <= self.max_mean
+        )
 
     @property
     def current(self) -> bool:
-        """Consistent, and the short window's mean within its limit too (a change shows there first)."""
+        """Consistent, and the short window's mean within its limit too.
+
+        A change shows there first.
+        """
         return self.consistent and sum(self._short) / len(self._short) <= self.max_short_mean
 
 
 class ObjectEstimator:
     def __init__(self, config: EstimatorConfig | None = None) -> None:
         self.config = c = config or EstimatorConfig()
-        self.filters = PositionKalmanBank(3)      # FAST, SMOOTH and STEADY (their jerk sigmas)
-        self._smooth = ConsistencyMonitor(c.nis_window, c.max_nis_mean, c.nis_short_window, c.max_nis_short_mean)
-        self._steady = ConsistencyMonitor(c.steady_nis_window, c.max_steady_nis_mean, c.nis_short_window,
-                                          c.max_nis_short_mean)
+        self.filters = PositionKalmanBank(3)  # FAST, SMOOTH and STEADY (their jerk sigmas)
+        self._smooth = ConsistencyMonitor(
+            c.nis_window, c.max_nis_mean, c.nis_short_window, c.max_nis_short_mean
+        )
+        self._steady = ConsistencyMonitor(
+            c.steady_nis_window, c.max_steady_nis_mean, c.nis_short_window, c.max_nis_short_mean
+        )
         self.time: float | None = None
         self.last_measurement_time = -math.inf
         self.accepted = 0
         self.rejected = 0
-        self.reinitialized = 0               # restarts after reinit_after_rejections outliers in a row
+        self.reinitialized = 0  # restarts after reinit_after_rejections outliers in a row
         self._rejected_streak = 0
         self.invalid = 0
         self._models: dict[float, tuple[np.ndarray, np.ndarray]] = {}
         self._state_cache: tuple | None = None
-        self.weave = WeaveFit(WeaveFitConfig(window=c.weave_window)) if c.weave_window > 0 else None
+        self.weave = (
+            WeaveFit(WeaveFitConfig(window=c.weave_window)) if c.weave_window > 0 else None
+        )
 
     @property
     def initialized(self) -> bool:
@@ -224,31 +292,46 @@ class ObjectEstimator:
 
     @property
     def smooth_consistent(self) -> bool:
-        """True when the near-constant-acceleration hypothesis fits the last ``nis_window`` samples."""
+        """True when the constant-acceleration hypothesis fits the last ``nis_window`` samples."""
         return self._smooth.consistent
 
     @property
     def smooth_current(self) -> bool:
-        """True when the smooth filter is consistent and also fits the last ``nis_short_window`` samples (a
-        release or a catch breaks that within a few samples; the long window notices only later)."""
+        """True when the smooth filter is consistent and fits the short window.
+
+        True when the smooth filter is consistent and also fits the last ``nis_short_window``
+        samples (a release or a catch breaks that within a few samples; the long window notices
+        only later).
+        """
         return self._smooth.current
 
     @property
     def reporting_filter(self) -> int:
-        """Index in :attr:`filters` of the filter whose position and velocity are reported: STEADY while it
-        fits the last ``steady_nis_window`` and ``nis_short_window`` samples, else FAST."""
+        """Index in :attr:`filters` of the filter whose position and velocity are reported.
+
+        STEADY while it fits the last ``steady_nis_window`` and ``nis_short_window`` samples, else
+        FAST.
+        """
         return STEADY if self._steady.current else FAST
 
     def _model(self, dt: float) -> tuple[np.ndarray, np.ndarray]:
-        """F and the stacked Q of the bank's filters for a step of dt, memoised (the sample
-        period repeats)."""
+        """F and the stacked Q of the bank's filters for a step of dt, memoised.
+
+        The sample period repeats.
+        """
         key = round(dt, 9)
         cached = self._models.get(key)
         if cached is None:
             c = self.config
-            cached = (_transition(dt), np.stack([Q_discrete_white_noise(dim=3, dt=dt, var=sigma ** 2, block_size=3)
-                                                 for sigma in (c.jerk_sigma, c.smooth_jerk_sigma,
-                                                               c.steady_jerk_sigma)]))
+            cached = (
+                _transition(dt),
+                np.stack(
+                    [
+                        Q_discrete_white_noise(dim=3, dt=dt, var=sigma**2, block_size=3)
+                        for sigma in (c.jerk_sigma, c.smooth_jerk_sigma, c.steady_jerk_sigma)
+                    ]
+                ),
+            )
             if len(self._models) < 64:
                 self._models[key] = cached
         return cached
@@ -264,19 +347,28 @@ class ObjectEstimator:
             self._predict(t - self.time)
 
     def update(self, t: float, position, covariance=None, max_lag: float = 0.0) -> bool:
-        """Fuse one valid sample. Returns False (and counts it) when gated out or invalid. A sample up to
-        ``max_lag`` s older than the filter is carried forward to it (for a sensor batched differently)."""
+        """Fuse one valid sample.
+
+        Returns False (and counts it) when gated out or invalid. A sample up to ``max_lag`` s older
+        than the filter is carried forward to it (for a sensor batched differently).
+        """
         try:
             px, py, pz = (float(v) for v in position)
         except (TypeError, ValueError):
             px = math.nan
-        if not (math.isfinite(px) and math.isfinite(py) and math.isfinite(pz) and math.isfinite(t)):
+        if not (
+            math.isfinite(px) and math.isfinite(py) and math.isfinite(pz) and math.isfinite(t)
+        ):
             self.invalid += 1
             return False
         z = np.array((px, py, pz))
-        sigma2 = self.config.min_measurement_sigma ** 2
+        sigma2 = self.config.min_measurement_sigma**2
         R, W = np.empty((3, 3)), np.empty((3, 3))
-        C = np.full(9, math.nan) if covariance is None else np.asarray(covariance, dtype=float).reshape(9)
+        C = (
+            np.full(9, math.nan)
+            if covariance is None
+            else np.asarray(covariance, dtype=float).reshape(9)
+        )
         variance = kernels.measurement_covariance(C, sigma2, R, W)
         if variance < 0:
             self.invalid += 1
@@ -287,48 +379,65 @@ class ObjectEstimator:
         if t < self.time - 1e-9:
             lag = self.time - t
             if lag > max_lag:
-                self.invalid += 1      # older than the filter: out of order, not used
+                self.invalid += 1  # older than the filter: out of order, not used
                 return False
-            # a slightly late sample (another sensor's batching): carry it to the filter's time along the
-            # estimated motion, its noise grown by the velocity uncertainty over the lag
+            # a slightly late sample (another sensor's batching): carry it to the filter's time
+            # along the estimated motion, its noise grown by the velocity uncertainty over the lag
             x = self.filters.x[FAST]
             z = z + x[1::3] * lag + 0.5 * x[2::3] * lag * lag
             R = R + self.filters.P[FAST, 1::3, 1::3] * lag * lag
             W = np.linalg.inv(R)
             t = self.time
         self._predict(t - self.time)
-        accepted, _d2, innovation_norm = self.filters.gate_and_update(z, R, FAST, self.config.gate_chi2)
+        accepted, _d2, innovation_norm = self.filters.gate_and_update(
+            z, R, FAST, self.config.gate_chi2
+        )
         if not accepted:
             self.rejected += 1
             self._rejected_streak += 1
-            if self._rejected_streak < self.config.reinit_after_rejections or \
-                    innovation_norm <= self.config.reinit_distance:
+            if (
+                self._rejected_streak < self.config.reinit_after_rejections
+                or innovation_norm <= self.config.reinit_distance
+            ):
                 return False
-            # not an outlier: the object is elsewhere than the model allows. Restart from this sample (the
-            # velocity and acceleration unknown again: ready() is False until they converge)
+            # not an outlier: the object is elsewhere than the model allows. Restart from this
+            # sample (the velocity and acceleration unknown again: ready() is False until they
+            # converge)
             self.reinitialized += 1
             self._start(t, z, R)
             return True
         self._rejected_streak = 0
-        nis = self.filters.nis                          # each filter's consistency
+        nis = self.filters.nis  # each filter's consistency
         self._smooth.add(float(nis[SMOOTH]))
         self._steady.add(float(nis[STEADY]))
-        if self.weave is not None and max(R[0, 0], R[1, 1], R[2, 2]) <= self.config.weave_max_sigma ** 2:
+        if (
+            self.weave is not None
+            and max(R[0, 0], R[1, 1], R[2, 2]) <= self.config.weave_max_sigma**2
+        ):
             self.weave.add(t, z, R, W)
         self.last_measurement_time = t
         self.accepted += 1
         return True
 
     def _start(self, t: float, z: np.ndarray, R: np.ndarray) -> None:
-        """(Re)start the filters at the sample z (covariance R) taken at t: velocity and acceleration
-        unknown."""
+        """(Re)start the filters at the sample z (covariance R) taken at t."""
         c = self.config
         x = np.zeros(9)
         x[POSITION] = z
         self.filters.x[:] = x
-        self.filters.P[:] = np.diag([R[0, 0], c.initial_velocity_sigma ** 2, c.initial_acceleration_sigma ** 2,
-                                     R[1, 1], c.initial_velocity_sigma ** 2, c.initial_acceleration_sigma ** 2,
-                                     R[2, 2], c.initial_velocity_sigma ** 2, c.initial_acceleration_sigma ** 2])
+        self.filters.P[:] = np.diag(
+            [
+                R[0, 0],
+                c.initial_velocity_sigma**2,
+                c.initial_acceleration_sigma**2,
+                R[1, 1],
+                c.initial_velocity_sigma**2,
+                c.initial_acceleration_sigma**2,
+                R[2, 2],
+                c.initial_velocity_sigma**2,
+                c.initial_acceleration_sigma**2,
+            ]
+        )
         self._smooth.clear()
         self._steady.clear()
         if self.weave is not None:
@@ -339,12 +448,15 @@ class ObjectEstimator:
         self.last_measurement_time = t
         self.accepted += 1
 
-    def state_at(self, t: float, smooth_velocity: bool = False) -> tuple[KinematicState, np.ndarray]:
-        """Object state extrapolated to t (without changing the filter) and its 3x3 position covariance.
+    def state_at(
+        self, t: float, smooth_velocity: bool = False
+    ) -> tuple[KinematicState, np.ndarray]:
+        """Object state extrapolated to t and its 3x3 position covariance.
 
-        ``smooth_velocity``: report the smooth filter's velocity when it is current and agrees with the
-        reported filter's (for matching the object's velocity at contact); else the reported filter's:
-        STEADY's while its model fits, else FAST's."""
+        ``smooth_velocity``: report the smooth filter's velocity when it is current and agrees with
+        the reported filter's (for matching the object's velocity at contact); else the reported
+        filter's: STEADY's while its model fits, else FAST's.
+        """
         if self.time is None:
             raise EstimatorError("the estimator has no measurement yet")
         key = (t, self.time, self.accepted, smooth_velocity)
@@ -357,23 +469,25 @@ class ObjectEstimator:
         acceleration = self.filters.x[SMOOTH if consistent else primary, 2::3].copy()
         position, velocity = x[POSITION].copy(), x[1::3].copy()
         if smooth_velocity and self.smooth_current:
-            # the smooth filter's velocity (a few mm/s of noise against the fast filter's cm/s), which the
-            # geometric map hands to the grasp point at contact, if it agrees with the reported one
+            # the smooth filter's velocity (a few mm/s of noise against the fast filter's cm/s),
+            # which the geometric map hands to the grasp point at contact, if it agrees with the
+            # reported one
             smooth = self.filters.x[SMOOTH, 1::3]
             agreement = self.config.smooth_velocity_agreement * np.sqrt(P[1::3, 1::3].diagonal())
             if np.all(np.abs(smooth - velocity) <= agreement):
                 velocity = smooth.copy()
         weave = self.weave_estimate(t)
         if weave is not None:
-            # the weave fit's acceleration: 0.3 against 4 m/s^2 rms on a 4 Hz weave (its velocity and
-            # position are not used: on a released ball they lag the filters')
+            # the weave fit's acceleration: 0.3 against 4 m/s^2 rms on a 4 Hz weave (its velocity
+            # and position are not used: on a released ball they lag the filters')
             acceleration = weave.at(t)[2]
         if dt > 0:
             F, Q = self._model(dt)
             P = F @ P @ F.T + Q[primary]
-            # extrapolate with the smooth filter's acceleration while it is consistent (0.5 m/s^2 sigma); else
-            # with the reported filter's own: noisier but unbiased, which a released or thrown
-            # object needs (constant velocity would leave it floating through an occlusion)
+            # extrapolate with the smooth filter's acceleration while it is consistent (0.5 m/s^2
+            # sigma); else with the reported filter's own: noisier but unbiased, which a released
+            # or thrown object needs (constant velocity would leave it floating through an
+            # occlusion)
             position = position + velocity * dt + 0.5 * acceleration * dt * dt
             velocity = velocity + acceleration * dt
         state = KinematicState(position, velocity, acceleration)
@@ -382,12 +496,19 @@ class ObjectEstimator:
         return result
 
     def weave_estimate(self, t: float):
-        """The weave fit (:class:`~.weave_fit.WeaveEstimate`) when it fits its window and its newest fitted
-        sample is at most ``weave_max_age`` s before t; else None."""
+        """Return the weave fit when it fits its window and is recent; else None.
+
+        The weave fit (:class:`~.weave_fit.WeaveEstimate`) when it fits its window and its newest
+        fitted sample is at most ``weave_max_age`` s before t; else None.
+        """
         if self.weave is None or self.time is None:
             return None
         estimate = self.weave.estimate()
-        if estimate is None or not estimate.consistent or t - estimate.time > self.config.weave_max_age:
+        if (
+            estimate is None
+            or not estimate.consistent
+            or t - estimate.time > self.config.weave_max_age
+        ):
             return None
         return estimate
 
@@ -397,7 +518,10 @@ class ObjectEstimator:
         return float(math.sqrt(self.filters.P[FAST, 1::3, 1::3].diagonal().max()))
 
     def acceleration_sigma(self) -> float:
-        """Sigma (m/s^2, worst axis) of the reported acceleration: the smooth filter's while consistent."""
+        """Sigma (m/s^2, worst axis) of the reported acceleration.
+
+        The smooth filter's while consistent.
+        """
         if self.time is None:
             return math.inf
         P = self.filters.P[SMOOTH if self.smooth_consistent else self.reporting_filter]

@@ -1,18 +1,20 @@
 """Replanning baselines (thesis 2.2) and a modern one (Ruckig).
 
 Every cycle the object's latest state is extrapolated with a constant-velocity (CV) or
-constant-acceleration (CA) model to its intercept with the grasp surface, and a trajectory is planned
-from the current desired hand state to the predicted intercept state (matched position, velocity and
-acceleration) arriving at the predicted time:
+constant-acceleration (CA) model to its intercept with the grasp surface, and a trajectory is
+planned from the current desired hand state to the predicted intercept state (matched position,
+velocity and acceleration) arriving at the predicted time:
 
-- ``replan-cv`` / ``replan-ca``: a quintic polynomial in time (the thesis's "traditional" approach);
-- ``replan-ruckig``: Ruckig's jerk-limited trajectory (velocity, acceleration and jerk limits) with the
-  predicted time to contact as its minimum duration, replanned every cycle from its own last state
-  (CA prediction).
+- ``replan-cv`` / ``replan-ca``: a quintic polynomial in time (the thesis's "traditional"
+  approach);
+- ``replan-ruckig``: Ruckig's jerk-limited trajectory (velocity, acceleration and jerk limits) with
+  the predicted time to contact as its minimum duration, replanned every cycle from its own last
+  state (CA prediction).
 
-Only the first ``dt`` of each plan is used. When no intercept is predicted (the object moves away), the
-desired hand keeps its position and comes to rest. Units: m, s; base frame.
+Only the first ``dt`` of each plan is used. When no intercept is predicted (the object moves away),
+the desired hand keeps its position and comes to rest. Units: m, s; base frame.
 """
+
 from __future__ import annotations
 
 import math
@@ -27,22 +29,29 @@ from .geometric import GeometricControllerError, InvalidInitialState, KinematicS
 
 @dataclass(frozen=True)
 class Intercept:
-    time: float                 # s from now
-    state: KinematicState       # predicted object state at the intercept
+    time: float  # s from now
+    state: KinematicState  # predicted object state at the intercept
 
 
-def predict_intercept(surface: GraspSurface, obj: KinematicState, model: str, horizon: float = 10.0) -> Intercept | None:
+def predict_intercept(
+    surface: GraspSurface, obj: KinematicState, model: str, horizon: float = 10.0
+) -> Intercept | None:
     """Earliest t in (0, horizon] at which the extrapolated object reaches the surface, or None."""
     p, v = obj.position, obj.velocity
     a = obj.acceleration if model == "ca" else np.zeros(3)
     if isinstance(surface, PlaneSurface):
         n = surface.normal
-        coeffs = [0.5 * float(n @ a), float(n @ v), float(n @ p) - surface.offset]   # in t^2, t, 1
+        coeffs = [0.5 * float(n @ a), float(n @ v), float(n @ p) - surface.offset]  # in t^2, t, 1
     else:
         d = p - surface.centre
         # |d + v t + a t^2 / 2|^2 - R^2 = 0 (quartic for CA, quadratic for CV)
-        coeffs = [0.25 * float(a @ a), float(v @ a), float(v @ v + d @ a), 2.0 * float(d @ v),
-                  float(d @ d) - surface.radius ** 2]
+        coeffs = [
+            0.25 * float(a @ a),
+            float(v @ a),
+            float(v @ v + d @ a),
+            2.0 * float(d @ v),
+            float(d @ d) - surface.radius**2,
+        ]
     while coeffs and abs(coeffs[0]) < 1e-15:
         coeffs = coeffs[1:]
     if len(coeffs) < 2:
@@ -58,7 +67,7 @@ def predict_intercept(surface: GraspSurface, obj: KinematicState, model: str, ho
 def quintic_coefficients(p0, v0, a0, p1, v1, a1, T: float) -> np.ndarray:
     """(6, 3) coefficients c_k of p(t) = sum c_k t^k joining two states over T."""
     p0, v0, a0, p1, v1, a1 = (np.asarray(x, dtype=float) for x in (p0, v0, a0, p1, v1, a1))
-    T2, T3, T4, T5 = T * T, T ** 3, T ** 4, T ** 5
+    T2, T3, T4, T5 = T * T, T**3, T**4, T**5
     c3 = (20 * (p1 - p0) - (8 * v1 + 12 * v0) * T - (3 * a0 - a1) * T2) / (2 * T3)
     c4 = (30 * (p0 - p1) + (14 * v1 + 16 * v0) * T + (3 * a0 - 2 * a1) * T2) / (2 * T4)
     c5 = (12 * (p1 - p0) - (6 * v1 + 6 * v0) * T - (a0 - a1) * T2) / (2 * T5)
@@ -66,14 +75,17 @@ def quintic_coefficients(p0, v0, a0, p1, v1, a1, T: float) -> np.ndarray:
 
 
 def evaluate_quintic(c: np.ndarray, t: float) -> KinematicState:
-    powers = np.array([t ** k for k in range(6)])
+    powers = np.array([t**k for k in range(6)])
     d1 = np.array([0.0] + [k * t ** (k - 1) for k in range(1, 6)])
     d2 = np.array([0.0, 0.0] + [k * (k - 1) * t ** (k - 2) for k in range(2, 6)])
     return KinematicState(powers @ c, d1 @ c, d2 @ c)
 
 
 class _ReplannerBase:
-    """What both replanners share: start from the robot's state; at or past the surface, move with the object."""
+    """What both replanners share: start from the robot's state.
+
+    At or past the surface, move with the object.
+    """
 
     surface: GraspSurface
     current: KinematicState | None
@@ -84,14 +96,16 @@ class _ReplannerBase:
             raise InvalidInitialState("initial states must be finite")
         s0 = self.surface.approach(obj.position, obj.velocity, obj.acceleration)[0]
         if not s0 > 1e-9:
-            raise InvalidInitialState(f"the object starts on or behind the grasp surface (s0 = {s0:.6g} m)")
+            raise InvalidInitialState(
+                f"the object starts on or behind the grasp surface (s0 = {s0:.6g} m)"
+            )
         self.current = robot
 
     def _in_contact(self, obj: KinematicState) -> bool:
         if self.surface.approach(obj.position, obj.velocity, obj.acceleration)[0] > 0.0:
             return False
         self.last_intercept = None
-        self.current = obj              # contact: the hand moves with the object
+        self.current = obj  # contact: the hand moves with the object
         return True
 
 
@@ -126,20 +140,34 @@ class Replanner(_ReplannerBase):
             nxt = KinematicState(cur.position.copy(), np.zeros(3), np.zeros(3))
         else:
             # the plan starts at the previous desired state, dt before the object's sample
-            c = quintic_coefficients(cur.position, cur.velocity, cur.acceleration, intercept.state.position,
-                                     intercept.state.velocity, intercept.state.acceleration, intercept.time + dt)
+            c = quintic_coefficients(
+                cur.position,
+                cur.velocity,
+                cur.acceleration,
+                intercept.state.position,
+                intercept.state.velocity,
+                intercept.state.acceleration,
+                intercept.time + dt,
+            )
             nxt = evaluate_quintic(c, dt)
         self.current = nxt
         return nxt
 
 
 class RuckigReplanner(_ReplannerBase):
-    """Ruckig (jerk-limited, time-synchronised) replanning to the CA-predicted intercept every cycle."""
+    """Ruckig (jerk-limited) replanning to the CA-predicted intercept every cycle."""
 
     name = "replan-ruckig"
 
-    def __init__(self, surface: GraspSurface, dt: float, max_velocity: float = 3.0, max_acceleration: float = 30.0,
-                 max_jerk: float = 1000.0, horizon: float = 10.0) -> None:
+    def __init__(
+        self,
+        surface: GraspSurface,
+        dt: float,
+        max_velocity: float = 3.0,
+        max_acceleration: float = 30.0,
+        max_jerk: float = 1000.0,
+        horizon: float = 10.0,
+    ) -> None:
         from ruckig import InputParameter, OutputParameter, Ruckig
 
         if not (math.isfinite(dt) and dt > 0):
@@ -176,16 +204,25 @@ class RuckigReplanner(_ReplannerBase):
             inp.minimum_duration = None
         else:
             target = intercept.state
-            inp.minimum_duration = intercept.time + self.dt   # from the previous state, one cycle earlier
+            inp.minimum_duration = (
+                intercept.time + self.dt
+            )  # from the previous state, one cycle earlier
         inp.target_position = target.position.tolist()
-        inp.target_velocity = np.clip(target.velocity, -0.999 * inp.max_velocity[0], 0.999 * inp.max_velocity[0]).tolist()
-        inp.target_acceleration = np.clip(target.acceleration, -0.999 * inp.max_acceleration[0],
-                                          0.999 * inp.max_acceleration[0]).tolist()
+        inp.target_velocity = np.clip(
+            target.velocity, -0.999 * inp.max_velocity[0], 0.999 * inp.max_velocity[0]
+        ).tolist()
+        inp.target_acceleration = np.clip(
+            target.acceleration, -0.999 * inp.max_acceleration[0], 0.999 * inp.max_acceleration[0]
+        ).tolist()
         self.last_result = self._otg.update(inp, self._out)
         if self.last_result not in (Result.Working, Result.Finished):
             nxt = KinematicState(cur.position.copy(), np.zeros(3), np.zeros(3))
         else:
             out = self._out
-            nxt = KinematicState(np.array(out.new_position), np.array(out.new_velocity), np.array(out.new_acceleration))
+            nxt = KinematicState(
+                np.array(out.new_position),
+                np.array(out.new_velocity),
+                np.array(out.new_acceleration),
+            )
         self.current = nxt
         return nxt

@@ -1,11 +1,12 @@
 """Run a catch controller (geometric or replanning) over a sampled object trajectory.
 
-The common layer under ``geograsp plan``, ``geograsp figures``, the property tests and the benchmark:
-:func:`plan` feeds the object's state at each sample to the controller and returns the desired hand
-states, the contact (the first crossing of the grasp surface, interpolated between samples) with the
-position, velocity and acceleration mismatches there, the Condition 2 margin and the compute time of
-every step.
+The common layer under ``geograsp plan``, ``geograsp figures``, the property tests and the
+benchmark: :func:`plan` feeds the object's state at each sample to the controller and returns the
+desired hand states, the contact (the first crossing of the grasp surface, interpolated between
+samples) with the position, velocity and acceleration mismatches there, the Condition 2 margin and
+the compute time of every step.
 """
+
 from __future__ import annotations
 
 import math
@@ -16,27 +17,40 @@ import numpy as np
 
 from geograsp_core.surfaces import GraspSurface, PlaneSurface
 
-from .geometric import GeometricController, GeometricControllerError, KinematicState, PlaneCubicStep
+from .geometric import (
+    GeometricController,
+    GeometricControllerError,
+    KinematicState,
+    PlaneCubicStep,
+)
 from .replanning import Replanner, RuckigReplanner
 
-CONTROLLER_NAMES = ("geometric-cubic", "geometric-quintic", "replan-cv", "replan-ca", "replan-ruckig")
+CONTROLLER_NAMES = (
+    "geometric-cubic",
+    "geometric-quintic",
+    "replan-cv",
+    "replan-ca",
+    "replan-ruckig",
+)
 
 
 @dataclass
 class PlanResult:
     controller: str
-    t: np.ndarray                  # (N,) s
-    position: np.ndarray           # (N, 3) desired hand position, m
-    velocity: np.ndarray           # (N, 3) m/s
-    acceleration: np.ndarray       # (N, 3) m/s^2
-    contact_time: float | None     # s, None if the object never reaches the surface
-    position_error: float | None   # |desired - object| at contact, m
-    velocity_error: float | None   # m/s
+    t: np.ndarray  # (N,) s
+    position: np.ndarray  # (N, 3) desired hand position, m
+    velocity: np.ndarray  # (N, 3) m/s
+    acceleration: np.ndarray  # (N, 3) m/s^2
+    contact_time: float | None  # s, None if the object never reaches the surface
+    position_error: float | None  # |desired - object| at contact, m
+    velocity_error: float | None  # m/s
     acceleration_error: float | None  # m/s^2
-    condition2_margin: float       # m: geometric: analytic (see geometric.py); replanners: min over samples
+    condition2_margin: (
+        float  # m: geometric: analytic (see geometric.py); replanners: min over samples
+    )
     condition2_holds: bool
-    step_us: np.ndarray            # compute time of each step, us
-    method: str                    # how the gains were obtained (geometric) or the prediction model
+    step_us: np.ndarray  # compute time of each step, us
+    method: str  # how the gains were obtained (geometric) or the prediction model
 
 
 def make_controller(name: str, surface: GraspSurface, dt: float):
@@ -50,11 +64,13 @@ def make_controller(name: str, surface: GraspSurface, dt: float):
         return Replanner(surface, "ca")
     if name == "replan-ruckig":
         return RuckigReplanner(surface, dt)
-    raise GeometricControllerError(f"unknown controller {name!r}; choose one of {', '.join(CONTROLLER_NAMES)}")
+    raise GeometricControllerError(
+        f"unknown controller {name!r}; choose one of {', '.join(CONTROLLER_NAMES)}"
+    )
 
 
 def plan(name: str, surface: GraspSurface, t, p, v, a, start: KinematicState) -> PlanResult:
-    """Desired hand states for object samples (t, p, v, a) starting from the robot state ``start``."""
+    """Desired hand states for object samples, from the robot state ``start``."""
     t = np.asarray(t, dtype=float)
     p, v, a = (np.asarray(x, dtype=float) for x in (p, v, a))
     n = len(t)
@@ -69,7 +85,11 @@ def plan(name: str, surface: GraspSurface, t, p, v, a, start: KinematicState) ->
     if geometric:
         gains = controller.initialize(obj0, start)
         method = gains.method
-        fast = PlaneCubicStep(controller) if (controller.order == "cubic" and isinstance(surface, PlaneSurface)) else None
+        fast = (
+            PlaneCubicStep(controller)
+            if (controller.order == "cubic" and isinstance(surface, PlaneSurface))
+            else None
+        )
     else:
         controller.initialize(obj0, start)
         method = name
@@ -112,5 +132,9 @@ def _contact(surface, t, p, v, a, rp, rv, ra):
     def lerp(x):
         return x[i] + f * (x[i + 1] - x[i])
 
-    return (float(lerp(t)), float(np.linalg.norm(lerp(rp) - lerp(p))), float(np.linalg.norm(lerp(rv) - lerp(v))),
-            float(np.linalg.norm(lerp(ra) - lerp(a))))
+    return (
+        float(lerp(t)),
+        float(np.linalg.norm(lerp(rp) - lerp(p))),
+        float(np.linalg.norm(lerp(rv) - lerp(v))),
+        float(np.linalg.norm(lerp(ra) - lerp(a))),
+    )

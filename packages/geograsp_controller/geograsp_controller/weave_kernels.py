@@ -1,11 +1,13 @@
-"""Compiled kernels of the weave fit's least squares (numba, cached on disk): the normal equations of the
-polynomial columns (1, u, u^2), the fit with a sinusoid of one frequency added (5 columns), and the
-chi-square of the residuals under the samples' inverse covariances. They mirror
-:class:`geograsp_controller.weave_fit._Problem` (tested against it).
+"""Compiled kernels of the weave fit's least squares (numba, cached on disk).
 
-Shapes: tau, u (n,); Z (n, 3); W (n, 3, 3). A solve is equilibrated by the diagonal with a 1e-12 ridge
-(nearly collinear columns), by Gaussian elimination with partial pivoting.
+The normal equations of the polynomial columns (1, u, u^2), the fit with a sinusoid of one
+frequency added (5 columns), and the chi-square of the residuals under the samples' inverse
+covariances. They mirror :class:`geograsp_controller.weave_fit._Problem` (tested against it).
+
+Shapes: tau, u (n,); Z (n, 3); W (n, 3, 3). A solve is equilibrated by the diagonal with a 1e-12
+ridge (nearly collinear columns), by Gaussian elimination with partial pivoting.
 """
+
 from __future__ import annotations
 
 import math
@@ -16,7 +18,7 @@ from numba import njit
 
 @njit(cache=True)
 def _solve_scaled(G, b, out):
-    """out = G^-1 b for a symmetric positive (semi-)definite G (k x k) and b (k x 3)."""
+    """Solve out = G^-1 b for a symmetric positive (semi-)definite G (k x k), b (k x 3)."""
     k = G.shape[0]
     scale = np.empty(k)
     for i in range(k):
@@ -54,8 +56,10 @@ def _solve_scaled(G, b, out):
 
 @njit(cache=True)
 def polynomial(u, Z, G, b, coef):
-    """The polynomial's normal equations G (3, 3), b (3, 3) and its coefficients coef (3, 3); returns
-    (residual sum of squares, sum of Z^2)."""
+    """Fill the polynomial's normal equations G, b (3, 3) and its coefficients coef (3, 3).
+
+    Returns (residual sum of squares, sum of Z^2).
+    """
     n = u.shape[0]
     for i in range(3):
         for j in range(3):
@@ -82,8 +86,12 @@ def polynomial(u, Z, G, b, coef):
 
 @njit(cache=True)
 def sinusoid(tau, u, Z, G3, b3, zz, omega, coef):
-    """Coefficients coef (5, 3) of the polynomial plus alpha sin(omega tau) + beta cos(omega tau), and the
-    residual sum of squares, from the polynomial's normal equations G3, b3 and sum of Z^2 ``zz``."""
+    """Coefficients of the polynomial plus one sinusoid, and the residual.
+
+    Coefficients coef (5, 3) of the polynomial plus alpha sin(omega tau) + beta cos(omega tau), and
+    the residual sum of squares, from the polynomial's normal equations G3, b3 and sum of Z^2
+    ``zz``.
+    """
     n = tau.shape[0]
     G = np.zeros((5, 5))
     b = np.zeros((5, 3))
@@ -121,8 +129,11 @@ def sinusoid(tau, u, Z, G3, b3, zz, omega, coef):
 
 @njit(cache=True)
 def chi2(tau, u, Z, W, coef, ncoef, omega, recent):
-    """(chi-square of all residuals, of the newest ``recent``) under the inverse covariances W, for the model
-    of ``ncoef`` (3: polynomial, 5: with the sinusoid at omega) coefficients."""
+    """Chi-square of the residuals under the inverse covariances W.
+
+    (chi-square of all residuals, of the newest ``recent``) under the inverse covariances W, for
+    the model of ``ncoef`` (3: polynomial, 5: with the sinusoid at omega) coefficients.
+    """
     n = tau.shape[0]
     total = 0.0
     newest = 0.0

@@ -1,4 +1,5 @@
 """Parameters, scenarios, grasp surfaces, message definitions and ROS domain leases."""
+
 from __future__ import annotations
 
 import math
@@ -17,8 +18,19 @@ from geograsp_ros.ros_domain import try_lease
 REPO = Path(__file__).resolve().parents[3]
 
 
-@pytest.mark.parametrize("value, ok", [(1000.0, True), (5000, True), (math.nan, False), (math.inf, False),
-                                       (-1.0, False), (1e9, False), ("fast", False), (True, False)])
+@pytest.mark.parametrize(
+    "value, ok",
+    [
+        (1000.0, True),
+        (5000, True),
+        (math.nan, False),
+        (math.inf, False),
+        (-1.0, False),
+        (1e9, False),
+        ("fast", False),
+        (True, False),
+    ],
+)
 def test_parameter_checks(value, ok):
     spec = ParamSpec("rate", 1000.0, "a rate", "Hz", 1.0, 5000.0)
     assert (spec.check(value) is None) == ok
@@ -38,15 +50,21 @@ def test_every_shipped_scenario_loads():
         assert np.all(np.isfinite(state.position))
 
 
-@pytest.mark.parametrize("edit, message", [
-    (lambda t: t.replace("plane:0,0,1,0.30", "cube:1,2,3,4"), "unknown kind"),
-    (lambda t: t.replace("kind: parabola", "kind: teleport"), "unknown kind 'teleport'"),
-    (lambda t: t.replace("controller: geometric-quintic", "controller: magic"), "is not one of"),
-    (lambda t: t.replace("start: [0.45, 0.05, 0.75]", "start: [0.45, .nan, 0.75]"), "finite"),
-    (lambda t: t + "colour: red\n", "unknown keys"),
-    (lambda t: t.replace("  shape: ball", "  shape: banana"), "shape"),
-    (lambda t: "grasp_surface: [", "not valid YAML"),
-])
+@pytest.mark.parametrize(
+    "edit, message",
+    [
+        (lambda t: t.replace("plane:0,0,1,0.30", "cube:1,2,3,4"), "unknown kind"),
+        (lambda t: t.replace("kind: parabola", "kind: teleport"), "unknown kind 'teleport'"),
+        (
+            lambda t: t.replace("controller: geometric-quintic", "controller: magic"),
+            "is not one of",
+        ),
+        (lambda t: t.replace("start: [0.45, 0.05, 0.75]", "start: [0.45, .nan, 0.75]"), "finite"),
+        (lambda t: t + "colour: red\n", "unknown keys"),
+        (lambda t: t.replace("  shape: ball", "  shape: banana"), "shape"),
+        (lambda t: "grasp_surface: [", "not valid YAML"),
+    ],
+)
 def test_malformed_scenarios_name_the_problem(tmp_path, edit, message):
     text = (REPO / "config" / "scenarios" / "parabola.yaml").read_text()
     path = tmp_path / "s.yaml"
@@ -59,7 +77,7 @@ def test_csv_motion_errors_name_the_row(tmp_path):
     (tmp_path / "traj.csv").write_text("t,x,y,z\n0,0,0,1\n0.1,0,0,0.9\n0.1,0,0,0.8\n")
     text = (REPO / "config" / "scenarios" / "parabola.yaml").read_text()
     motion = "  motion:\n    kind: csv\n    file: traj.csv\n"
-    text = text[:text.index("  motion:")] + motion
+    text = text[: text.index("  motion:")] + motion
     (tmp_path / "s.yaml").write_text(text)
     with pytest.raises(ScenarioError, match="row 4"):
         load_scenario(tmp_path / "s.yaml")
@@ -68,11 +86,20 @@ def test_csv_motion_errors_name_the_row(tmp_path):
 def test_surfaces():
     plane = parse_surface("plane:0,0,2,0.6")
     assert np.allclose(plane.normal, [0, 0, 1]) and plane.offset == pytest.approx(0.3)
-    assert plane.approach(np.array([0, 0, 0.5]), np.array([0, 0, -1.0]), np.zeros(3)) == pytest.approx((0.2, -1, 0))
+    assert plane.approach(
+        np.array([0, 0, 0.5]), np.array([0, 0, -1.0]), np.zeros(3)
+    ) == pytest.approx((0.2, -1, 0))
     sphere = parse_surface("sphere:0,0,0,0.5")
     s, sd, sdd = sphere.approach(np.array([1.0, 0, 0]), np.array([0, 1.0, 0]), np.zeros(3))
-    assert (s, sd, sdd) == pytest.approx((0.5, 0.0, 1.0))     # circling: |b| accelerates at v^2/r
-    for bad in ("plane:0,0,0,1", "sphere:0,0,0,-1", "plane:1,2", "plane:a,b,c,d", "torus:1,2,3,4", "plane:nan,0,1,0"):
+    assert (s, sd, sdd) == pytest.approx((0.5, 0.0, 1.0))  # circling: |b| accelerates at v^2/r
+    for bad in (
+        "plane:0,0,0,1",
+        "sphere:0,0,0,-1",
+        "plane:1,2",
+        "plane:a,b,c,d",
+        "torus:1,2,3,4",
+        "plane:nan,0,1,0",
+    ):
         with pytest.raises(SurfaceError):
             parse_surface(bad)
 
@@ -88,20 +115,34 @@ def test_arm_config_errors():
 
 
 def test_complete_definitions_follow_rosbag2():
-    """Pass: the schema text is the type's own .msg file, then each dependency once, depth first in sorted
-    order, each after a newline, a line of 80 '=' and 'MSG: ' with the type spelled as the fields spell it
-    (rosbag2's LocalMessageDefinitionSource); mcap_ros2 can build a decoder from it."""
+    """Complete definitions follow rosbag2.
+
+    Pass: the schema text is the type's own .msg file, then each dependency once, depth first in
+    sorted order, each after a newline, a line of 80 '=' and 'MSG: ' with the type spelled as the
+    fields spell it (rosbag2's LocalMessageDefinitionSource); mcap_ros2 can build a decoder from
+    it.
+    """
     text = complete_definition("grasp_msgs/msg/OptotrakFrame")
     assert text.startswith("# A frame of OPTOTRAK marker samples")
     headers = [line for line in text.splitlines() if line.startswith("MSG: ")]
     # OptotrakFrame uses grasp_msgs/MarkerSample and std_msgs/Header (sorted); MarkerSample uses
-    # builtin_interfaces/Time and geometry_msgs/Point, which come before the Header (depth first); the
-    # Header's Time was seen already
-    assert headers == ["MSG: grasp_msgs/MarkerSample", "MSG: builtin_interfaces/Time", "MSG: geometry_msgs/Point",
-                       "MSG: std_msgs/Header"]
+    # builtin_interfaces/Time and geometry_msgs/Point, which come before the Header (depth first);
+    # the Header's Time was seen already
+    assert headers == [
+        "MSG: grasp_msgs/MarkerSample",
+        "MSG: builtin_interfaces/Time",
+        "MSG: geometry_msgs/Point",
+        "MSG: std_msgs/Header",
+    ]
     assert text.count("=" * 80) == len(headers)
     own = msg_text("grasp_msgs/msg/OptotrakFrame")
-    assert text.startswith(own + "\n" + "=" * 80 + "\nMSG: grasp_msgs/MarkerSample\n" + msg_text("grasp_msgs/MarkerSample"))
+    assert text.startswith(
+        own
+        + "\n"
+        + "=" * 80
+        + "\nMSG: grasp_msgs/MarkerSample\n"
+        + msg_text("grasp_msgs/MarkerSample")
+    )
     from mcap_ros2._dynamic import generate_dynamic
 
     assert "grasp_msgs/msg/OptotrakFrame" in generate_dynamic("grasp_msgs/msg/OptotrakFrame", text)
@@ -123,19 +164,26 @@ def test_sequence_gaps_count_drops_late_joins_and_restarts():
     from geograsp_recorder.sequence_gaps import SequenceGaps
 
     gaps = SequenceGaps()
-    for n in (3, 4, 5, 8, 9, 1, 2, 4):          # joined at 3; 6-7 lost; writer restarted at 1; 3 lost
+    for n in (3, 4, 5, 8, 9, 1, 2, 4):  # joined at 3; 6-7 lost; writer restarted at 1; 3 lost
         gaps.see("/a", n)
     gaps.mark_several_writers("/b")
     for n in (1, 1, 2, 2, 5):
         gaps.see("/b", n)
     gaps.see("/c", None)
     report = gaps.report()
-    assert report == {"dropped": {"/a": 3}, "sent_before_recording": {"/a": 2}, "not_checkable": ["/b"]}
+    assert report == {
+        "dropped": {"/a": 3},
+        "sent_before_recording": {"/a": 2},
+        "not_checkable": ["/b"],
+    }
 
 
 def test_an_integer_override_of_a_float_parameter_is_taken_and_a_wrong_type_named():
-    """Pass: control_rate:=1000 (an integer) for a float parameter declares 1000.0; a string for it raises
-    ParameterError naming the parameter (not rclpy's type exception)."""
+    """An integer override of a float parameter is taken and a wrong type named.
+
+    Pass: control_rate:=1000 (an integer) for a float parameter declares 1000.0; a string for it
+    raises ParameterError naming the parameter (not rclpy's type exception).
+    """
     import pytest
     import rclpy
     from rclpy.context import Context
@@ -148,12 +196,20 @@ def test_an_integer_override_of_a_float_parameter_is_taken_and_a_wrong_type_name
     context = Context()
     rclpy.init(context=context, domain_id=99)
     try:
-        node = Node("p1", context=context, parameter_overrides=[Parameter("control_rate", Parameter.Type.INTEGER, 1000)])
+        node = Node(
+            "p1",
+            context=context,
+            parameter_overrides=[Parameter("control_rate", Parameter.Type.INTEGER, 1000)],
+        )
         values = declare_parameters(node, [spec])
         assert values["control_rate"] == 1000.0 and isinstance(values["control_rate"], float)
         assert node.get_parameter("control_rate").type_ == Parameter.Type.DOUBLE
         node.destroy_node()
-        node = Node("p2", context=context, parameter_overrides=[Parameter("control_rate", Parameter.Type.STRING, "fast")])
+        node = Node(
+            "p2",
+            context=context,
+            parameter_overrides=[Parameter("control_rate", Parameter.Type.STRING, "fast")],
+        )
         with pytest.raises(ParameterError, match="control_rate: expected float, got 'fast'"):
             declare_parameters(node, [spec])
         node.destroy_node()
@@ -162,9 +218,12 @@ def test_an_integer_override_of_a_float_parameter_is_taken_and_a_wrong_type_name
 
 
 def test_the_task_and_estimator_parameters_are_declared_once_on_their_config_dataclasses():
-    """Pass: every TaskConfig and EstimatorConfig field made with config_fields.parameter is a parameter of
-    the controller node with the field's default, unit, range and runtime flag; exactly the three task
-    parameters meant to change at runtime are settable."""
+    """The task and estimator parameters are declared once on their config dataclasses.
+
+    Pass: every TaskConfig and EstimatorConfig field made with config_fields.parameter is a
+    parameter of the controller node with the field's default, unit, range and runtime flag;
+    exactly the three task parameters meant to change at runtime are settable.
+    """
     from geograsp_controller.controller_node import PARAMS, RUNTIME_TASK_PARAMETERS
     from geograsp_controller.grasp_task import TaskConfig
     from geograsp_controller.object_estimator import EstimatorConfig
@@ -175,17 +234,32 @@ def test_the_task_and_estimator_parameters_are_declared_once_on_their_config_dat
         for name, default, info in parameter_fields(config):
             spec = specs[name]
             assert (spec.default, spec.unit, spec.min_value, spec.max_value, spec.read_only) == (
-                default, info.unit, info.min_value, info.max_value, info.read_only), name
+                default,
+                info.unit,
+                info.min_value,
+                info.max_value,
+                info.read_only,
+            ), name
             assert getattr(config(), name) == default
     assert set(RUNTIME_TASK_PARAMETERS) == {"home_speed_fraction", "lost_timeout", "close_lead"}
 
 
 def test_old_delimiters_are_repaired_to_the_fields_spelling():
-    """Pass: 'MSG: pkg/msg/Type' delimiter lines become 'MSG: pkg/Type'; field lines and comments that
-    mention pkg/msg/Type are left alone."""
-    old = ("std_msgs/Header header\n# see std_msgs/msg/Header\n" + "=" * 80 + "\nMSG: std_msgs/msg/Header\n"
-           "builtin_interfaces/Time stamp\n" + "=" * 80 + "\nMSG: builtin_interfaces/msg/Time\nint32 sec\n")
+    """Old delimiters are repaired to the fields spelling.
+
+    Pass: 'MSG: pkg/msg/Type' delimiter lines become 'MSG: pkg/Type'; field lines and comments that
+    mention pkg/msg/Type are left alone.
+    """
+    old = (
+        "std_msgs/Header header\n# see std_msgs/msg/Header\n"
+        + "=" * 80
+        + "\nMSG: std_msgs/msg/Header\nbuiltin_interfaces/Time stamp\n"
+        + "=" * 80
+        + "\nMSG: builtin_interfaces/msg/Time\nint32 sec\n"
+    )
     fixed = repair_definition(old)
-    assert [line for line in fixed.splitlines() if line.startswith("MSG: ")] == ["MSG: std_msgs/Header",
-                                                                                   "MSG: builtin_interfaces/Time"]
+    assert [line for line in fixed.splitlines() if line.startswith("MSG: ")] == [
+        "MSG: std_msgs/Header",
+        "MSG: builtin_interfaces/Time",
+    ]
     assert "# see std_msgs/msg/Header" in fixed and repair_definition(fixed) == fixed

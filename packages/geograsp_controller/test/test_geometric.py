@@ -1,4 +1,8 @@
-"""The spatial geometric controller: Conditions 1-3 (property tests), singular quintic, surfaces, errors."""
+"""The spatial geometric controller.
+
+Conditions 1-3 (property tests), singular quintic, surfaces, errors.
+"""
+
 from __future__ import annotations
 
 import math
@@ -8,8 +12,15 @@ import pytest
 from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
-from geograsp_controller.geometric import (GeometricController, GeometricControllerError, InvalidInitialState,
-                                           KinematicState, PlaneCubicStep, orientation_cubic, orientation_desired)
+from geograsp_controller.geometric import (
+    GeometricController,
+    GeometricControllerError,
+    InvalidInitialState,
+    KinematicState,
+    PlaneCubicStep,
+    orientation_cubic,
+    orientation_desired,
+)
 from geograsp_controller.replanning import predict_intercept
 from geograsp_core.surfaces import PlaneSurface, parse_surface
 
@@ -24,8 +35,11 @@ def _rel(a, b) -> float:
 
 @st.composite
 def crossing_trajectories(draw):
-    """A smooth (constant-jerk) object trajectory that starts 0.1-1 m above a random plane and crosses it
-    while approaching, plus a random robot start state below it."""
+    """Return a smooth object trajectory that crosses a random plane, and a robot start below it.
+
+    A smooth (constant-jerk) object trajectory that starts 0.1-1 m above a random plane and crosses
+    it while approaching, plus a random robot start state below it.
+    """
     normal = np.array(draw(vec))
     assume(np.linalg.norm(normal) > 0.3)
     n = normal / np.linalg.norm(normal)
@@ -33,24 +47,32 @@ def crossing_trajectories(draw):
     s0 = draw(st.floats(0.1, 1.0))
     tangent = np.array(draw(vec))
     p0 = n * (offset + s0) + tangent - (tangent @ n) * n
-    v0 = np.array(draw(vec)) * 0.5 - n * draw(st.floats(0.3, 2.0))     # approaching
+    v0 = np.array(draw(vec)) * 0.5 - n * draw(st.floats(0.3, 2.0))  # approaching
     a0 = np.array(draw(vec))
     j = np.array(draw(vec))
-    robot = KinematicState.of(p0 - n * draw(st.floats(0.05, 1.0)) + np.array(draw(vec)) * 0.2,
-                              np.array(draw(vec)), np.array(draw(vec)))
+    robot = KinematicState.of(
+        p0 - n * draw(st.floats(0.05, 1.0)) + np.array(draw(vec)) * 0.2,
+        np.array(draw(vec)),
+        np.array(draw(vec)),
+    )
     return n, offset, p0, v0, a0, j, robot
 
 
 def _state(p0, v0, a0, j, t):
-    return KinematicState.of(p0 + v0 * t + a0 * t * t / 2 + j * t ** 3 / 6, v0 + a0 * t + j * t * t / 2, a0 + j * t)
+    return KinematicState.of(
+        p0 + v0 * t + a0 * t * t / 2 + j * t**3 / 6, v0 + a0 * t + j * t * t / 2, a0 + j * t
+    )
 
 
 @settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.filter_too_much])
 @given(crossing_trajectories(), st.sampled_from(["cubic", "quintic"]))
 def test_conditions_1_and_3_on_random_smooth_trajectories(traj, order):
-    """Pass: at t0 the desired state equals the robot's (position for the cubic; position, velocity and
-    acceleration for the quintic) and at the crossing of the surface it equals the object's in position,
-    velocity and acceleration, to 1e-9 relative error."""
+    """Conditions 1 and 3 on random smooth trajectories.
+
+    Pass: at t0 the desired state equals the robot's (position for the cubic; position, velocity
+    and acceleration for the quintic) and at the crossing of the surface it equals the object's in
+    position, velocity and acceleration, to 1e-9 relative error.
+    """
     n, offset, p0, v0, a0, j, robot = traj
     surface = PlaneSurface(n, float(offset))
     obj0 = KinematicState.of(p0, v0, a0)
@@ -63,7 +85,10 @@ def test_conditions_1_and_3_on_random_smooth_trajectories(traj, order):
         assert _rel(d0.velocity, robot.velocity) < 1e-9
         assert _rel(d0.acceleration, robot.acceleration) < 1e-9
     # crossing time of the constant-jerk path: bisection on s(t)
-    s = lambda t: surface.approach(_state(p0, v0, a0, j, t).position, np.zeros(3), np.zeros(3))[0]  # noqa: E731
+
+    def s(t):
+        return surface.approach(_state(p0, v0, a0, j, t).position, np.zeros(3), np.zeros(3))[0]
+
     hi = next((t for t in np.linspace(0.01, 5.0, 500) if s(t) < 0), None)
     assume(hi is not None)
     lo = hi - 0.01
@@ -82,8 +107,11 @@ def test_conditions_1_and_3_on_random_smooth_trajectories(traj, order):
 @settings(max_examples=200, deadline=None)
 @given(crossing_trajectories())
 def test_condition_2_holds_for_the_cubic_iff_kappa3_negative(traj):
-    """Pass: the cubic's Condition 2 verdict is kappa_3 < 0 (normal component), and when it holds the hand's
-    approach coordinate stays below the object's at every s in (0, s0]."""
+    """Condition 2 holds for the cubic iff kappa3 negative.
+
+    Pass: the cubic's Condition 2 verdict is kappa_3 < 0 (normal component), and when it holds the
+    hand's approach coordinate stays below the object's at every s in (0, s0].
+    """
     n, offset, p0, v0, a0, j, robot = traj
     surface = PlaneSurface(n, float(offset))
     controller = GeometricController(surface, "cubic")
@@ -101,8 +129,11 @@ def test_condition_2_holds_for_the_cubic_iff_kappa3_negative(traj):
 
 
 def test_quintic_condition_2_is_checked_not_assumed():
-    """Pass: a quintic whose robot starts below the object but moving fast towards it can violate Condition 2,
-    and the result says so (the cubic from the same position does not)."""
+    """Quintic condition 2 is checked not assumed.
+
+    Pass: a quintic whose robot starts below the object but moving fast towards it can violate
+    Condition 2, and the result says so (the cubic from the same position does not).
+    """
     surface = parse_surface("plane:0,0,1,0")
     obj = KinematicState.of([0, 0, 0.5], [0, 0, -1.0], [0, 0, 0])
     robot = KinematicState.of([0, 0, 0.3], [0, 0, 6.0], [0, 0, 0])
@@ -113,8 +144,12 @@ def test_quintic_condition_2_is_checked_not_assumed():
 
 
 def test_ball_released_from_rest_uses_the_least_norm_quintic():
-    """Pass: zero initial approach speed (B singular) gives method quintic-least-norm with finite gains that
-    still match position and acceleration at t0 (and velocity, both being at rest), and Condition 1."""
+    """Ball released from rest uses the least norm quintic.
+
+    Pass: zero initial approach speed (B singular) gives method quintic-least-norm with finite
+    gains that still match position and acceleration at t0 (and velocity, both being at rest), and
+    Condition 1.
+    """
     surface = parse_surface("plane:0,0,1,0.3")
     obj = KinematicState.of([0.5, 0.1, 0.8], [0, 0, 0], [0, 0, -9.81])
     robot = KinematicState.of([0.45, 0.15, 0.25])
@@ -128,14 +163,23 @@ def test_ball_released_from_rest_uses_the_least_norm_quintic():
     t = math.sqrt(2 * 0.5 / 9.81)
     contact = KinematicState.of([0.5, 0.1, 0.3], [0, 0, -9.81 * t], [0, 0, -9.81])
     dc = c.desired(contact)
-    assert np.allclose(dc.position, contact.position) and np.allclose(dc.velocity, contact.velocity)
+    assert np.allclose(dc.position, contact.position) and np.allclose(
+        dc.velocity, contact.velocity
+    )
 
 
 def test_sphere_surface_in_spherical_coordinates():
-    """Pass: on a sphere the controller (2.24-2.31) meets Conditions 1 and 3 for an object on a
-    constant-acceleration path crossing it."""
+    """Sphere surface in spherical coordinates.
+
+    Pass: on a sphere the controller (2.24-2.31) meets Conditions 1 and 3 for an object on a
+    constant-acceleration path crossing it.
+    """
     surface = parse_surface("sphere:0,0,0.16,0.5")
-    p0, v0, a0 = np.array([0.6, 0.4, 0.9]), np.array([-0.3, -0.1, -0.4]), np.array([0.0, 0.0, -1.0])
+    p0, v0, a0 = (
+        np.array([0.6, 0.4, 0.9]),
+        np.array([-0.3, -0.1, -0.4]),
+        np.array([0.0, 0.0, -1.0]),
+    )
     robot = KinematicState.of([0.3, 0.2, 0.4], [0.1, 0, 0], [0, 0, 0.5])
     c = GeometricController(surface, "quintic")
     gains = c.initialize(KinematicState.of(p0, v0, a0), robot)
@@ -159,25 +203,41 @@ def test_fast_cubic_step_equals_the_general_one():
     later = KinematicState.of([0.55, 0.1, 0.7], [0.2, 0, -1.5], [0, 0, -9.81])
     slow = c.desired(later)
     p, v, a = fast.step(tuple(later.position), tuple(later.velocity), tuple(later.acceleration))
-    assert np.allclose(p, slow.position) and np.allclose(v, slow.velocity) and np.allclose(a, slow.acceleration)
+    assert (
+        np.allclose(p, slow.position)
+        and np.allclose(v, slow.velocity)
+        and np.allclose(a, slow.acceleration)
+    )
 
 
 def test_orientation_matching_2_32_to_2_35():
-    """Pass: the hand's Euler angles start at the robot's and equal the object's (with rates and
-    accelerations) at s = 0."""
+    """Orientation matching 2 32 to 2 35.
+
+    Pass: the hand's Euler angles start at the robot's and equal the object's (with rates and
+    accelerations) at s = 0.
+    """
     kappa = orientation_cubic([0.3, -0.1, 3.0], [0.0, 0.0, -3.0], 0.5)
     r0, _, _ = orientation_desired(kappa, [0.3, -0.1, 3.0], [0, 0, 0], [0, 0, 0], 0.5, -1.0, 0.0)
     assert np.allclose(np.arctan2(np.sin(r0), np.cos(r0)), [0.0, 0.0, -3.0])
-    r, rd, rdd = orientation_desired(kappa, [0.1, 0.2, 0.3], [1, 2, 3], [4, 5, 6], 0.0, -1.0, -9.81)
-    assert np.allclose(r, [0.1, 0.2, 0.3]) and np.allclose(rd, [1, 2, 3]) and np.allclose(rdd, [4, 5, 6])
+    r, rd, rdd = orientation_desired(
+        kappa, [0.1, 0.2, 0.3], [1, 2, 3], [4, 5, 6], 0.0, -1.0, -9.81
+    )
+    assert (
+        np.allclose(r, [0.1, 0.2, 0.3])
+        and np.allclose(rd, [1, 2, 3])
+        and np.allclose(rdd, [4, 5, 6])
+    )
 
 
-@pytest.mark.parametrize("obj, robot, message", [
-    (KinematicState.of([0, 0, 0.2]), KinematicState.of([0, 0, 0]), "on or behind"),
-    (KinematicState.of([0, 0, 0.3]), KinematicState.of([0, 0, 0]), "on or behind"),
-    (KinematicState.of([0, 0, math.nan]), KinematicState.of([0, 0, 0]), "NaN or inf"),
-    (KinematicState.of([0, 0, 1.0]), KinematicState.of([0, math.inf, 0]), "NaN or inf"),
-])
+@pytest.mark.parametrize(
+    "obj, robot, message",
+    [
+        (KinematicState.of([0, 0, 0.2]), KinematicState.of([0, 0, 0]), "on or behind"),
+        (KinematicState.of([0, 0, 0.3]), KinematicState.of([0, 0, 0]), "on or behind"),
+        (KinematicState.of([0, 0, math.nan]), KinematicState.of([0, 0, 0]), "NaN or inf"),
+        (KinematicState.of([0, 0, 1.0]), KinematicState.of([0, math.inf, 0]), "NaN or inf"),
+    ],
+)
 def test_invalid_initial_states_are_typed_errors(obj, robot, message):
     c = GeometricController(parse_surface("plane:0,0,1,0.3"), "quintic")
     with pytest.raises(InvalidInitialState, match=message):
@@ -192,8 +252,12 @@ def test_desired_before_initialize_and_bad_order():
 
 
 def _just_released_with_lateral_noise():
-    """A ball 30 ms after release (approach speed 0.3 m/s, 0.28 m up) whose estimate carries 2-3 cm/s and
-    0.6-0.8 m/s^2 of sideways noise, the hand at rest 1.3 cm to the side: the drop family's start."""
+    """Return a ball 30 ms after release with sideways noise: the drop family's start.
+
+    A ball 30 ms after release (approach speed 0.3 m/s, 0.28 m up) whose estimate carries 2-3 cm/s
+    and 0.6-0.8 m/s^2 of sideways noise, the hand at rest 1.3 cm to the side: the drop family's
+    start.
+    """
     surface = parse_surface("plane:0,0,1,0.3")
     obj = KinematicState.of([0.541, 0.143, 0.58], [-0.02, 0.03, -0.3], [0.8, -0.6, -9.81])
     robot = KinematicState.of([0.551, 0.152, 0.301])
@@ -204,7 +268,10 @@ def _sideways_offsets(controller, obj, surface, steps=200):
     """|tangential hand - object offset| (m) along the object's free fall to the surface."""
     out = []
     t_c = 0.0
-    while _state(obj.position, obj.velocity, obj.acceleration, np.zeros(3), t_c).position[2] > surface.offset:
+    while (
+        _state(obj.position, obj.velocity, obj.acceleration, np.zeros(3), t_c).position[2]
+        > surface.offset
+    ):
         t_c += 1e-4
     for t in np.linspace(0.0, t_c, steps):
         b = _state(obj.position, obj.velocity, obj.acceleration, np.zeros(3), t)
@@ -213,11 +280,15 @@ def _sideways_offsets(controller, obj, surface, steps=200):
 
 
 def test_a_wide_tangential_quintic_takes_the_cubics_tangential_rows():
-    """Pass: the pure quintic (thesis) swings the hand more than 5 mm beyond its initial sideways offset on
-    a just-released ball with sideways estimate noise (reported as tangential_swing); with
-    max_tangential_swing = 5 mm the same start gives method quintic-tangential-cubic: the sideways offset
-    then only shrinks, the normal row is the quintic's (initial velocity and acceleration along the normal
-    matched) and the contact still matches position, velocity and acceleration (Condition 1)."""
+    """A wide tangential quintic takes the cubics tangential rows.
+
+    Pass: the pure quintic (thesis) swings the hand more than 5 mm beyond its initial sideways
+    offset on a just-released ball with sideways estimate noise (reported as tangential_swing);
+    with max_tangential_swing = 5 mm the same start gives method quintic-tangential-cubic: the
+    sideways offset then only shrinks, the normal row is the quintic's (initial velocity and
+    acceleration along the normal matched) and the contact still matches position, velocity and
+    acceleration (Condition 1).
+    """
     surface, obj, robot = _just_released_with_lateral_noise()
     pure = GeometricController(surface, "quintic")
     pure_gains = pure.initialize(obj, robot)
@@ -232,23 +303,34 @@ def test_a_wide_tangential_quintic_takes_the_cubics_tangential_rows():
     assert all(b <= a + 1e-12 for a, b in zip(offsets, offsets[1:])) and offsets[-1] < 1e-9
     assert np.allclose(gains.gains[:, 2], pure_gains.gains[:, 2], rtol=1e-12)
     d0 = limited.desired(obj)
-    assert d0.velocity[2] == pytest.approx(0.0, abs=1e-9) and d0.acceleration[2] == pytest.approx(0.0, abs=1e-7)
+    assert d0.velocity[2] == pytest.approx(0.0, abs=1e-9) and d0.acceleration[2] == pytest.approx(
+        0.0, abs=1e-7
+    )
     vz = obj.velocity[2]
     t = (vz + math.sqrt(vz * vz + 2 * 9.81 * 0.28)) / 9.81
     contact = _state(obj.position, obj.velocity, obj.acceleration, np.zeros(3), t)
     dc = limited.desired(contact)
-    for got, want in ((dc.position, contact.position), (dc.velocity, contact.velocity),
-                      (dc.acceleration, contact.acceleration)):
+    for got, want in (
+        (dc.position, contact.position),
+        (dc.velocity, contact.velocity),
+        (dc.acceleration, contact.acceleration),
+    ):
         assert _rel(got, want) < 1e-6
 
 
 def test_a_narrow_tangential_quintic_is_kept_and_the_swing_limit_is_checked():
-    """Pass: an object coasting straight down onto the hand's axis has no tangential swing, so the limit
-    leaves the quintic as it is; a negative or NaN limit is refused with GeometricControllerError."""
+    """A narrow tangential quintic is kept and the swing limit is checked.
+
+    Pass: an object coasting straight down onto the hand's axis has no tangential swing, so the
+    limit leaves the quintic as it is; a negative or NaN limit is refused with
+    GeometricControllerError.
+    """
     surface = parse_surface("plane:0,0,1,0.3")
     obj = KinematicState.of([0.5, 0.1, 0.8], [0, 0, -1.0], [0, 0, 0])
     robot = KinematicState.of([0.5, 0.1, 0.25])
-    gains = GeometricController(surface, "quintic", max_tangential_swing=0.005).initialize(obj, robot)
+    gains = GeometricController(surface, "quintic", max_tangential_swing=0.005).initialize(
+        obj, robot
+    )
     assert gains.method == "quintic" and gains.tangential_swing == pytest.approx(0.0, abs=1e-12)
     for bad in (-0.001, math.nan, math.inf):
         with pytest.raises(GeometricControllerError, match="max_tangential_swing"):
@@ -256,9 +338,12 @@ def test_a_narrow_tangential_quintic_is_kept_and_the_swing_limit_is_checked():
 
 
 def test_a_quintic_offset_that_turns_across_the_objects_line_is_caught():
-    """Pass: a start (from a drop trial) whose quintic sideways offset keeps about its length (2.6 cm) but
-    turns from +y to +x, sweeping the hand 3.7 cm across the ball's line, counts as a swing: with the
-    5 mm limit the cubic's tangential rows are taken."""
+    """A quintic offset that turns across the objects line is caught.
+
+    Pass: a start (from a drop trial) whose quintic sideways offset keeps about its length (2.6 cm)
+    but turns from +y to +x, sweeping the hand 3.7 cm across the ball's line, counts as a swing:
+    with the 5 mm limit the cubic's tangential rows are taken.
+    """
     surface = parse_surface("plane:0,0,1,0.3")
     obj = KinematicState.of([0.555, 0.126, 0.594], [0.057, -0.054, -0.143], [-0.18, 0.06, -1.28])
     robot = KinematicState.of([0.551, 0.152, 0.301])
@@ -267,7 +352,11 @@ def test_a_quintic_offset_that_turns_across_the_objects_line_is_caught():
     sigma = np.linspace(0.0, 1.0, 101)
     offsets = np.array([sum(pure._G[i, :2] * x ** (3 + i) for i in range(3)) for x in sigma])
     initial = offsets[-1]
-    assert np.max(np.linalg.norm(offsets, axis=1)) < np.linalg.norm(initial) + 0.005    # length kept ...
-    assert np.max(np.linalg.norm(offsets - initial, axis=1)) > 0.03                    # ... direction not
-    gains = GeometricController(surface, "quintic", max_tangential_swing=0.005).initialize(obj, robot)
+    assert (
+        np.max(np.linalg.norm(offsets, axis=1)) < np.linalg.norm(initial) + 0.005
+    )  # length kept ...
+    assert np.max(np.linalg.norm(offsets - initial, axis=1)) > 0.03  # ... direction not
+    gains = GeometricController(surface, "quintic", max_tangential_swing=0.005).initialize(
+        obj, robot
+    )
     assert gains.method == "quintic-tangential-cubic" and gains.tangential_swing > 0.02

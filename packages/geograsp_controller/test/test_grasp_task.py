@@ -1,4 +1,5 @@
 """GraspTask state machine without the simulator: overrun policy, start-up."""
+
 import dataclasses
 import math
 
@@ -8,7 +9,15 @@ from hypothesis import strategies as st
 
 from geograsp_controller.geometric import KinematicState
 from geograsp_core.arm_model import load_arm_model
-from geograsp_controller.grasp_task import ABORTED, DYNAMIC_GRASP, HOME, JOINT_TRACKING, OVERRUN_ABORT, GraspTask, TaskConfig
+from geograsp_controller.grasp_task import (
+    ABORTED,
+    DYNAMIC_GRASP,
+    HOME,
+    JOINT_TRACKING,
+    OVERRUN_ABORT,
+    GraspTask,
+    TaskConfig,
+)
 from geograsp_controller.object_estimator import ObjectEstimator
 from geograsp_core.surfaces import PlaneSurface
 
@@ -32,19 +41,25 @@ def _run(task: GraspTask, overruns, t0: float = 0.0) -> float:
 
 
 def test_a_short_stall_is_counted_but_does_not_abort():
-    """Pass: 60 overrunning cycles in a row (240 ms of a stalled machine) inside a 1 s window do not
-    stop the task."""
+    """A short stall is counted but does not abort.
+
+    Pass: 60 overrunning cycles in a row (240 ms of a stalled machine) inside a 1 s window do not
+    stop the task.
+    """
     task = _task(overrun_window=1.0, max_overrun_fraction=0.5)
     _run(task, [False] * 300 + [True] * 60 + [False] * 300)
     assert task.state in (JOINT_TRACKING, HOME)
 
 
 def test_sustained_overruns_abort_the_task_and_hold_still():
-    """Pass: when more than half of the last second's cycles overran, the task goes to OVERRUN_ABORT with
-    result ABORTED and from then on commands zero velocity at the last setpoint."""
+    """Sustained overruns abort the task and hold still.
+
+    Pass: when more than half of the last second's cycles overran, the task goes to OVERRUN_ABORT
+    with result ABORTED and from then on commands zero velocity at the last setpoint.
+    """
     task = _task(overrun_window=1.0, max_overrun_fraction=0.5)
     window = round(1.0 / PERIOD)
-    _run(task, [True, False, True] * (window // 3 + 1))      # two thirds overran
+    _run(task, [True, False, True] * (window // 3 + 1))  # two thirds overran
     assert task.state == OVERRUN_ABORT and task.result == ABORTED
     assert "of the last 250 control cycles overran" in task.transitions[-1].reason
     held = task.q_cmd.copy()
@@ -85,26 +100,45 @@ class _ScriptedEstimator:
 _coord = st.floats(-1.5, 1.5, allow_nan=False)
 _speed = st.floats(-5.0, 5.0, allow_nan=False)
 _accel = st.floats(-50.0, 50.0, allow_nan=False)
-_vec = lambda elem: st.tuples(elem, elem, elem).map(np.array)   # noqa: E731
+_vec = lambda elem: st.tuples(elem, elem, elem).map(np.array)  # noqa: E731
 _object = st.tuples(_vec(_coord), _vec(_speed), _vec(_accel))
 # singular and unreachable places on purpose: on the base axis, at the shoulder, far out of reach
-_special = st.sampled_from([np.array([0.0, 0.0, 0.5]), np.array([0.0, 0.0, 0.1628]), np.array([2.0, 0.0, 0.3]),
-                            np.array([0.3, 0.0, 0.3])])
+_special = st.sampled_from(
+    [
+        np.array([0.0, 0.0, 0.5]),
+        np.array([0.0, 0.0, 0.1628]),
+        np.array([2.0, 0.0, 0.3]),
+        np.array([0.3, 0.0, 0.3]),
+    ]
+)
 
 
-@settings(max_examples=3_000, deadline=None, derandomize=True, suppress_health_check=list(HealthCheck))
-@given(st.lists(st.one_of(_object, st.tuples(_special, _vec(_speed), _vec(_accel))), min_size=1, max_size=6),
-       st.sampled_from(["geometric-quintic", "geometric-cubic", "replan-cv"]))
+@settings(
+    max_examples=3_000, deadline=None, derandomize=True, suppress_health_check=list(HealthCheck)
+)
+@given(
+    st.lists(
+        st.one_of(_object, st.tuples(_special, _vec(_speed), _vec(_accel))), min_size=1, max_size=6
+    ),
+    st.sampled_from(["geometric-quintic", "geometric-cubic", "replan-cv"]),
+)
 def test_every_setpoint_stays_finite_and_inside_the_limits_for_fuzzed_targets(objects, controller):
-    """Pass: over 3000 fuzzed sequences of object states (anywhere within 1.5 m, up to 5 m/s and 50 m/s^2, including
-    singular and unreachable places), every setpoint the task commands is finite, inside the joint
-    limits, and within the velocity and acceleration limits, and moves no joint farther than its speed
-    limit allows in one period; an IK failure holds the last valid setpoint."""
-    task = GraspTask(ARM, PlaneSurface(normal=np.array([0.0, 0.0, 1.0]), offset=0.30),
-                     TaskConfig(controller=controller), period=PERIOD)
+    """Every setpoint stays finite and inside the limits for fuzzed targets.
+
+    Pass: over 3000 fuzzed sequences of object states (anywhere within 1.5 m, up to 5 m/s and 50
+    m/s^2, including singular and unreachable places), every setpoint the task commands is finite,
+    inside the joint limits, and within the velocity and acceleration limits, and moves no joint
+    farther than its speed limit allows in one period; an IK failure holds the last valid setpoint.
+    """
+    task = GraspTask(
+        ARM,
+        PlaneSurface(normal=np.array([0.0, 0.0, 1.0]), offset=0.30),
+        TaskConfig(controller=controller),
+        period=PERIOD,
+    )
     estimator = _ScriptedEstimator()
     t, q_prev = 0.0, ARM.home.copy()
-    task.step(t, ARM.home.copy(), np.zeros(7), estimator)          # -> JOINT_TRACKING, then HOME
+    task.step(t, ARM.home.copy(), np.zeros(7), estimator)  # -> JOINT_TRACKING, then HOME
     for position, velocity, acceleration in objects:
         estimator.state = KinematicState(position, velocity, acceleration)
         t += PERIOD
@@ -120,15 +154,20 @@ def test_every_setpoint_stays_finite_and_inside_the_limits_for_fuzzed_targets(ob
 
 
 def test_estop_stops_the_task_for_good_and_brakes_within_the_limits():
-    """Pass: engaged mid-motion, the task goes to ESTOP (result ABORTED), its setpoint velocity falls to zero
-    no faster than the acceleration limits allow, and nothing restarts it."""
+    """Estop stops the task for good and brakes within the limits.
+
+    Pass: engaged mid-motion, the task goes to ESTOP (result ABORTED), its setpoint velocity falls
+    to zero no faster than the acceleration limits allow, and nothing restarts it.
+    """
     task = _task()
     estimator = ObjectEstimator()
     start = ARM.home.copy()
-    start[0] -= 0.5                                    # far from home: the task moves towards it
+    start[0] -= 0.5  # far from home: the task moves towards it
     t = 0.0
     for _ in range(50):
-        out = task.step(t, task.q_cmd.copy() if task.q_cmd is not None else start, np.zeros(7), estimator)
+        out = task.step(
+            t, task.q_cmd.copy() if task.q_cmd is not None else start, np.zeros(7), estimator
+        )
         t += PERIOD
     moving = np.abs(out.qd).max()
     assert moving > 0.1
@@ -144,8 +183,12 @@ def test_estop_stops_the_task_for_good_and_brakes_within_the_limits():
 
 
 def test_a_slightly_late_sample_is_carried_forward_and_a_stale_one_refused():
-    """Pass: a sample 5 ms older than the filter (another sensor's batching) is fused when allowed
-    (max_lag), carried along the estimated motion; without max_lag, or 50 ms old, it is counted invalid."""
+    """A slightly late sample is carried forward and a stale one refused.
+
+    Pass: a sample 5 ms older than the filter (another sensor's batching) is fused when allowed
+    (max_lag), carried along the estimated motion; without max_lag, or 50 ms old, it is counted
+    invalid.
+    """
     est = ObjectEstimator()
     cov = (np.eye(3) * 1e-8).ravel()
     for k in range(300):
@@ -161,8 +204,12 @@ def test_a_slightly_late_sample_is_carried_forward_and_a_stale_one_refused():
 
 
 def test_speed_limits_shrink_near_a_singularity_and_vanish_at_it():
-    """Pass: the allowed fraction of the joint speed limits is 1 at home, between 0 and 1 with the elbow
-    bent 0.1 rad (sigma about 0.013, inside the default slow zone 0.01-0.03), and 0 with it stretched."""
+    """Speed limits shrink near a singularity and vanish at it.
+
+    Pass: the allowed fraction of the joint speed limits is 1 at home, between 0 and 1 with the
+    elbow bent 0.1 rad (sigma about 0.013, inside the default slow zone 0.01-0.03), and 0 with it
+    stretched.
+    """
     task = _task()
     assert task.singularity_speed_scale(ARM.home) == 1.0
     q = ARM.home.copy()
@@ -173,10 +220,14 @@ def test_speed_limits_shrink_near_a_singularity_and_vanish_at_it():
 
 
 def test_tracking_slows_then_halts_before_a_stretched_arm():
-    """Pass: a grasp whose target then runs outward, beyond the reach, drives the arm towards the
-    stretched-elbow singularity: once sigma is below singularity_slow_sigma every commanded joint speed is
-    within that fraction of its limit, no setpoint ever has sigma below singularity_stop_sigma, the task
-    halts in IK_FAILURE naming the singularity, and the setpoint then brakes to rest."""
+    """Tracking slows then halts before a stretched arm.
+
+    Pass: a grasp whose target then runs outward, beyond the reach, drives the arm towards the
+    stretched-elbow singularity: once sigma is below singularity_slow_sigma every commanded joint
+    speed is within that fraction of its limit, no setpoint ever has sigma below
+    singularity_stop_sigma, the task halts in IK_FAILURE naming the singularity, and the setpoint
+    then brakes to rest.
+    """
     from geograsp_controller.grasp_task import DYNAMIC_GRASP, IK_FAILURE
 
     task = _task(singularity_slow_sigma=0.06, singularity_stop_sigma=0.03)
@@ -185,13 +236,13 @@ def test_tracking_slows_then_halts_before_a_stretched_arm():
     position, velocity = np.array([0.55, 0.10, 0.75]), np.array([0.0, 0.0, -0.3])
     estimator.state = KinematicState(position, velocity, np.zeros(3))
     task.step(t, ARM.home.copy(), np.zeros(7), estimator)
-    for _ in range(1000):                              # home, then the grasp starts on the falling object
+    for _ in range(1000):  # home, then the grasp starts on the falling object
         t += PERIOD
         task.step(t, task.q_cmd.copy(), task.qd_cmd.copy(), estimator)
         if task.state == DYNAMIC_GRASP:
             break
     assert task.state == DYNAMIC_GRASP, task.reason
-    velocity = np.array([0.25, 0.0, -0.02])          # now it drifts outward, slowly down
+    velocity = np.array([0.25, 0.0, -0.02])  # now it drifts outward, slowly down
     slowed = 0
     for _ in range(2000):
         position = position + velocity * PERIOD
@@ -215,8 +266,12 @@ def test_tracking_slows_then_halts_before_a_stretched_arm():
 
 
 def test_a_knocked_object_stops_the_grasp_as_target_lost():
-    """Pass: mid-grasp the measured object jumps 5 cm (knocked): once the estimator restarts after its run
-    of outliers, the task goes to TARGET_LOST saying the object jumped, and its setpoints stay finite."""
+    """A knocked object stops the grasp as target lost.
+
+    Pass: mid-grasp the measured object jumps 5 cm (knocked): once the estimator restarts after its
+    run of outliers, the task goes to TARGET_LOST saying the object jumped, and its setpoints stay
+    finite.
+    """
     from geograsp_controller.grasp_task import DYNAMIC_GRASP, TARGET_LOST
 
     task = _task()
@@ -227,9 +282,11 @@ def test_a_knocked_object_stops_the_grasp_as_target_lost():
     t, k, offset = 0.0, 0, np.zeros(3)
     task.step(t, ARM.home.copy(), np.zeros(7), estimator)
     for _ in range(1000):
-        for _ in range(4):                               # 1 kHz samples, 250 Hz control
+        for _ in range(4):  # 1 kHz samples, 250 Hz control
             k += 1
-            estimator.update(k * 1e-3, start + velocity * k * 1e-3 + offset + rng.normal(0.0, 1e-4, size=3), cov)
+            estimator.update(
+                k * 1e-3, start + velocity * k * 1e-3 + offset + rng.normal(0.0, 1e-4, size=3), cov
+            )
         t = k * 1e-3
         out = task.step(t, task.q_cmd.copy(), task.qd_cmd.copy(), estimator)
         assert np.all(np.isfinite(out.q))
@@ -242,26 +299,38 @@ def test_a_knocked_object_stops_the_grasp_as_target_lost():
 
 
 def test_a_refused_start_costs_only_the_coarse_path_check(monkeypatch):
-    """Pass: an approaching ball the arm cannot reach (1.95 m out) is refused on every 4 ms cycle for 0.4 s
-    (the task stays at HOME with the reason), and each refusal costs at most the coarse pass's 5 IK
-    solutions per candidate controller, not the fine pass's 20."""
+    """A refused start costs only the coarse path check.
+
+    Pass: an approaching ball the arm cannot reach (1.95 m out) is refused on every 4 ms cycle for
+    0.4 s (the task stays at HOME with the reason), and each refusal costs at most the coarse
+    pass's 5 IK solutions per candidate controller, not the fine pass's 20.
+    """
     import geograsp_controller.grasp_task as grasp_task_module
 
     task = _task()
     estimator = _ScriptedEstimator()
     checks, solves = [], []
     original_check, original_ik = GraspTask._predicted_reach_problem, grasp_task_module.ik_nearest
-    monkeypatch.setattr(GraspTask, "_predicted_reach_problem",
-                        lambda self, *a, **k: checks.append(1) or original_check(self, *a, **k))
-    monkeypatch.setattr(grasp_task_module, "ik_nearest", lambda *a, **k: solves.append(1) or original_ik(*a, **k))
-    estimator.state = KinematicState(np.array([1.95, 0.05, 0.75]), np.zeros(3), np.zeros(3))   # still
+    monkeypatch.setattr(
+        GraspTask,
+        "_predicted_reach_problem",
+        lambda self, *a, **k: checks.append(1) or original_check(self, *a, **k),
+    )
+    monkeypatch.setattr(
+        grasp_task_module, "ik_nearest", lambda *a, **k: solves.append(1) or original_ik(*a, **k)
+    )
+    estimator.state = KinematicState(
+        np.array([1.95, 0.05, 0.75]), np.zeros(3), np.zeros(3)
+    )  # still
     t = 0.0
     task.step(t, ARM.home.copy(), np.zeros(7), estimator)
-    for _ in range(100):                              # reach HOME first
+    for _ in range(100):  # reach HOME first
         t += PERIOD
         task.step(t, task.q_cmd.copy(), task.qd_cmd.copy(), estimator)
     assert task.state == HOME
-    estimator.state = KinematicState(np.array([1.95, 0.05, 0.75]), np.array([0.0, 0.0, -0.6]), np.zeros(3))
+    estimator.state = KinematicState(
+        np.array([1.95, 0.05, 0.75]), np.array([0.0, 0.0, -0.6]), np.zeros(3)
+    )
     checks.clear()
     solves.clear()
     cycles = 100
@@ -277,7 +346,7 @@ _AT_HOME: list[GraspTask] = []
 
 
 def _task_at_home() -> GraspTask:
-    """A task that has reached HOME (built once, copied per use)."""
+    """Return a task that has reached HOME (built once, copied per use)."""
     import copy
 
     if not _AT_HOME:
@@ -294,15 +363,22 @@ def _task_at_home() -> GraspTask:
     return copy.deepcopy(_AT_HOME[0])
 
 
-@settings(max_examples=150, deadline=None, derandomize=True, suppress_health_check=list(HealthCheck))
-@given(st.tuples(st.floats(0.45, 0.65), st.floats(0.0, 0.25), st.floats(0.4, 0.8)).map(np.array),
-       st.tuples(st.floats(-0.08, 0.08), st.floats(-0.08, 0.08), st.floats(-1.2, -0.1)).map(np.array),
-       st.floats(-5.0, 0.0))
+@settings(
+    max_examples=150, deadline=None, derandomize=True, suppress_health_check=list(HealthCheck)
+)
+@given(
+    st.tuples(st.floats(0.45, 0.65), st.floats(0.0, 0.25), st.floats(0.4, 0.8)).map(np.array),
+    st.tuples(st.floats(-0.08, 0.08), st.floats(-0.08, 0.08), st.floats(-1.2, -0.1)).map(np.array),
+    st.floats(-5.0, 0.0),
+)
 def test_the_coarse_path_pass_refuses_only_what_the_fine_pass_refuses(position, velocity, az):
-    """Pass: for balls approaching the hand-up workspace (x 0.45-0.65, y 0-0.25, z 0.4-0.8 m; down at
+    """The coarse path pass refuses only what the fine pass refuses.
+
+    Pass: for balls approaching the hand-up workspace (x 0.45-0.65, y 0-0.25, z 0.4-0.8 m; down at
     0.1-1.2 m/s, up to 8 cm/s sideways, 0-5 m/s^2 down; about 40 % of them startable), the start
-    decision with the coarse 5-point pass first is the one the 20-point pass alone makes: started with
-    the same controller, or refused (the coarse pass only saves work)."""
+    decision with the coarse 5-point pass first is the one the 20-point pass alone makes: started
+    with the same controller, or refused (the coarse pass only saves work).
+    """
     import geograsp_controller.grasp_task as grasp_task_module
 
     obj = KinematicState(position, velocity, np.array([0.0, 0.0, az]))
@@ -311,8 +387,11 @@ def test_the_coarse_path_pass_refuses_only_what_the_fine_pass_refuses(position, 
         task = _task_at_home()
         original = grasp_task_module.GraspTask._predicted_reach_problem
         try:
-            grasp_task_module.GraspTask._predicted_reach_problem = \
-                lambda self, *a, _c=coarse, _o=original, **k: _o(self, *a, **{**k, "coarse_samples": _c})
+            grasp_task_module.GraspTask._predicted_reach_problem = (
+                lambda self, *a, _c=coarse, _o=original, **k: _o(
+                    self, *a, **{**k, "coarse_samples": _c}
+                )
+            )
             task._start_grasp(1.0, task.q_cmd.copy(), task.qd_cmd.copy(), obj, None)
         finally:
             grasp_task_module.GraspTask._predicted_reach_problem = original
@@ -321,12 +400,16 @@ def test_the_coarse_path_pass_refuses_only_what_the_fine_pass_refuses(position, 
 
 
 def test_the_setpoint_velocity_is_the_velocity_of_its_positions_on_a_fast_weaving_approach():
-    """Pass: a ball falling at 0.3 m/s onto z = 0.3 m while weaving 15 mm sideways at 4 Hz (the fast
-    sinusoid family) needs joint accelerations beyond the limits. Through the grasp, the commanded joint
-    velocity agrees with the motion of the commanded positions (central difference against the mean of
-    two setpoints' velocities, within 0.05 rad/s): the servo's P and D terms never pull opposite ways.
-    (Holding the velocity's change to the acceleration limit broke this by up to 2 rad/s.) The first cycle
-    is left out: the geometric map starts with the object's velocity mapped, not the hand's (zero)."""
+    """The setpoint velocity is the velocity of its positions on a fast weaving approach.
+
+    Pass: a ball falling at 0.3 m/s onto z = 0.3 m while weaving 15 mm sideways at 4 Hz (the fast
+    sinusoid family) needs joint accelerations beyond the limits. Through the grasp, the commanded
+    joint velocity agrees with the motion of the commanded positions (central difference against
+    the mean of two setpoints' velocities, within 0.05 rad/s): the servo's P and D terms never pull
+    opposite ways. (Holding the velocity's change to the acceleration limit broke this by up to 2
+    rad/s.) The first cycle is left out: the geometric map starts with the object's velocity
+    mapped, not the hand's (zero).
+    """
     task = _task(controller="geometric-cubic")
     estimator = _ScriptedEstimator()
     start, w, amplitude = np.array([0.55, 0.15, 0.75]), 2 * math.pi * 4.0, 0.015
@@ -338,11 +421,14 @@ def test_the_setpoint_velocity_is_the_velocity_of_its_positions_on_a_fast_weavin
         estimator.state = KinematicState(
             start + np.array([amplitude * math.sin(w * t), 0.0, -0.3 * t]),
             np.array([amplitude * w * math.cos(w * t), 0.0, -0.3]),
-            np.array([-amplitude * w * w * math.sin(w * t), 0.0, 0.0]))
+            np.array([-amplitude * w * w * math.sin(w * t), 0.0, 0.0]),
+        )
         out = task.step(t, task.q_cmd.copy(), task.qd_cmd.copy(), estimator)
         grasping = task.state == DYNAMIC_GRASP and task._jump_time == 0.0
         cycles = cycles + 1 if grasping else 0
-        if grasping and cycles > 2:       # from the second grasp cycle: the start's velocity step is the map's
+        if (
+            grasping and cycles > 2
+        ):  # from the second grasp cycle: the start's velocity step is the map's
             difference = (out.q - previous.q) / PERIOD
             worst = max(worst, float(np.max(np.abs(difference - 0.5 * (out.qd + previous.qd)))))
             checked += 1
@@ -351,24 +437,36 @@ def test_the_setpoint_velocity_is_the_velocity_of_its_positions_on_a_fast_weavin
     assert worst < 0.05, worst
 
 
-
 def test_a_ball_falling_faster_than_the_cubic_can_follow_is_still_tried_within_the_limits():
-    """Pass: a ball 20 cm above the grasp surface falling at 0.8 m/s: the cubic's predicted path needs more
-    than the joint speed limits, so with cubic_speed_fraction = 1 the grasp is refused with that reason;
-    with the default (1.5) it starts, and its setpoints stay within the velocity limits while they catch
-    up over the next 100 ms of the fall."""
+    """A ball falling faster than the cubic can follow is still tried within the limits.
+
+    Pass: a ball 20 cm above the grasp surface falling at 0.8 m/s: the cubic's predicted path needs
+    more than the joint speed limits, so with cubic_speed_fraction = 1 the grasp is refused with
+    that reason; with the default (1.5) it starts, and its setpoints stay within the velocity
+    limits while they catch up over the next 100 ms of the fall.
+    """
+
     def falling(t: float) -> KinematicState:
-        return KinematicState(np.array([0.56, 0.14, 0.50 - 0.8 * t - 4.905 * t * t]),
-                              np.array([0.0, 0.0, -0.8 - 9.81 * t]), np.array([0.0, 0.0, -9.81]))
+        return KinematicState(
+            np.array([0.56, 0.14, 0.50 - 0.8 * t - 4.905 * t * t]),
+            np.array([0.0, 0.0, -0.8 - 9.81 * t]),
+            np.array([0.0, 0.0, -9.81]),
+        )
 
     for fraction in (1.0, TaskConfig.cubic_speed_fraction):
         task = _task_at_home()
-        task.config = dataclasses.replace(task.config, controller="geometric-cubic", cubic_speed_fraction=fraction)
+        task.config = dataclasses.replace(
+            task.config, controller="geometric-cubic", cubic_speed_fraction=fraction
+        )
         estimator = _ScriptedEstimator()
         estimator.state = falling(0.0)
         task.step(10.0, task.q_cmd.copy(), task.qd_cmd.copy(), estimator)
         if fraction == 1.0:
-            assert task.state == HOME and "speed limit" in task.reason and "(allowed: 1.00x)" in task.reason
+            assert (
+                task.state == HOME
+                and "speed limit" in task.reason
+                and "(allowed: 1.00x)" in task.reason
+            )
             continue
         assert task.state == DYNAMIC_GRASP
         for k in range(1, 26):
@@ -378,15 +476,23 @@ def test_a_ball_falling_faster_than_the_cubic_can_follow_is_still_tried_within_t
 
 
 def test_the_hand_faces_a_conveyor_before_the_ball_reaches_its_fingers():
-    """Pass: a ball carried at 0.19 m/s along -y across the vertical plane y = 0.05 m (the conveyor family),
-    grasped from the hand-up home pose. The desired hand rotation turns the hand axis onto the plane's
-    normal by the time the ball is ``orientation_lead`` from the plane, and holds it from there to contact,
-    for the last hand's length of the approach. With orientation_lead = 0 (the thesis's blend, ending at
-    contact) the axis is still 3 degrees or more off at that point."""
+    """The hand faces a conveyor before the ball reaches its fingers.
+
+    Pass: a ball carried at 0.19 m/s along -y across the vertical plane y = 0.05 m (the conveyor
+    family), grasped from the hand-up home pose. The desired hand rotation turns the hand axis onto
+    the plane's normal by the time the ball is ``orientation_lead`` from the plane, and holds it
+    from there to contact, for the last hand's length of the approach. With orientation_lead = 0
+    (the thesis's blend, ending at contact) the axis is still 3 degrees or more off at that point.
+    """
     surface = PlaneSurface(normal=np.array([0.0, 1.0, 0.0]), offset=0.05)
     normal = np.array([0.0, 1.0, 0.0])
     for lead in (TaskConfig.orientation_lead, 0.0):
-        task = GraspTask(ARM, surface, TaskConfig(controller="geometric-cubic", orientation_lead=lead), period=PERIOD)
+        task = GraspTask(
+            ARM,
+            surface,
+            TaskConfig(controller="geometric-cubic", orientation_lead=lead),
+            period=PERIOD,
+        )
         estimator = _ScriptedEstimator()
         t = 0.0
         estimator.state = KinematicState(np.array([0.556, 0.45, 0.33]), np.zeros(3), np.zeros(3))
@@ -398,7 +504,9 @@ def test_the_hand_faces_a_conveyor_before_the_ball_reaches_its_fingers():
         while t < t_home + 2.5 and task.state in (HOME, DYNAMIC_GRASP):
             t += PERIOD
             y = 0.45 - 0.19 * (t - t_home)
-            estimator.state = KinematicState(np.array([0.556, y, 0.33]), np.array([0.0, -0.19, 0.0]), np.zeros(3))
+            estimator.state = KinematicState(
+                np.array([0.556, y, 0.33]), np.array([0.0, -0.19, 0.0]), np.zeros(3)
+            )
             task.step(t, task.q_cmd.copy(), task.qd_cmd.copy(), estimator)
             if task.state == DYNAMIC_GRASP and y - 0.05 <= TaskConfig.orientation_lead:
                 axis = task._desired[:3, 2]
@@ -411,8 +519,11 @@ def test_the_hand_faces_a_conveyor_before_the_ball_reaches_its_fingers():
 
 
 def test_task_states_and_results_are_the_status_message_constants():
-    """Pass: every TaskState and TaskResult equals grasp_msgs/GraspStatus's STATE_<name> / RESULT_<name>,
-    and the message has no state or result the enums lack."""
+    """Task states and results are the status message constants.
+
+    Pass: every TaskState and TaskResult equals grasp_msgs/GraspStatus's STATE_<name> /
+    RESULT_<name>, and the message has no state or result the enums lack.
+    """
     from grasp_msgs.msg import GraspStatus
 
     from geograsp_controller.grasp_task import TaskResult, TaskState
@@ -421,13 +532,22 @@ def test_task_states_and_results_are_the_status_message_constants():
         assert getattr(GraspStatus, f"STATE_{state.name}") == state
     for result in TaskResult:
         assert getattr(GraspStatus, f"RESULT_{result.name}") == result
-    constants = {name for name in dir(GraspStatus) if name.startswith(("STATE_", "RESULT_")) and name.isupper()}
-    assert constants == {f"STATE_{s.name}" for s in TaskState} | {f"RESULT_{r.name}" for r in TaskResult}
+    constants = {
+        name
+        for name in dir(GraspStatus)
+        if name.startswith(("STATE_", "RESULT_")) and name.isupper()
+    }
+    assert constants == {f"STATE_{s.name}" for s in TaskState} | {
+        f"RESULT_{r.name}" for r in TaskResult
+    }
 
 
 def test_every_catch_controller_plays_the_same_role():
-    """Pass: the geometric controllers and the replanners all satisfy the CatchController protocol, and a
-    started one gives a finite desired state through the same call."""
+    """Every catch controller plays the same role.
+
+    Pass: the geometric controllers and the replanners all satisfy the CatchController protocol,
+    and a started one gives a finite desired state through the same call.
+    """
     from geograsp_controller.catch_controller import CatchController
     from geograsp_controller.geometric import GeometricController, KinematicState
     from geograsp_controller.replanning import Replanner, RuckigReplanner
@@ -435,8 +555,13 @@ def test_every_catch_controller_plays_the_same_role():
     surface = PlaneSurface((0.0, 0.0, 1.0), 0.3)
     obj = KinematicState.of([0.5, 0.0, 0.6], [0.0, 0.0, -0.5], [0.0, 0.0, -1.0])
     hand = KinematicState.of([0.5, 0.1, 0.2])
-    for controller in (GeometricController(surface, "cubic"), GeometricController(surface, "quintic"),
-                       Replanner(surface, "ca"), Replanner(surface, "cv"), RuckigReplanner(surface, 0.004)):
+    for controller in (
+        GeometricController(surface, "cubic"),
+        GeometricController(surface, "quintic"),
+        Replanner(surface, "ca"),
+        Replanner(surface, "cv"),
+        RuckigReplanner(surface, 0.004),
+    ):
         assert isinstance(controller, CatchController)
         controller.initialize(obj, hand)
         assert controller.desired(obj, 0.004).finite()

@@ -1,15 +1,25 @@
 """The object estimator: its Kalman filter against filterpy's, tracking, gating."""
+
 import numpy as np
 from filterpy.common import Q_discrete_white_noise
 from filterpy.kalman import KalmanFilter
 
-from geograsp_controller.object_estimator import FAST, STEADY, ObjectEstimator, PositionKalmanBank, _transition
+from geograsp_controller.object_estimator import (
+    FAST,
+    STEADY,
+    ObjectEstimator,
+    PositionKalmanBank,
+    _transition,
+)
 
 
 def test_filter_bank_equals_filterpys_kalman_filters():
-    """Pass: 200 predict/update steps with random time steps, measurements and full measurement
-    covariances give, for each of two filters with different process noise, the same innovation, state and
-    covariance as filterpy's KalmanFilter (H selecting x, y, z), to 1e-10 relative."""
+    """Filter bank equals filterpys kalman filters.
+
+    Pass: 200 predict/update steps with random time steps, measurements and full measurement
+    covariances give, for each of two filters with different process noise, the same innovation,
+    state and covariance as filterpy's KalmanFilter (H selecting x, y, z), to 1e-10 relative.
+    """
     rng = np.random.default_rng(4)
     bank = PositionKalmanBank(2)
     refs = []
@@ -24,7 +34,9 @@ def test_filter_bank_equals_filterpys_kalman_filters():
     for _ in range(200):
         dt = rng.uniform(1e-4, 5e-3)
         F = _transition(dt)
-        Q = np.stack([Q_discrete_white_noise(dim=3, dt=dt, var=var, block_size=3) for var in (25.0, 0.01)])
+        Q = np.stack(
+            [Q_discrete_white_noise(dim=3, dt=dt, var=var, block_size=3) for var in (25.0, 0.01)]
+        )
         bank.predict(F, Q)
         A = rng.normal(size=(3, 3)) * 1e-4
         R = A @ A.T + np.eye(3) * 1e-8
@@ -38,16 +50,21 @@ def test_filter_bank_equals_filterpys_kalman_filters():
             ref.update(z, R=R)
             np.testing.assert_allclose(y[k], ref.y[:, 0], rtol=1e-10, atol=1e-14)
             np.testing.assert_allclose(SI[k], ref.SI, rtol=1e-10)
-            np.testing.assert_allclose(bank.nis[k], float(ref.y[:, 0] @ ref.SI @ ref.y[:, 0]), rtol=1e-9)
+            np.testing.assert_allclose(
+                bank.nis[k], float(ref.y[:, 0] @ ref.SI @ ref.y[:, 0]), rtol=1e-9
+            )
     for k, ref in enumerate(refs):
         np.testing.assert_allclose(bank.x[k], ref.x[:, 0], rtol=1e-10, atol=1e-12)
         np.testing.assert_allclose(bank.P[k], ref.P, rtol=1e-10, atol=1e-16)
 
 
 def test_a_throw_is_tracked_and_an_outlier_gated_out():
-    """Pass: 1 kHz samples (0.1 mm noise) of a throw: after 0.5 s the position is within 0.2 mm, the
-    velocity within 3 cm/s and the acceleration within 0.3 m/s^2 (the smooth filter, consistent); one
-    sample 5 cm off is rejected, counted, and leaves the estimate at its prediction."""
+    """A throw is tracked and an outlier gated out.
+
+    Pass: 1 kHz samples (0.1 mm noise) of a throw: after 0.5 s the position is within 0.2 mm, the
+    velocity within 3 cm/s and the acceleration within 0.3 m/s^2 (the smooth filter, consistent);
+    one sample 5 cm off is rejected, counted, and leaves the estimate at its prediction.
+    """
     rng = np.random.default_rng(1)
     est = ObjectEstimator()
     p0, v0, a = np.array([0.5, 0.1, 0.8]), np.array([0.2, -0.1, 0.4]), np.array([0.0, 0.0, -9.81])
@@ -59,20 +76,24 @@ def test_a_throw_is_tracked_and_an_outlier_gated_out():
     state, _ = est.state_at(t)
     assert est.smooth_consistent
     assert np.linalg.norm(state.position - (p0 + v0 * t + 0.5 * a * t * t)) < 2e-4
-    assert np.linalg.norm(state.velocity - (v0 + a * t)) < 0.03     # the fast filter: ~1 cm/s sigma
+    assert np.linalg.norm(state.velocity - (v0 + a * t)) < 0.03  # the fast filter: ~1 cm/s sigma
     assert np.linalg.norm(state.acceleration - a) < 0.3
     predicted, rejected = est.state_at(0.5)[0], est.rejected
     assert not est.update(0.500, p0 + v0 * 0.5 + 0.5 * a * 0.25 + np.array([0.05, 0.0, 0.0]), cov)
     assert est.rejected == rejected + 1
-    np.testing.assert_allclose(est.state_at(0.5)[0].position, predicted.position, atol=1e-5)   # 5 cm off: not pulled
+    np.testing.assert_allclose(
+        est.state_at(0.5)[0].position, predicted.position, atol=1e-5
+    )  # 5 cm off: not pulled
     assert est.time_since_measurement(0.5) > 0.0
 
 
 def test_an_object_that_really_moved_restarts_the_filter_there():
-    """Pass: a still object that jumps 5 cm (knocked; beyond reinit_distance) is gated out for
-    reinit_after_rejections samples,
-    then the filter restarts at the new place (counted), is not ready until its velocity is known again,
-    and is within 0.5 mm of the new place 50 ms later."""
+    """An object that really moved restarts the filter there.
+
+    Pass: a still object that jumps 5 cm (knocked; beyond reinit_distance) is gated out for
+    reinit_after_rejections samples, then the filter restarts at the new place (counted), is not
+    ready until its velocity is known again, and is within 0.5 mm of the new place 50 ms later.
+    """
     rng = np.random.default_rng(2)
     est = ObjectEstimator()
     cov = np.eye(3) * 1e-8
@@ -81,7 +102,9 @@ def test_an_object_that_really_moved_restarts_the_filter_there():
         est.update(k * 1e-3, here + rng.normal(0.0, 1e-4, size=3), cov)
     assert est.ready()
     n = est.config.reinit_after_rejections
-    results = [est.update((300 + k) * 1e-3, there + rng.normal(0.0, 1e-4, size=3), cov) for k in range(n)]
+    results = [
+        est.update((300 + k) * 1e-3, there + rng.normal(0.0, 1e-4, size=3), cov) for k in range(n)
+    ]
     assert results[:-1] == [False] * (n - 1) and results[-1] and est.reinitialized == 1
     assert not est.ready()
     for k in range(50):
@@ -89,12 +112,14 @@ def test_an_object_that_really_moved_restarts_the_filter_there():
     assert np.linalg.norm(est.state_at((300 + n + 49) * 1e-3)[0].position - there) < 5e-4
 
 
-
 def test_the_smooth_velocity_is_reported_on_request_while_it_is_current():
-    """Pass: on a throw (1 kHz, 0.1 mm noise) the velocity asked for with smooth_velocity=True is within
-    1 cm/s of the truth after 0.5 s (median) and at most half the fast filter's error; right after the object is caught
-    (stops: gated out, then the filters restart), the smooth filter is not current and the fast filter's
-    velocity is reported instead."""
+    """The smooth velocity is reported on request while it is current.
+
+    Pass: on a throw (1 kHz, 0.1 mm noise) the velocity asked for with smooth_velocity=True is
+    within 1 cm/s of the truth after 0.5 s (median) and at most half the fast filter's error; right
+    after the object is caught (stops: gated out, then the filters restart), the smooth filter is
+    not current and the fast filter's velocity is reported instead.
+    """
     rng = np.random.default_rng(7)
     est = ObjectEstimator()
     cov = np.eye(3) * 1e-8
@@ -104,11 +129,17 @@ def test_the_smooth_velocity_is_reported_on_request_while_it_is_current():
         t = k * 1e-3
         est.update(t, p0 + v0 * t + 0.5 * a * t * t + rng.normal(0.0, 1e-4, size=3), cov)
         if k >= 500:
-            errors.append(np.linalg.norm(est.state_at(t, smooth_velocity=True)[0].velocity - (v0 + a * t)))
+            errors.append(
+                np.linalg.norm(est.state_at(t, smooth_velocity=True)[0].velocity - (v0 + a * t))
+            )
             fast_errors.append(np.linalg.norm(est.state_at(t)[0].velocity - (v0 + a * t)))
-    assert est.smooth_current and np.median(errors) < 0.5 * np.median(fast_errors) and np.median(errors) < 0.01
-    caught = p0 + v0 * 0.699 + 0.5 * a * 0.699 ** 2
-    for k in range(700, 712):                         # held still from here: gated out, then a restart
+    assert (
+        est.smooth_current
+        and np.median(errors) < 0.5 * np.median(fast_errors)
+        and np.median(errors) < 0.01
+    )
+    caught = p0 + v0 * 0.699 + 0.5 * a * 0.699**2
+    for k in range(700, 712):  # held still from here: gated out, then a restart
         est.update(k * 1e-3, caught + rng.normal(0.0, 1e-4, size=3), cov)
     assert est.reinitialized == 1 and not est.smooth_current
     t = 0.711
@@ -116,18 +147,25 @@ def test_the_smooth_velocity_is_reported_on_request_while_it_is_current():
     assert np.array_equal(est.state_at(t, smooth_velocity=True)[0].velocity, fast.velocity)
 
 
-def _weave(t: float, amplitude: float = 0.015, frequency: float = 4.0) -> tuple[np.ndarray, np.ndarray]:
+def _weave(
+    t: float, amplitude: float = 0.015, frequency: float = 4.0
+) -> tuple[np.ndarray, np.ndarray]:
     """Position and acceleration of a ball weaving sideways (x) while it comes down at 0.3 m/s."""
     w = 2.0 * np.pi * frequency
-    return (np.array([0.5 + amplitude * np.sin(w * t), 0.1, 0.8 - 0.3 * t]),
-            np.array([-amplitude * w * w * np.sin(w * t), 0.0, 0.0]))
+    return (
+        np.array([0.5 + amplitude * np.sin(w * t), 0.1, 0.8 - 0.3 * t]),
+        np.array([-amplitude * w * w * np.sin(w * t), 0.0, 0.0]),
+    )
 
 
 def test_a_fast_weave_is_reported_by_the_steady_filter_with_less_acceleration_error():
-    """Pass: on a 4 Hz, 15 mm weave (1 kHz, 0.1 mm noise) the steady filter's model fits throughout (after
-    0.3 s), and the reported acceleration is off by at most 0.7x the fast filter's rms error (its white
-    jerk of 5 m/s^3 lets the noise through; measured 3.8 against 6.4 m/s^2). The weave fit is off here:
-    it would report its own acceleration (test_weave_fit.py)."""
+    """A fast weave is reported by the steady filter with less acceleration error.
+
+    Pass: on a 4 Hz, 15 mm weave (1 kHz, 0.1 mm noise) the steady filter's model fits throughout
+    (after 0.3 s), and the reported acceleration is off by at most 0.7x the fast filter's rms error
+    (its white jerk of 5 m/s^3 lets the noise through; measured 3.8 against 6.4 m/s^2). The weave
+    fit is off here: it would report its own acceleration (test_weave_fit.py).
+    """
     from geograsp_controller.object_estimator import EstimatorConfig
 
     rng = np.random.default_rng(3)
@@ -142,15 +180,18 @@ def test_a_fast_weave_is_reported_by_the_steady_filter_with_less_acceleration_er
             reported.append(est.state_at(t)[0].acceleration - a)
             fast.append(est.filters.x[FAST, 2::3] - a)
             current.append(est.reporting_filter == STEADY)
-    rms = lambda e: float(np.sqrt(np.mean(np.sum(np.square(e), axis=1))))   # noqa: E731
+    rms = lambda e: float(np.sqrt(np.mean(np.sum(np.square(e), axis=1))))  # noqa: E731
     assert all(current)
     assert rms(reported) <= 0.7 * rms(fast)
 
 
 def test_a_knock_hands_the_report_back_to_the_fast_filter_within_ten_samples():
-    """Pass: a still ball knocked to 0.6 m/s along y (no jump in position) breaks the steady filter's model:
-    within 10 samples the fast filter is reported again, and 40 samples later the reported velocity is
-    within 0.1 m/s of the new one."""
+    """A knock hands the report back to the fast filter within ten samples.
+
+    Pass: a still ball knocked to 0.6 m/s along y (no jump in position) breaks the steady filter's
+    model: within 10 samples the fast filter is reported again, and 40 samples later the reported
+    velocity is within 0.1 m/s of the new one.
+    """
     rng = np.random.default_rng(5)
     est = ObjectEstimator()
     cov = np.eye(3) * 1e-8
@@ -168,15 +209,23 @@ def test_a_knock_hands_the_report_back_to_the_fast_filter_within_ten_samples():
 
 
 def test_a_configuration_that_cannot_work_is_refused_with_its_reason():
-    """Pass: a zero or NaN jerk and an empty NIS window raise EstimatorError naming the field (an empty
-    window used to divide by zero on the first consistency check)."""
+    """A configuration that cannot work is refused with its reason.
+
+    Pass: a zero or NaN jerk and an empty NIS window raise EstimatorError naming the field (an
+    empty window used to divide by zero on the first consistency check).
+    """
     import math
 
     import pytest
 
     from geograsp_controller.object_estimator import EstimatorConfig, EstimatorError
 
-    for field, value in (("steady_jerk_sigma", 0.0), ("jerk_sigma", math.nan), ("steady_nis_window", 0),
-                         ("weave_window", math.nan), ("weave_window", 0.01)):
+    for field, value in (
+        ("steady_jerk_sigma", 0.0),
+        ("jerk_sigma", math.nan),
+        ("steady_nis_window", 0),
+        ("weave_window", math.nan),
+        ("weave_window", 0.01),
+    ):
         with pytest.raises(EstimatorError, match=field):
             EstimatorConfig(**{field: value})

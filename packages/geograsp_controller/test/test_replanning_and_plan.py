@@ -1,4 +1,5 @@
 """Replanning baselines, the plan runner and the `geograsp plan` command."""
+
 from __future__ import annotations
 
 import numpy as np
@@ -6,8 +7,13 @@ import pytest
 
 from geograsp_bringup.cli import main as geograsp
 from geograsp_controller.geometric import KinematicState
-from geograsp_controller.replanning import (Replanner, RuckigReplanner, evaluate_quintic, predict_intercept,
-                                            quintic_coefficients)
+from geograsp_controller.replanning import (
+    Replanner,
+    RuckigReplanner,
+    evaluate_quintic,
+    predict_intercept,
+    quintic_coefficients,
+)
 from geograsp_controller.trajectory_planning import CONTROLLER_NAMES, plan
 from geograsp_core.surfaces import parse_surface
 
@@ -27,15 +33,19 @@ def _parabola(duration=0.5, dt=0.002):
 def test_intercept_prediction_on_plane_and_sphere():
     obj = KinematicState.of([0, 0, 1.0], [0, 0, 0], G)
     ca = predict_intercept(SURFACE, obj, "ca")
-    assert ca.time == pytest.approx(np.sqrt(2 * 0.7 / 9.81)) and ca.state.position[2] == pytest.approx(0.3)
-    assert predict_intercept(SURFACE, obj, "cv") is None          # at rest: no constant-velocity intercept
+    assert ca.time == pytest.approx(np.sqrt(2 * 0.7 / 9.81)) and ca.state.position[
+        2
+    ] == pytest.approx(0.3)
+    assert predict_intercept(SURFACE, obj, "cv") is None  # at rest: no constant-velocity intercept
     sphere = parse_surface("sphere:0,0,0,0.5")
     hit = predict_intercept(sphere, KinematicState.of([2.0, 0, 0], [-1.0, 0, 0]), "cv")
     assert hit.time == pytest.approx(1.5)
 
 
 def test_quintic_in_time_joins_the_states():
-    c = quintic_coefficients([0, 0, 0], [1, 0, 0], [0, 2, 0], [1, 1, 1], [0, 0, -1], [0, 0, 3], 0.7)
+    c = quintic_coefficients(
+        [0, 0, 0], [1, 0, 0], [0, 2, 0], [1, 1, 1], [0, 0, -1], [0, 0, 3], 0.7
+    )
     end = evaluate_quintic(c, 0.7)
     assert np.allclose(end.position, [1, 1, 1]) and np.allclose(end.velocity, [0, 0, -1])
     assert np.allclose(end.acceleration, [0, 0, 3])
@@ -43,12 +53,17 @@ def test_quintic_in_time_joins_the_states():
 
 @pytest.mark.parametrize("name", CONTROLLER_NAMES)
 def test_every_controller_meets_a_parabola(name):
-    """Pass: on a thrown ball every controller ends within 1 mm and 2 cm/s of the object at contact
-    (Ruckig: 25 mm and 0.5 m/s, its limits make it late), starting from the robot's position."""
+    """Every controller meets a parabola.
+
+    Pass: on a thrown ball every controller ends within 1 mm and 2 cm/s of the object at contact
+    (Ruckig: 25 mm and 0.5 m/s, its limits make it late), starting from the robot's position.
+    """
     t, p, v, a = _parabola()
     start = KinematicState.of([0.45, 0.15, 0.1])
     r = plan(name, SURFACE, t, p, v, a, start)
-    assert r.contact_time == pytest.approx(float(np.sqrt(0.25 + 2 * 9.81 * 0.5) + 0.5) / 9.81, abs=0.003)
+    assert r.contact_time == pytest.approx(
+        float(np.sqrt(0.25 + 2 * 9.81 * 0.5) + 0.5) / 9.81, abs=0.003
+    )
     assert np.allclose(r.position[0], start.position)
     pos_tol, vel_tol = (0.025, 0.5) if name == "replan-ruckig" else (1e-3, 0.02)
     assert r.position_error < pos_tol and r.velocity_error < vel_tol
@@ -68,7 +83,7 @@ def test_ca_replanning_is_exact_on_a_parabola_and_cv_is_not():
         ca.desired(obj, 0.002)
         cv.desired(obj, 0.002)
         ca_hits.append(ca.last_intercept.state.position.copy())
-        if cv.last_intercept is not None:       # rising at first: no constant-velocity intercept yet
+        if cv.last_intercept is not None:  # rising at first: no constant-velocity intercept yet
             cv_hits.append(cv.last_intercept.state.position.copy())
     assert len(cv_hits) > 50
     assert np.ptp(np.array(ca_hits), axis=0).max() < 1e-9
@@ -85,31 +100,68 @@ def test_plan_command_writes_one_row_per_input_and_a_summary(tmp_path, capsys):
     obj = tmp_path / "obj.csv"
     _write(obj, [[ti, *pi, "ignored"] for ti, pi in zip(t, p)], "t,x,y,z,comment")
     out, png = tmp_path / "desired.csv", tmp_path / "plan.png"
-    code = geograsp(["plan", "--object", str(obj), "--surface", "plane:0,0,1,0.3", "--start", "0.45,0.15,0.1",
-                     "--controller", "geometric-quintic", "--out", str(out), "--plot", str(png)])
+    code = geograsp(
+        [
+            "plan",
+            "--object",
+            str(obj),
+            "--surface",
+            "plane:0,0,1,0.3",
+            "--start",
+            "0.45,0.15,0.1",
+            "--controller",
+            "geometric-quintic",
+            "--out",
+            str(out),
+            "--plot",
+            str(png),
+        ]
+    )
     assert code == 0
     lines = out.read_text().splitlines()
     assert lines[0] == "t,x,y,z,vx,vy,vz,ax,ay,az" and len(lines) == len(t) + 1
     text = capsys.readouterr().out
-    for word in ("estimated", "contact time", "mismatch at contact", "condition 2", "compute per step"):
+    for word in (
+        "estimated",
+        "contact time",
+        "mismatch at contact",
+        "condition 2",
+        "compute per step",
+    ):
         assert word in text
     assert png.stat().st_size > 1000
 
 
-@pytest.mark.parametrize("content, message", [
-    ("t,x,y\n0,1,2\n", "missing columns"),
-    ("t,x,y,z\n0,0,0,1\n0,0,0,1\n", "row 3"),
-    ("t,x,y,z\n0,0,0,1\n0.1,0,nan,1\n", "row 3"),
-    ("t,x,y,z\n", "at least two"),
-    ("t,x,y,z\n0,0,0,1\n0.1,0,zero,1\n", "row 3"),
-])
+@pytest.mark.parametrize(
+    "content, message",
+    [
+        ("t,x,y\n0,1,2\n", "missing columns"),
+        ("t,x,y,z\n0,0,0,1\n0,0,0,1\n", "row 3"),
+        ("t,x,y,z\n0,0,0,1\n0.1,0,nan,1\n", "row 3"),
+        ("t,x,y,z\n", "at least two"),
+        ("t,x,y,z\n0,0,0,1\n0.1,0,zero,1\n", "row 3"),
+    ],
+)
 def test_plan_rejects_bad_csv_naming_the_row(tmp_path, capsys, content, message):
     """Pass: exit 2, the message names the problem (and the row), and no output file is written."""
     obj = tmp_path / "bad.csv"
     obj.write_text(content)
     out = tmp_path / "desired.csv"
-    code = geograsp(["plan", "--object", str(obj), "--surface", "plane:0,0,1,0.3", "--start", "0,0,0",
-                     "--controller", "geometric-cubic", "--out", str(out)])
+    code = geograsp(
+        [
+            "plan",
+            "--object",
+            str(obj),
+            "--surface",
+            "plane:0,0,1,0.3",
+            "--start",
+            "0,0,0",
+            "--controller",
+            "geometric-cubic",
+            "--out",
+            str(out),
+        ]
+    )
     assert code == 2 and not out.exists()
     assert message in capsys.readouterr().err
 
@@ -117,6 +169,19 @@ def test_plan_rejects_bad_csv_naming_the_row(tmp_path, capsys, content, message)
 def test_plan_rejects_a_start_behind_the_surface(tmp_path, capsys):
     obj = tmp_path / "o.csv"
     _write(obj, [[0, 0, 0, 0.1], [0.1, 0, 0, 0.05]])
-    code = geograsp(["plan", "--object", str(obj), "--surface", "plane:0,0,1,0.3", "--start", "0,0,0",
-                     "--controller", "geometric-cubic", "--out", str(tmp_path / "d.csv")])
+    code = geograsp(
+        [
+            "plan",
+            "--object",
+            str(obj),
+            "--surface",
+            "plane:0,0,1,0.3",
+            "--start",
+            "0,0,0",
+            "--controller",
+            "geometric-cubic",
+            "--out",
+            str(tmp_path / "d.csv"),
+        ]
+    )
     assert code == 2 and "on or behind" in capsys.readouterr().err

@@ -1,4 +1,5 @@
 """The weave fit: constant acceleration plus one sinusoid over a sliding window of samples."""
+
 import math
 
 import numpy as np
@@ -7,16 +8,18 @@ import pytest
 from geograsp_controller.object_estimator import EstimatorConfig, ObjectEstimator
 from geograsp_controller.weave_fit import WeaveFit, WeaveFitConfig
 
-NOISE = 1e-4                          # m per axis
-COVARIANCE = np.eye(3) * NOISE ** 2
+NOISE = 1e-4  # m per axis
+COVARIANCE = np.eye(3) * NOISE**2
 
 
 def _weave(t: float, frequency: float = 4.0, amplitude: float = 0.015):
-    """Position, velocity and acceleration of a ball weaving along x while it comes down at 0.3 m/s."""
+    """Position, velocity and acceleration of a ball weaving along x while it comes down."""
     w = 2.0 * math.pi * frequency
-    return (np.array([0.5 + amplitude * math.sin(w * t), 0.1, 0.8 - 0.3 * t]),
-            np.array([amplitude * w * math.cos(w * t), 0.0, -0.3]),
-            np.array([-amplitude * w * w * math.sin(w * t), 0.0, 0.0]))
+    return (
+        np.array([0.5 + amplitude * math.sin(w * t), 0.1, 0.8 - 0.3 * t]),
+        np.array([amplitude * w * math.cos(w * t), 0.0, -0.3]),
+        np.array([-amplitude * w * w * math.sin(w * t), 0.0, 0.0]),
+    )
 
 
 def _rms(errors) -> float:
@@ -25,10 +28,13 @@ def _rms(errors) -> float:
 
 @pytest.mark.parametrize("frequency, tolerance", [(2.5, 0.05), (4.0, 0.01), (10.0, 0.01)])
 def test_a_weave_is_fitted_with_its_frequency_and_acceleration(frequency, tolerance):
-    """Pass: on a weave at 2.5, 4 and 10 Hz (1 kHz samples, 0.1 mm noise), once the window is full the fit
-    is consistent on every cycle, finds the frequency within 1 % (5 % at 2.5 Hz: 0.75 periods in the window,
-    partly taken up by the polynomial), and its acceleration is off by at most
-    5 % of the weave's peak acceleration (rms over 0.7 s)."""
+    """A weave is fitted with its frequency and acceleration.
+
+    Pass: on a weave at 2.5, 4 and 10 Hz (1 kHz samples, 0.1 mm noise), once the window is full the
+    fit is consistent on every cycle, finds the frequency within 1 % (5 % at 2.5 Hz: 0.75 periods
+    in the window, partly taken up by the polynomial), and its acceleration is off by at most 5 %
+    of the weave's peak acceleration (rms over 0.7 s).
+    """
     rng = np.random.default_rng(11)
     fit = WeaveFit()
     errors, peak = [], 0.015 * (2 * math.pi * frequency) ** 2
@@ -45,15 +51,23 @@ def test_a_weave_is_fitted_with_its_frequency_and_acceleration(frequency, tolera
 
 
 def test_a_throw_is_fitted_by_the_polynomial_alone():
-    """Pass: a parabola (no sinusoid) gives frequency 0, a consistent fit and the acceleration within
-    0.1 m/s^2, the velocity within 5 mm/s."""
+    """A throw is fitted by the polynomial alone.
+
+    Pass: a parabola (no sinusoid) gives frequency 0, a consistent fit and the acceleration within
+    0.1 m/s^2, the velocity within 5 mm/s.
+    """
     rng = np.random.default_rng(12)
     fit = WeaveFit()
     g = np.array([0.0, 0.0, -9.81])
     for k in range(400):
         t = k * 1e-3
-        fit.add(t, np.array([0.4, 0.1 + 0.05 * t, 0.7 + 0.3 * t]) + 0.5 * g * t * t + rng.normal(0.0, NOISE, 3),
-                COVARIANCE)
+        fit.add(
+            t,
+            np.array([0.4, 0.1 + 0.05 * t, 0.7 + 0.3 * t])
+            + 0.5 * g * t * t
+            + rng.normal(0.0, NOISE, 3),
+            COVARIANCE,
+        )
     estimate = fit.estimate()
     assert estimate.frequency == 0.0 and estimate.consistent
     assert np.linalg.norm(estimate.acceleration - g) < 0.1
@@ -61,15 +75,22 @@ def test_a_throw_is_fitted_by_the_polynomial_alone():
 
 
 def test_a_release_inside_the_window_breaks_the_fit_within_a_few_samples():
-    """Pass: a ball held still, then released to fall: the fit of the still ball is consistent; from 30
-    samples (30 ms, 4 mm of fall) after the release to 250 ms it is not (measured: from 14 ms)."""
+    """A release inside the window breaks the fit within a few samples.
+
+    Pass: a ball held still, then released to fall: the fit of the still ball is consistent; from
+    30 samples (30 ms, 4 mm of fall) after the release to 250 ms it is not (measured: from 14 ms).
+    """
     rng = np.random.default_rng(13)
     fit = WeaveFit()
     release = 0.4
     for k in range(600):
         t = k * 1e-3
         fall = max(0.0, t - release)
-        fit.add(t, np.array([0.5, 0.1, 0.6 - 4.905 * fall * fall]) + rng.normal(0.0, NOISE, 3), COVARIANCE)
+        fit.add(
+            t,
+            np.array([0.5, 0.1, 0.6 - 4.905 * fall * fall]) + rng.normal(0.0, NOISE, 3),
+            COVARIANCE,
+        )
         if k == 399:
             assert fit.estimate().consistent
         if release + 0.030 <= t < release + 0.25:
@@ -97,9 +118,13 @@ def test_a_configuration_that_cannot_work_is_refused():
 
 
 def test_the_estimator_reports_the_weave_fits_acceleration_and_keeps_ir_fixes_out_of_it():
-    """Pass: on a 4 Hz, 15 mm weave the estimator's reported acceleration is off by at most 0.25x the
-    acceleration of its Kalman filters alone (weave_window = 0; measured 0.5 against 3.8 m/s^2). IR-like
-    fixes (1 m sigma along one axis, 0.2 m off along it) fused every 5th sample leave it so."""
+    """The estimator reports the weave fits acceleration and keeps ir fixes out of it.
+
+    Pass: on a 4 Hz, 15 mm weave the estimator's reported acceleration is off by at most 0.25x the
+    acceleration of its Kalman filters alone (weave_window = 0; measured 0.5 against 3.8 m/s^2).
+    IR-like fixes (1 m sigma along one axis, 0.2 m off along it) fused every 5th sample leave it
+    so.
+    """
     rng = np.random.default_rng(14)
     with_fit, filters_only = ObjectEstimator(), ObjectEstimator(EstimatorConfig(weave_window=0.0))
     ir_covariance = np.diag([1e-6, 1e-6, 1.0])
@@ -119,15 +144,22 @@ def test_the_estimator_reports_the_weave_fits_acceleration_and_keeps_ir_fixes_ou
 
 
 def test_the_frequency_grid_is_searched_only_every_fifty_fits_with_or_without_a_sinusoid():
-    """Pass: over 1 s of a throw (no sinusoid is kept) and of a 4 Hz weave, refitted every 8 ms (125
-    fits), the full search over the frequency grid (about 30 fits' cost) runs at most 3 times: the best
-    frequency is tracked between searches even while the polynomial alone is kept. (It once ran on every
-    fit of a conveyor ball, 7 ms control cycles in the graph.)"""
+    """The frequency grid is searched only every fifty fits with or without a sinusoid.
+
+    Pass: over 1 s of a throw (no sinusoid is kept) and of a 4 Hz weave, refitted every 8 ms (125
+    fits), the full search over the frequency grid (about 30 fits' cost) runs at most 3 times: the
+    best frequency is tracked between searches even while the polynomial alone is kept. (It once
+    ran on every fit of a conveyor ball, 7 ms control cycles in the graph.)
+    """
     for weave in (False, True):
         fit = WeaveFit()
         for k in range(1300):
             t = k * 1e-3
-            p = _weave(t)[0] if weave else np.array([0.4, 0.1 + 0.05 * t, 0.7 + 0.3 * t - 4.905 * t * t])
+            p = (
+                _weave(t)[0]
+                if weave
+                else np.array([0.4, 0.1 + 0.05 * t, 0.7 + 0.3 * t - 4.905 * t * t])
+            )
             fit.add(t, p, COVARIANCE)
             if k >= 300:
                 estimate = fit.estimate()

@@ -3,6 +3,7 @@
 Units: metres, radians, kilograms, seconds. Frames: DH frames 0 (base) to 7 (thesis 3.1.1);
 hand frames are given in DH frame 7.
 """
+
 from __future__ import annotations
 
 import functools
@@ -18,12 +19,17 @@ from .errors import ConfigError
 from .transforms import make_transform, rpy_to_matrix
 
 N_JOINTS = 7
-DEFAULT_SENSOR_GAIN = math.pi / 100000.0   # rad/count: the joint angle sensors of joints 1-5 (thesis 3.2.4)
+DEFAULT_SENSOR_GAIN = (
+    math.pi / 100000.0
+)  # rad/count: the joint angle sensors of joints 1-5 (thesis 3.2.4)
 
 
 @dataclass(frozen=True)
 class LinkInertia:
-    """Rigid-body parameters of one link, in its DH frame: kg, m, kg m^2 (principal, about the COM)."""
+    """Rigid-body parameters of one link, in its DH frame: kg, m, kg m^2.
+
+    Principal, about the COM.
+    """
 
     mass: float
     com: np.ndarray
@@ -42,17 +48,17 @@ class IrSensorMount:
 class HandModel:
     palm_mass: float
     finger_mass: float
-    palm: np.ndarray          # 4x4, frame 7 -> palm
-    grasp_point: np.ndarray   # 4x4, frame 7 -> grasp point (ball centre when grasped)
+    palm: np.ndarray  # 4x4, frame 7 -> palm
+    grasp_point: np.ndarray  # 4x4, frame 7 -> grasp point (ball centre when grasped)
     finger_radius: float
     finger_length: float
     ir_sensors: tuple[IrSensorMount, ...]
     finger_joint_names: tuple[str, ...] = ("finger_joint_1", "finger_joint_2", "finger_joint_3")
-    finger_close_angle: float = 1.2     # rad: a finger's joint angle when closed (its upper limit)
-    finger_effort: float = 5.0          # N m: each finger motor's rating
+    finger_close_angle: float = 1.2  # rad: a finger's joint angle when closed (its upper limit)
+    finger_effort: float = 5.0  # N m: each finger motor's rating
 
     def finger_targets(self, closed: bool) -> tuple[float, ...]:
-        """The finger joint positions (rad) of an open or a closed hand."""
+        """Return the finger joint positions (rad) of an open or a closed hand."""
         return tuple(self.finger_close_angle if closed else 0.0 for _ in self.finger_joint_names)
 
     @property
@@ -65,16 +71,25 @@ class HandModel:
         return self.finger_length + (self.grasp_point[2, 3] - self.palm[2, 3]) - 0.02
 
     def finger_base(self, k: int) -> np.ndarray:
-        """Position in frame 7 of finger k's joint (k = 0, 1, 2 at 0, 120, 240 deg about the palm axis)."""
+        """Position in frame 7 of finger k's joint.
+
+        K = 0, 1, 2 at 0, 120, 240 deg about the palm axis.
+        """
         angle = 2.0 * math.pi * k / 3.0
-        return self.palm[:3, 3] + np.array([self.finger_radius * math.cos(angle),
-                                            self.finger_radius * math.sin(angle), 0.01])
+        return self.palm[:3, 3] + np.array(
+            [self.finger_radius * math.cos(angle), self.finger_radius * math.sin(angle), 0.01]
+        )
 
     def mass_points(self) -> list[tuple[float, np.ndarray]]:
         """(mass kg, centre of mass in frame 7) of the palm and each open finger."""
         points = [(self.palm_mass, self.palm[:3, 3].copy())]
         for k in range(3):
-            points.append((self.finger_mass, self.finger_base(k) + np.array([0.0, 0.0, self.finger_span / 2])))
+            points.append(
+                (
+                    self.finger_mass,
+                    self.finger_base(k) + np.array([0.0, 0.0, self.finger_span / 2]),
+                )
+            )
         return points
 
 
@@ -93,7 +108,7 @@ class ArmModel:
     links: tuple[LinkInertia, ...]
     hand: HandModel
     sensor_gain: np.ndarray = field(default_factory=lambda: np.full(N_JOINTS, DEFAULT_SENSOR_GAIN))
-    #                            rad/count: each joint's angle sensor (``joint_sensors.gain``, thesis 3.2.4)
+    # rad/count: each joint's angle sensor (``joint_sensors.gain``, thesis 3.2.4)
     source: Path = field(default=Path())
 
     @functools.cached_property
@@ -108,12 +123,21 @@ class ArmModel:
 
     @functools.cached_property
     def dh_array(self) -> np.ndarray:
-        """(4, 7) rows d, a, cos(alpha), sin(alpha): the DH table as the compiled kernels take it."""
-        return np.ascontiguousarray(np.vstack((self.d, self.a, np.cos(self.alpha), np.sin(self.alpha))), dtype=float)
+        """The DH table as the compiled kernels take it.
+
+        (4, 7) rows d, a, cos(alpha), sin(alpha): the DH table as the compiled kernels take it.
+        """
+        return np.ascontiguousarray(
+            np.vstack((self.d, self.a, np.cos(self.alpha), np.sin(self.alpha))), dtype=float
+        )
 
     @functools.cached_property
     def ik_array(self) -> np.ndarray:
-        """(s3, s5, d1): upper arm and forearm lengths and the shoulder height, as the IK kernels take them."""
+        """Upper arm and forearm lengths and the shoulder height, for the IK kernels.
+
+        (s3, s5, d1): upper arm and forearm lengths and the shoulder height, as the IK kernels take
+        them.
+        """
         return np.array([float(self.d[2]), float(self.d[4]), float(self.d[0])])
 
     @functools.cached_property
@@ -196,7 +220,8 @@ def parse_arm_model(data: dict, source: Path = Path()) -> ArmModel:
             raise ConfigError(f"{source}: links[{i}].inertia must be positive")
         links.append(LinkInertia(mass, _vector(link["com"], f"links[{i}].com", 3), inertia))
     sensors = tuple(
-        IrSensorMount(str(s["id"]), _pose(s, f"hand.ir_sensors[{i}]")) for i, s in enumerate(hand["ir_sensors"])
+        IrSensorMount(str(s["id"]), _pose(s, f"hand.ir_sensors[{i}]"))
+        for i, s in enumerate(hand["ir_sensors"])
     )
     hand_model = HandModel(
         palm_mass=float(hand["palm_mass"]),
@@ -206,14 +231,21 @@ def parse_arm_model(data: dict, source: Path = Path()) -> ArmModel:
         finger_radius=float(hand["finger_radius"]),
         finger_length=float(hand["finger_length"]),
         ir_sensors=sensors,
-        finger_joint_names=tuple(str(n) for n in hand.get("finger_joints", HandModel.finger_joint_names)),
+        finger_joint_names=tuple(
+            str(n) for n in hand.get("finger_joints", HandModel.finger_joint_names)
+        ),
         finger_close_angle=float(hand.get("finger_close_angle", HandModel.finger_close_angle)),
         finger_effort=float(hand.get("finger_effort", HandModel.finger_effort)),
     )
-    if len(hand_model.finger_joint_names) != 3 or not (0 < hand_model.finger_close_angle < math.pi) or \
-            not hand_model.finger_effort > 0:
-        raise ConfigError(f"{source}: hand: three finger_joints, a finger_close_angle within (0, pi) rad and a "
-                          "positive finger_effort are needed")
+    if (
+        len(hand_model.finger_joint_names) != 3
+        or not (0 < hand_model.finger_close_angle < math.pi)
+        or not hand_model.finger_effort > 0
+    ):
+        raise ConfigError(
+            f"{source}: hand: three finger_joints, a finger_close_angle within (0, pi) rad and a "
+            "positive finger_effort are needed"
+        )
     return ArmModel(
         joint_names=names,
         d=_vector(dh["d"], "dh.d", N_JOINTS),
@@ -245,7 +277,10 @@ def _sensor_gain(section, source: Path) -> np.ndarray:
 
 
 def load_arm_model(path: Path | str | None = None) -> ArmModel:
-    """Load the arm model (default: ``config/sarcos_arm.yaml``, loaded once). Raises :class:`ConfigError`."""
+    """Load the arm model (default: ``config/sarcos_arm.yaml``, loaded once).
+
+    Raises :class:`ConfigError`.
+    """
     if path is None:
         return _default_model()
     return _load_cached(Path(path).resolve())

@@ -1,4 +1,5 @@
 """Where the project's configuration lives (``config/``: arm model, node parameters, scenarios)."""
+
 from __future__ import annotations
 
 import os
@@ -8,7 +9,7 @@ CONFIG_ENV = "GEOGRASP_CONFIG_DIR"
 
 
 def config_dir() -> Path:
-    """The configuration folder.
+    """Return the configuration folder.
 
     Order: ``$GEOGRASP_CONFIG_DIR``; the repository's ``config/`` (source checkout or editable
     install); the ``config/`` installed into this package's ament share folder (colcon install).
@@ -25,7 +26,8 @@ def config_dir() -> Path:
         return Path(get_package_share_directory("geograsp_core")) / "config"
     except (ImportError, LookupError) as exc:  # PackageNotFoundError derives from LookupError
         raise FileNotFoundError(
-            f"cannot find the geograsp config folder; set {CONFIG_ENV} to the repository's config/ directory"
+            f"cannot find the geograsp config folder; set {CONFIG_ENV} to the repository's config/"
+            " directory"
         ) from exc
 
 

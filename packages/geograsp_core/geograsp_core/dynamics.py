@@ -1,12 +1,16 @@
-"""Gravity compensation of the Sarcos arm by the static recursive Newton-Euler formulation (thesis 3.4).
+"""Gravity compensation of the Sarcos arm by the static recursive Newton-Euler formulation.
 
-With zero joint velocities and accelerations, the wrench that link i's joint must supply is the sum of
-the gravity wrenches of links i..7 (and the payload), carried down the chain (3.67-3.70). The torque
-of joint i is that wrench's moment about joint i's axis z_{i-1}. The model is linear in the mass
-parameters phi_i = [m_i, m_i c_i] (3.72), which :func:`gravity_regressor` exposes for identification.
+Thesis 3.4.
+
+With zero joint velocities and accelerations, the wrench that link i's joint must supply is the sum
+of the gravity wrenches of links i..7 (and the payload), carried down the chain (3.67-3.70). The
+torque of joint i is that wrench's moment about joint i's axis z_{i-1}. The model is linear in the
+mass parameters phi_i = [m_i, m_i c_i] (3.72), which :func:`gravity_regressor` exposes for
+identification.
 
 Units: kg, m, N m; gravity in the base frame (default [0, 0, -9.81] m/s^2).
 """
+
 from __future__ import annotations
 
 import functools
@@ -22,12 +26,19 @@ GRAVITY = np.array([0.0, 0.0, -9.81])
 
 
 @functools.lru_cache(maxsize=16)
-def _mass_parameters_cached(arm: ArmModel, include_hand: bool) -> tuple[tuple[float, tuple[float, float, float]], ...]:
-    return tuple((float(m), tuple(float(v) for v in mc)) for m, mc in _mass_parameters(arm, include_hand))
+def _mass_parameters_cached(
+    arm: ArmModel, include_hand: bool
+) -> tuple[tuple[float, tuple[float, float, float]], ...]:
+    return tuple(
+        (float(m), tuple(float(v) for v in mc)) for m, mc in _mass_parameters(arm, include_hand)
+    )
 
 
 def _mass_parameters(arm: ArmModel, include_hand: bool) -> list[tuple[float, np.ndarray]]:
-    """(m_i, m_i c_i) per link, c_i in DH frame i; the hand (palm and open fingers) joins link 7."""
+    """Mass and first moment of each link; the hand joins link 7.
+
+    (m_i, m_i c_i) per link, c_i in DH frame i; the hand (palm and open fingers) joins link 7.
+    """
     params = [(link.mass, link.mass * link.com) for link in arm.links]
     if include_hand:
         m7, mc7 = params[6]
@@ -41,41 +52,78 @@ def _mass_parameters(arm: ArmModel, include_hand: bool) -> list[tuple[float, np.
 def _mass_arrays(arm: ArmModel, include_hand: bool) -> tuple[np.ndarray, np.ndarray]:
     """(masses (7,), first moments (7, 3)) for the compiled kernel."""
     params = _mass_parameters(arm, include_hand)
-    return np.array([m for m, _ in params], dtype=float), np.array([mc for _, mc in params], dtype=float)
+    return np.array([m for m, _ in params], dtype=float), np.array(
+        [mc for _, mc in params], dtype=float
+    )
 
 
-def gravity_torques(q, model: ArmModel, gravity=GRAVITY, payload_mass: float = 0.0,
-                    payload_point=None, include_hand: bool = True) -> np.ndarray:
-    """Joint torques (7,) that hold configuration q static against gravity (a compiled backward
-    Newton-Euler recursion, :func:`~geograsp_core.kinematics_kernels.gravity_torques`).
+def gravity_torques(
+    q,
+    model: ArmModel,
+    gravity=GRAVITY,
+    payload_mass: float = 0.0,
+    payload_point=None,
+    include_hand: bool = True,
+) -> np.ndarray:
+    """Joint torques (7,) that hold configuration q static against gravity.
+
+    A compiled backward Newton-Euler recursion,
+    :func:`~geograsp_core.kinematics_kernels.gravity_torques`.
 
     ``payload_point``: payload centre of mass in frame 7 (default: the hand's grasp point).
     """
     arm = model
     masses, moments = _mass_arrays(arm, include_hand)
     if payload_mass > 0.0:
-        point = arm.hand.grasp_point[:3, 3] if payload_point is None else np.asarray(payload_point, dtype=float)
+        point = (
+            arm.hand.grasp_point[:3, 3]
+            if payload_point is None
+            else np.asarray(payload_point, dtype=float)
+        )
         masses, moments = masses.copy(), moments.copy()
         masses[6] += payload_mass
         moments[6] += payload_mass * point
     out = np.empty(7)
-    kk.gravity_torques(np.asarray(q, dtype=float), arm.dh_array, masses, moments,
-                       np.asarray(gravity, dtype=float), out)
+    kk.gravity_torques(
+        np.asarray(q, dtype=float),
+        arm.dh_array,
+        masses,
+        moments,
+        np.asarray(gravity, dtype=float),
+        out,
+    )
     return out
 
 
-def gravity_torques_reference(q, model: ArmModel, gravity=GRAVITY, payload_mass: float = 0.0,
-                              payload_point=None, include_hand: bool = True) -> np.ndarray:
-    """:func:`gravity_torques` in plain Python floats (the reference the kernel is tested against)."""
+def gravity_torques_reference(
+    q,
+    model: ArmModel,
+    gravity=GRAVITY,
+    payload_mass: float = 0.0,
+    payload_point=None,
+    include_hand: bool = True,
+) -> np.ndarray:
+    """:func:`gravity_torques` in plain Python floats.
+
+    The reference the kernel is tested against.
+    """
     arm = model
     f = frame_axes(q, arm)
     gx, gy, gz = (float(v) for v in gravity)
     params = list(_mass_parameters_cached(arm, include_hand))
     if payload_mass > 0.0:
-        point = arm.hand.grasp_point[:3, 3] if payload_point is None else np.asarray(payload_point, dtype=float)
+        point = (
+            arm.hand.grasp_point[:3, 3]
+            if payload_point is None
+            else np.asarray(payload_point, dtype=float)
+        )
         m7, mc7 = params[6]
-        params[6] = (m7 + payload_mass, tuple(float(v) for v in np.asarray(mc7) + payload_mass * point))
-    # Backward recursion (plain floats): force and moment about o_{i-1} exerted on link i by link i-1.
+        params[6] = (
+            m7 + payload_mass,
+            tuple(float(v) for v in np.asarray(mc7) + payload_mass * point),
+        )
+    # Backward recursion (plain floats): force and moment about o_{i-1} exerted on link i by link
+    # i-1.
     fx = fy = fz = 0.0
     mx = my = mz = 0.0
     torques = np.zeros(7)
@@ -106,9 +154,9 @@ def gravity_regressor(q, model: ArmModel, gravity=GRAVITY) -> np.ndarray:
     f = frames(q, arm)
     g = np.asarray(gravity, dtype=float)
     K = np.zeros((7, 28))
-    for j in range(1, 8):             # joint j, axis z_{j-1} through o_{j-1}
+    for j in range(1, 8):  # joint j, axis z_{j-1} through o_{j-1}
         z, o_axis = f[j - 1][:3, 2], f[j - 1][:3, 3]
-        for i in range(j, 8):         # links at or beyond joint j
+        for i in range(j, 8):  # links at or beyond joint j
             R, o = f[i][:3, :3], f[i][:3, 3]
             col = 4 * (i - 1)
             # -z . ((o_i - o_axis) m + R mc) x g
@@ -121,4 +169,6 @@ def gravity_regressor(q, model: ArmModel, gravity=GRAVITY) -> np.ndarray:
 def mass_parameter_vector(model: ArmModel, include_hand: bool = True) -> np.ndarray:
     """Phi (28,) of the configured model, for :func:`gravity_regressor`."""
     arm = model
-    return np.concatenate([np.concatenate(([m], mc)) for m, mc in _mass_parameters(arm, include_hand)])
+    return np.concatenate(
+        [np.concatenate(([m], mc)) for m, mc in _mass_parameters(arm, include_hand)]
+    )

@@ -1,7 +1,9 @@
 """The errors geograsp raises for bad input or configuration: one base, :class:`GeograspError`.
 
-Every module's own error type derives from it (``ScenarioError``, ``KinematicsError``, ``ParameterError``,
-...), so that a node or a command catches one class, prints its message (which names the file, key or
+Every module's own error type derives from it (``ScenarioError``, ``KinematicsError``,
+``ParameterError``,
+...), so that a node or a command catches one class, prints its message (which names the file, key
+or
 value at fault) and exits with a clear status instead of a traceback. All are ``ValueError``s too.
 """
 

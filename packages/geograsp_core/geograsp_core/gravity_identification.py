@@ -1,16 +1,17 @@
-"""Identification of the arm's gravity parameters from static joint torques (thesis 3.4), without ROS.
+"""Identification of the arm's gravity parameters from static joint torques (thesis 3.4).
 
-The static torques are linear in the mass parameters: tau = K(q) Phi (3.72) with
-Phi = [m_1, m_1 c_1, ..., m_7, m_7 c_7] (kg, kg m; c_i the centre of mass in DH frame i; the hand lumped
-into link 7), K from :func:`geograsp_core.dynamics.gravity_regressor`. Stacking rows of many
-static poses gives tau = K Phi; least squares (thesis: (K^T K)^-1 K^T tau) needs K^T K invertible, which it
-never is for a real arm: link 1's mass moves nothing about the vertical joint 1, a link's first moment
-along its joint axis is invisible, and masses further out are seen only in combination. So the solve is
-done on the identifiable subspace: the SVD of the stacked K gives its rank, the update from the prior
-(the configured model) is the minimum-norm one, and the identifiable combinations (base parameters) are
-reported by a column-pivoted QR: each independent column's parameter plus the multiples of the dependent
-ones it absorbs. Units: kg, m, N m.
+The static torques are linear in the mass parameters: tau = K(q) Phi (3.72) with Phi = [m_1, m_1
+c_1, ..., m_7, m_7 c_7] (kg, kg m; c_i the centre of mass in DH frame i; the hand lumped into link
+7), K from :func:`geograsp_core.dynamics.gravity_regressor`. Stacking rows of many static poses
+gives tau = K Phi; least squares (thesis: (K^T K)^-1 K^T tau) needs K^T K invertible, which it
+never is for a real arm: link 1's mass moves nothing about the vertical joint 1, a link's first
+moment along its joint axis is invisible, and masses further out are seen only in combination. So
+the solve is done on the identifiable subspace: the SVD of the stacked K gives its rank, the update
+from the prior (the configured model) is the minimum-norm one, and the identifiable combinations
+(base parameters) are reported by a column-pivoted QR: each independent column's parameter plus the
+multiples of the dependent ones it absorbs. Units: kg, m, N m.
 """
+
 from __future__ import annotations
 
 import math
@@ -27,7 +28,9 @@ from .errors import GeograspError
 from .numeric_csv import read_columns, write_columns
 
 TORQUE_COLUMNS = [f"q{i}" for i in range(1, 8)] + [f"tau{i}" for i in range(1, 8)]
-PARAMETER_NAMES = [name for i in range(1, 8) for name in (f"m{i}", f"m{i}cx{i}", f"m{i}cy{i}", f"m{i}cz{i}")]
+PARAMETER_NAMES = [
+    name for i in range(1, 8) for name in (f"m{i}", f"m{i}cx{i}", f"m{i}cy{i}", f"m{i}cz{i}")
+]
 
 
 class GravityIdentificationError(GeograspError):
@@ -46,15 +49,25 @@ def write_torques(path: Path, Q: np.ndarray, TAU: np.ndarray) -> None:
 
 @dataclass
 class GravityModel:
-    """The GRAVITY.yaml schema: gravity in the base frame and per link (mass, first moment in frame i)."""
+    """The GRAVITY.yaml schema: gravity in the base frame and per link.
 
-    gravity: np.ndarray            # (3,) m/s^2
-    phi: np.ndarray                # (28,) [m_i, m_i c_i]
+    Mass, first moment in frame i.
+    """
+
+    gravity: np.ndarray  # (3,) m/s^2
+    phi: np.ndarray  # (28,) [m_i, m_i c_i]
 
     def to_dict(self) -> dict:
-        return {"gravity": [float(v) for v in self.gravity],
-                "links": [{"mass": float(self.phi[4 * i]), "first_moment": [float(v) for v in self.phi[4 * i + 1:4 * i + 4]]}
-                          for i in range(7)]}
+        return {
+            "gravity": [float(v) for v in self.gravity],
+            "links": [
+                {
+                    "mass": float(self.phi[4 * i]),
+                    "first_moment": [float(v) for v in self.phi[4 * i + 1:4 * i + 4]],
+                }
+                for i in range(7)
+            ],
+        }
 
     def save(self, path: Path, report: dict | None = None) -> None:
         data = self.to_dict()
@@ -73,18 +86,25 @@ class GravityModel:
             links = data["links"]
             if len(links) != 7:
                 raise ValueError("links must have 7 entries")
-            phi = np.concatenate([[float(link["mass"])] + [float(v) for v in link["first_moment"]] for link in links])
+            phi = np.concatenate(
+                [
+                    [float(link["mass"])] + [float(v) for v in link["first_moment"]]
+                    for link in links
+                ]
+            )
             if phi.shape != (28,):
                 raise ValueError("each first_moment needs 3 values")
         except (KeyError, TypeError, ValueError) as exc:
-            raise GravityIdentificationError(f"{path}: not a GRAVITY.yaml (gravity: [3], links: 7 x "
-                                             f"{{mass, first_moment: [3]}}): {exc}") from exc
+            raise GravityIdentificationError(
+                f"{path}: not a GRAVITY.yaml (gravity: [3], links: 7 x "
+                f"{{mass, first_moment: [3]}}): {exc}"
+            ) from exc
         if not (np.all(np.isfinite(gravity)) and np.all(np.isfinite(phi))):
             raise GravityIdentificationError(f"{path}: NaN or inf")
         return cls(gravity, phi)
 
     def torques(self, q, arm: ArmModel) -> np.ndarray:
-        """Static gravity torques (N m) at q with these parameters."""
+        """Return the static gravity torques at q, in N m, with these parameters."""
         return gravity_regressor(q, arm, self.gravity) @ self.phi
 
 
@@ -92,32 +112,45 @@ class GravityModel:
 class GravityReport:
     model: GravityModel
     rank: int
-    combinations: list[str]        # the identifiable base-parameter combinations, with their values
-    residual_rms_prior: float      # N m, configured model
-    residual_rms: float            # N m, identified
+    combinations: list[str]  # the identifiable base-parameter combinations, with their values
+    residual_rms_prior: float  # N m, configured model
+    residual_rms: float  # N m, identified
     holdout_rms_prior: float
     holdout_rms: float
     rows: int
 
     def to_dict(self) -> dict:
-        return {"rank": self.rank, "parameters": 28, "residual_rms_Nm": {"prior": self.residual_rms_prior,
-                                                                          "identified": self.residual_rms},
-                "holdout_rms_Nm": {"prior": self.holdout_rms_prior, "identified": self.holdout_rms},
-                "rows": self.rows, "identifiable_combinations": self.combinations}
+        return {
+            "rank": self.rank,
+            "parameters": 28,
+            "residual_rms_Nm": {"prior": self.residual_rms_prior, "identified": self.residual_rms},
+            "holdout_rms_Nm": {"prior": self.holdout_rms_prior, "identified": self.holdout_rms},
+            "rows": self.rows,
+            "identifiable_combinations": self.combinations,
+        }
 
 
 def _rms(x: np.ndarray) -> float:
-    return float(np.sqrt(np.mean(x ** 2))) if x.size else math.nan
+    return float(np.sqrt(np.mean(x**2))) if x.size else math.nan
 
 
-def identify_gravity(Q: np.ndarray, TAU: np.ndarray, arm: ArmModel, gravity=GRAVITY,
-                     prior: np.ndarray | None = None, holdout: float = 0.2, seed: int = 0,
-                     rel_tol: float = 1e-8) -> GravityReport:
+def identify_gravity(
+    Q: np.ndarray,
+    TAU: np.ndarray,
+    arm: ArmModel,
+    gravity=GRAVITY,
+    prior: np.ndarray | None = None,
+    holdout: float = 0.2,
+    seed: int = 0,
+    rel_tol: float = 1e-8,
+) -> GravityReport:
     """Identify Phi from static poses Q (m, 7) and holding torques TAU (m, 7)."""
     Q = np.atleast_2d(np.asarray(Q, dtype=float))
     TAU = np.atleast_2d(np.asarray(TAU, dtype=float))
     if Q.shape[1:] != (7,) or TAU.shape != Q.shape:
-        raise GravityIdentificationError(f"need (m, 7) positions and torques, got {Q.shape} and {TAU.shape}")
+        raise GravityIdentificationError(
+            f"need (m, 7) positions and torques, got {Q.shape} and {TAU.shape}"
+        )
     if not (np.all(np.isfinite(Q)) and np.all(np.isfinite(TAU))):
         raise GravityIdentificationError("the data contain NaN or inf")
     if not 0.0 <= holdout < 1.0:
@@ -136,17 +169,23 @@ def identify_gravity(Q: np.ndarray, TAU: np.ndarray, arm: ArmModel, gravity=GRAV
     Kh, tauh = stack(hold)
     # the rank a well-spread data set reaches: compare, to catch degenerate poses
     ref_rng = np.random.default_rng(1)
-    K_ref = np.vstack([gravity_regressor(ref_rng.uniform(arm.lower, arm.upper), arm, gravity) for _ in range(40)])
+    K_ref = np.vstack(
+        [gravity_regressor(ref_rng.uniform(arm.lower, arm.upper), arm, gravity) for _ in range(40)]
+    )
     s_ref = np.linalg.svd(K_ref, compute_uv=False)
     expected = int(np.sum(s_ref > rel_tol * s_ref[0]))
     if K.shape[0] < expected:
-        raise GravityIdentificationError(f"{len(train)} training poses give {K.shape[0]} equations for {expected} "
-                                         f"identifiable combinations: need at least {math.ceil(expected / 7) + 1} poses")
+        raise GravityIdentificationError(
+            f"{len(train)} training poses give {K.shape[0]} equations for {expected} "
+            f"identifiable combinations: need at least {math.ceil(expected / 7) + 1} poses"
+        )
     U, s, Vt = np.linalg.svd(K, full_matrices=False)
     rank = int(np.sum(s > rel_tol * s[0]))
     if rank < expected:
-        raise GravityIdentificationError(f"degenerate poses: the data identify {rank} combinations where well-spread "
-                                         f"poses identify {expected}; vary the joints more")
+        raise GravityIdentificationError(
+            f"degenerate poses: the data identify {rank} combinations where well-spread "
+            f"poses identify {expected}; vary the joints more"
+        )
     r = tau - K @ prior
     delta = Vt[:rank].T @ ((U[:, :rank].T @ r) / s[:rank])
     phi = prior + delta
@@ -158,10 +197,18 @@ def identify_gravity(Q: np.ndarray, TAU: np.ndarray, arm: ArmModel, gravity=GRAV
     for k, j in enumerate(indep):
         terms = [PARAMETER_NAMES[j]]
         value = phi[j]
-        for l, jd in enumerate(dep):
-            if abs(beta[k, l]) > 1e-9:
-                terms.append(f"{beta[k, l]:+.4g} {PARAMETER_NAMES[jd]}")
-                value += beta[k, l] * phi[jd]
+        for i, jd in enumerate(dep):
+            if abs(beta[k, i]) > 1e-9:
+                terms.append(f"{beta[k, i]:+.4g} {PARAMETER_NAMES[jd]}")
+                value += beta[k, i] * phi[jd]
         combinations.append(f"{' '.join(terms)} = {value:.5g}")
-    return GravityReport(GravityModel(np.asarray(gravity, dtype=float), phi), rank, combinations,
-                         _rms(r), _rms(tau - K @ phi), _rms(tauh - Kh @ prior), _rms(tauh - Kh @ phi), len(Q))
+    return GravityReport(
+        GravityModel(np.asarray(gravity, dtype=float), phi),
+        rank,
+        combinations,
+        _rms(r),
+        _rms(tau - K @ phi),
+        _rms(tauh - Kh @ prior),
+        _rms(tauh - Kh @ phi),
+        len(Q),
+    )

@@ -1,11 +1,14 @@
-"""Compiled kernels of the analytic inverse kinematics (numba, cached on disk): the closed-form solution of
-one branch at one elbow angle, the elbow angle of a configuration, and the joint rates along a translating
-target. They mirror :mod:`geograsp_core.kinematics` (its module docstring derives the geometry) and
-are tested against it; the Python module keeps the cases that are not hot (branch search, psi intervals).
+"""Compiled kernels of the analytic inverse kinematics (numba, cached on disk).
 
-``arm`` is (s3, s5, d1): upper arm and forearm lengths and the shoulder height (m). Status codes are the
-``STATUS_*`` constants; the Python side turns them into its typed exceptions.
+The closed-form solution of one branch at one elbow angle, the elbow angle of a configuration, and
+the joint rates along a translating target. They mirror :mod:`geograsp_core.kinematics` (its module
+docstring derives the geometry) and are tested against it; the Python module keeps the cases that
+are not hot (branch search, psi intervals).
+
+``arm`` is (s3, s5, d1): upper arm and forearm lengths and the shoulder height (m). Status codes
+are the ``STATUS_*`` constants; the Python side turns them into its typed exceptions.
 """
+
 from __future__ import annotations
 
 import math
@@ -16,12 +19,12 @@ from numba import njit
 from .kinematics_kernels import frames
 
 OK = 0
-UNREACHABLE = 1           # wrist out of reach
-STRETCHED = 2             # theta_4 = 0 or pi: psi undefined
-VERTICAL = 3              # shoulder-wrist line vertical: psi undefined
-SHOULDER_SINGULAR = 4     # theta_2 = 0
-WRIST_SINGULAR = 5        # theta_6 = 0
-OUT_OF_LIMITS = 6         # the solution leaves a joint's limits
+UNREACHABLE = 1  # wrist out of reach
+STRETCHED = 2  # theta_4 = 0 or pi: psi undefined
+VERTICAL = 3  # shoulder-wrist line vertical: psi undefined
+SHOULDER_SINGULAR = 4  # theta_2 = 0
+WRIST_SINGULAR = 5  # theta_6 = 0
+OUT_OF_LIMITS = 6  # the solution leaves a joint's limits
 SINGULAR_SIN = 1e-9
 VERTICAL_TOLERANCE = 1e-9
 TWO_PI = 2.0 * math.pi
@@ -29,8 +32,11 @@ TWO_PI = 2.0 * math.pi
 
 @njit(cache=True)
 def pose_status(T):
-    """0 for a finite rigid transform (rotation orthonormal to 1e-6, determinant positive), 1 when an entry
-    is not finite, 2 when the rotation is not a proper rotation."""
+    """Status of a target transform: 0 rigid, 1 not finite, 2 not a proper rotation.
+
+    0 for a finite rigid transform (rotation orthonormal to 1e-6, determinant positive), 1 when an
+    entry is not finite, 2 when the rotation is not a proper rotation.
+    """
     for r in range(4):
         for c in range(4):
             if not np.isfinite(T[r, c]):
@@ -40,15 +46,22 @@ def pose_status(T):
         for c in range(3):
             dot = T[0, r] * T[0, c] + T[1, r] * T[1, c] + T[2, r] * T[2, c]
             worst = max(worst, abs(dot - (1.0 if r == c else 0.0)))
-    det = (T[0, 0] * (T[1, 1] * T[2, 2] - T[1, 2] * T[2, 1]) - T[0, 1] * (T[1, 0] * T[2, 2] - T[1, 2] * T[2, 0])
-           + T[0, 2] * (T[1, 0] * T[2, 1] - T[1, 1] * T[2, 0]))
+    det = (
+        T[0, 0] * (T[1, 1] * T[2, 2] - T[1, 2] * T[2, 1])
+        - T[0, 1] * (T[1, 0] * T[2, 2] - T[1, 2] * T[2, 0])
+        + T[0, 2] * (T[1, 0] * T[2, 1] - T[1, 1] * T[2, 0])
+    )
     return 2 if worst > 1e-6 or det < 0 else 0
 
 
 @njit(cache=True)
 def _euler(coeffs, sp, cp, sign, out, first):
-    """Angles (first, middle, last) of a Z-Y-Z group Rz(a) Ry(-b) Rz(c) from its entries affine in psi:
-    ``coeffs`` (5, 3) rows X22, X12, X02, X21, X20 as (a, b, c) with X = a sin + b cos + c. False if singular."""
+    """Z-Y-Z Euler angles of a group from its entries affine in psi.
+
+    Angles (first, middle, last) of a Z-Y-Z group Rz(a) Ry(-b) Rz(c) from its entries affine in
+    psi: ``coeffs`` (5, 3) rows X22, X12, X02, X21, X20 as (a, b, c) with X = a sin + b cos + c.
+    False if singular.
+    """
     x22 = coeffs[0, 0] * sp + coeffs[0, 1] * cp + coeffs[0, 2]
     x12 = coeffs[1, 0] * sp + coeffs[1, 1] * cp + coeffs[1, 2]
     x02 = coeffs[2, 0] * sp + coeffs[2, 1] * cp + coeffs[2, 2]
@@ -66,8 +79,10 @@ def _euler(coeffs, sp, cp, sign, out, first):
 
 @njit(cache=True)
 def elbow_circle(T, arm, elbow_sign, m, w):
-    """The psi-independent data of target T (4x4, frame 7) for the sign of theta_4: the coefficient tables
-    m (shoulder) and w (wrist), each (5, 3). Returns (status, theta_4)."""
+    """Return the psi-independent data of target T (4x4, frame 7) for the sign of theta_4.
+
+    The coefficient tables m (shoulder) and w (wrist), each (5, 3). Returns (status, theta_4).
+    """
     s3, s5, d1 = arm[0], arm[1], arm[2]
     px, py, pz = T[0, 3], T[1, 3], T[2, 3] - d1
     length = math.sqrt(px * px + py * py + pz * pz)
@@ -93,7 +108,7 @@ def elbow_circle(T, arm, elbow_sign, m, w):
         e = along * n[k] + radius * r0[k]
         u0[k] = e / s3
         f0[k] = (p_w[k] - e) / s5
-    parts = np.empty((3, 3, 3))           # sin(psi), cos(psi) and constant parts of Rot(n, psi)
+    parts = np.empty((3, 3, 3))  # sin(psi), cos(psi) and constant parts of Rot(n, psi)
     for i in range(3):
         for j in range(3):
             nn = n[i] * n[j]
@@ -124,15 +139,25 @@ def elbow_circle(T, arm, elbow_sign, m, w):
     for part in range(3):
         for i in range(3):
             for j in range(3):
-                R[i, j] = parts[part, i, 0] * R03_0[0, j] + parts[part, i, 1] * R03_0[1, j] + \
-                    parts[part, i, 2] * R03_0[2, j]
+                R[i, j] = (
+                    parts[part, i, 0] * R03_0[0, j]
+                    + parts[part, i, 1] * R03_0[1, j]
+                    + parts[part, i, 2] * R03_0[2, j]
+                )
         # M = R_03 Rx(90 deg)^T: M22 = R21, M12 = R11, M02 = R01, M21 = -R22, M20 = R20
-        m[0, part], m[1, part], m[2, part], m[3, part], m[4, part] = R[2, 1], R[1, 1], R[0, 1], -R[2, 2], R[2, 0]
+        m[0, part], m[1, part], m[2, part], m[3, part], m[4, part] = (
+            R[2, 1],
+            R[1, 1],
+            R[0, 1],
+            -R[2, 2],
+            R[2, 0],
+        )
         # W = R_34^T R_03^T R_07 with R_34 = Rz(t4) Rx(-90 deg); P = R_03^T R_07
         for k in range(3):
             for j in range(3):
                 P[k, j] = R[0, k] * T[0, j] + R[1, k] * T[1, j] + R[2, k] * T[2, j]
-        # w rows: (w2[2], w1[2], w0[2], w2[1], w2[0]) with w0 = cos4 P0 + s4 P1, w1 = -P2, w2 = -s4 P0 + cos4 P1
+        # w rows: (w2[2], w1[2], w0[2], w2[1], w2[0]) with w0 = cos4 P0 + s4 P1, w1 = -P2, w2 = -s4
+        # P0 + cos4 P1
         w[0, part] = -s4 * P[0, 2] + cos4 * P[1, 2]
         w[1, part] = -P[2, 2]
         w[2, part] = cos4 * P[0, 2] + s4 * P[1, 2]
@@ -143,7 +168,7 @@ def elbow_circle(T, arm, elbow_sign, m, w):
 
 @njit(cache=True)
 def joints(m, w, theta4, psi, shoulder_sign, wrist_sign, out):
-    """The joint angles (7,) of a branch at elbow angle psi into ``out``; returns a status."""
+    """Compute the joint angles (7,) of a branch at elbow angle psi into ``out``; return status."""
     sp, cp = math.sin(psi), math.cos(psi)
     if not _euler(m, sp, cp, shoulder_sign, out, 0):
         return SHOULDER_SINGULAR
@@ -155,7 +180,10 @@ def joints(m, w, theta4, psi, shoulder_sign, wrist_sign, out):
 
 @njit(cache=True)
 def into_limits(q, lower, upper, tol):
-    """Shift angles by 2 pi where that brings them inside the limits; False if a joint stays outside."""
+    """Shift angles by 2 pi where that brings them inside the limits.
+
+    False if a joint stays outside.
+    """
     for i in range(7):
         value, lo, hi = q[i], lower[i], upper[i]
         if value < lo - tol and value + TWO_PI <= hi + tol:
@@ -170,7 +198,7 @@ def into_limits(q, lower, upper, tol):
 
 @njit(cache=True)
 def solve(T, arm, psi, elbow_sign, shoulder_sign, wrist_sign, lower, upper, out):
-    """The in-limit solution of one branch at psi (``out`` (7,)); returns a status."""
+    """Compute the in-limit solution of one branch at psi (``out`` (7,)); return a status."""
     m = np.empty((5, 3))
     w = np.empty((5, 3))
     status, theta4 = elbow_circle(T, arm, elbow_sign, m, w)
@@ -208,10 +236,15 @@ def arm_angle(q, dh):
 
 
 @njit(cache=True)
-def rates_along(T, velocity, acceleration, arm, psi, elbow_sign, shoulder_sign, wrist_sign, h, qd, qdd):
-    """Joint velocity and acceleration of the branch at psi as frame 7 translates with ``velocity`` and
-    ``acceleration`` (orientation held), by central differences of the closed form over +-h s (psi held).
-    Returns a status (the neighbouring poses may have no solution)."""
+def rates_along(
+    T, velocity, acceleration, arm, psi, elbow_sign, shoulder_sign, wrist_sign, h, qd, qdd
+):
+    """Joint velocity and acceleration of the branch at psi along a translating target.
+
+    Joint velocity and acceleration of the branch at psi as frame 7 translates with ``velocity``
+    and ``acceleration`` (orientation held), by central differences of the closed form over +-h s
+    (psi held). Returns a status (the neighbouring poses may have no solution).
+    """
     Tt = T.copy()
     q = np.empty((3, 7))
     m = np.empty((5, 3))

@@ -1,12 +1,16 @@
-"""Kinematics of the 7-dof Sarcos Dextrous Arm (thesis 3.1): forward, analytic inverse with the
-elbow angle psi, the feasible-psi set under joint limits, Jacobian and its derivative.
+"""Kinematics of the 7-dof Sarcos Dextrous Arm (thesis 3.1).
+
+Forward, analytic inverse with the elbow angle psi, the feasible-psi set under joint limits,
+Jacobian and its derivative.
 
 Frames and units: DH frames 0 (base, z up) to 7 (thesis convention, no tool), metres and radians.
-Shoulder = origin of frame 1, elbow = origin of frame 3, wrist = origin of frame 5 (= origin of frame 7).
+Shoulder = origin of frame 1, elbow = origin of frame 3, wrist = origin of frame 5 (= origin of
+frame 7).
 
 Elbow angle convention: psi rotates the elbow about the shoulder-to-wrist line, right-handed about
-n = (wrist - shoulder) / |wrist - shoulder|, measured from the reference elbow that lies in the vertical
-plane through that line, above it ("elbow up"). psi = 0 or pi exactly when theta_3 = 0 (mod pi).
+n = (wrist - shoulder) / |wrist - shoulder|, measured from the reference elbow that lies in the
+vertical plane through that line, above it ("elbow up"). psi = 0 or pi exactly when theta_3 = 0
+(mod pi).
 
 Inverse kinematics (derived here; the printed steps 3.18-3.45 are partly garbled): for a wrist
 position the elbow lies on a circle about n; the shoulder frame 3 then follows as
@@ -16,9 +20,11 @@ R_03 = Rz(t1) Ry(-t2) Rz(t3) Rx(90 deg) and R_47 = Rz(t5) Ry(-t6) Rz(t7).
 The 8 branches (3.46) are the signs of theta_2, theta_4 and theta_6. Joint limits bound psi by
 intervals whose end points are the roots of a sin(psi) + b cos(psi) + c = 0 (one per limit).
 
-Public API: :func:`fk`, :func:`ik`, :func:`arm_angle`, :func:`ik_nearest`, :func:`feasible_psi_intervals`,
-:func:`jacobian`, :func:`jacobian_derivative`, :func:`joint_rates`, :func:`flange_target`, :func:`tool_pose`.
+Public API: :func:`fk`, :func:`ik`, :func:`arm_angle`, :func:`ik_nearest`,
+:func:`feasible_psi_intervals`, :func:`jacobian`, :func:`jacobian_derivative`, :func:`joint_rates`,
+:func:`flange_target`, :func:`tool_pose`.
 """
+
 from __future__ import annotations
 
 import math
@@ -33,7 +39,8 @@ from .errors import GeograspError
 from .transforms import cross3, invert_transform
 
 TWO_PI = 2.0 * math.pi
-# Below this |sin| a joint pair of a spherical group is coupled (shoulder, wrist) or the arm is straight.
+# Below this |sin| a joint pair of a spherical group is coupled (shoulder, wrist) or the arm is
+# straight.
 SINGULAR_SIN = 1e-9
 # Shoulder-wrist line within this angle (rad) of vertical leaves psi undefined.
 VERTICAL_TOLERANCE = 1e-9
@@ -48,7 +55,10 @@ class UnreachablePose(KinematicsError):
 
 
 class SingularConfiguration(KinematicsError):
-    """The pose or configuration is singular (shoulder-wrist line vertical, arm straight, theta_2 or theta_6 = 0)."""
+    """The pose or configuration is singular.
+
+    Shoulder-wrist line vertical, arm straight, theta_2 or theta_6 = 0.
+    """
 
 
 class InvalidInput(KinematicsError):
@@ -57,7 +67,10 @@ class InvalidInput(KinematicsError):
 
 @dataclass(frozen=True)
 class Branch:
-    """One of the 8 IK branches of thesis (3.46): signs of theta_4, theta_2 and theta_6 (+1 or -1)."""
+    """One of the 8 IK branches of thesis (3.46): signs of theta_4, theta_2 and theta_6.
+
+    +1 or -1.
+    """
 
     elbow: int
     shoulder: int
@@ -78,8 +91,8 @@ class IkResult:
     q: np.ndarray
     psi: float
     branch: Branch
-    branch_changed: bool   # True when the limits forced a branch other than q_ref's
-    reason: str            # why the branch changed ("" otherwise)
+    branch_changed: bool  # True when the limits forced a branch other than q_ref's
+    reason: str  # why the branch changed ("" otherwise)
 
 
 def _check_q(q) -> np.ndarray:
@@ -103,11 +116,12 @@ def _check_pose(T) -> np.ndarray:
     return T
 
 
-# ----------------------------------------------------------------------------------------------- forward
+# -----------------------------------------------------------------------------------------------
+# forward
 
 
 def frame_axes(q, model: ArmModel) -> list[tuple[list[list[float]], list[float]]]:
-    """Rotations (row-major nested lists) and origins of DH frames 0..7 in the base frame, in plain floats.
+    """Rotations and origins of DH frames 0..7 in the base frame, in plain floats.
 
     The fast path behind :func:`frames` (numpy on 3x3 blocks costs ~10x more per call).
     """
@@ -127,8 +141,14 @@ def frame_axes(q, model: ArmModel) -> list[tuple[list[list[float]], list[float]]
         a10, a11, a12 = st, ct * ca, -ct * sa
         a21, a22 = sa, ca
         px, py, pz = a * ct, a * st, d
-        R_new = [[r[0] * a00 + r[1] * a10, r[0] * a01 + r[1] * a11 + r[2] * a21, r[0] * a02 + r[1] * a12 + r[2] * a22]
-                 for r in R]
+        R_new = [
+            [
+                r[0] * a00 + r[1] * a10,
+                r[0] * a01 + r[1] * a11 + r[2] * a21,
+                r[0] * a02 + r[1] * a12 + r[2] * a22,
+            ]
+            for r in R
+        ]
         o = [o[k] + R[k][0] * px + R[k][1] * py + R[k][2] * pz for k in range(3)]
         R = R_new
         out.append((R, o))
@@ -136,7 +156,10 @@ def frame_axes(q, model: ArmModel) -> list[tuple[list[list[float]], list[float]]
 
 
 def frame_arrays(q, model: ArmModel) -> tuple[np.ndarray, np.ndarray]:
-    """Rotations (8, 3, 3) and origins (8, 3) of DH frames 0..7 in the base frame (compiled kernel)."""
+    """Rotations (8, 3, 3) and origins (8, 3) of DH frames 0..7 in the base frame.
+
+    Compiled kernel.
+    """
     arm = model
     R, o = np.empty((8, 3, 3)), np.empty((8, 3))
     kk.frames(_check_q(q), arm.dh_array, R, o)
@@ -178,22 +201,28 @@ def arm_points(q, model: ArmModel) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return np.array(f[1][1]), np.array(f[3][1]), np.array(f[5][1])
 
 
-# ----------------------------------------------------------------------------------------------- elbow angle
+# -----------------------------------------------------------------------------------------------
+# elbow angle
 
 
 def _reference_axes(n: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Unit vectors r0 (psi = 0 direction: up, perpendicular to n) and n x r0."""
+    """Return unit vectors r0 (psi = 0 direction: up, perpendicular to n) and n x r0."""
     up = np.array([0.0, 0.0, 1.0])
     r = up - n[2] * n
     norm = math.sqrt(r @ r)
     if norm < VERTICAL_TOLERANCE:
-        raise SingularConfiguration("the shoulder-wrist line is vertical: the elbow angle psi is undefined")
+        raise SingularConfiguration(
+            "the shoulder-wrist line is vertical: the elbow angle psi is undefined"
+        )
     r0 = r / norm
     return r0, cross3(n, r0)
 
 
 def arm_angle(q, model: ArmModel) -> float:
-    """Elbow angle psi (rad, in (-pi, pi]) of configuration q; see the module docstring for the convention."""
+    """Elbow angle psi (rad, in (-pi, pi]) of configuration q.
+
+    See the module docstring for the convention.
+    """
     shoulder, elbow, wrist = arm_points(q, model)
     line = wrist - shoulder
     length = math.sqrt(line @ line)
@@ -204,14 +233,18 @@ def arm_angle(q, model: ArmModel) -> float:
     v = elbow - shoulder
     v = v - (v @ n) * n
     if math.sqrt(v @ v) < 1e-12:
-        raise SingularConfiguration("the elbow lies on the shoulder-wrist line (arm straight): psi is undefined")
+        raise SingularConfiguration(
+            "the elbow lies on the shoulder-wrist line (arm straight): psi is undefined"
+        )
     return math.atan2(v @ y0, v @ r0)
 
 
-# ----------------------------------------------------------------------------------------------- inverse
+# -----------------------------------------------------------------------------------------------
+# inverse
 
 # The entries of a Z-Y-Z Euler group matrix X that give its three angles, and their order in the
-# coefficient tuples below: X22 (cos of the middle angle), X12 and X02 (first angle), X21 and X20 (last).
+# coefficient tuples below: X22 (cos of the middle angle), X12 and X02 (first angle), X21 and X20
+# (last).
 _EULER_ENTRIES = ((2, 2), (1, 2), (0, 2), (2, 1), (2, 0))
 
 
@@ -220,7 +253,8 @@ class _ElbowCircle:
     """Everything about a target that does not depend on psi, for one sign of theta_4.
 
     ``m`` and ``w`` hold, for each entry of :data:`_EULER_ENTRIES`, the coefficients (a, b, c) with
-    X(psi) = a sin(psi) + b cos(psi) + c, for M = R_03 Rx(90 deg)^T (shoulder) and W = R_47 (wrist).
+    X(psi) = a sin(psi) + b cos(psi) + c, for M = R_03 Rx(90 deg)^T (shoulder) and W = R_47
+    (wrist).
     """
 
     theta4: float
@@ -229,24 +263,34 @@ class _ElbowCircle:
 
 
 def _wrist_geometry(T: np.ndarray, arm: ArmModel):
-    """Shoulder-to-wrist vector, its direction n, the psi = 0 axis r0, the elbow circle (distance along n
-    and radius) and cos/sin of theta_4 (plain floats). Raises UnreachablePose / SingularConfiguration."""
+    """Shoulder-wrist geometry of a target, in plain floats.
+
+    Shoulder-to-wrist vector, its direction n, the psi = 0 axis r0, the elbow circle (distance
+    along n and radius) and cos/sin of theta_4 (plain floats). Raises UnreachablePose /
+    SingularConfiguration.
+    """
     s3, s5 = arm.upper_arm_length, arm.forearm_length
     px, py, pz = float(T[0, 3]), float(T[1, 3]), float(T[2, 3]) - arm.dh_floats[0][0]
     length = math.sqrt(px * px + py * py + pz * pz)
     reach_max, reach_min = s3 + s5, abs(s3 - s5)
     if length > reach_max + 1e-12 or length < reach_min - 1e-12:
         raise UnreachablePose(
-            f"wrist at {length:.4f} m from the shoulder; reachable range is [{reach_min:.4f}, {reach_max:.4f}] m")
+            f"wrist at {length:.4f} m from the shoulder; reachable range is [{reach_min:.4f},"
+            f" {reach_max:.4f}] m"
+        )
     cos4 = max(-1.0, min(1.0, (length * length - s3 * s3 - s5 * s5) / (2.0 * s3 * s5)))
     sin4 = math.sqrt(max(0.0, 1.0 - cos4 * cos4))
     if sin4 < SINGULAR_SIN:
-        raise SingularConfiguration("the arm is fully stretched or folded (theta_4 = 0 or pi): psi is undefined")
+        raise SingularConfiguration(
+            "the arm is fully stretched or folded (theta_4 = 0 or pi): psi is undefined"
+        )
     n = (px / length, py / length, pz / length)
-    rx, ry, rz = -n[2] * n[0], -n[2] * n[1], 1.0 - n[2] * n[2]       # up minus its component along n
+    rx, ry, rz = -n[2] * n[0], -n[2] * n[1], 1.0 - n[2] * n[2]  # up minus its component along n
     norm = math.sqrt(rx * rx + ry * ry + rz * rz)
     if norm < VERTICAL_TOLERANCE:
-        raise SingularConfiguration("the shoulder-wrist line is vertical: the elbow angle psi is undefined")
+        raise SingularConfiguration(
+            "the shoulder-wrist line is vertical: the elbow angle psi is undefined"
+        )
     r0 = (rx / norm, ry / norm, rz / norm)
     along = (s3 * s3 - s5 * s5 + length * length) / (2.0 * length)
     radius = math.sqrt(max(0.0, s3 * s3 - along * along))
@@ -254,12 +298,18 @@ def _wrist_geometry(T: np.ndarray, arm: ArmModel):
 
 
 def _matmul3(A, B):
-    return [[A[i][0] * B[0][j] + A[i][1] * B[1][j] + A[i][2] * B[2][j] for j in range(3)] for i in range(3)]
+    return [
+        [A[i][0] * B[0][j] + A[i][1] * B[1][j] + A[i][2] * B[2][j] for j in range(3)]
+        for i in range(3)
+    ]
 
 
 def _elbow_circles(T: np.ndarray, arm: ArmModel) -> tuple[_ElbowCircle, _ElbowCircle]:
-    """Both theta_4 signs' psi-independent data: R_03(psi) = Rot(n, psi) R_03(0) with
-    Rot(n, psi) = n n^T + cos(psi) (I - n n^T) + sin(psi) [n x]."""
+    """Both theta_4 signs' psi-independent data.
+
+    R_03(psi) = Rot(n, psi) R_03(0) with Rot(n, psi) = n n^T + cos(psi) (I - n n^T) + sin(psi) [n
+    x].
+    """
     s3, s5 = arm.upper_arm_length, arm.forearm_length
     p_w, n, r0, along, radius, cos4, sin4 = _wrist_geometry(T, arm)
     elbow0 = [along * n[k] + radius * r0[k] for k in range(3)]
@@ -267,16 +317,20 @@ def _elbow_circles(T: np.ndarray, arm: ArmModel) -> tuple[_ElbowCircle, _ElbowCi
     f0 = [(p_w[k] - elbow0[k]) / s5 for k in range(3)]
     nn = [[n[i] * n[j] for j in range(3)] for i in range(3)]
     rotation_parts = (
-        [[0.0, -n[2], n[1]], [n[2], 0.0, -n[0]], [-n[1], n[0], 0.0]],           # sin(psi)
+        [[0.0, -n[2], n[1]], [n[2], 0.0, -n[0]], [-n[1], n[0], 0.0]],  # sin(psi)
         [[(1.0 if i == j else 0.0) - nn[i][j] for j in range(3)] for i in range(3)],  # cos(psi)
-        nn,                                                                      # constant
+        nn,  # constant
     )
     R07 = T[:3, :3].tolist()
     out = []
     for sign in (1, -1):
         s4 = sign * sin4
         x3 = [(cos4 * u0[k] - f0[k]) / s4 for k in range(3)]
-        z3 = [x3[1] * u0[2] - x3[2] * u0[1], x3[2] * u0[0] - x3[0] * u0[2], x3[0] * u0[1] - x3[1] * u0[0]]
+        z3 = [
+            x3[1] * u0[2] - x3[2] * u0[1],
+            x3[2] * u0[0] - x3[0] * u0[2],
+            x3[0] * u0[1] - x3[1] * u0[0],
+        ]
         R03_0 = [[x3[i], u0[i], z3[i]] for i in range(3)]
         m_parts, w_parts = [], []
         for A in rotation_parts:
@@ -284,16 +338,15 @@ def _elbow_circles(T: np.ndarray, arm: ArmModel) -> tuple[_ElbowCircle, _ElbowCi
             # M = R_03 Rx(90 deg)^T: M22 = R21, M12 = R11, M02 = R01, M21 = -R22, M20 = R20
             m_parts.append((R[2][1], R[1][1], R[0][1], -R[2][2], R[2][0]))
             # W = R_34^T R_03^T R_07 with R_34 = Rz(t4) Rx(-90 deg); P = R_03^T R_07
-            P = [[R[0][k] * R07[0][j] + R[1][k] * R07[1][j] + R[2][k] * R07[2][j] for j in range(3)]
-                 for k in range(3)]
+            P = [
+                [R[0][k] * R07[0][j] + R[1][k] * R07[1][j] + R[2][k] * R07[2][j] for j in range(3)]
+                for k in range(3)
+            ]
             w0 = [cos4 * P[0][j] + s4 * P[1][j] for j in range(3)]
             w1 = [-P[2][j] for j in range(3)]
             w2 = [-s4 * P[0][j] + cos4 * P[1][j] for j in range(3)]
             w_parts.append((w2[2], w1[2], w0[2], w2[1], w2[0]))
-        out.append(_ElbowCircle(
-            math.atan2(s4, cos4),
-            tuple(zip(*m_parts)),
-            tuple(zip(*w_parts))))
+        out.append(_ElbowCircle(math.atan2(s4, cos4), tuple(zip(*m_parts)), tuple(zip(*w_parts))))
     return out[0], out[1]
 
 
@@ -301,8 +354,10 @@ def _wrap(angle: float) -> float:
     return math.atan2(math.sin(angle), math.cos(angle))
 
 
-def _euler_group(coeffs, sp: float, cp: float, sign: int, which: str) -> tuple[float, float, float]:
-    """Angles (first, middle, last) of a Z-Y-Z group Rz(a) Ry(-b) Rz(c) from its affine entries at psi."""
+def _euler_group(
+    coeffs, sp: float, cp: float, sign: int, which: str
+) -> tuple[float, float, float]:
+    """Z-Y-Z Euler angles of a group from its affine entries at psi."""
     x22, x12, x02, x21, x20 = (a * sp + b * cp + c for a, b, c in coeffs)
     middle = sign * math.acos(max(-1.0, min(1.0, x22)))
     s = math.sin(middle)
@@ -316,28 +371,37 @@ _WRIST_SINGULAR = "wrist singularity (theta_6 = 0): theta_5 and theta_7 are coup
 # the compiled kernels' status codes as the typed errors of this module
 _STATUS_ERRORS = {
     ikk.UNREACHABLE: (UnreachablePose, "a pose along the motion is out of the arm's reach"),
-    ikk.STRETCHED: (SingularConfiguration, "the arm is fully stretched or folded (theta_4 = 0 or pi): psi is undefined"),
-    ikk.VERTICAL: (SingularConfiguration, "the shoulder-wrist line is vertical: the elbow angle psi is undefined"),
+    ikk.STRETCHED: (
+        SingularConfiguration,
+        "the arm is fully stretched or folded (theta_4 = 0 or pi): psi is undefined",
+    ),
+    ikk.VERTICAL: (
+        SingularConfiguration,
+        "the shoulder-wrist line is vertical: the elbow angle psi is undefined",
+    ),
     ikk.SHOULDER_SINGULAR: (SingularConfiguration, _SHOULDER_SINGULAR),
     ikk.WRIST_SINGULAR: (SingularConfiguration, _WRIST_SINGULAR),
     ikk.OUT_OF_LIMITS: (UnreachablePose, "the solution leaves the joint limits"),
 }
 
 
-def _joint_list(circle: _ElbowCircle, psi: float, shoulder_sign: int, wrist_sign: int) -> list[float]:
+def _joint_list(
+    circle: _ElbowCircle, psi: float, shoulder_sign: int, wrist_sign: int
+) -> list[float]:
     sp, cp = math.sin(psi), math.cos(psi)
     t1, t2, t3 = _euler_group(circle.m, sp, cp, shoulder_sign, _SHOULDER_SINGULAR)
     t5, t6, t7 = _euler_group(circle.w, sp, cp, wrist_sign, _WRIST_SINGULAR)
     return [t1, t2, t3, circle.theta4, t5, t6, t7]
 
 
-def _joints_at(circle: _ElbowCircle, psi: float, shoulder_sign: int, wrist_sign: int) -> np.ndarray:
+def _joints_at(
+    circle: _ElbowCircle, psi: float, shoulder_sign: int, wrist_sign: int
+) -> np.ndarray:
     return np.array(_joint_list(circle, psi, shoulder_sign, wrist_sign))
 
 
 def _limited(q: list[float], arm: ArmModel, tol: float = 1e-12) -> list[float] | None:
-    """q with angles shifted by 2 pi where that brings them inside the limits, or None if some joint
-    stays outside."""
+    """Return q shifted by 2 pi where that brings it inside the limits, or None."""
     lower, upper = arm.limits_floats
     out = []
     for value, lo, hi in zip(q, lower, upper):
@@ -352,7 +416,10 @@ def _limited(q: list[float], arm: ArmModel, tol: float = 1e-12) -> list[float] |
 
 
 def _into_limits(q: np.ndarray, arm: ArmModel, tol: float = 1e-12) -> np.ndarray:
-    """Shift angles by 2 pi where that brings them inside the limits (e.g. pi vs -pi at a boundary)."""
+    """Shift angles by 2 pi where that brings them inside the limits.
+
+    E.g. pi vs -pi at a boundary.
+    """
     q = q.copy()
     for i in range(7):
         if q[i] < arm.lower[i] - tol and q[i] + TWO_PI <= arm.upper[i] + tol:
@@ -395,28 +462,33 @@ def ik(T, psi: float, within_limits: bool = True, *, model: ArmModel) -> list[np
     return solutions
 
 
-# ----------------------------------------------------------------------------------------------- psi intervals
+# -----------------------------------------------------------------------------------------------
+# psi intervals
 
 
 def _roots_sin_cos(a: float, b: float, c: float) -> list[float]:
-    """psi in (-pi, pi] with a sin(psi) + b cos(psi) + c = 0."""
+    """Return the psi in (-pi, pi] with a sin(psi) + b cos(psi) + c = 0."""
     amplitude = math.hypot(a, b)
     if amplitude < 1e-14:
         return []
     ratio = -c / amplitude
     if abs(ratio) > 1.0:
         return []
-    phase = math.atan2(b, a)          # a sin + b cos = amp sin(psi + phase)
+    phase = math.atan2(b, a)  # a sin + b cos = amp sin(psi + phase)
     base = math.asin(ratio)
     return [_wrap(base - phase), _wrap(math.pi - base - phase)]
 
 
-def _limit_roots(circle: _ElbowCircle, arm: ArmModel, shoulder_sign: int, wrist_sign: int) -> list[float]:
+def _limit_roots(
+    circle: _ElbowCircle, arm: ArmModel, shoulder_sign: int, wrist_sign: int
+) -> list[float]:
     """Values of psi where some joint of this branch reaches one of its limits."""
     roots: list[float] = []
     lower, upper = arm.limits_floats
-    for coeffs, sign, (i_first, i_mid, i_last) in ((circle.m, shoulder_sign, (0, 1, 2)),
-                                                   (circle.w, wrist_sign, (4, 5, 6))):
+    for coeffs, sign, (i_first, i_mid, i_last) in (
+        (circle.m, shoulder_sign, (0, 1, 2)),
+        (circle.w, wrist_sign, (4, 5, 6)),
+    ):
         x22, x12, x02, x21, x20 = coeffs
         # middle joint: cos(theta) = X22
         for limit in (lower[i_mid], upper[i_mid]):
@@ -432,7 +504,9 @@ def _limit_roots(circle: _ElbowCircle, arm: ArmModel, shoulder_sign: int, wrist_
     return roots
 
 
-def _branch_ok(circle: _ElbowCircle, psi: float, branch: Branch, arm: ArmModel) -> np.ndarray | None:
+def _branch_ok(
+    circle: _ElbowCircle, psi: float, branch: Branch, arm: ArmModel
+) -> np.ndarray | None:
     try:
         q = _limited(_joint_list(circle, psi, branch.shoulder, branch.wrist), arm)
     except SingularConfiguration:
@@ -448,7 +522,9 @@ def _intervals_for(circles, branch: Branch, arm: ArmModel) -> list[tuple[float, 
     circle = _circle_of(circles, branch)
     if not (arm.lower[3] - 1e-12 <= circle.theta4 <= arm.upper[3] + 1e-12):
         return []
-    roots = sorted(set(round(r, 15) for r in _limit_roots(circle, arm, branch.shoulder, branch.wrist)))
+    roots = sorted(
+        set(round(r, 15) for r in _limit_roots(circle, arm, branch.shoulder, branch.wrist))
+    )
     if not roots:
         return [(-math.pi, math.pi)] if _branch_ok(circle, 0.0, branch, arm) is not None else []
     intervals = []
@@ -472,14 +548,19 @@ def _intervals_for(circles, branch: Branch, arm: ArmModel) -> list[tuple[float, 
 
 
 def feasible_psi_intervals(T, model: ArmModel) -> dict[Branch, list[tuple[float, float]]]:
-    """For each branch, the psi intervals (rad, lo < hi, lo in [-pi, pi), hi may exceed pi) whose
-    solutions respect every joint limit. End points are computed in closed form."""
+    """For each branch, the psi intervals whose solutions respect every joint limit.
+
+    For each branch, the psi intervals (rad, lo < hi, lo in [-pi, pi), hi may exceed pi) whose
+    solutions respect every joint limit. End points are computed in closed form.
+    """
     arm = model
     circles = _elbow_circles(_check_pose(T), arm)
     return {branch: _intervals_for(circles, branch, arm) for branch in ALL_BRANCHES}
 
 
-def _nearest_in_intervals(psi: float, intervals: list[tuple[float, float]], margin: float) -> float | None:
+def _nearest_in_intervals(
+    psi: float, intervals: list[tuple[float, float]], margin: float
+) -> float | None:
     best, best_dist = None, math.inf
     for lo, hi in intervals:
         lo_m, hi_m = (lo + margin, hi - margin) if hi - lo > 2 * margin else ((lo + hi) / 2,) * 2
@@ -492,14 +573,15 @@ def _nearest_in_intervals(psi: float, intervals: list[tuple[float, float]], marg
     return best
 
 
-def ik_nearest(T, q_ref, model: ArmModel, psi_margin: float = 1e-6,
-               refine_iterations: int = 2) -> IkResult:
-    """The in-limit IK solution nearest to ``q_ref`` (Euclidean in joint space).
+def ik_nearest(
+    T, q_ref, model: ArmModel, psi_margin: float = 1e-6, refine_iterations: int = 2
+) -> IkResult:
+    """Return the in-limit IK solution nearest to ``q_ref`` (Euclidean in joint space).
 
     Keeps q_ref's branch whenever that branch has a feasible psi; starts from q_ref's elbow angle,
-    clamps it into the feasible psi set (closed-form limit intervals) and refines psi by Newton steps
-    on |q(psi) - q_ref|^2 inside the feasible interval. If q_ref's branch is infeasible the nearest
-    solution over all branches is returned with ``branch_changed`` set and the reason.
+    clamps it into the feasible psi set (closed-form limit intervals) and refines psi by Newton
+    steps on |q(psi) - q_ref|^2 inside the feasible interval. If q_ref's branch is infeasible the
+    nearest solution over all branches is returned with ``branch_changed`` set and the reason.
     Raises :class:`UnreachablePose` when no in-limit solution exists.
     """
     arm = model
@@ -511,15 +593,32 @@ def ik_nearest(T, q_ref, model: ArmModel, psi_margin: float = 1e-6,
     ref_branch = Branch.of(q_ref)
     # Fast path (compiled): q_ref's branch at q_ref's psi is within limits.
     q = np.empty(7)
-    status = ikk.solve(T, arm.ik_array, psi_ref, ref_branch.elbow, ref_branch.shoulder, ref_branch.wrist, arm.lower,
-                       arm.upper, q)
+    status = ikk.solve(
+        T,
+        arm.ik_array,
+        psi_ref,
+        ref_branch.elbow,
+        ref_branch.shoulder,
+        ref_branch.wrist,
+        arm.lower,
+        arm.upper,
+        q,
+    )
     if status == ikk.UNREACHABLE or status == ikk.STRETCHED or status == ikk.VERTICAL:
-        _elbow_circles(T, arm)                   # raises the typed error with its reason
+        _elbow_circles(T, arm)  # raises the typed error with its reason
     circles = _elbow_circles(T, arm) if status != ikk.OK or refine_iterations else None
     if status == ikk.OK:
         if refine_iterations:
-            psi, q = _refine(_circle_of(circles, ref_branch), ref_branch, psi_ref, q, q_ref, arm, None,
-                             refine_iterations)
+            psi, q = _refine(
+                _circle_of(circles, ref_branch),
+                ref_branch,
+                psi_ref,
+                q,
+                q_ref,
+                arm,
+                None,
+                refine_iterations,
+            )
             return IkResult(q, psi, ref_branch, False, "")
         return IkResult(q, psi_ref, ref_branch, False, "")
     best: tuple[float, np.ndarray, float, Branch] | None = None
@@ -540,10 +639,18 @@ def ik_nearest(T, q_ref, model: ArmModel, psi_margin: float = 1e-6,
         if best is None or dist < best[0]:
             best = (dist, q, psi, branch)
     if best is None:
-        raise UnreachablePose("no in-limit solution for this pose on any branch and any elbow angle")
+        raise UnreachablePose(
+            "no in-limit solution for this pose on any branch and any elbow angle"
+        )
     _, q, psi, branch = best
-    return IkResult(q, psi, branch, True,
-                    f"joint limits exclude the reference branch {ref_branch} for this pose; switched to {branch}")
+    return IkResult(
+        q,
+        psi,
+        branch,
+        True,
+        f"joint limits exclude the reference branch {ref_branch} for this pose; switched to"
+        f" {branch}",
+    )
 
 
 def _refine(circle, branch, psi, q, q_ref, arm, intervals, iterations):
@@ -568,14 +675,22 @@ def _refine(circle, branch, psi, q, q_ref, arm, intervals, iterations):
     return psi, q
 
 
-# ----------------------------------------------------------------------------------------------- differential
+# -----------------------------------------------------------------------------------------------
+# differential
 
 
 def jacobian(q, point=None, *, model: ArmModel) -> np.ndarray:
-    """Geometric Jacobian (6x7: linear rows first, then angular) of a point fixed in frame 7
-    (``point`` in frame-7 coordinates, default its origin), expressed in the base frame."""
+    """Geometric Jacobian (6x7) of a point fixed in frame 7, in the base frame.
+
+    Geometric Jacobian (6x7: linear rows first, then angular) of a point fixed in frame 7
+    (``point`` in frame-7 coordinates, default its origin), expressed in the base frame.
+    """
     f = frames(q, model)
-    p = f[7][:3, 3] if point is None else (f[7] @ np.append(np.asarray(point, dtype=float), 1.0))[:3]
+    p = (
+        f[7][:3, 3]
+        if point is None
+        else (f[7] @ np.append(np.asarray(point, dtype=float), 1.0))[:3]
+    )
     J = np.zeros((6, 7))
     for i in range(7):
         z, o = f[i][:3, 2], f[i][:3, 3]
@@ -588,10 +703,14 @@ def jacobian_derivative(q, qd, point=None, *, model: ArmModel) -> np.ndarray:
     """Time derivative dJ/dt (6x7) of :func:`jacobian` along joint velocity qd."""
     f = frames(q, model)
     qd = _check_q(qd)
-    p = f[7][:3, 3] if point is None else (f[7] @ np.append(np.asarray(point, dtype=float), 1.0))[:3]
+    p = (
+        f[7][:3, 3]
+        if point is None
+        else (f[7] @ np.append(np.asarray(point, dtype=float), 1.0))[:3]
+    )
     z = [f[i][:3, 2] for i in range(8)]
     o = [f[i][:3, 3] for i in range(8)]
-    omega = [np.zeros(3)]                         # angular velocity of frame i
+    omega = [np.zeros(3)]  # angular velocity of frame i
     for i in range(7):
         omega.append(omega[i] + z[i] * qd[i])
     o_dot = [np.zeros(3)]
@@ -607,7 +726,7 @@ def jacobian_derivative(q, qd, point=None, *, model: ArmModel) -> np.ndarray:
 
 
 def arm_angle_gradient(q, model: ArmModel, step: float = 1e-6) -> np.ndarray:
-    """d psi / d q (7,) by central differences of :func:`arm_angle`."""
+    """Return d psi / d q (7,) by central differences of :func:`arm_angle`."""
     q = _check_q(q)
     grad = np.zeros(7)
     for i in range(7):
@@ -617,13 +736,17 @@ def arm_angle_gradient(q, model: ArmModel, step: float = 1e-6) -> np.ndarray:
     return grad
 
 
-def joint_rates(q, twist, twist_dot=None, qd=None, point=None, psi_rate: float = 0.0,
-                *, model: ArmModel) -> tuple[np.ndarray, np.ndarray]:
-    """Joint velocity and acceleration that realise a Cartesian twist (v, w) and its derivative at ``point``
-    while the elbow angle changes at ``psi_rate`` (0 holds psi): the augmented Jacobian [J; dpsi/dq].
+def joint_rates(
+    q, twist, twist_dot=None, qd=None, point=None, psi_rate: float = 0.0, *, model: ArmModel
+) -> tuple[np.ndarray, np.ndarray]:
+    """Joint velocity and acceleration that realise a Cartesian twist and its derivative.
 
-    Returns (qd, qdd); qdd uses the supplied ``qd`` (default: the computed one) for the dJ/dt q_dot term.
-    Raises :class:`SingularConfiguration` when the augmented Jacobian is singular.
+    Joint velocity and acceleration that realise a Cartesian twist (v, w) and its derivative at
+    ``point`` while the elbow angle changes at ``psi_rate`` (0 holds psi): the augmented Jacobian
+    [J; dpsi/dq].
+
+    Returns (qd, qdd); qdd uses the supplied ``qd`` (default: the computed one) for the dJ/dt q_dot
+    term. Raises :class:`SingularConfiguration` when the augmented Jacobian is singular.
     """
     q = _check_q(q)
     twist = np.asarray(twist, dtype=float)
@@ -641,25 +764,33 @@ def joint_rates(q, twist, twist_dot=None, qd=None, point=None, psi_rate: float =
     qd_used = rates if qd is None else _check_q(qd)
     Jd = jacobian_derivative(q, qd_used, point, model=model)
     h = 1e-6
-    g_dot = (arm_angle_gradient(q + h * qd_used, model) - arm_angle_gradient(q - h * qd_used, model)) / (2 * h)
+    g_dot = (
+        arm_angle_gradient(q + h * qd_used, model) - arm_angle_gradient(q - h * qd_used, model)
+    ) / (2 * h)
     rhs = np.append(twist_dot - Jd @ qd_used, -g_dot @ qd_used)
     return rates, np.linalg.solve(J_aug, rhs)
 
 
-def joint_rates_along(T, velocity, acceleration, psi: float, branch: Branch, h: float = 2e-3,
-                      *, model: ArmModel) -> tuple[np.ndarray, np.ndarray]:
-    """Joint velocity and acceleration (rad/s, rad/s^2) of the IK solution on ``branch`` at elbow angle
-    ``psi`` as frame 7 translates with ``velocity`` and ``acceleration`` (m/s, m/s^2; orientation held),
-    by central differences of the closed-form IK over +-h seconds. psi is held, as :func:`joint_rates`
-    does with its augmented Jacobian, at a fraction of its cost (three closed-form solutions).
-    Raises KinematicsError when the neighbouring poses have no solution on that branch.
+def joint_rates_along(
+    T, velocity, acceleration, psi: float, branch: Branch, h: float = 2e-3, *, model: ArmModel
+) -> tuple[np.ndarray, np.ndarray]:
+    """Joint velocity and acceleration of an IK branch along a translating target.
+
+    Joint velocity and acceleration (rad/s, rad/s^2) of the IK solution on ``branch`` at elbow
+    angle ``psi`` as frame 7 translates with ``velocity`` and ``acceleration`` (m/s, m/s^2;
+    orientation held), by central differences of the closed-form IK over +-h seconds. psi is held,
+    as :func:`joint_rates` does with its augmented Jacobian, at a fraction of its cost (three
+    closed-form solutions). Raises KinematicsError when the neighbouring poses have no solution on
+    that branch.
     """
     arm = model
     T = _check_pose(T)
     v = np.asarray(velocity, dtype=float)
     a = np.asarray(acceleration, dtype=float)
     qd, qdd = np.empty(7), np.empty(7)
-    status = ikk.rates_along(T, v, a, arm.ik_array, float(psi), branch.elbow, branch.shoulder, branch.wrist, h, qd, qdd)
+    status = ikk.rates_along(
+        T, v, a, arm.ik_array, float(psi), branch.elbow, branch.shoulder, branch.wrist, h, qd, qdd
+    )
     if status != ikk.OK:
         error, reason = _STATUS_ERRORS[status]
         raise error(reason)

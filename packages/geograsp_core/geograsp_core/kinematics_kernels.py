@@ -1,10 +1,13 @@
-"""Compiled kernels of the per-step kinematics and statics (numba, cached on disk): the DH forward
-kinematics of every frame and the static Newton-Euler gravity torques, for the simulator's servo, the
-sensor models and the controller. Each mirrors its documented Python counterpart in
-:mod:`geograsp_core.kinematics` and :mod:`geograsp_core.dynamics` (tested against it).
+"""Compiled kernels of the per-step kinematics and statics (numba, cached on disk).
+
+The DH forward kinematics of every frame and the static Newton-Euler gravity torques, for the
+simulator's servo, the sensor models and the controller. Each mirrors its documented Python
+counterpart in :mod:`geograsp_core.kinematics` and :mod:`geograsp_core.dynamics` (tested against
+it).
 
 ``dh`` is :attr:`~geograsp_core.arm_model.ArmModel.dh_array`: rows d, a, cos(alpha), sin(alpha).
 """
+
 from __future__ import annotations
 
 import math
@@ -15,8 +18,11 @@ from numba import njit
 
 @njit(cache=True)
 def frames(q, dh, R, o):
-    """Rotations R (8, 3, 3) and origins o (8, 3) of DH frames 0..7 in the base frame, for joints q (7,):
-    A_i = Rz(theta_i) Tz(d_i) Tx(a_i) Rx(alpha_i)."""
+    """Rotations and origins of DH frames 0..7 in the base frame for joints q.
+
+    Rotations R (8, 3, 3) and origins o (8, 3) of DH frames 0..7 in the base frame, for joints q
+    (7,): A_i = Rz(theta_i) Tz(d_i) Tx(a_i) Rx(alpha_i).
+    """
     for r in range(3):
         for c in range(3):
             R[0, r, c] = 1.0 if r == c else 0.0
@@ -38,8 +44,12 @@ def frames(q, dh, R, o):
 
 @njit(cache=True)
 def gravity_torques(q, dh, mass, first_moment, gravity, out):
-    """Joint torques out (7,) holding q static against ``gravity`` (3,), for link masses ``mass`` (7,) and
-    first moments ``first_moment`` (7, 3) = m_i c_i in DH frame i: the backward Newton-Euler recursion."""
+    """Joint torques holding q static against gravity (backward Newton-Euler).
+
+    Joint torques out (7,) holding q static against ``gravity`` (3,), for link masses ``mass`` (7,)
+    and first moments ``first_moment`` (7, 3) = m_i c_i in DH frame i: the backward Newton-Euler
+    recursion.
+    """
     R = np.empty((8, 3, 3))
     o = np.empty((8, 3))
     frames(q, dh, R, o)
@@ -64,4 +74,6 @@ def warm_up() -> None:
     dh = np.zeros((4, 7))
     dh[2] = 1.0
     frames(np.zeros(7), dh, np.empty((8, 3, 3)), np.empty((8, 3)))
-    gravity_torques(np.zeros(7), dh, np.ones(7), np.zeros((7, 3)), np.array([0.0, 0.0, -9.81]), np.empty(7))
+    gravity_torques(
+        np.zeros(7), dh, np.ones(7), np.zeros((7, 3)), np.array([0.0, 0.0, -9.81]), np.empty(7)
+    )

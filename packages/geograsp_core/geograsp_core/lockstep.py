@@ -6,21 +6,22 @@ answered for it (PX4 SITL's lockstep, CARLA's synchronous mode, Webots' synchron
 - a **periodic** participant (the controller, ``period_steps`` > 0) is due at every multiple of its
   period; its answer for step k is a message stamped with step k's time (the controller's joint
   command);
-- a **follower** (``period_steps`` == 0: the sensor models, the recorder) is due at every *barrier step*,
-  where the simulator publishes a ground-truth frame: the union of the periodic participants' due steps
-  (or every ``default_period_steps`` when there are none);
-- an answer may trail by ``lag_steps``: the answer for step k is needed before the simulator executes
-  step k + lag_steps (the recorder's backpressure window, the command's actuation delay);
-- a follower with a ``lead_steps`` (a sensor whose samples arrive that many steps after they are taken)
-  gets the frame it answers barrier k with at step k - lead (:meth:`BarrierSchedule.frame_step`), and
-  works while the physics runs on;
+- a **follower** (``period_steps`` == 0: the sensor models, the recorder) is due at every *barrier
+  step*, where the simulator publishes a ground-truth frame: the union of the periodic
+  participants' due steps (or every ``default_period_steps`` when there are none);
+- an answer may trail by ``lag_steps``: the answer for step k is needed before the simulator
+  executes step k + lag_steps (the recorder's backpressure window, the command's actuation delay);
+- a follower with a ``lead_steps`` (a sensor whose samples arrive that many steps after they are
+  taken) gets the frame it answers barrier k with at step k - lead
+  (:meth:`BarrierSchedule.frame_step`), and works while the physics runs on;
 - a participant that waits at its steps for the answers of others (the controller for the sensors'
   frames, ``waits_for``) implies their answers with its own (:meth:`BarrierSchedule.implied`): the
   simulator need not read those.
 
-The in-process trial follows the same :class:`BarrierSchedule`, so a trial and a run through the graph
-step, sample and command at the same steps.
+The in-process trial follows the same :class:`BarrierSchedule`, so a trial and a run through the
+graph step, sample and command at the same steps.
 """
+
 from __future__ import annotations
 
 import math
@@ -33,12 +34,14 @@ class Participant:
 
     name: str
     answer_topics: tuple[str, ...]
-    period_steps: int = 0            # 0: a follower, due at every barrier step
-    lag_steps: int = 0               # its answer for step k is needed before step k + lag_steps runs
+    period_steps: int = 0  # 0: a follower, due at every barrier step
+    lag_steps: int = 0  # its answer for step k is needed before step k + lag_steps runs
     inputs: tuple[str, ...] = field(default=())
     outputs: tuple[str, ...] = field(default=())
-    lead_steps: int = 0              # a follower: it may get the frame for barrier k at step k - lead_steps
-    waits_for: tuple[str, ...] = field(default=())   # topics whose message of each of its steps it waits for
+    lead_steps: int = 0  # a follower: it may get the frame for barrier k at step k - lead_steps
+    waits_for: tuple[str, ...] = field(
+        default=()
+    )  # topics whose message of each of its steps it waits for
 
     def __post_init__(self) -> None:
         if self.period_steps < 0 or self.lag_steps < 0 or self.lead_steps < 0:
@@ -48,25 +51,40 @@ class Participant:
 class BarrierSchedule:
     """Barrier steps and the participants due at each (steps are physics steps from 0)."""
 
-    MAX_HYPERPERIOD = 100_000        # steps: barrier gaps are checked over one hyperperiod up to this long
+    MAX_HYPERPERIOD = (
+        100_000  # steps: barrier gaps are checked over one hyperperiod up to this long
+    )
 
-    def __init__(self, participants: list[Participant] | tuple[Participant, ...], default_period_steps: int,
-                 frame_readers: tuple[str, ...] | None = None) -> None:
-        """``frame_readers``: the names of the participants that read the ground-truth frames (their
-        smallest lead sets :attr:`lead_steps`); None: the followers."""
+    def __init__(
+        self,
+        participants: list[Participant] | tuple[Participant, ...],
+        default_period_steps: int,
+        frame_readers: tuple[str, ...] | None = None,
+    ) -> None:
+        """Lockstep schedule of the participants.
+
+        ``frame_readers``: the names of the participants that read the ground-truth frames (their
+        smallest lead sets :attr:`lead_steps`); None: the followers.
+        """
         if default_period_steps < 1:
             raise ValueError("the default barrier period must be at least one step")
         self.participants = tuple(participants)
         periods = sorted({p.period_steps for p in self.participants if p.period_steps > 0})
         self.periods = tuple(periods) or (default_period_steps,)
         self.base_period = math.gcd(*self.periods)
-        readers = [p for p in self.participants
-                   if (p.name in frame_readers if frame_readers is not None else p.period_steps == 0)]
+        readers = [
+            p
+            for p in self.participants
+            if (p.name in frame_readers if frame_readers is not None else p.period_steps == 0)
+        ]
         lead = min((p.lead_steps for p in readers), default=0)
         self.lead_steps = min(lead, self._smallest_gap())
 
     def _smallest_gap(self) -> int:
-        """The fewest steps between two consecutive barriers (0 when the hyperperiod is too long to check)."""
+        """Return the fewest steps between two consecutive barriers.
+
+        0 when the hyperperiod is too long to check.
+        """
         hyper = math.lcm(*self.periods)
         if hyper > self.MAX_HYPERPERIOD:
             return 0
@@ -74,13 +92,18 @@ class BarrierSchedule:
         return min(b - a for a, b in zip(steps, steps[1:]))
 
     def frame_step(self, barrier: int) -> int:
-        """The step at which the frame for ``barrier`` goes out: ``lead_steps`` before it (never before
-        step 0)."""
+        """Return the step at which the frame for ``barrier`` goes out: ``lead_steps`` before it.
+
+        Never before step 0.
+        """
         return max(0, barrier - self.lead_steps)
 
     def implied(self) -> dict[str, str]:
-        """Participant -> the participant whose answers imply its own: one that waits, at every step the
-        first is due and with no lag on either side, for a message on one of its answer topics."""
+        """Participant -> the participant whose answers imply its own.
+
+        One that waits, at every step the first is due and with no lag on either side, for a
+        message on one of its answer topics.
+        """
         out = {}
         for p in self.participants:
             if p.lag_steps:
@@ -95,7 +118,7 @@ class BarrierSchedule:
 
     def _covers(self, q: Participant, p: Participant) -> bool:
         """``q`` is due at every step ``p`` is due."""
-        if q.period_steps == 0:              # a follower is due at every barrier
+        if q.period_steps == 0:  # a follower is due at every barrier
             return True
         if p.period_steps:
             return p.period_steps % q.period_steps == 0
@@ -105,11 +128,11 @@ class BarrierSchedule:
         return any(step % period == 0 for period in self.periods)
 
     def next_barrier(self, step: int) -> int:
-        """The first barrier step strictly after ``step``."""
+        """Return the first barrier step strictly after ``step``."""
         return min((step // period + 1) * period for period in self.periods)
 
     def due(self, step: int) -> list[Participant]:
-        """The participants that answer for ``step`` (a barrier step)."""
+        """Return the participants that answer for ``step`` (a barrier step)."""
         if not self.is_barrier(step):
             return []
         return [p for p in self.participants if p.period_steps == 0 or step % p.period_steps == 0]

@@ -1,4 +1,8 @@
-"""Numeric CSV tables with a header row (the calibration data files): read named columns, write rows."""
+"""Numeric CSV tables with a header row (the calibration data files).
+
+Read named columns, write rows.
+"""
+
 from __future__ import annotations
 
 import csv
@@ -9,9 +13,11 @@ import numpy as np
 
 
 def read_columns(path: Path, columns: list[str], error: type[Exception]) -> np.ndarray:
-    """(rows, len(columns)) floats of the named columns of ``path``, in that order (other columns ignored;
-    blank lines skipped). Raises ``error`` naming the file and row for a missing column, a non-number,
-    NaN or inf, or no data."""
+    """Floats of the named columns of ``path``, in that order.
+
+    Raises ``error`` naming the file and row for a missing column, a non-number, NaN or inf, or no
+    data.
+    """
     try:
         with open(path, newline="") as f:
             rows = list(csv.reader(f))
@@ -41,7 +47,10 @@ def read_columns(path: Path, columns: list[str], error: type[Exception]) -> np.n
 
 
 def write_columns(path: Path, columns: list[str], rows, formats: list[str]) -> None:
-    """Write ``rows`` under the header ``columns``; ``formats[k]`` formats column k (e.g. ``"{:.6f}"``)."""
+    """Write ``rows`` under the header ``columns``; ``formats[k]`` formats column k.
+
+    E.g. ``"{:.6f}"``.
+    """
     with open(path, "w", newline="") as f:
         w = csv.writer(f)
         w.writerow(columns)

@@ -1,24 +1,29 @@
-"""Scripted object motions of the scenarios (the thesis moved the ball on a stick by hand; thesis 2.6 used a parabola
-and sinusoids). Each motion gives position (m), velocity (m/s) and acceleration (m/s^2) in the base
-frame at time t (s since the run started), and ``end_time`` after which the script lets go and the
-object moves under physics (or stays held by the hand).
+"""Scripted object motions of the scenarios.
+
+The thesis moved the ball on a stick by hand; thesis 2.6 used a parabola and sinusoids. Each motion
+gives position (m), velocity (m/s) and acceleration (m/s^2) in the base frame at time t (s since
+the run started), and ``end_time`` after which the script lets go and the object moves under
+physics (or stays held by the hand).
 
 The scenario's ``object.motion`` mapping selects one:
 
 - ``parabola``: ``start``, ``velocity``, ``acceleration`` (default [0, 0, -9.81]), ``end_time``.
 - ``sinusoid``: ``start``, ``velocity`` (drift), ``amplitude`` (3-vector), ``frequency`` (Hz),
-  ``phase`` (rad, default 0), ``end_time``. p = start + velocity t + amplitude sin(2 pi f t + phase).
+  ``phase`` (rad, default 0), ``end_time``. p = start + velocity t + amplitude sin(2 pi f t +
+  phase).
 - ``conveyor``: ``start``, ``velocity`` (constant), ``end_time``.
 - ``drop``: ``start``, ``release_time`` (s): held still, then released to fall under gravity.
-- ``handover``: ``start``, ``end``, ``duration`` (s), ``start_time`` (s, default 0), ``tremor_amplitude``
-  (3-vector, m, default 0), ``tremor_frequency`` (Hz, default 10), ``tremor_phase`` (3-vector, rad): a
-  human hand bringing the object from start to end along a minimum-jerk profile (Flash and Hogan 1985:
-  p = start + (end - start)(10 u^3 - 15 u^4 + 6 u^5), u = (t - start_time) / duration), holding at the
-  ends, plus a sinusoidal physiological tremor (8-12 Hz, about a millimetre).
+- ``handover``: ``start``, ``end``, ``duration`` (s), ``start_time`` (s, default 0),
+  ``tremor_amplitude`` (3-vector, m, default 0), ``tremor_frequency`` (Hz, default 10),
+  ``tremor_phase`` (3-vector, rad): a human hand bringing the object from start to end along a
+  minimum-jerk profile (Flash and Hogan 1985: p = start + (end - start)(10 u^3 - 15 u^4 + 6 u^5), u
+  = (t - start_time) / duration), holding at the ends, plus a sinusoidal physiological tremor (8-12
+  Hz, about a millimetre).
 - ``csv``: ``file`` (relative to the scenario file), columns ``t,x,y,z`` and optionally
-  ``vx,vy,vz,ax,ay,az``; missing derivatives are estimated by central differences. Times outside the
-  file clamp to its first/last row; ``end_time`` defaults to the last row's time.
+  ``vx,vy,vz,ax,ay,az``; missing derivatives are estimated by central differences. Times outside
+  the file clamp to its first/last row; ``end_time`` defaults to the last row's time.
 """
+
 from __future__ import annotations
 
 import math
@@ -53,7 +58,10 @@ class Motion(ABC):
 
 @dataclass(frozen=True)
 class Polynomial2Motion(Motion):
-    """p = start + velocity t + acceleration t^2 / 2 (parabola, conveyor with zero acceleration)."""
+    """p = start + velocity t + acceleration t^2 / 2.
+
+    Parabola, conveyor with zero acceleration.
+    """
 
     start: np.ndarray
     velocity: np.ndarray
@@ -61,8 +69,11 @@ class Polynomial2Motion(Motion):
     end_time: float = math.inf
 
     def state(self, t: float) -> MotionState:
-        return MotionState(self.start + self.velocity * t + 0.5 * self.acceleration * t * t,
-                           self.velocity + self.acceleration * t, self.acceleration.copy())
+        return MotionState(
+            self.start + self.velocity * t + 0.5 * self.acceleration * t * t,
+            self.velocity + self.acceleration * t,
+            self.acceleration.copy(),
+        )
 
 
 @dataclass(frozen=True)
@@ -77,9 +88,11 @@ class SinusoidMotion(Motion):
     def state(self, t: float) -> MotionState:
         w = 2.0 * math.pi * self.frequency
         arg = w * t + self.phase
-        return MotionState(self.start + self.velocity * t + self.amplitude * math.sin(arg),
-                           self.velocity + self.amplitude * w * math.cos(arg),
-                           -self.amplitude * w * w * math.sin(arg))
+        return MotionState(
+            self.start + self.velocity * t + self.amplitude * math.sin(arg),
+            self.velocity + self.amplitude * w * math.cos(arg),
+            -self.amplitude * w * w * math.sin(arg),
+        )
 
 
 @dataclass(frozen=True)
@@ -117,14 +130,16 @@ class HandoverMotion(Motion):
         u = min(max((t - self.start_time) / self.duration, 0.0), 1.0)
         moving = 0.0 < (t - self.start_time) < self.duration
         delta = self.end - self.start
-        shape = u ** 3 * (10.0 - 15.0 * u + 6.0 * u * u)
+        shape = u**3 * (10.0 - 15.0 * u + 6.0 * u * u)
         dshape = 30.0 * u * u * (1.0 - u) ** 2 / self.duration if moving else 0.0
-        ddshape = 60.0 * u * (1.0 - u) * (1.0 - 2.0 * u) / self.duration ** 2 if moving else 0.0
+        ddshape = 60.0 * u * (1.0 - u) * (1.0 - 2.0 * u) / self.duration**2 if moving else 0.0
         w = 2.0 * math.pi * self.tremor_frequency
         arg = w * t + self.tremor_phase
-        return MotionState(self.start + delta * shape + self.tremor_amplitude * np.sin(arg),
-                           delta * dshape + self.tremor_amplitude * w * np.cos(arg),
-                           delta * ddshape - self.tremor_amplitude * w * w * np.sin(arg))
+        return MotionState(
+            self.start + delta * shape + self.tremor_amplitude * np.sin(arg),
+            delta * dshape + self.tremor_amplitude * w * np.cos(arg),
+            delta * ddshape - self.tremor_amplitude * w * w * np.sin(arg),
+        )
 
 
 @dataclass(frozen=True)
@@ -140,6 +155,7 @@ class TableMotion(Motion):
     def state(self, t: float) -> MotionState:
         def interp(values: np.ndarray) -> np.ndarray:
             return np.array([np.interp(t, self.t, values[:, k]) for k in range(3)])
+
         return MotionState(interp(self.p), interp(self.v), interp(self.a))
 
 
@@ -168,20 +184,34 @@ def _scalar(cfg: dict, key: str, where: str, default=None, positive: bool = Fals
 
 
 def motion_from_config(cfg: dict, base_dir: Path, where: str = "object.motion") -> Motion:
-    """Build the scripted motion of a scenario's ``object.motion``. Raises ScenarioError."""
+    """Build the scripted motion of a scenario's ``object.motion``.
+
+    Raises ScenarioError.
+    """
     if not isinstance(cfg, dict):
         raise ScenarioError(f"{where}: must be a mapping")
     kind = cfg.get("kind")
     end_time = math.inf if cfg.get("end_time") is None else _scalar(cfg, "end_time", where)
     if kind == "parabola":
-        return Polynomial2Motion(_vec3(cfg, "start", where), _vec3(cfg, "velocity", where),
-                                 _vec3(cfg, "acceleration", where, GRAVITY.tolist()), end_time)
+        return Polynomial2Motion(
+            _vec3(cfg, "start", where),
+            _vec3(cfg, "velocity", where),
+            _vec3(cfg, "acceleration", where, GRAVITY.tolist()),
+            end_time,
+        )
     if kind == "conveyor":
-        return Polynomial2Motion(_vec3(cfg, "start", where), _vec3(cfg, "velocity", where), np.zeros(3), end_time)
+        return Polynomial2Motion(
+            _vec3(cfg, "start", where), _vec3(cfg, "velocity", where), np.zeros(3), end_time
+        )
     if kind == "sinusoid":
-        return SinusoidMotion(_vec3(cfg, "start", where), _vec3(cfg, "velocity", where, [0, 0, 0]),
-                              _vec3(cfg, "amplitude", where), _scalar(cfg, "frequency", where, positive=True),
-                              _scalar(cfg, "phase", where, 0.0), end_time)
+        return SinusoidMotion(
+            _vec3(cfg, "start", where),
+            _vec3(cfg, "velocity", where, [0, 0, 0]),
+            _vec3(cfg, "amplitude", where),
+            _scalar(cfg, "frequency", where, positive=True),
+            _scalar(cfg, "phase", where, 0.0),
+            end_time,
+        )
     if kind == "drop":
         release = _scalar(cfg, "release_time", where, 0.0)
         if release < 0:
@@ -191,15 +221,22 @@ def motion_from_config(cfg: dict, base_dir: Path, where: str = "object.motion") 
         start_time = _scalar(cfg, "start_time", where, 0.0)
         if start_time < 0:
             raise ScenarioError(f"{where}: 'start_time' must be >= 0, got {start_time}")
-        return HandoverMotion(_vec3(cfg, "start", where), _vec3(cfg, "end", where),
-                              _scalar(cfg, "duration", where, positive=True), start_time,
-                              _vec3(cfg, "tremor_amplitude", where, [0, 0, 0]),
-                              _scalar(cfg, "tremor_frequency", where, 10.0, positive=True),
-                              _vec3(cfg, "tremor_phase", where, [0, 0, 0]), end_time)
+        return HandoverMotion(
+            _vec3(cfg, "start", where),
+            _vec3(cfg, "end", where),
+            _scalar(cfg, "duration", where, positive=True),
+            start_time,
+            _vec3(cfg, "tremor_amplitude", where, [0, 0, 0]),
+            _scalar(cfg, "tremor_frequency", where, 10.0, positive=True),
+            _vec3(cfg, "tremor_phase", where, [0, 0, 0]),
+            end_time,
+        )
     if kind == "csv":
         file = cfg.get("file")
         if not isinstance(file, str) or not file:
-            raise ScenarioError(f"{where}: kind csv needs 'file' (path relative to the scenario file)")
+            raise ScenarioError(
+                f"{where}: kind csv needs 'file' (path relative to the scenario file)"
+            )
         path = (base_dir / file).resolve()
         try:
             t, p, v, a = read_trajectory_csv(path)
@@ -208,4 +245,6 @@ def motion_from_config(cfg: dict, base_dir: Path, where: str = "object.motion") 
         v = finite_difference(t, p) if v is None else v
         a = finite_difference(t, v) if a is None else a
         return TableMotion(t, p, v, a, min(end_time, float(t[-1])))
-    raise ScenarioError(f"{where}: unknown kind {kind!r} (parabola, sinusoid, conveyor, drop, handover, csv)")
+    raise ScenarioError(
+        f"{where}: unknown kind {kind!r} (parabola, sinusoid, conveyor, drop, handover, csv)"
+    )

@@ -1,5 +1,6 @@
-"""Scenario files (``config/scenarios/*.yaml``): what the object does, where it is grasped, with which
-controller, at which rates and seeds.
+"""Scenario files (``config/scenarios/*.yaml``).
+
+What the object does, where it is grasped, with which controller, at which rates and seeds.
 
 Schema (lengths in m, times in s, base frame):
 
@@ -11,7 +12,8 @@ Schema (lengths in m, times in s, base frame):
     duration: 4.0                     # simulated seconds the run lasts
     real_time_factor: 1.0             # simulated s per wall s (lower on slow machines)
     grasp_surface: plane:0,0,1,0.35   # as in `geograsp plan --surface`
-    controller: geometric-quintic     # geometric-quintic | geometric-cubic | replan-cv | replan-ca | replan-ruckig
+    controller: geometric-quintic     # geometric-quintic | geometric-cubic | replan-cv | replan-ca
+    | replan-ruckig
     object:
       shape: ball                     # ball | box | cylinder
       radius: 0.0508                  # ball, cylinder
@@ -21,9 +23,10 @@ Schema (lengths in m, times in s, base frame):
       albedo: 1.0                     # IR reflectance relative to the white calibration ball
       motion: {kind: parabola, ...}   # see geograsp_core.object_motion
 
-The motion section is described in :mod:`geograsp_core.object_motion`. :func:`load_scenario`
-checks every section, the motion included. Errors are :class:`ScenarioError` naming the file and key.
+The motion section is described in :mod:`geograsp_core.object_motion`. :func:`load_scenario` checks
+every section, the motion included. Errors are :class:`ScenarioError` naming the file and key.
 """
+
 from __future__ import annotations
 
 import math
@@ -73,8 +76,14 @@ class Scenario:
         return self.path.parent
 
 
-def _number(data: dict, key: str, default: float, where: str, minimum: float | None = None,
-            exclusive_min: bool = False) -> float:
+def _number(
+    data: dict,
+    key: str,
+    default: float,
+    where: str,
+    minimum: float | None = None,
+    exclusive_min: bool = False,
+) -> float:
     value = data.get(key, default)
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise ScenarioError(f"{where}: '{key}' must be a number, got {value!r}")
@@ -82,7 +91,9 @@ def _number(data: dict, key: str, default: float, where: str, minimum: float | N
     if not math.isfinite(value):
         raise ScenarioError(f"{where}: '{key}' must be finite, got {value}")
     if minimum is not None and (value <= minimum if exclusive_min else value < minimum):
-        raise ScenarioError(f"{where}: '{key}' must be {'>' if exclusive_min else '>='} {minimum}, got {value}")
+        raise ScenarioError(
+            f"{where}: '{key}' must be {'>' if exclusive_min else '>='} {minimum}, got {value}"
+        )
     return value
 
 
@@ -90,8 +101,18 @@ def parse_scenario(data, path: Path) -> Scenario:
     where = str(path)
     if not isinstance(data, dict):
         raise ScenarioError(f"{where}: the top level must be a mapping of keys")
-    known = {"name", "description", "seed", "duration", "real_time_factor", "grasp_surface", "controller", "object",
-             "rates", "home_deg"}
+    known = {
+        "name",
+        "description",
+        "seed",
+        "duration",
+        "real_time_factor",
+        "grasp_surface",
+        "controller",
+        "object",
+        "rates",
+        "home_deg",
+    }
     unknown = sorted(set(data) - known)
     if unknown:
         raise ScenarioError(f"{where}: unknown keys {unknown} (known: {sorted(known)})")
@@ -104,7 +125,9 @@ def parse_scenario(data, path: Path) -> Scenario:
         raise ScenarioError(f"{where}: {exc}") from exc
     controller = data.get("controller", "geometric-quintic")
     if controller not in CONTROLLERS:
-        raise ScenarioError(f"{where}: controller {controller!r} is not one of {', '.join(CONTROLLERS)}")
+        raise ScenarioError(
+            f"{where}: controller {controller!r} is not one of {', '.join(CONTROLLERS)}"
+        )
     seed = data.get("seed", 0)
     if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
         raise ScenarioError(f"{where}: 'seed' must be a non-negative integer, got {seed!r}")
@@ -116,8 +139,14 @@ def parse_scenario(data, path: Path) -> Scenario:
     if shape not in SHAPES:
         raise ScenarioError(f"{owhere}: shape {shape!r} is not one of {', '.join(SHAPES)}")
     size = obj.get("size", [0.08, 0.08, 0.08])
-    if not (isinstance(size, list) and len(size) == 3 and all(
-            isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) and v > 0 for v in size)):
+    if not (
+        isinstance(size, list)
+        and len(size) == 3
+        and all(
+            isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) and v > 0
+            for v in size
+        )
+    ):
         raise ScenarioError(f"{owhere}: 'size' must be three positive lengths in m, got {size!r}")
     motion = obj.get("motion")
     if not isinstance(motion, dict) or "kind" not in motion:
@@ -147,7 +176,10 @@ def parse_scenario(data, path: Path) -> Scenario:
 
 
 def load_scenario(path: Path | str) -> Scenario:
-    """Read and validate a scenario file. Raises :class:`ScenarioError`."""
+    """Read and validate a scenario file.
+
+    Raises :class:`ScenarioError`.
+    """
     path = Path(path).resolve()
     try:
         text = path.read_text()

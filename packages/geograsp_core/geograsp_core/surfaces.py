@@ -1,12 +1,16 @@
-"""Grasp surfaces (thesis 2.1): the geometric controller's approach coordinate s(b) and its derivatives.
+"""Grasp surfaces (thesis 2.1).
+
+The geometric controller's approach coordinate s(b) and its derivatives.
 
 A surface is the zero set of s. The object starts where s > 0 and the grasp happens when s = 0.
-- plane ``plane:NX,NY,NZ,OFFSET``: points p with n.p = OFFSET (n normalised); s = n.b - OFFSET,
-  the object starts on the side n points to. The thesis's horizontal surface b_z = 0.2 m with the
-  object coming down onto it is ``plane:0,0,1,0.2``; the hand stays on the s < 0 side before contact.
+- plane ``plane:NX,NY,NZ,OFFSET``: points p with n.p = OFFSET (n normalised); s = n.b - OFFSET, the
+  object starts on the side n points to. The thesis's horizontal surface b_z = 0.2 m with the
+  object coming down onto it is ``plane:0,0,1,0.2``; the hand stays on the s < 0 side before
+  contact.
 - sphere ``sphere:CX,CY,CZ,R``: s = |b - c| - R, the object starts outside.
 All lengths in metres, in the base frame.
 """
+
 from __future__ import annotations
 
 import math
@@ -23,8 +27,8 @@ class SurfaceError(GeograspError):
 
 @dataclass(frozen=True)
 class PlaneSurface:
-    normal: np.ndarray   # unit normal (points to the object's starting side)
-    offset: float        # m
+    normal: np.ndarray  # unit normal (points to the object's starting side)
+    offset: float  # m
 
     def spec(self) -> str:
         n = self.normal
@@ -56,7 +60,9 @@ class SphereSurface:
         r = np.asarray(b, dtype=float) - self.centre
         dist = math.sqrt(r @ r)
         if dist < 1e-12:
-            raise SurfaceError("the object is at the sphere's centre: the approach direction is undefined")
+            raise SurfaceError(
+                "the object is at the sphere's centre: the approach direction is undefined"
+            )
         u = r / dist
         sd = float(u @ bd)
         # d/dt (u . bd) = (|bd|^2 - (u . bd)^2) / |r| + u . bdd
@@ -75,9 +81,14 @@ GraspSurface = PlaneSurface | SphereSurface
 
 
 def parse_surface(spec: str) -> GraspSurface:
-    """Parse ``plane:NX,NY,NZ,OFFSET`` or ``sphere:CX,CY,CZ,R``. Raises :class:`SurfaceError`."""
+    """Parse ``plane:NX,NY,NZ,OFFSET`` or ``sphere:CX,CY,CZ,R``.
+
+    Raises :class:`SurfaceError`.
+    """
     if not isinstance(spec, str) or ":" not in spec:
-        raise SurfaceError(f"grasp surface {spec!r}: expected 'plane:NX,NY,NZ,OFFSET' or 'sphere:CX,CY,CZ,R'")
+        raise SurfaceError(
+            f"grasp surface {spec!r}: expected 'plane:NX,NY,NZ,OFFSET' or 'sphere:CX,CY,CZ,R'"
+        )
     kind, _, rest = spec.partition(":")
     try:
         values = [float(v) for v in rest.split(",")]

@@ -1,7 +1,10 @@
-"""Object trajectory files: CSV with a header row, columns ``t,x,y,z`` (s, m, base frame) and optionally
-``vx,vy,vz`` (m/s) and ``ax,ay,az`` (m/s^2); other columns are ignored. Used by scenario CSV replay,
-the OPTOTRAK bridge's CSV source and ``geograsp plan``.
+"""Object trajectory files.
+
+CSV with a header row, columns ``t,x,y,z`` (s, m, base frame) and optionally ``vx,vy,vz`` (m/s) and
+``ax,ay,az`` (m/s^2); other columns are ignored. Used by scenario CSV replay, the OPTOTRAK bridge's
+CSV source and ``geograsp plan``.
 """
+
 from __future__ import annotations
 
 import csv
@@ -17,7 +20,9 @@ class TrajectoryFileError(GeograspError):
     """A trajectory CSV is unreadable or malformed; the message names the file and the row."""
 
 
-def read_trajectory_csv(path: Path) -> tuple[np.ndarray, np.ndarray, np.ndarray | None, np.ndarray | None]:
+def read_trajectory_csv(
+    path: Path,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray | None, np.ndarray | None]:
     """Read ``t,x,y,z[,vx,vy,vz,ax,ay,az]`` (header row; other columns ignored).
 
     Returns (t, p, v or None, a or None). Raises TrajectoryFileError naming the row on bad data.
@@ -28,24 +33,32 @@ def read_trajectory_csv(path: Path) -> tuple[np.ndarray, np.ndarray, np.ndarray 
         raise TrajectoryFileError(f"cannot read trajectory {path}: {exc.strerror or exc}") from exc
     with handle:
         reader = csv.DictReader(handle)
-        header = [h.strip() for h in (reader.fieldnames or [])]
+        header = [h.strip() for h in reader.fieldnames or []]
         missing = [c for c in ("t", "x", "y", "z") if c not in header]
         if missing:
             raise TrajectoryFileError(f"{path}: missing columns {missing} (need t,x,y,z)")
         has_v = all(c in header for c in ("vx", "vy", "vz"))
         has_a = all(c in header for c in ("ax", "ay", "az"))
-        cols = ["t", "x", "y", "z"] + (["vx", "vy", "vz"] if has_v else []) + (["ax", "ay", "az"] if has_a else [])
+        cols = (
+            ["t", "x", "y", "z"]
+            + (["vx", "vy", "vz"] if has_v else [])
+            + (["ax", "ay", "az"] if has_a else [])
+        )
         rows = []
         for row_number, row in enumerate(reader, start=2):
             row = {k.strip(): v for k, v in row.items() if k is not None}
             try:
                 values = [float(row[c]) for c in cols]
             except (TypeError, ValueError) as exc:
-                raise TrajectoryFileError(f"{path}: row {row_number}: not a number in {cols}") from exc
+                raise TrajectoryFileError(
+                    f"{path}: row {row_number}: not a number in {cols}"
+                ) from exc
             if not all(math.isfinite(v) for v in values):
                 raise TrajectoryFileError(f"{path}: row {row_number}: NaN or inf")
             if rows and values[0] <= rows[-1][0]:
-                raise TrajectoryFileError(f"{path}: row {row_number}: t = {values[0]} does not increase")
+                raise TrajectoryFileError(
+                    f"{path}: row {row_number}: t = {values[0]} does not increase"
+                )
             rows.append(values)
     if len(rows) < 2:
         raise TrajectoryFileError(f"{path}: needs at least two data rows, has {len(rows)}")

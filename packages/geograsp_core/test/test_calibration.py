@@ -1,4 +1,5 @@
 """Kinematic calibration (thesis 3.2) and gravity identification (3.4) on synthetic data."""
+
 import math
 
 import numpy as np
@@ -6,10 +7,21 @@ import pytest
 
 from geograsp_core.arm_model import load_arm_model
 from geograsp_core.dynamics import gravity_regressor, mass_parameter_vector
-from geograsp_core.gravity_identification import (GravityIdentificationError, GravityModel, identify_gravity,
-                                                  read_torques, write_torques)
-from geograsp_core.kinematic_calibration import (CalibrationError, KinematicParameters, calibrate, nominal_parameters,
-                                                 read_measurements, write_measurements)
+from geograsp_core.gravity_identification import (
+    GravityIdentificationError,
+    GravityModel,
+    identify_gravity,
+    read_torques,
+    write_torques,
+)
+from geograsp_core.kinematic_calibration import (
+    CalibrationError,
+    KinematicParameters,
+    calibrate,
+    nominal_parameters,
+    read_measurements,
+    write_measurements,
+)
 from geograsp_core.kinematics import fk
 
 ARM = load_arm_model()
@@ -51,16 +63,23 @@ def test_model_matches_forward_kinematics_and_its_screw_jacobian_matches_differe
         h = 1e-7 * max(abs(x[j]), 1e-3 if 6 <= j < 13 else 1.0)
         e = np.zeros(44)
         e[j] = h
-        num = (KinematicParameters.from_vector(x + e).marker_positions(C)
-               - KinematicParameters.from_vector(x - e).marker_positions(C)).ravel() / (2 * h)
-        assert np.allclose(J[:, j], num, atol=1e-6 * max(1.0, np.abs(num).max())), KinematicParameters.names()[j]
+        num = (
+            KinematicParameters.from_vector(x + e).marker_positions(C)
+            - KinematicParameters.from_vector(x - e).marker_positions(C)
+        ).ravel() / (2 * h)
+        assert np.allclose(
+            J[:, j], num, atol=1e-6 * max(1.0, np.abs(num).max())
+        ), KinematicParameters.names()[j]
 
 
 def test_calibration_recovers_the_arm_to_the_noise_floor_and_names_what_it_cannot_identify():
-    """Pass: from a base 2 m and 3 rad from nominal, 150 poses with 0.1 mm noise give a held-out marker
-    RMS under 0.3 mm (nominal: metres); the identifiable offsets come back within 0.05 deg (joints 2-5) and 0.5 deg (joint 6); the
-    report finds 33 identifiable combinations and names joint 1's offset, the base yaw and the tool among
-    the confounded."""
+    """Calibration recovers the arm to the noise floor and names what it cannot identify.
+
+    Pass: from a base 2 m and 3 rad from nominal, 150 poses with 0.1 mm noise give a held-out
+    marker RMS under 0.3 mm (nominal: metres); the identifiable offsets come back within 0.05 deg
+    (joints 2-5) and 0.5 deg (joint 6); the report finds 33 identifiable combinations and names
+    joint 1's offset, the base yaw and the tool among the confounded.
+    """
     rng = np.random.default_rng(1)
     nominal, true = _true(rng)
     C, M = _data(true, 150, rng)
@@ -71,7 +90,7 @@ def test_calibration_recovers_the_arm_to_the_noise_floor_and_names_what_it_canno
     assert report.rank == 33 and report.free_parameters == 39
     offset_error = np.abs(np.degrees(report.parameters.offset - true.offset))
     assert np.all(offset_error[1:5] < 0.05)
-    assert offset_error[5] < 0.5                # joint 6: the marker is only 0.2 m beyond the wrist
+    assert offset_error[5] < 0.5  # joint 6: the marker is only 0.2 m beyond the wrist
     for name in ("joint1.offset", "base.yaw", "joint1.d", "base.z", "tool.x"):
         assert name in report.unidentifiable
     assert "joint3.offset" in report.identifiable
@@ -113,9 +132,12 @@ def _gravity_data(rng, poses, phi, noise=0.05):
 
 
 def test_gravity_identification_finds_the_true_torques_and_the_base_parameters(tmp_path):
-    """Pass: with link masses 15 % off the configured ones, 80 static poses with 0.05 N m noise give a
-    held-out torque RMS within 20 % of the noise (the configured model: over 0.3 N m); 12 identifiable
-    combinations; the written GRAVITY.yaml loads and predicts the same torques."""
+    """Gravity identification finds the true torques and the base parameters.
+
+    Pass: with link masses 15 % off the configured ones, 80 static poses with 0.05 N m noise give a
+    held-out torque RMS within 20 % of the noise (the configured model: over 0.3 N m); 12
+    identifiable combinations; the written GRAVITY.yaml loads and predicts the same torques.
+    """
     rng = np.random.default_rng(3)
     prior = mass_parameter_vector(ARM)
     true = prior.copy()
@@ -144,7 +166,7 @@ def test_gravity_identification_refuses_too_few_or_degenerate_poses():
     with pytest.raises(GravityIdentificationError, match="need at least"):
         identify_gravity(Q, TAU, ARM)
     Q, TAU = _gravity_data(rng, 40, phi)
-    Q[:, 1:] = ARM.home[1:]                     # only joint 1 moves: gravity sees nothing new
+    Q[:, 1:] = ARM.home[1:]  # only joint 1 moves: gravity sees nothing new
     TAU = np.array([gravity_regressor(q, ARM) @ phi for q in Q])
     with pytest.raises(GravityIdentificationError, match="degenerate"):
         identify_gravity(Q, TAU, ARM)

@@ -1,4 +1,5 @@
 """Input checks of the controller: each kind of garbage is refused with its reason and counted."""
+
 import math
 
 import numpy as np
@@ -10,17 +11,26 @@ NAMES = [f"j{i}" for i in range(7)]
 GOOD_COV = np.eye(3).ravel() * 1e-8
 
 
-@pytest.mark.parametrize("stamp, position, cov, now, reason", [
-    (1.0, (OPTOTRAK_MISSING,) * 3, GOOD_COV, 1.0, "pose: missing-marker value"),
-    (1.0, (math.nan, 0, 0), GOOD_COV, 1.0, "pose: NaN or inf position"),
-    (1.0, (0, -math.inf, 0), GOOD_COV, 1.0, "pose: NaN or inf position"),
-    (1.0, (50.0, 0, 0), GOOD_COV, 1.0, "pose: position out of range"),
-    (1.0, (0.5, 0, 0), [math.nan] * 9, 1.0, "pose: covariance not finite"),
-    (1.0, (0.5, 0, 0), -GOOD_COV, 1.0, "pose: covariance not symmetric positive semi-definite"),
-    (1.0, (0.5, 0, 0), GOOD_COV, 2.0, "pose: stale stamp"),
-    (3.0, (0.5, 0, 0), GOOD_COV, 2.0, "pose: stamp in the future"),
-    (math.nan, (0.5, 0, 0), GOOD_COV, 2.0, "pose: stamp not finite"),
-])
+@pytest.mark.parametrize(
+    "stamp, position, cov, now, reason",
+    [
+        (1.0, (OPTOTRAK_MISSING,) * 3, GOOD_COV, 1.0, "pose: missing-marker value"),
+        (1.0, (math.nan, 0, 0), GOOD_COV, 1.0, "pose: NaN or inf position"),
+        (1.0, (0, -math.inf, 0), GOOD_COV, 1.0, "pose: NaN or inf position"),
+        (1.0, (50.0, 0, 0), GOOD_COV, 1.0, "pose: position out of range"),
+        (1.0, (0.5, 0, 0), [math.nan] * 9, 1.0, "pose: covariance not finite"),
+        (
+            1.0,
+            (0.5, 0, 0),
+            -GOOD_COV,
+            1.0,
+            "pose: covariance not symmetric positive semi-definite",
+        ),
+        (1.0, (0.5, 0, 0), GOOD_COV, 2.0, "pose: stale stamp"),
+        (3.0, (0.5, 0, 0), GOOD_COV, 2.0, "pose: stamp in the future"),
+        (math.nan, (0.5, 0, 0), GOOD_COV, 2.0, "pose: stamp not finite"),
+    ],
+)
 def test_bad_pose_samples_are_refused_with_their_reason(stamp, position, cov, now, reason):
     v = InputValidator()
     assert v.pose_sample(stamp, position, cov, now) == reason
@@ -39,10 +49,23 @@ def test_good_inputs_pass_and_other_kinds_are_checked():
     assert v.ir_sample([-0.5]) == "ir: voltage outside the electrical range"
     assert v.ir_sample([]) == "ir: no voltages"
     checked = v.joint_state(NAMES[::-1] + ["finger"], list(range(8)), [], NAMES)
-    assert checked.accepted and list(checked.position) == [6, 5, 4, 3, 2, 1, 0] and not checked.velocity.any()
-    assert v.joint_state(NAMES, [0.0] * 6, [], NAMES).reason == "joint_state: array lengths do not match the names"
-    assert (v.joint_state(NAMES[:6] + ["x"], [0.0] * 7, [], NAMES).reason
-            == "joint_state: names do not cover the arm's joints")
+    assert (
+        checked.accepted
+        and list(checked.position) == [6, 5, 4, 3, 2, 1, 0]
+        and not checked.velocity.any()
+    )
+    assert (
+        v.joint_state(NAMES, [0.0] * 6, [], NAMES).reason
+        == "joint_state: array lengths do not match the names"
+    )
+    assert (
+        v.joint_state(NAMES[:6] + ["x"], [0.0] * 7, [], NAMES).reason
+        == "joint_state: names do not cover the arm's joints"
+    )
     refused = v.joint_state(NAMES, [0.0] * 6 + [math.inf], [], NAMES)
-    assert not refused.accepted and refused.reason == "joint_state: NaN or inf" and refused.position is None
+    assert (
+        not refused.accepted
+        and refused.reason == "joint_state: NaN or inf"
+        and refused.position is None
+    )
     assert v.total_rejected == 8

@@ -1,4 +1,5 @@
-"""Sarcos kinematics: fk -> ik -> fk round trips, elbow-angle convention, limits, continuity, Jacobians."""
+"""Sarcos kinematics: fk-ik round trips, elbow angle, limits, continuity, Jacobians."""
+
 from __future__ import annotations
 
 import math
@@ -20,7 +21,10 @@ def _pose_error(A, B) -> float:
 
 
 def test_fk_matches_the_dh_product_of_the_thesis():
-    """Pass: fk equals A_1 ... A_7 built from the DH table (3.1-3.3) term by term, and q = 0 points straight up."""
+    """Pass: fk equals A_1 ...
+
+    A_7 built from the DH table (3.1-3.3) term by term, and q = 0 points straight up.
+    """
     from geograsp_core.transforms import dh_transform
 
     for q in CONFIGS[:20]:
@@ -33,8 +37,11 @@ def test_fk_matches_the_dh_product_of_the_thesis():
 
 
 def test_round_trip_fk_ik_fk():
-    """Pass: for 300 random in-limit q, ik(fk(q), arm_angle(q)) contains q, and every returned solution
-    reproduces the pose to 1e-10 and has the requested elbow angle to 1e-9."""
+    """Round trip fk ik fk.
+
+    Pass: for 300 random in-limit q, ik(fk(q), arm_angle(q)) contains q, and every returned
+    solution reproduces the pose to 1e-10 and has the requested elbow angle to 1e-9.
+    """
     for q in CONFIGS:
         T = k.fk(q, model=ARM)
         psi = k.arm_angle(q, model=ARM)
@@ -48,7 +55,11 @@ def test_round_trip_fk_ik_fk():
 
 
 def test_all_branches_without_limits():
-    """Pass: without limits, a generic pose has 8 solutions with distinct sign patterns of theta_2, theta_4, theta_6."""
+    """All branches without limits.
+
+    Pass: without limits, a generic pose has 8 solutions with distinct sign patterns of theta_2,
+    theta_4, theta_6.
+    """
     T = k.fk(CONFIGS[0], model=ARM)
     sols = k.ik(T, 0.4, within_limits=False, model=ARM)
     assert len(sols) == 8
@@ -58,7 +69,11 @@ def test_all_branches_without_limits():
 
 
 def test_psi_zero_is_theta3_zero_with_the_elbow_up():
-    """Pass: psi = 0 and psi = pi give theta_3 = 0 (mod pi); at psi = 0 the elbow is above the shoulder-wrist line."""
+    """Psi zero is theta3 zero with the elbow up.
+
+    Pass: psi = 0 and psi = pi give theta_3 = 0 (mod pi); at psi = 0 the elbow is above the
+    shoulder-wrist line.
+    """
     for q in CONFIGS[:50]:
         T = k.fk(q, model=ARM)
         for psi in (0.0, math.pi):
@@ -72,7 +87,10 @@ def test_psi_zero_is_theta3_zero_with_the_elbow_up():
 
 
 def test_elbows_at_different_psi_are_rotations_about_the_shoulder_wrist_line():
-    """Pass: elbow(psi2) = Rot(n, psi2 - psi1) elbow(psi1) about the shoulder, right-handed about n."""
+    """Elbows at different psi are rotations about the shoulder wrist line.
+
+    Pass: elbow(psi2) = Rot(n, psi2 - psi1) elbow(psi1) about the shoulder, right-handed about n.
+    """
     T = k.fk(CONFIGS[3], model=ARM)
     s1 = k.ik(T, 0.3, within_limits=False, model=ARM)[0]
     s2 = k.ik(T, 1.1, within_limits=False, model=ARM)[0]
@@ -86,7 +104,11 @@ def test_elbows_at_different_psi_are_rotations_about_the_shoulder_wrist_line():
 
 
 def test_vertical_shoulder_wrist_line_is_a_typed_singularity():
-    """Pass: psi of a configuration with the wrist straight above the shoulder raises SingularConfiguration."""
+    """Vertical shoulder wrist line is a typed singularity.
+
+    Pass: psi of a configuration with the wrist straight above the shoulder raises
+    SingularConfiguration.
+    """
     T = make_transform(np.eye(3), [0.0, 0.0, ARM.d[0] + 0.5])
     with pytest.raises(k.SingularConfiguration, match="vertical"):
         k.ik(T, 0.0, model=ARM)
@@ -100,8 +122,11 @@ def test_out_of_reach_is_a_typed_error():
 
 
 def test_feasible_psi_intervals_are_exact():
-    """Pass: inside each reported interval the solution is in limits; just outside an end point it is not
-    (checked at 1e-6 rad beyond each end that is not the full circle)."""
+    """Feasible psi intervals are exact.
+
+    Pass: inside each reported interval the solution is in limits; just outside an end point it is
+    not (checked at 1e-6 rad beyond each end that is not the full circle).
+    """
     for q in CONFIGS[:40]:
         T = k.fk(q, model=ARM)
         circles = k._elbow_circles(T, ARM)
@@ -115,13 +140,19 @@ def test_feasible_psi_intervals_are_exact():
                     assert k._branch_ok(c, k._wrap(hi + 1e-6), branch, ARM) is None
         ref = k.Branch.of(q)
         psi = k.arm_angle(q, model=ARM)
-        assert any(lo - 1e-9 <= psi + s <= hi + 1e-9 for lo, hi in k.feasible_psi_intervals(T, model=ARM)[ref]
-                   for s in (-2 * math.pi, 0, 2 * math.pi))
+        assert any(
+            lo - 1e-9 <= psi + s <= hi + 1e-9
+            for lo, hi in k.feasible_psi_intervals(T, model=ARM)[ref]
+            for s in (-2 * math.pi, 0, 2 * math.pi)
+        )
 
 
 def test_ik_nearest_along_a_continuous_path_never_jumps():
-    """Pass: following a 1 mm / 0.5 deg step path, consecutive ik_nearest solutions differ by < 0.05 rad
-    and no branch change is reported."""
+    """Ik nearest along a continuous path never jumps.
+
+    Pass: following a 1 mm / 0.5 deg step path, consecutive ik_nearest solutions differ by < 0.05
+    rad and no branch change is reported.
+    """
     q = ARM.home.copy()
     T0 = k.fk(q, model=ARM)
     for step in range(200):
@@ -135,8 +166,11 @@ def test_ik_nearest_along_a_continuous_path_never_jumps():
 
 
 def test_ik_nearest_clamps_psi_into_the_limits():
-    """Pass: a reference whose elbow angle is infeasible for the target gets an in-limit solution at the
-    boundary of the feasible psi set, reaching the pose."""
+    """Ik nearest clamps psi into the limits.
+
+    Pass: a reference whose elbow angle is infeasible for the target gets an in-limit solution at
+    the boundary of the feasible psi set, reaching the pose.
+    """
     q = CONFIGS[7]
     T = k.fk(q, model=ARM)
     intervals = k.feasible_psi_intervals(T, model=ARM)[k.Branch.of(q)]
@@ -151,7 +185,11 @@ def test_ik_nearest_clamps_psi_into_the_limits():
 
 
 def test_jacobian_matches_finite_differences():
-    """Pass: J(q) dq equals the finite-difference pose change (linear and angular) to 1e-6, for a tool point."""
+    """Jacobian matches finite differences.
+
+    Pass: J(q) dq equals the finite-difference pose change (linear and angular) to 1e-6, for a tool
+    point.
+    """
     point = ARM.hand.grasp_point[:3, 3]
     for q in CONFIGS[:20]:
         J = k.jacobian(q, point, model=ARM)
@@ -177,7 +215,10 @@ def test_jacobian_derivative_matches_finite_differences():
 
 
 def test_joint_rates_realise_the_twist_and_hold_psi():
-    """Pass: J qd = twist and dpsi/dq . qd = 0; qdd realises the twist derivative (checked by finite differences)."""
+    """Pass: J qd = twist and dpsi/dq .
+
+    qd = 0; qdd realises the twist derivative (checked by finite differences).
+    """
     q = ARM.home
     twist = np.array([0.1, -0.05, 0.2, 0.0, 0.1, -0.2])
     twist_dot = np.array([0.5, 0.0, -0.3, 0.1, 0.0, 0.0])
@@ -189,15 +230,18 @@ def test_joint_rates_realise_the_twist_and_hold_psi():
 
 
 def test_ik_nearest_says_so_when_the_limits_force_a_branch_change():
-    """Pass: for a reference on a branch the joint limits exclude for the target (no feasible psi at all),
-    ik_nearest returns an in-limit solution on another branch that reaches the pose, with branch_changed
-    set and a reason naming both branches."""
+    """Ik nearest says so when the limits force a branch change.
+
+    Pass: for a reference on a branch the joint limits exclude for the target (no feasible psi at
+    all), ik_nearest returns an in-limit solution on another branch that reaches the pose, with
+    branch_changed set and a reason naming both branches.
+    """
     found = 0
     for q in CONFIGS:
         T = k.fk(q, model=ARM)
         intervals = k.feasible_psi_intervals(T, model=ARM)
         flipped = q.copy()
-        flipped[3] = -q[3]                              # same shoulder and wrist signs, other elbow sign
+        flipped[3] = -q[3]  # same shoulder and wrist signs, other elbow sign
         ref_branch = k.Branch.of(flipped)
         if intervals[ref_branch]:
             continue
@@ -208,12 +252,17 @@ def test_ik_nearest_says_so_when_the_limits_force_a_branch_change():
         assert ARM.within_limits(result.q, margin=-1e-12)
         assert _pose_error(k.fk(result.q, model=ARM), T) < 1e-10
         found += 1
-    assert found >= 5, "too few poses whose flipped elbow branch is infeasible to test the branch change"
+    assert (
+        found >= 5
+    ), "too few poses whose flipped elbow branch is infeasible to test the branch change"
 
 
 def test_tool_helpers_turn_a_grasp_point_target_into_a_frame_7_target():
-    """Pass: flange_target(tool_pose(q, tool), tool) is fk(q), and IK on the flange target reaches the
-    grasp-point target."""
+    """Tool helpers turn a grasp point target into a frame 7 target.
+
+    Pass: flange_target(tool_pose(q, tool), tool) is fk(q), and IK on the flange target reaches the
+    grasp-point target.
+    """
     tool = ARM.hand.grasp_point
     for q in CONFIGS[:20]:
         grasp_target = k.tool_pose(q, tool, model=ARM)

@@ -1,10 +1,13 @@
-"""Run many trials in parallel and keep every finished one: local processes (default), a Dask cluster
-(``backend="dask"``: a local cluster of processes, or an existing scheduler's address), or serially.
+"""Run many trials in parallel and keep every finished one.
 
-Trials are independent and deterministic in their spec, so the scheduler only matters for speed. Each
-finished trial is handed to ``on_result`` at once (the CLI writes its JSON file), a progress bar shows the
-rate and ETA, and Ctrl-C cancels what has not started and returns what has finished.
+Local processes (default), a Dask cluster (``backend="dask"``: a local cluster of processes, or an
+existing scheduler's address), or serially.
+
+Trials are independent and deterministic in their spec, so the scheduler only matters for speed.
+Each finished trial is handed to ``on_result`` at once (the CLI writes its JSON file), a progress
+bar shows the rate and ETA, and Ctrl-C cancels what has not started and returns what has finished.
 """
+
 from __future__ import annotations
 
 import contextlib
@@ -30,8 +33,10 @@ def _arm():
 
 
 def run_spec(spec: dict) -> dict:
-    """Run one trial from its spec mapping; returns ``{"spec": ..., "result": ...}`` (JSON-ready). A trial
-    that raises is reported as result ERROR with the exception, never lost."""
+    """Run one trial from its spec mapping; returns ``{"spec": ..., "result": ...}`` (JSON-ready).
+
+    A trial that raises is reported as result ERROR with the exception, never lost.
+    """
     from .trial import run_trial
 
     trial = TrialSpec.from_dict(spec)
@@ -39,8 +44,14 @@ def run_spec(spec: dict) -> dict:
         scenario, config = trial.build()
         result = dataclasses.asdict(run_trial(scenario, trial.seed, config, arm=_arm()))
     except Exception as exc:  # noqa: BLE001 - a campaign reports every failure and goes on
-        result = {"seed": trial.seed, "controller": trial.controller, "result": "ERROR", "failure": repr(exc),
-                  "states": [], "transitions": []}
+        result = {
+            "seed": trial.seed,
+            "controller": trial.controller,
+            "result": "ERROR",
+            "failure": repr(exc),
+            "states": [],
+            "transitions": [],
+        }
     return {"spec": spec, "result": _json_safe(result)}
 
 
@@ -66,8 +77,11 @@ class _Progress:
 
     def update(self, record: dict) -> None:
         if self.bar is not None:
-            self.bar.set_postfix_str(f"{record['spec']['family']} {record['spec']['controller']}: "
-                                     f"{record['result']['result']}", refresh=False)
+            self.bar.set_postfix_str(
+                f"{record['spec']['family']} {record['spec']['controller']}: "
+                f"{record['result']['result']}",
+                refresh=False,
+            )
             self.bar.update(1)
 
     def close(self) -> None:
@@ -79,7 +93,7 @@ class _Progress:
 class CampaignRun:
     records: list[dict]
     interrupted: bool
-    wall_time: float          # s
+    wall_time: float  # s
     jobs: int
     backend: str
 
@@ -88,8 +102,14 @@ class CampaignRun:
         return len(self.records) / self.wall_time if self.wall_time > 0 else math.nan
 
 
-def run_campaign(specs: Iterable[TrialSpec], jobs: int = 2, backend: str = "process", progress: bool = True,
-                 on_result: Callable[[dict], None] | None = None, scheduler: str | None = None) -> CampaignRun:
+def run_campaign(
+    specs: Iterable[TrialSpec],
+    jobs: int = 2,
+    backend: str = "process",
+    progress: bool = True,
+    on_result: Callable[[dict], None] | None = None,
+    scheduler: str | None = None,
+) -> CampaignRun:
     """Run every spec; returns the finished records (in completion order)."""
     if backend not in BACKENDS:
         raise ValueError(f"backend must be one of {', '.join(BACKENDS)}, got {backend!r}")
@@ -102,8 +122,8 @@ def run_campaign(specs: Iterable[TrialSpec], jobs: int = 2, backend: str = "proc
     interrupted = False
 
     def finished(record: dict) -> None:
-        # saved and kept as one step: an interrupt arriving in between would report a trial whose file
-        # was never written (seen on CI), so Ctrl-C / SIGTERM wait until both are done
+        # saved and kept as one step: an interrupt arriving in between would report a trial whose
+        # file was never written (seen on CI), so Ctrl-C / SIGTERM wait until both are done
         with _signals_deferred():
             if on_result is not None:
                 on_result(record)
@@ -127,8 +147,13 @@ def run_campaign(specs: Iterable[TrialSpec], jobs: int = 2, backend: str = "proc
 
 @contextlib.contextmanager
 def _signals_deferred():
-    """Hold SIGINT and SIGTERM back for the block (main thread, POSIX); delivered right after it."""
-    if threading.current_thread() is not threading.main_thread() or not hasattr(signal, "pthread_sigmask"):
+    """Hold SIGINT and SIGTERM back for the block (main thread, POSIX).
+
+    Delivered right after it.
+    """
+    if threading.current_thread() is not threading.main_thread() or not hasattr(
+        signal, "pthread_sigmask"
+    ):
         yield
         return
     held = {signal.SIGINT, signal.SIGTERM}
@@ -159,12 +184,16 @@ def _run_processes(payload: list[dict], jobs: int, finished: Callable[[dict], No
     return False
 
 
-def _run_dask(payload: list[dict], jobs: int, finished: Callable[[dict], None], scheduler: str | None) -> bool:
+def _run_dask(
+    payload: list[dict], jobs: int, finished: Callable[[dict], None], scheduler: str | None
+) -> bool:
     from dask.distributed import Client, LocalCluster, as_completed
 
     cluster = None
     if scheduler is None:
-        cluster = LocalCluster(n_workers=jobs, threads_per_worker=1, processes=True, dashboard_address=None)
+        cluster = LocalCluster(
+            n_workers=jobs, threads_per_worker=1, processes=True, dashboard_address=None
+        )
         client = Client(cluster)
     else:
         client = Client(scheduler)

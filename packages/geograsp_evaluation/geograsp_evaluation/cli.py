@@ -1,10 +1,13 @@
-"""``geograsp evaluate``: the Monte Carlo campaign (registered through the ``geograsp.commands`` entry point).
+"""``geograsp evaluate``: the Monte Carlo campaign.
 
-    geograsp evaluate --trials N --families LIST --controllers LIST --out DIR [--jobs J] [--seed S]
-                      [--backend process|dask|serial] [--scheduler ADDRESS] [--through-graph K]
-                      [--task-param NAME=VALUE ...]
-    geograsp evaluate --replay DIR/trials/FAMILY/CONTROLLER/trial-SEED.json
+Registered through the ``geograsp.commands`` entry point.
+
+geograsp evaluate --trials N --families LIST --controllers LIST --out DIR [--jobs J] [--seed S]
+                  [--backend process|dask|serial] [--scheduler ADDRESS] [--through-graph K]
+                  [--task-param NAME=VALUE ...]
+geograsp evaluate --replay DIR/trials/FAMILY/CONTROLLER/trial-SEED.json
 """
+
 from __future__ import annotations
 
 import argparse
@@ -25,7 +28,9 @@ def _names(text: str, allowed: tuple[str, ...], option: str) -> list[str]:
     names = [n.strip() for n in text.split(",") if n.strip()]
     bad = [n for n in names if n not in allowed]
     if not names or bad:
-        raise CliError(f"{option}: unknown {', '.join(bad) or '(empty)'}; choose from {', '.join(allowed)}")
+        raise CliError(
+            f"{option}: unknown {', '.join(bad) or '(empty)'}; choose from {', '.join(allowed)}"
+        )
     return names
 
 
@@ -49,8 +54,12 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
 
     task_params = _task_params(args.task_param, args.through_graph)
     home = load_arm_model().home
-    specs = [sample_trial(f, c, trial_seed(args.seed, f, i), home)
-             for i in range(args.trials) for f in families for c in controllers]
+    specs = [
+        sample_trial(f, c, trial_seed(args.seed, f, i), home)
+        for i in range(args.trials)
+        for f in families
+        for c in controllers
+    ]
     if task_params:
         for spec in specs:
             spec.config["task_params"] = [list(pair) for pair in task_params]
@@ -62,26 +71,47 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
         path.parent.mkdir(parents=True, exist_ok=True)
         partial = path.with_suffix(".json.partial")
         partial.write_text(json.dumps(record, indent=1))
-        partial.replace(path)                 # a trial file is complete or absent, never truncated
+        partial.replace(path)  # a trial file is complete or absent, never truncated
 
     _interrupt_on_signals()
-    print(f"{len(specs)} trials: {args.trials} x {len(families)} families x {len(controllers)} controllers, "
-          f"{args.jobs} jobs ({args.backend}); trials in {out / 'trials'}", flush=True)
+    print(
+        f"{len(specs)} trials: {args.trials} x {len(families)} families x {len(controllers)}"
+        f" controllers, {args.jobs} jobs ({args.backend}); trials in {out / 'trials'}",
+        flush=True,
+    )
     try:
-        run = run_campaign(specs, args.jobs, args.backend, progress=not args.no_progress, on_result=save,
-                           scheduler=args.scheduler)
+        run = run_campaign(
+            specs,
+            args.jobs,
+            args.backend,
+            progress=not args.no_progress,
+            on_result=save,
+            scheduler=args.scheduler,
+        )
     except ValueError as exc:
         raise CliError(str(exc)) from exc
-    meta = {"seed": args.seed, "jobs": args.jobs, "backend": args.backend, "families": families,
-            "controllers": controllers, "trials_per_cell": args.trials, "trials_done": len(run.records),
-            "interrupted": run.interrupted, "wall_time": run.wall_time, "trials_per_second": run.trials_per_second,
-            "task_params": dict(task_params)}
+    meta = {
+        "seed": args.seed,
+        "jobs": args.jobs,
+        "backend": args.backend,
+        "families": families,
+        "controllers": controllers,
+        "trials_per_cell": args.trials,
+        "trials_done": len(run.records),
+        "interrupted": run.interrupted,
+        "wall_time": run.wall_time,
+        "trials_per_second": run.trials_per_second,
+        "task_params": dict(task_params),
+    }
     if args.through_graph:
         meta["through_graph"] = _through_graph(run.records, args.through_graph, task_params)
     summary = write_report(out, run.records, meta)
     (out / "meta.json").write_text(json.dumps(meta, indent=2))
-    print(f"{len(run.records)} of {len(specs)} trials in {run.wall_time:.1f} s ({run.trials_per_second:.2f} trials/s)"
-          + ("; interrupted: the report covers the finished trials" if run.interrupted else ""))
+    print(
+        f"{len(run.records)} of {len(specs)} trials in {run.wall_time:.1f} s"
+        f" ({run.trials_per_second:.2f} trials/s)"
+        + ("; interrupted: the report covers the finished trials" if run.interrupted else "")
+    )
     for c in summary:
         cells = ", ".join(f"{f} {100 * e['success_rate']:.0f} %" for f, e in summary[c].items())
         print(f"  {c}: {cells}")
@@ -90,8 +120,10 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
 
 
 def _task_params(texts: list[str], through_graph: int) -> list[tuple[str, float]]:
-    """NAME=VALUE pairs of --task-param, checked against TaskConfig (and, for --through-graph, against the
-    controller node's parameters, which the graph runs set)."""
+    """NAME=VALUE pairs of --task-param, checked against TaskConfig.
+
+    And, for --through-graph, against the controller node's parameters, which the graph runs set.
+    """
     from .trial import task_config
 
     pairs = []
@@ -108,17 +140,22 @@ def _task_params(texts: list[str], through_graph: int) -> list[tuple[str, float]
         from geograsp_controller.grasp_task import TaskConfig
         from geograsp_core.config_fields import parameter_fields
 
-        node = {name for name, _, _ in parameter_fields(TaskConfig)}     # the node declares these
+        node = {name for name, _, _ in parameter_fields(TaskConfig)}  # the node declares these
         missing = [name for name, _ in pairs if name not in node]
         if missing:
-            raise CliError(f"--through-graph: {', '.join(missing)} not a parameter of the controller node, so the "
-                           "graph cannot run these trials as changed")
+            raise CliError(
+                f"--through-graph: {', '.join(missing)} not a parameter of the controller node, so"
+                " the graph cannot run these trials as changed"
+            )
     return [(name, getattr(config, name)) for name, _ in pairs]
 
 
 def _interrupt_on_signals() -> None:
-    """Ctrl-C and SIGTERM stop the campaign the same way: the finished trials are kept and reported. (Set
-    explicitly: a shell starts background jobs with SIGINT ignored.)"""
+    """Ctrl-C and SIGTERM stop the campaign the same way.
+
+    The finished trials are kept and reported. (Set explicitly: a shell starts background jobs with
+    SIGINT ignored.)
+    """
     import signal
 
     def interrupt(signum, frame):
@@ -139,21 +176,39 @@ def _replay(path: Path) -> int:
         raise CliError(f"{path}: not a trial file: {exc}") from exc
     again = run_spec(spec)["result"]
     before = record.get("result", {})
-    same = all(before.get(k) == again.get(k) for k in ("result", "position_error", "velocity_error", "transitions"))
-    print(f"{spec['family']} {spec['controller']} seed {spec['seed']}: {again['result']}"
-          + (f" ({again.get('failure')})" if again["result"] != "SUCCESS" else
-             f", contact {again['position_error'] * 1e3:.2f} mm, {again['velocity_error'] * 1e3:.1f} mm/s"))
+    same = all(
+        before.get(k) == again.get(k)
+        for k in ("result", "position_error", "velocity_error", "transitions")
+    )
+    print(
+        f"{spec['family']} {spec['controller']} seed {spec['seed']}: {again['result']}"
+        + (
+            f" ({again.get('failure')})"
+            if again["result"] != "SUCCESS"
+            else (
+                f", contact {again['position_error'] * 1e3:.2f} mm,"
+                f" {again['velocity_error'] * 1e3:.1f} mm/s"
+            )
+        )
+    )
     for t, a, b, why in again.get("transitions", []):
         print(f"  t = {t:6.3f} s  {a} -> {b}: {why}")
     if before:
-        print("replay identical to the stored result" if same else "replay DIFFERS from the stored result")
+        print(
+            "replay identical to the stored result"
+            if same
+            else "replay DIFFERS from the stored result"
+        )
     return 0 if same or not before else 1
 
 
 def _through_graph(records: list[dict], k: int, task_params=()) -> dict:
-    """Run k of the finished trials through the node graph (run.py, lockstep) with the trial's seed and
-    conditions as node parameters, and demand the same trial: the same transitions at the same simulated
-    times and contact errors equal to 1e-9. Each difference is reported."""
+    """Run some finished trials through the node graph and demand the same trial.
+
+    Run k of the finished trials through the node graph (run.py, lockstep) with the trial's seed
+    and conditions as node parameters, and demand the same trial: the same transitions at the same
+    simulated times and contact errors equal to 1e-9. Each difference is reported.
+    """
     from geograsp_bringup.launch import run_runner
 
     from .trial import graph_parameters
@@ -169,22 +224,53 @@ def _through_graph(records: list[dict], k: int, task_params=()) -> dict:
             path.write_text(yaml.safe_dump(scenario))
             report = Path(tmp) / "report.json"
             report.unlink(missing_ok=True)
-            params = [arg for node, values in graph_parameters(config).items() for name, value in values.items()
-                      for arg in ("--param", f"{node}:{name}={_param_text(value)}")]
+            params = [
+                arg
+                for node, values in graph_parameters(config).items()
+                for name, value in values.items()
+                for arg in ("--param", f"{node}:{name}={_param_text(value)}")
+            ]
             if config.duration is not None:
                 params += ["--duration", str(config.duration)]
-            run = run_runner(["--scenario", str(path), "--seed", str(spec["seed"]), "--no-record", "--quiet",
-                              "--report", str(report), *params], timeout=600)
-            graph = json.loads(report.read_text()) if report.exists() else {"result": f"exit {run.returncode}"}
+            run = run_runner(
+                [
+                    "--scenario",
+                    str(path),
+                    "--seed",
+                    str(spec["seed"]),
+                    "--no-record",
+                    "--quiet",
+                    "--report",
+                    str(report),
+                    *params,
+                ],
+                timeout=600,
+            )
+            graph = (
+                json.loads(report.read_text())
+                if report.exists()
+                else {"result": f"exit {run.returncode}"}
+            )
             differences = _differences(rec["result"], graph)
-            rows.append({"family": spec["family"], "controller": spec["controller"], "seed": spec["seed"],
-                         "in_process": rec["result"]["result"], "graph": graph.get("result"),
-                         "agree": not differences, "differences": differences,
-                         "graph_real_time_factor": graph.get("real_time_factor")})
-            print(f"  through the graph: {spec['family']} {spec['controller']} {spec['seed']}: in-process "
-                  f"{rec['result']['result']}, graph {graph.get('result')}: "
-                  + ("identical" if not differences else "DIFFERENT: " + "; ".join(differences)),
-                  file=sys.stderr, flush=True)
+            rows.append(
+                {
+                    "family": spec["family"],
+                    "controller": spec["controller"],
+                    "seed": spec["seed"],
+                    "in_process": rec["result"]["result"],
+                    "graph": graph.get("result"),
+                    "agree": not differences,
+                    "differences": differences,
+                    "graph_real_time_factor": graph.get("real_time_factor"),
+                }
+            )
+            print(
+                f"  through the graph: {spec['family']} {spec['controller']} {spec['seed']}:"
+                f" in-process {rec['result']['result']}, graph {graph.get('result')}: "
+                + ("identical" if not differences else "DIFFERENT: " + "; ".join(differences)),
+                file=sys.stderr,
+                flush=True,
+            )
     return {"runs": rows, "agreement": sum(r["agree"] for r in rows) / len(rows) if rows else None}
 
 
@@ -197,45 +283,82 @@ def _param_text(value) -> str:
 
 
 def _differences(trial: dict, graph: dict, tolerance: float = 1e-9) -> list[str]:
-    """What differs between an in-process trial (its stored result) and the same trial's run report. The
-    contact errors must agree to ``tolerance``, absolute or relative (BLAS kernels may round the last bits
-    of a large value differently in another process)."""
+    """Return what differs between an in-process trial and the same trial's run report.
+
+    The contact errors must agree to ``tolerance``, absolute or relative (BLAS kernels may round
+    the last bits of a large value differently in another process).
+    """
     out = []
     if trial.get("result") != graph.get("result"):
         out.append(f"result {trial.get('result')} against {graph.get('result')}")
     ours = [tuple(t) for t in trial.get("transitions", [])]
     theirs = [tuple(t) for t in graph.get("transitions", [])]
     if ours != theirs:
-        first = next((i for i, (a, b) in enumerate(zip(ours, theirs)) if a != b), min(len(ours), len(theirs)))
+        first = next(
+            (i for i, (a, b) in enumerate(zip(ours, theirs)) if a != b),
+            min(len(ours), len(theirs)),
+        )
         mine = ours[first] if first < len(ours) else "none"
         other = theirs[first] if first < len(theirs) else "none"
         out.append(f"transition {first + 1}: {mine} against {other}")
-    for key, report_key in (("position_error", "position_error_m"), ("velocity_error", "velocity_error_mps"),
-                            ("acceleration_error", "acceleration_error_mps2")):
+    for key, report_key in (
+        ("position_error", "position_error_m"),
+        ("velocity_error", "velocity_error_mps"),
+        ("acceleration_error", "acceleration_error_mps2"),
+    ):
         a, b = trial.get(key), graph.get(report_key)
-        if (a is None) != (b is None) or (a is not None and not math.isclose(a, b, rel_tol=tolerance,
-                                                                                abs_tol=tolerance)):
+        if (a is None) != (b is None) or (
+            a is not None and not math.isclose(a, b, rel_tol=tolerance, abs_tol=tolerance)
+        ):
             out.append(f"{key} {a} against {b}")
     return out
 
 
 def register_evaluate(subparsers) -> None:
-    p = subparsers.add_parser("evaluate", help="Monte Carlo evaluation of the controllers on the whole task")
+    p = subparsers.add_parser(
+        "evaluate", help="Monte Carlo evaluation of the controllers on the whole task"
+    )
     p.add_argument("--trials", type=int, help="trials per family and controller")
-    p.add_argument("--families", default=",".join(FAMILIES), help=f"comma-separated (default all: {','.join(FAMILIES)})")
-    p.add_argument("--controllers", default=",".join(CONTROLLERS), help="comma-separated (default all)")
+    p.add_argument(
+        "--families",
+        default=",".join(FAMILIES),
+        help=f"comma-separated (default all: {','.join(FAMILIES)})",
+    )
+    p.add_argument(
+        "--controllers", default=",".join(CONTROLLERS), help="comma-separated (default all)"
+    )
     p.add_argument("--out", metavar="DIR")
     p.add_argument("--jobs", type=int, default=2, help="parallel trials (default 2: both cores)")
     p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--backend", default="process", choices=("process", "dask", "serial"),
-                   help="process: local processes; dask: a Dask cluster (local, or --scheduler)")
-    p.add_argument("--scheduler", metavar="ADDRESS", help="an existing Dask scheduler, e.g. tcp://host:8786")
-    p.add_argument("--through-graph", type=int, default=0, metavar="K",
-                   help="also run K finished trials through the node graph (lockstep, the trial's seed and "
-                        "conditions) and demand the same trial; differences are reported")
-    p.add_argument("--task-param", action="append", default=[], metavar="NAME=VALUE",
-                   help="change a task parameter (a TaskConfig field, e.g. close_lead=0.03) in every trial; "
-                        "repeatable; recorded in meta.json and in each trial file")
+    p.add_argument(
+        "--backend",
+        default="process",
+        choices=("process", "dask", "serial"),
+        help="process: local processes; dask: a Dask cluster (local, or --scheduler)",
+    )
+    p.add_argument(
+        "--scheduler", metavar="ADDRESS", help="an existing Dask scheduler, e.g. tcp://host:8786"
+    )
+    p.add_argument(
+        "--through-graph",
+        type=int,
+        default=0,
+        metavar="K",
+        help=(
+            "also run K finished trials through the node graph (lockstep, the trial's seed and "
+            "conditions) and demand the same trial; differences are reported"
+        ),
+    )
+    p.add_argument(
+        "--task-param",
+        action="append",
+        default=[],
+        metavar="NAME=VALUE",
+        help=(
+            "change a task parameter (a TaskConfig field, e.g. close_lead=0.03) in every trial; "
+            "repeatable; recorded in meta.json and in each trial file"
+        ),
+    )
     p.add_argument("--replay", metavar="TRIAL.json", help="run one stored trial again and compare")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=cmd_evaluate)

@@ -1,10 +1,14 @@
-"""Summaries of a campaign: ``summary.json`` (numbers for scripts), ``report.md`` (tables) and PNGs.
+"""Summaries of a campaign.
 
-Per controller and family: trials, successes, success rate with its 95 % Wilson interval; contact position,
-velocity and acceleration errors (median, p95, successful and failed trials with a contact alike); compute
-per control cycle; peak joint velocity and torque as fractions of their limits; safety violations
-(setpoints outside the joint limits or non-finite: must be zero); failure causes.
+``summary.json`` (numbers for scripts), ``report.md`` (tables) and PNGs.
+
+Per controller and family: trials, successes, success rate with its 95 % Wilson interval; contact
+position, velocity and acceleration errors (median, p95, successful and failed trials with a
+contact alike); compute per control cycle; peak joint velocity and torque as fractions of their
+limits; safety violations (setpoints outside the joint limits or non-finite: must be zero); failure
+causes.
 """
+
 from __future__ import annotations
 
 import json
@@ -25,7 +29,7 @@ def wilson_interval(successes: int, trials: int) -> tuple[float, float]:
 
 
 def failure_cause(result: dict) -> str:
-    """A short, countable reason for a trial that did not succeed."""
+    """Return a short, countable reason for a trial that did not succeed."""
     outcome = result.get("result")
     text = result.get("failure") or ""
     if outcome == "ERROR":
@@ -52,20 +56,32 @@ def _stats(values: list[float]) -> tuple[float | None, float | None]:
 
 
 def summarize(records: list[dict]) -> dict:
-    """{controller: {family: {...}}} over the finished trials."""
+    """Return {controller: {family: {...}}} over the finished trials."""
     groups: dict[tuple[str, str], list[dict]] = {}
     for rec in records:
-        groups.setdefault((rec["spec"]["controller"], rec["spec"]["family"]), []).append(rec["result"])
+        groups.setdefault((rec["spec"]["controller"], rec["spec"]["family"]), []).append(
+            rec["result"]
+        )
     out: dict = {}
     for (controller, family), results in sorted(groups.items()):
         n = len(results)
         k = sum(r["result"] == "SUCCESS" for r in results)
         lo, hi = wilson_interval(k, n)
-        entry = {"trials": n, "successes": k, "success_rate": k / n if n else None, "ci95": [lo, hi]}
-        for key, name in (("position_error", "position_error"), ("velocity_error", "velocity_error"),
-                          ("acceleration_error", "acceleration_error")):
+        entry = {
+            "trials": n,
+            "successes": k,
+            "success_rate": k / n if n else None,
+            "ci95": [lo, hi],
+        }
+        for key, name in (
+            ("position_error", "position_error"),
+            ("velocity_error", "velocity_error"),
+            ("acceleration_error", "acceleration_error"),
+        ):
             med, p95 = _stats([r.get(key) for r in results])
-            unit = {"position_error": "m", "velocity_error": "m_s", "acceleration_error": "m_s2"}[name]
+            unit = {"position_error": "m", "velocity_error": "m_s", "acceleration_error": "m_s2"}[
+                name
+            ]
             entry[f"{name}_median_{unit}"] = med
             entry[f"{name}_p95_{unit}"] = p95
         entry["cycle_time_p50_s"] = _stats([r.get("cycle_time_p50") for r in results])[0]
@@ -74,10 +90,18 @@ def summarize(records: list[dict]) -> dict:
         peaks_t = [r.get("peak_torque_ratio") or 0.0 for r in results]
         entry["peak_joint_velocity_ratio_max"] = float(max(peaks_v)) if peaks_v else None
         entry["peak_torque_ratio_max"] = float(max(peaks_t)) if peaks_t else None
-        entry["safety_violations"] = int(sum((r.get("limit_violations") or 0) + (r.get("nonfinite_setpoints") or 0)
-                                             for r in results))
-        entry["controller_used"] = dict(Counter(r.get("controller_used") or "none" for r in results))
-        entry["failure_causes"] = dict(Counter(failure_cause(r) for r in results if r["result"] != "SUCCESS"))
+        entry["safety_violations"] = int(
+            sum(
+                (r.get("limit_violations") or 0) + (r.get("nonfinite_setpoints") or 0)
+                for r in results
+            )
+        )
+        entry["controller_used"] = dict(
+            Counter(r.get("controller_used") or "none" for r in results)
+        )
+        entry["failure_causes"] = dict(
+            Counter(failure_cause(r) for r in results if r["result"] != "SUCCESS")
+        )
         out.setdefault(controller, {})[family] = entry
     return out
 
@@ -97,62 +121,125 @@ def write_report(out_dir: Path, records: list[dict], meta: dict) -> dict:
     summary = summarize(records)
     (out_dir / "summary.json").write_text(json.dumps(summary, indent=2))
     controllers = list(summary)
-    families = sorted({f for c in summary.values() for f in c}, key=lambda f: meta.get("families", [f]).index(f)
-                      if f in meta.get("families", []) else 99)
-    lines = ["# Monte Carlo evaluation", "",
-             f"{meta.get('trials_done', len(records))} trials ({meta.get('trials_per_cell', '?')} per controller "
-             f"and family{', interrupted' if meta.get('interrupted') else ''}), seed {meta.get('seed')}, "
-             f"{meta.get('jobs')} jobs ({meta.get('backend')}), {meta.get('wall_time', 0):.0f} s wall, "
-             f"{meta.get('trials_per_second', 0):.2f} trials/s.", ""]
+    families = sorted(
+        {f for c in summary.values() for f in c},
+        key=lambda f: meta.get("families", [f]).index(f) if f in meta.get("families", []) else 99,
+    )
+    lines = [
+        "# Monte Carlo evaluation",
+        "",
+        (
+            f"{meta.get('trials_done', len(records))} trials ({meta.get('trials_per_cell', '?')}"
+            f" per controller and family{', interrupted' if meta.get('interrupted') else ''}),"
+            f" seed {meta.get('seed')}, {meta.get('jobs')} jobs ({meta.get('backend')}),"
+            f" {meta.get('wall_time', 0):.0f} s wall, {meta.get('trials_per_second', 0):.2f}"
+            " trials/s."
+        ),
+        "",
+    ]
     if meta.get("task_params"):
-        lines += ["Task parameters changed from their defaults: "
-                  + ", ".join(f"`{k} = {v}`" for k, v in meta["task_params"].items()) + ".", ""]
-    lines += ["## Success rate (95 % Wilson interval)", "",
-             "| controller | " + " | ".join(families) + " |", "|---" * (len(families) + 1) + "|"]
+        lines += [
+            "Task parameters changed from their defaults: "
+            + ", ".join(f"`{k} = {v}`" for k, v in meta["task_params"].items())
+            + ".",
+            "",
+        ]
+    lines += [
+        "## Success rate (95 % Wilson interval)",
+        "",
+        "| controller | " + " | ".join(families) + " |",
+        "|---" * (len(families) + 1) + "|",
+    ]
     for c in controllers:
-        lines.append(f"| {c} | " + " | ".join(_pct(summary[c][f]) if f in summary[c] else "-" for f in families) + " |")
-    lines += ["", "## Contact errors: position mm (median / p95), velocity mm/s (median / p95)", "",
-              "| controller | " + " | ".join(families) + " |", "|---" * (len(families) + 1) + "|"]
+        lines.append(
+            f"| {c} | "
+            + " | ".join(_pct(summary[c][f]) if f in summary[c] else "-" for f in families)
+            + " |"
+        )
+    lines += [
+        "",
+        "## Contact errors: position mm (median / p95), velocity mm/s (median / p95)",
+        "",
+        "| controller | " + " | ".join(families) + " |",
+        "|---" * (len(families) + 1) + "|",
+    ]
     for c in controllers:
         cells = []
         for f in families:
             e = summary[c].get(f)
-            cells.append("-" if e is None else
-                         f"{_mm(e['position_error_median_m'])} / {_mm(e['position_error_p95_m'])}; "
-                         f"{_mm(e['velocity_error_median_m_s'])} / {_mm(e['velocity_error_p95_m_s'])}")
+            cells.append(
+                "-"
+                if e is None
+                else (
+                    f"{_mm(e['position_error_median_m'])} / {_mm(e['position_error_p95_m'])}; "
+                    f"{_mm(e['velocity_error_median_m_s'])} / {_mm(e['velocity_error_p95_m_s'])}"
+                )
+            )
         lines.append(f"| {c} | " + " | ".join(cells) + " |")
-    lines += ["", "## Compute, peaks and safety", "",
-              "| controller | family | cycle p50 us | cycle p99 us | peak qd / limit | peak tau / limit | "
-              "safety violations | driven by | failure causes |", "|---|---|---|---|---|---|---|---|---|"]
+    lines += [
+        "",
+        "## Compute, peaks and safety",
+        "",
+        (
+            "| controller | family | cycle p50 us | cycle p99 us | peak qd / limit | peak tau /"
+            " limit | safety violations | driven by | failure causes |"
+        ),
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
     for c in controllers:
         for f in families:
             e = summary[c].get(f)
             if e is None:
                 continue
-            causes = ", ".join(f"{k} x{v}" for k, v in sorted(e["failure_causes"].items(), key=lambda kv: -kv[1]))
-            used = ", ".join(f"{k} x{v}" for k, v in sorted(e["controller_used"].items(), key=lambda kv: -kv[1]))
+            causes = ", ".join(
+                f"{k} x{v}" for k, v in sorted(e["failure_causes"].items(), key=lambda kv: -kv[1])
+            )
+            used = ", ".join(
+                f"{k} x{v}" for k, v in sorted(e["controller_used"].items(), key=lambda kv: -kv[1])
+            )
             p50 = "-" if e["cycle_time_p50_s"] is None else f"{e['cycle_time_p50_s'] * 1e6:.0f}"
             p99 = "-" if e["cycle_time_p99_s"] is None else f"{e['cycle_time_p99_s'] * 1e6:.0f}"
-            lines.append(f"| {c} | {f} | {p50} | {p99} | {e['peak_joint_velocity_ratio_max']:.2f} | "
-                         f"{e['peak_torque_ratio_max']:.2f} | {e['safety_violations']} | {used} | {causes or '-'} |")
+            lines.append(
+                f"| {c} | {f} | {p50} | {p99} | {e['peak_joint_velocity_ratio_max']:.2f} |"
+                f" {e['peak_torque_ratio_max']:.2f} | {e['safety_violations']} | {used} |"
+                f" {causes or '-'} |"
+            )
     graph = meta.get("through_graph")
     if graph and graph.get("runs"):
         runs = graph["runs"]
         same = sum(r["agree"] for r in runs)
-        lines += ["", "## Through the node graph (lockstep, the trials' seeds and conditions)", "",
-                  f"{same} of {len(runs)} trials identical in the graph (transitions at the same simulated times, "
-                  "contact errors equal to 1e-9).", "",
-                  "| family | controller | seed | in-process | graph | difference |", "|---|---|---|---|---|---|"]
+        lines += [
+            "",
+            "## Through the node graph (lockstep, the trials' seeds and conditions)",
+            "",
+            (
+                f"{same} of {len(runs)} trials identical in the graph (transitions at the same"
+                " simulated times, contact errors equal to 1e-9)."
+            ),
+            "",
+            "| family | controller | seed | in-process | graph | difference |",
+            "|---|---|---|---|---|---|",
+        ]
         for r in runs:
-            lines.append(f"| {r['family']} | {r['controller']} | {r['seed']} | {r['in_process']} | {r['graph']} | "
-                         + ("; ".join(r.get("differences", [])) or "none") + " |")
-    lines += ["", "![success rates](success_rates.png)", "", "![position errors](position_errors.png)", ""]
+            lines.append(
+                f"| {r['family']} | {r['controller']} | {r['seed']} | {r['in_process']} |"
+                f" {r['graph']} | " + ("; ".join(r.get("differences", [])) or "none") + " |"
+            )
+    lines += [
+        "",
+        "![success rates](success_rates.png)",
+        "",
+        "![position errors](position_errors.png)",
+        "",
+    ]
     (out_dir / "report.md").write_text("\n".join(lines))
     _plots(out_dir, summary, records, controllers, families)
     return summary
 
 
-def _plots(out_dir: Path, summary: dict, records: list[dict], controllers: list[str], families: list[str]) -> None:
+def _plots(
+    out_dir: Path, summary: dict, records: list[dict], controllers: list[str], families: list[str]
+) -> None:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -163,9 +250,22 @@ def _plots(out_dir: Path, summary: dict, records: list[dict], controllers: list[
     x = np.arange(len(families))
     for i, c in enumerate(controllers):
         rates = [summary[c][f]["success_rate"] if f in summary[c] else np.nan for f in families]
-        lo = [summary[c][f]["success_rate"] - summary[c][f]["ci95"][0] if f in summary[c] else 0 for f in families]
-        hi = [summary[c][f]["ci95"][1] - summary[c][f]["success_rate"] if f in summary[c] else 0 for f in families]
-        ax.bar(x + (i - (len(controllers) - 1) / 2) * width, rates, width, yerr=[lo, hi], capsize=2, label=c)
+        lo = [
+            summary[c][f]["success_rate"] - summary[c][f]["ci95"][0] if f in summary[c] else 0
+            for f in families
+        ]
+        hi = [
+            summary[c][f]["ci95"][1] - summary[c][f]["success_rate"] if f in summary[c] else 0
+            for f in families
+        ]
+        ax.bar(
+            x + (i - (len(controllers) - 1) / 2) * width,
+            rates,
+            width,
+            yerr=[lo, hi],
+            capsize=2,
+            label=c,
+        )
     ax.set_xticks(x, families)
     ax.set_ylim(0, 1.05)
     ax.set_ylabel("success rate (95 % Wilson)")
@@ -178,8 +278,13 @@ def _plots(out_dir: Path, summary: dict, records: list[dict], controllers: list[
     data, labels, positions = [], [], []
     for j, f in enumerate(families):
         for i, c in enumerate(controllers):
-            v = [r["result"]["position_error"] * 1e3 for r in records if r["spec"]["family"] == f and
-                 r["spec"]["controller"] == c and r["result"].get("position_error") is not None]
+            v = [
+                r["result"]["position_error"] * 1e3
+                for r in records
+                if r["spec"]["family"] == f
+                and r["spec"]["controller"] == c
+                and r["result"].get("position_error") is not None
+            ]
             data.append(v if v else [np.nan])
             positions.append(j + (i - (len(controllers) - 1) / 2) * width)
             labels.append(c)

@@ -1,14 +1,17 @@
-"""One grasp trial stepped in-process: the same simulator core (:class:`sarcos_sim.sim_core.SimCore`),
-sensor samplers (:class:`optotrak_bridge.sampler.OptotrakSampler`, :class:`ir_proximity.sampler.IrSampler`)
-and control cycle (:class:`geograsp_controller.control_cycle.ControlCycle`) the nodes run, on the same
+"""One grasp trial stepped in-process.
+
+The same simulator core (:class:`sarcos_sim.sim_core.SimCore`), sensor samplers
+(:class:`optotrak_bridge.sampler.OptotrakSampler`, :class:`ir_proximity.sampler.IrSampler`) and
+control cycle (:class:`geograsp_controller.control_cycle.ControlCycle`) the nodes run, on the same
 lockstep schedule (:class:`geograsp_core.lockstep.BarrierSchedule`), without ROS transport.
 
-At each barrier step k (every control period): the sensors see the simulator's states since the last
-barrier and deliver what is due by step k; the control cycle runs on the joint state of step k; its
-command applies at step k + the actuation delay; the simulator steps to the next barrier. A trial through
-the node graph runs exactly this, with messages in between, so the two give the same trial. Everything
-random comes from the trial's seed, per (seed, node, step). Units: m, rad, s.
+At each barrier step k (every control period): the sensors see the simulator's states since the
+last barrier and deliver what is due by step k; the control cycle runs on the joint state of step
+k; its command applies at step k + the actuation delay; the simulator steps to the next barrier. A
+trial through the node graph runs exactly this, with messages in between, so the two give the same
+trial. Everything random comes from the trial's seed, per (seed, node, step). Units: m, rad, s.
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -18,9 +21,21 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from geograsp_controller.control_cycle import ControlCycle, JointStateInput, PoseInput, joint_command
-from geograsp_controller.grasp_task import (DYNAMIC_GRASP, END, IK_FAILURE, OVERRUN_ABORT, PENDING, TaskState,
-                                            TaskConfig)
+from geograsp_controller.control_cycle import (
+    ControlCycle,
+    JointStateInput,
+    PoseInput,
+    joint_command,
+)
+from geograsp_controller.grasp_task import (
+    DYNAMIC_GRASP,
+    END,
+    IK_FAILURE,
+    OVERRUN_ABORT,
+    PENDING,
+    TaskState,
+    TaskConfig,
+)
 from geograsp_controller.object_estimator import EstimatorConfig
 from geograsp_core.arm_model import ArmModel
 from geograsp_core.lockstep import BarrierSchedule, Participant
@@ -34,41 +49,47 @@ from sarcos_sim.command_guard import CommandGuard
 from sarcos_sim.sim_core import JointCommand, SimCore
 
 RESULT_NAMES = {0: "PENDING", 1: "SUCCESS", 2: "FAILED", 3: "ABORTED"}
-SIM_WATCHDOG_TIMEOUT = 0.1           # s: the simulator node's defaults (sarcos_sim watchdog_timeout, jump_tolerance)
-SIM_JUMP_TOLERANCE = 0.05            # rad
+SIM_WATCHDOG_TIMEOUT = (
+    0.1  # s: the simulator node's defaults (sarcos_sim watchdog_timeout, jump_tolerance)
+)
+SIM_JUMP_TOLERANCE = 0.05  # rad
 FINAL_STATES = (END, OVERRUN_ABORT, IK_FAILURE)
 
 
 @dataclass(frozen=True)
 class TrialConfig:
-    """Rates, sensing and disturbances of one trial (defaults: the node graph's defaults). Each field is
-    a node parameter of the same name (:func:`graph_parameters`), so a trial runs through the graph as it
-    runs in-process."""
+    """Rates, sensing and disturbances of one trial (defaults: the node graph's defaults).
+
+    Each field is a node parameter of the same name (:func:`graph_parameters`), so a trial runs
+    through the graph as it runs in-process.
+    """
 
     controller: str = "geometric-quintic"
-    physics_rate: float = 1000.0       # Hz
-    control_rate: float = 250.0        # Hz
-    sample_rate: float = 1000.0        # Hz of OPTOTRAK samples
-    latency: float = 0.002             # s from an OPTOTRAK sample to its arrival at the controller
-    latency_jitter: float = 0.0        # s, uniform extra delay per sample
-    noise_sigma: float = 1e-4          # m per marker axis
-    occlusion: bool = True             # markers hidden by the arm
-    occlusion_rate: float = 250.0      # Hz of the line-of-sight test
-    dropout: tuple[float, float] | None = None   # (start, duration) s: every marker hidden
+    physics_rate: float = 1000.0  # Hz
+    control_rate: float = 250.0  # Hz
+    sample_rate: float = 1000.0  # Hz of OPTOTRAK samples
+    latency: float = 0.002  # s from an OPTOTRAK sample to its arrival at the controller
+    latency_jitter: float = 0.0  # s, uniform extra delay per sample
+    noise_sigma: float = 1e-4  # m per marker axis
+    occlusion: bool = True  # markers hidden by the arm
+    occlusion_rate: float = 250.0  # Hz of the line-of-sight test
+    dropout: tuple[float, float] | None = None  # (start, duration) s: every marker hidden
     sample_drop_probability: float = 0.0
-    duration: float | None = None      # s; None: the scenario's
-    initial_q: tuple[float, ...] | None = None   # rad: the robot's start pose (None: home)
-    fuse_ir: bool = True               # localize the ball from the fingertip IR sensors and fuse it
-    ir_latency: float = 0.002          # s from an IR reading to its arrival at the controller (sample age)
-    actuation_delay: float = 0.0       # s from a command's step to the step it applies at
-    task_params: tuple[tuple[str, float], ...] = ()   # TaskConfig fields to change, e.g. (("close_lead", 0.03),)
+    duration: float | None = None  # s; None: the scenario's
+    initial_q: tuple[float, ...] | None = None  # rad: the robot's start pose (None: home)
+    fuse_ir: bool = True  # localize the ball from the fingertip IR sensors and fuse it
+    ir_latency: float = 0.002  # s from an IR reading to its arrival at the controller (sample age)
+    actuation_delay: float = 0.0  # s from a command's step to the step it applies at
+    task_params: tuple[
+        tuple[str, float], ...
+    ] = ()  # TaskConfig fields to change, e.g. (("close_lead", 0.03),)
 
 
 @dataclass
 class TrialResult:
     seed: int
     controller: str
-    result: str                       # SUCCESS, FAILED, ABORTED, PENDING
+    result: str  # SUCCESS, FAILED, ABORTED, PENDING
     states: list[str]
     transitions: list[tuple[float, str, str, str]]
     position_error: float = math.nan  # m at contact
@@ -76,31 +97,39 @@ class TrialResult:
     acceleration_error: float = math.nan  # m/s^2
     cycle_time_p50: float = math.nan  # s of controller compute per cycle
     cycle_time_p99: float = math.nan
-    peak_joint_velocity_ratio: float = 0.0   # max |qd| / limit over the trial (measured)
-    peak_torque_ratio: float = 0.0           # max |tau| / limit
-    limit_violations: int = 0                # setpoints outside the joint position or velocity limits
+    peak_joint_velocity_ratio: float = 0.0  # max |qd| / limit over the trial (measured)
+    peak_torque_ratio: float = 0.0  # max |tau| / limit
+    limit_violations: int = 0  # setpoints outside the joint position or velocity limits
     nonfinite_setpoints: int = 0
-    max_desired_step: float = 0.0            # m: largest move of the desired grasp point between two cycles
-    controller_used: str = ""                # what drove the (last) grasp: e.g. geometric-cubic, or quintic -> cubic
-    true_position_error: float = math.nan    # m at contact: actual grasp point against the TRUE object (the
-    #                                          errors above are against the estimate, what the task saw;
-    #                                          the fingers have been closing for close_lead by then)
-    ir_fused: int = 0                        # IR localizations fused into the filter
-    failure: str = ""                 # why it did not succeed
+    max_desired_step: float = 0.0  # m: largest move of the desired grasp point between two cycles
+    controller_used: str = (
+        ""  # what drove the (last) grasp: e.g. geometric-cubic, or quintic -> cubic
+    )
+    true_position_error: float = (
+        math.nan
+    )  # m at contact: actual grasp point against the TRUE object (the
+    # errors above are against the estimate, what the task saw; the fingers have been closing for
+    # close_lead by then)
+    ir_fused: int = 0  # IR localizations fused into the filter
+    failure: str = ""  # why it did not succeed
     sim_time: float = 0.0
     wall_time: float = 0.0
     extra: dict = field(default_factory=dict)
 
 
 def task_config(controller: str, params=()) -> TaskConfig:
-    """TaskConfig for ``controller`` with the (name, value) pairs of ``params`` changed; ValueError names an
-    unknown field or a bad value."""
+    """Return the TaskConfig for ``controller`` with the (name, value) pairs of ``params`` changed.
+
+    ValueError names an unknown field or a bad value.
+    """
     fields = {f.name: f for f in dataclasses.fields(TaskConfig) if f.name != "controller"}
     changes = {}
     for name, value in params:
         if name not in fields:
-            raise ValueError(f"unknown task parameter {name!r}; choose from {', '.join(sorted(fields))}")
-        kind = type(fields[name].default)          # every field is a float or an int
+            raise ValueError(
+                f"unknown task parameter {name!r}; choose from {', '.join(sorted(fields))}"
+            )
+        kind = type(fields[name].default)  # every field is a float or an int
         try:
             number = float(value)
         except (TypeError, ValueError):
@@ -112,8 +141,11 @@ def task_config(controller: str, params=()) -> TaskConfig:
 
 
 def _controller_used(task) -> str:
-    """What drove the last grasp: its controller, "(tangential cubic)" when the quintic took the cubic's
-    tangential rows, "-> geometric-cubic" when it fell back mid-grasp; "" when no grasp started."""
+    """Return what drove the last grasp.
+
+    Its controller, "(tangential cubic)" when the quintic took the cubic's tangential rows, "->
+    geometric-cubic" when it fell back mid-grasp; "" when no grasp started.
+    """
     used = task.started_with or ""
     if task.started_method == "quintic-tangential-cubic":
         used += " (tangential cubic)"
@@ -121,48 +153,90 @@ def _controller_used(task) -> str:
 
 
 def graph_parameters(config: TrialConfig) -> dict[str, dict[str, object]]:
-    """The node parameters that make a run of the graph the trial ``config`` describes: {node: {name:
-    value}} (``run.py --param NODE:NAME=VALUE``). Task parameters go to the controller."""
-    bridge: dict[str, object] = {"sample_rate": config.sample_rate, "latency": config.latency,
-                                 "latency_jitter": config.latency_jitter, "noise_sigma": config.noise_sigma,
-                                 "occlusion": config.occlusion, "occlusion_rate": config.occlusion_rate,
-                                 "sample_drop_probability": config.sample_drop_probability}
+    """Return the node parameters that make a run of the graph the trial ``config`` describes.
+
+    {node: {name: value}} (``run.py --param NODE:NAME=VALUE``). Task parameters go to the
+    controller.
+    """
+    bridge: dict[str, object] = {
+        "sample_rate": config.sample_rate,
+        "latency": config.latency,
+        "latency_jitter": config.latency_jitter,
+        "noise_sigma": config.noise_sigma,
+        "occlusion": config.occlusion,
+        "occlusion_rate": config.occlusion_rate,
+        "sample_drop_probability": config.sample_drop_probability,
+    }
     if config.dropout is not None:
         bridge["dropout_start"], bridge["dropout_duration"] = (float(v) for v in config.dropout)
-    sim: dict[str, object] = {"physics_rate": config.physics_rate, "actuation_delay": config.actuation_delay}
+    sim: dict[str, object] = {
+        "physics_rate": config.physics_rate,
+        "actuation_delay": config.actuation_delay,
+    }
     if config.initial_q is not None:
         sim["initial_q"] = [float(v) for v in config.initial_q]
-    controller: dict[str, object] = {"controller": config.controller, "control_rate": config.control_rate,
-                                     "fuse_ir": config.fuse_ir, **dict(config.task_params)}
-    return {"sarcos_sim": sim, "optotrak_bridge": bridge, "ir_proximity": {"latency": config.ir_latency},
-            "geograsp_controller": controller}
+    controller: dict[str, object] = {
+        "controller": config.controller,
+        "control_rate": config.control_rate,
+        "fuse_ir": config.fuse_ir,
+        **dict(config.task_params),
+    }
+    return {
+        "sarcos_sim": sim,
+        "optotrak_bridge": bridge,
+        "ir_proximity": {"latency": config.ir_latency},
+        "geograsp_controller": controller,
+    }
 
 
-def run_trial(scenario: Scenario, seed: int, config: TrialConfig | None = None,
-              *, arm: ArmModel) -> TrialResult:
-    """Run the task once on ``scenario`` (its motion and surface) and return the outcome and metrics."""
+def run_trial(
+    scenario: Scenario, seed: int, config: TrialConfig | None = None, *, arm: ArmModel
+) -> TrialResult:
+    """Run the task once on ``scenario`` and return the outcome and metrics."""
     config = config or TrialConfig()
     wall0 = time.perf_counter()
     clock = StepClock.from_rate(config.physics_rate)
     control_every = clock.steps_in(1.0 / config.control_rate, "control_rate")
     delay_steps = clock.delay_steps(config.actuation_delay, "actuation_delay")
-    schedule = BarrierSchedule([Participant("geograsp_controller", (), control_every, delay_steps)],
-                               default_period_steps=control_every)
+    schedule = BarrierSchedule(
+        [Participant("geograsp_controller", (), control_every, delay_steps)],
+        default_period_steps=control_every,
+    )
     period = clock.time(control_every)
     initial_q = None if config.initial_q is None else np.asarray(config.initial_q, dtype=float)
     cell = SarcosCell(arm, scenario.object, scenario.motion, clock.dt, initial_q=initial_q)
-    sim = SimCore(cell, clock, CommandGuard(arm, SIM_WATCHDOG_TIMEOUT, SIM_JUMP_TOLERANCE), SIM_WATCHDOG_TIMEOUT,
-                  arm.hand.finger_effort)
+    sim = SimCore(
+        cell,
+        clock,
+        CommandGuard(arm, SIM_WATCHDOG_TIMEOUT, SIM_JUMP_TOLERANCE),
+        SIM_WATCHDOG_TIMEOUT,
+        arm.hand.finger_effort,
+    )
     dropout = config.dropout or (0.0, 0.0)
-    bridge = OptotrakSampler.create(arm, clock, TrackerConfig(noise_sigma=config.noise_sigma, occlusion=config.occlusion),
-                                    SamplingConfig(sample_rate=config.sample_rate, latency=config.latency,
-                                                   latency_jitter=config.latency_jitter,
-                                                   occlusion_rate=config.occlusion_rate, dropout_start=dropout[0],
-                                                   dropout_duration=dropout[1],
-                                                   sample_drop_probability=config.sample_drop_probability), seed)
+    bridge = OptotrakSampler.create(
+        arm,
+        clock,
+        TrackerConfig(noise_sigma=config.noise_sigma, occlusion=config.occlusion),
+        SamplingConfig(
+            sample_rate=config.sample_rate,
+            latency=config.latency,
+            latency_jitter=config.latency_jitter,
+            occlusion_rate=config.occlusion_rate,
+            dropout_start=dropout[0],
+            dropout_duration=dropout[1],
+            sample_drop_probability=config.sample_drop_probability,
+        ),
+        seed,
+    )
     ir = IrSampler(arm, scenario.object, clock, IrSamplingConfig(latency=config.ir_latency), seed)
-    control = ControlCycle(arm, scenario.surface, task_config(config.controller, config.task_params),
-                           EstimatorConfig(), period=period, fuse_ir=config.fuse_ir)
+    control = ControlCycle(
+        arm,
+        scenario.surface,
+        task_config(config.controller, config.task_params),
+        EstimatorConfig(),
+        period=period,
+        fuse_ir=config.fuse_ir,
+    )
     task = control.task
     duration = config.duration if config.duration is not None else scenario.duration
     steps = int(round(duration / clock.dt))
@@ -173,29 +247,59 @@ def run_trial(scenario: Scenario, seed: int, config: TrialConfig | None = None,
     max_step, last_desired = 0.0, None
     true_contact = None
     lower, upper, vmax = arm.lower, arm.upper, arm.max_velocity
-    frame = [sim.state()]                    # the ground-truth frame of the next barrier
+    frame = [sim.state()]  # the ground-truth frame of the next barrier
     try:
         step = 0
         while step < steps:
-            # the sensors see every state since the last barrier and deliver what is due by this step
+            # the sensors see every state since the last barrier and deliver what is due by this
+            # step
             for state in frame:
-                bridge.observe(state.step, state.q, state.object_position, state.object_orientation)
+                bridge.observe(
+                    state.step, state.q, state.object_position, state.object_orientation
+                )
                 ir.observe(state.step, state.q, state.object_position, state.object_orientation)
             now_ns = clock.ns(step)
-            poses = [PoseInput(d.stamp_ns, d.sample.valid, tuple(float(v) for v in d.sample.centre),
-                               d.sample.covariance.ravel().tolist()) for d in bridge.release(now_ns)]
+            poses = [
+                PoseInput(
+                    d.stamp_ns,
+                    d.sample.valid,
+                    tuple(float(v) for v in d.sample.centre),
+                    d.sample.covariance.ravel().tolist(),
+                )
+                for d in bridge.release(now_ns)
+            ]
             _, fix = ir.release(now_ns)
-            fixes = [] if fix is None else [PoseInput(fix.stamp_ns, True, tuple(float(v) for v in fix.position),
-                                                      fix.covariance.ravel().tolist())]
+            fixes = (
+                []
+                if fix is None
+                else [
+                    PoseInput(
+                        fix.stamp_ns,
+                        True,
+                        tuple(float(v) for v in fix.position),
+                        fix.covariance.ravel().tolist(),
+                    )
+                ]
+            )
             arm_state = sim.arm_state()
             if any(p.period_steps and step % p.period_steps == 0 for p in schedule.due(step)):
                 start = time.perf_counter()
                 before = task.state
-                out = control.step(now_ns, JointStateInput(joint_names, arm_state.position.tolist(),
-                                                           arm_state.velocity.tolist()), poses, fixes)
+                out = control.step(
+                    now_ns,
+                    JointStateInput(
+                        joint_names, arm_state.position.tolist(), arm_state.velocity.tolist()
+                    ),
+                    poses,
+                    fixes,
+                )
                 cycle_times.append(time.perf_counter() - start)
-                if true_contact is None and before == DYNAMIC_GRASP and task.state != DYNAMIC_GRASP \
-                        and task.contact is not None:
+                if (
+                    true_contact is None
+                    and before == DYNAMIC_GRASP
+                    and task.state != DYNAMIC_GRASP
+                    and task.contact is not None
+                ):
                     truth = sim.object_truth()
                     hand = task._actual_grasp_point(arm_state.position, arm_state.velocity)
                     true_contact = float(np.linalg.norm(hand.position - truth.position))
@@ -204,14 +308,23 @@ def run_trial(scenario: Scenario, seed: int, config: TrialConfig | None = None,
                     if last_desired is not None:
                         max_step = max(max_step, float(np.linalg.norm(desired - last_desired)))
                     last_desired = desired.copy()
-                    if not (np.all(np.isfinite(out.q)) and np.all(np.isfinite(out.qd)) and np.all(np.isfinite(out.qdd))):
+                    if not (
+                        np.all(np.isfinite(out.q))
+                        and np.all(np.isfinite(out.qd))
+                        and np.all(np.isfinite(out.qdd))
+                    ):
                         nonfinite += 1
-                    elif np.any(out.q < lower - 1e-9) or np.any(out.q > upper + 1e-9) or \
-                            np.any(np.abs(out.qd) > vmax + 1e-9):
+                    elif (
+                        np.any(out.q < lower - 1e-9)
+                        or np.any(out.q > upper + 1e-9)
+                        or np.any(np.abs(out.qd) > vmax + 1e-9)
+                    ):
                         violations += 1
                     cmd = joint_command(out, arm, task.hand_closed)
-                    sim.queue(JointCommand(cmd.names, cmd.positions, cmd.velocities, cmd.accelerations),
-                              step + delay_steps)
+                    sim.queue(
+                        JointCommand(cmd.names, cmd.positions, cmd.velocities, cmd.accelerations),
+                        step + delay_steps,
+                    )
                 if task.state in FINAL_STATES and task.result != PENDING:
                     break
             frame = []
@@ -233,19 +346,32 @@ def run_trial(scenario: Scenario, seed: int, config: TrialConfig | None = None,
         last = task.transitions[-1] if task.transitions else None
         failure = f"{last[2]}: {last[3]}" if last else "never left SENSOR_INIT"
         if result == "PENDING":
-            failure = f"timed out in {TaskState(task.state).name} after {sim_time:.2f} s ({task.reason})"
+            failure = (
+                f"timed out in {TaskState(task.state).name} after {sim_time:.2f} s ({task.reason})"
+            )
     times = np.array(cycle_times) if cycle_times else np.array([math.nan])
     contact = task.contact
     return TrialResult(
-        seed=seed, controller=config.controller, result=result, states=names, transitions=list(task.transitions),
+        seed=seed,
+        controller=config.controller,
+        result=result,
+        states=names,
+        transitions=list(task.transitions),
         position_error=contact.position_error if contact else math.nan,
         velocity_error=contact.velocity_error if contact else math.nan,
         acceleration_error=contact.acceleration_error if contact else math.nan,
-        cycle_time_p50=float(np.median(times)), cycle_time_p99=float(np.percentile(times, 99)),
-        peak_joint_velocity_ratio=peak_v, peak_torque_ratio=peak_tau, limit_violations=violations,
-        nonfinite_setpoints=nonfinite, max_desired_step=max_step,
+        cycle_time_p50=float(np.median(times)),
+        cycle_time_p99=float(np.percentile(times, 99)),
+        peak_joint_velocity_ratio=peak_v,
+        peak_torque_ratio=peak_tau,
+        limit_violations=violations,
+        nonfinite_setpoints=nonfinite,
+        max_desired_step=max_step,
         controller_used=_controller_used(task),
         true_position_error=true_contact if true_contact is not None else math.nan,
         ir_fused=control.ir_fused,
-        failure=failure, sim_time=sim_time,
-        wall_time=time.perf_counter() - wall0, extra={"held_at_end": held})
+        failure=failure,
+        sim_time=sim_time,
+        wall_time=time.perf_counter() - wall0,
+        extra={"held_at_end": held},
+    )

@@ -1,4 +1,5 @@
 """Monte Carlo harness: families, parallel campaigns (processes, Dask), report, replay, Ctrl-C."""
+
 import json
 import signal
 import subprocess
@@ -24,7 +25,7 @@ def test_every_family_samples_a_valid_deterministic_scenario_shared_by_all_contr
         seed = trial_seed(0, family, 3)
         a = sample_trial(family, "geometric-quintic", seed, HOME)
         b = sample_trial(family, "replan-ruckig", seed, HOME)
-        assert a.scenario == b.scenario and a.config == b.config        # paired comparison
+        assert a.scenario == b.scenario and a.config == b.config  # paired comparison
         assert a.to_dict() == sample_trial(family, "geometric-quintic", seed, HOME).to_dict()
         scenario, config = a.build()
         assert scenario.motion.state(0.5).position.shape == (3,)
@@ -42,24 +43,39 @@ def test_wilson_interval_matches_the_textbook_values():
 
 
 def test_parallel_and_dask_campaigns_give_the_serial_outcomes_and_a_full_report(tmp_path):
-    """Pass: 2 trials (two families, two controllers) give identical results (all but the timings)
-    serially, on 2 local processes and on a local Dask cluster of 2 worker processes; the report has
-    summary.json with the documented keys, report.md and PNGs, and no safety violation."""
-    specs = [sample_trial(f, c, trial_seed(0, f, 0), HOME) for f, c in (("parabola", "geometric-quintic"),
-                                                                          ("drop", "geometric-cubic"))]
-    key = lambda rec: (rec["spec"]["family"], rec["spec"]["controller"])   # noqa: E731
+    """Parallel and dask campaigns give the serial outcomes and a full report.
+
+    Pass: 2 trials (two families, two controllers) give identical results (all but the timings)
+    serially, on 2 local processes and on a local Dask cluster of 2 worker processes; the report
+    has summary.json with the documented keys, report.md and PNGs, and no safety violation.
+    """
+    specs = [
+        sample_trial(f, c, trial_seed(0, f, 0), HOME)
+        for f, c in (("parabola", "geometric-quintic"), ("drop", "geometric-cubic"))
+    ]
+    key = lambda rec: (rec["spec"]["family"], rec["spec"]["controller"])  # noqa: E731
     serial = sorted(run_campaign(specs, 1, "serial", progress=False).records, key=key)
     processes = sorted(run_campaign(specs, 2, "process", progress=False).records, key=key)
     dask = sorted(run_campaign(specs, 2, "dask", progress=False).records, key=key)
     timing = ("cycle_time_p50", "cycle_time_p99", "wall_time")
-    strip = lambda rec: {k: v for k, v in rec["result"].items() if k not in timing}   # noqa: E731
+    strip = lambda rec: {k: v for k, v in rec["result"].items() if k not in timing}  # noqa: E731
     for a, b, c in zip(serial, processes, dask):
         assert strip(a) == strip(b) == strip(c)
     summary = write_report(tmp_path, serial, {"seed": 0, "jobs": 1, "backend": "serial"})
     entry = summary["geometric-quintic"]["parabola"]
-    for k in ("trials", "successes", "success_rate", "ci95", "position_error_p95_m", "velocity_error_median_m_s",
-              "cycle_time_p99_s", "peak_joint_velocity_ratio_max", "peak_torque_ratio_max", "safety_violations",
-              "failure_causes"):
+    for k in (
+        "trials",
+        "successes",
+        "success_rate",
+        "ci95",
+        "position_error_p95_m",
+        "velocity_error_median_m_s",
+        "cycle_time_p99_s",
+        "peak_joint_velocity_ratio_max",
+        "peak_torque_ratio_max",
+        "safety_violations",
+        "failure_causes",
+    ):
         assert k in entry
     assert json.loads((tmp_path / "summary.json").read_text()) == summary
     assert "Success rate" in (tmp_path / "report.md").read_text()
@@ -69,53 +85,128 @@ def test_parallel_and_dask_campaigns_give_the_serial_outcomes_and_a_full_report(
 
 
 def test_evaluate_command_writes_trials_that_replay_identically(tmp_path):
-    run = subprocess.run(_cli("--trials", "1", "--families", "parabola", "--controllers",
-                              "geometric-quintic,replan-cv", "--out", str(tmp_path), "--no-progress"),
-                         capture_output=True, text=True, timeout=300)
+    run = subprocess.run(
+        _cli(
+            "--trials",
+            "1",
+            "--families",
+            "parabola",
+            "--controllers",
+            "geometric-quintic,replan-cv",
+            "--out",
+            str(tmp_path),
+            "--no-progress",
+        ),
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert run.returncode == 0, run.stderr
     files = sorted(tmp_path.glob("trials/parabola/*/trial-*.json"))
     assert len(files) == 2
-    replay = subprocess.run(_cli("--replay", str(files[0])), capture_output=True, text=True, timeout=120)
+    replay = subprocess.run(
+        _cli("--replay", str(files[0])), capture_output=True, text=True, timeout=120
+    )
     assert replay.returncode == 0, replay.stdout + replay.stderr
     assert "replay identical to the stored result" in replay.stdout
-    bad = subprocess.run(_cli("--trials", "1", "--families", "parabola,juggling", "--out", str(tmp_path)),
-                         capture_output=True, text=True, timeout=60)
+    bad = subprocess.run(
+        _cli("--trials", "1", "--families", "parabola,juggling", "--out", str(tmp_path)),
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
     assert bad.returncode == 2 and "juggling" in bad.stderr and "Traceback" not in bad.stderr
 
 
 def test_a_task_parameter_reaches_every_trial_is_recorded_and_replays(tmp_path):
-    """Pass: --task-param max_time_to_contact=0.01 (start only 10 ms before contact: never) makes the
-    parabola trial time out waiting at HOME; meta.json, the report and the trial file record it, and the
-    trial replays identically from its file. An unknown name, a non-numeric value and a parameter the
-    controller node lacks (with --through-graph) give exit 2 with the reason, no traceback."""
-    run = subprocess.run(_cli("--trials", "1", "--families", "parabola", "--controllers", "geometric-cubic",
-                              "--task-param", "max_time_to_contact=0.01", "--out", str(tmp_path), "--no-progress"),
-                         capture_output=True, text=True, timeout=300)
+    """A task parameter reaches every trial is recorded and replays.
+
+    Pass: --task-param max_time_to_contact=0.01 (start only 10 ms before contact: never) makes the
+    parabola trial time out waiting at HOME; meta.json, the report and the trial file record it,
+    and the trial replays identically from its file. An unknown name, a non-numeric value and a
+    parameter the controller node lacks (with --through-graph) give exit 2 with the reason, no
+    traceback.
+    """
+    run = subprocess.run(
+        _cli(
+            "--trials",
+            "1",
+            "--families",
+            "parabola",
+            "--controllers",
+            "geometric-cubic",
+            "--task-param",
+            "max_time_to_contact=0.01",
+            "--out",
+            str(tmp_path),
+            "--no-progress",
+        ),
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert run.returncode == 0, run.stderr
-    assert json.loads((tmp_path / "meta.json").read_text())["task_params"] == {"max_time_to_contact": 0.01}
+    assert json.loads((tmp_path / "meta.json").read_text())["task_params"] == {
+        "max_time_to_contact": 0.01
+    }
     assert "`max_time_to_contact = 0.01`" in (tmp_path / "report.md").read_text()
     [trial] = tmp_path.glob("trials/parabola/geometric-cubic/trial-*.json")
     record = json.loads(trial.read_text())
     assert record["spec"]["config"]["task_params"] == [["max_time_to_contact", 0.01]]
-    assert record["result"]["result"] == "PENDING" and "timed out in HOME" in record["result"]["failure"]
-    replay = subprocess.run(_cli("--replay", str(trial)), capture_output=True, text=True, timeout=120)
-    assert replay.returncode == 0 and "replay identical" in replay.stdout, replay.stdout + replay.stderr
-    for bad, reason in ((["--task-param", "close_leed=0.03"], "unknown task parameter 'close_leed'"),
-                        (["--task-param", "close_lead=soon"], "'soon' is not a finite float"),
-                        (["--task-param", "reacquire_samples=2.5"], "is not a finite int"),
-                        (["--task-param", "closing_time=0.3", "--through-graph", "1"],
-                         "closing_time not a parameter of the controller node")):
-        out = subprocess.run(_cli("--trials", "1", "--families", "parabola", "--out", str(tmp_path), *bad),
-                             capture_output=True, text=True, timeout=60)
-        assert out.returncode == 2 and reason in out.stderr and "Traceback" not in out.stderr, out.stderr
+    assert (
+        record["result"]["result"] == "PENDING"
+        and "timed out in HOME" in record["result"]["failure"]
+    )
+    replay = subprocess.run(
+        _cli("--replay", str(trial)), capture_output=True, text=True, timeout=120
+    )
+    assert replay.returncode == 0 and "replay identical" in replay.stdout, (
+        replay.stdout + replay.stderr
+    )
+    for bad, reason in (
+        (["--task-param", "close_leed=0.03"], "unknown task parameter 'close_leed'"),
+        (["--task-param", "close_lead=soon"], "'soon' is not a finite float"),
+        (["--task-param", "reacquire_samples=2.5"], "is not a finite int"),
+        (
+            ["--task-param", "closing_time=0.3", "--through-graph", "1"],
+            "closing_time not a parameter of the controller node",
+        ),
+    ):
+        out = subprocess.run(
+            _cli("--trials", "1", "--families", "parabola", "--out", str(tmp_path), *bad),
+            capture_output=True,
+            text=True,
+            timeout=60,
+        )
+        assert (
+            out.returncode == 2 and reason in out.stderr and "Traceback" not in out.stderr
+        ), out.stderr
 
 
 def test_ctrl_c_keeps_the_finished_trials_and_reports_them(tmp_path):
-    """Pass: SIGTERM (as Ctrl-C) after the first trial file appears: exit 130, report.md and summary.json cover the trials
-    whose files exist, and none is lost."""
-    proc = subprocess.Popen(_cli("--trials", "20", "--families", "drop", "--controllers", "geometric-cubic",
-                                 "--out", str(tmp_path), "--no-progress", "--jobs", "2"),
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    """Ctrl c keeps the finished trials and reports them.
+
+    Pass: SIGTERM (as Ctrl-C) after the first trial file appears: exit 130, report.md and
+    summary.json cover the trials whose files exist, and none is lost.
+    """
+    proc = subprocess.Popen(
+        _cli(
+            "--trials",
+            "20",
+            "--families",
+            "drop",
+            "--controllers",
+            "geometric-cubic",
+            "--out",
+            str(tmp_path),
+            "--no-progress",
+            "--jobs",
+            "2",
+        ),
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
     deadline = time.monotonic() + 120
     while not list(tmp_path.glob("trials/drop/*/trial-*.json")) and time.monotonic() < deadline:
         time.sleep(0.2)
@@ -130,17 +221,44 @@ def test_ctrl_c_keeps_the_finished_trials_and_reports_them(tmp_path):
 
 
 def test_failure_causes_name_the_state_and_the_reason():
-    """Pass: a timed-out trial's cause names the state it waited in and its reason's head (not text from
-    inside the reason); an END failure that lost the object and an abort are counted by their kind."""
+    """Failure causes name the state and the reason.
+
+    Pass: a timed-out trial's cause names the state it waited in and its reason's head (not text
+    from inside the reason); an END failure that lost the object and an abort are counted by their
+    kind.
+    """
     from geograsp_evaluation.report import failure_cause
 
-    jumped = ("timed out in TARGET_LOST after 2.20 s (the object jumped away from its tracked motion (the "
-              "estimate restarted after 10 outliers in a row))")
-    assert failure_cause({"result": "PENDING", "failure": jumped}) == \
-        "timed out in TARGET_LOST (the object jumped away from its tracked motion)"
-    refused = ("timed out in HOME after 2.20 s (cannot start the grasp: geometric-cubic: its hand path needs "
-               "sarcos_joint_2 at 1.69x its speed limit 0.01 s ahead (allowed: 1.00x))")
-    assert failure_cause({"result": "PENDING", "failure": refused}) == "timed out in HOME (cannot start the grasp)"
-    assert failure_cause({"result": "FAILED", "failure": "END: home with the object 75.9 mm from the grasp "
-                                                         "point: the object was lost"}) == "object lost before home"
-    assert failure_cause({"result": "FAILED", "failure": "IK_FAILURE: IK failed: no in-limit solution"}) == "IK_FAILURE"
+    jumped = (
+        "timed out in TARGET_LOST after 2.20 s (the object jumped away from its tracked motion"
+        " (the estimate restarted after 10 outliers in a row))"
+    )
+    assert (
+        failure_cause({"result": "PENDING", "failure": jumped})
+        == "timed out in TARGET_LOST (the object jumped away from its tracked motion)"
+    )
+    refused = (
+        "timed out in HOME after 2.20 s (cannot start the grasp: geometric-cubic: its hand path"
+        " needs sarcos_joint_2 at 1.69x its speed limit 0.01 s ahead (allowed: 1.00x))"
+    )
+    assert (
+        failure_cause({"result": "PENDING", "failure": refused})
+        == "timed out in HOME (cannot start the grasp)"
+    )
+    assert (
+        failure_cause(
+            {
+                "result": "FAILED",
+                "failure": (
+                    "END: home with the object 75.9 mm from the grasp point: the object was lost"
+                ),
+            }
+        )
+        == "object lost before home"
+    )
+    assert (
+        failure_cause(
+            {"result": "FAILED", "failure": "IK_FAILURE: IK failed: no in-limit solution"}
+        )
+        == "IK_FAILURE"
+    )

@@ -1,1 +1,1 @@
-"""geograsp_recorder: the recorder node (every topic to MCAP, in rosbag2's layout) and the bag tools."""
+"""geograsp_recorder: the recorder node (every topic to MCAP) and the bag tools."""

@@ -1,14 +1,16 @@
 """``geograsp plot BAG --out DIR``: the figures people look at after a run.
 
-- ``grasp_z.png``: object (simulator truth), desired grasp point and actual grasp point (forward kinematics
-  of the recorded joint states) over time in z (thesis Fig 3.10);
+- ``grasp_z.png``: object (simulator truth), desired grasp point and actual grasp point (forward
+  kinematics of the recorded joint states) over time in z (thesis Fig 3.10);
 - ``grasp_xy.png``: the same in x and y (Fig 3.11);
 - ``joints.png``: each joint angle against its limits;
 - ``ir.png``: the fingertip IR voltages;
 - ``estimator_error.png``: |Kalman estimate - truth| of the object position;
-- ``cycle_times.png``: control-cycle compute (median and maximum per diagnostics message) against the period.
+- ``cycle_times.png``: control-cycle compute (median and maximum per diagnostics message) against
+  the period.
 Times are seconds from the first message. Progress is printed while the file is read.
 """
+
 from __future__ import annotations
 
 import sys
@@ -21,8 +23,14 @@ from geograsp_core.kinematics import fk
 
 from .bag_tools import mcap_path
 
-TOPICS = ("/sim/object_truth", "/controller/desired_pose", "/joint_states", "/ir/proximity",
-          "/controller/diagnostics", "/grasp/status")
+TOPICS = (
+    "/sim/object_truth",
+    "/controller/desired_pose",
+    "/joint_states",
+    "/ir/proximity",
+    "/controller/diagnostics",
+    "/grasp/status",
+)
 
 
 def _t(stamp) -> float:
@@ -38,8 +46,15 @@ def read_series(bag: Path | str, progress=None) -> dict[str, list]:
     with path.open("rb") as f:
         reader = make_reader(f, decoder_factories=[DecoderFactory()])
         stats = reader.get_summary().statistics if reader.get_summary() else None
-        total = sum(stats.channel_message_counts.get(c.id, 0) for c in reader.get_summary().channels.values()
-                    if c.topic in TOPICS) if stats else 0
+        total = (
+            sum(
+                stats.channel_message_counts.get(c.id, 0)
+                for c in reader.get_summary().channels.values()
+                if c.topic in TOPICS
+            )
+            if stats
+            else 0
+        )
         done, next_report = 0, 0.1
         for _schema, channel, _message, msg in reader.iter_decoded_messages(topics=list(TOPICS)):
             series[channel.topic].append(msg)
@@ -60,23 +75,33 @@ def plot(bag: Path | str, out_dir: Path | str, progress=None) -> list[Path]:
     out.mkdir(parents=True, exist_ok=True)
     data = read_series(bag, progress)
     arm = load_arm_model()
-    # time zero: the simulator's first state (messages stamped before it, if any, come from an older run)
-    firsts = [_t(data[topic][0].header.stamp) for topic in ("/sim/object_truth", "/joint_states") if data[topic]]
+    # time zero: the simulator's first state (messages stamped before it, if any, come from an
+    # older run)
+    firsts = [
+        _t(data[topic][0].header.stamp)
+        for topic in ("/sim/object_truth", "/joint_states")
+        if data[topic]
+    ]
     t0 = min(firsts) if firsts else 0.0
     truth = data["/sim/object_truth"]
     tt = np.array([_t(m.header.stamp) - t0 for m in truth])
     obj = np.array([[m.position.x, m.position.y, m.position.z] for m in truth]).reshape(-1, 3)
     des = data["/controller/desired_pose"]
     td = np.array([_t(m.header.stamp) - t0 for m in des])
-    desired = np.array([[m.pose.position.x, m.pose.position.y, m.pose.position.z] for m in des]).reshape(-1, 3)
+    desired = np.array(
+        [[m.pose.position.x, m.pose.position.y, m.pose.position.z] for m in des]
+    ).reshape(-1, 3)
     js = data["/joint_states"][::5]
     tj = np.array([_t(m.header.stamp) - t0 for m in js])
-    q = np.array([[m.position[list(m.name).index(n)] for n in arm.joint_names] for m in js]).reshape(-1, 7)
+    q = np.array(
+        [[m.position[list(m.name).index(n)] for n in arm.joint_names] for m in js]
+    ).reshape(-1, 7)
     actual = np.array([(fk(qi, arm) @ arm.hand.grasp_point)[:3, 3] for qi in q]).reshape(-1, 3)
     contact = [m for m in data["/grasp/status"] if np.isfinite(m.contact_time)]
     t_start = None
     if contact:
-        # contact_time counts from the task's start; the status stamp at the first report is near the contact
+        # contact_time counts from the task's start; the status stamp at the first report is near
+        # the contact
         t_start = _t(contact[0].header.stamp) - t0
     written = []
 
@@ -140,7 +165,9 @@ def plot(bag: Path | str, out_dir: Path | str, progress=None) -> list[Path]:
     fig, ax = plt.subplots(figsize=(8, 4))
     if diag and len(tt):
         te = np.array([_t(m.header.stamp) - t0 for m in diag])
-        est = np.array([[m.object_position.x, m.object_position.y, m.object_position.z] for m in diag])
+        est = np.array(
+            [[m.object_position.x, m.object_position.y, m.object_position.z] for m in diag]
+        )
         ref = np.array([np.interp(te, tt, obj[:, k]) for k in range(3)]).T
         ax.semilogy(te, np.linalg.norm(est - ref, axis=1) * 1e3 + 1e-3, "C0")
     ax.set(xlabel="t (s)", ylabel="mm", title="estimator position error |estimate - truth|")

@@ -1,8 +1,11 @@
-"""Reading recordings: per-topic summary and grasp outcome (``geograsp inspect``), and recovery of a
+"""Reading recordings: summary, grasp outcome, and recovery.
+
+Reading recordings: per-topic summary and grasp outcome (``geograsp inspect``), and recovery of a
 recording whose writer was killed (``geograsp recover``).
 
 A bag is the recorder's folder (``metadata.yaml`` + one ``.mcap``) or the ``.mcap`` file itself.
 """
+
 from __future__ import annotations
 
 import math
@@ -51,14 +54,18 @@ class TopicSummary:
 
     @property
     def rate_hz(self) -> float:
-        return (self.count - 1) / self.duration_s if self.count > 1 and self.duration_s > 0 else math.nan
+        return (
+            (self.count - 1) / self.duration_s
+            if self.count > 1 and self.duration_s > 0
+            else math.nan
+        )
 
 
 @dataclass
 class BagSummary:
     path: Path
     topics: list[TopicSummary] = field(default_factory=list)
-    grasp: dict | None = None          # the last /grasp/status, decoded
+    grasp: dict | None = None  # the last /grasp/status, decoded
     states: list[str] = field(default_factory=list)
     metadata: dict[str, dict[str, str]] = field(default_factory=dict)
 
@@ -68,7 +75,7 @@ class BagSummary:
 
 
 def summarize(bag: Path | str) -> BagSummary:
-    """Counts, rates and durations per topic, and the grasp outcome from /grasp/status."""
+    """Return counts, rates and durations per topic, and the grasp outcome from /grasp/status."""
     path = mcap_path(bag)
     from mcap_ros2.decoder import DecoderFactory
 
@@ -77,20 +84,32 @@ def summarize(bag: Path | str) -> BagSummary:
     try:
         with path.open("rb") as f:
             reader = make_reader(f, decoder_factories=[DecoderFactory()])
-            for schema, channel, message, decoded in reader.iter_decoded_messages(topics=["/grasp/status"]):
+            for schema, channel, message, decoded in reader.iter_decoded_messages(
+                topics=["/grasp/status"]
+            ):
                 if not summary.states or summary.states[-1] != decoded.state_name:
                     summary.states.append(decoded.state_name)
-                summary.grasp = {"state": decoded.state_name, "result": int(decoded.result), "reason": decoded.reason,
-                                 "contact_time_s": decoded.contact_time, "position_error_m": decoded.position_error,
-                                 "velocity_error_mps": decoded.velocity_error,
-                                 "acceleration_error_mps2": decoded.acceleration_error}
+                summary.grasp = {
+                    "state": decoded.state_name,
+                    "result": int(decoded.result),
+                    "reason": decoded.reason,
+                    "contact_time_s": decoded.contact_time,
+                    "position_error_m": decoded.position_error,
+                    "velocity_error_mps": decoded.velocity_error,
+                    "acceleration_error_mps2": decoded.acceleration_error,
+                }
             f.seek(0)
             reader = make_reader(f)
             for schema, channel, message in reader.iter_messages():
                 entry = topics.get(channel.id)
                 if entry is None:
-                    entry = topics[channel.id] = TopicSummary(channel.topic, schema.name if schema else "", 0,
-                                                              message.log_time, message.log_time)
+                    entry = topics[channel.id] = TopicSummary(
+                        channel.topic,
+                        schema.name if schema else "",
+                        0,
+                        message.log_time,
+                        message.log_time,
+                    )
                 entry.count += 1
                 entry.first_ns = min(entry.first_ns, message.log_time)
                 entry.last_ns = max(entry.last_ns, message.log_time)
@@ -98,8 +117,10 @@ def summarize(bag: Path | str) -> BagSummary:
             for record in make_reader(f).iter_metadata():
                 summary.metadata[record.name] = dict(record.metadata)
     except (McapError, OSError, EOFError) as exc:
-        raise BagError(f"{path}: cannot read ({exc}); if its recorder was killed, try `geograsp recover {path}`") \
-            from exc
+        raise BagError(
+            f"{path}: cannot read ({exc}); if its recorder was killed, try `geograsp recover"
+            f" {path}`"
+        ) from exc
     summary.topics = sorted(topics.values(), key=lambda t: t.topic)
     return summary
 
@@ -111,16 +132,23 @@ def format_summary(s: BagSummary) -> str:
     lines = [f"{s.path}: {s.message_count} messages on {len(s.topics)} topics"]
     lines.append(f"  {'topic':<28}{'type':<36}{'count':>8}{'rate Hz':>10}{'duration s':>12}")
     for t in s.topics:
-        lines.append(f"  {t.topic:<28}{t.type:<36}{t.count:>8}{t.rate_hz:>10.1f}{t.duration_s:>12.2f}")
+        lines.append(
+            f"  {t.topic:<28}{t.type:<36}{t.count:>8}{t.rate_hz:>10.1f}{t.duration_s:>12.2f}"
+        )
     if s.grasp is None:
         lines.append("grasp: no /grasp/status in the recording")
     else:
         g = s.grasp
-        lines.append(f"grasp: {RESULT_NAMES.get(g['result'], g['result'])}; states {' -> '.join(s.states)}")
+        lines.append(
+            f"grasp: {RESULT_NAMES.get(g['result'], g['result'])}; states {' -> '.join(s.states)}"
+        )
         if math.isfinite(g["position_error_m"]):
-            lines.append(f"  contact at {g['contact_time_s']:.3f} s: position {g['position_error_m'] * 1e3:.1f} mm, "
-                         f"velocity {g['velocity_error_mps'] * 1e3:.0f} mm/s, acceleration "
-                         f"{g['acceleration_error_mps2']:.2f} m/s^2")
+            lines.append(
+                f"  contact at {g['contact_time_s']:.3f} s: position"
+                f" {g['position_error_m'] * 1e3:.1f} mm, velocity"
+                f" {g['velocity_error_mps'] * 1e3:.0f} mm/s, acceleration"
+                f" {g['acceleration_error_mps2']:.2f} m/s^2"
+            )
         lines.append(f"  last reason: {g['reason']}")
     for name, data in s.metadata.items():
         lines.append(f"metadata {name}: " + ", ".join(f"{k}={v}" for k, v in sorted(data.items())))
@@ -128,8 +156,12 @@ def format_summary(s: BagSummary) -> str:
 
 
 def _repaired(schema: Schema) -> bytes:
-    """A schema's data, with the ``ros2msg`` delimiters of recordings made before geograsp spelled them as
-    rosbag2 does renamed (see :func:`~geograsp_recorder.message_definitions.repair_definition`)."""
+    """Return a schema's data, with old ``ros2msg`` delimiters renamed as rosbag2 spells them.
+
+    A schema's data, with the ``ros2msg`` delimiters of recordings made before geograsp spelled
+    them as rosbag2 does renamed (see
+    :func:`~geograsp_recorder.message_definitions.repair_definition`).
+    """
     if schema.encoding != "ros2msg":
         return schema.data
     try:
@@ -140,11 +172,13 @@ def _repaired(schema: Schema) -> bytes:
 
 
 def recover(bag: Path | str, out: Path | str) -> tuple[int, str | None]:
-    """Copy every complete record of a (possibly truncated) MCAP into a finalised file ``out``; ``ros2msg``
-    schemas written before geograsp spelled their delimiters as rosbag2 does are repaired on the way.
+    """Copy every complete record of a (possibly truncated) MCAP into a finalised file ``out``.
 
-    Returns (messages copied, the reason reading stopped early or None). Reads the file as a stream, so a
-    missing summary, index or footer, or a torn last chunk, only ends the copy there.
+    ``ros2msg`` schemas written before geograsp spelled their delimiters as rosbag2 does are
+    repaired on the way.
+
+    Returns (messages copied, the reason reading stopped early or None). Reads the file as a
+    stream, so a missing summary, index or footer, or a torn last chunk, only ends the copy there.
     """
     path = mcap_path(bag)
     out = Path(out)
@@ -159,21 +193,38 @@ def recover(bag: Path | str, out: Path | str) -> tuple[int, str | None]:
         try:
             for record in StreamReader(src, skip_magic=False).records:
                 if isinstance(record, Schema) and record.id not in schemas:
-                    schemas[record.id] = writer.register_schema(record.name, record.encoding, _repaired(record))
+                    schemas[record.id] = writer.register_schema(
+                        record.name, record.encoding, _repaired(record)
+                    )
                 elif isinstance(record, Channel) and record.id not in channels:
-                    channels[record.id] = writer.register_channel(record.topic, record.message_encoding,
-                                                                  schemas.get(record.schema_id, 0), record.metadata)
+                    channels[record.id] = writer.register_channel(
+                        record.topic,
+                        record.message_encoding,
+                        schemas.get(record.schema_id, 0),
+                        record.metadata,
+                    )
                 elif isinstance(record, Message) and record.channel_id in channels:
-                    writer.add_message(channels[record.channel_id], record.log_time, record.data,
-                                       record.publish_time, record.sequence)
+                    writer.add_message(
+                        channels[record.channel_id],
+                        record.log_time,
+                        record.data,
+                        record.publish_time,
+                        record.sequence,
+                    )
                     copied += 1
                 elif isinstance(record, Metadata):
                     writer.add_metadata(record.name, record.metadata)
                 elif isinstance(record, Attachment):
-                    writer.add_attachment(record.create_time, record.log_time, record.name, record.media_type,
-                                          record.data)
+                    writer.add_attachment(
+                        record.create_time,
+                        record.log_time,
+                        record.name,
+                        record.media_type,
+                        record.data,
+                    )
         except (McapError, EOFError, ValueError, struct.error) as exc:
-            # a torn record at the end of a killed file (struct.error: a fixed-size field cut short)
+            # a torn record at the end of a killed file (struct.error: a fixed-size field cut
+            # short)
             stopped = f"{type(exc).__name__}: {exc}"
         writer.finish()
     return copied, stopped

@@ -1,11 +1,12 @@
 """``geograsp view BAG [--port 8765]``: a recording served over the Foxglove WebSocket protocol.
 
-Foxglove connects to ``ws://localhost:PORT`` as to a running graph (the same channels, schemas and bytes
-as the recording) and controls the playback: play, pause, seek and speed (foxglove-sdk's playback-control
-capability, within the recording's time range). Time is the recording's (simulated time). After a seek,
-the latched topics (``/robot_description``, ``/tf_static``, ``/sim/scene``, ...) are sent again as of the
-new time, so the 3D view is whole wherever it lands.
+Foxglove connects to ``ws://localhost:PORT`` as to a running graph (the same channels, schemas and
+bytes as the recording) and controls the playback: play, pause, seek and speed (foxglove-sdk's
+playback-control capability, within the recording's time range). Time is the recording's (simulated
+time). After a seek, the latched topics (``/robot_description``, ``/tf_static``, ``/sim/scene``,
+...) are sent again as of the new time, so the 3D view is whole wherever it lands.
 """
+
 from __future__ import annotations
 
 import bisect
@@ -18,8 +19,8 @@ import yaml
 
 from .bag_tools import BagError, mcap_path
 
-TICK = 0.01                     # s of wall time between playback steps
-CLOCK_TOPIC = "/clock"          # its last stamp ends the recording's simulated time
+TICK = 0.01  # s of wall time between playback steps
+CLOCK_TOPIC = "/clock"  # its last stamp ends the recording's simulated time
 
 
 @dataclass(frozen=True)
@@ -39,10 +40,19 @@ def _latched(metadata: dict) -> bool:
 
 
 class BagPlayer:
-    """Plays ``bag`` to Foxglove clients. :meth:`serve` blocks until :meth:`stop`."""
+    """Plays ``bag`` to Foxglove clients.
 
-    def __init__(self, bag: Path | str, host: str = "127.0.0.1", port: int = 8765, speed: float = 1.0,
-                 loop: bool = False) -> None:
+    :meth:`serve` blocks until :meth:`stop`.
+    """
+
+    def __init__(
+        self,
+        bag: Path | str,
+        host: str = "127.0.0.1",
+        port: int = 8765,
+        speed: float = 1.0,
+        loop: bool = False,
+    ) -> None:
         import foxglove
         from foxglove.websocket import Capability
         from mcap.reader import make_reader
@@ -51,7 +61,7 @@ class BagPlayer:
             raise BagError(f"speed must be within 0.01 .. 100, got {speed}")
         path = mcap_path(bag)
         self.messages: list[_Message] = []
-        self.outside = 0                            # messages stamped outside the simulated span: not played
+        self.outside = 0  # messages stamped outside the simulated span: not played
         self.channels = {}
         self.latched: set[str] = set()
         try:
@@ -59,22 +69,33 @@ class BagPlayer:
                 reader = make_reader(f)
                 summary = reader.get_summary()
                 if summary is None:
-                    raise BagError(f"{path}: no summary (a torn recording): run geograsp recover first")
+                    raise BagError(
+                        f"{path}: no summary (a torn recording): run geograsp recover first"
+                    )
                 for channel in summary.channels.values():
                     schema = summary.schemas.get(channel.schema_id)
                     self.channels[channel.topic] = foxglove.Channel(
-                        channel.topic, message_encoding=channel.message_encoding,
-                        schema=foxglove.Schema(name=schema.name, encoding=schema.encoding, data=schema.data)
-                        if schema is not None else None)
+                        channel.topic,
+                        message_encoding=channel.message_encoding,
+                        schema=(
+                            foxglove.Schema(
+                                name=schema.name, encoding=schema.encoding, data=schema.data
+                            )
+                            if schema is not None
+                            else None
+                        ),
+                    )
                     if _latched(channel.metadata):
                         self.latched.add(channel.topic)
                 clock = [m.log_time for _, _, m in reader.iter_messages(topics=[CLOCK_TOPIC])]
                 last = max(clock) if clock else None
                 for _schema, channel, message in reader.iter_messages(log_time_order=True):
                     if last is not None and message.log_time > last:
-                        self.outside += 1          # stamped on the wall clock (/rosout, /parameter_events)
+                        self.outside += 1  # stamped on the wall clock (/rosout, /parameter_events)
                         continue
-                    self.messages.append(_Message(message.log_time, channel.topic, bytes(message.data)))
+                    self.messages.append(
+                        _Message(message.log_time, channel.topic, bytes(message.data))
+                    )
         except (OSError, ValueError) as exc:
             raise BagError(f"{path}: cannot read: {exc}") from exc
         if not self.messages:
@@ -85,21 +106,30 @@ class BagPlayer:
         self.loop = loop
         self.playing = True
         self.now = self.start
-        self.next = 0                               # index of the next message to send
+        self.next = 0  # index of the next message to send
         self._lock = threading.Lock()
         self._stop = threading.Event()
-        self._resend: set[str] = set()             # latched topics a client just subscribed to
-        self.server = foxglove.start_server(name="geograsp view", host=host, port=port,
-                                            capabilities=[Capability.Time, Capability.PlaybackControl],
-                                            playback_time_range=(self.start, self.end), server_listener=self)
+        self._resend: set[str] = set()  # latched topics a client just subscribed to
+        self.server = foxglove.start_server(
+            name="geograsp view",
+            host=host,
+            port=port,
+            capabilities=[Capability.Time, Capability.PlaybackControl],
+            playback_time_range=(self.start, self.end),
+            server_listener=self,
+        )
 
     @property
     def port(self) -> int:
         return self.server.port
 
-    # ------------------------------------------------------------------ Foxglove's requests (its thread)
+    # ------------------------------------------------------------------ Foxglove's requests (its
+    # thread)
     def on_subscribe(self, client, channel) -> None:
-        """A client that subscribes to a latched topic gets its newest message as of now (next tick)."""
+        """Send a latched topic's newest message to a client that subscribes to it.
+
+        Next tick.
+        """
         if channel.topic in self.latched:
             with self._lock:
                 self._resend.add(channel.topic)
@@ -129,8 +159,13 @@ class BagPlayer:
             status = PlaybackStatus.Ended
         else:
             status = PlaybackStatus.Playing if self.playing else PlaybackStatus.Paused
-        return PlaybackState(status=status, current_time=self.now, playback_speed=self.speed, did_seek=did_seek,
-                             request_id=request_id)
+        return PlaybackState(
+            status=status,
+            current_time=self.now,
+            playback_speed=self.speed,
+            did_seek=did_seek,
+            request_id=request_id,
+        )
 
     def _seek(self, t: int) -> None:
         """Jump to ``t``; the latched topics' newest messages up to ``t`` go out again."""
@@ -140,9 +175,12 @@ class BagPlayer:
         self.server.broadcast_time(t)
 
     def _send_latched(self, topics) -> None:
-        """The newest message up to now of each of ``topics`` (its first one when none is due yet)."""
+        """Send the newest message up to now of each of ``topics``.
+
+        Its first one when none is due yet.
+        """
         newest = {}
-        for m in self.messages[:max(self.next, 1)]:
+        for m in self.messages[: max(self.next, 1)]:
             if m.topic in topics:
                 newest[m.topic] = m
         for topic in topics:
@@ -153,9 +191,13 @@ class BagPlayer:
         for m in newest.values():
             self.channels[m.topic].log(m.data, log_time=m.log_time)
 
-    # ------------------------------------------------------------------ playback (the caller's thread)
+    # ------------------------------------------------------------------ playback (the caller's
+    # thread)
     def step(self, wall_dt: float) -> bool:
-        """Advance playback by ``wall_dt`` s of wall time; send what became due. False once it has ended."""
+        """Advance playback by ``wall_dt`` s of wall time; send what became due.
+
+        False once it has ended.
+        """
         with self._lock:
             if self._resend:
                 self._send_latched(self._resend)

@@ -1,14 +1,16 @@
 """Complete ``ros2msg`` message definitions, as rosbag2 stores them in MCAP schemas.
 
-The text is what rosbag2's ``LocalMessageDefinitionSource`` writes (docs/message_definition_encoding.md):
-the top-level ``.msg`` file as it is, then each type it depends on, once, depth first and in sorted order
-of the names, each after a newline, a line of 80 ``=`` and a line ``MSG: <name>``, where the name is
-spelled as the field spells it (``std_msgs/Header``; ``grasp_msgs/MarkerSample`` for a field
-``MarkerSample`` of a grasp_msgs type). Readers match those names against the fields' types, so the
-spelling matters (Foxglove's parser rejects ``MSG: std_msgs/msg/Header`` for a field ``std_msgs/Header``).
-The ``.msg`` files are read from ``share/<pkg>/msg/`` under the AMENT_PREFIX_PATH entries (the venv for a
-pip install).
+The text is what rosbag2's ``LocalMessageDefinitionSource`` writes
+(docs/message_definition_encoding.md): the top-level ``.msg`` file as it is, then each type it
+depends on, once, depth first and in sorted order of the names, each after a newline, a line of 80
+``=`` and a line ``MSG: <name>``, where the name is spelled as the field spells it
+(``std_msgs/Header``; ``grasp_msgs/MarkerSample`` for a field ``MarkerSample`` of a grasp_msgs
+type). Readers match those names against the fields' types, so the spelling matters (Foxglove's
+parser rejects ``MSG: std_msgs/msg/Header`` for a field ``std_msgs/Header``). The ``.msg`` files
+are read from ``share/<pkg>/msg/`` under the AMENT_PREFIX_PATH entries (the venv for a pip
+install).
 """
+
 from __future__ import annotations
 
 import functools
@@ -18,8 +20,23 @@ import sys
 from pathlib import Path
 
 SEPARATOR = "=" * 80
-PRIMITIVES = {"bool", "byte", "char", "float32", "float64", "int8", "uint8", "int16", "uint16", "int32", "uint32",
-              "int64", "uint64", "string", "wstring"}
+PRIMITIVES = {
+    "bool",
+    "byte",
+    "char",
+    "float32",
+    "float64",
+    "int8",
+    "uint8",
+    "int16",
+    "uint16",
+    "int32",
+    "uint32",
+    "int64",
+    "uint64",
+    "string",
+    "wstring",
+}
 _CONSTANT = re.compile(r"^\s*\S+\s+\w+\s*=")
 _FIELD = re.compile(r"^\s*([A-Za-z_][\w/]*)(?:<=\d+)?(?:\[[^\]]*\])?\s+[A-Za-z_]\w*")
 
@@ -42,7 +59,9 @@ def msg_text(type_name: str) -> str:
         path = prefix / "share" / pkg / "msg" / f"{name}.msg"
         if path.is_file():
             return path.read_text()
-    raise MessageDefinitionError(f"no .msg file for {type_name} under {[str(p) for p in _prefixes()]}")
+    raise MessageDefinitionError(
+        f"no .msg file for {type_name} under {[str(p) for p in _prefixes()]}"
+    )
 
 
 def _split(type_name: str) -> tuple[str, str, str]:
@@ -55,8 +74,12 @@ def _split(type_name: str) -> tuple[str, str, str]:
 
 
 def dependencies(type_name: str) -> list[str]:
-    """The message types the fields of ``type_name`` use, spelled as rosbag2 names them (``pkg/Type`` as
-    the field writes it; a package-relative ``Type`` as ``pkg/Type`` of ``type_name``'s package), sorted."""
+    """Return the message types the fields of ``type_name`` use, as rosbag2 names them.
+
+    The message types the fields of ``type_name`` use, spelled as rosbag2 names them (``pkg/Type``
+    as the field writes it; a package-relative ``Type`` as ``pkg/Type`` of ``type_name``'s
+    package), sorted.
+    """
     pkg = _split(type_name)[0]
     out = set()
     for line in msg_text(type_name).splitlines():
@@ -80,7 +103,7 @@ def dependencies(type_name: str) -> list[str]:
 
 @functools.lru_cache(maxsize=None)
 def complete_definition(type_name: str) -> str:
-    """The rosbag2 ``ros2msg`` schema text of ``type_name`` (``pkg/msg/Type``)."""
+    """Return the rosbag2 ``ros2msg`` schema text of ``type_name`` (``pkg/msg/Type``)."""
     seen: set[str] = set()
 
     def text_with_dependencies(name: str) -> str:
@@ -94,19 +117,28 @@ def complete_definition(type_name: str) -> str:
     return text_with_dependencies(type_name)
 
 
-_OLD_DELIMITER = re.compile(r"^MSG: ([A-Za-z][A-Za-z0-9_]*)/msg/([A-Za-z][A-Za-z0-9_]*)[ \t]*$", re.M)
+_OLD_DELIMITER = re.compile(
+    r"^MSG: ([A-Za-z][A-Za-z0-9_]*)/msg/([A-Za-z][A-Za-z0-9_]*)[ \t]*$", re.M
+)
 
 
 def repair_definition(text: str) -> str:
-    """A ``ros2msg`` schema text with ``MSG: pkg/msg/Type`` delimiters (as geograsp wrote them before it
-    followed rosbag2) renamed ``MSG: pkg/Type``, the spelling the fields use; other text unchanged."""
+    """Rename the old ``MSG: pkg/msg/Type`` delimiters of a schema text as rosbag2 spells them.
+
+    A ``ros2msg`` schema text with ``MSG: pkg/msg/Type`` delimiters (as geograsp wrote them before
+    it followed rosbag2) renamed ``MSG: pkg/Type``, the spelling the fields use; other text
+    unchanged.
+    """
     return _OLD_DELIMITER.sub(r"MSG: \1/\2", text)
 
 
 @functools.lru_cache(maxsize=None)
 def stamp_first(type_name: str) -> bool:
-    """True when the serialized message starts with a time: its first field is a std_msgs/Header (whose
-    first field is the stamp) or a builtin_interfaces/Time (rosgraph_msgs/Clock)."""
+    """Return True when the serialized message starts with a time.
+
+    Its first field is a std_msgs/Header (whose first field is the stamp) or a
+    builtin_interfaces/Time (rosgraph_msgs/Clock).
+    """
     try:
         text = msg_text(type_name)
     except MessageDefinitionError:
@@ -117,6 +149,12 @@ def stamp_first(type_name: str) -> bool:
             continue
         match = _FIELD.match(line)
         if match:
-            return match.group(1) in ("Header", "std_msgs/Header", "std_msgs/msg/Header", "builtin_interfaces/Time",
-                                      "builtin_interfaces/msg/Time", "time")
+            return match.group(1) in (
+                "Header",
+                "std_msgs/Header",
+                "std_msgs/msg/Header",
+                "builtin_interfaces/Time",
+                "builtin_interfaces/msg/Time",
+                "time",
+            )
     return False

@@ -1,26 +1,29 @@
 """recorder node: records every topic of the graph to a rosbag2-style MCAP bag folder.
 
 ``<output_dir>/<bag_name>/<bag_name>.mcap`` plus ``metadata.yaml``. Topics are discovered every
-``discovery_period`` (topics that appear later are recorded from their first message), subscribed raw
-(serialized CDR, no deserialization) with reliability and durability matched to their publishers,
-and drained by the recorder's own loop. Schemas are ``ros2msg`` complete definitions (as rosbag2 writes
-them), messages ``cdr``. A chunk is closed every ``flush_period`` s so a killed recorder leaves a file
-readable up to its last complete chunk. The scenario file and the arm model are attached, and run
-metadata (scenario name, seed, domain, time mode) is stored as MCAP metadata ``geograsp``.
+``discovery_period`` (topics that appear later are recorded from their first message), subscribed
+raw (serialized CDR, no deserialization) with reliability and durability matched to their
+publishers, and drained by the recorder's own loop. Schemas are ``ros2msg`` complete definitions
+(as rosbag2 writes them), messages ``cdr``. A chunk is closed every ``flush_period`` s so a killed
+recorder leaves a file readable up to its last complete chunk. The scenario file and the arm model
+are attached, and run metadata (scenario name, seed, domain, time mode) is stored as MCAP metadata
+``geograsp``.
 
-Log times are simulated time: a message's header stamp (or a first ``builtin_interfaces/Time`` field, as
-``/clock`` has), else the simulated time of the newest ``/clock``. In lockstep the recorder takes part
-(:mod:`geograsp_core.lockstep`): after each drain it answers on ``/recorder/progress`` for the newest
-``/clock`` it has, and the simulator lets it trail by at most ``max_lag`` of simulated time, so it never
-falls behind the graph far enough to lose a message, however slow the disk.
+Log times are simulated time: a message's header stamp (or a first ``builtin_interfaces/Time``
+field, as ``/clock`` has), else the simulated time of the newest ``/clock``. In lockstep the
+recorder takes part (:mod:`geograsp_core.lockstep`): after each drain it answers on
+``/recorder/progress`` for the newest ``/clock`` it has, and the simulator lets it trail by at most
+``max_lag`` of simulated time, so it never falls behind the graph far enough to lose a message,
+however slow the disk.
 
-Drops are counted, never silent: each message's publication sequence number (from the middleware, per
-writer) is compared with the previous one on its topic. A gap on a topic with one publisher is a drop; a
-first number above 1 means messages sent before the recorder matched; a number going back is a restarted
-publisher. On close the recorder logs any drop and writes the counts to MCAP metadata
-``geograsp_drops`` and to ``metadata.yaml`` (``custom_data``); topics with several publishers (whose
-numbers interleave) are listed as not checkable.
+Drops are counted, never silent: each message's publication sequence number (from the middleware,
+per writer) is compared with the previous one on its topic. A gap on a topic with one publisher is
+a drop; a first number above 1 means messages sent before the recorder matched; a number going back
+is a restarted publisher. On close the recorder logs any drop and writes the counts to MCAP
+metadata ``geograsp_drops`` and to ``metadata.yaml`` (``custom_data``); topics with several
+publishers (whose numbers interleave) are listed as not checkable.
 """
+
 from __future__ import annotations
 
 import importlib
@@ -52,38 +55,74 @@ PARAMS = [
     ParamSpec("bag_name", "", "Bag folder and file name; empty: geograsp_<scenario>_<UTC time>"),
     ParamSpec("scenario_file", "", "Scenario YAML to attach (optional)"),
     ParamSpec("discovery_period", 0.1, "Interval between topic discovery passes", "s", 0.01, 10.0),
-    ParamSpec("drain_period", 0.02, "Interval between reads of the subscription queues (wall time; each topic queues "
-              "up to 200 messages between reads)", "s", 0.0005, 0.1),
-    ParamSpec("flush_period", 0.25, "A chunk is closed at least this often (crash safety)", "s", 0.01, 10.0),
+    ParamSpec(
+        "drain_period",
+        0.02,
+        "Interval between reads of the subscription queues (wall time; each topic queues "
+        "up to 200 messages between reads)",
+        "s",
+        0.0005,
+        0.1,
+    ),
+    ParamSpec(
+        "flush_period",
+        0.25,
+        "A chunk is closed at least this often (crash safety)",
+        "s",
+        0.01,
+        10.0,
+    ),
     ParamSpec("compression", "zstd", "Chunk compression", choices=("zstd", "lz4", "none")),
     ParamSpec("queue_depth", 2000, "Subscription queue depth per topic", "", 1, 100000),
-    ParamSpec("max_lag", 0.1, "Lockstep: how far the recording may trail the simulation (simulated time)", "s",
-              0.0, 10.0),
+    ParamSpec(
+        "max_lag",
+        0.1,
+        "Lockstep: how far the recording may trail the simulation (simulated time)",
+        "s",
+        0.0,
+        10.0,
+    ),
 ]
 
-COMPRESSION = {"zstd": CompressionType.ZSTD, "lz4": CompressionType.LZ4, "none": CompressionType.NONE}
+COMPRESSION = {
+    "zstd": CompressionType.ZSTD,
+    "lz4": CompressionType.LZ4,
+    "none": CompressionType.NONE,
+}
 
 
 def message_class(type_name: str):
-    """The Python class of ``pkg/msg/Type`` (rosidl_runtime_py is not among the pip wheels)."""
+    """Return the Python class of ``pkg/msg/Type`` (rosidl_runtime_py has no pip wheel)."""
     pkg, kind, name = type_name.split("/")
     return getattr(importlib.import_module(f"{pkg}.{kind}"), name)
 
 
 def _qos_yaml(profiles) -> str:
-    """Publishers' QoS in rosbag2's offered_qos_profiles YAML form."""
+    """Return publishers' QoS in rosbag2's offered_qos_profiles YAML form."""
     entries = []
     for qos in profiles:
-        entries.append({
-            "history": int(qos.history), "depth": int(qos.depth), "reliability": int(qos.reliability),
-            "durability": int(qos.durability),
-            "deadline": {"sec": qos.deadline.nanoseconds // 10**9, "nsec": qos.deadline.nanoseconds % 10**9},
-            "lifespan": {"sec": qos.lifespan.nanoseconds // 10**9, "nsec": qos.lifespan.nanoseconds % 10**9},
-            "liveliness": int(qos.liveliness),
-            "liveliness_lease_duration": {"sec": qos.liveliness_lease_duration.nanoseconds // 10**9,
-                                          "nsec": qos.liveliness_lease_duration.nanoseconds % 10**9},
-            "avoid_ros_namespace_conventions": False,
-        })
+        entries.append(
+            {
+                "history": int(qos.history),
+                "depth": int(qos.depth),
+                "reliability": int(qos.reliability),
+                "durability": int(qos.durability),
+                "deadline": {
+                    "sec": qos.deadline.nanoseconds // 10**9,
+                    "nsec": qos.deadline.nanoseconds % 10**9,
+                },
+                "lifespan": {
+                    "sec": qos.lifespan.nanoseconds // 10**9,
+                    "nsec": qos.lifespan.nanoseconds % 10**9,
+                },
+                "liveliness": int(qos.liveliness),
+                "liveliness_lease_duration": {
+                    "sec": qos.liveliness_lease_duration.nanoseconds // 10**9,
+                    "nsec": qos.liveliness_lease_duration.nanoseconds % 10**9,
+                },
+                "avoid_ros_namespace_conventions": False,
+            }
+        )
     return yaml.safe_dump(entries, sort_keys=False)
 
 
@@ -99,50 +138,75 @@ class RecorderNode(LoopNode):
             try:
                 scenario_text = scenario_path.read_text()
             except OSError as exc:
-                raise ParameterError(f"recorder: cannot read scenario_file {scenario_path}: {exc}") from exc
+                raise ParameterError(
+                    f"recorder: cannot read scenario_file {scenario_path}: {exc}"
+                ) from exc
             scenario_name = scenario_path.stem
-        name = p["bag_name"] or f"geograsp_{scenario_name}_{datetime.now(timezone.utc):%Y%m%dT%H%M%S}"
+        name = (
+            p["bag_name"] or f"geograsp_{scenario_name}_{datetime.now(timezone.utc):%Y%m%dT%H%M%S}"
+        )
         self.bag_dir = Path(p["output_dir"]).resolve() / name
         try:
             self.bag_dir.mkdir(parents=True, exist_ok=False)
         except OSError as exc:
-            raise ParameterError(f"recorder: cannot create bag folder {self.bag_dir}: {exc}") from exc
+            raise ParameterError(
+                f"recorder: cannot create bag folder {self.bag_dir}: {exc}"
+            ) from exc
         self.file_path = self.bag_dir / f"{name}.mcap"
         self.stream = open(self.file_path, "wb")
-        self.writer = Writer(self.stream, compression=COMPRESSION[p["compression"]], chunk_size=4 * 1024 * 1024)
+        self.writer = Writer(
+            self.stream, compression=COMPRESSION[p["compression"]], chunk_size=4 * 1024 * 1024
+        )
         self.writer.start(profile="ros2", library="geograsp recorder")
-        self.writer.add_metadata("geograsp", {
-            "scenario_name": scenario_name, "scenario_file": str(scenario_path or ""),
-            "ros_domain_id": os.environ.get("ROS_DOMAIN_ID", "0"), "started_utc": datetime.now(timezone.utc).isoformat(),
-        })
+        self.writer.add_metadata(
+            "geograsp",
+            {
+                "scenario_name": scenario_name,
+                "scenario_file": str(scenario_path or ""),
+                "ros_domain_id": os.environ.get("ROS_DOMAIN_ID", "0"),
+                "started_utc": datetime.now(timezone.utc).isoformat(),
+            },
+        )
         now_ns = time.time_ns()
         if scenario_text:
-            self.writer.add_attachment(now_ns, now_ns, scenario_path.name, "application/yaml", scenario_text.encode())
+            self.writer.add_attachment(
+                now_ns, now_ns, scenario_path.name, "application/yaml", scenario_text.encode()
+            )
         arm_path = arm_config_path()
-        self.writer.add_attachment(now_ns, now_ns, arm_path.name, "application/yaml", arm_path.read_bytes())
+        self.writer.add_attachment(
+            now_ns, now_ns, arm_path.name, "application/yaml", arm_path.read_bytes()
+        )
         self.queue_depth = p["queue_depth"]
         self.inputs = PolledInputs(self, self.stats)
         self.pub_progress = self.create_publisher(LockstepAck, topics.RECORDER_PROGRESS, STREAM)
-        self._config_key = self.inputs.add(LockstepConfig, topics.LOCKSTEP, LATCHED, key="recorder:lockstep_config")
+        self._config_key = self.inputs.add(
+            LockstepConfig, topics.LOCKSTEP, LATCHED, key="recorder:lockstep_config"
+        )
         self.lockstep = False
         self.sim_config: LockstepConfig | None = None
-        self.sim_ns = 0                   # simulated time of the newest /clock recorded
+        self.sim_ns = 0  # simulated time of the newest /clock recorded
         self._answered_ns = -1
         self._clock_topic = self.resolve_topic_name(topics.CLOCK)
-        self._stamped: dict[str, bool] = {}      # topic -> its messages start with a stamp (log time)
+        self._stamped: dict[str, bool] = {}  # topic -> its messages start with a stamp (log time)
         self.channels: dict[str, int] = {}
         self.topic_meta: dict[str, dict] = {}
         self.counts: dict[str, int] = {}
         self.first_ns: int | None = None
         self.last_ns = 0
         self.skipped: dict[str, str] = {}
-        self.gaps = SequenceGaps()                     # drops from publication sequence numbers
+        self.gaps = SequenceGaps()  # drops from publication sequence numbers
         self._last_flush = time.monotonic()
         self.flush_period = p["flush_period"]
-        self._lock = threading.Lock()   # the writer is shared by discovery (executor) and draining (loop)
+        self._lock = (
+            threading.Lock()
+        )  # the writer is shared by discovery (executor) and draining (loop)
         self._discover()
-        self._registration = register_participant(self, self.pub_progress, max_lag_ns=round(p["max_lag"] * 1e9),
-                                                  outputs=[self.pub_progress.topic_name])
+        self._registration = register_participant(
+            self,
+            self.pub_progress,
+            max_lag_ns=round(p["max_lag"] * 1e9),
+            outputs=[self.pub_progress.topic_name],
+        )
         self.create_timer(p["discovery_period"], self._discover)
         self.loop = RateLoop(1.0 / p["drain_period"], self._drain, "recorder_drain")
         self.loop.start()
@@ -155,8 +219,12 @@ class RecorderNode(LoopNode):
 
     def _discover_locked(self) -> None:
         for topic, types in self.get_topic_names_and_types():
-            if topic in self.channels and topic not in self.gaps.unchecked and self.count_publishers(topic) > 1:
-                self.gaps.mark_several_writers(topic)     # their sequence numbers interleave
+            if (
+                topic in self.channels
+                and topic not in self.gaps.unchecked
+                and self.count_publishers(topic) > 1
+            ):
+                self.gaps.mark_several_writers(topic)  # their sequence numbers interleave
             if topic in self.channels or topic in self.skipped or not types:
                 continue
             type_name = types[0]
@@ -166,24 +234,42 @@ class RecorderNode(LoopNode):
             try:
                 msg_type = message_class(type_name)
                 schema_text = complete_definition(type_name)
-            except (MessageDefinitionError, AttributeError, ModuleNotFoundError, ValueError) as exc:
+            except (
+                MessageDefinitionError,
+                AttributeError,
+                ModuleNotFoundError,
+                ValueError,
+            ) as exc:
                 self.skipped[topic] = str(exc)
                 self.get_logger().warning(f"cannot record {topic} ({type_name}): {exc}")
                 continue
             profiles = [info.qos_profile for info in publishers]
             reliable = all(q.reliability == ReliabilityPolicy.RELIABLE for q in profiles)
             latched = all(q.durability == DurabilityPolicy.TRANSIENT_LOCAL for q in profiles)
-            qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=self.queue_depth,
-                             reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,
-                             durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE)
+            qos = QoSProfile(
+                history=HistoryPolicy.KEEP_LAST,
+                depth=self.queue_depth,
+                reliability=(
+                    ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT
+                ),
+                durability=(
+                    DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE
+                ),
+            )
             self.inputs.add(msg_type, topic, qos, raw=True)
             self._stamped[topic] = stamp_first(type_name)
             schema_id = self.writer.register_schema(type_name, "ros2msg", schema_text.encode())
             qos_text = _qos_yaml(profiles)
-            self.channels[topic] = self.writer.register_channel(topic, "cdr", schema_id,
-                                                                {"offered_qos_profiles": qos_text})
-            self.topic_meta[topic] = {"name": topic, "type": type_name, "serialization_format": "cdr",
-                                      "offered_qos_profiles": qos_text, "type_description_hash": ""}
+            self.channels[topic] = self.writer.register_channel(
+                topic, "cdr", schema_id, {"offered_qos_profiles": qos_text}
+            )
+            self.topic_meta[topic] = {
+                "name": topic,
+                "type": type_name,
+                "serialization_format": "cdr",
+                "offered_qos_profiles": qos_text,
+                "type_description_hash": "",
+            }
             self.counts[topic] = 0
 
     def _drain(self) -> None:
@@ -221,63 +307,98 @@ class RecorderNode(LoopNode):
         if self.lockstep and self.sim_ns > self._answered_ns:
             # everything up to the newest /clock is in the file: the simulator may go on
             self._answered_ns = self.sim_ns
-            self.pub_progress.publish(LockstepAck(header=Header(stamp=from_ns(self.sim_ns)),
-                                                  participant=self.get_fully_qualified_name()))
+            self.pub_progress.publish(
+                LockstepAck(
+                    header=Header(stamp=from_ns(self.sim_ns)),
+                    participant=self.get_fully_qualified_name(),
+                )
+            )
             self.stats.published["/recorder/progress"] += 1
 
     def close(self) -> None:
         self.loop.stop()
         if self.loop.error is None:
-            self._drain()   # whatever arrived before the stop
+            self._drain()  # whatever arrived before the stop
         report = self.gaps.report()
         if self.sim_config is not None:
             c = self.sim_config
-            self.writer.add_metadata("geograsp_run", {
-                "time": "lockstep" if c.lockstep else "real time", "seed": str(c.seed),
-                "step_period_ns": str(c.step_period_ns),
-                "participants": ", ".join(p.name for p in c.participants) or "none"})
+            self.writer.add_metadata(
+                "geograsp_run",
+                {
+                    "time": "lockstep" if c.lockstep else "real time",
+                    "seed": str(c.seed),
+                    "step_period_ns": str(c.step_period_ns),
+                    "participants": ", ".join(p.name for p in c.participants) or "none",
+                },
+            )
 
         def listing(counts: dict) -> str:
             return ", ".join(f"{t} {n}" for t, n in counts.items()) or "none"
 
-        self.writer.add_metadata("geograsp_drops", {
-            "dropped": listing(report["dropped"]), "sent_before_recording": listing(report["sent_before_recording"]),
-            "not_checkable": ", ".join(report["not_checkable"]) or "none"})
+        self.writer.add_metadata(
+            "geograsp_drops",
+            {
+                "dropped": listing(report["dropped"]),
+                "sent_before_recording": listing(report["sent_before_recording"]),
+                "not_checkable": ", ".join(report["not_checkable"]) or "none",
+            },
+        )
         if report["dropped"]:
-            self.get_logger().warning("messages lost before the recorder (publication sequence gaps): " + ", ".join(
-                f"{t} {n}" for t, n in report["dropped"].items()))
+            self.get_logger().warning(
+                "messages lost before the recorder (publication sequence gaps): "
+                + ", ".join(f"{t} {n}" for t, n in report["dropped"].items())
+            )
         self.writer.finish()
         self.stream.close()
         self._write_metadata()
         total = sum(self.counts.values())
-        self.get_logger().info(f"closed {self.file_path}: {total} messages on {len(self.counts)} topics")
-        self.stats.extra.update(file=str(self.file_path), messages=dict(sorted(self.counts.items())),
-                                drops=report)
+        self.get_logger().info(
+            f"closed {self.file_path}: {total} messages on {len(self.counts)} topics"
+        )
+        self.stats.extra.update(
+            file=str(self.file_path), messages=dict(sorted(self.counts.items())), drops=report
+        )
 
     def _write_metadata(self) -> None:
         start = self.first_ns or time.time_ns()
         duration = max(0, self.last_ns - start)
         total = sum(self.counts.values())
-        info = {"rosbag2_bagfile_information": {
-            "version": 9,
-            "storage_identifier": "mcap",
-            "duration": {"nanoseconds": duration},
-            "starting_time": {"nanoseconds_since_epoch": start},
-            "message_count": total,
-            "topics_with_message_count": [{"topic_metadata": self.topic_meta[t], "message_count": n}
-                                          for t, n in sorted(self.counts.items())],
-            "compression_format": "",
-            "compression_mode": "",
-            "relative_file_paths": [self.file_path.name],
-            "files": [{"path": self.file_path.name, "starting_time": {"nanoseconds_since_epoch": start},
-                       "duration": {"nanoseconds": duration}, "message_count": total}],
-            "custom_data": {"recorder": "geograsp",
-                            "dropped_messages": ", ".join(f"{t} {n}" for t, n in
-                                                          sorted(self.gaps.dropped.items())) or "none",
-                            "sent_before_recording": ", ".join(f"{t} {n}" for t, n in
-                                                               sorted(self.gaps.before_first.items())) or "none"},
-            "ros_distro": "jazzy",
-        }}
+        info = {
+            "rosbag2_bagfile_information": {
+                "version": 9,
+                "storage_identifier": "mcap",
+                "duration": {"nanoseconds": duration},
+                "starting_time": {"nanoseconds_since_epoch": start},
+                "message_count": total,
+                "topics_with_message_count": [
+                    {"topic_metadata": self.topic_meta[t], "message_count": n}
+                    for t, n in sorted(self.counts.items())
+                ],
+                "compression_format": "",
+                "compression_mode": "",
+                "relative_file_paths": [self.file_path.name],
+                "files": [
+                    {
+                        "path": self.file_path.name,
+                        "starting_time": {"nanoseconds_since_epoch": start},
+                        "duration": {"nanoseconds": duration},
+                        "message_count": total,
+                    }
+                ],
+                "custom_data": {
+                    "recorder": "geograsp",
+                    "dropped_messages": (
+                        ", ".join(f"{t} {n}" for t, n in sorted(self.gaps.dropped.items()))
+                        or "none"
+                    ),
+                    "sent_before_recording": (
+                        ", ".join(f"{t} {n}" for t, n in sorted(self.gaps.before_first.items()))
+                        or "none"
+                    ),
+                },
+                "ros_distro": "jazzy",
+            }
+        }
         (self.bag_dir / "metadata.yaml").write_text(yaml.safe_dump(info, sort_keys=False))
 
     def destroy_node(self) -> None:

@@ -1,9 +1,13 @@
-"""Message drops from publication sequence numbers (the middleware numbers each writer's messages 1, 2, ...).
+"""Message drops from publication sequence numbers.
 
-Per topic with a single writer: a gap between consecutive numbers is a drop; a first number above 1 counts
-messages sent before the reader matched; a number below the previous one is a restarted writer (counting
-goes on from its number). Topics marked as having several writers are not checked (numbers interleave).
+The middleware numbers each writer's messages 1, 2, ...
+
+Per topic with a single writer: a gap between consecutive numbers is a drop; a first number above 1
+counts messages sent before the reader matched; a number below the previous one is a restarted
+writer (counting goes on from its number). Topics marked as having several writers are not checked
+(numbers interleave).
 """
+
 from __future__ import annotations
 
 
@@ -30,6 +34,8 @@ class SequenceGaps:
         self.last[topic] = number
 
     def report(self) -> dict:
-        return {"dropped": dict(sorted(self.dropped.items())),
-                "sent_before_recording": dict(sorted(self.before_first.items())),
-                "not_checkable": sorted(self.unchecked)}
+        return {
+            "dropped": dict(sorted(self.dropped.items())),
+            "sent_before_recording": dict(sorted(self.before_first.items())),
+            "not_checkable": sorted(self.unchecked),
+        }

@@ -1,4 +1,5 @@
 """bag_tools.recover on files torn at any byte: the complete records are kept, nothing raises."""
+
 from mcap.reader import make_reader
 from mcap.writer import CompressionType, Writer
 
@@ -6,10 +7,13 @@ from geograsp_recorder.bag_tools import recover
 
 
 def test_a_file_torn_at_any_byte_recovers_its_complete_messages(tmp_path):
-    """Pass: an MCAP of 60 messages in small chunks (each followed by its message-index records), cut at
-    every 3rd byte of its second half, recovers without an exception: the copy reads back, holds at most
-    the 60 messages, never fewer as the cut moves later, and all 60 once only the summary is lost.
-    (A cut inside a message-index record used to escape as struct.error.)"""
+    """A file torn at any byte recovers its complete messages.
+
+    Pass: an MCAP of 60 messages in small chunks (each followed by its message-index records), cut
+    at every 3rd byte of its second half, recovers without an exception: the copy reads back, holds
+    at most the 60 messages, never fewer as the cut moves later, and all 60 once only the summary
+    is lost. (A cut inside a message-index record used to escape as struct.error.)
+    """
     full = tmp_path / "full.mcap"
     with full.open("wb") as f:
         writer = Writer(f, chunk_size=400, compression=CompressionType.NONE)
@@ -17,7 +21,9 @@ def test_a_file_torn_at_any_byte_recovers_its_complete_messages(tmp_path):
         schema = writer.register_schema("std_msgs/msg/Float64", "ros2msg", b"float64 data")
         channel = writer.register_channel("/x", "cdr", schema)
         for i in range(60):
-            writer.add_message(channel, log_time=i * 1000, data=bytes(16), publish_time=i * 1000, sequence=i)
+            writer.add_message(
+                channel, log_time=i * 1000, data=bytes(16), publish_time=i * 1000, sequence=i
+            )
         writer.finish()
     data = full.read_bytes()
     previous = 0

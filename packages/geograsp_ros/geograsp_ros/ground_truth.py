@@ -1,15 +1,19 @@
-"""What the simulated sensors read from the simulator: its set-up and its exact state at every step.
+"""What the simulated sensors read from the simulator.
 
-Both sensor nodes (OPTOTRAK bridge, IR proximity) follow the simulator's steps. :class:`GroundTruthReader`
-takes ``/sim/lockstep`` (latched: the physics step and the run's seed, one source for every node) and the
-``/sim/ground_truth`` frames (one per lockstep barrier), checks every sample
-(:meth:`~geograsp_core.input_validation.InputValidator.ground_truth`: finite joint positions and pose,
-a unit quaternion; steps that advance) and hands out whole frames in order. A frame's samples that fail
-the checks are dropped and counted (a frame whose arrays do not match its steps loses them all); the
-frame itself is still handed out, so the node still answers for its step. :func:`frame_message` builds
-a frame (the simulator's side of the same format). Frames wait until the set-up is known. A node that joins a running simulation (a restart)
-starts at the newest frame, and a simulation that starts again from step 0 is reported as ``restarted``.
+Its set-up and its exact state at every step.
+
+Both sensor nodes (OPTOTRAK bridge, IR proximity) follow the simulator's steps.
+:class:`GroundTruthReader` takes ``/sim/lockstep`` (latched: the physics step and the run's seed,
+one source for every node) and the ``/sim/ground_truth`` frames (one per lockstep barrier), checks
+every sample (:meth:`~geograsp_core.input_validation.InputValidator.ground_truth`: finite joint
+positions and pose, a unit quaternion; steps that advance) and hands out whole frames in order. A
+frame's samples that fail the checks are dropped and counted (a frame whose arrays do not match its
+steps loses them all); the frame itself is still handed out, so the node still answers for its
+step. :func:`frame_message` builds a frame (the simulator's side of the same format). Frames wait
+until the set-up is known. A node that joins a running simulation (a restart) starts at the newest
+frame, and a simulation that starts again from step 0 is reported as ``restarted``.
 """
+
 from __future__ import annotations
 
 import array
@@ -27,22 +31,22 @@ from .node_runtime import PolledInputs
 from .qos import LATCHED, STREAM
 from .stamps import from_ns
 
-POSE_WIDTH = 7                   # x, y, z, qx, qy, qz, qw per step in GroundTruthFrame.object_poses
+POSE_WIDTH = 7  # x, y, z, qx, qy, qz, qw per step in GroundTruthFrame.object_poses
 
 
 @dataclass(frozen=True)
 class TruthSample:
     step: int
-    q: np.ndarray                # (n_joints,) rad
-    position: np.ndarray         # (3,) m
-    orientation: tuple[float, float, float, float]   # x, y, z, w
+    q: np.ndarray  # (n_joints,) rad
+    position: np.ndarray  # (3,) m
+    orientation: tuple[float, float, float, float]  # x, y, z, w
 
 
 @dataclass(frozen=True)
 class TruthFrame:
-    stamp_ns: int                # the time of the barrier step the frame is for: answers carry it
+    stamp_ns: int  # the time of the barrier step the frame is for: answers carry it
     samples: list[TruthSample]
-    restarted: bool              # the simulation started again (its steps went back)
+    restarted: bool  # the simulation started again (its steps went back)
 
 
 class GroundTruthReader:
@@ -63,7 +67,10 @@ class GroundTruthReader:
         return None if self.config is None else int(self.config.seed)
 
     def frames(self) -> list[TruthFrame]:
-        """The frames that came in since the last call (oldest first), checked; [] until the set-up is known."""
+        """Return the frames that came in since the last call (oldest first), checked.
+
+        [] until the set-up is known.
+        """
         for config in self._inputs.drain(topics.LOCKSTEP):
             if config.step_period_ns > 0:
                 self.config = config
@@ -73,8 +80,9 @@ class GroundTruthReader:
             return []
         pending, self._pending = self._pending, []
         if not self._joined:
-            # joining: the history holds every frame sent; the graph waits on the newest two at most (the
-            # current barrier's and the one sent ahead of it, which both go out at step 0)
+            # joining: the history holds every frame sent; the graph waits on the newest two at
+            # most (the current barrier's and the one sent ahead of it, which both go out at step
+            # 0)
             pending = pending[-2:]
             self._joined = True
         out = []
@@ -83,11 +91,14 @@ class GroundTruthReader:
             samples = []
             for step, q, pose in self._rows(msg):
                 position, orientation = tuple(pose[:3]), tuple(pose[3:])
-                if self.validator.ground_truth(step, q, position, orientation, self._n) is not None:
+                if (
+                    self.validator.ground_truth(step, q, position, orientation, self._n)
+                    is not None
+                ):
                     continue
                 if step <= self._last_step:
                     if step == 0 and self._last_step > 0:
-                        restarted = True            # a new simulation: start over
+                        restarted = True  # a new simulation: start over
                     else:
                         self.validator.count("ground_truth: step does not advance")
                         continue
@@ -97,9 +108,14 @@ class GroundTruthReader:
         return out
 
     def _rows(self, msg: GroundTruthFrame) -> list[tuple[int, np.ndarray, np.ndarray]]:
-        """(step, joint positions, pose row) per step of ``msg``; [] (counted) when its arrays do not hold
-        joint_count and 7 values per step."""
-        steps = np.frombuffer(msg.steps, dtype=np.uint64) if len(msg.steps) else np.zeros(0, np.uint64)
+        """(step, joint positions, pose row) per step of ``msg``.
+
+        (step, joint positions, pose row) per step of ``msg``; [] (counted) when its arrays do not
+        hold joint_count and 7 values per step.
+        """
+        steps = (
+            np.frombuffer(msg.steps, dtype=np.uint64) if len(msg.steps) else np.zeros(0, np.uint64)
+        )
         n, width = len(steps), int(msg.joint_count)
         if n == 0:
             return []
@@ -111,10 +127,19 @@ class GroundTruthReader:
         return [(int(steps[i]), q[i], poses[i]) for i in range(n)]
 
 
-def frame_message(stamp_ns: int, steps: Sequence[int], joint_positions: np.ndarray, object_poses: np.ndarray,
-                  barrier_step: int, frame_id: str = "base") -> GroundTruthFrame:
-    """The ``/sim/ground_truth`` frame of ``steps`` for ``barrier_step``: ``joint_positions`` (len(steps), n)
-    rad and ``object_poses`` (len(steps), 7), position in m then quaternion x, y, z, w, in ``frame_id``."""
+def frame_message(
+    stamp_ns: int,
+    steps: Sequence[int],
+    joint_positions: np.ndarray,
+    object_poses: np.ndarray,
+    barrier_step: int,
+    frame_id: str = "base",
+) -> GroundTruthFrame:
+    """Return the ``/sim/ground_truth`` frame of ``steps`` for ``barrier_step``.
+
+    ``joint_positions`` (len(steps), n) rad and ``object_poses`` (len(steps), 7), position in m
+    then quaternion x, y, z, w, in ``frame_id``.
+    """
     q = np.ascontiguousarray(joint_positions, dtype=np.float64)
     poses = np.ascontiguousarray(object_poses, dtype=np.float64)
     msg = GroundTruthFrame()

@@ -1,10 +1,13 @@
-"""What every geograsp node shares: counting what it sends and receives, reporting achieved rates
-and CPU when it stops, and the Jazzy ``main()`` shape.
+"""What every geograsp node shares.
+
+Counting what it sends and receives, reporting achieved rates and CPU when it stops, and the Jazzy
+``main()`` shape.
 
 At shutdown each node prints one line ``GEOGRASP_STATS {json}`` on stdout:
 ``{"node", "wall_s", "cpu_s", "cpu_percent", "published": {topic: n}, "received": {topic: n},
 "rates_hz": {topic: n / wall_s}}``; run.py collects these lines into its report.
 """
+
 from __future__ import annotations
 
 import abc
@@ -30,14 +33,21 @@ from rclpy.signals import SignalHandlerOptions
 from geograsp_core.errors import GeograspError
 
 STATS_PREFIX = "GEOGRASP_STATS "
-PARENT_PID_ENV = "GEOGRASP_PARENT_PID"    # set by the launcher: the node exits when that process dies
+PARENT_PID_ENV = (  # set by the launcher: the node exits when that process dies
+    "GEOGRASP_PARENT_PID"
+)
 _PR_SET_PDEATHSIG = 1
-PARENT_EXIT_GRACE = 1.5                   # s a node orphaned by its runner has to stop cleanly before it is ended
-PROFILE_ENV = "GEOGRASP_PROFILE_DIR"      # set: each node's work loop is profiled (cProfile) into this folder
+PARENT_EXIT_GRACE = 1.5  # s a node orphaned by its runner has to stop cleanly before it is ended
+PROFILE_ENV = (  # set: each node's work loop is profiled (cProfile) into this folder
+    "GEOGRASP_PROFILE_DIR"
+)
 
 
 class NodeFinished(Exception):
-    """Raised from a callback when the node has finished its work (e.g. its duration elapsed): exit code 0."""
+    """Raised from a callback when the node has finished its work (e.g. its duration elapsed).
+
+    Exit code 0.
+    """
 
 
 class TrafficStats:
@@ -48,13 +58,18 @@ class TrafficStats:
         self.published: Counter[str] = Counter()
         self.received: Counter[str] = Counter()
         self.extra: dict = {}
-        self.phase_cpu: Counter[str] = Counter()      # s of thread CPU time per named part of the work loop
+        self.phase_cpu: Counter[str] = (
+            Counter()
+        )  # s of thread CPU time per named part of the work loop
         self._wall0 = time.monotonic()
         self._cpu0 = time.process_time()
 
     @contextlib.contextmanager
     def phase(self, name: str):
-        """Count the CPU time of the enclosed code (this thread's) under ``name`` (about 1 us per use)."""
+        """Count the CPU time of the enclosed code (this thread's) under ``name``.
+
+        About 1 us per use.
+        """
         start = time.thread_time()
         try:
             yield
@@ -67,7 +82,9 @@ class TrafficStats:
     def report(self) -> dict:
         wall = self.wall_elapsed()
         cpu = time.process_time() - self._cpu0
-        rates = {t: round(n / wall, 2) for t, n in sorted((self.published + self.received).items())}
+        rates = {
+            t: round(n / wall, 2) for t, n in sorted((self.published + self.received).items())
+        }
         return {
             "node": self.node_name,
             "wall_s": round(wall, 3),
@@ -85,8 +102,12 @@ class TrafficStats:
 
 
 def timed(phase: str):
-    """Method decorator: count the method's CPU time under ``phase`` in its object's ``stats``
-    (:meth:`TrafficStats.phase`), for the node's report and ``bench/graph_budget.py``."""
+    """Return method decorator: count the method's CPU time under ``phase``.
+
+    Method decorator: count the method's CPU time under ``phase`` in its object's ``stats``
+    (:meth:`TrafficStats.phase`), for the node's report and ``bench/graph_budget.py``.
+    """
+
     def wrap(method):
         @functools.wraps(method)
         def timed_method(self, *args, **kwargs):
@@ -96,13 +117,18 @@ def timed(phase: str):
                 return method(self, *args, **kwargs)
             finally:
                 stats.phase_cpu[phase] += time.thread_time() - start
+
         return timed_method
+
     return wrap
 
 
 def _wait_for_acks(node: Node, timeout: float = 0.5) -> None:
-    """Give reliable subscribers the node's last messages before the process exits (a reliable writer
-    that exits cannot resend, so the last few messages of a stopping node could otherwise be lost)."""
+    """Give reliable subscribers the node's last messages before the process exits.
+
+    A reliable writer that exits cannot resend, so the last few messages of a stopping node could
+    otherwise be lost.
+    """
     from rclpy.duration import Duration
 
     deadline = time.monotonic() + timeout
@@ -113,7 +139,7 @@ def _wait_for_acks(node: Node, timeout: float = 0.5) -> None:
         try:
             publisher.wait_for_all_acked(Duration(nanoseconds=int(remaining * 1e9)))
         except (RuntimeError, ValueError):
-            continue      # middleware without acknowledgements, or best-effort publisher
+            continue  # middleware without acknowledgements, or best-effort publisher
 
 
 def _raise_keyboard_interrupt(_signum, _frame) -> None:
@@ -121,14 +147,18 @@ def _raise_keyboard_interrupt(_signum, _frame) -> None:
 
 
 def die_with_parent() -> None:
-    """End this process when the process that launched it dies (``GEOGRASP_PARENT_PID``), so that no node
-    outlives its runner, even one killed with SIGKILL (as a CI timeout does).
+    """End this process when the process that launched it dies.
 
-    Two guards: the kernel's parent-death signal (``prctl(PR_SET_PDEATHSIG, SIGTERM)``: SIGTERM as soon as
-    the parent goes, which the node takes as a clean stop), and a watch thread that checks the parent every
-    0.2 s and, once it is gone, ends the process after ``PARENT_EXIT_GRACE`` s even if the clean stop hangs.
-    The launcher must start the node from a thread that lives as long as the node (the kernel signals the
-    death of the forking thread). No-op when the variable is unset (a node started by hand or by colcon)."""
+    End this process when the process that launched it dies (``GEOGRASP_PARENT_PID``), so that no
+    node outlives its runner, even one killed with SIGKILL (as a CI timeout does).
+
+    Two guards: the kernel's parent-death signal (``prctl(PR_SET_PDEATHSIG, SIGTERM)``: SIGTERM as
+    soon as the parent goes, which the node takes as a clean stop), and a watch thread that checks
+    the parent every 0.2 s and, once it is gone, ends the process after ``PARENT_EXIT_GRACE`` s
+    even if the clean stop hangs. The launcher must start the node from a thread that lives as long
+    as the node (the kernel signals the death of the forking thread). No-op when the variable is
+    unset (a node started by hand or by colcon).
+    """
     text = os.environ.get(PARENT_PID_ENV)
     if not text:
         return
@@ -138,7 +168,7 @@ def die_with_parent() -> None:
         return
     with contextlib.suppress(OSError, AttributeError):
         ctypes.CDLL(None, use_errno=True).prctl(_PR_SET_PDEATHSIG, int(signal.SIGTERM), 0, 0, 0)
-    if os.getppid() != parent:              # the parent died before the signal was armed
+    if os.getppid() != parent:  # the parent died before the signal was armed
         os._exit(3)
 
     def watch() -> None:
@@ -154,8 +184,12 @@ def die_with_parent() -> None:
 
 @contextlib.contextmanager
 def profiled(name: str):
-    """Profile the enclosed code of this thread with cProfile into ``$GEOGRASP_PROFILE_DIR/<name>-<pid>.prof``
-    when that variable is set (a no-op otherwise): where a node's time goes, thread by thread."""
+    """Profile the enclosed code of this thread with cProfile when asked.
+
+    Profile the enclosed code of this thread with cProfile into
+    ``$GEOGRASP_PROFILE_DIR/<name>-<pid>.prof`` when that variable is set (a no-op otherwise):
+    where a node's time goes, thread by thread.
+    """
     folder = os.environ.get(PROFILE_ENV)
     if not folder:
         yield
@@ -173,13 +207,16 @@ def profiled(name: str):
 
 
 def run_node(make_node: Callable[[], Node], args=None) -> int:
-    """Init rclpy, build the node, spin until SIGINT/SIGTERM, print its stats. Returns the exit code.
+    """Init rclpy, build the node, spin until SIGINT/SIGTERM, print its stats.
+
+    Returns the exit code.
 
     rclpy's own signal handlers are not installed: they shut the context down while the node's loop
-    thread may still publish. Instead SIGINT and SIGTERM raise KeyboardInterrupt in the spinning thread
-    (within one timer period), the node stops its loops in ``destroy_node``, then rclpy shuts down.
-    Start-up errors (bad parameters or config) are reported in one line and give exit code 2. A node
-    started by a geograsp launcher exits when the launcher dies (:func:`die_with_parent`).
+    thread may still publish. Instead SIGINT and SIGTERM raise KeyboardInterrupt in the spinning
+    thread (within one timer period), the node stops its loops in ``destroy_node``, then rclpy
+    shuts down. Start-up errors (bad parameters or config) are reported in one line and give exit
+    code 2. A node started by a geograsp launcher exits when the launcher dies
+    (:func:`die_with_parent`).
     """
     die_with_parent()
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
@@ -193,7 +230,7 @@ def run_node(make_node: Callable[[], Node], args=None) -> int:
             rclpy.spin(node)
     except (KeyboardInterrupt, ExternalShutdownException, NodeFinished):
         pass
-    except GeograspError as exc:        # bad parameters, configuration or scenario: its message names it
+    except GeograspError as exc:  # bad parameters, configuration or scenario: its message names it
         print(f"[startup error] {exc}", file=sys.stderr, flush=True)
         code = 2
     finally:
@@ -201,9 +238,9 @@ def run_node(make_node: Callable[[], Node], args=None) -> int:
             stats = getattr(node, "stats", None)
             loop = getattr(node, "loop", None)
             if isinstance(loop, _LoopThread):
-                loop.stop()           # no more publishing
+                loop.stop()  # no more publishing
             _wait_for_acks(node)
-            node.destroy_node()   # may add to its stats (e.g. the recorder's file)
+            node.destroy_node()  # may add to its stats (e.g. the recorder's file)
             if isinstance(stats, TrafficStats):
                 stats.print_report()
         rclpy.try_shutdown()
@@ -211,51 +248,70 @@ def run_node(make_node: Callable[[], Node], args=None) -> int:
 
 
 def inputs_node_name(node_name: str) -> str:
-    """The name of the node that holds ``node_name``'s subscriptions (:class:`PolledInputs`): graph tools
-    find a node's subscriptions there."""
+    """Return the name of the node holding ``node_name``'s subscriptions (:class:`PolledInputs`).
+
+    Graph tools find a node's subscriptions there.
+    """
     return node_name + "_inputs"
 
 
 class PolledInputs:
     """Subscriptions read by a node's own loop instead of the executor (the lean receive path).
 
-    The subscriptions live on a helper node that no executor spins. :meth:`wait` blocks on an rcl wait
-    set until one of them has messages and notes which; :meth:`poll` notes it without blocking;
-    :meth:`drain` then takes every queued message of a topic it noted (and returns [] for the others
-    without a call into the middleware: most loops wake for one topic of several). A message that
-    arrives after a drain stays queued and is noted by the next wait or poll, so none is lost. Fits
-    loops that run at a fixed rate anyway (thesis Fig 3.9: each cycle reads the sensors, then computes).
+    The subscriptions live on a helper node that no executor spins. :meth:`wait` blocks on an rcl
+    wait set until one of them has messages and notes which; :meth:`poll` notes it without
+    blocking; :meth:`drain` then takes every queued message of a topic it noted (and returns [] for
+    the others without a call into the middleware: most loops wake for one topic of several). A
+    message that arrives after a drain stays queued and is noted by the next wait or poll, so none
+    is lost. Fits loops that run at a fixed rate anyway (thesis Fig 3.9: each cycle reads the
+    sensors, then computes).
     """
 
     def __init__(self, owner: Node, stats: TrafficStats) -> None:
-        self._node = Node(inputs_node_name(owner.get_name()), namespace=owner.get_namespace(),
-                          context=owner.context, enable_rosout=False, start_parameter_services=False)
+        self._node = Node(
+            inputs_node_name(owner.get_name()),
+            namespace=owner.get_namespace(),
+            context=owner.context,
+            enable_rosout=False,
+            start_parameter_services=False,
+        )
         self._stats = stats
         self._subs = {}
-        self._ready: set[str] = set()        # keys a wait or poll saw with messages (or not looked at yet)
+        self._ready: set[str] = (
+            set()
+        )  # keys a wait or poll saw with messages (or not looked at yet)
         self._guard = _rclpy.GuardCondition(owner.context.handle)
         self._waitset = None
         self._waited_keys: tuple[str, ...] = ()
 
-    def add(self, msg_type, topic: str, qos, raw: bool = False, events=None, key: str | None = None) -> str:
-        """Subscribe ``topic`` (relative names resolve in the owner's namespace). ``events``: rclpy
-        SubscriptionEventCallbacks (liveliness, deadline, ...), delivered by :meth:`poll_events`. Returns
-        the key to :meth:`drain` it by: ``key``, by default ``topic`` as given."""
+    def add(
+        self, msg_type, topic: str, qos, raw: bool = False, events=None, key: str | None = None
+    ) -> str:
+        """Subscribe ``topic`` (relative names resolve in the owner's namespace).
+
+        ``events``: rclpy SubscriptionEventCallbacks (liveliness, deadline, ...), delivered by
+        :meth:`poll_events`. Returns the key to :meth:`drain` it by: ``key``, by default ``topic``
+        as given.
+        """
         key = key or topic
-        self._subs[key] = self._node.create_subscription(msg_type, topic, lambda _msg: None, qos, raw=raw,
-                                                         event_callbacks=events)
+        self._subs[key] = self._node.create_subscription(
+            msg_type, topic, lambda _msg: None, qos, raw=raw, event_callbacks=events
+        )
         self._ready.add(key)
         self._waitset = None
         return key
 
     def resolved(self, key: str) -> str:
-        """The resolved name of a polled topic (after namespace and remapping)."""
+        """Return the resolved name of a polled topic (after namespace and remapping)."""
         return self._subs[key].topic_name
 
     def wait(self, timeout: float, keys=None) -> set[str]:
-        """Block until a message is queued on one of the subscriptions (of ``keys``, by default all),
-        :meth:`wake` is called, or ``timeout`` s pass (an rcl wait set: no executor, no callback). Returns
-        the keys with messages; the caller then drains them."""
+        """Block until a message is queued, :meth:`wake` is called, or ``timeout`` s pass.
+
+        Block until a message is queued on one of the subscriptions (of ``keys``, by default all),
+        :meth:`wake` is called, or ``timeout`` s pass (an rcl wait set: no executor, no callback).
+        Returns the keys with messages; the caller then drains them.
+        """
         keys = tuple(self._subs) if keys is None else tuple(keys)
         if self._waitset is None or keys != self._waited_keys:
             self._waitset = _rclpy.WaitSet(len(keys), 1, 0, 0, 0, 0, self._node.context.handle)
@@ -285,12 +341,15 @@ class PolledInputs:
         self._guard.trigger_guard_condition()
 
     def poll_events(self, topic: str, *event_types) -> None:
-        """Take the newest status of each of ``topic``'s middleware events of ``event_types`` (e.g.
-        QoSSubscriptionEventType.RCL_SUBSCRIPTION_LIVELINESS_CHANGED) and hand it to its callback, on the
-        caller's thread. This is what an executor does when the wait set reports the event (rclpy's
-        EventHandler: mark ready, take, call); polled instead because rmw_fastrtps wakes an event's wait
-        set on every incoming message too, and a spun executor then costs half a core at 500 msg/s.
-        About 6 us for liveliness, 80-170 us for a deadline status."""
+        """Hand the newest status of each of ``topic``'s middleware events to its callback.
+
+        Take the newest status of each of ``topic``'s middleware events of ``event_types`` (e.g.
+        QoSSubscriptionEventType.RCL_SUBSCRIPTION_LIVELINESS_CHANGED) and hand it to its callback,
+        on the caller's thread. This is what an executor does when the wait set reports the event
+        (rclpy's EventHandler: mark ready, take, call); polled instead because rmw_fastrtps wakes
+        an event's wait set on every incoming message too, and a spun executor then costs half a
+        core at 500 msg/s. About 6 us for liveliness, 80-170 us for a deadline status.
+        """
         for handler in self._subs[topic].event_handlers:
             if handler.event_type in event_types:
                 handler._ready_to_take_data = True
@@ -299,13 +358,18 @@ class PolledInputs:
                     handler.callback(status)
 
     def drain(self, topic: str, limit: int = 10000) -> list:
-        """The messages queued on ``topic`` (oldest first, at most ``limit``) if the last :meth:`wait` or
-        :meth:`poll` saw some (or it was never looked at); [] otherwise."""
+        """Return the messages queued on ``topic`` if the last wait saw some.
+
+        The messages queued on ``topic`` (oldest first, at most ``limit``) if the last :meth:`wait`
+        or :meth:`poll` saw some (or it was never looked at); [] otherwise.
+        """
         return [msg for msg, _info in self.drain_with_info(topic, limit)]
 
     def drain_with_info(self, topic: str, limit: int = 10000) -> list[tuple]:
-        """Like :meth:`drain`, with each message's info dict (``source_timestamp``, ``received_timestamp``
-        in ns, ``publication_sequence_number``, ...)."""
+        """Like :meth:`drain`, with each message's info dict.
+
+        ``source_timestamp``, ``received_timestamp`` in ns, ``publication_sequence_number``, ...
+        """
         if topic not in self._ready:
             if topic not in self._subs:
                 raise KeyError(f"not a polled topic: {topic}")
@@ -326,7 +390,7 @@ class PolledInputs:
         return list(self._subs)
 
     def node(self) -> Node:
-        """The helper node that owns the polled subscriptions (for graph queries)."""
+        """Return the helper node that owns the polled subscriptions (for graph queries)."""
         return self._node
 
     def publisher_count(self, topic: str) -> int:
@@ -338,8 +402,11 @@ class PolledInputs:
 
 
 class _LoopThread(abc.ABC):
-    """A node's work loop on a thread of its own: start, stop (waking a blocked step), and the failure
-    that ended it, re-raised in the node's thread so that the node exits non-zero."""
+    """A node's work loop on a thread of its own.
+
+    Start, stop (waking a blocked step), and the failure that ended it, re-raised in the node's
+    thread so that the node exits non-zero.
+    """
 
     def __init__(self, name: str, wake: Callable[[], None] | None = None) -> None:
         self._stop = threading.Event()
@@ -364,7 +431,10 @@ class _LoopThread(abc.ABC):
             self._thread.join(timeout)
 
     def raise_if_failed(self) -> None:
-        """Re-raise, in the caller's thread, an exception that ended the loop (the node then exits non-zero)."""
+        """Re-raise, in the caller's thread, an exception that ended the loop.
+
+        The node then exits non-zero.
+        """
         if self.error is not None:
             raise RuntimeError(f"loop {self._thread.name} failed: {self.error!r}") from self.error
 
@@ -382,20 +452,32 @@ class _LoopThread(abc.ABC):
 
     @abc.abstractmethod
     def _run(self) -> None:
-        """The loop's body, run on its thread until stopped (RateLoop: paced steps; WorkLoop: work calls)."""
+        """Run the loop's body on its thread until stopped.
+
+        RateLoop: paced steps; WorkLoop: work calls.
+        """
 
 
 class RateLoop(_LoopThread):
-    """Calls ``step()`` at ``rate_hz`` on its own thread, paced by the monotonic wall clock (real time only).
+    """Calls ``step()`` at ``rate_hz`` on its own thread, paced by the monotonic wall clock.
 
-    A step that ends after its period's deadline counts as an overrun. Without ``catch_up`` the loop then
-    skips to the next future deadline (``missed`` counts the skipped periods): right for a control loop,
-    which must not burst. With ``catch_up`` (a simulator keeping its real-time factor) the late steps run
-    back to back, at most ``max_burst`` in a row, before periods are skipped.
+    Real time only.
+
+    A step that ends after its period's deadline counts as an overrun. Without ``catch_up`` the
+    loop then skips to the next future deadline (``missed`` counts the skipped periods): right for
+    a control loop, which must not burst. With ``catch_up`` (a simulator keeping its real-time
+    factor) the late steps run back to back, at most ``max_burst`` in a row, before periods are
+    skipped.
     """
 
-    def __init__(self, rate_hz: float, step: Callable[[], None], name: str, catch_up: bool = False,
-                 max_burst: int = 20) -> None:
+    def __init__(
+        self,
+        rate_hz: float,
+        step: Callable[[], None],
+        name: str,
+        catch_up: bool = False,
+        max_burst: int = 20,
+    ) -> None:
         if not rate_hz > 0:
             raise ValueError(f"loop rate must be positive, got {rate_hz}")
         super().__init__(name)
@@ -433,9 +515,11 @@ class RateLoop(_LoopThread):
 
 
 class WorkLoop(_LoopThread):
-    """Calls ``step()`` over and over on its own thread, with no clock: each call blocks on the node's
-    inputs (:meth:`PolledInputs.wait`) until it has work, does it, and returns. :meth:`stop` ends the loop,
-    waking a blocked step through ``wake``."""
+    """Calls ``step()`` over and over on its own thread, with no clock.
+
+    Each call blocks on the node's inputs (:meth:`PolledInputs.wait`) until it has work, does it,
+    and returns. :meth:`stop` ends the loop, waking a blocked step through ``wake``.
+    """
 
     def __init__(self, step: Callable[[], None], name: str, wake: Callable[[], None]) -> None:
         super().__init__(name, wake)
@@ -448,9 +532,11 @@ class WorkLoop(_LoopThread):
 
 
 class LoopNode(Node):
-    """A node whose work runs in a :class:`RateLoop` (``self.loop``) reading :class:`PolledInputs`
-    (``self.inputs``). :meth:`watch_loop` re-raises a loop failure in the executor thread (so the node
-    exits non-zero); ``destroy_node`` stops the loop before the inputs and the node go away."""
+    """A node whose work runs in a :class:`RateLoop` (``self.loop``) reading :class:`PolledInputs`.
+
+    ``self.inputs``. :meth:`watch_loop` re-raises a loop failure in the executor thread (so the
+    node exits non-zero); ``destroy_node`` stops the loop before the inputs and the node go away.
+    """
 
     loop: _LoopThread
     inputs: PolledInputs

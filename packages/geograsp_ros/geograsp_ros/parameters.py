@@ -5,13 +5,19 @@ A node lists its parameters as :class:`ParamSpec` and calls :func:`declare_param
 raises :class:`ParameterError` naming it) and at runtime (the change is refused with a reason and
 the old value kept). Non-finite floats are always refused.
 """
+
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
 from typing import Any, Callable
 
-from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult
+from rcl_interfaces.msg import (
+    FloatingPointRange,
+    IntegerRange,
+    ParameterDescriptor,
+    SetParametersResult,
+)
 from rclpy.exceptions import InvalidParameterTypeException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -19,8 +25,11 @@ from rclpy.parameter import Parameter
 from geograsp_core.config_fields import parameter_fields
 from geograsp_core.errors import GeograspError
 
-_EMPTY_ARRAY_TYPES = {str: Parameter.Type.STRING_ARRAY, float: Parameter.Type.DOUBLE_ARRAY,
-                      int: Parameter.Type.INTEGER_ARRAY}
+_EMPTY_ARRAY_TYPES = {
+    str: Parameter.Type.STRING_ARRAY,
+    float: Parameter.Type.DOUBLE_ARRAY,
+    int: Parameter.Type.INTEGER_ARRAY,
+}
 
 
 class ParameterError(GeograspError):
@@ -35,9 +44,11 @@ class ParamSpec:
     unit: str = ""
     min_value: float | None = None
     max_value: float | None = None
-    read_only: bool = True        # most parameters shape the node at start-up
+    read_only: bool = True  # most parameters shape the node at start-up
     choices: tuple[str, ...] = ()
-    item_type: type | None = None  # element type of a list parameter whose default is empty (str or float)
+    item_type: type | None = (
+        None  # element type of a list parameter whose default is empty (str or float)
+    )
 
     def descriptor(self) -> ParameterDescriptor:
         text = self.description + (f" [{self.unit}]" if self.unit else "")
@@ -48,20 +59,29 @@ class ParamSpec:
             if isinstance(self.default, bool):
                 pass
             elif isinstance(self.default, int):
-                desc.integer_range = [IntegerRange(from_value=int(self.min_value), to_value=int(self.max_value), step=0)]
+                desc.integer_range = [
+                    IntegerRange(
+                        from_value=int(self.min_value), to_value=int(self.max_value), step=0
+                    )
+                ]
             elif isinstance(self.default, float):
-                desc.floating_point_range = [FloatingPointRange(from_value=float(self.min_value),
-                                                                to_value=float(self.max_value), step=0.0)]
+                desc.floating_point_range = [
+                    FloatingPointRange(
+                        from_value=float(self.min_value), to_value=float(self.max_value), step=0.0
+                    )
+                ]
         return desc
 
     def check(self, value: Any) -> str | None:
-        """The reason ``value`` is invalid, or None."""
+        """Return the reason ``value`` is invalid, or None."""
         expected = type(self.default)
         if expected is float and isinstance(value, int) and not isinstance(value, bool):
             value = float(value)
         if expected is bool and not isinstance(value, bool):
             return f"{self.name}: expected a boolean, got {value!r}"
-        if expected in (int, float) and (isinstance(value, bool) or not isinstance(value, (int, float))):
+        if expected in (int, float) and (
+            isinstance(value, bool) or not isinstance(value, (int, float))
+        ):
             return f"{self.name}: expected a number, got {value!r}"
         if expected is str and not isinstance(value, str):
             return f"{self.name}: expected a string, got {value!r}"
@@ -69,8 +89,11 @@ class ParamSpec:
             if not isinstance(value, (list, tuple)):
                 return f"{self.name}: expected a list, got {value!r}"
             items = list(value)
-            if self.item_type is not None and not all(isinstance(v, self.item_type) or (
-                    self.item_type is float and isinstance(v, int) and not isinstance(v, bool)) for v in items):
+            if self.item_type is not None and not all(
+                isinstance(v, self.item_type)
+                or (self.item_type is float and isinstance(v, int) and not isinstance(v, bool))
+                for v in items
+            ):
                 return f"{self.name}: expected a list of {self.item_type.__name__}, got {value!r}"
         elif isinstance(value, (int, float)) and not isinstance(value, bool):
             items = [value]
@@ -79,47 +102,82 @@ class ParamSpec:
         for item in items:
             if isinstance(item, float) and not math.isfinite(item):
                 return f"{self.name}: value must be finite, got {item}"
-            if self.min_value is not None and isinstance(item, (int, float)) and item < self.min_value:
-                return f"{self.name}: {item} is below the minimum {self.min_value} {self.unit}".rstrip()
-            if self.max_value is not None and isinstance(item, (int, float)) and item > self.max_value:
-                return f"{self.name}: {item} is above the maximum {self.max_value} {self.unit}".rstrip()
+            if (
+                self.min_value is not None
+                and isinstance(item, (int, float))
+                and item < self.min_value
+            ):
+                limit = f"{self.min_value} {self.unit}".rstrip()
+                return f"{self.name}: {item} is below the minimum {limit}"
+            if (
+                self.max_value is not None
+                and isinstance(item, (int, float))
+                and item > self.max_value
+            ):
+                limit = f"{self.max_value} {self.unit}".rstrip()
+                return f"{self.name}: {item} is above the maximum {limit}"
         if self.choices and value not in self.choices:
             return f"{self.name}: {value!r} is not one of {', '.join(self.choices)}"
         return None
 
 
 def specs_of(config_class) -> list[ParamSpec]:
-    """The parameter declarations of the fields of ``config_class`` made with
-    :func:`geograsp_core.config_fields.parameter` (their defaults, units, ranges and runtime flags)."""
-    return [ParamSpec(name, default, info.description, info.unit, info.min_value, info.max_value,
-                      read_only=info.read_only) for name, default, info in parameter_fields(config_class)]
+    """Return the parameter declarations of the fields of ``config_class``.
+
+    The parameter declarations of the fields of ``config_class`` made with
+    :func:`geograsp_core.config_fields.parameter` (their defaults, units, ranges and runtime
+    flags).
+    """
+    return [
+        ParamSpec(
+            name,
+            default,
+            info.description,
+            info.unit,
+            info.min_value,
+            info.max_value,
+            read_only=info.read_only,
+        )
+        for name, default, info in parameter_fields(config_class)
+    ]
 
 
-def declare_parameters(node: Node, specs: list[ParamSpec],
-                       on_change: Callable[[dict[str, Any]], None] | None = None) -> dict[str, Any]:
+def declare_parameters(
+    node: Node, specs: list[ParamSpec], on_change: Callable[[dict[str, Any]], None] | None = None
+) -> dict[str, Any]:
     """Declare ``specs`` on ``node``, validate the start-up values and install the runtime check.
 
-    Returns ``{name: value}``. ``on_change`` receives accepted runtime changes. Raises ParameterError.
+    Returns ``{name: value}``. ``on_change`` receives accepted runtime changes. Raises
+    ParameterError.
     """
     by_name = {spec.name: spec for spec in specs}
     values: dict[str, Any] = {}
     for spec in specs:
         default = list(spec.default) if isinstance(spec.default, tuple) else spec.default
         if isinstance(default, list) and not default and spec.item_type is not None:
-            # an empty list has no ROS type of its own: declare the array type, unset unless overridden
+            # an empty list has no ROS type of its own: declare the array type, unset unless
+            # overridden
             default = _EMPTY_ARRAY_TYPES[spec.item_type]
         try:
-            param = node.declare_parameter(spec.name, default, spec.descriptor(), ignore_override=False)
+            param = node.declare_parameter(
+                spec.name, default, spec.descriptor(), ignore_override=False
+            )
         except InvalidParameterTypeException as exc:
             param = _declare_with_coerced_override(node, spec, default, exc)
         value = param.value
         if value is None and isinstance(spec.default, (list, tuple)):
             value = []
-        if isinstance(spec.default, float) and isinstance(value, int) and not isinstance(value, bool):
+        if (
+            isinstance(spec.default, float)
+            and isinstance(value, int)
+            and not isinstance(value, bool)
+        ):
             value = float(value)
         reason = spec.check(value)
         if reason is not None:
-            raise ParameterError(f"invalid start-up parameter of node '{node.get_name()}': {reason}")
+            raise ParameterError(
+                f"invalid start-up parameter of node '{node.get_name()}': {reason}"
+            )
         values[spec.name] = value
 
     def validate(params: list[Parameter]) -> SetParametersResult:
@@ -141,16 +199,26 @@ def declare_parameters(node: Node, specs: list[ParamSpec],
     return values
 
 
-def _declare_with_coerced_override(node: Node, spec: ParamSpec, default: Any,
-                                   error: InvalidParameterTypeException) -> Parameter:
-    """An override of the wrong type: an integer for a float parameter (``control_rate:=1000``) is taken as
-    that float; anything else is refused naming the parameter. The overrides live in rclpy's Node
-    (``_parameter_overrides``, no public accessor in Jazzy); without it the type error is reported."""
+def _declare_with_coerced_override(
+    node: Node, spec: ParamSpec, default: Any, error: InvalidParameterTypeException
+) -> Parameter:
+    """Declare a parameter whose override has the wrong type.
+
+    An integer for a float parameter (``control_rate:=1000``) is taken as that float; anything else
+    is refused naming the parameter. The overrides live in rclpy's Node (``_parameter_overrides``,
+    no public accessor in Jazzy); without it the type error is reported.
+    """
     overrides = getattr(node, "_parameter_overrides", None)
     given = overrides.get(spec.name) if isinstance(overrides, dict) else None
-    if isinstance(spec.default, float) and given is not None and given.type_ == Parameter.Type.INTEGER:
+    if (
+        isinstance(spec.default, float)
+        and given is not None
+        and given.type_ == Parameter.Type.INTEGER
+    ):
         overrides[spec.name] = Parameter(spec.name, Parameter.Type.DOUBLE, float(given.value))
         return node.declare_parameter(spec.name, default, spec.descriptor(), ignore_override=False)
     value = given.value if given is not None else "?"
-    raise ParameterError(f"invalid start-up parameter of node '{node.get_name()}': {spec.name}: expected "
-                         f"{type(spec.default).__name__}, got {value!r}") from error
+    raise ParameterError(
+        f"invalid start-up parameter of node '{node.get_name()}': {spec.name}: expected "
+        f"{type(spec.default).__name__}, got {value!r}"
+    ) from error

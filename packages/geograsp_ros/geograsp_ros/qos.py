@@ -1,45 +1,83 @@
 """QoS profiles of the geograsp graph (see the README topic table)."""
+
 from __future__ import annotations
 
 from rclpy.duration import Duration
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, LivelinessPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.qos import (
+    DurabilityPolicy,
+    HistoryPolicy,
+    LivelinessPolicy,
+    QoSProfile,
+    ReliabilityPolicy,
+)
 
-# Every data stream (joint states, ground truth, sensor frames, commands, diagnostics): reliable, so the
-# recorder and the controller see every message, with a deep queue (the recorder may trail the graph by
-# up to its lockstep lag), and transient local: a reader matched after the first messages still receives
-# them from the writer's history. The lockstep then never waits for a message that went out before
-# discovery matched its reader, the recording holds every topic from its first message, and a restarted
-# node picks up where the graph is. Volatile subscribers (ros2 topic echo, Foxglove) are compatible; a
-# publisher into these topics must offer transient local (``ros2 topic pub --qos-durability transient_local``).
-STREAM = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=200, reliability=ReliabilityPolicy.RELIABLE,
-                    durability=DurabilityPolicy.TRANSIENT_LOCAL)
+# Every data stream (joint states, ground truth, sensor frames, commands, diagnostics): reliable,
+# so the recorder and the controller see every message, with a deep queue (the recorder may trail
+# the graph by up to its lockstep lag), and transient local: a reader matched after the first
+# messages still receives them from the writer's history. The lockstep then never waits for a
+# message that went out before discovery matched its reader, the recording holds every topic from
+# its first message, and a restarted node picks up where the graph is. Volatile subscribers (ros2
+# topic echo, Foxglove) are compatible; a publisher into these topics must offer transient local
+# (``ros2 topic pub --qos-durability transient_local``).
+STREAM = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST,
+    depth=200,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.TRANSIENT_LOCAL,
+)
 
-# The control path's sensor stream (/optotrak/object_pose): STREAM plus the middleware's own watchdogs.
-# Liveliness AUTOMATIC with a lease of TRACKER_LEASE: the participant asserts it, so a killed or frozen
-# bridge process is detected one lease after its last assertion whether or not it had data to send; a
-# deadline of TRACKER_DEADLINE between messages is counted when missed. Publisher and subscriber must
-# both use this profile (a subscriber asking for a shorter lease or deadline than offered is incompatible;
-# one that asks for none, like the recorder's, is compatible).
-TRACKER_LEASE = 0.2        # s (stalls of the whole 2-core machine reach ~110 ms; a shorter lease cries wolf)
-TRACKER_DEADLINE = 0.05    # s (the bridge publishes every 2 ms)
-TRACKED_STREAM = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=200, reliability=ReliabilityPolicy.RELIABLE,
-                            durability=DurabilityPolicy.TRANSIENT_LOCAL, liveliness=LivelinessPolicy.AUTOMATIC,
-                            liveliness_lease_duration=Duration(seconds=TRACKER_LEASE),
-                            deadline=Duration(seconds=TRACKER_DEADLINE))
+# The control path's sensor stream (/optotrak/object_pose): STREAM plus the middleware's own
+# watchdogs. Liveliness AUTOMATIC with a lease of TRACKER_LEASE: the participant asserts it, so a
+# killed or frozen bridge process is detected one lease after its last assertion whether or not it
+# had data to send; a deadline of TRACKER_DEADLINE between messages is counted when missed.
+# Publisher and subscriber must both use this profile (a subscriber asking for a shorter lease or
+# deadline than offered is incompatible; one that asks for none, like the recorder's, is
+# compatible).
+TRACKER_LEASE = (
+    0.2  # s (stalls of the whole 2-core machine reach ~110 ms; a shorter lease cries wolf)
+)
+TRACKER_DEADLINE = 0.05  # s (the bridge publishes every 2 ms)
+TRACKED_STREAM = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST,
+    depth=200,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.TRANSIENT_LOCAL,
+    liveliness=LivelinessPolicy.AUTOMATIC,
+    liveliness_lease_duration=Duration(seconds=TRACKER_LEASE),
+    deadline=Duration(seconds=TRACKER_DEADLINE),
+)
 
-# A subscriber that only needs the newest value (joint states for a sensor model, the object truth): the
-# middleware keeps one message, so Python deserializes only the newest, not every 1 kHz sample.
-LATEST = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=ReliabilityPolicy.RELIABLE,
-                    durability=DurabilityPolicy.VOLATILE)
+# A subscriber that only needs the newest value (joint states for a sensor model, the object
+# truth): the middleware keeps one message, so Python deserializes only the newest, not every 1 kHz
+# sample.
+LATEST = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST,
+    depth=1,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.VOLATILE,
+)
 
 # Low-rate state that a late joiner must see (task status, e-stop): latched.
-LATCHED = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.RELIABLE,
-                     durability=DurabilityPolicy.TRANSIENT_LOCAL)
+LATCHED = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST,
+    depth=10,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.TRANSIENT_LOCAL,
+)
 
-# /clock: reliable and transient local like the streams (a best-effort volatile subscriber, the rosgraph
-# default, is compatible).
-CLOCK = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.RELIABLE,
-                   durability=DurabilityPolicy.TRANSIENT_LOCAL)
-# /tf_static and /robot_description as tf2 and robot_state_publisher publish them: latched, the newest one
-STATIC = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=ReliabilityPolicy.RELIABLE,
-                    durability=DurabilityPolicy.TRANSIENT_LOCAL)
+# /clock: reliable and transient local like the streams (a best-effort volatile subscriber, the
+# rosgraph default, is compatible).
+CLOCK = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST,
+    depth=10,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.TRANSIENT_LOCAL,
+)
+# /tf_static and /robot_description as tf2 and robot_state_publisher publish them: latched, the
+# newest one
+STATIC = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST,
+    depth=1,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.TRANSIENT_LOCAL,
+)

@@ -1,10 +1,13 @@
-"""Pick a ROS_DOMAIN_ID no other geograsp run on this machine is using (so runs never hear each other).
+"""Pick a ROS_DOMAIN_ID no other geograsp run on this machine is using.
 
-A domain is taken by holding an exclusive ``flock`` on ``$TMPDIR/geograsp-domains/<id>.lock`` for the
-lifetime of the returned :class:`DomainLease`; the lock disappears with the process, even on SIGKILL.
-IDs 1-101 are used (0 is everyone's default; 101 is the highest ID whose DDS ports are valid on Linux
-for many participants per domain).
+So runs never hear each other.
+
+A domain is taken by holding an exclusive ``flock`` on ``$TMPDIR/geograsp-domains/<id>.lock`` for
+the lifetime of the returned :class:`DomainLease`; the lock disappears with the process, even on
+SIGKILL. IDs 1-101 are used (0 is everyone's default; 101 is the highest ID whose DDS ports are
+valid on Linux for many participants per domain).
 """
+
 from __future__ import annotations
 
 import fcntl
@@ -60,11 +63,16 @@ def try_lease(domain_id: int) -> DomainLease | None:
 
 
 def lease_free_domain(start: int | None = None) -> DomainLease:
-    """Lease the first free domain, scanning from ``start`` (default: derived from the pid, to spread runs)."""
+    """Lease the first free domain, scanning from ``start``.
+
+    Default: derived from the pid, to spread runs.
+    """
     span = LAST_DOMAIN - FIRST_DOMAIN + 1
     first = (os.getpid() % span) if start is None else (start - FIRST_DOMAIN) % span
     for k in range(span):
         lease = try_lease(FIRST_DOMAIN + (first + k) % span)
         if lease is not None:
             return lease
-    raise NoFreeDomain(f"all ROS domains {FIRST_DOMAIN}-{LAST_DOMAIN} are in use by other geograsp runs")
+    raise NoFreeDomain(
+        f"all ROS domains {FIRST_DOMAIN}-{LAST_DOMAIN} are in use by other geograsp runs"
+    )

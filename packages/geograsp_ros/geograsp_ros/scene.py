@@ -1,11 +1,12 @@
-"""The 3D scene as ``visualization_msgs/MarkerArray``, which Foxglove's 3D panel (and RViz) render as is.
+"""The 3D scene as ``visualization_msgs/MarkerArray``, as Foxglove and RViz render it.
 
 Each node draws what it knows, on its own ``*/scene`` topic: the simulator the true object, the
 OPTOTRAK bridge the markers it sees, the IR node each sensor's ray coloured by its voltage, the
 controller its estimate with the covariance ellipsoid, the grasp surface and the desired hand pose.
-Markers are stamped with simulated time; a marker in a link or object frame is ``frame_locked`` so that
-it moves with the transform tree (``/tf``). Positions are in m, colours RGBA in [0, 1].
+Markers are stamped with simulated time; a marker in a link or object frame is ``frame_locked`` so
+that it moves with the transform tree (``/tf``). Positions are in m, colours RGBA in [0, 1].
 """
+
 from __future__ import annotations
 
 import math
@@ -21,11 +22,11 @@ from .stamps import from_ns
 
 Rgba = tuple[float, float, float, float]
 
-BALL = (0.95, 0.45, 0.10, 1.0)           # the true object
-ESTIMATE = (0.20, 0.55, 0.95, 0.6)       # the controller's estimate
+BALL = (0.95, 0.45, 0.10, 1.0)  # the true object
+ESTIMATE = (0.20, 0.55, 0.95, 0.6)  # the controller's estimate
 COVARIANCE = (0.20, 0.55, 0.95, 0.25)
 SURFACE = (0.30, 0.80, 0.40, 0.25)
-MARKERS = (0.10, 0.90, 0.20, 1.0)        # OPTOTRAK markers seen
+MARKERS = (0.10, 0.90, 0.20, 1.0)  # OPTOTRAK markers seen
 
 
 def _base(ns: str, marker_id: int, frame: str, stamp_ns: int, kind: int, rgba: Rgba) -> Marker:
@@ -48,17 +49,31 @@ def _place(m: Marker, T: np.ndarray) -> None:
     m.pose.orientation.x, m.pose.orientation.y, m.pose.orientation.z, m.pose.orientation.w = q
 
 
-def sphere(ns: str, marker_id: int, frame: str, stamp_ns: int, centre, diameter: float, rgba: Rgba) -> Marker:
+def sphere(
+    ns: str, marker_id: int, frame: str, stamp_ns: int, centre, diameter: float, rgba: Rgba
+) -> Marker:
     m = _base(ns, marker_id, frame, stamp_ns, Marker.SPHERE, rgba)
     m.pose.position.x, m.pose.position.y, m.pose.position.z = (float(v) for v in centre)
     m.scale.x = m.scale.y = m.scale.z = float(diameter)
     return m
 
 
-def ellipsoid(ns: str, marker_id: int, frame: str, stamp_ns: int, centre, covariance, rgba: Rgba,
-              sigmas: float = 3.0, min_diameter: float = 1e-4) -> Marker:
-    """The ``sigmas``-sigma ellipsoid of a 3x3 position covariance (m^2) at ``centre``; a covariance that is
-    not finite and symmetric positive semi-definite draws nothing (an empty DELETE marker)."""
+def ellipsoid(
+    ns: str,
+    marker_id: int,
+    frame: str,
+    stamp_ns: int,
+    centre,
+    covariance,
+    rgba: Rgba,
+    sigmas: float = 3.0,
+    min_diameter: float = 1e-4,
+) -> Marker:
+    """Return the ``sigmas``-sigma ellipsoid of a 3x3 position covariance (m^2) at ``centre``.
+
+    A covariance that is not finite and symmetric positive semi-definite draws nothing (an empty
+    DELETE marker).
+    """
     C = np.asarray(covariance, dtype=float).reshape(3, 3)
     m = _base(ns, marker_id, frame, stamp_ns, Marker.SPHERE, rgba)
     if not np.all(np.isfinite(C)) or not np.allclose(C, C.T, atol=1e-12):
@@ -74,13 +89,22 @@ def ellipsoid(ns: str, marker_id: int, frame: str, stamp_ns: int, centre, covari
     T[:3, :3] = vectors
     T[:3, 3] = np.asarray(centre, dtype=float)
     _place(m, T)
-    m.scale.x, m.scale.y, m.scale.z = (max(min_diameter, 2.0 * sigmas * math.sqrt(max(v, 0.0))) for v in values)
+    m.scale.x, m.scale.y, m.scale.z = (
+        max(min_diameter, 2.0 * sigmas * math.sqrt(max(v, 0.0))) for v in values
+    )
     return m
 
 
-def axes(ns: str, first_id: int, frame: str, stamp_ns: int, T: np.ndarray, length: float = 0.08,
-         width: float = 0.006) -> list[Marker]:
-    """A pose as three arrows along its x (red), y (green) and z (blue) axes."""
+def axes(
+    ns: str,
+    first_id: int,
+    frame: str,
+    stamp_ns: int,
+    T: np.ndarray,
+    length: float = 0.08,
+    width: float = 0.006,
+) -> list[Marker]:
+    """Return a pose as three arrows along its x (red), y (green) and z (blue) axes."""
     out = []
     for k, rgba in enumerate(((0.9, 0.1, 0.1, 1.0), (0.1, 0.8, 0.1, 1.0), (0.1, 0.3, 0.95, 1.0))):
         m = _base(ns, first_id + k, frame, stamp_ns, Marker.ARROW, rgba)
@@ -91,8 +115,10 @@ def axes(ns: str, first_id: int, frame: str, stamp_ns: int, T: np.ndarray, lengt
     return out
 
 
-def segments(ns: str, marker_id: int, frame: str, stamp_ns: int, pairs, colours, width: float = 0.004) -> Marker:
-    """Line segments (p, q) with one colour each (a LINE_LIST, colours per vertex)."""
+def segments(
+    ns: str, marker_id: int, frame: str, stamp_ns: int, pairs, colours, width: float = 0.004
+) -> Marker:
+    """Return a LINE_LIST marker of segments from p to q, one colour each (per vertex)."""
     m = _base(ns, marker_id, frame, stamp_ns, Marker.LINE_LIST, (1.0, 1.0, 1.0, 1.0))
     m.scale.x = width
     for (p, q), rgba in zip(pairs, colours):
@@ -103,7 +129,9 @@ def segments(ns: str, marker_id: int, frame: str, stamp_ns: int, pairs, colours,
     return m
 
 
-def points(ns: str, marker_id: int, frame: str, stamp_ns: int, centres, diameter: float, rgba: Rgba) -> Marker:
+def points(
+    ns: str, marker_id: int, frame: str, stamp_ns: int, centres, diameter: float, rgba: Rgba
+) -> Marker:
     """Spheres of one size and colour (a SPHERE_LIST); no centres draws nothing."""
     m = _base(ns, marker_id, frame, stamp_ns, Marker.SPHERE_LIST, rgba)
     m.scale.x = m.scale.y = m.scale.z = float(diameter)
@@ -113,9 +141,21 @@ def points(ns: str, marker_id: int, frame: str, stamp_ns: int, centres, diameter
     return m
 
 
-def plane(ns: str, marker_id: int, frame: str, stamp_ns: int, normal, point, size: float, rgba: Rgba,
-          thickness: float = 0.002) -> Marker:
-    """A square ``size`` m wide of the plane through ``point`` with unit ``normal`` (a thin box)."""
+def plane(
+    ns: str,
+    marker_id: int,
+    frame: str,
+    stamp_ns: int,
+    normal,
+    point,
+    size: float,
+    rgba: Rgba,
+    thickness: float = 0.002,
+) -> Marker:
+    """Return a square ``size`` m wide of the plane through ``point`` with unit ``normal``.
+
+    A thin box.
+    """
     n = np.asarray(normal, dtype=float)
     n = n / np.linalg.norm(n)
     helper = np.array([1.0, 0.0, 0.0]) if abs(n[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
@@ -131,8 +171,16 @@ def plane(ns: str, marker_id: int, frame: str, stamp_ns: int, normal, point, siz
     return m
 
 
-def text(ns: str, marker_id: int, frame: str, stamp_ns: int, position, words: str, rgba: Rgba = (1, 1, 1, 1),
-         height: float = 0.04) -> Marker:
+def text(
+    ns: str,
+    marker_id: int,
+    frame: str,
+    stamp_ns: int,
+    position,
+    words: str,
+    rgba: Rgba = (1, 1, 1, 1),
+    height: float = 0.04,
+) -> Marker:
     m = _base(ns, marker_id, frame, stamp_ns, Marker.TEXT_VIEW_FACING, rgba)
     m.pose.position.x, m.pose.position.y, m.pose.position.z = (float(v) for v in position)
     m.scale.z = height

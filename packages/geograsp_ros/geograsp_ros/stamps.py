@@ -3,6 +3,7 @@
 Stamps are simulated (or robot) time. Seconds come from integer nanoseconds through
 :func:`~geograsp_core.sim_clock.seconds` only, so every process computes the same float.
 """
+
 from __future__ import annotations
 
 import math
@@ -22,7 +23,7 @@ def to_seconds(stamp: Time) -> float:
 
 
 def from_ns(ns: int) -> Time:
-    """The stamp of an integer nanosecond time (>= 0)."""
+    """Return the stamp of an integer nanosecond time (>= 0)."""
     sec, nanosec = split_ns(ns)
     return Time(sec=sec, nanosec=nanosec)
 

@@ -1,4 +1,5 @@
 """``geometry_msgs/TransformStamped`` and ``tf2_msgs/TFMessage`` from 4x4 rigid transforms."""
+
 from __future__ import annotations
 
 import numpy as np
@@ -11,7 +12,7 @@ from .stamps import from_ns
 
 
 def transform_stamped(stamp_ns: int, parent: str, child: str, T: np.ndarray) -> TransformStamped:
-    """The transform of frame ``child`` in frame ``parent`` (T: 4x4, m) at ``stamp_ns``."""
+    """Return the transform of frame ``child`` in frame ``parent`` (T: 4x4, m) at ``stamp_ns``."""
     msg = TransformStamped()
     msg.header.stamp = from_ns(stamp_ns)
     msg.header.frame_id = parent

@@ -1,18 +1,21 @@
 """pytest plugin (entry point ``pytest11``): fixtures for integration tests over topics.
 
-- ``domain``: a free ROS domain id, leased for the test (so that parallel tests never hear each other);
+- ``domain``: a free ROS domain id, leased for the test (so that parallel tests never hear each
+  other);
 - ``probe``: a :class:`~geograsp_testing.testing.TopicProbe` node on that domain;
-- ``graph``: a :class:`~geograsp_testing.testing.NodeGraph`; ``graph.start(name, **params)`` starts a node.
-  At teardown every node is stopped, and the test fails if one is left running or exited non-zero.
-  A failing test's report ends with the last lines its nodes logged (section "node logs").
+- ``graph``: a :class:`~geograsp_testing.testing.NodeGraph`; ``graph.start(name, **params)`` starts
+  a node. At teardown every node is stopped, and the test fails if one is left running or exited
+  non-zero. A failing test's report ends with the last lines its nodes logged (section "node
+  logs").
 """
+
 from __future__ import annotations
 
 import pytest
 
 from .testing import IsolatedDomain, NodeGraph, TopicProbe
 
-NODE_LOG_LINES = 200            # the newest lines of the nodes' logs a failing test's report shows
+NODE_LOG_LINES = 200  # the newest lines of the nodes' logs a failing test's report shows
 _GRAPH = pytest.StashKey[NodeGraph]()
 
 
@@ -32,7 +35,10 @@ def probe(domain):
 
 @pytest.fixture
 def graph(domain, request):
-    """Start nodes with graph.start(name, **params). Teardown stops them and checks they all exit 0."""
+    """Start nodes with graph.start(name, **params).
+
+    Teardown stops them and checks they all exit 0.
+    """
     g = NodeGraph(domain)
     request.node.stash[_GRAPH] = g
     yield g
@@ -44,7 +50,7 @@ def graph(domain, request):
 
 @pytest.hookimpl(wrapper=True)
 def pytest_runtest_makereport(item, call):
-    """A failing graph test's report gets what its nodes logged: the reason is usually there."""
+    """Add what a failing graph test's nodes logged to its report."""
     report = yield
     g = item.stash.get(_GRAPH, None)
     if g is not None and report.failed and g.output:

@@ -3,16 +3,17 @@
 - :class:`IsolatedDomain`: leases a ROS_DOMAIN_ID no other geograsp run or test uses.
 - :class:`TopicProbe`: an rclpy node in the test process, on that domain, with its own context;
   :meth:`TopicProbe.collect` waits for messages with a deadline (never a bare sleep).
-- :class:`NodeGraph`: starts chosen nodes as processes on the domain; :meth:`NodeGraph.stop` stops them
-  and returns their exit codes; nothing is left running. The simulator is started in lockstep with the
-  nodes started before it (and any :class:`LockstepProbe`) as its participants.
-- :class:`LockstepProbe`: the test itself takes part in the lockstep. The simulator waits for it at every
-  step of its period, and a callback acts at that exact simulated time (publishes commands, an e-stop),
-  so a test over topics gives the same result however loaded the machine is.
+- :class:`NodeGraph`: starts chosen nodes as processes on the domain; :meth:`NodeGraph.stop` stops
+  them and returns their exit codes; nothing is left running. The simulator is started in lockstep
+  with the nodes started before it (and any :class:`LockstepProbe`) as its participants.
+- :class:`LockstepProbe`: the test itself takes part in the lockstep. The simulator waits for it at
+  every step of its period, and a callback acts at that exact simulated time (publishes commands,
+  an e-stop), so a test over topics gives the same result however loaded the machine is.
 - :func:`run_runner`: runs ``run.py`` as a subprocess with a timeout.
 
 ``test/conftest.py`` wraps these as pytest fixtures (``domain``, ``probe``, ``graph``).
 """
+
 from __future__ import annotations
 
 import sys
@@ -54,7 +55,11 @@ class TopicProbe:
 
     def __init__(self, domain_id: int, name: str = "test_probe") -> None:
         self.context = Context()
-        rclpy.init(context=self.context, domain_id=domain_id, signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
+        rclpy.init(
+            context=self.context,
+            domain_id=domain_id,
+            signal_handler_options=rclpy.signals.SignalHandlerOptions.NO,
+        )
         self.node = Node(name, context=self.context)
         self._executor = SingleThreadedExecutor(context=self.context)
         self._executor.add_node(self.node)
@@ -70,12 +75,19 @@ class TopicProbe:
             self._executor.spin_once(timeout_sec=0.05)
 
     def subscribe(self, msg_type, topic: str, qos) -> None:
-        """Start keeping every message on ``topic`` (call before the publisher starts to miss nothing). The
-        reader's history is deepened to 100000 messages whatever ``qos`` says: a probe is not part of the
-        lockstep, and a simulation running several times faster than real time must not overflow it while
-        the test process is busy."""
-        qos = QoSProfile(history=qos.history, depth=max(qos.depth, 100_000), reliability=qos.reliability,
-                         durability=qos.durability)
+        """Start keeping every message on ``topic``.
+
+        Call before the publisher starts to miss nothing. The reader's history is deepened to
+        100000 messages whatever ``qos`` says: a probe is not part of the lockstep, and a
+        simulation running several times faster than real time must not overflow it while the test
+        process is busy.
+        """
+        qos = QoSProfile(
+            history=qos.history,
+            depth=max(qos.depth, 100_000),
+            reliability=qos.reliability,
+            durability=qos.durability,
+        )
         with self._lock:
             self._messages.setdefault(topic, [])
 
@@ -89,14 +101,22 @@ class TopicProbe:
         with self._lock:
             return list(self._messages.get(topic, []))
 
-    def collect(self, topic: str, count: int, timeout: float, where: Callable[[Any], bool] | None = None) -> list:
-        """Wait until ``count`` messages (matching ``where``) arrived on ``topic``; raise DeadlineExceeded."""
+    def collect(
+        self, topic: str, count: int, timeout: float, where: Callable[[Any], bool] | None = None
+    ) -> list:
+        """Wait until ``count`` messages (matching ``where``) arrived on ``topic``.
+
+        Raise DeadlineExceeded.
+        """
+
         def matching() -> list:
             msgs = self.messages(topic)
             return [m for m in msgs if where(m)] if where else msgs
 
         if not wait_for(lambda: len(matching()) >= count, timeout):
-            raise DeadlineExceeded(f"{topic}: {len(matching())} of {count} messages within {timeout} s")
+            raise DeadlineExceeded(
+                f"{topic}: {len(matching())} of {count} messages within {timeout} s"
+            )
         return matching()
 
     def publisher(self, msg_type, topic: str, qos):
@@ -104,8 +124,10 @@ class TopicProbe:
 
     def wait_for_subscribers(self, topic: str, count: int, timeout: float) -> None:
         if not wait_for(lambda: self.node.count_subscribers(topic) >= count, timeout):
-            raise DeadlineExceeded(f"{topic}: {self.node.count_subscribers(topic)} of {count} subscribers "
-                                   f"within {timeout} s")
+            raise DeadlineExceeded(
+                f"{topic}: {self.node.count_subscribers(topic)} of {count} subscribers "
+                f"within {timeout} s"
+            )
 
     def close(self) -> None:
         for stepper in list(self.steppers):
@@ -123,17 +145,22 @@ class NodeGraph:
         self.domain_id = domain_id
         self.procs: list[NodeProcess] = []
         self.output: list[str] = []
-        self.participants: list[str] = []          # lockstep participants the simulator must wait for
+        self.participants: list[str] = []  # lockstep participants the simulator must wait for
         self._log = log or self.output.append
 
     def start(self, name: str, **params) -> NodeProcess:
-        """Start node ``name`` with ``params``. The simulator gets, unless given, the lockstep participants
-        started so far (start it last, as run.py does)."""
+        """Start node ``name`` with ``params``.
+
+        The simulator gets, unless given, the lockstep participants started so far (start it last,
+        as run.py does).
+        """
         if name in PARTICIPANT_NODES:
             self.participants.append(f"/{name}")
         if name == "sarcos_sim":
             params.setdefault("lockstep_participants", list(self.participants))
-        proc = start_node(spec_of(name), self.domain_id, params, log=self._log, python=sys.executable)
+        proc = start_node(
+            spec_of(name), self.domain_id, params, log=self._log, python=sys.executable
+        )
         self.procs.append(proc)
         return proc
 
@@ -149,21 +176,31 @@ class NodeGraph:
 class Step:
     """One step the simulator waited for a :class:`LockstepProbe` at."""
 
-    t: float                 # simulated time, s
+    t: float  # simulated time, s
     stamp_ns: int
-    joint_state: Any         # sensor_msgs/JointState of that step
+    joint_state: Any  # sensor_msgs/JointState of that step
 
 
 class LockstepProbe:
-    """The test as a lockstep participant with a period: at every step of it the simulator waits until
-    ``on_step(step)`` has run. ``on_step`` returns the messages to send at that step, as (publisher,
-    message) pairs. A joint command on :attr:`commands` (stamped with the step by the probe) is the probe's
-    answer for the step, so the simulator applies it at exactly that step; without one the probe answers
-    with an acknowledgement. Other messages (an e-stop) arrive when the middleware delivers them, as an
-    operator's would. Create it before starting the simulator (it registers with the graph's participants)."""
+    """The test as a lockstep participant with a period.
 
-    def __init__(self, probe: TopicProbe, graph: NodeGraph, period: float, on_step: Callable[[Step], list],
-                 name: str = "test_stepper") -> None:
+    At every step of it the simulator waits until ``on_step(step)`` has run. ``on_step`` returns
+    the messages to send at that step, as (publisher, message) pairs. A joint command on
+    :attr:`commands` (stamped with the step by the probe) is the probe's answer for the step, so
+    the simulator applies it at exactly that step; without one the probe answers with an
+    acknowledgement. Other messages (an e-stop) arrive when the middleware delivers them, as an
+    operator's would. Create it before starting the simulator (it registers with the graph's
+    participants).
+    """
+
+    def __init__(
+        self,
+        probe: TopicProbe,
+        graph: NodeGraph,
+        period: float,
+        on_step: Callable[[Step], list],
+        name: str = "test_stepper",
+    ) -> None:
         from grasp_msgs.msg import LockstepAck
         from sensor_msgs.msg import JointState
         from trajectory_msgs.msg import JointTrajectory
@@ -174,8 +211,12 @@ class LockstepProbe:
         self.node = Node(name, context=probe.context)
         self._ack = self.node.create_publisher(LockstepAck, f"/{name}/ack", STREAM)
         self.commands = self.node.create_publisher(JointTrajectory, topics.JOINT_COMMAND, STREAM)
-        self._registration = register_participant(self.node, [self._ack, self.commands], period_ns=self.period_ns)
-        self._states = self.node.create_subscription(JointState, topics.JOINT_STATES, lambda _m: None, STREAM)
+        self._registration = register_participant(
+            self.node, [self._ack, self.commands], period_ns=self.period_ns
+        )
+        self._states = self.node.create_subscription(
+            JointState, topics.JOINT_STATES, lambda _m: None, STREAM
+        )
         self.steps: list[Step] = []
         self.error: BaseException | None = None
         self._done = threading.Event()
@@ -208,7 +249,8 @@ class LockstepProbe:
                     waitset.clear_entities()
                     waitset.add_subscription(self._states.handle)
                     waitset.wait(50_000_000)
-                # the simulator sends the joint state of every barrier step: the probe's steps are among them
+                # the simulator sends the joint state of every barrier step: the probe's steps are
+                # among them
                 for msg in self._take(self._states):
                     ns = to_ns(msg.header.stamp)
                     if ns % self.period_ns or (self.steps and ns <= self.steps[-1].stamp_ns):
@@ -221,8 +263,12 @@ class LockstepProbe:
                             answered = True
                         publisher.publish(message)
                     if not answered:
-                        self._ack.publish(LockstepAck(header=Header(stamp=from_ns(ns)),
-                                                      participant=self.node.get_fully_qualified_name()))
+                        self._ack.publish(
+                            LockstepAck(
+                                header=Header(stamp=from_ns(ns)),
+                                participant=self.node.get_fully_qualified_name(),
+                            )
+                        )
                     self.steps.append(step)
         except BaseException as exc:  # noqa: BLE001 - re-raised in the test by check()
             self.error = exc
@@ -230,7 +276,9 @@ class LockstepProbe:
     def check(self) -> None:
         """Re-raise, in the test, an exception raised by ``on_step``."""
         if self.error is not None:
-            raise AssertionError(f"the lockstep probe's step failed: {self.error!r}") from self.error
+            raise AssertionError(
+                f"the lockstep probe's step failed: {self.error!r}"
+            ) from self.error
 
     def close(self) -> None:
         self._done.set()

@@ -1,11 +1,13 @@
-"""Compiled kernels of the fingertip IR readings (numba, cached on disk): each sensor's ray against the
-object (sphere, box, cylinder: :mod:`ir_proximity.ray_geometry`) and the physical sensor law
-(:mod:`ir_proximity.sensor_physics`), for all sensors of one sample in one call. Each mirrors its
-documented Python counterpart and is tested against it.
+"""Compiled kernels of the fingertip IR readings (numba, cached on disk).
+
+Each sensor's ray against the object (sphere, box, cylinder: :mod:`ir_proximity.ray_geometry`) and
+the physical sensor law (:mod:`ir_proximity.sensor_physics`), for all sensors of one sample in one
+call. Each mirrors its documented Python counterpart and is tested against it.
 
 Shapes: ``SPHERE`` (``radius``), ``BOX`` (edge lengths ``size`` in the object frame), ``CYLINDER``
 (``radius``, ``length`` along the object's z axis). Units: m, rad, V.
 """
+
 from __future__ import annotations
 
 import math
@@ -41,14 +43,22 @@ def ray_sphere(o, d, centre, radius):
         if -b + root < 0.0:
             return math.inf, math.nan
         return 0.0, 0.0
-    hx, hy, hz = o[0] + t * d[0] - centre[0], o[1] + t * d[1] - centre[1], o[2] + t * d[2] - centre[2]
+    hx, hy, hz = (
+        o[0] + t * d[0] - centre[0],
+        o[1] + t * d[1] - centre[1],
+        o[2] + t * d[2] - centre[2],
+    )
     return t, _incidence(d[0], d[1], d[2], hx, hy, hz)
 
 
 @njit(cache=True)
 def _to_object(o, d, centre, R, lo, ld):
     for k in range(3):
-        lo[k] = R[0, k] * (o[0] - centre[0]) + R[1, k] * (o[1] - centre[1]) + R[2, k] * (o[2] - centre[2])
+        lo[k] = (
+            R[0, k] * (o[0] - centre[0])
+            + R[1, k] * (o[1] - centre[1])
+            + R[2, k] * (o[2] - centre[2])
+        )
         ld[k] = R[0, k] * d[0] + R[1, k] * d[1] + R[2, k] * d[2]
 
 
@@ -96,7 +106,9 @@ def ray_cylinder(o, d, centre, R, radius, length):
             t = (-b - math.sqrt(disc)) / a
             if t >= 0.0 and abs(lo[2] + t * ld[2]) <= length / 2:
                 best_t = t
-                best_inc = _incidence(ld[0], ld[1], ld[2], lo[0] + t * ld[0], lo[1] + t * ld[1], 0.0)
+                best_inc = _incidence(
+                    ld[0], ld[1], ld[2], lo[0] + t * ld[0], lo[1] + t * ld[1], 0.0
+                )
     if abs(ld[2]) > 1e-15:
         for cap in (-length / 2, length / 2):
             t = (cap - lo[2]) / ld[2]
@@ -110,20 +122,33 @@ def ray_cylinder(o, d, centre, R, radius, length):
 
 @njit(cache=True)
 def ideal_voltage(distance, incidence, albedo, law):
-    """Noise-free output (V); ``law`` = (gain, lens_offset, near_field, angle_exponent, saturation, ambient)."""
-    gain, lens, near_field, exponent, saturation, ambient = law[0], law[1], law[2], law[3], law[4], law[5]
+    """Return the noise-free output (V).
+
+    ``law`` = (gain, lens_offset, near_field, angle_exponent, saturation, ambient).
+    """
+    gain, lens, near_field, exponent, saturation, ambient = (
+        law[0],
+        law[1],
+        law[2],
+        law[3],
+        law[4],
+        law[5],
+    )
     if not math.isfinite(distance) or not math.isfinite(incidence) or incidence >= math.pi / 2:
         return ambient
-    near = 1.0 - math.exp(-(distance / near_field) ** 2)
+    near = 1.0 - math.exp(-((distance / near_field) ** 2))
     signal = albedo * gain * math.cos(incidence) ** exponent * near / (distance + lens) ** 2
     return ambient + saturation * math.tanh(signal / saturation)
 
 
 @njit(cache=True)
 def ball_voltages(origins, axes, centre, radius, albedo, law, angle_lo, angle_hi, out):
-    """Noise-free voltages (V) of the sensors (origins, axes (n, 3), frame 7) for a ball at ``centre``
+    """Noise-free voltages (V) of the sensors for a ball at ``centre`` (frame 7).
+
+    Noise-free voltages (V) of the sensors (origins, axes (n, 3), frame 7) for a ball at ``centre``
     (frame 7), the incidence clamped to the model's [angle_lo, angle_hi] rad: the physical model's
-    prediction the IR localizer inverts. Returns the first sensor whose ray misses, or -1."""
+    prediction the IR localizer inverts. Returns the first sensor whose ray misses, or -1.
+    """
     for s in range(origins.shape[0]):
         distance, incidence = ray_sphere(origins[s], axes[s], centre, radius)
         if not math.isfinite(distance):
@@ -134,11 +159,30 @@ def ball_voltages(origins, axes, centre, radius, albedo, law, angle_lo, angle_hi
 
 
 @njit(cache=True)
-def readings(q, dh, sensors, shape, centre, R, size, radius, length, albedo, law, limits, noise, volts, in_range,
-             flange):
-    """Every sensor's reading at joints q: ``sensors`` (n, 4, 4) their frames in DH frame 7 (axis +z);
-    ``law`` as :func:`ideal_voltage`; ``limits`` = (electrical min, max, min range, max range); ``noise``
-    (n,) V added to each. Fills ``volts``, ``in_range`` (n,) and ``flange`` (4, 4), the pose of frame 7."""
+def readings(
+    q,
+    dh,
+    sensors,
+    shape,
+    centre,
+    R,
+    size,
+    radius,
+    length,
+    albedo,
+    law,
+    limits,
+    noise,
+    volts,
+    in_range,
+    flange,
+):
+    """Every sensor's reading at joints q.
+
+    ``sensors`` (n, 4, 4) their frames in DH frame 7 (axis +z); ``law`` as :func:`ideal_voltage`;
+    ``limits`` = (electrical min, max, min range, max range); ``noise`` (n,) V added to each. Fills
+    ``volts``, ``in_range`` (n,) and ``flange`` (4, 4), the pose of frame 7.
+    """
     Rf = np.empty((8, 3, 3))
     of = np.empty((8, 3))
     frames(q, dh, Rf, of)
@@ -153,9 +197,17 @@ def readings(q, dh, sensors, shape, centre, R, size, radius, length, albedo, law
     saturation, ambient = law[4], law[5]
     for s in range(sensors.shape[0]):
         for r in range(3):
-            o[r] = of[7, r] + Rf[7, r, 0] * sensors[s, 0, 3] + Rf[7, r, 1] * sensors[s, 1, 3] + \
-                Rf[7, r, 2] * sensors[s, 2, 3]
-            d[r] = Rf[7, r, 0] * sensors[s, 0, 2] + Rf[7, r, 1] * sensors[s, 1, 2] + Rf[7, r, 2] * sensors[s, 2, 2]
+            o[r] = (
+                of[7, r]
+                + Rf[7, r, 0] * sensors[s, 0, 3]
+                + Rf[7, r, 1] * sensors[s, 1, 3]
+                + Rf[7, r, 2] * sensors[s, 2, 3]
+            )
+            d[r] = (
+                Rf[7, r, 0] * sensors[s, 0, 2]
+                + Rf[7, r, 1] * sensors[s, 1, 2]
+                + Rf[7, r, 2] * sensors[s, 2, 2]
+            )
         if shape == SPHERE:
             distance, incidence = ray_sphere(o, d, centre, radius)
         elif shape == BOX:
@@ -175,8 +227,33 @@ def warm_up() -> None:
     sensors = np.tile(np.eye(4), (3, 1, 1))
     law = np.array([3e-4, 0.004, 0.003, 2.0, 4.8, 0.05])
     limits = np.array([0.0, 5.0, 0.005, 0.1])
-    ball_voltages(np.zeros((3, 3)), np.tile(np.array([0.0, 0.0, 1.0]), (3, 1)), np.array([0.0, 0.0, 0.1]), 0.05, 1.0,
-                  law, 0.0, 0.6, np.empty(3))
+    ball_voltages(
+        np.zeros((3, 3)),
+        np.tile(np.array([0.0, 0.0, 1.0]), (3, 1)),
+        np.array([0.0, 0.0, 0.1]),
+        0.05,
+        1.0,
+        law,
+        0.0,
+        0.6,
+        np.empty(3),
+    )
     for shape in (SPHERE, BOX, CYLINDER):
-        readings(np.zeros(7), dh, sensors, shape, np.array([0.0, 0.0, 1.0]), np.eye(3), np.ones(3), 0.05, 0.1, 1.0,
-                 law, limits, np.zeros(3), np.empty(3), np.empty(3, dtype=np.bool_), np.empty((4, 4)))
+        readings(
+            np.zeros(7),
+            dh,
+            sensors,
+            shape,
+            np.array([0.0, 0.0, 1.0]),
+            np.eye(3),
+            np.ones(3),
+            0.05,
+            0.1,
+            1.0,
+            law,
+            limits,
+            np.zeros(3),
+            np.empty(3),
+            np.empty(3, dtype=np.bool_),
+            np.empty((4, 4)),
+        )

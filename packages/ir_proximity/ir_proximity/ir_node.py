@@ -1,16 +1,17 @@
-"""ir_proximity node: fingertip IR voltages from the simulator's ground truth and the physical sensor model.
+"""ir_proximity node: fingertip IR voltages from the ground truth and the sensor model.
 
-Reads ``/sim/ground_truth`` (the simulator's exact state at every physics step, one frame per lockstep
-barrier) and runs the :class:`~ir_proximity.sampler.IrSampler` on it: every ``1/sample_rate`` s of
-simulated time each sensor's axis is cast against the object (shape from the scenario), and distance and
-incidence become a voltage with noise drawn per (seed, node, step). For each ground-truth frame it
-publishes, stamped with the frame's step, ``/ir/proximity`` (grasp_msgs/IrProximity: the readings
-delivered by then, ``latency`` s after they were taken; its lockstep answer) and ``/ir/object_pose``
-(grasp_msgs/ObjectPoseFrame: for a ball, its centre localized from the newest delivered reading alone,
-:mod:`ir_proximity.hand_localization`, in the base frame with its covariance; no sample when the readings
-do not determine it). The controller fuses the latter with the OPTOTRAK samples. It acts on each frame
-once it has it, never on a clock.
+Reads ``/sim/ground_truth`` (the simulator's exact state at every physics step, one frame per
+lockstep barrier) and runs the :class:`~ir_proximity.sampler.IrSampler` on it: every
+``1/sample_rate`` s of simulated time each sensor's axis is cast against the object (shape from the
+scenario), and distance and incidence become a voltage with noise drawn per (seed, node, step). For
+each ground-truth frame it publishes, stamped with the frame's step, ``/ir/proximity``
+(grasp_msgs/IrProximity: the readings delivered by then, ``latency`` s after they were taken; its
+lockstep answer) and ``/ir/object_pose`` (grasp_msgs/ObjectPoseFrame: for a ball, its centre
+localized from the newest delivered reading alone, :mod:`ir_proximity.hand_localization`, in the
+base frame with its covariance; no sample when the readings do not determine it). The controller
+fuses the latter with the OPTOTRAK samples. It acts on each frame once it has it, never on a clock.
 """
+
 from __future__ import annotations
 
 from pathlib import Path
@@ -24,7 +25,14 @@ from geograsp_core.sim_clock import StepClock, StepClockError
 from geograsp_ros import scene, topics
 from geograsp_ros.ground_truth import GroundTruthReader
 from geograsp_ros.lockstep_node import register_participant
-from geograsp_ros.node_runtime import LoopNode, PolledInputs, TrafficStats, WorkLoop, run_node, timed
+from geograsp_ros.node_runtime import (
+    LoopNode,
+    PolledInputs,
+    TrafficStats,
+    WorkLoop,
+    run_node,
+    timed,
+)
 from geograsp_ros.parameters import ParameterError, ParamSpec, declare_parameters
 from geograsp_ros.qos import STREAM
 from geograsp_ros.stamps import from_ns
@@ -33,18 +41,45 @@ from .localize import LocalizationError
 from .model import IrModelError, PolynomialIrModel
 from .sampler import IrFix, IrReading, IrSampler, IrSamplingConfig
 
-WAIT_SLICE = 0.1             # s: a wait for the next frame wakes this often to check for a stop
+WAIT_SLICE = 0.1  # s: a wait for the next frame wakes this often to check for a stop
 
 PARAMS = [
     ParamSpec("scenario_file", "", "Scenario YAML (object shape, albedo); required"),
-    ParamSpec("scene_rate", 25.0, "Rate of /ir/scene, the rays coloured by voltage (simulated time)", "Hz", 0.1,
-              1000.0),
-    ParamSpec("sample_rate", IrSamplingConfig.sample_rate, "Sensor sampling rate (simulated time)", "Hz", 1.0, 5000.0),
-    ParamSpec("latency", IrSamplingConfig.latency, "Delay from a reading to its delivery (the IR sample age)", "s",
-              0.0, 1.0),
+    ParamSpec(
+        "scene_rate",
+        25.0,
+        "Rate of /ir/scene, the rays coloured by voltage (simulated time)",
+        "Hz",
+        0.1,
+        1000.0,
+    ),
+    ParamSpec(
+        "sample_rate",
+        IrSamplingConfig.sample_rate,
+        "Sensor sampling rate (simulated time)",
+        "Hz",
+        1.0,
+        5000.0,
+    ),
+    ParamSpec(
+        "latency",
+        IrSamplingConfig.latency,
+        "Delay from a reading to its delivery (the IR sample age)",
+        "s",
+        0.0,
+        1.0,
+    ),
     ParamSpec("noise_sigma", IrSamplingConfig.noise_sigma, "Voltage noise", "V", 0.0, 1.0),
-    ParamSpec("model_file", "", "IR model for localization (geograsp calibrate ir); empty: the sensor's own law"),
-    ParamSpec("localize", IrSamplingConfig.localize, "Publish /ir/object_pose for a ball localized from the readings"),
+    ParamSpec(
+        "model_file",
+        "",
+        "IR model for localization (geograsp calibrate ir); empty: the sensor's own law",
+    ),
+    ParamSpec(
+        "localize",
+        IrSamplingConfig.localize,
+        "Publish /ir/object_pose for a ball localized from the readings",
+    ),
 ]
 
 
@@ -60,12 +95,16 @@ class IrProximityNode(LoopNode):
         self.arm = load_arm_model()
         self.sensors = self.arm.hand.ir_sensors
         try:
-            self.config = IrSamplingConfig(sample_rate=p["sample_rate"], latency=p["latency"],
-                                           noise_sigma=p["noise_sigma"], localize=p["localize"])
+            self.config = IrSamplingConfig(
+                sample_rate=p["sample_rate"],
+                latency=p["latency"],
+                noise_sigma=p["noise_sigma"],
+                localize=p["localize"],
+            )
             self.model = PolynomialIrModel.load(Path(p["model_file"])) if p["model_file"] else None
         except (ValueError, IrModelError) as exc:
             raise ParameterError(f"ir_proximity: {exc}") from exc
-        self.sampler: IrSampler | None = None      # made when the simulator's step and seed are known
+        self.sampler: IrSampler | None = None  # made when the simulator's step and seed are known
         self.pub = self.create_publisher(IrProximity, topics.IR_PROXIMITY, STREAM)
         self.pub_pose = self.create_publisher(ObjectPoseFrame, topics.IR_POSE, STREAM)
         self.pub_scene = self.create_publisher(MarkerArray, topics.IR_SCENE, STREAM)
@@ -73,12 +112,16 @@ class IrProximityNode(LoopNode):
         self._next_scene_ns = 0
         self.inputs = PolledInputs(self, self.stats)
         self.truth = GroundTruthReader(self.inputs, len(self.arm.joint_names))
-        # it answers each frame with its fix (possibly empty), which the controller waits for; its readings
-        # go out with it. Its readings arrive `latency` after they are taken: the frames may come that early.
-        self._registration = register_participant(self, self.pub_pose,
-                                                  inputs=[self.inputs.resolved(topics.GROUND_TRUTH)],
-                                                  outputs=[self.pub.topic_name, self.pub_pose.topic_name],
-                                                  lead_ns=round(self.config.latency * 1e9))
+        # it answers each frame with its fix (possibly empty), which the controller waits for; its
+        # readings go out with it. Its readings arrive `latency` after they are taken: the frames
+        # may come that early.
+        self._registration = register_participant(
+            self,
+            self.pub_pose,
+            inputs=[self.inputs.resolved(topics.GROUND_TRUTH)],
+            outputs=[self.pub.topic_name, self.pub_pose.topic_name],
+            lead_ns=round(self.config.latency * 1e9),
+        )
         self.loop = WorkLoop(self._work, "ir_sampling", self.inputs.wake)
         self.loop.start()
         self.watch_loop()
@@ -106,7 +149,7 @@ class IrProximityNode(LoopNode):
     @timed("publish frames")
     def _publish(self, stamp_ns: int, readings: list[IrReading], fix: IrFix | None) -> None:
         stamp = from_ns(stamp_ns)
-        frame = ObjectPoseFrame()              # every frame, empty without a fix: the controller waits for it
+        frame = ObjectPoseFrame()  # every frame, empty without a fix: the controller waits for it
         frame.header.stamp = stamp
         frame.header.frame_id = "base"
         frame.sequence = self.stats.published["/ir/object_pose"]
@@ -125,8 +168,12 @@ class IrProximityNode(LoopNode):
         msg.min_range = self.sampler.physics.params.min_range
         msg.max_range = self.sampler.physics.params.max_range
         msg.sample_period = self.sampler.clock.time(self.sampler.sample_every)
-        msg.samples = [IrSample(stamp=from_ns(r.stamp_ns), voltage=r.voltage.tolist(), in_range=list(r.in_range))
-                       for r in readings]
+        msg.samples = [
+            IrSample(
+                stamp=from_ns(r.stamp_ns), voltage=r.voltage.tolist(), in_range=list(r.in_range)
+            )
+            for r in readings
+        ]
         self.pub.publish(msg)
         self.stats.published["/ir/proximity"] += 1
         if readings and stamp_ns >= self._next_scene_ns:
@@ -134,13 +181,23 @@ class IrProximityNode(LoopNode):
             self._publish_scene(stamp_ns, readings[-1])
 
     def _publish_scene(self, stamp_ns: int, reading: IrReading) -> None:
-        """/ir/scene: each sensor's ray along its axis (+z of its ``<id>_ir`` frame) to the end of its range,
-        coloured by its newest voltage (blue: nothing near, red: close)."""
+        """Publish /ir/scene: each sensor's ray, coloured by its newest voltage.
+
+        /ir/scene: each sensor's ray along its axis (+z of its ``<id>_ir`` frame) to the end of its
+        range, coloured by its newest voltage (blue: nothing near, red: close).
+        """
         params = self.sampler.physics.params
-        rays = [scene.segments(f"ir/{s.sensor_id}", 0, f"{s.sensor_id}_ir", stamp_ns,
-                               [((0.0, 0.0, 0.0), (0.0, 0.0, params.max_range))],
-                               [scene.voltage_colour(float(v), params.electrical_min, params.electrical_max)])
-                for s, v in zip(self.sensors, reading.voltage)]
+        rays = [
+            scene.segments(
+                f"ir/{s.sensor_id}",
+                0,
+                f"{s.sensor_id}_ir",
+                stamp_ns,
+                [((0.0, 0.0, 0.0), (0.0, 0.0, params.max_range))],
+                [scene.voltage_colour(float(v), params.electrical_min, params.electrical_max)],
+            )
+            for s, v in zip(self.sensors, reading.voltage)
+        ]
         self.pub_scene.publish(scene.scene(rays))
         self.stats.published["/ir/scene"] += 1
 

@@ -1,4 +1,5 @@
 """IR sensor physics and ray geometry."""
+
 from __future__ import annotations
 
 import math
@@ -13,8 +14,12 @@ MODEL = IrSensorModel()
 
 
 def test_voltage_falls_monotonically_over_the_working_range():
-    """Pass: over 5-100 mm the voltage strictly decreases with distance and with incidence angle (0-60 deg),
-    stays inside the electrical range, and follows the inverse-square law at long range (within 5 %)."""
+    """Voltage falls monotonically over the working range.
+
+    Pass: over 5-100 mm the voltage strictly decreases with distance and with incidence angle (0-60
+    deg), stays inside the electrical range, and follows the inverse-square law at long range
+    (within 5 %).
+    """
     d = np.linspace(0.005, 0.100, 200)
     for alpha in np.radians([0, 15, 33, 60]):
         v = np.array([MODEL.ideal_voltage(x, alpha) for x in d])
@@ -23,7 +28,10 @@ def test_voltage_falls_monotonically_over_the_working_range():
     v_a = [MODEL.ideal_voltage(0.02, a) for a in np.radians([0, 10, 20, 40, 60])]
     assert np.all(np.diff(v_a) < 0)
     p = MODEL.params
-    signal = lambda x: MODEL.ideal_voltage(x, 0.0) - p.ambient
+
+    def signal(x):
+        return MODEL.ideal_voltage(x, 0.0) - p.ambient
+
     ratio = signal(0.05) / signal(0.1)
     assert ratio == pytest.approx(((0.1 + p.lens_offset) / (0.05 + p.lens_offset)) ** 2, rel=0.05)
 
@@ -49,9 +57,13 @@ def test_ray_sphere_distance_and_incidence():
 
 def test_ray_box_and_cylinder():
     R = np.eye(3)
-    d, a = ray_box(np.zeros(3), np.array([1.0, 0, 0]), np.array([0.1, 0, 0]), R, (0.04, 0.04, 0.04))
+    d, a = ray_box(
+        np.zeros(3), np.array([1.0, 0, 0]), np.array([0.1, 0, 0]), R, (0.04, 0.04, 0.04)
+    )
     assert d == pytest.approx(0.08) and a == pytest.approx(0.0)
     d, a = ray_cylinder(np.zeros(3), np.array([1.0, 0, 0]), np.array([0.1, 0, 0]), R, 0.02, 0.1)
     assert d == pytest.approx(0.08) and a == pytest.approx(0.0)
-    d, _ = ray_cylinder(np.array([0.1, 0, 0.2]), np.array([0, 0, -1.0]), np.array([0.1, 0, 0]), R, 0.02, 0.1)
+    d, _ = ray_cylinder(
+        np.array([0.1, 0, 0.2]), np.array([0, 0, -1.0]), np.array([0.1, 0, 0]), R, 0.02, 0.1
+    )
     assert d == pytest.approx(0.15)

@@ -1,9 +1,10 @@
-"""The arm as capsules (segments with radii) for line-of-sight tests, from the DH forward kinematics.
+"""The arm as capsules (segments with radii) for line-of-sight tests.
 
-Segments in the base frame: base column, shoulder->elbow, elbow->wrist, wrist->palm, the palm disc (a
-short capsule across it) and each open finger from its joint to its tip. Radii follow the URDF's
+Segments in the base frame: base column, shoulder->elbow, elbow->wrist, wrist->palm, the palm disc
+(a short capsule across it) and each open finger from its joint to its tip. Radii follow the URDF's
 collision shapes (m).
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -40,10 +41,13 @@ def arm_capsules(q, arm: ArmModel) -> list[tuple[np.ndarray, np.ndarray, float]]
     return capsules
 
 
-def segment_distances(p0: np.ndarray, p1: np.ndarray, q0: np.ndarray, q1: np.ndarray) -> np.ndarray:
+def segment_distances(
+    p0: np.ndarray, p1: np.ndarray, q0: np.ndarray, q1: np.ndarray
+) -> np.ndarray:
     """Shortest distances (m) between segments p0[i]-p1[i] and q0[j]-q1[j], as an (n, m) array.
 
-    Vectorised over all pairs (Ericson, Real-Time Collision Detection, 5.1.9); segments are non-degenerate.
+    Vectorised over all pairs (Ericson, Real-Time Collision Detection, 5.1.9); segments are
+    non-degenerate.
     """
     d1 = (p1 - p0)[:, None, :]
     d2 = (q1 - q0)[None, :, :]
@@ -57,14 +61,19 @@ def segment_distances(p0: np.ndarray, p1: np.ndarray, q0: np.ndarray, q1: np.nda
     with np.errstate(divide="ignore", invalid="ignore"):
         s = np.where(denom > 1e-15, np.clip((b * f - c * e) / denom, 0.0, 1.0), 0.0)
         t = (b * s + f) / e
-        s = np.where(t < 0.0, np.clip(-c / a, 0.0, 1.0), np.where(t > 1.0, np.clip((b - c) / a, 0.0, 1.0), s))
+        s = np.where(
+            t < 0.0,
+            np.clip(-c / a, 0.0, 1.0),
+            np.where(t > 1.0, np.clip((b - c) / a, 0.0, 1.0), s),
+        )
     t = np.clip(t, 0.0, 1.0)
     closest = (p0[:, None, :] + d1 * s[..., None]) - (q0[None, :, :] + d2 * t[..., None])
     return np.sqrt(np.sum(closest * closest, axis=-1))
 
 
-def blocked_sight_lines(points: np.ndarray, receivers: np.ndarray,
-                        capsules: list[tuple[np.ndarray, np.ndarray, float]]) -> np.ndarray:
+def blocked_sight_lines(
+    points: np.ndarray, receivers: np.ndarray, capsules: list[tuple[np.ndarray, np.ndarray, float]]
+) -> np.ndarray:
     """(n_points,) True where the line from a point to any receiver passes through a capsule."""
     starts = np.repeat(points, len(receivers), axis=0)
     ends = np.tile(receivers, (len(points), 1))

@@ -1,17 +1,20 @@
 """optotrak_bridge node: the simulated OPTOTRAK, sampled on the simulator's steps.
 
-Source ``sim`` (default): reads ``/sim/ground_truth`` (the simulator's exact state at every physics step,
-one frame per lockstep barrier) and runs the :class:`~optotrak_bridge.sampler.OptotrakSampler` on it:
-markers sampled at ``sample_rate`` of simulated time, hidden when the arm blocks their line of sight,
-with noise drawn per (seed, node, step), delivered ``latency`` s later. For each ground-truth frame it
-publishes one ``/optotrak/object_pose`` frame (grasp_msgs/ObjectPoseFrame, stamped with the frame's step:
-its lockstep answer) holding the samples delivered by then, possibly none, and every
-``marker_samples_per_message`` samples an ``/optotrak/markers`` frame (the raw markers). It acts on each
-frame once it has it, never on a clock.
+Source ``sim`` (default): reads ``/sim/ground_truth`` (the simulator's exact state at every physics
+step, one frame per lockstep barrier) and runs the
+:class:`~optotrak_bridge.sampler.OptotrakSampler` on it: markers sampled at ``sample_rate`` of
+simulated time, hidden when the arm blocks their line of sight, with noise drawn per (seed, node,
+step), delivered ``latency`` s later. For each ground-truth frame it publishes one
+``/optotrak/object_pose`` frame (grasp_msgs/ObjectPoseFrame, stamped with the frame's step: its
+lockstep answer) holding the samples delivered by then, possibly none, and every
+``marker_samples_per_message`` samples an ``/optotrak/markers`` frame (the raw markers). It acts on
+each frame once it has it, never on a clock.
 
-Source ``csv`` replays a trajectory file (``t,x,y,z``) through the same marker model without a simulator,
-on the wall clock from the node's start (stamps from 0), for replaying recorded motions by themselves.
+Source ``csv`` replays a trajectory file (``t,x,y,z``) through the same marker model without a
+simulator, on the wall clock from the node's start (stamps from 0), for replaying recorded motions
+by themselves.
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -26,7 +29,15 @@ from geograsp_core.trajectory_csv import TrajectoryFileError, read_trajectory_cs
 from geograsp_ros import scene, topics
 from geograsp_ros.ground_truth import GroundTruthReader
 from geograsp_ros.lockstep_node import register_participant
-from geograsp_ros.node_runtime import LoopNode, PolledInputs, RateLoop, TrafficStats, WorkLoop, run_node, timed
+from geograsp_ros.node_runtime import (
+    LoopNode,
+    PolledInputs,
+    RateLoop,
+    TrafficStats,
+    WorkLoop,
+    run_node,
+    timed,
+)
 from geograsp_ros.parameters import ParameterError, ParamSpec, declare_parameters
 from geograsp_ros.qos import STREAM, TRACKED_STREAM
 from geograsp_ros.stamps import from_ns
@@ -35,33 +46,97 @@ from .sampler import DeliveredSample, OptotrakSampler, SamplingConfig
 from .tracker_model import OptotrakModel, TrackerConfig
 
 MARKER_IDS = ("stick_near", "stick_far")
-WAIT_SLICE = 0.1             # s: a wait for the next frame wakes this often to check for a stop
-CSV_BATCH = 4                # samples per /optotrak/object_pose message of a csv replay
+WAIT_SLICE = 0.1  # s: a wait for the next frame wakes this often to check for a stop
+CSV_BATCH = 4  # samples per /optotrak/object_pose message of a csv replay
 
 PARAMS = [
     ParamSpec("scenario_file", "", "Scenario YAML (seed, CSV source); required"),
     ParamSpec("source", "sim", "Where object poses come from", choices=("sim", "csv")),
-    ParamSpec("csv_file", "", "Trajectory CSV (t,x,y,z) for source=csv, relative to the scenario file"),
-    ParamSpec("scene_rate", 25.0, "Rate of /optotrak/scene, the markers seen (simulated time)", "Hz", 0.1, 1000.0),
-    ParamSpec("sample_rate", SamplingConfig.sample_rate, "OPTOTRAK sampling rate (simulated time)", "Hz", 1.0, 5000.0),
-    ParamSpec("marker_samples_per_message", 10, "Samples per /optotrak/markers message (raw data for recording and "
-              "inspection)", "", 1, 1000),
-    ParamSpec("latency", SamplingConfig.latency, "Delay from a sample's measurement to its delivery (simulated "
-              "time)", "s", 0.0, 1.0),
-    ParamSpec("latency_jitter", SamplingConfig.latency_jitter, "Uniform extra delay per sample, 0 to this", "s",
-              0.0, 1.0),
-    ParamSpec("noise_sigma", TrackerConfig.noise_sigma, "Marker position noise, per axis", "m", 0.0, 0.05),
-    ParamSpec("marker_distances", list(TrackerConfig.marker_distances),
-              "Marker distances from the ball centre along the stick", "m", 0.01, 2.0),
-    ParamSpec("receivers", [c for r in TrackerConfig.receivers for c in r],
-              "Camera-bar receiver positions, x y z per receiver, base frame", "m", -10.0, 10.0),
+    ParamSpec(
+        "csv_file", "", "Trajectory CSV (t,x,y,z) for source=csv, relative to the scenario file"
+    ),
+    ParamSpec(
+        "scene_rate",
+        25.0,
+        "Rate of /optotrak/scene, the markers seen (simulated time)",
+        "Hz",
+        0.1,
+        1000.0,
+    ),
+    ParamSpec(
+        "sample_rate",
+        SamplingConfig.sample_rate,
+        "OPTOTRAK sampling rate (simulated time)",
+        "Hz",
+        1.0,
+        5000.0,
+    ),
+    ParamSpec(
+        "marker_samples_per_message",
+        10,
+        "Samples per /optotrak/markers message (raw data for recording and inspection)",
+        "",
+        1,
+        1000,
+    ),
+    ParamSpec(
+        "latency",
+        SamplingConfig.latency,
+        "Delay from a sample's measurement to its delivery (simulated time)",
+        "s",
+        0.0,
+        1.0,
+    ),
+    ParamSpec(
+        "latency_jitter",
+        SamplingConfig.latency_jitter,
+        "Uniform extra delay per sample, 0 to this",
+        "s",
+        0.0,
+        1.0,
+    ),
+    ParamSpec(
+        "noise_sigma", TrackerConfig.noise_sigma, "Marker position noise, per axis", "m", 0.0, 0.05
+    ),
+    ParamSpec(
+        "marker_distances",
+        list(TrackerConfig.marker_distances),
+        "Marker distances from the ball centre along the stick",
+        "m",
+        0.01,
+        2.0,
+    ),
+    ParamSpec(
+        "receivers",
+        [c for r in TrackerConfig.receivers for c in r],
+        "Camera-bar receiver positions, x y z per receiver, base frame",
+        "m",
+        -10.0,
+        10.0,
+    ),
     ParamSpec("occlusion", True, "Hide markers whose line of sight the arm blocks"),
-    ParamSpec("occlusion_rate", SamplingConfig.occlusion_rate, "Rate of the line-of-sight tests (simulated time); "
-              "samples in between reuse the last visibility", "Hz", 1.0, 5000.0),
-    ParamSpec("dropout_start", 0.0, "Every marker hidden from this simulated time ...", "s", 0.0, 1e6),
+    ParamSpec(
+        "occlusion_rate",
+        SamplingConfig.occlusion_rate,
+        "Rate of the line-of-sight tests (simulated time); "
+        "samples in between reuse the last visibility",
+        "Hz",
+        1.0,
+        5000.0,
+    ),
+    ParamSpec(
+        "dropout_start", 0.0, "Every marker hidden from this simulated time ...", "s", 0.0, 1e6
+    ),
     ParamSpec("dropout_duration", 0.0, "... for this long (0: no forced dropout)", "s", 0.0, 1e6),
     ParamSpec("sample_drop_probability", 0.0, "Chance that a whole sample is lost", "", 0.0, 1.0),
-    ParamSpec("real_time_factor", 1.0, "Wall pacing of a csv replay (simulated s per wall s)", "", 0.01, 4.0),
+    ParamSpec(
+        "real_time_factor",
+        1.0,
+        "Wall pacing of a csv replay (simulated s per wall s)",
+        "",
+        0.01,
+        4.0,
+    ),
 ]
 
 
@@ -75,47 +150,70 @@ class OptotrakBridgeNode(LoopNode):
         scenario = load_scenario(p["scenario_file"])
         receivers = p["receivers"]
         if len(receivers) % 3 or not receivers:
-            raise ParameterError("receivers: need x y z for each receiver (a multiple of 3 values)")
+            raise ParameterError(
+                "receivers: need x y z for each receiver (a multiple of 3 values)"
+            )
         self.arm = load_arm_model()
-        tracker = TrackerConfig(marker_distances=tuple(p["marker_distances"]),
-                                receivers=tuple(tuple(receivers[i:i + 3]) for i in range(0, len(receivers), 3)),
-                                noise_sigma=p["noise_sigma"], occlusion=p["occlusion"])
+        tracker = TrackerConfig(
+            marker_distances=tuple(p["marker_distances"]),
+            receivers=tuple(tuple(receivers[i:i + 3]) for i in range(0, len(receivers), 3)),
+            noise_sigma=p["noise_sigma"],
+            occlusion=p["occlusion"],
+        )
         try:
-            self.sampling = SamplingConfig(sample_rate=p["sample_rate"], latency=p["latency"],
-                                           latency_jitter=p["latency_jitter"], occlusion_rate=p["occlusion_rate"],
-                                           dropout_start=p["dropout_start"], dropout_duration=p["dropout_duration"],
-                                           sample_drop_probability=p["sample_drop_probability"])
+            self.sampling = SamplingConfig(
+                sample_rate=p["sample_rate"],
+                latency=p["latency"],
+                latency_jitter=p["latency_jitter"],
+                occlusion_rate=p["occlusion_rate"],
+                dropout_start=p["dropout_start"],
+                dropout_duration=p["dropout_duration"],
+                sample_drop_probability=p["sample_drop_probability"],
+            )
             self.model = OptotrakModel(tracker, self.arm, np.random.default_rng(0))
         except ValueError as exc:
             raise ParameterError(f"optotrak_bridge: {exc}") from exc
-        self.sampler: OptotrakSampler | None = None    # made when the simulator's step and seed are known
+        self.sampler: OptotrakSampler | None = (
+            None  # made when the simulator's step and seed are known
+        )
         self.scenario_seed = scenario.seed
         self.sample_period = 1.0 / p["sample_rate"]
         self.marker_batch = p["marker_samples_per_message"]
         self.marker_pending: list[DeliveredSample] = []
         self.pub_markers = self.create_publisher(OptotrakFrame, topics.OPTOTRAK_MARKERS, STREAM)
-        self.pub_pose = self.create_publisher(ObjectPoseFrame, topics.OPTOTRAK_POSE, TRACKED_STREAM)
+        self.pub_pose = self.create_publisher(
+            ObjectPoseFrame, topics.OPTOTRAK_POSE, TRACKED_STREAM
+        )
         self.pub_scene = self.create_publisher(MarkerArray, topics.OPTOTRAK_SCENE, STREAM)
         self.scene_period_ns = round(1e9 / p["scene_rate"])
         self._next_scene_ns = 0
         self.inputs = PolledInputs(self, self.stats)
         if p["source"] == "csv":
             try:
-                t, pos, _vel, _acc = read_trajectory_csv((scenario.base_dir / p["csv_file"]).resolve())
+                t, pos, _vel, _acc = read_trajectory_csv(
+                    (scenario.base_dir / p["csv_file"]).resolve()
+                )
             except TrajectoryFileError as exc:
                 raise ParameterError(f"optotrak_bridge: csv_file: {exc}") from exc
             self.csv_motion = (t, pos)
             self._csv_step = 0
             self.sampler = self._make_sampler(StepClock.from_rate(p["sample_rate"]), scenario.seed)
-            self.loop = RateLoop(p["sample_rate"] / CSV_BATCH * p["real_time_factor"], self._csv_step_once,
-                                 "optotrak_csv_replay")
+            self.loop = RateLoop(
+                p["sample_rate"] / CSV_BATCH * p["real_time_factor"],
+                self._csv_step_once,
+                "optotrak_csv_replay",
+            )
         else:
             self.truth = GroundTruthReader(self.inputs, len(self.arm.joint_names))
-            # samples arrive `latency` (or later, with jitter) after they are taken: the frames may come that early
+            # samples arrive `latency` (or later, with jitter) after they are taken: the frames may
+            # come that early
             self._registration = register_participant(
-                self, self.pub_pose, inputs=[self.inputs.resolved(topics.GROUND_TRUTH)],
+                self,
+                self.pub_pose,
+                inputs=[self.inputs.resolved(topics.GROUND_TRUTH)],
                 outputs=[self.pub_pose.topic_name, self.pub_markers.topic_name],
-                lead_ns=round(self.sampling.latency * 1e9))
+                lead_ns=round(self.sampling.latency * 1e9),
+            )
             self.loop = WorkLoop(self._work, "optotrak_sampling", self.inputs.wake)
         self.loop.start()
         self.watch_loop()
@@ -144,14 +242,16 @@ class OptotrakBridgeNode(LoopNode):
 
     @timed("publish frames")
     def _publish(self, stamp_ns: int, delivered: list[DeliveredSample]) -> None:
-        """The pose frame of one barrier (its answer, even when empty), then the markers when a batch is full."""
+        """Return the pose frame of one barrier, then the markers when a batch is full."""
         poses = ObjectPoseFrame()
         poses.header.stamp = from_ns(stamp_ns)
         poses.header.frame_id = "base"
         poses.sequence = self.stats.published["/optotrak/object_pose"]
         for d in delivered:
             s = d.sample
-            pose = ObjectPoseSample(stamp=from_ns(d.stamp_ns), valid=s.valid, visible_markers=int(np.sum(s.visible)))
+            pose = ObjectPoseSample(
+                stamp=from_ns(d.stamp_ns), valid=s.valid, visible_markers=int(np.sum(s.visible))
+            )
             pose.position.x, pose.position.y, pose.position.z = (float(v) for v in s.centre)
             pose.position_covariance = s.covariance.ravel().tolist()
             poses.samples.append(pose)
@@ -166,11 +266,17 @@ class OptotrakBridgeNode(LoopNode):
             self._publish_scene(stamp_ns, delivered[-1])
 
     def _publish_scene(self, stamp_ns: int, newest: DeliveredSample) -> None:
-        """/optotrak/scene: the markers of the newest sample that the camera bar saw (noisy, as measured)."""
+        """/optotrak/scene: the markers of the newest sample that the camera bar saw.
+
+        Noisy, as measured.
+        """
         s = newest.sample
         seen = [p for p, v in zip(s.positions, s.visible) if v and np.all(np.isfinite(p))]
-        self.pub_scene.publish(scene.scene([scene.points("optotrak/markers", 0, "base", stamp_ns, seen, 0.012,
-                                                         scene.MARKERS)]))
+        self.pub_scene.publish(
+            scene.scene(
+                [scene.points("optotrak/markers", 0, "base", stamp_ns, seen, 0.012, scene.MARKERS)]
+            )
+        )
         self.stats.published["/optotrak/scene"] += 1
 
     def _publish_markers(self, samples: list[DeliveredSample]) -> None:
@@ -182,16 +288,24 @@ class OptotrakBridgeNode(LoopNode):
         frame.sample_period = self.sample_period
         for d in samples:
             s = d.sample
-            frame.samples.append(MarkerSample(
-                stamp=from_ns(d.stamp_ns),
-                positions=[Point(x=float(m[0]), y=float(m[1]), z=float(m[2])) for m in s.positions],
-                visible=[bool(v) for v in s.visible]))
+            frame.samples.append(
+                MarkerSample(
+                    stamp=from_ns(d.stamp_ns),
+                    positions=[
+                        Point(x=float(m[0]), y=float(m[1]), z=float(m[2])) for m in s.positions
+                    ],
+                    visible=[bool(v) for v in s.visible],
+                )
+            )
         self.pub_markers.publish(frame)
         self.stats.published["/optotrak/markers"] += 1
 
     # ------------------------------------------------------------------ csv source
     def _csv_step_once(self) -> None:
-        """CSV_BATCH samples of the replay per loop period (wall clock): the CSV's positions, no arm in the way."""
+        """CSV_BATCH samples of the replay per loop period (wall clock).
+
+        The CSV's positions, no arm in the way.
+        """
         times, positions = self.csv_motion
         delivered = []
         for _ in range(CSV_BATCH):
@@ -200,7 +314,9 @@ class OptotrakBridgeNode(LoopNode):
             t = step * self.sample_period
             centre = np.array([np.interp(t, times, positions[:, k]) for k in range(3)])
             ns = round(t * 1e9)
-            sample = self.model.sample(centre, (0.0, 0.0, 0.0, 1.0), None, rng=self.sampler.noise.at(step))
+            sample = self.model.sample(
+                centre, (0.0, 0.0, 0.0, 1.0), None, rng=self.sampler.noise.at(step)
+            )
             delivered.append(DeliveredSample(ns, sample))
         self._publish(delivered[-1].stamp_ns, delivered)
 

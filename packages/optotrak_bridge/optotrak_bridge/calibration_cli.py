@@ -1,4 +1,8 @@
-"""``geograsp calibrate collect``: MEAS.csv from a miscalibrated simulated arm seen by the simulated OPTOTRAK."""
+"""``geograsp calibrate collect``.
+
+MEAS.csv from a miscalibrated simulated arm seen by the simulated OPTOTRAK.
+"""
+
 from __future__ import annotations
 
 import argparse
@@ -23,23 +27,36 @@ def cmd_collect(args: argparse.Namespace) -> int:
     arm = load_arm_model()
     true = true_parameters(rng, nominal_parameters(arm, tool=DEFAULT_TOOL))
     try:
-        C, M, skipped = collect_measurements(true, args.rows, rng, arm, tracker=TrackerConfig(noise_sigma=args.noise))
+        C, M, skipped = collect_measurements(
+            true, args.rows, rng, arm, tracker=TrackerConfig(noise_sigma=args.noise)
+        )
     except RuntimeError as exc:
         raise CliError(str(exc)) from exc
     write_measurements(Path(args.out), C, M)
-    print(f"wrote {args.out}: {len(C)} poses ({skipped} skipped: marker hidden by the arm), "
-          f"marker noise {args.noise * 1e3:g} mm per axis")
+    print(
+        f"wrote {args.out}: {len(C)} poses ({skipped} skipped: marker hidden by the arm), "
+        f"marker noise {args.noise * 1e3:g} mm per axis"
+    )
     if args.truth:
         true.save(Path(args.truth))
-        print(f"wrote {args.truth}: the true (miscalibrated) parameters, to compare a calibration with")
+        print(
+            f"wrote {args.truth}: the true (miscalibrated) parameters, to compare a calibration"
+            " with"
+        )
     return 0
 
 
 def register_collect(subparsers) -> None:
-    p = subparsers.add_parser("collect", help="MEAS.csv from a miscalibrated simulated arm and OPTOTRAK")
+    p = subparsers.add_parser(
+        "collect", help="MEAS.csv from a miscalibrated simulated arm and OPTOTRAK"
+    )
     p.add_argument("--out", required=True, metavar="MEAS.csv")
     p.add_argument("--rows", type=int, default=150, help="poses to record (default 150)")
-    p.add_argument("--noise", type=float, default=1e-4, help="OPTOTRAK noise per axis (m, default 1e-4)")
+    p.add_argument(
+        "--noise", type=float, default=1e-4, help="OPTOTRAK noise per axis (m, default 1e-4)"
+    )
     p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--truth", metavar="TRUE.yaml", help="also write the true parameters (CALIB.yaml schema)")
+    p.add_argument(
+        "--truth", metavar="TRUE.yaml", help="also write the true parameters (CALIB.yaml schema)"
+    )
     p.set_defaults(func=cmd_collect)

@@ -1,13 +1,17 @@
-"""Calibration data from the simulated cell: a deliberately miscalibrated "true" arm seen by the simulated
-OPTOTRAK (``geograsp calibrate collect``).
+"""Calibration data from the simulated cell.
 
-The true arm differs from the nominal one in every parameter kinematic calibration estimates (joint offsets,
-RVDT gains, DH lengths and twists, the base pose in the OPTOTRAK frame, the marker position on the hand).
-Random configurations within the joint limits are visited; a pose is kept when the marker's lines of sight
-to every OPTOTRAK receiver are clear of the arm (the same capsule test the bridge uses); its position is
-measured with the tracker's noise; the joint readings are what the sensors would report: integer encoder
-counts for joints 1-5 and RVDT readings with their own noise for joints 6-7. Units: m, rad.
+A deliberately miscalibrated "true" arm seen by the simulated OPTOTRAK (``geograsp calibrate
+collect``).
+
+The true arm differs from the nominal one in every parameter kinematic calibration estimates (joint
+offsets, RVDT gains, DH lengths and twists, the base pose in the OPTOTRAK frame, the marker
+position on the hand). Random configurations within the joint limits are visited; a pose is kept
+when the marker's lines of sight to every OPTOTRAK receiver are clear of the arm (the same capsule
+test the bridge uses); its position is measured with the tracker's noise; the joint readings are
+what the sensors would report: integer encoder counts for joints 1-5 and RVDT readings with their
+own noise for joints 6-7. Units: m, rad.
 """
+
 from __future__ import annotations
 
 import math
@@ -21,26 +25,30 @@ from geograsp_core.kinematic_calibration import KinematicParameters
 from .arm_geometry import arm_capsules, blocked_sight_lines
 from .tracker_model import TrackerConfig
 
-# The OPTOTRAK frame of the simulated cell: the camera bar 1.6 m in front of the robot, looking back at it.
-DEFAULT_BASE_XYZ = (1.62, 0.08, -1.18)          # robot base origin in the OPTOTRAK frame, m
+# The OPTOTRAK frame of the simulated cell: the camera bar 1.6 m in front of the robot, looking
+# back at it.
+DEFAULT_BASE_XYZ = (1.62, 0.08, -1.18)  # robot base origin in the OPTOTRAK frame, m
 DEFAULT_BASE_RPY = (0.012, -0.021, math.pi - 0.035)
-DEFAULT_TOOL = (0.02, -0.015, 0.205)            # marker in frame 7, m: on the hand, beyond the fingertips
+DEFAULT_TOOL = (0.02, -0.015, 0.205)  # marker in frame 7, m: on the hand, beyond the fingertips
 
 
 @dataclass(frozen=True)
 class Miscalibration:
     """Standard deviations of the true arm's departures from nominal."""
 
-    offset: float = math.radians(1.5)     # rad
-    rvdt_gain: float = 0.03               # relative
-    length: float = 0.004                 # m, d and a
-    twist: float = math.radians(0.4)      # rad, alpha
-    tool: float = 0.005                   # m
+    offset: float = math.radians(1.5)  # rad
+    rvdt_gain: float = 0.03  # relative
+    length: float = 0.004  # m, d and a
+    twist: float = math.radians(0.4)  # rad, alpha
+    tool: float = 0.005  # m
 
 
-def true_parameters(rng: np.random.Generator, nominal: KinematicParameters,
-                    spread: Miscalibration = Miscalibration()) -> KinematicParameters:
-    """A miscalibrated arm: nominal plus random departures, in the cell's OPTOTRAK frame."""
+def true_parameters(
+    rng: np.random.Generator,
+    nominal: KinematicParameters,
+    spread: Miscalibration = Miscalibration(),
+) -> KinematicParameters:
+    """Return a miscalibrated arm: nominal plus random departures, in the cell's OPTOTRAK frame."""
     true = KinematicParameters.from_vector(nominal.vector())
     true.base_xyz = np.array(DEFAULT_BASE_XYZ) + rng.normal(0.0, 0.01, 3)
     true.base_rpy = np.array(DEFAULT_BASE_RPY) + rng.normal(0.0, math.radians(0.5), 3)
@@ -54,11 +62,20 @@ def true_parameters(rng: np.random.Generator, nominal: KinematicParameters,
     return true
 
 
-def collect_measurements(true: KinematicParameters, rows: int, rng: np.random.Generator,
-                         arm: ArmModel, tracker: TrackerConfig = TrackerConfig(),
-                         rvdt_noise_counts: float = 2.0, limit_margin: float = math.radians(5.0),
-                         max_attempts: int = 100) -> tuple[np.ndarray, np.ndarray, int]:
-    """(C (rows, 7) raw readings, M (rows, 3) measured marker positions, occluded poses skipped)."""
+def collect_measurements(
+    true: KinematicParameters,
+    rows: int,
+    rng: np.random.Generator,
+    arm: ArmModel,
+    tracker: TrackerConfig = TrackerConfig(),
+    rvdt_noise_counts: float = 2.0,
+    limit_margin: float = math.radians(5.0),
+    max_attempts: int = 100,
+) -> tuple[np.ndarray, np.ndarray, int]:
+    """Raw joint readings and measured marker positions of the visible poses.
+
+    (C (rows, 7) raw readings, M (rows, 3) measured marker positions, occluded poses skipped).
+    """
     receivers_base = np.array(tracker.receivers, dtype=float)
     T_base = true.base_transform()
     C_out, M_out = [], []
@@ -70,7 +87,7 @@ def collect_measurements(true: KinematicParameters, rows: int, rng: np.random.Ge
         readings = (theta - true.offset) / true.gain
         readings[:5] = np.round(readings[:5])
         readings[5:] += rng.normal(0.0, rvdt_noise_counts, 2)
-        marker = true.marker_positions(readings[None, :])[0]                  # OPTOTRAK frame
+        marker = true.marker_positions(readings[None, :])[0]  # OPTOTRAK frame
         marker_base = T_base[:3, :3].T @ (marker - T_base[:3, 3])
         q = true.joint_angles(readings[None, :])[0]
         if blocked_sight_lines(marker_base[None, :], receivers_base, arm_capsules(q, arm))[0]:

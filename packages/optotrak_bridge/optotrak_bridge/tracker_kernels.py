@@ -1,8 +1,10 @@
-"""Compiled kernels of the simulated OPTOTRAK (numba, cached on disk): one sample of the markers on the
-object's stick and the line-of-sight test against the arm's capsules. Each mirrors its documented Python
-counterpart (:mod:`optotrak_bridge.tracker_model`, :mod:`optotrak_bridge.arm_geometry`) and is tested
-against it. Units: m.
+"""Compiled kernels of the simulated OPTOTRAK (numba, cached on disk).
+
+One sample of the markers on the object's stick and the line-of-sight test against the arm's
+capsules. Each mirrors its documented Python counterpart (:mod:`optotrak_bridge.tracker_model`,
+:mod:`optotrak_bridge.arm_geometry`) and is tested against it. Units: m.
 """
+
 from __future__ import annotations
 
 import math
@@ -12,11 +14,16 @@ from numba import njit
 
 
 @njit(cache=True)
-def sample(centre, quat, distances, noise, visible, var_along, var_across, positions, centre_out, cov_out):
-    """Markers at ``distances`` along the object's +z axis from ``centre`` (orientation ``quat`` x, y, z, w),
-    seen with ``noise`` (n, 3) where ``visible``, NaN elsewhere, into ``positions`` (n, 3); the centre located
-    from the first two into ``centre_out`` with its covariance ``cov_out`` (NaN unless both are visible).
-    Returns whether the sample is valid."""
+def sample(
+    centre, quat, distances, noise, visible, var_along, var_across, positions, centre_out, cov_out
+):
+    """Sample the markers along the object's +z axis and locate its centre.
+
+    Markers at ``distances`` along the object's +z axis from ``centre`` (orientation ``quat`` x, y,
+    z, w), seen with ``noise`` (n, 3) where ``visible``, NaN elsewhere, into ``positions`` (n, 3);
+    the centre located from the first two into ``centre_out`` with its covariance ``cov_out`` (NaN
+    unless both are visible). Returns whether the sample is valid.
+    """
     x, y, z, w = quat[0], quat[1], quat[2], quat[3]
     ax = 2.0 * (x * z + w * y)
     ay = 2.0 * (y * z - w * x)
@@ -36,7 +43,11 @@ def sample(centre, quat, distances, noise, visible, var_along, var_across, posit
             for c in range(3):
                 cov_out[r, c] = math.nan
         return False
-    ux, uy, uz = positions[1, 0] - positions[0, 0], positions[1, 1] - positions[0, 1], positions[1, 2] - positions[0, 2]
+    ux, uy, uz = (
+        positions[1, 0] - positions[0, 0],
+        positions[1, 1] - positions[0, 1],
+        positions[1, 2] - positions[0, 2],
+    )
     norm = math.sqrt(ux * ux + uy * uy + uz * uz)
     u = (ux / norm, uy / norm, uz / norm)
     for r in range(3):
@@ -72,8 +83,10 @@ def _segment_distance(p0, p1, q0, q1):
 
 @njit(cache=True)
 def blocked(points, receivers, starts, ends, radii, out):
-    """out[i] True where the line from points[i] to any receiver passes through a capsule (starts[k]-ends[k]
-    with radius radii[k])."""
+    """out[i] True where the line from points[i] to any receiver passes through a capsule.
+
+    starts[k]-ends[k] with radius radii[k].
+    """
     for i in range(points.shape[0]):
         hit = False
         for j in range(receivers.shape[0]):
@@ -88,7 +101,23 @@ def blocked(points, receivers, starts, ends, radii, out):
 
 def warm_up() -> None:
     """Compile (or load from the on-disk cache) every kernel of this module."""
-    sample(np.zeros(3), np.array([0.0, 0.0, 0.0, 1.0]), np.array([0.15, 0.25]), np.zeros((2, 3)),
-           np.ones(2, dtype=np.bool_), 1e-8, 2e-8, np.empty((2, 3)), np.empty(3), np.empty((3, 3)))
-    blocked(np.zeros((2, 3)), np.ones((3, 3)), np.zeros((2, 3)), np.ones((2, 3)) * 0.5, np.full(2, 0.05),
-            np.empty(2, dtype=np.bool_))
+    sample(
+        np.zeros(3),
+        np.array([0.0, 0.0, 0.0, 1.0]),
+        np.array([0.15, 0.25]),
+        np.zeros((2, 3)),
+        np.ones(2, dtype=np.bool_),
+        1e-8,
+        2e-8,
+        np.empty((2, 3)),
+        np.empty(3),
+        np.empty((3, 3)),
+    )
+    blocked(
+        np.zeros((2, 3)),
+        np.ones((3, 3)),
+        np.zeros((2, 3)),
+        np.ones((2, 3)) * 0.5,
+        np.full(2, 0.05),
+        np.empty(2, dtype=np.bool_),
+    )

@@ -1,14 +1,18 @@
-"""The simulated OPTOTRAK (thesis 3.3): markers on the ball's stick, seen by a three-receiver camera bar.
+"""The simulated OPTOTRAK (thesis 3.3).
+
+Markers on the ball's stick, seen by a three-receiver camera bar.
 
 - Markers sit on the stick at known distances from the ball centre, along the object's +z axis
   (the stick points up out of the ball; the hand grasps from below).
-- A marker is visible when its line of sight to every receiver of the camera bar is clear of the arm
-  (capsule model, :mod:`optotrak_bridge.arm_geometry`).
+- A marker is visible when its line of sight to every receiver of the camera bar is clear of the
+  arm (capsule model, :mod:`optotrak_bridge.arm_geometry`).
 - Each visible marker's position gets zero-mean Gaussian noise (default sigma 0.1 mm per axis).
-- The ball centre is located from two visible markers: c = m_near - d_near (m_far - m_near)/|m_far - m_near|;
-  with fewer than two visible markers no centre is reported (the sample is flagged invalid).
+- The ball centre is located from two visible markers: c = m_near - d_near (m_far - m_near)/|m_far
+  - m_near|; with fewer than two visible markers no centre is reported (the sample is flagged
+  invalid).
 Lengths in m, in the base frame.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -24,37 +28,49 @@ from .arm_geometry import arm_capsules
 
 @dataclass(frozen=True)
 class TrackerConfig:
-    marker_distances: tuple[float, ...] = (0.15, 0.25)      # m from the ball centre along the stick
-    receivers: tuple[tuple[float, float, float], ...] = ((1.6, -0.45, 1.2), (1.6, 0.0, 1.2), (1.6, 0.45, 1.2))
-    noise_sigma: float = 1e-4                                # m per axis
+    marker_distances: tuple[float, ...] = (0.15, 0.25)  # m from the ball centre along the stick
+    receivers: tuple[tuple[float, float, float], ...] = (
+        (1.6, -0.45, 1.2),
+        (1.6, 0.0, 1.2),
+        (1.6, 0.45, 1.2),
+    )
+    noise_sigma: float = 1e-4  # m per axis
     occlusion: bool = True
 
 
 @dataclass(frozen=True)
 class TrackerSample:
-    positions: np.ndarray      # (n_markers, 3); NaN rows where invisible
-    visible: np.ndarray        # (n_markers,) bool
-    centre: np.ndarray         # (3,) NaN when not valid
+    positions: np.ndarray  # (n_markers, 3); NaN rows where invisible
+    visible: np.ndarray  # (n_markers,) bool
+    centre: np.ndarray  # (3,) NaN when not valid
     valid: bool
-    covariance: np.ndarray     # (3, 3) m^2
+    covariance: np.ndarray  # (3, 3) m^2
 
 
 class OptotrakModel:
     def __init__(self, config: TrackerConfig, arm: ArmModel, rng: np.random.Generator) -> None:
         if len(config.marker_distances) < 2:
-            raise ValueError("the tracker needs at least two markers on the stick to locate the ball centre")
-        if sorted(config.marker_distances) != list(config.marker_distances) or config.marker_distances[0] <= 0:
-            raise ValueError("marker distances must be positive and increasing (nearest marker first)")
+            raise ValueError(
+                "the tracker needs at least two markers on the stick to locate the ball centre"
+            )
+        if (
+            sorted(config.marker_distances) != list(config.marker_distances)
+            or config.marker_distances[0] <= 0
+        ):
+            raise ValueError(
+                "marker distances must be positive and increasing (nearest marker first)"
+            )
         self.config = config
         self.arm = arm
         self.rng = rng
         self.receivers = np.array(config.receivers, dtype=float)
         d_near, d_far = config.marker_distances[0], config.marker_distances[1]
-        # c = m_near - d_near u with u from two noisy markers a baseline L apart: across the stick the
-        # direction error is amplified by the lever d_near / L; along the stick only m_near's noise counts.
+        # c = m_near - d_near u with u from two noisy markers a baseline L apart: across the stick
+        # the direction error is amplified by the lever d_near / L; along the stick only m_near's
+        # noise counts.
         lever = d_near / (d_far - d_near)
-        self._var_across = config.noise_sigma ** 2 * ((1 + lever) ** 2 + lever ** 2)
-        self._var_along = config.noise_sigma ** 2
+        self._var_across = config.noise_sigma**2 * ((1 + lever) ** 2 + lever**2)
+        self._var_along = config.noise_sigma**2
         self._distances = np.array(config.marker_distances, dtype=float)
 
     def centre_covariance(self, axis: np.ndarray) -> np.ndarray:
@@ -67,8 +83,11 @@ class OptotrakModel:
         return np.array([centre + d * axis for d in self.config.marker_distances])
 
     def visibility(self, centre: np.ndarray, orientation_xyzw, q) -> np.ndarray:
-        """(n_markers,) True where the marker's line of sight to every receiver is clear of the arm
-        (the compiled :func:`~optotrak_bridge.tracker_kernels.blocked`)."""
+        """Return True where a marker's line of sight to every receiver is clear of the arm.
+
+        (n_markers,) True where the marker's line of sight to every receiver is clear of the arm
+        (the compiled :func:`~optotrak_bridge.tracker_kernels.blocked`).
+        """
         true_markers = self.marker_positions(centre, orientation_xyzw)
         if not self.config.occlusion or q is None:
             return np.ones(len(true_markers), dtype=bool)
@@ -80,20 +99,36 @@ class OptotrakModel:
         kernels.blocked(true_markers, self.receivers, starts, ends, radii, hidden)
         return ~hidden
 
-    def sample(self, centre: np.ndarray, orientation_xyzw, q, visible: np.ndarray | None = None,
-               rng: np.random.Generator | None = None) -> TrackerSample:
+    def sample(
+        self,
+        centre: np.ndarray,
+        orientation_xyzw,
+        q,
+        visible: np.ndarray | None = None,
+        rng: np.random.Generator | None = None,
+    ) -> TrackerSample:
         """One measurement of the markers for the true object pose and arm configuration q.
 
-        ``visible``: a visibility mask computed earlier by :meth:`visibility` (the line-of-sight test is
-        the costly part; the node refreshes it at ``occlusion_rate``); computed here when None.
-        ``rng``: the generator of this sample's noise (the sampler's per-step one); default the model's own.
+        ``visible``: a visibility mask computed earlier by :meth:`visibility` (the line-of-sight
+        test is the costly part; the node refreshes it at ``occlusion_rate``); computed here when
+        None. ``rng``: the generator of this sample's noise (the sampler's per-step one); default
+        the model's own.
         """
         n = len(self.config.marker_distances)
         if visible is None:
             visible = self.visibility(centre, orientation_xyzw, q)
         noise = (rng or self.rng).normal(0.0, self.config.noise_sigma, size=(n, 3))
         positions, centre_est, covariance = np.empty((n, 3)), np.empty(3), np.empty((3, 3))
-        valid = kernels.sample(np.asarray(centre, dtype=float), np.asarray(orientation_xyzw, dtype=float),
-                               self._distances, noise, np.asarray(visible, dtype=np.bool_), self._var_along,
-                               self._var_across, positions, centre_est, covariance)
+        valid = kernels.sample(
+            np.asarray(centre, dtype=float),
+            np.asarray(orientation_xyzw, dtype=float),
+            self._distances,
+            noise,
+            np.asarray(visible, dtype=np.bool_),
+            self._var_along,
+            self._var_across,
+            positions,
+            centre_est,
+            covariance,
+        )
         return TrackerSample(positions, visible, centre_est, bool(valid), covariance)

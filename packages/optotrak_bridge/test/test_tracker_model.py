@@ -1,4 +1,5 @@
 """The OPTOTRAK model: marker geometry, noise, ball-centre estimate and occlusion by the arm."""
+
 from __future__ import annotations
 
 import numpy as np
@@ -14,9 +15,12 @@ IDENTITY = (0.0, 0.0, 0.0, 1.0)
 
 
 def test_centre_from_two_visible_markers_within_noise():
-    """Pass: with 0.1 mm marker noise, the ball centre estimate is within 2 mm over 1000 samples (the stick
-    lever amplifies the noise to 0.29 mm per axis) and its
-    scatter matches the reported covariance (anisotropic: along and across the stick) to 20 %."""
+    """Centre from two visible markers within noise.
+
+    Pass: with 0.1 mm marker noise, the ball centre estimate is within 2 mm over 1000 samples (the
+    stick lever amplifies the noise to 0.29 mm per axis) and its scatter matches the reported
+    covariance (anisotropic: along and across the stick) to 20 %.
+    """
     model = OptotrakModel(TrackerConfig(occlusion=False), ARM, np.random.default_rng(0))
     centre = np.array([0.5, 0.1, 0.6])
     estimates = np.array([model.sample(centre, IDENTITY, None).centre for _ in range(1000)])
@@ -28,14 +32,18 @@ def test_centre_from_two_visible_markers_within_noise():
 
 
 def test_marker_blocked_by_the_arm_is_flagged_never_zero():
-    """Pass (constructed case): a marker placed just behind the forearm, on the line to every receiver, is
-    invisible: its position is NaN (never 0 or invented), and the sample is invalid."""
+    """Marker blocked by the arm is flagged never zero.
+
+    Pass (constructed case): a marker placed just behind the forearm, on the line to every
+    receiver, is invisible: its position is NaN (never 0 or invented), and the sample is invalid.
+    """
     q = ARM.home
     shoulder, elbow, wrist = k.arm_points(q, model=ARM)
     config = TrackerConfig(occlusion=True, marker_distances=(0.15, 0.25))
     model = OptotrakModel(config, ARM, np.random.default_rng(1))
     mid_forearm = 0.5 * (elbow + wrist)
-    # put the object so that the near marker sits on the far side of the forearm from the camera bar
+    # put the object so that the near marker sits on the far side of the forearm from the camera
+    # bar
     bar_centre = np.mean(np.array(config.receivers), axis=0)
     direction = (mid_forearm - bar_centre) / np.linalg.norm(mid_forearm - bar_centre)
     marker = mid_forearm + 0.08 * direction
@@ -67,8 +75,14 @@ def test_segment_distances_match_dense_sampling():
 def test_capsules_cover_the_arm():
     caps = arm_capsules(ARM.home, ARM)
     shoulder, elbow, wrist = k.arm_points(ARM.home, model=ARM)
-    assert np.allclose(caps[1][0], shoulder) and np.allclose(caps[1][1], elbow) and np.allclose(caps[2][1], wrist)
-    assert blocked_sight_lines(np.array([elbow + [0, 0, 0.3]]), np.array([elbow - [0, 0, 0.3]]), caps)[0]
+    assert (
+        np.allclose(caps[1][0], shoulder)
+        and np.allclose(caps[1][1], elbow)
+        and np.allclose(caps[2][1], wrist)
+    )
+    assert blocked_sight_lines(
+        np.array([elbow + [0, 0, 0.3]]), np.array([elbow - [0, 0, 0.3]]), caps
+    )[0]
 
 
 def test_invalid_marker_configuration_is_refused():
@@ -77,8 +91,11 @@ def test_invalid_marker_configuration_is_refused():
 
 
 def test_the_line_of_sight_kernel_equals_the_vectorised_reference():
-    """Pass: for 300 random arm poses and marker positions around the arm, the compiled sight-line test hides
-    exactly the markers the vectorised numpy reference hides."""
+    """The line of sight kernel equals the vectorised reference.
+
+    Pass: for 300 random arm poses and marker positions around the arm, the compiled sight-line
+    test hides exactly the markers the vectorised numpy reference hides.
+    """
     from optotrak_bridge import tracker_kernels
 
     rng = np.random.default_rng(7)
@@ -89,9 +106,15 @@ def test_the_line_of_sight_kernel_equals_the_vectorised_reference():
         caps = arm_capsules(q, ARM)
         points = rng.uniform([0.0, -0.6, 0.0], [1.0, 0.6, 1.2], size=(8, 3))
         out = np.empty(8, dtype=np.bool_)
-        tracker_kernels.blocked(points, receivers, np.array([c[0] for c in caps]), np.array([c[1] for c in caps]),
-                                np.array([c[2] for c in caps]), out)
+        tracker_kernels.blocked(
+            points,
+            receivers,
+            np.array([c[0] for c in caps]),
+            np.array([c[1] for c in caps]),
+            np.array([c[2] for c in caps]),
+            out,
+        )
         expected = blocked_sight_lines(points, receivers, caps)
         assert list(out) == list(expected)
         hidden_seen += int(expected.sum())
-    assert hidden_seen > 20               # the poses do hide some markers
+    assert hidden_seen > 20  # the poses do hide some markers

@@ -1,10 +1,14 @@
-"""Static-torque data from the simulated arm for gravity identification (``geograsp calibrate collect-torques``).
+"""Static-torque data from the simulated arm for gravity identification.
+
+``geograsp calibrate collect-torques``.
 
 The "true" arm differs from the configured one in its link masses and centres of mass, so that
-identification has something to find. For each random configuration within the joint limits, the torques
-that hold the PyBullet arm static are read (inverse dynamics at zero velocity and acceleration, what a
-static experiment measures once the arm has settled) and torque-sensor noise is added. Units: rad, N m.
+identification has something to find. For each random configuration within the joint limits, the
+torques that hold the PyBullet arm static are read (inverse dynamics at zero velocity and
+acceleration, what a static experiment measures once the arm has settled) and torque-sensor noise
+is added. Units: rad, N m.
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -19,23 +23,36 @@ from geograsp_core.scenario import ObjectSpec
 from .cell import SarcosCell
 
 
-def perturbed_arm(arm: ArmModel, rng: np.random.Generator, mass_error: float = 0.15,
-                  com_error: float = 0.02) -> ArmModel:
-    """The arm with each link's mass scaled by 1 + N(0, mass_error) and its centre of mass moved by
-    N(0, com_error) m per axis."""
-    links = tuple(LinkInertia(max(0.05, link.mass * (1.0 + rng.normal(0.0, mass_error))),
-                              link.com + rng.normal(0.0, com_error, 3), link.inertia) for link in arm.links)
+def perturbed_arm(
+    arm: ArmModel, rng: np.random.Generator, mass_error: float = 0.15, com_error: float = 0.02
+) -> ArmModel:
+    """Return the arm with each link's mass and centre of mass perturbed at random."""
+    links = tuple(
+        LinkInertia(
+            max(0.05, link.mass * (1.0 + rng.normal(0.0, mass_error))),
+            link.com + rng.normal(0.0, com_error, 3),
+            link.inertia,
+        )
+        for link in arm.links
+    )
     return dataclasses.replace(arm, links=links)
 
 
-def collect_static_torques(true_arm: ArmModel, poses: int, rng: np.random.Generator, noise: float = 0.05,
-                           limit_margin: float = math.radians(5.0)) -> tuple[np.ndarray, np.ndarray]:
+def collect_static_torques(
+    true_arm: ArmModel,
+    poses: int,
+    rng: np.random.Generator,
+    noise: float = 0.05,
+    limit_margin: float = math.radians(5.0),
+) -> tuple[np.ndarray, np.ndarray]:
     """(Q (poses, 7) rad, TAU (poses, 7) N m) holding torques of the simulated ``true_arm``."""
     far_away = Polynomial2Motion(np.array([5.0, 5.0, 0.0]), np.zeros(3), np.zeros(3), end_time=1e9)
     ball = ObjectSpec("sphere", 0.0508, (0.1, 0.1, 0.1), 0.3, 0.1, 1.0, {})
     cell = SarcosCell(true_arm, ball, far_away)
     try:
-        Q = rng.uniform(true_arm.lower + limit_margin, true_arm.upper - limit_margin, size=(poses, 7))
+        Q = rng.uniform(
+            true_arm.lower + limit_margin, true_arm.upper - limit_margin, size=(poses, 7)
+        )
         TAU = np.array([cell.static_torques(q) for q in Q]) + rng.normal(0.0, noise, (poses, 7))
     finally:
         cell.close()

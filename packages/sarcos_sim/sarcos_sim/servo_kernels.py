@@ -1,12 +1,15 @@
-"""Compiled kernel of the simulated arm's joint servo (numba, cached on disk): the per-step torque law of
-:meth:`sarcos_sim.cell.SarcosCell.step`.
+"""Compiled kernel of the simulated arm's joint servo (numba, cached on disk).
 
-The setpoint (q, q', q'') is carried forward over its age along its velocity and acceleration (second-order
-hold); the torque is the model's gravity torque plus PD on position and velocity, plus, while the setpoint
-moves, the dynamic feed-forward M(q) q''_d + C(q, q'_d) q'_d (PyBullet's inverse dynamics along the setpoint
-less the same at rest) and the joints' viscous friction B q'_d. Beyond its velocity limit a joint only
-brakes; every torque is clipped to its limit. Units: rad, s, N m.
+The per-step torque law of :meth:`sarcos_sim.cell.SarcosCell.step`.
+
+The setpoint (q, q', q'') is carried forward over its age along its velocity and acceleration
+(second-order hold); the torque is the model's gravity torque plus PD on position and velocity,
+plus, while the setpoint moves, the dynamic feed-forward M(q) q''_d + C(q, q'_d) q'_d (PyBullet's
+inverse dynamics along the setpoint less the same at rest) and the joints' viscous friction B q'_d.
+Beyond its velocity limit a joint only brakes; every torque is clipped to its limit. Units: rad, s,
+N m.
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -15,7 +18,10 @@ from numba import njit
 
 @njit(cache=True)
 def hold(position, velocity, acceleration, age, q_des, qd_des):
-    """The setpoint carried forward by ``age`` s: q_des, qd_des (7,) in place. True if it moves."""
+    """Carry the setpoint forward by ``age`` s: q_des, qd_des (7,) in place.
+
+    True if it moves.
+    """
     moving = False
     for j in range(7):
         q_des[j] = position[j] + velocity[j] * age + 0.5 * acceleration[j] * age * age
@@ -26,9 +32,27 @@ def hold(position, velocity, acceleration, age, q_des, qd_des):
 
 
 @njit(cache=True)
-def torques(q, qd, q_des, qd_des, gravity, kp, kd, dynamic, rest, damping, feedforward, max_velocity, max_effort, out):
-    """The servo's joint torques (7,) into ``out``: see the module docstring. ``dynamic``/``rest``: inverse
-    dynamics along the setpoint and at rest (used when ``feedforward``)."""
+def torques(
+    q,
+    qd,
+    q_des,
+    qd_des,
+    gravity,
+    kp,
+    kd,
+    dynamic,
+    rest,
+    damping,
+    feedforward,
+    max_velocity,
+    max_effort,
+    out,
+):
+    """Compute the servo's joint torques into ``out`` (7,): see the module docstring.
+
+    ``dynamic``/``rest``: inverse dynamics along the setpoint and at rest (used when
+    ``feedforward``).
+    """
     for j in range(7):
         t = gravity[j] + kp[j] * (q_des[j] - q[j]) + kd[j] * (qd_des[j] - qd[j])
         if feedforward:

@@ -1,23 +1,26 @@
 """sarcos_sim node: the simulated cell, and the owner of simulated time.
 
-The simulator counts physics steps; every stamp it publishes is step k's time, ``k * dt`` in integer
-nanoseconds from 0 (:mod:`geograsp_core.sim_clock`). It publishes ``/clock``, ``/joint_states``,
-``/sim/object_truth``, ``/sim/status``, ``/sim/ground_truth`` (the exact state at every step, for the
-sensor models) and ``/sim/lockstep`` (its set-up); it reads ``/sarcos/joint_command``
-(trajectory_msgs/JointTrajectory, one point), ``/sarcos/hand_command`` and ``/estop``.
+The simulator counts physics steps; every stamp it publishes is step k's time, ``k * dt`` in
+integer nanoseconds from 0 (:mod:`geograsp_core.sim_clock`). It publishes ``/clock``,
+``/joint_states``, ``/sim/object_truth``, ``/sim/status``, ``/sim/ground_truth`` (the exact state
+at every step, for the sensor models) and ``/sim/lockstep`` (its set-up); it reads
+``/sarcos/joint_command`` (trajectory_msgs/JointTrajectory, one point), ``/sarcos/hand_command``
+and ``/estop``.
 
 **Lockstep** (``lockstep: true``, the default): the nodes that take part register on
-``/lockstep/participants``; the simulator starts once every one named in ``lockstep_participants`` has,
-then at each barrier step (every control period) publishes the ground-truth frame and the joint state,
-and advances past a step only when every participant due at it has answered (the controller with its
-joint command stamped with that step, the sensors with their frames, the recorder with its progress).
-A command for step k applies at step k + ``actuation_delay``. Nothing steps with a stale command, and a
-run gives the same result on any machine at any speed. After 1 s of waiting the simulator warns,
-naming who it waits for, and says so in ``/sim/status``.
+``/lockstep/participants``; the simulator starts once every one named in ``lockstep_participants``
+has, then at each barrier step (every control period) publishes the ground-truth frame and the
+joint state, and advances past a step only when every participant due at it has answered (the
+controller with its joint command stamped with that step, the sensors with their frames, the
+recorder with its progress). A command for step k applies at step k + ``actuation_delay``. Nothing
+steps with a stale command, and a run gives the same result on any machine at any speed. After 1 s
+of waiting the simulator warns, naming who it waits for, and says so in ``/sim/status``.
 
-**Real time** (``lockstep: false``): the physics free-runs on the wall clock at ``real_time_factor``,
-commands apply when they arrive, nobody is waited for (latency and jitter studies).
+**Real time** (``lockstep: false``): the physics free-runs on the wall clock at
+``real_time_factor``, commands apply when they arrive, nobody is waited for (latency and jitter
+studies).
 """
+
 from __future__ import annotations
 
 import math
@@ -27,8 +30,15 @@ from pathlib import Path
 import numpy as np
 from grasp_msgs.msg import GroundTruthFrame
 from grasp_msgs.msg import HandCommand as HandCommandMsg
-from grasp_msgs.msg import (IrProximity, LockstepAck, LockstepConfig, LockstepParticipant, ObjectPoseFrame, ObjectState,
-                            SimStatus)
+from grasp_msgs.msg import (
+    IrProximity,
+    LockstepAck,
+    LockstepConfig,
+    LockstepParticipant,
+    ObjectPoseFrame,
+    ObjectState,
+    SimStatus,
+)
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Bool, Empty, String
@@ -45,8 +55,16 @@ from geograsp_core.transforms import quaternion_to_matrix
 from geograsp_ros import scene, topics
 from geograsp_ros.ground_truth import frame_message
 from geograsp_ros.lockstep_node import config_message, header_stamp_ns, participant_of
-from geograsp_ros.node_runtime import (LoopNode, NodeFinished, PolledInputs, RateLoop, TrafficStats, WorkLoop, run_node,
-                                       timed)
+from geograsp_ros.node_runtime import (
+    LoopNode,
+    NodeFinished,
+    PolledInputs,
+    RateLoop,
+    TrafficStats,
+    WorkLoop,
+    run_node,
+    timed,
+)
 from geograsp_ros.parameters import ParameterError, ParamSpec, declare_parameters
 from geograsp_ros.qos import CLOCK, LATCHED, STATIC, STREAM
 from geograsp_ros.stamps import from_ns, to_ns
@@ -57,53 +75,178 @@ from .command_guard import CommandGuard
 from .sim_core import HandCommand, JointCommand, SimCore, StepState
 from .transform_tree import joint_transform
 
-ESTOP_POLL_STEPS = 10          # lockstep: physics steps between reads of the inputs when no answer is due
-WAIT_WARNING = 1.0             # s of waiting at one step before the simulator names who it waits for
-WAIT_SLICE = 0.1               # s: a wait wakes this often to check for a stop, warn and report
+ESTOP_POLL_STEPS = 10  # lockstep: physics steps between reads of the inputs when no answer is due
+WAIT_WARNING = 1.0  # s of waiting at one step before the simulator names who it waits for
+WAIT_SLICE = 0.1  # s: a wait wakes this often to check for a stop, warn and report
 # The answer types the simulator knows, by topic type: all start with a std_msgs/Header.
-ANSWER_TYPES = {"trajectory_msgs/msg/JointTrajectory": JointTrajectory, "grasp_msgs/msg/ObjectPoseFrame": ObjectPoseFrame,
-                "grasp_msgs/msg/IrProximity": IrProximity, "grasp_msgs/msg/LockstepAck": LockstepAck}
+ANSWER_TYPES = {
+    "trajectory_msgs/msg/JointTrajectory": JointTrajectory,
+    "grasp_msgs/msg/ObjectPoseFrame": ObjectPoseFrame,
+    "grasp_msgs/msg/IrProximity": IrProximity,
+    "grasp_msgs/msg/LockstepAck": LockstepAck,
+}
 
 PARAMS = [
     ParamSpec("scenario_file", "", "Scenario YAML (object, motion, grasp surface); required"),
-    ParamSpec("lockstep", True, "Lockstep simulated time: wait at each step for every participant due (false: "
-              "free-run on the wall clock)"),
-    ParamSpec("lockstep_participants", [], "Nodes (fully qualified names) that must register before the physics "
-              "starts; others that register are waited for too", item_type=str),
-    ParamSpec("seed", -1, "Seed of every random draw of the run, announced on /sim/lockstep; -1 takes the "
-              "scenario's", "", -1, 2 ** 62),
+    ParamSpec(
+        "lockstep",
+        True,
+        "Lockstep simulated time: wait at each step for every participant due (false: "
+        "free-run on the wall clock)",
+    ),
+    ParamSpec(
+        "lockstep_participants",
+        [],
+        "Nodes (fully qualified names) that must register before the physics "
+        "starts; others that register are waited for too",
+        item_type=str,
+    ),
+    ParamSpec(
+        "seed",
+        -1,
+        "Seed of every random draw of the run, announced on /sim/lockstep; -1 takes the "
+        "scenario's",
+        "",
+        -1,
+        2**62,
+    ),
     ParamSpec("physics_rate", 1000.0, "Physics and servo rate", "Hz", 100.0, 5000.0),
-    ParamSpec("frame_rate", 250.0, "Rate of /sim/ground_truth frames when no participant has a period of its own",
-              "Hz", 1.0, 5000.0),
-    ParamSpec("joint_state_rate", 250.0, "Rate of /joint_states (also sent at every barrier step)", "Hz", 1.0, 5000.0),
-    ParamSpec("truth_rate", 100.0, "Rate of /sim/object_truth (position, velocity, acceleration; the pose at every step is in /sim/ground_truth)", "Hz", 1.0, 5000.0),
+    ParamSpec(
+        "frame_rate",
+        250.0,
+        "Rate of /sim/ground_truth frames when no participant has a period of its own",
+        "Hz",
+        1.0,
+        5000.0,
+    ),
+    ParamSpec(
+        "joint_state_rate",
+        250.0,
+        "Rate of /joint_states (also sent at every barrier step)",
+        "Hz",
+        1.0,
+        5000.0,
+    ),
+    ParamSpec(
+        "truth_rate",
+        100.0,
+        "Rate of /sim/object_truth (position, velocity, acceleration; the pose at every step is in"
+        " /sim/ground_truth)",
+        "Hz",
+        1.0,
+        5000.0,
+    ),
     ParamSpec("clock_rate", 100.0, "Rate of /clock (simulated time)", "Hz", 1.0, 1000.0),
-    ParamSpec("tf_rate", 100.0, "Rate of /tf: the moving joints' and the object's transforms (simulated time; the "
-              "fixed joints go once on /tf_static)", "Hz", 1.0, 1000.0),
-    ParamSpec("status_rate", 10.0, "Rate of /sim/status (simulated time; also every second while waiting)", "Hz",
-              0.1, 100.0),
-    ParamSpec("real_time_factor", 0.0, "Real time: simulated s per wall s (0 takes the scenario's). Lockstep: the "
-              "most simulated s per wall s (0: as fast as the participants answer)", "", 0.0, 100.0),
-    ParamSpec("actuation_delay", 0.0, "A command stamped with step k applies at k plus this (lockstep); a whole "
-              "number of physics steps", "s", 0.0, 0.1),
-    ParamSpec("initial_q", [], "Joint positions the arm starts at (7 values; empty: the home pose)", "rad",
-              item_type=float),
-    ParamSpec("watchdog_timeout", 0.1, "Hold the arm when no valid command came for this long", "s", 0.005, 5.0),
-    ParamSpec("jump_tolerance", 0.05, "Allowed distance of a command from the current state beyond v_max*dt",
-              "rad", 0.0, 1.0),
-    ParamSpec("servo_kp", list(ServoGains().kp), "Joint servo stiffness per joint", "N m/rad", 0.0, 1e5),
-    ParamSpec("servo_kd", list(ServoGains().kd), "Joint servo damping per joint", "N m s/rad", 0.0, 1e4),
-    ParamSpec("finger_force", 4.0, "Default finger force limit (at most the fingers' rating, the arm config's "
-              "hand.finger_effort)", "N m", 0.1, 100.0),
-    ParamSpec("gravity_file", "", "GRAVITY.yaml (geograsp calibrate gravity) for the servo's gravity compensation; "
-              "empty: the arm config's masses"),
-    ParamSpec("min_subscribers", 0, "Start the physics only once /joint_states has this many subscribers", "",
-              0, 100),
-    ParamSpec("wait_for_start", False, "Start the physics only when a message arrives on /sim/start (run.py sends it "
-              "once every node is up)"),
-    ParamSpec("start_timeout", 60.0, "Give up (exit 2) when the expected participants have not registered by then; "
-              "start anyway after this long without /sim/start or min_subscribers", "s", 0.0, 600.0),
-    ParamSpec("duration", 0.0, "Stop after this much simulated time (0: run until shut down)", "s", 0.0, 1e6),
+    ParamSpec(
+        "tf_rate",
+        100.0,
+        "Rate of /tf: the moving joints' and the object's transforms (simulated time; the "
+        "fixed joints go once on /tf_static)",
+        "Hz",
+        1.0,
+        1000.0,
+    ),
+    ParamSpec(
+        "status_rate",
+        10.0,
+        "Rate of /sim/status (simulated time; also every second while waiting)",
+        "Hz",
+        0.1,
+        100.0,
+    ),
+    ParamSpec(
+        "real_time_factor",
+        0.0,
+        "Real time: simulated s per wall s (0 takes the scenario's). Lockstep: the "
+        "most simulated s per wall s (0: as fast as the participants answer)",
+        "",
+        0.0,
+        100.0,
+    ),
+    ParamSpec(
+        "actuation_delay",
+        0.0,
+        "A command stamped with step k applies at k plus this (lockstep); a whole "
+        "number of physics steps",
+        "s",
+        0.0,
+        0.1,
+    ),
+    ParamSpec(
+        "initial_q",
+        [],
+        "Joint positions the arm starts at (7 values; empty: the home pose)",
+        "rad",
+        item_type=float,
+    ),
+    ParamSpec(
+        "watchdog_timeout",
+        0.1,
+        "Hold the arm when no valid command came for this long",
+        "s",
+        0.005,
+        5.0,
+    ),
+    ParamSpec(
+        "jump_tolerance",
+        0.05,
+        "Allowed distance of a command from the current state beyond v_max*dt",
+        "rad",
+        0.0,
+        1.0,
+    ),
+    ParamSpec(
+        "servo_kp", list(ServoGains().kp), "Joint servo stiffness per joint", "N m/rad", 0.0, 1e5
+    ),
+    ParamSpec(
+        "servo_kd", list(ServoGains().kd), "Joint servo damping per joint", "N m s/rad", 0.0, 1e4
+    ),
+    ParamSpec(
+        "finger_force",
+        4.0,
+        "Default finger force limit (at most the fingers' rating, the arm config's "
+        "hand.finger_effort)",
+        "N m",
+        0.1,
+        100.0,
+    ),
+    ParamSpec(
+        "gravity_file",
+        "",
+        "GRAVITY.yaml (geograsp calibrate gravity) for the servo's gravity compensation; "
+        "empty: the arm config's masses",
+    ),
+    ParamSpec(
+        "min_subscribers",
+        0,
+        "Start the physics only once /joint_states has this many subscribers",
+        "",
+        0,
+        100,
+    ),
+    ParamSpec(
+        "wait_for_start",
+        False,
+        "Start the physics only when a message arrives on /sim/start (run.py sends it "
+        "once every node is up)",
+    ),
+    ParamSpec(
+        "start_timeout",
+        60.0,
+        "Give up (exit 2) when the expected participants have not registered by then; "
+        "start anyway after this long without /sim/start or min_subscribers",
+        "s",
+        0.0,
+        600.0,
+    ),
+    ParamSpec(
+        "duration",
+        0.0,
+        "Stop after this much simulated time (0: run until shut down)",
+        "s",
+        0.0,
+        1e6,
+    ),
 ]
 
 
@@ -116,15 +259,23 @@ class SarcosSimNode(LoopNode):
             raise ParameterError("sarcos_sim: parameter 'scenario_file' is required")
         scenario = load_scenario(p["scenario_file"])
         self.arm = load_arm_model()
-        gains = ServoGains(np.array(p["servo_kp"], dtype=float), np.array(p["servo_kd"], dtype=float))
+        gains = ServoGains(
+            np.array(p["servo_kp"], dtype=float), np.array(p["servo_kd"], dtype=float)
+        )
         if gains.kp.shape != (7,) or gains.kd.shape != (7,):
             raise ParameterError("servo_kp and servo_kd need 7 values each")
         initial_q = None
         if p["initial_q"]:
             initial_q = np.array(p["initial_q"], dtype=float)
-            if initial_q.shape != (7,) or np.any(initial_q < self.arm.lower) or np.any(initial_q > self.arm.upper):
-                raise ParameterError(f"sarcos_sim: initial_q needs 7 joint positions within the limits, got "
-                                     f"{p['initial_q']}")
+            if (
+                initial_q.shape != (7,)
+                or np.any(initial_q < self.arm.lower)
+                or np.any(initial_q > self.arm.upper)
+            ):
+                raise ParameterError(
+                    "sarcos_sim: initial_q needs 7 joint positions within the limits, got "
+                    f"{p['initial_q']}"
+                )
         try:
             self.clock = StepClock.from_rate(p["physics_rate"])
             self.delay_steps = self.clock.delay_steps(p["actuation_delay"], "actuation_delay")
@@ -138,12 +289,27 @@ class SarcosSimNode(LoopNode):
             except GravityIdentificationError as exc:
                 raise ParameterError(f"sarcos_sim: gravity_file: {exc}") from exc
         if p["finger_force"] > self.arm.hand.finger_effort:
-            raise ParameterError(f"sarcos_sim: finger_force {p['finger_force']} N m exceeds the fingers' rating "
-                                 f"{self.arm.hand.finger_effort} N m")
-        cell = SarcosCell(self.arm, scenario.object, scenario.motion, self.clock.dt, gains,
-                          finger_force=p["finger_force"], gravity_model=gravity_model, initial_q=initial_q)
-        self.core = SimCore(cell, self.clock, CommandGuard(self.arm, p["watchdog_timeout"], p["jump_tolerance"]),
-                            p["watchdog_timeout"], self.arm.hand.finger_effort)
+            raise ParameterError(
+                f"sarcos_sim: finger_force {p['finger_force']} N m exceeds the fingers' rating "
+                f"{self.arm.hand.finger_effort} N m"
+            )
+        cell = SarcosCell(
+            self.arm,
+            scenario.object,
+            scenario.motion,
+            self.clock.dt,
+            gains,
+            finger_force=p["finger_force"],
+            gravity_model=gravity_model,
+            initial_q=initial_q,
+        )
+        self.core = SimCore(
+            cell,
+            self.clock,
+            CommandGuard(self.arm, p["watchdog_timeout"], p["jump_tolerance"]),
+            p["watchdog_timeout"],
+            self.arm.hand.finger_effort,
+        )
         self.cell = cell
         self.lockstep = p["lockstep"]
         self.seed = scenario.seed if p["seed"] < 0 else p["seed"]
@@ -151,8 +317,10 @@ class SarcosSimNode(LoopNode):
         self.rtf = p["real_time_factor"] or (0.0 if self.lockstep else scenario.real_time_factor)
         self.duration_steps = round(p["duration"] * 1e9 / self.clock.dt_ns) if p["duration"] else 0
         self.watchdog_timeout = p["watchdog_timeout"]
-        self.every = {name: max(1, round(p["physics_rate"] / p[f"{name}_rate"]))
-                      for name in ("joint_state", "truth", "clock", "status", "tf")}
+        self.every = {
+            name: max(1, round(p["physics_rate"] / p[f"{name}_rate"]))
+            for name in ("joint_state", "truth", "clock", "status", "tf")
+        }
         self.pub_js = self.create_publisher(JointState, topics.JOINT_STATES, STREAM)
         self.pub_truth = self.create_publisher(ObjectState, topics.OBJECT_TRUTH, STREAM)
         self.pub_frame = self.create_publisher(GroundTruthFrame, topics.GROUND_TRUTH, STREAM)
@@ -175,17 +343,21 @@ class SarcosSimNode(LoopNode):
         self._command_topic = self.inputs.resolved(topics.JOINT_COMMAND)
         self.registrations: dict[str, LockstepParticipant] = {}
         self.participants: dict[str, Participant] = {}
-        self.answer_topics: dict[str, str] = {}         # answer topic -> the input key it is drained by
-        self.answered: dict[str, set[int]] = {}          # participant -> steps answered, not yet waited for
-        self.pending: list[tuple[str, int, int]] = []    # (participant, step answered for, needed by step)
+        self.answer_topics: dict[str, str] = {}  # answer topic -> the input key it is drained by
+        self.answered: dict[str, set[int]] = (
+            {}
+        )  # participant -> steps answered, not yet waited for
+        self.pending: list[tuple[str, int, int]] = (
+            []
+        )  # (participant, step answered for, needed by step)
         self.schedule = BarrierSchedule([], self.frame_steps)
-        self.implied: dict[str, str] = {}               # participant -> the one whose answers imply its own
-        self.observe_implied = False                     # read the implied answers too (after a long wait)
-        self.seen: dict[str, int] = {}                   # participant -> newest step it answered for
+        self.implied: dict[str, str] = {}  # participant -> the one whose answers imply its own
+        self.observe_implied = False  # read the implied answers too (after a long wait)
+        self.seen: dict[str, int] = {}  # participant -> newest step it answered for
         self._frame_topic = self.pub_frame.topic_name
-        self._frame_for = -1                             # the barrier the newest frame was sent for
-        self._frame_end = 0                              # the newest step a frame held
-        self.frame: list[StepState] = []             # the steps since the last barrier
+        self._frame_for = -1  # the barrier the newest frame was sent for
+        self._frame_end = 0  # the newest step a frame held
+        self.frame: list[StepState] = []  # the steps since the last barrier
         self.ignored_estop = 0
         self.started = False
         self._start_signal = False
@@ -197,9 +369,9 @@ class SarcosSimNode(LoopNode):
         self._last_start_note = time.monotonic()
         self.waiting_for: list[str] = []
         self.waiting_since: float | None = None
-        self.waited = 0.0                                # s of wall time spent waiting for answers
+        self.waited = 0.0  # s of wall time spent waiting for answers
         self._rtf_window = (time.monotonic(), 0.0)
-        self._pace = None                               # (wall, sim) anchor of the lockstep's rtf cap
+        self._pace = None  # (wall, sim) anchor of the lockstep's rtf cap
         self.achieved_rtf = 0.0
         self.js_msg = JointState()
         self.js_msg.name = list(self.arm.joint_names) + list(self.arm.hand.finger_joint_names)
@@ -207,14 +379,19 @@ class SarcosSimNode(LoopNode):
         if self.lockstep:
             self.loop = WorkLoop(self._lockstep_cycle, "sarcos_sim_lockstep", self.inputs.wake)
         else:
-            self.loop = RateLoop(p["physics_rate"] * self.rtf, self._real_time_step, "sarcos_sim_physics",
-                                 catch_up=True)
+            self.loop = RateLoop(
+                p["physics_rate"] * self.rtf,
+                self._real_time_step,
+                "sarcos_sim_physics",
+                catch_up=True,
+            )
         self.create_timer(0.5, self._check_loop)
         self._start_timer = self.create_timer(0.02, self._maybe_start)
         mode = "lockstep" if self.lockstep else f"real time at factor {self.rtf}"
         self.get_logger().info(
-            f"scenario '{scenario.name}', seed {self.seed}: physics {p['physics_rate']:.0f} Hz, {mode}"
-            + (f"; waiting for {', '.join(self.expected)}" if self.expected else ""))
+            f"scenario '{scenario.name}', seed {self.seed}: physics {p['physics_rate']:.0f} Hz,"
+            f" {mode}" + (f"; waiting for {', '.join(self.expected)}" if self.expected else "")
+        )
 
     def _qualified(self, name: str) -> str:
         if name.startswith("/"):
@@ -227,8 +404,10 @@ class SarcosSimNode(LoopNode):
         for msg in self.inputs.drain(topics.LOCKSTEP_PARTICIPANTS):
             unknown = [t for t in msg.answer_types if t not in ANSWER_TYPES]
             if unknown or not msg.answer_topics or len(msg.answer_topics) != len(msg.answer_types):
-                self.get_logger().error(f"lockstep registration of {msg.name} refused: its answers must be on "
-                                        f"topics of the types {', '.join(ANSWER_TYPES)} (got {list(msg.answer_types)})")
+                self.get_logger().error(
+                    f"lockstep registration of {msg.name} refused: its answers must be on "
+                    f"topics of the types {', '.join(ANSWER_TYPES)} (got {list(msg.answer_types)})"
+                )
                 continue
             try:
                 participant = participant_of(msg, self.clock)
@@ -240,19 +419,31 @@ class SarcosSimNode(LoopNode):
             self.participants[msg.name] = participant
             self.answered.setdefault(msg.name, set())
             if self.started:
-                self.get_logger().info(f"lockstep participant {'re-' if rejoined else ''}joined: {msg.name}")
+                self.get_logger().info(
+                    f"lockstep participant {'re-' if rejoined else ''}joined: {msg.name}"
+                )
                 self._reschedule()
 
     def _reschedule(self) -> None:
         readers = tuple(n for n, p in self.participants.items() if self._frame_topic in p.inputs)
-        self.schedule = BarrierSchedule(list(self.participants.values()), self.frame_steps,
-                                        frame_readers=readers if self.lockstep else ())
+        self.schedule = BarrierSchedule(
+            list(self.participants.values()),
+            self.frame_steps,
+            frame_readers=readers if self.lockstep else (),
+        )
         self.implied = self.schedule.implied() if self.lockstep else {}
         for name in self.participants:
             if name not in self.implied or self.observe_implied:
                 self._subscribe_answers(name)
-        self.pub_config.publish(config_message(self.lockstep, self.clock, list(self.registrations.values()),
-                                               self.seed, self.duration_steps))
+        self.pub_config.publish(
+            config_message(
+                self.lockstep,
+                self.clock,
+                list(self.registrations.values()),
+                self.seed,
+                self.duration_steps,
+            )
+        )
 
     def _subscribe_answers(self, name: str) -> None:
         """Read ``name``'s answer topics (raw: only their header stamps matter)."""
@@ -267,8 +458,11 @@ class SarcosSimNode(LoopNode):
                 self.answer_topics[topic] = topic
 
     def _observe_implied(self) -> None:
-        """A long wait: read the implied participants' answers too (their history comes with the
-        subscription), so that the wait names the one that holds the others up."""
+        """On a long wait, read the implied participants' answers too.
+
+        A long wait: read the implied participants' answers too (their history comes with the
+        subscription), so that the wait names the one that holds the others up.
+        """
         if self.observe_implied or not self.implied:
             return
         self.observe_implied = True
@@ -276,8 +470,12 @@ class SarcosSimNode(LoopNode):
             self._subscribe_answers(name)
 
     def _maybe_start(self) -> None:
-        """Start once every expected participant registered (lockstep and real time alike: the schedule
-        needs their periods) and, with wait_for_start, /sim/start came; min_subscribers as before."""
+        """Start once every expected participant registered.
+
+        Start once every expected participant registered (lockstep and real time alike: the
+        schedule needs their periods) and, with wait_for_start, /sim/start came; min_subscribers as
+        before.
+        """
         self.inputs.poll((topics.LOCKSTEP_PARTICIPANTS, topics.SIM_START))
         self._take_registrations()
         if self.inputs.drain(topics.SIM_START):
@@ -286,30 +484,42 @@ class SarcosSimNode(LoopNode):
         missing = [n for n in self.expected if n not in self.registrations]
         if missing:
             if waited > self.start_timeout:
-                self.get_logger().error(f"no lockstep registration from {', '.join(missing)} within "
-                                        f"{self.start_timeout:.0f} s: giving up")
+                self.get_logger().error(
+                    f"no lockstep registration from {', '.join(missing)} within "
+                    f"{self.start_timeout:.0f} s: giving up"
+                )
                 self._start_timer.cancel()
                 self._start_failed = f"participants {', '.join(missing)} never registered"
                 return
             if time.monotonic() - self._last_start_note > 5.0:
                 self._last_start_note = time.monotonic()
-                self.get_logger().info(f"waiting for the lockstep participants {', '.join(missing)} to register")
+                self.get_logger().info(
+                    f"waiting for the lockstep participants {', '.join(missing)} to register"
+                )
             return
         subscribers = self.count_subscribers(topics.JOINT_STATES)
-        waiting = subscribers < self.min_subscribers or (self.wait_for_start and not self._start_signal)
+        waiting = subscribers < self.min_subscribers or (
+            self.wait_for_start and not self._start_signal
+        )
         if waiting and waited < self.start_timeout:
             return
         if self.wait_for_start and not self._start_signal:
             self.get_logger().warning("no /sim/start within start_timeout: starting anyway")
         if subscribers < self.min_subscribers:
-            self.get_logger().warning(f"starting with {subscribers} of {self.min_subscribers} expected subscribers")
+            self.get_logger().warning(
+                f"starting with {subscribers} of {self.min_subscribers} expected subscribers"
+            )
         self._start_timer.cancel()
         self.started = True
         self._reschedule()
-        names = ", ".join(f"{n} ({'every ' + str(p.period_steps) + ' steps' if p.period_steps else 'every frame'})"
-                          for n, p in self.participants.items())
+        names = ", ".join(
+            f"{n} ({f'every {p.period_steps} steps' if p.period_steps else 'every frame'})"
+            for n, p in self.participants.items()
+        )
         if self.lockstep:
-            self.get_logger().info("lockstep with " + (names or "no participants: stepping as fast as it can"))
+            self.get_logger().info(
+                "lockstep with " + (names or "no participants: stepping as fast as it can")
+            )
         self._rtf_window = (time.monotonic(), 0.0)
         self._pace = (time.monotonic(), 0.0)
         self.frame = [self.core.state()]
@@ -322,7 +532,9 @@ class SarcosSimNode(LoopNode):
         for msg in self.inputs.drain(topics.ESTOP):
             if msg.data and not self.cell.estop_engaged:
                 self.cell.engage_estop()
-                self.get_logger().warning("E-STOP engaged: braking to rest and holding; commands ignored until reset")
+                self.get_logger().warning(
+                    "E-STOP engaged: braking to rest and holding; commands ignored until reset"
+                )
                 self._publish_status()
             elif not msg.data and self.cell.estop_engaged:
                 self.cell.reset_estop()
@@ -330,10 +542,12 @@ class SarcosSimNode(LoopNode):
                 self._publish_status()
 
     def _answer_step(self, participant: str, stamp: int) -> bool:
-        """Note participant's answer stamped ``stamp`` (ns); True if it answers a step (one due now or at the
-        next barrier: with frames sent ahead, an answer may come before its step). An answer answers exactly
-        its step, except for a participant allowed to trail (the recorder), whose answer says it is done up
-        to that step."""
+        """Note participant's answer stamped ``stamp`` (ns); True if it answers a step.
+
+        One due now or at the next barrier: with frames sent ahead, an answer may come before its
+        step. An answer answers exactly its step, except for a participant allowed to trail (the
+        recorder), whose answer says it is done up to that step.
+        """
         step, rest = divmod(stamp, self.clock.dt_ns)
         if rest or step > self.schedule.next_barrier(self.core.step):
             return False
@@ -342,12 +556,15 @@ class SarcosSimNode(LoopNode):
         return True
 
     def _cumulative(self, participant: str) -> bool:
-        """Its answer for a step answers every earlier one (it may trail, and does not command the arm)."""
+        """Its answer for a step answers every earlier one.
+
+        It may trail, and does not command the arm.
+        """
         p = self.participants[participant]
         return p.lag_steps > 0 and self._command_topic not in p.answer_topics
 
     def _controllers(self) -> list[str]:
-        """The participants that answer with joint commands."""
+        """Return the participants that answer with joint commands."""
         return [n for n, p in self.participants.items() if self._command_topic in p.answer_topics]
 
     def _read_commands(self) -> None:
@@ -357,31 +574,47 @@ class SarcosSimNode(LoopNode):
             if msg.command not in (HandCommandMsg.OPEN, HandCommandMsg.CLOSE):
                 self.core.reject(f"hand command {msg.command} is neither OPEN (0) nor CLOSE (1)")
                 continue
-            # an operator's or a tool's: it applies at once (the controller commands the fingers with the arm)
-            self.core.queue(HandCommand(msg.command == HandCommandMsg.CLOSE, float(msg.max_force)), self.core.step)
+            # an operator's or a tool's: it applies at once (the controller commands the fingers
+            # with the arm)
+            self.core.queue(
+                HandCommand(msg.command == HandCommandMsg.CLOSE, float(msg.max_force)),
+                self.core.step,
+            )
         for msg in self.inputs.drain(topics.JOINT_COMMAND):
             stamp = to_ns(msg.header.stamp)
-            answers = any(self._answer_step(name, stamp) for name in controller) if self.lockstep else False
+            answers = (
+                any(self._answer_step(name, stamp) for name in controller)
+                if self.lockstep
+                else False
+            )
             if self.cell.estop_engaged:
-                self.ignored_estop += 1          # answered, but ignored while the e-stop holds
+                self.ignored_estop += 1  # answered, but ignored while the e-stop holds
                 continue
             if len(msg.points) != 1:
                 self.core.reject(f"trajectory must have exactly one point, got {len(msg.points)}")
                 continue
             point = msg.points[0]
-            command = JointCommand(tuple(msg.joint_names), tuple(point.positions), tuple(point.velocities),
-                                   tuple(point.accelerations), tuple(point.effort))
-            self.core.queue(command, stamp // self.clock.dt_ns + self.delay_steps if answers else self.core.step)
+            command = JointCommand(
+                tuple(msg.joint_names),
+                tuple(point.positions),
+                tuple(point.velocities),
+                tuple(point.accelerations),
+                tuple(point.effort),
+            )
+            self.core.queue(
+                command,
+                stamp // self.clock.dt_ns + self.delay_steps if answers else self.core.step,
+            )
 
     def _read_answers(self) -> None:
         for topic, key in self.answer_topics.items():
             if key == topics.JOINT_COMMAND:
-                continue                     # read with the commands
+                continue  # read with the commands
             names = [n for n, p in self.participants.items() if topic in p.answer_topics]
             for raw in self.inputs.drain(key):
                 try:
                     stamp = header_stamp_ns(raw)
-                except Exception:             # noqa: BLE001 - a message too short to hold a header
+                except Exception:  # noqa: BLE001 - a message too short to hold a header
                     continue
                 for name in names:
                     self._answer_step(name, stamp)
@@ -392,20 +625,26 @@ class SarcosSimNode(LoopNode):
             now = time.monotonic()
             if now - self._last_warn > 1.0:
                 self._last_warn = now
-                self.get_logger().warning(f"rejected command: {reasons[-1]} ({self.core.counters.rejected} "
-                                          "rejected so far)")
+                self.get_logger().warning(
+                    f"rejected command: {reasons[-1]} ({self.core.counters.rejected} "
+                    "rejected so far)"
+                )
 
     # ------------------------------------------------------------------ lockstep
     def _lockstep_cycle(self) -> None:
-        """One barrier: publish the step's joint state (and its frame, unless it went out ahead), wait for
-        the due answers, step to the next barrier, sending its frame ``lead_steps`` ahead of it."""
+        """One lockstep barrier: publish, wait for the due answers, step to the next.
+
+        One barrier: publish the step's joint state (and its frame, unless it went out ahead), wait
+        for the due answers, step to the next barrier, sending its frame ``lead_steps`` ahead of
+        it.
+        """
         core = self.core
         k = core.step
         if self._frame_for < k:
             self._publish_frame(k)
         self._publish_joint_states()
         for name, steps in self.answered.items():
-            if any(step < k for step in steps):          # answers for steps nobody waited for (duplicates)
+            if any(step < k for step in steps):  # answers for steps nobody waited for (duplicates)
                 self.answered[name] = {step for step in steps if step >= k}
         for p in self.schedule.due(k):
             if p.name not in self.implied:
@@ -416,7 +655,7 @@ class SarcosSimNode(LoopNode):
             if core.step == frame_step and self._frame_for < next_barrier:
                 self._publish_frame(next_barrier)
             if not self._wait_for_answers(core.step):
-                return                                        # stopping
+                return  # stopping
             self._read_commands()
             self._step_once()
             if self.loop.stopping:
@@ -425,9 +664,12 @@ class SarcosSimNode(LoopNode):
 
     @timed("answers and commands")
     def _wait_for_answers(self, step: int) -> bool:
-        """Block until every pending answer needed before ``step`` runs has come. False when stopping.
-        A step that needs no answer reads its inputs only every ``ESTOP_POLL_STEPS`` steps (every step
-        when no participant answers with joint commands: then commands come from outside the lockstep)."""
+        """Block until every pending answer needed before ``step`` runs has come.
+
+        False when stopping. A step that needs no answer reads its inputs only every
+        ``ESTOP_POLL_STEPS`` steps (every step when no participant answers with joint commands:
+        then commands come from outside the lockstep).
+        """
         if not self._missing(step) and step % ESTOP_POLL_STEPS and self._controllers():
             return True
         self.inputs.poll()
@@ -441,8 +683,10 @@ class SarcosSimNode(LoopNode):
                 if self.waiting_since is not None:
                     self.waited += time.monotonic() - self.waiting_since
                     if self.waiting_for and time.monotonic() - self.waiting_since > WAIT_WARNING:
-                        self.get_logger().info(f"answers in after {time.monotonic() - self.waiting_since:.1f} s: "
-                                               "stepping again")
+                        self.get_logger().info(
+                            f"answers in after {time.monotonic() - self.waiting_since:.1f} s: "
+                            "stepping again"
+                        )
                 self.waiting_for, self.waiting_since = [], None
                 return True
             if self.loop.stopping:
@@ -456,14 +700,19 @@ class SarcosSimNode(LoopNode):
                 self._observe_implied()
                 self._last_wait_report = now
                 first, others = missing[0], missing[1:]
-                self.get_logger().warning(f"waiting {now - self.waiting_since:.1f} s at step {step} "
-                                          f"(t = {self.clock.time(step):.3f} s) for {first}"
-                                          + (f" (and {', '.join(others)}, waiting too)" if others else ""))
+                self.get_logger().warning(
+                    f"waiting {now - self.waiting_since:.1f} s at step {step} "
+                    f"(t = {self.clock.time(step):.3f} s) for {first}"
+                    + (f" (and {', '.join(others)}, waiting too)" if others else "")
+                )
                 self._publish_status()
             self.inputs.wait(WAIT_SLICE)
 
     def _missing(self, step: int) -> list[str]:
-        """Participants whose answer is needed before ``step`` runs and has not come; drops the answered."""
+        """Participants whose answer is needed before ``step`` runs and has not come.
+
+        Drops the answered.
+        """
         still = []
         missing = []
         for name, answered_for, needed_by in self.pending:
@@ -476,17 +725,26 @@ class SarcosSimNode(LoopNode):
             if needed_by <= step and name not in missing:
                 missing.append(name)
                 if self.observe_implied:
-                    missing += [p for p, q in self.implied.items()
-                                if q == name and self.seen.get(p, -1) < answered_for and p not in missing]
+                    missing += [
+                        p
+                        for p, q in self.implied.items()
+                        if q == name and self.seen.get(p, -1) < answered_for and p not in missing
+                    ]
         self.pending = still
         return self._roots_first(missing)
 
     def _roots_first(self, missing: list[str]) -> list[str]:
-        """``missing`` with the participants the others wait for first: one whose inputs include an output
-        of another missing participant waits because of it (the controller for a stalled sensor)."""
+        """``missing`` with the participants the others wait for first.
+
+        One whose inputs include an output of another missing participant waits because of it (the
+        controller for a stalled sensor).
+        """
+
         def waits_on_another(name: str) -> bool:
             mine = set(self.participants[name].inputs)
-            return any(mine & set(self.participants[other].outputs) for other in missing if other != name)
+            return any(
+                mine & set(self.participants[other].outputs) for other in missing if other != name
+            )
 
         return sorted(missing, key=waits_on_another)
 
@@ -501,7 +759,10 @@ class SarcosSimNode(LoopNode):
 
     # ------------------------------------------------------------------ stepping
     def _real_time_step(self) -> None:
-        """Real time: the commands that came in apply now; one physics step; publish what is due."""
+        """Real time: the commands that came in apply now; one physics step.
+
+        Publish what is due.
+        """
         self.inputs.poll()
         self._take_registrations()
         self._read_estop()
@@ -521,8 +782,10 @@ class SarcosSimNode(LoopNode):
         core.advance()
         self._report_rejections()
         if core.watchdog_holding and not holding and core.counters.accepted:
-            self.get_logger().warning(f"no valid joint command for {self.watchdog_timeout * 1e3:.0f} ms: watchdog "
-                                      "holds the arm")
+            self.get_logger().warning(
+                f"no valid joint command for {self.watchdog_timeout * 1e3:.0f} ms: watchdog "
+                "holds the arm"
+            )
         elif holding and not core.watchdog_holding:
             self.get_logger().info("valid commands again: watchdog released")
         j = core.step
@@ -543,38 +806,52 @@ class SarcosSimNode(LoopNode):
 
     @timed("publish ground truth")
     def _publish_frame(self, barrier: int) -> None:
-        """The ground-truth frame of the steps since the last one, for ``barrier`` (none when the lead reaches
-        back to steps an earlier frame held: at the start)."""
+        """Publish the ground-truth frame of the steps since the last one, for ``barrier``.
+
+        None when the lead reaches back to steps an earlier frame held: at the start.
+        """
         states, self.frame = self.frame, []
         if states:
             self._frame_end = states[-1].step
         n = len(self.arm.joint_names)
-        frame = frame_message(self.clock.ns(self._frame_end), [st.step for st in states],
-                              np.array([st.q for st in states]).reshape(len(states), n),
-                              np.array([np.concatenate((st.object_position, st.object_orientation))
-                                        for st in states]).reshape(len(states), 7),
-                              barrier_step=barrier)
+        frame = frame_message(
+            self.clock.ns(self._frame_end),
+            [st.step for st in states],
+            np.array([st.q for st in states]).reshape(len(states), n),
+            np.array(
+                [np.concatenate((st.object_position, st.object_orientation)) for st in states]
+            ).reshape(len(states), 7),
+            barrier_step=barrier,
+        )
         self.pub_frame.publish(frame)
         self._frame_for = barrier
         self.stats.published["/sim/ground_truth"] += 1
 
     def _publish_static_transforms(self) -> None:
-        """/tf_static, once: ``base`` (the frame of every pose message) is the URDF's base link, and the fixed
-        joints of the arm and the hand."""
+        """Publish /tf_static once: the base link and the fixed joints.
+
+        /tf_static, once: ``base`` (the frame of every pose message) is the URDF's base link, and
+        the fixed joints of the arm and the hand.
+        """
         stamp = self.core.ns
         out = [transform_stamped(stamp, "base", self.cell.base_link, np.eye(4))]
-        out += [transform_stamped(stamp, joint.parent, joint.child, joint.origin)
-                for joint in self.cell.tree if joint.fixed]
+        out += [
+            transform_stamped(stamp, joint.parent, joint.child, joint.origin)
+            for joint in self.cell.tree
+            if joint.fixed
+        ]
         self.pub_tf_static.publish(tf_message(out))
         self.stats.published["/tf_static"] += 1
 
     def _publish_scene(self, obj) -> None:
         """/sim/scene, once: the true object in its own frame (``object``, moved by /tf)."""
-        marker = scene.sphere("object", 0, "object", self.core.ns, (0.0, 0.0, 0.0), 2.0 * obj.radius, scene.BALL)
+        marker = scene.sphere(
+            "object", 0, "object", self.core.ns, (0.0, 0.0, 0.0), 2.0 * obj.radius, scene.BALL
+        )
         if obj.shape == "box":
             marker.type = marker.CUBE
             marker.scale.x, marker.scale.y, marker.scale.z = (float(v) for v in obj.size)
-        elif obj.shape == "cylinder":                  # along the object's z axis
+        elif obj.shape == "cylinder":  # along the object's z axis
             marker.type = marker.CYLINDER
             marker.scale.x = marker.scale.y = 2.0 * obj.radius
             marker.scale.z = float(obj.length)
@@ -583,12 +860,20 @@ class SarcosSimNode(LoopNode):
 
     @timed("publish transforms")
     def _publish_transforms(self) -> None:
-        """/tf: the moving joints (parent link -> child link at the simulated joint positions) and the object
-        (``base`` -> ``object``)."""
+        """Publish /tf: the moving joints and the object.
+
+        /tf: the moving joints (parent link -> child link at the simulated joint positions) and the
+        object (``base`` -> ``object``).
+        """
         stamp = self.core.ns
         positions = self.cell.joint_positions()
-        out = [transform_stamped(stamp, joint.parent, joint.child, joint_transform(joint, positions[joint.name]))
-               for joint in self.cell.tree if not joint.fixed]
+        out = [
+            transform_stamped(
+                stamp, joint.parent, joint.child, joint_transform(joint, positions[joint.name])
+            )
+            for joint in self.cell.tree
+            if not joint.fixed
+        ]
         truth = self.cell.object_truth()
         T = np.eye(4)
         T[:3, :3] = quaternion_to_matrix(*truth.orientation)
@@ -623,7 +908,9 @@ class SarcosSimNode(LoopNode):
         msg.position.x, msg.position.y, msg.position.z = truth.position.tolist()
         msg.velocity.x, msg.velocity.y, msg.velocity.z = truth.velocity.tolist()
         msg.acceleration.x, msg.acceleration.y, msg.acceleration.z = truth.acceleration.tolist()
-        msg.orientation.x, msg.orientation.y, msg.orientation.z, msg.orientation.w = truth.orientation.tolist()
+        msg.orientation.x, msg.orientation.y, msg.orientation.z, msg.orientation.w = (
+            truth.orientation.tolist()
+        )
         msg.scripted = truth.scripted
         self.pub_truth.publish(msg)
         self.stats.published["/sim/object_truth"] += 1
@@ -661,7 +948,12 @@ class SarcosSimNode(LoopNode):
         if self._start_failed:
             raise ParameterError(f"sarcos_sim: {self._start_failed}")
         self.loop.raise_if_failed()
-        if self.started and not self.loop.running and self.duration_steps and self.core.step >= self.duration_steps:
+        if (
+            self.started
+            and not self.loop.running
+            and self.duration_steps
+            and self.core.step >= self.duration_steps
+        ):
             self.get_logger().info(f"simulated {self.core.time:.2f} s: duration reached, stopping")
             raise NodeFinished("duration reached")
 
@@ -669,19 +961,32 @@ class SarcosSimNode(LoopNode):
         self.loop.stop()
         wall = self.stats.wall_elapsed()
         c = self.core.counters
-        self.stats.extra.update(steps=self.core.step, sim_time_s=round(self.core.time, 6),
-                                waited_s=round(self.waited, 3), lockstep=self.lockstep, seed=self.seed)
+        self.stats.extra.update(
+            steps=self.core.step,
+            sim_time_s=round(self.core.time, 6),
+            waited_s=round(self.waited, 3),
+            lockstep=self.lockstep,
+            seed=self.seed,
+        )
         self.get_logger().info(
             f"{self.core.step} physics steps ({self.core.step / wall:.0f}/s wall), "
-            + (f"{self.waited:.1f} s waiting for answers, " if self.lockstep else
-               f"{getattr(self.loop, 'overruns', 0)} overruns, ")
-            + f"{c.accepted} commands accepted, {c.rejected} rejected")
+            + (
+                f"{self.waited:.1f} s waiting for answers, "
+                if self.lockstep
+                else f"{getattr(self.loop, 'overruns', 0)} overruns, "
+            )
+            + f"{c.accepted} commands accepted, {c.rejected} rejected"
+        )
         super().destroy_node()
         self.cell.close()
 
 
-LATCHED_DEEP = LATCHED.__class__(history=LATCHED.history, depth=100, reliability=LATCHED.reliability,
-                                 durability=LATCHED.durability)
+LATCHED_DEEP = LATCHED.__class__(
+    history=LATCHED.history,
+    depth=100,
+    reliability=LATCHED.reliability,
+    durability=LATCHED.durability,
+)
 
 
 def main(args=None) -> int:

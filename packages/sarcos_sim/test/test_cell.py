@@ -1,4 +1,5 @@
 """The simulated cell without ROS: the servo tracks steps and sines, a dropped object falls."""
+
 from __future__ import annotations
 
 import math
@@ -15,7 +16,7 @@ from sarcos_sim.command_guard import CommandGuard, CommandRejected, JointSetpoin
 ARM = load_arm_model()
 FINGER_EFFORT = ARM.hand.finger_effort
 BALL = ObjectSpec("ball", 0.0508, (0.08, 0.08, 0.08), 0.15, 0.1, 1.0, {})
-AWAY = np.array([0.0, -0.6, 1.2])   # far from the arm
+AWAY = np.array([0.0, -0.6, 1.2])  # far from the arm
 
 
 @pytest.fixture
@@ -26,16 +27,22 @@ def cell():
 
 
 def test_servo_holds_home_against_gravity(cell):
-    """Pass: holding home for 1 s, every joint stays within 1e-4 rad (gravity compensation works)."""
+    """Servo holds home against gravity.
+
+    Pass: holding home for 1 s, every joint stays within 1e-4 rad (gravity compensation works).
+    """
     for _ in range(1000):
         cell.step()
     assert np.max(np.abs(cell.arm_state().position - ARM.home)) < 1e-4
 
 
 def test_servo_tracks_a_step_and_a_sine(cell):
-    """Pass (the servo performance the README documents): a 0.2 rad step on every joint is within 0.025 rad
-    after 0.3 s, 0.005 rad after 0.5 s and 1e-3 rad after 1 s; a 0.5 Hz, 0.2 rad sine with velocity
-    feed-forward is tracked within 0.02 rad."""
+    """Servo tracks a step and a sine.
+
+    Pass (the servo performance the README documents): a 0.2 rad step on every joint is within
+    0.025 rad after 0.3 s, 0.005 rad after 0.5 s and 1e-3 rad after 1 s; a 0.5 Hz, 0.2 rad sine
+    with velocity feed-forward is tracked within 0.02 rad.
+    """
     target = ARM.home + 0.2
     cell.set_setpoint(JointSetpoint(target, np.zeros(7), np.zeros(7)))
     errors = []
@@ -56,41 +63,66 @@ def test_servo_tracks_a_step_and_a_sine(cell):
 
 
 def test_servo_tracks_a_fast_sine_with_full_feed_forward(cell):
-    """Pass: every joint at once on a 2 Hz, 0.15 rad sine (1.9 rad/s, 24 rad/s^2 peaks), its setpoint
+    """Servo tracks a fast sine with full feed forward.
+
+    Pass: every joint at once on a 2 Hz, 0.15 rad sine (1.9 rad/s, 24 rad/s^2 peaks), its setpoint
     carrying velocity and acceleration, is tracked within 2 mrad after the first 0.5 s. The joints'
-    viscous friction is fed forward too: without it the wrist's soft servo (kp 60 N m/rad) lagged 13 mrad."""
+    viscous friction is fed forward too: without it the wrist's soft servo (kp 60 N m/rad) lagged
+    13 mrad.
+    """
     w, amplitude, worst = 2 * math.pi * 2.0, 0.15, 0.0
     for i in range(2000):
         t = i * 1e-3
-        cell.set_setpoint(JointSetpoint(ARM.home + amplitude * math.sin(w * t),
-                                        np.full(7, amplitude * w * math.cos(w * t)),
-                                        np.full(7, -amplitude * w * w * math.sin(w * t))))
+        cell.set_setpoint(
+            JointSetpoint(
+                ARM.home + amplitude * math.sin(w * t),
+                np.full(7, amplitude * w * math.cos(w * t)),
+                np.full(7, -amplitude * w * w * math.sin(w * t)),
+            )
+        )
         cell.step()
         if i >= 500:
-            worst = max(worst, float(np.max(np.abs(cell.arm_state().position - ARM.home
-                                                   - amplitude * math.sin(w * (t + 1e-3))))))
+            worst = max(
+                worst,
+                float(
+                    np.max(
+                        np.abs(
+                            cell.arm_state().position
+                            - ARM.home
+                            - amplitude * math.sin(w * (t + 1e-3))
+                        )
+                    )
+                ),
+            )
     assert worst < 2e-3
 
 
 def test_dropped_object_falls_when_the_hand_does_not_close():
-    """Pass: a ball released at 1.2 m falls freely (z after 0.3 s matches g t^2 / 2 to 1 cm) and leaves its script."""
+    """Dropped object falls when the hand does not close.
+
+    Pass: a ball released at 1.2 m falls freely (z after 0.3 s matches g t^2 / 2 to 1 cm) and
+    leaves its script.
+    """
     c = SarcosCell(ARM, BALL, DropMotion(AWAY, 0.1))
     try:
         for _ in range(400):
             c.step()
         truth = c.object_truth()
         assert not truth.scripted
-        assert truth.position[2] == pytest.approx(AWAY[2] - 0.5 * 9.81 * 0.3 ** 2, abs=0.01)
+        assert truth.position[2] == pytest.approx(AWAY[2] - 0.5 * 9.81 * 0.3**2, abs=0.01)
         assert truth.velocity[2] == pytest.approx(-9.81 * 0.3, abs=0.05)
     finally:
         c.close()
 
 
-@pytest.mark.parametrize("change, reason", [
-    (lambda q: q.__setitem__(1, math.nan) or q, "NaN"),
-    (lambda q: q.__setitem__(0, ARM.upper[0] + 0.01) or q, "outside"),
-    (lambda q: q.__setitem__(3, q[3] + 0.5) or q, "jumps"),
-])
+@pytest.mark.parametrize(
+    "change, reason",
+    [
+        (lambda q: q.__setitem__(1, math.nan) or q, "NaN"),
+        (lambda q: q.__setitem__(0, ARM.upper[0] + 0.01) or q, "outside"),
+        (lambda q: q.__setitem__(3, q[3] + 0.5) or q, "jumps"),
+    ],
+)
 def test_guard_rejects_unsafe_commands(change, reason):
     guard = CommandGuard(ARM, jump_period=0.1, jump_tolerance=0.05)
     q = change(ARM.home.copy())
@@ -104,18 +136,22 @@ def test_guard_rejects_wrong_names_fast_velocities_and_hard_accelerations():
         guard.check(["a"] * 7, ARM.home, [], [], ARM.home)
     with pytest.raises(CommandRejected, match="velocity"):
         guard.check(list(ARM.joint_names), ARM.home, list(ARM.max_velocity * 1.5), [], ARM.home)
-    with pytest.raises(CommandRejected, match="sarcos_joint_1 acceleration 1e\\+06|acceleration 1000000"):
+    with pytest.raises(
+        CommandRejected, match="sarcos_joint_1 acceleration 1e\\+06|acceleration 1000000"
+    ):
         guard.check(list(ARM.joint_names), ARM.home, [], [1e6] + [0.0] * 6, ARM.home)
     names = list(reversed(ARM.joint_names))
     setpoint = guard.check(names, list(reversed(ARM.home)), [], [], ARM.home)
-    assert np.allclose(setpoint.position, ARM.home)   # reordered by name
-
+    assert np.allclose(setpoint.position, ARM.home)  # reordered by name
 
 
 def test_hand_forces_beyond_the_finger_rating_are_refused():
-    """Pass: a hand command's grip force is taken within (0, 5 N] (0: the default), and refused with the
-    allowed range when negative, beyond the fingers' rating or not finite (a 10^300 N close threw the
-    arm off its joints in the message fuzzing test)."""
+    """Hand forces beyond the finger rating are refused.
+
+    Pass: a hand command's grip force is taken within (0, 5 N] (0: the default), and refused with
+    the allowed range when negative, beyond the fingers' rating or not finite (a 10^300 N close
+    threw the arm off its joints in the message fuzzing test).
+    """
     assert CommandGuard.check_hand_force(0.0, FINGER_EFFORT) is None
     assert CommandGuard.check_hand_force(3.0, FINGER_EFFORT) == 3.0
     for bad in (-1.0, 5.5, 1e300, math.inf, math.nan):

@@ -1,4 +1,5 @@
 """Static torques of the simulated arm, identified gravity parameters loaded by the servo."""
+
 import subprocess
 import sys
 
@@ -17,7 +18,10 @@ AWAY = Polynomial2Motion(np.array([5.0, 5.0, 0.0]), np.zeros(3), np.zeros(3))
 
 
 def test_simulated_static_torques_equal_the_configured_gravity_model():
-    """Pass: PyBullet's holding torques equal our Newton-Euler model of the same arm within 0.02 N m."""
+    """Simulated static torques equal the configured gravity model.
+
+    Pass: PyBullet's holding torques equal our Newton-Euler model of the same arm within 0.02 N m.
+    """
     cell = SarcosCell(ARM, BALL, AWAY)
     try:
         rng = np.random.default_rng(0)
@@ -28,15 +32,49 @@ def test_simulated_static_torques_equal_the_configured_gravity_model():
 
 
 def test_identified_gravity_file_drives_the_servo_compensation(tmp_path):
-    """Pass: collect-torques on an arm with 15 % mass errors, then calibrate gravity: the held-out RMS falls
-    from the configured model's to the noise level, and a cell given the GRAVITY.yaml compensates with the
-    true arm's torques (within 0.1 N m) where the configured model is off by more."""
+    """Identified gravity file drives the servo compensation.
+
+    Pass: collect-torques on an arm with 15 % mass errors, then calibrate gravity: the held-out RMS
+    falls from the configured model's to the noise level, and a cell given the GRAVITY.yaml
+    compensates with the true arm's torques (within 0.1 N m) where the configured model is off by
+    more.
+    """
     tq, truth, out = tmp_path / "tq.csv", tmp_path / "true.yaml", tmp_path / "g.yaml"
-    run = subprocess.run([sys.executable, "-m", "geograsp_bringup.cli", "calibrate", "collect-torques", "--out",
-                          str(tq), "--truth", str(truth), "--seed", "2"], capture_output=True, text=True, timeout=120)
+    run = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "geograsp_bringup.cli",
+            "calibrate",
+            "collect-torques",
+            "--out",
+            str(tq),
+            "--truth",
+            str(truth),
+            "--seed",
+            "2",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert run.returncode == 0, run.stderr
-    run = subprocess.run([sys.executable, "-m", "geograsp_bringup.cli", "calibrate", "gravity", "--data", str(tq),
-                          "--out", str(out)], capture_output=True, text=True, timeout=120)
+    run = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "geograsp_bringup.cli",
+            "calibrate",
+            "gravity",
+            "--data",
+            str(tq),
+            "--out",
+            str(out),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert run.returncode == 0, run.stderr
     assert "12 identifiable combinations" in run.stdout
     identified, true = GravityModel.load(out), GravityModel.load(truth)

@@ -1,4 +1,5 @@
-"""The generated URDF in PyBullet agrees with the DH kinematics and the Newton-Euler gravity model."""
+"""The generated URDF in PyBullet agrees with the DH kinematics and gravity model."""
+
 from __future__ import annotations
 
 import numpy as np
@@ -21,12 +22,20 @@ def robot(tmp_path_factory):
     client = pybullet.connect(pybullet.DIRECT)
     pybullet.setGravity(0, 0, -9.81, physicsClientId=client)
     path = write_urdf(tmp_path_factory.mktemp("urdf") / "sarcos.urdf", model=ARM)
-    body = pybullet.loadURDF(str(path), useFixedBase=True, flags=pybullet.URDF_USE_INERTIA_FROM_FILE,
-                             physicsClientId=client)
-    joints = {pybullet.getJointInfo(body, j, physicsClientId=client)[1].decode(): j
-              for j in range(pybullet.getNumJoints(body, physicsClientId=client))}
-    links = {pybullet.getJointInfo(body, j, physicsClientId=client)[12].decode(): j
-             for j in range(pybullet.getNumJoints(body, physicsClientId=client))}
+    body = pybullet.loadURDF(
+        str(path),
+        useFixedBase=True,
+        flags=pybullet.URDF_USE_INERTIA_FROM_FILE,
+        physicsClientId=client,
+    )
+    joints = {
+        pybullet.getJointInfo(body, j, physicsClientId=client)[1].decode(): j
+        for j in range(pybullet.getNumJoints(body, physicsClientId=client))
+    }
+    links = {
+        pybullet.getJointInfo(body, j, physicsClientId=client)[12].decode(): j
+        for j in range(pybullet.getNumJoints(body, physicsClientId=client))
+    }
     yield client, body, joints, links
     pybullet.disconnect(client)
 
@@ -39,7 +48,9 @@ def _set(robot, q):
 
 def _link_pose(robot, link) -> np.ndarray:
     client, body, _, links = robot
-    s = pybullet.getLinkState(body, links[link], computeForwardKinematics=True, physicsClientId=client)
+    s = pybullet.getLinkState(
+        body, links[link], computeForwardKinematics=True, physicsClientId=client
+    )
     T = np.eye(4)
     T[:3, :3] = np.array(pybullet.getMatrixFromQuaternion(s[5])).reshape(3, 3)
     T[:3, 3] = s[4]
@@ -47,7 +58,11 @@ def _link_pose(robot, link) -> np.ndarray:
 
 
 def test_urdf_is_generated_from_the_config():
-    """Pass: the URDF's joint limits are the config's (one source of truth), and the hand frames exist."""
+    """Urdf is generated from the config.
+
+    Pass: the URDF's joint limits are the config's (one source of truth), and the hand frames
+    exist.
+    """
     text = build_urdf(ARM)
     for i, name in enumerate(ARM.joint_names):
         assert f'<joint name="{name}" type="revolute">' in text
@@ -57,8 +72,11 @@ def test_urdf_is_generated_from_the_config():
 
 
 def test_pybullet_link_frames_equal_the_dh_forward_kinematics(robot):
-    """Pass: over 200 random configurations, PyBullet's dh_frame_1..7 and hand frames equal our fk
-    to PyBullet's single-precision resolution (1e-6)."""
+    """Pybullet link frames equal the dh forward kinematics.
+
+    Pass: over 200 random configurations, PyBullet's dh_frame_1..7 and hand frames equal our fk
+    to PyBullet's single-precision resolution (1e-6).
+    """
     rng = np.random.default_rng(7)
     worst = 0.0
     for _ in range(200):
@@ -77,19 +95,26 @@ def test_pybullet_link_frames_equal_the_dh_forward_kinematics(robot):
 
 
 def test_gravity_model_matches_pybullet_inverse_dynamics(robot):
-    """Pass: our static Newton-Euler gravity torques equal PyBullet's inverse dynamics at rest within
-    0.01 N m (the URDF's massless frame links carry 0.1 g each), over 50 configurations."""
+    """Gravity model matches pybullet inverse dynamics.
+
+    Pass: our static Newton-Euler gravity torques equal PyBullet's inverse dynamics at rest within
+    0.01 N m (the URDF's massless frame links carry 0.1 g each), over 50 configurations.
+    """
     client, body, joints, _ = robot
-    movable = [j for j in range(pybullet.getNumJoints(body, physicsClientId=client))
-               if pybullet.getJointInfo(body, j, physicsClientId=client)[2] != pybullet.JOINT_FIXED]
+    movable = [
+        j
+        for j in range(pybullet.getNumJoints(body, physicsClientId=client))
+        if pybullet.getJointInfo(body, j, physicsClientId=client)[2] != pybullet.JOINT_FIXED
+    ]
     arm_idx = [joints[n] for n in ARM.joint_names]
     rng = np.random.default_rng(3)
     for _ in range(50):
         q = rng.uniform(ARM.lower, ARM.upper)
         _set(robot, q)
         full = [float(q[arm_idx.index(j)]) if j in arm_idx else 0.0 for j in movable]
-        tau = pybullet.calculateInverseDynamics(body, full, [0.0] * len(movable), [0.0] * len(movable),
-                                                physicsClientId=client)
+        tau = pybullet.calculateInverseDynamics(
+            body, full, [0.0] * len(movable), [0.0] * len(movable), physicsClientId=client
+        )
         ours = gravity_torques(q, model=ARM)
         theirs = np.array([tau[movable.index(j)] for j in arm_idx])
         assert np.max(np.abs(ours - theirs)) < 0.01
@@ -100,4 +125,8 @@ def test_gravity_is_linear_in_the_mass_parameters():
     rng = np.random.default_rng(5)
     for _ in range(20):
         q = rng.uniform(ARM.lower, ARM.upper)
-        assert np.allclose(gravity_regressor(q, model=ARM) @ mass_parameter_vector(model=ARM), gravity_torques(q, model=ARM), atol=1e-12)
+        assert np.allclose(
+            gravity_regressor(q, model=ARM) @ mass_parameter_vector(model=ARM),
+            gravity_torques(q, model=ARM),
+            atol=1e-12,
+        )
