@@ -47,9 +47,16 @@ def udp_transport_only(monkeypatch):
 
 @pytest.fixture
 def still_ball(tmp_path, scenario_dir):
-    """Return the drop scenario with the ball held still throughout: the task waits at HOME."""
+    """Return the drop scenario with the ball held still throughout: the task waits at HOME.
+
+    The ball is held beyond the arm's reach (1.95 m out), so that no grasp can start whatever the
+    estimate shows: these tests are about the nodes' deaths, and the task must stay at HOME for
+    them (a grasp started in real time on a loaded machine ended in IK_FAILURE, where a lost
+    bridge no longer shows as TARGET_LOST).
+    """
     data = yaml.safe_load((scenario_dir / "drop.yaml").read_text())
     data["object"]["motion"]["release_time"] = 1000.0
+    data["object"]["motion"]["start"] = [1.95, 0.05, 0.75]
     data["duration"] = 1000.0
     path = tmp_path / "still.yaml"
     path.write_text(yaml.safe_dump(data))

@@ -554,13 +554,13 @@ class GraspTask:
                 self._go(TARGET_LOST, tracker_lost, now)
             elif fresh and estimator.ready():
                 obj, _ = estimator.state_at(now)
-                if self._approaching(obj):
+                if self._approaching(obj, estimator.velocity_sigma()):
                     self._start_grasp(now, q, qd, obj, estimator)
         elif self.state == TARGET_LOST:
             self._brake()  # decelerate within the acceleration limits, then hold
             if self._valid_streak >= self.config.reacquire_samples and estimator.ready():
                 obj, _ = estimator.state_at(now)
-                if self._approaching(obj):
+                if self._approaching(obj, estimator.velocity_sigma()):
                     self._start_grasp(now, q, qd, obj, estimator)
                 elif self._lost_at_home:
                     self._lost_at_home = False
@@ -598,14 +598,17 @@ class GraspTask:
             self.reason,
         )
 
-    def _approaching(self, obj: KinematicState) -> bool:
+    def _approaching(self, obj: KinematicState, velocity_sigma: float = 0.0) -> bool:
         """Return whether the object is far enough, heading for the surface, and soon there.
 
         -s' t_c / s >= min_start_speed (1 for an object coasting onto the surface; small near the
-        apex of a throw, where the quintic's gains would be large).
+        apex of a throw, where the quintic's gains would be large). The approach speed must also
+        exceed three times the estimate's velocity sigma (m/s): a still object whose velocity is
+        not yet known well (a filter just started, or fed in bursts after a stall) is not coming.
         """
         s, sd, sdd = self.surface.approach(obj.position, obj.velocity, obj.acceleration)
-        if s <= self.config.min_approach_s or -sd < self.config.min_approach_speed:
+        needed = max(self.config.min_approach_speed, 3.0 * velocity_sigma)
+        if s <= self.config.min_approach_s or -sd < needed:
             return False  # too close, moving away, or still (estimate noise is not an approach)
         t_c = _contact_time(s, sd, sdd)
         return (
@@ -688,6 +691,9 @@ class GraspTask:
                     " (tangential rows cubic: the quintic's would swing"
                     f" {1000 * result.tangential_swing:.0f} mm off the straight path in)"
                 )
+            s, sd, _ = self.surface.approach(obj.position, obj.velocity, obj.acceleration)
+            sigma = f", velocity sigma {estimator.velocity_sigma():.3f}" if estimator else ""
+            note += f" (approach {-sd:.2f} m/s{sigma}, {1000 * s:.0f} mm from the surface)"
             self._go(DYNAMIC_GRASP, f"object approaching: {name} started{note}", now)
             return
         self.reason = "cannot start the grasp: " + "; ".join(problems)

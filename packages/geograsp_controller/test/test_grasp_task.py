@@ -83,6 +83,10 @@ class _ScriptedEstimator:
     def __init__(self) -> None:
         self.state = None
         self.initialized = True
+        self.sigma_v = 0.0
+
+    def velocity_sigma(self):
+        return self.sigma_v
 
     def time_since_measurement(self, t):
         return 0.0
@@ -361,6 +365,31 @@ def _task_at_home() -> GraspTask:
         assert task.state == HOME
         _AT_HOME.append(task)
     return copy.deepcopy(_AT_HOME[0])
+
+
+def test_an_approach_within_the_velocity_noise_does_not_start_a_grasp():
+    """An approach within the velocity noise does not start a grasp.
+
+    Pass: at HOME, a ball 0.3 m above the surface estimated at 0.2 m/s down (above the 0.08 m/s
+    minimum) stays unstarted while the estimate's velocity sigma is 0.1 m/s (the approach is within
+    3 sigma: a still ball's noise), and starts the grasp once the sigma is 0.01 m/s.
+    """
+    task = _task_at_home()
+    estimator = _ScriptedEstimator()
+    estimator.state = KinematicState(
+        np.array([0.56, 0.14, 0.60]), np.array([0.0, 0.0, -0.2]), np.zeros(3)
+    )
+    estimator.sigma_v = 0.1
+    t = 10.0
+    for _ in range(5):
+        t += PERIOD
+        task.step(t, task.q_cmd.copy(), task.qd_cmd.copy(), estimator)
+    assert task.state == HOME
+    estimator.sigma_v = 0.01
+    for _ in range(5):
+        t += PERIOD
+        task.step(t, task.q_cmd.copy(), task.qd_cmd.copy(), estimator)
+    assert task.state == DYNAMIC_GRASP, task.reason
 
 
 @settings(
