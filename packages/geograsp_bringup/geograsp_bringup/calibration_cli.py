@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import sys
 from pathlib import Path
 
 from geograsp_core.arm_model import load_arm_model
@@ -14,6 +15,7 @@ from geograsp_core.gravity_identification import (
     read_torques,
 )
 from geograsp_core.kinematic_calibration import (
+    MARKER_NOISE,
     CalibrationError,
     KinematicParameters,
     calibrate,
@@ -26,6 +28,36 @@ def _mm(value: float) -> str:
     return "n/a" if math.isnan(value) else f"{value * 1e3:.3f} mm"
 
 
+def parameter_table(fitted: KinematicParameters, nominal, truth, unidentifiable) -> list[str]:
+    """Return the thesis's table of identified parameters, beside the nominal and the truth."""
+    names = KinematicParameters.names()
+    angular = ("roll", "pitch", "yaw", "offset", "alpha")
+    lines = [
+        f"  {'parameter':<16}{'nominal':>13}{'identified':>13}"
+        + (f"{'true':>13}{'error':>12}" if truth is not None else "")
+    ]
+    rows = zip(names, nominal.vector(), fitted.vector(), (truth.vector() if truth else names))
+    for name, n, f, t in rows:
+        if name.endswith(".gain") and name < "joint6":
+            continue  # the encoders' known gains
+        to_unit, unit = (math.degrees, "deg") if name.endswith(angular) else (1e3, "mm")
+        if name.endswith(".gain"):
+            to_unit, unit = (1.0, "rad/count")
+        conv = to_unit if callable(to_unit) else (lambda v, k=to_unit: v * k)
+        mark = " *" if name in unidentifiable else ""
+        line = f"  {name + mark:<16}{conv(n):>13.6g}{conv(f):>13.6g}"
+        if truth is not None:
+            error = conv(f) - conv(t)
+            if unit == "deg":
+                error = (error + 180.0) % 360.0 - 180.0
+            line += f"{conv(t):>13.6g}{error:>+12.4g}"
+        lines.append(f"{line}  {unit}")
+    lines.append(
+        "  * not individually identifiable: the data see it only in a combination with others"
+    )
+    return lines
+
+
 def cmd_kinematics(args: argparse.Namespace) -> int:
     try:
         C, M = read_measurements(Path(args.data))
@@ -34,29 +66,61 @@ def cmd_kinematics(args: argparse.Namespace) -> int:
             if args.nominal
             else nominal_parameters(load_arm_model())
         )
-        report = calibrate(C, M, nominal, holdout=args.holdout, seed=args.seed)
+        truth = KinematicParameters.load(Path(args.truth)) if args.truth else None
+        report = calibrate(
+            C,
+            M,
+            nominal,
+            holdout=args.holdout,
+            seed=args.seed,
+            marker_noise=args.marker_noise,
+            max_starts=args.starts,
+        )
     except CalibrationError as exc:
         raise CliError(str(exc)) from exc
     print(
         f"{len(C)} rows: {report.training_rows} for the fit, {report.holdout_rows} held out; "
-        f"{report.iterations} iterations"
+        f"{report.iterations} iterations, {report.starts} start(s), {report.time_s:.2f} s"
     )
     print(f"{'marker RMS':<28}{'training':>12}{'held out':>12}")
     for label, a, b in (
         ("nominal", report.rms_nominal, report.holdout_rms_nominal),
-        ("base registered (Kabsch)", report.rms_registered, report.holdout_rms_registered),
+        ("base and marker registered", report.rms_registered, report.holdout_rms_registered),
         ("calibrated", report.rms_calibrated, report.holdout_rms_calibrated),
+        ("calibrated, inlier rows", report.rms_inliers, report.holdout_rms_inliers),
     ):
         print(f"{label:<28}{_mm(a):>12}{_mm(b):>12}")
     print(
+        f"noise floor {_mm(report.noise_floor)} ({args.marker_noise * 1e3:g} mm per axis; "
+        f"estimated from the residuals: {report.sigma_estimate * 1e3:.3f} mm per axis)"
+    )
+    if report.outlier_rows:
+        rows = ", ".join(
+            f"{r + 2} ({e * 1e3:.1f} mm)"
+            for r, e in zip(report.outlier_rows, report.outlier_residuals)
+        )
+        print(f"down-weighted outlier rows (file line, residual): {rows}")
+    print(
         f"identifiable: {report.rank} combinations of {report.free_parameters} free parameters; "
-        f"{len(report.identifiable)} individually"
+        f"{len(report.identifiable)} individually; condition number "
+        f"{report.condition_number:.0f}"
     )
     print(
-        "not individually identifiable (kept at nominal along the unseen directions): "
+        "not individually identifiable (seen only in combinations with others): "
         + ", ".join(report.unidentifiable)
     )
+    if args.table or truth is not None:
+        table = parameter_table(report.parameters, nominal, truth, report.unidentifiable)
+        print("\n".join(table))
     report.parameters.save(Path(args.out), report=report.to_dict())
+    if not report.converged:
+        print(
+            f"the fit did not converge: inlier RMS {_mm(report.rms_inliers)} is above "
+            f"{report.converged_factor:g} x the noise floor ({_mm(report.noise_floor)}) after "
+            f"{report.starts} start(s); wrote {args.out} anyway, marked converged: false",
+            file=sys.stderr,
+        )
+        return 1
     print(f"wrote {args.out}")
     return 0
 
@@ -65,6 +129,10 @@ def register_kinematics(subparsers) -> None:
     p = subparsers.add_parser(
         "kinematics",
         help="kinematic calibration from joint readings and marker positions (thesis 3.2)",
+        description=(
+            "Exit status: 0 converged (inlier marker RMS within 3 noise floors), 1 did not "
+            "converge (the result is written anyway, marked converged: false), 2 bad input."
+        ),
     )
     p.add_argument(
         "--data", required=True, metavar="MEAS.csv", help="c1..c7 raw joint readings, mx,my,mz (m)"
@@ -84,7 +152,29 @@ def register_kinematics(subparsers) -> None:
         metavar="FRACTION",
         help="rows kept out of the fit to measure accuracy (default 0.2)",
     )
-    p.add_argument("--seed", type=int, default=0, help="seed of the hold-out split")
+    p.add_argument("--seed", type=int, default=0, help="seed of the hold-out split and the starts")
+    p.add_argument(
+        "--marker-noise",
+        type=float,
+        default=MARKER_NOISE,
+        metavar="M",
+        help=f"the tracker's noise per axis (m, default {MARKER_NOISE:g}: the OPTOTRAK's)",
+    )
+    p.add_argument(
+        "--starts",
+        type=int,
+        default=8,
+        metavar="N",
+        help="starts of the multi-start fit, tried until one converges (default 8)",
+    )
+    p.add_argument(
+        "--truth",
+        metavar="TRUE.yaml",
+        help="print the identified parameters beside these true ones (CALIB.yaml schema)",
+    )
+    p.add_argument(
+        "--table", action="store_true", help="print the table of identified parameters"
+    )
     p.add_argument("--out", required=True, metavar="CALIB.yaml")
     p.set_defaults(func=cmd_kinematics)
 

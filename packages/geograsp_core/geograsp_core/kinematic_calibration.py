@@ -188,15 +188,20 @@ class KinematicParameters:
         T[:3, 3] = self.base_xyz
         return T
 
-    def _frames(self, C: np.ndarray):
-        """Per row: world rotation and origin of frames 0..7, shape (m, 8, 3, 3) and (m, 8, 3)."""
+    def _frames(self, C: np.ndarray, base: tuple[np.ndarray, np.ndarray] | None = None):
+        """Per row: world rotation and origin of frames 0..7, shape (m, 8, 3, 3) and (m, 8, 3).
+
+        ``base``: (R, t) of the base in the OPTOTRAK frame instead of ``base_rpy``/``base_xyz``.
+        """
         C = np.atleast_2d(np.asarray(C, dtype=float))
         m = len(C)
         R = np.empty((m, 8, 3, 3))
         o = np.empty((m, 8, 3))
-        T0 = self.base_transform()
-        R[:, 0] = T0[:3, :3]
-        o[:, 0] = T0[:3, 3]
+        if base is None:
+            T0 = self.base_transform()
+            base = (T0[:3, :3], T0[:3, 3])
+        R[:, 0] = base[0]
+        o[:, 0] = base[1]
         theta = C * self.gain + self.offset
         for i in range(7):
             ct, st = np.cos(theta[:, i]), np.sin(theta[:, i])
@@ -210,18 +215,24 @@ class KinematicParameters:
             o[:, i + 1] = o[:, i] + np.einsum("mij,mj->mi", R[:, i], p)
         return R, o
 
-    def marker_positions(self, C: np.ndarray) -> np.ndarray:
-        """Predicted marker positions (m, 3) for raw joint readings C (m, 7)."""
-        R, o = self._frames(C)
+    def marker_positions(self, C: np.ndarray, base=None) -> np.ndarray:
+        """Predict marker positions (m, 3) for raw joint readings C (m, 7).
+
+        ``base``: (R, t) of the base instead of the stored pose (see :meth:`_frames`).
+        """
+        R, o = self._frames(C, base)
         return o[:, 7] + R[:, 7] @ self.tool
 
     def joint_angles(self, C: np.ndarray) -> np.ndarray:
         return np.atleast_2d(np.asarray(C, dtype=float)) * self.gain + self.offset
 
-    def jacobian(self, C: np.ndarray) -> np.ndarray:
-        """Screw-based Jacobian (3m, 44) of the stacked marker positions."""
+    def jacobian(self, C: np.ndarray, base=None) -> np.ndarray:
+        """Screw-based Jacobian (3m, 44) of the stacked marker positions.
+
+        With ``base`` (R, t) the frames use that base pose; columns 3-5 stay those of ``base_rpy``.
+        """
         C = np.atleast_2d(np.asarray(C, dtype=float))
-        R, o = self._frames(C)
+        R, o = self._frames(C, base)
         m = len(C)
         p = o[:, 7] + R[:, 7] @ self.tool
         J = np.zeros((m, 3, 44))
@@ -231,7 +242,7 @@ class KinematicParameters:
         z_w = np.array([0.0, 0.0, 1.0])
         y_w = _rotation_rpy(0.0, 0.0, yaw) @ np.array([0.0, 1.0, 0.0])
         x_w = _rotation_rpy(0.0, pitch, yaw) @ np.array([1.0, 0.0, 0.0])
-        r0 = p - self.base_xyz
+        r0 = p - o[:, 0]
         J[:, :, 3] = np.cross(x_w, r0)
         J[:, :, 4] = np.cross(y_w, r0)
         J[:, :, 5] = np.cross(z_w, r0)
@@ -285,12 +296,20 @@ def write_measurements(path: Path, C: np.ndarray, M: np.ndarray) -> None:
 
 
 # -------------------------------------------------------------------- calibration
+MARKER_NOISE = 1e-4  # m per axis: the OPTOTRAK's noise, the default noise of the fit's data
+
+
+def noise_floor(marker_noise: float) -> float:
+    """Return the marker RMS (m, 3D distance) that noise of ``marker_noise`` m per axis gives."""
+    return math.sqrt(3.0) * marker_noise
+
+
 @dataclass
 class CalibrationReport:
     parameters: KinematicParameters
     rms_nominal: float  # m, training rows, nominal parameters as given
-    rms_registered: float  # m, after the rigid registration of the base only
-    rms_calibrated: float  # m
+    rms_registered: float  # m, after registering the base and the marker only
+    rms_calibrated: float  # m, every training row
     holdout_rms_nominal: float  # m (NaN without a hold-out)
     holdout_rms_registered: float
     holdout_rms_calibrated: float
@@ -299,29 +318,60 @@ class CalibrationReport:
     identifiable: list[str]  # parameters the data fix individually
     confounded: list[list[str]]  # per direction the data cannot see: the parameters it mixes
     #                                    (each such direction stays at the nominal values)
-    iterations: int
+    iterations: int  # Jacobian evaluations, over every stage and start
     training_rows: int
     holdout_rows: int
     singular_values: list[float] = field(default_factory=list)
+    marker_noise: float = MARKER_NOISE  # m per axis the fit assumed
+    converged: bool = True  # inlier RMS within ``converged_factor`` noise floors
+    converged_factor: float = 3.0
+    rms_inliers: float = math.nan  # m, training rows that are not outliers
+    holdout_rms_inliers: float = math.nan
+    sigma_estimate: float = math.nan  # m per axis, robust (MAD) estimate from the residuals
+    outlier_rows: list[int] = field(default_factory=list)  # rows of the data, down-weighted
+    outlier_residuals: list[float] = field(default_factory=list)  # m, their residual distances
+    starts: int = 1  # starts of the multi-start fit that were run
+    condition_number: float = math.nan  # scaled Jacobian of the estimated parameters
+    time_s: float = 0.0
+
+    @property
+    def noise_floor(self) -> float:
+        return noise_floor(self.marker_noise)
 
     def to_dict(self) -> dict:
         return {
+            "converged": self.converged,
             "rms_m": {
                 "nominal": self.rms_nominal,
                 "registered": self.rms_registered,
                 "calibrated": self.rms_calibrated,
+                "calibrated_inliers": self.rms_inliers,
             },
             "holdout_rms_m": {
                 "nominal": self.holdout_rms_nominal,
                 "registered": self.holdout_rms_registered,
                 "calibrated": self.holdout_rms_calibrated,
+                "calibrated_inliers": self.holdout_rms_inliers,
             },
+            "noise": {
+                "marker_noise_m": self.marker_noise,
+                "noise_floor_rms_m": self.noise_floor,
+                "converged_below_rms_m": self.converged_factor * self.noise_floor,
+                "sigma_estimate_m": self.sigma_estimate,
+            },
+            "outliers": [
+                {"row": int(r), "residual_m": float(e)}
+                for r, e in zip(self.outlier_rows, self.outlier_residuals)
+            ],
             "rows": {"training": self.training_rows, "holdout": self.holdout_rows},
             "identifiable_rank": self.rank,
             "free_parameters": self.free_parameters,
             "not_individually_identifiable": self.unidentifiable,
             "unobservable_directions": self.confounded,
+            "condition_number": self.condition_number,
             "iterations": self.iterations,
+            "starts": self.starts,
+            "time_s": self.time_s,
         }
 
     @property
@@ -338,25 +388,53 @@ def _rms(residual: np.ndarray) -> float:
     )
 
 
+def _kabsch(P: np.ndarray, M: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Return (R, t) minimising sum |R P_i + t - M_i|^2 (a proper rotation)."""
+    pc, mc = P.mean(axis=0), M.mean(axis=0)
+    U, _, Vt = np.linalg.svd((P - pc).T @ (M - mc))
+    D = np.diag([1.0, 1.0, np.sign(np.linalg.det(Vt.T @ U.T))])
+    R = Vt.T @ D @ U.T
+    return R, mc - R @ pc
+
+
 def register_base(
     params: KinematicParameters, C: np.ndarray, M: np.ndarray
 ) -> KinematicParameters:
-    """Return the base pose that best maps the predicted marker positions onto the measured.
+    """Return ``params`` with the base pose that maps its markers best onto the measured ones.
 
-    Kabsch.
+    Kabsch, on every row.
     """
-    local = KinematicParameters.from_vector(params.vector())
-    local.base_xyz, local.base_rpy = np.zeros(3), np.zeros(3)
-    P = local.marker_positions(C)
-    pc, mc = P.mean(axis=0), M.mean(axis=0)
-    H = (P - pc).T @ (M - mc)
-    U, _, Vt = np.linalg.svd(H)
-    D = np.diag([1.0, 1.0, np.sign(np.linalg.det(Vt.T @ U.T))])
-    R = Vt.T @ D @ U.T
+    R, t = _kabsch(params.marker_positions(C, base=(np.eye(3), np.zeros(3))), M)
     out = KinematicParameters.from_vector(params.vector())
     out.base_rpy = _rpy_from_rotation(R)
-    out.base_xyz = mc - R @ pc
+    out.base_xyz = t
     return out
+
+
+def register_base_and_tool(
+    params: KinematicParameters,
+    C: np.ndarray,
+    M: np.ndarray,
+    iterations: int = 100,
+    tolerance: float = 1e-10,
+) -> KinematicParameters:
+    """Return ``params`` with the base pose and the marker position fitted, the joints kept.
+
+    Alternates the two closed forms: the base by Kabsch for the current marker position, then
+    the marker position (frame 7) by linear least squares for the current base, until the marker
+    moves less than ``tolerance`` m. It needs no guess of the base, and a marker far from the
+    nominal one only costs iterations: the start of every fit.
+    """
+    out = KinematicParameters.from_vector(params.vector())
+    for _ in range(iterations):
+        out = register_base(out, C, M)
+        R, o = out._frames(C)
+        tool, *_ = np.linalg.lstsq(R[:, 7].reshape(-1, 3), (M - o[:, 7]).ravel(), rcond=None)
+        moved = float(np.linalg.norm(tool - out.tool))
+        out.tool = tool
+        if moved < tolerance:
+            break
+    return register_base(out, C, M)
 
 
 def _identifiability(Js: np.ndarray, names: list[str], rel_tol: float):
@@ -377,10 +455,9 @@ def _identifiability(Js: np.ndarray, names: list[str], rel_tol: float):
 def reference_rank(
     nominal: KinematicParameters, rows: int = 60, seed: int = 0, rel_tol: float = 1e-7
 ) -> int:
-    """Rank of the scaled Jacobian on well-spread random configurations.
+    """Return the rank of the scaled Jacobian on well-spread random configurations.
 
-    Rank of the scaled Jacobian on well-spread random configurations (any joint angles: the rank is
-    generic): what good data identifies.
+    Any joint angles will do: the rank is generic. It is what good data identifies.
     """
     rng = np.random.default_rng(seed)
     theta = rng.uniform(-math.pi, math.pi, size=(rows, 7))
@@ -392,19 +469,222 @@ def reference_rank(
     return int(np.sum(s > rel_tol * s[0]))
 
 
+def _skew(v: np.ndarray) -> np.ndarray:
+    return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
+
+
+def _so3_exp(w: np.ndarray) -> np.ndarray:
+    """Return the rotation matrix of rotation vector ``w`` (rad)."""
+    angle = float(np.linalg.norm(w))
+    K = _skew(w)
+    if angle < 1e-8:
+        return np.eye(3) + K + 0.5 * K @ K
+    return (
+        np.eye(3) + math.sin(angle) / angle * K + (1.0 - math.cos(angle)) / angle**2 * K @ K
+    )
+
+
+def _so3_right_jacobian(w: np.ndarray) -> np.ndarray:
+    """Return J_r(w): exp(w + dw) = exp(w) exp(J_r(w) dw) to first order."""
+    angle = float(np.linalg.norm(w))
+    K = _skew(w)
+    if angle < 1e-6:
+        return np.eye(3) - 0.5 * K + K @ K / 6.0
+    return (
+        np.eye(3)
+        - (1.0 - math.cos(angle)) / angle**2 * K
+        + (angle - math.sin(angle)) / angle**3 * K @ K
+    )
+
+
+# Preferred order of the estimated parameters (indices into KinematicParameters.vector()): where
+# the data see only a combination, the earlier one is estimated and the later one kept at its
+# start value (joint 1's offset and d_1 are the base's, the last joint's offset and lengths the
+# marker's).
+_PREFERENCE = (
+    [41, 42, 43, 11, 12]
+    + [13 + j for j in range(1, 7)]
+    + [20 + j for j in range(1, 7)]
+    + [27 + j for j in range(7)]
+    + [34 + j for j in range(7)]
+    + [13, 20]
+)
+
+
+class _LocalProblem:
+    """Marker residuals over the base (a local rotation vector and translation) and ``columns``.
+
+    The base is R = R0 exp(w), t = t0 + R0 v about the start's base (R0, t0): no Euler-angle
+    singularity, whatever the tracker's orientation relative to the robot.
+    """
+
+    def __init__(self, start: KinematicParameters, columns: list[int], C, M) -> None:
+        T0 = start.base_transform()
+        self.R0, self.t0 = T0[:3, :3], T0[:3, 3]
+        self.start, self.columns, self.C, self.M = start, columns, C, M
+
+    def y0(self) -> np.ndarray:
+        return np.concatenate([np.zeros(6), self.start.vector()[self.columns]])
+
+    def _base(self, y):
+        return self.R0 @ _so3_exp(y[:3]), self.t0 + self.R0 @ y[3:6]
+
+    def parameters(self, y) -> KinematicParameters:
+        x = self.start.vector()
+        x[self.columns] = y[6:]
+        out = KinematicParameters.from_vector(x)
+        R, t = self._base(y)
+        out.base_rpy, out.base_xyz = _rpy_from_rotation(R), t
+        return out
+
+    def _joints(self, y) -> KinematicParameters:
+        x = self.start.vector()
+        x[self.columns] = y[6:]
+        return KinematicParameters.from_vector(x)
+
+    def residual(self, y) -> np.ndarray:
+        return (self.M - self._joints(y).marker_positions(self.C, base=self._base(y))).ravel()
+
+    def jacobian(self, y) -> np.ndarray:
+        p = self._joints(y)
+        R, t = self._base(y)
+        J44 = p.jacobian(self.C, base=(R, t))
+        m = len(self.C)
+        P = p.marker_positions(self.C, base=(R, t))
+        local = (P - t) @ R  # marker positions in the base frame (rows)
+        Jr = _so3_right_jacobian(y[:3])
+        Jw = -np.einsum("ij,mjk,kl->mil", R, np.array([_skew(v) for v in local]), Jr)
+        J = np.empty((m, 3, 6 + len(self.columns)))
+        J[:, :, :3] = Jw
+        J[:, :, 3:6] = self.R0
+        J[:, :, 6:] = J44.reshape(m, 3, 44)[:, :, self.columns]
+        return -J.reshape(3 * m, -1)
+
+
+def _estimated_columns(start: KinematicParameters, C, rel_tol: float) -> list[int]:
+    """Return the parameters the data identify, in :data:`_PREFERENCE` order, each independent.
+
+    Greedy: a column of the scaled Jacobian joins when it adds a direction the base and the
+    columns already chosen do not span (relative norm of its remainder above ``rel_tol``).
+    """
+    J = start.jacobian(C)
+    T0 = start.base_transform()
+    local = (start.marker_positions(C) - T0[:3, 3]) @ T0[:3, :3]
+    m = len(C)
+    base = np.empty((m, 3, 6))
+    base[:, :, :3] = -np.einsum("ij,mjk->mik", T0[:3, :3], np.array([_skew(v) for v in local]))
+    base[:, :, 3:] = T0[:3, :3]
+    chosen = [b / np.linalg.norm(b) for b in base.reshape(3 * m, 6).T]
+    Q, _ = np.linalg.qr(np.array(chosen).T)
+    columns = []
+    for j in _PREFERENCE:
+        c = J[:, j]
+        norm = np.linalg.norm(c)
+        if norm == 0.0:
+            continue
+        c = c / norm
+        rest = c - Q @ (Q.T @ c)
+        rest -= Q @ (Q.T @ rest)  # re-orthogonalise
+        size = float(np.linalg.norm(rest))
+        if size > rel_tol:
+            columns.append(j)
+            Q = np.column_stack([Q, rest / size])
+    return columns
+
+
+def _robust_sigma(residual: np.ndarray, parameters: int = 0) -> float:
+    """Return the MAD estimate of the per-axis noise (m) of stacked residuals.
+
+    ``parameters``: how many the fit estimated; the residuals' spread is corrected for them.
+    """
+    n = residual.size
+    dof = math.sqrt(n / (n - parameters)) if n > parameters else 1.0
+    return float(1.4826 * np.median(np.abs(residual - np.median(residual))) * dof)
+
+
+def _fit_from(
+    start: KinematicParameters,
+    Ct: np.ndarray,
+    Mt: np.ndarray,
+    marker_noise: float,
+    rel_tol: float,
+    max_evaluations: int,
+):
+    """Fit one start: base and marker registration, then two robust least-squares stages.
+
+    Returns (parameters, registered, sigma, Jacobian evaluations). Stage 1 (soft L1, scale
+    1 mm) brings the fit from the registration into the noise; stage 2 (Huber, scale 1.345
+    sigma of the robust noise estimate) is the final fit, where a glitched reading weighs
+    like a few good ones instead of pulling the arm towards it.
+    """
+    from scipy.optimize import least_squares
+
+    registered = register_base_and_tool(start, Ct, Mt)
+    params, evaluations = registered, 0
+    sigma = marker_noise
+    for loss in ("soft_l1", "huber"):
+        scale = max(1e-3, 10.0 * marker_noise) if loss == "soft_l1" else 1.345 * sigma
+        problem = _LocalProblem(params, _estimated_columns(params, Ct, rel_tol), Ct, Mt)
+        result = least_squares(
+            problem.residual,
+            problem.y0(),
+            jac=problem.jacobian,
+            method="trf",
+            x_scale="jac",
+            loss=loss,
+            f_scale=scale,
+            max_nfev=max_evaluations,
+            ftol=1e-12,
+            xtol=1e-12,
+            gtol=1e-12,
+        )
+        params = problem.parameters(result.x)
+        evaluations += int(result.njev or 0)
+        sigma = max(_robust_sigma(problem.residual(result.x), len(result.x)), 0.25 * marker_noise)
+    return params, registered, sigma, evaluations
+
+
+def _perturbed_start(
+    nominal: KinematicParameters, rng: np.random.Generator, offset: float, gain: float, tool: float
+) -> KinematicParameters:
+    """Return ``nominal`` with random joint offsets, RVDT gains and marker position."""
+    out = KinematicParameters.from_vector(nominal.vector())
+    out.offset = nominal.offset + rng.uniform(-offset, offset, 7)
+    out.gain = nominal.gain.copy()
+    out.gain[5:] *= 1.0 + rng.uniform(-gain, gain, 2)
+    direction = rng.normal(size=3)
+    out.tool = nominal.tool + direction / np.linalg.norm(direction) * tool * rng.uniform() ** (
+        1 / 3
+    )
+    return out
+
+
 def calibrate(
     C: np.ndarray,
     M: np.ndarray,
     nominal: KinematicParameters,
     holdout: float = 0.2,
     seed: int = 0,
-    max_iterations: int = 100,
+    marker_noise: float = MARKER_NOISE,
+    max_starts: int = 8,
+    converged_factor: float = 3.0,
+    outlier_sigmas: float = 5.0,
+    max_evaluations: int = 300,
     rel_tol: float = 1e-7,
 ) -> CalibrationReport:
     """Calibrate from readings C (m, 7) and marker positions M (m, 3).
 
     ``holdout``: the fraction of rows kept out of the fit to measure the accuracy on unseen poses.
+    ``marker_noise``: the tracker's noise (m per axis); the fit has converged when the RMS of its
+    inlier rows is within ``converged_factor`` noise floors (sqrt(3) ``marker_noise``).
+    ``max_starts``: starts of the multi-start fit: the nominal first, then starts with joint
+    offsets within 5 deg, RVDT gains within 10 % and the marker within 0.15 m of the nominal,
+    tried until one converges. A row with a coordinate beyond ``outlier_sigmas`` robust sigmas
+    is an outlier: reported, and down-weighted by the Huber loss.
     """
+    import time as _time
+
+    began = _time.perf_counter()
     C = np.atleast_2d(np.asarray(C, dtype=float))
     M = np.atleast_2d(np.asarray(M, dtype=float))
     if C.shape[1:] != (7,) or M.shape[1:] != (3,) or len(C) != len(M):
@@ -415,13 +695,17 @@ def calibrate(
         raise CalibrationError("the data contain NaN or inf")
     if not 0.0 <= holdout < 1.0:
         raise CalibrationError(f"holdout must be in [0, 1), got {holdout}")
+    if not (math.isfinite(marker_noise) and marker_noise > 0):
+        raise CalibrationError(f"marker_noise must be a positive number of m, got {marker_noise}")
+    if max_starts < 1:
+        raise CalibrationError(f"max_starts must be at least 1, got {max_starts}")
     mask = free_parameter_mask()
     names = [n for n, f in zip(KinematicParameters.names(), mask) if f]
     n_free = int(mask.sum())
     rng = np.random.default_rng(seed)
     order = rng.permutation(len(C))
     n_hold = int(round(holdout * len(C)))
-    hold, train = order[:n_hold], order[n_hold:]
+    hold, train = np.sort(order[:n_hold]), np.sort(order[n_hold:])
     min_rows = reference_rank(nominal) // 3 + 2
     if len(train) < min_rows:
         raise CalibrationError(
@@ -437,67 +721,89 @@ def calibrate(
             "offsets and gains cannot be told from the other parameters"
         )
     Ct, Mt, Ch, Mh = C[train], M[train], C[hold], M[hold]
-
-    def residual(p: KinematicParameters, Cx, Mx) -> np.ndarray:
-        return (Mx - p.marker_positions(Cx)).ravel() if len(Cx) else np.zeros(0)
-
-    registered = register_base(nominal, Ct, Mt)
-    params = registered
-    r = residual(params, Ct, Mt)
-    cost = float(r @ r)
-    mu = 1e-3
-    iterations = 0
-    for iterations in range(1, max_iterations + 1):
-        J = params.jacobian(Ct)[:, mask]
-        norms = np.linalg.norm(J, axis=0)
-        h = 1.0 / np.where(norms > 0, norms, 1.0)  # column scaling (3.63)
-        U, s, Vt = np.linalg.svd(J * h, full_matrices=False)
-        keep = s > rel_tol * s[0]
-        improved = False
-        for _ in range(20):
-            filt = s[keep] / (s[keep] ** 2 + mu)
-            step = h * (Vt[keep].T @ (filt * (U[:, keep].T @ r)))
-            x = params.vector()
-            x[mask] += step
-            trial = KinematicParameters.from_vector(x)
-            r_new = residual(trial, Ct, Mt)
-            cost_new = float(r_new @ r_new)
-            if cost_new < cost:
-                improved = True
-                mu = max(mu / 3.0, 1e-12)
-                break
-            mu *= 4.0
-        if not improved:
-            break
-        gain = (cost - cost_new) / max(cost, 1e-300)
-        params, r, cost = trial, r_new, cost_new
-        if gain < 1e-12:
-            break
-    J = params.jacobian(Ct)[:, mask]
-    norms = np.linalg.norm(J, axis=0)
-    rank, identifiable, groups, s = _identifiability(
-        J / np.where(norms > 0, norms, 1.0), names, rel_tol
-    )
     expected = reference_rank(nominal, rel_tol=rel_tol)
+    J = nominal.jacobian(Ct)[:, mask]
+    norms = np.linalg.norm(J, axis=0)
+    rank, *_ = _identifiability(J / np.where(norms > 0, norms, 1.0), names, rel_tol)
     if rank < expected:
         raise CalibrationError(
             f"degenerate poses: the data identify {rank} parameter combinations where "
             f"well-spread poses identify {expected}; spread the configurations"
         )
+
+    def residual(p: KinematicParameters, Cx, Mx) -> np.ndarray:
+        return (Mx - p.marker_positions(Cx)).reshape(-1, 3) if len(Cx) else np.zeros((0, 3))
+
+    def inlier_rms(p: KinematicParameters, sigma: float) -> tuple[float, np.ndarray]:
+        r = residual(p, Ct, Mt)
+        inlier = np.max(np.abs(r), axis=1) <= outlier_sigmas * sigma
+        return _rms(r[inlier]), inlier
+
+    threshold = converged_factor * noise_floor(marker_noise)
+    best = None
+    evaluations = 0
+    starts = 0
+    registered_first = None
+    for k in range(max_starts):
+        start = (
+            nominal
+            if k == 0
+            else _perturbed_start(nominal, rng, math.radians(5.0), 0.10, 0.15)
+        )
+        params, registered, sigma, used = _fit_from(
+            start, Ct, Mt, marker_noise, rel_tol, max_evaluations
+        )
+        starts, evaluations = starts + 1, evaluations + used
+        if registered_first is None:
+            registered_first = registered
+        score, _ = inlier_rms(params, max(sigma, marker_noise))
+        if best is None or score < best[0]:
+            best = (score, params, sigma)
+        if score <= threshold:
+            break
+    score, params, sigma = best
+    _, inlier = inlier_rms(params, max(sigma, marker_noise))
+    r_train = residual(params, Ct, Mt)
+    r_hold = residual(params, Ch, Mh)
+    hold_inlier = np.max(np.abs(r_hold), axis=1) <= outlier_sigmas * max(sigma, marker_noise)
+    outliers = sorted(
+        [(int(train[i]), float(np.linalg.norm(r_train[i]))) for i in np.flatnonzero(~inlier)]
+        + [(int(hold[i]), float(np.linalg.norm(r_hold[i]))) for i in np.flatnonzero(~hold_inlier)]
+    )
+    J = params.jacobian(Ct)[:, mask]
+    norms = np.linalg.norm(J, axis=0)
+    rank, identifiable, groups, s = _identifiability(
+        J / np.where(norms > 0, norms, 1.0), names, rel_tol
+    )
+    columns = _estimated_columns(params, Ct, rel_tol)
+    local = _LocalProblem(params, columns, Ct, Mt)
+    Je = local.jacobian(local.y0())
+    se = np.linalg.svd(Je / np.linalg.norm(Je, axis=0), compute_uv=False)
     return CalibrationReport(
         parameters=params,
         rms_nominal=_rms(residual(nominal, Ct, Mt)),
-        rms_registered=_rms(residual(registered, Ct, Mt)),
-        rms_calibrated=_rms(r),
+        rms_registered=_rms(residual(registered_first, Ct, Mt)),
+        rms_calibrated=_rms(r_train),
         holdout_rms_nominal=_rms(residual(nominal, Ch, Mh)),
-        holdout_rms_registered=_rms(residual(registered, Ch, Mh)),
-        holdout_rms_calibrated=_rms(residual(params, Ch, Mh)),
+        holdout_rms_registered=_rms(residual(registered_first, Ch, Mh)),
+        holdout_rms_calibrated=_rms(r_hold),
         rank=rank,
         free_parameters=n_free,
         identifiable=identifiable,
         confounded=groups,
-        iterations=iterations,
+        iterations=evaluations,
         training_rows=len(train),
         holdout_rows=len(hold),
         singular_values=[float(v) for v in s],
+        marker_noise=marker_noise,
+        converged=bool(score <= threshold),
+        converged_factor=converged_factor,
+        rms_inliers=score,
+        holdout_rms_inliers=_rms(r_hold[hold_inlier]),
+        sigma_estimate=sigma,
+        outlier_rows=[r for r, _ in outliers],
+        outlier_residuals=[e for _, e in outliers],
+        starts=starts,
+        condition_number=float(se[0] / se[-1]),
+        time_s=_time.perf_counter() - began,
     )

@@ -23,6 +23,10 @@ from geograsp_core.kinematic_calibration import (
     write_measurements,
 )
 from geograsp_core.kinematics import fk
+from geograsp_core.calibration_design import observability, plan_poses
+from geograsp_testing.calibration_arms import PlausibleRanges, measure, true_arm_from
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
 ARM = load_arm_model()
 TOOL = (0.02, -0.015, 0.2)
@@ -94,6 +98,143 @@ def test_calibration_recovers_the_arm_to_the_noise_floor_and_names_what_it_canno
     for name in ("joint1.offset", "base.yaw", "joint1.d", "base.z", "tool.x"):
         assert name in report.unidentifiable
     assert "joint3.offset" in report.identifiable
+
+
+NOISE = 1e-4  # m per axis
+FLOOR = math.sqrt(3.0) * NOISE  # marker RMS of the noise alone
+_unit = st.floats(-1.0, 1.0, allow_nan=False)
+
+
+def _units(n):
+    return st.lists(_unit, min_size=n, max_size=n).map(np.array)
+
+
+def _in_unit_ball(v):
+    norm = float(np.linalg.norm(v))
+    return v / norm * min(norm, 1.0) if norm > 0 else v
+
+
+def _rotation(q):
+    """Rotation matrix of the (normalised) quaternion q (x, y, z, w)."""
+    from scipy.spatial.transform import Rotation
+
+    return Rotation.from_quat(q).as_matrix()
+
+
+_true_arms = st.builds(
+    lambda rotation, position, tool, offset, gain, length, twist: true_arm_from(
+        nominal_parameters(ARM, TOOL),
+        rotation,
+        position,
+        tool,
+        offset,
+        gain,
+        length,
+        twist,
+    ),
+    _units(4).filter(lambda q: np.linalg.norm(q) > 0.1).map(_rotation),
+    _units(3).map(lambda v: v * PlausibleRanges().base_cube / 2),
+    _units(3).map(_in_unit_ball),
+    _units(7),
+    _units(2),
+    _units(14),
+    _units(7),
+)
+
+
+@settings(
+    max_examples=50, deadline=None, derandomize=True, suppress_health_check=list(HealthCheck)
+)
+@given(true=_true_arms, seed=st.integers(0, 2**31))
+def test_calibration_reaches_the_noise_floor_on_arms_it_has_never_seen(true, seed):
+    """Calibration reaches the noise floor on arms it has never seen.
+
+    Pass: for 50 true arms drawn from the plausible ranges (base anywhere in a 3 m cube with any
+    orientation, marker up to 0.15 m from the nominal tool point, joint offsets up to 5 deg, RVDT
+    gains within 10 %, lengths within 1 cm, twists within 1 deg), 80 random in-limit poses read
+    as the thesis's sensors read them and measured with 0.1 mm noise per axis by a forward model
+    of the test's own, the held-out marker RMS is within twice the noise floor (sqrt(3) 0.1 mm),
+    and the fit reports itself converged.
+    """
+    rng = np.random.default_rng(seed)
+    nominal = nominal_parameters(ARM, TOOL)
+    C, M, _ = measure(true, ARM, 80, rng, marker_noise=NOISE)
+    report = calibrate(C, M, nominal, marker_noise=NOISE)
+    assert report.holdout_rms_calibrated <= 2.0 * FLOOR, report.to_dict()
+    assert report.converged
+
+
+def _far_arm(seed):
+    """Return a true arm far from nominal: base 1.7 m out, turned 160 deg, marker 12 cm off."""
+    rng = np.random.default_rng(seed)
+    axis = np.array([0.3, -0.5, 0.8]) / np.linalg.norm([0.3, -0.5, 0.8])
+    from scipy.spatial.transform import Rotation
+
+    return rng, true_arm_from(
+        nominal_parameters(ARM, TOOL),
+        Rotation.from_rotvec(axis * math.radians(160)).as_matrix(),
+        np.array([1.2, -0.9, 0.8]),
+        np.array([0.5, -0.5, 0.3]),
+        rng.uniform(-1, 1, 7),
+        rng.uniform(-1, 1, 2),
+        rng.uniform(-1, 1, 14),
+        rng.uniform(-1, 1, 7),
+    )
+
+
+def test_glitched_rows_are_down_weighted_and_reported():
+    """Glitched rows are down-weighted and reported.
+
+    Pass: with 5 % of 80 rows glitched (a reflection 5-50 mm off, or another row's marker), the
+    clean rows' RMS and the held-out inliers' RMS stay within twice the noise floor, every
+    glitched row that is more than 3 mm off is reported as an outlier, and no clean row is.
+    """
+    rng, true = _far_arm(11)
+    C, M, glitched = measure(true, ARM, 80, rng, marker_noise=NOISE, glitch_fraction=0.05)
+    report = calibrate(C, M, nominal_parameters(ARM, TOOL), marker_noise=NOISE)
+    actual = C * true.gain + true.offset
+    off = np.linalg.norm(M - np.array([true.marker(q) for q in actual]), axis=1)
+    clean = np.setdiff1d(np.arange(80), glitched)
+    fitted = np.linalg.norm(M - report.parameters.marker_positions(C), axis=1)
+    assert len(glitched) == 4
+    assert np.sqrt(np.mean(fitted[clean] ** 2)) <= 2.0 * FLOOR
+    assert report.holdout_rms_inliers <= 2.0 * FLOOR
+    assert set(glitched[off[glitched] > 3e-3]) <= set(report.outlier_rows) <= set(glitched)
+    assert report.converged
+
+
+def test_a_fit_above_three_noise_floors_says_it_did_not_converge():
+    """A fit above three noise floors says it did not converge.
+
+    Pass: data measured with 1 mm noise but calibrated as 0.1 mm data give an inlier RMS above
+    three noise floors: the report says not converged after trying every start (3 here).
+    """
+    rng, true = _far_arm(12)
+    C, M, _ = measure(true, ARM, 80, rng, marker_noise=1e-3)
+    report = calibrate(C, M, nominal_parameters(ARM, TOOL), marker_noise=NOISE, max_starts=3)
+    assert report.rms_inliers > 3.0 * FLOOR
+    assert not report.converged and report.starts == 3
+    assert report.to_dict()["converged"] is False
+
+
+def test_planned_poses_observe_the_parameters_better_than_random_ones():
+    """Planned poses observe the parameters better than random ones.
+
+    Pass: 40 poses chosen from 600 in-limit candidates have a larger smallest singular value and
+    a smaller condition number of the scaled Jacobian than each of 5 random 40-pose sets drawn
+    from the same candidates.
+    """
+    rng = np.random.default_rng(4)
+    nominal = nominal_parameters(ARM, TOOL)
+    theta = rng.uniform(ARM.lower + 0.1, ARM.upper - 0.1, size=(600, 7))
+    C = (theta - nominal.offset) / nominal.gain
+    chosen, planned = plan_poses(nominal, C, 40, exchange_passes=1)
+    assert len(set(chosen.tolist())) == 40
+    assert planned == observability(nominal, C[chosen])
+    for _ in range(5):
+        random = observability(nominal, C[rng.choice(600, 40, replace=False)])
+        assert planned.smallest > random.smallest
+        assert planned.condition_number < random.condition_number
 
 
 def test_calibration_refuses_bad_data(tmp_path):

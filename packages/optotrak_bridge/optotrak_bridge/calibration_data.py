@@ -62,6 +62,45 @@ def true_parameters(
     return true
 
 
+def _marker_visible(
+    params: KinematicParameters, theta: np.ndarray, arm: ArmModel, receivers_base: np.ndarray
+) -> bool:
+    """Return True when every receiver sees the marker of ``params`` at joint angles ``theta``."""
+    T_base = params.base_transform()
+    readings = (theta - params.offset) / params.gain
+    marker = params.marker_positions(readings[None, :])[0]
+    marker_base = T_base[:3, :3].T @ (marker - T_base[:3, 3])
+    capsules = arm_capsules(theta, arm)
+    return not blocked_sight_lines(marker_base[None, :], receivers_base, capsules)[0]
+
+
+def visible_configurations(
+    nominal: KinematicParameters,
+    count: int,
+    rng: np.random.Generator,
+    arm: ArmModel,
+    tracker: TrackerConfig = TrackerConfig(),
+    limit_margin: float = math.radians(5.0),
+    max_attempts: int = 100,
+) -> np.ndarray:
+    """Return ``count`` random in-limit configurations (rad) where the tracker sees the marker.
+
+    Visibility is judged on ``nominal``: the candidates of a pose plan for an arm not yet
+    calibrated.
+    """
+    receivers_base = np.array(tracker.receivers, dtype=float)
+    out = []
+    for _ in range(count * max_attempts):
+        if len(out) == count:
+            break
+        theta = rng.uniform(arm.lower + limit_margin, arm.upper - limit_margin)
+        if _marker_visible(nominal, theta, arm, receivers_base):
+            out.append(theta)
+    if len(out) < count:
+        raise RuntimeError(f"only {len(out)} of {count} configurations had the marker in view")
+    return np.array(out)
+
+
 def collect_measurements(
     true: KinematicParameters,
     rows: int,
@@ -71,30 +110,37 @@ def collect_measurements(
     rvdt_noise_counts: float = 2.0,
     limit_margin: float = math.radians(5.0),
     max_attempts: int = 100,
+    configurations: np.ndarray | None = None,
 ) -> tuple[np.ndarray, np.ndarray, int]:
     """Raw joint readings and measured marker positions of the visible poses.
 
     (C (rows, 7) raw readings, M (rows, 3) measured marker positions, occluded poses skipped).
+    ``configurations`` (k, 7, rad): visit these, in order, instead of random ones; all of them
+    when ``rows`` is larger.
     """
     receivers_base = np.array(tracker.receivers, dtype=float)
-    T_base = true.base_transform()
     C_out, M_out = [], []
     skipped = 0
+    planned = iter(configurations) if configurations is not None else None
     for _ in range(rows * max_attempts):
         if len(C_out) == rows:
             break
-        theta = rng.uniform(arm.lower + limit_margin, arm.upper - limit_margin)
+        if planned is None:
+            theta = rng.uniform(arm.lower + limit_margin, arm.upper - limit_margin)
+        else:
+            theta = next(planned, None)
+            if theta is None:
+                break
         readings = (theta - true.offset) / true.gain
         readings[:5] = np.round(readings[:5])
         readings[5:] += rng.normal(0.0, rvdt_noise_counts, 2)
-        marker = true.marker_positions(readings[None, :])[0]  # OPTOTRAK frame
-        marker_base = T_base[:3, :3].T @ (marker - T_base[:3, 3])
         q = true.joint_angles(readings[None, :])[0]
-        if blocked_sight_lines(marker_base[None, :], receivers_base, arm_capsules(q, arm))[0]:
+        if not _marker_visible(true, q, arm, receivers_base):
             skipped += 1
             continue
         C_out.append(readings)
+        marker = true.marker_positions(readings[None, :])[0]  # OPTOTRAK frame
         M_out.append(marker + rng.normal(0.0, tracker.noise_sigma, 3))
-    if len(C_out) < rows:
+    if len(C_out) < rows and configurations is None:
         raise RuntimeError(f"only {len(C_out)} of {rows} poses had the marker in view")
     return np.array(C_out), np.array(M_out), skipped
