@@ -22,6 +22,7 @@ import numpy as np
 from geograsp_core.surfaces import PlaneSurface
 
 from .geometric import GeometricController, KinematicState, orientation_cubic, orientation_desired
+from .orientation import gimbal_lock_figure
 from .trajectory_planning import CONTROLLER_NAMES, PlanResult, plan
 
 SURFACE = PlaneSurface(np.array([0.0, 0.0, 1.0]), 0.0)
@@ -149,6 +150,7 @@ def run(out_dir: Path) -> dict[str, dict[str, dict[str, float]]]:
         fig.savefig(out_dir / f"planar_{case.name}.png", dpi=110)
         plt.close(fig)
     _orientation_figure(out_dir, plt)
+    gimbal_lock_figure(out_dir / "orientation_gimbal_lock.png")
     return all_metrics
 
 

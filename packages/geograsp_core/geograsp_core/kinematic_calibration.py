@@ -25,6 +25,7 @@ from pathlib import Path
 import numpy as np
 import yaml
 
+from . import rotations
 from .arm_model import ArmModel
 from .errors import GeograspError
 from .numeric_csv import read_columns, write_columns
@@ -469,34 +470,6 @@ def reference_rank(
     return int(np.sum(s > rel_tol * s[0]))
 
 
-def _skew(v: np.ndarray) -> np.ndarray:
-    return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
-
-
-def _so3_exp(w: np.ndarray) -> np.ndarray:
-    """Return the rotation matrix of rotation vector ``w`` (rad)."""
-    angle = float(np.linalg.norm(w))
-    K = _skew(w)
-    if angle < 1e-8:
-        return np.eye(3) + K + 0.5 * K @ K
-    return (
-        np.eye(3) + math.sin(angle) / angle * K + (1.0 - math.cos(angle)) / angle**2 * K @ K
-    )
-
-
-def _so3_right_jacobian(w: np.ndarray) -> np.ndarray:
-    """Return J_r(w): exp(w + dw) = exp(w) exp(J_r(w) dw) to first order."""
-    angle = float(np.linalg.norm(w))
-    K = _skew(w)
-    if angle < 1e-6:
-        return np.eye(3) - 0.5 * K + K @ K / 6.0
-    return (
-        np.eye(3)
-        - (1.0 - math.cos(angle)) / angle**2 * K
-        + (angle - math.sin(angle)) / angle**3 * K @ K
-    )
-
-
 # Preferred order of the estimated parameters (indices into KinematicParameters.vector()): where
 # the data see only a combination, the earlier one is estimated and the later one kept at its
 # start value (joint 1's offset and d_1 are the base's, the last joint's offset and lengths the
@@ -527,7 +500,7 @@ class _LocalProblem:
         return np.concatenate([np.zeros(6), self.start.vector()[self.columns]])
 
     def _base(self, y):
-        return self.R0 @ _so3_exp(y[:3]), self.t0 + self.R0 @ y[3:6]
+        return self.R0 @ rotations.exp(y[:3]), self.t0 + self.R0 @ y[3:6]
 
     def parameters(self, y) -> KinematicParameters:
         x = self.start.vector()
@@ -552,8 +525,8 @@ class _LocalProblem:
         m = len(self.C)
         P = p.marker_positions(self.C, base=(R, t))
         local = (P - t) @ R  # marker positions in the base frame (rows)
-        Jr = _so3_right_jacobian(y[:3])
-        Jw = -np.einsum("ij,mjk,kl->mil", R, np.array([_skew(v) for v in local]), Jr)
+        Jr = rotations.right_jacobian(y[:3])
+        Jw = -np.einsum("ij,mjk,kl->mil", R, np.array([rotations.skew(v) for v in local]), Jr)
         J = np.empty((m, 3, 6 + len(self.columns)))
         J[:, :, :3] = Jw
         J[:, :, 3:6] = self.R0
@@ -572,7 +545,8 @@ def _estimated_columns(start: KinematicParameters, C, rel_tol: float) -> list[in
     local = (start.marker_positions(C) - T0[:3, 3]) @ T0[:3, :3]
     m = len(C)
     base = np.empty((m, 3, 6))
-    base[:, :, :3] = -np.einsum("ij,mjk->mik", T0[:3, :3], np.array([_skew(v) for v in local]))
+    skews = np.array([rotations.skew(v) for v in local])
+    base[:, :, :3] = -np.einsum("ij,mjk->mik", T0[:3, :3], skews)
     base[:, :, 3:] = T0[:3, :3]
     chosen = [b / np.linalg.norm(b) for b in base.reshape(3 * m, 6).T]
     Q, _ = np.linalg.qr(np.array(chosen).T)

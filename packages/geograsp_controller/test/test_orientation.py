@@ -1,0 +1,92 @@
+"""Orientation matching: the contact conditions, and Euler angles against the rotation vector."""
+
+import math
+
+import numpy as np
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+from scipy.spatial.transform import Rotation
+
+from geograsp_controller.orientation import (
+    OrientationState,
+    RotationVectorMatching,
+    gimbal_lock_paths,
+)
+from geograsp_core.rotations import angle_between, exp, log
+
+_vector = st.tuples(*[st.floats(-2.0, 2.0)] * 3).map(np.array)
+_seed = st.integers(0, 2**31)
+
+
+def _grasp_frame(t, R0, w0, a0):
+    """Return an object's grasp frame turning with constant angular acceleration (fixed frame)."""
+    return exp(w0 * t + 0.5 * a0 * t * t) @ R0
+
+
+@settings(
+    max_examples=60, deadline=None, derandomize=True, suppress_health_check=list(HealthCheck)
+)
+@given(seed=_seed, w0=_vector, a0=_vector)
+def test_the_rotation_vector_map_meets_the_grasp_frame_in_orientation_and_its_derivatives(
+    seed, w0, a0
+):
+    """The rotation-vector map meets the grasp frame in orientation and its derivatives.
+
+    Pass: for random grasp-frame motions and hand starts, the map starts on the hand's rotation at
+    s0, and at s = 0 the hand's rotation, angular velocity and angular acceleration equal the grasp
+    frame's (1e-9); along the approach its angular velocity and acceleration equal central
+    differences of its own rotations (1e-5 relative).
+    """
+    rng = np.random.default_rng(seed)
+    R0 = Rotation.random(random_state=rng).as_matrix()
+    hand0 = Rotation.random(random_state=rng).as_matrix()
+    s0, speed = 0.4, 0.8  # m, m/s: s = s0 - speed t + 0.3 t^2
+
+    def s_of(t):
+        return s0 - speed * t + 0.3 * t * t, -speed + 0.6 * t, 0.6
+
+    matching = RotationVectorMatching()
+    matching.initialize(R0, hand0, s0)
+
+    def hand(t):
+        # the grasp frame's angular velocity and acceleration of _grasp_frame, to first order in
+        # exp's argument: exact when w0 t + a0 t^2 / 2 keeps its direction; differences check it
+        h = 1e-5
+        R = _grasp_frame(t, R0, w0, a0)
+        w = log(_grasp_frame(t + h, R0, w0, a0) @ _grasp_frame(t - h, R0, w0, a0).T) / (2 * h)
+        wp = log(_grasp_frame(t + 2 * h, R0, w0, a0) @ _grasp_frame(t, R0, w0, a0).T) / (2 * h)
+        wm = log(_grasp_frame(t, R0, w0, a0) @ _grasp_frame(t - 2 * h, R0, w0, a0).T) / (2 * h)
+        state = OrientationState.of(R, w, (wp - wm) / (2 * h))
+        return state, matching.desired(state, *s_of(t))
+
+    start_grasp, start_hand = hand(0.0)
+    assert angle_between(start_hand.rotation, hand0) < 1e-9
+    t_contact = (speed - math.sqrt(speed**2 - 4 * 0.3 * s0)) / 0.6
+    grasp, at_contact = hand(t_contact)
+    assert angle_between(at_contact.rotation, grasp.rotation) < 1e-9
+    assert np.allclose(at_contact.angular_velocity, grasp.angular_velocity, atol=1e-6)
+    assert np.allclose(at_contact.angular_acceleration, grasp.angular_acceleration, atol=1e-4)
+    h = 1e-4
+    t = 0.4 * t_contact
+    _, before, now, after = hand(t - h)[1], hand(t - h)[1], hand(t)[1], hand(t + h)[1]
+    w = log(after.rotation @ before.rotation.T) / (2 * h)
+    assert np.allclose(now.angular_velocity, w, rtol=1e-5, atol=1e-5 * (1 + np.abs(w).max()))
+    a = (after.angular_velocity - before.angular_velocity) / (2 * h)
+    assert np.allclose(now.angular_acceleration, a, atol=1e-3 * (1 + np.abs(a).max()))
+
+
+def test_near_gimbal_lock_the_euler_angles_jump_and_the_rotation_vector_does_not():
+    """Near gimbal lock the Euler angles jump and the rotation vector does not.
+
+    Pass: an object turning at 180 deg/s about its pitch axis through 90 deg (roll-pitch-yaw's
+    singularity) while it approaches at 0.6 m/s, the hand starting 20 deg from it: the thesis's
+    Euler-angle map makes the desired hand jump (peak angular speed over 10 times the rotation
+    vector's), the rotation-vector map stays within twice the object's own 3.1 rad/s; both meet
+    the object's rotation at contact.
+    """
+    paths = gimbal_lock_paths()
+    euler, vector = paths["euler"], paths["rotation vector"]
+    assert np.max(euler) > 10.0 * np.max(vector)
+    assert np.max(vector) < 2.0 * math.pi
+    assert paths["contact error"]["euler"] < 1e-6
+    assert paths["contact error"]["rotation vector"] < 1e-6

@@ -1,0 +1,72 @@
+"""The rigid-body pose fit of the OPTOTRAK's markers, against the true pose."""
+
+import math
+
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation
+
+from geograsp_core.rigid_body import PoseNotDetermined, fit_pose
+from geograsp_core.rotations import log
+
+# four markers of a 0.2 m bar-shaped body, not coplanar with its axis (m, body frame)
+MODEL = np.array([[0.0, 0.0, -0.1], [0.0, 0.0, 0.1], [0.03, 0.0, 0.05], [0.0, 0.025, -0.04]])
+NOISE = 1e-4  # m per axis
+
+
+def _observe(rng, R, t, hidden=()):
+    z = MODEL @ R.T + t + rng.normal(0.0, NOISE, MODEL.shape)
+    z[list(hidden)] = np.nan
+    return z
+
+
+def _error(fit, R, t):
+    """Return (dx, dy, dz, rx, ry, rz): position error and fixed-frame rotation error vector."""
+    return np.concatenate([fit.position - t, log(fit.rotation @ R.T)])
+
+
+def test_the_fit_recovers_the_true_pose_with_noise_and_a_hidden_marker():
+    """The fit recovers the true pose with noise and a hidden marker.
+
+    Pass: noise-free, the pose comes back to 1e-12; with 0.1 mm noise and one of four markers
+    hidden, over 400 random poses the errors' normalized squared distance under the reported 6x6
+    covariance averages 6 (within 5.4-6.6: the covariance is consistent), and the position error
+    stays under 1 mm and the rotation error under 1 deg.
+    """
+    rng = np.random.default_rng(0)
+    R = Rotation.random(random_state=rng).as_matrix()
+    t = rng.uniform(-1, 1, 3)
+    exact = fit_pose(MODEL, MODEL @ R.T + t, NOISE)
+    assert np.allclose(exact.rotation, R, atol=1e-12)
+    assert np.allclose(exact.position, t, atol=1e-12)
+    nees = []
+    for _ in range(400):
+        R = Rotation.random(random_state=rng).as_matrix()
+        t = rng.uniform(-1, 1, 3)
+        fit = fit_pose(MODEL, _observe(rng, R, t, hidden=[int(rng.integers(4))]), NOISE)
+        assert fit.visible == 3
+        e = _error(fit, R, t)
+        assert np.linalg.norm(e[:3]) < 1e-3 and np.linalg.norm(e[3:]) < math.radians(1.0)
+        nees.append(e @ np.linalg.solve(fit.covariance, e))
+    assert 5.4 <= np.mean(nees) <= 6.6, np.mean(nees)
+
+
+def test_fewer_than_three_markers_or_a_line_of_them_is_reported_not_guessed():
+    """Fewer than three markers, or a line of them, is reported, not guessed.
+
+    Pass: with two of four markers visible the fit raises PoseNotDetermined naming 2 of 4; with
+    only the three markers that lie on one line (a stick) it raises that they lie on one line;
+    NaN noise or mismatched shapes are a ValueError.
+    """
+    rng = np.random.default_rng(1)
+    R, t = np.eye(3), np.zeros(3)
+    with pytest.raises(PoseNotDetermined, match="2 of 4 markers visible") as info:
+        fit_pose(MODEL, _observe(rng, R, t, hidden=[0, 2]), NOISE)
+    assert info.value.visible == 2
+    stick = np.array([[0, 0, -0.1], [0, 0, 0.0], [0, 0, 0.1]], dtype=float)
+    with pytest.raises(PoseNotDetermined, match="one line"):
+        fit_pose(stick, stick + rng.normal(0, NOISE, stick.shape), NOISE)
+    with pytest.raises(ValueError):
+        fit_pose(MODEL, MODEL, math.nan)
+    with pytest.raises(ValueError):
+        fit_pose(MODEL, MODEL[:3], NOISE)
