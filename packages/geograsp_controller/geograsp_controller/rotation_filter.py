@@ -1,0 +1,124 @@
+"""An error-state Kalman filter of an object's rotation, angular velocity and acceleration.
+
+The nominal state is the rotation R (object frame in the base frame), the angular velocity omega
+and the angular acceleration alpha (rad/s, rad/s^2, base frame); the filter's state is the error
+delta = (dtheta, domega, dalpha), R = Exp(dtheta) R_nominal, so that the rotation is never a set
+of angles and the filter has no singularity. The model is constant angular acceleration driven by
+white angular jerk (sigma ``jerk_sigma``), per axis filterpy's ``Q_discrete_white_noise`` as the
+position filters use it; a measurement is a rotation (from the markers' pose fit) with
+its 3x3 covariance (rad^2, base-frame small angles), and its innovation is Log(Z R^T).
+
+The error state's linear algebra is filterpy's KalmanFilter (predict; update with the Joseph-form
+covariance); after each update the error is moved into the nominal state and reset to zero. A
+measurement whose normalized innovation squared (NIS) exceeds ``gate`` is refused and counted; the
+running mean of the accepted NIS (3 for a consistent filter, 3-dof innovations) tells whether the
+model fits. Units: rad, s. Without ROS.
+"""
+
+from __future__ import annotations
+
+from collections import deque
+from dataclasses import dataclass
+
+import numpy as np
+from filterpy.common import Q_discrete_white_noise
+from filterpy.kalman import KalmanFilter
+
+from geograsp_core import rotations
+
+
+@dataclass(frozen=True)
+class RotationFilterConfig:
+    """The rotation filter's model and gate."""
+
+    jerk_sigma: float = 0.2  # rad/s^3: white angular jerk (filterpy's discrete white noise)
+    initial_rate_sigma: float = 10.0  # rad/s: angular velocity unknown at the first sample
+    initial_acceleration_sigma: float = 50.0  # rad/s^2
+    gate: float = 16.27  # NIS above this (chi-square, 3 dof, 0.999) refuses the measurement
+    nis_window: int = 50  # accepted samples in the running mean of the NIS
+
+
+class RotationFilter:
+    """Track an object's rotation from rotation measurements (see the module docstring)."""
+
+    def __init__(self, config: RotationFilterConfig = RotationFilterConfig()) -> None:
+        self.config = config
+        self.rotation: np.ndarray | None = None
+        self.angular_velocity = np.zeros(3)
+        self.angular_acceleration = np.zeros(3)
+        self.time: float | None = None
+        self.rejected = 0
+        self._nis: deque[float] = deque(maxlen=config.nis_window)
+        self._kf = KalmanFilter(dim_x=9, dim_z=3)
+        self._kf.H = np.hstack([np.eye(3), np.zeros((3, 6))])
+
+    @property
+    def covariance(self) -> np.ndarray:
+        """Return the error state's 9x9 covariance: dtheta, domega, dalpha."""
+        return self._kf.P.copy()
+
+    @property
+    def mean_nis(self) -> float:
+        """Return the running mean of the accepted NIS (NaN before the first update)."""
+        return float(np.mean(self._nis)) if self._nis else float("nan")
+
+    def _start(self, t: float, Z: np.ndarray, R: np.ndarray) -> None:
+        c = self.config
+        self.rotation = Z.copy()
+        self.angular_velocity = np.zeros(3)
+        self.angular_acceleration = np.zeros(3)
+        self.time = t
+        P = np.zeros((9, 9))
+        P[:3, :3] = R
+        P[3:6, 3:6] = np.eye(3) * c.initial_rate_sigma**2
+        P[6:, 6:] = np.eye(3) * c.initial_acceleration_sigma**2
+        self._kf.P = P
+
+    def predict(self, t: float) -> None:
+        """Propagate the nominal state and the error covariance to time ``t`` (s)."""
+        if self.time is None or t <= self.time:
+            return
+        dt = t - self.time
+        w, a = self.angular_velocity, self.angular_acceleration
+        increment = rotations.exp(w * dt + 0.5 * a * dt * dt)
+        F = np.eye(9)
+        F[:3, :3] = increment  # a base-frame rotation error is carried by the step's rotation
+        F[:3, 3:6] = np.eye(3) * dt
+        F[:3, 6:] = np.eye(3) * 0.5 * dt * dt
+        F[3:6, 6:] = np.eye(3) * dt
+        per_axis = Q_discrete_white_noise(dim=3, dt=dt, var=self.config.jerk_sigma**2)
+        Q = np.zeros((9, 9))
+        for i in range(3):  # filterpy's (angle, rate, acceleration) block, per axis
+            idx = [i, 3 + i, 6 + i]
+            Q[np.ix_(idx, idx)] = per_axis
+        self._kf.x = np.zeros((9, 1))
+        self._kf.predict(F=F, Q=Q)
+        self.rotation = increment @ self.rotation
+        self.angular_velocity = w + a * dt
+        self.time = t
+
+    def update(self, t: float, Z, R) -> bool:
+        """Take the rotation measurement ``Z`` (3, 3) with covariance ``R`` (3, 3) at ``t``.
+
+        Returns False, and counts it in :attr:`rejected`, when its NIS is above the gate.
+        """
+        Z, R = np.asarray(Z, dtype=float), np.asarray(R, dtype=float)
+        if self.rotation is None:
+            self._start(t, Z, R)
+            return True
+        self.predict(t)
+        innovation = rotations.log(Z @ self.rotation.T)
+        S = self._kf.P[:3, :3] + R
+        nis = float(innovation @ np.linalg.solve(S, innovation))
+        if nis > self.config.gate:
+            self.rejected += 1
+            return False
+        self._kf.x = np.zeros((9, 1))
+        self._kf.update(innovation.reshape(3, 1), R=R)
+        delta = self._kf.x.ravel()
+        self.rotation = rotations.exp(delta[:3]) @ self.rotation
+        self.angular_velocity = self.angular_velocity + delta[3:6]
+        self.angular_acceleration = self.angular_acceleration + delta[6:]
+        self._kf.x = np.zeros((9, 1))
+        self._nis.append(nis)
+        return True

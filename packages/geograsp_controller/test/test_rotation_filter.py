@@ -1,0 +1,70 @@
+"""The rotation filter: consistent on its own model, and tracking a slowly tumbling bottle."""
+
+import math
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+from geograsp_controller.rotation_filter import RotationFilter, RotationFilterConfig
+from geograsp_core.rotations import exp, log
+
+DT = 0.01  # s: 100 Hz pose samples
+SIGMA = math.radians(0.3)  # rad: the pose fit's rotation noise per axis
+
+
+def _noisy(rng, R):
+    return exp(rng.normal(0.0, SIGMA, 3)) @ R
+
+
+def test_the_rotation_filter_is_consistent_on_its_own_model():
+    """The rotation filter is consistent on its own model.
+
+    Pass: on 1500 samples of a rotation driven by the filter's own process model (white angular
+    jerk, 0.1 rad/s^3 per step) and measured with 0.3 deg noise, the mean NIS of the accepted
+    samples after the first second is 3 within 10 % (3-dof innovations), the rotation error's mean
+    NEES under the filter's covariance is 3 within 15 %, and at most 5 samples are refused (the
+    0.999 gate expects 1.5).
+    """
+    rng = np.random.default_rng(0)
+    config = RotationFilterConfig(jerk_sigma=0.1)
+    f = RotationFilter(config)
+    R = Rotation.random(random_state=rng).as_matrix()
+    w, a = rng.normal(0, 1.0, 3), np.zeros(3)
+    nis, nees = [], []
+    for k in range(1500):
+        t = k * DT
+        f.update(t, _noisy(rng, R), np.eye(3) * SIGMA**2)
+        if k > 100:
+            nis.append(f.mean_nis)
+            e = log(R @ f.rotation.T)
+            nees.append(e @ np.linalg.solve(f.covariance[:3, :3], e))
+        n = rng.normal(0.0, config.jerk_sigma, 3)
+        R = exp(w * DT + 0.5 * a * DT * DT + 0.5 * DT * DT * n) @ R
+        w, a = w + a * DT + DT * n, a + n
+    assert f.rejected <= 5
+    assert abs(np.mean(nis) - 3.0) < 0.3, np.mean(nis)
+    assert abs(np.mean(nees) - 3.0) < 0.45, np.mean(nees)
+
+
+def test_a_slowly_tumbling_bottle_is_tracked_and_a_flipped_sample_refused():
+    """A slowly tumbling bottle is tracked and a flipped sample refused.
+
+    Pass: a body tumbling at 0.8 rev/s about a tilted axis, measured at 100 Hz with 0.3 deg noise:
+    after 1 s the angular velocity estimate is within 0.1 rad/s of the truth and the rotation
+    within 0.5 deg; a sample turned 90 deg away (a swapped marker) is refused and counted.
+    """
+    rng = np.random.default_rng(1)
+    f = RotationFilter()
+    axis = np.array([0.3, 0.2, 0.93]) / np.linalg.norm([0.3, 0.2, 0.93])
+    w = axis * 2.0 * math.pi * 0.8
+    R0 = Rotation.random(random_state=rng).as_matrix()
+    for k in range(100):
+        t = k * DT
+        f.update(t, _noisy(rng, exp(w * t) @ R0), np.eye(3) * SIGMA**2)
+    t = 99 * DT
+    assert np.linalg.norm(f.angular_velocity - w) < 0.1
+    assert np.linalg.norm(log(exp(w * t) @ R0 @ f.rotation.T)) < math.radians(0.5)
+    t = 100 * DT
+    flipped = exp(np.array([math.pi / 2, 0.0, 0.0])) @ exp(w * t) @ R0
+    assert not f.update(t, flipped, np.eye(3) * SIGMA**2)
+    assert f.rejected == 1
