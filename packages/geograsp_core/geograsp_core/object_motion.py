@@ -21,7 +21,16 @@ The scenario's ``object.motion`` mapping selects one:
   Hz, about a millimetre).
 - ``csv``: ``file`` (relative to the scenario file), columns ``t,x,y,z`` and optionally
   ``vx,vy,vz,ax,ay,az``; missing derivatives are estimated by central differences. Times outside
-  the file clamp to its first/last row; ``end_time`` defaults to the last row's time.
+  the file clamp to its first/last row; ``end_time`` defaults to the last row's time. Columns
+  ``qx,qy,qz,qw`` (a unit quaternion per row, the object frame in the base frame) make the replay
+  turn: rotations are interpolated by slerp, the angular velocity is each interval's.
+
+Every motion also gives the object's rotation (3x3, object frame in the base frame), angular
+velocity (rad/s) and angular acceleration (rad/s^2, base frame): the identity and zeros unless the
+motion turns. ``turning`` (a mapping, with any kind but ``csv``) adds a rotation at a constant
+rate: ``rotation`` (rotation vector at t = 0, rad, default 0), ``angular_velocity`` (rad/s, base
+frame), ``start_time`` (s, default 0) and ``duration`` (s, default forever): R(t) = Exp(omega u)
+R0, with u the time spent turning, clamped to [0, duration].
 """
 
 from __future__ import annotations
@@ -33,8 +42,14 @@ from pathlib import Path
 
 import numpy as np
 
+from . import rotations
 from .errors import ScenarioError
-from .trajectory_csv import TrajectoryFileError, finite_difference, read_trajectory_csv
+from .trajectory_csv import (
+    TrajectoryFileError,
+    finite_difference,
+    read_trajectory_csv,
+    read_trajectory_quaternions,
+)
 
 GRAVITY = np.array([0.0, 0.0, -9.81])
 
@@ -44,6 +59,16 @@ class MotionState:
     position: np.ndarray
     velocity: np.ndarray
     acceleration: np.ndarray
+    rotation: np.ndarray = field(default_factory=lambda: np.eye(3))
+    angular_velocity: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    angular_acceleration: np.ndarray = field(default_factory=lambda: np.zeros(3))
+
+    @property
+    def quaternion(self) -> tuple[float, float, float, float]:
+        """Return the rotation as a unit quaternion: x, y, z, w."""
+        from .transforms import matrix_to_quaternion
+
+        return matrix_to_quaternion(self.rotation)
 
 
 class Motion(ABC):
@@ -144,19 +169,76 @@ class HandoverMotion(Motion):
 
 @dataclass(frozen=True)
 class TableMotion(Motion):
-    """Linear interpolation of a recorded trajectory (CSV replay)."""
+    """Linear interpolation of a recorded trajectory (CSV replay), slerp of its rotations."""
 
     t: np.ndarray
     p: np.ndarray
     v: np.ndarray
     a: np.ndarray
     end_time: float = math.inf
+    q: np.ndarray | None = None  # (n, 4) unit quaternions x, y, z, w, or None: no rotation
 
     def state(self, t: float) -> MotionState:
         def interp(values: np.ndarray) -> np.ndarray:
             return np.array([np.interp(t, self.t, values[:, k]) for k in range(3)])
 
-        return MotionState(interp(self.p), interp(self.v), interp(self.a))
+        state = MotionState(interp(self.p), interp(self.v), interp(self.a))
+        if self.q is None:
+            return state
+        from scipy.spatial.transform import Rotation
+
+        k = int(np.clip(np.searchsorted(self.t, t, side="right") - 1, 0, len(self.t) - 2))
+        r0, r1 = Rotation.from_quat(self.q[k]), Rotation.from_quat(self.q[k + 1])
+        step = (r1 * r0.inv()).as_rotvec()  # base frame, over the interval
+        span = self.t[k + 1] - self.t[k]
+        u = min(max((t - self.t[k]) / span, 0.0), 1.0)
+        inside = self.t[0] <= t <= self.t[-1]
+        return MotionState(
+            state.position,
+            state.velocity,
+            state.acceleration,
+            rotations.exp(step * u) @ r0.as_matrix(),
+            step / span if inside else np.zeros(3),
+            np.zeros(3),
+        )
+
+
+@dataclass(frozen=True)
+class Turning:
+    """A rotation at a constant rate: R(t) = Exp(omega u) R0, u in [0, duration] spent turning."""
+
+    rotation0: np.ndarray  # (3, 3)
+    angular_velocity: np.ndarray  # (3,) rad/s, base frame
+    start_time: float = 0.0
+    duration: float = math.inf
+
+    def at(self, t: float) -> tuple[np.ndarray, np.ndarray]:
+        """Return (rotation, angular velocity) at t (s)."""
+        u = min(max(t - self.start_time, 0.0), self.duration)
+        turning = self.start_time < t < self.start_time + self.duration
+        return (
+            rotations.exp(self.angular_velocity * u) @ self.rotation0,
+            self.angular_velocity.copy() if turning else np.zeros(3),
+        )
+
+
+@dataclass(frozen=True)
+class TurningMotion(Motion):
+    """A motion whose object also turns (:class:`Turning`)."""
+
+    translation: Motion
+    turning: Turning
+
+    @property
+    def end_time(self) -> float:  # type: ignore[override]
+        return self.translation.end_time
+
+    def state(self, t: float) -> MotionState:
+        s = self.translation.state(t)
+        rotation, angular_velocity = self.turning.at(t)
+        return MotionState(
+            s.position, s.velocity, s.acceleration, rotation, angular_velocity, np.zeros(3)
+        )
 
 
 def _vec3(cfg: dict, key: str, where: str, default=None) -> np.ndarray:
@@ -183,6 +265,21 @@ def _scalar(cfg: dict, key: str, where: str, default=None, positive: bool = Fals
     return float(value)
 
 
+def _turning_from_config(cfg, where: str) -> Turning:
+    if not isinstance(cfg, dict):
+        raise ScenarioError(f"{where}: must be a mapping")
+    duration = math.inf if cfg.get("duration") is None else _scalar(cfg, "duration", where)
+    start_time = _scalar(cfg, "start_time", where, 0.0)
+    if duration < 0 or start_time < 0:
+        raise ScenarioError(f"{where}: 'start_time' and 'duration' must be >= 0")
+    return Turning(
+        rotations.exp(_vec3(cfg, "rotation", where, [0, 0, 0])),
+        _vec3(cfg, "angular_velocity", where),
+        start_time,
+        duration,
+    )
+
+
 def motion_from_config(cfg: dict, base_dir: Path, where: str = "object.motion") -> Motion:
     """Build the scripted motion of a scenario's ``object.motion``.
 
@@ -190,6 +287,12 @@ def motion_from_config(cfg: dict, base_dir: Path, where: str = "object.motion") 
     """
     if not isinstance(cfg, dict):
         raise ScenarioError(f"{where}: must be a mapping")
+    if cfg.get("turning") is not None:
+        if cfg.get("kind") == "csv":
+            raise ScenarioError(f"{where}: a csv replay turns by its qx,qy,qz,qw columns")
+        turning = _turning_from_config(cfg["turning"], f"{where}.turning")
+        plain = {k: v for k, v in cfg.items() if k != "turning"}
+        return TurningMotion(motion_from_config(plain, base_dir, where), turning)
     kind = cfg.get("kind")
     end_time = math.inf if cfg.get("end_time") is None else _scalar(cfg, "end_time", where)
     if kind == "parabola":
@@ -240,11 +343,12 @@ def motion_from_config(cfg: dict, base_dir: Path, where: str = "object.motion") 
         path = (base_dir / file).resolve()
         try:
             t, p, v, a = read_trajectory_csv(path)
+            q = read_trajectory_quaternions(path)
         except TrajectoryFileError as exc:
             raise ScenarioError(f"{where}: {exc}") from exc
         v = finite_difference(t, p) if v is None else v
         a = finite_difference(t, v) if a is None else a
-        return TableMotion(t, p, v, a, min(end_time, float(t[-1])))
+        return TableMotion(t, p, v, a, min(end_time, float(t[-1])), q)
     raise ScenarioError(
         f"{where}: unknown kind {kind!r} (parabola, sinusoid, conveyor, drop, handover, csv)"
     )

@@ -1,7 +1,8 @@
 """Object trajectory files.
 
 CSV with a header row, columns ``t,x,y,z`` (s, m, base frame) and optionally ``vx,vy,vz`` (m/s) and
-``ax,ay,az`` (m/s^2); other columns are ignored. Used by scenario CSV replay, the OPTOTRAK bridge's
+``ax,ay,az`` (m/s^2), and ``qx,qy,qz,qw`` (the object's rotation, a unit quaternion); other columns
+are ignored. Used by scenario CSV replay, the OPTOTRAK bridge's
 CSV source and ``geograsp plan``.
 """
 
@@ -67,6 +68,42 @@ def read_trajectory_csv(
     v = data[:, 4:7] if has_v else None
     a = data[:, 4 + 3 * has_v:7 + 3 * has_v] if has_a else None
     return t, p, v, a
+
+
+def read_trajectory_quaternions(path: Path) -> np.ndarray | None:
+    """Read the ``qx,qy,qz,qw`` columns of a trajectory CSV: (n, 4) unit quaternions, or None.
+
+    Each row is normalised and its sign chosen to continue the previous row's (q and -q are one
+    rotation). Raises TrajectoryFileError naming the row of a missing, non-finite or zero one.
+    """
+    columns = ("qx", "qy", "qz", "qw")
+    with path.open(newline="") as handle:
+        reader = csv.DictReader(handle)
+        header = [h.strip() for h in reader.fieldnames or []]
+        if not any(c in header for c in columns):
+            return None
+        missing = [c for c in columns if c not in header]
+        if missing:
+            raise TrajectoryFileError(f"{path}: missing columns {missing} (need qx,qy,qz,qw)")
+        out = []
+        for row_number, row in enumerate(reader, start=2):
+            row = {k.strip(): v for k, v in row.items() if k is not None}
+            try:
+                q = np.array([float(row[c]) for c in columns])
+            except (TypeError, ValueError) as exc:
+                raise TrajectoryFileError(
+                    f"{path}: row {row_number}: not a number in qx,qy,qz,qw"
+                ) from exc
+            norm = float(np.linalg.norm(q))
+            if not (np.all(np.isfinite(q)) and norm > 1e-6):
+                raise TrajectoryFileError(
+                    f"{path}: row {row_number}: qx,qy,qz,qw is not a rotation (zero or not finite)"
+                )
+            q /= norm
+            if out and q @ out[-1] < 0:
+                q = -q
+            out.append(q)
+    return np.array(out)
 
 
 def finite_difference(t: np.ndarray, values: np.ndarray) -> np.ndarray:

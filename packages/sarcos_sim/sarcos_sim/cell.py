@@ -212,10 +212,13 @@ class SarcosCell:
     def _apply_script(self, t: float) -> None:
         state = self.motion.state(t)
         pybullet.resetBasePositionAndOrientation(
-            self.object, state.position.tolist(), (0.0, 0.0, 0.0, 1.0), physicsClientId=self.client
+            self.object, state.position.tolist(), state.quaternion, physicsClientId=self.client
         )
         pybullet.resetBaseVelocity(
-            self.object, state.velocity.tolist(), (0.0, 0.0, 0.0), physicsClientId=self.client
+            self.object,
+            state.velocity.tolist(),
+            state.angular_velocity.tolist(),
+            physicsClientId=self.client,
         )
         self._truth = None
         self._object_acceleration = state.acceleration

@@ -8,7 +8,8 @@ import numpy as np
 import pytest
 
 from geograsp_core.arm_model import load_arm_model
-from geograsp_core.object_motion import DropMotion
+from geograsp_core.object_motion import DropMotion, Polynomial2Motion, Turning, TurningMotion
+from geograsp_core.rotations import angle_between, exp
 from geograsp_core.scenario import ObjectSpec
 from sarcos_sim.cell import SarcosCell
 from sarcos_sim.command_guard import CommandGuard, CommandRejected, JointSetpoint
@@ -111,6 +112,32 @@ def test_dropped_object_falls_when_the_hand_does_not_close():
         assert not truth.scripted
         assert truth.position[2] == pytest.approx(AWAY[2] - 0.5 * 9.81 * 0.3**2, abs=0.01)
         assert truth.velocity[2] == pytest.approx(-9.81 * 0.3, abs=0.05)
+    finally:
+        c.close()
+
+
+def test_a_scripted_object_turns_as_its_script_says():
+    """A scripted object turns as its script says.
+
+    Pass: a bar (a cylinder) on a conveyor, spinning at 2 rad/s about a tilted axis for 0.2 s from
+    a 30 deg start rotation, has PyBullet's orientation of the script at every 50th step within
+    1e-5 rad (after a step, as its position, the script one physics step on), and then holds its
+    last rotation.
+    """
+    bar = ObjectSpec("cylinder", 0.02, (0.04, 0.04, 0.3), 0.3, 0.2, 1.0, {})
+    axis = np.array([0.2, 0.3, 0.93]) / np.linalg.norm([0.2, 0.3, 0.93])
+    turning = Turning(exp(np.radians([30.0, 0.0, 0.0])), 2.0 * axis, 0.0, 0.2)
+    motion = TurningMotion(Polynomial2Motion(AWAY, np.array([0.1, 0, 0]), np.zeros(3)), turning)
+    c = SarcosCell(ARM, bar, motion)
+    try:
+        for k in range(1, 301):
+            c.step()
+            if k % 50 == 0:
+                q = c.object_truth().orientation
+                R = np.array(c._p.getMatrixFromQuaternion(q.tolist())).reshape(3, 3)
+                assert angle_between(R, motion.state(c.time + c.dt).rotation) < 1e-5, k
+        expected = exp(2.0 * axis * 0.2) @ turning.rotation0
+        assert angle_between(R, expected) < 1e-5
     finally:
         c.close()
 
