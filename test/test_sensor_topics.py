@@ -163,3 +163,51 @@ def test_bridge_replays_a_csv_trajectory_over_topics(probe, graph):
         assert np.min(np.linalg.norm(dense - p, axis=1)) < 2e-3
     stamps = [to_seconds(s.stamp) for s in samples]
     assert np.median(np.diff(stamps)) == pytest.approx(1e-3, rel=0.05)
+
+
+def test_the_bridge_reports_a_turning_rigid_body_pose_over_topics(tmp_path, probe, graph):
+    """The bridge reports a turning rigid body's pose over topics.
+
+    Pass: a box with two markers besides its stick's, turning at 1 rad/s about the vertical on a
+    conveyor out of the arm's way, gives /optotrak/object_pose samples with orientation_valid, the
+    orientation within 1 deg of its script at the sample's stamp, and a finite 6x6 covariance.
+    """
+    from grasp_msgs.msg import ObjectPoseFrame
+
+    from geograsp_core.object_motion import motion_from_config
+    from geograsp_core.rotations import angle_between
+    from geograsp_core.transforms import quaternion_to_matrix
+
+    motion = {
+        "kind": "conveyor",
+        "start": [0.0, -0.8, 1.3],
+        "velocity": [0.05, 0.0, 0.0],
+        "turning": {"rotation": [0.3, 0.0, 0.0], "angular_velocity": [0.0, 0.0, 1.0]},
+    }
+    data = {
+        "name": "turning_box",
+        "seed": 3,
+        "duration": 5.0,
+        "grasp_surface": "plane:0,0,1,0.3",
+        "object": {
+            "shape": "box",
+            "size": [0.06, 0.06, 0.12],
+            "markers": [[0.04, 0.0, 0.02], [0.0, 0.03, -0.03]],
+            "motion": motion,
+        },
+    }
+    path = tmp_path / "box.yaml"
+    path.write_text(yaml.safe_dump(data))
+    script = motion_from_config(motion, tmp_path)
+    probe.subscribe(ObjectPoseFrame, "/optotrak/object_pose", STREAM)
+    graph.start("optotrak_bridge", scenario_file=str(path))
+    graph.start("sarcos_sim", scenario_file=str(path))
+    frames = probe.collect("/optotrak/object_pose", 20, timeout=60)
+    samples = [s for f in frames for s in f.samples]
+    assert len(samples) >= 20
+    for s in samples:
+        assert s.valid and s.orientation_valid and s.visible_markers == 4
+        o = s.orientation
+        seen = quaternion_to_matrix(o.x, o.y, o.z, o.w)
+        assert angle_between(seen, script.state(to_seconds(s.stamp)).rotation) < np.radians(1.0)
+        assert np.all(np.isfinite(s.pose_covariance))

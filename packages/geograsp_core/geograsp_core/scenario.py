@@ -12,8 +12,8 @@ Schema (lengths in m, times in s, base frame):
     duration: 4.0                     # simulated seconds the run lasts
     real_time_factor: 1.0             # simulated s per wall s (lower on slow machines)
     grasp_surface: plane:0,0,1,0.35   # as in `geograsp plan --surface`
-    controller: geometric-quintic     # geometric-quintic | geometric-cubic | replan-cv | replan-ca
-    | replan-ruckig
+    controller: geometric-quintic     # geometric-quintic | geometric-cubic | replan-cv |
+                                      # replan-ca | replan-ruckig
     object:
       shape: ball                     # ball | box | cylinder
       radius: 0.0508                  # ball, cylinder
@@ -21,6 +21,8 @@ Schema (lengths in m, times in s, base frame):
       length: 0.15                    # cylinder
       mass: 0.1                       # kg
       albedo: 1.0                     # IR reflectance relative to the white calibration ball
+      markers: [[0.03, 0, 0.1]]       # OPTOTRAK markers besides the stick's (object frame): with
+                                      # three or more not on one line, its orientation is seen
       motion: {kind: parabola, ...}   # see geograsp_core.object_motion
 
 The motion section is described in :mod:`geograsp_core.object_motion`. :func:`load_scenario` checks
@@ -54,6 +56,9 @@ class ObjectSpec:
     mass: float
     albedo: float
     motion: dict
+    # markers on the body besides the stick's (object frame, m): with them the OPTOTRAK sees a
+    # rigid body and reports its orientation
+    markers: tuple[tuple[float, float, float], ...] = ()
 
 
 @dataclass(frozen=True)
@@ -151,6 +156,22 @@ def parse_scenario(data, path: Path) -> Scenario:
     motion = obj.get("motion")
     if not isinstance(motion, dict) or "kind" not in motion:
         raise ScenarioError(f"{owhere}: 'motion' must be a mapping with a 'kind'")
+    markers = obj.get("markers", [])
+    if not (
+        isinstance(markers, list)
+        and all(
+            isinstance(m, list)
+            and len(m) == 3
+            and all(
+                isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+                for v in m
+            )
+            for m in markers
+        )
+    ):
+        raise ScenarioError(
+            f"{owhere}: 'markers' must be a list of [x, y, z] positions in m, got {markers!r}"
+        )
     spec = ObjectSpec(
         shape=shape,
         radius=_number(obj, "radius", 0.0508, owhere, 0.0, exclusive_min=True),
@@ -159,6 +180,7 @@ def parse_scenario(data, path: Path) -> Scenario:
         mass=_number(obj, "mass", 0.1, owhere, 0.0, exclusive_min=True),
         albedo=_number(obj, "albedo", 1.0, owhere, 0.0, exclusive_min=True),
         motion=motion,
+        markers=tuple(tuple(float(v) for v in m) for m in markers),
     )
     return Scenario(
         name=str(data.get("name", path.stem)),

@@ -94,3 +94,32 @@ def test_a_csv_replay_turns_by_its_quaternions(tmp_path):
             {"kind": "csv", "file": "turn.csv", "turning": {"angular_velocity": [0, 0, 1]}},
             tmp_path,
         )
+
+
+def test_a_scenario_objects_markers_are_read_and_bad_ones_refused(tmp_path):
+    """A scenario object's markers are read, and bad ones refused.
+
+    Pass: ``object.markers`` [[0.04, 0, 0.02], [0, 0.03, -0.03]] is read as two (x, y, z) tuples;
+    a marker with two coordinates, or one that is not a number, is a ScenarioError naming
+    'markers'.
+    """
+    import yaml
+
+    from geograsp_core.scenario import load_scenario
+
+    base = {
+        "grasp_surface": "plane:0,0,1,0.3",
+        "object": {
+            "shape": "box",
+            "markers": [[0.04, 0, 0.02], [0, 0.03, -0.03]],
+            "motion": {"kind": "conveyor", "start": [0.5, 0.3, 0.5], "velocity": [0, -0.1, 0]},
+        },
+    }
+    path = tmp_path / "box.yaml"
+    path.write_text(yaml.safe_dump(base))
+    assert load_scenario(path).object.markers == ((0.04, 0.0, 0.02), (0.0, 0.03, -0.03))
+    for bad in ([[0.04, 0.0]], [[0.0, "x", 0.0]], "none"):
+        base["object"]["markers"] = bad
+        path.write_text(yaml.safe_dump(base))
+        with pytest.raises(ScenarioError, match="markers"):
+            load_scenario(path)

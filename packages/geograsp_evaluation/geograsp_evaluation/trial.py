@@ -216,7 +216,11 @@ def run_trial(
     bridge = OptotrakSampler.create(
         arm,
         clock,
-        TrackerConfig(noise_sigma=config.noise_sigma, occlusion=config.occlusion),
+        TrackerConfig(
+            noise_sigma=config.noise_sigma,
+            occlusion=config.occlusion,
+            body_markers=scenario.object.markers,
+        ),
         SamplingConfig(
             sample_rate=config.sample_rate,
             latency=config.latency,

@@ -45,7 +45,15 @@ from geograsp_ros.stamps import from_ns
 from .sampler import DeliveredSample, OptotrakSampler, SamplingConfig
 from .tracker_model import OptotrakModel, TrackerConfig
 
-MARKER_IDS = ("stick_near", "stick_far")
+MARKER_IDS = ("stick_near", "stick_far")  # the stick's two markers; more are numbered
+
+
+def marker_ids(stick: int, body: int) -> list[str]:
+    """Return the names of the stick's ``stick`` markers and the body's ``body`` markers."""
+    names = list(MARKER_IDS) if stick == 2 else [f"stick_{k + 1}" for k in range(stick)]
+    return names + [f"body_{k + 1}" for k in range(body)]
+
+
 WAIT_SLICE = 0.1  # s: a wait for the next frame wakes this often to check for a stop
 CSV_BATCH = 4  # samples per /optotrak/object_pose message of a csv replay
 
@@ -159,6 +167,7 @@ class OptotrakBridgeNode(LoopNode):
             receivers=tuple(tuple(receivers[i:i + 3]) for i in range(0, len(receivers), 3)),
             noise_sigma=p["noise_sigma"],
             occlusion=p["occlusion"],
+            body_markers=scenario.object.markers,
         )
         try:
             self.sampling = SamplingConfig(
@@ -254,6 +263,10 @@ class OptotrakBridgeNode(LoopNode):
             )
             pose.position.x, pose.position.y, pose.position.z = (float(v) for v in s.centre)
             pose.position_covariance = s.covariance.ravel().tolist()
+            o = pose.orientation
+            o.x, o.y, o.z, o.w = (float(v) for v in s.orientation)
+            pose.orientation_valid = bool(s.orientation_valid)
+            pose.pose_covariance = s.pose_covariance.ravel().tolist()
             poses.samples.append(pose)
         self.marker_pending.extend(delivered)
         if len(self.marker_pending) >= self.marker_batch:
@@ -284,7 +297,9 @@ class OptotrakBridgeNode(LoopNode):
         frame.header.stamp = from_ns(samples[-1].stamp_ns)
         frame.header.frame_id = "base"
         frame.sequence = self.stats.published["/optotrak/markers"]
-        frame.marker_ids = list(MARKER_IDS)
+        frame.marker_ids = marker_ids(
+            len(self.model.config.marker_distances), len(self.model.config.body_markers)
+        )
         frame.sample_period = self.sample_period
         for d in samples:
             s = d.sample

@@ -10,17 +10,22 @@ Markers on the ball's stick, seen by a three-receiver camera bar.
 - The ball centre is located from two visible markers: c = m_near - d_near (m_far - m_near)/|m_far
   - m_near|; with fewer than two visible markers no centre is reported (the sample is flagged
   invalid).
+- A body can carry more markers (``body_markers``, in the object frame). With three or more
+  visible markers not on one line the sample is a rigid body's pose: the stick's and the body's
+  markers fitted to their model (:func:`geograsp_core.rigid_body.fit_pose`), with its 6x6
+  covariance; otherwise the orientation is reported as not determined, never guessed.
 Lengths in m, in the base frame.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
 from geograsp_core.arm_model import ArmModel
-from geograsp_core.transforms import quaternion_to_matrix
+from geograsp_core.rigid_body import PoseNotDetermined, fit_pose
+from geograsp_core.transforms import matrix_to_quaternion, quaternion_to_matrix
 
 from . import tracker_kernels as kernels
 from .arm_geometry import arm_capsules
@@ -36,6 +41,7 @@ class TrackerConfig:
     )
     noise_sigma: float = 1e-4  # m per axis
     occlusion: bool = True
+    body_markers: tuple[tuple[float, float, float], ...] = ()  # object frame, m, besides the stick
 
 
 @dataclass(frozen=True)
@@ -45,6 +51,10 @@ class TrackerSample:
     centre: np.ndarray  # (3,) NaN when not valid
     valid: bool
     covariance: np.ndarray  # (3, 3) m^2
+    orientation: np.ndarray = field(default_factory=lambda: np.array([0.0, 0.0, 0.0, 1.0]))
+    orientation_valid: bool = False  # three or more visible markers, not on one line
+    # (6, 6): x, y, z (m), rx, ry, rz (rad, base frame); NaN unless orientation_valid
+    pose_covariance: np.ndarray = field(default_factory=lambda: np.full((6, 6), np.nan))
 
 
 class OptotrakModel:
@@ -72,6 +82,10 @@ class OptotrakModel:
         self._var_across = config.noise_sigma**2 * ((1 + lever) ** 2 + lever**2)
         self._var_along = config.noise_sigma**2
         self._distances = np.array(config.marker_distances, dtype=float)
+        self._body = np.array(config.body_markers, dtype=float).reshape(-1, 3)
+        self.model = np.vstack(
+            [np.column_stack([np.zeros((len(self._distances), 2)), self._distances]), self._body]
+        )  # every marker in the object frame: the stick's along +z, then the body's
 
     def centre_covariance(self, axis: np.ndarray) -> np.ndarray:
         """Covariance (m^2) of the centre estimate for a stick along the unit vector ``axis``."""
@@ -79,8 +93,9 @@ class OptotrakModel:
         return self._var_along * along + self._var_across * (np.eye(3) - along)
 
     def marker_positions(self, centre: np.ndarray, orientation_xyzw) -> np.ndarray:
-        axis = quaternion_to_matrix(*orientation_xyzw)[:, 2]
-        return np.array([centre + d * axis for d in self.config.marker_distances])
+        """Return the true positions (n, 3) of every marker: the stick's, then the body's."""
+        R = quaternion_to_matrix(*orientation_xyzw)
+        return np.asarray(centre, dtype=float) + self.model @ R.T
 
     def visibility(self, centre: np.ndarray, orientation_xyzw, q) -> np.ndarray:
         """Return True where a marker's line of sight to every receiver is clear of the arm.
@@ -117,18 +132,38 @@ class OptotrakModel:
         n = len(self.config.marker_distances)
         if visible is None:
             visible = self.visibility(centre, orientation_xyzw, q)
-        noise = (rng or self.rng).normal(0.0, self.config.noise_sigma, size=(n, 3))
+        visible = np.asarray(visible, dtype=np.bool_)
+        noise = (rng or self.rng).normal(0.0, self.config.noise_sigma, size=(len(self.model), 3))
         positions, centre_est, covariance = np.empty((n, 3)), np.empty(3), np.empty((3, 3))
         valid = kernels.sample(
             np.asarray(centre, dtype=float),
             np.asarray(orientation_xyzw, dtype=float),
             self._distances,
-            noise,
-            np.asarray(visible, dtype=np.bool_),
+            noise[:n],
+            visible[:n],
             self._var_along,
             self._var_across,
             positions,
             centre_est,
             covariance,
         )
-        return TrackerSample(positions, visible, centre_est, bool(valid), covariance)
+        if not len(self._body):
+            return TrackerSample(positions, visible, centre_est, bool(valid), covariance)
+        R = quaternion_to_matrix(*orientation_xyzw)
+        body = np.asarray(centre, dtype=float) + self._body @ R.T + noise[n:]
+        body[~visible[n:]] = np.nan
+        positions = np.vstack([positions, body])
+        try:
+            fit = fit_pose(self.model, positions, max(self.config.noise_sigma, 1e-9))
+        except PoseNotDetermined:
+            return TrackerSample(positions, visible, centre_est, bool(valid), covariance)
+        return TrackerSample(
+            positions,
+            visible,
+            fit.position,
+            True,
+            fit.covariance[:3, :3],
+            np.array(matrix_to_quaternion(fit.rotation), dtype=float),
+            True,
+            fit.covariance,
+        )

@@ -118,3 +118,46 @@ def test_the_line_of_sight_kernel_equals_the_vectorised_reference():
         assert list(out) == list(expected)
         hidden_seen += int(expected.sum())
     assert hidden_seen > 20  # the poses do hide some markers
+
+
+BODY = ((0.04, 0.0, 0.02), (0.0, 0.03, -0.03))  # a box's markers besides the stick's, object frame
+
+
+def test_a_rigid_body_is_seen_with_its_orientation_and_a_consistent_covariance():
+    """A rigid body is seen with its orientation and a consistent covariance.
+
+    Pass: a body with two markers besides the stick's, in 300 random orientations with 0.1 mm
+    noise, is reported with orientation_valid, its rotation within 1 deg and centre within 1 mm of
+    the truth, and the errors' mean NEES under the reported 6x6 covariance is 6 within 15 %; with
+    only the stick's two markers visible the orientation is not determined (not guessed) while the
+    centre still is; a ball without body markers is sampled exactly as before (same noise draws).
+    """
+    from scipy.spatial.transform import Rotation
+
+    from geograsp_core.rotations import log
+    from geograsp_core.transforms import quaternion_to_matrix
+
+    rng = np.random.default_rng(3)
+    model = OptotrakModel(
+        TrackerConfig(occlusion=False, body_markers=BODY), ARM, np.random.default_rng(0)
+    )
+    centre = np.array([0.5, 0.1, 0.6])
+    nees = []
+    for _ in range(300):
+        R = Rotation.random(random_state=rng)
+        s = model.sample(centre, R.as_quat(), None, rng=rng)
+        assert s.valid and s.orientation_valid and s.positions.shape == (4, 3)
+        e = np.concatenate(
+            [s.centre - centre, log(quaternion_to_matrix(*s.orientation) @ R.as_matrix().T)]
+        )
+        assert np.linalg.norm(e[:3]) < 1e-3 and np.linalg.norm(e[3:]) < np.radians(1.0)
+        nees.append(e @ np.linalg.solve(s.pose_covariance, e))
+    assert abs(np.mean(nees) - 6.0) < 0.9, np.mean(nees)
+    stick_only = model.sample(centre, IDENTITY, None, visible=np.array([True, True, False, False]))
+    assert stick_only.valid and not stick_only.orientation_valid
+    assert np.all(np.isnan(stick_only.pose_covariance))
+    ball = OptotrakModel(TrackerConfig(occlusion=False), ARM, np.random.default_rng(0))
+    a = ball.sample(centre, IDENTITY, None, rng=np.random.default_rng(7))
+    b = model.sample(centre, IDENTITY, None, rng=np.random.default_rng(7),
+                     visible=np.array([True, True, False, False]))  # fmt: skip
+    assert np.array_equal(a.centre, b.centre) and not a.orientation_valid
