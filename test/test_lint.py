@@ -1,7 +1,4 @@
-"""Static check of the whole tree: no unused imports, undefined names or redefinitions.
-
-Pyflakes.
-"""
+"""Static checks of the whole tree, as ament lints a package: flake8 with pep257 docstrings."""
 
 from __future__ import annotations
 
@@ -10,15 +7,6 @@ import sys
 from pathlib import Path
 
 REPO = Path(__file__).resolve().parent.parent
-
-
-def test_pyflakes_is_clean():
-    """Pass: pyflakes reports nothing for packages/, run.py, tools/, test/ and bench/."""
-    targets = [str(REPO / p) for p in ("packages", "run.py", "tools", "test", "bench")]
-    result = subprocess.run(
-        [sys.executable, "-m", "pyflakes", *targets], capture_output=True, text=True, timeout=120
-    )
-    assert result.returncode == 0, result.stdout + result.stderr
 
 
 def _flake8(*paths: str) -> subprocess.CompletedProcess:
@@ -32,7 +20,11 @@ def _flake8(*paths: str) -> subprocess.CompletedProcess:
 
 
 def test_flake8_and_pep257_are_clean():
-    """Pass: flake8 (99 columns, pep257 docstrings, ament's ignore list) reports nothing."""
+    """Pass: flake8 reports nothing for the whole tree.
+
+    That is pyflakes (no unused imports, undefined names or redefinitions), pycodestyle at 99
+    columns and pep257 docstrings, with ament's ignore list (.flake8).
+    """
     result = _flake8(".")
     assert result.returncode == 0, result.stdout + result.stderr
 
