@@ -19,6 +19,7 @@ from geograsp_core.kinematic_calibration import (
     CalibrationError,
     KinematicParameters,
     calibrate,
+    free_parameter_mask,
     nominal_parameters,
     read_measurements,
 )
@@ -28,29 +29,40 @@ def _mm(value: float) -> str:
     return "n/a" if math.isnan(value) else f"{value * 1e3:.3f} mm"
 
 
+def _in_units(name: str):
+    """Return (conversion from SI, unit) for the parameter ``name`` in the table."""
+    if name.endswith(".gain"):
+        return float, "rad/count"
+    if name.endswith(("roll", "pitch", "yaw", "offset", "alpha")):
+        return math.degrees, "deg"
+    return (lambda v: 1e3 * v), "mm"
+
+
 def parameter_table(fitted: KinematicParameters, nominal, truth, unidentifiable) -> list[str]:
-    """Return the thesis's table of identified parameters, beside the nominal and the truth."""
-    names = KinematicParameters.names()
-    angular = ("roll", "pitch", "yaw", "offset", "alpha")
+    """Return the thesis's table of identified parameters, beside the nominal and the truth.
+
+    Only the estimated parameters: the encoders' known gains are left out.
+    """
     lines = [
         f"  {'parameter':<16}{'nominal':>13}{'identified':>13}"
         + (f"{'true':>13}{'error':>12}" if truth is not None else "")
     ]
-    rows = zip(names, nominal.vector(), fitted.vector(), (truth.vector() if truth else names))
-    for name, n, f, t in rows:
-        if name.endswith(".gain") and name < "joint6":
-            continue  # the encoders' known gains
-        to_unit, unit = (math.degrees, "deg") if name.endswith(angular) else (1e3, "mm")
-        if name.endswith(".gain"):
-            to_unit, unit = (1.0, "rad/count")
-        conv = to_unit if callable(to_unit) else (lambda v, k=to_unit: v * k)
+    columns = [KinematicParameters.names(), nominal.vector(), fitted.vector()]
+    if truth is not None:
+        columns.append(truth.vector())
+    for estimated, (name, *values) in zip(free_parameter_mask(), zip(*columns)):
+        if not estimated:
+            continue
+        conv, unit = _in_units(name)
+        start, identified = conv(values[0]), conv(values[1])
         mark = " *" if name in unidentifiable else ""
-        line = f"  {name + mark:<16}{conv(n):>13.6g}{conv(f):>13.6g}"
+        line = f"  {name + mark:<16}{start:>13.6g}{identified:>13.6g}"
         if truth is not None:
-            error = conv(f) - conv(t)
+            true = conv(values[2])
+            error = identified - true
             if unit == "deg":
                 error = (error + 180.0) % 360.0 - 180.0
-            line += f"{conv(t):>13.6g}{error:>+12.4g}"
+            line += f"{true:>13.6g}{error:>+12.4g}"
         lines.append(f"{line}  {unit}")
     lines.append(
         "  * not individually identifiable: the data see it only in a combination with others"

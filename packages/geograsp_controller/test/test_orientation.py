@@ -68,7 +68,7 @@ def test_the_rotation_vector_map_meets_the_grasp_frame_in_orientation_and_its_de
     assert np.allclose(at_contact.angular_acceleration, grasp.angular_acceleration, atol=1e-4)
     h = 1e-4
     t = 0.4 * t_contact
-    _, before, now, after = hand(t - h)[1], hand(t - h)[1], hand(t)[1], hand(t + h)[1]
+    before, now, after = (hand(x)[1] for x in (t - h, t, t + h))
     w = log(after.rotation @ before.rotation.T) / (2 * h)
     assert np.allclose(now.angular_velocity, w, rtol=1e-5, atol=1e-5 * (1 + np.abs(w).max()))
     a = (after.angular_velocity - before.angular_velocity) / (2 * h)

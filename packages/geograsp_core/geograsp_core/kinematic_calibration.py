@@ -540,19 +540,13 @@ def _estimated_columns(start: KinematicParameters, C, rel_tol: float) -> list[in
     Greedy: a column of the scaled Jacobian joins when it adds a direction the base and the
     columns already chosen do not span (relative norm of its remainder above ``rel_tol``).
     """
-    J = start.jacobian(C)
-    T0 = start.base_transform()
-    local = (start.marker_positions(C) - T0[:3, 3]) @ T0[:3, :3]
-    m = len(C)
-    base = np.empty((m, 3, 6))
-    skews = np.array([rotations.skew(v) for v in local])
-    base[:, :, :3] = -np.einsum("ij,mjk->mik", T0[:3, :3], skews)
-    base[:, :, 3:] = T0[:3, :3]
-    chosen = [b / np.linalg.norm(b) for b in base.reshape(3 * m, 6).T]
-    Q, _ = np.linalg.qr(np.array(chosen).T)
+    candidates = list(_PREFERENCE)
+    problem = _LocalProblem(start, candidates, C, np.zeros((len(C), 3)))
+    J = problem.jacobian(problem.y0())  # the base's 6 local columns, then the candidates'
+    Q, _ = np.linalg.qr(J[:, :6] / np.linalg.norm(J[:, :6], axis=0))
     columns = []
-    for j in _PREFERENCE:
-        c = J[:, j]
+    for k, j in enumerate(candidates):
+        c = J[:, 6 + k]
         norm = np.linalg.norm(c)
         if norm == 0.0:
             continue

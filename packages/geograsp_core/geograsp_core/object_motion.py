@@ -44,6 +44,7 @@ import numpy as np
 
 from . import rotations
 from .errors import ScenarioError
+from .transforms import matrix_to_quaternion, quaternion_to_matrix
 from .trajectory_csv import (
     TrajectoryFileError,
     finite_difference,
@@ -66,8 +67,6 @@ class MotionState:
     @property
     def quaternion(self) -> tuple[float, float, float, float]:
         """Return the rotation as a unit quaternion: x, y, z, w."""
-        from .transforms import matrix_to_quaternion
-
         return matrix_to_quaternion(self.rotation)
 
 
@@ -178,6 +177,15 @@ class TableMotion(Motion):
     end_time: float = math.inf
     q: np.ndarray | None = None  # (n, 4) unit quaternions x, y, z, w, or None: no rotation
 
+    def __post_init__(self) -> None:
+        if self.q is None:
+            return
+        # each row's rotation and each interval's rotation vector (base frame), once
+        R = np.array([quaternion_to_matrix(*q) for q in self.q])
+        steps = np.array([rotations.log(b @ a.T) for a, b in zip(R, R[1:])])
+        object.__setattr__(self, "_rotations", R)
+        object.__setattr__(self, "_steps", steps)
+
     def state(self, t: float) -> MotionState:
         def interp(values: np.ndarray) -> np.ndarray:
             return np.array([np.interp(t, self.t, values[:, k]) for k in range(3)])
@@ -185,11 +193,8 @@ class TableMotion(Motion):
         state = MotionState(interp(self.p), interp(self.v), interp(self.a))
         if self.q is None:
             return state
-        from scipy.spatial.transform import Rotation
-
         k = int(np.clip(np.searchsorted(self.t, t, side="right") - 1, 0, len(self.t) - 2))
-        r0, r1 = Rotation.from_quat(self.q[k]), Rotation.from_quat(self.q[k + 1])
-        step = (r1 * r0.inv()).as_rotvec()  # base frame, over the interval
+        step = self._steps[k]
         span = self.t[k + 1] - self.t[k]
         u = min(max((t - self.t[k]) / span, 0.0), 1.0)
         inside = self.t[0] <= t <= self.t[-1]
@@ -197,7 +202,7 @@ class TableMotion(Motion):
             state.position,
             state.velocity,
             state.acceleration,
-            rotations.exp(step * u) @ r0.as_matrix(),
+            rotations.exp(step * u) @ self._rotations[k],
             step / span if inside else np.zeros(3),
             np.zeros(3),
         )

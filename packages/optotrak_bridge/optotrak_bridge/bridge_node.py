@@ -180,6 +180,7 @@ class OptotrakBridgeNode(LoopNode):
                 sample_drop_probability=p["sample_drop_probability"],
             )
             self.model = OptotrakModel(tracker, self.arm, np.random.default_rng(0))
+            self.marker_ids = marker_ids(len(tracker.marker_distances), len(tracker.body_markers))
         except ValueError as exc:
             raise ParameterError(f"optotrak_bridge: {exc}") from exc
         self.sampler: OptotrakSampler | None = (
@@ -297,9 +298,7 @@ class OptotrakBridgeNode(LoopNode):
         frame.header.stamp = from_ns(samples[-1].stamp_ns)
         frame.header.frame_id = "base"
         frame.sequence = self.stats.published["/optotrak/markers"]
-        frame.marker_ids = marker_ids(
-            len(self.model.config.marker_distances), len(self.model.config.body_markers)
-        )
+        frame.marker_ids = self.marker_ids
         frame.sample_period = self.sample_period
         for d in samples:
             s = d.sample
