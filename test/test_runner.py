@@ -376,8 +376,11 @@ def test_respawn_restarts_a_killed_node_and_the_run_goes_on(tmp_path):
     down, never 2), the report counts the restart and every node, the new bridge included, exits 0.
     """
     report = tmp_path / "r.json"
+    # a generous stall timeout: under two busy loops a first step took over the default 5 s, and
+    # this test is about the respawn, not about stalls
+    args = ["--duration", "6", "--no-record", "--respawn", "1", "--stall-timeout", "60"]
     proc, output, _ = _run_and_kill(
-        ["--duration", "6", "--no-record", "--respawn", "1", "--report", str(report)],
+        [*args, "--report", str(report)],
         "optotrak_bridge",
         timeout=120,
     )
