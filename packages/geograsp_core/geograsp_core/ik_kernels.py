@@ -237,22 +237,47 @@ def arm_angle(q, dh):
 
 @njit(cache=True)
 def rates_along(
-    T, velocity, acceleration, arm, psi, elbow_sign, shoulder_sign, wrist_sign, h, qd, qdd
+    T,
+    velocity,
+    acceleration,
+    angular_velocity,
+    angular_acceleration,
+    point,
+    arm,
+    psi,
+    elbow_sign,
+    shoulder_sign,
+    wrist_sign,
+    h,
+    qd,
+    qdd,
 ):
-    """Joint velocity and acceleration of the branch at psi along a translating target.
+    """Joint velocity and acceleration of the branch at psi along a moving frame-7 target.
 
-    Joint velocity and acceleration of the branch at psi as frame 7 translates with ``velocity``
-    and ``acceleration`` (orientation held), by central differences of the closed form over +-h s
-    (psi held). Returns a status (the neighbouring poses may have no solution).
+    The target moves rigidly: the point ``point`` (frame-7 coordinates) with ``velocity`` and
+    ``acceleration``, the frame turning at ``angular_velocity`` with ``angular_acceleration``
+    (base frame), R(tau) = Exp(w tau + a tau^2 / 2) R. Central differences of the closed form over
+    +-h s (psi held). Returns a status (the neighbouring poses may have no solution).
     """
     Tt = T.copy()
     q = np.empty((3, 7))
     m = np.empty((5, 3))
     w = np.empty((5, 3))
+    p0 = np.empty(3)
+    for r in range(3):
+        p0[r] = T[r, 3] + T[r, 0] * point[0] + T[r, 1] * point[1] + T[r, 2] * point[2]
     for k in range(3):
         tau = (k - 1) * h
+        turn = np.empty(3)
         for r in range(3):
-            Tt[r, 3] = T[r, 3] + velocity[r] * tau + 0.5 * acceleration[r] * tau * tau
+            turn[r] = angular_velocity[r] * tau + 0.5 * angular_acceleration[r] * tau * tau
+        E = _exp(turn)
+        for r in range(3):
+            for c in range(3):
+                Tt[r, c] = E[r, 0] * T[0, c] + E[r, 1] * T[1, c] + E[r, 2] * T[2, c]
+        for r in range(3):
+            moved = p0[r] + velocity[r] * tau + 0.5 * acceleration[r] * tau * tau
+            Tt[r, 3] = moved - (Tt[r, 0] * point[0] + Tt[r, 1] * point[1] + Tt[r, 2] * point[2])
         status, theta4 = elbow_circle(Tt, arm, elbow_sign, m, w)
         if status != OK:
             return status
@@ -269,6 +294,22 @@ def rates_along(
     return OK
 
 
+@njit(cache=True)
+def _exp(v):
+    """Return the rotation matrix of the rotation vector v (Rodrigues)."""
+    angle = math.sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2])
+    R = np.eye(3)
+    if angle < 1e-12:
+        return R
+    x, y, z = v[0] / angle, v[1] / angle, v[2] / angle
+    c, s = math.cos(angle), math.sin(angle)
+    t = 1.0 - c
+    R[0, 0], R[0, 1], R[0, 2] = c + x * x * t, x * y * t - z * s, x * z * t + y * s
+    R[1, 0], R[1, 1], R[1, 2] = x * y * t + z * s, c + y * y * t, y * z * t - x * s
+    R[2, 0], R[2, 1], R[2, 2] = x * z * t - y * s, y * z * t + x * s, c + z * z * t
+    return R
+
+
 def warm_up() -> None:
     """Compile (or load from the on-disk cache) every kernel of this module."""
     T = np.eye(4)
@@ -280,4 +321,7 @@ def warm_up() -> None:
     dh = np.zeros((4, 7))
     dh[2] = 1.0
     arm_angle(np.zeros(7), dh)
-    rates_along(T, np.zeros(3), np.zeros(3), arm, 0.3, 1, 1, 1, 2e-3, np.empty(7), np.empty(7))
+    zero = np.zeros(3)
+    rates_along(
+        T, zero, zero, zero, zero, zero, arm, 0.3, 1, 1, 1, 2e-3, np.empty(7), np.empty(7)
+    )

@@ -772,24 +772,53 @@ def joint_rates(
 
 
 def joint_rates_along(
-    T, velocity, acceleration, psi: float, branch: Branch, h: float = 2e-3, *, model: ArmModel
+    T,
+    velocity,
+    acceleration,
+    psi: float,
+    branch: Branch,
+    h: float = 2e-3,
+    *,
+    model: ArmModel,
+    angular_velocity=None,
+    angular_acceleration=None,
+    point=None,
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Joint velocity and acceleration of an IK branch along a translating target.
+    """Joint velocity and acceleration of an IK branch along a moving target.
 
     Joint velocity and acceleration (rad/s, rad/s^2) of the IK solution on ``branch`` at elbow
-    angle ``psi`` as frame 7 translates with ``velocity`` and ``acceleration`` (m/s, m/s^2;
-    orientation held), by central differences of the closed-form IK over +-h seconds. psi is held,
-    as :func:`joint_rates` does with its augmented Jacobian, at a fraction of its cost (three
-    closed-form solutions). Raises KinematicsError when the neighbouring poses have no solution on
-    that branch.
+    angle ``psi`` as the frame-7 target T moves rigidly: the point ``point`` (frame-7 coordinates,
+    m; default its origin) with ``velocity`` and ``acceleration`` (m/s, m/s^2, base frame), the
+    frame turning at ``angular_velocity`` with ``angular_acceleration`` (rad/s, rad/s^2, base
+    frame; default 0: orientation held). By central differences of the closed-form IK over +-h
+    seconds; psi is held, as :func:`joint_rates` does with its augmented Jacobian, at a fraction of
+    its cost (three closed-form solutions). Raises KinematicsError when the neighbouring poses have
+    no solution on that branch.
     """
     arm = model
     T = _check_pose(T)
+    zero = np.zeros(3)
     v = np.asarray(velocity, dtype=float)
     a = np.asarray(acceleration, dtype=float)
+    w = zero if angular_velocity is None else np.asarray(angular_velocity, dtype=float)
+    alpha = zero if angular_acceleration is None else np.asarray(angular_acceleration, float)
+    r = zero if point is None else np.asarray(point, dtype=float)
     qd, qdd = np.empty(7), np.empty(7)
     status = ikk.rates_along(
-        T, v, a, arm.ik_array, float(psi), branch.elbow, branch.shoulder, branch.wrist, h, qd, qdd
+        T,
+        v,
+        a,
+        w,
+        alpha,
+        r,
+        arm.ik_array,
+        float(psi),
+        branch.elbow,
+        branch.shoulder,
+        branch.wrist,
+        h,
+        qd,
+        qdd,
     )
     if status != ikk.OK:
         error, reason = _STATUS_ERRORS[status]

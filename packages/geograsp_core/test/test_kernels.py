@@ -133,3 +133,38 @@ def test_a_malformed_pose_is_refused_with_the_typed_error():
     ):
         with pytest.raises(kinematics.InvalidInput, match=words):
             kinematics.ik_nearest(bad, ARM.home, ARM)
+
+
+def test_joint_rates_along_a_turning_target_give_its_twist():
+    """The joint rates of a turning target give the target's twist.
+
+    Pass: for a grasp point 0.16 m out on the hand moving at v while the hand turns at w, the
+    joint velocity from the kernel gives J qd = (v, w) at that point within 1e-6.
+    """
+    rng = np.random.default_rng(8)
+    point = ARM.hand.grasp_point[:3, 3]
+    checked = 0
+    for q in _configurations(80, 9):
+        J = kinematics.jacobian(q, point, model=ARM)
+        if np.linalg.svd(J, compute_uv=False)[-1] < 0.05:
+            continue
+        v, w = rng.normal(size=3) * 0.2, rng.normal(size=3) * 1.0
+        try:
+            qd, _ = kinematics.joint_rates_along(
+                kinematics.fk(q, ARM),
+                v,
+                np.zeros(3),
+                kinematics.arm_angle(q, ARM),
+                kinematics.Branch.of(q),
+                h=1e-5,
+                model=ARM,
+                angular_velocity=w,
+                point=point,
+            )
+        except kinematics.KinematicsError:
+            continue
+        twist = J @ qd
+        np.testing.assert_allclose(twist[:3], v, atol=1e-6)
+        np.testing.assert_allclose(twist[3:], w, atol=1e-6)
+        checked += 1
+    assert checked >= 30
