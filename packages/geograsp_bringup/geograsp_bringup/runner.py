@@ -814,6 +814,7 @@ def _report(
                     "sim_time_s",
                     "waited_s",
                     "cpu_by_phase_s",
+                    "touch",
                 )
                 if k in proc.stats
             }
@@ -840,6 +841,10 @@ def _report(
         "position_error_m": contact["position_error"],
         "velocity_error_mps": contact["velocity_error"],
         "acceleration_error_mps2": contact["acceleration_error"],
+        "orientation_error_rad": contact["orientation_error"],
+        "angular_velocity_error_radps": contact["angular_velocity_error"],
+        # the simulator's ground truth as a finger first touched the object
+        "touch": sim_stats.get("touch"),
         "states": task.states(),
         "transitions": task.transitions(),
         "reason": task.last().reason if task.last() is not None else None,
@@ -869,7 +874,37 @@ def _summary(report: dict) -> str:
         else "speed n/a"
     )
     return (
-        f"result {report['result']}{why}; states {states}; {report['time_mode']}, seed"
-        f" {report['seed']}, {speed} ({report['running_wall_time_s']:.1f} s wall); CPU per node:"
-        f" {cpu or 'n/a'}; messages: {sum(report['topic_counts'].values())}"
+        f"result {report['result']}{why}; states {states}{_contact_summary(report)};"
+        f" {report['time_mode']}, seed {report['seed']}, {speed}"
+        f" ({report['running_wall_time_s']:.1f} s wall); CPU per node: {cpu or 'n/a'}; messages:"
+        f" {sum(report['topic_counts'].values())}"
     )
+
+
+def _contact_summary(report: dict) -> str:
+    """Return "; contact ..." (the task's estimate) and "; first touch ..." (the truth), or ""."""
+    parts = []
+    if report.get("position_error_m") is not None:
+        text = (
+            f"contact {report['position_error_m'] * 1e3:.1f} mm,"
+            f" {report['velocity_error_mps'] * 1e3:.0f} mm/s"
+        )
+        if report.get("orientation_error_rad") is not None:
+            text += (
+                f", {math.degrees(report['orientation_error_rad']):.2f} deg,"
+                f" {report['angular_velocity_error_radps']:.3f} rad/s"
+            )
+        parts.append(text)
+    touch = report.get("touch")
+    if touch:
+        text = (
+            f"first touch (truth) {touch['position_error_mm']:.1f} mm,"
+            f" {touch['velocity_error_mmps']:.0f} mm/s"
+        )
+        if touch.get("orientation_error_deg") is not None:
+            text += (
+                f", {touch['orientation_error_deg']:.2f} deg,"
+                f" {touch['angular_velocity_error_radps']:.3f} rad/s"
+            )
+        parts.append(text)
+    return "".join(f"; {p}" for p in parts)

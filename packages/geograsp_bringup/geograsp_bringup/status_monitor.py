@@ -85,7 +85,14 @@ class StatusMonitor:
 
     def contact(self) -> dict[str, float | None]:
         last = self.last()
-        keys = ("contact_time", "position_error", "velocity_error", "acceleration_error")
+        keys = (
+            "contact_time",
+            "position_error",
+            "velocity_error",
+            "acceleration_error",
+            "orientation_error",
+            "angular_velocity_error",
+        )
         if last is None:
             return {k: None for k in keys}
         return {k: getattr(last, k) if math.isfinite(getattr(last, k)) else None for k in keys}

@@ -46,3 +46,9 @@ float64 contact_time
 float64 position_error
 float64 velocity_error
 float64 acceleration_error
+
+# For a body grasped at its grasp frame (a bar, a box, a bottle): the angle (rad) between the hand's
+# grasp-point frame and the grasp frame, and the norm of their angular velocity difference (rad/s), at
+# the same instant. NaN before contact and for a body without one (a ball).
+float64 orientation_error
+float64 angular_velocity_error

@@ -12,6 +12,7 @@ Units: SI (m, rad, s, kg, N, N m); positions in the base frame.
 
 from __future__ import annotations
 
+import math
 import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -19,12 +20,14 @@ from pathlib import Path
 import numpy as np
 import pybullet
 
+from geograsp_core import rotations
 from geograsp_core.arm_model import ArmModel
 from geograsp_core.dynamics import gravity_torques
 from geograsp_core.gravity_identification import GravityModel
 from geograsp_core.object_motion import GRAVITY, Motion
 from geograsp_core.scenario import ObjectSpec
 from geograsp_core.sim_clock import seconds
+from geograsp_core.transforms import quaternion_to_matrix
 
 from . import servo_kernels as servo
 from .command_guard import JointSetpoint
@@ -61,6 +64,43 @@ class ObjectTruth:
     acceleration: np.ndarray
     orientation: np.ndarray  # quaternion x, y, z, w
     scripted: bool
+
+
+TOUCH_DISTANCE = 0.002  # m: a closing finger this near the object touches it
+
+
+@dataclass(frozen=True)
+class TouchReport:
+    """The hand against the true object as a finger first touches it (ground truth).
+
+    ``time`` s; ``position_error`` m and ``velocity_error`` m/s between the hand's grasp point and
+    the object's (its centre, or its grasp frame's origin); with a grasp frame,
+    ``orientation_error`` (rad) and ``angular_velocity_error`` (rad/s) against that frame, else
+    NaN.
+    """
+
+    time: float
+    position_error: float
+    velocity_error: float
+    orientation_error: float
+    angular_velocity_error: float
+
+
+def touch_stats(touch: TouchReport | None) -> dict | None:
+    """Return the touch report as plain numbers (mm, mm/s, deg, rad/s; None where undefined)."""
+    if touch is None:
+        return None
+
+    def number(value: float, scale: float, digits: int) -> float | None:
+        return round(value * scale, digits) if math.isfinite(value) else None
+
+    return {
+        "time_s": round(touch.time, 6),
+        "position_error_mm": number(touch.position_error, 1e3, 3),
+        "velocity_error_mmps": number(touch.velocity_error, 1e3, 2),
+        "orientation_error_deg": number(touch.orientation_error, 180.0 / math.pi, 3),
+        "angular_velocity_error_radps": number(touch.angular_velocity_error, 1.0, 4),
+    }
 
 
 class SarcosCell:
@@ -166,6 +206,9 @@ class SarcosCell:
         self.payload_mass = 0.0
         self.object = self._create_object(obj)
         self.scripted = True
+        self.touch: TouchReport | None = None  # the fingers' first touch of the object
+        self._finger_links = [self.link_index[f"finger_{k}"] for k in (1, 2, 3)]
+        self._grasp_link = self.link_index["grasp_point"]
         self._last_object_velocity = np.zeros(3)
         self._object_acceleration = np.zeros(3)
         self._applied = np.zeros(7)
@@ -284,8 +327,6 @@ class SarcosCell:
         elif targets == self._finger_targets:
             return
         closed = max(targets) > 0.5 * self.arm.hand.finger_close_angle
-        if closed and not self.hand_closed:
-            self.release_object()
         self.hand_closed = closed
         self._finger_targets = targets
         self._command_fingers()
@@ -375,6 +416,10 @@ class SarcosCell:
         self.steps += 1
         self.time = seconds(self.steps * self._dt_ns)
         if self.scripted and self.time >= self.motion.end_time:
+            self.release_object()
+        if self.touch is None and self._finger_touch():
+            self.touch = self._touch_report()
+            # the carrier (belt, hand, stick) lets go when the fingers take the object
             self.release_object()
         if self.scripted:
             self._apply_script(self.time)
@@ -530,6 +575,54 @@ class SarcosCell:
             T[:3, 3] = state[4]
             frames[name] = T
         return frames
+
+    def _finger_touch(self) -> bool:
+        """Return whether a closing finger is within ``TOUCH_DISTANCE`` of the object.
+
+        Checked while the hand is closed. The margin lets a scripted object go before a finger
+        presses into it (a script would hold it there for a step and the overlap would kick it).
+        """
+        if not self.hand_closed:
+            return False
+        p = self._p
+        return any(
+            p.getClosestPoints(self.robot, self.object, TOUCH_DISTANCE, f)
+            for f in self._finger_links
+        )
+
+    def _touch_report(self) -> "TouchReport":
+        """Return the mismatch of the hand and the object (truth) as the fingers first touch it.
+
+        The hand's grasp-point frame against the object's grasp point (the centre, or its grasp
+        frame's origin) and, with a grasp frame, against its orientation and angular velocity.
+        """
+        link = self._p.getLinkState(
+            self.robot, self._grasp_link, computeLinkVelocity=1, computeForwardKinematics=True
+        )
+        hand_p, hand_q = np.array(link[4]), link[5]
+        hand_v, hand_w = np.array(link[6]), np.array(link[7])
+        pos, orn = self._p.getBasePositionAndOrientation(self.object)
+        vel, ang = self._p.getBaseVelocity(self.object)
+        R = quaternion_to_matrix(*orn)
+        G = self.obj_spec.grasp_frame
+        r = np.zeros(3) if G is None else R @ G[:3, 3]
+        point = np.array(pos) + r
+        point_v = np.array(vel) + np.cross(ang, r)
+        orientation_error = angular_velocity_error = math.nan
+        if G is not None:
+            hand_R = quaternion_to_matrix(*hand_q)
+            frame = rotations.nearest_symmetric(
+                R @ G[:3, :3], hand_R, self.obj_spec.grasp_symmetry
+            )
+            orientation_error = rotations.angle_between(hand_R, frame)
+            angular_velocity_error = float(np.linalg.norm(hand_w - np.array(ang)))
+        return TouchReport(
+            self.time,
+            float(np.linalg.norm(hand_p - point)),
+            float(np.linalg.norm(hand_v - point_v)),
+            orientation_error,
+            angular_velocity_error,
+        )
 
     def object_in_hand(self) -> bool:
         """Return True when at least two fingers touch the object."""

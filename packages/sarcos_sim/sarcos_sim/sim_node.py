@@ -70,7 +70,7 @@ from geograsp_ros.qos import CLOCK, LATCHED, STATIC, STREAM
 from geograsp_ros.stamps import from_ns, to_ns
 from geograsp_ros.transforms_msg import tf_message, transform_stamped
 
-from .cell import SarcosCell, ServoGains
+from .cell import SarcosCell, ServoGains, touch_stats
 from .command_guard import CommandGuard
 from .sim_core import HandCommand, JointCommand, SimCore, StepState
 from .transform_tree import joint_transform
@@ -967,6 +967,7 @@ class SarcosSimNode(LoopNode):
             waited_s=round(self.waited, 3),
             lockstep=self.lockstep,
             seed=self.seed,
+            touch=touch_stats(self.cell.touch),
         )
         self.get_logger().info(
             f"{self.core.step} physics steps ({self.core.step / wall:.0f}/s wall), "

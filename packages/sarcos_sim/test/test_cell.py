@@ -184,3 +184,45 @@ def test_hand_forces_beyond_the_finger_rating_are_refused():
     for bad in (-1.0, 5.5, 1e300, math.inf, math.nan):
         with pytest.raises(CommandRejected, match=r"outside \[0, 5\]"):
             CommandGuard.check_hand_force(bad, FINGER_EFFORT)
+
+
+def test_the_carrier_lets_go_when_the_fingers_take_the_object_and_the_touch_is_reported():
+    """The carrier lets go when the fingers take the object, and the touch is reported.
+
+    Pass: with the hand closed but nothing near it, a scripted ball far away stays on its script
+    (no touch). A cube held at the grasp point by its script, corner-on along the hand's axis (its
+    three-fold axis), is let go as the closing fingers reach it: the touch report gives the hand
+    against the cube's grasp frame (0.5 mm, 0.5 deg; the cube is still), and the hand holds it.
+    """
+    from geograsp_core.kinematics import fk
+
+    far = SarcosCell(ARM, BALL, DropMotion(AWAY, 10.0))
+    try:
+        far.set_hand(True)
+        for _ in range(300):
+            far.step()
+        assert far.scripted and far.touch is None
+    finally:
+        far.close()
+    diagonal = np.array([1.0, 1.0, 1.0]) / math.sqrt(3.0)
+    x = np.cross([0.0, 0.0, 1.0], diagonal)
+    x /= np.linalg.norm(x)
+    G = np.eye(4)
+    G[:3, :3] = np.column_stack([x, np.cross(diagonal, x), diagonal])
+    box = ObjectSpec(
+        "box", 0.03, (0.07, 0.07, 0.07), 0.15, 0.1, 1.0, {}, ((0.02, 0.0, 0.035),), G, 3
+    )
+    hand = fk(ARM.home, ARM) @ ARM.hand.grasp_point
+    R = hand[:3, :3] @ G[:3, :3].T  # the cube's rotation that puts its grasp frame on the hand
+    held = TurningMotion(DropMotion(hand[:3, 3], 100.0), Turning(R, np.zeros(3)))
+    c = SarcosCell(ARM, box, held)
+    try:
+        c.set_hand(True)
+        for _ in range(1500):
+            c.step()
+        assert c.touch is not None and not c.scripted
+        assert c.touch.position_error < 5e-4
+        assert math.degrees(c.touch.orientation_error) < 0.5
+        assert c.object_in_hand()
+    finally:
+        c.close()
