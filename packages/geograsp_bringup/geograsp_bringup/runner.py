@@ -883,28 +883,28 @@ def _summary(report: dict) -> str:
 
 def _contact_summary(report: dict) -> str:
     """Return "; contact ..." (the task's estimate) and "; first touch ..." (the truth), or ""."""
-    parts = []
+
+    def mismatch(label, mm, mmps, deg, radps) -> str:
+        text = f"; {label} {mm:.1f} mm, {mmps:.0f} mm/s"
+        return text + (f", {deg:.2f} deg, {radps:.3f} rad/s" if deg is not None else "")
+
+    text = ""
     if report.get("position_error_m") is not None:
-        text = (
-            f"contact {report['position_error_m'] * 1e3:.1f} mm,"
-            f" {report['velocity_error_mps'] * 1e3:.0f} mm/s"
+        angle = report.get("orientation_error_rad")
+        text += mismatch(
+            "contact",
+            report["position_error_m"] * 1e3,
+            report["velocity_error_mps"] * 1e3,
+            None if angle is None else math.degrees(angle),
+            report.get("angular_velocity_error_radps"),
         )
-        if report.get("orientation_error_rad") is not None:
-            text += (
-                f", {math.degrees(report['orientation_error_rad']):.2f} deg,"
-                f" {report['angular_velocity_error_radps']:.3f} rad/s"
-            )
-        parts.append(text)
     touch = report.get("touch")
     if touch:
-        text = (
-            f"first touch (truth) {touch['position_error_mm']:.1f} mm,"
-            f" {touch['velocity_error_mmps']:.0f} mm/s"
+        text += mismatch(
+            "first touch (truth)",
+            touch["position_error_mm"],
+            touch["velocity_error_mmps"],
+            touch.get("orientation_error_deg"),
+            touch.get("angular_velocity_error_radps"),
         )
-        if touch.get("orientation_error_deg") is not None:
-            text += (
-                f", {touch['orientation_error_deg']:.2f} deg,"
-                f" {touch['angular_velocity_error_radps']:.3f} rad/s"
-            )
-        parts.append(text)
-    return "".join(f"; {p}" for p in parts)
+    return text
