@@ -73,6 +73,40 @@ def test_malformed_scenarios_name_the_problem(tmp_path, edit, message):
         load_scenario(path)
 
 
+@pytest.mark.parametrize(
+    "grasp_frame, message",
+    [
+        ("{xyz: [0, 0, -0.06], symmetry: 0}", "positive integer"),
+        ("{xyz: [0, 0, .nan]}", "'xyz' must be three finite numbers"),
+        ("{rotation: [0, 0]}", "'rotation' must be three finite numbers"),
+        ("{xyz: [0, 0, 0], handle: 1}", "must be a mapping of"),
+        ("{xyz: [0, 0, 0], symmetry: round}", "positive integer"),
+    ],
+)
+def test_a_grasp_frame_is_checked_and_needs_markers(tmp_path, grasp_frame, message):
+    """A grasp frame is checked, and needs markers.
+
+    Pass: the shipped bar's grasp frame (60 mm below its centre, a body of revolution) loads as a
+    4x4 with symmetry 0; a bad one is refused naming the key, and one without markers is refused
+    because the orientation it needs would never be seen.
+    """
+    bar = load_scenario(REPO / "config" / "scenarios" / "bar_spinning.yaml")
+    assert np.allclose(bar.object.grasp_frame[:3, 3], [0.0, 0.0, -0.06])
+    assert bar.object.grasp_symmetry == 0
+    text = (REPO / "config" / "scenarios" / "bar_spinning.yaml").read_text()
+    start = text.index("  grasp_frame:")
+    end = text.index("\n", start)
+    path = tmp_path / "s.yaml"
+    path.write_text(text[:start] + f"  grasp_frame: {grasp_frame}" + text[end:])
+    with pytest.raises(ScenarioError, match=message):
+        load_scenario(path)
+    markers = text.index("  markers:")
+    after = text.index("\n", markers) + 1
+    path.write_text(text[:markers] + text[after:])
+    with pytest.raises(ScenarioError, match="needs object.markers"):
+        load_scenario(path)
+
+
 def test_csv_motion_errors_name_the_row(tmp_path):
     (tmp_path / "traj.csv").write_text("t,x,y,z\n0,0,0,1\n0.1,0,0,0.9\n0.1,0,0,0.8\n")
     text = (REPO / "config" / "scenarios" / "parabola.yaml").read_text()

@@ -188,6 +188,23 @@ class InputValidator:
             return self._reject("orientation: quaternion not unit")
         return None
 
+    def pose_orientation(self, xyzw, pose_covariance) -> str | None:
+        """Reason to refuse a sample's orientation: unit quaternion (x, y, z, w), 6x6 covariance.
+
+        The covariance is 36 row-major values over (x, y, z, rx, ry, rz); its rotation block must
+        be finite, symmetric and positive semi-definite (rad^2).
+        """
+        reason = self.quaternion(xyzw)
+        if reason:
+            return reason
+        c = np.asarray(pose_covariance, dtype=float)
+        if c.size != 36 or not math.isfinite(float(c.sum())):
+            return self._reject("orientation: covariance not finite")
+        block = c.reshape(6, 6)[3:, 3:]
+        if float(np.abs(block - block.T).max()) > 1e-15 or np.linalg.eigvalsh(block)[0] < -1e-18:
+            return self._reject("orientation: covariance not symmetric positive semi-definite")
+        return None
+
     def ir_sample(self, voltages) -> str | None:
         if len(voltages) == 0:
             return self._reject("ir: no voltages")

@@ -23,6 +23,12 @@ Schema (lengths in m, times in s, base frame):
       albedo: 1.0                     # IR reflectance relative to the white calibration ball
       markers: [[0.03, 0, 0.1]]       # OPTOTRAK markers besides the stick's (object frame): with
                                       # three or more not on one line, its orientation is seen
+      grasp_frame:                    # where the hand holds it (needs markers): the grasp
+        xyz: [0, 0, -0.06]            # point (object frame, m; default the centre) and the
+        rotation: [0, 0, 0]           # hand's grasp-point frame there (rotation vector, rad)
+        symmetry: axial               # the body's symmetry about that frame's z: an integer n
+                                      # (n-fold, default 1: none) or axial (any angle); the
+                                      # hand takes the copy nearest its own rotation
       motion: {kind: parabola, ...}   # see geograsp_core.object_motion
 
 The motion section is described in :mod:`geograsp_core.object_motion`. :func:`load_scenario` checks
@@ -35,8 +41,10 @@ import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
+import numpy as np
 import yaml
 
+from . import rotations
 from .errors import ScenarioError
 from .object_motion import Motion, motion_from_config
 from .surfaces import GraspSurface, SurfaceError, parse_surface
@@ -59,6 +67,11 @@ class ObjectSpec:
     # markers on the body besides the stick's (object frame, m): with them the OPTOTRAK sees a
     # rigid body and reports its orientation
     markers: tuple[tuple[float, float, float], ...] = ()
+    # where the hand holds the body, object frame -> the hand's grasp-point frame at contact (4x4);
+    # None: the hand meets the centre and turns onto the grasp surface's normal (a ball)
+    grasp_frame: np.ndarray | None = field(default=None, compare=False)
+    # the body's symmetry about the grasp frame's z: n-fold (1: none), 0: any angle (axial)
+    grasp_symmetry: int = 1
 
 
 @dataclass(frozen=True)
@@ -172,6 +185,9 @@ def parse_scenario(data, path: Path) -> Scenario:
         raise ScenarioError(
             f"{owhere}: 'markers' must be a list of [x, y, z] positions in m, got {markers!r}"
         )
+    grasp_frame, symmetry = _grasp_frame(
+        obj.get("grasp_frame"), bool(markers), f"{owhere}.grasp_frame"
+    )
     spec = ObjectSpec(
         shape=shape,
         radius=_number(obj, "radius", 0.0508, owhere, 0.0, exclusive_min=True),
@@ -181,6 +197,8 @@ def parse_scenario(data, path: Path) -> Scenario:
         albedo=_number(obj, "albedo", 1.0, owhere, 0.0, exclusive_min=True),
         motion=motion,
         markers=tuple(tuple(float(v) for v in m) for m in markers),
+        grasp_frame=grasp_frame,
+        grasp_symmetry=symmetry,
     )
     return Scenario(
         name=str(data.get("name", path.stem)),
@@ -195,6 +213,45 @@ def parse_scenario(data, path: Path) -> Scenario:
         motion=motion_from_config(motion, path.parent, f"{owhere}.motion"),
         raw=data,
     )
+
+
+def _grasp_frame(cfg, has_markers: bool, where: str) -> tuple[np.ndarray | None, int]:
+    """Return the 4x4 grasp frame of ``object.grasp_frame`` (or None) and its symmetry order."""
+    if cfg is None:
+        return None, 1
+    if not isinstance(cfg, dict) or set(cfg) - {"xyz", "rotation", "symmetry"}:
+        raise ScenarioError(
+            f"{where}: must be a mapping of 'xyz' (m), 'rotation' (rad) and 'symmetry'"
+        )
+    symmetry = cfg.get("symmetry", 1)
+    if symmetry == "axial":
+        symmetry = 0
+    elif isinstance(symmetry, bool) or not isinstance(symmetry, int) or symmetry < 1:
+        raise ScenarioError(
+            f"{where}: 'symmetry' must be a positive integer (n-fold) or axial, got {symmetry!r}"
+        )
+    if not has_markers:
+        raise ScenarioError(
+            f"{where}: needs object.markers: the hand can match the body's orientation only when"
+            " the OPTOTRAK sees it"
+        )
+    values = {}
+    for key in ("xyz", "rotation"):
+        v = cfg.get(key, [0.0, 0.0, 0.0])
+        if not (
+            isinstance(v, list)
+            and len(v) == 3
+            and all(
+                isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x)
+                for x in v
+            )
+        ):
+            raise ScenarioError(f"{where}: '{key}' must be three finite numbers, got {v!r}")
+        values[key] = np.array(v, dtype=float)
+    T = np.eye(4)
+    T[:3, :3] = rotations.exp(values["rotation"])
+    T[:3, 3] = values["xyz"]
+    return T, symmetry
 
 
 def load_scenario(path: Path | str) -> Scenario:

@@ -69,3 +69,29 @@ def test_good_inputs_pass_and_other_kinds_are_checked():
         and refused.position is None
     )
     assert v.total_rejected == 8
+
+
+def test_a_sample_orientation_is_checked_before_the_rotation_filter_sees_it():
+    """A sample's orientation is checked before the rotation filter sees it.
+
+    Pass: a unit quaternion with a finite symmetric positive semi-definite rotation block passes;
+    a non-unit or NaN quaternion, a NaN covariance, an asymmetric block and a negative-definite one
+    are refused with their reasons and counted.
+    """
+    v = InputValidator()
+    cov = np.diag([1e-8] * 3 + [1e-5] * 3)
+    assert v.pose_orientation((0.0, 0.0, 0.0, 1.0), cov.ravel()) is None
+    bad = cov.copy()
+    bad[3, 4] = 1e-6
+    negative = cov.copy()
+    negative[5, 5] = -1e-5
+    cases = [
+        ((0.0, 0.0, 0.0, 2.0), cov, "quaternion not unit"),
+        ((math.nan, 0.0, 0.0, 1.0), cov, "NaN"),
+        ((0.0, 0.0, 0.0, 1.0), np.full((6, 6), math.nan), "covariance not finite"),
+        ((0.0, 0.0, 0.0, 1.0), bad, "not symmetric positive semi-definite"),
+        ((0.0, 0.0, 0.0, 1.0), negative, "not symmetric positive semi-definite"),
+    ]
+    for quaternion, covariance, reason in cases:
+        assert reason in v.pose_orientation(quaternion, covariance.ravel())
+    assert v.total_rejected == len(cases)
