@@ -7,7 +7,9 @@ time:
 1. **Input checks** (:class:`~geograsp_core.input_validation.InputValidator`): the joint state,
    every OPTOTRAK sample and every IR fix; a refused input is counted by reason and never reaches
    the estimator or the setpoint.
-2. **Estimator updates**, in stamp order: the OPTOTRAK samples, and the IR fixes merged among them.
+2. **Estimator updates**, in stamp order: the OPTOTRAK samples, and the IR fixes merged among them;
+   the orientations of the samples whose markers fixed it update the rotation filter
+   (:class:`~geograsp_controller.rotation_filter.RotationFilter`).
    An IR fix newer than the newest OPTOTRAK sample (valid or not: the tracker's time coverage)
    waits for the OPTOTRAK stream to pass its stamp, so every measurement is fused in time order
    whatever the two sensors' latencies (one that waits longer than ``IR_MAX_HOLD`` is fused anyway,
@@ -30,9 +32,11 @@ from geograsp_core.arm_model import ArmModel
 from geograsp_core.input_validation import InputValidator
 from geograsp_core.sim_clock import seconds
 from geograsp_core.surfaces import GraspSurface
+from geograsp_core.transforms import quaternion_to_matrix
 
 from .grasp_task import GraspTask, TaskConfig, TaskOutput
 from .object_estimator import EstimatorConfig, ObjectEstimator
+from .rotation_filter import RotationFilter, RotationFilterConfig
 
 IR_MAX_LAG = 0.02  # s: an IR fix up to this much older than the filter is carried forward to it
 IR_MAX_HOLD_NS = 20_000_000  # ns an IR fix may wait for the OPTOTRAK stream to pass its stamp
@@ -46,6 +50,10 @@ class PoseInput:
     valid: bool
     position: tuple[float, float, float]  # m, base frame
     covariance: Sequence[float]  # 9 values, row-major, m^2
+    # the body's orientation from the markers' rigid fit: unit quaternion (x, y, z, w) of the
+    # object frame in the base frame, None when the markers did not fix it
+    orientation: tuple[float, float, float, float] | None = None
+    pose_covariance: Sequence[float] | None = None  # 36 values over (x, y, z, rx, ry, rz)
 
 
 @dataclass(frozen=True)
@@ -93,12 +101,24 @@ class ControlCycle:
         estimator_config: EstimatorConfig | None = None,
         period: float = 0.004,
         fuse_ir: bool = True,
+        grasp_frame: np.ndarray | None = None,
+        grasp_symmetry: int = 1,
+        rotation_config: RotationFilterConfig | None = None,
     ) -> None:
         self.arm = arm
         self.validator = InputValidator()
         self.estimator = ObjectEstimator(estimator_config or EstimatorConfig())
-        self.task = GraspTask(arm, surface, task_config or TaskConfig(), period=period)
-        self.fuse_ir = fuse_ir
+        self.rotation = RotationFilter(rotation_config or RotationFilterConfig())
+        self.task = GraspTask(
+            arm,
+            surface,
+            task_config or TaskConfig(),
+            period=period,
+            grasp_frame=grasp_frame,
+            grasp_symmetry=grasp_symmetry,
+        )
+        # the IR model localizes a ball: a body held at a grasp frame is tracked by its markers
+        self.fuse_ir = fuse_ir and grasp_frame is None
         self.q: np.ndarray | None = None
         self.qd: np.ndarray | None = None
         self.now: float = 0.0
@@ -132,7 +152,13 @@ class ControlCycle:
                 self.q, self.qd = checked.position, checked.velocity
         self._fuse(now_ns, now, poses, ir_fixes)
         return self.task.step(
-            now, self.q, self.qd, self.estimator, overrun=overrun, tracker_lost=tracker_lost
+            now,
+            self.q,
+            self.qd,
+            self.estimator,
+            overrun=overrun,
+            tracker_lost=tracker_lost,
+            rotation=self.rotation,
         )
 
     def engage_estop(self, now_ns: int) -> None:
@@ -144,6 +170,7 @@ class ControlCycle:
         check_now = now if self.q is not None else None
         validator = self.validator
         measurements = []  # (stamp ns, rank, position, covariance): rank 0 OPTOTRAK, 1 IR
+        oriented: list[PoseInput] = []  # valid samples whose markers fixed the orientation
         for pose in poses:
             if pose.stamp_ns > self._coverage_ns:
                 self._coverage_ns = pose.stamp_ns
@@ -156,6 +183,10 @@ class ControlCycle:
                 is None
             ):
                 measurements.append((pose.stamp_ns, 0, pose.position, pose.covariance))
+                if pose.orientation is not None and (
+                    validator.pose_orientation(pose.orientation, pose.pose_covariance) is None
+                ):
+                    oriented.append(pose)
         for fix in ir_fixes:
             if not fix.valid:
                 continue
@@ -194,3 +225,8 @@ class ControlCycle:
                 seconds(stamp_ns), position, covariance, max_lag=IR_MAX_LAG
             ):
                 self.ir_fused += 1
+        for pose in oriented:
+            covariance = np.asarray(pose.pose_covariance, dtype=float).reshape(6, 6)[3:, 3:]
+            self.rotation.update(
+                seconds(pose.stamp_ns), quaternion_to_matrix(*pose.orientation), covariance
+            )

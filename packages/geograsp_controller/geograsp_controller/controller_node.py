@@ -165,6 +165,8 @@ class GeograspControllerNode(LoopNode):
             estimator_config,
             period=self.period,
             fuse_ir=p["fuse_ir"],
+            grasp_frame=self.scenario.object.grasp_frame,
+            grasp_symmetry=self.scenario.object.grasp_symmetry,
         )
         self.task = self.cycle.task
         self.estimator = self.cycle.estimator
@@ -509,6 +511,12 @@ class GeograspControllerNode(LoopNode):
                         s.valid,
                         (s.position.x, s.position.y, s.position.z),
                         s.position_covariance,
+                        (
+                            (s.orientation.x, s.orientation.y, s.orientation.z, s.orientation.w)
+                            if s.orientation_valid
+                            else None
+                        ),
+                        s.pose_covariance if s.orientation_valid else None,
                     )
                     for s in frame.samples
                 )
@@ -788,11 +796,14 @@ class GeograspControllerNode(LoopNode):
             msg.contact_time = msg.position_error = msg.velocity_error = msg.acceleration_error = (
                 float("nan")
             )
+            msg.orientation_error = msg.angular_velocity_error = float("nan")
         else:
             msg.contact_time = contact.time
             msg.position_error = contact.position_error
             msg.velocity_error = contact.velocity_error
             msg.acceleration_error = contact.acceleration_error
+            msg.orientation_error = contact.orientation_error
+            msg.angular_velocity_error = contact.angular_velocity_error
         self.pub_status.publish(msg)
         self.stats.published["/grasp/status"] += 1
 

@@ -18,6 +18,15 @@ time); the contact errors are taken on the first cycle at or past the grasp surf
 (estimate) against the actual grasp point (forward kinematics of the measured joints, J(q) q' for
 its velocity; for the acceleration, the last commanded grasp-point acceleration before the
 surface). Units: m, rad, s.
+
+A body that turns (the scenario's ``object.grasp_frame``, seen through its markers) is grasped at
+its grasp frame: the task follows that frame's point (the centre estimate plus the rotation
+filter's orientation, angular velocity and acceleration) and drives the hand's rotation onto the
+frame by the rotation-vector map (:class:`~geograsp_controller.orientation.RotationVectorMatching`,
+the same polynomial in s for every controller), with the frame's angular velocity fed forward to
+the joints; the start checks follow the predicted rotation too, and the contact report adds the
+orientation error and the angular velocity mismatch. Without a grasp frame (a ball) the hand turns
+its axis onto the grasp surface's normal.
 """
 
 from __future__ import annotations
@@ -30,6 +39,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from geograsp_core import rotations
 from geograsp_core.arm_model import ArmModel
 from geograsp_core.config_fields import parameter
 from geograsp_core.kinematics import KinematicsError, fk, ik_nearest, jacobian, joint_rates_along
@@ -43,6 +53,7 @@ from .geometric import (
     time_to_contact,
 )
 from .object_estimator import ObjectEstimator
+from .orientation import PROFILES, OrientationState, RotationVectorMatching
 from .replanning import Replanner, RuckigReplanner
 
 
@@ -209,8 +220,43 @@ class TaskConfig:
     # start's), about the hand's length (palm 0.08 + fingers 0.10 m): a hand turning while the
     # object is closer sweeps its fingers through the object's path (a conveyor ball met hand-up).
     # 0: at contact, as in the thesis (2.32)
+    frame_orientation_lead: float = parameter(
+        0.0,
+        "As orientation_lead, for a body with a grasp frame (the rotation-vector map): 0 meets"
+        " the frame's rotation and angular velocity at contact, as in the thesis",
+        "m",
+        0.0,
+        1.0,
+    )
+    max_angular_velocity_sigma: float = parameter(
+        0.1,
+        "A body with a grasp frame is not approached until the rotation filter knows its angular"
+        " velocity within this standard deviation",
+        "rad/s",
+        0.0,
+        10.0,
+    )
+    max_angular_acceleration_sigma: float = parameter(
+        2.0,
+        "Above this standard deviation of the rotation filter's angular acceleration the task"
+        " predicts a body's rotation at a constant angular velocity",
+        "rad/s^2",
+        0.0,
+        100.0,
+    )
+    orientation_profile: str = parameter(
+        "quartic",
+        "How the hand's rotation relative to a body's grasp frame falls (rotation-vector map):"
+        " cubic (phi = kappa s^3, the thesis's polynomial) or quartic (A u^3 + B u^4: the hand"
+        " also starts at its own angular velocity)",
+    )
 
     def __post_init__(self) -> None:
+        if self.orientation_profile not in PROFILES:
+            raise ValueError(
+                f"orientation_profile must be one of {', '.join(PROFILES)},"
+                f" got {self.orientation_profile!r}"
+            )
         if not 0.0 <= self.singularity_stop_sigma < self.singularity_slow_sigma:
             raise ValueError(
                 f"singularity thresholds must satisfy 0 <= stop ({self.singularity_stop_sigma}) "
@@ -236,9 +282,26 @@ class TaskOutput:
 @dataclass
 class ContactReport:
     time: float
-    position_error: float
-    velocity_error: float
-    acceleration_error: float
+    position_error: float  # m
+    velocity_error: float  # m/s
+    acceleration_error: float  # m/s^2
+    orientation_error: float = math.nan  # rad between the hand and the grasp frame
+    angular_velocity_error: float = math.nan  # rad/s, |omega_hand - omega_grasp frame|
+
+
+@dataclass(frozen=True)
+class BodyState:
+    """The object as the task sees it in one cycle.
+
+    ``centre``: the estimate of the object's centre; ``grasp``: the point the hand must meet (the
+    centre, or the grasp frame's origin on a turning body); ``frame``: the grasp frame's
+    orientation state, None without a grasp frame.
+    """
+
+    centre: KinematicState
+    grasp: KinematicState
+    frame: OrientationState | None = None
+    rotation: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None  # the body's R, w, alpha
 
 
 @dataclass
@@ -247,6 +310,10 @@ class GraspTask:
     surface: GraspSurface
     config: TaskConfig = field(default_factory=TaskConfig)
     period: float = 0.002
+    # object frame -> the hand's grasp-point frame at contact (4x4), or None (a ball)
+    grasp_frame: np.ndarray | None = None
+    # the body's symmetry about the grasp frame's z (n-fold; 0: any angle; 1: none)
+    grasp_symmetry: int = 1
 
     def __post_init__(self) -> None:
         self.state = SENSOR_INIT
@@ -275,6 +342,10 @@ class GraspTask:
         self._s0: float | None = None
         self._rotation_axis = np.array([0.0, 0.0, 1.0])
         self._rotation_angle = 0.0
+        self._matching: RotationVectorMatching | None = None  # with a grasp frame, from t0
+        # the symmetric copy of the grasp frame this grasp aims for: grasp frame @ this, from t0
+        self._frame_turn = np.eye(3)
+        self._rotation_source = None  # the rotation filter of this cycle (with a grasp frame)
         self._dt = self.period
         self.t_start: float | None = None
         self.gains = None
@@ -322,6 +393,106 @@ class GraspTask:
             return RuckigReplanner(self.surface, self.period)
         raise GeometricControllerError(f"unknown controller {name!r}")
 
+    def _body(self, now: float, estimator, smooth_velocity: bool = False) -> BodyState:
+        """Return the object at ``now``: its centre, the point to meet, the grasp frame."""
+        centre, _ = estimator.state_at(now, smooth_velocity=smooth_velocity)
+        source = self._rotation_source
+        if self.grasp_frame is None or source is None or not source.initialized:
+            return BodyState(centre, centre)
+        R, w, a = source.state_at(now)
+        if source.angular_acceleration_sigma > self.config.max_angular_acceleration_sigma:
+            a = np.zeros(3)  # not known yet: predict at a constant angular velocity
+        return self._rigid(centre, (R, w, a))
+
+    def _rigid(self, centre: KinematicState, rotation) -> BodyState:
+        """Return the grasp frame's point and orientation state of a body (centre, (R, w, a))."""
+        R, w, a = rotation
+        r = R @ self.grasp_frame[:3, 3]
+        wr = np.cross(w, r)
+        grasp = KinematicState(
+            centre.position + r,
+            centre.velocity + wr,
+            centre.acceleration + np.cross(a, r) + np.cross(w, wr),
+        )
+        return BodyState(
+            centre,
+            grasp,
+            OrientationState(R @ self.grasp_frame[:3, :3] @ self._frame_turn, w, a),
+            rotation,
+        )
+
+    def _predicted(self, body: BodyState, tau: float, acceleration: np.ndarray) -> BodyState:
+        """Return the body ``tau`` s ahead: constant (linear and angular) acceleration."""
+        c = body.centre
+        centre = KinematicState(
+            c.position + c.velocity * tau + 0.5 * acceleration * tau * tau,
+            c.velocity + acceleration * tau,
+            acceleration,
+        )
+        if body.rotation is None:
+            return BodyState(centre, centre)
+        R, w, a = body.rotation
+        turned = rotations.exp(w * tau + 0.5 * a * tau * tau) @ R
+        return self._rigid(centre, (turned, w + a * tau, a))
+
+    def _nearest_copy(self, body: BodyState, acceleration_known: bool = True) -> BodyState:
+        """Aim for the grasp frame's symmetric copy the hand reaches with the least wrist travel.
+
+        Sets the copy for this grasp and returns ``body`` with it. The copy whose rotation at the
+        predicted contact (constant angular acceleration, T s ahead) is nearest the hand's rotation
+        now turned by half the body's turn over T (Exp(omega T / 2) R_hand): the hand then turns
+        one way, from rest up to the body's rate, over about half the body's turn; aiming at its
+        rotation now would make it turn with the body first and back again to meet it, twice the
+        travel (a bar spinning at 2 rad/s runs the wrist into its limit). T assumes a constant
+        approach speed when the acceleration is not known well (``acceleration_known``).
+        """
+        self._frame_turn = np.eye(3)
+        if self.grasp_symmetry == 1:
+            return body
+        obj = body.grasp
+        s, sd, sdd = self.surface.approach(obj.position, obj.velocity, obj.acceleration)
+        acceleration = body.centre.acceleration if acceleration_known else np.zeros(3)
+        if not acceleration_known:
+            sdd = 0.0
+        t_c = _contact_time(s, sd, sdd) or 0.0
+        ahead = self._predicted(body, t_c, acceleration).frame.rotation
+        _, w, a = body.rotation
+        aim = rotations.exp(0.5 * (w * t_c + 0.5 * a * t_c * t_c)) @ self._hand_rotation
+        nearest = rotations.nearest_symmetric(ahead, aim, self.grasp_symmetry)
+        self._frame_turn = ahead.T @ nearest
+        return self._rigid(body.centre, body.rotation)
+
+    def _rotation_known(self) -> bool:
+        """Return whether a grasp frame's rotation is known well enough to start (or no frame)."""
+        if self.grasp_frame is None:
+            return True
+        source = self._rotation_source
+        return (
+            source is not None
+            and source.initialized
+            and source.angular_velocity_sigma <= self.config.max_angular_velocity_sigma
+        )
+
+    def _orientation_missing(self, now: float) -> str | None:
+        """Return why a grasp frame's orientation is not known at ``now`` (None when it is)."""
+        if self.grasp_frame is None:
+            return None
+        source = self._rotation_source
+        if source is None or not source.initialized:
+            return "the object's orientation is not seen (its markers do not fix it)"
+        age = now - source.time
+        if age > self.config.lost_timeout:
+            return f"no orientation of the object for {age * 1e3:.0f} ms"
+        return None
+
+    def _desired_orientation(self, body: BodyState, s: float, sd: float, sdd: float):
+        """Return the hand's orientation state along the map, or None without a grasp frame."""
+        if body.frame is None or self._matching is None:
+            return None
+        if s <= 0:
+            return body.frame  # at or past the surface: the hand turns with the grasp frame
+        return self._matching.desired(body.frame, s, sd, sdd)
+
     def _hand_orientation(self, s: float) -> np.ndarray:
         """Return the hand's rotation on the way in.
 
@@ -339,13 +510,23 @@ class GraspTask:
             self._rotation_axis, self._rotation_angle * (1.0 - u**3)
         )
 
-    def _track(self, target: KinematicState, s: float | None = None) -> bool:
+    def _track(
+        self,
+        target: KinematicState,
+        s: float | None = None,
+        orientation: OrientationState | None = None,
+    ) -> bool:
         """Joint setpoint that puts the grasp point on ``target``.
 
-        False on IK failure.
+        With ``orientation`` the hand's rotation, angular velocity and acceleration follow it;
+        otherwise the hand turns onto the surface normal. False on IK failure.
         """
         T = np.eye(4)
-        T[:3, :3] = self._hand_orientation(s if s is not None else 0.0)
+        T[:3, :3] = (
+            orientation.rotation
+            if orientation is not None
+            else self._hand_orientation(s if s is not None else 0.0)
+        )
         T[:3, 3] = target.position
         self._desired = T
         T7 = T @ np.linalg.inv(self.arm.hand.grasp_point)
@@ -354,14 +535,24 @@ class GraspTask:
             target = KinematicState(
                 target.position, np.zeros(3), np.zeros(3)
             )  # wait at the edge, still
+            orientation = None
         try:
             result = ik_nearest(T7, self.q_cmd, self.arm, refine_iterations=0)
         except KinematicsError as exc:
             self.reason = f"IK failed: {exc}"
             return False
         try:
+            turning = orientation is not None
             qd, qdd = joint_rates_along(
-                T7, target.velocity, target.acceleration, result.psi, result.branch, model=self.arm
+                T7,
+                target.velocity,
+                target.acceleration,
+                result.psi,
+                result.branch,
+                model=self.arm,
+                angular_velocity=orientation.angular_velocity if turning else None,
+                angular_acceleration=orientation.angular_acceleration if turning else None,
+                point=self.arm.hand.grasp_point[:3, 3],
             )
         except KinematicsError:
             # the pose is reachable but the motion through it leaves the workspace within the 2 ms
@@ -453,6 +644,28 @@ class GraspTask:
         v = jacobian(q, self.arm.hand.grasp_point[:3, 3], model=self.arm)[:3] @ qd
         return KinematicState(T[:3, 3], v, np.zeros(3))
 
+    def _report_contact(self, now, q, qd, body: BodyState, acceleration_error: float) -> None:
+        """Record the contact report: the hand (measured joints) against the object's estimate."""
+        hand = self._actual_grasp_point(q, qd)
+        obj = body.grasp
+        self.contact = ContactReport(
+            now - self.t_start,
+            float(np.linalg.norm(hand.position - obj.position)),
+            float(np.linalg.norm(hand.velocity - obj.velocity)),
+            acceleration_error,
+        )
+        if body.frame is not None:
+            rotation, rate = self._hand_rotation_state(q, qd)
+            self.contact.orientation_error = rotations.angle_between(rotation, body.frame.rotation)
+            self.contact.angular_velocity_error = float(
+                np.linalg.norm(rate - body.frame.angular_velocity)
+            )
+
+    def _hand_rotation_state(self, q, qd) -> tuple[np.ndarray, np.ndarray]:
+        """Return the grasp-point frame's rotation and angular velocity (rad/s) at (q, qd)."""
+        J = jacobian(q, self.arm.hand.grasp_point[:3, 3], model=self.arm)
+        return self._grasp_point(q)[:3, :3], J[3:] @ qd
+
     def engage_estop(self, now: float) -> None:
         """E-stop: stop the task for good (ESTOP, result ABORTED); the setpoint brakes and holds.
 
@@ -488,6 +701,7 @@ class GraspTask:
         estimator: ObjectEstimator,
         overrun: bool = False,
         tracker_lost: str | None = None,
+        rotation=None,
     ) -> TaskOutput | None:
         """One control cycle at time ``now``.
 
@@ -495,9 +709,12 @@ class GraspTask:
 
         ``tracker_lost``: why the tracker is known to be gone (its node died: the middleware's
         liveliness watchdog), or None. Then no sample counts as fresh: a grasp, or the wait at
-        home, goes to TARGET_LOST at once instead of after ``lost_timeout``.
+        home, goes to TARGET_LOST at once instead of after ``lost_timeout``. ``rotation``: the
+        rotation filter (:class:`~geograsp_controller.rotation_filter.RotationFilter`) that
+        tracks a body with a grasp frame; without its orientation such a body is not tracked.
         """
         close: bool | None = None
+        self._rotation_source = rotation
         if q is None:
             return None
         if self.q_cmd is None:
@@ -528,6 +745,10 @@ class GraspTask:
         lost_reason = (
             tracker_lost or f"no valid OPTOTRAK sample for {self.config.lost_timeout * 1e3:.0f} ms"
         )
+        if fresh and self.state not in (CLOSING_HAND, CARRY_HOME):
+            missing = self._orientation_missing(now)
+            if missing:
+                fresh, lost_reason = False, missing
         restarts = getattr(estimator, "reinitialized", 0)
         if restarts != self._estimator_restarts:
             if estimator.ready() or self.state != DYNAMIC_GRASP or self._close_sent:
@@ -552,16 +773,20 @@ class GraspTask:
             if tracker_lost is not None:
                 self._lost_at_home = True
                 self._go(TARGET_LOST, tracker_lost, now)
-            elif fresh and estimator.ready():
-                obj, _ = estimator.state_at(now)
-                if self._approaching(obj, estimator.velocity_sigma()):
-                    self._start_grasp(now, q, qd, obj, estimator)
+            elif fresh and estimator.ready() and self._rotation_known():
+                body = self._body(now, estimator)
+                if self._approaching(body.grasp, estimator.velocity_sigma()):
+                    self._start_grasp(now, q, qd, body, estimator)
         elif self.state == TARGET_LOST:
             self._brake()  # decelerate within the acceleration limits, then hold
-            if self._valid_streak >= self.config.reacquire_samples and estimator.ready():
-                obj, _ = estimator.state_at(now)
-                if self._approaching(obj, estimator.velocity_sigma()):
-                    self._start_grasp(now, q, qd, obj, estimator)
+            if (
+                self._valid_streak >= self.config.reacquire_samples
+                and estimator.ready()
+                and self._rotation_known()
+            ):
+                body = self._body(now, estimator)
+                if self._approaching(body.grasp, estimator.velocity_sigma()):
+                    self._start_grasp(now, q, qd, body, estimator)
                 elif self._lost_at_home:
                     self._lost_at_home = False
                     self._go(
@@ -574,7 +799,7 @@ class GraspTask:
             close = self._grasp_cycle(now, q, qd, estimator, fresh, lost_reason)
         elif self.state == CARRY_HOME:
             if self._move_towards(self.arm.home):
-                obj, _ = estimator.state_at(now)
+                obj = self._body(now, estimator).grasp
                 gap = float(np.linalg.norm(obj.position - self._grasp_point(self.q_cmd)[:3, 3]))
                 ok = gap < self.config.success_distance
                 self.result = SUCCESS if ok else FAILED
@@ -618,10 +843,30 @@ class GraspTask:
         )
 
     def _start_grasp(
-        self, now, q, qd, obj: KinematicState, estimator: ObjectEstimator | None = None
+        self, now, q, qd, body, estimator: ObjectEstimator | None = None
     ) -> None:
+        if isinstance(body, KinematicState):
+            body = BodyState(body, body)
+        obj = body.grasp
         self._hand_rotation = self._grasp_point(self.q_cmd)[:3, :3].copy()
         self._s0 = self.surface.approach(obj.position, obj.velocity, obj.acceleration)[0]
+        self._matching = None
+        known = (
+            estimator is None
+            or estimator.acceleration_sigma() <= self.config.max_acceleration_sigma
+        )
+        if body.frame is not None:
+            body = self._nearest_copy(body, known)
+            self._matching = RotationVectorMatching(self.config.orientation_profile)
+            _, hand_rate = self._hand_rotation_state(self.q_cmd, self.qd_cmd)
+            sd0 = self.surface.approach(obj.position, obj.velocity, obj.acceleration)[1]
+            self._matching.initialize(
+                body.frame.rotation,
+                self._hand_rotation,
+                self._s0,
+                min(self.config.frame_orientation_lead, 0.5 * self._s0),
+                start_rates=(body.frame.angular_velocity, hand_rate, sd0),
+            )
         normal = self.surface.gradient(obj.position)
         axis = np.cross(self._hand_rotation[:, 2], normal)
         sin_a, cos_a = float(np.linalg.norm(axis)), float(self._hand_rotation[:, 2] @ normal)
@@ -638,10 +883,6 @@ class GraspTask:
         hand = self._actual_grasp_point(self.q_cmd, self.qd_cmd)
         names = [self.config.controller]
         if self.config.controller == "geometric-quintic":
-            known = (
-                estimator is None
-                or estimator.acceleration_sigma() <= self.config.max_acceleration_sigma
-            )
             names = ["geometric-quintic", "geometric-cubic"] if known else ["geometric-cubic"]
         problems = []
         for name in names:
@@ -664,7 +905,7 @@ class GraspTask:
                 if fallback_exists
                 else self.config.cubic_speed_fraction
             )
-            reach = self._predicted_reach_problem(controller, obj, speed_fraction=fraction)
+            reach = self._predicted_reach_problem(controller, body, speed_fraction=fraction)
             if reach:
                 problems.append(f"{name}: {reach}")
                 continue
@@ -693,7 +934,11 @@ class GraspTask:
                 )
             s, sd, _ = self.surface.approach(obj.position, obj.velocity, obj.acceleration)
             sigma = f", velocity sigma {estimator.velocity_sigma():.3f}" if estimator else ""
-            note += f" (approach {-sd:.2f} m/s{sigma}, {1000 * s:.0f} mm from the surface)"
+            note += f" (approach {-sd:.2f} m/s{sigma}, {1000 * s:.0f} mm from the surface"
+            if self._matching is not None:
+                turn = math.degrees(float(np.linalg.norm(self._matching.phi0)))
+                note += f"; the hand turns {turn:.0f} deg onto the grasp frame"
+            note += ")"
             self._go(DYNAMIC_GRASP, f"object approaching: {name} started{note}", now)
             return
         self.reason = "cannot start the grasp: " + "; ".join(problems)
@@ -701,7 +946,7 @@ class GraspTask:
     def _predicted_reach_problem(
         self,
         controller,
-        obj: KinematicState,
+        body,
         samples: int = 20,
         speed_fraction: float = 1.0,
         coarse_samples: int = 5,
@@ -721,9 +966,12 @@ class GraspTask:
         """
         if not isinstance(controller, GeometricController):
             return None
+        if isinstance(body, KinematicState):
+            body = BodyState(body, body)
+        obj = body.grasp
         s, sd, sdd = self.surface.approach(obj.position, obj.velocity, obj.acceleration)
         t_c = time_to_contact(s, sd, sdd)
-        acceleration = obj.acceleration
+        acceleration = body.centre.acceleration
         if t_c is None:  # decelerating short of the surface: assume it keeps its speed
             t_c, acceleration = _contact_time(s, sd, sdd), np.zeros(3)
         if t_c is None:
@@ -734,7 +982,7 @@ class GraspTask:
             else (samples,)
         )
         for n in passes:
-            problem = self._path_problem(controller, obj, acceleration, t_c, n, speed_fraction)
+            problem = self._path_problem(controller, body, acceleration, t_c, n, speed_fraction)
             if problem:
                 return problem
         return None
@@ -742,7 +990,7 @@ class GraspTask:
     def _path_problem(
         self,
         controller,
-        obj: KinematicState,
+        body: BodyState,
         acceleration: np.ndarray,
         t_c: float,
         samples: int,
@@ -760,16 +1008,16 @@ class GraspTask:
         speed_limit = self.arm.max_velocity * self.config.velocity_margin * speed_fraction
         for k in range(1, samples + 1):
             tau = t_c * k / samples
-            future = KinematicState(
-                obj.position + obj.velocity * tau + 0.5 * acceleration * tau * tau,
-                obj.velocity + acceleration * tau,
-                acceleration,
-            )
-            s_future = self.surface.approach(
+            ahead = self._predicted(body, tau, acceleration)
+            future = ahead.grasp
+            s_future, sd_future, sdd_future = self.surface.approach(
                 future.position, future.velocity, future.acceleration
-            )[0]
+            )
             T = np.eye(4)
-            T[:3, :3] = self._hand_orientation(max(s_future, 0.0))
+            turn = self._desired_orientation(ahead, max(s_future, 0.0), sd_future, sdd_future)
+            T[:3, :3] = (
+                turn.rotation if turn is not None else self._hand_orientation(max(s_future, 0.0))
+            )
             T[:3, 3] = controller.desired(future).position
             wrist = T[:3, 3] - T[:3, :3] @ self.arm.hand.grasp_point[:3, 3]
             if np.linalg.norm(wrist - shoulder) > reach:
@@ -798,7 +1046,8 @@ class GraspTask:
             if self.state == TARGET_LOST and self.hand_closed:
                 self.result = FAILED
             return None
-        obj, _ = estimator.state_at(now, smooth_velocity=True)  # the velocity the hand must match
+        body = self._body(now, estimator, smooth_velocity=True)  # the velocity the hand must match
+        obj = body.grasp
         s, sd, sdd = self.surface.approach(obj.position, obj.velocity, obj.acceleration)
         if self.state == CLOSING_HAND:
             self._brake()
@@ -810,13 +1059,7 @@ class GraspTask:
             # the hand and bounced before a cycle saw it on the surface. That was the contact:
             # brake and close (chasing a bouncing ball would leave the workspace); holding it
             # decides success.
-            hand = self._actual_grasp_point(q, qd)
-            self.contact = ContactReport(
-                now - self.t_start,
-                float(np.linalg.norm(hand.position - obj.position)),
-                float(np.linalg.norm(hand.velocity - obj.velocity)),
-                math.nan,
-            )
+            self._report_contact(now, q, qd, body, math.nan)
             self._closing_since = now
             self._go(
                 CLOSING_HAND,
@@ -830,13 +1073,14 @@ class GraspTask:
             self._last_target = target
         else:
             target = obj  # at or past the surface: the hand moves with the object
-        tracked = self._track(target, s)
+        orientation = self._desired_orientation(body, s, sd, sdd)
+        tracked = self._track(target, s, orientation)
         if (
             s > 0
             and (not tracked or self._jump_time > 2 * self._dt)
             and self._switch_to_cubic(obj, now)
         ):
-            tracked = self._track(self.controller.desired(obj), s)
+            tracked = self._track(self.controller.desired(obj), s, orientation)
         if not tracked:
             self.reason += f" (object {s * 1e3:.0f} mm from the grasp surface)"
             self._go(IK_FAILURE, self.reason, now)
@@ -850,20 +1094,27 @@ class GraspTask:
             self.hand_closed = True
             close = True
         if self.state == DYNAMIC_GRASP and s <= 0:
-            hand = self._actual_grasp_point(q, qd)
-            self.contact = ContactReport(
-                now - self.t_start,
-                float(np.linalg.norm(hand.position - obj.position)),
-                float(np.linalg.norm(hand.velocity - obj.velocity)),
+            self._report_contact(
+                now,
+                q,
+                qd,
+                body,
                 float(
                     np.linalg.norm((self._last_target or target).acceleration - obj.acceleration)
                 ),
             )
+            turning = ""
+            if body.frame is not None:
+                turning = (
+                    f", {math.degrees(self.contact.orientation_error):.1f} deg,"
+                    f" {self.contact.angular_velocity_error:.3f} rad/s"
+                )
             self._closing_since = now
             self._go(
                 CLOSING_HAND,
                 f"contact: {self.contact.position_error * 1e3:.1f} mm, "
-                f"{self.contact.velocity_error * 1e3:.0f} mm/s mismatch; closing the hand",
+                f"{self.contact.velocity_error * 1e3:.0f} mm/s{turning} mismatch;"
+                " closing the hand",
                 now,
             )
         return close

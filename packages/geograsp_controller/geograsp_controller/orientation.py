@@ -11,7 +11,11 @@ velocity and angular acceleration are the object's grasp frame's:
 - **Rotation vector** (:class:`RotationVectorMatching`): the hand's rotation relative to the
   object's grasp frame, R_b^T R_r = Exp(phi), with phi = kappa s^3 and kappa = Log(R_b0^T R_r0) /
   s0^3. The hand turns about one axis of the grasp frame by an angle that falls as s^3: no
-  singularity anywhere, and never more rotation than it starts with.
+  singularity anywhere, and never more rotation than it starts with. ``profile="quartic"`` drives
+  the same rotation vector by phi = A u^3 + B u^4, u = s / s0: the same contact conditions (no
+  u^0..u^2 terms), and also the hand's own angular velocity at t0, as the quintic matches its
+  velocity; the cubic instead jumps the hand to the frame's rate plus 3 |phi0| |s'| / s0 at t0 (a
+  hand at rest, to meet a bar spinning at 2 rad/s: 2 rad/s at once).
 
 Angular velocities and accelerations are in the fixed (base) frame; units rad, rad/s, rad/s^2.
 """
@@ -45,37 +49,95 @@ class OrientationState:
         )
 
 
+PROFILES = ("cubic", "quartic")
+
+
 class RotationVectorMatching:
     """Orientation matching by the rotation vector of the hand relative to the grasp frame.
 
     ``initialize`` once at t0 with the grasp frame's and the hand's rotations and s0 > 0; then
     ``desired`` gives the hand's orientation state for the grasp frame's state and (s, s', s'').
+    ``profile``: "cubic" (phi = kappa s^3, thesis 2.32's polynomial) or "quartic" (phi = A u^3 +
+    B u^4, u = s / s0: the hand also starts at its own angular velocity, ``start_rates``).
     """
 
-    def __init__(self) -> None:
+    def __init__(self, profile: str = "cubic") -> None:
+        if profile not in PROFILES:
+            raise ValueError(f"unknown orientation profile {profile!r}; choose from {PROFILES}")
+        self.profile = profile
         self.kappa: np.ndarray | None = None
+        self.phi0: np.ndarray | None = None
+        self.s0: float | None = None
+        self.lead = 0.0
 
-    def initialize(self, grasp_rotation0, hand_rotation0, s0: float) -> np.ndarray:
-        """Return kappa (3,) = Log(R_b0^T R_r0) / s0^3 (rad / m^3), and keep it."""
+    def initialize(
+        self,
+        grasp_rotation0,
+        hand_rotation0,
+        s0: float,
+        lead: float = 0.0,
+        start_rates: tuple | None = None,
+    ) -> np.ndarray:
+        """Return kappa (3,) = Log(R_b0^T R_r0) / (s0 - lead)^3 (rad / m^3), and keep it.
+
+        ``lead`` (m, 0 <= lead < s0): the approach left when the hand reaches the grasp frame (it
+        then turns with the frame to contact); 0 as in the thesis, where kappa = phi0 / s0^3.
+        ``start_rates`` (quartic only): (omega_b0, omega_r0, s'0), the grasp frame's and the
+        hand's angular velocities (rad/s, fixed frame) and the approach rate (m/s) at t0, so that
+        the hand starts at its own angular velocity; None: at the frame's.
+        """
         if not s0 > 0:
             raise InvalidInitialState("orientation matching needs s0 > 0")
-        relative = np.asarray(grasp_rotation0).T @ np.asarray(hand_rotation0)
-        self.kappa = rotations.log(relative) / s0**3
+        if not 0.0 <= lead < s0:
+            raise InvalidInitialState(f"orientation lead {lead} m must be in [0, s0 = {s0} m)")
+        Rb0 = np.asarray(grasp_rotation0, dtype=float)
+        relative = Rb0.T @ np.asarray(hand_rotation0)
+        self.phi0 = rotations.log(relative)
+        self.s0, self.lead = float(s0), float(lead)
+        self.kappa = self.phi0 / (s0 - lead) ** 3
+        slope = np.zeros(3)  # d phi / d u at u = 1 (the start)
+        if start_rates is not None:
+            omega_b0, omega_r0, sd0 = start_rates
+            ud0 = float(sd0) / (s0 - lead)
+            if abs(ud0) > 1e-9:
+                rate = np.linalg.solve(
+                    rotations.left_jacobian(self.phi0),
+                    Rb0.T @ (np.asarray(omega_r0, float) - np.asarray(omega_b0, float)),
+                )
+                slope = rate / ud0
+        # phi(u) = A u^3 + B u^4: phi(1) = phi0, phi'(1) = slope, phi = phi' = phi'' = 0 at u = 0
+        self._quartic = (4.0 * self.phi0 - slope, slope - 3.0 * self.phi0)
         return self.kappa
+
+    def _relative(self, s: float, sd: float, sdd: float):
+        """Return phi, phi' and phi'' (rad, rad/s, rad/s^2) at (s, s', s'').
+
+        u = (s - lead) / (s0 - lead), 0 below the lead; the quartic holds u = 1 beyond s0.
+        """
+        span = self.s0 - self.lead
+        u = max(s - self.lead, 0.0) / span
+        ud, udd = (sd / span, sdd / span) if u > 0.0 else (0.0, 0.0)
+        if self.profile == "cubic":
+            p = self.phi0
+            return p * u**3, p * (3.0 * u * u * ud), p * (6.0 * u * ud * ud + 3.0 * u * u * udd)
+        if u > 1.0:  # receding past the start: hold the start's relative rotation
+            return self.phi0.copy(), np.zeros(3), np.zeros(3)
+        A, B = self._quartic
+        d1 = 3.0 * A * u * u + 4.0 * B * u**3  # d phi / d u
+        d2 = 6.0 * A * u + 12.0 * B * u * u
+        return A * u**3 + B * u**4, d1 * ud, d2 * ud * ud + d1 * udd
 
     def desired(
         self, grasp: OrientationState, s: float, sd: float, sdd: float
     ) -> OrientationState:
-        """Return the hand's orientation state: R_r = R_b Exp(kappa s^3), and its derivatives.
+        """Return the hand's orientation state: R_r = R_b Exp(phi(s)), and its derivatives.
 
-        omega_r = omega_b + R_b J_l(phi) phi' and its derivative, with phi = kappa s^3,
+        omega_r = omega_b + R_b J_l(phi) phi' and its derivative; for the cubic phi = kappa s^3,
         phi' = 3 kappa s^2 s', phi'' = kappa (6 s s'^2 + 3 s^2 s'').
         """
         if self.kappa is None:
             raise RuntimeError("call initialize() first")
-        phi = self.kappa * s**3
-        phi_d = 3.0 * self.kappa * s * s * sd
-        phi_dd = self.kappa * (6.0 * s * sd * sd + 3.0 * s * s * sdd)
+        phi, phi_d, phi_dd = self._relative(s, sd, sdd)
         Rb = grasp.rotation
         J = rotations.left_jacobian(phi)
         h = 1e-6

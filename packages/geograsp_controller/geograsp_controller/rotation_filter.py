@@ -17,6 +17,7 @@ model fits. Units: rad, s. Without ROS.
 
 from __future__ import annotations
 
+import math
 from collections import deque
 from dataclasses import dataclass
 
@@ -36,6 +37,7 @@ class RotationFilterConfig:
     initial_acceleration_sigma: float = 50.0  # rad/s^2
     gate: float = 16.27  # NIS above this (chi-square, 3 dof, 0.999) refuses the measurement
     nis_window: int = 50  # accepted samples in the running mean of the NIS
+    restart_after_rejections: int = 25  # refused in a row: the motion changed (caught, dropped)
 
 
 class RotationFilter:
@@ -48,7 +50,10 @@ class RotationFilter:
         self.angular_acceleration = np.zeros(3)
         self.time: float | None = None
         self.rejected = 0
+        self.restarts = 0  # times the filter restarted after restart_after_rejections refusals
+        self._rejected_in_a_row = 0
         self._nis: deque[float] = deque(maxlen=config.nis_window)
+        self._noise_cache: dict[float, np.ndarray] = {}
         self._kf = KalmanFilter(dim_x=9, dim_z=3)
         self._kf.H = np.hstack([np.eye(3), np.zeros((3, 6))])
 
@@ -58,9 +63,40 @@ class RotationFilter:
         return self._kf.P.copy()
 
     @property
+    def angular_velocity_sigma(self) -> float:
+        """Return the largest standard deviation of the angular velocity (rad/s, inf at first)."""
+        if self.rotation is None:
+            return math.inf
+        return float(math.sqrt(max(np.linalg.eigvalsh(self._kf.P[3:6, 3:6])[-1], 0.0)))
+
+    @property
+    def angular_acceleration_sigma(self) -> float:
+        """Return the largest standard deviation of the angular acceleration (rad/s^2)."""
+        if self.rotation is None:
+            return math.inf
+        return float(math.sqrt(max(np.linalg.eigvalsh(self._kf.P[6:, 6:])[-1], 0.0)))
+
+    @property
     def mean_nis(self) -> float:
         """Return the running mean of the accepted NIS (NaN before the first update)."""
         return float(np.mean(self._nis)) if self._nis else float("nan")
+
+    @property
+    def initialized(self) -> bool:
+        return self.rotation is not None
+
+    def state_at(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Return the (rotation, angular velocity, angular acceleration) predicted at ``t`` (s).
+
+        Constant angular acceleration from the last update; the filter is not changed. Raises
+        RuntimeError before the first measurement.
+        """
+        if self.rotation is None:
+            raise RuntimeError("the rotation filter has no measurement yet")
+        dt = max(t - self.time, 0.0)
+        w, a = self.angular_velocity, self.angular_acceleration
+        rotation = rotations.exp(w * dt + 0.5 * a * dt * dt) @ self.rotation
+        return rotation, w + a * dt, a.copy()
 
     def _start(self, t: float, Z: np.ndarray, R: np.ndarray) -> None:
         c = self.config
@@ -74,6 +110,20 @@ class RotationFilter:
         P[6:, 6:] = np.eye(3) * c.initial_acceleration_sigma**2
         self._kf.P = P
 
+    def _noise(self, dt: float) -> np.ndarray:
+        """Return the 9x9 process noise of a step of ``dt`` s (kept for the last few steps)."""
+        Q = self._noise_cache.get(dt)
+        if Q is None:
+            per_axis = Q_discrete_white_noise(dim=3, dt=dt, var=self.config.jerk_sigma**2)
+            Q = np.zeros((9, 9))
+            for i in range(3):  # filterpy's (angle, rate, acceleration) block, per axis
+                idx = [i, 3 + i, 6 + i]
+                Q[np.ix_(idx, idx)] = per_axis
+            if len(self._noise_cache) >= 8:
+                self._noise_cache.clear()
+            self._noise_cache[dt] = Q
+        return Q
+
     def predict(self, t: float) -> None:
         """Propagate the nominal state and the error covariance to time ``t`` (s)."""
         if self.time is None or t <= self.time:
@@ -86,11 +136,7 @@ class RotationFilter:
         F[:3, 3:6] = np.eye(3) * dt
         F[:3, 6:] = np.eye(3) * 0.5 * dt * dt
         F[3:6, 6:] = np.eye(3) * dt
-        per_axis = Q_discrete_white_noise(dim=3, dt=dt, var=self.config.jerk_sigma**2)
-        Q = np.zeros((9, 9))
-        for i in range(3):  # filterpy's (angle, rate, acceleration) block, per axis
-            idx = [i, 3 + i, 6 + i]
-            Q[np.ix_(idx, idx)] = per_axis
+        Q = self._noise(dt)
         self._kf.x = np.zeros((9, 1))
         self._kf.predict(F=F, Q=Q)
         self.rotation = increment @ self.rotation
@@ -112,7 +158,14 @@ class RotationFilter:
         nis = float(innovation @ np.linalg.solve(S, innovation))
         if nis > self.config.gate:
             self.rejected += 1
+            self._rejected_in_a_row += 1
+            if self._rejected_in_a_row >= self.config.restart_after_rejections:
+                self._start(t, Z, R)  # the model no longer fits (caught, dropped): start again
+                self.restarts += 1
+                self._rejected_in_a_row = 0
+                self._nis.clear()
             return False
+        self._rejected_in_a_row = 0
         self._kf.x = np.zeros((9, 1))
         self._kf.update(innovation.reshape(3, 1), R=R)
         delta = self._kf.x.ravel()

@@ -3,6 +3,7 @@
 import math
 
 import numpy as np
+import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from scipy.spatial.transform import Rotation
@@ -23,19 +24,21 @@ def _grasp_frame(t, R0, w0, a0):
     return exp(w0 * t + 0.5 * a0 * t * t) @ R0
 
 
+@pytest.mark.parametrize("profile", ["cubic", "quartic"])
 @settings(
-    max_examples=60, deadline=None, derandomize=True, suppress_health_check=list(HealthCheck)
+    max_examples=40, deadline=None, derandomize=True, suppress_health_check=list(HealthCheck)
 )
-@given(seed=_seed, w0=_vector, a0=_vector)
+@given(seed=_seed, w0=_vector, a0=_vector, hand_rate=_vector)
 def test_the_rotation_vector_map_meets_the_grasp_frame_in_orientation_and_its_derivatives(
-    seed, w0, a0
+    profile, seed, w0, a0, hand_rate
 ):
     """The rotation-vector map meets the grasp frame in orientation and its derivatives.
 
-    Pass: for random grasp-frame motions and hand starts, the map starts on the hand's rotation at
-    s0, and at s = 0 the hand's rotation, angular velocity and angular acceleration equal the grasp
-    frame's (1e-9); along the approach its angular velocity and acceleration equal central
-    differences of its own rotations (1e-5 relative).
+    Pass: for random grasp-frame motions and hand starts, both profiles start on the hand's
+    rotation at s0 (the quartic also at the hand's own angular velocity, 1e-6), and at s = 0 the
+    hand's rotation, angular velocity and angular acceleration equal the grasp frame's (1e-9);
+    along the approach its angular velocity and acceleration equal central differences of its own
+    rotations (1e-5 relative).
     """
     rng = np.random.default_rng(seed)
     R0 = Rotation.random(random_state=rng).as_matrix()
@@ -45,8 +48,9 @@ def test_the_rotation_vector_map_meets_the_grasp_frame_in_orientation_and_its_de
     def s_of(t):
         return s0 - speed * t + 0.3 * t * t, -speed + 0.6 * t, 0.6
 
-    matching = RotationVectorMatching()
-    matching.initialize(R0, hand0, s0)
+    matching = RotationVectorMatching(profile)
+    # the frame's angular velocity at t0 (its motion's derivative at 0, as _grasp_frame turns)
+    matching.initialize(R0, hand0, s0, start_rates=(w0, hand_rate, s_of(0.0)[1]))
 
     def hand(t):
         # the grasp frame's angular velocity and acceleration of _grasp_frame, to first order in
@@ -61,6 +65,8 @@ def test_the_rotation_vector_map_meets_the_grasp_frame_in_orientation_and_its_de
 
     start_grasp, start_hand = hand(0.0)
     assert angle_between(start_hand.rotation, hand0) < 1e-9
+    if profile == "quartic":
+        assert np.allclose(start_hand.angular_velocity, hand_rate, atol=1e-6)
     t_contact = (speed - math.sqrt(speed**2 - 4 * 0.3 * s0)) / 0.6
     grasp, at_contact = hand(t_contact)
     assert angle_between(at_contact.rotation, grasp.rotation) < 1e-9
@@ -90,3 +96,31 @@ def test_near_gimbal_lock_the_euler_angles_jump_and_the_rotation_vector_does_not
     assert np.max(vector) < 2.0 * math.pi
     assert paths["contact error"]["euler"] < 1e-6
     assert paths["contact error"]["rotation vector"] < 1e-6
+
+
+def test_the_quartic_starts_a_resting_hand_from_rest_where_the_cubic_jumps():
+    """The quartic starts a resting hand from rest where the cubic jumps.
+
+    Pass: a hand at rest, 60 deg from the grasp frame of a bar spinning at 2 rad/s that approaches
+    at 0.4 m/s from s0 = 0.25 m: the quartic's desired angular velocity at t0 is the hand's own
+    (zero, 1e-9) and rises smoothly (below 0.5 rad/s 10 mm in); the cubic's starts at over
+    1 rad/s. Both end on the bar's spin.
+    """
+    spin = np.array([0.0, 0.0, 2.0])
+    frame0 = np.eye(3)
+    hand0 = exp([0.0, 0.0, math.radians(60)])
+    speeds = {}
+    for profile in ("cubic", "quartic"):
+        matching = RotationVectorMatching(profile)
+        matching.initialize(frame0, hand0, 0.25, start_rates=(spin, np.zeros(3), -0.4))
+        rates = []
+        for s in (0.25, 0.24, 0.0):
+            t = (0.25 - s) / 0.4
+            frame = OrientationState.of(exp(spin * t), spin)
+            rates.append(matching.desired(frame, s, -0.4, 0.0).angular_velocity)
+        speeds[profile] = rates
+    quartic, cubic = speeds["quartic"], speeds["cubic"]
+    assert np.linalg.norm(quartic[0]) < 1e-9
+    assert np.linalg.norm(quartic[1]) < 0.5
+    assert np.linalg.norm(cubic[0]) > 1.0
+    assert np.allclose(quartic[2], spin) and np.allclose(cubic[2], spin)

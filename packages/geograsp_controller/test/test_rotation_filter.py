@@ -68,3 +68,33 @@ def test_a_slowly_tumbling_bottle_is_tracked_and_a_flipped_sample_refused():
     flipped = exp(np.array([math.pi / 2, 0.0, 0.0])) @ exp(w * t) @ R0
     assert not f.update(t, flipped, np.eye(3) * SIGMA**2)
     assert f.rejected == 1
+
+
+def test_the_filter_predicts_without_changing_and_restarts_when_the_motion_changes():
+    """The filter predicts without changing, and restarts when the motion changes.
+
+    Pass: after 2 s of a body spinning at 2 rad/s, ``state_at`` 0.1 s ahead is the spin carried
+    forward (2 deg, 0.3 rad/s) and leaves the filter as it was; the angular velocity sigma has
+    fallen below 0.1 rad/s. When the body stops dead (caught), the first samples are refused, and
+    after ``restart_after_rejections`` of them the filter restarts on the new motion (counted)
+    instead of refusing it for ever.
+    """
+    rng = np.random.default_rng(5)
+    spin = np.array([0.0, 0.0, 2.0])
+    f = RotationFilter()
+    assert math.isinf(f.angular_velocity_sigma)
+    for k in range(201):
+        f.update(k * DT, _noisy(rng, exp(spin * k * DT)), np.eye(3) * SIGMA**2)
+    assert f.angular_velocity_sigma < 0.1
+    before = (f.rotation.copy(), f.angular_velocity.copy(), f.time)
+    R, w, _ = f.state_at(2.1)
+    assert math.degrees(np.linalg.norm(log(R @ exp(spin * 2.1).T))) < 2.0
+    assert np.linalg.norm(w - spin) < 0.3
+    assert np.array_equal(f.rotation, before[0]) and f.time == before[2]
+    held = exp(spin * 2.0)
+    accepted = [
+        f.update(2.0 + k * DT, _noisy(rng, held), np.eye(3) * SIGMA**2) for k in range(1, 60)
+    ]
+    assert not accepted[0] and f.restarts == 1
+    restarted = f.config.restart_after_rejections
+    assert all(accepted[restarted:])
