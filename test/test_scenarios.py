@@ -26,6 +26,9 @@ GRASPED = [
     "csv_replay",
     "conveyor",
     "drop",
+    "box_conveyor",
+    "bar_spinning",
+    "bottle_tumbling",
 ]
 
 
@@ -37,7 +40,9 @@ def test_scenario_is_grasped_through_the_graph_as_in_process(tmp_path, name, sce
     CLOSING_HAND and CARRY_HOME to END, the contact position error is under 2 cm; and the
     in-process trial of the same scenario and seed has the same transitions at the same simulated
     times, with the same reasons, and contact errors equal to 1e-9 (lockstep: the graph differs
-    from it only in transport).
+    from it only in transport). A body that turns (a box, a bar, a bottle) is also met in
+    orientation: the simulator's ground truth at the fingers' first touch has the hand within
+    5 mm and 3 deg of its grasp frame, and the orientation errors equal the in-process trial's.
     """
     path = scenario_dir / f"{name}.yaml"
     report = tmp_path / "r.json"
@@ -66,6 +71,16 @@ def test_scenario_is_grasped_through_the_graph_as_in_process(tmp_path, name, sce
     assert data["acceleration_error_mps2"] == pytest.approx(
         trial.acceleration_error, rel=1e-9, abs=1e-9
     )
+    touch = data["touch"]
+    assert touch is not None and touch["position_error_mm"] < 5.0
+    if scenario.object.grasp_frame is not None:
+        assert touch["orientation_error_deg"] < 3.0
+        assert data["orientation_error_rad"] == pytest.approx(
+            trial.orientation_error, rel=1e-9, abs=1e-9
+        )
+        assert touch["angular_velocity_error_radps"] == pytest.approx(
+            trial.touch_angular_velocity_error, rel=1e-3, abs=1e-4
+        )
 
 
 def test_unreachable_scenario_fails_with_a_reason(tmp_path, scenario_dir):

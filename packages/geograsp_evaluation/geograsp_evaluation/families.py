@@ -22,7 +22,18 @@ from geograsp_core.scenario import Scenario, parse_scenario
 
 from .trial import TrialConfig
 
-FAMILIES = ("parabola", "sinusoid-low", "sinusoid-high", "handover", "conveyor", "drop")
+FAMILIES = (
+    "parabola",
+    "sinusoid-low",
+    "sinusoid-high",
+    "handover",
+    "conveyor",
+    "drop",
+    "spinning-bar",
+    "turning-box",
+    "tumbling-bottle",
+)
+BODY_FAMILIES = ("spinning-bar", "turning-box", "tumbling-bottle")  # grasped at a grasp frame
 CONTROLLERS = ("geometric-quintic", "geometric-cubic", "replan-ca", "replan-cv", "replan-ruckig")
 BALL = {"shape": "ball", "radius": 0.0508, "mass": 0.1, "albedo": 1.0}
 
@@ -66,7 +77,46 @@ def _vec(rng: np.random.Generator, centre, spread) -> list[float]:
     return [float(c + rng.uniform(-s, s)) for c, s in zip(centre, spread)]
 
 
-def _scenario(name: str, surface: str, motion: dict, duration: float, seed: int) -> dict:
+# the bodies of the shipped scenarios (config/scenarios/bar_spinning.yaml, box_conveyor.yaml,
+# bottle_tumbling.yaml): shape, markers and grasp frame
+BAR = {
+    "shape": "cylinder",
+    "radius": 0.02,
+    "length": 0.25,
+    "mass": 0.15,
+    "albedo": 1.0,
+    "markers": [[0.02, 0.0, 0.1], [0.0, 0.02, 0.1]],
+    "grasp_frame": {"xyz": [0.0, 0.0, -0.06], "rotation": [0.0, 0.0, 0.0], "symmetry": "axial"},
+}
+BOX = {
+    "shape": "box",
+    "size": [0.07, 0.07, 0.07],
+    "mass": 0.1,
+    "albedo": 1.0,
+    "markers": [[0.025, 0.025, 0.035], [-0.025, 0.025, 0.035], [0.025, -0.025, 0.035]]
+    + [[-0.025, -0.025, 0.035]],
+    # the hand's axis along the body diagonal (-1, 1, 1) / sqrt 3: the cube's three-fold axis
+    "grasp_frame": {
+        "xyz": [0.0, 0.0, 0.0],
+        "rotation": [-1.083116, 0.142595, 1.674353],
+        "symmetry": 3,
+    },
+}
+BOTTLE = {
+    "shape": "cylinder",
+    "radius": 0.025,
+    "length": 0.2,
+    "mass": 0.2,
+    "albedo": 1.0,
+    "markers": [[0.025, 0.0, 0.07], [0.0, 0.025, 0.07], [-0.025, 0.0, 0.07]],
+    "grasp_frame": {"xyz": [0.0, 0.0, -0.05], "rotation": [0.0, 0.0, 0.0], "symmetry": "axial"},
+}
+BOX_DIAGONAL = np.array([-1.0, 1.0, 1.0]) / math.sqrt(3.0)
+
+
+def _scenario(
+    name: str, surface: str, motion: dict, duration: float, seed: int, body: dict | None = None
+) -> dict:
     return {
         "name": name,
         "seed": seed,
@@ -74,8 +124,85 @@ def _scenario(name: str, surface: str, motion: dict, duration: float, seed: int)
         "real_time_factor": 1.0,
         "grasp_surface": surface,
         "controller": "geometric-quintic",
-        "object": {**BALL, "motion": motion},
+        "object": {**(body or BALL), "motion": motion},
     }
+
+
+def _body_motion(family: str, rng: np.random.Generator) -> tuple[str, dict, float, dict]:
+    """(grasp surface, motion mapping, duration s, body) of one member of a body family."""
+    if family == "spinning-bar":
+        # lowered at 0.3-0.45 m/s into the upturned hand while it spins about the vertical at
+        # 1-2 rad/s either way; its grasp point (60 mm below the centre) crosses z = 0.35 m
+        spin = _u(rng, 1.0, 2.0) * (1.0 if rng.random() < 0.5 else -1.0)
+        start = _vec(rng, (0.55, 0.15, 0.68), (0.02, 0.02, 0.02))
+        return (
+            "plane:0,0,1,0.35",
+            {
+                "kind": "conveyor",
+                "start": start,
+                "velocity": [0.0, 0.0, -_u(rng, 0.3, 0.45)],
+                "end_time": 3.0,
+                "turning": {
+                    "rotation": [0.0, 0.0, _u(rng, -math.pi, math.pi)],
+                    "angular_velocity": [0.0, 0.0, spin],
+                },
+            },
+            3.0,
+            BAR,
+        )
+    if family == "turning-box":
+        # on the belt at 0.18-0.22 m/s along -y, turning 90 deg about the vertical at 0.5-0.7
+        # rad/s from 0.5 s, square (within 5 deg) when its centre crosses the plane normal to the
+        # box's grasp diagonal through (0.53, 0.05, 0.35)
+        speed, rate = _u(rng, 0.18, 0.22), _u(rng, 0.5, 0.7)
+        contact = np.array([0.53, 0.05, 0.35]) + np.array(_vec(rng, (0, 0, 0), (0.02, 0.0, 0.02)))
+        t_c = 0.40 / speed
+        duration = 0.5 * math.pi / rate
+        start_angle = -rate * (t_c - 0.5) + _u(rng, -math.radians(5), math.radians(5))
+        d = float(BOX_DIAGONAL @ contact)
+        return (
+            "plane:{:.6f},{:.6f},{:.6f},{:.6f}".format(*BOX_DIAGONAL, d),
+            {
+                "kind": "conveyor",
+                "start": [float(contact[0]), float(contact[1] + 0.40), float(contact[2])],
+                "velocity": [0.0, -speed, 0.0],
+                "end_time": t_c + 2.5,
+                "turning": {
+                    "rotation": [0.0, 0.0, start_angle],
+                    "angular_velocity": [0.0, 0.0, rate],
+                    "start_time": 0.5,
+                    "duration": duration,
+                },
+            },
+            t_c + 2.5,
+            BOX,
+        )
+    if family == "tumbling-bottle":
+        # tossed up in front of the arm (reduced gravity, as a hand would move it), tumbling end
+        # over end at 0.4-0.8 rad/s (under 0.13 rev/s) about a horizontal axis; near upright
+        # (within 20 deg) when it comes down through z = 0.32 m
+        z0, vz, az = _u(rng, 0.58, 0.66), _u(rng, 0.25, 0.35), _u(rng, -1.1, -0.9)
+        t_c = (-vz - math.sqrt(vz * vz - 2.0 * az * (z0 - 0.37))) / az
+        rate, heading = _u(rng, 0.4, 0.8), _u(rng, 0.0, 2.0 * math.pi)
+        axis = np.array([math.cos(heading), math.sin(heading), 0.0])
+        tilt0 = -rate * t_c + _u(rng, -math.radians(20), math.radians(20))
+        return (
+            "plane:0,0,1,0.32",
+            {
+                "kind": "parabola",
+                "start": _vec(rng, (0.52, 0.15, z0), (0.03, 0.03, 0.0)),
+                "velocity": [_u(rng, -0.02, 0.04), _u(rng, -0.02, 0.02), vz],
+                "acceleration": [0.0, 0.0, az],
+                "end_time": 4.0,
+                "turning": {
+                    "rotation": (axis * tilt0).tolist(),
+                    "angular_velocity": (axis * rate).tolist(),
+                },
+            },
+            t_c + 2.0,
+            BOTTLE,
+        )
+    raise ValueError(f"unknown family {family!r}; choose from {', '.join(FAMILIES)}")
 
 
 def _motion(family: str, rng: np.random.Generator) -> tuple[str, dict, float]:
@@ -177,7 +304,11 @@ def sample_trial(family: str, controller: str, seed: int, home=None) -> TrialSpe
             f"unknown controller {controller!r}; choose from {', '.join(CONTROLLERS)}"
         )
     rng = np.random.default_rng(seed)
-    surface, motion, duration = _motion(family, rng)
+    body = None
+    if family in BODY_FAMILIES:
+        surface, motion, duration, body = _body_motion(family, rng)
+    else:
+        surface, motion, duration = _motion(family, rng)
     config = {
         "noise_sigma": _u(rng, 0.5e-4, 2e-4),
         "latency": _u(rng, 0.001, 0.004),
@@ -193,6 +324,6 @@ def sample_trial(family: str, controller: str, seed: int, home=None) -> TrialSpe
         family,
         controller,
         seed,
-        _scenario(f"{family}-{seed}", surface, motion, duration, seed % 2**31),
+        _scenario(f"{family}-{seed}", surface, motion, duration, seed % 2**31, body),
         config,
     )

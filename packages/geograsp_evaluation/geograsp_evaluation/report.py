@@ -84,6 +84,19 @@ def summarize(records: list[dict]) -> dict:
             ]
             entry[f"{name}_median_{unit}"] = med
             entry[f"{name}_p95_{unit}"] = p95
+        for key in (
+            "orientation_error",
+            "angular_velocity_error",
+            "touch_position_error",
+            "touch_orientation_error",
+            "touch_angular_velocity_error",
+        ):
+            values = [r.get(key) for r in results]
+            if any(v is not None and math.isfinite(v) for v in values):
+                med, p95 = _stats(values)
+                unit = {"position": "m", "orientation": "rad"}.get(key.split("_")[-2], "rad_s")
+                entry[f"{key}_median_{unit}"] = med
+                entry[f"{key}_p95_{unit}"] = p95
         entry["cycle_time_p50_s"] = _stats([r.get("cycle_time_p50") for r in results])[0]
         entry["cycle_time_p99_s"] = _stats([r.get("cycle_time_p99") for r in results])[1]
         peaks_v = [r.get("peak_joint_velocity_ratio") or 0.0 for r in results]
@@ -113,6 +126,18 @@ def _pct(entry: dict) -> str:
 
 def _mm(value: float | None) -> str:
     return "-" if value is None else f"{value * 1e3:.1f}"
+
+
+def _deg(entry: dict, key: str) -> str:
+    med, p95 = entry.get(f"{key}_median_rad"), entry.get(f"{key}_p95_rad")
+    if med is None:
+        return "-"
+    return f"{math.degrees(med):.2f} / {math.degrees(p95):.2f}"
+
+
+def _rate(entry: dict, key: str) -> str:
+    med, p95 = entry.get(f"{key}_median_rad_s"), entry.get(f"{key}_p95_rad_s")
+    return "-" if med is None else f"{med:.3f} / {p95:.3f}"
 
 
 def write_report(out_dir: Path, records: list[dict], meta: dict) -> dict:
@@ -176,6 +201,36 @@ def write_report(out_dir: Path, records: list[dict], meta: dict) -> dict:
                 )
             )
         lines.append(f"| {c} | " + " | ".join(cells) + " |")
+    bodies = [
+        f
+        for f in families
+        if any("orientation_error_median_rad" in summary[c].get(f, {}) for c in controllers)
+    ]
+    if bodies:
+        lines += [
+            "",
+            "## Turning bodies: orientation and angular velocity (median / p95)",
+            "",
+            "At the task's contact (the estimate) and at the fingers' first touch (the simulator's"
+            " truth): orientation deg; angular velocity rad/s.",
+            "",
+            "| controller | family | contact deg | contact rad/s | touch mm | touch deg |"
+            " touch rad/s |",
+            "|---|---|---|---|---|---|---|",
+        ]
+        for c in controllers:
+            for f in bodies:
+                e = summary[c].get(f)
+                if e is None:
+                    continue
+                lines.append(
+                    f"| {c} | {f} | {_deg(e, 'orientation_error')} |"
+                    f" {_rate(e, 'angular_velocity_error')} |"
+                    f" {_mm(e.get('touch_position_error_median_m'))} /"
+                    f" {_mm(e.get('touch_position_error_p95_m'))} |"
+                    f" {_deg(e, 'touch_orientation_error')} |"
+                    f" {_rate(e, 'touch_angular_velocity_error')} |"
+                )
     lines += [
         "",
         "## Compute, peaks and safety",

@@ -41,6 +41,7 @@ from geograsp_core.arm_model import ArmModel
 from geograsp_core.lockstep import BarrierSchedule, Participant
 from geograsp_core.scenario import Scenario
 from geograsp_core.sim_clock import StepClock
+from geograsp_core.transforms import quaternion_to_matrix
 from ir_proximity.sampler import IrSampler, IrSamplingConfig
 from optotrak_bridge.sampler import OptotrakSampler, SamplingConfig
 from optotrak_bridge.tracker_model import TrackerConfig
@@ -95,6 +96,8 @@ class TrialResult:
     position_error: float = math.nan  # m at contact
     velocity_error: float = math.nan  # m/s
     acceleration_error: float = math.nan  # m/s^2
+    orientation_error: float = math.nan  # rad at contact, hand against the grasp frame (a body)
+    angular_velocity_error: float = math.nan  # rad/s at contact
     cycle_time_p50: float = math.nan  # s of controller compute per cycle
     cycle_time_p99: float = math.nan
     peak_joint_velocity_ratio: float = 0.0  # max |qd| / limit over the trial (measured)
@@ -111,6 +114,12 @@ class TrialResult:
     # errors above are against the estimate, what the task saw; the fingers have been closing for
     # close_lead by then)
     ir_fused: int = 0  # IR localizations fused into the filter
+    # the hand against the true object as a finger first touches it (sarcos_sim.cell.TouchReport):
+    # m, m/s, rad, rad/s (the last two NaN without a grasp frame); NaN when nothing touched
+    touch_position_error: float = math.nan
+    touch_velocity_error: float = math.nan
+    touch_orientation_error: float = math.nan
+    touch_angular_velocity_error: float = math.nan
     failure: str = ""  # why it did not succeed
     sim_time: float = 0.0
     wall_time: float = 0.0
@@ -129,7 +138,10 @@ def task_config(controller: str, params=()) -> TaskConfig:
             raise ValueError(
                 f"unknown task parameter {name!r}; choose from {', '.join(sorted(fields))}"
             )
-        kind = type(fields[name].default)  # every field is a float or an int
+        kind = type(fields[name].default)  # a float, an int or a str (a choice)
+        if kind is str:
+            changes[name] = str(value)
+            continue
         try:
             number = float(value)
         except (TypeError, ValueError):
@@ -137,7 +149,10 @@ def task_config(controller: str, params=()) -> TaskConfig:
         if not math.isfinite(number) or (kind is int and not number.is_integer()):
             raise ValueError(f"task parameter {name}: {value!r} is not a finite {kind.__name__}")
         changes[name] = kind(number)
-    return TaskConfig(controller=controller, **changes)
+    try:
+        return TaskConfig(controller=controller, **changes)
+    except ValueError as exc:
+        raise ValueError(f"task parameters: {exc}") from exc
 
 
 def _controller_used(task) -> str:
@@ -240,6 +255,8 @@ def run_trial(
         EstimatorConfig(),
         period=period,
         fuse_ir=config.fuse_ir,
+        grasp_frame=scenario.object.grasp_frame,
+        grasp_symmetry=scenario.object.grasp_symmetry,
     )
     task = control.task
     duration = config.duration if config.duration is not None else scenario.duration
@@ -252,6 +269,8 @@ def run_trial(
     true_contact = None
     lower, upper, vmax = arm.lower, arm.upper, arm.max_velocity
     frame = [sim.state()]  # the ground-truth frame of the next barrier
+    G = scenario.object.grasp_frame
+    grasp_offset = None if G is None else G[:3, 3]
     try:
         step = 0
         while step < steps:
@@ -269,6 +288,16 @@ def run_trial(
                     d.sample.valid,
                     tuple(float(v) for v in d.sample.centre),
                     d.sample.covariance.ravel().tolist(),
+                    (
+                        tuple(float(v) for v in d.sample.orientation)
+                        if d.sample.orientation_valid
+                        else None
+                    ),
+                    (
+                        d.sample.pose_covariance.ravel().tolist()
+                        if d.sample.orientation_valid
+                        else None
+                    ),
                 )
                 for d in bridge.release(now_ns)
             ]
@@ -306,7 +335,10 @@ def run_trial(
                 ):
                     truth = sim.object_truth()
                     hand = task._actual_grasp_point(arm_state.position, arm_state.velocity)
-                    true_contact = float(np.linalg.norm(hand.position - truth.position))
+                    point = truth.position
+                    if grasp_offset is not None:  # the body's grasp point, off its centre
+                        point = point + quaternion_to_matrix(*truth.orientation) @ grasp_offset
+                    true_contact = float(np.linalg.norm(hand.position - point))
                 if out is not None:
                     desired = out.desired_grasp_point[:3, 3]
                     if last_desired is not None:
@@ -340,6 +372,7 @@ def run_trial(
                 frame.append(sim.state())
             step = sim.step
         held = cell.object_in_hand()
+        touch = cell.touch
     finally:
         sim_time = cell.time
         cell.close()
@@ -364,6 +397,8 @@ def run_trial(
         position_error=contact.position_error if contact else math.nan,
         velocity_error=contact.velocity_error if contact else math.nan,
         acceleration_error=contact.acceleration_error if contact else math.nan,
+        orientation_error=contact.orientation_error if contact else math.nan,
+        angular_velocity_error=contact.angular_velocity_error if contact else math.nan,
         cycle_time_p50=float(np.median(times)),
         cycle_time_p99=float(np.percentile(times, 99)),
         peak_joint_velocity_ratio=peak_v,
@@ -374,6 +409,10 @@ def run_trial(
         controller_used=_controller_used(task),
         true_position_error=true_contact if true_contact is not None else math.nan,
         ir_fused=control.ir_fused,
+        touch_position_error=touch.position_error if touch else math.nan,
+        touch_velocity_error=touch.velocity_error if touch else math.nan,
+        touch_orientation_error=touch.orientation_error if touch else math.nan,
+        touch_angular_velocity_error=touch.angular_velocity_error if touch else math.nan,
         failure=failure,
         sim_time=sim_time,
         wall_time=time.perf_counter() - wall0,
