@@ -75,12 +75,15 @@ def fit_pose(
     R = Vt.T @ D @ U.T
     t = zc - R @ mc
     residual = z - (m @ R.T + t)
-    # residual r_i = R m_i + t - z_i; d r_i / d t = I, d r_i / d (fixed-frame rotation) = -[R m_i]x
-    J = np.zeros((3 * count, 6))
-    for i, p in enumerate(m @ R.T):
-        rows = slice(3 * i, 3 * i + 3)
-        J[rows, :3] = np.eye(3)
-        J[rows, 3:] = -skew(p)
-    covariance = noise_sigma**2 * np.linalg.inv(J.T @ J)
+    # residual r_i = R m_i + t - z_i; d r_i / d t = I, d r_i / d (fixed-frame rotation) = -[p_i]x
+    # with p_i = R m_i, so J^T J = [[n I, -[P]x], [[P]x, sum(|p_i|^2 I - p_i p_i^T)]], P = sum p_i
+    p = m @ R.T
+    P = skew(p.sum(axis=0))
+    JTJ = np.empty((6, 6))
+    JTJ[:3, :3] = np.eye(3) * count
+    JTJ[:3, 3:] = -P
+    JTJ[3:, :3] = P
+    JTJ[3:, 3:] = np.eye(3) * float(np.sum(p * p)) - p.T @ p
+    covariance = noise_sigma**2 * np.linalg.inv(JTJ)
     rms = float(np.sqrt(np.mean(np.sum(residual**2, axis=1))))
     return PoseFit(R, t, covariance, count, rms)

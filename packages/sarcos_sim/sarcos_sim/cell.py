@@ -5,7 +5,9 @@ by the static Newton-Euler model (thesis 3.4, ``geograsp_core.dynamics``) and th
 feed-forward M(q) q''_d + C(q, q'_d) q'_d + B q'_d along the setpoint (B: the joints' viscous
 friction), clipped to the joint torque limits. The fingers are position-servoed under a force
 limit, so a grasp holds only through contacts and friction. The object follows its scripted motion
-kinematically until the script ends or the hand closes; then it is a free rigid body.
+kinematically until the script ends or, once the hand is closing, a finger comes within
+``TOUCH_DISTANCE`` of it (its carrier lets go as the fingers take it; :attr:`SarcosCell.touch`
+records the hand against the true object then); from there it is a free rigid body.
 
 Units: SI (m, rad, s, kg, N, N m); positions in the base frame.
 """
@@ -319,7 +321,7 @@ class SarcosCell:
         """Finger joint position targets (rad), servoed under the force limit ``max_force``.
 
         N m; None or 0: unchanged. The hand counts as closed while any finger is past half its
-        closed angle; closing it ends the object's script.
+        closed angle; a closing finger that reaches the object ends its script.
         """
         targets = tuple(float(t) for t in targets)
         if max_force is not None and max_force > 0:
