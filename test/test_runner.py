@@ -254,14 +254,18 @@ def test_unknown_option_prints_usage_and_exits_2():
     assert result.returncode == 2 and "usage:" in result.output
 
 
-@pytest.mark.parametrize("mode", ["lockstep", "real time"])
-@pytest.mark.parametrize("node", NODES)
+@pytest.mark.parametrize(
+    "node, mode",
+    [(node, "lockstep") for node in NODES]
+    + [("sarcos_sim", "real time"), ("geograsp_controller", "real time")],
+)
 def test_a_node_killed_mid_run_is_named_and_run_py_exits_2_quickly(tmp_path, node, mode):
     """A node killed mid run is named and run py exits 2 quickly.
 
     Pass: kill -9 of the node half a second into the run makes run.py stop the others and exit 2
-    within 10 s of the kill, naming the node; the other nodes exit 0 (lockstep and real time
-    alike).
+    within 10 s of the kill, naming the node; the other nodes exit 0. Every node in lockstep (where
+    a dead participant would also stall the barrier); in real time the owner of time and the
+    controller (the runner watches processes the same way in both modes).
     """
     report = tmp_path / "r.json"
     args = ["--duration", "30", "--report", str(report), "--record", str(tmp_path / "rec")]

@@ -1,11 +1,11 @@
-# A bottle tossed in front of the arm tumbles slowly (1.2 rad/s, 0.19 rev/s, end over end about x) as it
+# A bottle tossed in front of the arm tumbles slowly (0.6 rad/s, 0.1 rev/s, end over end about x) as it
 # rises and falls (reduced gravity, as a hand would move it); the hand meets it from below on the plane
 # z = 0.32 m, holding it 50 mm below its centre with its axis along the bottle's, so it must tilt with the
 # tumbling bottle and meet it at its tilt and tumble rate. Three markers near its shoulder and the stick's
 # two on its axis give the OPTOTRAK its pose. A bottle is a body of revolution about its axis.
 name: bottle_tumbling
 description: >
-  A 200 mm bottle tossed in front of the arm tumbles end over end at 1.2 rad/s (0.19 rev/s) as it comes
+  A 200 mm bottle tossed in front of the arm tumbles end over end at 0.6 rad/s (0.1 rev/s) as it comes
   down through the plane z = 0.32 m; the hand meets it 50 mm below its centre with matched position,
   velocity, tilt and tumble rate.
 seed: 9

@@ -210,8 +210,8 @@ class TaskConfig:
     )
     orientation_lead: float = parameter(
         0.15,
-        "Approach distance left when the hand's rotation reaches the grasp rotation (at most half"
-        " the start's); 0 ends the turn at contact, as in the thesis",
+        "For a ball (no grasp frame): approach distance left when the hand's axis reaches the"
+        " surface normal (at most half the start's); 0 ends the turn at contact, as in the thesis",
         "m",
         0.0,
         1.0,

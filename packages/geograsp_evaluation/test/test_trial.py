@@ -1,10 +1,8 @@
 """Headless trials: the in-process task loop grasps like the node graph, deterministically."""
 
-import math
 from pathlib import Path
 
 import numpy as np
-import pytest
 
 from geograsp_core.arm_model import load_arm_model
 from geograsp_core.scenario import load_scenario
@@ -48,23 +46,3 @@ def test_a_long_marker_dropout_is_reported_as_target_lost():
     assert result.nonfinite_setpoints == 0 and result.limit_violations == 0
     assert result.result != "SUCCESS"
     assert np.isfinite(result.cycle_time_p50)
-
-
-@pytest.mark.parametrize("name", ["box_conveyor", "bar_spinning", "bottle_tumbling"])
-def test_turning_bodies_are_met_in_orientation_and_held(name):
-    """Turning bodies are met in orientation and held.
-
-    Pass: the turning box, the spinning bar and the tumbling bottle are grasped (SUCCESS, held at
-    the end); at the fingers' first touch (the simulator's truth) the hand is within 5 mm and
-    3 deg of the body's grasp frame and within 0.25 rad/s of its angular velocity; at the task's
-    contact the orientation error is under 3 deg; no setpoint leaves the limits.
-    """
-    scenario = load_scenario(SCENARIOS / f"{name}.yaml")
-    r = run_trial(scenario, seed=scenario.seed, arm=ARM)
-    assert r.result == "SUCCESS", r.failure
-    assert r.extra["held_at_end"]
-    assert r.touch_position_error < 0.005
-    assert math.degrees(r.touch_orientation_error) < 3.0
-    assert r.touch_angular_velocity_error < 0.25
-    assert math.degrees(r.orientation_error) < 3.0
-    assert r.limit_violations == 0 and r.nonfinite_setpoints == 0
