@@ -775,7 +775,7 @@ class GraspTask:
                 self._go(TARGET_LOST, tracker_lost, now)
             elif fresh and estimator.ready() and self._rotation_known():
                 body = self._body(now, estimator)
-                if self._approaching(body.grasp, estimator.velocity_sigma()):
+                if self._approaching(body.grasp, estimator.reported_velocity_sigma()):
                     self._start_grasp(now, q, qd, body, estimator)
         elif self.state == TARGET_LOST:
             self._brake()  # decelerate within the acceleration limits, then hold
@@ -785,7 +785,7 @@ class GraspTask:
                 and self._rotation_known()
             ):
                 body = self._body(now, estimator)
-                if self._approaching(body.grasp, estimator.velocity_sigma()):
+                if self._approaching(body.grasp, estimator.reported_velocity_sigma()):
                     self._start_grasp(now, q, qd, body, estimator)
                 elif self._lost_at_home:
                     self._lost_at_home = False
@@ -828,7 +828,7 @@ class GraspTask:
 
         -s' t_c / s >= min_start_speed (1 for an object coasting onto the surface; small near the
         apex of a throw, where the quintic's gains would be large). The approach speed must also
-        exceed three times the estimate's velocity sigma (m/s): a still object whose velocity is
+        exceed three times the reported velocity's sigma (m/s): a still object whose velocity is
         not yet known well (a filter just started, or fed in bursts after a stall) is not coming.
         """
         s, sd, sdd = self.surface.approach(obj.position, obj.velocity, obj.acceleration)
@@ -933,7 +933,9 @@ class GraspTask:
                     f" {1000 * result.tangential_swing:.0f} mm off the straight path in)"
                 )
             s, sd, _ = self.surface.approach(obj.position, obj.velocity, obj.acceleration)
-            sigma = f", velocity sigma {estimator.velocity_sigma():.3f}" if estimator else ""
+            sigma = (
+                f", velocity sigma {estimator.reported_velocity_sigma():.3f}" if estimator else ""
+            )
             note += f" (approach {-sd:.2f} m/s{sigma}, {1000 * s:.0f} mm from the surface"
             if self._matching is not None:
                 turn = math.degrees(float(np.linalg.norm(self._matching.phi0)))

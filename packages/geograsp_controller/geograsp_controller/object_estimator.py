@@ -517,6 +517,17 @@ class ObjectEstimator:
             return math.inf
         return float(math.sqrt(self.filters.P[FAST, 1::3, 1::3].diagonal().max()))
 
+    def reported_velocity_sigma(self) -> float:
+        """Sigma (m/s, worst axis) of the reported velocity.
+
+        The smooth filter's while consistent (what ``state_at`` reports), else the reporting
+        filter's; :meth:`velocity_sigma` is the fast filter's, which gates and decides readiness.
+        """
+        if self.time is None:
+            return math.inf
+        P = self.filters.P[SMOOTH if self.smooth_consistent else self.reporting_filter]
+        return float(math.sqrt(P[1::3, 1::3].diagonal().max()))
+
     def acceleration_sigma(self) -> float:
         """Sigma (m/s^2, worst axis) of the reported acceleration.
 

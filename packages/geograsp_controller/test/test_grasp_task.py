@@ -88,6 +88,9 @@ class _ScriptedEstimator:
     def velocity_sigma(self):
         return self.sigma_v
 
+    def reported_velocity_sigma(self):
+        return self.sigma_v
+
     def time_since_measurement(self, t):
         return 0.0
 
