@@ -639,32 +639,32 @@ class GraspTask:
         out[:3, 3] = shoulder + offset * (limit / distance)
         return out, True
 
+    def _hand_motion(self, q, qd) -> tuple[np.ndarray, np.ndarray]:
+        """Return the grasp-point frame (4x4) and its twist (v m/s, w rad/s) at (q, qd): J q'."""
+        J = jacobian(q, self.arm.hand.grasp_point[:3, 3], model=self.arm)
+        return self._grasp_point(q), J @ qd
+
     def _actual_grasp_point(self, q, qd) -> KinematicState:
-        T = self._grasp_point(q)
-        v = jacobian(q, self.arm.hand.grasp_point[:3, 3], model=self.arm)[:3] @ qd
-        return KinematicState(T[:3, 3], v, np.zeros(3))
+        T, twist = self._hand_motion(q, qd)
+        return KinematicState(T[:3, 3], twist[:3], np.zeros(3))
 
     def _report_contact(self, now, q, qd, body: BodyState, acceleration_error: float) -> None:
         """Record the contact report: the hand (measured joints) against the object's estimate."""
-        hand = self._actual_grasp_point(q, qd)
+        T, twist = self._hand_motion(q, qd)
         obj = body.grasp
         self.contact = ContactReport(
             now - self.t_start,
-            float(np.linalg.norm(hand.position - obj.position)),
-            float(np.linalg.norm(hand.velocity - obj.velocity)),
+            float(np.linalg.norm(T[:3, 3] - obj.position)),
+            float(np.linalg.norm(twist[:3] - obj.velocity)),
             acceleration_error,
         )
         if body.frame is not None:
-            rotation, rate = self._hand_rotation_state(q, qd)
-            self.contact.orientation_error = rotations.angle_between(rotation, body.frame.rotation)
-            self.contact.angular_velocity_error = float(
-                np.linalg.norm(rate - body.frame.angular_velocity)
+            self.contact.orientation_error = rotations.angle_between(
+                T[:3, :3], body.frame.rotation
             )
-
-    def _hand_rotation_state(self, q, qd) -> tuple[np.ndarray, np.ndarray]:
-        """Return the grasp-point frame's rotation and angular velocity (rad/s) at (q, qd)."""
-        J = jacobian(q, self.arm.hand.grasp_point[:3, 3], model=self.arm)
-        return self._grasp_point(q)[:3, :3], J[3:] @ qd
+            self.contact.angular_velocity_error = float(
+                np.linalg.norm(twist[3:] - body.frame.angular_velocity)
+            )
 
     def engage_estop(self, now: float) -> None:
         """E-stop: stop the task for good (ESTOP, result ABORTED); the setpoint brakes and holds.
@@ -858,7 +858,7 @@ class GraspTask:
         if body.frame is not None:
             body = self._nearest_copy(body, known)
             self._matching = RotationVectorMatching(self.config.orientation_profile)
-            _, hand_rate = self._hand_rotation_state(self.q_cmd, self.qd_cmd)
+            hand_rate = self._hand_motion(self.q_cmd, self.qd_cmd)[1][3:]
             sd0 = self.surface.approach(obj.position, obj.velocity, obj.acceleration)[1]
             self._matching.initialize(
                 body.frame.rotation,
@@ -948,7 +948,7 @@ class GraspTask:
     def _predicted_reach_problem(
         self,
         controller,
-        body,
+        body: BodyState,
         samples: int = 20,
         speed_fraction: float = 1.0,
         coarse_samples: int = 5,
@@ -968,8 +968,6 @@ class GraspTask:
         """
         if not isinstance(controller, GeometricController):
             return None
-        if isinstance(body, KinematicState):
-            body = BodyState(body, body)
         obj = body.grasp
         s, sd, sdd = self.surface.approach(obj.position, obj.velocity, obj.acceleration)
         t_c = time_to_contact(s, sd, sdd)

@@ -65,16 +65,17 @@ class RotationFilter:
     @property
     def angular_velocity_sigma(self) -> float:
         """Return the largest standard deviation of the angular velocity (rad/s, inf at first)."""
-        if self.rotation is None:
-            return math.inf
-        return float(math.sqrt(max(np.linalg.eigvalsh(self._kf.P[3:6, 3:6])[-1], 0.0)))
+        return self._largest_sigma(slice(3, 6))
 
     @property
     def angular_acceleration_sigma(self) -> float:
         """Return the largest standard deviation of the angular acceleration (rad/s^2)."""
+        return self._largest_sigma(slice(6, 9))
+
+    def _largest_sigma(self, block: slice) -> float:
         if self.rotation is None:
             return math.inf
-        return float(math.sqrt(max(np.linalg.eigvalsh(self._kf.P[6:, 6:])[-1], 0.0)))
+        return float(math.sqrt(max(np.linalg.eigvalsh(self._kf.P[block, block])[-1], 0.0)))
 
     @property
     def mean_nis(self) -> float:

@@ -73,6 +73,15 @@ class ObjectSpec:
     # the body's symmetry about the grasp frame's z: n-fold (1: none), 0: any angle (axial)
     grasp_symmetry: int = 1
 
+    def grasp_offset(self, rotation) -> np.ndarray:
+        """Return the grasp point minus the centre (m, base frame) for the body's ``rotation``.
+
+        Zero without a grasp frame.
+        """
+        if self.grasp_frame is None:
+            return np.zeros(3)
+        return np.asarray(rotation, dtype=float) @ self.grasp_frame[:3, 3]
+
 
 @dataclass(frozen=True)
 class Scenario:
@@ -170,18 +179,7 @@ def parse_scenario(data, path: Path) -> Scenario:
     if not isinstance(motion, dict) or "kind" not in motion:
         raise ScenarioError(f"{owhere}: 'motion' must be a mapping with a 'kind'")
     markers = obj.get("markers", [])
-    if not (
-        isinstance(markers, list)
-        and all(
-            isinstance(m, list)
-            and len(m) == 3
-            and all(
-                isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
-                for v in m
-            )
-            for m in markers
-        )
-    ):
+    if not (isinstance(markers, list) and all(_is_point(m) for m in markers)):
         raise ScenarioError(
             f"{owhere}: 'markers' must be a list of [x, y, z] positions in m, got {markers!r}"
         )
@@ -215,6 +213,18 @@ def parse_scenario(data, path: Path) -> Scenario:
     )
 
 
+def _is_point(value) -> bool:
+    """Return whether ``value`` is a list of three finite numbers (not booleans)."""
+    return (
+        isinstance(value, list)
+        and len(value) == 3
+        and all(
+            isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+            for v in value
+        )
+    )
+
+
 def _grasp_frame(cfg, has_markers: bool, where: str) -> tuple[np.ndarray | None, int]:
     """Return the 4x4 grasp frame of ``object.grasp_frame`` (or None) and its symmetry order."""
     if cfg is None:
@@ -238,14 +248,7 @@ def _grasp_frame(cfg, has_markers: bool, where: str) -> tuple[np.ndarray | None,
     values = {}
     for key in ("xyz", "rotation"):
         v = cfg.get(key, [0.0, 0.0, 0.0])
-        if not (
-            isinstance(v, list)
-            and len(v) == 3
-            and all(
-                isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x)
-                for x in v
-            )
-        ):
+        if not _is_point(v):
             raise ScenarioError(f"{where}: '{key}' must be three finite numbers, got {v!r}")
         values[key] = np.array(v, dtype=float)
     T = np.eye(4)

@@ -269,8 +269,6 @@ def run_trial(
     true_contact = None
     lower, upper, vmax = arm.lower, arm.upper, arm.max_velocity
     frame = [sim.state()]  # the ground-truth frame of the next barrier
-    G = scenario.object.grasp_frame
-    grasp_offset = None if G is None else G[:3, 3]
     try:
         step = 0
         while step < steps:
@@ -335,9 +333,9 @@ def run_trial(
                 ):
                     truth = sim.object_truth()
                     hand = task._actual_grasp_point(arm_state.position, arm_state.velocity)
-                    point = truth.position
-                    if grasp_offset is not None:  # the body's grasp point, off its centre
-                        point = point + quaternion_to_matrix(*truth.orientation) @ grasp_offset
+                    point = truth.position + scenario.object.grasp_offset(
+                        quaternion_to_matrix(*truth.orientation)
+                    )  # the body's grasp point, off its centre
                     true_contact = float(np.linalg.norm(hand.position - point))
                 if out is not None:
                     desired = out.desired_grasp_point[:3, 3]

@@ -607,7 +607,7 @@ class SarcosCell:
         vel, ang = self._p.getBaseVelocity(self.object)
         R = quaternion_to_matrix(*orn)
         G = self.obj_spec.grasp_frame
-        r = np.zeros(3) if G is None else R @ G[:3, 3]
+        r = self.obj_spec.grasp_offset(R)
         point = np.array(pos) + r
         point_v = np.array(vel) + np.cross(ang, r)
         orientation_error = angular_velocity_error = math.nan
