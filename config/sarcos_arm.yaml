@@ -58,6 +58,7 @@ hand:
   finger_joints: [finger_joint_1, finger_joint_2, finger_joint_3]
   finger_close_angle: 1.2           # rad: a finger's joint angle when closed (its upper limit)
   finger_effort: 5.0                # N m: each finger motor's rating (the URDF effort limit)
+  finger_max_velocity: 20.0         # rad/s: each finger motor's speed limit (the URDF velocity limit)
   # IR sensor on each finger pad, facing the grasp point; its axis is +z of its frame.
   ir_sensors:
     - {id: finger1_pad, xyz: [0.065, 0.0, 0.16],     rpy: [0.0, -1.5707963267948966, 0.0]}

@@ -43,9 +43,9 @@ def test_scenario_is_grasped_through_the_graph_as_in_process(tmp_path, name, sce
     times, with the same reasons, and contact errors equal to 1e-9 (lockstep: the graph differs
     from it only in transport). A body that turns (a box, a bar, a bottle) is also met in
     orientation: the simulator's ground truth at the fingers' first touch has the hand within
-    5 mm and 3 deg of its grasp frame and 0.25 rad/s of its angular velocity, the orientation
-    error at the task's contact is under 3 deg and equals the in-process trial's, and the body is
-    held at the end.
+    5 mm and 3 deg of its grasp frame and 0.1 rad/s of its angular velocity, the task's contact
+    report is within 3 deg and 0.1 rad/s and equals the in-process trial's, and the body is held
+    at the end.
     """
     path = scenario_dir / f"{name}.yaml"
     report = tmp_path / "r.json"
@@ -78,11 +78,15 @@ def test_scenario_is_grasped_through_the_graph_as_in_process(tmp_path, name, sce
     assert touch is not None and touch["position_error_mm"] < 5.0
     if scenario.object.grasp_frame is not None:
         assert touch["orientation_error_deg"] < 3.0
-        assert touch["angular_velocity_error_radps"] < 0.25
+        assert touch["angular_velocity_error_radps"] < 0.1
         assert data["orientation_error_rad"] < math.radians(3.0)
+        assert data["angular_velocity_error_radps"] < 0.1
         assert trial.extra["held_at_end"]
         assert data["orientation_error_rad"] == pytest.approx(
             trial.orientation_error, rel=1e-9, abs=1e-9
+        )
+        assert data["angular_velocity_error_radps"] == pytest.approx(
+            trial.angular_velocity_error, rel=1e-9, abs=1e-9
         )
         assert touch["angular_velocity_error_radps"] == pytest.approx(
             trial.touch_angular_velocity_error, rel=1e-3, abs=1e-4

@@ -107,8 +107,12 @@ class ControlCycle:
     ) -> None:
         self.arm = arm
         self.validator = InputValidator()
-        self.estimator = ObjectEstimator(estimator_config or EstimatorConfig())
-        self.rotation = RotationFilter(rotation_config or RotationFilterConfig())
+        estimator_config = estimator_config or EstimatorConfig()
+        self.estimator = ObjectEstimator(estimator_config)
+        self.rotation = RotationFilter(
+            rotation_config
+            or RotationFilterConfig(jerk_sigma=estimator_config.rotation_jerk_sigma)
+        )
         self.task = GraspTask(
             arm,
             surface,

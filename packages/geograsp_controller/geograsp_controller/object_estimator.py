@@ -62,6 +62,7 @@ from geograsp_core.errors import GeograspError
 
 from . import kalman_kernels as kernels
 from .geometric import KinematicState
+from .rotation_filter import ROTATION_JERK_SIGMA
 from .weave_fit import WeaveFit, WeaveFitConfig
 
 CHI2_3DOF_999 = 16.266
@@ -90,6 +91,14 @@ class EstimatorConfig:
         "m/s^3",
         0.01,
         1000.0,
+    )
+    rotation_jerk_sigma: float = parameter(
+        ROTATION_JERK_SIGMA,
+        "White angular jerk of the rotation filter (a body's orientation, angular velocity and "
+        "acceleration)",
+        "rad/s^3",
+        0.001,
+        100.0,
     )
     steady_nis_window: int = 50  # samples over which the steady filter's consistency is judged
     max_steady_nis_mean: float = 4.5  # about 4 standard errors above the expected 3 for 50 samples
@@ -132,6 +141,7 @@ class EstimatorConfig:
             "jerk_sigma",
             "smooth_jerk_sigma",
             "steady_jerk_sigma",
+            "rotation_jerk_sigma",
             "initial_velocity_sigma",
             "initial_acceleration_sigma",
             "gate_chi2",

@@ -28,11 +28,18 @@ from filterpy.kalman import KalmanFilter
 from geograsp_core import rotations
 
 
+ROTATION_JERK_SIGMA = 0.05  # rad/s^3: default white angular jerk
+# 0.2 let each 4 ms control cycle see the estimate jump 0.9 mrad and 0.03 rad/s (markers 20-50 mm
+# apart, 0.1 mm noise); the joint setpoints jumped 1-3 mrad with it and the wrist's servo answered
+# each jump with 0.05-0.1 rad/s. 0.05 halves the angular velocity mismatch at the first touch and
+# still follows the shipped turns (the 90 deg box turn, the tumbling bottle's precession).
+
+
 @dataclass(frozen=True)
 class RotationFilterConfig:
     """The rotation filter's model and gate."""
 
-    jerk_sigma: float = 0.2  # rad/s^3: white angular jerk (filterpy's discrete white noise)
+    jerk_sigma: float = ROTATION_JERK_SIGMA  # rad/s^3: white angular jerk (filterpy's Q)
     initial_rate_sigma: float = 10.0  # rad/s: angular velocity unknown at the first sample
     initial_acceleration_sigma: float = 50.0  # rad/s^2
     gate: float = 16.27  # NIS above this (chi-square, 3 dof, 0.999) refuses the measurement

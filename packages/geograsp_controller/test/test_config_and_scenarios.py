@@ -146,6 +146,11 @@ def test_arm_config_errors():
     with pytest.raises(ConfigError, match="home_deg"):
         parse_arm_model(data)
     assert load_arm_model().within_limits(load_arm_model().home)
+    for speed in (0.0, -1.0, float("inf"), float("nan")):
+        data = yaml.safe_load((REPO / "config" / "sarcos_arm.yaml").read_text())
+        data["hand"]["finger_max_velocity"] = speed
+        with pytest.raises(ConfigError, match="finger_max_velocity"):
+            parse_arm_model(data)
 
 
 def test_complete_definitions_follow_rosbag2():

@@ -56,6 +56,7 @@ class HandModel:
     finger_joint_names: tuple[str, ...] = ("finger_joint_1", "finger_joint_2", "finger_joint_3")
     finger_close_angle: float = 1.2  # rad: a finger's joint angle when closed (its upper limit)
     finger_effort: float = 5.0  # N m: each finger motor's rating
+    finger_max_velocity: float = 20.0  # rad/s: each finger motor's speed limit
 
     def finger_targets(self, closed: bool) -> tuple[float, ...]:
         """Return the finger joint positions (rad) of an open or a closed hand."""
@@ -236,15 +237,19 @@ def parse_arm_model(data: dict, source: Path = Path()) -> ArmModel:
         ),
         finger_close_angle=float(hand.get("finger_close_angle", HandModel.finger_close_angle)),
         finger_effort=float(hand.get("finger_effort", HandModel.finger_effort)),
+        finger_max_velocity=float(
+            hand.get("finger_max_velocity", HandModel.finger_max_velocity)
+        ),
     )
     if (
         len(hand_model.finger_joint_names) != 3
         or not (0 < hand_model.finger_close_angle < math.pi)
         or not hand_model.finger_effort > 0
+        or not 0 < hand_model.finger_max_velocity < math.inf
     ):
         raise ConfigError(
-            f"{source}: hand: three finger_joints, a finger_close_angle within (0, pi) rad and a "
-            "positive finger_effort are needed"
+            f"{source}: hand: three finger_joints, a finger_close_angle within (0, pi) rad, a "
+            "positive finger_effort and a positive, finite finger_max_velocity are needed"
         )
     return ArmModel(
         joint_names=names,

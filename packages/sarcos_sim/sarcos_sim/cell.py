@@ -320,7 +320,7 @@ class SarcosCell:
     def set_fingers(self, targets, max_force: float | None = None) -> None:
         """Finger joint position targets (rad), servoed under the force limit ``max_force``.
 
-        N m; None or 0: unchanged. The hand counts as closed while any finger is past half its
+        N m; None or 0: unchanged. The fingers move at most at the hand's ``finger_max_velocity``. The hand counts as closed while any finger is past half its
         closed angle; a closing finger that reaches the object ends its script.
         """
         targets = tuple(float(t) for t in targets)
@@ -334,16 +334,20 @@ class SarcosCell:
         self._command_fingers()
 
     def _command_fingers(self) -> None:
-        n = len(self.finger_joints)
-        self._p.setJointMotorControlArray(
-            self.robot,
-            self.finger_joints,
-            pybullet.POSITION_CONTROL,
-            targetPositions=list(self._finger_targets),
-            forces=[self.finger_force] * n,
-            positionGains=[0.3] * n,
-            velocityGains=[1.0] * n,
-        )
+        # one call per finger: only the single-joint call takes the speed limit (the array call
+        # has none, and a finger under its force limit alone closed at 40-45 rad/s and slammed
+        # the hand against the object)
+        for joint, target in zip(self.finger_joints, self._finger_targets):
+            self._p.setJointMotorControl2(
+                self.robot,
+                joint,
+                pybullet.POSITION_CONTROL,
+                targetPosition=target,
+                force=self.finger_force,
+                positionGain=0.3,
+                velocityGain=1.0,
+                maxVelocity=self.arm.hand.finger_max_velocity,
+            )
 
     # ------------------------------------------------------------------ stepping
     def step(self) -> None:

@@ -189,7 +189,8 @@ def build_urdf(model: ArmModel) -> str:
             ' link="dh_frame_7"/><child'
             f' link="finger_{k + 1}"/>{_origin(base, (0, 0, angle))}<axis xyz="0 -1 0"/><limit'
             f' lower="-0.2" upper="{hand.finger_close_angle:.12g}"'
-            f' effort="{hand.finger_effort:.12g}" velocity="4"/><dynamics damping="0.05"/></joint>'
+            f' effort="{hand.finger_effort:.12g}"'
+            f' velocity="{hand.finger_max_velocity:.12g}"/><dynamics damping="0.05"/></joint>'
         )
     parts.append("</robot>")
     return "\n".join(parts) + "\n"

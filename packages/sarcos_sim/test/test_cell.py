@@ -226,3 +226,22 @@ def test_the_carrier_lets_go_when_the_fingers_take_the_object_and_the_touch_is_r
         assert c.object_in_hand()
     finally:
         c.close()
+
+
+def test_the_fingers_close_at_most_at_their_rated_speed(cell):
+    """The fingers close at most at their rated speed.
+
+    Pass: closing an empty hand, no finger ever turns faster than the hand's finger_max_velocity
+    (plus 5 % for the motor's overshoot), it comes within 5 % of that speed on the way (the limit,
+    not the force, bounds it), and every finger reaches its closed angle within the time the
+    rated speed allows plus 0.1 s.
+    """
+    hand = ARM.hand
+    cell.set_hand(True)
+    peak = 0.0
+    steps = int((hand.finger_close_angle / hand.finger_max_velocity + 0.1) / cell.dt)
+    for _ in range(steps):
+        cell.step()
+        peak = max(peak, float(np.max(np.abs(cell.arm_state().finger_velocity))))
+    assert 0.95 * hand.finger_max_velocity < peak <= 1.05 * hand.finger_max_velocity
+    assert np.all(np.abs(cell.arm_state().finger_position - hand.finger_close_angle) < 0.02)
