@@ -320,8 +320,9 @@ class SarcosCell:
     def set_fingers(self, targets, max_force: float | None = None) -> None:
         """Finger joint position targets (rad), servoed under the force limit ``max_force``.
 
-        N m; None or 0: unchanged. The fingers move at most at the hand's ``finger_max_velocity``. The hand counts as closed while any finger is past half its
-        closed angle; a closing finger that reaches the object ends its script.
+        N m; None or 0: unchanged. The fingers move at most at the hand's
+        ``finger_max_velocity``. The hand counts as closed while any finger is past half its closed
+        angle; a closing finger that reaches the object ends its script.
         """
         targets = tuple(float(t) for t in targets)
         if max_force is not None and max_force > 0:
