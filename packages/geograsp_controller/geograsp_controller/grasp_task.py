@@ -236,8 +236,11 @@ class TaskConfig:
         0.0,
         10.0,
     )
+    # 0.5: at 2 rad/s^2 a spinning bar's copy was chosen (and its path predicted) with an angular
+    # acceleration 1-2 rad/s^2 off, 0.2-0.35 rad of turn over a 0.6 s approach, and the wrist ran
+    # into joint 7's limit before the contact
     max_angular_acceleration_sigma: float = parameter(
-        2.0,
+        0.5,
         "Above this standard deviation of the rotation filter's angular acceleration the task"
         " predicts a body's rotation at a constant angular velocity",
         "rad/s^2",
