@@ -67,3 +67,21 @@ def test_user_docs_hold_no_issue_numbers_or_commit_hashes():
                 if re.search(pattern, line):
                     wrong.append(f"{path.relative_to(REPO)}:{number}: {line.strip()[:100]}")
     assert not wrong, "\n".join(wrong)
+
+
+def test_user_docs_link_to_files_that_exist():
+    """User docs link to files that exist.
+
+    Pass: every relative link and image in the user docs names a file or folder that exists,
+    relative to the document that holds it (as markdown viewers resolve it).
+    """
+    broken = []
+    for path in USER_DOCS:
+        for number, line in enumerate(path.read_text().splitlines(), 1):
+            for match in re.finditer(r"\]\(([^)\s]+)\)", line):
+                target = match.group(1)
+                if re.match(r"[a-z][a-z0-9+.-]*:", target) or target.startswith("#"):
+                    continue  # a URL or a section of the same page
+                if not (path.parent / target.split("#")[0]).exists():
+                    broken.append(f"{path.relative_to(REPO)}:{number}: {target}")
+    assert not broken, "\n".join(broken)
