@@ -14,6 +14,7 @@ from geograsp_core.arm_model import load_arm_model
 from geograsp_core.input_validation import OPTOTRAK_MISSING
 from geograsp_ros.qos import STREAM, TRACKED_STREAM
 from geograsp_ros.stamps import to_stamp
+from geograsp_testing.testing import DeadlineExceeded
 
 pytestmark = pytest.mark.graph
 ARM = load_arm_model()
@@ -118,7 +119,17 @@ def test_garbage_inputs_are_refused_counted_and_never_reach_a_setpoint(
             and counts["pose: NaN or inf position"] >= 100
         )
 
-    diag = probe.collect("/controller/diagnostics", 1, timeout=60, where=caught_up)[-1]
+    # the controller cycles (and counts and reports) only as joint states come: keep them coming
+    # while it works through the backlog, which on a loaded machine outlasts the publishing
+    deadline = time.monotonic() + 60.0
+    t = t0 + 0.6
+    while not (caught := [d for d in probe.messages("/controller/diagnostics") if caught_up(d)]):
+        if time.monotonic() > deadline:
+            raise DeadlineExceeded("/controller/diagnostics never counted every refusal in 60 s")
+        t += 0.01
+        js.publish(_joint_state(t))
+        time.sleep(0.01)
+    diag = caught[-1]
     counts = dict(zip(diag.rejection_reasons, diag.rejection_counts))
     assert (
         counts["pose: missing-marker value"] <= 60 and counts["pose: NaN or inf position"] <= 120
