@@ -16,15 +16,27 @@ from rcl_interfaces.srv import GetParameters, SetParameters
 pytestmark = pytest.mark.graph
 
 
-def _call(probe, srv_type, name: str, request, timeout: float = 10.0):
-    client = probe.node.create_client(srv_type, name)
+def _call(probe, srv_type, name: str, request, timeout: float = 10.0, attempts: int = 3):
+    """Call a service and return its response; a request whose answer was lost is sent again.
+
+    Fast DDS drops a response when the client's response reader has not matched yet (the server
+    waits 100 ms for it: "failed to send response (timeout)"), which a client created just before
+    its first call can meet; parameter gets and sets are idempotent, so asking again is safe.
+    """
+    clients = probe.__dict__.setdefault("service_clients", {})
+    if name not in clients:  # one client per service and probe: only its first call meets the race
+        clients[name] = probe.node.create_client(srv_type, name)
+    client = clients[name]
     assert client.wait_for_service(timeout_sec=30), f"no service {name}"
-    future = client.call_async(request)
-    deadline = time.monotonic() + timeout
-    while not future.done() and time.monotonic() < deadline:
-        time.sleep(0.01)  # the probe's own thread spins the node
-    assert future.done(), f"{name} did not answer within {timeout} s"
-    return future.result()
+    for _ in range(attempts):
+        future = client.call_async(request)
+        deadline = time.monotonic() + timeout / attempts
+        while not future.done() and time.monotonic() < deadline:
+            time.sleep(0.01)  # the probe's own thread spins the node
+        if future.done():
+            return future.result()
+        client.remove_pending_request(future)
+    raise AssertionError(f"{name} did not answer {attempts} requests within {timeout} s")
 
 
 def _set(probe, name: str, value) -> tuple[bool, str]:
