@@ -103,15 +103,13 @@ class ControlCycle:
         fuse_ir: bool = True,
         grasp_frame: np.ndarray | None = None,
         grasp_symmetry: int = 1,
-        rotation_config: RotationFilterConfig | None = None,
     ) -> None:
         self.arm = arm
         self.validator = InputValidator()
         estimator_config = estimator_config or EstimatorConfig()
         self.estimator = ObjectEstimator(estimator_config)
         self.rotation = RotationFilter(
-            rotation_config
-            or RotationFilterConfig(jerk_sigma=estimator_config.rotation_jerk_sigma)
+            RotationFilterConfig(jerk_sigma=estimator_config.rotation_jerk_sigma)
         )
         self.task = GraspTask(
             arm,

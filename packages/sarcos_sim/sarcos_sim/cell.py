@@ -336,7 +336,7 @@ class SarcosCell:
 
     def _command_fingers(self) -> None:
         # one call per finger: only the single-joint call takes the speed limit (the array call
-        # has none, and a finger under its force limit alone closed at 40-45 rad/s and slammed
+        # has none, and a finger under its force limit alone closed at 40-65 rad/s and slammed
         # the hand against the object)
         for joint, target in zip(self.finger_joints, self._finger_targets):
             self._p.setJointMotorControl2(
