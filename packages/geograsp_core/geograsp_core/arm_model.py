@@ -142,6 +142,18 @@ class ArmModel:
         return np.array([float(self.d[2]), float(self.d[4]), float(self.d[0])])
 
     @functools.cached_property
+    def ik_model(self) -> np.ndarray:
+        """The arm as the compiled IK search takes it, in one array (45,).
+
+        (s3, s5, d1) (:attr:`ik_array`), the DH table (:attr:`dh_array`, row-major), the lower and
+        the upper joint limits (rad).
+        """
+        return np.ascontiguousarray(
+            np.concatenate((self.ik_array, self.dh_array.ravel(), self.lower, self.upper)),
+            dtype=float,
+        )
+
+    @functools.cached_property
     def cos_alpha(self) -> tuple[float, ...]:
         return tuple(math.cos(a) for a in self.alpha)
 

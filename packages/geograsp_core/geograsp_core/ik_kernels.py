@@ -1,9 +1,11 @@
 """Compiled kernels of the analytic inverse kinematics (numba, cached on disk).
 
 The closed-form solution of one branch at one elbow angle, the elbow angle of a configuration, and
-the joint rates along a translating target. They mirror :mod:`geograsp_core.kinematics` (its module
-docstring derives the geometry) and are tested against it; the Python module keeps the cases that
-are not hot (branch search, psi intervals).
+the joint rates along a translating target, and the whole nearest-solution search of
+:func:`geograsp_core.kinematics.ik_nearest` (branch search over the closed-form feasible psi
+intervals, Newton refinement of psi). They mirror :mod:`geograsp_core.kinematics` (its module
+docstring derives the geometry; its Python functions stay the readable reference) and are tested
+against it.
 
 ``arm`` is (s3, s5, d1): upper arm and forearm lengths and the shoulder height (m). Status codes
 are the ``STATUS_*`` constants; the Python side turns them into its typed exceptions.
@@ -25,6 +27,10 @@ VERTICAL = 3  # shoulder-wrist line vertical: psi undefined
 SHOULDER_SINGULAR = 4  # theta_2 = 0
 WRIST_SINGULAR = 5  # theta_6 = 0
 OUT_OF_LIMITS = 6  # the solution leaves a joint's limits
+NO_SOLUTION = 7  # no in-limit solution on any branch at any elbow angle
+POSE_NOT_FINITE = 8  # the target has a NaN or inf entry
+POSE_NOT_RIGID = 9  # the target's rotation is not a proper rotation
+JOINTS_NOT_FINITE = 10  # the reference configuration has a NaN or inf entry
 SINGULAR_SIN = 1e-9
 VERTICAL_TOLERANCE = 1e-9
 TWO_PI = 2.0 * math.pi
@@ -211,6 +217,253 @@ def solve(T, arm, psi, elbow_sign, shoulder_sign, wrist_sign, lower, upper, out)
 
 
 @njit(cache=True)
+def _roots_sin_cos(a, b, c, roots, n):
+    """Append the psi in (-pi, pi] with a sin(psi) + b cos(psi) + c = 0 to ``roots``.
+
+    Returns the new count (``n`` on entry).
+    """
+    amplitude = math.hypot(a, b)
+    if amplitude < 1e-14:
+        return n
+    ratio = -c / amplitude
+    if abs(ratio) > 1.0:
+        return n
+    phase = math.atan2(b, a)
+    base = math.asin(ratio)
+    for value in (base - phase, math.pi - base - phase):
+        roots[n] = math.atan2(math.sin(value), math.cos(value))
+        n += 1
+    return n
+
+
+@njit(cache=True)
+def _branch_at(m, w, theta4, psi, shoulder, wrist, lower, upper, out):
+    """Return whether the branch at psi is regular and within the limits (solution in ``out``)."""
+    if joints(m, w, theta4, psi, shoulder, wrist, out) != OK:
+        return False
+    return into_limits(out, lower, upper, 1e-12)
+
+
+@njit(cache=True)
+def _limit_roots(m, w, shoulder, wrist, lower, upper, roots):
+    """Fill ``roots`` with the psi where a joint of the branch reaches a limit; return how many."""
+    n = 0
+    for group in range(2):
+        X = m if group == 0 else w
+        sign = shoulder if group == 0 else wrist
+        first = 0 if group == 0 else 4
+        middle, last = first + 1, first + 2
+        for limit in (lower[middle], upper[middle]):  # cos(theta) = X22
+            n = _roots_sin_cos(X[0, 0], X[0, 1], X[0, 2] - math.cos(limit), roots, n)
+        for limit in (lower[first], upper[first]):  # theta = atan2(-sign X12, -sign X02)
+            cl, sl = math.cos(limit), math.sin(limit)
+            n = _roots_sin_cos(
+                -sign * (X[1, 0] * cl - X[2, 0] * sl),
+                -sign * (X[1, 1] * cl - X[2, 1] * sl),
+                -sign * (X[1, 2] * cl - X[2, 2] * sl),
+                roots,
+                n,
+            )
+        for limit in (lower[last], upper[last]):  # theta = atan2(-sign X21, sign X20)
+            cl, sl = math.cos(limit), math.sin(limit)
+            n = _roots_sin_cos(
+                sign * (-X[3, 0] * cl - X[4, 0] * sl),
+                sign * (-X[3, 1] * cl - X[4, 1] * sl),
+                sign * (-X[3, 2] * cl - X[4, 2] * sl),
+                roots,
+                n,
+            )
+    return n
+
+
+@njit(cache=True)
+def _intervals(m, w, theta4, shoulder, wrist, lower, upper, out, scratch):
+    """Fill ``out`` (k, 2) with the branch's feasible psi intervals; return k.
+
+    As :func:`geograsp_core.kinematics._intervals_for`: the limit roots cut the circle of psi
+    into arcs, an arc is feasible when its midpoint is, and touching arcs merge (across +-pi too).
+    """
+    if not (lower[3] - 1e-12 <= theta4 <= upper[3] + 1e-12):
+        return 0
+    raw = np.empty(24)
+    count = _limit_roots(m, w, shoulder, wrist, lower, upper, raw)
+    roots = np.sort(np.round(raw[:count], 15))
+    unique = 0
+    for k in range(count):
+        if unique == 0 or roots[k] != roots[unique - 1]:
+            roots[unique] = roots[k]
+            unique += 1
+    if unique == 0:
+        if _branch_at(m, w, theta4, 0.0, shoulder, wrist, lower, upper, scratch):
+            out[0, 0], out[0, 1] = -math.pi, math.pi
+            return 1
+        return 0
+    k = 0
+    for i in range(unique):
+        lo = roots[i]
+        hi = roots[i + 1] if i + 1 < unique else roots[0] + TWO_PI
+        if hi - lo < 1e-12:
+            continue
+        mid = 0.5 * (lo + hi)
+        mid = math.atan2(math.sin(mid), math.cos(mid))
+        if not _branch_at(m, w, theta4, mid, shoulder, wrist, lower, upper, scratch):
+            continue
+        if k and abs(lo - out[k - 1, 1]) < 1e-12:
+            out[k - 1, 1] = hi
+        else:
+            out[k, 0], out[k, 1] = lo, hi
+            k += 1
+    if k > 1 and abs(out[k - 1, 1] - (out[0, 0] + TWO_PI)) < 1e-12:
+        out[0, 0] = out[k - 1, 0] - TWO_PI
+        k -= 1
+    return k
+
+
+@njit(cache=True)
+def _nearest_psi(psi, intervals, count, margin):
+    """Return (found, psi'): the point of the intervals (less ``margin``) nearest psi, mod 2 pi."""
+    best, best_dist = 0.0, math.inf
+    for i in range(count):
+        lo, hi = intervals[i, 0], intervals[i, 1]
+        if hi - lo > 2 * margin:
+            lo_m, hi_m = lo + margin, hi - margin
+        else:
+            lo_m = hi_m = (lo + hi) / 2
+        for shift in (-TWO_PI, 0.0, TWO_PI):
+            p = psi + shift
+            candidate = min(max(p, lo_m), hi_m)
+            dist = abs(candidate - p)
+            if dist < best_dist:
+                best, best_dist = math.atan2(math.sin(candidate), math.cos(candidate)), dist
+    return best_dist < math.inf, best
+
+
+@njit(cache=True)
+def _distance2(q, q_ref):
+    total = 0.0
+    for j in range(7):
+        d = q[j] - q_ref[j]
+        total += d * d
+    return total
+
+
+@njit(cache=True)
+def _refine(m, w, theta4, shoulder, wrist, psi, q, q_ref, lower, upper, iterations):
+    """Newton steps on f(psi) = |q(psi) - q_ref|^2 within the limits; returns the final psi.
+
+    ``q`` holds the solution at psi on entry and at the returned psi on exit.
+    """
+    h = 1e-5
+    q_plus, q_minus, q_new = np.empty(7), np.empty(7), np.empty(7)
+    for _ in range(iterations):
+        if not _branch_at(m, w, theta4, psi + h, shoulder, wrist, lower, upper, q_plus):
+            break
+        if not _branch_at(m, w, theta4, psi - h, shoulder, wrist, lower, upper, q_minus):
+            break
+        f0 = _distance2(q, q_ref)
+        fp, fm = _distance2(q_plus, q_ref), _distance2(q_minus, q_ref)
+        d1, d2 = (fp - fm) / (2 * h), (fp - 2 * f0 + fm) / (h * h)
+        if d2 <= 1e-12 or abs(d1) < 1e-14:
+            break
+        step = max(-0.2, min(0.2, -d1 / d2))
+        candidate = psi + step
+        candidate = math.atan2(math.sin(candidate), math.cos(candidate))
+        if not _branch_at(m, w, theta4, candidate, shoulder, wrist, lower, upper, q_new):
+            break
+        if _distance2(q_new, q_ref) >= f0:
+            break
+        psi = candidate
+        q[:] = q_new
+    return psi
+
+
+@njit(cache=True)
+def nearest(T, model, q_ref, psi_margin, iterations):
+    """Find the in-limit solution nearest ``q_ref`` (:func:`~geograsp_core.kinematics.ik_nearest`).
+
+    ``model``: the arm's :attr:`~geograsp_core.arm_model.ArmModel.ik_model`, one array (one
+    argument to pass is cheaper than six). Returns (status, q (7,), psi, elbow, shoulder, wrist,
+    branch_changed): status OK, an input status (POSE_NOT_FINITE, POSE_NOT_RIGID,
+    JOINTS_NOT_FINITE), a reach or singularity status of the target (UNREACHABLE, STRETCHED,
+    VERTICAL), or NO_SOLUTION.
+    """
+    out = np.zeros(7)
+    arm, dh = model[:3], model[3:31].reshape(4, 7)
+    lower, upper = model[31:38], model[38:45]
+    pose = pose_status(T)
+    if pose:
+        return POSE_NOT_FINITE if pose == 1 else POSE_NOT_RIGID, out, 0.0, 1, 1, 1, False
+    for j in range(7):
+        if not math.isfinite(q_ref[j]):
+            return JOINTS_NOT_FINITE, out, 0.0, 1, 1, 1, False
+    status, psi_ref = arm_angle(q_ref, dh)
+    if status != OK:
+        psi_ref = 0.0
+    elbow = 1 if q_ref[3] >= 0 else -1
+    shoulder = 1 if q_ref[1] >= 0 else -1
+    wrist = 1 if q_ref[5] >= 0 else -1
+    circles_m = np.empty((2, 5, 3))
+    circles_w = np.empty((2, 5, 3))
+    theta4 = np.empty(2)
+    for c in range(2):
+        status, theta4[c] = elbow_circle(T, arm, 1 if c == 0 else -1, circles_m[c], circles_w[c])
+        if status != OK:
+            return status, out, 0.0, elbow, shoulder, wrist, False
+    ref = 0 if elbow > 0 else 1
+    if _branch_at(
+        circles_m[ref], circles_w[ref], theta4[ref], psi_ref, shoulder, wrist, lower, upper, out
+    ):
+        psi = psi_ref
+        if iterations:
+            psi = _refine(
+                circles_m[ref],
+                circles_w[ref],
+                theta4[ref],
+                shoulder,
+                wrist,
+                psi,
+                out,
+                q_ref,
+                lower,
+                upper,
+                iterations,
+            )
+        return OK, out, psi, elbow, shoulder, wrist, False
+    intervals = np.empty((24, 2))
+    q = np.empty(7)
+    best_q = np.empty(7)
+    best_dist, best_psi = math.inf, 0.0
+    best_branch = (0, 0, 0)
+    for order in range(9):
+        if order == 0:
+            e, s, w = elbow, shoulder, wrist
+        else:
+            k = order - 1
+            e, s, w = 1 - 2 * (k // 4), 1 - 2 * ((k // 2) % 2), 1 - 2 * (k % 2)
+            if e == elbow and s == shoulder and w == wrist:
+                continue
+        c = 0 if e > 0 else 1
+        count = _intervals(circles_m[c], circles_w[c], theta4[c], s, w, lower, upper, intervals, q)
+        found, psi = _nearest_psi(psi_ref, intervals, count, psi_margin)
+        if not found:
+            continue
+        if not _branch_at(circles_m[c], circles_w[c], theta4[c], psi, s, w, lower, upper, q):
+            continue
+        psi = _refine(
+            circles_m[c], circles_w[c], theta4[c], s, w, psi, q, q_ref, lower, upper, iterations
+        )
+        if order == 0:
+            return OK, q, psi, e, s, w, False
+        dist = _distance2(q, q_ref)
+        if dist < best_dist:
+            best_dist, best_psi, best_branch = dist, psi, (e, s, w)
+            best_q[:] = q
+    if best_dist == math.inf:
+        return NO_SOLUTION, out, 0.0, elbow, shoulder, wrist, False
+    return OK, best_q, best_psi, best_branch[0], best_branch[1], best_branch[2], True
+
+
+@njit(cache=True)
 def arm_angle(q, dh):
     """(status, psi) of configuration q: the elbow's angle about the shoulder-wrist line."""
     R = np.empty((8, 3, 3))
@@ -321,6 +574,7 @@ def warm_up() -> None:
     dh = np.zeros((4, 7))
     dh[2] = 1.0
     arm_angle(np.zeros(7), dh)
+    nearest(T, np.concatenate((arm, dh.ravel(), lower, upper)), np.full(7, 0.1), 1e-6, 2)
     zero = np.zeros(3)
     rates_along(
         T, zero, zero, zero, zero, zero, arm, 0.3, 1, 1, 1, 2e-3, np.empty(7), np.empty(7)

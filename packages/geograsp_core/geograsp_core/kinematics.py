@@ -29,6 +29,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
@@ -82,11 +83,11 @@ class Branch:
 
 
 ALL_BRANCHES = tuple(Branch(e, s, w) for e in (1, -1) for s in (1, -1) for w in (1, -1))
+_BRANCHES = {(b.elbow, b.shoulder, b.wrist): b for b in ALL_BRANCHES}
 
 
-@dataclass(frozen=True)
-class IkResult:
-    """Solution chosen by :func:`ik_nearest`."""
+class IkResult(NamedTuple):
+    """Solution chosen by :func:`ik_nearest` (a named tuple: one per control cycle, cheaply)."""
 
     q: np.ndarray
     psi: float
@@ -577,6 +578,51 @@ def ik_nearest(
     T, q_ref, model: ArmModel, psi_margin: float = 1e-6, refine_iterations: int = 2
 ) -> IkResult:
     """Return the in-limit IK solution nearest to ``q_ref`` (Euclidean in joint space).
+
+    Keeps q_ref's branch whenever that branch has a feasible psi; starts from q_ref's elbow angle,
+    clamps it into the feasible psi set (closed-form limit intervals) and refines psi by Newton
+    steps on |q(psi) - q_ref|^2 inside the feasible interval. If q_ref's branch is infeasible the
+    nearest solution over all branches is returned with ``branch_changed`` set and the reason.
+    Raises :class:`UnreachablePose` when no in-limit solution exists.
+
+    The search runs compiled (:func:`geograsp_core.ik_kernels.nearest`);
+    :func:`ik_nearest_reference` is the same search in plain Python.
+    """
+    arm = model
+    T = np.asarray(T, dtype=float)
+    q_ref = np.asarray(q_ref, dtype=float)
+    if T.shape != (4, 4) or q_ref.shape != (7,):
+        _check_pose(T), _check_q(q_ref)  # raise InvalidInput naming the shape
+    status, q, psi, elbow, shoulder, wrist, changed = ikk.nearest(
+        T, arm.ik_model, q_ref, float(psi_margin), int(refine_iterations)
+    )
+    if status == ikk.NO_SOLUTION:
+        raise UnreachablePose(
+            "no in-limit solution for this pose on any branch and any elbow angle"
+        )
+    if status != ikk.OK:
+        if status in (ikk.POSE_NOT_FINITE, ikk.POSE_NOT_RIGID, ikk.JOINTS_NOT_FINITE):
+            _check_pose(T), _check_q(q_ref)  # raise InvalidInput with its reason
+        _elbow_circles(T, arm)  # raises the typed error with its reason
+        error, reason = _STATUS_ERRORS[status]
+        raise error(reason)
+    branch = _BRANCHES[elbow, shoulder, wrist]
+    if not changed:
+        return IkResult(q, psi, branch, False, "")
+    return IkResult(
+        q,
+        psi,
+        branch,
+        True,
+        f"joint limits exclude the reference branch {Branch.of(q_ref)} for this pose; switched"
+        f" to {branch}",
+    )
+
+
+def ik_nearest_reference(
+    T, q_ref, model: ArmModel, psi_margin: float = 1e-6, refine_iterations: int = 2
+) -> IkResult:
+    """:func:`ik_nearest` in plain Python: the reference the compiled search is tested against.
 
     Keeps q_ref's branch whenever that branch has a feasible psi; starts from q_ref's elbow angle,
     clamps it into the feasible psi set (closed-form limit intervals) and refines psi by Newton

@@ -271,3 +271,30 @@ def test_tool_helpers_turn_a_grasp_point_target_into_a_frame_7_target():
         assert _pose_error(flange, k.fk(q, model=ARM)) < 1e-12
         result = k.ik_nearest(flange, q, model=ARM)
         assert _pose_error(k.tool_pose(result.q, tool, model=ARM), grasp_target) < 1e-10
+
+
+@pytest.mark.parametrize("refine_iterations", [0, 2])
+def test_the_compiled_nearest_search_gives_the_plain_python_search(refine_iterations):
+    """The compiled nearest-solution search gives the plain Python search.
+
+    Pass: for 300 poses, from the home pose (mostly an infeasible branch or elbow angle: the branch
+    search) and from a configuration near the pose's own (the fast path), ik_nearest returns the
+    branch, psi, joints and reason of ik_nearest_reference to 1e-12; an unreachable pose raises
+    UnreachablePose, a NaN pose or an infinite reference InvalidInput.
+    """
+    rng = np.random.default_rng(7)
+    for q in CONFIGS:
+        T = k.fk(q, model=ARM)
+        for ref in (ARM.home, q + rng.uniform(-0.05, 0.05, 7)):
+            got = k.ik_nearest(T, ref, model=ARM, refine_iterations=refine_iterations)
+            want = k.ik_nearest_reference(T, ref, model=ARM, refine_iterations=refine_iterations)
+            assert got.branch == want.branch and got.branch_changed == want.branch_changed
+            assert got.psi == pytest.approx(want.psi, abs=1e-12)
+            assert np.allclose(got.q, want.q, atol=1e-12)
+            assert got.reason == want.reason
+    with pytest.raises(k.UnreachablePose):
+        k.ik_nearest(make_transform(np.eye(3), [2.0, 0.0, 0.5]), ARM.home, model=ARM)
+    with pytest.raises(k.InvalidInput):
+        k.ik_nearest(np.full((4, 4), np.nan), ARM.home, model=ARM)
+    with pytest.raises(k.InvalidInput):
+        k.ik_nearest(k.fk(ARM.home, model=ARM), np.full(7, np.inf), model=ARM)
