@@ -684,6 +684,8 @@ def _run(args, root, nodes, scenario, scenario_path, domain_id, duration, record
     if exit_code == EXIT_INTERRUPTED and graph_up:
         exit_code = EXIT_OK if not bad else EXIT_ERROR
     report = _report(runner, watch, scenario, domain_id, codes, started, ran_for, mode, seed)
+    if running_since is not None:
+        report["connected_after_s"] = round(running_since - started, 3)
     runner.say(_summary(report))
     if args.render is not None and report.get("mcap"):
         clip = Path(args.render) if args.render else Path(report["mcap"]).parent / "clip.gif"

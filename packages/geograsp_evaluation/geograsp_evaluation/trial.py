@@ -205,9 +205,20 @@ def graph_parameters(config: TrialConfig) -> dict[str, dict[str, object]]:
 
 
 def run_trial(
-    scenario: Scenario, seed: int, config: TrialConfig | None = None, *, arm: ArmModel
+    scenario: Scenario,
+    seed: int,
+    config: TrialConfig | None = None,
+    *,
+    arm: ArmModel,
+    stop_at_end: bool = True,
+    keep_commands: bool = False,
 ) -> TrialResult:
-    """Run the task once on ``scenario`` and return the outcome and metrics."""
+    """Run the task once on ``scenario`` and return the outcome and metrics.
+
+    ``stop_at_end``: stop once the task has ended (else simulate the whole duration);
+    ``keep_commands``: keep every joint command with the step it applied at in
+    ``extra["commands"]`` (what :func:`replay_physics` replays).
+    """
     config = config or TrialConfig()
     wall0 = time.perf_counter()
     clock = StepClock.from_rate(config.physics_rate)
@@ -218,15 +229,8 @@ def run_trial(
         default_period_steps=control_every,
     )
     period = clock.time(control_every)
-    initial_q = None if config.initial_q is None else np.asarray(config.initial_q, dtype=float)
-    cell = SarcosCell(arm, scenario.object, scenario.motion, clock.dt, initial_q=initial_q)
-    sim = SimCore(
-        cell,
-        clock,
-        CommandGuard(arm, SIM_WATCHDOG_TIMEOUT, SIM_JUMP_TOLERANCE),
-        SIM_WATCHDOG_TIMEOUT,
-        arm.hand.finger_effort,
-    )
+    sim = _sim_core(scenario, config, arm, clock)
+    cell = sim.cell
     dropout = config.dropout or (0.0, 0.0)
     bridge = OptotrakSampler.create(
         arm,
@@ -267,6 +271,7 @@ def run_trial(
     violations = nonfinite = 0
     max_step, last_desired = 0.0, None
     true_contact = None
+    commands: list[tuple[int, JointCommand]] = []
     lower, upper, vmax = arm.lower, arm.upper, arm.max_velocity
     frame = [sim.state()]  # the ground-truth frame of the next barrier
     try:
@@ -355,11 +360,13 @@ def run_trial(
                     ):
                         violations += 1
                     cmd = joint_command(out, arm, task.hand_closed)
-                    sim.queue(
-                        JointCommand(cmd.names, cmd.positions, cmd.velocities, cmd.accelerations),
-                        step + delay_steps,
+                    command = JointCommand(
+                        cmd.names, cmd.positions, cmd.velocities, cmd.accelerations
                     )
-                if task.state in FINAL_STATES and task.result != PENDING:
+                    sim.queue(command, step + delay_steps)
+                    if keep_commands:
+                        commands.append((step + delay_steps, command))
+                if stop_at_end and task.state in FINAL_STATES and task.result != PENDING:
                     break
             frame = []
             for _ in range(min(schedule.next_barrier(step), steps) - step):
@@ -414,5 +421,46 @@ def run_trial(
         failure=failure,
         sim_time=sim_time,
         wall_time=time.perf_counter() - wall0,
-        extra={"held_at_end": held},
+        extra={"held_at_end": held, **({"commands": commands} if keep_commands else {})},
     )
+
+
+def _sim_core(
+    scenario: Scenario, config: TrialConfig, arm: ArmModel, clock: StepClock
+) -> SimCore:
+    """Return the trial's simulator (cell and command guard) for ``scenario`` and ``config``."""
+    initial_q = None if config.initial_q is None else np.asarray(config.initial_q, dtype=float)
+    cell = SarcosCell(arm, scenario.object, scenario.motion, clock.dt, initial_q=initial_q)
+    return SimCore(
+        cell,
+        clock,
+        CommandGuard(arm, SIM_WATCHDOG_TIMEOUT, SIM_JUMP_TOLERANCE),
+        SIM_WATCHDOG_TIMEOUT,
+        arm.hand.finger_effort,
+    )
+
+
+def replay_physics(
+    scenario: Scenario,
+    commands: list[tuple[int, JointCommand]],
+    steps: int,
+    config: TrialConfig | None = None,
+    *,
+    arm: ArmModel,
+) -> float:
+    """Step the bare simulator ``steps`` steps with ``commands`` and return the simulated time (s).
+
+    The servo, the dynamics and the physics alone (no sensors, estimator or task): the floor a
+    trial stands on. ``commands`` are (step it applies at, command), e.g. a trial's
+    ``extra["commands"]``, so that the servo does the same work as in that trial.
+    """
+    config = config or TrialConfig()
+    sim = _sim_core(scenario, config, arm, StepClock.from_rate(config.physics_rate))
+    try:
+        for apply_step, command in commands:
+            sim.queue(command, apply_step)
+        for _ in range(steps):
+            sim.advance()
+        return sim.time
+    finally:
+        sim.cell.close()
