@@ -19,7 +19,11 @@ FINGER_RADIUS = 0.013
 
 
 def arm_capsules(q, arm: ArmModel) -> list[tuple[np.ndarray, np.ndarray, float]]:
-    """(start, end, radius) of each capsule in the base frame."""
+    """(start, end, radius) of each capsule in the base frame.
+
+    The compiled :func:`~optotrak_bridge.tracker_kernels.capsules` computes the same from
+    :func:`hand_segments`.
+    """
     R, o = frame_arrays(q, arm)
     shoulder, elbow, wrist = o[1], o[3], o[5]
     R7 = R[7]
@@ -82,3 +86,23 @@ def blocked_sight_lines(
     radii = np.array([c[2] for c in capsules])
     hits = segment_distances(starts, ends, c0, c1) < radii[None, :]
     return hits.any(axis=1).reshape(len(points), len(receivers)).any(axis=1)
+
+
+def hand_segments(arm: ArmModel) -> tuple[np.ndarray, np.ndarray]:
+    """Return the hand's capsules fixed in frame 7, and every capsule's radius (compiled test).
+
+    ((k, 2, 3) start and end of the palm's, the palm disc's and each finger's capsule, frame-7
+    coordinates from the wrist; (3 + k,) radii: the base column's, the upper arm's and the
+    forearm's, then the hand's), in :func:`arm_capsules`' order.
+    """
+    hand = arm.hand
+    palm = hand.palm[:3, 3]
+    palm_radius = hand.finger_radius + 0.01
+    across = np.array([palm_radius - PALM_THICKNESS / 2, 0.0, 0.0])
+    segments = [(np.zeros(3), palm), (palm - across, palm + across)]
+    radii = [0.08, UPPER_ARM_RADIUS, FOREARM_RADIUS, FOREARM_RADIUS, palm_radius]
+    for k in range(3):
+        base = hand.finger_base(k)
+        segments.append((base, base + np.array([0.0, 0.0, hand.finger_span])))
+        radii.append(FINGER_RADIUS)
+    return np.ascontiguousarray(np.array(segments, dtype=float)), np.array(radii)

@@ -12,6 +12,8 @@ import math
 import numpy as np
 from numba import njit
 
+from geograsp_core.kinematics_kernels import frames
+
 
 @njit(cache=True)
 def sample(
@@ -59,26 +61,32 @@ def sample(
 
 
 @njit(cache=True)
-def _segment_distance(p0, p1, q0, q1):
-    """Shortest distance between segments p0-p1 and q0-q1 (Ericson 5.1.9; non-degenerate)."""
-    d1 = p1 - p0
-    d2 = q1 - q0
-    r = p0 - q0
-    a = d1 @ d1
-    e = d2 @ d2
-    f = d2 @ r
-    c = d1 @ r
-    b = d1 @ d2
-    denom = a * e - b * b
-    s = min(max((b * f - c * e) / denom, 0.0), 1.0) if denom > 1e-15 else 0.0
-    t = (b * s + f) / e
+def _segment_distance(p, q, a, b):
+    """Shortest distance between segments p-q and a-b (rows of 3; Ericson 5.1.9, non-degenerate).
+
+    In scalars: a small-array expression in a compiled loop allocates, and this runs tens of times
+    per line-of-sight test.
+    """
+    d1x, d1y, d1z = q[0] - p[0], q[1] - p[1], q[2] - p[2]
+    d2x, d2y, d2z = b[0] - a[0], b[1] - a[1], b[2] - a[2]
+    rx, ry, rz = p[0] - a[0], p[1] - a[1], p[2] - a[2]
+    aa = d1x * d1x + d1y * d1y + d1z * d1z
+    e = d2x * d2x + d2y * d2y + d2z * d2z
+    f = d2x * rx + d2y * ry + d2z * rz
+    c = d1x * rx + d1y * ry + d1z * rz
+    bb = d1x * d2x + d1y * d2y + d1z * d2z
+    denom = aa * e - bb * bb
+    s = min(max((bb * f - c * e) / denom, 0.0), 1.0) if denom > 1e-15 else 0.0
+    t = (bb * s + f) / e
     if t < 0.0:
-        s = min(max(-c / a, 0.0), 1.0)
+        s = min(max(-c / aa, 0.0), 1.0)
     elif t > 1.0:
-        s = min(max((b - c) / a, 0.0), 1.0)
+        s = min(max((bb - c) / aa, 0.0), 1.0)
     t = min(max(t, 0.0), 1.0)
-    dx = p0 + d1 * s - (q0 + d2 * t)
-    return math.sqrt(dx @ dx)
+    dx = rx + d1x * s - d2x * t
+    dy = ry + d1y * s - d2y * t
+    dz = rz + d1z * s - d2z * t
+    return math.sqrt(dx * dx + dy * dy + dz * dz)
 
 
 @njit(cache=True)
@@ -97,6 +105,47 @@ def blocked(points, receivers, starts, ends, radii, out):
             if hit:
                 break
         out[i] = hit
+
+
+@njit(cache=True)
+def capsules(q, dh, arm_radii, hand_segments, starts, ends):
+    """Compute the arm's capsules at joints q (:func:`~optotrak_bridge.arm_geometry.arm_capsules`).
+
+    Into ``starts`` and ``ends`` (3 + k, 3): the base column, shoulder -> elbow, elbow -> wrist
+    (radii ``arm_radii``), then the hand's k segments fixed in frame 7 (``hand_segments`` (k, 2,
+    3), frame-7 coordinates from the wrist) moved to the base frame.
+    """
+    R = np.empty((8, 3, 3))
+    o = np.empty((8, 3))
+    frames(q, dh, R, o)
+    for r in range(3):
+        starts[0, r], ends[0, r] = 0.0, o[1, r]
+        starts[1, r], ends[1, r] = o[1, r], o[3, r]
+        starts[2, r], ends[2, r] = o[3, r], o[5, r]
+    for k in range(hand_segments.shape[0]):
+        for r in range(3):
+            for end in range(2):
+                point = hand_segments[k, end]
+                value = o[5, r] + R[7, r, 0] * point[0] + R[7, r, 1] * point[1]
+                value += R[7, r, 2] * point[2]
+                if end == 0:
+                    starts[3 + k, r] = value
+                else:
+                    ends[3 + k, r] = value
+
+
+@njit(cache=True)
+def hidden(points, receivers, q, dh, hand_segments, radii, out):
+    """out[i] True where points[i]'s line of sight to a receiver is blocked by the arm at q.
+
+    The capsules of :func:`capsules` (``radii``: theirs, the arm's three first) and
+    :func:`blocked` in one call.
+    """
+    count = 3 + hand_segments.shape[0]
+    starts = np.empty((count, 3))
+    ends = np.empty((count, 3))
+    capsules(q, dh, radii, hand_segments, starts, ends)
+    blocked(points, receivers, starts, ends, radii, out)
 
 
 def warm_up() -> None:
@@ -119,5 +168,16 @@ def warm_up() -> None:
         np.zeros((2, 3)),
         np.ones((2, 3)) * 0.5,
         np.full(2, 0.05),
+        np.empty(2, dtype=np.bool_),
+    )
+    dh = np.zeros((4, 7))
+    dh[2] = 1.0
+    hidden(
+        np.zeros((2, 3)),
+        np.ones((3, 3)),
+        np.zeros(7),
+        dh,
+        np.ones((1, 2, 3)),
+        np.full(4, 0.05),
         np.empty(2, dtype=np.bool_),
     )

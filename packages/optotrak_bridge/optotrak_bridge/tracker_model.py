@@ -28,7 +28,7 @@ from geograsp_core.rigid_body import PoseNotDetermined, fit_pose
 from geograsp_core.transforms import matrix_to_quaternion, quaternion_to_matrix
 
 from . import tracker_kernels as kernels
-from .arm_geometry import arm_capsules
+from .arm_geometry import hand_segments
 
 
 @dataclass(frozen=True)
@@ -86,6 +86,7 @@ class OptotrakModel:
         self.model = np.vstack(
             [np.column_stack([np.zeros((len(self._distances), 2)), self._distances]), self._body]
         )  # every marker in the object frame: the stick's along +z, then the body's
+        self._hand_segments, self._capsule_radii = hand_segments(arm)
 
     def centre_covariance(self, axis: np.ndarray) -> np.ndarray:
         """Covariance (m^2) of the centre estimate for a stick along the unit vector ``axis``."""
@@ -101,17 +102,22 @@ class OptotrakModel:
         """Return True where a marker's line of sight to every receiver is clear of the arm.
 
         (n_markers,) True where the marker's line of sight to every receiver is clear of the arm
-        (the compiled :func:`~optotrak_bridge.tracker_kernels.blocked`).
+        (the compiled :func:`~optotrak_bridge.tracker_kernels.hidden`: the arm's capsules of
+        :func:`~optotrak_bridge.arm_geometry.arm_capsules` and the sight lines in one call).
         """
         true_markers = self.marker_positions(centre, orientation_xyzw)
         if not self.config.occlusion or q is None:
             return np.ones(len(true_markers), dtype=bool)
-        capsules = arm_capsules(q, self.arm)
-        starts = np.array([c[0] for c in capsules])
-        ends = np.array([c[1] for c in capsules])
-        radii = np.array([c[2] for c in capsules])
         hidden = np.empty(len(true_markers), dtype=np.bool_)
-        kernels.blocked(true_markers, self.receivers, starts, ends, radii, hidden)
+        kernels.hidden(
+            true_markers,
+            self.receivers,
+            np.asarray(q, dtype=float),
+            self.arm.dh_array,
+            self._hand_segments,
+            self._capsule_radii,
+            hidden,
+        )
         return ~hidden
 
     def sample(

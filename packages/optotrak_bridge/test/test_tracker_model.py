@@ -7,7 +7,12 @@ import pytest
 
 from geograsp_core import kinematics as k
 from geograsp_core.arm_model import load_arm_model
-from optotrak_bridge.arm_geometry import arm_capsules, blocked_sight_lines, segment_distances
+from optotrak_bridge.arm_geometry import (
+    arm_capsules,
+    blocked_sight_lines,
+    hand_segments,
+    segment_distances,
+)
 from optotrak_bridge.tracker_model import OptotrakModel, TrackerConfig
 
 ARM = load_arm_model()
@@ -94,7 +99,8 @@ def test_the_line_of_sight_kernel_equals_the_vectorised_reference():
     """The line of sight kernel equals the vectorised reference.
 
     Pass: for 300 random arm poses and marker positions around the arm, the compiled sight-line
-    test hides exactly the markers the vectorised numpy reference hides.
+    test hides exactly the markers the vectorised numpy reference hides, the compiled capsules are
+    arm_capsules' to 1e-12 m, and the compiled test that builds them itself hides the same markers.
     """
     from optotrak_bridge import tracker_kernels
 
@@ -115,6 +121,15 @@ def test_the_line_of_sight_kernel_equals_the_vectorised_reference():
             out,
         )
         expected = blocked_sight_lines(points, receivers, caps)
+        assert list(out) == list(expected)
+        segments, radii = hand_segments(ARM)
+        starts, ends = np.empty((len(caps), 3)), np.empty((len(caps), 3))
+        tracker_kernels.capsules(q, ARM.dh_array, radii, segments, starts, ends)
+        for index, (start, end, radius) in enumerate(caps):
+            assert np.allclose(starts[index], start, atol=1e-12)
+            assert np.allclose(ends[index], end, atol=1e-12)
+            assert radii[index] == pytest.approx(radius)
+        tracker_kernels.hidden(points, receivers, q, ARM.dh_array, segments, radii, out)
         assert list(out) == list(expected)
         hidden_seen += int(expected.sum())
     assert hidden_seen > 20  # the poses do hide some markers
