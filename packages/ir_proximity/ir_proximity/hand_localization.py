@@ -149,6 +149,8 @@ class BallInHandLocalizer:
         c = np.asarray(guess, dtype=float).copy()
         if c.shape != (3,) or not np.all(np.isfinite(c)):
             raise LocalizationError(f"the guess must be a finite 3-vector, got {guess!r}")
+        if isinstance(self.model, PhysicalIrModel):
+            return self._locate_physical(v, c, iterations, tol, axis_sigma, height_sigma)
         h = 1e-5
         for _ in range(iterations):
             r = self.predict(c) - v
@@ -184,3 +186,34 @@ class BallInHandLocalizer:
         cov[:2, :2] = cov2
         cov[2, 2] = axis_sigma**2
         return c, cov
+
+    def _locate_physical(self, v, guess, iterations, tol, axis_sigma, height_sigma):
+        """:meth:`locate` for the physical model: the compiled :func:`ir_kernels.locate_ball`."""
+        self._predict_physical(guess)  # sets the law's array, and a ray that misses raises
+        lo, hi = self.model.angle_range_deg
+        centre, cov = np.empty(3), np.empty((3, 3))
+        status, sensor = ir_kernels.locate_ball(
+            self._origins,
+            self._axes,
+            v,
+            guess,
+            self.radius,
+            self.albedo,
+            self._law,
+            math.radians(lo),
+            math.radians(hi),
+            iterations,
+            tol,
+            self.noise_sigma,
+            height_sigma,
+            axis_sigma,
+            centre,
+            cov,
+        )
+        if status == ir_kernels.RAY_MISSED:
+            raise LocalizationError(f"sensor {sensor + 1}'s ray misses the ball")
+        if status == ir_kernels.NOT_CONVERGED:
+            raise LocalizationError("the ball's position did not converge from the IR readings")
+        if status == ir_kernels.NOT_DETERMINED:
+            raise LocalizationError("the IR readings do not determine the ball's position")
+        return centre, cov

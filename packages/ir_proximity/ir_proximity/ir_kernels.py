@@ -158,6 +158,138 @@ def ball_voltages(origins, axes, centre, radius, albedo, law, angle_lo, angle_hi
     return -1
 
 
+LOCATED, RAY_MISSED, NOT_CONVERGED, NOT_DETERMINED = 0, 1, 2, 3  # :func:`locate_ball` status
+
+
+@njit(cache=True)
+def locate_ball(
+    origins,
+    axes,
+    voltages,
+    guess,
+    radius,
+    albedo,
+    law,
+    angle_lo,
+    angle_hi,
+    iterations,
+    tol,
+    noise_sigma,
+    height_sigma,
+    axis_sigma,
+    centre,
+    covariance,
+):
+    """Locate a ball in frame 7 from the sensors' voltages with the physical model.
+
+    :meth:`ir_proximity.hand_localization.BallInHandLocalizer.locate` compiled: damped
+    Gauss-Newton on (x, y) from ``guess`` (its z held), a forward-difference Jacobian, steps of at
+    most 1 cm, then the covariance sigma_v^2 (J^T J)^-1 J^T with the effect of a ``height_sigma``
+    error on the readings added across the axis and ``axis_sigma`` along it. Fills ``centre`` (3,)
+    and ``covariance`` (3, 3). Returns (status, sensor): LOCATED, RAY_MISSED (and the sensor whose
+    ray missed), NOT_CONVERGED or NOT_DETERMINED.
+    """
+    n = origins.shape[0]
+    h = 1e-5
+    predicted = np.empty(n)
+    shifted = np.empty(n)
+    J = np.empty((n, 2))
+    r = np.empty(n)
+    trial = np.empty(3)
+    for k in range(3):
+        centre[k] = guess[k]
+    converged = False
+    for _ in range(iterations):
+        missed = ball_voltages(
+            origins, axes, centre, radius, albedo, law, angle_lo, angle_hi, predicted
+        )
+        if missed >= 0:
+            return RAY_MISSED, missed
+        for s in range(n):
+            r[s] = predicted[s] - voltages[s]
+        for j in range(2):
+            for k in range(3):
+                trial[k] = centre[k]
+            trial[j] += h
+            missed = ball_voltages(
+                origins, axes, trial, radius, albedo, law, angle_lo, angle_hi, shifted
+            )
+            if missed >= 0:
+                return RAY_MISSED, missed
+            for s in range(n):
+                J[s, j] = (shifted[s] - voltages[s] - r[s]) / h
+        a00 = a01 = a11 = g0 = g1 = 0.0
+        for s in range(n):
+            a00 += J[s, 0] * J[s, 0]
+            a01 += J[s, 0] * J[s, 1]
+            a11 += J[s, 1] * J[s, 1]
+            g0 += J[s, 0] * r[s]
+            g1 += J[s, 1] * r[s]
+        damping = 1e-9 * max(1.0, a00 + a11)
+        b00, b11 = a00 + damping, a11 + damping
+        det = b00 * b11 - a01 * a01
+        step0 = -(b11 * g0 - a01 * g1) / det
+        step1 = -(b00 * g1 - a01 * g0) / det
+        norm = math.sqrt(step0 * step0 + step1 * step1)
+        if norm > 0.01:  # at most 1 cm per iteration: stay on the ball
+            step0 *= 0.01 / norm
+            step1 *= 0.01 / norm
+        centre[0] += step0
+        centre[1] += step1
+        if norm < tol:
+            converged = True
+            break
+    if not converged:
+        return NOT_CONVERGED, -1
+    # what a height error of height_sigma does to the readings (a finite step: at the sensors'
+    # plane the first derivative is zero and the effect is of second order)
+    for k in range(3):
+        trial[k] = centre[k]
+    trial[2] += height_sigma
+    missed = ball_voltages(origins, axes, trial, radius, albedo, law, angle_lo, angle_hi, shifted)
+    if missed >= 0:
+        return RAY_MISSED, missed
+    missed = ball_voltages(
+        origins, axes, centre, radius, albedo, law, angle_lo, angle_hi, predicted
+    )
+    if missed >= 0:
+        return RAY_MISSED, missed
+    a00 = a01 = a11 = 0.0
+    for s in range(n):
+        a00 += J[s, 0] * J[s, 0]
+        a01 += J[s, 0] * J[s, 1]
+        a11 += J[s, 1] * J[s, 1]
+    det = a00 * a11 - a01 * a01
+    if det == 0.0 or not math.isfinite(det):
+        return NOT_DETERMINED, -1
+    G = np.empty((2, n))  # (J^T J)^-1 J^T
+    for s in range(n):
+        G[0, s] = (a11 * J[s, 0] - a01 * J[s, 1]) / det
+        G[1, s] = (a00 * J[s, 1] - a01 * J[s, 0]) / det
+    var = noise_sigma * noise_sigma
+    for i in range(3):
+        for j in range(3):
+            covariance[i, j] = 0.0
+    for i in range(2):
+        for j in range(2):
+            total = 0.0
+            for s in range(n):
+                dzs = shifted[s] - predicted[s]
+                for t in range(n):
+                    dzt = shifted[t] - predicted[t]
+                    noise = dzs * dzt + (var if s == t else 0.0)
+                    total += G[i, s] * noise * G[j, t]
+            covariance[i, j] = total
+    if not (
+        math.isfinite(covariance[0, 0] + covariance[0, 1] + covariance[1, 1])
+        and covariance[0, 0] > 0
+        and covariance[1, 1] > 0
+    ):
+        return NOT_DETERMINED, -1
+    covariance[2, 2] = axis_sigma * axis_sigma
+    return LOCATED, -1
+
+
 @njit(cache=True)
 def readings(
     q,
@@ -237,6 +369,24 @@ def warm_up() -> None:
         0.0,
         0.6,
         np.empty(3),
+    )
+    locate_ball(
+        np.zeros((3, 3)),
+        np.tile(np.array([0.0, 0.0, 1.0]), (3, 1)),
+        np.ones(3),
+        np.array([0.0, 0.0, 0.1]),
+        0.05,
+        1.0,
+        law,
+        0.0,
+        0.6,
+        15,
+        1e-7,
+        1e-3,
+        5e-3,
+        1.0,
+        np.empty(3),
+        np.empty((3, 3)),
     )
     for shape in (SPHERE, BOX, CYLINDER):
         readings(

@@ -259,3 +259,57 @@ def test_ball_in_hand_localization_across_the_palm_axis():
     assert np.all(np.abs(centre[:2] - true[:2]) <= 3 * np.sqrt(np.diag(cov)[:2]) + 1e-5)
     with pytest.raises(LocalizationError, match="outside the model"):
         loc.locate(readings(grasp + np.array([-0.02, 0.01, 0.0])), grasp)
+
+
+def test_the_compiled_ball_localization_gives_the_python_solve():
+    """The compiled ball localization gives the Python solve.
+
+    Pass: for 50 noisy readings of balls around the grasp point, the compiled Gauss-Newton of the
+    physical model (BallInHandLocalizer with the PhysicalIrModel) and the Python solve of the same
+    law (the model behind a plain wrapper, which takes the generic path) find the same centre to
+    1e-9 m and the same covariance to 1e-6 relative, and refuse the same readings with the same
+    reason.
+    """
+    from geograsp_core.arm_model import load_arm_model
+    from ir_proximity.hand_localization import BallInHandLocalizer
+    from ir_proximity.ray_geometry import ray_sphere
+
+    class SameLaw:
+        """The physical model's law, not recognised as the physical model (the Python path)."""
+
+        def __init__(self, model):
+            self._model = model
+            self.angle_range_deg = model.angle_range_deg
+            self.distance_range_mm = model.distance_range_mm
+
+        def voltage(self, distance_mm, alpha_deg, albedo=1.0):
+            return self._model.voltage(distance_mm, alpha_deg, albedo)
+
+    arm = load_arm_model()
+    transforms = [s.transform for s in arm.hand.ir_sensors]
+    compiled = BallInHandLocalizer(transforms, 0.0508, PHYSICAL)
+    python = BallInHandLocalizer(transforms, 0.0508, SameLaw(PHYSICAL))
+    sensor = IrSensorModel()
+    rng = np.random.default_rng(11)
+    grasp = arm.hand.grasp_point[:3, 3]
+    located = 0
+    for _ in range(50):
+        true = grasp + rng.uniform([-0.012, -0.012, -0.01], [0.012, 0.012, 0.01])
+        volts = [
+            sensor.measure(*ray_sphere(T[:3, 3], T[:3, 2], true, 0.0508), 1.0, rng)[0]
+            for T in transforms
+        ]
+        outcomes = []
+        for localizer in (compiled, python):
+            try:
+                outcomes.append(localizer.locate(volts, grasp, height_sigma=0.01))
+            except LocalizationError as exc:
+                outcomes.append(str(exc))
+        if isinstance(outcomes[0], str):
+            assert outcomes[0] == outcomes[1]
+            continue
+        (c1, cov1), (c2, cov2) = outcomes
+        assert np.allclose(c1, c2, atol=1e-9)
+        assert np.allclose(cov1, cov2, rtol=1e-6, atol=1e-15)
+        located += 1
+    assert located >= 20
