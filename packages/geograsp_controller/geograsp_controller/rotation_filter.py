@@ -8,8 +8,10 @@ white angular jerk (sigma ``jerk_sigma``), per axis filterpy's ``Q_discrete_whit
 position filters use it; a measurement is a rotation (from the markers' pose fit) with
 its 3x3 covariance (rad^2, base-frame small angles), and its innovation is Log(Z R^T).
 
-The error state's linear algebra is filterpy's KalmanFilter (predict; update with the Joseph-form
-covariance); after each update the error is moved into the nominal state and reset to zero. A
+The error state's linear algebra is filterpy's KalmanFilter's (predict; update with the
+Joseph-form covariance), compiled (:mod:`~geograsp_controller.rotation_kernels`, checked against
+filterpy in the tests); after each update the error is moved into the nominal state and reset to
+zero. A
 measurement whose normalized innovation squared (NIS) exceeds ``gate`` is refused and counted; the
 running mean of the accepted NIS (3 for a consistent filter, 3-dof innovations) tells whether the
 model fits. Units: rad, s. Without ROS.
@@ -23,9 +25,10 @@ from dataclasses import dataclass
 
 import numpy as np
 from filterpy.common import Q_discrete_white_noise
-from filterpy.kalman import KalmanFilter
 
 from geograsp_core import rotations
+
+from . import rotation_kernels as kernels
 
 
 ROTATION_JERK_SIGMA = 0.05  # rad/s^3: default white angular jerk
@@ -61,28 +64,34 @@ class RotationFilter:
         self._rejected_in_a_row = 0
         self._nis: deque[float] = deque(maxlen=config.nis_window)
         self._noise_cache: dict[float, np.ndarray] = {}
-        self._kf = KalmanFilter(dim_x=9, dim_z=3)
-        self._kf.H = np.hstack([np.eye(3), np.zeros((3, 6))])
+        self._P = np.eye(9)  # the error state's covariance
+        self._sigmas: dict[int, float] = {}  # largest sigma per block, until the next change
 
     @property
     def covariance(self) -> np.ndarray:
         """Return the error state's 9x9 covariance: dtheta, domega, dalpha."""
-        return self._kf.P.copy()
+        return self._P.copy()
 
     @property
     def angular_velocity_sigma(self) -> float:
         """Return the largest standard deviation of the angular velocity (rad/s, inf at first)."""
-        return self._largest_sigma(slice(3, 6))
+        return self._largest_sigma(3)
 
     @property
     def angular_acceleration_sigma(self) -> float:
         """Return the largest standard deviation of the angular acceleration (rad/s^2)."""
-        return self._largest_sigma(slice(6, 9))
+        return self._largest_sigma(6)
 
-    def _largest_sigma(self, block: slice) -> float:
+    def _largest_sigma(self, first: int) -> float:
+        """Return the largest standard deviation of the 3x3 covariance block from ``first``."""
         if self.rotation is None:
             return math.inf
-        return float(math.sqrt(max(np.linalg.eigvalsh(self._kf.P[block, block])[-1], 0.0)))
+        sigma = self._sigmas.get(first)
+        if sigma is None:
+            end = first + 3
+            block = self._P[first:end, first:end]
+            sigma = self._sigmas[first] = math.sqrt(max(np.linalg.eigvalsh(block)[-1], 0.0))
+        return sigma
 
     @property
     def mean_nis(self) -> float:
@@ -116,7 +125,8 @@ class RotationFilter:
         P[:3, :3] = R
         P[3:6, 3:6] = np.eye(3) * c.initial_rate_sigma**2
         P[6:, 6:] = np.eye(3) * c.initial_acceleration_sigma**2
-        self._kf.P = P
+        self._P = P
+        self._sigmas.clear()
 
     def _noise(self, dt: float) -> np.ndarray:
         """Return the 9x9 process noise of a step of ``dt`` s (kept for the last few steps)."""
@@ -137,34 +147,49 @@ class RotationFilter:
         if self.time is None or t <= self.time:
             return
         dt = t - self.time
-        w, a = self.angular_velocity, self.angular_acceleration
-        increment = rotations.exp(w * dt + 0.5 * a * dt * dt)
-        F = np.eye(9)
-        F[:3, :3] = increment  # a base-frame rotation error is carried by the step's rotation
-        F[:3, 3:6] = np.eye(3) * dt
-        F[:3, 6:] = np.eye(3) * 0.5 * dt * dt
-        F[3:6, 6:] = np.eye(3) * dt
-        Q = self._noise(dt)
-        self._kf.x = np.zeros((9, 1))
-        self._kf.predict(F=F, Q=Q)
-        self.rotation = increment @ self.rotation
-        self.angular_velocity = w + a * dt
+        self._own_state()
+        kernels.predict(
+            self.rotation,
+            self.angular_velocity,
+            self.angular_acceleration,
+            self._P,
+            dt,
+            self._noise(dt),
+        )
+        self._sigmas.clear()
         self.time = t
+
+    def _own_state(self) -> None:
+        """Give the nominal state new arrays.
+
+        The kernels change them in place, and a caller may hold the previous ones.
+        """
+        self.rotation = self.rotation.copy()
+        self.angular_velocity = self.angular_velocity.copy()
+        self.angular_acceleration = self.angular_acceleration.copy()
 
     def update(self, t: float, Z, R) -> bool:
         """Take the rotation measurement ``Z`` (3, 3) with covariance ``R`` (3, 3) at ``t``.
 
         Returns False, and counts it in :attr:`rejected`, when its NIS is above the gate.
         """
-        Z, R = np.asarray(Z, dtype=float), np.asarray(R, dtype=float)
+        Z = np.ascontiguousarray(Z, dtype=float)
+        R = np.ascontiguousarray(R, dtype=float)
         if self.rotation is None:
             self._start(t, Z, R)
             return True
         self.predict(t)
-        innovation = rotations.log(Z @ self.rotation.T)
-        S = self._kf.P[:3, :3] + R
-        nis = float(innovation @ np.linalg.solve(S, innovation))
-        if nis > self.config.gate:
+        self._own_state()
+        accepted, nis = kernels.update(
+            self.rotation,
+            self.angular_velocity,
+            self.angular_acceleration,
+            self._P,
+            Z,
+            R,
+            self.config.gate,
+        )
+        if not accepted:
             self.rejected += 1
             self._rejected_in_a_row += 1
             if self._rejected_in_a_row >= self.config.restart_after_rejections:
@@ -174,12 +199,6 @@ class RotationFilter:
                 self._nis.clear()
             return False
         self._rejected_in_a_row = 0
-        self._kf.x = np.zeros((9, 1))
-        self._kf.update(innovation.reshape(3, 1), R=R)
-        delta = self._kf.x.ravel()
-        self.rotation = rotations.exp(delta[:3]) @ self.rotation
-        self.angular_velocity = self.angular_velocity + delta[3:6]
-        self.angular_acceleration = self.angular_acceleration + delta[6:]
-        self._kf.x = np.zeros((9, 1))
+        self._sigmas.clear()
         self._nis.append(nis)
         return True

@@ -98,3 +98,82 @@ def test_the_filter_predicts_without_changing_and_restarts_when_the_motion_chang
     assert not accepted[0] and f.restarts == 1
     restarted = f.config.restart_after_rejections
     assert all(accepted[restarted:])
+
+
+class _FilterpyRotationFilter:
+    """The rotation filter's error state on filterpy's KalmanFilter, step by step: the oracle."""
+
+    def __init__(self, config: RotationFilterConfig) -> None:
+        from filterpy.kalman import KalmanFilter
+
+        self.config = config
+        self.kf = KalmanFilter(dim_x=9, dim_z=3)
+        self.kf.H = np.hstack([np.eye(3), np.zeros((3, 6))])
+        self.rotation = None
+
+    def update(self, t, Z, R) -> bool:
+        from filterpy.common import Q_discrete_white_noise
+
+        c = self.config
+        if self.rotation is None:
+            self.rotation, self.w, self.a, self.time = Z.copy(), np.zeros(3), np.zeros(3), t
+            P = np.zeros((9, 9))
+            P[:3, :3] = R
+            P[3:6, 3:6] = np.eye(3) * c.initial_rate_sigma**2
+            P[6:, 6:] = np.eye(3) * c.initial_acceleration_sigma**2
+            self.kf.P = P
+            return True
+        dt = t - self.time
+        increment = exp(self.w * dt + 0.5 * self.a * dt * dt)
+        F = np.eye(9)
+        F[:3, :3] = increment
+        F[:3, 3:6] = np.eye(3) * dt
+        F[:3, 6:] = np.eye(3) * 0.5 * dt * dt
+        F[3:6, 6:] = np.eye(3) * dt
+        per_axis = Q_discrete_white_noise(dim=3, dt=dt, var=c.jerk_sigma**2)
+        Q = np.zeros((9, 9))
+        for i in range(3):
+            idx = [i, 3 + i, 6 + i]
+            Q[np.ix_(idx, idx)] = per_axis
+        self.kf.x = np.zeros((9, 1))
+        self.kf.predict(F=F, Q=Q)
+        self.rotation, self.w, self.time = increment @ self.rotation, self.w + self.a * dt, t
+        innovation = log(Z @ self.rotation.T)
+        S = self.kf.P[:3, :3] + R
+        if float(innovation @ np.linalg.solve(S, innovation)) > c.gate:
+            return False
+        self.kf.x = np.zeros((9, 1))
+        self.kf.update(innovation.reshape(3, 1), R=R)
+        delta = self.kf.x.ravel()
+        self.rotation = exp(delta[:3]) @ self.rotation
+        self.w, self.a = self.w + delta[3:6], self.a + delta[6:]
+        return True
+
+
+def test_the_compiled_filter_steps_are_filterpys():
+    """The compiled filter steps are filterpy's.
+
+    Pass: fed 400 noisy rotation samples of a body turning with a changing rate (and a few
+    outliers), the compiled RotationFilter and the same error-state filter on filterpy's
+    KalmanFilter accept and refuse the same samples and hold the same rotation (1e-9 rad), angular
+    velocity and acceleration (1e-7 relative) and covariance (1e-7 relative) after every sample.
+    """
+    config = RotationFilterConfig(jerk_sigma=0.1)
+    compiled, oracle = RotationFilter(config), _FilterpyRotationFilter(config)
+    rng = np.random.default_rng(4)
+    R = np.diag([0.1, 0.1, 0.1]) ** 2 * 1e-2
+    refused = 0
+    for k in range(400):
+        t = 0.001 * k
+        true = exp(np.array([0.3 * t * t, 1.5 * t, -0.5]))
+        Z = exp(rng.normal(0.0, 0.01, 3)) @ true
+        if k % 97 == 50:
+            Z = exp(np.array([0.5, 0.0, 0.0])) @ Z  # an outlier the gate refuses
+        accepted = compiled.update(t, Z, R)
+        assert accepted == oracle.update(t, Z, R)
+        refused += not accepted
+        assert np.linalg.norm(log(compiled.rotation.T @ oracle.rotation)) < 1e-9
+        assert np.allclose(compiled.angular_velocity, oracle.w, rtol=1e-7, atol=1e-9)
+        assert np.allclose(compiled.angular_acceleration, oracle.a, rtol=1e-7, atol=1e-8)
+        assert np.allclose(compiled.covariance, oracle.kf.P, rtol=1e-7, atol=1e-14)
+    assert refused >= 3

@@ -16,6 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from . import rigid_body_kernels as kernels
 from .errors import GeograspError
 from .rotations import skew
 
@@ -39,15 +40,7 @@ class PoseFit:
     rms: float  # m, residual distance RMS of the visible markers
 
 
-def fit_pose(
-    model: np.ndarray, measured: np.ndarray, noise_sigma: float, collinear_tolerance: float = 1e-3
-) -> PoseFit:
-    """Fit the pose of the body whose marker model is ``model`` (n, 3) to ``measured`` (n, 3).
-
-    Rows of ``measured`` with a NaN are hidden markers. ``noise_sigma``: the tracker's noise per
-    axis (m), for the covariance. Raises :class:`PoseNotDetermined` when fewer than three markers
-    are visible, or when they lie within ``collinear_tolerance`` m of one line.
-    """
+def _checked(model, measured, noise_sigma: float) -> tuple[np.ndarray, np.ndarray]:
     model = np.asarray(model, dtype=float)
     measured = np.asarray(measured, dtype=float)
     if model.ndim != 2 or model.shape[1] != 3 or measured.shape != model.shape:
@@ -56,6 +49,48 @@ def fit_pose(
         )
     if not (np.isfinite(noise_sigma) and noise_sigma > 0):
         raise ValueError(f"noise_sigma must be a positive number of m, got {noise_sigma}")
+    return model, measured
+
+
+def fit_pose(
+    model: np.ndarray, measured: np.ndarray, noise_sigma: float, collinear_tolerance: float = 1e-3
+) -> PoseFit:
+    """Fit the pose of the body whose marker model is ``model`` (n, 3) to ``measured`` (n, 3).
+
+    Rows of ``measured`` with a NaN are hidden markers. ``noise_sigma``: the tracker's noise per
+    axis (m), for the covariance. Raises :class:`PoseNotDetermined` when fewer than three markers
+    are visible, or when they lie within ``collinear_tolerance`` m of one line. Runs compiled
+    (:func:`geograsp_core.rigid_body_kernels.fit`); :func:`fit_pose_reference` is the same fit in
+    numpy.
+    """
+    model, measured = _checked(model, measured, noise_sigma)
+    R, t, covariance = np.empty((3, 3)), np.empty(3), np.empty((6, 6))
+    status, count, rms = kernels.fit(
+        np.ascontiguousarray(model),
+        np.ascontiguousarray(measured),
+        float(noise_sigma),
+        float(collinear_tolerance),
+        R,
+        t,
+        covariance,
+    )
+    if status == kernels.TOO_FEW:
+        raise PoseNotDetermined(
+            f"{count} of {len(model)} markers visible: a pose needs at least 3", count
+        )
+    if status == kernels.COLLINEAR:
+        raise PoseNotDetermined(
+            f"the {count} visible markers lie on one line: the rotation about it is not seen",
+            count,
+        )
+    return PoseFit(R, t, covariance, count, rms)
+
+
+def fit_pose_reference(
+    model: np.ndarray, measured: np.ndarray, noise_sigma: float, collinear_tolerance: float = 1e-3
+) -> PoseFit:
+    """:func:`fit_pose` in numpy: the reference its compiled kernel is tested against."""
+    model, measured = _checked(model, measured, noise_sigma)
     seen = np.all(np.isfinite(measured), axis=1)
     count = int(seen.sum())
     if count < 3:

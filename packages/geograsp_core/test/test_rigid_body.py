@@ -103,3 +103,36 @@ def test_the_rotation_log_matches_scipy_everywhere_and_symmetric_copies_are_near
         copies = [angle_between(frame @ about_z(2 * math.pi * k / 3), target) for k in range(3)]
         chosen = nearest_symmetric(frame, target, 3)
         assert math.isclose(angle_between(chosen, target), min(copies))
+
+
+def test_the_compiled_fit_gives_the_numpy_fit():
+    """The compiled fit gives the numpy fit.
+
+    Pass: over 300 random poses with noise and up to two of four markers hidden, fit_pose (the
+    compiled kernel) and fit_pose_reference give the same rotation, position and rms to 1e-12 and
+    the same covariance to 1e-9 relative, or refuse the same samples with the same reason.
+    """
+    from geograsp_core.rigid_body import fit_pose_reference
+
+    rng = np.random.default_rng(3)
+    fitted = 0
+    for _ in range(300):
+        R = Rotation.random(random_state=rng).as_matrix()
+        hidden = rng.choice(4, size=int(rng.integers(0, 3)), replace=False)
+        z = _observe(rng, R, rng.uniform(-1, 1, 3), hidden=hidden)
+        outcomes = []
+        for fit in (fit_pose, fit_pose_reference):
+            try:
+                outcomes.append(fit(MODEL, z, NOISE))
+            except PoseNotDetermined as exc:
+                outcomes.append(str(exc))
+        if isinstance(outcomes[0], str):
+            assert outcomes[0] == outcomes[1]
+            continue
+        got, want = outcomes
+        assert np.allclose(got.rotation, want.rotation, atol=1e-12)
+        assert np.allclose(got.position, want.position, atol=1e-12)
+        assert np.allclose(got.covariance, want.covariance, rtol=1e-9, atol=1e-20)
+        assert got.visible == want.visible and got.rms == pytest.approx(want.rms, abs=1e-12)
+        fitted += 1
+    assert fitted > 150  # about a third hide two markers: some of those are refused
