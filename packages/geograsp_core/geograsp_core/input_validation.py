@@ -113,22 +113,7 @@ class InputValidator:
             c = [float(v) for v in covariance]
             if len(c) != 9 or not all(math.isfinite(v) for v in c):
                 return self._reject(f"{source}: covariance not finite")
-            a, b, d, e, f, i = c[0], c[1], c[2], c[4], c[5], c[8]
-            symmetric = (
-                abs(b - c[3]) <= 1e-12 and abs(d - c[6]) <= 1e-12 and abs(f - c[7]) <= 1e-12
-            )
-            # positive semi-definite: every principal minor >= 0 (small negative rounding allowed)
-            tol = -1e-18
-            minors = (
-                a,
-                e,
-                i,
-                a * e - b * b,
-                a * i - d * d,
-                e * i - f * f,
-                a * (e * i - f * f) - b * (b * i - f * d) + d * (b * f - e * d),
-            )
-            if not symmetric or min(minors) < tol:
+            if not _symmetric_psd3(c, 1e-12):
                 return self._reject(f"{source}: covariance not symmetric positive semi-definite")
         if now is not None and math.isfinite(now):
             if stamp < now - lim.max_age:
@@ -197,11 +182,14 @@ class InputValidator:
         reason = self.quaternion(xyzw)
         if reason:
             return reason
-        c = np.asarray(pose_covariance, dtype=float)
-        if c.size != 36 or not math.isfinite(float(c.sum())):
+        try:
+            c = np.asarray(pose_covariance, dtype=float).ravel().tolist()
+        except (TypeError, ValueError):
+            c = []
+        if len(c) != 36 or not math.isfinite(sum(c)):
             return self._reject("orientation: covariance not finite")
-        block = c.reshape(6, 6)[3:, 3:]
-        if float(np.abs(block - block.T).max()) > 1e-15 or np.linalg.eigvalsh(block)[0] < -1e-18:
+        block = [c[21], c[22], c[23], c[27], c[28], c[29], c[33], c[34], c[35]]
+        if not _symmetric_psd3(block, 1e-15):
             return self._reject("orientation: covariance not symmetric positive semi-definite")
         return None
 
@@ -239,3 +227,27 @@ class InputValidator:
         if not all(math.isfinite(v) for v in q) or not all(math.isfinite(v) for v in qd):
             return JointStateCheck.refused(self._reject("joint_state: NaN or inf"))
         return JointStateCheck(np.array(q, dtype=float), np.array(qd, dtype=float))
+
+
+def _symmetric_psd3(c: list[float], tolerance: float) -> bool:
+    """Return whether the 3x3 matrix of the 9 row-major values ``c`` is symmetric PSD.
+
+    Symmetric within ``tolerance``; positive semi-definite: every principal minor >= 0 (a small
+    negative rounding allowed). Plain floats: this runs for every sample.
+    """
+    a, b, d, e, f, i = c[0], c[1], c[2], c[4], c[5], c[8]
+    if abs(b - c[3]) > tolerance or abs(d - c[6]) > tolerance or abs(f - c[7]) > tolerance:
+        return False
+    tol = -1e-18
+    return (
+        min(
+            a,
+            e,
+            i,
+            a * e - b * b,
+            a * i - d * d,
+            e * i - f * f,
+            a * (e * i - f * f) - b * (b * i - f * d) + d * (b * f - e * d),
+        )
+        >= tol
+    )

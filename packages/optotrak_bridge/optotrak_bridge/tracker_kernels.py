@@ -12,6 +12,7 @@ import math
 import numpy as np
 from numba import njit
 
+from geograsp_core import rigid_body_kernels
 from geograsp_core.kinematics_kernels import frames
 
 
@@ -57,6 +58,83 @@ def sample(
         for c in range(3):
             along = u[r] * u[c]
             cov_out[r, c] = var_along * along + var_across * ((1.0 if r == c else 0.0) - along)
+    return True
+
+
+@njit(cache=True)
+def _quaternion(m, out):
+    """Write the unit quaternion (x, y, z, w; w >= 0) of rotation matrix m into ``out``.
+
+    As :func:`geograsp_core.transforms.matrix_to_quaternion`.
+    """
+    trace = m[0, 0] + m[1, 1] + m[2, 2]
+    if trace > 0.0:
+        s = 2.0 * math.sqrt(trace + 1.0)
+        w, x = 0.25 * s, (m[2, 1] - m[1, 2]) / s
+        y, z = (m[0, 2] - m[2, 0]) / s, (m[1, 0] - m[0, 1]) / s
+    elif m[0, 0] > m[1, 1] and m[0, 0] > m[2, 2]:
+        s = 2.0 * math.sqrt(1.0 + m[0, 0] - m[1, 1] - m[2, 2])
+        w, x = (m[2, 1] - m[1, 2]) / s, 0.25 * s
+        y, z = (m[0, 1] + m[1, 0]) / s, (m[0, 2] + m[2, 0]) / s
+    elif m[1, 1] > m[2, 2]:
+        s = 2.0 * math.sqrt(1.0 + m[1, 1] - m[0, 0] - m[2, 2])
+        w, x = (m[0, 2] - m[2, 0]) / s, (m[0, 1] + m[1, 0]) / s
+        y, z = 0.25 * s, (m[1, 2] + m[2, 1]) / s
+    else:
+        s = 2.0 * math.sqrt(1.0 + m[2, 2] - m[0, 0] - m[1, 1])
+        w, x = (m[1, 0] - m[0, 1]) / s, (m[0, 2] + m[2, 0]) / s
+        y, z = (m[1, 2] + m[2, 1]) / s, 0.25 * s
+    if w < 0.0:
+        x, y, z, w = -x, -y, -z, -w
+    out[0], out[1], out[2], out[3] = x, y, z, w
+
+
+@njit(cache=True)
+def sample_body(
+    centre,
+    quat,
+    model,
+    noise,
+    visible,
+    noise_sigma,
+    positions,
+    fit_position,
+    fit_quaternion,
+    pose_covariance,
+):
+    """Observe every marker of a rigid body and fit its pose.
+
+    The markers of ``model`` (n, 3, object frame: the stick's, then the body's) at the body's
+    pose (``centre``, ``quat`` x, y, z, w), seen with ``noise`` (n, 3) where ``visible``, NaN
+    elsewhere, into ``positions`` (n, 3); then the rigid fit of
+    :func:`geograsp_core.rigid_body_kernels.fit` with ``noise_sigma`` (m) into ``fit_position``,
+    ``fit_quaternion`` and ``pose_covariance`` (6, 6). Returns whether the markers fixed the pose.
+    """
+    norm = math.sqrt(quat[0] ** 2 + quat[1] ** 2 + quat[2] ** 2 + quat[3] ** 2)
+    x, y, z, w = quat[0] / norm, quat[1] / norm, quat[2] / norm, quat[3] / norm
+    R = np.empty((3, 3))
+    R[0, 0], R[0, 1], R[0, 2] = 1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)
+    R[1, 0], R[1, 1], R[1, 2] = 2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)
+    R[2, 0], R[2, 1], R[2, 2] = 2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)
+    for k in range(model.shape[0]):
+        for r in range(3):
+            if visible[k]:
+                positions[k, r] = (
+                    centre[r]
+                    + R[r, 0] * model[k, 0]
+                    + R[r, 1] * model[k, 1]
+                    + R[r, 2] * model[k, 2]
+                    + noise[k, r]
+                )
+            else:
+                positions[k, r] = math.nan
+    rotation = np.empty((3, 3))
+    status, _, _ = rigid_body_kernels.fit(
+        model, positions, noise_sigma, 1e-3, rotation, fit_position, pose_covariance
+    )
+    if status != rigid_body_kernels.FITTED:
+        return False
+    _quaternion(rotation, fit_quaternion)
     return True
 
 
@@ -169,6 +247,19 @@ def warm_up() -> None:
         np.ones((2, 3)) * 0.5,
         np.full(2, 0.05),
         np.empty(2, dtype=np.bool_),
+    )
+    model = np.array([[0.0, 0.0, 0.15], [0.0, 0.0, 0.25], [0.05, 0.0, 0.0]])
+    sample_body(
+        np.zeros(3),
+        np.array([0.0, 0.0, 0.0, 1.0]),
+        model,
+        np.zeros((3, 3)),
+        np.ones(3, dtype=np.bool_),
+        1e-4,
+        np.empty((3, 3)),
+        np.empty(3),
+        np.empty(4),
+        np.empty((6, 6)),
     )
     dh = np.zeros((4, 7))
     dh[2] = 1.0

@@ -12,7 +12,8 @@ Markers on the ball's stick, seen by a three-receiver camera bar.
   invalid).
 - A body can carry more markers (``body_markers``, in the object frame). With three or more
   visible markers not on one line the sample is a rigid body's pose: the stick's and the body's
-  markers fitted to their model (:func:`geograsp_core.rigid_body.fit_pose`), with its 6x6
+  markers fitted to their model (:func:`geograsp_core.rigid_body.fit_pose`, compiled here with
+  the markers' sampling: :func:`~optotrak_bridge.tracker_kernels.sample_body`), with its 6x6
   covariance; otherwise the orientation is reported as not determined, never guessed.
 Lengths in m, in the base frame.
 """
@@ -24,8 +25,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from geograsp_core.arm_model import ArmModel
-from geograsp_core.rigid_body import PoseNotDetermined, fit_pose
-from geograsp_core.transforms import matrix_to_quaternion, quaternion_to_matrix
+from geograsp_core.transforms import quaternion_to_matrix
 
 from . import tracker_kernels as kernels
 from .arm_geometry import hand_segments
@@ -155,21 +155,29 @@ class OptotrakModel:
         )
         if not len(self._body):
             return TrackerSample(positions, visible, centre_est, bool(valid), covariance)
-        R = quaternion_to_matrix(*orientation_xyzw)
-        body = np.asarray(centre, dtype=float) + self._body @ R.T + noise[n:]
-        body[~visible[n:]] = np.nan
-        positions = np.vstack([positions, body])
-        try:
-            fit = fit_pose(self.model, positions, max(self.config.noise_sigma, 1e-9))
-        except PoseNotDetermined:
-            return TrackerSample(positions, visible, centre_est, bool(valid), covariance)
-        return TrackerSample(
-            positions,
+        # the body: every marker seen and fitted in one compiled call (at the tracker's 1 kHz)
+        markers, position, quaternion = np.empty((len(self.model), 3)), np.empty(3), np.empty(4)
+        pose_covariance = np.empty((6, 6))
+        if not kernels.sample_body(
+            np.asarray(centre, dtype=float),
+            np.asarray(orientation_xyzw, dtype=float),
+            self.model,
+            noise,
             visible,
-            fit.position,
+            max(self.config.noise_sigma, 1e-9),
+            markers,
+            position,
+            quaternion,
+            pose_covariance,
+        ):  # too few markers seen, or on one line: the orientation is not determined
+            return TrackerSample(markers, visible, centre_est, bool(valid), covariance)
+        return TrackerSample(
+            markers,
+            visible,
+            position,
             True,
-            fit.covariance[:3, :3],
-            np.array(matrix_to_quaternion(fit.rotation), dtype=float),
+            pose_covariance[:3, :3].copy(),
+            quaternion,
             True,
-            fit.covariance,
+            pose_covariance,
         )

@@ -176,3 +176,44 @@ def test_a_rigid_body_is_seen_with_its_orientation_and_a_consistent_covariance()
     b = model.sample(centre, IDENTITY, None, rng=np.random.default_rng(7),
                      visible=np.array([True, True, False, False]))  # fmt: skip
     assert np.array_equal(a.centre, b.centre) and not a.orientation_valid
+
+
+def test_the_compiled_body_sample_gives_the_numpy_markers_and_fit():
+    """The compiled body sample gives the numpy markers and fit.
+
+    Pass: for 200 random body orientations, noise draws and visibility masks, the markers, the
+    fitted pose (position, quaternion) and its 6x6 covariance of OptotrakModel.sample equal those
+    of the numpy composition (markers R m + c + noise, fit_pose_reference, matrix_to_quaternion) to
+    1e-12 (covariance 1e-9 relative), and it refuses the same masks.
+    """
+    from scipy.spatial.transform import Rotation
+
+    from geograsp_core.rigid_body import PoseNotDetermined, fit_pose_reference
+    from geograsp_core.transforms import matrix_to_quaternion, quaternion_to_matrix
+
+    model = OptotrakModel(
+        TrackerConfig(occlusion=False, body_markers=BODY), ARM, np.random.default_rng(0)
+    )
+    rng = np.random.default_rng(9)
+    fitted = 0
+    for _ in range(200):
+        quat = Rotation.random(random_state=rng).as_quat()
+        visible = rng.random(4) > 0.2
+        centre = rng.uniform(0.3, 0.7, 3)
+        seed = int(rng.integers(1 << 30))
+        sample = model.sample(centre, quat, None, visible, rng=np.random.default_rng(seed))
+        noise = np.random.default_rng(seed).normal(0.0, 1e-4, size=(4, 3))
+        markers = centre + model.model @ quaternion_to_matrix(*quat).T + noise
+        markers[~visible] = np.nan
+        assert np.allclose(sample.positions, markers, atol=1e-12, equal_nan=True)
+        try:
+            fit = fit_pose_reference(model.model, markers, 1e-4)
+        except PoseNotDetermined:
+            assert not sample.orientation_valid
+            continue
+        assert sample.orientation_valid
+        assert np.allclose(sample.centre, fit.position, atol=1e-12)
+        assert np.allclose(sample.orientation, matrix_to_quaternion(fit.rotation), atol=1e-12)
+        assert np.allclose(sample.pose_covariance, fit.covariance, rtol=1e-9, atol=1e-20)
+        fitted += 1
+    assert fitted > 100
