@@ -12,10 +12,12 @@ For each family (``geograsp_evaluation.families``) and seed it runs, side by sid
   replaying those commands over the same simulated span (``replay_physics``): the floor the trial
   stands on.
 
-The two alternate which goes first from seed to seed, so that a machine whose speed drifts slows
-both alike. For the default scenario (``config/scenarios/parabola.yaml``, its own seed, its whole
-duration) it also runs **graph**: ``run.py`` in lockstep with recording on, from the moment the
-graph is connected to the end.
+Each seed's trial runs once untimed first (its commands for the bare replay, and every compiled
+kernel loaded from numba's cache, as in a campaign's steady state); the timed trial and the bare
+replay then alternate which goes first from seed to seed, so that a machine whose speed drifts
+slows both alike. For the default scenario (``config/scenarios/parabola.yaml``, its own seed, its
+whole duration) it also runs **graph**: ``run.py`` in lockstep with recording on, from the moment
+the graph is connected to the end.
 
 It prints CPU s and wall s per simulated s for each way (medians over the seeds), and the two
 ratios the project is judged by: trial / bare in CPU (per family; the median of the per-seed
@@ -60,15 +62,15 @@ def trial_and_bare(scenario, seed, config, arm, bare_first: bool, stop_at_end: b
             scenario, seed, config, arm=arm, stop_at_end=stop_at_end, keep_commands=True
         )
 
-    if bare_first:  # the bare replay needs the trial's commands: a warm-up trial first
-        result = trial()
-    result, trial_cpu, trial_wall = _timed(trial)
+    result = trial()  # untimed: the commands for the bare replay, and every kernel loaded
+    if not bare_first:
+        result, trial_cpu, trial_wall = _timed(trial)
     steps = round(result.sim_time * config.physics_rate)
     commands = result.extra["commands"]
     sim, bare_cpu, bare_wall = _timed(
         lambda: replay_physics(scenario, commands, steps, config, arm=arm)
     )
-    if not bare_first:
+    if bare_first:
         result, trial_cpu, trial_wall = _timed(trial)
     span = result.sim_time
     return {
