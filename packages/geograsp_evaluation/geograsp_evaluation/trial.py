@@ -267,7 +267,7 @@ def run_trial(
     steps = int(round(duration / clock.dt))
     joint_names = tuple(arm.joint_names)
     cycle_times: list[float] = []
-    peak_v = peak_tau = 0.0
+    peak_speed, peak_effort = np.zeros(len(joint_names)), np.zeros(len(joint_names))  # |qd|, |tau|
     violations = nonfinite = 0
     max_step, last_desired = 0.0, None
     true_contact = None
@@ -285,26 +285,8 @@ def run_trial(
                 )
                 ir.observe(state.step, state.q, state.object_position, state.object_orientation)
             now_ns = clock.ns(step)
-            poses = [
-                PoseInput(
-                    d.stamp_ns,
-                    d.sample.valid,
-                    tuple(float(v) for v in d.sample.centre),
-                    d.sample.covariance.ravel().tolist(),
-                    (
-                        tuple(float(v) for v in d.sample.orientation)
-                        if d.sample.orientation_valid
-                        else None
-                    ),
-                    (
-                        d.sample.pose_covariance.ravel().tolist()
-                        if d.sample.orientation_valid
-                        else None
-                    ),
-                )
-                for d in bridge.release(now_ns)
-            ]
-            _, fix = ir.release(now_ns)
+            poses = [_pose_input(d.stamp_ns, d.sample) for d in bridge.release(now_ns)]
+            _, fix = ir.release(now_ns, readings=False)  # nobody publishes the readings here
             fixes = (
                 []
                 if fix is None
@@ -312,7 +294,7 @@ def run_trial(
                     PoseInput(
                         fix.stamp_ns,
                         True,
-                        tuple(float(v) for v in fix.position),
+                        tuple(fix.position.tolist()),
                         fix.covariance.ravel().tolist(),
                     )
                 ]
@@ -372,8 +354,8 @@ def run_trial(
             for _ in range(min(schedule.next_barrier(step), steps) - step):
                 sim.advance()
                 state = sim.arm_state()
-                peak_v = max(peak_v, float(np.max(np.abs(state.velocity) / vmax)))
-                peak_tau = max(peak_tau, float(np.max(np.abs(state.effort) / arm.max_effort)))
+                np.maximum(peak_speed, np.abs(state.velocity), out=peak_speed)
+                np.maximum(peak_effort, np.abs(state.effort), out=peak_effort)
                 frame.append(sim.state())
             step = sim.step
         held = cell.object_in_hand()
@@ -406,8 +388,8 @@ def run_trial(
         angular_velocity_error=contact.angular_velocity_error if contact else math.nan,
         cycle_time_p50=float(np.median(times)),
         cycle_time_p99=float(np.percentile(times, 99)),
-        peak_joint_velocity_ratio=peak_v,
-        peak_torque_ratio=peak_tau,
+        peak_joint_velocity_ratio=float(np.max(peak_speed / vmax)),
+        peak_torque_ratio=float(np.max(peak_effort / arm.max_effort)),
         limit_violations=violations,
         nonfinite_setpoints=nonfinite,
         max_desired_step=max_step,
@@ -422,6 +404,19 @@ def run_trial(
         sim_time=sim_time,
         wall_time=time.perf_counter() - wall0,
         extra={"held_at_end": held, **({"commands": commands} if keep_commands else {})},
+    )
+
+
+def _pose_input(stamp_ns: int, sample) -> PoseInput:
+    """Return the control cycle's input of one OPTOTRAK sample (what the node's message holds)."""
+    oriented = sample.orientation_valid
+    return PoseInput(
+        stamp_ns,
+        sample.valid,
+        tuple(sample.centre.tolist()),
+        sample.covariance.ravel().tolist(),
+        tuple(sample.orientation.tolist()) if oriented else None,
+        sample.pose_covariance.ravel().tolist() if oriented else None,
     )
 
 

@@ -116,7 +116,7 @@ class IrSampler:
         self.sample_every = clock.steps_in(1.0 / config.sample_rate, "sample_rate")
         self.noise = StepNoise(seed, NOISE_STREAM)
         self._latency_ns = round(config.latency * NS_PER_S)
-        self._pending: deque[IrReading] = deque()
+        self._pending: deque[tuple] = deque()  # (step, q, position, orientation) to read
         self.localizer = None
         if config.localize and obj.shape == "ball":
             self.localizer = BallInHandLocalizer(
@@ -133,11 +133,18 @@ class IrSampler:
     def observe(self, step: int, q: np.ndarray, position: np.ndarray, orientation) -> None:
         """Observe the simulator's state at ``step`` (called for every physics step, in order).
 
-        Read if due (the compiled :func:`~ir_proximity.ir_kernels.readings`: rays, sensor law,
-        noise).
+        Keeps the state of a step due for a reading; the reading itself is computed when it is
+        released (its noise is drawn from the step, so when does not matter).
         """
         if step % self.sample_every:
             return
+        self._pending.append((step, q, position, orientation))
+
+    def _read(self, step: int, q, position, orientation) -> IrReading:
+        """Return the reading of ``step``: the compiled :func:`~ir_proximity.ir_kernels.readings`.
+
+        Rays, sensor law, and noise drawn from (seed, "ir_proximity", step).
+        """
         obj = self.obj
         rotation = self._identity if obj.shape == "ball" else quaternion_to_matrix(*orientation)
         noise = self.noise.at(step).normal(0.0, self.config.noise_sigma, len(self.transforms))
@@ -162,27 +169,32 @@ class IrSampler:
             in_range,
             flange,
         )
-        self._pending.append(
-            IrReading(
-                self.clock.ns(step),
-                volts.astype(np.float32),
-                tuple(bool(v) for v in in_range),
-                flange,
-            )
+        return IrReading(
+            self.clock.ns(step), volts.astype(np.float32), tuple(in_range.tolist()), flange
         )
 
-    def release(self, now_ns: int) -> tuple[list[IrReading], IrFix | None]:
+    def release(
+        self, now_ns: int, readings: bool = True
+    ) -> tuple[list[IrReading], IrFix | None]:
         """Return the readings delivered by ``now_ns`` and the ball localized from the newest.
 
         The readings delivered by ``now_ns`` (oldest first) and the ball localized from the newest
         of them (None when there is none, the object is not a ball, or the readings do not
-        determine it).
+        determine it). ``readings`` False: only the fix is wanted (the in-process trial, where
+        nobody publishes the readings): only the newest reading is computed, and [] returned.
         """
-        out = []
+        due = []
         pending = self._pending
-        while pending and pending[0].stamp_ns + self._latency_ns <= now_ns:
-            out.append(pending.popleft())
-        fix = self.localize(out[-1]) if out and self.localizer is not None else None
+        latency = self._latency_ns
+        while pending and self.clock.ns(pending[0][0]) + latency <= now_ns:
+            due.append(pending.popleft())
+        if readings:
+            out = [self._read(*state) for state in due]
+            newest = out[-1] if out else None
+        else:
+            out = []
+            newest = self._read(*due[-1]) if due and self.localizer is not None else None
+        fix = self.localize(newest) if newest is not None and self.localizer is not None else None
         return out, fix
 
     def localize(self, reading: IrReading) -> IrFix | None:

@@ -57,6 +57,12 @@ class TrackerSample:
     pose_covariance: np.ndarray = field(default_factory=lambda: np.full((6, 6), np.nan))
 
 
+# what a sample without a fitted pose carries (shared, read-only: one per sample cost 4 us)
+_NO_ORIENTATION = np.array([0.0, 0.0, 0.0, 1.0])
+_NO_POSE_COVARIANCE = np.full((6, 6), np.nan)
+_NO_ORIENTATION.flags.writeable = _NO_POSE_COVARIANCE.flags.writeable = False
+
+
 class OptotrakModel:
     def __init__(self, config: TrackerConfig, arm: ArmModel, rng: np.random.Generator) -> None:
         if len(config.marker_distances) < 2:
@@ -154,7 +160,16 @@ class OptotrakModel:
             covariance,
         )
         if not len(self._body):
-            return TrackerSample(positions, visible, centre_est, bool(valid), covariance)
+            return TrackerSample(
+                positions,
+                visible,
+                centre_est,
+                bool(valid),
+                covariance,
+                _NO_ORIENTATION,
+                False,
+                _NO_POSE_COVARIANCE,
+            )
         # the body: every marker seen and fitted in one compiled call (at the tracker's 1 kHz)
         markers, position, quaternion = np.empty((len(self.model), 3)), np.empty(3), np.empty(4)
         pose_covariance = np.empty((6, 6))
@@ -170,7 +185,16 @@ class OptotrakModel:
             quaternion,
             pose_covariance,
         ):  # too few markers seen, or on one line: the orientation is not determined
-            return TrackerSample(markers, visible, centre_est, bool(valid), covariance)
+            return TrackerSample(
+                markers,
+                visible,
+                centre_est,
+                bool(valid),
+                covariance,
+                _NO_ORIENTATION,
+                False,
+                _NO_POSE_COVARIANCE,
+            )
         return TrackerSample(
             markers,
             visible,
