@@ -171,6 +171,24 @@ def measurement_covariance(C, sigma2, R, W):
     return (R[0, 0] + R[1, 1] + R[2, 2]) / 3.0
 
 
+@njit(cache=True)
+def fuse(x, P, F, Q, C, sigma2, z, gate_filter, gate, nis, R, W):
+    """Fuse one sample into the bank in one call.
+
+    :func:`measurement_covariance`, :func:`predict` over the step of ``F`` and ``Q`` (skipped when
+    ``F`` is None), then :func:`gate_and_update`.
+
+    Returns (status, d2, innovation norm): status -1 when the covariance is singular (nothing
+    changed), 0 gated out (predicted only), 1 accepted.
+    """
+    if measurement_covariance(C, sigma2, R, W) < 0:
+        return -1, np.inf, 0.0
+    if F is not None:
+        predict(x, P, F, Q)
+    accepted, d2, norm = gate_and_update(x, P, z, R, gate_filter, gate, nis)
+    return (1 if accepted else 0), d2, norm
+
+
 def warm_up() -> None:
     """Compile (or load from the on-disk cache) every kernel of this module."""
     x = np.zeros((3, 9))
@@ -179,3 +197,18 @@ def warm_up() -> None:
     predict(x, P, F, np.zeros((3, 9, 9)))
     gate_and_update(x, P, np.zeros(3), np.eye(3), 0, 16.0, np.zeros(3))
     measurement_covariance(np.eye(3).ravel(), 1e-8, np.empty((3, 3)), np.empty((3, 3)))
+    for transition in (F, None):
+        fuse(
+            x,
+            P,
+            transition,
+            np.zeros((3, 9, 9)),
+            np.eye(3).ravel(),
+            1e-8,
+            np.zeros(3),
+            0,
+            16.0,
+            np.zeros(3),
+            np.empty((3, 3)),
+            np.empty((3, 3)),
+        )

@@ -379,29 +379,42 @@ class ObjectEstimator:
             if covariance is None
             else np.asarray(covariance, dtype=float).reshape(9)
         )
-        variance = kernels.measurement_covariance(C, sigma2, R, W)
-        if variance < 0:
-            self.invalid += 1
-            return False
-        if self.time is None:
-            self._start(t, z, R)
-            return True
-        if t < self.time - 1e-9:
+        bank = self.filters
+        if self.time is not None and t >= self.time - 1e-9:
+            # the usual sample: covariance, prediction and update in one compiled call
+            dt = t - self.time
+            F, Q = self._model(dt) if dt > 0 else (None, None)
+            status, _d2, innovation_norm = kernels.fuse(
+                bank.x, bank.P, F, Q, C, sigma2, z, FAST, self.config.gate_chi2, bank.nis, R, W
+            )
+            if status < 0:
+                self.invalid += 1
+                return False
+            if dt > 0:
+                self.time += dt
+            accepted = status == 1
+        else:
+            variance = kernels.measurement_covariance(C, sigma2, R, W)
+            if variance < 0:
+                self.invalid += 1
+                return False
+            if self.time is None:
+                self._start(t, z, R)
+                return True
             lag = self.time - t
             if lag > max_lag:
                 self.invalid += 1  # older than the filter: out of order, not used
                 return False
             # a slightly late sample (another sensor's batching): carry it to the filter's time
             # along the estimated motion, its noise grown by the velocity uncertainty over the lag
-            x = self.filters.x[FAST]
+            x = bank.x[FAST]
             z = z + x[1::3] * lag + 0.5 * x[2::3] * lag * lag
-            R = R + self.filters.P[FAST, 1::3, 1::3] * lag * lag
+            R = R + bank.P[FAST, 1::3, 1::3] * lag * lag
             W = np.linalg.inv(R)
             t = self.time
-        self._predict(t - self.time)
-        accepted, _d2, innovation_norm = self.filters.gate_and_update(
-            z, R, FAST, self.config.gate_chi2
-        )
+            accepted, _d2, innovation_norm = bank.gate_and_update(
+                z, R, FAST, self.config.gate_chi2
+            )
         if not accepted:
             self.rejected += 1
             self._rejected_streak += 1
