@@ -39,6 +39,7 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
 
+from geograsp_bringup.runner import process_cpu  # noqa: E402
 from geograsp_core.arm_model import load_arm_model  # noqa: E402
 from geograsp_core.scenario import load_scenario  # noqa: E402
 from geograsp_evaluation.families import FAMILIES, sample_trial, trial_seed  # noqa: E402
@@ -127,7 +128,7 @@ def graph_run(scenario_path: Path, compose: bool | None) -> dict:
         raise RuntimeError("run.py wrote no report:\n" + "".join(output[-20:]))
     data = json.loads(report.read_text())
     sim = data["sim_time_s"]
-    cpu = sum(node["cpu_s"] for node in data["nodes"].values()) - at_connect
+    cpu = sum(p["cpu_s"] for p in process_cpu(data).values()) - at_connect
     return {
         "result": data["result"],
         "sim_s": sim,

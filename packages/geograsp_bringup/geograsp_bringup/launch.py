@@ -3,7 +3,9 @@
 ros2launch is not available from the pip wheels; this is the part of it the project needs: each
 node runs as ``python -m <module> --ros-args --params-file config/<node>.yaml -p ...`` on a given
 ROS_DOMAIN_ID, its output is prefixed with its name, its ``GEOGRASP_STATS`` line is parsed, and it
-is stopped with SIGINT, then SIGTERM, then SIGKILL.
+is stopped with SIGINT, then SIGTERM, then SIGKILL. Composed (:data:`COMPOSED`), several nodes run
+in one process (:mod:`geograsp_bringup.container`), each with the arguments it would have had on
+its own command line.
 """
 
 from __future__ import annotations
@@ -28,25 +30,40 @@ from geograsp_ros.node_runtime import PARENT_PID_ENV, STATS_PREFIX
 @dataclass(frozen=True)
 class NodeSpec:
     name: str
-    module: str
+    module: str  # its process: python -m module
     params_file: str | None  # in config/, or None
+    node_class: str = ""  # in ``module``: what a container builds
 
 
 # The graph, in start order (consumers first, the simulator last so nothing it publishes is
 # missed).
 GRAPH: tuple[NodeSpec, ...] = (
-    NodeSpec("recorder", "geograsp_recorder.recorder_node", None),
+    NodeSpec("recorder", "geograsp_recorder.recorder_node", None, "RecorderNode"),
     NodeSpec(
-        "geograsp_controller", "geograsp_controller.controller_node", "geograsp_controller.yaml"
+        "geograsp_controller",
+        "geograsp_controller.controller_node",
+        "geograsp_controller.yaml",
+        "GeograspControllerNode",
     ),
-    NodeSpec("ir_proximity", "ir_proximity.ir_node", "ir_proximity.yaml"),
-    NodeSpec("optotrak_bridge", "optotrak_bridge.bridge_node", "optotrak_bridge.yaml"),
-    NodeSpec("sarcos_sim", "sarcos_sim.sim_node", "sarcos_sim.yaml"),
+    NodeSpec("ir_proximity", "ir_proximity.ir_node", "ir_proximity.yaml", "IrProximityNode"),
+    NodeSpec(
+        "optotrak_bridge",
+        "optotrak_bridge.bridge_node",
+        "optotrak_bridge.yaml",
+        "OptotrakBridgeNode",
+    ),
+    NodeSpec("sarcos_sim", "sarcos_sim.sim_node", "sarcos_sim.yaml", "SarcosSimNode"),
 )
 NODE_NAMES = tuple(spec.name for spec in GRAPH)
 # Started on request (run.py --live): serves the graph to Foxglove; never holds the simulation
 # back.
-LIVE_VIEW = NodeSpec("live_view", "geograsp_recorder.live_node", None)
+LIVE_VIEW = NodeSpec("live_view", "geograsp_recorder.live_node", None, "LiveViewNode")
+# The composed graph's processes (run.py --compose), each a container of nodes in start order: the
+# controller with the recorder, and the cell (the sensors and the simulator).
+COMPOSED: tuple[tuple[str, tuple[str, ...]], ...] = (
+    ("control", ("recorder", "geograsp_controller")),
+    ("cell", ("ir_proximity", "optotrak_bridge", "sarcos_sim")),
+)
 
 
 def spec_of(name: str) -> NodeSpec:
@@ -68,25 +85,40 @@ def _param_arg(key: str, value) -> str:
 
 @dataclass
 class NodeProcess:
-    spec: NodeSpec
+    """One process of the graph: one node, or a container of several (:attr:`specs`)."""
+
+    specs: tuple[NodeSpec, ...]
     popen: subprocess.Popen
     log: Callable[[str], None]
-    stats: dict | None = None
+    label: str = ""  # a container's name ("cell"); a single node's process is its node's name
+    stats_by_node: dict[str, dict] = field(default_factory=dict)  # each node's GEOGRASP_STATS
     tail: collections.deque = field(default_factory=lambda: collections.deque(maxlen=40))
     _reader: threading.Thread | None = None
 
     @property
     def name(self) -> str:
-        return self.spec.name
+        return self.label or self.specs[0].name
+
+    @property
+    def node_names(self) -> tuple[str, ...]:
+        return tuple(spec.name for spec in self.specs)
+
+    @property
+    def stats(self) -> dict | None:
+        """The stats of a single node's process (None before it stopped, or for a container)."""
+        return self.stats_by_node.get(self.specs[0].name) if len(self.specs) == 1 else None
 
     def _read(self) -> None:
         for raw in self.popen.stdout:
             line = raw.rstrip("\n")
             if line.startswith(STATS_PREFIX):
                 try:
-                    self.stats = json.loads(line[len(STATS_PREFIX):])
+                    stats = json.loads(line[len(STATS_PREFIX):])
                 except json.JSONDecodeError:
                     self.tail.append(line)
+                    continue
+                node = str(stats.get("node", self.specs[0].name)).rsplit("/", 1)[-1]
+                self.stats_by_node[node] = stats
                 continue
             self.tail.append(line)
             self.log(f"[{self.name}] {line}")
@@ -134,6 +166,41 @@ def node_environment(domain_id: int) -> dict[str, str]:
     return env
 
 
+def node_arguments(spec: NodeSpec, params: dict | None, remaps: tuple[str, ...]) -> list[str]:
+    """Return a node's ROS arguments: its params file, then ``params`` (``-p``), ``remaps``."""
+    args = ["--ros-args"]
+    if spec.params_file:
+        args += ["--params-file", str(config_dir() / spec.params_file)]
+    for key, value in (params or {}).items():
+        args += ["-p", _param_arg(key, value)]
+    for remap in remaps:
+        args += ["-r", remap]
+    return args
+
+
+def _spawn(
+    cmd: list[str],
+    specs: tuple[NodeSpec, ...],
+    domain_id: int,
+    log: Callable[[str], None],
+    label: str = "",
+) -> NodeProcess:
+    popen = subprocess.Popen(
+        cmd,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        stdin=subprocess.DEVNULL,
+        text=True,
+        bufsize=1,
+        env=node_environment(domain_id),
+        start_new_session=True,
+    )
+    proc = NodeProcess(specs, popen, log, label)
+    proc._reader = threading.Thread(target=proc._read, name=f"log-{proc.name}", daemon=True)
+    proc._reader.start()
+    return proc
+
+
 def start_node(
     spec: NodeSpec,
     domain_id: int,
@@ -149,27 +216,36 @@ def start_node(
     from a thread that lives as long as the node (the kernel's parent-death signal follows the
     thread that started it).
     """
-    cmd = [python, "-m", spec.module, "--ros-args"]
-    if spec.params_file:
-        cmd += ["--params-file", str(config_dir() / spec.params_file)]
-    for key, value in (params or {}).items():
-        cmd += ["-p", _param_arg(key, value)]
-    for remap in remaps:
-        cmd += ["-r", remap]
-    popen = subprocess.Popen(
-        cmd,
-        stdout=subprocess.PIPE,
-        stderr=subprocess.STDOUT,
-        stdin=subprocess.DEVNULL,
-        text=True,
-        bufsize=1,
-        env=node_environment(domain_id),
-        start_new_session=True,
-    )
-    proc = NodeProcess(spec, popen, log)
-    proc._reader = threading.Thread(target=proc._read, name=f"log-{spec.name}", daemon=True)
-    proc._reader.start()
-    return proc
+    cmd = [python, "-m", spec.module, *node_arguments(spec, params, remaps)]
+    return _spawn(cmd, (spec,), domain_id, log)
+
+
+def start_container(
+    label: str,
+    specs: tuple[NodeSpec, ...],
+    domain_id: int,
+    params: dict[str, dict],
+    log: Callable[[str], None] = print,
+    python: str = sys.executable,
+    remaps: tuple[str, ...] = (),
+) -> NodeProcess:
+    """Start several nodes in one process (:mod:`geograsp_bringup.container`), built in order.
+
+    Each gets the arguments :func:`start_node` would give it (``params[name]``, ``remaps``). Its
+    output is prefixed with ``label``; the process ends when this one dies, as a node does.
+    """
+    nodes = [
+        json.dumps(
+            {
+                "name": spec.name,
+                "factory": f"{spec.module}:{spec.node_class}",
+                "arguments": node_arguments(spec, params.get(spec.name), remaps),
+            }
+        )
+        for spec in specs
+    ]
+    cmd = [python, "-m", "geograsp_bringup.container", *nodes]
+    return _spawn(cmd, tuple(specs), domain_id, log, label)
 
 
 def wait_for(predicate: Callable[[], bool], timeout: float, interval: float = 0.05) -> bool:

@@ -26,7 +26,17 @@ from geograsp_core.errors import GeograspError
 from geograsp_core.scenario import ScenarioError, load_scenario
 from geograsp_ros.ros_domain import NoFreeDomain, lease_free_domain, try_lease
 
-from .launch import GRAPH, LIVE_VIEW, NODE_NAMES, NodeProcess, repo_root, start_node, wait_for
+from .launch import (
+    COMPOSED,
+    GRAPH,
+    LIVE_VIEW,
+    NODE_NAMES,
+    NodeProcess,
+    repo_root,
+    start_container,
+    start_node,
+    wait_for,
+)
 
 DEFAULT_SCENARIO = "config/scenarios/parabola.yaml"
 CONNECT_TIMEOUT = 60.0
@@ -230,6 +240,24 @@ def build_parser() -> argparse.ArgumentParser:
             "checks it at start-up and refuses a bad value"
         ),
     )
+    layout = parser.add_mutually_exclusive_group()
+    layout.add_argument(
+        "--compose",
+        dest="compose",
+        action="store_true",
+        default=False,
+        help=(
+            "run the nodes composed, in two processes: the cell (simulator, OPTOTRAK, IR) and the"
+            " controller with the recorder; each is still its own node (name, parameters, topics,"
+            " lockstep registration)"
+        ),
+    )
+    layout.add_argument(
+        "--no-compose",
+        dest="compose",
+        action="store_false",
+        help="one process per node (the default)",
+    )
     parser.add_argument(
         "--respawn",
         type=int,
@@ -305,30 +333,62 @@ class Runner:
         duration: float,
     ) -> None:
         params = self.node_params(nodes, scenario_path, record_dir, duration)
-        specs = [spec for spec in GRAPH if spec.name in nodes]
+        groups: list[tuple[str, tuple]] = []  # (label, specs) in start order; "" a single node
         if self.args.live is not None:
-            specs.insert(0, LIVE_VIEW)
+            groups.append(("", (LIVE_VIEW,)))
             params[LIVE_VIEW.name] = {"port": self.args.live}
-        for spec in specs:
-            proc = start_node(spec, domain_id, params[spec.name], log=self.log, remaps=self.remaps)
-            self.procs.append(proc)
-            self._launch[spec.name] = (spec, domain_id, params[spec.name])
-            self.say(f"started {spec.name} (pid {proc.popen.pid})")
+        specs = {spec.name: spec for spec in GRAPH if spec.name in nodes}
+        if getattr(self.args, "compose", False):
+            for label, members in COMPOSED:
+                chosen = tuple(specs[name] for name in members if name in specs)
+                if chosen:
+                    groups.append((label if len(chosen) > 1 else "", chosen))
+        else:
+            groups += [("", (spec,)) for spec in specs.values()]
+        for label, group in groups:
+            self._launch_group(label, group, domain_id, params)
+
+    def _launch_group(self, label: str, specs: tuple, domain_id: int, params: dict) -> NodeProcess:
+        """Start one process of the graph: a node, or a container of several (``label``)."""
+        if label:
+            proc = start_container(
+                label, specs, domain_id, params, log=self.log, remaps=self.remaps
+            )
+            what = f"{label} (pid {proc.popen.pid}: {', '.join(proc.node_names)})"
+        else:
+            proc = start_node(
+                specs[0], domain_id, params[specs[0].name], log=self.log, remaps=self.remaps
+            )
+            what = f"{proc.name} (pid {proc.popen.pid})"
+        self._launch[proc.name] = (label, specs, domain_id, params)
+        self.procs.append(proc)
+        self.say(f"started {what}")
+        return proc
+
+    def process_of(self, node: str) -> NodeProcess | None:
+        """Return the process that runs ``node`` (a name, or a fully qualified one)."""
+        name = node.rsplit("/", 1)[-1]
+        return next((p for p in self.procs if name in p.node_names), None)
 
     def dead_nodes(self) -> list[NodeProcess]:
         return [p for p in self.procs if p.poll() is not None]
 
     def check_alive(self, finished_ok: tuple[str, ...] = ()) -> None:
-        """Raise RunError for a dead node, unless ``--respawn`` has restarts left for it.
+        """Raise RunError for a dead process, unless ``--respawn`` has restarts left for it.
 
-        Nodes in ``finished_ok`` that exited 0 (the simulator at the end of its duration) are not
-        deaths.
+        A process that runs a node of ``finished_ok`` and exited 0 (the simulator at the end of its
+        duration, alone or in its container) is not a death.
         """
         for p in self.dead_nodes():
-            if p.name in finished_ok and p.poll() == 0:
+            if set(finished_ok) & set(p.node_names) and p.poll() == 0:
                 continue
             tail = "\n    ".join(list(p.tail)[-8:])
-            death = f"node {p.name} exited with code {p.poll()}"
+            death = (
+                f"node {p.name} exited with code {p.poll()}"
+                if len(p.node_names) == 1
+                else f"nodes {', '.join(p.node_names)} (process {p.name}) exited with code"
+                f" {p.poll()}"
+            )
             used = self.respawned.get(p.name, 0)
             if used >= self.args.respawn:
                 raise RunError(
@@ -336,34 +396,33 @@ class Runner:
                     + (f" (after {used} restarts)" if used else "")
                     + (f"; its last output:\n    {tail}" if tail else "")
                 )
-            spec, domain_id, params = self._launch[p.name]
+            label, specs, domain_id, params = self._launch[p.name]
             self.respawned[p.name] = used + 1
-            fresh = start_node(spec, domain_id, params, log=self.log, remaps=self.remaps)
-            self.procs[self.procs.index(p)] = fresh
+            self.procs.remove(p)
+            fresh = self._launch_group(label, specs, domain_id, params)
             self.say(
                 f"{death}: restarted it (pid {fresh.popen.pid}, restart {used + 1} of"
                 f" {self.args.respawn})"
             )
 
     def stop_all(self) -> dict[str, int]:
-        """Stop the graph in three waves.
+        """Stop the graph in three waves; return each node's exit code.
 
-        The simulator first (nothing new happens after it), then the sensors and the controller
-        together (each may take seconds to stop, a frozen one longest), then the recorder, so that
-        it records everything the others said on the way out.
+        The simulator's process first (nothing new happens after it), then the sensors and the
+        controller together (each may take seconds to stop, a frozen one longest), then the
+        recorder's, so that it records everything the others said on the way out.
         """
         codes: dict[str, int] = {}
         order = list(reversed(self.procs))
-        first, last = ("sarcos_sim",), ("recorder",)
-        waves = [
-            [p for p in order if p.name in first],
-            [p for p in order if p.name not in first + last],
-            [p for p in order if p.name in last],
-        ]
+        first = [p for p in order if "sarcos_sim" in p.node_names]
+        last = [p for p in order if "recorder" in p.node_names and p not in first]
+        waves = [first, [p for p in order if p not in first and p not in last], last]
 
         def stop(proc: NodeProcess) -> None:
-            frozen = self.stalled is not None and self.stalled.lstrip("/") == proc.name
-            codes[proc.name] = proc.stop(frozen=frozen)
+            frozen = self.stalled is not None and self.stalled.rsplit("/", 1)[-1] in proc.node_names
+            code = proc.stop(frozen=frozen)
+            for name in proc.node_names:
+                codes[name] = code
 
         for wave in waves:
             threads = [
@@ -374,7 +433,7 @@ class Runner:
                 thread.start()
             for thread in threads:
                 thread.join()
-        return {proc.name: codes[proc.name] for proc in order}
+        return {name: codes[name] for proc in order for name in proc.node_names}
 
 
 class GraphWatch:
@@ -731,7 +790,7 @@ def _follow(
                 return
             time.sleep(0.05)
             continue
-        sim = next((p for p in runner.procs if p.name == "sarcos_sim"), None)
+        sim = runner.process_of("sarcos_sim")
         if sim is not None and sim.poll() == 0:
             return  # the simulator reached the duration
         if args.stop_at_end and watch.task.result_name() not in ("PENDING", "NONE"):
@@ -794,9 +853,9 @@ def _report(
     topic_counts: dict[str, int] = {}
     node_stats = {}
     for proc in runner.procs:
-        if proc.stats:
-            node_stats[proc.name] = {
-                k: proc.stats[k]
+        for name, stats in proc.stats_by_node.items():
+            node_stats[name] = {
+                k: stats[k]
                 for k in (
                     "wall_s",
                     "cpu_s",
@@ -818,16 +877,19 @@ def _report(
                     "cpu_by_phase_s",
                     "touch",
                 )
-                if k in proc.stats
+                if k in stats
             }
-            for topic, n in proc.stats.get("published", {}).items():
+            if len(proc.node_names) > 1:
+                node_stats[name]["process"] = proc.name  # its CPU and wall are the process's
+            for topic, n in stats.get("published", {}).items():
                 topic_counts[topic] = topic_counts.get(topic, 0) + n
     task = watch.task
     contact = task.contact()
     mcap_path = None
     for proc in runner.procs:
-        if proc.name == "recorder" and proc.stats and proc.stats.get("file"):
-            mcap_path = proc.stats["file"]
+        recorder = proc.stats_by_node.get("recorder") or {}
+        if recorder.get("file"):
+            mcap_path = recorder["file"]
     sim_stats = node_stats.get("sarcos_sim", {})
     sim_time = sim_stats.get("sim_time_s")
     return {
@@ -864,8 +926,19 @@ def _report(
     }
 
 
+def process_cpu(report: dict) -> dict[str, dict]:
+    """Return each process's figures (wall_s, cpu_s, cpu_percent) from a run report's nodes.
+
+    A composed node reports its whole process's CPU: its process is counted once, by its name.
+    """
+    out: dict[str, dict] = {}
+    for name, stats in report["nodes"].items():
+        out.setdefault(stats.get("process", name), stats)
+    return out
+
+
 def _summary(report: dict) -> str:
-    cpu = ", ".join(f"{n} {s['cpu_percent']:.0f}%" for n, s in report["nodes"].items())
+    cpu = ", ".join(f"{n} {s['cpu_percent']:.0f}%" for n, s in process_cpu(report).items())
     states = " -> ".join(report["states"]) or "none"
     why = (
         f" ({report['reason']})" if report.get("reason") and report["result"] != "SUCCESS" else ""

@@ -122,8 +122,10 @@ class GroundTruthReader:
         if len(msg.joint_positions) != n * width or len(msg.object_poses) != n * POSE_WIDTH:
             self.validator.count("ground_truth: arrays do not match the steps")
             return []
-        q = np.frombuffer(msg.joint_positions, dtype=np.float64).reshape(n, width)
-        poses = np.frombuffer(msg.object_poses, dtype=np.float64).reshape(n, POSE_WIDTH)
+        # copied out of the message's buffer: a read-only array is another type to numba, whose
+        # dispatcher then resolves every call of a compiled kernel anew (60 ms a call, measured)
+        q = np.frombuffer(msg.joint_positions, dtype=np.float64).reshape(n, width).copy()
+        poses = np.frombuffer(msg.object_poses, dtype=np.float64).reshape(n, POSE_WIDTH).copy()
         return [(int(steps[i]), q[i], poses[i]) for i in range(n)]
 
 

@@ -209,38 +209,61 @@ def profiled(name: str):
 def run_node(make_node: Callable[[], Node], args=None) -> int:
     """Init rclpy, build the node, spin until SIGINT/SIGTERM, print its stats.
 
-    Returns the exit code.
-
-    rclpy's own signal handlers are not installed: they shut the context down while the node's loop
-    thread may still publish. Instead SIGINT and SIGTERM raise KeyboardInterrupt in the spinning
-    thread (within one timer period), the node stops its loops in ``destroy_node``, then rclpy
-    shuts down. Start-up errors (bad parameters or config) are reported in one line and give exit
-    code 2. A node started by a geograsp launcher exits when the launcher dies
-    (:func:`die_with_parent`).
+    Returns the exit code. One node in its process: :func:`run_nodes` with one maker.
     """
+    return run_nodes([make_node], args)
+
+
+def run_nodes(makers: list[Callable[[], Node]], args=None) -> int:
+    """Init rclpy, build the nodes in order, spin them until SIGINT/SIGTERM, print their stats.
+
+    Returns the exit code. Several nodes share the process (ROS 2 composition: each is still its
+    own node, with its name, parameters, topics and lockstep registration), one executor and one
+    context; each node's work loop keeps its own thread.
+
+    rclpy's own signal handlers are not installed: they shut the context down while a node's loop
+    thread may still publish. Instead SIGINT and SIGTERM raise KeyboardInterrupt in the spinning
+    thread (within one timer period), the nodes stop their loops, then rclpy shuts down. A node
+    that finishes its work (:class:`NodeFinished`, the simulator at the end of its duration) ends
+    the process with exit code 0. Start-up errors (bad parameters or config) are reported in one
+    line and give exit code 2. At the end the nodes stop and are destroyed one by one in reverse
+    order (a recorder built first records what the others said on their way out), and each prints
+    its stats. A
+    process started by a geograsp launcher exits when the launcher dies (:func:`die_with_parent`).
+    """
+    from rclpy.executors import SingleThreadedExecutor
+
     die_with_parent()
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     signal.signal(signal.SIGINT, _raise_keyboard_interrupt)
     signal.signal(signal.SIGTERM, _raise_keyboard_interrupt)
-    node = None
+    nodes: list[Node] = []
     code = 0
     try:
-        node = make_node()
-        with profiled(f"{node.get_name()}_executor"):
-            rclpy.spin(node)
+        for make in makers:
+            nodes.append(make())
+        name = "_".join(node.get_name() for node in nodes)
+        with profiled(f"{name}_executor"):
+            if len(nodes) == 1:
+                rclpy.spin(nodes[0])
+            else:
+                executor = SingleThreadedExecutor()
+                for node in nodes:
+                    executor.add_node(node)
+                executor.spin()
     except (KeyboardInterrupt, ExternalShutdownException, NodeFinished):
         pass
     except GeograspError as exc:  # bad parameters, configuration or scenario: its message names it
         print(f"[startup error] {exc}", file=sys.stderr, flush=True)
         code = 2
     finally:
-        if node is not None:
-            stats = getattr(node, "stats", None)
+        for node in reversed(nodes):  # the others' loops still run: a recorder still records
             loop = getattr(node, "loop", None)
             if isinstance(loop, _LoopThread):
                 loop.stop()  # no more publishing
             _wait_for_acks(node)
             node.destroy_node()  # may add to its stats (e.g. the recorder's file)
+            stats = getattr(node, "stats", None)
             if isinstance(stats, TrafficStats):
                 stats.print_report()
         rclpy.try_shutdown()
@@ -274,6 +297,7 @@ class PolledInputs:
             context=owner.context,
             enable_rosout=False,
             start_parameter_services=False,
+            **getattr(owner, "node_arguments", {}),
         )
         self._stats = stats
         self._subs = {}
@@ -534,12 +558,23 @@ class WorkLoop(_LoopThread):
 class LoopNode(Node):
     """A node whose work runs in a :class:`RateLoop` (``self.loop``) reading :class:`PolledInputs`.
 
+    Its node-specific arguments (``cli_args``: remappings, a namespace, as a composed node gets
+    them) apply to the helper node of its polled inputs too.
+
     ``self.inputs``. :meth:`watch_loop` re-raises a loop failure in the executor thread (so the
     node exits non-zero); ``destroy_node`` stops the loop before the inputs and the node go away.
     """
 
     loop: _LoopThread
     inputs: PolledInputs
+
+    def __init__(self, name: str, **node_kwargs) -> None:
+        super().__init__(name, **node_kwargs)
+        self.node_arguments = {
+            key: node_kwargs[key]
+            for key in ("cli_args", "use_global_arguments")
+            if key in node_kwargs
+        }
 
     def watch_loop(self, period: float = 0.5) -> None:
         self.create_timer(period, self.loop.raise_if_failed)
