@@ -419,7 +419,8 @@ class Runner:
         waves = [first, [p for p in order if p not in first and p not in last], last]
 
         def stop(proc: NodeProcess) -> None:
-            frozen = self.stalled is not None and self.stalled.rsplit("/", 1)[-1] in proc.node_names
+            stalled = (self.stalled or "").rsplit("/", 1)[-1]
+            frozen = bool(stalled) and stalled in proc.node_names
             code = proc.stop(frozen=frozen)
             for name in proc.node_names:
                 codes[name] = code

@@ -1,6 +1,7 @@
 """Kalman filter of the object's position, velocity and acceleration from OPTOTRAK samples.
 
-The filters are filterpy's equations (its white-noise process model, its predict/update), batched
+The filters are filterpy's equations (its white-noise process model, :mod:`.process_noise`, and
+its predict/update), batched
 for the three filters below in :class:`PositionKalmanBank` and compiled (:mod:`.kalman_kernels`),
 the same numbers to 1e-10 (tested against filterpy).
 
@@ -55,12 +56,12 @@ from collections import deque
 from dataclasses import dataclass
 
 import numpy as np
-from filterpy.common import Q_discrete_white_noise
 
 from geograsp_core.config_fields import parameter
 from geograsp_core.errors import GeograspError
 
 from . import kalman_kernels as kernels
+from .process_noise import white_jerk
 from .geometric import KinematicState
 from .rotation_filter import ROTATION_JERK_SIGMA
 from .weave_fit import WeaveFit, WeaveFitConfig
@@ -337,7 +338,7 @@ class ObjectEstimator:
                 _transition(dt),
                 np.stack(
                     [
-                        Q_discrete_white_noise(dim=3, dt=dt, var=sigma**2, block_size=3)
+                        white_jerk(dt, sigma**2, axes=3)
                         for sigma in (c.jerk_sigma, c.smooth_jerk_sigma, c.steady_jerk_sigma)
                     ]
                 ),

@@ -4,7 +4,7 @@ The nominal state is the rotation R (object frame in the base frame), the angula
 and the angular acceleration alpha (rad/s, rad/s^2, base frame); the filter's state is the error
 delta = (dtheta, domega, dalpha), R = Exp(dtheta) R_nominal, so that the rotation is never a set
 of angles and the filter has no singularity. The model is constant angular acceleration driven by
-white angular jerk (sigma ``jerk_sigma``), per axis filterpy's ``Q_discrete_white_noise`` as the
+white angular jerk (sigma ``jerk_sigma``), per axis filterpy's white-noise model as the
 position filters use it; a measurement is a rotation (from the markers' pose fit) with
 its 3x3 covariance (rad^2, base-frame small angles), and its innovation is Log(Z R^T).
 
@@ -24,11 +24,10 @@ from collections import deque
 from dataclasses import dataclass
 
 import numpy as np
-from filterpy.common import Q_discrete_white_noise
-
 from geograsp_core import rotations
 
 from . import rotation_kernels as kernels
+from .process_noise import white_jerk
 
 
 ROTATION_JERK_SIGMA = 0.05  # rad/s^3: default white angular jerk
@@ -132,7 +131,7 @@ class RotationFilter:
         """Return the 9x9 process noise of a step of ``dt`` s (kept for the last few steps)."""
         Q = self._noise_cache.get(dt)
         if Q is None:
-            per_axis = Q_discrete_white_noise(dim=3, dt=dt, var=self.config.jerk_sigma**2)
+            per_axis = white_jerk(dt, self.config.jerk_sigma**2)
             Q = np.zeros((9, 9))
             for i in range(3):  # filterpy's (angle, rate, acceleration) block, per axis
                 idx = [i, 3 + i, 6 + i]

@@ -1,6 +1,7 @@
 """The object estimator: its Kalman filter against filterpy's, tracking, gating."""
 
 import numpy as np
+import pytest
 from filterpy.common import Q_discrete_white_noise
 from filterpy.kalman import KalmanFilter
 
@@ -229,3 +230,18 @@ def test_a_configuration_that_cannot_work_is_refused_with_its_reason():
     ):
         with pytest.raises(EstimatorError, match=field):
             EstimatorConfig(**{field: value})
+
+
+@pytest.mark.parametrize("dt", [1e-3, 4e-3, 0.2, 1.7])
+@pytest.mark.parametrize("axes", [1, 3])
+def test_the_process_noise_is_filterpys_white_noise_model(dt, axes):
+    """The process noise is filterpy's white-noise model.
+
+    Pass: white_jerk(dt, var, axes) equals filterpy's Q_discrete_white_noise(dim=3, dt, var,
+    block_size=axes) exactly.
+    """
+    from geograsp_controller.process_noise import white_jerk
+
+    for variance in (0.01, 25.0):
+        expected = Q_discrete_white_noise(dim=3, dt=dt, var=variance, block_size=axes)
+        assert np.array_equal(white_jerk(dt, variance, axes), expected)

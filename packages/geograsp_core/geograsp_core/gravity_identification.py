@@ -20,7 +20,6 @@ from pathlib import Path
 
 import numpy as np
 import yaml
-from scipy.linalg import qr
 
 from .arm_model import ArmModel
 from .dynamics import GRAVITY, gravity_regressor, mass_parameter_vector
@@ -190,6 +189,8 @@ def identify_gravity(
     delta = Vt[:rank].T @ ((U[:, :rank].T @ r) / s[:rank])
     phi = prior + delta
     # base parameters: column-pivoted QR picks independent columns; the rest are absorbed into them
+    from scipy.linalg import qr  # here: scipy.linalg is half a second of the simulator's start
+
     _, R, piv = qr(K, mode="economic", pivoting=True)
     indep, dep = piv[:rank], piv[rank:]
     beta = np.linalg.solve(R[:rank, :rank], R[:rank, rank:]) if len(dep) else np.zeros((rank, 0))

@@ -33,7 +33,6 @@ import math
 from typing import Callable, NamedTuple
 
 import numpy as np
-from scipy.optimize import brentq
 
 from geograsp_core.errors import GeograspError
 
@@ -81,6 +80,8 @@ def _check_inputs(v1: float, v2: float, d0_mm: float, albedo: float) -> None:
 
 def _roots(g: Callable[[float], float], lo: float, hi: float, steps: int) -> list[float]:
     """Roots of g on [lo, hi] from sign changes on a grid, refined by brentq."""
+    from scipy.optimize import brentq  # here: scipy.optimize is a second of every node's start
+
     xs = np.linspace(lo, hi, steps + 1)
     gs = np.array([g(x) for x in xs])
     roots: list[float] = []

@@ -26,7 +26,6 @@ from pathlib import Path
 
 import numpy as np
 import yaml
-from scipy.optimize import brentq
 
 from geograsp_core.errors import GeograspError
 
@@ -106,6 +105,8 @@ class IrModel(ABC):
                 f"voltage {v:.4f} V outside the model's {v_lo:.4f}..{v_hi:.4f} V at "
                 f"{alpha_deg:.2f} deg over {lo:g}-{hi:g} mm"
             )
+        from scipy.optimize import brentq  # here: scipy.optimize is a second of a node's start
+
         return brentq(lambda d: self.voltage(d, alpha_deg, albedo) - v, lo, hi, xtol=1e-9)
 
     def check_monotonic_in_distance(self, samples: int = 60) -> None:
