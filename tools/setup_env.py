@@ -14,7 +14,8 @@ inputs are unchanged since the last successful run (fingerprints in ``.venv/.geo
    ``tf2_msgs`` (ROS's TFMessage, which no wheel provides);
 5. install the ament_python packages in editable mode (console scripts in ``.venv/bin``);
 6. compile the per-step kernels (every ``*_kernels.py`` module's ``warm_up()``: numba, cached on
-   disk), so that no node pays the compile when it starts;
+   disk), so that no node pays the compile when it starts, and the packages' bytecode (every node
+   process imports them, and ``PYTHONDONTWRITEBYTECODE`` would have each compile them anew);
 7. install Foxglove's MCAP reader and ROS 2 message parser (``tools/foxglove_reader``, ``npm ci``),
    with which the suite reads recordings as Foxglove does;
 8. install colcon into its own environment (``.venv-colcon``, ``requirements-colcon.txt``) for the
@@ -316,12 +317,37 @@ def compile_kernels(quiet: bool) -> None:
         "for name in sys.argv[1:]:\n"
         "    importlib.import_module(name).warm_up()\n"
     )
+    # numba validates a kernel's cache by its own file only: a changed kernel that another
+    # module's kernel calls would leave the caller's stale code in place, so start clean
+    for _, path in modules:
+        for stale in (path.parent / "__pycache__").glob(f"{path.stem}.*.nb[ic]"):
+            stale.unlink()
     with _step(
         f"compiling the {len(modules)} kernel modules",
         "numba, cached on disk; about half a minute",
     ):
         _run([str(VENV_PYTHON), "-c", script, *[name for name, _ in modules]], quiet, cwd=ROOT)
     _write_stamp("kernels", fingerprint)
+
+
+def _package_sources() -> list[Path]:
+    return [
+        p
+        for name in PYTHON_PACKAGES
+        for p in (ROOT / "packages" / name).rglob("*.py")
+        if "__pycache__" not in p.parts
+    ]
+
+
+def compile_bytecode(quiet: bool) -> None:
+    """Write the packages' bytecode, so that node processes import it instead of compiling."""
+    fingerprint = _fingerprint(_package_sources())
+    if _stamp_matches("bytecode", fingerprint):
+        return
+    with _step("compiling the packages' bytecode"):
+        folders = [str(ROOT / "packages" / name / name) for name in PYTHON_PACKAGES]
+        _run([str(VENV_PYTHON), "-m", "compileall", "-q", "-j", "0", *folders], quiet, cwd=ROOT)
+    _write_stamp("bytecode", fingerprint)
 
 
 def _kernel_cache_present(modules: list[tuple[str, Path]]) -> bool:
@@ -410,6 +436,7 @@ def pending_steps() -> list[str]:
             *INTERFACE_PACKAGES,
             "python-packages",
             "kernels",
+            "bytecode",
             "foxglove-reader",
             "colcon",
         ]
@@ -430,6 +457,8 @@ def pending_steps() -> list[str]:
         and _kernel_cache_present(modules)
     ):
         steps.append("kernels")
+    if not _stamp_matches("bytecode", _fingerprint(_package_sources())):
+        steps.append("bytecode")
     if not _foxglove_reader_current():
         steps.append("foxglove-reader")
     if not _colcon_current():
@@ -461,6 +490,7 @@ def setup(force: bool = False, quiet: bool = False) -> float:
     build_interfaces(quiet)
     install_python_packages(quiet)
     compile_kernels(quiet)
+    compile_bytecode(quiet)
     install_foxglove_reader(quiet)
     install_colcon(quiet)
     return time.monotonic() - start

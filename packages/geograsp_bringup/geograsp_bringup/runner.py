@@ -245,18 +245,18 @@ def build_parser() -> argparse.ArgumentParser:
         "--compose",
         dest="compose",
         action="store_true",
-        default=False,
+        default=True,
         help=(
-            "run the nodes composed, in two processes: the cell (simulator, OPTOTRAK, IR) and the"
-            " controller with the recorder; each is still its own node (name, parameters, topics,"
-            " lockstep registration)"
+            "run the nodes composed (the default), in two processes: the cell (simulator,"
+            " OPTOTRAK, IR) and the controller with the recorder; each is still its own node"
+            " (name, parameters, topics, lockstep registration)"
         ),
     )
     layout.add_argument(
         "--no-compose",
         dest="compose",
         action="store_false",
-        help="one process per node (the default)",
+        help="one process per node (to kill, freeze or restart one node alone)",
     )
     parser.add_argument(
         "--respawn",

@@ -113,7 +113,7 @@ def update(rotation, w, a, P, Z, R, gate):
     nis = innovation @ (SI @ innovation)
     if nis > gate:
         return False, nis
-    K = P[:, :3] @ SI  # P H^T S^-1
+    K = np.ascontiguousarray(P[:, :3]) @ SI  # P H^T S^-1
     delta = K @ innovation
     I_KH = np.eye(9)
     I_KH[:, :3] -= K

@@ -262,13 +262,14 @@ def warm_up() -> None:
         np.empty((6, 6)),
     )
     dh = np.zeros((4, 7))
+    dh[0] = (0.16, 0.0, 0.35, 0.0, 0.32, 0.0, 0.0)  # an arm along z: no segment of zero length
     dh[2] = 1.0
     hidden(
         np.zeros((2, 3)),
         np.ones((3, 3)),
         np.zeros(7),
         dh,
-        np.ones((1, 2, 3)),
+        np.array([[[0.0, 0.0, 0.0], [0.0, 0.0, 0.1]]]),
         np.full(4, 0.05),
         np.empty(2, dtype=np.bool_),
     )
