@@ -269,6 +269,7 @@ def test_a_node_killed_mid_run_is_named_and_run_py_exits_2_quickly(tmp_path, nod
     """
     report = tmp_path / "r.json"
     args = ["--duration", "30", "--report", str(report), "--record", str(tmp_path / "rec")]
+    args += ["--no-compose"]  # one process per node: kill one alone
     proc, output, after_kill = _run_and_kill(
         args + (["--real-time"] if mode == "real time" else []), node, delay=0.5
     )
@@ -299,6 +300,7 @@ def test_a_stalled_participant_is_named_and_run_py_exits_2(tmp_path):
             str(report),
             "--stall-timeout",
             "3",
+            "--no-compose",
         ],
         stdout=subprocess.PIPE,
         stderr=subprocess.STDOUT,
@@ -326,10 +328,10 @@ def test_a_stalled_participant_is_named_and_run_py_exits_2(tmp_path):
 def test_killing_run_py_leaves_no_node_running(tmp_path):
     """Killing run py leaves no node running.
 
-    Pass: kill -9 of run.py itself mid-run (as a CI timeout does): no node process it started is
-    alive 10 s later (each dies with its parent: the kernel's parent-death SIGTERM at once, and its
-    own watch ends it 1.5 s after it noticed; alone that takes well under 2 s, the bound leaves
-    room for a loaded machine). The time it took is printed.
+    Pass: kill -9 of run.py itself mid-run (as a CI timeout does): no process of the composed
+    graph it started is alive 10 s later (each dies with its parent: the kernel's parent-death
+    SIGTERM at once, and its own watch ends it 1.5 s after it noticed; alone that takes well under
+    2 s, the bound leaves room for a loaded machine). The time it took is printed.
     """
     proc = subprocess.Popen(
         [
@@ -348,7 +350,8 @@ def test_killing_run_py_leaves_no_node_running(tmp_path):
     )
     try:
         lines = _read_until_connected(proc)
-        pids = [_started_pid(lines, node) for node in NODES]
+        pids = _started_pids(lines)
+        assert len(pids) == 2, lines  # composed: the cell and the controller with the recorder
         time.sleep(0.5)
         os.kill(proc.pid, signal.SIGKILL)
         proc.wait(10)
@@ -383,6 +386,7 @@ def test_respawn_restarts_a_killed_node_and_the_run_goes_on(tmp_path):
     # a generous stall timeout: under two busy loops a first step took over the default 5 s, and
     # this test is about the respawn, not about stalls
     args = ["--duration", "6", "--no-record", "--respawn", "1", "--stall-timeout", "60"]
+    args += ["--no-compose"]  # one process per node: kill and restart the bridge alone
     proc, output, _ = _run_and_kill(
         [*args, "--report", str(report)],
         "optotrak_bridge",
@@ -492,7 +496,16 @@ def _run_and_kill(args: list[str], node: str, delay: float = 0.0, timeout: float
 def _started_pid(lines: list[str], node: str) -> int:
     started = [ln for ln in lines if f"started {node} " in ln]
     assert started, "".join(lines)
-    return int(started[0].split("pid ")[1].rstrip(")\n"))
+    return int(started[0].split("pid ")[1].split(")")[0].split(":")[0])
+
+
+def _started_pids(lines: list[str]) -> list[int]:
+    """Every process run.py said it started ("started NAME (pid N" lines)."""
+    return [
+        int(ln.split("pid ")[1].split(")")[0].split(":")[0])
+        for ln in lines
+        if "] started " in ln and "(pid " in ln
+    ]
 
 
 def _read_until_connected(proc: subprocess.Popen, timeout: float = 90.0) -> list[str]:
@@ -520,7 +533,15 @@ def test_a_killed_recorder_leaves_a_file_that_recover_finalises(tmp_path):
 
     rec = tmp_path / "rec"
     proc = subprocess.Popen(
-        [sys.executable, str(REPO / "run.py"), "--duration", "30", "--record", str(rec)],
+        [
+            sys.executable,
+            str(REPO / "run.py"),
+            "--duration",
+            "30",
+            "--record",
+            str(rec),
+            "--no-compose",
+        ],
         stdout=subprocess.PIPE,
         stderr=subprocess.STDOUT,
         text=True,
