@@ -170,7 +170,14 @@ def test_killed_bridge_makes_the_controller_hold_and_a_restart_resumes_in_real_t
     status = _Arrivals(probe, GraspStatus, "/grasp/status", DEEP)
     diagnostics = _Arrivals(probe, ControllerDiagnostics, "/controller/diagnostics", STREAM)
     bridge = graph.start("optotrak_bridge", scenario_file=still_ball)
-    graph.start("geograsp_controller", scenario_file=still_ball, diagnostics_rate=50.0)
+    # max_overrun_fraction 1: a loaded machine makes a real-time controller overrun; this test is
+    # about the tracker's watchdog, not about the overrun abort (which would end the task)
+    graph.start(
+        "geograsp_controller",
+        scenario_file=still_ball,
+        diagnostics_rate=50.0,
+        max_overrun_fraction=1.0,
+    )
     graph.start("sarcos_sim", scenario_file=still_ball, lockstep=False)
     status.first(lambda m: m.state_name == "HOME", 0.0, timeout=60)
     diagnostics.first(
@@ -209,7 +216,9 @@ def test_a_frozen_controller_makes_the_simulator_hold_the_arm_within_100_ms_in_r
     """
     sim_status = _Arrivals(probe, SimStatus, "/sim/status", DEEP)
     graph.start("optotrak_bridge", scenario_file=still_ball)
-    controller = graph.start("geograsp_controller", scenario_file=still_ball)
+    controller = graph.start(
+        "geograsp_controller", scenario_file=still_ball, max_overrun_fraction=1.0
+    )  # a loaded machine makes it overrun: the watchdog is the point here, not the overrun abort
     graph.start("sarcos_sim", scenario_file=still_ball, status_rate=50.0, lockstep=False)
     sim_status.first(
         lambda m: m.commands_accepted > 100 and not m.watchdog_holding, 0.0, timeout=60

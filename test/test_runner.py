@@ -37,32 +37,77 @@ REQUIRED_TOPICS = (
 NODES = ("recorder", "geograsp_controller", "ir_proximity", "optotrak_bridge", "sarcos_sim")
 
 pytestmark = pytest.mark.graph
+# the tests of the shared runs on one worker, so that each run is made once (--dist loadgroup)
+SHARED_RUNS = pytest.mark.xdist_group("runner-shared-runs")
 
 
-def test_full_graph_grasps_records_and_stops_cleanly(tmp_path):
-    """Full graph grasps records and stops cleanly.
-
-    Pass: `run.py --duration 3 --render` on the default scenario grasps the ball (exit 0, result
-    SUCCESS, contact position error under 2 cm, as in the scenario tests: the 5 mm goal is the
-    benchmark's; through a loaded graph it ranges 4-12 mm), every node exits 0, every documented
-    topic carried messages (counted by its publisher and found in the MCAP recording), the report
-    names the recording, and a clip of the run (25 frames per simulated second) lies next to it.
-    """
-    report = tmp_path / "report.json"
+def _recorded_run(folder: Path, *args: str) -> dict:
+    """Run run.py on the default scenario with recording on; return its report."""
+    report = folder / "report.json"
     result = run_runner(
-        [
-            "--duration",
-            "3",
-            "--record",
-            str(tmp_path / "rec"),
-            "--report",
-            str(report),
-            "--quiet",
-            "--render",
-        ]
+        ["--record", str(folder / "rec"), "--report", str(report), "--quiet", *args],
+        timeout=300,
     )
     assert result.returncode == 0, result.output[-3000:]
     data = json.loads(report.read_text())
+    data["output"] = result.output
+    return data
+
+
+@pytest.fixture(scope="module")
+def composed_run(tmp_path_factory) -> dict:
+    """Run the default scenario composed (the default layout), 3 s, recorded and rendered."""
+    return _recorded_run(tmp_path_factory.mktemp("composed"), "--duration", "3", "--render")
+
+
+@pytest.fixture(scope="module")
+def separate_run(tmp_path_factory) -> dict:
+    """Run the same with one process per node."""
+    return _recorded_run(tmp_path_factory.mktemp("separate"), "--duration", "3", "--no-compose")
+
+
+@pytest.fixture(scope="module")
+def namespaced_run(tmp_path_factory) -> dict:
+    """Run under /cell1 with a remapped e-stop and another seed."""
+    return _recorded_run(
+        tmp_path_factory.mktemp("namespaced"),
+        "--duration",
+        "2.5",
+        "--namespace",
+        "/cell1",
+        "--remap",
+        "estop:=/operator/estop",
+        "--seed",
+        "8",
+    )
+
+
+def _payloads(mcap: str, topic: str, until_ns: int) -> list[bytes]:
+    """Return the serialized payloads on ``topic`` logged up to ``until_ns``, in file order."""
+    from mcap.reader import make_reader
+
+    with open(mcap, "rb") as f:
+        return [
+            message.data
+            for _schema, _channel, message in make_reader(f).iter_messages(
+                topics=[topic], log_time_order=False
+            )
+            if message.log_time <= until_ns
+        ]
+
+
+@SHARED_RUNS
+def test_full_graph_grasps_records_and_stops_cleanly(composed_run):
+    """Full graph grasps records and stops cleanly.
+
+    Pass: `run.py --duration 3 --render` on the default scenario (composed: the cell and the
+    controller with the recorder in two processes) grasps the ball (exit 0, result SUCCESS,
+    contact position error under 2 cm, as in the scenario tests: the 5 mm goal is the benchmark's;
+    through a loaded graph it ranges 4-12 mm), every node exits 0, every documented topic carried
+    messages (counted by its publisher and found in the MCAP recording), the report names the
+    recording, and a clip of the run (25 frames per simulated second) lies next to it.
+    """
+    data = composed_run
     assert data["success"] and data["result"] == "SUCCESS"
     from PIL import Image
 
@@ -74,14 +119,7 @@ def test_full_graph_grasps_records_and_stops_cleanly(tmp_path):
         assert clip.n_frames == (stamps[-1] - stamps[0]) // 40_000_000 + 1 >= 74
     assert data["position_error_m"] < 0.02
     assert data["states"][-4:] == ["DYNAMIC_GRASP", "CLOSING_HAND", "CARRY_HOME", "END"]
-    data = json.loads(report.read_text())
-    assert set(data["exit_codes"]) == {
-        "recorder",
-        "geograsp_controller",
-        "ir_proximity",
-        "optotrak_bridge",
-        "sarcos_sim",
-    }
+    assert set(data["exit_codes"]) == set(NODES)
     assert all(code == 0 for code in data["exit_codes"].values()), data["exit_codes"]
     for topic in REQUIRED_TOPICS:
         assert (
@@ -98,7 +136,41 @@ def test_full_graph_grasps_records_and_stops_cleanly(tmp_path):
         assert stats["cpu_percent"] >= 0 and stats["rates_hz"]
 
 
-def test_a_namespaced_graph_grasps_with_every_topic_under_its_namespace(tmp_path):
+@SHARED_RUNS
+def test_the_same_seed_gives_the_same_run_in_either_layout_and_another_seed_another(
+    composed_run, separate_run, namespaced_run
+):
+    """The same seed gives the same run in either layout, and another seed another.
+
+    Pass (lockstep): the default run composed (two processes) and with one process per node
+    record byte-identical payloads on /sarcos/joint_command, /optotrak/object_pose, /ir/proximity
+    and /grasp/status and report the same transitions (composition changes the processes, nothing
+    the graph says); the first simulated second of a run with --seed 8 has other OPTOTRAK samples
+    (the noise comes from the seed); the reports and the recordings' metadata carry the seed.
+    """
+    import importlib.util
+
+    from geograsp_recorder.bag_tools import summarize
+
+    spec = importlib.util.spec_from_file_location("repeat_runs", REPO / "bench" / "repeat_runs.py")
+    repeat = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(repeat)
+    assert "started cell" in composed_run["output"]
+    assert all(f"started {node} " in separate_run["output"] for node in NODES)
+    for data, seed in ((composed_run, 1), (separate_run, 1), (namespaced_run, 8)):
+        assert data["seed"] == seed
+        assert summarize(data["mcap"]).metadata["geograsp_run"]["seed"] == str(seed)
+    composed = repeat.payload_hashes(Path(composed_run["mcap"]))
+    assert composed == repeat.payload_hashes(Path(separate_run["mcap"])), "layouts differ"
+    assert composed_run["transitions"] == separate_run["transitions"]
+    first_second = 1_000_000_000
+    seed_1 = _payloads(composed_run["mcap"], "/optotrak/object_pose", first_second)
+    seed_8 = _payloads(namespaced_run["mcap"], "/cell1/optotrak/object_pose", first_second)
+    assert len(seed_1) == len(seed_8) > 100 and seed_1 != seed_8
+
+
+@SHARED_RUNS
+def test_a_namespaced_graph_grasps_with_every_topic_under_its_namespace(namespaced_run):
     """A namespaced graph grasps with every topic under its namespace.
 
     Pass (lockstep): `run.py --namespace /cell1 --remap estop:=/operator/estop` grasps (exit 0,
@@ -106,24 +178,7 @@ def test_a_namespaced_graph_grasps_with_every_topic_under_its_namespace(tmp_path
     namespace; the recording holds every documented topic under /cell1 (but /clock, global as ROS
     tools expect) and no graph topic outside it.
     """
-    report = tmp_path / "report.json"
-    result = run_runner(
-        [
-            "--duration",
-            "2.5",
-            "--namespace",
-            "/cell1",
-            "--remap",
-            "estop:=/operator/estop",
-            "--record",
-            str(tmp_path / "rec"),
-            "--report",
-            str(report),
-            "--quiet",
-        ]
-    )
-    assert result.returncode == 0, result.output[-3000:]
-    data = json.loads(report.read_text())
+    data = namespaced_run
     assert data["result"] == "SUCCESS", data["states"]
     from mcap.reader import make_reader
 
@@ -179,50 +234,6 @@ def test_the_default_scenario_grasps_with_1khz_control(tmp_path):
     assert data["result"] == "SUCCESS" and data["states"][-1] == "END", data["states"]
     cycles = data["nodes"]["geograsp_controller"]["cycles"]
     assert abs(cycles - 2200) <= 1, cycles
-
-
-def test_the_same_seed_gives_the_same_run_and_another_seed_another(tmp_path):
-    """The same seed gives the same run and another seed another.
-
-    Pass (lockstep): two runs with --seed 7 record byte-identical payloads on
-    /sarcos/joint_command, /optotrak/object_pose, /ir/proximity and /grasp/status and report the
-    same transitions; a run with --seed 8 records other OPTOTRAK samples (the noise comes from the
-    seed); the report and the recording's metadata carry the seed.
-    """
-    import importlib.util
-
-    from geograsp_recorder.bag_tools import summarize
-
-    spec = importlib.util.spec_from_file_location("repeat_runs", REPO / "bench" / "repeat_runs.py")
-    repeat = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(repeat)
-    runs = []
-    for i, seed in enumerate((7, 7, 8)):
-        report = tmp_path / f"r{i}.json"
-        result = run_runner(
-            [
-                "--duration",
-                "1.2",
-                "--seed",
-                str(seed),
-                "--record",
-                str(tmp_path / f"rec{i}"),
-                "--report",
-                str(report),
-                "--quiet",
-            ],
-            timeout=180,
-        )
-        assert result.returncode in (0, 1), result.output[-2000:]
-        data = json.loads(report.read_text())
-        assert data["seed"] == seed and summarize(data["mcap"]).metadata["geograsp_run"][
-            "seed"
-        ] == str(seed)
-        runs.append((data, repeat.payload_hashes(Path(data["mcap"]))))
-    (first, a), (second, b), (_, other) = runs
-    assert a == b, (a, b)
-    assert first["transitions"] == second["transitions"]
-    assert other["/optotrak/object_pose"] != a["/optotrak/object_pose"]
 
 
 def test_missing_scenario_fails_before_any_node_starts(tmp_path):

@@ -1,7 +1,11 @@
-"""Every shipped scenario is grasped through the node graph, as in process.
+"""Shipped scenarios are grasped through the node graph exactly as in process.
 
-Every shipped scenario is grasped through the node graph (run.py, over topics, in lockstep), and
-the graph gives exactly the in-process trial of the same scenario and seed.
+A scenario of each kind is grasped through the node graph (run.py, over topics, in lockstep), and
+the graph gives exactly the in-process trial of the same scenario and seed: the default throw, a
+release under physics (the drop) and a turning body met in orientation (the box). That every
+shipped scenario is grasped is the in-process test's
+(``packages/geograsp_evaluation/test/test_shipped_scenarios.py``); ``bench/scenarios_graph.py``
+runs every one of them through the graph against its trial.
 """
 
 from __future__ import annotations
@@ -19,21 +23,12 @@ from geograsp_evaluation.trial import run_trial
 pytestmark = pytest.mark.graph
 
 ARM = load_arm_model()
-GRASPED = [
-    "parabola",
-    "sinusoid_low",
-    "sinusoid_high",
-    "hand_held_3d",
-    "csv_replay",
-    "conveyor",
-    "drop",
-    "box_conveyor",
-    "bar_spinning",
-    "bottle_tumbling",
-]
+# one of each kind the graph carries differently: a ball with IR fixes near contact, a ball the
+# script lets go (physics from the release), a body seen as a rigid pose and met in orientation
+THROUGH_THE_GRAPH = ["parabola", "drop", "box_conveyor"]
 
 
-@pytest.mark.parametrize("name", GRASPED)
+@pytest.mark.parametrize("name", THROUGH_THE_GRAPH)
 def test_scenario_is_grasped_through_the_graph_as_in_process(tmp_path, name, scenario_dir):
     """Scenario is grasped through the graph as in process.
 

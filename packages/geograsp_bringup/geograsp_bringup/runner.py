@@ -408,18 +408,20 @@ class Runner:
     def stop_all(self) -> dict[str, int]:
         """Stop the graph in three waves; return each node's exit code.
 
-        The simulator's process first (nothing new happens after it), then the sensors and the
-        controller together (each may take seconds to stop, a frozen one longest), then the
-        recorder's, so that it records everything the others said on the way out.
+        The simulator's process first (nothing new happens after it), with a stalled node's (a
+        frozen one takes longest), then the sensors and the controller together (each may take
+        seconds to stop), then the recorder's, so that it records everything the others said on
+        the way out.
         """
         codes: dict[str, int] = {}
         order = list(reversed(self.procs))
-        first = [p for p in order if "sarcos_sim" in p.node_names]
+        stalled = (self.stalled or "").rsplit("/", 1)[-1]
+        # the simulator's process first, with a stalled one's (it records nothing any more)
+        first = [p for p in order if {"sarcos_sim", stalled} & set(p.node_names)]
         last = [p for p in order if "recorder" in p.node_names and p not in first]
         waves = [first, [p for p in order if p not in first and p not in last], last]
 
         def stop(proc: NodeProcess) -> None:
-            stalled = (self.stalled or "").rsplit("/", 1)[-1]
             frozen = bool(stalled) and stalled in proc.node_names
             code = proc.stop(frozen=frozen)
             for name in proc.node_names:

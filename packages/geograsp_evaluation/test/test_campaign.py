@@ -84,7 +84,7 @@ def test_parallel_and_dask_campaigns_give_the_serial_outcomes_and_a_full_report(
     assert summarize([]) == {}
 
 
-def test_evaluate_command_writes_trials_that_replay_identically(tmp_path):
+def test_evaluate_command_writes_trials_that_replay_identically(tmp_path, capsys):
     run = subprocess.run(
         _cli(
             "--trials",
@@ -109,16 +109,16 @@ def test_evaluate_command_writes_trials_that_replay_identically(tmp_path):
     )
     assert replay.returncode == 0, replay.stdout + replay.stderr
     assert "replay identical to the stored result" in replay.stdout
-    bad = subprocess.run(
-        _cli("--trials", "1", "--families", "parabola,juggling", "--out", str(tmp_path)),
-        capture_output=True,
-        text=True,
-        timeout=60,
+    from geograsp_bringup.cli import main as geograsp
+
+    code = geograsp(
+        ["evaluate", "--trials", "1", "--families", "parabola,juggling", "--out", str(tmp_path)]
     )
-    assert bad.returncode == 2 and "juggling" in bad.stderr and "Traceback" not in bad.stderr
+    err = capsys.readouterr().err
+    assert code == 2 and "juggling" in err and "Traceback" not in err
 
 
-def test_a_task_parameter_reaches_every_trial_is_recorded_and_replays(tmp_path):
+def test_a_task_parameter_reaches_every_trial_is_recorded_and_replays(tmp_path, capsys):
     """A task parameter reaches every trial is recorded and replays.
 
     Pass: --task-param max_time_to_contact=0.01 (start only 10 ms before contact: never) makes the
@@ -163,7 +163,9 @@ def test_a_task_parameter_reaches_every_trial_is_recorded_and_replays(tmp_path):
     assert replay.returncode == 0 and "replay identical" in replay.stdout, (
         replay.stdout + replay.stderr
     )
-    for bad, reason in (
+    from geograsp_bringup.cli import main as geograsp
+
+    for bad, reason in (  # checked before any trial runs: in this process
         (["--task-param", "close_leed=0.03"], "unknown task parameter 'close_leed'"),
         (["--task-param", "close_lead=soon"], "'soon' is not a finite float"),
         (["--task-param", "reacquire_samples=2.5"], "is not a finite int"),
@@ -172,15 +174,11 @@ def test_a_task_parameter_reaches_every_trial_is_recorded_and_replays(tmp_path):
             "closing_time not a parameter of the controller node",
         ),
     ):
-        out = subprocess.run(
-            _cli("--trials", "1", "--families", "parabola", "--out", str(tmp_path), *bad),
-            capture_output=True,
-            text=True,
-            timeout=60,
+        code = geograsp(
+            ["evaluate", "--trials", "1", "--families", "parabola", "--out", str(tmp_path), *bad]
         )
-        assert (
-            out.returncode == 2 and reason in out.stderr and "Traceback" not in out.stderr
-        ), out.stderr
+        err = capsys.readouterr().err
+        assert code == 2 and reason in err and "Traceback" not in err, err
 
 
 def test_ctrl_c_keeps_the_finished_trials_and_reports_them(tmp_path):
