@@ -15,8 +15,7 @@ from geograsp_bringup.launch import run_runner
 from geograsp_recorder.bag_tools import BagError, recover, summarize
 
 REPO = Path(__file__).resolve().parent.parent
-# one worker runs the module: its recording is made once (pytest-xdist, --dist loadgroup)
-pytestmark = [pytest.mark.graph, pytest.mark.xdist_group("recording")]
+pytestmark = pytest.mark.graph
 
 
 @pytest.fixture(scope="module")

@@ -209,11 +209,14 @@ def test_sequence_gaps_count_drops_late_joins_and_restarts():
     for n in (1, 1, 2, 2, 5):
         gaps.see("/b", n)
     gaps.see("/c", None)
+    for n in (2, 1, 4):  # two writers found only after their numbers interleaved
+        gaps.see("/d", n)
+    gaps.mark_several_writers("/d")
     report = gaps.report()
     assert report == {
         "dropped": {"/a": 3},
         "sent_before_recording": {"/a": 2},
-        "not_checkable": ["/b"],
+        "not_checkable": ["/b", "/d"],
     }
 
 

@@ -19,7 +19,14 @@ class SequenceGaps:
         self.unchecked: set[str] = set()
 
     def mark_several_writers(self, topic: str) -> None:
+        """Stop checking ``topic``: several writers interleave their numbers.
+
+        What it counted before the second writer was known (their numbers already interleaved,
+        as two composed nodes' /parameter_events do from the start) is dropped with it.
+        """
         self.unchecked.add(topic)
+        for counts in (self.dropped, self.before_first):
+            counts.pop(topic, None)
 
     def see(self, topic: str, number: int | None) -> None:
         """Account one received message's publication sequence number (None: not provided)."""
