@@ -44,9 +44,11 @@ from geograsp_core.config_fields import parameter_fields
 from geograsp_core.scenario import CONTROLLERS, load_scenario
 from geograsp_core.transforms import matrix_to_quaternion
 from geograsp_core.surfaces import PlaneSurface
+from geograsp_core import ik_kernels, kinematics_kernels
 from geograsp_ros import scene, topics
 from geograsp_ros.lockstep_node import register_participant
 from geograsp_ros.node_runtime import (
+    load_kernels,
     LoopNode,
     PolledInputs,
     TrafficStats,
@@ -58,6 +60,7 @@ from geograsp_ros.parameters import ParameterError, ParamSpec, declare_parameter
 from geograsp_ros.qos import LATCHED, STREAM, TRACKED_STREAM, TRACKER_DEADLINE, TRACKER_LEASE
 from geograsp_ros.stamps import from_ns, to_ns
 
+from . import kalman_kernels, rotation_kernels, weave_kernels
 from .control_cycle import ControlCycle, JointStateInput, PoseInput, joint_command
 from .grasp_task import ESTOP, TaskConfig, TaskState
 from .object_estimator import EstimatorConfig
@@ -137,6 +140,10 @@ RUNTIME_TASK_PARAMETERS = tuple(
 class GeograspControllerNode(LoopNode):
     def __init__(self, **node_kwargs) -> None:
         super().__init__("geograsp_controller", **node_kwargs)
+        # numba loads cached kernels on a first call: now, not at the first lockstep step
+        load_kernels(
+            ik_kernels, kinematics_kernels, kalman_kernels, rotation_kernels, weave_kernels
+        )
         self.stats = TrafficStats(self.get_name())
         p = declare_parameters(self, PARAMS, on_change=self._on_parameters)
         if not p["scenario_file"]:
@@ -471,8 +478,8 @@ class GeograspControllerNode(LoopNode):
         if not self.lockstep or self.next_due_ns is None:
             return
         last = self.sim_config.last_step
-        if last and self.next_due_ns > last * self.sim_config.step_period_ns:
-            return  # the simulation ended: nothing more comes
+        if last and self.next_due_ns >= last * self.sim_config.step_period_ns:
+            return  # the simulation ended (its last step runs no cycle): nothing more comes
         now = time.monotonic()
         if self._waiting_since is None:
             self._waiting_since = now

@@ -270,6 +270,17 @@ def run_nodes(makers: list[Callable[[], Node]], args=None) -> int:
     return code
 
 
+def load_kernels(*modules) -> None:
+    """Load the compiled kernels of ``modules`` (each a ``*_kernels`` module) before they are due.
+
+    numba loads a kernel's cached machine code on its first call, 0.1-1 s a module here; a node
+    that did that at its first lockstep step held the whole graph up that long (on a loaded
+    machine past the runner's stall timeout). Called while the node starts, before it registers.
+    """
+    for module in modules:
+        module.warm_up()
+
+
 def inputs_node_name(node_name: str) -> str:
     """Return the name of the node holding ``node_name``'s subscriptions (:class:`PolledInputs`).
 

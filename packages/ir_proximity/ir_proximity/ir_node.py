@@ -22,10 +22,12 @@ from visualization_msgs.msg import MarkerArray
 from geograsp_core.arm_model import load_arm_model
 from geograsp_core.scenario import load_scenario
 from geograsp_core.sim_clock import StepClock, StepClockError
+from geograsp_core import kinematics_kernels
 from geograsp_ros import scene, topics
 from geograsp_ros.ground_truth import GroundTruthReader
 from geograsp_ros.lockstep_node import register_participant
 from geograsp_ros.node_runtime import (
+    load_kernels,
     LoopNode,
     PolledInputs,
     TrafficStats,
@@ -37,6 +39,7 @@ from geograsp_ros.parameters import ParameterError, ParamSpec, declare_parameter
 from geograsp_ros.qos import STREAM
 from geograsp_ros.stamps import from_ns
 
+from . import ir_kernels
 from .localize import LocalizationError
 from .model import IrModelError, PolynomialIrModel
 from .sampler import IrFix, IrReading, IrSampler, IrSamplingConfig
@@ -86,6 +89,8 @@ PARAMS = [
 class IrProximityNode(LoopNode):
     def __init__(self, **node_kwargs) -> None:
         super().__init__("ir_proximity", **node_kwargs)
+        # numba loads cached kernels on a first call: now, not at the first lockstep step
+        load_kernels(kinematics_kernels, ir_kernels)
         self.stats = TrafficStats(self.get_name())
         p = declare_parameters(self, PARAMS)
         if not p["scenario_file"]:

@@ -26,10 +26,12 @@ from geograsp_core.arm_model import load_arm_model
 from geograsp_core.scenario import load_scenario
 from geograsp_core.sim_clock import StepClock, StepClockError
 from geograsp_core.trajectory_csv import TrajectoryFileError, read_trajectory_csv
+from geograsp_core import kinematics_kernels, rigid_body_kernels
 from geograsp_ros import scene, topics
 from geograsp_ros.ground_truth import GroundTruthReader
 from geograsp_ros.lockstep_node import register_participant
 from geograsp_ros.node_runtime import (
+    load_kernels,
     LoopNode,
     PolledInputs,
     RateLoop,
@@ -42,6 +44,7 @@ from geograsp_ros.parameters import ParameterError, ParamSpec, declare_parameter
 from geograsp_ros.qos import STREAM, TRACKED_STREAM
 from geograsp_ros.stamps import from_ns
 
+from . import tracker_kernels
 from .sampler import DeliveredSample, OptotrakSampler, SamplingConfig
 from .tracker_model import OptotrakModel, TrackerConfig
 
@@ -151,6 +154,8 @@ PARAMS = [
 class OptotrakBridgeNode(LoopNode):
     def __init__(self, **node_kwargs) -> None:
         super().__init__("optotrak_bridge", **node_kwargs)
+        # numba loads cached kernels on a first call: now, not at the first lockstep step
+        load_kernels(kinematics_kernels, rigid_body_kernels, tracker_kernels)
         self.stats = TrafficStats(self.get_name())
         p = declare_parameters(self, PARAMS)
         if not p["scenario_file"]:

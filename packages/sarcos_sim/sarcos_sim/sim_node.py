@@ -52,10 +52,12 @@ from geograsp_core.lockstep import BarrierSchedule, Participant
 from geograsp_core.scenario import load_scenario
 from geograsp_core.sim_clock import StepClock, StepClockError
 from geograsp_core.transforms import quaternion_to_matrix
+from geograsp_core import kinematics_kernels
 from geograsp_ros import scene, topics
 from geograsp_ros.ground_truth import frame_message
 from geograsp_ros.lockstep_node import config_message, header_stamp_ns, participant_of
 from geograsp_ros.node_runtime import (
+    load_kernels,
     LoopNode,
     NodeFinished,
     PolledInputs,
@@ -70,6 +72,7 @@ from geograsp_ros.qos import CLOCK, LATCHED, STATIC, STREAM
 from geograsp_ros.stamps import from_ns, to_ns
 from geograsp_ros.transforms_msg import tf_message, transform_stamped
 
+from . import servo_kernels
 from .cell import SarcosCell, ServoGains, touch_stats
 from .command_guard import CommandGuard
 from .sim_core import HandCommand, JointCommand, SimCore, StepState
@@ -253,6 +256,8 @@ PARAMS = [
 class SarcosSimNode(LoopNode):
     def __init__(self, **node_kwargs) -> None:
         super().__init__("sarcos_sim", **node_kwargs)
+        # numba loads cached kernels on a first call: now, not at the first lockstep step
+        load_kernels(kinematics_kernels, servo_kernels)
         self.stats = TrafficStats(self.get_name())
         p = declare_parameters(self, PARAMS)
         if not p["scenario_file"]:
