@@ -15,6 +15,12 @@ With the approach coordinate s of the object (s > 0 before contact, s = 0 on the
 - **sphere surface**: the coordinates are spherical about the sphere's centre, (rho - R, azimuth,
   elevation) (2.24-2.31); the chart is singular on the polar axis (elevation +-90 deg).
 
+A surface the controller moves (:class:`~geograsp_core.surfaces.SurfaceState`: displaced by d
+along its normal) enters through s alone, s = s_0(b) - d: the map stays memoryless in the object's
+state, with the surface's state as a second input, and at s = 0 position, velocity and
+acceleration still match in the base frame (every term of sum_n K_n s^n and of its first two time
+derivatives carries a factor s).
+
 The gains are computed once at t0 from the initial object and robot states. With sigma = s / s0 the
 quintic's system (2.18) becomes B~ G = [x_r0 - x_b0; x_r0' - x_b0'; x_r0'' - x_b0''] with G_n = K_n
 s0^n, B~ = [[1, 1, 1], [3w, 4w, 5w], [6w^2 + 3a, 12w^2 + 4a, 20w^2 + 5a]], w = s0'/s0, a = s0''/s0,
@@ -52,7 +58,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from geograsp_core.errors import GeograspError
-from geograsp_core.surfaces import GraspSurface, SphereSurface
+from geograsp_core.surfaces import RESTING, GraspSurface, SphereSurface, SurfaceState
 
 
 class GeometricControllerError(GeograspError):
@@ -235,19 +241,24 @@ class GeometricController:
             return state.position, state.velocity, state.acceleration
         return self.chart.to_coords(state.position, state.velocity, state.acceleration)
 
-    def _approach(self, state: KinematicState) -> tuple[float, float, float]:
-        return self.surface.approach(state.position, state.velocity, state.acceleration)
+    def _approach(
+        self, state: KinematicState, surface: SurfaceState
+    ) -> tuple[float, float, float]:
+        return self.surface.approach(state.position, state.velocity, state.acceleration, surface)
 
     # -------------------------------------------------------------- gains
-    def initialize(self, obj: KinematicState, robot: KinematicState) -> GeometricGains:
+    def initialize(
+        self, obj: KinematicState, robot: KinematicState, surface: SurfaceState = RESTING
+    ) -> GeometricGains:
         """Compute the gains from the initial object and robot states.
 
-        Raises InvalidInitialState.
+        ``surface``: the grasp surface's own state at t0 (:class:`SurfaceState`; at rest where its
+        spec puts it by default). Raises InvalidInitialState.
         """
         for name, st in (("object", obj), ("robot", robot)):
             if not st.finite():
                 raise InvalidInitialState(f"the initial {name} state has NaN or inf values")
-        s0, sd0, sdd0 = self._approach(obj)
+        s0, sd0, sdd0 = self._approach(obj, surface)
         if not s0 > 1e-9:
             raise InvalidInitialState(
                 f"the object starts on or behind the grasp surface {self.surface.spec()} (s0 ="
@@ -325,17 +336,20 @@ class GeometricController:
         return np.diag([1.0, 0.0, 0.0]), np.array([0.0, rho * math.cos(xb[2]), rho])
 
     # -------------------------------------------------------------- evaluation
-    def desired(self, obj: KinematicState, dt: float | None = None) -> KinematicState:
-        """Desired hand state for the object's current state (chain rule through s).
+    def desired(
+        self, obj: KinematicState, dt: float | None = None, surface: SurfaceState = RESTING
+    ) -> KinematicState:
+        """Desired hand state for the object's and the surface's current states (chain rule).
 
-        ``dt`` is accepted for the :class:`~geograsp_controller.catch_controller.CatchController`
-        role and not used: the map is memoryless.
+        A memoryless map of the object's state and the grasp surface's (``surface``: where the
+        controller has moved it; at rest by default), through s. ``dt`` is accepted for the
+        :class:`~geograsp_controller.catch_controller.CatchController` role and not used.
         """
         if self._G is None:
             raise GeometricControllerError("initialize() must be called before desired()")
         if not obj.finite():
             raise GeometricControllerError("the object state has NaN or inf values")
-        s, sd, sdd = self._approach(obj)
+        s, sd, sdd = self._approach(obj, surface)
         x, xd, xdd = self._coords(obj)
         sig, sigd, sigdd = s / self._s0, sd / self._s0, sdd / self._s0
         off = np.zeros(3)

@@ -43,7 +43,7 @@ from geograsp_core import rotations
 from geograsp_core.arm_model import ArmModel
 from geograsp_core.config_fields import parameter
 from geograsp_core.kinematics import KinematicsError, fk, ik_nearest, jacobian, joint_rates_along
-from geograsp_core.surfaces import GraspSurface
+from geograsp_core.surfaces import RESTING, Approach, GraspSurface, SurfaceState
 
 from .catch_controller import CatchController
 from .geometric import (
@@ -317,6 +317,10 @@ class GraspTask:
     grasp_frame: np.ndarray | None = None
     # the body's symmetry about the grasp frame's z (n-fold; 0: any angle; 1: none)
     grasp_symmetry: int = 1
+    # how the task moves the grasp surface onto the object once a grasp starts (None: it rests)
+    approach: Approach | None = None
+    # the pose the task waits in and carries the object home to (rad; None: the arm's home)
+    home: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         self.state = SENSOR_INIT
@@ -360,6 +364,9 @@ class GraspTask:
         )
         self.switched_since_start = False  # ... and whether it fell back to the cubic
         self._lost_at_home = False  # TARGET_LOST entered from HOME: healthy inputs return there
+        # the grasp surface's state when the grasp started, and that time (s); None: it rests
+        self._surface_start: tuple[float, SurfaceState] | None = None
+        self._home = self.arm.home if self.home is None else np.asarray(self.home, dtype=float)
         self._estimator_restarts = 0  # estimator restarts seen (and recovered from)
 
     # ------------------------------------------------------------------ helpers
@@ -381,6 +388,31 @@ class GraspTask:
 
     def _grasp_point(self, q) -> np.ndarray:
         return fk(q, self.arm) @ self.arm.hand.grasp_point
+
+    def surface_state(self, now: float) -> SurfaceState:
+        """Return the grasp surface's state at ``now``: where the approach has moved it.
+
+        At rest where its specification puts it without an approach, or before a grasp starts.
+        """
+        if self._surface_start is None:
+            return RESTING
+        t0, state = self._surface_start
+        return state.ahead(now - t0)
+
+    def _planned_surfaces(self) -> list[SurfaceState]:
+        """Return the surface's states a grasp starting now could start with, fastest first.
+
+        The approach at each of its speeds, from where it starts (through the hand's grasp point,
+        at its commanded joints, or where the specification puts the surface); without an
+        approach, the resting surface alone.
+        """
+        if self.approach is None:
+            return [RESTING]
+        hand = self._grasp_point(self.q_cmd)[:3, 3]
+        return [
+            self.approach.start_state(self.surface, hand, fraction)
+            for fraction in self.approach.slowdowns
+        ]
 
     def _make_controller(self, name: str) -> CatchController:
         if name == "geometric-quintic":
@@ -438,7 +470,9 @@ class GraspTask:
         turned = rotations.exp(w * tau + 0.5 * a * tau * tau) @ R
         return self._rigid(centre, (turned, w + a * tau, a))
 
-    def _nearest_copy(self, body: BodyState, acceleration_known: bool = True) -> BodyState:
+    def _nearest_copy(
+        self, body: BodyState, acceleration_known: bool = True, surface: SurfaceState = RESTING
+    ) -> BodyState:
         """Aim for the grasp frame's symmetric copy the hand reaches with the least wrist travel.
 
         Sets the copy for this grasp and returns ``body`` with it. The copy whose rotation at the
@@ -447,16 +481,18 @@ class GraspTask:
         one way, from rest up to the body's rate, over about half the body's turn; aiming at its
         rotation now would make it turn with the body first and back again to meet it, twice the
         travel (a bar spinning at 2 rad/s runs the wrist into its limit). T assumes a constant
-        approach speed when the acceleration is not known well (``acceleration_known``).
+        object velocity when the acceleration is not known well (``acceleration_known``), and the
+        surface moving on from ``surface``.
         """
         self._frame_turn = np.eye(3)
         if self.grasp_symmetry == 1:
             return body
         obj = body.grasp
-        s, sd, sdd = self.surface.approach(obj.position, obj.velocity, obj.acceleration)
         acceleration = body.centre.acceleration if acceleration_known else np.zeros(3)
-        if not acceleration_known:
-            sdd = 0.0
+        s, sd, sdd = self.surface.approach(
+            obj.position, obj.velocity, obj.acceleration if acceleration_known else acceleration,
+            surface,
+        )
         t_c = _contact_time(s, sd, sdd) or 0.0
         ahead = self._predicted(body, t_c, acceleration).frame.rotation
         _, w, a = body.rotation
@@ -769,10 +805,10 @@ class GraspTask:
         if self.state in (END, OVERRUN_ABORT, IK_FAILURE, ESTOP):
             self._brake()  # from the last valid setpoint, within the acceleration limits
         elif self.state == JOINT_TRACKING:
-            if self._move_towards(self.arm.home):
+            if self._move_towards(self._home):
                 self._go(HOME, "at the home pose: waiting for the object", now)
         elif self.state == HOME:
-            self._move_towards(self.arm.home)
+            self._move_towards(self._home)
             if tracker_lost is not None:
                 self._lost_at_home = True
                 self._go(TARGET_LOST, tracker_lost, now)
@@ -801,7 +837,7 @@ class GraspTask:
         elif self.state in (DYNAMIC_GRASP, CLOSING_HAND):
             close = self._grasp_cycle(now, q, qd, estimator, fresh, lost_reason)
         elif self.state == CARRY_HOME:
-            if self._move_towards(self.arm.home):
+            if self._move_towards(self._home):
                 obj = self._body(now, estimator).grasp
                 gap = float(np.linalg.norm(obj.position - self._grasp_point(self.q_cmd)[:3, 3]))
                 ok = gap < self.config.success_distance
@@ -833,8 +869,11 @@ class GraspTask:
         apex of a throw, where the quintic's gains would be large). The approach speed must also
         exceed three times the reported velocity's sigma (m/s): a still object whose velocity is
         not yet known well (a filter just started, or fed in bursts after a stall) is not coming.
+        With an approach, against the surface as a grasp starting now would move it (its fastest
+        speed): it heads for the object, which need not move at all.
         """
-        s, sd, sdd = self.surface.approach(obj.position, obj.velocity, obj.acceleration)
+        surface = self._planned_surfaces()[0]
+        s, sd, sdd = self.surface.approach(obj.position, obj.velocity, obj.acceleration, surface)
         needed = max(self.config.min_approach_speed, 3.0 * velocity_sigma)
         if s <= self.config.min_approach_s or -sd < needed:
             return False  # too close, moving away, or still (estimate noise is not an approach)
@@ -848,21 +887,50 @@ class GraspTask:
     def _start_grasp(
         self, now, q, qd, body, estimator: ObjectEstimator | None = None
     ) -> None:
+        """Start the grasp if a controller's predicted hand path is feasible, else say why.
+
+        With an approach, at the fastest of its speeds that works (the surface's states of
+        :meth:`_planned_surfaces`).
+        """
         if isinstance(body, KinematicState):
             body = BodyState(body, body)
-        obj = body.grasp
-        self._hand_rotation = self._grasp_point(self.q_cmd)[:3, :3].copy()
-        self._s0 = self.surface.approach(obj.position, obj.velocity, obj.acceleration)[0]
-        self._matching = None
         known = (
             estimator is None
             or estimator.acceleration_sigma() <= self.config.max_acceleration_sigma
         )
+        problems: list[str] = []
+        planned = self._planned_surfaces()
+        for surface in planned:
+            before = len(problems)
+            if self._start_with(now, body, estimator, known, surface, problems):
+                return
+            if self.approach is not None:  # which speed each refusal was at
+                speed = f"at {surface.rate:.2f} m/s: "
+                problems[before:] = [speed + problem for problem in problems[before:]]
+        self.reason = "cannot start the grasp: " + "; ".join(problems)
+
+    def _start_with(
+        self,
+        now: float,
+        body: BodyState,
+        estimator: ObjectEstimator | None,
+        known: bool,
+        surface: SurfaceState,
+        problems: list[str],
+    ) -> bool:
+        """Start the grasp with the surface starting in state ``surface``; True if it started.
+
+        Appends why each controller it tried could not start to ``problems``.
+        """
+        obj = body.grasp
+        self._hand_rotation = self._grasp_point(self.q_cmd)[:3, :3].copy()
+        s0, sd0, _ = self.surface.approach(obj.position, obj.velocity, obj.acceleration, surface)
+        self._s0 = s0
+        self._matching = None
         if body.frame is not None:
-            body = self._nearest_copy(body, known)
+            body = self._nearest_copy(body, known, surface)
             self._matching = RotationVectorMatching(self.config.orientation_profile)
             hand_rate = self._hand_motion(self.q_cmd, self.qd_cmd)[1][3:]
-            sd0 = self.surface.approach(obj.position, obj.velocity, obj.acceleration)[1]
             self._matching.initialize(
                 body.frame.rotation,
                 self._hand_rotation,
@@ -887,11 +955,11 @@ class GraspTask:
         names = [self.config.controller]
         if self.config.controller == "geometric-quintic":
             names = ["geometric-quintic", "geometric-cubic"] if known else ["geometric-cubic"]
-        problems = []
+        tried = len(problems)
         for name in names:
             controller = self._make_controller(name)
             try:
-                result = controller.initialize(obj, hand)
+                result = controller.initialize(obj, hand, surface)
             except GeometricControllerError as exc:
                 problems.append(f"{name}: {exc}")
                 continue
@@ -908,7 +976,13 @@ class GraspTask:
                 if fallback_exists
                 else self.config.cubic_speed_fraction
             )
-            reach = self._predicted_reach_problem(controller, body, speed_fraction=fraction)
+            reach = self._predicted_reach_problem(
+                controller,
+                body,
+                speed_fraction=fraction,
+                surface=surface,
+                acceleration_known=known or self.approach is None,
+            )
             if reach:
                 problems.append(f"{name}: {reach}")
                 continue
@@ -917,14 +991,16 @@ class GraspTask:
             self.started_method = getattr(result, "method", "")
             self.switched_since_start = False
             self._lost_at_home = False
+            self._surface_start = (now, surface) if self.approach is not None else None
+            mine = problems[tried:]
             note = (
                 ""
                 if name == self.config.controller
                 else (
                     f" (instead of {self.config.controller}: "
                     + (
-                        "; ".join(problems)
-                        if problems
+                        "; ".join(mine)
+                        if mine
                         else "the object's acceleration is not known well enough"
                     )
                     + ")"
@@ -935,18 +1011,19 @@ class GraspTask:
                     " (tangential rows cubic: the quintic's would swing"
                     f" {1000 * result.tangential_swing:.0f} mm off the straight path in)"
                 )
-            s, sd, _ = self.surface.approach(obj.position, obj.velocity, obj.acceleration)
             sigma = (
                 f", velocity sigma {estimator.reported_velocity_sigma():.3f}" if estimator else ""
             )
-            note += f" (approach {-sd:.2f} m/s{sigma}, {1000 * s:.0f} mm from the surface"
+            note += f" (approach {-sd0:.2f} m/s{sigma}, {1000 * s0:.0f} mm from the surface"
+            if self.approach is not None:
+                note += f"; the surface moves at {surface.rate:.2f} m/s"
             if self._matching is not None:
                 turn = math.degrees(float(np.linalg.norm(self._matching.phi0)))
                 note += f"; the hand turns {turn:.0f} deg onto the grasp frame"
             note += ")"
             self._go(DYNAMIC_GRASP, f"object approaching: {name} started{note}", now)
-            return
-        self.reason = "cannot start the grasp: " + "; ".join(problems)
+            return True
+        return False
 
     def _predicted_reach_problem(
         self,
@@ -955,13 +1032,17 @@ class GraspTask:
         samples: int = 20,
         speed_fraction: float = 1.0,
         coarse_samples: int = 5,
+        surface: SurfaceState = RESTING,
+        acceleration_known: bool = True,
     ) -> str | None:
         """Check the hand path along the object's predicted motion before committing.
 
-        Follow the constant-acceleration prediction of the object to the surface and check, before
-        committing, that the controller's hand path stays feasible: every desired grasp pose keeps
-        the wrist within the arm's reach, has an in-limit IK solution near the previous one, and
-        needs joint speeds within the limits between samples.
+        Follow the constant-acceleration prediction of the object (constant velocity when its
+        acceleration is not known well: ``acceleration_known``) to the surface (moving on from
+        ``surface``) and check, before committing, that the controller's hand path stays
+        feasible: every desired grasp pose keeps the wrist within the arm's reach, has an in-limit
+        IK solution near the previous one, and needs joint speeds within the limits between
+        samples.
 
         A coarse pass over ``coarse_samples`` points (a subset of the fine ones) runs first: a
         joint that is too fast on average over a coarse step is too fast on some fine step, so a
@@ -972,9 +1053,12 @@ class GraspTask:
         if not isinstance(controller, GeometricController):
             return None
         obj = body.grasp
-        s, sd, sdd = self.surface.approach(obj.position, obj.velocity, obj.acceleration)
+        acceleration = body.centre.acceleration if acceleration_known else np.zeros(3)
+        s, sd, sdd = self.surface.approach(
+            obj.position, obj.velocity, obj.acceleration if acceleration_known else acceleration,
+            surface,
+        )
         t_c = time_to_contact(s, sd, sdd)
-        acceleration = body.centre.acceleration
         if t_c is None:  # decelerating short of the surface: assume it keeps its speed
             t_c, acceleration = _contact_time(s, sd, sdd), np.zeros(3)
         if t_c is None:
@@ -985,7 +1069,9 @@ class GraspTask:
             else (samples,)
         )
         for n in passes:
-            problem = self._path_problem(controller, body, acceleration, t_c, n, speed_fraction)
+            problem = self._path_problem(
+                controller, body, acceleration, t_c, n, speed_fraction, surface
+            )
             if problem:
                 return problem
         return None
@@ -998,10 +1084,12 @@ class GraspTask:
         t_c: float,
         samples: int,
         speed_fraction: float,
+        surface: SurfaceState = RESTING,
     ) -> str | None:
-        """Return the first infeasibility of the hand path in ``samples`` steps up to t_c.
+        """Return the first infeasibility of the hand path in ``samples`` steps up to t_c (s).
 
-        S.
+        The object predicted at a constant ``acceleration``, the surface moving on from
+        ``surface``; None when the whole path is feasible.
         """
         shoulder = np.array([0.0, 0.0, self.arm.d[0]])
         reach = self.arm.upper_arm_length + self.arm.forearm_length - self.config.reach_margin
@@ -1013,15 +1101,16 @@ class GraspTask:
             tau = t_c * k / samples
             ahead = self._predicted(body, tau, acceleration)
             future = ahead.grasp
+            surface_ahead = surface.ahead(tau)
             s_future, sd_future, sdd_future = self.surface.approach(
-                future.position, future.velocity, future.acceleration
+                future.position, future.velocity, future.acceleration, surface_ahead
             )
             T = np.eye(4)
             turn = self._desired_orientation(ahead, max(s_future, 0.0), sd_future, sdd_future)
             T[:3, :3] = (
                 turn.rotation if turn is not None else self._hand_orientation(max(s_future, 0.0))
             )
-            T[:3, 3] = controller.desired(future).position
+            T[:3, 3] = controller.desired(future, None, surface_ahead).position
             wrist = T[:3, 3] - T[:3, :3] @ self.arm.hand.grasp_point[:3, 3]
             if np.linalg.norm(wrist - shoulder) > reach:
                 return f"its hand path leaves the arm's reach {tau:.2f} s ahead"
@@ -1051,7 +1140,8 @@ class GraspTask:
             return None
         body = self._body(now, estimator, smooth_velocity=True)  # the velocity the hand must match
         obj = body.grasp
-        s, sd, sdd = self.surface.approach(obj.position, obj.velocity, obj.acceleration)
+        surface = self.surface_state(now)  # where the approach has moved the grasp surface
+        s, sd, sdd = self.surface.approach(obj.position, obj.velocity, obj.acceleration, surface)
         if self.state == CLOSING_HAND:
             self._brake()
             if now - self._closing_since >= self.config.closing_time:
@@ -1072,7 +1162,7 @@ class GraspTask:
             self._brake()
             return None
         if s > 0:
-            target = self.controller.desired(obj, self._dt)
+            target = self.controller.desired(obj, self._dt, surface)
             self._last_target = target
         else:
             target = obj  # at or past the surface: the hand moves with the object
@@ -1083,7 +1173,7 @@ class GraspTask:
             and (not tracked or self._jump_time > 2 * self._dt)
             and self._switch_to_cubic(obj, now)
         ):
-            tracked = self._track(self.controller.desired(obj), s, orientation)
+            tracked = self._track(self.controller.desired(obj, self._dt, surface), s, orientation)
         if not tracked:
             self.reason += f" (object {s * 1e3:.0f} mm from the grasp surface)"
             self._go(IK_FAILURE, self.reason, now)
@@ -1136,7 +1226,9 @@ class GraspTask:
             return False
         cubic = GeometricController(self.surface, "cubic")
         try:
-            gains = cubic.initialize(obj, self._actual_grasp_point(self.q_cmd, self.qd_cmd))
+            gains = cubic.initialize(
+                obj, self._actual_grasp_point(self.q_cmd, self.qd_cmd), self.surface_state(now)
+            )
         except GeometricControllerError:
             return False
         self.controller, self.gains = cubic, gains

@@ -12,7 +12,9 @@ velocity and acceleration) arriving at the predicted time:
   state (CA prediction).
 
 Only the first ``dt`` of each plan is used. When no intercept is predicted (the object moves away),
-the desired hand keeps its position and comes to rest. Units: m, s; base frame.
+the desired hand keeps its position and comes to rest. A grasp surface the controller moves
+(:class:`~geograsp_core.surfaces.SurfaceState`) is extrapolated at constant acceleration beside the
+object, so the intercept is where the two meet. Units: m, s; base frame.
 """
 
 from __future__ import annotations
@@ -22,7 +24,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from geograsp_core.surfaces import GraspSurface, PlaneSurface
+from geograsp_core.surfaces import RESTING, GraspSurface, PlaneSurface, SurfaceState
 
 from .geometric import GeometricControllerError, InvalidInitialState, KinematicState
 
@@ -34,23 +36,37 @@ class Intercept:
 
 
 def predict_intercept(
-    surface: GraspSurface, obj: KinematicState, model: str, horizon: float = 10.0
+    surface: GraspSurface,
+    obj: KinematicState,
+    model: str,
+    horizon: float = 10.0,
+    state: SurfaceState = RESTING,
 ) -> Intercept | None:
-    """Earliest t in (0, horizon] at which the extrapolated object reaches the surface, or None."""
+    """Earliest t in (0, horizon] at which the extrapolated object reaches the surface, or None.
+
+    The surface in ``state`` moves on at constant acceleration (its displacement d + d' t + d''
+    t^2 / 2 along its normal: a plane's offset, a sphere's radius).
+    """
     p, v = obj.position, obj.velocity
     a = obj.acceleration if model == "ca" else np.zeros(3)
+    d, dd, ddd = state.displacement, state.rate, state.acceleration
     if isinstance(surface, PlaneSurface):
         n = surface.normal
-        coeffs = [0.5 * float(n @ a), float(n @ v), float(n @ p) - surface.offset]  # in t^2, t, 1
+        coeffs = [  # in t^2, t, 1
+            0.5 * (float(n @ a) - ddd),
+            float(n @ v) - dd,
+            float(n @ p) - surface.offset - d,
+        ]
     else:
-        d = p - surface.centre
-        # |d + v t + a t^2 / 2|^2 - R^2 = 0 (quartic for CA, quadratic for CV)
+        r = p - surface.centre
+        R = surface.radius + d
+        # |r + v t + a t^2 / 2|^2 - (R + d' t + d'' t^2 / 2)^2 = 0 (a quartic)
         coeffs = [
-            0.25 * float(a @ a),
-            float(v @ a),
-            float(v @ v + d @ a),
-            2.0 * float(d @ v),
-            float(d @ d) - surface.radius**2,
+            0.25 * float(a @ a) - 0.25 * ddd * ddd,
+            float(v @ a) - dd * ddd,
+            float(v @ v + r @ a) - (dd * dd + R * ddd),
+            2.0 * float(r @ v) - 2.0 * R * dd,
+            float(r @ r) - R * R,
         ]
     while coeffs and abs(coeffs[0]) < 1e-15:
         coeffs = coeffs[1:]
@@ -91,18 +107,20 @@ class _ReplannerBase:
     current: KinematicState | None
     last_intercept: Intercept | None
 
-    def initialize(self, obj: KinematicState, robot: KinematicState) -> None:
+    def initialize(
+        self, obj: KinematicState, robot: KinematicState, surface: SurfaceState = RESTING
+    ) -> None:
         if not (obj.finite() and robot.finite()):
             raise InvalidInitialState("initial states must be finite")
-        s0 = self.surface.approach(obj.position, obj.velocity, obj.acceleration)[0]
+        s0 = self.surface.approach(obj.position, obj.velocity, obj.acceleration, surface)[0]
         if not s0 > 1e-9:
             raise InvalidInitialState(
                 f"the object starts on or behind the grasp surface (s0 = {s0:.6g} m)"
             )
         self.current = robot
 
-    def _in_contact(self, obj: KinematicState) -> bool:
-        if self.surface.approach(obj.position, obj.velocity, obj.acceleration)[0] > 0.0:
+    def _in_contact(self, obj: KinematicState, surface: SurfaceState) -> bool:
+        if self.surface.approach(obj.position, obj.velocity, obj.acceleration, surface)[0] > 0.0:
             return False
         self.last_intercept = None
         self.current = obj  # contact: the hand moves with the object
@@ -125,16 +143,21 @@ class Replanner(_ReplannerBase):
     def name(self) -> str:
         return f"replan-{self.model}"
 
-    def desired(self, obj: KinematicState, dt: float) -> KinematicState:
-        """Replan from the current desired state and advance it by dt (s)."""
+    def desired(
+        self, obj: KinematicState, dt: float, surface: SurfaceState = RESTING
+    ) -> KinematicState:
+        """Replan from the current desired state and advance it by dt (s).
+
+        ``surface``: the grasp surface's state now (where the controller has moved it).
+        """
         if self.current is None:
             raise GeometricControllerError("initialize() must be called before desired()")
         if not obj.finite() or not (math.isfinite(dt) and dt > 0):
             raise GeometricControllerError("object state must be finite and dt positive")
         cur = self.current
-        if self._in_contact(obj):
+        if self._in_contact(obj, surface):
             return obj
-        intercept = predict_intercept(self.surface, obj, self.model, self.horizon)
+        intercept = predict_intercept(self.surface, obj, self.model, self.horizon, surface)
         self.last_intercept = intercept
         if intercept is None:
             nxt = KinematicState(cur.position.copy(), np.zeros(3), np.zeros(3))
@@ -185,15 +208,17 @@ class RuckigReplanner(_ReplannerBase):
         self.last_intercept: Intercept | None = None
         self.last_result = None
 
-    def desired(self, obj: KinematicState, dt: float | None = None) -> KinematicState:
+    def desired(
+        self, obj: KinematicState, dt: float | None = None, surface: SurfaceState = RESTING
+    ) -> KinematicState:
         from ruckig import Result
 
         if self.current is None:
             raise GeometricControllerError("initialize() must be called before desired()")
         cur = self.current
-        if self._in_contact(obj):
+        if self._in_contact(obj, surface):
             return obj
-        intercept = predict_intercept(self.surface, obj, "ca", self.horizon)
+        intercept = predict_intercept(self.surface, obj, "ca", self.horizon, surface)
         self.last_intercept = intercept
         inp = self._inp
         inp.current_position = cur.position.tolist()

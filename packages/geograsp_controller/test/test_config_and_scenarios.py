@@ -57,10 +57,15 @@ def test_every_shipped_scenario_loads():
         (lambda t: t.replace("kind: parabola", "kind: teleport"), "unknown kind 'teleport'"),
         (
             lambda t: t.replace("controller: geometric-quintic", "controller: magic"),
-            "is not one of",
+            "'controller' must be one of",
         ),
         (lambda t: t.replace("start: [0.45, 0.05, 0.75]", "start: [0.45, .nan, 0.75]"), "finite"),
-        (lambda t: t + "colour: red\n", "unknown keys"),
+        (lambda t: t + "colour: red\n", "unknown key 'colour'"),
+        # a typo at any depth is named with its path and the nearest valid key
+        (lambda t: t.replace("end_time: 3.0", "end_tme: 3.0"), "did you mean 'end_time'"),
+        (lambda t: t.replace("  albedo: 1.0", "  albedoo: 1.0"), "did you mean 'albedo'"),
+        (lambda t: t.replace("duration: 4.0", "duratoin: 4.0"), "did you mean 'duration'"),
+        (lambda t: t.replace("mass: 0.1", "mass: heavy"), "'object.mass' must be a number"),
         (lambda t: t.replace("  shape: ball", "  shape: banana"), "shape"),
         (lambda t: "grasp_surface: [", "not valid YAML"),
     ],
@@ -77,9 +82,10 @@ def test_malformed_scenarios_name_the_problem(tmp_path, edit, message):
     "grasp_frame, message",
     [
         ("{xyz: [0, 0, -0.06], symmetry: 0}", "positive integer"),
-        ("{xyz: [0, 0, .nan]}", "'xyz' must be three finite numbers"),
-        ("{rotation: [0, 0]}", "'rotation' must be three finite numbers"),
-        ("{xyz: [0, 0, 0], handle: 1}", "must be a mapping of"),
+        ("{xyz: [0, 0, .nan]}", r"'object.grasp_frame.xyz\[2\]' must be finite"),
+        ("{rotation: [0, 0]}", "'object.grasp_frame.rotation' must hold at least 3 items"),
+        ("{xyz: [0, 0, 0], handle: 1}", "object.grasp_frame: unknown key 'handle'"),
+        ("{xyz: [0, 0, 0], symetry: 3}", "did you mean 'symmetry'"),
         ("{xyz: [0, 0, 0], symmetry: round}", "positive integer"),
     ],
 )

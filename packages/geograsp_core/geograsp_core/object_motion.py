@@ -5,7 +5,8 @@ gives position (m), velocity (m/s) and acceleration (m/s^2) in the base frame at
 the run started), and ``end_time`` after which the script lets go and the object moves under
 physics (or stays held by the hand).
 
-The scenario's ``object.motion`` mapping selects one:
+The scenario's ``object.motion`` mapping selects one (its keys are checked by the scenario
+schema, :mod:`geograsp_core.scenario_schema`):
 
 - ``parabola``: ``start``, ``velocity``, ``acceleration`` (default [0, 0, -9.81]), ``end_time``.
 - ``sinusoid``: ``start``, ``velocity`` (drift), ``amplitude`` (3-vector), ``frequency`` (Hz),
@@ -19,6 +20,13 @@ The scenario's ``object.motion`` mapping selects one:
   minimum-jerk profile (Flash and Hogan 1985: p = start + (end - start)(10 u^3 - 15 u^4 + 6 u^5), u
   = (t - start_time) / duration), holding at the ends, plus a sinusoidal physiological tremor (8-12
   Hz, about a millimetre).
+- ``waypoints``: ``points`` (a list of positions), ``speed`` (m/s), ``end_speed`` (m/s, default
+  ``speed``: the speed changes linearly with the distance travelled), ``corner_radius`` (m:
+  each corner an arc tangent to both lines, a sharper or shorter one the largest that fits),
+  ``start_time`` (s waiting at the first point), ``end_time``: along the path, then still at its
+  last point (a walk on a table, a conveyor's chord).
+- ``circle``: ``centre``, ``radius``, ``speed`` (m/s, the sign the way round), ``normal`` (default
+  vertical), ``start_angle`` (rad), ``start_time``, ``end_time``.
 - ``csv``: ``file`` (relative to the scenario file), columns ``t,x,y,z`` and optionally
   ``vx,vy,vz,ax,ay,az``; missing derivatives are estimated by central differences. Times outside
   the file clamp to its first/last row; ``end_time`` defaults to the last row's time. Columns
@@ -44,6 +52,7 @@ import numpy as np
 
 from . import rotations
 from .errors import ScenarioError
+from .scenario_schema import validate_motion
 from .transforms import matrix_to_quaternion, quaternion_to_matrix
 from .trajectory_csv import (
     TrajectoryFileError,
@@ -246,114 +255,249 @@ class TurningMotion(Motion):
         )
 
 
-def _vec3(cfg: dict, key: str, where: str, default=None) -> np.ndarray:
-    value = cfg.get(key, default)
-    if value is None:
-        raise ScenarioError(f"{where}: missing '{key}' (three numbers)")
-    try:
-        arr = np.asarray(value, dtype=float)
-    except (TypeError, ValueError) as exc:
-        raise ScenarioError(f"{where}: '{key}' must be three numbers, got {value!r}") from exc
-    if arr.shape != (3,) or not np.all(np.isfinite(arr)):
-        raise ScenarioError(f"{where}: '{key}' must be three finite numbers, got {value!r}")
-    return arr
+@dataclass(frozen=True)
+class _Piece:
+    """One piece of a path: a straight line (``radius`` 0) or a circular arc.
+
+    It runs from arc length ``start`` (m) on, ``length`` long. A line runs from ``origin`` along
+    the unit ``direction``; an arc about ``origin`` (its centre) of ``radius``, from the unit
+    vector ``direction`` (centre to its first point) turning towards the unit ``towards`` (the
+    direction of motion there).
+    """
+
+    start: float
+    length: float
+    origin: np.ndarray
+    direction: np.ndarray
+    towards: np.ndarray
+    radius: float = 0.0
+
+    def at(self, s: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Return the point, unit tangent and curvature vector (1/m) at arc length s into it."""
+        if self.radius == 0.0:
+            return self.origin + s * self.direction, self.direction, np.zeros(3)
+        phi = s / self.radius
+        c, sn = math.cos(phi), math.sin(phi)
+        radial = c * self.direction + sn * self.towards
+        tangent = -sn * self.direction + c * self.towards
+        return self.origin + self.radius * radial, tangent, -radial / self.radius
 
 
-def _scalar(cfg: dict, key: str, where: str, default=None, positive: bool = False) -> float:
-    value = cfg.get(key, default)
-    if value is None:
-        raise ScenarioError(f"{where}: missing '{key}'")
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-        raise ScenarioError(f"{where}: '{key}' must be a finite number, got {value!r}")
-    if positive and value <= 0:
-        raise ScenarioError(f"{where}: '{key}' must be positive, got {value}")
-    return float(value)
+def _path_pieces(points: np.ndarray, corner_radius: float, where: str) -> list[_Piece]:
+    """Return the lines and corner arcs of the polyline ``points`` with corners rounded.
+
+    Each corner is an arc of ``corner_radius`` tangent to both of its lines (a sharper corner, or
+    one whose lines are too short for it, takes the largest radius that fits).
+    """
+    pieces: list[_Piece] = []
+    segments = np.diff(points, axis=0)
+    lengths = np.linalg.norm(segments, axis=1)
+    if np.any(lengths < 1e-9):
+        raise ScenarioError(f"{where}: two consecutive points are the same")
+    units = segments / lengths[:, None]
+    cut = np.zeros(len(points))  # how far before and after each corner its arc takes the lines
+    arcs = {}
+    for k in range(1, len(points) - 1):
+        u1, u2 = units[k - 1], units[k]
+        turn = math.acos(max(-1.0, min(1.0, float(u1 @ u2))))
+        if turn < 1e-9:
+            continue
+        if turn > math.pi - 1e-6:
+            raise ScenarioError(f"{where}: the path turns back on itself at point {k}")
+        fit = 0.5 * min(lengths[k - 1], lengths[k])
+        tangent = min(corner_radius * math.tan(0.5 * turn), fit)
+        radius = tangent / math.tan(0.5 * turn)
+        cut[k] = tangent
+        arcs[k] = (u1, u2, turn, radius)
+    s = 0.0
+    for k in range(len(points) - 1):
+        begin = points[k] + units[k] * cut[k]
+        length = lengths[k] - cut[k] - cut[k + 1]
+        if length > 1e-12:
+            pieces.append(_Piece(s, length, begin, units[k], units[k]))
+            s += length
+        if k + 1 in arcs:
+            u1, u2, turn, radius = arcs[k + 1]
+            first = points[k + 1] - u1 * cut[k + 1]
+            inward = u2 - u1 * float(u1 @ u2)
+            inward = inward / np.linalg.norm(inward)  # from the first point towards the centre
+            centre = first + radius * inward
+            pieces.append(_Piece(s, radius * turn, centre, -inward, u1, radius))
+            s += radius * turn
+    return pieces
 
 
-def _turning_from_config(cfg, where: str) -> Turning:
-    if not isinstance(cfg, dict):
-        raise ScenarioError(f"{where}: must be a mapping")
-    duration = math.inf if cfg.get("duration") is None else _scalar(cfg, "duration", where)
-    start_time = _scalar(cfg, "start_time", where, 0.0)
-    if duration < 0 or start_time < 0:
-        raise ScenarioError(f"{where}: 'start_time' and 'duration' must be >= 0")
-    return Turning(
-        rotations.exp(_vec3(cfg, "rotation", where, [0, 0, 0])),
-        _vec3(cfg, "angular_velocity", where),
-        start_time,
-        duration,
-    )
+@dataclass(frozen=True)
+class PathMotion(Motion):
+    """Along a path of lines and rounded corners (``waypoints``), at a speed that may change.
+
+    The object waits at the first point until ``start_time``, then moves along the path at
+    ``speed`` m/s, changing linearly with the distance travelled to ``end_speed`` at the end (a
+    conveyor slowing down), and waits at the last point. Velocity is continuous (rounded corners);
+    the acceleration is the corners' centripetal v^2 / r plus the speed's change.
+    """
+
+    pieces: tuple[_Piece, ...]
+    speed: float
+    end_speed: float
+    start_time: float = 0.0
+    end_time: float = math.inf
+
+    @property
+    def length(self) -> float:
+        last = self.pieces[-1]
+        return last.start + last.length
+
+    def _travelled(self, t: float) -> tuple[float, float, float]:
+        """Return (arc length m, speed m/s, its rate m/s^2) at time t."""
+        u = max(t - self.start_time, 0.0)
+        a, length = self.speed, self.length
+        b = (self.end_speed - self.speed) / length  # dv/ds
+        if abs(b) < 1e-12:
+            s = a * u
+        else:
+            s = a / b * math.expm1(b * u)  # ds/dt = a + b s
+        if u <= 0.0 or s >= length:
+            return min(s, length), 0.0, 0.0
+        v = a + b * s
+        return s, v, b * v
+
+    def duration(self) -> float:
+        """Return the time (s) from the start to the path's end."""
+        a, b = self.speed, (self.end_speed - self.speed) / self.length
+        if abs(b) < 1e-12:
+            return self.length / a
+        return math.log1p(b * self.length / a) / b
+
+    def state(self, t: float) -> MotionState:
+        s, v, vd = self._travelled(t)
+        index = max(k for k, piece in enumerate(self.pieces) if piece.start <= s or k == 0)
+        piece = self.pieces[index]
+        point, tangent, curvature = piece.at(min(s - piece.start, piece.length))
+        return MotionState(point, v * tangent, vd * tangent + v * v * curvature)
+
+
+@dataclass(frozen=True)
+class CircleMotion(Motion):
+    """Round a circle at a constant speed.
+
+    ``centre``, ``radius``, ``speed`` (m/s; its sign is the way round the unit ``normal``), from
+    ``start_angle`` (rad, from the circle's x axis: the base x projected onto its plane, or y if
+    the normal is along x), after waiting at the start until ``start_time``.
+    """
+
+    centre: np.ndarray
+    radius: float
+    speed: float
+    normal: np.ndarray
+    start_angle: float = 0.0
+    start_time: float = 0.0
+    end_time: float = math.inf
+
+    def _axes(self) -> tuple[np.ndarray, np.ndarray]:
+        n = self.normal
+        x = np.array([1.0, 0.0, 0.0]) if abs(n[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
+        x = x - (x @ n) * n
+        x = x / np.linalg.norm(x)
+        return x, np.cross(n, x)
+
+    def state(self, t: float) -> MotionState:
+        x, y = self._axes()
+        moving = t > self.start_time
+        w = self.speed / self.radius
+        phi = self.start_angle + w * max(t - self.start_time, 0.0)
+        radial = math.cos(phi) * x + math.sin(phi) * y
+        tangent = -math.sin(phi) * x + math.cos(phi) * y
+        if not moving:
+            return MotionState(self.centre + self.radius * radial, np.zeros(3), np.zeros(3))
+        return MotionState(
+            self.centre + self.radius * radial,
+            self.speed * tangent,
+            -self.speed * w * radial,
+        )
 
 
 def motion_from_config(cfg: dict, base_dir: Path, where: str = "object.motion") -> Motion:
-    """Build the scripted motion of a scenario's ``object.motion``.
+    """Build the scripted motion of a scenario's ``object.motion`` mapping.
 
+    Checked against the scenario schema (:func:`~geograsp_core.scenario_schema.validate_motion`).
     Raises ScenarioError.
     """
-    if not isinstance(cfg, dict):
-        raise ScenarioError(f"{where}: must be a mapping")
-    if cfg.get("turning") is not None:
-        if cfg.get("kind") == "csv":
-            raise ScenarioError(f"{where}: a csv replay turns by its qx,qy,qz,qw columns")
-        turning = _turning_from_config(cfg["turning"], f"{where}.turning")
-        plain = {k: v for k, v in cfg.items() if k != "turning"}
-        return TurningMotion(motion_from_config(plain, base_dir, where), turning)
-    kind = cfg.get("kind")
-    end_time = math.inf if cfg.get("end_time") is None else _scalar(cfg, "end_time", where)
-    if kind == "parabola":
-        return Polynomial2Motion(
-            _vec3(cfg, "start", where),
-            _vec3(cfg, "velocity", where),
-            _vec3(cfg, "acceleration", where, GRAVITY.tolist()),
-            end_time,
-        )
-    if kind == "conveyor":
-        return Polynomial2Motion(
-            _vec3(cfg, "start", where), _vec3(cfg, "velocity", where), np.zeros(3), end_time
-        )
-    if kind == "sinusoid":
-        return SinusoidMotion(
-            _vec3(cfg, "start", where),
-            _vec3(cfg, "velocity", where, [0, 0, 0]),
-            _vec3(cfg, "amplitude", where),
-            _scalar(cfg, "frequency", where, positive=True),
-            _scalar(cfg, "phase", where, 0.0),
-            end_time,
-        )
-    if kind == "drop":
-        release = _scalar(cfg, "release_time", where, 0.0)
-        if release < 0:
-            raise ScenarioError(f"{where}: 'release_time' must be >= 0, got {release}")
-        return DropMotion(_vec3(cfg, "start", where), release)
-    if kind == "handover":
-        start_time = _scalar(cfg, "start_time", where, 0.0)
-        if start_time < 0:
-            raise ScenarioError(f"{where}: 'start_time' must be >= 0, got {start_time}")
-        return HandoverMotion(
-            _vec3(cfg, "start", where),
-            _vec3(cfg, "end", where),
-            _scalar(cfg, "duration", where, positive=True),
-            start_time,
-            _vec3(cfg, "tremor_amplitude", where, [0, 0, 0]),
-            _scalar(cfg, "tremor_frequency", where, 10.0, positive=True),
-            _vec3(cfg, "tremor_phase", where, [0, 0, 0]),
-            end_time,
-        )
-    if kind == "csv":
-        file = cfg.get("file")
-        if not isinstance(file, str) or not file:
-            raise ScenarioError(
-                f"{where}: kind csv needs 'file' (path relative to the scenario file)"
-            )
-        path = (base_dir / file).resolve()
-        try:
-            t, p, v, a = read_trajectory_csv(path)
-            q = read_trajectory_quaternions(path)
-        except TrajectoryFileError as exc:
-            raise ScenarioError(f"{where}: {exc}") from exc
-        v = finite_difference(t, p) if v is None else v
-        a = finite_difference(t, v) if a is None else a
-        return TableMotion(t, p, v, a, min(end_time, float(t[-1])), q)
-    raise ScenarioError(
-        f"{where}: unknown kind {kind!r} (parabola, sinusoid, conveyor, drop, handover, csv)"
+    return motion_of(validate_motion(cfg, where), base_dir, where)
+
+
+def motion_of(model, base_dir: Path, where: str = "object.motion") -> Motion:
+    """Build the scripted motion of a validated ``object.motion`` (a schema model).
+
+    Raises ScenarioError for what the schema cannot see: a CSV file that is missing or malformed
+    (naming its row), a path with a repeated point or a reversal, a circle's zero normal.
+    """
+    motion = _plain_motion(model, base_dir, where)
+    turning = getattr(model, "turning", None)
+    if turning is None:
+        return motion
+    return TurningMotion(
+        motion,
+        Turning(
+            rotations.exp(np.array(turning.rotation)),
+            np.array(turning.angular_velocity),
+            turning.start_time,
+            math.inf if turning.duration is None else turning.duration,
+        ),
     )
+
+
+def _plain_motion(m, base_dir: Path, where: str) -> Motion:
+    """Return the translation (and a CSV's rotations) of a validated motion model."""
+
+    def vec(values) -> np.ndarray:
+        return np.array(values, dtype=float)
+
+    end_time = math.inf if getattr(m, "end_time", None) is None else m.end_time
+    if m.kind == "parabola":
+        return Polynomial2Motion(vec(m.start), vec(m.velocity), vec(m.acceleration), end_time)
+    if m.kind == "conveyor":
+        return Polynomial2Motion(vec(m.start), vec(m.velocity), np.zeros(3), end_time)
+    if m.kind == "sinusoid":
+        return SinusoidMotion(
+            vec(m.start), vec(m.velocity), vec(m.amplitude), m.frequency, m.phase, end_time
+        )
+    if m.kind == "drop":
+        return DropMotion(vec(m.start), m.release_time)
+    if m.kind == "handover":
+        return HandoverMotion(
+            vec(m.start),
+            vec(m.end),
+            m.duration,
+            m.start_time,
+            vec(m.tremor_amplitude),
+            m.tremor_frequency,
+            vec(m.tremor_phase),
+            end_time,
+        )
+    if m.kind == "waypoints":
+        pieces = tuple(_path_pieces(vec(m.points), m.corner_radius, where))
+        return PathMotion(
+            pieces,
+            m.speed,
+            m.speed if m.end_speed is None else m.end_speed,
+            m.start_time,
+            end_time,
+        )
+    if m.kind == "circle":
+        normal = vec(m.normal)
+        norm = float(np.linalg.norm(normal))
+        if norm < 1e-12:
+            raise ScenarioError(f"{where}: the circle's normal is zero")
+        return CircleMotion(
+            vec(m.centre), m.radius, m.speed, normal / norm, m.start_angle, m.start_time, end_time
+        )
+    path = (base_dir / m.file).resolve()  # csv
+    try:
+        t, p, v, a = read_trajectory_csv(path)
+        q = read_trajectory_quaternions(path)
+    except TrajectoryFileError as exc:
+        raise ScenarioError(f"{where}: {exc}") from exc
+    v = finite_difference(t, p) if v is None else v
+    a = finite_difference(t, v) if a is None else a
+    return TableMotion(t, p, v, a, min(end_time, float(t[-1])), q)

@@ -12,6 +12,13 @@ Schema (lengths in m, times in s, base frame):
     duration: 4.0                     # simulated seconds the run lasts
     real_time_factor: 1.0             # simulated s per wall s (lower on slow machines)
     grasp_surface: plane:0,0,1,0.35   # as in `geograsp plan --surface`
+    approach:                         # optional: the controller moves the grasp surface onto the
+      speed: 0.25                     # object once a grasp starts, at this speed (m/s) along its
+      start: hand                     # normal, from the hand's grasp point (hand) or where
+      slowdowns: [1.0, 0.7, 0.5]      # grasp_surface puts it (surface); the start checks take
+                                      # the fastest of speed x slowdowns whose path is feasible
+    home_deg: [45, -92, -89, -62, 91, 92, 92]  # optional: the pose the arm starts and waits in,
+                                      # and carries the object home to (deg; default the arm's)
     controller: geometric-quintic     # geometric-quintic | geometric-cubic | replan-cv |
                                       # replan-ca | replan-ruckig
     object:
@@ -32,12 +39,13 @@ Schema (lengths in m, times in s, base frame):
       motion: {kind: parabola, ...}   # see geograsp_core.object_motion
 
 The motion section is described in :mod:`geograsp_core.object_motion`. :func:`load_scenario` checks
-every section, the motion included. Errors are :class:`ScenarioError` naming the file and key.
+every key at every depth against the schema (:mod:`geograsp_core.scenario_schema`): an unknown one
+is an error naming its path and the nearest valid name. Errors are :class:`ScenarioError` naming
+the file and the key.
 """
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -46,13 +54,19 @@ import yaml
 
 from . import rotations
 from .errors import ScenarioError
-from .object_motion import Motion, motion_from_config
-from .surfaces import GraspSurface, SurfaceError, parse_surface
+from .object_motion import Motion, motion_of
+from .scenario_schema import CONTROLLERS, SHAPES, validate_scenario
+from .surfaces import Approach, GraspSurface, SurfaceError, parse_surface
 
-__all__ = ["ScenarioError", "Scenario", "ObjectSpec", "load_scenario", "parse_scenario"]
-
-CONTROLLERS = ("geometric-quintic", "geometric-cubic", "replan-cv", "replan-ca", "replan-ruckig")
-SHAPES = ("ball", "box", "cylinder")
+__all__ = [
+    "CONTROLLERS",
+    "SHAPES",
+    "ScenarioError",
+    "Scenario",
+    "ObjectSpec",
+    "load_scenario",
+    "parse_scenario",
+]
 
 
 @dataclass(frozen=True)
@@ -96,6 +110,10 @@ class Scenario:
     object: ObjectSpec
     motion: Motion = field(repr=False, default=None)
     raw: dict = field(repr=False, default_factory=dict)
+    # the controller moves the grasp surface onto the object (None: it rests, as in the thesis)
+    approach: Approach | None = None
+    # the arm's start and home pose (rad; None: the arm model's home)
+    home: np.ndarray | None = field(default=None, compare=False)
 
     @property
     def base_dir(self) -> Path:
@@ -103,125 +121,51 @@ class Scenario:
         return self.path.parent
 
 
-def _number(
-    data: dict,
-    key: str,
-    default: float,
-    where: str,
-    minimum: float | None = None,
-    exclusive_min: bool = False,
-) -> float:
-    value = data.get(key, default)
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise ScenarioError(f"{where}: '{key}' must be a number, got {value!r}")
-    value = float(value)
-    if not math.isfinite(value):
-        raise ScenarioError(f"{where}: '{key}' must be finite, got {value}")
-    if minimum is not None and (value <= minimum if exclusive_min else value < minimum):
-        raise ScenarioError(
-            f"{where}: '{key}' must be {'>' if exclusive_min else '>='} {minimum}, got {value}"
-        )
-    return value
-
-
 def parse_scenario(data, path: Path) -> Scenario:
+    """Validate a parsed scenario file (:mod:`.scenario_schema`) and build the scenario.
+
+    Raises :class:`ScenarioError` naming the file and the key.
+    """
     where = str(path)
-    if not isinstance(data, dict):
-        raise ScenarioError(f"{where}: the top level must be a mapping of keys")
-    known = {
-        "name",
-        "description",
-        "seed",
-        "duration",
-        "real_time_factor",
-        "grasp_surface",
-        "controller",
-        "object",
-        "rates",
-        "home_deg",
-    }
-    unknown = sorted(set(data) - known)
-    if unknown:
-        raise ScenarioError(f"{where}: unknown keys {unknown} (known: {sorted(known)})")
-    for required in ("grasp_surface", "object"):
-        if required not in data:
-            raise ScenarioError(f"{where}: missing required key '{required}'")
+    model = validate_scenario(data, where)
     try:
-        surface = parse_surface(data["grasp_surface"])
+        surface = parse_surface(model.grasp_surface)
     except SurfaceError as exc:
         raise ScenarioError(f"{where}: {exc}") from exc
-    controller = data.get("controller", "geometric-quintic")
-    if controller not in CONTROLLERS:
-        raise ScenarioError(
-            f"{where}: controller {controller!r} is not one of {', '.join(CONTROLLERS)}"
-        )
-    seed = data.get("seed", 0)
-    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
-        raise ScenarioError(f"{where}: 'seed' must be a non-negative integer, got {seed!r}")
-    obj = data["object"]
-    if not isinstance(obj, dict):
-        raise ScenarioError(f"{where}: 'object' must be a mapping")
-    owhere = f"{where}: object"
-    shape = obj.get("shape", "ball")
-    if shape not in SHAPES:
-        raise ScenarioError(f"{owhere}: shape {shape!r} is not one of {', '.join(SHAPES)}")
-    size = obj.get("size", [0.08, 0.08, 0.08])
-    if not (
-        isinstance(size, list)
-        and len(size) == 3
-        and all(
-            isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) and v > 0
-            for v in size
-        )
-    ):
-        raise ScenarioError(f"{owhere}: 'size' must be three positive lengths in m, got {size!r}")
-    motion = obj.get("motion")
-    if not isinstance(motion, dict) or "kind" not in motion:
-        raise ScenarioError(f"{owhere}: 'motion' must be a mapping with a 'kind'")
-    markers = obj.get("markers", [])
-    if not (isinstance(markers, list) and all(_is_point(m) for m in markers)):
-        raise ScenarioError(
-            f"{owhere}: 'markers' must be a list of [x, y, z] positions in m, got {markers!r}"
-        )
+    obj = model.object
     grasp_frame, symmetry = _grasp_frame(
-        obj.get("grasp_frame"), bool(markers), f"{owhere}.grasp_frame"
+        obj.grasp_frame, bool(obj.markers), f"{where}: object.grasp_frame"
     )
     spec = ObjectSpec(
-        shape=shape,
-        radius=_number(obj, "radius", 0.0508, owhere, 0.0, exclusive_min=True),
-        size=tuple(float(v) for v in size),
-        length=_number(obj, "length", 0.15, owhere, 0.0, exclusive_min=True),
-        mass=_number(obj, "mass", 0.1, owhere, 0.0, exclusive_min=True),
-        albedo=_number(obj, "albedo", 1.0, owhere, 0.0, exclusive_min=True),
-        motion=motion,
-        markers=tuple(tuple(float(v) for v in m) for m in markers),
+        shape=obj.shape,
+        radius=obj.radius,
+        size=tuple(obj.size),
+        length=obj.length,
+        mass=obj.mass,
+        albedo=obj.albedo,
+        motion=data["object"]["motion"],
+        markers=tuple(tuple(m) for m in obj.markers),
         grasp_frame=grasp_frame,
         grasp_symmetry=symmetry,
     )
+    approach = None
+    if model.approach is not None:
+        a = model.approach
+        approach = Approach(a.speed, a.start, tuple(a.slowdowns))
     return Scenario(
-        name=str(data.get("name", path.stem)),
+        name=model.name if model.name is not None else path.stem,
         path=path,
-        description=str(data.get("description", "")),
-        seed=seed,
-        duration=_number(data, "duration", 4.0, where, 0.0, exclusive_min=True),
-        real_time_factor=_number(data, "real_time_factor", 1.0, where, 0.0, exclusive_min=True),
+        description=model.description,
+        seed=model.seed,
+        duration=model.duration,
+        real_time_factor=model.real_time_factor,
         surface=surface,
-        controller=controller,
+        controller=model.controller,
         object=spec,
-        motion=motion_from_config(motion, path.parent, f"{owhere}.motion"),
+        motion=motion_of(obj.motion, path.parent, f"{where}: object.motion"),
         raw=data,
-    )
-
-
-def _is_point(value) -> bool:
-    """Return whether ``value`` is a list of three finite numbers (not booleans)."""
-    return (
-        isinstance(value, list)
-        and len(value) == 3
-        and all(
-            isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
-            for v in value
-        )
+        approach=approach,
+        home=None if model.home_deg is None else np.radians(model.home_deg),
     )
 
 
@@ -229,32 +173,15 @@ def _grasp_frame(cfg, has_markers: bool, where: str) -> tuple[np.ndarray | None,
     """Return the 4x4 grasp frame of ``object.grasp_frame`` (or None) and its symmetry order."""
     if cfg is None:
         return None, 1
-    if not isinstance(cfg, dict) or set(cfg) - {"xyz", "rotation", "symmetry"}:
-        raise ScenarioError(
-            f"{where}: must be a mapping of 'xyz' (m), 'rotation' (rad) and 'symmetry'"
-        )
-    symmetry = cfg.get("symmetry", 1)
-    if symmetry == "axial":
-        symmetry = 0
-    elif isinstance(symmetry, bool) or not isinstance(symmetry, int) or symmetry < 1:
-        raise ScenarioError(
-            f"{where}: 'symmetry' must be a positive integer (n-fold) or axial, got {symmetry!r}"
-        )
     if not has_markers:
         raise ScenarioError(
             f"{where}: needs object.markers: the hand can match the body's orientation only when"
             " the OPTOTRAK sees it"
         )
-    values = {}
-    for key in ("xyz", "rotation"):
-        v = cfg.get(key, [0.0, 0.0, 0.0])
-        if not _is_point(v):
-            raise ScenarioError(f"{where}: '{key}' must be three finite numbers, got {v!r}")
-        values[key] = np.array(v, dtype=float)
     T = np.eye(4)
-    T[:3, :3] = rotations.exp(values["rotation"])
-    T[:3, 3] = values["xyz"]
-    return T, symmetry
+    T[:3, :3] = rotations.exp(np.array(cfg.rotation))
+    T[:3, 3] = cfg.xyz
+    return T, 0 if cfg.symmetry == "axial" else cfg.symmetry
 
 
 def load_scenario(path: Path | str) -> Scenario:

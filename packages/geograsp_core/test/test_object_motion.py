@@ -89,7 +89,7 @@ def test_a_csv_replay_turns_by_its_quaternions(tmp_path):
     path.write_text("t,x,y,z,qx,qw\n0,0,0,1,0,1\n0.1,0,0,1,0,1\n")
     with pytest.raises(ScenarioError, match="qy"):
         motion_from_config({"kind": "csv", "file": "turn.csv"}, tmp_path)
-    with pytest.raises(ScenarioError, match="csv replay turns"):
+    with pytest.raises(ScenarioError, match="it turns by its qx,qy,qz,qw columns"):
         motion_from_config(
             {"kind": "csv", "file": "turn.csv", "turning": {"angular_velocity": [0, 0, 1]}},
             tmp_path,
