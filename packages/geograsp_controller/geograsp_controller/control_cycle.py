@@ -31,7 +31,7 @@ import numpy as np
 from geograsp_core.arm_model import ArmModel
 from geograsp_core.input_validation import InputValidator
 from geograsp_core.sim_clock import seconds
-from geograsp_core.surfaces import GraspSurface
+from geograsp_core.surfaces import Approach, GraspSurface
 from geograsp_core.transforms import quaternion_to_matrix
 
 from .grasp_task import GraspTask, TaskConfig, TaskOutput
@@ -103,7 +103,14 @@ class ControlCycle:
         fuse_ir: bool = True,
         grasp_frame: np.ndarray | None = None,
         grasp_symmetry: int = 1,
+        approach: Approach | None = None,
+        home: np.ndarray | None = None,
     ) -> None:
+        """Build the cycle of one scenario's task.
+
+        ``grasp_frame`` and ``grasp_symmetry`` of its body, ``approach`` of its grasp surface
+        (None: the surface rests), ``home`` the arm's pose to wait in (rad; None: the arm's).
+        """
         self.arm = arm
         self.validator = InputValidator()
         estimator_config = estimator_config or EstimatorConfig()
@@ -118,6 +125,8 @@ class ControlCycle:
             period=period,
             grasp_frame=grasp_frame,
             grasp_symmetry=grasp_symmetry,
+            approach=approach,
+            home=home,
         )
         # the IR model localizes a ball: a body held at a grasp frame is tracked by its markers
         self.fuse_ir = fuse_ir and grasp_frame is None

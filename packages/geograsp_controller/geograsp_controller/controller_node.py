@@ -165,16 +165,21 @@ class GeograspControllerNode(LoopNode):
             )
         except ValueError as exc:
             raise ParameterError(f"geograsp_controller: {exc}") from exc
-        self.cycle = ControlCycle(
-            self.arm,
-            self.scenario.surface,
-            config,
-            estimator_config,
-            period=self.period,
-            fuse_ir=p["fuse_ir"],
-            grasp_frame=self.scenario.object.grasp_frame,
-            grasp_symmetry=self.scenario.object.grasp_symmetry,
-        )
+        try:
+            self.cycle = ControlCycle(
+                self.arm,
+                self.scenario.surface,
+                config,
+                estimator_config,
+                period=self.period,
+                fuse_ir=p["fuse_ir"],
+                grasp_frame=self.scenario.object.grasp_frame,
+                grasp_symmetry=self.scenario.object.grasp_symmetry,
+                approach=self.scenario.approach,
+                home=self.scenario.home,
+            )
+        except ValueError as exc:  # the scenario's home pose outside the arm's limits
+            raise ParameterError(f"geograsp_controller: {exc}") from exc
         self.task = self.cycle.task
         self.estimator = self.cycle.estimator
         self.validator = self.cycle.validator

@@ -367,6 +367,11 @@ class GraspTask:
         # the grasp surface's state when the grasp started, and that time (s); None: it rests
         self._surface_start: tuple[float, SurfaceState] | None = None
         self._home = self.arm.home if self.home is None else np.asarray(self.home, dtype=float)
+        if self._home.shape != (7,) or not self.arm.within_limits(self._home, margin=-1e-9):
+            raise ValueError(
+                f"the home pose {np.degrees(self._home).round(1).tolist()} deg is not 7 joint"
+                " angles within the arm's limits"
+            )
         self._estimator_restarts = 0  # estimator restarts seen (and recovered from)
 
     # ------------------------------------------------------------------ helpers

@@ -261,6 +261,8 @@ def run_trial(
         fuse_ir=config.fuse_ir,
         grasp_frame=scenario.object.grasp_frame,
         grasp_symmetry=scenario.object.grasp_symmetry,
+        approach=scenario.approach,
+        home=scenario.home,
     )
     task = control.task
     duration = config.duration if config.duration is not None else scenario.duration
@@ -423,8 +425,12 @@ def _pose_input(stamp_ns: int, sample) -> PoseInput:
 def _sim_core(
     scenario: Scenario, config: TrialConfig, arm: ArmModel, clock: StepClock
 ) -> SimCore:
-    """Return the trial's simulator (cell and command guard) for ``scenario`` and ``config``."""
-    initial_q = None if config.initial_q is None else np.asarray(config.initial_q, dtype=float)
+    """Return the trial's simulator (cell and command guard) for ``scenario`` and ``config``.
+
+    The arm starts at ``config.initial_q``, else at the scenario's home, else at the arm's.
+    """
+    initial_q = scenario.home if config.initial_q is None else config.initial_q
+    initial_q = None if initial_q is None else np.asarray(initial_q, dtype=float)
     cell = SarcosCell(arm, scenario.object, scenario.motion, clock.dt, initial_q=initial_q)
     return SimCore(
         cell,

@@ -178,7 +178,8 @@ PARAMS = [
     ParamSpec(
         "initial_q",
         [],
-        "Joint positions the arm starts at (7 values; empty: the home pose)",
+        "Joint positions the arm starts at (7 values; empty: the scenario's home_deg, else the"
+        " arm's home pose)",
         "rad",
         item_type=float,
     ),
@@ -269,18 +270,19 @@ class SarcosSimNode(LoopNode):
         )
         if gains.kp.shape != (7,) or gains.kd.shape != (7,):
             raise ParameterError("servo_kp and servo_kd need 7 values each")
-        initial_q = None
+        initial_q = scenario.home  # None: the arm's home
+        what = "the scenario's home_deg"
         if p["initial_q"]:
-            initial_q = np.array(p["initial_q"], dtype=float)
-            if (
-                initial_q.shape != (7,)
-                or np.any(initial_q < self.arm.lower)
-                or np.any(initial_q > self.arm.upper)
-            ):
-                raise ParameterError(
-                    "sarcos_sim: initial_q needs 7 joint positions within the limits, got "
-                    f"{p['initial_q']}"
-                )
+            initial_q, what = np.array(p["initial_q"], dtype=float), "initial_q"
+        if initial_q is not None and (
+            initial_q.shape != (7,)
+            or np.any(initial_q < self.arm.lower)
+            or np.any(initial_q > self.arm.upper)
+        ):
+            raise ParameterError(
+                f"sarcos_sim: {what} needs 7 joint positions within the limits, got "
+                f"{np.asarray(initial_q).tolist()}"
+            )
         try:
             self.clock = StepClock.from_rate(p["physics_rate"])
             self.delay_steps = self.clock.delay_steps(p["actuation_delay"], "actuation_delay")
