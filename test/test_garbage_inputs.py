@@ -6,14 +6,21 @@ import math
 import time
 
 import pytest
-from grasp_msgs.msg import ControllerDiagnostics, ObjectPoseFrame, ObjectPoseSample
+from grasp_msgs.msg import (
+    ControllerDiagnostics,
+    LockstepConfig,
+    LockstepParticipant,
+    ObjectPoseFrame,
+    ObjectPoseSample,
+)
+from rcl_interfaces.msg import Log
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
 
 from geograsp_core.arm_model import load_arm_model
 from geograsp_core.input_validation import OPTOTRAK_MISSING
-from geograsp_ros.qos import STREAM, TRACKED_STREAM
-from geograsp_ros.stamps import to_stamp
+from geograsp_ros.qos import LATCHED, ROSOUT, STREAM, TRACKED_STREAM
+from geograsp_ros.stamps import to_ns, to_stamp
 from geograsp_testing.testing import DeadlineExceeded
 
 pytestmark = pytest.mark.graph
@@ -149,3 +156,55 @@ def test_garbage_inputs_are_refused_counted_and_never_reach_a_setpoint(
     ]
     assert len(fingers) == 3
     assert all(cmd.points[0].positions[i] == 0.0 for cmd in commands for i in fingers)
+
+
+STEP_NS = 1_000_000  # 1 kHz physics and control
+
+
+def _sensor(name: str, output: str) -> LockstepParticipant:
+    participant = LockstepParticipant()
+    participant.name = name
+    participant.outputs = [output]
+    return participant
+
+
+def test_a_simulators_set_up_is_awaited_before_the_first_cycle(probe, graph, scenario_file):
+    """A simulator's set-up is awaited before the first cycle.
+
+    Pass: the controller at 1 kHz gets the joint state of step 0 and the sensors' frames of steps
+    0 and 1 while a simulator's /sim/lockstep is there but has not said lockstep yet (the order a
+    loaded machine delivered them in); it commands nothing and says it waits for the set-up; once
+    the set-up arrives it commands step 0, and step 1 when that step's joint state comes, each from
+    its own step's frames (a cycle run before the set-up took step 1's frames, and the lockstep
+    then waited for them forever, stalling the graph).
+    """
+    probe.subscribe(JointTrajectory, "/sarcos/joint_command", STREAM)
+    probe.subscribe(Log, "/rosout", ROSOUT)
+    graph.start("geograsp_controller", scenario_file=scenario_file, control_rate=1000.0)
+    js = probe.publisher(JointState, "/joint_states", STREAM)
+    poses = probe.publisher(ObjectPoseFrame, "/optotrak/object_pose", TRACKED_STREAM)
+    ir = probe.publisher(ObjectPoseFrame, "/ir/object_pose", STREAM)
+    lockstep = probe.publisher(LockstepConfig, "/sim/lockstep", LATCHED)
+    for topic in ("/joint_states", "/optotrak/object_pose", "/ir/object_pose", "/sim/lockstep"):
+        probe.wait_for_subscribers(topic, 1, timeout=30)
+    ball = (0.55, 0.15, 1.2)  # far from the grasp surface: the task waits at home
+    for step in (0, 1):
+        poses.publish(_pose_frame(step * STEP_NS * 1e-9, ball))
+        ir.publish(_pose_frame(step * STEP_NS * 1e-9, ball))
+    js.publish(_joint_state(0.0))
+    probe.collect("/rosout", 1, timeout=60, where=lambda log: "waiting for its set-up" in log.msg)
+    assert not probe.messages("/sarcos/joint_command")
+    config = LockstepConfig()
+    config.header.stamp = to_stamp(0.0)
+    config.lockstep = True
+    config.step_period_ns = STEP_NS
+    config.participants = [
+        _sensor("/optotrak_bridge", "/optotrak/object_pose"),
+        _sensor("/ir_proximity", "/ir/object_pose"),
+    ]
+    lockstep.publish(config)
+    # as the simulator does, step 1's joint state goes out once step 0 is answered
+    first = probe.collect("/sarcos/joint_command", 1, timeout=60)
+    js.publish(_joint_state(STEP_NS * 1e-9))
+    commands = probe.collect("/sarcos/joint_command", 2, timeout=60)
+    assert [to_ns(cmd.header.stamp) for cmd in first + commands[1:2]] == [0, STEP_NS]

@@ -257,6 +257,7 @@ class GeograspControllerNode(LoopNode):
         self._last_overrun_log = -math.inf
         self._last_wait_log = -math.inf
         self._waiting_since: float | None = None
+        self._awaiting_setup = False  # a simulator's set-up was awaited (and that logged)
         self._reported_transitions = 0
         self.latencies: list[float] = (
             []
@@ -385,6 +386,17 @@ class GeograspControllerNode(LoopNode):
         ``late_input_timeout``.
         """
         if not self.joint_states:
+            return None
+        if self.sim_config is None and self.inputs.publisher_count(topics.LOCKSTEP):
+            # a simulator is there: its latched set-up says lockstep or real time before the first
+            # cycle (a real-time cycle takes every frame that came, a later step's too, which a
+            # lockstep cycle then waits for in vain)
+            if not self._awaiting_setup:
+                self._awaiting_setup = True
+                self.get_logger().info(
+                    f"a simulator publishes {self.inputs.resolved(topics.LOCKSTEP)}: waiting for"
+                    " its set-up before the first cycle"
+                )
             return None
         stamps = sorted(self.joint_states)
         if self.next_due_ns is None:

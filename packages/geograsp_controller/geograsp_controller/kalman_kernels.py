@@ -197,12 +197,14 @@ def warm_up() -> None:
     predict(x, P, F, np.zeros((3, 9, 9)))
     gate_and_update(x, P, np.zeros(3), np.eye(3), 0, 16.0, np.zeros(3))
     measurement_covariance(np.eye(3).ravel(), 1e-8, np.empty((3, 3)), np.empty((3, 3)))
-    for transition in (F, None):
+    Q = np.zeros((3, 9, 9))
+    # the estimator calls it with and without a prediction, and without its noise
+    for transition, noise in ((F, Q), (None, Q), (None, None)):
         fuse(
             x,
             P,
             transition,
-            np.zeros((3, 9, 9)),
+            noise,
             np.eye(3).ravel(),
             1e-8,
             np.zeros(3),

@@ -844,11 +844,14 @@ def joint_rates_along(
     arm = model
     T = _check_pose(T)
     zero = np.zeros(3)
-    v = np.asarray(velocity, dtype=float)
-    a = np.asarray(acceleration, dtype=float)
-    w = zero if angular_velocity is None else np.asarray(angular_velocity, dtype=float)
-    alpha = zero if angular_acceleration is None else np.asarray(angular_acceleration, float)
-    r = zero if point is None else np.asarray(point, dtype=float)
+    # contiguous, so that the kernel has one compiled signature (a frame's column, e.g. a grasp
+    # point, is a strided view: another type to numba, compiled or loaded at its first call)
+    contiguous = np.ascontiguousarray
+    v = contiguous(velocity, dtype=float)
+    a = contiguous(acceleration, dtype=float)
+    w = zero if angular_velocity is None else contiguous(angular_velocity, dtype=float)
+    alpha = zero if angular_acceleration is None else contiguous(angular_acceleration, float)
+    r = zero if point is None else contiguous(point, dtype=float)
     qd, qdd = np.empty(7), np.empty(7)
     status = ikk.rates_along(
         T,

@@ -316,8 +316,9 @@ class PolledInputs:
             set()
         )  # keys a wait or poll saw with messages (or not looked at yet)
         self._guard = _rclpy.GuardCondition(owner.context.handle)
-        self._waitset = None
-        self._waited_keys: tuple[str, ...] = ()
+        # one rcl wait set per tuple of keys waited on (a lockstep cycle waits on its missing
+        # input, then polls them all: building a wait set each time cost a cycle ~0.1 ms)
+        self._waitsets: dict[tuple[str, ...], object] = {}
 
     def add(
         self, msg_type, topic: str, qos, raw: bool = False, events=None, key: str | None = None
@@ -333,7 +334,7 @@ class PolledInputs:
             msg_type, topic, lambda _msg: None, qos, raw=raw, event_callbacks=events
         )
         self._ready.add(key)
-        self._waitset = None
+        self._waitsets.clear()
         return key
 
     def resolved(self, key: str) -> str:
@@ -348,10 +349,10 @@ class PolledInputs:
         Returns the keys with messages; the caller then drains them.
         """
         keys = tuple(self._subs) if keys is None else tuple(keys)
-        if self._waitset is None or keys != self._waited_keys:
-            self._waitset = _rclpy.WaitSet(len(keys), 1, 0, 0, 0, 0, self._node.context.handle)
-            self._waited_keys = keys
-        ws = self._waitset
+        ws = self._waitsets.get(keys)
+        if ws is None:
+            ws = _rclpy.WaitSet(len(keys), 1, 0, 0, 0, 0, self._node.context.handle)
+            self._waitsets[keys] = ws
         subs = [self._subs[k] for k in keys]
         with contextlib.ExitStack() as stack:
             for sub in subs:
