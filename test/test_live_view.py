@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import signal
 import subprocess
 from pathlib import Path
 
@@ -24,10 +25,10 @@ def test_foxglove_client_sees_the_live_graph_and_decodes_its_scene(tmp_path):
     /robot_description without an error, each within 30 s (the live view subscribes on the ROS side
     when the client asks; matching may take seconds on a loaded machine); the server offers the
     time capability and its time is simulated time (past 0, before the run's end); the run still
-    grasps and exits 0.
+    grasps, and stopped with SIGTERM once the ball is home (and the client done), exits 0.
     """
     port = free_port()
-    args = ["--live", str(port), "--duration", "10", "--no-record"]
+    args = ["--live", str(port), "--duration", "60", "--no-record"]
     with RunPy([*args, "--report", str(tmp_path / "r.json")]) as run:
         lines = run.read_until_connected()
         assert run.connected, lines[-20:]
@@ -47,7 +48,9 @@ def test_foxglove_client_sees_the_live_graph_and_decodes_its_scene(tmp_path):
             text=True,
             timeout=60,
         )
-        rest = run.finish(300)[len("".join(lines)):]
+        lines += run.read_until(lambda line: "-> END" in line, timeout=240)
+        run.proc.send_signal(signal.SIGTERM)
+        rest = run.finish(120)[len("".join(lines)):]
         code = run.returncode
     assert code == 0, rest[-3000:]
     assert json.loads((tmp_path / "r.json").read_text())["result"] == "SUCCESS"
@@ -71,6 +74,6 @@ def test_foxglove_client_sees_the_live_graph_and_decodes_its_scene(tmp_path):
             ]
         )
     assert ["base", "object"] in seen["first"]["/tf"]["transforms"]
-    assert "time" in seen["server"]["capabilities"] and 0 < seen["time"] <= 10_000_000_000, seen[
+    assert "time" in seen["server"]["capabilities"] and 0 < seen["time"] <= 60_000_000_000, seen[
         "time"
     ]

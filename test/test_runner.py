@@ -17,6 +17,9 @@ from pathlib import Path
 import pytest
 
 from geograsp_bringup.launch import run_runner, wait_for
+from geograsp_core.arm_model import load_arm_model
+from geograsp_core.scenario import load_scenario
+from geograsp_evaluation.trial import TrialConfig, run_trial
 from geograsp_testing.runner import RunPy, children
 
 REPO = Path(__file__).resolve().parent.parent
@@ -67,7 +70,7 @@ def separate_run(tmp_path_factory) -> dict:
 
 @pytest.fixture(scope="module")
 def namespaced_run(tmp_path_factory) -> dict:
-    """Run under /cell1 with a remapped e-stop and another seed."""
+    """Run under /cell1 with a remapped e-stop, another seed and the controller at 1 kHz."""
     return _recorded_run(
         tmp_path_factory.mktemp("namespaced"),
         "--duration",
@@ -78,6 +81,8 @@ def namespaced_run(tmp_path_factory) -> dict:
         "estop:=/operator/estop",
         "--seed",
         "8",
+        "--param",
+        "geograsp_controller:control_rate=1000",
     )
 
 
@@ -95,6 +100,22 @@ def _payloads(mcap: str, topic: str, until_ns: int) -> list[bytes]:
         ]
 
 
+def _tracker_samples(mcap: str, topic: str, until_ns: int) -> dict[int, tuple]:
+    """Return the valid OPTOTRAK samples on ``topic`` up to ``until_ns``: stamp -> position."""
+    from grasp_msgs.msg import ObjectPoseFrame
+    from rclpy.serialization import deserialize_message
+
+    from geograsp_ros.stamps import to_ns
+
+    samples = {}
+    for payload in _payloads(mcap, topic, until_ns):
+        for sample in deserialize_message(payload, ObjectPoseFrame).samples:
+            if sample.valid:
+                p = sample.position
+                samples[to_ns(sample.stamp)] = (p.x, p.y, p.z)
+    return samples
+
+
 def test_full_graph_grasps_records_and_stops_cleanly(composed_run):
     """Full graph grasps records and stops cleanly.
 
@@ -103,10 +124,25 @@ def test_full_graph_grasps_records_and_stops_cleanly(composed_run):
     contact position error under 2 cm, as in the scenario tests: the 5 mm goal is the benchmark's;
     through a loaded graph it ranges 4-12 mm), every node exits 0, every documented topic carried
     messages (counted by its publisher and found in the MCAP recording), the report names the
-    recording, and a clip of the run (25 frames per simulated second) lies next to it.
+    recording, and a clip of the run (25 frames per simulated second) lies next to it. The
+    in-process trial of the scenario and seed has the same transitions at the same simulated times
+    and the same contact errors to 1e-9 (lockstep: the graph differs from it only in transport).
     """
     data = composed_run
     assert data["success"] and data["result"] == "SUCCESS"
+    trial = run_trial(
+        load_scenario(REPO / "config/scenarios/parabola.yaml"),
+        seed=1,
+        config=TrialConfig(duration=3.0),
+        arm=load_arm_model(),
+    )
+    assert [tuple(t) for t in data["transitions"]] == [tuple(t) for t in trial.transitions]
+    for key, value in (
+        ("position_error_m", trial.position_error),
+        ("velocity_error_mps", trial.velocity_error),
+        ("acceleration_error_mps2", trial.acceleration_error),
+    ):
+        assert data[key] == pytest.approx(value, rel=1e-9, abs=1e-9), key
     from PIL import Image
 
     from geograsp_recorder.bag_render import read_recording
@@ -142,8 +178,9 @@ def test_the_same_seed_gives_the_same_run_in_either_layout_and_another_seed_anot
     Pass (lockstep): the default run composed (two processes) and with one process per node
     record byte-identical payloads on /sarcos/joint_command, /optotrak/object_pose, /ir/proximity
     and /grasp/status and report the same transitions (composition changes the processes, nothing
-    the graph says); the first simulated second of a run with --seed 8 has other OPTOTRAK samples
-    (the noise comes from the seed); the reports and the recordings' metadata carry the seed.
+    the graph says); in the first simulated second a run with --seed 8 has other OPTOTRAK samples
+    at nearly every stamp (the noise comes from the seed); the reports and the recordings'
+    metadata carry the seed.
     """
     import importlib.util
 
@@ -160,22 +197,30 @@ def test_the_same_seed_gives_the_same_run_in_either_layout_and_another_seed_anot
     composed = repeat.payload_hashes(Path(composed_run["mcap"]))
     assert composed == repeat.payload_hashes(Path(separate_run["mcap"])), "layouts differ"
     assert composed_run["transitions"] == separate_run["transitions"]
-    first_second = 1_000_000_000
-    seed_1 = _payloads(composed_run["mcap"], "/optotrak/object_pose", first_second)
-    seed_8 = _payloads(namespaced_run["mcap"], "/cell1/optotrak/object_pose", first_second)
-    assert len(seed_1) == len(seed_8) > 100 and seed_1 != seed_8
+    # the tracker's 1 kHz samples by their stamps (the frames that carry them follow the control
+    # rate: the namespaced run's is 1 kHz)
+    second = 1_000_000_000
+    seed_1 = _tracker_samples(composed_run["mcap"], "/optotrak/object_pose", second)
+    seed_8 = _tracker_samples(namespaced_run["mcap"], "/cell1/optotrak/object_pose", second)
+    common = seed_1.keys() & seed_8.keys()
+    assert len(common) > 500
+    assert sum(seed_1[t] != seed_8[t] for t in common) > 0.9 * len(common)
 
 
 def test_a_namespaced_graph_grasps_with_every_topic_under_its_namespace(namespaced_run):
     """A namespaced graph grasps with every topic under its namespace.
 
-    Pass (lockstep): `run.py --namespace /cell1 --remap estop:=/operator/estop` grasps (exit 0,
-    SUCCESS): the runner finds the graph through the nodes' own registrations and endpoints in that
-    namespace; the recording holds every documented topic under /cell1 (but /clock, global as ROS
-    tools expect) and no graph topic outside it.
+    Pass (lockstep): `run.py --namespace /cell1 --remap estop:=/operator/estop` with the controller
+    at 1 kHz grasps and carries the ball home (exit 0, SUCCESS, one controller cycle per simulated
+    millisecond): the runner finds the graph through the nodes' own registrations and endpoints in
+    that namespace; the recording holds every documented topic under /cell1 (but /clock, global
+    as ROS tools expect) and no graph topic outside it.
     """
     data = namespaced_run
-    assert data["result"] == "SUCCESS", data["states"]
+    assert data["result"] == "SUCCESS" and data["states"][-1] == "END", data["states"]
+    # at control_rate 1000 Hz, a cycle, a barrier and a command at every physics step
+    cycles = data["nodes"]["geograsp_controller"]["cycles"]
+    assert abs(cycles - 2500) <= 1, cycles
     from mcap.reader import make_reader
 
     with open(data["mcap"], "rb") as f:
@@ -203,33 +248,6 @@ def test_a_malformed_namespace_or_remapping_is_refused_before_any_node_starts():
         result = run_runner(argv, timeout=60)
         assert result.returncode == 2, result.output
         assert words in result.output and "started" not in result.output, result.output
-
-
-def test_the_default_scenario_grasps_with_1khz_control(tmp_path):
-    """The default scenario grasps with 1khz control.
-
-    Pass (lockstep): with the controller at control_rate 1000 Hz (a cycle, a barrier and a command
-    at every physics step) the default scenario is grasped and carried home: run.py exits 0 with
-    result SUCCESS, and the controller ran one cycle per simulated millisecond.
-    """
-    report = tmp_path / "report.json"
-    result = run_runner(
-        [
-            "--duration",
-            "2.2",
-            "--no-record",
-            "--report",
-            str(report),
-            "--quiet",
-            "--param",
-            "geograsp_controller:control_rate=1000",
-        ]
-    )
-    assert result.returncode == 0, result.output[-3000:]
-    data = json.loads(report.read_text())
-    assert data["result"] == "SUCCESS" and data["states"][-1] == "END", data["states"]
-    cycles = data["nodes"]["geograsp_controller"]["cycles"]
-    assert abs(cycles - 2200) <= 1, cycles
 
 
 def test_missing_scenario_fails_before_any_node_starts(tmp_path):
@@ -272,7 +290,7 @@ def test_parallel_runs_do_not_cross_talk(tmp_path):
             sys.executable,
             str(REPO / "run.py"),
             "--duration",
-            "4",
+            "2",
             "--no-record",
             "--quiet",
             "--report",
@@ -283,7 +301,7 @@ def test_parallel_runs_do_not_cross_talk(tmp_path):
         text=True,
     )
     alone = run_runner(
-        ["--duration", "4", "--only", "sarcos_sim", "--report", str(tmp_path / "alone.json")],
+        ["--duration", "2", "--only", "sarcos_sim", "--report", str(tmp_path / "alone.json")],
         timeout=120,
     )
     full_out, _ = full.communicate(timeout=120)

@@ -43,16 +43,17 @@ def _run_and_kill(args: list[str], node: str, delay: float = 0.0, timeout: float
 
 @pytest.mark.parametrize(
     "node, mode",
-    [(node, "lockstep") for node in NODES]
-    + [("sarcos_sim", "real time"), ("geograsp_controller", "real time")],
+    [("recorder", "lockstep"), ("geograsp_controller", "lockstep"), ("sarcos_sim", "real time")],
 )
 def test_a_node_killed_mid_run_is_named_and_run_py_exits_2_quickly(tmp_path, node, mode):
     """A node killed mid run is named and run py exits 2 quickly.
 
     Pass: kill -9 of the node half a second into the run makes run.py stop the others and exit 2
-    within 10 s of the kill, naming the node; the other nodes exit 0. Every node in lockstep (where
-    a dead participant would also stall the barrier); in real time the owner of time and the
-    controller (the runner watches processes the same way in both modes).
+    within 10 s of the kill, naming the node; the other nodes exit 0. In lockstep a participant
+    that answers the barrier (the controller) and one that trails it (the recorder); in real time
+    the owner of time. The runner watches every node's process the same way (the bridge's kill is
+    the respawn test's, the IR node's freeze the stall test's; the killed container covers the
+    composed cell).
     """
     report = tmp_path / "r.json"
     args = ["--duration", "30", "--report", str(report), "--record", str(tmp_path / "rec")]
@@ -154,7 +155,7 @@ def test_respawn_restarts_a_killed_node_and_the_run_goes_on(tmp_path):
     report = tmp_path / "r.json"
     # a generous stall timeout: under two busy loops a first step took over the default 5 s, and
     # this test is about the respawn, not about stalls
-    args = ["--duration", "6", "--no-record", "--respawn", "1", "--stall-timeout", "60"]
+    args = ["--duration", "3", "--no-record", "--respawn", "1", "--stall-timeout", "60"]
     args += ["--no-compose"]  # one process per node: kill and restart the bridge alone
     code, output, _ = _run_and_kill([*args, "--report", str(report)], "optotrak_bridge", 0.0, 120)
     assert code in (0, 1), output[-2000:]

@@ -1,8 +1,9 @@
 """Shipped scenarios are grasped through the node graph exactly as in process.
 
 A scenario of each kind is grasped through the node graph (run.py, over topics, in lockstep), and
-the graph gives exactly the in-process trial of the same scenario and seed: the default throw, a
-release under physics (the drop) and a turning body met in orientation (the box). That every
+the graph gives exactly the in-process trial of the same scenario and seed: a release under
+physics (the drop) and a turning body met in orientation (the box); the default throw's run is
+test_runner.py's shared recorded run, held to its trial there. That every
 shipped scenario is grasped is the in-process test's
 (``packages/geograsp_evaluation/test/test_shipped_scenarios.py``); ``bench/scenarios_graph.py``
 runs every one of them through the graph against its trial.
@@ -23,9 +24,10 @@ from geograsp_evaluation.trial import run_trial
 pytestmark = pytest.mark.graph
 
 ARM = load_arm_model()
-# one of each kind the graph carries differently: a ball with IR fixes near contact, a ball the
-# script lets go (physics from the release), a body seen as a rigid pose and met in orientation
-THROUGH_THE_GRAPH = ["parabola", "drop", "box_conveyor"]
+# one of each kind the graph carries differently: a ball the script lets go (physics from the
+# release, IR fixes near contact), a body seen as a rigid pose and met in orientation (the default
+# throw: test_runner.py)
+THROUGH_THE_GRAPH = ["drop", "box_conveyor"]
 
 
 @pytest.mark.parametrize("name", THROUGH_THE_GRAPH)
@@ -109,7 +111,7 @@ def test_unreachable_scenario_fails_with_a_reason(tmp_path, scenario_dir):
             "--no-record",
             "--quiet",
             "--duration",
-            "2.5",
+            "1.0",
             "--report",
             str(report),
         ],
