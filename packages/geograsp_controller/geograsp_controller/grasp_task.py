@@ -228,6 +228,16 @@ class TaskConfig:
         0.0,
         1.0,
     )
+    # the estimate reaches 0.005-0.01 m/s within 0.1-0.2 s of tracking; a grasp begun earlier,
+    # whose surface the approach brings onto an object it barely knows, met a walk at 0.8-1.8 m/s
+    approach_velocity_sigma: float = parameter(
+        0.015,
+        "With a scheduled approach (the surface brought onto the object), no grasp starts before"
+        " the estimator knows the object's velocity within this standard deviation",
+        "m/s",
+        0.0,
+        10.0,
+    )
     max_angular_velocity_sigma: float = parameter(
         0.1,
         "A body with a grasp frame is not approached until the rotation filter knows its angular"
@@ -875,8 +885,11 @@ class GraspTask:
         exceed three times the reported velocity's sigma (m/s): a still object whose velocity is
         not yet known well (a filter just started, or fed in bursts after a stall) is not coming.
         With an approach, against the surface as a grasp starting now would move it (its fastest
-        speed): it heads for the object, which need not move at all.
+        speed): it heads for the object, which need not move at all, once the reported velocity's
+        sigma is at most ``approach_velocity_sigma``.
         """
+        if self.approach is not None and velocity_sigma > self.config.approach_velocity_sigma:
+            return False  # the surface would come anyway: wait until the object's motion is known
         surface = self._planned_surfaces()[0]
         s, sd, sdd = self.surface.approach(obj.position, obj.velocity, obj.acceleration, surface)
         needed = max(self.config.min_approach_speed, 3.0 * velocity_sigma)

@@ -21,7 +21,18 @@ import yaml
 
 from geograsp_core.errors import CliError
 
-from .families import CONTROLLERS, FAMILIES, TrialSpec, sample_trial, trial_seed
+from .families import (
+    ALL_FAMILIES,
+    BENCHMARK_FAMILIES,
+    CONTROLLERS,
+    FAMILIES,
+    TrialSpec,
+    sample_trial,
+    scenario_trial,
+    trial_seed,
+)
+
+FAMILY_GROUPS = {"thesis": FAMILIES, "benchmarks": BENCHMARK_FAMILIES, "all": ALL_FAMILIES}
 
 
 def _names(text: str, allowed: tuple[str, ...], option: str) -> list[str]:
@@ -32,6 +43,91 @@ def _names(text: str, allowed: tuple[str, ...], option: str) -> list[str]:
             f"{option}: unknown {', '.join(bad) or '(empty)'}; choose from {', '.join(allowed)}"
         )
     return names
+
+
+def _family_names(text: str) -> list[str]:
+    """Return the families ``--families`` names (names, or the groups thesis, benchmarks, all)."""
+    names: list[str] = []
+    for name in (n.strip() for n in text.split(",") if n.strip()):
+        for family in FAMILY_GROUPS.get(name, (name,)):
+            if family not in names:
+                names.append(family)
+    bad = [n for n in names if n not in ALL_FAMILIES]
+    if not names or bad:
+        raise CliError(
+            f"--families: unknown {', '.join(bad) or '(empty)'}; choose from"
+            f" {', '.join(FAMILY_GROUPS)} or {', '.join(ALL_FAMILIES)}"
+        )
+    return names
+
+
+def _user_scenarios(paths: list[str], template: str | None) -> dict[str, dict]:
+    """Return {family name: scenario mapping} of ``--scenarios`` (validated, as files hold them).
+
+    Each path is a scenario file, or a folder: of scenario files, or, with ``template`` (a
+    scenario file), of trajectory CSVs, each replayed as the template's object motion. A family
+    is named by its file's stem. Raises CliError naming the file (and the row of a bad CSV).
+    """
+    import yaml
+
+    from geograsp_core.errors import ScenarioError
+    from geograsp_core.scenario import parse_scenario
+
+    def read(path: Path) -> dict:
+        try:
+            data = yaml.safe_load(path.read_text())
+        except (OSError, yaml.YAMLError) as exc:
+            raise CliError(f"--scenarios: cannot read {path}: {exc}") from exc
+        if not isinstance(data, dict):
+            raise CliError(f"--scenarios: {path} is not a scenario (a YAML mapping)")
+        return data
+
+    files: list[tuple[Path, dict]] = []
+    base = read(Path(template)) if template else None
+    for text in paths:
+        path = Path(text)
+        if path.is_dir():
+            pattern = "*.csv" if base is not None else "*.yaml"
+            found = sorted(path.glob(pattern))
+            if not found:
+                raise CliError(
+                    f"--scenarios: {path} holds no {pattern} files"
+                    + ("" if base is not None else " (a folder of CSVs needs --template)")
+                )
+        elif path.is_file():
+            found = [path]
+        else:
+            raise CliError(f"--scenarios: {path} does not exist")
+        for file in found:
+            if file.suffix == ".csv":
+                if base is None:
+                    raise CliError(f"--scenarios: {file} is a CSV: give --template SCENARIO.yaml")
+                mapping = {**base, "name": file.stem}
+                motion = {"kind": "csv", "file": str(file.resolve())}
+                mapping["object"] = {**base.get("object", {}), "motion": motion}
+            else:
+                mapping = read(file)
+                mapping.setdefault("name", file.stem)
+                _absolute_csv(mapping, file)
+            files.append((file, mapping))
+    out: dict[str, dict] = {}
+    for file, mapping in files:
+        try:
+            parse_scenario(mapping, file)  # every check now: bad input stops before any trial
+        except ScenarioError as exc:
+            raise CliError(f"--scenarios: {exc}") from exc
+        name, k = str(mapping["name"]), 2
+        while name in out:
+            name, k = f"{mapping['name']}-{k}", k + 1
+        out[name] = {**mapping, "name": name}
+    return out
+
+
+def _absolute_csv(mapping: dict, file: Path) -> None:
+    """Make a csv motion's file absolute (it is relative to the scenario file that names it)."""
+    motion = (mapping.get("object") or {}).get("motion")
+    if isinstance(motion, dict) and motion.get("kind") == "csv" and motion.get("file"):
+        motion["file"] = str((file.parent / str(motion["file"])).resolve())
 
 
 def trial_path(out: Path, spec: dict) -> Path:
@@ -45,7 +141,6 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
         raise CliError("--trials and --out are required (or --replay FILE)")
     if args.trials < 1 or args.jobs < 1:
         raise CliError("--trials and --jobs must be positive")
-    families = _names(args.families, FAMILIES, "--families")
     controllers = _names(args.controllers, CONTROLLERS, "--controllers")
     from geograsp_core.arm_model import load_arm_model
 
@@ -54,12 +149,25 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
 
     task_params = _task_params(args.task_param, args.through_graph)
     home = load_arm_model().home
-    specs = [
-        sample_trial(f, c, trial_seed(args.seed, f, i), home)
-        for i in range(args.trials)
-        for f in families
-        for c in controllers
-    ]
+    if args.scenarios:
+        user = _user_scenarios(args.scenarios, args.template)
+        families = list(user)
+        specs = [
+            scenario_trial(name, mapping, c, trial_seed(args.seed, name, i), home)
+            for i in range(args.trials)
+            for name, mapping in user.items()
+            for c in controllers
+        ]
+    else:
+        if args.template:
+            raise CliError("--template goes with --scenarios FOLDER (of trajectory CSVs)")
+        families = _family_names(args.families)
+        specs = [
+            sample_trial(f, c, trial_seed(args.seed, f, i), home)
+            for i in range(args.trials)
+            for f in families
+            for c in controllers
+        ]
     if task_params:
         for spec in specs:
             spec.config["task_params"] = [list(pair) for pair in task_params]
@@ -321,8 +429,28 @@ def register_evaluate(subparsers) -> None:
     p.add_argument("--trials", type=int, help="trials per family and controller")
     p.add_argument(
         "--families",
-        default=",".join(FAMILIES),
-        help=f"comma-separated (default all: {','.join(FAMILIES)})",
+        default="thesis",
+        help=(
+            "comma-separated family names or groups: thesis (the default: "
+            f"{','.join(FAMILIES)}), benchmarks (DGBench's and Columbia's protocols: "
+            f"{','.join(BENCHMARK_FAMILIES)}), all"
+        ),
+    )
+    p.add_argument(
+        "--scenarios",
+        nargs="+",
+        metavar="PATH",
+        help=(
+            "your own scenarios instead of the families: scenario files, folders of them, or with"
+            " --template a folder of trajectory CSVs (t,x,y,z[,qx,qy,qz,qw]); each is a family"
+            " named by its file, run --trials times per controller (sensor noise and start pose"
+            " drawn per trial)"
+        ),
+    )
+    p.add_argument(
+        "--template",
+        metavar="SCENARIO.yaml",
+        help="the scenario each CSV of --scenarios FOLDER replays its trajectory in",
     )
     p.add_argument(
         "--controllers", default=",".join(CONTROLLERS), help="comma-separated (default all)"

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import zlib
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -20,6 +21,14 @@ import numpy as np
 
 from geograsp_core.scenario import Scenario, parse_scenario
 
+from .benchmark_paths import (
+    COLUMBIA_KINDS,
+    COLUMBIA_SPEEDS,
+    WALK_SEGMENT,
+    WALK_TURNS,
+    columbia_path,
+    planar_walk,
+)
 from .trial import TrialConfig
 
 FAMILIES = (
@@ -33,6 +42,13 @@ FAMILIES = (
     "turning-box",
     "tumbling-bottle",
 )
+# the field's benchmark protocols (benchmark_paths): objects that never cross a fixed surface,
+# met by an approach the controller schedules (the surface brought onto the object)
+WALK_SPEEDS_MM = (100, 150, 200)
+BENCHMARK_FAMILIES = tuple(
+    f"planar-walk{shape}-{v}" for shape in ("", "-cube") for v in WALK_SPEEDS_MM
+) + tuple(f"columbia-{kind}{fast}" for kind in COLUMBIA_KINDS for fast in ("", "-3x"))
+ALL_FAMILIES = FAMILIES + BENCHMARK_FAMILIES  # appended: the older families keep their seeds
 BODY_FAMILIES = ("spinning-bar", "turning-box", "tumbling-bottle")  # grasped at a grasp frame
 CONTROLLERS = ("geometric-quintic", "geometric-cubic", "replan-ca", "replan-cv", "replan-ruckig")
 BALL = {"shape": "ball", "radius": 0.0508, "mass": 0.1, "albedo": 1.0}
@@ -114,10 +130,70 @@ BOTTLE = {
 BOX_DIAGONAL = np.array([-1.0, 1.0, 1.0]) / math.sqrt(3.0)
 
 
-def _scenario(
-    name: str, surface: str, motion: dict, duration: float, seed: int, body: dict | None = None
-) -> dict:
+def _diagonal_up() -> list[float]:
+    """Return the rotation vector that turns the box's diagonal (its grasp axis) to point up."""
+    up = np.array([0.0, 0.0, 1.0])
+    axis = np.cross(BOX_DIAGONAL, up)
+    return (axis / np.linalg.norm(axis) * math.acos(float(BOX_DIAGONAL @ up))).tolist()
+
+
+def _cube_30mm() -> dict:
+    """Return DGBench's 30 mm cube, held by a corner (BOX's grasp frame) that points down.
+
+    Its four markers stand on a small tree 60-80 mm above it (base frame, the cube as it rides):
+    markers on a 30 mm cube are hidden by the hand beneath it.
+    """
+    from scipy.spatial.transform import Rotation
+
+    R0 = Rotation.from_rotvec(_diagonal_up()).as_matrix()
+    tree = [(0.025, 0.0, 0.06), (-0.025, 0.0, 0.06), (0.0, 0.025, 0.07), (0.0, -0.025, 0.08)]
     return {
+        **BOX,
+        "size": [0.03, 0.03, 0.03],
+        "markers": [[float(v) for v in R0.T @ np.array(m)] for m in tree],
+    }
+
+
+# the benchmarks' objects ride in a horizontal plane 0.15 m above the upturned hand at home, on a
+# stick (as the thesis's ball is held) rather than on a platform: this arm reaches such a plane's
+# +-140 mm from below, and barely from above. The approach brings the grasp plane up from the hand
+BENCHMARK_PLANE_Z = 0.45  # m
+BENCHMARK_CENTRE = (0.55, 0.10, BENCHMARK_PLANE_Z)
+APPROACH_SPEED = 0.15  # m/s the grasp plane rises at (slowed to 0.7 and 0.5 of it if needed)
+
+
+def _benchmark_motion(family: str, rng: np.random.Generator):
+    """Draw a benchmark family's (surface, motion, duration s, body or None, approach)."""
+    surface = "plane:0,0,1,0.30"
+    approach = {"speed": APPROACH_SPEED}
+    if family.startswith("planar-walk"):
+        speed = int(family.rsplit("-", 1)[1]) / 1000.0
+        motion = planar_walk(rng, BENCHMARK_CENTRE, speed, start_time=_u(rng, 0.2, 0.5))
+        body = None
+        if "-cube-" in family:
+            body = _cube_30mm()
+            motion["turning"] = {"rotation": _diagonal_up(), "angular_velocity": [0.0, 0.0, 0.0]}
+        length = WALK_SEGMENT * (WALK_TURNS + 1)
+        return surface, motion, motion["start_time"] + length / speed + 1.0, body, approach
+    kind = family[len("columbia-"):].removesuffix("-3x")
+    speed = _u(rng, *COLUMBIA_SPEEDS) * (3.0 if family.endswith("-3x") else 1.0)
+    # the path begins within 60 mm of the plane's centre (the chord's 0.3-0.7 m from the base
+    # becomes this arm's reach), so that the object is in reach while it moves
+    start = _vec(rng, BENCHMARK_CENTRE, (0.06, 0.06, 0.0))
+    motion = columbia_path(kind, rng, start, speed, start_time=_u(rng, 0.2, 0.5))
+    return surface, motion, 8.0, None, approach
+
+
+def _scenario(
+    name: str,
+    surface: str,
+    motion: dict,
+    duration: float,
+    seed: int,
+    body: dict | None = None,
+    approach: dict | None = None,
+) -> dict:
+    scenario = {
         "name": name,
         "seed": seed,
         "duration": duration,
@@ -126,6 +202,9 @@ def _scenario(
         "controller": "geometric-quintic",
         "object": {**(body or BALL), "motion": motion},
     }
+    if approach is not None:
+        scenario["approach"] = approach
+    return scenario
 
 
 def _body_motion(family: str, rng: np.random.Generator) -> tuple[str, dict, float, dict]:
@@ -202,7 +281,7 @@ def _body_motion(family: str, rng: np.random.Generator) -> tuple[str, dict, floa
             t_c + 2.0,
             BOTTLE,
         )
-    raise ValueError(f"unknown family {family!r}; choose from {', '.join(FAMILIES)}")
+    raise ValueError(f"unknown family {family!r}; choose from {', '.join(ALL_FAMILIES)}")
 
 
 def _motion(family: str, rng: np.random.Generator) -> tuple[str, dict, float]:
@@ -284,7 +363,7 @@ def _motion(family: str, rng: np.random.Generator) -> tuple[str, dict, float]:
             {"kind": "drop", "start": start, "release_time": release},
             release + 1.9,
         )
-    raise ValueError(f"unknown family {family!r}; choose from {', '.join(FAMILIES)}")
+    raise ValueError(f"unknown family {family!r}; choose from {', '.join(ALL_FAMILIES)}")
 
 
 def trial_seed(base_seed: int, family: str, index: int) -> int:
@@ -292,9 +371,13 @@ def trial_seed(base_seed: int, family: str, index: int) -> int:
 
     Paired comparison.
     """
-    return int(
-        np.random.SeedSequence([base_seed, FAMILIES.index(family), index]).generate_state(1)[0]
+    # a user's own family (evaluate --scenarios) by its name's CRC, past the built-in indices
+    key = (
+        ALL_FAMILIES.index(family)
+        if family in ALL_FAMILIES
+        else 1000 + zlib.crc32(family.encode())
     )
+    return int(np.random.SeedSequence([base_seed, key, index]).generate_state(1)[0])
 
 
 def sample_trial(family: str, controller: str, seed: int, home=None) -> TrialSpec:
@@ -304,11 +387,42 @@ def sample_trial(family: str, controller: str, seed: int, home=None) -> TrialSpe
             f"unknown controller {controller!r}; choose from {', '.join(CONTROLLERS)}"
         )
     rng = np.random.default_rng(seed)
-    body = None
-    if family in BODY_FAMILIES:
+    body = approach = None
+    if family in BENCHMARK_FAMILIES:
+        surface, motion, duration, body, approach = _benchmark_motion(family, rng)
+    elif family in BODY_FAMILIES:
         surface, motion, duration, body = _body_motion(family, rng)
     else:
         surface, motion, duration = _motion(family, rng)
+    return TrialSpec(
+        family,
+        controller,
+        seed,
+        _scenario(f"{family}-{seed}", surface, motion, duration, seed % 2**31, body, approach),
+        _conditions(rng, home),
+    )
+
+
+def scenario_trial(family: str, scenario: dict, controller: str, seed: int, home=None):
+    """One trial of a user's own ``scenario`` (a scenario file's mapping) as family ``family``.
+
+    The path is the scenario's; the trial's conditions (sensor noise, latency, an occlusion, the
+    start pose around ``home``) are drawn from ``seed`` as every family's are. The scenario's
+    ``home_deg``, when it names one, is the start pose drawn around.
+    """
+    if controller not in CONTROLLERS:
+        raise ValueError(
+            f"unknown controller {controller!r}; choose from {', '.join(CONTROLLERS)}"
+        )
+    if scenario.get("home_deg") is not None:
+        home = np.radians(np.asarray(scenario["home_deg"], dtype=float))
+    mapping = {**scenario, "seed": seed % 2**31, "name": f"{family}-{seed}"}
+    conditions = _conditions(np.random.default_rng(seed), home)
+    return TrialSpec(family, controller, seed, mapping, conditions)
+
+
+def _conditions(rng: np.random.Generator, home) -> dict:
+    """Draw a trial's conditions: sensor noise and latency, an occlusion episode, a start pose."""
     config = {
         "noise_sigma": _u(rng, 0.5e-4, 2e-4),
         "latency": _u(rng, 0.001, 0.004),
@@ -320,10 +434,4 @@ def sample_trial(family: str, controller: str, seed: int, home=None) -> TrialSpe
         config["initial_q"] = [
             float(v) for v in np.asarray(home) + rng.uniform(-math.radians(5), math.radians(5), 7)
         ]
-    return TrialSpec(
-        family,
-        controller,
-        seed,
-        _scenario(f"{family}-{seed}", surface, motion, duration, seed % 2**31, body),
-        config,
-    )
+    return config
