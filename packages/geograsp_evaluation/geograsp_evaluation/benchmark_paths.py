@@ -99,7 +99,10 @@ def columbia_path(kind: str, rng: np.random.Generator, start, speed: float, star
         # the first at the start's
         lo, hi = COLUMBIA_HEIGHT_RANGE
         levels = np.concatenate(([0.0], rng.uniform(lo, hi, 4) - lo))
-        s = np.linspace(0.0, COLUMBIA_LENGTH, 5)
+        reach = COLUMBIA_LENGTH  # m along the chord: shortened until the path is 1 m long
+        for _ in range(20):
+            s = np.linspace(0.0, reach, 5)
+            reach *= COLUMBIA_LENGTH / _length(np.column_stack((s, levels)))
         points = [start + si * along + np.array([0.0, 0.0, z]) for si, z in zip(s, levels)]
     elif kind == "sinusoid":
         # 1 m of path along a sine of 12.5 cm amplitude and 33.3 cm wavelength: its chord is
@@ -109,9 +112,11 @@ def columbia_path(kind: str, rng: np.random.Generator, start, speed: float, star
         y = COLUMBIA_SINE_AMPLITUDE * np.sin(k * x)
         arc = np.concatenate(([0.0], np.cumsum(np.hypot(np.diff(x), np.diff(y)))))
         x_end = float(np.interp(COLUMBIA_LENGTH, arc, x))
-        xs = np.linspace(0.0, x_end, 121)
         phase = rng.uniform(0.0, 2 * math.pi)
-        ys = COLUMBIA_SINE_AMPLITUDE * (np.sin(k * xs + phase) - math.sin(phase))
+        for _ in range(20):  # the samples' polyline 1 m long, not the sine it cuts across
+            xs = np.linspace(0.0, x_end, 121)
+            ys = COLUMBIA_SINE_AMPLITUDE * (np.sin(k * xs + phase) - math.sin(phase))
+            x_end *= COLUMBIA_LENGTH / _length(np.column_stack((xs, ys)))
         points = [start + xi * along + yi * across for xi, yi in zip(xs, ys)]
     else:
         raise ValueError(
@@ -129,3 +134,8 @@ def columbia_path(kind: str, rng: np.random.Generator, start, speed: float, star
     if kind == "varying-speed":
         motion["end_speed"] = float(speed) * COLUMBIA_SLOWDOWN
     return motion
+
+
+def _length(points: np.ndarray) -> float:
+    """Return the length of the polyline through ``points`` (m)."""
+    return float(np.sum(np.linalg.norm(np.diff(points, axis=0), axis=1)))

@@ -1,0 +1,164 @@
+"""The benchmark protocols' paths and families, the approach that meets them, user scenarios."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from geograsp_core.arm_model import load_arm_model
+from geograsp_core.scenario import parse_scenario
+from geograsp_evaluation import benchmark_paths as bp
+from geograsp_evaluation.families import BENCHMARK_FAMILIES, sample_trial, trial_seed
+from geograsp_evaluation.trial import run_trial
+
+ARM = load_arm_model()
+REPO = Path(__file__).resolve().parents[3]
+
+
+def _motion(mapping: dict):
+    scenario = {"grasp_surface": "plane:0,0,1,0.3", "object": {"motion": mapping}}
+    return parse_scenario(scenario, Path("path.yaml")).motion
+
+
+@pytest.mark.parametrize("seed", range(20))
+def test_a_planar_walk_has_dgbenchs_parameters(seed):
+    """A planar walk has DGBench's parameters.
+
+    Pass: from its seed, the same walk every time: 31 lines of 50 mm, 30 direction changes of
+    20-130 deg, every point inside +-140 mm of the centre in a horizontal plane; the motion goes
+    at the walk's speed (also through its 10 mm corners) and stays inside the square.
+    """
+    centre = (0.55, 0.1, 0.45)
+    walk = bp.planar_walk(np.random.default_rng(seed), centre, 0.15)
+    assert walk == bp.planar_walk(np.random.default_rng(seed), centre, 0.15)
+    points = np.array(walk["points"])
+    assert len(points) == bp.WALK_TURNS + 2 and np.all(points[:, 2] == 0.45)
+    lines = np.diff(points, axis=0)
+    assert np.allclose(np.linalg.norm(lines, axis=1), 0.05)
+    cosines = np.sum(lines[1:] * lines[:-1], axis=1) / 0.05**2
+    turns = np.degrees(np.arccos(np.clip(cosines, -1, 1)))
+    assert np.all((turns >= 20 - 1e-9) & (turns <= 130 + 1e-9))
+    assert np.all(np.abs(points[:, :2] - centre[:2]) <= 0.14 + 1e-12)
+    motion = _motion(walk)
+    for t in np.linspace(0.1, motion.length / 0.15 - 0.1, 200):  # corners cut the lines short
+        state = motion.state(t)
+        assert np.linalg.norm(state.velocity) == pytest.approx(0.15, rel=1e-6)
+        assert np.all(np.abs(state.position[:2] - centre[:2]) <= 0.14 + 1e-9)
+
+
+@pytest.mark.parametrize("kind", bp.COLUMBIA_KINDS)
+def test_a_columbia_path_is_one_metre_of_its_kind(kind):
+    """A Columbia path is one metre of its kind.
+
+    Pass: every kind is 1 m long (to 1 %) and begins at its start point; the varying-speed chord
+    ends at 0.6 of its speed; the varying-height one stays within 0.01-0.30 m of rise; the
+    sinusoid swings 12.5 cm either side of its chord.
+    """
+    start = (0.55, 0.1, 0.45)
+    mapping = bp.columbia_path(kind, np.random.default_rng(3), start, 0.03)
+    motion = _motion(mapping)
+    assert np.allclose(motion.state(0.0).position, start)
+    if kind == "circle":
+        assert 2 * math.pi * mapping["radius"] == pytest.approx(1.0)
+        return
+    assert motion.length == pytest.approx(1.0, rel=0.01)
+    end = motion.length / 0.03 * 2  # long past the end (it slows down)
+    if kind == "varying-speed":
+        assert mapping["end_speed"] == pytest.approx(0.6 * 0.03)
+        late = motion.state(motion.start_time + 0.999 * motion.length / (0.8 * 0.03))
+        assert np.linalg.norm(late.velocity) < 0.8 * 0.03
+    points = np.array(mapping["points"])
+    if kind == "varying-height":
+        rise = points[:, 2] - start[2]
+        assert rise[0] == 0 and np.all((rise >= 0) & (rise <= 0.29 + 1e-12))
+    if kind == "sinusoid":
+        # its width across its axis: the narrowest over the directions in its plane
+        angles = np.linspace(0.0, math.pi, 3601)
+        normals = np.column_stack((-np.sin(angles), np.cos(angles)))
+        width = min(np.ptp((points[:, :2] - points[0, :2]) @ n) for n in normals)
+        assert width == pytest.approx(2 * 0.125, rel=0.01)
+    assert np.linalg.norm(motion.state(end).velocity) == 0.0
+
+
+def test_every_benchmark_family_samples_a_valid_scenario_with_an_approach():
+    """Every benchmark family samples a valid scenario with an approach.
+
+    Pass: each family's trial builds (the scenario passes its schema) with the approach that
+    brings the grasp plane up to the object, the same for every controller (paired).
+    """
+    for family in BENCHMARK_FAMILIES:
+        seed = trial_seed(0, family, 2)
+        spec = sample_trial(family, "geometric-quintic", seed, ARM.home)
+        assert spec.scenario == sample_trial(family, "replan-ruckig", seed, ARM.home).scenario
+        scenario, _ = spec.build()
+        assert scenario.approach is not None and scenario.approach.speed == 0.15
+
+
+def test_a_walk_is_grasped_by_the_approach_and_waits_forever_without_it():
+    """A walk is grasped by the approach and waits forever without it.
+
+    Pass: a DGBench walk at 150 mm/s 0.15 m above the upturned hand never reaches the resting
+    grasp plane at the hand (PENDING at home for the whole walk); with the approach (the plane
+    brought up at 0.15 m/s) the same walk is grasped: SUCCESS, contact within 5 mm, the hand within
+    150 mm/s of the true ball at the fingers' first touch, the ball held at the end. (The task's
+    own contact velocity, against the estimate, can be far larger when contact falls on a corner
+    of the walk, where the estimate lags: 0.75 m/s in this one.)
+    """
+    family = "planar-walk-150"
+    spec = sample_trial(family, "geometric-quintic", trial_seed(0, family, 1))
+    scenario, config = spec.build()
+    resting = dict(spec.scenario)
+    del resting["approach"]
+    waiting = run_trial(parse_scenario(resting, Path("walk.yaml")), spec.seed, config, arm=ARM)
+    assert waiting.result == "PENDING" and waiting.states[-1] == "HOME", waiting.failure
+    met = run_trial(scenario, spec.seed, config, arm=ARM)
+    assert met.result == "SUCCESS", met.failure
+    assert met.position_error < 0.005 and met.touch_velocity_error < 0.15
+    assert met.extra["held_at_end"]
+
+
+def test_evaluate_runs_a_users_scenarios_and_a_folder_of_csvs(tmp_path, capsys):
+    """Evaluate runs a user's scenarios and a folder of CSVs.
+
+    Pass: `evaluate --scenarios` with a scenario file runs it as a family named by the file; with
+    --template, a folder of two trajectory CSVs gives two families replaying them; a CSV with a bad
+    row, a folder of CSVs without --template and a missing path exit 2 naming the file (and the
+    row), before any trial, without a traceback.
+    """
+    from geograsp_bringup.cli import main as geograsp
+
+    out = tmp_path / "out"
+    code = geograsp(
+        ["evaluate", "--trials", "1", "--controllers", "geometric-quintic", "--no-progress"]
+        + ["--scenarios", str(REPO / "config/scenarios/drop.yaml"), "--out", str(out)]
+    )
+    assert code == 0, capsys.readouterr().err
+    assert len(list(out.glob("trials/drop/geometric-quintic/trial-*.json"))) == 1
+    csvs = tmp_path / "csvs"
+    csvs.mkdir()
+    source = (REPO / "config/scenarios/csv/hand_held_approach.csv").read_text()
+    for name in ("first", "second"):
+        (csvs / f"{name}.csv").write_text(source)
+    template = REPO / "config/scenarios/csv_replay.yaml"
+    code = geograsp(
+        ["evaluate", "--trials", "1", "--controllers", "geometric-quintic", "--no-progress"]
+        + ["--scenarios", str(csvs), "--template", str(template), "--out", str(out)]
+    )
+    assert code == 0, capsys.readouterr().err
+    for name in ("first", "second"):
+        assert len(list(out.glob(f"trials/{name}/geometric-quintic/trial-*.json"))) == 1
+    lines = source.splitlines()
+    lines[5] = "0.1,abc,0.2,0.3"
+    (csvs / "second.csv").write_text("\n".join(lines) + "\n")
+    capsys.readouterr()
+    for argv, words in (
+        (["--scenarios", str(csvs), "--template", str(template)], ["second.csv", "row"]),
+        (["--scenarios", str(csvs)], ["--template"]),
+        (["--scenarios", str(tmp_path / "nope.yaml")], ["nope.yaml", "does not exist"]),
+    ):
+        code = geograsp(["evaluate", "--trials", "1", "--out", str(out), *argv])
+        err = capsys.readouterr().err
+        assert code == 2 and all(w in err for w in words) and "Traceback" not in err, err
