@@ -168,6 +168,17 @@ def cmd_figures(args: argparse.Namespace) -> int:
                 f"  {name:<20}{m['path_length_m']:>9.3f}{m['peak_acceleration_mps2']:>10.2f}"
                 f"{m['rms_distance_to_geometric_m']:>20.4f}{err_mm:>16.3g}"
             )
+    from geograsp_controller import approach_figure
+
+    approach = approach_figure.run(out)
+    (out / "approach_metrics.json").write_text(json.dumps(approach, indent=2) + "\n")
+    print(
+        f"approach (a walk met by a rising grasp plane, {approach['method']}): contact after"
+        f" {approach['contact_time_s']:.3f} s, mismatch"
+        f" {approach['position_mismatch_m'] * 1e3:.3g} mm,"
+        f" {approach['velocity_mismatch_mps'] * 1e3:.3g} mm/s,"
+        f" {approach['acceleration_mismatch_mps2']:.3g} m/s^2"
+    )
     print(f"figures written to {out}")
     return 0
 
@@ -291,7 +302,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", required=True, metavar="DESIRED.csv")
     p.add_argument("--plot", metavar="FILE.png")
     p.set_defaults(func=cmd_plan)
-    f = sub.add_parser("figures", help="the planar comparison of thesis 2.6 (PNGs and metrics)")
+    f = sub.add_parser(
+        "figures",
+        help="the planar comparison of thesis 2.6 and the approach onto a walk (PNGs and metrics)",
+    )
     f.add_argument("--out", required=True, metavar="DIR")
     f.set_defaults(func=cmd_figures)
     i = sub.add_parser(

@@ -360,3 +360,22 @@ def test_a_quintic_offset_that_turns_across_the_objects_line_is_caught():
         obj, robot
     )
     assert gains.method == "quintic-tangential-cubic" and gains.tangential_swing > 0.02
+
+
+def test_a_rising_grasp_plane_meets_a_walk_that_never_crosses_it(tmp_path):
+    """A rising grasp plane meets a walk that never crosses it.
+
+    Pass: a ball walking at 150 mm/s in a horizontal plane 0.15 m above the hand (it never moves
+    along the normal) is met by the quintic map of its state and the plane's, the plane rising
+    from the hand at 0.15 m/s: contact when the plane reaches the ball (1.0 s), with position,
+    velocity and acceleration matched to 1e-6 in the base frame; the figure is written.
+    """
+    from geograsp_controller import approach_figure
+
+    metrics = approach_figure.run(tmp_path)
+    assert metrics["method"] == "quintic"
+    rise = 0.15 / approach_figure.APPROACH_SPEED  # s for the plane to climb 0.15 m
+    assert metrics["contact_time_s"] == pytest.approx(rise, abs=2e-3)
+    assert metrics["position_mismatch_m"] < 1e-6 and metrics["velocity_mismatch_mps"] < 1e-6
+    assert metrics["acceleration_mismatch_mps2"] < 1e-6
+    assert (tmp_path / "approach_walk.png").stat().st_size > 10_000

@@ -24,6 +24,7 @@ GRASPED = [
     "box_conveyor",
     "bar_spinning",
     "bottle_tumbling",
+    "planar_walk",
 ]
 
 
