@@ -251,10 +251,29 @@ def test_a_malformed_namespace_or_remapping_is_refused_before_any_node_starts():
 
 
 def test_missing_scenario_fails_before_any_node_starts(tmp_path):
-    """Pass: exit 2, the message names the file, and no node was started."""
+    """Pass: exit 2, the message names the file and the shipped scenarios, no node was started."""
     result = run_runner(["--scenario", str(tmp_path / "nope.yaml")], timeout=60)
     assert result.returncode == 2
     assert "nope.yaml" in result.output and "started" not in result.output
+    assert "box_conveyor" in result.output and "planar_walk" in result.output
+
+
+def test_a_shipped_scenario_is_taken_by_its_name(tmp_path, monkeypatch):
+    """A shipped scenario is taken by its name.
+
+    Pass: --scenario box_conveyor and box_conveyor.yaml name config/scenarios/box_conveyor.yaml; a
+    file of that name in the working directory comes first; a path is taken as it is.
+    """
+    from geograsp_bringup.runner import resolve_scenario
+
+    shipped = REPO / "config" / "scenarios" / "box_conveyor.yaml"
+    monkeypatch.chdir(tmp_path)
+    assert resolve_scenario("box_conveyor", REPO) == shipped
+    assert resolve_scenario("box_conveyor.yaml", REPO) == shipped
+    assert resolve_scenario("config/scenarios/box_conveyor.yaml", REPO) == shipped
+    (tmp_path / "box_conveyor.yaml").write_text("name: mine\n")
+    assert resolve_scenario("box_conveyor.yaml", REPO) == tmp_path / "box_conveyor.yaml"
+    assert resolve_scenario(str(tmp_path / "x.yaml"), REPO) == tmp_path / "x.yaml"
 
 
 def test_malformed_scenario_names_the_key(tmp_path):

@@ -120,8 +120,11 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument(
         "--scenario",
         default=DEFAULT_SCENARIO,
-        metavar="FILE",
-        help=f"scenario YAML (default: {DEFAULT_SCENARIO})",
+        metavar="FILE|NAME",
+        help=(
+            f"scenario YAML, or a shipped scenario by its name, e.g. box_conveyor (default:"
+            f" {DEFAULT_SCENARIO})"
+        ),
     )
     parser.add_argument(
         "--duration",
@@ -603,17 +606,17 @@ def main(argv: list[str], root: Path | None = None) -> int:
             parser.error(f"{name} must be a positive number, got {value}")
     if args.seed is not None and args.seed < 0:
         parser.error(f"--seed must be a non-negative integer, got {args.seed}")
-    scenario_path = Path(args.scenario)
-    if not scenario_path.is_absolute():
-        scenario_path = (
-            (Path.cwd() / scenario_path)
-            if (Path.cwd() / scenario_path).exists()
-            else root / scenario_path
-        )
+    scenario_path = resolve_scenario(args.scenario, root)
     try:
         scenario = load_scenario(scenario_path)
     except ScenarioError as exc:
-        print(f"run.py: invalid scenario: {exc}", file=sys.stderr)
+        shipped = sorted(p.stem for p in (root / "config" / "scenarios").glob("*.yaml"))
+        hint = (
+            f" (the shipped scenarios, by name: {', '.join(shipped)})"
+            if not scenario_path.exists()
+            else ""
+        )
+        print(f"run.py: invalid scenario: {exc}{hint}", file=sys.stderr)
         return EXIT_ERROR
     if args.domain_id is not None:
         if not 0 <= args.domain_id <= 232:
@@ -830,6 +833,26 @@ def _follow(
                 f"{status.sim_time / max(now - since, 1e-9):.2f}x real time"
             )
         time.sleep(0.05)
+
+
+def resolve_scenario(name: str, root: Path) -> Path:
+    """Return the scenario file ``--scenario`` names.
+
+    A path (absolute, from the working directory, or from the clone's root), else a shipped
+    scenario by its name (``box_conveyor`` for ``config/scenarios/box_conveyor.yaml``). A name
+    that is none of these is returned as given (loading it then says it does not exist, and which
+    shipped scenarios there are).
+    """
+    path = Path(name)
+    if path.is_absolute():
+        return path
+    for candidate in (Path.cwd() / path, root / path):
+        if candidate.exists():
+            return candidate
+    shipped = root / "config" / "scenarios" / f"{path.stem if path.suffix else name}.yaml"
+    if len(path.parts) == 1 and shipped.exists():
+        return shipped
+    return root / path
 
 
 def _spin(node, stop: threading.Event) -> None:
