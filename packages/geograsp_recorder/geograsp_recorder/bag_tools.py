@@ -40,6 +40,9 @@ def mcap_path(bag: Path | str) -> Path:
     return bag
 
 
+MIN_RATE_SPAN = 0.1  # s: a topic's messages spread over less than this have no rate
+
+
 @dataclass
 class TopicSummary:
     topic: str
@@ -54,9 +57,14 @@ class TopicSummary:
 
     @property
     def rate_hz(self) -> float:
+        """Messages per second over the topic's span; NaN for one message or a burst.
+
+        A burst: all within MIN_RATE_SPAN (the nodes' /parameter_events at start-up, 50 messages
+        in 10 ms, is no 4900 Hz stream).
+        """
         return (
             (self.count - 1) / self.duration_s
-            if self.count > 1 and self.duration_s > 0
+            if self.count > 1 and self.duration_s >= MIN_RATE_SPAN
             else math.nan
         )
 
@@ -118,8 +126,8 @@ def summarize(bag: Path | str) -> BagSummary:
                 summary.metadata[record.name] = dict(record.metadata)
     except (McapError, OSError, EOFError) as exc:
         raise BagError(
-            f"{path}: cannot read ({exc}); if its recorder was killed, try `geograsp recover"
-            f" {path}`"
+            f"{path}: cannot read ({describe_error(exc)}); if its recorder was killed, try"
+            f" `geograsp recover {path}`"
         ) from exc
     summary.topics = sorted(topics.values(), key=lambda t: t.topic)
     return summary
@@ -128,12 +136,27 @@ def summarize(bag: Path | str) -> BagSummary:
 RESULT_NAMES = {0: "PENDING", 1: "SUCCESS", 2: "FAILED", 3: "ABORTED"}
 
 
+def describe_error(exc: BaseException) -> str:
+    """Return ``exc`` as its type and message, or what it means when it has none.
+
+    mcap's EndOfFile carries no message: "the file ends inside a record".
+    """
+    text = str(exc).strip()
+    if not text and type(exc).__name__ in ("EndOfFile", "EOFError"):
+        text = "the file ends inside a record (cut short: its writer was stopped)"
+    return f"{type(exc).__name__}: {text}" if text else type(exc).__name__
+
+
+def _rate(hz: float) -> str:
+    return "-" if math.isnan(hz) else f"{hz:.1f}"
+
+
 def format_summary(s: BagSummary) -> str:
     lines = [f"{s.path}: {s.message_count} messages on {len(s.topics)} topics"]
     lines.append(f"  {'topic':<28}{'type':<36}{'count':>8}{'rate Hz':>10}{'duration s':>12}")
     for t in s.topics:
         lines.append(
-            f"  {t.topic:<28}{t.type:<36}{t.count:>8}{t.rate_hz:>10.1f}{t.duration_s:>12.2f}"
+            f"  {t.topic:<28}{t.type:<36}{t.count:>8}{_rate(t.rate_hz):>10}{t.duration_s:>12.2f}"
         )
     if s.grasp is None:
         lines.append("grasp: no /grasp/status in the recording")
@@ -225,6 +248,6 @@ def recover(bag: Path | str, out: Path | str) -> tuple[int, str | None]:
         except (McapError, EOFError, ValueError, struct.error) as exc:
             # a torn record at the end of a killed file (struct.error: a fixed-size field cut
             # short)
-            stopped = f"{type(exc).__name__}: {exc}"
+            stopped = describe_error(exc)
         writer.finish()
     return copied, stopped

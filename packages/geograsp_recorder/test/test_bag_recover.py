@@ -36,3 +36,33 @@ def test_a_file_torn_at_any_byte_recovers_its_complete_messages(tmp_path):
         assert previous <= copied <= 60
         previous = copied
     assert previous == 60
+
+
+def test_a_burst_has_no_rate_and_a_stream_has_its_own():
+    """A burst has no rate and a stream has its own.
+
+    Pass: 50 messages within 10 ms (the nodes' /parameter_events at start-up) show no rate in
+    `inspect` ("-", NaN), not 4900 Hz; 101 messages over 1 s show 100 Hz.
+    """
+    import math
+
+    from geograsp_recorder.bag_tools import TopicSummary, _rate
+
+    burst = TopicSummary("/parameter_events", "rcl_interfaces/msg/ParameterEvent", 50, 0, 10**7)
+    assert math.isnan(burst.rate_hz) and _rate(burst.rate_hz) == "-"
+    stream = TopicSummary("/joint_states", "sensor_msgs/msg/JointState", 101, 0, 10**9)
+    assert stream.rate_hz == 100.0 and _rate(stream.rate_hz) == "100.0"
+
+
+def test_an_error_without_a_message_is_described():
+    """An error without a message is described.
+
+    Pass: mcap's EndOfFile (no message) reads "EndOfFile: the file ends inside a record ...", not
+    "EndOfFile: " or "()"; an error with a message keeps it.
+    """
+    from mcap.exceptions import EndOfFile
+
+    from geograsp_recorder.bag_tools import describe_error
+
+    assert describe_error(EndOfFile()).startswith("EndOfFile: the file ends inside a record")
+    assert describe_error(ValueError("bad magic")) == "ValueError: bad magic"
