@@ -85,3 +85,38 @@ def test_runtime_parameter_changes_are_checked(probe, graph, scenario_file):
     ok, reason = _set(probe, "control_rate", 500.0)
     assert not ok and "read-only" in reason.lower()
     assert _get(probe, "control_rate") == pytest.approx(250.0)
+
+
+def test_a_parameter_the_node_lacks_is_refused_naming_the_nearest():
+    """A parameter the node lacks is refused naming the nearest.
+
+    Pass: a node given `contrl_rate` (as `--param geograsp_controller:contrl_rate=1000` does)
+    refuses to start with a ParameterError naming it and suggesting control_rate (it ran with the
+    default and exited 0); ROS's own use_sim_time is taken.
+    """
+    import rclpy
+    from rclpy.context import Context
+    from rclpy.node import Node
+    from rclpy.parameter import Parameter as RclpyParameter
+
+    from geograsp_ros.parameters import ParameterError, ParamSpec, declare_parameters
+
+    specs = [ParamSpec("control_rate", 250.0, "cycles per second", "Hz", 1.0, 5000.0)]
+    context = Context()
+    rclpy.init(context=context, domain_id=231)
+    try:
+        for overrides, refused in (
+            ([RclpyParameter("contrl_rate", value=1000.0)], True),
+            ([RclpyParameter("use_sim_time", value=True)], False),
+        ):
+            node = Node("probe", context=context, parameter_overrides=overrides)
+            try:
+                if refused:
+                    with pytest.raises(ParameterError, match="did you mean 'control_rate'"):
+                        declare_parameters(node, specs)
+                else:
+                    assert declare_parameters(node, specs) == {"control_rate": 250.0}
+            finally:
+                node.destroy_node()
+    finally:
+        rclpy.shutdown(context=context)

@@ -8,6 +8,8 @@ the old value kept). Non-finite floats are always refused.
 
 from __future__ import annotations
 
+import difflib
+
 import math
 from dataclasses import dataclass
 from typing import Any, Callable
@@ -142,6 +144,10 @@ def specs_of(config_class) -> list[ParamSpec]:
     ]
 
 
+# parameters every rclpy node takes from ROS itself (not a node's own)
+ROS_PARAMETER_PREFIXES = ("use_sim_time", "qos_overrides.", "start_type_description_service")
+
+
 def declare_parameters(
     node: Node, specs: list[ParamSpec], on_change: Callable[[dict[str, Any]], None] | None = None
 ) -> dict[str, Any]:
@@ -151,6 +157,20 @@ def declare_parameters(
     ParameterError.
     """
     by_name = {spec.name: spec for spec in specs}
+    unknown = sorted(
+        name
+        for name in getattr(node, "_parameter_overrides", {})
+        if name not in by_name and not name.startswith(ROS_PARAMETER_PREFIXES)
+    )
+    if unknown:
+        hints = []
+        for name in unknown:
+            close = difflib.get_close_matches(name, list(by_name), n=1)
+            hints.append(f"{name!r}" + (f" (did you mean {close[0]!r}?)" if close else ""))
+        raise ParameterError(
+            f"node '{node.get_name()}' has no parameter {', '.join(hints)}; its parameters:"
+            f" {', '.join(sorted(by_name))}"
+        )
     values: dict[str, Any] = {}
     for spec in specs:
         default = list(spec.default) if isinstance(spec.default, tuple) else spec.default
