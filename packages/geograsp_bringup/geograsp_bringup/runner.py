@@ -45,6 +45,10 @@ STALL_TIMEOUT = (
 )
 PROGRESS_AFTER = 3.0  # s of wall time before the first progress line, then every PROGRESS_EVERY
 PROGRESS_EVERY = 2.0
+# real time: warn once when the run goes slower than this fraction of the requested pace, measured
+# from this long after the graph connected (its first second includes the nodes' warm-up)
+BEHIND = 0.9
+BEHIND_AFTER = 3.0  # s
 
 PARTICIPANTS = (
     "recorder",
@@ -788,6 +792,7 @@ def _follow(
     has_sim = "sarcos_sim" in nodes
     deadline = since + duration / rtf + 10.0 if rtf else None
     next_progress = since + PROGRESS_AFTER
+    behind_said = False
     while not runner.stop_requested.is_set():
         runner.check_alive(finished_ok=("sarcos_sim",))
         now = time.monotonic()
@@ -828,10 +833,19 @@ def _follow(
                 raise RunError(f"sarcos_sim stalled: no /sim/status for {silent:.1f} s")
         if now >= next_progress and status is not None:
             next_progress = now + PROGRESS_EVERY
+            pace = status.sim_time / max(now - since, 1e-9)
             runner.say(
-                f"t = {status.sim_time:.2f} of {duration:g} s simulated, "
-                f"{status.sim_time / max(now - since, 1e-9):.2f}x real time"
+                f"t = {status.sim_time:.2f} of {duration:g} s simulated, {pace:.2f}x real time"
             )
+            if rtf and not behind_said and now - since >= BEHIND_AFTER and pace < BEHIND * rtf:
+                behind_said = True
+                runner.say(
+                    f"warning: falling behind real time: {pace:.2f}x against the requested"
+                    f" {rtf:g}x"
+                    " (the machine cannot keep up: the sensors' latencies and the controller's"
+                    " deadlines are wall-clock ones, so this run is not the real-time one asked"
+                    " for; lockstep, the default, gives the same result at any pace)"
+                )
         time.sleep(0.05)
 
 
