@@ -151,6 +151,16 @@ class TaskConfig:
         read_only=False,
     )
     closing_time: float = 0.4  # s of following the object while the fingers close
+    # the benchmarks' success (DGBench, Columbia): lifted 7 cm and still held 2 s later
+    lift_height: float = parameter(
+        0.0,
+        "Once the hand has closed, lift the object this far straight up (base z) and hold it"
+        " there instead of carrying it home (0: home, as the thesis; falls back to home where"
+        " the lifted pose has no IK solution)",
+        "m",
+        0.0,
+        0.5,
+    )
     success_distance: float = (
         0.05  # m: held = object centre within one ball radius of the grasp point
     )
@@ -376,6 +386,8 @@ class GraspTask:
         self._lost_at_home = False  # TARGET_LOST entered from HOME: healthy inputs return there
         # the grasp surface's state when the grasp started, and that time (s); None: it rests
         self._surface_start: tuple[float, SurfaceState] | None = None
+        # where CARRY_HOME carries the object: (joints, label), None: home
+        self._carry_target: tuple[np.ndarray, str] | None = None
         self._home = self.arm.home if self.home is None else np.asarray(self.home, dtype=float)
         if self._home.shape != (7,) or not self.arm.within_limits(self._home, margin=-1e-9):
             raise ValueError(
@@ -400,6 +412,22 @@ class GraspTask:
         self.qd_cmd = step / self._dt
         self.qdd_cmd = np.zeros(7)
         return bool(np.max(np.abs(target - self.q_cmd)) < self.config.home_tolerance)
+
+    def _lifted_pose(self) -> tuple[np.ndarray, str] | None:
+        """Return the joints that lift the grasp point ``lift_height`` straight up, and a label.
+
+        None without a lift (carry home), or when that pose has no IK solution (home then).
+        """
+        lift = self.config.lift_height
+        if lift <= 0.0:
+            return None
+        T = self._grasp_point(self.q_cmd)
+        T[2, 3] += lift
+        try:
+            q = ik_nearest(T @ np.linalg.inv(self.arm.hand.grasp_point), self.q_cmd, self.arm).q
+        except KinematicsError:
+            return None
+        return q, f"lifted {lift * 1e3:.0f} mm"
 
     def _grasp_point(self, q) -> np.ndarray:
         return fk(q, self.arm) @ self.arm.hand.grasp_point
@@ -852,14 +880,15 @@ class GraspTask:
         elif self.state in (DYNAMIC_GRASP, CLOSING_HAND):
             close = self._grasp_cycle(now, q, qd, estimator, fresh, lost_reason)
         elif self.state == CARRY_HOME:
-            if self._move_towards(self._home):
+            target, where = self._carry_target or (self._home, "home")
+            if self._move_towards(target):
                 obj = self._body(now, estimator).grasp
                 gap = float(np.linalg.norm(obj.position - self._grasp_point(self.q_cmd)[:3, 3]))
                 ok = gap < self.config.success_distance
                 self.result = SUCCESS if ok else FAILED
                 self._go(
                     END,
-                    f"home with the object {gap * 1e3:.1f} mm from the grasp point"
+                    f"{where} with the object {gap * 1e3:.1f} mm from the grasp point"
                     + ("" if ok else ": the object was lost"),
                     now,
                 )
@@ -1163,7 +1192,9 @@ class GraspTask:
         if self.state == CLOSING_HAND:
             self._brake()
             if now - self._closing_since >= self.config.closing_time:
-                self._go(CARRY_HOME, "hand closed: carrying the object home", now)
+                self._carry_target = self._lifted_pose()
+                where = self._carry_target[1] if self._carry_target else "home"
+                self._go(CARRY_HOME, f"hand closed: carrying the object {where}", now)
             return None
         if self._close_sent and sd > 0 and self.state == DYNAMIC_GRASP:
             # the fingers are closing and the object now moves away from the surface: it touched

@@ -170,7 +170,9 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
         ]
     if task_params:
         for spec in specs:
-            spec.config["task_params"] = [list(pair) for pair in task_params]
+            given = {name for name, _ in task_params}
+            kept = [p for p in spec.config.get("task_params", []) if p[0] not in given]
+            spec.config["task_params"] = kept + [list(pair) for pair in task_params]
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
 

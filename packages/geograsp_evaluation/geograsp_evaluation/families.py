@@ -394,12 +394,18 @@ def sample_trial(family: str, controller: str, seed: int, home=None) -> TrialSpe
         surface, motion, duration, body = _body_motion(family, rng)
     else:
         surface, motion, duration = _motion(family, rng)
+    conditions = _conditions(rng, home)
+    if family in BENCHMARK_FAMILIES:
+        # the peers' success beside ours: lift the object 8 cm (their criterion: at least 7 cm)
+        # instead of carrying it home, and hold it 2 s
+        conditions["task_params"] = [["lift_height", 0.08]]
+        conditions["hold_time"] = 2.0
     return TrialSpec(
         family,
         controller,
         seed,
         _scenario(f"{family}-{seed}", surface, motion, duration, seed % 2**31, body, approach),
-        _conditions(rng, home),
+        conditions,
     )
 
 

@@ -97,6 +97,12 @@ def summarize(records: list[dict]) -> dict:
                 unit = {"position": "m", "orientation": "rad"}.get(key.split("_")[-2], "rad_s")
                 entry[f"{key}_median_{unit}"] = med
                 entry[f"{key}_p95_{unit}"] = p95
+        judged = [r["lifted_and_held"] for r in results if r.get("lifted_and_held") is not None]
+        if judged:  # the benchmarks' criterion: lifted 7 cm, still held 2 s later
+            lo_p, hi_p = wilson_interval(sum(judged), len(judged))
+            entry["peer_successes"] = int(sum(judged))
+            entry["peer_success_rate"] = sum(judged) / len(judged)
+            entry["peer_ci95"] = [lo_p, hi_p]
         entry["cycle_time_p50_s"] = _stats([r.get("cycle_time_p50") for r in results])[0]
         entry["cycle_time_p99_s"] = _stats([r.get("cycle_time_p99") for r in results])[1]
         peaks_v = [r.get("peak_joint_velocity_ratio") or 0.0 for r in results]
@@ -181,6 +187,28 @@ def write_report(out_dir: Path, records: list[dict], meta: dict) -> dict:
             + " | ".join(_pct(summary[c][f]) if f in summary[c] else "-" for f in families)
             + " |"
         )
+    peer = [
+        f for f in families if any("peer_successes" in summary[c].get(f, {}) for c in controllers)
+    ]
+    if peer:
+        lines += [
+            "",
+            "## The benchmarks' criterion: lifted 7 cm and still held 2 s later"
+            " (95 % Wilson interval)",
+            "",
+            "| controller | " + " | ".join(peer) + " |",
+            "|---" * (len(peer) + 1) + "|",
+        ]
+        for c in controllers:
+            cells = []
+            for f in peer:
+                e = summary[c].get(f, {})
+                cells.append(
+                    _pct({**e, "success_rate": e["peer_success_rate"], "ci95": e["peer_ci95"]})
+                    if "peer_successes" in e
+                    else "-"
+                )
+            lines.append(f"| {c} | " + " | ".join(cells) + " |")
     lines += [
         "",
         "## Contact errors: position mm (median / p95), velocity mm/s (median / p95)",

@@ -33,6 +33,7 @@ from geograsp_controller.grasp_task import (
     IK_FAILURE,
     OVERRUN_ABORT,
     PENDING,
+    SUCCESS,
     TaskState,
     TaskConfig,
 )
@@ -84,6 +85,12 @@ class TrialConfig:
     task_params: tuple[
         tuple[str, float], ...
     ] = ()  # TaskConfig fields to change, e.g. (("close_lead", 0.03),)
+    # s the trial runs on after a successful END, to judge the benchmarks' criterion (lifted
+    # PEER_LIFT and still held this long after); 0: stop at END. The trial's alone, no node's
+    hold_time: float = 0.0
+
+
+PEER_LIFT = 0.07  # m: DGBench's and Columbia's success is lifted 7 cm and still held 2 s later
 
 
 @dataclass
@@ -120,6 +127,11 @@ class TrialResult:
     touch_velocity_error: float = math.nan
     touch_orientation_error: float = math.nan
     touch_angular_velocity_error: float = math.nan
+    # the benchmarks' criterion (TrialConfig.hold_time > 0): the true object at least PEER_LIFT
+    # above where the hand met it and still in the hand hold_time after the task's END; None when
+    # not judged
+    lifted_and_held: bool | None = None
+    lift: float = math.nan  # m the true object rose from contact to the trial's end
     failure: str = ""  # why it did not succeed
     sim_time: float = 0.0
     wall_time: float = 0.0
@@ -273,6 +285,8 @@ def run_trial(
     violations = nonfinite = 0
     max_step, last_desired = 0.0, None
     true_contact = None
+    contact_z = None  # m: the true object's height at contact
+    hold_until = None  # s: a successful END's hold_time ends here
     commands: list[tuple[int, JointCommand]] = []
     lower, upper, vmax = arm.lower, arm.upper, arm.max_velocity
     frame = [sim.state()]  # the ground-truth frame of the next barrier
@@ -326,6 +340,7 @@ def run_trial(
                         quaternion_to_matrix(*truth.orientation)
                     )  # the body's grasp point, off its centre
                     true_contact = float(np.linalg.norm(hand.position - point))
+                    contact_z = float(truth.position[2])
                 if out is not None:
                     desired = out.desired_grasp_point[:3, 3]
                     if last_desired is not None:
@@ -351,7 +366,11 @@ def run_trial(
                     if keep_commands:
                         commands.append((step + delay_steps, command))
                 if stop_at_end and task.state in FINAL_STATES and task.result != PENDING:
-                    break
+                    if config.hold_time <= 0.0 or task.result != SUCCESS:
+                        break
+                    hold_until = cell.time + config.hold_time if hold_until is None else hold_until
+                    if cell.time >= hold_until:
+                        break
             frame = []
             for _ in range(min(schedule.next_barrier(step), steps) - step):
                 sim.advance()
@@ -362,6 +381,15 @@ def run_trial(
             step = sim.step
         held = cell.object_in_hand()
         touch = cell.touch
+        lift = math.nan if contact_z is None else float(sim.object_truth().position[2]) - contact_z
+        lifted_and_held = None
+        if config.hold_time > 0.0:
+            lifted_and_held = bool(
+                held
+                and hold_until is not None
+                and cell.time >= hold_until - 1e-9
+                and lift >= PEER_LIFT - 1e-9
+            )
     finally:
         sim_time = cell.time
         cell.close()
@@ -402,6 +430,8 @@ def run_trial(
         touch_velocity_error=touch.velocity_error if touch else math.nan,
         touch_orientation_error=touch.orientation_error if touch else math.nan,
         touch_angular_velocity_error=touch.angular_velocity_error if touch else math.nan,
+        lifted_and_held=lifted_and_held,
+        lift=lift,
         failure=failure,
         sim_time=sim_time,
         wall_time=time.perf_counter() - wall0,

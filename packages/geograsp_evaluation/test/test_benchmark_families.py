@@ -118,6 +118,10 @@ def test_a_walk_is_grasped_by_the_approach_and_waits_forever_without_it():
     assert met.result == "SUCCESS", met.failure
     assert met.position_error < 0.005 and met.touch_velocity_error < 0.15
     assert met.extra["held_at_end"]
+    # the benchmarks' criterion (the families lift 8 cm and hold 2 s): lifted 7 cm, still held
+    assert met.lifted_and_held and met.lift >= 0.07
+    assert met.transitions[-1][3].startswith("lifted 80 mm with the object")
+    assert waiting.lifted_and_held is False
 
 
 def test_evaluate_runs_a_users_scenarios_and_a_folder_of_csvs(tmp_path, capsys):
