@@ -1,7 +1,7 @@
 """Fixtures of the integration tests over topics.
 
-``domain``, ``probe`` and ``graph`` come from the geograsp_testing pytest plugin; these add the
-repository's scenarios.
+``domain``, ``probe``, ``graph``, ``scenario`` and ``scenario_file`` come from the geograsp_testing
+pytest plugin; this adds the scenarios' folder.
 """
 
 from __future__ import annotations
@@ -17,8 +17,3 @@ SCENARIOS = REPO / "config" / "scenarios"
 @pytest.fixture
 def scenario_dir():
     return SCENARIOS
-
-
-@pytest.fixture
-def scenario_file():
-    return str(SCENARIOS / "parabola.yaml")

@@ -85,3 +85,34 @@ def test_user_docs_link_to_files_that_exist():
                 if not (path.parent / target.split("#")[0]).exists():
                     broken.append(f"{path.relative_to(REPO)}:{number}: {target}")
     assert not broken, "\n".join(broken)
+
+
+def test_the_testing_pages_example_runs_in_a_folder_of_its_own(tmp_path):
+    """The testing page's example runs in a folder of its own.
+
+    Pass: the first Python block of docs/testing.md, written to a folder outside the clone, passes
+    flake8 and pep257 under the project's rules and passes when run there with the clone's Python
+    (`.venv/bin/python -m pytest my_tests/`): its fixtures come from the installed plugin, not
+    from this repository's conftest.
+    """
+    page = (REPO / "docs" / "testing.md").read_text()
+    example = re.search(r"```python\n(.*?)```", page, re.S).group(1)
+    assert "assert " in example  # an example that asserts what it claims
+    folder = tmp_path / "my_tests"
+    folder.mkdir()
+    (folder / "test_example.py").write_text(example)
+    lint = subprocess.run(
+        [sys.executable, "-m", "flake8", "--config", str(REPO / ".flake8"), str(folder)],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert lint.returncode == 0, lint.stdout + lint.stderr
+    run = subprocess.run(
+        [sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", "my_tests/"],
+        cwd=tmp_path,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert run.returncode == 0 and "1 passed" in run.stdout, run.stdout[-3000:] + run.stderr

@@ -6,12 +6,16 @@
 - ``graph``: a :class:`~geograsp_testing.testing.NodeGraph`; ``graph.start(name, **params)`` starts
   a node. At teardown every node is stopped, and the test fails if one is left running or exited
   non-zero. A failing test's report ends with the last lines its nodes logged (section "node
-  logs").
+  logs");
+- ``scenario``: a shipped scenario's file by its name, ``scenario("box_conveyor")`` (a str, as a
+  node's ``scenario_file`` takes it); ``scenario_file``: the default one, ``parabola``.
 """
 
 from __future__ import annotations
 
 import pytest
+
+from geograsp_core.config_paths import config_dir
 
 from .testing import IsolatedDomain, NodeGraph, TopicProbe
 
@@ -46,6 +50,27 @@ def graph(domain, request):
     assert not g.alive(), f"processes left running: {g.alive()}"
     bad = {n: c for n, c in codes.items() if c != 0}
     assert not bad, f"nodes exited non-zero: {bad}\n" + "\n".join(g.output[-30:])
+
+
+@pytest.fixture
+def scenario():
+    """Return a function: a shipped scenario's name -> its file (config/scenarios/NAME.yaml)."""
+    folder = config_dir() / "scenarios"
+
+    def path(name: str) -> str:
+        file = folder / f"{name}.yaml"
+        if not file.is_file():
+            shipped = ", ".join(sorted(p.stem for p in folder.glob("*.yaml")))
+            raise FileNotFoundError(f"no shipped scenario {name!r}; there are: {shipped}")
+        return str(file)
+
+    return path
+
+
+@pytest.fixture
+def scenario_file(scenario):
+    """Return the default scenario's file (``parabola``: a ball thrown into the upturned hand)."""
+    return scenario("parabola")
 
 
 @pytest.hookimpl(wrapper=True)
