@@ -48,6 +48,26 @@ def test_every_published_message_is_recorded(recorded):
     assert drops["dropped"] == "none" and drops["sent_before_recording"] == "none", drops
 
 
+def test_a_recording_is_on_one_clock(recorded):
+    """A recording is on one clock.
+
+    Pass: every message of a 2.5 s run, /rosout and /parameter_events included (their stamps are
+    the nodes' wall clock), is logged within the simulated 0-2.5 s; /rosout holds the nodes' logs;
+    metadata.yaml gives the same span (starting at 0, a duration over 2 s), not 0 or 57 years.
+    """
+    import yaml
+
+    summary = summarize(recorded["mcap"])
+    spans = {t.topic: (t.first_ns, t.last_ns) for t in summary.topics}
+    assert "/rosout" in spans and "/parameter_events" in spans
+    for topic, (first, last) in spans.items():
+        assert 0 <= first <= last <= 2_500_000_000, (topic, first, last)
+    info = yaml.safe_load((Path(recorded["mcap"]).parent / "metadata.yaml").read_text())
+    info = info["rosbag2_bagfile_information"]
+    assert info["starting_time"]["nanoseconds_since_epoch"] == 0
+    assert 2_000_000_000 < info["duration"]["nanoseconds"] <= 2_500_000_000
+
+
 def test_inspect_prints_topics_and_the_grasp_outcome(recorded, capsys):
     assert geograsp(["inspect", str(Path(recorded["mcap"]).parent)]) == 0
     text = capsys.readouterr().out

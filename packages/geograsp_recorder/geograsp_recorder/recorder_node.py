@@ -9,8 +9,11 @@ recorder leaves a file readable up to its last complete chunk. The scenario file
 are attached, and run metadata (scenario name, seed, domain, time mode) is stored as MCAP metadata
 ``geograsp``.
 
-Log times are simulated time: a message's header stamp (or a first ``builtin_interfaces/Time``
-field, as ``/clock`` has), else the simulated time of the newest ``/clock``. In lockstep the
+Log times are simulated time, one clock for the whole recording: a message's header stamp (or a
+first ``builtin_interfaces/Time`` field, as ``/clock`` has), else the simulated time of the newest
+``/clock``. ``/rosout`` and ``/parameter_events`` are stamped by the nodes on the wall clock: they
+are logged at the newest ``/clock`` too (as rosbag2 with simulated time logs every message at its
+arrival on that clock), their own stamps kept in the message. In lockstep the
 recorder takes part (:mod:`geograsp_core.lockstep`): after each drain it answers on
 ``/recorder/progress`` for the newest ``/clock`` it has, and the simulator lets it trail by at most
 ``max_lag`` of simulated time, so it never falls behind the graph far enough to lose a message,
@@ -49,6 +52,10 @@ from geograsp_ros.stamps import from_ns
 
 from .message_definitions import MessageDefinitionError, complete_definition, stamp_first
 from .sequence_gaps import SequenceGaps
+
+# types whose stamp is the publishing node's wall clock, not simulated time (ROS logs and
+# parameter events): logged at the newest /clock
+WALL_STAMPED = frozenset({"rcl_interfaces/msg/Log", "rcl_interfaces/msg/ParameterEvent"})
 
 PARAMS = [
     ParamSpec("output_dir", "recordings", "Folder that receives the bag folder"),
@@ -257,7 +264,7 @@ class RecorderNode(LoopNode):
                 ),
             )
             self.inputs.add(msg_type, topic, qos, raw=True)
-            self._stamped[topic] = stamp_first(type_name)
+            self._stamped[topic] = stamp_first(type_name) and type_name not in WALL_STAMPED
             schema_id = self.writer.register_schema(type_name, "ros2msg", schema_text.encode())
             qos_text = _qos_yaml(profiles)
             self.channels[topic] = self.writer.register_channel(
@@ -360,7 +367,7 @@ class RecorderNode(LoopNode):
         )
 
     def _write_metadata(self) -> None:
-        start = self.first_ns or time.time_ns()
+        start = self.first_ns if self.first_ns is not None else 0  # simulated time: 0 is a time
         duration = max(0, self.last_ns - start)
         total = sum(self.counts.values())
         info = {
