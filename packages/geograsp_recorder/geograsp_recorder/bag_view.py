@@ -91,7 +91,9 @@ class BagPlayer:
                 last = max(clock) if clock else None
                 for _schema, channel, message in reader.iter_messages(log_time_order=True):
                     if last is not None and message.log_time > last:
-                        self.outside += 1  # stamped on the wall clock (/rosout, /parameter_events)
+                        # past the simulated span: a recording made before /rosout and
+                        # /parameter_events were logged on the simulated clock had them here
+                        self.outside += 1
                         continue
                     self.messages.append(
                         _Message(message.log_time, channel.topic, bytes(message.data))
