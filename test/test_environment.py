@@ -6,6 +6,7 @@ A second set-up has nothing to do.
 from __future__ import annotations
 
 import importlib.util
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -95,3 +96,24 @@ def test_msg_fields_document_units_or_meaning():
                 j -= 1
             commented = "#" in line or (j >= 0 and lines[j].strip().startswith("#"))
             assert commented, f"{msg.name}: field '{body}' has no comment"
+
+
+def test_the_geograsp_command_runs_from_the_clone_with_the_system_python(tmp_path):
+    """The geograsp command runs from the clone with the system python.
+
+    Pass: `./geograsp --help` started by the system python3 (outside .venv) re-executes itself in
+    .venv and prints the command's usage; a bad option exits 2 with the reason.
+    """
+    system = shutil.which("python3", path="/usr/local/bin:/usr/bin:/bin") or "python3"
+    ok = subprocess.run(
+        [system, str(REPO / "geograsp"), "--help"], capture_output=True, text=True, timeout=120
+    )
+    assert ok.returncode == 0 and "usage: geograsp" in ok.stdout, ok.stdout + ok.stderr
+    bad = subprocess.run(
+        [system, str(REPO / "geograsp"), "evaluate", "--trials", "1", "--families", "nope"]
+        + ["--out", str(tmp_path)],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert bad.returncode == 2 and "nope" in bad.stderr, bad.stdout + bad.stderr
