@@ -93,6 +93,45 @@ def test_a_torn_recording_is_recovered(recorded, tmp_path):
     assert fixed.message_count == copied
 
 
+def test_every_tool_refuses_a_torn_recording_clearly_and_reads_it_once_recovered(
+    recorded, tmp_path, capsys
+):
+    """Every tool refuses a torn recording clearly and reads it once recovered.
+
+    Pass: on a bag folder whose file was cut at a sixth, `plot` and `render` exit 2 with the
+    reason and `geograsp recover FILE`, no traceback; after `geograsp recover FILE` (which writes
+    NAME_recovered.mcap beside it) the same folder gives the recovered file to `inspect` and
+    `plot`; a recovered file too short to plot is refused with the reason, not an IndexError.
+    """
+    from geograsp_bringup.cli import main as geograsp
+
+    data = Path(recorded["mcap"]).read_bytes()
+    bag = tmp_path / "bag"
+    bag.mkdir()
+    torn = bag / "run.mcap"
+    torn.write_bytes(data[: len(data) // 6])
+    for argv in (
+        ["plot", str(bag), "--out", str(tmp_path / "p")],
+        ["render", str(bag), "--out", str(tmp_path / "c.gif")],
+    ):
+        code = geograsp(argv)
+        err = capsys.readouterr().err
+        assert code == 2 and f"geograsp recover {torn}" in err and "Traceback" not in err, err
+    assert geograsp(["recover", str(torn)]) == 0
+    capsys.readouterr()
+    assert geograsp(["inspect", str(bag)]) == 0
+    assert "run_recovered.mcap" in capsys.readouterr().out
+    assert geograsp(["plot", str(bag), "--out", str(tmp_path / "plots")]) == 0
+    short = tmp_path / "short.mcap"
+    short.write_bytes(data[:20_000])
+    recover(short, tmp_path / "short_fixed.mcap")
+    capsys.readouterr()
+    fixed = str(tmp_path / "short_fixed.mcap")
+    assert geograsp(["plot", fixed, "--out", str(tmp_path / "q")]) == 2
+    err = capsys.readouterr().err
+    assert "too short to plot" in err and "Traceback" not in err, err
+
+
 def test_both_independent_readers_decode_every_message_alike(recorded):
     """Both independent readers decode every message alike.
 

@@ -21,7 +21,7 @@ import numpy as np
 from geograsp_core.arm_model import load_arm_model
 from geograsp_core.kinematics import fk
 
-from .bag_tools import mcap_path
+from .bag_tools import READ_ERRORS, BagError, mcap_path, unreadable
 
 TOPICS = (
     "/sim/object_truth",
@@ -38,10 +38,17 @@ def _t(stamp) -> float:
 
 
 def read_series(bag: Path | str, progress=None) -> dict[str, list]:
+    path = mcap_path(bag)
+    try:
+        return _read_series(path, progress)
+    except READ_ERRORS as exc:
+        raise unreadable(path, exc) from exc
+
+
+def _read_series(path: Path, progress) -> dict[str, list]:
     from mcap.reader import make_reader
     from mcap_ros2.decoder import DecoderFactory
 
-    path = mcap_path(bag)
     series: dict[str, list] = {t: [] for t in TOPICS}
     with path.open("rb") as f:
         reader = make_reader(f, decoder_factories=[DecoderFactory()])
@@ -74,6 +81,12 @@ def plot(bag: Path | str, out_dir: Path | str, progress=None) -> list[Path]:
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     data = read_series(bag, progress)
+    short = [t for t in ("/joint_states", "/sim/object_truth") if len(data[t]) < 2]
+    if short:
+        raise BagError(
+            f"{bag}: too short to plot: {', '.join(short)} hold fewer than 2 messages (a"
+            " recording cut short at its start?)"
+        )
     arm = load_arm_model()
     # time zero: the simulator's first state (messages stamped before it, if any, come from an
     # older run)

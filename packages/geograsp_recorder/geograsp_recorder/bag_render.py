@@ -23,7 +23,7 @@ import numpy as np
 
 from geograsp_core.errors import GeograspError
 
-from .bag_tools import mcap_path
+from .bag_tools import READ_ERRORS, mcap_path, unreadable
 
 TOPICS = (
     "/robot_description",
@@ -98,11 +98,19 @@ def read_recording(bag: Path | str) -> Recording:
     Raises :class:`RenderError` when the recording has no robot or no joint states (recordings made
     before the simulator published its description).
     """
+    path = mcap_path(bag)
+    try:
+        return _read_recording(path)
+    except READ_ERRORS as exc:
+        raise unreadable(path, exc) from exc
+
+
+def _read_recording(path: Path) -> Recording:
     from mcap.reader import make_reader
     from mcap_ros2.decoder import DecoderFactory
 
     rec = Recording()
-    with mcap_path(bag).open("rb") as f:
+    with path.open("rb") as f:
         for _schema, channel, _message, msg in make_reader(
             f, decoder_factories=[DecoderFactory()]
         ).iter_decoded_messages(topics=list(TOPICS), log_time_order=True):
@@ -129,10 +137,10 @@ def read_recording(bag: Path | str) -> Recording:
                 rec.states.append((_ns(msg.header.stamp), msg.state_name))
     if not rec.urdf:
         raise RenderError(
-            f"{bag}: no /robot_description (the robot): record with a simulator that publishes it"
+            f"{path}: no /robot_description (the robot): record with a simulator that publishes it"
         )
     if not rec.joint_stamps:
-        raise RenderError(f"{bag}: no /joint_states: nothing moves")
+        raise RenderError(f"{path}: no /joint_states: nothing moves")
     order = np.argsort(rec.joint_stamps, kind="stable")
     rec.joint_stamps = [rec.joint_stamps[i] for i in order]
     rec.joints = [rec.joints[i] for i in order]

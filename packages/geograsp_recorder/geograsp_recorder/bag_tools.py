@@ -28,16 +28,58 @@ class BagError(GeograspError):
     """The path is not a readable recording; the message says why."""
 
 
+MCAP_MAGIC = b"\x89MCAP0\r\n"
+
+
+def is_finalised(path: Path) -> bool:
+    """Return whether an MCAP file ends as a finished one does (its closing magic bytes).
+
+    A file whose recorder was killed ends inside a record instead.
+    """
+    try:
+        with path.open("rb") as f:
+            f.seek(0, 2)
+            if f.tell() < 2 * len(MCAP_MAGIC):
+                return False
+            f.seek(-len(MCAP_MAGIC), 2)
+            return f.read() == MCAP_MAGIC
+    except OSError:
+        return False
+
+
 def mcap_path(bag: Path | str) -> Path:
+    """Return the recording a path names: the file, or the one in a bag folder.
+
+    In a folder with several, a finished one before a torn one (``geograsp recover`` writes
+    ``NAME_recovered.mcap`` beside the torn ``NAME.mcap``), the newest of those.
+    """
     bag = Path(bag)
     if bag.is_dir():
         files = sorted(bag.glob("*.mcap"))
         if not files:
             raise BagError(f"{bag}: no .mcap file in this folder")
+        finished = [f for f in files if is_finalised(f)]
+        if len(files) > 1 and finished:
+            return max(finished, key=lambda f: (f.stat().st_mtime, f.name))
         return files[0]
     if not bag.is_file():
         raise BagError(f"{bag}: no such file or folder")
     return bag
+
+
+def unreadable(path: Path, exc: BaseException) -> BagError:
+    """Return the BagError for a recording the reader stopped in; a torn one points to recover."""
+    hint = (
+        f"; it was cut short (its recorder killed?): `geograsp recover {path}` writes a readable"
+        " copy"
+        if not is_finalised(path)
+        else ""
+    )
+    return BagError(f"{path}: cannot read ({describe_error(exc)}){hint}")
+
+
+# what the mcap reader raises on a torn or corrupt file
+READ_ERRORS = (McapError, EOFError, ValueError, struct.error)
 
 
 MIN_RATE_SPAN = 0.1  # s: a topic's messages spread over less than this have no rate
