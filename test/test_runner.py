@@ -126,7 +126,8 @@ def test_full_graph_grasps_records_and_stops_cleanly(composed_run):
     messages (counted by its publisher and found in the MCAP recording), the report names the
     recording, and a clip of the run (25 frames per simulated second) lies next to it. The
     in-process trial of the scenario and seed has the same transitions at the same simulated times
-    and the same contact errors to 1e-9 (lockstep: the graph differs from it only in transport).
+    and the same contact errors to 1e-9 (lockstep: the graph differs from it only in transport),
+    and the report names the controller that drove the grasp as the trial does.
     """
     data = composed_run
     assert data["success"] and data["result"] == "SUCCESS"
@@ -137,6 +138,8 @@ def test_full_graph_grasps_records_and_stops_cleanly(composed_run):
         arm=load_arm_model(),
     )
     assert [tuple(t) for t in data["transitions"]] == [tuple(t) for t in trial.transitions]
+    assert data["controller"] == "geometric-quintic"
+    assert data["controller_used"] == trial.controller_used  # e.g. "(tangential cubic)" noted
     for key, value in (
         ("position_error_m", trial.position_error),
         ("velocity_error_mps", trial.velocity_error),

@@ -916,6 +916,8 @@ def _report(
                     "waited_s",
                     "cpu_by_phase_s",
                     "touch",
+                    "controller",
+                    "controller_used",
                 )
                 if k in stats
             }
@@ -937,7 +939,12 @@ def _report(
         "scenario_file": str(scenario.path),
         "time_mode": mode,
         "seed": seed,
-        "controller": scenario.controller,
+        # the controller the node ran (a --param may name another than the scenario's), and
+        # what drove its grasp (the quintic may have taken the cubic's rows or fallen back to it)
+        "controller": node_stats.get("geograsp_controller", {}).get(
+            "controller", scenario.controller
+        ),
+        "controller_used": node_stats.get("geograsp_controller", {}).get("controller_used"),
         "ros_domain_id": domain_id,
         "success": task.result_name() == "SUCCESS",
         "result": task.result_name(),

@@ -846,6 +846,8 @@ class GeograspControllerNode(LoopNode):
             f" {self.estimator.reinitialized} times (outlier runs)"
         )
         self.stats.extra.update(
+            controller=self.task.config.controller,
+            controller_used=self.task.controller_used(),
             cycles=self.cycles,
             overruns=self.overruns,
             ir_fused=self.ir_fused,

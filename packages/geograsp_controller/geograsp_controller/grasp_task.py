@@ -429,6 +429,17 @@ class GraspTask:
             return None
         return q, f"lifted {lift * 1e3:.0f} mm"
 
+    def controller_used(self) -> str:
+        """Return what drove the (last) grasp, "" when none started.
+
+        Its controller, "(tangential cubic)" when the quintic took the cubic's tangential rows, "->
+        geometric-cubic" when it fell back mid-grasp.
+        """
+        used = self.started_with or ""
+        if self.started_method == "quintic-tangential-cubic":
+            used += " (tangential cubic)"
+        return used + (" -> geometric-cubic" if self.switched_since_start else "")
+
     def _grasp_point(self, q) -> np.ndarray:
         return fk(q, self.arm) @ self.arm.hand.grasp_point
 

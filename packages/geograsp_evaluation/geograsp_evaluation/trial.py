@@ -167,18 +167,6 @@ def task_config(controller: str, params=()) -> TaskConfig:
         raise ValueError(f"task parameters: {exc}") from exc
 
 
-def _controller_used(task) -> str:
-    """Return what drove the last grasp.
-
-    Its controller, "(tangential cubic)" when the quintic took the cubic's tangential rows, "->
-    geometric-cubic" when it fell back mid-grasp; "" when no grasp started.
-    """
-    used = task.started_with or ""
-    if task.started_method == "quintic-tangential-cubic":
-        used += " (tangential cubic)"
-    return used + (" -> geometric-cubic" if task.switched_since_start else "")
-
-
 def graph_parameters(config: TrialConfig) -> dict[str, dict[str, object]]:
     """Return the node parameters that make a run of the graph the trial ``config`` describes.
 
@@ -423,7 +411,7 @@ def run_trial(
         limit_violations=violations,
         nonfinite_setpoints=nonfinite,
         max_desired_step=max_step,
-        controller_used=_controller_used(task),
+        controller_used=task.controller_used(),
         true_position_error=true_contact if true_contact is not None else math.nan,
         ir_fused=control.ir_fused,
         touch_position_error=touch.position_error if touch else math.nan,
