@@ -739,7 +739,7 @@ def _run(args, root, nodes, scenario, scenario_path, domain_id, duration, record
         )
         runner.say(f"error: {runner.failure}")
         exit_code = EXIT_ERROR
-    result = watch.task.result_name()
+    result = final_result(runner, watch)
     finished = (
         interrupted["signal"] is None
     )  # a run stopped by Ctrl-C/SIGTERM did not finish its task
@@ -849,6 +849,20 @@ def _follow(
         time.sleep(0.05)
 
 
+def final_result(runner, watch) -> str:
+    """Return the task's result: the controller's own at its exit, else the last status seen.
+
+    The controller's last /grasp/status can still be on its way when a run is stopped right after
+    the task ended (a SIGTERM then reported PENDING for a grasp that succeeded); the node's exit
+    statistics carry the result it ended with.
+    """
+    for proc in runner.procs:
+        stats = proc.stats_by_node.get("geograsp_controller") or {}
+        if stats.get("result"):
+            return stats["result"]
+    return watch.task.result_name()
+
+
 def resolve_scenario(name: str, root: Path) -> Path:
     """Return the scenario file ``--scenario`` names.
 
@@ -918,6 +932,7 @@ def _report(
                     "touch",
                     "controller",
                     "controller_used",
+                    "result",
                 )
                 if k in stats
             }
@@ -946,8 +961,8 @@ def _report(
         ),
         "controller_used": node_stats.get("geograsp_controller", {}).get("controller_used"),
         "ros_domain_id": domain_id,
-        "success": task.result_name() == "SUCCESS",
-        "result": task.result_name(),
+        "success": final_result(runner, watch) == "SUCCESS",
+        "result": final_result(runner, watch),
         "contact_time_s": contact["contact_time"],
         "position_error_m": contact["position_error"],
         "velocity_error_mps": contact["velocity_error"],

@@ -62,7 +62,7 @@ from geograsp_ros.stamps import from_ns, to_ns
 
 from . import kalman_kernels, rotation_kernels, weave_kernels
 from .control_cycle import ControlCycle, JointStateInput, PoseInput, joint_command
-from .grasp_task import ESTOP, TaskConfig, TaskState
+from .grasp_task import ESTOP, TaskConfig, TaskResult, TaskState
 from .object_estimator import EstimatorConfig
 
 WAIT_SLICE = 0.1  # s: a wait for the next step's inputs wakes this often to check for a stop
@@ -848,6 +848,7 @@ class GeograspControllerNode(LoopNode):
         self.stats.extra.update(
             controller=self.task.config.controller,
             controller_used=self.task.controller_used(),
+            result=TaskResult(self.task.result).name,  # PENDING, SUCCESS, FAILED, ABORTED
             cycles=self.cycles,
             overruns=self.overruns,
             ir_fused=self.ir_fused,
