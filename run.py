@@ -18,35 +18,17 @@ interrupted before the graph came up.
 
 from __future__ import annotations
 
-import os
 import sys
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent
-VENV_PYTHON = ROOT / ".venv" / "bin" / "python"
-
-
-def _in_venv() -> bool:
-    return Path(sys.prefix).resolve() == (ROOT / ".venv").resolve()
-
-
-def _bootstrap() -> None:
-    """Set up .venv if needed and re-execute this script with its interpreter."""
-    if _in_venv():
-        return
-    sys.path.insert(0, str(ROOT / "tools"))
-    import setup_env  # noqa: E402  (standard library only)
-
-    try:
-        setup_env.setup(quiet=True)
-    except setup_env.SetupError as exc:
-        print(f"run.py: environment set-up failed: {exc}", file=sys.stderr)
-        sys.exit(2)
-    os.execv(str(VENV_PYTHON), [str(VENV_PYTHON), str(Path(__file__).resolve()), *sys.argv[1:]])
 
 
 if __name__ == "__main__":
-    _bootstrap()
+    sys.path.insert(0, str(ROOT / "tools"))
+    import setup_env  # noqa: E402  (standard library only)
+
+    setup_env.run_inside_venv(__file__, "run.py")
     from geograsp_bringup.runner import main  # noqa: E402
 
     sys.exit(main(sys.argv[1:], root=ROOT))

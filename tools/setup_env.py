@@ -496,6 +496,23 @@ def setup(force: bool = False, quiet: bool = False) -> float:
     return time.monotonic() - start
 
 
+def run_inside_venv(script: str | Path, name: str) -> None:
+    """Set up .venv if needed and re-execute ``script`` (with this process's arguments) in it.
+
+    Returns at once when already inside .venv; exits 2 naming ``name`` when the set-up fails.
+    The entry scripts (run.py, geograsp) start with the system python3 and call this first.
+    """
+    if Path(sys.prefix).resolve() == VENV.resolve():
+        return
+    try:
+        setup(quiet=True)
+    except SetupError as exc:
+        print(f"{name}: environment set-up failed: {exc}", file=sys.stderr)
+        sys.exit(2)
+    path = str(Path(script).resolve())
+    os.execv(str(VENV_PYTHON), [str(VENV_PYTHON), path, *sys.argv[1:]])
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument(

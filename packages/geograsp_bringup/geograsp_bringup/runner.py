@@ -949,6 +949,7 @@ def _report(
             mcap_path = recorder["file"]
     sim_stats = node_stats.get("sarcos_sim", {})
     sim_time = sim_stats.get("sim_time_s")
+    result = final_result(runner, watch)
     return {
         "scenario": scenario.name,
         "scenario_file": str(scenario.path),
@@ -961,8 +962,8 @@ def _report(
         ),
         "controller_used": node_stats.get("geograsp_controller", {}).get("controller_used"),
         "ros_domain_id": domain_id,
-        "success": final_result(runner, watch) == "SUCCESS",
-        "result": final_result(runner, watch),
+        "success": result == "SUCCESS",
+        "result": result,
         "contact_time_s": contact["contact_time"],
         "position_error_m": contact["position_error"],
         "velocity_error_mps": contact["velocity_error"],
