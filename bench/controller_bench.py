@@ -20,7 +20,8 @@ import sys
 import numpy as np
 
 from geograsp_controller.planar_comparison import SURFACE, START, cases
-from geograsp_controller.trajectory_planning import CONTROLLER_NAMES, plan
+from geograsp_controller.catch_controller import CONTROLLERS
+from geograsp_controller.trajectory_planning import plan
 
 
 def main() -> int:
@@ -28,14 +29,14 @@ def main() -> int:
     parser.add_argument("--rate", type=float, default=1000.0)
     parser.add_argument("--repeat", type=int, default=3)
     args = parser.parse_args()
-    times = {name: [] for name in CONTROLLER_NAMES}
+    times = {name: [] for name in CONTROLLERS}
     for _ in range(args.repeat):
         for case in cases():
             t = np.arange(0.0, case.t[-1], 1.0 / args.rate)
             p = np.array([np.interp(t, case.t, case.p[:, k]) for k in range(3)]).T
             v = np.array([np.interp(t, case.t, case.v[:, k]) for k in range(3)]).T
             a = np.array([np.interp(t, case.t, case.a[:, k]) for k in range(3)]).T
-            for name in CONTROLLER_NAMES:  # interleaved, so machine noise hits all alike
+            for name in CONTROLLERS:  # interleaved, so machine noise hits all alike
                 times[name].append(plan(name, SURFACE, t, p, v, a, START).step_us)
     ref = float(np.median(np.concatenate(times["geometric-cubic"])))
     print(
@@ -43,7 +44,7 @@ def main() -> int:
         f"({sum(len(x) for x in times['geometric-cubic'])} steps per controller)"
     )
     print(f"{'controller':<20}{'median us':>11}{'p99 us':>10}{'max us':>10}{'median / cubic':>16}")
-    for name in CONTROLLER_NAMES:
+    for name in CONTROLLERS:
         us = np.concatenate(times[name])
         print(
             f"{name:<20}{np.median(us):>11.2f}{np.percentile(us, 99):>10.2f}{np.max(us):>10.1f}"

@@ -31,7 +31,8 @@ from pathlib import Path
 import numpy as np
 
 from geograsp_controller.geometric import GeometricControllerError, KinematicState
-from geograsp_controller.trajectory_planning import CONTROLLER_NAMES, plan
+from geograsp_controller.catch_controller import CONTROLLERS
+from geograsp_controller.trajectory_planning import plan
 from geograsp_core.errors import CliError
 from geograsp_core.surfaces import SurfaceError, parse_surface
 from geograsp_core.trajectory_csv import (
@@ -298,7 +299,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--start", required=True, metavar="X,Y,Z", help="robot hand position at t0 (m)")
     p.add_argument("--start-vel", default="0,0,0", metavar="VX,VY,VZ", help="m/s (default 0)")
     p.add_argument("--start-acc", default="0,0,0", metavar="AX,AY,AZ", help="m/s^2 (default 0)")
-    p.add_argument("--controller", required=True, choices=CONTROLLER_NAMES)
+    p.add_argument("--controller", required=True, choices=CONTROLLERS)
     p.add_argument("--out", required=True, metavar="DESIRED.csv")
     p.add_argument("--plot", metavar="FILE.png")
     p.set_defaults(func=cmd_plan)

@@ -45,7 +45,7 @@ from geograsp_core.config_fields import parameter
 from geograsp_core.kinematics import KinematicsError, fk, ik_nearest, jacobian, joint_rates_along
 from geograsp_core.surfaces import RESTING, Approach, GraspSurface, SurfaceState
 
-from .catch_controller import CatchController
+from .catch_controller import QUINTIC_MAX_TANGENTIAL_SWING, make_controller
 from .geometric import (
     GeometricController,
     GeometricControllerError,
@@ -54,7 +54,6 @@ from .geometric import (
 )
 from .object_estimator import ObjectEstimator
 from .orientation import PROFILES, OrientationState, RotationVectorMatching
-from .replanning import Replanner, RuckigReplanner
 
 
 class TaskState(IntEnum):
@@ -174,7 +173,7 @@ class TaskConfig:
     max_catch_up: float = 0.3  # s the setpoint may lag an IK solution beyond one period's reach
     max_acceleration_sigma: float = 0.75  # m/s^2: above this the quintic falls back to the cubic
     quintic_max_tangential_swing: float = parameter(  # GeometricController max_tangential_swing
-        0.005,
+        QUINTIC_MAX_TANGENTIAL_SWING,
         "A quintic whose sideways hand path strays further from the cubic's straight path in takes"
         " its tangential rows; 0 keeps the thesis quintic",
         "m",
@@ -467,20 +466,6 @@ class GraspTask:
             self.approach.start_state(self.surface, hand, fraction)
             for fraction in self.approach.slowdowns
         ]
-
-    def _make_controller(self, name: str) -> CatchController:
-        if name == "geometric-quintic":
-            swing = self.config.quintic_max_tangential_swing
-            return GeometricController(
-                self.surface, "quintic", max_tangential_swing=swing if swing > 0 else None
-            )
-        if name == "geometric-cubic":
-            return GeometricController(self.surface, "cubic")
-        if name in ("replan-cv", "replan-ca"):
-            return Replanner(self.surface, name[-2:])
-        if name == "replan-ruckig":
-            return RuckigReplanner(self.surface, self.period)
-        raise GeometricControllerError(f"unknown controller {name!r}")
 
     def _body(self, now: float, estimator, smooth_velocity: bool = False) -> BodyState:
         """Return the object at ``now``: its centre, the point to meet, the grasp frame."""
@@ -954,7 +939,7 @@ class GraspTask:
             body = BodyState(body, body)
         known = (
             estimator is None
-            or estimator.acceleration_sigma() <= self.config.max_acceleration_sigma
+            or estimator.acceleration_known(self.config.max_acceleration_sigma)
         )
         problems: list[str] = []
         planned = self._planned_surfaces()
@@ -1015,7 +1000,9 @@ class GraspTask:
             names = ["geometric-quintic", "geometric-cubic"] if known else ["geometric-cubic"]
         tried = len(problems)
         for name in names:
-            controller = self._make_controller(name)
+            controller = make_controller(
+                name, self.surface, self.period, self.config.quintic_max_tangential_swing
+            )
             try:
                 result = controller.initialize(obj, hand, surface)
             except GeometricControllerError as exc:

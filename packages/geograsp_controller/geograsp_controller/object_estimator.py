@@ -67,6 +67,7 @@ from .rotation_filter import ROTATION_JERK_SIGMA
 from .weave_fit import WeaveFit, WeaveFitConfig
 
 CHI2_3DOF_999 = 16.266
+CHI2_9DOF_95 = 16.919  # three samples' 3-dof innovations
 
 
 class EstimatorError(GeograspError):
@@ -108,6 +109,10 @@ class EstimatorConfig:
     nis_short_window: int = 10  # ... and over the last few, to notice a change within ~10 ms
     max_nis_short_mean: float = (
         6.0  # about the 99.9 % point of the mean of 10 chi-square(3) samples
+    )
+    change_samples: int = 3  # the newest samples in which a change of acceleration is looked for
+    max_change_nis_sum: float = (
+        CHI2_9DOF_95  # ... by the smooth filter's NIS summed over them (95 % point)
     )
     smooth_velocity_agreement: float = (
         3.0  # the smooth velocity is reported only within this many fast-filter
@@ -165,11 +170,17 @@ class EstimatorConfig:
             "nis_short_window",
             "steady_nis_window",
             "reinit_after_rejections",
+            "change_samples",
         ):
             if int(getattr(self, name)) < 1:
                 raise EstimatorError(
                     f"{name} must be at least 1 sample, got {getattr(self, name)!r}"
                 )
+        if self.change_samples > self.nis_short_window:
+            raise EstimatorError(
+                f"change_samples ({self.change_samples}) must be at most nis_short_window "
+                f"({self.nis_short_window}): the newest samples are looked for in the short window"
+            )
 
 
 def _transition(dt: float) -> np.ndarray:
@@ -224,9 +235,8 @@ FAST, SMOOTH, STEADY = 0, 1, 2  # the estimator's filters in its bank
 class ConsistencyMonitor:
     """Running means of one filter's normalized innovation squared (NIS).
 
-    Running means of one filter's normalized innovation squared (NIS) over a long and a short
-    window of samples: the filter's model fits while both stay at or below their limits (3 expected
-    for 3-dof innovations).
+    Over a long and a short window of samples: the filter's model fits while both stay at or below
+    their limits (3 expected for 3-dof innovations).
     """
 
     def __init__(
@@ -256,6 +266,10 @@ class ConsistencyMonitor:
             len(self._long) == self._long.maxlen
             and self._long_sum / len(self._long) <= self.max_mean
         )
+
+    def newest_sum(self, n: int) -> float:
+        """Sum of the newest ``n`` NIS (fewer if fewer were added)."""
+        return float(sum(list(self._short)[-n:]))
 
     @property
     def current(self) -> bool:
@@ -561,6 +575,25 @@ class ObjectEstimator:
             return math.inf
         P = self.filters.P[SMOOTH if self.smooth_consistent else self.reporting_filter]
         return float(math.sqrt(P[2::3, 2::3].diagonal().max()))
+
+    def acceleration_known(self, max_sigma: float) -> bool:
+        """Return whether the reported acceleration is known and describes the newest samples.
+
+        Known: its sigma within ``max_sigma`` (m/s^2, worst axis). An object whose acceleration
+        has just changed (released, caught, knocked) fits the smooth filter's long window for a
+        while after the change, with its small sigma, but its newest ``change_samples``
+        innovations no longer fit (their NIS summed above ``max_change_nis_sum``): 3-4 samples
+        after a drop's release, where the smooth filter's short window notices it a few samples
+        later. A grasp whose start needs the acceleration (the quintic) then takes the cubic.
+        """
+        if self.time is None:
+            return False
+        if self.smooth_consistent and (
+            not self.smooth_current
+            or self._smooth.newest_sum(self.config.change_samples) > self.config.max_change_nis_sum
+        ):
+            return False
+        return self.acceleration_sigma() <= max_sigma
 
     def ready(self) -> bool:
         return self.time is not None and self.velocity_sigma() <= self.config.ready_velocity_sigma

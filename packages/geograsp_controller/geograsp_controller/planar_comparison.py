@@ -23,7 +23,8 @@ from geograsp_core.surfaces import PlaneSurface
 
 from .geometric import GeometricController, KinematicState, orientation_cubic, orientation_desired
 from .orientation import gimbal_lock_figure
-from .trajectory_planning import CONTROLLER_NAMES, PlanResult, plan
+from .catch_controller import CONTROLLERS
+from .trajectory_planning import PlanResult, plan
 
 SURFACE = PlaneSurface(np.array([0.0, 0.0, 1.0]), 0.0)
 START = KinematicState.of([0.0, 0.0, -0.25])
@@ -129,7 +130,7 @@ def run(out_dir: Path) -> dict[str, dict[str, dict[str, float]]]:
     for case in cases():
         results = {
             name: plan(name, SURFACE, case.t, case.p, case.v, case.a, START)
-            for name in CONTROLLER_NAMES
+            for name in CONTROLLERS
         }
         all_metrics[case.name] = metrics(case, results)
         fig, (ax_path, ax_z) = plt.subplots(1, 2, figsize=(11, 4.5))

@@ -17,20 +17,12 @@ import numpy as np
 
 from geograsp_core.surfaces import GraspSurface, PlaneSurface
 
+from .catch_controller import make_controller
 from .geometric import (
     GeometricController,
     GeometricControllerError,
     KinematicState,
     PlaneCubicStep,
-)
-from .replanning import Replanner, RuckigReplanner
-
-CONTROLLER_NAMES = (
-    "geometric-cubic",
-    "geometric-quintic",
-    "replan-cv",
-    "replan-ca",
-    "replan-ruckig",
 )
 
 
@@ -51,22 +43,6 @@ class PlanResult:
     condition2_holds: bool
     step_us: np.ndarray  # compute time of each step, us
     method: str  # how the gains were obtained (geometric) or the prediction model
-
-
-def make_controller(name: str, surface: GraspSurface, dt: float):
-    if name == "geometric-cubic":
-        return GeometricController(surface, "cubic")
-    if name == "geometric-quintic":
-        return GeometricController(surface, "quintic")
-    if name == "replan-cv":
-        return Replanner(surface, "cv")
-    if name == "replan-ca":
-        return Replanner(surface, "ca")
-    if name == "replan-ruckig":
-        return RuckigReplanner(surface, dt)
-    raise GeometricControllerError(
-        f"unknown controller {name!r}; choose one of {', '.join(CONTROLLER_NAMES)}"
-    )
 
 
 def plan(name: str, surface: GraspSurface, t, p, v, a, start: KinematicState) -> PlanResult:

@@ -245,3 +245,39 @@ def test_the_process_noise_is_filterpys_white_noise_model(dt, axes):
     for variance in (0.01, 25.0):
         expected = Q_discrete_white_noise(dim=3, dt=dt, var=variance, block_size=axes)
         assert np.array_equal(white_jerk(dt, variance, axes), expected)
+
+
+def test_a_just_released_balls_acceleration_is_not_taken_as_known():
+    """A just-released ball's acceleration is not taken as known.
+
+    Pass: a ball held still for 1 s (250 Hz samples, 0.1 mm noise) has a known acceleration
+    (``acceleration_known(0.75)``) in at least 90 % of its last 0.5 s at rest; once released it
+    falls at g, and from its fourth sample on (16 ms) the acceleration is not known for the next
+    0.1 s,
+    while the smooth filter still fits its long window (the case that the start gate missed); a
+    ball thrown at g from its first sample has its acceleration known after 0.6 s.
+    """
+    rng = np.random.default_rng(3)
+    cov, dt, g = np.eye(3) * 1e-8, 0.004, np.array([0.0, 0.0, -9.81])
+    rest = np.array([0.56, 0.14, 0.60])
+    est = ObjectEstimator()
+    known_at_rest = []
+    for k in range(250):
+        est.update(k * dt, rest + rng.normal(0.0, 1e-4, size=3), cov)
+        if k >= 125:
+            known_at_rest.append(est.acceleration_known(0.75))
+    assert np.mean(known_at_rest) >= 0.9
+    release = 250 * dt - dt / 2
+    after = []
+    for k in range(250, 290):
+        t = k * dt
+        est.update(t, rest + 0.5 * g * (t - release) ** 2 + rng.normal(0.0, 1e-4, size=3), cov)
+        after.append((est.acceleration_known(0.75), est.smooth_consistent))
+    assert not any(known for known, _ in after[3:28])
+    assert after[3][1]  # the smooth filter still fits its long window there
+    thrown = ObjectEstimator()
+    v0 = np.array([0.1, -0.2, 1.5])
+    for k in range(150):
+        t = k * dt
+        thrown.update(t, rest + v0 * t + 0.5 * g * t * t + rng.normal(0.0, 1e-4, size=3), cov)
+    assert thrown.acceleration_known(0.75)

@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from geograsp_bringup.cli import main as geograsp
+from geograsp_controller.catch_controller import CONTROLLERS
 from geograsp_controller.geometric import KinematicState
 from geograsp_controller.replanning import (
     Replanner,
@@ -14,7 +15,7 @@ from geograsp_controller.replanning import (
     predict_intercept,
     quintic_coefficients,
 )
-from geograsp_controller.trajectory_planning import CONTROLLER_NAMES, plan
+from geograsp_controller.trajectory_planning import plan
 from geograsp_core.surfaces import parse_surface
 
 G = np.array([0.0, 0.0, -9.81])
@@ -51,7 +52,7 @@ def test_quintic_in_time_joins_the_states():
     assert np.allclose(end.acceleration, [0, 0, 3])
 
 
-@pytest.mark.parametrize("name", CONTROLLER_NAMES)
+@pytest.mark.parametrize("name", CONTROLLERS)
 def test_every_controller_meets_a_parabola(name):
     """Every controller meets a parabola.
 
@@ -185,3 +186,32 @@ def test_plan_rejects_a_start_behind_the_surface(tmp_path, capsys):
         ]
     )
     assert code == 2 and "on or behind" in capsys.readouterr().err
+
+
+def test_one_registry_builds_every_named_controller_for_the_task_and_plan():
+    """One registry builds every named controller, for the task and ``plan`` alike.
+
+    Pass: each of the scenario schema's controller names gives a CatchController; an unknown name
+    is refused with the names listed; the quintic carries the task's default tangential-swing
+    limit, and 0 gives back the thesis's quintic.
+    """
+    from geograsp_controller.catch_controller import (
+        QUINTIC_MAX_TANGENTIAL_SWING,
+        CatchController,
+        make_controller,
+    )
+    from geograsp_controller.geometric import GeometricControllerError
+    from geograsp_controller.grasp_task import TaskConfig
+    from geograsp_core.scenario_schema import ScenarioModel
+
+    surface = SURFACE
+    assert ScenarioModel.model_fields["controller"].annotation.__args__ == CONTROLLERS
+    for name in CONTROLLERS:
+        assert isinstance(make_controller(name, surface, 0.002), CatchController)
+    with pytest.raises(GeometricControllerError, match="replan-ruckig"):
+        make_controller("geometric-septic", surface, 0.002)
+    assert TaskConfig().quintic_max_tangential_swing == QUINTIC_MAX_TANGENTIAL_SWING
+    quintic = make_controller("geometric-quintic", surface, 0.002)
+    assert quintic.max_tangential_swing == QUINTIC_MAX_TANGENTIAL_SWING
+    thesis = make_controller("geometric-quintic", surface, 0.002, quintic_max_tangential_swing=0)
+    assert thesis.max_tangential_swing is None

@@ -203,9 +203,7 @@ class ScenarioModel(_Strict):
     duration: Positive = 4.0  # simulated s
     real_time_factor: Positive = 1.0
     grasp_surface: str  # plane:NX,NY,NZ,OFFSET or sphere:CX,CY,CZ,R
-    controller: Literal[
-        "geometric-quintic", "geometric-cubic", "replan-cv", "replan-ca", "replan-ruckig"
-    ] = "geometric-quintic"
+    controller: Literal[CONTROLLERS] = "geometric-quintic"  # type: ignore[valid-type]
     object: ObjectModel
     approach: ApproachModel | None = None
     home_deg: Annotated[list[Number], Field(min_length=7, max_length=7)] | None = None

@@ -19,7 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
-from geograsp_core.scenario import Scenario, parse_scenario
+from geograsp_core.scenario import CONTROLLERS, Scenario, parse_scenario
 
 from .benchmark_paths import (
     COLUMBIA_KINDS,
@@ -50,7 +50,6 @@ BENCHMARK_FAMILIES = tuple(
 ) + tuple(f"columbia-{kind}{fast}" for kind in COLUMBIA_KINDS for fast in ("", "-3x"))
 ALL_FAMILIES = FAMILIES + BENCHMARK_FAMILIES  # appended: the older families keep their seeds
 BODY_FAMILIES = ("spinning-bar", "turning-box", "tumbling-bottle")  # grasped at a grasp frame
-CONTROLLERS = ("geometric-quintic", "geometric-cubic", "replan-ca", "replan-cv", "replan-ruckig")
 BALL = {"shape": "ball", "radius": 0.0508, "mass": 0.1, "albedo": 1.0}
 
 

@@ -84,17 +84,17 @@ def summarize(records: list[dict]) -> dict:
             ]
             entry[f"{name}_median_{unit}"] = med
             entry[f"{name}_p95_{unit}"] = p95
-        for key in (
-            "orientation_error",
-            "angular_velocity_error",
-            "touch_position_error",
-            "touch_orientation_error",
-            "touch_angular_velocity_error",
+        for key, unit in (
+            ("orientation_error", "rad"),
+            ("angular_velocity_error", "rad_s"),
+            ("touch_position_error", "m"),
+            ("touch_velocity_error", "m_s"),
+            ("touch_orientation_error", "rad"),
+            ("touch_angular_velocity_error", "rad_s"),
         ):
             values = [r.get(key) for r in results]
             if any(v is not None and math.isfinite(v) for v in values):
                 med, p95 = _stats(values)
-                unit = {"position": "m", "orientation": "rad"}.get(key.split("_")[-2], "rad_s")
                 entry[f"{key}_median_{unit}"] = med
                 entry[f"{key}_p95_{unit}"] = p95
         judged = [r["lifted_and_held"] for r in results if r.get("lifted_and_held") is not None]
@@ -109,6 +109,9 @@ def summarize(records: list[dict]) -> dict:
         peaks_t = [r.get("peak_torque_ratio") or 0.0 for r in results]
         entry["peak_joint_velocity_ratio_max"] = float(max(peaks_v)) if peaks_v else None
         entry["peak_torque_ratio_max"] = float(max(peaks_t)) if peaks_t else None
+        # a safety finding, not a violation of the setpoints: the measured joint speed (the
+        # servo's overshoot included) above its limit
+        entry["joint_speed_excursions"] = int(sum(v > 1.0 for v in peaks_v))
         entry["safety_violations"] = int(
             sum(
                 (r.get("limit_violations") or 0) + (r.get("nonfinite_setpoints") or 0)
@@ -229,6 +232,43 @@ def write_report(out_dir: Path, records: list[dict], meta: dict) -> dict:
                 )
             )
         lines.append(f"| {c} | " + " | ".join(cells) + " |")
+    touched = [
+        f
+        for f in families
+        if any("touch_velocity_error_median_m_s" in summary[c].get(f, {}) for c in controllers)
+    ]
+    if touched:
+        lines += [
+            "",
+            "## The fingers' first touch: position mm, velocity mm/s (median / p95)",
+            "",
+            "The hand against the true object as a finger first touches it (the simulator's"
+            " truth), beside the task's contact above (the estimate, as the grasp point crosses"
+            " the surface); x: the touch's median velocity over the contact's.",
+            "",
+            "| controller | " + " | ".join(touched) + " |",
+            "|---" * (len(touched) + 1) + "|",
+        ]
+        for c in controllers:
+            cells = []
+            for f in touched:
+                e = summary[c].get(f)
+                if e is None or "touch_velocity_error_median_m_s" not in e:
+                    cells.append("-")
+                    continue
+                touch = e["touch_velocity_error_median_m_s"]
+                contact = e["velocity_error_median_m_s"]
+                ratio = (
+                    f" ({touch / contact:.1f}x)"
+                    if touch is not None and contact is not None and contact > 0
+                    else ""
+                )
+                cells.append(
+                    f"{_mm(e.get('touch_position_error_median_m'))} /"
+                    f" {_mm(e.get('touch_position_error_p95_m'))};"
+                    f" {_mm(touch)} / {_mm(e.get('touch_velocity_error_p95_m_s'))}{ratio}"
+                )
+            lines.append(f"| {c} | " + " | ".join(cells) + " |")
     bodies = [
         f
         for f in families
@@ -264,10 +304,10 @@ def write_report(out_dir: Path, records: list[dict], meta: dict) -> dict:
         "## Compute, peaks and safety",
         "",
         (
-            "| controller | family | cycle p50 us | cycle p99 us | peak qd / limit | peak tau /"
-            " limit | safety violations | driven by | failure causes |"
+            "| controller | family | cycle p50 us | cycle p99 us | peak qd / limit | trials qd >"
+            " limit | peak tau / limit | safety violations | driven by | failure causes |"
         ),
-        "|---|---|---|---|---|---|---|---|---|",
+        "|---|---|---|---|---|---|---|---|---|---|",
     ]
     for c in controllers:
         for f in families:
@@ -284,8 +324,8 @@ def write_report(out_dir: Path, records: list[dict], meta: dict) -> dict:
             p99 = "-" if e["cycle_time_p99_s"] is None else f"{e['cycle_time_p99_s'] * 1e6:.0f}"
             lines.append(
                 f"| {c} | {f} | {p50} | {p99} | {e['peak_joint_velocity_ratio_max']:.2f} |"
-                f" {e['peak_torque_ratio_max']:.2f} | {e['safety_violations']} | {used} |"
-                f" {causes or '-'} |"
+                f" {e.get('joint_speed_excursions', 0)} | {e['peak_torque_ratio_max']:.2f} |"
+                f" {e['safety_violations']} | {used} | {causes or '-'} |"
             )
     graph = meta.get("through_graph")
     if graph and graph.get("runs"):

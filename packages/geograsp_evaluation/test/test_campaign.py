@@ -47,7 +47,9 @@ def test_parallel_and_dask_campaigns_give_the_serial_outcomes_and_a_full_report(
 
     Pass: 2 trials (two families, two controllers) give identical results (all but the timings)
     serially, on 2 local processes and on a local Dask cluster of 2 worker processes; the report
-    has summary.json with the documented keys, report.md and PNGs, and no safety violation.
+    has summary.json with the documented keys (the fingers' first touch and the trials whose
+    measured joint speed exceeded its limit among them), report.md with the first touch beside the
+    contact, PNGs, and no safety violation.
     """
     specs = [
         sample_trial(f, c, trial_seed(0, f, 0), HOME)
@@ -73,12 +75,18 @@ def test_parallel_and_dask_campaigns_give_the_serial_outcomes_and_a_full_report(
         "cycle_time_p99_s",
         "peak_joint_velocity_ratio_max",
         "peak_torque_ratio_max",
+        "joint_speed_excursions",
+        "touch_velocity_error_median_m_s",
         "safety_violations",
         "failure_causes",
     ):
         assert k in entry
+    for rec in serial:  # measured joint speed above its limit: counted per trial
+        e = summary[rec["spec"]["controller"]][rec["spec"]["family"]]
+        assert e["joint_speed_excursions"] == int(rec["result"]["peak_joint_velocity_ratio"] > 1)
     assert json.loads((tmp_path / "summary.json").read_text()) == summary
-    assert "Success rate" in (tmp_path / "report.md").read_text()
+    report = (tmp_path / "report.md").read_text()
+    assert "Success rate" in report and "## The fingers' first touch" in report
     assert (tmp_path / "success_rates.png").stat().st_size > 5000
     assert all(e["safety_violations"] == 0 for c in summary.values() for e in c.values())
     assert summarize([]) == {}
