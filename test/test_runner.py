@@ -238,6 +238,30 @@ def test_a_namespaced_graph_grasps_with_every_topic_under_its_namespace(namespac
     assert not outside, outside
 
 
+def test_inspect_plot_and_render_read_a_namespaced_recording(namespaced_run, tmp_path, capsys):
+    """Inspect, plot and render read a namespaced recording.
+
+    Pass: on the /cell1 recording, `geograsp inspect` gives the grasp's SUCCESS from
+    /cell1/grasp/status, `geograsp plot` writes its six figures from the namespaced series, and
+    `geograsp render` a 320x240 GIF of its first 0.5 s at 4 fps (3 frames) with the arm in it.
+    """
+    from PIL import Image
+
+    from geograsp_bringup.cli import main as geograsp
+    from geograsp_recorder.bag_tools import summarize
+
+    assert summarize(namespaced_run["mcap"]).grasp["result"] == 1  # SUCCESS
+    assert geograsp(["plot", namespaced_run["mcap"], "--out", str(tmp_path)]) == 0
+    assert len(list(tmp_path.glob("*.png"))) == 6
+    clip = tmp_path / "clip.gif"
+    args = ["--fps", "4", "--width", "320", "--height", "240", "--end", "0.5"]
+    assert geograsp(["render", namespaced_run["mcap"], "--out", str(clip), *args]) == 0
+    with Image.open(clip) as gif:
+        assert gif.n_frames == 3 and gif.size == (320, 240)
+        assert len(gif.convert("RGB").getcolors(1 << 16) or ()) > 8
+    capsys.readouterr()
+
+
 def test_a_malformed_namespace_or_remapping_is_refused_before_any_node_starts():
     """A malformed namespace or remapping is refused before any node starts.
 

@@ -21,15 +21,21 @@ import numpy as np
 from geograsp_core.arm_model import load_arm_model
 from geograsp_core.kinematics import fk
 
-from .bag_tools import READ_ERRORS, BagError, mcap_path, unreadable
+from geograsp_ros import topics
 
-TOPICS = (
-    "/sim/object_truth",
-    "/controller/desired_pose",
-    "/joint_states",
-    "/ir/proximity",
-    "/controller/diagnostics",
-    "/grasp/status",
+from .bag_tools import READ_ERRORS, BagError, graph_namespace, mcap_path, unreadable
+
+# the series read, by their names in the default namespace (a namespaced recording's are mapped)
+TOPICS = tuple(
+    "/" + name
+    for name in (
+        topics.OBJECT_TRUTH,
+        topics.DESIRED_POSE,
+        topics.JOINT_STATES,
+        topics.IR_PROXIMITY,
+        topics.DIAGNOSTICS,
+        topics.GRASP_STATUS,
+    )
 )
 
 
@@ -50,6 +56,8 @@ def _read_series(path: Path, progress) -> dict[str, list]:
     from mcap_ros2.decoder import DecoderFactory
 
     series: dict[str, list] = {t: [] for t in TOPICS}
+    namespace = graph_namespace(path)
+    recorded = [namespace + t for t in TOPICS]
     with path.open("rb") as f:
         reader = make_reader(f, decoder_factories=[DecoderFactory()])
         stats = reader.get_summary().statistics if reader.get_summary() else None
@@ -57,14 +65,14 @@ def _read_series(path: Path, progress) -> dict[str, list]:
             sum(
                 stats.channel_message_counts.get(c.id, 0)
                 for c in reader.get_summary().channels.values()
-                if c.topic in TOPICS
+                if c.topic in recorded
             )
             if stats
             else 0
         )
         done, next_report = 0, 0.1
-        for _schema, channel, _message, msg in reader.iter_decoded_messages(topics=list(TOPICS)):
-            series[channel.topic].append(msg)
+        for _schema, channel, _message, msg in reader.iter_decoded_messages(topics=recorded):
+            series[channel.topic[len(namespace):]].append(msg)
             done += 1
             if progress and total and done / total >= next_report:
                 progress(f"read {done}/{total} messages ({100 * done / total:.0f} %)")

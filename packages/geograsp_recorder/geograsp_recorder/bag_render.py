@@ -23,15 +23,21 @@ import numpy as np
 
 from geograsp_core.errors import GeograspError
 
-from .bag_tools import READ_ERRORS, mcap_path, unreadable
+from geograsp_ros import topics
 
-TOPICS = (
-    "/robot_description",
-    "/joint_states",
-    "/tf",
-    "/sim/scene",
-    "/controller/scene",
-    "/grasp/status",
+from .bag_tools import READ_ERRORS, graph_namespace, mcap_path, unreadable
+
+# the topics read, by their names in the default namespace (a namespaced recording's are mapped)
+TOPICS = tuple(
+    "/" + name
+    for name in (
+        topics.ROBOT_DESCRIPTION,
+        topics.JOINT_STATES,
+        topics.TF,
+        topics.SIM_SCENE,
+        topics.CONTROLLER_SCENE,
+        topics.GRASP_STATUS,
+    )
 )
 FORMATS = (".gif", ".mp4")
 
@@ -110,11 +116,12 @@ def _read_recording(path: Path) -> Recording:
     from mcap_ros2.decoder import DecoderFactory
 
     rec = Recording()
+    namespace = graph_namespace(path)
     with path.open("rb") as f:
         for _schema, channel, _message, msg in make_reader(
             f, decoder_factories=[DecoderFactory()]
-        ).iter_decoded_messages(topics=list(TOPICS), log_time_order=True):
-            topic = channel.topic
+        ).iter_decoded_messages(topics=[namespace + t for t in TOPICS], log_time_order=True):
+            topic = channel.topic[len(namespace):]
             if topic == "/robot_description":
                 rec.urdf = msg.data
             elif topic == "/joint_states":

@@ -1,9 +1,12 @@
 """Reading recordings: summary, grasp outcome, and recovery.
 
-Reading recordings: per-topic summary and grasp outcome (``geograsp inspect``), and recovery of a
-recording whose writer was killed (``geograsp recover``).
+Per-topic summary and grasp outcome (``geograsp inspect``), and recovery of a recording whose
+writer was killed (``geograsp recover``).
 
-A bag is the recorder's folder (``metadata.yaml`` + one ``.mcap``) or the ``.mcap`` file itself.
+A bag is the recorder's folder (``metadata.yaml`` + one ``.mcap``) or the ``.mcap`` file itself. A
+graph run under a namespace (``run.py --namespace /cell1``) records its topics under it
+(``/cell1/joint_states``); :func:`graph_namespace` finds it, and the readers here, ``plot`` and
+``render`` read the graph's topics there.
 """
 
 from __future__ import annotations
@@ -20,6 +23,7 @@ from mcap.stream_reader import StreamReader
 from mcap.writer import CompressionType, Writer
 
 from geograsp_core.errors import GeograspError
+from geograsp_ros import topics as graph_topics
 
 from .message_definitions import repair_definition
 
@@ -65,6 +69,34 @@ def mcap_path(bag: Path | str) -> Path:
     if not bag.is_file():
         raise BagError(f"{bag}: no such file or folder")
     return bag
+
+
+def graph_namespace(path: Path) -> str:
+    """Return the namespace the recorded graph ran in: "" by default, or e.g. "/cell1".
+
+    Found from the channel of the simulator's joint states (``JOINT_STATES`` under the namespace).
+    A recording without one is read in the default namespace; one with several graphs' is refused
+    (BagError naming them).
+    """
+    suffix = "/" + graph_topics.JOINT_STATES
+    with path.open("rb") as f:
+        if is_finalised(path):
+            summary = make_reader(f).get_summary()
+            names = [c.topic for c in summary.channels.values()] if summary else []
+        else:  # a torn file: its channels as they were written, up to the first joint states
+            names = []
+            for record in StreamReader(f, skip_magic=False).records:
+                if isinstance(record, Channel):
+                    names.append(record.topic)
+                    if record.topic.endswith(suffix):
+                        break
+    spaces = sorted({n[: -len(suffix)] for n in names if n.endswith(suffix)})
+    if len(spaces) > 1:
+        raise BagError(
+            f"{path}: the joint states of several graphs ({', '.join(s or '/' for s in spaces)});"
+            " split the recording per namespace first"
+        )
+    return spaces[0] if spaces else ""
 
 
 def unreadable(path: Path, exc: BaseException) -> BagError:
@@ -125,17 +157,21 @@ class BagSummary:
 
 
 def summarize(bag: Path | str) -> BagSummary:
-    """Return counts, rates and durations per topic, and the grasp outcome from /grasp/status."""
+    """Return counts, rates and durations per topic, and the grasp outcome from its status topic.
+
+    The grasp status (``GRASP_STATUS``) in the recorded graph's namespace.
+    """
     path = mcap_path(bag)
     from mcap_ros2.decoder import DecoderFactory
 
     summary = BagSummary(path)
     topics: dict[int, TopicSummary] = {}
     try:
+        status = graph_namespace(path) + "/" + graph_topics.GRASP_STATUS
         with path.open("rb") as f:
             reader = make_reader(f, decoder_factories=[DecoderFactory()])
             for schema, channel, message, decoded in reader.iter_decoded_messages(
-                topics=["/grasp/status"]
+                topics=[status]
             ):
                 if not summary.states or summary.states[-1] != decoded.state_name:
                     summary.states.append(decoded.state_name)
