@@ -55,3 +55,46 @@ def test_test_files_import_at_the_top():
         if needle in path.read_text()
     ]
     assert not offenders, offenders
+
+
+def _restated(docstring: str) -> float:
+    """Return how closely a docstring's next sentence repeats its summary (1: word for word)."""
+    import difflib
+    import re
+
+    parts = docstring.split("\n\n")
+    if len(parts) < 2:
+        return 0.0
+
+    def words(text: str) -> list[str]:
+        return re.sub(r"[^a-z0-9 ]", "", text.lower()).split()
+
+    summary = words(parts[0])
+    following = words(re.split(r"(?<=[.!?])\s", " ".join(parts[1].split()))[0])
+    if not summary or not following:
+        return 0.0
+    return difflib.SequenceMatcher(None, summary, following[: len(summary) + 3]).ratio()
+
+
+def test_no_docstring_restates_its_summary_as_its_next_sentence():
+    """No docstring restates its summary as its next sentence.
+
+    Pass: in every module, class and function of packages/, the sentence after the summary line
+    shares less than 72 % of its words, in order, with the summary (a detail, not the summary
+    again); a docstring that repeats it word for word scores 1.
+    """
+    import ast
+
+    repeated = "Return the readings of the sensor.\n\nThe readings of the sensor, oldest first."
+    assert _restated(repeated) >= 0.72  # the check itself catches one
+    found = []
+    for path in sorted((REPO / "packages").rglob("*.py")):
+        if {"build", "install"} & set(path.relative_to(REPO).parts):
+            continue
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, (ast.Module, ast.ClassDef, ast.FunctionDef, ast.AsyncFunctionDef)):
+                doc = ast.get_docstring(node)
+                if doc and _restated(doc) >= 0.72:
+                    where = f"{path.relative_to(REPO)}:{getattr(node, 'lineno', 1)}"
+                    found.append(f"{where} {doc.splitlines()[0]}")
+    assert not found, "\n".join(found)

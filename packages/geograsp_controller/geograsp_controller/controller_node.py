@@ -626,9 +626,8 @@ class GeograspControllerNode(LoopNode):
     def _publish_command(self, out, stamp_ns: int) -> None:
         """Publish the joint setpoint and the fingers' targets in one message.
 
-        The joint setpoint and the fingers' targets in one message stamped with the cycle's step
-        (in lockstep the controller's answer for it): the simulator applies arm and hand at the
-        same step.
+        Stamped with the cycle's step (in lockstep the controller's answer for it), so that the
+        simulator applies arm and hand at the same step.
         """
         cmd = joint_command(out, self.arm, self.task.hand_closed)
         point = JointTrajectoryPoint()
@@ -669,11 +668,9 @@ class GeograspControllerNode(LoopNode):
     def _publish_scene(self, stamp_ns: int) -> None:
         """Publish /controller/scene: what the controller believes.
 
-        /controller/scene: what the controller believes. The estimate (a sphere of the object's
-        size) and
-        its 3-sigma position ellipsoid, the grasp surface near the estimate, the desired
-        grasp-point pose
-        (axes) and the task state above the object.
+        The estimate (a sphere of the object's size) and its 3-sigma position ellipsoid, the grasp
+        surface near the estimate, the desired grasp-point pose (axes) and the task state above
+        the object.
         """
         markers = []
         surface = self.scenario.surface

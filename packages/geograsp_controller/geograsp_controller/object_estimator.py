@@ -324,9 +324,8 @@ class ObjectEstimator:
     def smooth_current(self) -> bool:
         """True when the smooth filter is consistent and fits the short window.
 
-        True when the smooth filter is consistent and also fits the last ``nis_short_window``
-        samples (a release or a catch breaks that within a few samples; the long window notices
-        only later).
+        The short window is the last ``nis_short_window`` samples: a release or a catch breaks it
+        within a few samples, where the long window notices only later.
         """
         return self._smooth.current
 

@@ -83,9 +83,8 @@ class WeaveEstimate:
     def at(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Position, velocity and acceleration of the fitted model at t.
 
-        (position, velocity, acceleration) of the fitted model at t: for the few ms between the fit
-        and a control cycle (the polynomial part's acceleration is constant; the sinusoid goes on
-        turning).
+        For the few ms between the fit and a control cycle: the polynomial part's acceleration is
+        constant, the sinusoid goes on turning.
         """
         dt = t - self.time
         w = 2.0 * math.pi * self.frequency

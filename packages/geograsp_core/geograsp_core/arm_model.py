@@ -134,10 +134,9 @@ class ArmModel:
 
     @functools.cached_property
     def ik_array(self) -> np.ndarray:
-        """Upper arm and forearm lengths and the shoulder height, for the IK kernels.
+        """Return (s3, s5, d1): upper arm and forearm lengths and the shoulder height (m).
 
-        (s3, s5, d1): upper arm and forearm lengths and the shoulder height, as the IK kernels take
-        them.
+        In the order the IK kernels take them.
         """
         return np.array([float(self.d[2]), float(self.d[4]), float(self.d[0])])
 

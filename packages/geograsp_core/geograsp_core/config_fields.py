@@ -46,8 +46,7 @@ def parameter(
 def parameter_fields(cls) -> list[tuple[str, Any, ParameterInfo]]:
     """Name, default and info of every parameter field of the dataclass ``cls``.
 
-    (name, default, info) of every field of the dataclass ``cls`` made with :func:`parameter`, in
-    order.
+    The fields made with :func:`parameter`, as (name, default, info) in their order.
     """
     return [
         (f.name, f.default, f.metadata[PARAMETER_KEY])

@@ -125,8 +125,8 @@ class InputValidator:
     def clock_stamp(self, stamp: float, clock: float, what: str) -> str | None:
         """Reason to refuse a stamp of a stream whose clock is at ``clock``.
 
-        Reason to refuse a stamp of a stream whose clock is at ``clock`` (-inf before the first
-        message): not finite, or more than ``max_clock_jump`` away from it.
+        ``clock`` is -inf before the first message. Refused: a stamp not finite, or more than
+        ``max_clock_jump`` away from the clock.
         """
         if not math.isfinite(stamp):
             return self._reject(f"{what}: stamp not finite")

@@ -728,8 +728,7 @@ def _refine(circle, branch, psi, q, q_ref, arm, intervals, iterations):
 def jacobian(q, point=None, *, model: ArmModel) -> np.ndarray:
     """Geometric Jacobian (6x7) of a point fixed in frame 7, in the base frame.
 
-    Geometric Jacobian (6x7: linear rows first, then angular) of a point fixed in frame 7
-    (``point`` in frame-7 coordinates, default its origin), expressed in the base frame.
+    Linear rows first, then angular; ``point`` in frame-7 coordinates, default its origin.
     """
     f = frames(q, model)
     p = (
@@ -787,9 +786,8 @@ def joint_rates(
 ) -> tuple[np.ndarray, np.ndarray]:
     """Joint velocity and acceleration that realise a Cartesian twist and its derivative.
 
-    Joint velocity and acceleration that realise a Cartesian twist (v, w) and its derivative at
-    ``point`` while the elbow angle changes at ``psi_rate`` (0 holds psi): the augmented Jacobian
-    [J; dpsi/dq].
+    The twist (v, w) is taken at ``point`` while the elbow angle changes at ``psi_rate`` (0 holds
+    psi): the augmented Jacobian [J; dpsi/dq].
 
     Returns (qd, qdd); qdd uses the supplied ``qd`` (default: the computed one) for the dJ/dt q_dot
     term. Raises :class:`SingularConfiguration` when the augmented Jacobian is singular.

@@ -229,9 +229,8 @@ class _Scene:
     def _surface_body(self, marker) -> None:
         """Return the grasp surface as its outline.
 
-        The grasp surface as its outline (TinyRenderer has no transparency: a filled surface would
-        hide the arm): a plane's square as four thin bars, a sphere as three great circles of
-        beads.
+        TinyRenderer has no transparency, and a filled surface would hide the arm: a plane's
+        square is drawn as four thin bars, a sphere as three great circles of beads.
         """
         from visualization_msgs.msg import Marker
 

@@ -76,9 +76,8 @@ def _split(type_name: str) -> tuple[str, str, str]:
 def dependencies(type_name: str) -> list[str]:
     """Return the message types the fields of ``type_name`` use, as rosbag2 names them.
 
-    The message types the fields of ``type_name`` use, spelled as rosbag2 names them (``pkg/Type``
-    as the field writes it; a package-relative ``Type`` as ``pkg/Type`` of ``type_name``'s
-    package), sorted.
+    Sorted; ``pkg/Type`` as the field writes it, and a package-relative ``Type`` as ``pkg/Type`` of
+    ``type_name``'s package.
     """
     pkg = _split(type_name)[0]
     out = set()

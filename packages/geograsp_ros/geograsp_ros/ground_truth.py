@@ -108,10 +108,9 @@ class GroundTruthReader:
         return out
 
     def _rows(self, msg: GroundTruthFrame) -> list[tuple[int, np.ndarray, np.ndarray]]:
-        """(step, joint positions, pose row) per step of ``msg``.
+        """Return (step, joint positions, pose row) per step of ``msg``.
 
-        (step, joint positions, pose row) per step of ``msg``; [] (counted) when its arrays do not
-        hold joint_count and 7 values per step.
+        [] (and counted) when its arrays do not hold joint_count and 7 values per step.
         """
         steps = (
             np.frombuffer(msg.steps, dtype=np.uint64) if len(msg.steps) else np.zeros(0, np.uint64)

@@ -102,10 +102,10 @@ class TrafficStats:
 
 
 def timed(phase: str):
-    """Return method decorator: count the method's CPU time under ``phase``.
+    """Return a method decorator that counts the method's CPU time under ``phase``.
 
-    Method decorator: count the method's CPU time under ``phase`` in its object's ``stats``
-    (:meth:`TrafficStats.phase`), for the node's report and ``bench/graph_budget.py``.
+    Counted in its object's ``stats`` (:meth:`TrafficStats.phase`), for the node's report and
+    ``bench/graph_budget.py``.
     """
 
     def wrap(method):
@@ -149,8 +149,8 @@ def _raise_keyboard_interrupt(_signum, _frame) -> None:
 def die_with_parent() -> None:
     """End this process when the process that launched it dies.
 
-    End this process when the process that launched it dies (``GEOGRASP_PARENT_PID``), so that no
-    node outlives its runner, even one killed with SIGKILL (as a CI timeout does).
+    The launcher is named by ``GEOGRASP_PARENT_PID``. No node outlives its runner, even one killed
+    with SIGKILL (as a CI timeout does).
 
     Two guards: the kernel's parent-death signal (``prctl(PR_SET_PDEATHSIG, SIGTERM)``: SIGTERM as
     soon as the parent goes, which the node takes as a clean stop), and a watch thread that checks
@@ -186,9 +186,9 @@ def die_with_parent() -> None:
 def profiled(name: str):
     """Profile the enclosed code of this thread with cProfile when asked.
 
-    Profile the enclosed code of this thread with cProfile into
-    ``$GEOGRASP_PROFILE_DIR/<name>-<pid>.prof`` when that variable is set (a no-op otherwise):
-    where a node's time goes, thread by thread.
+    Asked by setting ``GEOGRASP_PROFILE_DIR``: the profile goes to
+    ``$GEOGRASP_PROFILE_DIR/<name>-<pid>.prof`` (a no-op without it), where a node's time goes,
+    thread by thread.
     """
     folder = os.environ.get(PROFILE_ENV)
     if not folder:

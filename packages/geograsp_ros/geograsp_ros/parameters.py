@@ -126,9 +126,8 @@ class ParamSpec:
 def specs_of(config_class) -> list[ParamSpec]:
     """Return the parameter declarations of the fields of ``config_class``.
 
-    The parameter declarations of the fields of ``config_class`` made with
-    :func:`geograsp_core.config_fields.parameter` (their defaults, units, ranges and runtime
-    flags).
+    The fields made with :func:`geograsp_core.config_fields.parameter`, with their defaults,
+    units, ranges and runtime flags.
     """
     return [
         ParamSpec(

@@ -168,8 +168,8 @@ def localize_circle(
 ) -> CirclePose:
     """Distances and incidence angles at both sensors for a circle of ``radius_mm``.
 
-    Distances (mm) and unsigned incidence angles (deg) at both sensors for a circle (or a cylinder
-    seen across its axis) of radius ``radius_mm``. The centre is at x = c_x (sensor 1 at 0, sensor
+    Distances in mm, unsigned angles in deg; a cylinder seen across its axis is such a circle. The
+    centre is at x = c_x (sensor 1 at 0, sensor
     2 at d0), y = d1 + R cos(alpha_1).
     """
     _check_inputs(v1, v2, d0_mm, albedo)

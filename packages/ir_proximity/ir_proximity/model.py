@@ -112,8 +112,8 @@ class IrModel(ABC):
     def check_monotonic_in_distance(self, samples: int = 60) -> None:
         """Raise :class:`IrModelError` unless v is strictly monotonic in d at every angle.
 
-        Raise :class:`IrModelError` unless v is strictly monotonic in d at every angle of the range
-        (the distance inverse rests on it; in alpha the thesis fit is not: it peaks near 1 deg).
+        Every angle of the model's range is checked: the distance inverse rests on it. In alpha
+        the thesis fit is not monotonic (it peaks near 1 deg), and need not be.
         """
         d = np.linspace(*self.distance_range_mm, samples)
         for a in np.linspace(*self.angle_range_deg, 12):

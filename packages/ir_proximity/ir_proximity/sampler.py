@@ -178,10 +178,10 @@ class IrSampler:
     ) -> tuple[list[IrReading], IrFix | None]:
         """Return the readings delivered by ``now_ns`` and the ball localized from the newest.
 
-        The readings delivered by ``now_ns`` (oldest first) and the ball localized from the newest
-        of them (None when there is none, the object is not a ball, or the readings do not
-        determine it). ``readings`` False: only the fix is wanted (the in-process trial, where
-        nobody publishes the readings): only the newest reading is computed, and [] returned.
+        The readings come oldest first; the fix is None when there is none, the object is not a
+        ball, or the readings do not determine it. ``readings`` False: only the fix is wanted (the
+        in-process trial, where nobody publishes the readings): only the newest reading is
+        computed, and [] returned.
         """
         due = []
         pending = self._pending

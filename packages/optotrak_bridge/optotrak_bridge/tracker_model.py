@@ -107,9 +107,9 @@ class OptotrakModel:
     def visibility(self, centre: np.ndarray, orientation_xyzw, q) -> np.ndarray:
         """Return True where a marker's line of sight to every receiver is clear of the arm.
 
-        (n_markers,) True where the marker's line of sight to every receiver is clear of the arm
-        (the compiled :func:`~optotrak_bridge.tracker_kernels.hidden`: the arm's capsules of
-        :func:`~optotrak_bridge.arm_geometry.arm_capsules` and the sight lines in one call).
+        One flag per marker, (n_markers,), from the compiled
+        :func:`~optotrak_bridge.tracker_kernels.hidden`: the arm's capsules of
+        :func:`~optotrak_bridge.arm_geometry.arm_capsules` and the sight lines in one call.
         """
         true_markers = self.marker_positions(centre, orientation_xyzw)
         if not self.config.occlusion or q is None:

@@ -486,9 +486,8 @@ class SarcosCell:
     def static_torques(self, q: np.ndarray) -> np.ndarray:
         """Return the joint torques (N m) that hold the simulated arm static at q.
 
-        The joint torques (N m) that hold the simulated arm static at q (PyBullet's inverse
-        dynamics with zero velocity and acceleration, the hand as it is now): what a static
-        identification measures.
+        PyBullet's inverse dynamics with zero velocity and acceleration, the hand as it is now:
+        what a static identification measures.
         """
         return self._inverse_dynamics(q, None, None)
 
@@ -567,10 +566,10 @@ class SarcosCell:
         return dict(zip(names, np.concatenate((s.position, s.finger_position)).tolist()))
 
     def link_frames(self) -> dict[str, np.ndarray]:
-        """Every URDF link's frame (4x4) in the base frame, from PyBullet.
+        """Return every URDF link's frame (4x4) in the base frame, from PyBullet.
 
-        Every URDF link's frame (4x4) in the base frame, from PyBullet's forward kinematics (single
-        precision: about 1e-7 m); the fixed base link is the base frame itself.
+        PyBullet's forward kinematics is single precision (about 1e-7 m); the fixed base link is
+        the base frame itself.
         """
         states = self._p.getLinkStates(
             self.robot, self._link_indices, computeForwardKinematics=True

@@ -467,8 +467,8 @@ class SarcosSimNode(LoopNode):
     def _observe_implied(self) -> None:
         """On a long wait, read the implied participants' answers too.
 
-        A long wait: read the implied participants' answers too (their history comes with the
-        subscription), so that the wait names the one that holds the others up.
+        Their history comes with the subscription, so that the wait names the one that holds the
+        others up.
         """
         if self.observe_implied or not self.implied:
             return
@@ -479,9 +479,8 @@ class SarcosSimNode(LoopNode):
     def _maybe_start(self) -> None:
         """Start once every expected participant registered.
 
-        Start once every expected participant registered (lockstep and real time alike: the
-        schedule needs their periods) and, with wait_for_start, /sim/start came; min_subscribers as
-        before.
+        In lockstep and real time alike (the schedule needs their periods); with wait_for_start,
+        also once /sim/start came, and with min_subscribers as before.
         """
         self.inputs.poll((topics.LOCKSTEP_PARTICIPANTS, topics.SIM_START))
         self._take_registrations()

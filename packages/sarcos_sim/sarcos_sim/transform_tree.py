@@ -139,9 +139,9 @@ def compose(
 ) -> dict[str, np.ndarray]:
     """Every frame's pose in ``root``'s frame, composing the transforms down the tree.
 
-    Every frame's pose in ``root``'s frame, composing the transforms (child name -> parent -> child
-    transform) down the tree of ``joints`` ((parent, child) pairs) from ``root``: what a tf reader
-    computes. Frames the tree does not reach from ``root`` are absent.
+    ``transforms`` maps a child's name to its parent -> child transform; ``joints`` are the
+    (parent, child) pairs of the tree. What a tf reader computes. Frames the tree does not reach
+    from ``root`` are absent.
     """
     children: dict[str, list[str]] = {}
     for parent, child in joints:
