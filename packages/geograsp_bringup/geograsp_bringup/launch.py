@@ -33,6 +33,7 @@ class NodeSpec:
     module: str  # its process: python -m module
     params_file: str | None  # in config/, or None
     node_class: str = ""  # in ``module``: what a container builds
+    lockstep: bool = True  # a participant of the lockstep (the simulator runs the barrier)
 
 
 # The graph, in start order (consumers first, the simulator last so nothing it publishes is
@@ -52,12 +53,13 @@ GRAPH: tuple[NodeSpec, ...] = (
         "optotrak_bridge.yaml",
         "OptotrakBridgeNode",
     ),
-    NodeSpec("sarcos_sim", "sarcos_sim.sim_node", "sarcos_sim.yaml", "SarcosSimNode"),
+    NodeSpec("sarcos_sim", "sarcos_sim.sim_node", "sarcos_sim.yaml", "SarcosSimNode", False),
 )
 NODE_NAMES = tuple(spec.name for spec in GRAPH)
+PARTICIPANTS = tuple(spec.name for spec in GRAPH if spec.lockstep)  # the barrier waits for them
 # Started on request (run.py --live): serves the graph to Foxglove; never holds the simulation
 # back.
-LIVE_VIEW = NodeSpec("live_view", "geograsp_recorder.live_node", None, "LiveViewNode")
+LIVE_VIEW = NodeSpec("live_view", "geograsp_recorder.live_node", None, "LiveViewNode", False)
 # The composed graph's processes (run.py --compose), each a container of nodes in start order: the
 # controller with the recorder, and the cell (the sensors and the simulator).
 COMPOSED: tuple[tuple[str, tuple[str, ...]], ...] = (

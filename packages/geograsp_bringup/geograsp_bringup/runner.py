@@ -31,6 +31,7 @@ from .launch import (
     GRAPH,
     LIVE_VIEW,
     NODE_NAMES,
+    PARTICIPANTS,
     NodeProcess,
     repo_root,
     start_container,
@@ -49,13 +50,6 @@ PROGRESS_EVERY = 2.0
 # from this long after the graph connected (its first second includes the nodes' warm-up)
 BEHIND = 0.9
 BEHIND_AFTER = 3.0  # s
-
-PARTICIPANTS = (
-    "recorder",
-    "geograsp_controller",
-    "ir_proximity",
-    "optotrak_bridge",
-)  # take part in the lockstep
 
 EXIT_OK, EXIT_GRASP_FAILED, EXIT_ERROR, EXIT_INTERRUPTED = 0, 1, 2, 130
 

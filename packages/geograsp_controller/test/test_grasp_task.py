@@ -100,6 +100,9 @@ class _ScriptedEstimator:
     def acceleration_sigma(self):
         return 0.1
 
+    def acceleration_known(self, max_sigma):
+        return self.acceleration_sigma() <= max_sigma  # the scripted motion does not change
+
     def state_at(self, t, smooth_velocity=False):
         return self.state, np.eye(3) * 1e-8
 
