@@ -42,7 +42,7 @@ import numpy as np
 from geograsp_core import rotations
 from geograsp_core.arm_model import ArmModel
 from geograsp_core.config_fields import parameter
-from geograsp_core.kinematics import KinematicsError, fk, ik_nearest, jacobian, joint_rates_along
+from geograsp_core.kinematics import KinematicsError, fk, ik_nearest, jacobian
 from geograsp_core.surfaces import RESTING, Approach, GraspSurface, SurfaceState
 
 from .catch_controller import QUINTIC_MAX_TANGENTIAL_SWING, make_controller
@@ -54,6 +54,8 @@ from .geometric import (
 )
 from .object_estimator import ObjectEstimator
 from .orientation import PROFILES, OrientationState, RotationVectorMatching
+from .setpoint_shaping import JointSetpoint
+from .start_checks import PathLimits, PoseAhead, predicted_path_problem
 
 
 class TaskState(IntEnum):
@@ -346,9 +348,7 @@ class GraspTask:
         self.reason = "waiting for joint states"
         self.result = PENDING
         self.transitions: list[Transition] = []
-        self.q_cmd: np.ndarray | None = None
-        self.qd_cmd = np.zeros(7)
-        self.qdd_cmd = np.zeros(7)
+        self.setpoint = JointSetpoint(self.arm, self.config, self.period)  # q, q', q'' commanded
         self.controller = None
         self.contact: ContactReport | None = None
         self.hand_closed = False
@@ -363,7 +363,6 @@ class GraspTask:
         self._desired = np.eye(4)
         self._last_target: KinematicState | None = None
         self._last_now: float | None = None
-        self._jump_time = 0.0
         self._grasp_rotation: np.ndarray | None = None
         self._s0: float | None = None
         self._rotation_axis = np.array([0.0, 0.0, 1.0])
@@ -372,7 +371,6 @@ class GraspTask:
         # the symmetric copy of the grasp frame this grasp aims for: grasp frame @ this, from t0
         self._frame_turn = np.eye(3)
         self._rotation_source = None  # the rotation filter of this cycle (with a grasp frame)
-        self._dt = self.period
         self.t_start: float | None = None
         self.gains = None
         self.controller_switches: list[tuple[float, str]] = []  # (time, why) mid-grasp fallbacks
@@ -395,6 +393,29 @@ class GraspTask:
             )
         self._estimator_restarts = 0  # estimator restarts seen (and recovered from)
 
+    @property
+    def q_cmd(self) -> np.ndarray | None:
+        """Return the commanded joints (rad); None until the first joint state."""
+        return self.setpoint.q
+
+    @q_cmd.setter
+    def q_cmd(self, q: np.ndarray) -> None:
+        self.setpoint.q = q
+
+    @property
+    def qd_cmd(self) -> np.ndarray:
+        """Return the commanded joint velocities (rad/s)."""
+        return self.setpoint.qd
+
+    @property
+    def qdd_cmd(self) -> np.ndarray:
+        """Return the commanded joint accelerations (rad/s^2)."""
+        return self.setpoint.qdd
+
+    @property
+    def _dt(self) -> float:
+        return self.setpoint.dt
+
     # ------------------------------------------------------------------ helpers
     def _go(self, state: int, reason: str, now: float) -> None:
         if state != self.state:
@@ -402,15 +423,6 @@ class GraspTask:
                 Transition(now, TaskState(self.state).name, TaskState(state).name, reason)
             )
             self.state, self.reason = state, reason
-
-    def _move_towards(self, target: np.ndarray) -> bool:
-        """Rate-limited joint-space step toward target; True when there."""
-        limit = self.arm.max_velocity * self.config.home_speed_fraction * self._dt
-        step = np.clip(target - self.q_cmd, -limit, limit)
-        self.q_cmd = self.q_cmd + step
-        self.qd_cmd = step / self._dt
-        self.qdd_cmd = np.zeros(7)
-        return bool(np.max(np.abs(target - self.q_cmd)) < self.config.home_tolerance)
 
     def _lifted_pose(self) -> tuple[np.ndarray, str] | None:
         """Return the joints that lift the grasp point ``lift_height`` straight up, and a label.
@@ -607,122 +619,28 @@ class GraspTask:
         )
         T[:3, 3] = target.position
         self._desired = T
-        T7 = T @ np.linalg.inv(self.arm.hand.grasp_point)
-        T7, saturated = self._within_reach(T7)
-        if saturated:
-            target = KinematicState(
-                target.position, np.zeros(3), np.zeros(3)
-            )  # wait at the edge, still
-            orientation = None
-        try:
-            result = ik_nearest(T7, self.q_cmd, self.arm, refine_iterations=0)
-        except KinematicsError as exc:
-            self.reason = f"IK failed: {exc}"
-            return False
-        try:
-            turning = orientation is not None
-            qd, qdd = joint_rates_along(
-                T7,
-                target.velocity,
-                target.acceleration,
-                result.psi,
-                result.branch,
-                model=self.arm,
-                angular_velocity=orientation.angular_velocity if turning else None,
-                angular_acceleration=orientation.angular_acceleration if turning else None,
-                point=self.arm.hand.grasp_point[:3, 3],
-            )
-        except KinematicsError:
-            # the pose is reachable but the motion through it leaves the workspace within the 2 ms
-            # of the differencing: no feed-forward this cycle (the position step limit still
-            # applies)
-            qd, qdd = np.zeros(7), np.zeros(7)
-        speed = self.singularity_speed_scale(result.q)
-        if speed <= 0.0:
-            self.reason = (
-                "halted near a singularity: smallest singular value of J "
-                f"{self.singularity_sigma(result.q):.4f} <= {self.config.singularity_stop_sigma}"
-            )
-            return False
-        v_limit = self.arm.max_velocity * self.config.velocity_margin * speed
-        scale = float(np.max(np.abs(qd) / v_limit))
-        if scale > 1.0:
-            qd = qd / scale
-        step_limit = v_limit * self._dt
-        step = result.q - self.q_cmd
-        if np.any(np.abs(step) > step_limit):
-            # never command a jump: approach the solution at the velocity limits, and give up if
-            # that lasts
-            self._jump_time += self._dt
-            j = int(np.argmax(np.abs(step) / step_limit))
-            if self._jump_time > self.config.max_catch_up:
-                self.reason = (
-                    f"IK solution stays out of reach: {self.arm.joint_names[j]} is"
-                    f" {abs(step[j]):.3f} rad away after {self._jump_time * 1e3:.0f} ms at its"
-                    " velocity limit"
-                )
-                return False
-            self.q_cmd = self.q_cmd + np.clip(step, -step_limit, step_limit)
-            self.qd_cmd = np.clip(qd, -v_limit, v_limit)
-            self.qdd_cmd = np.zeros(7)
+        turning = orientation is not None
+        if self.setpoint.track(
+            T,
+            target.velocity,
+            target.acceleration,
+            orientation.angular_velocity if turning else None,
+            orientation.angular_acceleration if turning else None,
+        ):
             return True
-        self._jump_time = 0.0
-        # The velocity is the path's own (J^-1 of the target velocity), the acceleration
-        # feed-forward is clipped to the limits. Holding the velocity's change to the acceleration
-        # limit while the position follows the IK solution made the servo's P and D terms fight: on
-        # the fast sinusoid joint 4 lagged its setpoint by up to 0.14 rad with the two pointing
-        # opposite ways.
-        a_max = self.arm.max_acceleration * self.config.velocity_margin
-        self.q_cmd, self.qd_cmd, self.qdd_cmd = result.q, qd, np.clip(qdd, -a_max, a_max)
-        return True
-
-    def singularity_sigma(self, q: np.ndarray) -> float:
-        """Smallest singular value of the grasp point's 6x7 geometric Jacobian at q.
-
-        0 when singular.
-        """
-        J = jacobian(q, self.arm.hand.grasp_point[:3, 3], model=self.arm)
-        return float(np.linalg.svd(J, compute_uv=False)[-1])
-
-    def singularity_speed_scale(self, q: np.ndarray) -> float:
-        """Fraction (0..1) of the joint speed limits allowed at q.
-
-        1 above ``singularity_slow_sigma``, falling linearly to 0 at ``singularity_stop_sigma``.
-        """
-        c = self.config
-        return min(
-            1.0,
-            max(
-                0.0,
-                (self.singularity_sigma(q) - c.singularity_stop_sigma)
-                / (c.singularity_slow_sigma - c.singularity_stop_sigma),
-            ),
-        )
-
-    def _within_reach(self, T7: np.ndarray) -> tuple[np.ndarray, bool]:
-        """Pull a frame-7 target beyond the arm's reach back to the reach.
-
-        A frame-7 target whose wrist lies beyond the arm's reach is pulled back along the
-        shoulder-wrist line to the reach (less a 3 mm margin): the hand waits at the edge of the
-        workspace while the desired path is outside it, instead of failing (saturation, like the
-        joint-speed limit).
-        """
-        shoulder = np.array([0.0, 0.0, float(self.arm.d[0])])
-        offset = T7[:3, 3] - shoulder
-        distance = float(np.linalg.norm(offset))
-        limit = self.arm.upper_arm_length + self.arm.forearm_length - 0.003
-        if distance <= limit:
-            return T7, False
-        out = T7.copy()
-        out[:3, 3] = shoulder + offset * (limit / distance)
-        return out, True
+        self.reason = self.setpoint.reason
+        return False
 
     def _hand_motion(self, q, qd) -> tuple[np.ndarray, np.ndarray]:
         """Return the grasp-point frame (4x4) and its twist (v m/s, w rad/s) at (q, qd): J q'."""
         J = jacobian(q, self.arm.hand.grasp_point[:3, 3], model=self.arm)
         return self._grasp_point(q), J @ qd
 
-    def _actual_grasp_point(self, q, qd) -> KinematicState:
+    def actual_grasp_point(self, q, qd) -> KinematicState:
+        """Return the hand's grasp point at joints q (rad) and rates qd (rad/s), base frame.
+
+        Position (m) and velocity (m/s, J(q) q'); the acceleration is not known from them (0).
+        """
         T, twist = self._hand_motion(q, qd)
         return KinematicState(T[:3, 3], twist[:3], np.zeros(3))
 
@@ -791,17 +709,51 @@ class GraspTask:
         rotation filter (:class:`~geograsp_controller.rotation_filter.RotationFilter`) that
         tracks a body with a grasp frame; without its orientation such a body is not tracked.
         """
-        close: bool | None = None
         self._rotation_source = rotation
         if q is None:
             return None
+        self._begin_cycle(now, q, overrun)
+        fresh, lost_reason = self._input_health(now, estimator, tracker_lost)
+        close: bool | None = None
+        if self.state in (END, OVERRUN_ABORT, IK_FAILURE, ESTOP):
+            self.setpoint.brake()  # from the last valid setpoint, within the acceleration limits
+        elif self.state == JOINT_TRACKING:
+            if self.setpoint.move_towards(self._home):
+                self._go(HOME, "at the home pose: waiting for the object", now)
+        elif self.state == HOME:
+            self._wait_at_home(now, q, qd, estimator, fresh, tracker_lost)
+        elif self.state == TARGET_LOST:
+            self._wait_while_lost(now, q, qd, estimator)
+        elif self.state in (DYNAMIC_GRASP, CLOSING_HAND):
+            close = self._grasp_cycle(now, q, qd, estimator, fresh, lost_reason)
+        elif self.state == CARRY_HOME:
+            self._carry_home(now, estimator)
+        if (
+            self.state != DYNAMIC_GRASP
+        ):  # joint-space motion: the desired grasp point follows the setpoint
+            self._desired = self._grasp_point(self.q_cmd)
+        return TaskOutput(
+            self.q_cmd.copy(),
+            self.qd_cmd.copy(),
+            self.qdd_cmd.copy(),
+            self._desired.copy(),
+            close,
+            self.state,
+            self.reason,
+        )
+
+    def _begin_cycle(self, now: float, q: np.ndarray, overrun: bool) -> None:
+        """Start a cycle: the first setpoint at the measured joints, the cycle's dt, overruns.
+
+        The time since the previous cycle is longer than the period when cycles were late (at
+        most 10 periods). Sustained overruns end the task (OVERRUN_ABORT).
+        """
         if self.q_cmd is None:
             self.q_cmd = q.copy()
             self.t_start = now
             if self.state == SENSOR_INIT:
                 self._go(JOINT_TRACKING, "joint states received: moving to the home pose", now)
-        # the time since the previous cycle (longer than the period when cycles were late)
-        self._dt = (
+        self.setpoint.dt = (
             min(max(now - self._last_now, self.period), 10 * self.period)
             if self._last_now is not None
             else self.period
@@ -815,6 +767,16 @@ class GraspTask:
                 now,
             )
             self.result = ABORTED
+
+    def _input_health(
+        self, now: float, estimator: ObjectEstimator, tracker_lost: str | None
+    ) -> tuple[bool, str]:
+        """Return whether the object's estimate is fresh this cycle, and why not when it is not.
+
+        Not fresh: the tracker is known gone, no valid sample for ``lost_timeout``, a body's
+        orientation missing, or the estimate restarted (the object jumped) during an approach.
+        Counts the streak of fresh cycles (``reacquire_samples``).
+        """
         fresh = (
             tracker_lost is None
             and estimator.initialized
@@ -840,66 +802,54 @@ class GraspTask:
                     f"{estimator.config.reinit_after_rejections} outliers in a row)"
                 )
         self._valid_streak = self._valid_streak + 1 if fresh else 0
+        return fresh, lost_reason
 
-        if self.state in (END, OVERRUN_ABORT, IK_FAILURE, ESTOP):
-            self._brake()  # from the last valid setpoint, within the acceleration limits
-        elif self.state == JOINT_TRACKING:
-            if self._move_towards(self._home):
-                self._go(HOME, "at the home pose: waiting for the object", now)
-        elif self.state == HOME:
-            self._move_towards(self._home)
-            if tracker_lost is not None:
-                self._lost_at_home = True
-                self._go(TARGET_LOST, tracker_lost, now)
-            elif fresh and estimator.ready() and self._rotation_known():
-                body = self._body(now, estimator)
-                if self._approaching(body.grasp, estimator.reported_velocity_sigma()):
-                    self._start_grasp(now, q, qd, body, estimator)
-        elif self.state == TARGET_LOST:
-            self._brake()  # decelerate within the acceleration limits, then hold
-            if (
-                self._valid_streak >= self.config.reacquire_samples
-                and estimator.ready()
-                and self._rotation_known()
-            ):
-                body = self._body(now, estimator)
-                if self._approaching(body.grasp, estimator.reported_velocity_sigma()):
-                    self._start_grasp(now, q, qd, body, estimator)
-                elif self._lost_at_home:
-                    self._lost_at_home = False
-                    self._go(
-                        HOME,
-                        f"tracker healthy again ({self._valid_streak} cycles of valid samples): "
-                        "waiting for the object",
-                        now,
-                    )
-        elif self.state in (DYNAMIC_GRASP, CLOSING_HAND):
-            close = self._grasp_cycle(now, q, qd, estimator, fresh, lost_reason)
-        elif self.state == CARRY_HOME:
-            target, where = self._carry_target or (self._home, "home")
-            if self._move_towards(target):
-                obj = self._body(now, estimator).grasp
-                gap = float(np.linalg.norm(obj.position - self._grasp_point(self.q_cmd)[:3, 3]))
-                ok = gap < self.config.success_distance
-                self.result = SUCCESS if ok else FAILED
-                self._go(
-                    END,
-                    f"{where} with the object {gap * 1e3:.1f} mm from the grasp point"
-                    + ("" if ok else ": the object was lost"),
-                    now,
-                )
-        if (
-            self.state != DYNAMIC_GRASP
-        ):  # joint-space motion: the desired grasp point follows the setpoint
-            self._desired = self._grasp_point(self.q_cmd)
-        return TaskOutput(
-            self.q_cmd.copy(),
-            self.qd_cmd.copy(),
-            self.qdd_cmd.copy(),
-            self._desired.copy(),
-            close,
-            self.state,
-            self.reason,
+    def _wait_at_home(self, now, q, qd, estimator, fresh: bool, tracker_lost: str | None) -> None:
+        """HOME: hold the home pose until the object approaches, then start the grasp."""
+        self.setpoint.move_towards(self._home)
+        if tracker_lost is not None:
+            self._lost_at_home = True
+            self._go(TARGET_LOST, tracker_lost, now)
+        elif fresh and estimator.ready() and self._rotation_known():
+            body = self._body(now, estimator)
+            if self._approaching(body.grasp, estimator.reported_velocity_sigma()):
+                self._start_grasp(now, q, qd, body, estimator)
+
+    def _wait_while_lost(self, now, q, qd, estimator) -> None:
+        """TARGET_LOST: brake and hold; once the tracker is healthy again, start or go home."""
+        self.setpoint.brake()  # decelerate within the acceleration limits, then hold
+        if not (
+            self._valid_streak >= self.config.reacquire_samples
+            and estimator.ready()
+            and self._rotation_known()
+        ):
+            return
+        body = self._body(now, estimator)
+        if self._approaching(body.grasp, estimator.reported_velocity_sigma()):
+            self._start_grasp(now, q, qd, body, estimator)
+        elif self._lost_at_home:
+            self._lost_at_home = False
+            self._go(
+                HOME,
+                f"tracker healthy again ({self._valid_streak} cycles of valid samples): "
+                "waiting for the object",
+                now,
+            )
+
+    def _carry_home(self, now: float, estimator) -> None:
+        """CARRY_HOME: move to the carry target; there, judge whether the object came along."""
+        target, where = self._carry_target or (self._home, "home")
+        if not self.setpoint.move_towards(target):
+            return
+        obj = self._body(now, estimator).grasp
+        gap = float(np.linalg.norm(obj.position - self._grasp_point(self.q_cmd)[:3, 3]))
+        ok = gap < self.config.success_distance
+        self.result = SUCCESS if ok else FAILED
+        self._go(
+            END,
+            f"{where} with the object {gap * 1e3:.1f} mm from the grasp point"
+            + ("" if ok else ": the object was lost"),
+            now,
         )
 
     def _approaching(self, obj: KinematicState, velocity_sigma: float = 0.0) -> bool:
@@ -994,7 +944,7 @@ class GraspTask:
             )
         else:
             self._grasp_rotation = None
-        hand = self._actual_grasp_point(self.q_cmd, self.qd_cmd)
+        hand = self.actual_grasp_point(self.q_cmd, self.qd_cmd)
         names = [self.config.controller]
         if self.config.controller == "geometric-quintic":
             names = ["geometric-quintic", "geometric-cubic"] if known else ["geometric-cubic"]
@@ -1084,16 +1034,9 @@ class GraspTask:
 
         Follow the constant-acceleration prediction of the object (constant velocity when its
         acceleration is not known well: ``acceleration_known``) to the surface (moving on from
-        ``surface``) and check, before committing, that the controller's hand path stays
-        feasible: every desired grasp pose keeps the wrist within the arm's reach, has an in-limit
-        IK solution near the previous one, and needs joint speeds within the limits between
-        samples.
-
-        A coarse pass over ``coarse_samples`` points (a subset of the fine ones) runs first: a
-        joint that is too fast on average over a coarse step is too fast on some fine step, so a
-        path it refuses the fine pass would refuse too. Refusals, repeated every cycle while an
-        object approaches out of reach, thus cost about 5 IK solutions (~0.5 ms); an accepted start
-        about 25, once per grasp.
+        ``surface``), and check the controller's hand path there with
+        :func:`~.start_checks.predicted_path_problem` (reach, IK, joint speeds within
+        ``speed_fraction`` of the limits).
         """
         if not isinstance(controller, GeometricController):
             return None
@@ -1108,42 +1051,27 @@ class GraspTask:
             t_c, acceleration = _contact_time(s, sd, sdd), np.zeros(3)
         if t_c is None:
             return "no contact predicted"
-        passes = (
-            (coarse_samples, samples)
-            if 0 < coarse_samples < samples and samples % coarse_samples == 0
-            else (samples,)
+        limits = PathLimits(self.config.reach_margin, self.config.velocity_margin, speed_fraction)
+        return predicted_path_problem(
+            self._pose_ahead(controller, body, acceleration, surface),
+            t_c,
+            self.q_cmd,
+            self.arm,
+            limits,
+            samples,
+            coarse_samples,
         )
-        for n in passes:
-            problem = self._path_problem(
-                controller, body, acceleration, t_c, n, speed_fraction, surface
-            )
-            if problem:
-                return problem
-        return None
 
-    def _path_problem(
-        self,
-        controller,
-        body: BodyState,
-        acceleration: np.ndarray,
-        t_c: float,
-        samples: int,
-        speed_fraction: float,
-        surface: SurfaceState = RESTING,
-    ) -> str | None:
-        """Return the first infeasibility of the hand path in ``samples`` steps up to t_c (s).
+    def _pose_ahead(
+        self, controller, body: BodyState, acceleration: np.ndarray, surface: SurfaceState
+    ) -> PoseAhead:
+        """Return tau -> the grasp-point pose the controller commands tau s ahead (4x4, base).
 
         The object predicted at a constant ``acceleration``, the surface moving on from
-        ``surface``; None when the whole path is feasible.
+        ``surface``; the hand's rotation as the grasp would turn it there.
         """
-        shoulder = np.array([0.0, 0.0, self.arm.d[0]])
-        reach = self.arm.upper_arm_length + self.arm.forearm_length - self.config.reach_margin
-        tool_inverse = np.linalg.inv(self.arm.hand.grasp_point)
-        q_prev = self.q_cmd
-        dt = t_c / samples
-        speed_limit = self.arm.max_velocity * self.config.velocity_margin * speed_fraction
-        for k in range(1, samples + 1):
-            tau = t_c * k / samples
+
+        def pose(tau: float) -> np.ndarray:
             ahead = self._predicted(body, tau, acceleration)
             future = ahead.grasp
             surface_ahead = surface.ahead(tau)
@@ -1156,23 +1084,9 @@ class GraspTask:
                 turn.rotation if turn is not None else self._hand_orientation(max(s_future, 0.0))
             )
             T[:3, 3] = controller.desired(future, None, surface_ahead).position
-            wrist = T[:3, 3] - T[:3, :3] @ self.arm.hand.grasp_point[:3, 3]
-            if np.linalg.norm(wrist - shoulder) > reach:
-                return f"its hand path leaves the arm's reach {tau:.2f} s ahead"
-            try:
-                q = ik_nearest(T @ tool_inverse, q_prev, self.arm, refine_iterations=0).q
-            except KinematicsError as exc:
-                return f"its hand path has no IK solution {tau:.2f} s ahead ({exc})"
-            ratio = np.abs(q - q_prev) / (dt * speed_limit)
-            j = int(np.argmax(ratio))
-            if ratio[j] > 1.0:
-                return (
-                    f"its hand path needs {self.arm.joint_names[j]} at"
-                    f" {ratio[j] * speed_fraction:.2f}x its speed limit {tau:.2f} s ahead"
-                    f" (allowed: {speed_fraction:.2f}x)"
-                )
-            q_prev = q
-        return None
+            return T
+
+        return pose
 
     def _grasp_cycle(
         self, now, q, qd, estimator: ObjectEstimator, fresh: bool, lost_reason: str
@@ -1188,7 +1102,7 @@ class GraspTask:
         surface = self.surface_state(now)  # where the approach has moved the grasp surface
         s, sd, sdd = self.surface.approach(obj.position, obj.velocity, obj.acceleration, surface)
         if self.state == CLOSING_HAND:
-            self._brake()
+            self.setpoint.brake()
             if now - self._closing_since >= self.config.closing_time:
                 self._carry_target = self._lifted_pose()
                 where = self._carry_target[1] if self._carry_target else "home"
@@ -1206,7 +1120,7 @@ class GraspTask:
                 f"contact (the object bounced {s * 1e3:.0f} mm off the surface); closing the hand",
                 now,
             )
-            self._brake()
+            self.setpoint.brake()
             return None
         if s > 0:
             target = self.controller.desired(obj, self._dt, surface)
@@ -1217,7 +1131,7 @@ class GraspTask:
         tracked = self._track(target, s, orientation)
         if (
             s > 0
-            and (not tracked or self._jump_time > 2 * self._dt)
+            and (not tracked or self.setpoint.jump_time > 2 * self._dt)
             and self._switch_to_cubic(obj, now)
         ):
             tracked = self._track(self.controller.desired(obj, self._dt, surface), s, orientation)
@@ -1274,30 +1188,12 @@ class GraspTask:
         cubic = GeometricController(self.surface, "cubic")
         try:
             gains = cubic.initialize(
-                obj, self._actual_grasp_point(self.q_cmd, self.qd_cmd), self.surface_state(now)
+                obj, self.actual_grasp_point(self.q_cmd, self.qd_cmd), self.surface_state(now)
             )
         except GeometricControllerError:
             return False
         self.controller, self.gains = cubic, gains
         self.controller_switches.append((now, f"quintic -> cubic: {self.reason}"))
         self.switched_since_start = True
-        self._jump_time = 0.0
+        self.setpoint.jump_time = 0.0
         return True
-
-    def _brake(self) -> None:
-        """Joint-space stop within the acceleration limits.
-
-        The grasped object now moves with the hand.
-        """
-        dt = self._dt
-        dv = np.clip(
-            -self.qd_cmd,
-            -self.arm.max_acceleration * 0.5 * dt,
-            self.arm.max_acceleration * 0.5 * dt,
-        )
-        qd = self.qd_cmd + dv
-        q = self.q_cmd + 0.5 * (self.qd_cmd + qd) * dt
-        inside = np.clip(q, self.arm.lower, self.arm.upper)
-        self.qd_cmd = np.where(inside != q, 0.0, qd)
-        self.q_cmd = inside
-        self.qdd_cmd = dv / dt

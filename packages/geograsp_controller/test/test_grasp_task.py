@@ -221,12 +221,13 @@ def test_speed_limits_shrink_near_a_singularity_and_vanish_at_it():
     stretched.
     """
     task = _task()
-    assert task.singularity_speed_scale(ARM.home) == 1.0
+    assert task.setpoint.singularity_speed_scale(ARM.home) == 1.0
     q = ARM.home.copy()
     q[3] = 0.1
-    assert 0.0 < task.singularity_speed_scale(q) < 0.5
+    assert 0.0 < task.setpoint.singularity_speed_scale(q) < 0.5
     q[3] = 0.0
-    assert task.singularity_sigma(q) < 1e-9 and task.singularity_speed_scale(q) == 0.0
+    setpoint = task.setpoint
+    assert setpoint.singularity_sigma(q) < 1e-9 and setpoint.singularity_speed_scale(q) == 0.0
 
 
 def test_tracking_slows_then_halts_before_a_stretched_arm():
@@ -259,11 +260,11 @@ def test_tracking_slows_then_halts_before_a_stretched_arm():
         estimator.state = KinematicState(position, velocity, np.zeros(3))
         t += PERIOD
         out = task.step(t, task.q_cmd.copy(), task.qd_cmd.copy(), estimator)
-        sigma = task.singularity_sigma(out.q)
+        sigma = task.setpoint.singularity_sigma(out.q)
         assert sigma >= 0.03
         if task.state != DYNAMIC_GRASP:
             break
-        allowed = task.singularity_speed_scale(out.q)
+        allowed = task.setpoint.singularity_speed_scale(out.q)
         if allowed < 1.0:
             slowed += 1
             assert np.all(np.abs(out.qd) <= ARM.max_velocity * allowed + 1e-9)
@@ -459,7 +460,7 @@ def test_the_setpoint_velocity_is_the_velocity_of_its_positions_on_a_fast_weavin
             np.array([-amplitude * w * w * math.sin(w * t), 0.0, 0.0]),
         )
         out = task.step(t, task.q_cmd.copy(), task.qd_cmd.copy(), estimator)
-        grasping = task.state == DYNAMIC_GRASP and task._jump_time == 0.0
+        grasping = task.state == DYNAMIC_GRASP and task.setpoint.jump_time == 0.0
         cycles = cycles + 1 if grasping else 0
         if (
             grasping and cycles > 2

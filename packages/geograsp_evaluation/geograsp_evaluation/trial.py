@@ -323,7 +323,7 @@ def run_trial(
                     and task.contact is not None
                 ):
                     truth = sim.object_truth()
-                    hand = task._actual_grasp_point(arm_state.position, arm_state.velocity)
+                    hand = task.actual_grasp_point(arm_state.position, arm_state.velocity)
                     point = truth.position + scenario.object.grasp_offset(
                         quaternion_to_matrix(*truth.orientation)
                     )  # the body's grasp point, off its centre

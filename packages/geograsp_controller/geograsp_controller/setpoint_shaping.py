@@ -1,0 +1,199 @@
+"""The joint setpoint the task commands, shaped to the arm's limits.
+
+:class:`JointSetpoint` holds the commanded joints (q, q', q'' in rad, rad/s, rad/s^2) and moves
+them the three ways the task asks for:
+
+- :meth:`~JointSetpoint.track`: onto the IK solution of a grasp-point pose, with the path's own
+  joint velocity (J^-1 of the target's twist) and its acceleration feed-forward. Within the
+  velocity limits, scaled down near a singularity (``singularity_slow_sigma`` to
+  ``singularity_stop_sigma``, where it halts), and never as a jump: a solution farther than one
+  period at the limits is approached at them, for at most ``max_catch_up`` s. A target beyond the
+  arm's reach waits at its edge.
+- :meth:`~JointSetpoint.move_towards`: a joint-space move at ``home_speed_fraction`` of the limits.
+- :meth:`~JointSetpoint.brake`: a stop within the acceleration limits, inside the joint limits.
+
+Pure: no rclpy. ``config`` is the task's :class:`~.grasp_task.TaskConfig` (any object with the
+fields of :class:`ShapingConfig`).
+"""
+
+from __future__ import annotations
+
+from typing import Protocol
+
+import numpy as np
+
+from geograsp_core.arm_model import ArmModel
+from geograsp_core.kinematics import KinematicsError, ik_nearest, jacobian, joint_rates_along
+
+REACH_EDGE_MARGIN = 0.003  # m: a target beyond the reach waits this far inside it
+
+
+class ShapingConfig(Protocol):
+    velocity_margin: float  # fraction of the joint velocity and acceleration limits used
+    max_catch_up: float  # s the setpoint may lag an IK solution beyond one period's reach
+    singularity_slow_sigma: float  # below it the speed limits shrink ...
+    singularity_stop_sigma: float  # ... to 0 here, where tracking halts
+    home_speed_fraction: float  # of the joint speed limits, for joint-space moves
+    home_tolerance: float  # rad: a joint-space move is there within this
+
+
+class JointSetpoint:
+    """The commanded joints and the ways the task moves them (see the module docstring)."""
+
+    def __init__(self, arm: ArmModel, config: ShapingConfig, period: float) -> None:
+        self.arm, self.config = arm, config
+        n = len(arm.joint_names)
+        self.q: np.ndarray | None = None  # rad; None until the first joint state
+        self.qd = np.zeros(n)  # rad/s
+        self.qdd = np.zeros(n)  # rad/s^2
+        self.dt = period  # s since the previous cycle
+        self.jump_time = 0.0  # s the setpoint has been catching up with an IK solution
+        self.reason = ""  # why the last track() failed
+
+    def move_towards(self, target: np.ndarray) -> bool:
+        """Take one rate-limited joint-space step toward ``target`` (rad); True when there."""
+        limit = self.arm.max_velocity * self.config.home_speed_fraction * self.dt
+        step = np.clip(target - self.q, -limit, limit)
+        self.q = self.q + step
+        self.qd = step / self.dt
+        self.qdd = np.zeros_like(self.q)
+        return bool(np.max(np.abs(target - self.q)) < self.config.home_tolerance)
+
+    def brake(self) -> None:
+        """Take one step of a joint-space stop within the acceleration and joint limits."""
+        dt = self.dt
+        dv = np.clip(
+            -self.qd,
+            -self.arm.max_acceleration * 0.5 * dt,
+            self.arm.max_acceleration * 0.5 * dt,
+        )
+        qd = self.qd + dv
+        q = self.q + 0.5 * (self.qd + qd) * dt
+        inside = np.clip(q, self.arm.lower, self.arm.upper)
+        self.qd = np.where(inside != q, 0.0, qd)
+        self.q = inside
+        self.qdd = dv / dt
+
+    def singularity_sigma(self, q: np.ndarray) -> float:
+        """Return the smallest singular value of the grasp point's 6x7 Jacobian at q (0: singular).
+
+        The geometric Jacobian, in the base frame.
+        """
+        J = jacobian(q, self.arm.hand.grasp_point[:3, 3], model=self.arm)
+        return float(np.linalg.svd(J, compute_uv=False)[-1])
+
+    def singularity_speed_scale(self, q: np.ndarray) -> float:
+        """Return the fraction (0..1) of the joint speed limits allowed at q.
+
+        1 above ``singularity_slow_sigma``, falling linearly to 0 at ``singularity_stop_sigma``.
+        """
+        c = self.config
+        return min(
+            1.0,
+            max(
+                0.0,
+                (self.singularity_sigma(q) - c.singularity_stop_sigma)
+                / (c.singularity_slow_sigma - c.singularity_stop_sigma),
+            ),
+        )
+
+    def within_reach(self, T7: np.ndarray) -> tuple[np.ndarray, bool]:
+        """Pull a frame-7 target beyond the arm's reach back to the reach; True if pulled.
+
+        Along the shoulder-wrist line, to the reach less ``REACH_EDGE_MARGIN``: the hand waits at
+        the edge of the workspace while the desired path is outside it, instead of failing
+        (saturation, like the joint-speed limit).
+        """
+        shoulder = np.array([0.0, 0.0, float(self.arm.d[0])])
+        offset = T7[:3, 3] - shoulder
+        distance = float(np.linalg.norm(offset))
+        limit = self.arm.upper_arm_length + self.arm.forearm_length - REACH_EDGE_MARGIN
+        if distance <= limit:
+            return T7, False
+        out = T7.copy()
+        out[:3, 3] = shoulder + offset * (limit / distance)
+        return out, True
+
+    def track(
+        self,
+        T: np.ndarray,
+        velocity: np.ndarray,
+        acceleration: np.ndarray,
+        angular_velocity: np.ndarray | None = None,
+        angular_acceleration: np.ndarray | None = None,
+    ) -> bool:
+        """Move the setpoint onto the grasp-point pose T (4x4, base frame) and its motion.
+
+        ``velocity`` (m/s) and ``acceleration`` (m/s^2) of the grasp point; with
+        ``angular_velocity`` (rad/s) and ``angular_acceleration`` the hand's rotation follows
+        them, else only its position's motion is fed forward. False (``reason`` says why) on an
+        IK failure, a halt near a singularity, or a solution out of reach for ``max_catch_up``.
+        """
+        T7 = T @ np.linalg.inv(self.arm.hand.grasp_point)
+        T7, saturated = self.within_reach(T7)
+        if saturated:  # wait at the edge, still
+            velocity, acceleration = np.zeros(3), np.zeros(3)
+            angular_velocity = angular_acceleration = None
+        try:
+            result = ik_nearest(T7, self.q, self.arm, refine_iterations=0)
+        except KinematicsError as exc:
+            self.reason = f"IK failed: {exc}"
+            return False
+        n = len(self.q)
+        try:
+            qd, qdd = joint_rates_along(
+                T7,
+                velocity,
+                acceleration,
+                result.psi,
+                result.branch,
+                model=self.arm,
+                angular_velocity=angular_velocity,
+                angular_acceleration=(
+                    angular_acceleration if angular_velocity is not None else None
+                ),
+                point=self.arm.hand.grasp_point[:3, 3],
+            )
+        except KinematicsError:
+            # the pose is reachable but the motion through it leaves the workspace within the 2 ms
+            # of the differencing: no feed-forward this cycle (the position step limit still
+            # applies)
+            qd, qdd = np.zeros(n), np.zeros(n)
+        speed = self.singularity_speed_scale(result.q)
+        if speed <= 0.0:
+            self.reason = (
+                "halted near a singularity: smallest singular value of J "
+                f"{self.singularity_sigma(result.q):.4f} <= {self.config.singularity_stop_sigma}"
+            )
+            return False
+        v_limit = self.arm.max_velocity * self.config.velocity_margin * speed
+        scale = float(np.max(np.abs(qd) / v_limit))
+        if scale > 1.0:
+            qd = qd / scale
+        step_limit = v_limit * self.dt
+        step = result.q - self.q
+        if np.any(np.abs(step) > step_limit):
+            # never command a jump: approach the solution at the velocity limits, and give up if
+            # that lasts
+            self.jump_time += self.dt
+            j = int(np.argmax(np.abs(step) / step_limit))
+            if self.jump_time > self.config.max_catch_up:
+                self.reason = (
+                    f"IK solution stays out of reach: {self.arm.joint_names[j]} is"
+                    f" {abs(step[j]):.3f} rad away after {self.jump_time * 1e3:.0f} ms at its"
+                    " velocity limit"
+                )
+                return False
+            self.q = self.q + np.clip(step, -step_limit, step_limit)
+            self.qd = np.clip(qd, -v_limit, v_limit)
+            self.qdd = np.zeros(n)
+            return True
+        self.jump_time = 0.0
+        # The velocity is the path's own (J^-1 of the target velocity), the acceleration
+        # feed-forward is clipped to the limits. Holding the velocity's change to the acceleration
+        # limit while the position follows the IK solution made the servo's P and D terms fight: on
+        # the fast sinusoid joint 4 lagged its setpoint by up to 0.14 rad with the two pointing
+        # opposite ways.
+        a_max = self.arm.max_acceleration * self.config.velocity_margin
+        self.q, self.qd, self.qdd = result.q, qd, np.clip(qdd, -a_max, a_max)
+        return True

@@ -1,0 +1,69 @@
+"""The joint setpoint's shaping on its own: limits, catch-up, reach and braking, without a task."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from geograsp_controller.grasp_task import TaskConfig
+from geograsp_controller.setpoint_shaping import REACH_EDGE_MARGIN, JointSetpoint
+from geograsp_core.arm_model import load_arm_model
+from geograsp_core.kinematics import fk
+
+ARM = load_arm_model()
+PERIOD = 0.002
+
+
+def _setpoint(**config) -> JointSetpoint:
+    setpoint = JointSetpoint(ARM, TaskConfig(**config), PERIOD)
+    setpoint.q = ARM.home.copy()
+    return setpoint
+
+
+def test_a_far_pose_is_approached_at_the_velocity_limits_and_then_given_up():
+    """A far pose is approached at the velocity limits, and then given up.
+
+    Pass: a grasp-point pose 10 cm from the hand is approached one period at the velocity limits
+    at a time (no joint moves more than v_max * margin * dt per cycle, none faster), and after
+    ``max_catch_up`` of that the track is refused, naming the joint still away; a pose beyond the
+    reach is pulled back to its edge, less the margin.
+    """
+    setpoint = _setpoint(max_catch_up=0.01)
+    T = fk(ARM.home, model=ARM) @ ARM.hand.grasp_point
+    T[:3, 3] += [0.0, 0.1, 0.0]
+    limit = ARM.max_velocity * setpoint.config.velocity_margin
+    results = []
+    for _ in range(8):
+        before = setpoint.q.copy()
+        results.append(setpoint.track(T, np.zeros(3), np.zeros(3)))
+        if results[-1]:
+            assert np.all(np.abs(setpoint.q - before) <= limit * PERIOD + 1e-12)
+            assert np.all(np.abs(setpoint.qd) <= limit + 1e-12)
+    assert results[:5] == [True] * 5 and not results[-1]
+    assert "stays out of reach" in setpoint.reason and "rad away after" in setpoint.reason
+    far = np.eye(4)
+    far[:3, 3] = [3.0, 0.0, ARM.d[0]]
+    pulled, saturated = setpoint.within_reach(far)
+    reach = ARM.upper_arm_length + ARM.forearm_length - REACH_EDGE_MARGIN
+    assert saturated and np.isclose(np.linalg.norm(pulled[:3, 3] - [0.0, 0.0, ARM.d[0]]), reach)
+
+
+def test_braking_stays_within_the_acceleration_and_joint_limits_and_stops():
+    """Braking stays within the acceleration and joint limits, and stops.
+
+    Pass: from every joint at its speed limit toward its upper limit, each brake step changes the
+    velocity by at most a_max * dt / 2, keeps the joints within their limits, and the setpoint
+    comes to rest; a joint-space move to home at ``home_speed_fraction`` arrives and says so.
+    """
+    setpoint = _setpoint()
+    setpoint.q = ARM.upper - 0.05
+    setpoint.qd = ARM.max_velocity.copy()
+    for _ in range(2000):
+        before = setpoint.qd.copy()
+        setpoint.brake()
+        moved = np.abs(setpoint.qd - before)
+        clipped = setpoint.qd == 0.0
+        assert np.all(clipped | (moved <= ARM.max_acceleration * 0.5 * PERIOD + 1e-12))
+        assert np.all(setpoint.q <= ARM.upper) and np.all(setpoint.q >= ARM.lower)
+    assert np.allclose(setpoint.qd, 0.0)
+    arrived = [setpoint.move_towards(ARM.home) for _ in range(5000)]
+    assert arrived[-1] and np.allclose(setpoint.q, ARM.home, atol=setpoint.config.home_tolerance)
