@@ -136,3 +136,128 @@ class BarrierSchedule:
         if not self.is_barrier(step):
             return []
         return [p for p in self.participants if p.period_steps == 0 or step % p.period_steps == 0]
+
+
+class AnswerLedger:
+    """The simulator's barrier bookkeeping: which participant owes an answer for which step.
+
+    The simulator opens each barrier step (:meth:`open_barrier`: the participants due there owe
+    their answers), records the answers as they come (:meth:`record_answer`, by their stamps in
+    ns), and before executing a step asks which participants it still waits for
+    (:meth:`missing`). ``command_topic`` is the topic of the arm's joint commands: a participant
+    that answers on it is a controller. Participants whose answers another's imply
+    (:meth:`BarrierSchedule.implied`) are not waited for, unless :attr:`observe_implied` is set
+    (after a long wait, so that the wait names the participant that holds the others up).
+    """
+
+    def __init__(self, step_ns: int, command_topic: str, frame_steps: int) -> None:
+        self.step_ns, self.command_topic, self.frame_steps = step_ns, command_topic, frame_steps
+        self.participants: dict[str, Participant] = {}
+        self.answered: dict[str, set[int]] = {}  # participant -> steps answered, not waited for
+        self.pending: list[tuple[str, int, int]] = []  # (participant, step owed, needed by step)
+        self.seen: dict[str, int] = {}  # participant -> newest step it answered for
+        self.schedule = BarrierSchedule([], frame_steps)
+        self.implied: dict[str, str] = {}  # participant -> the one whose answers imply its own
+        self.observe_implied = False
+
+    def join(self, name: str, participant: Participant) -> None:
+        """Register ``participant`` under ``name`` (again, when it rejoins)."""
+        self.participants[name] = participant
+        self.answered.setdefault(name, set())
+
+    def reschedule(self, frame_topic: str, lockstep: bool) -> BarrierSchedule:
+        """Rebuild the schedule for the registered participants and return it.
+
+        The participants that read ``frame_topic`` (the ground-truth frames) are its frame readers;
+        in real time nobody's answers are implied and no frame is sent ahead.
+        """
+        readers = tuple(n for n, p in self.participants.items() if frame_topic in p.inputs)
+        self.schedule = BarrierSchedule(
+            list(self.participants.values()),
+            self.frame_steps,
+            frame_readers=readers if lockstep else (),
+        )
+        self.implied = self.schedule.implied() if lockstep else {}
+        return self.schedule
+
+    def read_directly(self, name: str) -> bool:
+        """Return whether ``name``'s answers are read (not implied by another's, or observed)."""
+        return name not in self.implied or self.observe_implied
+
+    def record_answer(self, participant: str, stamp_ns: int, current_step: int) -> bool:
+        """Note ``participant``'s answer stamped ``stamp_ns``; True if it answers a step.
+
+        One due now or at the next barrier after ``current_step``: with frames sent ahead, an
+        answer may come before its step. An answer answers exactly its step, except for a
+        participant allowed to trail (the recorder), whose answer says it is done up to that step.
+        """
+        step, rest = divmod(stamp_ns, self.step_ns)
+        if rest or step > self.schedule.next_barrier(current_step):
+            return False
+        self.seen[participant] = max(self.seen.get(participant, -1), step)
+        self.answered[participant].add(step)
+        return True
+
+    def cumulative(self, participant: str) -> bool:
+        """Return whether its answer for a step answers every earlier one.
+
+        So it is for a participant that may trail and does not command the arm.
+        """
+        p = self.participants[participant]
+        return p.lag_steps > 0 and self.command_topic not in p.answer_topics
+
+    def controllers(self) -> list[str]:
+        """Return the participants that answer with joint commands."""
+        return [n for n, p in self.participants.items() if self.command_topic in p.answer_topics]
+
+    def open_barrier(self, step: int) -> None:
+        """Open barrier ``step``: the participants due there owe their answers for it.
+
+        Answers for earlier steps that nobody waited for (duplicates) are dropped.
+        """
+        for name, steps in self.answered.items():
+            if any(s < step for s in steps):
+                self.answered[name] = {s for s in steps if s >= step}
+        for p in self.schedule.due(step):
+            if p.name not in self.implied:
+                self.pending.append((p.name, step, step + p.lag_steps))
+
+    def missing(self, step: int) -> list[str]:
+        """Return the participants whose answer is needed before ``step`` runs and has not come.
+
+        Drops the answered; the participants the others wait for come first.
+        """
+        still = []
+        missing = []
+        for name, answered_for, needed_by in self.pending:
+            if answered_for in self.answered.get(name, ()):
+                self.answered[name].discard(answered_for)
+                continue
+            if self.cumulative(name) and self.seen.get(name, -1) >= answered_for:
+                continue
+            still.append((name, answered_for, needed_by))
+            if needed_by <= step and name not in missing:
+                missing.append(name)
+                if self.observe_implied:
+                    missing += [
+                        p
+                        for p, q in self.implied.items()
+                        if q == name and self.seen.get(p, -1) < answered_for and p not in missing
+                    ]
+        self.pending = still
+        return self.roots_first(missing)
+
+    def roots_first(self, missing: list[str]) -> list[str]:
+        """Return ``missing`` with the participants the others wait for first.
+
+        One whose inputs include an output of another missing participant waits because of it (the
+        controller for a stalled sensor).
+        """
+
+        def waits_on_another(name: str) -> bool:
+            mine = set(self.participants[name].inputs)
+            return any(
+                mine & set(self.participants[other].outputs) for other in missing if other != name
+            )
+
+        return sorted(missing, key=waits_on_another)

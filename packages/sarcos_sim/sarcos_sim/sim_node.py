@@ -48,7 +48,7 @@ from trajectory_msgs.msg import JointTrajectory
 
 from geograsp_core.arm_model import load_arm_model
 from geograsp_core.gravity_identification import GravityIdentificationError, GravityModel
-from geograsp_core.lockstep import BarrierSchedule, Participant
+from geograsp_core.lockstep import AnswerLedger
 from geograsp_core.scenario import load_scenario
 from geograsp_core.sim_clock import StepClock, StepClockError
 from geograsp_core.transforms import quaternion_to_matrix
@@ -349,18 +349,9 @@ class SarcosSimNode(LoopNode):
         self.inputs.add(Empty, topics.SIM_START, LATCHED)
         self._command_topic = self.inputs.resolved(topics.JOINT_COMMAND)
         self.registrations: dict[str, LockstepParticipant] = {}
-        self.participants: dict[str, Participant] = {}
         self.answer_topics: dict[str, str] = {}  # answer topic -> the input key it is drained by
-        self.answered: dict[str, set[int]] = (
-            {}
-        )  # participant -> steps answered, not yet waited for
-        self.pending: list[tuple[str, int, int]] = (
-            []
-        )  # (participant, step answered for, needed by step)
-        self.schedule = BarrierSchedule([], self.frame_steps)
-        self.implied: dict[str, str] = {}  # participant -> the one whose answers imply its own
-        self.observe_implied = False  # read the implied answers too (after a long wait)
-        self.seen: dict[str, int] = {}  # participant -> newest step it answered for
+        # who owes an answer for which step (the barrier's bookkeeping, geograsp_core.lockstep)
+        self.ledger = AnswerLedger(self.clock.dt_ns, self._command_topic, self.frame_steps)
         self._frame_topic = self.pub_frame.topic_name
         self._frame_for = -1  # the barrier the newest frame was sent for
         self._frame_end = 0  # the newest step a frame held
@@ -423,8 +414,7 @@ class SarcosSimNode(LoopNode):
                 continue
             rejoined = msg.name in self.registrations
             self.registrations[msg.name] = msg
-            self.participants[msg.name] = participant
-            self.answered.setdefault(msg.name, set())
+            self.ledger.join(msg.name, participant)
             if self.started:
                 self.get_logger().info(
                     f"lockstep participant {'re-' if rejoined else ''}joined: {msg.name}"
@@ -432,21 +422,16 @@ class SarcosSimNode(LoopNode):
                 self._reschedule()
 
     def _reschedule(self) -> None:
-        readers = tuple(n for n, p in self.participants.items() if self._frame_topic in p.inputs)
-        self.schedule = BarrierSchedule(
-            list(self.participants.values()),
-            self.frame_steps,
-            frame_readers=readers if self.lockstep else (),
-        )
-        self.implied = self.schedule.implied() if self.lockstep else {}
-        for name in self.participants:
-            if name not in self.implied or self.observe_implied:
+        self.ledger.reschedule(self._frame_topic, self.lockstep)
+        for name in self.ledger.participants:
+            if self.ledger.read_directly(name):
                 self._subscribe_answers(name)
         self.pub_config.publish(
             config_message(
                 self.lockstep,
                 self.clock,
-                list(self.registrations.values()),
+                # by name, not in the order they came: the same bytes in every run
+                [self.registrations[name] for name in sorted(self.registrations)],
                 self.seed,
                 self.duration_steps,
             )
@@ -470,10 +455,10 @@ class SarcosSimNode(LoopNode):
         Their history comes with the subscription, so that the wait names the one that holds the
         others up.
         """
-        if self.observe_implied or not self.implied:
+        if self.ledger.observe_implied or not self.ledger.implied:
             return
-        self.observe_implied = True
-        for name in self.implied:
+        self.ledger.observe_implied = True
+        for name in self.ledger.implied:
             self._subscribe_answers(name)
 
     def _maybe_start(self) -> None:
@@ -520,7 +505,7 @@ class SarcosSimNode(LoopNode):
         self._reschedule()
         names = ", ".join(
             f"{n} ({f'every {p.period_steps} steps' if p.period_steps else 'every frame'})"
-            for n, p in self.participants.items()
+            for n, p in self.ledger.participants.items()
         )
         if self.lockstep:
             self.get_logger().info(
@@ -547,35 +532,9 @@ class SarcosSimNode(LoopNode):
                 self.get_logger().info("e-stop reset: holding until the next valid command")
                 self._publish_status()
 
-    def _answer_step(self, participant: str, stamp: int) -> bool:
-        """Note participant's answer stamped ``stamp`` (ns); True if it answers a step.
-
-        One due now or at the next barrier: with frames sent ahead, an answer may come before its
-        step. An answer answers exactly its step, except for a participant allowed to trail (the
-        recorder), whose answer says it is done up to that step.
-        """
-        step, rest = divmod(stamp, self.clock.dt_ns)
-        if rest or step > self.schedule.next_barrier(self.core.step):
-            return False
-        self.seen[participant] = max(self.seen.get(participant, -1), step)
-        self.answered[participant].add(step)
-        return True
-
-    def _cumulative(self, participant: str) -> bool:
-        """Its answer for a step answers every earlier one.
-
-        It may trail, and does not command the arm.
-        """
-        p = self.participants[participant]
-        return p.lag_steps > 0 and self._command_topic not in p.answer_topics
-
-    def _controllers(self) -> list[str]:
-        """Return the participants that answer with joint commands."""
-        return [n for n, p in self.participants.items() if self._command_topic in p.answer_topics]
-
     def _read_commands(self) -> None:
         """Queue the hand and joint commands that came in, each at the step it applies."""
-        controller = self._controllers()
+        controller = self.ledger.controllers()
         for msg in self.inputs.drain(topics.HAND_COMMAND):
             if msg.command not in (HandCommandMsg.OPEN, HandCommandMsg.CLOSE):
                 self.core.reject(f"hand command {msg.command} is neither OPEN (0) nor CLOSE (1)")
@@ -589,7 +548,7 @@ class SarcosSimNode(LoopNode):
         for msg in self.inputs.drain(topics.JOINT_COMMAND):
             stamp = to_ns(msg.header.stamp)
             answers = (
-                any(self._answer_step(name, stamp) for name in controller)
+                any(self.ledger.record_answer(name, stamp, self.core.step) for name in controller)
                 if self.lockstep
                 else False
             )
@@ -616,14 +575,14 @@ class SarcosSimNode(LoopNode):
         for topic, key in self.answer_topics.items():
             if key == topics.JOINT_COMMAND:
                 continue  # read with the commands
-            names = [n for n, p in self.participants.items() if topic in p.answer_topics]
+            names = [n for n, p in self.ledger.participants.items() if topic in p.answer_topics]
             for raw in self.inputs.drain(key):
                 try:
                     stamp = header_stamp_ns(raw)
                 except Exception:  # noqa: BLE001 - a message too short to hold a header
                     continue
                 for name in names:
-                    self._answer_step(name, stamp)
+                    self.ledger.record_answer(name, stamp, self.core.step)
 
     def _report_rejections(self) -> None:
         reasons = self.core.take_rejections()
@@ -649,14 +608,9 @@ class SarcosSimNode(LoopNode):
         if self._frame_for < k:
             self._publish_frame(k)
         self._publish_joint_states()
-        for name, steps in self.answered.items():
-            if any(step < k for step in steps):  # answers for steps nobody waited for (duplicates)
-                self.answered[name] = {step for step in steps if step >= k}
-        for p in self.schedule.due(k):
-            if p.name not in self.implied:
-                self.pending.append((p.name, k, k + p.lag_steps))
-        next_barrier = self.schedule.next_barrier(k)
-        frame_step = self.schedule.frame_step(next_barrier)
+        self.ledger.open_barrier(k)
+        next_barrier = self.ledger.schedule.next_barrier(k)
+        frame_step = self.ledger.schedule.frame_step(next_barrier)
         while core.step < next_barrier:
             if core.step == frame_step and self._frame_for < next_barrier:
                 self._publish_frame(next_barrier)
@@ -676,7 +630,8 @@ class SarcosSimNode(LoopNode):
         ``ESTOP_POLL_STEPS`` steps (every step when no participant answers with joint commands:
         then commands come from outside the lockstep).
         """
-        if not self._missing(step) and step % ESTOP_POLL_STEPS and self._controllers():
+        ledger = self.ledger
+        if not ledger.missing(step) and step % ESTOP_POLL_STEPS and ledger.controllers():
             return True
         self.inputs.poll()
         while True:
@@ -684,7 +639,7 @@ class SarcosSimNode(LoopNode):
             self._read_estop()
             self._read_commands()
             self._read_answers()
-            missing = self._missing(step)
+            missing = ledger.missing(step)
             if not missing:
                 if self.waiting_since is not None:
                     self.waited += time.monotonic() - self.waiting_since
@@ -714,46 +669,6 @@ class SarcosSimNode(LoopNode):
                 self._publish_status()
             self.inputs.wait(WAIT_SLICE)
 
-    def _missing(self, step: int) -> list[str]:
-        """Participants whose answer is needed before ``step`` runs and has not come.
-
-        Drops the answered.
-        """
-        still = []
-        missing = []
-        for name, answered_for, needed_by in self.pending:
-            if answered_for in self.answered.get(name, ()):
-                self.answered[name].discard(answered_for)
-                continue
-            if self._cumulative(name) and self.seen.get(name, -1) >= answered_for:
-                continue
-            still.append((name, answered_for, needed_by))
-            if needed_by <= step and name not in missing:
-                missing.append(name)
-                if self.observe_implied:
-                    missing += [
-                        p
-                        for p, q in self.implied.items()
-                        if q == name and self.seen.get(p, -1) < answered_for and p not in missing
-                    ]
-        self.pending = still
-        return self._roots_first(missing)
-
-    def _roots_first(self, missing: list[str]) -> list[str]:
-        """``missing`` with the participants the others wait for first.
-
-        One whose inputs include an output of another missing participant waits because of it (the
-        controller for a stalled sensor).
-        """
-
-        def waits_on_another(name: str) -> bool:
-            mine = set(self.participants[name].inputs)
-            return any(
-                mine & set(self.participants[other].outputs) for other in missing if other != name
-            )
-
-        return sorted(missing, key=waits_on_another)
-
     def _pace_to_cap(self) -> None:
         """In lockstep with a real-time factor set: sleep so as not to run faster than it."""
         if not self.rtf:
@@ -774,9 +689,9 @@ class SarcosSimNode(LoopNode):
         self._read_estop()
         self._read_commands()
         self._read_answers()
-        self.pending.clear()
+        self.ledger.pending.clear()
         k = self.core.step
-        if self.schedule.is_barrier(k):
+        if self.ledger.schedule.is_barrier(k):
             self._publish_frame(k)
             self._publish_joint_states()
         self._step_once()
@@ -796,7 +711,7 @@ class SarcosSimNode(LoopNode):
             self.get_logger().info("valid commands again: watchdog released")
         j = core.step
         self.frame.append(self.core.state())
-        barrier = self.schedule.is_barrier(j)
+        barrier = self.ledger.schedule.is_barrier(j)
         if j % self.every["joint_state"] == 0 and not barrier:
             self._publish_joint_states()
         if j % self.every["truth"] == 0:
