@@ -141,16 +141,25 @@ def _scan(
 
 
 def declared_topics(module: str) -> tuple[list[str], list[str]]:
-    """Topic names ``module`` publishes and subscribes, in the default namespace.
+    """Return the topic names ``module`` publishes and subscribes, in the default namespace.
 
-    (published, subscribed) topic names, in the default namespace, that ``module`` creates its
-    publishers (``create_publisher``) and subscriptions (``create_subscription``, ``inputs.add``)
-    with, in the order of its code, through the first-party helpers it calls. Topics named at run
-    time (the recorder's, the simulator's answer topics) are not listed.
+    As (published, subscribed): the names its publishers (``create_publisher``) and subscriptions
+    (``create_subscription``, ``inputs.add``) are created with, in the order of its code, through
+    the first-party helpers it calls and its classes' first-party bases. Topics named at run time
+    (the recorder's, the simulator's answer topics) are not listed.
     """
     tree, imported = _definitions(module)
     published, subscribed = [], []
     _scan(tree, imported, published, subscribed, depth=2)
+    for node in ast.walk(tree):  # and what its classes' first-party bases create (SensorNode)
+        if not isinstance(node, ast.ClassDef):
+            continue
+        for base in node.bases:
+            if isinstance(base, ast.Name) and base.id in imported:
+                base_tree, base_imported = _definitions(imported[base.id])
+                for inner in base_tree.body:
+                    if isinstance(inner, ast.ClassDef) and inner.name == base.id:
+                        _scan(inner, base_imported, published, subscribed, depth=2)
     return published, subscribed
 
 

@@ -638,7 +638,7 @@ class GeograspControllerNode(LoopNode):
         self.cmd.header.stamp = from_ns(stamp_ns)
         self.cmd.points = [point]
         self.pub_cmd.publish(self.cmd)
-        self.stats.published["/sarcos/joint_command"] += 1
+        self.stats.published[self.pub_cmd.topic_name] += 1
 
     def _note_hand(self, close: bool, stamp_ns: int) -> None:
         """Note that the hand opens or closes: the joint commands carry it from now on.
@@ -662,7 +662,7 @@ class GeograspControllerNode(LoopNode):
             msg.pose.orientation.w,
         ) = matrix_to_quaternion(T[:3, :3])
         self.pub_desired.publish(msg)
-        self.stats.published["/controller/desired_pose"] += 1
+        self.stats.published[self.pub_desired.topic_name] += 1
 
     @timed("publish scene")
     def _publish_scene(self, stamp_ns: int) -> None:
@@ -738,7 +738,7 @@ class GeograspControllerNode(LoopNode):
             )
         )
         self.pub_scene.publish(scene.scene(markers))
-        self.stats.published["/controller/scene"] += 1
+        self.stats.published[self.pub_scene.topic_name] += 1
 
     @timed("publish diagnostics")
     def _publish_diagnostics(self, stamp_ns: int) -> None:
@@ -746,7 +746,7 @@ class GeograspControllerNode(LoopNode):
         msg = ControllerDiagnostics()
         msg.header.stamp = from_ns(stamp_ns)
         msg.header.frame_id = "base"
-        msg.sequence = self.stats.published["/controller/diagnostics"]
+        msg.sequence = self.stats.published[self.pub_diag.topic_name]
         msg.period = self.period
         msg.cycle_time = self.last_cycle_time
         window = self.cycle_times or [0.0]
@@ -785,7 +785,7 @@ class GeograspControllerNode(LoopNode):
             msg.gain_names = list(named)
             msg.gain_values = list(named.values())
         self.pub_diag.publish(msg)
-        self.stats.published["/controller/diagnostics"] += 1
+        self.stats.published[self.pub_diag.topic_name] += 1
 
     @timed("publish status")
     def _publish_status(self, stamp_ns: int, transition: int | None = None) -> None:
@@ -826,7 +826,7 @@ class GeograspControllerNode(LoopNode):
             msg.orientation_error = contact.orientation_error
             msg.angular_velocity_error = contact.angular_velocity_error
         self.pub_status.publish(msg)
-        self.stats.published["/grasp/status"] += 1
+        self.stats.published[self.pub_status.topic_name] += 1
 
     def destroy_node(self) -> None:
         self.loop.stop()

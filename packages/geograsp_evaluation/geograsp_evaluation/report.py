@@ -149,6 +149,48 @@ def _rate(entry: dict, key: str) -> str:
     return "-" if med is None else f"{med:.3f} / {p95:.3f}"
 
 
+def _family_table(
+    title: str,
+    summary: dict,
+    controllers: list[str],
+    families: list[str],
+    key: str,
+    cell,
+    note: str = "",
+) -> list[str]:
+    """Return a report section: a controller x family table of ``cell(entry)``.
+
+    Only the families where some controller's entry has ``key``; "-" where one has not. No
+    section when no family has it.
+    """
+    shown = [f for f in families if any(key in summary[c].get(f, {}) for c in controllers)]
+    if not shown:
+        return []
+    lines = ["", f"## {title}", ""] + ([note, ""] if note else [])
+    lines += ["| controller | " + " | ".join(shown) + " |", "|---" * (len(shown) + 1) + "|"]
+    for c in controllers:
+        cells = [
+            cell(summary[c][f]) if key in summary[c].get(f, {}) else "-" for f in shown
+        ]
+        lines.append(f"| {c} | " + " | ".join(cells) + " |")
+    return lines
+
+
+def _touch_cell(e: dict) -> str:
+    """Return the first touch's position and velocity, and its ratio to the contact's velocity."""
+    touch, contact = e["touch_velocity_error_median_m_s"], e["velocity_error_median_m_s"]
+    ratio = (
+        f" ({touch / contact:.1f}x)"
+        if touch is not None and contact is not None and contact > 0
+        else ""
+    )
+    return (
+        f"{_mm(e.get('touch_position_error_median_m'))} /"
+        f" {_mm(e.get('touch_position_error_p95_m'))};"
+        f" {_mm(touch)} / {_mm(e.get('touch_velocity_error_p95_m_s'))}{ratio}"
+    )
+
+
 def write_report(out_dir: Path, records: list[dict], meta: dict) -> dict:
     """Write summary.json, report.md and the PNGs into ``out_dir``; returns the summary."""
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -178,97 +220,41 @@ def write_report(out_dir: Path, records: list[dict], meta: dict) -> dict:
             + ".",
             "",
         ]
-    lines += [
-        "## Success rate (95 % Wilson interval)",
-        "",
-        "| controller | " + " | ".join(families) + " |",
-        "|---" * (len(families) + 1) + "|",
-    ]
-    for c in controllers:
-        lines.append(
-            f"| {c} | "
-            + " | ".join(_pct(summary[c][f]) if f in summary[c] else "-" for f in families)
-            + " |"
-        )
-    peer = [
-        f for f in families if any("peer_successes" in summary[c].get(f, {}) for c in controllers)
-    ]
-    if peer:
-        lines += [
-            "",
-            "## The benchmarks' criterion: lifted 7 cm and still held 2 s later"
-            " (95 % Wilson interval)",
-            "",
-            "| controller | " + " | ".join(peer) + " |",
-            "|---" * (len(peer) + 1) + "|",
-        ]
-        for c in controllers:
-            cells = []
-            for f in peer:
-                e = summary[c].get(f, {})
-                cells.append(
-                    _pct({**e, "success_rate": e["peer_success_rate"], "ci95": e["peer_ci95"]})
-                    if "peer_successes" in e
-                    else "-"
-                )
-            lines.append(f"| {c} | " + " | ".join(cells) + " |")
-    lines += [
-        "",
-        "## Contact errors: position mm (median / p95), velocity mm/s (median / p95)",
-        "",
-        "| controller | " + " | ".join(families) + " |",
-        "|---" * (len(families) + 1) + "|",
-    ]
-    for c in controllers:
-        cells = []
-        for f in families:
-            e = summary[c].get(f)
-            cells.append(
-                "-"
-                if e is None
-                else (
-                    f"{_mm(e['position_error_median_m'])} / {_mm(e['position_error_p95_m'])}; "
-                    f"{_mm(e['velocity_error_median_m_s'])} / {_mm(e['velocity_error_p95_m_s'])}"
-                )
-            )
-        lines.append(f"| {c} | " + " | ".join(cells) + " |")
-    touched = [
-        f
-        for f in families
-        if any("touch_velocity_error_median_m_s" in summary[c].get(f, {}) for c in controllers)
-    ]
-    if touched:
-        lines += [
-            "",
-            "## The fingers' first touch: position mm, velocity mm/s (median / p95)",
-            "",
+    lines += _family_table(
+        "Success rate (95 % Wilson interval)", summary, controllers, families, "trials", _pct
+    )
+    lines += _family_table(
+        "The benchmarks' criterion: lifted 7 cm and still held 2 s later (95 % Wilson interval)",
+        summary,
+        controllers,
+        families,
+        "peer_successes",
+        lambda e: _pct({**e, "success_rate": e["peer_success_rate"], "ci95": e["peer_ci95"]}),
+    )
+    lines += _family_table(
+        "Contact errors: position mm (median / p95), velocity mm/s (median / p95)",
+        summary,
+        controllers,
+        families,
+        "trials",
+        lambda e: (
+            f"{_mm(e['position_error_median_m'])} / {_mm(e['position_error_p95_m'])}; "
+            f"{_mm(e['velocity_error_median_m_s'])} / {_mm(e['velocity_error_p95_m_s'])}"
+        ),
+    )
+    lines += _family_table(
+        "The fingers' first touch: position mm, velocity mm/s (median / p95)",
+        summary,
+        controllers,
+        families,
+        "touch_velocity_error_median_m_s",
+        _touch_cell,
+        note=(
             "The hand against the true object as a finger first touches it (the simulator's"
             " truth), beside the task's contact above (the estimate, as the grasp point crosses"
-            " the surface); x: the touch's median velocity over the contact's.",
-            "",
-            "| controller | " + " | ".join(touched) + " |",
-            "|---" * (len(touched) + 1) + "|",
-        ]
-        for c in controllers:
-            cells = []
-            for f in touched:
-                e = summary[c].get(f)
-                if e is None or "touch_velocity_error_median_m_s" not in e:
-                    cells.append("-")
-                    continue
-                touch = e["touch_velocity_error_median_m_s"]
-                contact = e["velocity_error_median_m_s"]
-                ratio = (
-                    f" ({touch / contact:.1f}x)"
-                    if touch is not None and contact is not None and contact > 0
-                    else ""
-                )
-                cells.append(
-                    f"{_mm(e.get('touch_position_error_median_m'))} /"
-                    f" {_mm(e.get('touch_position_error_p95_m'))};"
-                    f" {_mm(touch)} / {_mm(e.get('touch_velocity_error_p95_m_s'))}{ratio}"
-                )
-            lines.append(f"| {c} | " + " | ".join(cells) + " |")
+            " the surface); x: the touch's median velocity over the contact's."
+        ),
+    )
     bodies = [
         f
         for f in families

@@ -320,7 +320,7 @@ class RecorderNode(LoopNode):
                     participant=self.get_fully_qualified_name(),
                 )
             )
-            self.stats.published["/recorder/progress"] += 1
+            self.stats.published[self.pub_progress.topic_name] += 1
 
     def close(self) -> None:
         self.loop.stop()

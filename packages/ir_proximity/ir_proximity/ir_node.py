@@ -24,19 +24,16 @@ from geograsp_core.scenario import load_scenario
 from geograsp_core.sim_clock import StepClock, StepClockError
 from geograsp_core import kinematics_kernels
 from geograsp_ros import scene, topics
-from geograsp_ros.ground_truth import GroundTruthReader
-from geograsp_ros.lockstep_node import register_participant
 from geograsp_ros.node_runtime import (
     load_kernels,
-    LoopNode,
     PolledInputs,
     TrafficStats,
-    WorkLoop,
     run_node,
     timed,
 )
 from geograsp_ros.parameters import ParameterError, ParamSpec, declare_parameters
 from geograsp_ros.qos import STREAM
+from geograsp_ros.sensor_node import SensorNode
 from geograsp_ros.stamps import from_ns
 
 from . import ir_kernels
@@ -44,7 +41,6 @@ from .localize import LocalizationError
 from .model import IrModelError, PolynomialIrModel
 from .sampler import IrFix, IrReading, IrSampler, IrSamplingConfig
 
-WAIT_SLICE = 0.1  # s: a wait for the next frame wakes this often to check for a stop
 
 PARAMS = [
     ParamSpec("scenario_file", "", "Scenario YAML (object shape, albedo); required"),
@@ -86,7 +82,9 @@ PARAMS = [
 ]
 
 
-class IrProximityNode(LoopNode):
+class IrProximityNode(SensorNode):
+    model_phase = "sensor model and localization"
+
     def __init__(self, **node_kwargs) -> None:
         super().__init__("ir_proximity", **node_kwargs)
         # numba loads cached kernels on a first call: now, not at the first lockstep step
@@ -114,20 +112,15 @@ class IrProximityNode(LoopNode):
         self.pub_pose = self.create_publisher(ObjectPoseFrame, topics.IR_POSE, STREAM)
         self.pub_scene = self.create_publisher(MarkerArray, topics.IR_SCENE, STREAM)
         self.scene_period_ns = round(1e9 / p["scene_rate"])
-        self._next_scene_ns = 0
         self.inputs = PolledInputs(self, self.stats)
-        self.truth = GroundTruthReader(self.inputs, len(self.arm.joint_names))
         # it answers each frame with its fix (possibly empty), which the controller waits for; its
-        # readings go out with it. Its readings arrive `latency` after they are taken: the frames
-        # may come that early.
-        self._registration = register_participant(
-            self,
+        # readings go out with it
+        self.loop = self.answer_frames(
             self.pub_pose,
-            inputs=[self.inputs.resolved(topics.GROUND_TRUTH)],
-            outputs=[self.pub.topic_name, self.pub_pose.topic_name],
-            lead_ns=round(self.config.latency * 1e9),
+            [self.pub.topic_name, self.pub_pose.topic_name],
+            self.config.latency,
+            "ir_sampling",
         )
-        self.loop = WorkLoop(self._work, "ir_sampling", self.inputs.wake)
         self.loop.start()
         self.watch_loop()
 
@@ -137,38 +130,28 @@ class IrProximityNode(LoopNode):
         except (StepClockError, LocalizationError) as exc:
             raise ParameterError(f"ir_proximity: {exc}") from exc
 
-    def _work(self) -> None:
-        with self.stats.phase("wait"):
-            self.inputs.wait(WAIT_SLICE)
-        with self.stats.phase("take frames"):
-            frames = self.truth.frames()
-        for frame in frames:
-            if frame.restarted or self.sampler is None:
-                self.sampler = self._make_sampler(self.truth.clock, self.truth.seed)
-            with self.stats.phase("sensor model and localization"):
-                for s in frame.samples:
-                    self.sampler.observe(s.step, s.q, s.position, s.orientation)
-                readings, fix = self.sampler.release(frame.stamp_ns)
-            self._publish(frame.stamp_ns, readings, fix)
-
     @timed("publish frames")
-    def _publish(self, stamp_ns: int, readings: list[IrReading], fix: IrFix | None) -> None:
+    def _publish(
+        self, stamp_ns: int, released: tuple[list[IrReading], IrFix | None]
+    ) -> None:
+        """Publish the frame's fix (an empty frame without one) and the readings it released."""
+        readings, fix = released
         stamp = from_ns(stamp_ns)
         frame = ObjectPoseFrame()  # every frame, empty without a fix: the controller waits for it
         frame.header.stamp = stamp
         frame.header.frame_id = "base"
-        frame.sequence = self.stats.published["/ir/object_pose"]
+        frame.sequence = self.stats.published[self.pub_pose.topic_name]
         if fix is not None:
             out = ObjectPoseSample(stamp=from_ns(fix.stamp_ns), valid=True, visible_markers=0)
             out.position.x, out.position.y, out.position.z = (float(v) for v in fix.position)
             out.position_covariance = [float(v) for v in fix.covariance.ravel()]
             frame.samples = [out]
         self.pub_pose.publish(frame)
-        self.stats.published["/ir/object_pose"] += 1
+        self.stats.published[self.pub_pose.topic_name] += 1
         msg = IrProximity()
         msg.header.stamp = stamp
         msg.header.frame_id = "dh_frame_7"
-        msg.sequence = self.stats.published["/ir/proximity"]
+        msg.sequence = self.stats.published[self.pub.topic_name]
         msg.sensor_ids = [s.sensor_id for s in self.sensors]
         msg.min_range = self.sampler.physics.params.min_range
         msg.max_range = self.sampler.physics.params.max_range
@@ -180,9 +163,8 @@ class IrProximityNode(LoopNode):
             for r in readings
         ]
         self.pub.publish(msg)
-        self.stats.published["/ir/proximity"] += 1
-        if readings and stamp_ns >= self._next_scene_ns:
-            self._next_scene_ns = stamp_ns - stamp_ns % self.scene_period_ns + self.scene_period_ns
+        self.stats.published[self.pub.topic_name] += 1
+        if readings and self.scene_due(stamp_ns):
             self._publish_scene(stamp_ns, readings[-1])
 
     def _publish_scene(self, stamp_ns: int, reading: IrReading) -> None:
@@ -204,7 +186,7 @@ class IrProximityNode(LoopNode):
             for s, v in zip(self.sensors, reading.voltage)
         ]
         self.pub_scene.publish(scene.scene(rays))
-        self.stats.published["/ir/scene"] += 1
+        self.stats.published[self.pub_scene.topic_name] += 1
 
     def destroy_node(self) -> None:
         self.stats.extra["inputs_rejected"] = dict(self.truth.validator.rejected)

@@ -28,20 +28,17 @@ from geograsp_core.sim_clock import StepClock, StepClockError
 from geograsp_core.trajectory_csv import TrajectoryFileError, read_trajectory_csv
 from geograsp_core import kinematics_kernels, rigid_body_kernels
 from geograsp_ros import scene, topics
-from geograsp_ros.ground_truth import GroundTruthReader
-from geograsp_ros.lockstep_node import register_participant
 from geograsp_ros.node_runtime import (
     load_kernels,
-    LoopNode,
     PolledInputs,
     RateLoop,
     TrafficStats,
-    WorkLoop,
     run_node,
     timed,
 )
 from geograsp_ros.parameters import ParameterError, ParamSpec, declare_parameters
 from geograsp_ros.qos import STREAM, TRACKED_STREAM
+from geograsp_ros.sensor_node import SensorNode
 from geograsp_ros.stamps import from_ns
 
 from . import tracker_kernels
@@ -57,7 +54,6 @@ def marker_ids(stick: int, body: int) -> list[str]:
     return names + [f"body_{k + 1}" for k in range(body)]
 
 
-WAIT_SLICE = 0.1  # s: a wait for the next frame wakes this often to check for a stop
 CSV_BATCH = 4  # samples per /optotrak/object_pose message of a csv replay
 
 PARAMS = [
@@ -151,7 +147,9 @@ PARAMS = [
 ]
 
 
-class OptotrakBridgeNode(LoopNode):
+class OptotrakBridgeNode(SensorNode):
+    model_phase = "tracker model"
+
     def __init__(self, **node_kwargs) -> None:
         super().__init__("optotrak_bridge", **node_kwargs)
         # numba loads cached kernels on a first call: now, not at the first lockstep step
@@ -201,7 +199,6 @@ class OptotrakBridgeNode(LoopNode):
         )
         self.pub_scene = self.create_publisher(MarkerArray, topics.OPTOTRAK_SCENE, STREAM)
         self.scene_period_ns = round(1e9 / p["scene_rate"])
-        self._next_scene_ns = 0
         self.inputs = PolledInputs(self, self.stats)
         if p["source"] == "csv":
             try:
@@ -219,17 +216,13 @@ class OptotrakBridgeNode(LoopNode):
                 "optotrak_csv_replay",
             )
         else:
-            self.truth = GroundTruthReader(self.inputs, len(self.arm.joint_names))
-            # samples arrive `latency` (or later, with jitter) after they are taken: the frames may
-            # come that early
-            self._registration = register_participant(
-                self,
+            # samples arrive `latency` (or later, with jitter) after they are taken
+            self.loop = self.answer_frames(
                 self.pub_pose,
-                inputs=[self.inputs.resolved(topics.GROUND_TRUTH)],
-                outputs=[self.pub_pose.topic_name, self.pub_markers.topic_name],
-                lead_ns=round(self.sampling.latency * 1e9),
+                [self.pub_pose.topic_name, self.pub_markers.topic_name],
+                self.sampling.latency,
+                "optotrak_sampling",
             )
-            self.loop = WorkLoop(self._work, "optotrak_sampling", self.inputs.wake)
         self.loop.start()
         self.watch_loop()
 
@@ -240,20 +233,8 @@ class OptotrakBridgeNode(LoopNode):
         except StepClockError as exc:
             raise ParameterError(f"optotrak_bridge: {exc}") from exc
 
-    def _work(self) -> None:
-        with self.stats.phase("wait"):
-            self.inputs.wait(WAIT_SLICE)
-        with self.stats.phase("take frames"):
-            frames = self.truth.frames()
-        for frame in frames:
-            if frame.restarted or self.sampler is None:
-                self.sampler = self._make_sampler(self.truth.clock, self.truth.seed)
-                self.marker_pending = []
-            with self.stats.phase("tracker model"):
-                for s in frame.samples:
-                    self.sampler.observe(s.step, s.q, s.position, s.orientation)
-                delivered = self.sampler.release(frame.stamp_ns)
-            self._publish(frame.stamp_ns, delivered)
+    def _sampler_made(self) -> None:
+        self.marker_pending = []  # a new simulation: the old batch of markers is not sent
 
     @timed("publish frames")
     def _publish(self, stamp_ns: int, delivered: list[DeliveredSample]) -> None:
@@ -261,7 +242,7 @@ class OptotrakBridgeNode(LoopNode):
         poses = ObjectPoseFrame()
         poses.header.stamp = from_ns(stamp_ns)
         poses.header.frame_id = "base"
-        poses.sequence = self.stats.published["/optotrak/object_pose"]
+        poses.sequence = self.stats.published[self.pub_pose.topic_name]
         for d in delivered:
             s = d.sample
             pose = ObjectPoseSample(
@@ -279,9 +260,8 @@ class OptotrakBridgeNode(LoopNode):
             self._publish_markers(self.marker_pending)
             self.marker_pending = []
         self.pub_pose.publish(poses)
-        self.stats.published["/optotrak/object_pose"] += 1
-        if delivered and stamp_ns >= self._next_scene_ns:
-            self._next_scene_ns = stamp_ns - stamp_ns % self.scene_period_ns + self.scene_period_ns
+        self.stats.published[self.pub_pose.topic_name] += 1
+        if delivered and self.scene_due(stamp_ns):
             self._publish_scene(stamp_ns, delivered[-1])
 
     def _publish_scene(self, stamp_ns: int, newest: DeliveredSample) -> None:
@@ -296,13 +276,13 @@ class OptotrakBridgeNode(LoopNode):
                 [scene.points("optotrak/markers", 0, "base", stamp_ns, seen, 0.012, scene.MARKERS)]
             )
         )
-        self.stats.published["/optotrak/scene"] += 1
+        self.stats.published[self.pub_scene.topic_name] += 1
 
     def _publish_markers(self, samples: list[DeliveredSample]) -> None:
         frame = OptotrakFrame()
         frame.header.stamp = from_ns(samples[-1].stamp_ns)
         frame.header.frame_id = "base"
-        frame.sequence = self.stats.published["/optotrak/markers"]
+        frame.sequence = self.stats.published[self.pub_markers.topic_name]
         frame.marker_ids = self.marker_ids
         frame.sample_period = self.sample_period
         for d in samples:
@@ -317,7 +297,7 @@ class OptotrakBridgeNode(LoopNode):
                 )
             )
         self.pub_markers.publish(frame)
-        self.stats.published["/optotrak/markers"] += 1
+        self.stats.published[self.pub_markers.topic_name] += 1
 
     # ------------------------------------------------------------------ csv source
     def _csv_step_once(self) -> None:

@@ -746,7 +746,7 @@ class SarcosSimNode(LoopNode):
         )
         self.pub_frame.publish(frame)
         self._frame_for = barrier
-        self.stats.published["/sim/ground_truth"] += 1
+        self.stats.published[self.pub_frame.topic_name] += 1
 
     def _publish_static_transforms(self) -> None:
         """Publish /tf_static once: the base link and the fixed joints.
@@ -762,7 +762,7 @@ class SarcosSimNode(LoopNode):
             if joint.fixed
         ]
         self.pub_tf_static.publish(tf_message(out))
-        self.stats.published["/tf_static"] += 1
+        self.stats.published[self.pub_tf_static.topic_name] += 1
 
     def _publish_scene(self, obj) -> None:
         """/sim/scene, once: the true object in its own frame (``object``, moved by /tf)."""
@@ -777,7 +777,7 @@ class SarcosSimNode(LoopNode):
             marker.scale.x = marker.scale.y = 2.0 * obj.radius
             marker.scale.z = float(obj.length)
         self.pub_scene.publish(scene.scene([marker]))
-        self.stats.published["/sim/scene"] += 1
+        self.stats.published[self.pub_scene.topic_name] += 1
 
     @timed("publish transforms")
     def _publish_transforms(self) -> None:
@@ -801,12 +801,12 @@ class SarcosSimNode(LoopNode):
         T[:3, 3] = truth.position
         out.append(transform_stamped(stamp, "base", "object", T))
         self.pub_tf.publish(tf_message(out))
-        self.stats.published["/tf"] += 1
+        self.stats.published[self.pub_tf.topic_name] += 1
 
     @timed("publish clock")
     def _publish_clock(self) -> None:
         self.pub_clock.publish(Clock(clock=from_ns(self.core.ns)))
-        self.stats.published["/clock"] += 1
+        self.stats.published[self.pub_clock.topic_name] += 1
 
     @timed("publish joint states")
     def _publish_joint_states(self) -> None:
@@ -817,7 +817,7 @@ class SarcosSimNode(LoopNode):
         msg.velocity = s.velocity.tolist() + s.finger_velocity.tolist()
         msg.effort = s.effort.tolist() + s.finger_effort.tolist()
         self.pub_js.publish(msg)
-        self.stats.published["/joint_states"] += 1
+        self.stats.published[self.pub_js.topic_name] += 1
 
     @timed("publish object truth")
     def _publish_truth(self) -> None:
@@ -825,7 +825,7 @@ class SarcosSimNode(LoopNode):
         msg = ObjectState()
         msg.header.stamp = from_ns(self.core.ns)
         msg.header.frame_id = "base"
-        msg.sequence = self.stats.published["/sim/object_truth"]
+        msg.sequence = self.stats.published[self.pub_truth.topic_name]
         msg.position.x, msg.position.y, msg.position.z = truth.position.tolist()
         msg.velocity.x, msg.velocity.y, msg.velocity.z = truth.velocity.tolist()
         msg.acceleration.x, msg.acceleration.y, msg.acceleration.z = truth.acceleration.tolist()
@@ -834,7 +834,7 @@ class SarcosSimNode(LoopNode):
         )
         msg.scripted = truth.scripted
         self.pub_truth.publish(msg)
-        self.stats.published["/sim/object_truth"] += 1
+        self.stats.published[self.pub_truth.topic_name] += 1
 
     @timed("publish status")
     def _publish_status(self) -> None:
@@ -863,7 +863,7 @@ class SarcosSimNode(LoopNode):
         msg.waiting_for = list(self.waiting_for)
         msg.waiting_time = 0.0 if self.waiting_since is None else now - self.waiting_since
         self.pub_status.publish(msg)
-        self.stats.published["/sim/status"] += 1
+        self.stats.published[self.pub_status.topic_name] += 1
 
     def _check_loop(self) -> None:
         if self._start_failed:
