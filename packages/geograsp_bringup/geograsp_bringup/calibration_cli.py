@@ -124,7 +124,7 @@ def cmd_kinematics(args: argparse.Namespace) -> int:
     if args.table or truth is not None:
         table = parameter_table(report.parameters, nominal, truth, report.unidentifiable)
         print("\n".join(table))
-    report.parameters.save(Path(args.out), report=report.to_dict())
+    report.parameters.save(Path(args.out), extra={"report": report.to_dict()})
     if not report.converged:
         print(
             f"the fit did not converge: inlier RMS {_mm(report.rms_inliers)} is above "
@@ -210,7 +210,7 @@ def cmd_gravity(args: argparse.Namespace) -> int:
     print("identifiable combinations (kg, kg m):")
     for line in report.combinations:
         print(f"  {line}")
-    report.model.save(Path(args.out), report=report.to_dict())
+    report.model.save(Path(args.out), extra={"report": report.to_dict()})
     print(f"wrote {args.out} (load it in the simulator with gravity_file:=...)")
     return 0
 

@@ -19,12 +19,12 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-import yaml
 
 from .arm_model import ArmModel
 from .dynamics import GRAVITY, gravity_regressor, mass_parameter_vector
 from .errors import GeograspError
 from .numeric_csv import read_columns, write_columns
+from .yaml_model import YamlModel
 
 TORQUE_COLUMNS = [f"q{i}" for i in range(1, 8)] + [f"tau{i}" for i in range(1, 8)]
 PARAMETER_NAMES = [
@@ -47,11 +47,14 @@ def write_torques(path: Path, Q: np.ndarray, TAU: np.ndarray) -> None:
 
 
 @dataclass
-class GravityModel:
+class GravityModel(YamlModel):
     """The GRAVITY.yaml schema: gravity in the base frame and per link.
 
     Mass, first moment in frame i.
     """
+
+    file_error = GravityIdentificationError
+    file_kind = "gravity model"
 
     gravity: np.ndarray  # (3,) m/s^2
     phi: np.ndarray  # (28,) [m_i, m_i c_i]
@@ -68,18 +71,9 @@ class GravityModel:
             ],
         }
 
-    def save(self, path: Path, report: dict | None = None) -> None:
-        data = self.to_dict()
-        if report is not None:
-            data["report"] = report
-        Path(path).write_text(yaml.safe_dump(data, sort_keys=False))
-
     @classmethod
-    def load(cls, path: Path) -> "GravityModel":
-        try:
-            data = yaml.safe_load(Path(path).read_text())
-        except (OSError, yaml.YAMLError) as exc:
-            raise GravityIdentificationError(f"{path}: cannot read: {exc}") from exc
+    def from_dict(cls, data, where: str = "gravity model") -> "GravityModel":
+        """Return the model of a GRAVITY.yaml's contents; ``where`` names it in errors."""
         try:
             gravity = np.array(data["gravity"], dtype=float).reshape(3)
             links = data["links"]
@@ -95,11 +89,11 @@ class GravityModel:
                 raise ValueError("each first_moment needs 3 values")
         except (KeyError, TypeError, ValueError) as exc:
             raise GravityIdentificationError(
-                f"{path}: not a GRAVITY.yaml (gravity: [3], links: 7 x "
+                f"{where}: not a GRAVITY.yaml (gravity: [3], links: 7 x "
                 f"{{mass, first_moment: [3]}}): {exc}"
             ) from exc
         if not (np.all(np.isfinite(gravity)) and np.all(np.isfinite(phi))):
-            raise GravityIdentificationError(f"{path}: NaN or inf")
+            raise GravityIdentificationError(f"{where}: NaN or inf")
         return cls(gravity, phi)
 
     def torques(self, q, arm: ArmModel) -> np.ndarray:

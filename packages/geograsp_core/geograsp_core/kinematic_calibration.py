@@ -23,12 +23,12 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
-import yaml
 
 from . import rotations
 from .arm_model import ArmModel
 from .errors import GeograspError
 from .numeric_csv import read_columns, write_columns
+from .yaml_model import YamlModel
 
 MEASUREMENT_COLUMNS = [f"c{i}" for i in range(1, 8)] + ["mx", "my", "mz"]
 
@@ -61,8 +61,11 @@ def _rpy_from_rotation(R: np.ndarray) -> np.ndarray:
 
 
 @dataclass
-class KinematicParameters:
+class KinematicParameters(YamlModel):
     """Everything the marker prediction depends on (the CALIB.yaml schema)."""
+
+    file_error = CalibrationError
+    file_kind = "calibration"
 
     base_xyz: np.ndarray  # m, robot base origin in the OPTOTRAK frame
     base_rpy: np.ndarray  # rad
@@ -167,20 +170,6 @@ class KinematicParameters:
             cols["alpha"],
             vec(tool.get("xyz"), "tool.xyz", 3),
         )
-
-    def save(self, path: Path, report: dict | None = None) -> None:
-        data = self.to_dict()
-        if report is not None:
-            data["report"] = report
-        Path(path).write_text(yaml.safe_dump(data, sort_keys=False))
-
-    @classmethod
-    def load(cls, path: Path) -> "KinematicParameters":
-        try:
-            data = yaml.safe_load(Path(path).read_text())
-        except (OSError, yaml.YAMLError) as exc:
-            raise CalibrationError(f"{path}: cannot read: {exc}") from exc
-        return cls.from_dict(data, str(path))
 
     # ---------------------------------------------------------------- model
     def base_transform(self) -> np.ndarray:

@@ -292,7 +292,7 @@ def test_gravity_identification_finds_the_true_torques_and_the_base_parameters(t
     q = rng.uniform(ARM.lower, ARM.upper)
     assert np.allclose(report.model.torques(q, ARM), gravity_regressor(q, ARM) @ true, atol=0.05)
     path = tmp_path / "gravity.yaml"
-    report.model.save(path, report=report.to_dict())
+    report.model.save(path, extra={"report": report.to_dict()})
     assert np.allclose(GravityModel.load(path).torques(q, ARM), report.model.torques(q, ARM))
     csv_path = tmp_path / "torques.csv"
     write_torques(csv_path, Q, TAU)

@@ -22,12 +22,11 @@ import functools
 import math
 from abc import ABC, abstractmethod
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
-import yaml
 
 from geograsp_core.errors import GeograspError
+from geograsp_core.yaml_model import YamlModel
 
 from .sensor_physics import IrSensorModel, IrSensorParameters
 
@@ -125,7 +124,7 @@ class IrModel(ABC):
 
 
 @dataclass(frozen=True, eq=False)
-class PolynomialIrModel(IrModel):
+class PolynomialIrModel(IrModel, YamlModel):
     """The thesis family P(d, alpha) = (c1 .
 
     alpha_vec)(c2 . d_vec) + c3 . d3_vec; d in mm, alpha in degrees.
@@ -135,6 +134,9 @@ class PolynomialIrModel(IrModel):
     sensor such as the simulated one is nearly linear in d in that variable, so the quartic family
     fits it about 4x better (see :func:`fit_polynomial_model`).
     """
+
+    file_error = IrModelError
+    file_kind = "IR model"
 
     c1: tuple[float, ...]
     c2: tuple[float, ...]
@@ -189,21 +191,12 @@ class PolynomialIrModel(IrModel):
             "angle_range_deg": list(self.angle_range_deg),
         }
 
-    def save(self, path: Path, extra: dict | None = None) -> None:
-        data = self.to_dict()
-        if extra:
-            data.update(extra)
-        Path(path).write_text(yaml.safe_dump(data, sort_keys=False))
-
     @classmethod
-    def load(cls, path: Path) -> "PolynomialIrModel":
-        try:
-            data = yaml.safe_load(Path(path).read_text())
-        except (OSError, yaml.YAMLError) as exc:
-            raise IrModelError(f"{path}: cannot read the IR model: {exc}") from exc
+    def from_dict(cls, data, where: str = "IR model") -> "PolynomialIrModel":
+        """Return the model of an IR model file's contents; ``where`` names it in errors."""
         if not isinstance(data, dict) or data.get("family") != "thesis-polynomial":
             raise IrModelError(
-                f"{path}: not a thesis-polynomial IR model (needs family: thesis-polynomial)"
+                f"{where}: not a thesis-polynomial IR model (needs family: thesis-polynomial)"
             )
         try:
             return cls(
@@ -216,7 +209,7 @@ class PolynomialIrModel(IrModel):
                 str(data.get("transform", "none")),
             )
         except (KeyError, TypeError, ValueError) as exc:
-            raise IrModelError(f"{path}: missing or malformed coefficient list: {exc}") from exc
+            raise IrModelError(f"{where}: missing or malformed coefficient list: {exc}") from exc
 
 
 def thesis_model() -> PolynomialIrModel:
