@@ -40,7 +40,7 @@ from typing import NamedTuple
 import numpy as np
 
 from geograsp_core import rotations
-from geograsp_core.arm_model import ArmModel
+from geograsp_core.arm_model import N_JOINTS, ArmModel
 from geograsp_core.config_fields import parameter
 from geograsp_core.kinematics import KinematicsError, fk, ik_nearest, jacobian
 from geograsp_core.surfaces import RESTING, Approach, GraspSurface, SurfaceState
@@ -386,9 +386,10 @@ class GraspTask:
         # where CARRY_HOME carries the object: (joints, label), None: home
         self._carry_target: tuple[np.ndarray, str] | None = None
         self._home = self.arm.home if self.home is None else np.asarray(self.home, dtype=float)
-        if self._home.shape != (7,) or not self.arm.within_limits(self._home, margin=-1e-9):
+        if self._home.shape != (N_JOINTS,) or not self.arm.within_limits(self._home, margin=-1e-9):
             raise ValueError(
-                f"the home pose {np.degrees(self._home).round(1).tolist()} deg is not 7 joint"
+                f"the home pose {np.degrees(self._home).round(1).tolist()} deg is not"
+                f" {N_JOINTS} joint"
                 " angles within the arm's limits"
             )
         self._estimator_restarts = 0  # estimator restarts seen (and recovered from)

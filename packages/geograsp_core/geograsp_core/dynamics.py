@@ -18,7 +18,7 @@ import functools
 import numpy as np
 
 from . import kinematics_kernels as kk
-from .arm_model import ArmModel
+from .arm_model import N_JOINTS, ArmModel
 from .kinematics import frame_axes, frames
 from .transforms import cross3
 
@@ -83,7 +83,7 @@ def gravity_torques(
         masses, moments = masses.copy(), moments.copy()
         masses[6] += payload_mass
         moments[6] += payload_mass * point
-    out = np.empty(7)
+    out = np.empty(N_JOINTS)
     kk.gravity_torques(
         np.asarray(q, dtype=float),
         arm.dh_array,
@@ -126,7 +126,7 @@ def gravity_torques_reference(
     # i-1.
     fx = fy = fz = 0.0
     mx = my = mz = 0.0
-    torques = np.zeros(7)
+    torques = np.zeros(N_JOINTS)
     for i in range(7, 0, -1):
         R, o = f[i]
         o_prev = f[i - 1][1]

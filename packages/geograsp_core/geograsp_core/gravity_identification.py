@@ -20,7 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .arm_model import ArmModel
+from .arm_model import N_JOINTS, ArmModel
 from .dynamics import GRAVITY, gravity_regressor, mass_parameter_vector
 from .errors import GeograspError
 from .numeric_csv import read_columns, write_columns
@@ -67,7 +67,7 @@ class GravityModel(YamlModel):
                     "mass": float(self.phi[4 * i]),
                     "first_moment": [float(v) for v in self.phi[4 * i + 1:4 * i + 4]],
                 }
-                for i in range(7)
+                for i in range(N_JOINTS)
             ],
         }
 
@@ -77,8 +77,8 @@ class GravityModel(YamlModel):
         try:
             gravity = np.array(data["gravity"], dtype=float).reshape(3)
             links = data["links"]
-            if len(links) != 7:
-                raise ValueError("links must have 7 entries")
+            if len(links) != N_JOINTS:
+                raise ValueError(f"links must have {N_JOINTS} entries")
             phi = np.concatenate(
                 [
                     [float(link["mass"])] + [float(v) for v in link["first_moment"]]
@@ -89,7 +89,7 @@ class GravityModel(YamlModel):
                 raise ValueError("each first_moment needs 3 values")
         except (KeyError, TypeError, ValueError) as exc:
             raise GravityIdentificationError(
-                f"{where}: not a GRAVITY.yaml (gravity: [3], links: 7 x "
+                f"{where}: not a GRAVITY.yaml (gravity: [3], links: {N_JOINTS} x "
                 f"{{mass, first_moment: [3]}}): {exc}"
             ) from exc
         if not (np.all(np.isfinite(gravity)) and np.all(np.isfinite(phi))):
@@ -140,7 +140,7 @@ def identify_gravity(
     """Identify Phi from static poses Q (m, 7) and holding torques TAU (m, 7)."""
     Q = np.atleast_2d(np.asarray(Q, dtype=float))
     TAU = np.atleast_2d(np.asarray(TAU, dtype=float))
-    if Q.shape[1:] != (7,) or TAU.shape != Q.shape:
+    if Q.shape[1:] != (N_JOINTS,) or TAU.shape != Q.shape:
         raise GravityIdentificationError(
             f"need (m, 7) positions and torques, got {Q.shape} and {TAU.shape}"
         )

@@ -25,7 +25,7 @@ from pathlib import Path
 import numpy as np
 
 from . import rotations
-from .arm_model import ArmModel
+from .arm_model import N_JOINTS, ArmModel
 from .errors import GeograspError
 from .numeric_csv import read_columns, write_columns
 from .yaml_model import YamlModel
@@ -120,7 +120,7 @@ class KinematicParameters(YamlModel):
                     "a": float(self.a[i]),
                     "alpha": float(self.alpha[i]),
                 }
-                for i in range(7)
+                for i in range(N_JOINTS)
             ],
             "tool": {"xyz": [float(v) for v in self.tool]},
         }
@@ -146,7 +146,7 @@ class KinematicParameters(YamlModel):
             raise CalibrationError(f"{where}: missing key {exc}") from exc
         if (
             not isinstance(joints, list)
-            or len(joints) != 7
+            or len(joints) != N_JOINTS
             or not all(isinstance(j, dict) for j in joints)
         ):
             raise CalibrationError(
@@ -193,7 +193,7 @@ class KinematicParameters(YamlModel):
         R[:, 0] = base[0]
         o[:, 0] = base[1]
         theta = C * self.gain + self.offset
-        for i in range(7):
+        for i in range(N_JOINTS):
             ct, st = np.cos(theta[:, i]), np.sin(theta[:, i])
             ca, sa = math.cos(self.alpha[i]), math.sin(self.alpha[i])
             A = np.zeros((m, 3, 3))
@@ -236,7 +236,7 @@ class KinematicParameters(YamlModel):
         J[:, :, 3] = np.cross(x_w, r0)
         J[:, :, 4] = np.cross(y_w, r0)
         J[:, :, 5] = np.cross(z_w, r0)
-        for j in range(7):
+        for j in range(N_JOINTS):
             z_prev = R[:, j, :, 2]
             x_j = R[:, j + 1, :, 0]
             screw = np.cross(z_prev, p - o[:, j])
@@ -256,7 +256,7 @@ def nominal_parameters(arm: ArmModel, tool=(0.0, 0.0, 0.0)) -> KinematicParamete
         np.zeros(3),
         np.zeros(3),
         gains,
-        np.zeros(7),
+        np.zeros(N_JOINTS),
         arm.d.copy(),
         arm.a.copy(),
         arm.alpha.copy(),
@@ -467,8 +467,8 @@ _PREFERENCE = (
     [41, 42, 43, 11, 12]
     + [13 + j for j in range(1, 7)]
     + [20 + j for j in range(1, 7)]
-    + [27 + j for j in range(7)]
-    + [34 + j for j in range(7)]
+    + [27 + j for j in range(N_JOINTS)]
+    + [34 + j for j in range(N_JOINTS)]
     + [13, 20]
 )
 
@@ -644,7 +644,7 @@ def calibrate(
     began = _time.perf_counter()
     C = np.atleast_2d(np.asarray(C, dtype=float))
     M = np.atleast_2d(np.asarray(M, dtype=float))
-    if C.shape[1:] != (7,) or M.shape[1:] != (3,) or len(C) != len(M):
+    if C.shape[1:] != (N_JOINTS,) or M.shape[1:] != (3,) or len(C) != len(M):
         raise CalibrationError(
             f"need (m, 7) readings and (m, 3) markers, got {C.shape} and {M.shape}"
         )
@@ -670,7 +670,9 @@ def calibrate(
             f"parameters: need at least {min_rows} (3 equations per row)"
         )
     still = [
-        k + 1 for k in range(7) if np.ptp(C[train, k]) * abs(nominal.gain[k]) < math.radians(1.0)
+        k + 1
+        for k in range(N_JOINTS)
+        if np.ptp(C[train, k]) * abs(nominal.gain[k]) < math.radians(1.0)
     ]
     if still:
         raise CalibrationError(

@@ -15,7 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from geograsp_core.arm_model import ArmModel
+from geograsp_core.arm_model import N_JOINTS, ArmModel
 from geograsp_core.kinematic_calibration import KinematicParameters
 
 
@@ -48,7 +48,7 @@ class TrueArm:
         """Return the marker position (3,) in the tracker frame at joint angles ``theta`` (7,)."""
         T = np.eye(4)
         T[:3, :3], T[:3, 3] = self.base_rotation, self.base_position
-        for i in range(7):
+        for i in range(N_JOINTS):
             ct, st = math.cos(theta[i]), math.sin(theta[i])
             ca, sa = math.cos(self.alpha[i]), math.sin(self.alpha[i])
             rz = np.array([[ct, -st, 0, 0], [st, ct, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1.0]])

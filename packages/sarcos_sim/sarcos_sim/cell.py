@@ -23,7 +23,7 @@ import numpy as np
 import pybullet
 
 from geograsp_core import rotations
-from geograsp_core.arm_model import ArmModel
+from geograsp_core.arm_model import N_JOINTS, ArmModel
 from geograsp_core.dynamics import gravity_torques
 from geograsp_core.gravity_identification import GravityModel
 from geograsp_core.object_motion import GRAVITY, Motion
@@ -200,7 +200,7 @@ class SarcosCell:
                 self.robot, link, lateralFriction=1.0, linearDamping=0.0, angularDamping=0.0
             )
         self._estop: list[np.ndarray] | None = None  # [q, qd] of the braking ramp while engaged
-        self.setpoint = JointSetpoint(q0.copy(), np.zeros(7), np.zeros(7))
+        self.setpoint = JointSetpoint(q0.copy(), np.zeros(N_JOINTS), np.zeros(N_JOINTS))
         self._setpoint_time = 0.0
         self.max_hold = 0.02
         self.hand_closed = False
@@ -213,10 +213,11 @@ class SarcosCell:
         self._grasp_link = self.link_index["grasp_point"]
         self._last_object_velocity = np.zeros(3)
         self._object_acceleration = np.zeros(3)
-        self._applied = np.zeros(7)
+        self._applied = np.zeros(N_JOINTS)
         self._truth: ObjectTruth | None = None
         # preallocated per-step buffers (the servo runs at 1 kHz)
-        self._q_des, self._qd_des, self._zeros = np.empty(7), np.empty(7), np.zeros(7)
+        self._q_des, self._qd_des = np.empty(N_JOINTS), np.empty(N_JOINTS)
+        self._zeros = np.zeros(N_JOINTS)
         self._full_q, self._full_qd, self._full_qdd = (
             [0.0] * self._n_movable,
             [0.0] * self._n_movable,
@@ -305,13 +306,14 @@ class SarcosCell:
         if self._estop is not None:
             q, _ = self._estop
             self._estop = None
-            self.setpoint = JointSetpoint(q.copy(), np.zeros(7), np.zeros(7))
+            self.setpoint = JointSetpoint(q.copy(), np.zeros(N_JOINTS), np.zeros(N_JOINTS))
             self._setpoint_time = self.time
 
     def hold_current(self) -> None:
         """Hold the arm still where it is now (watchdog, e-stop)."""
         state = self.arm_state()
-        self.set_setpoint(JointSetpoint(state.position.copy(), np.zeros(7), np.zeros(7)))
+        still = np.zeros(N_JOINTS)
+        self.set_setpoint(JointSetpoint(state.position.copy(), still, still.copy()))
 
     def set_hand(self, closed: bool, max_force: float | None = None) -> None:
         """Open or close the hand (every finger to its open or closed angle)."""
@@ -395,7 +397,7 @@ class SarcosCell:
             )
             dynamic = np.array([dynamic[j] for j in self._arm_dof])
             rest = np.array([rest[j] for j in self._arm_dof])
-        tau = np.empty(7)
+        tau = np.empty(N_JOINTS)
         servo.torques(
             q,
             qd,

@@ -46,7 +46,7 @@ from tf2_msgs.msg import TFMessage
 from visualization_msgs.msg import MarkerArray
 from trajectory_msgs.msg import JointTrajectory
 
-from geograsp_core.arm_model import load_arm_model
+from geograsp_core.arm_model import N_JOINTS, load_arm_model
 from geograsp_core.gravity_identification import GravityIdentificationError, GravityModel
 from geograsp_core.lockstep import AnswerLedger
 from geograsp_core.scenario import load_scenario
@@ -268,19 +268,19 @@ class SarcosSimNode(LoopNode):
         gains = ServoGains(
             np.array(p["servo_kp"], dtype=float), np.array(p["servo_kd"], dtype=float)
         )
-        if gains.kp.shape != (7,) or gains.kd.shape != (7,):
+        if gains.kp.shape != (N_JOINTS,) or gains.kd.shape != (N_JOINTS,):
             raise ParameterError("servo_kp and servo_kd need 7 values each")
         initial_q = scenario.home  # None: the arm's home
         what = "the scenario's home_deg"
         if p["initial_q"]:
             initial_q, what = np.array(p["initial_q"], dtype=float), "initial_q"
         if initial_q is not None and (
-            initial_q.shape != (7,)
+            initial_q.shape != (N_JOINTS,)
             or np.any(initial_q < self.arm.lower)
             or np.any(initial_q > self.arm.upper)
         ):
             raise ParameterError(
-                f"sarcos_sim: {what} needs 7 joint positions within the limits, got "
+                f"sarcos_sim: {what} needs {N_JOINTS} joint positions within the limits, got "
                 f"{np.asarray(initial_q).tolist()}"
             )
         try:

@@ -25,7 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
-from geograsp_core.arm_model import ArmModel
+from geograsp_core.arm_model import N_JOINTS, ArmModel
 from geograsp_core.transforms import matrix_to_rpy
 
 FRAME_MASS = 1e-4
@@ -117,7 +117,7 @@ def build_urdf(model: ArmModel) -> str:
         + "</link>",
     ]
     parent = "base_link"
-    for i in range(7):
+    for i in range(N_JOINTS):
         name = arm.joint_names[i]
         link = f"link_{i + 1}"
         offset = dh_offset(arm, i)
