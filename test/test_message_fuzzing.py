@@ -28,6 +28,22 @@ _NAMES = st.one_of(
 )
 
 
+def _fixed_float_array(size: int):
+    """Return a strategy for a fixed-size float array (a covariance): what its checks must refuse.
+
+    The whole array one fuzzed value, or finite values with one fuzzed value at a fuzzed place
+    (drawing all 36 entries of a pose covariance one by one cost most of the test's time, for the
+    same cases: a check refuses an array for any one bad entry).
+    """
+    filled = _FLOATS.map(lambda v: [v] * size)
+    one_bad = st.tuples(
+        st.lists(st.floats(-1.0, 1.0), min_size=size, max_size=size),
+        st.integers(0, size - 1),
+        _FLOATS,
+    ).map(lambda a: a[0][: a[1]] + [a[2]] + a[0][a[1] + 1:])
+    return st.one_of(filled, one_bad)
+
+
 def _field_strategy(type_name: str, depth: int = 0):
     """Return a hypothesis strategy for one rosidl field type.
 
@@ -45,6 +61,8 @@ def _field_strategy(type_name: str, depth: int = 0):
             else int(type_name[type_name.index("[") + 1:-1])
         )
         elem = _field_strategy(inner, depth + 1)
+        if size and size > 3 and inner in ("double", "float"):
+            return _fixed_float_array(size)
         return st.lists(elem, min_size=size or 0, max_size=size or 9)
     if type_name in ("double", "float"):
         return _FLOATS
