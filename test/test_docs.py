@@ -27,7 +27,8 @@ def test_package_readmes_list_the_declared_parameters():
     """Package readmes list the declared parameters.
 
     Pass: every node package's README has the topics and parameter table that tools/package_docs.py
-    generates from the node's declarations (run it without --check to update them).
+    generates from the node's declarations, and docs/architecture.md the graph's table of who
+    publishes and reads each topic (run it without --check to update them).
     """
     result = subprocess.run(
         [sys.executable, str(REPO / "tools" / "package_docs.py"), "--check"],

@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Write the generated parts of each node package's README: its topics and its parameter table.
+"""Write the generated parts of the node packages' READMEs and the graph's topic table.
 
     .venv/bin/python tools/package_docs.py [--check]
 
@@ -176,6 +176,30 @@ def topic_list(node: str, module: str) -> str:
     return f"- publishes: {pubs}\n- subscribes: {subs}"
 
 
+def graph_table() -> str:
+    """Return the graph's topic table: each topic the nodes declare, who publishes and reads it.
+
+    The recorder records every topic and is not listed as a reader; the live view reads what a
+    Foxglove client watches.
+    """
+    publishers: dict[str, list[str]] = {}
+    readers: dict[str, list[str]] = {}
+    for nodes in NODES.values():
+        for node, module in nodes:
+            published, subscribed = declared_topics(module)
+            for topic in published:
+                publishers.setdefault(topic, []).append(node)
+            for topic in subscribed:
+                if node not in ("recorder", "live_view"):
+                    readers.setdefault(topic, []).append(node)
+    rows = ["| topic | published by | read by |", "|---|---|---|"]
+    for topic in sorted(set(publishers) | set(readers)):
+        pubs = ", ".join(publishers.get(topic, [])) or "outside the graph"
+        subs = ", ".join(readers.get(topic, [])) or "-"
+        rows.append(f"| `{topic}` | {pubs} | {subs} |")
+    return "\n".join(rows)
+
+
 def render(text: str, parts: dict[str, str], path: Path) -> str:
     for name, body in parts.items():
         pattern = re.compile(rf"(<!-- generated: {name} -->\n).*?(<!-- end: {name} -->)", re.S)
@@ -207,6 +231,13 @@ def main() -> int:
             stale.append(str(path.relative_to(ROOT)))
             if not args.check:
                 path.write_text(new)
+    path = ROOT / "docs" / "architecture.md"
+    text = path.read_text()
+    new = render(text, {"graph topics": graph_table()}, path)
+    if new != text:
+        stale.append(str(path.relative_to(ROOT)))
+        if not args.check:
+            path.write_text(new)
     if stale:
         print(("out of date: " if args.check else "rewrote: ") + ", ".join(stale))
     return 1 if args.check and stale else 0
