@@ -437,6 +437,9 @@ class PolledInputs:
         self._guard.destroy_when_not_in_use()
 
 
+LOOP_STOP_TIMEOUT = 5.0  # s a stopping node waits for its loop's current step to end
+
+
 class _LoopThread(abc.ABC):
     """A node's work loop on a thread of its own.
 
@@ -459,7 +462,12 @@ class _LoopThread(abc.ABC):
     def stopping(self) -> bool:
         return self._stop.is_set()
 
-    def stop(self, timeout: float = 2.0) -> None:
+    def stop(self, timeout: float = LOOP_STOP_TIMEOUT) -> None:
+        """Ask the loop to stop, wake it, and wait up to ``timeout`` s for its thread to end.
+
+        The node destroys the loop's inputs and publishers after this: on a loaded machine a step
+        can take seconds, and destroying them under a running step crashed the process (SIGSEGV).
+        """
         self._stop.set()
         if self._wake is not None:
             self._wake()
