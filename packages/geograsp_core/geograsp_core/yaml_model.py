@@ -8,24 +8,27 @@ the path, as bad contents do.
 
 from __future__ import annotations
 
+from abc import ABC, abstractmethod
 from pathlib import Path
 from typing import ClassVar
 
 import yaml
 
 
-class YamlModel:
+class YamlModel(ABC):
     """Save and load a model as a YAML file through its ``to_dict`` and ``from_dict``."""
 
     file_error: ClassVar[type[Exception]] = ValueError
     file_kind: ClassVar[str] = "model"  # what the file is, in the error message
 
+    @abstractmethod
     def to_dict(self) -> dict:
-        raise NotImplementedError
+        """Return the model as plain lists and numbers, as the file holds it."""
 
     @classmethod
+    @abstractmethod
     def from_dict(cls, data, where: str):
-        raise NotImplementedError
+        """Return the model of a file's contents ``data``; ``where`` names the file in errors."""
 
     def save(self, path: Path | str, extra: dict | None = None) -> None:
         """Write the model to ``path``, with ``extra`` sections (a report) after its own."""

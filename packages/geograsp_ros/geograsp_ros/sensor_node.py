@@ -13,6 +13,7 @@ what it releases, and the throttle of the sensor's scene topic for Foxglove
 
 from __future__ import annotations
 
+from abc import ABC, abstractmethod
 from typing import Any
 
 from rclpy.publisher import Publisher
@@ -27,7 +28,7 @@ from .node_runtime import LoopNode, WorkLoop
 WAIT_SLICE = 0.1  # s: a wait for the next frame wakes this often to check for a stop
 
 
-class SensorNode(LoopNode):
+class SensorNode(LoopNode, ABC):
     """A lockstep participant that answers each ground-truth frame with its sensor's samples."""
 
     sampler: Any = None  # the sensor model's sampler, made once the simulation's clock is known
@@ -54,11 +55,13 @@ class SensorNode(LoopNode):
         )
         return WorkLoop(self._work, loop_name, self.inputs.wake)
 
+    @abstractmethod
     def _make_sampler(self, clock: StepClock, seed: int):
-        raise NotImplementedError
+        """Return the sensor model's sampler for a simulation on ``clock`` seeded ``seed``."""
 
+    @abstractmethod
     def _publish(self, stamp_ns: int, released) -> None:
-        raise NotImplementedError
+        """Publish what the sampler released for the frame stamped ``stamp_ns`` (its answer)."""
 
     def _sampler_made(self) -> None:
         """Reset what the node keeps across frames when a new simulation starts (none here)."""
