@@ -102,13 +102,15 @@ def test_the_geograsp_command_runs_from_the_clone_with_the_system_python(tmp_pat
     """The geograsp command runs from the clone with the system python.
 
     Pass: `./geograsp --help` started by the system python3 (outside .venv) re-executes itself in
-    .venv and prints the command's usage; a bad option exits 2 with the reason.
+    .venv and prints the command's usage and nothing else (no `pybullet build time` banner on
+    either stream); a bad option exits 2 with the reason.
     """
     system = shutil.which("python3", path="/usr/local/bin:/usr/bin:/bin") or "python3"
     ok = subprocess.run(
         [system, str(REPO / "geograsp"), "--help"], capture_output=True, text=True, timeout=120
     )
     assert ok.returncode == 0 and "usage: geograsp" in ok.stdout, ok.stdout + ok.stderr
+    assert "build time" not in ok.stdout + ok.stderr, ok.stdout + ok.stderr
     bad = subprocess.run(
         [system, str(REPO / "geograsp"), "evaluate", "--trials", "1", "--families", "nope"]
         + ["--out", str(tmp_path)],

@@ -22,6 +22,7 @@ from pathlib import Path
 import numpy as np
 
 from geograsp_core.errors import GeograspError
+from geograsp_core.quiet_import import import_quietly
 
 from geograsp_ros import topics
 
@@ -171,7 +172,7 @@ class _Scene:
     """
 
     def __init__(self, rec: Recording, width: int, height: int) -> None:
-        import pybullet
+        pybullet = import_quietly("pybullet")
 
         self.pb = pybullet
         self.client = pybullet.connect(pybullet.DIRECT)

@@ -20,13 +20,13 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
-import pybullet
 
 from geograsp_core import rotations
 from geograsp_core.arm_model import N_JOINTS, ArmModel
 from geograsp_core.dynamics import gravity_torques
 from geograsp_core.gravity_identification import GravityModel
 from geograsp_core.object_motion import GRAVITY, Motion
+from geograsp_core.quiet_import import import_quietly
 from geograsp_core.scenario import ObjectSpec
 from geograsp_core.sim_clock import seconds
 from geograsp_core.transforms import quaternion_to_matrix
@@ -35,6 +35,8 @@ from . import servo_kernels as servo
 from .command_guard import JointSetpoint
 from .transform_tree import TreeJoint, parse_tree
 from .urdf import write_urdf
+
+pybullet = import_quietly("pybullet")
 
 
 @dataclass
