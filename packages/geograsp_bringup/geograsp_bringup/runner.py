@@ -26,6 +26,7 @@ from geograsp_core.errors import GeograspError
 from geograsp_core.scenario import ScenarioError, load_scenario
 from geograsp_ros.ros_domain import NoFreeDomain, lease_free_domain, try_lease
 
+from .discovery import PeerError, discovery_environment, resolve_peers
 from .launch import (
     COMPOSED,
     GRAPH,
@@ -157,6 +158,15 @@ def build_parser() -> argparse.ArgumentParser:
         ),
     )
     parser.add_argument(
+        "--peers",
+        metavar="HOST,...",
+        help=(
+            "for a run split over hosts: also discover nodes on these hosts (addresses or names;"
+            " ROS_STATIC_PEERS). Without it, discovery stays on this machine, so a node elsewhere"
+            " on the network, even on the same domain, is never heard"
+        ),
+    )
+    parser.add_argument(
         "--only", metavar="NODE,...", help=f"start only these nodes (of: {', '.join(NODE_NAMES)})"
     )
     parser.add_argument(
@@ -279,6 +289,7 @@ class Runner:
         self.stop_requested = threading.Event()
         self.failure: str | None = None
         self.stalled: str | None = None
+        self.remote_wait_said = False  # said once that a simulator on another host is awaited
         self._print_lock = threading.Lock()
         self._launch: dict[str, tuple] = {}  # name -> (spec, domain id, params) to restart it
         self.remaps = remap_arguments(args)
@@ -319,8 +330,13 @@ class Runner:
                     params["real_time_factor"] = args.real_time_factor
                 if args.seed is not None:
                     params["seed"] = args.seed
-            elif name == "geograsp_controller" and "ir_proximity" not in nodes:
-                params["fuse_ir"] = False  # no IR node: nothing to wait for or fuse
+            elif (
+                name == "geograsp_controller"
+                and "ir_proximity" not in nodes
+                and not getattr(args, "peer_addresses", ())
+            ):
+                # no IR node here, nor on a peer host: nothing to wait for or fuse
+                params["fuse_ir"] = False
             params.update(getattr(args, "overrides", {}).get(name, {}))
             out[name] = params
         return out
@@ -470,7 +486,14 @@ class GraphWatch:
         node.create_subscription(
             LockstepParticipant, topics.LOCKSTEP_PARTICIPANTS, self._on_participant, deep
         )
-        node.create_subscription(SimStatus, topics.SIM_STATUS, self._on_sim_status, LATCHED)
+        self._status_sub = node.create_subscription(
+            SimStatus, topics.SIM_STATUS, self._on_sim_status, LATCHED
+        )
+        self._node = node
+
+    def simulator_present(self) -> bool:
+        """Whether a simulator (here or on another host) publishes /sim/status now."""
+        return self._node.count_publishers(self._status_sub.topic_name) > 0
 
     def _on_participant(self, msg) -> None:
         with self._lock:
@@ -595,6 +618,10 @@ def main(argv: list[str], root: Path | None = None) -> int:
             )
         overrides.setdefault(node, {})[name] = value
     args.overrides = overrides
+    try:
+        args.peer_addresses = resolve_peers(args.peers) if args.peers is not None else ()
+    except PeerError as exc:
+        parser.error(f"--peers {args.peers!r}: {exc}")
     for value, name in (
         (args.duration, "--duration"),
         (args.real_time_factor, "--real-time-factor"),
@@ -646,6 +673,8 @@ def _run(args, root, nodes, scenario, scenario_path, domain_id, duration, record
     import os
 
     os.environ["ROS_DOMAIN_ID"] = str(domain_id)
+    # the runner's own node and every node it starts (they inherit this environment)
+    os.environ.update(discovery_environment(args.peer_addresses))
     import rclpy
     from rclpy.node import Node
     from std_msgs.msg import Empty
@@ -682,6 +711,7 @@ def _run(args, root, nodes, scenario, scenario_path, domain_id, duration, record
     runner.say(
         f"scenario '{scenario.name}' on ROS_DOMAIN_ID={domain_id}, {mode} ({pace}), seed {seed}, "
         f"{duration:g} s simulated; nodes: {', '.join(nodes)}"
+        + (f"; peers: {', '.join(args.peer_addresses)}" if args.peer_addresses else "")
     )
     exit_code = EXIT_OK
     codes: dict[str, int] = {}
@@ -791,7 +821,7 @@ def _follow(
         runner.check_alive(finished_ok=("sarcos_sim",))
         now = time.monotonic()
         if not has_sim:
-            if now >= since + duration / (rtf or 1.0):
+            if _remote_simulator_done(runner, watch, duration, since, now):
                 return
             time.sleep(0.05)
             continue
@@ -841,6 +871,41 @@ def _follow(
                     " for; lockstep, the default, gives the same result at any pace)"
                 )
         time.sleep(0.05)
+
+
+def _remote_simulator_done(
+    runner: Runner, watch: GraphWatch, duration: float, since: float, now: float
+) -> bool:
+    """Follow a simulator this run did not start (``--only`` without sarcos_sim, another host).
+
+    True once it has been seen and has gone (it exits at its duration); it is waited for up to
+    ``CONNECT_TIMEOUT`` before its first /sim/status, and a remote simulator waiting on one of
+    this run's nodes longer than the stall timeout stops the run as a local one does.
+    """
+    status, status_at = watch.status()
+    if status is None:
+        if now - since > CONNECT_TIMEOUT:
+            raise RunError(
+                f"no simulator: no /sim/status within {CONNECT_TIMEOUT:.0f} s (start sarcos_sim"
+                " on its host, on the same --domain-id, naming this host with --peers)"
+            )
+        if not runner.remote_wait_said:
+            runner.remote_wait_said = True
+            runner.say("waiting for the simulator (sarcos_sim is not started by this run)")
+        return False
+    if not watch.simulator_present():
+        ended = "at its duration" if status.sim_time >= duration - 1e-6 else "early"
+        runner.say(f"the simulator ended {ended}, at t = {status.sim_time:.2f} s simulated")
+        return True
+    if status.waiting_for and status.waiting_time >= runner.args.stall_timeout:
+        mine = [name for name in status.waiting_for if runner.process_of(name) is not None]
+        if mine:
+            runner.stalled = mine[0]
+            raise RunError(
+                f"{mine[0]} stalled: the simulator waited {status.waiting_time:.1f} s for its"
+                f" answer at step {status.step} (t = {status.sim_time:.3f} s)"
+            )
+    return False
 
 
 def final_result(runner, watch) -> str:
