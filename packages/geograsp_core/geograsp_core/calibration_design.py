@@ -10,6 +10,7 @@ singular value. Without ROS; units: rad.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -71,14 +72,17 @@ def plan_poses(
     seed: int = 0,
     exchange_passes: int = 3,
     exchange_tries: int = 40,
+    progress: Callable[[str], None] | None = None,
 ) -> tuple[np.ndarray, Observability]:
     """Choose ``rows`` of the candidate readings (k, 7) that make every parameter observable.
 
     Returns (indices into ``candidates``, the chosen set's observability). Greedy D-optimal first
     (each step adds the candidate that most raises log det of the information matrix), then
     ``exchange_passes`` passes that swap each chosen pose for the best of ``exchange_tries``
-    random candidates when that raises the smallest singular value.
+    random candidates when that raises the smallest singular value. ``progress``, when given, is
+    told each tenth of the greedy choice and the end of each exchange pass, in words.
     """
+    say = progress or (lambda _text: None)
     candidates = np.atleast_2d(np.asarray(candidates, dtype=float))
     if rows < 1 or rows > len(candidates):
         raise CalibrationError(f"cannot choose {rows} poses from {len(candidates)} candidates")
@@ -97,8 +101,10 @@ def plan_poses(
         best = int(np.argmax(gain))
         chosen.append(best)
         free[best] = False
+        if len(chosen) == rows or len(chosen) % max(1, rows // 10) == 0:
+            say(f"greedy choice: {len(chosen)} of {rows} poses")
     score = pool.observability(chosen).smallest
-    for _ in range(exchange_passes):
+    for done in range(1, exchange_passes + 1):
         improved = False
         for slot in range(rows):
             others = np.flatnonzero(free)
@@ -111,6 +117,10 @@ def plan_poses(
                 if value > score:
                     free[chosen[slot]], free[c] = True, False
                     chosen, score, improved = trial, value, True
+        say(
+            f"exchange pass {done} of at most {exchange_passes}: smallest singular value"
+            f" {score:.4g}" + ("" if improved else " (no swap helped: done)")
+        )
         if not improved:
             break
     return np.array(chosen), pool.observability(chosen)

@@ -6,6 +6,7 @@ MEAS.csv from a miscalibrated simulated arm seen by the simulated OPTOTRAK.
 from __future__ import annotations
 
 import argparse
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -29,12 +30,23 @@ from .calibration_data import (
 from .tracker_model import TrackerConfig
 
 
+def _progress(text: str) -> None:
+    print(f"calibrate collect: {text}", file=sys.stderr, flush=True)
+
+
 def _plan(args, nominal, arm, rng, tracker):
-    """Return planned configurations (rad), printing their observability against random ones."""
+    """Return planned configurations (rad), printing their observability against random ones.
+
+    The search's progress goes to stderr as it runs (it takes tens of seconds).
+    """
+    _progress(f"drawing {args.candidates} random poses the OPTOTRAK sees ...")
     candidates = visible_configurations(nominal, args.candidates, rng, arm, tracker=tracker)
     readings = (candidates - nominal.offset) / nominal.gain
+    _progress(f"planning {args.rows} of them ...")
     try:
-        chosen, planned = plan_poses(nominal, readings, args.rows, seed=args.seed)
+        chosen, planned = plan_poses(
+            nominal, readings, args.rows, seed=args.seed, progress=_progress
+        )
     except CalibrationError as exc:
         raise CliError(str(exc)) from exc
     random = observability(nominal, readings[rng.choice(len(readings), args.rows, replace=False)])

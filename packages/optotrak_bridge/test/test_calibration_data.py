@@ -88,7 +88,9 @@ def test_a_planned_collection_is_better_observed_and_calibrates_beside_the_truth
     """A planned collection is better observed and calibrates beside the truth.
 
     Pass: `collect --plan` chooses 50 of 400 visible poses whose scaled Jacobian has a larger
-    smallest singular value and a smaller condition number than a random 50, writes them
+    smallest singular value and a smaller condition number than a random 50, saying its
+    progress on stderr as it searches (the drawing, each tenth of the choice, each exchange
+    pass), writes them
     (q1..q7, within the joint limits), and records at them; `calibrate kinematics --truth`
     converges (exit 0, held out under 0.35 mm) and prints every estimated parameter beside
     the true one, joint 3's offset within 0.01 deg of it.
@@ -110,6 +112,10 @@ def test_a_planned_collection_is_better_observed_and_calibrates_beside_the_truth
         out,
     )
     assert found, out
+    progress = [line for line in err.splitlines() if line.startswith("calibrate collect: ")]
+    assert "drawing 400 random poses" in progress[0], err
+    assert sum("greedy choice" in line for line in progress) == 10, err
+    assert "greedy choice: 50 of 50 poses" in err and "exchange pass 1 of at most 3" in err
     planned_s, random_s, planned_k, random_k = (float(v) for v in found.groups())
     assert planned_s > random_s and planned_k < random_k
     arm = load_arm_model()
