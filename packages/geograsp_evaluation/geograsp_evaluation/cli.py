@@ -325,9 +325,22 @@ def _through_graph(records: list[dict], k: int, task_params=()) -> dict:
 
     chosen = records[:: max(1, len(records) // k)][:k]
     rows = []
+    if chosen:
+        print(
+            f"running {len(chosen)} of the trials through the node graph (run.py, lockstep; each"
+            " takes about as long as a demo run) ...",
+            file=sys.stderr,
+            flush=True,
+        )
     with tempfile.TemporaryDirectory(prefix="geograsp_eval_") as tmp:
-        for rec in chosen:
+        for number, rec in enumerate(chosen, 1):
             spec = rec["spec"]
+            print(
+                f"  through the graph ({number} of {len(chosen)}): {spec['family']}"
+                f" {spec['controller']} seed {spec['seed']} ...",
+                file=sys.stderr,
+                flush=True,
+            )
             _, config = TrialSpec.from_dict(spec).build()
             scenario = dict(spec["scenario"], controller=spec["controller"])
             path = Path(tmp) / f"{spec['family']}-{spec['seed']}.yaml"

@@ -268,3 +268,36 @@ def test_failure_causes_name_the_state_and_the_reason():
         )
         == "IK_FAILURE"
     )
+
+
+def test_running_trials_through_the_graph_says_which_one_runs_before_it_runs(
+    capsys, monkeypatch
+):
+    """Running trials through the graph says which one runs before it runs.
+
+    Pass: `_through_graph` (evaluate --through-graph K) prints, on stderr and before the first
+    graph run starts, how many trials go through the graph and which trial comes now (family,
+    controller, seed); the graph run is given that trial's scenario and seed.
+    """
+    import geograsp_bringup.launch as launch
+
+    from geograsp_evaluation import cli
+
+    seed = trial_seed(0, "parabola", 1)
+    record = {"spec": sample_trial("parabola", "geometric-cubic", seed, HOME).to_dict()}
+    seen = {}
+
+    class Reached(Exception):
+        pass
+
+    def graph_run(args, timeout=0.0):
+        seen["err"] = capsys.readouterr().err
+        seen["args"] = args
+        raise Reached
+
+    monkeypatch.setattr(launch, "run_runner", graph_run)
+    with pytest.raises(Reached):
+        cli._through_graph([record], 1)
+    assert "running 1 of the trials through the node graph" in seen["err"]
+    assert f"through the graph (1 of 1): parabola geometric-cubic seed {seed} ..." in seen["err"]
+    assert seen["args"][seen["args"].index("--seed") + 1] == str(seed)
