@@ -117,3 +117,27 @@ def test_the_testing_pages_example_runs_in_a_folder_of_its_own(tmp_path):
         timeout=300,
     )
     assert run.returncode == 0 and "1 passed" in run.stdout, run.stdout[-3000:] + run.stderr
+
+
+def test_the_readmes_command_table_names_every_geograsp_command():
+    """The README's command table names every geograsp command.
+
+    Pass: each subcommand of `geograsp` (the CLI's own parser) appears as `geograsp NAME` in a
+    row of README.md's table of commands, and `plan`'s row says it takes an object trajectory
+    (CSV), as the command does.
+    """
+    import argparse
+    import re
+
+    from geograsp_bringup.cli import build_parser
+
+    parser = build_parser()
+    commands = next(
+        a for a in parser._actions if isinstance(a, argparse._SubParsersAction)
+    ).choices
+    text = (REPO / "README.md").read_text()
+    rows = [line for line in text.splitlines() if line.startswith("| `geograsp ")]
+    named = {m for row in rows for m in re.findall(r"geograsp (\w[\w-]*)", row.split("|")[1])}
+    assert set(commands) <= named, f"missing from the README's table: {set(commands) - named}"
+    plan = next(row for row in rows if row.startswith("| `geograsp plan`"))
+    assert "trajectory" in plan and "CSV" in plan, plan
