@@ -141,3 +141,42 @@ def test_the_readmes_command_table_names_every_geograsp_command():
     assert set(commands) <= named, f"missing from the README's table: {set(commands) - named}"
     plan = next(row for row in rows if row.startswith("| `geograsp plan`"))
     assert "trajectory" in plan and "CSV" in plan, plan
+
+
+def _newcomer():
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("newcomer", REPO / "tools" / "newcomer.py")
+    module = importlib.util.module_from_spec(spec)
+    sys.modules["newcomer"] = module  # its dataclasses look their module up
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_the_newcomer_walk_finds_the_docs_commands_and_flags_what_nobody_should_meet():
+    """The newcomer walk finds the docs' commands and flags what nobody should meet.
+
+    Pass: tools/newcomer.py reads README.md first and finds its demo, a recording tool run on the
+    demo's recording, the plan example of docs/controller.md as printed and every calibrate
+    subcommand's --help; its check passes a clean exit and flags a traceback, an empty error
+    message (both forms the docs' readers met) and an exit status the docs do not give; it puts
+    back only the files a step names (the plan example's figure and CSV), not others.
+    """
+    newcomer = _newcomer()
+    steps = newcomer.all_steps()
+    assert steps[0].page == "README.md"
+    commands = [s.command for s in steps]
+    assert "./run.py" in commands and "geograsp inspect BAG" in commands
+    plan = "geograsp plan --object docs/examples/thrown_ball.csv"
+    assert any(c.startswith(plan) for c in commands)
+    for sub in ("collect", "kinematics", "collect-torques", "gravity", "ir", "albedo"):
+        assert f"./geograsp calibrate {sub} --help" in commands
+    assert len(commands) == len(set(commands))
+    assert newcomer.problems("wrote out.csv\n", 0) == []
+    assert newcomer.problems("Traceback (most recent call last):\n  File ...", 1)
+    assert newcomer.problems("geograsp inspect: error: x.mcap: cannot read ()\n", 2)
+    assert newcomer.problems("torn record: EndOfFile: \n", 0)
+    assert newcomer.problems("", 3) == ["exit status 3, which the docs do not give"]
+    named = newcomer.named_paths(steps)
+    assert {"docs/figures/plan_example.png", "desired.csv", "clip.gif"} <= named
+    assert "docs/testing.md" not in named and "README.md" not in named
