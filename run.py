@@ -18,6 +18,7 @@ interrupted before the graph came up.
 
 from __future__ import annotations
 
+import signal
 import sys
 from pathlib import Path
 
@@ -25,10 +26,19 @@ ROOT = Path(__file__).resolve().parent
 
 
 if __name__ == "__main__":
-    sys.path.insert(0, str(ROOT / "tools"))
-    import setup_env  # noqa: E402  (standard library only)
+    try:
+        sys.path.insert(0, str(ROOT / "tools"))
+        import setup_env  # noqa: E402  (standard library only)
 
-    setup_env.run_inside_venv(__file__, "run.py")
-    from geograsp_bringup.runner import main  # noqa: E402
+        setup_env.run_inside_venv(__file__, "run.py")
+        # a Ctrl-C while the runner's modules load is taken once it can stop cleanly (raised in
+        # the middle of a compiled module's import it would surface as that module's error)
+        early: list[int] = []
+        signal.signal(signal.SIGINT, lambda signum, _frame: early.append(signum))
+        from geograsp_bringup.runner import main  # noqa: E402
 
-    sys.exit(main(sys.argv[1:], root=ROOT))
+        code = main(sys.argv[1:], root=ROOT, early_signals=early)
+    except KeyboardInterrupt:  # Ctrl-C before the runner took over its signals: no node yet
+        print("[run.py] interrupted before any node was started (exit 130)", file=sys.stderr)
+        code = 130
+    sys.exit(code)

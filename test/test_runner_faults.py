@@ -207,3 +207,34 @@ def test_a_killed_recorder_leaves_a_file_that_recover_finalises(tmp_path):
     ]
     period_ns = round(1e9 / rate["joint_state_rate"])
     assert js.count == js.last_ns // period_ns + 1, js  # none missing before the cut
+
+
+def test_ctrl_c_before_the_graph_is_up_says_so_and_exits_130_without_a_traceback():
+    """Ctrl-C before the graph is up says so and exits 130 without a traceback.
+
+    Pass: SIGINT to run.py while it is still importing its modules (once numpy is loaded), and
+    again right after it started the cell's process (the nodes still importing and building),
+    ends it with exit status 130 and a line that says it was interrupted before any node started
+    or before the graph came up; neither output holds a traceback, and no node process is left.
+    """
+    with RunPy(["--duration", "2", "--no-record"]) as early:
+        assert wait_for(lambda: _has_loaded(early.pid, "/numpy/"), 30.0, interval=0.01)
+        early.proc.send_signal(signal.SIGINT)
+        out = early.finish(60)
+    assert early.returncode == 130, out
+    assert "interrupted before any node was started" in out and "Traceback" not in out, out
+    with RunPy(["--duration", "2", "--no-record"]) as run:
+        run.read_until(lambda line: "started cell" in line, 90)
+        pids = list(run.started().values())
+        assert pids and not run.connected, run.lines
+        run.proc.send_signal(signal.SIGINT)
+        out = run.finish(60)
+    assert run.returncode == 130, out
+    assert "received before the graph came up" in out and "Traceback" not in out, out
+    assert wait_for(lambda: not [p for p in pids if alive(p)], 10.0)
+
+
+def _has_loaded(pid: int, path_part: str) -> bool:
+    """Return whether process ``pid`` has mapped a file whose path holds ``path_part``."""
+    with open(f"/proc/{pid}/maps") as f:
+        return any(path_part in line for line in f)

@@ -7,14 +7,29 @@ node class and its own ROS arguments (``--ros-args --params-file ... -p name:=va
 as a node process gets them on its command line). The nodes are built in the order given and share
 one process, one context (one DDS participant) and one executor; each keeps its name, parameters,
 topics, lockstep registration and work-loop thread (:func:`geograsp_ros.node_runtime.run_nodes`).
-The runner starts containers for ``run.py --compose``.
+The runner starts every node process this way: a container per group for ``run.py --compose``,
+a container of one node for ``--no-compose``.
+
+A SIGINT or SIGTERM while the process is still importing its nodes' modules (Ctrl-C before the
+graph is up) ends it with exit status 128 + the signal's number and no traceback; from then on
+the nodes take either as a clean stop.
 """
 
 from __future__ import annotations
 
-import importlib
-import json
+import signal
 import sys
+
+
+def _stopped_while_starting(signum, _frame) -> None:
+    raise SystemExit(128 + signum)
+
+
+signal.signal(signal.SIGINT, _stopped_while_starting)
+signal.signal(signal.SIGTERM, _stopped_while_starting)
+
+import importlib  # noqa: E402  (after the handler: a Ctrl-C during the imports is quiet)
+import json  # noqa: E402
 
 
 def node_maker(spec: dict):

@@ -30,7 +30,7 @@ from geograsp_ros.node_runtime import PARENT_PID_ENV, STATS_PREFIX
 @dataclass(frozen=True)
 class NodeSpec:
     name: str
-    module: str  # its process: python -m module
+    module: str  # the module of its class (and of its ros2 run entry point)
     params_file: str | None  # in config/, or None
     node_class: str = ""  # in ``module``: what a container builds
     lockstep: bool = True  # a participant of the lockstep (the simulator runs the barrier)
@@ -128,13 +128,17 @@ class NodeProcess:
     def poll(self) -> int | None:
         return self.popen.poll()
 
-    def stop(self, timeout: float = 8.0, frozen: bool = False) -> int:
+    def stop(self, timeout: float = 8.0, frozen: bool = False, starting: bool = False) -> int:
         """SIGINT, then SIGTERM after ``timeout``, then SIGKILL.
 
         Returns the exit code. ``frozen``: the node stalled (stopped or hung): SIGCONT first, and
-        SIGKILL after 2 s.
+        SIGKILL after 2 s. ``starting``: the graph never came up, so the process may still be in
+        its interpreter's start-up, where a SIGINT prints a traceback: SIGTERM first (it ends a
+        starting interpreter silently, and a running node takes it as SIGINT).
         """
         steps = ((signal.SIGINT, timeout), (signal.SIGTERM, 3.0), (signal.SIGKILL, 3.0))
+        if starting:
+            steps = ((signal.SIGTERM, timeout), (signal.SIGKILL, 3.0))
         if frozen:
             with contextlib.suppress(ProcessLookupError):
                 self.popen.send_signal(signal.SIGCONT)
@@ -218,8 +222,19 @@ def start_node(
     from a thread that lives as long as the node (the kernel's parent-death signal follows the
     thread that started it).
     """
-    cmd = [python, "-m", spec.module, *node_arguments(spec, params, remaps)]
+    cmd = [python, "-m", "geograsp_bringup.container", _container_entry(spec, params, remaps)]
     return _spawn(cmd, (spec,), domain_id, log)
+
+
+def _container_entry(spec: NodeSpec, params: dict | None, remaps: tuple[str, ...]) -> str:
+    """Return the NODE_JSON of one node for :mod:`geograsp_bringup.container`."""
+    return json.dumps(
+        {
+            "name": spec.name,
+            "factory": f"{spec.module}:{spec.node_class}",
+            "arguments": node_arguments(spec, params, remaps),
+        }
+    )
 
 
 def start_container(
@@ -236,16 +251,7 @@ def start_container(
     Each gets the arguments :func:`start_node` would give it (``params[name]``, ``remaps``). Its
     output is prefixed with ``label``; the process ends when this one dies, as a node does.
     """
-    nodes = [
-        json.dumps(
-            {
-                "name": spec.name,
-                "factory": f"{spec.module}:{spec.node_class}",
-                "arguments": node_arguments(spec, params.get(spec.name), remaps),
-            }
-        )
-        for spec in specs
-    ]
+    nodes = [_container_entry(spec, params.get(spec.name), remaps) for spec in specs]
     cmd = [python, "-m", "geograsp_bringup.container", *nodes]
     return _spawn(cmd, tuple(specs), domain_id, log, label)
 

@@ -422,13 +422,13 @@ class Runner:
                 f" {self.args.respawn})"
             )
 
-    def stop_all(self) -> dict[str, int]:
+    def stop_all(self, starting: bool = False) -> dict[str, int]:
         """Stop the graph in three waves; return each node's exit code.
 
         The simulator's process first (nothing new happens after it), with a stalled node's (a
         frozen one takes longest), then the sensors and the controller together (each may take
         seconds to stop), then the recorder's, so that it records everything the others said on
-        the way out.
+        the way out. ``starting``: the graph never came up (:meth:`NodeProcess.stop`).
         """
         codes: dict[str, int] = {}
         order = list(reversed(self.procs))
@@ -440,7 +440,7 @@ class Runner:
 
         def stop(proc: NodeProcess) -> None:
             frozen = bool(stalled) and stalled in proc.node_names
-            code = proc.stop(frozen=frozen)
+            code = proc.stop(frozen=frozen, starting=starting)
             for name in proc.node_names:
                 codes[name] = code
 
@@ -585,9 +585,15 @@ def _connected(node, watch: "GraphWatch", nodes: list[str]) -> list[str]:
     return missing
 
 
-def main(argv: list[str], root: Path | None = None) -> int:
+def main(argv: list[str], root: Path | None = None, early_signals: list | None = None) -> int:
+    """Run the graph as ``run.py ARGV`` says; return the exit status.
+
+    ``early_signals``: a list that run.py's own SIGINT handler fills while the runner loads; one
+    in it when the runner takes over its signals ends the run before any node starts (exit 130).
+    """
     parser = build_parser()
     args = parser.parse_args(argv)
+    args.early_signals = early_signals if early_signals is not None else []
     root = root or repo_root()
     nodes = list(NODE_NAMES)
     if args.only:
@@ -690,6 +696,11 @@ def _run(args, root, nodes, scenario, scenario_path, domain_id, duration, record
         runner.stop_requested.set()
 
     previous = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
+    if args.early_signals:
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
+        runner.say("interrupted before any node was started (exit 130)")
+        return EXIT_INTERRUPTED
     rclpy.init(args=[], signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
     monitor_node = Node(
         "geograsp_runner", cli_args=["--ros-args", *[a for r in runner.remaps for a in ("-r", r)]]
@@ -747,9 +758,14 @@ def _run(args, root, nodes, scenario, scenario_path, domain_id, duration, record
         exit_code = EXIT_ERROR
     except KeyboardInterrupt:
         exit_code = EXIT_INTERRUPTED
+        if not graph_up:
+            runner.say(
+                f"{interrupted['signal'] or 'SIGINT'} received before the graph came up:"
+                " stopping the nodes started so far; nothing ran (exit 130)"
+            )
     finally:
         ran_for = time.monotonic() - running_since if running_since is not None else 0.0
-        codes = runner.stop_all()
+        codes = runner.stop_all(starting=not graph_up)
         runner.stop_requested.set()
         spin_thread.join(2.0)
         monitor_node.destroy_node()
