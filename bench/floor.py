@@ -39,7 +39,7 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
 
-from geograsp_bringup.runner import process_cpu  # noqa: E402
+from geograsp_bringup.run_report import process_cpu  # noqa: E402
 from geograsp_core.arm_model import load_arm_model  # noqa: E402
 from geograsp_core.scenario import load_scenario  # noqa: E402
 from geograsp_evaluation.families import FAMILIES, sample_trial, trial_seed  # noqa: E402

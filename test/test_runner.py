@@ -291,7 +291,7 @@ def test_a_shipped_scenario_is_taken_by_its_name(tmp_path, monkeypatch):
     Pass: --scenario box_conveyor and box_conveyor.yaml name config/scenarios/box_conveyor.yaml; a
     file of that name in the working directory comes first; a path is taken as it is.
     """
-    from geograsp_bringup.runner import resolve_scenario
+    from geograsp_bringup.run_options import resolve_scenario
 
     shipped = REPO / "config" / "scenarios" / "box_conveyor.yaml"
     monkeypatch.chdir(tmp_path)
