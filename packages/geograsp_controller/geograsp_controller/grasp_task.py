@@ -196,10 +196,17 @@ class TaskConfig:
         0.1,
         3.0,
     )
-    # the cubic (or the controller asked for, without a fallback) starts only if its predicted path
-    # needs at most this fraction of the joint speed limits; above 1 the setpoints saturate at the
-    # limits and catch up (max_catch_up): a drop seen a few ms late is still worth trying, rather
-    # than never started Singularity guard of Cartesian tracking, on sigma = the smallest singular
+    # (the cubic, or the controller asked for without a fallback: above 1 the setpoints saturate
+    # and catch up, max_catch_up, so that a drop seen a few ms late is still tried)
+    start_joint_limit_margin: float = parameter(
+        0.0,
+        "A start is refused when its predicted hand path takes a joint closer than this to one of"
+        " its limits (the live path strays from the predicted one; 0: anywhere within them)",
+        "rad",
+        0.0,
+        0.5,
+    )
+    # Singularity guard of Cartesian tracking, on sigma = the smallest singular
     # value of the grasp point's 6x7 Jacobian at the next setpoint (m/rad for the linear rows;
     # about 0.13 sin(theta) near a stretched elbow or an aligned shoulder or wrist, 0.04-0.15 on
     # the shipped grasps): below slow_sigma the joint speed limits shrink linearly with it, to zero
@@ -1052,7 +1059,12 @@ class GraspTask:
             t_c, acceleration = _contact_time(s, sd, sdd), np.zeros(3)
         if t_c is None:
             return "no contact predicted"
-        limits = PathLimits(self.config.reach_margin, self.config.velocity_margin, speed_fraction)
+        limits = PathLimits(
+            self.config.reach_margin,
+            self.config.velocity_margin,
+            speed_fraction,
+            self.config.start_joint_limit_margin,
+        )
         return predicted_path_problem(
             self._pose_ahead(controller, body, acceleration, surface),
             t_c,

@@ -17,6 +17,7 @@ Units: m, s, rad.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Callable
 
@@ -33,12 +34,14 @@ class PathLimits:
     """What a feasible hand path keeps to.
 
     ``reach_margin`` (m) kept from the arm's full reach (upper arm plus forearm, from the
-    shoulder); joint speeds within ``velocity_margin * speed_fraction`` of the arm's limits.
+    shoulder); joint speeds within ``velocity_margin * speed_fraction`` of the arm's limits;
+    every joint at least ``joint_limit_margin`` (rad) inside its position limits.
     """
 
     reach_margin: float = 0.02
     velocity_margin: float = 0.98
     speed_fraction: float = 1.0
+    joint_limit_margin: float = 0.0
 
 
 def path_problem(
@@ -69,6 +72,15 @@ def path_problem(
             q = ik_nearest(T @ tool_inverse, q_prev, arm, refine_iterations=0).q
         except KinematicsError as exc:
             return f"its hand path has no IK solution {tau:.2f} s ahead ({exc})"
+        if limits.joint_limit_margin > 0.0:
+            room = np.minimum(q - arm.lower, arm.upper - q)
+            j = int(np.argmin(room))
+            if room[j] < limits.joint_limit_margin:
+                return (
+                    f"its hand path takes {arm.joint_names[j]} within"
+                    f" {math.degrees(max(room[j], 0.0)):.1f} deg of its limit {tau:.2f} s ahead"
+                    f" (margin {math.degrees(limits.joint_limit_margin):.1f} deg)"
+                )
         ratio = np.abs(q - q_prev) / (dt * speed_limit)
         j = int(np.argmax(ratio))
         if ratio[j] > 1.0:

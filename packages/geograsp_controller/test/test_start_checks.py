@@ -49,3 +49,29 @@ def test_a_path_out_of_the_arms_reach_is_refused_before_any_ik():
     problem = path_problem(_line([3.0, 0.0, 0.0]), 1.0, 5, ARM.home, ARM, PathLimits())
     assert problem and "leaves the arm's reach" in problem
     assert "0.20 s ahead" in problem or "0.40 s ahead" in problem
+
+
+def test_a_path_near_a_joint_limit_is_refused_with_a_margin_and_passes_without():
+    """A path near a joint limit is refused with a margin and passes without.
+
+    Pass: the slow path from home passes with no margin; with a margin wider than the room its
+    tightest joint has anywhere on the path, it is refused naming that joint, how close it comes
+    (deg) and when; with a margin below that room it passes.
+    """
+    from geograsp_core.kinematics import ik_nearest
+
+    pose = _line([0.0, 0.0, 0.1])
+    tool_inverse = np.linalg.inv(ARM.hand.grasp_point)
+    q, room = ARM.home, np.inf
+    for k in range(1, 21):
+        q = ik_nearest(pose(0.5 * k / 20) @ tool_inverse, q, ARM, refine_iterations=0).q
+        room = min(room, float(np.min(np.minimum(q - ARM.lower, ARM.upper - q))))
+
+    def check(margin):
+        return path_problem(pose, 0.5, 20, ARM.home, ARM, PathLimits(joint_limit_margin=margin))
+
+    assert check(0.0) is None
+    problem = check(room + 0.01)
+    assert problem and "deg of its limit" in problem and "s ahead" in problem, problem
+    assert any(name in problem for name in ARM.joint_names)
+    assert check(room - 0.01) is None
