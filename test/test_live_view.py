@@ -25,7 +25,8 @@ def test_foxglove_client_sees_the_live_graph_and_decodes_its_scene(tmp_path):
     /robot_description without an error, each within 30 s (the live view subscribes on the ROS side
     when the client asks; matching may take seconds on a loaded machine); the server offers the
     time capability and its time is simulated time (past 0, before the run's end); the run still
-    grasps, and stopped with SIGTERM once the ball is home (and the client done), exits 0.
+    grasps, and stopped with SIGTERM once the ball is home (and the client done), exits 0, its
+    output naming the live view once per line (`[live_view] served N topics`, not doubled).
     """
     port = free_port()
     args = ["--live", str(port), "--duration", "60", "--no-record"]
@@ -53,6 +54,9 @@ def test_foxglove_client_sees_the_live_graph_and_decodes_its_scene(tmp_path):
         rest = run.finish(120)[len("".join(lines)):]
         code = run.returncode
     assert code == 0, rest[-3000:]
+    output = "".join(lines) + rest
+    assert "[live_view] served " in output, rest[-2000:]
+    assert "[live_view] [live_view]" not in output, rest[-2000:]
     assert json.loads((tmp_path / "r.json").read_text())["result"] == "SUCCESS"
     seen = json.loads(client.stdout.strip().splitlines()[-1])
     assert not seen["errors"], seen["errors"]

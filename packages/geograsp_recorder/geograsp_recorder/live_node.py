@@ -195,7 +195,8 @@ class LiveViewNode(Node):
     def destroy_node(self) -> None:
         self.server.stop()
         print(
-            f"[live_view] served {len(self.channels)} topics, forwarded {self.forwarded} messages",
+            # the launcher prefixes every line with the process's name
+            f"served {len(self.channels)} topics, forwarded {self.forwarded} messages",
             flush=True,
         )
         super().destroy_node()
