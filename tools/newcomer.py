@@ -68,23 +68,17 @@ def page_order(root: Path = ROOT) -> list[Path]:
     return pages
 
 
-def _code_blocks(text: str) -> list[str]:
-    return re.findall(r"^ *```[\w-]*\n(.*?)^ *```", text, re.S | re.M)
-
-
 def _help_of(words: list[str]) -> str | None:
     """``COMMAND [SUBCOMMAND...] --help`` for a command line's leading words (no options)."""
     if not words:
         return None
-    lead = ["./geograsp" if words[0] in ("geograsp", "./geograsp") else words[0]]
-    for word in words[1:]:
+    if words[0] == "./run.py":
+        return "./run.py --help"
+    lead = ["./geograsp"]
+    for word in words[1:3]:  # a command and at most one subcommand (calibrate collect)
         if not re.fullmatch(r"[a-z][a-z-]*", word):
             break
         lead.append(word)
-        if lead[0] == "./run.py" or len(lead) == 3:
-            break
-    if lead[0] == "./run.py":
-        lead = lead[:1]
     return " ".join(lead + ["--help"])
 
 

@@ -268,18 +268,8 @@ def _follow(
                 f"the simulation did not finish within {deadline - since:.0f} s of wall time"
             )
         if rtf is None:
-            if (
-                status is not None
-                and status.waiting_for
-                and status.waiting_time >= args.stall_timeout
-            ):
-                runner.stalled = status.waiting_for[0]
-                others = list(status.waiting_for[1:])
-                raise RunError(
-                    f"{runner.stalled} stalled: the simulator waited {status.waiting_time:.1f} s"
-                    f" for its answer at step {status.step} (t = {status.sim_time:.3f} s)"
-                    + (f"; {', '.join(others)} waited for it too" if others else "")
-                )
+            if status is not None:
+                _raise_if_stalled(runner, status, mine_only=False)
             silent = now - (status_at if status_at is not None else since)
             if silent > max(args.stall_timeout, 2.0) + 1.0:
                 runner.stalled = "sarcos_sim"
@@ -326,12 +316,22 @@ def _remote_simulator_done(
         ended = "at its duration" if status.sim_time >= duration - 1e-6 else "early"
         runner.say(f"the simulator ended {ended}, at t = {status.sim_time:.2f} s simulated")
         return True
-    if status.waiting_for and status.waiting_time >= runner.args.stall_timeout:
-        mine = [name for name in status.waiting_for if runner.process_of(name) is not None]
-        if mine:
-            runner.stalled = mine[0]
-            raise RunError(
-                f"{mine[0]} stalled: the simulator waited {status.waiting_time:.1f} s for its"
-                f" answer at step {status.step} (t = {status.sim_time:.3f} s)"
-            )
+    _raise_if_stalled(runner, status, mine_only=True)
     return False
+
+
+def _raise_if_stalled(runner: Runner, status, mine_only: bool) -> None:
+    """Stop the run (RunError) when the simulator has waited past the stall timeout for a node.
+
+    ``mine_only``: count only the nodes this run started (the simulator is on another host).
+    """
+    if not (status.waiting_for and status.waiting_time >= runner.args.stall_timeout):
+        return
+    names = [n for n in status.waiting_for if not mine_only or runner.process_of(n) is not None]
+    if names:
+        runner.stalled = names[0]
+        raise RunError(
+            f"{names[0]} stalled: the simulator waited {status.waiting_time:.1f} s"
+            f" for its answer at step {status.step} (t = {status.sim_time:.3f} s)"
+            + (f"; {', '.join(names[1:])} waited for it too" if names[1:] else "")
+        )
