@@ -252,11 +252,35 @@ def _read_until_waiting(proc: subprocess.Popen, deadline: float) -> str:
     return "".join(lines)
 
 
+def test_fast_dds_reads_the_runs_profile_without_an_error():
+    """Fast DDS reads the run's profile without an error.
+
+    Pass: a node started as the launcher starts nodes loads fastdds_profile.xml, and Fast DDS's
+    XML parser reports nothing (a profile it cannot parse would be reported and ignored).
+    """
+    from geograsp_bringup.launch import node_environment
+    from geograsp_testing.testing import IsolatedDomain
+
+    domain = IsolatedDomain()
+    try:
+        env = node_environment(domain.domain_id)
+        code = "import rclpy; rclpy.init(); rclpy.create_node('probe').destroy_node(); print('up')"
+        result = subprocess.run(
+            [sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=60
+        )
+    finally:
+        domain.release()
+    assert env["FASTRTPS_DEFAULT_PROFILES_FILE"].endswith("fastdds_profile.xml")
+    assert result.returncode == 0 and "up" in result.stdout, result.stdout + result.stderr
+    assert "XMLPARSER" not in result.stdout + result.stderr, result.stdout + result.stderr
+
+
 def test_peers_are_resolved_to_addresses_and_a_bad_one_is_refused_before_anything_starts():
     """Peers are resolved to addresses and a bad one is refused before anything starts.
 
     Pass: addresses are kept (duplicates dropped, order kept) and a host name becomes its address;
     without peers discovery stays on this machine and an inherited ROS_STATIC_PEERS is cleared;
+    the run's Fast DDS profile is named unless the user names their own;
     `run.py --peers` with a name that does not resolve, or with nothing, exits 2 naming it and
     starts no node.
     """
@@ -265,10 +289,13 @@ def test_peers_are_resolved_to_addresses_and_a_bad_one_is_refused_before_anythin
 
     assert resolve_peers("10.0.0.2, 10.0.0.3,10.0.0.2") == ("10.0.0.2", "10.0.0.3")
     assert resolve_peers("localhost")[0] in ("127.0.0.1", "::1")
-    assert discovery_environment() == {
-        "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST",
-        "ROS_STATIC_PEERS": "",
-    }
+    environment = discovery_environment()
+    profile = Path(environment.pop("FASTRTPS_DEFAULT_PROFILES_FILE"))
+    assert environment == {"ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST", "ROS_STATIC_PEERS": ""}
+    assert "<leaseAnnouncement>" in profile.read_text()  # the run's Fast DDS profile
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setenv("FASTRTPS_DEFAULT_PROFILES_FILE", "/lab/own_profile.xml")
+        assert discovery_environment()["FASTRTPS_DEFAULT_PROFILES_FILE"] == "/lab/own_profile.xml"
     assert discovery_environment(("10.0.0.2", "10.0.0.3"))["ROS_STATIC_PEERS"] == (
         "10.0.0.2;10.0.0.3"
     )

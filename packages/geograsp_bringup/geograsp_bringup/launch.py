@@ -25,6 +25,7 @@ from typing import Callable
 
 from geograsp_core.config_paths import config_dir
 from geograsp_ros.node_runtime import PARENT_PID_ENV, STATS_PREFIX
+from .discovery import middleware_environment
 
 
 @dataclass(frozen=True)
@@ -169,6 +170,7 @@ def node_environment(domain_id: int) -> dict[str, str]:
     env["PYTHONUNBUFFERED"] = "1"
     env.setdefault("RCUTILS_CONSOLE_OUTPUT_FORMAT", "[{severity}] {message}")
     env["RCUTILS_COLORIZED_OUTPUT"] = "0"
+    env.update(middleware_environment())  # Fast DDS's timings for a graph on one machine
     return env
 
 
