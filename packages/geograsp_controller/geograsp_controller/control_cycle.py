@@ -38,6 +38,8 @@ from .grasp_task import GraspTask, TaskConfig, TaskOutput
 from .object_estimator import EstimatorConfig, ObjectEstimator
 from .rotation_filter import RotationFilter, RotationFilterConfig
 
+CONTROL_RATE = 250.0  # Hz: the default rate of the control cycle (the thesis ran 100 Hz)
+
 IR_MAX_LAG = 0.02  # s: an IR fix up to this much older than the filter is carried forward to it
 IR_MAX_HOLD_NS = 20_000_000  # ns an IR fix may wait for the OPTOTRAK stream to pass its stamp
 

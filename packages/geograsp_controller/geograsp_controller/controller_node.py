@@ -61,7 +61,7 @@ from geograsp_ros.qos import LATCHED, STREAM, TRACKED_STREAM, TRACKER_DEADLINE, 
 from geograsp_ros.stamps import from_ns, to_ns
 
 from . import kalman_kernels, rotation_kernels, weave_kernels
-from .control_cycle import ControlCycle, JointStateInput, PoseInput, joint_command
+from .control_cycle import CONTROL_RATE, ControlCycle, JointStateInput, PoseInput, joint_command
 from .grasp_task import ESTOP, TaskConfig, TaskResult, TaskState
 from .object_estimator import EstimatorConfig
 
@@ -86,7 +86,7 @@ PARAMS = [
         "Catch controller; empty takes the scenario's",
         choices=("",) + CONTROLLERS,
     ),
-    ParamSpec("control_rate", 250.0, "Control loop rate", "Hz", 10.0, 2000.0),
+    ParamSpec("control_rate", CONTROL_RATE, "Control loop rate", "Hz", 10.0, 2000.0),
     ParamSpec(
         "scene_rate",
         25.0,

@@ -22,6 +22,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from geograsp_controller.control_cycle import (
+    CONTROL_RATE,
     ControlCycle,
     JointStateInput,
     PoseInput,
@@ -48,7 +49,7 @@ from optotrak_bridge.sampler import OptotrakSampler, SamplingConfig
 from optotrak_bridge.tracker_model import TrackerConfig
 from sarcos_sim.cell import SarcosCell
 from sarcos_sim.command_guard import CommandGuard
-from sarcos_sim.sim_core import JointCommand, SimCore
+from sarcos_sim.sim_core import PHYSICS_RATE, JointCommand, SimCore
 
 RESULT_NAMES = {0: "PENDING", 1: "SUCCESS", 2: "FAILED", 3: "ABORTED"}
 SIM_WATCHDOG_TIMEOUT = (
@@ -63,24 +64,25 @@ class TrialConfig:
     """Rates, sensing and disturbances of one trial (defaults: the node graph's defaults).
 
     Each field is a node parameter of the same name (:func:`graph_parameters`), so a trial runs
-    through the graph as it runs in-process.
+    through the graph as it runs in-process. The defaults are read from where the nodes declare
+    theirs (the sensor models' configs, the simulator's and the control cycle's rates).
     """
 
-    controller: str = "geometric-quintic"
-    physics_rate: float = 1000.0  # Hz
-    control_rate: float = 250.0  # Hz
-    sample_rate: float = 1000.0  # Hz of OPTOTRAK samples
-    latency: float = 0.002  # s from an OPTOTRAK sample to its arrival at the controller
-    latency_jitter: float = 0.0  # s, uniform extra delay per sample
-    noise_sigma: float = 1e-4  # m per marker axis
+    controller: str = TaskConfig.controller
+    physics_rate: float = PHYSICS_RATE  # Hz
+    control_rate: float = CONTROL_RATE  # Hz
+    sample_rate: float = SamplingConfig.sample_rate  # Hz of OPTOTRAK samples
+    latency: float = SamplingConfig.latency  # s from an OPTOTRAK sample to its arrival
+    latency_jitter: float = SamplingConfig.latency_jitter  # s, uniform extra delay per sample
+    noise_sigma: float = TrackerConfig.noise_sigma  # m per marker axis
     occlusion: bool = True  # markers hidden by the arm
-    occlusion_rate: float = 250.0  # Hz of the line-of-sight test
+    occlusion_rate: float = SamplingConfig.occlusion_rate  # Hz of the line-of-sight test
     dropout: tuple[float, float] | None = None  # (start, duration) s: every marker hidden
-    sample_drop_probability: float = 0.0
+    sample_drop_probability: float = SamplingConfig.sample_drop_probability
     duration: float | None = None  # s; None: the scenario's
     initial_q: tuple[float, ...] | None = None  # rad: the robot's start pose (None: home)
     fuse_ir: bool = True  # localize the ball from the fingertip IR sensors and fuse it
-    ir_latency: float = 0.002  # s from an IR reading to its arrival at the controller (sample age)
+    ir_latency: float = IrSamplingConfig.latency  # s from an IR reading to the controller
     actuation_delay: float = 0.0  # s from a command's step to the step it applies at
     task_params: tuple[
         tuple[str, float], ...

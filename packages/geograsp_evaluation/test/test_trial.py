@@ -46,3 +46,47 @@ def test_a_long_marker_dropout_is_reported_as_target_lost():
     assert result.nonfinite_setpoints == 0 and result.limit_violations == 0
     assert result.result != "SUCCESS"
     assert np.isfinite(result.cycle_time_p50)
+
+
+def test_the_trial_the_nodes_and_config_yaml_give_every_parameter_one_default():
+    """The trial, the nodes and config/*.yaml give every parameter one default.
+
+    Pass: every value in config/<node>.yaml is the default its node declares, and every node
+    parameter a default TrialConfig sets (graph_parameters) is that node's declared default too,
+    but the controller, which the node takes from the scenario unless told (the trial's is the
+    task's default).
+    """
+    import importlib
+
+    import yaml
+
+    from geograsp_controller.grasp_task import TaskConfig
+    from geograsp_evaluation.trial import graph_parameters
+
+    modules = {
+        "sarcos_sim": "sarcos_sim.sim_node",
+        "optotrak_bridge": "optotrak_bridge.bridge_node",
+        "ir_proximity": "ir_proximity.ir_node",
+        "geograsp_controller": "geograsp_controller.controller_node",
+        "recorder": "geograsp_recorder.recorder_node",
+    }
+    declared = {
+        node: {spec.name: spec.default for spec in importlib.import_module(module).PARAMS}
+        for node, module in modules.items()
+    }
+    checked = 0
+    for path in sorted((SCENARIOS.parent).glob("*.yaml")):
+        for node, body in yaml.safe_load(path.read_text()).items():
+            if not (isinstance(body, dict) and "ros__parameters" in body):
+                continue
+            for name, value in body["ros__parameters"].items():
+                assert name in declared[node], f"{path.name}: {node} declares no {name}"
+                assert value == declared[node][name], f"{path.name}: {node}.{name}"
+                checked += 1
+    assert checked >= 20  # the five node files were read
+    for node, values in graph_parameters(TrialConfig()).items():
+        for name, value in values.items():
+            if (node, name) == ("geograsp_controller", "controller"):
+                assert value == TaskConfig.controller and declared[node][name] == ""
+                continue
+            assert value == declared[node][name], f"TrialConfig: {node}.{name}"

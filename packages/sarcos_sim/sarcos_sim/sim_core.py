@@ -31,6 +31,8 @@ from geograsp_core.sim_clock import StepClock
 from .cell import ArmState, ObjectTruth, SarcosCell
 from .command_guard import CommandGuard, CommandRejected, JointSetpoint
 
+PHYSICS_RATE = 1000.0  # Hz: the default rate of the physics and the joint servo
+
 
 @dataclass(frozen=True)
 class StepState:

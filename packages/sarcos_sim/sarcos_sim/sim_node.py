@@ -75,7 +75,7 @@ from geograsp_ros.transforms_msg import tf_message, transform_stamped
 from . import servo_kernels
 from .cell import SarcosCell, ServoGains, touch_stats
 from .command_guard import CommandGuard
-from .sim_core import HandCommand, JointCommand, SimCore, StepState
+from .sim_core import PHYSICS_RATE, HandCommand, JointCommand, SimCore, StepState
 from .transform_tree import joint_transform
 
 ESTOP_POLL_STEPS = 10  # lockstep: physics steps between reads of the inputs when no answer is due
@@ -113,7 +113,7 @@ PARAMS = [
         -1,
         2**62,
     ),
-    ParamSpec("physics_rate", 1000.0, "Physics and servo rate", "Hz", 100.0, 5000.0),
+    ParamSpec("physics_rate", PHYSICS_RATE, "Physics and servo rate", "Hz", 100.0, 5000.0),
     ParamSpec(
         "frame_rate",
         250.0,
