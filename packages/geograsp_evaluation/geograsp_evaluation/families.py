@@ -436,7 +436,8 @@ def _conditions(rng: np.random.Generator, home) -> dict:
     if rng.random() < 0.3:
         config["dropout"] = [_u(rng, 0.3, 1.0), _u(rng, 0.02, 0.08)]
     if home is not None:
+        spread = math.radians(5)
         config["initial_q"] = [
-            float(v) for v in np.asarray(home) + rng.uniform(-math.radians(5), math.radians(5), 7)
+            float(v) for v in np.asarray(home) + rng.uniform(-spread, spread, len(home))
         ]
     return config

@@ -18,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
-from geograsp_core.arm_model import load_arm_model
+from geograsp_core.arm_model import N_JOINTS, load_arm_model
 from geograsp_core.kinematics import fk
 
 from geograsp_ros import topics
@@ -26,7 +26,7 @@ from geograsp_ros import topics
 from .bag_tools import READ_ERRORS, BagError, graph_namespace, mcap_path, unreadable
 
 # the series read, by their names in the default namespace (a namespaced recording's are mapped)
-TOPICS = tuple(
+TRUTH, DESIRED, JOINTS, IR, DIAGNOSTICS, STATUS = TOPICS = tuple(
     "/" + name
     for name in (
         topics.OBJECT_TRUTH,
@@ -89,7 +89,7 @@ def plot(bag: Path | str, out_dir: Path | str, progress=None) -> list[Path]:
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     data = read_series(bag, progress)
-    short = [t for t in ("/joint_states", "/sim/object_truth") if len(data[t]) < 2]
+    short = [t for t in (JOINTS, TRUTH) if len(data[t]) < 2]
     if short:
         raise BagError(
             f"{bag}: too short to plot: {', '.join(short)} hold fewer than 2 messages (a"
@@ -100,25 +100,25 @@ def plot(bag: Path | str, out_dir: Path | str, progress=None) -> list[Path]:
     # older run)
     firsts = [
         _t(data[topic][0].header.stamp)
-        for topic in ("/sim/object_truth", "/joint_states")
+        for topic in (TRUTH, JOINTS)
         if data[topic]
     ]
     t0 = min(firsts) if firsts else 0.0
-    truth = data["/sim/object_truth"]
+    truth = data[TRUTH]
     tt = np.array([_t(m.header.stamp) - t0 for m in truth])
     obj = np.array([[m.position.x, m.position.y, m.position.z] for m in truth]).reshape(-1, 3)
-    des = data["/controller/desired_pose"]
+    des = data[DESIRED]
     td = np.array([_t(m.header.stamp) - t0 for m in des])
     desired = np.array(
         [[m.pose.position.x, m.pose.position.y, m.pose.position.z] for m in des]
     ).reshape(-1, 3)
-    js = data["/joint_states"][::5]
+    js = data[JOINTS][::5]
     tj = np.array([_t(m.header.stamp) - t0 for m in js])
     q = np.array(
         [[m.position[list(m.name).index(n)] for n in arm.joint_names] for m in js]
-    ).reshape(-1, 7)
+    ).reshape(-1, N_JOINTS)
     actual = np.array([(fk(qi, arm) @ arm.hand.grasp_point)[:3, 3] for qi in q]).reshape(-1, 3)
-    contact = [m for m in data["/grasp/status"] if np.isfinite(m.contact_time)]
+    contact = [m for m in data[STATUS] if np.isfinite(m.contact_time)]
     t_start = None
     if contact:
         # contact_time counts from the task's start; the status stamp at the first report is near
@@ -171,7 +171,7 @@ def plot(bag: Path | str, out_dir: Path | str, progress=None) -> list[Path]:
     save(fig, "joints.png")
 
     fig, ax = plt.subplots(figsize=(8, 4))
-    ir = data["/ir/proximity"]
+    ir = data[IR]
     if ir:
         ids = list(ir[0].sensor_ids)
         ti = np.array([_t(s.stamp) - t0 for m in ir for s in m.samples])
@@ -182,7 +182,7 @@ def plot(bag: Path | str, out_dir: Path | str, progress=None) -> list[Path]:
     ax.set(xlabel="t (s)", ylabel="V", title="fingertip IR voltages")
     save(fig, "ir.png")
 
-    diag = [m for m in data["/controller/diagnostics"] if m.estimator_valid]
+    diag = [m for m in data[DIAGNOSTICS] if m.estimator_valid]
     fig, ax = plt.subplots(figsize=(8, 4))
     if diag and len(tt):
         te = np.array([_t(m.header.stamp) - t0 for m in diag])
@@ -195,7 +195,7 @@ def plot(bag: Path | str, out_dir: Path | str, progress=None) -> list[Path]:
     save(fig, "estimator_error.png")
 
     fig, ax = plt.subplots(figsize=(8, 4))
-    cycles = data["/controller/diagnostics"]
+    cycles = data[DIAGNOSTICS]
     if cycles:
         tc = np.array([_t(m.header.stamp) - t0 for m in cycles])
         ax.plot(tc, [m.cycle_time_median * 1e3 for m in cycles], "C0", label="median per message")

@@ -29,7 +29,7 @@ from geograsp_ros import topics
 from .bag_tools import READ_ERRORS, graph_namespace, mcap_path, unreadable
 
 # the topics read, by their names in the default namespace (a namespaced recording's are mapped)
-TOPICS = tuple(
+DESCRIPTION, JOINTS, TF, SIM_SCENE, CONTROLLER_SCENE, STATUS = TOPICS = tuple(
     "/" + name
     for name in (
         topics.ROBOT_DESCRIPTION,
@@ -123,25 +123,25 @@ def _read_recording(path: Path) -> Recording:
             f, decoder_factories=[DecoderFactory()]
         ).iter_decoded_messages(topics=[namespace + t for t in TOPICS], log_time_order=True):
             topic = channel.topic[len(namespace):]
-            if topic == "/robot_description":
+            if topic == DESCRIPTION:
                 rec.urdf = msg.data
-            elif topic == "/joint_states":
+            elif topic == JOINTS:
                 rec.joint_stamps.append(_ns(msg.header.stamp))
                 rec.joints.append(dict(zip(msg.name, msg.position)))
-            elif topic == "/tf":
+            elif topic == TF:
                 for t in msg.transforms:
                     if t.child_frame_id == "object" and t.header.frame_id == "base":
                         rec.object_stamps.append(_ns(t.header.stamp))
                         rec.object_poses.append(
                             _pose(t.transform.translation, t.transform.rotation)
                         )
-            elif topic == "/sim/scene":
+            elif topic == SIM_SCENE:
                 for m in msg.markers:
                     if m.ns == "object":
                         rec.object_shape = (m.type, (m.scale.x, m.scale.y, m.scale.z))
-            elif topic == "/controller/scene" and rec.surface is None:
+            elif topic == CONTROLLER_SCENE and rec.surface is None:
                 rec.surface = next((m for m in msg.markers if m.ns == "surface"), None)
-            elif topic == "/grasp/status":
+            elif topic == STATUS:
                 rec.states.append((_ns(msg.header.stamp), msg.state_name))
     if not rec.urdf:
         raise RenderError(

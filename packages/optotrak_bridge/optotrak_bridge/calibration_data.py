@@ -19,7 +19,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from geograsp_core.arm_model import ArmModel
+from geograsp_core.arm_model import N_JOINTS, ArmModel
 from geograsp_core.kinematic_calibration import KinematicParameters
 
 from .arm_geometry import arm_capsules, blocked_sight_lines
@@ -52,12 +52,12 @@ def true_parameters(
     true = KinematicParameters.from_vector(nominal.vector())
     true.base_xyz = np.array(DEFAULT_BASE_XYZ) + rng.normal(0.0, 0.01, 3)
     true.base_rpy = np.array(DEFAULT_BASE_RPY) + rng.normal(0.0, math.radians(0.5), 3)
-    true.offset = nominal.offset + rng.normal(0.0, spread.offset, 7)
+    true.offset = nominal.offset + rng.normal(0.0, spread.offset, N_JOINTS)
     true.gain = nominal.gain.copy()
     true.gain[5:] *= 1.0 + rng.normal(0.0, spread.rvdt_gain, 2)
-    true.d = nominal.d + rng.normal(0.0, spread.length, 7)
-    true.a = nominal.a + rng.normal(0.0, spread.length, 7)
-    true.alpha = nominal.alpha + rng.normal(0.0, spread.twist, 7)
+    true.d = nominal.d + rng.normal(0.0, spread.length, N_JOINTS)
+    true.a = nominal.a + rng.normal(0.0, spread.length, N_JOINTS)
+    true.alpha = nominal.alpha + rng.normal(0.0, spread.twist, N_JOINTS)
     true.tool = np.array(DEFAULT_TOOL) + rng.normal(0.0, spread.tool, 3)
     return true
 

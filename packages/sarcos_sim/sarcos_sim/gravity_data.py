@@ -16,7 +16,7 @@ import math
 
 import numpy as np
 
-from geograsp_core.arm_model import ArmModel, LinkInertia
+from geograsp_core.arm_model import N_JOINTS, ArmModel, LinkInertia
 from geograsp_core.object_motion import Polynomial2Motion
 from geograsp_core.scenario import ObjectSpec
 
@@ -45,15 +45,16 @@ def collect_static_torques(
     noise: float = 0.05,
     limit_margin: float = math.radians(5.0),
 ) -> tuple[np.ndarray, np.ndarray]:
-    """(Q (poses, 7) rad, TAU (poses, 7) N m) holding torques of the simulated ``true_arm``."""
+    """Return (Q, TAU): poses (poses, joints) rad and holding torques N m of ``true_arm``."""
     far_away = Polynomial2Motion(np.array([5.0, 5.0, 0.0]), np.zeros(3), np.zeros(3), end_time=1e9)
     ball = ObjectSpec("sphere", 0.0508, (0.1, 0.1, 0.1), 0.3, 0.1, 1.0, {})
     cell = SarcosCell(true_arm, ball, far_away)
     try:
         Q = rng.uniform(
-            true_arm.lower + limit_margin, true_arm.upper - limit_margin, size=(poses, 7)
+            true_arm.lower + limit_margin, true_arm.upper - limit_margin, size=(poses, N_JOINTS)
         )
-        TAU = np.array([cell.static_torques(q) for q in Q]) + rng.normal(0.0, noise, (poses, 7))
+        TAU = np.array([cell.static_torques(q) for q in Q])
+        TAU += rng.normal(0.0, noise, (poses, N_JOINTS))
     finally:
         cell.close()
     return Q, TAU
