@@ -206,23 +206,26 @@ def graph_parameters(config: TrialConfig) -> dict[str, dict[str, object]]:
     }
 
 
-def run_trial(
-    scenario: Scenario,
-    seed: int,
-    config: TrialConfig | None = None,
-    *,
-    arm: ArmModel,
-    stop_at_end: bool = True,
-    keep_commands: bool = False,
-) -> TrialResult:
-    """Run the task once on ``scenario`` and return the outcome and metrics.
+@dataclass
+class _Rig:
+    """What one trial steps: the simulator, the two sensor models and the control cycle."""
 
-    ``stop_at_end``: stop once the task has ended (else simulate the whole duration);
-    ``keep_commands``: keep every joint command with the step it applied at in
-    ``extra["commands"]`` (what :func:`replay_physics` replays).
-    """
-    config = config or TrialConfig()
-    wall0 = time.perf_counter()
+    clock: StepClock
+    schedule: BarrierSchedule
+    delay_steps: int  # physics steps from a command's step to the step it applies at
+    steps: int  # physics steps of the trial's duration
+    sim: SimCore
+    bridge: OptotrakSampler
+    ir: IrSampler
+    control: ControlCycle
+
+    def control_due(self, step: int) -> bool:
+        """Whether the control cycle runs at physics step ``step``."""
+        return any(p.period_steps and step % p.period_steps == 0 for p in self.schedule.due(step))
+
+
+def _build_rig(scenario: Scenario, seed: int, config: TrialConfig, arm: ArmModel) -> _Rig:
+    """Set a trial up: clock, lockstep schedule, simulator, sensors and control cycle."""
     clock = StepClock.from_rate(config.physics_rate)
     control_every = clock.steps_in(1.0 / config.control_rate, "control_rate")
     delay_steps = clock.delay_steps(config.actuation_delay, "actuation_delay")
@@ -230,9 +233,6 @@ def run_trial(
         [Participant("geograsp_controller", (), control_every, delay_steps)],
         default_period_steps=control_every,
     )
-    period = clock.time(control_every)
-    sim = _sim_core(scenario, config, arm, clock)
-    cell = sim.cell
     dropout = config.dropout or (0.0, 0.0)
     bridge = OptotrakSampler.create(
         arm,
@@ -259,130 +259,217 @@ def run_trial(
         scenario.surface,
         task_config(config.controller, config.task_params),
         EstimatorConfig(),
-        period=period,
+        period=clock.time(control_every),
         fuse_ir=config.fuse_ir,
         grasp_frame=scenario.object.grasp_frame,
         grasp_symmetry=scenario.object.grasp_symmetry,
         approach=scenario.approach,
         home=scenario.home,
     )
-    task = control.task
     duration = config.duration if config.duration is not None else scenario.duration
-    steps = int(round(duration / clock.dt))
-    joint_names = tuple(arm.joint_names)
-    cycle_times: list[float] = []
-    peak_speed, peak_effort = np.zeros(len(joint_names)), np.zeros(len(joint_names))  # |qd|, |tau|
-    violations = nonfinite = 0
-    max_step, last_desired = 0.0, None
-    true_contact = None
-    contact_z = None  # m: the true object's height at contact
-    hold_until = None  # s: a successful END's hold_time ends here
-    commands: list[tuple[int, JointCommand]] = []
-    lower, upper, vmax = arm.lower, arm.upper, arm.max_velocity
-    frame = [sim.state()]  # the ground-truth frame of the next barrier
+    sim = _sim_core(scenario, config, arm, clock)
+    return _Rig(
+        clock,
+        schedule,
+        delay_steps,
+        int(round(duration / clock.dt)),
+        sim,
+        bridge,
+        ir,
+        control,
+    )
+
+
+@dataclass
+class _Tally:
+    """What a trial measures while it runs: the raw material of its :class:`TrialResult`."""
+
+    peak_speed: np.ndarray  # rad/s: max |qd| per joint, measured
+    peak_effort: np.ndarray  # N m: max |tau| per joint
+    cycle_times: list[float] = field(default_factory=list)  # s of compute per control cycle
+    violations: int = 0  # setpoints outside the joint position or velocity limits
+    nonfinite: int = 0  # setpoints with a non-finite value
+    max_step: float = 0.0  # m: largest move of the desired grasp point between two cycles
+    last_desired: np.ndarray | None = None
+    true_contact: float | None = None  # m: the hand's grasp point from the TRUE one at contact
+    contact_z: float | None = None  # m: the true object's height at contact
+    hold_until: float | None = None  # s: a successful END's hold_time ends here
+    commands: list[tuple[int, JointCommand]] = field(default_factory=list)
+
+    def setpoint(self, out, arm: ArmModel) -> None:
+        """Count the cycle's setpoint: the desired point's step, non-finite values, limits."""
+        desired = out.desired_grasp_point[:3, 3]
+        if self.last_desired is not None:
+            self.max_step = max(self.max_step, float(np.linalg.norm(desired - self.last_desired)))
+        self.last_desired = desired.copy()
+        if not all(np.all(np.isfinite(v)) for v in (out.q, out.qd, out.qdd)):
+            self.nonfinite += 1
+        elif (
+            np.any(out.q < arm.lower - 1e-9)
+            or np.any(out.q > arm.upper + 1e-9)
+            or np.any(np.abs(out.qd) > arm.max_velocity + 1e-9)
+        ):
+            self.violations += 1
+
+
+def _sense(rig: _Rig, frame: list, now_ns: int) -> tuple[list[PoseInput], list[PoseInput]]:
+    """Show the sensors the states since the last barrier; return what they deliver by now.
+
+    (OPTOTRAK samples, IR fixes) due by ``now_ns``, as the control cycle takes them.
+    """
+    for state in frame:
+        rig.bridge.observe(state.step, state.q, state.object_position, state.object_orientation)
+        rig.ir.observe(state.step, state.q, state.object_position, state.object_orientation)
+    poses = [_pose_input(d.stamp_ns, d.sample) for d in rig.bridge.release(now_ns)]
+    _, fix = rig.ir.release(now_ns, readings=False)  # nobody publishes the readings here
+    if fix is None:
+        return poses, []
+    position, covariance = tuple(fix.position.tolist()), fix.covariance.ravel().tolist()
+    return poses, [PoseInput(fix.stamp_ns, True, position, covariance)]
+
+
+def _control(
+    rig: _Rig,
+    tally: _Tally,
+    scenario: Scenario,
+    arm: ArmModel,
+    step: int,
+    sensed: tuple[list[PoseInput], list[PoseInput]],
+    keep_commands: bool,
+) -> None:
+    """One control cycle at ``step``: the task's step, the truth at contact, the command queued."""
+    task, sim = rig.control.task, rig.sim
+    arm_state = sim.arm_state()
+    start = time.perf_counter()
+    before = task.state
+    out = rig.control.step(
+        rig.clock.ns(step),
+        JointStateInput(
+            tuple(arm.joint_names), arm_state.position.tolist(), arm_state.velocity.tolist()
+        ),
+        *sensed,
+    )
+    tally.cycle_times.append(time.perf_counter() - start)
+    if (
+        tally.true_contact is None
+        and before == DYNAMIC_GRASP
+        and task.state != DYNAMIC_GRASP
+        and task.contact is not None
+    ):
+        truth = sim.object_truth()
+        hand = task.actual_grasp_point(arm_state.position, arm_state.velocity)
+        point = truth.position + scenario.object.grasp_offset(
+            quaternion_to_matrix(*truth.orientation)
+        )  # the body's grasp point, off its centre
+        tally.true_contact = float(np.linalg.norm(hand.position - point))
+        tally.contact_z = float(truth.position[2])
+    if out is None:
+        return
+    tally.setpoint(out, arm)
+    cmd = joint_command(out, arm, task.hand_closed)
+    command = JointCommand(cmd.names, cmd.positions, cmd.velocities, cmd.accelerations)
+    sim.queue(command, step + rig.delay_steps)
+    if keep_commands:
+        tally.commands.append((step + rig.delay_steps, command))
+
+
+def _task_over(task, tally: _Tally, config: TrialConfig, now: float) -> bool:
+    """Whether a trial that stops at the task's end is over at simulated time ``now`` (s).
+
+    A successful END with a ``hold_time`` runs on that long (the benchmarks' criterion).
+    """
+    if task.state not in FINAL_STATES or task.result == PENDING:
+        return False
+    if config.hold_time <= 0.0 or task.result != SUCCESS:
+        return True
+    if tally.hold_until is None:
+        tally.hold_until = now + config.hold_time
+    return now >= tally.hold_until
+
+
+def _advance(rig: _Rig, tally: _Tally, step: int) -> list:
+    """Step the physics to the next barrier; return its states (the sensors' next frame)."""
+    frame = []
+    for _ in range(min(rig.schedule.next_barrier(step), rig.steps) - step):
+        rig.sim.advance()
+        state = rig.sim.arm_state()
+        np.maximum(tally.peak_speed, np.abs(state.velocity), out=tally.peak_speed)
+        np.maximum(tally.peak_effort, np.abs(state.effort), out=tally.peak_effort)
+        frame.append(rig.sim.state())
+    return frame
+
+
+def run_trial(
+    scenario: Scenario,
+    seed: int,
+    config: TrialConfig | None = None,
+    *,
+    arm: ArmModel,
+    stop_at_end: bool = True,
+    keep_commands: bool = False,
+) -> TrialResult:
+    """Run the task once on ``scenario`` and return the outcome and metrics.
+
+    ``stop_at_end``: stop once the task has ended (else simulate the whole duration);
+    ``keep_commands``: keep every joint command with the step it applied at in
+    ``extra["commands"]`` (what :func:`replay_physics` replays). The module docstring gives the
+    loop: sense, control at the barriers, advance the physics to the next one.
+    """
+    config = config or TrialConfig()
+    wall0 = time.perf_counter()
+    rig = _build_rig(scenario, seed, config, arm)
+    joints = len(arm.joint_names)
+    tally = _Tally(np.zeros(joints), np.zeros(joints))
+    cell, task = rig.sim.cell, rig.control.task
+    frame = [rig.sim.state()]  # the ground-truth frame of the next barrier
     try:
         step = 0
-        while step < steps:
-            # the sensors see every state since the last barrier and deliver what is due by this
-            # step
-            for state in frame:
-                bridge.observe(
-                    state.step, state.q, state.object_position, state.object_orientation
-                )
-                ir.observe(state.step, state.q, state.object_position, state.object_orientation)
-            now_ns = clock.ns(step)
-            poses = [_pose_input(d.stamp_ns, d.sample) for d in bridge.release(now_ns)]
-            _, fix = ir.release(now_ns, readings=False)  # nobody publishes the readings here
-            fixes = (
-                []
-                if fix is None
-                else [
-                    PoseInput(
-                        fix.stamp_ns,
-                        True,
-                        tuple(fix.position.tolist()),
-                        fix.covariance.ravel().tolist(),
-                    )
-                ]
-            )
-            arm_state = sim.arm_state()
-            if any(p.period_steps and step % p.period_steps == 0 for p in schedule.due(step)):
-                start = time.perf_counter()
-                before = task.state
-                out = control.step(
-                    now_ns,
-                    JointStateInput(
-                        joint_names, arm_state.position.tolist(), arm_state.velocity.tolist()
-                    ),
-                    poses,
-                    fixes,
-                )
-                cycle_times.append(time.perf_counter() - start)
-                if (
-                    true_contact is None
-                    and before == DYNAMIC_GRASP
-                    and task.state != DYNAMIC_GRASP
-                    and task.contact is not None
-                ):
-                    truth = sim.object_truth()
-                    hand = task.actual_grasp_point(arm_state.position, arm_state.velocity)
-                    point = truth.position + scenario.object.grasp_offset(
-                        quaternion_to_matrix(*truth.orientation)
-                    )  # the body's grasp point, off its centre
-                    true_contact = float(np.linalg.norm(hand.position - point))
-                    contact_z = float(truth.position[2])
-                if out is not None:
-                    desired = out.desired_grasp_point[:3, 3]
-                    if last_desired is not None:
-                        max_step = max(max_step, float(np.linalg.norm(desired - last_desired)))
-                    last_desired = desired.copy()
-                    if not (
-                        np.all(np.isfinite(out.q))
-                        and np.all(np.isfinite(out.qd))
-                        and np.all(np.isfinite(out.qdd))
-                    ):
-                        nonfinite += 1
-                    elif (
-                        np.any(out.q < lower - 1e-9)
-                        or np.any(out.q > upper + 1e-9)
-                        or np.any(np.abs(out.qd) > vmax + 1e-9)
-                    ):
-                        violations += 1
-                    cmd = joint_command(out, arm, task.hand_closed)
-                    command = JointCommand(
-                        cmd.names, cmd.positions, cmd.velocities, cmd.accelerations
-                    )
-                    sim.queue(command, step + delay_steps)
-                    if keep_commands:
-                        commands.append((step + delay_steps, command))
-                if stop_at_end and task.state in FINAL_STATES and task.result != PENDING:
-                    if config.hold_time <= 0.0 or task.result != SUCCESS:
-                        break
-                    hold_until = cell.time + config.hold_time if hold_until is None else hold_until
-                    if cell.time >= hold_until:
-                        break
-            frame = []
-            for _ in range(min(schedule.next_barrier(step), steps) - step):
-                sim.advance()
-                state = sim.arm_state()
-                np.maximum(peak_speed, np.abs(state.velocity), out=peak_speed)
-                np.maximum(peak_effort, np.abs(state.effort), out=peak_effort)
-                frame.append(sim.state())
-            step = sim.step
-        held = cell.object_in_hand()
-        touch = cell.touch
-        lift = math.nan if contact_z is None else float(sim.object_truth().position[2]) - contact_z
+        while step < rig.steps:
+            sensed = _sense(rig, frame, rig.clock.ns(step))
+            if rig.control_due(step):
+                _control(rig, tally, scenario, arm, step, sensed, keep_commands)
+                if stop_at_end and _task_over(task, tally, config, cell.time):
+                    break
+            frame = _advance(rig, tally, step)
+            step = rig.sim.step
+        held, touch = cell.object_in_hand(), cell.touch
+        lift = (
+            math.nan
+            if tally.contact_z is None
+            else float(rig.sim.object_truth().position[2]) - tally.contact_z
+        )
         lifted_and_held = None
         if config.hold_time > 0.0:
             lifted_and_held = bool(
                 held
-                and hold_until is not None
-                and cell.time >= hold_until - 1e-9
+                and tally.hold_until is not None
+                and cell.time >= tally.hold_until - 1e-9
                 and lift >= PEER_LIFT - 1e-9
             )
     finally:
         sim_time = cell.time
         cell.close()
+    return _result(
+        seed,
+        config,
+        arm,
+        rig.control,
+        tally,
+        touch,
+        held,
+        lift,
+        lifted_and_held,
+        sim_time,
+        time.perf_counter() - wall0,
+        keep_commands,
+    )
+
+
+def _result(
+    seed, config, arm, control, tally, touch, held, lift, lifted_and_held, sim_time, wall, keep
+) -> TrialResult:
+    """Return the :class:`TrialResult` of a finished trial from its task and tally."""
+    task = control.task
     names = ["SENSOR_INIT"] + [t.to_state for t in task.transitions]
     result = RESULT_NAMES.get(task.result, str(task.result))
     failure = ""
@@ -393,7 +480,7 @@ def run_trial(
             failure = (
                 f"timed out in {TaskState(task.state).name} after {sim_time:.2f} s ({task.reason})"
             )
-    times = np.array(cycle_times) if cycle_times else np.array([math.nan])
+    times = np.array(tally.cycle_times) if tally.cycle_times else np.array([math.nan])
     contact = task.contact
     return TrialResult(
         seed=seed,
@@ -408,13 +495,13 @@ def run_trial(
         angular_velocity_error=contact.angular_velocity_error if contact else math.nan,
         cycle_time_p50=float(np.median(times)),
         cycle_time_p99=float(np.percentile(times, 99)),
-        peak_joint_velocity_ratio=float(np.max(peak_speed / vmax)),
-        peak_torque_ratio=float(np.max(peak_effort / arm.max_effort)),
-        limit_violations=violations,
-        nonfinite_setpoints=nonfinite,
-        max_desired_step=max_step,
+        peak_joint_velocity_ratio=float(np.max(tally.peak_speed / arm.max_velocity)),
+        peak_torque_ratio=float(np.max(tally.peak_effort / arm.max_effort)),
+        limit_violations=tally.violations,
+        nonfinite_setpoints=tally.nonfinite,
+        max_desired_step=tally.max_step,
         controller_used=task.controller_used(),
-        true_position_error=true_contact if true_contact is not None else math.nan,
+        true_position_error=tally.true_contact if tally.true_contact is not None else math.nan,
         ir_fused=control.ir_fused,
         touch_position_error=touch.position_error if touch else math.nan,
         touch_velocity_error=touch.velocity_error if touch else math.nan,
@@ -424,8 +511,8 @@ def run_trial(
         lift=lift,
         failure=failure,
         sim_time=sim_time,
-        wall_time=time.perf_counter() - wall0,
-        extra={"held_at_end": held, **({"commands": commands} if keep_commands else {})},
+        wall_time=wall,
+        extra={"held_at_end": held, **({"commands": tally.commands} if keep else {})},
     )
 
 
