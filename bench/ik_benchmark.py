@@ -142,9 +142,10 @@ def main() -> int:
 
 
 def _run_pybullet(arm, targets, results) -> None:
-    import pybullet
-
+    from geograsp_core.quiet_import import import_quietly
     from sarcos_sim.urdf import write_urdf
+
+    pybullet = import_quietly("pybullet")  # without its build-time banner
 
     client = pybullet.connect(pybullet.DIRECT)
     path = write_urdf(Path(tempfile.mkdtemp()) / "sarcos.urdf", arm)

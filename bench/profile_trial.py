@@ -67,7 +67,7 @@ PARTS = {
     "IK": [
         "geograsp_core.kinematics:ik_nearest",
         "geograsp_core.kinematics:joint_rates_along",
-        "geograsp_controller.grasp_task:GraspTask.singularity_sigma",
+        "geograsp_controller.setpoint_shaping:JointSetpoint.singularity_sigma",
     ],
 }
 
@@ -105,7 +105,9 @@ class PartClock:
 def _install(clock: PartClock) -> list:
     import importlib
 
-    import pybullet
+    from geograsp_core.quiet_import import import_quietly
+
+    pybullet = import_quietly("pybullet")  # without its build-time banner
 
     undo = []
     for part, names in PARTS.items():
