@@ -218,6 +218,7 @@ class _Rig:
     bridge: OptotrakSampler
     ir: IrSampler
     control: ControlCycle
+    joint_names: tuple[str, ...]  # the arm's, in the order of the joint state the cycle reads
 
     def control_due(self, step: int) -> bool:
         """Whether the control cycle runs at physics step ``step``."""
@@ -277,6 +278,7 @@ def _build_rig(scenario: Scenario, seed: int, config: TrialConfig, arm: ArmModel
         bridge,
         ir,
         control,
+        tuple(arm.joint_names),
     )
 
 
@@ -345,7 +347,7 @@ def _control(
     out = rig.control.step(
         rig.clock.ns(step),
         JointStateInput(
-            tuple(arm.joint_names), arm_state.position.tolist(), arm_state.velocity.tolist()
+            rig.joint_names, arm_state.position.tolist(), arm_state.velocity.tolist()
         ),
         *sensed,
     )
