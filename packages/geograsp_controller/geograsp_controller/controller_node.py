@@ -57,13 +57,21 @@ from geograsp_ros.node_runtime import (
     timed,
 )
 from geograsp_ros.parameters import ParameterError, ParamSpec, declare_parameters, specs_of
-from geograsp_ros.qos import LATCHED, STREAM, TRACKED_STREAM, TRACKER_DEADLINE, TRACKER_LEASE
+from geograsp_ros.qos import (
+    LATCHED,
+    POSE_STREAM,
+    STREAM,
+    TRACKED_STREAM,
+    TRACKER_DEADLINE,
+    TRACKER_LEASE,
+)
 from geograsp_ros.stamps import from_ns, to_ns
 
 from . import kalman_kernels, rotation_kernels, weave_kernels
 from .control_cycle import CONTROL_RATE, ControlCycle, JointStateInput, PoseInput, joint_command
 from .grasp_task import ESTOP, TaskConfig, TaskResult, TaskState
 from .object_estimator import EstimatorConfig
+from .pose_input import PoseStampedConfig, PoseStampedReader
 
 WAIT_SLICE = 0.1  # s: a wait for the next step's inputs wakes this often to check for a stop
 # the simulator's joint states: a short queue (the cycle needs the one of its step; more than one
@@ -72,6 +80,10 @@ WAIT_SLICE = 0.1  # s: a wait for the next step's inputs wakes this often to che
 JOINT_STATE_QOS = QoSProfile(
     history=STREAM.history, depth=10, reliability=STREAM.reliability, durability=STREAM.durability
 )
+
+
+OPTOTRAK_INPUT = "optotrak"
+POSE_STAMPED_INPUT = "pose_stamped"
 
 
 def to_ns_seconds(seconds: float) -> int:
@@ -123,15 +135,26 @@ PARAMS = [
         0.1,
     ),
     ParamSpec(
+        "object_pose_input",
+        OPTOTRAK_INPUT,
+        "Where the object's pose comes from: optotrak, grasp_msgs/ObjectPoseFrame on "
+        "/optotrak/object_pose (the OPTOTRAK bridge, with covariances); pose_stamped, "
+        "geometry_msgs/PoseStamped on /object/pose, as motion-capture drivers publish it "
+        "(remap the topic to your driver's)",
+        choices=(OPTOTRAK_INPUT, POSE_STAMPED_INPUT),
+    ),
+    ParamSpec(
         "fuse_ir",
         True,
         "Fuse the ball localized by the fingertip IR sensors (/ir/object_pose) near contact",
     ),
     *specs_of(TaskConfig),  # declared on the config dataclasses (geograsp_core.config_fields)
     *specs_of(EstimatorConfig),
+    *specs_of(PoseStampedConfig),
 ]
 TASK_PARAMETERS = tuple(name for name, _, _ in parameter_fields(TaskConfig))
 ESTIMATOR_PARAMETERS = tuple(name for name, _, _ in parameter_fields(EstimatorConfig))
+POSE_STAMPED_PARAMETERS = tuple(name for name, _, _ in parameter_fields(PoseStampedConfig))
 RUNTIME_TASK_PARAMETERS = tuple(
     name for name, _, info in parameter_fields(TaskConfig) if not info.read_only
 )
@@ -163,6 +186,9 @@ class GeograspControllerNode(LoopNode):
             config = TaskConfig(
                 controller=self.controller_name, **{name: p[name] for name in TASK_PARAMETERS}
             )
+            pose_stamped_config = PoseStampedConfig(
+                **{name: p[name] for name in POSE_STAMPED_PARAMETERS}
+            )
         except ValueError as exc:
             raise ParameterError(f"geograsp_controller: {exc}") from exc
         try:
@@ -183,6 +209,16 @@ class GeograspControllerNode(LoopNode):
         self.task = self.cycle.task
         self.estimator = self.cycle.estimator
         self.validator = self.cycle.validator
+        # the object's pose input: the OPTOTRAK bridge's frames, or a motion-capture PoseStamped
+        self.pose_key = (
+            topics.OBJECT_POSE if p["object_pose_input"] == POSE_STAMPED_INPUT
+            else topics.OPTOTRAK_POSE
+        )
+        self.pose_reader = PoseStampedReader(
+            pose_stamped_config,
+            self.validator,
+            oriented=self.scenario.object.grasp_frame is not None,
+        )
         rate = p["control_rate"]
         self.every = {
             name: max(1, round(rate / p[f"{name}_rate"]))
@@ -203,27 +239,28 @@ class GeograspControllerNode(LoopNode):
         self.tracker_alive = False  # a live publisher of /optotrak/object_pose is known
         self.tracker_ever_alive = False
         self.tracker_deadline_misses = 0
-        self.inputs.add(
-            ObjectPoseFrame,
-            topics.OPTOTRAK_POSE,
-            TRACKED_STREAM,
-            events=SubscriptionEventCallbacks(
-                liveliness=self._on_tracker_liveliness, deadline=self._on_tracker_deadline
-            ),
-        )
+        if self.pose_key == topics.OPTOTRAK_POSE:
+            self.inputs.add(
+                ObjectPoseFrame,
+                topics.OPTOTRAK_POSE,
+                TRACKED_STREAM,
+                events=SubscriptionEventCallbacks(
+                    liveliness=self._on_tracker_liveliness, deadline=self._on_tracker_deadline
+                ),
+            )
+        else:  # a lab's own tracker: no liveliness to watch; lost_timeout decides
+            self.inputs.add(PoseStamped, topics.OBJECT_POSE, POSE_STREAM)
         self.inputs.add(ObjectPoseFrame, topics.IR_POSE, STREAM)
         self.inputs.add(Bool, topics.ESTOP, LATCHED)
         self.inputs.add(LockstepConfig, topics.LOCKSTEP, LATCHED)
-        sensors = (
-            (topics.OPTOTRAK_POSE, topics.IR_POSE) if p["fuse_ir"] else (topics.OPTOTRAK_POSE,)
-        )
+        sensors = (self.pose_key, topics.IR_POSE) if p["fuse_ir"] else (self.pose_key,)
         self._registration = register_participant(
             self,
             self.pub_cmd,
             period_ns=self.period_ns,
             inputs=[
                 self.inputs.resolved(t)
-                for t in (topics.JOINT_STATES, topics.OPTOTRAK_POSE, topics.IR_POSE)
+                for t in (topics.JOINT_STATES, self.pose_key, topics.IR_POSE)
             ],
             outputs=[
                 pub.topic_name
@@ -237,9 +274,9 @@ class GeograspControllerNode(LoopNode):
         )  # input key -> the participant whose frames the cycle waits for
         self.joint_states: dict[int, JointState] = {}  # stamp ns -> newest valid joint state
         self.frames: dict[str, list] = {
-            topics.OPTOTRAK_POSE: [],
+            self.pose_key: [],
             topics.IR_POSE: [],
-        }  # (stamp ns, frame, info)
+        }  # (stamp ns, frame or PoseStamped, info)
         self.next_due_ns: int | None = None
         self._js_arrival: dict[int, float] = {}
         self._js_received: dict[int, int] = {}  # stamp ns -> the middleware's reception time, ns
@@ -336,7 +373,8 @@ class GeograspControllerNode(LoopNode):
         events = (QoSSubscriptionEventType.RCL_SUBSCRIPTION_LIVELINESS_CHANGED,)
         if self.cycles % 25 == 0:  # the deadline status costs ~0.1 ms: every 25th cycle
             events += (QoSSubscriptionEventType.RCL_SUBSCRIPTION_REQUESTED_DEADLINE_MISSED,)
-        self.inputs.poll_events(topics.OPTOTRAK_POSE, *events)
+        if self.pose_key == topics.OPTOTRAK_POSE:
+            self.inputs.poll_events(topics.OPTOTRAK_POSE, *events)
         now = time.monotonic()
         for msg, info in self.inputs.drain_with_info(topics.JOINT_STATES):
             # checked on arrival, so that every malformed one is counted (only valid ones drive a
@@ -523,28 +561,14 @@ class GeograspControllerNode(LoopNode):
         self._forget_joint_states_before(due_ns + 1)
         poses, ir_fixes = [], []
         newest_frame_ns = arrived_ns = 0
-        for key, out in ((topics.OPTOTRAK_POSE, poses), (topics.IR_POSE, ir_fixes)):
+        for key, out in ((self.pose_key, poses), (topics.IR_POSE, ir_fixes)):
             taken = [f for f in self.frames[key] if f[0] <= due_ns or not self.lockstep]
             self.frames[key] = [
                 f for f in self.frames[key] if not (f[0] <= due_ns or not self.lockstep)
             ]
-            for _, frame, info in taken:
-                out.extend(
-                    PoseInput(
-                        to_ns(s.stamp),
-                        s.valid,
-                        (s.position.x, s.position.y, s.position.z),
-                        s.position_covariance,
-                        (
-                            (s.orientation.x, s.orientation.y, s.orientation.z, s.orientation.w)
-                            if s.orientation_valid
-                            else None
-                        ),
-                        s.pose_covariance if s.orientation_valid else None,
-                    )
-                    for s in frame.samples
-                )
-                if key == topics.OPTOTRAK_POSE:
+            for stamp_ns, frame, info in taken:
+                out.extend(self._pose_inputs(key, stamp_ns, frame))
+                if key == self.pose_key:
                     newest_frame_ns = max(newest_frame_ns, info.get("source_timestamp") or 0)
                     arrived_ns = max(arrived_ns, info.get("received_timestamp") or 0)
         if arrived_ns:
@@ -605,6 +629,37 @@ class GeograspControllerNode(LoopNode):
                 )
         if self.cycles % self.every["diagnostics"] == 0:
             self._publish_diagnostics(due_ns)
+
+    def _pose_inputs(self, key: str, stamp_ns: int, msg) -> list[PoseInput]:
+        """Return the pose inputs of one message on an object-pose topic (``key``).
+
+        An ObjectPoseFrame (OPTOTRAK, IR) gives each of its samples; a PoseStamped gives one, or
+        none when :class:`~geograsp_controller.pose_input.PoseStampedReader` refuses it.
+        """
+        if key == topics.OBJECT_POSE:
+            position, orientation = msg.pose.position, msg.pose.orientation
+            pose = self.pose_reader.read(
+                stamp_ns,
+                msg.header.frame_id,
+                (position.x, position.y, position.z),
+                (orientation.x, orientation.y, orientation.z, orientation.w),
+            )
+            return [] if pose is None else [pose]
+        return [
+            PoseInput(
+                to_ns(s.stamp),
+                s.valid,
+                (s.position.x, s.position.y, s.position.z),
+                s.position_covariance,
+                (
+                    (s.orientation.x, s.orientation.y, s.orientation.z, s.orientation.w)
+                    if s.orientation_valid
+                    else None
+                ),
+                s.pose_covariance if s.orientation_valid else None,
+            )
+            for s in msg.samples
+        ]
 
     def _log_rejections(self) -> None:
         total = self.validator.total_rejected

@@ -50,6 +50,16 @@ TRACKED_STREAM = QoSProfile(
 # A subscriber that only needs the newest value (joint states for a sensor model, the object
 # truth): the middleware keeps one message, so Python deserializes only the newest, not every 1 kHz
 # sample.
+# the controller's reader of a motion-capture driver's PoseStamped: best effort and volatile, so
+# that it matches any publisher (sensor-data drivers, reliable ones, ``ros2 topic pub``); a queue
+# deep enough for a 1 kHz tracker read by a 250 Hz controller under load
+POSE_STREAM = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST,
+    depth=100,
+    reliability=ReliabilityPolicy.BEST_EFFORT,
+    durability=DurabilityPolicy.VOLATILE,
+)
+
 LATEST = QoSProfile(
     history=HistoryPolicy.KEEP_LAST,
     depth=1,

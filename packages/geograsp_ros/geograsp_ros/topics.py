@@ -27,6 +27,9 @@ OPTOTRAK_MARKERS = "optotrak/markers"
 OPTOTRAK_POSE = "optotrak/object_pose"
 IR_PROXIMITY = "ir/proximity"
 IR_POSE = "ir/object_pose"
+# geometry_msgs/PoseStamped: the object's pose from a lab's own motion-capture driver, read by the
+# controller instead of OPTOTRAK_POSE with object_pose_input: pose_stamped
+OBJECT_POSE = "object/pose"
 OPTOTRAK_SCENE = "optotrak/scene"  # visualization_msgs/MarkerArray: the markers seen
 IR_SCENE = "ir/scene"  # visualization_msgs/MarkerArray: the rays, coloured by voltage
 

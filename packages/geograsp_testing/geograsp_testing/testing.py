@@ -191,6 +191,11 @@ class LockstepProbe:
     acknowledgement. Other messages (an e-stop) arrive when the middleware delivers them, as an
     operator's would. Create it before starting the simulator (it registers with the graph's
     participants).
+
+    ``commands=False``: the probe plays a sensor beside the graph's own controller and answers
+    with acknowledgements only. (A joint command carries no sender, so the simulator credits
+    one to the first participant that answers on that topic: two such participants would take
+    each other's answers.)
     """
 
     def __init__(
@@ -200,6 +205,7 @@ class LockstepProbe:
         period: float,
         on_step: Callable[[Step], list],
         name: str = "test_stepper",
+        commands: bool = True,
     ) -> None:
         from grasp_msgs.msg import LockstepAck
         from sensor_msgs.msg import JointState
@@ -212,7 +218,9 @@ class LockstepProbe:
         self._ack = self.node.create_publisher(LockstepAck, f"/{name}/ack", STREAM)
         self.commands = self.node.create_publisher(JointTrajectory, topics.JOINT_COMMAND, STREAM)
         self._registration = register_participant(
-            self.node, [self._ack, self.commands], period_ns=self.period_ns
+            self.node,
+            [self._ack, self.commands] if commands else [self._ack],
+            period_ns=self.period_ns,
         )
         self._states = self.node.create_subscription(
             JointState, topics.JOINT_STATES, lambda _m: None, STREAM
