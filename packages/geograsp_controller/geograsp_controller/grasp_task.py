@@ -392,6 +392,9 @@ class GraspTask:
         self._surface_start: tuple[float, SurfaceState] | None = None
         # where CARRY_HOME carries the object: (joints, label), None: home
         self._carry_target: tuple[np.ndarray, str] | None = None
+        # when the hand reached the carry target (s), None while it moves: the verdict waits for
+        # a sample taken since then
+        self._carry_arrived: float | None = None
         self._home = self.arm.home if self.home is None else np.asarray(self.home, dtype=float)
         if self._home.shape != (N_JOINTS,) or not self.arm.within_limits(self._home, margin=-1e-9):
             raise ValueError(
@@ -845,12 +848,29 @@ class GraspTask:
             )
 
     def _carry_home(self, now: float, estimator) -> None:
-        """CARRY_HOME: move to the carry target; there, judge whether the object came along."""
+        """CARRY_HOME: move to the carry target; there, judge whether the object came along.
+
+        The verdict waits, holding at the target, for a sample taken since the hand arrived (at
+        most ``lost_timeout``), and judges by where that sample puts the object: a tracker's
+        latency and rate (0.14 s and 5 Hz at Columbia's benchmark) would otherwise show the
+        object where it was before the carry, and a filter tuned to the object's own slow motion
+        lags a carried one or gates its samples out. Without such a sample, the estimate decides.
+        """
         target, where = self._carry_target or (self._home, "home")
         if not self.setpoint.move_towards(target):
+            self._carry_arrived = None
             return
-        obj = self._body(now, estimator).grasp
-        gap = float(np.linalg.norm(obj.position - self._grasp_point(self.q_cmd)[:3, 3]))
+        if self._carry_arrived is None:
+            self._carry_arrived = now
+        newest = estimator.newest_sample
+        fresh = newest is not None and newest[0] >= self._carry_arrived
+        if not fresh and now - self._carry_arrived < self.config.lost_timeout:
+            return
+        body = self._body(now, estimator)
+        point = body.grasp.position
+        if fresh:  # the sample's centre, with the body's grasp offset as the estimate turns it
+            point = newest[1] + (body.grasp.position - body.centre.position)
+        gap = float(np.linalg.norm(point - self._grasp_point(self.q_cmd)[:3, 3]))
         ok = gap < self.config.success_distance
         self.result = SUCCESS if ok else FAILED
         self._go(

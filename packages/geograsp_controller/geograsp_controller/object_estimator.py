@@ -292,6 +292,9 @@ class ObjectEstimator:
         )
         self.time: float | None = None
         self.last_measurement_time = -math.inf
+        # the newest finite sample, fused or gated out: (time s, position m); what a verdict on
+        # where the object is can use when the model no longer describes it (a carried object)
+        self.newest_sample: tuple[float, np.ndarray] | None = None
         self.accepted = 0
         self.rejected = 0
         self.reinitialized = 0  # restarts after reinit_after_rejections outliers in a row
@@ -310,6 +313,9 @@ class ObjectEstimator:
     def reset(self) -> None:
         self.time = None
         self.last_measurement_time = -math.inf
+        # the newest finite sample, fused or gated out: (time s, position m); what a verdict on
+        # where the object is can use when the model no longer describes it (a carried object)
+        self.newest_sample: tuple[float, np.ndarray] | None = None
         self._smooth.clear()
         self._steady.clear()
         if self.weave is not None:
@@ -386,6 +392,8 @@ class ObjectEstimator:
             self.invalid += 1
             return False
         z = np.array((px, py, pz))
+        if self.newest_sample is None or t >= self.newest_sample[0]:
+            self.newest_sample = (t, z.copy())
         sigma2 = self.config.min_measurement_sigma**2
         R, W = np.empty((3, 3)), np.empty((3, 3))
         C = (

@@ -4,13 +4,14 @@ Registered through the ``geograsp.commands`` entry point.
 
 geograsp evaluate --trials N --families LIST --controllers LIST --out DIR [--jobs J] [--seed S]
                   [--backend process|dask|serial] [--scheduler ADDRESS] [--through-graph K]
-                  [--task-param NAME=VALUE ...]
+                  [--task-param NAME=VALUE ...] [--sensing LIST]
 geograsp evaluate --replay DIR/trials/FAMILY/CONTROLLER/trial-SEED.json
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import math
 import sys
@@ -31,6 +32,7 @@ from .families import (
     scenario_trial,
     trial_seed,
 )
+from .sensing import DEFAULT_SENSING, SENSING, family_label
 
 FAMILY_GROUPS = {"thesis": FAMILIES, "benchmarks": BENCHMARK_FAMILIES, "all": ALL_FAMILIES}
 
@@ -131,7 +133,8 @@ def _absolute_csv(mapping: dict, file: Path) -> None:
 
 
 def trial_path(out: Path, spec: dict) -> Path:
-    return out / "trials" / spec["family"] / spec["controller"] / f"trial-{spec['seed']}.json"
+    label = family_label(spec["family"], spec.get("sensing", DEFAULT_SENSING))
+    return out / "trials" / label / spec["controller"] / f"trial-{spec['seed']}.json"
 
 
 def cmd_evaluate(args: argparse.Namespace) -> int:
@@ -142,6 +145,7 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     if args.trials < 1 or args.jobs < 1:
         raise CliError("--trials and --jobs must be positive")
     controllers = _names(args.controllers, CONTROLLERS, "--controllers")
+    sensings = _names(args.sensing, tuple(SENSING), "--sensing")
     from geograsp_core.arm_model import load_arm_model
 
     from .campaign import run_campaign
@@ -168,6 +172,8 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
             for f in families
             for c in controllers
         ]
+    specs = [dataclasses.replace(spec, sensing=s) for s in sensings for spec in specs]
+    labels = list(dict.fromkeys(spec.label for spec in specs))
     if task_params:
         for spec in specs:
             given = {name for name, _ in task_params}
@@ -186,7 +192,9 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     _interrupt_on_signals()
     print(
         f"{len(specs)} trials: {args.trials} x {len(families)} families x {len(controllers)}"
-        f" controllers, {args.jobs} jobs ({args.backend}); trials in {out / 'trials'}",
+        f" controllers"
+        + (f" x {len(sensings)} sensing conditions" if len(sensings) > 1 else "")
+        + f", {args.jobs} jobs ({args.backend}); trials in {out / 'trials'}",
         flush=True,
     )
     try:
@@ -204,8 +212,9 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
         "seed": args.seed,
         "jobs": args.jobs,
         "backend": args.backend,
-        "families": families,
+        "families": labels,
         "controllers": controllers,
+        "sensing": {name: SENSING[name].description for name in sensings},
         "trials_per_cell": args.trials,
         "trials_done": len(run.records),
         "interrupted": run.interrupted,
@@ -377,7 +386,7 @@ def _through_graph(records: list[dict], k: int, task_params=()) -> dict:
             differences = _differences(rec["result"], graph)
             rows.append(
                 {
-                    "family": spec["family"],
+                    "family": family_label(spec["family"], spec.get("sensing", DEFAULT_SENSING)),
                     "controller": spec["controller"],
                     "seed": spec["seed"],
                     "in_process": rec["result"]["result"],
@@ -469,6 +478,16 @@ def register_evaluate(subparsers) -> None:
     )
     p.add_argument(
         "--controllers", default=",".join(CONTROLLERS), help="comma-separated (default all)"
+    )
+    p.add_argument(
+        "--sensing",
+        default=DEFAULT_SENSING,
+        help=(
+            "comma-separated sensing conditions, each run on the same trials and reported apart"
+            " (as FAMILY@CONDITION): "
+            + "; ".join(f"{c.name}: {c.description}" for c in SENSING.values())
+            + f" (default {DEFAULT_SENSING})"
+        ),
     )
     p.add_argument("--out", metavar="DIR")
     p.add_argument("--jobs", type=int, default=2, help="parallel trials (default 2: both cores)")

@@ -29,6 +29,7 @@ from .benchmark_paths import (
     columbia_path,
     planar_walk,
 )
+from .sensing import DEFAULT_SENSING, family_label, sensing_condition
 from .trial import TrialConfig
 
 FAMILIES = (
@@ -62,6 +63,13 @@ class TrialSpec:
     config: dict = field(
         default_factory=dict
     )  # TrialConfig fields (initial_q: the start pose, rad)
+    # how the object is seen (geograsp_evaluation.sensing), applied on top of ``config``
+    sensing: str = DEFAULT_SENSING
+
+    @property
+    def label(self) -> str:
+        """Return the name its results are reported under: the family, with a sensing condition."""
+        return family_label(self.family, self.sensing)
 
     def to_dict(self) -> dict:
         return dataclasses.asdict(self)
@@ -71,14 +79,13 @@ class TrialSpec:
         return cls(**data)
 
     def build(self, where: Path = Path("trial.yaml")) -> tuple[Scenario, TrialConfig]:
-        config = dict(self.config)
+        config = sensing_condition(self.sensing).apply(self.config)
         for key in ("dropout", "initial_q"):
             if config.get(key) is not None:
                 config[key] = tuple(config[key])
-        if config.get("task_params") is not None:
-            config["task_params"] = tuple(
-                (str(name), value) for name, value in config["task_params"]
-            )
+        for key in ("task_params", "estimator_params"):
+            if config.get(key) is not None:
+                config[key] = tuple((str(name), value) for name, value in config[key])
         return parse_scenario(self.scenario, where), TrialConfig(
             controller=self.controller, **config
         )

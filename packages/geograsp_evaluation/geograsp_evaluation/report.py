@@ -19,6 +19,8 @@ from pathlib import Path
 import numpy as np
 from scipy.stats import binomtest
 
+from .sensing import DEFAULT_SENSING, family_label
+
 
 def wilson_interval(successes: int, trials: int) -> tuple[float, float]:
     """95 % Wilson score interval of a success rate (scipy's binomial test)."""
@@ -55,11 +57,16 @@ def _stats(values: list[float]) -> tuple[float | None, float | None]:
     return float(np.median(v)), float(np.percentile(v, 95))
 
 
+def _label(spec: dict) -> str:
+    """Return the name a trial's spec is reported under (its family, with a sensing condition)."""
+    return family_label(spec["family"], spec.get("sensing", DEFAULT_SENSING))
+
+
 def summarize(records: list[dict]) -> dict:
     """Return {controller: {family: {...}}} over the finished trials."""
     groups: dict[tuple[str, str], list[dict]] = {}
     for rec in records:
-        groups.setdefault((rec["spec"]["controller"], rec["spec"]["family"]), []).append(
+        groups.setdefault((rec["spec"]["controller"], _label(rec["spec"])), []).append(
             rec["result"]
         )
     out: dict = {}
@@ -217,6 +224,16 @@ def write_report(out_dir: Path, records: list[dict], meta: dict) -> dict:
         lines += [
             "Task parameters changed from their defaults: "
             + ", ".join(f"`{k} = {v}`" for k, v in meta["task_params"].items())
+            + ".",
+            "",
+        ]
+    sensing = meta.get("sensing") or {}
+    if len(sensing) > 1 or any(name != DEFAULT_SENSING for name in sensing):
+        lines += [
+            "Sensing conditions, each on the same trials (a family under one is reported as"
+            " FAMILY@CONDITION; plain FAMILY is the default, "
+            f"`{DEFAULT_SENSING}`): "
+            + "; ".join(f"`{name}`: {text}" for name, text in sensing.items())
             + ".",
             "",
         ]
@@ -390,7 +407,7 @@ def _plots(
             v = [
                 r["result"]["position_error"] * 1e3
                 for r in records
-                if r["spec"]["family"] == f
+                if _label(r["spec"]) == f
                 and r["spec"]["controller"] == c
                 and r["result"].get("position_error") is not None
             ]

@@ -40,6 +40,7 @@ from geograsp_controller.grasp_task import (
 )
 from geograsp_controller.object_estimator import EstimatorConfig
 from geograsp_core.arm_model import ArmModel
+from geograsp_core.config_fields import parameter_fields
 from geograsp_core.lockstep import BarrierSchedule, Participant
 from geograsp_core.scenario import Scenario
 from geograsp_core.sim_clock import StepClock
@@ -87,6 +88,9 @@ class TrialConfig:
     task_params: tuple[
         tuple[str, float], ...
     ] = ()  # TaskConfig fields to change, e.g. (("close_lead", 0.03),)
+    # EstimatorConfig fields to change (those the controller node declares), e.g.
+    # (("jerk_sigma", 0.05),): a sensing condition's (geograsp_evaluation.sensing)
+    estimator_params: tuple[tuple[str, float], ...] = ()
     # s the trial runs on after a successful END, to judge the benchmarks' criterion (lifted
     # PEER_LIFT and still held this long after); 0: stop at END. The trial's alone, no node's
     hold_time: float = 0.0
@@ -140,19 +144,19 @@ class TrialResult:
     extra: dict = field(default_factory=dict)
 
 
-def task_config(controller: str, params=()) -> TaskConfig:
-    """Return the TaskConfig for ``controller`` with the (name, value) pairs of ``params`` changed.
+def _typed_changes(what: str, defaults: dict[str, object], params) -> dict[str, object]:
+    """Return the (name, value) pairs of ``params`` as fields of the defaults' types.
 
-    ValueError names an unknown field or a bad value.
+    ``what`` names the config in errors. ValueError names an unknown field or a value that is not
+    a finite number of the field's type.
     """
-    fields = {f.name: f for f in dataclasses.fields(TaskConfig) if f.name != "controller"}
     changes = {}
     for name, value in params:
-        if name not in fields:
+        if name not in defaults:
             raise ValueError(
-                f"unknown task parameter {name!r}; choose from {', '.join(sorted(fields))}"
+                f"unknown {what} parameter {name!r}; choose from {', '.join(sorted(defaults))}"
             )
-        kind = type(fields[name].default)  # a float, an int or a str (a choice)
+        kind = type(defaults[name])  # a float, an int or a str (a choice)
         if kind is str:
             changes[name] = str(value)
             continue
@@ -161,8 +165,38 @@ def task_config(controller: str, params=()) -> TaskConfig:
         except (TypeError, ValueError):
             number = math.nan
         if not math.isfinite(number) or (kind is int and not number.is_integer()):
-            raise ValueError(f"task parameter {name}: {value!r} is not a finite {kind.__name__}")
+            raise ValueError(f"{what} parameter {name}: {value!r} is not a finite {kind.__name__}")
         changes[name] = kind(number)
+    return changes
+
+
+def estimator_config(params=()) -> EstimatorConfig:
+    """Return the EstimatorConfig with the (name, value) pairs of ``params`` changed.
+
+    Only the fields the controller node declares as parameters, within their ranges (so that the
+    graph can run the same trial). ValueError names an unknown field or a bad value.
+    """
+    fields = {name: (default, info) for name, default, info in parameter_fields(EstimatorConfig)}
+    changes = _typed_changes("estimator", {k: v[0] for k, v in fields.items()}, params)
+    for name, value in changes.items():
+        info = fields[name][1]
+        if (info.min_value is not None and value < info.min_value) or (
+            info.max_value is not None and value > info.max_value
+        ):
+            raise ValueError(
+                f"estimator parameter {name}: {value} is outside {info.min_value} .."
+                f" {info.max_value} {info.unit}".rstrip()
+            )
+    return EstimatorConfig(**changes)
+
+
+def task_config(controller: str, params=()) -> TaskConfig:
+    """Return the TaskConfig for ``controller`` with the (name, value) pairs of ``params`` changed.
+
+    ValueError names an unknown field or a bad value.
+    """
+    fields = {f.name: f.default for f in dataclasses.fields(TaskConfig) if f.name != "controller"}
+    changes = _typed_changes("task", fields, params)
     try:
         return TaskConfig(controller=controller, **changes)
     except ValueError as exc:
@@ -197,6 +231,7 @@ def graph_parameters(config: TrialConfig) -> dict[str, dict[str, object]]:
         "control_rate": config.control_rate,
         "fuse_ir": config.fuse_ir,
         **dict(config.task_params),
+        **dict(config.estimator_params),
     }
     return {
         "sarcos_sim": sim,
@@ -259,7 +294,7 @@ def _build_rig(scenario: Scenario, seed: int, config: TrialConfig, arm: ArmModel
         arm,
         scenario.surface,
         task_config(config.controller, config.task_params),
-        EstimatorConfig(),
+        estimator_config(config.estimator_params),
         period=clock.time(control_every),
         fuse_ir=config.fuse_ir,
         grasp_frame=scenario.object.grasp_frame,
