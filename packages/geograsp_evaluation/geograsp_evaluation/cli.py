@@ -344,8 +344,9 @@ def _through_graph(records: list[dict], k: int, task_params=()) -> dict:
     with tempfile.TemporaryDirectory(prefix="geograsp_eval_") as tmp:
         for number, rec in enumerate(chosen, 1):
             spec = rec["spec"]
+            label = family_label(spec["family"], spec.get("sensing", DEFAULT_SENSING))
             print(
-                f"  through the graph ({number} of {len(chosen)}): {spec['family']}"
+                f"  through the graph ({number} of {len(chosen)}): {label}"
                 f" {spec['controller']} seed {spec['seed']} ...",
                 file=sys.stderr,
                 flush=True,
@@ -386,7 +387,7 @@ def _through_graph(records: list[dict], k: int, task_params=()) -> dict:
             differences = _differences(rec["result"], graph)
             rows.append(
                 {
-                    "family": family_label(spec["family"], spec.get("sensing", DEFAULT_SENSING)),
+                    "family": label,
                     "controller": spec["controller"],
                     "seed": spec["seed"],
                     "in_process": rec["result"]["result"],
@@ -397,7 +398,7 @@ def _through_graph(records: list[dict], k: int, task_params=()) -> dict:
                 }
             )
             print(
-                f"  through the graph: {spec['family']} {spec['controller']} {spec['seed']}:"
+                f"  through the graph: {label} {spec['controller']} {spec['seed']}:"
                 f" in-process {rec['result']['result']}, graph {graph.get('result')}: "
                 + ("identical" if not differences else "DIFFERENT: " + "; ".join(differences)),
                 file=sys.stderr,
