@@ -8,7 +8,10 @@ acceleration limits) -> CARRY_HOME (joint-space move home with the object) -> EN
 TARGET_LOST (no valid OPTOTRAK sample for ``lost_timeout``, or the tracker's node known dead: the
 setpoint decelerates and holds; a re-approach starts after ``reacquire_samples`` cycles of valid
 samples, or, lost while waiting at home, it returns to HOME), IK_FAILURE (no IK solution, or halted
-near a singularity: the last valid setpoint is held), OVERRUN_ABORT (more than
+near a singularity: the last valid setpoint is held), HOLD (with an approach the task schedules,
+the object wandered where the grasp has no IK solution before the hand closed: the arm brakes to
+rest, then JOINT_TRACKING takes it home, where a new grasp starts when one is feasible),
+OVERRUN_ABORT (more than
 ``max_overrun_fraction`` of the cycles in the last ``overrun_window`` overran: sustained slowness
 stops the task; a stall of a few cycles is counted and logged only). Near a singularity Cartesian
 tracking slows before it halts (``singularity_slow_sigma``, ``singularity_stop_sigma``).
@@ -735,6 +738,10 @@ class GraspTask:
             self._wait_at_home(now, q, qd, estimator, fresh, tracker_lost)
         elif self.state == TARGET_LOST:
             self._wait_while_lost(now, q, qd, estimator)
+        elif self.state == HOLD:
+            self.setpoint.brake()
+            if not np.any(self.qd_cmd):
+                self._go(JOINT_TRACKING, "at rest after a given-up grasp: moving home", now)
         elif self.state in (DYNAMIC_GRASP, CLOSING_HAND):
             close = self._grasp_cycle(now, q, qd, estimator, fresh, lost_reason)
         elif self.state == CARRY_HOME:
@@ -1170,6 +1177,17 @@ class GraspTask:
             tracked = self._track(self.controller.desired(obj, self._dt, surface), s, orientation)
         if not tracked:
             self.reason += f" (object {s * 1e3:.0f} mm from the grasp surface)"
+            if self.approach is not None and not self._close_sent:
+                # the object wandered off the path the start checks saw (a walk's turn): the
+                # surface this task brings is given up, and the grasp tried again from home
+                self._surface_start = None
+                self._go(
+                    HOLD,
+                    f"{self.reason}: grasp given up before the hand closed; braking, then home to"
+                    " try again",
+                    now,
+                )
+                return None
             self._go(IK_FAILURE, self.reason, now)
             self.result = FAILED
             return None

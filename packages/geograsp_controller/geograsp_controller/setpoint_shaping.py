@@ -60,13 +60,17 @@ class JointSetpoint:
         return bool(np.max(np.abs(target - self.q)) < self.config.home_tolerance)
 
     def brake(self) -> None:
-        """Take one step of a joint-space stop within the acceleration and joint limits."""
+        """Take one step of a joint-space stop within the acceleration and joint limits.
+
+        At half the acceleration limit, or faster (up to the limit) where a joint would otherwise
+        run into its position limit: it then stops at the limit instead of being cut off there.
+        """
         dt = self.dt
-        dv = np.clip(
-            -self.qd,
-            -self.arm.max_acceleration * 0.5 * dt,
-            self.arm.max_acceleration * 0.5 * dt,
-        )
+        a = self.arm.max_acceleration
+        room = np.where(self.qd > 0, self.arm.upper - self.q, self.q - self.arm.lower)
+        stop_at_limit = self.qd * self.qd / (2.0 * np.maximum(room, 1e-12))
+        deceleration = np.clip(stop_at_limit, 0.5 * a, a)
+        dv = np.clip(-self.qd, -deceleration * dt, deceleration * dt)
         qd = self.qd + dv
         q = self.q + 0.5 * (self.qd + qd) * dt
         inside = np.clip(q, self.arm.lower, self.arm.upper)

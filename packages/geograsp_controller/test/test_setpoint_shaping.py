@@ -47,23 +47,35 @@ def test_a_far_pose_is_approached_at_the_velocity_limits_and_then_given_up():
     assert saturated and np.isclose(np.linalg.norm(pulled[:3, 3] - [0.0, 0.0, ARM.d[0]]), reach)
 
 
+def _brake_to_rest(setpoint: JointSetpoint, steps: int = 2000) -> np.ndarray:
+    """Brake until at rest; return each step's velocity change (rad/s), one row per step."""
+    changes = []
+    for _ in range(steps):
+        before = setpoint.qd.copy()
+        setpoint.brake()
+        changes.append(np.abs(setpoint.qd - before))
+        assert np.all(setpoint.q <= ARM.upper) and np.all(setpoint.q >= ARM.lower)
+    assert np.allclose(setpoint.qd, 0.0)
+    return np.array(changes)
+
+
 def test_braking_stays_within_the_acceleration_and_joint_limits_and_stops():
     """Braking stays within the acceleration and joint limits, and stops.
 
-    Pass: from every joint at its speed limit toward its upper limit, each brake step changes the
-    velocity by at most a_max * dt / 2, keeps the joints within their limits, and the setpoint
-    comes to rest; a joint-space move to home at ``home_speed_fraction`` arrives and says so.
+    Pass: from every joint at its speed limit, each brake step changes the velocity by at most
+    a_max * dt / 2 where the joint has room to stop so; 0.1 rad from its upper limit, where half
+    the acceleration would run it into the limit, by at most a_max * dt, and it stops at or
+    before the limit instead of being cut off there; always within the joint limits, ending at
+    rest. A joint-space move to home at ``home_speed_fraction`` arrives and says so.
     """
     setpoint = _setpoint()
-    setpoint.q = ARM.upper - 0.05
+    setpoint.q = 0.5 * (ARM.lower + ARM.upper)
     setpoint.qd = ARM.max_velocity.copy()
-    for _ in range(2000):
-        before = setpoint.qd.copy()
-        setpoint.brake()
-        moved = np.abs(setpoint.qd - before)
-        clipped = setpoint.qd == 0.0
-        assert np.all(clipped | (moved <= ARM.max_acceleration * 0.5 * PERIOD + 1e-12))
-        assert np.all(setpoint.q <= ARM.upper) and np.all(setpoint.q >= ARM.lower)
-    assert np.allclose(setpoint.qd, 0.0)
+    room = np.minimum(ARM.upper - setpoint.q, setpoint.q - ARM.lower)
+    assert np.all(room > ARM.max_velocity**2 / ARM.max_acceleration)  # room to stop gently
+    assert np.all(_brake_to_rest(setpoint) <= ARM.max_acceleration * 0.5 * PERIOD + 1e-12)
+    setpoint.q = ARM.upper - 0.1
+    setpoint.qd = ARM.max_velocity.copy()
+    assert np.all(_brake_to_rest(setpoint) <= ARM.max_acceleration * PERIOD + 1e-12)
     arrived = [setpoint.move_towards(ARM.home) for _ in range(5000)]
     assert arrived[-1] and np.allclose(setpoint.q, ARM.home, atol=setpoint.config.home_tolerance)

@@ -124,6 +124,39 @@ def test_a_walk_is_grasped_by_the_approach_and_waits_forever_without_it():
     assert waiting.lifted_and_held is False
 
 
+def test_a_walk_that_leaves_the_reach_mid_grasp_is_given_up_and_grasped_on_a_second_try():
+    """A walk that leaves the reach mid-grasp is given up and grasped on a second try.
+
+    Pass: a 200 mm/s walk whose turn takes the hand's path out of IK reach before the hand closes
+    (the start checks followed the prediction before the turn): the task goes to HOLD, brakes to
+    rest within the arm's acceleration limits, goes home (JOINT_TRACKING, HOME) and starts again,
+    and this second grasp succeeds and holds the ball lifted. No setpoint leaves the joint limits.
+    """
+    family = "planar-walk-200"
+    spec = sample_trial(family, "geometric-quintic", trial_seed(0, family, 6), ARM.home)
+    scenario, config = spec.build()
+    result = run_trial(scenario, spec.seed, config, arm=ARM, keep_commands=True)
+    states = [to for _, _, to, _ in result.transitions]
+    held = states.index("HOLD")
+    assert states[held - 1:held + 4] == [
+        "DYNAMIC_GRASP", "HOLD", "JOINT_TRACKING", "HOME", "DYNAMIC_GRASP"
+    ]  # fmt: skip
+    assert "IK failed" in result.transitions[held][3]
+    assert result.result == "SUCCESS" and result.lifted_and_held, result.failure
+    assert result.limit_violations == 0 and result.nonfinite_setpoints == 0
+    t_hold = result.transitions[held][0]
+    t_rest = result.transitions[held + 1][0]
+    commands = [
+        (step, c) for step, c in result.extra["commands"] if t_hold <= step / 1000 <= t_rest
+    ]
+    velocities = np.array([c.velocities[: len(ARM.max_velocity)] for _, c in commands])
+    accelerations = np.abs(np.diff(velocities, axis=0)) / (4 / 1000)
+    # within the limits, but for a joint the given-up path had already brought within its stopping
+    # distance of its position limit: it stops there, at 1.02x (the brake cut it off at 1.5x)
+    assert np.all(accelerations <= ARM.max_acceleration * 1.05)
+    assert not np.any(velocities[-1])
+
+
 def test_evaluate_runs_a_users_scenarios_and_a_folder_of_csvs(tmp_path, capsys):
     """Evaluate runs a user's scenarios and a folder of CSVs.
 
