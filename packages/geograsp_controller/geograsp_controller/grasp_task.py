@@ -374,7 +374,8 @@ class GraspTask:
         self._last_target: KinematicState | None = None
         self._last_now: float | None = None
         self._grasp_rotation: np.ndarray | None = None
-        self._s0: float | None = None
+        self._s0: float | None = None  # the approach coordinate s (m) when the grasp started
+        self._sd0: float | None = None  # ... and its rate s' (m/s)
         self._rotation_axis = np.array([0.0, 0.0, 1.0])
         self._rotation_angle = 0.0
         self._matching: RotationVectorMatching | None = None  # with a grasp frame, from t0
@@ -951,34 +952,7 @@ class GraspTask:
         Appends why each controller it tried could not start to ``problems``.
         """
         obj = body.grasp
-        self._hand_rotation = self._grasp_point(self.q_cmd)[:3, :3].copy()
-        s0, sd0, _ = self.surface.approach(obj.position, obj.velocity, obj.acceleration, surface)
-        self._s0 = s0
-        self._matching = None
-        if body.frame is not None:
-            body = self._nearest_copy(body, known, surface)
-            self._matching = RotationVectorMatching(self.config.orientation_profile)
-            hand_rate = self._hand_motion(self.q_cmd, self.qd_cmd)[1][3:]
-            self._matching.initialize(
-                body.frame.rotation,
-                self._hand_rotation,
-                self._s0,
-                min(self.config.frame_orientation_lead, 0.5 * self._s0),
-                start_rates=(body.frame.angular_velocity, hand_rate, sd0),
-            )
-        normal = self.surface.gradient(obj.position)
-        axis = np.cross(self._hand_rotation[:, 2], normal)
-        sin_a, cos_a = float(np.linalg.norm(axis)), float(self._hand_rotation[:, 2] @ normal)
-        if sin_a > 1e-9:
-            # rotation (in the hand frame) that turns the hand axis onto the surface normal, least
-            # rotation
-            self._rotation_axis = self._hand_rotation.T @ (axis / sin_a)
-            self._rotation_angle = math.atan2(sin_a, cos_a)
-            self._grasp_rotation = self._hand_rotation @ _axis_angle(
-                self._rotation_axis, self._rotation_angle
-            )
-        else:
-            self._grasp_rotation = None
+        body = self._aim_hand(body, known, surface)
         hand = self.actual_grasp_point(self.q_cmd, self.qd_cmd)
         names = [self.config.controller]
         if self.config.controller == "geometric-quintic":
@@ -1022,38 +996,87 @@ class GraspTask:
             self.switched_since_start = False
             self._lost_at_home = False
             self._surface_start = (now, surface) if self.approach is not None else None
-            mine = problems[tried:]
-            note = (
-                ""
-                if name == self.config.controller
-                else (
-                    f" (instead of {self.config.controller}: "
-                    + (
-                        "; ".join(mine)
-                        if mine
-                        else "the object's acceleration is not known well enough"
-                    )
-                    + ")"
-                )
-            )
-            if self.started_method == "quintic-tangential-cubic":
-                note += (
-                    " (tangential rows cubic: the quintic's would swing"
-                    f" {1000 * result.tangential_swing:.0f} mm off the straight path in)"
-                )
-            sigma = (
-                f", velocity sigma {estimator.reported_velocity_sigma():.3f}" if estimator else ""
-            )
-            note += f" (approach {-sd0:.2f} m/s{sigma}, {1000 * s0:.0f} mm from the surface"
-            if self.approach is not None:
-                note += f"; the surface moves at {surface.rate:.2f} m/s"
-            if self._matching is not None:
-                turn = math.degrees(float(np.linalg.norm(self._matching.phi0)))
-                note += f"; the hand turns {turn:.0f} deg onto the grasp frame"
-            note += ")"
+            note = self._start_note(name, result, problems[tried:], estimator, surface)
             self._go(DYNAMIC_GRASP, f"object approaching: {name} started{note}", now)
             return True
         return False
+
+    def _aim_hand(self, body: BodyState, known: bool, surface: SurfaceState) -> BodyState:
+        """Set up how the hand turns during the grasp about to start; return the body to meet.
+
+        A body with a grasp frame: its symmetric copy nearest the hand, and the rotation-vector
+        map from the hand's rotation onto it. A ball: the least rotation that turns the hand's
+        axis onto the surface normal. Also keeps the start's approach coordinate s0.
+        """
+        obj = body.grasp
+        self._hand_rotation = self._grasp_point(self.q_cmd)[:3, :3].copy()
+        s0, sd0, _ = self.surface.approach(obj.position, obj.velocity, obj.acceleration, surface)
+        self._s0, self._sd0 = s0, sd0
+        self._matching = None
+        if body.frame is not None:
+            body = self._nearest_copy(body, known, surface)
+            self._matching = RotationVectorMatching(self.config.orientation_profile)
+            hand_rate = self._hand_motion(self.q_cmd, self.qd_cmd)[1][3:]
+            self._matching.initialize(
+                body.frame.rotation,
+                self._hand_rotation,
+                self._s0,
+                min(self.config.frame_orientation_lead, 0.5 * self._s0),
+                start_rates=(body.frame.angular_velocity, hand_rate, sd0),
+            )
+        normal = self.surface.gradient(obj.position)
+        axis = np.cross(self._hand_rotation[:, 2], normal)
+        sin_a, cos_a = float(np.linalg.norm(axis)), float(self._hand_rotation[:, 2] @ normal)
+        if sin_a > 1e-9:
+            # rotation (in the hand frame) that turns the hand axis onto the surface normal, least
+            # rotation
+            self._rotation_axis = self._hand_rotation.T @ (axis / sin_a)
+            self._rotation_angle = math.atan2(sin_a, cos_a)
+            self._grasp_rotation = self._hand_rotation @ _axis_angle(
+                self._rotation_axis, self._rotation_angle
+            )
+        else:
+            self._grasp_rotation = None
+        return body
+
+    def _start_note(
+        self, name: str, result, mine: list[str], estimator, surface: SurfaceState
+    ) -> str:
+        """Return what the start's transition says after "``name`` started".
+
+        Why not the configured controller (``mine``: its refusals), the quintic's method, the
+        approach speed and distance, the surface's speed and the hand's turn.
+        """
+        s0, sd0 = self._s0, self._sd0
+        note = (
+            ""
+            if name == self.config.controller
+            else (
+                f" (instead of {self.config.controller}: "
+                + (
+                    "; ".join(mine)
+                    if mine
+                    else "the object's acceleration is not known well enough"
+                )
+                + ")"
+            )
+        )
+        if self.started_method == "quintic-tangential-cubic":
+            note += (
+                " (tangential rows cubic: the quintic's would swing"
+                f" {1000 * result.tangential_swing:.0f} mm off the straight path in)"
+            )
+        sigma = (
+            f", velocity sigma {estimator.reported_velocity_sigma():.3f}" if estimator else ""
+        )
+        note += f" (approach {-sd0:.2f} m/s{sigma}, {1000 * s0:.0f} mm from the surface"
+        if self.approach is not None:
+            note += f"; the surface moves at {surface.rate:.2f} m/s"
+        if self._matching is not None:
+            turn = math.degrees(float(np.linalg.norm(self._matching.phi0)))
+            note += f"; the hand turns {turn:.0f} deg onto the grasp frame"
+        note += ")"
+        return note
 
     def _predicted_reach_problem(
         self,
