@@ -9,8 +9,9 @@ TARGET_LOST (no valid OPTOTRAK sample for ``lost_timeout``, or the tracker's nod
 setpoint decelerates and holds; a re-approach starts after ``reacquire_samples`` cycles of valid
 samples, or, lost while waiting at home, it returns to HOME), IK_FAILURE (no IK solution, or halted
 near a singularity: the last valid setpoint is held), HOLD (with an approach the task schedules,
-the object wandered where the grasp has no IK solution before the hand closed: the arm brakes to
-rest, then JOINT_TRACKING takes it home, where a new grasp starts when one is feasible),
+the object wandered where the grasp has no IK solution before contact: the fingers open again if
+they were closing, the arm brakes to rest, then JOINT_TRACKING takes it home, where a new grasp
+starts when one is feasible),
 OVERRUN_ABORT (more than
 ``max_overrun_fraction`` of the cycles in the last ``overrun_window`` overran: sustained slowness
 stops the task; a stall of a few cycles is counted and logged only). Near a singularity Cartesian
@@ -1200,17 +1201,21 @@ class GraspTask:
             tracked = self._track(self.controller.desired(obj, self._dt, surface), s, orientation)
         if not tracked:
             self.reason += f" (object {s * 1e3:.0f} mm from the grasp surface)"
-            if self.approach is not None and not self._close_sent:
+            if self.approach is not None:
                 # the object wandered off the path the start checks saw (a walk's turn): the
-                # surface this task brings is given up, and the grasp tried again from home
+                # surface this task brings is given up before contact (the fingers, if already
+                # closing, open again), and the grasp tried again from home
+                reopen = self._close_sent
+                self._close_sent = self.hand_closed = False
                 self._surface_start = None
                 self._go(
                     HOLD,
-                    f"{self.reason}: grasp given up before the hand closed; braking, then home to"
-                    " try again",
+                    f"{self.reason}: grasp given up before contact"
+                    + ("; the hand opens again" if reopen else "")
+                    + "; braking, then home to try again",
                     now,
                 )
-                return None
+                return False if reopen else None
             self._go(IK_FAILURE, self.reason, now)
             self.result = FAILED
             return None

@@ -142,6 +142,7 @@ def test_a_walk_that_leaves_the_reach_mid_grasp_is_given_up_and_grasped_on_a_sec
         "DYNAMIC_GRASP", "HOLD", "JOINT_TRACKING", "HOME", "DYNAMIC_GRASP"
     ]  # fmt: skip
     assert "IK failed" in result.transitions[held][3]
+    assert "grasp given up before contact" in result.transitions[held][3]
     assert result.result == "SUCCESS" and result.lifted_and_held, result.failure
     assert result.limit_violations == 0 and result.nonfinite_setpoints == 0
     t_hold = result.transitions[held][0]
@@ -155,6 +156,30 @@ def test_a_walk_that_leaves_the_reach_mid_grasp_is_given_up_and_grasped_on_a_sec
     # distance of its position limit: it stops there, at 1.02x (the brake cut it off at 1.5x)
     assert np.all(accelerations <= ARM.max_acceleration * 1.05)
     assert not np.any(velocities[-1])
+
+
+def test_fingers_told_to_close_open_again_when_the_walk_leaves_the_reach_before_contact():
+    """Fingers told to close open again when the walk leaves the reach before contact.
+
+    Pass: a 200 mm/s walk turns out of IK reach after the fingers were told to close, a few mm
+    before the surface: the task gives the grasp up (HOLD, "the hand opens again"), the joint
+    commands carry the fingers open again from that cycle, and the second grasp succeeds with the
+    ball lifted and held.
+    """
+    family = "planar-walk-200"
+    spec = sample_trial(family, "geometric-quintic", trial_seed(0, family, 27), ARM.home)
+    scenario, config = spec.build()
+    result = run_trial(scenario, spec.seed, config, arm=ARM, keep_commands=True)
+    given_up = next(t for t in result.transitions if t[2] == "HOLD")
+    assert "the hand opens again" in given_up[3]
+    assert result.result == "SUCCESS" and result.lifted_and_held, result.failure
+    fingers = ARM.hand.finger_targets
+    opened = [
+        c.positions[len(ARM.joint_names):] for step, c in result.extra["commands"]
+        if step / 1000 == pytest.approx(given_up[0])
+    ]  # fmt: skip
+    assert opened and np.allclose(opened[0], fingers(False))
+    assert not np.allclose(fingers(True), fingers(False))
 
 
 def test_evaluate_runs_a_users_scenarios_and_a_folder_of_csvs(tmp_path, capsys):
