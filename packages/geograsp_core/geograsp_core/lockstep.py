@@ -161,7 +161,19 @@ class AnswerLedger:
         self.observe_implied = False
 
     def join(self, name: str, participant: Participant) -> None:
-        """Register ``participant`` under ``name`` (again, when it rejoins)."""
+        """Register ``participant`` under ``name`` (again, when it rejoins).
+
+        ValueError when it answers with joint commands and another participant already does: a
+        joint command carries no sender, so neither's answers could be told from the other's.
+        """
+        if self.command_topic in participant.answer_topics:
+            others = [n for n in self.controllers() if n != name]
+            if others:
+                raise ValueError(
+                    f"{name} answers with joint commands on {self.command_topic}, as"
+                    f" {others[0]} does: a joint command carries no sender, so one controller"
+                    " at a time"
+                )
         self.participants[name] = participant
         self.answered.setdefault(name, set())
 

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import pytest
+
 from geograsp_core.lockstep import AnswerLedger, BarrierSchedule, Participant
 
 STEP_NS = 1_000_000  # 1 ms physics steps
@@ -102,3 +104,21 @@ def test_answers_that_another_participants_imply_are_not_waited_for_unless_obser
     ledger.observe_implied = True
     assert ledger.read_directly("/tracker")
     assert ledger.missing(4) == ["/tracker", "/controller"]
+
+
+def test_a_second_controller_is_refused_by_name_and_a_rejoining_one_is_not():
+    """A second controller is refused by name, and a rejoining one is not.
+
+    Pass: a participant that also answers on the joint-command topic while another controller is
+    registered raises ValueError naming both (its commands could not be told from the other's)
+    and is not registered; the controller itself rejoining under its name, and participants that
+    answer elsewhere, are taken.
+    """
+    ledger = _ledger(CONTROLLER, TRACKER)
+    stepper = Participant("/test_stepper", ("/test_stepper/ack", COMMAND), period_steps=4)
+    with pytest.raises(ValueError, match="/test_stepper answers with joint commands.*/controller"):
+        ledger.join(stepper.name, stepper)
+    assert "/test_stepper" not in ledger.participants
+    ledger.join(CONTROLLER.name, CONTROLLER)
+    ledger.join(RECORDER.name, RECORDER)
+    assert ledger.controllers() == ["/controller"] and "/recorder" in ledger.participants

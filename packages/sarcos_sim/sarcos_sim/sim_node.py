@@ -409,12 +409,12 @@ class SarcosSimNode(LoopNode):
                 continue
             try:
                 participant = participant_of(msg, self.clock)
+                self.ledger.join(msg.name, participant)
             except ValueError as exc:
                 self.get_logger().error(f"lockstep registration refused: {exc}")
                 continue
             rejoined = msg.name in self.registrations
             self.registrations[msg.name] = msg
-            self.ledger.join(msg.name, participant)
             if self.started:
                 self.get_logger().info(
                     f"lockstep participant {'re-' if rejoined else ''}joined: {msg.name}"
