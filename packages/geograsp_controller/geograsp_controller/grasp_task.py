@@ -11,10 +11,9 @@ samples, or, lost while waiting at home, it returns to HOME), IK_FAILURE (no IK 
 near a singularity: the last valid setpoint is held), HOLD (with an approach the task schedules,
 the object wandered where the grasp has no IK solution before contact: the fingers open again if
 they were closing, the arm brakes to rest, then JOINT_TRACKING takes it home, where a new grasp
-starts when one is feasible),
-OVERRUN_ABORT (more than
-``max_overrun_fraction`` of the cycles in the last ``overrun_window`` overran: sustained slowness
-stops the task; a stall of a few cycles is counted and logged only). Near a singularity Cartesian
+starts when one is feasible), OVERRUN_ABORT (more than ``max_overrun_fraction`` of the cycles in
+the last ``overrun_window`` overran: sustained slowness stops the task; a stall of a few cycles is
+counted and logged only). Near a singularity Cartesian
 tracking slows before it halts (``singularity_slow_sigma``, ``singularity_stop_sigma``).
 
 The hand is commanded to close ``close_lead`` s before the predicted contact (the fingers take

@@ -313,9 +313,7 @@ class ObjectEstimator:
     def reset(self) -> None:
         self.time = None
         self.last_measurement_time = -math.inf
-        # the newest finite sample, fused or gated out: (time s, position m); what a verdict on
-        # where the object is can use when the model no longer describes it (a carried object)
-        self.newest_sample: tuple[float, np.ndarray] | None = None
+        self.newest_sample = None
         self._smooth.clear()
         self._steady.clear()
         if self.weave is not None:

@@ -32,7 +32,7 @@ from .families import (
     scenario_trial,
     trial_seed,
 )
-from .sensing import DEFAULT_SENSING, SENSING, family_label
+from .sensing import DEFAULT_SENSING, SENSING, spec_label
 
 FAMILY_GROUPS = {"thesis": FAMILIES, "benchmarks": BENCHMARK_FAMILIES, "all": ALL_FAMILIES}
 
@@ -133,8 +133,7 @@ def _absolute_csv(mapping: dict, file: Path) -> None:
 
 
 def trial_path(out: Path, spec: dict) -> Path:
-    label = family_label(spec["family"], spec.get("sensing", DEFAULT_SENSING))
-    return out / "trials" / label / spec["controller"] / f"trial-{spec['seed']}.json"
+    return out / "trials" / spec_label(spec) / spec["controller"] / f"trial-{spec['seed']}.json"
 
 
 def cmd_evaluate(args: argparse.Namespace) -> int:
@@ -344,7 +343,7 @@ def _through_graph(records: list[dict], k: int, task_params=()) -> dict:
     with tempfile.TemporaryDirectory(prefix="geograsp_eval_") as tmp:
         for number, rec in enumerate(chosen, 1):
             spec = rec["spec"]
-            label = family_label(spec["family"], spec.get("sensing", DEFAULT_SENSING))
+            label = spec_label(spec)
             print(
                 f"  through the graph ({number} of {len(chosen)}): {label}"
                 f" {spec['controller']} seed {spec['seed']} ...",

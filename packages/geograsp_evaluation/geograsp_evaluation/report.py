@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 from scipy.stats import binomtest
 
-from .sensing import DEFAULT_SENSING, family_label
+from .sensing import DEFAULT_SENSING, spec_label
 
 
 def wilson_interval(successes: int, trials: int) -> tuple[float, float]:
@@ -57,16 +57,11 @@ def _stats(values: list[float]) -> tuple[float | None, float | None]:
     return float(np.median(v)), float(np.percentile(v, 95))
 
 
-def _label(spec: dict) -> str:
-    """Return the name a trial's spec is reported under (its family, with a sensing condition)."""
-    return family_label(spec["family"], spec.get("sensing", DEFAULT_SENSING))
-
-
 def summarize(records: list[dict]) -> dict:
     """Return {controller: {family: {...}}} over the finished trials."""
     groups: dict[tuple[str, str], list[dict]] = {}
     for rec in records:
-        groups.setdefault((rec["spec"]["controller"], _label(rec["spec"])), []).append(
+        groups.setdefault((rec["spec"]["controller"], spec_label(rec["spec"])), []).append(
             rec["result"]
         )
     out: dict = {}
@@ -407,7 +402,7 @@ def _plots(
             v = [
                 r["result"]["position_error"] * 1e3
                 for r in records
-                if _label(r["spec"]) == f
+                if spec_label(r["spec"]) == f
                 and r["spec"]["controller"] == c
                 and r["result"].get("position_error") is not None
             ]

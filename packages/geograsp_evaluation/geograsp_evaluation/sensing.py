@@ -83,3 +83,11 @@ def sensing_condition(name: str) -> SensingCondition:
 def family_label(family: str, sensing: str = DEFAULT_SENSING) -> str:
     """Return the name a family's trials are reported under: ``family@sensing`` off the default."""
     return family if sensing == DEFAULT_SENSING else f"{family}@{sensing}"
+
+
+def spec_label(spec: dict) -> str:
+    """Return the name a trial spec's mapping (``TrialSpec.to_dict``) is reported under.
+
+    Stored trials from before the sensing axis have no ``sensing``: the default.
+    """
+    return family_label(spec["family"], spec.get("sensing", DEFAULT_SENSING))
