@@ -22,7 +22,9 @@ the graph is connected to the end.
 It prints CPU s and wall s per simulated s for each way (medians over the seeds), and the two
 ratios the project is judged by: trial / bare in CPU (per family; the median of the per-seed
 ratios) and graph / trial in wall time (the graph has both cores, the trial one). Graph CPU is
-every node process's CPU from the moment the graph is connected to its exit.
+every node process's CPU from the moment the graph is connected to its exit. It also prints the
+trials per second that two cores run (each family's, and over all of them): with nothing but the
+bare physics, the ceiling no campaign of those families can pass, and whole in-process trials.
 """
 
 from __future__ import annotations
@@ -159,11 +161,12 @@ def main() -> int:
     families = [f.strip() for f in args.families.split(",") if f.strip()]
     print(
         f"{'family':<17}{'bare CPU':>9}{'trial CPU':>10}{'trial/bare':>11}"
-        f"{'bare wall':>10}{'trial wall':>11}   (s per simulated s; median of"
-        f" {args.seeds} seeds)",
+        f"{'bare wall':>10}{'trial wall':>11}{'floor/s':>9}{'trial/s':>9}   (s per simulated s;"
+        f" median of {args.seeds} seeds; floor/s, trial/s: trials per s on two cores, bare and"
+        " whole)",
         flush=True,
     )
-    worst = 0.0
+    worst, bare_trials, whole_trials = 0.0, [], []
     for family in families:
         rows = []
         for i in range(args.seeds):
@@ -172,14 +175,25 @@ def main() -> int:
             rows.append(trial_and_bare(scenario, seed, config, arm, bare_first=bool(i % 2)))
         ratio = _median([r["trial_cpu"] / r["bare_cpu"] for r in rows])
         worst = max(worst, ratio)
+        bare_trials += [r["bare_wall"] * r["sim_s"] for r in rows]
+        whole_trials += [r["trial_wall"] * r["sim_s"] for r in rows]
         print(
             f"{family:<17}{_median([r['bare_cpu'] for r in rows]):>9.3f}"
             f"{_median([r['trial_cpu'] for r in rows]):>10.3f}{ratio:>10.2f}x"
             f"{_median([r['bare_wall'] for r in rows]):>10.3f}"
-            f"{_median([r['trial_wall'] for r in rows]):>11.3f}",
+            f"{_median([r['trial_wall'] for r in rows]):>11.3f}"
+            f"{2.0 / _median([r['bare_wall'] * r['sim_s'] for r in rows]):>9.2f}"
+            f"{2.0 / _median([r['trial_wall'] * r['sim_s'] for r in rows]):>9.2f}",
             flush=True,
         )
     print(f"worst family: trial / bare {worst:.2f}x in CPU (goal: at most 1.5x)")
+    print(
+        "trials per s on two cores over these families:"
+        f" {2.0 * len(bare_trials) / sum(bare_trials):.2f} with nothing but the physics (the"
+        " ceiling of `geograsp evaluate`),"
+        f" {2.0 * len(whole_trials) / sum(whole_trials):.2f} whole trials (in process, without"
+        " the campaign's own work)"
+    )
     if args.no_graph:
         return 0
     scenario = load_scenario(DEFAULT_SCENARIO)
