@@ -6,6 +6,7 @@ geograsp_controller:
     diagnostics_rate: 10.0        # Hz
     status_rate: 2.0              # Hz (plus one message per transition)
     home_speed_fraction: 0.3
+    home_acceleration_fraction: 1.0   # of each joint's acceleration limit, for home moves (jerk-limited: Ruckig)
     quintic_max_tangential_swing: 0.005   # m; the quintic takes the cubic's tangential rows beyond it (0: thesis quintic)
     steady_jerk_sigma: 2.0        # m/s^3; the steady Kalman filter, reported while its model fits (jerk_sigma: the fast one, 5)
     cubic_speed_fraction: 1.5     # the cubic starts on predicted paths needing up to this fraction of the joint speed limits

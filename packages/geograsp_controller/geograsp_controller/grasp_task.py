@@ -134,7 +134,13 @@ class TaskConfig:
         1.0,
         read_only=False,
     )
-    home_tolerance: float = 2e-3  # rad
+    home_acceleration_fraction: float = parameter(
+        1.0,
+        "Joint acceleration of home moves, as a fraction of each joint's limit (reached in 50 ms)",
+        "",
+        0.01,
+        1.0,
+    )
     min_approach_s: float = 0.05  # m: start the grasp only with the object at least this far away
     min_start_speed: float = 0.2  # dimensionless approach speed -s' t_c / s needed to start
     min_approach_speed: float = (

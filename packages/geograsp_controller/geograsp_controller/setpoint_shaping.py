@@ -9,7 +9,10 @@ them the three ways the task asks for:
   ``singularity_stop_sigma``, where it halts), and never as a jump: a solution farther than one
   period at the limits is approached at them, for at most ``max_catch_up`` s. A target beyond the
   arm's reach waits at its edge.
-- :meth:`~JointSetpoint.move_towards`: a joint-space move at ``home_speed_fraction`` of the limits.
+- :meth:`~JointSetpoint.move_towards`: a joint-space move, jerk-limited (Ruckig's online trajectory
+  from the setpoint's own q, q', q''), at ``home_speed_fraction`` of the speed limits and
+  ``home_acceleration_fraction`` of the acceleration limits; a move that starts from a moving
+  setpoint (the carry after a grasp, the way home after a given-up one) first slows within them.
 - :meth:`~JointSetpoint.brake`: a stop within the acceleration limits, inside the joint limits.
 
 Pure: no rclpy. ``config`` is the task's :class:`~.grasp_task.TaskConfig` (any object with the
@@ -21,11 +24,13 @@ from __future__ import annotations
 from typing import Protocol
 
 import numpy as np
+from ruckig import InputParameter, OutputParameter, Result, Ruckig
 
 from geograsp_core.arm_model import ArmModel
 from geograsp_core.kinematics import KinematicsError, ik_nearest, jacobian, joint_rates_along
 
 REACH_EDGE_MARGIN = 0.003  # m: a target beyond the reach waits this far inside it
+JOINT_MOVE_JERK_TIME = 0.05  # s: a joint-space move ramps its acceleration to the limit this fast
 
 
 class ShapingConfig(Protocol):
@@ -34,7 +39,7 @@ class ShapingConfig(Protocol):
     singularity_slow_sigma: float  # below it the speed limits shrink ...
     singularity_stop_sigma: float  # ... to 0 here, where tracking halts
     home_speed_fraction: float  # of the joint speed limits, for joint-space moves
-    home_tolerance: float  # rad: a joint-space move is there within this
+    home_acceleration_fraction: float  # of the joint acceleration limits, for joint-space moves
 
 
 class JointSetpoint:
@@ -49,15 +54,61 @@ class JointSetpoint:
         self.dt = period  # s since the previous cycle
         self.jump_time = 0.0  # s the setpoint has been catching up with an IK solution
         self.reason = ""  # why the last track() failed
+        self._new_move_generator()
+
+    def _new_move_generator(self) -> None:
+        """Make the joint-space moves' trajectory generator (Ruckig's, one per setpoint)."""
+        n = len(self.arm.joint_names)
+        self._move = Ruckig(n, self.dt)
+        self._move_input, self._move_output = InputParameter(n), OutputParameter(n)
+
+    def __getstate__(self) -> dict:
+        """Copy or pickle the setpoint without Ruckig's generator (made anew: it keeps no plan)."""
+        state = self.__dict__.copy()
+        for key in ("_move", "_move_input", "_move_output"):
+            state.pop(key)
+        return state
+
+    def __setstate__(self, state: dict) -> None:
+        self.__dict__.update(state)
+        self._new_move_generator()
 
     def move_towards(self, target: np.ndarray) -> bool:
-        """Take one rate-limited joint-space step toward ``target`` (rad); True when there."""
-        limit = self.arm.max_velocity * self.config.home_speed_fraction * self.dt
-        step = np.clip(target - self.q, -limit, limit)
-        self.q = self.q + step
-        self.qd = step / self.dt
-        self.qdd = np.zeros_like(self.q)
-        return bool(np.max(np.abs(target - self.q)) < self.config.home_tolerance)
+        """Take one cycle of a jerk-limited joint-space move to rest at ``target`` (rad).
+
+        Ruckig's time-optimal trajectory from the setpoint's q, q', q'' (so a moving setpoint
+        slows within the limits before it turns, never as a velocity jump), within
+        ``home_speed_fraction`` of the speed limits, ``home_acceleration_fraction`` of the
+        acceleration limits and the jerk that reaches that acceleration in
+        ``JOINT_MOVE_JERK_TIME``. Returns True once at rest at ``target``. A state Ruckig refuses
+        (non-finite) brakes instead.
+        """
+        target = np.asarray(target, dtype=float)
+        if not (np.any(self.qd) or np.any(self.qdd)) and np.array_equal(self.q, target):
+            return True  # at rest there: hold
+        inp, out = self._move_input, self._move_output
+        self._move.delta_time = self.dt  # this cycle's step (longer after late cycles)
+        acceleration = self.arm.max_acceleration * self.config.home_acceleration_fraction
+        inp.max_velocity = (self.arm.max_velocity * self.config.home_speed_fraction).tolist()
+        inp.max_acceleration = acceleration.tolist()
+        inp.max_jerk = (acceleration / JOINT_MOVE_JERK_TIME).tolist()
+        inp.current_position = self.q.tolist()
+        inp.current_velocity = self.qd.tolist()
+        inp.current_acceleration = self.qdd.tolist()
+        inp.target_position = target.tolist()
+        inp.target_velocity = [0.0] * len(target)
+        inp.target_acceleration = [0.0] * len(target)
+        result = self._move.update(inp, out)
+        if result == Result.Finished:
+            self.q, self.qd, self.qdd = target.copy(), np.zeros_like(target), np.zeros_like(target)
+            return True
+        if result != Result.Working:
+            self.brake()
+            return False
+        self.q = np.array(out.new_position)
+        self.qd = np.array(out.new_velocity)
+        self.qdd = np.array(out.new_acceleration)
+        return False
 
     def brake(self) -> None:
         """Take one step of a joint-space stop within the acceleration and joint limits.

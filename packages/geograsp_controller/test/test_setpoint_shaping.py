@@ -66,7 +66,7 @@ def test_braking_stays_within_the_acceleration_and_joint_limits_and_stops():
     a_max * dt / 2 where the joint has room to stop so; 0.1 rad from its upper limit, where half
     the acceleration would run it into the limit, by at most a_max * dt, and it stops at or
     before the limit instead of being cut off there; always within the joint limits, ending at
-    rest. A joint-space move to home at ``home_speed_fraction`` arrives and says so.
+    rest.
     """
     setpoint = _setpoint()
     setpoint.q = 0.5 * (ARM.lower + ARM.upper)
@@ -77,5 +77,41 @@ def test_braking_stays_within_the_acceleration_and_joint_limits_and_stops():
     setpoint.q = ARM.upper - 0.1
     setpoint.qd = ARM.max_velocity.copy()
     assert np.all(_brake_to_rest(setpoint) <= ARM.max_acceleration * PERIOD + 1e-12)
-    arrived = [setpoint.move_towards(ARM.home) for _ in range(5000)]
-    assert arrived[-1] and np.allclose(setpoint.q, ARM.home, atol=setpoint.config.home_tolerance)
+
+
+def test_a_joint_space_move_accelerates_within_its_limits_from_rest_and_from_motion():
+    """A joint-space move changes velocity within its limits, from rest and from motion.
+
+    Pass: a move home from the middle of the joint ranges, once from rest and once from a setpoint
+    moving at its speed limits away from home (a carry that starts mid-grasp), changes each
+    joint's velocity by at most ``home_acceleration_fraction`` of its acceleration limit times the
+    period per cycle (no jump at the start, none on arrival), keeps within the joint limits, runs
+    at most ``home_speed_fraction`` of the speed limits once it has slowed to them, and arrives at
+    rest at home, saying so; a moved ``home_speed_fraction`` takes effect.
+    """
+    config = TaskConfig()
+    accel = ARM.max_acceleration * config.home_acceleration_fraction
+    speed = ARM.max_velocity * config.home_speed_fraction
+    middle = 0.5 * (ARM.lower + ARM.upper)
+    for start_velocity in (np.zeros(7), np.sign(middle - ARM.home) * ARM.max_velocity):
+        setpoint = _setpoint()
+        setpoint.q, setpoint.qd = middle.copy(), start_velocity.copy()
+        peak_after_slowing, slowed, arrived = 0.0, False, False
+        for _ in range(5000):
+            before = setpoint.qd.copy()
+            arrived = setpoint.move_towards(ARM.home)
+            assert np.all(np.abs(setpoint.qd - before) <= accel * PERIOD * (1 + 1e-6) + 1e-9)
+            assert np.all(setpoint.q <= ARM.upper) and np.all(setpoint.q >= ARM.lower)
+            slowed = slowed or bool(np.all(np.abs(setpoint.qd) <= speed + 1e-9))
+            if slowed:
+                peak_after_slowing = max(peak_after_slowing, np.max(np.abs(setpoint.qd) / speed))
+            if arrived:
+                break
+        assert arrived and np.array_equal(setpoint.q, ARM.home)
+        assert not np.any(setpoint.qd) and peak_after_slowing <= 1.0 + 1e-6
+        assert setpoint.move_towards(ARM.home)  # at rest there: it holds
+    slow = _setpoint(home_speed_fraction=0.1)
+    slow.q = middle.copy()
+    for _ in range(400):
+        slow.move_towards(ARM.home)
+    assert np.max(np.abs(slow.qd) / ARM.max_velocity) <= 0.1 + 1e-6
