@@ -48,6 +48,7 @@ from geograsp_core.config_fields import parameter
 from geograsp_core.kinematics import KinematicsError, fk, ik_nearest, jacobian
 from geograsp_core.surfaces import RESTING, Approach, GraspSurface, SurfaceState
 
+from .body_frame import BodyFrame, BodyState, contact_time
 from .catch_controller import QUINTIC_MAX_TANGENTIAL_SWING, make_controller
 from .geometric import (
     GeometricController,
@@ -109,18 +110,6 @@ def _axis_angle(axis: np.ndarray, angle: float) -> np.ndarray:
     x, y, z = axis
     K = np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])
     return np.eye(3) + math.sin(angle) * K + (1.0 - math.cos(angle)) * (K @ K)
-
-
-def _contact_time(s: float, sd: float, sdd: float) -> float | None:
-    """Time to reach the surface, or None when the object moves away.
-
-    Time to reach the surface at constant acceleration, or, for an object decelerating short of it
-    (a hand slowing as it brings the object in), at its current speed; None when it moves away.
-    """
-    t_c = time_to_contact(s, sd, sdd)
-    if t_c is None and sd < 0:
-        t_c = -s / sd
-    return t_c
 
 
 @dataclass(frozen=True)
@@ -329,21 +318,6 @@ class ContactReport:
     angular_velocity_error: float = math.nan  # rad/s, |omega_hand - omega_grasp frame|
 
 
-@dataclass(frozen=True)
-class BodyState:
-    """The object as the task sees it in one cycle.
-
-    ``centre``: the estimate of the object's centre; ``grasp``: the point the hand must meet (the
-    centre, or the grasp frame's origin on a turning body); ``frame``: the grasp frame's
-    orientation state, None without a grasp frame.
-    """
-
-    centre: KinematicState
-    grasp: KinematicState
-    frame: OrientationState | None = None
-    rotation: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None  # the body's R, w, alpha
-
-
 @dataclass
 class GraspTask:
     arm: ArmModel
@@ -385,9 +359,10 @@ class GraspTask:
         self._rotation_axis = np.array([0.0, 0.0, 1.0])
         self._rotation_angle = 0.0
         self._matching: RotationVectorMatching | None = None  # with a grasp frame, from t0
-        # the symmetric copy of the grasp frame this grasp aims for: grasp frame @ this, from t0
-        self._frame_turn = np.eye(3)
-        self._rotation_source = None  # the rotation filter of this cycle (with a grasp frame)
+        # the grasped body's grasp point and frame from the estimates
+        self.body_frame = BodyFrame(
+            self.grasp_frame, self.grasp_symmetry, self.surface, self.config
+        )
         self.t_start: float | None = None
         self.gains = None
         self.controller_switches: list[tuple[float, str]] = []  # (time, why) mid-grasp fallbacks
@@ -499,102 +474,6 @@ class GraspTask:
             self.approach.start_state(self.surface, hand, fraction)
             for fraction in self.approach.slowdowns
         ]
-
-    def _body(self, now: float, estimator, smooth_velocity: bool = False) -> BodyState:
-        """Return the object at ``now``: its centre, the point to meet, the grasp frame."""
-        centre, _ = estimator.state_at(now, smooth_velocity=smooth_velocity)
-        source = self._rotation_source
-        if self.grasp_frame is None or source is None or not source.initialized:
-            return BodyState(centre, centre)
-        R, w, a = source.state_at(now)
-        if source.angular_acceleration_sigma > self.config.max_angular_acceleration_sigma:
-            a = np.zeros(3)  # not known yet: predict at a constant angular velocity
-        return self._rigid(centre, (R, w, a))
-
-    def _rigid(self, centre: KinematicState, rotation) -> BodyState:
-        """Return the grasp frame's point and orientation state of a body (centre, (R, w, a))."""
-        R, w, a = rotation
-        r = R @ self.grasp_frame[:3, 3]
-        wr = np.cross(w, r)
-        grasp = KinematicState(
-            centre.position + r,
-            centre.velocity + wr,
-            centre.acceleration + np.cross(a, r) + np.cross(w, wr),
-        )
-        return BodyState(
-            centre,
-            grasp,
-            OrientationState(R @ self.grasp_frame[:3, :3] @ self._frame_turn, w, a),
-            rotation,
-        )
-
-    def _predicted(self, body: BodyState, tau: float, acceleration: np.ndarray) -> BodyState:
-        """Return the body ``tau`` s ahead: constant (linear and angular) acceleration."""
-        c = body.centre
-        centre = KinematicState(
-            c.position + c.velocity * tau + 0.5 * acceleration * tau * tau,
-            c.velocity + acceleration * tau,
-            acceleration,
-        )
-        if body.rotation is None:
-            return BodyState(centre, centre)
-        R, w, a = body.rotation
-        turned = rotations.exp(w * tau + 0.5 * a * tau * tau) @ R
-        return self._rigid(centre, (turned, w + a * tau, a))
-
-    def _nearest_copy(
-        self, body: BodyState, acceleration_known: bool = True, surface: SurfaceState = RESTING
-    ) -> BodyState:
-        """Aim for the grasp frame's symmetric copy the hand reaches with the least wrist travel.
-
-        Sets the copy for this grasp and returns ``body`` with it. The copy whose rotation at the
-        predicted contact (constant angular acceleration, T s ahead) is nearest the hand's rotation
-        now turned by half the body's turn over T (Exp(omega T / 2) R_hand): the hand then turns
-        one way, from rest up to the body's rate, over about half the body's turn; aiming at its
-        rotation now would make it turn with the body first and back again to meet it, twice the
-        travel (a bar spinning at 2 rad/s runs the wrist into its limit). T assumes a constant
-        object velocity when the acceleration is not known well (``acceleration_known``), and the
-        surface moving on from ``surface``.
-        """
-        self._frame_turn = np.eye(3)
-        if self.grasp_symmetry == 1:
-            return body
-        obj = body.grasp
-        acceleration = body.centre.acceleration if acceleration_known else np.zeros(3)
-        s, sd, sdd = self.surface.approach(
-            obj.position, obj.velocity, obj.acceleration if acceleration_known else acceleration,
-            surface,
-        )
-        t_c = _contact_time(s, sd, sdd) or 0.0
-        ahead = self._predicted(body, t_c, acceleration).frame.rotation
-        _, w, a = body.rotation
-        aim = rotations.exp(0.5 * (w * t_c + 0.5 * a * t_c * t_c)) @ self._hand_rotation
-        nearest = rotations.nearest_symmetric(ahead, aim, self.grasp_symmetry)
-        self._frame_turn = ahead.T @ nearest
-        return self._rigid(body.centre, body.rotation)
-
-    def _rotation_known(self) -> bool:
-        """Return whether a grasp frame's rotation is known well enough to start (or no frame)."""
-        if self.grasp_frame is None:
-            return True
-        source = self._rotation_source
-        return (
-            source is not None
-            and source.initialized
-            and source.angular_velocity_sigma <= self.config.max_angular_velocity_sigma
-        )
-
-    def _orientation_missing(self, now: float) -> str | None:
-        """Return why a grasp frame's orientation is not known at ``now`` (None when it is)."""
-        if self.grasp_frame is None:
-            return None
-        source = self._rotation_source
-        if source is None or not source.initialized:
-            return "the object's orientation is not seen (its markers do not fix it)"
-        age = now - source.time
-        if age > self.config.lost_timeout:
-            return f"no orientation of the object for {age * 1e3:.0f} ms"
-        return None
 
     def _desired_orientation(self, body: BodyState, s: float, sd: float, sdd: float):
         """Return the hand's orientation state along the map, or None without a grasp frame."""
@@ -730,7 +609,7 @@ class GraspTask:
         rotation filter (:class:`~geograsp_controller.rotation_filter.RotationFilter`) that
         tracks a body with a grasp frame; without its orientation such a body is not tracked.
         """
-        self._rotation_source = rotation
+        self.body_frame.rotation_source = rotation
         if q is None:
             return None
         self._begin_cycle(now, q, overrun)
@@ -811,7 +690,7 @@ class GraspTask:
             tracker_lost or f"no valid OPTOTRAK sample for {self.config.lost_timeout * 1e3:.0f} ms"
         )
         if fresh and self.state not in (CLOSING_HAND, CARRY_HOME):
-            missing = self._orientation_missing(now)
+            missing = self.body_frame.orientation_missing(now)
             if missing:
                 fresh, lost_reason = False, missing
         restarts = getattr(estimator, "reinitialized", 0)
@@ -835,8 +714,8 @@ class GraspTask:
         if tracker_lost is not None:
             self._lost_at_home = True
             self._go(TARGET_LOST, tracker_lost, now)
-        elif fresh and estimator.ready() and self._rotation_known():
-            body = self._body(now, estimator)
+        elif fresh and estimator.ready() and self.body_frame.rotation_known():
+            body = self.body_frame.at(now, estimator)
             if self._approaching(body.grasp, estimator.reported_velocity_sigma()):
                 self._start_grasp(now, q, qd, body, estimator)
 
@@ -846,10 +725,10 @@ class GraspTask:
         if not (
             self._valid_streak >= self.config.reacquire_samples
             and estimator.ready()
-            and self._rotation_known()
+            and self.body_frame.rotation_known()
         ):
             return
-        body = self._body(now, estimator)
+        body = self.body_frame.at(now, estimator)
         if self._approaching(body.grasp, estimator.reported_velocity_sigma()):
             self._start_grasp(now, q, qd, body, estimator)
         elif self._lost_at_home:
@@ -880,7 +759,7 @@ class GraspTask:
         fresh = newest is not None and newest[0] >= self._carry_arrived
         if not fresh and now - self._carry_arrived < self.config.lost_timeout:
             return
-        body = self._body(now, estimator)
+        body = self.body_frame.at(now, estimator)
         point = body.grasp.position
         if fresh:  # the sample's centre, with the body's grasp offset as the estimate turns it
             point = newest[1] + (body.grasp.position - body.centre.position)
@@ -912,7 +791,7 @@ class GraspTask:
         needed = max(self.config.min_approach_speed, 3.0 * velocity_sigma)
         if s <= self.config.min_approach_s or -sd < needed:
             return False  # too close, moving away, or still (estimate noise is not an approach)
-        t_c = _contact_time(s, sd, sdd)
+        t_c = contact_time(s, sd, sdd)
         return (
             t_c is not None
             and t_c <= self.config.max_time_to_contact
@@ -1020,7 +899,9 @@ class GraspTask:
         self._s0, self._sd0 = s0, sd0
         self._matching = None
         if body.frame is not None:
-            body = self._nearest_copy(body, known, surface)
+            body = self.body_frame.nearest_copy(
+                body, self._hand_rotation, known, surface
+            )
             self._matching = RotationVectorMatching(self.config.orientation_profile)
             hand_rate = self._hand_motion(self.q_cmd, self.qd_cmd)[1][3:]
             self._matching.initialize(
@@ -1104,15 +985,10 @@ class GraspTask:
         """
         if not isinstance(controller, GeometricController):
             return None
-        obj = body.grasp
-        acceleration = body.centre.acceleration if acceleration_known else np.zeros(3)
-        s, sd, sdd = self.surface.approach(
-            obj.position, obj.velocity, obj.acceleration if acceleration_known else acceleration,
-            surface,
-        )
+        acceleration, (s, sd, sdd) = self.body_frame.approach(body, acceleration_known, surface)
         t_c = time_to_contact(s, sd, sdd)
         if t_c is None:  # decelerating short of the surface: assume it keeps its speed
-            t_c, acceleration = _contact_time(s, sd, sdd), np.zeros(3)
+            t_c, acceleration = contact_time(s, sd, sdd), np.zeros(3)
         if t_c is None:
             return "no contact predicted"
         limits = PathLimits(
@@ -1141,7 +1017,7 @@ class GraspTask:
         """
 
         def pose(tau: float) -> np.ndarray:
-            ahead = self._predicted(body, tau, acceleration)
+            ahead = self.body_frame.predicted(body, tau, acceleration)
             future = ahead.grasp
             surface_ahead = surface.ahead(tau)
             s_future, sd_future, sdd_future = self.surface.approach(
@@ -1166,7 +1042,8 @@ class GraspTask:
             if self.state == TARGET_LOST and self.hand_closed:
                 self.result = FAILED
             return None
-        body = self._body(now, estimator, smooth_velocity=True)  # the velocity the hand must match
+        # the smooth velocity: the one the hand must match
+        body = self.body_frame.at(now, estimator, smooth_velocity=True)
         obj = body.grasp
         surface = self.surface_state(now)  # where the approach has moved the grasp surface
         s, sd, sdd = self.surface.approach(obj.position, obj.velocity, obj.acceleration, surface)
