@@ -20,6 +20,7 @@ import numpy as np
 
 from geograsp_core import rotations
 from geograsp_core.surfaces import RESTING, GraspSurface, SurfaceState
+from geograsp_core.transforms import cross3
 
 from .geometric import KinematicState, time_to_contact
 from .orientation import OrientationState
@@ -78,11 +79,11 @@ class BodyFrame:
         """Return the grasp frame's point and orientation state of a body (centre, (R, w, a))."""
         R, w, a = rotation
         r = R @ self.grasp_frame[:3, 3]
-        wr = np.cross(w, r)
+        wr = cross3(w, r)
         grasp = KinematicState(
             centre.position + r,
             centre.velocity + wr,
-            centre.acceleration + np.cross(a, r) + np.cross(w, wr),
+            centre.acceleration + cross3(a, r) + cross3(w, wr),
         )
         return BodyState(
             centre,

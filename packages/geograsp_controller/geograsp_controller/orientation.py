@@ -27,7 +27,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from geograsp_core import rotations
-from geograsp_core.transforms import matrix_to_rpy, rot_y, rot_z, rpy_to_matrix
+from geograsp_core.transforms import cross3, matrix_to_rpy, rot_y, rot_z, rpy_to_matrix
 
 from .geometric import InvalidInitialState, orientation_cubic, orientation_desired
 
@@ -148,7 +148,7 @@ class RotationVectorMatching:
             Rb @ rotations.exp(phi),
             grasp.angular_velocity + relative_rate,
             grasp.angular_acceleration
-            + np.cross(grasp.angular_velocity, relative_rate)
+            + cross3(grasp.angular_velocity, relative_rate)
             + Rb @ (J_d @ phi_d + J @ phi_dd),
         )
 
