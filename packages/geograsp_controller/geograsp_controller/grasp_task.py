@@ -57,7 +57,7 @@ from .geometric import (
     time_to_contact,
 )
 from .object_estimator import ObjectEstimator
-from .orientation import PROFILES, OrientationState, RotationVectorMatching
+from .orientation import PROFILES, HandTurn, OrientationState
 from .setpoint_shaping import JointSetpoint
 from .start_checks import PathLimits, PoseAhead, predicted_path_problem
 
@@ -103,13 +103,6 @@ CLOSING_HAND, CARRY_HOME, END, HOLD, TARGET_LOST, IK_FAILURE, OVERRUN_ABORT, EST
     TaskState
 )[5:]
 PENDING, SUCCESS, FAILED, ABORTED = tuple(TaskResult)
-
-
-def _axis_angle(axis: np.ndarray, angle: float) -> np.ndarray:
-    """Rotation matrix of ``angle`` (rad) about the unit ``axis`` (Rodrigues)."""
-    x, y, z = axis
-    K = np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])
-    return np.eye(3) + math.sin(angle) * K + (1.0 - math.cos(angle)) * (K @ K)
 
 
 @dataclass(frozen=True)
@@ -349,16 +342,10 @@ class GraspTask:
             maxlen=max(1, round(self.config.overrun_window / self.period))
         )
         self._overruns_in_window = 0
-        self._hand_rotation: np.ndarray | None = None
         self._desired = np.eye(4)
         self._last_target: KinematicState | None = None
         self._last_now: float | None = None
-        self._grasp_rotation: np.ndarray | None = None
-        self._s0: float | None = None  # the approach coordinate s (m) when the grasp started
-        self._sd0: float | None = None  # ... and its rate s' (m/s)
-        self._rotation_axis = np.array([0.0, 0.0, 1.0])
-        self._rotation_angle = 0.0
-        self._matching: RotationVectorMatching | None = None  # with a grasp frame, from t0
+        self.hand_turn = HandTurn(self.config)  # how the hand turns during the grasp
         # the grasped body's grasp point and frame from the estimates
         self.body_frame = BodyFrame(
             self.grasp_frame, self.grasp_symmetry, self.surface, self.config
@@ -475,31 +462,6 @@ class GraspTask:
             for fraction in self.approach.slowdowns
         ]
 
-    def _desired_orientation(self, body: BodyState, s: float, sd: float, sdd: float):
-        """Return the hand's orientation state along the map, or None without a grasp frame."""
-        if body.frame is None or self._matching is None:
-            return None
-        if s <= 0:
-            return body.frame  # at or past the surface: the hand turns with the grasp frame
-        return self._matching.desired(body.frame, s, sd, sdd)
-
-    def _hand_orientation(self, s: float) -> np.ndarray:
-        """Return the hand's rotation on the way in.
-
-        From its rotation at t0 to the grasp rotation (hand axis along the surface normal), blended
-        with weight 1 - u^3 about one fixed axis, u = (s - lead) / (s0 - lead) clipped to [0, 1]:
-        like the Euler-angle cubic (2.32), it reaches the grasp rotation with zero angular velocity
-        and acceleration, at s = lead (``orientation_lead``, at most s0 / 2) instead of s = 0, and
-        holds it for the last part of the approach.
-        """
-        if self._grasp_rotation is None or self._s0 is None:
-            return self._hand_rotation
-        lead = min(self.config.orientation_lead, 0.5 * self._s0)
-        u = min(max((s - lead) / (self._s0 - lead), 0.0), 1.0)
-        return self._hand_rotation @ _axis_angle(
-            self._rotation_axis, self._rotation_angle * (1.0 - u**3)
-        )
-
     def _track(
         self,
         target: KinematicState,
@@ -515,7 +477,7 @@ class GraspTask:
         T[:3, :3] = (
             orientation.rotation
             if orientation is not None
-            else self._hand_orientation(s if s is not None else 0.0)
+            else self.hand_turn.rotation(s if s is not None else 0.0)
         )
         T[:3, 3] = target.position
         self._desired = T
@@ -894,36 +856,15 @@ class GraspTask:
         axis onto the surface normal. Also keeps the start's approach coordinate s0.
         """
         obj = body.grasp
-        self._hand_rotation = self._grasp_point(self.q_cmd)[:3, :3].copy()
+        hand = self._grasp_point(self.q_cmd)[:3, :3].copy()
         s0, sd0, _ = self.surface.approach(obj.position, obj.velocity, obj.acceleration, surface)
-        self._s0, self._sd0 = s0, sd0
-        self._matching = None
+        hand_rate = None
         if body.frame is not None:
-            body = self.body_frame.nearest_copy(
-                body, self._hand_rotation, known, surface
-            )
-            self._matching = RotationVectorMatching(self.config.orientation_profile)
+            body = self.body_frame.nearest_copy(body, hand, known, surface)
             hand_rate = self._hand_motion(self.q_cmd, self.qd_cmd)[1][3:]
-            self._matching.initialize(
-                body.frame.rotation,
-                self._hand_rotation,
-                self._s0,
-                min(self.config.frame_orientation_lead, 0.5 * self._s0),
-                start_rates=(body.frame.angular_velocity, hand_rate, sd0),
-            )
-        normal = self.surface.gradient(obj.position)
-        axis = np.cross(self._hand_rotation[:, 2], normal)
-        sin_a, cos_a = float(np.linalg.norm(axis)), float(self._hand_rotation[:, 2] @ normal)
-        if sin_a > 1e-9:
-            # rotation (in the hand frame) that turns the hand axis onto the surface normal, least
-            # rotation
-            self._rotation_axis = self._hand_rotation.T @ (axis / sin_a)
-            self._rotation_angle = math.atan2(sin_a, cos_a)
-            self._grasp_rotation = self._hand_rotation @ _axis_angle(
-                self._rotation_axis, self._rotation_angle
-            )
-        else:
-            self._grasp_rotation = None
+        self.hand_turn.start(
+            hand, s0, sd0, self.surface.gradient(obj.position), body.frame, hand_rate
+        )
         return body
 
     def _start_note(
@@ -934,7 +875,7 @@ class GraspTask:
         Why not the configured controller (``mine``: its refusals), the quintic's method, the
         approach speed and distance, the surface's speed and the hand's turn.
         """
-        s0, sd0 = self._s0, self._sd0
+        s0, sd0 = self.hand_turn.s0, self.hand_turn.sd0
         note = (
             ""
             if name == self.config.controller
@@ -959,8 +900,8 @@ class GraspTask:
         note += f" (approach {-sd0:.2f} m/s{sigma}, {1000 * s0:.0f} mm from the surface"
         if self.approach is not None:
             note += f"; the surface moves at {surface.rate:.2f} m/s"
-        if self._matching is not None:
-            turn = math.degrees(float(np.linalg.norm(self._matching.phi0)))
+        turn = self.hand_turn.frame_turn_degrees()
+        if turn is not None:
             note += f"; the hand turns {turn:.0f} deg onto the grasp frame"
         note += ")"
         return note
@@ -1024,9 +965,9 @@ class GraspTask:
                 future.position, future.velocity, future.acceleration, surface_ahead
             )
             T = np.eye(4)
-            turn = self._desired_orientation(ahead, max(s_future, 0.0), sd_future, sdd_future)
+            turn = self.hand_turn.desired(ahead.frame, max(s_future, 0.0), sd_future, sdd_future)
             T[:3, :3] = (
-                turn.rotation if turn is not None else self._hand_orientation(max(s_future, 0.0))
+                turn.rotation if turn is not None else self.hand_turn.rotation(max(s_future, 0.0))
             )
             T[:3, 3] = controller.desired(future, None, surface_ahead).position
             return T
@@ -1073,7 +1014,7 @@ class GraspTask:
             self._last_target = target
         else:
             target = obj  # at or past the surface: the hand moves with the object
-        orientation = self._desired_orientation(body, s, sd, sdd)
+        orientation = self.hand_turn.desired(body.frame, s, sd, sdd)
         tracked = self._track(target, s, orientation)
         if (
             s > 0

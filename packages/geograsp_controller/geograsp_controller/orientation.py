@@ -17,11 +17,15 @@ velocity and angular acceleration are the object's grasp frame's:
   velocity; the cubic instead jumps the hand to the frame's rate plus 3 |phi0| |s'| / s0 at t0 (a
   hand at rest, to meet a bar spinning at 2 rad/s: 2 rad/s at once).
 
+A ball has no frame to meet: :class:`HandTurn` turns the hand's axis onto the surface normal on
+the way in, and holds a body's :class:`RotationVectorMatching` for one grasp.
+
 Angular velocities and accelerations are in the fixed (base) frame; units rad, rad/s, rad/s^2.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -151,6 +155,105 @@ class RotationVectorMatching:
             + cross3(grasp.angular_velocity, relative_rate)
             + Rb @ (J_d @ phi_d + J @ phi_dd),
         )
+
+
+def axis_angle(axis: np.ndarray, angle: float) -> np.ndarray:
+    """Rotation matrix of ``angle`` (rad) about the unit ``axis`` (Rodrigues)."""
+    x, y, z = axis
+    K = np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])
+    return np.eye(3) + math.sin(angle) * K + (1.0 - math.cos(angle)) * (K @ K)
+
+
+class HandTurn:
+    """How the hand turns during one grasp, set up at its start (t0).
+
+    A body with a grasp frame: the rotation-vector map (:class:`RotationVectorMatching`, the
+    ``orientation_profile``) from the hand's rotation at t0 onto the frame, which it meets at
+    ``frame_orientation_lead`` before contact. A ball: the least rotation that turns the hand's
+    axis (its z) onto the surface normal, reached at ``orientation_lead`` (:meth:`rotation`).
+    ``config``: the task's :class:`~.grasp_task.TaskConfig`.
+    """
+
+    def __init__(self, config) -> None:
+        self.config = config
+        self.hand_rotation: np.ndarray | None = None  # the hand's rotation at t0 (base frame)
+        self.s0: float | None = None  # m: the approach coordinate s at t0
+        self.sd0: float | None = None  # m/s: ... and its rate s'
+        self.matching: RotationVectorMatching | None = None  # with a grasp frame
+        self._axis = np.array([0.0, 0.0, 1.0])  # the ball's turn: axis in the hand frame ...
+        self._angle = 0.0  # ... and angle (rad)
+        self._grasp_rotation: np.ndarray | None = None  # the hand's rotation once turned
+
+    def start(
+        self,
+        hand_rotation: np.ndarray,
+        s0: float,
+        sd0: float,
+        normal: np.ndarray,
+        frame: OrientationState | None = None,
+        hand_rate: np.ndarray | None = None,
+    ) -> None:
+        """Set up the turn of a grasp starting with the hand at ``hand_rotation``.
+
+        ``s0``, ``sd0``: the approach coordinate and rate at t0 (m, m/s); ``normal``: the surface's
+        unit normal at the object; ``frame``: the grasp frame to meet (None: a ball) and
+        ``hand_rate``: the hand's angular velocity at t0 (rad/s).
+        """
+        self.hand_rotation, self.s0, self.sd0 = hand_rotation, s0, sd0
+        self.matching = None
+        if frame is not None:
+            self.matching = RotationVectorMatching(self.config.orientation_profile)
+            self.matching.initialize(
+                frame.rotation,
+                hand_rotation,
+                s0,
+                min(self.config.frame_orientation_lead, 0.5 * s0),
+                start_rates=(frame.angular_velocity, hand_rate, sd0),
+            )
+        axis = np.cross(hand_rotation[:, 2], normal)
+        sin_a, cos_a = float(np.linalg.norm(axis)), float(hand_rotation[:, 2] @ normal)
+        if sin_a > 1e-9:
+            # rotation (in the hand frame) that turns the hand axis onto the surface normal, least
+            # rotation
+            self._axis = hand_rotation.T @ (axis / sin_a)
+            self._angle = math.atan2(sin_a, cos_a)
+            self._grasp_rotation = hand_rotation @ axis_angle(self._axis, self._angle)
+        else:
+            self._grasp_rotation = None
+
+    def desired(
+        self, frame: OrientationState | None, s: float, sd: float, sdd: float
+    ) -> OrientationState | None:
+        """Return the hand's orientation state along the map at s, or None without a frame.
+
+        At or past the surface (s <= 0) the hand turns with the grasp ``frame``.
+        """
+        if frame is None or self.matching is None:
+            return None
+        if s <= 0:
+            return frame
+        return self.matching.desired(frame, s, sd, sdd)
+
+    def rotation(self, s: float) -> np.ndarray | None:
+        """Return the hand's rotation on the way in (a ball's turn), None before a start.
+
+        From its rotation at t0 to the grasp rotation (hand axis along the surface normal), blended
+        with weight 1 - u^3 about one fixed axis, u = (s - lead) / (s0 - lead) clipped to [0, 1]:
+        like the Euler-angle cubic (2.32), it reaches the grasp rotation with zero angular velocity
+        and acceleration, at s = lead (``orientation_lead``, at most s0 / 2) instead of s = 0, and
+        holds it for the last part of the approach.
+        """
+        if self._grasp_rotation is None or self.s0 is None:
+            return self.hand_rotation
+        lead = min(self.config.orientation_lead, 0.5 * self.s0)
+        u = min(max((s - lead) / (self.s0 - lead), 0.0), 1.0)
+        return self.hand_rotation @ axis_angle(self._axis, self._angle * (1.0 - u**3))
+
+    def frame_turn_degrees(self) -> float | None:
+        """Return how far (deg) the hand turns onto the grasp frame, None for a ball."""
+        if self.matching is None:
+            return None
+        return math.degrees(float(np.linalg.norm(self.matching.phi0)))
 
 
 def gimbal_lock_paths(dt: float = 1e-3) -> dict:

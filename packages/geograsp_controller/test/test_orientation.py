@@ -8,7 +8,9 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from scipy.spatial.transform import Rotation
 
+from geograsp_controller.grasp_task import TaskConfig
 from geograsp_controller.orientation import (
+    HandTurn,
     OrientationState,
     RotationVectorMatching,
     gimbal_lock_paths,
@@ -124,3 +126,29 @@ def test_the_quartic_starts_a_resting_hand_from_rest_where_the_cubic_jumps():
     assert np.linalg.norm(quartic[1]) < 0.5
     assert np.linalg.norm(cubic[0]) > 1.0
     assert np.allclose(quartic[2], spin) and np.allclose(cubic[2], spin)
+
+
+def test_a_balls_hand_turn_reaches_the_normal_at_the_lead_and_holds_it():
+    """A ball's hand turn reaches the surface normal at the lead, smoothly, and holds it.
+
+    Pass: before a start the turn gives no rotation; after one from a hand tilted 30 deg off a
+    vertical normal, the hand is at its start rotation at s0, its axis on the normal from s =
+    ``orientation_lead`` to contact, the rotation's rate along s falling to 0 at the lead (the
+    s^3 blend), and no frame turn is reported.
+    """
+    config = TaskConfig()
+    turn = HandTurn(config)
+    assert turn.rotation(0.1) is None
+    hand = exp(np.array([math.radians(30.0), 0.0, 0.0]))
+    normal = np.array([0.0, 0.0, 1.0])
+    s0, lead = 0.4, config.orientation_lead
+    turn.start(hand, s0, -0.5, normal)
+    assert np.allclose(turn.rotation(s0), hand)
+    for s in (lead, 0.5 * lead, 0.0):
+        assert np.allclose(turn.rotation(s)[:, 2], normal)
+    h = 1e-4
+    rate_near_lead = angle_between(turn.rotation(lead + h), turn.rotation(lead)) / h
+    mid = 0.5 * (s0 + lead)
+    rate_midway = angle_between(turn.rotation(mid + h), turn.rotation(mid)) / h
+    assert rate_near_lead < 1e-2 * rate_midway
+    assert turn.frame_turn_degrees() is None and turn.desired(None, 0.2, -0.5, 0.0) is None
