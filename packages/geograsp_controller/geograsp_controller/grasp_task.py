@@ -45,21 +45,21 @@ import numpy as np
 from geograsp_core import rotations
 from geograsp_core.arm_model import N_JOINTS, ArmModel
 from geograsp_core.config_fields import parameter
-from geograsp_core.kinematics import KinematicsError, fk, ik_nearest, jacobian
+from geograsp_core.kinematics import KinematicsError, ik_nearest
 from geograsp_core.surfaces import RESTING, Approach, GraspSurface, SurfaceState
 
-from .body_frame import BodyFrame, BodyState, contact_time
-from .catch_controller import QUINTIC_MAX_TANGENTIAL_SWING, make_controller
+from .body_frame import BodyFrame, BodyState
+from .catch_controller import QUINTIC_MAX_TANGENTIAL_SWING
 from .geometric import (
     GeometricController,
     GeometricControllerError,
     KinematicState,
     time_to_contact,
 )
+from .grasp_start import GraspStart, grasp_point_pose, grasp_point_state, grasp_point_twist
 from .object_estimator import ObjectEstimator
 from .orientation import PROFILES, HandTurn, OrientationState
 from .setpoint_shaping import JointSetpoint
-from .start_checks import PathLimits, PoseAhead, predicted_path_problem
 
 
 class TaskState(IntEnum):
@@ -326,6 +326,13 @@ class GraspTask:
     # the pose the task waits in and carries the object home to (rad; None: the arm's home)
     home: np.ndarray | None = None
 
+    def __setattr__(self, name: str, value) -> None:
+        """Set an attribute; a new ``config`` (a runtime parameter change) reaches every part."""
+        object.__setattr__(self, name, value)
+        if name == "config" and "starter" in self.__dict__:
+            for part in (self.setpoint, self.body_frame, self.hand_turn, self.starter):
+                part.config = value
+
     def __post_init__(self) -> None:
         self.state = SENSOR_INIT
         self.reason = "waiting for joint states"
@@ -349,6 +356,16 @@ class GraspTask:
         # the grasped body's grasp point and frame from the estimates
         self.body_frame = BodyFrame(
             self.grasp_frame, self.grasp_symmetry, self.surface, self.config
+        )
+        # when a grasp starts, and with which controller
+        self.starter = GraspStart(
+            self.arm,
+            self.surface,
+            self.config,
+            self.period,
+            self.approach,
+            self.body_frame,
+            self.hand_turn,
         )
         self.t_start: float | None = None
         self.gains = None
@@ -435,7 +452,7 @@ class GraspTask:
         return used + (" -> geometric-cubic" if self.switched_since_start else "")
 
     def _grasp_point(self, q) -> np.ndarray:
-        return fk(q, self.arm) @ self.arm.hand.grasp_point
+        return grasp_point_pose(self.arm, q)
 
     def surface_state(self, now: float) -> SurfaceState:
         """Return the grasp surface's state at ``now``: where the approach has moved it.
@@ -446,21 +463,6 @@ class GraspTask:
             return RESTING
         t0, state = self._surface_start
         return state.ahead(now - t0)
-
-    def _planned_surfaces(self) -> list[SurfaceState]:
-        """Return the surface's states a grasp starting now could start with, fastest first.
-
-        The approach at each of its speeds, from where it starts (through the hand's grasp point,
-        at its commanded joints, or where the specification puts the surface); without an
-        approach, the resting surface alone.
-        """
-        if self.approach is None:
-            return [RESTING]
-        hand = self._grasp_point(self.q_cmd)[:3, 3]
-        return [
-            self.approach.start_state(self.surface, hand, fraction)
-            for fraction in self.approach.slowdowns
-        ]
 
     def _track(
         self,
@@ -493,22 +495,16 @@ class GraspTask:
         self.reason = self.setpoint.reason
         return False
 
-    def _hand_motion(self, q, qd) -> tuple[np.ndarray, np.ndarray]:
-        """Return the grasp-point frame (4x4) and its twist (v m/s, w rad/s) at (q, qd): J q'."""
-        J = jacobian(q, self.arm.hand.grasp_point[:3, 3], model=self.arm)
-        return self._grasp_point(q), J @ qd
-
     def actual_grasp_point(self, q, qd) -> KinematicState:
         """Return the hand's grasp point at joints q (rad) and rates qd (rad/s), base frame.
 
         Position (m) and velocity (m/s, J(q) q'); the acceleration is not known from them (0).
         """
-        T, twist = self._hand_motion(q, qd)
-        return KinematicState(T[:3, 3], twist[:3], np.zeros(3))
+        return grasp_point_state(self.arm, q, qd)
 
     def _report_contact(self, now, q, qd, body: BodyState, acceleration_error: float) -> None:
         """Record the contact report: the hand (measured joints) against the object's estimate."""
-        T, twist = self._hand_motion(q, qd)
+        T, twist = grasp_point_pose(self.arm, q), grasp_point_twist(self.arm, q, qd)
         obj = body.grasp
         self.contact = ContactReport(
             now - self.t_start,
@@ -678,7 +674,8 @@ class GraspTask:
             self._go(TARGET_LOST, tracker_lost, now)
         elif fresh and estimator.ready() and self.body_frame.rotation_known():
             body = self.body_frame.at(now, estimator)
-            if self._approaching(body.grasp, estimator.reported_velocity_sigma()):
+            sigma = estimator.reported_velocity_sigma()
+            if self.starter.approaching(body.grasp, self.q_cmd, sigma):
                 self._start_grasp(now, q, qd, body, estimator)
 
     def _wait_while_lost(self, now, q, qd, estimator) -> None:
@@ -691,7 +688,7 @@ class GraspTask:
         ):
             return
         body = self.body_frame.at(now, estimator)
-        if self._approaching(body.grasp, estimator.reported_velocity_sigma()):
+        if self.starter.approaching(body.grasp, self.q_cmd, estimator.reported_velocity_sigma()):
             self._start_grasp(now, q, qd, body, estimator)
         elif self._lost_at_home:
             self._lost_at_home = False
@@ -735,244 +732,22 @@ class GraspTask:
             now,
         )
 
-    def _approaching(self, obj: KinematicState, velocity_sigma: float = 0.0) -> bool:
-        """Return whether the object is far enough, heading for the surface, and soon there.
-
-        -s' t_c / s >= min_start_speed (1 for an object coasting onto the surface; small near the
-        apex of a throw, where the quintic's gains would be large). The approach speed must also
-        exceed three times the reported velocity's sigma (m/s): a still object whose velocity is
-        not yet known well (a filter just started, or fed in bursts after a stall) is not coming.
-        With an approach, against the surface as a grasp starting now would move it (its fastest
-        speed): it heads for the object, which need not move at all, once the reported velocity's
-        sigma is at most ``approach_velocity_sigma``.
-        """
-        if self.approach is not None and velocity_sigma > self.config.approach_velocity_sigma:
-            return False  # the surface would come anyway: wait until the object's motion is known
-        surface = self._planned_surfaces()[0]
-        s, sd, sdd = self.surface.approach(obj.position, obj.velocity, obj.acceleration, surface)
-        needed = max(self.config.min_approach_speed, 3.0 * velocity_sigma)
-        if s <= self.config.min_approach_s or -sd < needed:
-            return False  # too close, moving away, or still (estimate noise is not an approach)
-        t_c = contact_time(s, sd, sdd)
-        return (
-            t_c is not None
-            and t_c <= self.config.max_time_to_contact
-            and -sd * t_c / s >= self.config.min_start_speed
-        )
-
     def _start_grasp(
         self, now, q, qd, body, estimator: ObjectEstimator | None = None
     ) -> None:
-        """Start the grasp if a controller's predicted hand path is feasible, else say why.
-
-        With an approach, at the fastest of its speeds that works (the surface's states of
-        :meth:`_planned_surfaces`).
-        """
+        """Start the grasp that :meth:`.GraspStart.plan` accepts, else say why none can."""
         if isinstance(body, KinematicState):
             body = BodyState(body, body)
-        known = (
-            estimator is None
-            or estimator.acceleration_known(self.config.max_acceleration_sigma)
-        )
-        problems: list[str] = []
-        planned = self._planned_surfaces()
-        for surface in planned:
-            before = len(problems)
-            if self._start_with(now, body, estimator, known, surface, problems):
-                return
-            if self.approach is not None:  # which speed each refusal was at
-                speed = f"at {surface.rate:.2f} m/s: "
-                problems[before:] = [speed + problem for problem in problems[before:]]
-        self.reason = "cannot start the grasp: " + "; ".join(problems)
-
-    def _start_with(
-        self,
-        now: float,
-        body: BodyState,
-        estimator: ObjectEstimator | None,
-        known: bool,
-        surface: SurfaceState,
-        problems: list[str],
-    ) -> bool:
-        """Start the grasp with the surface starting in state ``surface``; True if it started.
-
-        Appends why each controller it tried could not start to ``problems``.
-        """
-        obj = body.grasp
-        body = self._aim_hand(body, known, surface)
-        hand = self.actual_grasp_point(self.q_cmd, self.qd_cmd)
-        names = [self.config.controller]
-        if self.config.controller == "geometric-quintic":
-            names = ["geometric-quintic", "geometric-cubic"] if known else ["geometric-cubic"]
-        tried = len(problems)
-        for name in names:
-            controller = make_controller(
-                name, self.surface, self.period, self.config.quintic_max_tangential_swing
-            )
-            try:
-                result = controller.initialize(obj, hand, surface)
-            except GeometricControllerError as exc:
-                problems.append(f"{name}: {exc}")
-                continue
-            if getattr(result, "method", "") == "quintic-least-norm" and len(names) > 1:
-                # the object barely approaches yet (just released, or turning): the least-norm
-                # quintic cannot match the start and swings wide; the cubic starts cleanly
-                problems.append(
-                    f"{name}: the approach is too slow for the quintic (least-norm gains)"
-                )
-                continue
-            fallback_exists = name == "geometric-quintic" and len(names) > 1
-            fraction = (
-                self.config.quintic_speed_fraction
-                if fallback_exists
-                else self.config.cubic_speed_fraction
-            )
-            reach = self._predicted_reach_problem(
-                controller,
-                body,
-                speed_fraction=fraction,
-                surface=surface,
-                acceleration_known=known or self.approach is None,
-            )
-            if reach:
-                problems.append(f"{name}: {reach}")
-                continue
-            self.controller, self.gains = controller, result
-            self.started_with = name
-            self.started_method = getattr(result, "method", "")
-            self.switched_since_start = False
-            self._lost_at_home = False
-            self._surface_start = (now, surface) if self.approach is not None else None
-            note = self._start_note(name, result, problems[tried:], estimator, surface)
-            self._go(DYNAMIC_GRASP, f"object approaching: {name} started{note}", now)
-            return True
-        return False
-
-    def _aim_hand(self, body: BodyState, known: bool, surface: SurfaceState) -> BodyState:
-        """Set up how the hand turns during the grasp about to start; return the body to meet.
-
-        A body with a grasp frame: its symmetric copy nearest the hand, and the rotation-vector
-        map from the hand's rotation onto it. A ball: the least rotation that turns the hand's
-        axis onto the surface normal. Also keeps the start's approach coordinate s0.
-        """
-        obj = body.grasp
-        hand = self._grasp_point(self.q_cmd)[:3, :3].copy()
-        s0, sd0, _ = self.surface.approach(obj.position, obj.velocity, obj.acceleration, surface)
-        hand_rate = None
-        if body.frame is not None:
-            body = self.body_frame.nearest_copy(body, hand, known, surface)
-            hand_rate = self._hand_motion(self.q_cmd, self.qd_cmd)[1][3:]
-        self.hand_turn.start(
-            hand, s0, sd0, self.surface.gradient(obj.position), body.frame, hand_rate
-        )
-        return body
-
-    def _start_note(
-        self, name: str, result, mine: list[str], estimator, surface: SurfaceState
-    ) -> str:
-        """Return what the start's transition says after "``name`` started".
-
-        Why not the configured controller (``mine``: its refusals), the quintic's method, the
-        approach speed and distance, the surface's speed and the hand's turn.
-        """
-        s0, sd0 = self.hand_turn.s0, self.hand_turn.sd0
-        note = (
-            ""
-            if name == self.config.controller
-            else (
-                f" (instead of {self.config.controller}: "
-                + (
-                    "; ".join(mine)
-                    if mine
-                    else "the object's acceleration is not known well enough"
-                )
-                + ")"
-            )
-        )
-        if self.started_method == "quintic-tangential-cubic":
-            note += (
-                " (tangential rows cubic: the quintic's would swing"
-                f" {1000 * result.tangential_swing:.0f} mm off the straight path in)"
-            )
-        sigma = (
-            f", velocity sigma {estimator.reported_velocity_sigma():.3f}" if estimator else ""
-        )
-        note += f" (approach {-sd0:.2f} m/s{sigma}, {1000 * s0:.0f} mm from the surface"
-        if self.approach is not None:
-            note += f"; the surface moves at {surface.rate:.2f} m/s"
-        turn = self.hand_turn.frame_turn_degrees()
-        if turn is not None:
-            note += f"; the hand turns {turn:.0f} deg onto the grasp frame"
-        note += ")"
-        return note
-
-    def _predicted_reach_problem(
-        self,
-        controller,
-        body: BodyState,
-        samples: int = 20,
-        speed_fraction: float = 1.0,
-        coarse_samples: int = 5,
-        surface: SurfaceState = RESTING,
-        acceleration_known: bool = True,
-    ) -> str | None:
-        """Check the hand path along the object's predicted motion before committing.
-
-        Follow the constant-acceleration prediction of the object (constant velocity when its
-        acceleration is not known well: ``acceleration_known``) to the surface (moving on from
-        ``surface``), and check the controller's hand path there with
-        :func:`~.start_checks.predicted_path_problem` (reach, IK, joint speeds within
-        ``speed_fraction`` of the limits).
-        """
-        if not isinstance(controller, GeometricController):
-            return None
-        acceleration, (s, sd, sdd) = self.body_frame.approach(body, acceleration_known, surface)
-        t_c = time_to_contact(s, sd, sdd)
-        if t_c is None:  # decelerating short of the surface: assume it keeps its speed
-            t_c, acceleration = contact_time(s, sd, sdd), np.zeros(3)
-        if t_c is None:
-            return "no contact predicted"
-        limits = PathLimits(
-            self.config.reach_margin,
-            self.config.velocity_margin,
-            speed_fraction,
-            self.config.start_joint_limit_margin,
-        )
-        return predicted_path_problem(
-            self._pose_ahead(controller, body, acceleration, surface),
-            t_c,
-            self.q_cmd,
-            self.arm,
-            limits,
-            samples,
-            coarse_samples,
-        )
-
-    def _pose_ahead(
-        self, controller, body: BodyState, acceleration: np.ndarray, surface: SurfaceState
-    ) -> PoseAhead:
-        """Return tau -> the grasp-point pose the controller commands tau s ahead (4x4, base).
-
-        The object predicted at a constant ``acceleration``, the surface moving on from
-        ``surface``; the hand's rotation as the grasp would turn it there.
-        """
-
-        def pose(tau: float) -> np.ndarray:
-            ahead = self.body_frame.predicted(body, tau, acceleration)
-            future = ahead.grasp
-            surface_ahead = surface.ahead(tau)
-            s_future, sd_future, sdd_future = self.surface.approach(
-                future.position, future.velocity, future.acceleration, surface_ahead
-            )
-            T = np.eye(4)
-            turn = self.hand_turn.desired(ahead.frame, max(s_future, 0.0), sd_future, sdd_future)
-            T[:3, :3] = (
-                turn.rotation if turn is not None else self.hand_turn.rotation(max(s_future, 0.0))
-            )
-            T[:3, 3] = controller.desired(future, None, surface_ahead).position
-            return T
-
-        return pose
+        plan = self.starter.plan(body, estimator, self.q_cmd, self.qd_cmd)
+        if isinstance(plan, str):
+            self.reason = plan
+            return
+        self.controller, self.gains = plan.controller, plan.gains
+        self.started_with, self.started_method = plan.name, plan.method
+        self.switched_since_start = False
+        self._lost_at_home = False
+        self._surface_start = (now, plan.surface) if self.approach is not None else None
+        self._go(DYNAMIC_GRASP, f"object approaching: {plan.name} started{plan.note}", now)
 
     def _grasp_cycle(
         self, now, q, qd, estimator: ObjectEstimator, fresh: bool, lost_reason: str

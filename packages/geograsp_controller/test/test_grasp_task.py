@@ -316,19 +316,23 @@ def test_a_refused_start_costs_only_the_coarse_path_check(monkeypatch):
     0.4 s (the task stays at HOME with the reason), and each refusal costs at most the coarse
     pass's 5 IK solutions per candidate controller, not the fine pass's 20.
     """
-    import geograsp_controller.grasp_task as grasp_task_module
+    import geograsp_controller.start_checks as start_checks_module
+    from geograsp_controller.grasp_start import GraspStart
 
     task = _task()
     estimator = _ScriptedEstimator()
     checks, solves = [], []
-    original_check, original_ik = GraspTask._predicted_reach_problem, grasp_task_module.ik_nearest
+    original_check = GraspStart.predicted_reach_problem
+    original_ik = start_checks_module.ik_nearest
     monkeypatch.setattr(
-        GraspTask,
-        "_predicted_reach_problem",
+        GraspStart,
+        "predicted_reach_problem",
         lambda self, *a, **k: checks.append(1) or original_check(self, *a, **k),
     )
     monkeypatch.setattr(
-        grasp_task_module, "ik_nearest", lambda *a, **k: solves.append(1) or original_ik(*a, **k)
+        start_checks_module,
+        "ik_nearest",
+        lambda *a, **k: solves.append(1) or original_ik(*a, **k),
     )
     estimator.state = KinematicState(
         np.array([1.95, 0.05, 0.75]), np.zeros(3), np.zeros(3)
@@ -415,22 +419,22 @@ def test_the_coarse_path_pass_refuses_only_what_the_fine_pass_refuses(position, 
     decision with the coarse 5-point pass first is the one the 20-point pass alone makes: started
     with the same controller, or refused (the coarse pass only saves work).
     """
-    import geograsp_controller.grasp_task as grasp_task_module
+    from geograsp_controller.grasp_start import GraspStart
 
     obj = KinematicState(position, velocity, np.array([0.0, 0.0, az]))
     decisions = []
     for coarse in (5, 0):
         task = _task_at_home()
-        original = grasp_task_module.GraspTask._predicted_reach_problem
+        original = GraspStart.predicted_reach_problem
         try:
-            grasp_task_module.GraspTask._predicted_reach_problem = (
+            GraspStart.predicted_reach_problem = (
                 lambda self, *a, _c=coarse, _o=original, **k: _o(
                     self, *a, **{**k, "coarse_samples": _c}
                 )
             )
             task._start_grasp(1.0, task.q_cmd.copy(), task.qd_cmd.copy(), obj, None)
         finally:
-            grasp_task_module.GraspTask._predicted_reach_problem = original
+            GraspStart.predicted_reach_problem = original
         decisions.append((task.state, task.started_with if task.state != HOME else None))
     assert decisions[0] == decisions[1]
 
@@ -601,3 +605,24 @@ def test_every_catch_controller_plays_the_same_role():
         assert isinstance(controller, CatchController)
         controller.initialize(obj, hand)
         assert controller.desired(obj, 0.004).finite()
+
+
+def test_a_runtime_parameter_change_reaches_the_setpoint_and_the_start_checks():
+    """A runtime parameter change reaches the setpoint and the start checks.
+
+    Pass: after the task's config is replaced (as the node does on ``ros2 param set``) with
+    ``home_speed_fraction`` 0.05, the move home from a pose 0.5 rad off runs at most 5 % of each
+    joint's speed limit, and the task's parts (setpoint, body, hand turn, start checks) all hold
+    the new config.
+    """
+    task = _task()
+    start = ARM.home + 0.5 * np.sign(0.5 * (ARM.lower + ARM.upper) - ARM.home)
+    task.step(0.0, start, np.zeros(7), _ScriptedEstimator())
+    task.config = dataclasses.replace(task.config, home_speed_fraction=0.05)
+    peak = 0.0
+    for k in range(1, 200):
+        out = task.step(k * PERIOD, task.q_cmd.copy(), task.qd_cmd.copy(), _ScriptedEstimator())
+        peak = max(peak, float(np.max(np.abs(out.qd) / ARM.max_velocity)))
+    assert 0.0 < peak <= 0.05 + 1e-9
+    parts = (task.setpoint, task.body_frame, task.hand_turn, task.starter)
+    assert all(part.config is task.config for part in parts)
