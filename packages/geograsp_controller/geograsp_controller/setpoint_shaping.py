@@ -222,11 +222,20 @@ class JointSetpoint:
             )
             return False
         v_limit = self.arm.max_velocity * self.config.velocity_margin * speed
+        # a joint heading for its position limit goes no faster than it can stop in the room left
+        # after this cycle's step: v dt + v^2 / (2 a) <= room, with a 90 % of the acceleration
+        # limit (the brake's discrete steps), so that a brake from any setpoint stops inside
+        step = result.q - self.q
+        heading = np.where(qd != 0.0, qd, step)  # its velocity's way, else its step's
+        room = np.where(heading > 0, self.arm.upper - self.q, self.q - self.arm.lower)
+        room = np.maximum(room, 0.0)
+        a_dt = 0.9 * self.arm.max_acceleration * self.config.velocity_margin * self.dt
+        stoppable = np.sqrt(a_dt * a_dt + 2.0 * a_dt / self.dt * room) - a_dt
+        v_limit = np.maximum(np.minimum(v_limit, stoppable), 1e-9)
         scale = float(np.max(np.abs(qd) / v_limit))
         if scale > 1.0:
             qd = qd / scale
         step_limit = v_limit * self.dt
-        step = result.q - self.q
         if np.any(np.abs(step) > step_limit):
             # never command a jump: approach the solution at the velocity limits, and give up if
             # that lasts

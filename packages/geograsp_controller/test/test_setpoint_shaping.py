@@ -115,3 +115,38 @@ def test_a_joint_space_move_accelerates_within_its_limits_from_rest_and_from_mot
     for _ in range(400):
         slow.move_towards(ARM.home)
     assert np.max(np.abs(slow.qd) / ARM.max_velocity) <= 0.1 + 1e-6
+
+
+def test_a_joint_heading_for_its_limit_slows_so_that_a_brake_stops_inside_it():
+    """A joint heading for its limit slows so that a brake from any cycle stops inside it.
+
+    Pass: a pose whose IK solution puts the base joint 1 mrad inside its upper limit, 0.1 rad
+    away, the pose's velocity turning the arm about the base towards that limit at 2 rad/s: each
+    cycle the base joint runs no faster than it can stop in the room left (sqrt(2 a_max room));
+    a brake taken from any of those cycles stops it inside its limit without ever changing its
+    velocity by more than a_max * dt in one step.
+    """
+    import copy
+
+    setpoint = _setpoint()
+    q_target = ARM.home.copy()
+    q_target[0] = ARM.upper[0] - 1e-3
+    setpoint.q = q_target.copy()
+    setpoint.q[0] -= 0.1
+    T = fk(q_target, model=ARM) @ ARM.hand.grasp_point
+    towards_limit = np.cross([0.0, 0.0, 2.0], T[:3, 3])  # m/s: the base joint turning at 2 rad/s
+    a_max = ARM.max_acceleration[0] * setpoint.config.velocity_margin
+    moved = 0
+    for _ in range(150):
+        before = setpoint.q[0]
+        assert setpoint.track(T, towards_limit, np.zeros(3))
+        moved += setpoint.q[0] > before
+        room = ARM.upper[0] - before
+        assert abs(setpoint.qd[0]) <= np.sqrt(2.0 * a_max * room) + 1e-9
+        stopping = copy.deepcopy(setpoint)
+        for _ in range(200):
+            previous = stopping.qd[0]
+            stopping.brake()
+            assert abs(stopping.qd[0] - previous) <= ARM.max_acceleration[0] * PERIOD + 1e-9
+        assert stopping.qd[0] == 0.0 and stopping.q[0] <= ARM.upper[0]
+    assert moved > 10 and setpoint.q[0] > ARM.upper[0] - 0.01
