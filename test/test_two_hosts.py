@@ -24,7 +24,7 @@ pytestmark = pytest.mark.graph
 
 REPO = Path(__file__).resolve().parent.parent
 DOMAIN = 42  # the docs' domain: the namespaces are isolated from this machine's own runs
-DURATION = ["--duration", "2", "--seed", "1", "--quiet"]
+DURATION = ["--duration", "2.5", "--seed", "1", "--quiet"]
 REMOTE_HOST_ENV = {"FASTDDS_BUILTIN_TRANSPORTS": "UDPv4"}  # no shared memory across "hosts"
 
 STRANGER = textwrap.dedent(

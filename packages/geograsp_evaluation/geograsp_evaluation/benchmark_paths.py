@@ -42,23 +42,32 @@ def planar_walk(
     """Return a DGBench random walk around ``centre`` (its plane horizontal), at ``speed`` m/s.
 
     From the centre, each 50 mm line turns by 20-130 deg either way from the last (drawn until the
-    next point stays inside the square); the first heading is uniform.
+    next point stays inside the square); the first heading is uniform. A walk that runs head-on
+    into a corner, where no allowed turn stays inside, steps back a line and draws again.
     """
     centre = np.asarray(centre, dtype=float)
     points = [centre.copy()]
-    heading = rng.uniform(0.0, 2.0 * math.pi)
+    headings = [rng.uniform(0.0, 2.0 * math.pi)]  # the heading of the line that ends at each point
     lo, hi = (math.radians(d) for d in WALK_TURN_DEG)
-    for k in range(turns + 1):
+    backtracks = 0
+    while len(points) < turns + 2:
+        k = len(points) - 1
+        nxt = None
         for _attempt in range(1000):
             turn = 0.0 if k == 0 and _attempt == 0 else rng.uniform(lo, hi) * rng.choice((-1, 1))
-            candidate = heading + turn
+            candidate = headings[-1] + turn
             step = WALK_SEGMENT * np.array([math.cos(candidate), math.sin(candidate), 0.0])
-            nxt = points[-1] + step
-            if np.all(np.abs(nxt[:2] - centre[:2]) <= WALK_HALF_WIDTH):
+            if np.all(np.abs(points[-1][:2] + step[:2] - centre[:2]) <= WALK_HALF_WIDTH):
+                nxt = points[-1] + step
                 break
-        else:  # cannot happen in a 280 mm square with 50 mm lines; kept as a clear error
-            raise RuntimeError("planar_walk: no direction keeps the walk inside its square")
-        heading = candidate
+        if nxt is None:  # a dead end (a corner met head-on): step back a line and draw again
+            if len(points) == 1 or backtracks >= 1000:
+                raise RuntimeError("planar_walk: no direction keeps the walk inside its square")
+            points.pop()
+            headings.pop()
+            backtracks += 1
+            continue
+        headings.append(candidate)
         points.append(nxt)
     return {
         "kind": "waypoints",

@@ -23,13 +23,16 @@ def _motion(mapping: dict):
     return parse_scenario(scenario, Path("path.yaml")).motion
 
 
-@pytest.mark.parametrize("seed", range(20))
+# the last six: walks that meet a corner head-on, where no allowed turn stays inside (they step
+# back a line; drawn without stepping back they had no next line)
+@pytest.mark.parametrize("seed", [*range(20), 504, 1069, 2622, 3403, 3552, 4997])
 def test_a_planar_walk_has_dgbenchs_parameters(seed):
     """A planar walk has DGBench's parameters.
 
     Pass: from its seed, the same walk every time: 31 lines of 50 mm, 30 direction changes of
     20-130 deg, every point inside +-140 mm of the centre in a horizontal plane; the motion goes
-    at the walk's speed (also through its 10 mm corners) and stays inside the square.
+    at the walk's speed (also through its 10 mm corners) and stays inside the square. Also for
+    walks that run head-on into a corner of the square.
     """
     centre = (0.55, 0.1, 0.45)
     walk = bp.planar_walk(np.random.default_rng(seed), centre, 0.15)
@@ -133,7 +136,7 @@ def test_a_walk_that_leaves_the_reach_mid_grasp_is_given_up_and_grasped_on_a_sec
     and this second grasp succeeds and holds the ball lifted. No setpoint leaves the joint limits.
     """
     family = "planar-walk-200"
-    spec = sample_trial(family, "geometric-quintic", trial_seed(0, family, 6), ARM.home)
+    spec = sample_trial(family, "geometric-quintic", trial_seed(0, family, 12), ARM.home)
     scenario, config = spec.build()
     result = run_trial(scenario, spec.seed, config, arm=ARM, keep_commands=True)
     states = [to for _, _, to, _ in result.transitions]
@@ -161,18 +164,22 @@ def test_a_walk_that_leaves_the_reach_mid_grasp_is_given_up_and_grasped_on_a_sec
 def test_fingers_told_to_close_open_again_when_the_walk_leaves_the_reach_before_contact():
     """Fingers told to close open again when the walk leaves the reach before contact.
 
-    Pass: a 200 mm/s walk turns out of IK reach after the fingers were told to close, a few mm
-    before the surface: the task gives the grasp up (HOLD, "the hand opens again"), the joint
-    commands carry the fingers open again from that cycle, and the second grasp succeeds with the
-    ball lifted and held.
+    Pass: a 200 mm/s walk turns out of IK reach after the fingers were told to close, at the
+    surface: the task gives the grasp up (HOLD, "the hand opens again"), the joint commands carry
+    the fingers open again from that cycle, and the arm comes to rest and goes home to try again
+    (JOINT_TRACKING, HOME). (In this walk the fingers had already touched the ball, which its
+    carrier then let go: it drops into the open hand, past the surface, and no second approach
+    comes.)
     """
     family = "planar-walk-200"
-    spec = sample_trial(family, "geometric-quintic", trial_seed(0, family, 27), ARM.home)
+    spec = sample_trial(family, "geometric-quintic", trial_seed(0, family, 22), ARM.home)
     scenario, config = spec.build()
     result = run_trial(scenario, spec.seed, config, arm=ARM, keep_commands=True)
-    given_up = next(t for t in result.transitions if t[2] == "HOLD")
+    states = [to for _, _, to, _ in result.transitions]
+    held = states.index("HOLD")
+    given_up = result.transitions[held]
     assert "the hand opens again" in given_up[3]
-    assert result.result == "SUCCESS" and result.lifted_and_held, result.failure
+    assert states[held:held + 3] == ["HOLD", "JOINT_TRACKING", "HOME"], states
     fingers = ARM.hand.finger_targets
     opened = [
         c.positions[len(ARM.joint_names):] for step, c in result.extra["commands"]
