@@ -35,14 +35,12 @@ its axis onto the grasp surface's normal.
 from __future__ import annotations
 
 import math
-from collections import deque
 from dataclasses import dataclass, field
 from enum import IntEnum
 from typing import NamedTuple
 
 import numpy as np
 
-from geograsp_core import rotations
 from geograsp_core.arm_model import N_JOINTS, ArmModel
 from geograsp_core.config_fields import parameter
 from geograsp_core.kinematics import KinematicsError, ik_nearest
@@ -60,6 +58,7 @@ from .grasp_start import GraspStart, grasp_point_pose, grasp_point_state, grasp_
 from .object_estimator import ObjectEstimator
 from .orientation import PROFILES, HandTurn, OrientationState
 from .setpoint_shaping import JointSetpoint
+from .task_accounting import ContactReport, OverrunWindow, contact_report
 
 
 class TaskState(IntEnum):
@@ -302,16 +301,6 @@ class TaskOutput:
 
 
 @dataclass
-class ContactReport:
-    time: float
-    position_error: float  # m
-    velocity_error: float  # m/s
-    acceleration_error: float  # m/s^2
-    orientation_error: float = math.nan  # rad between the hand and the grasp frame
-    angular_velocity_error: float = math.nan  # rad/s, |omega_hand - omega_grasp frame|
-
-
-@dataclass
 class GraspTask:
     arm: ArmModel
     surface: GraspSurface
@@ -345,10 +334,7 @@ class GraspTask:
         self._close_sent = False
         self._closing_since = 0.0
         self._valid_streak = 0
-        self._overrun_history: deque[bool] = deque(
-            maxlen=max(1, round(self.config.overrun_window / self.period))
-        )
-        self._overruns_in_window = 0
+        self._overruns = OverrunWindow(self.config.overrun_window, self.period)
         self._desired = np.eye(4)
         self._last_target: KinematicState | None = None
         self._last_now: float | None = None
@@ -504,21 +490,13 @@ class GraspTask:
 
     def _report_contact(self, now, q, qd, body: BodyState, acceleration_error: float) -> None:
         """Record the contact report: the hand (measured joints) against the object's estimate."""
-        T, twist = grasp_point_pose(self.arm, q), grasp_point_twist(self.arm, q, qd)
-        obj = body.grasp
-        self.contact = ContactReport(
+        self.contact = contact_report(
             now - self.t_start,
-            float(np.linalg.norm(T[:3, 3] - obj.position)),
-            float(np.linalg.norm(twist[:3] - obj.velocity)),
+            grasp_point_pose(self.arm, q),
+            grasp_point_twist(self.arm, q, qd),
+            body,
             acceleration_error,
         )
-        if body.frame is not None:
-            self.contact.orientation_error = rotations.angle_between(
-                T[:3, :3], body.frame.rotation
-            )
-            self.contact.angular_velocity_error = float(
-                np.linalg.norm(twist[3:] - body.frame.angular_velocity)
-            )
 
     def engage_estop(self, now: float) -> None:
         """E-stop: stop the task for good (ESTOP, result ABORTED); the setpoint brakes and holds.
@@ -529,22 +507,6 @@ class GraspTask:
             self._go(ESTOP, "e-stop engaged", now)
             if self.result == PENDING:
                 self.result = ABORTED
-
-    def _count_overrun(self, overrun: bool) -> bool:
-        """Record one cycle; True when the window is full and too many of its cycles overran.
-
-        Sustained slowness; a short stall of the machine, a few cycles, is only counted.
-        """
-        history = self._overrun_history
-        if len(history) == history.maxlen:
-            self._overruns_in_window -= history[0]
-        history.append(overrun)
-        self._overruns_in_window += overrun
-        return len(
-            history
-        ) == history.maxlen and self._overruns_in_window > self.config.max_overrun_fraction * len(
-            history
-        )
 
     # ------------------------------------------------------------------ step
     def step(
@@ -621,10 +583,11 @@ class GraspTask:
             else self.period
         )
         self._last_now = now
-        if self._count_overrun(overrun) and self.state not in (END, OVERRUN_ABORT, ESTOP):
+        sustained = self._overruns.count(overrun, self.config.max_overrun_fraction)
+        if sustained and self.state not in (END, OVERRUN_ABORT, ESTOP):
             self._go(
                 OVERRUN_ABORT,
-                f"{self._overruns_in_window} of the last {len(self._overrun_history)} control "
+                f"{self._overruns.overruns} of the last {self._overruns.cycles} control "
                 "cycles overran their period",
                 now,
             )

@@ -1,0 +1,82 @@
+"""What the grasp task counts: the contact report and the window of overrun cycles.
+
+Pure: no rclpy. Units: m, s, rad.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from dataclasses import dataclass
+
+import numpy as np
+
+from geograsp_core import rotations
+
+from .body_frame import BodyState
+
+
+@dataclass
+class ContactReport:
+    """The hand against the object at contact (thesis 3.3's contact errors)."""
+
+    time: float  # s since the task's first cycle
+    position_error: float  # m
+    velocity_error: float  # m/s
+    acceleration_error: float  # m/s^2
+    orientation_error: float = math.nan  # rad between the hand and the grasp frame
+    angular_velocity_error: float = math.nan  # rad/s, |omega_hand - omega_grasp frame|
+
+
+def contact_report(
+    elapsed: float,
+    hand_pose: np.ndarray,
+    hand_twist: np.ndarray,
+    body: BodyState,
+    acceleration_error: float,
+) -> ContactReport:
+    """Return the contact report of the hand against the object's estimate ``body``.
+
+    ``hand_pose``: the grasp-point frame (4x4, base) and ``hand_twist`` its (v, w) from the
+    measured joints; ``elapsed`` (s since the task started) and ``acceleration_error`` (m/s^2,
+    the last commanded grasp-point acceleration against the object's) as measured by the task.
+    The orientation and angular velocity errors only for a body with a grasp frame.
+    """
+    obj = body.grasp
+    report = ContactReport(
+        elapsed,
+        float(np.linalg.norm(hand_pose[:3, 3] - obj.position)),
+        float(np.linalg.norm(hand_twist[:3] - obj.velocity)),
+        acceleration_error,
+    )
+    if body.frame is not None:
+        report.orientation_error = rotations.angle_between(hand_pose[:3, :3], body.frame.rotation)
+        report.angular_velocity_error = float(
+            np.linalg.norm(hand_twist[3:] - body.frame.angular_velocity)
+        )
+    return report
+
+
+class OverrunWindow:
+    """The last ``window`` s of control cycles (at ``period`` s), and how many overran."""
+
+    def __init__(self, window: float, period: float) -> None:
+        self._history: deque[bool] = deque(maxlen=max(1, round(window / period)))
+        self.overruns = 0  # cycles in the window that overran
+
+    @property
+    def cycles(self) -> int:
+        """Return how many cycles the window holds (at most its length)."""
+        return len(self._history)
+
+    def count(self, overrun: bool, max_fraction: float) -> bool:
+        """Record one cycle; True when the window is full and more than ``max_fraction`` overran.
+
+        Sustained slowness; a short stall of the machine, a few cycles, is only counted.
+        """
+        history = self._history
+        if len(history) == history.maxlen:
+            self.overruns -= history[0]
+        history.append(overrun)
+        self.overruns += overrun
+        return len(history) == history.maxlen and self.overruns > max_fraction * len(history)
