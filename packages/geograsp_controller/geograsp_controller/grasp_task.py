@@ -715,37 +715,28 @@ class GraspTask:
     def _grasp_cycle(
         self, now, q, qd, estimator: ObjectEstimator, fresh: bool, lost_reason: str
     ) -> bool | None:
-        close = None
+        """DYNAMIC_GRASP and CLOSING_HAND: one cycle of the map; True/False: close/open the hand.
+
+        The thesis's loop: the object's state now (the smooth velocity: the one the hand must
+        match), its approach coordinate against the surface (moved by the approach), the map's
+        desired grasp point (or the object itself at and past the surface), IK onto joint
+        setpoints; the hand told to close ``close_lead`` s ahead; contact on the first cycle at or
+        past the surface.
+        """
         if not fresh:
             self._go(TARGET_LOST, lost_reason, now)
             if self.state == TARGET_LOST and self.hand_closed:
                 self.result = FAILED
             return None
-        # the smooth velocity: the one the hand must match
         body = self.body_frame.at(now, estimator, smooth_velocity=True)
         obj = body.grasp
         surface = self.surface_state(now)  # where the approach has moved the grasp surface
         s, sd, sdd = self.surface.approach(obj.position, obj.velocity, obj.acceleration, surface)
         if self.state == CLOSING_HAND:
-            self.setpoint.brake()
-            if now - self._closing_since >= self.config.closing_time:
-                self._carry_target = self._lifted_pose()
-                where = self._carry_target[1] if self._carry_target else "home"
-                self._go(CARRY_HOME, f"hand closed: carrying the object {where}", now)
+            self._closing(now)
             return None
         if self._close_sent and sd > 0 and self.state == DYNAMIC_GRASP:
-            # the fingers are closing and the object now moves away from the surface: it touched
-            # the hand and bounced before a cycle saw it on the surface. That was the contact:
-            # brake and close (chasing a bouncing ball would leave the workspace); holding it
-            # decides success.
-            self._report_contact(now, q, qd, body, math.nan)
-            self._closing_since = now
-            self._go(
-                CLOSING_HAND,
-                f"contact (the object bounced {s * 1e3:.0f} mm off the surface); closing the hand",
-                now,
-            )
-            self.setpoint.brake()
+            self._bounced(now, q, qd, body, s)
             return None
         if s > 0:
             target = self.controller.desired(obj, self._dt, surface)
@@ -761,25 +752,8 @@ class GraspTask:
         ):
             tracked = self._track(self.controller.desired(obj, self._dt, surface), s, orientation)
         if not tracked:
-            self.reason += f" (object {s * 1e3:.0f} mm from the grasp surface)"
-            if self.approach is not None:
-                # the object wandered off the path the start checks saw (a walk's turn): the
-                # surface this task brings is given up before contact (the fingers, if already
-                # closing, open again), and the grasp tried again from home
-                reopen = self._close_sent
-                self._close_sent = self.hand_closed = False
-                self._surface_start = None
-                self._go(
-                    HOLD,
-                    f"{self.reason}: grasp given up before contact"
-                    + ("; the hand opens again" if reopen else "")
-                    + "; braking, then home to try again",
-                    now,
-                )
-                return False if reopen else None
-            self._go(IK_FAILURE, self.reason, now)
-            self.result = FAILED
-            return None
+            return self._track_failed(now, s)
+        close = None
         t_c = time_to_contact(s, sd, sdd) if s > 0 else 0.0
         if not self._close_sent and (
             s <= 0 or (t_c is not None and t_c <= self.config.close_lead)
@@ -788,30 +762,83 @@ class GraspTask:
             self.hand_closed = True
             close = True
         if self.state == DYNAMIC_GRASP and s <= 0:
-            self._report_contact(
-                now,
-                q,
-                qd,
-                body,
-                float(
-                    np.linalg.norm((self._last_target or target).acceleration - obj.acceleration)
-                ),
-            )
-            turning = ""
-            if body.frame is not None:
-                turning = (
-                    f", {math.degrees(self.contact.orientation_error):.1f} deg,"
-                    f" {self.contact.angular_velocity_error:.3f} rad/s"
-                )
-            self._closing_since = now
-            self._go(
-                CLOSING_HAND,
-                f"contact: {self.contact.position_error * 1e3:.1f} mm, "
-                f"{self.contact.velocity_error * 1e3:.0f} mm/s{turning} mismatch;"
-                " closing the hand",
-                now,
-            )
+            self._contact(now, q, qd, body, target)
         return close
+
+    def _closing(self, now: float) -> None:
+        """CLOSING_HAND: brake while the fingers close; after ``closing_time``, carry."""
+        self.setpoint.brake()
+        if now - self._closing_since >= self.config.closing_time:
+            self._carry_target = self._lifted_pose()
+            where = self._carry_target[1] if self._carry_target else "home"
+            self._go(CARRY_HOME, f"hand closed: carrying the object {where}", now)
+
+    def _bounced(self, now, q, qd, body: BodyState, s: float) -> None:
+        """Take a bounce as the contact: the fingers close and the object moves off the surface.
+
+        It touched the hand and bounced before a cycle saw it on the surface. That was the
+        contact: brake and close (chasing a bouncing ball would leave the workspace); holding it
+        decides success.
+        """
+        self._report_contact(now, q, qd, body, math.nan)
+        self._closing_since = now
+        self._go(
+            CLOSING_HAND,
+            f"contact (the object bounced {s * 1e3:.0f} mm off the surface); closing the hand",
+            now,
+        )
+        self.setpoint.brake()
+
+    def _track_failed(self, now: float, s: float) -> bool | None:
+        """Give the grasp up, or fail it, when the setpoint cannot follow the map.
+
+        The map's target had no IK solution, neared a singularity or stayed out of catch-up. With
+        an approach the task schedules, the object wandered off the path the start checks
+        saw (a walk's turn): the surface is given up before contact (the fingers, if already
+        closing, open again: False) and the grasp tried again from home (HOLD). Otherwise
+        IK_FAILURE.
+        """
+        self.reason += f" (object {s * 1e3:.0f} mm from the grasp surface)"
+        if self.approach is None:
+            self._go(IK_FAILURE, self.reason, now)
+            self.result = FAILED
+            return None
+        reopen = self._close_sent
+        self._close_sent = self.hand_closed = False
+        self._surface_start = None
+        self._go(
+            HOLD,
+            f"{self.reason}: grasp given up before contact"
+            + ("; the hand opens again" if reopen else "")
+            + "; braking, then home to try again",
+            now,
+        )
+        return False if reopen else None
+
+    def _contact(self, now, q, qd, body: BodyState, target: KinematicState) -> None:
+        """Report the contact on the first cycle at or past the surface, and close the hand.
+
+        The acceleration error is the last commanded grasp-point acceleration before the surface
+        against the object's.
+        """
+        obj = body.grasp
+        last = self._last_target or target
+        error = float(np.linalg.norm(last.acceleration - obj.acceleration))
+        self._report_contact(now, q, qd, body, error)
+        turning = ""
+        if body.frame is not None:
+            turning = (
+                f", {math.degrees(self.contact.orientation_error):.1f} deg,"
+                f" {self.contact.angular_velocity_error:.3f} rad/s"
+            )
+        self._closing_since = now
+        self._go(
+            CLOSING_HAND,
+            f"contact: {self.contact.position_error * 1e3:.1f} mm, "
+            f"{self.contact.velocity_error * 1e3:.0f} mm/s{turning} mismatch;"
+            " closing the hand",
+            now,
+        )
 
     def _switch_to_cubic(self, obj: KinematicState, now: float) -> bool:
         """Restart the approach with the cubic when the quintic's path became infeasible.
