@@ -730,31 +730,33 @@ def jacobian(q, point=None, *, model: ArmModel) -> np.ndarray:
 
     Linear rows first, then angular; ``point`` in frame-7 coordinates, default its origin.
     """
-    f = frames(q, model)
-    p = (
-        f[7][:3, 3]
-        if point is None
-        else (f[7] @ np.append(np.asarray(point, dtype=float), 1.0))[:3]
-    )
-    J = np.zeros((6, 7))
-    for i in range(7):
-        z, o = f[i][:3, 2], f[i][:3, 3]
-        J[:3, i] = cross3(z, p - o)
-        J[3:, i] = z
+    R, o = frame_arrays(q, model)
+    p = _point_in_base(R[7], o[7], point)
+    z, d = R[:7, :, 2], p - o[:7]  # each joint's axis, and its origin's offset to the point
+    J = np.empty((6, 7))
+    J[0] = z[:, 1] * d[:, 2] - z[:, 2] * d[:, 1]  # z_i x (p - o_i), row by row
+    J[1] = z[:, 2] * d[:, 0] - z[:, 0] * d[:, 2]
+    J[2] = z[:, 0] * d[:, 1] - z[:, 1] * d[:, 0]
+    J[3:] = z.T
     return J
+
+
+def _point_in_base(R7: np.ndarray, o7: np.ndarray, point) -> np.ndarray:
+    """Return a point given in frame 7 (default: its origin) in the base frame."""
+    if point is None:
+        return o7
+    T7 = np.eye(4)
+    T7[:3, :3], T7[:3, 3] = R7, o7
+    return (T7 @ np.append(np.asarray(point, dtype=float), 1.0))[:3]
 
 
 def jacobian_derivative(q, qd, point=None, *, model: ArmModel) -> np.ndarray:
     """Time derivative dJ/dt (6x7) of :func:`jacobian` along joint velocity qd."""
-    f = frames(q, model)
+    R, origins = frame_arrays(q, model)
     qd = _check_q(qd)
-    p = (
-        f[7][:3, 3]
-        if point is None
-        else (f[7] @ np.append(np.asarray(point, dtype=float), 1.0))[:3]
-    )
-    z = [f[i][:3, 2] for i in range(8)]
-    o = [f[i][:3, 3] for i in range(8)]
+    p = _point_in_base(R[7], origins[7], point)
+    z = [R[i][:, 2] for i in range(8)]
+    o = list(origins)
     omega = [np.zeros(3)]  # angular velocity of frame i
     for i in range(7):
         omega.append(omega[i] + z[i] * qd[i])
