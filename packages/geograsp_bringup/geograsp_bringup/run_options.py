@@ -64,6 +64,7 @@ def remap_arguments(args) -> tuple[str, ...]:
 
 
 def build_parser() -> argparse.ArgumentParser:
+    """Return run.py's argument parser, its options in titled groups."""
     parser = argparse.ArgumentParser(
         prog="run.py",
         description=(
@@ -75,7 +76,20 @@ def build_parser() -> argparse.ArgumentParser:
             " the run finished but the grasp failed or did not happen, 2 error."
         ),
     )
-    parser.add_argument(
+    _add_scenario_options(parser.add_argument_group("scenario", "what runs: scenario, span, seed"))
+    _add_output_options(
+        parser.add_argument_group("output", "what the run leaves: recording, report, clip, live")
+    )
+    _add_clock_options(parser.add_argument_group("clock", "lockstep or the wall clock"))
+    _add_graph_options(
+        parser.add_argument_group("graph", "which nodes, on which hosts, in which processes")
+    )
+    return parser
+
+
+def _add_scenario_options(group) -> None:
+    """Add the options of what runs: the scenario, its span and its seed."""
+    group.add_argument(
         "--scenario",
         default=DEFAULT_SCENARIO,
         metavar="FILE|NAME",
@@ -84,17 +98,35 @@ def build_parser() -> argparse.ArgumentParser:
             f" {DEFAULT_SCENARIO})"
         ),
     )
-    parser.add_argument(
+    group.add_argument(
         "--duration",
         type=float,
         metavar="S",
         help="simulated seconds to run (default: the scenario's duration)",
     )
-    parser.add_argument(
+    group.add_argument(
+        "--seed",
+        type=int,
+        metavar="N",
+        help="seed of every random draw (noise per seed, node and step; default: the scenario's)",
+    )
+    group.add_argument(
+        "--stop-at-end",
+        action="store_true",
+        help=(
+            "stop the run as soon as the task has ended (END or an abort) instead of "
+            "simulating the whole duration"
+        ),
+    )
+
+
+def _add_output_options(group) -> None:
+    """Add the options of what the run leaves: recording, report, clip and live view."""
+    group.add_argument(
         "--record", metavar="DIR", help="write the MCAP recording under DIR (default: recordings/)"
     )
-    parser.add_argument("--no-record", action="store_true", help="do not start the recorder")
-    parser.add_argument(
+    group.add_argument("--no-record", action="store_true", help="do not start the recorder")
+    group.add_argument(
         "--render",
         nargs="?",
         const="",
@@ -104,73 +136,11 @@ def build_parser() -> argparse.ArgumentParser:
             "geograsp render does the same for any recording"
         ),
     )
-    parser.add_argument(
+    group.add_argument(
         "--report", metavar="FILE.json", help="write the run report (JSON) to this file"
     )
-    parser.add_argument(
-        "--domain-id",
-        type=int,
-        metavar="N",
-        help=(
-            "ROS_DOMAIN_ID for every node (default: a free one, so parallel runs never hear "
-            "each other)"
-        ),
-    )
-    parser.add_argument(
-        "--peers",
-        metavar="HOST,...",
-        help=(
-            "for a run split over hosts: also discover nodes on these hosts (addresses or names;"
-            " ROS_STATIC_PEERS). Without it, discovery stays on this machine, so a node elsewhere"
-            " on the network, even on the same domain, is never heard"
-        ),
-    )
-    parser.add_argument(
-        "--only", metavar="NODE,...", help=f"start only these nodes (of: {', '.join(NODE_NAMES)})"
-    )
-    parser.add_argument(
-        "--real-time",
-        action="store_true",
-        help=(
-            "run on the wall clock (the simulator free-runs; nobody is waited for) instead of in "
-            "lockstep: for latency and jitter studies"
-        ),
-    )
-    parser.add_argument(
-        "--real-time-factor",
-        type=float,
-        metavar="F",
-        help=(
-            "with --real-time: simulated s per wall s (default: the scenario's); in lockstep: the "
-            "most simulated s per wall s (default: as fast as the graph goes)"
-        ),
-    )
-    parser.add_argument(
-        "--seed",
-        type=int,
-        metavar="N",
-        help="seed of every random draw (noise per seed, node and step; default: the scenario's)",
-    )
-    parser.add_argument(
-        "--stall-timeout",
-        type=float,
-        default=STALL_TIMEOUT,
-        metavar="S",
-        help=(
-            "lockstep: stop the run (exit 2) when the simulator has waited this long for one "
-            f"participant (default {STALL_TIMEOUT:g} s of wall time)"
-        ),
-    )
-    parser.add_argument("--quiet", action="store_true", help="do not echo the nodes' output")
-    parser.add_argument(
-        "--stop-at-end",
-        action="store_true",
-        help=(
-            "stop the run as soon as the task has ended (END or an abort) instead of "
-            "simulating the whole duration"
-        ),
-    )
-    parser.add_argument(
+    group.add_argument("--quiet", action="store_true", help="do not echo the nodes' output")
+    group.add_argument(
         "--live",
         nargs="?",
         type=int,
@@ -182,7 +152,63 @@ def build_parser() -> argparse.ArgumentParser:
             "simulated time"
         ),
     )
-    parser.add_argument(
+
+
+def _add_clock_options(group) -> None:
+    """Add the options of the clock: lockstep or the wall clock, and the stall timeout."""
+    group.add_argument(
+        "--real-time",
+        action="store_true",
+        help=(
+            "run on the wall clock (the simulator free-runs; nobody is waited for) instead of in "
+            "lockstep: for latency and jitter studies"
+        ),
+    )
+    group.add_argument(
+        "--real-time-factor",
+        type=float,
+        metavar="F",
+        help=(
+            "with --real-time: simulated s per wall s (default: the scenario's); in lockstep: the "
+            "most simulated s per wall s (default: as fast as the graph goes)"
+        ),
+    )
+    group.add_argument(
+        "--stall-timeout",
+        type=float,
+        default=STALL_TIMEOUT,
+        metavar="S",
+        help=(
+            "lockstep: stop the run (exit 2) when the simulator has waited this long for one "
+            f"participant (default {STALL_TIMEOUT:g} s of wall time)"
+        ),
+    )
+
+
+def _add_graph_options(group) -> None:
+    """Add the options of the graph: which nodes, on which hosts, in which processes."""
+    group.add_argument(
+        "--domain-id",
+        type=int,
+        metavar="N",
+        help=(
+            "ROS_DOMAIN_ID for every node (default: a free one, so parallel runs never hear "
+            "each other)"
+        ),
+    )
+    group.add_argument(
+        "--peers",
+        metavar="HOST,...",
+        help=(
+            "for a run split over hosts: also discover nodes on these hosts (addresses or names;"
+            " ROS_STATIC_PEERS). Without it, discovery stays on this machine, so a node elsewhere"
+            " on the network, even on the same domain, is never heard"
+        ),
+    )
+    group.add_argument(
+        "--only", metavar="NODE,...", help=f"start only these nodes (of: {', '.join(NODE_NAMES)})"
+    )
+    group.add_argument(
         "--namespace",
         type=namespace_argument,
         default="/",
@@ -192,7 +218,7 @@ def build_parser() -> argparse.ArgumentParser:
             "topics become /cell1/joint_states and so on (default: the root)"
         ),
     )
-    parser.add_argument(
+    group.add_argument(
         "--remap",
         type=remap_argument,
         action="append",
@@ -200,7 +226,7 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="FROM:=TO",
         help="remap a topic in every node, e.g. estop:=/operator/estop (repeatable)",
     )
-    parser.add_argument(
+    group.add_argument(
         "--param",
         action="append",
         default=[],
@@ -210,7 +236,7 @@ def build_parser() -> argparse.ArgumentParser:
             "checks it at start-up and refuses a bad value"
         ),
     )
-    layout = parser.add_mutually_exclusive_group()
+    layout = group.add_mutually_exclusive_group()
     layout.add_argument(
         "--compose",
         dest="compose",
@@ -228,7 +254,7 @@ def build_parser() -> argparse.ArgumentParser:
         action="store_false",
         help="one process per node (to kill, freeze or restart one node alone)",
     )
-    parser.add_argument(
+    group.add_argument(
         "--respawn",
         type=int,
         default=0,
@@ -237,7 +263,6 @@ def build_parser() -> argparse.ArgumentParser:
             "restart a node that dies, at most N times per node (default 0: a death stops the run)"
         ),
     )
-    return parser
 
 
 def resolve_scenario(name: str, root: Path) -> Path:
