@@ -43,10 +43,10 @@ import numpy as np
 
 from geograsp_core.arm_model import N_JOINTS, ArmModel
 from geograsp_core.config_fields import parameter
-from geograsp_core.kinematics import KinematicsError, ik_nearest
 from geograsp_core.surfaces import RESTING, Approach, GraspSurface, SurfaceState
 
 from .body_frame import BodyFrame, BodyState
+from .carry import Carry
 from .catch_controller import QUINTIC_MAX_TANGENTIAL_SWING
 from .geometric import (
     GeometricController,
@@ -58,7 +58,7 @@ from .grasp_start import GraspStart, grasp_point_pose, grasp_point_state, grasp_
 from .object_estimator import ObjectEstimator
 from .orientation import PROFILES, HandTurn, OrientationState
 from .setpoint_shaping import JointSetpoint
-from .task_accounting import ContactReport, OverrunWindow, contact_report
+from .task_accounting import ContactReport, InputHealth, OverrunWindow, contact_report
 
 
 class TaskState(IntEnum):
@@ -318,8 +318,9 @@ class GraspTask:
     def __setattr__(self, name: str, value) -> None:
         """Set an attribute; a new ``config`` (a runtime parameter change) reaches every part."""
         object.__setattr__(self, name, value)
-        if name == "config" and "starter" in self.__dict__:
-            for part in (self.setpoint, self.body_frame, self.hand_turn, self.starter):
+        if name == "config" and "health" in self.__dict__:  # made last in __post_init__
+            parts = (self.setpoint, self.body_frame, self.hand_turn, self.starter, self.carry)
+            for part in parts + (self.health,):
                 part.config = value
 
     def __post_init__(self) -> None:
@@ -333,7 +334,6 @@ class GraspTask:
         self.hand_closed = False
         self._close_sent = False
         self._closing_since = 0.0
-        self._valid_streak = 0
         self._overruns = OverrunWindow(self.config.overrun_window, self.period)
         self._desired = np.eye(4)
         self._last_target: KinematicState | None = None
@@ -365,11 +365,6 @@ class GraspTask:
         self._lost_at_home = False  # TARGET_LOST entered from HOME: healthy inputs return there
         # the grasp surface's state when the grasp started, and that time (s); None: it rests
         self._surface_start: tuple[float, SurfaceState] | None = None
-        # where CARRY_HOME carries the object: (joints, label), None: home
-        self._carry_target: tuple[np.ndarray, str] | None = None
-        # when the hand reached the carry target (s), None while it moves: the verdict waits for
-        # a sample taken since then
-        self._carry_arrived: float | None = None
         self._home = self.arm.home if self.home is None else np.asarray(self.home, dtype=float)
         if self._home.shape != (N_JOINTS,) or not self.arm.within_limits(self._home, margin=-1e-9):
             raise ValueError(
@@ -377,7 +372,8 @@ class GraspTask:
                 f" {N_JOINTS} joint"
                 " angles within the arm's limits"
             )
-        self._estimator_restarts = 0  # estimator restarts seen (and recovered from)
+        self.carry = Carry(self.arm, self.config, self._home)  # where the hand takes the object
+        self.health = InputHealth(self.config, self.body_frame)  # fresh estimates, their streak
 
     @property
     def q_cmd(self) -> np.ndarray | None:
@@ -409,22 +405,6 @@ class GraspTask:
                 Transition(now, TaskState(self.state).name, TaskState(state).name, reason)
             )
             self.state, self.reason = state, reason
-
-    def _lifted_pose(self) -> tuple[np.ndarray, str] | None:
-        """Return the joints that lift the grasp point ``lift_height`` straight up, and a label.
-
-        None without a lift (carry home), or when that pose has no IK solution (home then).
-        """
-        lift = self.config.lift_height
-        if lift <= 0.0:
-            return None
-        T = self._grasp_point(self.q_cmd)
-        T[2, 3] += lift
-        try:
-            q = ik_nearest(T @ np.linalg.inv(self.arm.hand.grasp_point), self.q_cmd, self.arm).q
-        except KinematicsError:
-            return None
-        return q, f"lifted {lift * 1e3:.0f} mm"
 
     def controller_used(self) -> str:
         """Return what drove the (last) grasp, "" when none started.
@@ -533,7 +513,13 @@ class GraspTask:
         if q is None:
             return None
         self._begin_cycle(now, q, overrun)
-        fresh, lost_reason = self._input_health(now, estimator, tracker_lost)
+        fresh, lost_reason = self.health.check(
+            now,
+            estimator,
+            tracker_lost,
+            holding=self.state in (CLOSING_HAND, CARRY_HOME),
+            approaching=self.state == DYNAMIC_GRASP and not self._close_sent,
+        )
         close: bool | None = None
         if self.state in (END, OVERRUN_ABORT, IK_FAILURE, ESTOP):
             self.setpoint.brake()  # from the last valid setpoint, within the acceleration limits
@@ -551,7 +537,10 @@ class GraspTask:
         elif self.state in (DYNAMIC_GRASP, CLOSING_HAND):
             close = self._grasp_cycle(now, q, qd, estimator, fresh, lost_reason)
         elif self.state == CARRY_HOME:
-            self._carry_home(now, estimator)
+            verdict = self.carry.step(now, self.setpoint, self.body_frame, estimator)
+            if verdict is not None:
+                self.result = SUCCESS if verdict.held else FAILED
+                self._go(END, verdict.text, now)
         if (
             self.state != DYNAMIC_GRASP
         ):  # joint-space motion: the desired grasp point follows the setpoint
@@ -593,42 +582,6 @@ class GraspTask:
             )
             self.result = ABORTED
 
-    def _input_health(
-        self, now: float, estimator: ObjectEstimator, tracker_lost: str | None
-    ) -> tuple[bool, str]:
-        """Return whether the object's estimate is fresh this cycle, and why not when it is not.
-
-        Not fresh: the tracker is known gone, no valid sample for ``lost_timeout``, a body's
-        orientation missing, or the estimate restarted (the object jumped) during an approach.
-        Counts the streak of fresh cycles (``reacquire_samples``).
-        """
-        fresh = (
-            tracker_lost is None
-            and estimator.initialized
-            and estimator.time_since_measurement(now) <= self.config.lost_timeout
-        )
-        lost_reason = (
-            tracker_lost or f"no valid OPTOTRAK sample for {self.config.lost_timeout * 1e3:.0f} ms"
-        )
-        if fresh and self.state not in (CLOSING_HAND, CARRY_HOME):
-            missing = self.body_frame.orientation_missing(now)
-            if missing:
-                fresh, lost_reason = False, missing
-        restarts = getattr(estimator, "reinitialized", 0)
-        if restarts != self._estimator_restarts:
-            if estimator.ready() or self.state != DYNAMIC_GRASP or self._close_sent:
-                # converged again, or not approaching: after the close command the hand stopping
-                # the object is the expected jump
-                self._estimator_restarts = restarts
-            else:  # the filter restarted (the object jumped): not tracked yet
-                fresh = False
-                lost_reason = (
-                    "the object jumped away from its tracked motion (the estimate restarted after "
-                    f"{estimator.config.reinit_after_rejections} outliers in a row)"
-                )
-        self._valid_streak = self._valid_streak + 1 if fresh else 0
-        return fresh, lost_reason
-
     def _wait_at_home(self, now, q, qd, estimator, fresh: bool, tracker_lost: str | None) -> None:
         """HOME: hold the home pose until the object approaches, then start the grasp."""
         self.setpoint.move_towards(self._home)
@@ -645,7 +598,7 @@ class GraspTask:
         """TARGET_LOST: brake and hold; once the tracker is healthy again, start or go home."""
         self.setpoint.brake()  # decelerate within the acceleration limits, then hold
         if not (
-            self._valid_streak >= self.config.reacquire_samples
+            self.health.valid_streak >= self.config.reacquire_samples
             and estimator.ready()
             and self.body_frame.rotation_known()
         ):
@@ -657,43 +610,10 @@ class GraspTask:
             self._lost_at_home = False
             self._go(
                 HOME,
-                f"tracker healthy again ({self._valid_streak} cycles of valid samples): "
+                f"tracker healthy again ({self.health.valid_streak} cycles of valid samples): "
                 "waiting for the object",
                 now,
             )
-
-    def _carry_home(self, now: float, estimator) -> None:
-        """CARRY_HOME: move to the carry target; there, judge whether the object came along.
-
-        The verdict waits, holding at the target, for a sample taken since the hand arrived (at
-        most ``lost_timeout``), and judges by where that sample puts the object: a tracker's
-        latency and rate (0.14 s and 5 Hz at Columbia's benchmark) would otherwise show the
-        object where it was before the carry, and a filter tuned to the object's own slow motion
-        lags a carried one or gates its samples out. Without such a sample, the estimate decides.
-        """
-        target, where = self._carry_target or (self._home, "home")
-        if not self.setpoint.move_towards(target):
-            self._carry_arrived = None
-            return
-        if self._carry_arrived is None:
-            self._carry_arrived = now
-        newest = estimator.newest_sample
-        fresh = newest is not None and newest[0] >= self._carry_arrived
-        if not fresh and now - self._carry_arrived < self.config.lost_timeout:
-            return
-        body = self.body_frame.at(now, estimator)
-        point = body.grasp.position
-        if fresh:  # the sample's centre, with the body's grasp offset as the estimate turns it
-            point = newest[1] + (body.grasp.position - body.centre.position)
-        gap = float(np.linalg.norm(point - self._grasp_point(self.q_cmd)[:3, 3]))
-        ok = gap < self.config.success_distance
-        self.result = SUCCESS if ok else FAILED
-        self._go(
-            END,
-            f"{where} with the object {gap * 1e3:.1f} mm from the grasp point"
-            + ("" if ok else ": the object was lost"),
-            now,
-        )
 
     def _start_grasp(
         self, now, q, qd, body, estimator: ObjectEstimator | None = None
@@ -769,8 +689,7 @@ class GraspTask:
         """CLOSING_HAND: brake while the fingers close; after ``closing_time``, carry."""
         self.setpoint.brake()
         if now - self._closing_since >= self.config.closing_time:
-            self._carry_target = self._lifted_pose()
-            where = self._carry_target[1] if self._carry_target else "home"
+            where = self.carry.begin(self.q_cmd)
             self._go(CARRY_HOME, f"hand closed: carrying the object {where}", now)
 
     def _bounced(self, now, q, qd, body: BodyState, s: float) -> None:

@@ -1,4 +1,4 @@
-"""What the grasp task counts: the contact report and the window of overrun cycles.
+"""What the grasp task counts: the contact report, the overrun window, the inputs' health.
 
 Pure: no rclpy. Units: m, s, rad.
 """
@@ -13,7 +13,7 @@ import numpy as np
 
 from geograsp_core import rotations
 
-from .body_frame import BodyState
+from .body_frame import BodyFrame, BodyState
 
 
 @dataclass
@@ -80,3 +80,53 @@ class OverrunWindow:
         history.append(overrun)
         self.overruns += overrun
         return len(history) == history.maxlen and self.overruns > max_fraction * len(history)
+
+
+class InputHealth:
+    """Whether the object's estimate is fresh each cycle, and the streak of fresh cycles.
+
+    ``config``: the task's (``lost_timeout``); ``body_frame``: the task's, which says whether a
+    body's orientation is missing.
+    """
+
+    def __init__(self, config, body_frame: BodyFrame) -> None:
+        self.config, self.body_frame = config, body_frame
+        self.valid_streak = 0  # fresh cycles in a row (``reacquire_samples`` ends TARGET_LOST)
+        self._restarts_seen = 0  # estimator restarts seen (and recovered from)
+
+    def check(
+        self, now: float, estimator, tracker_lost: str | None, holding: bool, approaching: bool
+    ) -> tuple[bool, str]:
+        """Return whether the object's estimate is fresh at ``now`` (s), and why not when not.
+
+        Not fresh: the tracker is known gone (``tracker_lost``, its reason), no valid sample for
+        ``lost_timeout``, a body's orientation missing (unless the hand is ``holding`` it), or the
+        estimate restarted (the object jumped) while ``approaching`` and not yet converged again.
+        Counts the streak of fresh cycles.
+        """
+        fresh = (
+            tracker_lost is None
+            and estimator.initialized
+            and estimator.time_since_measurement(now) <= self.config.lost_timeout
+        )
+        lost_reason = (
+            tracker_lost or f"no valid OPTOTRAK sample for {self.config.lost_timeout * 1e3:.0f} ms"
+        )
+        if fresh and not holding:
+            missing = self.body_frame.orientation_missing(now)
+            if missing:
+                fresh, lost_reason = False, missing
+        restarts = getattr(estimator, "reinitialized", 0)
+        if restarts != self._restarts_seen:
+            if estimator.ready() or not approaching:
+                # converged again, or not approaching: after the close command the hand stopping
+                # the object is the expected jump
+                self._restarts_seen = restarts
+            else:  # the filter restarted (the object jumped): not tracked yet
+                fresh = False
+                lost_reason = (
+                    "the object jumped away from its tracked motion (the estimate restarted after "
+                    f"{estimator.config.reinit_after_rejections} outliers in a row)"
+                )
+        self.valid_streak = self.valid_streak + 1 if fresh else 0
+        return fresh, lost_reason

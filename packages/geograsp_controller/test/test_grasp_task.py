@@ -612,8 +612,8 @@ def test_a_runtime_parameter_change_reaches_the_setpoint_and_the_start_checks():
 
     Pass: after the task's config is replaced (as the node does on ``ros2 param set``) with
     ``home_speed_fraction`` 0.05, the move home from a pose 0.5 rad off runs at most 5 % of each
-    joint's speed limit, and the task's parts (setpoint, body, hand turn, start checks) all hold
-    the new config.
+    joint's speed limit, and the task's parts (setpoint, body, hand turn, start checks, carry,
+    input health) all hold the new config.
     """
     task = _task()
     start = ARM.home + 0.5 * np.sign(0.5 * (ARM.lower + ARM.upper) - ARM.home)
@@ -624,5 +624,5 @@ def test_a_runtime_parameter_change_reaches_the_setpoint_and_the_start_checks():
         out = task.step(k * PERIOD, task.q_cmd.copy(), task.qd_cmd.copy(), _ScriptedEstimator())
         peak = max(peak, float(np.max(np.abs(out.qd) / ARM.max_velocity)))
     assert 0.0 < peak <= 0.05 + 1e-9
-    parts = (task.setpoint, task.body_frame, task.hand_turn, task.starter)
+    parts = (task.setpoint, task.body_frame, task.hand_turn, task.starter, task.carry, task.health)
     assert all(part.config is task.config for part in parts)

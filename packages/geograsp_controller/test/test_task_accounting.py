@@ -6,10 +6,11 @@ import math
 
 import numpy as np
 
-from geograsp_controller.body_frame import BodyState
+from geograsp_controller.body_frame import BodyFrame, BodyState
 from geograsp_controller.geometric import KinematicState
+from geograsp_controller.grasp_task import TaskConfig
 from geograsp_controller.orientation import OrientationState
-from geograsp_controller.task_accounting import OverrunWindow, contact_report
+from geograsp_controller.task_accounting import InputHealth, OverrunWindow, contact_report
 from geograsp_core import rotations
 
 
@@ -50,3 +51,49 @@ def test_the_contact_report_compares_the_hand_with_the_object_and_its_frame():
     report = contact_report(0.8, hand, twist, BodyState(ball, ball, frame), 0.2)
     assert math.isclose(math.degrees(report.orientation_error), 2.0)
     assert math.isclose(report.angular_velocity_error, 0.1)
+
+
+class _Estimator:
+    """Stands in for the estimator: a sample age, a restart count and whether it converged."""
+
+    initialized = True
+    config = type("Config", (), {"reinit_after_rejections": 10})()
+
+    def __init__(self) -> None:
+        self.age, self.reinitialized, self.converged = 0.0, 0, True
+
+    def time_since_measurement(self, now: float) -> float:
+        return self.age
+
+    def ready(self) -> bool:
+        return self.converged
+
+
+def test_the_inputs_are_fresh_until_the_samples_stop_or_the_object_jumps_mid_approach():
+    """The inputs are fresh until the samples stop, or the object jumps mid-approach.
+
+    Pass: fresh cycles count up a streak; a sample older than ``lost_timeout`` is not fresh
+    (named, in ms) and resets the streak; an estimate that restarts while approaching is not
+    fresh until it has converged again ("jumped"), but one that restarts while not approaching
+    (the hand stopping the object after the close) is taken as it is; a known-dead tracker's
+    reason is passed on.
+    """
+    config = TaskConfig()
+    health = InputHealth(config, BodyFrame(None, 1, None, config))
+    estimator = _Estimator()
+    for _ in range(3):
+        assert health.check(0.0, estimator, None, False, True)[0]
+    assert health.valid_streak == 3
+    estimator.age = config.lost_timeout + 0.01
+    fresh, reason = health.check(0.0, estimator, None, False, True)
+    assert not fresh and f"{config.lost_timeout * 1e3:.0f} ms" in reason
+    assert health.valid_streak == 0
+    estimator.age, estimator.reinitialized, estimator.converged = 0.0, 1, False
+    fresh, reason = health.check(0.0, estimator, None, False, True)
+    assert not fresh and "jumped" in reason
+    estimator.converged = True
+    assert health.check(0.0, estimator, None, False, True)[0]
+    estimator.reinitialized, estimator.converged = 2, False
+    assert health.check(0.0, estimator, None, True, False)[0]
+    dead = "the bridge died"
+    assert health.check(0.0, estimator, dead, False, True) == (False, dead)

@@ -1,0 +1,94 @@
+"""The carry after a grasp: where the hand takes the object, and whether the object came along.
+
+:class:`Carry` moves the closed hand to its target (the grasp point lifted ``lift_height``
+straight up, or home when there is no lift or no IK solution for it) with the setpoint's
+jerk-limited joint-space move, and there gives its verdict: held when the object is within
+``success_distance`` of the grasp point.
+
+Pure: no rclpy. ``config`` is the task's :class:`~.grasp_task.TaskConfig`. Units: m, s, rad.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from geograsp_core.arm_model import ArmModel
+from geograsp_core.kinematics import KinematicsError, ik_nearest
+
+from .body_frame import BodyFrame
+from .grasp_start import grasp_point_pose
+from .setpoint_shaping import JointSetpoint
+
+
+@dataclass(frozen=True)
+class CarryVerdict:
+    """Whether the carried object came along, and the END transition's text."""
+
+    held: bool
+    text: str
+
+
+class Carry:
+    """One carry: its target, set at the start, and its verdict (see the module docstring)."""
+
+    def __init__(self, arm: ArmModel, config, home: np.ndarray) -> None:
+        self.arm, self.config, self.home = arm, config, home
+        self._target: tuple[np.ndarray, str] = (home, "home")  # joints (rad), label
+        self._arrived: float | None = None  # s: when the hand reached the target
+
+    def begin(self, q: np.ndarray) -> str:
+        """Set the target from the hand's commanded joints ``q`` (rad); return its label."""
+        self._target = self._lifted_pose(q) or (self.home, "home")
+        self._arrived = None
+        return self._target[1]
+
+    def _lifted_pose(self, q: np.ndarray) -> tuple[np.ndarray, str] | None:
+        """Return the joints that lift the grasp point ``lift_height`` straight up, and a label.
+
+        None without a lift (carry home), or when that pose has no IK solution (home then).
+        """
+        lift = self.config.lift_height
+        if lift <= 0.0:
+            return None
+        T = grasp_point_pose(self.arm, q)
+        T[2, 3] += lift
+        try:
+            lifted = ik_nearest(T @ np.linalg.inv(self.arm.hand.grasp_point), q, self.arm).q
+        except KinematicsError:
+            return None
+        return lifted, f"lifted {lift * 1e3:.0f} mm"
+
+    def step(
+        self, now: float, setpoint: JointSetpoint, body_frame: BodyFrame, estimator
+    ) -> CarryVerdict | None:
+        """Move ``setpoint`` one cycle towards the target; there, return the verdict (else None).
+
+        The verdict waits, holding at the target, for a sample taken since the hand arrived (at
+        most ``lost_timeout``), and judges by where that sample puts the object: a tracker's
+        latency and rate (0.14 s and 5 Hz at Columbia's benchmark) would otherwise show the
+        object where it was before the carry, and a filter tuned to the object's own slow motion
+        lags a carried one or gates its samples out. Without such a sample, the estimate decides.
+        """
+        target, where = self._target
+        if not setpoint.move_towards(target):
+            self._arrived = None
+            return None
+        if self._arrived is None:
+            self._arrived = now
+        newest = estimator.newest_sample
+        fresh = newest is not None and newest[0] >= self._arrived
+        if not fresh and now - self._arrived < self.config.lost_timeout:
+            return None
+        body = body_frame.at(now, estimator)
+        point = body.grasp.position
+        if fresh:  # the sample's centre, with the body's grasp offset as the estimate turns it
+            point = newest[1] + (body.grasp.position - body.centre.position)
+        gap = float(np.linalg.norm(point - grasp_point_pose(self.arm, setpoint.q)[:3, 3]))
+        held = gap < self.config.success_distance
+        return CarryVerdict(
+            held,
+            f"{where} with the object {gap * 1e3:.1f} mm from the grasp point"
+            + ("" if held else ": the object was lost"),
+        )
