@@ -58,9 +58,10 @@ def test_the_carry_lifts_straight_up_and_judges_by_a_sample_taken_there():
             at_target = np.allclose(grasp_point_pose(ARM, setpoint.q)[:3, 3], lifted, atol=1e-6)
             if at_target and arrived is None:
                 arrived = now
-                estimator.newest_sample = (arrived + 0.01, estimator.position)
+            if arrived is not None and now >= arrived + 0.02 and estimator.newest_sample is None:
+                estimator.newest_sample = (now, estimator.position)  # the first sample there
         assert verdict is not None and verdict.held == held, verdict
-        assert now >= arrived + 0.01 - 1e-9  # it waited for the sample taken there
+        assert now >= arrived + 0.02 - 1e-9  # it waited for the sample taken there
         assert f"{offset * 1e3:.1f} mm from the grasp point" in verdict.text
         assert ("the object was lost" in verdict.text) != held
     home = Carry(ARM, dataclasses.replace(config, lift_height=0.0), ARM.home)
