@@ -169,6 +169,42 @@ class JointSetpoint:
         out[:3, 3] = shoulder + offset * (limit / distance)
         return out, True
 
+    def _speed_limits(self, speed: float, heading: np.ndarray) -> np.ndarray:
+        """Return each joint's speed limit (rad/s) this cycle, moving the way ``heading``.
+
+        ``velocity_margin`` of the limits times the singularity's ``speed`` fraction; and a joint
+        heading for its position limit no faster than it can stop in the room left after this
+        cycle's step: v dt + v^2 / (2 a) <= room, with a 90 % of the acceleration limit (the
+        brake's discrete steps), so that a brake from any setpoint stops inside the limits.
+        """
+        v_limit = self.arm.max_velocity * self.config.velocity_margin * speed
+        room = np.where(heading > 0, self.arm.upper - self.q, self.q - self.arm.lower)
+        room = np.maximum(room, 0.0)
+        a_dt = 0.9 * self.arm.max_acceleration * self.config.velocity_margin * self.dt
+        stoppable = np.sqrt(a_dt * a_dt + 2.0 * a_dt / self.dt * room) - a_dt
+        return np.maximum(np.minimum(v_limit, stoppable), 1e-9)
+
+    def _catch_up(self, step: np.ndarray, qd: np.ndarray, v_limit: np.ndarray) -> bool:
+        """Approach an IK solution ``step`` (rad) away at the speed limits; False if that lasts.
+
+        Never a jump: one period at ``v_limit`` (rad/s) a cycle, the path's velocity ``qd``
+        clipped to it, for at most ``max_catch_up`` s (then ``reason`` names the joint).
+        """
+        step_limit = v_limit * self.dt
+        self.jump_time += self.dt
+        j = int(np.argmax(np.abs(step) / step_limit))
+        if self.jump_time > self.config.max_catch_up:
+            self.reason = (
+                f"IK solution stays out of reach: {self.arm.joint_names[j]} is"
+                f" {abs(step[j]):.3f} rad away after {self.jump_time * 1e3:.0f} ms at its"
+                " velocity limit"
+            )
+            return False
+        self.q = self.q + np.clip(step, -step_limit, step_limit)
+        self.qd = np.clip(qd, -v_limit, v_limit)
+        self.qdd = np.zeros(len(step))
+        return True
+
     def track(
         self,
         T: np.ndarray,
@@ -221,37 +257,13 @@ class JointSetpoint:
                 f"{self.singularity_sigma(result.q):.4f} <= {self.config.singularity_stop_sigma}"
             )
             return False
-        v_limit = self.arm.max_velocity * self.config.velocity_margin * speed
-        # a joint heading for its position limit goes no faster than it can stop in the room left
-        # after this cycle's step: v dt + v^2 / (2 a) <= room, with a 90 % of the acceleration
-        # limit (the brake's discrete steps), so that a brake from any setpoint stops inside
         step = result.q - self.q
-        heading = np.where(qd != 0.0, qd, step)  # its velocity's way, else its step's
-        room = np.where(heading > 0, self.arm.upper - self.q, self.q - self.arm.lower)
-        room = np.maximum(room, 0.0)
-        a_dt = 0.9 * self.arm.max_acceleration * self.config.velocity_margin * self.dt
-        stoppable = np.sqrt(a_dt * a_dt + 2.0 * a_dt / self.dt * room) - a_dt
-        v_limit = np.maximum(np.minimum(v_limit, stoppable), 1e-9)
+        v_limit = self._speed_limits(speed, np.where(qd != 0.0, qd, step))
         scale = float(np.max(np.abs(qd) / v_limit))
         if scale > 1.0:
             qd = qd / scale
-        step_limit = v_limit * self.dt
-        if np.any(np.abs(step) > step_limit):
-            # never command a jump: approach the solution at the velocity limits, and give up if
-            # that lasts
-            self.jump_time += self.dt
-            j = int(np.argmax(np.abs(step) / step_limit))
-            if self.jump_time > self.config.max_catch_up:
-                self.reason = (
-                    f"IK solution stays out of reach: {self.arm.joint_names[j]} is"
-                    f" {abs(step[j]):.3f} rad away after {self.jump_time * 1e3:.0f} ms at its"
-                    " velocity limit"
-                )
-                return False
-            self.q = self.q + np.clip(step, -step_limit, step_limit)
-            self.qd = np.clip(qd, -v_limit, v_limit)
-            self.qdd = np.zeros(n)
-            return True
+        if np.any(np.abs(step) > v_limit * self.dt):
+            return self._catch_up(step, qd, v_limit)
         self.jump_time = 0.0
         # The velocity is the path's own (J^-1 of the target velocity), the acceleration
         # feed-forward is clipped to the limits. Holding the velocity's change to the acceleration
