@@ -203,11 +203,30 @@ def write_report(out_dir: Path, records: list[dict], meta: dict) -> dict:
         {f for c in summary.values() for f in c},
         key=lambda f: meta.get("families", [f]).index(f) if f in meta.get("families", []) else 99,
     )
+    lines = _report_head(meta, len(records))
+    lines += _outcome_tables(summary, controllers, families)
+    lines += _bodies_table(summary, controllers, families)
+    lines += _safety_table(summary, controllers, families)
+    lines += _graph_table(meta.get("through_graph"))
+    lines += [
+        "",
+        "![success rates](success_rates.png)",
+        "",
+        "![position errors](position_errors.png)",
+        "",
+    ]
+    (out_dir / "report.md").write_text("\n".join(lines))
+    _plots(out_dir, summary, records, controllers, families)
+    return summary
+
+
+def _report_head(meta: dict, trials: int) -> list[str]:
+    """Return the report's title, its campaign line, and the changed parameters and sensing."""
     lines = [
         "# Monte Carlo evaluation",
         "",
         (
-            f"{meta.get('trials_done', len(records))} trials ({meta.get('trials_per_cell', '?')}"
+            f"{meta.get('trials_done', trials)} trials ({meta.get('trials_per_cell', '?')}"
             f" per controller and family{', interrupted' if meta.get('interrupted') else ''}),"
             f" seed {meta.get('seed')}, {meta.get('jobs')} jobs ({meta.get('backend')}),"
             f" {meta.get('wall_time', 0):.0f} s wall, {meta.get('trials_per_second', 0):.2f}"
@@ -232,7 +251,12 @@ def write_report(out_dir: Path, records: list[dict], meta: dict) -> dict:
             + ".",
             "",
         ]
-    lines += _family_table(
+    return lines
+
+
+def _outcome_tables(summary: dict, controllers: list, families: list) -> list[str]:
+    """Return the per-family tables: success, the peers' criterion, contact and first touch."""
+    lines = _family_table(
         "Success rate (95 % Wilson interval)", summary, controllers, families, "trials", _pct
     )
     lines += _family_table(
@@ -267,37 +291,48 @@ def write_report(out_dir: Path, records: list[dict], meta: dict) -> dict:
             " the surface); x: the touch's median velocity over the contact's."
         ),
     )
+    return lines
+
+
+def _bodies_table(summary: dict, controllers: list, families: list) -> list[str]:
+    """Return the turning bodies' orientation table (none without a body family)."""
     bodies = [
         f
         for f in families
         if any("orientation_error_median_rad" in summary[c].get(f, {}) for c in controllers)
     ]
-    if bodies:
-        lines += [
-            "",
-            "## Turning bodies: orientation and angular velocity (median / p95)",
-            "",
-            "At the task's contact (the estimate) and at the fingers' first touch (the simulator's"
-            " truth): orientation deg; angular velocity rad/s.",
-            "",
-            "| controller | family | contact deg | contact rad/s | touch mm | touch deg |"
-            " touch rad/s |",
-            "|---|---|---|---|---|---|---|",
-        ]
-        for c in controllers:
-            for f in bodies:
-                e = summary[c].get(f)
-                if e is None:
-                    continue
-                lines.append(
-                    f"| {c} | {f} | {_deg(e, 'orientation_error')} |"
-                    f" {_rate(e, 'angular_velocity_error')} |"
-                    f" {_mm(e.get('touch_position_error_median_m'))} /"
-                    f" {_mm(e.get('touch_position_error_p95_m'))} |"
-                    f" {_deg(e, 'touch_orientation_error')} |"
-                    f" {_rate(e, 'touch_angular_velocity_error')} |"
-                )
-    lines += [
+    if not bodies:
+        return []
+    lines = [
+        "",
+        "## Turning bodies: orientation and angular velocity (median / p95)",
+        "",
+        "At the task's contact (the estimate) and at the fingers' first touch (the simulator's"
+        " truth): orientation deg; angular velocity rad/s.",
+        "",
+        "| controller | family | contact deg | contact rad/s | touch mm | touch deg |"
+        " touch rad/s |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for c in controllers:
+        for f in bodies:
+            e = summary[c].get(f)
+            if e is None:
+                continue
+            lines.append(
+                f"| {c} | {f} | {_deg(e, 'orientation_error')} |"
+                f" {_rate(e, 'angular_velocity_error')} |"
+                f" {_mm(e.get('touch_position_error_median_m'))} /"
+                f" {_mm(e.get('touch_position_error_p95_m'))} |"
+                f" {_deg(e, 'touch_orientation_error')} |"
+                f" {_rate(e, 'touch_angular_velocity_error')} |"
+            )
+    return lines
+
+
+def _safety_table(summary: dict, controllers: list, families: list) -> list[str]:
+    """Return the compute, peaks and safety table: cycle times, peak ratios, causes."""
+    lines = [
         "",
         "## Compute, peaks and safety",
         "",
@@ -325,37 +360,33 @@ def write_report(out_dir: Path, records: list[dict], meta: dict) -> dict:
                 f" {e.get('joint_speed_excursions', 0)} | {e['peak_torque_ratio_max']:.2f} |"
                 f" {e['safety_violations']} | {used} | {causes or '-'} |"
             )
-    graph = meta.get("through_graph")
-    if graph and graph.get("runs"):
-        runs = graph["runs"]
-        same = sum(r["agree"] for r in runs)
-        lines += [
-            "",
-            "## Through the node graph (lockstep, the trials' seeds and conditions)",
-            "",
-            (
-                f"{same} of {len(runs)} trials identical in the graph (transitions at the same"
-                " simulated times, contact errors equal to 1e-9)."
-            ),
-            "",
-            "| family | controller | seed | in-process | graph | difference |",
-            "|---|---|---|---|---|---|",
-        ]
-        for r in runs:
-            lines.append(
-                f"| {r['family']} | {r['controller']} | {r['seed']} | {r['in_process']} |"
-                f" {r['graph']} | " + ("; ".join(r.get("differences", [])) or "none") + " |"
-            )
-    lines += [
+    return lines
+
+
+def _graph_table(graph: dict | None) -> list[str]:
+    """Return the through-the-graph comparison (none without ``--through-graph`` runs)."""
+    if not graph or not graph.get("runs"):
+        return []
+    runs = graph["runs"]
+    same = sum(r["agree"] for r in runs)
+    lines = [
         "",
-        "![success rates](success_rates.png)",
+        "## Through the node graph (lockstep, the trials' seeds and conditions)",
         "",
-        "![position errors](position_errors.png)",
+        (
+            f"{same} of {len(runs)} trials identical in the graph (transitions at the same"
+            " simulated times, contact errors equal to 1e-9)."
+        ),
         "",
+        "| family | controller | seed | in-process | graph | difference |",
+        "|---|---|---|---|---|---|",
     ]
-    (out_dir / "report.md").write_text("\n".join(lines))
-    _plots(out_dir, summary, records, controllers, families)
-    return summary
+    for r in runs:
+        lines.append(
+            f"| {r['family']} | {r['controller']} | {r['seed']} | {r['in_process']} |"
+            f" {r['graph']} | " + ("; ".join(r.get("differences", [])) or "none") + " |"
+        )
+    return lines
 
 
 def _plots(
