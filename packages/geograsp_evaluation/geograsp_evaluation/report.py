@@ -314,20 +314,25 @@ def _bodies_table(summary: dict, controllers: list, families: list) -> list[str]
         " touch rad/s |",
         "|---|---|---|---|---|---|---|",
     ]
-    for c in controllers:
-        for f in bodies:
-            e = summary[c].get(f)
-            if e is None:
-                continue
-            lines.append(
-                f"| {c} | {f} | {_deg(e, 'orientation_error')} |"
-                f" {_rate(e, 'angular_velocity_error')} |"
-                f" {_mm(e.get('touch_position_error_median_m'))} /"
-                f" {_mm(e.get('touch_position_error_p95_m'))} |"
-                f" {_deg(e, 'touch_orientation_error')} |"
-                f" {_rate(e, 'touch_angular_velocity_error')} |"
-            )
+    for c, f, e in _cells(summary, controllers, bodies):
+        lines.append(
+            f"| {c} | {f} | {_deg(e, 'orientation_error')} |"
+            f" {_rate(e, 'angular_velocity_error')} |"
+            f" {_mm(e.get('touch_position_error_median_m'))} /"
+            f" {_mm(e.get('touch_position_error_p95_m'))} |"
+            f" {_deg(e, 'touch_orientation_error')} |"
+            f" {_rate(e, 'touch_angular_velocity_error')} |"
+        )
     return lines
+
+
+def _cells(summary: dict, controllers: list, families: list):
+    """Yield (controller, family, summary entry) for every pair that has trials, in order."""
+    for c in controllers:
+        for f in families:
+            e = summary[c].get(f)
+            if e is not None:
+                yield c, f, e
 
 
 def _safety_table(summary: dict, controllers: list, families: list) -> list[str]:
@@ -342,24 +347,20 @@ def _safety_table(summary: dict, controllers: list, families: list) -> list[str]
         ),
         "|---|---|---|---|---|---|---|---|---|---|",
     ]
-    for c in controllers:
-        for f in families:
-            e = summary[c].get(f)
-            if e is None:
-                continue
-            causes = ", ".join(
-                f"{k} x{v}" for k, v in sorted(e["failure_causes"].items(), key=lambda kv: -kv[1])
-            )
-            used = ", ".join(
-                f"{k} x{v}" for k, v in sorted(e["controller_used"].items(), key=lambda kv: -kv[1])
-            )
-            p50 = "-" if e["cycle_time_p50_s"] is None else f"{e['cycle_time_p50_s'] * 1e6:.0f}"
-            p99 = "-" if e["cycle_time_p99_s"] is None else f"{e['cycle_time_p99_s'] * 1e6:.0f}"
-            lines.append(
-                f"| {c} | {f} | {p50} | {p99} | {e['peak_joint_velocity_ratio_max']:.2f} |"
-                f" {e.get('joint_speed_excursions', 0)} | {e['peak_torque_ratio_max']:.2f} |"
-                f" {e['safety_violations']} | {used} | {causes or '-'} |"
-            )
+    for c, f, e in _cells(summary, controllers, families):
+        causes = ", ".join(
+            f"{k} x{v}" for k, v in sorted(e["failure_causes"].items(), key=lambda kv: -kv[1])
+        )
+        used = ", ".join(
+            f"{k} x{v}" for k, v in sorted(e["controller_used"].items(), key=lambda kv: -kv[1])
+        )
+        p50 = "-" if e["cycle_time_p50_s"] is None else f"{e['cycle_time_p50_s'] * 1e6:.0f}"
+        p99 = "-" if e["cycle_time_p99_s"] is None else f"{e['cycle_time_p99_s'] * 1e6:.0f}"
+        lines.append(
+            f"| {c} | {f} | {p50} | {p99} | {e['peak_joint_velocity_ratio_max']:.2f} |"
+            f" {e.get('joint_speed_excursions', 0)} | {e['peak_torque_ratio_max']:.2f} |"
+            f" {e['safety_violations']} | {used} | {causes or '-'} |"
+        )
     return lines
 
 
