@@ -17,11 +17,13 @@ import yaml
 from grasp_msgs.msg import ControllerDiagnostics, GraspStatus, SimStatus
 from rclpy.qos import QoSProfile
 
+from geograsp_controller.grasp_task import TaskConfig
 from geograsp_ros.qos import LATCHED, STREAM
 from geograsp_ros.stamps import to_seconds
 
 pytestmark = pytest.mark.graph
 CONTROL_PERIOD = 1 / 250.0
+FRESH = TaskConfig().lost_timeout  # s: a sample younger than this counts as fresh
 # every status kept (a deep reader queue: a probe slowed by a loaded machine must not drop the
 # statuses a bound is computed from)
 DEEP = QoSProfile(
@@ -180,8 +182,10 @@ def test_killed_bridge_makes_the_controller_hold_and_a_restart_resumes_in_real_t
     )
     graph.start("sarcos_sim", scenario_file=still_ball, lockstep=False)
     status.first(lambda m: m.state_name == "HOME", 0.0, timeout=60)
+    # fed: samples fresh by the controller's own measure (its 250 ms lost_timeout; a loaded
+    # machine delays a real-time graph's samples by tens of ms, and 50 ms failed under load)
     diagnostics.first(
-        lambda m: m.tracker_alive and m.time_since_measurement < 0.05, 0.0, timeout=30
+        lambda m: m.tracker_alive and m.time_since_measurement < FRESH, 0.0, timeout=30
     )
     time.sleep(0.5)
 
@@ -200,7 +204,7 @@ def test_killed_bridge_makes_the_controller_hold_and_a_restart_resumes_in_real_t
     _, home = status.first(lambda m: m.state_name == "HOME", restarted, timeout=60)
     assert "tracker healthy again" in home.reason
     diagnostics.first(
-        lambda m: m.tracker_alive and m.time_since_measurement < 0.05, restarted, timeout=10
+        lambda m: m.tracker_alive and m.time_since_measurement < FRESH, restarted, timeout=10
     )
 
 
