@@ -21,7 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from geograsp_core.arm_model import ArmModel
-from geograsp_core.kinematics import fk, jacobian
+from geograsp_core.kinematics import jacobian, tool_pose
 from geograsp_core.surfaces import RESTING, Approach, GraspSurface, SurfaceState
 
 from .body_frame import BodyFrame, BodyState, contact_time
@@ -38,7 +38,7 @@ from .start_checks import PathLimits, PoseAhead, predicted_path_problem
 
 def grasp_point_pose(arm: ArmModel, q: np.ndarray) -> np.ndarray:
     """Return the hand's grasp-point frame (4x4, base frame) at joints q (rad)."""
-    return fk(q, arm) @ arm.hand.grasp_point
+    return tool_pose(q, arm.hand.grasp_point, arm)
 
 
 def grasp_point_twist(arm: ArmModel, q: np.ndarray, qd: np.ndarray) -> np.ndarray:

@@ -37,7 +37,7 @@ from . import ik_kernels as ikk
 from . import kinematics_kernels as kk
 from .arm_model import ArmModel
 from .errors import GeograspError
-from .transforms import cross3, invert_transform
+from .transforms import cross3, invert_transform, make_transform
 
 TWO_PI = 2.0 * math.pi
 # Below this |sin| a joint pair of a spherical group is coupled (shoulder, wrist) or the arm is
@@ -745,9 +745,7 @@ def _point_in_base(R7: np.ndarray, o7: np.ndarray, point) -> np.ndarray:
     """Return a point given in frame 7 (default: its origin) in the base frame."""
     if point is None:
         return o7
-    T7 = np.eye(4)
-    T7[:3, :3], T7[:3, 3] = R7, o7
-    return (T7 @ np.append(np.asarray(point, dtype=float), 1.0))[:3]
+    return (make_transform(R7, o7) @ np.append(np.asarray(point, dtype=float), 1.0))[:3]
 
 
 def jacobian_derivative(q, qd, point=None, *, model: ArmModel) -> np.ndarray:

@@ -127,6 +127,16 @@ def test_a_walk_is_grasped_by_the_approach_and_waits_forever_without_it():
     assert waiting.lifted_and_held is False
 
 
+def _walk_given_up(index: int):
+    """Run the 200 mm/s walk of seed ``index``, commands kept: (result, states, HOLD's index)."""
+    family = "planar-walk-200"
+    spec = sample_trial(family, "geometric-quintic", trial_seed(0, family, index), ARM.home)
+    scenario, config = spec.build()
+    result = run_trial(scenario, spec.seed, config, arm=ARM, keep_commands=True)
+    states = [to for _, _, to, _ in result.transitions]
+    return result, states, states.index("HOLD")
+
+
 def test_a_walk_that_leaves_the_reach_mid_grasp_is_given_up_and_grasped_on_a_second_try():
     """A walk that leaves the reach mid-grasp is given up and grasped on a second try.
 
@@ -135,12 +145,7 @@ def test_a_walk_that_leaves_the_reach_mid_grasp_is_given_up_and_grasped_on_a_sec
     rest within the arm's acceleration limits, goes home (JOINT_TRACKING, HOME) and starts again,
     and this second grasp succeeds and holds the ball lifted. No setpoint leaves the joint limits.
     """
-    family = "planar-walk-200"
-    spec = sample_trial(family, "geometric-quintic", trial_seed(0, family, 12), ARM.home)
-    scenario, config = spec.build()
-    result = run_trial(scenario, spec.seed, config, arm=ARM, keep_commands=True)
-    states = [to for _, _, to, _ in result.transitions]
-    held = states.index("HOLD")
+    result, states, held = _walk_given_up(12)
     assert states[held - 1:held + 4] == [
         "DYNAMIC_GRASP", "HOLD", "JOINT_TRACKING", "HOME", "DYNAMIC_GRASP"
     ]  # fmt: skip
@@ -155,8 +160,8 @@ def test_a_walk_that_leaves_the_reach_mid_grasp_is_given_up_and_grasped_on_a_sec
     ]
     velocities = np.array([c.velocities[: len(ARM.max_velocity)] for _, c in commands])
     accelerations = np.abs(np.diff(velocities, axis=0)) / (4 / 1000)
-    # within the limits, but for a joint the given-up path had already brought within its stopping
-    # distance of its position limit: it stops there, at 1.02x (the brake cut it off at 1.5x)
+    # within the limits (half of them in this walk: the setpoint keeps each joint able to stop
+    # before its position limit, so the brake is never cut off there)
     assert np.all(accelerations <= ARM.max_acceleration * 1.05)
     assert not np.any(velocities[-1])
 
@@ -171,12 +176,7 @@ def test_fingers_told_to_close_open_again_when_the_walk_leaves_the_reach_before_
     carrier then let go: it drops into the open hand, past the surface, and no second approach
     comes.)
     """
-    family = "planar-walk-200"
-    spec = sample_trial(family, "geometric-quintic", trial_seed(0, family, 22), ARM.home)
-    scenario, config = spec.build()
-    result = run_trial(scenario, spec.seed, config, arm=ARM, keep_commands=True)
-    states = [to for _, _, to, _ in result.transitions]
-    held = states.index("HOLD")
+    result, states, held = _walk_given_up(22)
     given_up = result.transitions[held]
     assert "the hand opens again" in given_up[3]
     assert states[held:held + 3] == ["HOLD", "JOINT_TRACKING", "HOME"], states
