@@ -9,8 +9,9 @@ from __future__ import annotations
 import threading
 import time
 
+from geograsp_ros.topics import qualified
+
 from .launch import PARTICIPANTS
-from .run_options import qualified
 
 
 class GraphWatch:

@@ -21,11 +21,6 @@ STALL_TIMEOUT = (
 )
 
 
-def qualified(namespace: str, name: str) -> str:
-    """Return the fully qualified name of node ``name`` in ``namespace`` (root: "/" or "")."""
-    return namespace.rstrip("/") + "/" + name
-
-
 def namespace_argument(text: str) -> str:
     """``--namespace``: an absolute ROS namespace (``/cell1``, ``/lab/cell1``).
 

@@ -10,6 +10,8 @@ import argparse
 import threading
 from pathlib import Path
 
+from geograsp_ros.topics import qualified
+
 from .launch import (
     COMPOSED,
     GRAPH,
@@ -19,7 +21,7 @@ from .launch import (
     start_container,
     start_node,
 )
-from .run_options import qualified, remap_arguments
+from .run_options import remap_arguments
 
 
 class RunError(RuntimeError):

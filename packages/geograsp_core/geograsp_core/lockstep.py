@@ -24,6 +24,7 @@ graph step, sample and command at the same steps.
 
 from __future__ import annotations
 
+import enum
 import math
 from dataclasses import dataclass, field
 
@@ -273,3 +274,109 @@ class AnswerLedger:
             )
 
         return sorted(missing, key=waits_on_another)
+
+
+class StartState(enum.Enum):
+    """What the simulator does about starting, now."""
+
+    WAIT = "wait"
+    START = "start"
+    GIVE_UP = "give up"
+
+
+@dataclass(frozen=True)
+class StartVerdict:
+    """A :class:`StartGate`'s answer: wait, start (with what to warn about), or give up."""
+
+    state: StartState
+    missing: tuple[str, ...] = ()  # expected participants not registered yet
+    note: bool = False  # WAIT: time to say again who has not registered
+    warnings: tuple[str, ...] = ()  # START: what is missing but not waited for any more
+
+
+class StartGate:
+    """When the simulation may start (real time and lockstep alike: the schedule needs periods).
+
+    Once every ``expected`` participant has registered; with ``wait_for_start``, also once the
+    start signal (``/sim/start``) came, and once ``min_subscribers`` read the joint states. After
+    ``start_timeout`` s (wall, from ``created``) a missing participant gives up the run, a missing
+    signal or subscriber does not. Says who is missing every ``note_every`` s.
+    """
+
+    def __init__(
+        self,
+        expected: list[str],
+        start_timeout: float,
+        created: float,
+        wait_for_start: bool = False,
+        min_subscribers: int = 0,
+        note_every: float = 5.0,
+    ) -> None:
+        self.expected = list(expected)
+        self.start_timeout, self.created = start_timeout, created
+        self.wait_for_start, self.min_subscribers = wait_for_start, min_subscribers
+        self.note_every = note_every
+        self.registered: set[str] = set()
+        self.signal = False  # the start signal came
+        self._last_note = created
+
+    def verdict(self, now: float, subscribers: int) -> StartVerdict:
+        """Return what to do at ``now`` (s, the clock of ``created``) with ``subscribers``."""
+        waited = now - self.created
+        missing = tuple(n for n in self.expected if n not in self.registered)
+        if missing:
+            if waited > self.start_timeout:
+                return StartVerdict(StartState.GIVE_UP, missing)
+            note = now - self._last_note > self.note_every
+            if note:
+                self._last_note = now
+            return StartVerdict(StartState.WAIT, missing, note=note)
+        no_signal = self.wait_for_start and not self.signal
+        few = subscribers < self.min_subscribers
+        if (few or no_signal) and waited < self.start_timeout:
+            return StartVerdict(StartState.WAIT)
+        warnings = []
+        if no_signal:
+            warnings.append("no /sim/start within start_timeout: starting anyway")
+        if few:
+            warnings.append(
+                f"starting with {subscribers} of {self.min_subscribers} expected subscribers"
+            )
+        return StartVerdict(StartState.START, warnings=tuple(warnings))
+
+
+@dataclass
+class AnswerWait:
+    """How long the simulator has waited at a step, and for whom (wall s, any monotonic clock).
+
+    A wait that lasts ``report_every`` s is reported, and again every ``report_every`` s;
+    :attr:`waited` sums every wait of the run.
+    """
+
+    report_every: float
+    since: float | None = None  # when the current wait began; None: not waiting
+    waiting_for: list[str] = field(default_factory=list)
+    waited: float = 0.0
+    _last_report: float = 0.0
+
+    def still_missing(self, missing: list[str], now: float) -> bool:
+        """Note that ``missing`` have not answered at ``now``; return whether to report it."""
+        if self.since is None:
+            self.since = self._last_report = now
+        self.waiting_for = list(missing)
+        if now - self._last_report >= self.report_every:
+            self._last_report = now
+            return True
+        return False
+
+    def answered(self, now: float) -> float | None:
+        """End the wait at ``now``; return its length if it was long enough to be reported."""
+        since, self.since, self.waiting_for = self.since, None, []
+        if since is None:
+            return None
+        self.waited += now - since
+        return now - since if now - since > self.report_every else None
+
+    def elapsed(self, now: float) -> float:
+        """Return how long the current wait has lasted at ``now`` (0 when not waiting)."""
+        return 0.0 if self.since is None else now - self.since

@@ -135,3 +135,37 @@ class StepNoise:
             "uinteger": 0,
         }
         return self._generator
+
+
+class SimPace:
+    """Simulated time against the wall clock: the achieved real-time factor and a cap on it.
+
+    ``cap``: the most simulated s per wall s (0: no cap). Times are s: ``wall`` of any monotonic
+    clock, ``sim`` simulated.
+    """
+
+    RATE_WINDOW = 0.05  # s of wall time, at least, over which the achieved factor is measured
+
+    def __init__(self, cap: float, wall: float, sim: float = 0.0) -> None:
+        self.cap = cap
+        self.achieved = 0.0  # simulated s per wall s over the last window
+        self.restart(wall, sim)
+
+    def restart(self, wall: float, sim: float = 0.0) -> None:
+        """Measure and cap from (``wall``, ``sim``) on."""
+        self._window = self._anchor = (wall, sim)
+
+    def measure(self, wall: float, sim: float) -> float:
+        """Return the achieved factor, updated when a window has passed since the last update."""
+        wall0, sim0 = self._window
+        if wall - wall0 > self.RATE_WINDOW:
+            self.achieved = (sim - sim0) / (wall - wall0)
+            self._window = (wall, sim)
+        return self.achieved
+
+    def ahead(self, wall: float, sim: float) -> float:
+        """Return how many wall s the simulation is ahead of its cap (0 when not, or no cap)."""
+        if not self.cap:
+            return 0.0
+        wall0, sim0 = self._anchor
+        return max(0.0, (sim - sim0) / self.cap - (wall - wall0))

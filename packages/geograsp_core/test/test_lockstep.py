@@ -4,7 +4,15 @@ from __future__ import annotations
 
 import pytest
 
-from geograsp_core.lockstep import AnswerLedger, BarrierSchedule, Participant
+from geograsp_core.lockstep import (
+    AnswerLedger,
+    AnswerWait,
+    BarrierSchedule,
+    Participant,
+    StartGate,
+    StartState,
+    StartVerdict,
+)
 
 STEP_NS = 1_000_000  # 1 ms physics steps
 COMMAND = "/sarcos/joint_command"
@@ -122,3 +130,55 @@ def test_a_second_controller_is_refused_by_name_and_a_rejoining_one_is_not():
     ledger.join(CONTROLLER.name, CONTROLLER)
     ledger.join(RECORDER.name, RECORDER)
     assert ledger.controllers() == ["/controller"] and "/recorder" in ledger.participants
+
+
+def test_the_start_waits_for_every_expected_participant_and_gives_up_after_the_timeout():
+    """The start gate waits for the expected registrations, notes who is missing, then gives up.
+
+    Pass: with one of two registered it waits, noting the missing one once per note period; past
+    the timeout it gives up naming that one; with both registered it starts at once.
+    """
+    gate = StartGate(["/a", "/b"], start_timeout=10.0, created=100.0, note_every=5.0)
+    gate.registered.add("/a")
+    first = gate.verdict(101.0, subscribers=0)
+    assert first.state is StartState.WAIT and first.missing == ("/b",) and not first.note
+    assert gate.verdict(105.5, 0).note and not gate.verdict(106.0, 0).note
+    assert gate.verdict(110.5, 0) == StartVerdict(StartState.GIVE_UP, ("/b",))
+    gate.registered.add("/b")
+    assert gate.verdict(110.5, 0) == StartVerdict(StartState.START)
+
+
+def test_the_start_signal_and_subscribers_are_waited_for_only_until_the_timeout():
+    """A missing /sim/start or subscriber delays the start until the timeout, then is warned of.
+
+    Pass: without the signal it waits; with it and too few subscribers it waits; past the timeout
+    it starts, warning of the subscribers; with the signal and enough subscribers it starts
+    without a warning.
+    """
+    gate = StartGate([], start_timeout=10.0, created=0.0, wait_for_start=True, min_subscribers=2)
+    assert gate.verdict(1.0, subscribers=2).state is StartState.WAIT
+    gate.signal = True
+    assert gate.verdict(1.0, subscribers=1).state is StartState.WAIT
+    late = gate.verdict(11.0, subscribers=1)
+    assert late.state is StartState.START and late.warnings == (
+        "starting with 1 of 2 expected subscribers",
+    )
+    assert gate.verdict(1.0, subscribers=2) == StartVerdict(StartState.START)
+
+
+def test_a_wait_for_answers_is_reported_each_period_and_summed():
+    """A barrier's wait is timed, reported every period and summed over the run.
+
+    Pass: a wait of 0.5 s is not reported and ends unreported; a second wait is reported at 1 s and
+    again at 2 s (not between), ends reported with its length, and the run's total is both.
+    """
+    wait = AnswerWait(report_every=1.0)
+    assert not wait.still_missing(["/c"], 0.0) and not wait.still_missing(["/c"], 0.5)
+    assert wait.waiting_for == ["/c"] and wait.elapsed(0.5) == 0.5
+    assert wait.answered(0.5) is None and wait.waiting_for == [] and wait.elapsed(0.6) == 0.0
+    assert not wait.still_missing(["/c"], 10.0)
+    assert wait.still_missing(["/c"], 11.0) and not wait.still_missing(["/c"], 11.5)
+    assert wait.still_missing(["/c", "/d"], 12.0) and wait.waiting_for == ["/c", "/d"]
+    assert wait.answered(12.5) == 2.5
+    assert wait.waited == 3.0
+    assert wait.answered(13.0) is None

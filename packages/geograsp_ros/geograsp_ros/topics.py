@@ -48,3 +48,8 @@ RECORDER_PROGRESS = "recorder/progress"
 
 # operator / safety
 ESTOP = "estop"
+
+
+def qualified(namespace: str, name: str) -> str:
+    """Return node ``name`` fully qualified in ``namespace`` (root: "/" or ""); absolute: as is."""
+    return name if name.startswith("/") else namespace.rstrip("/") + "/" + name

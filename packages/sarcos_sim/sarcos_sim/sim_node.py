@@ -23,6 +23,7 @@ studies).
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from pathlib import Path
@@ -30,32 +31,21 @@ from pathlib import Path
 import numpy as np
 from grasp_msgs.msg import GroundTruthFrame
 from grasp_msgs.msg import HandCommand as HandCommandMsg
-from grasp_msgs.msg import (
-    IrProximity,
-    LockstepAck,
-    LockstepConfig,
-    LockstepParticipant,
-    ObjectPoseFrame,
-    ObjectState,
-    SimStatus,
-)
+from grasp_msgs.msg import LockstepConfig, LockstepParticipant, ObjectState, SimStatus
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Bool, Empty, String
 from tf2_msgs.msg import TFMessage
-from visualization_msgs.msg import MarkerArray
 from trajectory_msgs.msg import JointTrajectory
+from visualization_msgs.msg import MarkerArray
 
-from geograsp_core.arm_model import N_JOINTS, load_arm_model
+from geograsp_core.arm_model import N_JOINTS, ArmModel, load_arm_model
 from geograsp_core.gravity_identification import GravityIdentificationError, GravityModel
-from geograsp_core.lockstep import AnswerLedger
-from geograsp_core.scenario import load_scenario
-from geograsp_core.sim_clock import StepClock, StepClockError
-from geograsp_core.transforms import quaternion_to_matrix
+from geograsp_core.lockstep import AnswerWait, StartGate, StartState
+from geograsp_core.scenario import Scenario, load_scenario
+from geograsp_core.sim_clock import SimPace, StepClock, StepClockError
 from geograsp_core import kinematics_kernels
-from geograsp_ros import scene, topics
-from geograsp_ros.ground_truth import frame_message
-from geograsp_ros.lockstep_node import config_message, header_stamp_ns, participant_of
+from geograsp_ros import topics
 from geograsp_ros.node_runtime import (
     load_kernels,
     LoopNode,
@@ -70,25 +60,27 @@ from geograsp_ros.node_runtime import (
 from geograsp_ros.parameters import ParameterError, ParamSpec, declare_parameters
 from geograsp_ros.qos import CLOCK, LATCHED, STATIC, STREAM
 from geograsp_ros.stamps import from_ns, to_ns
-from geograsp_ros.transforms_msg import tf_message, transform_stamped
 
 from . import servo_kernels
 from .cell import SarcosCell, ServoGains, touch_stats
 from .command_guard import CommandGuard
-from .sim_core import PHYSICS_RATE, HandCommand, JointCommand, SimCore, StepState
-from .transform_tree import joint_transform
+from .sim_core import PHYSICS_RATE, SimCore, StepState
+from .lockstep_answers import LockstepAnswers
+from .sim_messages import (
+    fill_joint_state,
+    hand_command_of,
+    joint_command_of,
+    ground_truth_frame,
+    moving_transforms,
+    object_scene,
+    object_truth_message,
+    static_transforms,
+    status_message,
+)
 
 ESTOP_POLL_STEPS = 10  # lockstep: physics steps between reads of the inputs when no answer is due
 WAIT_WARNING = 1.0  # s of waiting at one step before the simulator names who it waits for
 WAIT_SLICE = 0.1  # s: a wait wakes this often to check for a stop, warn and report
-# The answer types the simulator knows, by topic type: all start with a std_msgs/Header.
-ANSWER_TYPES = {
-    "trajectory_msgs/msg/JointTrajectory": JointTrajectory,
-    "grasp_msgs/msg/ObjectPoseFrame": ObjectPoseFrame,
-    "grasp_msgs/msg/IrProximity": IrProximity,
-    "grasp_msgs/msg/LockstepAck": LockstepAck,
-}
-
 PARAMS = [
     ParamSpec("scenario_file", "", "Scenario YAML (object, motion, grasp surface); required"),
     ParamSpec(
@@ -254,17 +246,24 @@ PARAMS = [
 ]
 
 
-class SarcosSimNode(LoopNode):
-    def __init__(self, **node_kwargs) -> None:
-        super().__init__("sarcos_sim", **node_kwargs)
-        # numba loads cached kernels on a first call: now, not at the first lockstep step
-        load_kernels(kinematics_kernels, servo_kernels)
-        self.stats = TrafficStats(self.get_name())
-        p = declare_parameters(self, PARAMS)
+@dataclasses.dataclass(frozen=True)
+class SimSetup:
+    """What the simulator's parameters build: the scenario, the arm, the step clock, the cell."""
+
+    scenario: Scenario
+    arm: ArmModel
+    clock: StepClock
+    delay_steps: int  # a command stamped with step k applies at k + delay_steps (lockstep)
+    frame_steps: int  # steps between ground-truth frames when nobody has a period
+    core: SimCore  # the cell behind its command guard and watchdog
+
+    @classmethod
+    def from_parameters(cls, p: dict) -> SimSetup:
+        """Build it from the declared parameters ``p``; a bad one raises ParameterError."""
         if not p["scenario_file"]:
             raise ParameterError("sarcos_sim: parameter 'scenario_file' is required")
         scenario = load_scenario(p["scenario_file"])
-        self.arm = load_arm_model()
+        arm = load_arm_model()
         gains = ServoGains(
             np.array(p["servo_kp"], dtype=float), np.array(p["servo_kd"], dtype=float)
         )
@@ -276,17 +275,17 @@ class SarcosSimNode(LoopNode):
             initial_q, what = np.array(p["initial_q"], dtype=float), "initial_q"
         if initial_q is not None and (
             initial_q.shape != (N_JOINTS,)
-            or np.any(initial_q < self.arm.lower)
-            or np.any(initial_q > self.arm.upper)
+            or np.any(initial_q < arm.lower)
+            or np.any(initial_q > arm.upper)
         ):
             raise ParameterError(
                 f"sarcos_sim: {what} needs {N_JOINTS} joint positions within the limits, got "
                 f"{np.asarray(initial_q).tolist()}"
             )
         try:
-            self.clock = StepClock.from_rate(p["physics_rate"])
-            self.delay_steps = self.clock.delay_steps(p["actuation_delay"], "actuation_delay")
-            self.frame_steps = self.clock.steps_in(1.0 / p["frame_rate"], "frame_rate")
+            clock = StepClock.from_rate(p["physics_rate"])
+            delay_steps = clock.delay_steps(p["actuation_delay"], "actuation_delay")
+            frame_steps = clock.steps_in(1.0 / p["frame_rate"], "frame_rate")
         except StepClockError as exc:
             raise ParameterError(f"sarcos_sim: {exc}") from exc
         gravity_model = None
@@ -295,32 +294,48 @@ class SarcosSimNode(LoopNode):
                 gravity_model = GravityModel.load(Path(p["gravity_file"]))
             except GravityIdentificationError as exc:
                 raise ParameterError(f"sarcos_sim: gravity_file: {exc}") from exc
-        if p["finger_force"] > self.arm.hand.finger_effort:
+        if p["finger_force"] > arm.hand.finger_effort:
             raise ParameterError(
                 f"sarcos_sim: finger_force {p['finger_force']} N m exceeds the fingers' rating "
-                f"{self.arm.hand.finger_effort} N m"
+                f"{arm.hand.finger_effort} N m"
             )
         cell = SarcosCell(
-            self.arm,
+            arm,
             scenario.object,
             scenario.motion,
-            self.clock.dt,
+            clock.dt,
             gains,
             finger_force=p["finger_force"],
             gravity_model=gravity_model,
             initial_q=initial_q,
         )
-        self.core = SimCore(
+        core = SimCore(
             cell,
-            self.clock,
-            CommandGuard(self.arm, p["watchdog_timeout"], p["jump_tolerance"]),
+            clock,
+            CommandGuard(arm, p["watchdog_timeout"], p["jump_tolerance"]),
             p["watchdog_timeout"],
-            self.arm.hand.finger_effort,
+            arm.hand.finger_effort,
         )
-        self.cell = cell
+        return cls(scenario, arm, clock, delay_steps, frame_steps, core)
+
+
+class SarcosSimNode(LoopNode):
+    def __init__(self, **node_kwargs) -> None:
+        super().__init__("sarcos_sim", **node_kwargs)
+        # numba loads cached kernels on a first call: now, not at the first lockstep step
+        load_kernels(kinematics_kernels, servo_kernels)
+        self.stats = TrafficStats(self.get_name())
+        p = declare_parameters(self, PARAMS)
+        setup = SimSetup.from_parameters(p)
+        scenario, self.arm, self.clock = setup.scenario, setup.arm, setup.clock
+        self.delay_steps, self.frame_steps = setup.delay_steps, setup.frame_steps
+        self.core = setup.core
+        self.cell = cell = setup.core.cell
         self.lockstep = p["lockstep"]
         self.seed = scenario.seed if p["seed"] < 0 else p["seed"]
-        self.expected = [self._qualified(n) for n in p["lockstep_participants"]]
+        self.expected = [
+            topics.qualified(self.get_namespace(), n) for n in p["lockstep_participants"]
+        ]
         self.rtf = p["real_time_factor"] or (0.0 if self.lockstep else scenario.real_time_factor)
         self.duration_steps = round(p["duration"] * 1e9 / self.clock.dt_ns) if p["duration"] else 0
         self.watchdog_timeout = p["watchdog_timeout"]
@@ -339,41 +354,36 @@ class SarcosSimNode(LoopNode):
         self.pub_tf_static = self.create_publisher(TFMessage, topics.TF_STATIC, STATIC)
         self.pub_scene = self.create_publisher(MarkerArray, topics.SIM_SCENE, STATIC)
         self.pub_description.publish(String(data=cell.urdf))
-        self._publish_static_transforms()
-        self._publish_scene(scenario.object)
+        self._publish(self.pub_tf_static, static_transforms(self.cell, self.core.ns))
+        self._publish(self.pub_scene, object_scene(scenario.object, self.core.ns))
         self.inputs = PolledInputs(self, self.stats)
         self.inputs.add(JointTrajectory, topics.JOINT_COMMAND, STREAM)
         self.inputs.add(HandCommandMsg, topics.HAND_COMMAND, LATCHED)
         self.inputs.add(Bool, topics.ESTOP, LATCHED)
         self.inputs.add(LockstepParticipant, topics.LOCKSTEP_PARTICIPANTS, LATCHED_DEEP)
         self.inputs.add(Empty, topics.SIM_START, LATCHED)
-        self._command_topic = self.inputs.resolved(topics.JOINT_COMMAND)
-        self.registrations: dict[str, LockstepParticipant] = {}
-        self.answer_topics: dict[str, str] = {}  # answer topic -> the input key it is drained by
         # who owes an answer for which step (the barrier's bookkeeping, geograsp_core.lockstep)
-        self.ledger = AnswerLedger(self.clock.dt_ns, self._command_topic, self.frame_steps)
-        self._frame_topic = self.pub_frame.topic_name
+        self.answers = LockstepAnswers(
+            self.inputs, self.clock, self.pub_frame.topic_name, self.frame_steps, self.get_logger()
+        )
+        self.ledger = self.answers.ledger
         self._frame_for = -1  # the barrier the newest frame was sent for
         self._frame_end = 0  # the newest step a frame held
         self.frame: list[StepState] = []  # the steps since the last barrier
         self.ignored_estop = 0
         self.started = False
-        self._start_signal = False
-        self.wait_for_start = p["wait_for_start"]
-        self.min_subscribers = p["min_subscribers"]
-        self.start_timeout = p["start_timeout"]
-        self._created = time.monotonic()
+        self.start_gate = StartGate(
+            self.expected,
+            p["start_timeout"],
+            time.monotonic(),
+            wait_for_start=p["wait_for_start"],
+            min_subscribers=p["min_subscribers"],
+        )
         self._last_warn = -math.inf
-        self._last_start_note = time.monotonic()
-        self.waiting_for: list[str] = []
-        self.waiting_since: float | None = None
-        self.waited = 0.0  # s of wall time spent waiting for answers
-        self._rtf_window = (time.monotonic(), 0.0)
-        self._pace = None  # (wall, sim) anchor of the lockstep's rtf cap
-        self.achieved_rtf = 0.0
+        self.wait = AnswerWait(WAIT_WARNING)  # how long and for whom the barrier waits
+        self.pace = SimPace(self.rtf if self.lockstep else 0.0, time.monotonic())
         self.js_msg = JointState()
         self.js_msg.name = list(self.arm.joint_names) + list(self.arm.hand.finger_joint_names)
-        self.steps_in_real_time = None
         if self.lockstep:
             self.loop = WorkLoop(self._lockstep_cycle, "sarcos_sim_lockstep", self.inputs.wake)
         else:
@@ -391,115 +401,45 @@ class SarcosSimNode(LoopNode):
             f" {mode}" + (f"; waiting for {', '.join(self.expected)}" if self.expected else "")
         )
 
-    def _qualified(self, name: str) -> str:
-        if name.startswith("/"):
-            return name
-        ns = self.get_namespace().rstrip("/")
-        return f"{ns}/{name}"
-
     # ------------------------------------------------------------------ start
     def _take_registrations(self) -> None:
-        for msg in self.inputs.drain(topics.LOCKSTEP_PARTICIPANTS):
-            unknown = [t for t in msg.answer_types if t not in ANSWER_TYPES]
-            if unknown or not msg.answer_topics or len(msg.answer_topics) != len(msg.answer_types):
-                self.get_logger().error(
-                    f"lockstep registration of {msg.name} refused: its answers must be on "
-                    f"topics of the types {', '.join(ANSWER_TYPES)} (got {list(msg.answer_types)})"
-                )
-                continue
-            try:
-                participant = participant_of(msg, self.clock)
-                self.ledger.join(msg.name, participant)
-            except ValueError as exc:
-                self.get_logger().error(f"lockstep registration refused: {exc}")
-                continue
-            rejoined = msg.name in self.registrations
-            self.registrations[msg.name] = msg
+        for name, rejoined in self.answers.take_registrations():
+            self.start_gate.registered.add(name)
             if self.started:
                 self.get_logger().info(
-                    f"lockstep participant {'re-' if rejoined else ''}joined: {msg.name}"
+                    f"lockstep participant {'re-' if rejoined else ''}joined: {name}"
                 )
                 self._reschedule()
 
     def _reschedule(self) -> None:
-        self.ledger.reschedule(self._frame_topic, self.lockstep)
-        for name in self.ledger.participants:
-            if self.ledger.read_directly(name):
-                self._subscribe_answers(name)
         self.pub_config.publish(
-            config_message(
-                self.lockstep,
-                self.clock,
-                # by name, not in the order they came: the same bytes in every run
-                [self.registrations[name] for name in sorted(self.registrations)],
-                self.seed,
-                self.duration_steps,
-            )
+            self.answers.reschedule(self.lockstep, self.seed, self.duration_steps)
         )
 
-    def _subscribe_answers(self, name: str) -> None:
-        """Read ``name``'s answer topics (raw: only their header stamps matter)."""
-        msg = self.registrations[name]
-        for topic, kind in zip(msg.answer_topics, msg.answer_types):
-            if topic in self.answer_topics:
-                continue
-            if topic == self._command_topic:
-                self.answer_topics[topic] = topics.JOINT_COMMAND
-            else:
-                self.inputs.add(ANSWER_TYPES[kind], topic, STREAM, raw=True)
-                self.answer_topics[topic] = topic
-
-    def _observe_implied(self) -> None:
-        """On a long wait, read the implied participants' answers too.
-
-        Their history comes with the subscription, so that the wait names the one that holds the
-        others up.
-        """
-        if self.ledger.observe_implied or not self.ledger.implied:
-            return
-        self.ledger.observe_implied = True
-        for name in self.ledger.implied:
-            self._subscribe_answers(name)
-
     def _maybe_start(self) -> None:
-        """Start once every expected participant registered.
-
-        In lockstep and real time alike (the schedule needs their periods); with wait_for_start,
-        also once /sim/start came, and with min_subscribers as before.
-        """
+        """Start once the :class:`~geograsp_core.lockstep.StartGate` says so."""
         self.inputs.poll((topics.LOCKSTEP_PARTICIPANTS, topics.SIM_START))
         self._take_registrations()
         if self.inputs.drain(topics.SIM_START):
-            self._start_signal = True
-        waited = time.monotonic() - self._created
-        missing = [n for n in self.expected if n not in self.registrations]
-        if missing:
-            if waited > self.start_timeout:
-                self.get_logger().error(
-                    f"no lockstep registration from {', '.join(missing)} within "
-                    f"{self.start_timeout:.0f} s: giving up"
-                )
-                self._start_timer.cancel()
-                self._start_failed = f"participants {', '.join(missing)} never registered"
-                return
-            if time.monotonic() - self._last_start_note > 5.0:
-                self._last_start_note = time.monotonic()
-                self.get_logger().info(
-                    f"waiting for the lockstep participants {', '.join(missing)} to register"
-                )
-            return
-        subscribers = self.count_subscribers(topics.JOINT_STATES)
-        waiting = subscribers < self.min_subscribers or (
-            self.wait_for_start and not self._start_signal
+            self.start_gate.signal = True
+        verdict = self.start_gate.verdict(
+            time.monotonic(), self.count_subscribers(topics.JOINT_STATES)
         )
-        if waiting and waited < self.start_timeout:
-            return
-        if self.wait_for_start and not self._start_signal:
-            self.get_logger().warning("no /sim/start within start_timeout: starting anyway")
-        if subscribers < self.min_subscribers:
-            self.get_logger().warning(
-                f"starting with {subscribers} of {self.min_subscribers} expected subscribers"
+        missing = ", ".join(verdict.missing)
+        if verdict.state is StartState.GIVE_UP:
+            self.get_logger().error(
+                f"no lockstep registration from {missing} within "
+                f"{self.start_gate.start_timeout:.0f} s: giving up"
             )
+            self._start_timer.cancel()
+            self._start_failed = f"participants {missing} never registered"
+            return
+        if verdict.note:
+            self.get_logger().info(f"waiting for the lockstep participants {missing} to register")
+        if verdict.state is StartState.WAIT:
+            return
+        for warning in verdict.warnings:
+            self.get_logger().warning(warning)
         self._start_timer.cancel()
         self.started = True
         self._reschedule()
@@ -511,8 +451,7 @@ class SarcosSimNode(LoopNode):
             self.get_logger().info(
                 "lockstep with " + (names or "no participants: stepping as fast as it can")
             )
-        self._rtf_window = (time.monotonic(), 0.0)
-        self._pace = (time.monotonic(), 0.0)
+        self.pace.restart(time.monotonic())
         self.frame = [self.core.state()]
         self.loop.start()
 
@@ -536,53 +475,29 @@ class SarcosSimNode(LoopNode):
         """Queue the hand and joint commands that came in, each at the step it applies."""
         controller = self.ledger.controllers()
         for msg in self.inputs.drain(topics.HAND_COMMAND):
-            if msg.command not in (HandCommandMsg.OPEN, HandCommandMsg.CLOSE):
-                self.core.reject(f"hand command {msg.command} is neither OPEN (0) nor CLOSE (1)")
-                continue
             # an operator's or a tool's: it applies at once (the controller commands the fingers
             # with the arm)
-            self.core.queue(
-                HandCommand(msg.command == HandCommandMsg.CLOSE, float(msg.max_force)),
-                self.core.step,
-            )
+            command = hand_command_of(msg)
+            if isinstance(command, str):
+                self.core.reject(command)
+            else:
+                self.core.queue(command, self.core.step)
         for msg in self.inputs.drain(topics.JOINT_COMMAND):
             stamp = to_ns(msg.header.stamp)
-            answers = (
-                any(self.ledger.record_answer(name, stamp, self.core.step) for name in controller)
-                if self.lockstep
-                else False
+            answers = self.lockstep and any(
+                self.ledger.record_answer(name, stamp, self.core.step) for name in controller
             )
             if self.cell.estop_engaged:
                 self.ignored_estop += 1  # answered, but ignored while the e-stop holds
                 continue
-            if len(msg.points) != 1:
-                self.core.reject(f"trajectory must have exactly one point, got {len(msg.points)}")
+            command = joint_command_of(msg)
+            if isinstance(command, str):
+                self.core.reject(command)
                 continue
-            point = msg.points[0]
-            command = JointCommand(
-                tuple(msg.joint_names),
-                tuple(point.positions),
-                tuple(point.velocities),
-                tuple(point.accelerations),
-                tuple(point.effort),
-            )
             self.core.queue(
                 command,
                 stamp // self.clock.dt_ns + self.delay_steps if answers else self.core.step,
             )
-
-    def _read_answers(self) -> None:
-        for topic, key in self.answer_topics.items():
-            if key == topics.JOINT_COMMAND:
-                continue  # read with the commands
-            names = [n for n, p in self.ledger.participants.items() if topic in p.answer_topics]
-            for raw in self.inputs.drain(key):
-                try:
-                    stamp = header_stamp_ns(raw)
-                except Exception:  # noqa: BLE001 - a message too short to hold a header
-                    continue
-                for name in names:
-                    self.ledger.record_answer(name, stamp, self.core.step)
 
     def _report_rejections(self) -> None:
         reasons = self.core.take_rejections()
@@ -620,7 +535,9 @@ class SarcosSimNode(LoopNode):
             self._step_once()
             if self.loop.stopping:
                 return
-        self._pace_to_cap()
+        ahead = self.pace.ahead(time.monotonic(), self.core.time)  # lockstep with a cap set
+        if ahead > 0:
+            time.sleep(ahead)
 
     @timed("answers and commands")
     def _wait_for_answers(self, step: int) -> bool:
@@ -638,45 +555,26 @@ class SarcosSimNode(LoopNode):
             self._take_registrations()
             self._read_estop()
             self._read_commands()
-            self._read_answers()
+            self.answers.read_answers(self.core.step)
             missing = ledger.missing(step)
+            now = time.monotonic()
             if not missing:
-                if self.waiting_since is not None:
-                    self.waited += time.monotonic() - self.waiting_since
-                    if self.waiting_for and time.monotonic() - self.waiting_since > WAIT_WARNING:
-                        self.get_logger().info(
-                            f"answers in after {time.monotonic() - self.waiting_since:.1f} s: "
-                            "stepping again"
-                        )
-                self.waiting_for, self.waiting_since = [], None
+                waited = self.wait.answered(now)
+                if waited is not None:
+                    self.get_logger().info(f"answers in after {waited:.1f} s: stepping again")
                 return True
             if self.loop.stopping:
                 return False
-            now = time.monotonic()
-            if self.waiting_since is None:
-                self.waiting_since = now
-                self._last_wait_report = now
-            self.waiting_for = missing
-            if now - self._last_wait_report >= WAIT_WARNING:
-                self._observe_implied()
-                self._last_wait_report = now
+            if self.wait.still_missing(missing, now):
+                self.answers.observe_implied()
                 first, others = missing[0], missing[1:]
                 self.get_logger().warning(
-                    f"waiting {now - self.waiting_since:.1f} s at step {step} "
+                    f"waiting {self.wait.elapsed(now):.1f} s at step {step} "
                     f"(t = {self.clock.time(step):.3f} s) for {first}"
                     + (f" (and {', '.join(others)}, waiting too)" if others else "")
                 )
                 self._publish_status()
             self.inputs.wait(WAIT_SLICE)
-
-    def _pace_to_cap(self) -> None:
-        """In lockstep with a real-time factor set: sleep so as not to run faster than it."""
-        if not self.rtf:
-            return
-        wall0, sim0 = self._pace
-        ahead = (self.core.time - sim0) / self.rtf - (time.monotonic() - wall0)
-        if ahead > 0:
-            time.sleep(ahead)
 
     # ------------------------------------------------------------------ stepping
     def _real_time_step(self) -> None:
@@ -688,7 +586,7 @@ class SarcosSimNode(LoopNode):
         self._take_registrations()
         self._read_estop()
         self._read_commands()
-        self._read_answers()
+        self.answers.read_answers(self.core.step)
         self.ledger.pending.clear()
         k = self.core.step
         if self.ledger.schedule.is_barrier(k):
@@ -729,141 +627,56 @@ class SarcosSimNode(LoopNode):
     def _publish_frame(self, barrier: int) -> None:
         """Publish the ground-truth frame of the steps since the last one, for ``barrier``.
 
-        None when the lead reaches back to steps an earlier frame held: at the start.
+        Empty when the lead reaches back to steps an earlier frame held: at the start.
         """
         states, self.frame = self.frame, []
         if states:
             self._frame_end = states[-1].step
         n = len(self.arm.joint_names)
-        frame = frame_message(
-            self.clock.ns(self._frame_end),
-            [st.step for st in states],
-            np.array([st.q for st in states]).reshape(len(states), n),
-            np.array(
-                [np.concatenate((st.object_position, st.object_orientation)) for st in states]
-            ).reshape(len(states), 7),
-            barrier_step=barrier,
+        self._publish(
+            self.pub_frame,
+            ground_truth_frame(states, self.clock.ns(self._frame_end), n, barrier),
         )
-        self.pub_frame.publish(frame)
         self._frame_for = barrier
-        self.stats.published[self.pub_frame.topic_name] += 1
 
-    def _publish_static_transforms(self) -> None:
-        """Publish /tf_static once: the base link and the fixed joints.
-
-        /tf_static, once: ``base`` (the frame of every pose message) is the URDF's base link, and
-        the fixed joints of the arm and the hand.
-        """
-        stamp = self.core.ns
-        out = [transform_stamped(stamp, "base", self.cell.base_link, np.eye(4))]
-        out += [
-            transform_stamped(stamp, joint.parent, joint.child, joint.origin)
-            for joint in self.cell.tree
-            if joint.fixed
-        ]
-        self.pub_tf_static.publish(tf_message(out))
-        self.stats.published[self.pub_tf_static.topic_name] += 1
-
-    def _publish_scene(self, obj) -> None:
-        """/sim/scene, once: the true object in its own frame (``object``, moved by /tf)."""
-        marker = scene.sphere(
-            "object", 0, "object", self.core.ns, (0.0, 0.0, 0.0), 2.0 * obj.radius, scene.BALL
-        )
-        if obj.shape == "box":
-            marker.type = marker.CUBE
-            marker.scale.x, marker.scale.y, marker.scale.z = (float(v) for v in obj.size)
-        elif obj.shape == "cylinder":  # along the object's z axis
-            marker.type = marker.CYLINDER
-            marker.scale.x = marker.scale.y = 2.0 * obj.radius
-            marker.scale.z = float(obj.length)
-        self.pub_scene.publish(scene.scene([marker]))
-        self.stats.published[self.pub_scene.topic_name] += 1
+    def _publish(self, publisher, msg) -> None:
+        """Publish ``msg`` and count it."""
+        publisher.publish(msg)
+        self.stats.published[publisher.topic_name] += 1
 
     @timed("publish transforms")
     def _publish_transforms(self) -> None:
-        """Publish /tf: the moving joints and the object.
-
-        /tf: the moving joints (parent link -> child link at the simulated joint positions) and the
-        object (``base`` -> ``object``).
-        """
-        stamp = self.core.ns
-        positions = self.cell.joint_positions()
-        out = [
-            transform_stamped(
-                stamp, joint.parent, joint.child, joint_transform(joint, positions[joint.name])
-            )
-            for joint in self.cell.tree
-            if not joint.fixed
-        ]
-        truth = self.cell.object_truth()
-        T = np.eye(4)
-        T[:3, :3] = quaternion_to_matrix(*truth.orientation)
-        T[:3, 3] = truth.position
-        out.append(transform_stamped(stamp, "base", "object", T))
-        self.pub_tf.publish(tf_message(out))
-        self.stats.published[self.pub_tf.topic_name] += 1
+        self._publish(self.pub_tf, moving_transforms(self.cell, self.core.ns))
 
     @timed("publish clock")
     def _publish_clock(self) -> None:
-        self.pub_clock.publish(Clock(clock=from_ns(self.core.ns)))
-        self.stats.published[self.pub_clock.topic_name] += 1
+        self._publish(self.pub_clock, Clock(clock=from_ns(self.core.ns)))
 
     @timed("publish joint states")
     def _publish_joint_states(self) -> None:
-        s = self.cell.arm_state()
-        msg = self.js_msg
-        msg.header.stamp = from_ns(self.core.ns)
-        msg.position = s.position.tolist() + s.finger_position.tolist()
-        msg.velocity = s.velocity.tolist() + s.finger_velocity.tolist()
-        msg.effort = s.effort.tolist() + s.finger_effort.tolist()
-        self.pub_js.publish(msg)
-        self.stats.published[self.pub_js.topic_name] += 1
+        self._publish(self.pub_js, fill_joint_state(self.js_msg, self.cell, self.core.ns))
 
     @timed("publish object truth")
     def _publish_truth(self) -> None:
-        truth = self.cell.object_truth()
-        msg = ObjectState()
-        msg.header.stamp = from_ns(self.core.ns)
-        msg.header.frame_id = "base"
-        msg.sequence = self.stats.published[self.pub_truth.topic_name]
-        msg.position.x, msg.position.y, msg.position.z = truth.position.tolist()
-        msg.velocity.x, msg.velocity.y, msg.velocity.z = truth.velocity.tolist()
-        msg.acceleration.x, msg.acceleration.y, msg.acceleration.z = truth.acceleration.tolist()
-        msg.orientation.x, msg.orientation.y, msg.orientation.z, msg.orientation.w = (
-            truth.orientation.tolist()
-        )
-        msg.scripted = truth.scripted
-        self.pub_truth.publish(msg)
-        self.stats.published[self.pub_truth.topic_name] += 1
+        sequence = self.stats.published[self.pub_truth.topic_name]
+        self._publish(self.pub_truth, object_truth_message(self.cell, self.core.ns, sequence))
 
     @timed("publish status")
     def _publish_status(self) -> None:
         now = time.monotonic()
-        wall0, sim0 = self._rtf_window
-        if now - wall0 > 0.05:
-            self.achieved_rtf = (self.core.time - sim0) / (now - wall0)
-            self._rtf_window = (now, self.core.time)
-        c = self.core.counters
-        msg = SimStatus()
-        msg.header.stamp = from_ns(self.core.ns)
-        msg.sim_time = self.core.time
-        msg.real_time_factor = self.achieved_rtf
-        msg.target_real_time_factor = float(self.rtf)
-        msg.overruns = getattr(self.loop, "overruns", 0)
-        msg.watchdog_holding = self.core.watchdog_holding
-        msg.estop_engaged = self.cell.estop_engaged
-        msg.commands_ignored_estop = self.ignored_estop
-        msg.watchdog_timeout = self.watchdog_timeout
-        msg.commands_accepted = c.accepted
-        msg.commands_rejected = c.rejected
-        msg.last_rejection = c.last_rejection
-        msg.hand_closed = self.cell.hand_closed
-        msg.lockstep = self.lockstep
-        msg.step = self.core.step
-        msg.waiting_for = list(self.waiting_for)
-        msg.waiting_time = 0.0 if self.waiting_since is None else now - self.waiting_since
-        self.pub_status.publish(msg)
-        self.stats.published[self.pub_status.topic_name] += 1
+        msg = status_message(
+            self.core,
+            self.cell,
+            lockstep=self.lockstep,
+            real_time_factor=self.pace.measure(now, self.core.time),
+            target_real_time_factor=self.rtf,
+            overruns=getattr(self.loop, "overruns", 0),
+            commands_ignored_estop=self.ignored_estop,
+            watchdog_timeout=self.watchdog_timeout,
+            waiting_for=self.wait.waiting_for,
+            waiting_time=self.wait.elapsed(now),
+        )
+        self._publish(self.pub_status, msg)
 
     def _check_loop(self) -> None:
         if self._start_failed:
@@ -885,7 +698,7 @@ class SarcosSimNode(LoopNode):
         self.stats.extra.update(
             steps=self.core.step,
             sim_time_s=round(self.core.time, 6),
-            waited_s=round(self.waited, 3),
+            waited_s=round(self.wait.waited, 3),
             lockstep=self.lockstep,
             seed=self.seed,
             touch=touch_stats(self.cell.touch),
@@ -893,7 +706,7 @@ class SarcosSimNode(LoopNode):
         self.get_logger().info(
             f"{self.core.step} physics steps ({self.core.step / wall:.0f}/s wall), "
             + (
-                f"{self.waited:.1f} s waiting for answers, "
+                f"{self.wait.waited:.1f} s waiting for answers, "
                 if self.lockstep
                 else f"{getattr(self.loop, 'overruns', 0)} overruns, "
             )
