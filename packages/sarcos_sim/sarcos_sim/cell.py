@@ -14,29 +14,29 @@ Units: SI (m, rad, s, kg, N, N m); positions in the base frame.
 
 from __future__ import annotations
 
-import math
 import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
-from geograsp_core import rotations
 from geograsp_core.arm_model import N_JOINTS, ArmModel
 from geograsp_core.dynamics import gravity_torques
 from geograsp_core.gravity_identification import GravityModel
 from geograsp_core.object_motion import GRAVITY, Motion
-from geograsp_core.quiet_import import import_quietly
 from geograsp_core.scenario import ObjectSpec
 from geograsp_core.sim_clock import seconds
 from geograsp_core.transforms import quaternion_to_matrix
 
 from . import servo_kernels as servo
+from .cell_arm import ArmInverseDynamics, CellHand
+from .cell_object import TOUCH_DISTANCE, CellObject, ObjectTruth, TouchReport, touch_stats
 from .command_guard import JointSetpoint
+from .pybullet_client import BoundClient, pybullet
 from .transform_tree import TreeJoint, parse_tree
 from .urdf import write_urdf
 
-pybullet = import_quietly("pybullet")
+__all__ = ["ArmState", "ObjectTruth", "SarcosCell", "ServoGains", "TouchReport", "touch_stats"]
 
 
 @dataclass
@@ -59,52 +59,6 @@ class ArmState:
     finger_position: np.ndarray
     finger_velocity: np.ndarray
     finger_effort: np.ndarray
-
-
-@dataclass
-class ObjectTruth:
-    position: np.ndarray
-    velocity: np.ndarray
-    acceleration: np.ndarray
-    orientation: np.ndarray  # quaternion x, y, z, w
-    scripted: bool
-
-
-TOUCH_DISTANCE = 0.002  # m: a closing finger this near the object touches it
-
-
-@dataclass(frozen=True)
-class TouchReport:
-    """The hand against the true object as a finger first touches it (ground truth).
-
-    ``time`` s; ``position_error`` m and ``velocity_error`` m/s between the hand's grasp point and
-    the object's (its centre, or its grasp frame's origin); with a grasp frame,
-    ``orientation_error`` (rad) and ``angular_velocity_error`` (rad/s) against that frame, else
-    NaN.
-    """
-
-    time: float
-    position_error: float
-    velocity_error: float
-    orientation_error: float
-    angular_velocity_error: float
-
-
-def touch_stats(touch: TouchReport | None) -> dict | None:
-    """Return the touch report as plain numbers (mm, mm/s, deg, rad/s; None where undefined)."""
-    if touch is None:
-        return None
-
-    def number(value: float, scale: float, digits: int) -> float | None:
-        return round(value * scale, digits) if math.isfinite(value) else None
-
-    return {
-        "time_s": round(touch.time, 6),
-        "position_error_mm": number(touch.position_error, 1e3, 3),
-        "velocity_error_mmps": number(touch.velocity_error, 1e3, 2),
-        "orientation_error_deg": number(touch.orientation_error, 180.0 / math.pi, 3),
-        "angular_velocity_error_radps": number(touch.angular_velocity_error, 1.0, 4),
-    }
 
 
 class SarcosCell:
@@ -138,54 +92,14 @@ class SarcosCell:
         self.gains = gains or ServoGains()
         self.motion = motion
         self.obj_spec = obj
-        self.finger_force = finger_force
         # simulated time is the step count times the period in whole ns (sim_clock): the same in
         # every process that steps the same cell, never a float sum of periods
         self._dt_ns = round(physics_dt * 1e9)
         self.steps = 0
         self.time = 0.0
         self.client = pybullet.connect(pybullet.DIRECT)
-        p = self._p = _Bound(self.client)
-        p.setGravity(*GRAVITY)
-        p.setTimeStep(physics_dt)
-        # deterministicOverlappingPairs: contact pairs in a fixed order, not in the order of their
-        # memory addresses (which differ from process to process): the same call sequence gives the
-        # same contacts
-        p.setPhysicsEngineParameter(numSolverIterations=50, deterministicOverlappingPairs=1)
-        self._urdf_dir = tempfile.TemporaryDirectory(prefix="sarcos_urdf_")
-        urdf = write_urdf(Path(self._urdf_dir.name) / "sarcos.urdf", arm)
-        self.robot = p.loadURDF(
-            str(urdf),
-            useFixedBase=True,
-            flags=pybullet.URDF_USE_INERTIA_FROM_FILE
-            | pybullet.URDF_USE_SELF_COLLISION_EXCLUDE_PARENT,
-        )
-        self.urdf = urdf.read_text()  # the description loaded: what /robot_description carries
-        self.base_link = p.getBodyInfo(self.robot)[0].decode()
-        self.joint_index = {}
-        self.link_index = {}
-        self.tree: list[TreeJoint] = parse_tree(
-            self.urdf
-        )  # the URDF's joints, parent link -> child link
-        for j in range(p.getNumJoints(self.robot)):
-            info = p.getJointInfo(self.robot, j)
-            self.joint_index[info[1].decode()] = j
-            self.link_index[info[12].decode()] = j
-        self._link_names, self._link_indices = list(self.link_index), list(
-            self.link_index.values()
-        )
-        self.arm_joints = [self.joint_index[n] for n in arm.joint_names]
-        self.finger_joints = [self.joint_index[n] for n in arm.hand.finger_joint_names]
-        movable = [
-            j
-            for j in range(p.getNumJoints(self.robot))
-            if p.getJointInfo(self.robot, j)[2] != pybullet.JOINT_FIXED
-        ]
-        self._n_movable = len(movable)
-        self._arm_dof = [movable.index(j) for j in self.arm_joints]
-        # the joints' viscous friction (URDF <dynamics damping>), N m s/rad: the servo feeds it
-        # forward
-        self._joint_damping = np.array([p.getJointInfo(self.robot, j)[6] for j in self.arm_joints])
+        p = self._p = BoundClient(self.client)
+        self._load_robot(arm, physics_dt)
         q0 = arm.home if initial_q is None else np.asarray(initial_q, dtype=float)
         self._state: ArmState | None = None
         for j, value in zip(self.arm_joints, q0):
@@ -205,76 +119,77 @@ class SarcosCell:
         self.setpoint = JointSetpoint(q0.copy(), np.zeros(N_JOINTS), np.zeros(N_JOINTS))
         self._setpoint_time = 0.0
         self.max_hold = 0.02
-        self.hand_closed = False
-        self._finger_targets = arm.hand.finger_targets(False)
+        self.hand = CellHand(
+            p,
+            self.robot,
+            arm.hand,
+            self.finger_joints,
+            [self.link_index[f"finger_{k}"] for k in (1, 2, 3)],
+            finger_force,
+        )
         self.payload_mass = 0.0
-        self.object = self._create_object(obj)
-        self.scripted = True
+        self.obj = CellObject(self.client, obj, motion, physics_dt)
+        self.object = self.obj.body
         self.touch: TouchReport | None = None  # the fingers' first touch of the object
-        self._finger_links = [self.link_index[f"finger_{k}"] for k in (1, 2, 3)]
         self._grasp_link = self.link_index["grasp_point"]
-        self._last_object_velocity = np.zeros(3)
-        self._object_acceleration = np.zeros(3)
         self._applied = np.zeros(N_JOINTS)
-        self._truth: ObjectTruth | None = None
         # preallocated per-step buffers (the servo runs at 1 kHz)
         self._q_des, self._qd_des = np.empty(N_JOINTS), np.empty(N_JOINTS)
         self._zeros = np.zeros(N_JOINTS)
-        self._full_q, self._full_qd, self._full_qdd = (
-            [0.0] * self._n_movable,
-            [0.0] * self._n_movable,
-            [0.0] * self._n_movable,
-        )
-        self._full_zeros = [0.0] * self._n_movable
-        self._apply_script(0.0)
-        self._command_fingers()
+        self.obj.apply_script(0.0)
+        self.hand.command()
 
-    # ------------------------------------------------------------------ world
-    def _create_object(self, spec: ObjectSpec) -> int:
+    def _load_robot(self, arm: ArmModel, physics_dt: float) -> None:
+        """Set up the world and load the arm's URDF: its joints' and links' indices and damping."""
         p = self._p
-        if spec.shape == "ball":
-            collision = p.createCollisionShape(pybullet.GEOM_SPHERE, radius=spec.radius)
-            visual = p.createVisualShape(pybullet.GEOM_SPHERE, radius=spec.radius)
-        elif spec.shape == "box":
-            half = [s / 2 for s in spec.size]
-            collision = p.createCollisionShape(pybullet.GEOM_BOX, halfExtents=half)
-            visual = p.createVisualShape(pybullet.GEOM_BOX, halfExtents=half)
-        else:
-            collision = p.createCollisionShape(
-                pybullet.GEOM_CYLINDER, radius=spec.radius, height=spec.length
-            )
-            visual = p.createVisualShape(
-                pybullet.GEOM_CYLINDER, radius=spec.radius, length=spec.length
-            )
-        body = p.createMultiBody(
-            baseMass=spec.mass,
-            baseCollisionShapeIndex=collision,
-            baseVisualShapeIndex=visual,
-            basePosition=[0, 0, -10],
+        p.setGravity(*GRAVITY)
+        p.setTimeStep(physics_dt)
+        # deterministicOverlappingPairs: contact pairs in a fixed order, not in the order of their
+        # memory addresses (which differ from process to process): the same call sequence gives the
+        # same contacts
+        p.setPhysicsEngineParameter(numSolverIterations=50, deterministicOverlappingPairs=1)
+        self._urdf_dir = tempfile.TemporaryDirectory(prefix="sarcos_urdf_")
+        urdf = write_urdf(Path(self._urdf_dir.name) / "sarcos.urdf", arm)
+        self.robot = p.loadURDF(
+            str(urdf),
+            useFixedBase=True,
+            flags=pybullet.URDF_USE_INERTIA_FROM_FILE
+            | pybullet.URDF_USE_SELF_COLLISION_EXCLUDE_PARENT,
         )
-        p.changeDynamics(
-            body, -1, lateralFriction=1.0, rollingFriction=0.001, spinningFriction=0.001
+        self.urdf = urdf.read_text()  # the description loaded: what /robot_description carries
+        self.base_link = p.getBodyInfo(self.robot)[0].decode()
+        self.joint_index = {}
+        self.link_index = {}
+        self.tree: list[TreeJoint] = parse_tree(self.urdf)  # its joints, parent -> child link
+        for j in range(p.getNumJoints(self.robot)):
+            info = p.getJointInfo(self.robot, j)
+            self.joint_index[info[1].decode()] = j
+            self.link_index[info[12].decode()] = j
+        self._link_names = list(self.link_index)
+        self._link_indices = list(self.link_index.values())
+        self.arm_joints = [self.joint_index[n] for n in arm.joint_names]
+        self.finger_joints = [self.joint_index[n] for n in arm.hand.finger_joint_names]
+        movable = [
+            j
+            for j in range(p.getNumJoints(self.robot))
+            if p.getJointInfo(self.robot, j)[2] != pybullet.JOINT_FIXED
+        ]
+        self.inverse_dynamics = ArmInverseDynamics(
+            self.client, self.robot, len(movable), [movable.index(j) for j in self.arm_joints]
         )
-        return body
+        # the joints' viscous friction (URDF <dynamics damping>), N m s/rad: the servo feeds it
+        # forward
+        self._joint_damping = np.array([p.getJointInfo(self.robot, j)[6] for j in self.arm_joints])
 
-    def _apply_script(self, t: float) -> None:
-        state = self.motion.state(t)
-        pybullet.resetBasePositionAndOrientation(
-            self.object, state.position.tolist(), state.quaternion, physicsClientId=self.client
-        )
-        pybullet.resetBaseVelocity(
-            self.object,
-            state.velocity.tolist(),
-            state.angular_velocity.tolist(),
-            physicsClientId=self.client,
-        )
-        self._truth = None
-        self._object_acceleration = state.acceleration
-        self._last_object_velocity = state.velocity
+    # ------------------------------------------------------------------ the object
+    @property
+    def scripted(self) -> bool:
+        """Whether the object still follows its script (else it is a free body)."""
+        return self.obj.scripted
 
     def release_object(self) -> None:
         """End the script: from now on the object moves under physics only."""
-        self.scripted = False
+        self.obj.release()
 
     # ------------------------------------------------------------------ commands
     def set_setpoint(self, setpoint: JointSetpoint) -> None:
@@ -322,37 +237,21 @@ class SarcosCell:
         self.set_fingers(self.arm.hand.finger_targets(closed), max_force)
 
     def set_fingers(self, targets, max_force: float | None = None) -> None:
-        """Finger joint position targets (rad), servoed under the force limit ``max_force``.
+        """Finger joint position targets (rad) under the force limit ``max_force`` (N m).
 
-        N m; None or 0: unchanged. The fingers move at most at the hand's
-        ``finger_max_velocity``. The hand counts as closed while any finger is past half its closed
-        angle; a closing finger that reaches the object ends its script.
+        :meth:`CellHand.set_fingers`; a closing finger that reaches the object ends its script.
         """
-        targets = tuple(float(t) for t in targets)
-        if max_force is not None and max_force > 0:
-            self.finger_force = max_force
-        elif targets == self._finger_targets:
-            return
-        closed = max(targets) > 0.5 * self.arm.hand.finger_close_angle
-        self.hand_closed = closed
-        self._finger_targets = targets
-        self._command_fingers()
+        self.hand.set_fingers(targets, max_force)
 
-    def _command_fingers(self) -> None:
-        # one call per finger: only the single-joint call takes the speed limit (the array call
-        # has none, and a finger under its force limit alone closed at 40-65 rad/s and slammed
-        # the hand against the object)
-        for joint, target in zip(self.finger_joints, self._finger_targets):
-            self._p.setJointMotorControl2(
-                self.robot,
-                joint,
-                pybullet.POSITION_CONTROL,
-                targetPosition=target,
-                force=self.finger_force,
-                positionGain=0.3,
-                velocityGain=1.0,
-                maxVelocity=self.arm.hand.finger_max_velocity,
-            )
+    @property
+    def hand_closed(self) -> bool:
+        """Whether any finger is past half its closed angle."""
+        return self.hand.closed
+
+    @property
+    def finger_force(self) -> float:
+        """The fingers' force limit, N m."""
+        return self.hand.force
 
     # ------------------------------------------------------------------ stepping
     def step(self) -> None:
@@ -384,21 +283,7 @@ class SarcosCell:
             # dynamic feed-forward M(q) qdd_des + C(q, qd_des) qd_des from PyBullet's
             # articulated-body model: its inverse dynamics along the setpoint less the same at rest
             # (gravity stays the model's above)
-            full_q, full_qd, full_qdd = self._full_q, self._full_qd, self._full_qdd
-            for k, j in enumerate(self._arm_dof):
-                full_q[j], full_qd[j], full_qdd[j] = (
-                    float(q[k]),
-                    float(qd_des[k]),
-                    float(qdd_des[k]),
-                )
-            dynamic = pybullet.calculateInverseDynamics(
-                self.robot, full_q, full_qd, full_qdd, physicsClientId=cid
-            )
-            rest = pybullet.calculateInverseDynamics(
-                self.robot, full_q, self._full_zeros, self._full_zeros, physicsClientId=cid
-            )
-            dynamic = np.array([dynamic[j] for j in self._arm_dof])
-            rest = np.array([rest[j] for j in self._arm_dof])
+            dynamic, rest = self.inverse_dynamics.feed_forward(q, qd_des, qdd_des)
         tau = np.empty(N_JOINTS)
         servo.torques(
             q,
@@ -428,37 +313,15 @@ class SarcosCell:
         self.time = seconds(self.steps * self._dt_ns)
         if self.scripted and self.time >= self.motion.end_time:
             self.release_object()
-        if self.touch is None and self._finger_touch():
+        if self.touch is None and self.hand.touching(self.object, TOUCH_DISTANCE):
             self.touch = self._touch_report()
             # the carrier (belt, hand, stick) lets go when the fingers take the object
             self.release_object()
-        if self.scripted:
-            self._apply_script(self.time)
+        if self.obj.scripted:
+            self.obj.apply_script(self.time)
         pybullet.stepSimulation(physicsClientId=cid)
         self._state = None
-        self._truth = None
-        if not self.scripted:
-            v = np.array(pybullet.getBaseVelocity(self.object, physicsClientId=cid)[0])
-            self._object_acceleration = (v - self._last_object_velocity) / self.dt
-            self._last_object_velocity = v
-
-    def _inverse_dynamics(
-        self, q: np.ndarray, qd: np.ndarray | None, qdd: np.ndarray | None
-    ) -> np.ndarray:
-        """Arm joint torques (N m) of PyBullet's inverse dynamics at (q, qd, qdd); None: zeros.
-
-        Fingers at rest.
-        """
-        n, dof = self._n_movable, self._arm_dof
-        full_q, full_qd, full_qdd = [0.0] * n, [0.0] * n, [0.0] * n
-        for k, j in enumerate(dof):
-            full_q[j] = float(q[k])
-            if qd is not None:
-                full_qd[j] = float(qd[k])
-            if qdd is not None:
-                full_qdd[j] = float(qdd[k])
-        tau = self._p.calculateInverseDynamics(self.robot, full_q, full_qd, full_qdd)
-        return np.array([tau[j] for j in dof])
+        self.obj.stepped()
 
     def _estop_profile(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Next point of the e-stop braking ramp (half the acceleration limits), then rest."""
@@ -493,7 +356,7 @@ class SarcosCell:
         PyBullet's inverse dynamics with zero velocity and acceleration, the hand as it is now:
         what a static identification measures.
         """
-        return self._inverse_dynamics(q, None, None)
+        return self.inverse_dynamics.torques(q, None, None)
 
     # ------------------------------------------------------------------ state
     def arm_state(self) -> ArmState:
@@ -515,19 +378,7 @@ class SarcosCell:
 
     def object_truth(self) -> ObjectTruth:
         """Return the object's state after the last step (read from PyBullet once per step)."""
-        if self._truth is None:
-            pos, orn = pybullet.getBasePositionAndOrientation(
-                self.object, physicsClientId=self.client
-            )
-            vel, _ = pybullet.getBaseVelocity(self.object, physicsClientId=self.client)
-            self._truth = ObjectTruth(
-                np.array(pos),
-                np.array(vel),
-                self._object_acceleration.copy(),
-                np.array(orn),
-                self.scripted,
-            )
-        return self._truth
+        return self.obj.truth()
 
     def link_pose(self, link_name: str) -> np.ndarray:
         """4x4 pose of a URDF link frame (single precision in PyBullet: about 1e-7 m)."""
@@ -586,77 +437,22 @@ class SarcosCell:
             frames[name] = T
         return frames
 
-    def _finger_touch(self) -> bool:
-        """Return whether a closing finger is within ``TOUCH_DISTANCE`` of the object.
-
-        Checked while the hand is closed. The margin lets a scripted object go before a finger
-        presses into it (a script would hold it there for a step and the overlap would kick it).
-        """
-        if not self.hand_closed:
-            return False
-        p = self._p
-        return any(
-            p.getClosestPoints(self.robot, self.object, TOUCH_DISTANCE, f)
-            for f in self._finger_links
-        )
-
-    def _touch_report(self) -> "TouchReport":
-        """Return the mismatch of the hand and the object (truth) as the fingers first touch it.
-
-        The hand's grasp-point frame against the object's grasp point (the centre, or its grasp
-        frame's origin) and, with a grasp frame, against its orientation and angular velocity.
-        """
+    def _touch_report(self) -> TouchReport:
+        """Return the mismatch of the hand's grasp-point frame and the object (truth) now."""
         link = self._p.getLinkState(
             self.robot, self._grasp_link, computeLinkVelocity=1, computeForwardKinematics=True
         )
-        hand_p, hand_q = np.array(link[4]), link[5]
-        hand_v, hand_w = np.array(link[6]), np.array(link[7])
-        pos, orn = self._p.getBasePositionAndOrientation(self.object)
-        vel, ang = self._p.getBaseVelocity(self.object)
-        R = quaternion_to_matrix(*orn)
-        G = self.obj_spec.grasp_frame
-        r = self.obj_spec.grasp_offset(R)
-        point = np.array(pos) + r
-        point_v = np.array(vel) + np.cross(ang, r)
-        orientation_error = angular_velocity_error = math.nan
-        if G is not None:
-            hand_R = quaternion_to_matrix(*hand_q)
-            frame = rotations.nearest_symmetric(
-                R @ G[:3, :3], hand_R, self.obj_spec.grasp_symmetry
-            )
-            orientation_error = rotations.angle_between(hand_R, frame)
-            angular_velocity_error = float(np.linalg.norm(hand_w - np.array(ang)))
-        return TouchReport(
-            self.time,
-            float(np.linalg.norm(hand_p - point)),
-            float(np.linalg.norm(hand_v - point_v)),
-            orientation_error,
-            angular_velocity_error,
+        hand_R = quaternion_to_matrix(*link[5])
+        return self.obj.touch_report(
+            self.time, np.array(link[4]), hand_R, np.array(link[6]), np.array(link[7])
         )
 
     def object_in_hand(self) -> bool:
         """Return True when at least two fingers touch the object."""
-        contacts = self._p.getContactPoints(self.robot, self.object)
-        fingers = {self.link_index[f"finger_{k}"] for k in (1, 2, 3)}
-        return len({c[3] for c in contacts if c[3] in fingers}) >= 2
+        return self.hand.holds(self.object)
 
     def close(self) -> None:
         if self.client is not None and pybullet.isConnected(self.client):
             pybullet.disconnect(self.client)
         self.client = None
         self._urdf_dir.cleanup()
-
-
-class _Bound:
-    """pybullet functions bound to one physics client."""
-
-    def __init__(self, client: int) -> None:
-        self._client = client
-
-    def __getattr__(self, name: str):
-        function = getattr(pybullet, name)
-
-        def call(*args, **kwargs):
-            return function(*args, physicsClientId=self._client, **kwargs)
-
-        return call
