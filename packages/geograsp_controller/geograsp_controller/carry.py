@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from geograsp_core.arm_model import ArmModel
+from geograsp_core.arm_model import N_JOINTS, ArmModel
 from geograsp_core.kinematics import KinematicsError, ik_nearest
 
 from .body_frame import BodyFrame
@@ -28,6 +28,20 @@ class CarryVerdict:
 
     held: bool
     text: str
+
+
+def home_pose(arm: ArmModel, home: np.ndarray | None) -> np.ndarray:
+    """Return the pose (rad) the task waits in and carries home to: ``home``, or the arm's.
+
+    ValueError unless it is N_JOINTS joint angles within the arm's limits.
+    """
+    pose = arm.home if home is None else np.asarray(home, dtype=float)
+    if pose.shape != (N_JOINTS,) or not arm.within_limits(pose, margin=-1e-9):
+        raise ValueError(
+            f"the home pose {np.degrees(pose).round(1).tolist()} deg is not {N_JOINTS} joint"
+            " angles within the arm's limits"
+        )
+    return pose
 
 
 class Carry:

@@ -236,7 +236,7 @@ def diagnostics_message(
     msg.tracker_alive = tracker_alive
     msg.tracker_deadline_misses = tracker_deadline_misses
     msg.controller_name = controller_name
-    gains = cycle.task.gains
+    gains = cycle.task.grasp.gains
     if gains is not None and hasattr(gains, "named"):
         named = gains.named()
         msg.gain_names = list(named)

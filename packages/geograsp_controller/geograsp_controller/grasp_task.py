@@ -41,19 +41,15 @@ from typing import NamedTuple
 
 import numpy as np
 
-from geograsp_core.arm_model import N_JOINTS, ArmModel
+from geograsp_core.arm_model import ArmModel
 from geograsp_core.config_fields import parameter
-from geograsp_core.surfaces import RESTING, Approach, GraspSurface, SurfaceState
+from geograsp_core.surfaces import Approach, GraspSurface
 
 from .body_frame import BodyFrame, BodyState
-from .carry import Carry
+from .carry import Carry, home_pose
 from .catch_controller import QUINTIC_MAX_TANGENTIAL_SWING
-from .geometric import (
-    GeometricController,
-    GeometricControllerError,
-    KinematicState,
-    time_to_contact,
-)
+from .active_grasp import ActiveGrasp
+from .geometric import KinematicState, time_to_contact
 from .grasp_start import GraspStart, grasp_point_pose, grasp_point_state, grasp_point_twist
 from .object_estimator import ObjectEstimator
 from .orientation import PROFILES, HandTurn, OrientationState
@@ -302,6 +298,11 @@ class TaskOutput:
 
 @dataclass
 class GraspTask:
+    """The cell's task: the state machine of one grasp and its per-cycle joint setpoint.
+
+    :meth:`step` once per control cycle; see the module docstring for its states.
+    """
+
     arm: ArmModel
     surface: GraspSurface
     config: TaskConfig = field(default_factory=TaskConfig)
@@ -329,7 +330,7 @@ class GraspTask:
         self.result = PENDING
         self.transitions: list[Transition] = []
         self.setpoint = JointSetpoint(self.arm, self.config, self.period)  # q, q', q'' commanded
-        self.controller = None
+        self.grasp = ActiveGrasp(self.surface)  # the grasp under way: its controller, its surface
         self.contact: ContactReport | None = None
         self.hand_closed = False
         self._close_sent = False
@@ -354,49 +355,10 @@ class GraspTask:
             self.hand_turn,
         )
         self.t_start: float | None = None
-        self.gains = None
-        self.controller_switches: list[tuple[float, str]] = []  # (time, why) mid-grasp fallbacks
-        self.started_with: str | None = None  # the controller the grasp started with
-        # its gains' method (e.g. quintic-tangential-cubic), "" for replanners
-        self.started_method = (
-            ""
-        )
-        self.switched_since_start = False  # ... and whether it fell back to the cubic
         self._lost_at_home = False  # TARGET_LOST entered from HOME: healthy inputs return there
-        # the grasp surface's state when the grasp started, and that time (s); None: it rests
-        self._surface_start: tuple[float, SurfaceState] | None = None
-        self._home = self.arm.home if self.home is None else np.asarray(self.home, dtype=float)
-        if self._home.shape != (N_JOINTS,) or not self.arm.within_limits(self._home, margin=-1e-9):
-            raise ValueError(
-                f"the home pose {np.degrees(self._home).round(1).tolist()} deg is not"
-                f" {N_JOINTS} joint"
-                " angles within the arm's limits"
-            )
+        self._home = home_pose(self.arm, self.home)
         self.carry = Carry(self.arm, self.config, self._home)  # where the hand takes the object
         self.health = InputHealth(self.config, self.body_frame)  # fresh estimates, their streak
-
-    @property
-    def q_cmd(self) -> np.ndarray | None:
-        """Return the commanded joints (rad); None until the first joint state."""
-        return self.setpoint.q
-
-    @q_cmd.setter
-    def q_cmd(self, q: np.ndarray) -> None:
-        self.setpoint.q = q
-
-    @property
-    def qd_cmd(self) -> np.ndarray:
-        """Return the commanded joint velocities (rad/s)."""
-        return self.setpoint.qd
-
-    @property
-    def qdd_cmd(self) -> np.ndarray:
-        """Return the commanded joint accelerations (rad/s^2)."""
-        return self.setpoint.qdd
-
-    @property
-    def _dt(self) -> float:
-        return self.setpoint.dt
 
     # ------------------------------------------------------------------ helpers
     def _go(self, state: int, reason: str, now: float) -> None:
@@ -407,28 +369,8 @@ class GraspTask:
             self.state, self.reason = state, reason
 
     def controller_used(self) -> str:
-        """Return what drove the (last) grasp, "" when none started.
-
-        Its controller, "(tangential cubic)" when the quintic took the cubic's tangential rows, "->
-        geometric-cubic" when it fell back mid-grasp.
-        """
-        used = self.started_with or ""
-        if self.started_method == "quintic-tangential-cubic":
-            used += " (tangential cubic)"
-        return used + (" -> geometric-cubic" if self.switched_since_start else "")
-
-    def _grasp_point(self, q) -> np.ndarray:
-        return grasp_point_pose(self.arm, q)
-
-    def surface_state(self, now: float) -> SurfaceState:
-        """Return the grasp surface's state at ``now``: where the approach has moved it.
-
-        At rest where its specification puts it without an approach, or before a grasp starts.
-        """
-        if self._surface_start is None:
-            return RESTING
-        t0, state = self._surface_start
-        return state.ahead(now - t0)
+        """Return what drove the (last) grasp, "" when none started (:meth:`ActiveGrasp.used`)."""
+        return self.grasp.used()
 
     def _track(
         self,
@@ -441,17 +383,12 @@ class GraspTask:
         With ``orientation`` the hand's rotation, angular velocity and acceleration follow it;
         otherwise the hand turns onto the surface normal. False on IK failure.
         """
-        T = np.eye(4)
-        T[:3, :3] = (
-            orientation.rotation
-            if orientation is not None
-            else self.hand_turn.rotation(s if s is not None else 0.0)
+        self._desired = self.hand_turn.pose(
+            target.position, s if s is not None else 0.0, orientation
         )
-        T[:3, 3] = target.position
-        self._desired = T
         turning = orientation is not None
         if self.setpoint.track(
-            T,
+            self._desired,
             target.velocity,
             target.acceleration,
             orientation.angular_velocity if turning else None,
@@ -460,13 +397,6 @@ class GraspTask:
             return True
         self.reason = self.setpoint.reason
         return False
-
-    def actual_grasp_point(self, q, qd) -> KinematicState:
-        """Return the hand's grasp point at joints q (rad) and rates qd (rad/s), base frame.
-
-        Position (m) and velocity (m/s, J(q) q'); the acceleration is not known from them (0).
-        """
-        return grasp_point_state(self.arm, q, qd)
 
     def _report_contact(self, now, q, qd, body: BodyState, acceleration_error: float) -> None:
         """Record the contact report: the hand (measured joints) against the object's estimate."""
@@ -532,7 +462,7 @@ class GraspTask:
             self._wait_while_lost(now, q, qd, estimator)
         elif self.state == HOLD:
             self.setpoint.brake()
-            if not np.any(self.qd_cmd):
+            if not np.any(self.setpoint.qd):
                 self._go(JOINT_TRACKING, "at rest after a given-up grasp: moving home", now)
         elif self.state in (DYNAMIC_GRASP, CLOSING_HAND):
             close = self._grasp_cycle(now, q, qd, estimator, fresh, lost_reason)
@@ -544,11 +474,11 @@ class GraspTask:
         if (
             self.state != DYNAMIC_GRASP
         ):  # joint-space motion: the desired grasp point follows the setpoint
-            self._desired = self._grasp_point(self.q_cmd)
+            self._desired = grasp_point_pose(self.arm, self.setpoint.q)
         return TaskOutput(
-            self.q_cmd.copy(),
-            self.qd_cmd.copy(),
-            self.qdd_cmd.copy(),
+            self.setpoint.q.copy(),
+            self.setpoint.qd.copy(),
+            self.setpoint.qdd.copy(),
             self._desired.copy(),
             close,
             self.state,
@@ -561,8 +491,8 @@ class GraspTask:
         The time since the previous cycle is longer than the period when cycles were late (at
         most 10 periods). Sustained overruns end the task (OVERRUN_ABORT).
         """
-        if self.q_cmd is None:
-            self.q_cmd = q.copy()
+        if self.setpoint.q is None:
+            self.setpoint.q = q.copy()
             self.t_start = now
             if self.state == SENSOR_INIT:
                 self._go(JOINT_TRACKING, "joint states received: moving to the home pose", now)
@@ -574,12 +504,7 @@ class GraspTask:
         self._last_now = now
         sustained = self._overruns.count(overrun, self.config.max_overrun_fraction)
         if sustained and self.state not in (END, OVERRUN_ABORT, ESTOP):
-            self._go(
-                OVERRUN_ABORT,
-                f"{self._overruns.overruns} of the last {self._overruns.cycles} control "
-                "cycles overran their period",
-                now,
-            )
+            self._go(OVERRUN_ABORT, self._overruns.summary(), now)
             self.result = ABORTED
 
     def _wait_at_home(self, now, q, qd, estimator, fresh: bool, tracker_lost: str | None) -> None:
@@ -589,10 +514,7 @@ class GraspTask:
             self._lost_at_home = True
             self._go(TARGET_LOST, tracker_lost, now)
         elif fresh and estimator.ready() and self.body_frame.rotation_known():
-            body = self.body_frame.at(now, estimator)
-            sigma = estimator.reported_velocity_sigma()
-            if self.starter.approaching(body.grasp, self.q_cmd, sigma):
-                self._start_grasp(now, q, qd, body, estimator)
+            self._start_if_approaching(now, q, qd, estimator)
 
     def _wait_while_lost(self, now, q, qd, estimator) -> None:
         """TARGET_LOST: brake and hold; once the tracker is healthy again, start or go home."""
@@ -603,10 +525,7 @@ class GraspTask:
             and self.body_frame.rotation_known()
         ):
             return
-        body = self.body_frame.at(now, estimator)
-        if self.starter.approaching(body.grasp, self.q_cmd, estimator.reported_velocity_sigma()):
-            self._start_grasp(now, q, qd, body, estimator)
-        elif self._lost_at_home:
+        if not self._start_if_approaching(now, q, qd, estimator) and self._lost_at_home:
             self._lost_at_home = False
             self._go(
                 HOME,
@@ -615,21 +534,27 @@ class GraspTask:
                 now,
             )
 
+    def _start_if_approaching(self, now, q, qd, estimator: ObjectEstimator) -> bool:
+        """Start a grasp if the object approaches (:meth:`.GraspStart.approaching`); True if so."""
+        body = self.body_frame.at(now, estimator)
+        sigma = estimator.reported_velocity_sigma()
+        if not self.starter.approaching(body.grasp, self.setpoint.q, sigma):
+            return False
+        self._start_grasp(now, q, qd, body, estimator)
+        return True
+
     def _start_grasp(
         self, now, q, qd, body, estimator: ObjectEstimator | None = None
     ) -> None:
         """Start the grasp that :meth:`.GraspStart.plan` accepts, else say why none can."""
         if isinstance(body, KinematicState):
             body = BodyState(body, body)
-        plan = self.starter.plan(body, estimator, self.q_cmd, self.qd_cmd)
+        plan = self.starter.plan(body, estimator, self.setpoint.q, self.setpoint.qd)
         if isinstance(plan, str):
             self.reason = plan
             return
-        self.controller, self.gains = plan.controller, plan.gains
-        self.started_with, self.started_method = plan.name, plan.method
-        self.switched_since_start = False
+        self.grasp.begin(plan, now, surface_moves=self.approach is not None)
         self._lost_at_home = False
-        self._surface_start = (now, plan.surface) if self.approach is not None else None
         self._go(DYNAMIC_GRASP, f"object approaching: {plan.name} started{plan.note}", now)
 
     def _grasp_cycle(
@@ -649,8 +574,8 @@ class GraspTask:
                 self.result = FAILED
             return None
         body = self.body_frame.at(now, estimator, smooth_velocity=True)
-        obj = body.grasp
-        surface = self.surface_state(now)  # where the approach has moved the grasp surface
+        obj, dt = body.grasp, self.setpoint.dt
+        surface = self.grasp.surface_state(now)  # where the approach has moved the grasp surface
         s, sd, sdd = self.surface.approach(obj.position, obj.velocity, obj.acceleration, surface)
         if self.state == CLOSING_HAND:
             self._closing(now)
@@ -659,7 +584,7 @@ class GraspTask:
             self._bounced(now, q, qd, body, s)
             return None
         if s > 0:
-            target = self.controller.desired(obj, self._dt, surface)
+            target = self.grasp.controller.desired(obj, dt, surface)
             self._last_target = target
         else:
             target = obj  # at or past the surface: the hand moves with the object
@@ -667,10 +592,10 @@ class GraspTask:
         tracked = self._track(target, s, orientation)
         if (
             s > 0
-            and (not tracked or self.setpoint.jump_time > 2 * self._dt)
+            and (not tracked or self.setpoint.jump_time > 2 * dt)
             and self._switch_to_cubic(obj, now)
         ):
-            tracked = self._track(self.controller.desired(obj, self._dt, surface), s, orientation)
+            tracked = self._track(self.grasp.controller.desired(obj, dt, surface), s, orientation)
         if not tracked:
             return self._track_failed(now, s)
         close = None
@@ -689,7 +614,7 @@ class GraspTask:
         """CLOSING_HAND: brake while the fingers close; after ``closing_time``, carry."""
         self.setpoint.brake()
         if now - self._closing_since >= self.config.closing_time:
-            where = self.carry.begin(self.q_cmd)
+            where = self.carry.begin(self.setpoint.q)
             self._go(CARRY_HOME, f"hand closed: carrying the object {where}", now)
 
     def _bounced(self, now, q, qd, body: BodyState, s: float) -> None:
@@ -700,12 +625,7 @@ class GraspTask:
         decides success.
         """
         self._report_contact(now, q, qd, body, math.nan)
-        self._closing_since = now
-        self._go(
-            CLOSING_HAND,
-            f"contact (the object bounced {s * 1e3:.0f} mm off the surface); closing the hand",
-            now,
-        )
+        self._close(now, f"contact (the object bounced {s * 1e3:.0f} mm off the surface)")
         self.setpoint.brake()
 
     def _track_failed(self, now: float, s: float) -> bool | None:
@@ -724,7 +644,7 @@ class GraspTask:
             return None
         reopen = self._close_sent
         self._close_sent = self.hand_closed = False
-        self._surface_start = None
+        self.grasp.stop_approach()
         self._go(
             HOLD,
             f"{self.reason}: grasp given up before contact"
@@ -750,36 +670,25 @@ class GraspTask:
                 f", {math.degrees(self.contact.orientation_error):.1f} deg,"
                 f" {self.contact.angular_velocity_error:.3f} rad/s"
             )
-        self._closing_since = now
-        self._go(
-            CLOSING_HAND,
-            f"contact: {self.contact.position_error * 1e3:.1f} mm, "
-            f"{self.contact.velocity_error * 1e3:.0f} mm/s{turning} mismatch;"
-            " closing the hand",
+        self._close(
             now,
+            f"contact: {self.contact.position_error * 1e3:.1f} mm, "
+            f"{self.contact.velocity_error * 1e3:.0f} mm/s{turning} mismatch",
         )
+
+    def _close(self, now: float, contact: str) -> None:
+        """Go to CLOSING_HAND at ``now``, the ``contact`` said in the transition."""
+        self._closing_since = now
+        self._go(CLOSING_HAND, f"{contact}; closing the hand", now)
 
     def _switch_to_cubic(self, obj: KinematicState, now: float) -> bool:
         """Restart the approach with the cubic when the quintic's path became infeasible.
 
-        The quintic's path became infeasible (IK failed, or the joints lag the solution at their
-        speed limits): restart the approach with the cubic from the current object and commanded
-        hand states, once per grasp (the controllers are memoryless, so a new one starts cleanly).
-        True if it switched.
+        From the current object and commanded hand states, once per grasp
+        (:meth:`ActiveGrasp.switch_to_cubic`). True if it switched.
         """
-        if not (
-            isinstance(self.controller, GeometricController) and self.controller.order == "quintic"
-        ):
+        hand = grasp_point_state(self.arm, self.setpoint.q, self.setpoint.qd)
+        if not self.grasp.switch_to_cubic(obj, hand, now, self.reason):
             return False
-        cubic = GeometricController(self.surface, "cubic")
-        try:
-            gains = cubic.initialize(
-                obj, self.actual_grasp_point(self.q_cmd, self.qd_cmd), self.surface_state(now)
-            )
-        except GeometricControllerError:
-            return False
-        self.controller, self.gains = cubic, gains
-        self.controller_switches.append((now, f"quintic -> cubic: {self.reason}"))
-        self.switched_since_start = True
         self.setpoint.jump_time = 0.0
         return True

@@ -249,6 +249,17 @@ class HandTurn:
         u = min(max((s - lead) / (self.s0 - lead), 0.0), 1.0)
         return self.hand_rotation @ axis_angle(self._axis, self._angle * (1.0 - u**3))
 
+    def pose(self, position, s: float, orientation: OrientationState | None) -> np.ndarray:
+        """Return the hand's desired grasp-point frame (4x4, base frame) at ``position`` (m).
+
+        Turned as ``orientation`` says (a body's frame), or else onto the surface normal by the
+        ball's turn at approach coordinate ``s`` (m, :meth:`rotation`).
+        """
+        T = np.eye(4)
+        T[:3, :3] = orientation.rotation if orientation is not None else self.rotation(s)
+        T[:3, 3] = position
+        return T
+
     def frame_turn_degrees(self) -> float | None:
         """Return how far (deg) the hand turns onto the grasp frame, None for a ball."""
         if self.matching is None:

@@ -81,6 +81,10 @@ class OverrunWindow:
         self.overruns += overrun
         return len(history) == history.maxlen and self.overruns > max_fraction * len(history)
 
+    def summary(self) -> str:
+        """Say how many of the window's cycles overran."""
+        return f"{self.overruns} of the last {self.cycles} control cycles overran their period"
+
 
 class InputHealth:
     """Whether the object's estimate is fresh each cycle, and the streak of fresh cycles.

@@ -62,7 +62,7 @@ def test_sustained_overruns_abort_the_task_and_hold_still():
     _run(task, [True, False, True] * (window // 3 + 1))  # two thirds overran
     assert task.state == OVERRUN_ABORT and task.result == ABORTED
     assert "of the last 250 control cycles overran" in task.transitions[-1].reason
-    held = task.q_cmd.copy()
+    held = task.setpoint.q.copy()
     out = task.step(100.0, ARM.home.copy(), np.zeros(7), ObjectEstimator())
     assert np.array_equal(out.q, held) and not np.any(out.qd)
 
@@ -152,7 +152,7 @@ def test_every_setpoint_stays_finite_and_inside_the_limits_for_fuzzed_targets(ob
     for position, velocity, acceleration in objects:
         estimator.state = KinematicState(position, velocity, acceleration)
         t += PERIOD
-        out = task.step(t, task.q_cmd.copy(), task.qd_cmd.copy(), estimator)
+        out = task.step(t, task.setpoint.q.copy(), task.setpoint.qd.copy(), estimator)
         for values in (out.q, out.qd, out.qdd):
             assert np.all(np.isfinite(values))
         assert np.all(out.q >= ARM.lower - 1e-9) and np.all(out.q <= ARM.upper + 1e-9)
@@ -160,7 +160,7 @@ def test_every_setpoint_stays_finite_and_inside_the_limits_for_fuzzed_targets(ob
         assert np.all(np.abs(out.qdd) <= ARM.max_acceleration + 1e-9)
         assert np.all(np.abs(out.q - q_prev) <= ARM.max_velocity * PERIOD * (1 + 1e-6) + 1e-12)
         q_prev = out.q.copy()
-    assert math.isfinite(float(task.q_cmd.sum()))
+    assert math.isfinite(float(task.setpoint.q.sum()))
 
 
 def test_estop_stops_the_task_for_good_and_brakes_within_the_limits():
@@ -176,7 +176,10 @@ def test_estop_stops_the_task_for_good_and_brakes_within_the_limits():
     t = 0.0
     for _ in range(50):
         out = task.step(
-            t, task.q_cmd.copy() if task.q_cmd is not None else start, np.zeros(7), estimator
+            t,
+            task.setpoint.q.copy() if task.setpoint.q is not None else start,
+            np.zeros(7),
+            estimator,
         )
         t += PERIOD
     moving = np.abs(out.qd).max()
@@ -184,7 +187,7 @@ def test_estop_stops_the_task_for_good_and_brakes_within_the_limits():
     task.engage_estop(t)
     previous = out.qd.copy()
     for _ in range(400):
-        out = task.step(t, task.q_cmd.copy(), task.qd_cmd.copy(), estimator)
+        out = task.step(t, task.setpoint.q.copy(), task.setpoint.qd.copy(), estimator)
         assert np.all(np.abs(out.qd - previous) <= ARM.max_acceleration * PERIOD + 1e-9)
         previous = out.qd.copy()
         t += PERIOD
@@ -249,7 +252,7 @@ def test_tracking_slows_then_halts_before_a_stretched_arm():
     task.step(t, ARM.home.copy(), np.zeros(7), estimator)
     for _ in range(1000):  # home, then the grasp starts on the falling object
         t += PERIOD
-        task.step(t, task.q_cmd.copy(), task.qd_cmd.copy(), estimator)
+        task.step(t, task.setpoint.q.copy(), task.setpoint.qd.copy(), estimator)
         if task.state == DYNAMIC_GRASP:
             break
     assert task.state == DYNAMIC_GRASP, task.reason
@@ -259,7 +262,7 @@ def test_tracking_slows_then_halts_before_a_stretched_arm():
         position = position + velocity * PERIOD
         estimator.state = KinematicState(position, velocity, np.zeros(3))
         t += PERIOD
-        out = task.step(t, task.q_cmd.copy(), task.qd_cmd.copy(), estimator)
+        out = task.step(t, task.setpoint.q.copy(), task.setpoint.qd.copy(), estimator)
         sigma = task.setpoint.singularity_sigma(out.q)
         assert sigma >= 0.03
         if task.state != DYNAMIC_GRASP:
@@ -272,7 +275,7 @@ def test_tracking_slows_then_halts_before_a_stretched_arm():
     assert task.state == IK_FAILURE and "singularity" in task.reason, task.reason
     for _ in range(500):
         t += PERIOD
-        out = task.step(t, task.q_cmd.copy(), task.qd_cmd.copy(), estimator)
+        out = task.step(t, task.setpoint.q.copy(), task.setpoint.qd.copy(), estimator)
     assert not np.any(out.qd)
 
 
@@ -299,7 +302,7 @@ def test_a_knocked_object_stops_the_grasp_as_target_lost():
                 k * 1e-3, start + velocity * k * 1e-3 + offset + rng.normal(0.0, 1e-4, size=3), cov
             )
         t = k * 1e-3
-        out = task.step(t, task.q_cmd.copy(), task.qd_cmd.copy(), estimator)
+        out = task.step(t, task.setpoint.q.copy(), task.setpoint.qd.copy(), estimator)
         assert np.all(np.isfinite(out.q))
         if task.state == DYNAMIC_GRASP and not offset.any():
             offset = np.array([0.05, 0.0, 0.0])
@@ -341,7 +344,7 @@ def test_a_refused_start_costs_only_the_coarse_path_check(monkeypatch):
     task.step(t, ARM.home.copy(), np.zeros(7), estimator)
     for _ in range(100):  # reach HOME first
         t += PERIOD
-        task.step(t, task.q_cmd.copy(), task.qd_cmd.copy(), estimator)
+        task.step(t, task.setpoint.q.copy(), task.setpoint.qd.copy(), estimator)
     assert task.state == HOME
     estimator.state = KinematicState(
         np.array([1.95, 0.05, 0.75]), np.array([0.0, 0.0, -0.6]), np.zeros(3)
@@ -351,7 +354,7 @@ def test_a_refused_start_costs_only_the_coarse_path_check(monkeypatch):
     cycles = 100
     for _ in range(cycles):
         t += PERIOD
-        task.step(t, task.q_cmd.copy(), task.qd_cmd.copy(), estimator)
+        task.step(t, task.setpoint.q.copy(), task.setpoint.qd.copy(), estimator)
     assert task.state == HOME and "cannot start the grasp" in task.reason
     assert cycles <= len(checks) <= 2 * cycles
     assert len(solves) <= 5 * len(checks)
@@ -372,7 +375,7 @@ def _task_at_home() -> GraspTask:
         task.step(t, ARM.home.copy(), np.zeros(7), estimator)
         while task.state != HOME and t < 2.0:
             t += PERIOD
-            task.step(t, task.q_cmd.copy(), task.qd_cmd.copy(), estimator)
+            task.step(t, task.setpoint.q.copy(), task.setpoint.qd.copy(), estimator)
         assert task.state == HOME
         _AT_HOME.append(task)
     return copy.deepcopy(_AT_HOME[0])
@@ -394,12 +397,12 @@ def test_an_approach_within_the_velocity_noise_does_not_start_a_grasp():
     t = 10.0
     for _ in range(5):
         t += PERIOD
-        task.step(t, task.q_cmd.copy(), task.qd_cmd.copy(), estimator)
+        task.step(t, task.setpoint.q.copy(), task.setpoint.qd.copy(), estimator)
     assert task.state == HOME
     estimator.sigma_v = 0.01
     for _ in range(5):
         t += PERIOD
-        task.step(t, task.q_cmd.copy(), task.qd_cmd.copy(), estimator)
+        task.step(t, task.setpoint.q.copy(), task.setpoint.qd.copy(), estimator)
     assert task.state == DYNAMIC_GRASP, task.reason
 
 
@@ -432,10 +435,10 @@ def test_the_coarse_path_pass_refuses_only_what_the_fine_pass_refuses(position, 
                     self, *a, **{**k, "coarse_samples": _c}
                 )
             )
-            task._start_grasp(1.0, task.q_cmd.copy(), task.qd_cmd.copy(), obj, None)
+            task._start_grasp(1.0, task.setpoint.q.copy(), task.setpoint.qd.copy(), obj, None)
         finally:
             GraspStart.predicted_reach_problem = original
-        decisions.append((task.state, task.started_with if task.state != HOME else None))
+        decisions.append((task.state, task.grasp.started_with if task.state != HOME else None))
     assert decisions[0] == decisions[1]
 
 
@@ -463,7 +466,7 @@ def test_the_setpoint_velocity_is_the_velocity_of_its_positions_on_a_fast_weavin
             np.array([amplitude * w * math.cos(w * t), 0.0, -0.3]),
             np.array([-amplitude * w * w * math.sin(w * t), 0.0, 0.0]),
         )
-        out = task.step(t, task.q_cmd.copy(), task.qd_cmd.copy(), estimator)
+        out = task.step(t, task.setpoint.q.copy(), task.setpoint.qd.copy(), estimator)
         grasping = task.state == DYNAMIC_GRASP and task.setpoint.jump_time == 0.0
         cycles = cycles + 1 if grasping else 0
         if (
@@ -500,7 +503,7 @@ def test_a_ball_falling_faster_than_the_cubic_can_follow_is_still_tried_within_t
         )
         estimator = _ScriptedEstimator()
         estimator.state = falling(0.0)
-        task.step(10.0, task.q_cmd.copy(), task.qd_cmd.copy(), estimator)
+        task.step(10.0, task.setpoint.q.copy(), task.setpoint.qd.copy(), estimator)
         if fraction == 1.0:
             assert (
                 task.state == HOME
@@ -511,7 +514,8 @@ def test_a_ball_falling_faster_than_the_cubic_can_follow_is_still_tried_within_t
         assert task.state == DYNAMIC_GRASP
         for k in range(1, 26):
             estimator.state = falling(k * PERIOD)
-            out = task.step(10.0 + k * PERIOD, task.q_cmd.copy(), task.qd_cmd.copy(), estimator)
+            sp = task.setpoint
+            out = task.step(10.0 + k * PERIOD, sp.q.copy(), sp.qd.copy(), estimator)
             assert out is not None and np.all(np.abs(out.qd) <= ARM.max_velocity + 1e-9)
 
 
@@ -539,7 +543,7 @@ def test_the_hand_faces_a_conveyor_before_the_ball_reaches_its_fingers():
         task.step(t, ARM.home.copy(), np.zeros(7), estimator)
         while task.state != HOME and t < 3.0:
             t += PERIOD
-            task.step(t, task.q_cmd.copy(), task.qd_cmd.copy(), estimator)
+            task.step(t, task.setpoint.q.copy(), task.setpoint.qd.copy(), estimator)
         t_home, angles = t, []
         while t < t_home + 2.5 and task.state in (HOME, DYNAMIC_GRASP):
             t += PERIOD
@@ -547,7 +551,7 @@ def test_the_hand_faces_a_conveyor_before_the_ball_reaches_its_fingers():
             estimator.state = KinematicState(
                 np.array([0.556, y, 0.33]), np.array([0.0, -0.19, 0.0]), np.zeros(3)
             )
-            task.step(t, task.q_cmd.copy(), task.qd_cmd.copy(), estimator)
+            task.step(t, task.setpoint.q.copy(), task.setpoint.qd.copy(), estimator)
             if task.state == DYNAMIC_GRASP and y - 0.05 <= TaskConfig.orientation_lead:
                 axis = task._desired[:3, 2]
                 angles.append(math.degrees(math.acos(min(1.0, float(axis @ normal)))))
@@ -621,7 +625,8 @@ def test_a_runtime_parameter_change_reaches_the_setpoint_and_the_start_checks():
     task.config = dataclasses.replace(task.config, home_speed_fraction=0.05)
     peak = 0.0
     for k in range(1, 200):
-        out = task.step(k * PERIOD, task.q_cmd.copy(), task.qd_cmd.copy(), _ScriptedEstimator())
+        sp = task.setpoint
+        out = task.step(k * PERIOD, sp.q.copy(), sp.qd.copy(), _ScriptedEstimator())
         peak = max(peak, float(np.max(np.abs(out.qd) / ARM.max_velocity)))
     assert 0.0 < peak <= 0.05 + 1e-9
     parts = (task.setpoint, task.body_frame, task.hand_turn, task.starter, task.carry, task.health)

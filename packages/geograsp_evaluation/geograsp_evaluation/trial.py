@@ -28,6 +28,7 @@ from geograsp_controller.control_cycle import (
     PoseInput,
     joint_command,
 )
+from geograsp_controller.grasp_start import grasp_point_state
 from geograsp_controller.grasp_task import (
     DYNAMIC_GRASP,
     END,
@@ -394,7 +395,7 @@ def _control(
         and task.contact is not None
     ):
         truth = sim.object_truth()
-        hand = task.actual_grasp_point(arm_state.position, arm_state.velocity)
+        hand = grasp_point_state(task.arm, arm_state.position, arm_state.velocity)
         point = truth.position + scenario.object.grasp_offset(
             quaternion_to_matrix(*truth.orientation)
         )  # the body's grasp point, off its centre
