@@ -28,6 +28,9 @@ finite = st.floats(min_value=-2.0, max_value=2.0, allow_nan=False)
 vec = st.tuples(finite, finite, finite)
 
 
+TOLERANCE = 1e-8  # relative error of the map's conditions on random trajectories
+
+
 def _rel(a, b) -> float:
     a, b = np.asarray(a), np.asarray(b)
     return float(np.max(np.abs(a - b)) / max(1.0, float(np.max(np.abs(b)))))
@@ -71,7 +74,8 @@ def test_conditions_1_and_3_on_random_smooth_trajectories(traj, order):
 
     Pass: at t0 the desired state equals the robot's (position for the cubic; position, velocity
     and acceleration for the quintic) and at the crossing of the surface it equals the object's in
-    position, velocity and acceleration, to 1e-9 relative error.
+    position, velocity and acceleration, to 1e-8 relative error (a crossing seconds away, tens of
+    metres off, leaves about 1e-9 of the polynomials' round-off).
     """
     n, offset, p0, v0, a0, j, robot = traj
     surface = PlaneSurface(n, float(offset))
@@ -80,10 +84,10 @@ def test_conditions_1_and_3_on_random_smooth_trajectories(traj, order):
     gains = controller.initialize(obj0, robot)
     assume(gains.method != "quintic-least-norm")
     d0 = controller.desired(obj0)
-    assert _rel(d0.position, robot.position) < 1e-9
+    assert _rel(d0.position, robot.position) < TOLERANCE
     if order == "quintic":
-        assert _rel(d0.velocity, robot.velocity) < 1e-9
-        assert _rel(d0.acceleration, robot.acceleration) < 1e-9
+        assert _rel(d0.velocity, robot.velocity) < TOLERANCE
+        assert _rel(d0.acceleration, robot.acceleration) < TOLERANCE
     # crossing time of the constant-jerk path: bisection on s(t)
 
     def s(t):
@@ -99,9 +103,9 @@ def test_conditions_1_and_3_on_random_smooth_trajectories(traj, order):
     dc = controller.desired(obj_c)
     sc = surface.approach(obj_c.position, obj_c.velocity, obj_c.acceleration)[0]
     assert abs(sc) < 1e-12
-    assert _rel(dc.position, obj_c.position) < 1e-9
-    assert _rel(dc.velocity, obj_c.velocity) < 1e-9
-    assert _rel(dc.acceleration, obj_c.acceleration) < 1e-9
+    assert _rel(dc.position, obj_c.position) < TOLERANCE
+    assert _rel(dc.velocity, obj_c.velocity) < TOLERANCE
+    assert _rel(dc.acceleration, obj_c.acceleration) < TOLERANCE
 
 
 @settings(max_examples=200, deadline=None)
