@@ -281,8 +281,23 @@ def cmd_recover(args: argparse.Namespace) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
+    """Return the ``geograsp`` command line: its own commands and those its plugins register."""
     parser = argparse.ArgumentParser(prog="geograsp", description="geograsp tools")
     sub = parser.add_subparsers(dest="command", required=True)
+    _add_plan(sub)
+    _add_figures(sub)
+    _add_recording_tools(sub)
+    c = sub.add_parser(
+        "calibrate", help="calibration and identification tools (thesis 3.2, 3.4, 4.4-4.6)"
+    )
+    calibrate = c.add_subparsers(dest="calibration", required=True)
+    _register_plugins("geograsp.calibrate", calibrate)
+    _register_plugins("geograsp.commands", sub)
+    return parser
+
+
+def _add_plan(sub) -> None:
+    """``geograsp plan``: the desired hand trajectory for an object trajectory (CSV)."""
     p = sub.add_parser("plan", help="desired hand trajectory for an object trajectory (CSV)")
     p.add_argument(
         "--object",
@@ -303,12 +318,20 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", required=True, metavar="DESIRED.csv")
     p.add_argument("--plot", metavar="FILE.png")
     p.set_defaults(func=cmd_plan)
+
+
+def _add_figures(sub) -> None:
+    """``geograsp figures``: the planar comparison and the approach onto a walk."""
     f = sub.add_parser(
         "figures",
         help="the planar comparison of thesis 2.6 and the approach onto a walk (PNGs and metrics)",
     )
     f.add_argument("--out", required=True, metavar="DIR")
     f.set_defaults(func=cmd_figures)
+
+
+def _add_recording_tools(sub) -> None:
+    """``geograsp inspect, plot, render, view, recover``: what a recording holds, shown."""
     i = sub.add_parser(
         "inspect", help="per-topic counts, rates, durations and the grasp outcome of a recording"
     )
@@ -366,13 +389,6 @@ def build_parser() -> argparse.ArgumentParser:
         "--out", metavar="FILE.mcap", help="default: <name>_recovered.mcap beside the source"
     )
     r.set_defaults(func=cmd_recover)
-    c = sub.add_parser(
-        "calibrate", help="calibration and identification tools (thesis 3.2, 3.4, 4.4-4.6)"
-    )
-    calibrate = c.add_subparsers(dest="calibration", required=True)
-    _register_plugins("geograsp.calibrate", calibrate)
-    _register_plugins("geograsp.commands", sub)
-    return parser
 
 
 def _register_plugins(group: str, subparsers) -> None:

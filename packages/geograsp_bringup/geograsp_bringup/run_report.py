@@ -29,6 +29,50 @@ def final_result(runner, watch) -> str:
     return watch.task.result_name()
 
 
+# what the report keeps of each node's GEOGRASP_STATS line (those it has)
+NODE_FIGURES = (
+    "wall_s",
+    "cpu_s",
+    "cpu_percent",
+    "rates_hz",
+    "published",
+    "received",
+    "latency_ms",
+    "frame_to_command_ms",
+    "frame_age_at_cycle_ms",
+    "cycle_ms",
+    "cycles",
+    "overruns",
+    "ir_fused",
+    "late_inputs",
+    "steps",
+    "sim_time_s",
+    "waited_s",
+    "cpu_by_phase_s",
+    "touch",
+    "controller",
+    "controller_used",
+    "result",
+)
+
+
+def node_figures(runner: Runner) -> tuple[dict[str, dict], dict[str, int]]:
+    """Return each node's figures (:data:`NODE_FIGURES`) and the messages published per topic.
+
+    A composed node also names its process, whose CPU and wall its figures are.
+    """
+    topic_counts: dict[str, int] = {}
+    node_stats = {}
+    for proc in runner.procs:
+        for name, stats in proc.stats_by_node.items():
+            node_stats[name] = {k: stats[k] for k in NODE_FIGURES if k in stats}
+            if len(proc.node_names) > 1:
+                node_stats[name]["process"] = proc.name  # its CPU and wall are the process's
+            for topic, n in stats.get("published", {}).items():
+                topic_counts[topic] = topic_counts.get(topic, 0) + n
+    return node_stats, topic_counts
+
+
 def build_report(
     runner: Runner,
     watch: GraphWatch,
@@ -40,42 +84,8 @@ def build_report(
     mode: str,
     seed: int,
 ) -> dict:
-    topic_counts: dict[str, int] = {}
-    node_stats = {}
-    for proc in runner.procs:
-        for name, stats in proc.stats_by_node.items():
-            node_stats[name] = {
-                k: stats[k]
-                for k in (
-                    "wall_s",
-                    "cpu_s",
-                    "cpu_percent",
-                    "rates_hz",
-                    "published",
-                    "received",
-                    "latency_ms",
-                    "frame_to_command_ms",
-                    "frame_age_at_cycle_ms",
-                    "cycle_ms",
-                    "cycles",
-                    "overruns",
-                    "ir_fused",
-                    "late_inputs",
-                    "steps",
-                    "sim_time_s",
-                    "waited_s",
-                    "cpu_by_phase_s",
-                    "touch",
-                    "controller",
-                    "controller_used",
-                    "result",
-                )
-                if k in stats
-            }
-            if len(proc.node_names) > 1:
-                node_stats[name]["process"] = proc.name  # its CPU and wall are the process's
-            for topic, n in stats.get("published", {}).items():
-                topic_counts[topic] = topic_counts.get(topic, 0) + n
+    """Return the run's report (``run.py --report``): outcome, contact, nodes, times, recording."""
+    node_stats, topic_counts = node_figures(runner)
     task = watch.task
     contact = task.contact()
     mcap_path = None

@@ -17,6 +17,7 @@ import signal
 import sys
 import threading
 import time
+from dataclasses import dataclass, field
 from pathlib import Path
 
 from geograsp_core.errors import GeograspError
@@ -88,6 +89,21 @@ def main(argv: list[str], root: Path | None = None, early_signals: list | None =
         )
 
 
+@dataclass
+class _RunState:
+    """What a run has come to: its exit code so far, and when and whether the graph came up."""
+
+    started: float  # monotonic s when the nodes were started
+    exit_code: int = EXIT_OK
+    signal: str | None = None  # the signal that stopped the run (SIGINT, SIGTERM)
+    running_since: float | None = None  # monotonic s when the graph connected
+    codes: dict[str, int] = field(default_factory=dict)  # node -> its exit code
+
+    @property
+    def graph_up(self) -> bool:
+        return self.running_since is not None
+
+
 def _run(args, root, nodes, scenario, scenario_path, domain_id, duration, record_dir) -> int:
     import os
 
@@ -102,10 +118,10 @@ def _run(args, root, nodes, scenario, scenario_path, domain_id, duration, record
     from geograsp_ros.qos import LATCHED
 
     runner = Runner(args, root)
-    interrupted = {"signal": None}
+    run = _RunState(started=time.monotonic())
 
     def on_signal(signum, _frame):
-        interrupted["signal"] = signal.Signals(signum).name
+        run.signal = signal.Signals(signum).name
         runner.stop_requested.set()
 
     previous = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
@@ -124,6 +140,43 @@ def _run(args, root, nodes, scenario, scenario_path, domain_id, duration, record
         target=spin_until_stopped, args=(monitor_node, runner.stop_requested), daemon=True
     )
     spin_thread.start()
+    mode, rtf, seed = _announce(runner, args, scenario, nodes, domain_id, duration)
+    run.started = time.monotonic()
+    try:
+        runner.start(nodes, domain_id, scenario_path, record_dir, duration)
+        _connect_and_follow(runner, run, monitor_node, watch, nodes, (duration, rtf), start_pub)
+    except RunError as exc:
+        runner.failure = str(exc)
+        runner.say(f"error: {exc}")
+        run.exit_code = EXIT_ERROR
+    except KeyboardInterrupt:
+        run.exit_code = EXIT_INTERRUPTED
+        if not run.graph_up:
+            runner.say(
+                f"{run.signal or 'SIGINT'} received before the graph came up:"
+                " stopping the nodes started so far; nothing ran (exit 130)"
+            )
+    finally:
+        ran_for = time.monotonic() - run.running_since if run.graph_up else 0.0
+        run.codes = runner.stop_all(starting=not run.graph_up)
+        runner.stop_requested.set()
+        spin_thread.join(2.0)
+        monitor_node.destroy_node()
+        rclpy.try_shutdown()
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
+    _settle_exit_code(runner, run, final_result(runner, watch), nodes)
+    report = build_report(
+        runner, watch, scenario, domain_id, run.codes, run.started, ran_for, mode, seed
+    )
+    if run.graph_up:
+        report["connected_after_s"] = round(run.running_since - run.started, 3)
+    runner.say(summary_line(report))
+    return _render_and_write(runner, args, report, run.exit_code)
+
+
+def _announce(runner, args, scenario, nodes, domain_id, duration) -> tuple[str, float, int]:
+    """Say what runs how; return the mode, the real-time factor (None: uncapped) and the seed."""
     mode = "real time" if args.real_time else "lockstep"
     rtf = args.real_time_factor or (scenario.real_time_factor if args.real_time else None)
     seed = scenario.seed if args.seed is None else args.seed
@@ -137,78 +190,69 @@ def _run(args, root, nodes, scenario, scenario_path, domain_id, duration, record
         f"{duration:g} s simulated; nodes: {', '.join(nodes)}"
         + (f"; peers: {', '.join(args.peer_addresses)}" if args.peer_addresses else "")
     )
-    exit_code = EXIT_OK
-    codes: dict[str, int] = {}
-    started = time.monotonic()
-    running_since = None
-    graph_up = False
-    try:
-        runner.start(nodes, domain_id, scenario_path, record_dir, duration)
+    return mode, rtf, seed
 
-        def connected() -> bool:
-            runner.check_alive()
-            return runner.stop_requested.is_set() or not unconnected(monitor_node, watch, nodes)
 
-        if not wait_for(connected, CONNECT_TIMEOUT):
-            missing = unconnected(monitor_node, watch, nodes)
-            raise RunError(
-                f"the graph did not connect within {CONNECT_TIMEOUT:.0f} s; missing:"
-                f" {', '.join(missing)}"
-            )
-        if runner.stop_requested.is_set():
-            raise KeyboardInterrupt
-        graph_up = True
-        if "sarcos_sim" in nodes:
-            start_pub.publish(Empty())  # the simulator starts its physics now (latched)
-        running_since = time.monotonic()
-        runner.say(f"graph connected after {running_since - started:.1f} s; running")
-        _follow(runner, watch, nodes, duration, rtf if args.real_time else None, running_since)
-        if runner.stop_requested.is_set():
-            runner.say(f"{interrupted['signal'] or 'stop'} received: stopping the graph")
-    except RunError as exc:
-        runner.failure = str(exc)
-        runner.say(f"error: {exc}")
-        exit_code = EXIT_ERROR
-    except KeyboardInterrupt:
-        exit_code = EXIT_INTERRUPTED
-        if not graph_up:
-            runner.say(
-                f"{interrupted['signal'] or 'SIGINT'} received before the graph came up:"
-                " stopping the nodes started so far; nothing ran (exit 130)"
-            )
-    finally:
-        ran_for = time.monotonic() - running_since if running_since is not None else 0.0
-        codes = runner.stop_all(starting=not graph_up)
-        runner.stop_requested.set()
-        spin_thread.join(2.0)
-        monitor_node.destroy_node()
-        rclpy.try_shutdown()
-        for sig, handler in previous.items():
-            signal.signal(sig, handler)
-    bad = {name: code for name, code in codes.items() if code != 0}
-    if bad and exit_code == EXIT_OK:
+def _connect_and_follow(runner, run: _RunState, monitor_node, watch, nodes, pace, start_pub):
+    """Wait for the graph to connect, start the simulation, and follow it to its end.
+
+    ``pace``: (the simulated duration, s; the real-time factor or None); ``start_pub``: the
+    runner's ``/sim/start`` publisher. RunError when the graph does not connect within
+    ``CONNECT_TIMEOUT``; KeyboardInterrupt when a stop came before it did.
+    """
+    from std_msgs.msg import Empty
+
+    duration, rtf = pace
+
+    def connected() -> bool:
+        runner.check_alive()
+        return runner.stop_requested.is_set() or not unconnected(monitor_node, watch, nodes)
+
+    if not wait_for(connected, CONNECT_TIMEOUT):
+        missing = unconnected(monitor_node, watch, nodes)
+        raise RunError(
+            f"the graph did not connect within {CONNECT_TIMEOUT:.0f} s; missing:"
+            f" {', '.join(missing)}"
+        )
+    if runner.stop_requested.is_set():
+        raise KeyboardInterrupt
+    if "sarcos_sim" in nodes:
+        start_pub.publish(Empty())  # the simulator starts its physics now (latched)
+    run.running_since = time.monotonic()
+    runner.say(f"graph connected after {run.running_since - run.started:.1f} s; running")
+    real_time = runner.args.real_time
+    _follow(runner, watch, nodes, duration, rtf if real_time else None, run.running_since)
+    if runner.stop_requested.is_set():
+        runner.say(f"{run.signal or 'stop'} received: stopping the graph")
+
+
+def _settle_exit_code(runner, run: _RunState, result: str, nodes) -> None:
+    """Set the run's exit code from the nodes' exit codes and the task's result.
+
+    A node that exited non-zero is an error; a finished run whose task did not succeed is a failed
+    grasp; a run stopped by a signal after the graph came up is not an error.
+    """
+    bad = {name: code for name, code in run.codes.items() if code != 0}
+    if bad and run.exit_code == EXIT_OK:
         runner.failure = "nodes exited non-zero: " + ", ".join(
             f"{n} ({c})" for n, c in bad.items()
         )
         runner.say(f"error: {runner.failure}")
-        exit_code = EXIT_ERROR
-    result = final_result(runner, watch)
-    finished = (
-        interrupted["signal"] is None
-    )  # a run stopped by Ctrl-C/SIGTERM did not finish its task
+        run.exit_code = EXIT_ERROR
+    finished = run.signal is None  # a run stopped by Ctrl-C/SIGTERM did not finish its task
     if (
-        exit_code == EXIT_OK
+        run.exit_code == EXIT_OK
         and finished
         and "geograsp_controller" in nodes
         and result != "SUCCESS"
     ):
-        exit_code = EXIT_GRASP_FAILED
-    if exit_code == EXIT_INTERRUPTED and graph_up:
-        exit_code = EXIT_OK if not bad else EXIT_ERROR
-    report = build_report(runner, watch, scenario, domain_id, codes, started, ran_for, mode, seed)
-    if running_since is not None:
-        report["connected_after_s"] = round(running_since - started, 3)
-    runner.say(summary_line(report))
+        run.exit_code = EXIT_GRASP_FAILED
+    if run.exit_code == EXIT_INTERRUPTED and run.graph_up:
+        run.exit_code = EXIT_OK if not bad else EXIT_ERROR
+
+
+def _render_and_write(runner, args, report: dict, exit_code: int) -> int:
+    """Render the clip and write the report as asked; return the exit code (2 if no clip)."""
     if args.render is not None and report.get("mcap"):
         clip = Path(args.render) if args.render else Path(report["mcap"]).parent / "clip.gif"
         try:

@@ -138,6 +138,51 @@ class RecorderNode(LoopNode):
         super().__init__("recorder", **node_kwargs)
         self.stats = TrafficStats(self.get_name())
         p = declare_parameters(self, PARAMS)
+        self._open_bag(p)
+        self.queue_depth = p["queue_depth"]
+        self.inputs = PolledInputs(self, self.stats)
+        self.pub_progress = self.create_publisher(LockstepAck, topics.RECORDER_PROGRESS, STREAM)
+        self._config_key = self.inputs.add(
+            LockstepConfig, topics.LOCKSTEP, LATCHED, key="recorder:lockstep_config"
+        )
+        self.lockstep = False
+        self.sim_config: LockstepConfig | None = None
+        self.sim_ns = 0  # simulated time of the newest /clock recorded
+        self._answered_ns = -1
+        self._clock_topic = self.resolve_topic_name(topics.CLOCK)
+        self._stamped: dict[str, bool] = {}  # topic -> its messages start with a stamp (log time)
+        self.channels: dict[str, int] = {}
+        self.topic_meta: dict[str, dict] = {}
+        self.counts: dict[str, int] = {}
+        self.first_ns: int | None = None
+        self.last_ns = 0
+        self.skipped: dict[str, str] = {}
+        self.gaps = SequenceGaps()  # drops from publication sequence numbers
+        self._last_flush = time.monotonic()
+        self.flush_period = p["flush_period"]
+        self._lock = (
+            threading.Lock()
+        )  # the writer is shared by discovery (executor) and draining (loop)
+        self._discover()
+        self._registration = register_participant(
+            self,
+            self.pub_progress,
+            max_lag_ns=round(p["max_lag"] * 1e9),
+            outputs=[self.pub_progress.topic_name],
+        )
+        self.create_timer(p["discovery_period"], self._discover)
+        self.loop = RateLoop(1.0 / p["drain_period"], self._drain, "recorder_drain")
+        self.loop.start()
+        self.watch_loop()
+        self.get_logger().info(f"recording to {self.file_path}")
+
+    def _open_bag(self, p: dict) -> None:
+        """Create the bag folder and its MCAP file, with the run's metadata and attachments.
+
+        The metadata ``geograsp`` (scenario, ROS domain, start time), the scenario file and the
+        arm's configuration attached. ParameterError when the scenario cannot be read or the
+        folder cannot be made.
+        """
         scenario_path = Path(p["scenario_file"]) if p["scenario_file"] else None
         scenario_name = "run"
         scenario_text = ""
@@ -183,42 +228,6 @@ class RecorderNode(LoopNode):
         self.writer.add_attachment(
             now_ns, now_ns, arm_path.name, "application/yaml", arm_path.read_bytes()
         )
-        self.queue_depth = p["queue_depth"]
-        self.inputs = PolledInputs(self, self.stats)
-        self.pub_progress = self.create_publisher(LockstepAck, topics.RECORDER_PROGRESS, STREAM)
-        self._config_key = self.inputs.add(
-            LockstepConfig, topics.LOCKSTEP, LATCHED, key="recorder:lockstep_config"
-        )
-        self.lockstep = False
-        self.sim_config: LockstepConfig | None = None
-        self.sim_ns = 0  # simulated time of the newest /clock recorded
-        self._answered_ns = -1
-        self._clock_topic = self.resolve_topic_name(topics.CLOCK)
-        self._stamped: dict[str, bool] = {}  # topic -> its messages start with a stamp (log time)
-        self.channels: dict[str, int] = {}
-        self.topic_meta: dict[str, dict] = {}
-        self.counts: dict[str, int] = {}
-        self.first_ns: int | None = None
-        self.last_ns = 0
-        self.skipped: dict[str, str] = {}
-        self.gaps = SequenceGaps()  # drops from publication sequence numbers
-        self._last_flush = time.monotonic()
-        self.flush_period = p["flush_period"]
-        self._lock = (
-            threading.Lock()
-        )  # the writer is shared by discovery (executor) and draining (loop)
-        self._discover()
-        self._registration = register_participant(
-            self,
-            self.pub_progress,
-            max_lag_ns=round(p["max_lag"] * 1e9),
-            outputs=[self.pub_progress.topic_name],
-        )
-        self.create_timer(p["discovery_period"], self._discover)
-        self.loop = RateLoop(1.0 / p["drain_period"], self._drain, "recorder_drain")
-        self.loop.start()
-        self.watch_loop()
-        self.get_logger().info(f"recording to {self.file_path}")
 
     def _discover(self) -> None:
         with self._lock:
