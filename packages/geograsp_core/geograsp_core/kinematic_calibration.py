@@ -616,6 +616,141 @@ def _perturbed_start(
     return out
 
 
+def _checked_data(C, M, holdout: float, marker_noise: float, max_starts: int):
+    """Return the readings C (m, 7) and markers M (m, 3) as arrays; CalibrationError if unfit."""
+    C = np.atleast_2d(np.asarray(C, dtype=float))
+    M = np.atleast_2d(np.asarray(M, dtype=float))
+    if C.shape[1:] != (N_JOINTS,) or M.shape[1:] != (3,) or len(C) != len(M):
+        raise CalibrationError(
+            f"need (m, 7) readings and (m, 3) markers, got {C.shape} and {M.shape}"
+        )
+    if not (np.all(np.isfinite(C)) and np.all(np.isfinite(M))):
+        raise CalibrationError("the data contain NaN or inf")
+    if not 0.0 <= holdout < 1.0:
+        raise CalibrationError(f"holdout must be in [0, 1), got {holdout}")
+    if not (math.isfinite(marker_noise) and marker_noise > 0):
+        raise CalibrationError(f"marker_noise must be a positive number of m, got {marker_noise}")
+    if max_starts < 1:
+        raise CalibrationError(f"max_starts must be at least 1, got {max_starts}")
+    return C, M
+
+
+def _split(C, nominal, holdout: float, rng, mask, names, rel_tol: float):
+    """Return the training and hold-out rows (sorted indices), drawn by ``rng``.
+
+    CalibrationError when the training poses cannot fix the parameters: too few rows, a joint
+    that hardly moves, or fewer identified combinations than well-spread poses give.
+    """
+    order = rng.permutation(len(C))
+    n_hold = int(round(holdout * len(C)))
+    hold, train = np.sort(order[:n_hold]), np.sort(order[n_hold:])
+    min_rows = reference_rank(nominal) // 3 + 2
+    if len(train) < min_rows:
+        raise CalibrationError(
+            f"{len(train)} training rows (of {len(C)}, hold-out {holdout:g}) cannot fix the "
+            f"parameters: need at least {min_rows} (3 equations per row)"
+        )
+    still = [
+        k + 1
+        for k in range(N_JOINTS)
+        if np.ptp(C[train, k]) * abs(nominal.gain[k]) < math.radians(1.0)
+    ]
+    if still:
+        raise CalibrationError(
+            f"degenerate poses: joint(s) {still} move less than 1 deg over the data, so their "
+            "offsets and gains cannot be told from the other parameters"
+        )
+    expected = reference_rank(nominal, rel_tol=rel_tol)
+    J = nominal.jacobian(C[train])[:, mask]
+    norms = np.linalg.norm(J, axis=0)
+    rank, *_ = _identifiability(J / np.where(norms > 0, norms, 1.0), names, rel_tol)
+    if rank < expected:
+        raise CalibrationError(
+            f"degenerate poses: the data identify {rank} parameter combinations where "
+            f"well-spread poses identify {expected}; spread the configurations"
+        )
+    return train, hold
+
+
+def _residual(p: KinematicParameters, Cx, Mx) -> np.ndarray:
+    """Return the markers' residuals (m, n x 3) of parameters ``p`` on readings ``Cx``."""
+    return (Mx - p.marker_positions(Cx)).reshape(-1, 3) if len(Cx) else np.zeros((0, 3))
+
+
+def _inlier_rms(p: KinematicParameters, Cx, Mx, sigma: float, outlier_sigmas: float):
+    """Return the RMS (m) of the inlier rows and the inlier mask (within outlier_sigmas sigma)."""
+    r = _residual(p, Cx, Mx)
+    inlier = np.max(np.abs(r), axis=1) <= outlier_sigmas * sigma
+    return _rms(r[inlier]), inlier
+
+
+@dataclass
+class _MultiStartFit:
+    """The best of a multi-start fit: its inlier RMS (m), parameters and sigma (m)."""
+
+    score: float
+    params: KinematicParameters
+    sigma: float
+    registered_first: KinematicParameters  # the first start's registration (base frame only)
+    starts: int
+    evaluations: int
+
+
+def _multi_start(
+    nominal, Ct, Mt, rng, threshold: float, max_starts: int, fit_options: dict, outlier_sigmas
+) -> _MultiStartFit:
+    """Fit from the nominal, then from perturbed starts, until one's inlier RMS <= threshold.
+
+    Perturbed starts: joint offsets within 5 deg, RVDT gains within 10 % and the marker within
+    0.15 m of the nominal, drawn by ``rng``. Returns the best fit.
+    """
+    best = None
+    evaluations = 0
+    registered_first = None
+    for k in range(max_starts):
+        start = (
+            nominal
+            if k == 0
+            else _perturbed_start(nominal, rng, math.radians(5.0), 0.10, 0.15)
+        )
+        params, registered, sigma, used = _fit_from(
+            start,
+            Ct,
+            Mt,
+            fit_options["marker_noise"],
+            fit_options["rel_tol"],
+            fit_options["max_evaluations"],
+        )
+        evaluations += used
+        if registered_first is None:
+            registered_first = registered
+        score, _ = _inlier_rms(
+            params, Ct, Mt, max(sigma, fit_options["marker_noise"]), outlier_sigmas
+        )
+        if best is None or score < best[0]:
+            best = (score, params, sigma)
+        if score <= threshold:
+            break
+    return _MultiStartFit(*best, registered_first, k + 1, evaluations)
+
+
+def _identifiability_at(params, Ct, Mt, mask, names, rel_tol: float):
+    """Return what the training poses identify at ``params``.
+
+    (rank, identifiable names, confounded groups, singular values of the free parameters'
+    normalised Jacobian, condition number of the estimated columns').
+    """
+    J = params.jacobian(Ct)[:, mask]
+    norms = np.linalg.norm(J, axis=0)
+    rank, identifiable, groups, s = _identifiability(
+        J / np.where(norms > 0, norms, 1.0), names, rel_tol
+    )
+    local = _LocalProblem(params, _estimated_columns(params, Ct, rel_tol), Ct, Mt)
+    Je = local.jacobian(local.y0())
+    se = np.linalg.svd(Je / np.linalg.norm(Je, axis=0), compute_uv=False)
+    return rank, identifiable, groups, s, float(se[0] / se[-1])
+
+
 def calibrate(
     C: np.ndarray,
     M: np.ndarray,
@@ -642,112 +777,41 @@ def calibrate(
     import time as _time
 
     began = _time.perf_counter()
-    C = np.atleast_2d(np.asarray(C, dtype=float))
-    M = np.atleast_2d(np.asarray(M, dtype=float))
-    if C.shape[1:] != (N_JOINTS,) or M.shape[1:] != (3,) or len(C) != len(M):
-        raise CalibrationError(
-            f"need (m, 7) readings and (m, 3) markers, got {C.shape} and {M.shape}"
-        )
-    if not (np.all(np.isfinite(C)) and np.all(np.isfinite(M))):
-        raise CalibrationError("the data contain NaN or inf")
-    if not 0.0 <= holdout < 1.0:
-        raise CalibrationError(f"holdout must be in [0, 1), got {holdout}")
-    if not (math.isfinite(marker_noise) and marker_noise > 0):
-        raise CalibrationError(f"marker_noise must be a positive number of m, got {marker_noise}")
-    if max_starts < 1:
-        raise CalibrationError(f"max_starts must be at least 1, got {max_starts}")
+    C, M = _checked_data(C, M, holdout, marker_noise, max_starts)
     mask = free_parameter_mask()
     names = [n for n, f in zip(KinematicParameters.names(), mask) if f]
-    n_free = int(mask.sum())
     rng = np.random.default_rng(seed)
-    order = rng.permutation(len(C))
-    n_hold = int(round(holdout * len(C)))
-    hold, train = np.sort(order[:n_hold]), np.sort(order[n_hold:])
-    min_rows = reference_rank(nominal) // 3 + 2
-    if len(train) < min_rows:
-        raise CalibrationError(
-            f"{len(train)} training rows (of {len(C)}, hold-out {holdout:g}) cannot fix the "
-            f"parameters: need at least {min_rows} (3 equations per row)"
-        )
-    still = [
-        k + 1
-        for k in range(N_JOINTS)
-        if np.ptp(C[train, k]) * abs(nominal.gain[k]) < math.radians(1.0)
-    ]
-    if still:
-        raise CalibrationError(
-            f"degenerate poses: joint(s) {still} move less than 1 deg over the data, so their "
-            "offsets and gains cannot be told from the other parameters"
-        )
+    train, hold = _split(C, nominal, holdout, rng, mask, names, rel_tol)
     Ct, Mt, Ch, Mh = C[train], M[train], C[hold], M[hold]
-    expected = reference_rank(nominal, rel_tol=rel_tol)
-    J = nominal.jacobian(Ct)[:, mask]
-    norms = np.linalg.norm(J, axis=0)
-    rank, *_ = _identifiability(J / np.where(norms > 0, norms, 1.0), names, rel_tol)
-    if rank < expected:
-        raise CalibrationError(
-            f"degenerate poses: the data identify {rank} parameter combinations where "
-            f"well-spread poses identify {expected}; spread the configurations"
-        )
-
-    def residual(p: KinematicParameters, Cx, Mx) -> np.ndarray:
-        return (Mx - p.marker_positions(Cx)).reshape(-1, 3) if len(Cx) else np.zeros((0, 3))
-
-    def inlier_rms(p: KinematicParameters, sigma: float) -> tuple[float, np.ndarray]:
-        r = residual(p, Ct, Mt)
-        inlier = np.max(np.abs(r), axis=1) <= outlier_sigmas * sigma
-        return _rms(r[inlier]), inlier
-
     threshold = converged_factor * noise_floor(marker_noise)
-    best = None
-    evaluations = 0
-    starts = 0
-    registered_first = None
-    for k in range(max_starts):
-        start = (
-            nominal
-            if k == 0
-            else _perturbed_start(nominal, rng, math.radians(5.0), 0.10, 0.15)
-        )
-        params, registered, sigma, used = _fit_from(
-            start, Ct, Mt, marker_noise, rel_tol, max_evaluations
-        )
-        starts, evaluations = starts + 1, evaluations + used
-        if registered_first is None:
-            registered_first = registered
-        score, _ = inlier_rms(params, max(sigma, marker_noise))
-        if best is None or score < best[0]:
-            best = (score, params, sigma)
-        if score <= threshold:
-            break
-    score, params, sigma = best
-    _, inlier = inlier_rms(params, max(sigma, marker_noise))
-    r_train = residual(params, Ct, Mt)
-    r_hold = residual(params, Ch, Mh)
+    fit = _multi_start(
+        nominal, Ct, Mt, rng, threshold, max_starts,
+        dict(marker_noise=marker_noise, rel_tol=rel_tol, max_evaluations=max_evaluations),
+        outlier_sigmas,
+    )
+    score, params, sigma = fit.score, fit.params, fit.sigma
+    registered_first, starts, evaluations = fit.registered_first, fit.starts, fit.evaluations
+    _, inlier = _inlier_rms(params, Ct, Mt, max(sigma, marker_noise), outlier_sigmas)
+    r_train = _residual(params, Ct, Mt)
+    r_hold = _residual(params, Ch, Mh)
     hold_inlier = np.max(np.abs(r_hold), axis=1) <= outlier_sigmas * max(sigma, marker_noise)
     outliers = sorted(
         [(int(train[i]), float(np.linalg.norm(r_train[i]))) for i in np.flatnonzero(~inlier)]
         + [(int(hold[i]), float(np.linalg.norm(r_hold[i]))) for i in np.flatnonzero(~hold_inlier)]
     )
-    J = params.jacobian(Ct)[:, mask]
-    norms = np.linalg.norm(J, axis=0)
-    rank, identifiable, groups, s = _identifiability(
-        J / np.where(norms > 0, norms, 1.0), names, rel_tol
+    rank, identifiable, groups, s, condition = _identifiability_at(
+        params, Ct, Mt, mask, names, rel_tol
     )
-    columns = _estimated_columns(params, Ct, rel_tol)
-    local = _LocalProblem(params, columns, Ct, Mt)
-    Je = local.jacobian(local.y0())
-    se = np.linalg.svd(Je / np.linalg.norm(Je, axis=0), compute_uv=False)
     return CalibrationReport(
         parameters=params,
-        rms_nominal=_rms(residual(nominal, Ct, Mt)),
-        rms_registered=_rms(residual(registered_first, Ct, Mt)),
+        rms_nominal=_rms(_residual(nominal, Ct, Mt)),
+        rms_registered=_rms(_residual(registered_first, Ct, Mt)),
         rms_calibrated=_rms(r_train),
-        holdout_rms_nominal=_rms(residual(nominal, Ch, Mh)),
-        holdout_rms_registered=_rms(residual(registered_first, Ch, Mh)),
+        holdout_rms_nominal=_rms(_residual(nominal, Ch, Mh)),
+        holdout_rms_registered=_rms(_residual(registered_first, Ch, Mh)),
         holdout_rms_calibrated=_rms(r_hold),
         rank=rank,
-        free_parameters=n_free,
+        free_parameters=int(mask.sum()),
         identifiable=identifiable,
         confounded=groups,
         iterations=evaluations,
@@ -763,6 +827,6 @@ def calibrate(
         outlier_rows=[r for r, _ in outliers],
         outlier_residuals=[e for _, e in outliers],
         starts=starts,
-        condition_number=float(se[0] / se[-1]),
+        condition_number=condition,
         time_s=_time.perf_counter() - began,
     )

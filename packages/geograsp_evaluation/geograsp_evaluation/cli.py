@@ -145,12 +145,54 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
         raise CliError("--trials and --jobs must be positive")
     controllers = _names(args.controllers, CONTROLLERS, "--controllers")
     sensings = _names(args.sensing, tuple(SENSING), "--sensing")
-    from geograsp_core.arm_model import load_arm_model
-
     from .campaign import run_campaign
     from .report import write_report
 
     task_params = _task_params(args.task_param, args.through_graph)
+    families, specs = _campaign_specs(args, controllers, sensings, task_params)
+    labels = list(dict.fromkeys(spec.label for spec in specs))
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+
+    def save(record: dict) -> None:
+        _save_trial(out, record)
+
+    _interrupt_on_signals()
+    print(
+        f"{len(specs)} trials: {args.trials} x {len(families)} families x {len(controllers)}"
+        f" controllers"
+        + (f" x {len(sensings)} sensing conditions" if len(sensings) > 1 else "")
+        + f", {args.jobs} jobs ({args.backend}); trials in {out / 'trials'}",
+        flush=True,
+    )
+    try:
+        run = run_campaign(
+            specs,
+            args.jobs,
+            args.backend,
+            progress=not args.no_progress,
+            on_result=save,
+            scheduler=args.scheduler,
+        )
+    except ValueError as exc:
+        raise CliError(str(exc)) from exc
+    meta = _campaign_meta(args, run, labels, controllers, sensings, task_params)
+    if args.through_graph:
+        meta["through_graph"] = _through_graph(run.records, args.through_graph, task_params)
+    summary = write_report(out, run.records, meta)
+    (out / "meta.json").write_text(json.dumps(meta, indent=2))
+    _print_summary(run, len(specs), summary, out)
+    return 130 if run.interrupted else 0
+
+
+def _campaign_specs(args, controllers, sensings, task_params) -> tuple[list[str], list]:
+    """Return the campaign's families and its trials' specs, from ``geograsp evaluate``'s args.
+
+    The families named (or the user's scenarios), each trial under every sensing condition, the
+    ``--task-param`` values set on every trial.
+    """
+    from geograsp_core.arm_model import load_arm_model
+
     home = load_arm_model().home
     if args.scenarios:
         user = _user_scenarios(args.scenarios, args.template)
@@ -172,42 +214,26 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
             for c in controllers
         ]
     specs = [dataclasses.replace(spec, sensing=s) for s in sensings for spec in specs]
-    labels = list(dict.fromkeys(spec.label for spec in specs))
     if task_params:
+        given = {name for name, _ in task_params}
         for spec in specs:
-            given = {name for name, _ in task_params}
             kept = [p for p in spec.config.get("task_params", []) if p[0] not in given]
             spec.config["task_params"] = kept + [list(pair) for pair in task_params]
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
+    return families, specs
 
-    def save(record: dict) -> None:
-        path = trial_path(out, record["spec"])
-        path.parent.mkdir(parents=True, exist_ok=True)
-        partial = path.with_suffix(".json.partial")
-        partial.write_text(json.dumps(record, indent=1))
-        partial.replace(path)  # a trial file is complete or absent, never truncated
 
-    _interrupt_on_signals()
-    print(
-        f"{len(specs)} trials: {args.trials} x {len(families)} families x {len(controllers)}"
-        f" controllers"
-        + (f" x {len(sensings)} sensing conditions" if len(sensings) > 1 else "")
-        + f", {args.jobs} jobs ({args.backend}); trials in {out / 'trials'}",
-        flush=True,
-    )
-    try:
-        run = run_campaign(
-            specs,
-            args.jobs,
-            args.backend,
-            progress=not args.no_progress,
-            on_result=save,
-            scheduler=args.scheduler,
-        )
-    except ValueError as exc:
-        raise CliError(str(exc)) from exc
-    meta = {
+def _save_trial(out: Path, record: dict) -> None:
+    """Write one finished trial's file under ``out/trials``, whole or not at all."""
+    path = trial_path(out, record["spec"])
+    path.parent.mkdir(parents=True, exist_ok=True)
+    partial = path.with_suffix(".json.partial")
+    partial.write_text(json.dumps(record, indent=1))
+    partial.replace(path)
+
+
+def _campaign_meta(args, run, labels, controllers, sensings, task_params) -> dict:
+    """Return meta.json: how the campaign ran (seed, jobs, families, conditions, speed)."""
+    return {
         "seed": args.seed,
         "jobs": args.jobs,
         "backend": args.backend,
@@ -221,12 +247,12 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
         "trials_per_second": run.trials_per_second,
         "task_params": dict(task_params),
     }
-    if args.through_graph:
-        meta["through_graph"] = _through_graph(run.records, args.through_graph, task_params)
-    summary = write_report(out, run.records, meta)
-    (out / "meta.json").write_text(json.dumps(meta, indent=2))
+
+
+def _print_summary(run, n_specs: int, summary: dict, out: Path) -> None:
+    """Print how many trials ran how fast, each controller's success per family, the files."""
     print(
-        f"{len(run.records)} of {len(specs)} trials in {run.wall_time:.1f} s"
+        f"{len(run.records)} of {n_specs} trials in {run.wall_time:.1f} s"
         f" ({run.trials_per_second:.2f} trials/s)"
         + ("; interrupted: the report covers the finished trials" if run.interrupted else "")
     )
@@ -234,7 +260,6 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
         cells = ", ".join(f"{f} {100 * e['success_rate']:.0f} %" for f, e in summary[c].items())
         print(f"  {c}: {cells}")
     print(f"wrote {out / 'report.md'}, {out / 'summary.json'}")
-    return 130 if run.interrupted else 0
 
 
 def _task_params(texts: list[str], through_graph: int) -> list[tuple[str, float]]:
@@ -327,10 +352,6 @@ def _through_graph(records: list[dict], k: int, task_params=()) -> dict:
     and conditions as node parameters, and demand the same trial: the same transitions at the same
     simulated times and contact errors equal to 1e-9. Each difference is reported.
     """
-    from geograsp_bringup.launch import run_runner
-
-    from .trial import graph_parameters
-
     chosen = records[:: max(1, len(records) // k)][:k]
     rows = []
     if chosen:
@@ -350,39 +371,7 @@ def _through_graph(records: list[dict], k: int, task_params=()) -> dict:
                 file=sys.stderr,
                 flush=True,
             )
-            _, config = TrialSpec.from_dict(spec).build()
-            scenario = dict(spec["scenario"], controller=spec["controller"])
-            path = Path(tmp) / f"{spec['family']}-{spec['seed']}.yaml"
-            path.write_text(yaml.safe_dump(scenario))
-            report = Path(tmp) / "report.json"
-            report.unlink(missing_ok=True)
-            params = [
-                arg
-                for node, values in graph_parameters(config).items()
-                for name, value in values.items()
-                for arg in ("--param", f"{node}:{name}={_param_text(value)}")
-            ]
-            if config.duration is not None:
-                params += ["--duration", str(config.duration)]
-            run = run_runner(
-                [
-                    "--scenario",
-                    str(path),
-                    "--seed",
-                    str(spec["seed"]),
-                    "--no-record",
-                    "--quiet",
-                    "--report",
-                    str(report),
-                    *params,
-                ],
-                timeout=600,
-            )
-            graph = (
-                json.loads(report.read_text())
-                if report.exists()
-                else {"result": f"exit {run.returncode}"}
-            )
+            graph = _graph_trial(spec, Path(tmp))
             differences = _differences(rec["result"], graph)
             rows.append(
                 {
@@ -404,6 +393,49 @@ def _through_graph(records: list[dict], k: int, task_params=()) -> dict:
                 flush=True,
             )
     return {"runs": rows, "agreement": sum(r["agree"] for r in rows) / len(rows) if rows else None}
+
+
+def _graph_trial(spec: dict, tmp: Path) -> dict:
+    """Run the trial ``spec`` through the node graph; return run.py's report of it.
+
+    Its scenario written into ``tmp``, its seed and conditions as node parameters; a run that
+    wrote no report gives ``{"result": "exit N"}``.
+    """
+    from geograsp_bringup.launch import run_runner
+
+    from .trial import graph_parameters
+
+    _, config = TrialSpec.from_dict(spec).build()
+    scenario = dict(spec["scenario"], controller=spec["controller"])
+    path = tmp / f"{spec['family']}-{spec['seed']}.yaml"
+    path.write_text(yaml.safe_dump(scenario))
+    report = tmp / "report.json"
+    report.unlink(missing_ok=True)
+    params = [
+        arg
+        for node, values in graph_parameters(config).items()
+        for name, value in values.items()
+        for arg in ("--param", f"{node}:{name}={_param_text(value)}")
+    ]
+    if config.duration is not None:
+        params += ["--duration", str(config.duration)]
+    run = run_runner(
+        [
+            "--scenario",
+            str(path),
+            "--seed",
+            str(spec["seed"]),
+            "--no-record",
+            "--quiet",
+            "--report",
+            str(report),
+            *params,
+        ],
+        timeout=600,
+    )
+    if report.exists():
+        return json.loads(report.read_text())
+    return {"result": f"exit {run.returncode}"}
 
 
 def _param_text(value) -> str:
