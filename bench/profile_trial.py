@@ -41,7 +41,10 @@ PARTS = {
     ],
     "dynamics": [
         "sarcos_sim.cell:SarcosCell.gravity_compensation",
-        "sarcos_sim.cell:SarcosCell._inverse_dynamics",
+        # the servo's dynamic feed-forward (M qdd + C qd, PyBullet's inverse dynamics) and the
+        # static torques
+        "sarcos_sim.cell_arm:ArmInverseDynamics.feed_forward",
+        "sarcos_sim.cell_arm:ArmInverseDynamics.torques",
     ],
     "physics": ["sarcos_sim.cell:_stepSimulation"],
     "tracker": [

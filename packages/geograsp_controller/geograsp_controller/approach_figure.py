@@ -42,11 +42,6 @@ WALK = {
 
 def run(out: Path) -> dict:
     """Write ``approach_walk.png`` to ``out``; return the contact's metrics (m, m/s, m/s^2, s)."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
     motion = motion_from_config(WALK, Path("."))
     controller = GeometricController(SURFACE, "quintic")
 
@@ -80,6 +75,18 @@ def run(out: Path) -> dict:
         ),
         "peak_hand_speed_mps": max(float(np.linalg.norm(r[3].velocity)) for r in rows),
     }
+    _draw(out, rows, motion, metrics)
+    return {k: (v if isinstance(v, str) else round(v, 9)) for k, v in metrics.items()}
+
+
+def _draw(out: Path, rows: list, motion, metrics: dict) -> None:
+    """Draw ``approach_walk.png``: heights, the walk seen from above, the velocity mismatch."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    t_c = rows[-1][0]
     times = np.array([r[0] for r in rows])
     ball_p = np.array([r[2].position for r in rows])
     hand_p = np.array([r[3].position for r in rows])
@@ -120,4 +127,3 @@ def run(out: Path) -> dict:
     out.mkdir(parents=True, exist_ok=True)
     fig.savefig(out / "approach_walk.png", dpi=100)
     plt.close(fig)
-    return {k: (v if isinstance(v, str) else round(v, 9)) for k, v in metrics.items()}

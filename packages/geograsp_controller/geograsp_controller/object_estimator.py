@@ -399,42 +399,54 @@ class ObjectEstimator:
             if covariance is None
             else np.asarray(covariance, dtype=float).reshape(9)
         )
+        if self.time is None or t < self.time - 1e-9:
+            return self._update_late(t, z, C, sigma2, R, W, max_lag)
+        # the usual sample: covariance, prediction and update in one compiled call
         bank = self.filters
-        if self.time is not None and t >= self.time - 1e-9:
-            # the usual sample: covariance, prediction and update in one compiled call
-            dt = t - self.time
-            F, Q = self._model(dt) if dt > 0 else (None, None)
-            status, _d2, innovation_norm = kernels.fuse(
-                bank.x, bank.P, F, Q, C, sigma2, z, FAST, self.config.gate_chi2, bank.nis, R, W
-            )
-            if status < 0:
-                self.invalid += 1
-                return False
-            if dt > 0:
-                self.time += dt
-            accepted = status == 1
-        else:
-            variance = kernels.measurement_covariance(C, sigma2, R, W)
-            if variance < 0:
-                self.invalid += 1
-                return False
-            if self.time is None:
-                self._start(t, z, R)
-                return True
-            lag = self.time - t
-            if lag > max_lag:
-                self.invalid += 1  # older than the filter: out of order, not used
-                return False
-            # a slightly late sample (another sensor's batching): carry it to the filter's time
-            # along the estimated motion, its noise grown by the velocity uncertainty over the lag
-            x = bank.x[FAST]
-            z = z + x[1::3] * lag + 0.5 * x[2::3] * lag * lag
-            R = R + bank.P[FAST, 1::3, 1::3] * lag * lag
-            W = np.linalg.inv(R)
-            t = self.time
-            accepted, _d2, innovation_norm = bank.gate_and_update(
-                z, R, FAST, self.config.gate_chi2
-            )
+        dt = t - self.time
+        F, Q = self._model(dt) if dt > 0 else (None, None)
+        status, _d2, innovation_norm = kernels.fuse(
+            bank.x, bank.P, F, Q, C, sigma2, z, FAST, self.config.gate_chi2, bank.nis, R, W
+        )
+        if status < 0:
+            self.invalid += 1
+            return False
+        if dt > 0:
+            self.time += dt
+        return self._settle(status == 1, t, z, R, W, innovation_norm)
+
+    def _update_late(self, t, z, C, sigma2: float, R, W, max_lag: float) -> bool:
+        """Fuse a sample older than the filter (or the first): carried forward, or refused.
+
+        Up to ``max_lag`` s late, carried to the filter's time along the estimated motion.
+        """
+        variance = kernels.measurement_covariance(C, sigma2, R, W)
+        if variance < 0:
+            self.invalid += 1
+            return False
+        if self.time is None:
+            self._start(t, z, R)
+            return True
+        lag = self.time - t
+        if lag > max_lag:
+            self.invalid += 1  # older than the filter: out of order, not used
+            return False
+        # a slightly late sample (another sensor's batching): carry it to the filter's time
+        # along the estimated motion, its noise grown by the velocity uncertainty over the lag
+        bank = self.filters
+        x = bank.x[FAST]
+        z = z + x[1::3] * lag + 0.5 * x[2::3] * lag * lag
+        R = R + bank.P[FAST, 1::3, 1::3] * lag * lag
+        W = np.linalg.inv(R)
+        accepted, _d2, innovation_norm = bank.gate_and_update(z, R, FAST, self.config.gate_chi2)
+        return self._settle(accepted, self.time, z, R, W, innovation_norm)
+
+    def _settle(self, accepted: bool, t: float, z, R, W, innovation_norm: float) -> bool:
+        """Count a fused sample (z at t, covariance R, its inverse W); return whether it is used.
+
+        A gated-out sample is counted; a run of them far from the estimate restarts the filters
+        there (the object is elsewhere than the model allows).
+        """
         if not accepted:
             self.rejected += 1
             self._rejected_streak += 1

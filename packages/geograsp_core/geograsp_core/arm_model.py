@@ -222,6 +222,28 @@ def parse_arm_model(data: dict, source: Path = Path()) -> ArmModel:
         raise ConfigError(f"{source}: home_deg is outside the joint limits")
     if len(links_raw) != N_JOINTS:
         raise ConfigError(f"{source}: links must have {N_JOINTS} entries")
+    links = _links(links_raw, source)
+    hand_model = _hand(hand, source)
+    return ArmModel(
+        joint_names=names,
+        d=_vector(dh["d"], "dh.d", N_JOINTS),
+        a=_vector(dh["a"], "dh.a", N_JOINTS),
+        alpha=np.radians(_vector(dh["alpha_deg"], "dh.alpha_deg", N_JOINTS)),
+        lower=lower,
+        upper=upper,
+        max_velocity=positive["max_velocity"],
+        max_acceleration=positive["max_acceleration"],
+        max_effort=positive["max_effort"],
+        home=home,
+        links=links,
+        hand=hand_model,
+        sensor_gain=_sensor_gain(data.get("joint_sensors", {}), source),
+        source=source,
+    )
+
+
+def _links(links_raw, source: Path) -> tuple[LinkInertia, ...]:
+    """Return the links' masses (kg), centres of mass (m) and principal inertias (kg m^2)."""
     links = []
     for i, link in enumerate(links_raw):
         mass = float(link["mass"])
@@ -231,6 +253,11 @@ def parse_arm_model(data: dict, source: Path = Path()) -> ArmModel:
         if np.any(inertia <= 0):
             raise ConfigError(f"{source}: links[{i}].inertia must be positive")
         links.append(LinkInertia(mass, _vector(link["com"], f"links[{i}].com", 3), inertia))
+    return tuple(links)
+
+
+def _hand(hand: dict, source: Path) -> HandModel:
+    """Return the hand's model: palm, grasp point, fingers and IR sensors; ConfigError if unfit."""
     sensors = tuple(
         IrSensorMount(str(s["id"]), _pose(s, f"hand.ir_sensors[{i}]"))
         for i, s in enumerate(hand["ir_sensors"])
@@ -262,22 +289,7 @@ def parse_arm_model(data: dict, source: Path = Path()) -> ArmModel:
             f"{source}: hand: three finger_joints, a finger_close_angle within (0, pi) rad, a "
             "positive finger_effort and a positive, finite finger_max_velocity are needed"
         )
-    return ArmModel(
-        joint_names=names,
-        d=_vector(dh["d"], "dh.d", N_JOINTS),
-        a=_vector(dh["a"], "dh.a", N_JOINTS),
-        alpha=np.radians(_vector(dh["alpha_deg"], "dh.alpha_deg", N_JOINTS)),
-        lower=lower,
-        upper=upper,
-        max_velocity=positive["max_velocity"],
-        max_acceleration=positive["max_acceleration"],
-        max_effort=positive["max_effort"],
-        home=home,
-        links=tuple(links),
-        hand=hand_model,
-        sensor_gain=_sensor_gain(data.get("joint_sensors", {}), source),
-        source=source,
-    )
+    return hand_model
 
 
 def _sensor_gain(section, source: Path) -> np.ndarray:

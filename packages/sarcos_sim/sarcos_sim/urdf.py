@@ -106,8 +106,7 @@ def _capsule_between(p0: np.ndarray, p1: np.ndarray, radius: float) -> str:
 
 
 def build_urdf(model: ArmModel) -> str:
-    """Return the URDF document (string)."""
-    arm = model
+    """Return the URDF document (string): the base, the arm's links and joints, the hand."""
     parts = [
         '<?xml version="1.0"?>',
         '<robot name="sarcos_dextrous_arm">',
@@ -116,6 +115,16 @@ def build_urdf(model: ArmModel) -> str:
         + _capsule_between(np.zeros(3), np.array([0.0, 0.0, 0.10]), 0.08)
         + "</link>",
     ]
+    parts += _arm_parts(model)
+    parts += _hand_parts(model.hand)
+    parts += _finger_parts(model.hand)
+    parts.append("</robot>")
+    return "\n".join(parts) + "\n"
+
+
+def _arm_parts(arm: ArmModel) -> list[str]:
+    """Return the arm's links and revolute joints, each followed by its DH frame (fixed)."""
+    parts = []
     parent = "base_link"
     for i in range(N_JOINTS):
         name = arm.joint_names[i]
@@ -141,7 +150,12 @@ def build_urdf(model: ArmModel) -> str:
             _fixed(f"dh_frame_{i + 1}_joint", link, f"dh_frame_{i + 1}", _transform_origin(offset))
         )
         parent = f"dh_frame_{i + 1}"
-    hand = arm.hand
+    return parts
+
+
+def _hand_parts(hand) -> list[str]:
+    """Return the palm, the grasp-point frame and the IR sensors' frames, fixed to DH frame 7."""
+    parts = []
     palm_radius = hand.finger_radius + 0.01
     palm_inertial = _inertial(hand.palm_mass, (0, 0, 0), (0.002, 0.002, 0.003))
     palm_origin = _origin((0, 0, 0), (0, 0, 0))
@@ -168,6 +182,12 @@ def build_urdf(model: ArmModel) -> str:
                 _transform_origin(sensor.transform),
             )
         )
+    return parts
+
+
+def _finger_parts(hand) -> list[str]:
+    """Return the three fingers: box links on revolute joints about their tangents."""
+    parts = []
     thickness, width = FINGER_SIZE
     for k in range(3):
         angle = 2.0 * math.pi * k / 3.0
@@ -192,8 +212,7 @@ def build_urdf(model: ArmModel) -> str:
             f' effort="{hand.finger_effort:.12g}"'
             f' velocity="{hand.finger_max_velocity:.12g}"/><dynamics damping="0.05"/></joint>'
         )
-    parts.append("</robot>")
-    return "\n".join(parts) + "\n"
+    return parts
 
 
 def write_urdf(path: Path | str, model: ArmModel) -> Path:
