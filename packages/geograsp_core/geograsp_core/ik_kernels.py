@@ -84,6 +84,66 @@ def _euler(coeffs, sp, cp, sign, out, first):
 
 
 @njit(cache=True)
+def _rotation_parts(n0, n1, n2):
+    """Return Rot(n, psi) = sin(psi) parts[0] + cos(psi) parts[1] + parts[2] (3, 3, 3), unit n."""
+    n = (n0, n1, n2)
+    parts = np.empty((3, 3, 3))
+    for i in range(3):
+        for j in range(3):
+            nn = n[i] * n[j]
+            parts[1, i, j] = (1.0 if i == j else 0.0) - nn
+            parts[2, i, j] = nn
+    parts[0, 0, 0] = 0.0
+    parts[0, 0, 1] = -n2
+    parts[0, 0, 2] = n1
+    parts[0, 1, 0] = n2
+    parts[0, 1, 1] = 0.0
+    parts[0, 1, 2] = -n0
+    parts[0, 2, 0] = -n1
+    parts[0, 2, 1] = n0
+    parts[0, 2, 2] = 0.0
+    return parts
+
+
+@njit(cache=True)
+def _circle_tables(parts, R03_0, T, s4, cos4, m, w):
+    """Fill the coefficient tables m (shoulder) and w (wrist), (5, 3), of the elbow circle.
+
+    Each column is one part of ``parts`` (sin(psi), cos(psi), constant) applied to R_03 at
+    psi = 0 (``R03_0``); ``T``: the target (4x4, frame 7); s4, cos4: theta_4's sine and cosine.
+    """
+    R = np.empty((3, 3))
+    P = np.empty((3, 3))
+    for part in range(3):
+        for i in range(3):
+            for j in range(3):
+                R[i, j] = (
+                    parts[part, i, 0] * R03_0[0, j]
+                    + parts[part, i, 1] * R03_0[1, j]
+                    + parts[part, i, 2] * R03_0[2, j]
+                )
+        # M = R_03 Rx(90 deg)^T: M22 = R21, M12 = R11, M02 = R01, M21 = -R22, M20 = R20
+        m[0, part], m[1, part], m[2, part], m[3, part], m[4, part] = (
+            R[2, 1],
+            R[1, 1],
+            R[0, 1],
+            -R[2, 2],
+            R[2, 0],
+        )
+        # W = R_34^T R_03^T R_07 with R_34 = Rz(t4) Rx(-90 deg); P = R_03^T R_07
+        for k in range(3):
+            for j in range(3):
+                P[k, j] = R[0, k] * T[0, j] + R[1, k] * T[1, j] + R[2, k] * T[2, j]
+        # w rows: (w2[2], w1[2], w0[2], w2[1], w2[0]) with w0 = cos4 P0 + s4 P1, w1 = -P2, w2 = -s4
+        # P0 + cos4 P1
+        w[0, part] = -s4 * P[0, 2] + cos4 * P[1, 2]
+        w[1, part] = -P[2, 2]
+        w[2, part] = cos4 * P[0, 2] + s4 * P[1, 2]
+        w[3, part] = -s4 * P[0, 1] + cos4 * P[1, 1]
+        w[4, part] = -s4 * P[0, 0] + cos4 * P[1, 0]
+
+
+@njit(cache=True)
 def elbow_circle(T, arm, elbow_sign, m, w):
     """Return the psi-independent data of target T (4x4, frame 7) for the sign of theta_4.
 
@@ -114,21 +174,7 @@ def elbow_circle(T, arm, elbow_sign, m, w):
         e = along * n[k] + radius * r0[k]
         u0[k] = e / s3
         f0[k] = (p_w[k] - e) / s5
-    parts = np.empty((3, 3, 3))  # sin(psi), cos(psi) and constant parts of Rot(n, psi)
-    for i in range(3):
-        for j in range(3):
-            nn = n[i] * n[j]
-            parts[1, i, j] = (1.0 if i == j else 0.0) - nn
-            parts[2, i, j] = nn
-    parts[0, 0, 0] = 0.0
-    parts[0, 0, 1] = -n2
-    parts[0, 0, 2] = n1
-    parts[0, 1, 0] = n2
-    parts[0, 1, 1] = 0.0
-    parts[0, 1, 2] = -n0
-    parts[0, 2, 0] = -n1
-    parts[0, 2, 1] = n0
-    parts[0, 2, 2] = 0.0
+    parts = _rotation_parts(n0, n1, n2)  # sin(psi), cos(psi) and constant parts of Rot(n, psi)
     s4 = elbow_sign * sin4
     x3 = np.empty(3)
     for k in range(3):
@@ -140,35 +186,7 @@ def elbow_circle(T, arm, elbow_sign, m, w):
     R03_0 = np.empty((3, 3))
     for i in range(3):
         R03_0[i, 0], R03_0[i, 1], R03_0[i, 2] = x3[i], u0[i], z3[i]
-    R = np.empty((3, 3))
-    P = np.empty((3, 3))
-    for part in range(3):
-        for i in range(3):
-            for j in range(3):
-                R[i, j] = (
-                    parts[part, i, 0] * R03_0[0, j]
-                    + parts[part, i, 1] * R03_0[1, j]
-                    + parts[part, i, 2] * R03_0[2, j]
-                )
-        # M = R_03 Rx(90 deg)^T: M22 = R21, M12 = R11, M02 = R01, M21 = -R22, M20 = R20
-        m[0, part], m[1, part], m[2, part], m[3, part], m[4, part] = (
-            R[2, 1],
-            R[1, 1],
-            R[0, 1],
-            -R[2, 2],
-            R[2, 0],
-        )
-        # W = R_34^T R_03^T R_07 with R_34 = Rz(t4) Rx(-90 deg); P = R_03^T R_07
-        for k in range(3):
-            for j in range(3):
-                P[k, j] = R[0, k] * T[0, j] + R[1, k] * T[1, j] + R[2, k] * T[2, j]
-        # w rows: (w2[2], w1[2], w0[2], w2[1], w2[0]) with w0 = cos4 P0 + s4 P1, w1 = -P2, w2 = -s4
-        # P0 + cos4 P1
-        w[0, part] = -s4 * P[0, 2] + cos4 * P[1, 2]
-        w[1, part] = -P[2, 2]
-        w[2, part] = cos4 * P[0, 2] + s4 * P[1, 2]
-        w[3, part] = -s4 * P[0, 1] + cos4 * P[1, 1]
-        w[4, part] = -s4 * P[0, 0] + cos4 * P[1, 0]
+    _circle_tables(parts, R03_0, T, s4, cos4, m, w)
     return OK, math.atan2(s4, cos4)
 
 
@@ -378,6 +396,50 @@ def _refine(m, w, theta4, shoulder, wrist, psi, q, q_ref, lower, upper, iteratio
 
 
 @njit(cache=True)
+def _search_branches(
+    circles_m, circles_w, theta4, branch, psi_ref, psi_margin, q_ref, lower, upper, iterations, out
+):
+    """Search the branches for the in-limit solution nearest ``q_ref``; :func:`nearest`'s result.
+
+    ``branch``: q_ref's own (elbow, shoulder, wrist), tried first: its in-limit psi nearest
+    ``psi_ref`` wins at once; else the nearest solution of the other seven, branch_changed True.
+    """
+    elbow, shoulder, wrist = branch
+    intervals = np.empty((24, 2))
+    q = np.empty(7)
+    best_q = np.empty(7)
+    best_dist, best_psi = math.inf, 0.0
+    best_branch = (0, 0, 0)
+    for order in range(9):
+        if order == 0:
+            e, s, w = elbow, shoulder, wrist
+        else:
+            k = order - 1
+            e, s, w = 1 - 2 * (k // 4), 1 - 2 * ((k // 2) % 2), 1 - 2 * (k % 2)
+            if e == elbow and s == shoulder and w == wrist:
+                continue
+        c = 0 if e > 0 else 1
+        count = _intervals(circles_m[c], circles_w[c], theta4[c], s, w, lower, upper, intervals, q)
+        found, psi = _nearest_psi(psi_ref, intervals, count, psi_margin)
+        if not found:
+            continue
+        if not _branch_at(circles_m[c], circles_w[c], theta4[c], psi, s, w, lower, upper, q):
+            continue
+        psi = _refine(
+            circles_m[c], circles_w[c], theta4[c], s, w, psi, q, q_ref, lower, upper, iterations
+        )
+        if order == 0:
+            return OK, q, psi, e, s, w, False
+        dist = _distance2(q, q_ref)
+        if dist < best_dist:
+            best_dist, best_psi, best_branch = dist, psi, (e, s, w)
+            best_q[:] = q
+    if best_dist == math.inf:
+        return NO_SOLUTION, out, 0.0, elbow, shoulder, wrist, False
+    return OK, best_q, best_psi, best_branch[0], best_branch[1], best_branch[2], True
+
+
+@njit(cache=True)
 def nearest(T, model, q_ref, psi_margin, iterations):
     """Find the in-limit solution nearest ``q_ref`` (:func:`~geograsp_core.kinematics.ik_nearest`).
 
@@ -429,38 +491,19 @@ def nearest(T, model, q_ref, psi_margin, iterations):
                 iterations,
             )
         return OK, out, psi, elbow, shoulder, wrist, False
-    intervals = np.empty((24, 2))
-    q = np.empty(7)
-    best_q = np.empty(7)
-    best_dist, best_psi = math.inf, 0.0
-    best_branch = (0, 0, 0)
-    for order in range(9):
-        if order == 0:
-            e, s, w = elbow, shoulder, wrist
-        else:
-            k = order - 1
-            e, s, w = 1 - 2 * (k // 4), 1 - 2 * ((k // 2) % 2), 1 - 2 * (k % 2)
-            if e == elbow and s == shoulder and w == wrist:
-                continue
-        c = 0 if e > 0 else 1
-        count = _intervals(circles_m[c], circles_w[c], theta4[c], s, w, lower, upper, intervals, q)
-        found, psi = _nearest_psi(psi_ref, intervals, count, psi_margin)
-        if not found:
-            continue
-        if not _branch_at(circles_m[c], circles_w[c], theta4[c], psi, s, w, lower, upper, q):
-            continue
-        psi = _refine(
-            circles_m[c], circles_w[c], theta4[c], s, w, psi, q, q_ref, lower, upper, iterations
-        )
-        if order == 0:
-            return OK, q, psi, e, s, w, False
-        dist = _distance2(q, q_ref)
-        if dist < best_dist:
-            best_dist, best_psi, best_branch = dist, psi, (e, s, w)
-            best_q[:] = q
-    if best_dist == math.inf:
-        return NO_SOLUTION, out, 0.0, elbow, shoulder, wrist, False
-    return OK, best_q, best_psi, best_branch[0], best_branch[1], best_branch[2], True
+    return _search_branches(
+        circles_m,
+        circles_w,
+        theta4,
+        (elbow, shoulder, wrist),
+        psi_ref,
+        psi_margin,
+        q_ref,
+        lower,
+        upper,
+        iterations,
+        out,
+    )
 
 
 @njit(cache=True)

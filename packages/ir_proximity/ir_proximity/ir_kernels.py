@@ -162,43 +162,20 @@ LOCATED, RAY_MISSED, NOT_CONVERGED, NOT_DETERMINED = 0, 1, 2, 3  # :func:`locate
 
 
 @njit(cache=True)
-def locate_ball(
-    origins,
-    axes,
-    voltages,
-    guess,
-    radius,
-    albedo,
-    law,
-    angle_lo,
-    angle_hi,
-    iterations,
-    tol,
-    noise_sigma,
-    height_sigma,
-    axis_sigma,
-    centre,
-    covariance,
-):
-    """Locate a ball in frame 7 from the sensors' voltages with the physical model.
+def _gauss_newton(origins, axes, voltages, model, iterations, tol, centre, J):
+    """Damped Gauss-Newton on the ball's (x, y) in frame 7 from ``centre`` (its z held).
 
-    :meth:`ir_proximity.hand_localization.BallInHandLocalizer.locate` compiled: damped
-    Gauss-Newton on (x, y) from ``guess`` (its z held), a forward-difference Jacobian, steps of at
-    most 1 cm, then the covariance sigma_v^2 (J^T J)^-1 J^T with the effect of a ``height_sigma``
-    error on the readings added across the axis and ``axis_sigma`` along it. Fills ``centre`` (3,)
-    and ``covariance`` (3, 3). Returns (status, sensor): LOCATED, RAY_MISSED (and the sensor whose
-    ray missed), NOT_CONVERGED or NOT_DETERMINED.
+    ``model``: (radius, albedo, law, angle_lo, angle_hi) of :func:`ball_voltages`. Moves
+    ``centre`` and leaves the last forward-difference Jacobian (n, 2) in ``J``. Returns (status,
+    sensor): LOCATED once a step is under ``tol`` m, RAY_MISSED (and the sensor), NOT_CONVERGED.
     """
+    radius, albedo, law, angle_lo, angle_hi = model
     n = origins.shape[0]
     h = 1e-5
     predicted = np.empty(n)
     shifted = np.empty(n)
-    J = np.empty((n, 2))
     r = np.empty(n)
     trial = np.empty(3)
-    for k in range(3):
-        centre[k] = guess[k]
-    converged = False
     for _ in range(iterations):
         missed = ball_voltages(
             origins, axes, centre, radius, albedo, law, angle_lo, angle_hi, predicted
@@ -237,10 +214,24 @@ def locate_ball(
         centre[0] += step0
         centre[1] += step1
         if norm < tol:
-            converged = True
-            break
-    if not converged:
-        return NOT_CONVERGED, -1
+            return LOCATED, -1
+    return NOT_CONVERGED, -1
+
+
+@njit(cache=True)
+def _located_covariance(
+    origins, axes, model, J, centre, noise_sigma, height_sigma, axis_sigma, covariance
+):
+    """Fill the located ball's covariance (3, 3): sigma_v^2 (J^T J)^-1 J^T, and more.
+
+    The effect of a ``height_sigma`` error on the readings added across the axis, ``axis_sigma``
+    along it. Returns (status, sensor): LOCATED, RAY_MISSED (and the sensor) or NOT_DETERMINED.
+    """
+    radius, albedo, law, angle_lo, angle_hi = model
+    n = origins.shape[0]
+    predicted = np.empty(n)
+    shifted = np.empty(n)
+    trial = np.empty(3)
     # what a height error of height_sigma does to the readings (a finite step: at the sensors'
     # plane the first derivative is zero and the effect is of second order)
     for k in range(3):
@@ -288,6 +279,47 @@ def locate_ball(
         return NOT_DETERMINED, -1
     covariance[2, 2] = axis_sigma * axis_sigma
     return LOCATED, -1
+
+
+@njit(cache=True)
+def locate_ball(
+    origins,
+    axes,
+    voltages,
+    guess,
+    radius,
+    albedo,
+    law,
+    angle_lo,
+    angle_hi,
+    iterations,
+    tol,
+    noise_sigma,
+    height_sigma,
+    axis_sigma,
+    centre,
+    covariance,
+):
+    """Locate a ball in frame 7 from the sensors' voltages with the physical model.
+
+    :meth:`ir_proximity.hand_localization.BallInHandLocalizer.locate` compiled: damped
+    Gauss-Newton on (x, y) from ``guess`` (its z held), a forward-difference Jacobian, steps of at
+    most 1 cm, then the covariance sigma_v^2 (J^T J)^-1 J^T with the effect of a ``height_sigma``
+    error on the readings added across the axis and ``axis_sigma`` along it. Fills ``centre`` (3,)
+    and ``covariance`` (3, 3). Returns (status, sensor): LOCATED, RAY_MISSED (and the sensor whose
+    ray missed), NOT_CONVERGED or NOT_DETERMINED.
+    """
+    n = origins.shape[0]
+    J = np.empty((n, 2))
+    for k in range(3):
+        centre[k] = guess[k]
+    model = (radius, albedo, law, angle_lo, angle_hi)
+    status, missed = _gauss_newton(origins, axes, voltages, model, iterations, tol, centre, J)
+    if status != LOCATED:
+        return status, missed
+    return _located_covariance(
+        origins, axes, model, J, centre, noise_sigma, height_sigma, axis_sigma, covariance
+    )
 
 
 @njit(cache=True)
