@@ -84,6 +84,20 @@ def _euler(coeffs, sp, cp, sign, out, first):
 
 
 @njit(cache=True)
+def _circle_reference(n0, n1, n2):
+    """Return the elbow circle's direction at psi = 0 for the shoulder-wrist axis n (unit).
+
+    n's perpendicular in the vertical plane through n, unit: (found, x, y, z); not found when n is
+    vertical (within ``VERTICAL_TOLERANCE``), where psi has no reference.
+    """
+    rx, ry, rz = -n2 * n0, -n2 * n1, 1.0 - n2 * n2
+    norm = math.sqrt(rx * rx + ry * ry + rz * rz)
+    if norm < VERTICAL_TOLERANCE:
+        return False, 0.0, 0.0, 0.0
+    return True, rx / norm, ry / norm, rz / norm
+
+
+@njit(cache=True)
 def _rotation_parts(n0, n1, n2):
     """Return Rot(n, psi) = sin(psi) parts[0] + cos(psi) parts[1] + parts[2] (3, 3, 3), unit n."""
     n = (n0, n1, n2)
@@ -159,11 +173,10 @@ def elbow_circle(T, arm, elbow_sign, m, w):
     if sin4 < SINGULAR_SIN:
         return STRETCHED, 0.0
     n0, n1, n2 = px / length, py / length, pz / length
-    rx, ry, rz = -n2 * n0, -n2 * n1, 1.0 - n2 * n2
-    norm = math.sqrt(rx * rx + ry * ry + rz * rz)
-    if norm < VERTICAL_TOLERANCE:
+    found, r0x, r0y, r0z = _circle_reference(n0, n1, n2)
+    if not found:
         return VERTICAL, 0.0
-    r0 = (rx / norm, ry / norm, rz / norm)
+    r0 = (r0x, r0y, r0z)
     n = (n0, n1, n2)
     p_w = (px, py, pz)
     along = (s3 * s3 - s5 * s5 + length * length) / (2.0 * length)
@@ -517,11 +530,9 @@ def arm_angle(q, dh):
     if length < 1e-12:
         return VERTICAL, 0.0
     n0, n1, n2 = lx / length, ly / length, lz / length
-    rx, ry, rz = -n2 * n0, -n2 * n1, 1.0 - n2 * n2
-    norm = math.sqrt(rx * rx + ry * ry + rz * rz)
-    if norm < VERTICAL_TOLERANCE:
+    found, r0x, r0y, r0z = _circle_reference(n0, n1, n2)
+    if not found:
         return VERTICAL, 0.0
-    r0x, r0y, r0z = rx / norm, ry / norm, rz / norm
     y0x, y0y, y0z = n1 * r0z - n2 * r0y, n2 * r0x - n0 * r0z, n0 * r0y - n1 * r0x
     vx, vy, vz = o[3, 0] - o[1, 0], o[3, 1] - o[1, 1], o[3, 2] - o[1, 2]
     along = vx * n0 + vy * n1 + vz * n2
