@@ -14,7 +14,7 @@ from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
 
 from geograsp_core.arm_model import load_arm_model
-from geograsp_recorder.recorder_node import message_class
+from geograsp_recorder.message_definitions import message_class
 from geograsp_ros.qos import LATCHED, LATEST, STREAM, TRACKED_STREAM
 
 pytestmark = pytest.mark.graph

@@ -65,6 +65,12 @@ def _atan(b, k):
     return k * math.atan(b / k)
 
 
+# r = (e^(k b) - 1) / k with its first and second derivatives in b: (2.8) and (2.13) alike
+_EXP_MINUS_ONE = (
+    lambda b, k: (math.exp(k * b) - 1.0) / k,
+    lambda b, k: math.exp(k * b),
+    lambda b, k: k * math.exp(k * b),
+)
 MAPS: dict[str, CatchMap] = {
     # (2.5) r = k atan(b / k), k > 0
     "atan": CatchMap(
@@ -86,12 +92,7 @@ MAPS: dict[str, CatchMap] = {
     ),
     # (2.8) r = k1 (e^{k2 b} - 1), k1 k2 = 1
     "exp-minus-one": CatchMap(
-        "2.8",
-        "kappa1 (e^(kappa2 b) - 1)",
-        "kappa1 kappa2 = 1",
-        lambda b, k: (math.exp(k * b) - 1.0) / k,
-        lambda b, k: math.exp(k * b),
-        lambda b, k: k * math.exp(k * b),
+        "2.8", "kappa1 (e^(kappa2 b) - 1)", "kappa1 kappa2 = 1", *_EXP_MINUS_ONE
     ),
     # (2.9) r = k1 tanh(k2 b), k1 k2 = 2
     "tanh": CatchMap(
@@ -132,14 +133,8 @@ MAPS: dict[str, CatchMap] = {
         lambda b, k: -k * k * b / (1.0 + (k * b) ** 2) ** 1.5,
     ),
     # (2.13) r = k1 (k2^b - 1), k1 ln k2 = 1 (free gain: ln k2 = k)
-    "power": CatchMap(
-        "2.13",
-        "kappa1 (kappa2^b - 1)",
-        "kappa1 ln(kappa2) = 1",
-        lambda b, k: (math.exp(k * b) - 1.0) / k,
-        lambda b, k: math.exp(k * b),
-        lambda b, k: k * math.exp(k * b),
-    ),
+    # the same map as (2.8), with kappa2 = e^k
+    "power": CatchMap("2.13", "kappa1 (kappa2^b - 1)", "kappa1 ln(kappa2) = 1", *_EXP_MINUS_ONE),
     # (2.14) r = k1 sin(k2 b), k1 k2 = 1
     "sine": CatchMap(
         "2.14",

@@ -49,6 +49,17 @@ def _inv3(S, out):
 
 
 @njit(cache=True)
+def _product(A, B, out):
+    """Fill ``out`` (9, 9) with the matrix product A B (each 9 x 9)."""
+    for r in range(9):
+        for c in range(9):
+            s = 0.0
+            for k in range(9):
+                s += A[r, k] * B[k, c]
+            out[r, c] = s
+
+
+@njit(cache=True)
 def predict(x, P, F, Q):
     """x[f] <- F x[f]; P[f] <- F P[f] F^T + Q[f] for every filter f (in place)."""
     n = x.shape[0]
@@ -62,12 +73,7 @@ def predict(x, P, F, Q):
             xt[r] = s
         for r in range(9):
             x[f, r] = xt[r]
-        for r in range(9):
-            for c in range(9):
-                s = 0.0
-                for k in range(9):
-                    s += F[r, k] * P[f, k, c]
-                FP[r, c] = s
+        _product(F, P[f], FP)
         for r in range(9):
             for c in range(9):
                 s = 0.0
@@ -125,12 +131,7 @@ def gate_and_update(x, P, z, R, gate_filter, gate, nis):
                 A[r, c] = 1.0 if r == c else 0.0
             for k in range(3):
                 A[r, 3 * k] -= K[r, k]
-        for r in range(9):
-            for c in range(9):
-                s = 0.0
-                for k in range(9):
-                    s += A[r, k] * P[f, k, c]
-                AP[r, c] = s
+        _product(A, P[f], AP)
         for r in range(9):
             for c in range(9):
                 s = 0.0

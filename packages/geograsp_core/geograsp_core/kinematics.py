@@ -624,11 +624,7 @@ def ik_nearest_reference(
 ) -> IkResult:
     """:func:`ik_nearest` in plain Python: the reference the compiled search is tested against.
 
-    Keeps q_ref's branch whenever that branch has a feasible psi; starts from q_ref's elbow angle,
-    clamps it into the feasible psi set (closed-form limit intervals) and refines psi by Newton
-    steps on |q(psi) - q_ref|^2 inside the feasible interval. If q_ref's branch is infeasible the
-    nearest solution over all branches is returned with ``branch_changed`` set and the reason.
-    Raises :class:`UnreachablePose` when no in-limit solution exists.
+    The same search step by step, with the same result and errors (see :func:`ik_nearest`).
     """
     arm = model
     T = _check_pose(T)

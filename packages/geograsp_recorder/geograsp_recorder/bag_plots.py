@@ -24,19 +24,23 @@ from geograsp_core.kinematics import fk
 
 from geograsp_ros import topics
 
-from .bag_tools import READ_ERRORS, BagError, graph_namespace, mcap_path, unreadable
+from .bag_tools import (
+    READ_ERRORS,
+    BagError,
+    default_names,
+    graph_namespace,
+    mcap_path,
+    unreadable,
+)
 
 # the series read, by their names in the default namespace (a namespaced recording's are mapped)
-TRUTH, DESIRED, JOINTS, IR, DIAGNOSTICS, STATUS = TOPICS = tuple(
-    "/" + name
-    for name in (
-        topics.OBJECT_TRUTH,
-        topics.DESIRED_POSE,
-        topics.JOINT_STATES,
-        topics.IR_PROXIMITY,
-        topics.DIAGNOSTICS,
-        topics.GRASP_STATUS,
-    )
+TRUTH, DESIRED, JOINTS, IR, DIAGNOSTICS, STATUS = TOPICS = default_names(
+    topics.OBJECT_TRUTH,
+    topics.DESIRED_POSE,
+    topics.JOINT_STATES,
+    topics.IR_PROXIMITY,
+    topics.DIAGNOSTICS,
+    topics.GRASP_STATUS,
 )
 
 

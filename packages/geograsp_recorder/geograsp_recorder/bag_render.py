@@ -26,19 +26,16 @@ from geograsp_core.quiet_import import import_quietly
 
 from geograsp_ros import topics
 
-from .bag_tools import READ_ERRORS, graph_namespace, mcap_path, unreadable
+from .bag_tools import READ_ERRORS, default_names, graph_namespace, mcap_path, unreadable
 
 # the topics read, by their names in the default namespace (a namespaced recording's are mapped)
-DESCRIPTION, JOINTS, TF, SIM_SCENE, CONTROLLER_SCENE, STATUS = TOPICS = tuple(
-    "/" + name
-    for name in (
-        topics.ROBOT_DESCRIPTION,
-        topics.JOINT_STATES,
-        topics.TF,
-        topics.SIM_SCENE,
-        topics.CONTROLLER_SCENE,
-        topics.GRASP_STATUS,
-    )
+DESCRIPTION, JOINTS, TF, SIM_SCENE, CONTROLLER_SCENE, STATUS = TOPICS = default_names(
+    topics.ROBOT_DESCRIPTION,
+    topics.JOINT_STATES,
+    topics.TF,
+    topics.SIM_SCENE,
+    topics.CONTROLLER_SCENE,
+    topics.GRASP_STATUS,
 )
 FORMATS = (".gif", ".mp4")
 

@@ -71,6 +71,11 @@ def mcap_path(bag: Path | str) -> Path:
     return bag
 
 
+def default_names(*names: str) -> tuple[str, ...]:
+    """Return the topics' names in the default namespace (``geograsp_ros.topics`` are relative)."""
+    return tuple("/" + name for name in names)
+
+
 def graph_namespace(path: Path) -> str:
     """Return the namespace the recorded graph ran in: "" by default, or e.g. "/cell1".
 

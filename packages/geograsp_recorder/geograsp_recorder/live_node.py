@@ -31,8 +31,7 @@ from geograsp_ros.node_runtime import run_node
 from geograsp_ros.parameters import ParameterError, ParamSpec, declare_parameters
 from geograsp_ros.qos import CLOCK
 
-from .message_definitions import MessageDefinitionError, complete_definition
-from .recorder_node import message_class
+from .message_definitions import MessageDefinitionError, message_class, message_type
 
 LATCHED_DEPTH = (
     10  # a transient-local publisher this shallow is latched state (the streams keep 200)
@@ -125,14 +124,8 @@ class LiveViewNode(Node):
                 continue
             type_name = types[0]
             try:
-                message_class(type_name)
-                schema = complete_definition(type_name)
-            except (
-                MessageDefinitionError,
-                AttributeError,
-                ModuleNotFoundError,
-                ValueError,
-            ) as exc:
+                _, schema = message_type(type_name)
+            except MessageDefinitionError as exc:
                 self.skipped[topic] = str(exc)
                 self.get_logger().warning(f"cannot serve {topic} ({type_name}): {exc}")
                 continue

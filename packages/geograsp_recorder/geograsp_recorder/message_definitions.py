@@ -14,6 +14,7 @@ install).
 from __future__ import annotations
 
 import functools
+import importlib
 import os
 import re
 import sys
@@ -157,3 +158,21 @@ def stamp_first(type_name: str) -> bool:
                 "time",
             )
     return False
+
+
+def message_class(type_name: str):
+    """Return the Python class of ``pkg/msg/Type`` (rosidl_runtime_py has no pip wheel)."""
+    pkg, kind, name = type_name.split("/")
+    return getattr(importlib.import_module(f"{pkg}.{kind}"), name)
+
+
+def message_type(type_name: str) -> tuple[type, str]:
+    """Return the Python class of ``pkg/msg/Type`` and its rosbag2 schema text.
+
+    MessageDefinitionError when either cannot be had: no such package, module or type, a name
+    not of the form ``pkg/msg/Type``, or no definition.
+    """
+    try:
+        return message_class(type_name), complete_definition(type_name)
+    except (AttributeError, ModuleNotFoundError, ValueError) as exc:
+        raise MessageDefinitionError(str(exc)) from exc

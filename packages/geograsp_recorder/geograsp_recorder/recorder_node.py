@@ -29,7 +29,6 @@ publishers (whose numbers interleave) are listed as not checkable.
 
 from __future__ import annotations
 
-import importlib
 import os
 import threading
 import time
@@ -50,7 +49,7 @@ from geograsp_ros.parameters import ParameterError, ParamSpec, declare_parameter
 from geograsp_ros.qos import LATCHED, STREAM
 from geograsp_ros.stamps import from_ns
 
-from .message_definitions import MessageDefinitionError, complete_definition, stamp_first
+from .message_definitions import MessageDefinitionError, message_type, stamp_first
 from .sequence_gaps import SequenceGaps
 
 # types whose stamp is the publishing node's wall clock, not simulated time (ROS logs and
@@ -96,12 +95,6 @@ COMPRESSION = {
     "lz4": CompressionType.LZ4,
     "none": CompressionType.NONE,
 }
-
-
-def message_class(type_name: str):
-    """Return the Python class of ``pkg/msg/Type`` (rosidl_runtime_py has no pip wheel)."""
-    pkg, kind, name = type_name.split("/")
-    return getattr(importlib.import_module(f"{pkg}.{kind}"), name)
 
 
 def _qos_yaml(profiles) -> str:
@@ -248,14 +241,8 @@ class RecorderNode(LoopNode):
             if not publishers:
                 continue
             try:
-                msg_type = message_class(type_name)
-                schema_text = complete_definition(type_name)
-            except (
-                MessageDefinitionError,
-                AttributeError,
-                ModuleNotFoundError,
-                ValueError,
-            ) as exc:
+                msg_type, schema_text = message_type(type_name)
+            except MessageDefinitionError as exc:
                 self.skipped[topic] = str(exc)
                 self.get_logger().warning(f"cannot record {topic} ({type_name}): {exc}")
                 continue

@@ -63,6 +63,20 @@ _NO_POSE_COVARIANCE = np.full((6, 6), np.nan)
 _NO_ORIENTATION.flags.writeable = _NO_POSE_COVARIANCE.flags.writeable = False
 
 
+def _unoriented(markers, visible, centre, valid, covariance) -> TrackerSample:
+    """Return a sample without an orientation: a ball's, or a body's too poorly seen to fit."""
+    return TrackerSample(
+        markers,
+        visible,
+        centre,
+        bool(valid),
+        covariance,
+        _NO_ORIENTATION,
+        False,
+        _NO_POSE_COVARIANCE,
+    )
+
+
 class OptotrakModel:
     def __init__(self, config: TrackerConfig, arm: ArmModel, rng: np.random.Generator) -> None:
         if len(config.marker_distances) < 2:
@@ -160,16 +174,7 @@ class OptotrakModel:
             covariance,
         )
         if not len(self._body):
-            return TrackerSample(
-                positions,
-                visible,
-                centre_est,
-                bool(valid),
-                covariance,
-                _NO_ORIENTATION,
-                False,
-                _NO_POSE_COVARIANCE,
-            )
+            return _unoriented(positions, visible, centre_est, valid, covariance)
         # the body: every marker seen and fitted in one compiled call (at the tracker's 1 kHz)
         markers, position, quaternion = np.empty((len(self.model), 3)), np.empty(3), np.empty(4)
         pose_covariance = np.empty((6, 6))
@@ -185,16 +190,7 @@ class OptotrakModel:
             quaternion,
             pose_covariance,
         ):  # too few markers seen, or on one line: the orientation is not determined
-            return TrackerSample(
-                markers,
-                visible,
-                centre_est,
-                bool(valid),
-                covariance,
-                _NO_ORIENTATION,
-                False,
-                _NO_POSE_COVARIANCE,
-            )
+            return _unoriented(markers, visible, centre_est, valid, covariance)
         return TrackerSample(
             markers,
             visible,
