@@ -96,6 +96,25 @@ def _write(path, rows, header="t,x,y,z"):
     path.write_text(header + "\n" + "\n".join(",".join(str(x) for x in r) for r in rows) + "\n")
 
 
+def _plan(obj, out) -> int:
+    """Run ``geograsp plan`` with the cubic onto the plane z = 0.3 m from the origin."""
+    return geograsp(
+        [
+            "plan",
+            "--object",
+            str(obj),
+            "--surface",
+            "plane:0,0,1,0.3",
+            "--start",
+            "0,0,0",
+            "--controller",
+            "geometric-cubic",
+            "--out",
+            str(out),
+        ]
+    )
+
+
 def test_plan_command_writes_one_row_per_input_and_a_summary(tmp_path, capsys):
     t, p, _, _ = _parabola(0.45, 0.005)
     obj = tmp_path / "obj.csv"
@@ -148,21 +167,7 @@ def test_plan_rejects_bad_csv_naming_the_row(tmp_path, capsys, content, message)
     obj = tmp_path / "bad.csv"
     obj.write_text(content)
     out = tmp_path / "desired.csv"
-    code = geograsp(
-        [
-            "plan",
-            "--object",
-            str(obj),
-            "--surface",
-            "plane:0,0,1,0.3",
-            "--start",
-            "0,0,0",
-            "--controller",
-            "geometric-cubic",
-            "--out",
-            str(out),
-        ]
-    )
+    code = _plan(obj, out)
     assert code == 2 and not out.exists()
     assert message in capsys.readouterr().err
 
@@ -170,21 +175,7 @@ def test_plan_rejects_bad_csv_naming_the_row(tmp_path, capsys, content, message)
 def test_plan_rejects_a_start_behind_the_surface(tmp_path, capsys):
     obj = tmp_path / "o.csv"
     _write(obj, [[0, 0, 0, 0.1], [0.1, 0, 0, 0.05]])
-    code = geograsp(
-        [
-            "plan",
-            "--object",
-            str(obj),
-            "--surface",
-            "plane:0,0,1,0.3",
-            "--start",
-            "0,0,0",
-            "--controller",
-            "geometric-cubic",
-            "--out",
-            str(tmp_path / "d.csv"),
-        ]
-    )
+    code = _plan(obj, tmp_path / "d.csv")
     assert code == 2 and "on or behind" in capsys.readouterr().err
 
 

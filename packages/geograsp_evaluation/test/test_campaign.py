@@ -92,23 +92,29 @@ def test_parallel_and_dask_campaigns_give_the_serial_outcomes_and_a_full_report(
     assert summarize([]) == {}
 
 
-def test_evaluate_command_writes_trials_that_replay_identically(tmp_path, capsys):
-    run = subprocess.run(
+def _evaluate_parabola(out, controllers: str, *more: str) -> subprocess.CompletedProcess:
+    """Run ``geograsp evaluate`` on one parabola trial per controller into ``out``."""
+    return subprocess.run(
         _cli(
             "--trials",
             "1",
             "--families",
             "parabola",
             "--controllers",
-            "geometric-quintic,replan-cv",
+            controllers,
+            *more,
             "--out",
-            str(tmp_path),
+            str(out),
             "--no-progress",
         ),
         capture_output=True,
         text=True,
         timeout=300,
     )
+
+
+def test_evaluate_command_writes_trials_that_replay_identically(tmp_path, capsys):
+    run = _evaluate_parabola(tmp_path, "geometric-quintic,replan-cv")
     assert run.returncode == 0, run.stderr
     files = sorted(tmp_path.glob("trials/parabola/*/trial-*.json"))
     assert len(files) == 2
@@ -135,23 +141,8 @@ def test_a_task_parameter_reaches_every_trial_is_recorded_and_replays(tmp_path, 
     parameter the controller node lacks (with --through-graph) give exit 2 with the reason, no
     traceback.
     """
-    run = subprocess.run(
-        _cli(
-            "--trials",
-            "1",
-            "--families",
-            "parabola",
-            "--controllers",
-            "geometric-cubic",
-            "--task-param",
-            "max_time_to_contact=0.01",
-            "--out",
-            str(tmp_path),
-            "--no-progress",
-        ),
-        capture_output=True,
-        text=True,
-        timeout=300,
+    run = _evaluate_parabola(
+        tmp_path, "geometric-cubic", "--task-param", "max_time_to_contact=0.01"
     )
     assert run.returncode == 0, run.stderr
     assert json.loads((tmp_path / "meta.json").read_text())["task_params"] == {
