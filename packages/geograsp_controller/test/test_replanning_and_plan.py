@@ -96,8 +96,8 @@ def _write(path, rows, header="t,x,y,z"):
     path.write_text(header + "\n" + "\n".join(",".join(str(x) for x in r) for r in rows) + "\n")
 
 
-def _plan(obj, out) -> int:
-    """Run ``geograsp plan`` with the cubic onto the plane z = 0.3 m from the origin."""
+def _plan(obj, out, start="0,0,0", controller="geometric-cubic", *more: str) -> int:
+    """Run ``geograsp plan`` onto the plane z = 0.3 m (by default the cubic from the origin)."""
     return geograsp(
         [
             "plan",
@@ -106,11 +106,12 @@ def _plan(obj, out) -> int:
             "--surface",
             "plane:0,0,1,0.3",
             "--start",
-            "0,0,0",
+            start,
             "--controller",
-            "geometric-cubic",
+            controller,
             "--out",
             str(out),
+            *more,
         ]
     )
 
@@ -120,23 +121,7 @@ def test_plan_command_writes_one_row_per_input_and_a_summary(tmp_path, capsys):
     obj = tmp_path / "obj.csv"
     _write(obj, [[ti, *pi, "ignored"] for ti, pi in zip(t, p)], "t,x,y,z,comment")
     out, png = tmp_path / "desired.csv", tmp_path / "plan.png"
-    code = geograsp(
-        [
-            "plan",
-            "--object",
-            str(obj),
-            "--surface",
-            "plane:0,0,1,0.3",
-            "--start",
-            "0.45,0.15,0.1",
-            "--controller",
-            "geometric-quintic",
-            "--out",
-            str(out),
-            "--plot",
-            str(png),
-        ]
-    )
+    code = _plan(obj, out, "0.45,0.15,0.1", "geometric-quintic", "--plot", str(png))
     assert code == 0
     lines = out.read_text().splitlines()
     assert lines[0] == "t,x,y,z,vx,vy,vz,ax,ay,az" and len(lines) == len(t) + 1
