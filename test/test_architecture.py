@@ -157,3 +157,36 @@ def test_library_functions_take_the_arm_from_their_caller():
         for hit in _arm_loaded_by_default(path)
     ]
     assert not wrong, "\n".join(wrong)
+
+
+MAX_CLASS_LINES = 400  # docs/architecture.md, "Size": a class this long holds more than one job
+MAX_FUNCTION_LINES = 80
+
+
+def test_no_class_or_function_in_the_packages_outgrows_its_limit():
+    """No class or function in the packages outgrows its limit.
+
+    Pass: in every package's sources (not its tests) each class spans at most 400 lines and each
+    function or method at most 80, decorators and docstrings included.
+    """
+    too_long = []
+    paths = [path for package in sorted(ALLOWED) for path in _sources(package)]
+    assert len(paths) > 100  # every package's sources are read
+    for path in paths:
+        for node in ast.walk(ast.parse(path.read_text())):
+            limit = (
+                MAX_CLASS_LINES
+                if isinstance(node, ast.ClassDef)
+                else MAX_FUNCTION_LINES
+                if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef))
+                else None
+            )
+            if limit is None:
+                continue
+            first = min([node.lineno] + [d.lineno for d in node.decorator_list])
+            lines = node.end_lineno - first + 1
+            if lines > limit:
+                too_long.append(
+                    f"{path.relative_to(PACKAGES)}:{node.lineno} {node.name}: {lines} > {limit}"
+                )
+    assert not too_long, "\n".join(too_long)
