@@ -23,6 +23,7 @@ from .kinematics import frame_axes, frames
 from .transforms import cross3
 
 GRAVITY = np.array([0.0, 0.0, -9.81])
+MASS_PARAMETERS = 4 * N_JOINTS  # Phi: each link's mass and first moment (3)
 
 
 @functools.lru_cache(maxsize=16)
@@ -127,7 +128,7 @@ def gravity_torques_reference(
     fx = fy = fz = 0.0
     mx = my = mz = 0.0
     torques = np.zeros(N_JOINTS)
-    for i in range(7, 0, -1):
+    for i in range(N_JOINTS, 0, -1):
         R, o = f[i]
         o_prev = f[i - 1][1]
         m, mc = params[i - 1]
@@ -153,7 +154,7 @@ def gravity_regressor(q, model: ArmModel, gravity=GRAVITY) -> np.ndarray:
     arm = model
     f = frames(q, arm)
     g = np.asarray(gravity, dtype=float)
-    K = np.zeros((7, 28))
+    K = np.zeros((N_JOINTS, MASS_PARAMETERS))
     for j in range(1, 8):  # joint j, axis z_{j-1} through o_{j-1}
         z, o_axis = f[j - 1][:3, 2], f[j - 1][:3, 3]
         for i in range(j, 8):  # links at or beyond joint j

@@ -21,7 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from .arm_model import N_JOINTS, ArmModel
-from .dynamics import GRAVITY, gravity_regressor, mass_parameter_vector
+from .dynamics import GRAVITY, MASS_PARAMETERS, gravity_regressor, mass_parameter_vector
 from .errors import GeograspError
 from .numeric_csv import read_columns, write_columns
 from .yaml_model import YamlModel
@@ -39,11 +39,12 @@ class GravityIdentificationError(GeograspError):
 def read_torques(path: Path) -> tuple[np.ndarray, np.ndarray]:
     """(Q (m, 7) rad, TAU (m, 7) N m) from TORQUES.csv (header q1..q7, tau1..tau7)."""
     arr = read_columns(path, TORQUE_COLUMNS, GravityIdentificationError)
-    return arr[:, :7], arr[:, 7:]
+    return arr[:, :N_JOINTS], arr[:, N_JOINTS:]
 
 
 def write_torques(path: Path, Q: np.ndarray, TAU: np.ndarray) -> None:
-    write_columns(path, TORQUE_COLUMNS, np.hstack([Q, TAU]), ["{:.9f}"] * 7 + ["{:.6f}"] * 7)
+    formats = ["{:.9f}"] * N_JOINTS + ["{:.6f}"] * N_JOINTS
+    write_columns(path, TORQUE_COLUMNS, np.hstack([Q, TAU]), formats)
 
 
 @dataclass
@@ -85,7 +86,7 @@ class GravityModel(YamlModel):
                     for link in links
                 ]
             )
-            if phi.shape != (28,):
+            if phi.shape != (MASS_PARAMETERS,):
                 raise ValueError("each first_moment needs 3 values")
         except (KeyError, TypeError, ValueError) as exc:
             raise GravityIdentificationError(
@@ -115,7 +116,7 @@ class GravityReport:
     def to_dict(self) -> dict:
         return {
             "rank": self.rank,
-            "parameters": 28,
+            "parameters": MASS_PARAMETERS,
             "residual_rms_Nm": {"prior": self.residual_rms_prior, "identified": self.residual_rms},
             "holdout_rms_Nm": {"prior": self.holdout_rms_prior, "identified": self.holdout_rms},
             "rows": self.rows,
@@ -155,7 +156,7 @@ def identify_gravity(
 
     def stack(idx):
         if len(idx) == 0:
-            return np.zeros((0, 28)), np.zeros(0)
+            return np.zeros((0, MASS_PARAMETERS)), np.zeros(0)
         return (np.vstack([gravity_regressor(Q[i], arm, gravity) for i in idx]), TAU[idx].ravel())
 
     K, tau = stack(train)
@@ -170,7 +171,7 @@ def identify_gravity(
     if K.shape[0] < expected:
         raise GravityIdentificationError(
             f"{len(train)} training poses give {K.shape[0]} equations for {expected} "
-            f"identifiable combinations: need at least {math.ceil(expected / 7) + 1} poses"
+            f"identifiable combinations: need at least {math.ceil(expected / N_JOINTS) + 1} poses"
         )
     U, s, Vt = np.linalg.svd(K, full_matrices=False)
     rank = int(np.sum(s > rel_tol * s[0]))

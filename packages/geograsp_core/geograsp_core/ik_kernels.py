@@ -18,7 +18,13 @@ import math
 import numpy as np
 from numba import njit
 
+from .arm_model import N_JOINTS
 from .kinematics_kernels import frames
+
+# ArmModel.ik_model: the arm's three lengths, the DH table (4 x N_JOINTS), lower and upper limits
+_DH_END = 3 + 4 * N_JOINTS
+_LOWER_END = _DH_END + N_JOINTS
+_UPPER_END = _LOWER_END + N_JOINTS
 
 OK = 0
 UNREACHABLE = 1  # wrist out of reach
@@ -221,7 +227,7 @@ def into_limits(q, lower, upper, tol):
 
     False if a joint stays outside.
     """
-    for i in range(7):
+    for i in range(N_JOINTS):
         value, lo, hi = q[i], lower[i], upper[i]
         if value < lo - tol and value + TWO_PI <= hi + tol:
             value += TWO_PI
@@ -372,7 +378,7 @@ def _nearest_psi(psi, intervals, count, margin):
 @njit(cache=True)
 def _distance2(q, q_ref):
     total = 0.0
-    for j in range(7):
+    for j in range(N_JOINTS):
         d = q[j] - q_ref[j]
         total += d * d
     return total
@@ -385,7 +391,7 @@ def _refine(m, w, theta4, shoulder, wrist, psi, q, q_ref, lower, upper, iteratio
     ``q`` holds the solution at psi on entry and at the returned psi on exit.
     """
     h = 1e-5
-    q_plus, q_minus, q_new = np.empty(7), np.empty(7), np.empty(7)
+    q_plus, q_minus, q_new = np.empty(N_JOINTS), np.empty(N_JOINTS), np.empty(N_JOINTS)
     for _ in range(iterations):
         if not _branch_at(m, w, theta4, psi + h, shoulder, wrist, lower, upper, q_plus):
             break
@@ -419,8 +425,8 @@ def _search_branches(
     """
     elbow, shoulder, wrist = branch
     intervals = np.empty((24, 2))
-    q = np.empty(7)
-    best_q = np.empty(7)
+    q = np.empty(N_JOINTS)
+    best_q = np.empty(N_JOINTS)
     best_dist, best_psi = math.inf, 0.0
     best_branch = (0, 0, 0)
     for order in range(9):
@@ -462,13 +468,13 @@ def nearest(T, model, q_ref, psi_margin, iterations):
     JOINTS_NOT_FINITE), a reach or singularity status of the target (UNREACHABLE, STRETCHED,
     VERTICAL), or NO_SOLUTION.
     """
-    out = np.zeros(7)
-    arm, dh = model[:3], model[3:31].reshape(4, 7)
-    lower, upper = model[31:38], model[38:45]
+    out = np.zeros(N_JOINTS)
+    arm, dh = model[:3], model[3:_DH_END].reshape(4, N_JOINTS)
+    lower, upper = model[_DH_END:_LOWER_END], model[_LOWER_END:_UPPER_END]
     pose = pose_status(T)
     if pose:
         return POSE_NOT_FINITE if pose == 1 else POSE_NOT_RIGID, out, 0.0, 1, 1, 1, False
-    for j in range(7):
+    for j in range(N_JOINTS):
         if not math.isfinite(q_ref[j]):
             return JOINTS_NOT_FINITE, out, 0.0, 1, 1, 1, False
     status, psi_ref = arm_angle(q_ref, dh)
@@ -567,7 +573,7 @@ def rates_along(
     +-h s (psi held). Returns a status (the neighbouring poses may have no solution).
     """
     Tt = T.copy()
-    q = np.empty((3, 7))
+    q = np.empty((3, N_JOINTS))
     m = np.empty((5, 3))
     w = np.empty((5, 3))
     p0 = np.empty(3)
@@ -591,7 +597,7 @@ def rates_along(
         status = joints(m, w, theta4, psi, shoulder_sign, wrist_sign, q[k])
         if status != OK:
             return status
-    for j in range(7):
+    for j in range(N_JOINTS):
         d_plus = q[2, j] - q[1, j]
         d_plus = math.atan2(math.sin(d_plus), math.cos(d_plus))
         d_minus = q[1, j] - q[0, j]
@@ -622,14 +628,13 @@ def warm_up() -> None:
     T = np.eye(4)
     T[:3, 3] = (0.4, 0.1, 0.5)
     arm = np.array([0.3467, 0.32004, 0.1628])
-    lower, upper = np.full(7, -4.0), np.full(7, 4.0)
-    solve(T, arm, 0.3, 1, 1, 1, lower, upper, np.empty(7))
+    lower, upper = np.full(N_JOINTS, -4.0), np.full(N_JOINTS, 4.0)
+    solve(T, arm, 0.3, 1, 1, 1, lower, upper, np.empty(N_JOINTS))
     pose_status(T)
     dh = np.zeros((4, 7))
     dh[2] = 1.0
-    arm_angle(np.zeros(7), dh)
-    nearest(T, np.concatenate((arm, dh.ravel(), lower, upper)), np.full(7, 0.1), 1e-6, 2)
+    arm_angle(np.zeros(N_JOINTS), dh)
+    nearest(T, np.concatenate((arm, dh.ravel(), lower, upper)), np.full(N_JOINTS, 0.1), 1e-6, 2)
     zero = np.zeros(3)
-    rates_along(
-        T, zero, zero, zero, zero, zero, arm, 0.3, 1, 1, 1, 2e-3, np.empty(7), np.empty(7)
-    )
+    q0, q1 = np.empty(N_JOINTS), np.empty(N_JOINTS)
+    rates_along(T, zero, zero, zero, zero, zero, arm, 0.3, 1, 1, 1, 2e-3, q0, q1)
