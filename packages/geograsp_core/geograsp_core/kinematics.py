@@ -35,7 +35,7 @@ import numpy as np
 
 from . import ik_kernels as ikk
 from . import kinematics_kernels as kk
-from .arm_model import ArmModel
+from .arm_model import N_JOINTS, ArmModel
 from .errors import GeograspError
 from .transforms import cross3, invert_transform, make_transform
 
@@ -98,7 +98,7 @@ class IkResult(NamedTuple):
 
 def _check_q(q) -> np.ndarray:
     q = np.asarray(q, dtype=float)
-    if q.shape != (7,):
+    if q.shape != (N_JOINTS,):
         raise InvalidInput(f"joint vector must have 7 entries, got shape {q.shape}")
     if not math.isfinite(q[0] + q[1] + q[2] + q[3] + q[4] + q[5] + q[6]):
         raise InvalidInput(f"joint vector has non-finite entries: {q.tolist()}")
@@ -133,7 +133,7 @@ def frame_axes(q, model: ArmModel) -> list[tuple[list[list[float]], list[float]]
     R = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]]
     o = [0.0, 0.0, 0.0]
     out = [(R, o)]
-    for i in range(7):
+    for i in range(N_JOINTS):
         ct, st = math.cos(q[i]), math.sin(q[i])
         ca, sa = cos_alpha[i], sin_alpha[i]
         d, a = d_all[i], a_all[i]
@@ -181,8 +181,8 @@ def fk(q, model: ArmModel) -> np.ndarray:
     """Pose (4x4) of DH frame 7 in the base frame."""
     R, o = frame_arrays(q, model)
     T = np.eye(4)
-    T[:3, :3] = R[7]
-    T[:3, 3] = o[7]
+    T[:3, :3] = R[N_JOINTS]
+    T[:3, 3] = o[N_JOINTS]
     return T
 
 
@@ -422,7 +422,7 @@ def _into_limits(q: np.ndarray, arm: ArmModel, tol: float = 1e-12) -> np.ndarray
     E.g. pi vs -pi at a boundary.
     """
     q = q.copy()
-    for i in range(7):
+    for i in range(N_JOINTS):
         if q[i] < arm.lower[i] - tol and q[i] + TWO_PI <= arm.upper[i] + tol:
             q[i] += TWO_PI
         elif q[i] > arm.upper[i] + tol and q[i] - TWO_PI >= arm.lower[i] - tol:
@@ -591,7 +591,7 @@ def ik_nearest(
     arm = model
     T = np.asarray(T, dtype=float)
     q_ref = np.asarray(q_ref, dtype=float)
-    if T.shape != (4, 4) or q_ref.shape != (7,):
+    if T.shape != (4, 4) or q_ref.shape != (N_JOINTS,):
         _check_pose(T), _check_q(q_ref)  # raise InvalidInput naming the shape
     status, q, psi, elbow, shoulder, wrist, changed = ikk.nearest(
         T, arm.ik_model, q_ref, float(psi_margin), int(refine_iterations)
@@ -634,7 +634,7 @@ def ik_nearest_reference(
         psi_ref = 0.0
     ref_branch = Branch.of(q_ref)
     # Fast path (compiled): q_ref's branch at q_ref's psi is within limits.
-    q = np.empty(7)
+    q = np.empty(N_JOINTS)
     status = ikk.solve(
         T,
         arm.ik_array,
@@ -727,7 +727,7 @@ def jacobian(q, point=None, *, model: ArmModel) -> np.ndarray:
     Linear rows first, then angular; ``point`` in frame-7 coordinates, default its origin.
     """
     R, o = frame_arrays(q, model)
-    p = _point_in_base(R[7], o[7], point)
+    p = _point_in_base(R[N_JOINTS], o[N_JOINTS], point)
     z, d = R[:7, :, 2], p - o[:7]  # each joint's axis, and its origin's offset to the point
     J = np.empty((6, 7))
     J[0] = z[:, 1] * d[:, 2] - z[:, 2] * d[:, 1]  # z_i x (p - o_i), row by row
@@ -748,7 +748,7 @@ def jacobian_derivative(q, qd, point=None, *, model: ArmModel) -> np.ndarray:
     """Time derivative dJ/dt (6x7) of :func:`jacobian` along joint velocity qd."""
     R, origins = frame_arrays(q, model)
     qd = _check_q(qd)
-    p = _point_in_base(R[7], origins[7], point)
+    p = _point_in_base(R[N_JOINTS], origins[N_JOINTS], point)
     z = [R[i][:, 2] for i in range(8)]
     o = list(origins)
     omega = [np.zeros(3)]  # angular velocity of frame i
