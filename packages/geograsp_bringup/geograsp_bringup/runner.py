@@ -144,7 +144,9 @@ def _run(args, root, nodes, scenario, scenario_path, domain_id, duration, record
     run.started = time.monotonic()
     try:
         runner.start(nodes, domain_id, scenario_path, record_dir, duration)
-        _connect_and_follow(runner, run, monitor_node, watch, nodes, (duration, rtf), start_pub)
+        _connect_and_follow(
+            runner, run, monitor_node, watch, nodes, start_pub, duration=duration, rtf=rtf
+        )
     except RunError as exc:
         runner.failure = str(exc)
         runner.say(f"error: {exc}")
@@ -193,16 +195,16 @@ def _announce(runner, args, scenario, nodes, domain_id, duration) -> tuple[str, 
     return mode, rtf, seed
 
 
-def _connect_and_follow(runner, run: _RunState, monitor_node, watch, nodes, pace, start_pub):
+def _connect_and_follow(
+    runner, run: _RunState, monitor_node, watch, nodes, start_pub, *, duration: float, rtf
+) -> None:
     """Wait for the graph to connect, start the simulation, and follow it to its end.
 
-    ``pace``: (the simulated duration, s; the real-time factor or None); ``start_pub``: the
-    runner's ``/sim/start`` publisher. RunError when the graph does not connect within
+    ``start_pub``: the runner's ``/sim/start`` publisher; ``duration``: simulated s; ``rtf``: the
+    real-time factor, or None. RunError when the graph does not connect within
     ``CONNECT_TIMEOUT``; KeyboardInterrupt when a stop came before it did.
     """
     from std_msgs.msg import Empty
-
-    duration, rtf = pace
 
     def connected() -> bool:
         runner.check_alive()

@@ -64,6 +64,12 @@ class ActiveGrasp:
             used += " (tangential cubic)"
         return used + (" -> geometric-cubic" if self.switched else "")
 
+    @property
+    def quintic_running(self) -> bool:
+        """Whether the geometric quintic drives the grasp (so it may still fall back)."""
+        controller = self.controller
+        return isinstance(controller, GeometricController) and controller.order == "quintic"
+
     def switch_to_cubic(
         self, obj: KinematicState, hand: KinematicState, now: float, why: str
     ) -> bool:
@@ -73,9 +79,7 @@ class ActiveGrasp:
         made the path infeasible (IK failed, or the joints lag the solution at their speed
         limits). Once per grasp, and only from the quintic; True if it switched.
         """
-        if not (
-            isinstance(self.controller, GeometricController) and self.controller.order == "quintic"
-        ):
+        if not self.quintic_running:
             return False
         cubic = GeometricController(self.surface, "cubic")
         try:

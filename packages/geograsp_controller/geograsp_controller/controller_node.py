@@ -187,7 +187,7 @@ class ControllerSetup:
         scenario = load_scenario(p["scenario_file"])
         arm = load_arm_model()
         controller_name = p["controller"] or scenario.controller
-        period_ns = round(1e9 / p["control_rate"])
+        period, period_ns = 1.0 / p["control_rate"], round(1e9 / p["control_rate"])
         if abs(period_ns * p["control_rate"] - 1e9) > 1e-3:
             raise ParameterError(
                 f"geograsp_controller: control_rate {p['control_rate']} Hz has no whole-nanosecond"
@@ -206,7 +206,7 @@ class ControllerSetup:
                 scenario.surface,
                 config,
                 estimator_config,
-                period=1.0 / p["control_rate"],
+                period=period,
                 fuse_ir=p["fuse_ir"],
                 grasp_frame=scenario.object.grasp_frame,
                 grasp_symmetry=scenario.object.grasp_symmetry,
@@ -220,7 +220,7 @@ class ControllerSetup:
             scenario,
             arm,
             controller_name,
-            1.0 / p["control_rate"],
+            period,
             period_ns,
             cycle,
             topics.OBJECT_POSE if pose_stamped else topics.OPTOTRAK_POSE,

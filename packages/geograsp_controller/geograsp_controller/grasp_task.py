@@ -687,6 +687,8 @@ class GraspTask:
         From the current object and commanded hand states, once per grasp
         (:meth:`ActiveGrasp.switch_to_cubic`). True if it switched.
         """
+        if not self.grasp.quintic_running:
+            return False  # no hand state to compute: only the quintic falls back
         hand = grasp_point_state(self.arm, self.setpoint.q, self.setpoint.qd)
         if not self.grasp.switch_to_cubic(obj, hand, now, self.reason):
             return False

@@ -697,7 +697,17 @@ class _MultiStartFit:
 
 
 def _multi_start(
-    nominal, Ct, Mt, rng, threshold: float, max_starts: int, fit_options: dict, outlier_sigmas
+    nominal,
+    Ct,
+    Mt,
+    rng,
+    threshold: float,
+    max_starts: int,
+    *,
+    outlier_sigmas: float,
+    marker_noise: float,
+    rel_tol: float,
+    max_evaluations: int,
 ) -> _MultiStartFit:
     """Fit from the nominal, then from perturbed starts, until one's inlier RMS <= threshold.
 
@@ -714,19 +724,12 @@ def _multi_start(
             else _perturbed_start(nominal, rng, math.radians(5.0), 0.10, 0.15)
         )
         params, registered, sigma, used = _fit_from(
-            start,
-            Ct,
-            Mt,
-            fit_options["marker_noise"],
-            fit_options["rel_tol"],
-            fit_options["max_evaluations"],
+            start, Ct, Mt, marker_noise, rel_tol, max_evaluations
         )
         evaluations += used
         if registered_first is None:
             registered_first = registered
-        score, _ = _inlier_rms(
-            params, Ct, Mt, max(sigma, fit_options["marker_noise"]), outlier_sigmas
-        )
+        score, _ = _inlier_rms(params, Ct, Mt, max(sigma, marker_noise), outlier_sigmas)
         if best is None or score < best[0]:
             best = (score, params, sigma)
         if score <= threshold:
@@ -785,9 +788,8 @@ def calibrate(
     Ct, Mt, Ch, Mh = C[train], M[train], C[hold], M[hold]
     threshold = converged_factor * noise_floor(marker_noise)
     fit = _multi_start(
-        nominal, Ct, Mt, rng, threshold, max_starts,
-        dict(marker_noise=marker_noise, rel_tol=rel_tol, max_evaluations=max_evaluations),
-        outlier_sigmas,
+        nominal, Ct, Mt, rng, threshold, max_starts, outlier_sigmas=outlier_sigmas,
+        marker_noise=marker_noise, rel_tol=rel_tol, max_evaluations=max_evaluations,
     )
     score, params, sigma = fit.score, fit.params, fit.sigma
     registered_first, starts, evaluations = fit.registered_first, fit.starts, fit.evaluations
