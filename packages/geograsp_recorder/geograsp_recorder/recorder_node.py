@@ -153,6 +153,7 @@ class RecorderNode(LoopNode):
         self.gaps = SequenceGaps()  # drops from publication sequence numbers
         self._last_flush = time.monotonic()
         self.flush_period = p["flush_period"]
+        self._closed = False  # the file is finished (close)
         self._lock = (
             threading.Lock()
         )  # the writer is shared by discovery (executor) and draining (loop)
@@ -224,7 +225,8 @@ class RecorderNode(LoopNode):
 
     def _discover(self) -> None:
         with self._lock:
-            self._discover_locked()
+            if not self._closed:  # the timer may fire once more while the node closes the file
+                self._discover_locked()
 
     def _discover_locked(self) -> None:
         for topic, types in self.get_topic_names_and_types():
@@ -320,40 +322,43 @@ class RecorderNode(LoopNode):
 
     def close(self) -> None:
         self.loop.stop()
-        if self.loop.error is None:
-            self._drain()  # whatever arrived before the stop
-        report = self.gaps.report()
-        if self.sim_config is not None:
-            c = self.sim_config
+        # under the lock: discovery (the executor's timer) adds schemas and channels to the writer
+        with self._lock:
+            self._closed = True
+            if self.loop.error is None:
+                self._drain_locked()  # whatever arrived before the stop
+            report = self.gaps.report()
+            if self.sim_config is not None:
+                c = self.sim_config
+                self.writer.add_metadata(
+                    "geograsp_run",
+                    {
+                        "time": "lockstep" if c.lockstep else "real time",
+                        "seed": str(c.seed),
+                        "step_period_ns": str(c.step_period_ns),
+                        "participants": ", ".join(p.name for p in c.participants) or "none",
+                    },
+                )
+
+            def listing(counts: dict) -> str:
+                return ", ".join(f"{t} {n}" for t, n in counts.items()) or "none"
+
             self.writer.add_metadata(
-                "geograsp_run",
+                "geograsp_drops",
                 {
-                    "time": "lockstep" if c.lockstep else "real time",
-                    "seed": str(c.seed),
-                    "step_period_ns": str(c.step_period_ns),
-                    "participants": ", ".join(p.name for p in c.participants) or "none",
+                    "dropped": listing(report["dropped"]),
+                    "sent_before_recording": listing(report["sent_before_recording"]),
+                    "not_checkable": ", ".join(report["not_checkable"]) or "none",
                 },
             )
-
-        def listing(counts: dict) -> str:
-            return ", ".join(f"{t} {n}" for t, n in counts.items()) or "none"
-
-        self.writer.add_metadata(
-            "geograsp_drops",
-            {
-                "dropped": listing(report["dropped"]),
-                "sent_before_recording": listing(report["sent_before_recording"]),
-                "not_checkable": ", ".join(report["not_checkable"]) or "none",
-            },
-        )
-        if report["dropped"]:
-            self.get_logger().warning(
-                "messages lost before the recorder (publication sequence gaps): "
-                + ", ".join(f"{t} {n}" for t, n in report["dropped"].items())
-            )
-        self.writer.finish()
-        self.stream.close()
-        self._write_metadata()
+            if report["dropped"]:
+                self.get_logger().warning(
+                    "messages lost before the recorder (publication sequence gaps): "
+                    + ", ".join(f"{t} {n}" for t, n in report["dropped"].items())
+                )
+            self.writer.finish()
+            self.stream.close()
+            self._write_metadata()
         total = sum(self.counts.values())
         self.get_logger().info(
             f"closed {self.file_path}: {total} messages on {len(self.counts)} topics"
