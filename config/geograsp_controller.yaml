@@ -12,3 +12,4 @@ geograsp_controller:
     cubic_speed_fraction: 1.5     # the cubic starts on predicted paths needing up to this fraction of the joint speed limits
     orientation_lead: 0.15        # m of approach left when the hand has turned to face the surface (0: at contact, thesis)
     weave_window: 0.3             # s of OPTOTRAK samples in the weave fit, whose acceleration is reported while it fits (0: off)
+    weave_min_acceleration_sigmas: 4.0  # a weave fit's sinusoid counts only above this many sigmas of the smooth filter's acceleration

@@ -43,6 +43,11 @@ filters' (the constant-acceleration filters cannot follow a 3-5 Hz weave's accel
 rms against the fit's 0.3 in the Monte Carlo families; the same fit is exact on a throw). A release
 breaks its fit within about 20 ms (it is refitted every 8 ms), a restart of the filters clears it,
 and the filters' acceleration is reported again. IR fixes (``weave_max_sigma``) stay out of it.
+A sinusoid too weak to tell from constant acceleration (its amplitude A omega^2 at most
+``weave_min_acceleration_sigmas`` of the smooth filter's acceleration sigma, while that filter
+fits) does not count: a walk's corner fits as a sinusoid of a few mm at about 3 Hz whose
+acceleration at the window's end is further off than the smooth filter's (1.9 against 1.2 m/s^2
+rms on 150 mm/s walks).
 
 Between samples and through occlusions the state is extrapolated with the reported acceleration.
 
@@ -134,6 +139,17 @@ class EstimatorConfig:
     )
     # s of samples the weave fit (constant acceleration plus one sinusoid, weave_fit.py) spans; its
     # acceleration is reported while it fits them. 0: off
+    weave_min_acceleration_sigmas: float = parameter(
+        4.0,
+        "A weave fit's sinusoid counts only when its acceleration amplitude (A omega^2) exceeds "
+        "this many sigmas of the smooth filter's acceleration while that filter fits; 0 always",
+        "sigmas",
+        0.0,
+        100.0,
+    )
+    # a walk's corner fits as a sinusoid of 2-3 mm at about 3 Hz (1 m/s^2 amplitude) whose
+    # acceleration at the window's end is 1.9 m/s^2 rms off, where the smooth filter's is 1.2;
+    # a 3-5 Hz weave of 1-2 cm (about 9 m/s^2) and a hand's tremor (about 4) stay far above
     weave_max_age: float = (
         0.02  # s: the fit's acceleration is used up to this long after its newest sample
     )
@@ -563,9 +579,26 @@ class ObjectEstimator:
             estimate is None
             or not estimate.consistent
             or t - estimate.time > self.config.weave_max_age
+            or self._weave_below_smooth(estimate)
         ):
             return None
         return estimate
+
+    def _weave_below_smooth(self, estimate) -> bool:
+        """Whether the fit's sinusoid is too weak to tell from the smooth filter's acceleration.
+
+        True when the smooth filter fits and the sinusoid's acceleration amplitude (m/s^2, worst
+        axis) is at most ``weave_min_acceleration_sigmas`` of that filter's acceleration sigma:
+        then the simpler model, constant acceleration, describes the samples as well, and its
+        acceleration is reported. A fit without a sinusoid (a throw, a drop) always counts.
+        """
+        if estimate.frequency <= 0.0 or not self.smooth_consistent:
+            return False
+        omega = 2.0 * math.pi * estimate.frequency
+        amplitude = float(np.sqrt((estimate.sinusoid**2).sum(axis=0)).max()) * omega * omega
+        P = self.filters.P[SMOOTH]
+        sigma = math.sqrt(P[2::3, 2::3].diagonal().max())
+        return amplitude <= self.config.weave_min_acceleration_sigmas * sigma
 
     def velocity_sigma(self) -> float:
         if self.time is None:

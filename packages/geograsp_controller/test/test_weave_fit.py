@@ -165,3 +165,48 @@ def test_the_frequency_grid_is_searched_only_every_fifty_fits_with_or_without_a_
                 estimate = fit.estimate()
                 assert (estimate.frequency > 0) == weave
         assert 1 <= fit.grid_searches <= 3
+
+
+def test_a_walks_corner_fitted_as_a_weak_sinusoid_leaves_the_smooth_filters_acceleration():
+    """A walk's corner fitted as a weak sinusoid leaves the smooth filter's acceleration reported.
+
+    Pass: on a walk at 150 mm/s in a horizontal plane (50 mm lines, 10 mm corner radius, turns of
+    60-120 deg; 1 kHz samples, 0.1 mm noise) the weave fit often keeps a sinusoid of a few mm
+    that a corner makes (on at least 500 cycles). There, with ``weave_min_acceleration_sigmas`` at
+    its default, such a sinusoid is weaker than the smooth filter's acceleration sigma allows, and
+    the reported acceleration is off by at most 0.8x the rms it is off by when every consistent fit
+    counts (0); on the 4 Hz,
+    15 mm weave the default still reports the weave fit on every cycle after the window fills.
+    """
+    from geograsp_core.object_motion import motion_from_config
+
+    points, heading, p = [[0.5, 0.1, 0.45]], 0.3, np.array([0.5, 0.1, 0.45])
+    for turn in (1.2, -1.8, 1.5, -1.1, 2.0, -1.4, 1.7, -2.1, 1.3, -1.6):
+        p = p + 0.05 * np.array([math.cos(heading), math.sin(heading), 0.0])
+        points.append(p.tolist())
+        heading += turn
+    walk = motion_from_config(
+        {"kind": "waypoints", "points": points, "corner_radius": 0.01, "speed": 0.15}, None
+    )
+    rng = np.random.default_rng(21)
+    default, every_fit = ObjectEstimator(), ObjectEstimator(
+        EstimatorConfig(weave_min_acceleration_sigmas=0.0)
+    )
+    errors = {id(default): [], id(every_fit): []}
+    for k in range(int(walk.length / 0.15 * 1000)):
+        t = k * 1e-3
+        state = walk.state(t)
+        z = state.position + rng.normal(0.0, NOISE, 3)
+        for est in (default, every_fit):
+            est.update(t, z, COVARIANCE)
+        fitted = every_fit.weave_estimate(t)
+        if fitted is not None and fitted.frequency > 0.0:  # a sinusoid kept
+            for est in (default, every_fit):
+                errors[id(est)].append(est.state_at(t)[0].acceleration - state.acceleration)
+    assert len(errors[id(default)]) >= 500
+    assert _rms(errors[id(default)]) <= 0.8 * _rms(errors[id(every_fit)])
+    weave = ObjectEstimator()
+    for k in range(1000):
+        weave.update(k * 1e-3, _weave(k * 1e-3)[0] + rng.normal(0.0, NOISE, 3), COVARIANCE)
+        if k >= 300:
+            assert weave.weave_estimate(k * 1e-3) is not None
