@@ -135,6 +135,7 @@ class SarcosCell:
         self._applied = np.zeros(N_JOINTS)
         # preallocated per-step buffers (the servo runs at 1 kHz)
         self._q_des, self._qd_des = np.empty(N_JOINTS), np.empty(N_JOINTS)
+        self._qdd_ff = np.empty(N_JOINTS)  # the acceleration fed forward (servo_kernels)
         self._zeros = np.zeros(N_JOINTS)
         self.obj.apply_script(0.0)
         self.hand.command()
@@ -282,8 +283,11 @@ class SarcosCell:
         if moving:
             # dynamic feed-forward M(q) qdd_des + C(q, qd_des) qd_des from PyBullet's
             # articulated-body model: its inverse dynamics along the setpoint less the same at rest
-            # (gravity stays the model's above)
-            dynamic, rest = self.inverse_dynamics.feed_forward(q, qd_des, qdd_des)
+            # (gravity stays the model's above); no acceleration past a joint's speed limit
+            g, limit = self.gains, self.arm.max_velocity
+            ff = self._qdd_ff
+            servo.feedforward_acceleration(q, q_des, qd_des, qdd_des, g.kp, g.kd, limit, ff)
+            dynamic, rest = self.inverse_dynamics.feed_forward(q, qd_des, ff)
         tau = np.empty(N_JOINTS)
         servo.torques(
             q,

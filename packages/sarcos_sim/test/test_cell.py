@@ -245,3 +245,38 @@ def test_the_fingers_close_at_most_at_their_rated_speed(cell):
         peak = max(peak, float(np.max(np.abs(cell.arm_state().finger_velocity))))
     assert 0.95 * hand.finger_max_velocity < peak <= 1.05 * hand.finger_max_velocity
     assert np.all(np.abs(cell.arm_state().finger_position - hand.finger_close_angle) < 0.02)
+
+
+def test_a_joint_catching_up_near_its_speed_limit_stays_within_it():
+    """A joint catching up near its speed limit stays within it.
+
+    Pass: each joint in turn, with a setpoint that runs it at 98 % of its speed limit
+    (accelerating to it in 0.1 s, the acceleration fed forward) from 0.1 rad ahead of the arm:
+    the servo catches the lag up without its measured speed passing the limit by more than 1 %
+    (a plain PD asked kp / kd times the lag on top of the setpoint's speed, and the
+    feed-forward pushed on: 1.03-1.26 times the limit). With 2 % of headroom above the setpoint's
+    speed the lag is caught up slowly: a speed limit costs tracking, not safety.
+    """
+    limit = ARM.max_velocity
+    for j in range(7):
+        cell = SarcosCell(ARM, BALL, DropMotion(AWAY, 10.0))
+        try:
+            direction = np.zeros(7)
+            direction[j] = 1.0 if ARM.home[j] < 0.5 * (ARM.lower[j] + ARM.upper[j]) else -1.0
+            start = ARM.home + 0.1 * direction
+            peak = 0.0
+            for k in range(300):
+                t = k * 1e-3
+                travel = 0.98 * limit * (0.5 * t * t / 0.1 if t < 0.1 else t - 0.05)
+                speed = 0.98 * limit * min(t / 0.1, 1.0)
+                acceleration = 0.98 * limit / 0.1 if t < 0.1 else np.zeros(7)
+                cell.set_setpoint(
+                    JointSetpoint(
+                        start + direction * travel, direction * speed, direction * acceleration
+                    )
+                )
+                cell.step()
+                peak = max(peak, abs(cell.arm_state().velocity[j]) / limit[j])
+            assert peak <= 1.01, (j, peak)
+        finally:
+            cell.close()
