@@ -142,7 +142,8 @@ class EstimatorConfig:
     weave_min_acceleration_sigmas: float = parameter(
         4.0,
         "A weave fit's sinusoid counts only when its acceleration amplitude (A omega^2) exceeds "
-        "this many sigmas of the smooth filter's acceleration while that filter fits; 0 always",
+        "this many sigmas of the smooth filter's acceleration while that filter fits "
+        "(0: every one)",
         "sigmas",
         0.0,
         100.0,

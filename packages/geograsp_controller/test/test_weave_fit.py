@@ -175,8 +175,8 @@ def test_a_walks_corner_fitted_as_a_weak_sinusoid_leaves_the_smooth_filters_acce
     that a corner makes (on at least 500 cycles). There, with ``weave_min_acceleration_sigmas`` at
     its default, such a sinusoid is weaker than the smooth filter's acceleration sigma allows, and
     the reported acceleration is off by at most 0.8x the rms it is off by when every consistent fit
-    counts (0); on the 4 Hz,
-    15 mm weave the default still reports the weave fit on every cycle after the window fills.
+    counts (0; measured 0.9 against 2.0 m/s^2). On the 4 Hz, 15 mm weave the default still reports
+    the weave fit on every cycle after the window fills.
     """
     from geograsp_core.object_motion import motion_from_config
 
