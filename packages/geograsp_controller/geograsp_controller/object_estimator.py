@@ -597,9 +597,8 @@ class ObjectEstimator:
             return False
         omega = 2.0 * math.pi * estimate.frequency
         amplitude = float(np.sqrt((estimate.sinusoid**2).sum(axis=0)).max()) * omega * omega
-        P = self.filters.P[SMOOTH]
-        sigma = math.sqrt(P[2::3, 2::3].diagonal().max())
-        return amplitude <= self.config.weave_min_acceleration_sigmas * sigma
+        # the smooth filter's sigma: acceleration_sigma() reads it while that filter fits
+        return amplitude <= self.config.weave_min_acceleration_sigmas * self.acceleration_sigma()
 
     def velocity_sigma(self) -> float:
         if self.time is None:

@@ -34,6 +34,12 @@ def hold(position, velocity, acceleration, age, q_des, qd_des):
 
 
 @njit(cache=True)
+def velocity_reference(qd_des, kp, kd, error):
+    """Return the velocity loop's reference q'_d + (kp / kd) e of one joint (kd > 0), rad/s."""
+    return qd_des + kp / kd * error
+
+
+@njit(cache=True)
 def feedforward_acceleration(q, q_des, qd_des, qdd_des, kp, kd, max_velocity, out):
     """Write the acceleration to feed forward into ``out`` (7,): ``qdd_des`` within the limits.
 
@@ -44,7 +50,7 @@ def feedforward_acceleration(q, q_des, qd_des, qdd_des, kp, kd, max_velocity, ou
     for j in range(7):
         a = qdd_des[j]
         if kd[j] > 0.0:
-            v_ref = qd_des[j] + kp[j] / kd[j] * (q_des[j] - q[j])
+            v_ref = velocity_reference(qd_des[j], kp[j], kd[j], q_des[j] - q[j])
             if (v_ref > max_velocity[j] and a > 0.0) or (v_ref < -max_velocity[j] and a < 0.0):
                 a = 0.0
         out[j] = a
@@ -79,7 +85,7 @@ def torques(
             # kd (v_ref - qd) with v_ref = qd_des + (kp / kd) e, and v_ref is held within the
             # joint's speed limit, so catching up on a lag never asks for more than the limit
             limit = max_velocity[j]
-            v_ref = qd_des[j] + kp[j] / kd[j] * error
+            v_ref = velocity_reference(qd_des[j], kp[j], kd[j], error)
             if v_ref > limit:
                 t = gravity[j] + kd[j] * (limit - qd[j])
             elif v_ref < -limit:
