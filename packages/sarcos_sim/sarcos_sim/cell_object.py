@@ -78,6 +78,7 @@ class CellObject:
         self.body = self._create(spec)
         self.scripted = True
         self._last_velocity = np.zeros(3)
+        self._script_velocity, self._script_angular_velocity = np.zeros(3), np.zeros(3)
         self._acceleration = np.zeros(3)
         self._truth: ObjectTruth | None = None
 
@@ -124,6 +125,12 @@ class CellObject:
         self._truth = None
         self._acceleration = state.acceleration
         self._last_velocity = state.velocity
+        # the carrier's motion, which the step's integrator does not report: it adds gravity's
+        # g dt (9.8 mm/s) to the velocity that it set, and the next step resets the pose anyway.
+        # The step carries the object to the script's pose a step on, so its velocity is too.
+        self._script_velocity = state.velocity + state.acceleration * self.dt
+        omega, alpha = state.angular_velocity, state.angular_acceleration
+        self._script_angular_velocity = omega + alpha * self.dt
 
     def release(self) -> None:
         """End the script: from now on the object moves under physics only."""
@@ -137,13 +144,26 @@ class CellObject:
             self._acceleration = (v - self._last_velocity) / self.dt
             self._last_velocity = v
 
+    def _velocity(self) -> tuple[np.ndarray, np.ndarray]:
+        """Return the object's velocity and angular velocity after the last step (base frame).
+
+        While scripted, its carrier's (the script's); free, PyBullet's.
+        """
+        if self.scripted:
+            return self._script_velocity, self._script_angular_velocity
+        vel, ang = pybullet.getBaseVelocity(self.body, physicsClientId=self.client)
+        return np.array(vel), np.array(ang)
+
     def truth(self) -> ObjectTruth:
-        """Return the object's state after the last step (read from PyBullet once per step)."""
+        """Return the object's state after the last step (read from PyBullet once per step).
+
+        A scripted object's velocity is its script's (see :meth:`_velocity`).
+        """
         if self._truth is None:
             pos, orn = pybullet.getBasePositionAndOrientation(
                 self.body, physicsClientId=self.client
             )
-            vel, _ = pybullet.getBaseVelocity(self.body, physicsClientId=self.client)
+            vel, _ = self._velocity()
             self._truth = ObjectTruth(
                 np.array(pos),
                 np.array(vel),
@@ -169,17 +189,17 @@ class CellObject:
         """
         cid = self.client
         pos, orn = pybullet.getBasePositionAndOrientation(self.body, physicsClientId=cid)
-        vel, ang = pybullet.getBaseVelocity(self.body, physicsClientId=cid)
+        vel, ang = self._velocity()
         R = quaternion_to_matrix(*orn)
         G = self.spec.grasp_frame
         r = self.spec.grasp_offset(R)
         point = np.array(pos) + r
-        point_v = np.array(vel) + np.cross(ang, r)
+        point_v = vel + np.cross(ang, r)
         orientation_error = angular_velocity_error = math.nan
         if G is not None:
             frame = rotations.nearest_symmetric(R @ G[:3, :3], hand_R, self.spec.grasp_symmetry)
             orientation_error = rotations.angle_between(hand_R, frame)
-            angular_velocity_error = float(np.linalg.norm(hand_angular_velocity - np.array(ang)))
+            angular_velocity_error = float(np.linalg.norm(hand_angular_velocity - ang))
         return TouchReport(
             time,
             float(np.linalg.norm(hand_position - point)),

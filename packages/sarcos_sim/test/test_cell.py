@@ -142,6 +142,28 @@ def test_a_scripted_object_turns_as_its_script_says():
         c.close()
 
 
+def test_a_scripted_objects_true_velocity_is_its_scripts():
+    """A scripted object's true velocity is its script's, not the integrator's.
+
+    Pass: a ball carried at 0.1 m/s and accelerating at 0.5 m/s^2 (base x, z) reports, after every
+    step, the script's velocity one physics step on (as its position) within 1e-9 m/s: the step's
+    integrator adds gravity's g dt (9.8 mm/s down) to the velocity it was given, which the carrier
+    never lets the object have.
+    """
+    motion = Polynomial2Motion(AWAY, np.array([0.1, 0.0, 0.0]), np.array([0.5, 0.0, 0.5]))
+    c = SarcosCell(ARM, BALL, motion)
+    try:
+        for _ in range(200):
+            c.step()
+            truth = c.object_truth()
+            assert truth.scripted
+            expected = motion.state(c.time + c.dt)
+            np.testing.assert_allclose(truth.velocity, expected.velocity, atol=1e-9)
+            np.testing.assert_allclose(truth.position, expected.position, atol=2e-5)
+    finally:
+        c.close()
+
+
 @pytest.mark.parametrize(
     "change, reason",
     [
