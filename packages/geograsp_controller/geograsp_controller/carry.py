@@ -1,4 +1,9 @@
-"""The carry after a grasp: where the hand takes the object, and whether the object came along.
+"""After the contact: the hand closing on the object, then the carry.
+
+:class:`HandClosing` is CLOSING_HAND's clock: the hand stays on the object for
+``closing_follow_time`` after the contact, so that the fingers close around an object that does
+not move in the hand (they reach it about 12 ms after the close), and brakes from the first cycle
+it does not; after ``closing_time`` the carry begins.
 
 :class:`Carry` moves the closed hand to its target (the grasp point lifted ``lift_height``
 straight up, or home when there is no lift or no IK solution for it) with the setpoint's
@@ -42,6 +47,27 @@ def home_pose(arm: ArmModel, home: np.ndarray | None) -> np.ndarray:
             " angles within the arm's limits"
         )
     return pose
+
+
+class HandClosing:
+    """The hand's close after one contact: since when, and whether the hand still follows."""
+
+    def __init__(self, config) -> None:
+        self.config = config
+        self.since = 0.0  # s: the contact
+        self.following = False
+
+    def begin(self, now: float, follow: bool) -> None:
+        """Start closing at ``now`` (s); ``follow``: the hand first stays on the object."""
+        self.since, self.following = now, follow
+
+    def follows(self, now: float) -> bool:
+        """Whether the hand should still be on the object at ``now`` (s)."""
+        return self.following and now - self.since < self.config.closing_follow_time
+
+    def closed(self, now: float) -> bool:
+        """Whether the fingers have had ``closing_time`` to close by ``now`` (s)."""
+        return now - self.since >= self.config.closing_time
 
 
 class Carry:

@@ -3,21 +3,23 @@
 States (grasp_msgs/GraspStatus): SENSOR_INIT (no joint state yet) -> JOINT_TRACKING (joint-space
 move to home) -> HOME (at home, waiting until the object is tracked and approaching) ->
 DYNAMIC_GRASP (the geometric controller, or a replanner, drives the grasp point; IK turns it into
-joint setpoints) -> CLOSING_HAND (the hand closes while the arm brakes to rest within its
-acceleration limits) -> CARRY_HOME (joint-space move home with the object) -> END. Hold states:
-TARGET_LOST (no valid OPTOTRAK sample for ``lost_timeout``, or the tracker's node known dead: the
-setpoint decelerates and holds; a re-approach starts after ``reacquire_samples`` cycles of valid
-samples, or, lost while waiting at home, it returns to HOME), IK_FAILURE (no IK solution, or halted
-near a singularity: the last valid setpoint is held), HOLD (with an approach the task schedules,
-the object wandered where the grasp has no IK solution before contact: the fingers open again if
-they were closing, the arm brakes to rest, then JOINT_TRACKING takes it home, where a new grasp
-starts when one is feasible), OVERRUN_ABORT (more than ``max_overrun_fraction`` of the cycles in
-the last ``overrun_window`` overran: sustained slowness stops the task; a stall of a few cycles is
-counted and logged only). Near a singularity Cartesian
-tracking slows before it halts (``singularity_slow_sigma``, ``singularity_stop_sigma``).
+joint setpoints) -> CLOSING_HAND (the hand closes while the arm moves on with the object for
+``closing_follow_time``, then brakes to rest within its acceleration limits) -> CARRY_HOME
+(joint-space move home with the object) -> END. Hold states: TARGET_LOST (no valid OPTOTRAK sample
+for ``lost_timeout``, or the tracker's node known dead: the setpoint decelerates and holds; a
+re-approach starts after ``reacquire_samples`` cycles of valid samples, or, lost while waiting at
+home, it returns to HOME), IK_FAILURE (no IK solution, or halted near a singularity: the last valid
+setpoint is held), HOLD (with an approach the task schedules, the object wandered where the grasp
+has no IK solution before contact: the fingers open again if they were closing, the arm brakes to
+rest, then JOINT_TRACKING takes it home, where a new grasp starts when one is feasible),
+OVERRUN_ABORT (more than ``max_overrun_fraction`` of the cycles in the last ``overrun_window``
+overran: sustained slowness stops the task; a stall of a few cycles is counted and logged only).
+Near a singularity Cartesian tracking slows before it halts (``singularity_slow_sigma``,
+``singularity_stop_sigma``).
 
-The hand is commanded to close ``close_lead`` s before the predicted contact (the fingers take
-time); the contact errors are taken on the first cycle at or past the grasp surface: object
+The hand is commanded to close ``close_lead`` s before the predicted contact (0 by default: at the
+contact, the fingers touching the object about 12 ms later while the hand moves with it); the
+contact errors are taken on the first cycle at or past the grasp surface: object
 (estimate) against the actual grasp point (forward kinematics of the measured joints, J(q) q' for
 its velocity; for the acceleration, the last commanded grasp-point acceleration before the
 surface). Units: m, rad, s.
@@ -46,7 +48,7 @@ from geograsp_core.config_fields import parameter
 from geograsp_core.surfaces import Approach, GraspSurface
 
 from .body_frame import BodyFrame, BodyState
-from .carry import Carry, home_pose
+from .carry import Carry, HandClosing, home_pose
 from .catch_controller import QUINTIC_MAX_TANGENTIAL_SWING
 from .active_grasp import ActiveGrasp
 from .geometric import KinematicState, time_to_contact
@@ -130,14 +132,33 @@ class TaskConfig:
     )
     reacquire_samples: int = 20
     close_lead: float = parameter(
-        0.04,
-        "Close the hand this long before the predicted contact",
+        0.0,
+        "Close the hand this long before the predicted contact (0: at the contact; the fingers"
+        " reach the object about 12 ms after the close, sooner ones touch it before the hand has"
+        " matched its velocity)",
         "s",
         0.0,
         1.0,
         read_only=False,
     )
-    closing_time: float = 0.4  # s of following the object while the fingers close
+    closing_time: float = 0.4  # s from contact to carrying the object home
+    catch_close_lead: float = parameter(
+        0.04,
+        "While the setpoint lags the map at the joints' limits or a joint runs above 90 % of its"
+        " usable speed (the hand will not match the object in time), close the hand this long"
+        " before the predicted contact: the fingers catch it",
+        "s",
+        0.0,
+        1.0,
+    )
+    closing_follow_time: float = parameter(
+        0.05,
+        "After the contact, the hand moves on with the object this long while the fingers close,"
+        " then brakes to rest (0: brakes at the contact)",
+        "s",
+        0.0,
+        1.0,
+    )
     # the benchmarks' success (DGBench, Columbia): lifted 7 cm and still held 2 s later
     lift_height: float = parameter(
         0.0,
@@ -321,6 +342,7 @@ class GraspTask:
         object.__setattr__(self, name, value)
         if name == "config" and "health" in self.__dict__:  # made last in __post_init__
             parts = (self.setpoint, self.body_frame, self.hand_turn, self.starter, self.carry)
+            parts += (self.closing,)
             for part in parts + (self.health,):
                 part.config = value
 
@@ -334,7 +356,7 @@ class GraspTask:
         self.contact: ContactReport | None = None
         self.hand_closed = False
         self._close_sent = False
-        self._closing_since = 0.0
+        self.closing = HandClosing(self.config)  # the fingers' close after the contact
         self._overruns = OverrunWindow(self.config.overrun_window, self.period)
         self._desired = np.eye(4)
         self._last_target: KinematicState | None = None
@@ -400,13 +422,8 @@ class GraspTask:
 
     def _report_contact(self, now, q, qd, body: BodyState, acceleration_error: float) -> None:
         """Record the contact report: the hand (measured joints) against the object's estimate."""
-        self.contact = contact_report(
-            now - self.t_start,
-            grasp_point_pose(self.arm, q),
-            grasp_point_twist(self.arm, q, qd),
-            body,
-            acceleration_error,
-        )
+        hand = grasp_point_pose(self.arm, q), grasp_point_twist(self.arm, q, qd)
+        self.contact = contact_report(now - self.t_start, *hand, body, acceleration_error)
 
     def engage_estop(self, now: float) -> None:
         """E-stop: stop the task for good (ESTOP, result ABORTED); the setpoint brakes and holds.
@@ -578,7 +595,7 @@ class GraspTask:
         surface = self.grasp.surface_state(now)  # where the approach has moved the grasp surface
         s, sd, sdd = self.surface.approach(obj.position, obj.velocity, obj.acceleration, surface)
         if self.state == CLOSING_HAND:
-            self._closing(now)
+            self._closing(now, body, min(s, 0.0))
             return None
         if self._close_sent and sd > 0 and self.state == DYNAMIC_GRASP:
             self._bounced(now, q, qd, body, s)
@@ -600,9 +617,9 @@ class GraspTask:
             return self._track_failed(now, s)
         close = None
         t_c = time_to_contact(s, sd, sdd) if s > 0 else 0.0
-        if not self._close_sent and (
-            s <= 0 or (t_c is not None and t_c <= self.config.close_lead)
-        ):
+        catch = self.setpoint.near_speed_limit()  # the hand will not match the object in time
+        lead = self.config.catch_close_lead if catch else self.config.close_lead
+        if not self._close_sent and (s <= 0 or (t_c is not None and t_c <= lead)):
             self._close_sent = True
             self.hand_closed = True
             close = True
@@ -610,22 +627,25 @@ class GraspTask:
             self._contact(now, q, qd, body, target)
         return close
 
-    def _closing(self, now: float) -> None:
-        """CLOSING_HAND: brake while the fingers close; after ``closing_time``, carry."""
-        self.setpoint.brake()
-        if now - self._closing_since >= self.config.closing_time:
+    def _closing(self, now: float, body: BodyState, s: float) -> None:
+        """CLOSING_HAND: the hand on the object, then braking (:class:`HandClosing`); carry."""
+        closing = self.closing
+        closing.following = closing.follows(now) and self._track(
+            body.grasp, s, self.hand_turn.desired(body.frame, s, 0.0, 0.0)
+        )
+        if not closing.following:
+            self.setpoint.brake()
+        if closing.closed(now):
             where = self.carry.begin(self.setpoint.q)
             self._go(CARRY_HOME, f"hand closed: carrying the object {where}", now)
 
     def _bounced(self, now, q, qd, body: BodyState, s: float) -> None:
-        """Take a bounce as the contact: the fingers close and the object moves off the surface.
+        """Take a bounce as the contact: close the hand and brake (no chase out of the workspace).
 
-        It touched the hand and bounced before a cycle saw it on the surface. That was the
-        contact: brake and close (chasing a bouncing ball would leave the workspace); holding it
-        decides success.
+        The object touched the hand and bounced before a cycle saw it on the surface.
         """
         self._report_contact(now, q, qd, body, math.nan)
-        self._close(now, f"contact (the object bounced {s * 1e3:.0f} mm off the surface)")
+        self._close(now, f"contact (the object bounced {s * 1e3:.0f} mm off the surface)", False)
         self.setpoint.brake()
 
     def _track_failed(self, now: float, s: float) -> bool | None:
@@ -657,8 +677,7 @@ class GraspTask:
     def _contact(self, now, q, qd, body: BodyState, target: KinematicState) -> None:
         """Report the contact on the first cycle at or past the surface, and close the hand.
 
-        The acceleration error is the last commanded grasp-point acceleration before the surface
-        against the object's.
+        The acceleration error: the last commanded one before the surface against the object's.
         """
         obj = body.grasp
         last = self._last_target or target
@@ -676,9 +695,9 @@ class GraspTask:
             f"{self.contact.velocity_error * 1e3:.0f} mm/s{turning} mismatch",
         )
 
-    def _close(self, now: float, contact: str) -> None:
+    def _close(self, now: float, contact: str, follow: bool = True) -> None:
         """Go to CLOSING_HAND at ``now``, the ``contact`` said in the transition."""
-        self._closing_since = now
+        self.closing.begin(now, follow)
         self._go(CLOSING_HAND, f"{contact}; closing the hand", now)
 
     def _switch_to_cubic(self, obj: KinematicState, now: float) -> bool:

@@ -42,6 +42,12 @@ class ShapingConfig(Protocol):
     home_acceleration_fraction: float  # of the joint acceleration limits, for joint-space moves
 
 
+# a setpoint past this fraction of a joint's usable speed has little left to give: a dropped ball's
+# reaches it 36-40 ms before the contact, outrunning the hand, while the families the hand matches
+# stay below it
+NEAR_SPEED_LIMIT = 0.9
+
+
 class JointSetpoint:
     """The commanded joints and the ways the task moves them (see the module docstring)."""
 
@@ -109,6 +115,17 @@ class JointSetpoint:
         self.qd = np.array(out.new_velocity)
         self.qdd = np.array(out.new_acceleration)
         return False
+
+    def near_speed_limit(self) -> bool:
+        """Whether the setpoint has little speed left to give.
+
+        It lags its target at the limits, or a joint runs above ``NEAR_SPEED_LIMIT`` of its usable
+        speed (``velocity_margin`` of its limit).
+        """
+        if self.jump_time > 0:
+            return True
+        usable = self.arm.max_velocity * self.config.velocity_margin
+        return bool(np.max(np.abs(self.qd) / usable) > NEAR_SPEED_LIMIT)
 
     def brake(self) -> None:
         """Take one step of a joint-space stop within the acceleration and joint limits.

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from pathlib import Path
 
@@ -127,11 +128,12 @@ def test_a_walk_is_grasped_by_the_approach_and_waits_forever_without_it():
     assert waiting.lifted_and_held is False
 
 
-def _walk_given_up(index: int):
+def _walk_given_up(index: int, task_params=()):
     """Run the 200 mm/s walk of seed ``index``, commands kept: (result, states, HOLD's index)."""
     family = "planar-walk-200"
     spec = sample_trial(family, "geometric-quintic", trial_seed(0, family, index), ARM.home)
     scenario, config = spec.build()
+    config = dataclasses.replace(config, task_params=tuple(config.task_params) + task_params)
     result = run_trial(scenario, spec.seed, config, arm=ARM, keep_commands=True)
     states = [to for _, _, to, _ in result.transitions]
     return result, states, states.index("HOLD")
@@ -169,14 +171,14 @@ def test_a_walk_that_leaves_the_reach_mid_grasp_is_given_up_and_grasped_on_a_sec
 def test_fingers_told_to_close_open_again_when_the_walk_leaves_the_reach_before_contact():
     """Fingers told to close open again when the walk leaves the reach before contact.
 
-    Pass: a 200 mm/s walk turns out of IK reach after the fingers were told to close, at the
-    surface: the task gives the grasp up (HOLD, "the hand opens again"), the joint commands carry
-    the fingers open again from that cycle, and the arm comes to rest and goes home to try again
-    (JOINT_TRACKING, HOME). (In this walk the fingers had already touched the ball, which its
-    carrier then let go: it drops into the open hand, past the surface, and no second approach
-    comes.)
+    Pass: with the hand told to close 40 ms ahead of the contact (``close_lead``), a 200 mm/s walk
+    turns out of IK reach after the fingers were told to close, at the surface: the task gives the
+    grasp up (HOLD, "the hand opens again"), the joint commands carry the fingers open again from
+    that cycle, and the arm comes to rest and goes home to try again (JOINT_TRACKING, HOME). (In
+    this walk the fingers had already touched the ball, which its carrier then let go: it drops
+    into the open hand, past the surface, and no second approach comes.)
     """
-    result, states, held = _walk_given_up(22)
+    result, states, held = _walk_given_up(22, (("close_lead", 0.04),))
     given_up = result.transitions[held]
     assert "the hand opens again" in given_up[3]
     assert states[held:held + 3] == ["HOLD", "JOINT_TRACKING", "HOME"], states

@@ -90,3 +90,22 @@ def test_the_trial_the_nodes_and_config_yaml_give_every_parameter_one_default():
                 assert value == TaskConfig.controller and declared[node][name] == ""
                 continue
             assert value == declared[node][name], f"TrialConfig: {node}.{name}"
+
+
+def test_the_fingers_close_on_a_ball_that_the_hand_moves_with():
+    """The fingers close on a ball that the hand moves with.
+
+    Pass: on the default parabola (a ball arriving at about 0.9 m/s) the hand closes at the
+    contact and moves on with the ball while the fingers close: at the fingers' first touch the
+    hand is within 25 mm/s of the true ball, and within 2x the task's contact mismatch (+ 5 mm/s).
+    A hand braking at the contact instead (``closing_follow_time`` 0) meets it at over 100 mm/s.
+    """
+    scenario = load_scenario(SCENARIOS / "parabola.yaml")
+    moving = run_trial(scenario, seed=3, arm=ARM)
+    assert moving.result == "SUCCESS", moving.failure
+    assert moving.touch_velocity_error < 0.025
+    assert moving.touch_velocity_error < 2.0 * moving.velocity_error + 0.005
+    braking = run_trial(
+        scenario, seed=3, arm=ARM, config=TrialConfig(task_params=(("closing_follow_time", 0.0),))
+    )
+    assert braking.touch_velocity_error > 0.1
