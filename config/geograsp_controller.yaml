@@ -14,5 +14,6 @@ geograsp_controller:
     weave_window: 0.3             # s of OPTOTRAK samples in the weave fit, whose acceleration is reported while it fits (0: off)
     close_lead: 0.0               # s before the predicted contact the hand closes (0: at the contact)
     catch_close_lead: 0.04        # s ahead it closes instead when the arm cannot match the object in time (a catch)
+    finger_closing_speed: 10.0    # rad/s of the fingers closing at the contact (a catch: their rated speed)
     closing_follow_time: 0.05     # s the hand moves on with the object while the fingers close, then brakes
     weave_min_acceleration_sigmas: 4.0  # a weave fit's sinusoid counts only above this many sigmas of the smooth filter's acceleration

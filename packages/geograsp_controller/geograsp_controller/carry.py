@@ -2,8 +2,9 @@
 
 :class:`HandClosing` is CLOSING_HAND's clock: the hand stays on the object for
 ``closing_follow_time`` after the contact, so that the fingers close around an object that does
-not move in the hand (they reach it about 12 ms after the close), and brakes from the first cycle
-it does not; after ``closing_time`` the carry begins.
+not move in the hand (closing at ``finger_closing_speed``, they reach a ball about 20 ms after the
+close, a 20 mm bar in about 32 ms), and brakes from the first cycle it does not; after
+``closing_time`` the carry begins. :class:`FingerClose` gives the fingers' commanded angle.
 
 :class:`Carry` moves the closed hand to its target (the grasp point lifted ``lift_height``
 straight up, or home when there is no lift or no IK solution for it) with the setpoint's
@@ -15,6 +16,7 @@ Pure: no rclpy. ``config`` is the task's :class:`~.grasp_task.TaskConfig`. Units
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -47,6 +49,37 @@ def home_pose(arm: ArmModel, home: np.ndarray | None) -> np.ndarray:
             " angles within the arm's limits"
         )
     return pose
+
+
+class FingerClose:
+    """The fingers' commanded angle (rad, every finger alike): open, or closing from a time.
+
+    A close ramps the angle from open at a finger speed (rad/s; ``math.inf``: at once, to closed,
+    the fingers then close at their rated speed) up to the hand's closed angle.
+    """
+
+    def __init__(self, close_angle: float, period: float) -> None:
+        self.close_angle, self.period = close_angle, period
+        self._since: float | None = None  # s: the close, None: open
+        self._speed = math.inf
+
+    def close(self, now: float, speed: float) -> None:
+        """Start closing at ``now`` (s), at ``speed`` (rad/s); a close under way goes on."""
+        if self._since is None:
+            self._since, self._speed = now, speed
+
+    def open(self) -> None:
+        """Open the fingers at once."""
+        self._since = None
+
+    def command(self, now: float) -> tuple[float, float]:
+        """Return the angle (rad) and speed (rad/s) to command for the period from ``now`` (s)."""
+        if self._since is None:
+            return 0.0, 0.0
+        angle = self._speed * (now - self._since + self.period)
+        if angle >= self.close_angle:
+            return self.close_angle, 0.0
+        return angle, self._speed
 
 
 class HandClosing:

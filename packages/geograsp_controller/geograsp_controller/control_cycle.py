@@ -79,18 +79,17 @@ class JointCommandOutput:
     accelerations: tuple[float, ...]
 
 
-def joint_command(out: TaskOutput, arm: ArmModel, hand_closed: bool) -> JointCommandOutput:
-    """Return the command of a cycle's output: the arm setpoint and the hand, in one message.
+def joint_command(out: TaskOutput, arm: ArmModel) -> JointCommandOutput:
+    """Return the command of a cycle's output: the arm setpoint and the fingers, in one message.
 
     So the simulator applies both at the same step.
     """
-    fingers = arm.hand.finger_targets(hand_closed)
-    zeros = (0.0,) * len(fingers)
+    n = len(arm.hand.finger_joint_names)
     return JointCommandOutput(
         tuple(arm.joint_names) + tuple(arm.hand.finger_joint_names),
-        tuple(out.q.tolist()) + fingers,
-        tuple(out.qd.tolist()) + zeros,
-        tuple(out.qdd.tolist()) + zeros,
+        tuple(out.q.tolist()) + (out.finger_angle,) * n,
+        tuple(out.qd.tolist()) + (out.finger_speed,) * n,
+        tuple(out.qdd.tolist()) + (0.0,) * n,
     )
 
 

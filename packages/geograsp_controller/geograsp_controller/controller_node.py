@@ -588,7 +588,7 @@ class GeograspControllerNode(LoopNode):
         Stamped with the cycle's step (in lockstep the controller's answer for it), so that the
         simulator applies arm and hand at the same step.
         """
-        cmd = joint_command(out, self.arm, self.task.hand_closed)
+        cmd = joint_command(out, self.arm)
         point = JointTrajectoryPoint()
         point.positions = list(cmd.positions)
         point.velocities = list(cmd.velocities)

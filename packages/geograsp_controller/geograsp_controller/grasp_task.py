@@ -18,7 +18,8 @@ Near a singularity Cartesian tracking slows before it halts (``singularity_slow_
 ``singularity_stop_sigma``).
 
 The hand is commanded to close ``close_lead`` s before the predicted contact (0 by default: at the
-contact, the fingers touching the object about 12 ms later while the hand moves with it); the
+contact, the fingers, ramped to closed at ``finger_closing_speed``, touching a ball about 20 ms
+later while the hand moves with it); the
 contact errors are taken on the first cycle at or past the grasp surface: object
 (estimate) against the actual grasp point (forward kinematics of the measured joints, J(q) q' for
 its velocity; for the acceleration, the last commanded grasp-point acceleration before the
@@ -48,7 +49,7 @@ from geograsp_core.config_fields import parameter
 from geograsp_core.surfaces import Approach, GraspSurface
 
 from .body_frame import BodyFrame, BodyState
-from .carry import Carry, HandClosing, home_pose
+from .carry import Carry, FingerClose, HandClosing, home_pose
 from .catch_controller import QUINTIC_MAX_TANGENTIAL_SWING
 from .active_grasp import ActiveGrasp
 from .geometric import KinematicState, time_to_contact
@@ -134,7 +135,7 @@ class TaskConfig:
     close_lead: float = parameter(
         0.0,
         "Close the hand this long before the predicted contact (0: at the contact; the fingers"
-        " reach the object about 12 ms after the close, sooner ones touch it before the hand has"
+        " reach a ball about 20 ms after the close, sooner ones touch it before the hand has"
         " matched its velocity)",
         "s",
         0.0,
@@ -150,6 +151,14 @@ class TaskConfig:
         "s",
         0.0,
         1.0,
+    )
+    finger_closing_speed: float = parameter(
+        10.0,
+        "Finger joint speed of a close at the contact (a catch closes at the fingers' rated"
+        " speed): slower fingers jolt the hand less as they start",
+        "rad/s",
+        0.1,
+        100.0,
     )
     closing_follow_time: float = parameter(
         0.05,
@@ -315,6 +324,8 @@ class TaskOutput:
     close_hand: bool | None  # True: close, False: open, None: no change
     state: int
     reason: str
+    finger_angle: float = 0.0  # rad: every finger's commanded angle (0: open)
+    finger_speed: float = 0.0  # rad/s of that angle
 
 
 @dataclass
@@ -355,6 +366,7 @@ class GraspTask:
         self.grasp = ActiveGrasp(self.surface)  # the grasp under way: its controller, its surface
         self.contact: ContactReport | None = None
         self.hand_closed = False
+        self.fingers = FingerClose(self.arm.hand.finger_close_angle, self.period)
         self._close_sent = False
         self.closing = HandClosing(self.config)  # the fingers' close after the contact
         self._overruns = OverrunWindow(self.config.overrun_window, self.period)
@@ -500,6 +512,7 @@ class GraspTask:
             close,
             self.state,
             self.reason,
+            *self.fingers.command(now),
         )
 
     def _begin_cycle(self, now: float, q: np.ndarray, overrun: bool) -> None:
@@ -620,8 +633,8 @@ class GraspTask:
         catch = self.setpoint.near_speed_limit()  # the hand will not match the object in time
         lead = self.config.catch_close_lead if catch else self.config.close_lead
         if not self._close_sent and (s <= 0 or (t_c is not None and t_c <= lead)):
-            self._close_sent = True
-            self.hand_closed = True
+            self._close_sent = self.hand_closed = True
+            self.fingers.close(now, math.inf if catch else self.config.finger_closing_speed)
             close = True
         if self.state == DYNAMIC_GRASP and s <= 0:
             self._contact(now, q, qd, body, target)
@@ -664,6 +677,7 @@ class GraspTask:
             return None
         reopen = self._close_sent
         self._close_sent = self.hand_closed = False
+        self.fingers.open()
         self.grasp.stop_approach()
         self._go(
             HOLD,

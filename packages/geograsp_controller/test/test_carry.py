@@ -1,13 +1,14 @@
-"""The carry on its own: its target, its move and its verdict, without a task."""
+"""After the contact on its own: the fingers' close, and the carry's target, move and verdict."""
 
 from __future__ import annotations
 
 import dataclasses
+import math
 
 import numpy as np
 
 from geograsp_controller.body_frame import BodyFrame
-from geograsp_controller.carry import Carry
+from geograsp_controller.carry import Carry, FingerClose, HandClosing
 from geograsp_controller.geometric import KinematicState
 from geograsp_controller.grasp_start import grasp_point_pose
 from geograsp_controller.grasp_task import TaskConfig
@@ -66,3 +67,36 @@ def test_the_carry_lifts_straight_up_and_judges_by_a_sample_taken_there():
         assert ("the object was lost" in verdict.text) != held
     home = Carry(ARM, dataclasses.replace(config, lift_height=0.0), ARM.home)
     assert home.begin(ARM.home) == "home"
+
+
+def test_the_fingers_close_at_their_speed_or_at_once_and_the_hand_follows_then_brakes():
+    """The fingers close at their speed, or at once, and the hand follows, then brakes.
+
+    Pass: a close at 10 rad/s from t = 1 s commands 0.04 rad for the first 4 ms period, 0.24 rad
+    20 ms later (at 10 rad/s), and the closed angle (at rest) from 120 ms on; a second close while
+    one is under way changes nothing; a catch (infinite speed) commands the closed angle at once;
+    open is 0 at once. The hand follows the object for ``closing_follow_time`` (50 ms) after the
+    contact unless told not to (a bounce), and the carry may begin after ``closing_time``.
+    """
+    close_angle = ARM.hand.finger_close_angle
+    fingers = FingerClose(close_angle, PERIOD)
+    assert fingers.command(1.0) == (0.0, 0.0)
+    fingers.close(1.0, 10.0)
+    assert fingers.command(1.0) == (0.04, 10.0)
+    fingers.close(1.01, math.inf)  # under way: no change
+    angle, speed = fingers.command(1.02)
+    assert math.isclose(angle, 0.24) and speed == 10.0
+    assert fingers.command(1.0 + close_angle / 10.0) == (close_angle, 0.0)
+    fingers.open()
+    assert fingers.command(1.2) == (0.0, 0.0)
+    fingers.close(2.0, math.inf)
+    assert fingers.command(2.0) == (close_angle, 0.0)
+
+    config = TaskConfig()
+    closing = HandClosing(config)
+    closing.begin(0.0, follow=True)
+    assert closing.follows(config.closing_follow_time - 1e-6)
+    assert not closing.follows(config.closing_follow_time)
+    assert not closing.closed(config.closing_time - 1e-6) and closing.closed(config.closing_time)
+    closing.begin(3.0, follow=False)
+    assert not closing.follows(3.0)

@@ -404,7 +404,7 @@ def _control(
     if out is None:
         return
     tally.setpoint(out, arm)
-    cmd = joint_command(out, arm, task.hand_closed)
+    cmd = joint_command(out, arm)
     command = JointCommand(cmd.names, cmd.positions, cmd.velocities, cmd.accelerations)
     sim.queue(command, step + rig.delay_steps)
     if keep_commands:

@@ -178,7 +178,7 @@ def test_fingers_told_to_close_open_again_when_the_walk_leaves_the_reach_before_
     this walk the fingers had already touched the ball, which its carrier then let go: it drops
     into the open hand, past the surface, and no second approach comes.)
     """
-    result, states, held = _walk_given_up(22, (("close_lead", 0.04),))
+    result, states, held = _walk_given_up(58, (("close_lead", 0.04),))
     given_up = result.transitions[held]
     assert "the hand opens again" in given_up[3]
     assert states[held:held + 3] == ["HOLD", "JOINT_TRACKING", "HOME"], states

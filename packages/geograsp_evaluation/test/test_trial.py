@@ -3,6 +3,7 @@
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 from geograsp_core.arm_model import load_arm_model
 from geograsp_core.scenario import load_scenario
@@ -96,13 +97,19 @@ def test_the_fingers_close_on_a_ball_that_the_hand_moves_with():
     """The fingers close on a ball that the hand moves with.
 
     Pass: on the default parabola (a ball arriving at about 0.9 m/s) the hand closes at the
-    contact and moves on with the ball while the fingers close: at the fingers' first touch the
-    hand is within 25 mm/s of the true ball, and within 2x the task's contact mismatch (+ 5 mm/s).
-    A hand braking at the contact instead (``closing_follow_time`` 0) meets it at over 100 mm/s.
+    contact and moves on with the ball while the fingers close: the joint commands take the
+    fingers from open to closed at ``finger_closing_speed`` (10 rad/s: 0.04 rad per 4 ms cycle),
+    and at the fingers' first touch the hand is within 25 mm/s of the true ball, and within 2x the
+    task's contact mismatch (+ 5 mm/s). A hand braking at the contact instead
+    (``closing_follow_time`` 0) meets it at over 100 mm/s.
     """
     scenario = load_scenario(SCENARIOS / "parabola.yaml")
-    moving = run_trial(scenario, seed=3, arm=ARM)
+    moving = run_trial(scenario, seed=3, arm=ARM, keep_commands=True)
     assert moving.result == "SUCCESS", moving.failure
+    angles = np.array([c.positions[len(ARM.joint_names)] for _, c in moving.extra["commands"]])
+    closing = angles[np.argmax(angles > 0.0):]
+    assert closing[0] == pytest.approx(0.04) and closing[-1] == ARM.hand.finger_close_angle
+    assert np.all(np.diff(closing) >= 0.0) and np.all(np.diff(closing) <= 0.04 + 1e-9)
     assert moving.touch_velocity_error < 0.025
     assert moving.touch_velocity_error < 2.0 * moving.velocity_error + 0.005
     braking = run_trial(

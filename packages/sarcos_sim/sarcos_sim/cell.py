@@ -246,7 +246,7 @@ class SarcosCell:
 
     @property
     def hand_closed(self) -> bool:
-        """Whether any finger is past half its closed angle."""
+        """Whether the hand is closing: any finger's target past its open angle."""
         return self.hand.closed
 
     @property

@@ -47,15 +47,16 @@ class CellHand:
         """Finger joint position targets (rad), servoed under the force limit ``max_force``.
 
         N m; None or 0: unchanged. The fingers move at most at the hand's
-        ``finger_max_velocity``. The hand counts as closed while any finger is past half its closed
-        angle.
+        ``finger_max_velocity``. The hand counts as closed (closing) while any finger's target is
+        past its open angle: a close ramped by its targets touches, and takes, the object as one
+        commanded at once does.
         """
         targets = tuple(float(t) for t in targets)
         if max_force is not None and max_force > 0:
             self.force = max_force
         elif targets == self.targets:
             return
-        self.closed = max(targets) > 0.5 * self.model.finger_close_angle
+        self.closed = max(targets) > 0.0
         self.targets = targets
         self.command()
 
