@@ -7,7 +7,8 @@ close, a 20 mm bar in about 32 ms), and brakes from the first cycle it does not;
 ``closing_time`` the carry begins. :class:`FingerClose` gives the fingers' commanded angle.
 
 :class:`Carry` moves the closed hand to its target (the grasp point lifted ``lift_height``
-straight up, or home when there is no lift or no IK solution for it) with the setpoint's
+straight up, or drawn in towards the base where that is out of reach, or home when there is no
+lift or no IK solution for it) with the setpoint's
 jerk-limited joint-space move, and there gives its verdict: held when the object is within
 ``success_distance`` of the grasp point.
 
@@ -49,6 +50,10 @@ def home_pose(arm: ArmModel, home: np.ndarray | None) -> np.ndarray:
             " angles within the arm's limits"
         )
     return pose
+
+
+# m: how far a lift that has no IK solution straight up is drawn in towards the base, tried in turn
+LIFT_DRAW_IN = (0.0, 0.05, 0.1, 0.15, 0.2)
 
 
 class FingerClose:
@@ -118,20 +123,29 @@ class Carry:
         return self._target[1]
 
     def _lifted_pose(self, q: np.ndarray) -> tuple[np.ndarray, str] | None:
-        """Return the joints that lift the grasp point ``lift_height`` straight up, and a label.
+        """Return the joints that lift the grasp point ``lift_height``, and a label.
 
-        None without a lift (carry home), or when that pose has no IK solution (home then).
+        Straight up, or, where that pose has no IK solution (a grasp at the reach's edge), as
+        high and drawn in towards the base's z axis by up to ``LIFT_DRAW_IN`` (m, in steps). None
+        without a lift (carry home), or when none of these has a solution (home then).
         """
         lift = self.config.lift_height
         if lift <= 0.0:
             return None
         T = grasp_point_pose(self.arm, q)
         T[2, 3] += lift
-        try:
-            lifted = ik_nearest(T @ np.linalg.inv(self.arm.hand.grasp_point), q, self.arm).q
-        except KinematicsError:
-            return None
-        return lifted, f"lifted {lift * 1e3:.0f} mm"
+        inward = -T[:2, 3] / max(float(np.linalg.norm(T[:2, 3])), 1e-9)
+        for draw_in in LIFT_DRAW_IN:
+            pose = T.copy()
+            pose[:2, 3] += draw_in * inward
+            try:
+                lifted = ik_nearest(pose @ np.linalg.inv(self.arm.hand.grasp_point), q, self.arm).q
+            except KinematicsError:
+                continue
+            return lifted, f"lifted {lift * 1e3:.0f} mm" + (
+                f", drawn in {draw_in * 1e3:.0f} mm" if draw_in else ""
+            )
+        return None
 
     def step(
         self, now: float, setpoint: JointSetpoint, body_frame: BodyFrame, estimator

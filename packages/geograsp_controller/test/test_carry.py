@@ -6,6 +6,7 @@ import dataclasses
 import math
 
 import numpy as np
+import pytest
 
 from geograsp_controller.body_frame import BodyFrame
 from geograsp_controller.carry import Carry, FingerClose, HandClosing
@@ -14,6 +15,7 @@ from geograsp_controller.grasp_start import grasp_point_pose
 from geograsp_controller.grasp_task import TaskConfig
 from geograsp_controller.setpoint_shaping import JointSetpoint
 from geograsp_core.arm_model import load_arm_model
+from geograsp_core.kinematics import KinematicsError, ik_nearest
 
 ARM = load_arm_model()
 PERIOD = 0.004
@@ -67,6 +69,43 @@ def test_the_carry_lifts_straight_up_and_judges_by_a_sample_taken_there():
         assert ("the object was lost" in verdict.text) != held
     home = Carry(ARM, dataclasses.replace(config, lift_height=0.0), ARM.home)
     assert home.begin(ARM.home) == "home"
+
+
+def test_a_lift_out_of_reach_straight_up_is_drawn_in_towards_the_base():
+    """A lift out of reach straight up is drawn in towards the base.
+
+    Pass: with the grasp point moved out from home, horizontally, to the first place where the
+    pose 80 mm straight up has no IK solution, the carry's target is still 80 mm higher, drawn in
+    towards the base's z axis ("lifted 80 mm, drawn in ..."), not home.
+    """
+    config = TaskConfig(lift_height=0.08)
+    tool = np.linalg.inv(ARM.hand.grasp_point)
+    start = grasp_point_pose(ARM, ARM.home)
+    out = np.append(start[:2, 3] / np.linalg.norm(start[:2, 3]), 0.0)
+    q = None
+    for reach in np.arange(0.0, 0.8, 0.005):
+        T = start.copy()
+        T[:3, 3] += reach * out
+        try:
+            here = ik_nearest(T @ tool, ARM.home if q is None else q, ARM).q
+        except KinematicsError:
+            break
+        up = T.copy()
+        up[2, 3] += config.lift_height
+        try:
+            ik_nearest(up @ tool, here, ARM)
+        except KinematicsError:
+            q = here
+            break
+        q = here
+    else:
+        raise AssertionError("no edge of the reach found")
+    edge = grasp_point_pose(ARM, q)
+    carry = Carry(ARM, config, ARM.home)
+    assert carry.begin(q).startswith("lifted 80 mm, drawn in")
+    target = grasp_point_pose(ARM, carry._target[0])
+    assert target[2, 3] == pytest.approx(edge[2, 3] + config.lift_height, abs=1e-6)
+    assert np.linalg.norm(target[:2, 3]) < np.linalg.norm(edge[:2, 3]) - 0.04
 
 
 def test_the_fingers_close_at_their_speed_or_at_once_and_the_hand_follows_then_brakes():
