@@ -19,11 +19,10 @@ Near a singularity Cartesian tracking slows before it halts (``singularity_slow_
 
 The hand is commanded to close ``close_lead`` s before the predicted contact (0 by default: at the
 contact, the fingers, ramped to closed at ``finger_closing_speed``, touching a ball about 20 ms
-later while the hand moves with it); the
-contact errors are taken on the first cycle at or past the grasp surface: object
-(estimate) against the actual grasp point (forward kinematics of the measured joints, J(q) q' for
-its velocity; for the acceleration, the last commanded grasp-point acceleration before the
-surface). Units: m, rad, s.
+later while the hand moves with it); the contact errors are taken on the first cycle at or past the
+grasp surface: object (estimate) against the actual grasp point (forward kinematics of the measured
+joints, J(q) q' for its velocity; for the acceleration, the last commanded grasp-point acceleration
+before the surface). Units: m, rad, s.
 
 A body that turns (the scenario's ``object.grasp_frame``, seen through its markers) is grasped at
 its grasp frame: the task follows that frame's point (the centre estimate plus the rotation
@@ -642,10 +641,11 @@ class GraspTask:
 
     def _closing(self, now: float, body: BodyState, s: float) -> None:
         """CLOSING_HAND: the hand on the object, then braking (:class:`HandClosing`); carry."""
-        closing = self.closing
+        closing, reason = self.closing, self.reason  # a failed follow only brakes: same state
         closing.following = closing.follows(now) and self._track(
             body.grasp, s, self.hand_turn.desired(body.frame, s, 0.0, 0.0)
         )
+        self.reason = reason
         if not closing.following:
             self.setpoint.brake()
         if closing.closed(now):
