@@ -1,10 +1,11 @@
 """After the contact: the hand closing on the object, then the carry.
 
 :class:`HandClosing` is CLOSING_HAND's clock: the hand stays on the object for
-``closing_follow_time`` after the contact, so that the fingers close around an object that does
-not move in the hand (closing at ``finger_closing_speed``, they reach a ball about 20 ms after the
-close, a 20 mm bar in about 32 ms), and brakes from the first cycle it does not; after
-``closing_time`` the carry begins. :class:`FingerClose` gives the fingers' commanded angle.
+``closing_follow_time`` after the contact (unless the fingers caught it, closing at once ahead of
+it), so that the fingers close around an object that does not move in the hand (closing at
+``finger_closing_speed``, they reach a ball about 20 ms after the close, a 20 mm bar in about 32
+ms), and brakes from the first cycle it does not; after ``closing_time`` the carry begins.
+:class:`FingerClose` gives the fingers' commanded angle.
 
 :class:`Carry` moves the closed hand to its target (the grasp point lifted ``lift_height``
 straight up, or drawn in towards the base where that is out of reach, or home when there is no
@@ -76,6 +77,11 @@ class FingerClose:
     def open(self) -> None:
         """Open the fingers at once."""
         self._since = None
+
+    @property
+    def caught(self) -> bool:
+        """Whether the fingers close at once (a catch), not along a ramp."""
+        return self._since is not None and self._speed == math.inf
 
     def command(self, now: float) -> tuple[float, float]:
         """Return the angle (rad) and speed (rad/s) to command for the period from ``now`` (s)."""

@@ -710,8 +710,8 @@ class GraspTask:
         )
 
     def _close(self, now: float, contact: str, follow: bool = True) -> None:
-        """Go to CLOSING_HAND at ``now``, the ``contact`` said in the transition."""
-        self.closing.begin(now, follow)
+        """Go to CLOSING_HAND at ``now``; ``follow``: unless the fingers caught the object."""
+        self.closing.begin(now, follow and not self.fingers.caught)
         self._go(CLOSING_HAND, f"{contact}; closing the hand", now)
 
     def _switch_to_cubic(self, obj: KinematicState, now: float) -> bool:

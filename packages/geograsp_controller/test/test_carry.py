@@ -111,11 +111,11 @@ def test_a_lift_out_of_reach_straight_up_is_drawn_in_towards_the_base():
 def test_the_fingers_close_at_their_speed_or_at_once_and_the_hand_follows_then_brakes():
     """The fingers close at their speed, or at once, and the hand follows, then brakes.
 
-    Pass: a close at 10 rad/s from t = 1 s commands 0.04 rad for the first 4 ms period, 0.24 rad
-    20 ms later (at 10 rad/s), and the closed angle (at rest) from 120 ms on; a second close while
-    one is under way changes nothing; a catch (infinite speed) commands the closed angle at once;
-    open is 0 at once. The hand follows the object for ``closing_follow_time`` (50 ms) after the
-    contact unless told not to (a bounce), and the carry may begin after ``closing_time``.
+    Pass: a close at 10 rad/s from t = 1 s commands 0.04 rad for the first 4 ms period, 0.24 rad 20
+    ms later (at 10 rad/s), and the closed angle (at rest) from 120 ms on; a second close while one
+    is under way changes nothing; a catch (infinite speed, ``caught``) commands the closed angle at
+    once; open is 0 at once. The hand follows the object for ``closing_follow_time`` (50 ms) after
+    the contact unless told not to (a bounce), and the carry may begin after ``closing_time``.
     """
     close_angle = ARM.hand.finger_close_angle
     fingers = FingerClose(close_angle, PERIOD)
@@ -128,8 +128,9 @@ def test_the_fingers_close_at_their_speed_or_at_once_and_the_hand_follows_then_b
     assert fingers.command(1.0 + close_angle / 10.0) == (close_angle, 0.0)
     fingers.open()
     assert fingers.command(1.2) == (0.0, 0.0)
+    assert not fingers.caught
     fingers.close(2.0, math.inf)
-    assert fingers.command(2.0) == (close_angle, 0.0)
+    assert fingers.command(2.0) == (close_angle, 0.0) and fingers.caught
 
     config = TaskConfig()
     closing = HandClosing(config)
