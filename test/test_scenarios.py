@@ -37,7 +37,8 @@ def test_scenario_is_grasped_through_the_graph_as_in_process(tmp_path, name, sce
     Pass: run.py --stop-at-end exits 0 with result SUCCESS, the task went through DYNAMIC_GRASP,
     CLOSING_HAND and CARRY_HOME to END, the contact position error is under 2 cm; and the
     in-process trial of the same scenario and seed has the same transitions at the same simulated
-    times, with the same reasons, and contact errors equal to 1e-9 (lockstep: the graph differs
+    times, with the same reasons, and contact errors equal to 1e-9, or not measured in both (a
+    bounce's acceleration: NaN in the trial, null in the report; lockstep: the graph differs
     from it only in transport). A body that turns (a box, a bar, a bottle) is also met in
     orientation: the simulator's ground truth at the fingers' first touch has the hand within
     5 mm and 3 deg of its grasp frame and 0.1 rad/s of its angular velocity, the task's contact
@@ -68,9 +69,12 @@ def test_scenario_is_grasped_through_the_graph_as_in_process(tmp_path, name, sce
     assert [tuple(t) for t in data["transitions"]] == [tuple(t) for t in trial.transitions]
     assert data["position_error_m"] == pytest.approx(trial.position_error, rel=1e-9, abs=1e-9)
     assert data["velocity_error_mps"] == pytest.approx(trial.velocity_error, rel=1e-9, abs=1e-9)
-    assert data["acceleration_error_mps2"] == pytest.approx(
-        trial.acceleration_error, rel=1e-9, abs=1e-9
-    )
+    if math.isnan(trial.acceleration_error):  # a bounce taken as the contact: not measured
+        assert data["acceleration_error_mps2"] is None
+    else:
+        assert data["acceleration_error_mps2"] == pytest.approx(
+            trial.acceleration_error, rel=1e-9, abs=1e-9
+        )
     touch = data["touch"]
     assert touch is not None and touch["position_error_mm"] < 5.0
     if scenario.object.grasp_frame is not None:

@@ -56,6 +56,7 @@ from .grasp_start import GraspStart, grasp_point_pose, grasp_point_state, grasp_
 from .object_estimator import ObjectEstimator
 from .orientation import PROFILES, HandTurn, OrientationState
 from .setpoint_shaping import JointSetpoint
+from .start_checks import VELOCITY_MARGIN
 from .task_accounting import ContactReport, InputHealth, OverrunWindow, contact_report
 
 
@@ -186,7 +187,8 @@ class TaskConfig:
     max_overrun_fraction: float = parameter(
         0.5, "Abort when more than this fraction of the window's cycles overran", "", 0.0, 1.0
     )
-    velocity_margin: float = 0.98  # joint velocities are scaled to this fraction of the limits
+    velocity_margin: float = VELOCITY_MARGIN  # fraction of the joint speed limits used
+    acceleration_margin: float = 0.98  # fraction of the joint acceleration limits used
     max_catch_up: float = 0.3  # s the setpoint may lag an IK solution beyond one period's reach
     max_acceleration_sigma: float = 0.75  # m/s^2: above this the quintic falls back to the cubic
     quintic_max_tangential_swing: float = parameter(  # GeometricController max_tangential_swing

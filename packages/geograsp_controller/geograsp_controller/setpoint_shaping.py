@@ -34,7 +34,8 @@ JOINT_MOVE_JERK_TIME = 0.05  # s: a joint-space move ramps its acceleration to t
 
 
 class ShapingConfig(Protocol):
-    velocity_margin: float  # fraction of the joint velocity and acceleration limits used
+    velocity_margin: float  # fraction of the joint speed limits used
+    acceleration_margin: float  # fraction of the joint acceleration limits used
     max_catch_up: float  # s the setpoint may lag an IK solution beyond one period's reach
     singularity_slow_sigma: float  # below it the speed limits shrink ...
     singularity_stop_sigma: float  # ... to 0 here, where tracking halts
@@ -197,7 +198,7 @@ class JointSetpoint:
         v_limit = self.arm.max_velocity * self.config.velocity_margin * speed
         room = np.where(heading > 0, self.arm.upper - self.q, self.q - self.arm.lower)
         room = np.maximum(room, 0.0)
-        a_dt = 0.9 * self.arm.max_acceleration * self.config.velocity_margin * self.dt
+        a_dt = 0.9 * self.arm.max_acceleration * self.config.acceleration_margin * self.dt
         stoppable = np.sqrt(a_dt * a_dt + 2.0 * a_dt / self.dt * room) - a_dt
         return np.maximum(np.minimum(v_limit, stoppable), 1e-9)
 
@@ -287,6 +288,6 @@ class JointSetpoint:
         # limit while the position follows the IK solution made the servo's P and D terms fight: on
         # the fast sinusoid joint 4 lagged its setpoint by up to 0.14 rad with the two pointing
         # opposite ways.
-        a_max = self.arm.max_acceleration * self.config.velocity_margin
+        a_max = self.arm.max_acceleration * self.config.acceleration_margin
         self.q, self.qd, self.qdd = result.q, qd, np.clip(qdd, -a_max, a_max)
         return True

@@ -26,6 +26,11 @@ import numpy as np
 from geograsp_core.arm_model import ArmModel
 from geograsp_core.kinematics import KinematicsError, ik_nearest
 
+# fraction of the joints' speed (and acceleration) limits that the setpoints use: the simulated
+# servo (sarcos_sim.servo_kernels) holds a joint within 95 % of its limit, and the other joints'
+# motion carries a joint at most a few per cent past the speed it is commanded
+VELOCITY_MARGIN = 0.94
+
 PoseAhead = Callable[[float], np.ndarray]  # tau (s ahead) -> the grasp point's pose (4x4, base)
 
 
@@ -39,7 +44,7 @@ class PathLimits:
     """
 
     reach_margin: float = 0.02
-    velocity_margin: float = 0.98
+    velocity_margin: float = VELOCITY_MARGIN
     speed_fraction: float = 1.0
     joint_limit_margin: float = 0.0
 

@@ -135,7 +135,7 @@ def test_a_joint_heading_for_its_limit_slows_so_that_a_brake_stops_inside_it():
     setpoint.q[0] -= 0.1
     T = fk(q_target, model=ARM) @ ARM.hand.grasp_point
     towards_limit = np.cross([0.0, 0.0, 2.0], T[:3, 3])  # m/s: the base joint turning at 2 rad/s
-    a_max = ARM.max_acceleration[0] * setpoint.config.velocity_margin
+    a_max = ARM.max_acceleration[0] * setpoint.config.acceleration_margin
     moved = 0
     for _ in range(150):
         before = setpoint.q[0]

@@ -286,7 +286,7 @@ class SarcosCell:
             # (gravity stays the model's above); no acceleration past a joint's speed limit
             g, limit = self.gains, self.arm.max_velocity
             ff = self._qdd_ff
-            servo.feedforward_acceleration(q, q_des, qd_des, qdd_des, g.kp, g.kd, limit, ff)
+            servo.feedforward_acceleration(q, qd, q_des, qd_des, qdd_des, g.kp, g.kd, limit, ff)
             dynamic, rest = self.inverse_dynamics.feed_forward(q, qd_des, ff)
         tau = np.empty(N_JOINTS)
         servo.torques(

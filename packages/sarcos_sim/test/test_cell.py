@@ -11,7 +11,8 @@ from geograsp_core.arm_model import load_arm_model
 from geograsp_core.object_motion import DropMotion, Polynomial2Motion, Turning, TurningMotion
 from geograsp_core.rotations import angle_between, exp
 from geograsp_core.scenario import ObjectSpec
-from sarcos_sim.cell import SarcosCell
+from sarcos_sim import servo_kernels as servo
+from sarcos_sim.cell import SarcosCell, ServoGains
 from sarcos_sim.command_guard import CommandGuard, CommandRejected, JointSetpoint
 
 ARM = load_arm_model()
@@ -272,12 +273,13 @@ def test_the_fingers_close_at_most_at_their_rated_speed(cell):
 def test_a_joint_catching_up_near_its_speed_limit_stays_within_it():
     """A joint catching up near its speed limit stays within it.
 
-    Pass: each joint in turn, with a setpoint that runs it at 98 % of its speed limit
-    (accelerating to it in 0.1 s, the acceleration fed forward) from 0.1 rad ahead of the arm:
-    the servo catches the lag up without its measured speed passing the limit by more than 1 %
-    (a plain PD asked kp / kd times the lag on top of the setpoint's speed, and the
-    feed-forward pushed on: 1.03-1.26 times the limit). With 2 % of headroom above the setpoint's
-    speed the lag is caught up slowly: a speed limit costs tracking, not safety.
+    Pass: each joint in turn, with a setpoint that runs it at 94 % of its speed limit (the
+    controller's velocity margin; accelerating to it in 0.1 s, the acceleration fed forward)
+    from 0.1 rad ahead of the arm: the servo catches the lag up without its measured speed
+    reaching the limit (a plain PD asked kp / kd times the lag on top of the setpoint's speed,
+    and the feed-forward pushed on: 1.03-1.26 times the limit; a velocity loop held at the limit
+    itself still reached 1.007). The lag is caught up at the servo's guard speed, 95 % of the
+    limit: a speed limit costs tracking, not safety.
     """
     limit = ARM.max_velocity
     for j in range(7):
@@ -289,9 +291,9 @@ def test_a_joint_catching_up_near_its_speed_limit_stays_within_it():
             peak = 0.0
             for k in range(300):
                 t = k * 1e-3
-                travel = 0.98 * limit * (0.5 * t * t / 0.1 if t < 0.1 else t - 0.05)
-                speed = 0.98 * limit * min(t / 0.1, 1.0)
-                acceleration = 0.98 * limit / 0.1 if t < 0.1 else np.zeros(7)
+                travel = 0.94 * limit * (0.5 * t * t / 0.1 if t < 0.1 else t - 0.05)
+                speed = 0.94 * limit * min(t / 0.1, 1.0)
+                acceleration = 0.94 * limit / 0.1 if t < 0.1 else np.zeros(7)
                 cell.set_setpoint(
                     JointSetpoint(
                         start + direction * travel, direction * speed, direction * acceleration
@@ -299,6 +301,38 @@ def test_a_joint_catching_up_near_its_speed_limit_stays_within_it():
                 )
                 cell.step()
                 peak = max(peak, abs(cell.arm_state().velocity[j]) / limit[j])
-            assert peak <= 1.01, (j, peak)
+            assert peak < 1.0, (j, peak)
         finally:
             cell.close()
+
+
+def test_a_joint_carried_past_its_guard_speed_is_braked_and_past_its_limit_only_brakes():
+    """A joint carried past its guard speed is braked, and past its limit it only brakes.
+
+    Pass: on the servo's torque law, with a setpoint that runs every joint at 94 % of its limit,
+    a joint that the others' motion carries faster loses torque at least twice as steeply per
+    rad/s between 97 and 99 % of its limit (past the 95 % guard) as between 94 and 95 % (the
+    velocity loop alone); at 101 % its torque is below gravity's, on the side that slows it,
+    and in proportion to the excess: well inside the torque limit (a brake at the torque limit
+    jolted the other joints by up to 0.1 of their limits in 1 ms). Both directions of motion.
+    """
+    limit, gains = ARM.max_velocity, ServoGains()
+    gravity = np.full(7, 1.0)
+    zeros = np.zeros(7)
+    for sign in (1.0, -1.0):
+        qd_des = sign * 0.94 * limit
+
+        def torque(ratio):
+            out = np.empty(7)
+            qd = sign * ratio * limit
+            servo.torques(
+                *(zeros, qd, zeros, qd_des, gravity, gains.kp, gains.kd, zeros, zeros, zeros),
+                *(False, limit, ARM.max_effort, out),
+            )
+            return out
+
+        loop_slope = sign * (torque(0.94) - torque(0.95)) / (0.01 * limit)
+        guard_slope = sign * (torque(0.97) - torque(0.99)) / (0.02 * limit)
+        assert np.all(guard_slope >= 2.0 * loop_slope) and np.all(loop_slope > 0.0)
+        beyond = sign * (torque(1.01) - gravity)
+        assert np.all(beyond < 0.0) and np.all(np.abs(beyond) < 0.5 * ARM.max_effort)
