@@ -79,9 +79,14 @@ class FingerClose:
         self._since = None
 
     @property
+    def closing(self) -> bool:
+        """Whether a close has been commanded (and not opened again since)."""
+        return self._since is not None
+
+    @property
     def caught(self) -> bool:
         """Whether the fingers close at once (a catch), not along a ramp."""
-        return self._since is not None and self._speed == math.inf
+        return self.closing and self._speed == math.inf
 
     def command(self, now: float) -> tuple[float, float]:
         """Return the angle (rad) and speed (rad/s) to command for the period from ``now`` (s)."""

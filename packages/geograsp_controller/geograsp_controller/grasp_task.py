@@ -366,9 +366,7 @@ class GraspTask:
         self.setpoint = JointSetpoint(self.arm, self.config, self.period)  # q, q', q'' commanded
         self.grasp = ActiveGrasp(self.surface)  # the grasp under way: its controller, its surface
         self.contact: ContactReport | None = None
-        self.hand_closed = False
         self.fingers = FingerClose(self.arm.hand.finger_close_angle, self.period)
-        self._close_sent = False
         self.closing = HandClosing(self.config)  # the fingers' close after the contact
         self._overruns = OverrunWindow(self.config.overrun_window, self.period)
         self._desired = np.eye(4)
@@ -478,7 +476,7 @@ class GraspTask:
             estimator,
             tracker_lost,
             holding=self.state in (CLOSING_HAND, CARRY_HOME),
-            approaching=self.state == DYNAMIC_GRASP and not self._close_sent,
+            approaching=self.state == DYNAMIC_GRASP and not self.fingers.closing,
         )
         close: bool | None = None
         if self.state in (END, OVERRUN_ABORT, IK_FAILURE, ESTOP):
@@ -601,7 +599,7 @@ class GraspTask:
         """
         if not fresh:
             self._go(TARGET_LOST, lost_reason, now)
-            if self.state == TARGET_LOST and self.hand_closed:
+            if self.state == TARGET_LOST and self.fingers.closing:
                 self.result = FAILED
             return None
         body = self.body_frame.at(now, estimator, smooth_velocity=True)
@@ -611,7 +609,7 @@ class GraspTask:
         if self.state == CLOSING_HAND:
             self._closing(now, body, min(s, 0.0))
             return None
-        if self._close_sent and sd > 0 and self.state == DYNAMIC_GRASP:
+        if self.fingers.closing and sd > 0 and self.state == DYNAMIC_GRASP:
             self._bounced(now, q, qd, body, s)
             return None
         if s > 0:
@@ -633,8 +631,7 @@ class GraspTask:
         t_c = time_to_contact(s, sd, sdd) if s > 0 else 0.0
         catch = self.setpoint.near_speed_limit()  # the hand will not match the object in time
         lead = self.config.catch_close_lead if catch else self.config.close_lead
-        if not self._close_sent and (s <= 0 or (t_c is not None and t_c <= lead)):
-            self._close_sent = self.hand_closed = True
+        if not self.fingers.closing and (s <= 0 or (t_c is not None and t_c <= lead)):
             self.fingers.close(now, math.inf if catch else self.config.finger_closing_speed)
             close = True
         if self.state == DYNAMIC_GRASP and s <= 0:
@@ -677,8 +674,7 @@ class GraspTask:
             self._go(IK_FAILURE, self.reason, now)
             self.result = FAILED
             return None
-        reopen = self._close_sent
-        self._close_sent = self.hand_closed = False
+        reopen = self.fingers.closing
         self.fingers.open()
         self.grasp.stop_approach()
         self._go(

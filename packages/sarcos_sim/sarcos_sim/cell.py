@@ -283,7 +283,7 @@ class SarcosCell:
         if moving:
             # dynamic feed-forward M(q) qdd_des + C(q, qd_des) qd_des from PyBullet's
             # articulated-body model: its inverse dynamics along the setpoint less the same at rest
-            # (gravity stays the model's above); no acceleration past a joint's speed limit
+            # (gravity stays the model's above); no acceleration past a joint's guard speed
             g, limit = self.gains, self.arm.max_velocity
             ff = self._qdd_ff
             servo.feedforward_acceleration(q, qd, q_des, qd_des, qdd_des, g.kp, g.kd, limit, ff)
