@@ -5,10 +5,11 @@
              [--domain-id N] [--only NODE,...] [--real-time-factor F]
 
 Runs with the system python3: sets up ``.venv`` when needed (tools/setup_env.py) and re-executes
-itself inside it. Every node is its own process, its output prefixed with its name. The runner
-waits until the graph is connected, runs for the duration, then stops every node with SIGINT
-(SIGTERM, then SIGKILL, if a node does not stop). Ctrl-C and SIGTERM stop the run the same way. A
-node that dies stops the run: the runner names it and exits 2.
+itself inside it. The nodes run composed in two processes (the cell; the controller with the
+recorder), or one process per node with --no-compose; each node's output is prefixed with its
+name. The runner waits until the graph is connected, runs for the duration, then stops every node
+with SIGINT (SIGTERM, then SIGKILL, if a node does not stop). Ctrl-C and SIGTERM stop the run the
+same way. A node that dies stops the run: the runner names it and exits 2.
 
 Exit status: 0 the grasp succeeded (or, when --only leaves the controller out, the run completed;
 or the run was stopped by Ctrl-C/SIGTERM and every node stopped cleanly), 1 the run finished but

@@ -161,6 +161,32 @@ class NodeProcess:
         return code
 
 
+def stop_in_waves(
+    procs: list[NodeProcess],
+    first: Callable[[NodeProcess], bool],
+    last: Callable[[NodeProcess], bool],
+    stop: Callable[[NodeProcess], None],
+) -> None:
+    """Stop ``procs`` in three waves, each wave's processes together (one thread each).
+
+    The processes for which ``first`` holds, then the others, then those for which ``last`` holds
+    (and not ``first``). ``stop(proc)`` stops one process (:meth:`NodeProcess.stop`). A node takes
+    0.5-1 s to stop (its reliable writers wait for their acknowledgements): together, a graph
+    stops in about the time of its slowest node instead of the sum.
+    """
+    lead = [p for p in procs if first(p)]
+    tail = [p for p in procs if last(p) and p not in lead]
+    middle = [p for p in procs if p not in lead and p not in tail]
+    for wave in (lead, middle, tail):
+        threads = [
+            threading.Thread(target=stop, args=(proc,), name=f"stop-{proc.name}") for proc in wave
+        ]
+        for thread in threads:
+            thread.start()
+        for thread in threads:
+            thread.join()
+
+
 def node_environment(domain_id: int) -> dict[str, str]:
     env = dict(os.environ)
     env["ROS_DOMAIN_ID"] = str(domain_id)

@@ -20,6 +20,7 @@ from .launch import (
     NodeProcess,
     start_container,
     start_node,
+    stop_in_waves,
 )
 from .run_options import remap_arguments
 
@@ -190,10 +191,6 @@ class Runner:
         codes: dict[str, int] = {}
         order = list(reversed(self.procs))
         stalled = (self.stalled or "").rsplit("/", 1)[-1]
-        # the simulator's process first, with a stalled one's (it records nothing any more)
-        first = [p for p in order if {"sarcos_sim", stalled} & set(p.node_names)]
-        last = [p for p in order if "recorder" in p.node_names and p not in first]
-        waves = [first, [p for p in order if p not in first and p not in last], last]
 
         def stop(proc: NodeProcess) -> None:
             frozen = bool(stalled) and stalled in proc.node_names
@@ -201,13 +198,11 @@ class Runner:
             for name in proc.node_names:
                 codes[name] = code
 
-        for wave in waves:
-            threads = [
-                threading.Thread(target=stop, args=(proc,), name=f"stop-{proc.name}")
-                for proc in wave
-            ]
-            for thread in threads:
-                thread.start()
-            for thread in threads:
-                thread.join()
+        # the simulator's process first, with a stalled one's (it records nothing any more)
+        stop_in_waves(
+            order,
+            first=lambda p: bool({"sarcos_sim", stalled} & set(p.node_names)),
+            last=lambda p: "recorder" in p.node_names,
+            stop=stop,
+        )
         return {name: codes[name] for proc in order for name in proc.node_names}

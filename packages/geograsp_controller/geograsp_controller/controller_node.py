@@ -44,11 +44,12 @@ from geograsp_core import ik_kernels, kinematics_kernels
 from geograsp_ros import topics
 from geograsp_ros.lockstep_node import register_participant
 from geograsp_ros.node_runtime import (
-    load_kernels,
     LoopNode,
     PolledInputs,
     TrafficStats,
     WorkLoop,
+    end_process,
+    load_kernels,
     run_node,
     timed,
 )
@@ -635,4 +636,4 @@ def main(args=None) -> int:
 
 
 if __name__ == "__main__":
-    raise SystemExit(main())
+    end_process(main())

@@ -27,7 +27,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from rosgraph_msgs.msg import Clock
 
 from geograsp_ros import topics
-from geograsp_ros.node_runtime import run_node
+from geograsp_ros.node_runtime import end_process, run_node
 from geograsp_ros.parameters import ParameterError, ParamSpec, declare_parameters
 from geograsp_ros.qos import CLOCK
 
@@ -200,4 +200,4 @@ def main(args=None) -> int:
 
 
 if __name__ == "__main__":
-    raise SystemExit(main())
+    end_process(main())

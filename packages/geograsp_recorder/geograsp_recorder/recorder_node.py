@@ -44,7 +44,14 @@ from std_msgs.msg import Header
 from geograsp_core.config_paths import arm_config_path
 from geograsp_ros import topics
 from geograsp_ros.lockstep_node import header_stamp_ns, register_participant
-from geograsp_ros.node_runtime import LoopNode, PolledInputs, RateLoop, TrafficStats, run_node
+from geograsp_ros.node_runtime import (
+    LoopNode,
+    PolledInputs,
+    RateLoop,
+    TrafficStats,
+    end_process,
+    run_node,
+)
 from geograsp_ros.parameters import ParameterError, ParamSpec, declare_parameters
 from geograsp_ros.qos import LATCHED, STREAM
 from geograsp_ros.stamps import from_ns
@@ -419,4 +426,4 @@ def main(args=None) -> int:
 
 
 if __name__ == "__main__":
-    raise SystemExit(main())
+    end_process(main())

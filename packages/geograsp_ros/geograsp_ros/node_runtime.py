@@ -11,8 +11,10 @@ At shutdown each node prints one line ``GEOGRASP_STATS {json}`` on stdout:
 from __future__ import annotations
 
 import abc
+import atexit
 import contextlib
 import ctypes
+import faulthandler
 import functools
 import json
 import os
@@ -22,7 +24,7 @@ import threading
 import time
 from collections import Counter
 from pathlib import Path
-from typing import Callable
+from typing import Callable, NoReturn
 
 import rclpy
 from rclpy.executors import ExternalShutdownException
@@ -38,6 +40,7 @@ PARENT_PID_ENV = (  # set by the launcher: the node exits when that process dies
 )
 _PR_SET_PDEATHSIG = 1
 PARENT_EXIT_GRACE = 1.5  # s a node orphaned by its runner has to stop cleanly before it is ended
+SIGNAL_CHECK_PERIOD = 0.05  # s: the executor's longest wait, so the longest a SIGINT waits
 PROFILE_ENV = (  # set: each node's work loop is profiled (cProfile) into this folder
     "GEOGRASP_PROFILE_DIR"
 )
@@ -223,16 +226,18 @@ def run_nodes(makers: list[Callable[[], Node]], args=None) -> int:
 
     rclpy's own signal handlers are not installed: they shut the context down while a node's loop
     thread may still publish. Instead SIGINT and SIGTERM raise KeyboardInterrupt in the spinning
-    thread (within one timer period), the nodes stop their loops, then rclpy shuts down. A node
+    thread (within :data:`SIGNAL_CHECK_PERIOD`), the nodes stop their loops, then rclpy shuts
+    down. A node
     that finishes its work (:class:`NodeFinished`, the simulator at the end of its duration) ends
     the process with exit code 0. Start-up errors (bad parameters or config) are reported in one
     line and give exit code 2. At the end the nodes stop and are destroyed one by one in reverse
     order (a recorder built first records what the others said on their way out), and each prints
-    its stats. A
-    process started by a geograsp launcher exits when the launcher dies (:func:`die_with_parent`).
+    its stats. A process started by a geograsp launcher exits when the launcher dies
+    (:func:`die_with_parent`).
     """
     from rclpy.executors import SingleThreadedExecutor
 
+    faulthandler.enable()  # a crash in native code prints every thread's Python stack
     die_with_parent()
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     signal.signal(signal.SIGINT, _raise_keyboard_interrupt)
@@ -243,14 +248,14 @@ def run_nodes(makers: list[Callable[[], Node]], args=None) -> int:
         for make in makers:
             nodes.append(make())
         name = "_".join(node.get_name() for node in nodes)
+        executor = SingleThreadedExecutor()
+        for node in nodes:
+            executor.add_node(node)
         with profiled(f"{name}_executor"):
-            if len(nodes) == 1:
-                rclpy.spin(nodes[0])
-            else:
-                executor = SingleThreadedExecutor()
-                for node in nodes:
-                    executor.add_node(node)
-                executor.spin()
+            # bounded waits: the main thread runs Python (so a signal's handler) at least every
+            # SIGNAL_CHECK_PERIOD; an unbounded one slept until the next timer, up to seconds
+            while executor.context.ok():
+                executor.spin_once(timeout_sec=SIGNAL_CHECK_PERIOD)
     except (KeyboardInterrupt, ExternalShutdownException, NodeFinished):
         pass
     except GeograspError as exc:  # bad parameters, configuration or scenario: its message names it
@@ -268,6 +273,21 @@ def run_nodes(makers: list[Callable[[], Node]], args=None) -> int:
                 stats.print_report()
         rclpy.try_shutdown()
     return code
+
+
+def end_process(code: int) -> NoReturn:
+    """End a node's process with exit code ``code`` once :func:`run_nodes` has returned.
+
+    The exit handlers run (temporary folders are removed) and the output is flushed, but the
+    interpreter is not torn down: collecting a node's heap (numba, SciPy, PyBullet) took 0.6-0.8 s
+    per process, which every stop of a graph waited for. Use it as ``end_process(main())``
+    under ``if __name__ == "__main__"``, never in a process that goes on.
+    """
+    atexit._run_exitfuncs()
+    for stream in (sys.stdout, sys.stderr):
+        with contextlib.suppress(Exception):
+            stream.flush()
+    os._exit(code)
 
 
 def load_kernels(*modules) -> None:

@@ -27,7 +27,7 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import QoSProfile
 
-from geograsp_bringup.launch import NodeProcess, spec_of, start_node, wait_for
+from geograsp_bringup.launch import NodeProcess, spec_of, start_node, stop_in_waves, wait_for
 from geograsp_ros import topics
 from geograsp_ros.lockstep_node import register_participant
 from geograsp_ros.qos import STREAM
@@ -165,8 +165,23 @@ class NodeGraph:
         return proc
 
     def stop(self) -> dict[str, int]:
-        """Stop every node (SIGINT first); returns {node: exit code}."""
-        return {proc.name: proc.stop() for proc in reversed(self.procs)}
+        """Stop every node (SIGINT first); returns {node: exit code}.
+
+        As run.py does: the simulator first, then the other nodes together, a recorder last.
+        """
+        codes: dict[str, int] = {}
+
+        def stop(proc: NodeProcess) -> None:
+            codes[proc.name] = proc.stop()
+
+        order = list(reversed(self.procs))
+        stop_in_waves(
+            order,
+            first=lambda p: "sarcos_sim" in p.node_names,
+            last=lambda p: "recorder" in p.node_names,
+            stop=stop,
+        )
+        return {proc.name: codes[proc.name] for proc in order}
 
     def alive(self) -> list[str]:
         return [p.name for p in self.procs if p.poll() is None]

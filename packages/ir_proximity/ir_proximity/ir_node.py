@@ -25,9 +25,10 @@ from geograsp_core.sim_clock import StepClock, StepClockError
 from geograsp_core import kinematics_kernels
 from geograsp_ros import scene, topics
 from geograsp_ros.node_runtime import (
-    load_kernels,
     PolledInputs,
     TrafficStats,
+    end_process,
+    load_kernels,
     run_node,
     timed,
 )
@@ -200,4 +201,4 @@ def main(args=None) -> int:
 
 
 if __name__ == "__main__":
-    raise SystemExit(main())
+    end_process(main())

@@ -29,10 +29,11 @@ from geograsp_core.trajectory_csv import TrajectoryFileError, read_trajectory_cs
 from geograsp_core import kinematics_kernels, rigid_body_kernels
 from geograsp_ros import scene, topics
 from geograsp_ros.node_runtime import (
-    load_kernels,
     PolledInputs,
     RateLoop,
     TrafficStats,
+    end_process,
+    load_kernels,
     run_node,
     timed,
 )
@@ -331,4 +332,4 @@ def main(args=None) -> int:
 
 
 if __name__ == "__main__":
-    raise SystemExit(main())
+    end_process(main())

@@ -149,15 +149,16 @@ class SarcosCell:
         # memory addresses (which differ from process to process): the same call sequence gives the
         # same contacts
         p.setPhysicsEngineParameter(numSolverIterations=50, deterministicOverlappingPairs=1)
-        self._urdf_dir = tempfile.TemporaryDirectory(prefix="sarcos_urdf_")
-        urdf = write_urdf(Path(self._urdf_dir.name) / "sarcos.urdf", arm)
-        self.robot = p.loadURDF(
-            str(urdf),
-            useFixedBase=True,
-            flags=pybullet.URDF_USE_INERTIA_FROM_FILE
-            | pybullet.URDF_USE_SELF_COLLISION_EXCLUDE_PARENT,
-        )
-        self.urdf = urdf.read_text()  # the description loaded: what /robot_description carries
+        # the file lives only while PyBullet reads it: a simulator that is killed leaves nothing
+        with tempfile.TemporaryDirectory(prefix="sarcos_urdf_") as folder:
+            urdf = write_urdf(Path(folder) / "sarcos.urdf", arm)
+            self.robot = p.loadURDF(
+                str(urdf),
+                useFixedBase=True,
+                flags=pybullet.URDF_USE_INERTIA_FROM_FILE
+                | pybullet.URDF_USE_SELF_COLLISION_EXCLUDE_PARENT,
+            )
+            self.urdf = urdf.read_text()  # the description loaded: what /robot_description carries
         self.base_link = p.getBodyInfo(self.robot)[0].decode()
         self.joint_index = {}
         self.link_index = {}
@@ -459,4 +460,3 @@ class SarcosCell:
         if self.client is not None and pybullet.isConnected(self.client):
             pybullet.disconnect(self.client)
         self.client = None
-        self._urdf_dir.cleanup()

@@ -47,13 +47,14 @@ from geograsp_core.sim_clock import SimPace, StepClock, StepClockError
 from geograsp_core import kinematics_kernels
 from geograsp_ros import topics
 from geograsp_ros.node_runtime import (
-    load_kernels,
     LoopNode,
     NodeFinished,
     PolledInputs,
     RateLoop,
     TrafficStats,
     WorkLoop,
+    end_process,
+    load_kernels,
     run_node,
     timed,
 )
@@ -729,4 +730,4 @@ def main(args=None) -> int:
 
 
 if __name__ == "__main__":
-    raise SystemExit(main())
+    end_process(main())
