@@ -285,6 +285,24 @@ def test_missing_scenario_fails_before_any_node_starts(tmp_path):
     assert "box_conveyor" in result.output and "planar_walk" in result.output
 
 
+def test_a_graph_that_does_not_connect_in_the_connect_timeout_stops_the_run_with_exit_2():
+    """A graph that does not connect in the connect timeout stops the run with exit 2.
+
+    Pass: the controller alone, with no simulator on its domain and ``--connect-timeout 2``: run.py
+    exits 2 within 60 s, saying what it waited 2 s for (the graph, or the simulator); the
+    controller is stopped, not named as a node that died.
+    """
+    result = run_runner(
+        ["--only", "geograsp_controller", "--no-record", "--connect-timeout", "2"], timeout=60
+    )
+    assert result.returncode == 2, result.output[-2000:]
+    assert (
+        "did not connect within 2 s (--connect-timeout)" in result.output
+        or "no /sim/status within 2 s" in result.output
+    ), result.output[-2000:]
+    assert "exited with code" not in result.output, result.output[-2000:]
+
+
 def test_a_shipped_scenario_is_taken_by_its_name(tmp_path, monkeypatch):
     """A shipped scenario is taken by its name.
 

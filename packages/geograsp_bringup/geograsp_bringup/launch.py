@@ -310,12 +310,28 @@ class RunResult:
     wall_time: float
 
 
+# s a test's run.py may take to connect its graph: a test judges what the graph does, not how fast
+# a machine loaded by other tests starts its processes (pytest's timeout, 300 s, still bounds it)
+HARNESS_CONNECT_TIMEOUT = 240.0
+
+
+def harness_runner_arguments(args: list[str]) -> list[str]:
+    """Return ``args`` for a test's run.py, with ``--connect-timeout`` unless they give one."""
+    if any(a == "--connect-timeout" or a.startswith("--connect-timeout=") for a in args):
+        return list(args)
+    return [*args, "--connect-timeout", f"{HARNESS_CONNECT_TIMEOUT:g}"]
+
+
 def run_runner(args: list[str], timeout: float = 180.0, root: Path | None = None) -> RunResult:
-    """Run ``run.py ARGS`` with this interpreter; returns its exit code and combined output."""
+    """Run ``run.py ARGS`` with this interpreter; returns its exit code and combined output.
+
+    The run gets :data:`HARNESS_CONNECT_TIMEOUT` to connect unless ``args`` give a
+    ``--connect-timeout``.
+    """
     root = root or repo_root()
     start = time.monotonic()
     proc = subprocess.run(
-        [sys.executable, str(root / "run.py"), *args],
+        [sys.executable, str(root / "run.py"), *harness_runner_arguments(args)],
         stdout=subprocess.PIPE,
         stderr=subprocess.STDOUT,
         text=True,

@@ -19,6 +19,7 @@ DEFAULT_SCENARIO = "config/scenarios/parabola.yaml"
 STALL_TIMEOUT = (
     5.0  # s of wall time the simulator may wait for one participant before the run stops
 )
+CONNECT_TIMEOUT = 60.0  # s of wall time for the graph to connect, and for a remote simulator
 
 
 def namespace_argument(text: str) -> str:
@@ -166,6 +167,17 @@ def _add_clock_options(group) -> None:
         help=(
             "with --real-time: simulated s per wall s (default: the scenario's); in lockstep: the "
             "most simulated s per wall s (default: as fast as the graph goes)"
+        ),
+    )
+    group.add_argument(
+        "--connect-timeout",
+        type=float,
+        default=CONNECT_TIMEOUT,
+        metavar="S",
+        help=(
+            "stop the run (exit 2) when the graph has not connected this long after the start, "
+            "or a simulator on another host has not been heard from (default "
+            f"{CONNECT_TIMEOUT:g} s of wall time)"
         ),
     )
     group.add_argument(
@@ -324,6 +336,7 @@ def checked_options(parser: argparse.ArgumentParser, args: argparse.Namespace) -
         (args.duration, "--duration"),
         (args.real_time_factor, "--real-time-factor"),
         (args.stall_timeout, "--stall-timeout"),
+        (args.connect_timeout, "--connect-timeout"),
     ):
         if value is not None and not (math.isfinite(value) and value > 0):
             parser.error(f"{name} must be a positive number, got {value}")

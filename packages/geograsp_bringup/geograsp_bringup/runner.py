@@ -31,7 +31,6 @@ from .run_options import build_parser, checked_options, resolve_scenario
 from .run_report import build_report, final_result, summary_line
 from .supervisor import RunError, Runner
 
-CONNECT_TIMEOUT = 60.0  # s of wall time for the graph to connect, and for a remote simulator
 PROGRESS_AFTER = 3.0  # s of wall time before the first progress line, then every PROGRESS_EVERY
 PROGRESS_EVERY = 2.0
 # real time: warn once when the run goes slower than this fraction of the requested pace, measured
@@ -202,7 +201,7 @@ def _connect_and_follow(
 
     ``start_pub``: the runner's ``/sim/start`` publisher; ``duration``: simulated s; ``rtf``: the
     real-time factor, or None. RunError when the graph does not connect within
-    ``CONNECT_TIMEOUT``; KeyboardInterrupt when a stop came before it did.
+    ``--connect-timeout``; KeyboardInterrupt when a stop came before it did.
     """
     from std_msgs.msg import Empty
 
@@ -210,10 +209,11 @@ def _connect_and_follow(
         runner.check_alive()
         return runner.stop_requested.is_set() or not unconnected(monitor_node, watch, nodes)
 
-    if not wait_for(connected, CONNECT_TIMEOUT):
+    timeout = runner.args.connect_timeout
+    if not wait_for(connected, timeout):
         missing = unconnected(monitor_node, watch, nodes)
         raise RunError(
-            f"the graph did not connect within {CONNECT_TIMEOUT:.0f} s; missing:"
+            f"the graph did not connect within {timeout:g} s (--connect-timeout); missing:"
             f" {', '.join(missing)}"
         )
     if runner.stop_requested.is_set():
@@ -344,15 +344,15 @@ def _remote_simulator_done(
     """Follow a simulator this run did not start (``--only`` without sarcos_sim, another host).
 
     True once it has been seen and has gone (it exits at its duration); it is waited for up to
-    ``CONNECT_TIMEOUT`` before its first /sim/status, and a remote simulator waiting on one of
+    ``--connect-timeout`` before its first /sim/status, and a remote simulator waiting on one of
     this run's nodes longer than the stall timeout stops the run as a local one does.
     """
     status, status_at = watch.status()
     if status is None:
-        if now - since > CONNECT_TIMEOUT:
+        if now - since > runner.args.connect_timeout:
             raise RunError(
-                f"no simulator: no /sim/status within {CONNECT_TIMEOUT:.0f} s (start sarcos_sim"
-                " on its host, on the same --domain-id, naming this host with --peers)"
+                f"no simulator: no /sim/status within {runner.args.connect_timeout:g} s (start"
+                " sarcos_sim on its host, on the same --domain-id, naming this host with --peers)"
             )
         if not runner.remote_wait_said:
             runner.remote_wait_said = True

@@ -22,15 +22,16 @@ import sys
 import time
 from typing import Callable
 
-from geograsp_bringup.launch import repo_root
+from geograsp_bringup.launch import repo_root, harness_runner_arguments
 
 
 class RunPy:
     """One ``run.py`` process with its combined output read line by line."""
 
     def __init__(self, args: list[str]) -> None:
+        """Start ``run.py ARGS``, with the harness's ``--connect-timeout`` unless ARGS have one."""
         self.proc = subprocess.Popen(
-            [sys.executable, str(repo_root() / "run.py"), *args],
+            [sys.executable, str(repo_root() / "run.py"), *harness_runner_arguments(args)],
             stdout=subprocess.PIPE,
             stderr=subprocess.STDOUT,
             text=True,
@@ -56,8 +57,18 @@ class RunPy:
         return read
 
     def read_until_connected(self, timeout: float = 90.0) -> list[str]:
-        """Read up to and including "graph connected" (or the end)."""
-        return self.read_until(lambda line: "graph connected" in line, timeout)
+        """Read up to and including "graph connected".
+
+        Raises AssertionError with run.py's output so far when the run ends or ``timeout`` passes
+        first: a test that acts on a connected graph then fails saying why it never was.
+        """
+        read = self.read_until(lambda line: "graph connected" in line, timeout)
+        if not self.connected:
+            raise AssertionError(
+                f"run.py's graph did not connect within {timeout} s:\n"
+                + "".join(self.lines)[-4000:]
+            )
+        return read
 
     @property
     def connected(self) -> bool:
