@@ -227,13 +227,12 @@ def run_nodes(makers: list[Callable[[], Node]], args=None) -> int:
     rclpy's own signal handlers are not installed: they shut the context down while a node's loop
     thread may still publish. Instead SIGINT and SIGTERM raise KeyboardInterrupt in the spinning
     thread (within :data:`SIGNAL_CHECK_PERIOD`), the nodes stop their loops, then rclpy shuts
-    down. A node
-    that finishes its work (:class:`NodeFinished`, the simulator at the end of its duration) ends
-    the process with exit code 0. Start-up errors (bad parameters or config) are reported in one
-    line and give exit code 2. At the end the nodes stop and are destroyed one by one in reverse
-    order (a recorder built first records what the others said on their way out), and each prints
-    its stats. A process started by a geograsp launcher exits when the launcher dies
-    (:func:`die_with_parent`).
+    down. A node that finishes its work (:class:`NodeFinished`, the simulator at the end of its
+    duration) ends the process with exit code 0. Start-up errors (bad parameters or config) are
+    reported in one line and give exit code 2. At the end the nodes stop and are destroyed one by
+    one in reverse order (a recorder built first records what the others said on their way out),
+    and each prints its stats. A process started by a geograsp launcher exits when the launcher
+    dies (:func:`die_with_parent`).
     """
     from rclpy.executors import SingleThreadedExecutor
 
