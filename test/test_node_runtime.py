@@ -11,6 +11,7 @@ import textwrap
 import pytest
 
 from geograsp_bringup.launch import node_environment
+from geograsp_ros.node_runtime import PARENT_PID_ENV
 
 pytestmark = pytest.mark.graph
 
@@ -49,7 +50,7 @@ def test_a_quiet_node_stops_on_sigint_with_exit_0_and_runs_its_exit_handlers(dom
     script.write_text(QUIET_NODE)
     marker = tmp_path / "marker"
     env = node_environment(domain)
-    env.pop("GEOGRASP_PARENT_PID", None)
+    env.pop(PARENT_PID_ENV, None)  # started by the test, not by a launcher
     proc = subprocess.Popen(
         [sys.executable, str(script), str(marker)],
         stdout=subprocess.PIPE,

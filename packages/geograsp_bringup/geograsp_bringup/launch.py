@@ -170,9 +170,9 @@ def stop_in_waves(
     """Stop ``procs`` in three waves, each wave's processes together (one thread each).
 
     The processes for which ``first`` holds, then the others, then those for which ``last`` holds
-    (and not ``first``). ``stop(proc)`` stops one process (:meth:`NodeProcess.stop`). A node takes
-    0.5-1 s to stop (its reliable writers wait for their acknowledgements): together, a graph
-    stops in about the time of its slowest node instead of the sum.
+    (and not ``first``). ``stop(proc)`` stops one process (:meth:`NodeProcess.stop`). Within a
+    wave a graph stops in about the time of its slowest node instead of the sum (a node may wait up
+    to 0.5 s for its reliable writers' acknowledgements).
     """
     lead = [p for p in procs if first(p)]
     tail = [p for p in procs if last(p) and p not in lead]

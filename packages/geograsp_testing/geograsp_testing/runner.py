@@ -22,7 +22,7 @@ import sys
 import time
 from typing import Callable
 
-from geograsp_bringup.launch import repo_root, harness_runner_arguments
+from geograsp_bringup.launch import HARNESS_CONNECT_TIMEOUT, harness_runner_arguments, repo_root
 
 
 class RunPy:
@@ -56,11 +56,12 @@ class RunPy:
         self.lines += read
         return read
 
-    def read_until_connected(self, timeout: float = 90.0) -> list[str]:
+    def read_until_connected(self, timeout: float = HARNESS_CONNECT_TIMEOUT + 30.0) -> list[str]:
         """Read up to and including "graph connected".
 
         Raises AssertionError with run.py's output so far when the run ends or ``timeout`` passes
-        first: a test that acts on a connected graph then fails saying why it never was.
+        first: a test that acts on a connected graph then fails saying why it never was. The
+        default outlasts the connect wait the harness gives run.py, so run.py says what is missing.
         """
         read = self.read_until(lambda line: "graph connected" in line, timeout)
         if not self.connected:
