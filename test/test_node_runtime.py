@@ -3,15 +3,19 @@
 from __future__ import annotations
 
 import os
+import select
 import signal
+import struct
 import subprocess
 import sys
 import textwrap
+import time
 
 import pytest
 
 from geograsp_bringup.launch import node_environment
 from geograsp_ros.node_runtime import PARENT_PID_ENV
+from geograsp_ros.shm_ports import SHM_DIR, held_paths
 
 pytestmark = pytest.mark.graph
 
@@ -46,25 +50,85 @@ def test_a_quiet_node_stops_on_sigint_with_exit_0_and_runs_its_exit_handlers(dom
     the exit handlers it registered have run (end_process skips only the interpreter's teardown).
     Without the signal's wake the executor would sleep until its timer, past the deadline.
     """
+    proc = _start_quiet_node(domain, tmp_path)
+    _, output = _until_up_then_sigint(proc)
+    assert proc.returncode == 0, output
+    assert (tmp_path / "marker").read_text() == "exit handlers ran"
+
+
+def _start_quiet_node(domain, tmp_path) -> subprocess.Popen:
     script = tmp_path / "quiet.py"
     script.write_text(QUIET_NODE)
-    marker = tmp_path / "marker"
     env = node_environment(domain)
     env.pop(PARENT_PID_ENV, None)  # started by the test, not by a launcher
-    proc = subprocess.Popen(
-        [sys.executable, str(script), str(marker)],
+    return subprocess.Popen(
+        [sys.executable, str(script), str(tmp_path / "marker")],
         stdout=subprocess.PIPE,
         stderr=subprocess.STDOUT,
         text=True,
         env=env,
     )
+
+
+def _until_up_then_sigint(proc: subprocess.Popen, up_timeout: float = 60.0):
+    """Wait for the node's "up", send it SIGINT; return (its lines up to "up", its later output).
+
+    A node still running 30 s after the SIGINT, or after a failed wait, is killed.
+    """
     try:
-        assert proc.stdout.readline().strip() == "up", proc.stdout.read()
+        lines = _lines_until_up(proc, up_timeout)
+        assert lines and lines[-1] == "up", "\n".join(lines) or f"(no output in {up_timeout} s)"
         os.kill(proc.pid, signal.SIGINT)
         output, _ = proc.communicate(timeout=30)
     finally:
         if proc.poll() is None:
             proc.kill()
             proc.wait()
+    return lines, output
+
+
+def _lines_until_up(proc: subprocess.Popen, timeout: float) -> list[str]:
+    """Return the node's output lines up to its "up", or all of ``timeout`` s (wall) of them."""
+    lines: list[str] = []
+    end = time.monotonic() + timeout
+    while time.monotonic() < end and (not lines or lines[-1] != "up"):
+        ready, _, _ = select.select([proc.stdout], [], [], max(0.0, end - time.monotonic()))
+        if not ready:
+            break
+        line = proc.stdout.readline()
+        if not line:
+            break
+        lines.append(line.strip())
+    return lines
+
+
+@pytest.mark.skipif(not SHM_DIR.is_dir(), reason="no POSIX shared-memory folder")
+def test_a_node_comes_up_past_the_half_made_shared_memory_ports_a_killed_process_left(
+    domain, tmp_path
+):
+    """A node comes up although a killed process left its domain's shared-memory ports half-made.
+
+    Pass: with an unbuilt Fast DDS port segment (state word 0, an hour old, held by nobody) at
+    every user-traffic port of the first eight participants of the node's domain, the node says
+    "up" within 60 s, names the segments it removed, and stops on SIGINT with exit 0. Without the
+    removal its participant's creation waits on the first such segment forever (checked: no "up"
+    in 60 s).
+    """
+    base = 7400 + 250 * domain + 11  # RTPS user unicast port of participant 0 (gain 2 per index)
+    ports = [SHM_DIR / f"fastrtps_port{base + 2 * index}" for index in range(8)]
+    live = held_paths({str(path) for path in ports})
+    planted = [path for path in ports if str(path) not in live]  # never touch a live port
+    then = time.time() - 3600.0
+    for path in planted:  # the domain is the test's: a file there is a leftover nobody holds
+        path.write_bytes(struct.pack("<I", 0) + bytes(52400 - 4))
+        os.utime(path, (then, then))
+    try:
+        proc = _start_quiet_node(domain, tmp_path)
+        lines, output = _until_up_then_sigint(proc)
+    finally:
+        for path in planted:
+            if path.exists() and path.read_bytes()[:4] == bytes(4):
+                path.unlink()  # still unbuilt: the test's own
     assert proc.returncode == 0, output
-    assert marker.read_text() == "exit handlers ran"
+    removal = " ".join(line for line in lines if "half-made" in line)
+    assert all(path.name in removal for path in planted), "\n".join(lines)

@@ -23,6 +23,7 @@ from pathlib import Path
 from geograsp_core.errors import GeograspError
 from geograsp_core.scenario import ScenarioError, load_scenario
 from geograsp_ros.ros_domain import NoFreeDomain, lease_free_domain, try_lease
+from geograsp_ros.shm_ports import clear_unbuilt_ports
 
 from .discovery import discovery_environment
 from .graph_watch import GraphWatch, spin_until_stopped, unconnected
@@ -129,6 +130,7 @@ def _run(args, root, nodes, scenario, scenario_path, domain_id, duration, record
             signal.signal(sig, handler)
         runner.say("interrupted before any node was started (exit 130)")
         return EXIT_INTERRUPTED
+    clear_unbuilt_ports(runner.say)  # before any participant of the run opens a port
     rclpy.init(args=[], signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
     monitor_node = Node(
         "geograsp_runner", cli_args=["--ros-args", *[a for r in runner.remaps for a in ("-r", r)]]

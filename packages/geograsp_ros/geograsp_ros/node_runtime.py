@@ -34,6 +34,8 @@ from rclpy.signals import SignalHandlerOptions
 
 from geograsp_core.errors import GeograspError
 
+from .shm_ports import clear_unbuilt_ports
+
 STATS_PREFIX = "GEOGRASP_STATS "
 PARENT_PID_ENV = (  # set by the launcher: the node exits when that process dies
     "GEOGRASP_PARENT_PID"
@@ -238,6 +240,7 @@ def run_nodes(makers: list[Callable[[], Node]], args=None) -> int:
 
     faulthandler.enable()  # a crash in native code prints every thread's Python stack
     die_with_parent()
+    clear_unbuilt_ports(lambda line: print(f"[startup] {line}", file=sys.stderr, flush=True))
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     signal.signal(signal.SIGINT, _raise_keyboard_interrupt)
     signal.signal(signal.SIGTERM, _raise_keyboard_interrupt)

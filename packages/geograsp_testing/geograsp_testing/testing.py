@@ -32,6 +32,7 @@ from geograsp_ros import topics
 from geograsp_ros.lockstep_node import register_participant
 from geograsp_ros.qos import STREAM
 from geograsp_ros.ros_domain import DomainLease, lease_free_domain
+from geograsp_ros.shm_ports import clear_unbuilt_ports
 from geograsp_ros.stamps import from_ns, to_ns
 
 PARTICIPANT_NODES = ("recorder", "geograsp_controller", "ir_proximity", "optotrak_bridge")
@@ -55,6 +56,7 @@ class TopicProbe:
 
     def __init__(self, domain_id: int, name: str = "test_probe") -> None:
         self.context = Context()
+        clear_unbuilt_ports(print)
         rclpy.init(
             context=self.context,
             domain_id=domain_id,
