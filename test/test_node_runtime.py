@@ -132,3 +132,61 @@ def test_a_node_comes_up_past_the_half_made_shared_memory_ports_a_killed_process
     assert proc.returncode == 0, output
     removal = " ".join(line for line in lines if "half-made" in line)
     assert all(path.name in removal for path in planted), "\n".join(lines)
+
+
+STUCK_NODE = textwrap.dedent(
+    """
+    import time
+    from geograsp_ros.node_runtime import end_process, run_node
+
+
+    def build_a_node_that_never_finishes():
+        print("building", flush=True)
+        time.sleep(120)
+
+
+    end_process(run_node(build_a_node_that_never_finishes))
+    """
+)
+
+
+def test_a_node_that_is_not_up_tells_what_it_is_doing_and_goes_on(domain, tmp_path):
+    """A node process that is not up tells its threads' stacks on request, and goes on.
+
+    Pass: of a node process stuck building its node, ``NodeProcess.stacks`` returns its threads'
+    Python stacks within 3 s, naming the function it is stuck in, and the process is still alive
+    afterwards; a process that does not catch the dump signal (an interpreter still starting) is
+    not sent it (None) and lives on too.
+    """
+    from geograsp_bringup.launch import NodeSpec, _spawn
+
+    script = tmp_path / "stuck.py"
+    script.write_text(STUCK_NODE)
+    spec = NodeSpec("stuck_node", "stuck", None)
+    lines: list[str] = []
+    stuck = _spawn([sys.executable, str(script)], (spec,), domain, lines.append)
+    starting = _spawn(
+        [sys.executable, "-c", "import time; print('up', flush=True); time.sleep(120)"],
+        (spec,),
+        domain,
+        lines.append,
+    )
+    try:
+        deadline = time.monotonic() + 60
+        while time.monotonic() < deadline and not (
+            "building" in stuck.tail and "up" in starting.tail
+        ):
+            time.sleep(0.05)
+        assert "building" in stuck.tail and "up" in starting.tail, "\n".join(lines)
+        stacks = stuck.stacks()
+        assert stacks is not None, "\n".join(lines)
+        assert any("build_a_node_that_never_finishes" in line for line in stacks), "\n".join(
+            stacks
+        )
+        assert any("most recent call first" in line for line in stacks), "\n".join(stacks)
+        assert starting.stacks() is None
+        time.sleep(0.5)
+        assert stuck.poll() is None and starting.poll() is None, "\n".join(lines)
+    finally:
+        for proc in (stuck, starting):
+            proc.stop(timeout=2.0, starting=True)

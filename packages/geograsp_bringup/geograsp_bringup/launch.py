@@ -24,7 +24,7 @@ from pathlib import Path
 from typing import Callable
 
 from geograsp_core.config_paths import config_dir
-from geograsp_ros.node_runtime import PARENT_PID_ENV, STATS_PREFIX
+from geograsp_ros.node_runtime import PARENT_PID_ENV, STACK_DUMP_SIGNAL, STATS_PREFIX
 from .discovery import middleware_environment
 
 
@@ -97,6 +97,7 @@ class NodeProcess:
     stats_by_node: dict[str, dict] = field(default_factory=dict)  # each node's GEOGRASP_STATS
     tail: collections.deque = field(default_factory=lambda: collections.deque(maxlen=40))
     _reader: threading.Thread | None = None
+    _capture: list[str] | None = None  # lines read while :meth:`stacks` waits for a dump
 
     @property
     def name(self) -> str:
@@ -124,10 +125,40 @@ class NodeProcess:
                 self.stats_by_node[node] = stats
                 continue
             self.tail.append(line)
+            capture = self._capture
+            if capture is not None:
+                capture.append(line)
             self.log(f"[{self.name}] {line}")
 
     def poll(self) -> int | None:
         return self.popen.poll()
+
+    def stacks(self, timeout: float = 3.0, quiet: float = 0.3) -> list[str] | None:
+        """Return the Python stacks of the process's threads now, most recent call first.
+
+        The process prints them on :data:`STACK_DUMP_SIGNAL` (faulthandler) and goes on; what it
+        prints until ``quiet`` s pass without a line (at most ``timeout`` s) is returned. None:
+        the process has ended, or does not catch the signal yet (its interpreter is still starting,
+        e.g. importing), which it is then not sent, since it would end the process.
+        """
+        if self.popen.poll() is not None or not catches_signal(self.popen.pid, STACK_DUMP_SIGNAL):
+            return None
+        self._capture = captured = []
+        try:
+            self.popen.send_signal(STACK_DUMP_SIGNAL)
+            end = time.monotonic() + timeout
+            seen, last_change = 0, time.monotonic()
+            while time.monotonic() < end:
+                time.sleep(0.05)
+                if len(captured) != seen:
+                    seen, last_change = len(captured), time.monotonic()
+                elif seen and time.monotonic() - last_change >= quiet:
+                    break
+        except ProcessLookupError:
+            return None
+        finally:
+            self._capture = None
+        return list(captured)
 
     def stop(self, timeout: float = 8.0, frozen: bool = False, starting: bool = False) -> int:
         """SIGINT, then SIGTERM after ``timeout``, then SIGKILL.
@@ -159,6 +190,21 @@ class NodeProcess:
         if self._reader is not None:
             self._reader.join(2.0)
         return code
+
+
+def catches_signal(pid: int, sig: signal.Signals) -> bool:
+    """Whether process ``pid`` has a handler for ``sig`` (Linux: ``SigCgt`` of /proc/PID/status).
+
+    False when it has ended or cannot be read.
+    """
+    try:
+        with open(f"/proc/{pid}/status") as status:
+            for line in status:
+                if line.startswith("SigCgt:"):
+                    return bool(int(line.split()[1], 16) >> (int(sig) - 1) & 1)
+    except (OSError, ValueError):
+        return False
+    return False
 
 
 def stop_in_waves(

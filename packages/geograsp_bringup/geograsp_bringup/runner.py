@@ -214,6 +214,7 @@ def _connect_and_follow(
     timeout = runner.args.connect_timeout
     if not wait_for(connected, timeout):
         missing = unconnected(monitor_node, watch, nodes)
+        runner.say_what_is_not_up(missing)
         raise RunError(
             f"the graph did not connect within {timeout:g} s (--connect-timeout); missing:"
             f" {', '.join(missing)}"

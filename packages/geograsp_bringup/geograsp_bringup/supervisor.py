@@ -148,6 +148,28 @@ class Runner:
     def dead_nodes(self) -> list[NodeProcess]:
         return [p for p in self.procs if p.poll() is not None]
 
+    def say_what_is_not_up(self, missing: list[str]) -> None:
+        """Say what each live process whose nodes the graph misses is doing.
+
+        ``missing``: :func:`~geograsp_bringup.graph_watch.unconnected`'s entries. Its threads'
+        Python stacks (:meth:`NodeProcess.stacks`), or that its interpreter is still starting.
+        """
+        absent = {entry.split(" ", 1)[0].rsplit("/", 1)[-1] for entry in missing}
+        for proc in self.procs:
+            names = [name for name in proc.node_names if name in absent]
+            if not names or proc.poll() is not None:
+                continue
+            what = f"{proc.name} (pid {proc.popen.pid}; {', '.join(names)} not up)"
+            stacks = proc.stacks()
+            if stacks is None:
+                self.say(f"{what}: its interpreter is still starting (importing), no node built")
+            elif self.args.quiet:
+                self.say(f"{what}: its threads now, most recent call first:")
+                with self._print_lock:
+                    print("\n".join(f"    {line}" for line in stacks), flush=True)
+            else:
+                self.say(f"{what}: its threads now are printed above, most recent call first")
+
     def check_alive(self, finished_ok: tuple[str, ...] = ()) -> None:
         """Raise RunError for a dead process, unless ``--respawn`` has restarts left for it.
 

@@ -43,6 +43,9 @@ PARENT_PID_ENV = (  # set by the launcher: the node exits when that process dies
 _PR_SET_PDEATHSIG = 1
 PARENT_EXIT_GRACE = 1.5  # s a node orphaned by its runner has to stop cleanly before it is ended
 SIGNAL_CHECK_PERIOD = 0.05  # s: the executor's longest wait, so the longest a SIGINT waits
+# a node process prints every thread's Python stack on this signal (faulthandler), and goes on: how
+# a launcher asks a node that is not up what it is doing
+STACK_DUMP_SIGNAL = signal.SIGUSR1
 PROFILE_ENV = (  # set: each node's work loop is profiled (cProfile) into this folder
     "GEOGRASP_PROFILE_DIR"
 )
@@ -226,6 +229,7 @@ def run_nodes(makers: list[Callable[[], Node]], args=None) -> int:
     own node, with its name, parameters, topics and lockstep registration), one executor and one
     context; each node's work loop keeps its own thread.
 
+    Every thread's Python stack is printed on :data:`STACK_DUMP_SIGNAL` (the process goes on).
     rclpy's own signal handlers are not installed: they shut the context down while a node's loop
     thread may still publish. Instead SIGINT and SIGTERM raise KeyboardInterrupt in the spinning
     thread (within :data:`SIGNAL_CHECK_PERIOD`), the nodes stop their loops, then rclpy shuts
@@ -239,6 +243,7 @@ def run_nodes(makers: list[Callable[[], Node]], args=None) -> int:
     from rclpy.executors import SingleThreadedExecutor
 
     faulthandler.enable()  # a crash in native code prints every thread's Python stack
+    faulthandler.register(STACK_DUMP_SIGNAL, all_threads=True)  # and so does this signal
     die_with_parent()
     clear_unbuilt_ports(lambda line: print(f"[startup] {line}", file=sys.stderr, flush=True))
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
