@@ -55,6 +55,9 @@ def home_pose(arm: ArmModel, home: np.ndarray | None) -> np.ndarray:
 
 # m: how far a lift that has no IK solution straight up is drawn in towards the base, tried in turn
 LIFT_DRAW_IN = (0.0, 0.05, 0.1, 0.15, 0.2)
+# m: an object that sank less than this in the hand between the contact and the carry is taken as
+# not sunk (the estimate's own noise); a 30 mm cube sinks about 44 mm as the fingers close
+SINK_THRESHOLD = 0.005
 
 
 class FingerClose:
@@ -126,15 +129,30 @@ class Carry:
         self.arm, self.config, self.home = arm, config, home
         self._target: tuple[np.ndarray, str] = (home, "home")  # joints (rad), label
         self._arrived: float | None = None  # s: when the hand reached the target
+        self.contact_height: float | None = None  # m, base z: the object's grasp point at contact
 
-    def begin(self, q: np.ndarray) -> str:
-        """Set the target from the hand's commanded joints ``q`` (rad); return its label."""
-        self._target = self._lifted_pose(q) or (self.home, "home")
+    def note_contact(self, object_z: float) -> None:
+        """Remember the height (m, base z) of the object's grasp point estimate at the contact."""
+        self.contact_height = float(object_z)
+
+    def begin(self, q: np.ndarray, object_z: float | None = None) -> str:
+        """Set the target from the hand's commanded joints ``q`` (rad); return its label.
+
+        ``object_z``: the object's grasp point now (estimate, m, base z). A lift rises by as much
+        more as the object has sunk in the hand since the contact (:meth:`note_contact`): a small
+        body that settled into the hand as the fingers closed is lifted ``lift_height`` above
+        where it was met, as the benchmarks judge it.
+        """
+        sunk = 0.0
+        if object_z is not None and self.contact_height is not None:
+            sunk = self.contact_height - float(object_z)
+            sunk = sunk if sunk >= SINK_THRESHOLD else 0.0
+        self._target = self._lifted_pose(q, sunk) or (self.home, "home")
         self._arrived = None
         return self._target[1]
 
-    def _lifted_pose(self, q: np.ndarray) -> tuple[np.ndarray, str] | None:
-        """Return the joints that lift the grasp point ``lift_height``, and a label.
+    def _lifted_pose(self, q: np.ndarray, sunk: float = 0.0) -> tuple[np.ndarray, str] | None:
+        """Return the joints that lift the grasp point ``lift_height`` + ``sunk`` (m), and a label.
 
         Straight up, or, where that pose has no IK solution (a grasp at the reach's edge), as
         high and drawn in towards the base's z axis by up to ``LIFT_DRAW_IN`` (m, in steps). None
@@ -144,7 +162,7 @@ class Carry:
         if lift <= 0.0:
             return None
         T = grasp_point_pose(self.arm, q)
-        T[2, 3] += lift
+        T[2, 3] += lift + sunk
         inward = -T[:2, 3] / max(float(np.linalg.norm(T[:2, 3])), 1e-9)
         for draw_in in LIFT_DRAW_IN:
             pose = T.copy()
@@ -153,7 +171,8 @@ class Carry:
                 lifted = ik_nearest(pose @ np.linalg.inv(self.arm.hand.grasp_point), q, self.arm).q
             except KinematicsError:
                 continue
-            return lifted, f"lifted {lift * 1e3:.0f} mm" + (
+            sunk_note = f" ({(lift + sunk) * 1e3:.0f} mm: it sank in the hand)" if sunk else ""
+            return lifted, f"lifted {lift * 1e3:.0f} mm{sunk_note}" + (
                 f", drawn in {draw_in * 1e3:.0f} mm" if draw_in else ""
             )
         return None

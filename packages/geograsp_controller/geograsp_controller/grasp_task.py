@@ -171,8 +171,9 @@ class TaskConfig:
     # the benchmarks' success (DGBench, Columbia): lifted 7 cm and still held 2 s later
     lift_height: float = parameter(
         0.0,
-        "Once the hand has closed, lift the object this far straight up (base z) and hold it"
-        " there instead of carrying it home (0: home, as the thesis); where the lifted pose has no"
+        "Once the hand has closed, lift the object this far straight up (base z) above where the"
+        " hand met it (more, if it sank in the hand), and hold it there instead of carrying it home"
+        " (0: home, as the thesis); where the lifted pose has no"
         " IK solution it is drawn in towards the base by up to 0.2 m, and else home",
         "m",
         0.0,
@@ -435,6 +436,7 @@ class GraspTask:
         """Record the contact report: the hand (measured joints) against the object's estimate."""
         hand = grasp_point_pose(self.arm, q), grasp_point_twist(self.arm, q, qd)
         self.contact = contact_report(now - self.t_start, *hand, body, acceleration_error)
+        self.carry.note_contact(body.grasp.position[2])
 
     def engage_estop(self, now: float) -> None:
         """E-stop: stop the task for good (ESTOP, result ABORTED); the setpoint brakes and holds.
@@ -648,7 +650,7 @@ class GraspTask:
         if not closing.following:
             self.setpoint.brake()
         if closing.closed(now):
-            where = self.carry.begin(self.setpoint.q)
+            where = self.carry.begin(self.setpoint.q, body.grasp.position[2])
             self._go(CARRY_HOME, f"hand closed: carrying the object {where}", now)
 
     def _bounced(self, now, q, qd, body: BodyState, s: float) -> None:

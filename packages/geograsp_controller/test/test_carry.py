@@ -71,6 +71,27 @@ def test_the_carry_lifts_straight_up_and_judges_by_a_sample_taken_there():
     assert home.begin(ARM.home) == "home"
 
 
+def test_an_object_that_sank_in_the_hand_is_lifted_the_lift_height_above_where_it_was_met():
+    """An object that sank in the hand is lifted the lift height above where it was met.
+
+    Pass: met at 0.45 m (its grasp point's estimate), then 44 mm lower in the closed hand (a 30 mm
+    cube settling as the fingers close): the carry's target is the grasp point 124 mm higher
+    ("lifted 80 mm (124 mm: it sank in the hand)"); an object 3 mm lower (the estimate's noise)
+    gets the plain 80 mm.
+    """
+    config = TaskConfig(lift_height=0.08)
+    for sunk, label, rise in (
+        (0.044, "lifted 80 mm (124 mm: it sank in the hand)", 0.124),
+        (0.003, "lifted 80 mm", 0.08),
+    ):
+        carry, setpoint = _carry(config)
+        start = grasp_point_pose(ARM, setpoint.q)[:3, 3]
+        carry.note_contact(0.45)
+        assert carry.begin(setpoint.q, 0.45 - sunk) == label
+        target = grasp_point_pose(ARM, carry._target[0])[:3, 3]
+        assert target == pytest.approx(start + [0.0, 0.0, rise], abs=1e-6)
+
+
 def test_a_lift_out_of_reach_straight_up_is_drawn_in_towards_the_base():
     """A lift out of reach straight up is drawn in towards the base.
 
