@@ -172,9 +172,9 @@ class TaskConfig:
     lift_height: float = parameter(
         0.0,
         "Once the hand has closed, lift the object this far straight up (base z) above where the"
-        " hand met it (more, if it sank in the hand), and hold it there instead of carrying it home"
-        " (0: home, as the thesis); where the lifted pose has no"
-        " IK solution it is drawn in towards the base by up to 0.2 m, and else home",
+        " hand met it (more, if it sank in the hand), and hold it there instead of carrying it"
+        " home (0: home, as the thesis); where the lifted pose has no IK solution it is drawn in"
+        " towards the base by up to 0.2 m, and else home",
         "m",
         0.0,
         0.5,
