@@ -5,13 +5,13 @@ Fast DDS gives every listening locator of a participant a shared-memory port as 
 run to run on a machine (they follow the domain and the participant's index in it), so the same
 segment names are opened again and again by different processes.
 
-A port segment is a Boost.Interprocess managed segment. Its creator sizes the file, then builds
-the segment and marks it built in its first 32-bit word (:data:`SEGMENT_STATES`). A process killed
-between the two, for example by a SIGKILL during its start-up, leaves a file whose mark stays 0
-forever, and every later process that opens that port waits for the mark without end: its
-participant's creation never returns, so its node never comes up and its run's graph never
-connects. One such file stalled every run whose domain led a node to that port number (gdb: the
-node's main thread in ``SharedMemGlobal::open_port_internal``, spinning in Boost's
+A port segment is a Boost.Interprocess managed segment. Its creator sizes the file, then builds the
+segment and marks it built in its first 32-bit word (0 uninitialised, 1 initialising, 2 built, 3
+corrupted). A process killed between the two, for example by a SIGKILL during its start-up, leaves
+a file whose mark stays 0 forever, and every later process that opens that port waits for the mark
+without end: its participant's creation never returns, so its node never comes up and its run's
+graph never connects. One such file stalled every run whose domain led a node to that port number
+(gdb: the node's main thread in ``SharedMemGlobal::open_port_internal``, spinning in Boost's
 ``priv_open_or_create``).
 
 Fast DDS recovers from a port whose owner died after building it (its health check on opening
@@ -33,8 +33,7 @@ from pathlib import Path
 
 SHM_DIR = Path("/dev/shm")
 PORT_SEGMENT = re.compile(r"fastrtps_port\d+")  # the port's segment (not its _el/_sl lock files)
-SEGMENT_STATES = {0: "uninitialized", 1: "initializing", 2: "initialized", 3: "corrupted"}
-UNBUILT_STATES = (0, 1)
+UNBUILT_STATES = (0, 1)  # the state word of a segment sized but not (yet) built
 MIN_AGE_S = 10.0  # a live creator builds its segment within microseconds of sizing it
 
 
