@@ -2,7 +2,8 @@
 
 A grasp starts from a :class:`~geograsp_controller.grasp_start.StartPlan` (its controller,
 initialized, and the grasp surface's state at the start). While it runs, the surface moves on from
-that state (:meth:`ActiveGrasp.surface_state`, with an approach the task schedules), and a quintic
+that state (:meth:`ActiveGrasp.surface_state`, with an approach the task schedules and steers each
+cycle: :class:`~geograsp_controller.approach_schedule.ApproachSchedule`), and a quintic
 whose path became infeasible falls back to the cubic once per grasp
 (:meth:`ActiveGrasp.switch_to_cubic`: the controllers are memoryless, so a new one starts cleanly
 from the current object and hand states). No ROS; units m, s.
@@ -12,46 +13,91 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+import numpy as np
+
+from geograsp_core.arm_model import ArmModel
 from geograsp_core.surfaces import RESTING, GraspSurface, SurfaceState
 
+from .approach_schedule import ApproachSchedule
+from .body_frame import BodyState
 from .geometric import GeometricController, GeometricControllerError, KinematicState
-from .grasp_start import StartPlan
+from .grasp_start import StartPlan, grasp_point_pose
+from .orientation import HandTurn
+from .setpoint_shaping import REACH_EDGE_MARGIN
+from .start_checks import beyond_reach
 
 
 @dataclass
 class ActiveGrasp:
-    """The controller of the (last) grasp on ``surface``, its gains, and its fallbacks."""
+    """The controller of the (last) grasp on ``surface``, its gains, and its fallbacks.
+
+    With an approach, also where it has moved the surface and whether the hand can meet the
+    object: ``arm`` and ``hand_turn`` (the task's) place the hand as it would meet the object,
+    ``contact_tolerance`` (m, the task's ``approach_contact_tolerance``) is how far from the
+    object the hand may meet it.
+    """
 
     surface: GraspSurface
+    arm: ArmModel | None = None
+    hand_turn: HandTurn | None = None
+    contact_tolerance: float = 0.045
     controller: object | None = None  # the catch controller, initialized; None before a start
     gains: object | None = None  # its initialize() result
     started_with: str | None = None  # the controller the grasp started with
     started_method: str = ""  # its gains' method (quintic-tangential-cubic, ...); "" replanners
     switched: bool = False  # it fell back to the cubic since the start
     switches: list[tuple[float, str]] = field(default_factory=list)  # (time s, why), every grasp
-    # the grasp surface's state when the grasp started, and that time (s); None: it rests
-    _surface_start: tuple[float, SurfaceState] | None = None
+    # the approach moving the grasp surface since the grasp started; None: the surface rests
+    schedule: ApproachSchedule | None = None
 
     def begin(self, plan: StartPlan, now: float, surface_moves: bool) -> None:
         """Start the grasp ``plan`` at ``now`` (``surface_moves``: an approach moves it)."""
         self.controller, self.gains = plan.controller, plan.gains
         self.started_with, self.started_method = plan.name, plan.method
         self.switched = False
-        self._surface_start = (now, plan.surface) if surface_moves else None
+        self.schedule = (
+            ApproachSchedule(plan.closing_speed, now, plan.surface) if surface_moves else None
+        )
 
     def stop_approach(self) -> None:
         """Give the surface's approach up: it rests again until the next start."""
-        self._surface_start = None
+        self.schedule = None
+
+    def steer_approach(self, now: float, body: BodyState, object_rate: float) -> None:
+        """Steer the approach from ``now`` on: close on the object while the hand can reach it.
+
+        ``object_rate``: the object's rate along the surface normal (m/s). Within reach: the
+        hand, waiting at the edge of its reach if it must, would be within
+        ``contact_tolerance`` of ``body``'s grasp pose as it would meet it (the hand captures an
+        object a little beyond the edge). :meth:`.ApproachSchedule.steer`; no-op without an
+        approach.
+        """
+        if self.schedule is None:
+            return
+        turn = self.hand_turn
+        at_contact = turn.pose(body.grasp.position, 0.0, turn.desired(body.frame, 0.0, 0.0, 0.0))
+        margin = REACH_EDGE_MARGIN - self.contact_tolerance
+        self.schedule.steer(now, object_rate, not beyond_reach(at_contact, self.arm, margin))
+
+    def hand_short_of(self, obj: KinematicState, q: np.ndarray) -> float:
+        """Return how far (m) the hand commanded at joints ``q`` is from ``obj``, if too far.
+
+        0 within ``contact_tolerance``, or without an approach (the thesis's surface is met
+        where the hand is).
+        """
+        if self.schedule is None:
+            return 0.0
+        short = float(np.linalg.norm(grasp_point_pose(self.arm, q)[:3, 3] - obj.position))
+        return short if short > self.contact_tolerance else 0.0
 
     def surface_state(self, now: float) -> SurfaceState:
         """Return the grasp surface's state at ``now``: where the approach has moved it.
 
         At rest where its specification puts it without an approach, or before a grasp starts.
         """
-        if self._surface_start is None:
+        if self.schedule is None:
             return RESTING
-        t0, state = self._surface_start
-        return state.ahead(now - t0)
+        return self.schedule.state(now)
 
     def used(self) -> str:
         """Return what drove the (last) grasp, "" when none started.

@@ -16,7 +16,7 @@ Pure: no rclpy. ``config`` is the task's :class:`~.grasp_task.TaskConfig`. Units
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -66,6 +66,7 @@ class StartPlan:
     method: str  # the gains' method (e.g. quintic-tangential-cubic), "" for replanners
     surface: SurfaceState  # the surface's state the grasp starts with
     note: str  # what the start's transition says after "<name> started"
+    closing_speed: float = 0.0  # m/s the approach closes on the object at; 0: no approach
 
 
 class GraspStart:
@@ -88,18 +89,25 @@ class GraspStart:
         self.arm, self.surface, self.config, self.period = arm, surface, config, period
         self.approach, self.body_frame, self.hand_turn = approach, body_frame, hand_turn
 
-    def planned_surfaces(self, q: np.ndarray) -> list[SurfaceState]:
-        """Return the surface's states a grasp starting now could start with, fastest first.
+    def planned_surfaces(
+        self, q: np.ndarray, obj: KinematicState
+    ) -> list[tuple[float, SurfaceState]]:
+        """Return (closing speed m/s, state) the surface could start a grasp with, fastest first.
 
         The approach at each of its speeds, from where it starts (through the hand's grasp point
-        at joints ``q``, or where the specification puts the surface); without an approach, the
-        resting surface alone.
+        at joints ``q``, or where the specification puts the surface), closing on ``obj`` at
+        that speed (faster by the object's own rate away from the surface); without an
+        approach, the resting surface alone (closing speed 0).
         """
         if self.approach is None:
-            return [RESTING]
+            return [(0.0, RESTING)]
         hand = grasp_point_pose(self.arm, q)[:3, 3]
+        object_rate = self.surface.approach(obj.position, obj.velocity, obj.acceleration)[1]
         return [
-            self.approach.start_state(self.surface, hand, fraction)
+            (
+                self.approach.speed * fraction,
+                self.approach.start_state(self.surface, hand, fraction, object_rate),
+            )
             for fraction in self.approach.slowdowns
         ]
 
@@ -116,7 +124,7 @@ class GraspStart:
         """
         if self.approach is not None and velocity_sigma > self.config.approach_velocity_sigma:
             return False  # the surface would come anyway: wait until the object's motion is known
-        surface = self.planned_surfaces(q)[0]
+        surface = self.planned_surfaces(q, obj)[0][1]
         s, sd, sdd = self.surface.approach(obj.position, obj.velocity, obj.acceleration, surface)
         needed = max(self.config.min_approach_speed, 3.0 * velocity_sigma)
         if s <= self.config.min_approach_s or -sd < needed:
@@ -142,11 +150,11 @@ class GraspStart:
             or estimator.acceleration_known(self.config.max_acceleration_sigma)
         )
         problems: list[str] = []
-        for surface in self.planned_surfaces(q):
+        for closing, surface in self.planned_surfaces(q, body.grasp):
             before = len(problems)
             plan = self._plan_with(body, estimator, known, surface, problems, q, qd)
             if plan is not None:
-                return plan
+                return replace(plan, closing_speed=closing)
             if self.approach is not None:  # which speed each refusal was at
                 speed = f"at {surface.rate:.2f} m/s: "
                 problems[before:] = [speed + problem for problem in problems[before:]]

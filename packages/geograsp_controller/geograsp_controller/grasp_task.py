@@ -201,6 +201,16 @@ class TaskConfig:
         1.0,
     )
     reach_margin: float = 0.02  # m kept from the arm's full reach
+    approach_contact_tolerance: float = parameter(
+        0.045,
+        "With an approach the task schedules: the surface holds its distance while the hand,"
+        " waiting at the edge of its reach, would be farther than this from the object; and a"
+        " surface reaching the object with the commanded hand farther than this from it is no"
+        " contact: the grasp is given up and tried again from home",
+        "m",
+        0.001,
+        1.0,
+    )
     quintic_speed_fraction: float = (
         0.6  # the quintic is chosen only if its predicted path needs at most this
     )
@@ -365,7 +375,6 @@ class GraspTask:
         self.result = PENDING
         self.transitions: list[Transition] = []
         self.setpoint = JointSetpoint(self.arm, self.config, self.period)  # q, q', q'' commanded
-        self.grasp = ActiveGrasp(self.surface)  # the grasp under way: its controller, its surface
         self.contact: ContactReport | None = None
         self.fingers = FingerClose(self.arm.hand.finger_close_angle, self.period)
         self.closing = HandClosing(self.config)  # the fingers' close after the contact
@@ -374,6 +383,10 @@ class GraspTask:
         self._last_target: KinematicState | None = None
         self._last_now: float | None = None
         self.hand_turn = HandTurn(self.config)  # how the hand turns during the grasp
+        # the grasp under way: its controller, where the approach has moved its surface
+        self.grasp = ActiveGrasp(
+            self.surface, self.arm, self.hand_turn, self.config.approach_contact_tolerance
+        )
         # the grasped body's grasp point and frame from the estimates
         self.body_frame = BodyFrame(
             self.grasp_frame, self.grasp_symmetry, self.surface, self.config
@@ -611,6 +624,7 @@ class GraspTask:
         if self.state == CLOSING_HAND:
             self._closing(now, body, min(s, 0.0))
             return None
+        self.grasp.steer_approach(now, body, sd + surface.rate)
         if self.fingers.closing and sd > 0 and self.state == DYNAMIC_GRASP:
             self._bounced(now, q, qd, body, s)
             return None
@@ -629,6 +643,10 @@ class GraspTask:
             tracked = self._track(self.grasp.controller.desired(obj, dt, surface), s, orientation)
         if not tracked:
             return self._track_failed(now, s)
+        short = self.grasp.hand_short_of(obj, self.setpoint.q) if s <= 0 else 0.0
+        if short and self.state == DYNAMIC_GRASP:
+            why = f"the surface reached the object with the hand {short * 1e3:.0f} mm short of it"
+            return self._give_up(now, why)
         close = None
         t_c = time_to_contact(s, sd, sdd) if s > 0 else 0.0
         catch = self.setpoint.near_speed_limit()  # the hand will not match the object in time
@@ -676,16 +694,19 @@ class GraspTask:
             self._go(IK_FAILURE, self.reason, now)
             self.result = FAILED
             return None
+        return self._give_up(now, self.reason)
+
+    def _give_up(self, now: float, why: str) -> bool | None:
+        """Give a scheduled approach's grasp up before contact: HOLD, then home to try again.
+
+        The fingers, if already closing, open again (False: the hand's command).
+        """
         reopen = self.fingers.closing
         self.fingers.open()
         self.grasp.stop_approach()
-        self._go(
-            HOLD,
-            f"{self.reason}: grasp given up before contact"
-            + ("; the hand opens again" if reopen else "")
-            + "; braking, then home to try again",
-            now,
-        )
+        again = "; the hand opens again" if reopen else ""
+        why += f": grasp given up before contact{again}; braking, then home to try again"
+        self._go(HOLD, why, now)
         return False if reopen else None
 
     def _contact(self, now, q, qd, body: BodyState, target: KinematicState) -> None:
@@ -697,17 +718,7 @@ class GraspTask:
         last = self._last_target or target
         error = float(np.linalg.norm(last.acceleration - obj.acceleration))
         self._report_contact(now, q, qd, body, error)
-        turning = ""
-        if body.frame is not None:
-            turning = (
-                f", {math.degrees(self.contact.orientation_error):.1f} deg,"
-                f" {self.contact.angular_velocity_error:.3f} rad/s"
-            )
-        self._close(
-            now,
-            f"contact: {self.contact.position_error * 1e3:.1f} mm, "
-            f"{self.contact.velocity_error * 1e3:.0f} mm/s{turning} mismatch",
-        )
+        self._close(now, self.contact.describe(body.frame is not None))
 
     def _close(self, now: float, contact: str, follow: bool = True) -> None:
         """Go to CLOSING_HAND at ``now``; ``follow``: unless the fingers caught the object."""

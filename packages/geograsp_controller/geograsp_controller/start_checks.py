@@ -49,6 +49,18 @@ class PathLimits:
     joint_limit_margin: float = 0.0
 
 
+def beyond_reach(T: np.ndarray, arm: ArmModel, reach_margin: float) -> bool:
+    """Return whether the grasp-point pose T (4x4, base) puts the wrist out of reach.
+
+    Out of reach: farther from the shoulder than the upper arm plus the forearm, less
+    ``reach_margin`` (m).
+    """
+    wrist = T[:3, 3] - T[:3, :3] @ arm.hand.grasp_point[:3, 3]
+    shoulder_to_wrist = wrist - np.array([0.0, 0.0, arm.d[0]])
+    reach = arm.upper_arm_length + arm.forearm_length - reach_margin
+    return float(np.linalg.norm(shoulder_to_wrist)) > reach
+
+
 def path_problem(
     pose_ahead: PoseAhead,
     t_c: float,
@@ -61,8 +73,6 @@ def path_problem(
 
     The path starts from the joints ``q_start`` (rad); None when the whole path is feasible.
     """
-    shoulder = np.array([0.0, 0.0, arm.d[0]])
-    reach = arm.upper_arm_length + arm.forearm_length - limits.reach_margin
     tool_inverse = np.linalg.inv(arm.hand.grasp_point)
     q_prev = q_start
     dt = t_c / samples
@@ -70,8 +80,7 @@ def path_problem(
     for k in range(1, samples + 1):
         tau = t_c * k / samples
         T = pose_ahead(tau)
-        wrist = T[:3, 3] - T[:3, :3] @ arm.hand.grasp_point[:3, 3]
-        if np.linalg.norm(wrist - shoulder) > reach:
+        if beyond_reach(T, arm, limits.reach_margin):
             return f"its hand path leaves the arm's reach {tau:.2f} s ahead"
         try:
             q = ik_nearest(T @ tool_inverse, q_prev, arm, refine_iterations=0).q

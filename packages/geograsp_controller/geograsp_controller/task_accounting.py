@@ -27,6 +27,16 @@ class ContactReport:
     orientation_error: float = math.nan  # rad between the hand and the grasp frame
     angular_velocity_error: float = math.nan  # rad/s, |omega_hand - omega_grasp frame|
 
+    def describe(self, turning: bool) -> str:
+        """Return the transition's "contact: ... mismatch" text (``turning``: a grasp frame)."""
+        text = f"contact: {self.position_error * 1e3:.1f} mm, {self.velocity_error * 1e3:.0f} mm/s"
+        if turning:
+            text += (
+                f", {math.degrees(self.orientation_error):.1f} deg,"
+                f" {self.angular_velocity_error:.3f} rad/s"
+            )
+        return text + " mismatch"
+
 
 def contact_report(
     elapsed: float,

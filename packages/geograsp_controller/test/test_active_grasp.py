@@ -17,7 +17,7 @@ HAND = KinematicState.of((0.5, 0.1, 0.6))
 def _plan(order: str, method: str = "", surface: SurfaceState = RESTING) -> StartPlan:
     controller = GeometricController(SURFACE, order)
     gains = controller.initialize(OBJECT, HAND, surface)
-    return StartPlan(f"geometric-{order}", controller, gains, method, surface, "")
+    return StartPlan(f"geometric-{order}", controller, gains, method, surface, "", surface.rate)
 
 
 def test_a_quintic_falls_back_to_the_cubic_once_and_says_so():
@@ -49,10 +49,10 @@ def test_the_surface_moves_on_from_its_start_state_only_with_an_approach():
     """
     grasp = ActiveGrasp(SURFACE)
     assert grasp.surface_state(5.0) is RESTING
-    moving = SurfaceState(displacement=0.1, rate=-0.2)
+    moving = SurfaceState(displacement=0.1, rate=0.2)
     grasp.begin(_plan("cubic", surface=moving), now=1.0, surface_moves=True)
     ahead = grasp.surface_state(1.5)
-    assert np.isclose(ahead.displacement, 0.1 - 0.2 * 0.5) and ahead.rate == -0.2
+    assert np.isclose(ahead.displacement, 0.1 + 0.2 * 0.5) and ahead.rate == 0.2
     grasp.stop_approach()
     assert grasp.surface_state(1.5) is RESTING
     grasp.begin(_plan("cubic", surface=moving), now=1.0, surface_moves=False)

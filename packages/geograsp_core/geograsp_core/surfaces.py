@@ -135,14 +135,32 @@ GraspSurface = PlaneSurface | SphereSurface
 APPROACH_STARTS = ("hand", "surface")
 
 
+# m/s of an object's rate away from the surface an approach does not follow: twice the largest
+# velocity sigma a scheduled approach starts with (the task's approach_velocity_sigma, 0.015), so
+# that an object moving in the surface's plane is not chased through its estimate's noise
+RECEDING_DEADBAND = 0.03
+
+
+def receding_rate(object_rate: float) -> float:
+    """Return the part of an object's rate along the surface normal (m/s) an approach follows.
+
+    Its rate away from the surface beyond ``RECEDING_DEADBAND``, else 0: the surface closes on a
+    receding object at about the approach's own speed, and on an arriving one at least that
+    fast.
+    """
+    return max(0.0, float(object_rate) - RECEDING_DEADBAND)
+
+
 @dataclass(frozen=True)
 class Approach:
     """How the controller moves the grasp surface onto the object (a scenario's ``approach``).
 
-    Once a grasp starts, the surface moves along its normal towards the object at ``speed`` (m/s,
-    the base frame), from where ``start`` says: through the hand's grasp point ("hand"), or where
-    the surface's specification puts it ("surface"). The start checks take the fastest of
-    ``speed`` times each of ``slowdowns`` whose hand path is feasible.
+    Once a grasp starts, the surface closes on the object along its normal at ``speed`` (m/s,
+    the base frame; relative to the object when it recedes: the task steers the rate each cycle,
+    :mod:`geograsp_controller.approach_schedule`), from where ``start`` says: through the hand's
+    grasp point ("hand"), or where the surface's specification puts it ("surface"). The start
+    checks take the fastest of ``speed`` times each of ``slowdowns`` whose hand path is
+    feasible.
     """
 
     speed: float
@@ -160,11 +178,16 @@ class Approach:
             raise SurfaceError(f"approach slowdowns must be within (0, 1], got {self.slowdowns}")
 
     def start_state(
-        self, surface: GraspSurface, hand_point, fraction: float = 1.0
+        self, surface: GraspSurface, hand_point, fraction: float = 1.0, object_rate: float = 0.0
     ) -> SurfaceState:
-        """Return the surface's state when a grasp starts with the hand's grasp point there."""
+        """Return the surface's state when a grasp starts with the hand's grasp point there.
+
+        Its rate: ``speed * fraction`` plus the object's rate away from the surface
+        (``object_rate``, m/s along the normal) when it recedes, so that the surface closes on
+        the object at ``speed * fraction`` either way.
+        """
         start = surface.displacement_through(hand_point) if self.start == "hand" else 0.0
-        return SurfaceState(start, self.speed * fraction, 0.0)
+        return SurfaceState(start, self.speed * fraction + receding_rate(object_rate), 0.0)
 
 
 def parse_surface(spec: str) -> GraspSurface:

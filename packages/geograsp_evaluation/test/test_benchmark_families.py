@@ -191,6 +191,60 @@ def test_fingers_told_to_close_open_again_when_the_walk_leaves_the_reach_before_
     assert not np.allclose(fingers(True), fingers(False))
 
 
+def _columbia_rising(index: int):
+    """Run the fast varying-height Columbia path of seed ``index``: its result."""
+    family = "columbia-varying-height-3x"
+    spec = sample_trial(family, "geometric-quintic", trial_seed(0, family, index), ARM.home)
+    scenario, config = spec.build()
+    return run_trial(scenario, spec.seed, config, arm=ARM)
+
+
+def test_a_path_that_rises_away_from_the_surface_is_met_before_it_leaves_the_reach():
+    """A path that rises away from the surface is met before it leaves the reach.
+
+    Pass: a fast varying-height path whose ball rises at about 0.11 m/s (the grasp plane rises at
+    0.15 m/s) is met within 1.5 s of the start, within 2 mm and 20 mm/s, and lifted and held:
+    the surface closes on the receding ball at the approach's speed. (Rising at 0.15 m/s
+    regardless, the surface met it 2.7 s after the start, beyond the reach, with the hand
+    waiting at the edge 99 mm short of it: a contact that knocked the ball away.)
+    """
+    result = _columbia_rising(99)
+    start = next(t for t in result.transitions if t[2] == "DYNAMIC_GRASP")
+    contact = next(t for t in result.transitions if t[1] == "DYNAMIC_GRASP")
+    assert contact[2] == "CLOSING_HAND", contact
+    assert contact[0] - start[0] < 1.5, contact
+    assert result.position_error < 0.002 and result.velocity_error < 0.02
+    assert result.result == "SUCCESS" and result.lifted_and_held, result.failure
+
+
+def test_a_surface_that_reaches_the_object_beyond_the_reach_is_no_contact():
+    """A surface that reaches the object beyond the reach is no contact.
+
+    Pass: a ball that runs 0.4 m out (x 0.95 m, far beyond the reach) at 0.3 m/s just after the
+    grasp starts, then comes down: the surface holds its distance while the ball is out of reach,
+    the ball comes down onto it, and the task gives the grasp up (HOLD, "mm short of it")
+    instead of closing the hand on nothing, brakes, goes home, and the trial ends PENDING with no
+    contact reported and no setpoint outside the limits. (Without the check the hand closed
+    295 mm short of the ball.)
+    """
+    family = "columbia-chord-3x"
+    spec = sample_trial(family, "geometric-quintic", trial_seed(0, family, 0), ARM.home)
+    _, config = spec.build()
+    away = {**spec.scenario, "duration": 4.0}
+    points = [[0.55, 0.10, 0.45], [0.95, 0.10, 0.45], [0.95, 0.10, 0.15]]
+    motion = {"kind": "waypoints", "points": points, "speed": 0.3, "start_time": 0.3}
+    away["object"] = {**away["object"], "motion": {**motion, "corner_radius": 0.02}}
+    result = run_trial(parse_scenario(away, Path("away.yaml")), spec.seed, config, arm=ARM)
+    states = [to for _, _, to, _ in result.transitions]
+    assert "CLOSING_HAND" not in states, result.transitions
+    held = states.index("HOLD")
+    assert result.transitions[held][1] == "DYNAMIC_GRASP"
+    assert "mm short of it: grasp given up before contact" in result.transitions[held][3]
+    assert states[held:held + 3] == ["HOLD", "JOINT_TRACKING", "HOME"]
+    assert result.result == "PENDING" and math.isnan(result.position_error)
+    assert result.limit_violations == 0 and result.nonfinite_setpoints == 0
+
+
 def test_evaluate_runs_a_users_scenarios_and_a_folder_of_csvs(tmp_path, capsys):
     """Evaluate runs a user's scenarios and a folder of CSVs.
 
