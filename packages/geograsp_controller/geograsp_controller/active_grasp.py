@@ -63,21 +63,29 @@ class ActiveGrasp:
         """Give the surface's approach up: it rests again until the next start."""
         self.schedule = None
 
-    def steer_approach(self, now: float, body: BodyState, object_rate: float) -> None:
+    def steer_approach(self, now: float, body: BodyState, object_rate: float) -> str | None:
         """Steer the approach from ``now`` on: close on the object while the hand can reach it.
 
         ``object_rate``: the object's rate along the surface normal (m/s). Within reach: the
         hand, waiting at the edge of its reach if it must, would be within
         ``contact_tolerance`` of ``body``'s grasp pose as it would meet it (the hand captures an
         object a little beyond the edge). :meth:`.ApproachSchedule.steer`; no-op without an
-        approach.
+        approach. Returns what the task's reason becomes when the surface starts or stops
+        holding its distance, else None.
         """
-        if self.schedule is None:
-            return
+        schedule = self.schedule
+        if schedule is None:
+            return None
         turn = self.hand_turn
         at_contact = turn.pose(body.grasp.position, 0.0, turn.desired(body.frame, 0.0, 0.0, 0.0))
         margin = REACH_EDGE_MARGIN - self.contact_tolerance
-        self.schedule.steer(now, object_rate, not beyond_reach(at_contact, self.arm, margin))
+        was_held = schedule.held
+        schedule.steer(now, object_rate, not beyond_reach(at_contact, self.arm, margin))
+        if schedule.held == was_held:
+            return None
+        if schedule.held:
+            return "the object is out of the hand's reach: the surface holds its distance"
+        return "the object is back within the hand's reach: the surface closes on it again"
 
     def hand_short_of(self, obj: KinematicState, q: np.ndarray) -> float:
         """Return how far (m) the hand commanded at joints ``q`` is from ``obj``, if too far.

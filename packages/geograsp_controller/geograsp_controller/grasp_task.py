@@ -624,7 +624,7 @@ class GraspTask:
         if self.state == CLOSING_HAND:
             self._closing(now, body, min(s, 0.0))
             return None
-        self.grasp.steer_approach(now, body, sd + surface.rate)
+        self.reason = self.grasp.steer_approach(now, body, sd + surface.rate) or self.reason
         if self.fingers.closing and sd > 0 and self.state == DYNAMIC_GRASP:
             self._bounced(now, q, qd, body, s)
             return None

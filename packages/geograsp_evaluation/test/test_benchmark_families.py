@@ -217,6 +217,30 @@ def test_a_path_that_rises_away_from_the_surface_is_met_before_it_leaves_the_rea
     assert result.result == "SUCCESS" and result.lifted_and_held, result.failure
 
 
+def _run_away(points):
+    """Run a ball that leaves the home pose's neighbourhood along ``points`` at 0.3 m/s."""
+    family = "columbia-chord-3x"
+    spec = sample_trial(family, "geometric-quintic", trial_seed(0, family, 0), ARM.home)
+    _, config = spec.build()
+    away = {**spec.scenario, "duration": 4.0}
+    motion = {"kind": "waypoints", "points": points, "speed": 0.3, "start_time": 0.3}
+    away["object"] = {**away["object"], "motion": {**motion, "corner_radius": 0.02}}
+    return run_trial(parse_scenario(away, Path("away.yaml")), spec.seed, config, arm=ARM)
+
+
+def test_an_object_that_leaves_the_reach_for_good_is_waited_for_and_not_met():
+    """An object that leaves the reach for good is waited for, not met.
+
+    Pass: a ball that runs 0.4 m out (x 0.95 m) just after the grasp starts and stays there: the
+    surface holds its distance, no contact is declared, and the trial ends PENDING in
+    DYNAMIC_GRASP saying that the object is out of the hand's reach.
+    """
+    result = _run_away([[0.55, 0.10, 0.45], [0.95, 0.10, 0.45]])
+    assert [to for _, _, to, _ in result.transitions][-1] == "DYNAMIC_GRASP"
+    assert result.result == "PENDING" and math.isnan(result.position_error)
+    assert "(the object is out of the hand's reach: the surface holds" in result.failure
+
+
 def test_a_surface_that_reaches_the_object_beyond_the_reach_is_no_contact():
     """A surface that reaches the object beyond the reach is no contact.
 
@@ -227,14 +251,7 @@ def test_a_surface_that_reaches_the_object_beyond_the_reach_is_no_contact():
     contact reported and no setpoint outside the limits. (Without the check the hand closed
     295 mm short of the ball.)
     """
-    family = "columbia-chord-3x"
-    spec = sample_trial(family, "geometric-quintic", trial_seed(0, family, 0), ARM.home)
-    _, config = spec.build()
-    away = {**spec.scenario, "duration": 4.0}
-    points = [[0.55, 0.10, 0.45], [0.95, 0.10, 0.45], [0.95, 0.10, 0.15]]
-    motion = {"kind": "waypoints", "points": points, "speed": 0.3, "start_time": 0.3}
-    away["object"] = {**away["object"], "motion": {**motion, "corner_radius": 0.02}}
-    result = run_trial(parse_scenario(away, Path("away.yaml")), spec.seed, config, arm=ARM)
+    result = _run_away([[0.55, 0.10, 0.45], [0.95, 0.10, 0.45], [0.95, 0.10, 0.15]])
     states = [to for _, _, to, _ in result.transitions]
     assert "CLOSING_HAND" not in states, result.transitions
     held = states.index("HOLD")
