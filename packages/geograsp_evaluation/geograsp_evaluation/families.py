@@ -161,8 +161,9 @@ def _cube_30mm() -> dict:
 
 
 # the benchmarks' objects ride in a horizontal plane 0.15 m above the upturned hand at home, on a
-# stick (as the thesis's ball is held) rather than on a platform: this arm reaches such a plane's
-# +-140 mm from below, and barely from above. The approach brings the grasp plane up from the hand
+# stick (as the thesis's ball is held) rather than on a platform: this arm reaches most of such a
+# plane's +-140 mm from below (its far corner, +x +y, lies up to 11 % beyond the reach from the
+# shoulder), and barely from above. The approach brings the grasp plane up from the hand
 BENCHMARK_PLANE_Z = 0.45  # m
 BENCHMARK_CENTRE = (0.55, 0.10, BENCHMARK_PLANE_Z)
 APPROACH_SPEED = 0.15  # m/s the grasp plane rises at (slowed to 0.7 and 0.5 of it if needed)
