@@ -177,10 +177,10 @@ class JointSetpoint:
         the edge of the workspace while the desired path is outside it, instead of failing
         (saturation, like the joint-speed limit).
         """
-        shoulder = np.array([0.0, 0.0, float(self.arm.d[0])])
+        shoulder = self.arm.shoulder
         offset = T7[:3, 3] - shoulder
         distance = float(np.linalg.norm(offset))
-        limit = self.arm.upper_arm_length + self.arm.forearm_length - REACH_EDGE_MARGIN
+        limit = self.arm.reach - REACH_EDGE_MARGIN
         if distance <= limit:
             return T7, False
         out = T7.copy()

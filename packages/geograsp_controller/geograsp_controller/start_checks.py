@@ -56,9 +56,7 @@ def beyond_reach(T: np.ndarray, arm: ArmModel, reach_margin: float) -> bool:
     ``reach_margin`` (m).
     """
     wrist = T[:3, 3] - T[:3, :3] @ arm.hand.grasp_point[:3, 3]
-    shoulder_to_wrist = wrist - np.array([0.0, 0.0, arm.d[0]])
-    reach = arm.upper_arm_length + arm.forearm_length - reach_margin
-    return float(np.linalg.norm(shoulder_to_wrist)) > reach
+    return float(np.linalg.norm(wrist - arm.shoulder)) > arm.reach - reach_margin
 
 
 def path_problem(

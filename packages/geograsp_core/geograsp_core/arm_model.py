@@ -170,6 +170,16 @@ class ArmModel:
         """Elbow to wrist, s_5 (m)."""
         return float(self.d[4])
 
+    @property
+    def shoulder(self) -> np.ndarray:
+        """The shoulder's centre (m, base frame): where the upper arm turns about."""
+        return np.array([0.0, 0.0, float(self.d[0])])
+
+    @property
+    def reach(self) -> float:
+        """The farthest the wrist gets from the shoulder (m): upper arm plus forearm."""
+        return self.upper_arm_length + self.forearm_length
+
     def within_limits(self, q, margin: float = 0.0) -> bool:
         q = np.asarray(q, dtype=float)
         return bool(np.all(q >= self.lower + margin) and np.all(q <= self.upper - margin))
